@@ -1,0 +1,1 @@
+../src/irb6_plan/data/robots/irb6.urdf

@@ -1,0 +1,64 @@
+"""irb6_plan: PLAN2 reference trajectories for the ASEA IRb-6 / IRp-6, checked by Pinocchio."""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from .actuators import from_actuators, to_actuators
+from .errors import (
+    ConstraintError,
+    FulcrumBoundError,
+    KinematicsInputError,
+    PlanError,
+    SingularStateError,
+    TaskError,
+    UnreachableError,
+)
+from .kinematics import (
+    IKResult,
+    SingularState,
+    Tool,
+    constraint_residual,
+    forward_kinematics,
+    inverse_kinematics,
+    jacobian,
+    nearest_admissible_pose,
+    project_to_constraint,
+    singular_states,
+    solve_phi_for_constraint,
+)
+from .params import LIMITS, JointLimits
+from .rotations import euler_zyz_to_matrix, local_frame, matrix_to_euler_zyz, wrap_angle
+
+try:
+    __version__ = version("irb6_plan")
+except PackageNotFoundError:  # running from a source tree without installation
+    __version__ = "0.0.0+unknown"
+
+__all__ = [
+    "ConstraintError",
+    "FulcrumBoundError",
+    "IKResult",
+    "JointLimits",
+    "KinematicsInputError",
+    "LIMITS",
+    "PlanError",
+    "SingularState",
+    "SingularStateError",
+    "TaskError",
+    "Tool",
+    "UnreachableError",
+    "__version__",
+    "constraint_residual",
+    "euler_zyz_to_matrix",
+    "forward_kinematics",
+    "from_actuators",
+    "inverse_kinematics",
+    "jacobian",
+    "local_frame",
+    "matrix_to_euler_zyz",
+    "nearest_admissible_pose",
+    "project_to_constraint",
+    "singular_states",
+    "solve_phi_for_constraint",
+    "to_actuators",
+    "wrap_angle",
+]

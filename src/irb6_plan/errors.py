@@ -1,0 +1,74 @@
+"""The package's exceptions: one base, subclasses that keep the offending values."""
+
+from __future__ import annotations
+
+__all__ = [
+    "ConstraintError",
+    "FulcrumBoundError",
+    "KinematicsInputError",
+    "PlanError",
+    "SingularStateError",
+    "TaskError",
+    "UnreachableError",
+]
+
+
+class PlanError(Exception):
+    """Base class of every error irb6_plan raises on purpose."""
+
+
+class KinematicsInputError(PlanError, ValueError):
+    """An array handed to a kinematics function has the wrong shape or non-finite values."""
+
+
+class UnreachableError(PlanError):
+    """A pose lies outside the working space (reach or joint limits).
+
+    ``nearest`` holds the nearest admissible pose found (a 4x4 matrix) when one is known.
+    """
+
+    def __init__(self, message: str, *, nearest=None, where: str = "") -> None:
+        super().__init__(message)
+        self.nearest = nearest
+        self.where = where
+
+
+class ConstraintError(PlanError):
+    """A pose violates the 5-DOF constraint equation beyond the tolerance.
+
+    ``residual_m`` is the constraint residual [m]; ``nearest`` the nearest pose (4x4) that
+    satisfies the constraint, found by turning the orientation about the column axis.
+    """
+
+    def __init__(self, message: str, *, residual_m: float, nearest=None, where: str = "") -> None:
+        super().__init__(message)
+        self.residual_m = residual_m
+        self.nearest = nearest
+        self.where = where
+
+
+class SingularStateError(PlanError):
+    """A singular state was met and the policy is "error" (or the user gave up)."""
+
+    def __init__(self, message: str, *, where: str = "", alternatives=None) -> None:
+        super().__init__(message)
+        self.where = where
+        self.alternatives = alternatives
+
+
+class TaskError(PlanError):
+    """A task file (or dialog answer) is malformed: names the file, the key and the value."""
+
+    def __init__(self, message: str, *, file: str = "", key: str = "", value: object = None):
+        self.file = file
+        self.key = key
+        self.value = value
+        where = f"{file}: " if file else ""
+        keypart = f"key '{key}'" if key else ""
+        valpart = f" = {value!r}" if value is not None else ""
+        prefix = f"{where}{keypart}{valpart}: " if (keypart or valpart) else where
+        super().__init__(f"{prefix}{message}")
+
+
+class FulcrumBoundError(PlanError):
+    """Planning would produce more fulcrums than the stated bound ``max_fulcrums``."""

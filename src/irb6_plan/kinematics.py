@@ -1,0 +1,417 @@
+"""Analytic kinematics of the IRb-6 in link natural coordinates Θ'1..Θ'5 (MODEL.md).
+
+Forward kinematics, the one-step closed-form inverse with every alternative solution, the
+constraint equation of the 5-DOF arm (general tool offset l6), its closed-form projection,
+the geometric Jacobian and the singular states. Batched over leading dimensions; radians
+[rad] and metres [m] throughout.
+
+Forward kinematics (s_i = sin Θ'i, c_i = cos Θ'i)::
+
+    r  = l2 c2 + l3 c3 + λ5 c4
+    p5 = (c1 r, s1 r, l1 − l2 s2 − l3 s3 − λ5 s4)
+    R5 = Rz(Θ'1) · Ry(90° + Θ'4) · Rz(Θ'5)
+    O6 = p5 + R5 · (l6, 0, λ6)
+
+The tool frame has the axes of R5 (its z axis is the roll axis) and its origin at O6.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import params
+from .errors import KinematicsInputError
+from .rotations import rot_y, rot_z, wrap_to_window
+
+__all__ = [
+    "IKResult",
+    "SingularState",
+    "Tool",
+    "constraint_residual",
+    "forward_kinematics",
+    "inverse_kinematics",
+    "jacobian",
+    "nearest_admissible_pose",
+    "project_to_constraint",
+    "singular_states",
+    "solve_phi_for_constraint",
+]
+
+HALF_PI = 0.5 * np.pi
+
+
+@dataclass(frozen=True)
+class Tool:
+    """The task's tool: ``l6`` along the flange's x5 axis and ``lambda6`` along the roll axis
+    beyond the flange [m]. The tool point is O6 = p5 + R5·(l6, 0, λ6)."""
+
+    l6: float = 0.0
+    lambda6: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("l6", "lambda6"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not np.isfinite(v):
+                raise KinematicsInputError(f"Tool.{name} must be a finite number [m], got {v!r}")
+
+    @property
+    def offset(self) -> np.ndarray:
+        """The tool point in the flange frame, (l6, 0, λ6) [m]."""
+        return np.array([self.l6, 0.0, self.lambda6])
+
+
+class SingularState:
+    """Bit flags of the singular states of MODEL.md, as returned by :func:`singular_states`.
+
+    Rank loss of the 6x5 Jacobian: ``STRETCHED`` (Θ'3 − Θ'2 = 0° or 180°, the elbow
+    solutions merge) and ``COLUMN_ROLL_ALIGNED`` (the roll axis on the column axis).
+    Degenerate inverse formulas with full rank: ``ROLL_VERTICAL`` (Θ'4 = ±90°: only Φ + Ψ is
+    defined), ``FLANGE_ON_AXIS`` (Θ'1 fixed by the roll axis only) and ``THETA5_DOUBLE``
+    (Θ'5 and Θ'5 ± 360° both inside the window).
+    """
+
+    NONE = 0
+    STRETCHED = 1
+    COLUMN_ROLL_ALIGNED = 2
+    ROLL_VERTICAL = 4
+    FLANGE_ON_AXIS = 8
+    THETA5_DOUBLE = 16
+    RANK_LOSS = STRETCHED | COLUMN_ROLL_ALIGNED
+    NAMES = {
+        STRETCHED: "stretched",
+        COLUMN_ROLL_ALIGNED: "column_roll_aligned",
+        ROLL_VERTICAL: "roll_vertical",
+        FLANGE_ON_AXIS: "flange_on_axis",
+        THETA5_DOUBLE: "theta5_double",
+    }
+
+    @classmethod
+    def describe(cls, flags: int) -> list[str]:
+        """The names of the states set in ``flags``."""
+        return [name for bit, name in cls.NAMES.items() if int(flags) & bit]
+
+
+def _as_array(x, last: tuple[int, ...], name: str) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.ndim < len(last) or a.shape[a.ndim - len(last):] != last:
+        raise KinematicsInputError(
+            f"{name} must have shape (..., {', '.join(map(str, last))}), got {a.shape}"
+        )
+    if not np.all(np.isfinite(a)):
+        bad = np.argwhere(~np.isfinite(a))[0]
+        raise KinematicsInputError(
+            f"{name} must be finite; {name}[{', '.join(map(str, bad))}] = {a[tuple(bad)]}"
+        )
+    return a
+
+
+def flange_position_and_rotation(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Flange origin p5 (..., 3) [m] and rotation R5 (..., 3, 3) for Θ' (..., 5) [rad]."""
+    t = np.asarray(theta, dtype=float)
+    c = np.cos(t)
+    s = np.sin(t)
+    r = params.L2 * c[..., 1] + params.L3 * c[..., 2] + params.LAMBDA5 * c[..., 3]
+    p5 = np.stack(
+        [
+            c[..., 0] * r,
+            s[..., 0] * r,
+            params.L1 - params.L2 * s[..., 1] - params.L3 * s[..., 2] - params.LAMBDA5 * s[..., 3],
+        ],
+        axis=-1,
+    )
+    r5 = rot_z(t[..., 0]) @ rot_y(HALF_PI + t[..., 3]) @ rot_z(t[..., 4])
+    return p5, r5
+
+
+def forward_kinematics(theta, tool: Tool = Tool()) -> np.ndarray:
+    """Homogeneous matrices (..., 4, 4) of the tool frame in the base frame {0}.
+
+    ``theta``: link natural coordinates Θ'1..Θ'5 (..., 5) [rad]; ``tool``: l6, λ6 [m].
+    """
+    t = _as_array(theta, (5,), "theta")
+    p5, r5 = flange_position_and_rotation(t)
+    out = np.zeros(t.shape[:-1] + (4, 4))
+    out[..., :3, :3] = r5
+    out[..., :3, 3] = p5 + r5 @ tool.offset
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def constraint_residual(pose, tool: Tool = Tool()) -> np.ndarray:
+    """The constraint equation of the 5-DOF arm, evaluated at tool poses (..., 4, 4) [m].
+
+    The wrist centre w = O6 − l6·x − (λ5 + λ6)·a and the roll axis a must lie in one
+    vertical plane through the column axis: (w × a)·z0 = 0. Since a × a = 0 and
+    x × a = −y (a = z of the tool frame), this is
+
+        g = O6x·ay − O6y·ax + l6·yz = 0,
+
+    independent of λ6. For l6 = 0 it reduces to MODEL.md's p5x·ay − p5y·ax = 0 (p5 and O6
+    differ by a multiple of a). g is a length [m]: the distance of w from the vertical plane
+    containing a, times the horizontal part |a_h| of the roll axis.
+    """
+    T = _as_array(pose, (4, 4), "pose")
+    o = T[..., :3, 3]
+    a = T[..., :3, 2]
+    y = T[..., :3, 1]
+    return o[..., 0] * a[..., 1] - o[..., 1] * a[..., 0] + tool.l6 * y[..., 2]
+
+
+def solve_phi_for_constraint(position, theta, psi, tool: Tool = Tool(), phi_hint=None):
+    """Φ [rad] that makes the pose (position, Rz(Φ)Ry(Θ)Rz(Ψ)) satisfy the constraint.
+
+    With the ZYZ matrix, g = sin Θ·(ρ·sin(Φ − φ_p) + l6·sin Ψ), where ρ and φ_p are the
+    horizontal distance and azimuth of the tool point. So Φ = φ_p + asin(−l6 sin Ψ / ρ) or
+    Φ = φ_p + π − asin(−l6 sin Ψ / ρ). Of the two, the one nearer to ``phi_hint`` (default:
+    φ_p's branch) is returned, shifted by whole turns to lie within π of the hint.
+    Where sin Θ = 0 any Φ satisfies it and the hint is returned. Returns (Φ, ok) where ok is
+    False where no Φ exists (|l6 sin Ψ| > ρ).
+    """
+    p = np.asarray(position, dtype=float)
+    th = np.asarray(theta, dtype=float)
+    ps = np.asarray(psi, dtype=float)
+    rho = np.hypot(p[..., 0], p[..., 1])
+    az = np.arctan2(p[..., 1], p[..., 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(rho > 0, -tool.l6 * np.sin(ps) / rho, np.where(tool.l6 * np.sin(ps) == 0, 0.0, np.inf))
+    ok = np.abs(ratio) <= 1.0
+    delta = np.arcsin(np.clip(ratio, -1.0, 1.0))
+    cand1 = az + delta
+    cand2 = az + np.pi - delta
+    hint = cand1 if phi_hint is None else np.asarray(phi_hint, dtype=float)
+    c1 = hint + (cand1 - hint + np.pi) % (2 * np.pi) - np.pi
+    c2 = hint + (cand2 - hint + np.pi) % (2 * np.pi) - np.pi
+    phi = np.where(np.abs(c2 - hint) < np.abs(c1 - hint), c2, c1)
+    free = np.abs(np.sin(th)) < 1e-15
+    phi = np.where(free, hint, phi)
+    return phi, ok | free
+
+
+def project_to_constraint(pose, tool: Tool = Tool()):
+    """The nearest pose that satisfies the constraint, turning the orientation about z0.
+
+    The position is kept and the rotation is pre-multiplied by Rz(δ) with the smallest |δ|
+    that zeroes :func:`constraint_residual` (in Euler terms: Φ changes by δ, Θ and Ψ stay).
+    Returns (projected poses (..., 4, 4), δ (...) [rad], ok (...)); ok is False where no
+    rotation about z0 satisfies the constraint (then δ brings it as close as it can).
+    """
+    T = _as_array(pose, (4, 4), "pose")
+    o = T[..., :3, 3]
+    a = T[..., :3, 2]
+    yz = T[..., 2, 1]
+    rho = np.hypot(o[..., 0], o[..., 1])
+    ah = np.hypot(a[..., 0], a[..., 1])
+    # g(δ) = ρ·|a_h|·sin(φ_a + δ − φ_p) + l6·y_z ; y_z does not change under Rz(δ).
+    beta = np.arctan2(a[..., 1], a[..., 0]) - np.arctan2(o[..., 1], o[..., 0])
+    denom = rho * ah
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(denom > 0, -tool.l6 * yz / denom, 0.0)
+    ok = (np.abs(ratio) <= 1.0) | (denom == 0)
+    s = np.arcsin(np.clip(ratio, -1.0, 1.0))
+    d1 = (s - beta + np.pi) % (2 * np.pi) - np.pi
+    d2 = (np.pi - s - beta + np.pi) % (2 * np.pi) - np.pi
+    delta = np.where(np.abs(d2) < np.abs(d1), d2, d1)
+    delta = np.where(denom > 0, delta, 0.0)
+    out = T.copy()
+    out[..., :3, :3] = rot_z(delta) @ T[..., :3, :3]
+    return out, delta, ok
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Result of :func:`inverse_kinematics` for poses of shape (...).
+
+    - ``theta`` (..., 5) [rad]: the preferred solution, the first valid one of ``solutions``
+      (or, where none is valid, the first geometric one; see ``valid``).
+    - ``valid`` (...): a valid solution exists: reachable, inside the limits, constraint
+      satisfied to ``constraint_tol``.
+    - ``residual_m`` (...): the constraint residual [m] (:func:`constraint_residual`).
+    - ``reachable`` (...): the wrist centre is within the arm's reach.
+    - ``solutions`` (..., 8, 5) [rad]: every closed-form solution, ordered
+      (Θ'1 branch: azimuth, azimuth + π) × (elbow: working, other) × (Θ'5 in the window,
+      Θ'5 + 360°).
+    - ``solutions_valid`` (..., 8): which of them are inside the limits (and reachable).
+    - ``states`` (...): :class:`SingularState` flags of ``theta``.
+    """
+
+    theta: np.ndarray
+    valid: np.ndarray
+    residual_m: np.ndarray
+    reachable: np.ndarray
+    solutions: np.ndarray
+    solutions_valid: np.ndarray
+    states: np.ndarray
+    limits: params.JointLimits = field(default=params.LIMITS, repr=False)
+
+    @property
+    def n_valid(self) -> np.ndarray:
+        """Number of admissible alternative solutions (...)."""
+        return np.sum(self.solutions_valid, axis=-1)
+
+
+def _planar(rho: np.ndarray, h: np.ndarray):
+    """Lower- and upper-arm angles for the wrist at horizontal ρ, depth h = l1 − wz [m].
+
+    Solves l2(c2, s2) + l3(c3, s3) = (ρ, h). Returns (θ2, θ3) for both elbow branches,
+    arrays (..., 2), and the reachable mask.
+    """
+    l2, l3 = params.L2, params.L3
+    d2 = rho * rho + h * h
+    d = np.sqrt(d2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cos_alpha = (l2 * l2 + d2 - l3 * l3) / (2.0 * l2 * d)
+    cos_alpha = np.where(d > 0, cos_alpha, 1.0)
+    reachable = (cos_alpha >= -1.0 - 1e-12) & (cos_alpha <= 1.0 + 1e-12) & (d > 0)
+    alpha = np.arccos(np.clip(cos_alpha, -1.0, 1.0))
+    phi = np.arctan2(h, rho)
+    th2 = np.stack([phi - alpha, phi + alpha], axis=-1)
+    th3 = np.arctan2(h[..., None] - l2 * np.sin(th2), rho[..., None] - l2 * np.cos(th2))
+    return th2, th3, reachable
+
+
+def inverse_kinematics(
+    pose,
+    tool: Tool = Tool(),
+    *,
+    limits: params.JointLimits = params.LIMITS,
+    constraint_tol: float = 1e-9,
+    limit_tol: float = 1e-9,
+) -> IKResult:
+    """Closed-form inverse kinematics (one step, no iteration) of tool poses (..., 4, 4).
+
+    Steps: wrist centre w = O6 − l6·x − (λ5 + λ6)·a; Θ'1 = atan2(wy, wx) (or + π);
+    Θ'2, Θ'3 from the planar two-link triangle in the arm plane; Θ'4 = atan2(−az, a·u1)
+    with u1 = (c1, s1, 0); Θ'5 from Ry(90° + Θ'4)ᵀ·Rz(Θ'1)ᵀ·R = Rz(Θ'5), wrapped into the
+    Θ'5 window, with Θ'5 + 360° as the alternative. Where the wrist is on the column axis
+    Θ'1 is taken from the roll axis (or 0 if that is vertical too).
+
+    ``constraint_tol`` [m] bounds |constraint residual| for ``valid``; ``limit_tol`` [rad]
+    widens the joint limits. Returns an :class:`IKResult`.
+    """
+    T = _as_array(pose, (4, 4), "pose")
+    rot = T[..., :3, :3]
+    o = T[..., :3, 3]
+    x = rot[..., :, 0]
+    a = rot[..., :, 2]
+    w = o - tool.l6 * x - (params.LAMBDA5 + tool.lambda6) * a
+    rho_w = np.hypot(w[..., 0], w[..., 1])
+    az_w = np.arctan2(w[..., 1], w[..., 0])
+    az_a = np.arctan2(a[..., 1], a[..., 0])
+    on_axis = rho_w < 1e-12
+    th1_main = np.where(on_axis, np.where(np.hypot(a[..., 0], a[..., 1]) > 1e-12, az_a, 0.0), az_w)
+    lo = limits.lower_array
+    hi = limits.upper_array
+    shape = T.shape[:-2]
+    sols = np.empty(shape + (8, 5))
+    reach_all = np.empty(shape + (8,), dtype=bool)
+    h = params.L1 - w[..., 2]
+    for i1, th1 in enumerate((th1_main, th1_main + np.pi)):
+        th1w = (th1 + np.pi) % (2 * np.pi) - np.pi
+        c1, s1 = np.cos(th1w), np.sin(th1w)
+        rho = c1 * w[..., 0] + s1 * w[..., 1]
+        th2, th3, reach = _planar(rho, h)
+        th4 = np.arctan2(-a[..., 2], c1 * a[..., 0] + s1 * a[..., 1])
+        m = np.swapaxes(rot_z(th1w) @ rot_y(HALF_PI + th4), -1, -2) @ rot
+        th5 = wrap_to_window(np.arctan2(m[..., 1, 0], m[..., 0, 0]), lo[4])
+        for ie in range(2):
+            for i5, t5 in enumerate((th5, th5 + 2 * np.pi)):
+                k = i1 * 4 + ie * 2 + i5
+                sols[..., k, 0] = th1w
+                sols[..., k, 1] = th2[..., ie]
+                sols[..., k, 2] = th3[..., ie]
+                sols[..., k, 3] = th4
+                sols[..., k, 4] = t5
+                reach_all[..., k] = reach
+    in_lim = np.all((sols >= lo - limit_tol) & (sols <= hi + limit_tol), axis=-1)
+    residual = constraint_residual(T, tool)
+    sol_valid = in_lim & reach_all
+    valid = np.any(sol_valid, axis=-1) & (np.abs(residual) <= constraint_tol)
+    first_valid = np.argmax(sol_valid, axis=-1)
+    pick = np.where(np.any(sol_valid, axis=-1), first_valid, 0)
+    theta = np.take_along_axis(sols, pick[..., None, None], axis=-2)[..., 0, :]
+    return IKResult(
+        theta=theta,
+        valid=valid,
+        residual_m=residual,
+        reachable=np.any(reach_all, axis=-1),
+        solutions=sols,
+        solutions_valid=sol_valid,
+        states=singular_states(theta, limits=limits),
+        limits=limits,
+    )
+
+
+def singular_states(theta, tol: float = 1e-6, *, limits: params.JointLimits = params.LIMITS):
+    """:class:`SingularState` flags (...) of link coordinates Θ' (..., 5) [rad].
+
+    ``tol`` is the distance from a state: [rad] for angles, [m] for the flange's distance
+    from the column axis.
+    """
+    t = np.asarray(theta, dtype=float)
+    c = np.cos(t)
+    r = params.L2 * c[..., 1] + params.L3 * c[..., 2] + params.LAMBDA5 * c[..., 3]
+    flags = np.zeros(t.shape[:-1], dtype=np.int64)
+    stretched = np.abs(np.sin(t[..., 2] - t[..., 1])) < tol
+    roll_vertical = np.abs(c[..., 3]) < tol
+    on_axis = np.abs(r) < tol
+    lo, hi = limits.lower[4], limits.upper[4]
+    double = ((t[..., 4] + 2 * np.pi <= hi + tol) & (t[..., 4] >= lo - tol)) | (
+        (t[..., 4] - 2 * np.pi >= lo - tol) & (t[..., 4] <= hi + tol)
+    )
+    flags |= np.where(stretched, SingularState.STRETCHED, 0)
+    flags |= np.where(roll_vertical & on_axis, SingularState.COLUMN_ROLL_ALIGNED, 0)
+    flags |= np.where(roll_vertical, SingularState.ROLL_VERTICAL, 0)
+    flags |= np.where(on_axis, SingularState.FLANGE_ON_AXIS, 0)
+    flags |= np.where(double, SingularState.THETA5_DOUBLE, 0)
+    return flags
+
+
+def jacobian(theta, tool: Tool = Tool()) -> np.ndarray:
+    """Geometric Jacobian (..., 6, 5) of the tool frame w.r.t. Θ'1..Θ'5 (absolute angles).
+
+    Rows: linear velocity of the tool point [m/rad], then angular velocity [rad/rad], both in
+    base-frame axes (Pinocchio's LOCAL_WORLD_ALIGNED). Because the upper arm and the wrist are
+    driven through parallelograms, Θ'2 and Θ'3 translate the links beyond them without turning
+    them (their angular part is zero); Θ'4 turns the wrist about y1 = (−s1, c1, 0).
+    """
+    t = _as_array(theta, (5,), "theta")
+    c, s = np.cos(t), np.sin(t)
+    T = forward_kinematics(t, tool)
+    o6 = T[..., :3, 3]
+    a = T[..., :3, 2]
+    zeros = np.zeros(t.shape[:-1])
+    z0 = np.stack([zeros, zeros, zeros + 1.0], axis=-1)
+    y1 = np.stack([-s[..., 0], c[..., 0], zeros], axis=-1)
+    arm2 = params.L2 * np.stack([c[..., 0] * c[..., 1], s[..., 0] * c[..., 1], -s[..., 1]], axis=-1)
+    arm3 = params.L3 * np.stack([c[..., 0] * c[..., 2], s[..., 0] * c[..., 2], -s[..., 2]], axis=-1)
+    wrist = np.array([0.0, 0.0, params.L1]) + arm2 + arm3
+    j = np.zeros(t.shape[:-1] + (6, 5))
+    j[..., :3, 0] = np.cross(z0, o6)
+    j[..., 3:, 0] = z0
+    j[..., :3, 1] = np.cross(y1, arm2)
+    j[..., :3, 2] = np.cross(y1, arm3)
+    j[..., :3, 3] = np.cross(y1, o6 - wrist)
+    j[..., 3:, 3] = y1
+    j[..., :3, 4] = np.cross(a, o6 - wrist)
+    j[..., 3:, 4] = a
+    return j
+
+
+def nearest_admissible_pose(pose, tool: Tool = Tool(), *, limits: params.JointLimits = params.LIMITS):
+    """A nearby pose inside the working space, for error messages (4x4, single pose).
+
+    The constraint is enforced first (:func:`project_to_constraint`); then every closed-form
+    branch, taken to the edge of reach where the wrist is too far, is clamped into the joint
+    limits, and the one whose tool point lies nearest to the requested one is returned with
+    its link coordinates [rad].
+    """
+    T = _as_array(pose, (4, 4), "pose")
+    Tp, _, _ = project_to_constraint(T, tool)
+    ik = inverse_kinematics(Tp, tool, limits=limits)
+    cands = np.clip(ik.solutions, limits.lower_array, limits.upper_array)
+    fk = forward_kinematics(cands, tool)
+    dist = np.linalg.norm(fk[..., :3, 3] - T[..., None, :3, 3], axis=-1)
+    k = int(np.argmin(dist))
+    return fk[k], cands[k]

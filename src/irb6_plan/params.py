@@ -1,0 +1,140 @@
+"""The IRb-6 model's numbers, each with its source (shared MODEL.md).
+
+This module is the only place where a length, a limit or a transmission ratio of the
+manipulator is written down. Lengths are in metres [m], angles in radians [rad] unless a
+name ends in ``_deg``. Everything else (the URDF, the kinematics, the actuator transforms,
+formula (3) of the paper) reads from here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "ACTUATOR_SCREW",
+    "HOME_LINK_DEG",
+    "JointLimits",
+    "K1",
+    "K4",
+    "K5",
+    "L1",
+    "L2",
+    "L3",
+    "LAMBDA5",
+    "LIMITS",
+    "ScrewDrive",
+]
+
+# --- Lengths [m] (MODEL.md "Frames and lengths"; WUT MRROC++ kinematic_model_irp6p_5dof) ---
+L1: float = 0.700
+"""Base origin (column foot) to the shoulder axis, along z0 [m]."""
+L2: float = 0.455
+"""Lower arm: shoulder axis to elbow axis [m]."""
+L3: float = 0.670
+"""Upper arm: elbow axis to wrist-tilt axis [m]."""
+LAMBDA5: float = 0.095
+"""Wrist-tilt axis to the flange, along the roll axis [m]."""
+
+# --- Transmissions (MODEL.md "Actuator natural coordinates"; paper, formula (2) text) ---
+K1: float = -158.0
+"""Column harmonic drive: Θa1 = K1·Θ'1 [deg motor / deg link]."""
+K4: float = -128.0
+"""Wrist tilt: Θa4 = K4·Θ'4 (paper and WUT)."""
+K5: float = 19.0 / 32.0
+"""Wrist roll: Θa5 = K4·(K5·Θ'5 + Θ'4) (paper; WUT uses 0.6)."""
+
+
+@dataclass(frozen=True)
+class ScrewDrive:
+    """A ball-screw drive of a link: L(θ) = sqrt(a + b cos θ + c sin θ) [mm].
+
+    The motor turns ``360°/lead_mm`` per millimetre of screw length; Θa = that ratio times
+    ``L(θ) − L(θ_home)``.
+    """
+
+    a_mm2: float
+    b_mm2: float
+    c_mm2: float
+    lead_mm: float
+    home_rad: float
+
+    def length_mm(self, theta_rad: np.ndarray | float) -> np.ndarray:
+        """Screw length L(θ) [mm] for the link angle θ [rad]."""
+        t = np.asarray(theta_rad, dtype=float)
+        return np.sqrt(self.a_mm2 + self.b_mm2 * np.cos(t) + self.c_mm2 * np.sin(t))
+
+    @property
+    def home_length_mm(self) -> float:
+        """L at the home pose [mm]."""
+        return float(self.length_mm(self.home_rad))
+
+    @property
+    def deg_per_mm(self) -> float:
+        """Motor degrees per millimetre of screw travel [deg/mm]."""
+        return 360.0 / self.lead_mm
+
+
+ACTUATOR_SCREW: dict[int, ScrewDrive] = {
+    # MODEL.md: L2(θ) = √(77895.25 + 60902.55 cos θ + 29346.68 sin θ) mm, 5 mm lead,
+    # L2(−90°) = 220.3374 mm.
+    2: ScrewDrive(77895.25, 60902.55, 29346.68, 5.0, math.radians(-90.0)),
+    # MODEL.md: L3(θ) = √(77895.25 − 44100 cos θ + 51240 sin θ) mm, L3(0) = 183.8348 mm.
+    3: ScrewDrive(77895.25, -44100.0, 51240.0, 5.0, 0.0),
+}
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Limits of the link natural coordinates Θ'1..Θ'5, lower and upper [rad]."""
+
+    lower: tuple[float, float, float, float, float]
+    upper: tuple[float, float, float, float, float]
+
+    def __post_init__(self) -> None:
+        if len(self.lower) != 5 or len(self.upper) != 5:
+            raise ValueError("JointLimits needs five lower and five upper values")
+        for i, (lo, hi) in enumerate(zip(self.lower, self.upper, strict=True)):
+            if not lo < hi:
+                raise ValueError(f"JointLimits: joint {i + 1} lower {lo} is not below upper {hi}")
+
+    @property
+    def lower_array(self) -> np.ndarray:
+        """Lower limits as an array of shape (5,) [rad]."""
+        return np.array(self.lower)
+
+    @property
+    def upper_array(self) -> np.ndarray:
+        """Upper limits as an array of shape (5,) [rad]."""
+        return np.array(self.upper)
+
+    def contains(self, theta: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """Mask (...) of link coordinates θ (..., 5) [rad] inside the limits (± tol [rad])."""
+        t = np.asarray(theta, dtype=float)
+        return np.all((t >= self.lower_array - tol) & (t <= self.upper_array + tol), axis=-1)
+
+
+_LIMITS_DEG = (
+    # MODEL.md "Limits": Θ'1..Θ'3 from the WUT 5-DOF model; Θ'4 = ±92° (WUT's later limit,
+    # taken on both sides so that the paper's P with Θ'4 = −91° is reachable); Θ'5 a 360° window
+    # (paper) placed at [−90°, 270°] from the example's values −89.549° and 267.867°.
+    (-170.0, 170.0),
+    (-130.0, -50.0),
+    (-25.0, 40.0),
+    (-92.0, 92.0),
+    (-90.0, 270.0),
+)
+LIMITS = JointLimits(
+    lower=tuple(math.radians(lo) for lo, _ in _LIMITS_DEG),  # type: ignore[arg-type]
+    upper=tuple(math.radians(hi) for _, hi in _LIMITS_DEG),  # type: ignore[arg-type]
+)
+"""The working space of the IRb-6 in link natural coordinates [rad]."""
+
+HOME_LINK_DEG: tuple[float, float, float, float, float] = (0.0, -90.0, 0.0, 0.0, 0.0)
+"""The home (synchro) pose Θ' [deg]: flange at (0.765, 0, 1.155) m, roll axis along +x0."""
+
+# Formula (3): the configuration of Figure 4 with the largest effective turning radius uses
+# the lower arm at 40° from the vertical (Θ'2 = −50°, its limit) and the upper arm horizontal.
+R2_LOWER_ARM_ANGLE_DEG: float = 40.0

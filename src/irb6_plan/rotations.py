@@ -1,0 +1,145 @@
+"""Elementary rotations, ZYZ Euler angles (Paul's convention) and the frames of Figure 1.
+
+All functions are batched over leading dimensions and work in radians [rad].
+R = Rz(Φ)·Ry(Θ)·Rz(Ψ); the rotated frame's z axis is the roll (approach) axis.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "euler_zyz_to_matrix",
+    "local_frame",
+    "matrix_to_euler_zyz",
+    "rot_y",
+    "rot_z",
+    "wrap_angle",
+    "wrap_to_window",
+]
+
+TWO_PI = 2.0 * np.pi
+
+
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
+    """Wrap angles [rad] to [−π, π). An exact half turn maps to −π."""
+    a = np.asarray(angle, dtype=float)
+    return (a + np.pi) % TWO_PI - np.pi
+
+
+def wrap_to_window(angle: np.ndarray | float, lower: float) -> np.ndarray:
+    """Wrap angles [rad] into the 2π-wide window [lower, lower + 2π)."""
+    a = np.asarray(angle, dtype=float)
+    return (a - lower) % TWO_PI + lower
+
+
+def rot_z(angle: np.ndarray | float) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) about z by ``angle`` (...) [rad]."""
+    a = np.asarray(angle, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(a.shape + (3, 3))
+    out[..., 0, 0] = c
+    out[..., 0, 1] = -s
+    out[..., 1, 0] = s
+    out[..., 1, 1] = c
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def rot_y(angle: np.ndarray | float) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) about y by ``angle`` (...) [rad]."""
+    a = np.asarray(angle, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(a.shape + (3, 3))
+    out[..., 0, 0] = c
+    out[..., 0, 2] = s
+    out[..., 1, 1] = 1.0
+    out[..., 2, 0] = -s
+    out[..., 2, 2] = c
+    return out
+
+
+def euler_zyz_to_matrix(euler: np.ndarray) -> np.ndarray:
+    """R = Rz(Φ)·Ry(Θ)·Rz(Ψ) (..., 3, 3) from ``euler`` (..., 3) = (Φ, Θ, Ψ) [rad].
+
+    Any real angles are accepted: Θ = 359° is the same rotation as Θ = −1°.
+    """
+    e = np.asarray(euler, dtype=float)
+    cf, sf = np.cos(e[..., 0]), np.sin(e[..., 0])
+    ct, st = np.cos(e[..., 1]), np.sin(e[..., 1])
+    cp, sp = np.cos(e[..., 2]), np.sin(e[..., 2])
+    r = np.empty(e.shape[:-1] + (3, 3))
+    r[..., 0, 0] = cf * ct * cp - sf * sp
+    r[..., 0, 1] = -cf * ct * sp - sf * cp
+    r[..., 0, 2] = cf * st
+    r[..., 1, 0] = sf * ct * cp + cf * sp
+    r[..., 1, 1] = -sf * ct * sp + cf * cp
+    r[..., 1, 2] = sf * st
+    r[..., 2, 0] = -st * cp
+    r[..., 2, 1] = st * sp
+    r[..., 2, 2] = ct
+    return r
+
+
+def matrix_to_euler_zyz(
+    rotation: np.ndarray,
+    reference: np.ndarray | None = None,
+    degenerate_tol: float = 1e-12,
+) -> np.ndarray:
+    """ZYZ Euler angles (..., 3) [rad] of rotation matrices (..., 3, 3).
+
+    A rotation has two ZYZ representations, (Φ, Θ, Ψ) with Θ ∈ [0, π] and
+    (Φ + π, −Θ, Ψ + π). Without ``reference`` the first is returned, Φ and Ψ in [−π, π).
+    With ``reference`` (..., 3) [rad] the one nearer to it is returned, each angle shifted by
+    whole turns to lie within π of the reference (so Θ = 359° stays near 359°).
+    Where sin Θ ≈ 0 (|sin Θ| < ``degenerate_tol``) only Φ ± Ψ is defined: Φ is taken from the
+    reference (or 0) and Ψ carries the rest.
+    """
+    r = np.asarray(rotation, dtype=float)
+    st = np.hypot(r[..., 0, 2], r[..., 1, 2])
+    theta = np.arctan2(st, r[..., 2, 2])
+    phi = np.arctan2(r[..., 1, 2], r[..., 0, 2])
+    psi = np.arctan2(r[..., 2, 1], -r[..., 2, 0])
+    degenerate = st < degenerate_tol
+    if reference is None:
+        ref = None
+        phi_d = np.zeros_like(phi)
+    else:
+        ref = np.broadcast_to(np.asarray(reference, dtype=float), r.shape[:-2] + (3,))
+        phi_d = ref[..., 0]
+    # Degenerate: Θ is 0 or π, Φ is chosen, Ψ = angle of Ry(Θ)ᵀ·Rz(Φ)ᵀ·R = Rz(Ψ).
+    theta_d = np.where(r[..., 2, 2] > 0, 0.0, np.pi)
+    m = np.swapaxes(rot_z(phi_d) @ rot_y(theta_d), -1, -2) @ r
+    psi_d = np.arctan2(m[..., 1, 0], m[..., 0, 0])
+    phi = np.where(degenerate, phi_d, phi)
+    psi = np.where(degenerate, psi_d, psi)
+    theta = np.where(degenerate, theta_d, theta)
+    first = np.stack([phi, theta, psi], axis=-1)
+    if ref is None:
+        return np.stack([wrap_angle(phi), theta, wrap_angle(psi)], axis=-1)
+    second = np.stack([phi + np.pi, -theta, psi + np.pi], axis=-1)
+    second = np.where(degenerate[..., None], first, second)
+    a = ref + wrap_angle(first - ref)
+    b = ref + wrap_angle(second - ref)
+    da = np.sum(np.abs(a - ref), axis=-1)
+    db = np.sum(np.abs(b - ref), axis=-1)
+    return np.where((db < da)[..., None], b, a)
+
+
+def local_frame(position: np.ndarray, frame: str) -> np.ndarray:
+    """The local frame of Figure 1 at ``position`` (..., 3) [m], as rotations (..., 3, 3).
+
+    ``cartesian``: the base axes. ``cylindrical``: the base frame turned about z0 by the
+    point's azimuth atan2(y, x). ``spherical``: additionally turned about the new y axis by the
+    point's polar angle atan2(√(x²+y²), z), so that its z axis points along the position vector.
+    """
+    p = np.asarray(position, dtype=float)
+    azimuth = np.arctan2(p[..., 1], p[..., 0])
+    if frame == "cartesian":
+        return np.broadcast_to(np.eye(3), p.shape[:-1] + (3, 3)).copy()
+    if frame == "cylindrical":
+        return rot_z(azimuth)
+    if frame == "spherical":
+        polar = np.arctan2(np.hypot(p[..., 0], p[..., 1]), p[..., 2])
+        return rot_z(azimuth) @ rot_y(polar)
+    raise ValueError(f"unknown frame {frame!r}; valid: 'cartesian', 'cylindrical', 'spherical'")
