@@ -1,0 +1,59 @@
+"""Link <-> actuator natural coordinates against hand values of MODEL.md's formulas."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from irb6_plan import LIMITS, KinematicsInputError, from_actuators, to_actuators
+
+
+def deg(x):
+    return np.rad2deg(x)
+
+
+def test_home_is_zero():
+    assert deg(to_actuators(np.deg2rad([0, -90, 0, 0, 0]))) == pytest.approx(np.zeros(5), abs=1e-12)
+
+
+def test_hand_values():
+    th = np.deg2rad([10.0, -50.0, 40.0, 10.0, 32.0])
+    got = deg(to_actuators(th))
+    c, s = math.cos, math.sin
+    r = math.radians
+    L2 = math.sqrt(77895.25 + 60902.55 * c(r(-50)) + 29346.68 * s(r(-50)))
+    L3 = math.sqrt(77895.25 - 44100 * c(r(40)) + 51240 * s(r(40)))
+    expected = [
+        -158 * 10.0,
+        72.0 * (L2 - 220.3374),
+        72.0 * (L3 - 183.8348),
+        -128 * 10.0,
+        -128 * (19 / 32 * 32.0 + 10.0),  # = -3712°: the roll drive is dragged by the tilt
+    ]
+    assert got[[0, 3, 4]] == pytest.approx([expected[0], expected[3], expected[4]], abs=1e-9)
+    # The 4-decimal home lengths of MODEL.md limit this comparison to 72 · 5e-5 mm.
+    assert got[1] == pytest.approx(expected[1], abs=72 * 5e-5)
+    assert got[2] == pytest.approx(expected[2], abs=72 * 5e-5)
+    assert got[4] == pytest.approx(-3712.0)
+
+
+@given(st.tuples(*[st.floats(float(lo), float(hi)) for lo, hi in zip(LIMITS.lower, LIMITS.upper, strict=True)]))
+def test_round_trip_to_1e_9_deg(theta):
+    th = np.array(theta)
+    back = from_actuators(to_actuators(th))
+    assert np.abs(deg(back - th)).max() < 1e-9
+
+
+def test_round_trip_batched_at_the_limits():
+    corners = np.array(np.meshgrid(*zip(LIMITS.lower, LIMITS.upper, strict=True))).reshape(5, -1).T
+    back = from_actuators(to_actuators(corners))
+    assert np.abs(deg(back - corners)).max() < 1e-9
+
+
+def test_errors():
+    with pytest.raises(KinematicsInputError, match=r"theta must have shape \(\.\.\., 5\)"):
+        to_actuators(np.zeros(3))
+    with pytest.raises(KinematicsInputError, match="theta_a must be finite"):
+        from_actuators(np.array([0, 0, 0, 0, np.nan]))

@@ -1,0 +1,269 @@
+"""Analytic kinematics: reference values, round trips, constraint, singular states, errors."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+from irb6_plan import (
+    KinematicsInputError,
+    LIMITS,
+    SingularState,
+    Tool,
+    constraint_residual,
+    euler_zyz_to_matrix,
+    forward_kinematics,
+    inverse_kinematics,
+    jacobian,
+    nearest_admissible_pose,
+    project_to_constraint,
+    singular_states,
+    solve_phi_for_constraint,
+)
+from irb6_plan.kinematics import flange_position_and_rotation
+
+PAPER_TOOL = Tool(l6=0.0, lambda6=0.16)
+LO, HI = LIMITS.lower_array, LIMITS.upper_array
+
+
+def pose(position, euler_deg):
+    T = np.eye(4)
+    T[:3, :3] = euler_zyz_to_matrix(np.deg2rad(euler_deg))
+    T[:3, 3] = position
+    return T
+
+
+def test_home_pose_of_model_md():
+    T = forward_kinematics(np.deg2rad([0, -90, 0, 0, 0]))
+    assert T[:3, 3] == pytest.approx([0.765, 0.0, 1.155], abs=1e-12)
+    assert T[:3, 2] == pytest.approx([1, 0, 0], abs=1e-12)  # roll axis along +x0
+
+
+def test_hand_computed_pose():
+    """Θ' = (30°, −60°, 10°, 20°, 0°), computed with the MODEL.md formulas by hand."""
+    d = math.radians
+    r = 0.455 * math.cos(d(-60)) + 0.670 * math.cos(d(10)) + 0.095 * math.cos(d(20))
+    z = 0.7 - 0.455 * math.sin(d(-60)) - 0.670 * math.sin(d(10)) - 0.095 * math.sin(d(20))
+    T = forward_kinematics(np.deg2rad([30, -60, 10, 20, 0]), Tool(0.0, 0.1))
+    a = np.array([math.cos(d(30)) * math.cos(d(20)), math.sin(d(30)) * math.cos(d(20)), -math.sin(d(20))])
+    expected = np.array([math.cos(d(30)) * r, math.sin(d(30)) * r, z]) + 0.1 * a
+    assert T[:3, 3] == pytest.approx(expected, abs=1e-12)
+    assert T[:3, 2] == pytest.approx(a, abs=1e-12)
+
+
+def test_euler_angles_are_link_angles_for_l6_zero():
+    """MODEL.md: with l6 = 0, Φ = Θ'1, Θ = 90° + Θ'4, Ψ = Θ'5."""
+    th = np.deg2rad([40, -80, 5, -30, 60])
+    T = forward_kinematics(th, PAPER_TOOL)
+    assert T[:3, :3] == pytest.approx(euler_zyz_to_matrix(np.deg2rad([40, 60, 60])), abs=1e-12)
+
+
+def test_paper_point_P_is_inside_the_limits_with_theta4_minus_91():
+    T = pose([-0.60, 0.60, 1.0], [135.0, 359.0, 0.0])
+    ik = inverse_kinematics(T, PAPER_TOOL)
+    assert ik.valid
+    assert np.rad2deg(ik.theta[0]) == pytest.approx(135.0, abs=1e-9)
+    assert np.rad2deg(ik.theta[3]) == pytest.approx(-91.0, abs=1e-9)
+    assert forward_kinematics(ik.theta, PAPER_TOOL) == pytest.approx(T, abs=1e-12)
+
+
+def test_paper_point_K_needs_the_rounding_tolerance():
+    """K's Φ = 137.29° is the azimuth 137.2906° rounded: a residual of about 1.6e-7 m."""
+    T = pose([-0.65, 0.60, 1.0], [137.29, 1.0, 180.0])
+    az = math.degrees(math.atan2(0.6, -0.65))
+    hand = math.sin(math.radians(1.0)) * math.hypot(0.65, 0.6) * math.sin(math.radians(137.29 - az))
+    res = constraint_residual(T, PAPER_TOOL)
+    assert res == pytest.approx(hand, rel=1e-9)
+    assert 1e-7 < abs(res) < 2e-7
+    assert not inverse_kinematics(T, PAPER_TOOL).valid
+    assert inverse_kinematics(T, PAPER_TOOL, constraint_tol=1e-6).valid
+    Tp, delta, ok = project_to_constraint(T, PAPER_TOOL)
+    assert ok and math.degrees(delta) == pytest.approx(az - 137.29, abs=1e-9)
+    ik = inverse_kinematics(Tp, PAPER_TOOL)
+    assert ik.valid
+    assert np.rad2deg(ik.theta[[0, 3, 4]]) == pytest.approx([az, -89.0, 180.0], abs=1e-9)
+
+
+joint = st.tuples(*[st.floats(float(lo), float(hi)) for lo, hi in zip(LO, HI, strict=True)])
+tools = st.builds(Tool, st.floats(-0.1, 0.1), st.floats(0.0, 0.3))
+
+
+@given(joint, tools)
+def test_inverse_of_forward_contains_theta(theta, tool):
+    th = np.array(theta)
+    T = forward_kinematics(th, tool)
+    ik = inverse_kinematics(T, tool)
+    assert abs(ik.residual_m) < 1e-12
+    assert ik.reachable
+    err = np.min(np.max(np.abs(ik.solutions - th), axis=-1))
+    if np.all(singular_states(th) & (SingularState.COLUMN_ROLL_ALIGNED | SingularState.FLANGE_ON_AXIS) == 0):
+        assert err < 1e-7
+        assert ik.valid
+    # Every valid solution reproduces the pose.
+    for k in np.flatnonzero(ik.solutions_valid):
+        assert forward_kinematics(ik.solutions[k], tool) == pytest.approx(T, abs=1e-9)
+
+
+def test_seeded_round_trip_over_the_working_space(rng):
+    tool = Tool(0.05, 0.12)
+    th = rng.uniform(LO, HI, (20000, 5))
+    T = forward_kinematics(th, tool)
+    ik = inverse_kinematics(T, tool)
+    assert ik.valid.all()
+    assert np.abs(ik.theta - th).max() < 1e-9
+    assert np.abs(forward_kinematics(ik.theta, tool) - T).max() < 1e-12
+
+
+def test_batched_shapes(rng):
+    th = rng.uniform(LO, HI, (3, 4, 5))
+    T = forward_kinematics(th)
+    assert T.shape == (3, 4, 4, 4)
+    ik = inverse_kinematics(T)
+    assert ik.theta.shape == (3, 4, 5) and ik.solutions.shape == (3, 4, 8, 5)
+    assert ik.valid.shape == (3, 4)
+    assert forward_kinematics(th[1, 2]) == pytest.approx(T[1, 2])
+
+
+def test_elbow_branches_both_reproduce_the_pose():
+    th = np.deg2rad([10, -70, 20, 10, 30])
+    T = forward_kinematics(th)
+    ik = inverse_kinematics(T, limits=LIMITS)
+    other = ik.solutions[2]  # Θ'1 azimuth branch, other elbow
+    assert not np.allclose(other, th)
+    assert forward_kinematics(other) == pytest.approx(T, abs=1e-12)
+    assert not ik.solutions_valid[2]  # outside Θ'2's limits
+
+
+def test_theta5_at_window_edge_has_two_solutions():
+    th = np.deg2rad([10, -70, 20, 10, -90])
+    ik = inverse_kinematics(forward_kinematics(th))
+    assert ik.n_valid == 2
+    valid5 = np.rad2deg(ik.solutions[ik.solutions_valid][:, 4])
+    assert sorted(valid5) == pytest.approx([-90.0, 270.0])
+    assert singular_states(th) & SingularState.THETA5_DOUBLE
+
+
+def test_unreachable_and_out_of_limits_are_results_not_exceptions():
+    far = pose([3.0, 0.0, 1.0], [0, 90, 0])
+    ik = inverse_kinematics(far)
+    assert not ik.reachable and not ik.valid
+    behind = forward_kinematics(np.deg2rad([175, -90, 0, 0, 0]))  # Θ'1 beyond 170°
+    ik = inverse_kinematics(behind)
+    assert ik.reachable and not ik.valid
+
+
+def test_constraint_general_l6_and_projection(rng):
+    tool = Tool(0.07, 0.1)
+    th = rng.uniform(LO, HI, (500, 5))
+    T = forward_kinematics(th, tool)
+    assert np.abs(constraint_residual(T, tool)).max() < 1e-15
+    # The same poses violate the l6 = 0 constraint (l6·y_z ≠ 0): the l6 term matters.
+    assert np.abs(constraint_residual(T, Tool(0.0, 0.1))).max() > 1e-3
+    # Turn the orientation about z0 by a random angle: the projection finds the way back.
+    from irb6_plan.rotations import rot_z
+
+    Tb = T.copy()
+    Tb[:, :3, :3] = rot_z(rng.uniform(-0.05, 0.05, 500)) @ T[:, :3, :3]
+    Tp, delta, ok = project_to_constraint(Tb, tool)
+    assert ok.all()
+    assert np.abs(constraint_residual(Tp, tool)).max() < 1e-12
+    assert np.abs(Tp - T).max() < 1e-9
+
+
+def test_solve_phi_for_constraint_matches_projection(rng):
+    tool = Tool(0.04, 0.16)
+    th = rng.uniform(LO, HI, (200, 5))
+    T = forward_kinematics(th, tool)
+    from irb6_plan.rotations import matrix_to_euler_zyz
+
+    e = matrix_to_euler_zyz(T[:, :3, :3])
+    phi, ok = solve_phi_for_constraint(T[:, :3, 3], e[:, 1], e[:, 2], tool, phi_hint=e[:, 0] + 0.01)
+    assert ok.all()
+    assert np.abs(((phi - e[:, 0]) + np.pi) % (2 * np.pi) - np.pi).max() < 1e-9
+
+
+def test_singular_states_by_formula():
+    base = np.deg2rad([10, -70, 20, 10, 30])
+    assert singular_states(base) == SingularState.NONE
+    stretched = np.deg2rad([10, -70, -70, 10, 30])
+    assert singular_states(stretched) & SingularState.STRETCHED
+    vertical = np.deg2rad([10, -70, 20, -90, 30])
+    assert singular_states(vertical) == SingularState.ROLL_VERTICAL
+    # Flange on the column axis: r = l2 c2 + l3 c3 + λ5 c4 = 0 with the roll vertical.
+    c2 = -(0.670 * math.cos(math.radians(60))) / 0.455
+    on_axis = np.array([0.3, math.acos(c2), math.radians(60), -math.pi / 2, 0.1])
+    flags = singular_states(on_axis)
+    assert flags & SingularState.COLUMN_ROLL_ALIGNED and flags & SingularState.FLANGE_ON_AXIS
+    assert SingularState.describe(flags) == ["column_roll_aligned", "roll_vertical", "flange_on_axis"]
+
+
+def test_jacobian_matches_finite_differences(rng):
+    tool = Tool(0.03, 0.15)
+    for th in rng.uniform(LO, HI, (20, 5)):
+        J = jacobian(th, tool)
+        h = 1e-6
+        T0 = forward_kinematics(th, tool)
+        for k in range(5):
+            dt = np.zeros(5)
+            dt[k] = h
+            Tp, Tm = forward_kinematics(th + dt, tool), forward_kinematics(th - dt, tool)
+            v = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
+            dR = (Tp[:3, :3] - Tm[:3, :3]) / (2 * h) @ T0[:3, :3].T
+            w = np.array([dR[2, 1], dR[0, 2], dR[1, 0]])
+            assert J[:3, k] == pytest.approx(v, abs=1e-7)
+            assert J[3:, k] == pytest.approx(w, abs=1e-7)
+
+
+def test_nearest_admissible_pose_is_inside():
+    far = pose([1.8, 0.2, 1.0], [0, 90, 0])
+    T, th = nearest_admissible_pose(far)
+    assert LIMITS.contains(th)
+    assert inverse_kinematics(T).valid
+    # Against a brute-force sample of the working space: no sampled point is much nearer.
+    grid = np.random.default_rng(1).uniform(LO, HI, (200000, 5))
+    sampled = np.linalg.norm(forward_kinematics(grid)[:, :3, 3] - far[:3, 3], axis=-1).min()
+    assert np.linalg.norm(T[:3, 3] - far[:3, 3]) < sampled + 0.02
+
+
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (np.zeros(4), r"theta must have shape \(\.\.\., 5\), got \(4,\)"),
+        (np.array([0, 0, np.nan, 0, 0]), r"theta must be finite; theta\[2\] = nan"),
+    ],
+)
+def test_forward_errors(bad, match):
+    with pytest.raises(KinematicsInputError, match=match):
+        forward_kinematics(bad)
+
+
+def test_inverse_errors():
+    with pytest.raises(KinematicsInputError, match=r"pose must have shape \(\.\.\., 4, 4\)"):
+        inverse_kinematics(np.eye(3))
+    T = np.eye(4)
+    T[0, 3] = np.inf
+    with pytest.raises(KinematicsInputError, match=r"pose\[0, 3\] = inf"):
+        inverse_kinematics(T)
+    with pytest.raises(KinematicsInputError, match="Tool.l6 must be a finite number"):
+        Tool(l6=float("nan"))
+
+
+def test_flange_is_tool_zero():
+    th = np.deg2rad([10, -70, 20, 10, 30])
+    p5, r5 = flange_position_and_rotation(th)
+    T = forward_kinematics(th)
+    assert T[:3, 3] == pytest.approx(p5) and T[:3, :3] == pytest.approx(r5)
+
+
+@given(joint)
+def test_near_singular_roll_vertical_round_trip(theta):
+    th = np.array(theta)
+    th[3] = -math.pi / 2 + 1e-10  # within 1e-9 of the roll-vertical state
+    assume(abs(math.sin(th[2] - th[1])) > 1e-3)
+    T = forward_kinematics(th, PAPER_TOOL)
+    ik = inverse_kinematics(T, PAPER_TOOL)
+    assert ik.valid
+    assert forward_kinematics(ik.theta, PAPER_TOOL) == pytest.approx(T, abs=1e-9)
+    assert ik.states & SingularState.ROLL_VERTICAL

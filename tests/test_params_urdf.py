@@ -1,0 +1,81 @@
+"""The model's numbers against MODEL.md, and the URDF against the parameters module."""
+
+import math
+
+import numpy as np
+import pytest
+
+from irb6_plan import params
+from irb6_plan.urdf import JOINT_NAMES, build_urdf, link_to_urdf, urdf_limits, urdf_path, urdf_to_link
+
+
+def test_lengths_are_model_md():
+    # MODEL.md "Frames and lengths", typed in here by hand.
+    assert (params.L1, params.L2, params.L3, params.LAMBDA5) == (0.700, 0.455, 0.670, 0.095)
+
+
+def test_limits_are_model_md_in_degrees():
+    expected = [(-170, 170), (-130, -50), (-25, 40), (-92, 92), (-90, 270)]
+    for i, (lo, hi) in enumerate(expected):
+        assert math.degrees(params.LIMITS.lower[i]) == pytest.approx(lo, abs=1e-12)
+        assert math.degrees(params.LIMITS.upper[i]) == pytest.approx(hi, abs=1e-12)
+    # The Θ'5 window is 360° wide (paper).
+    assert params.LIMITS.upper[4] - params.LIMITS.lower[4] == pytest.approx(2 * math.pi)
+
+
+def test_transmissions_and_screw_home_lengths():
+    assert (params.K1, params.K4, params.K5) == (-158.0, -128.0, 19 / 32)
+    # |k4 (1 - k5)| = 52, the paper's smallest orientation-to-actuator ratio.
+    assert abs(params.K4 * (1 - params.K5)) == pytest.approx(52.0, abs=1e-12)
+    # MODEL.md: L2(-90°) = 220.3374 mm, L3(0) = 183.8348 mm.
+    assert params.ACTUATOR_SCREW[2].home_length_mm == pytest.approx(220.3374, abs=1e-4)
+    assert params.ACTUATOR_SCREW[3].home_length_mm == pytest.approx(183.8348, abs=1e-4)
+
+
+def test_joint_limits_validation():
+    with pytest.raises(ValueError, match="joint 2"):
+        params.JointLimits((0, 1, 0, 0, 0), (1, 0, 1, 1, 1))
+
+
+def test_packaged_urdf_is_the_generated_one():
+    """The committed URDF is exactly build_urdf()'s output (regenerate it if this fails)."""
+    assert urdf_path().read_text() == build_urdf()
+
+
+def test_yourdfpy_loads_and_validates_and_matches_params():
+    yourdfpy = pytest.importorskip("yourdfpy")
+    robot = yourdfpy.URDF.load(str(urdf_path()), load_meshes=False, build_scene_graph=True)
+    assert robot.validate()
+    revolute = [j for j in robot.robot.joints if j.type == "revolute"]
+    assert [j.name for j in revolute] == list(JOINT_NAMES)
+    qlo, qhi = urdf_limits()
+    axes = [(0, 0, 1), (0, 1, 0), (0, 1, 0), (0, 1, 0), (1, 0, 0)]
+    for j, lo, hi, ax in zip(revolute, qlo, qhi, axes, strict=True):
+        assert j.limit.lower == pytest.approx(lo, abs=1e-15)
+        assert j.limit.upper == pytest.approx(hi, abs=1e-15)
+        assert tuple(j.axis) == ax
+    offsets = {j.name: j.origin[:3, 3] for j in robot.robot.joints}
+    assert offsets["joint2"] == pytest.approx([0, 0, params.L1])
+    assert offsets["joint3"] == pytest.approx([params.L2, 0, 0])
+    assert offsets["joint4"] == pytest.approx([params.L3, 0, 0])
+    assert offsets["flange_fixed"] == pytest.approx([params.LAMBDA5, 0, 0])
+    # Every link has a visual so that meshcat can draw it.
+    assert all(link.visuals for link in robot.robot.links)
+    # yourdfpy's own forward kinematics at home: flange at (0.765, 0, 1.155) m.
+    robot.update_cfg(link_to_urdf(np.deg2rad(params.HOME_LINK_DEG)))
+    T = robot.get_transform("flange", "base")
+    assert T[:3, 3] == pytest.approx([0.765, 0.0, 1.155], abs=1e-12)
+
+
+def test_urdf_limits_bound_the_relative_angles():
+    """URDF limits of q3 = Θ'3 − Θ'2 and q4 = Θ'4 − Θ'3 by hand: [25°, 170°], [−132°, 117°]."""
+    qlo, qhi = np.rad2deg(urdf_limits())
+    assert qlo[2] == pytest.approx(25.0) and qhi[2] == pytest.approx(170.0)
+    assert qlo[3] == pytest.approx(-132.0) and qhi[3] == pytest.approx(117.0)
+
+
+def test_joint_mapping_round_trip_and_hand_value(rng):
+    t = rng.uniform(-3, 3, (100, 5))
+    assert np.allclose(urdf_to_link(link_to_urdf(t)), t, atol=1e-15)
+    q = link_to_urdf(np.deg2rad([10, -90, 5, -20, 30]))
+    assert np.rad2deg(q) == pytest.approx([10, -90, 95, -25, 30])

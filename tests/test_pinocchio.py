@@ -1,0 +1,120 @@
+"""Pinocchio on the URDF as the independent oracle of the analytic model."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from irb6_plan import LIMITS, SingularState, Tool, forward_kinematics, jacobian, singular_states
+from irb6_plan.pinocchio_model import IRb6Pinocchio, jacobian_singularity
+
+LO, HI = LIMITS.lower_array, LIMITS.upper_array
+TOOL = Tool(0.04, 0.16)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return IRb6Pinocchio(TOOL)
+
+
+def test_home_pose_in_pinocchio():
+    flange = IRb6Pinocchio(Tool())
+    T = flange.forward_kinematics(np.deg2rad([0, -90, 0, 0, 0]))
+    assert T[:3, 3] == pytest.approx([0.765, 0.0, 1.155], abs=1e-12)
+    assert T[:3, 2] == pytest.approx([1, 0, 0], abs=1e-12)
+
+
+def test_random_poses_agree_to_1e_9(model, rng):
+    th = rng.uniform(LO - 0.3, HI + 0.3, (3000, 5))  # beyond the limits too: the formulas are general
+    v = model.verify(th, forward_kinematics(th, TOOL))
+    assert v.max_position_error_m < 1e-9
+    assert v.max_orientation_error_rad < 1e-9
+
+
+joint = st.tuples(*[st.floats(float(lo), float(hi)) for lo, hi in zip(LO, HI, strict=True)])
+
+
+@settings(max_examples=100)
+@given(joint, st.floats(-0.2, 0.2), st.floats(0, 0.3))
+def test_hypothesis_poses_agree(theta, l6, lam6):
+    tool = Tool(l6, lam6)
+    m = IRb6Pinocchio(tool)
+    th = np.array(theta)
+    v = m.verify(th[None], forward_kinematics(th, tool)[None])
+    assert v.max_position_error_m < 1e-9 and v.max_orientation_error_rad < 1e-9
+
+
+def test_verify_detects_a_wrong_pose(model):
+    th = np.deg2rad([10, -70, 20, 10, 30])
+    T = forward_kinematics(th, TOOL)
+    T[0, 3] += 1e-6
+    assert model.verify(th, T).max_position_error_m == pytest.approx(1e-6, rel=1e-6)
+
+
+def test_analytic_jacobian_equals_pinocchio(model, rng):
+    th = rng.uniform(LO, HI, (500, 5))
+    assert np.abs(jacobian(th, TOOL) - model.jacobian_link(th)).max() < 1e-12
+
+
+def _on_axis_config(roll_deg):
+    th3 = math.radians(60)
+    c2 = -(0.670 * math.cos(th3) + 0.095 * math.cos(math.radians(roll_deg))) / 0.455
+    return np.array([0.3, math.acos(c2), th3, math.radians(roll_deg), 0.1])
+
+
+def test_jacobian_rank_loss_where_the_model_says(model):
+    """Rank loss: stretched / folded elbow, and the roll axis on the column axis."""
+    must = {
+        "stretched": np.deg2rad([10, -70, -70, 10, 30]),
+        "folded": np.deg2rad([10, -70, 110, 10, 30]),
+        "column_roll_aligned": _on_axis_config(-90.0),
+    }
+    for name, th in must.items():
+        rep = model.singularity(th)
+        assert rep.singular, name
+        assert singular_states(th) & SingularState.RANK_LOSS, name
+    must_not = {
+        "regular": np.deg2rad([10, -70, 20, 10, 30]),
+        "roll_vertical_only": np.deg2rad([10, -70, 20, -90, 30]),
+        "flange_on_axis_roll_tilted": _on_axis_config(-60.0),
+        "theta5_double": np.deg2rad([10, -70, 20, 10, -90]),
+    }
+    for name, th in must_not.items():
+        rep = model.singularity(th)
+        assert rep.sigma_min > 1e-3, name
+        assert not singular_states(th) & SingularState.RANK_LOSS, name
+
+
+def test_no_rank_loss_inside_the_working_space(model, rng):
+    th = rng.uniform(LO, HI, (2000, 5))
+    rep = model.singularity(th)
+    assert not rep.singular.any()
+    assert not (singular_states(th) & SingularState.RANK_LOSS).any()
+
+
+def test_detector_is_general_ur5():
+    """On the UR5 of example-robot-data: the wrist singularity q5 = 0 must fire."""
+    erd = pytest.importorskip("example_robot_data")
+    pin = pytest.importorskip("pinocchio")
+    robot = erd.load("ur5")
+    model, data = robot.model, robot.data
+    fid = model.getFrameId("tool0")
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-2.5, 2.5, (200, model.nq))
+    q[:, 2] = rng.uniform(0.5, 2.5, 200) * rng.choice([-1, 1], 200)  # elbow bent
+    q[:, 4] = rng.uniform(0.5, 2.5, 200) * rng.choice([-1, 1], 200)  # wrist bent
+    regular = jacobian_singularity(model, data, q, fid)
+    qs = q.copy()
+    qs[:, 4] = 0.0
+    wrist = jacobian_singularity(model, data, qs, fid)
+    assert wrist.singular.all()
+    # Shoulder singularity needs geometry; elbow stretched: q3 = 0.
+    qe = q.copy()
+    qe[:, 2] = 0.0
+    assert jacobian_singularity(model, data, qe, fid).singular.all()
+    # Regular configurations: none flagged unless the wrist centre is over the shoulder axis.
+    assert regular.singular.mean() < 0.02
+    assert np.median(regular.sigma_min) > 1e-2
+    assert pin.__version__
