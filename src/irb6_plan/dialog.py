@@ -1,0 +1,153 @@
+"""The paper's question sequence (Section 2) for ``irb6-plan dialog``.
+
+Order: l6 and λ6; the number of MFPs; for each MFP its coordinates and time, whether its
+orientation is defined, whether it is computed in a frame (Cartesian, cylindrical, spherical)
+and its Euler angles, or Ψ for a nondefined one; after each MFP but the last, the shape and
+ΔT of the segment that follows; then DP and DF (DF = 360° is taken when an orientation is
+nondefined), the kind of generation and DFW for rough and accurate generation. A wrong
+answer is asked again; the answers become a task file in the documented format.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from .task import FRAMES, GENERATION_KINDS, MAX_MFP, MIN_MFP, SHAPES, Task, parse_task, task_to_toml
+
+__all__ = ["ask_chooser", "run_dialog"]
+
+
+class _Asker:
+    def __init__(self, input_fn: Callable[[str], str], print_fn: Callable[..., None]) -> None:
+        self.input = input_fn
+        self.print = print_fn
+
+    def ask(self, prompt: str, parse):
+        while True:
+            answer = self.input(f"{prompt}: ").strip()
+            try:
+                return parse(answer)
+            except ValueError as exc:
+                self.print(f"  not accepted: {exc}")
+
+    def number(self, prompt: str, *, positive=False, nonneg=False, greater=None) -> float:
+        def parse(s: str) -> float:
+            v = float(s)
+            if not math.isfinite(v):
+                raise ValueError(f"{s!r} is not finite")
+            if positive and v <= 0:
+                raise ValueError(f"{s!r} must be > 0")
+            if nonneg and v < 0:
+                raise ValueError(f"{s!r} must be >= 0")
+            if greater is not None and v <= greater:
+                raise ValueError(f"{s!r} must be greater than {greater!r}")
+            return v
+
+        return self.ask(prompt, parse)
+
+    def numbers(self, prompt: str, n: int) -> list[float]:
+        def parse(s: str) -> list[float]:
+            parts = s.replace(",", " ").split()
+            if len(parts) != n:
+                raise ValueError(f"give {n} numbers separated by spaces or commas")
+            vals = [float(x) for x in parts]
+            if not all(math.isfinite(v) for v in vals):
+                raise ValueError("numbers must be finite")
+            return vals
+
+        return self.ask(prompt, parse)
+
+    def choice(self, prompt: str, options: tuple[str, ...]) -> str:
+        def parse(s: str) -> str:
+            s = s.lower()
+            matches = [o for o in options if o.startswith(s)] if s else []
+            if len(matches) != 1:
+                raise ValueError(f"answer one of {', '.join(options)}")
+            return matches[0]
+
+        return self.ask(f"{prompt} ({'/'.join(options)})", parse)
+
+    def yes(self, prompt: str) -> bool:
+        return self.choice(prompt, ("yes", "no")) == "yes"
+
+
+def run_dialog(input_fn: Callable[[str], str] = input, print_fn: Callable[..., None] = print) -> tuple[Task, str]:
+    """Ask the paper's questions; return the validated task and its TOML text."""
+    a = _Asker(input_fn, print_fn)
+    print_fn("PLAN2 for the IRb-6: defined kinematics of a task")
+    l6 = a.number("l6, tool offset along the flange's x axis [m]")
+    lam6 = a.number("lambda6, tool length along the roll axis [m]", nonneg=True)
+    n = int(a.ask(f"number of main fulcrums MFP ({MIN_MFP}..{MAX_MFP})", _int_in(MIN_MFP, MAX_MFP)))
+    fulcrums, segments = [], []
+    last_t = None
+    nondefined = False
+    for i in range(n):
+        print_fn(f"MFP {i + 1} of {n}")
+        pos = a.numbers("  x y z of the tool point [m]", 3)
+        t = a.number("  time T [s]", nonneg=True, greater=last_t)
+        last_t = t
+        if a.yes("  is the orientation defined?"):
+            if a.yes("  is it to be computed in a coordinate system?"):
+                frame = a.choice("  which coordinate system", FRAMES)
+                e = a.numbers(f"  Euler angles Phi Theta Psi in the {frame} system [deg]", 3)
+                ori = {"euler": e, "frame": frame}
+            else:
+                ori = {"euler": a.numbers("  Euler angles Phi Theta Psi [deg]", 3)}
+        else:
+            nondefined = True
+            ori = {"psi": a.number("  Psi (Phi and Theta follow the position) [deg]")}
+        fulcrums.append({"position": pos, "T": t, "orientation": ori})
+        if i < n - 1:
+            shape = a.choice(f"  shape of the segment to MFP {i + 2}", SHAPES)
+            dt = a.number("  discretisation time dT of the segment [s]", positive=True)
+            segments.append({"shape": shape, "dT": dt})
+    dp = a.number("admissible position error DP [m]", positive=True)
+    if nondefined:
+        print_fn("DF = 360 deg (an orientation is nondefined)")
+        df = 360.0
+    else:
+        df = a.ask("admissible orientation error DF [deg]", _float_in(0.0, 360.0))
+    kind = a.choice("kind of generation", GENERATION_KINDS)
+    gen = {"kind": kind, "DP": dp, "DF": df}
+    if kind != "free":
+        gen["DFW"] = a.ask("admissible orientation error DFW [deg]", _float_in(0.0, 360.0))
+    data = {"tool": {"l6": l6, "lambda6": lam6}, "generation": gen, "fulcrum": fulcrums, "segment": segments}
+    task = parse_task(data, "<dialog>")
+    return task, task_to_toml(task)
+
+
+def _int_in(lo: int, hi: int):
+    def parse(s: str) -> int:
+        v = int(s)
+        if not lo <= v <= hi:
+            raise ValueError(f"{v} is not in {lo}..{hi}")
+        return v
+
+    return parse
+
+
+def _float_in(lo: float, hi: float):
+    def parse(s: str) -> float:
+        v = float(s)
+        if not (math.isfinite(v) and lo < v <= hi):
+            raise ValueError(f"{s!r} must be in ({lo:g}, {hi:g}]")
+        return v
+
+    return parse
+
+
+def ask_chooser(input_fn: Callable[[str], str], print_fn: Callable[..., None]):
+    """A chooser for singular states that announces the state and asks the user (as PLAN2 does)."""
+
+    def choose(q) -> int:
+        print_fn(f"singular state at {q.where}: {', '.join(q.states) or 'several solutions'}")
+        print_fn("  previous link coordinates [deg]: " + " ".join(f"{v:.4f}" for v in np.rad2deg(q.previous)))
+        for k, alt in enumerate(q.alternatives):
+            print_fn(f"  [{k}] " + " ".join(f"{v:.4f}" for v in np.rad2deg(alt)))
+        return int(_Asker(input_fn, print_fn).ask("  which link coordinates are to be accepted",
+                                                  _int_in(0, len(q.alternatives) - 1)))
+
+    return choose

@@ -1,0 +1,14 @@
+"""PLAN2 (the paper's Section 2): main fulcrums -> AFPs (formula 1) -> AIFPs (formulas 2, 3)."""
+
+from .aifp import ORIENTATION_RATIO, initial_divisions_accurate, initial_divisions_rough, r2_m
+from .afp import afp_divisions
+from .generate import plan
+
+__all__ = [
+    "ORIENTATION_RATIO",
+    "afp_divisions",
+    "initial_divisions_accurate",
+    "initial_divisions_rough",
+    "plan",
+    "r2_m",
+]

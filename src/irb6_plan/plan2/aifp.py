@@ -1,0 +1,148 @@
+"""Formulas (2) and (3): additional internal fulcrums (AIFPs) in the actuator space.
+
+Each range of actuator coordinates between neighbouring fulcrums is divided into N + 1 equal
+parts. Rough generation starts from formula (2),
+
+    N = E(2·XX / |k4 (1 − k5)·DFW|),   XX = max_i |Θa_i,k − Θa_i,p|   [deg],
+
+accurate generation from formula (3),
+
+    N = E(XX / XY),   XY = min(½·|k4 (1 − k5)·DFW|, DP / (2 R2)),
+    R2 = √((l2 cos 40°)² + (l2 sin 40° + l3)²) + √((λ5 + λ6)² + l6²),
+
+where DP / (2 R2) is an angle [rad] that is used in degrees, like every other quantity of the
+formula (docs/plan2.md). Then N is raised by 2 until every AIFP lies in the cylinder of
+diameter DP around the chord between the two fulcrums (a sphere of diameter DP around the
+fulcrum when they differ in orientation only). AIFP time is linear in the actuator coordinates.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import params
+from ..actuators import from_actuators
+from ..errors import FulcrumBoundError
+from ..kinematics import Tool, forward_kinematics
+from ..paths import distance_to_chord
+
+__all__ = [
+    "AIFPBatch",
+    "ORIENTATION_RATIO",
+    "initial_divisions_accurate",
+    "initial_divisions_rough",
+    "r2_m",
+    "subdivide",
+]
+
+ORIENTATION_RATIO: float = abs(params.K4 * (1.0 - params.K5))
+"""|k4 (1 − k5)| = 52: the smallest ratio of actuator to orientation angle (formula (2))."""
+
+LINEAR_ROUNDS = 16
+"""Rounds of the paper's "N += 2" before the search speeds up (same result where the tube test
+is monotonic in N; see subdivide)."""
+
+
+def r2_m(tool: Tool) -> float:
+    """R2 of formula (3) [m]: the longest effective turning radius of the task (Figure 4)."""
+    a = math.radians(params.R2_LOWER_ARM_ANGLE_DEG)
+    arm = math.hypot(params.L2 * math.cos(a), params.L2 * math.sin(a) + params.L3)
+    return arm + math.hypot(params.LAMBDA5 + tool.lambda6, tool.l6)
+
+
+def _floor(x: np.ndarray) -> np.ndarray:
+    # E(·): the integer part. A relative 1e-12 guard keeps exact quotients (523.0) from
+    # rounding down to 522 through floating point.
+    return np.floor(np.asarray(x) * (1 + 1e-12) + 1e-12).astype(np.int64)
+
+
+def initial_divisions_rough(xx_deg, dfw_deg: float) -> np.ndarray:
+    """Formula (2): N = E(2 XX / |k4 (1 − k5) DFW|); XX and DFW in degrees."""
+    return _floor(2.0 * np.asarray(xx_deg, dtype=float) / (ORIENTATION_RATIO * dfw_deg))
+
+
+def initial_divisions_accurate(xx_deg, dfw_deg: float, dp_m: float, tool: Tool) -> np.ndarray:
+    """Formula (3): N = E(XX / XY), XY = min(½|k4 (1 − k5) DFW|, DP / (2 R2)) in degrees."""
+    xy = min(0.5 * ORIENTATION_RATIO * dfw_deg, math.degrees(dp_m / (2.0 * r2_m(tool))))
+    return _floor(np.asarray(xx_deg, dtype=float) / xy)
+
+
+@dataclass(frozen=True)
+class AIFPBatch:
+    """AIFPs of M intervals, flattened in interval order.
+
+    ``divisions`` (M,): the final N of each interval; ``initial`` (M,): formula (2)/(3)'s N;
+    ``interval`` (K,): which interval each AIFP belongs to; ``fraction`` (K,): k/(N+1);
+    ``actuators`` and ``link`` (K, 5) [rad]; ``pose`` (K, 4, 4); ``tube_distance_m`` (K,).
+    """
+
+    divisions: np.ndarray
+    initial: np.ndarray
+    interval: np.ndarray
+    fraction: np.ndarray
+    actuators: np.ndarray
+    link: np.ndarray
+    pose: np.ndarray
+    tube_distance_m: np.ndarray
+
+
+def _evaluate(act_p, act_k, pos_p, pos_k, n, tool):
+    """AIFPs of intervals with divisions n (M,), flattened; returns arrays and per-interval max d."""
+    m = len(n)
+    interval = np.repeat(np.arange(m), n)
+    starts = np.cumsum(n) - n
+    k = np.arange(interval.size) - np.repeat(starts, n) + 1
+    frac = k / (n[interval] + 1.0)
+    act = act_p[interval] + frac[:, None] * (act_k[interval] - act_p[interval])
+    link = from_actuators(act)
+    pose = forward_kinematics(link, tool)
+    d = distance_to_chord(pose[:, :3, 3], pos_p[interval], pos_k[interval])
+    worst = np.zeros(m)
+    np.maximum.at(worst, interval, d)
+    return interval, frac, act, link, pose, d, worst
+
+
+def subdivide(act_p, act_k, pos_p, pos_k, n0, dp_m: float, tool: Tool, budget: int) -> AIFPBatch:
+    """Divide each actuator range (M intervals: (M, 5) [rad] ends, chord ends (M, 3) [m]) into
+    N + 1 parts, N from ``n0`` (M,) raised by 2 until every AIFP lies within DP/2 of the chord.
+
+    The paper raises N by 2 and tests again; that is done for LINEAR_ROUNDS rounds, then the
+    step doubles until the test passes and a bisection over the even steps finds the smallest
+    passing N0 + 2m. ``budget`` bounds the total number of AIFPs: FulcrumBoundError beyond it.
+    """
+    radius = dp_m / 2.0
+    n0 = np.asarray(n0, dtype=np.int64)
+    n = n0.copy()
+    lo = np.full(n.shape, -1, dtype=np.int64)  # largest m known to fail (-1: none)
+    hi = np.full(n.shape, -1, dtype=np.int64)  # smallest m known to pass (-1: unknown)
+    step = np.ones(n.shape, dtype=np.int64)
+    rounds = 0
+    todo = np.flatnonzero(n > 0)
+    # Intervals with N = 0 have no AIFP to test (the paper tests the AIFPs it makes).
+    hi[n == 0] = 0
+    while todo.size:
+        if int(np.sum(n)) > budget:
+            raise FulcrumBoundError(
+                f"the AIFPs would exceed max_fulcrums ({budget} left for AIFPs; the division "
+                f"needs at least {int(np.sum(n))}): raise generation.max_fulcrums or DP, DFW"
+            )
+        *_, worst = _evaluate(act_p[todo], act_k[todo], pos_p[todo], pos_k[todo], n[todo], tool)
+        m_now = (n[todo] - n0[todo]) // 2
+        passed = worst <= radius * (1 + 1e-12)
+        hi[todo[passed]] = m_now[passed]
+        lo[todo[~passed]] = m_now[~passed]
+        rounds += 1
+        done = (hi[todo] >= 0) & (hi[todo] - lo[todo] <= 1)
+        n[todo[done]] = n0[todo[done]] + 2 * hi[todo[done]]
+        up = todo[~done & (hi[todo] < 0)]  # still searching upward
+        if rounds > LINEAR_ROUNDS:
+            step[up] *= 2
+        n[up] = n0[up] + 2 * (lo[up] + step[up])
+        bis = todo[~done & (hi[todo] >= 0)]  # bisection between a failing and a passing m
+        n[bis] = n0[bis] + 2 * ((lo[bis] + hi[bis]) // 2)
+        todo = todo[~done]
+    interval, frac, act, link, pose, d, _ = _evaluate(act_p, act_k, pos_p, pos_k, n, tool)
+    return AIFPBatch(n, n0, interval, frac, act, link, pose, d)

@@ -1,0 +1,111 @@
+"""Main fulcrums: Euler angles (defined, in a frame of Figure 1, or nondefined), T5ref, the
+constraint check and the closed-form inverse (the first block of the paper's Figure 5)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConstraintError, UnreachableError
+from ..kinematics import Tool, constraint_residual, inverse_kinematics, nearest_admissible_pose
+from ..kinematics import solve_phi_for_constraint
+from ..rotations import euler_zyz_to_matrix, local_frame, matrix_to_euler_zyz, wrap_angle
+from ..task import MainFulcrum
+
+__all__ = ["ResolvedMFP", "mfp_euler", "pose_matrix", "resolve_mfp"]
+
+
+def pose_matrix(position, euler) -> np.ndarray:
+    """Homogeneous matrices (..., 4, 4) from positions (..., 3) [m] and ZYZ angles (..., 3) [rad]."""
+    p = np.asarray(position, dtype=float)
+    e = np.asarray(euler, dtype=float)
+    shape = np.broadcast_shapes(p.shape[:-1], e.shape[:-1])
+    T = np.zeros(shape + (4, 4))
+    T[..., :3, :3] = euler_zyz_to_matrix(e)
+    T[..., :3, 3] = p
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def mfp_euler(f: MainFulcrum) -> np.ndarray:
+    """The MFP's Euler angles Φ, Θ, Ψ [rad] before the constraint is enforced.
+
+    Defined in ``cartesian``: the user's angles. In ``cylindrical`` or ``spherical``: the
+    angles of local_frame(p)·R(user's angles), taken in the representation nearest to the
+    user's angles. Nondefined: Φ = atan2(y, x), Θ = atan2(√(x² + y²), z) (the roll axis along
+    the position vector from the base origin), Ψ as given.
+    """
+    p = np.array(f.position_m)
+    o = f.orientation
+    if not o.defined:
+        return np.array([np.arctan2(p[1], p[0]), np.arctan2(np.hypot(p[0], p[1]), p[2]), np.deg2rad(o.psi_deg)])
+    e = np.deg2rad(np.array(o.euler_deg))
+    if o.frame == "cartesian":
+        return e
+    R = local_frame(p, o.frame) @ euler_zyz_to_matrix(e)
+    return matrix_to_euler_zyz(R, reference=e)
+
+
+@dataclass(frozen=True)
+class ResolvedMFP:
+    """An MFP after the constraint check and the inverse: external and link coordinates."""
+
+    number: int
+    position_m: np.ndarray
+    time_s: float
+    euler_rad: np.ndarray
+    pose: np.ndarray
+    alternatives: np.ndarray  # (k, 5) admissible link coordinates [rad]
+    residual_m: float
+    phi_change_rad: float
+
+
+def _fmt_pose(T: np.ndarray) -> str:
+    e = np.rad2deg(matrix_to_euler_zyz(T[:3, :3]))
+    p = T[:3, 3]
+    return (f"position = [{p[0]:.6f}, {p[1]:.6f}, {p[2]:.6f}] m, "
+            f"euler = [{e[0]:.4f}, {e[1]:.4f}, {e[2]:.4f}] deg")
+
+
+def unique_rows(a: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Rows of ``a`` (k, 5) with near-duplicates (max difference <= tol) removed, order kept."""
+    out: list[np.ndarray] = []
+    for row in a:
+        if not any(np.max(np.abs(row - r)) <= tol for r in out):
+            out.append(row)
+    return np.array(out).reshape(-1, a.shape[-1])
+
+
+def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float, where: str) -> ResolvedMFP:
+    """Euler angles, constraint check (error beyond ``constraint_tol_m`` [m], projection by Φ
+    within it), T5ref and every admissible closed-form solution of MFP ``number``."""
+    p = np.array(f.position_m)
+    e = mfp_euler(f)
+    T = pose_matrix(p, e)
+    residual = float(constraint_residual(T, tool))
+    phi, ok = solve_phi_for_constraint(p, e[1], e[2], tool, phi_hint=e[0])
+    projected = e.copy()
+    projected[0] = float(phi)
+    if abs(residual) > constraint_tol_m or not ok:
+        near = pose_matrix(p, projected)
+        raise ConstraintError(
+            f"{where}: violates the constraint equation of the 5-DOF arm: residual {residual:.3e} m "
+            f"> tolerance {constraint_tol_m:.3e} m; the nearest pose that satisfies it (Φ turned by "
+            f"{np.rad2deg(wrap_angle(projected[0] - e[0])):.6f} deg): {_fmt_pose(near)}",
+            residual_m=residual, nearest=near, where=where,
+        )
+    Tp = pose_matrix(p, projected)
+    ik = inverse_kinematics(Tp, tool)
+    if not ik.valid:
+        near, near_theta = nearest_admissible_pose(Tp, tool)
+        why = "out of reach" if not ik.reachable else "outside the joint limits"
+        raise UnreachableError(
+            f"{where}: {why} (no closed-form solution inside the working space); the nearest "
+            f"admissible pose: {_fmt_pose(near)} at link coordinates "
+            f"{np.array2string(np.rad2deg(near_theta), precision=3)} deg",
+            nearest=near, where=where,
+        )
+    alts = unique_rows(ik.solutions[ik.solutions_valid])
+    return ResolvedMFP(number, p, f.time_s, projected, Tp, alts, residual,
+                       float(wrap_angle(projected[0] - e[0])))

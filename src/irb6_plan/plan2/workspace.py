@@ -1,0 +1,94 @@
+"""The working space: choosing among admissible solutions at singular states, and correcting
+fulcrums that fall outside the joint limits (PLAN2-NOTES 10 and 11)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..errors import SingularStateError
+from ..kinematics import IKResult, SingularState, Tool, forward_kinematics
+from ..params import LIMITS
+
+__all__ = ["Choice", "SingularQuestion", "choose_solution", "correct_into_workspace"]
+
+
+@dataclass(frozen=True)
+class SingularQuestion:
+    """What PLAN2 announces at a singular state: where, which state, the admissible link
+    coordinates [rad], and the previous fulcrum's link coordinates [rad] for reference."""
+
+    where: str
+    states: list[str]
+    alternatives: np.ndarray
+    previous: np.ndarray
+
+
+Chooser = Callable[[SingularQuestion], int]
+"""Asked at a singular state (the dialog asks the user); returns an index into alternatives."""
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A recorded choice at a singular state."""
+
+    where: str
+    states: list[str]
+    alternatives_deg: list[list[float]]
+    chosen: int
+    by: str
+    extra: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return {"where": self.where, "states": self.states, "alternatives_deg": self.alternatives_deg,
+                "chosen": self.chosen, "by": self.by}
+
+
+def choose_solution(alternatives: np.ndarray, previous: np.ndarray, policy: str, where: str,
+                    states: list[str], chooser: Chooser | None = None) -> tuple[np.ndarray, Choice]:
+    """Pick one of several admissible link coordinates (k, 5) [rad].
+
+    ``chooser`` (interactive) decides if given; else the policy: ``nearest`` (smallest largest
+    joint difference to ``previous``), ``first`` (the closed form's order), ``error``
+    (raise :class:`SingularStateError` listing the alternatives).
+    """
+    alts_deg = np.round(np.rad2deg(alternatives), 9).tolist()
+    if chooser is not None:
+        k = int(chooser(SingularQuestion(where, states, alternatives, previous)))
+        by = "user"
+    elif policy == "nearest":
+        k = int(np.argmin(np.max(np.abs(alternatives - previous), axis=-1)))
+        by = "policy nearest"
+    elif policy == "first":
+        k, by = 0, "policy first"
+    else:
+        raise SingularStateError(
+            f"{where}: singular state ({', '.join(states) or 'several solutions'}) with "
+            f"{len(alternatives)} admissible link coordinates {alts_deg} deg, and "
+            "generation.singular = 'error'; choose 'nearest' or 'first' to plan through it",
+            where=where, alternatives=alternatives,
+        )
+    if not 0 <= k < len(alternatives):
+        raise SingularStateError(f"{where}: choice {k} is not one of 0..{len(alternatives) - 1}", where=where)
+    return alternatives[k], Choice(where, states, alts_deg, k, by)
+
+
+def correct_into_workspace(ik: IKResult, requested_pose: np.ndarray, tool: Tool):
+    """For poses without a valid solution: clamp every closed-form branch into the joint limits
+    and keep the one whose tool point lies nearest to the requested one. Returns (link coordinates (n, 5) [rad],
+    poses (n, 4, 4), clamped-joint masks (n, 5)) for the n poses of ``ik``."""
+    sols = ik.solutions
+    clamped = np.clip(sols, LIMITS.lower_array, LIMITS.upper_array)
+    fk = forward_kinematics(clamped, tool)
+    cost = np.linalg.norm(fk[..., :3, 3] - requested_pose[..., None, :3, 3], axis=-1)
+    k = np.argmin(cost, axis=-1)
+    theta = np.take_along_axis(clamped, k[..., None, None], axis=-2)[..., 0, :]
+    orig = np.take_along_axis(sols, k[..., None, None], axis=-2)[..., 0, :]
+    pose = forward_kinematics(theta, tool)
+    return theta, pose, np.abs(theta - orig) > 0
+
+
+def states_names(flags: int) -> list[str]:
+    return SingularState.describe(flags)

@@ -1,0 +1,309 @@
+"""The task file: frozen dataclasses, TOML loading and validation, and writing it back.
+
+A task is the paper's input to PLAN2: the tool (l6, λ6), the main fulcrums (position [m],
+time [s], orientation in degrees as the paper gives it), one segment between each pair of
+neighbouring fulcrums (shape, ΔT [s]) and the generation parameters (kind, DP [m], DF and
+DFW [deg], the singular-state policy). Files speak degrees; the dataclasses keep the
+file's numbers (degrees) and offer radians where the planner needs them.
+
+Every problem is a :class:`~irb6_plan.errors.TaskError` naming the file, the key and the
+value, so that the command line can print one line and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import TaskError
+from .kinematics import Tool
+
+__all__ = [
+    "FRAMES",
+    "GENERATION_KINDS",
+    "Generation",
+    "MainFulcrum",
+    "Orientation",
+    "SHAPES",
+    "SINGULAR_POLICIES",
+    "Segment",
+    "Task",
+    "load_task",
+    "parse_task",
+    "task_to_toml",
+]
+
+SHAPES = ("line", "cylindrical", "spherical")
+FRAMES = ("cartesian", "cylindrical", "spherical")
+GENERATION_KINDS = ("free", "rough", "accurate")
+SINGULAR_POLICIES = ("nearest", "first", "error")
+MIN_MFP, MAX_MFP = 2, 50
+DEFAULT_MAX_FULCRUMS = 1_000_000
+
+
+@dataclass(frozen=True)
+class Orientation:
+    """An MFP's orientation: ``defined`` Euler angles Φ, Θ, Ψ [deg] in a ``frame`` of Figure 1,
+    or ``nondefined`` with only Ψ [deg] set (Φ and Θ then follow the position)."""
+
+    defined: bool
+    euler_deg: tuple[float, float, float] | None = None
+    frame: str = "cartesian"
+    psi_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class MainFulcrum:
+    """A main fulcrum (MFP): tool-point position [m], reference time T [s], orientation."""
+
+    position_m: tuple[float, float, float]
+    time_s: float
+    orientation: Orientation
+
+
+@dataclass(frozen=True)
+class Segment:
+    """The trajectory segment between two neighbouring MFPs: its shape and ΔT [s]."""
+
+    shape: str
+    dt_s: float
+
+
+@dataclass(frozen=True)
+class Generation:
+    """Generation parameters: kind, DP [m], DF and DFW [deg], policy and bounds.
+
+    ``df_deg_given`` is what the file said; ``df_deg`` is what the planner uses (the paper sets
+    DF = 360° when an orientation is nondefined).
+    """
+
+    kind: str
+    dp_m: float
+    df_deg: float
+    dfw_deg: float | None
+    singular: str = "nearest"
+    max_fulcrums: int = DEFAULT_MAX_FULCRUMS
+    constraint_tol_m: float | None = None
+    df_deg_given: float | None = None
+
+    @property
+    def constraint_tolerance_m(self) -> float:
+        """Largest constraint residual accepted at an MFP [m]: the key or DP/2 (the tube radius)."""
+        return self.constraint_tol_m if self.constraint_tol_m is not None else self.dp_m / 2
+
+
+@dataclass(frozen=True)
+class Task:
+    """A validated PLAN2 task."""
+
+    tool: Tool
+    generation: Generation
+    fulcrums: tuple[MainFulcrum, ...]
+    segments: tuple[Segment, ...]
+    source: str = field(default="<task>", compare=False)
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+class _Reader:
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, value, message: str):
+        raise TaskError(message, file=self.source, key=key, value=value)
+
+    def table(self, data, key: str, allowed: set[str], required: set[str]) -> dict:
+        if not isinstance(data, dict):
+            self.fail(key, data, "must be a table")
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            self.fail(
+                f"{key}.{unknown[0]}" if key else unknown[0], data[unknown[0]],
+                f"unknown key; valid keys here: {', '.join(sorted(allowed))}",
+            )
+        missing = sorted(required - set(data))
+        if missing:
+            self.fail(f"{key}.{missing[0]}" if key else missing[0], None, "missing required key")
+        return data
+
+    def number(self, data: dict, key: str, path: str, *, positive=False, nonneg=False,
+               upper: float | None = None, default=None) -> float:
+        if key not in data:
+            if default is not None:
+                return default
+            self.fail(path, None, "missing required key")
+        v = data[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(path, v, "must be a number")
+        v = float(v)
+        if not math.isfinite(v):
+            self.fail(path, v, "must be finite")
+        if positive and not v > 0:
+            self.fail(path, v, "must be > 0")
+        if nonneg and v < 0:
+            self.fail(path, v, "must be >= 0")
+        if upper is not None and v > upper:
+            self.fail(path, v, f"must be <= {upper:g}")
+        return v
+
+    def vector(self, data: dict, key: str, path: str, n: int) -> tuple[float, ...]:
+        if key not in data:
+            self.fail(path, None, "missing required key")
+        v = data[key]
+        if not isinstance(v, list) or len(v) != n:
+            self.fail(path, v, f"must be a list of {n} numbers")
+        out = []
+        for i, x in enumerate(v):
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                self.fail(f"{path}[{i}]", x, "must be a number")
+            if not math.isfinite(float(x)):
+                self.fail(f"{path}[{i}]", x, "must be finite")
+            out.append(float(x))
+        return tuple(out)
+
+    def choice(self, data: dict, key: str, path: str, options: tuple[str, ...], default=None) -> str:
+        if key not in data:
+            if default is not None:
+                return default
+            self.fail(path, None, f"missing required key (one of {', '.join(options)})")
+        v = data[key]
+        if v not in options:
+            self.fail(path, v, f"must be one of {', '.join(repr(o) for o in options)}")
+        return v
+
+
+def parse_task(data: dict, source: str = "<task>") -> Task:
+    """Validate a task given as the dict a TOML file parses to; see :func:`load_task`."""
+    rd = _Reader(source)
+    rd.table(data, "", {"tool", "generation", "fulcrum", "segment"}, {"tool", "generation", "fulcrum", "segment"})
+    tool_t = rd.table(data["tool"], "tool", {"l6", "lambda6"}, {"l6", "lambda6"})
+    tool = Tool(rd.number(tool_t, "l6", "tool.l6"), rd.number(tool_t, "lambda6", "tool.lambda6", nonneg=True))
+
+    fl = data["fulcrum"]
+    if not isinstance(fl, list):
+        rd.fail("fulcrum", fl, "must be an array of tables [[fulcrum]]")
+    if not MIN_MFP <= len(fl) <= MAX_MFP:
+        rd.fail("fulcrum", f"{len(fl)} fulcrums", f"a task needs {MIN_MFP} to {MAX_MFP} main fulcrums")
+    fulcrums = []
+    any_nondefined = False
+    for i, f in enumerate(fl):
+        p = f"fulcrum[{i}]"
+        rd.table(f, p, {"position", "T", "orientation"}, {"position", "T", "orientation"})
+        pos = rd.vector(f, "position", f"{p}.position", 3)
+        t = rd.number(f, "T", f"{p}.T", nonneg=True)
+        o = f["orientation"]
+        if not isinstance(o, dict):
+            rd.fail(f"{p}.orientation", o, "must be a table: { euler = [...] } or { psi = ... }")
+        if "euler" in o:
+            rd.table(o, f"{p}.orientation", {"euler", "frame"}, {"euler"})
+            e = rd.vector(o, "euler", f"{p}.orientation.euler", 3)
+            frame = rd.choice(o, "frame", f"{p}.orientation.frame", FRAMES, default="cartesian")
+            ori = Orientation(True, e, frame)
+        elif "psi" in o:
+            rd.table(o, f"{p}.orientation", {"psi"}, {"psi"})
+            ori = Orientation(False, None, "cartesian", rd.number(o, "psi", f"{p}.orientation.psi"))
+            any_nondefined = True
+        else:
+            rd.fail(f"{p}.orientation", o, "needs 'euler' (defined) or 'psi' (nondefined)")
+        if fulcrums and not t > fulcrums[-1].time_s:
+            rd.fail(f"{p}.T", t, f"times must increase; the previous fulcrum has T = {fulcrums[-1].time_s!r}")
+        fulcrums.append(MainFulcrum(pos, t, ori))
+
+    sg = data["segment"]
+    if not isinstance(sg, list):
+        rd.fail("segment", sg, "must be an array of tables [[segment]]")
+    if len(sg) != len(fulcrums) - 1:
+        rd.fail("segment", f"{len(sg)} segments", f"{len(fulcrums)} fulcrums need {len(fulcrums) - 1} segments")
+    segments = []
+    for i, s in enumerate(sg):
+        p = f"segment[{i}]"
+        rd.table(s, p, {"shape", "dT"}, {"shape", "dT"})
+        segments.append(Segment(rd.choice(s, "shape", f"{p}.shape", SHAPES),
+                                rd.number(s, "dT", f"{p}.dT", positive=True)))
+
+    g = rd.table(data["generation"], "generation",
+                 {"kind", "DP", "DF", "DFW", "singular", "max_fulcrums", "constraint_tol"},
+                 {"kind", "DP", "DF"})
+    kind = rd.choice(g, "kind", "generation.kind", GENERATION_KINDS)
+    dp = rd.number(g, "DP", "generation.DP", positive=True)
+    df = rd.number(g, "DF", "generation.DF", positive=True, upper=360.0)
+    dfw = None
+    if kind in ("rough", "accurate"):
+        if "DFW" not in g:
+            rd.fail("generation.DFW", None, f"missing: {kind} generation needs DFW [deg]")
+        dfw = rd.number(g, "DFW", "generation.DFW", positive=True, upper=360.0)
+    elif "DFW" in g:
+        dfw = rd.number(g, "DFW", "generation.DFW", positive=True, upper=360.0)
+    policy = rd.choice(g, "singular", "generation.singular", SINGULAR_POLICIES, default="nearest")
+    maxf = g.get("max_fulcrums", DEFAULT_MAX_FULCRUMS)
+    if isinstance(maxf, bool) or not isinstance(maxf, int) or maxf < 2:
+        rd.fail("generation.max_fulcrums", maxf, "must be an integer >= 2")
+    ctol = None
+    if "constraint_tol" in g:
+        ctol = rd.number(g, "constraint_tol", "generation.constraint_tol", positive=True)
+    generation = Generation(
+        kind, dp, 360.0 if any_nondefined else df, dfw, policy, maxf, ctol, df_deg_given=df
+    )
+    return Task(tool, generation, tuple(fulcrums), tuple(segments), source)
+
+
+def load_task(path: str | Path) -> Task:
+    """Load and validate a task TOML file. Raises :class:`TaskError` naming file, key, value."""
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise TaskError("no such file", file=str(p)) from None
+    except IsADirectoryError:
+        raise TaskError("is a directory, not a task file", file=str(p)) from None
+    except UnicodeDecodeError as exc:
+        raise TaskError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", file=str(p)) from None
+    except OSError as exc:
+        raise TaskError(f"cannot read: {exc.strerror}", file=str(p)) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise TaskError(f"malformed TOML: {exc}", file=str(p)) from None
+    return parse_task(data, str(p))
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def task_to_toml(task: Task) -> str:
+    """The task as TOML text in the documented format (what ``irb6-plan dialog`` writes)."""
+    g = task.generation
+    lines = [
+        "[tool]",
+        f"l6 = {_fmt(task.tool.l6)}          # m",
+        f"lambda6 = {_fmt(task.tool.lambda6)}     # m",
+        "",
+        "[generation]",
+        f'kind = "{g.kind}"',
+        f"DP = {_fmt(g.dp_m)}       # m",
+        f"DF = {_fmt(g.df_deg_given if g.df_deg_given is not None else g.df_deg)}       # deg",
+    ]
+    if g.dfw_deg is not None:
+        lines.append(f"DFW = {_fmt(g.dfw_deg)}      # deg")
+    lines.append(f'singular = "{g.singular}"')
+    if g.max_fulcrums != DEFAULT_MAX_FULCRUMS:
+        lines.append(f"max_fulcrums = {g.max_fulcrums}")
+    if g.constraint_tol_m is not None:
+        lines.append(f"constraint_tol = {_fmt(g.constraint_tol_m)}   # m")
+    for i, f in enumerate(task.fulcrums):
+        lines += ["", "[[fulcrum]]", f"position = [{', '.join(_fmt(v) for v in f.position_m)}]   # m",
+                  f"T = {_fmt(f.time_s)}   # s"]
+        o = f.orientation
+        if o.defined:
+            frame = "" if o.frame == "cartesian" else f', frame = "{o.frame}"'
+            lines.append(f"orientation = {{ euler = [{', '.join(_fmt(v) for v in o.euler_deg)}]{frame} }}   # deg")
+        else:
+            lines.append(f"orientation = {{ psi = {_fmt(o.psi_deg)} }}   # deg, nondefined")
+        if i < len(task.segments):
+            s = task.segments[i]
+            lines += ["", "[[segment]]", f'shape = "{s.shape}"', f"dT = {_fmt(s.dt_s)}   # s"]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,304 @@
+"""The planned trajectory: named arrays, its summary and the CSV / JSON / NPZ writers.
+
+Rows are fulcrums in path order. The CSV starts with exactly these columns::
+
+    index,kind,segment,t_s,x_m,y_m,z_m,phi_deg,theta_deg,psi_deg,
+    link1_deg,...,link5_deg,act1_deg,...,act5_deg
+
+``index`` numbers every fulcrum from 1 in one sequence, as the paper numbers them (its
+fulcrums 377 and 900); ``kind`` is MFP, AFP or AIFP; ``segment`` counts from 0 (an MFP
+belongs to the segment it starts; the last one to the last segment). Further columns follow:
+see :data:`EXTRA_COLUMNS`. Outputs are written to a temporary file in the target folder and
+renamed, so a failed or interrupted run leaves no partial file.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .kinematics import SingularState
+
+__all__ = ["COLUMNS", "EXTRA_COLUMNS", "KIND_AFP", "KIND_AIFP", "KIND_MFP", "Trajectory", "read_csv"]
+
+KIND_MFP, KIND_AFP, KIND_AIFP = "MFP", "AFP", "AIFP"
+COLUMNS = (
+    ["index", "kind", "segment", "t_s", "x_m", "y_m", "z_m", "phi_deg", "theta_deg", "psi_deg"]
+    + [f"link{i}_deg" for i in range(1, 6)]
+    + [f"act{i}_deg" for i in range(1, 6)]
+)
+EXTRA_COLUMNS = [
+    "path_distance_m",  # distance from the ideal path (0 for AFPs unless corrected)
+    "tube_distance_m",  # AIFP: distance from the chord of its two fulcrums (the tube test)
+    "orientation_error_deg",  # AIFP: angle from the linearly interpolated orientation
+    "corrected",  # 1 where the working-space check moved the fulcrum
+    "singular_states",  # SingularState names joined by '+', empty if none
+    "sigma_min",  # smallest singular value of Pinocchio's 6x5 tool Jacobian
+    "pinocchio_position_error_m",
+    "pinocchio_orientation_error_deg",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A PLAN2 trajectory: one row per fulcrum, arrays named with their units.
+
+    Shapes: (n,) for scalars, (n, 3) for ``position_m`` and ``euler_rad`` (Φ, Θ, Ψ),
+    (n, 5) for ``link_rad`` (Θ'1..Θ'5) and ``actuator_rad`` (Θa1..Θa5).
+    """
+
+    task: object
+    summary: dict
+    kind: np.ndarray
+    segment: np.ndarray
+    t_s: np.ndarray
+    position_m: np.ndarray
+    euler_rad: np.ndarray
+    link_rad: np.ndarray
+    actuator_rad: np.ndarray
+    corrected: np.ndarray
+    path_distance_m: np.ndarray
+    tube_distance_m: np.ndarray
+    orientation_error_rad: np.ndarray
+    states: np.ndarray
+    pinocchio_position_error_m: np.ndarray
+    pinocchio_orientation_error_rad: np.ndarray
+    sigma_min: np.ndarray
+    index: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "index", np.arange(1, len(self.kind) + 1))
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The table in file units (degrees), column name -> array, CSV order."""
+        deg = np.rad2deg
+        out: dict[str, np.ndarray] = {
+            "index": self.index, "kind": self.kind, "segment": self.segment, "t_s": self.t_s,
+            "x_m": self.position_m[:, 0], "y_m": self.position_m[:, 1], "z_m": self.position_m[:, 2],
+            "phi_deg": deg(self.euler_rad[:, 0]), "theta_deg": deg(self.euler_rad[:, 1]),
+            "psi_deg": deg(self.euler_rad[:, 2]),
+        }
+        for i in range(5):
+            out[f"link{i + 1}_deg"] = deg(self.link_rad[:, i])
+        for i in range(5):
+            out[f"act{i + 1}_deg"] = deg(self.actuator_rad[:, i])
+        out["path_distance_m"] = self.path_distance_m
+        out["tube_distance_m"] = self.tube_distance_m
+        out["orientation_error_deg"] = deg(self.orientation_error_rad)
+        out["corrected"] = self.corrected.astype(int)
+        out["singular_states"] = np.array(["+".join(SingularState.describe(int(f))) for f in self.states])
+        out["sigma_min"] = self.sigma_min
+        out["pinocchio_position_error_m"] = self.pinocchio_position_error_m
+        out["pinocchio_orientation_error_deg"] = deg(self.pinocchio_orientation_error_rad)
+        return out
+
+    # ------------------------------------------------------------------ writers
+    def to_csv_text(self) -> str:
+        """The CSV text (floats as %.17g: exact and byte-identical run to run)."""
+        cols = self.columns()
+        names = list(cols)
+        buf = io.StringIO()
+        buf.write(",".join(names) + "\n")
+        cells = []
+        for name in names:
+            v = cols[name]
+            if v.dtype.kind == "f":
+                cells.append(np.char.mod("%.17g", v))
+            else:
+                cells.append(v.astype(str))
+        table = np.stack(cells, axis=-1)
+        buf.write("\n".join(",".join(r) for r in table))
+        buf.write("\n")
+        return buf.getvalue()
+
+    def to_json_text(self) -> str:
+        """JSON: ``{"columns": [...], "data": {column: [values]}, "summary": {...}}``."""
+        cols = self.columns()
+        data = {k: (v.tolist()) for k, v in cols.items()}
+        return json.dumps({"columns": list(cols), "data": data, "summary": self.summary},
+                          indent=1, allow_nan=True) + "\n"
+
+    def write(self, path: str | Path) -> Path:
+        """Write by suffix: ``.csv``, ``.json`` or ``.npz``; atomically (temporary + rename)."""
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix not in (".csv", ".json", ".npz"):
+            raise ValueError(f"output {p}: unknown format {suffix!r}; use .csv, .json or .npz")
+
+        def emit(fh) -> None:
+            if suffix == ".csv":
+                fh.write(self.to_csv_text().encode())
+            elif suffix == ".json":
+                fh.write(self.to_json_text().encode())
+            else:
+                np.savez(fh, summary_json=np.array(json.dumps(self.summary)), **self.columns())
+
+        return atomic_write(p, emit)
+
+
+def atomic_write(path: Path, emit) -> Path:
+    """Call ``emit(binary file)`` on a temporary file beside ``path``, then rename it into
+    place; on any failure (or an interrupt) the temporary file is removed and nothing appears."""
+    folder = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            emit(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write text atomically (see :func:`atomic_write`)."""
+    return atomic_write(Path(path), lambda fh: fh.write(text.encode()))
+
+
+def read_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a trajectory CSV written by :meth:`Trajectory.write` back into named columns."""
+    text = Path(path).read_text().splitlines()
+    names = text[0].split(",")
+    rows = [r.split(",") for r in text[1:] if r]
+    out: dict[str, np.ndarray] = {}
+    for j, name in enumerate(names):
+        vals = [r[j] for r in rows]
+        if name in ("kind", "singular_states"):
+            out[name] = np.array(vals)
+        elif name in ("index", "segment", "corrected"):
+            out[name] = np.array(vals, dtype=int)
+        else:
+            out[name] = np.array(vals, dtype=float)
+    return out
+
+
+def _f(x) -> float:
+    return float(x) if np.isfinite(x) else float("nan")
+
+
+def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aifp_info) -> dict:
+    """The run's summary: counts, errors, corrections, singular states and choices, Pinocchio."""
+    kind = arrays["kind"]
+    link = arrays["link_rad"]
+    n = len(kind)
+    counts = {k: int(np.sum(kind == k)) for k in (KIND_MFP, KIND_AFP, KIND_AIFP)}
+    counts["total"] = n
+    aifp = kind == KIND_AIFP
+    # Events between neighbouring fulcrums.
+    events = []
+    c4 = np.cos(link[:, 3])
+    for j in np.flatnonzero(np.sign(c4[:-1]) * np.sign(c4[1:]) < 0):
+        events.append({"state": "roll_vertical", "passed_between": [int(j + 1), int(j + 2)],
+                       "t_s": [_f(arrays["t_s"][j]), _f(arrays["t_s"][j + 1])]})
+    main = np.flatnonzero(kind != KIND_AIFP)
+    d5 = np.diff(link[main, 4])
+    for k in np.flatnonzero(np.abs(d5) > np.pi):
+        a, b = main[k], main[k + 1]
+        events.append({
+            "state": "theta5_window_jump",
+            "between": [int(a + 1), int(b + 1)],
+            "t_s": [_f(arrays["t_s"][a]), _f(arrays["t_s"][b])],
+            "link5_deg": [_f(np.rad2deg(link[a, 4])), _f(np.rad2deg(link[b, 4]))],
+            "act5_deg": [_f(np.rad2deg(arrays["actuator_rad"][a, 4])), _f(np.rad2deg(arrays["actuator_rad"][b, 4]))],
+        })
+    at_states = []
+    for j in np.flatnonzero(arrays["states"] != 0)[:200]:
+        at_states.append({"index": int(j + 1), "kind": str(kind[j]),
+                          "states": SingularState.describe(int(arrays["states"][j]))})
+    sig = arrays["sigma_min"]
+    from .pinocchio_model import DEFAULT_SIGMA_TOL
+
+    summary = {
+        "task": task.source,
+        "generation": task.generation.kind,
+        "counts": counts,
+        "DP_m": task.generation.dp_m,
+        "DF_deg": task.generation.df_deg,
+        "DF_deg_given": task.generation.df_deg_given,
+        "DFW_deg": task.generation.dfw_deg,
+        "duration_s": _f(arrays["t_s"][-1] - arrays["t_s"][0]),
+        "max_path_distance_m": _f(np.max(arrays["path_distance_m"])),
+        "max_tube_distance_m": _f(np.max(arrays["tube_distance_m"][aifp])) if aifp.any() else 0.0,
+        "max_orientation_error_deg": _f(np.rad2deg(np.max(arrays["orientation_error_rad"]))),
+        "afp_divisions": divisions,
+        "aifp_divisions": None if aifp_info is None else {
+            "intervals": int(len(aifp_info["final_N"])),
+            "initial_N_total": int(np.sum(aifp_info["initial_N"])),
+            "final_N_total": int(np.sum(aifp_info["final_N"])),
+            "raised_intervals": int(np.sum(aifp_info["final_N"] > aifp_info["initial_N"])),
+            "max_N": int(np.max(aifp_info["final_N"])) if len(aifp_info["final_N"]) else 0,
+        },
+        "mfp_constraint": [
+            {"fulcrum": m.number, "residual_m": m.residual_m, "phi_change_deg": float(np.rad2deg(m.phi_change_rad))}
+            for m in mfps
+        ],
+        "corrections": corrections,
+        "singular_events": events,
+        "singular_fulcrums": at_states,
+        "choices": [c.as_dict() for c in choices],
+        "pinocchio": {
+            "max_position_error_m": _f(np.nanmax(arrays["pinocchio_position_error_m"])) if n else 0.0,
+            "max_orientation_error_deg": _f(np.rad2deg(np.nanmax(arrays["pinocchio_orientation_error_rad"]))) if n else 0.0,
+            "min_sigma": _f(np.nanmin(sig)) if np.isfinite(sig).any() else float("nan"),
+            "min_sigma_index": int(np.nanargmin(sig) + 1) if np.isfinite(sig).any() else None,
+            "jacobian_singular_fulcrums": [int(j + 1) for j in np.flatnonzero(sig < DEFAULT_SIGMA_TOL)][:200],
+        },
+    }
+    return summary
+
+
+def format_summary(summary: dict) -> str:
+    """A human-readable summary, as the CLI prints it."""
+    c = summary["counts"]
+    pin = summary["pinocchio"]
+    lines = [
+        f"task: {summary['task']}  ({summary['generation']} generation)",
+        f"fulcrums: {c['total']}  (MFP {c['MFP']}, AFP {c['AFP']}, AIFP {c['AIFP']}), "
+        f"duration {summary['duration_s']:.6g} s",
+        f"largest distance from the ideal path: {summary['max_path_distance_m']:.3e} m"
+        f" (tube radius DP/2 = {summary['DP_m'] / 2:.3e} m)",
+        f"largest AIFP distance from its chord: {summary['max_tube_distance_m']:.3e} m",
+        f"largest AIFP orientation error: {summary['max_orientation_error_deg']:.4g} deg",
+    ]
+    if summary["DF_deg"] != summary["DF_deg_given"]:
+        lines.append(f"DF set to {summary['DF_deg']:g} deg (an orientation is nondefined; "
+                     f"the file said {summary['DF_deg_given']:g})")
+    for m in summary["mfp_constraint"]:
+        if m["phi_change_deg"] != 0.0:
+            lines.append(f"fulcrum[{m['fulcrum']}]: constraint residual {m['residual_m']:.3e} m, "
+                         f"Φ adjusted by {m['phi_change_deg']:.6f} deg")
+    lines.append(f"corrections into the working space: {len(summary['corrections'])}")
+    for corr in summary["corrections"][:10]:
+        lines.append(f"  {corr}")
+    for e in summary["singular_events"]:
+        if e["state"] == "theta5_window_jump":
+            lines.append(
+                f"Θ'5 window jump between fulcrums {e['between'][0]} and {e['between'][1]} "
+                f"(t = {e['t_s'][0]:.4f}..{e['t_s'][1]:.4f} s): Θ'5 {e['link5_deg'][0]:.3f} -> "
+                f"{e['link5_deg'][1]:.3f} deg, Θa5 {e['act5_deg'][0]:.3f} -> {e['act5_deg'][1]:.3f} deg")
+        else:
+            lines.append(f"singular state {e['state']} passed between fulcrums "
+                         f"{e['passed_between'][0]} and {e['passed_between'][1]} (t ≈ {e['t_s'][0]:.4f} s)")
+    if summary["singular_fulcrums"]:
+        lines.append(f"fulcrums at a singular state: {len(summary['singular_fulcrums'])}")
+    for ch in summary["choices"]:
+        lines.append(f"choice at {ch['where']}: {ch['states']} -> alternative {ch['chosen']} ({ch['by']})")
+    lines.append(
+        f"Pinocchio check: largest difference {pin['max_position_error_m']:.2e} m, "
+        f"{pin['max_orientation_error_deg']:.2e} deg; smallest Jacobian singular value "
+        f"{pin['min_sigma']:.4g} at fulcrum {pin['min_sigma_index']}"
+    )
+    return "\n".join(lines)
