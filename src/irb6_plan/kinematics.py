@@ -231,7 +231,7 @@ class IKResult:
     - ``reachable`` (...): the wrist centre is within the arm's reach.
     - ``solutions`` (..., 8, 5) [rad]: every closed-form solution, ordered
       (Θ'1 branch: azimuth, azimuth + π) × (elbow: working, other) × (Θ'5 in the window,
-      Θ'5 + 360°).
+      Θ'5 ± 360°, whichever lies nearer the window: both are admissible only at its edges).
     - ``solutions_valid`` (..., 8): which of them are inside the limits (and reachable).
     - ``states`` (...): :class:`SingularState` flags of ``theta``.
     """
@@ -284,7 +284,7 @@ def inverse_kinematics(
     Steps: wrist centre w = O6 − l6·x − (λ5 + λ6)·a; Θ'1 = atan2(wy, wx) (or + π);
     Θ'2, Θ'3 from the planar two-link triangle in the arm plane; Θ'4 = atan2(−az, a·u1)
     with u1 = (c1, s1, 0); Θ'5 from Ry(90° + Θ'4)ᵀ·Rz(Θ'1)ᵀ·R = Rz(Θ'5), wrapped into the
-    Θ'5 window, with Θ'5 + 360° as the alternative. Where the wrist is on the column axis
+    Θ'5 window, with Θ'5 ± 360° as the alternative. Where the wrist is on the column axis
     Θ'1 is taken from the roll axis (or 0 if that is vertical too).
 
     ``constraint_tol`` [m] bounds |constraint residual| for ``valid``; ``limit_tol`` [rad]
@@ -316,7 +316,7 @@ def inverse_kinematics(
         m = np.swapaxes(rot_z(th1w) @ rot_y(HALF_PI + th4), -1, -2) @ rot
         th5 = wrap_to_window(np.arctan2(m[..., 1, 0], m[..., 0, 0]), lo[4])
         for ie in range(2):
-            for i5, t5 in enumerate((th5, th5 + 2 * np.pi)):
+            for i5, t5 in enumerate((th5, np.where(th5 < lo[4] + np.pi, th5 + 2 * np.pi, th5 - 2 * np.pi))):
                 k = i1 * 4 + ie * 2 + i5
                 sols[..., k, 0] = th1w
                 sols[..., k, 1] = th2[..., ie]

@@ -79,7 +79,8 @@ def unique_rows(a: np.ndarray, tol: float = 1e-9) -> np.ndarray:
 
 def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float, where: str) -> ResolvedMFP:
     """Euler angles, constraint check (error beyond ``constraint_tol_m`` [m], projection by Φ
-    within it), T5ref and every admissible closed-form solution of MFP ``number``."""
+    within it; a nondefined orientation is always projected), T5ref and every admissible
+    closed-form solution of MFP ``number``."""
     p = np.array(f.position_m)
     e = mfp_euler(f)
     T = pose_matrix(p, e)
@@ -87,7 +88,8 @@ def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float
     phi, ok = solve_phi_for_constraint(p, e[1], e[2], tool, phi_hint=e[0])
     projected = e.copy()
     projected[0] = float(phi)
-    if abs(residual) > constraint_tol_m or not ok:
+    # A nondefined orientation is the planner's to choose: Φ always comes from the constraint.
+    if not ok or (f.orientation.defined and abs(residual) > constraint_tol_m):
         near = pose_matrix(p, projected)
         raise ConstraintError(
             f"{where}: violates the constraint equation of the 5-DOF arm: residual {residual:.3e} m "
