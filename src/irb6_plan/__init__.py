@@ -10,6 +10,7 @@ from .errors import (
     PlanError,
     SingularStateError,
     TaskError,
+    TubeError,
     UnreachableError,
 )
 from .kinematics import (
@@ -45,6 +46,7 @@ __all__ = [
     "SingularStateError",
     "TaskError",
     "Tool",
+    "TubeError",
     "UnreachableError",
     "__version__",
     "constraint_residual",

@@ -9,6 +9,7 @@ __all__ = [
     "PlanError",
     "SingularStateError",
     "TaskError",
+    "TubeError",
     "UnreachableError",
 ]
 
@@ -72,3 +73,7 @@ class TaskError(PlanError):
 
 class FulcrumBoundError(PlanError):
     """Planning would produce more fulcrums than the stated bound ``max_fulcrums``."""
+
+
+class TubeError(PlanError):
+    """The motion between two fulcrums cannot be kept inside the tube of diameter DP."""

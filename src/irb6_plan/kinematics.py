@@ -230,8 +230,9 @@ class IKResult:
     - ``residual_m`` (...): the constraint residual [m] (:func:`constraint_residual`).
     - ``reachable`` (...): the wrist centre is within the arm's reach.
     - ``solutions`` (..., 8, 5) [rad]: every closed-form solution, ordered
-      (Θ'1 branch: azimuth, azimuth + π) × (elbow: working, other) × (Θ'5 in the window,
-      Θ'5 ± 360°, whichever lies nearer the window: both are admissible only at its edges).
+      (Θ'1 branch: azimuth, azimuth + π) × (elbow: working, other) × (Θ'5: the lower, then
+      the upper of the value in the window and its ± 360° twin; both are admissible only at
+      the window's edges).
     - ``solutions_valid`` (..., 8): which of them are inside the limits (and reachable).
     - ``states`` (...): :class:`SingularState` flags of ``theta``.
     """
@@ -315,8 +316,9 @@ def inverse_kinematics(
         th4 = np.arctan2(-a[..., 2], c1 * a[..., 0] + s1 * a[..., 1])
         m = np.swapaxes(rot_z(th1w) @ rot_y(HALF_PI + th4), -1, -2) @ rot
         th5 = wrap_to_window(np.arctan2(m[..., 1, 0], m[..., 0, 0]), lo[4])
+        alt5 = np.where(th5 < lo[4] + np.pi, th5 + 2 * np.pi, th5 - 2 * np.pi)
         for ie in range(2):
-            for i5, t5 in enumerate((th5, np.where(th5 < lo[4] + np.pi, th5 + 2 * np.pi, th5 - 2 * np.pi))):
+            for i5, t5 in enumerate((np.minimum(th5, alt5), np.maximum(th5, alt5))):
                 k = i1 * 4 + ie * 2 + i5
                 sols[..., k, 0] = th1w
                 sols[..., k, 1] = th2[..., ie]

@@ -55,15 +55,16 @@ def afp_divisions(path: SegmentPath, euler0, euler1, t0: float, t1: float, dt_s:
     return AFPDivision(max(n, n_sag), terms)
 
 
-def afp_external(path: SegmentPath, euler0, euler1, t0: float, t1: float, n: int, tool: Tool):
-    """External coordinates of the n + 1 fulcrums (MFP, AFPs, MFP) of one segment.
+def afp_external(path: SegmentPath, euler0, euler1, t0: float, t1: float, fractions, tool: Tool):
+    """External coordinates of the fulcrums (MFP, AFPs, MFP) of one segment at the given
+    fractions of its length (increasing, from 0 to 1; formula (1) gives j/n).
 
-    Returns (s (n+1,), positions (n+1, 3) [m], Euler (n+1, 3) [rad], times (n+1,) [s],
-    constraint_ok (n+1,)). The end points keep the MFPs' own values exactly.
+    Returns (s, positions (k, 3) [m], Euler (k, 3) [rad], times (k,) [s], constraint_ok (k,)).
+    The end points keep the MFPs' own values exactly.
     """
     e0 = np.asarray(euler0, dtype=float)
     e1 = np.asarray(euler1, dtype=float)
-    f = np.arange(n + 1) / n
+    f = np.asarray(fractions, dtype=float)
     s = path.s_at_length_fraction(f)
     s[0], s[-1] = 0.0, 1.0
     pos = path.point(s)

@@ -105,6 +105,19 @@ def _evaluate(act_p, act_k, pos_p, pos_k, n, tool):
     return interval, frac, act, link, pose, d, worst
 
 
+PROBE_SAMPLES = 15
+"""Interior points at which the motion linear in actuator coordinates is probed per interval."""
+
+
+def probe_tube(act_p, act_k, pos_p, pos_k, dp_m: float, tool: Tool) -> np.ndarray:
+    """Which intervals (M,) leave the tube: the motion linear in actuator coordinates between
+    two fulcrums, sampled at PROBE_SAMPLES interior points, strays more than DP/2 from their
+    chord. No number of AIFPs on that motion can then lie in the tube (they lie on it)."""
+    n = np.full(len(act_p), PROBE_SAMPLES, dtype=np.int64)
+    *_, worst = _evaluate(act_p, act_k, pos_p, pos_k, n, tool)
+    return worst > dp_m / 2.0 * (1 + 1e-12)
+
+
 def subdivide(act_p, act_k, pos_p, pos_k, n0, dp_m: float, tool: Tool, budget: int) -> AIFPBatch:
     """Divide each actuator range (M intervals: (M, 5) [rad] ends, chord ends (M, 3) [m]) into
     N + 1 parts, N from ``n0`` (M,) raised by 2 until every AIFP lies within DP/2 of the chord.

@@ -13,7 +13,7 @@ from typing import Callable
 import numpy as np
 
 from ..actuators import to_actuators
-from ..errors import FulcrumBoundError
+from ..errors import FulcrumBoundError, TubeError
 from ..kinematics import SingularState, forward_kinematics, inverse_kinematics, singular_states
 from ..params import HOME_LINK_DEG, LIMITS
 from ..paths import SegmentPath
@@ -21,13 +21,16 @@ from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, wrap_angle
 from ..task import Task
 from ..trajectory import KIND_AFP, KIND_AIFP, KIND_MFP, Trajectory, build_summary
 from .afp import afp_divisions, afp_external
-from .aifp import initial_divisions_accurate, initial_divisions_rough, subdivide
+from .aifp import initial_divisions_accurate, initial_divisions_rough, probe_tube, subdivide
 from .mfp import pose_matrix, resolve_mfp, unique_rows
 from .workspace import Chooser, choose_solution, correct_into_workspace
 
 __all__ = ["plan"]
 
 Progress = Callable[[int, int], None]
+
+MAX_HALVINGS = 30
+"""How often an AFP interval may be halved to keep the actuator-space motion in the tube."""
 
 
 def _rotation_angle(ra: np.ndarray, rb: np.ndarray) -> np.ndarray:
@@ -106,29 +109,42 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
             )
         divisions.append({"segment": i, "shape": seg.shape, "n": div.n, "limiting": div.limiting,
                           "terms": div.terms, "length_m": path.length_m})
-        s, p, e, t, _ok = afp_external(path, a.euler_rad, b.euler_rad, a.time_s, b.time_s, div.n, tool)
-        inner = slice(1, div.n)
-        T = pose_matrix(p[inner], e[inner])
-        ik = inverse_kinematics(T, tool, constraint_tol=1e-9)
-        th = ik.theta.copy()
-        bad = ~ik.valid
-        fixed = np.zeros(len(th), dtype=bool)
-        pos_out = p[inner].copy()
-        e_out = e[inner].copy()
-        if bad.any():
-            ct, cpose, clamp = correct_into_workspace(
-                _take(ik, bad), T[bad], tool)
-            th[bad] = ct
-            pos_out[bad] = cpose[:, :3, 3]
-            e_out[bad] = matrix_to_euler_zyz(cpose[:, :3, :3], reference=e_out[bad])
-            fixed[bad] = True
-            for j, row in enumerate(np.flatnonzero(bad)):
-                corrections.append({
-                    "segment": i, "afp": int(row + 1), "kind": KIND_AFP,
-                    "moved_m": float(np.linalg.norm(cpose[j, :3, 3] - T[row, :3, 3])),
-                    "turned_deg": float(np.rad2deg(_rotation_angle(cpose[j, :3, :3], T[row, :3, :3]))),
-                    "clamped_joints": [int(k) + 1 for k in np.flatnonzero(clamp[j])],
-                })
+        fractions = np.arange(div.n + 1) / div.n
+        refined = 0
+        while True:
+            s, p, e, t, th, fixed, pos_out, e_out, seg_corr, ik = _segment_fulcrums(
+                path, a, b, fractions, tool, i)
+            if g.kind == "free":
+                break
+            th_b = _nearest(b.alternatives, th[-1] if len(th) else prev)
+            ends = np.vstack([link[-1][-1:], th, th_b[None]])
+            pts = np.vstack([pos[-1][-1:], pos_out, b.position_m[None]])
+            act = to_actuators(ends)
+            leaves = probe_tube(act[:-1], act[1:], pts[:-1], pts[1:], g.dp_m, tool)
+            if not leaves.any():
+                break
+            width = np.diff(fractions)[leaves]
+            if width.min() < (1.0 / div.n) / 2.0**MAX_HALVINGS:
+                k = int(np.flatnonzero(leaves)[np.argmin(width)])
+                raise TubeError(
+                    f"{src}: segment[{i}]: between t = {t[k]:.6f} s and {t[k + 1]:.6f} s the "
+                    f"motion linear in the actuator coordinates leaves the tube of diameter DP = "
+                    f"{g.dp_m:g} m however close the fulcrums are ({MAX_HALVINGS} halvings); a "
+                    f"Θ'5 window jump with l6 ≠ 0 does this: change the task's Ψ or the tool"
+                )
+            mids = 0.5 * (fractions[:-1][leaves] + fractions[1:][leaves])
+            fractions = np.sort(np.concatenate([fractions, mids]))
+            refined += len(mids)
+            if total + len(fractions) - 1 > max_f:
+                raise FulcrumBoundError(
+                    f"{src}: segment[{i}]: keeping the actuator-space motion in the tube needs more "
+                    f"than {len(fractions) - 1} AFP intervals; that exceeds generation.max_fulcrums "
+                    f"= {max_f}: raise it, or raise DP"
+                )
+        divisions[-1]["tube_refinements"] = refined
+        divisions[-1]["n_final"] = len(fractions) - 1
+        corrections.extend(seg_corr)
+        n_afp = len(fractions) - 1
         # Several admissible solutions (degenerate states): choose in path order.
         for row in np.flatnonzero(ik.valid & (ik.n_valid > 1)):
             alts = unique_rows(ik.solutions[row][ik.solutions_valid[row]])
@@ -138,10 +154,10 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
                                               SingularState.describe(int(ik.states[row])), chooser)
                 choices.append(ch)
         th_end = pick_mfp(b, th[-1] if len(th) else prev)
-        n_new = div.n
-        kind.append(np.array([KIND_AFP] * (div.n - 1) + [KIND_MFP]))
+        n_new = n_afp
+        kind.append(np.array([KIND_AFP] * (n_afp - 1) + [KIND_MFP]))
         end_seg = min(i + 1, nseg - 1)
-        seg_of.append(np.array([i] * (div.n - 1) + [end_seg]))
+        seg_of.append(np.array([i] * (n_afp - 1) + [end_seg]))
         t_s.append(t[1:])
         pos.append(np.vstack([pos_out, b.position_m[None]]))
         ideal.append(p[1:])
@@ -149,7 +165,7 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
         link.append(np.vstack([th, th_end[None]]))
         s_par.append(s[1:])
         corrected.append(np.concatenate([fixed, [False]]))
-        interval_seg.append(np.full(div.n, i))
+        interval_seg.append(np.full(n_afp, i))
         interval_s.append(np.stack([s[:-1], s[1:]], -1))
         prev = th_end
         total += n_new
@@ -260,6 +276,40 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
         traj_arrays["sigma_min"] = np.full(n, np.nan)
     summary = build_summary(task, traj_arrays, mfps, divisions, corrections, choices, aifp_info)
     return Trajectory(task=task, summary=summary, **traj_arrays)
+
+
+def _nearest(alternatives: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    return alternatives[int(np.argmin(np.max(np.abs(alternatives - previous), axis=-1)))]
+
+
+def _segment_fulcrums(path, a, b, fractions, tool, i):
+    """AFPs of one segment at ``fractions``: external coordinates, the closed-form inverse and
+    the working-space correction. Returns the arrays and the corrections made."""
+    s, p, e, t, _ok = afp_external(path, a.euler_rad, b.euler_rad, a.time_s, b.time_s, fractions, tool)
+    n = len(fractions) - 1
+    inner = slice(1, n)
+    T = pose_matrix(p[inner], e[inner])
+    ik = inverse_kinematics(T, tool, constraint_tol=1e-9)
+    th = ik.theta.copy()
+    bad = ~ik.valid
+    fixed = np.zeros(len(th), dtype=bool)
+    pos_out = p[inner].copy()
+    e_out = e[inner].copy()
+    corr = []
+    if bad.any():
+        ct, cpose, clamp = correct_into_workspace(_take(ik, bad), T[bad], tool)
+        th[bad] = ct
+        pos_out[bad] = cpose[:, :3, 3]
+        e_out[bad] = matrix_to_euler_zyz(cpose[:, :3, :3], reference=e_out[bad])
+        fixed[bad] = True
+        for j, row in enumerate(np.flatnonzero(bad)):
+            corr.append({
+                "segment": i, "afp": int(row + 1), "t_s": float(t[row + 1]), "kind": KIND_AFP,
+                "moved_m": float(np.linalg.norm(cpose[j, :3, 3] - T[row, :3, 3])),
+                "turned_deg": float(np.rad2deg(_rotation_angle(cpose[j, :3, :3], T[row, :3, :3]))),
+                "clamped_joints": [int(k) + 1 for k in np.flatnonzero(clamp[j])],
+            })
+    return s, p, e, t, th, fixed, pos_out, e_out, corr, ik
 
 
 def _take(ik, mask):

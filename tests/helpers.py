@@ -1,0 +1,95 @@
+"""Independent checks of a trajectory's guarantees, written without the planner's code."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from irb6_plan import LIMITS
+from irb6_plan.rotations import euler_zyz_to_matrix
+
+
+def shape_coords(p: np.ndarray, shape: str) -> np.ndarray:
+    """(r, φ, z) or (ρ, φ, ϑ) of points (n, 3), φ unwrapped."""
+    if shape == "cylindrical":
+        c = np.stack([np.hypot(p[:, 0], p[:, 1]), np.arctan2(p[:, 1], p[:, 0]), p[:, 2]], -1)
+    else:
+        c = np.stack([np.linalg.norm(p, axis=1), np.arctan2(p[:, 1], p[:, 0]),
+                      np.arctan2(np.hypot(p[:, 0], p[:, 1]), p[:, 2])], -1)
+    c[:, 1] = np.unwrap(c[:, 1])
+    return c
+
+
+def distance_from_ideal(points: np.ndarray, p0: np.ndarray, p1: np.ndarray, shape: str) -> np.ndarray:
+    """How far points are from the ideal path p0 -> p1 [m]: exact for a line; for curved shapes
+    the deviation of their own coordinates from the straight line in (r, φ, z) / (ρ, φ, ϑ)
+    space, scaled to metres (φ and ϑ by the radius)."""
+    if shape == "line":
+        d = p1 - p0
+        v = points - p0
+        t = v @ d / max(d @ d, 1e-300)
+        return np.linalg.norm(v - t[:, None] * d, axis=1)
+    c = shape_coords(np.vstack([p0, points, p1]), shape)
+    c0, c1, cp = c[0], c[-1], c[1:-1]
+    dc = c1 - c0
+    k = int(np.argmax(np.abs(dc) * [1, c0[0], 1 if shape == "cylindrical" else c0[0]]))
+    s = (cp[:, k] - c0[k]) / dc[k]
+    dev = cp - (c0 + s[:, None] * dc)
+    scale = np.array([1.0, cp[:, 0].mean(), 1.0 if shape == "cylindrical" else cp[:, 0].mean()])
+    return np.linalg.norm(dev * scale, axis=1)
+
+
+def check_guarantees(cols: dict, task, tol_path=1e-9, tol_pin=1e-9) -> dict:
+    """Assert every PLAN2 guarantee on CSV-like columns; return a few measured figures."""
+    from irb6_plan.pinocchio_model import IRb6Pinocchio
+
+    kind = cols["kind"]
+    pos = np.stack([cols["x_m"], cols["y_m"], cols["z_m"]], -1)
+    link = np.deg2rad(np.stack([cols[f"link{i}_deg"] for i in range(1, 6)], -1))
+    euler = np.deg2rad(np.stack([cols["phi_deg"], cols["theta_deg"], cols["psi_deg"]], -1))
+    t = cols["t_s"]
+    assert np.all(np.diff(t) > 0), "times must increase"
+    assert np.all(LIMITS.contains(link, tol=1e-9)), "every fulcrum inside the joint limits"
+    mfp_rows = np.flatnonzero(kind == "MFP")
+    assert len(mfp_rows) == len(task.fulcrums)
+    corrected = cols["corrected"].astype(bool)
+    worst_path = 0.0
+    for i, seg in enumerate(task.segments):
+        a, b = mfp_rows[i], mfp_rows[i + 1]
+        rows = np.arange(a + 1, b)
+        afp = rows[(kind[rows] == "AFP") & ~corrected[rows]]
+        if len(afp):
+            d = distance_from_ideal(pos[afp], pos[a], pos[b], seg.shape)
+            worst_path = max(worst_path, float(d.max()))
+            assert d.max() < tol_path, f"segment {i}: AFP {d.max():.3e} m from the ideal path"
+    # AIFPs within DP/2 of the chord between their neighbouring MFP/AFP rows.
+    main = np.flatnonzero(kind != "AIFP")
+    worst_tube = 0.0
+    radius = task.generation.dp_m / 2
+    for j in range(len(main) - 1):
+        a, b = main[j], main[j + 1]
+        if b - a <= 1:
+            continue
+        pts = pos[a + 1:b]
+        d = pos[b] - pos[a]
+        v = pts - pos[a]
+        dd = d @ d
+        tpar = v @ d / dd if dd > 0 else np.zeros(len(v))
+        dist = np.linalg.norm(v - tpar[:, None] * d, axis=1)
+        worst_tube = max(worst_tube, float(dist.max()))
+        assert dist.max() <= radius * (1 + 1e-9), f"AIFP {dist.max():.3e} m from its chord > {radius}"
+    # Pinocchio: link coordinates reproduce the external coordinates.
+    model = IRb6Pinocchio(task.tool)
+    T = np.zeros((len(kind), 4, 4))
+    T[:, :3, :3] = euler_zyz_to_matrix(euler)
+    T[:, :3, 3] = pos
+    T[:, 3, 3] = 1
+    v = model.verify(link, T)
+    assert v.max_position_error_m < tol_pin and v.max_orientation_error_rad < tol_pin
+    return {"worst_path": worst_path, "worst_tube": worst_tube, "n": len(kind),
+            "pin_pos": v.max_position_error_m, "pin_rot": v.max_orientation_error_rad}
+
+
+def angle_close(a_deg, b_deg, tol=1e-9) -> bool:
+    return abs(math.remainder(a_deg - b_deg, 360.0)) < tol

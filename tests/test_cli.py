@@ -1,0 +1,144 @@
+"""The command line as a user runs it: real subprocesses, files, exit codes, signals."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from irb6_plan.trajectory import COLUMNS, read_csv
+
+PAPER = Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))
+HEADER = ("index,kind,segment,t_s,x_m,y_m,z_m,phi_deg,theta_deg,psi_deg,link1_deg,link2_deg,"
+          "link3_deg,link4_deg,link5_deg,act1_deg,act2_deg,act3_deg,act4_deg,act5_deg")
+
+
+def run(*args, input=None, cwd=None, timeout=120):
+    return subprocess.run([sys.executable, "-m", "irb6_plan.cli", *args], input=input,
+                          capture_output=True, text=True, cwd=cwd, timeout=timeout)
+
+
+def test_plan_paper_example_csv(tmp_path):
+    out = tmp_path / "paper.csv"
+    r = run("plan", str(PAPER), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "fulcrums: 898" in r.stdout
+    assert "Pinocchio check" in r.stdout
+    text = out.read_text()
+    assert text.splitlines()[0].startswith(HEADER + ",")
+    assert ",".join(COLUMNS) == HEADER
+    cols = read_csv(out)
+    assert len(cols["index"]) == 898 and cols["index"][0] == 1
+    assert set(cols["kind"]) == {"MFP", "AFP", "AIFP"}
+    assert cols["segment"].max() == 0
+
+
+def test_json_and_npz_hold_the_same_data(tmp_path):
+    rc = run("plan", str(PAPER), "-o", str(tmp_path / "a.csv"), "-q")
+    rj = run("plan", str(PAPER), "-o", str(tmp_path / "a.json"), "-q")
+    rn = run("plan", str(PAPER), "-o", str(tmp_path / "a.npz"), "-q")
+    assert rc.returncode == rj.returncode == rn.returncode == 0
+    assert rc.stdout == ""  # --quiet
+    csv = read_csv(tmp_path / "a.csv")
+    js = json.loads((tmp_path / "a.json").read_text())
+    assert js["columns"][:20] == COLUMNS
+    assert js["summary"]["counts"]["total"] == 898
+    npz = np.load(tmp_path / "a.npz")
+    for name in ("t_s", "x_m", "act5_deg"):
+        assert np.array_equal(csv[name], np.array(js["data"][name]))
+        assert np.array_equal(csv[name], npz[name])
+    assert json.loads(str(npz["summary_json"]))["counts"]["AIFP"] == 772
+
+
+def test_same_task_gives_byte_identical_csv(tmp_path):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert run("plan", str(PAPER), "-o", str(a), "-q").returncode == 0
+    assert run("plan", str(PAPER), "-o", str(b), "-q").returncode == 0
+    assert a.read_bytes() == b.read_bytes()
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["plan", "missing.toml", "-o", "x.csv"], "missing.toml: no such file"),
+    (["plan", "PAPER", "-o", "x.txt"], "unknown format '.txt'"),
+    (["plan", "PAPER", "-o", "nodir/x.csv"], "folder 'nodir' does not exist"),
+    (["plan", ".", "-o", "x.csv"], "is a directory"),
+])
+def test_cli_errors(tmp_path, args, fragment):
+    args = [str(PAPER) if a == "PAPER" else a for a in args]
+    r = run(*args, cwd=tmp_path)
+    assert r.returncode == 2
+    assert fragment in r.stderr
+    assert "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_demo():
+    r = run("demo")
+    assert r.returncode == 0
+    assert "[0.765 0.    1.155]" in r.stdout
+
+
+DIALOG = "\n".join([
+    "0", "0.16", "2",
+    "-0.6 0.6 1", "0", "yes", "no", "135 359 0", "line", "0.004",
+    "-0.65,0.6,1", "-1", "1", "yes", "yes", "cartesian", "137.29 1 180",
+    "0.0002", "60", "rough", "2",
+]) + "\n"
+
+
+def test_dialog_writes_the_task_and_plans_it(tmp_path):
+    r = run("dialog", "-o", "d.csv", "--task-out", "d.toml", input=DIALOG, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "not accepted: '-1' must be >= 0" in r.stdout  # the time -1 was asked again
+    assert "fulcrums: 898" in r.stdout
+    again = run("plan", "d.toml", "-o", "e.csv", "-q", cwd=tmp_path)
+    assert again.returncode == 0
+    assert (tmp_path / "d.csv").read_bytes().replace(b"<dialog>", b"") == (tmp_path / "e.csv").read_bytes()
+
+
+def test_dialog_asks_at_a_singular_state(tmp_path):
+    answers = DIALOG.replace("135 359 0", "135 359 200").replace("137.29 1 180", "137.29 1 270")
+    answers = answers + "0\n"  # the choice among the two admissible Θ'5
+    r = run("dialog", "-o", "d.csv", "--task-out", "d.toml", input=answers, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "singular state at <dialog>: fulcrum[1]: theta5_double" in r.stdout
+    assert "which link coordinates are to be accepted" in r.stdout
+    assert "(user)" in r.stdout
+
+
+def test_dialog_eof_is_a_clear_error(tmp_path):
+    r = run("dialog", "-o", "d.csv", input="0\n0.16\n", cwd=tmp_path)
+    assert r.returncode == 2
+    assert "input ended before the dialog was complete" in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_leaves_no_file(tmp_path, sig):
+    big = tmp_path / "big.toml"
+    big.write_text(PAPER.read_text().replace('kind = "rough"', 'kind = "accurate"')
+                   .replace("DP = 0.0002", "DP = 0.0005\nconstraint_tol = 1e-6\nmax_fulcrums = 5000000"))
+    out = tmp_path / "big.csv"
+    p = subprocess.Popen([sys.executable, "-m", "irb6_plan.cli", "plan", str(big), "-o", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(2.0)
+    assert p.poll() is None, "the run ended before the signal; make it bigger"
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130
+    assert "interrupted; no output file was written" in err
+    assert "Traceback" not in err
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["big.toml"]
+
+
+def test_import_is_light():
+    code = "import sys, irb6_plan; print('pinocchio' in sys.modules, 'matplotlib' in sys.modules)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=os.environ)
+    assert r.stdout.split() == ["False", "False"]
