@@ -245,11 +245,50 @@ class IKResult:
     solutions_valid: np.ndarray
     states: np.ndarray
     limits: params.JointLimits = field(default=params.LIMITS, repr=False)
+    pose: np.ndarray | None = field(default=None, repr=False)
+    tool: Tool = field(default=Tool(), repr=False)
+    constraint_tol: float = field(default=1e-9, repr=False)
 
     @property
     def n_valid(self) -> np.ndarray:
         """Number of admissible alternative solutions (...)."""
         return np.sum(self.solutions_valid, axis=-1)
+
+    def checked(self, name: str = "pose") -> np.ndarray:
+        """``theta`` where every pose has a valid solution; otherwise raise for the first one
+        that has none: :class:`ConstraintError` (with the residual and the nearest pose that
+        satisfies the constraint) or :class:`UnreachableError` (out of reach, or which joint
+        limit is crossed, with the nearest admissible pose)."""
+        from .errors import ConstraintError, UnreachableError
+
+        bad = np.argwhere(~np.atleast_1d(self.valid))
+        if bad.size == 0:
+            return self.theta
+        idx = tuple(bad[0]) if np.ndim(self.valid) else ()
+        label = f"{name}[{', '.join(map(str, idx))}]" if idx else name
+        T = self.pose[idx] if self.pose is not None else None
+        res = float(np.asarray(self.residual_m)[idx])
+        if abs(res) > self.constraint_tol:
+            near = project_to_constraint(T, self.tool)[0] if T is not None else None
+            raise ConstraintError(
+                f"{label} violates the constraint equation: residual {res:.3e} m > tolerance "
+                f"{self.constraint_tol:.1e} m; the nearest pose that satisfies it (turned about "
+                f"z0) is project_to_constraint(pose)[0]:\n{np.array2string(near, precision=6)}",
+                residual_m=res, nearest=near, where=label,
+            )
+        near = nearest_admissible_pose(T, self.tool, limits=self.limits)[0] if T is not None else None
+        if not bool(np.asarray(self.reachable)[idx]):
+            wrist = "out of reach of the arm (l2 + l3 = 1.125 m from the shoulder)"
+            raise UnreachableError(f"{label} is {wrist}; nearest admissible pose:\n"
+                                   f"{np.array2string(near, precision=6)}", nearest=near, where=label)
+        th = np.rad2deg(self.solutions[idx][0])
+        lo, hi = np.rad2deg(self.limits.lower_array), np.rad2deg(self.limits.upper_array)
+        j = int(np.argmax(np.maximum(lo - th, th - hi)))
+        raise UnreachableError(
+            f"{label} needs Θ'{j + 1} = {th[j]:.4f} deg, outside [{lo[j]:g}, {hi[j]:g}] deg "
+            f"(no branch is inside the limits); nearest admissible pose:\n"
+            f"{np.array2string(near, precision=6)}", nearest=near, where=label,
+        )
 
 
 def _planar(rho: np.ndarray, h: np.ndarray):
@@ -342,6 +381,9 @@ def inverse_kinematics(
         solutions_valid=sol_valid,
         states=singular_states(theta, limits=limits),
         limits=limits,
+        pose=T,
+        tool=tool,
+        constraint_tol=constraint_tol,
     )
 
 
