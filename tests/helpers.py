@@ -69,8 +69,8 @@ def check_guarantees(cols: dict, task, tol_path=1e-9, tol_pin=1e-9) -> dict:
     radius = task.generation.dp_m / 2
     for j in range(len(main) - 1):
         a, b = main[j], main[j + 1]
-        if b - a <= 1:
-            continue
+        if b - a <= 1 or corrected[a] or corrected[b]:
+            continue  # no AIFPs, or next to a corrected fulcrum (off the path: no tube)
         pts = pos[a + 1:b]
         d = pos[b] - pos[a]
         v = pts - pos[a]

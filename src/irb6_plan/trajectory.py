@@ -240,6 +240,7 @@ def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aif
             "final_N_total": int(np.sum(aifp_info["final_N"])),
             "raised_intervals": int(np.sum(aifp_info["final_N"] > aifp_info["initial_N"])),
             "max_N": int(np.max(aifp_info["final_N"])) if len(aifp_info["final_N"]) else 0,
+            "tube_exempt_intervals": aifp_info["tube_exempt"],
         },
         "mfp_constraint": [
             {"fulcrum": m.number, "residual_m": m.residual_m, "phi_change_deg": float(np.rad2deg(m.phi_change_rad))}

@@ -118,13 +118,17 @@ def probe_tube(act_p, act_k, pos_p, pos_k, dp_m: float, tool: Tool) -> np.ndarra
     return worst > dp_m / 2.0 * (1 + 1e-12)
 
 
-def subdivide(act_p, act_k, pos_p, pos_k, n0, dp_m: float, tool: Tool, budget: int) -> AIFPBatch:
+def subdivide(act_p, act_k, pos_p, pos_k, n0, dp_m: float, tool: Tool, budget: int,
+              where: str = "", enforce=None) -> AIFPBatch:
     """Divide each actuator range (M intervals: (M, 5) [rad] ends, chord ends (M, 3) [m]) into
     N + 1 parts, N from ``n0`` (M,) raised by 2 until every AIFP lies within DP/2 of the chord.
 
     The paper raises N by 2 and tests again; that is done for LINEAR_ROUNDS rounds, then the
     step doubles until the test passes and a bisection over the even steps finds the smallest
-    passing N0 + 2m. ``budget`` bounds the total number of AIFPs: FulcrumBoundError beyond it.
+    passing N0 + 2m. ``budget`` bounds the total number of AIFPs: FulcrumBoundError beyond it
+    (its message starts with ``where``, the task file). Intervals where ``enforce`` (M,) is
+    False keep N0 untested (the planner passes the intervals next to a corrected fulcrum, which
+    lies off the path: there is no tube to keep).
     """
     radius = dp_m / 2.0
     n0 = np.asarray(n0, dtype=np.int64)
@@ -133,13 +137,16 @@ def subdivide(act_p, act_k, pos_p, pos_k, n0, dp_m: float, tool: Tool, budget: i
     hi = np.full(n.shape, -1, dtype=np.int64)  # smallest m known to pass (-1: unknown)
     step = np.ones(n.shape, dtype=np.int64)
     rounds = 0
-    todo = np.flatnonzero(n > 0)
     # Intervals with N = 0 have no AIFP to test (the paper tests the AIFPs it makes).
     hi[n == 0] = 0
+    if enforce is not None:
+        hi[~np.asarray(enforce, dtype=bool)] = 0
+    todo = np.flatnonzero(hi < 0)
     while todo.size:
         if int(np.sum(n)) > budget:
             raise FulcrumBoundError(
-                f"the AIFPs would exceed max_fulcrums ({budget} left for AIFPs; the division "
+                f"{where}{': ' if where else ''}the AIFPs would exceed generation.max_fulcrums "
+                f"({budget} left for AIFPs; the division "
                 f"needs at least {int(np.sum(n))}): raise generation.max_fulcrums or DP, DFW"
             )
         *_, worst = _evaluate(act_p[todo], act_k[todo], pos_p[todo], pos_k[todo], n[todo], tool)

@@ -121,13 +121,16 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
             pts = np.vstack([pos[-1][-1:], pos_out, b.position_m[None]])
             act = to_actuators(ends)
             leaves = probe_tube(act[:-1], act[1:], pts[:-1], pts[1:], g.dp_m, tool)
+            # Next to a corrected fulcrum (off the path) there is no tube to keep.
+            off = np.concatenate([[False], fixed, [False]])
+            leaves &= ~(off[:-1] | off[1:])
             if not leaves.any():
                 break
             width = np.diff(fractions)[leaves]
             if width.min() < (1.0 / div.n) / 2.0**MAX_HALVINGS:
                 k = int(np.flatnonzero(leaves)[np.argmin(width)])
                 raise TubeError(
-                    f"{src}: segment[{i}]: between t = {t[k]:.6f} s and {t[k + 1]:.6f} s the "
+                    f"{src}: segment[{i}]: between t = {t[k]:.9f} s and {t[k + 1]:.9f} s the "
                     f"motion linear in the actuator coordinates leaves the tube of diameter DP = "
                     f"{g.dp_m:g} m however close the fulcrums are ({MAX_HALVINGS} halvings); a "
                     f"Θ'5 window jump with l6 ≠ 0 does this: change the task's Ψ or the tool"
@@ -205,7 +208,9 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
                 f"AIFPs; with {len(kind_a)} MFPs and AFPs that exceeds generation.max_fulcrums = "
                 f"{max_f}: raise it, or raise DFW (and DP for accurate generation)"
             )
-        batch = subdivide(act_a[:-1], act_a[1:], pos_a[:-1], pos_a[1:], n0, g.dp_m, tool, budget)
+        enforce = ~(corr_a[:-1] | corr_a[1:])
+        batch = subdivide(act_a[:-1], act_a[1:], pos_a[:-1], pos_a[1:], n0, g.dp_m, tool, budget, src,
+                          enforce)
         m = batch.interval
         f = batch.fraction
         b_link, b_pose, b_act = batch.link, batch.pose, batch.actuators
@@ -242,7 +247,8 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
         ori_err = np.concatenate([ori_err, a_ori])
         order_key = np.concatenate([order_key, m + f])
         interval_of = np.concatenate([interval_of, m])
-        aifp_info = {"initial_N": batch.initial, "final_N": batch.divisions}
+        aifp_info = {"initial_N": batch.initial, "final_N": batch.divisions,
+                     "tube_exempt": int(np.sum(~enforce))}
     order = np.argsort(order_key, kind="stable")
     traj_arrays = {
         "kind": kind_a[order],

@@ -1,0 +1,170 @@
+"""Property-based and fuzz tests: the planner and the loader either succeed with every
+guarantee or raise one of the package's own errors; IK near every singular state and limit."""
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import check_guarantees
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from irb6_plan import LIMITS, PlanError, TaskError, Tool, forward_kinematics, inverse_kinematics
+from irb6_plan.plan2 import plan
+from irb6_plan.rotations import matrix_to_euler_zyz
+from irb6_plan.task import load_task, parse_task
+
+LO, HI = LIMITS.lower_array, LIMITS.upper_array
+SLOW = settings(max_examples=40, deadline=None,
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+
+link = st.tuples(*[st.floats(float(lo) + 0.05, float(hi) - 0.05) for lo, hi in zip(LO, HI, strict=True)])
+
+
+@st.composite
+def tasks(draw):
+    """Random tasks: reachable MFPs from forward kinematics (with rounding noise), some
+    nondefined, some out of reach, random shapes, kinds and tolerances, bounded in size."""
+    l6 = draw(st.sampled_from([0.0, 0.0, 0.03]))
+    lam6 = draw(st.floats(0.0, 0.2))
+    tool = Tool(l6, lam6)
+    n = draw(st.integers(2, 4))
+    fulcrums = []
+    t = 0.0
+    for _ in range(n):
+        th = np.array(draw(link))
+        T = forward_kinematics(th, tool)
+        pos = [round(float(v), 6) for v in T[:3, 3]]
+        if draw(st.integers(0, 9)) == 0:
+            pos = [draw(st.floats(-2, 2)), draw(st.floats(-2, 2)), draw(st.floats(-1, 3))]
+        if draw(st.booleans()):
+            e = np.rad2deg(matrix_to_euler_zyz(T[:3, :3]))
+            ori = {"euler": [round(float(v), 6) for v in e]}
+        else:
+            ori = {"psi": draw(st.floats(-360, 360))}
+        t += draw(st.floats(0.05, 2.0))
+        fulcrums.append({"position": pos, "T": round(t, 6), "orientation": ori})
+    segments = [{"shape": draw(st.sampled_from(["line", "cylindrical", "spherical"])),
+                 "dT": draw(st.floats(0.005, 0.5))} for _ in range(n - 1)]
+    kind = draw(st.sampled_from(["free", "rough", "accurate"]))
+    gen = {"kind": kind, "DP": draw(st.floats(1e-4, 2e-2)), "DF": draw(st.floats(1.0, 90.0)),
+           "DFW": draw(st.floats(0.5, 20.0)), "singular": draw(st.sampled_from(["nearest", "first"])),
+           "max_fulcrums": 30000, "constraint_tol": 1e-5}
+    return {"tool": {"l6": l6, "lambda6": lam6}, "generation": gen, "fulcrum": fulcrums,
+            "segment": segments}
+
+
+@SLOW
+@given(tasks())
+def test_planner_meets_every_guarantee_or_raises_its_own_error(data):
+    task = parse_task(data, "<hypothesis>")
+    try:
+        traj = plan(task)
+    except PlanError:
+        return
+    check_guarantees(traj.columns(), task)
+    assert np.all(np.isfinite(traj.actuator_rad))
+
+
+BASE = (Path(__file__).parent.parent / "src" / "irb6_plan" / "data" / "examples" / "paper_example.toml").read_text()
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.data())
+def test_loader_fuzz_mutations(tmp_path_factory, data):
+    """Byte-level mutations of a valid task file: a Task or a TaskError, nothing else."""
+    raw = bytearray(BASE.encode())
+    for _ in range(data.draw(st.integers(1, 6))):
+        op = data.draw(st.sampled_from(["flip", "delete", "insert", "dup"]))
+        i = data.draw(st.integers(0, len(raw) - 1))
+        if op == "flip":
+            raw[i] = data.draw(st.integers(0, 255))
+        elif op == "delete":
+            del raw[i:i + data.draw(st.integers(1, 20))]
+        elif op == "insert":
+            raw[i:i] = data.draw(st.sampled_from([b"nan", b"inf", b"-", b"[", b"]", b"\"", b"=",
+                                                   b"\n[[fulcrum]]\n", b"1e999", b"0", b"true"]))
+        else:
+            j = data.draw(st.integers(i, min(len(raw), i + 200)))
+            raw[j:j] = raw[i:j]
+        if not raw:
+            raw = bytearray(b" ")
+    path = tmp_path_factory.mktemp("fuzz") / "t.toml"
+    path.write_bytes(bytes(raw))
+    try:
+        task = load_task(path)
+    except TaskError as exc:
+        assert str(path) in str(exc)
+        return
+    assert 2 <= len(task.fulcrums) <= 50
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=5),
+                    lambda c: st.lists(c, max_size=3) | st.dictionaries(st.sampled_from(
+                        ["tool", "generation", "fulcrum", "segment", "l6", "lambda6", "kind", "DP",
+                         "DF", "DFW", "position", "T", "orientation", "euler", "psi", "shape", "dT",
+                         "frame"]), c, max_size=4), max_leaves=20))
+def test_parse_task_on_arbitrary_structures(data):
+    try:
+        parse_task(data if isinstance(data, dict) else {"x": data}, "<fuzz>")
+    except TaskError:
+        pass
+
+
+EDGE = 1e-9
+
+
+def _edge_configs(draw_base):
+    th = np.array(draw_base)
+    out = []
+    for j in range(5):  # within 1e-9 of each limit, both sides inside
+        for v in (LO[j] + EDGE, HI[j] - EDGE, LO[j], HI[j]):
+            c = th.copy()
+            c[j] = v
+            out.append(c)
+    for v in (-math.pi / 2 + EDGE, -math.pi / 2 - EDGE, math.pi / 2 - EDGE):  # roll vertical
+        c = th.copy()
+        c[3] = v
+        out.append(c)
+    return np.array(out)
+
+
+@settings(max_examples=150, deadline=None)
+@given(link, st.floats(-0.1, 0.1), st.floats(0.0, 0.3))
+def test_ik_fuzz_near_singular_states_and_limits(base, l6, lam6):
+    tool = Tool(l6, lam6)
+    th = _edge_configs(base)
+    T = forward_kinematics(th, tool)
+    ik = inverse_kinematics(T, tool, limit_tol=2e-9)
+    assert ik.valid.all()
+    fk = forward_kinematics(ik.theta, tool)
+    assert np.abs(fk - T).max() < 1e-9
+    for k in range(len(th)):
+        err = np.max(np.abs(ik.solutions[k][ik.solutions_valid[k]] - th[k]), axis=-1).min()
+        assert err < 1e-6
+
+
+@pytest.mark.parametrize("theta_deg", [359.0, 359.999999, 0.000001, 360.0, 0.0, 1.0])
+def test_theta_near_0_and_360(theta_deg):
+    text = BASE.replace("[135.0, 359.0, 0.0]", f"[135.0, {theta_deg!r}, 0.0]")
+    task = parse_task(tomllib.loads(text), "edge.toml")
+    traj = plan(task)
+    check_guarantees(traj.columns(), task)
+
+
+def test_zero_length_segment_same_orientation():
+    text = BASE.replace("[-0.65, 0.60, 1.0]", "[-0.60, 0.60, 1.0]").replace("[137.29, 1.0, 180.0]", "[135.0, 359.0, 0.0]")
+    task = parse_task(tomllib.loads(text), "still.toml")
+    traj = plan(task)
+    assert traj.summary["afp_divisions"][0]["n"] == 125  # the time term alone
+    assert np.abs(traj.position_m - [-0.6, 0.6, 1.0]).max() < 1e-12
+    check_guarantees(traj.columns(), task)
+
+
+def test_same_position_different_time_only_no_motion():
+    text = BASE.replace("[-0.65, 0.60, 1.0]", "[-0.60, 0.60, 1.0]").replace("[137.29, 1.0, 180.0]", "[135.0, 359.0, 0.0]").replace('kind = "rough"', 'kind = "free"')
+    traj = plan(parse_task(tomllib.loads(text), "still.toml"))
+    assert np.ptp(traj.link_rad, axis=0).max() == 0
