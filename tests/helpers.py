@@ -25,6 +25,8 @@ def distance_from_ideal(points: np.ndarray, p0: np.ndarray, p1: np.ndarray, shap
     """How far points are from the ideal path p0 -> p1 [m]: exact for a line; for curved shapes
     the deviation of their own coordinates from the straight line in (r, φ, z) / (ρ, φ, ϑ)
     space, scaled to metres (φ and ϑ by the radius)."""
+    if np.allclose(p0, p1, atol=0):
+        return np.linalg.norm(points - p0, axis=1)
     if shape == "line":
         d = p1 - p0
         v = points - p0
