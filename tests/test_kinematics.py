@@ -284,3 +284,23 @@ def test_checked_raises_clear_errors():
     with pytest.raises(ConstraintError, match=r"poses\[1\] violates the constraint equation: residual") as e:
         inverse_kinematics(batch).checked("poses")
     assert abs(constraint_residual(e.value.nearest)) < 1e-12
+
+
+def test_batch_ik_equals_full_ik_and_single_pose_path(rng):
+    from irb6_plan import inverse_kinematics_batch
+
+    tool = Tool(0.05, 0.16)
+    th = rng.uniform(LO, HI, (3000, 5))
+    T = forward_kinematics(th, tool)
+    q, ok = inverse_kinematics_batch(T, tool, chunk=512, threads=2)
+    full = inverse_kinematics(T, tool)
+    assert ok.all() and np.array_equal(ok, full.valid)
+    assert np.abs(q - full.theta).max() < 1e-12
+    for k in range(50):  # the scalar path of one pose gives the same numbers
+        q1, ok1 = inverse_kinematics_batch(T[k], tool)
+        assert ok1 and np.abs(q1 - q[k]).max() < 1e-12
+    far = pose([3.0, 0.0, 1.0], [0, 90, 0])
+    assert not inverse_kinematics_batch(far)[1]
+    assert not inverse_kinematics_batch(far[None])[1][0]
+    behind = forward_kinematics(np.deg2rad([175, -90, 0, 0, 0]))
+    assert not inverse_kinematics_batch(behind)[1]

@@ -1,4 +1,4 @@
-"""The command line: ``irb6-plan plan | dialog | demo``.
+"""The command line: ``irb6-plan plan | dialog | demo | bench``.
 
 Bad input of any kind ends with one line on stderr naming the file, the key and the value,
 and exit status 2; nothing is written. Heavy modules (Pinocchio) load only in the commands
@@ -127,6 +127,12 @@ def cmd_dialog(args) -> int:
     return _run_plan(task, out, args.quiet, chooser=ask_chooser(input, print))
 
 
+def cmd_bench(args) -> int:
+    from .bench import main as bench_main
+
+    return bench_main((["--quick"] if args.quick else []) + (["--json", args.json] if args.json else []))
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -145,6 +151,10 @@ def build_parser() -> argparse.ArgumentParser:
     pd.set_defaults(func=cmd_dialog)
     pm = sub.add_parser("demo", help="print the home pose and an IK round trip")
     pm.set_defaults(func=cmd_demo)
+    pb = sub.add_parser("bench", help="run the benchmarks and print the table")
+    pb.add_argument("--quick", action="store_true", help="small sizes")
+    pb.add_argument("--json", default=None, help="also write the results to this JSON file")
+    pb.set_defaults(func=cmd_bench)
     return p
 
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from . import params
 from .errors import KinematicsInputError
-from .rotations import rot_y, rot_z, wrap_to_window
+from .rotations import rot_y, rot_z
 
 __all__ = [
     "IKResult",
@@ -32,6 +32,7 @@ __all__ = [
     "constraint_residual",
     "forward_kinematics",
     "inverse_kinematics",
+    "inverse_kinematics_batch",
     "jacobian",
     "nearest_admissible_pose",
     "project_to_constraint",
@@ -125,18 +126,77 @@ def flange_position_and_rotation(theta: np.ndarray) -> tuple[np.ndarray, np.ndar
     return p5, r5
 
 
+def _fk_into(t: np.ndarray, tool: Tool, out: np.ndarray) -> None:
+    """Forward kinematics of Θ' (n, 5) into ``out`` (n, 4, 4), entry by entry.
+
+    R5 = Rz(Θ'1)·Ry(90° + Θ'4)·Rz(Θ'5) multiplied out: with Ry(90° + Θ'4) = [[−s4, 0, c4],
+    [0, 1, 0], [−c4, 0, −s4]], R5 = [[−c1s4c5 − s1s5, c1s4s5 − s1c5, c1c4],
+    [−s1s4c5 + c1s5, s1s4s5 + c1c5, s1c4], [−c4c5, c4s5, −s4]].
+    """
+    c1, s1 = np.cos(t[:, 0]), np.sin(t[:, 0])
+    c2, s2 = np.cos(t[:, 1]), np.sin(t[:, 1])
+    c3, s3 = np.cos(t[:, 2]), np.sin(t[:, 2])
+    c4, s4 = np.cos(t[:, 3]), np.sin(t[:, 3])
+    c5, s5 = np.cos(t[:, 4]), np.sin(t[:, 4])
+    s4c5, s4s5 = s4 * c5, s4 * s5
+    r00 = -c1 * s4c5 - s1 * s5
+    r10 = -s1 * s4c5 + c1 * s5
+    r20 = -c4 * c5
+    r02, r12, r22 = c1 * c4, s1 * c4, -s4
+    out[:, 0, 0] = r00
+    out[:, 0, 1] = c1 * s4s5 - s1 * c5
+    out[:, 0, 2] = r02
+    out[:, 1, 0] = r10
+    out[:, 1, 1] = s1 * s4s5 + c1 * c5
+    out[:, 1, 2] = r12
+    out[:, 2, 0] = r20
+    out[:, 2, 1] = c4 * s5
+    out[:, 2, 2] = r22
+    r = params.L2 * c2 + params.L3 * c3 + params.LAMBDA5 * c4
+    l6, lam6 = tool.l6, tool.lambda6
+    out[:, 0, 3] = c1 * r + l6 * r00 + lam6 * r02
+    out[:, 1, 3] = s1 * r + l6 * r10 + lam6 * r12
+    out[:, 2, 3] = (params.L1 - params.L2 * s2 - params.L3 * s3 - params.LAMBDA5 * s4
+                    + l6 * r20 + lam6 * r22)
+    out[:, 3, :3] = 0.0
+    out[:, 3, 3] = 1.0
+
+
+PARALLEL_MIN = 65536
+"""Batches at least this large are split into chunks over the machine's cores."""
+
+
+def _in_chunks(n: int, chunk: int, work, threads: int | None = None) -> None:
+    """Call ``work(start, stop)`` over [0, n) in chunks, on threads when it pays."""
+    import os
+
+    starts = range(0, n, chunk)
+    workers = threads or os.cpu_count() or 1
+    if workers == 1 or n < PARALLEL_MIN:
+        for s0 in starts:
+            work(s0, min(s0 + chunk, n))
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(workers) as ex:
+        list(ex.map(lambda s0: work(s0, min(s0 + chunk, n)), starts))
+
+
 def forward_kinematics(theta, tool: Tool = Tool()) -> np.ndarray:
     """Homogeneous matrices (..., 4, 4) of the tool frame in the base frame {0}.
 
     ``theta``: link natural coordinates Θ'1..Θ'5 (..., 5) [rad]; ``tool``: l6, λ6 [m].
+    Large batches run in chunks on all cores.
     """
     t = _as_array(theta, (5,), "theta")
-    p5, r5 = flange_position_and_rotation(t)
-    out = np.zeros(t.shape[:-1] + (4, 4))
-    out[..., :3, :3] = r5
-    out[..., :3, 3] = p5 + r5 @ tool.offset
-    out[..., 3, 3] = 1.0
-    return out
+    flat = t.reshape(-1, 5)
+    out = np.empty((flat.shape[0], 4, 4))
+
+    def work(a: int, b: int) -> None:
+        _fk_into(flat[a:b], tool, out[a:b])
+
+    _in_chunks(flat.shape[0], 16384, work)
+    return out.reshape(t.shape[:-1] + (4, 4))
 
 
 def constraint_residual(pose, tool: Tool = Tool()) -> np.ndarray:
@@ -291,24 +351,107 @@ class IKResult:
         )
 
 
-def _planar(rho: np.ndarray, h: np.ndarray):
-    """Lower- and upper-arm angles for the wrist at horizontal ρ, depth h = l1 − wz [m].
+def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
+    """One closed-form branch, algebraically (five atan2, three square roots a pose).
 
-    Solves l2(c2, s2) + l3(c3, s3) = (ρ, h). Returns (θ2, θ3) for both elbow branches,
-    arrays (..., 2), and the reachable mask.
+    ``o``, ``x``, ``a``: tool point and the tool frame's x and z axes, tuples of three arrays.
+    ``flip``: Θ'1 = azimuth of the wrist + π; ``elbow`` +1 is the IRb-6's working elbow
+    (Θ'2 = φ − α), −1 the other. Returns (Θ'1..Θ'5 arrays [rad], reachable mask); Θ'5 lies in
+    [lower5, lower5 + 2π).
     """
+    k = params.LAMBDA5 + tool.lambda6
+    wx = o[0] - tool.l6 * x[0] - k * a[0]
+    wy = o[1] - tool.l6 * x[1] - k * a[1]
+    wz = o[2] - tool.l6 * x[2] - k * a[2]
+    rho = np.hypot(wx, wy)
+    on_axis = rho < 1e-12
+    if np.any(on_axis):  # Θ'1 from the roll axis (or 0 if it is vertical too)
+        ah = np.hypot(a[0], a[1])
+        use_a = on_axis & (ah > 1e-12)
+        safe_ah = np.where(use_a, ah, 1.0)
+        c1 = np.where(on_axis, np.where(use_a, a[0] / safe_ah, 1.0), wx / np.where(on_axis, 1.0, rho))
+        s1 = np.where(on_axis, np.where(use_a, a[1] / safe_ah, 0.0), wy / np.where(on_axis, 1.0, rho))
+        rho = np.where(on_axis, 0.0, rho)
+    else:
+        c1 = wx / rho
+        s1 = wy / rho
+    if flip:
+        c1, s1, rho = -c1, -s1, -rho
+    th1 = np.arctan2(s1, c1)
+    h = params.L1 - wz
     l2, l3 = params.L2, params.L3
     d2 = rho * rho + h * h
     d = np.sqrt(d2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cos_alpha = (l2 * l2 + d2 - l3 * l3) / (2.0 * l2 * d)
-    cos_alpha = np.where(d > 0, cos_alpha, 1.0)
-    reachable = (cos_alpha >= -1.0 - 1e-12) & (cos_alpha <= 1.0 + 1e-12) & (d > 0)
-    alpha = np.arccos(np.clip(cos_alpha, -1.0, 1.0))
-    phi = np.arctan2(h, rho)
-    th2 = np.stack([phi - alpha, phi + alpha], axis=-1)
-    th3 = np.arctan2(h[..., None] - l2 * np.sin(th2), rho[..., None] - l2 * np.cos(th2))
-    return th2, th3, reachable
+    safe_d = np.where(d > 0, d, 1.0)
+    cos_al = (l2 * l2 + d2 - l3 * l3) / (2.0 * l2 * safe_d)
+    reach = (np.abs(cos_al) <= 1.0 + 1e-12) & (d > 0)
+    cos_al = np.clip(cos_al, -1.0, 1.0)
+    sin_al = np.sqrt(1.0 - cos_al * cos_al)
+    cphi, sphi = rho / safe_d, h / safe_d
+    c2 = cphi * cos_al + elbow * sphi * sin_al
+    s2 = sphi * cos_al - elbow * cphi * sin_al
+    th2 = np.arctan2(s2, c2)
+    th3 = np.arctan2(h - l2 * s2, rho - l2 * c2)
+    u = c1 * a[0] + s1 * a[1]
+    v = -a[2]
+    th4 = np.arctan2(v, u)
+    n = np.hypot(u, v)
+    n = np.where(n > 0, n, 1.0)
+    s4, c4 = v / n, u / n
+    s5 = -s1 * x[0] + c1 * x[1]
+    c5 = -(s4 * (c1 * x[0] + s1 * x[1]) + c4 * x[2])
+    th5 = (np.arctan2(s5, c5) - lower5) % (2 * np.pi) + lower5
+    return (th1, th2, th3, th4, th5), reach
+
+
+def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits,
+                           constraint_tol: float, limit_tol: float):
+    """:func:`_branch` (Θ'1 = azimuth, working elbow) for one pose with ``math`` floats:
+    the same formulas without numpy's per-call overhead (tests compare the two)."""
+    import math
+
+    ox, oy, oz = float(T[0, 3]), float(T[1, 3]), float(T[2, 3])
+    xx, xy, xz = float(T[0, 0]), float(T[1, 0]), float(T[2, 0])
+    ax, ay, az = float(T[0, 2]), float(T[1, 2]), float(T[2, 2])
+    k = params.LAMBDA5 + tool.lambda6
+    wx, wy, wz = ox - tool.l6 * xx - k * ax, oy - tool.l6 * xy - k * ay, oz - tool.l6 * xz - k * az
+    rho = math.hypot(wx, wy)
+    if rho < 1e-12:
+        ah = math.hypot(ax, ay)
+        c1, s1 = (ax / ah, ay / ah) if ah > 1e-12 else (1.0, 0.0)
+        rho = 0.0
+    else:
+        c1, s1 = wx / rho, wy / rho
+    h = params.L1 - wz
+    l2, l3 = params.L2, params.L3
+    d2 = rho * rho + h * h
+    d = math.sqrt(d2)
+    if d == 0.0:
+        return None, False
+    cos_al = (l2 * l2 + d2 - l3 * l3) / (2.0 * l2 * d)
+    reach = abs(cos_al) <= 1.0 + 1e-12
+    cos_al = min(1.0, max(-1.0, cos_al))
+    sin_al = math.sqrt(1.0 - cos_al * cos_al)
+    cphi, sphi = rho / d, h / d
+    c2 = cphi * cos_al + sphi * sin_al
+    s2 = sphi * cos_al - cphi * sin_al
+    u, v = c1 * ax + s1 * ay, -az
+    n = math.hypot(u, v) or 1.0
+    s4, c4 = v / n, u / n
+    lower5 = limits.lower[4]
+    th5 = (math.atan2(-s1 * xx + c1 * xy, -(s4 * (c1 * xx + s1 * xy) + c4 * xz)) - lower5) % (2 * math.pi) + lower5
+    th = np.array([math.atan2(s1, c1), math.atan2(s2, c2), math.atan2(h - l2 * s2, rho - l2 * c2),
+                   math.atan2(v, u), th5])
+    res = ox * ay - oy * ax + tool.l6 * float(T[2, 1])
+    ok = reach and abs(res) <= constraint_tol and all(
+        lo - limit_tol <= t <= hi + limit_tol for t, lo, hi in zip(th, limits.lower, limits.upper))
+    return th, bool(ok)
+
+
+def _columns(T: np.ndarray):
+    return ((T[..., 0, 3], T[..., 1, 3], T[..., 2, 3]),
+            (T[..., 0, 0], T[..., 1, 0], T[..., 2, 0]),
+            (T[..., 0, 2], T[..., 1, 2], T[..., 2, 2]))
 
 
 def inverse_kinematics(
@@ -322,47 +465,32 @@ def inverse_kinematics(
     """Closed-form inverse kinematics (one step, no iteration) of tool poses (..., 4, 4).
 
     Steps: wrist centre w = O6 − l6·x − (λ5 + λ6)·a; Θ'1 = atan2(wy, wx) (or + π);
-    Θ'2, Θ'3 from the planar two-link triangle in the arm plane; Θ'4 = atan2(−az, a·u1)
-    with u1 = (c1, s1, 0); Θ'5 from Ry(90° + Θ'4)ᵀ·Rz(Θ'1)ᵀ·R = Rz(Θ'5), wrapped into the
-    Θ'5 window, with Θ'5 ± 360° as the alternative. Where the wrist is on the column axis
-    Θ'1 is taken from the roll axis (or 0 if that is vertical too).
+    Θ'2, Θ'3 from the planar two-link triangle in the arm plane (both elbows);
+    Θ'4 = atan2(−az, a·u1) with u1 = (c1, s1, 0); Θ'5 = atan2(x·y1, −(s4·x·u1 + c4·xz)),
+    which is Rz(Θ'5) = Ry(90° + Θ'4)ᵀ·Rz(Θ'1)ᵀ·R read off, wrapped into the Θ'5 window, with
+    Θ'5 ± 360° as the alternative. Where the wrist is on the column axis Θ'1 is taken from the
+    roll axis (or 0 if that is vertical too).
 
     ``constraint_tol`` [m] bounds |constraint residual| for ``valid``; ``limit_tol`` [rad]
-    widens the joint limits. Returns an :class:`IKResult`.
+    widens the joint limits. Returns an :class:`IKResult`. For large batches where only the
+    solution in the working space is wanted, :func:`inverse_kinematics_batch` is faster.
     """
     T = _as_array(pose, (4, 4), "pose")
-    rot = T[..., :3, :3]
-    o = T[..., :3, 3]
-    x = rot[..., :, 0]
-    a = rot[..., :, 2]
-    w = o - tool.l6 * x - (params.LAMBDA5 + tool.lambda6) * a
-    rho_w = np.hypot(w[..., 0], w[..., 1])
-    az_w = np.arctan2(w[..., 1], w[..., 0])
-    az_a = np.arctan2(a[..., 1], a[..., 0])
-    on_axis = rho_w < 1e-12
-    th1_main = np.where(on_axis, np.where(np.hypot(a[..., 0], a[..., 1]) > 1e-12, az_a, 0.0), az_w)
+    o, x, a = _columns(T)
     lo = limits.lower_array
     hi = limits.upper_array
     shape = T.shape[:-2]
     sols = np.empty(shape + (8, 5))
     reach_all = np.empty(shape + (8,), dtype=bool)
-    h = params.L1 - w[..., 2]
-    for i1, th1 in enumerate((th1_main, th1_main + np.pi)):
-        th1w = (th1 + np.pi) % (2 * np.pi) - np.pi
-        c1, s1 = np.cos(th1w), np.sin(th1w)
-        rho = c1 * w[..., 0] + s1 * w[..., 1]
-        th2, th3, reach = _planar(rho, h)
-        th4 = np.arctan2(-a[..., 2], c1 * a[..., 0] + s1 * a[..., 1])
-        m = np.swapaxes(rot_z(th1w) @ rot_y(HALF_PI + th4), -1, -2) @ rot
-        th5 = wrap_to_window(np.arctan2(m[..., 1, 0], m[..., 0, 0]), lo[4])
-        alt5 = np.where(th5 < lo[4] + np.pi, th5 + 2 * np.pi, th5 - 2 * np.pi)
-        for ie in range(2):
+    for i1, flip in enumerate((False, True)):
+        for ie, elbow in enumerate((1, -1)):
+            th, reach = _branch(o, x, a, tool, lo[4], flip, elbow)
+            th5 = th[4]
+            alt5 = np.where(th5 < lo[4] + np.pi, th5 + 2 * np.pi, th5 - 2 * np.pi)
             for i5, t5 in enumerate((np.minimum(th5, alt5), np.maximum(th5, alt5))):
                 k = i1 * 4 + ie * 2 + i5
-                sols[..., k, 0] = th1w
-                sols[..., k, 1] = th2[..., ie]
-                sols[..., k, 2] = th3[..., ie]
-                sols[..., k, 3] = th4
+                for j in range(4):
+                    sols[..., k, j] = th[j]
                 sols[..., k, 4] = t5
                 reach_all[..., k] = reach
     in_lim = np.all((sols >= lo - limit_tol) & (sols <= hi + limit_tol), axis=-1)
@@ -385,6 +513,51 @@ def inverse_kinematics(
         tool=tool,
         constraint_tol=constraint_tol,
     )
+
+
+def inverse_kinematics_batch(
+    pose,
+    tool: Tool = Tool(),
+    *,
+    limits: params.JointLimits = params.LIMITS,
+    constraint_tol: float = 1e-9,
+    limit_tol: float = 1e-9,
+    chunk: int = 16384,
+    threads: int | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The working-space solution only, for large batches: (Θ' (..., 5) [rad], valid (...)).
+
+    Inside the IRb-6's limits only one branch can be admissible (the other elbow has
+    Θ'3 − Θ'2 < 0, the other Θ'1 reaches backwards), so this computes that branch alone, in
+    cache-sized chunks on ``threads`` threads (default: the machine's cores; numpy releases
+    the GIL). ``valid`` means as in :func:`inverse_kinematics`; where Θ'5 sits on the window's
+    edge its ± 360° twin is also admissible and only :func:`inverse_kinematics` lists it.
+    """
+    T = _as_array(pose, (4, 4), "pose")
+    if T.ndim == 2:  # one pose: plain floats are ten times faster than numpy here
+        th, ok = _working_branch_scalar(T, tool, limits, constraint_tol, limit_tol)
+        return (np.zeros(5) if th is None else th), np.bool_(ok)
+    flat = T.reshape(-1, 4, 4)
+    n = flat.shape[0]
+    out = np.empty((n, 5))
+    valid = np.empty(n, dtype=bool)
+    lo = limits.lower_array - limit_tol
+    hi = limits.upper_array + limit_tol
+
+    def work(start: int, stop: int) -> None:
+        blk = flat[start:stop]
+        o, x, a = _columns(blk)
+        th, reach = _branch(o, x, a, tool, limits.lower[4], False, 1)
+        res = o[0] * a[1] - o[1] * a[0] + tool.l6 * blk[:, 2, 1]
+        ok = reach & (np.abs(res) <= constraint_tol)
+        dst = out[start:stop]
+        for j in range(5):
+            dst[:, j] = th[j]
+            ok &= (th[j] >= lo[j]) & (th[j] <= hi[j])
+        valid[start:stop] = ok
+
+    _in_chunks(n, chunk, work, threads)
+    return out.reshape(T.shape[:-2] + (5,)), valid.reshape(T.shape[:-2])
 
 
 def singular_states(theta, tol: float = 1e-6, *, limits: params.JointLimits = params.LIMITS):

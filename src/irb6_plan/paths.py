@@ -144,7 +144,7 @@ class SegmentPath:
                 lo = mid
         return hi
 
-    def distance_to_path(self, points, s_lo, s_hi, samples: int = 65) -> np.ndarray:
+    def distance_to_path(self, points, s_lo, s_hi, samples: int = 17) -> np.ndarray:
         """Distance [m] of points (..., 3) from the path between shape parameters s_lo and s_hi
         (...): exact for a line, the distance to a ``samples``-point polyline otherwise."""
         pts = np.asarray(points, dtype=float)

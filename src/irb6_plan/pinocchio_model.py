@@ -46,11 +46,10 @@ def jacobian_singularity(model, data, q, frame_id: int, sigma_tol: float = DEFAU
 
     qq = np.asarray(q, dtype=float)
     flat = qq.reshape(-1, qq.shape[-1])
-    svals = []
-    for qi in flat:
-        j = pin.computeFrameJacobian(model, data, qi, frame_id, pin.LOCAL_WORLD_ALIGNED)
-        svals.append(np.linalg.svd(j, compute_uv=False))
-    sv = np.array(svals).reshape(qq.shape[:-1] + (-1,))
+    jac = np.empty((flat.shape[0], 6, model.nv))
+    for i, qi in enumerate(flat):
+        jac[i] = pin.computeFrameJacobian(model, data, qi, frame_id, pin.LOCAL_WORLD_ALIGNED)
+    sv = np.linalg.svd(jac, compute_uv=False).reshape(qq.shape[:-1] + (-1,))
     smin = sv[..., -1]
     with np.errstate(divide="ignore"):
         cond = np.where(smin > 0, sv[..., 0] / np.where(smin > 0, smin, 1.0), np.inf)

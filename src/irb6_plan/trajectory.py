@@ -221,6 +221,8 @@ def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aif
     sig = arrays["sigma_min"]
     from .pinocchio_model import DEFAULT_SIGMA_TOL
 
+    verified = bool(np.isfinite(arrays["pinocchio_position_error_m"]).any())
+
     summary = {
         "task": task.source,
         "generation": task.generation.kind,
@@ -251,8 +253,10 @@ def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aif
         "singular_fulcrums": at_states,
         "choices": [c.as_dict() for c in choices],
         "pinocchio": {
-            "max_position_error_m": _f(np.nanmax(arrays["pinocchio_position_error_m"])) if n else 0.0,
-            "max_orientation_error_deg": _f(np.rad2deg(np.nanmax(arrays["pinocchio_orientation_error_rad"]))) if n else 0.0,
+            "verified": verified,
+            "max_position_error_m": _f(np.nanmax(arrays["pinocchio_position_error_m"])) if verified else float("nan"),
+            "max_orientation_error_deg": (_f(np.rad2deg(np.nanmax(arrays["pinocchio_orientation_error_rad"])))
+                                          if verified else float("nan")),
             "min_sigma": _f(np.nanmin(sig)) if np.isfinite(sig).any() else float("nan"),
             "min_sigma_index": int(np.nanargmin(sig) + 1) if np.isfinite(sig).any() else None,
             "jacobian_singular_fulcrums": [int(j + 1) for j in np.flatnonzero(sig < DEFAULT_SIGMA_TOL)][:200],
