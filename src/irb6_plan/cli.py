@@ -1,4 +1,4 @@
-"""The command line: ``irb6-plan plan | dialog | demo | bench``.
+"""The command line: ``irb6-plan plan | dialog | view | plot | demo | bench``.
 
 Bad input of any kind ends with one line on stderr naming the file, the key and the value,
 and exit status 2; nothing is written. Heavy modules (Pinocchio) load only in the commands
@@ -127,6 +127,98 @@ def cmd_dialog(args) -> int:
     return _run_plan(task, out, args.quiet, chooser=ask_chooser(input, print))
 
 
+def _load_for_face(source: str, dp: float | None, quiet: bool = True):
+    """A task file (planned now) or a trajectory CSV: (columns, DP or None, SceneData loader)."""
+    p = Path(source)
+    if p.suffix.lower() == ".toml":
+        from .plan2 import plan
+        from .task import load_task
+
+        traj = plan(load_task(p))
+        return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj
+    if p.suffix.lower() == ".csv":
+        from .trajectory import read_csv
+
+        if not p.is_file():
+            raise PlanError(f"{source}: no such file")
+        try:
+            cols = read_csv(p)
+        except (ValueError, IndexError, KeyError) as exc:
+            raise PlanError(f"{source}: not a trajectory CSV written by irb6-plan ({exc})") from None
+        return cols, dp, None
+    raise PlanError(f"{source}: give a task file (.toml) or a trajectory (.csv)")
+
+
+def _parse_pose(text: str):
+    import numpy as np
+
+    try:
+        vals = [float(v) for v in text.replace(" ", "").split(",")]
+    except ValueError:
+        raise PlanError(f"--pose {text!r}: give five link angles in degrees, e.g. '0,-90,0,0,0'") from None
+    if len(vals) != 5 or not all(np.isfinite(vals)):
+        raise PlanError(f"--pose {text!r}: give five finite link angles in degrees, e.g. '0,-90,0,0,0'")
+    return np.deg2rad(vals)
+
+
+def cmd_view(args) -> int:
+    from .viewer import Scene, SceneData, write_html
+
+    if args.pose is not None:
+        from .kinematics import Tool
+        from .params import LIMITS
+
+        th = _parse_pose(args.pose)
+        if not bool(LIMITS.contains(th)):
+            print("note: this pose is outside the joint limits", file=sys.stderr)
+        data = SceneData.single_pose(th, Tool(*args.tool) if args.tool else Tool())
+        animate = False
+    else:
+        if args.source is None:
+            raise PlanError("view: give a task file (.toml), a trajectory (.csv) or --pose")
+        cols, dp, traj = _load_for_face(args.source, args.dp)
+        data = SceneData.from_trajectory(traj) if traj is not None else SceneData.from_csv(args.source, dp)
+        animate = not args.no_animation
+    if args.html:
+        out = Path(args.html)
+        if not (out.parent if str(out.parent) else Path(".")).is_dir():
+            raise PlanError(f"--html {args.html}: folder does not exist")
+        write_html(data, out, title=f"irb6_plan: {args.source or 'pose ' + args.pose}", animate=animate)
+        print(f"wrote {out}")
+        return 0
+    import meshcat
+
+    vis = meshcat.Visualizer()
+    scene = Scene(data, viewer=vis)
+    if animate:
+        scene.animate()
+    print(f"meshcat scene at {vis.url()} (Ctrl-C to stop)")
+    if args.seconds is not None:
+        import time
+
+        time.sleep(args.seconds)
+        return 0
+    import time
+
+    while True:  # pragma: no cover - interactive
+        time.sleep(1.0)
+
+
+def cmd_plot(args) -> int:
+    from .plots import write_plot
+
+    out = Path(args.output)
+    if out.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise PlanError(f"output {args.output}: unknown format {out.suffix!r}; use .png, .pdf or .svg")
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        raise PlanError(f"output {args.output}: folder does not exist")
+    cols, dp, _ = _load_for_face(args.source, args.dp)
+    write_plot(cols, out, dp, title=str(args.source))
+    if not args.quiet:
+        print(f"wrote {out}")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from .bench import main as bench_main
 
@@ -151,6 +243,21 @@ def build_parser() -> argparse.ArgumentParser:
     pd.set_defaults(func=cmd_dialog)
     pm = sub.add_parser("demo", help="print the home pose and an IK round trip")
     pm.set_defaults(func=cmd_demo)
+    pv = sub.add_parser("view", help="meshcat scene of a trajectory (.csv), a task (.toml) or one pose")
+    pv.add_argument("source", nargs="?", help="trajectory CSV or task TOML")
+    pv.add_argument("--pose", help="show one pose: five link angles in degrees, 'th1,th2,th3,th4,th5'")
+    pv.add_argument("--tool", type=float, nargs=2, metavar=("L6", "LAMBDA6"), help="tool for --pose [m]")
+    pv.add_argument("--html", help="write the scene (animation included) to one offline HTML file")
+    pv.add_argument("--dp", type=float, help="tube diameter DP [m] for a CSV (a task file has its own)")
+    pv.add_argument("--no-animation", action="store_true", help="static scene")
+    pv.add_argument("--seconds", type=float, help="live mode: serve this long, then stop")
+    pv.set_defaults(func=cmd_view)
+    pl = sub.add_parser("plot", help="the paper's Figures 7a, 7b, 8 and the tube and singularity panels")
+    pl.add_argument("source", help="trajectory CSV or task TOML")
+    pl.add_argument("-o", "--output", required=True, help="figure file: .png, .pdf or .svg")
+    pl.add_argument("--dp", type=float, help="tube diameter DP [m] for a CSV (a task file has its own)")
+    pl.add_argument("-q", "--quiet", action="store_true")
+    pl.set_defaults(func=cmd_plot)
     pb = sub.add_parser("bench", help="run the benchmarks and print the table")
     pb.add_argument("--quick", action="store_true", help="small sizes")
     pb.add_argument("--json", default=None, help="also write the results to this JSON file")

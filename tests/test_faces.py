@@ -1,0 +1,148 @@
+"""The faces: the meshcat scene (offline HTML, rendered by headless Chromium), plots, view."""
+
+import base64
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from irb6_plan.cli import main
+
+PAPER = Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def _commands(html: str) -> list[dict]:
+    import umsgpack
+
+    blob = re.search(r"var commands = (\[.*?\]);", html, re.S).group(1)
+    return [umsgpack.unpackb(base64.b64decode(c)) for c in json.loads(blob)]
+
+
+def test_html_scene_holds_robot_path_markers_and_animation(tmp_path):
+    out = tmp_path / "scene.html"
+    assert main(["view", str(PAPER), "--html", str(out)]) == 0
+    html = out.read_text()
+    assert "MeshCat.Viewer" in html and "<script src=" not in html  # self-contained
+    cmds = _commands(html)
+    paths = {c.get("path", "") for c in cmds}
+    for part in ("/meshcat/irb6/visuals/", "/meshcat/trajectory/ideal_path", "/meshcat/trajectory/MFPs",
+                 "/meshcat/trajectory/AFPs", "/meshcat/trajectory/AIFPs", "/meshcat/trajectory/tube/",
+                 "/meshcat/trajectory/tool_frame"):
+        assert any(part in p for p in paths), part
+    anim = [c for c in cmds if c["type"] == "set_animation"]
+    assert len(anim) == 1
+    tracks = {a["path"] for a in anim[0]["animations"]}
+    assert "/meshcat/trajectory/tool_frame" in tracks
+    assert sum("/irb6/visuals/" in p for p in tracks) >= 7  # every link moves
+    # Real time: 1 s of trajectory at 30 frames a second.
+    clip = anim[0]["animations"][0]["clip"]
+    times = [k["time"] for k in clip["tracks"][0]["keys"]]
+    assert len(times) == 31 and clip["fps"] == pytest.approx(30.0)
+
+
+def _screenshot(html: Path, png: Path, tmp_path: Path) -> None:
+    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+           "--use-angle=swiftshader", "--disable-quic", "--no-first-run", "--disable-background-networking",
+           "--disable-component-update", "--disable-sync", f"--user-data-dir={tmp_path / 'chromium'}",
+           "--window-size=900,700", "--virtual-time-budget=4000", f"--screenshot={png}", html.as_uri()]
+    subprocess.run(cmd, capture_output=True, timeout=120, check=False)
+    assert png.exists(), "Chromium wrote no screenshot"
+
+
+def _orange_pixels(png: Path) -> int:
+    from PIL import Image
+
+    with Image.open(png) as im:
+        img = np.asarray(im.convert("RGB")).astype(int)
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return int(np.sum((r > 180) & (g > 70) & (g < 190) & (b < 90)))
+
+
+@pytest.mark.skipif(CHROMIUM is None and not os.environ.get("CI"),
+                    reason="headless Chromium not installed (.ci/run installs it; CI fails without it)")
+def test_chromium_draws_the_robot(tmp_path):
+    assert CHROMIUM, "Chromium is required in CI (Debian package chromium)"
+    html, png = tmp_path / "scene.html", tmp_path / "shot.png"
+    assert main(["view", str(PAPER), "--html", str(html), "--no-animation"]) == 0
+    _screenshot(html, png, tmp_path)
+    drawn = _orange_pixels(png)
+    assert drawn > 2000, f"only {drawn} robot-coloured pixels: the arm is not drawn"
+    # The control: the same page without the robot's commands shows no robot colour.
+    text = html.read_text()
+    cmds = json.loads(re.search(r"var commands = (\[.*?\]);", text, re.S).group(1))
+    keep = [c for c, d in zip(cmds, _commands(text), strict=True) if "/irb6/" not in d.get("path", "")]
+    empty = tmp_path / "empty.html"
+    empty.write_text(text.replace(json.dumps(cmds), json.dumps(keep)))
+    png2 = tmp_path / "empty.png"
+    _screenshot(empty, png2, tmp_path)
+    assert _orange_pixels(png2) < drawn / 20
+
+
+def test_view_pose_and_errors(tmp_path, capsys):
+    out = tmp_path / "pose.html"
+    assert main(["view", "--pose", "0,-90,0,0,0", "--html", str(out)]) == 0
+    cmds = _commands(out.read_text())
+    assert not any(c["type"] == "set_animation" for c in cmds)
+    capsys.readouterr()
+    assert main(["view", "--pose", "0,-90,0", "--html", str(out)]) == 2
+    assert "give five" in capsys.readouterr().err
+    assert main(["view", "nothing.txt", "--html", str(out)]) == 2
+    assert main(["view", "missing.csv", "--html", str(out)]) == 2
+
+
+def test_view_from_csv_recovers_the_tool(tmp_path):
+    from irb6_plan.viewer import SceneData
+
+    csv = tmp_path / "t.csv"
+    mixed = PAPER.parent / "mixed_rough.toml"
+    assert main(["plan", str(mixed), "-o", str(csv), "-q"]) == 0
+    data = SceneData.from_csv(csv, 0.001)
+    assert data.tool.l6 == pytest.approx(0.05, abs=1e-12)
+    assert data.tool.lambda6 == pytest.approx(0.12, abs=1e-12)
+    assert main(["view", str(csv), "--dp", "0.001", "--html", str(tmp_path / "v.html")]) == 0
+
+
+def test_plot_writes_the_figure_sheet(tmp_path, capsys):
+    png = tmp_path / "fig.png"
+    assert main(["plot", str(PAPER), "-o", str(png)]) == 0
+    from PIL import Image
+
+    with Image.open(png) as im:
+        w, h = im.size
+    assert w > 800 and h > 1500
+    csv = tmp_path / "t.csv"
+    assert main(["plan", str(PAPER), "-o", str(csv), "-q"]) == 0
+    assert main(["plot", str(csv), "-o", str(tmp_path / "fig.svg"), "--dp", "0.0002", "-q"]) == 0
+    assert "Figure 8" in (tmp_path / "fig.svg").read_text()
+    capsys.readouterr()
+    assert main(["plot", str(csv), "-o", str(tmp_path / "fig.bmp")]) == 2
+    assert "unknown format '.bmp'" in capsys.readouterr().err
+
+
+def test_plot_panels_from_columns():
+    from irb6_plan.plan2 import plan
+    from irb6_plan.plots import plot_columns
+    from irb6_plan.task import load_task
+
+    traj = plan(load_task(PAPER))
+    fig = plot_columns(traj.columns(), 0.0002)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert any("Figure 7a" in t for t in titles) and any("Figure 7b" in t for t in titles)
+    assert any("Figure 8" in t for t in titles)
+    # The Θ'5 window jump is shaded on the singular-value panel.
+    assert any(len(ax.patches) > 0 for ax in fig.axes[4:])
+
+
+def test_live_view_serves_and_stops(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "irb6_plan.cli", "view", "--pose", "0,-90,0,0,0",
+                        "--seconds", "0.5"], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "meshcat scene at http://127.0.0.1:" in r.stdout
