@@ -264,3 +264,34 @@ def test_trajectory_tool_offset_changes_the_constraint():
     # The first three MFPs were given to 1e-6: residuals tiny; the nondefined one was projected.
     res = [m["residual_m"] for m in traj.summary["mfp_constraint"]]
     assert max(abs(r) for r in res[:2]) < 1e-6
+
+
+def test_mfp_exactly_at_roll_vertical_is_announced():
+    """Θ = 0: the roll axis vertical, only Φ + Ψ defined; Θ'1 follows the wrist, one solution."""
+    import tomllib
+
+    src = (Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))).read_text()
+    task = parse_task(tomllib.loads(src.replace("[135.0, 359.0, 0.0]", "[135.0, 0.0, 0.0]")), "vertical.toml")
+    traj = plan(task)
+    first = traj.summary["singular_fulcrums"][0]
+    assert first["index"] == 1 and "roll_vertical" in first["states"]
+    assert traj.link_rad[0, 3] == pytest.approx(-math.pi / 2)
+    check_guarantees(traj.columns(), task)
+
+
+def test_rank_loss_states_lie_outside_the_working_space():
+    """The column axis (flange on it, roll vertical) and a stretched arm cannot be planned:
+    the MFP is reported out of the working space with the nearest admissible pose."""
+    import tomllib
+
+    from irb6_plan import UnreachableError
+
+    src = (Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))).read_text()
+    on_axis = src.replace("[-0.60, 0.60, 1.0]", "[0.0, 0.0, 1.5]").replace(
+        "orientation = { euler = [135.0, 359.0, 0.0] }", "orientation = { psi = 0.0 }")
+    with pytest.raises(UnreachableError, match=r"fulcrum\[0\].*nearest admissible pose"):
+        plan(parse_task(tomllib.loads(on_axis), "axis.toml"))
+    stretched = src.replace("[-0.60, 0.60, 1.0]", "[1.24, 0.0, 1.2]").replace(
+        "orientation = { euler = [135.0, 359.0, 0.0] }", "orientation = { euler = [0.0, 90.0, 0.0] }")
+    with pytest.raises(UnreachableError, match=r"fulcrum\[0\]"):
+        plan(parse_task(tomllib.loads(stretched), "stretched.toml"))
