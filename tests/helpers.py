@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import tomllib
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
@@ -95,3 +98,20 @@ def check_guarantees(cols: dict, task, tol_path=1e-9, tol_pin=1e-9) -> dict:
 
 def angle_close(a_deg, b_deg, tol=1e-9) -> bool:
     return abs(math.remainder(a_deg - b_deg, 360.0)) < tol
+
+
+PAPER_PATH = Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))
+PAPER_TEXT = PAPER_PATH.read_text()
+P_EULER = "orientation = { euler = [135.0, 359.0, 0.0] }"
+K_EULER = "orientation = { euler = [137.29, 1.0, 180.0] }"
+
+
+def paper_variant(*replacements: tuple[str, str], name: str = "variant.toml"):
+    """The paper's example task with text replacements applied (each must match)."""
+    from irb6_plan.task import parse_task
+
+    text = PAPER_TEXT
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new)
+    return parse_task(tomllib.loads(text), name)

@@ -8,8 +8,8 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from irb6_plan import (
-    KinematicsInputError,
     LIMITS,
+    KinematicsInputError,
     SingularState,
     Tool,
     constraint_residual,

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import check_guarantees
+from helpers import K_EULER, P_EULER, check_guarantees, paper_variant
 
 from irb6_plan import FulcrumBoundError, SingularStateError, Tool
 from irb6_plan.actuators import to_actuators
@@ -162,10 +162,8 @@ def test_tube_error_when_no_spacing_keeps_the_tube():
     """A Θ'5 window jump with l6 ≠ 0 swings the tool point round the roll axis: impossible."""
     from irb6_plan import TubeError
 
-    src = (Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))).read_text()
-    import tomllib
-
-    task = parse_task(tomllib.loads(src.replace("l6 = 0.0", "l6 = 0.02").replace("orientation = { euler = [137.29, 1.0, 180.0] }", "orientation = { psi = 180.0 }").replace("orientation = { euler = [135.0, 359.0, 0.0] }", "orientation = { psi = 0.0 }")), "jump.toml")
+    task = paper_variant(("l6 = 0.0", "l6 = 0.02"), (K_EULER, "orientation = { psi = 180.0 }"),
+                         (P_EULER, "orientation = { psi = 0.0 }"), name="jump.toml")
     with pytest.raises(TubeError, match="leaves the tube of diameter DP"):
         plan(task)
 
@@ -180,12 +178,9 @@ def test_corrections_are_reported_and_inside_limits():
 
 
 def _edge_task(policy):
-    text = (Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))).read_text()
-    text = text.replace('singular = "nearest"', f'singular = "{policy}"')
-    text = text.replace("[135.0, 359.0, 0.0]", "[135.0, 359.0, 200.0]").replace("[137.29, 1.0, 180.0]", "[137.29, 1.0, 270.0]")
-    import tomllib
-
-    return parse_task(tomllib.loads(text), "edge.toml")
+    return paper_variant(('singular = "nearest"', f'singular = "{policy}"'),
+                         ("[135.0, 359.0, 0.0]", "[135.0, 359.0, 200.0]"),
+                         ("[137.29, 1.0, 180.0]", "[137.29, 1.0, 270.0]"), name="edge.toml")
 
 
 def test_singular_policy_nearest_first_error():
@@ -244,10 +239,7 @@ orientation = { euler = [6.340191745909909, 90.0, 100.0] }
 
 
 def test_mfps_closer_than_dp():
-    import tomllib
-
-    src = (Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))).read_text()
-    task = parse_task(tomllib.loads(src.replace("[-0.65, 0.60, 1.0]", "[-0.60005, 0.60, 1.0]").replace("137.29", "135.0")), "close.toml")
+    task = paper_variant(("[-0.65, 0.60, 1.0]", "[-0.60005, 0.60, 1.0]"), ("137.29", "135.0"), name="close.toml")
     traj = plan(task)
     check_guarantees(traj.columns(), task)
 
@@ -268,10 +260,7 @@ def test_trajectory_tool_offset_changes_the_constraint():
 
 def test_mfp_exactly_at_roll_vertical_is_announced():
     """Θ = 0: the roll axis vertical, only Φ + Ψ defined; Θ'1 follows the wrist, one solution."""
-    import tomllib
-
-    src = (Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))).read_text()
-    task = parse_task(tomllib.loads(src.replace("[135.0, 359.0, 0.0]", "[135.0, 0.0, 0.0]")), "vertical.toml")
+    task = paper_variant(("[135.0, 359.0, 0.0]", "[135.0, 0.0, 0.0]"), name="vertical.toml")
     traj = plan(task)
     first = traj.summary["singular_fulcrums"][0]
     assert first["index"] == 1 and "roll_vertical" in first["states"]
@@ -282,16 +271,12 @@ def test_mfp_exactly_at_roll_vertical_is_announced():
 def test_rank_loss_states_lie_outside_the_working_space():
     """The column axis (flange on it, roll vertical) and a stretched arm cannot be planned:
     the MFP is reported out of the working space with the nearest admissible pose."""
-    import tomllib
-
     from irb6_plan import UnreachableError
 
-    src = (Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))).read_text()
-    on_axis = src.replace("[-0.60, 0.60, 1.0]", "[0.0, 0.0, 1.5]").replace(
-        "orientation = { euler = [135.0, 359.0, 0.0] }", "orientation = { psi = 0.0 }")
+    on_axis = paper_variant(("[-0.60, 0.60, 1.0]", "[0.0, 0.0, 1.5]"), (P_EULER, "orientation = { psi = 0.0 }"))
     with pytest.raises(UnreachableError, match=r"fulcrum\[0\].*nearest admissible pose"):
-        plan(parse_task(tomllib.loads(on_axis), "axis.toml"))
-    stretched = src.replace("[-0.60, 0.60, 1.0]", "[1.24, 0.0, 1.2]").replace(
-        "orientation = { euler = [135.0, 359.0, 0.0] }", "orientation = { euler = [0.0, 90.0, 0.0] }")
+        plan(on_axis)
+    stretched = paper_variant(("[-0.60, 0.60, 1.0]", "[1.24, 0.0, 1.2]"),
+                              (P_EULER, "orientation = { euler = [0.0, 90.0, 0.0] }"))
     with pytest.raises(UnreachableError, match=r"fulcrum\[0\]"):
-        plan(parse_task(tomllib.loads(stretched), "stretched.toml"))
+        plan(stretched)

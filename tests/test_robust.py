@@ -2,13 +2,11 @@
 guarantee or raise one of the package's own errors; IK near every singular state and limit."""
 
 import math
-import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import check_guarantees
-from hypothesis import HealthCheck, assume, given, settings
+from helpers import PAPER_TEXT, check_guarantees, paper_variant
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from irb6_plan import LIMITS, PlanError, TaskError, Tool, forward_kinematics, inverse_kinematics
@@ -68,7 +66,8 @@ def test_planner_meets_every_guarantee_or_raises_its_own_error(data):
     assert np.all(np.isfinite(traj.actuator_rad))
 
 
-BASE = (Path(__file__).parent.parent / "src" / "irb6_plan" / "data" / "examples" / "paper_example.toml").read_text()
+BASE = PAPER_TEXT
+STILL = (("[-0.65, 0.60, 1.0]", "[-0.60, 0.60, 1.0]"), ("[137.29, 1.0, 180.0]", "[135.0, 359.0, 0.0]"))
 
 
 @settings(max_examples=300, deadline=None)
@@ -149,15 +148,13 @@ def test_ik_fuzz_near_singular_states_and_limits(base, l6, lam6):
 
 @pytest.mark.parametrize("theta_deg", [359.0, 359.999999, 0.000001, 360.0, 0.0, 1.0])
 def test_theta_near_0_and_360(theta_deg):
-    text = BASE.replace("[135.0, 359.0, 0.0]", f"[135.0, {theta_deg!r}, 0.0]")
-    task = parse_task(tomllib.loads(text), "edge.toml")
+    task = paper_variant(("[135.0, 359.0, 0.0]", f"[135.0, {theta_deg!r}, 0.0]"), name="edge.toml")
     traj = plan(task)
     check_guarantees(traj.columns(), task)
 
 
 def test_zero_length_segment_same_orientation():
-    text = BASE.replace("[-0.65, 0.60, 1.0]", "[-0.60, 0.60, 1.0]").replace("[137.29, 1.0, 180.0]", "[135.0, 359.0, 0.0]")
-    task = parse_task(tomllib.loads(text), "still.toml")
+    task = paper_variant(*STILL, name="still.toml")
     traj = plan(task)
     assert traj.summary["afp_divisions"][0]["n"] == 125  # the time term alone
     assert np.abs(traj.position_m - [-0.6, 0.6, 1.0]).max() < 1e-12
@@ -165,6 +162,5 @@ def test_zero_length_segment_same_orientation():
 
 
 def test_same_position_different_time_only_no_motion():
-    text = BASE.replace("[-0.65, 0.60, 1.0]", "[-0.60, 0.60, 1.0]").replace("[137.29, 1.0, 180.0]", "[135.0, 359.0, 0.0]").replace('kind = "rough"', 'kind = "free"')
-    traj = plan(parse_task(tomllib.loads(text), "still.toml"))
+    traj = plan(paper_variant(*STILL, ('kind = "rough"', 'kind = "free"'), name="still.toml"))
     assert np.ptp(traj.link_rad, axis=0).max() == 0

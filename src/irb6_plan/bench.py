@@ -260,7 +260,8 @@ def format_table(res: dict) -> str:
         f"| IK with all eight branches | {k['ik_all_branches_poses_per_s']:.3g} poses/s | |",
         f"| batched FK | {k['fk_poses_per_s']:.3g} poses/s | >= IK |",
         f"| IK largest position error | {k['ik_max_position_error_m']:.1e} m | <= 1e-9 m |",
-        f"| IK distance to the 5e7 poses/s limit | x{k['ik_arithmetic_limit_poses_per_s'] / k['ik_batch_poses_per_s']:.1f} | |",
+        f"| IK distance to the 5e7 poses/s limit | "
+        f"x{k['ik_arithmetic_limit_poses_per_s'] / k['ik_batch_poses_per_s']:.1f} | |",
         f"| single pose, inverse_kinematics | {k['ik_single_pose_s'] * 1e6:.1f} us | |",
         f"| single pose, inverse_kinematics_batch | {k['ik_single_pose_batch_api_s'] * 1e6:.1f} us | |",
         f"| Pinocchio CLIK, {c['poses']} poses | {c['clik_s_per_pose'] * 1e3:.2f} ms/pose, "

@@ -444,7 +444,7 @@ def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits
                    math.atan2(v, u), th5])
     res = ox * ay - oy * ax + tool.l6 * float(T[2, 1])
     ok = reach and abs(res) <= constraint_tol and all(
-        lo - limit_tol <= t <= hi + limit_tol for t, lo, hi in zip(th, limits.lower, limits.upper))
+        lo - limit_tol <= t <= hi + limit_tol for t, lo, hi in zip(th, limits.lower, limits.upper, strict=True))
     return th, bool(ok)
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kinematics import Tool
+from .rotations import rotation_angle
 from .urdf import FLANGE_FRAME, link_to_urdf, urdf_path
 
 __all__ = ["IRb6Pinocchio", "JacobianReport", "Verification", "jacobian_singularity"]
@@ -129,15 +130,7 @@ class IRb6Pinocchio:
         fk = self.forward_kinematics(theta)
         T = np.asarray(pose, dtype=float)
         dp = np.linalg.norm(fk[..., :3, 3] - T[..., :3, 3], axis=-1)
-        rel = np.swapaxes(T[..., :3, :3], -1, -2) @ fk[..., :3, :3]
-        cos_angle = np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-        # arccos loses precision near 0; use the skew part for small angles.
-        skew = np.stack(
-            [rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0], rel[..., 1, 0] - rel[..., 0, 1]],
-            axis=-1,
-        )
-        sin_angle = 0.5 * np.linalg.norm(skew, axis=-1)
-        ang = np.arctan2(sin_angle, cos_angle)
+        ang = rotation_angle(T[..., :3, :3], fk[..., :3, :3])
         return Verification(
             float(np.max(dp)) if dp.size else 0.0,
             float(np.max(ang)) if ang.size else 0.0,

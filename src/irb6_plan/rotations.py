@@ -13,6 +13,7 @@ __all__ = [
     "local_frame",
     "matrix_to_euler_zyz",
     "rot_y",
+    "rotation_angle",
     "rot_z",
     "wrap_angle",
     "wrap_to_window",
@@ -143,3 +144,16 @@ def local_frame(position: np.ndarray, frame: str) -> np.ndarray:
         polar = np.arctan2(np.hypot(p[..., 0], p[..., 1]), p[..., 2])
         return rot_z(azimuth) @ rot_y(polar)
     raise ValueError(f"unknown frame {frame!r}; valid: 'cartesian', 'cylindrical', 'spherical'")
+
+
+def rotation_angle(ra: np.ndarray, rb: np.ndarray) -> np.ndarray:
+    """The angle [rad] of the rotation taking ``ra`` to ``rb`` (..., 3, 3): of raᵀ·rb.
+
+    atan2 of the skew part's norm and the trace term keeps full precision near 0 and π
+    (arccos of the trace alone loses half the digits near 0).
+    """
+    rel = np.swapaxes(ra, -1, -2) @ rb
+    cos_angle = np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    skew = np.stack([rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0],
+                     rel[..., 1, 0] - rel[..., 0, 1]], axis=-1)
+    return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), cos_angle)

@@ -1,7 +1,7 @@
 """PLAN2 (the paper's Section 2): main fulcrums -> AFPs (formula 1) -> AIFPs (formulas 2, 3)."""
 
-from .aifp import ORIENTATION_RATIO, initial_divisions_accurate, initial_divisions_rough, r2_m
 from .afp import afp_divisions
+from .aifp import ORIENTATION_RATIO, initial_divisions_accurate, initial_divisions_rough, r2_m
 from .generate import plan
 
 __all__ = [

@@ -17,13 +17,13 @@ from ..errors import FulcrumBoundError, TubeError
 from ..kinematics import SingularState, forward_kinematics, inverse_kinematics, singular_states
 from ..params import HOME_LINK_DEG, LIMITS
 from ..paths import SegmentPath
-from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, wrap_angle
+from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, rotation_angle, wrap_angle
 from ..task import Task
 from ..trajectory import KIND_AFP, KIND_AIFP, KIND_MFP, Trajectory, build_summary
 from .afp import afp_divisions, afp_external
 from .aifp import initial_divisions_accurate, initial_divisions_rough, probe_tube, subdivide
 from .mfp import pose_matrix, resolve_mfp, unique_rows
-from .workspace import Chooser, choose_solution, correct_into_workspace
+from .workspace import Chooser, choose_solution, correct_into_workspace, nearest_solution
 
 __all__ = ["plan"]
 
@@ -31,14 +31,6 @@ Progress = Callable[[int, int], None]
 
 MAX_HALVINGS = 30
 """How often an AFP interval may be halved to keep the actuator-space motion in the tube."""
-
-
-def _rotation_angle(ra: np.ndarray, rb: np.ndarray) -> np.ndarray:
-    rel = np.swapaxes(ra, -1, -2) @ rb
-    c = np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1) / 2, -1, 1)
-    skew = np.stack([rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0],
-                     rel[..., 1, 0] - rel[..., 0, 1]], -1)
-    return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), c)
 
 
 def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | None = None,
@@ -116,7 +108,7 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
                 path, a, b, fractions, tool, i)
             if g.kind == "free":
                 break
-            th_b = _nearest(b.alternatives, th[-1] if len(th) else prev)
+            th_b = nearest_solution(b.alternatives, th[-1] if len(th) else prev)
             ends = np.vstack([link[-1][-1:], th, th_b[None]])
             pts = np.vstack([pos[-1][-1:], pos_out, b.position_m[None]])
             act = to_actuators(ends)
@@ -222,7 +214,8 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
             for r in np.flatnonzero(outside):
                 corrections.append({"segment": int(iseg[m[r]]), "interval": int(m[r]), "kind": KIND_AIFP,
                                     "moved_m": float(np.linalg.norm(b_pose[r, :3, 3] - batch.pose[r, :3, 3])),
-                                    "turned_deg": float(np.rad2deg(_rotation_angle(b_pose[r, :3, :3], batch.pose[r, :3, :3]))),
+                                    "turned_deg": float(np.rad2deg(
+                                        rotation_angle(b_pose[r, :3, :3], batch.pose[r, :3, :3]))),
                                     "clamped_joints": []})
         ref = eul_a[m] + f[:, None] * wrap_angle(eul_a[m + 1] - eul_a[m])
         a_eul = matrix_to_euler_zyz(b_pose[:, :3, :3], reference=ref)
@@ -233,7 +226,7 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
             sel = iseg[m] == k
             if sel.any():
                 a_path[sel] = pth.distance_to_path(a_pos[sel], is_[m[sel], 0], is_[m[sel], 1])
-        a_ori = _rotation_angle(b_pose[:, :3, :3], euler_zyz_to_matrix(ref))
+        a_ori = rotation_angle(b_pose[:, :3, :3], euler_zyz_to_matrix(ref))
         kind_a = np.concatenate([kind_a, np.full(len(m), KIND_AIFP)])
         seg_a = np.concatenate([seg_a, iseg[m]])
         t_a = np.concatenate([t_a, a_t])
@@ -284,10 +277,6 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     return Trajectory(task=task, summary=summary, **traj_arrays)
 
 
-def _nearest(alternatives: np.ndarray, previous: np.ndarray) -> np.ndarray:
-    return alternatives[int(np.argmin(np.max(np.abs(alternatives - previous), axis=-1)))]
-
-
 def _segment_fulcrums(path, a, b, fractions, tool, i):
     """AFPs of one segment at ``fractions``: external coordinates, the closed-form inverse and
     the working-space correction. Returns the arrays and the corrections made."""
@@ -312,7 +301,7 @@ def _segment_fulcrums(path, a, b, fractions, tool, i):
             corr.append({
                 "segment": i, "afp": int(row + 1), "t_s": float(t[row + 1]), "kind": KIND_AFP,
                 "moved_m": float(np.linalg.norm(cpose[j, :3, 3] - T[row, :3, 3])),
-                "turned_deg": float(np.rad2deg(_rotation_angle(cpose[j, :3, :3], T[row, :3, :3]))),
+                "turned_deg": float(np.rad2deg(rotation_angle(cpose[j, :3, :3], T[row, :3, :3]))),
                 "clamped_joints": [int(k) + 1 for k in np.flatnonzero(clamp[j])],
             })
     return s, p, e, t, th, fixed, pos_out, e_out, corr, ik

@@ -8,8 +8,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConstraintError, UnreachableError
-from ..kinematics import Tool, constraint_residual, inverse_kinematics, nearest_admissible_pose
-from ..kinematics import solve_phi_for_constraint
+from ..kinematics import (
+    Tool,
+    constraint_residual,
+    inverse_kinematics,
+    nearest_admissible_pose,
+    solve_phi_for_constraint,
+)
 from ..rotations import euler_zyz_to_matrix, local_frame, matrix_to_euler_zyz, wrap_angle
 from ..task import MainFulcrum
 

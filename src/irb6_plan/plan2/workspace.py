@@ -9,10 +9,10 @@ from typing import Callable
 import numpy as np
 
 from ..errors import SingularStateError
-from ..kinematics import IKResult, SingularState, Tool, forward_kinematics
+from ..kinematics import IKResult, Tool, forward_kinematics
 from ..params import LIMITS
 
-__all__ = ["Choice", "SingularQuestion", "choose_solution", "correct_into_workspace"]
+__all__ = ["Choice", "SingularQuestion", "choose_solution", "correct_into_workspace", "nearest_solution"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +46,11 @@ class Choice:
                 "chosen": self.chosen, "by": self.by}
 
 
+def nearest_solution(alternatives: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    """The alternative (k, 5) [rad] with the smallest largest joint difference to ``previous``."""
+    return alternatives[int(np.argmin(np.max(np.abs(alternatives - previous), axis=-1)))]
+
+
 def choose_solution(alternatives: np.ndarray, previous: np.ndarray, policy: str, where: str,
                     states: list[str], chooser: Chooser | None = None) -> tuple[np.ndarray, Choice]:
     """Pick one of several admissible link coordinates (k, 5) [rad].
@@ -59,7 +64,7 @@ def choose_solution(alternatives: np.ndarray, previous: np.ndarray, policy: str,
         k = int(chooser(SingularQuestion(where, states, alternatives, previous)))
         by = "user"
     elif policy == "nearest":
-        k = int(np.argmin(np.max(np.abs(alternatives - previous), axis=-1)))
+        k = int(np.flatnonzero((alternatives == nearest_solution(alternatives, previous)).all(-1))[0])
         by = "policy nearest"
     elif policy == "first":
         k, by = 0, "policy first"
@@ -89,6 +94,3 @@ def correct_into_workspace(ik: IKResult, requested_pose: np.ndarray, tool: Tool)
     pose = forward_kinematics(theta, tool)
     return theta, pose, np.abs(theta - orig) > 0
 
-
-def states_names(flags: int) -> list[str]:
-    return SingularState.describe(flags)
