@@ -41,6 +41,10 @@ __all__ = [
 ]
 
 HALF_PI = 0.5 * np.pi
+CONSTRAINT_TOL_M = 1e-9
+"""Default largest constraint residual [m] for a pose to count as satisfying it (IK validity)."""
+LIMIT_TOL_RAD = 1e-9
+"""Default widening of the joint limits [rad] in the validity test (rounding of limit poses)."""
 
 
 @dataclass(frozen=True)
@@ -307,7 +311,7 @@ class IKResult:
     limits: params.JointLimits = field(default=params.LIMITS, repr=False)
     pose: np.ndarray | None = field(default=None, repr=False)
     tool: Tool = field(default=Tool(), repr=False)
-    constraint_tol: float = field(default=1e-9, repr=False)
+    constraint_tol: float = field(default=CONSTRAINT_TOL_M, repr=False)
 
     @property
     def n_valid(self) -> np.ndarray:
@@ -338,7 +342,8 @@ class IKResult:
             )
         near = nearest_admissible_pose(T, self.tool, limits=self.limits)[0] if T is not None else None
         if not bool(np.asarray(self.reachable)[idx]):
-            wrist = "out of reach of the arm (l2 + l3 = 1.125 m from the shoulder)"
+            reach = params.L2 + params.L3
+            wrist = f"out of reach of the arm (its wrist at most l2 + l3 = {reach:g} m from the shoulder)"
             raise UnreachableError(f"{label} is {wrist}; nearest admissible pose:\n"
                                    f"{np.array2string(near, precision=6)}", nearest=near, where=label)
         th = np.rad2deg(self.solutions[idx][0])
@@ -459,8 +464,8 @@ def inverse_kinematics(
     tool: Tool = Tool(),
     *,
     limits: params.JointLimits = params.LIMITS,
-    constraint_tol: float = 1e-9,
-    limit_tol: float = 1e-9,
+    constraint_tol: float = CONSTRAINT_TOL_M,
+    limit_tol: float = LIMIT_TOL_RAD,
 ) -> IKResult:
     """Closed-form inverse kinematics (one step, no iteration) of tool poses (..., 4, 4).
 
@@ -520,8 +525,8 @@ def inverse_kinematics_batch(
     tool: Tool = Tool(),
     *,
     limits: params.JointLimits = params.LIMITS,
-    constraint_tol: float = 1e-9,
-    limit_tol: float = 1e-9,
+    constraint_tol: float = CONSTRAINT_TOL_M,
+    limit_tol: float = LIMIT_TOL_RAD,
     chunk: int = 16384,
     threads: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -216,8 +216,9 @@ def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aif
         })
     at_states = []
     for j in np.flatnonzero(arrays["states"] != 0)[:200]:
-        at_states.append({"index": int(j + 1), "kind": str(kind[j]),
-                          "states": SingularState.describe(int(arrays["states"][j]))})
+        at_states.append({"index": int(j + 1), "kind": str(kind[j]), "t_s": _f(arrays["t_s"][j]),
+                          "states": SingularState.describe(int(arrays["states"][j])),
+                          "link_deg": np.round(np.rad2deg(link[j]), 9).tolist()})
     sig = arrays["sigma_min"]
     from .pinocchio_model import DEFAULT_SIGMA_TOL
 
@@ -299,6 +300,9 @@ def format_summary(summary: dict) -> str:
                          f"{e['passed_between'][0]} and {e['passed_between'][1]} (t ≈ {e['t_s'][0]:.4f} s)")
     if summary["singular_fulcrums"]:
         lines.append(f"fulcrums at a singular state: {len(summary['singular_fulcrums'])}")
+        for f in summary["singular_fulcrums"][:5]:
+            lines.append(f"  fulcrum {f['index']} ({f['kind']}, t = {f['t_s']:.6f} s): {'+'.join(f['states'])}, "
+                         f"link coordinates {' '.join(f'{v:.4f}' for v in f['link_deg'])} deg")
     for ch in summary["choices"]:
         lines.append(f"choice at {ch['where']}: {ch['states']} -> alternative {ch['chosen']} ({ch['by']})")
     lines.append(

@@ -284,7 +284,7 @@ def _segment_fulcrums(path, a, b, fractions, tool, i):
     n = len(fractions) - 1
     inner = slice(1, n)
     T = pose_matrix(p[inner], e[inner])
-    ik = inverse_kinematics(T, tool, constraint_tol=1e-9)
+    ik = inverse_kinematics(T, tool)
     th = ik.theta.copy()
     bad = ~ik.valid
     fixed = np.zeros(len(th), dtype=bool)
