@@ -46,7 +46,9 @@ def test_json_and_npz_hold_the_same_data(tmp_path):
     assert rc.returncode == rj.returncode == rn.returncode == 0
     assert rc.stdout == ""  # --quiet
     csv = read_csv(tmp_path / "a.csv")
-    js = json.loads((tmp_path / "a.json").read_text())
+    text = (tmp_path / "a.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text  # strict JSON
+    js = json.loads(text)
     assert js["columns"][:20] == COLUMNS
     assert js["summary"]["counts"]["total"] == 898
     npz = np.load(tmp_path / "a.npz")

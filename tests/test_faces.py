@@ -96,6 +96,9 @@ def test_view_pose_and_errors(tmp_path, capsys):
     assert "give five" in capsys.readouterr().err
     assert main(["view", "nothing.txt", "--html", str(out)]) == 2
     assert main(["view", "missing.csv", "--html", str(out)]) == 2
+    capsys.readouterr()
+    assert main(["view", str(PAPER), "--dp", "-1", "--html", str(out)]) == 2
+    assert "--dp -1.0: the tube diameter must be a finite number > 0" in capsys.readouterr().err
 
 
 def test_view_from_csv_recovers_the_tool(tmp_path):

@@ -129,6 +129,10 @@ def cmd_dialog(args) -> int:
 
 def _load_for_face(source: str, dp: float | None, quiet: bool = True):
     """A task file (planned now) or a trajectory CSV: (columns, DP or None, SceneData loader)."""
+    import math
+
+    if dp is not None and not (math.isfinite(dp) and dp > 0):
+        raise PlanError(f"--dp {dp!r}: the tube diameter must be a finite number > 0 [m]")
     p = Path(source)
     if p.suffix.lower() == ".toml":
         from .plan2 import plan

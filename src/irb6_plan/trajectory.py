@@ -123,9 +123,10 @@ class Trajectory:
     def to_json_text(self) -> str:
         """JSON: ``{"columns": [...], "data": {column: [values]}, "summary": {...}}``."""
         cols = self.columns()
-        data = {k: (v.tolist()) for k, v in cols.items()}
-        return json.dumps({"columns": list(cols), "data": data, "summary": self.summary},
-                          indent=1, allow_nan=True) + "\n"
+        data = {k: (np.where(np.isfinite(v), v, None).tolist() if v.dtype.kind == "f" else v.tolist())
+                for k, v in cols.items()}
+        return json.dumps({"columns": list(cols), "data": data, "summary": _finite(self.summary)},
+                          indent=1, allow_nan=False) + "\n"
 
     def write(self, path: str | Path) -> Path:
         """Write by suffix: ``.csv``, ``.json`` or ``.npz``; atomically (temporary + rename)."""
@@ -183,6 +184,19 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
         else:
             out[name] = np.array(vals, dtype=float)
     return out
+
+
+def _finite(obj):
+    """The summary with non-finite floats as None, so that the JSON is strict."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
 
 
 def _f(x) -> float:
