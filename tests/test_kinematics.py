@@ -304,3 +304,19 @@ def test_batch_ik_equals_full_ik_and_single_pose_path(rng):
     assert not inverse_kinematics_batch(far[None])[1][0]
     behind = forward_kinematics(np.deg2rad([175, -90, 0, 0, 0]))
     assert not inverse_kinematics_batch(behind)[1]
+
+
+def test_out_arrays(rng):
+    from irb6_plan import inverse_kinematics_batch
+
+    th = rng.uniform(LO, HI, (70000, 5))  # above the parallel threshold
+    buf = np.empty((70000, 4, 4))
+    T = forward_kinematics(th, PAPER_TOOL, out=buf)
+    assert T is buf and np.array_equal(T, forward_kinematics(th, PAPER_TOOL))
+    q = np.empty((70000, 5))
+    got, ok = inverse_kinematics_batch(T, PAPER_TOOL, out=q)
+    assert got is q and ok.all() and np.abs(q - th).max() < 1e-9
+    with pytest.raises(KinematicsInputError, match="out must be a C-contiguous float64 array of shape"):
+        forward_kinematics(th, out=np.empty((10, 4, 4)))
+    with pytest.raises(KinematicsInputError, match=r"shape \(70000, 5\)"):
+        inverse_kinematics_batch(T, out=np.empty((70000, 4)))

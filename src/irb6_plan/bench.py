@@ -53,6 +53,10 @@ def bench_kinematics(n: int, repeat: int) -> dict:
 
     theta, T, tool = _poses(n)
     t_fk = _best(lambda: forward_kinematics(theta, tool), repeat)
+    buf_T = np.empty_like(T)
+    buf_q = np.empty_like(theta)
+    t_fk_out = _best(lambda: forward_kinematics(theta, tool, out=buf_T), repeat)
+    t_ik_out = _best(lambda: inverse_kinematics_batch(T, tool, out=buf_q), repeat)
     t_ik = _best(lambda: inverse_kinematics_batch(T, tool), repeat)
     t_ik1 = _best(lambda: inverse_kinematics_batch(T, tool, threads=1), repeat)
     q, valid = inverse_kinematics_batch(T, tool)
@@ -72,6 +76,8 @@ def bench_kinematics(n: int, repeat: int) -> dict:
     return {
         "poses": n,
         "fk_poses_per_s": n / t_fk,
+        "fk_out_poses_per_s": n / t_fk_out,
+        "ik_batch_out_poses_per_s": n / t_ik_out,
         "ik_batch_poses_per_s": n / t_ik,
         "ik_batch_1thread_poses_per_s": n / t_ik1,
         "ik_all_branches_poses_per_s": n / t_full,
@@ -259,6 +265,8 @@ def format_table(res: dict) -> str:
         f"| batched IK, one thread | {k['ik_batch_1thread_poses_per_s']:.3g} poses/s | |",
         f"| IK with all eight branches | {k['ik_all_branches_poses_per_s']:.3g} poses/s | |",
         f"| batched FK | {k['fk_poses_per_s']:.3g} poses/s | >= IK |",
+        f"| batched IK / FK into preallocated `out` | {k['ik_batch_out_poses_per_s']:.3g} / "
+        f"{k['fk_out_poses_per_s']:.3g} poses/s | |",
         f"| IK largest position error | {k['ik_max_position_error_m']:.1e} m | <= 1e-9 m |",
         f"| IK distance to the 5e7 poses/s limit | "
         f"x{k['ik_arithmetic_limit_poses_per_s'] / k['ik_batch_poses_per_s']:.1f} | |",

@@ -23,7 +23,7 @@ import numpy as np
 
 from . import params
 from .errors import KinematicsInputError
-from .rotations import rot_y, rot_z
+from .rotations import cos_sin, rot_y, rot_z
 
 __all__ = [
     "IKResult",
@@ -137,11 +137,9 @@ def _fk_into(t: np.ndarray, tool: Tool, out: np.ndarray) -> None:
     [0, 1, 0], [−c4, 0, −s4]], R5 = [[−c1s4c5 − s1s5, c1s4s5 − s1c5, c1c4],
     [−s1s4c5 + c1s5, s1s4s5 + c1c5, s1c4], [−c4c5, c4s5, −s4]].
     """
-    c1, s1 = np.cos(t[:, 0]), np.sin(t[:, 0])
-    c2, s2 = np.cos(t[:, 1]), np.sin(t[:, 1])
-    c3, s3 = np.cos(t[:, 2]), np.sin(t[:, 2])
-    c4, s4 = np.cos(t[:, 3]), np.sin(t[:, 3])
-    c5, s5 = np.cos(t[:, 4]), np.sin(t[:, 4])
+    c, s = cos_sin(t)
+    c1, c2, c3, c4, c5 = c.T
+    s1, s2, s3, s4, s5 = s.T
     s4c5, s4s5 = s4 * c5, s4 * s5
     r00 = -c1 * s4c5 - s1 * s5
     r10 = -s1 * s4c5 + c1 * s5
@@ -186,21 +184,28 @@ def _in_chunks(n: int, chunk: int, work, threads: int | None = None) -> None:
         list(ex.map(lambda s0: work(s0, min(s0 + chunk, n)), starts))
 
 
-def forward_kinematics(theta, tool: Tool = Tool()) -> np.ndarray:
+def forward_kinematics(theta, tool: Tool = Tool(), *, out: np.ndarray | None = None) -> np.ndarray:
     """Homogeneous matrices (..., 4, 4) of the tool frame in the base frame {0}.
 
     ``theta``: link natural coordinates Θ'1..Θ'5 (..., 5) [rad]; ``tool``: l6, λ6 [m].
-    Large batches run in chunks on all cores.
+    Large batches run in chunks on all cores. ``out``: an array of shape (..., 4, 4) to fill
+    (saves the allocation, and its page faults, on repeated large batches).
     """
     t = _as_array(theta, (5,), "theta")
     flat = t.reshape(-1, 5)
-    out = np.empty((flat.shape[0], 4, 4))
+    if out is None:
+        result = np.empty(t.shape[:-1] + (4, 4))
+    elif out.shape != t.shape[:-1] + (4, 4) or out.dtype != np.float64 or not out.flags.c_contiguous:
+        raise KinematicsInputError(f"out must be a C-contiguous float64 array of shape {t.shape[:-1] + (4, 4)}")
+    else:
+        result = out
+    out = result.reshape(-1, 4, 4)  # a view: contiguous
 
     def work(a: int, b: int) -> None:
         _fk_into(flat[a:b], tool, out[a:b])
 
     _in_chunks(flat.shape[0], 16384, work)
-    return out.reshape(t.shape[:-1] + (4, 4))
+    return result
 
 
 def constraint_residual(pose, tool: Tool = Tool()) -> np.ndarray:
@@ -365,10 +370,15 @@ def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
     [lower5, lower5 + 2π).
     """
     k = params.LAMBDA5 + tool.lambda6
-    wx = o[0] - tool.l6 * x[0] - k * a[0]
-    wy = o[1] - tool.l6 * x[1] - k * a[1]
-    wz = o[2] - tool.l6 * x[2] - k * a[2]
-    rho = np.hypot(wx, wy)
+    l6 = tool.l6
+    wx = o[0] - k * a[0]
+    wy = o[1] - k * a[1]
+    wz = o[2] - k * a[2]
+    if l6 != 0.0:
+        wx = wx - l6 * x[0]
+        wy = wy - l6 * x[1]
+        wz = wz - l6 * x[2]
+    rho = np.sqrt(wx * wx + wy * wy)
     on_axis = rho < 1e-12
     if np.any(on_axis):  # Θ'1 from the roll axis (or 0 if it is vertical too)
         ah = np.hypot(a[0], a[1])
@@ -378,34 +388,41 @@ def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
         s1 = np.where(on_axis, np.where(use_a, a[1] / safe_ah, 0.0), wy / np.where(on_axis, 1.0, rho))
         rho = np.where(on_axis, 0.0, rho)
     else:
-        c1 = wx / rho
-        s1 = wy / rho
+        inv = 1.0 / rho
+        c1 = wx * inv
+        s1 = wy * inv
     if flip:
         c1, s1, rho = -c1, -s1, -rho
     th1 = np.arctan2(s1, c1)
     h = params.L1 - wz
     l2, l3 = params.L2, params.L3
     d2 = rho * rho + h * h
-    d = np.sqrt(d2)
-    safe_d = np.where(d > 0, d, 1.0)
-    cos_al = (l2 * l2 + d2 - l3 * l3) / (2.0 * l2 * safe_d)
-    reach = (np.abs(cos_al) <= 1.0 + 1e-12) & (d > 0)
+    inv_d = 1.0 / np.maximum(np.sqrt(d2), 1e-300)
+    cos_al = (d2 + (l2 * l2 - l3 * l3)) * (inv_d / (2.0 * l2))
+    reach = np.abs(cos_al) <= 1.0 + 1e-12  # d = 0 gives |cos α| = inf: unreachable
     cos_al = np.clip(cos_al, -1.0, 1.0)
     sin_al = np.sqrt(1.0 - cos_al * cos_al)
-    cphi, sphi = rho / safe_d, h / safe_d
-    c2 = cphi * cos_al + elbow * sphi * sin_al
-    s2 = sphi * cos_al - elbow * cphi * sin_al
+    cphi = rho * inv_d
+    sphi = h * inv_d
+    if elbow < 0:
+        sin_al = -sin_al
+    c2 = cphi * cos_al + sphi * sin_al
+    s2 = sphi * cos_al - cphi * sin_al
     th2 = np.arctan2(s2, c2)
     th3 = np.arctan2(h - l2 * s2, rho - l2 * c2)
     u = c1 * a[0] + s1 * a[1]
     v = -a[2]
     th4 = np.arctan2(v, u)
-    n = np.hypot(u, v)
-    n = np.where(n > 0, n, 1.0)
-    s4, c4 = v / n, u / n
-    s5 = -s1 * x[0] + c1 * x[1]
+    inv_n = 1.0 / np.maximum(np.sqrt(u * u + v * v), 1e-300)
+    s4 = v * inv_n
+    c4 = u * inv_n
+    s5 = c1 * x[1] - s1 * x[0]
     c5 = -(s4 * (c1 * x[0] + s1 * x[1]) + c4 * x[2])
-    th5 = (np.arctan2(s5, c5) - lower5) % (2 * np.pi) + lower5
+    th5 = np.arctan2(s5, c5)  # in (−π, π]; shift into [lower5, lower5 + 2π)
+    if lower5 > -np.pi:
+        th5 = np.where(th5 < lower5, th5 + 2 * np.pi, th5)
+    if lower5 + 2 * np.pi <= np.pi:
+        th5 = np.where(th5 >= lower5 + 2 * np.pi, th5 - 2 * np.pi, th5)
     return (th1, th2, th3, th4, th5), reach
 
 
@@ -529,6 +546,7 @@ def inverse_kinematics_batch(
     limit_tol: float = LIMIT_TOL_RAD,
     chunk: int = 16384,
     threads: int | None = None,
+    out: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The working-space solution only, for large batches: (Θ' (..., 5) [rad], valid (...)).
 
@@ -537,6 +555,7 @@ def inverse_kinematics_batch(
     cache-sized chunks on ``threads`` threads (default: the machine's cores; numpy releases
     the GIL). ``valid`` means as in :func:`inverse_kinematics`; where Θ'5 sits on the window's
     edge its ± 360° twin is also admissible and only :func:`inverse_kinematics` lists it.
+    ``out``: a C-contiguous float64 array (..., 5) to fill with Θ'.
     """
     T = _as_array(pose, (4, 4), "pose")
     if T.ndim == 2:  # one pose: plain floats are ten times faster than numpy here
@@ -544,10 +563,18 @@ def inverse_kinematics_batch(
         return (np.zeros(5) if th is None else th), np.bool_(ok)
     flat = T.reshape(-1, 4, 4)
     n = flat.shape[0]
-    out = np.empty((n, 5))
+    if out is None:
+        result = np.empty(T.shape[:-2] + (5,))
+    elif out.shape != T.shape[:-2] + (5,) or out.dtype != np.float64 or not out.flags.c_contiguous:
+        raise KinematicsInputError(f"out must be a C-contiguous float64 array of shape {T.shape[:-2] + (5,)}")
+    else:
+        result = out
+    out = result.reshape(n, 5)
     valid = np.empty(n, dtype=bool)
-    lo = limits.lower_array - limit_tol
-    hi = limits.upper_array + limit_tol
+    mid = 0.5 * (limits.lower_array + limits.upper_array)
+    half = 0.5 * (limits.upper_array - limits.lower_array) + limit_tol
+    # Θ'5 is wrapped into its window by _branch: with a 360° window it needs no test.
+    tested = range(4) if limits.upper[4] - limits.lower[4] >= 2 * np.pi else range(5)
 
     def work(start: int, stop: int) -> None:
         blk = flat[start:stop]
@@ -555,14 +582,15 @@ def inverse_kinematics_batch(
         th, reach = _branch(o, x, a, tool, limits.lower[4], False, 1)
         res = o[0] * a[1] - o[1] * a[0] + tool.l6 * blk[:, 2, 1]
         ok = reach & (np.abs(res) <= constraint_tol)
+        for j in tested:
+            ok &= np.abs(th[j] - mid[j]) <= half[j]
         dst = out[start:stop]
         for j in range(5):
             dst[:, j] = th[j]
-            ok &= (th[j] >= lo[j]) & (th[j] <= hi[j])
         valid[start:stop] = ok
 
     _in_chunks(n, chunk, work, threads)
-    return out.reshape(T.shape[:-2] + (5,)), valid.reshape(T.shape[:-2])
+    return result, valid.reshape(T.shape[:-2])
 
 
 def singular_states(theta, tol: float = 1e-6, *, limits: params.JointLimits = params.LIMITS):
