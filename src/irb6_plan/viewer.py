@@ -56,7 +56,6 @@ class SceneData:
     @classmethod
     def from_trajectory(cls, traj) -> "SceneData":
         from .paths import SegmentPath
-        from .plan2.mfp import mfp_euler  # noqa: F401  (same task model)
 
         task = traj.task
         mfp = traj.position_m[traj.kind == "MFP"]
