@@ -58,7 +58,6 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     ideal: list[np.ndarray] = []
     eul: list[np.ndarray] = []
     link: list[np.ndarray] = []
-    s_par: list[np.ndarray] = []
     corrected: list[np.ndarray] = []
     divisions = []
 
@@ -81,7 +80,6 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     ideal.append(mfps[0].position_m[None])
     eul.append(mfps[0].euler_rad[None])
     link.append(th0[None])
-    s_par.append(np.array([0.0]))
     corrected.append(np.array([False]))
     prev = th0
     interval_seg: list[np.ndarray] = []
@@ -149,7 +147,6 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
                                               SingularState.describe(int(ik.states[row])), chooser)
                 choices.append(ch)
         th_end = pick_mfp(b, th[-1] if len(th) else prev)
-        n_new = n_afp
         kind.append(np.array([KIND_AFP] * (n_afp - 1) + [KIND_MFP]))
         end_seg = min(i + 1, nseg - 1)
         seg_of.append(np.array([i] * (n_afp - 1) + [end_seg]))
@@ -158,12 +155,11 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
         ideal.append(p[1:])
         eul.append(np.vstack([e_out, b.euler_rad[None]]))
         link.append(np.vstack([th, th_end[None]]))
-        s_par.append(s[1:])
         corrected.append(np.concatenate([fixed, [False]]))
         interval_seg.append(np.full(n_afp, i))
         interval_s.append(np.stack([s[:-1], s[1:]], -1))
         prev = th_end
-        total += n_new
+        total += n_afp
         if progress is not None:
             progress(i + 1, nseg)
 
@@ -180,13 +176,11 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     act_a = to_actuators(link_a)
     path_d = np.linalg.norm(pos_a - ideal_a, axis=-1)
     tube_d = np.zeros(len(kind_a))
-    ori_err = np.zeros(len(kind_a))
-    ori_err[corr_a] = np.nan  # filled below
+    ori_err = np.zeros(len(kind_a))  # MFPs and AFPs: as planned (corrections report their turn)
     paths = [SegmentPath(sg.shape, mfps[k].position_m, mfps[k + 1].position_m)
              for k, sg in enumerate(task.segments)]
     aifp_info = None
     order_key = np.arange(len(kind_a), dtype=float)
-    interval_of = np.full(len(kind_a), -1)
     if g.kind in ("rough", "accurate"):
         xx = np.rad2deg(np.max(np.abs(np.diff(act_a, axis=0)), axis=-1))
         if g.kind == "rough":
@@ -239,7 +233,6 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
         tube_d = np.concatenate([tube_d, batch.tube_distance_m])
         ori_err = np.concatenate([ori_err, a_ori])
         order_key = np.concatenate([order_key, m + f])
-        interval_of = np.concatenate([interval_of, m])
         aifp_info = {"initial_N": batch.initial, "final_N": batch.divisions,
                      "tube_exempt": int(np.sum(~enforce))}
     order = np.argsort(order_key, kind="stable")
@@ -257,8 +250,6 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
         "orientation_error_rad": ori_err[order],
     }
     T_ext = pose_matrix(traj_arrays["position_m"], traj_arrays["euler_rad"])
-    # Corrected main fulcrums: orientation error against the requested pose is in corrections.
-    traj_arrays["orientation_error_rad"] = np.nan_to_num(traj_arrays["orientation_error_rad"], nan=0.0)
     traj_arrays["states"] = singular_states(traj_arrays["link_rad"])
     if verify:
         from ..pinocchio_model import IRb6Pinocchio
