@@ -84,6 +84,8 @@ def test_paper_example_errors_and_values(paper):
     assert cols["link4_deg"][0] == pytest.approx(-91.0, abs=1e-9)
     assert cols["link1_deg"][0] == pytest.approx(135.0, abs=1e-9)
     afp = cols["kind"] != "AIFP"
+    # PLAN2-NOTES: Δl = 2ΔT/|ΔT|·l = 0.4 mm between neighbouring AFPs on the example line.
+    assert np.diff(cols["x_m"][afp]) == pytest.approx(np.full(125, -0.0004), abs=1e-12)
     psi = cols["psi_deg"][afp]
     assert psi[:-1] == pytest.approx(-1.44 * np.arange(125), abs=1e-9)
     assert psi[-1] == 180.0  # K as given
@@ -280,3 +282,13 @@ def test_rank_loss_states_lie_outside_the_working_space():
                               (P_EULER, "orientation = { euler = [0.0, 90.0, 0.0] }"))
     with pytest.raises(UnreachableError, match=r"fulcrum\[0\]"):
         plan(stretched)
+
+
+def test_t5ref_is_the_flange_pose():
+    from irb6_plan import forward_kinematics
+    from irb6_plan.plan2.mfp import resolve_mfp
+
+    task = load_task(EXAMPLES[[p.stem for p in EXAMPLES].index("mixed_rough")])
+    m = resolve_mfp(0, task.fulcrums[0], task.tool, 1e-6, "t")
+    flange = forward_kinematics(m.alternatives[0])  # no tool: the flange frame
+    assert m.t5ref == pytest.approx(flange, abs=1e-12)

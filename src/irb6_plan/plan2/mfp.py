@@ -65,6 +65,16 @@ class ResolvedMFP:
     residual_m: float
     phi_change_rad: float
 
+    tool: Tool
+
+    @property
+    def t5ref(self) -> np.ndarray:
+        """The paper's T5ref: the flange pose (4, 4) that puts the tool at ``pose``,
+        T6·Trans(−l6, 0, −λ6) (frame axes shared, origin moved back along the tool)."""
+        back = np.eye(4)
+        back[:3, 3] = -self.tool.offset
+        return self.pose @ back
+
 
 def _fmt_pose(T: np.ndarray) -> str:
     e = np.rad2deg(matrix_to_euler_zyz(T[:3, :3]))
@@ -115,4 +125,4 @@ def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float
         )
     alts = unique_rows(ik.solutions[ik.solutions_valid])
     return ResolvedMFP(number, p, f.time_s, projected, Tp, alts, residual,
-                       float(wrap_angle(projected[0] - e[0])))
+                       float(wrap_angle(projected[0] - e[0])), tool)
