@@ -171,11 +171,15 @@ class Scene:
         root["tool_frame"].set_transform(forward_kinematics(d.link_rad[0], d.tool))
 
     def _set_camera(self) -> None:
-        # Look at the middle between the column and the task, from the side and above
-        # (the camera's own frame is y-up: [x, height, −y]).
-        centre = 0.5 * (self.data.position_m.mean(axis=0) + np.array([0.0, 0.0, 0.6]))
+        """Look at the middle between the column and the task from the side of the arm's
+        plane (90° from the task's azimuth), 1.2 m above it. meshcat's camera offset is given
+        as (x, z, −y) in its y-up frame."""
+        task = self.data.position_m.mean(axis=0)
+        centre = 0.5 * (task + np.array([0.0, 0.0, 0.6]))
+        side = np.arctan2(task[1], task[0]) - 0.5 * np.pi
+        dx, dy = 2.5 * np.cos(side), 2.5 * np.sin(side)
         self.vis["/Cameras/default"].set_transform(_translation(centre))
-        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [1.2, 0.9, 1.9])
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [float(dx), 1.2, float(-dy)])
 
     def animate(self, fps: int = 30) -> int:
         """Record the trajectory as a meshcat animation in real time (play, scrub, loop with
