@@ -250,6 +250,7 @@ def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aif
         "max_path_distance_m": _f(np.max(arrays["path_distance_m"])),
         "max_tube_distance_m": _f(np.max(arrays["tube_distance_m"][aifp])) if aifp.any() else 0.0,
         "max_orientation_error_deg": _f(np.rad2deg(np.max(arrays["orientation_error_rad"]))),
+        "max_orientation_error_index": int(np.argmax(arrays["orientation_error_rad"]) + 1),
         "afp_divisions": divisions,
         "aifp_divisions": None if aifp_info is None else {
             "intervals": int(len(aifp_info["final_N"])),
@@ -291,7 +292,9 @@ def format_summary(summary: dict) -> str:
         f"largest distance from the ideal path: {summary['max_path_distance_m']:.3e} m"
         f" (tube radius DP/2 = {summary['DP_m'] / 2:.3e} m)",
         f"largest AIFP distance from its chord: {summary['max_tube_distance_m']:.3e} m",
-        f"largest AIFP orientation error: {summary['max_orientation_error_deg']:.4g} deg",
+        f"largest AIFP orientation error: {summary['max_orientation_error_deg']:.4g} deg "
+        f"(fulcrum {summary['max_orientation_error_index']}; against the orientation interpolated "
+        "between its fulcrums: a Θ'5 window jump turns the roll a full circle there)",
     ]
     if summary["DF_deg"] != summary["DF_deg_given"]:
         lines.append(f"DF set to {summary['DF_deg']:g} deg (an orientation is nondefined; "
