@@ -281,6 +281,14 @@ def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aif
     return summary
 
 
+def _jump_note(summary: dict) -> str:
+    k = summary["max_orientation_error_index"]
+    for e in summary["singular_events"]:
+        if e["state"] == "theta5_window_jump" and e["between"][0] < k < e["between"][1]:
+            return "; it lies in a Θ'5 window jump, where the roll turns a full circle"
+    return ""
+
+
 def format_summary(summary: dict) -> str:
     """A human-readable summary, as the CLI prints it."""
     c = summary["counts"]
@@ -293,8 +301,8 @@ def format_summary(summary: dict) -> str:
         f" (tube radius DP/2 = {summary['DP_m'] / 2:.3e} m)",
         f"largest AIFP distance from its chord: {summary['max_tube_distance_m']:.3e} m",
         f"largest AIFP orientation error: {summary['max_orientation_error_deg']:.4g} deg "
-        f"(fulcrum {summary['max_orientation_error_index']}; against the orientation interpolated "
-        "between its fulcrums: a Θ'5 window jump turns the roll a full circle there)",
+        f"(fulcrum {summary['max_orientation_error_index']}, against the orientation interpolated "
+        f"between its fulcrums{_jump_note(summary)})",
     ]
     if summary["DF_deg"] != summary["DF_deg_given"]:
         lines.append(f"DF set to {summary['DF_deg']:g} deg (an orientation is nondefined; "
