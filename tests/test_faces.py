@@ -99,6 +99,8 @@ def test_view_pose_and_errors(tmp_path, capsys):
     capsys.readouterr()
     assert main(["view", str(PAPER), "--dp", "-1", "--html", str(out)]) == 2
     assert "--dp -1.0: the tube diameter must be a finite number > 0" in capsys.readouterr().err
+    assert main(["view", str(PAPER), "--html", str(tmp_path / "scene.txt")]) == 2
+    assert "unknown format '.txt'; use .html or .htm" in capsys.readouterr().err
 
 
 def test_view_from_csv_recovers_the_tool(tmp_path):

@@ -15,18 +15,13 @@ from __future__ import annotations
 import numpy as np
 
 from . import params
-from .errors import KinematicsInputError
+from .kinematics import _as_array
 
 __all__ = ["from_actuators", "to_actuators"]
 
 
 def _check(x, name: str) -> np.ndarray:
-    a = np.asarray(x, dtype=float)
-    if a.ndim < 1 or a.shape[-1] != 5:
-        raise KinematicsInputError(f"{name} must have shape (..., 5), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise KinematicsInputError(f"{name} must be finite, got {a[~np.isfinite(a)][:3]}")
-    return a
+    return _as_array(x, (5,), name)
 
 
 def to_actuators(theta) -> np.ndarray:

@@ -34,10 +34,11 @@ def _on_sigterm(signum, frame):  # pragma: no cover - exercised by a subprocess 
     raise _Terminated()
 
 
-def _check_output(path: str) -> Path:
+def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES) -> Path:
+    """The output path, if its format is known and its folder exists (else a PlanError)."""
     p = Path(path)
-    if p.suffix.lower() not in OUTPUT_SUFFIXES:
-        raise PlanError(f"output {path}: unknown format {p.suffix!r}; use .csv, .json or .npz")
+    if p.suffix.lower() not in suffixes:
+        raise PlanError(f"output {path}: unknown format {p.suffix!r}; use {', '.join(suffixes[:-1])} or {suffixes[-1]}")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise PlanError(f"output {path}: folder {str(parent)!r} does not exist")
@@ -168,6 +169,7 @@ def _parse_pose(text: str):
 def cmd_view(args) -> int:
     from .viewer import Scene, SceneData, write_html
 
+    out = _check_output(args.html, (".html", ".htm")) if args.html else None
     if args.pose is not None:
         from .kinematics import Tool
         from .params import LIMITS
@@ -183,10 +185,7 @@ def cmd_view(args) -> int:
         cols, dp, traj = _load_for_face(args.source, args.dp)
         data = SceneData.from_trajectory(traj) if traj is not None else SceneData.from_csv(args.source, dp)
         animate = not args.no_animation
-    if args.html:
-        out = Path(args.html)
-        if not (out.parent if str(out.parent) else Path(".")).is_dir():
-            raise PlanError(f"--html {args.html}: folder does not exist")
+    if out is not None:
         write_html(data, out, title=f"irb6_plan: {args.source or 'pose ' + args.pose}", animate=animate)
         print(f"wrote {out}")
         return 0
@@ -211,11 +210,7 @@ def cmd_view(args) -> int:
 def cmd_plot(args) -> int:
     from .plots import write_plot
 
-    out = Path(args.output)
-    if out.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise PlanError(f"output {args.output}: unknown format {out.suffix!r}; use .png, .pdf or .svg")
-    if not (out.parent if str(out.parent) else Path(".")).is_dir():
-        raise PlanError(f"output {args.output}: folder does not exist")
+    out = _check_output(args.output, (".png", ".pdf", ".svg"))
     cols, dp, _ = _load_for_face(args.source, args.dp)
     write_plot(cols, out, dp, title=str(args.source))
     if not args.quiet:
