@@ -378,7 +378,8 @@ def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
         wx = wx - l6 * x[0]
         wy = wy - l6 * x[1]
         wz = wz - l6 * x[2]
-    rho = np.sqrt(wx * wx + wy * wy)
+    rho2 = wx * wx + wy * wy
+    rho = np.sqrt(rho2)
     on_axis = rho < 1e-12
     if np.any(on_axis):  # Θ'1 from the roll axis (or 0 if it is vertical too)
         ah = np.hypot(a[0], a[1])
@@ -387,6 +388,7 @@ def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
         c1 = np.where(on_axis, np.where(use_a, a[0] / safe_ah, 1.0), wx / np.where(on_axis, 1.0, rho))
         s1 = np.where(on_axis, np.where(use_a, a[1] / safe_ah, 0.0), wy / np.where(on_axis, 1.0, rho))
         rho = np.where(on_axis, 0.0, rho)
+        rho2 = rho * rho
     else:
         inv = 1.0 / rho
         c1 = wx * inv
@@ -396,9 +398,9 @@ def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
     th1 = np.arctan2(s1, c1)
     h = params.L1 - wz
     l2, l3 = params.L2, params.L3
-    d2 = rho * rho + h * h
+    d2 = rho2 + h * h
     inv_d = 1.0 / np.maximum(np.sqrt(d2), 1e-300)
-    cos_al = (d2 + (l2 * l2 - l3 * l3)) * (inv_d / (2.0 * l2))
+    cos_al = (d2 + (l2 * l2 - l3 * l3)) * (inv_d * (0.5 / l2))
     reach = np.abs(cos_al) <= 1.0 + 1e-12  # d = 0 gives |cos α| = inf: unreachable
     cos_al = np.clip(cos_al, -1.0, 1.0)
     sin_al = np.sqrt(1.0 - cos_al * cos_al)
@@ -411,13 +413,11 @@ def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
     th2 = np.arctan2(s2, c2)
     th3 = np.arctan2(h - l2 * s2, rho - l2 * c2)
     u = c1 * a[0] + s1 * a[1]
-    v = -a[2]
-    th4 = np.arctan2(v, u)
-    inv_n = 1.0 / np.maximum(np.sqrt(u * u + v * v), 1e-300)
-    s4 = v * inv_n
-    c4 = u * inv_n
+    th4 = np.arctan2(-a[2], u)
+    # Normalise (u, −az): it is a unit vector only where the constraint holds exactly.
+    inv_n = 1.0 / np.maximum(np.sqrt(u * u + a[2] * a[2]), 1e-300)
     s5 = c1 * x[1] - s1 * x[0]
-    c5 = -(s4 * (c1 * x[0] + s1 * x[1]) + c4 * x[2])
+    c5 = (a[2] * (c1 * x[0] + s1 * x[1]) - u * x[2]) * inv_n
     th5 = np.arctan2(s5, c5)  # in (−π, π]; shift into [lower5, lower5 + 2π)
     if lower5 > -np.pi:
         th5 = np.where(th5 < lower5, th5 + 2 * np.pi, th5)
@@ -573,6 +573,7 @@ def inverse_kinematics_batch(
     valid = np.empty(n, dtype=bool)
     mid = 0.5 * (limits.lower_array + limits.upper_array)
     half = 0.5 * (limits.upper_array - limits.lower_array) + limit_tol
+    mid[np.abs(mid) < 1e-15] = 0.0
     # Θ'5 is wrapped into its window by _branch: with a 360° window it needs no test.
     tested = range(4) if limits.upper[4] - limits.lower[4] >= 2 * np.pi else range(5)
 
@@ -583,7 +584,7 @@ def inverse_kinematics_batch(
         res = o[0] * a[1] - o[1] * a[0] + tool.l6 * blk[:, 2, 1]
         ok = reach & (np.abs(res) <= constraint_tol)
         for j in tested:
-            ok &= np.abs(th[j] - mid[j]) <= half[j]
+            ok &= np.abs(th[j] - mid[j] if mid[j] else th[j]) <= half[j]
         dst = out[start:stop]
         for j in range(5):
             dst[:, j] = th[j]
