@@ -250,11 +250,19 @@ def test_inverse_errors():
         Tool(l6=float("nan"))
 
 
-def test_flange_is_tool_zero():
-    th = np.deg2rad([10, -70, 20, 10, 30])
+def test_flange_pose_is_model_md_composition(rng):
+    """R5 = Rz(Θ'1)·Ry(90° + Θ'4)·Rz(Θ'5) and p5 of MODEL.md, composed here from elementary
+    rotations, against the multiplied-out forward kinematics."""
+    from irb6_plan.rotations import rot_y, rot_z
+
+    th = rng.uniform(LO - 0.5, HI + 0.5, (200, 5))
     p5, r5 = flange_position_and_rotation(th)
-    T = forward_kinematics(th)
-    assert T[:3, 3] == pytest.approx(p5) and T[:3, :3] == pytest.approx(r5)
+    c, s = np.cos(th), np.sin(th)
+    r = 0.455 * c[:, 1] + 0.670 * c[:, 2] + 0.095 * c[:, 3]
+    expect_p = np.stack([c[:, 0] * r, s[:, 0] * r, 0.7 - 0.455 * s[:, 1] - 0.670 * s[:, 2] - 0.095 * s[:, 3]], -1)
+    expect_r = rot_z(th[:, 0]) @ rot_y(math.pi / 2 + th[:, 3]) @ rot_z(th[:, 4])
+    assert np.abs(p5 - expect_p).max() < 1e-15
+    assert np.abs(r5 - expect_r).max() < 1e-15
 
 
 @given(joint)

@@ -23,7 +23,7 @@ import numpy as np
 
 from . import params
 from .errors import KinematicsInputError
-from .rotations import cos_sin, rot_y, rot_z
+from .rotations import cos_sin, rot_z
 
 __all__ = [
     "IKResult",
@@ -32,6 +32,7 @@ __all__ = [
     "constraint_residual",
     "forward_kinematics",
     "inverse_kinematics",
+    "clamp_into_limits",
     "inverse_kinematics_batch",
     "jacobian",
     "nearest_admissible_pose",
@@ -40,7 +41,6 @@ __all__ = [
     "solve_phi_for_constraint",
 ]
 
-HALF_PI = 0.5 * np.pi
 CONSTRAINT_TOL_M = 1e-9
 """Default largest constraint residual [m] for a pose to count as satisfying it (IK validity)."""
 LIMIT_TOL_RAD = 1e-9
@@ -113,21 +113,10 @@ def _as_array(x, last: tuple[int, ...], name: str) -> np.ndarray:
 
 
 def flange_position_and_rotation(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Flange origin p5 (..., 3) [m] and rotation R5 (..., 3, 3) for Θ' (..., 5) [rad]."""
-    t = np.asarray(theta, dtype=float)
-    c = np.cos(t)
-    s = np.sin(t)
-    r = params.L2 * c[..., 1] + params.L3 * c[..., 2] + params.LAMBDA5 * c[..., 3]
-    p5 = np.stack(
-        [
-            c[..., 0] * r,
-            s[..., 0] * r,
-            params.L1 - params.L2 * s[..., 1] - params.L3 * s[..., 2] - params.LAMBDA5 * s[..., 3],
-        ],
-        axis=-1,
-    )
-    r5 = rot_z(t[..., 0]) @ rot_y(HALF_PI + t[..., 3]) @ rot_z(t[..., 4])
-    return p5, r5
+    """Flange origin p5 (..., 3) [m] and rotation R5 (..., 3, 3) for Θ' (..., 5) [rad]
+    (:func:`forward_kinematics` without a tool)."""
+    T = forward_kinematics(theta)
+    return T[..., :3, 3], T[..., :3, :3]
 
 
 def _fk_into(t: np.ndarray, tool: Tool, out: np.ndarray) -> None:
@@ -650,19 +639,35 @@ def jacobian(theta, tool: Tool = Tool()) -> np.ndarray:
     return j
 
 
+def clamp_into_limits(solutions, requested_pose, tool: Tool = Tool(), *,
+                      limits: params.JointLimits = params.LIMITS):
+    """Clamp every closed-form branch (..., 8, 5) [rad] into the joint limits and keep, for
+    each pose, the one whose tool point lies nearest to the requested one (..., 4, 4).
+
+    Returns (link coordinates (..., 5) [rad], their poses (..., 4, 4), which joints were
+    clamped (..., 5)). This is how a pose outside the working space is corrected (PLAN2) and how
+    the nearest admissible pose of an error message is found.
+    """
+    sols = np.asarray(solutions, dtype=float)
+    clamped = np.clip(sols, limits.lower_array, limits.upper_array)
+    fk = forward_kinematics(clamped, tool)
+    cost = np.linalg.norm(fk[..., :3, 3] - np.asarray(requested_pose)[..., None, :3, 3], axis=-1)
+    k = np.argmin(cost, axis=-1)[..., None, None]
+    theta = np.take_along_axis(clamped, k, axis=-2)[..., 0, :]
+    pose = np.take_along_axis(fk, k[..., None], axis=-3)[..., 0, :, :]
+    orig = np.take_along_axis(sols, k, axis=-2)[..., 0, :]
+    return theta, pose, theta != orig
+
+
 def nearest_admissible_pose(pose, tool: Tool = Tool(), *, limits: params.JointLimits = params.LIMITS):
     """A nearby pose inside the working space, for error messages (4x4, single pose).
 
     The constraint is enforced first (:func:`project_to_constraint`); then every closed-form
-    branch, taken to the edge of reach where the wrist is too far, is clamped into the joint
-    limits, and the one whose tool point lies nearest to the requested one is returned with
-    its link coordinates [rad].
+    branch, taken to the edge of reach where the wrist is too far, goes through
+    :func:`clamp_into_limits`. Returns the pose and its link coordinates [rad].
     """
     T = _as_array(pose, (4, 4), "pose")
     Tp, _, _ = project_to_constraint(T, tool)
     ik = inverse_kinematics(Tp, tool, limits=limits)
-    cands = np.clip(ik.solutions, limits.lower_array, limits.upper_array)
-    fk = forward_kinematics(cands, tool)
-    dist = np.linalg.norm(fk[..., :3, 3] - T[..., None, :3, 3], axis=-1)
-    k = int(np.argmin(dist))
-    return fk[k], cands[k]
+    theta, near, _ = clamp_into_limits(ik.solutions, T, tool, limits=limits)
+    return near, theta

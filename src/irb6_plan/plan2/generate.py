@@ -14,7 +14,13 @@ import numpy as np
 
 from ..actuators import to_actuators
 from ..errors import FulcrumBoundError, TubeError
-from ..kinematics import SingularState, forward_kinematics, inverse_kinematics, singular_states
+from ..kinematics import (
+    SingularState,
+    clamp_into_limits,
+    forward_kinematics,
+    inverse_kinematics,
+    singular_states,
+)
 from ..params import HOME_LINK_DEG, LIMITS
 from ..paths import SegmentPath
 from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, rotation_angle, wrap_angle
@@ -23,7 +29,7 @@ from ..trajectory import KIND_AFP, KIND_AIFP, KIND_MFP, Trajectory, build_summar
 from .afp import afp_divisions, afp_external
 from .aifp import initial_divisions_accurate, initial_divisions_rough, probe_tube, subdivide
 from .mfp import pose_matrix, resolve_mfp, unique_rows
-from .workspace import Chooser, choose_solution, correct_into_workspace, nearest_solution
+from .workspace import Chooser, choose_solution, nearest_solution
 
 __all__ = ["plan"]
 
@@ -283,7 +289,7 @@ def _segment_fulcrums(path, a, b, fractions, tool, i):
     e_out = e[inner].copy()
     corr = []
     if bad.any():
-        ct, cpose, clamp = correct_into_workspace(_take(ik, bad), T[bad], tool)
+        ct, cpose, clamp = clamp_into_limits(ik.solutions[bad], T[bad], tool)
         th[bad] = ct
         pos_out[bad] = cpose[:, :3, 3]
         e_out[bad] = matrix_to_euler_zyz(cpose[:, :3, :3], reference=e_out[bad])
@@ -296,12 +302,3 @@ def _segment_fulcrums(path, a, b, fractions, tool, i):
                 "clamped_joints": [int(k) + 1 for k in np.flatnonzero(clamp[j])],
             })
     return s, p, e, t, th, fixed, pos_out, e_out, corr, ik
-
-
-def _take(ik, mask):
-    """The rows ``mask`` of an IKResult (a plain namespace with the same fields)."""
-    from dataclasses import replace
-
-    return replace(ik, theta=ik.theta[mask], valid=ik.valid[mask], residual_m=ik.residual_m[mask],
-                   reachable=ik.reachable[mask], solutions=ik.solutions[mask],
-                   solutions_valid=ik.solutions_valid[mask], states=ik.states[mask])

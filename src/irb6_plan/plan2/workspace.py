@@ -1,5 +1,5 @@
-"""The working space: choosing among admissible solutions at singular states, and correcting
-fulcrums that fall outside the joint limits (PLAN2-NOTES 10 and 11)."""
+"""Choosing among admissible solutions at singular states (PLAN2-NOTES 11). Fulcrums outside
+the joint limits are corrected by :func:`irb6_plan.kinematics.clamp_into_limits` (NOTES 10)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,8 @@ from typing import Callable
 import numpy as np
 
 from ..errors import SingularStateError
-from ..kinematics import IKResult, Tool, forward_kinematics
-from ..params import LIMITS
 
-__all__ = ["Choice", "SingularQuestion", "choose_solution", "correct_into_workspace", "nearest_solution"]
+__all__ = ["Choice", "SingularQuestion", "choose_solution", "nearest_solution"]
 
 
 @dataclass(frozen=True)
@@ -80,17 +78,4 @@ def choose_solution(alternatives: np.ndarray, previous: np.ndarray, policy: str,
     return alternatives[k], Choice(where, states, alts_deg, k, by)
 
 
-def correct_into_workspace(ik: IKResult, requested_pose: np.ndarray, tool: Tool):
-    """For poses without a valid solution: clamp every closed-form branch into the joint limits
-    and keep the one whose tool point lies nearest to the requested one. Returns (link coordinates (n, 5) [rad],
-    poses (n, 4, 4), clamped-joint masks (n, 5)) for the n poses of ``ik``."""
-    sols = ik.solutions
-    clamped = np.clip(sols, LIMITS.lower_array, LIMITS.upper_array)
-    fk = forward_kinematics(clamped, tool)
-    cost = np.linalg.norm(fk[..., :3, 3] - requested_pose[..., None, :3, 3], axis=-1)
-    k = np.argmin(cost, axis=-1)
-    theta = np.take_along_axis(clamped, k[..., None, None], axis=-2)[..., 0, :]
-    orig = np.take_along_axis(sols, k[..., None, None], axis=-2)[..., 0, :]
-    pose = forward_kinematics(theta, tool)
-    return theta, pose, np.abs(theta - orig) > 0
 
