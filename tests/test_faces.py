@@ -151,3 +151,15 @@ def test_live_view_serves_and_stops(tmp_path):
                         "--seconds", "0.5"], capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "meshcat scene at http://127.0.0.1:" in r.stdout
+
+
+def test_align_takes_the_axis_onto_the_direction():
+    from irb6_plan.viewer import _align
+
+    rng = np.random.default_rng(2)
+    for axis in (np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])):
+        for d in list(rng.normal(size=(20, 3))) + [-axis, axis]:
+            d = d / np.linalg.norm(d)
+            R = _align(axis, d)
+            assert R @ axis == pytest.approx(d, abs=1e-12)
+            assert R.T @ R == pytest.approx(np.eye(3), abs=1e-12) and np.linalg.det(R) == pytest.approx(1.0)

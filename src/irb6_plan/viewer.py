@@ -122,12 +122,7 @@ class Scene:
 
         flange = model.getFrameId("flange")
         fr = model.frames[flange]
-        d = np.array([tool.l6, 0.0, tool.lambda6]) / length
-        z = np.array([0.0, 0.0, 1.0])
-        v = np.cross(z, d)
-        c = float(z @ d)
-        vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-        rot = np.eye(3) + vx + vx @ vx / (1 + c) if c > -1 else np.diag([1.0, -1.0, -1.0])
+        rot = _align(np.array([0.0, 0.0, 1.0]), np.array([tool.l6, 0.0, tool.lambda6]) / length)
         placement = fr.placement * pin.SE3(rot, 0.5 * np.array([tool.l6, 0.0, tool.lambda6]))
         geom = pin.GeometryObject("tool", fr.parentJoint, placement, coal.Cylinder(0.008, length))
         geom.meshColor = np.array([0.1, 0.1, 0.1, 1.0])
@@ -213,19 +208,24 @@ def _translation(p) -> np.ndarray:
     return T
 
 
+def _align(axis: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The smallest rotation (3, 3) taking the unit ``axis`` onto the unit direction ``d``
+    (Rodrigues: I + [v]× + [v]×²/(1 + c), v = axis × d, c = axis·d; a half turn about a
+    perpendicular axis where d = −axis)."""
+    v = np.cross(axis, d)
+    c = float(axis @ d)
+    if c < -1 + 1e-12:
+        perp = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+        perp /= np.linalg.norm(perp)
+        return 2.0 * np.outer(perp, perp) - np.eye(3)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1 + c)
+
+
 def _cylinder_pose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Pose of a meshcat cylinder (axis along y, centred) from a to b."""
-    d = (b - a) / np.linalg.norm(b - a)
-    y = np.array([0.0, 1.0, 0.0])
-    v = np.cross(y, d)
-    c = float(y @ d)
-    if c < -1 + 1e-12:
-        rot = np.diag([1.0, -1.0, -1.0])
-    else:
-        vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-        rot = np.eye(3) + vx + vx @ vx / (1 + c)
     T = np.eye(4)
-    T[:3, :3] = rot
+    T[:3, :3] = _align(np.array([0.0, 1.0, 0.0]), (b - a) / np.linalg.norm(b - a))
     T[:3, 3] = 0.5 * (a + b)
     return T
 
