@@ -350,23 +350,21 @@ class IKResult:
         )
 
 
-def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
-    """One closed-form branch, algebraically (five atan2, three square roots a pose).
-
-    ``o``, ``x``, ``a``: tool point and the tool frame's x and z axes, tuples of three arrays.
-    ``flip``: Θ'1 = azimuth of the wrist + π; ``elbow`` +1 is the IRb-6's working elbow
-    (Θ'2 = φ − α), −1 the other. Returns (Θ'1..Θ'5 arrays [rad], reachable mask); Θ'5 lies in
-    [lower5, lower5 + 2π).
-    """
+def _wrist(o, x, a, tool: Tool):
+    """Wrist centre w = O6 − l6·x − (λ5 + λ6)·a [m], as three arrays."""
     k = params.LAMBDA5 + tool.lambda6
-    l6 = tool.l6
     wx = o[0] - k * a[0]
     wy = o[1] - k * a[1]
     wz = o[2] - k * a[2]
-    if l6 != 0.0:
-        wx = wx - l6 * x[0]
-        wy = wy - l6 * x[1]
-        wz = wz - l6 * x[2]
+    if tool.l6 != 0.0:
+        wx = wx - tool.l6 * x[0]
+        wy = wy - tool.l6 * x[1]
+        wz = wz - tool.l6 * x[2]
+    return wx, wy, wz
+
+
+def _azimuth(wx, wy, a, flip: bool):
+    """cos, sin of Θ'1 and the wrist's signed distance ρ from the column axis (and ρ²)."""
     rho2 = wx * wx + wy * wy
     rho = np.sqrt(rho2)
     on_axis = rho < 1e-12
@@ -384,8 +382,11 @@ def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
         s1 = wy * inv
     if flip:
         c1, s1, rho = -c1, -s1, -rho
-    th1 = np.arctan2(s1, c1)
-    h = params.L1 - wz
+    return c1, s1, rho, rho2
+
+
+def _arm(rho, rho2, h, elbow: int):
+    """Θ'2, Θ'3 of the planar two-link triangle l2(c2, s2) + l3(c3, s3) = (ρ, h), and reach."""
     l2, l3 = params.L2, params.L3
     d2 = rho2 + h * h
     inv_d = 1.0 / np.maximum(np.sqrt(d2), 1e-300)
@@ -399,8 +400,11 @@ def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
         sin_al = -sin_al
     c2 = cphi * cos_al + sphi * sin_al
     s2 = sphi * cos_al - cphi * sin_al
-    th2 = np.arctan2(s2, c2)
-    th3 = np.arctan2(h - l2 * s2, rho - l2 * c2)
+    return np.arctan2(s2, c2), np.arctan2(h - l2 * s2, rho - l2 * c2), reach
+
+
+def _wrist_angles(c1, s1, x, a, lower5: float):
+    """Θ'4 = atan2(−az, a·u1) and Θ'5 in [lower5, lower5 + 2π)."""
     u = c1 * a[0] + s1 * a[1]
     th4 = np.arctan2(-a[2], u)
     # Normalise (u, −az): it is a unit vector only where the constraint holds exactly.
@@ -412,7 +416,22 @@ def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
         th5 = np.where(th5 < lower5, th5 + 2 * np.pi, th5)
     if lower5 + 2 * np.pi <= np.pi:
         th5 = np.where(th5 >= lower5 + 2 * np.pi, th5 - 2 * np.pi, th5)
-    return (th1, th2, th3, th4, th5), reach
+    return th4, th5
+
+
+def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
+    """One closed-form branch, algebraically (five atan2, three square roots a pose).
+
+    ``o``, ``x``, ``a``: tool point and the tool frame's x and z axes, tuples of three arrays.
+    ``flip``: Θ'1 = azimuth of the wrist + π; ``elbow`` +1 is the IRb-6's working elbow
+    (Θ'2 = φ − α), −1 the other. Returns (Θ'1..Θ'5 arrays [rad], reachable mask); Θ'5 lies in
+    [lower5, lower5 + 2π).
+    """
+    wx, wy, wz = _wrist(o, x, a, tool)
+    c1, s1, rho, rho2 = _azimuth(wx, wy, a, flip)
+    th2, th3, reach = _arm(rho, rho2, params.L1 - wz, elbow)
+    th4, th5 = _wrist_angles(c1, s1, x, a, lower5)
+    return (np.arctan2(s1, c1), th2, th3, th4, th5), reach
 
 
 def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits,
@@ -493,15 +512,21 @@ def inverse_kinematics(
     shape = T.shape[:-2]
     sols = np.empty(shape + (8, 5))
     reach_all = np.empty(shape + (8,), dtype=bool)
+    wx, wy, wz = _wrist(o, x, a, tool)  # shared by all eight branches
+    h = params.L1 - wz
     for i1, flip in enumerate((False, True)):
+        c1, s1, rho, rho2 = _azimuth(wx, wy, a, flip)
+        th1 = np.arctan2(s1, c1)
+        th4, th5 = _wrist_angles(c1, s1, x, a, lo[4])
+        alt5 = np.where(th5 < lo[4] + np.pi, th5 + 2 * np.pi, th5 - 2 * np.pi)
         for ie, elbow in enumerate((1, -1)):
-            th, reach = _branch(o, x, a, tool, lo[4], flip, elbow)
-            th5 = th[4]
-            alt5 = np.where(th5 < lo[4] + np.pi, th5 + 2 * np.pi, th5 - 2 * np.pi)
+            th2, th3, reach = _arm(rho, rho2, h, elbow)
             for i5, t5 in enumerate((np.minimum(th5, alt5), np.maximum(th5, alt5))):
                 k = i1 * 4 + ie * 2 + i5
-                for j in range(4):
-                    sols[..., k, j] = th[j]
+                sols[..., k, 0] = th1
+                sols[..., k, 1] = th2
+                sols[..., k, 2] = th3
+                sols[..., k, 3] = th4
                 sols[..., k, 4] = t5
                 reach_all[..., k] = reach
     in_lim = np.all((sols >= lo - limit_tol) & (sols <= hi + limit_tol), axis=-1)
