@@ -92,6 +92,7 @@ DIALOG = "\n".join([
     "-0.6 0.6 1", "0", "yes", "no", "135 359 0", "line", "0.004",
     "-0.65,0.6,1", "-1", "1", "yes", "yes", "cartesian", "137.29 1 180",
     "0.0002", "60", "rough", "2",
+    "0",  # at the Θ'5 window's edge: jump, as the paper's program does
 ]) + "\n"
 
 
@@ -100,9 +101,23 @@ def test_dialog_writes_the_task_and_plans_it(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "not accepted: '-1' must be >= 0" in r.stdout  # the time -1 was asked again
     assert "fulcrums: 898" in r.stdout
+    assert "[1] stay: roll the other way round" in r.stdout  # the window's alternatives are offered
+    assert "choices = [0]" in (tmp_path / "d.toml").read_text()  # the answer is recorded
     again = run("plan", "d.toml", "-o", "e.csv", "-q", cwd=tmp_path)
     assert again.returncode == 0
-    assert (tmp_path / "d.csv").read_bytes().replace(b"<dialog>", b"") == (tmp_path / "e.csv").read_bytes()
+    assert (tmp_path / "d.csv").read_bytes() == (tmp_path / "e.csv").read_bytes()
+
+
+def test_dialog_records_the_stay_answer_and_replays_it(tmp_path):
+    """Answering 'stay' at the window's edge gives the other trajectory, and the task file it
+    writes replays that answer (not the policy's default)."""
+    r = run("dialog", "-o", "d.csv", "--task-out", "d.toml", input=DIALOG[:-2] + "1\n", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "choices = [1]" in (tmp_path / "d.toml").read_text()
+    again = run("plan", "d.toml", "-o", "e.csv", "-q", cwd=tmp_path)
+    assert again.returncode == 0
+    assert (tmp_path / "d.csv").read_bytes() == (tmp_path / "e.csv").read_bytes()
+    assert "fulcrums: 898" not in r.stdout
 
 
 def test_dialog_asks_at_a_singular_state(tmp_path):
@@ -110,7 +125,7 @@ def test_dialog_asks_at_a_singular_state(tmp_path):
     answers = answers + "0\n"  # the choice among the two admissible Θ'5
     r = run("dialog", "-o", "d.csv", "--task-out", "d.toml", input=answers, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    assert "singular state at <dialog>: fulcrum[1]: theta5_double" in r.stdout
+    assert "singular state at d.toml: fulcrum[1]: theta5_double" in r.stdout
     assert "which link coordinates are to be accepted" in r.stdout
     assert "(user)" in r.stdout
 
@@ -125,8 +140,7 @@ def test_dialog_eof_is_a_clear_error(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_interrupt_leaves_no_file(tmp_path, sig):
     big = tmp_path / "big.toml"
-    big.write_text(PAPER.read_text().replace('kind = "rough"', 'kind = "accurate"')
-                   .replace("DP = 0.0002", "DP = 0.0005\nconstraint_tol = 1e-6\nmax_fulcrums = 5000000"))
+    big.write_text(PAPER.read_text().replace("DFW = 2.0", "DFW = 0.002\nmax_fulcrums = 5000000"))
     out = tmp_path / "big.csv"
     p = subprocess.Popen([sys.executable, "-m", "irb6_plan.cli", "plan", str(big), "-o", str(out)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

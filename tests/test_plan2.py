@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from helpers import K_EULER, P_EULER, check_guarantees, paper_variant
 
-from irb6_plan import FulcrumBoundError, SingularStateError, Tool
+from irb6_plan import SingularStateError, Tool
 from irb6_plan.actuators import to_actuators
 from irb6_plan.plan2 import plan
 from irb6_plan.task import load_task, parse_task
@@ -121,16 +121,28 @@ def test_free_rough_accurate_on_one_task(paper):
     free = plan(_variant(task, kind="free"))
     assert free.summary["counts"]["AIFP"] == 0
     assert free.summary["counts"]["AFP"] == rough.summary["counts"]["AFP"]
-    acc = plan(_variant(task, kind="accurate", dp_m=0.05, constraint_tol_m=1e-6))
+    acc = plan(_variant(task, kind="accurate", dp_m=0.002, constraint_tol_m=1e-6))
     assert acc.summary["counts"]["AIFP"] > rough.summary["counts"]["AIFP"]
-    check_guarantees(acc.columns(), _variant(task, kind="accurate", dp_m=0.05))
+    check_guarantees(acc.columns(), _variant(task, kind="accurate", dp_m=0.002))
+    # With a loose DP the link term of formula (3) is below the DFW term: the same as rough.
+    loose = plan(_variant(task, kind="accurate", dp_m=0.05, constraint_tol_m=1e-6))
+    assert loose.summary["counts"]["AIFP"] == rough.summary["counts"]["AIFP"]
 
 
-def test_accurate_paper_example_exceeds_the_default_bound(paper):
-    """XY = DP/(2 R2) = 0.00448° makes formula (3) ask for millions of AIFPs."""
-    task, _ = paper
-    with pytest.raises(FulcrumBoundError, match="max_fulcrums = 1000000"):
-        plan(_variant(task, kind="accurate"))
+def test_accurate_paper_example_plans_under_the_default_bound(paper):
+    """Formula (3) in consistent units: link steps against DP/(2 R2) = 7.82e-5 rad. A regular
+    interval turns Θ'5 by 1.44° = 0.02513 rad, so N = E(0.02513 / 7.82e-5) = 321 (by hand);
+    the jump turns it by 358.56°. Every interval at least as divided as rough generation."""
+    task, rough = paper
+    acc = plan(_variant(task, kind="accurate"))
+    c = acc.summary["counts"]
+    r2 = math.hypot(0.455 * math.cos(math.radians(40)), 0.455 * math.sin(math.radians(40)) + 0.67) + 0.255
+    n_reg = math.floor(math.radians(1.44) / (0.0002 / (2 * r2)))
+    assert n_reg == 321
+    assert c["AFP"] == 124 and c["total"] < task.generation.max_fulcrums
+    assert c["AIFP"] >= 124 * n_reg
+    assert c["AIFP"] > rough.summary["counts"]["AIFP"]
+    check_guarantees(acc.columns(), _variant(task, kind="accurate"))
 
 
 def test_afps_are_refined_where_the_actuator_motion_leaves_the_tube():
@@ -144,7 +156,7 @@ def test_afps_are_refined_where_the_actuator_motion_leaves_the_tube():
     task = load_task(EXAMPLES[[p.stem for p in EXAMPLES].index("mixed_rough")])
     t2 = _variant(task, dp_m=2e-5, constraint_tol_m=1e-6)
     traj = plan(t2)
-    assert sum(d["tube_refinements"] for d in traj.summary["afp_divisions"]) > 0
+    assert sum(d["refinements"]["tube"] for d in traj.summary["afp_divisions"]) > 0
     check_guarantees(traj.columns(), t2)
     mid = from_actuators(0.5 * (traj.actuator_rad[:-1] + traj.actuator_rad[1:]))
     p = forward_kinematics(mid, t2.tool)[:, :3, 3]
@@ -157,7 +169,7 @@ def test_afps_are_refined_where_the_actuator_motion_leaves_the_tube():
     assert dist.max() <= 1e-5 * (1 + 1e-9)
     # Free generation does not refine (the paper: its tube assumption "may be wrong").
     free = plan(_variant(t2, kind="free"))
-    assert all(d.get("tube_refinements", 0) == 0 for d in free.summary["afp_divisions"])
+    assert all(d["refinements"]["tube"] == 0 for d in free.summary["afp_divisions"])
 
 
 def test_tube_error_when_no_spacing_keeps_the_tube():

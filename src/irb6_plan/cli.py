@@ -114,18 +114,29 @@ def cmd_demo(args) -> int:
 
 
 def cmd_dialog(args) -> int:
-    from .dialog import run_dialog
+    from dataclasses import replace
+
+    from .dialog import ask_chooser, run_dialog
+    from .plan2 import plan
+    from .task import task_to_toml
+    from .trajectory import atomic_write_text, format_summary
 
     out = _check_output(args.output)
-    task, text = run_dialog(input_fn=input, print_fn=print)
     tpath = Path(args.task_out)
-    from .trajectory import atomic_write_text
-
-    atomic_write_text(tpath, text)
+    task, _ = run_dialog(input_fn=input, print_fn=print)
+    task = replace(task, source=str(tpath))
+    traj = plan(task, chooser=ask_chooser(input, print))
+    # The answers at singular states go into the task file, so that planning it again
+    # gives this trajectory.
+    answers = tuple(c["chosen"] for c in traj.summary["choices"] if c["by"] == "user")
+    task = replace(task, generation=replace(task.generation, choices=answers))
+    atomic_write_text(tpath, task_to_toml(task))
     print(f"wrote task file {tpath}")
-    from .dialog import ask_chooser
-
-    return _run_plan(task, out, args.quiet, chooser=ask_chooser(input, print))
+    traj.write(out)
+    if not args.quiet:
+        print(format_summary(traj.summary))
+        print(f"wrote {out} ({len(traj)} fulcrums)")
+    return 0
 
 
 def _load_for_face(source: str, dp: float | None, quiet: bool = True):

@@ -146,8 +146,10 @@ def ask_chooser(input_fn: Callable[[str], str], print_fn: Callable[..., None]):
         print_fn(f"singular state at {q.where}: {', '.join(q.states) or 'several solutions'}")
         print_fn("  previous link coordinates [deg]: " + " ".join(f"{v:.4f}" for v in np.rad2deg(q.previous)))
         for k, alt in enumerate(q.alternatives):
-            print_fn(f"  [{k}] " + " ".join(f"{v:.4f}" for v in np.rad2deg(alt)))
-        return int(_Asker(input_fn, print_fn).ask("  which link coordinates are to be accepted",
-                                                  _int_in(0, len(q.alternatives) - 1)))
+            label = f"{q.labels[k]}: " if q.labels else ""
+            coords = "" if np.isnan(alt).all() else " ".join(f"{v:.4f}" for v in np.rad2deg(alt))
+            print_fn(f"  [{k}] {label}{coords}")
+        prompt = "  which alternative is to be accepted" if q.labels else "  which link coordinates are to be accepted"
+        return int(_Asker(input_fn, print_fn).ask(prompt, _int_in(0, len(q.alternatives) - 1)))
 
     return choose

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 __all__ = [
     "ConstraintError",
+    "CorrectionError",
     "FulcrumBoundError",
     "KinematicsInputError",
     "PlanError",
@@ -77,3 +78,8 @@ class FulcrumBoundError(PlanError):
 
 class TubeError(PlanError):
     """The motion between two fulcrums cannot be kept inside the tube of diameter DP."""
+
+
+class CorrectionError(PlanError):
+    """No continuous working-space correction exists, or the largest one exceeds
+    ``generation.max_correction``: the task is infeasible as given."""

@@ -23,7 +23,7 @@ import numpy as np
 
 from . import params
 from .errors import KinematicsInputError
-from .rotations import cos_sin, rot_z
+from .rotations import cos_sin, rot_z, rotation_vector
 
 __all__ = [
     "IKResult",
@@ -35,6 +35,7 @@ __all__ = [
     "clamp_into_limits",
     "inverse_kinematics_batch",
     "jacobian",
+    "nearest_admissible",
     "nearest_admissible_pose",
     "project_to_constraint",
     "singular_states",
@@ -45,6 +46,12 @@ CONSTRAINT_TOL_M = 1e-9
 """Default largest constraint residual [m] for a pose to count as satisfying it (IK validity)."""
 LIMIT_TOL_RAD = 1e-9
 """Default widening of the joint limits [rad] in the validity test (rounding of limit poses)."""
+ORIENTATION_WEIGHT_M = 1e-4
+"""Weight [m/rad] of the orientation change in the nearest admissible pose: a turn of 1 rad
+costs as much as a tool-point distance of 0.1 mm, so the distance comes first and the
+orientation changes only as far as it must (docs/plan2.md, "Corrections")."""
+NEAREST_ITERATIONS = 40
+"""Largest number of Levenberg–Marquardt steps of :func:`nearest_admissible`."""
 
 
 @dataclass(frozen=True)
@@ -217,15 +224,17 @@ def constraint_residual(pose, tool: Tool = Tool()) -> np.ndarray:
     return o[..., 0] * a[..., 1] - o[..., 1] * a[..., 0] + tool.l6 * y[..., 2]
 
 
-def solve_phi_for_constraint(position, theta, psi, tool: Tool = Tool(), phi_hint=None):
+def solve_phi_for_constraint(position, theta, psi, tool: Tool = Tool(), phi_hint=None, vertical: str = "hint"):
     """Φ [rad] that makes the pose (position, Rz(Φ)Ry(Θ)Rz(Ψ)) satisfy the constraint.
 
     With the ZYZ matrix, g = sin Θ·(ρ·sin(Φ − φ_p) + l6·sin Ψ), where ρ and φ_p are the
     horizontal distance and azimuth of the tool point. So Φ = φ_p + asin(−l6 sin Ψ / ρ) or
     Φ = φ_p + π − asin(−l6 sin Ψ / ρ). Of the two, the one nearer to ``phi_hint`` (default:
     φ_p's branch) is returned, shifted by whole turns to lie within π of the hint.
-    Where sin Θ = 0 any Φ satisfies it and the hint is returned. Returns (Φ, ok) where ok is
-    False where no Φ exists (|l6 sin Ψ| > ρ).
+    Where sin Θ = 0 any Φ satisfies it: ``vertical = "hint"`` returns the hint there (an MFP
+    keeps the user's Φ), ``"limit"`` the same closed form as beside it, its limit as Θ → 0
+    (an AFP stays continuous with its neighbours). Returns (Φ, ok) where ok is False where
+    no Φ exists (|l6 sin Ψ| > ρ).
     """
     p = np.asarray(position, dtype=float)
     th = np.asarray(theta, dtype=float)
@@ -243,7 +252,10 @@ def solve_phi_for_constraint(position, theta, psi, tool: Tool = Tool(), phi_hint
     c2 = hint + (cand2 - hint + np.pi) % (2 * np.pi) - np.pi
     phi = np.where(np.abs(c2 - hint) < np.abs(c1 - hint), c2, c1)
     free = np.abs(np.sin(th)) < 1e-15
-    phi = np.where(free, hint, phi)
+    if vertical == "hint":
+        phi = np.where(free, hint, phi)
+    else:
+        phi = np.where(free & ~ok, hint, phi)
     return phi, ok | free
 
 
@@ -684,15 +696,112 @@ def clamp_into_limits(solutions, requested_pose, tool: Tool = Tool(), *,
     return theta, pose, theta != orig
 
 
-def nearest_admissible_pose(pose, tool: Tool = Tool(), *, limits: params.JointLimits = params.LIMITS):
-    """A nearby pose inside the working space, for error messages (4x4, single pose).
+def _left_jacobian_inverse(e: np.ndarray) -> np.ndarray:
+    """J_l⁻¹(e) (..., 3, 3) of SO(3): log(exp(ω)·exp(e)) ≈ e + J_l⁻¹(e)·ω for small ω."""
+    a = np.linalg.norm(e, axis=-1)
+    K = np.zeros(e.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -e[..., 2], e[..., 1], -e[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = e[..., 2], -e[..., 1], e[..., 0]
+    small = a < 1e-6
+    safe = np.where(small, 1.0, a)
+    sin = np.sin(np.minimum(safe, np.pi - 1e-9))
+    c = np.where(small, 1.0 / 12.0, 1.0 / safe**2 - (1.0 + np.cos(safe)) / (2.0 * safe * sin))
+    return np.eye(3) - 0.5 * K + c[..., None, None] * (K @ K)
 
-    The constraint is enforced first (:func:`project_to_constraint`); then every closed-form
-    branch, taken to the edge of reach where the wrist is too far, goes through
-    :func:`clamp_into_limits`. Returns the pose and its link coordinates [rad].
+
+def _pose_residual(theta, target, tool: Tool, weight: float) -> np.ndarray:
+    """(tool-point difference [m], weight·rotation vector of R·R_targetᵀ [m]) (..., 6)."""
+    T = forward_kinematics(theta, tool)
+    rot = rotation_vector(T[..., :3, :3] @ np.swapaxes(target[..., :3, :3], -1, -2))
+    return np.concatenate([T[..., :3, 3] - target[..., :3, 3], weight * rot], axis=-1), T
+
+
+def _lm_stage(x, tgt, tool: Tool, w: float, lo, hi, iterations: int):
+    """Projected Levenberg–Marquardt on |ΔO6|² + w²·|log(R·R_tᵀ)|² from x (n, 5) [rad]."""
+    x = x.copy()
+    scale = np.array([1.0, 1.0, 1.0, w, w, w])
+    r, _ = _pose_residual(x, tgt, tool, w)
+    cost = np.sum(r * r, axis=-1)
+    mu = np.full(len(x), 1e-3)
+    active = np.ones(len(x), dtype=bool)
+    for _ in range(iterations):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        xi, ri = x[idx], r[idx]
+        J = jacobian(xi, tool)
+        J[:, 3:, :] = _left_jacobian_inverse(ri[:, 3:] / w) @ J[:, 3:, :]
+        J = J * scale[:, None]
+        g = np.einsum("nki,nk->ni", J, ri)
+        # Joints at a limit whose gradient pushes outward are held (projected method).
+        held = ((xi <= lo + 1e-12) & (g > 0)) | ((xi >= hi - 1e-12) & (g < 0))
+        Jf = J * ~held[:, None, :]
+        H = np.einsum("nki,nkj->nij", Jf, Jf)
+        diag = np.einsum("nii->ni", H)
+        H = H + (mu[idx, None] * (diag + 1e-12) + held)[:, :, None] * np.eye(5)
+        step = -np.linalg.solve(H, (g * ~held)[:, :, None])[:, :, 0]
+        xn = np.clip(xi + step, lo, hi)
+        rn, _ = _pose_residual(xn, tgt[idx], tool, w)
+        cn = np.sum(rn * rn, axis=-1)
+        better = cn < cost[idx]
+        b = idx[better]
+        x[b], r[b], cost[b] = xn[better], rn[better], cn[better]
+        mu[idx] = np.where(better, mu[idx] * 0.2, mu[idx] * 10.0)
+        small = np.max(np.abs(xn - xi), axis=-1) < 1e-13
+        active[idx[(better & small) | (mu[idx] > 1e8)]] = False
+    return x, cost
+
+
+def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
+                       limits: params.JointLimits = params.LIMITS,
+                       orientation_weight_m: float = ORIENTATION_WEIGHT_M,
+                       iterations: int = NEAREST_ITERATIONS):
+    """The admissible pose nearest to each requested tool pose (..., 4, 4), and its link
+    coordinates: the smallest tool-point distance, then the smallest change of orientation.
+
+    It minimises |O6(Θ') − O6_req|² + w²·|log(R(Θ')·R_reqᵀ)|² over the box of the joint limits
+    (w = ``orientation_weight_m`` [m/rad], small: the distance comes first) by a projected
+    Levenberg–Marquardt method on the analytic Jacobian, from every start (..., k, 5) [rad]
+    (default: the eight closed-form branches clamped into the limits), and keeps the best.
+    Where several starts reach the same cost (to 1e-12 m²) the first is kept, so a caller who
+    wants continuity puts the previous fulcrum's coordinates first.
+
+    Returns (Θ' (..., 5) [rad], poses (..., 4, 4), tool-point distance (...) [m],
+    orientation change (...) [rad]).
     """
     T = _as_array(pose, (4, 4), "pose")
+    lo, hi = limits.lower_array, limits.upper_array
+    if starts is None:
+        starts = inverse_kinematics(T, tool, limits=limits).solutions
+    x = np.clip(np.asarray(starts, dtype=float), lo, hi)  # (..., k, 5)
+    target = np.broadcast_to(T[..., None, :, :], x.shape[:-1] + (4, 4))
+    shape = x.shape[:-1]
+    x = x.reshape(-1, 5).copy()
+    tgt = target.reshape(-1, 4, 4)
+    # Continuation in the weight: a well-conditioned problem first (w = 0.1 m/rad), then the
+    # weight lowered tenfold at a time to the requested one, each stage warm-started.
+    weights = [0.1]
+    while weights[-1] > orientation_weight_m * 1.0001:
+        weights.append(max(weights[-1] / 10.0, float(orientation_weight_m)))
+    for w in weights:
+        x, cost = _lm_stage(x, tgt, tool, w, lo, hi, iterations)
+    x = x.reshape(shape + (5,))
+    cost = cost.reshape(shape)
+    best = np.argmin(cost + np.arange(shape[-1]) * 1e-15, axis=-1)  # ties: the first start
+    theta = np.take_along_axis(x, best[..., None, None], axis=-2)[..., 0, :]
+    fk = forward_kinematics(theta, tool)
+    dist = np.linalg.norm(fk[..., :3, 3] - T[..., :3, 3], axis=-1)
+    from .rotations import rotation_angle
+
+    turn = rotation_angle(fk[..., :3, :3], T[..., :3, :3])
+    return theta, fk, dist, turn
+
+
+def nearest_admissible_pose(pose, tool: Tool = Tool(), *, limits: params.JointLimits = params.LIMITS):
+    """The admissible pose nearest to one pose (4x4), for error messages: the constraint is
+    enforced first (:func:`project_to_constraint`), then :func:`nearest_admissible`.
+    Returns the pose and its link coordinates [rad]."""
+    T = _as_array(pose, (4, 4), "pose")
     Tp, _, _ = project_to_constraint(T, tool)
-    ik = inverse_kinematics(Tp, tool, limits=limits)
-    theta, near, _ = clamp_into_limits(ik.solutions, T, tool, limits=limits)
+    theta, near, _, _ = nearest_admissible(Tp, tool, limits=limits)
     return near, theta

@@ -144,6 +144,22 @@ class SegmentPath:
                 lo = mid
         return hi
 
+    def nearest_point(self, points, s_lo, s_hi, samples: int = 17) -> np.ndarray:
+        """The point (..., 3) [m] of the path between shape parameters s_lo and s_hi (...)
+        nearest to each of ``points`` (..., 3): exact for a line, on a ``samples``-point
+        polyline otherwise."""
+        pts = np.asarray(points, dtype=float)
+        frac = np.linspace(0.0, 1.0, 2 if self.shape == "line" else samples)
+        s = np.asarray(s_lo)[..., None] + frac * (np.asarray(s_hi) - np.asarray(s_lo))[..., None]
+        poly = self.point(s)  # (..., samples, 3)
+        a, b = poly[..., :-1, :], poly[..., 1:, :]
+        d = b - a
+        dd = np.maximum(np.sum(d * d, -1), 1e-300)
+        t = np.clip(np.sum((pts[..., None, :] - a) * d, -1) / dd, 0.0, 1.0)
+        closest = a + t[..., None] * d
+        k = np.argmin(np.linalg.norm(pts[..., None, :] - closest, axis=-1), axis=-1)
+        return np.take_along_axis(closest, k[..., None, None], axis=-2)[..., 0, :]
+
     def distance_to_path(self, points, s_lo, s_hi, samples: int = 17) -> np.ndarray:
         """Distance [m] of points (..., 3) from the path between shape parameters s_lo and s_hi
         (...): exact for a line, the distance to a ``samples``-point polyline otherwise."""

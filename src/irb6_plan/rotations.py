@@ -15,6 +15,7 @@ __all__ = [
     "matrix_to_euler_zyz",
     "rot_y",
     "rotation_angle",
+    "rotation_vector",
     "rot_z",
     "wrap_angle",
     "wrap_to_window",
@@ -172,3 +173,42 @@ def rotation_angle(ra: np.ndarray, rb: np.ndarray) -> np.ndarray:
     skew = np.stack([rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0],
                      rel[..., 1, 0] - rel[..., 0, 1]], axis=-1)
     return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), cos_angle)
+
+
+def rotation_vector(rot: np.ndarray) -> np.ndarray:
+    """The rotation vector (axis times angle, angle in [0, π]) of rotations (..., 3, 3) [rad]:
+    the logarithm map of SO(3), through the quaternion (Shepperd's branch choice keeps full
+    precision near 0 and near π)."""
+    r = np.asarray(rot, dtype=float)
+    tr = np.trace(r, axis1=-2, axis2=-1)
+    d = np.stack([tr, r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]], axis=-1)
+    k = np.argmax(d, axis=-1)
+    q = np.empty(r.shape[:-2] + (4,))  # (w, x, y, z)
+    # The largest of 4w², 4x², 4y², 4z² is computed from the diagonal, the others from it.
+    for case in range(4):
+        m = k == case
+        if not np.any(m):
+            continue
+        a = r[m]
+        if case == 0:
+            s = 2.0 * np.sqrt(1.0 + a[:, 0, 0] + a[:, 1, 1] + a[:, 2, 2])
+            q[m] = np.stack([0.25 * s, (a[:, 2, 1] - a[:, 1, 2]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s,
+                             (a[:, 1, 0] - a[:, 0, 1]) / s], -1)
+        elif case == 1:
+            s = 2.0 * np.sqrt(1.0 + a[:, 0, 0] - a[:, 1, 1] - a[:, 2, 2])
+            q[m] = np.stack([(a[:, 2, 1] - a[:, 1, 2]) / s, 0.25 * s, (a[:, 0, 1] + a[:, 1, 0]) / s,
+                             (a[:, 0, 2] + a[:, 2, 0]) / s], -1)
+        elif case == 2:
+            s = 2.0 * np.sqrt(1.0 - a[:, 0, 0] + a[:, 1, 1] - a[:, 2, 2])
+            q[m] = np.stack([(a[:, 0, 2] - a[:, 2, 0]) / s, (a[:, 0, 1] + a[:, 1, 0]) / s, 0.25 * s,
+                             (a[:, 1, 2] + a[:, 2, 1]) / s], -1)
+        else:
+            s = 2.0 * np.sqrt(1.0 - a[:, 0, 0] - a[:, 1, 1] + a[:, 2, 2])
+            q[m] = np.stack([(a[:, 1, 0] - a[:, 0, 1]) / s, (a[:, 0, 2] + a[:, 2, 0]) / s,
+                             (a[:, 1, 2] + a[:, 2, 1]) / s, 0.25 * s], -1)
+    q = np.where(q[..., :1] < 0, -q, q)  # w >= 0: the angle in [0, π]
+    v = q[..., 1:]
+    n = np.linalg.norm(v, axis=-1)
+    angle = 2.0 * np.arctan2(n, q[..., 0])
+    scale = np.where(n > 1e-300, angle / np.where(n > 1e-300, n, 1.0), 2.0)
+    return v * scale[..., None]

@@ -28,6 +28,7 @@ __all__ = [
     "Orientation",
     "SHAPES",
     "SINGULAR_POLICIES",
+    "WINDOW_POLICIES",
     "Segment",
     "Task",
     "load_task",
@@ -39,6 +40,7 @@ SHAPES = ("line", "cylindrical", "spherical")
 FRAMES = ("cartesian", "cylindrical", "spherical")
 GENERATION_KINDS = ("free", "rough", "accurate")
 SINGULAR_POLICIES = ("nearest", "first", "error")
+WINDOW_POLICIES = ("jump", "stay", "error")
 MIN_MFP, MAX_MFP = 2, 50
 DEFAULT_MAX_FULCRUMS = 1_000_000
 
@@ -76,7 +78,11 @@ class Generation:
     """Generation parameters: kind, DP [m], DF and DFW [deg], policy and bounds.
 
     ``df_deg_given`` is what the file said; ``df_deg`` is what the planner uses (the paper sets
-    DF = 360° when an orientation is nondefined).
+    DF = 360° when an orientation is nondefined). ``window`` is the policy where the roll would
+    cross the Θ'5 window's edge: ``jump`` (the paper's behaviour), ``stay`` (roll the other way
+    round, inside the window) or ``error``. ``max_correction_m`` [m] (None: unbounded) stops a
+    run whose largest working-space correction exceeds it. ``choices`` answers the singular-state
+    questions in the order they are asked (what the dialog's user chose), before the policies.
     """
 
     kind: str
@@ -87,6 +93,9 @@ class Generation:
     max_fulcrums: int = DEFAULT_MAX_FULCRUMS
     constraint_tol_m: float | None = None
     df_deg_given: float | None = None
+    window: str = "jump"
+    max_correction_m: float | None = None
+    choices: tuple[int, ...] = ()
 
     @property
     def constraint_tolerance_m(self) -> float:
@@ -225,7 +234,8 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
                                 rd.number(s, "dT", f"{p}.dT", positive=True)))
 
     g = rd.table(data["generation"], "generation",
-                 {"kind", "DP", "DF", "DFW", "singular", "max_fulcrums", "constraint_tol"},
+                 {"kind", "DP", "DF", "DFW", "singular", "max_fulcrums", "constraint_tol", "window",
+                  "max_correction", "choices"},
                  {"kind", "DP", "DF"})
     kind = rd.choice(g, "kind", "generation.kind", GENERATION_KINDS)
     dp = rd.number(g, "DP", "generation.DP", positive=True)
@@ -244,8 +254,18 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
     ctol = None
     if "constraint_tol" in g:
         ctol = rd.number(g, "constraint_tol", "generation.constraint_tol", positive=True)
+    window = rd.choice(g, "window", "generation.window", WINDOW_POLICIES, default="jump")
+    max_corr = None
+    if "max_correction" in g:
+        max_corr = rd.number(g, "max_correction", "generation.max_correction", nonneg=True)
+    choices = g.get("choices", [])
+    if not isinstance(choices, list) or any(isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < 100
+                                            for c in choices):
+        rd.fail("generation.choices", choices, "must be a list of alternative numbers (integers 0..99), "
+                "one per singular-state question in the order they are asked")
     generation = Generation(
-        kind, dp, 360.0 if any_nondefined else df, dfw, policy, maxf, ctol, df_deg_given=df
+        kind, dp, 360.0 if any_nondefined else df, dfw, policy, maxf, ctol, df_deg_given=df,
+        window=window, max_correction_m=max_corr, choices=tuple(choices),
     )
     return Task(tool, generation, tuple(fulcrums), tuple(segments), source)
 
@@ -294,6 +314,12 @@ def task_to_toml(task: Task) -> str:
         lines.append(f"max_fulcrums = {g.max_fulcrums}")
     if g.constraint_tol_m is not None:
         lines.append(f"constraint_tol = {_fmt(g.constraint_tol_m)}   # m")
+    if g.window != "jump":
+        lines.append(f'window = "{g.window}"')
+    if g.max_correction_m is not None:
+        lines.append(f"max_correction = {_fmt(g.max_correction_m)}   # m")
+    if g.choices:
+        lines.append(f"choices = [{', '.join(str(c) for c in g.choices)}]   # answers to the singular-state questions")
     for i, f in enumerate(task.fulcrums):
         lines += ["", "[[fulcrum]]", f"position = [{', '.join(_fmt(v) for v in f.position_m)}]   # m",
                   f"T = {_fmt(f.time_s)}   # s"]

@@ -34,7 +34,11 @@ COLUMNS = (
     + [f"act{i}_deg" for i in range(1, 6)]
 )
 EXTRA_COLUMNS = [
-    "path_distance_m",  # distance from the ideal path (0 for AFPs unless corrected)
+    "ideal_x_m",  # the point of the ideal path that the fulcrum stands for (an AIFP: the nearest
+    "ideal_y_m",  # point of the path between its two fulcrums)
+    "ideal_z_m",
+    "correction_m",  # distance of a corrected fulcrum from its ideal point (0 if not corrected)
+    "path_distance_m",  # distance from the ideal point (AFPs: 0 unless corrected; AIFPs: in the tube)
     "tube_distance_m",  # AIFP: distance from the chord of its two fulcrums (the tube test)
     "orientation_error_deg",  # AIFP: angle from the linearly interpolated orientation
     "corrected",  # 1 where the working-space check moved the fulcrum
@@ -63,6 +67,9 @@ class Trajectory:
     link_rad: np.ndarray
     actuator_rad: np.ndarray
     corrected: np.ndarray
+    ideal_m: np.ndarray
+    correction_m: np.ndarray
+    turned_rad: np.ndarray
     path_distance_m: np.ndarray
     tube_distance_m: np.ndarray
     orientation_error_rad: np.ndarray
@@ -91,6 +98,9 @@ class Trajectory:
             out[f"link{i + 1}_deg"] = deg(self.link_rad[:, i])
         for i in range(5):
             out[f"act{i + 1}_deg"] = deg(self.actuator_rad[:, i])
+        for i, axis in enumerate("xyz"):
+            out[f"ideal_{axis}_m"] = self.ideal_m[:, i]
+        out["correction_m"] = self.correction_m
         out["path_distance_m"] = self.path_distance_m
         out["tube_distance_m"] = self.tube_distance_m
         out["orientation_error_deg"] = deg(self.orientation_error_rad)
@@ -203,19 +213,27 @@ def _f(x) -> float:
     return float(x) if np.isfinite(x) else float("nan")
 
 
-def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aifp_info) -> dict:
-    """The run's summary: counts, errors, corrections, singular states and choices, Pinocchio."""
-    kind = arrays["kind"]
+def _corrections(task, arrays: dict) -> list[dict]:
+    """Every corrected fulcrum, the largest correction first (1-based CSV fulcrum numbers)."""
+    from .params import LIMITS
+
+    rows = np.flatnonzero(arrays["corrected"])
     link = arrays["link_rad"]
-    n = len(kind)
-    counts = {k: int(np.sum(kind == k)) for k in (KIND_MFP, KIND_AFP, KIND_AIFP)}
-    counts["total"] = n
-    aifp = kind == KIND_AIFP
-    # Events between neighbouring fulcrums.
+    at_limit = (np.abs(link - LIMITS.lower_array) < 1e-9) | (np.abs(link - LIMITS.upper_array) < 1e-9)
+    out = [{"index": int(j + 1), "kind": str(arrays["kind"][j]), "segment": int(arrays["segment"][j]),
+            "t_s": _f(arrays["t_s"][j]), "moved_m": _f(arrays["correction_m"][j]),
+            "turned_deg": _f(np.rad2deg(arrays["turned_rad"][j])),
+            "joints_at_limit": [int(k) + 1 for k in np.flatnonzero(at_limit[j])]} for j in rows]
+    return sorted(out, key=lambda c: -c["moved_m"])
+
+
+def _events(arrays: dict) -> list[dict]:
+    """States passed between neighbouring fulcrums: roll vertical, Θ'5 window jumps."""
+    kind, link = arrays["kind"], arrays["link_rad"]
     events = []
     c4 = np.cos(link[:, 3])
     for j in np.flatnonzero(np.sign(c4[:-1]) * np.sign(c4[1:]) < 0):
-        events.append({"state": "roll_vertical", "passed_between": [int(j + 1), int(j + 2)],
+        events.append({"state": "roll_vertical", "between": [int(j + 1), int(j + 2)],
                        "t_s": [_f(arrays["t_s"][j]), _f(arrays["t_s"][j + 1])]})
     main = np.flatnonzero(kind != KIND_AIFP)
     d5 = np.diff(link[main, 4])
@@ -228,8 +246,24 @@ def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aif
             "link5_deg": [_f(np.rad2deg(link[a, 4])), _f(np.rad2deg(link[b, 4]))],
             "act5_deg": [_f(np.rad2deg(arrays["actuator_rad"][a, 4])), _f(np.rad2deg(arrays["actuator_rad"][b, 4]))],
         })
+    return events
+
+
+SINGULAR_LISTED = 200
+"""How many fulcrums at a singular state the summary lists (the count is always complete)."""
+
+
+def build_summary(task, arrays: dict, mfps, divisions, choices, aifp_info, windows=(), window_alt=None) -> dict:
+    """The run's summary: counts, errors, corrections, singular states and choices, Pinocchio."""
+    kind = arrays["kind"]
+    link = arrays["link_rad"]
+    n = len(kind)
+    counts = {k: int(np.sum(kind == k)) for k in (KIND_MFP, KIND_AFP, KIND_AIFP)}
+    counts["total"] = n
+    aifp = kind == KIND_AIFP
+    singular_rows = np.flatnonzero(arrays["states"] != 0)
     at_states = []
-    for j in np.flatnonzero(arrays["states"] != 0)[:200]:
+    for j in singular_rows[:SINGULAR_LISTED]:
         at_states.append({"index": int(j + 1), "kind": str(kind[j]), "t_s": _f(arrays["t_s"][j]),
                           "states": SingularState.describe(int(arrays["states"][j])),
                           "link_deg": np.round(np.rad2deg(link[j]), 9).tolist()})
@@ -237,7 +271,8 @@ def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aif
     from .pinocchio_model import DEFAULT_SIGMA_TOL
 
     verified = bool(np.isfinite(arrays["pinocchio_position_error_m"]).any())
-
+    ori = arrays["orientation_error_rad"]
+    corrections = _corrections(task, arrays)
     summary = {
         "task": task.source,
         "generation": task.generation.kind,
@@ -246,11 +281,12 @@ def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aif
         "DF_deg": task.generation.df_deg,
         "DF_deg_given": task.generation.df_deg_given,
         "DFW_deg": task.generation.dfw_deg,
+        "window": task.generation.window,
         "duration_s": _f(arrays["t_s"][-1] - arrays["t_s"][0]),
         "max_path_distance_m": _f(np.max(arrays["path_distance_m"])),
-        "max_tube_distance_m": _f(np.max(arrays["tube_distance_m"][aifp])) if aifp.any() else 0.0,
-        "max_orientation_error_deg": _f(np.rad2deg(np.max(arrays["orientation_error_rad"]))),
-        "max_orientation_error_index": int(np.argmax(arrays["orientation_error_rad"]) + 1),
+        "max_tube_distance_m": _f(np.max(arrays["tube_distance_m"][aifp])) if aifp.any() else None,
+        "max_orientation_error_deg": _f(np.rad2deg(np.max(ori[aifp]))) if aifp.any() else None,
+        "max_orientation_error_index": int(np.flatnonzero(aifp)[np.argmax(ori[aifp])] + 1) if aifp.any() else None,
         "afp_divisions": divisions,
         "aifp_divisions": None if aifp_info is None else {
             "intervals": int(len(aifp_info["final_N"])),
@@ -258,14 +294,22 @@ def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aif
             "final_N_total": int(np.sum(aifp_info["final_N"])),
             "raised_intervals": int(np.sum(aifp_info["final_N"] > aifp_info["initial_N"])),
             "max_N": int(np.max(aifp_info["final_N"])) if len(aifp_info["final_N"]) else 0,
-            "tube_exempt_intervals": aifp_info["tube_exempt"],
         },
         "mfp_constraint": [
-            {"fulcrum": m.number, "residual_m": m.residual_m, "phi_change_deg": float(np.rad2deg(m.phi_change_rad))}
+            {"fulcrum": m.number, "index": None, "residual_m": m.residual_m,
+             "phi_change_deg": float(np.rad2deg(m.phi_change_rad))}
             for m in mfps
         ],
+        "corrections_count": len(corrections),
+        "max_correction_m": corrections[0]["moved_m"] if corrections else 0.0,
         "corrections": corrections,
-        "singular_events": events,
+        "window_crossings": [
+            {"segment": w.segment, "t_s": list(w.t_s), "chosen": w.chosen, "by": w.by,
+             "link5_jump_deg": list(w.link5_jump_deg), "stay_possible": w.stay_possible,
+             "stay_reason": w.stay_reason} for w in windows],
+        "window_alternative": window_alt,
+        "singular_events": _events(arrays),
+        "singular_fulcrum_count": int(len(singular_rows)),
         "singular_fulcrums": at_states,
         "choices": [c.as_dict() for c in choices],
         "pinocchio": {
@@ -275,9 +319,14 @@ def build_summary(task, arrays: dict, mfps, divisions, corrections, choices, aif
                                           if verified else float("nan")),
             "min_sigma": _f(np.nanmin(sig)) if np.isfinite(sig).any() else float("nan"),
             "min_sigma_index": int(np.nanargmin(sig) + 1) if np.isfinite(sig).any() else None,
-            "jacobian_singular_fulcrums": [int(j + 1) for j in np.flatnonzero(sig < DEFAULT_SIGMA_TOL)][:200],
+            "jacobian_singular_count": int(np.sum(sig < DEFAULT_SIGMA_TOL)),
+            "jacobian_singular_fulcrums": [int(j + 1) for j in np.flatnonzero(sig < DEFAULT_SIGMA_TOL)
+                                           ][:SINGULAR_LISTED],
         },
     }
+    mfp_rows = np.flatnonzero(kind == KIND_MFP)
+    for m, row in zip(summary["mfp_constraint"], mfp_rows, strict=True):
+        m["index"] = int(row + 1)
     return summary
 
 
@@ -287,6 +336,45 @@ def _jump_note(summary: dict) -> str:
         if e["state"] == "theta5_window_jump" and e["between"][0] < k < e["between"][1]:
             return "; it lies in a Θ'5 window jump, where the roll turns a full circle"
     return ""
+
+
+CORRECTIONS_SHOWN = 10
+"""How many corrections the printed summary tabulates (the largest; the count is complete)."""
+
+
+def format_corrections(summary: dict) -> list[str]:
+    """The corrections as a short table, the largest first."""
+    corr = summary["corrections"]
+    lines = [f"corrections into the working space: {len(corr)}"
+             + (f" (largest {summary['max_correction_m']:.4g} m)" if corr else "")]
+    if corr:
+        lines.append("  fulcrum  kind  segment  t [s]        moved [m]    turned [deg]  joints at a limit")
+        for c in corr[:CORRECTIONS_SHOWN]:
+            joints = ",".join(f"Θ'{j}" for j in c["joints_at_limit"]) or "-"
+            lines.append(f"  {c['index']:>7}  {c['kind']:<4}  {c['segment']:>7}  {c['t_s']:<11.6f}  "
+                         f"{c['moved_m']:<11.4e}  {c['turned_deg']:<12.4f}  {joints}")
+        if len(corr) > CORRECTIONS_SHOWN:
+            lines.append(f"  ... and {len(corr) - CORRECTIONS_SHOWN} more (all in the JSON summary)")
+    return lines
+
+
+def format_window(summary: dict) -> list[str]:
+    """The Θ'5 window crossings, what was chosen and what the alternative would change."""
+    lines = []
+    for w in summary["window_crossings"]:
+        what = {"jump": "the roll jumps a full circle (the paper's behaviour)",
+                "stay": "the roll turns the other way round, inside the window"}[w["chosen"]]
+        lines.append(f"Θ'5 window edge in segment {w['segment']} (t = {w['t_s'][0]:.4f}..{w['t_s'][1]:.4f} s): "
+                     f"{w['chosen']} ({w['by']}): {what}")
+    alt = summary["window_alternative"]
+    if alt is not None:
+        if alt["planned"]:
+            lo, hi = alt["theta5_range_deg"]
+            lines.append(f"  alternative: generation.window = '{alt['window']}' gives {alt['fulcrums']} fulcrums "
+                         f"(this run {summary['counts']['total']}), Θ'5 in [{lo:.3f}, {hi:.3f}] deg")
+        else:
+            lines.append(f"  alternative generation.window = '{alt['window']}' cannot be planned: {alt['reason']}")
+    return lines
 
 
 def format_summary(summary: dict) -> str:
@@ -299,21 +387,23 @@ def format_summary(summary: dict) -> str:
         f"duration {summary['duration_s']:.6g} s",
         f"largest distance from the ideal path: {summary['max_path_distance_m']:.3e} m"
         f" (tube radius DP/2 = {summary['DP_m'] / 2:.3e} m)",
-        f"largest AIFP distance from its chord: {summary['max_tube_distance_m']:.3e} m",
-        f"largest AIFP orientation error: {summary['max_orientation_error_deg']:.4g} deg "
-        f"(fulcrum {summary['max_orientation_error_index']}, against the orientation interpolated "
-        f"between its fulcrums{_jump_note(summary)})",
     ]
+    if c["AIFP"]:
+        lines += [
+            f"largest AIFP distance from its chord: {summary['max_tube_distance_m']:.3e} m",
+            f"largest AIFP orientation error: {summary['max_orientation_error_deg']:.4g} deg "
+            f"(fulcrum {summary['max_orientation_error_index']}, against the orientation interpolated "
+            f"between its fulcrums{_jump_note(summary)})",
+        ]
     if summary["DF_deg"] != summary["DF_deg_given"]:
         lines.append(f"DF set to {summary['DF_deg']:g} deg (an orientation is nondefined; "
                      f"the file said {summary['DF_deg_given']:g})")
     for m in summary["mfp_constraint"]:
         if m["phi_change_deg"] != 0.0:
-            lines.append(f"fulcrum[{m['fulcrum']}]: constraint residual {m['residual_m']:.3e} m, "
+            lines.append(f"fulcrum {m['index']} (MFP): constraint residual {m['residual_m']:.3e} m, "
                          f"Φ adjusted by {m['phi_change_deg']:.6f} deg")
-    lines.append(f"corrections into the working space: {len(summary['corrections'])}")
-    for corr in summary["corrections"][:10]:
-        lines.append(f"  {corr}")
+    lines += format_corrections(summary)
+    lines += format_window(summary)
     for e in summary["singular_events"]:
         if e["state"] == "theta5_window_jump":
             lines.append(
@@ -322,9 +412,9 @@ def format_summary(summary: dict) -> str:
                 f"{e['link5_deg'][1]:.3f} deg, Θa5 {e['act5_deg'][0]:.3f} -> {e['act5_deg'][1]:.3f} deg")
         else:
             lines.append(f"singular state {e['state']} passed between fulcrums "
-                         f"{e['passed_between'][0]} and {e['passed_between'][1]} (t ≈ {e['t_s'][0]:.4f} s)")
-    if summary["singular_fulcrums"]:
-        lines.append(f"fulcrums at a singular state: {len(summary['singular_fulcrums'])}")
+                         f"{e['between'][0]} and {e['between'][1]} (t ≈ {e['t_s'][0]:.4f} s)")
+    if summary["singular_fulcrum_count"]:
+        lines.append(f"fulcrums at a singular state: {summary['singular_fulcrum_count']}")
         for f in summary["singular_fulcrums"][:5]:
             lines.append(f"  fulcrum {f['index']} ({f['kind']}, t = {f['t_s']:.6f} s): {'+'.join(f['states'])}, "
                          f"link coordinates {' '.join(f'{v:.4f}' for v in f['link_deg'])} deg")

@@ -6,7 +6,11 @@ With n = l/Δl pieces this is n = max(|ΔΦ|/2DF, |ΔΘ|/2DF, |ΔΨ|/2DF, |ΔT|/
 rounded up, where the Euler differences are taken the shorter way round. When the two MFPs
 differ in orientation only, l is replaced by the largest Euler-angle change: the same n.
 AFPs are spaced evenly in arc length (time linear in l); Θ and Ψ change linearly and Φ comes
-from the constraint equation (PLAN2-NOTES 3).
+from the constraint equation (docs/plan2.md, section 2).
+
+The Euler differences here are the MFPs'; Φ of the AFPs comes from the constraint and is not
+linear, so the planner then halves every AFP interval across which an Euler angle of the
+AFPs themselves (Φ included) changes by more than 2·DF (:func:`euler_steps_exceed`).
 """
 
 from __future__ import annotations
@@ -20,7 +24,26 @@ from ..kinematics import Tool, solve_phi_for_constraint
 from ..paths import SegmentPath
 from ..rotations import wrap_angle
 
-__all__ = ["AFPDivision", "afp_divisions", "afp_external"]
+__all__ = ["AFPDivision", "HALF_TURN_TIE_RAD", "afp_divisions", "afp_external", "euler_steps_exceed",
+           "euler_travel"]
+
+HALF_TURN_TIE_RAD = 1e-9
+"""Euler differences within this of an exact half turn [rad] are ties: the shorter way is
+undefined and the Θ'5 window policy decides (docs/plan2.md); the default goes the negative way."""
+
+
+def euler_travel(euler0, euler1) -> np.ndarray:
+    """The change of Φ, Θ, Ψ [rad] from one MFP to the next, the shorter way round; an exact
+    half turn (within :data:`HALF_TURN_TIE_RAD`) is −π, whatever floating point gives."""
+    d = wrap_angle(np.asarray(euler1, dtype=float) - np.asarray(euler0, dtype=float))
+    return np.where(np.abs(np.abs(d) - np.pi) < HALF_TURN_TIE_RAD, -np.pi, d)
+
+
+def euler_steps_exceed(euler, df_rad: float) -> np.ndarray:
+    """Which intervals between neighbouring fulcrums (k − 1,) change an Euler angle (k, 3)
+    [rad] by more than 2·DF (the bound of formula (1))."""
+    step = np.abs(wrap_angle(np.diff(np.asarray(euler, dtype=float), axis=0)))
+    return np.any(step > 2.0 * df_rad * (1 + 1e-9), axis=-1)
 
 
 @dataclass(frozen=True)
@@ -36,11 +59,13 @@ class AFPDivision:
         return max(self.terms, key=lambda k: self.terms[k])
 
 
-def afp_divisions(path: SegmentPath, euler0, euler1, t0: float, t1: float, dt_s: float,
+def afp_divisions(path: SegmentPath, travel, t0: float, t1: float, dt_s: float,
                   df_rad: float, dp_m: float, n_max: int) -> AFPDivision:
-    """Formula (1) as a count of pieces (see the module docstring). ``n_max`` bounds the
-    sagitta search; a result above it means the bound would be exceeded."""
-    d = np.abs(wrap_angle(np.asarray(euler1, dtype=float) - np.asarray(euler0, dtype=float)))
+    """Formula (1) as a count of pieces (see the module docstring); ``travel`` is the change
+    of Φ, Θ, Ψ [rad] (:func:`euler_travel`, or the other way round where the Θ'5 window
+    policy turns the roll back). ``n_max`` bounds the sagitta search; a result above it means
+    the bound would be exceeded."""
+    d = np.abs(np.asarray(travel, dtype=float))
     terms = {
         "phi": float(d[0] / (2 * df_rad)),
         "theta": float(d[1] / (2 * df_rad)),
@@ -55,27 +80,20 @@ def afp_divisions(path: SegmentPath, euler0, euler1, t0: float, t1: float, dt_s:
     return AFPDivision(max(n, n_sag), terms)
 
 
-def afp_external(path: SegmentPath, euler0, euler1, t0: float, t1: float, fractions, tool: Tool):
-    """External coordinates of the fulcrums (MFP, AFPs, MFP) of one segment at the given
-    fractions of its length (increasing, from 0 to 1; formula (1) gives j/n).
+def afp_external(path: SegmentPath, euler0, travel, t0: float, t1: float, fractions, tool: Tool):
+    """External coordinates of AFPs of one segment at fractions of its length in (0, 1)
+    (formula (1) gives j/n; refinements add midpoints): the ideal points of the path, Θ and Ψ
+    linear from the first MFP's ``euler0`` along ``travel`` [rad], Φ from the constraint
+    (its continuous branch, also where Θ is exactly 0° or 180°), time linear in length.
 
     Returns (s, positions (k, 3) [m], Euler (k, 3) [rad], times (k,) [s], constraint_ok (k,)).
-    The end points keep the MFPs' own values exactly.
     """
     e0 = np.asarray(euler0, dtype=float)
-    e1 = np.asarray(euler1, dtype=float)
     f = np.asarray(fractions, dtype=float)
     s = path.s_at_length_fraction(f)
-    s[0], s[-1] = 0.0, 1.0
     pos = path.point(s)
-    pos[0], pos[-1] = path.p0, path.p1
-    de = wrap_angle(e1 - e0)
-    lin = e0 + f[:, None] * de
-    phi, ok = solve_phi_for_constraint(pos, lin[:, 1], lin[:, 2], tool, phi_hint=lin[:, 0])
+    lin = e0 + f[:, None] * np.asarray(travel, dtype=float)
+    phi, ok = solve_phi_for_constraint(pos, lin[:, 1], lin[:, 2], tool, phi_hint=lin[:, 0], vertical="limit")
     euler = np.stack([phi, lin[:, 1], lin[:, 2]], axis=-1)
-    euler[0] = e0
-    euler[-1] = e0 + de  # the end MFP, whole turns chosen to continue the segment
-    ok[0] = ok[-1] = True
     t = t0 + f * (t1 - t0)
-    t[-1] = t1
     return s, pos, euler, t, ok

@@ -5,13 +5,18 @@ parts. Rough generation starts from formula (2),
 
     N = E(2·XX / |k4 (1 − k5)·DFW|),   XX = max_i |Θa_i,k − Θa_i,p|   [deg],
 
-accurate generation from formula (3),
+accurate generation from formula (3) with each term in its own units,
 
-    N = E(XX / XY),   XY = min(½·|k4 (1 − k5)·DFW|, DP / (2 R2)),
-    R2 = √((l2 cos 40°)² + (l2 sin 40° + l3)²) + √((λ5 + λ6)² + l6²),
+    N = E(max(XX / (½·|k4 (1 − k5)·DFW|),  XL / (DP / (2 R2)))),
+    XL = max_i |Θ'_i,k − Θ'_i,p|   [rad],
+    R2 = √((l2 cos 40°)² + (l2 sin 40° + l3)²) + √((λ5 + λ6)² + l6²).
 
-where DP / (2 R2) is an angle [rad] that is used in degrees, like every other quantity of the
-formula (docs/plan2.md). Then N is raised by 2 until every AIFP lies in the cylinder of
+The paper writes N = E(XX / XY), XY = min(½|k4 (1 − k5) DFW|, DP/(2R2)), comparing actuator
+degrees with DP/(2R2), which is an angle of a link in radians: a link turning by DP/(2R2)
+moves the tool point by at most DP/2. Here actuator angles are compared with actuator angles
+(the DFW term, the same as formula (2)) and link angles with link angles (the DP term), so the
+structure stays (min of XY = max of the two ratios) and accurate generation never divides an
+interval less than rough generation does (docs/plan2.md). Then N is raised by 2 until every AIFP lies in the cylinder of
 diameter DP around the chord between the two fulcrums (a sphere of diameter DP around the
 fulcrum when they differ in orientation only). AIFP time is linear in the actuator coordinates.
 """
@@ -64,10 +69,14 @@ def initial_divisions_rough(xx_deg, dfw_deg: float) -> np.ndarray:
     return _floor(2.0 * np.asarray(xx_deg, dtype=float) / (ORIENTATION_RATIO * dfw_deg))
 
 
-def initial_divisions_accurate(xx_deg, dfw_deg: float, dp_m: float, tool: Tool) -> np.ndarray:
-    """Formula (3): N = E(XX / XY), XY = min(½|k4 (1 − k5) DFW|, DP / (2 R2)) in degrees."""
-    xy = min(0.5 * ORIENTATION_RATIO * dfw_deg, math.degrees(dp_m / (2.0 * r2_m(tool))))
-    return _floor(np.asarray(xx_deg, dtype=float) / xy)
+def initial_divisions_accurate(xx_deg, link_steps_rad, dfw_deg: float, dp_m: float, tool: Tool) -> np.ndarray:
+    """Formula (3) in consistent units: N = E(max(XX / (½|k4 (1 − k5)| DFW), XL / (DP / (2 R2)))),
+    XX [deg] the largest actuator change of each interval (M,), ``link_steps_rad`` (M, 5) the
+    link changes [rad] whose largest is XL; DFW [deg], DP [m]."""
+    orientation = np.asarray(xx_deg, dtype=float) / (0.5 * ORIENTATION_RATIO * dfw_deg)
+    xl = np.max(np.abs(np.asarray(link_steps_rad, dtype=float)), axis=-1)
+    position = xl / (dp_m / (2.0 * r2_m(tool)))
+    return _floor(np.maximum(orientation, position))
 
 
 @dataclass(frozen=True)
@@ -119,16 +128,15 @@ def probe_tube(act_p, act_k, pos_p, pos_k, dp_m: float, tool: Tool) -> np.ndarra
 
 
 def subdivide(act_p, act_k, pos_p, pos_k, n0, dp_m: float, tool: Tool, budget: int,
-              where: str = "", enforce=None) -> AIFPBatch:
+              where: str = "") -> AIFPBatch:
     """Divide each actuator range (M intervals: (M, 5) [rad] ends, chord ends (M, 3) [m]) into
     N + 1 parts, N from ``n0`` (M,) raised by 2 until every AIFP lies within DP/2 of the chord.
 
     The paper raises N by 2 and tests again; that is done for LINEAR_ROUNDS rounds, then the
     step doubles until the test passes and a bisection over the even steps finds the smallest
     passing N0 + 2m. ``budget`` bounds the total number of AIFPs: FulcrumBoundError beyond it
-    (its message starts with ``where``, the task file). Intervals where ``enforce`` (M,) is
-    False keep N0 untested (the planner passes the intervals next to a corrected fulcrum, which
-    lies off the path: there is no tube to keep).
+    (its message starts with ``where``, the task file). Every interval is tested, next to a
+    corrected fulcrum too (its chord joins the corrected points).
     """
     radius = dp_m / 2.0
     n0 = np.asarray(n0, dtype=np.int64)
@@ -139,8 +147,6 @@ def subdivide(act_p, act_k, pos_p, pos_k, n0, dp_m: float, tool: Tool, budget: i
     rounds = 0
     # Intervals with N = 0 have no AIFP to test (the paper tests the AIFPs it makes).
     hi[n == 0] = 0
-    if enforce is not None:
-        hi[~np.asarray(enforce, dtype=bool)] = 0
     todo = np.flatnonzero(hi < 0)
     while todo.size:
         if int(np.sum(n)) > budget:

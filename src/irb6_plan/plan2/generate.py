@@ -1,304 +1,277 @@
-"""PLAN2 from a validated task to a trajectory: the master segment of the paper's Figure 5.
+"""PLAN2 from a validated task to a trajectory: the master segment of the paper's Figure 5,
+as a short pipeline of named stages over a :class:`~irb6_plan.plan2.table.FulcrumTable`:
 
-MFPs (constraint check, closed-form inverse) -> AFPs of each segment (formula (1), the
-constraint for Φ, working-space check and correction) -> actuator coordinates -> AIFPs for
-rough and accurate generation (formulas (2), (3) and the tube test) -> the trajectory, each
-fulcrum verified with Pinocchio.
+    resolve_mfps -> main_fulcrums (per segment: AFPs by formula (1), corrections, the Θ'5
+    window policy, refinements) -> check_corrections -> insert_aifps (formulas (2), (3),
+    the tube test) -> verify (Pinocchio) -> the trajectory and its summary.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
 
 from ..actuators import to_actuators
-from ..errors import FulcrumBoundError, TubeError
-from ..kinematics import (
-    SingularState,
-    clamp_into_limits,
-    forward_kinematics,
-    inverse_kinematics,
-    singular_states,
-)
+from ..errors import CorrectionError, FulcrumBoundError, PlanError
+from ..kinematics import SingularState, singular_states
 from ..params import HOME_LINK_DEG, LIMITS
 from ..paths import SegmentPath
 from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, rotation_angle, wrap_angle
 from ..task import Task
 from ..trajectory import KIND_AFP, KIND_AIFP, KIND_MFP, Trajectory, build_summary
-from .afp import afp_divisions, afp_external
-from .aifp import initial_divisions_accurate, initial_divisions_rough, probe_tube, subdivide
-from .mfp import pose_matrix, resolve_mfp, unique_rows
-from .workspace import Chooser, choose_solution, nearest_solution
+from .aifp import initial_divisions_accurate, initial_divisions_rough, subdivide
+from .mfp import ResolvedMFP, pose_matrix, resolve_mfp
+from .segment import SegmentJob, SegmentResult, plan_segment, several_solutions
+from .table import FulcrumTable
+from .workspace import Choice, Chooser, SingularQuestion, choose_solution
 
-__all__ = ["plan"]
+__all__ = ["check_corrections", "insert_aifps", "main_fulcrums", "plan", "resolve_mfps", "verify_table"]
 
 Progress = Callable[[int, int], None]
 
-MAX_HALVINGS = 30
-"""How often an AFP interval may be halved to keep the actuator-space motion in the tube."""
+
+@dataclass
+class _Run:
+    """The plain state of one run: the task, who answers questions, and what was decided."""
+
+    task: Task
+    chooser: Chooser | None
+    replay: list[int]
+    choices: list[Choice] = field(default_factory=list)
+    divisions: list[dict] = field(default_factory=list)
+    windows: list = field(default_factory=list)
+
+    @property
+    def src(self) -> str:
+        return self.task.source
+
+    def ask(self, question: SingularQuestion):
+        """(answer, by) from the task's recorded choices, then the chooser; (None, "") leaves
+        the question to the policy."""
+        if self.replay:
+            return self.replay.pop(0), "task choices"
+        if self.chooser is not None:
+            return int(self.chooser(question)), getattr(self.chooser, "by", "user")
+        return None, ""
+
+    def choose(self, alternatives, previous, where, flags) -> np.ndarray:
+        run = self
+
+        def answer(q):
+            k, by = run.ask(q)
+            answer.by = by
+            return k
+
+        answer.by = "user"
+        th, ch = choose_solution(alternatives, previous, self.task.generation.singular, where,
+                                 SingularState.describe(flags), answer)
+        self.choices.append(ch)
+        return th
 
 
 def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | None = None,
-         verify: bool = True) -> Trajectory:
+         verify: bool = True, alternatives: bool = True) -> Trajectory:
     """Run PLAN2 on ``task`` and return the :class:`~irb6_plan.trajectory.Trajectory`.
 
-    ``chooser`` answers singular-state questions interactively (else the task's policy);
-    ``progress(done, total)`` is called per segment; ``verify`` runs the Pinocchio check of
-    every fulcrum (forward kinematics and the smallest Jacobian singular value).
+    ``chooser`` answers singular-state questions interactively (after the task's recorded
+    ``generation.choices``; else the task's policies); ``progress(done, total)`` is called per
+    segment; ``verify`` runs the Pinocchio check of every fulcrum (forward kinematics and the
+    smallest Jacobian singular value); ``alternatives`` plans, where the Θ'5 window was met,
+    the other window policy too, so that the summary can say what it would change.
     Raises the package's errors (:class:`~irb6_plan.errors.PlanError` subclasses) only.
     """
-    tool, g = task.tool, task.generation
-    src = task.source
-    max_f = g.max_fulcrums
-    df_rad = np.deg2rad(g.df_deg)
-    mfps = [resolve_mfp(i, f, tool, g.constraint_tolerance_m, f"{src}: fulcrum[{i}]")
-            for i, f in enumerate(task.fulcrums)]
-    choices = []
-    corrections = []
-    # Rows of the main fulcrums (MFP and AFP) in path order.
-    kind: list[np.ndarray] = []
-    seg_of: list[np.ndarray] = []
-    t_s: list[np.ndarray] = []
-    pos: list[np.ndarray] = []
-    ideal: list[np.ndarray] = []
-    eul: list[np.ndarray] = []
-    link: list[np.ndarray] = []
-    corrected: list[np.ndarray] = []
-    divisions = []
+    run = _Run(task, chooser, list(task.generation.choices))
+    mfps = resolve_mfps(run)
+    main = main_fulcrums(run, mfps, progress)
+    check_corrections(run, main)
+    table, aifp_info = insert_aifps(run, main, mfps)
+    arrays = verify_table(table, task, verify)
+    window_alt = _window_alternative(task, run) if (alternatives and run.windows) else None
+    summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt)
+    return Trajectory(task=task, summary=summary, **arrays)
 
-    def pick_mfp(m, previous):
-        where = f"{src}: fulcrum[{m.number}]"
-        if len(m.alternatives) == 1:
-            return m.alternatives[0]
-        flags = int(singular_states(m.alternatives[0]))
-        th, ch = choose_solution(m.alternatives, previous, g.singular, where,
-                                 SingularState.describe(flags), chooser)
-        choices.append(ch)
-        return th
 
-    prev = np.deg2rad(np.array(HOME_LINK_DEG))
-    th0 = pick_mfp(mfps[0], prev)
-    kind.append(np.array([KIND_MFP]))
-    seg_of.append(np.array([0]))
-    t_s.append(np.array([mfps[0].time_s]))
-    pos.append(mfps[0].position_m[None])
-    ideal.append(mfps[0].position_m[None])
-    eul.append(mfps[0].euler_rad[None])
-    link.append(th0[None])
-    corrected.append(np.array([False]))
-    prev = th0
-    interval_seg: list[np.ndarray] = []
-    interval_s: list[np.ndarray] = []
-    total = 1
-    nseg = len(task.segments)
+# ----------------------------------------------------------------------------- stages
+
+
+def resolve_mfps(run: _Run) -> list[ResolvedMFP]:
+    """Each MFP's Euler angles, the constraint check and its admissible link coordinates."""
+    g = run.task.generation
+    return [resolve_mfp(i, f, run.task.tool, g.constraint_tolerance_m, f"{run.src}: fulcrum[{i}]")
+            for i, f in enumerate(run.task.fulcrums)]
+
+
+def _pick_mfp(run: _Run, m: ResolvedMFP, previous: np.ndarray) -> np.ndarray:
+    if len(m.alternatives) == 1:
+        return m.alternatives[0]
+    return run.choose(m.alternatives, previous, f"{run.src}: fulcrum[{m.number}]",
+                      int(singular_states(m.alternatives[0])))
+
+
+def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: int, key0: float):
+    """Table rows of a segment's samples: its interior AFPs and, optionally, its end MFP."""
+    sm = res.samples
+    rows = np.concatenate([inner, [len(sm.f) - 1]]) if with_end else inner
+    n = len(rows)
+    kinds = np.array([KIND_AFP] * len(inner) + ([KIND_MFP] if with_end else []))
+    segs = np.array([seg] * len(inner) + ([end_seg] if with_end else []), dtype=np.int64)
+    return FulcrumTable(kinds, segs, sm.t_s[rows], sm.position_m[rows], sm.ideal_m[rows], sm.euler_rad[rows],
+                        sm.theta[rows], sm.corrected[rows], sm.turned_rad[rows], np.zeros(n), sm.s[rows],
+                        key0 + np.arange(1, n + 1, dtype=float))
+
+
+def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None) -> FulcrumTable:
+    """MFPs and AFPs in path order, segment by segment (:func:`plan_segment`)."""
+    task, g = run.task, run.task.generation
+    theta = _pick_mfp(run, mfps[0], np.deg2rad(np.array(HOME_LINK_DEG)))
+    m0 = mfps[0]
+    parts = [FulcrumTable(np.array([KIND_MFP]), np.array([0]), np.array([m0.time_s]), m0.position_m[None],
+                          m0.position_m[None], m0.euler_rad[None], theta[None], np.array([False]), np.zeros(1),
+                          np.zeros(1), np.zeros(1), np.zeros(1))]
+    total, nseg = 1, len(task.segments)
     for i, seg in enumerate(task.segments):
         a, b = mfps[i], mfps[i + 1]
-        path = SegmentPath(seg.shape, a.position_m, b.position_m)
-        div = afp_divisions(path, a.euler_rad, b.euler_rad, a.time_s, b.time_s, seg.dt_s,
-                            df_rad, g.dp_m, max_f)
-        if total + div.n > max_f:
-            raise FulcrumBoundError(
-                f"{src}: segment[{i}]: formula (1) asks for {div.n} AFP intervals (limited by "
-                f"{div.limiting}); with the {total} fulcrums before it that exceeds "
-                f"generation.max_fulcrums = {max_f}: raise it, or raise DP, DF or dT"
-            )
-        divisions.append({"segment": i, "shape": seg.shape, "n": div.n, "limiting": div.limiting,
-                          "terms": div.terms, "length_m": path.length_m})
-        fractions = np.arange(div.n + 1) / div.n
-        refined = 0
-        while True:
-            s, p, e, t, th, fixed, pos_out, e_out, seg_corr, ik = _segment_fulcrums(
-                path, a, b, fractions, tool, i)
-            if g.kind == "free":
-                break
-            th_b = nearest_solution(b.alternatives, th[-1] if len(th) else prev)
-            ends = np.vstack([link[-1][-1:], th, th_b[None]])
-            pts = np.vstack([pos[-1][-1:], pos_out, b.position_m[None]])
-            act = to_actuators(ends)
-            leaves = probe_tube(act[:-1], act[1:], pts[:-1], pts[1:], g.dp_m, tool)
-            # Next to a corrected fulcrum (off the path) there is no tube to keep.
-            off = np.concatenate([[False], fixed, [False]])
-            leaves &= ~(off[:-1] | off[1:])
-            if not leaves.any():
-                break
-            width = np.diff(fractions)[leaves]
-            if width.min() < (1.0 / div.n) / 2.0**MAX_HALVINGS:
-                k = int(np.flatnonzero(leaves)[np.argmin(width)])
-                raise TubeError(
-                    f"{src}: segment[{i}]: between t = {t[k]:.9f} s and {t[k + 1]:.9f} s the "
-                    f"motion linear in the actuator coordinates leaves the tube of diameter DP = "
-                    f"{g.dp_m:g} m however close the fulcrums are ({MAX_HALVINGS} halvings); a "
-                    f"Θ'5 window jump with l6 ≠ 0 does this: change the task's Ψ or the tool"
-                )
-            mids = 0.5 * (fractions[:-1][leaves] + fractions[1:][leaves])
-            fractions = np.sort(np.concatenate([fractions, mids]))
-            refined += len(mids)
-            if total + len(fractions) - 1 > max_f:
-                raise FulcrumBoundError(
-                    f"{src}: segment[{i}]: keeping the actuator-space motion in the tube needs more "
-                    f"than {len(fractions) - 1} AFP intervals; that exceeds generation.max_fulcrums "
-                    f"= {max_f}: raise it, or raise DP"
-                )
-        divisions[-1]["tube_refinements"] = refined
-        divisions[-1]["n_final"] = len(fractions) - 1
-        corrections.extend(seg_corr)
-        n_afp = len(fractions) - 1
-        # Several admissible solutions (degenerate states): choose in path order.
-        for row in np.flatnonzero(ik.valid & (ik.n_valid > 1)):
-            alts = unique_rows(ik.solutions[row][ik.solutions_valid[row]])
-            if len(alts) > 1:
-                where = f"{src}: segment[{i}] AFP {row + 1} (t = {t[row + 1]:.6f} s)"
-                th[row], ch = choose_solution(alts, th[row - 1] if row else prev, g.singular, where,
-                                              SingularState.describe(int(ik.states[row])), chooser)
-                choices.append(ch)
-        th_end = pick_mfp(b, th[-1] if len(th) else prev)
-        kind.append(np.array([KIND_AFP] * (n_afp - 1) + [KIND_MFP]))
-        end_seg = min(i + 1, nseg - 1)
-        seg_of.append(np.array([i] * (n_afp - 1) + [end_seg]))
-        t_s.append(t[1:])
-        pos.append(np.vstack([pos_out, b.position_m[None]]))
-        ideal.append(p[1:])
-        eul.append(np.vstack([e_out, b.euler_rad[None]]))
-        link.append(np.vstack([th, th_end[None]]))
-        corrected.append(np.concatenate([fixed, [False]]))
-        interval_seg.append(np.full(n_afp, i))
-        interval_s.append(np.stack([s[:-1], s[1:]], -1))
-        prev = th_end
-        total += n_afp
+        job = SegmentJob(i, SegmentPath(seg.shape, a.position_m, b.position_m), a, b, seg.dt_s, task.tool, theta,
+                         g.kind, g.dp_m, np.deg2rad(g.df_deg), g.window, g.max_fulcrums, total, run.src)
+        res = plan_segment(job, run.ask)
+        if res.window is not None:
+            run.windows.append(res.window)
+            run.choices.append(Choice(job.where(*res.window.t_s), ["theta5_window"], [],
+                                      ("jump", "stay").index(res.window.chosen), res.window.by))
+        sm = res.samples
+        for r, alts, flags in several_solutions(job, sm):  # degenerate states: choose in path order
+            sm.theta[r] = run.choose(alts, sm.theta[r - 1], f"{job.where(float(sm.t_s[r]))} (AFP)", flags)
+        theta = _pick_mfp(run, b, sm.theta[-2])
+        sm.theta[-1] = theta
+        sm.euler_rad[-1] = b.euler_rad  # the MFP as given (the samples continue it by whole turns)
+        inner = np.arange(1, len(sm.f) - 1)
+        parts.append(_rows(i, res, inner, True, min(i + 1, nseg - 1), float(total)))
+        run.divisions.append(res.division)
+        total += len(sm.f) - 1
         if progress is not None:
             progress(i + 1, nseg)
+    return FulcrumTable.concat(parts)
 
-    kind_a = np.concatenate(kind)
-    seg_a = np.concatenate(seg_of)
-    t_a = np.concatenate(t_s)
-    pos_a = np.vstack(pos)
-    ideal_a = np.vstack(ideal)
-    eul_a = np.vstack(eul)
-    link_a = np.vstack(link)
-    corr_a = np.concatenate(corrected)
-    iseg = np.concatenate(interval_seg)
-    is_ = np.vstack(interval_s)
-    act_a = to_actuators(link_a)
-    path_d = np.linalg.norm(pos_a - ideal_a, axis=-1)
-    tube_d = np.zeros(len(kind_a))
-    ori_err = np.zeros(len(kind_a))  # MFPs and AFPs: as planned (corrections report their turn)
-    paths = [SegmentPath(sg.shape, mfps[k].position_m, mfps[k + 1].position_m)
-             for k, sg in enumerate(task.segments)]
-    aifp_info = None
-    order_key = np.arange(len(kind_a), dtype=float)
-    if g.kind in ("rough", "accurate"):
-        xx = np.rad2deg(np.max(np.abs(np.diff(act_a, axis=0)), axis=-1))
-        if g.kind == "rough":
-            n0 = initial_divisions_rough(xx, g.dfw_deg)
-        else:
-            n0 = initial_divisions_accurate(xx, g.dfw_deg, g.dp_m, tool)
-        budget = max_f - len(kind_a)
-        if int(n0.sum()) > budget:
-            raise FulcrumBoundError(
-                f"{src}: formula ({'2' if g.kind == 'rough' else '3'}) asks for {int(n0.sum())} "
-                f"AIFPs; with {len(kind_a)} MFPs and AFPs that exceeds generation.max_fulcrums = "
-                f"{max_f}: raise it, or raise DFW (and DP for accurate generation)"
-            )
-        enforce = ~(corr_a[:-1] | corr_a[1:])
-        batch = subdivide(act_a[:-1], act_a[1:], pos_a[:-1], pos_a[1:], n0, g.dp_m, tool, budget, src,
-                          enforce)
-        m = batch.interval
-        f = batch.fraction
-        b_link, b_pose, b_act = batch.link, batch.pose, batch.actuators
-        outside = ~LIMITS.contains(b_link)
-        if outside.any():  # cannot happen between admissible ends (docs/plan2.md); kept as a guard
-            b_link = np.clip(b_link, LIMITS.lower_array, LIMITS.upper_array)
-            b_pose = forward_kinematics(b_link, tool)
-            b_act = to_actuators(b_link)
-            for r in np.flatnonzero(outside):
-                corrections.append({"segment": int(iseg[m[r]]), "interval": int(m[r]), "kind": KIND_AIFP,
-                                    "moved_m": float(np.linalg.norm(b_pose[r, :3, 3] - batch.pose[r, :3, 3])),
-                                    "turned_deg": float(np.rad2deg(
-                                        rotation_angle(b_pose[r, :3, :3], batch.pose[r, :3, :3]))),
-                                    "clamped_joints": []})
-        ref = eul_a[m] + f[:, None] * wrap_angle(eul_a[m + 1] - eul_a[m])
-        a_eul = matrix_to_euler_zyz(b_pose[:, :3, :3], reference=ref)
-        a_t = t_a[m] + f * (t_a[m + 1] - t_a[m])
-        a_pos = b_pose[:, :3, 3]
-        a_path = np.zeros(len(m))
-        for k, pth in enumerate(paths):
-            sel = iseg[m] == k
-            if sel.any():
-                a_path[sel] = pth.distance_to_path(a_pos[sel], is_[m[sel], 0], is_[m[sel], 1])
-        a_ori = rotation_angle(b_pose[:, :3, :3], euler_zyz_to_matrix(ref))
-        kind_a = np.concatenate([kind_a, np.full(len(m), KIND_AIFP)])
-        seg_a = np.concatenate([seg_a, iseg[m]])
-        t_a = np.concatenate([t_a, a_t])
-        pos_a = np.vstack([pos_a, a_pos])
-        eul_a = np.vstack([eul_a, a_eul])
-        link_a = np.vstack([link_a, b_link])
-        act_a = np.vstack([act_a, b_act])
-        corr_a = np.concatenate([corr_a, outside])
-        path_d = np.concatenate([path_d, a_path])
-        tube_d = np.concatenate([tube_d, batch.tube_distance_m])
-        ori_err = np.concatenate([ori_err, a_ori])
-        order_key = np.concatenate([order_key, m + f])
-        aifp_info = {"initial_N": batch.initial, "final_N": batch.divisions,
-                     "tube_exempt": int(np.sum(~enforce))}
-    order = np.argsort(order_key, kind="stable")
-    traj_arrays = {
-        "kind": kind_a[order],
-        "segment": seg_a[order],
-        "t_s": t_a[order],
-        "position_m": pos_a[order],
-        "euler_rad": eul_a[order],
-        "link_rad": link_a[order],
-        "actuator_rad": act_a[order],
-        "corrected": corr_a[order],
-        "path_distance_m": path_d[order],
-        "tube_distance_m": tube_d[order],
-        "orientation_error_rad": ori_err[order],
+
+def check_corrections(run: _Run, main: FulcrumTable) -> None:
+    """Stop where the largest correction exceeds ``generation.max_correction`` [m]."""
+    limit = run.task.generation.max_correction_m
+    if limit is None or not main.corrected.any():
+        return
+    moved = np.linalg.norm(main.position_m - main.ideal_m, axis=-1)
+    k = int(np.argmax(moved))
+    if moved[k] > limit:
+        raise CorrectionError(
+            f"{run.src}: segment[{int(main.segment[k])}]: the working-space correction at t = {main.t_s[k]:.6f} s "
+            f"moves the tool point {moved[k]:.6g} m from the ideal path, more than generation.max_correction = "
+            f"{limit:g} m ({int(main.corrected.sum())} fulcrums corrected)")
+
+
+def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dict | None]:
+    """Rough and accurate generation: AIFPs by formula (2) or (3) and the tube test, on every
+    interval, corrected or not; they are merged into path order."""
+    task, g = run.task, run.task.generation
+    if g.kind == "free":
+        return main, None
+    act = to_actuators(main.link_rad)
+    dxx = np.abs(np.diff(act, axis=0))
+    xx = np.rad2deg(np.max(dxx, axis=-1))
+    if g.kind == "rough":
+        n0 = initial_divisions_rough(xx, g.dfw_deg)
+    else:
+        n0 = initial_divisions_accurate(xx, np.abs(np.diff(main.link_rad, axis=0)), g.dfw_deg, g.dp_m, task.tool)
+    budget = g.max_fulcrums - len(main)
+    if int(n0.sum()) > budget:
+        raise FulcrumBoundError(
+            f"{run.src}: formula ({'2' if g.kind == 'rough' else '3'}) asks for {int(n0.sum())} AIFPs; with "
+            f"{len(main)} MFPs and AFPs that exceeds generation.max_fulcrums = {g.max_fulcrums}: raise it, or "
+            "raise DFW (and DP for accurate generation)")
+    batch = subdivide(act[:-1], act[1:], main.position_m[:-1], main.position_m[1:], n0, g.dp_m, task.tool,
+                      budget, run.src)
+    m, f = batch.interval, batch.fraction
+    outside = ~LIMITS.contains(batch.link)
+    if outside.any():  # cannot happen between admissible ends (docs/plan2.md); a guard, not a correction
+        raise PlanError(f"{run.src}: an AIFP left the joint limits between admissible fulcrums (a bug; please report)")
+    ref = main.euler_rad[m] + f[:, None] * wrap_angle(main.euler_rad[m + 1] - main.euler_rad[m])
+    seg = main.segment[m]  # an MFP row carries the segment it starts
+    s_lo = np.where(main.kind[m] == KIND_MFP, 0.0, main.s[m])
+    s_hi = np.where(main.kind[m + 1] == KIND_MFP, 1.0, main.s[m + 1])
+    ideal = np.empty((len(m), 3))
+    for k, sg in enumerate(task.segments):
+        sel = seg == k
+        if sel.any():
+            path = SegmentPath(sg.shape, mfps[k].position_m, mfps[k + 1].position_m)
+            ideal[sel] = path.nearest_point(batch.pose[sel, :3, 3], s_lo[sel], s_hi[sel])
+    aifps = FulcrumTable(
+        np.full(len(m), KIND_AIFP), seg,
+        main.t_s[m] + f * (main.t_s[m + 1] - main.t_s[m]), batch.pose[:, :3, 3], ideal,
+        matrix_to_euler_zyz(batch.pose[:, :3, :3], reference=ref), batch.link, np.zeros(len(m), dtype=bool),
+        np.zeros(len(m)), rotation_angle(batch.pose[:, :3, :3], euler_zyz_to_matrix(ref)), np.full(len(m), np.nan),
+        main.key[m] + f)
+    table = FulcrumTable.concat([main, aifps])
+    table = table.take(np.argsort(table.key, kind="stable"))
+    info = {"initial_N": batch.initial, "final_N": batch.divisions}
+    return table, info
+
+
+def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
+    """The trajectory's arrays, each fulcrum checked with Pinocchio (forward kinematics of the
+    URDF against the fulcrum's external coordinates, and the smallest Jacobian singular value)."""
+    n = len(table)
+    aifp = table.kind == KIND_AIFP
+    path_d = np.linalg.norm(table.position_m - table.ideal_m, axis=-1)
+    tube_d = np.zeros(n)
+    arrays = {
+        "kind": table.kind, "segment": table.segment, "t_s": table.t_s, "position_m": table.position_m,
+        "euler_rad": table.euler_rad, "link_rad": table.link_rad, "actuator_rad": to_actuators(table.link_rad),
+        "corrected": table.corrected, "ideal_m": table.ideal_m,
+        "correction_m": np.where(table.corrected, path_d, 0.0),
+        "path_distance_m": path_d, "tube_distance_m": tube_d,
+        "orientation_error_rad": table.orientation_error_rad, "turned_rad": table.turned_rad,
     }
-    T_ext = pose_matrix(traj_arrays["position_m"], traj_arrays["euler_rad"])
-    traj_arrays["states"] = singular_states(traj_arrays["link_rad"])
+    if aifp.any():
+        tube_d[aifp] = _chord_distance(table, aifp)
+    arrays["states"] = singular_states(table.link_rad)
     if verify:
         from ..pinocchio_model import IRb6Pinocchio
 
-        model = IRb6Pinocchio(tool)
-        v = model.verify(traj_arrays["link_rad"], T_ext)
-        traj_arrays["pinocchio_position_error_m"] = v.position_error_m
-        traj_arrays["pinocchio_orientation_error_rad"] = v.orientation_error_rad
-        traj_arrays["sigma_min"] = model.singularity(traj_arrays["link_rad"]).sigma_min
+        model = IRb6Pinocchio(task.tool)
+        v = model.verify(table.link_rad, pose_matrix(table.position_m, table.euler_rad))
+        arrays["pinocchio_position_error_m"] = v.position_error_m
+        arrays["pinocchio_orientation_error_rad"] = v.orientation_error_rad
+        arrays["sigma_min"] = model.singularity(table.link_rad).sigma_min
     else:
-        n = len(order)
-        traj_arrays["pinocchio_position_error_m"] = np.full(n, np.nan)
-        traj_arrays["pinocchio_orientation_error_rad"] = np.full(n, np.nan)
-        traj_arrays["sigma_min"] = np.full(n, np.nan)
-    summary = build_summary(task, traj_arrays, mfps, divisions, corrections, choices, aifp_info)
-    return Trajectory(task=task, summary=summary, **traj_arrays)
+        for k in ("pinocchio_position_error_m", "pinocchio_orientation_error_rad", "sigma_min"):
+            arrays[k] = np.full(n, np.nan)
+    return arrays
 
 
-def _segment_fulcrums(path, a, b, fractions, tool, i):
-    """AFPs of one segment at ``fractions``: external coordinates, the closed-form inverse and
-    the working-space correction. Returns the arrays and the corrections made."""
-    s, p, e, t, _ok = afp_external(path, a.euler_rad, b.euler_rad, a.time_s, b.time_s, fractions, tool)
-    n = len(fractions) - 1
-    inner = slice(1, n)
-    T = pose_matrix(p[inner], e[inner])
-    ik = inverse_kinematics(T, tool)
-    th = ik.theta.copy()
-    bad = ~ik.valid
-    fixed = np.zeros(len(th), dtype=bool)
-    pos_out = p[inner].copy()
-    e_out = e[inner].copy()
-    corr = []
-    if bad.any():
-        ct, cpose, clamp = clamp_into_limits(ik.solutions[bad], T[bad], tool)
-        th[bad] = ct
-        pos_out[bad] = cpose[:, :3, 3]
-        e_out[bad] = matrix_to_euler_zyz(cpose[:, :3, :3], reference=e_out[bad])
-        fixed[bad] = True
-        for j, row in enumerate(np.flatnonzero(bad)):
-            corr.append({
-                "segment": i, "afp": int(row + 1), "t_s": float(t[row + 1]), "kind": KIND_AFP,
-                "moved_m": float(np.linalg.norm(cpose[j, :3, 3] - T[row, :3, 3])),
-                "turned_deg": float(np.rad2deg(rotation_angle(cpose[j, :3, :3], T[row, :3, :3]))),
-                "clamped_joints": [int(k) + 1 for k in np.flatnonzero(clamp[j])],
-            })
-    return s, p, e, t, th, fixed, pos_out, e_out, corr, ik
+def _chord_distance(table: FulcrumTable, aifp: np.ndarray) -> np.ndarray:
+    """Each AIFP's distance [m] from the chord between the MFP/AFP rows around it."""
+    from ..paths import distance_to_chord
+
+    main_rows = np.flatnonzero(~aifp)
+    rows = np.flatnonzero(aifp)
+    after = main_rows[np.searchsorted(main_rows, rows)]
+    before = main_rows[np.searchsorted(main_rows, rows) - 1]
+    return distance_to_chord(table.position_m[rows], table.position_m[before], table.position_m[after])
+
+
+def _window_alternative(task: Task, run: _Run) -> dict:
+    """What the other Θ'5 window policy would give: its fulcrum count and Θ'5 range, or why
+    it cannot be planned."""
+    chosen = {w.chosen for w in run.windows}
+    other = "stay" if "jump" in chosen else "jump"
+    alt_task = replace(task, generation=replace(task.generation, window=other, choices=()))
+    try:
+        alt = plan(alt_task, verify=False, alternatives=False)
+    except PlanError as exc:
+        return {"window": other, "planned": False, "reason": str(exc)}
+    link5 = np.rad2deg(alt.link_rad[:, 4])
+    return {"window": other, "planned": True, "fulcrums": len(alt),
+            "theta5_range_deg": [float(link5.min()), float(link5.max())],
+            "act5_range_deg": [float(np.rad2deg(alt.actuator_rad[:, 4].min())),
+                               float(np.rad2deg(alt.actuator_rad[:, 4].max()))]}
+

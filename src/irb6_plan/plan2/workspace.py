@@ -1,5 +1,5 @@
-"""Choosing among admissible solutions at singular states (PLAN2-NOTES 11). Fulcrums outside
-the joint limits are corrected by :func:`irb6_plan.kinematics.clamp_into_limits` (NOTES 10)."""
+"""Choosing among admissible solutions at singular states (docs/plan2.md, "Choice"). Fulcrums
+outside the working space are corrected by :func:`irb6_plan.kinematics.nearest_admissible`."""
 
 from __future__ import annotations
 
@@ -16,16 +16,21 @@ __all__ = ["Choice", "SingularQuestion", "choose_solution", "nearest_solution"]
 @dataclass(frozen=True)
 class SingularQuestion:
     """What PLAN2 announces at a singular state: where, which state, the admissible link
-    coordinates [rad], and the previous fulcrum's link coordinates [rad] for reference."""
+    coordinates [rad] (a row of NaN where an option has none, such as "stop"), the previous
+    fulcrum's link coordinates [rad] for reference, and, where the options are more than link
+    coordinates (the Θ'5 window: jump, stay, stop), a label for each."""
 
     where: str
     states: list[str]
     alternatives: np.ndarray
     previous: np.ndarray
+    labels: tuple[str, ...] = ()
 
 
 Chooser = Callable[[SingularQuestion], int]
-"""Asked at a singular state (the dialog asks the user); returns an index into alternatives."""
+"""Asked at a singular state (the dialog asks the user); returns an index into alternatives.
+A chooser may carry a ``by`` attribute naming who answers (default "user"), and may return
+None to leave the question to the task's policy."""
 
 
 @dataclass(frozen=True)
@@ -58,9 +63,10 @@ def choose_solution(alternatives: np.ndarray, previous: np.ndarray, policy: str,
     (raise :class:`SingularStateError` listing the alternatives).
     """
     alts_deg = np.round(np.rad2deg(alternatives), 9).tolist()
-    if chooser is not None:
-        k = int(chooser(SingularQuestion(where, states, alternatives, previous)))
-        by = "user"
+    k = chooser(SingularQuestion(where, states, alternatives, previous)) if chooser is not None else None
+    if k is not None:
+        k = int(k)
+        by = getattr(chooser, "by", "user")
     elif policy == "nearest":
         k = int(np.flatnonzero((alternatives == nearest_solution(alternatives, previous)).all(-1))[0])
         by = "policy nearest"

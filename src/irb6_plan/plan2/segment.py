@@ -1,0 +1,335 @@
+"""One segment, MFP to MFP: formula (1)'s AFPs, their working-space corrections, the Θ'5 window
+policy and the refinements that keep the corrections continuous, the AFPs' Euler steps within
+2·DF and the motion linear in actuator coordinates inside the tube (docs/plan2.md, section 2).
+
+Every refinement halves AFP intervals, putting new AFPs on the ideal path at the midpoints of
+the length fractions; only the new fulcrums are computed, so a refinement costs what it adds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..actuators import to_actuators
+from ..errors import CorrectionError, SingularStateError, TubeError
+from ..kinematics import Tool, inverse_kinematics, nearest_admissible
+from ..params import LIMITS
+from ..paths import SegmentPath
+from ..rotations import matrix_to_euler_zyz
+from .afp import AFPDivision, afp_divisions, afp_external, euler_steps_exceed, euler_travel
+from .aifp import probe_tube
+from .mfp import ResolvedMFP, pose_matrix
+from .workspace import SingularQuestion, nearest_solution
+
+__all__ = ["JUMP_RAD", "MAX_HALVINGS", "WINDOW_OPTIONS", "Samples", "SegmentJob", "SegmentResult", "WindowDecision",
+           "plan_segment", "several_solutions"]
+
+MAX_HALVINGS = 30
+"""How often an AFP interval may be halved (continuity, Euler steps, the tube) [count]."""
+JUMP_RAD = math.radians(1.0)
+"""Beside a corrected fulcrum, an interval whose link coordinates change by more than this
+[rad] is halved until they do not: a change that does not shrink is a jump, and the correction
+is not continuous there."""
+WINDOW_OPTIONS = ("jump", "stay", "stop")
+
+
+@dataclass(frozen=True)
+class SegmentJob:
+    """What one segment needs: its index, path and end MFPs, the tool, the link coordinates
+    [rad] the arm arrives with, and the generation's settings."""
+
+    index: int
+    path: SegmentPath
+    a: ResolvedMFP
+    b: ResolvedMFP
+    dt_s: float
+    tool: Tool
+    start_theta: np.ndarray
+    kind: str
+    dp_m: float
+    df_rad: float
+    window: str
+    max_fulcrums: int
+    fulcrums_before: int
+    source: str
+
+    def where(self, t0: float | None = None, t1: float | None = None) -> str:
+        span = "" if t0 is None else f" between t = {_span(t0, t1)}"
+        return f"{self.source}: segment[{self.index}]{span}"
+
+
+@dataclass(frozen=True)
+class Samples:
+    """The segment's fulcrums at length fractions ``f`` (k,), both MFPs included: ideal points
+    and orientations, times, the link coordinates, and the corrected pose where one was needed."""
+
+    f: np.ndarray
+    s: np.ndarray
+    ideal_m: np.ndarray
+    ideal_euler_rad: np.ndarray
+    t_s: np.ndarray
+    theta: np.ndarray
+    position_m: np.ndarray
+    euler_rad: np.ndarray
+    corrected: np.ndarray
+    turned_rad: np.ndarray
+
+    def merged(self, other: Samples) -> Samples:
+        order = np.argsort(np.concatenate([self.f, other.f]), kind="stable")
+        return Samples(**{k: np.concatenate([getattr(self, k), getattr(other, k)])[order]
+                          for k in self.__dataclass_fields__})
+
+
+@dataclass(frozen=True)
+class WindowDecision:
+    """Where the roll would cross the Θ'5 window's edge in a segment, and what was done."""
+
+    segment: int
+    t_s: tuple[float, float]
+    chosen: str
+    by: str
+    link5_jump_deg: tuple[float, float]
+    stay_possible: bool
+    stay_reason: str
+
+
+@dataclass(frozen=True)
+class SegmentResult:
+    samples: Samples
+    division: dict
+    window: WindowDecision | None
+    travel: np.ndarray
+
+
+def _span(t0: float, t1: float | None) -> str:
+    """'a s and b s' with as many digits as it takes to tell them apart."""
+    if t1 is None:
+        return f"{t0:.6f} s"
+    for digits in (6, 9, 12, 15, 17):
+        a, b = f"{t0:.{digits}g}", f"{t1:.{digits}g}"
+        if a != b:
+            return f"{a} s and {b} s"
+    return f"{t0!r} s and {t1!r} s (equal in floating point)"
+
+
+# ----------------------------------------------------------------------------- sampling
+
+
+def _evaluate(job: SegmentJob, travel, f, left=None, right=None) -> Samples:
+    """AFPs at interior fractions ``f``: ideal pose, the closed-form inverse, and for poses
+    outside the working space the nearest admissible pose (starts: the neighbours' link
+    coordinates ``left``/``right`` (k, 5) first, for continuity, then the clamped branches)."""
+    a, b, tool = job.a, job.b, job.tool
+    s, p, e, t, _ok = afp_external(job.path, a.euler_rad, travel, a.time_s, b.time_s, f, tool)
+    T = pose_matrix(p, e)
+    ik = inverse_kinematics(T, tool)
+    theta = ik.theta.copy()
+    pos, eul = p.copy(), e.copy()
+    bad = ~ik.valid
+    turned = np.zeros(len(f))
+    if bad.any():
+        starts = [x[bad][:, None] for x in (left, right) if x is not None] + [ik.solutions[bad]]
+        th, fk, _d, turn = nearest_admissible(T[bad], tool, np.concatenate(starts, axis=1))
+        theta[bad] = th
+        pos[bad] = fk[:, :3, 3]
+        eul[bad] = matrix_to_euler_zyz(fk[:, :3, :3], reference=e[bad])
+        turned[bad] = turn
+    return Samples(f, s, p, e, t, theta, pos, eul, bad, turned)
+
+
+def _with_ends(job: SegmentJob, travel, inner: Samples) -> Samples:
+    """The interior samples between the two MFPs; the end MFP takes the admissible link
+    coordinates nearest to the last fulcrum before it."""
+    a, b = job.a, job.b
+    last = inner.theta[-1] if len(inner.f) else job.start_theta
+    end_theta = nearest_solution(b.alternatives, last)
+    end_euler = a.euler_rad + travel  # whole turns chosen to continue the segment
+
+    def one(f, s, p, e, t, th):
+        return Samples(np.array([f]), np.array([s]), p[None], e[None], np.array([t]), th[None], p[None], e[None],
+                       np.array([False]), np.array([0.0]))
+
+    start = one(0.0, 0.0, a.position_m, a.euler_rad, a.time_s, job.start_theta)
+    end = one(1.0, 1.0, b.position_m, end_euler, b.time_s, end_theta)
+    return start.merged(inner).merged(end)
+
+
+def _initial(job: SegmentJob, travel) -> tuple[AFPDivision, Samples]:
+    a, b = job.a, job.b
+    div = afp_divisions(job.path, travel, a.time_s, b.time_s, job.dt_s, job.df_rad, job.dp_m, job.max_fulcrums)
+    _check_bound(job, div.n, f"formula (1) asks for {div.n} AFP intervals (limited by {div.limiting})",
+                 "raise DP, DF or dT")
+    f = np.arange(1, div.n) / div.n
+    return div, _with_ends(job, travel, _evaluate(job, travel, f))
+
+
+def _check_bound(job: SegmentJob, intervals: int, what: str, advice: str) -> None:
+    if job.fulcrums_before + intervals > job.max_fulcrums:
+        from ..errors import FulcrumBoundError
+
+        raise FulcrumBoundError(
+            f"{job.where()}: {what}; with the {job.fulcrums_before} fulcrums before it that exceeds "
+            f"generation.max_fulcrums = {job.max_fulcrums}: raise it, or {advice}")
+
+
+# ----------------------------------------------------------------------------- Θ'5 window
+
+
+def _window_crossings(sm: Samples) -> np.ndarray:
+    """Intervals across which Θ'5 wraps (a change of more than half a turn)."""
+    return np.flatnonzero(np.abs(np.diff(sm.theta[:, 4])) > math.pi)
+
+
+def _other_way(job: SegmentJob, travel) -> tuple[np.ndarray, AFPDivision, Samples, str]:
+    """The segment with the roll turned the other way round (Ψ's change ± 360°): the one of
+    the two that keeps Θ'5 inside the window, or the reason why neither does."""
+    best = None
+    for sign in (1.0, -1.0):
+        alt = travel.copy()
+        alt[2] += sign * 2 * math.pi
+        div, sm = _initial(job, alt)
+        if len(_window_crossings(sm)) == 0 and not sm.corrected.any():
+            if best is None or abs(alt[2]) < abs(best[0][2]):
+                best = (alt, div, sm)
+    if best is None:
+        return travel, None, None, "turning the roll the other way round still crosses the window's edge"
+    return (*best, "")
+
+
+def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[WindowDecision, tuple]:
+    """Announce the window crossing, offer jump / stay / stop, and apply the answer."""
+    k = int(_window_crossings(sm)[0])
+    t0, t1 = float(sm.t_s[k]), float(sm.t_s[k + 1])
+    jump = (float(np.rad2deg(sm.theta[k, 4])), float(np.rad2deg(sm.theta[k + 1, 4])))
+    alt, alt_div, alt_sm, reason = _other_way(job, travel)
+    stay_ok = alt_sm is not None
+    where = job.where(t0, t1)
+    stay_row = alt_sm.theta[np.searchsorted(alt_sm.f, sm.f[k + 1])] if stay_ok else np.full(5, np.nan)
+    question = SingularQuestion(
+        where, ["theta5_window"], np.stack([sm.theta[k + 1], stay_row, np.full(5, np.nan)]), sm.theta[k],
+        labels=(f"jump: Θ'5 {jump[0]:.3f} -> {jump[1]:.3f} deg, the roll motor turns a full circle",
+                "stay: roll the other way round, inside the window" + ("" if stay_ok else f" (impossible: {reason})"),
+                "stop"))
+    answer, by = ask(question)
+    if answer is None:
+        answer, by = {"jump": 0, "stay": 1, "error": 2}[job.window], f"policy {job.window}"
+    chosen = WINDOW_OPTIONS[answer]
+    if chosen == "stay" and not stay_ok:
+        raise SingularStateError(f"{where}: Θ'5 would cross its window's edge ({jump[0]:.3f} -> {jump[1]:.3f} deg) "
+                                 f"and generation.window = 'stay', but {reason}; choose 'jump'", where=where)
+    if chosen == "stop":
+        raise SingularStateError(
+            f"{where}: Θ'5 would cross its window's edge ({jump[0]:.3f} -> {jump[1]:.3f} deg; the roll motor turns "
+            f"a full circle) and generation.window = 'error'; alternatives: 'jump' (the paper's behaviour)"
+            + (", 'stay' (roll the other way round)" if stay_ok else f" ('stay' is impossible: {reason})"),
+            where=where, alternatives=question.alternatives[:2])
+    decision = WindowDecision(job.index, (t0, t1), chosen, by, jump, stay_ok, reason)
+    if chosen == "stay":
+        return decision, (alt, alt_div, alt_sm)
+    return decision, (travel, div, sm)
+
+
+# ----------------------------------------------------------------------------- refinement
+
+
+def _criteria(job: SegmentJob, sm: Samples) -> dict[str, np.ndarray]:
+    """Which intervals each refinement wants halved."""
+    corrected_end = sm.corrected[:-1] | sm.corrected[1:]
+    step = np.max(np.abs(np.diff(sm.theta, axis=0)), axis=-1)
+    out = {"continuity": corrected_end & (step > JUMP_RAD),
+           "euler": euler_steps_exceed(sm.ideal_euler_rad, job.df_rad)}
+    if job.kind != "free":
+        act = to_actuators(sm.theta)
+        out["tube"] = probe_tube(act[:-1], act[1:], sm.position_m[:-1], sm.position_m[1:], job.dp_m, job.tool)
+    return out
+
+
+def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: WindowDecision | None):
+    """Halve intervals until no criterion asks for it; an interval that cannot shrink further
+    is a discontinuous correction (CorrectionError) or a tube that cannot be kept (TubeError);
+    Euler steps that do not shrink (Φ turning half round) are counted and left."""
+    counts = {"continuity": 0, "euler": 0, "tube": 0, "euler_unresolved": 0}
+    min_width = (1.0 / div.n) / 2.0**MAX_HALVINGS
+    while True:
+        want = _criteria(job, sm)
+        small = np.diff(sm.f) < min_width
+        if (want["continuity"] & small).any():
+            _raise_discontinuous(job, sm, int(np.flatnonzero(want["continuity"] & small)[0]))
+        if "tube" in want and (want["tube"] & small).any():
+            _raise_tube(job, sm, int(np.flatnonzero(want["tube"] & small)[0]), window)
+        counts["euler_unresolved"] = int(np.sum(want["euler"] & small))
+        want["euler"] &= ~small
+        split = np.zeros(len(sm.f) - 1, dtype=bool)
+        for name, mask in want.items():
+            counts[name] += int(np.sum(mask & ~split))
+            split |= mask
+        if not split.any():
+            return sm, counts
+        _check_bound(job, len(sm.f) - 1 + int(split.sum()),
+                     f"keeping the corrections continuous, the AFPs' Euler steps within 2·DF and the motion "
+                     f"in the tube needs more than {len(sm.f) - 1} AFP intervals", "raise DP or DF")
+        k = np.flatnonzero(split)
+        mids = 0.5 * (sm.f[k] + sm.f[k + 1])
+        sm = sm.merged(_evaluate(job, travel, mids, sm.theta[k], sm.theta[k + 1]))
+
+
+def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int) -> None:
+    d = sm.theta[k + 1] - sm.theta[k]
+    j = int(np.argmax(np.abs(d)))
+    lo, hi = np.rad2deg(LIMITS.lower[j]), np.rad2deg(LIMITS.upper[j])
+    raise CorrectionError(
+        f"{job.where(float(sm.t_s[k]), float(sm.t_s[k + 1]))}: the path leaves the working space and no "
+        f"continuous correction exists: the nearest admissible poses on either side need Θ'{j + 1} = "
+        f"{np.rad2deg(sm.theta[k, j]):.3f} deg and {np.rad2deg(sm.theta[k + 1, j]):.3f} deg (its limits "
+        f"[{lo:g}, {hi:g}] deg), a jump that no closer fulcrum spacing removes; move the path away from "
+        f"that limit")
+
+
+def _raise_tube(job: SegmentJob, sm: Samples, k: int, window: WindowDecision | None) -> None:
+    hint = ""
+    if window is not None and window.chosen == "jump" and job.tool.l6 != 0:
+        hint = ("; the Θ'5 window jump swings the tool point round the roll axis by l6: "
+                "generation.window = 'stay' rolls the other way round instead")
+    raise TubeError(
+        f"{job.where(float(sm.t_s[k]), float(sm.t_s[k + 1]))}: the motion linear in the actuator coordinates "
+        f"leaves the tube of diameter DP = {job.dp_m:g} m however close the fulcrums are "
+        f"({MAX_HALVINGS} halvings){hint}")
+
+
+# ----------------------------------------------------------------------------- the stage
+
+
+def plan_segment(job: SegmentJob, ask) -> SegmentResult:
+    """The fulcrums of one segment (both MFPs included) after formula (1), the corrections,
+    the window policy and the refinements. ``ask(question)`` returns (answer or None, by)."""
+    travel = euler_travel(job.a.euler_rad, job.b.euler_rad)
+    div, sm = _initial(job, travel)
+    window = None
+    if len(_window_crossings(sm)):
+        window, (travel, div, sm) = _decide_window(job, travel, div, sm, ask)
+    sm, counts = _refine(job, div, travel, sm, window)
+    division = {"segment": job.index, "shape": job.path.shape, "n": div.n, "limiting": div.limiting,
+                "terms": div.terms, "length_m": job.path.length_m, "refinements": counts,
+                "n_final": len(sm.f) - 1}
+    return SegmentResult(sm, division, window, travel)
+
+
+def several_solutions(job: SegmentJob, sm: Samples):
+    """Interior AFPs (rows of ``sm``) with several admissible link coordinates, and those."""
+    inner = np.arange(1, len(sm.f) - 1)
+    keep = inner[~sm.corrected[inner]]
+    if keep.size == 0:
+        return []
+    ik = inverse_kinematics(pose_matrix(sm.ideal_m[keep], sm.ideal_euler_rad[keep]), job.tool)
+    from .mfp import unique_rows
+
+    out = []
+    for r in np.flatnonzero(ik.valid & (ik.n_valid > 1)):
+        alts = unique_rows(ik.solutions[r][ik.solutions_valid[r]])
+        if len(alts) > 1:
+            out.append((int(keep[r]), alts, int(ik.states[r])))
+    return out
+
