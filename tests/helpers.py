@@ -74,8 +74,8 @@ def check_guarantees(cols: dict, task, tol_path=1e-9, tol_pin=1e-9) -> dict:
     radius = task.generation.dp_m / 2
     for j in range(len(main) - 1):
         a, b = main[j], main[j + 1]
-        if b - a <= 1 or corrected[a] or corrected[b]:
-            continue  # no AIFPs, or next to a corrected fulcrum (off the path: no tube)
+        if b - a <= 1:
+            continue  # no AIFPs (next to a corrected fulcrum too: its chord joins the corrected points)
         pts = pos[a + 1:b]
         d = pos[b] - pos[a]
         v = pts - pos[a]
@@ -115,3 +115,60 @@ def paper_variant(*replacements: tuple[str, str], name: str = "variant.toml"):
         assert old in text, old
         text = text.replace(old, new)
     return parse_task(tomllib.loads(text), name)
+
+
+def line_task(p0, p1, *, kind="rough", l6=0.0, ori0="{ psi = 0.0 }", ori1="{ psi = 0.0 }", extra="",
+              dp=0.001, df=20.0, dt=0.02, t1=1.0, name="line.toml"):
+    """A one-segment straight-line task (TOML text parsed), nondefined orientations by default."""
+    from irb6_plan.task import parse_task
+
+    text = f"""[tool]
+l6 = {l6}
+lambda6 = 0.16
+[generation]
+kind = "{kind}"
+DP = {dp}
+DF = {df}
+DFW = 2.0
+{extra}
+[[fulcrum]]
+position = {list(p0)}
+T = 0.0
+orientation = {ori0}
+[[segment]]
+shape = "line"
+dT = {dt}
+[[fulcrum]]
+position = {list(p1)}
+T = {t1}
+orientation = {ori1}
+"""
+    return parse_task(tomllib.loads(text), name), text
+
+
+def brute_force_distance(point, lambda6: float, step_deg: float = 3.0) -> float:
+    """The smallest distance [m] from ``point`` of the tool point (l6 = 0) over a grid of link
+    coordinates inside the limits, refined on a finer grid around the 12 best cells. The tool
+    point is written out here from the model (O6 = p5 + λ6·a), not taken from the package."""
+    lo, hi = LIMITS.lower_array, LIMITS.upper_array
+    k = 0.095 + lambda6
+
+    def dist(t1, t2, t3, t4):
+        r = 0.455 * np.cos(t2) + 0.67 * np.cos(t3) + k * np.cos(t4)
+        z = 0.7 - 0.455 * np.sin(t2) - 0.67 * np.sin(t3) - k * np.sin(t4)
+        return np.sqrt((np.cos(t1) * r - point[0]) ** 2 + (np.sin(t1) * r - point[1]) ** 2 + (z - point[2]) ** 2)
+
+    g = [np.arange(lo[i], hi[i] + 1e-12, math.radians(step_deg)) for i in range(4)]
+    T2, T3, T4 = np.meshgrid(g[1], g[2], g[3], indexing="ij")
+    cells = []
+    for t1 in g[0]:
+        d = dist(t1, T2, T3, T4)
+        j = np.unravel_index(np.argmin(d), d.shape)
+        cells.append((float(d[j]), (t1, T2[j], T3[j], T4[j])))
+    cells.sort(key=lambda c: c[0])
+    best = cells[0][0]
+    h = math.radians(step_deg)
+    for _, c in cells[:12]:
+        f = [np.clip(c[i] + np.linspace(-h, h, 21), lo[i], hi[i]) for i in range(4)]
+        best = min(best, float(dist(*np.meshgrid(*f, indexing="ij")).min()))
+    return best

@@ -66,6 +66,45 @@ def test_planner_meets_every_guarantee_or_raises_its_own_error(data):
     assert np.all(np.isfinite(traj.actuator_rad))
 
 
+@st.composite
+def leaving_tasks(draw):
+    """Lines between two reachable points on nearly opposite sides of the column: the chord
+    passes at a few centimetres to a few decimetres from the column axis, so its middle leaves
+    the working space (the wrist stays 0.22 m from the axis), or crosses Θ'1 = ±170°."""
+    az = draw(st.floats(-3.0, 3.0))
+    half = draw(st.floats(1.2, 1.55))  # half the azimuth difference [rad]
+    r = draw(st.floats(0.45, 0.9))
+    z = draw(st.floats(0.8, 1.3))
+    pts = [[round(r * math.cos(az + s * half), 6), round(r * math.sin(az + s * half), 6), round(z, 6)]
+           for s in (-1, 1)]
+    gen = {"kind": draw(st.sampled_from(["free", "rough"])), "DP": draw(st.floats(5e-4, 1e-2)), "DF": 30.0,
+           "DFW": draw(st.floats(1.0, 10.0)), "max_fulcrums": 30000}
+    return {"tool": {"l6": 0.0, "lambda6": draw(st.floats(0.05, 0.2))}, "generation": gen,
+            "fulcrum": [{"position": p, "T": float(k), "orientation": {"psi": 0.0}} for k, p in enumerate(pts)],
+            "segment": [{"shape": "line", "dT": draw(st.floats(0.02, 0.2))}]}
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(leaving_tasks())
+def test_tasks_leaving_the_working_space_are_corrected_continuously_or_refused(data):
+    """Corrected: every fulcrum inside the limits, continuous beside the corrections (no joint
+    step above the refinement's bound), every AIFP in the tube; or refused with the package's
+    own error (no continuous correction, the bound)."""
+    from irb6_plan.plan2.segment import JUMP_RAD
+
+    task = parse_task(data, "<hypothesis>")
+    try:
+        traj = plan(task)
+    except PlanError:
+        return
+    check_guarantees(traj.columns(), task)
+    step = np.max(np.abs(np.diff(traj.link_rad, axis=0)), axis=1)
+    beside = traj.corrected[:-1] | traj.corrected[1:]
+    if beside.any():
+        assert step[beside].max() <= JUMP_RAD * (1 + 1e-9)
+        assert np.all(traj.correction_m[traj.corrected] >= 0)
+
+
 BASE = PAPER_TEXT
 STILL = (("[-0.65, 0.60, 1.0]", "[-0.60, 0.60, 1.0]"), ("[137.29, 1.0, 180.0]", "[135.0, 359.0, 0.0]"))
 

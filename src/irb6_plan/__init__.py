@@ -5,6 +5,7 @@ from importlib.metadata import PackageNotFoundError, version
 from .actuators import from_actuators, to_actuators
 from .errors import (
     ConstraintError,
+    CorrectionError,
     FulcrumBoundError,
     KinematicsInputError,
     PlanError,
@@ -22,6 +23,7 @@ from .kinematics import (
     inverse_kinematics,
     inverse_kinematics_batch,
     jacobian,
+    nearest_admissible,
     nearest_admissible_pose,
     project_to_constraint,
     singular_states,
@@ -37,6 +39,7 @@ except PackageNotFoundError:  # running from a source tree without installation
 
 __all__ = [
     "ConstraintError",
+    "CorrectionError",
     "FulcrumBoundError",
     "IKResult",
     "JointLimits",
@@ -59,6 +62,7 @@ __all__ = [
     "jacobian",
     "local_frame",
     "matrix_to_euler_zyz",
+    "nearest_admissible",
     "nearest_admissible_pose",
     "project_to_constraint",
     "singular_states",

@@ -50,7 +50,7 @@ ORIENTATION_WEIGHT_M = 1e-4
 """Weight [m/rad] of the orientation change in the nearest admissible pose: a turn of 1 rad
 costs as much as a tool-point distance of 0.1 mm, so the distance comes first and the
 orientation changes only as far as it must (docs/plan2.md, "Corrections")."""
-NEAREST_ITERATIONS = 40
+NEAREST_ITERATIONS = 30
 """Largest number of Levenberg–Marquardt steps of :func:`nearest_admissible`."""
 
 
@@ -716,6 +716,28 @@ def _pose_residual(theta, target, tool: Tool, weight: float) -> np.ndarray:
     return np.concatenate([T[..., :3, 3] - target[..., :3, 3], weight * rot], axis=-1), T
 
 
+_START_AXES = ((0.0, 0.0, 1.0), (0.0, 0.0, -1.0), (1.0, 0.0, 0.0), (0.7071, 0.0, 0.7071), (0.7071, 0.0, -0.7071))
+"""Roll-axis directions (in the frame turned by the point's azimuth) of the extra starts of
+:func:`nearest_admissible`: the same position with the tool up, down, outward, and at 45°."""
+
+
+def _global_starts(T: np.ndarray, tool: Tool, limits: params.JointLimits) -> np.ndarray:
+    """Starts (..., 48, 5) [rad] for the nearest admissible pose: the closed-form branches of
+    the requested pose and of the same tool point with five other roll-axis directions (the
+    distance comes first, so a far orientation may be the nearest pose)."""
+    from .rotations import rot_y
+
+    out = [inverse_kinematics(T, tool, limits=limits).solutions]
+    az = np.arctan2(T[..., 1, 3], T[..., 0, 3])
+    for ax in _START_AXES[:5]:
+        tilt = np.arctan2(ax[0], ax[2])  # turn of z towards x
+        R = rot_z(az) @ rot_y(np.full(az.shape, tilt))
+        Tk = T.copy()
+        Tk[..., :3, :3] = R
+        out.append(inverse_kinematics(Tk, tool, limits=limits).solutions)
+    return np.concatenate(out, axis=-2)
+
+
 def _lm_stage(x, tgt, tool: Tool, w: float, lo, hi, iterations: int):
     """Projected Levenberg–Marquardt on |ΔO6|² + w²·|log(R·R_tᵀ)|² from x (n, 5) [rad]."""
     x = x.copy()
@@ -755,14 +777,16 @@ def _lm_stage(x, tgt, tool: Tool, w: float, lo, hi, iterations: int):
 def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
                        limits: params.JointLimits = params.LIMITS,
                        orientation_weight_m: float = ORIENTATION_WEIGHT_M,
-                       iterations: int = NEAREST_ITERATIONS):
+                       iterations: int = NEAREST_ITERATIONS, global_starts: bool = True):
     """The admissible pose nearest to each requested tool pose (..., 4, 4), and its link
     coordinates: the smallest tool-point distance, then the smallest change of orientation.
 
     It minimises |O6(Θ') − O6_req|² + w²·|log(R(Θ')·R_reqᵀ)|² over the box of the joint limits
     (w = ``orientation_weight_m`` [m/rad], small: the distance comes first) by a projected
     Levenberg–Marquardt method on the analytic Jacobian, from every start (..., k, 5) [rad]
-    (default: the eight closed-form branches clamped into the limits), and keeps the best.
+    given, then from the closed-form branches of the pose (clamped into the limits) and, with
+    ``global_starts``, of the same tool point with five other roll-axis directions; it keeps the
+    best.
     Where several starts reach the same cost (to 1e-12 m²) the first is kept, so a caller who
     wants continuity puts the previous fulcrum's coordinates first.
 
@@ -771,9 +795,9 @@ def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
     """
     T = _as_array(pose, (4, 4), "pose")
     lo, hi = limits.lower_array, limits.upper_array
-    if starts is None:
-        starts = inverse_kinematics(T, tool, limits=limits).solutions
-    x = np.clip(np.asarray(starts, dtype=float), lo, hi)  # (..., k, 5)
+    own = _global_starts(T, tool, limits) if global_starts else inverse_kinematics(T, tool, limits=limits).solutions
+    x = own if starts is None else np.concatenate([np.asarray(starts, dtype=float), own], axis=-2)
+    x = np.clip(x, lo, hi)  # (..., k, 5)
     target = np.broadcast_to(T[..., None, :, :], x.shape[:-1] + (4, 4))
     shape = x.shape[:-1]
     x = x.reshape(-1, 5).copy()

@@ -131,8 +131,11 @@ def _evaluate(job: SegmentJob, travel, f, left=None, right=None) -> Samples:
     bad = ~ik.valid
     turned = np.zeros(len(f))
     if bad.any():
-        starts = [x[bad][:, None] for x in (left, right) if x is not None] + [ik.solutions[bad]]
-        th, fk, _d, turn = nearest_admissible(T[bad], tool, np.concatenate(starts, axis=1))
+        # Between two fulcrums already placed, their link coordinates and the pose's own branches
+        # are the starts; the first time, a wider set (the same point with other tool directions).
+        starts = [x[bad][:, None] for x in (left, right) if x is not None]
+        th, fk, _d, turn = nearest_admissible(T[bad], tool, np.concatenate(starts, axis=1) if starts else None,
+                                              global_starts=not starts)
         theta[bad] = th
         pos[bad] = fk[:, :3, 3]
         eul[bad] = matrix_to_euler_zyz(fk[:, :3, :3], reference=e[bad])
