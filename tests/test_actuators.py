@@ -1,4 +1,4 @@
-"""Link <-> actuator natural coordinates against hand values of MODEL.md's formulas."""
+"""Link <-> actuator natural coordinates against hand values of docs/model.md's formulas."""
 
 import math
 
@@ -33,7 +33,7 @@ def test_hand_values():
         -128 * (19 / 32 * 32.0 + 10.0),  # = -3712°: the roll drive is dragged by the tilt
     ]
     assert got[[0, 3, 4]] == pytest.approx([expected[0], expected[3], expected[4]], abs=1e-9)
-    # The 4-decimal home lengths of MODEL.md limit this comparison to 72 · 5e-5 mm.
+    # The 4-decimal home lengths of docs/model.md limit this comparison to 72 · 5e-5 mm.
     assert got[1] == pytest.approx(expected[1], abs=72 * 5e-5)
     assert got[2] == pytest.approx(expected[2], abs=72 * 5e-5)
     assert got[4] == pytest.approx(-3712.0)

@@ -38,7 +38,7 @@ def test_formula_2_integer_part_edges():
 
 
 def test_r2_for_the_example_tool():
-    """PLAN2-NOTES: R2 = 1.2786 m for l6 = 0, λ6 = 0.16 m (hand calculation)."""
+    """R2 = 1.2786 m for l6 = 0, λ6 = 0.16 m (hand calculation)."""
     hand = math.hypot(0.455 * math.cos(math.radians(40)), 0.455 * math.sin(math.radians(40)) + 0.67) + 0.255
     assert r2_m(Tool(0.0, 0.16)) == pytest.approx(hand, abs=1e-12)
     assert r2_m(Tool(0.0, 0.16)) == pytest.approx(1.2786, abs=5e-5)

@@ -42,7 +42,7 @@ def test_home_pose_of_model_md():
 
 
 def test_hand_computed_pose():
-    """Θ' = (30°, −60°, 10°, 20°, 0°), computed with the MODEL.md formulas by hand."""
+    """Θ' = (30°, −60°, 10°, 20°, 0°), computed with the docs/model.md formulas by hand."""
     d = math.radians
     r = 0.455 * math.cos(d(-60)) + 0.670 * math.cos(d(10)) + 0.095 * math.cos(d(20))
     z = 0.7 - 0.455 * math.sin(d(-60)) - 0.670 * math.sin(d(10)) - 0.095 * math.sin(d(20))
@@ -54,7 +54,7 @@ def test_hand_computed_pose():
 
 
 def test_euler_angles_are_link_angles_for_l6_zero():
-    """MODEL.md: with l6 = 0, Φ = Θ'1, Θ = 90° + Θ'4, Ψ = Θ'5."""
+    """docs/model.md: with l6 = 0, Φ = Θ'1, Θ = 90° + Θ'4, Ψ = Θ'5."""
     th = np.deg2rad([40, -80, 5, -30, 60])
     T = forward_kinematics(th, PAPER_TOOL)
     assert T[:3, :3] == pytest.approx(euler_zyz_to_matrix(np.deg2rad([40, 60, 60])), abs=1e-12)
@@ -251,7 +251,7 @@ def test_inverse_errors():
 
 
 def test_flange_pose_is_model_md_composition(rng):
-    """R5 = Rz(Θ'1)·Ry(90° + Θ'4)·Rz(Θ'5) and p5 of MODEL.md, composed here from elementary
+    """R5 = Rz(Θ'1)·Ry(90° + Θ'4)·Rz(Θ'5) and p5 of docs/model.md, composed here from elementary
     rotations, against the multiplied-out forward kinematics."""
     from irb6_plan.rotations import rot_y, rot_z
 

@@ -1,4 +1,4 @@
-"""The model's numbers against MODEL.md, and the URDF against the parameters module."""
+"""The model's numbers against docs/model.md, and the URDF against the parameters module."""
 
 import math
 
@@ -10,7 +10,7 @@ from irb6_plan.urdf import JOINT_NAMES, build_urdf, link_to_urdf, urdf_limits, u
 
 
 def test_lengths_are_model_md():
-    # MODEL.md "Frames and lengths", typed in here by hand.
+    # docs/model.md "Frames and lengths", typed in here by hand.
     assert (params.L1, params.L2, params.L3, params.LAMBDA5) == (0.700, 0.455, 0.670, 0.095)
 
 
@@ -27,7 +27,7 @@ def test_transmissions_and_screw_home_lengths():
     assert (params.K1, params.K4, params.K5) == (-158.0, -128.0, 19 / 32)
     # |k4 (1 - k5)| = 52, the paper's smallest orientation-to-actuator ratio.
     assert abs(params.K4 * (1 - params.K5)) == pytest.approx(52.0, abs=1e-12)
-    # MODEL.md: L2(-90°) = 220.3374 mm, L3(0) = 183.8348 mm.
+    # docs/model.md: L2(-90°) = 220.3374 mm, L3(0) = 183.8348 mm.
     assert params.ACTUATOR_SCREW[2].home_length_mm == pytest.approx(220.3374, abs=1e-4)
     assert params.ACTUATOR_SCREW[3].home_length_mm == pytest.approx(183.8348, abs=1e-4)
 

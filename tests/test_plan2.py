@@ -84,7 +84,7 @@ def test_paper_example_errors_and_values(paper):
     assert cols["link4_deg"][0] == pytest.approx(-91.0, abs=1e-9)
     assert cols["link1_deg"][0] == pytest.approx(135.0, abs=1e-9)
     afp = cols["kind"] != "AIFP"
-    # PLAN2-NOTES: Δl = 2ΔT/|ΔT|·l = 0.4 mm between neighbouring AFPs on the example line.
+    # Formula (1)'s time term: Δl = 2ΔT/|ΔT|·l = 0.4 mm between neighbouring AFPs on the example line.
     assert np.diff(cols["x_m"][afp]) == pytest.approx(np.full(125, -0.0004), abs=1e-12)
     psi = cols["psi_deg"][afp]
     assert psi[:-1] == pytest.approx(-1.44 * np.arange(125), abs=1e-9)

@@ -1,4 +1,4 @@
-"""Link natural coordinates Θ'1..Θ'5 <-> actuator natural coordinates Θa1..Θa5 (MODEL.md).
+"""Link natural coordinates Θ'1..Θ'5 <-> actuator natural coordinates Θa1..Θa5 (docs/model.md).
 
 Θa are degrees of motor shaft, zero at the home pose; the API takes and returns radians of
 motor shaft [rad] like every other angle here (the CLI and files print degrees).

@@ -1,4 +1,4 @@
-"""Analytic kinematics of the IRb-6 in link natural coordinates Θ'1..Θ'5 (MODEL.md).
+"""Analytic kinematics of the IRb-6 in link natural coordinates Θ'1..Θ'5 (docs/model.md).
 
 Forward kinematics, the one-step closed-form inverse with every alternative solution, the
 constraint equation of the 5-DOF arm (general tool offset l6), its closed-form projection,
@@ -75,7 +75,7 @@ class Tool:
 
 
 class SingularState:
-    """Bit flags of the singular states of MODEL.md, as returned by :func:`singular_states`.
+    """Bit flags of the singular states of docs/model.md, as returned by :func:`singular_states`.
 
     Rank loss of the 6x5 Jacobian: ``STRETCHED`` (Θ'3 − Θ'2 = 0° or 180°, the elbow
     solutions merge) and ``COLUMN_ROLL_ALIGNED`` (the roll axis on the column axis).
@@ -213,7 +213,7 @@ def constraint_residual(pose, tool: Tool = Tool()) -> np.ndarray:
 
         g = O6x·ay − O6y·ax + l6·yz = 0,
 
-    independent of λ6. For l6 = 0 it reduces to MODEL.md's p5x·ay − p5y·ax = 0 (p5 and O6
+    independent of λ6. For l6 = 0 it reduces to docs/model.md's p5x·ay − p5y·ax = 0 (p5 and O6
     differ by a multiple of a). g is a length [m]: the distance of w from the vertical plane
     containing a, times the horizontal part |a_h| of the roll axis.
     """

@@ -1,4 +1,4 @@
-"""The IRb-6 model's numbers, each with its source (shared MODEL.md).
+"""The IRb-6 model's numbers, each with its source (docs/model.md).
 
 This module is the only place where a length, a limit or a transmission ratio of the
 manipulator is written down. Lengths are in metres [m], angles in radians [rad] unless a
@@ -28,7 +28,7 @@ __all__ = [
     "ScrewDrive",
 ]
 
-# --- Lengths [m] (MODEL.md "Frames and lengths"; WUT MRROC++ kinematic_model_irp6p_5dof) ---
+# --- Lengths [m] (docs/model.md "Frames and lengths"; WUT MRROC++ kinematic_model_irp6p_5dof) ---
 L1: float = 0.700
 """Base origin (column foot) to the shoulder axis, along z0 [m]."""
 L2: float = 0.455
@@ -38,7 +38,7 @@ L3: float = 0.670
 LAMBDA5: float = 0.095
 """Wrist-tilt axis to the flange, along the roll axis [m]."""
 
-# --- Transmissions (MODEL.md "Actuator natural coordinates"; paper, formula (2) text) ---
+# --- Transmissions (docs/model.md "Actuator natural coordinates"; paper, formula (2) text) ---
 K1: float = -158.0
 """Column harmonic drive: Θa1 = K1·Θ'1 [deg motor / deg link]."""
 K4: float = -128.0
@@ -78,10 +78,10 @@ class ScrewDrive:
 
 
 ACTUATOR_SCREW: dict[int, ScrewDrive] = {
-    # MODEL.md: L2(θ) = √(77895.25 + 60902.55 cos θ + 29346.68 sin θ) mm, 5 mm lead,
+    # docs/model.md: L2(θ) = √(77895.25 + 60902.55 cos θ + 29346.68 sin θ) mm, 5 mm lead,
     # L2(−90°) = 220.3374 mm.
     2: ScrewDrive(77895.25, 60902.55, 29346.68, 5.0, math.radians(-90.0)),
-    # MODEL.md: L3(θ) = √(77895.25 − 44100 cos θ + 51240 sin θ) mm, L3(0) = 183.8348 mm.
+    # docs/model.md: L3(θ) = √(77895.25 − 44100 cos θ + 51240 sin θ) mm, L3(0) = 183.8348 mm.
     3: ScrewDrive(77895.25, -44100.0, 51240.0, 5.0, 0.0),
 }
 
@@ -117,9 +117,10 @@ class JointLimits:
 
 
 _LIMITS_DEG = (
-    # MODEL.md "Limits": Θ'1..Θ'3 from the WUT 5-DOF model; Θ'4 = ±92° (WUT's later limit,
-    # taken on both sides so that the paper's P with Θ'4 = −91° is reachable); Θ'5 a 360° window
-    # (paper) placed at [−90°, 270°] from the example's values −89.549° and 267.867°.
+    # docs/model.md "Limits": Θ'1..Θ'3 from the WUT 5-DOF model; Θ'4 = ±92° (92° is the upper
+    # bound of WUT's with-wrist model, taken on both sides so that the paper's P with Θ'4 = −91°
+    # is reachable); Θ'5 a 360° window (paper) placed at [−90°, 270°], an inference: with Ψ at P
+    # = 0° it puts the example's jump at t ≈ 0.5 s, as the paper's Figure 7b shows.
     (-170.0, 170.0),
     (-130.0, -50.0),
     (-25.0, 40.0),

@@ -8,7 +8,7 @@ arm and wrist are driven through parallelograms). The mapping, written here once
 Joint 1 turns about z0 at the column foot; joints 2–4 turn about their link's y axis (a
 positive angle lowers the link, like Θ'); each link points along its x axis; joint 5 rolls
 about x; the fixed joint to ``flange`` turns by Ry(90°) so that the flange's z axis is the
-roll axis, as R5 = Rz(Θ'1)·Ry(90° + Θ'4)·Rz(Θ'5) of MODEL.md requires.
+roll axis, as R5 = Rz(Θ'1)·Ry(90° + Θ'4)·Rz(Θ'5) of docs/model.md requires.
 
 URDF limits can only bound each relative angle; they are the bounding box of the model's
 absolute limits under the mapping (the model's limits stay the reference: see params.LIMITS).
