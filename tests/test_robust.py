@@ -54,16 +54,24 @@ def tasks(draw):
             "segment": segments}
 
 
-@SLOW
-@given(tasks())
-def test_planner_meets_every_guarantee_or_raises_its_own_error(data):
+def _planned_and_checked(data):
+    """The trajectory of a generated task with every guarantee checked, or None where the
+    planner refused it with one of the package's own errors."""
     task = parse_task(data, "<hypothesis>")
     try:
         traj = plan(task)
     except PlanError:
-        return
+        return None
     check_guarantees(traj.columns(), task)
-    assert np.all(np.isfinite(traj.actuator_rad))
+    return traj
+
+
+@SLOW
+@given(tasks())
+def test_planner_meets_every_guarantee_or_raises_its_own_error(data):
+    traj = _planned_and_checked(data)
+    if traj is not None:
+        assert np.all(np.isfinite(traj.actuator_rad))
 
 
 @st.composite
@@ -92,12 +100,9 @@ def test_tasks_leaving_the_working_space_are_corrected_continuously_or_refused(d
     own error (no continuous correction, the bound)."""
     from irb6_plan.plan2.segment import JUMP_RAD
 
-    task = parse_task(data, "<hypothesis>")
-    try:
-        traj = plan(task)
-    except PlanError:
+    traj = _planned_and_checked(data)
+    if traj is None:
         return
-    check_guarantees(traj.columns(), task)
     step = np.max(np.abs(np.diff(traj.link_rad, axis=0)), axis=1)
     beside = traj.corrected[:-1] | traj.corrected[1:]
     if beside.any():

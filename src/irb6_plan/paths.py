@@ -166,12 +166,4 @@ class SegmentPath:
         pts = np.asarray(points, dtype=float)
         if self.shape == "line":
             return distance_to_chord(pts, np.broadcast_to(self.p0, pts.shape), np.broadcast_to(self.p1, pts.shape))
-        frac = np.linspace(0.0, 1.0, samples)
-        s = np.asarray(s_lo)[..., None] + frac * (np.asarray(s_hi) - np.asarray(s_lo))[..., None]
-        poly = self.point(s)  # (..., samples, 3)
-        a, b = poly[..., :-1, :], poly[..., 1:, :]
-        d = b - a
-        dd = np.maximum(np.sum(d * d, -1), 1e-300)
-        t = np.clip(np.sum((pts[..., None, :] - a) * d, -1) / dd, 0.0, 1.0)
-        closest = a + t[..., None] * d
-        return np.min(np.linalg.norm(pts[..., None, :] - closest, axis=-1), axis=-1)
+        return np.linalg.norm(pts - self.nearest_point(pts, s_lo, s_hi, samples), axis=-1)
