@@ -247,3 +247,16 @@ def test_time_spans_in_messages_are_told_apart():
     a, b = _span(0.500000001, 0.500000001 + 1e-12).split(" and ")
     assert a != b
     assert _span(0.25, 0.5) == "0.25 s and 0.5 s"
+
+
+def test_a_recorded_answer_out_of_range_is_a_task_error():
+    from irb6_plan import TaskError
+
+    with pytest.raises(TaskError, match=r"key 'generation.choices' = 5: answers .*alternatives 0\.\.2"):
+        plan(_paper(choices=(5,)))
+
+
+def test_stop_as_an_answer_is_not_blamed_on_the_window_policy():
+    with pytest.raises(SingularStateError, match=r"the answer was 'stop' \(task choices\)"):
+        plan(_paper(choices=(2,)))
+

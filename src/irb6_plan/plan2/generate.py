@@ -51,7 +51,14 @@ class _Run:
         """(answer, by) from the task's recorded choices, then the chooser; (None, "") leaves
         the question to the policy."""
         if self.replay:
-            return self.replay.pop(0), "task choices"
+            k = self.replay.pop(0)
+            if not 0 <= k < len(question.alternatives):
+                from ..errors import TaskError
+
+                raise TaskError(f"answers {question.where} ({', '.join(question.states)}), which has only "
+                                f"alternatives 0..{len(question.alternatives) - 1}", file=self.src,
+                                key="generation.choices", value=k)
+            return k, "task choices"
         if self.chooser is not None:
             return int(self.chooser(question)), getattr(self.chooser, "by", "user")
         return None, ""

@@ -224,9 +224,10 @@ def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[Wind
         raise SingularStateError(f"{where}: Θ'5 would cross its window's edge ({jump[0]:.3f} -> {jump[1]:.3f} deg) "
                                  f"and generation.window = 'stay', but {reason}; choose 'jump'", where=where)
     if chosen == "stop":
+        who = "generation.window = 'error'" if by.startswith("policy") else f"the answer was 'stop' ({by})"
         raise SingularStateError(
             f"{where}: Θ'5 would cross its window's edge ({jump[0]:.3f} -> {jump[1]:.3f} deg; the roll motor turns "
-            f"a full circle) and generation.window = 'error'; alternatives: 'jump' (the paper's behaviour)"
+            f"a full circle) and {who}; alternatives: 'jump' (the paper's behaviour)"
             + (", 'stay' (roll the other way round)" if stay_ok else f" ('stay' is impossible: {reason})"),
             where=where, alternatives=question.alternatives[:2])
     decision = WindowDecision(job.index, (t0, t1), chosen, by, jump, stay_ok, reason)
@@ -283,12 +284,14 @@ def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int) -> None:
     d = sm.theta[k + 1] - sm.theta[k]
     j = int(np.argmax(np.abs(d)))
     lo, hi = np.rad2deg(LIMITS.lower[j]), np.rad2deg(LIMITS.upper[j])
+    ends = np.rad2deg(sm.theta[k:k + 2, j])
+    why = ("two admissible poses are equally near there (beyond a joint limit, or on the column axis); "
+           "move the path away from that limit or from the axis")
     raise CorrectionError(
         f"{job.where(float(sm.t_s[k]), float(sm.t_s[k + 1]))}: the path leaves the working space and no "
         f"continuous correction exists: the nearest admissible poses on either side need Θ'{j + 1} = "
-        f"{np.rad2deg(sm.theta[k, j]):.3f} deg and {np.rad2deg(sm.theta[k + 1, j]):.3f} deg (its limits "
-        f"[{lo:g}, {hi:g}] deg), a jump that no closer fulcrum spacing removes; move the path away from "
-        f"that limit")
+        f"{ends[0]:.3f} deg and {ends[1]:.3f} deg (its limits [{lo:g}, {hi:g}] deg), a jump that no closer "
+        f"fulcrum spacing removes; {why}")
 
 
 def _raise_tube(job: SegmentJob, sm: Samples, k: int, window: WindowDecision | None) -> None:
