@@ -24,7 +24,9 @@ __all__ = [
     "L2",
     "L3",
     "LAMBDA5",
+    "CONTROLLER_LIMITS",
     "LIMITS",
+    "MotionLimits",
     "ScrewDrive",
 ]
 
@@ -138,3 +140,58 @@ HOME_LINK_DEG: tuple[float, float, float, float, float] = (0.0, -90.0, 0.0, 0.0,
 # Formula (3): the configuration of Figure 4 with the largest effective turning radius uses
 # the lower arm at 40° from the vertical (Θ'2 = −50°, its limit) and the upper arm horizontal.
 R2_LOWER_ARM_ANGLE_DEG: float = 40.0
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """Speed and acceleration limits of the five motors and links, and the servo period.
+
+    Motor limits bound the actuator natural coordinates Θa1..Θa5 [rad of motor shaft /s,
+    /s²]; link limits bound the link natural coordinates Θ'1..Θ'5 [rad/s, rad/s²] (the CSV's
+    ``link`` columns); ``period_s`` is the servo period [s]. Every value is positive and finite.
+    """
+
+    motor_velocity_rad_s: tuple[float, float, float, float, float]
+    motor_acceleration_rad_s2: tuple[float, float, float, float, float]
+    link_velocity_rad_s: tuple[float, float, float, float, float]
+    link_acceleration_rad_s2: tuple[float, float, float, float, float]
+    period_s: float
+
+    def __post_init__(self) -> None:
+        for name in ("motor_velocity_rad_s", "motor_acceleration_rad_s2", "link_velocity_rad_s",
+                     "link_acceleration_rad_s2"):
+            v = tuple(float(x) for x in getattr(self, name))
+            if len(v) != 5:
+                raise ValueError(f"MotionLimits.{name}: needs five values, got {len(v)}")
+            for i, x in enumerate(v):
+                if not (math.isfinite(x) and x > 0):
+                    raise ValueError(f"MotionLimits.{name}[{i}] = {x!r}: must be finite and > 0")
+            object.__setattr__(self, name, v)
+        p = float(self.period_s)
+        if not (math.isfinite(p) and p > 0):
+            raise ValueError(f"MotionLimits.period_s = {p!r}: must be finite and > 0")
+        object.__setattr__(self, "period_s", p)
+
+    def velocity_array(self) -> np.ndarray:
+        """Speed limits (10,): motors Θa1..Θa5 [rad/s], then links Θ'1..Θ'5 [rad/s]."""
+        return np.array(self.motor_velocity_rad_s + self.link_velocity_rad_s)
+
+    def acceleration_array(self) -> np.ndarray:
+        """Acceleration limits (10,): motors [rad/s²], then links [rad/s²]."""
+        return np.array(self.motor_acceleration_rad_s2 + self.link_acceleration_rad_s2)
+
+
+# The generator defaults of WUT's IRp-6 controller MRROC++ (github.com/ptroja/mrrocpp, commit
+# 88872f46): src/generator/ecp/ecp_g_newsmooth.cc:305-311 and ecp_g_spline.cc:242-248 set, on
+# every axis, motor_max_velocity = 200 rad/s, motor_max_acceleration = 150 rad/s²,
+# joint_max_velocity = 1.5 rad/s and joint_max_acceleration = 7 rad/s²;
+# src/base/lib/impconst.h:47 sets the servo step EDP_STEP = 0.002 s. They are what that
+# controller's trajectory generators accept, not the motors' ratings (which are not public).
+CONTROLLER_LIMITS = MotionLimits(
+    motor_velocity_rad_s=(200.0,) * 5,  # type: ignore[arg-type]
+    motor_acceleration_rad_s2=(150.0,) * 5,  # type: ignore[arg-type]
+    link_velocity_rad_s=(1.5,) * 5,  # type: ignore[arg-type]
+    link_acceleration_rad_s2=(7.0,) * 5,  # type: ignore[arg-type]
+    period_s=0.002,
+)
+"""Default motion limits: MRROC++'s generator defaults for the IRp-6 and its servo period."""

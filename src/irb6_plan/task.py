@@ -19,11 +19,13 @@ from pathlib import Path
 
 from .errors import TaskError
 from .kinematics import Tool
+from .params import CONTROLLER_LIMITS, MotionLimits
 
 __all__ = [
     "FRAMES",
     "GENERATION_KINDS",
     "Generation",
+    "LIMIT_KEYS",
     "MainFulcrum",
     "Orientation",
     "SHAPES",
@@ -103,6 +105,8 @@ class Task:
     fulcrums: tuple[MainFulcrum, ...]
     segments: tuple[Segment, ...]
     source: str = field(default="<task>", compare=False)
+    limits: MotionLimits = CONTROLLER_LIMITS
+    """Motor and link speed and acceleration limits and the servo period (the ``[limits]`` table)."""
 
 
 # --------------------------------------------------------------------------- helpers
@@ -178,7 +182,8 @@ class _Reader:
 def parse_task(data: dict, source: str = "<task>") -> Task:
     """Validate a task given as the dict a TOML file parses to; see :func:`load_task`."""
     rd = _Reader(source)
-    rd.table(data, "", {"tool", "generation", "fulcrum", "segment"}, {"tool", "generation", "fulcrum", "segment"})
+    rd.table(data, "", {"tool", "generation", "fulcrum", "segment", "limits"},
+             {"tool", "generation", "fulcrum", "segment"})
     tool_t = rd.table(data["tool"], "tool", {"l6", "lambda6"}, {"l6", "lambda6"})
     tool = Tool(rd.number(tool_t, "l6", "tool.l6"), rd.number(tool_t, "lambda6", "tool.lambda6", nonneg=True))
 
@@ -247,7 +252,32 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
     generation = Generation(
         kind, dp, 360.0 if any_nondefined else df, dfw, policy, maxf, ctol, df_deg_given=df
     )
-    return Task(tool, generation, tuple(fulcrums), tuple(segments), source)
+    return Task(tool, generation, tuple(fulcrums), tuple(segments), source, limits=_parse_limits(rd, data))
+
+
+LIMIT_KEYS = ("motor_velocity_deg_s", "motor_acceleration_deg_s2", "link_velocity_deg_s", "link_acceleration_deg_s2")
+"""The ``[limits]`` table's five-number keys [deg/s, deg/s²]; ``period_s`` [s] is the sixth key."""
+
+
+def _parse_limits(rd: _Reader, data: dict) -> MotionLimits:
+    """The optional ``[limits]`` table (degrees, like every file); missing keys keep the defaults."""
+    if "limits" not in data:
+        return CONTROLLER_LIMITS
+    lt = rd.table(data["limits"], "limits", {*LIMIT_KEYS, "period_s"}, set())
+    d = CONTROLLER_LIMITS
+    values = {}
+    for key, default in zip(LIMIT_KEYS, (d.motor_velocity_rad_s, d.motor_acceleration_rad_s2,
+                                         d.link_velocity_rad_s, d.link_acceleration_rad_s2), strict=True):
+        if key not in lt:
+            values[key] = default
+            continue
+        vec = rd.vector(lt, key, f"limits.{key}", 5)
+        for i, x in enumerate(vec):
+            if not x > 0:
+                rd.fail(f"limits.{key}[{i}]", x, "must be > 0")
+        values[key] = tuple(math.radians(x) for x in vec)
+    period = rd.number(lt, "period_s", "limits.period_s", positive=True, default=d.period_s)
+    return MotionLimits(*values.values(), period_s=period)
 
 
 def load_task(path: str | Path) -> Task:
@@ -306,4 +336,11 @@ def task_to_toml(task: Task) -> str:
         if i < len(task.segments):
             s = task.segments[i]
             lines += ["", "[[segment]]", f'shape = "{s.shape}"', f"dT = {_fmt(s.dt_s)}   # s"]
+    if task.limits != CONTROLLER_LIMITS:
+        lm = task.limits
+        lines += ["", "[limits]"]
+        for key, v in zip(LIMIT_KEYS, (lm.motor_velocity_rad_s, lm.motor_acceleration_rad_s2,
+                                       lm.link_velocity_rad_s, lm.link_acceleration_rad_s2), strict=True):
+            lines.append(f"{key} = [{', '.join(_fmt(math.degrees(x)) for x in v)}]")
+        lines.append(f"period_s = {_fmt(lm.period_s)}")
     return "\n".join(lines) + "\n"
