@@ -7,6 +7,7 @@ __all__ = [
     "FulcrumBoundError",
     "KinematicsInputError",
     "PlanError",
+    "ServoError",
     "SingularStateError",
     "TaskError",
     "TubeError",
@@ -77,3 +78,8 @@ class FulcrumBoundError(PlanError):
 
 class TubeError(PlanError):
     """The motion between two fulcrums cannot be kept inside the tube of diameter DP."""
+
+
+class ServoError(PlanError):
+    """No certified setpoint stream: the smoothed path leaves the tube or the joint limits however
+    it is refined, TOPP-RA finds no time law, or the period asks for too many setpoints."""

@@ -1,0 +1,848 @@
+"""Servo-rate actuator setpoints within the motors' and links' limits (docs/servo.md).
+
+Two things live here:
+
+- :func:`feasibility`: can the motors follow a PLAN2 trajectory *at the task's own times*?
+  PLAN2's motion between fulcrums is linear in the actuator coordinates, so each span between
+  two fulcrums has one constant motor velocity; the acceleration is impulsive at the fulcrums
+  and is reported as the velocity change over the mean of the two adjacent spans (the motion
+  starts and ends at rest). Link coordinates are taken at the fulcrums the same way.
+- :func:`servo`: a setpoint stream at the servo period that the arm can execute on the planned
+  path. The fulcrums' actuator coordinates are joined by a C2 cubic spline over their
+  chord length; every setpoint's tool point is checked by forward kinematics to lie within DP/2
+  of the ideal path and inside the joint limits (knots are added where it does not); TOPP-RA
+  (``toppra``) finds the time law under the motor and link speed and acceleration limits.
+
+Angles are radians [rad], speeds [rad/s], accelerations [rad/s²], times [s] and lengths [m];
+the files speak degrees. ``toppra`` (and through it scipy) is imported inside the functions.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import params
+from .actuators import from_actuators, to_actuators
+from .errors import ServoError
+from .kinematics import forward_kinematics
+from .params import CONTROLLER_LIMITS, LIMITS, MotionLimits
+from .paths import SegmentPath
+
+__all__ = [
+    "CONSTRAINT_NAMES",
+    "QUANTITIES",
+    "SETPOINT_COLUMNS",
+    "Feasibility",
+    "Setpoints",
+    "actuator_derivatives",
+    "feasibility",
+    "format_feasibility",
+    "format_servo_summary",
+    "link_derivatives",
+    "servo",
+]
+
+QUANTITIES = ("motor_velocity", "motor_acceleration", "link_velocity", "link_acceleration")
+"""Rows of :attr:`Feasibility.peak`: what each limit bounds."""
+_UNITS = {"motor_velocity": "deg/s", "motor_acceleration": "deg/s²", "link_velocity": "deg/s",
+          "link_acceleration": "deg/s²"}
+_WORDS = {"motor_velocity": "motor speed", "motor_acceleration": "motor acceleration",
+          "link_velocity": "link speed", "link_acceleration": "link acceleration"}
+CONSTRAINT_NAMES = tuple(f"motor{i}_velocity" for i in range(1, 6)) + tuple(
+    f"link{i}_velocity" for i in range(1, 6)) + tuple(f"motor{i}_acceleration" for i in range(1, 6)) + tuple(
+    f"link{i}_acceleration" for i in range(1, 6))
+"""The 20 limits in the order of :func:`_ratios`: 10 speeds (motors, links), 10 accelerations."""
+
+SETPOINT_COLUMNS = (
+    ["t_s"] + [f"act{i}_deg" for i in range(1, 6)] + [f"vel{i}_deg_s" for i in range(1, 6)]
+    + [f"acc{i}_deg_s2" for i in range(1, 6)] + [f"link{i}_deg" for i in range(1, 6)] + ["x_m", "y_m", "z_m"]
+)
+"""The first columns of a setpoint CSV, exactly (issue 10); vel/acc are the actuators'."""
+SETPOINT_EXTRA_COLUMNS = (
+    [f"link_vel{i}_deg_s" for i in range(1, 6)] + [f"link_acc{i}_deg_s2" for i in range(1, 6)]
+    + ["path_distance_m", "segment", "path_parameter"]
+)
+"""Then: link speeds and accelerations, the tool point's distance from the ideal path (NaN
+where no tube applies: next to a working-space correction), the segment (from 0) and the
+dimensionless path parameter s in [0, 1]."""
+
+TIMINGS = ("task", "fastest")
+SAFETY = 1.0 - 1e-3
+"""TOPP-RA is given the limits times this factor: its constraints hold at its grid points, and
+the margin absorbs what the spline does between them (the result is measured and, if need be,
+slowed down uniformly until every limit holds: see :func:`_fix_ratio`)."""
+ACTIVE = 0.99
+"""A limit counts as active where the motion uses at least this fraction of it."""
+DENSE = 8
+"""Certification samples per spline interval (the knots included)."""
+MAX_REFINEMENTS = 40
+MAX_SETPOINTS = 5_000_000
+GRID_PER_INTERVAL = 1
+"""TOPP-RA grid points per spline interval."""
+
+
+# --------------------------------------------------------------------------- link map
+
+
+def _screw_derivatives(drive: params.ScrewDrive, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """dΘ/dΘa [rad/rad] and d²Θ/dΘa² [1/rad] of a ball-screw link at link angle θ [rad]."""
+    c = np.deg2rad(drive.deg_per_mm)  # rad of motor per mm
+    f = drive.a_mm2 + drive.b_mm2 * np.cos(theta) + drive.c_mm2 * np.sin(theta)
+    f1 = -drive.b_mm2 * np.sin(theta) + drive.c_mm2 * np.cos(theta)
+    f2 = -drive.b_mm2 * np.cos(theta) - drive.c_mm2 * np.sin(theta)
+    length = np.sqrt(f)
+    l1 = f1 / (2 * length)
+    l2 = (f2 - 2 * l1 * l1) / (2 * length)
+    da = c * l1  # dΘa/dθ
+    dda = c * l2
+    return 1.0 / da, -dda / da**3
+
+
+def actuator_derivatives(theta, velocity, acceleration):
+    """Actuator coordinates Θa (..., 5) [rad] and their first and second derivatives from the
+    link coordinates Θ' (..., 5) [rad] and theirs (time [s] or the path parameter): the inverse
+    direction of :func:`link_derivatives`; Θ̈a = h''(Θ')·Θ̇'² + h'(Θ')·Θ̈' on the screw axes."""
+    th = np.asarray(theta, dtype=float)
+    v = np.asarray(velocity, dtype=float)
+    a = np.asarray(acceleration, dtype=float)
+    q = to_actuators(th)
+    qv = np.empty_like(v)
+    qa = np.empty_like(a)
+    qv[..., 0], qa[..., 0] = params.K1 * v[..., 0], params.K1 * a[..., 0]
+    for i in (2, 3):
+        g1, g2 = _screw_derivatives(params.ACTUATOR_SCREW[i], th[..., i - 1])
+        h1, h2 = 1.0 / g1, -g2 / g1**3  # dΘa/dθ, d²Θa/dθ²
+        qv[..., i - 1] = h1 * v[..., i - 1]
+        qa[..., i - 1] = h2 * v[..., i - 1] ** 2 + h1 * a[..., i - 1]
+    qv[..., 3], qa[..., 3] = params.K4 * v[..., 3], params.K4 * a[..., 3]
+    qv[..., 4] = params.K4 * (params.K5 * v[..., 4] + v[..., 3])
+    qa[..., 4] = params.K4 * (params.K5 * a[..., 4] + a[..., 3])
+    return q, qv, qa
+
+
+def link_derivatives(theta_a, velocity, acceleration):
+    """Link coordinates Θ' (..., 5) [rad] and their first and second derivatives from the
+    actuator coordinates Θa (..., 5) [rad] and their derivatives (any parameter: time [s] or the
+    path parameter). The screw axes 2 and 3 map non-linearly: Θ̈' = g''(Θa)·Θ̇a² + g'(Θa)·Θ̈a."""
+    qa = np.asarray(theta_a, dtype=float)
+    v = np.asarray(velocity, dtype=float)
+    a = np.asarray(acceleration, dtype=float)
+    th = from_actuators(qa)
+    lv = np.empty_like(v)
+    la = np.empty_like(a)
+    lv[..., 0], la[..., 0] = v[..., 0] / params.K1, a[..., 0] / params.K1
+    for i in (2, 3):
+        g1, g2 = _screw_derivatives(params.ACTUATOR_SCREW[i], th[..., i - 1])
+        lv[..., i - 1] = g1 * v[..., i - 1]
+        la[..., i - 1] = g2 * v[..., i - 1] ** 2 + g1 * a[..., i - 1]
+    lv[..., 3], la[..., 3] = v[..., 3] / params.K4, a[..., 3] / params.K4
+    lv[..., 4] = (v[..., 4] / params.K4 - lv[..., 3]) / params.K5
+    la[..., 4] = (a[..., 4] / params.K4 - la[..., 3]) / params.K5
+    return th, lv, la
+
+
+# --------------------------------------------------------------------------- feasibility
+
+
+@dataclass(frozen=True, eq=False)
+class Feasibility:
+    """Peaks of a trajectory's motion at the task's times against the limits.
+
+    ``peak``, ``limit``, ``index`` and ``t_s`` have shape (4, 5): rows :data:`QUANTITIES`
+    (motor speed [rad/s], motor acceleration [rad/s²], link speed [rad/s], link acceleration
+    [rad/s²]), columns axes 1..5. ``index`` is the 1-based fulcrum (the CSV's ``index``) where
+    the peak lies: for a speed, the fulcrum that starts the span; ``t_s`` its time [s].
+    """
+
+    limits: MotionLimits
+    peak: np.ndarray
+    limit: np.ndarray
+    index: np.ndarray
+    t_s: np.ndarray
+
+    @property
+    def ratio(self) -> np.ndarray:
+        """peak / limit (4, 5): above 1 the motors cannot follow the plan at its times."""
+        return self.peak / self.limit
+
+    @property
+    def feasible(self) -> bool:
+        """Every peak within its limit."""
+        return bool(np.all(self.ratio <= 1.0))
+
+    @property
+    def worst(self) -> tuple[str, int, float, int, float]:
+        """(quantity, axis 1..5, ratio, fulcrum index, time [s]) of the largest ratio."""
+        r = self.ratio
+        k, j = np.unravel_index(int(np.argmax(r)), r.shape)
+        return QUANTITIES[k], int(j) + 1, float(r[k, j]), int(self.index[k, j]), float(self.t_s[k, j])
+
+    def as_dict(self) -> dict:
+        """For JSON and the summary, in file units (degrees)."""
+        q, axis, ratio, index, t = self.worst
+        out: dict = {"feasible": self.feasible,
+                     "worst": {"quantity": q, "axis": axis, "ratio": ratio, "index": index, "t_s": t}}
+        for k, name in enumerate(QUANTITIES):
+            unit = "deg_s" if name.endswith("velocity") else "deg_s2"
+            out[name] = {f"peak_{unit}": np.rad2deg(self.peak[k]).tolist(),
+                         f"limit_{unit}": np.rad2deg(self.limit[k]).tolist(),
+                         "ratio": self.ratio[k].tolist(), "index": self.index[k].astype(int).tolist(),
+                         "t_s": self.t_s[k].tolist()}
+        return out
+
+
+def feasibility(traj, limits: MotionLimits | None = None) -> Feasibility:
+    """Peak motor and link speeds and accelerations of a trajectory at its own times.
+
+    PLAN2's motion is linear in the actuator coordinates between neighbouring fulcrums: span k
+    has the constant velocity v_k = ΔΘa_k / Δt_k [rad/s]. At fulcrum k the velocity jumps from
+    v_(k−1) to v_k; as an acceleration [rad/s²] this is (v_k − v_(k−1)) / ((Δt_(k−1) + Δt_k)/2),
+    what a servo sampling at the fulcrum times would see. The motion starts and ends at rest
+    (a zero-length span of zero velocity outside each end). Link coordinates Θ' are taken at
+    the fulcrums the same way (their span velocity is the mean over the span). ``limits``
+    defaults to the task's.
+    """
+    lim = limits if limits is not None else getattr(traj.task, "limits", CONTROLLER_LIMITS)
+    t = np.asarray(traj.t_s, dtype=float)
+    peaks, where = [], []
+    for coords in (np.asarray(traj.actuator_rad), np.asarray(traj.link_rad)):
+        dt = np.diff(t)
+        v = np.diff(coords, axis=0) / dt[:, None]
+        vv = np.vstack([np.zeros((1, 5)), v, np.zeros((1, 5))])
+        span = np.concatenate([[0.0], dt, [0.0]])
+        a = np.diff(vv, axis=0) / (0.5 * (span[:-1] + span[1:]))[:, None]
+        for x in (np.abs(v), np.abs(a)):
+            j = np.argmax(x, axis=0)
+            peaks.append(x[j, np.arange(5)])
+            where.append(j)
+    order = [0, 1, 2, 3]  # motor v, motor a, link v, link a
+    peak = np.array([peaks[k] for k in order])
+    idx = np.array([where[k] for k in order])
+    limit = np.array([lim.motor_velocity_rad_s, lim.motor_acceleration_rad_s2, lim.link_velocity_rad_s,
+                      lim.link_acceleration_rad_s2])
+    return Feasibility(limits=lim, peak=peak, limit=limit, index=idx + 1, t_s=t[idx])
+
+
+def format_feasibility(f: Feasibility) -> str:
+    """Two lines: the verdict with the worst peak, and each quantity's largest ratio."""
+    q, axis, ratio, index, t = f.worst
+    k = QUANTITIES.index(q)
+    unit = _UNITS[q]
+    where = (f"between fulcrums {index} and {index + 1}" if q.endswith("velocity") else f"at fulcrum {index}")
+    verdict = "feasible" if f.feasible else "NOT feasible"
+    first = (f"motors at the task's times: {verdict}; worst: axis {axis} {_WORDS[q]} "
+             f"{np.rad2deg(f.peak[k, axis - 1]):.4g} {unit} = {ratio:.3g} x its limit "
+             f"{np.rad2deg(f.limit[k, axis - 1]):.6g} {unit} {where} (t = {t:.6g} s)")
+    parts = []
+    for kk, name in enumerate(QUANTITIES):
+        j = int(np.argmax(f.ratio[kk]))
+        parts.append(f"{_WORDS[name]} {f.ratio[kk, j]:.3g} (axis {j + 1})")
+    return first + "\n  largest peak/limit: " + ", ".join(parts)
+
+
+# --------------------------------------------------------------------------- geometry
+
+
+@dataclass(eq=False)
+class _Geometry:
+    """Knots of the actuator-space spline, their chord-length parameter and bookkeeping."""
+
+    s: np.ndarray  # (m,) in [0, 1]
+    q: np.ndarray  # (m, 5) [rad of motor]
+    seg: np.ndarray  # (m - 1,) segment of each interval
+    exempt: np.ndarray  # (m - 1,) no tube next to a working-space correction
+    mfp: np.ndarray  # knot index of each MFP
+    tol: np.ndarray = None  # (m - 1,) admissible distance from the ideal path [m]
+    spline: object = None
+
+    def build(self) -> None:
+        from scipy.interpolate import CubicSpline
+
+        self.spline = CubicSpline(self.s, self.q, bc_type="natural")
+
+    def interval_of(self, s: np.ndarray) -> np.ndarray:
+        return np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
+
+    def refine(self, intervals: np.ndarray, parts: int = 4) -> int:
+        """Cut each interval and its neighbours into ``parts`` along its chord (the plan's own
+        motion, linear in the actuator coordinates); returns how many knots were added."""
+        bad = np.zeros(len(self.s) - 1, dtype=bool)
+        for d in (-1, 0, 1):
+            k = np.clip(intervals + d, 0, len(bad) - 1)
+            bad[k] = True
+        rows = np.flatnonzero(bad)
+        f = np.arange(1, parts) / parts
+        s_new = (self.s[rows, None] + f * (self.s[rows + 1] - self.s[rows])[:, None]).ravel()
+        q_new = (self.q[rows, None, :] + f[:, None] * (self.q[rows + 1] - self.q[rows])[:, None, :]).reshape(-1, 5)
+        pos = np.repeat(rows + 1, parts - 1)
+        self.s = np.insert(self.s, pos, s_new)
+        self.q = np.insert(self.q, pos, q_new, axis=0)
+        self.seg = np.insert(self.seg, pos, self.seg[rows].repeat(parts - 1))
+        self.exempt = np.insert(self.exempt, pos, self.exempt[rows].repeat(parts - 1))
+        self.tol = np.insert(self.tol, pos, self.tol[rows].repeat(parts - 1))
+        self.mfp = self.mfp + (parts - 1) * np.searchsorted(rows, self.mfp, side="left")
+        self.build()
+        return len(s_new)
+
+
+def _geometry(traj) -> _Geometry:
+    q = np.asarray(traj.actuator_rad, dtype=float)
+    is_mfp = np.asarray(traj.kind) == "MFP"
+    corrected = np.asarray(traj.corrected, dtype=bool)
+    chord = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    keep = np.concatenate([[True], chord > 1e-12])  # a repeated pose adds nothing to the path
+    knot_of = np.cumsum(keep) - 1  # each fulcrum's knot
+    seg_f = np.cumsum(is_mfp) - 1  # fulcrum k..k+1 lies in segment seg_f[k]
+    kq = q[keep]
+    ks = np.concatenate([[0.0], np.cumsum(chord[keep[1:]])])
+    total = ks[-1]
+    if not total > 0:
+        raise ServoError(f"{traj.task.source}: the trajectory does not move the motors; nothing to servo")
+    starts = np.flatnonzero(keep)[:-1]  # first fulcrum of each knot interval
+    ends = np.flatnonzero(keep)[1:]
+    seg = np.minimum(seg_f[ends - 1], len(traj.task.segments) - 1)
+    exempt = corrected[ends] | corrected[ends - 1] | corrected[starts]
+    g = _Geometry(s=ks / total, q=kq, seg=seg, exempt=exempt, mfp=knot_of[np.flatnonzero(is_mfp)])
+    g.build()
+    return g
+
+
+class _Tube:
+    """Distance of tool points from each segment's ideal path [m] (an upper bound)."""
+
+    def __init__(self, traj) -> None:
+        task = traj.task
+        mfp_rows = np.flatnonzero(np.asarray(traj.kind) == "MFP")
+        self.dp_m = task.generation.dp_m
+        self.paths = []
+        for i, seg in enumerate(task.segments):
+            p0, p1 = traj.position_m[mfp_rows[i]], traj.position_m[mfp_rows[i + 1]]
+            path = SegmentPath(seg.shape, p0, p1)
+            if seg.shape == "line" or path.length_m == 0:
+                self.paths.append((p0, p1, 0.0))
+            else:
+                # A polyline whose pieces stay within DP/100 of the path; that bound is added.
+                n = path.pieces_for_sagitta(self.dp_m / 100, 16, 4096)
+                n = min(n, 4096)
+                poly = path.point(path.s_at_length_fraction(np.linspace(0.0, 1.0, n + 1)))
+                self.paths.append((poly[:-1], poly[1:], path.max_sagitta(n)))
+
+    def distance(self, points: np.ndarray, seg: np.ndarray) -> np.ndarray:
+        out = np.empty(len(points))
+        for i, (a, b, sag) in enumerate(self.paths):
+            sel = np.flatnonzero(seg == i)
+            if not len(sel):
+                continue
+            pts = points[sel]
+            if np.ndim(a) == 1:
+                out[sel] = _distance_to_piece(pts, a, b)
+                continue
+            best = np.full(len(pts), np.inf)
+            for c in range(0, len(pts), 512):
+                chunk = pts[c:c + 512]
+                best[c:c + 512] = _distance_to_piece(chunk[:, None, :], a[None], b[None]).min(axis=1)
+            out[sel] = best + sag
+        return out
+
+
+def _distance_to_piece(points, a, b) -> np.ndarray:
+    """Distance [m] from points to the closed segment from a to b (a point where a = b)."""
+    d = b - a
+    dd = np.sum(d * d, axis=-1)
+    t = np.clip(np.sum((points - a) * d, axis=-1) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[..., None] * d), axis=-1)
+
+
+def _check_points(geom: _Geometry, tube: _Tube, tool, s: np.ndarray):
+    """Tool points, path distances (NaN where exempt) and the failing intervals at parameters s."""
+    k = geom.interval_of(s)
+    th = from_actuators(geom.spline(s))
+    pos = forward_kinematics(th, tool)[..., :3, 3]
+    dist = tube.distance(pos, geom.seg[k])
+    dist = np.where(geom.exempt[k], np.nan, dist)
+    bad = (dist > geom.tol[k]) | ~LIMITS.contains(th)
+    return pos, dist, th, np.unique(k[bad])
+
+
+def _certify_geometry(geom: _Geometry, tube: _Tube, tool, source: str) -> int:
+    """Refine the spline until DENSE samples per interval are in the tube and the joint limits.
+
+    The tube is DP/2 around the ideal path. Where the plan's own motion (linear in the actuator
+    coordinates) strays further, as free generation may between its AFPs, the bound is 1.1 times
+    the plan's own largest distance in that interval (reported as widened)."""
+    added = 0
+    frac = np.arange(DENSE) / DENSE
+    q = (geom.q[:-1, None, :] + frac[:, None] * np.diff(geom.q, axis=0)[:, None, :]).reshape(-1, 5)
+    pos = forward_kinematics(from_actuators(q), tool)[..., :3, 3]
+    own = tube.distance(pos, np.repeat(geom.seg, DENSE)).reshape(-1, DENSE).max(axis=1)
+    geom.tol = np.where(own <= tube.dp_m / 2, tube.dp_m / 2, 1.1 * own)
+    geom.widened = int(np.sum((own > tube.dp_m / 2) & ~geom.exempt))
+    geom.plan_distance = float(own[~geom.exempt].max()) if (~geom.exempt).any() else float("nan")
+    start = len(geom.s)
+    for _ in range(MAX_REFINEMENTS):
+        s = np.concatenate([(geom.s[:-1, None] + frac * np.diff(geom.s)[:, None]).ravel(), geom.s[-1:]])
+        _, _, _, bad = _check_points(geom, tube, tool, s)
+        if not len(bad):
+            return added
+        added += geom.refine(bad)
+        if len(geom.s) > 20 * start + 10_000:
+            break
+    raise ServoError(
+        f"{source}: the smoothed actuator path cannot be kept within DP/2 = {tube.dp_m / 2:g} m of the "
+        f"ideal path and inside the joint limits near path parameter {geom.s[bad[0]]:.6f} "
+        f"(after {MAX_REFINEMENTS} refinements)")
+
+
+# --------------------------------------------------------------------------- time law
+
+
+class _Path:
+    """The spline restricted to [sa, sb], as TOPP-RA sees it: σ in [0, 1], 10 coordinates
+    (Θa1..Θa5 [rad], Θ'1..Θ'5 [rad]) and their exact first and second σ-derivatives."""
+
+    def __init__(self, spline, sa: float, sb: float) -> None:
+        self.spline, self.sa, self.length = spline, sa, sb - sa
+        self._cache: dict = {}
+
+    @property
+    def dof(self) -> int:
+        return 10
+
+    @property
+    def path_interval(self) -> np.ndarray:
+        return np.array([0.0, 1.0])
+
+    def _eval(self, sigma):
+        key = (sigma.tobytes(),)
+        if key not in self._cache:
+            s = self.sa + sigma * self.length
+            q, q1, q2 = self.spline(s), self.spline(s, 1) * self.length, self.spline(s, 2) * self.length**2
+            th, l1, l2 = link_derivatives(q, q1, q2)
+            self._cache = {key: (np.hstack([q, th]), np.hstack([q1, l1]), np.hstack([q2, l2]))}
+        return self._cache[key]
+
+    def __call__(self, sigma, order: int = 0) -> np.ndarray:
+        sig = np.atleast_1d(np.asarray(sigma, dtype=float))
+        out = self._eval(sig)[order]
+        return out if np.ndim(sigma) else out[0]
+
+
+@dataclass(eq=False)
+class _Law:
+    """A time law s(t) from TOPP-RA: path parameter s at grid points and ṡ [1/s] there, with
+    constant s̈ between them (x = ṡ² linear in s)."""
+
+    s: np.ndarray
+    sd: np.ndarray
+
+    def __post_init__(self) -> None:
+        ds = np.diff(self.s)
+        x = self.sd**2
+        self.u = (x[1:] - x[:-1]) / (2 * ds)
+        den = self.sd[:-1] + self.sd[1:]
+        if np.any(den <= 0):
+            raise ServoError("TOPP-RA stopped the motion inside the path")
+        self.dt = 2 * ds / den
+        self.t = np.concatenate([[0.0], np.cumsum(self.dt)])
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def scaled(self, c: float) -> _Law:
+        """The same path c times slower (speeds / c, accelerations / c²)."""
+        return _Law(self.s, self.sd / c)
+
+    def sample(self, t: np.ndarray):
+        """s, ṡ [1/s] and s̈ [1/s²] at times t [s] from the law's start (clipped to its ends)."""
+        t = np.clip(t, 0.0, self.duration)
+        i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.dt) - 1)
+        tau = np.minimum(t - self.t[i], self.dt[i])
+        sd = np.maximum(self.sd[i] + self.u[i] * tau, 0.0)
+        s = np.clip(self.s[i] + self.sd[i] * tau + 0.5 * self.u[i] * tau * tau, self.s[i], self.s[i + 1])
+        sdd = self.u[i].copy()
+        end = t >= self.duration
+        s[end], sd[end], sdd[end] = self.s[-1], 0.0, 0.0
+        return s, sd, sdd
+
+    def dense(self, per: int = 4):
+        """s, ṡ, s̈ and the time weight at ``per`` points of each grid interval (exact: x is linear
+        in s there), for measuring the law between TOPP-RA's grid points."""
+        f = np.arange(per) / per
+        ds = np.diff(self.s)
+        s = (self.s[:-1, None] + f * ds[:, None]).ravel()
+        x = (self.sd[:-1, None] ** 2 + 2 * self.u[:, None] * f * ds[:, None]).ravel()
+        sdd = np.repeat(self.u, per)
+        w = np.repeat(self.dt / per, per)
+        return (np.append(s, self.s[-1]), np.sqrt(np.maximum(np.append(x, self.sd[-1] ** 2), 0.0)),
+                np.append(sdd, 0.0), np.append(w, 0.0))
+
+
+def _motion(spline, s, sd, sdd):
+    """Actuator and link positions, velocities and accelerations along the spline."""
+    q, q1, q2 = spline(s), spline(s, 1), spline(s, 2)
+    v = q1 * sd[:, None]
+    a = q2 * (sd * sd)[:, None] + q1 * sdd[:, None]
+    th, lv, la = link_derivatives(q, v, a)
+    return q, v, a, th, lv, la
+
+
+def _ratios(spline, s, sd, sdd, limits: MotionLimits) -> np.ndarray:
+    """|speed| / limit (10 columns) and |acceleration| / limit (10), per point: CONSTRAINT_NAMES."""
+    _, v, a, _, lv, la = _motion(spline, s, sd, sdd)
+    return np.hstack([np.abs(np.hstack([v, lv])) / limits.velocity_array(),
+                      np.abs(np.hstack([a, la])) / limits.acceleration_array()])
+
+
+def _fix_ratio(law: _Law, spline, limits: MotionLimits) -> _Law:
+    """Slow the law uniformly until no limit is exceeded between TOPP-RA's grid points."""
+    for _ in range(4):
+        s, sd, sdd, _ = law.dense(8)
+        r = _ratios(spline, s, sd, sdd, limits)
+        c = max(float(r[:, :10].max()), math.sqrt(float(r[:, 10:].max())))
+        if c <= 1.0:
+            return law
+        law = law.scaled(c * (1 + 1e-9))
+    return law
+
+
+def _limiting(law: _Law, spline, limits: MotionLimits) -> tuple[str, float]:
+    """The limit active for the longest time, and that fraction of the law's duration."""
+    s, sd, sdd, w = law.dense()
+    r = _ratios(spline, s, sd, sdd, limits)
+    time = ((r >= ACTIVE) * w[:, None]).sum(axis=0)
+    j = int(np.argmax(time))
+    return CONSTRAINT_NAMES[j], float(time[j] / law.duration) if law.duration > 0 else 0.0
+
+
+def _split(grid: np.ndarray, rows: np.ndarray, parts: int) -> np.ndarray:
+    """The grid with intervals ``rows`` (and their neighbours) cut into ``parts`` pieces."""
+    mark = np.zeros(len(grid) - 1, dtype=bool)
+    for d in (-1, 0, 1):
+        mark[np.clip(rows + d, 0, len(mark) - 1)] = True
+    r = np.flatnonzero(mark)
+    f = np.arange(1, parts) / parts
+    new = (grid[r, None] + f * (grid[r + 1] - grid[r])[:, None]).ravel()
+    return np.union1d(grid, new)
+
+
+def _optimal(geom: _Geometry, a: int, b: int, limits: MotionLimits, source: str) -> tuple[_Law, int]:
+    """The time-optimal law from rest at knot a to rest at knot b, and its grid size.
+
+    TOPP-RA's constraints hold at its grid points; where the law, measured exactly between
+    them, exceeds a limit, those grid intervals are cut in four and the problem solved again.
+    What little may remain is removed by a uniform slow-down (:func:`_fix_ratio`)."""
+    knots = geom.s[a:b + 1]
+    f = np.arange(GRID_PER_INTERVAL) / GRID_PER_INTERVAL
+    grid = np.append((knots[:-1, None] + f * np.diff(knots)[:, None]).ravel(), knots[-1])
+    per = 8
+    for attempt in range(6):
+        law = _topp(geom, grid, limits, source)
+        s, sd, sdd, _ = law.dense(per)
+        r = _ratios(geom.spline, s, sd, sdd, limits)
+        over = np.maximum(r[:, :10].max(axis=1), np.sqrt(r[:, 10:].max(axis=1))) > 1.0
+        if not over.any() or attempt == 5:
+            break
+        grid = _split(grid, np.unique(np.minimum(np.flatnonzero(over) // per, len(grid) - 2)), 4)
+    return _fix_ratio(law, geom.spline, limits), len(grid)
+
+
+def _topp(geom: _Geometry, grid_s: np.ndarray, limits: MotionLimits, source: str) -> _Law:
+    """TOPP-RA from rest to rest on the grid ``grid_s`` of the path parameter."""
+    import toppra.algorithm as ta
+    import toppra.constraint as tc
+
+    sa, sb = float(grid_s[0]), float(grid_s[-1])
+    sigma = (grid_s - sa) / (sb - sa)
+    sigma[0], sigma[-1] = 0.0, 1.0
+    path = _Path(geom.spline, sa, sb)
+    vel = tc.JointVelocityConstraint(SAFETY * limits.velocity_array())
+    acc = tc.JointAccelerationConstraint(SAFETY * limits.acceleration_array())
+    inst = ta.TOPPRA([vel, acc], path, gridpoints=sigma, solver_wrapper="seidel")
+    _, sd, _ = inst.compute_parameterization(0.0, 0.0)
+    if sd is None or not np.all(np.isfinite(sd)):
+        raise ServoError(f"{source}: TOPP-RA found no time law along the smoothed path "
+                         f"(path parameter {sa:.6f}..{sb:.6f}): {inst.problem_data.return_code}")
+    sd = np.maximum(np.asarray(sd, dtype=float), 0.0) * (sb - sa)  # dσ/dt -> ds/dt
+    sd[0] = sd[-1] = 0.0
+    return _Law(grid_s, sd)
+
+
+# --------------------------------------------------------------------------- setpoints
+
+
+@dataclass(frozen=True, eq=False)
+class Setpoints:
+    """A setpoint stream at the servo period: one row per setpoint, arrays named with units.
+
+    Shapes (m,) and (m, 5); ``actuator_*`` are Θa1..Θa5, ``link_*`` Θ'1..Θ'5, ``position_m``
+    (m, 3) the tool point by forward kinematics; ``path_distance_m`` its distance from the ideal
+    path (NaN next to a working-space correction, where no tube applies).
+    """
+
+    task: object
+    summary: dict
+    t_s: np.ndarray
+    actuator_rad: np.ndarray
+    actuator_velocity_rad_s: np.ndarray
+    actuator_acceleration_rad_s2: np.ndarray
+    link_rad: np.ndarray
+    link_velocity_rad_s: np.ndarray
+    link_acceleration_rad_s2: np.ndarray
+    position_m: np.ndarray
+    path_distance_m: np.ndarray
+    segment: np.ndarray
+    path_parameter: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t_s)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The table in file units (degrees), column name -> array, CSV order."""
+        deg = np.rad2deg
+        out: dict[str, np.ndarray] = {"t_s": self.t_s}
+        for prefix, arr in (("act", self.actuator_rad), ("vel", self.actuator_velocity_rad_s),
+                            ("acc", self.actuator_acceleration_rad_s2), ("link", self.link_rad)):
+            unit = {"act": "deg", "vel": "deg_s", "acc": "deg_s2", "link": "deg"}[prefix]
+            for i in range(5):
+                out[f"{prefix}{i + 1}_{unit}"] = deg(arr[:, i])
+        for i, name in enumerate(("x_m", "y_m", "z_m")):
+            out[name] = self.position_m[:, i]
+        for i in range(5):
+            out[f"link_vel{i + 1}_deg_s"] = deg(self.link_velocity_rad_s[:, i])
+        for i in range(5):
+            out[f"link_acc{i + 1}_deg_s2"] = deg(self.link_acceleration_rad_s2[:, i])
+        out["path_distance_m"] = self.path_distance_m
+        out["segment"] = self.segment
+        out["path_parameter"] = self.path_parameter
+        return out
+
+    def to_csv_text(self) -> str:
+        """The CSV (floats as %.17g: exact, so finite differences of the file are the stream's)."""
+        cols = self.columns()
+        cells = [np.char.mod("%.17g", v) if v.dtype.kind == "f" else v.astype(str) for v in cols.values()]
+        table = np.stack(cells, axis=-1)
+        buf = io.StringIO()
+        buf.write(",".join(cols) + "\n")
+        buf.write("\n".join(",".join(r) for r in table))
+        buf.write("\n")
+        return buf.getvalue()
+
+    def to_joint_trajectory(self) -> dict:
+        """The fields of ROS 2 ``trajectory_msgs/msg/JointTrajectory``: the URDF's joints
+        (:data:`irb6_plan.urdf.JOINT_NAMES`), positions [rad], velocities [rad/s] and
+        accelerations [rad/s²] in the URDF's relative joint coordinates (q3 = Θ'3 − Θ'2,
+        q4 = Θ'4 − Θ'3: linear, so the rates map the same way), time from the first setpoint."""
+        from .urdf import JOINT_NAMES, link_to_urdf
+
+        pos = link_to_urdf(self.link_rad)
+        vel = link_to_urdf(self.link_velocity_rad_s)
+        acc = link_to_urdf(self.link_acceleration_rad_s2)
+        ns = np.rint((self.t_s - self.t_s[0]) * 1e9).astype(np.int64)
+        points = [{"positions": pos[k].tolist(), "velocities": vel[k].tolist(),
+                   "accelerations": acc[k].tolist(), "effort": [],
+                   "time_from_start": {"sec": int(ns[k] // 1_000_000_000), "nanosec": int(ns[k] % 1_000_000_000)}}
+                  for k in range(len(self))]
+        return {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": "base"},
+                "joint_names": list(JOINT_NAMES), "points": points}
+
+    def write(self, path: str | Path) -> Path:
+        """Write by suffix, ``.csv`` or ``.json`` (JointTrajectory), atomically."""
+        from .trajectory import atomic_write
+
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix == ".csv":
+            text = self.to_csv_text()
+        elif suffix == ".json":
+            text = json.dumps(self.to_joint_trajectory(), allow_nan=False) + "\n"
+        else:
+            raise ValueError(f"output {p}: unknown format {suffix!r}; use .csv or .json")
+        return atomic_write(p, lambda fh: fh.write(text.encode()))
+
+
+def servo(traj, limits: MotionLimits | None = None, period_s: float | None = None,
+          timing: str = "task") -> Setpoints:
+    """Setpoints at the servo period along a PLAN2 trajectory, within the motion limits.
+
+    ``limits`` defaults to the task's (``[limits]``, else :data:`~irb6_plan.params.CONTROLLER_LIMITS`),
+    ``period_s`` [s] to ``limits.period_s``. ``timing="fastest"``: time-optimal from rest at
+    the first MFP to rest at the last. ``timing="task"``: at each MFP's time T the tool is at
+    that MFP, at rest; a span between MFPs keeps its task duration where the motors can make it
+    and is stretched to its shortest feasible duration (rounded up to the period) where not.
+    Raises :class:`~irb6_plan.errors.ServoError` if the geometry cannot be certified.
+    """
+    task = traj.task
+    source = task.source
+    lim = limits if limits is not None else getattr(task, "limits", CONTROLLER_LIMITS)
+    h = lim.period_s if period_s is None else float(period_s)
+    if not (math.isfinite(h) and h > 0):
+        raise ServoError(f"period {period_s!r}: the servo period must be a finite number > 0 [s]")
+    if timing not in TIMINGS:
+        raise ServoError(f"timing {timing!r}: use 'task' or 'fastest'")
+    geom = _geometry(traj)
+    tube = _Tube(traj)
+    added = _certify_geometry(geom, tube, task.tool, source)
+    mfp_t = np.array([f.time_s for f in task.fulcrums])
+    laws = None
+    for _ in range(MAX_REFINEMENTS):
+        if laws is None:
+            laws, stretches, limiting = _time_laws(geom, lim, h, timing, mfp_t, source)
+        total = sum(d for _, d, _ in laws)
+        n = int(math.floor(total / h + 1e-9)) + 1
+        if total - (n - 1) * h > 1e-9 * max(1.0, total):
+            n += 1  # hold the last MFP at rest until the next period
+        if n > MAX_SETPOINTS:
+            raise ServoError(f"{source}: {n} setpoints at the period {h:g} s exceed {MAX_SETPOINTS}; "
+                             f"raise the period")
+        tk = np.arange(n) * h
+        s, sd, sdd = np.empty(n), np.zeros(n), np.zeros(n)
+        start = 0.0
+        filled = np.zeros(n, dtype=bool)
+        for law, d, s_hold in laws:
+            sel = (tk >= start - 1e-12) & ~filled
+            if law is None:  # wait at rest
+                s[sel] = s_hold
+            else:
+                ss, ssd, ssdd = law.scaled(d / law.duration).sample(tk[sel] - start)
+                s[sel], sd[sel], sdd[sel] = ss, ssd, ssdd
+            filled |= sel & (tk <= start + d + 1e-12)
+            start += d
+        s[-1], sd[-1], sdd[-1] = geom.s[-1], 0.0, 0.0
+        # The setpoints themselves within every limit: a span whose law, sampled here, uses more
+        # than its limits (between the points measured in _fix_ratio) is slowed by that factor.
+        r = _ratios(geom.spline, s, sd, sdd, lim)
+        over = np.maximum(r[:, :10].max(axis=1), np.sqrt(r[:, 10:].max(axis=1)))
+        if over.max() > 1.0:
+            span = np.clip(np.searchsorted(np.cumsum([d for _, d, _ in laws]), tk, side="left"), 0, len(laws) - 1)
+            for k in np.unique(span[over > 1.0]):
+                law, d, hold = laws[k]
+                c = float(over[span == k].max()) * (1 + 1e-6)
+                laws[k] = (law, math.ceil(d * c / h - 1e-9) * h, hold)
+                for st in stretches:
+                    if st["span"] == k:
+                        st["duration_s"] = laws[k][1]
+            if timing == "task":
+                for k in np.unique(span[over > 1.0]):
+                    if not any(st["span"] == k for st in stretches):
+                        stretches.append({"span": int(k), "mfps": [int(k), int(k) + 1],
+                                          "task_duration_s": float(mfp_t[k + 1] - mfp_t[k]),
+                                          "duration_s": laws[k][1], "shortest_s": laws[k][1],
+                                          "limiting": "between-grid peak"})
+            continue
+        pos, dist, _, bad = _check_points(geom, tube, task.tool, s)
+        if not len(bad):
+            break
+        added += geom.refine(bad)
+        laws = None
+    else:
+        raise ServoError(f"{source}: the setpoints could not be certified within DP/2 of the ideal path "
+                         f"after {MAX_REFINEMENTS} refinements")
+    q, v, a, th, lv, la = _motion(geom.spline, s, sd, sdd)
+    t_abs = mfp_t[0] + tk
+    setpoint_seg = geom.seg[geom.interval_of(s)]
+    r = _ratios(geom.spline, s, sd, sdd, lim)
+    peak = {name: float(r[:, j].max()) for j, name in enumerate(CONSTRAINT_NAMES)}
+    mfp_times = _mfp_arrival(laws, geom, mfp_t[0])
+    summary = {
+        "task": source,
+        "timing": timing,
+        "period_s": h,
+        "setpoints": int(n),
+        "duration_s": float(tk[-1]),
+        "task_duration_s": float(mfp_t[-1] - mfp_t[0]),
+        "limiting": limiting,
+        "stretches": stretches,
+        "mfp_times_s": mfp_times,
+        "task_mfp_times_s": mfp_t.tolist(),
+        "peak_ratio": peak,
+        "largest_peak_ratio": max(peak.values()),
+        "max_path_distance_m": float(np.nanmax(dist)) if np.isfinite(dist).any() else float("nan"),
+        "DP_m": tube.dp_m,
+        "tube_exempt_setpoints": int(np.sum(np.isnan(dist))),
+        "knots": int(len(geom.s)),
+        "knots_added": int(added),
+        "limits": {"motor_velocity_deg_s": np.rad2deg(lim.motor_velocity_rad_s).tolist(),
+                   "motor_acceleration_deg_s2": np.rad2deg(lim.motor_acceleration_rad_s2).tolist(),
+                   "link_velocity_deg_s": np.rad2deg(lim.link_velocity_rad_s).tolist(),
+                   "link_acceleration_deg_s2": np.rad2deg(lim.link_acceleration_rad_s2).tolist()},
+    }
+    return Setpoints(task=task, summary=summary, t_s=t_abs, actuator_rad=q, actuator_velocity_rad_s=v,
+                     actuator_acceleration_rad_s2=a, link_rad=th, link_velocity_rad_s=lv,
+                     link_acceleration_rad_s2=la, position_m=pos, path_distance_m=dist,
+                     segment=setpoint_seg.astype(int), path_parameter=s)
+
+
+def _time_laws(geom, lim, h, timing, mfp_t, source):
+    """[(law or None, duration [s])] in order, the stretches and the limiting constraint."""
+    if timing == "fastest":
+        law, grid = _optimal(geom, 0, len(geom.s) - 1, lim, source)
+        d = math.ceil(law.duration / h - 1e-9) * h
+        name, frac = _limiting(law, geom.spline, lim)
+        return [(law, d, 0.0)], [], {"constraint": name, "active_fraction": frac,
+                                     "optimal_duration_s": law.duration, "grid_points": grid}
+    laws, stretches = [], []
+    best = ("", -1.0)
+    grids = 0
+    for i in range(len(mfp_t) - 1):
+        a, b = int(geom.mfp[i]), int(geom.mfp[i + 1])
+        wanted = float(mfp_t[i + 1] - mfp_t[i])
+        if b <= a:  # the two MFPs share their actuator coordinates: wait there
+            laws.append((None, wanted, float(geom.s[a])))
+            continue
+        law, grid = _optimal(geom, a, b, lim, source)
+        grids += grid
+        name, frac = _limiting(law, geom.spline, lim)
+        if law.duration <= wanted:
+            laws.append((law, wanted, 0.0))
+        else:
+            d = math.ceil(law.duration / h - 1e-9) * h
+            laws.append((law, d, 0.0))
+            stretches.append({"span": i, "mfps": [i, i + 1], "task_duration_s": wanted, "duration_s": d,
+                              "shortest_s": law.duration, "limiting": name})
+        if frac * law.duration > best[1]:
+            best = (name, frac * law.duration)
+    total = sum(d for _, d, _ in laws)
+    return laws, stretches, {"constraint": best[0], "active_fraction": best[1] / total if total else 0.0,
+                             "grid_points": grids}
+
+
+def _mfp_arrival(laws, geom, t0: float) -> list[float]:
+    """When the setpoint stream reaches each MFP [s] (task timing: their T or stretched)."""
+    if len(laws) == 1 and len(geom.mfp) > 2:  # fastest: MFPs are passed on the way
+        law, d, _ = laws[0]
+        c = d / law.duration
+        times = np.interp(geom.s[geom.mfp], law.s, law.t * c)
+        return (t0 + times).tolist()
+    out = [t0]
+    for _, d, _ in laws:
+        out.append(out[-1] + d)
+    return out
+
+
+def format_servo_summary(summary: dict) -> str:
+    """A human-readable summary of a setpoint stream, as the CLI prints it."""
+    lim = summary["limiting"]
+    lines = [
+        f"servo setpoints: {summary['setpoints']} at {summary['period_s'] * 1e3:g} ms "
+        f"({summary['timing']} timing), duration {summary['duration_s']:.6g} s against the task's "
+        f"{summary['task_duration_s']:.6g} s",
+        f"limiting: {lim['constraint'].replace('_', ' ')} (at >= {ACTIVE:.0%} of its limit for "
+        f"{lim['active_fraction']:.0%} of the time)",
+    ]
+    for st in summary["stretches"]:
+        lines.append(f"  span {st['span']} (MFP {st['mfps'][0]} -> {st['mfps'][1]}) stretched from "
+                     f"{st['task_duration_s']:.6g} s to {st['duration_s']:.6g} s by {st['limiting'].replace('_', ' ')}")
+    worst = max(summary["peak_ratio"], key=summary["peak_ratio"].get)
+    lines.append(f"largest use of a limit: {summary['largest_peak_ratio']:.4f} ({worst.replace('_', ' ')})")
+    dist = summary["max_path_distance_m"]
+    lines.append(f"largest distance from the ideal path: {dist:.3e} m (DP/2 = {summary['DP_m'] / 2:.3e} m)"
+                 + (f"; {summary['tube_exempt_setpoints']} setpoints next to a correction, no tube there"
+                    if summary["tube_exempt_setpoints"] else ""))
+    return "\n".join(lines)
