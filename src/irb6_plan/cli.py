@@ -1,8 +1,9 @@
-"""The command line: ``irb6-plan plan | dialog | view | plot | demo | bench``.
+"""The command line: ``irb6-plan plan | servo | dialog | view | plot | demo | bench``.
 
 Bad input of any kind ends with one line on stderr naming the file, the key and the value,
-and exit status 2; nothing is written. Heavy modules (Pinocchio) load only in the commands
-that use them.
+and exit status 2; nothing is written. ``plan --strict`` ends with exit status 3, and writes
+nothing, when the plan is not executable as it stands. Heavy modules (Pinocchio, toppra) load
+only in the commands that use them.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from .errors import PlanError
 __all__ = ["main"]
 
 EXIT_BAD_INPUT = 2
+EXIT_STRICT = 3
 EXIT_INTERRUPTED = 130
 OUTPUT_SUFFIXES = (".csv", ".json", ".npz")
 
@@ -65,20 +67,56 @@ def _progress_bar(quiet: bool):
     return progress, close
 
 
-def _run_plan(task, output: Path | None, quiet: bool, chooser=None) -> int:
+def _plan_task(task, quiet: bool, chooser=None):
     from .plan2 import plan
-    from .trajectory import format_summary
 
     progress, close = _progress_bar(quiet)
     try:
-        traj = plan(task, chooser=chooser, progress=progress)
+        return plan(task, chooser=chooser, progress=progress)
     finally:
         if close:
             close()
+
+
+def strict_failures(traj, feas) -> list[str]:
+    """Why a plan is not executable as it stands (empty if it is): infeasible at its times,
+    corrected into the working space, or an orientation error above DF."""
+    import numpy as np
+
+    out = []
+    if not feas.feasible:
+        q, axis, ratio, index, t = feas.worst
+        out.append(f"the motors cannot follow it at its times (axis {axis} {q.replace('_', ' ')} "
+                   f"{ratio:.3g} x its limit at fulcrum {index}, t = {t:.6g} s)")
+    if bool(np.any(traj.corrected)):
+        out.append(f"{int(np.sum(traj.corrected))} fulcrum(s) were corrected into the working space")
+    df = traj.task.generation.df_deg
+    worst = float(np.rad2deg(np.max(traj.orientation_error_rad))) if len(traj) else 0.0
+    if worst > df:
+        k = int(np.argmax(traj.orientation_error_rad)) + 1
+        out.append(f"the orientation error {worst:.4g} deg at fulcrum {k} exceeds DF = {df:g} deg")
+    return out
+
+
+def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool = False) -> int:
+    from .servo import feasibility, format_feasibility
+    from .trajectory import format_summary
+
+    traj = _plan_task(task, quiet, chooser)
+    feas = feasibility(traj)
+    if strict:
+        why = strict_failures(traj, feas)
+        if why:
+            if not quiet:
+                print(format_summary(traj.summary))
+                print(format_feasibility(feas))
+            print(f"irb6-plan: strict: {task.source}: not written: " + "; ".join(why), file=sys.stderr)
+            return EXIT_STRICT
     if output is not None:
         traj.write(output)
     if not quiet:
         print(format_summary(traj.summary))
+        print(format_feasibility(feas))
         if output is not None:
             print(f"wrote {output} ({len(traj)} fulcrums)")
     return 0
@@ -89,7 +127,29 @@ def cmd_plan(args) -> int:
 
     out = _check_output(args.output)
     task = load_task(args.task)
-    return _run_plan(task, out, args.quiet)
+    return _run_plan(task, out, args.quiet, strict=args.strict)
+
+
+def cmd_servo(args) -> int:
+    import math
+
+    from .task import load_task
+
+    out = _check_output(args.output, (".csv", ".json"))
+    if args.period is not None and not (math.isfinite(args.period) and args.period > 0):
+        raise PlanError(f"--period {args.period!r}: the servo period must be a finite number > 0 [s]")
+    task = load_task(args.task)
+    traj = _plan_task(task, args.quiet)
+    from .servo import feasibility, format_feasibility, format_servo_summary, servo
+
+    sp = servo(traj, period_s=args.period, timing=args.timing)
+    sp.write(out)
+    if not args.quiet:
+        print(f"plan: {len(traj)} fulcrums over {traj.summary['duration_s']:.6g} s")
+        print(format_feasibility(feasibility(traj)))
+        print(format_servo_summary(sp.summary))
+        print(f"wrote {out} ({len(sp)} setpoints)")
+    return 0
 
 
 def cmd_demo(args) -> int:
@@ -212,6 +272,19 @@ def cmd_plot(args) -> int:
 
     out = _check_output(args.output, (".png", ".pdf", ".svg"))
     cols, dp, _ = _load_for_face(args.source, args.dp)
+    if "vel1_deg_s" in cols and "kind" not in cols:  # a setpoint CSV of irb6-plan servo
+        from .params import CONTROLLER_LIMITS
+        from .plots import write_servo_plot
+
+        limits = CONTROLLER_LIMITS
+        if args.task is not None:
+            from .task import load_task
+
+            limits = load_task(args.task).limits
+        write_servo_plot(cols, out, limits, title=str(args.source))
+        if not args.quiet:
+            print(f"wrote {out}")
+        return 0
     write_plot(cols, out, dp, title=str(args.source))
     if not args.quiet:
         print(f"wrote {out}")
@@ -234,7 +307,20 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("task", help="task file (TOML)")
     pp.add_argument("-o", "--output", required=True, help="output file: .csv, .json or .npz")
     pp.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    pp.add_argument("--strict", action="store_true",
+                    help="exit 3 and write nothing if the motors cannot follow the plan at its times, a "
+                         "fulcrum was corrected, or the orientation error exceeds DF")
     pp.set_defaults(func=cmd_plan)
+    ps = sub.add_parser("servo", help="plan a task, then write setpoints at the servo period within the limits")
+    ps.add_argument("task", help="task file (TOML)")
+    ps.add_argument("-o", "--output", required=True, help="setpoints: .csv, or .json (ROS 2 JointTrajectory)")
+    ps.add_argument("--period", type=float, default=None,
+                    help="servo period [s] (default: the task's [limits] period_s, else 0.002)")
+    ps.add_argument("--timing", choices=("task", "fastest"), default="task",
+                    help="task: keep each MFP's time where the motors can, stretch the rest; "
+                         "fastest: time-optimal under the limits")
+    ps.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    ps.set_defaults(func=cmd_servo)
     pd = sub.add_parser("dialog", help="the paper's question sequence; writes the task file and plans it")
     pd.add_argument("-o", "--output", default="dialog.csv", help="trajectory output (.csv, .json, .npz)")
     pd.add_argument("--task-out", default="dialog_task.toml", help="where to write the task file")
@@ -251,10 +337,12 @@ def build_parser() -> argparse.ArgumentParser:
     pv.add_argument("--no-animation", action="store_true", help="static scene")
     pv.add_argument("--seconds", type=float, help="live mode: serve this long, then stop")
     pv.set_defaults(func=cmd_view)
-    pl = sub.add_parser("plot", help="the paper's Figures 7a, 7b, 8 and the tube and singularity panels")
+    pl = sub.add_parser("plot", help="the paper's Figures 7a, 7b, 8, tube and singularity panels; or a setpoint "
+                        "CSV's speeds and accelerations against the limits")
     pl.add_argument("source", help="trajectory CSV or task TOML")
     pl.add_argument("-o", "--output", required=True, help="figure file: .png, .pdf or .svg")
     pl.add_argument("--dp", type=float, help="tube diameter DP [m] for a CSV (a task file has its own)")
+    pl.add_argument("--task", help="for a setpoint CSV: the task whose [limits] to draw (default MRROC++'s)")
     pl.add_argument("-q", "--quiet", action="store_true")
     pl.set_defaults(func=cmd_plot)
     pb = sub.add_parser("bench", help="run the benchmarks and print the table")

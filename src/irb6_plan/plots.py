@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_columns", "write_plot"]
+__all__ = ["plot_columns", "plot_servo_columns", "write_plot", "write_servo_plot"]
 
 MARKERS = {"MFP": ("o", 36, "#d62728"), "AFP": ("s", 10, "#1f77b4"), "AIFP": (".", 4, "#2ca02c")}
 
@@ -77,14 +77,59 @@ def plot_columns(cols: dict, dp_m: float | None = None, title: str = ""):
     return fig
 
 
+def plot_servo_columns(cols: dict, limits, title: str = ""):
+    """A Figure of a setpoint stream (columns of ``irb6-plan servo``'s CSV): for each axis, its
+    motor and link speed (left) and acceleration (right), each as a signed fraction of its limit
+    (``limits``: a :class:`~irb6_plan.params.MotionLimits`), so that the limits are the lines ±1."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = cols["t_s"]
+    fig, axes = plt.subplots(5, 2, figsize=(12, 13), sharex=True, constrained_layout=True)
+    if title:
+        fig.suptitle(f"{title}: speed and acceleration of each axis against its limits")
+    rows = (("vel{}_deg_s", "link_vel{}_deg_s", limits.motor_velocity_rad_s, limits.link_velocity_rad_s, "deg/s"),
+            ("acc{}_deg_s2", "link_acc{}_deg_s2", limits.motor_acceleration_rad_s2,
+             limits.link_acceleration_rad_s2, "deg/s²"))
+    for i in range(5):
+        for j, (motor, link, mlim, llim, unit) in enumerate(rows):
+            ax = axes[i, j]
+            m_deg, l_deg = np.rad2deg(mlim[i]), np.rad2deg(llim[i])
+            ax.plot(t, cols[motor.format(i + 1)] / m_deg, lw=1, color="#1f77b4",
+                    label=f"motor Θa{i + 1} (limit {m_deg:.6g} {unit})")
+            name = link.format(i + 1)
+            if name in cols:
+                ax.plot(t, cols[name] / l_deg, lw=1, color="#ff7f0e",
+                        label=f"link Θ'{i + 1} (limit {l_deg:.6g} {unit})")
+            for y in (-1.0, 1.0):
+                ax.axhline(y, color="k", ls="--", lw=0.8)
+            ax.set_ylabel(f"axis {i + 1}: / limit")
+            ax.legend(loc="lower right", fontsize=7)
+            if i == 0:
+                ax.set_title("speed / its limit" if j == 0 else "acceleration / its limit")
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    return fig
+
+
+def write_servo_plot(cols: dict, path: str | Path, limits, title: str = "") -> Path:
+    """Write :func:`plot_servo_columns` to ``path`` (PNG, PDF or SVG by suffix), atomically."""
+    return _save(plot_servo_columns(cols, limits, title), path)
+
+
 def write_plot(cols: dict, path: str | Path, dp_m: float | None = None, title: str = "") -> Path:
     """Write the sheet to ``path`` (PNG, PDF or SVG by suffix), atomically."""
+    return _save(plot_columns(cols, dp_m, title), path)
+
+
+def _save(fig, path) -> Path:
     import io
 
     from .trajectory import atomic_write
 
     p = Path(path)
-    fig = plot_columns(cols, dp_m, title)
     fmt = p.suffix.lstrip(".").lower() or "png"
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=110)

@@ -626,7 +626,7 @@ class Setpoints:
     def to_csv_text(self) -> str:
         """The CSV (floats as %.17g: exact, so finite differences of the file are the stream's)."""
         cols = self.columns()
-        cells = [np.char.mod("%.17g", v) if v.dtype.kind == "f" else v.astype(str) for v in cols.values()]
+        cells = [np.char.mod("%.17g", v + 0.0) if v.dtype.kind == "f" else v.astype(str) for v in cols.values()]
         table = np.stack(cells, axis=-1)
         buf = io.StringIO()
         buf.write(",".join(cols) + "\n")
