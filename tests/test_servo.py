@@ -1,0 +1,374 @@
+"""Servo setpoints (issue 10), checked from the written files with independent arithmetic.
+
+Speeds and accelerations are checked by finite differences of the written setpoints: a
+difference quotient of a motion is the mean of its derivative over the step, so it stays within
+a limit the continuous motion keeps. The tolerance, 1e-6 of the limit, covers the rounding of
+the CSV's %.17g numbers (positions up to 3e4 deg: 1e-11 deg, over a 2 ms step squared 3e-6
+deg/s², against limits of 401 deg/s² and more) and nothing else.
+"""
+
+import json
+import math
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import PAPER_PATH, PAPER_TEXT
+
+from irb6_plan import LIMITS, Tool, forward_kinematics
+from irb6_plan.params import CONTROLLER_LIMITS, K1
+from irb6_plan.rotations import matrix_to_euler_zyz
+from irb6_plan.task import parse_task, task_to_toml
+from irb6_plan.trajectory import read_csv
+
+ROOT = Path(__file__).parent.parent
+HEADER = ("t_s,act1_deg,act2_deg,act3_deg,act4_deg,act5_deg,vel1_deg_s,vel2_deg_s,vel3_deg_s,vel4_deg_s,"
+          "vel5_deg_s,acc1_deg_s2,acc2_deg_s2,acc3_deg_s2,acc4_deg_s2,acc5_deg_s2,link1_deg,link2_deg,"
+          "link3_deg,link4_deg,link5_deg,x_m,y_m,z_m")
+FD_TOL = 1e-6
+TOOL = Tool(0.0, 0.16)
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "irb6_plan.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=120)
+
+
+def pose(link_deg, tool=TOOL):
+    T = forward_kinematics(np.deg2rad(link_deg), tool)
+    return T[:3, 3].tolist(), np.rad2deg(matrix_to_euler_zyz(T[:3, :3])).tolist()
+
+
+def task_text(links_deg, times, shape, dp=0.0002, kind="rough", dt=0.01, extra=""):
+    lines = ["[tool]", "l6 = 0.0", "lambda6 = 0.16", "", "[generation]", f'kind = "{kind}"', f"DP = {dp!r}",
+             "DF = 60.0", "DFW = 2.0", ""]
+    for i, (th, t) in enumerate(zip(links_deg, times, strict=True)):
+        p, e = pose(th)
+        lines += ["[[fulcrum]]", f"position = [{', '.join(repr(v) for v in p)}]", f"T = {t!r}",
+                  f"orientation = {{ euler = [{', '.join(repr(v) for v in e)}] }}", ""]
+        if i < len(times) - 1:
+            lines += ["[[segment]]", f'shape = "{shape}"', f"dT = {dt!r}", ""]
+    return "\n".join(lines) + extra
+
+
+def columns(path):
+    cols = read_csv(path)
+    act = np.deg2rad(np.stack([cols[f"act{i}_deg"] for i in range(1, 6)], -1))
+    link = np.deg2rad(np.stack([cols[f"link{i}_deg"] for i in range(1, 6)], -1))
+    pos = np.stack([cols["x_m"], cols["y_m"], cols["z_m"]], -1)
+    return cols, act, link, pos
+
+
+def finite_differences(x, h):
+    """Speeds of each step and accelerations at each setpoint, at rest before and after."""
+    xx = np.vstack([x[:1], x, x[-1:]])
+    v = np.diff(xx, axis=0) / h
+    a = np.diff(v, axis=0) / h
+    return v, a
+
+
+def assert_within_limits(act, link, h, limits=CONTROLLER_LIMITS):
+    for x, vmax, amax in ((act, limits.motor_velocity_rad_s, limits.motor_acceleration_rad_s2),
+                          (link, limits.link_velocity_rad_s, limits.link_acceleration_rad_s2)):
+        v, a = finite_differences(x, h)
+        assert np.all(np.abs(v) <= np.array(vmax) * (1 + FD_TOL)), np.abs(v).max(0) / vmax
+        assert np.all(np.abs(a) <= np.array(amax) * (1 + FD_TOL)), np.abs(a).max(0) / amax
+
+
+def distance_to_segment(p, a, b):
+    d = b - a
+    t = np.clip((p - a) @ d / (d @ d), 0, 1)
+    return np.linalg.norm(p - (a + t[:, None] * d), axis=1)
+
+
+# ---------------------------------------------------------------------------- fixtures
+
+
+@pytest.fixture(scope="module")
+def paper(tmp_path_factory):
+    """The paper's example: its plan CSV and the fastest setpoints as CSV and JSON."""
+    d = tmp_path_factory.mktemp("paper")
+    assert run("plan", str(PAPER_PATH), "-o", str(d / "plan.csv"), "-q").returncode == 0
+    r = run("servo", str(PAPER_PATH), "-o", str(d / "sp.csv"), "--timing", "fastest")
+    assert r.returncode == 0, r.stderr
+    rj = run("servo", str(PAPER_PATH), "-o", str(d / "sp.json"), "--timing", "fastest", "-q")
+    assert rj.returncode == 0 and rj.stdout == "", rj.stderr
+    return d, r.stdout
+
+
+SLOW_LINKS = ([135.0, -54.16, 28.90, -91.0, 0.0], [135.0, -53.3, 28.2, -91.0, 0.0], [135.0, -52.5, 27.5, -91.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def slow(tmp_path_factory):
+    """Two straight lines of about 1 cm each, 2.5 s each: every span is feasible."""
+    d = tmp_path_factory.mktemp("slow")
+    (d / "slow.toml").write_text(task_text(SLOW_LINKS, [0.0, 2.5, 5.0], "line"))
+    r = run("servo", "slow.toml", "-o", "sp.csv", cwd=d)
+    assert r.returncode == 0, r.stderr
+    return d, r.stdout
+
+
+# ---------------------------------------------------------------------------- limits as data
+
+
+def test_controller_limits_are_mrrocpp_defaults():
+    lim = CONTROLLER_LIMITS
+    assert lim.motor_velocity_rad_s == (200.0,) * 5 and lim.motor_acceleration_rad_s2 == (150.0,) * 5
+    assert lim.link_velocity_rad_s == (1.5,) * 5 and lim.link_acceleration_rad_s2 == (7.0,) * 5
+    assert lim.period_s == 0.002
+    assert "ecp_g_newsmooth.cc" in (ROOT / "src/irb6_plan/params.py").read_text()
+
+
+def test_limits_table_is_read_in_degrees_and_written_back():
+    text = PAPER_TEXT + ("\n[limits]\nmotor_velocity_deg_s = [100, 100, 100, 100, 50]\n"
+                         "link_acceleration_deg_s2 = [180, 180, 180, 180, 180]\nperiod_s = 0.001\n")
+    task = parse_task(tomllib.loads(text), "t.toml")
+    assert task.limits.motor_velocity_rad_s[4] == pytest.approx(math.pi * 50 / 180)
+    assert task.limits.link_acceleration_rad_s2 == pytest.approx((math.pi,) * 5)
+    assert task.limits.motor_acceleration_rad_s2 == (150.0,) * 5  # not given: the default
+    assert task.limits.period_s == 0.001
+    again = parse_task(tomllib.loads(task_to_toml(task)), "t.toml")
+    assert again.limits == task.limits
+    assert "[limits]" not in task_to_toml(parse_task(tomllib.loads(PAPER_TEXT), "p.toml"))
+
+
+def test_link_derivatives_match_finite_differences(rng):
+    from irb6_plan import from_actuators, to_actuators
+    from irb6_plan.servo import link_derivatives
+
+    lo, hi = LIMITS.lower_array, LIMITS.upper_array
+    th0 = lo + (hi - lo) * rng.uniform(0.1, 0.9, (50, 5))
+    q0 = to_actuators(th0)
+    v = rng.normal(0, 20, (50, 5))
+    a = rng.normal(0, 50, (50, 5))
+    step = 1e-4
+
+    def q(t):  # a motion Θa(t) with velocity v and acceleration a at t = 0
+        return q0 + v * t + 0.5 * a * t * t
+
+    th, lv, la = link_derivatives(q0, v, a)
+    assert np.allclose(th, from_actuators(q0), atol=1e-12)
+    fd_v = (from_actuators(q(step)) - from_actuators(q(-step))) / (2 * step)
+    fd_a = (from_actuators(q(step)) - 2 * from_actuators(q0) + from_actuators(q(-step))) / step**2
+    assert np.allclose(lv, fd_v, rtol=1e-6, atol=1e-8)
+    assert np.allclose(la, fd_a, rtol=1e-3, atol=1e-4)
+
+
+# ---------------------------------------------------------------------------- the paper's example
+
+
+def test_paper_setpoints_keep_the_limits_by_finite_differences(paper):
+    d, _ = paper
+    cols, act, link, _ = columns(d / "sp.csv")
+    h = 0.002
+    assert np.allclose(np.diff(cols["t_s"]), h, rtol=0, atol=1e-12)
+    assert_within_limits(act, link, h)
+    # The reported actuator velocities and accelerations also stay within the limits.
+    vel = np.deg2rad(np.stack([cols[f"vel{i}_deg_s"] for i in range(1, 6)], -1))
+    acc = np.deg2rad(np.stack([cols[f"acc{i}_deg_s2"] for i in range(1, 6)], -1))
+    assert np.abs(vel).max() <= 200.0 and np.abs(acc).max() <= 150.0
+    # ... and agree with the positions: central differences of act against vel.
+    fd = (act[2:] - act[:-2]) / (2 * h)
+    assert np.abs(fd - vel[1:-1]).max() < 0.01 * 200.0
+
+
+def test_paper_setpoints_stay_in_the_tube_and_the_joint_limits(paper):
+    from irb6_plan.pinocchio_model import IRb6Pinocchio
+
+    d, _ = paper
+    cols, act, link, pos = columns(d / "sp.csv")
+    assert np.all(LIMITS.contains(link))
+    # Independent forward kinematics: Pinocchio on the URDF, from the CSV's link coordinates.
+    model = IRb6Pinocchio(TOOL)
+    rows = np.arange(0, len(link), 3)
+    p_pin = model.forward_kinematics(link[rows])[..., :3, 3]
+    assert np.abs(p_pin - pos[rows]).max() < 1e-9
+    a, b = np.array([-0.60, 0.60, 1.0]), np.array([-0.65, 0.60, 1.0])
+    assert distance_to_segment(pos, a, b).max() <= 0.0002 / 2
+
+
+def test_paper_setpoints_start_and_end_at_rest_at_the_mfps(paper):
+    d, _ = paper
+    plan = read_csv(d / "plan.csv")
+    cols, act, _, _ = columns(d / "sp.csv")
+    for row, k in ((0, 0), (-1, -1)):
+        for i in range(1, 6):
+            assert cols[f"vel{i}_deg_s"][row] == 0.0
+            assert cols[f"act{i}_deg"][row] == pytest.approx(plan[f"act{i}_deg"][k], abs=1e-9)
+
+
+def test_paper_fastest_duration_and_axis_against_a_hand_bound(paper):
+    """Θ'5 turns -89.28°, +358.56°, -89.28° (docs/paper-example.md), stopping where it reverses;
+    each stroke needs at least D/v + v/a with v = 1.5 rad/s (link speed) and a = 150/76 rad/s²
+    (the roll motor: Θa5 = -76·Θ'5 + const at constant Θ'4)."""
+    d, out = paper
+    plan = read_csv(d / "plan.csv")
+    t = read_csv(d / "sp.csv")["t_s"]
+    duration = t[-1] - t[0]
+    link5 = np.deg2rad(plan["link5_deg"])
+    turns = np.flatnonzero(np.diff(np.sign(np.diff(link5))) != 0) + 1
+    ends = np.concatenate([[0], turns, [len(link5) - 1]])
+    strokes = np.abs(np.diff(link5[ends]))
+    strokes = strokes[strokes > 1e-6]
+    v, a = 1.5, 150.0 / (128 * 19 / 32)
+    bound = sum(D / v + v / a if D > v * v / a else 2 * math.sqrt(D / a) for D in strokes)
+    assert len(strokes) == 3 and bound == pytest.approx(8.53, abs=0.01)
+    assert bound <= duration <= 1.03 * bound
+    assert "limiting: link5 velocity" in out
+    doc = (ROOT / "docs" / "paper-example.md").read_text()
+    m = re.search(r"`fastest` runs \*\*([0-9.]+) s\*\*", doc)
+    assert m, "docs/paper-example.md states the fastest duration"
+    assert float(m.group(1)) == pytest.approx(duration, abs=0.01)
+    assert "link 5" in doc[m.start():m.start() + 600]
+
+
+def test_json_is_a_joint_trajectory_that_pinocchio_maps_to_the_csv(paper):
+    import pinocchio as pin
+
+    from irb6_plan.urdf import urdf_path
+
+    d, _ = paper
+    js = json.loads((d / "sp.json").read_text())
+    cols, _, link, pos = columns(d / "sp.csv")
+    model = pin.buildModelFromUrdf(str(urdf_path()))
+    data = model.createData()
+    assert js["joint_names"] == list(model.names)[1:]
+    pts = js["points"]
+    assert len(pts) == len(cols["t_s"])
+    flange = model.getFrameId("flange")
+    for k in range(0, len(pts), 7):
+        q = np.array(pts[k]["positions"])
+        pin.framesForwardKinematics(model, data, q)
+        M = data.oMf[flange]
+        p = M.translation + M.rotation @ np.array([0.0, 0.0, 0.16])
+        assert np.abs(p - pos[k]).max() < 1e-9
+        tf = pts[k]["time_from_start"]
+        assert tf["sec"] + tf["nanosec"] * 1e-9 == pytest.approx(cols["t_s"][k] - cols["t_s"][0], abs=1e-9)
+    # Velocities in the URDF's relative joints: q3 = Θ'3 − Θ'2, q4 = Θ'4 − Θ'3.
+    lv = np.deg2rad(np.stack([cols[f"link_vel{i}_deg_s"] for i in range(1, 6)], -1))
+    qv = np.array([p["velocities"] for p in pts])
+    assert np.allclose(qv[:, 2], lv[:, 2] - lv[:, 1], atol=1e-12)
+    assert np.allclose(qv[:, 3], lv[:, 3] - lv[:, 2], atol=1e-12)
+    assert np.allclose(qv[:, [0, 1, 4]], lv[:, [0, 1, 4]], atol=1e-12)
+
+
+def test_servo_csv_header_and_summary(paper):
+    d, out = paper
+    first = (d / "sp.csv").read_text().split("\n", 1)[0]
+    assert first.startswith(HEADER + ",")
+    assert "NOT feasible" in out and "worst: axis 5" in out
+    assert "servo setpoints:" in out and "(fastest timing)" in out
+
+
+# ---------------------------------------------------------------------------- task timing
+
+
+def test_task_timing_keeps_feasible_times_exactly(slow):
+    d, out = slow
+    cols, act, link, pos = columns(d / "sp.csv")
+    t = cols["t_s"]
+    assert "stretched" not in out
+    assert t[0] == 0.0 and t[-1] == pytest.approx(5.0, abs=1e-12)
+    h = 0.002
+    assert_within_limits(act, link, h)
+    for k, (th, T) in enumerate(zip(SLOW_LINKS, (0.0, 2.5, 5.0), strict=True)):
+        row = int(np.argmin(np.abs(t - T)))
+        assert abs(t[row] - T) < 1e-9
+        assert np.linalg.norm(pos[row] - np.array(pose(th)[0])) < 1e-9, k
+        assert all(cols[f"vel{i}_deg_s"][row] == pytest.approx(0.0, abs=1e-9) for i in range(1, 6))
+    for i, (a, b) in enumerate(((0, 1), (1, 2))):
+        sel = (t >= (0.0, 2.5)[i]) & (t <= (2.5, 5.0)[i])
+        pa, pb = np.array(pose(SLOW_LINKS[a])[0]), np.array(pose(SLOW_LINKS[b])[0])
+        assert distance_to_segment(pos[sel], pa, pb).max() <= 0.0001
+
+
+def test_task_timing_stretches_and_reports_an_infeasible_span(tmp_path):
+    (tmp_path / "fast.toml").write_text(task_text(SLOW_LINKS, [0.0, 2.5, 2.6], "line"))
+    r = run("servo", "fast.toml", "-o", "sp.csv", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "span 1 (MFP 1 -> 2) stretched from 0.1 s to" in r.stdout
+    assert "span 0" not in r.stdout
+    cols, _, _, pos = columns(tmp_path / "sp.csv")
+    t = cols["t_s"]
+    row = int(np.argmin(np.abs(t - 2.5)))
+    assert abs(t[row] - 2.5) < 1e-9 and np.linalg.norm(pos[row] - np.array(pose(SLOW_LINKS[1])[0])) < 1e-9
+
+
+# ---------------------------------------------------------------------------- a single-axis bound
+
+
+def test_fastest_single_axis_move_is_near_the_bang_coast_bang_time(tmp_path):
+    """Only Θ'1 turns, by 120°: the column motor Θa1 = K1·Θ'1 moves D = 158·2.094 rad at most
+    200 rad/s and 150 rad/s² (the link limits, 1.5·158 and 7·158, are looser), so no motion
+    can take less than D/v + v/a = 2.988 s."""
+    links = ([-60.0, -70.0, 10.0, -40.0, 30.0], [60.0, -70.0, 10.0, -40.0, 30.0])
+    (tmp_path / "arc.toml").write_text(task_text(links, [0.0, 0.5], "cylindrical", dp=0.001, kind="free"))
+    r = run("servo", "arc.toml", "-o", "sp.csv", "--timing", "fastest", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    cols, act, link, _ = columns(tmp_path / "sp.csv")
+    D, v, a = abs(K1) * math.radians(120.0), 200.0, 150.0
+    bound = D / v + v / a
+    assert bound == pytest.approx(2.988, abs=1e-3)
+    duration = cols["t_s"][-1] - cols["t_s"][0]
+    assert bound <= duration <= 1.03 * bound
+    assert "limiting: motor1" in r.stdout
+    assert_within_limits(act, link, 0.002)
+    assert np.ptp(link[:, 1:], axis=0).max() < 1e-6  # the other links stay put
+
+
+# ---------------------------------------------------------------------------- the command line
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--period", "0"], "--period 0.0: the servo period must be a finite number > 0"),
+    (["--period", "nan"], "--period nan"),
+    (["--period", "-0.002"], "--period -0.002"),
+])
+def test_servo_bad_period_is_bad_input(tmp_path, args, fragment):
+    r = run("servo", str(PAPER_PATH), "-o", "sp.csv", *args, cwd=tmp_path)
+    assert r.returncode == 2
+    assert fragment in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_servo_unknown_suffix_is_bad_input(tmp_path):
+    r = run("servo", str(PAPER_PATH), "-o", "sp.npz", cwd=tmp_path)
+    assert r.returncode == 2 and "unknown format '.npz'" in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_plan_strict_exits_3_and_writes_nothing(tmp_path):
+    r = run("plan", str(PAPER_PATH), "-o", "p.csv", "--strict", "-q", cwd=tmp_path)
+    assert r.returncode == 3
+    assert "not written" in r.stderr and "cannot follow" in r.stderr and "exceeds DF" in r.stderr
+    assert list(tmp_path.iterdir()) == []
+    normal = run("plan", str(PAPER_PATH), "-o", "p.csv", cwd=tmp_path)
+    assert normal.returncode == 0 and "motors at the task's times: NOT feasible" in normal.stdout
+
+
+def test_plot_recognises_setpoints(paper, tmp_path):
+    d, _ = paper
+    r = run("plot", str(d / "sp.csv"), "-o", str(tmp_path / "f.png"))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_feasibility_worst_span_is_the_window_jump(paper):
+    """The plan's fastest motor move is the roll motor inside the Θ'5 window jump (fulcrums 187 to
+    712), at 27252.6° in 8 ms split into 525 parts: hand arithmetic from the plan CSV."""
+    from irb6_plan.plan2 import plan
+    from irb6_plan.servo import feasibility
+    from irb6_plan.task import load_task
+
+    d, _ = paper
+    f = feasibility(plan(load_task(PAPER_PATH)))
+    csv = read_csv(d / "plan.csv")
+    speed = np.abs(np.diff(np.deg2rad(csv["act5_deg"])) / np.diff(csv["t_s"]))
+    assert f.peak[0, 4] == pytest.approx(speed.max(), rel=1e-12)
+    assert 187 <= f.index[0, 4] < 712 and not f.feasible
+    assert f.as_dict()["worst"]["axis"] == 5
