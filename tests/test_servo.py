@@ -221,7 +221,7 @@ def test_paper_fastest_duration_and_axis_against_a_hand_bound(paper):
     assert bound <= duration <= 1.03 * bound
     assert "limiting: link5 velocity" in out
     doc = (ROOT / "docs" / "paper-example.md").read_text()
-    m = re.search(r"`fastest` runs \*\*([0-9.]+) s\*\*", doc)
+    m = re.search(r"fastest` runs \*\*([0-9.]+) s\*\*", doc)
     assert m, "docs/paper-example.md states the fastest duration"
     assert float(m.group(1)) == pytest.approx(duration, abs=0.01)
     assert "link 5" in doc[m.start():m.start() + 600]
