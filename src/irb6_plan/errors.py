@@ -8,6 +8,7 @@ __all__ = [
     "FulcrumBoundError",
     "KinematicsInputError",
     "PlanError",
+    "ServoError",
     "SingularStateError",
     "TaskError",
     "TubeError",
@@ -83,3 +84,8 @@ class TubeError(PlanError):
 class CorrectionError(PlanError):
     """No continuous working-space correction exists, or the largest one exceeds
     ``generation.max_correction``: the task is infeasible as given."""
+
+
+class ServoError(PlanError):
+    """No certified setpoint stream: the smoothed path leaves the tube or the joint limits however
+    it is refined, TOPP-RA finds no time law, or the period asks for too many setpoints."""
