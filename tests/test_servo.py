@@ -372,3 +372,39 @@ def test_feasibility_worst_span_is_the_window_jump(paper):
     assert f.peak[0, 4] == pytest.approx(speed.max(), rel=1e-12)
     assert 187 <= f.index[0, 4] < 712 and not f.feasible
     assert f.as_dict()["worst"]["axis"] == 5
+
+
+def test_setpoints_beside_corrections_stay_in_the_corrected_chords_tube(tmp_path):
+    """A line dipping 5 cm inside the column's unreachable cylinder: PLAN2 corrects its middle.
+    Every setpoint there lies within DP/2 of the polyline of the planned fulcrums (no exemption),
+    checked here by forward kinematics of the setpoints' own link columns."""
+    from helpers import line_task
+
+    task, text = line_task((0.4, 0.16, 1.0), (-0.4, 0.16, 1.0), dp=0.002)
+    (tmp_path / "dip.toml").write_text(text)
+    assert run("plan", "dip.toml", "-o", "plan.csv", "-q", cwd=tmp_path).returncode == 0
+    r = run("servo", "dip.toml", "-o", "sp.csv", "--timing", "fastest", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "setpoints beside a correction" in r.stdout
+    plan_cols = read_csv(tmp_path / "plan.csv")
+    fp = np.stack([plan_cols["x_m"], plan_cols["y_m"], plan_cols["z_m"]], -1)
+    assert plan_cols["corrected"].any()
+    _, _, link, _ = columns(tmp_path / "sp.csv")
+    p = forward_kinematics(link, Tool(0.0, 0.16))[:, :3, 3]
+    d = np.min([distance_to_segment(p, fp[j], fp[j + 1]) for j in range(len(fp) - 1)
+                if np.linalg.norm(fp[j + 1] - fp[j]) > 0], axis=0)
+    assert d.max() <= 0.001 * (1 + 1e-6)
+    assert np.all(LIMITS.contains(link))
+
+
+def test_the_plans_summary_carries_its_feasibility():
+    """The paper's example at its own times: the roll motor turns 27252.608° (18306.304° to
+    −8946.304°) in the 8 ms between AFPs 62 and 63, uniformly over 525 AIFP spans: 3,406,576°/s,
+    297 times the controller's 200 rad/s (by hand)."""
+    from irb6_plan.plan2 import plan
+    from irb6_plan.task import load_task
+
+    f = plan(load_task(PAPER_PATH), verify=False).summary["feasibility"]
+    assert f["feasible"] is False
+    assert f["motor_velocity"]["peak_deg_s"][4] == pytest.approx(27252.608 / 0.008, rel=1e-6)
+    assert f["motor_velocity"]["ratio"][4] == pytest.approx(27252.608 / 0.008 / math.degrees(200), rel=1e-6)

@@ -256,7 +256,9 @@ class _Geometry:
     s: np.ndarray  # (m,) in [0, 1]
     q: np.ndarray  # (m, 5) [rad of motor]
     seg: np.ndarray  # (m - 1,) segment of each interval
-    exempt: np.ndarray  # (m - 1,) no tube next to a working-space correction
+    beside: np.ndarray  # (m - 1,) next to a working-space correction: the tube is the fulcrums' chord
+    a: np.ndarray  # (m - 1, 3) [m] the chord of each interval's fulcrums (used beside a correction)
+    b: np.ndarray
     mfp: np.ndarray  # knot index of each MFP
     tol: np.ndarray = None  # (m - 1,) admissible distance from the ideal path [m]
     spline: object = None
@@ -284,7 +286,9 @@ class _Geometry:
         self.s = np.insert(self.s, pos, s_new)
         self.q = np.insert(self.q, pos, q_new, axis=0)
         self.seg = np.insert(self.seg, pos, self.seg[rows].repeat(parts - 1))
-        self.exempt = np.insert(self.exempt, pos, self.exempt[rows].repeat(parts - 1))
+        self.beside = np.insert(self.beside, pos, self.beside[rows].repeat(parts - 1))
+        self.a = np.insert(self.a, pos, self.a[rows].repeat(parts - 1, axis=0), axis=0)
+        self.b = np.insert(self.b, pos, self.b[rows].repeat(parts - 1, axis=0), axis=0)
         self.tol = np.insert(self.tol, pos, self.tol[rows].repeat(parts - 1))
         self.mfp = self.mfp + (parts - 1) * np.searchsorted(rows, self.mfp, side="left")
         self.build()
@@ -307,8 +311,10 @@ def _geometry(traj) -> _Geometry:
     starts = np.flatnonzero(keep)[:-1]  # first fulcrum of each knot interval
     ends = np.flatnonzero(keep)[1:]
     seg = np.minimum(seg_f[ends - 1], len(traj.task.segments) - 1)
-    exempt = corrected[ends] | corrected[ends - 1] | corrected[starts]
-    g = _Geometry(s=ks / total, q=kq, seg=seg, exempt=exempt, mfp=knot_of[np.flatnonzero(is_mfp)])
+    beside = corrected[ends] | corrected[ends - 1] | corrected[starts]
+    pos = np.asarray(traj.position_m, dtype=float)
+    g = _Geometry(s=ks / total, q=kq, seg=seg, beside=beside, a=pos[starts], b=pos[ends],
+                  mfp=knot_of[np.flatnonzero(is_mfp)])
     g.build()
     return g
 
@@ -359,13 +365,23 @@ def _distance_to_piece(points, a, b) -> np.ndarray:
     return np.linalg.norm(points - (a + t[..., None] * d), axis=-1)
 
 
+def _tube_distance(geom: _Geometry, tube: _Tube, pos: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Distance [m] of tool points in intervals k from the ideal path; beside a working-space
+    correction (PLAN2 moved those fulcrums off the path, to the nearest admissible pose), from
+    the chord of the interval's corrected fulcrums, the tube PLAN2 keeps there."""
+    dist = tube.distance(pos, geom.seg[k])
+    near = geom.beside[k]
+    if near.any():
+        dist[near] = _distance_to_piece(pos[near], geom.a[k[near]], geom.b[k[near]])
+    return dist
+
+
 def _check_points(geom: _Geometry, tube: _Tube, tool, s: np.ndarray):
-    """Tool points, path distances (NaN where exempt) and the failing intervals at parameters s."""
+    """Tool points, tube distances and the failing intervals at parameters s."""
     k = geom.interval_of(s)
     th = from_actuators(geom.spline(s))
     pos = forward_kinematics(th, tool)[..., :3, 3]
-    dist = tube.distance(pos, geom.seg[k])
-    dist = np.where(geom.exempt[k], np.nan, dist)
+    dist = _tube_distance(geom, tube, pos, k)
     bad = (dist > geom.tol[k]) | ~LIMITS.contains(th)
     return pos, dist, th, np.unique(k[bad])
 
@@ -380,10 +396,10 @@ def _certify_geometry(geom: _Geometry, tube: _Tube, tool, source: str) -> int:
     frac = np.arange(DENSE) / DENSE
     q = (geom.q[:-1, None, :] + frac[:, None] * np.diff(geom.q, axis=0)[:, None, :]).reshape(-1, 5)
     pos = forward_kinematics(from_actuators(q), tool)[..., :3, 3]
-    own = tube.distance(pos, np.repeat(geom.seg, DENSE)).reshape(-1, DENSE).max(axis=1)
+    own = _tube_distance(geom, tube, pos, np.repeat(np.arange(len(geom.s) - 1), DENSE)).reshape(-1, DENSE).max(axis=1)
     geom.tol = np.where(own <= tube.dp_m / 2, tube.dp_m / 2, 1.1 * own)
-    geom.widened = int(np.sum((own > tube.dp_m / 2) & ~geom.exempt))
-    geom.plan_distance = float(own[~geom.exempt].max()) if (~geom.exempt).any() else float("nan")
+    geom.widened = int(np.sum(own > tube.dp_m / 2))
+    geom.plan_distance = float(own.max())
     start = len(geom.s)
     for _ in range(MAX_REFINEMENTS):
         s = np.concatenate([(geom.s[:-1, None] + frac * np.diff(geom.s)[:, None]).ravel(), geom.s[-1:]])
@@ -765,7 +781,7 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
         "largest_peak_ratio": max(peak.values()),
         "max_path_distance_m": float(np.nanmax(dist)) if np.isfinite(dist).any() else float("nan"),
         "DP_m": tube.dp_m,
-        "tube_exempt_setpoints": int(np.sum(np.isnan(dist))),
+        "setpoints_beside_corrections": int(np.sum(geom.beside[geom.interval_of(s)])),
         "knots": int(len(geom.s)),
         "knots_added": int(added),
         "limits": {"motor_velocity_deg_s": np.rad2deg(lim.motor_velocity_rad_s).tolist(),
@@ -843,6 +859,6 @@ def format_servo_summary(summary: dict) -> str:
     lines.append(f"largest use of a limit: {summary['largest_peak_ratio']:.4f} ({worst.replace('_', ' ')})")
     dist = summary["max_path_distance_m"]
     lines.append(f"largest distance from the ideal path: {dist:.3e} m (DP/2 = {summary['DP_m'] / 2:.3e} m)"
-                 + (f"; {summary['tube_exempt_setpoints']} setpoints next to a correction, no tube there"
-                    if summary["tube_exempt_setpoints"] else ""))
+                 + (f"; {summary['setpoints_beside_corrections']} setpoints beside a correction, measured "
+                    "from the corrected fulcrums' chord" if summary["setpoints_beside_corrections"] else ""))
     return "\n".join(lines)

@@ -97,7 +97,20 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     arrays = verify_table(table, task, verify)
     window_alt = _window_alternative(task, run) if (alternatives and run.windows) else None
     summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt)
+    summary["feasibility"] = _feasibility(task, arrays)
     return Trajectory(task=task, summary=summary, **arrays)
+
+
+def _feasibility(task: Task, arrays: dict) -> dict:
+    """Each axis's peak speed and acceleration at the task's own times against the limits
+    (:func:`irb6_plan.servo.feasibility`), for the summary."""
+    from types import SimpleNamespace
+
+    from ..servo import feasibility
+
+    view = SimpleNamespace(task=task, t_s=arrays["t_s"], actuator_rad=arrays["actuator_rad"],
+                           link_rad=arrays["link_rad"])
+    return feasibility(view).as_dict()
 
 
 # ----------------------------------------------------------------------------- stages
