@@ -163,3 +163,21 @@ def test_align_takes_the_axis_onto_the_direction():
             R = _align(axis, d)
             assert R @ axis == pytest.approx(d, abs=1e-12)
             assert R.T @ R == pytest.approx(np.eye(3), abs=1e-12) and np.linalg.det(R) == pytest.approx(1.0)
+
+
+def test_view_animates_setpoints_in_real_time(tmp_path):
+    """The paper's example timed to its fastest (8.684 s, the roll turning 27253° of motor at
+    its limits): the scene animates every servo sample at its own time, 30 frames a second."""
+    sp = tmp_path / "sp.csv"
+    assert main(["servo", str(PAPER), "-o", str(sp), "--timing", "fastest", "-q"]) == 0
+    from irb6_plan.trajectory import read_csv
+
+    duration = float(read_csv(sp)["t_s"][-1])
+    out = tmp_path / "sp.html"
+    assert main(["view", str(sp), "--dp", "0.0002", "--html", str(out)]) == 0
+    cmds = _commands(out.read_text())
+    assert any("/meshcat/trajectory/SETPOINTs" in c.get("path", "") for c in cmds)
+    anim = [c for c in cmds if c["type"] == "set_animation"][0]
+    times = [k["time"] for k in anim["animations"][0]["clip"]["tracks"][0]["keys"]]
+    assert duration > 5.0
+    assert len(times) == int(np.ceil(duration * 30)) + 1

@@ -254,7 +254,12 @@ def cmd_view(args) -> int:
         if args.source is None:
             raise PlanError("view: give a task file (.toml), a trajectory (.csv) or --pose")
         cols, dp, traj = _load_for_face(args.source, args.dp)
-        data = SceneData.from_trajectory(traj) if traj is not None else SceneData.from_csv(args.source, dp)
+        if traj is not None:
+            data = SceneData.from_trajectory(traj)
+        elif "vel1_deg_s" in cols and "kind" not in cols:  # a setpoint CSV of irb6-plan servo
+            data = SceneData.from_setpoints(args.source, dp)
+        else:
+            data = SceneData.from_csv(args.source, dp)
         animate = not args.no_animation
     if out is not None:
         write_html(data, out, title=f"irb6_plan: {args.source or 'pose ' + args.pose}", animate=animate)

@@ -21,7 +21,8 @@ from .urdf import link_to_urdf, urdf_path
 
 __all__ = ["RecordingWindow", "Scene", "SceneData", "scene_html", "write_html"]
 
-COLOURS = {"MFP": 0xD62728, "AFP": 0x1F77B4, "AIFP": 0x2CA02C, "path": 0x222222, "tube": 0xF5C518}
+COLOURS = {"MFP": 0xD62728, "AFP": 0x1F77B4, "AIFP": 0x2CA02C, "SETPOINT": 0x9467BD, "path": 0x222222,
+           "tube": 0xF5C518}
 MIN_DRAWN_TUBE_RADIUS_M = 0.004
 """The tube is drawn at least this thick [m] (scaled up from DP/2 so that it can be seen)."""
 MAX_TUBE_PIECES = 400
@@ -68,17 +69,23 @@ class SceneData:
     def from_csv(cls, path: str | Path, dp_m: float | None = None) -> "SceneData":
         """From a trajectory CSV. The tool is recovered from the rows (O6 = p5 + R5·(l6, 0, λ6));
         the ideal path is drawn through the MFPs and AFPs, which lie on it."""
-        from .kinematics import flange_position_and_rotation
         from .trajectory import read_csv
 
         cols = read_csv(path)
-        pos = np.stack([cols["x_m"], cols["y_m"], cols["z_m"]], -1)
-        link = np.deg2rad(np.stack([cols[f"link{i}_deg"] for i in range(1, 6)], -1))
-        p5, r5 = flange_position_and_rotation(link)
-        local = np.einsum("nji,nj->ni", r5, pos - p5)
-        tool = Tool(float(np.median(local[:, 0])), float(np.median(local[:, 2])))
+        pos, link, tool = _rows_and_tool(cols)
         on_path = cols["kind"] != "AIFP"
         return cls(cols["kind"], cols["t_s"], pos, link, tool, dp_m, pos[on_path])
+
+    @classmethod
+    def from_setpoints(cls, path: str | Path, dp_m: float | None = None) -> "SceneData":
+        """From a setpoint CSV of ``irb6-plan servo``: every servo sample, animated at its own
+        times (a Θ'5 window jump then takes as long as the motors need for it); the setpoints'
+        tool points are the path drawn."""
+        from .trajectory import read_csv
+
+        cols = read_csv(path)
+        pos, link, tool = _rows_and_tool(cols)
+        return cls(np.full(len(pos), "SETPOINT"), cols["t_s"], pos, link, tool, dp_m, pos)
 
     @classmethod
     def single_pose(cls, theta_rad, tool: Tool = Tool()) -> "SceneData":
@@ -136,7 +143,7 @@ class Scene:
         if len(d.path_m) >= 2:
             root["ideal_path"].set_object(g.Line(g.PointsGeometry(d.path_m.T.astype(np.float32)),
                                                  g.LineBasicMaterial(color=COLOURS["path"], linewidth=2)))
-        for kind, size in (("AIFP", 0.004), ("AFP", 0.007), ("MFP", 0.02)):
+        for kind, size in (("SETPOINT", 0.003), ("AIFP", 0.004), ("AFP", 0.007), ("MFP", 0.02)):
             sel = d.kind == kind
             if sel.any():
                 pts = d.position_m[sel].T.astype(np.float32)
@@ -200,6 +207,18 @@ class Scene:
         self.viz.viewer = live
         self.vis.set_animation(anim, play=True, repetitions=0)
         return frames
+
+
+def _rows_and_tool(cols: dict):
+    """Tool points (n, 3) [m] and link coordinates (n, 5) [rad] of CSV columns, and the tool
+    recovered from them (O6 = p5 + R5·(l6, 0, λ6), the median over the rows)."""
+    from .kinematics import flange_position_and_rotation
+
+    pos = np.stack([cols["x_m"], cols["y_m"], cols["z_m"]], -1)
+    link = np.deg2rad(np.stack([cols[f"link{i}_deg"] for i in range(1, 6)], -1))
+    p5, r5 = flange_position_and_rotation(link)
+    local = np.einsum("nji,nj->ni", r5, pos - p5)
+    return pos, link, Tool(float(np.median(local[:, 0])), float(np.median(local[:, 2])))
 
 
 def _translation(p) -> np.ndarray:
