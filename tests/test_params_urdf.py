@@ -43,7 +43,7 @@ def test_packaged_urdf_is_the_generated_one():
 
 
 def test_yourdfpy_loads_and_validates_and_matches_params():
-    yourdfpy = pytest.importorskip("yourdfpy")
+    import yourdfpy  # the test extra installs it; a missing one fails here
     robot = yourdfpy.URDF.load(str(urdf_path()), load_meshes=False, build_scene_graph=True)
     assert robot.validate()
     revolute = [j for j in robot.robot.joints if j.type == "revolute"]

@@ -96,8 +96,8 @@ def test_no_rank_loss_inside_the_working_space(model, rng):
 
 def test_detector_is_general_ur5():
     """On the UR5 of example-robot-data: the wrist singularity q5 = 0 must fire."""
-    erd = pytest.importorskip("example_robot_data")
-    pin = pytest.importorskip("pinocchio")
+    import example_robot_data as erd  # the test extra installs it; a missing one fails here
+    import pinocchio as pin
     robot = erd.load("ur5")
     model, data = robot.model, robot.data
     fid = model.getFrameId("tool0")

@@ -19,9 +19,29 @@ def test_readme_opens_with_the_two_commands():
     assert head.count("\n\n") <= 3
 
 
-def test_readme_python_example_runs(monkeypatch):
+def test_readme_python_example_runs(monkeypatch, tmp_path):
     code = re.search(r"```python\n(.*?)\n```", README, re.S).group(1)
-    monkeypatch.chdir(ROOT)
+    (tmp_path / "examples").symlink_to(ROOT / "examples")
+    monkeypatch.chdir(tmp_path)
     namespace: dict = {}
     exec(compile(code, "README.md", "exec"), namespace)
     assert namespace["ik"].valid and namespace["ok"].all()
+    assert len(namespace["traj"]) == 898 and (tmp_path / "paper_example.npz").is_file()
+
+
+def test_every_readme_command_line_is_a_command_with_those_options():
+    """Each line of the command list names a subcommand whose parser knows every option on it."""
+    from irb6_plan.cli import build_parser
+
+    block = re.search(r"## The command line\n\n```text\n(.*?)\n```", README, re.S).group(1)
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    for line in block.splitlines():
+        words = line.split("#")[0].split()
+        assert words[0] == "irb6-plan", line
+        cmd = sub.choices[words[1]]
+        known = {o for a in cmd._actions for o in a.option_strings}
+        for w in words[2:]:
+            opt = w.strip("[]").split("=")[0]
+            if opt.startswith("-"):
+                assert opt in known, (line, opt)

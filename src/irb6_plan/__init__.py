@@ -31,6 +31,9 @@ from .kinematics import (
     solve_phi_for_constraint,
 )
 from .params import LIMITS, JointLimits
+from .plan2 import plan
+from .task import Task, load_task
+from .trajectory import Trajectory
 from .rotations import euler_zyz_to_matrix, local_frame, matrix_to_euler_zyz, wrap_angle
 
 try:
@@ -50,8 +53,10 @@ __all__ = [
     "ServoError",
     "SingularState",
     "SingularStateError",
+    "Task",
     "TaskError",
     "Tool",
+    "Trajectory",
     "TubeError",
     "UnreachableError",
     "__version__",
@@ -62,10 +67,12 @@ __all__ = [
     "inverse_kinematics",
     "inverse_kinematics_batch",
     "jacobian",
+    "load_task",
     "local_frame",
     "matrix_to_euler_zyz",
     "nearest_admissible",
     "nearest_admissible_pose",
+    "plan",
     "project_to_constraint",
     "singular_states",
     "solve_phi_for_constraint",
