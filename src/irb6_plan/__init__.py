@@ -32,9 +32,9 @@ from .kinematics import (
 )
 from .params import LIMITS, JointLimits
 from .plan2 import plan
+from .rotations import euler_zyz_to_matrix, local_frame, matrix_to_euler_zyz, wrap_angle
 from .task import Task, load_task
 from .trajectory import Trajectory
-from .rotations import euler_zyz_to_matrix, local_frame, matrix_to_euler_zyz, wrap_angle
 
 try:
     __version__ = version("irb6_plan")

@@ -212,17 +212,21 @@ def _load_for_face(source: str, dp: float | None, quiet: bool = True):
 
         traj = plan(load_task(p))
         return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj
-    if p.suffix.lower() == ".csv":
-        from .trajectory import read_csv
+    if p.suffix.lower() in (".csv", ".json", ".npz"):
+        from .trajectory import Trajectory, meta_path, read_csv
 
         if not p.is_file():
             raise PlanError(f"{source}: no such file")
-        try:
-            cols = read_csv(p)
-        except (ValueError, IndexError, KeyError) as exc:
-            raise PlanError(f"{source}: not a trajectory CSV written by irb6-plan ({exc})") from None
-        return cols, dp, None
-    raise PlanError(f"{source}: give a task file (.toml) or a trajectory (.csv)")
+        if p.suffix.lower() == ".csv" and not meta_path(p).is_file():
+            # A setpoint CSV of `servo`, or a plan CSV without its sidecar: the columns alone.
+            try:
+                cols = read_csv(p)
+            except (ValueError, IndexError, KeyError) as exc:
+                raise PlanError(f"{source}: not a trajectory CSV written by irb6-plan ({exc})") from None
+            return cols, dp, None
+        traj = Trajectory.read(p)
+        return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj
+    raise PlanError(f"{source}: give a task file (.toml) or a trajectory (.csv, .json, .npz)")
 
 
 def _parse_pose(text: str):

@@ -38,6 +38,7 @@ EXTRA_COLUMNS = [
     "ideal_y_m",  # point of the path between its two fulcrums)
     "ideal_z_m",
     "correction_m",  # distance of a corrected fulcrum from its ideal point (0 if not corrected)
+    "turned_deg",  # the orientation change of a correction (0 if not corrected)
     "path_distance_m",  # distance from the ideal point (AFPs: 0 unless corrected; AIFPs: in the tube)
     "tube_distance_m",  # AIFP: distance from the chord of its two fulcrums (the tube test)
     "orientation_error_deg",  # AIFP: angle from the linearly interpolated orientation
@@ -85,6 +86,29 @@ class Trajectory:
     def __len__(self) -> int:
         return len(self.kind)
 
+    def __repr__(self) -> str:
+        c = self.summary.get("counts", {})
+        span = f"{self.t_s[0]:.6g}..{self.t_s[-1]:.6g} s" if len(self) else "empty"
+        return (f"Trajectory({getattr(self.task, 'source', '?')!r}, {len(self)} fulcrums: MFP {c.get('MFP')}, "
+                f"AFP {c.get('AFP')}, AIFP {c.get('AIFP')}; t = {span}; {int(np.sum(self.corrected))} corrected)")
+
+    def meta(self) -> dict:
+        """What a reader needs besides the rows: the task (as TOML text, and its source), DP [m],
+        DF [deg], the tool [m] and the summary. CSV files carry it in a sidecar
+        ``OUT.csv.meta.json``; JSON and NPZ files inside."""
+        from .task import task_to_toml
+
+        t = self.task
+        return {"format": "irb6_plan trajectory", "task_source": t.source, "task_toml": task_to_toml(t),
+                "DP_m": t.generation.dp_m, "DF_deg": t.generation.df_deg,
+                "tool": {"l6_m": t.tool.l6, "lambda6_m": t.tool.lambda6}, "summary": _finite(self.summary)}
+
+    @classmethod
+    def read(cls, path: str | Path) -> "Trajectory":
+        """Load a trajectory written by :meth:`write` (CSV with its sidecar, JSON or NPZ): the same
+        arrays (to the last bit of the files' %.17g degrees), the task and the summary."""
+        return _read_trajectory(Path(path))
+
     def columns(self) -> dict[str, np.ndarray]:
         """The table in file units (degrees), column name -> array, CSV order."""
         deg = np.rad2deg
@@ -101,6 +125,7 @@ class Trajectory:
         for i, axis in enumerate("xyz"):
             out[f"ideal_{axis}_m"] = self.ideal_m[:, i]
         out["correction_m"] = self.correction_m
+        out["turned_deg"] = deg(self.turned_rad)
         out["path_distance_m"] = self.path_distance_m
         out["tube_distance_m"] = self.tube_distance_m
         out["orientation_error_deg"] = deg(self.orientation_error_rad)
@@ -135,7 +160,8 @@ class Trajectory:
         cols = self.columns()
         data = {k: (np.where(np.isfinite(v), v, None).tolist() if v.dtype.kind == "f" else v.tolist())
                 for k, v in cols.items()}
-        return json.dumps({"columns": list(cols), "data": data, "summary": _finite(self.summary)},
+        meta = self.meta()
+        return json.dumps({"columns": list(cols), "data": data, "summary": meta.pop("summary"), "meta": meta},
                           indent=1, allow_nan=False) + "\n"
 
     def write(self, path: str | Path) -> Path:
@@ -151,9 +177,19 @@ class Trajectory:
             elif suffix == ".json":
                 fh.write(self.to_json_text().encode())
             else:
-                np.savez(fh, summary_json=np.array(json.dumps(self.summary)), **self.columns())
+                meta = self.meta()
+                np.savez(fh, summary_json=np.array(json.dumps(meta.pop("summary"), allow_nan=False)),
+                         meta_json=np.array(json.dumps(meta, allow_nan=False)), **self.columns())
 
-        return atomic_write(p, emit)
+        if suffix != ".csv":
+            return atomic_write(p, emit)
+        side = meta_path(p)
+        atomic_write_text(side, json.dumps(self.meta(), indent=1, allow_nan=False) + "\n")
+        try:
+            return atomic_write(p, emit)
+        except BaseException:
+            side.unlink(missing_ok=True)
+            raise
 
 
 def atomic_write(path: Path, emit) -> Path:
@@ -177,6 +213,71 @@ def atomic_write(path: Path, emit) -> Path:
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """Write text atomically (see :func:`atomic_write`)."""
     return atomic_write(Path(path), lambda fh: fh.write(text.encode()))
+
+
+def meta_path(csv_path: str | Path) -> Path:
+    """The sidecar of a trajectory CSV: ``OUT.csv`` -> ``OUT.csv.meta.json``."""
+    p = Path(csv_path)
+    return p.with_name(p.name + ".meta.json")
+
+
+_STATE_BITS = {name: bit for bit, name in SingularState.NAMES.items()}
+
+
+def _read_trajectory(p: Path) -> "Trajectory":
+    import tomllib
+
+    from .errors import PlanError
+    from .task import parse_task
+
+    suffix = p.suffix.lower()
+    try:
+        if suffix == ".csv":
+            cols = read_csv(p)
+            meta = json.loads(meta_path(p).read_text())
+        elif suffix == ".json":
+            doc = json.loads(p.read_text())
+            cols = {k: np.array([np.nan if v is None else v for v in vals]) if vals and not isinstance(vals[0], str)
+                    else np.array(vals) for k, vals in doc["data"].items()}
+            meta = dict(doc["meta"], summary=doc["summary"])
+        elif suffix == ".npz":
+            with np.load(p, allow_pickle=False) as z:
+                cols = {k: z[k] for k in z.files if k not in ("meta_json", "summary_json")}
+                meta = dict(json.loads(str(z["meta_json"])), summary=json.loads(str(z["summary_json"])))
+        else:
+            raise PlanError(f"{p}: unknown trajectory format {suffix!r}; use .csv, .json or .npz")
+        task = parse_task(tomllib.loads(meta["task_toml"]), meta["task_source"])
+        rad = np.deg2rad
+
+        def stack(names):
+            return np.stack([np.asarray(cols[n], dtype=float) for n in names], -1)
+
+        arrays = dict(
+            kind=np.asarray(cols["kind"]).astype(str), segment=np.asarray(cols["segment"]).astype(int),
+            t_s=np.asarray(cols["t_s"], dtype=float), position_m=stack(["x_m", "y_m", "z_m"]),
+            euler_rad=rad(stack(["phi_deg", "theta_deg", "psi_deg"])),
+            link_rad=rad(stack([f"link{i}_deg" for i in range(1, 6)])),
+            actuator_rad=rad(stack([f"act{i}_deg" for i in range(1, 6)])),
+            corrected=np.asarray(cols["corrected"]).astype(int).astype(bool),
+            ideal_m=stack(["ideal_x_m", "ideal_y_m", "ideal_z_m"]),
+            correction_m=np.asarray(cols["correction_m"], dtype=float),
+            turned_rad=rad(np.asarray(cols["turned_deg"], dtype=float)),
+            path_distance_m=np.asarray(cols["path_distance_m"], dtype=float),
+            tube_distance_m=np.asarray(cols["tube_distance_m"], dtype=float),
+            orientation_error_rad=rad(np.asarray(cols["orientation_error_deg"], dtype=float)),
+            states=np.array([sum(_STATE_BITS[n] for n in str(v).split("+") if n) for v in cols["singular_states"]],
+                            dtype=np.int64),
+            pinocchio_position_error_m=np.asarray(cols["pinocchio_position_error_m"], dtype=float),
+            pinocchio_orientation_error_rad=rad(np.asarray(cols["pinocchio_orientation_error_deg"], dtype=float)),
+            sigma_min=np.asarray(cols["sigma_min"], dtype=float))
+    except PlanError:
+        raise
+    except FileNotFoundError as exc:
+        raise PlanError(f"{p}: cannot read {exc.filename}: no such file (a CSV needs its sidecar "
+                        f"{meta_path(p).name}, written with it)") from None
+    except (OSError, ValueError, KeyError, IndexError, TypeError) as exc:
+        raise PlanError(f"{p}: not a trajectory written by irb6-plan ({type(exc).__name__}: {exc})") from None
+    return Trajectory(task=task, summary=meta["summary"], **arrays)
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:

@@ -1,0 +1,67 @@
+"""Trajectory.read round-trips Trajectory.write in all three formats: the same arrays, the task
+(tool, DP, source) and the summary."""
+
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+from irb6_plan import PlanError, Trajectory, load_task, plan
+from irb6_plan.trajectory import meta_path
+
+EXACT = {"kind", "segment", "corrected", "states", "index", "t_s", "position_m", "ideal_m", "correction_m",
+         "path_distance_m", "tube_distance_m", "pinocchio_position_error_m", "sigma_min"}
+
+
+@pytest.fixture(scope="module")
+def traj():
+    return plan(load_task("examples/mixed_rough.toml"))
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".json", ".npz"])
+def test_write_then_read_gives_the_same_trajectory(tmp_path, traj, suffix):
+    out = tmp_path / f"t{suffix}"
+    traj.write(out)
+    back = Trajectory.read(out)
+    assert back.task == traj.task and back.task.source == traj.task.source
+    assert back.task.tool == traj.task.tool and back.task.generation.dp_m == traj.task.generation.dp_m
+    assert back.summary["counts"] == traj.summary["counts"]
+    for f in fields(Trajectory):
+        if f.name in ("task", "summary"):
+            continue
+        a, b = getattr(traj, f.name), getattr(back, f.name)
+        assert a.shape == b.shape, f.name
+        if a.dtype.kind not in "fc":
+            assert np.array_equal(a, b), f.name
+        elif f.name in EXACT:  # metres and seconds are written exactly (%.17g)
+            assert np.array_equal(a, b, equal_nan=True), f.name
+        else:  # radians go through degrees: a rounding of the last bit
+            assert np.allclose(a, b, rtol=1e-15, atol=1e-15, equal_nan=True), f.name
+
+
+def test_a_csv_without_its_sidecar_is_a_clear_error(tmp_path, traj):
+    out = tmp_path / "t.csv"
+    traj.write(out)
+    assert meta_path(out).is_file()
+    meta_path(out).unlink()
+    with pytest.raises(PlanError, match=r"needs its sidecar t\.csv\.meta\.json"):
+        Trajectory.read(out)
+
+
+def test_repr_is_short(traj):
+    text = repr(traj)
+    assert len(text) < 200 and "mixed_rough.toml" in text and str(len(traj)) in text
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".json", ".npz"])
+def test_view_and_plot_read_every_format_and_draw_the_tube(tmp_path, traj, suffix):
+    from test_faces import _commands
+
+    from irb6_plan.cli import main
+
+    out = tmp_path / f"t{suffix}"
+    traj.write(out)
+    assert main(["view", str(out), "--html", str(tmp_path / "v.html")]) == 0
+    paths = {c.get("path", "") for c in _commands((tmp_path / "v.html").read_text())}
+    assert any("/meshcat/trajectory/tube/" in p for p in paths)  # DP came from the file, no --dp
+    assert main(["plot", str(out), "-o", str(tmp_path / "f.png"), "-q"]) == 0
