@@ -408,3 +408,39 @@ def test_the_plans_summary_carries_its_feasibility():
     assert f["feasible"] is False
     assert f["motor_velocity"]["peak_deg_s"][4] == pytest.approx(27252.608 / 0.008, rel=1e-6)
     assert f["motor_velocity"]["ratio"][4] == pytest.approx(27252.608 / 0.008 / math.degrees(200), rel=1e-6)
+
+
+def test_a_slow_plan_is_feasible_and_strict_writes_it(tmp_path):
+    """8 cm in 2 s: every motor far below its limits at the plan's own times (the ramps from and
+    to rest are the servo stage's), so --strict writes the file; servo keeps the task's time."""
+    from helpers import line_task
+
+    _, text = line_task((0.6, 0.3, 1.0), (0.6, 0.22, 1.0), t1=2.0, dt=0.02, dp=0.001)
+    (tmp_path / "one.toml").write_text(text)
+    r = run("plan", "one.toml", "-o", "one.csv", "--strict", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "motors at the task's times: feasible" in r.stdout and (tmp_path / "one.csv").is_file()
+
+
+def test_a_period_too_long_for_the_tube_is_refused(tmp_path):
+    """Setpoints 0.7 s apart on a 7 cm line, then an 8 cm drop with the tool turning: the
+    straight motion between two setpoints would stray from the path by more than DP/2, so the
+    stream is refused (exit 2, no file)."""
+    text = PAPER_TEXT.replace("[-0.65, 0.60, 1.0]", "[-0.55, 0.55, 1.0]").replace("T = 1.0", "T = 2.0")
+    text = text.replace("[137.29, 1.0, 180.0]", "[135.0, 359.0, 0.0]")
+    text += ('\n[[segment]]\nshape = "line"\ndT = 0.004\n\n[[fulcrum]]\nposition = [-0.55, 0.55, 0.92]\n'
+             'T = 4.5\norientation = { euler = [135.0, 1.0, 10.0] }\n')
+    (tmp_path / "slow.toml").write_text(text)
+    r = run("servo", "slow.toml", "-o", "sp.csv", "--period", "0.7", cwd=tmp_path)
+    assert r.returncode == 2 and "use a shorter --period" in r.stderr, r.stdout + r.stderr
+    assert not (tmp_path / "sp.csv").exists()
+    assert run("servo", "slow.toml", "-o", "sp.csv", cwd=tmp_path).returncode == 0  # 2 ms: fine
+
+
+def test_a_widened_tube_is_reported(tmp_path):
+    """Free generation: the plan's own motion between AFPs strays beyond DP/2 (no AIFPs); the
+    servo bound there is the plan's own distance, and the summary says so."""
+    example = PAPER_PATH.parent / "correction_free.toml"
+    r = run("servo", str(example), "-o", str(tmp_path / "cf.csv"), "--timing", "fastest")
+    assert r.returncode == 0, r.stderr
+    assert re.search(r"the plan itself strays up to [0-9.e-]+ m .* in \d+ spline intervals", r.stdout)

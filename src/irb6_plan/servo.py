@@ -203,10 +203,11 @@ def feasibility(traj, limits: MotionLimits | None = None) -> Feasibility:
     PLAN2's motion is linear in the actuator coordinates between neighbouring fulcrums: span k
     has the constant velocity v_k = ΔΘa_k / Δt_k [rad/s]. At fulcrum k the velocity jumps from
     v_(k−1) to v_k; as an acceleration [rad/s²] this is (v_k − v_(k−1)) / ((Δt_(k−1) + Δt_k)/2),
-    what a servo sampling at the fulcrum times would see. The motion starts and ends at rest
-    (a zero-length span of zero velocity outside each end). Link coordinates Θ' are taken at
-    the fulcrums the same way (their span velocity is the mean over the span). ``limits``
-    defaults to the task's.
+    what a servo sampling at the fulcrum times would see. Accelerations are taken at the
+    interior fulcrums: starting from rest and stopping at the ends is the servo stage's
+    (:func:`servo` ramps up and down within the limits), not a property of the plan's times.
+    Link coordinates Θ' are taken at the fulcrums the same way (their span velocity is the
+    mean over the span). ``limits`` defaults to the task's.
     """
     lim = limits if limits is not None else getattr(traj.task, "limits", CONTROLLER_LIMITS)
     t = np.asarray(traj.t_s, dtype=float)
@@ -214,9 +215,12 @@ def feasibility(traj, limits: MotionLimits | None = None) -> Feasibility:
     for coords in (np.asarray(traj.actuator_rad), np.asarray(traj.link_rad)):
         dt = np.diff(t)
         v = np.diff(coords, axis=0) / dt[:, None]
-        vv = np.vstack([np.zeros((1, 5)), v, np.zeros((1, 5))])
-        span = np.concatenate([[0.0], dt, [0.0]])
-        a = np.diff(vv, axis=0) / (0.5 * (span[:-1] + span[1:]))[:, None]
+        # a[k] at fulcrum k + 1 (interior fulcrums only); a two-fulcrum plan has none.
+        a = np.diff(v, axis=0) / (0.5 * (dt[:-1] + dt[1:]))[:, None]
+        if len(a) == 0:
+            a = np.zeros((1, 5))
+        else:
+            a = np.vstack([np.zeros((1, 5)), a])  # row k is fulcrum k (the first has no corner)
         for x in (np.abs(v), np.abs(a)):
             j = np.argmax(x, axis=0)
             peaks.append(x[j, np.arange(5)])
@@ -384,6 +388,26 @@ def _check_points(geom: _Geometry, tube: _Tube, tool, s: np.ndarray):
     dist = _tube_distance(geom, tube, pos, k)
     bad = (dist > geom.tol[k]) | ~LIMITS.contains(th)
     return pos, dist, th, np.unique(k[bad])
+
+
+def _check_between_setpoints(geom: _Geometry, tube: _Tube, tool, s, q, period_s: float, source: str) -> None:
+    """A controller moves between two setpoints; the motion linear in the actuator coordinates
+    between neighbours must stay in the tube too (a long ``period_s`` would cut corners)."""
+    if len(s) < 2:
+        return
+    f = np.arange(1, DENSE) / DENSE
+    mid = (q[:-1, None, :] + f[:, None] * (q[1:] - q[:-1])[:, None, :]).reshape(-1, 5)
+    pos = forward_kinematics(from_actuators(mid), tool)[..., :3, 3]
+    k = geom.interval_of((s[:-1, None] + f * (s[1:] - s[:-1])[:, None]).ravel())
+    dist = _tube_distance(geom, tube, pos, k)
+    over = dist > geom.tol[k] * (1 + 1e-9)
+    if over.any():
+        i = int(np.argmax(dist - geom.tol[k]))
+        j = i // len(f)
+        raise ServoError(
+            f"{source}: with a servo period of {period_s:g} s the motion between setpoints {j + 1} and {j + 2} "
+            f"(linear in the actuator coordinates) strays {dist[i]:.3g} m from the path, more than the tube's "
+            f"{geom.tol[k[i]]:.3g} m: use a shorter --period")
 
 
 def _certify_geometry(geom: _Geometry, tube: _Tube, tool, source: str) -> int:
@@ -761,6 +785,7 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
         raise ServoError(f"{source}: the setpoints could not be certified within DP/2 of the ideal path "
                          f"after {MAX_REFINEMENTS} refinements")
     q, v, a, th, lv, la = _motion(geom.spline, s, sd, sdd)
+    _check_between_setpoints(geom, tube, task.tool, s, q, h, source)
     t_abs = mfp_t[0] + tk
     setpoint_seg = geom.seg[geom.interval_of(s)]
     r = _ratios(geom.spline, s, sd, sdd, lim)
@@ -782,6 +807,8 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
         "max_path_distance_m": float(np.nanmax(dist)) if np.isfinite(dist).any() else float("nan"),
         "DP_m": tube.dp_m,
         "setpoints_beside_corrections": int(np.sum(geom.beside[geom.interval_of(s)])),
+        "widened_intervals": int(geom.widened),
+        "plan_largest_distance_m": float(geom.plan_distance),
         "knots": int(len(geom.s)),
         "knots_added": int(added),
         "limits": {"motor_velocity_deg_s": np.rad2deg(lim.motor_velocity_rad_s).tolist(),
@@ -861,4 +888,8 @@ def format_servo_summary(summary: dict) -> str:
     lines.append(f"largest distance from the ideal path: {dist:.3e} m (DP/2 = {summary['DP_m'] / 2:.3e} m)"
                  + (f"; {summary['setpoints_beside_corrections']} setpoints beside a correction, measured "
                     "from the corrected fulcrums' chord" if summary["setpoints_beside_corrections"] else ""))
+    if summary["widened_intervals"]:
+        lines.append(f"  the plan itself strays up to {summary['plan_largest_distance_m']:.3e} m from the path between "
+                     f"its fulcrums (free generation has no AIFPs): in {summary['widened_intervals']} spline "
+                     f"intervals the bound is 1.1 x the plan's own distance, not DP/2")
     return "\n".join(lines)
