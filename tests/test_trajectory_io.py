@@ -65,3 +65,24 @@ def test_view_and_plot_read_every_format_and_draw_the_tube(tmp_path, traj, suffi
     paths = {c.get("path", "") for c in _commands((tmp_path / "v.html").read_text())}
     assert any("/meshcat/trajectory/tube/" in p for p in paths)  # DP came from the file, no --dp
     assert main(["plot", str(out), "-o", str(tmp_path / "f.png"), "-q"]) == 0
+
+
+def test_view_pose_takes_a_negative_first_angle(tmp_path, capsys):
+    from irb6_plan.cli import main
+
+    assert main(["view", "--pose", "-10,-90,0,0,0", "--html", str(tmp_path / "p.html")]) == 0
+    assert (tmp_path / "p.html").is_file()
+
+
+def test_view_task_and_pose_shows_the_pose_with_the_tasks_tool_and_path(tmp_path, capsys):
+    from test_faces import _commands
+
+    from irb6_plan.cli import main
+
+    out = tmp_path / "tp.html"
+    assert main(["view", "examples/paper_example.toml", "--pose", "135,-54.16,28.90,-91,0", "--html", str(out)]) == 0
+    assert "showing the pose with the tool and the path of examples/paper_example.toml" in capsys.readouterr().out
+    cmds = _commands(out.read_text())
+    paths = {c.get("path", "") for c in cmds}
+    assert any("/meshcat/trajectory/tube/" in p for p in paths)
+    assert not [c for c in cmds if c["type"] == "set_animation"]  # one pose: static

@@ -252,7 +252,17 @@ def cmd_view(args) -> int:
         th = _parse_pose(args.pose)
         if not bool(LIMITS.contains(th)):
             print("note: this pose is outside the joint limits", file=sys.stderr)
-        data = SceneData.single_pose(th, Tool(*args.tool) if args.tool else Tool())
+        tool = Tool(*args.tool) if args.tool else Tool()
+        if args.source is not None:  # the pose with the task's (or trajectory's) tool and path
+            _, dp, traj = _load_for_face(args.source, args.dp)
+            if traj is None:
+                raise PlanError(f"view {args.source} --pose: give a task file or a trajectory with its metadata")
+            if args.tool:
+                raise PlanError("view: --tool and a task file both give the tool; give one")
+            data = SceneData.from_trajectory(traj).with_pose(th)
+            print(f"showing the pose with the tool and the path of {args.source}")
+        else:
+            data = SceneData.single_pose(th, tool)
         animate = False
     else:
         if args.source is None:
@@ -372,9 +382,22 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _join_option_values(argv: list[str]) -> list[str]:
+    """``--pose -10,-90,0,0,0`` as ``--pose=-10,-90,0,0,0``: argparse takes a value that starts
+    with '-' for an option, and half the working space has a negative Θ'1."""
+    out, it = [], iter(argv)
+    for a in it:
+        if a == "--pose":
+            nxt = next(it, None)
+            out.append(a if nxt is None else f"--pose={nxt}")
+        else:
+            out.append(a)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_option_values(sys.argv[1:] if argv is None else list(argv)))
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return args.func(args)

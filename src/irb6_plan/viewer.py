@@ -87,6 +87,16 @@ class SceneData:
         pos, link, tool = _rows_and_tool(cols)
         return cls(np.full(len(pos), "SETPOINT"), cols["t_s"], pos, link, tool, dp_m, pos)
 
+    def with_pose(self, theta_rad) -> "SceneData":
+        """This scene's path, tube and markers, with the arm shown at one pose Θ' (5,) [rad]
+        (a first row of kind "POSE", which draws no marker; for a static scene)."""
+        from dataclasses import replace
+
+        th = np.asarray(theta_rad, dtype=float).reshape(1, 5)
+        p = forward_kinematics(th, self.tool)[:, :3, 3]
+        return replace(self, kind=np.concatenate([["POSE"], self.kind]), t_s=np.concatenate([[self.t_s[0]], self.t_s]),
+                       position_m=np.vstack([p, self.position_m]), link_rad=np.vstack([th, self.link_rad]))
+
     @classmethod
     def single_pose(cls, theta_rad, tool: Tool = Tool()) -> "SceneData":
         th = np.asarray(theta_rad, dtype=float).reshape(1, 5)
