@@ -15,6 +15,7 @@ from typing import Callable
 
 import numpy as np
 
+from .kinematics import Tool
 from .task import FRAMES, GENERATION_KINDS, MAX_MFP, MIN_MFP, SHAPES, Task, parse_task, task_to_toml
 
 __all__ = ["ask_chooser", "run_dialog"]
@@ -35,7 +36,7 @@ class _Asker:
 
     def number(self, prompt: str, *, positive=False, nonneg=False, greater=None) -> float:
         def parse(s: str) -> float:
-            v = float(s)
+            v = _to_float(s)
             if not math.isfinite(v):
                 raise ValueError(f"{s!r} is not finite")
             if positive and v <= 0:
@@ -53,7 +54,7 @@ class _Asker:
             parts = s.replace(",", " ").split()
             if len(parts) != n:
                 raise ValueError(f"give {n} numbers separated by spaces or commas")
-            vals = [float(x) for x in parts]
+            vals = [_to_float(x) for x in parts]
             if not all(math.isfinite(v) for v in vals):
                 raise ValueError("numbers must be finite")
             return vals
@@ -84,21 +85,17 @@ def run_dialog(input_fn: Callable[[str], str] = input, print_fn: Callable[..., N
     fulcrums, segments = [], []
     last_t = None
     nondefined = False
+    tool = Tool(l6, lam6)
     for i in range(n):
         print_fn(f"MFP {i + 1} of {n}")
-        pos = a.numbers("  x y z of the tool point [m]", 3)
-        t = a.number("  time T [s]", nonneg=True, greater=last_t)
+        while True:  # the paper checks each MFP as soon as it is entered
+            pos, t, ori = _ask_mfp(a, last_t)
+            why = _check_mfp(i, pos, t, ori, tool)
+            if not why:
+                break
+            print_fn(f"  not accepted: {why}; MFP {i + 1} again")
         last_t = t
-        if a.yes("  is the orientation defined?"):
-            if a.yes("  is it to be computed in a coordinate system?"):
-                frame = a.choice("  which coordinate system", FRAMES)
-                e = a.numbers(f"  Euler angles Phi Theta Psi in the {frame} system [deg]", 3)
-                ori = {"euler": e, "frame": frame}
-            else:
-                ori = {"euler": a.numbers("  Euler angles Phi Theta Psi [deg]", 3)}
-        else:
-            nondefined = True
-            ori = {"psi": a.number("  Psi (Phi and Theta follow the position) [deg]")}
+        nondefined = nondefined or "psi" in ori
         fulcrums.append({"position": pos, "T": t, "orientation": ori})
         if i < n - 1:
             shape = a.choice(f"  shape of the segment to MFP {i + 2}", SHAPES)
@@ -113,15 +110,60 @@ def run_dialog(input_fn: Callable[[str], str] = input, print_fn: Callable[..., N
     kind = a.choice("kind of generation", GENERATION_KINDS)
     gen = {"kind": kind, "DP": dp, "DF": df}
     if kind != "free":
-        gen["DFW"] = a.ask("admissible orientation error DFW [deg]", _float_in(0.0, 360.0))
+        gen["DFW"] = a.ask("orientation error DFW that sets the division of the actuator coordinates "
+                           "between fulcrums [deg]", _float_in(0.0, 360.0))
     data = {"tool": {"l6": l6, "lambda6": lam6}, "generation": gen, "fulcrum": fulcrums, "segment": segments}
     task = parse_task(data, "<dialog>")
     return task, task_to_toml(task)
 
 
+def _ask_mfp(a: _Asker, last_t):
+    """One MFP's questions: position, time, and the orientation (defined and given, defined and
+    computed in a frame of Figure 1, or nondefined)."""
+    pos = a.numbers("  x y z of the tool point [m]", 3)
+    t = a.number("  time T [s]", nonneg=True, greater=last_t)
+    if a.yes("  is the orientation defined?"):
+        if a.yes("  is it to be computed in a coordinate system?"):
+            frame = a.choice("  which coordinate system", FRAMES)
+            # Computed: the tool frame is the frame of Figure 1 at the point (Φ = Θ = Ψ = 0 in it).
+            return pos, t, {"euler": [0.0, 0.0, 0.0], "frame": frame}
+        return pos, t, {"euler": a.numbers("  Euler angles Phi Theta Psi [deg]", 3)}
+    return pos, t, {"psi": a.number("  Psi (Phi and Theta follow the position) [deg]")}
+
+
+MFP_CHECK_TOL_M = 1e-3
+"""The constraint tolerance [m] of the dialog's check of each MFP as it is entered (DP is asked
+only at the end; planning checks again with the task's own tolerance, DP/2 by default)."""
+
+
+def _check_mfp(i: int, pos, t, ori, tool: Tool) -> str:
+    """Why MFP i cannot be planned (the constraint equation, the working space), or ''."""
+    from .errors import PlanError
+    from .plan2.mfp import resolve_mfp
+    from .task import MainFulcrum, Orientation
+
+    o = (Orientation(True, tuple(ori["euler"]), ori.get("frame", "cartesian")) if "euler" in ori
+         else Orientation(False, None, "cartesian", ori["psi"]))
+    try:
+        resolve_mfp(i, MainFulcrum(tuple(pos), t, o), tool, MFP_CHECK_TOL_M, f"MFP {i + 1}")
+    except PlanError as exc:
+        return str(exc)
+    return ""
+
+
+def _to_float(s: str) -> float:
+    try:
+        return float(s)
+    except ValueError:
+        raise ValueError(f"{s!r} is not a number") from None
+
+
 def _int_in(lo: int, hi: int):
     def parse(s: str) -> int:
-        v = int(s)
+        try:
+            v = int(s)
+        except ValueError:
+            raise ValueError(f"{s!r} is not a whole number") from None
         if not lo <= v <= hi:
             raise ValueError(f"{v} is not in {lo}..{hi}")
         return v
@@ -131,7 +173,7 @@ def _int_in(lo: int, hi: int):
 
 def _float_in(lo: float, hi: float):
     def parse(s: str) -> float:
-        v = float(s)
+        v = _to_float(s)
         if not (math.isfinite(v) and lo < v <= hi):
             raise ValueError(f"{s!r} must be in ({lo:g}, {hi:g}]")
         return v
