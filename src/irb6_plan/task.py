@@ -50,12 +50,15 @@ DEFAULT_MAX_FULCRUMS = 1_000_000
 @dataclass(frozen=True)
 class Orientation:
     """An MFP's orientation: ``defined`` Euler angles Φ, Θ, Ψ [deg] in a ``frame`` of Figure 1,
-    or ``nondefined`` with only Ψ [deg] set (Φ and Θ then follow the position)."""
+    or ``nondefined`` with only Ψ [deg] set (Φ and Θ then follow the position). ``phi_auto``:
+    the file gave Φ as "auto" (Cartesian frame): Φ comes from the constraint equation and
+    ``euler_deg[0]`` is only a hint, the azimuth of the point."""
 
     defined: bool
     euler_deg: tuple[float, float, float] | None = None
     frame: str = "cartesian"
     psi_deg: float = 0.0
+    phi_auto: bool = False
 
 
 @dataclass(frozen=True)
@@ -213,9 +216,15 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
             rd.fail(f"{p}.orientation", o, "must be a table: { euler = [...] } or { psi = ... }")
         if "euler" in o:
             rd.table(o, f"{p}.orientation", {"euler", "frame"}, {"euler"})
-            e = rd.vector(o, "euler", f"{p}.orientation.euler", 3)
+            raw = o["euler"]
+            auto = isinstance(raw, list) and len(raw) == 3 and raw[0] == "auto"
+            e = rd.vector({"euler": [0.0, *raw[1:]] if auto else raw}, "euler", f"{p}.orientation.euler", 3)
             frame = rd.choice(o, "frame", f"{p}.orientation.frame", FRAMES, default="cartesian")
-            ori = Orientation(True, e, frame)
+            if auto and frame != "cartesian":
+                rd.fail(f"{p}.orientation.euler", raw, 'Φ = "auto" is for Euler angles in the cartesian frame')
+            if auto:
+                e = (math.degrees(math.atan2(pos[1], pos[0])), *e[1:])
+            ori = Orientation(True, e, frame, phi_auto=auto)
         elif "psi" in o:
             rd.table(o, f"{p}.orientation", {"psi"}, {"psi"})
             ori = Orientation(False, None, "cartesian", rd.number(o, "psi", f"{p}.orientation.psi"))
@@ -356,7 +365,8 @@ def task_to_toml(task: Task) -> str:
         o = f.orientation
         if o.defined:
             frame = "" if o.frame == "cartesian" else f', frame = "{o.frame}"'
-            lines.append(f"orientation = {{ euler = [{', '.join(_fmt(v) for v in o.euler_deg)}]{frame} }}   # deg")
+            vals = ['"auto"' if o.phi_auto else _fmt(o.euler_deg[0])] + [_fmt(v) for v in o.euler_deg[1:]]
+            lines.append(f"orientation = {{ euler = [{', '.join(vals)}]{frame} }}   # deg")
         else:
             lines.append(f"orientation = {{ psi = {_fmt(o.psi_deg)} }}   # deg, nondefined")
         if i < len(task.segments):

@@ -103,8 +103,8 @@ def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float
     phi, ok = solve_phi_for_constraint(p, e[1], e[2], tool, phi_hint=e[0])
     projected = e.copy()
     projected[0] = float(phi)
-    # A nondefined orientation is the planner's to choose: Φ always comes from the constraint.
-    if not ok or (f.orientation.defined and abs(residual) > constraint_tol_m):
+    # Φ = "auto" and a nondefined orientation are the planner's to choose: always projected.
+    if not ok or (f.orientation.defined and not f.orientation.phi_auto and abs(residual) > constraint_tol_m):
         near = pose_matrix(p, projected)
         raise ConstraintError(
             f"{where}: violates the constraint equation of the 5-DOF arm: residual {residual:.3e} m "

@@ -1,0 +1,31 @@
+"""Φ = "auto" in a task file: Φ from the constraint equation, so the user need not compute it."""
+
+import math
+import tomllib
+
+import pytest
+from helpers import K_EULER, PAPER_TEXT, paper_variant
+
+from irb6_plan import TaskError, plan
+from irb6_plan.task import parse_task, task_to_toml
+
+
+def test_phi_auto_takes_the_constraints_value():
+    """For l6 = 0 the constraint puts the roll axis in the plane of the column axis and the tool
+    point: Φ = atan2(y, x) = atan2(0.6, −0.65) = 137.2906° at K (by hand), exactly satisfied."""
+    task = paper_variant((K_EULER, 'orientation = { euler = ["auto", 1.0, 180.0] }'), name="auto.toml")
+    traj = plan(task, verify=False)
+    k = traj.summary["mfp_constraint"][1]
+    assert abs(k["residual_m"]) < 1e-15 and k["phi_change_deg"] == 0.0
+    assert math.degrees(traj.euler_rad[-1, 0]) == pytest.approx(math.degrees(math.atan2(0.6, -0.65)), abs=1e-12)
+    assert len(traj) == 898
+    again = parse_task(tomllib.loads(task_to_toml(task)), "again.toml")  # written back as "auto"
+    assert again.fulcrums[1].orientation.phi_auto and again.fulcrums[1] == task.fulcrums[1]
+
+
+def test_phi_auto_is_for_the_cartesian_frame_only():
+    text = PAPER_TEXT.replace(K_EULER, 'orientation = { euler = ["auto", 1.0, 180.0], frame = "spherical" }')
+    with pytest.raises(TaskError, match=r"euler' = \['auto', 1.0, 180.0\]: Φ = \"auto\" is for"):
+        parse_task(tomllib.loads(text), "bad.toml")
+    with pytest.raises(TaskError, match=r"euler\[0\]' = 'AUTO': must be a number"):
+        parse_task(tomllib.loads(PAPER_TEXT.replace(K_EULER, 'orientation = { euler = ["AUTO", 1.0, 180.0] }')), "b")
