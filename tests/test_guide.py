@@ -1,0 +1,30 @@
+"""docs/guide.md runs: its task file, every command and its Python block, in a fresh folder."""
+
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+GUIDE = (Path(__file__).parent.parent / "docs" / "guide.md").read_text()
+
+
+def test_the_guide_runs_as_written(tmp_path, monkeypatch):
+    toml = re.search(r"```toml\n(.*?)\n```", GUIDE, re.S).group(1)
+    (tmp_path / "first.toml").write_text(toml + "\n")
+    commands = [line for block in re.findall(r"```sh\n(.*?)\n```", GUIDE, re.S) for line in block.splitlines()]
+    assert len(commands) == 5
+    for line in commands:
+        words = shlex.split(line)
+        assert words[0] == "irb6-plan"
+        r = subprocess.run([sys.executable, "-m", "irb6_plan.cli", *words[1:]], capture_output=True, text=True,
+                           cwd=tmp_path)
+        assert r.returncode == 0, (line, r.stderr)
+    for name in ("first.csv", "first.csv.meta.json", "first.html", "first.png", "first_setpoints.csv",
+                 "first_speeds.png"):
+        assert (tmp_path / name).is_file(), name
+    code = re.search(r"```python\n(.*?)\n```", GUIDE, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    ns: dict = {}
+    exec(compile(code, "docs/guide.md", "exec"), ns)
+    assert len(ns["same"]) == len(ns["traj"]) and ns["traj"].summary["corrections_count"] == 0
