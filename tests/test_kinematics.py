@@ -328,3 +328,13 @@ def test_out_arrays(rng):
         forward_kinematics(th, out=np.empty((10, 4, 4)))
     with pytest.raises(KinematicsInputError, match=r"shape \(70000, 5\)"):
         inverse_kinematics_batch(T, out=np.empty((70000, 4)))
+
+
+def test_singular_state_is_an_int_flag():
+    import enum
+
+    assert issubclass(SingularState, enum.IntFlag)
+    assert SingularState(4) is SingularState.ROLL_VERTICAL
+    both = SingularState.STRETCHED | SingularState.THETA5_DOUBLE
+    assert SingularState.describe(both) == ["stretched", "theta5_double"]
+    assert SingularState.from_names("stretched+theta5_double") == both == 17

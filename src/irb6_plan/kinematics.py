@@ -17,6 +17,7 @@ The tool frame has the axes of R5 (its z axis is the roll axis) and its origin a
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -74,14 +75,14 @@ class Tool:
         return np.array([self.l6, 0.0, self.lambda6])
 
 
-class SingularState:
-    """Bit flags of the singular states of docs/model.md, as returned by :func:`singular_states`.
+class SingularState(enum.IntFlag):
+    """Bit flags of the singular states (docs/model.md), as returned by :func:`singular_states`.
 
     Rank loss of the 6x5 Jacobian: ``STRETCHED`` (Θ'3 − Θ'2 = 0° or 180°, the elbow
     solutions merge) and ``COLUMN_ROLL_ALIGNED`` (the roll axis on the column axis).
     Degenerate inverse formulas with full rank: ``ROLL_VERTICAL`` (Θ'4 = ±90°: only Φ + Ψ is
     defined), ``FLANGE_ON_AXIS`` (Θ'1 fixed by the roll axis only) and ``THETA5_DOUBLE``
-    (Θ'5 and Θ'5 ± 360° both inside the window).
+    (Θ'5 and Θ'5 ± 360° both inside the window). ``SingularState(4)`` is ROLL_VERTICAL.
     """
 
     NONE = 0
@@ -91,18 +92,23 @@ class SingularState:
     FLANGE_ON_AXIS = 8
     THETA5_DOUBLE = 16
     RANK_LOSS = STRETCHED | COLUMN_ROLL_ALIGNED
-    NAMES = {
-        STRETCHED: "stretched",
-        COLUMN_ROLL_ALIGNED: "column_roll_aligned",
-        ROLL_VERTICAL: "roll_vertical",
-        FLANGE_ON_AXIS: "flange_on_axis",
-        THETA5_DOUBLE: "theta5_double",
-    }
 
     @classmethod
     def describe(cls, flags: int) -> list[str]:
-        """The names of the states set in ``flags``."""
-        return [name for bit, name in cls.NAMES.items() if int(flags) & bit]
+        """The names of the states set in ``flags``, lower case (as in the CSV)."""
+        return [s.name.lower() for s in _SINGLE_STATES if int(flags) & s]
+
+    @classmethod
+    def from_names(cls, names: str) -> "SingularState":
+        """The flags of names joined by '+' (the CSV's ``singular_states`` cell)."""
+        out = cls.NONE
+        for n in filter(None, names.split("+")):
+            out |= cls[n.upper()]
+        return out
+
+
+_SINGLE_STATES = (SingularState.STRETCHED, SingularState.COLUMN_ROLL_ALIGNED, SingularState.ROLL_VERTICAL,
+                  SingularState.FLANGE_ON_AXIS, SingularState.THETA5_DOUBLE)
 
 
 def _as_array(x, last: tuple[int, ...], name: str) -> np.ndarray:

@@ -221,9 +221,6 @@ def meta_path(csv_path: str | Path) -> Path:
     return p.with_name(p.name + ".meta.json")
 
 
-_STATE_BITS = {name: bit for bit, name in SingularState.NAMES.items()}
-
-
 def _read_trajectory(p: Path) -> "Trajectory":
     import tomllib
 
@@ -265,8 +262,7 @@ def _read_trajectory(p: Path) -> "Trajectory":
             path_distance_m=np.asarray(cols["path_distance_m"], dtype=float),
             tube_distance_m=np.asarray(cols["tube_distance_m"], dtype=float),
             orientation_error_rad=rad(np.asarray(cols["orientation_error_deg"], dtype=float)),
-            states=np.array([sum(_STATE_BITS[n] for n in str(v).split("+") if n) for v in cols["singular_states"]],
-                            dtype=np.int64),
+            states=np.array([int(SingularState.from_names(str(v))) for v in cols["singular_states"]], dtype=np.int64),
             pinocchio_position_error_m=np.asarray(cols["pinocchio_position_error_m"], dtype=float),
             pinocchio_orientation_error_rad=rad(np.asarray(cols["pinocchio_orientation_error_deg"], dtype=float)),
             sigma_min=np.asarray(cols["sigma_min"], dtype=float))
