@@ -181,3 +181,137 @@ def test_view_animates_setpoints_in_real_time(tmp_path):
     times = [k["time"] for k in anim["animations"][0]["clip"]["tracks"][0]["keys"]]
     assert duration > 5.0
     assert len(times) == int(np.ceil(duration * 30)) + 1
+
+
+PATH_NODES = ("/trajectory/ideal_path", "/trajectory/tube", "/trajectory/MFP", "/trajectory/AFPs",
+              "/trajectory/AIFPs")
+PATH_SPAN = 0.35
+"""The path's drawn pixels span at least this share of the frame's width or height (measured:
+0.49 of the width; the old whole-arm camera drew the paper's 5 cm line 0.013 wide)."""
+PATH_PIXELS = 0.002
+"""... and cover at least this share of the frame's pixels (measured 0.0059; old camera 0.00007)."""
+
+
+def _page(html: str) -> dict:
+    return json.loads(re.search(r"var IRB6_PAGE = (\{.*?\});\n", html, re.S).group(1))
+
+
+def _without_path(text: str) -> str:
+    cmds = json.loads(re.search(r"var commands = (\[.*?\]);", text, re.S).group(1))
+    keep = [c for c, d in zip(cmds, _commands(text), strict=True)
+            if not any(n in d.get("path", "") for n in PATH_NODES)]
+    return text.replace(json.dumps(cmds), json.dumps(keep))
+
+
+def _path_pixels(full: Path, bare: Path) -> tuple[float, float]:
+    """(span, share) of the pixels that differ between a page and the same page without the
+    path's commands: the largest side of their bounding box as a share of the frame's side,
+    and their count as a share of the frame."""
+    from PIL import Image
+
+    a, b = (np.asarray(Image.open(p).convert("RGB")).astype(int) for p in (full, bare))
+    diff = np.abs(a - b).sum(-1) > 30
+    ys, xs = np.nonzero(diff)
+    if len(xs) == 0:
+        return 0.0, 0.0
+    span = max((np.ptp(xs) + 1) / diff.shape[1], (np.ptp(ys) + 1) / diff.shape[0])
+    return float(span), float(diff.mean())
+
+
+@pytest.mark.skipif(CHROMIUM is None and not os.environ.get("CI"),
+                    reason="headless Chromium not installed (.ci/run installs it; CI fails without it)")
+def test_chromium_frames_the_path_and_zooms_out_to_the_arm(tmp_path):
+    """The paper's 5 cm line fills the path view (the default); '#arm' (the page's key A and its
+    button call the same view) zooms out until the path is small again and the arm is whole."""
+    assert CHROMIUM, "Chromium is required in CI (Debian package chromium)"
+    html = tmp_path / "scene.html"
+    assert main(["view", str(PAPER), "--html", str(html), "--no-animation"]) == 0
+    bare = tmp_path / "bare.html"
+    bare.write_text(_without_path(html.read_text()))
+    shots = {}
+    for view in ("", "#arm"):
+        for name, page in (("full", html), ("bare", bare)):
+            png = tmp_path / f"{name}{view.strip('#')}.png"
+            _screenshot_uri(page.as_uri() + view, png, tmp_path)
+            shots[name, view] = png
+    span, share = _path_pixels(shots["full", ""], shots["bare", ""])
+    assert span > PATH_SPAN and share > PATH_PIXELS, f"path view: span {span:.3f}, pixels {share:.5f}"
+    arm_span, arm_share = _path_pixels(shots["full", "#arm"], shots["bare", "#arm"])
+    assert 0 < arm_span < span / 4, f"whole-arm view: span {arm_span:.3f} (path view {span:.3f})"
+    assert _orange_pixels(shots["full", "#arm"]) > 2000  # the arm is in the whole-arm view
+
+
+def _screenshot_uri(uri: str, png: Path, tmp_path: Path) -> None:
+    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+           "--use-angle=swiftshader", "--disable-quic", "--no-first-run", "--disable-background-networking",
+           "--disable-component-update", "--disable-sync", f"--user-data-dir={tmp_path / 'chromium'}",
+           "--window-size=900,700", "--virtual-time-budget=4000", f"--screenshot={png}", uri]
+    subprocess.run(cmd, capture_output=True, timeout=120, check=False)
+    assert png.exists(), "Chromium wrote no screenshot"
+
+
+def test_page_has_legend_views_and_readout_matching_the_animation(tmp_path):
+    from irb6_plan.pinocchio_model import IRb6Pinocchio
+    from irb6_plan.plan2 import plan
+    from irb6_plan.task import load_task
+
+    out = tmp_path / "scene.html"
+    assert main(["view", str(PAPER), "--html", str(out)]) == 0
+    text = out.read_text()
+    page = _page(text)
+    labels = " | ".join(item["label"] for item in page["legend"])
+    for word in ("MFP", "AFP", "AIFP", "ideal path", "tube: DP = 0.2 mm", "tool frame"):
+        assert word in labels
+    assert "SETPOINT" not in labels
+    assert 'id="irb6-legend"' in text and "frame the path [P]" in text and "whole arm [A]" in text
+    assert page["view"] == "path" and set(page["views"]) == {"path", "arm"}
+    # The readout has one row per animation frame: the clip's keys are frame numbers at the
+    # clip's fps, and the page takes the row round(clip time [s] · rate).
+    r = page["readout"]
+    anim = [c for c in _commands(text) if c["type"] == "set_animation"][0]
+    track = [a for a in anim["animations"] if a["path"] == "/meshcat/trajectory/tool_frame"][0]
+    keys = [t for t in track["clip"]["tracks"] if t["name"] == ".position"][0]["keys"]
+    assert len(r["t_s"]) == len(keys) == 31 and r["rate_hz"] == pytest.approx(30.0)
+    assert [k["time"] for k in keys] == pytest.approx(range(31)) and track["clip"]["fps"] == r["rate_hz"]
+    # Each row's tool point is the tool frame's position in the animation at that frame.
+    pos = np.array([k["value"] for k in keys])
+    assert np.array(r["position_m"]) == pytest.approx(pos, abs=2e-6)
+    traj = plan(load_task(PAPER))
+    th = np.deg2rad(np.array(r["link_deg"]))
+    sig = IRb6Pinocchio(traj.task.tool).singularity(th).sigma_min
+    assert np.array(r["sigma_min"]) == pytest.approx(sig, abs=2e-6)
+    from irb6_plan import to_actuators
+
+    assert np.array(r["actuator_deg"]) == pytest.approx(np.rad2deg(to_actuators(th)), rel=1e-5)
+    assert r["t0_s"] == 0.0 and r["t_s"][-1] == pytest.approx(1.0)
+    assert any("roll_vertical" in s for s in r["singular"])  # the example passes Θ'4 = −90°
+
+
+@pytest.mark.skipif(CHROMIUM is None and not os.environ.get("CI"),
+                    reason="headless Chromium not installed (.ci/run installs it; CI fails without it)")
+def test_chromium_readout_follows_the_animation_clock(tmp_path):
+    """In the browser the readout's div is rewritten from meshcat's animation clock: it leaves
+    frame 0 while the animation plays, and after scrubbing to 0.5 s (meshcat's own seek, as
+    its time slider does) it shows frame 15 of 31 with that frame's values. (Headless Chromium's
+    virtual time runs requestAnimationFrame rarely, so the test calls the loop's step itself
+    after scrubbing.)"""
+    assert CHROMIUM, "Chromium is required in CI (Debian package chromium)"
+    out = tmp_path / "scene.html"
+    assert main(["view", str(PAPER), "--html", str(out)]) == 0
+    text = out.read_text()
+    scrub = ("<script>setTimeout(function () { viewer.animator.pause(); viewer.animator.seek(0.5); "
+             "irb6Readout(); }, 1500);</script>")  # the page's rAF loop calls irb6Readout too
+    page = tmp_path / "scrub.html"
+    page.write_text(text.replace("</body>", scrub + "\n</body>"))
+    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+           "--use-angle=swiftshader", "--no-first-run", f"--user-data-dir={tmp_path / 'chromium'}",
+           "--window-size=900,700", "--virtual-time-budget=6000", "--dump-dom", page.as_uri()]
+    dom = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False).stdout
+    m = re.search(r'<div id="irb6-readout"[^>]*data-frame="(\d+)"[^>]*data-shown="(\d+)"[^>]*>(.*?)</div>',
+                  dom, re.S)
+    assert m, "no readout in the page"
+    frame, shown, shown_text = int(m.group(1)), int(m.group(2)), m.group(3)
+    assert frame == 15 and shown >= 3, f"frame {frame}, {shown} updates"
+    r = _page(text)["readout"]
+    assert "0.500 s   (frame 16 of 31)" in shown_text
+    assert f"{r['sigma_min'][15]:.4f}" in shown_text and f"{r['link_deg'][15][0]:.2f}" in shown_text

@@ -5,6 +5,13 @@ self-contained HTML file that opens offline.
 meshcat and Pinocchio's visualizer are imported here only. Offline scenes are recorded by
 :class:`RecordingWindow` (it stands in for meshcat's server connection and keeps every
 command) and replayed in order by the HTML file, with meshcat's own viewer script inlined.
+
+The HTML page adds what an engineer needs beside the 3-D scene: a legend of the markers, a
+readout of the time, the link and actuator coordinates and σ_min that follows meshcat's
+animation clock (playing or scrubbed), and two camera views, the path (the default: the
+paper's 5 cm line fills the frame) and the whole arm (key ``A``, back with ``P``, or the
+buttons in the legend). :func:`pose_readout` computes the readout, for the page and for the
+teach-pendant notebook alike.
 """
 
 from __future__ import annotations
@@ -19,12 +26,24 @@ import numpy as np
 from .kinematics import Tool, forward_kinematics
 from .urdf import link_to_urdf, urdf_path
 
-__all__ = ["RecordingWindow", "Scene", "SceneData", "scene_html", "write_html"]
+__all__ = ["RecordingWindow", "Scene", "SceneData", "format_readout", "pose_readout", "scene_html",
+           "write_html"]
 
 COLOURS = {"MFP": 0xD62728, "AFP": 0x1F77B4, "AIFP": 0x2CA02C, "SETPOINT": 0x9467BD, "path": 0x222222,
            "tube": 0xF5C518}
 MIN_DRAWN_TUBE_RADIUS_M = 0.004
-"""The tube is drawn at least this thick [m] (scaled up from DP/2 so that it can be seen)."""
+"""The tube is drawn at least this thick [m] (scaled up from DP/2 so that it can be seen), on a
+path of :data:`FULL_SIZE_PATH_M` or more; markers and the tube shrink with a smaller path."""
+FULL_SIZE_PATH_M = 0.5
+"""A path this long (bounding-box diagonal) [m] or longer has markers at their full size."""
+PATH_FILL = 0.6
+"""The path view puts the path's bounding sphere in this share of the frame's height."""
+CAMERA_FOV_DEG = 75.0
+"""meshcat's default camera: vertical field of view [deg]."""
+VIEW_SHIFTED = ("/meshcat", "/Grid", "/Axes")
+"""The scene's nodes moved by a camera view (see :meth:`Scene.set_view`)."""
+COLUMN_TOP_M = 1.2
+"""Height of the arm's shoulder region [m], for the whole-arm view."""
 MAX_TUBE_PIECES = 400
 MAX_FRAMES = 900
 
@@ -116,8 +135,14 @@ class Scene:
         self.viz.loadViewerModel(rootNodeName="irb6")
         self.viz.display(link_to_urdf(data.link_rad[0]))
         self.tube_scale = 1.0
+        self.marker_scale = _marker_scale(data.path_m)
+        self.frame_t_s = data.t_s[:1] - data.t_s[0]
+        self.frame_link_rad = data.link_rad[:1]
+        self.frame_rate = 0.0
         self._draw_static()
-        self._set_camera()
+        self.views = camera_views(data.path_m, data.position_m)
+        self.view = "path" if _extent(data.path_m) > 1e-3 else "arm"
+        self.set_view(self.view)
 
     @staticmethod
     def _add_tool_visual(pin, model, visual, tool: Tool) -> None:
@@ -131,7 +156,7 @@ class Scene:
         fr = model.frames[flange]
         rot = _align(np.array([0.0, 0.0, 1.0]), np.array([tool.l6, 0.0, tool.lambda6]) / length)
         placement = fr.placement * pin.SE3(rot, 0.5 * np.array([tool.l6, 0.0, tool.lambda6]))
-        geom = pin.GeometryObject("tool", fr.parentJoint, placement, coal.Cylinder(0.008, length))
+        geom = pin.GeometryObject("tool", fr.parentJoint, placement, coal.Cylinder(0.005, length))
         geom.meshColor = np.array([0.1, 0.1, 0.1, 1.0])
         visual.addGeometryObject(geom)
 
@@ -139,6 +164,7 @@ class Scene:
         import meshcat.geometry as g
 
         d = self.data
+        k = self.marker_scale
         root = self.vis["trajectory"]
         if len(d.path_m) >= 2:
             root["ideal_path"].set_object(g.Line(g.PointsGeometry(d.path_m.T.astype(np.float32)),
@@ -148,40 +174,62 @@ class Scene:
             if sel.any():
                 pts = d.position_m[sel].T.astype(np.float32)
                 root[f"{kind}s"].set_object(g.Points(g.PointsGeometry(pts, color=None),
-                                                     g.PointsMaterial(size=size, color=COLOURS[kind])))
-        for k, p in enumerate(d.position_m[d.kind == "MFP"]):
-            root[f"MFP_spheres/{k}"].set_object(g.Sphere(0.012), g.MeshLambertMaterial(color=COLOURS["MFP"]))
+                                                     g.PointsMaterial(size=size * k, color=COLOURS[kind])))
+        for i, p in enumerate(d.position_m[d.kind == "MFP"]):
+            root[f"MFP_spheres/{i}"].set_object(g.Sphere(0.012 * k), g.MeshLambertMaterial(color=COLOURS["MFP"]))
             T = np.eye(4)
             T[:3, 3] = p
-            root[f"MFP_spheres/{k}"].set_transform(T)
+            root[f"MFP_spheres/{i}"].set_transform(T)
         if d.dp_m is not None and len(d.path_m) >= 2:
             radius = d.dp_m / 2
-            self.tube_scale = max(1.0, MIN_DRAWN_TUBE_RADIUS_M / radius)
+            self.tube_scale = max(1.0, MIN_DRAWN_TUBE_RADIUS_M * k / radius)
             pts = d.path_m
             step = max(1, int(np.ceil((len(pts) - 1) / MAX_TUBE_PIECES)))
             pts = np.vstack([pts[::step], pts[-1:]])
             mat = g.MeshLambertMaterial(color=COLOURS["tube"], opacity=0.35, transparent=True)
-            for k in range(len(pts) - 1):
-                a, b = pts[k], pts[k + 1]
+            for i in range(len(pts) - 1):
+                a, b = pts[i], pts[i + 1]
                 length = float(np.linalg.norm(b - a))
                 if length < 1e-9:
                     continue
-                node = root[f"tube/{k}"]
+                node = root[f"tube/{i}"]
                 node.set_object(g.Cylinder(length, radius * self.tube_scale), mat)
                 node.set_transform(_cylinder_pose(a, b))
-        root["tool_frame"].set_object(g.triad(0.12))
+        root["tool_frame"].set_object(g.triad(max(0.12 * k, 0.02)))
         root["tool_frame"].set_transform(forward_kinematics(d.link_rad[0], d.tool))
 
-    def _set_camera(self) -> None:
-        """Look at the middle between the column and the task from the side of the arm's
-        plane (90° from the task's azimuth), 1.2 m above it. meshcat's camera offset is given
-        as (x, z, −y) in its y-up frame."""
-        task = self.data.position_m.mean(axis=0)
-        centre = 0.5 * (task + np.array([0.0, 0.0, 0.6]))
-        side = np.arctan2(task[1], task[0]) - 0.5 * np.pi
-        dx, dy = 2.5 * np.cos(side), 2.5 * np.sin(side)
-        self.vis["/Cameras/default"].set_transform(_translation(centre))
-        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [float(dx), 1.2, float(-dy)])
+    def set_view(self, name: str) -> None:
+        """Point the camera at the path (``"path"``) or at the whole arm (``"arm"``); see
+        :func:`camera_views`. meshcat's camera (0.3.2) always looks at the world origin, so
+        the scene (the robot and trajectory under ``/meshcat``, the grid and the axes) is
+        shifted to bring the view's centre there, and the camera is placed at the view's
+        offset from it; orbiting then turns about that centre. Works on a live server as in
+        the page (whose keys P and A send the same two views)."""
+        centre, offset = self.views[name]
+        self.view = name
+        for node in VIEW_SHIFTED:
+            self.vis[node].set_transform(_translation(-np.asarray(centre)))
+        self.vis["/Cameras/default"].set_transform(np.eye(4))
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", _y_up(offset))
+
+    def legend(self) -> list[dict]:
+        """What the scene shows, for the page's legend: label, CSS colour and shape of each
+        marker kind present, the ideal path, the tube (with DP and how much it is thickened)
+        and the tool frame."""
+        d = self.data
+        names = {"MFP": "MFP: main fulcrum (task point)", "AFP": "AFP: fulcrum on the ideal path",
+                 "AIFP": "AIFP: fulcrum between AFPs, in the tube", "SETPOINT": "SETPOINT: servo sample"}
+        items = [{"label": names[kind], "colour": f"#{COLOURS[kind]:06x}", "shape": "dot"}
+                 for kind in ("MFP", "AFP", "AIFP", "SETPOINT") if np.any(d.kind == kind)]
+        if len(d.path_m) >= 2:
+            items.append({"label": "ideal path" if "SETPOINT" not in d.kind else "setpoint path",
+                          "colour": f"#{COLOURS['path']:06x}", "shape": "line"})
+        if d.dp_m is not None and len(d.path_m) >= 2:
+            drawn = f", drawn {self.tube_scale:.3g}× thicker" if self.tube_scale > 1 else ""
+            items.append({"label": f"tube: DP = {d.dp_m * 1e3:.4g} mm{drawn}", "colour": f"#{COLOURS['tube']:06x}",
+                          "shape": "band"})
+        items.append({"label": "tool frame: x red, y green, z blue", "colour": "#d62728", "shape": "triad"})
+        return items
 
     def animate(self, fps: int = 30) -> int:
         """Record the trajectory as a meshcat animation in real time (play, scrub, loop with
@@ -206,7 +254,17 @@ class Scene:
                 frame["trajectory/tool_frame"].set_transform(tool_T[k])
         self.viz.viewer = live
         self.vis.set_animation(anim, play=True, repetitions=0)
+        self.frame_t_s, self.frame_link_rad, self.frame_rate = times - d.t_s[0], q, rate
         return frames
+
+    def readout(self) -> dict:
+        """The page's readout, one entry per animation frame (one for a still scene): time from
+        the start [s] and :func:`pose_readout` of the frame's link coordinates."""
+        out = pose_readout(self.frame_link_rad, self.data.tool)
+        out["t_s"] = self.frame_t_s
+        out["t0_s"] = float(self.data.t_s[0])
+        out["rate_hz"] = self.frame_rate
+        return out
 
 
 def _rows_and_tool(cols: dict):
@@ -219,6 +277,103 @@ def _rows_and_tool(cols: dict):
     p5, r5 = flange_position_and_rotation(link)
     local = np.einsum("nji,nj->ni", r5, pos - p5)
     return pos, link, Tool(float(np.median(local[:, 0])), float(np.median(local[:, 2])))
+
+
+def pose_readout(theta_rad, tool: Tool = Tool(), model=None) -> dict:
+    """What the readout shows at link coordinates Θ' (n, 5) or (5,) [rad]: the tool point
+    ``position_m``, the ZYZ Euler angles ``euler_deg`` (Φ, Θ, Ψ), ``link_deg`` Θ'1..Θ'5,
+    ``actuator_deg`` Θa1..Θa5, ``sigma_min`` of Pinocchio's 6x5 tool Jacobian and
+    ``singular`` (the names of the singular states, a list per pose). ``model``: an
+    :class:`~irb6_plan.pinocchio_model.IRb6Pinocchio` of ``tool`` to reuse (built if None).
+    Arrays are (n, ...) for (n, 5) input and unbatched for (5,)."""
+    from .actuators import to_actuators
+    from .kinematics import SingularState, singular_states
+    from .pinocchio_model import IRb6Pinocchio
+    from .rotations import matrix_to_euler_zyz
+
+    th = np.asarray(theta_rad, dtype=float)
+    one = th.ndim == 1
+    th = th.reshape(-1, 5)
+    T = forward_kinematics(th, tool)
+    model = IRb6Pinocchio(tool) if model is None else model
+    out = {
+        "position_m": T[:, :3, 3],
+        "rotation": T[:, :3, :3],
+        "euler_deg": np.rad2deg(matrix_to_euler_zyz(T[:, :3, :3])),
+        "link_deg": np.rad2deg(th),
+        "actuator_deg": np.rad2deg(to_actuators(th)),
+        "sigma_min": model.singularity(th).sigma_min,
+        "singular": [SingularState.describe(int(f)) for f in np.atleast_1d(singular_states(th))],
+    }
+    if one:
+        out = {k: v[0] for k, v in out.items()}
+    return out
+
+
+def format_readout(r: dict) -> str:
+    """One pose of :func:`pose_readout` as lines of text (the teach pendant's readout)."""
+    p, e = r["position_m"], r["euler_deg"]
+    lines = [
+        "tool point  x, y, z   = " + ", ".join(f"{v:+.4f}" for v in p) + " m",
+        "Euler ZYZ   Φ, Θ, Ψ   = " + ", ".join(f"{v:+8.3f}" for v in e) + " deg",
+        "link        Θ'1..Θ'5  = " + ", ".join(f"{v:+8.3f}" for v in r["link_deg"]) + " deg",
+        "actuator    Θa1..Θa5  = " + ", ".join(f"{v:+9.2f}" for v in r["actuator_deg"]) + " deg",
+        f"σ_min of the 6x5 tool Jacobian = {r['sigma_min']:.4f}",
+        "singular states: " + (", ".join(r["singular"]) or "none"),
+    ]
+    return "\n".join(lines)
+
+
+def _extent(points: np.ndarray) -> float:
+    """Bounding-box diagonal [m] of points (k, 3)."""
+    return float(np.linalg.norm(np.ptp(points, axis=0))) if len(points) else 0.0
+
+
+def _marker_scale(path_m: np.ndarray) -> float:
+    """Marker sizes relative to their full size: the path's extent over FULL_SIZE_PATH_M, in
+    [0.08, 1], so that a 5 cm line's markers do not hide it in the path view."""
+    return float(np.clip(_extent(path_m) / FULL_SIZE_PATH_M, 0.08, 1.0))
+
+
+def _y_up(v) -> list[float]:
+    """A world vector (x, y, z) in meshcat's y-up camera frame: (x, z, −y)."""
+    return [float(v[0]), float(v[2]), float(-v[1])]
+
+
+def camera_views(path_m: np.ndarray, position_m: np.ndarray) -> dict:
+    """Two camera views, each (centre [m], camera offset from it [m], world frame):
+
+    ``"path"`` looks at the centre of the path's bounding box from a distance that puts its
+    bounding sphere in PATH_FILL of the frame's height, from outside the arm (away from the
+    column) and 30° above, turned square to the path's longest direction, so that the arm
+    stands behind the path rather than in front of it;
+    ``"arm"`` frames the column and the task from the side of the arm's plane, the whole arm.
+    """
+    pts = path_m if len(path_m) else position_m
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.01)
+    distance = radius / (PATH_FILL * np.tan(np.deg2rad(CAMERA_FOV_DEG) / 2))
+    outward = np.array([centre[0], centre[1], 0.0])
+    outward = outward / np.linalg.norm(outward) if np.linalg.norm(outward) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    view = np.cos(np.deg2rad(30.0)) * outward + np.array([0.0, 0.0, np.sin(np.deg2rad(30.0))])
+    centred = pts - centre
+    if len(pts) >= 2 and np.linalg.norm(centred) > 0:
+        longest = np.linalg.svd(centred, full_matrices=False)[2][0]
+        square = view - (view @ longest) * longest  # look across the path, not along it
+        if np.linalg.norm(square) > 0.3:
+            view = square
+    view = view / np.linalg.norm(view)
+    task = position_m.mean(axis=0)
+    arm_lo = np.minimum(np.minimum(position_m.min(axis=0), 0.0), [0.0, 0.0, COLUMN_TOP_M])
+    arm_hi = np.maximum(np.maximum(position_m.max(axis=0), 0.0), [0.0, 0.0, COLUMN_TOP_M])
+    arm_centre = 0.5 * (arm_lo + arm_hi)
+    arm_radius = 0.5 * float(np.linalg.norm(arm_hi - arm_lo))
+    side = np.arctan2(task[1], task[0]) - 0.5 * np.pi
+    arm_view = np.array([np.cos(side), np.sin(side), 0.45])
+    arm_view = arm_view / np.linalg.norm(arm_view)
+    arm_distance = arm_radius / (0.85 * np.tan(np.deg2rad(CAMERA_FOV_DEG) / 2))
+    return {"path": (centre, distance * view), "arm": (arm_centre, arm_distance * arm_view)}
 
 
 def _translation(p) -> np.ndarray:
@@ -249,22 +404,125 @@ def _cylinder_pose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return T
 
 
+def _page_data(scene: Scene) -> dict:
+    """What the page's overlays need, as JSON-ready values: the camera views (centre and
+    offset in meshcat's frames), the initial view, the legend and the per-frame readout."""
+    r = scene.readout()
+    views = {name: {"shift": _translation(-np.asarray(c)).T.flatten().tolist(), "position": _y_up(o)}
+             for name, (c, o) in scene.views.items()}
+
+    def rows(a, digits):
+        return np.round(np.asarray(a, dtype=float), digits).tolist()
+
+    readout = {"rate_hz": r["rate_hz"], "t0_s": r["t0_s"], "t_s": rows(r["t_s"], 6),
+               "position_m": rows(r["position_m"], 6), "link_deg": rows(r["link_deg"], 4),
+               "actuator_deg": rows(r["actuator_deg"], 3), "sigma_min": rows(r["sigma_min"], 6),
+               "singular": [", ".join(s) for s in r["singular"]]}
+    return {"views": views, "view": scene.view, "shifted": [n.strip("/") for n in VIEW_SHIFTED],
+            "legend": scene.legend(), "readout": readout}
+
+
+_PAGE_CSS = """
+body { margin: 0; font-family: system-ui, sans-serif; }
+#meshcat-pane { width: 100vw; height: 100vh; overflow: hidden; }
+.irb6-panel { position: absolute; background: rgba(255, 255, 255, 0.86); color: #111; border-radius: 4px;
+  padding: 6px 9px; font-size: 12px; line-height: 1.35; box-shadow: 0 1px 4px rgba(0, 0, 0, 0.3); }
+#irb6-readout { top: 8px; left: 8px; font-family: ui-monospace, monospace; white-space: pre; }
+#irb6-legend { bottom: 8px; left: 8px; }
+#irb6-legend .row { display: flex; align-items: center; gap: 6px; }
+#irb6-legend .swatch { width: 18px; height: 10px; flex: none; }
+#irb6-legend button { margin: 4px 4px 0 0; font-size: 12px; }
+"""
+
+_PAGE_JS = r"""
+(function () {
+  var page = IRB6_PAGE, r = page.readout;
+  function setView(name) {
+    var v = page.views[name];
+    page.shifted.forEach(function (node) { viewer.set_transform([node], v.shift); });
+    viewer.set_transform(["Cameras", "default"], [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+    viewer.camera.position.set(v.position[0], v.position[1], v.position[2]);
+    viewer.controls.target.set(0, 0, 0);
+    viewer.controls.update();
+    viewer.set_dirty();
+    document.body.setAttribute("data-view", name);
+  }
+  window.irb6SetView = setView;
+  var legend = document.getElementById("irb6-legend");
+  var html = "<b>legend</b>";
+  page.legend.forEach(function (item) {
+    var sw = item.shape === "dot" ? "border-radius: 50%; width: 10px; margin: 0 4px;" :
+             item.shape === "line" ? "height: 2px;" : item.shape === "band" ? "opacity: 0.6;" :
+             "background: linear-gradient(90deg, #d62728 33%, #2ca02c 33% 66%, #1f77b4 66%) !important;";
+    html += '<div class="row"><span class="swatch" style="background: ' + item.colour + "; " + sw +
+            '"></span>' + item.label + "</div>";
+  });
+  html += '<div><button id="irb6-path" title="key P">frame the path [P]</button>' +
+          '<button id="irb6-arm" title="key A">whole arm [A]</button></div>';
+  legend.innerHTML = html;
+  document.getElementById("irb6-path").onclick = function () { setView("path"); };
+  document.getElementById("irb6-arm").onclick = function () { setView("arm"); };
+  document.addEventListener("keydown", function (e) {
+    if (e.target && e.target.tagName === "INPUT") return;
+    if (e.key === "a" || e.key === "A") setView("arm");
+    if (e.key === "p" || e.key === "P") setView("path");
+  });
+  var start = location.hash.replace("#", "");
+  setView(page.views[start] ? start : page.view);
+  function f(v, d, w) { var s = v.toFixed(d); while (s.length < w) s = " " + s; return s; }
+  var out = document.getElementById("irb6-readout"), shown = -1, updates = 0;
+  function show(k) {
+    var p = r.position_m[k];
+    out.textContent =
+      "t      " + f(r.t0_s + r.t_s[k], 3, 8) + " s   (frame " + (k + 1) + " of " + r.t_s.length + ")\n" +
+      "x y z  " + p.map(function (v) { return f(v, 4, 8); }).join(" ") + " m\n" +
+      "Θ'1..5 " + r.link_deg[k].map(function (v) { return f(v, 2, 8); }).join(" ") + " deg\n" +
+      "Θa1..5 " + r.actuator_deg[k].map(function (v) { return f(v, 1, 9); }).join(" ") + " deg\n" +
+      "σ_min  " + f(r.sigma_min[k], 4, 8) + "   singular: " + (r.singular[k] || "none");
+    out.setAttribute("data-frame", k);
+    out.setAttribute("data-shown", ++updates);
+    shown = k;
+  }
+  // meshcat's animator: its actions' time is the clip time [s], playing or scrubbed (its time
+  // slider calls seek); the row shown is the frame nearest to it.
+  function update() {
+    var a = viewer.animator, t = 0;
+    if (a && a.actions.length) t = a.actions.reduce(function (m, x) { return Math.max(m, x.time); }, 0);
+    var k = r.rate_hz > 0 ? Math.round(t * r.rate_hz) : 0;
+    k = Math.max(0, Math.min(r.t_s.length - 1, k));
+    if (k !== shown) show(k);
+    return k;
+  }
+  window.irb6Readout = update;
+  function tick() { update(); requestAnimationFrame(tick); }
+  show(0);
+  tick();
+})();
+"""
+
+
 def scene_html(scene: Scene, title: str = "irb6_plan") -> str:
     """One self-contained HTML file: meshcat's viewer script inlined, then every recorded
-    command replayed in order (no server, no network)."""
+    command replayed in order (no server, no network); then the overlays: the legend with the
+    camera buttons (keys P and A; ``#arm`` in the address opens the whole-arm view) and the
+    readout, which follows meshcat's animation clock to the frame shown."""
+    import html as html_lib
     from importlib import resources
 
     if scene.window is None:
         raise ValueError("scene_html needs a recorded scene (Scene(data) without a viewer)")
     js = (Path(str(resources.files("meshcat"))) / "viewer" / "dist" / "main.min.js").read_text()
     cmds = json.dumps([base64.b64encode(c).decode("ascii") for c in scene.window.commands])
+    page = json.dumps(_page_data(scene), ensure_ascii=False).replace("</", "<\\/")
     return f"""<!DOCTYPE html>
 <html>
-<head><meta charset="utf-8"><title>{title}</title>
-<style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}</style>
+<head><meta charset="utf-8"><title>{html_lib.escape(title)}</title>
+<style>{_PAGE_CSS}</style>
 </head>
 <body>
 <div id="meshcat-pane"></div>
+<div id="irb6-readout" class="irb6-panel"></div>
+<div id="irb6-legend" class="irb6-panel"></div>
 <script>{js}</script>
 <script>
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
@@ -276,6 +534,10 @@ for (var i = 0; i < commands.length; i++) {{
   viewer.handle_command_bytearray(buf);
 }}
 document.title = {json.dumps(title)} + " (" + commands.length + " commands)";
+</script>
+<script>
+var IRB6_PAGE = {page};
+{_PAGE_JS}
 </script>
 </body>
 </html>
