@@ -142,8 +142,12 @@ def test_plot_panels_from_columns():
     titles = [ax.get_title() for ax in fig.axes]
     assert any("Figure 7a" in t for t in titles) and any("Figure 7b" in t for t in titles)
     assert any("Figure 8" in t for t in titles)
-    # The Θ'5 window jump is shaded on the singular-value panel.
-    assert any(len(ax.patches) > 0 for ax in fig.axes[4:])
+    assert sorted(ax.get_label() for ax in fig.axes) == sorted(
+        ["position", "deviation", "orientation", "actuators", "distance", "sigma"] + [f"link{i}" for i in range(1, 6)])
+    # The Θ'5 window jump is shaded on the singular-value panel, the roll-vertical fulcrums barred.
+    sigma = _axis(fig, "sigma")
+    assert len(sigma.patches) > 0
+    assert any(c.get_label() == "singular: roll vertical" for c in sigma.collections)
 
 
 def test_live_view_serves_and_stops(tmp_path):
@@ -315,3 +319,90 @@ def test_chromium_readout_follows_the_animation_clock(tmp_path):
     r = _page(text)["readout"]
     assert "0.500 s   (frame 16 of 31)" in shown_text
     assert f"{r['sigma_min'][15]:.4f}" in shown_text and f"{r['link_deg'][15][0]:.2f}" in shown_text
+
+
+def _columns(n: int = 40, singular: str = "", sigma=None) -> dict:
+    """Columns of a made-up straight trajectory, as read_csv returns them."""
+    t = np.linspace(0.0, 1.0, n)
+    kind = np.array(["MFP"] + ["AFP" if i % 2 else "AIFP" for i in range(1, n - 1)] + ["MFP"])
+    cols = {"t_s": t, "kind": kind, "x_m": -0.6 - 0.05 * t, "y_m": np.full(n, 0.6), "z_m": np.ones(n)}
+    cols.update({"ideal_x_m": cols["x_m"] - 1e-5 * np.sin(7 * t), "ideal_y_m": cols["y_m"] + 2e-5,
+                 "ideal_z_m": cols["z_m"].copy()})
+    for i, name in enumerate(("phi_deg", "theta_deg", "psi_deg")):
+        cols[name] = np.full(n, 10.0 * i)
+    for i in range(1, 6):
+        cols[f"link{i}_deg"] = np.full(n, [135.0, -54.0, 29.0, -91.0, 0.0][i - 1]) + t
+        cols[f"act{i}_deg"] = 100.0 * cols[f"link{i}_deg"]
+    cols["path_distance_m"] = np.zeros(n)
+    cols["tube_distance_m"] = np.full(n, 1e-8)
+    cols["sigma_min"] = np.full(n, 0.32154717) + 1e-10 * np.arange(n) if sigma is None else sigma
+    cols["singular_states"] = np.full(n, singular)
+    return cols
+
+
+def _axis(fig, name: str):
+    return [ax for ax in fig.axes if ax.get_label() == name][0]
+
+
+def test_plot_link_coordinates_in_their_limit_bands():
+    from irb6_plan.params import LIMITS
+    from irb6_plan.plots import plot_columns
+
+    cols = _columns()
+    fig = plot_columns(cols, 0.0002)
+    for i in range(5):
+        ax = _axis(fig, f"link{i + 1}")
+        lo, hi = np.rad2deg(LIMITS.lower_array[i]), np.rad2deg(LIMITS.upper_array[i])
+        assert len(ax.patches) == 1  # the band
+        ys = [float(np.asarray(line.get_ydata())[0]) for line in ax.lines]
+        assert ys[:2] == pytest.approx([lo, hi])  # the limit lines
+        assert np.asarray(ax.lines[2].get_ydata()) == pytest.approx(cols[f"link{i + 1}_deg"])
+        bottom, top = ax.get_ylim()
+        assert bottom < lo and top > hi  # the whole band is in view
+        assert "nearest limit" in ax.get_title()
+    assert "nearest limit 1°" in _axis(fig, "link4").get_title()  # Θ'4 = −91° beside −92°
+
+
+def test_plot_deviation_from_the_ideal_path_per_axis():
+    from irb6_plan.plots import plot_columns
+
+    cols = _columns()
+    ax = _axis(plot_columns(cols, 0.0002), "deviation")
+    dx, dy, dz = (np.asarray(line.get_ydata()) for line in ax.lines[:3])
+    assert dx == pytest.approx(1e3 * 1e-5 * np.sin(7 * cols["t_s"]))  # mm
+    assert dy == pytest.approx(np.full(len(dy), -2e-2)) and dz == pytest.approx(0.0)
+    assert [line.get_label() for line in ax.lines[:3]] == ["Δx", "Δy", "Δz"]
+    assert [float(np.asarray(line.get_ydata())[0]) for line in ax.lines[3:]] == pytest.approx([-0.1, 0.1])
+    # A file without the ideal columns still plots, and says why the panel is empty.
+    old = {k: v for k, v in cols.items() if not k.startswith("ideal_")}
+    ax = _axis(plot_columns(old), "deviation")
+    assert not ax.lines and "no ideal_x_m" in ax.texts[0].get_text()
+
+
+def test_plot_sigma_has_no_offset_and_singular_marks_leave_the_curve_visible():
+    from irb6_plan.plots import STATE_BAR, plot_columns
+
+    fig = plot_columns(_columns(200, singular="roll_vertical"))  # every fulcrum singular
+    fig.canvas.draw()
+    ax = _axis(fig, "sigma")
+    assert ax.yaxis.get_offset_text().get_text() == ""  # was "1e-10+3.2154717e-1"
+    assert ax.get_ylim()[0] == 0.0
+    labels = [t.get_text() for t in ax.get_yticklabels()]
+    assert all("e" not in t for t in labels), labels
+    assert not [c for c in ax.collections if c.get_offsets().shape[0] > 1]  # no scatter over the curve
+    bars = [c for c in ax.collections if c.get_label() == "singular: roll vertical"]
+    assert len(bars) == 1
+    to_axes = bars[0].get_transform() - ax.transAxes
+    box = bars[0].get_paths()[0].transformed(to_axes).get_extents()
+    # One strip along the bottom over the whole span, not a marker per fulcrum.
+    assert box.height <= STATE_BAR + 1e-9 and box.y0 >= 0.0 and box.width > 0.85
+    assert ax.lines[0].get_visible() and len(ax.lines[0].get_ydata()) == 200
+
+
+def test_plots_leave_the_matplotlib_backend_alone(tmp_path):
+    code = ("import matplotlib; matplotlib.use('svg'); import irb6_plan.plots as p, sys; "
+            "sys.path.insert(0, %r); from test_faces import _columns; p.plot_columns(_columns()); "
+            "print(matplotlib.get_backend())" % str(Path(__file__).parent))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "svg"

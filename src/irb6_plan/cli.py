@@ -284,6 +284,9 @@ def cmd_view(args) -> int:
 
 
 def cmd_plot(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only: no window (plots itself leaves a notebook's backend alone)
     from .plots import write_plot
 
     out = _check_output(args.output, (".png", ".pdf", ".svg"))

@@ -1,10 +1,15 @@
 """The paper's figures as matplotlib plots, from a trajectory's columns.
 
-One sheet of five panels: Figure 7a (x, y, z against t), Figure 7b (Φ, Θ, Ψ against t),
-Figure 8 (Θa1..Θa5 against t), the distance of each fulcrum from the ideal path against the
-tube radius DP/2, and the smallest Jacobian singular value along the path with the singular
-states marked. MFPs, AFPs and AIFPs have their own markers. matplotlib is imported here only
-(with the non-interactive Agg backend).
+One sheet: on the left Figure 7a (x, y, z against t), the deviation of each fulcrum from the
+ideal path per axis (position − ideal: Figure 7a's 5 cm ramp is flat on a 1.6 m axis, its
+deviations are not), Figure 7b (Φ, Θ, Ψ), Figure 8 (Θa1..Θa5) and the distance of each fulcrum
+from the ideal path against the tube radius DP/2; on the right the link coordinates Θ'1..Θ'5,
+each in the band of its limits; at the bottom the smallest Jacobian singular value along the
+path from 0, with the singular states as thin bars beneath it (they do not hide the curve when
+every fulcrum is singular). MFPs, AFPs and AIFPs have their own markers.
+
+matplotlib is imported here only and the backend is left alone (a notebook keeps its inline
+figures); the command line chooses Agg itself.
 """
 
 from __future__ import annotations
@@ -16,18 +21,31 @@ import numpy as np
 __all__ = ["plot_columns", "plot_servo_columns", "write_plot", "write_servo_plot"]
 
 MARKERS = {"MFP": ("o", 36, "#d62728"), "AFP": ("s", 10, "#1f77b4"), "AIFP": (".", 4, "#2ca02c")}
+STATE_BAR = 0.045
+"""Height of one singular state's bar on the σ_min panel, as a share of the panel's height."""
+STATE_COLOURS = {"stretched": "#d62728", "column_roll_aligned": "#8c564b", "roll_vertical": "#9467bd",
+                 "flange_on_axis": "#e377c2", "theta5_double": "#17becf"}
 
 
-def plot_columns(cols: dict, dp_m: float | None = None, title: str = ""):
-    """A matplotlib Figure of the five panels for CSV-like columns (see trajectory.COLUMNS)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=None):
+    """A matplotlib Figure of the sheet for CSV-like columns (see trajectory.COLUMNS and
+    EXTRA_COLUMNS). ``limits``: the :class:`~irb6_plan.params.JointLimits` drawn as bands
+    (default :data:`~irb6_plan.params.LIMITS`). Axes are named by their label
+    (``fig.axes[i].get_label()``): position, deviation, orientation, actuators, distance,
+    link1..link5, sigma."""
     import matplotlib.pyplot as plt
 
+    from .params import LIMITS
+
+    limits = LIMITS if limits is None else limits
     t = cols["t_s"]
     kind = cols["kind"]
-    fig, axes = plt.subplots(5, 1, figsize=(9, 15), sharex=True, constrained_layout=True)
+    mosaic = [["position", "link1"], ["deviation", "link2"], ["orientation", "link3"],
+              ["actuators", "link4"], ["distance", "link5"], ["sigma", "sigma"]]
+    fig, ax_of = plt.subplot_mosaic(mosaic, figsize=(15, 18), sharex=True, constrained_layout=True,
+                                    gridspec_kw={"width_ratios": [3, 2]})
+    for name, ax in ax_of.items():
+        ax.set_label(name)
     if title:
         fig.suptitle(title)
 
@@ -38,13 +56,16 @@ def plot_columns(cols: dict, dp_m: float | None = None, title: str = ""):
         ax.set_ylabel(unit)
         ax.legend(loc="best", fontsize=8)
 
-    lines(axes[0], ["x_m", "y_m", "z_m"], ["x", "y", "z"], "position [m]")
-    axes[0].set_title("Figure 7a: task position x, y, z")
-    lines(axes[1], ["phi_deg", "theta_deg", "psi_deg"], ["Φ", "Θ", "Ψ"], "orientation [deg]", unwrap=True)
-    axes[1].set_title("Figure 7b: task orientation Φ, Θ, Ψ (unwrapped: whole turns added for continuity)")
-    lines(axes[2], [f"act{i}_deg" for i in range(1, 6)], [f"Θa{i}" for i in range(1, 6)], "actuators [deg]")
-    axes[2].set_title("Figure 8: actuator natural coordinates Θa1..Θa5")
-    ax = axes[3]
+    lines(ax_of["position"], ["x_m", "y_m", "z_m"], ["x", "y", "z"], "position [m]")
+    ax_of["position"].set_title("Figure 7a: task position x, y, z")
+    _deviation(ax_of["deviation"], cols, dp_m)
+    lines(ax_of["orientation"], ["phi_deg", "theta_deg", "psi_deg"], ["Φ", "Θ", "Ψ"], "orientation [deg]",
+          unwrap=True)
+    ax_of["orientation"].set_title("Figure 7b: task orientation Φ, Θ, Ψ (unwrapped: whole turns added for continuity)")
+    lines(ax_of["actuators"], [f"act{i}_deg" for i in range(1, 6)], [f"Θa{i}" for i in range(1, 6)],
+          "actuators [deg]")
+    ax_of["actuators"].set_title("Figure 8: actuator natural coordinates Θa1..Θa5")
+    ax = ax_of["distance"]
     floor = 1e-15  # exact zeros (AFPs lie on the path by construction) are drawn here
     d = np.maximum(np.where(kind == "AIFP", cols["tube_distance_m"], cols["path_distance_m"]), floor)
     for k, (m, size, colour) in MARKERS.items():
@@ -57,33 +78,99 @@ def plot_columns(cols: dict, dp_m: float | None = None, title: str = ""):
     ax.set_ylabel("distance [m]")
     ax.set_title("distance from the ideal path (AIFPs: from their chord; 0 drawn at 1e-15 m)")
     ax.legend(loc="best", fontsize=8)
-    ax = axes[4]
+    for i in range(5):
+        _link_panel(ax_of[f"link{i + 1}"], t, cols[f"link{i + 1}_deg"], i,
+                    np.rad2deg(limits.lower_array[i]), np.rad2deg(limits.upper_array[i]))
+    _sigma_panel(ax_of["sigma"], cols)
+    return fig
+
+
+def _deviation(ax, cols: dict, dp_m: float | None) -> None:
+    """Position − ideal point per axis [mm], with ±DP/2."""
+    names = ("ideal_x_m", "ideal_y_m", "ideal_z_m")
+    ax.set_title("deviation from the ideal path per axis: position − ideal point")
+    if not all(n in cols for n in names):
+        ax.text(0.5, 0.5, "no ideal_x_m, ideal_y_m, ideal_z_m columns in this file", ha="center", va="center",
+                transform=ax.transAxes)
+        return
+    t = cols["t_s"]
+    dev = np.stack([cols[f"{a}_m"] - cols[f"ideal_{a}_m"] for a in "xyz"], -1) * 1e3
+    for k, (axis, colour) in enumerate(zip("xyz", ("C0", "C1", "C2"), strict=True)):
+        ax.plot(t, dev[:, k], lw=1, color=colour, label=f"Δ{axis}")
+    if len(dev):
+        ax.set_title("deviation from the ideal path per axis: position − ideal point "
+                     f"(largest {np.abs(dev).max():.3g} mm)")
+    if dp_m is not None:
+        for sign in (-1, 1):
+            ax.axhline(sign * dp_m / 2 * 1e3, color="k", ls="--", lw=0.8, label="± DP/2" if sign > 0 else None)
+    ax.ticklabel_format(axis="y", useOffset=False)
+    ax.set_ylabel("deviation [mm]")
+    ax.legend(loc="best", fontsize=8)
+
+
+def _link_panel(ax, t, y_deg, i: int, lo: float, hi: float) -> None:
+    """Θ'i against t inside the band of its limits, with the nearest approach to a limit."""
+    ax.axhspan(lo, hi, color="#2ca02c", alpha=0.10, lw=0, label="within the limits")
+    for v in (lo, hi):
+        ax.axhline(v, color="#2ca02c", ls="--", lw=0.8)
+    ax.plot(t, y_deg, lw=1.2, color="C0", label=f"Θ'{i + 1}")
+    pad = 0.06 * (hi - lo)
+    ax.set_ylim(min(lo, float(np.min(y_deg))) - pad, max(hi, float(np.max(y_deg))) + pad)
+    margin = float(min(np.min(y_deg - lo), np.min(hi - y_deg)))
+    word = "nearest limit" if margin >= 0 else "BEYOND a limit by"
+    ax.set_title(f"Θ'{i + 1} in its limits [{lo:g}°, {hi:g}°]: {word} {abs(margin):.3g}°", fontsize=9)
+    ax.set_ylabel(f"Θ'{i + 1} [deg]")
+    ax.ticklabel_format(axis="y", useOffset=False)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) row of each run of True in ``mask``."""
+    m = np.concatenate([[False], mask, [False]]).astype(int)
+    starts = np.flatnonzero(np.diff(m) == 1)
+    ends = np.flatnonzero(np.diff(m) == -1) - 1
+    return list(zip(starts.tolist(), ends.tolist(), strict=True))
+
+
+def _sigma_panel(ax, cols: dict) -> None:
+    """σ_min from 0 (no offset notation), the Θ'5 window jumps shaded, and each singular state
+    as a thin bar along the bottom over the fulcrums that have it (from the middles to their
+    neighbours, so a lone fulcrum has a visible width)."""
+    t = cols["t_s"]
     sig = cols["sigma_min"]
     ax.plot(t, sig, lw=1, color="#444444", label="σ_min of the 6x5 Jacobian")
-    states = cols.get("singular_states")
-    if states is not None:
-        sel = np.array([bool(s) for s in states])
-        if sel.any():
-            ax.scatter(t[sel], sig[sel], s=20, color="#d62728", marker="x", label="at a singular state")
+    kind = cols["kind"]
     main = np.flatnonzero(kind != "AIFP")
-    jumps = main[:-1][np.abs(np.diff(cols["link5_deg"][main])) > 180.0]
-    nxt = main[1:][np.abs(np.diff(cols["link5_deg"][main])) > 180.0]
-    for k, (a, b) in enumerate(zip(jumps, nxt, strict=True)):
+    big = np.abs(np.diff(cols["link5_deg"][main])) > 180.0
+    for k, (a, b) in enumerate(zip(main[:-1][big], main[1:][big], strict=True)):
         ax.axvspan(t[a], t[b], color="#ff7f0e", alpha=0.4, label="Θ'5 window jump" if k == 0 else None)
+    states = cols.get("singular_states")
+    if states is not None and len(t):
+        names = [str(s).split("+") if s else [] for s in states]
+        present = [n for n in STATE_COLOURS if any(n in row for row in names)]
+        order = np.argsort(t, kind="stable")
+        ts = t[order]
+        edges = np.concatenate([[ts[0]], 0.5 * (ts[1:] + ts[:-1]), [ts[-1]]])
+        for level, state in enumerate(present):
+            mask = np.array([state in names[j] for j in order])
+            spans = [(edges[a], max(edges[b + 1] - edges[a], 1e-9)) for a, b in _runs(mask)]
+            ax.broken_barh(spans, (level * STATE_BAR * 1.2, STATE_BAR), transform=ax.get_xaxis_transform(),
+                           color=STATE_COLOURS[state], label=f"singular: {state.replace('_', ' ')}")
+        unknown = sorted({n for row in names for n in row} - set(STATE_COLOURS))
+        if unknown:
+            ax.text(0.99, 0.98, "also: " + ", ".join(unknown), ha="right", va="top", transform=ax.transAxes)
+    top = float(np.nanmax(sig)) if len(sig) else 1.0
+    ax.set_ylim(0.0, 1.12 * top if top > 0 else 1.0)
+    ax.ticklabel_format(axis="y", useOffset=False)
     ax.set_ylabel("σ_min")
     ax.set_xlabel("t [s]")
-    ax.set_title("smallest Jacobian singular value (Pinocchio)")
-    ax.legend(loc="best", fontsize=8)
-    return fig
+    ax.set_title("smallest Jacobian singular value (Pinocchio), from 0; singular states as bars beneath")
+    ax.legend(loc="upper right", fontsize=8)
 
 
 def plot_servo_columns(cols: dict, limits, title: str = ""):
     """A Figure of a setpoint stream (columns of ``irb6-plan servo``'s CSV): for each axis, its
     motor and link speed (left) and acceleration (right), each as a signed fraction of its limit
     (``limits``: a :class:`~irb6_plan.params.MotionLimits`), so that the limits are the lines ±1."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     t = cols["t_s"]
