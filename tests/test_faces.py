@@ -91,6 +91,9 @@ def test_view_pose_and_errors(tmp_path, capsys):
     assert main(["view", "--pose", "0,-90,0,0,0", "--html", str(out)]) == 0
     cmds = _commands(out.read_text())
     assert not any(c["type"] == "set_animation" for c in cmds)
+    page = _page(out.read_text())
+    assert page["view"] == "arm" and len(page["readout"]["t_s"]) == 1  # a pose has no path to frame
+    assert page["readout"]["link_deg"][0] == pytest.approx([0, -90, 0, 0, 0])
     capsys.readouterr()
     assert main(["view", "--pose", "0,-90,0", "--html", str(out)]) == 2
     assert "give five" in capsys.readouterr().err
@@ -185,6 +188,11 @@ def test_view_animates_setpoints_in_real_time(tmp_path):
     times = [k["time"] for k in anim["animations"][0]["clip"]["tracks"][0]["keys"]]
     assert duration > 5.0
     assert len(times) == int(np.ceil(duration * 30)) + 1
+    page = _page(out.read_text())
+    labels = [item["label"] for item in page["legend"]]
+    assert any(label.startswith("SETPOINT") for label in labels) and "setpoint path" in labels
+    assert not any(label.startswith(("MFP", "AFP", "AIFP")) for label in labels)
+    assert len(page["readout"]["t_s"]) == len(times)
 
 
 PATH_NODES = ("/trajectory/ideal_path", "/trajectory/tube", "/trajectory/MFP", "/trajectory/AFPs",
@@ -406,3 +414,21 @@ def test_plots_leave_the_matplotlib_backend_alone(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "svg"
+
+
+def test_pose_readout_batches_and_formats():
+    from irb6_plan import Tool, forward_kinematics, singular_states, to_actuators
+    from irb6_plan.kinematics import SingularState
+    from irb6_plan.viewer import format_readout, pose_readout
+
+    tool = Tool(0.05, 0.12)
+    th = np.deg2rad([[0.0, -90.0, 0.0, 0.0, 0.0], [10.0, -60.0, 20.0, 90.0, 45.0]])
+    r = pose_readout(th, tool)
+    assert r["position_m"] == pytest.approx(forward_kinematics(th, tool)[:, :3, 3])
+    assert r["actuator_deg"] == pytest.approx(np.rad2deg(to_actuators(th)))
+    assert r["sigma_min"].shape == (2,) and np.all(r["sigma_min"] > 0.1)
+    assert r["singular"] == [SingularState.describe(f) for f in singular_states(th)] and r["singular"][1]
+    one = pose_readout(th[1], tool)
+    assert one["link_deg"] == pytest.approx([10.0, -60.0, 20.0, 90.0, 45.0]) and one["sigma_min"].shape == ()
+    text = format_readout(one)
+    assert "σ_min of the 6x5 tool Jacobian" in text and "roll_vertical" in text and "-0.00" not in text

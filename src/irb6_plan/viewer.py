@@ -212,6 +212,13 @@ class Scene:
         self.vis["/Cameras/default"].set_transform(np.eye(4))
         self.vis["/Cameras/default/rotated/<object>"].set_property("position", _y_up(offset))
 
+    def show_pose(self, theta_rad) -> None:
+        """Move the robot and the tool frame to link coordinates Θ' (5,) [rad] (the teach
+        pendant's sliders call this)."""
+        th = np.asarray(theta_rad, dtype=float).reshape(5)
+        self.viz.display(link_to_urdf(th))
+        self.vis["trajectory/tool_frame"].set_transform(forward_kinematics(th, self.data.tool))
+
     def legend(self) -> list[dict]:
         """What the scene shows, for the page's legend: label, CSS colour and shape of each
         marker kind present, the ideal path, the tube (with DP and how much it is thickened)
@@ -312,12 +319,14 @@ def pose_readout(theta_rad, tool: Tool = Tool(), model=None) -> dict:
 
 def format_readout(r: dict) -> str:
     """One pose of :func:`pose_readout` as lines of text (the teach pendant's readout)."""
-    p, e = r["position_m"], r["euler_deg"]
+    def row(values, fmt):  # + 0.0: no "-0.000"
+        return ", ".join(format(float(np.round(v, 6)) + 0.0, fmt) for v in values)
+
     lines = [
-        "tool point  x, y, z   = " + ", ".join(f"{v:+.4f}" for v in p) + " m",
-        "Euler ZYZ   Φ, Θ, Ψ   = " + ", ".join(f"{v:+8.3f}" for v in e) + " deg",
-        "link        Θ'1..Θ'5  = " + ", ".join(f"{v:+8.3f}" for v in r["link_deg"]) + " deg",
-        "actuator    Θa1..Θa5  = " + ", ".join(f"{v:+9.2f}" for v in r["actuator_deg"]) + " deg",
+        "tool point  x, y, z   = " + row(r["position_m"], "+.4f") + " m",
+        "Euler ZYZ   Φ, Θ, Ψ   = " + row(r["euler_deg"], "+8.3f") + " deg",
+        "link        Θ'1..Θ'5  = " + row(r["link_deg"], "+8.3f") + " deg",
+        "actuator    Θa1..Θa5  = " + row(r["actuator_deg"], "+9.2f") + " deg",
         f"σ_min of the 6x5 tool Jacobian = {r['sigma_min']:.4f}",
         "singular states: " + (", ".join(r["singular"]) or "none"),
     ]
