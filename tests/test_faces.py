@@ -200,8 +200,8 @@ PATH_NODES = ("/trajectory/ideal_path", "/trajectory/tube", "/trajectory/MFP", "
 PATH_SPAN = 0.35
 """The path's drawn pixels span at least this share of the frame's width or height (measured:
 0.49 of the width; the old whole-arm camera drew the paper's 5 cm line 0.013 wide)."""
-PATH_PIXELS = 0.002
-"""... and cover at least this share of the frame's pixels (measured 0.0059; old camera 0.00007)."""
+PATH_PIXELS = 0.004
+"""... and cover at least this share of the frame's pixels (measured 0.012; old camera 0.00007)."""
 
 
 def _page(html: str) -> dict:

@@ -156,7 +156,7 @@ class Scene:
         fr = model.frames[flange]
         rot = _align(np.array([0.0, 0.0, 1.0]), np.array([tool.l6, 0.0, tool.lambda6]) / length)
         placement = fr.placement * pin.SE3(rot, 0.5 * np.array([tool.l6, 0.0, tool.lambda6]))
-        geom = pin.GeometryObject("tool", fr.parentJoint, placement, coal.Cylinder(0.005, length))
+        geom = pin.GeometryObject("tool", fr.parentJoint, placement, coal.Cylinder(0.003, length))
         geom.meshColor = np.array([0.1, 0.1, 0.1, 1.0])
         visual.addGeometryObject(geom)
 
@@ -182,7 +182,7 @@ class Scene:
             root[f"MFP_spheres/{i}"].set_transform(T)
         if d.dp_m is not None and len(d.path_m) >= 2:
             radius = d.dp_m / 2
-            self.tube_scale = max(1.0, MIN_DRAWN_TUBE_RADIUS_M * k / radius)
+            self.tube_scale = max(1.0, MIN_DRAWN_TUBE_RADIUS_M * max(k, 0.25) / radius)
             pts = d.path_m
             step = max(1, int(np.ceil((len(pts) - 1) / MAX_TUBE_PIECES)))
             pts = np.vstack([pts[::step], pts[-1:]])
