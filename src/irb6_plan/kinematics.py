@@ -783,7 +783,7 @@ def _lm_stage(x, tgt, tool: Tool, w: float, lo, hi, iterations: int):
 def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
                        limits: params.JointLimits = params.LIMITS,
                        orientation_weight_m: float = ORIENTATION_WEIGHT_M,
-                       iterations: int = NEAREST_ITERATIONS, global_starts: bool = True):
+                       iterations: int = NEAREST_ITERATIONS, global_starts: bool | None = True):
     """The admissible pose nearest to each requested tool pose (..., 4, 4), and its link
     coordinates: the smallest tool-point distance, then the smallest change of orientation.
 
@@ -791,8 +791,8 @@ def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
     (w = ``orientation_weight_m`` [m/rad], small: the distance comes first) by a projected
     Levenberg–Marquardt method on the analytic Jacobian, from every start (..., k, 5) [rad]
     given, then from the closed-form branches of the pose (clamped into the limits) and, with
-    ``global_starts``, of the same tool point with five other roll-axis directions; it keeps the
-    best.
+    ``global_starts``, of the same tool point with five other roll-axis directions
+    (``global_starts=None``: the given starts alone, a continuation); it keeps the best.
     Where several starts reach the same cost (to 1e-12 m²) the first is kept, so a caller who
     wants continuity puts the previous fulcrum's coordinates first.
 
@@ -801,8 +801,11 @@ def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
     """
     T = _as_array(pose, (4, 4), "pose")
     lo, hi = limits.lower_array, limits.upper_array
-    own = _global_starts(T, tool, limits) if global_starts else inverse_kinematics(T, tool, limits=limits).solutions
-    x = own if starts is None else np.concatenate([np.asarray(starts, dtype=float), own], axis=-2)
+    if global_starts is None:
+        x = np.asarray(starts, dtype=float)
+    else:
+        own = _global_starts(T, tool, limits) if global_starts else inverse_kinematics(T, tool, limits=limits).solutions
+        x = own if starts is None else np.concatenate([np.asarray(starts, dtype=float), own], axis=-2)
     x = np.clip(x, lo, hi)  # (..., k, 5)
     target = np.broadcast_to(T[..., None, :, :], x.shape[:-1] + (4, 4))
     shape = x.shape[:-1]
@@ -817,7 +820,9 @@ def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
         x, cost = _lm_stage(x, tgt, tool, w, lo, hi, iterations)
     x = x.reshape(shape + (5,))
     cost = cost.reshape(shape)
-    best = np.argmin(cost + np.arange(shape[-1]) * 1e-15, axis=-1)  # ties: the first start
+    # Ties (within 1e-9 relative, as the Θ'5 twins at the window's edge are): the first start.
+    near_best = cost <= np.min(cost, axis=-1, keepdims=True) * (1 + 1e-9) + 1e-18
+    best = np.argmax(near_best, axis=-1)
     theta = np.take_along_axis(x, best[..., None, None], axis=-2)[..., 0, :]
     fk = forward_kinematics(theta, tool)
     dist = np.linalg.norm(fk[..., :3, 3] - T[..., :3, 3], axis=-1)

@@ -182,8 +182,10 @@ def _check_bound(job: SegmentJob, intervals: int, what: str, advice: str) -> Non
 
 
 def _window_crossings(sm: Samples) -> np.ndarray:
-    """Intervals across which Θ'5 wraps (a change of more than half a turn)."""
-    return np.flatnonzero(np.abs(np.diff(sm.theta[:, 4])) > math.pi)
+    """Intervals between uncorrected fulcrums across which Θ'5 wraps (a change of more than half
+    a turn); beside a correction a wrap is a discontinuity of the correction (``_refine``)."""
+    wraps = np.abs(np.diff(sm.theta[:, 4])) > math.pi
+    return np.flatnonzero(wraps & ~(sm.corrected[:-1] | sm.corrected[1:]))
 
 
 def _other_way(job: SegmentJob, travel) -> tuple[np.ndarray, AFPDivision, Samples, str]:
@@ -194,7 +196,7 @@ def _other_way(job: SegmentJob, travel) -> tuple[np.ndarray, AFPDivision, Sample
         alt = travel.copy()
         alt[2] += sign * 2 * math.pi
         div, sm = _initial(job, alt)
-        if len(_window_crossings(sm)) == 0 and not sm.corrected.any():
+        if len(_window_crossings(sm)) == 0:
             if best is None or abs(alt[2]) < abs(best[0][2]):
                 best = (alt, div, sm)
     if best is None:
