@@ -623,7 +623,7 @@ class Setpoints:
 
     Shapes (m,) and (m, 5); ``actuator_*`` are Θa1..Θa5, ``link_*`` Θ'1..Θ'5, ``position_m``
     (m, 3) the tool point by forward kinematics; ``path_distance_m`` its distance from the ideal
-    path (NaN next to a working-space correction, where no tube applies).
+    path (beside a working-space correction: from the chord of the corrected fulcrums).
     """
 
     task: object
