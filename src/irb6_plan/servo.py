@@ -68,8 +68,8 @@ SETPOINT_EXTRA_COLUMNS = (
     [f"link_vel{i}_deg_s" for i in range(1, 6)] + [f"link_acc{i}_deg_s2" for i in range(1, 6)]
     + ["path_distance_m", "segment", "path_parameter"]
 )
-"""Then: link speeds and accelerations, the tool point's distance from the ideal path (NaN
-where no tube applies: next to a working-space correction), the segment (from 0) and the
+"""Then: link speeds and accelerations, the tool point's distance from the ideal path (beside a
+working-space correction: from the corrected fulcrums' chord), the segment (from 0) and the
 dimensionless path parameter s in [0, 1]."""
 
 TIMINGS = ("task", "fastest")
