@@ -3,17 +3,110 @@
 from __future__ import annotations
 
 __all__ = [
+    "EXIT_BAD_INPUT",
+    "EXIT_INTERNAL",
+    "EXIT_INTERRUPTED",
+    "EXIT_OK",
+    "EXIT_OS_ERROR",
+    "EXIT_STRICT",
     "ConstraintError",
     "CorrectionError",
     "FulcrumBoundError",
     "KinematicsInputError",
     "PlanError",
+    "ResourceError",
     "ServoError",
     "SingularStateError",
     "TaskError",
     "TubeError",
     "UnreachableError",
+    "escape",
+    "show_value",
 ]
+
+EXIT_OK = 0
+EXIT_INTERNAL = 1
+"""An unexpected exception: a bug (the message asks for a report)."""
+EXIT_BAD_INPUT = 2
+"""Bad input of any kind, or a task that cannot be planned (infeasible, too large)."""
+EXIT_STRICT = 3
+"""``plan --strict`` refused a plan that is not executable as it stands."""
+EXIT_OS_ERROR = 4
+"""The operating system refused: disk full, read-only folder, permission, a broken stream."""
+EXIT_INTERRUPTED = 130
+"""Interrupted by SIGINT (Ctrl-C), SIGTERM, SIGHUP or SIGQUIT; nothing was written."""
+
+SHOWN_CHARS = 60
+"""Longer values are shortened in messages to about this many characters, with their length."""
+
+
+def escape(text: object, limit: int = SHOWN_CHARS) -> str:
+    """``text`` for a one-line message: every control or other non-printable character escaped
+    as repr does (a newline as \\n, ESC as \\x1b), shortened beyond ``limit`` characters
+    (with an ellipsis and the full length)."""
+    s = str(text)
+    long = len(s) > limit
+    head = s[:limit] if long else s
+    out = "".join(c if c.isprintable() else repr(c)[1:-1] for c in head)
+    return f"{out}… ({len(s)} characters)" if long else out
+
+
+def _int_text(v: int) -> str:
+    bits = abs(v).bit_length()
+    if bits <= 64:
+        return repr(v)
+    sign = "-" if v < 0 else ""
+    if bits < 13000:  # str() of ints above 4300 digits is refused by Python itself
+        s = str(abs(v))
+        if len(s) <= 24:
+            return sign + s
+        return f"{sign}{s[:12]}… (an integer of {len(s)} digits)"
+    return f"{sign}(an integer of about {int(bits * 0.30102999566) + 1} digits)"
+
+
+def _short(v, depth: int, budget: list) -> str:
+    if budget[0] <= 0:
+        return "…"
+    if v is None or isinstance(v, (bool, float)):
+        s = repr(v)
+    elif isinstance(v, int):
+        s = _int_text(v)
+    elif isinstance(v, str):
+        if len(v) > SHOWN_CHARS:
+            s = repr(v[:SHOWN_CHARS])[:-1] + f"…' ({len(v)} characters)"
+        else:
+            s = repr(v)
+    elif isinstance(v, (list, tuple)):
+        if depth >= 3:
+            s = "[…]" if v else "[]"
+        else:
+            items = [_short(x, depth + 1, budget) for x in v[:4]]
+            more = f", … ({len(v)} items)" if len(v) > 4 else ""
+            s = "[" + ", ".join(items) + more + "]"
+    elif isinstance(v, dict):
+        if depth >= 3:
+            s = "{…}" if v else "{}"
+        else:
+            keys = list(v)[:4]
+            items = [f"{escape(k, 20)} = {_short(v[k], depth + 1, budget)}" for k in keys]
+            more = f", … ({len(v)} keys)" if len(v) > 4 else ""
+            s = "{ " + ", ".join(items) + more + " }"
+    else:
+        s = escape(repr(v))
+    budget[0] -= len(s)
+    return s
+
+
+def show_value(value: object) -> str:
+    """A value as a message shows it: repr-like (strings quoted, control characters escaped),
+    long strings, big integers, long or deeply nested lists and tables shortened (never a
+    300-digit echo, never a 2 MB value)."""
+    try:
+        s = _short(value, 0, [4 * SHOWN_CHARS])
+    except Exception:  # pragma: no cover - a value whose repr fails
+        s = f"<{type(value).__name__}>"
+    return escape(s, 3 * SHOWN_CHARS) if len(s) > 3 * SHOWN_CHARS else "".join(
+        c if c.isprintable() else repr(c)[1:-1] for c in s)
 
 
 class PlanError(Exception):
@@ -66,15 +159,19 @@ class TaskError(PlanError):
         self.file = file
         self.key = key
         self.value = value
-        where = f"{file}: " if file else ""
-        keypart = f"key '{key}'" if key else ""
-        valpart = f" = {value!r}" if value is not None else ""
+        where = f"{escape(file, 240)}: " if file else ""
+        keypart = f"key '{escape(key)}'" if key else ""
+        valpart = f" = {show_value(value)}" if value is not None else ""
         prefix = f"{where}{keypart}{valpart}: " if (keypart or valpart) else where
         super().__init__(f"{prefix}{message}")
 
 
 class FulcrumBoundError(PlanError):
     """Planning would produce more fulcrums than the stated bound ``max_fulcrums``."""
+
+
+class ResourceError(PlanError):
+    """The task would need more memory than the machine has (the estimate is in the message)."""
 
 
 class TubeError(PlanError):

@@ -7,17 +7,21 @@ DFW [deg], the singular-state policy). Files speak degrees; the dataclasses keep
 file's numbers (degrees) and offer radians where the planner needs them.
 
 Every problem is a :class:`~irb6_plan.errors.TaskError` naming the file, the key and the
-value, so that the command line can print one line and exit with status 2.
+value, so that the command line can print one line and exit with status 2. Values are bounded
+where the formulas need it: lengths [m] within ±:data:`LENGTH_LIMIT_M`, Euler angles within
+±:data:`EULER_LIMIT_DEG` (reduced to one turn exactly, by ``math.fmod`` in degrees),
+``max_fulcrums`` at most :data:`MAX_FULCRUMS_LIMIT`, integers within the float range; a task
+file is read up to :data:`MAX_TASK_BYTES`.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from .errors import TaskError
+from .errors import TaskError, escape
 from .kinematics import Tool
 from .params import CONTROLLER_LIMITS, MotionLimits
 
@@ -35,7 +39,9 @@ __all__ = [
     "Task",
     "load_task",
     "parse_task",
+    "task_data",
     "task_to_toml",
+    "validate_task",
 ]
 
 SHAPES = ("line", "cylindrical", "spherical")
@@ -45,6 +51,15 @@ SINGULAR_POLICIES = ("nearest", "first", "error")
 WINDOW_POLICIES = ("jump", "stay", "error")
 MIN_MFP, MAX_MFP = 2, 50
 DEFAULT_MAX_FULCRUMS = 1_000_000
+MAX_FULCRUMS_LIMIT = 10**10
+"""The largest ``max_fulcrums`` accepted (no machine holds more; the memory check refuses far less)."""
+MAX_TASK_BYTES = 4 * 2**20
+"""A task file is read up to this size [bytes] (4 MiB; a task is at most a few hundred kB)."""
+LENGTH_LIMIT_M = 100.0
+"""Positions, tool offsets and tolerances [m] beyond this are refused (the arm reaches ~1.5 m)."""
+EULER_LIMIT_DEG = 1.0e6
+"""Euler angles [deg] beyond this are refused: up to it floats resolve 1.2e-10 deg, and the
+angle is reduced to one turn exactly (``math.fmod``); beyond it the reduction would be noise."""
 
 
 @dataclass(frozen=True)
@@ -142,18 +157,26 @@ class _Reader:
             self.fail(f"{key}.{missing[0]}" if key else missing[0], None, "missing required key")
         return data
 
+    def _float(self, path: str, v) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(path, v, "must be a number")
+        try:
+            x = float(v)
+        except OverflowError:
+            self.fail(path, v, "is beyond the range of floating-point numbers (about ±1.8e308)")
+        if not math.isfinite(x):
+            self.fail(path, v, "must be finite")
+        return x
+
     def number(self, data: dict, key: str, path: str, *, positive=False, nonneg=False,
-               upper: float | None = None, default=None) -> float:
+               upper: float | None = None, default=None, limit: float | None = None) -> float:
         if key not in data:
             if default is not None:
                 return default
             self.fail(path, None, "missing required key")
-        v = data[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            self.fail(path, v, "must be a number")
-        v = float(v)
-        if not math.isfinite(v):
-            self.fail(path, v, "must be finite")
+        v = self._float(path, data[key])
+        if limit is not None and abs(v) > limit:
+            self.fail(path, v, f"must be within ±{limit:g}")
         if positive and not v > 0:
             self.fail(path, v, "must be > 0")
         if nonneg and v < 0:
@@ -162,7 +185,8 @@ class _Reader:
             self.fail(path, v, f"must be <= {upper:g}")
         return v
 
-    def vector(self, data: dict, key: str, path: str, n: int) -> tuple[float, ...]:
+    def vector(self, data: dict, key: str, path: str, n: int, limit: float | None = None,
+               what: str = "") -> tuple[float, ...]:
         if key not in data:
             self.fail(path, None, "missing required key")
         v = data[key]
@@ -170,12 +194,19 @@ class _Reader:
             self.fail(path, v, f"must be a list of {n} numbers")
         out = []
         for i, x in enumerate(v):
-            if isinstance(x, bool) or not isinstance(x, (int, float)):
-                self.fail(f"{path}[{i}]", x, "must be a number")
-            if not math.isfinite(float(x)):
-                self.fail(f"{path}[{i}]", x, "must be finite")
-            out.append(float(x))
+            f = self._float(f"{path}[{i}]", x)
+            if limit is not None and abs(f) > limit:
+                self.fail(f"{path}[{i}]", x, f"must be within ±{limit:g}{what}")
+            out.append(f)
         return tuple(out)
+
+    def angle(self, data: dict, key: str, path: str) -> float:
+        """An angle [deg] within ±EULER_LIMIT_DEG, reduced to (−360, 360) exactly."""
+        v = self.number(data, key, path)
+        if abs(v) > EULER_LIMIT_DEG:
+            self.fail(path, v, f"must be within ±{EULER_LIMIT_DEG:g} deg (beyond it floats cannot "
+                      "resolve the angle to the precision the tube needs)")
+        return math.fmod(v, 360.0)
 
     def choice(self, data: dict, key: str, path: str, options: tuple[str, ...], default=None) -> str:
         if key not in data:
@@ -194,7 +225,8 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
     rd.table(data, "", {"tool", "generation", "fulcrum", "segment", "limits"},
              {"tool", "generation", "fulcrum", "segment"})
     tool_t = rd.table(data["tool"], "tool", {"l6", "lambda6"}, {"l6", "lambda6"})
-    tool = Tool(rd.number(tool_t, "l6", "tool.l6"), rd.number(tool_t, "lambda6", "tool.lambda6", nonneg=True))
+    tool = Tool(rd.number(tool_t, "l6", "tool.l6", limit=LENGTH_LIMIT_M),
+                rd.number(tool_t, "lambda6", "tool.lambda6", nonneg=True, limit=LENGTH_LIMIT_M))
 
     fl = data["fulcrum"]
     if not isinstance(fl, list):
@@ -206,19 +238,21 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
     for i, f in enumerate(fl):
         p = f"fulcrum[{i}]"
         rd.table(f, p, {"position", "T", "orientation"}, {"position", "T", "orientation"})
-        pos = rd.vector(f, "position", f"{p}.position", 3)
+        pos = rd.vector(f, "position", f"{p}.position", 3, LENGTH_LIMIT_M, " m")
         t = rd.number(f, "T", f"{p}.T", nonneg=True)
         o = f["orientation"]
         if not isinstance(o, dict):
             rd.fail(f"{p}.orientation", o, "must be a table: { euler = [...] } or { psi = ... }")
         if "euler" in o:
             rd.table(o, f"{p}.orientation", {"euler", "frame"}, {"euler"})
-            e = rd.vector(o, "euler", f"{p}.orientation.euler", 3)
+            e = rd.vector(o, "euler", f"{p}.orientation.euler", 3, EULER_LIMIT_DEG,
+                          " deg (beyond it floats cannot resolve the angle to the precision the tube needs)")
+            e = tuple(math.fmod(x, 360.0) for x in e)  # exact: the same angle within one turn
             frame = rd.choice(o, "frame", f"{p}.orientation.frame", FRAMES, default="cartesian")
             ori = Orientation(True, e, frame)
         elif "psi" in o:
             rd.table(o, f"{p}.orientation", {"psi"}, {"psi"})
-            ori = Orientation(False, None, "cartesian", rd.number(o, "psi", f"{p}.orientation.psi"))
+            ori = Orientation(False, None, "cartesian", rd.angle(o, "psi", f"{p}.orientation.psi"))
             any_nondefined = True
         else:
             rd.fail(f"{p}.orientation", o, "needs 'euler' (defined) or 'psi' (nondefined)")
@@ -243,7 +277,7 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
                   "max_correction", "choices"},
                  {"kind", "DP", "DF"})
     kind = rd.choice(g, "kind", "generation.kind", GENERATION_KINDS)
-    dp = rd.number(g, "DP", "generation.DP", positive=True)
+    dp = rd.number(g, "DP", "generation.DP", positive=True, limit=LENGTH_LIMIT_M)
     df = rd.number(g, "DF", "generation.DF", positive=True, upper=360.0)
     dfw = None
     if kind in ("rough", "accurate"):
@@ -254,11 +288,11 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
         dfw = rd.number(g, "DFW", "generation.DFW", positive=True, upper=360.0)
     policy = rd.choice(g, "singular", "generation.singular", SINGULAR_POLICIES, default="nearest")
     maxf = g.get("max_fulcrums", DEFAULT_MAX_FULCRUMS)
-    if isinstance(maxf, bool) or not isinstance(maxf, int) or maxf < 2:
-        rd.fail("generation.max_fulcrums", maxf, "must be an integer >= 2")
+    if isinstance(maxf, bool) or not isinstance(maxf, int) or not 2 <= maxf <= MAX_FULCRUMS_LIMIT:
+        rd.fail("generation.max_fulcrums", maxf, f"must be an integer from 2 to {MAX_FULCRUMS_LIMIT:.0e}")
     ctol = None
     if "constraint_tol" in g:
-        ctol = rd.number(g, "constraint_tol", "generation.constraint_tol", positive=True)
+        ctol = rd.number(g, "constraint_tol", "generation.constraint_tol", positive=True, limit=LENGTH_LIMIT_M)
     window = rd.choice(g, "window", "generation.window", WINDOW_POLICIES, default="jump")
     max_corr = None
     if "max_correction" in g:
@@ -304,7 +338,12 @@ def load_task(path: str | Path) -> Task:
     """Load and validate a task TOML file. Raises :class:`TaskError` naming file, key, value."""
     p = Path(path)
     try:
-        text = p.read_bytes().decode("utf-8")
+        with open(p, "rb") as fh:
+            raw = fh.read(MAX_TASK_BYTES + 1)  # bounded: /dev/zero or a 10 GB file is refused
+        if len(raw) > MAX_TASK_BYTES:
+            raise TaskError(f"larger than {MAX_TASK_BYTES // 2**20} MiB, the most a task file is read "
+                            "(a task is at most a few hundred kB): not a task file?", file=str(p))
+        text = raw.decode("utf-8")
     except FileNotFoundError:
         raise TaskError("no such file", file=str(p)) from None
     except IsADirectoryError:
@@ -315,9 +354,62 @@ def load_task(path: str | Path) -> Task:
         raise TaskError(f"cannot read: {exc.strerror}", file=str(p)) from None
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise TaskError(f"malformed TOML: {exc}", file=str(p)) from None
+    except RecursionError:
+        raise TaskError("malformed TOML: values nested too deeply", file=str(p)) from None
+    except (ValueError, MemoryError) as exc:  # TOMLDecodeError, or an integer of > 4300 digits
+        raise TaskError(f"malformed TOML: {escape(exc, 200)}", file=str(p)) from None
     return parse_task(data, str(p))
+
+
+def _plain(x):
+    """numpy scalars as Python numbers, so that a hand-built task is checked like a file."""
+    return x.item() if hasattr(x, "item") and hasattr(x, "dtype") and getattr(x, "ndim", 1) == 0 else x
+
+
+def task_data(task: Task) -> dict:
+    """The task as the dict its TOML file parses to (degrees, as in files), values unchanged."""
+    g = task.generation
+    gen = {"kind": g.kind, "DP": _plain(g.dp_m),
+           "DF": _plain(g.df_deg_given if g.df_deg_given is not None else g.df_deg),
+           "singular": g.singular, "max_fulcrums": _plain(g.max_fulcrums), "window": g.window,
+           "choices": [_plain(c) for c in g.choices]}
+    if g.dfw_deg is not None:
+        gen["DFW"] = _plain(g.dfw_deg)
+    if g.constraint_tol_m is not None:
+        gen["constraint_tol"] = _plain(g.constraint_tol_m)
+    if g.max_correction_m is not None:
+        gen["max_correction"] = _plain(g.max_correction_m)
+    fulcrums = []
+    for f in task.fulcrums:
+        o = f.orientation
+        if o.defined:
+            ori = {"euler": [_plain(x) for x in o.euler_deg], "frame": o.frame}
+        else:
+            ori = {"psi": _plain(o.psi_deg)}
+        fulcrums.append({"position": [_plain(x) for x in f.position_m], "T": _plain(f.time_s), "orientation": ori})
+    data = {"tool": {"l6": _plain(task.tool.l6), "lambda6": _plain(task.tool.lambda6)}, "generation": gen,
+            "fulcrum": fulcrums, "segment": [{"shape": s.shape, "dT": _plain(s.dt_s)} for s in task.segments]}
+    lm = task.limits
+    if lm != CONTROLLER_LIMITS:
+        data["limits"] = {key: [math.degrees(x) for x in v] for key, v in zip(
+            LIMIT_KEYS, (lm.motor_velocity_rad_s, lm.motor_acceleration_rad_s2, lm.link_velocity_rad_s,
+                         lm.link_acceleration_rad_s2), strict=True)}
+        data["limits"]["period_s"] = lm.period_s
+    return data
+
+
+def validate_task(task: Task) -> Task:
+    """``task`` checked by the same rules as a task file (:func:`parse_task` of
+    :func:`task_data`): a hand-built :class:`Task` with decreasing times, NaN tolerances or an
+    unknown shape raises :class:`TaskError` naming the key and the value. Returns the task as
+    the loader would give it (Euler angles reduced to one turn; the limits as given)."""
+    source = str(getattr(task, "source", "<task>"))
+    try:
+        data = task_data(task)
+    except (AttributeError, TypeError, ValueError, OverflowError) as exc:
+        raise TaskError(f"not a valid Task object ({escape(exc, 120)})", file=source) from None
+    checked = parse_task(data, source)
+    return replace(checked, limits=task.limits) if "limits" in data else checked
 
 
 def _fmt(x: float) -> str:
