@@ -37,6 +37,7 @@ __all__ = [
     "jacobian",
     "nearest_admissible",
     "nearest_admissible_pose",
+    "nearest_constraint_pose",
     "project_to_constraint",
     "singular_states",
     "solve_phi_for_constraint",
@@ -50,6 +51,10 @@ ORIENTATION_WEIGHT_M = 1e-4
 """Weight [m/rad] of the orientation change in the nearest admissible pose: a turn of 1 rad
 costs as much as a tool-point distance of 0.1 mm, so the distance comes first and the
 orientation changes only as far as it must (docs/plan2.md, "Corrections")."""
+ROTATION_TOL = 1e-6
+"""Largest deviation of a pose from a rigid transform for IK validity: every entry of
+RᵀR − I (via |x|² − 1, |z|² − 1, x·z and y − z × x, which also fixes det R = +1) and of the
+bottom row from (0, 0, 0, 1), in absolute terms. Poses rounded to 7 decimals pass."""
 NEAREST_ITERATIONS = 30
 """Largest number of Levenberg–Marquardt steps of :func:`nearest_admissible`."""
 
@@ -289,13 +294,71 @@ def project_to_constraint(pose, tool: Tool = Tool()):
     return out, delta, ok
 
 
+def _exp_so3(w: np.ndarray) -> np.ndarray:
+    """Rodrigues: the rotation (3, 3) by the rotation vector ``w`` (3,) [rad]."""
+    th = float(np.linalg.norm(w))
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if th < 1e-12:
+        return np.eye(3) + K
+    return np.eye(3) + np.sin(th) / th * K + (1 - np.cos(th)) / th**2 * (K @ K)
+
+
+def nearest_constraint_pose(pose, tool: Tool = Tool(), iterations: int = 50) -> tuple[np.ndarray, float]:
+    """The pose nearest in orientation to ``pose`` (4, 4) that satisfies the constraint, the
+    position kept: the rotation turned by the smallest rotation found (minimum-norm Newton
+    steps on the rotation vector, left-composed), and the angle [rad] it is turned by.
+
+    Unlike :func:`project_to_constraint` (a turn about z0, that is a change of Φ alone) this
+    may tilt the roll axis: near a vertical roll axis a tiny tilt satisfies the constraint
+    where Φ alone would turn by up to 90°."""
+    from .rotations import rotation_angle
+
+    T = _as_array(pose, (4, 4), "pose")
+    o = T[:3, 3]
+    c = np.array([-o[1], o[0], 0.0])  # ∂g/∂a
+    R = T[:3, :3].copy()
+    for _ in range(iterations):
+        a, y = R[:, 2], R[:, 1]
+        g = float(c @ a + tool.l6 * y[2])
+        if abs(g) < 1e-15:
+            break
+        J = np.cross(a, c) + tool.l6 * np.cross(y, [0.0, 0.0, 1.0])
+        nj = float(J @ J)
+        if nj < 1e-30:
+            break
+        d = -g * J / nj
+        R = _exp_so3(d) @ R
+    out = T.copy()
+    out[:3, :3] = R
+    return out, float(rotation_angle(R, T[:3, :3]))
+
+
+def rotation_error(pose) -> np.ndarray:
+    """How far poses (..., 4, 4) are from rigid transforms (...): the largest of |x|² − 1,
+    |z|² − 1, x·z, the entries of y − z × x (x, y, z the rotation's columns; this also rules
+    out det R = −1) and the bottom row's difference from (0, 0, 0, 1), in absolute value."""
+    T = np.asarray(pose, dtype=float)
+    x, y, z = T[..., :3, 0], T[..., :3, 1], T[..., :3, 2]
+    cx = z[..., 1] * x[..., 2] - z[..., 2] * x[..., 1]
+    cy = z[..., 2] * x[..., 0] - z[..., 0] * x[..., 2]
+    cz = z[..., 0] * x[..., 1] - z[..., 1] * x[..., 0]
+    err = np.abs(np.sum(x * x, axis=-1) - 1.0)
+    err = np.maximum(err, np.abs(np.sum(z * z, axis=-1) - 1.0))
+    err = np.maximum(err, np.abs(np.sum(x * z, axis=-1)))
+    for d in (y[..., 0] - cx, y[..., 1] - cy, y[..., 2] - cz, T[..., 3, 0], T[..., 3, 1], T[..., 3, 2],
+              T[..., 3, 3] - 1.0):
+        err = np.maximum(err, np.abs(d))
+    return err
+
+
 @dataclass(frozen=True)
 class IKResult:
     """Result of :func:`inverse_kinematics` for poses of shape (...).
 
     - ``theta`` (..., 5) [rad]: the preferred solution, the first valid one of ``solutions``
       (or, where none is valid, the first geometric one; see ``valid``).
-    - ``valid`` (...): a valid solution exists: reachable, inside the limits, constraint
+    - ``valid`` (...): a valid solution exists: the pose is a rigid transform (to
+      :data:`ROTATION_TOL`, see ``rotation_error``), reachable, inside the limits, constraint
       satisfied to ``constraint_tol``.
     - ``residual_m`` (...): the constraint residual [m] (:func:`constraint_residual`).
     - ``reachable`` (...): the wrist centre is within the arm's reach.
@@ -305,6 +368,8 @@ class IKResult:
       the window's edges).
     - ``solutions_valid`` (..., 8): which of them are inside the limits (and reachable).
     - ``states`` (...): :class:`SingularState` flags of ``theta``.
+    - ``rotation_error`` (...): :func:`rotation_error` of each pose; above :data:`ROTATION_TOL`
+      the pose is not a rotation and ``valid`` is False.
     """
 
     theta: np.ndarray
@@ -318,6 +383,7 @@ class IKResult:
     pose: np.ndarray | None = field(default=None, repr=False)
     tool: Tool = field(default=Tool(), repr=False)
     constraint_tol: float = field(default=CONSTRAINT_TOL_M, repr=False)
+    rotation_error: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def n_valid(self) -> np.ndarray:
@@ -337,6 +403,11 @@ class IKResult:
         idx = tuple(bad[0]) if np.ndim(self.valid) else ()
         label = f"{name}[{', '.join(map(str, idx))}]" if idx else name
         T = self.pose[idx] if self.pose is not None else None
+        if self.rotation_error is not None and not float(np.asarray(self.rotation_error)[idx]) <= ROTATION_TOL:
+            raise KinematicsInputError(
+                f"{label} is not a rigid transform: its rotation is not orthonormal with det +1 (or its bottom row "
+                f"is not 0 0 0 1): deviation {float(np.asarray(self.rotation_error)[idx]):.3e} > tolerance "
+                f"{ROTATION_TOL:.0e} (kinematics.ROTATION_TOL)")
         res = float(np.asarray(self.residual_m)[idx])
         if abs(res) > self.constraint_tol:
             near = project_to_constraint(T, self.tool)[0] if T is not None else None
@@ -543,7 +614,8 @@ def inverse_kinematics(
                 reach_all[..., k] = reach
     in_lim = np.all((sols >= lo - limit_tol) & (sols <= hi + limit_tol), axis=-1)
     residual = constraint_residual(T, tool)
-    sol_valid = in_lim & reach_all
+    rot_err = rotation_error(T)
+    sol_valid = in_lim & reach_all & (rot_err <= ROTATION_TOL)[..., None]
     valid = np.any(sol_valid, axis=-1) & (np.abs(residual) <= constraint_tol)
     first_valid = np.argmax(sol_valid, axis=-1)
     pick = np.where(np.any(sol_valid, axis=-1), first_valid, 0)
@@ -560,6 +632,7 @@ def inverse_kinematics(
         pose=T,
         tool=tool,
         constraint_tol=constraint_tol,
+        rotation_error=rot_err,
     )
 
 
@@ -581,11 +654,19 @@ def inverse_kinematics_batch(
     cache-sized chunks on ``threads`` threads (default: the machine's cores; numpy releases
     the GIL). ``valid`` means as in :func:`inverse_kinematics`; where Θ'5 sits on the window's
     edge its ± 360° twin is also admissible and only :func:`inverse_kinematics` lists it.
-    ``out``: a C-contiguous float64 array (..., 5) to fill with Θ'.
+    ``out``: a C-contiguous float64 array (..., 5) to fill with Θ'. ``chunk`` (>= 1) and
+    ``threads`` (>= 1, or None) are checked (KinematicsInputError). A pose that is not a
+    rigid transform (:data:`ROTATION_TOL`) is not valid.
     """
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise KinematicsInputError(f"chunk must be an integer >= 1 (poses per chunk), got {chunk!r}")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
+                                or threads < 1):
+        raise KinematicsInputError(f"threads must be an integer >= 1 or None, got {threads!r}")
     T = _as_array(pose, (4, 4), "pose")
     if T.ndim == 2:  # one pose: plain floats are ten times faster than numpy here
         th, ok = _working_branch_scalar(T, tool, limits, constraint_tol, limit_tol)
+        ok = ok and float(rotation_error(T)) <= ROTATION_TOL
         return (np.zeros(5) if th is None else th), np.bool_(ok)
     flat = T.reshape(-1, 4, 4)
     n = flat.shape[0]
@@ -608,7 +689,7 @@ def inverse_kinematics_batch(
         o, x, a = _columns(blk)
         th, reach = _branch(o, x, a, tool, limits.lower[4], False, 1)
         res = o[0] * a[1] - o[1] * a[0] + tool.l6 * blk[:, 2, 1]
-        ok = reach & (np.abs(res) <= constraint_tol)
+        ok = reach & (np.abs(res) <= constraint_tol) & (rotation_error(blk) <= ROTATION_TOL)
         for j in tested:
             ok &= np.abs(th[j] - mid[j] if mid[j] else th[j]) <= half[j]
         dst = out[start:stop]
