@@ -72,7 +72,9 @@ def afp_divisions(path: SegmentPath, travel, t0: float, t1: float, dt_s: float,
         "psi": float(d[2] / (2 * df_rad)),
         "time": abs(t1 - t0) / (2 * dt_s),
     }
-    n = max(1, math.ceil(max(terms.values()) - 1e-9))
+    top = max(terms.values())
+    # A tiny DF or dT (or a huge time span) makes a term inf: that is more than any bound.
+    n = max(1, math.ceil(top - 1e-9)) if top < 2.0**62 else 2**62
     if n > n_max:
         return AFPDivision(n, terms | {"sagitta": 0.0})
     n_sag = path.pieces_for_sagitta(dp_m / 2, 1, n_max)

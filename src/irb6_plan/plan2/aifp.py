@@ -60,8 +60,14 @@ def r2_m(tool: Tool) -> float:
 
 def _floor(x: np.ndarray) -> np.ndarray:
     # E(·): the integer part. A relative 1e-12 guard keeps exact quotients (523.0) from
-    # rounding down to 522 through floating point.
-    return np.floor(np.asarray(x) * (1 + 1e-12) + 1e-12).astype(np.int64)
+    # rounding down to 522 through floating point. Quotients past N_CAP (a tiny DFW: inf)
+    # are N_CAP, so that the fulcrum bound, not int64 wrap-around, decides.
+    q = np.asarray(x) * (1 + 1e-12) + 1e-12
+    return np.floor(np.minimum(np.nan_to_num(q, nan=N_CAP), N_CAP)).astype(np.int64)
+
+
+N_CAP = float(2**52)
+"""The largest N formulas (2) and (3) return: far beyond any fulcrum bound, exact in float and int64."""
 
 
 def initial_divisions_rough(xx_deg, dfw_deg: float) -> np.ndarray:

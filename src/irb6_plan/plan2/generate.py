@@ -89,11 +89,16 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     the other window policy too, so that the summary can say what it would change.
     Raises the package's errors (:class:`~irb6_plan.errors.PlanError` subclasses) only.
     """
+    from ..guards import check_timestamps
+    from ..task import validate_task
+
+    task = validate_task(task)  # a hand-built Task is checked as a task file is
     run = _Run(task, chooser, list(task.generation.choices))
     mfps = resolve_mfps(run)
     main = main_fulcrums(run, mfps, progress)
     check_corrections(run, main)
     table, aifp_info = insert_aifps(run, main, mfps)
+    check_timestamps(task, table.t_s, table.segment)
     arrays = verify_table(table, task, verify)
     window_alt = _window_alternative(task, run) if (alternatives and run.windows) else None
     summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt)
@@ -119,7 +124,8 @@ def _feasibility(task: Task, arrays: dict) -> dict:
 def resolve_mfps(run: _Run) -> list[ResolvedMFP]:
     """Each MFP's Euler angles, the constraint check and its admissible link coordinates."""
     g = run.task.generation
-    return [resolve_mfp(i, f, run.task.tool, g.constraint_tolerance_m, f"{run.src}: fulcrum[{i}]")
+    return [resolve_mfp(i, f, run.task.tool, g.constraint_tolerance_m, f"{run.src}: fulcrum[{i}]",
+                        np.deg2rad(g.df_deg))
             for i, f in enumerate(run.task.fulcrums)]
 
 
@@ -208,6 +214,10 @@ def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dic
             f"{run.src}: formula ({'2' if g.kind == 'rough' else '3'}) asks for {int(n0.sum())} AIFPs; with "
             f"{len(main)} MFPs and AFPs that exceeds generation.max_fulcrums = {g.max_fulcrums}: raise it, or "
             "raise DFW (and DP for accurate generation)")
+    from ..guards import check_memory
+
+    check_memory(len(main) + int(n0.sum()), f"formula ({'2' if g.kind == 'rough' else '3'}) asks for "
+                 f"{int(n0.sum())} AIFPs", run.src)
     batch = subdivide(act[:-1], act[1:], main.position_m[:-1], main.position_m[1:], n0, g.dp_m, task.tool,
                       budget, run.src)
     m, f = batch.interval, batch.fraction

@@ -13,6 +13,7 @@ from ..kinematics import (
     constraint_residual,
     inverse_kinematics,
     nearest_admissible_pose,
+    nearest_constraint_pose,
     solve_phi_for_constraint,
 )
 from ..rotations import euler_zyz_to_matrix, local_frame, matrix_to_euler_zyz, wrap_angle
@@ -92,10 +93,13 @@ def unique_rows(a: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     return np.array(out).reshape(-1, a.shape[-1])
 
 
-def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float, where: str) -> ResolvedMFP:
+def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float, where: str,
+                df_rad: float | None = None) -> ResolvedMFP:
     """Euler angles, constraint check (error beyond ``constraint_tol_m`` [m], projection by Φ
     within it; a nondefined orientation is always projected), T5ref and every admissible
-    closed-form solution of MFP ``number``."""
+    closed-form solution of MFP ``number``. The projection takes the nearest admissible Φ; a
+    defined orientation whose Φ would turn by more than ``df_rad`` (DF) is an error, with the
+    nearest pose that satisfies the constraint (near a vertical roll axis: a tiny tilt)."""
     p = np.array(f.position_m)
     e = mfp_euler(f)
     T = pose_matrix(p, e)
@@ -110,6 +114,15 @@ def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float
             f"{where}: violates the constraint equation of the 5-DOF arm: residual {residual:.3e} m "
             f"> tolerance {constraint_tol_m:.3e} m; the nearest pose that satisfies it (Φ turned by "
             f"{np.rad2deg(wrap_angle(projected[0] - e[0])):.6f} deg): {_fmt_pose(near)}",
+            residual_m=residual, nearest=near, where=where,
+        )
+    turn = float(wrap_angle(projected[0] - e[0]))
+    if f.orientation.defined and df_rad is not None and abs(turn) > df_rad * (1 + 1e-9):
+        near, angle = nearest_constraint_pose(T, tool)
+        raise ConstraintError(
+            f"{where}: satisfying the constraint equation within its tolerance turns Φ by "
+            f"{np.rad2deg(turn):.6f} deg, more than DF = {np.rad2deg(df_rad):g} deg (residual {residual:.3e} m); "
+            f"the nearest pose that satisfies it is {np.rad2deg(angle):.6g} deg away: {_fmt_pose(near)}",
             residual_m=residual, nearest=near, where=where,
         )
     Tp = pose_matrix(p, projected)

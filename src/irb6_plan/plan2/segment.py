@@ -170,12 +170,17 @@ def _initial(job: SegmentJob, travel) -> tuple[AFPDivision, Samples]:
 
 
 def _check_bound(job: SegmentJob, intervals: int, what: str, advice: str) -> None:
+    if intervals >= 2**62:
+        what = what.replace(str(intervals), "more than 10^18")
     if job.fulcrums_before + intervals > job.max_fulcrums:
         from ..errors import FulcrumBoundError
 
         raise FulcrumBoundError(
             f"{job.where()}: {what}; with the {job.fulcrums_before} fulcrums before it that exceeds "
             f"generation.max_fulcrums = {job.max_fulcrums}: raise it, or {advice}")
+    from ..guards import check_memory
+
+    check_memory(job.fulcrums_before + intervals, what, job.where())
 
 
 # ----------------------------------------------------------------------------- Θ'5 window
