@@ -1,8 +1,39 @@
-"""irb6_plan: PLAN2 reference trajectories for the ASEA IRb-6 / IRp-6, checked by Pinocchio."""
+"""irb6_plan: PLAN2 reference trajectories for the ASEA IRb-6 / IRp-6, checked by Pinocchio.
 
-from importlib.metadata import PackageNotFoundError, version
+The names below load on first use (PEP 562), so that ``import irb6_plan`` (and the command
+line's start-up, before its signal handlers are in place) imports no numpy.
+"""
 
-from .actuators import from_actuators, to_actuators
+from importlib import import_module
+
+
+def _start_up_guard() -> None:
+    """When this import is the command line starting (``irb6-plan``, ``python -m irb6_plan.cli``),
+    a termination signal before :func:`irb6_plan.cli.main` takes over ends the process at once
+    with the one-line message and status 130 (nothing has been written yet), not with a
+    KeyboardInterrupt traceback from the middle of an import."""
+    import os
+    import signal
+    import sys
+
+    argv = list(getattr(sys, "orig_argv", sys.argv))
+    cli = os.path.basename(sys.argv[0] if sys.argv else "") == "irb6-plan" or any(
+        a == "-m" and i + 1 < len(argv) and argv[i + 1] == "irb6_plan.cli" for i, a in enumerate(argv))
+    if not cli:
+        return
+
+    def stop(signum, frame):  # pragma: no cover - exercised by a subprocess test
+        os.write(2, b"irb6-plan: error: interrupted; no output file was written\n")
+        os._exit(130)
+
+    for name in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT"):
+        sig = getattr(signal, name, None)
+        if sig is not None and signal.getsignal(sig) is not signal.SIG_IGN:
+            signal.signal(sig, stop)
+
+
+_start_up_guard()
+
 from .errors import (
     ConstraintError,
     CorrectionError,
@@ -15,28 +46,43 @@ from .errors import (
     TubeError,
     UnreachableError,
 )
-from .kinematics import (
-    IKResult,
-    SingularState,
-    Tool,
-    constraint_residual,
-    forward_kinematics,
-    inverse_kinematics,
-    inverse_kinematics_batch,
-    jacobian,
-    nearest_admissible,
-    nearest_admissible_pose,
-    project_to_constraint,
-    singular_states,
-    solve_phi_for_constraint,
-)
-from .params import LIMITS, JointLimits
-from .rotations import euler_zyz_to_matrix, local_frame, matrix_to_euler_zyz, wrap_angle
 
-try:
-    __version__ = version("irb6_plan")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0+unknown"
+_LAZY = {
+    "from_actuators": "actuators", "to_actuators": "actuators",
+    "IKResult": "kinematics", "SingularState": "kinematics", "Tool": "kinematics",
+    "constraint_residual": "kinematics", "forward_kinematics": "kinematics", "inverse_kinematics": "kinematics",
+    "inverse_kinematics_batch": "kinematics", "jacobian": "kinematics", "nearest_admissible": "kinematics",
+    "nearest_admissible_pose": "kinematics", "project_to_constraint": "kinematics",
+    "singular_states": "kinematics", "solve_phi_for_constraint": "kinematics",
+    "LIMITS": "params", "JointLimits": "params",
+    "euler_zyz_to_matrix": "rotations", "local_frame": "rotations", "matrix_to_euler_zyz": "rotations",
+    "wrap_angle": "rotations",
+}
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("irb6_plan")
+    except PackageNotFoundError:  # running from a source tree without installation
+        return "0.0.0+unknown"
+
+
+def __getattr__(name: str):
+    if name == "__version__":
+        value = _version()
+    elif name in _LAZY:
+        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+    else:
+        raise AttributeError(f"module 'irb6_plan' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY) | {"__version__"})
+
 
 __all__ = [
     "ConstraintError",

@@ -1,68 +1,137 @@
 """The command line: ``irb6-plan plan | servo | dialog | view | plot | demo | bench``.
 
-Bad input of any kind ends with one line on stderr naming the file, the key and the value,
-and exit status 2; nothing is written. ``plan --strict`` ends with exit status 3, and writes
-nothing, when the plan is not executable as it stands. Heavy modules (Pinocchio, toppra) load
-only in the commands that use them.
+Exit statuses: 0 ok; 2 bad input of any kind, or a task that cannot be planned (one line on
+stderr naming the file, the key and the value; nothing is written); 3 ``plan --strict`` refused
+a plan that is not executable as it stands (nothing is written); 4 the operating system refused
+an output (disk full, read-only folder, permission; the message names the user's path, checked
+before any work where it can be); 130 interrupted (SIGINT, SIGTERM, SIGHUP, SIGQUIT; nothing
+is written, no temporary file is left); 1 an internal error (a bug: please report it). Stopping
+the live viewer with Ctrl-C is not an error (0). Heavy modules (numpy, Pinocchio, toppra) load
+only inside :func:`main`, after the signal handlers, so that Ctrl-C during start-up is an
+interruption too.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
 
-from .errors import PlanError
+from .errors import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_OS_ERROR,
+    EXIT_STRICT,
+    PlanError,
+    escape,
+    show_value,
+)
 
-__all__ = ["main"]
+__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OS_ERROR", "EXIT_STRICT", "main"]
 
-EXIT_BAD_INPUT = 2
-EXIT_STRICT = 3
-EXIT_INTERRUPTED = 130
 OUTPUT_SUFFIXES = (".csv", ".json", ".npz")
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT") if hasattr(signal, n))
+"""The termination signals a shell or a supervisor sends; each ends a run cleanly (exit 130)."""
+MAX_VIEW_SECONDS = 1.0e7
+"""``view --seconds`` at most this [s] (116 days)."""
+
+
+def _err(line: str) -> None:
+    """One line on stderr, if there is a stderr (``2>&-`` leaves none): never raises."""
+    stream = sys.stderr
+    if stream is None:
+        return
+    try:
+        print(line, file=stream)
+        stream.flush()
+    except (OSError, ValueError):
+        pass
 
 
 def _die(msg: str, code: int = EXIT_BAD_INPUT) -> int:
-    print(f"irb6-plan: error: {msg}", file=sys.stderr)
+    _err(f"irb6-plan: error: {msg}")
     return code
 
 
 class _Terminated(Exception):
-    pass
+    """A termination signal (SIGTERM, SIGHUP, SIGQUIT) arrived."""
 
 
-def _on_sigterm(signum, frame):  # pragma: no cover - exercised by a subprocess test
-    raise _Terminated()
+_stopping: list[int] = []
 
 
-def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES) -> Path:
-    """The output path, if its format is known and its folder exists (else a PlanError)."""
+def _on_signal(signum, frame):  # pragma: no cover - exercised by subprocess tests
+    if _stopping:  # already stopping: let the clean-up (temporary files) finish
+        return
+    _stopping.append(signum)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise _Terminated(signum)
+
+
+def _same_file(a: str | Path, b: str | Path) -> bool:
+    try:
+        if os.path.exists(a) and os.path.exists(b):
+            return os.path.samefile(a, b)
+        return os.path.realpath(a) == os.path.realpath(b)
+    except OSError:
+        return False
+
+
+def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs: tuple = ()) -> Path:
+    """The output path, if its format is known, its folder exists and takes a new file, and it
+    is none of ``inputs`` (else a PlanError, or an OutputError for what the OS refuses)."""
+    from .trajectory import check_writable
+
     p = Path(path)
+    shown = escape(path, 240)
     if p.suffix.lower() not in suffixes:
-        raise PlanError(f"output {path}: unknown format {p.suffix!r}; use {', '.join(suffixes[:-1])} or {suffixes[-1]}")
+        raise PlanError(f"output {shown}: unknown format {show_value(p.suffix)}; "
+                        f"use {', '.join(suffixes[:-1])} or {suffixes[-1]}")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
-        raise PlanError(f"output {path}: folder {str(parent)!r} does not exist")
+        raise PlanError(f"output {shown}: folder {show_value(str(parent))} does not exist")
+    for src in inputs:
+        if src is not None and _same_file(p, src):
+            raise PlanError(f"output {shown}: is the input {escape(src, 240)}; writing it would replace the "
+                            "input: give another output name")
+    check_writable(p)
     return p
 
 
 def _progress_bar(quiet: bool):
-    if quiet:
+    stream = sys.stderr
+    if quiet or stream is None:
+        return None, None
+    try:
+        if not stream.writable():
+            return None, None
+    except (OSError, ValueError, AttributeError):
         return None, None
     from tqdm import tqdm
 
-    bar = {"t": None}
+    bar = {"t": None, "broken": False}
 
     def progress(done: int, total: int) -> None:
-        if bar["t"] is None:
-            bar["t"] = tqdm(total=total, unit="segment", file=sys.stderr, leave=False,
-                            disable=None, mininterval=0.5)
-        bar["t"].update(1)
+        if bar["broken"]:
+            return
+        try:
+            if bar["t"] is None:
+                bar["t"] = tqdm(total=total, unit="segment", file=stream, leave=False,
+                                disable=None, mininterval=0.5)
+            bar["t"].update(1)
+        except (OSError, ValueError):  # stderr closed or broken: plan on without the bar
+            bar["broken"] = True
 
     def close() -> None:
         if bar["t"] is not None:
-            bar["t"].close()
+            try:
+                bar["t"].close()
+            except (OSError, ValueError):
+                pass
 
     return progress, close
 
@@ -110,7 +179,7 @@ def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool
             if not quiet:
                 print(format_summary(traj.summary))
                 print(format_feasibility(feas))
-            print(f"irb6-plan: strict: {task.source}: not written: " + "; ".join(why), file=sys.stderr)
+            _err(f"irb6-plan: strict: {escape(task.source, 240)}: not written: " + "; ".join(why))
             return EXIT_STRICT
     if output is not None:
         traj.write(output)
@@ -125,7 +194,7 @@ def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool
 def cmd_plan(args) -> int:
     from .task import load_task
 
-    out = _check_output(args.output)
+    out = _check_output(args.output, inputs=(args.task,))
     task = load_task(args.task)
     return _run_plan(task, out, args.quiet, strict=args.strict)
 
@@ -135,7 +204,7 @@ def cmd_servo(args) -> int:
 
     from .task import load_task
 
-    out = _check_output(args.output, (".csv", ".json"))
+    out = _check_output(args.output, (".csv", ".json"), inputs=(args.task,))
     if args.period is not None and not (math.isfinite(args.period) and args.period > 0):
         raise PlanError(f"--period {args.period!r}: the servo period must be a finite number > 0 [s]")
     task = load_task(args.task)
@@ -181,8 +250,14 @@ def cmd_dialog(args) -> int:
     from .task import task_to_toml
     from .trajectory import atomic_write_text, format_summary
 
+    if _same_file(args.output, args.task_out):
+        raise PlanError(f"output {escape(args.output, 240)}: is also --task-out; the trajectory would replace "
+                        "the task file: give two names")
     out = _check_output(args.output)
     tpath = Path(args.task_out)
+    from .trajectory import check_writable
+
+    check_writable(tpath)
     task, _ = run_dialog(input_fn=input, print_fn=print)
     task = replace(task, source=str(tpath))
     traj = plan(task, chooser=ask_chooser(input, print))
@@ -213,14 +288,21 @@ def _load_for_face(source: str, dp: float | None, quiet: bool = True):
         traj = plan(load_task(p))
         return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj
     if p.suffix.lower() == ".csv":
-        from .trajectory import read_csv
+        from .servo import SETPOINT_COLUMNS
+        from .trajectory import COLUMNS, EXTRA_COLUMNS, read_csv, require_columns
 
+        shown = escape(source, 240)
         if not p.is_file():
-            raise PlanError(f"{source}: no such file")
+            raise PlanError(f"{shown}: no such file")
         try:
             cols = read_csv(p)
+            coords = ["t_s", "x_m", "y_m", "z_m"] + [f"link{i}_deg" for i in range(1, 6)]
+            if "vel1_deg_s" in cols and "kind" not in cols:
+                require_columns(cols, SETPOINT_COLUMNS, "a setpoint CSV", finite=coords)
+            else:
+                require_columns(cols, COLUMNS + EXTRA_COLUMNS, "a trajectory CSV", finite=coords)
         except (ValueError, IndexError, KeyError) as exc:
-            raise PlanError(f"{source}: not a trajectory CSV written by irb6-plan ({exc})") from None
+            raise PlanError(f"{shown}: not a trajectory CSV written by irb6-plan ({escape(exc, 200)})") from None
         return cols, dp, None
     raise PlanError(f"{source}: give a task file (.toml) or a trajectory (.csv)")
 
@@ -231,24 +313,51 @@ def _parse_pose(text: str):
     try:
         vals = [float(v) for v in text.replace(" ", "").split(",")]
     except ValueError:
-        raise PlanError(f"--pose {text!r}: give five link angles in degrees, e.g. '0,-90,0,0,0'") from None
-    if len(vals) != 5 or not all(np.isfinite(vals)):
-        raise PlanError(f"--pose {text!r}: give five finite link angles in degrees, e.g. '0,-90,0,0,0'")
+        raise PlanError(f"--pose {show_value(text)}: give five link angles in degrees, e.g. '0,-90,0,0,0'") from None
+    if len(vals) != 5 or not all(np.isfinite(vals)) or max(abs(v) for v in vals) > 1e6:
+        raise PlanError(f"--pose {show_value(text)}: give five finite link angles in degrees (within ±1e6), "
+                        "e.g. '0,-90,0,0,0'")
     return np.deg2rad(vals)
 
 
+def _parse_tool(values):
+    """--tool L6 LAMBDA6 [m], by the task file's rules (tool.l6, tool.lambda6)."""
+    import math
+
+    from .kinematics import Tool
+    from .task import LENGTH_LIMIT_M
+
+    if not values:
+        return Tool()
+    l6, lam6 = values
+    if not (math.isfinite(l6) and abs(l6) <= LENGTH_LIMIT_M):
+        raise PlanError(f"--tool L6 = {show_value(l6)}: must be a finite length within ±{LENGTH_LIMIT_M:g} m")
+    if not (math.isfinite(lam6) and 0 <= lam6 <= LENGTH_LIMIT_M):
+        raise PlanError(f"--tool LAMBDA6 = {show_value(lam6)}: must be a finite length from 0 to {LENGTH_LIMIT_M:g} m")
+    return Tool(l6, lam6)
+
+
+def _check_seconds(seconds) -> None:
+    import math
+
+    if seconds is not None and not (math.isfinite(seconds) and 0 <= seconds <= MAX_VIEW_SECONDS):
+        raise PlanError(f"--seconds {show_value(seconds)}: must be a finite number of seconds from 0 to "
+                        f"{MAX_VIEW_SECONDS:g}")
+
+
 def cmd_view(args) -> int:
+    _check_seconds(args.seconds)  # before the server starts
+    out = _check_output(args.html, (".html", ".htm"), inputs=(args.source,)) if args.html else None
     from .viewer import Scene, SceneData, write_html
 
-    out = _check_output(args.html, (".html", ".htm")) if args.html else None
     if args.pose is not None:
-        from .kinematics import Tool
         from .params import LIMITS
 
         th = _parse_pose(args.pose)
+        tool = _parse_tool(args.tool)
         if not bool(LIMITS.contains(th)):
-            print("note: this pose is outside the joint limits", file=sys.stderr)
-        data = SceneData.single_pose(th, Tool(*args.tool) if args.tool else Tool())
+            _err("note: this pose is outside the joint limits")
+        data = SceneData.single_pose(th, tool)
         animate = False
     else:
         if args.source is None:
@@ -271,16 +380,18 @@ def cmd_view(args) -> int:
     scene = Scene(data, viewer=vis)
     if animate:
         scene.animate()
-    print(f"meshcat scene at {vis.url()} (Ctrl-C to stop)")
-    if args.seconds is not None:
-        import time
-
-        time.sleep(args.seconds)
-        return 0
+    print(f"meshcat scene at {vis.url()} (Ctrl-C to stop)", flush=True)
     import time
 
-    while True:  # pragma: no cover - interactive
-        time.sleep(1.0)
+    try:
+        if args.seconds is not None:
+            time.sleep(args.seconds)
+            return 0
+        while True:
+            time.sleep(1.0)
+    except (KeyboardInterrupt, _Terminated):  # the documented way to stop it: not an error
+        print("viewer stopped", flush=True)
+        return 0
 
 
 def cmd_plot(args) -> int:
@@ -368,22 +479,61 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _streams() -> None:
+    """Standard streams that cannot fail on a character: a summary with Θ on an ASCII stdout
+    (PYTHONIOENCODING=ascii, LANG=C) shows \\u0398 instead of raising."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")
+        except (AttributeError, ValueError, OSError):
+            pass
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    """Run the command line; returns the exit status (see the module's docstring)."""
+    _stopping.clear()
+    previous = {}
     try:
+        for sig in STOP_SIGNALS:
+            if signal.getsignal(sig) is not signal.SIG_IGN:  # nohup, a background job: stay ignored
+                previous[sig] = signal.signal(sig, _on_signal)
+    except ValueError:  # not the main thread: leave the signals alone
+        previous = {}
+    try:
+        _streams()
+        import warnings
+
+        warnings.filterwarnings("ignore", category=RuntimeWarning)  # numpy's: the error says it better
+        args = build_parser().parse_args(argv)
         return args.func(args)
     except PlanError as exc:
-        return _die(str(exc))
+        return _die(escape(exc, 2000))
     except (KeyboardInterrupt, _Terminated):
         return _die("interrupted; no output file was written", EXIT_INTERRUPTED)
     except EOFError:
         return _die("input ended before the dialog was complete; nothing was written")
     except OSError as exc:
-        return _die(f"{exc.filename or ''}: {exc.strerror or exc}")
+        if isinstance(exc, BrokenPipeError) and not exc.filename:
+            # stdout closed by its reader (``| head``): stop quietly, as careful tools do
+            try:
+                sys.stdout = open(os.devnull, "w")  # so that the flush at exit cannot fail again
+            except OSError:
+                pass
+            return EXIT_OS_ERROR
+        where = escape(exc.filename, 240) if exc.filename else "standard output or error"
+        return _die(f"{where}: {exc.strerror or escape(exc, 200)}", EXIT_OS_ERROR)
+    except MemoryError:
+        return _die("not enough memory for this task (raise DP, DF, DFW or dT, or split the task)")
+    except RecursionError:
+        return _die("input nested too deeply")
+    except Exception as exc:  # a bug: still one line, no traceback
+        return _die(f"internal error ({type(exc).__name__}: {escape(exc, 200)}); please report it", EXIT_INTERNAL)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            try:
+                signal.signal(sig, handler)
+            except (ValueError, TypeError):
+                pass
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -9,7 +9,8 @@ Rows are fulcrums in path order. The CSV starts with exactly these columns::
 fulcrums 377 and 900); ``kind`` is MFP, AFP or AIFP; ``segment`` counts from 0 (an MFP
 belongs to the segment it starts; the last one to the last segment). Further columns follow:
 see :data:`EXTRA_COLUMNS`. Outputs are written to a temporary file in the target folder and
-renamed, so a failed or interrupted run leaves no partial file.
+renamed, so a failed or interrupted run leaves no partial file (:func:`atomic_write`: short
+temporary names, the umask respected as ``open()`` would, an existing file's mode kept).
 """
 
 from __future__ import annotations
@@ -17,15 +18,18 @@ from __future__ import annotations
 import io
 import json
 import os
-import tempfile
+import secrets
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .errors import show_value
 from .kinematics import SingularState
 
-__all__ = ["COLUMNS", "EXTRA_COLUMNS", "KIND_AFP", "KIND_AIFP", "KIND_MFP", "Trajectory", "read_csv"]
+__all__ = ["COLUMNS", "EXTRA_COLUMNS", "KIND_AFP", "KIND_AIFP", "KIND_MFP", "Trajectory", "atomic_write",
+           "atomic_write_text", "read_csv", "require_columns"]
 
 KIND_MFP, KIND_AFP, KIND_AIFP = "MFP", "AFP", "AIFP"
 COLUMNS = (
@@ -114,21 +118,29 @@ class Trajectory:
     # ------------------------------------------------------------------ writers
     def to_csv_text(self) -> str:
         """The CSV text (floats as %.17g: exact and byte-identical run to run)."""
+        buf = io.BytesIO()
+        self._write_csv(buf)
+        return buf.getvalue().decode()
+
+    CSV_ROWS_PER_BLOCK = 8192
+
+    def _write_csv(self, fh) -> None:
+        """The CSV into a binary file, in blocks of rows (the text of a block at a time, so that
+        a 10⁶-fulcrum file needs no more memory than its columns)."""
         cols = self.columns()
         names = list(cols)
-        buf = io.StringIO()
-        buf.write(",".join(names) + "\n")
-        cells = []
-        for name in names:
-            v = cols[name]
-            if v.dtype.kind == "f":
-                cells.append(np.char.mod("%.17g", v))
-            else:
-                cells.append(v.astype(str))
-        table = np.stack(cells, axis=-1)
-        buf.write("\n".join(",".join(r) for r in table))
-        buf.write("\n")
-        return buf.getvalue()
+        fh.write((",".join(names) + "\n").encode())
+        n = len(self)
+        for a in range(0, n, self.CSV_ROWS_PER_BLOCK):
+            b = min(n, a + self.CSV_ROWS_PER_BLOCK)
+            cells = []
+            for name in names:
+                v = cols[name][a:b]
+                cells.append(np.char.mod("%.17g", v) if v.dtype.kind == "f" else v.astype(str))
+            table = np.stack(cells, axis=-1)
+            fh.write(("\n".join(",".join(r) for r in table) + "\n").encode())
+        if n == 0:
+            fh.write(b"\n")
 
     def to_json_text(self) -> str:
         """JSON: ``{"columns": [...], "data": {column: [values]}, "summary": {...}}``."""
@@ -147,7 +159,7 @@ class Trajectory:
 
         def emit(fh) -> None:
             if suffix == ".csv":
-                fh.write(self.to_csv_text().encode())
+                self._write_csv(fh)
             elif suffix == ".json":
                 fh.write(self.to_json_text().encode())
             else:
@@ -156,21 +168,91 @@ class Trajectory:
         return atomic_write(p, emit)
 
 
+class OutputError(OSError):
+    """Writing an output failed; ``filename`` is the user's path, never the temporary name."""
+
+
+def _target(path: Path) -> Path:
+    """The file to replace: a symbolic link's target (the link is kept, as ``sed -i`` does not)."""
+    try:
+        if path.is_symlink():
+            return Path(os.path.realpath(path))
+    except OSError:
+        pass
+    return path
+
+
+def check_writable(path: str | Path) -> None:
+    """Fail now (:class:`OutputError`, with the OS's reason) if ``path`` cannot be written: its
+    folder refuses a new file (read-only, permission), or it is a folder. Nothing is left behind."""
+    p = _target(Path(path))
+    folder = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise OutputError(21, "is a folder, not a file", str(path))
+    if p.exists() and not p.is_file():
+        if not os.access(p, os.W_OK):
+            raise OutputError(13, "Permission denied", str(path))
+        return  # a device or a FIFO: written in place
+    probe = folder / f".irb6-{secrets.token_hex(4)}.tmp"
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except OSError as exc:
+        raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
+    os.close(fd)
+    os.unlink(probe)
+
+
 def atomic_write(path: Path, emit) -> Path:
     """Call ``emit(binary file)`` on a temporary file beside ``path``, then rename it into
-    place; on any failure (or an interrupt) the temporary file is removed and nothing appears."""
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            emit(fh)
-        os.replace(tmp, path)
-    except BaseException:
+    place; on any failure (or an interrupt) the temporary file is removed and nothing appears.
+
+    The temporary name is short (``.irb6-XXXXXXXX.tmp``, so a 255-character output name works);
+    a new file gets mode 0o666 less the umask, as ``open()`` gives; an existing file keeps its
+    mode; a symbolic link keeps pointing at the replaced file; a device or a FIFO (``/dev/full``
+    behind a link) is written in place. OS errors are :class:`OutputError` naming ``path``."""
+    path = Path(path)
+    target = _target(path)
+    if target.exists() and not target.is_file() and not target.is_dir():
         try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+            with open(target, "wb") as fh:
+                emit(fh)
+        except OSError as exc:
+            raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
+        return path
+    folder = target.parent if str(target.parent) else Path(".")
+    mode = None
+    try:
+        mode = stat.S_IMODE(os.stat(target).st_mode) if target.is_file() else None
+    except OSError:
+        mode = None
+    tmp = None
+    try:
+        for _ in range(100):
+            name = folder / f".irb6-{secrets.token_hex(4)}.tmp"
+            try:
+                fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies
+            except FileExistsError:
+                continue
+            tmp = name
+            break
+        else:  # pragma: no cover
+            raise FileExistsError(17, "no free temporary name", str(folder))
+        with os.fdopen(fd, "wb") as fh:
+            if mode is not None:
+                os.fchmod(fh.fileno(), mode)
+            emit(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+        tmp = None
+    except OSError as exc:
+        raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
     return path
 
 
@@ -180,20 +262,69 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a trajectory CSV written by :meth:`Trajectory.write` back into named columns."""
-    text = Path(path).read_text().splitlines()
+    """Read a trajectory (or setpoint) CSV written by irb6-plan back into named columns.
+
+    Raises ValueError, saying what is wrong (no header, a cut row, a cell that is not a number,
+    no rows, times that are not finite or decrease), for anything else."""
+    try:
+        text = Path(path).read_text(encoding="utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"not UTF-8 text (byte {exc.start})") from None
+    if not text or not text[0].strip():
+        raise ValueError("no header line")
     names = text[0].split(",")
+    if len(set(names)) != len(names) or not all(n and n.replace("_", "").isalnum() for n in names):
+        raise ValueError(f"a malformed header: {show_value(text[0])}")
     rows = [r.split(",") for r in text[1:] if r]
+    if not rows:
+        raise ValueError("a header but no rows")
+    for k, r in enumerate(rows):
+        if len(r) != len(names):
+            raise ValueError(f"row {k + 1} has {len(r)} fields, the header {len(names)} (a cut or damaged file?)")
     out: dict[str, np.ndarray] = {}
     for j, name in enumerate(names):
         vals = [r[j] for r in rows]
-        if name in ("kind", "singular_states"):
-            out[name] = np.array(vals)
-        elif name in ("index", "segment", "corrected"):
-            out[name] = np.array(vals, dtype=int)
-        else:
-            out[name] = np.array(vals, dtype=float)
+        try:
+            if name in ("kind", "singular_states"):
+                out[name] = np.array(vals)
+            elif name in ("index", "segment", "corrected"):
+                out[name] = np.array(vals, dtype=int)
+            else:
+                out[name] = np.array(vals, dtype=float)
+        except ValueError:
+            bad = next(k for k, v in enumerate(vals) if not _parses(v, name))
+            raise ValueError(f"column {show_value(name)}, row {bad + 1}: {show_value(vals[bad])} "
+                             "is not a number") from None
+    if "t_s" in out:
+        t = out["t_s"]
+        if not np.all(np.isfinite(t)):
+            k = int(np.flatnonzero(~np.isfinite(t))[0])
+            raise ValueError(f"column 't_s', row {k + 1}: {t[k]!r} is not a finite time")
+        if np.any(np.diff(t) < 0):
+            k = int(np.flatnonzero(np.diff(t) < 0)[0])
+            raise ValueError(f"column 't_s': the time decreases at row {k + 2}")
     return out
+
+
+def _parses(v: str, name: str) -> bool:
+    try:
+        int(v) if name in ("index", "segment", "corrected") else float(v)
+    except ValueError:
+        return False
+    return True
+
+
+def require_columns(cols: dict, names, what: str, finite=()) -> None:
+    """ValueError unless ``cols`` has every column of ``names`` (and ``finite`` ones finite)."""
+    missing = [n for n in names if n not in cols]
+    if missing:
+        more = f" and {len(missing) - 1} more" if len(missing) > 1 else ""
+        raise ValueError(f"the column {missing[0]!r}{more} of {what} is missing")
+    for n in finite:
+        v = cols[n]
+        if v.dtype.kind == "f" and not np.all(np.isfinite(v)):
+            k = int(np.flatnonzero(~np.isfinite(v))[0])
+            raise ValueError(f"column {n!r}, row {k + 1}: {v[k]!r} is not finite")
 
 
 def _finite(obj):
