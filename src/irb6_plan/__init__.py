@@ -6,6 +6,19 @@ line's start-up, before its signal handlers are in place) imports no numpy.
 
 from importlib import import_module
 
+from .errors import (
+    ConstraintError,
+    CorrectionError,
+    FulcrumBoundError,
+    KinematicsInputError,
+    PlanError,
+    ServoError,
+    SingularStateError,
+    TaskError,
+    TubeError,
+    UnreachableError,
+)
+
 
 def _start_up_guard() -> None:
     """When this import is the command line starting (``irb6-plan``, ``python -m irb6_plan.cli``),
@@ -33,19 +46,6 @@ def _start_up_guard() -> None:
 
 
 _start_up_guard()
-
-from .errors import (
-    ConstraintError,
-    CorrectionError,
-    FulcrumBoundError,
-    KinematicsInputError,
-    PlanError,
-    ServoError,
-    SingularStateError,
-    TaskError,
-    TubeError,
-    UnreachableError,
-)
 
 _LAZY = {
     "from_actuators": "actuators", "to_actuators": "actuators",

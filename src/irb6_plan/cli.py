@@ -380,10 +380,10 @@ def cmd_view(args) -> int:
     scene = Scene(data, viewer=vis)
     if animate:
         scene.animate()
-    print(f"meshcat scene at {vis.url()} (Ctrl-C to stop)", flush=True)
     import time
 
     try:
+        print(f"meshcat scene at {vis.url()} (Ctrl-C to stop)", flush=True)
         if args.seconds is not None:
             time.sleep(args.seconds)
             return 0

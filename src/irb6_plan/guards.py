@@ -1,14 +1,16 @@
 """Guards of a run: the memory it will need, checked before the work, and timestamps that
 floating point can tell apart.
 
-Memory. The planner's peak grows with the number of fulcrums: its fulcrum table, the
-trajectory's arrays and the temporaries of formulas (2) and (3) and of the Pinocchio check cost
-:data:`BYTES_PER_FULCRUM` bytes per fulcrum (measured: ``benchmarks`` / docs/plan2.md, 870 B at
-3·10⁵ fulcrums, 1.5 kB at 8·10⁴ where fixed costs weigh more). Where the planner knows how many
-fulcrums a stage will make (formula (1)'s AFP count, formula (2)'s or (3)'s AIFP count) it
-calls :func:`check_memory`, which refuses, with the estimate in the message, when the estimate
+Memory. The planner's peak grows with the number of fulcrums: its fulcrum table (about
+180 B per fulcrum), the trajectory's arrays and the temporaries of formulas (2) and (3) and of
+the Pinocchio check. Measured (peak RSS above the loaded libraries, the paper's example with
+a small DFW): 878 B per fulcrum at 3.1·10⁵ fulcrums (1.5 kB at 7.8·10⁴, where fixed costs
+weigh more); the CSV writer, which formats blocks of rows, adds 77 B, NPZ nothing measurable,
+JSON 4.5 kB (Python lists of every column). Where the planner knows how many fulcrums a stage
+will make (formula (1)'s AFP count, formula (2)'s or (3)'s AIFP count) it calls
+:func:`check_memory`, which refuses, with the estimate in the message, when the estimate
 exceeds the memory available to this process (``MemAvailable`` of /proc/meminfo, and the
-cgroup's ``memory.max`` where one is set).
+cgroup's ``memory.max`` where one is set); the JSON writer checks again before it starts.
 """
 
 from __future__ import annotations
@@ -21,10 +23,10 @@ from .errors import ResourceError, TaskError
 __all__ = ["BYTES_PER_FULCRUM", "JSON_BYTES_PER_FULCRUM", "available_memory_bytes", "check_memory",
            "check_timestamps", "format_bytes"]
 
-BYTES_PER_FULCRUM = 1600
-"""Peak bytes per fulcrum of ``plan`` with the CSV or NPZ writer (measured ~870-1500 B, rounded up)."""
+BYTES_PER_FULCRUM = 1000
+"""Peak bytes per fulcrum of ``plan`` with the CSV or NPZ writer (measured 878 + 77 B, rounded up)."""
 JSON_BYTES_PER_FULCRUM = 6000
-"""Extra peak bytes per fulcrum of the JSON writer (Python lists of every column; measured ~4.6 kB)."""
+"""Peak bytes per fulcrum of ``plan`` with the JSON writer (measured 5.3 kB, rounded up)."""
 
 
 def format_bytes(n: float) -> str:

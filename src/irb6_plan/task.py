@@ -329,6 +329,8 @@ def _parse_limits(rd: _Reader, data: dict) -> MotionLimits:
         for i, x in enumerate(vec):
             if not x > 0:
                 rd.fail(f"limits.{key}[{i}]", x, "must be > 0")
+            if not math.radians(x) > 0:  # a subnormal in degrees is 0 in radians
+                rd.fail(f"limits.{key}[{i}]", x, "is too small to be a limit (0 in rad)")
         values[key] = tuple(math.radians(x) for x in vec)
     period = rd.number(lt, "period_s", "limits.period_s", positive=True, default=d.period_s)
     return MotionLimits(*values.values(), period_s=period)

@@ -157,6 +157,12 @@ class Trajectory:
         if suffix not in (".csv", ".json", ".npz"):
             raise ValueError(f"output {p}: unknown format {suffix!r}; use .csv, .json or .npz")
 
+        if suffix == ".json":
+            from .guards import JSON_BYTES_PER_FULCRUM, check_memory
+
+            check_memory(len(self), "the JSON writer holds every column as Python lists", str(p),
+                         per_fulcrum=JSON_BYTES_PER_FULCRUM)
+
         def emit(fh) -> None:
             if suffix == ".csv":
                 self._write_csv(fh)
