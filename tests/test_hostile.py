@@ -260,6 +260,18 @@ def _bad_csvs(paper_csv: Path, tmp: Path) -> dict[str, Path]:
     return out
 
 
+def test_view_refuses_absurd_positions_in_a_csv(tmp_path, capsys, paper_csv):
+    lines = paper_csv.read_text().splitlines()
+    j = lines[0].split(",").index("x_m")
+    rows = [r.split(",") for r in lines[1:]]
+    rows[3][j] = "1e300"
+    bad = tmp_path / "far.csv"
+    bad.write_text("\n".join([lines[0]] + [",".join(r) for r in rows]) + "\n")
+    rc, _, err = in_process(capsys, "view", str(bad), "--html", str(tmp_path / "far.html"))
+    assert rc == 2 and "beyond ±100 m" in one_line(err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["far.csv"]
+
+
 @pytest.mark.parametrize("command", ["plot", "view"])
 def test_bad_trajectory_csvs(tmp_path, capsys, paper_csv, command):
     for name, path in _bad_csvs(paper_csv, tmp_path).items():
@@ -418,6 +430,7 @@ def test_memory_estimate_refuses_before_the_work(tmp_path, capsys, monkeypatch):
     assert time.perf_counter() - t0 < 10
     assert sorted(p.name for p in tmp_path.iterdir()) == ["big.toml"]
     monkeypatch.setattr(guards, "available_memory_bytes", lambda: 10**5)  # the formula (1) stage too
+    monkeypatch.setattr(guards, "CHECK_ABOVE_BYTES", 0)
     rc, _, err = in_process(capsys, "plan", str(PAPER), "-o", str(tmp_path / "o.csv"))
     assert rc == 2 and "formula (1) asks for 125 AFP intervals" in one_line(err)
 

@@ -87,7 +87,7 @@ def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs
     from .trajectory import check_writable
 
     p = Path(path)
-    shown = escape(path, 240)
+    shown = escape(path, 4096)
     if p.suffix.lower() not in suffixes:
         raise PlanError(f"output {shown}: unknown format {show_value(p.suffix)}; "
                         f"use {', '.join(suffixes[:-1])} or {suffixes[-1]}")
@@ -96,7 +96,7 @@ def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs
         raise PlanError(f"output {shown}: folder {show_value(str(parent))} does not exist")
     for src in inputs:
         if src is not None and _same_file(p, src):
-            raise PlanError(f"output {shown}: is the input {escape(src, 240)}; writing it would replace the "
+            raise PlanError(f"output {shown}: is the input {escape(src, 4096)}; writing it would replace the "
                             "input: give another output name")
     check_writable(p)
     return p
@@ -179,7 +179,7 @@ def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool
             if not quiet:
                 print(format_summary(traj.summary))
                 print(format_feasibility(feas))
-            _err(f"irb6-plan: strict: {escape(task.source, 240)}: not written: " + "; ".join(why))
+            _err(f"irb6-plan: strict: {escape(task.source, 4096)}: not written: " + "; ".join(why))
             return EXIT_STRICT
     if output is not None:
         traj.write(output)
@@ -251,7 +251,7 @@ def cmd_dialog(args) -> int:
     from .trajectory import atomic_write_text, format_summary
 
     if _same_file(args.output, args.task_out):
-        raise PlanError(f"output {escape(args.output, 240)}: is also --task-out; the trajectory would replace "
+        raise PlanError(f"output {escape(args.output, 4096)}: is also --task-out; the trajectory would replace "
                         "the task file: give two names")
     out = _check_output(args.output)
     tpath = Path(args.task_out)
@@ -291,7 +291,7 @@ def _load_for_face(source: str, dp: float | None, quiet: bool = True):
         from .servo import SETPOINT_COLUMNS
         from .trajectory import COLUMNS, EXTRA_COLUMNS, read_csv, require_columns
 
-        shown = escape(source, 240)
+        shown = escape(source, 4096)
         if not p.is_file():
             raise PlanError(f"{shown}: no such file")
         try:
@@ -301,6 +301,11 @@ def _load_for_face(source: str, dp: float | None, quiet: bool = True):
                 require_columns(cols, SETPOINT_COLUMNS, "a setpoint CSV", finite=coords)
             else:
                 require_columns(cols, COLUMNS + EXTRA_COLUMNS, "a trajectory CSV", finite=coords)
+            from .task import LENGTH_LIMIT_M
+
+            for name in ("x_m", "y_m", "z_m"):
+                if float(abs(cols[name]).max()) > LENGTH_LIMIT_M:
+                    raise ValueError(f"column {name!r} holds a position beyond ±{LENGTH_LIMIT_M:g} m")
         except (ValueError, IndexError, KeyError) as exc:
             raise PlanError(f"{shown}: not a trajectory CSV written by irb6-plan ({escape(exc, 200)})") from None
         return cols, dp, None
@@ -507,7 +512,7 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return args.func(args)
     except PlanError as exc:
-        return _die(escape(exc, 2000))
+        return _die(escape(exc, 12000))
     except (KeyboardInterrupt, _Terminated):
         return _die("interrupted; no output file was written", EXIT_INTERRUPTED)
     except EOFError:
@@ -520,7 +525,7 @@ def main(argv: list[str] | None = None) -> int:
             except OSError:
                 pass
             return EXIT_OS_ERROR
-        where = escape(exc.filename, 240) if exc.filename else "standard output or error"
+        where = escape(exc.filename, 4096) if exc.filename else "standard output or error"
         return _die(f"{where}: {exc.strerror or escape(exc, 200)}", EXIT_OS_ERROR)
     except MemoryError:
         return _die("not enough memory for this task (raise DP, DF, DFW or dT, or split the task)")

@@ -159,7 +159,7 @@ class TaskError(PlanError):
         self.file = file
         self.key = key
         self.value = value
-        where = f"{escape(file, 240)}: " if file else ""
+        where = f"{escape(file, 4096)}: " if file else ""
         keypart = f"key '{escape(key)}'" if key else ""
         valpart = f" = {show_value(value)}" if value is not None else ""
         prefix = f"{where}{keypart}{valpart}: " if (keypart or valpart) else where

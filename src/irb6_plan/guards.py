@@ -25,6 +25,8 @@ __all__ = ["BYTES_PER_FULCRUM", "JSON_BYTES_PER_FULCRUM", "available_memory_byte
 
 BYTES_PER_FULCRUM = 1000
 """Peak bytes per fulcrum of ``plan`` with the CSV or NPZ writer (measured 878 + 77 B, rounded up)."""
+CHECK_ABOVE_BYTES = 16 * 2**20
+"""Estimates below this [bytes] are not checked against the system (no /proc read per stage)."""
 JSON_BYTES_PER_FULCRUM = 6000
 """Peak bytes per fulcrum of ``plan`` with the JSON writer (measured 5.3 kB, rounded up)."""
 
@@ -74,6 +76,8 @@ def check_memory(fulcrums: float, what: str, where: str, per_fulcrum: float = BY
     """Refuse (:class:`ResourceError`) when ``fulcrums`` fulcrums would need more memory than
     is available; ``what`` says where the count comes from, ``where`` starts the message."""
     need = float(fulcrums) * per_fulcrum
+    if need < CHECK_ABOVE_BYTES:  # small runs: no need to ask the system
+        return
     avail = available_memory_bytes()
     if math.isfinite(need) and (avail is None or need <= avail):
         return
