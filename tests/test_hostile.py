@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shlex
 import signal
 import stat
 import subprocess
@@ -68,7 +69,7 @@ def paper_csv(tmp_path_factory) -> Path:
 def test_closed_stderr_still_plans(tmp_path):
     """2>&- without --quiet: the progress bar has nowhere to go; the plan is written, exit 0."""
     out = tmp_path / "p.csv"
-    cmd = f"exec {sys.executable} -m irb6_plan.cli plan {PAPER} -o {out} 2>&-"
+    cmd = f"exec {shlex.quote(sys.executable)} -m irb6_plan.cli plan {shlex.quote(str(PAPER))} -o {shlex.quote(str(out))} 2>&-"
     r = subprocess.run(["sh", "-c", cmd], capture_output=True, text=True, timeout=120,
                        env=dict(os.environ, PYTHONPATH=SRC))
     assert r.returncode == 0, r
