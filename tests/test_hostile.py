@@ -69,7 +69,8 @@ def paper_csv(tmp_path_factory) -> Path:
 def test_closed_stderr_still_plans(tmp_path):
     """2>&- without --quiet: the progress bar has nowhere to go; the plan is written, exit 0."""
     out = tmp_path / "p.csv"
-    cmd = f"exec {shlex.quote(sys.executable)} -m irb6_plan.cli plan {shlex.quote(str(PAPER))} -o {shlex.quote(str(out))} 2>&-"
+    q = shlex.quote
+    cmd = f"exec {q(sys.executable)} -m irb6_plan.cli plan {q(str(PAPER))} -o {q(str(out))} 2>&-"
     r = subprocess.run(["sh", "-c", cmd], capture_output=True, text=True, timeout=120,
                        env=dict(os.environ, PYTHONPATH=SRC))
     assert r.returncode == 0, r
