@@ -314,8 +314,12 @@ def test_ctrl_c_on_the_live_viewer_is_not_an_error():
         p.send_signal(signal.SIGINT)
         out, err = p.communicate(timeout=60)
     finally:
-        if p.poll() is None:
-            p.kill()
+        if p.poll() is None:  # a failure: SIGTERM first, so that meshcat's server is stopped too
+            p.terminate()
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
     assert p.returncode == 0, err
     assert "viewer stopped" in out and "error" not in err and "Traceback" not in err
 
