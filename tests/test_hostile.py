@@ -541,6 +541,7 @@ def _promise(tmp_path, capsys, data: dict, what: str) -> int:
     if rc == 0:
         assert out.exists() and err == "", (what, err)
         out.unlink()
+        (tmp_path / "fuzz.csv.meta.json").unlink()  # the CSV's sidecar, written with it
     else:
         assert rc == 2, (what, rc, err)
         line = one_line(err)

@@ -182,13 +182,23 @@ def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool
             _err(f"irb6-plan: strict: {escape(task.source, 4096)}: not written: " + "; ".join(why))
             return EXIT_STRICT
     if output is not None:
-        traj.write(output)
+        _write_trajectory(traj, output)
     if not quiet:
         print(format_summary(traj.summary))
         print(format_feasibility(feas))
         if output is not None:
             print(f"wrote {output} ({len(traj)} fulcrums)")
     return 0
+
+
+def _write_trajectory(traj, output: Path) -> None:
+    """Write the trajectory; say so where a CSV's name leaves no room for its sidecar."""
+    from .trajectory import sidecar_fits
+
+    traj.write(output)
+    if output.suffix.lower() == ".csv" and not sidecar_fits(output):
+        _err(f"note: {escape(output.name, 80)} leaves no room in a file name for its metadata sidecar; "
+             "view and plot will need --dp (or write .json or .npz)")
 
 
 def cmd_plan(args) -> int:
@@ -267,7 +277,7 @@ def cmd_dialog(args) -> int:
     task = replace(task, generation=replace(task.generation, choices=answers))
     atomic_write_text(tpath, task_to_toml(task))
     print(f"wrote task file {tpath}")
-    traj.write(out)
+    _write_trajectory(traj, out)
     if not args.quiet:
         print(format_summary(traj.summary))
         print(f"wrote {out} ({len(traj)} fulcrums)")

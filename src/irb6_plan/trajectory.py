@@ -202,6 +202,8 @@ class Trajectory:
         if suffix != ".csv":
             return atomic_write(p, emit)
         side = meta_path(p)
+        if not sidecar_fits(p):  # the name leaves no room: the CSV alone (the CLI says so)
+            return atomic_write(p, emit)
         atomic_write_text(side, json.dumps(self.meta(), indent=1, allow_nan=False) + "\n")
         try:
             return atomic_write(p, emit)
@@ -301,6 +303,16 @@ def atomic_write(path: Path, emit) -> Path:
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """Write text atomically (see :func:`atomic_write`)."""
     return atomic_write(Path(path), lambda fh: fh.write(text.encode()))
+
+
+def sidecar_fits(csv_path: str | Path) -> bool:
+    """Whether the folder takes the sidecar's longer name (file names are at most 255 bytes)."""
+    p = Path(csv_path)
+    try:
+        limit = os.pathconf(p.parent if str(p.parent) else ".", "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = 255
+    return len(meta_path(p).name.encode()) <= limit
 
 
 def meta_path(csv_path: str | Path) -> Path:
