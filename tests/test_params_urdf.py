@@ -79,3 +79,30 @@ def test_joint_mapping_round_trip_and_hand_value(rng):
     assert np.allclose(urdf_to_link(link_to_urdf(t)), t, atol=1e-15)
     q = link_to_urdf(np.deg2rad([10, -90, 5, -20, 30]))
     assert np.rad2deg(q) == pytest.approx([10, -90, 95, -25, 30])
+
+
+def test_every_link_has_a_collision_primitive_equal_to_its_visual():
+    import yourdfpy
+
+    robot = yourdfpy.URDF.load(str(urdf_path()), load_meshes=False, build_scene_graph=True)
+    for link in robot.robot.links:
+        assert len(link.collisions) == 1, link.name
+        c, v = link.collisions[0], link.visuals[0]
+        assert np.allclose(c.origin, v.origin)
+        for kind in ("box", "cylinder", "sphere"):
+            a, b = getattr(c.geometry, kind), getattr(v.geometry, kind)
+            assert (a is None) == (b is None)
+            if a is not None:
+                assert a == b
+
+
+def test_urdf_joint_speeds_are_mrrocpp_link_speeds_not_placeholders():
+    """1.5 rad/s per absolute link angle (MRROC++); the relative q3, q4 can reach 1.5 + 1.5."""
+    import yourdfpy
+
+    robot = yourdfpy.URDF.load(str(urdf_path()), load_meshes=False, build_scene_graph=True)
+    vel = [j.limit.velocity for j in robot.robot.joints if j.type == "revolute"]
+    assert vel == [1.5, 1.5, 3.0, 3.0, 1.5]
+    text = urdf_path().read_text()
+    assert "Coupled limits" in text and "-25 deg <= q2 + q3      <= 40 deg" in text
+    assert "-92 deg <= q2 + q3 + q4 <= 92 deg" in text and "joint_max_velocity = 1.5" in text
