@@ -4,6 +4,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from .actuators import from_actuators, to_actuators
 from .errors import (
+    CollisionError,
     ConstraintError,
     CorrectionError,
     FulcrumBoundError,
@@ -42,6 +43,7 @@ except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+unknown"
 
 __all__ = [
+    "CollisionError",
     "ConstraintError",
     "CorrectionError",
     "FulcrumBoundError",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 __all__ = [
+    "CollisionError",
     "ConstraintError",
     "CorrectionError",
     "FulcrumBoundError",
@@ -89,3 +90,13 @@ class CorrectionError(PlanError):
 class ServoError(PlanError):
     """No certified setpoint stream: the smoothed path leaves the tube or the joint limits however
     it is refined, TOPP-RA finds no time law, or the period asks for too many setpoints."""
+
+
+class CollisionError(PlanError):
+    """A fulcrum, or the motion between two fulcrums, comes closer to an obstacle (or the tool
+    to the arm) than ``generation.clearance``: outside the working space. ``violations`` lists
+    each one found (rows, time [s], the pair, the distance [m])."""
+
+    def __init__(self, message: str, *, violations=()) -> None:
+        super().__init__(message)
+        self.violations = list(violations)

@@ -27,12 +27,17 @@ __all__ = [
     "Generation",
     "LIMIT_KEYS",
     "MainFulcrum",
+    "OBSTACLE_ATTACHMENTS",
+    "OBSTACLE_SHAPES",
+    "Obstacle",
     "Orientation",
     "SHAPES",
     "SINGULAR_POLICIES",
     "WINDOW_POLICIES",
     "Segment",
+    "TOOL_RADIUS_M",
     "Task",
+    "WorkpieceFrame",
     "load_task",
     "parse_task",
     "task_to_toml",
@@ -43,6 +48,10 @@ FRAMES = ("cartesian", "cylindrical", "spherical")
 GENERATION_KINDS = ("free", "rough", "accurate")
 SINGULAR_POLICIES = ("nearest", "first", "error")
 WINDOW_POLICIES = ("jump", "stay", "error")
+OBSTACLE_SHAPES = ("box", "sphere", "cylinder")
+OBSTACLE_ATTACHMENTS = ("base", "workpiece")
+TOOL_RADIUS_M = 0.008
+"""Default radius [m] of the tool's collision cylinder (and of the tool drawn by the viewer)."""
 MIN_MFP, MAX_MFP = 2, 50
 DEFAULT_MAX_FULCRUMS = 1_000_000
 
@@ -101,11 +110,42 @@ class Generation:
     window: str = "jump"
     max_correction_m: float | None = None
     choices: tuple[int, ...] = ()
+    clearance_m: float = 0.0
+    """Smallest admitted distance [m] of any link or the tool to an obstacle, and of the tool to
+    the arm (``generation.clearance``; only checked where the task has obstacles)."""
 
     @property
     def constraint_tolerance_m(self) -> float:
         """Largest constraint residual accepted at an MFP [m]: the key or DP/2 (the tube radius)."""
         return self.constraint_tol_m if self.constraint_tol_m is not None else self.dp_m / 2
+
+
+@dataclass(frozen=True)
+class WorkpieceFrame:
+    """The workpiece frame {W} in the base frame: ``position_m`` [m] and ``rpy_deg`` (roll,
+    pitch, yaw [deg], URDF's convention R = Rz(yaw)·Ry(pitch)·Rx(roll)). The task's MFP
+    positions and Cartesian orientations are given in {W}."""
+
+    position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """An obstacle of the workcell: a ``box`` (``size_m``: its three edge lengths), a ``sphere``
+    (``radius_m``) or a ``cylinder`` (``radius_m``, ``length_m`` along its own z axis), centred
+    at ``position_m`` [m] and turned by ``rpy_deg`` [deg] (URDF's roll, pitch, yaw), in the base
+    frame (``attached = "base"``) or in the workpiece frame (``"workpiece"``: it moves with
+    the workpiece, in the placement study too)."""
+
+    shape: str
+    position_m: tuple[float, float, float]
+    rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    size_m: tuple[float, float, float] | None = None
+    radius_m: float | None = None
+    length_m: float | None = None
+    name: str = ""
+    attached: str = "base"
 
 
 @dataclass(frozen=True)
@@ -119,6 +159,12 @@ class Task:
     source: str = field(default="<task>", compare=False)
     limits: MotionLimits = CONTROLLER_LIMITS
     """Motor and link speed and acceleration limits and the servo period (the ``[limits]`` table)."""
+    obstacles: tuple[Obstacle, ...] = ()
+    """The workcell's obstacles (``[[obstacle]]``), in the order of the file."""
+    frame: WorkpieceFrame | None = None
+    """The workpiece frame (``[frame]``); None: the MFPs are given in the base frame."""
+    tool_radius_m: float = TOOL_RADIUS_M
+    """Radius [m] of the tool's collision cylinder, flange to tool point (``tool.radius``)."""
 
 
 # --------------------------------------------------------------------------- helpers
@@ -194,10 +240,13 @@ class _Reader:
 def parse_task(data: dict, source: str = "<task>") -> Task:
     """Validate a task given as the dict a TOML file parses to; see :func:`load_task`."""
     rd = _Reader(source)
-    rd.table(data, "", {"tool", "generation", "fulcrum", "segment", "limits"},
+    rd.table(data, "", {"tool", "generation", "fulcrum", "segment", "limits", "obstacle", "frame"},
              {"tool", "generation", "fulcrum", "segment"})
-    tool_t = rd.table(data["tool"], "tool", {"l6", "lambda6"}, {"l6", "lambda6"})
+    tool_t = rd.table(data["tool"], "tool", {"l6", "lambda6", "radius"}, {"l6", "lambda6"})
     tool = Tool(rd.number(tool_t, "l6", "tool.l6"), rd.number(tool_t, "lambda6", "tool.lambda6", nonneg=True))
+    tool_radius = TOOL_RADIUS_M
+    if "radius" in tool_t:
+        tool_radius = rd.number(tool_t, "radius", "tool.radius", positive=True)
 
     fl = data["fulcrum"]
     if not isinstance(fl, list):
@@ -249,7 +298,7 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
 
     g = rd.table(data["generation"], "generation",
                  {"kind", "DP", "DF", "DFW", "singular", "max_fulcrums", "constraint_tol", "window",
-                  "max_correction", "choices"},
+                  "max_correction", "choices", "clearance"},
                  {"kind", "DP", "DF"})
     kind = rd.choice(g, "kind", "generation.kind", GENERATION_KINDS)
     dp = rd.number(g, "DP", "generation.DP", positive=True)
@@ -277,11 +326,65 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
                                             for c in choices):
         rd.fail("generation.choices", choices, "must be a list of alternative numbers (integers 0..99), "
                 "one per singular-state question in the order they are asked")
+    clearance = rd.number(g, "clearance", "generation.clearance", nonneg=True, default=0.0)
     generation = Generation(
         kind, dp, 360.0 if any_nondefined else df, dfw, policy, maxf, ctol, df_deg_given=df,
-        window=window, max_correction_m=max_corr, choices=tuple(choices),
+        window=window, max_correction_m=max_corr, choices=tuple(choices), clearance_m=clearance,
     )
-    return Task(tool, generation, tuple(fulcrums), tuple(segments), source, limits=_parse_limits(rd, data))
+    return Task(tool, generation, tuple(fulcrums), tuple(segments), source, limits=_parse_limits(rd, data),
+                obstacles=_parse_obstacles(rd, data), frame=_parse_frame(rd, data), tool_radius_m=tool_radius)
+
+
+def _parse_frame(rd: _Reader, data: dict) -> WorkpieceFrame | None:
+    """The optional ``[frame]`` table: ``position`` [m] (required) and ``rpy_deg`` [deg]."""
+    if "frame" not in data:
+        return None
+    ft = rd.table(data["frame"], "frame", {"position", "rpy_deg"}, {"position"})
+    rpy = rd.vector(ft, "rpy_deg", "frame.rpy_deg", 3) if "rpy_deg" in ft else (0.0, 0.0, 0.0)
+    return WorkpieceFrame(rd.vector(ft, "position", "frame.position", 3), rpy)
+
+
+_OBSTACLE_KEYS = {"box": {"size"}, "sphere": {"radius"}, "cylinder": {"radius", "length"}}
+
+
+def _parse_obstacles(rd: _Reader, data: dict) -> tuple[Obstacle, ...]:
+    """The optional ``[[obstacle]]`` array: shape, position [m], rpy_deg [deg], size / radius /
+    length [m] as the shape needs (each > 0), an optional name and what it is attached to."""
+    if "obstacle" not in data:
+        return ()
+    obs = data["obstacle"]
+    if not isinstance(obs, list):
+        rd.fail("obstacle", obs, "must be an array of tables [[obstacle]]")
+    out = []
+    names: set[str] = set()
+    for i, o in enumerate(obs):
+        p = f"obstacle[{i}]"
+        if not isinstance(o, dict):
+            rd.fail(p, o, "must be a table")
+        shape = rd.choice(o, "shape", f"{p}.shape", OBSTACLE_SHAPES)
+        need = _OBSTACLE_KEYS[shape]
+        rd.table(o, p, {"shape", "position", "rpy_deg", "name", "attached", *need}, {"shape", "position", *need})
+        pos = rd.vector(o, "position", f"{p}.position", 3)
+        rpy = rd.vector(o, "rpy_deg", f"{p}.rpy_deg", 3) if "rpy_deg" in o else (0.0, 0.0, 0.0)
+        size = radius = length = None
+        if shape == "box":
+            size = rd.vector(o, "size", f"{p}.size", 3)
+            for k, x in enumerate(size):
+                if not x > 0:
+                    rd.fail(f"{p}.size[{k}]", x, "must be > 0")
+        else:
+            radius = rd.number(o, "radius", f"{p}.radius", positive=True)
+            if shape == "cylinder":
+                length = rd.number(o, "length", f"{p}.length", positive=True)
+        name = o.get("name", f"obstacle[{i}]")
+        if not isinstance(name, str) or not name.strip():
+            rd.fail(f"{p}.name", name, "must be a non-empty string")
+        if name in names:
+            rd.fail(f"{p}.name", name, "another obstacle has this name")
+        names.add(name)
+        attached = rd.choice(o, "attached", f"{p}.attached", OBSTACLE_ATTACHMENTS, default="base")
+        out.append(Obstacle(shape, pos, rpy, size, radius, length, name, attached))
+    return tuple(out)
 
 
 LIMIT_KEYS = ("motor_velocity_deg_s", "motor_acceleration_deg_s2", "link_velocity_deg_s", "link_acceleration_deg_s2")
@@ -333,6 +436,13 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
+def _toml_string(text: str) -> str:
+    """A TOML basic string (JSON's escapes are TOML's)."""
+    import json
+
+    return json.dumps(text, ensure_ascii=False)
+
+
 def task_to_toml(task: Task) -> str:
     """The task as TOML text in the documented format (what ``irb6-plan dialog`` writes)."""
     g = task.generation
@@ -340,6 +450,8 @@ def task_to_toml(task: Task) -> str:
         "[tool]",
         f"l6 = {_fmt(task.tool.l6)}          # m",
         f"lambda6 = {_fmt(task.tool.lambda6)}     # m",
+        *([f"radius = {_fmt(task.tool_radius_m)}     # m, the tool's collision cylinder"]
+          if task.tool_radius_m != TOOL_RADIUS_M else []),
         "",
         "[generation]",
         f'kind = "{g.kind}"',
@@ -359,6 +471,23 @@ def task_to_toml(task: Task) -> str:
         lines.append(f"max_correction = {_fmt(g.max_correction_m)}   # m")
     if g.choices:
         lines.append(f"choices = [{', '.join(str(c) for c in g.choices)}]   # answers to the singular-state questions")
+    if g.clearance_m != 0.0:
+        lines.append(f"clearance = {_fmt(g.clearance_m)}   # m")
+    if task.frame is not None:
+        lines += ["", "[frame]", f"position = [{', '.join(_fmt(v) for v in task.frame.position_m)}]   # m",
+                  f"rpy_deg = [{', '.join(_fmt(v) for v in task.frame.rpy_deg)}]   # deg"]
+    for ob in task.obstacles:
+        lines += ["", "[[obstacle]]", f'shape = "{ob.shape}"', f"name = {_toml_string(ob.name)}",
+                  f"position = [{', '.join(_fmt(v) for v in ob.position_m)}]   # m",
+                  f"rpy_deg = [{', '.join(_fmt(v) for v in ob.rpy_deg)}]   # deg"]
+        if ob.size_m is not None:
+            lines.append(f"size = [{', '.join(_fmt(v) for v in ob.size_m)}]   # m")
+        if ob.radius_m is not None:
+            lines.append(f"radius = {_fmt(ob.radius_m)}   # m")
+        if ob.length_m is not None:
+            lines.append(f"length = {_fmt(ob.length_m)}   # m")
+        if ob.attached != "base":
+            lines.append(f'attached = "{ob.attached}"')
     for i, f in enumerate(task.fulcrums):
         lines += ["", "[[fulcrum]]", f"position = [{', '.join(_fmt(v) for v in f.position_m)}]   # m",
                   f"T = {_fmt(f.time_s)}   # s"]

@@ -1,0 +1,404 @@
+"""The workcell: the arm's collision geometry, the tool, the obstacles and the workpiece frame,
+as a Pinocchio GeometryModel with coal shapes (docs/workcell.md).
+
+:class:`Workcell` answers, per configuration and batched over fulcrums, the smallest distance
+[m] of any moving link or the tool to any obstacle, and of the tool to the arm (the links not
+adjacent to it), and which pair is nearest. :func:`check_motion` certifies the motion between
+neighbouring fulcrums (linear in actuator coordinates) with the displacement bound
+
+    |x(b) − x(a)| ≤ Σ_i R_i·|Θ'_i(b) − Θ'_i(a)|
+
+for every point x of the arm and the tool, each R_i [m/rad] a bound on |∂x/∂Θ'_i| over the
+whole geometry and every configuration (:func:`displacement_radii`; derived in
+docs/workcell.md). Pinocchio and coal are imported only when a :class:`Workcell` is built.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import params
+from .task import MainFulcrum, Obstacle, Orientation, Task, WorkpieceFrame
+
+__all__ = [
+    "ARM_BODIES",
+    "MAX_HALVINGS",
+    "MotionCheck",
+    "Distances",
+    "Workcell",
+    "check_motion",
+    "displacement_radii",
+    "frame_matrix",
+    "fulcrums_in_base",
+    "rpy_matrix",
+    "shape_distance",
+]
+
+ARM_BODIES = ("link1", "link2", "link3", "link4", "link5", "flange")
+"""The moving links whose collision primitives are checked against the obstacles (the base
+stands on the floor and does not move: it is not checked)."""
+TOOL_ARM_BODIES = ("base", "link1", "link2", "link3")
+"""The links the tool is checked against (not link4, link5, the flange: it is fixed to them)."""
+MAX_HALVINGS = 40
+"""How often an interval between fulcrums may be halved before its clearance counts as not
+certified [count]."""
+
+
+# ----------------------------------------------------------------------------- frames
+
+
+def rpy_matrix(rpy_rad) -> np.ndarray:
+    """Rotation (3, 3) of roll, pitch, yaw [rad] as URDF has it: Rz(yaw)·Ry(pitch)·Rx(roll)."""
+    r, p, y = (float(v) for v in rpy_rad)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1.0]])
+    ry = np.array([[cp, 0, sp], [0, 1.0, 0], [-sp, 0, cp]])
+    rx = np.array([[1.0, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    return rz @ ry @ rx
+
+
+def frame_matrix(position_m, rpy_deg) -> np.ndarray:
+    """Homogeneous matrix (4, 4) of a position [m] and roll, pitch, yaw [deg]."""
+    T = np.eye(4)
+    T[:3, :3] = rpy_matrix(np.deg2rad(rpy_deg))
+    T[:3, 3] = position_m
+    return T
+
+
+def fulcrums_in_base(task: Task, frame: WorkpieceFrame | None = None) -> tuple[MainFulcrum, ...]:
+    """The task's MFPs in the base frame: each position p_W and Cartesian orientation R_W given
+    in the workpiece frame {W} becomes p = R_Wb·p_W + t_Wb and R = R_Wb·R_W (``frame``: the
+    task's own ``[frame]`` unless given). Orientations in the cylindrical or spherical frames of
+    Figure 1 and nondefined ones are the robot's (they follow the position about the column
+    axis): only their position moves. Φ = "auto" takes the hint of the base-frame azimuth."""
+    from .rotations import euler_zyz_to_matrix, matrix_to_euler_zyz
+
+    frame = task.frame if frame is None else frame
+    if frame is None:
+        return task.fulcrums
+    T = frame_matrix(frame.position_m, frame.rpy_deg)
+    out = []
+    for f in task.fulcrums:
+        p = T[:3, :3] @ np.array(f.position_m) + T[:3, 3]
+        o = f.orientation
+        if o.defined and o.frame == "cartesian":
+            e = np.deg2rad(np.array(o.euler_deg))
+            yaw = math.atan2(T[1, 0], T[0, 0])
+            R = T[:3, :3] @ euler_zyz_to_matrix(e)
+            e_base = np.rad2deg(matrix_to_euler_zyz(R, reference=e + np.array([yaw, 0.0, 0.0])))
+            if o.phi_auto:
+                e_base[0] = math.degrees(math.atan2(p[1], p[0]))
+            o = Orientation(True, tuple(float(v) for v in e_base), "cartesian", o.psi_deg, o.phi_auto)
+        out.append(MainFulcrum(tuple(float(v) for v in p), f.time_s, o))
+    return tuple(out)
+
+
+def obstacle_matrix(ob: Obstacle, frame: WorkpieceFrame | None) -> np.ndarray:
+    """The obstacle's pose (4, 4) in the base frame (through the workpiece frame if attached)."""
+    T = frame_matrix(ob.position_m, ob.rpy_deg)
+    if ob.attached == "workpiece" and frame is not None:
+        T = frame_matrix(frame.position_m, frame.rpy_deg) @ T
+    return T
+
+
+# ----------------------------------------------------------------------------- the bound
+
+
+def _bounding_sphere(shape: str, dims: tuple[float, ...]) -> float:
+    """Radius [m] of the sphere about a primitive's centre that holds it."""
+    if shape == "box":
+        return 0.5 * math.sqrt(sum(d * d for d in dims))
+    if shape == "cylinder":
+        r, length = dims
+        return math.hypot(r, 0.5 * length)
+    return float(dims[0])
+
+
+def displacement_radii(pieces: dict[str, list[tuple[np.ndarray, float]]], l2: float = params.L2,
+                       l3: float = params.L3) -> np.ndarray:
+    """R_i [m/rad] (5,): for every point x of the arm's and the tool's collision geometry and
+    every configuration, |∂x/∂Θ'_i| ≤ R_i (docs/workcell.md, "The certified bound").
+
+    ``pieces[body]`` lists (centre, radius) bounding spheres of the body's primitives, the centre
+    in the frame of the body's joint (a point on that joint's axis at the origin). Θ' are
+    absolute angles: Θ'1 turns everything about the column axis; Θ'2 turns link2 about the
+    shoulder and, through the parallelograms, only translates the links beyond it, by l2 per
+    radian; Θ'3 likewise turns link3 and translates the wrist by l3 per radian; Θ'4 turns the
+    wrist (link4, link5, flange, tool) about the tilt axis; Θ'5 turns link5, the flange and the
+    tool about the roll axis. A point's speed about an axis is at most its distance from any
+    point of the axis.
+    """
+
+    def reach(body: str) -> float:
+        return max((float(np.linalg.norm(c)) + r for c, r in pieces.get(body, [])), default=0.0)
+
+    def off_roll(body: str) -> float:  # distance from the roll axis (x of joint 5's frame)
+        return max((float(math.hypot(c[1], c[2])) + r for c, r in pieces.get(body, [])), default=0.0)
+
+    wrist = max(reach(b) for b in ("link4", "link5", "flange", "tool"))
+    r1 = max(reach("link1"), reach("link2"), l2 + reach("link3"), l2 + l3 + wrist)
+    r2 = max(reach("link2"), l2)
+    r3 = max(reach("link3"), l3)
+    r4 = wrist
+    r5 = max(off_roll(b) for b in ("link5", "flange", "tool"))
+    return np.array([r1, r2, r3, r4, r5])
+
+
+# ----------------------------------------------------------------------------- the workcell
+
+
+@dataclass(frozen=True)
+class Distances:
+    """Per configuration (n,): the smallest distance [m] of a moving link or the tool to an
+    obstacle (``obstacle_m``; +inf without obstacles) and its pair (``obstacle_pair``, an index
+    into :attr:`Workcell.obstacle_pairs`), and the smallest distance of the tool to the arm
+    (``tool_arm_m``; +inf without a tool) and its pair (into :attr:`Workcell.tool_arm_pairs`).
+    A negative distance is a penetration depth (coal's signed distance)."""
+
+    obstacle_m: np.ndarray
+    obstacle_pair: np.ndarray
+    tool_arm_m: np.ndarray
+    tool_arm_pair: np.ndarray
+
+
+class Workcell:
+    """The arm's collision primitives (from the URDF), the task's tool as a cylinder from the
+    flange to the tool point (radius ``task.tool_radius_m``), and the task's obstacles, in one
+    Pinocchio GeometryModel. ``frame`` places the workpiece frame (default: the task's)."""
+
+    def __init__(self, task: Task, frame: WorkpieceFrame | None = None) -> None:
+        import coal
+        import pinocchio as pin
+
+        from .urdf import urdf_path
+
+        self._pin = pin
+        self.task = task
+        self.frame = task.frame if frame is None else frame
+        self.model, self.geom, _ = pin.buildModelsFromUrdf(str(urdf_path()))
+        self.data = self.model.createData()
+        for g in self.geom.geometryObjects:  # "link2_0" -> "link2": one primitive per link
+            g.name = g.name.rsplit("_", 1)[0]
+        self.pieces: dict[str, list[tuple[np.ndarray, float]]] = {}
+        for g in self.geom.geometryObjects:
+            self.pieces.setdefault(g.name, []).append((np.array(g.placement.translation),
+                                                       _coal_sphere(g.geometry)))
+        tool = task.tool
+        length = float(math.hypot(tool.l6, tool.lambda6))
+        self.has_tool = length > 0
+        if self.has_tool:
+            fr = self.model.frames[self.model.getFrameId("flange")]
+            d = np.array([tool.l6, 0.0, tool.lambda6]) / length
+            placement = fr.placement * pin.SE3(_align_z(d), 0.5 * length * d)
+            go = pin.GeometryObject("tool", fr.parentJoint, placement, coal.Cylinder(task.tool_radius_m, length))
+            self.geom.addGeometryObject(go)
+            self.pieces["tool"] = [(np.array(placement.translation), math.hypot(task.tool_radius_m, 0.5 * length))]
+        self.obstacle_names = []
+        for ob in task.obstacles:
+            T = obstacle_matrix(ob, self.frame)
+            go = pin.GeometryObject(f"obstacle:{ob.name}", 0, pin.SE3(T[:3, :3], T[:3, 3]), _coal_shape(coal, ob))
+            self.geom.addGeometryObject(go)
+            self.obstacle_names.append(ob.name)
+        ids = {g.name: k for k, g in enumerate(self.geom.geometryObjects)}
+        movers = [b for b in (*ARM_BODIES, "tool") if b in ids]
+        self.obstacle_pairs = [(b, n) for n in self.obstacle_names for b in movers]
+        self.tool_arm_pairs = [("tool", b) for b in TOOL_ARM_BODIES] if self.has_tool else []
+        for a, b in self.obstacle_pairs:
+            self.geom.addCollisionPair(pin.CollisionPair(ids[a], ids[f"obstacle:{b}"]))
+        for a, b in self.tool_arm_pairs:
+            self.geom.addCollisionPair(pin.CollisionPair(ids[a], ids[b]))
+        self.gdata = pin.GeometryData(self.geom)
+        self.radii_m_per_rad = displacement_radii(self.pieces)
+
+    def placements(self, theta) -> dict[str, np.ndarray]:
+        """Every geometry's pose (4, 4) in the base frame at link coordinates Θ' (5,) [rad]."""
+        from .urdf import link_to_urdf
+
+        pin = self._pin
+        pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata,
+                                     link_to_urdf(np.asarray(theta, dtype=float)))
+        return {g.name: self.gdata.oMg[k].homogeneous.copy() for k, g in enumerate(self.geom.geometryObjects)}
+
+    def distances(self, theta) -> Distances:
+        """:class:`Distances` at link coordinates Θ' (..., 5) [rad], flattened to (n,)."""
+        from .urdf import link_to_urdf
+
+        pin = self._pin
+        q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
+        n, n_obs = len(q), len(self.obstacle_pairs)
+        d = np.empty((n, len(self.geom.collisionPairs)))
+        for i, qi in enumerate(q):
+            pin.computeDistances(self.model, self.data, self.geom, self.gdata, qi)
+            d[i] = [r.min_distance for r in self.gdata.distanceResults]
+        inf = np.full(n, np.inf)
+        zero = np.zeros(n, dtype=np.int64)
+        do, dt = d[:, :n_obs], d[:, n_obs:]
+        return Distances(do.min(axis=1) if n_obs else inf, do.argmin(axis=1) if n_obs else zero,
+                         dt.min(axis=1) if dt.shape[1] else inf, dt.argmin(axis=1) if dt.shape[1] else zero)
+
+    def collisions(self, theta) -> np.ndarray:
+        """Mask (n,) of configurations Θ' (..., 5) [rad] where coal reports a contact of any
+        checked pair (obstacles and tool–arm)."""
+        from .urdf import link_to_urdf
+
+        pin = self._pin
+        q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
+        return np.array([bool(pin.computeCollisions(self.model, self.data, self.geom, self.gdata, qi, False))
+                         for qi in q], dtype=bool)
+
+    def bound_m(self, dtheta) -> np.ndarray:
+        """Σ_i R_i·|ΔΘ'_i| [m] (...,): the largest displacement of any point of the arm and the
+        tool over a motion whose link coordinates change monotonically by ``dtheta`` (..., 5)."""
+        return np.abs(np.asarray(dtheta, dtype=float)) @ self.radii_m_per_rad
+
+
+def shape_distance(a: Obstacle, b: Obstacle, frame: WorkpieceFrame | None = None) -> float:
+    """Coal's distance [m] between two obstacles (negative: penetration depth), ``frame``
+    placing those attached to the workpiece."""
+    import coal
+
+    def tf(ob):
+        T = obstacle_matrix(ob, frame)
+        return coal.Transform3s(T[:3, :3], T[:3, 3])
+
+    return float(coal.distance(_coal_shape(coal, a), tf(a), _coal_shape(coal, b), tf(b), coal.DistanceRequest(),
+                               coal.DistanceResult()))
+
+
+def _coal_sphere(shape) -> float:
+    import coal
+
+    if isinstance(shape, coal.Box):
+        return _bounding_sphere("box", tuple(2 * np.asarray(shape.halfSide)))
+    if isinstance(shape, coal.Cylinder):
+        return _bounding_sphere("cylinder", (shape.radius, 2 * shape.halfLength))
+    if isinstance(shape, coal.Sphere):
+        return float(shape.radius)
+    raise TypeError(f"no bounding sphere for {type(shape).__name__}")  # pragma: no cover - URDF has these only
+
+
+def _coal_shape(coal, ob: Obstacle):
+    if ob.shape == "box":
+        return coal.Box(*ob.size_m)
+    if ob.shape == "sphere":
+        return coal.Sphere(ob.radius_m)
+    return coal.Cylinder(ob.radius_m, ob.length_m)
+
+
+def _align_z(d: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) taking z onto the unit vector d (d in the x–z plane, d_z ≥ 0 or not)."""
+    z = np.array([0.0, 0.0, 1.0])
+    v = np.cross(z, d)
+    c = float(z @ d)
+    if c < -1 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1 + c)
+
+
+# ----------------------------------------------------------------------------- the motion
+
+
+@dataclass(frozen=True)
+class MotionCheck:
+    """The clearance of a run: at each fulcrum (``fulcrum``, n), and over every interval
+    between neighbouring fulcrums a certified lower bound (``interval_lower_m``, n − 1), for
+    obstacles and for tool–arm; the violations found (``violations``: dicts with the rows, the
+    time [s], the pair and the distance [m]); ``evaluations`` the number of configurations
+    whose distances were computed (fulcrums and subdivision points)."""
+
+    fulcrum: Distances
+    interval_lower_m: np.ndarray
+    interval_tool_arm_lower_m: np.ndarray
+    violations: list
+    evaluations: int
+
+
+def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearance_m: float,
+                 max_halvings: int = MAX_HALVINGS) -> MotionCheck:
+    """Every fulcrum and the motion between neighbouring fulcrums, linear in actuator
+    coordinates, against ``clearance_m`` [m] (docs/workcell.md).
+
+    An interval [a, b] is certified clear when (d_a + d_b − δ)/2 > c, δ = Σ R_i|ΔΘ'_i| (for
+    tool–arm pairs, whose two sides both move, 2δ): at any point of the motion the distance is
+    at least max(d_a − u, d_b − (δ − u)) ≥ (d_a + d_b − δ)/2. Each Θ'_i is monotone along a
+    motion linear in Θa (Θ'1, Θ'4, Θ'5 linear in Θa, Θ'2 and Θ'3 through monotone screw
+    lengths), so the bound holds with the end differences. An interval that is not certified
+    is halved in actuator coordinates; a point closer than the clearance, or an interval that
+    is still not certified after ``max_halvings`` halvings, is a violation.
+    """
+    from .actuators import from_actuators, to_actuators
+
+    link = np.asarray(link_rad, dtype=float)
+    fd = cell.distances(link)
+    evaluations = len(link)
+    violations = []
+    for j in np.flatnonzero((fd.obstacle_m <= clearance_m) | (fd.tool_arm_m <= clearance_m)):
+        violations.append(_violation(cell, "fulcrum", int(j), int(j), float(t_s[j]), fd, 0))
+    act = to_actuators(link)
+    n = len(link)
+    lower = np.full(max(n - 1, 0), np.inf)
+    lower_t = np.full(max(n - 1, 0), np.inf)
+    # Work list of sub-intervals: (row, f0, f1, a, b, d_obs a/b, d_tool a/b)
+    rows = np.arange(n - 1)
+    f0, f1 = np.zeros(n - 1), np.ones(n - 1)
+    a_act, b_act = act[:-1], act[1:]
+    a_th, b_th = link[:-1], link[1:]
+    da_o, db_o = fd.obstacle_m[:-1], fd.obstacle_m[1:]
+    da_t, db_t = fd.tool_arm_m[:-1], fd.tool_arm_m[1:]
+    bad_rows: set[int] = {v["rows"][0] for v in violations} | {v["rows"][0] - 1 for v in violations}
+    for depth in range(max_halvings + 1):
+        delta = cell.bound_m(b_th - a_th)
+        lo_o = 0.5 * (da_o + db_o - delta)
+        lo_t = 0.5 * (da_t + db_t - 2 * delta)
+        open_ = ((lo_o <= clearance_m) | (lo_t <= clearance_m)) & np.isin(rows, list(bad_rows), invert=True)
+        leaf = ~open_ | (depth == max_halvings)  # a leaf's bound is the interval's; an open one is split
+        np.minimum.at(lower, rows[leaf], lo_o[leaf])
+        np.minimum.at(lower_t, rows[leaf], lo_t[leaf])
+        if not open_.any():
+            break
+        if depth == max_halvings:
+            for k in np.flatnonzero(open_):
+                r = int(rows[k])
+                t = float(t_s[r] + 0.5 * (f0[k] + f1[k]) * (t_s[r + 1] - t_s[r]))
+                violations.append({"where": "motion", "rows": [r, r + 1], "t_s": t, "pair": None,
+                                   "distance_m": float(min(lo_o[k], lo_t[k])), "certified": False})
+                bad_rows.add(r)
+            break
+        sel = np.flatnonzero(open_)
+        mid_act = 0.5 * (a_act[sel] + b_act[sel])
+        mid_th = from_actuators(mid_act)
+        md = cell.distances(mid_th)
+        evaluations += len(sel)
+        fm = 0.5 * (f0[sel] + f1[sel])
+        r_sel = rows[sel]
+        for k in np.flatnonzero((md.obstacle_m <= clearance_m) | (md.tool_arm_m <= clearance_m)):
+            r = int(r_sel[k])
+            if r in bad_rows:
+                continue
+            t = float(t_s[r] + fm[k] * (t_s[r + 1] - t_s[r]))
+            violations.append(_violation(cell, "motion", r, r + 1, t, md, int(k)))
+            bad_rows.add(r)
+        # the two halves of every open interval
+        rows = np.concatenate([r_sel, r_sel])
+        f0, f1 = np.concatenate([f0[sel], fm]), np.concatenate([fm, f1[sel]])
+        a_act, b_act = np.concatenate([a_act[sel], mid_act]), np.concatenate([mid_act, b_act[sel]])
+        a_th, b_th = np.concatenate([a_th[sel], mid_th]), np.concatenate([mid_th, b_th[sel]])
+        da_o, db_o = np.concatenate([da_o[sel], md.obstacle_m]), np.concatenate([md.obstacle_m, db_o[sel]])
+        da_t, db_t = np.concatenate([da_t[sel], md.tool_arm_m]), np.concatenate([md.tool_arm_m, db_t[sel]])
+    violations.sort(key=lambda v: v["t_s"])
+    return MotionCheck(fd, lower, lower_t, violations, evaluations)
+
+
+def _violation(cell: Workcell, where: str, r0: int, r1: int, t: float, d: Distances, k: int) -> dict:
+    if d.obstacle_m[k] <= d.tool_arm_m[k]:
+        body, other = cell.obstacle_pairs[int(d.obstacle_pair[k])]
+        dist, kind = float(d.obstacle_m[k]), "obstacle"
+    else:
+        body, other = cell.tool_arm_pairs[int(d.tool_arm_pair[k])]
+        dist, kind = float(d.tool_arm_m[k]), "arm"
+    return {"where": where, "rows": [r0, r1], "t_s": t, "pair": [body, other], "against": kind,
+            "distance_m": dist, "certified": True}
