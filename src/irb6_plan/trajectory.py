@@ -47,6 +47,7 @@ EXTRA_COLUMNS = [
     "sigma_min",  # smallest singular value of Pinocchio's 6x5 tool Jacobian
     "pinocchio_position_error_m",
     "pinocchio_orientation_error_deg",
+    "clearance_m",  # smallest distance of a link or the tool to an obstacle (nan: the task has none)
 ]
 
 
@@ -78,10 +79,14 @@ class Trajectory:
     pinocchio_position_error_m: np.ndarray
     pinocchio_orientation_error_rad: np.ndarray
     sigma_min: np.ndarray
+    clearance_m: np.ndarray | None = None
+    """Smallest distance [m] of any moving link or the tool to any obstacle (NaN: no obstacles)."""
     index: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "index", np.arange(1, len(self.kind) + 1))
+        if self.clearance_m is None:
+            object.__setattr__(self, "clearance_m", np.full(len(self.kind), np.nan))
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -134,6 +139,7 @@ class Trajectory:
         out["sigma_min"] = self.sigma_min
         out["pinocchio_position_error_m"] = self.pinocchio_position_error_m
         out["pinocchio_orientation_error_deg"] = deg(self.pinocchio_orientation_error_rad)
+        out["clearance_m"] = np.asarray(self.clearance_m, dtype=float)
         return out
 
     # ------------------------------------------------------------------ writers
@@ -269,7 +275,8 @@ def _read_trajectory(p: Path) -> "Trajectory":
                             dtype=np.int64),
             pinocchio_position_error_m=np.asarray(cols["pinocchio_position_error_m"], dtype=float),
             pinocchio_orientation_error_rad=rad(np.asarray(cols["pinocchio_orientation_error_deg"], dtype=float)),
-            sigma_min=np.asarray(cols["sigma_min"], dtype=float))
+            sigma_min=np.asarray(cols["sigma_min"], dtype=float),
+            clearance_m=np.asarray(cols["clearance_m"], dtype=float) if "clearance_m" in cols else None)
     except PlanError:
         raise
     except FileNotFoundError as exc:
@@ -478,6 +485,29 @@ def format_window(summary: dict) -> list[str]:
     return lines
 
 
+def format_clearance(summary: dict) -> list[str]:
+    """The workcell's clearances: the smallest at a fulcrum and where, the certified bound over
+    the motion, the tool against the arm, and the collisions found (none without obstacles)."""
+    c = summary.get("clearance")
+    if not c:
+        return []
+    lines = [f"smallest clearance to an obstacle: {c['min_m']:.4g} m at fulcrum {c['min_index']} "
+             f"(t = {c['min_t_s']:.6f} s, {c['min_pair'][0]} to '{c['min_pair'][1]}'); required > "
+             f"{c['clearance_m']:g} m"]
+    if c["motion_min_m"] is not None:
+        lines.append(f"  between fulcrums (certified lower bound): {c['motion_min_m']:.4g} m, fulcrums "
+                     f"{c['motion_min_between'][0]}..{c['motion_min_between'][1]} "
+                     f"({c['evaluations']} configurations checked)")
+    if c["tool_arm_min_m"] is not None:
+        lines.append(f"  tool to the arm: {c['tool_arm_min_m']:.4g} m at fulcrum {c['tool_arm_min_index']} "
+                     f"({c['tool_arm_min_pair'][1]})")
+    for v in c["violations"][:CORRECTIONS_SHOWN]:
+        pair = "not certified" if v["pair"] is None else f"{v['pair'][0]} to {v['pair'][1]}"
+        lines.append(f"  collision ({v['where']}, fulcrums {v['rows'][0]}..{v['rows'][1]}, t ≈ {v['t_s']:.6f} s): "
+                     f"{pair}, {v['distance_m']:.4g} m")
+    return lines
+
+
 def format_summary(summary: dict) -> str:
     """A human-readable summary, as the CLI prints it."""
     c = summary["counts"]
@@ -521,6 +551,7 @@ def format_summary(summary: dict) -> str:
                          f"link coordinates {' '.join(f'{v:.4f}' for v in f['link_deg'])} deg")
     for ch in summary["choices"]:
         lines.append(f"choice at {ch['where']}: {ch['states']} -> alternative {ch['chosen']} ({ch['by']})")
+    lines += format_clearance(summary)
     lines.append(
         f"Pinocchio check: largest difference {pin['max_position_error_m']:.2e} m, "
         f"{pin['max_orientation_error_deg']:.2e} deg; smallest Jacobian singular value "

@@ -167,7 +167,8 @@ def build_urdf() -> str:
             f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
             f'    <origin xyz="{xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g}" rpy="0 0 0"/>\n'
             f'    <axis xyz="{axis[0]} {axis[1]} {axis[2]}"/>\n'
-            f'    <limit lower="{float(qlo[i])!r}" upper="{float(qhi[i])!r}" effort="0" velocity="{float(vel[i])!r}"/>\n'
+            f'    <limit lower="{float(qlo[i])!r}" upper="{float(qhi[i])!r}" effort="0" '
+            f'velocity="{float(vel[i])!r}"/>\n'
             "  </joint>\n"
         )
     out.append(

@@ -1,9 +1,11 @@
 """PLAN2 from a validated task to a trajectory: the master segment of the paper's Figure 5,
 as a short pipeline of named stages over a :class:`~irb6_plan.plan2.table.FulcrumTable`:
 
-    resolve_mfps -> main_fulcrums (per segment: AFPs by formula (1), corrections, the Θ'5
-    window policy, refinements) -> check_corrections -> insert_aifps (formulas (2), (3),
-    the tube test) -> verify (Pinocchio) -> the trajectory and its summary.
+    resolve_mfps (the workpiece frame to the base frame) -> main_fulcrums (per segment: AFPs by
+    formula (1), corrections, the Θ'5 window policy, refinements) -> check_corrections ->
+    insert_aifps (formulas (2), (3), the tube test) -> check_collisions (only with obstacles:
+    every fulcrum and the motion between them, docs/workcell.md) -> verify (Pinocchio) -> the
+    trajectory and its summary.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from typing import Callable
 import numpy as np
 
 from ..actuators import to_actuators
-from ..errors import CorrectionError, FulcrumBoundError, PlanError
+from ..errors import CollisionError, CorrectionError, FulcrumBoundError, PlanError
 from ..kinematics import SingularState, singular_states
 from ..params import HOME_LINK_DEG, LIMITS
 from ..paths import SegmentPath
@@ -27,7 +29,8 @@ from .segment import SegmentJob, SegmentResult, plan_segment, several_solutions
 from .table import FulcrumTable
 from .workspace import Choice, Chooser, SingularQuestion, choose_solution
 
-__all__ = ["check_corrections", "insert_aifps", "main_fulcrums", "plan", "resolve_mfps", "verify_table"]
+__all__ = ["check_collisions", "check_corrections", "insert_aifps", "main_fulcrums", "plan", "resolve_mfps",
+           "verify_table"]
 
 Progress = Callable[[int, int], None]
 
@@ -79,14 +82,17 @@ class _Run:
 
 
 def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | None = None,
-         verify: bool = True, alternatives: bool = True) -> Trajectory:
+         verify: bool = True, alternatives: bool = True, on_collision: str = "error") -> Trajectory:
     """Run PLAN2 on ``task`` and return the :class:`~irb6_plan.trajectory.Trajectory`.
 
     ``chooser`` answers singular-state questions interactively (after the task's recorded
     ``generation.choices``; else the task's policies); ``progress(done, total)`` is called per
     segment; ``verify`` runs the Pinocchio check of every fulcrum (forward kinematics and the
     smallest Jacobian singular value); ``alternatives`` plans, where the Θ'5 window was met,
-    the other window policy too, so that the summary can say what it would change.
+    the other window policy too, so that the summary can say what it would change;
+    ``on_collision`` is what a fulcrum or a motion closer to an obstacle than the clearance does:
+    ``"error"`` (:class:`~irb6_plan.errors.CollisionError`) or ``"report"`` (listed in the
+    summary's ``clearance.violations``; the placement study counts them).
     Raises the package's errors (:class:`~irb6_plan.errors.PlanError` subclasses) only.
     """
     run = _Run(task, chooser, list(task.generation.choices))
@@ -94,10 +100,14 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     main = main_fulcrums(run, mfps, progress)
     check_corrections(run, main)
     table, aifp_info = insert_aifps(run, main, mfps)
+    clearance = check_collisions(run, table, on_collision) if task.obstacles else None
     arrays = verify_table(table, task, verify)
+    arrays["clearance_m"] = (clearance.pop("fulcrum_m") if clearance is not None
+                             else np.full(len(table), np.nan))
     window_alt = _window_alternative(task, run) if (alternatives and run.windows) else None
     summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt)
     summary["feasibility"] = _feasibility(task, arrays)
+    summary["clearance"] = clearance
     return Trajectory(task=task, summary=summary, **arrays)
 
 
@@ -118,9 +128,11 @@ def _feasibility(task: Task, arrays: dict) -> dict:
 
 def resolve_mfps(run: _Run) -> list[ResolvedMFP]:
     """Each MFP's Euler angles, the constraint check and its admissible link coordinates."""
+    from ..workcell import fulcrums_in_base
+
     g = run.task.generation
     return [resolve_mfp(i, f, run.task.tool, g.constraint_tolerance_m, f"{run.src}: fulcrum[{i}]")
-            for i, f in enumerate(run.task.fulcrums)]
+            for i, f in enumerate(fulcrums_in_base(run.task))]
 
 
 def _pick_mfp(run: _Run, m: ResolvedMFP, previous: np.ndarray) -> np.ndarray:
@@ -187,6 +199,58 @@ def check_corrections(run: _Run, main: FulcrumTable) -> None:
             f"{run.src}: segment[{int(main.segment[k])}]: the working-space correction at t = {main.t_s[k]:.6f} s "
             f"moves the tool point {moved[k]:.6g} m from the ideal path, more than generation.max_correction = "
             f"{limit:g} m ({int(main.corrected.sum())} fulcrums corrected)")
+
+
+def check_collisions(run: _Run, table: FulcrumTable, on_collision: str = "error") -> dict:
+    """Every fulcrum and the motion between neighbouring fulcrums (linear in actuator
+    coordinates) against the obstacles and ``generation.clearance``, certified
+    (:func:`irb6_plan.workcell.check_motion`). A violation stops the run
+    (:class:`CollisionError`, naming the obstacle, the link and the time) unless
+    ``on_collision`` is "report". Fulcrums are not moved around obstacles: the corrections of
+    the joint limits know nothing of them (docs/workcell.md)."""
+    from ..workcell import Workcell, check_motion
+
+    task = run.task
+    c = task.generation.clearance_m
+    cell = Workcell(task)
+    mc = check_motion(cell, table.t_s, table.link_rad, c)
+    fd = mc.fulcrum
+    if mc.violations and on_collision == "error":
+        v = mc.violations[0]
+        raise CollisionError(f"{run.src}: {_describe_violation(table, v, c)}"
+                             + (f" ({len(mc.violations) - 1} more)" if len(mc.violations) > 1 else "")
+                             + "; the planner does not move fulcrums around obstacles: move the path, the "
+                             "workpiece frame or the obstacle", violations=mc.violations)
+    k = int(np.argmin(fd.obstacle_m))
+    kt = int(np.argmin(fd.tool_arm_m))
+    m = int(np.argmin(mc.interval_lower_m)) if len(mc.interval_lower_m) else None
+    return {
+        "fulcrum_m": fd.obstacle_m,
+        "clearance_m": c,
+        "min_m": float(fd.obstacle_m[k]), "min_index": k + 1, "min_t_s": float(table.t_s[k]),
+        "min_pair": list(cell.obstacle_pairs[int(fd.obstacle_pair[k])]),
+        "motion_min_m": float(mc.interval_lower_m[m]) if m is not None else None,
+        "motion_min_between": [m + 1, m + 2] if m is not None else None,
+        "tool_arm_min_m": float(fd.tool_arm_m[kt]) if cell.tool_arm_pairs else None,
+        "tool_arm_min_index": kt + 1 if cell.tool_arm_pairs else None,
+        "tool_arm_min_pair": list(cell.tool_arm_pairs[int(fd.tool_arm_pair[kt])]) if cell.tool_arm_pairs else None,
+        "radii_m_per_rad": cell.radii_m_per_rad.tolist(),
+        "evaluations": mc.evaluations,
+        "violations": [dict(v, rows=[r + 1 for r in v["rows"]]) for v in mc.violations],
+    }
+
+
+def _describe_violation(table: FulcrumTable, v: dict, clearance: float) -> str:
+    r0, r1 = v["rows"]
+    who = ("the motion cannot be certified clear" if v["pair"] is None else
+           f"{v['pair'][0]} is {v['distance_m']:.4g} m from "
+           + (f"obstacle '{v['pair'][1]}'" if v["against"] == "obstacle" else f"the arm's {v['pair'][1]}"))
+    if v["where"] == "fulcrum":
+        where = f"fulcrum {r0 + 1} ({table.kind[r0]}, t = {v['t_s']:.6f} s)"
+    else:
+        where = (f"the motion between fulcrums {r0 + 1} and {r1 + 1} (t = {table.t_s[r0]:.6f} s and "
+                 f"{table.t_s[r1]:.6f} s), at t ≈ {v['t_s']:.6f} s")
+    return f"{where}: {who}, closer than generation.clearance = {clearance:g} m (a collision)"
 
 
 def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dict | None]:
