@@ -1,4 +1,4 @@
-"""The command line: ``irb6-plan plan | servo | dialog | view | plot | demo | bench``.
+"""The command line: ``irb6-plan plan | servo | study | dialog | view | plot | demo | bench``.
 
 Bad input of any kind ends with one line on stderr naming the file, the key and the value,
 and exit status 2; nothing is written. ``plan --strict`` ends with exit status 3, and writes
@@ -321,6 +321,43 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    import time
+
+    from .study import cell_frames, parse_axis, plot_study, run_study, study_csv_text
+    from .task import load_task
+    from .trajectory import atomic_write_text
+
+    out = _check_output(args.output, (".csv",))
+    plot = _check_output(args.plot, (".png", ".pdf", ".svg")) if args.plot else None
+    axes = {k: parse_axis(f"--{k}", getattr(args, k)) if getattr(args, k) is not None else None
+            for k in ("x", "y", "z", "yaw")}
+    if args.workers is not None and args.scheduler is not None:
+        raise PlanError("study: give --workers or --scheduler, not both")
+    if args.figure is not None and plot is None:
+        raise PlanError("study: --figure chooses what --plot maps; give --plot too")
+    from .study import PLOT_FIGURES
+
+    figure = args.figure or "min_clearance_m"
+    if figure not in PLOT_FIGURES:
+        raise PlanError(f"--figure {figure!r}: choose one of {', '.join(PLOT_FIGURES)}")
+    task = load_task(args.task)
+    cells = cell_frames(task, axes["x"], axes["y"], axes["z"], axes["yaw"])
+    t0 = time.perf_counter()
+    rows = run_study(task, cells, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
+    elapsed = time.perf_counter() - t0
+    atomic_write_text(out, study_csv_text(rows))
+    if plot is not None:
+        plot_study(rows, plot, figure, title=f"{task.source}: {figure}")
+    if not args.quiet:
+        feasible = sum(r["feasible"] for r in rows)
+        errors = sum(1 for r in rows if r["error"])
+        print(f"study of {task.source}: {len(rows)} placements, {feasible} feasible, {errors} not planned "
+              f"(an error), {elapsed:.3g} s ({1e3 * elapsed / max(len(rows), 1):.3g} ms per placement)")
+        print(f"wrote {out}" + (f" and {plot}" if plot is not None else ""))
+    return 0
+
+
 def cmd_bench(args) -> int:
     from .bench import main as bench_main
 
@@ -351,6 +388,20 @@ def build_parser() -> argparse.ArgumentParser:
                          "fastest: time-optimal under the limits")
     ps.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     ps.set_defaults(func=cmd_servo)
+    pt = sub.add_parser("study", help="the placement study: the task's workpiece frame at every grid point, planned")
+    pt.add_argument("task", help="task file (TOML)")
+    pt.add_argument("--x", required=True, metavar="A:B:N", help="x of the workpiece frame [m]: N values from A to B")
+    pt.add_argument("--y", required=True, metavar="A:B:N", help="y of the workpiece frame [m]")
+    pt.add_argument("--z", metavar="A:B:N", help="z [m] (default: the task frame's)")
+    pt.add_argument("--yaw", metavar="A:B:N", help="yaw about z0 [deg] (default: the task frame's)")
+    pt.add_argument("-o", "--output", required=True, help="the study table: .csv")
+    pt.add_argument("--plot", help="map of feasibility and a figure over x, y: .png, .pdf or .svg")
+    pt.add_argument("--figure", help="what --plot maps beside feasibility: min_clearance_m (default), min_sigma, "
+                    "fulcrums, corrections, collisions")
+    pt.add_argument("--workers", type=int, help="run on a Dask LocalCluster of N processes")
+    pt.add_argument("--scheduler", help="run on the Dask cluster whose scheduler is at ADDRESS")
+    pt.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    pt.set_defaults(func=cmd_study)
     pd = sub.add_parser("dialog", help="the paper's question sequence; writes the task file and plans it")
     pd.add_argument("-o", "--output", default="dialog.csv", help="trajectory output (.csv, .json, .npz)")
     pd.add_argument("--task-out", default="dialog_task.toml", help="where to write the task file")
@@ -387,9 +438,9 @@ def _join_option_values(argv: list[str]) -> list[str]:
     with '-' for an option, and half the working space has a negative Θ'1."""
     out, it = [], iter(argv)
     for a in it:
-        if a == "--pose":
+        if a in ("--pose", "--x", "--y", "--z", "--yaw"):
             nxt = next(it, None)
-            out.append(a if nxt is None else f"--pose={nxt}")
+            out.append(a if nxt is None else f"{a}={nxt}")
         else:
             out.append(a)
     return out

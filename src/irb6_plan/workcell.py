@@ -15,6 +15,7 @@ docs/workcell.md). Pinocchio and coal are imported only when a :class:`Workcell`
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -173,12 +174,11 @@ class Workcell:
         import coal
         import pinocchio as pin
 
-        from .urdf import urdf_path
-
         self._pin = pin
         self.task = task
         self.frame = task.frame if frame is None else frame
-        self.model, self.geom, _ = pin.buildModelsFromUrdf(str(urdf_path()))
+        model, geom = _robot()
+        self.model, self.geom = model, geom.copy()
         self.data = self.model.createData()
         for g in self.geom.geometryObjects:  # "link2_0" -> "link2": one primitive per link
             g.name = g.name.rsplit("_", 1)[0]
@@ -253,6 +253,18 @@ class Workcell:
         """Σ_i R_i·|ΔΘ'_i| [m] (...,): the largest displacement of any point of the arm and the
         tool over a motion whose link coordinates change monotonically by ``dtheta`` (..., 5)."""
         return np.abs(np.asarray(dtheta, dtype=float)) @ self.radii_m_per_rad
+
+
+@functools.lru_cache(maxsize=1)
+def _robot():
+    """The URDF's model and collision GeometryModel, parsed once per process (a Workcell copies
+    the geometry before adding its tool and obstacles; the model is only read)."""
+    import pinocchio as pin
+
+    from .urdf import urdf_path
+
+    model, geom, _ = pin.buildModelsFromUrdf(str(urdf_path()))
+    return model, geom
 
 
 def shape_distance(a: Obstacle, b: Obstacle, frame: WorkpieceFrame | None = None) -> float:
