@@ -267,3 +267,53 @@ def test_obstacles_attached_to_the_workpiece_move_with_it_and_base_ones_do_not()
     pl = Workcell(task).placements(np.deg2rad([0.0, -90.0, 0.0, 0.0, 0.0]))
     assert pl["obstacle:w"][:3, 3] == pytest.approx([1.0, 0.1, 0.0], abs=1e-12)
     assert pl["obstacle:b"][:3, 3] == pytest.approx([0.1, 0.0, 0.0], abs=1e-12)
+
+
+# ----------------------------------------------------------------------------- the example and the scene
+
+
+def test_the_workcell_example_keeps_its_clearance_from_both_obstacles():
+    from helpers import PAPER_PATH
+
+    from irb6_plan.task import load_task
+
+    task = load_task(PAPER_PATH.parent / "workcell_table.toml")
+    assert task.obstacles and task.frame is not None and task.generation.clearance_m == 0.01
+    traj = plan(task)
+    c = traj.summary["clearance"]
+    assert c["min_m"] > 0.01 and c["motion_min_m"] > 0.01 and c["tool_arm_min_m"] > 0.01
+    cell = Workcell(task)
+    near = {cell.obstacle_pairs[int(k)][1] for k in cell.distances(traj.link_rad).obstacle_pair}
+    assert near == {"table", "pillar"}  # each obstacle is the nearest somewhere
+
+
+def test_clearance_colours_by_hand():
+    from irb6_plan.viewer import clearance_colours
+
+    rgb = clearance_colours(np.array([0.0, 0.01, 0.06, 0.11, 0.5, np.nan]), 0.01)
+    want = np.array([[1, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 1, 0], [0.5, 0.5, 0.5]]).T
+    assert np.abs(rgb - want).max() < 1e-12
+
+
+def test_the_scene_draws_obstacles_the_workpiece_frame_and_clearance_colours(tmp_path):
+    import base64
+    import json
+    import re
+
+    import umsgpack
+    from helpers import PAPER_PATH
+
+    from irb6_plan.task import load_task
+    from irb6_plan.viewer import SceneData, write_html
+
+    traj = plan(load_task(PAPER_PATH.parent / "workcell_table.toml"))
+    out = write_html(SceneData.from_trajectory(traj), tmp_path / "cell.html", animate=False)
+    blob = re.search(r"var commands = (\[.*?\]);", out.read_text(), re.S).group(1)
+    cmds = [umsgpack.unpackb(base64.b64decode(c)) for c in json.loads(blob)]
+    paths = {c.get("path", "") for c in cmds}
+    for part in ("/meshcat/workcell/obstacles/table", "/meshcat/workcell/obstacles/pillar",
+                 "/meshcat/workcell/workpiece_frame", "/meshcat/trajectory/clearance"):
+        assert part in paths, part
+    table = [c for c in cmds if c.get("path") == "/meshcat/workcell/obstacles/table" and c["type"] == "set_transform"]
+    # The table's centre: the workpiece frame (0.6, 0, 0) turned 10°, then (0, 0, 0.6) in it.
+    assert np.array(table[0]["matrix"]).reshape(4, 4).T[:3, 3] == pytest.approx([0.6, 0.0, 0.6], abs=1e-6)

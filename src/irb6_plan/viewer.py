@@ -53,6 +53,10 @@ class SceneData:
     tool: Tool
     dp_m: float | None
     path_m: np.ndarray
+    task: object = None
+    """The task (its obstacles and workpiece frame are drawn), if known."""
+    clearance_m: np.ndarray | None = None
+    """Each fulcrum's clearance to the obstacles [m] (colours the fulcrums), if known."""
 
     @classmethod
     def from_trajectory(cls, traj) -> "SceneData":
@@ -63,7 +67,7 @@ class SceneData:
         pieces = [SegmentPath(s.shape, mfp[i], mfp[i + 1]).point(np.linspace(0, 1, 64))
                   for i, s in enumerate(task.segments)]
         return cls(traj.kind, traj.t_s, traj.position_m, traj.link_rad, task.tool,
-                   task.generation.dp_m, np.vstack(pieces))
+                   task.generation.dp_m, np.vstack(pieces), task, getattr(traj, "clearance_m", None))
 
     @classmethod
     def from_csv(cls, path: str | Path, dp_m: float | None = None) -> "SceneData":
@@ -127,6 +131,7 @@ class Scene:
         self.viz.display(link_to_urdf(data.link_rad[0]))
         self.tube_scale = 1.0
         self._draw_static()
+        draw_workcell(self.vis, data)
         self._set_camera()
 
     @staticmethod
@@ -257,6 +262,57 @@ def _cylinder_pose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     T[:3, :3] = _align(np.array([0.0, 1.0, 0.0]), (b - a) / np.linalg.norm(b - a))
     T[:3, 3] = 0.5 * (a + b)
     return T
+
+
+# ----------------------------------------------------------------------------- the workcell
+
+OBSTACLE_COLOUR = 0xB03030
+CLEARANCE_SCALE_M = 0.1
+"""Fulcrums are coloured from red (at the clearance) to green (this much [m] beyond it)."""
+
+
+def clearance_colours(clearance_m: np.ndarray, required_m: float = 0.0) -> np.ndarray:
+    """RGB colours (3, n) in [0, 1]: red at or below ``required_m`` [m], yellow half way, green
+    ``CLEARANCE_SCALE_M`` beyond it and further (a NaN clearance: grey)."""
+    d = np.asarray(clearance_m, dtype=float)
+    u = np.clip((d - required_m) / CLEARANCE_SCALE_M, 0.0, 1.0)
+    rgb = np.stack([np.clip(2 * (1 - u), 0, 1), np.clip(2 * u, 0, 1), np.zeros_like(u)])
+    rgb[:, ~np.isfinite(d)] = 0.5
+    return rgb
+
+
+def draw_workcell(vis, data: SceneData) -> None:
+    """Draw the task's obstacles (translucent red), its workpiece frame (a triad) and, where the
+    clearances are known, the fulcrums coloured by clearance (``trajectory/clearance``)."""
+    task = data.task
+    if task is None:
+        return
+    import meshcat.geometry as g
+
+    from .workcell import frame_matrix, obstacle_matrix
+
+    root = vis["workcell"]
+    mat = g.MeshLambertMaterial(color=OBSTACLE_COLOUR, opacity=0.5, transparent=True)
+    for ob in getattr(task, "obstacles", ()):
+        T = obstacle_matrix(ob, task.frame)
+        if ob.shape == "box":
+            shape = g.Box(list(ob.size_m))
+        elif ob.shape == "sphere":
+            shape = g.Sphere(ob.radius_m)
+        else:  # meshcat's cylinder is along its y axis, coal's (and the task's) along z
+            shape = g.Cylinder(ob.length_m, ob.radius_m)
+            T = T @ np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
+        node = root[f"obstacles/{ob.name}"]
+        node.set_object(shape, mat)
+        node.set_transform(T)
+    if getattr(task, "frame", None) is not None:
+        root["workpiece_frame"].set_object(g.triad(0.15))
+        root["workpiece_frame"].set_transform(frame_matrix(task.frame.position_m, task.frame.rpy_deg))
+    c = data.clearance_m
+    if c is not None and np.isfinite(c).any():
+        colours = clearance_colours(c, task.generation.clearance_m).astype(np.float32)
+        vis["trajectory/clearance"].set_object(g.Points(
+            g.PointsGeometry(data.position_m.T.astype(np.float32), color=colours), g.PointsMaterial(size=0.008)))
 
 
 def scene_html(scene: Scene, title: str = "irb6_plan") -> str:
