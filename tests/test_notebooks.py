@@ -9,8 +9,9 @@ from nbclient import NotebookClient
 NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
 
 
-def test_there_are_three_notebooks_with_outputs_stripped():
-    assert [p.stem for p in NOTEBOOKS] == ["01_kinematics", "02_paper_example", "03_singularities"]
+def test_the_notebooks_are_there_with_outputs_stripped():
+    assert [p.stem for p in NOTEBOOKS] == ["01_kinematics", "02_paper_example", "03_singularities",
+                                           "05_placement_study"]
     for p in NOTEBOOKS:
         nb = nbformat.read(p, as_version=4)
         for cell in nb.cells:
