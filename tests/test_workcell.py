@@ -58,17 +58,18 @@ def test_column_to_a_box_by_hand():
 @pytest.mark.parametrize("theta_deg", [(30.0, -70.0, 15.0, -40.0, 100.0), (135.0, -54.16, 28.9, -91.0, 0.0)])
 def test_a_pose_built_to_touch_a_sphere_and_one_clear_of_it(theta_deg):
     """A sphere on the tool's axis beyond the tool point: gap 10 mm -> distance 0.01 m, no
-    collision; pushed 2 mm into the tool's end -> distance ≈ −0.002 m, collision."""
+    collision; pushed 2 mm into the tool's end -> distance ≈ −0.002 m, collision; 1 µm either side of
+    touching -> distance ≈ 0, contact only when it overlaps."""
     o6, a = _tool_point_and_axis(theta_deg, 0.16)
     r = 0.05
     theta = np.deg2rad(theta_deg)
-    for gap, colliding in ((0.01, False), (-0.002, True), (1e-6, False)):
+    for gap, colliding in ((0.01, False), (-0.002, True), (1e-6, False), (-1e-6, True)):
         c = o6 + (r + gap) * a
         where = ", ".join(repr(float(v)) for v in c)
         task = _task(f'\n[[obstacle]]\nshape = "sphere"\nname = "ball"\nposition = [{where}]\nradius = {r}\n')
         cell = Workcell(task)
         d = cell.distances(theta)
-        assert d.obstacle_m[0] == pytest.approx(gap, abs=1e-6)
+        assert d.obstacle_m[0] == pytest.approx(gap, abs=1e-8)
         assert cell.obstacle_pairs[int(d.obstacle_pair[0])] == ("tool", "ball")
         assert bool(cell.collisions(theta)[0]) is colliding
 
