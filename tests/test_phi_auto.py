@@ -29,3 +29,15 @@ def test_phi_auto_is_for_the_cartesian_frame_only():
         parse_task(tomllib.loads(text), "bad.toml")
     with pytest.raises(TaskError, match=r"euler\[0\]' = 'AUTO': must be a number"):
         parse_task(tomllib.loads(PAPER_TEXT.replace(K_EULER, 'orientation = { euler = ["AUTO", 1.0, 180.0] }')), "b")
+
+
+def test_validation_of_a_task_keeps_every_field():
+    """plan() re-validates the task it is given; that must keep Φ = "auto", the workcell's
+    obstacles and frame, and the tool's radius (a check on the validation, not the planner)."""
+    from irb6_plan.task import load_task, validate_task
+
+    for path in ("examples/workcell_table.toml", "examples/paper_example.toml"):
+        task = load_task(path)
+        assert validate_task(task) == task
+    auto = paper_variant((K_EULER, 'orientation = { euler = ["auto", 1.0, 180.0] }'), name="auto.toml")
+    assert validate_task(auto) == auto

@@ -7,6 +7,7 @@ line's start-up, before its signal handlers are in place) imports no numpy.
 from importlib import import_module
 
 from .errors import (
+    CollisionError,
     ConstraintError,
     CorrectionError,
     FulcrumBoundError,
@@ -86,6 +87,7 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "CollisionError",
     "ConstraintError",
     "CorrectionError",
     "FulcrumBoundError",

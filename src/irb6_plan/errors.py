@@ -3,12 +3,6 @@
 from __future__ import annotations
 
 __all__ = [
-    "EXIT_BAD_INPUT",
-    "EXIT_INTERNAL",
-    "EXIT_INTERRUPTED",
-    "EXIT_OK",
-    "EXIT_OS_ERROR",
-    "EXIT_STRICT",
     "ConstraintError",
     "CorrectionError",
     "FulcrumBoundError",
@@ -186,3 +180,13 @@ class CorrectionError(PlanError):
 class ServoError(PlanError):
     """No certified setpoint stream: the smoothed path leaves the tube or the joint limits however
     it is refined, TOPP-RA finds no time law, or the period asks for too many setpoints."""
+
+
+class CollisionError(PlanError):
+    """A fulcrum, or the motion between two fulcrums, comes closer to an obstacle (or the tool
+    to the arm) than ``generation.clearance``: outside the working space. ``violations`` lists
+    each one found (rows, time [s], the pair, the distance [m])."""
+
+    def __init__(self, message: str, *, violations=()) -> None:
+        super().__init__(message)
+        self.violations = list(violations)
