@@ -41,3 +41,11 @@ def test_validation_of_a_task_keeps_every_field():
         assert validate_task(task) == task
     auto = paper_variant((K_EULER, 'orientation = { euler = ["auto", 1.0, 180.0] }'), name="auto.toml")
     assert validate_task(auto) == auto
+
+
+def test_a_task_file_with_a_utf8_bom_loads(tmp_path):
+    from irb6_plan.task import load_task
+
+    p = tmp_path / "bom.toml"
+    p.write_bytes(b"\xef\xbb\xbf" + PAPER_TEXT.encode())
+    assert load_task(p).fulcrums == load_task("examples/paper_example.toml").fulcrums

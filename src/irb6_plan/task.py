@@ -458,7 +458,7 @@ def load_task(path: str | Path) -> Task:
         if len(raw) > MAX_TASK_BYTES:
             raise TaskError(f"larger than {MAX_TASK_BYTES // 2**20} MiB, the most a task file is read "
                             "(a task is at most a few hundred kB): not a task file?", file=str(p))
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")  # a byte-order mark (some editors write one) is not part of the text
     except FileNotFoundError:
         raise TaskError("no such file", file=str(p)) from None
     except IsADirectoryError:
