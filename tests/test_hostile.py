@@ -370,19 +370,19 @@ def test_plan_validates_hand_built_tasks():
 
     task = load_task(PAPER)
     f0, f1 = task.fulcrums
-    bad = [
-        replace(task, fulcrums=(replace(f0, time_s=2.0), f1)),  # decreasing times
-        replace(task, generation=replace(task.generation, dp_m=float("nan"))),
-        replace(task, segments=(Segment("zigzag", 0.004),)),
-        replace(task, segments=(Segment("line", "fast"),)),
-        replace(task, fulcrums=(f0,)),
-        replace(task, generation=replace(task.generation, max_fulcrums=10**30)),
+    bad = [  # built and planned inside the check: the records refuse some of them themselves
+        lambda: replace(task, fulcrums=(replace(f0, time_s=2.0), f1)),  # decreasing times
+        lambda: replace(task, generation=replace(task.generation, dp_m=float("nan"))),
+        lambda: replace(task, segments=(Segment("zigzag", 0.004),)),
+        lambda: replace(task, segments=(Segment("line", "fast"),)),
+        lambda: replace(task, fulcrums=(f0,)),
+        lambda: replace(task, generation=replace(task.generation, max_fulcrums=10**30)),
     ]
-    for t in bad:
+    for make in bad:
         with pytest.raises(TaskError):
-            plan(t)
+            plan(make())
     with pytest.raises(TaskError, match="times must increase"):
-        plan(bad[0])
+        plan(bad[0]())
     assert len(plan(replace(task, fulcrums=(replace(f0, time_s=np.float64(0.0)), f1)))) == 898
 
 

@@ -49,3 +49,21 @@ def test_a_task_file_with_a_utf8_bom_loads(tmp_path):
     p = tmp_path / "bom.toml"
     p.write_bytes(b"\xef\xbb\xbf" + PAPER_TEXT.encode())
     assert load_task(p).fulcrums == load_task("examples/paper_example.toml").fulcrums
+
+
+def test_records_refuse_what_the_file_would():
+    """A misspelt kind through dataclasses.replace is a TaskError naming the key, as in a file."""
+    from dataclasses import replace
+
+    from irb6_plan.task import load_task
+
+    task = load_task("examples/paper_example.toml")
+    g = task.generation
+    with pytest.raises(TaskError, match=r"key 'generation.kind' = 'acurate': must be one of"):
+        replace(task, generation=replace(g, kind="acurate"))
+    with pytest.raises(TaskError, match=r"key 'generation.window' = 'sideways'"):
+        replace(g, window="sideways")
+    with pytest.raises(TaskError, match=r"key 'generation.DP' = -1"):
+        replace(g, dp_m=-1)
+    with pytest.raises(TaskError, match=r"key 'segment.shape' = 'zigzag'"):
+        replace(task.segments[0], shape="zigzag")

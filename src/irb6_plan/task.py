@@ -84,6 +84,20 @@ class Orientation:
     psi_deg: float = 0.0
     phi_auto: bool = False
 
+    def __post_init__(self) -> None:
+        _one_of("orientation.frame", self.frame, FRAMES)
+
+
+def _one_of(key: str, value, options) -> None:
+    """A record's enumerated field checked as the file's key would be (TaskError: key, value)."""
+    if value not in options:
+        raise TaskError(f"must be one of {', '.join(repr(o) for o in options)}", key=key, value=value)
+
+
+def _positive(key: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise TaskError("must be a finite number > 0", key=key, value=value)
+
 
 @dataclass(frozen=True)
 class MainFulcrum:
@@ -100,6 +114,10 @@ class Segment:
 
     shape: str
     dt_s: float
+
+    def __post_init__(self) -> None:
+        _one_of("segment.shape", self.shape, SHAPES)
+        _positive("segment.dT", self.dt_s)
 
 
 @dataclass(frozen=True)
@@ -128,6 +146,19 @@ class Generation:
     clearance_m: float = 0.0
     """Smallest admitted distance [m] of any link or the tool to an obstacle, and of the tool to
     the arm (``generation.clearance``; only checked where the task has obstacles)."""
+
+    def __post_init__(self) -> None:
+        # The records check what names an option or must be positive, so that a task changed with
+        # dataclasses.replace fails as its file would; plan() checks the rest (validate_task).
+        _one_of("generation.kind", self.kind, GENERATION_KINDS)
+        _one_of("generation.singular", self.singular, SINGULAR_POLICIES)
+        _one_of("generation.window", self.window, WINDOW_POLICIES)
+        _positive("generation.DP", self.dp_m)
+        _positive("generation.DF", self.df_deg)
+        if self.kind != "free" and self.dfw_deg is None:
+            raise TaskError(f"missing: {self.kind} generation needs DFW [deg]", key="generation.DFW")
+        if self.dfw_deg is not None:
+            _positive("generation.DFW", self.dfw_deg)
 
     @property
     def constraint_tolerance_m(self) -> float:
