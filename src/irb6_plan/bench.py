@@ -173,8 +173,13 @@ def bench_paper(repeat: int) -> dict:
             "import_irb6_plan_s": t_import, "python_startup_s": t_python}
 
 
+def example_path(name: str) -> Path:
+    """The shipped example ``name`` (``paper_example``, ``mixed_rough``, ...) as a path."""
+    return Path(str(resources.files("irb6_plan") / "data" / "examples" / f"{name}.toml"))
+
+
 def _paper_example_path() -> Path:
-    return Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))
+    return example_path("paper_example")
 
 
 def scale_task(n_mfp: int, dp_m: float = 1e-5):

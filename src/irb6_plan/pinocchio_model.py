@@ -19,10 +19,12 @@ from .kinematics import Tool
 from .rotations import rotation_angle
 from .urdf import FLANGE_FRAME, link_to_urdf, urdf_path
 
-__all__ = ["IRb6Pinocchio", "JacobianReport", "Verification", "jacobian_singularity"]
+__all__ = ["IRb6Pinocchio", "JacobianReport", "Verification", "jacobian_singularity", "singular_values"]
 
 DEFAULT_SIGMA_TOL = 1e-6
 """Smallest singular value [mixed m, rad] below which a Jacobian is called singular."""
+VERIFY_CHUNK = 8192
+"""Configurations a chunk in :meth:`IRb6Pinocchio.verify_frames` (about 1 MB of temporaries)."""
 
 
 @dataclass(frozen=True)
@@ -36,25 +38,78 @@ class JacobianReport:
     singular: np.ndarray
 
 
+SIGMA_AGREEMENT = 1e-14
+"""Largest difference [mixed m, rad] between :func:`singular_values` and LAPACK's SVD."""
+_EPS = float(np.finfo(float).eps)
+_EIG_K = 1.6
+"""Twice the largest measured |√λ_min(JᵀJ) − σ_min|·σ_min / (eps·tr JᵀJ) (0.80, 40,000 IRb-6
+Jacobians, a fifth of them within 1e-15 of a singular state)."""
+_RAYLEIGH_K = 0.8
+"""Twice the largest measured |‖J·v_min‖ − σ_min|·σ_2 / (eps·tr JᵀJ) (0.37, the same sample)."""
+
+
+def singular_values(jac) -> np.ndarray:
+    """Singular values (..., p), largest first, of matrices (..., m, k), p = min(m, k); the
+    values of ``np.linalg.svd(jac, compute_uv=False)`` to :data:`SIGMA_AGREEMENT` (1e-14).
+
+    From the eigenvalues of the p x p Gram matrix G = AᵀA (A = J, or Jᵀ if k > m), about
+    2.5 times faster than the SVD for 6x5 Jacobians. Forming G squares the condition:
+    √λ_min has an error of about eps·tr(G)/σ_min, which is large next to a singular state. So
+    in three tiers, each used only where its error bound is within 1e-14:
+
+    1. σ = √λ(G) (``np.linalg.eigvalsh``), where 1.6·eps·tr(G) ≤ 1e-14·σ_min;
+    2. else σ_i = ‖A·v_i‖ with the eigenvectors v_i of G (``np.linalg.eigh``): the Rayleigh
+       quotient's error is second order in the eigenvector's, about eps·tr(G)/σ_2, so it stays
+       accurate at σ_min → 0 unless σ_2 is small too; used where 0.8·eps·tr(G) ≤ 1e-14·σ_2;
+    3. else (two small singular values at once) the SVD itself.
+    """
+    J = np.asarray(jac, dtype=float)
+    m, k = J.shape[-2:]
+    A = J.reshape(-1, m, k)
+    if k > m:
+        A = np.swapaxes(A, -1, -2)
+    p = A.shape[-1]
+    if A.shape[0] == 0 or p == 0:
+        return np.zeros(J.shape[:-2] + (p,))
+    G = np.swapaxes(A, -1, -2) @ A
+    sv = np.sqrt(np.maximum(np.linalg.eigvalsh(G)[:, ::-1], 0.0))
+    bound = _EPS * np.trace(G, axis1=-2, axis2=-1)
+    loose = np.flatnonzero(_EIG_K * bound > SIGMA_AGREEMENT * sv[:, -1])
+    if loose.size:
+        Al = A[loose]
+        _, V = np.linalg.eigh(G[loose])
+        s2 = sv[loose, -2] if p > 1 else np.full(loose.size, np.inf)
+        sv[loose] = np.sort(np.linalg.norm(Al @ V, axis=-2), axis=-1)[:, ::-1]
+        hard = _RAYLEIGH_K * bound[loose] > SIGMA_AGREEMENT * s2
+        if hard.any():
+            sv[loose[hard]] = np.linalg.svd(Al[hard], compute_uv=False)
+    return sv.reshape(J.shape[:-2] + (p,))
+
+
+def _report(sv: np.ndarray, sigma_tol: float) -> JacobianReport:
+    smin = sv[..., -1]
+    with np.errstate(divide="ignore"):
+        cond = np.where(smin > 0, sv[..., 0] / np.where(smin > 0, smin, 1.0), np.inf)
+    return JacobianReport(sv, smin, cond, smin < sigma_tol)
+
+
 def jacobian_singularity(model, data, q, frame_id: int, sigma_tol: float = DEFAULT_SIGMA_TOL):
     """Jacobian-based singularity detection for any Pinocchio model.
 
     ``q`` (..., nq) configurations; the frame Jacobian of ``frame_id`` in LOCAL_WORLD_ALIGNED
-    is computed for each and its singular values reported (:class:`JacobianReport`). A
-    configuration is singular where the smallest singular value is below ``sigma_tol``.
+    is computed for each and its singular values reported (:class:`JacobianReport`, values
+    from :func:`singular_values`). A configuration is singular where the smallest singular
+    value is below ``sigma_tol``.
     """
     import pinocchio as pin
 
     qq = np.asarray(q, dtype=float)
     flat = qq.reshape(-1, qq.shape[-1])
     jac = np.empty((flat.shape[0], 6, model.nv))
+    cfj, lwa = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
     for i, qi in enumerate(flat):
-        jac[i] = pin.computeFrameJacobian(model, data, qi, frame_id, pin.LOCAL_WORLD_ALIGNED)
-    sv = np.linalg.svd(jac, compute_uv=False).reshape(qq.shape[:-1] + (-1,))
-    smin = sv[..., -1]
-    with np.errstate(divide="ignore"):
-        cond = np.where(smin > 0, sv[..., 0] / np.where(smin > 0, smin, 1.0), np.inf)
-    return JacobianReport(sv, smin, cond, smin < sigma_tol)
+        jac[i] = cfj(model, data, qi, frame_id, lwa)
+    return _report(singular_values(jac).reshape(qq.shape[:-1] + (-1,)), sigma_tol)
 
 
 @dataclass(frozen=True)
@@ -65,6 +120,8 @@ class Verification:
     max_orientation_error_rad: float
     position_error_m: np.ndarray
     orientation_error_rad: np.ndarray
+    sigma_min: np.ndarray | None = None
+    """Smallest singular value of Pinocchio's 6x5 tool Jacobian (...), if asked for."""
 
 
 class IRb6Pinocchio:
@@ -88,15 +145,38 @@ class IRb6Pinocchio:
         )
         self.data = self.model.createData()
 
+    def _frames(self, q: np.ndarray, p: np.ndarray, R: np.ndarray, J: np.ndarray | None) -> None:
+        """Pinocchio's tool pose (and, if ``J`` is given, its frame Jacobian) at URDF angles
+        q (n, 5) into p (n, 3), R (n, 3, 3), J (n, 6, 5): one Pinocchio call a configuration
+        (computeFrameJacobian runs the forward kinematics of the chain and places the frame)."""
+        pin = self._pin
+        model, data, fid = self.model, self.data, self.tool_frame
+        oMf = data.oMf
+        if J is None:
+            fk = pin.framesForwardKinematics
+            for i, qi in enumerate(q):
+                fk(model, data, qi)
+                M = oMf[fid]
+                R[i] = M.rotation
+                p[i] = M.translation
+            return
+        cfj, lwa = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+        for i, qi in enumerate(q):
+            J[i] = cfj(model, data, qi, fid, lwa)
+            M = oMf[fid]
+            R[i] = M.rotation
+            p[i] = M.translation
+
     def forward_kinematics(self, theta) -> np.ndarray:
         """Tool-frame matrices (..., 4, 4) for link coordinates Θ' (..., 5) [rad]."""
-        pin = self._pin
         t = np.asarray(theta, dtype=float)
         q = link_to_urdf(t).reshape(-1, 5)
-        out = np.empty((q.shape[0], 4, 4))
-        for i, qi in enumerate(q):
-            pin.framesForwardKinematics(self.model, self.data, qi)
-            out[i] = self.data.oMf[self.tool_frame].homogeneous
+        out = np.zeros((q.shape[0], 4, 4))
+        p, R = np.empty((q.shape[0], 3)), np.empty((q.shape[0], 3, 3))
+        self._frames(q, p, R, None)
+        out[:, :3, :3] = R
+        out[:, :3, 3] = p
+        out[:, 3, 3] = 1.0
         return out.reshape(t.shape[:-1] + (4, 4))
 
     def frame_jacobian(self, theta) -> np.ndarray:
@@ -105,10 +185,9 @@ class IRb6Pinocchio:
         t = np.asarray(theta, dtype=float)
         q = link_to_urdf(t).reshape(-1, 5)
         out = np.empty((q.shape[0], 6, 5))
+        cfj, lwa = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
         for i, qi in enumerate(q):
-            out[i] = pin.computeFrameJacobian(
-                self.model, self.data, qi, self.tool_frame, pin.LOCAL_WORLD_ALIGNED
-            )
+            out[i] = cfj(self.model, self.data, qi, self.tool_frame, lwa)
         return out.reshape(t.shape[:-1] + (6, 5))
 
     def jacobian_link(self, theta) -> np.ndarray:
@@ -119,21 +198,50 @@ class IRb6Pinocchio:
     def singularity(self, theta, sigma_tol: float = DEFAULT_SIGMA_TOL) -> JacobianReport:
         """:func:`jacobian_singularity` of the tool frame at link coordinates Θ' [rad]."""
         t = np.asarray(theta, dtype=float)
-        return jacobian_singularity(self.model, self.data, link_to_urdf(t), self.tool_frame, sigma_tol)
+        return _report(singular_values(self.frame_jacobian(t)), sigma_tol)
 
-    def verify(self, theta, pose) -> Verification:
+    def verify(self, theta, pose, *, sigma_min: bool = False, chunk: int = VERIFY_CHUNK) -> Verification:
         """Compare tool poses (..., 4, 4) with Pinocchio's forward kinematics at Θ' (..., 5).
 
         Returns the largest tool-point distance [m] and the largest rotation angle between the
-        two orientations [rad] (the angle of R_analyticᵀ·R_pinocchio).
+        two orientations [rad] (the angle of R_analyticᵀ·R_pinocchio); with ``sigma_min``, also
+        the smallest singular value of Pinocchio's Jacobian at each (:func:`singular_values`),
+        from the same Pinocchio pass. See :meth:`verify_frames`.
         """
-        fk = self.forward_kinematics(theta)
         T = np.asarray(pose, dtype=float)
-        dp = np.linalg.norm(fk[..., :3, 3] - T[..., :3, 3], axis=-1)
-        ang = rotation_angle(T[..., :3, :3], fk[..., :3, :3])
+        return self.verify_frames(theta, T[..., :3, 3], T[..., :3, :3], sigma_min=sigma_min, chunk=chunk)
+
+    def verify_frames(self, theta, position, rotation, *, sigma_min: bool = False,
+                      chunk: int = VERIFY_CHUNK) -> Verification:
+        """:meth:`verify` of tool points (..., 3) [m] and rotations (..., 3, 3) given apart.
+
+        Pinocchio computes every configuration's pose (and Jacobian), one call each, in chunks
+        of ``chunk`` configurations into preallocated arrays, so the temporaries stay a few MB
+        whatever the batch size.
+        """
+        t = np.asarray(theta, dtype=float)
+        shape = t.shape[:-1]
+        flat = t.reshape(-1, 5)
+        pos = np.broadcast_to(np.asarray(position, dtype=float), shape + (3,)).reshape(-1, 3)
+        rot = np.broadcast_to(np.asarray(rotation, dtype=float), shape + (3, 3)).reshape(-1, 3, 3)
+        n = flat.shape[0]
+        dp, ang = np.empty(n), np.empty(n)
+        smin = np.empty(n) if sigma_min else None
+        step = max(1, min(int(chunk), n))
+        p, R = np.empty((step, 3)), np.empty((step, 3, 3))
+        J = np.empty((step, 6, 5)) if sigma_min else None
+        for a in range(0, n, step):
+            b = min(a + step, n)
+            m = b - a
+            self._frames(link_to_urdf(flat[a:b]), p[:m], R[:m], None if J is None else J[:m])
+            dp[a:b] = np.linalg.norm(p[:m] - pos[a:b], axis=-1)
+            ang[a:b] = rotation_angle(rot[a:b], R[:m])
+            if smin is not None:
+                smin[a:b] = singular_values(J[:m])[:, -1]
         return Verification(
             float(np.max(dp)) if dp.size else 0.0,
             float(np.max(ang)) if ang.size else 0.0,
-            dp,
-            ang,
+            dp.reshape(shape),
+            ang.reshape(shape),
+            None if smin is None else smin.reshape(shape),
         )

@@ -22,7 +22,7 @@ from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, rotation_angle
 from ..task import Task
 from ..trajectory import KIND_AFP, KIND_AIFP, KIND_MFP, Trajectory, build_summary
 from .aifp import initial_divisions_accurate, initial_divisions_rough, subdivide
-from .mfp import ResolvedMFP, pose_matrix, resolve_mfp
+from .mfp import ResolvedMFP, resolve_mfp
 from .segment import SegmentJob, SegmentResult, plan_segment, several_solutions
 from .table import FulcrumTable
 from .workspace import Choice, Chooser, SingularQuestion, choose_solution
@@ -255,13 +255,18 @@ def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
         tube_d[aifp] = _chord_distance(table, aifp)
     arrays["states"] = singular_states(table.link_rad)
     if verify:
-        from ..pinocchio_model import IRb6Pinocchio
+        from ..pinocchio_model import VERIFY_CHUNK, IRb6Pinocchio
 
         model = IRb6Pinocchio(task.tool)
-        v = model.verify(table.link_rad, pose_matrix(table.position_m, table.euler_rad))
-        arrays["pinocchio_position_error_m"] = v.position_error_m
-        arrays["pinocchio_orientation_error_rad"] = v.orientation_error_rad
-        arrays["sigma_min"] = model.singularity(table.link_rad).sigma_min
+        names = ("pinocchio_position_error_m", "pinocchio_orientation_error_rad", "sigma_min")
+        for k in names:
+            arrays[k] = np.empty(n)
+        for a in range(0, n, VERIFY_CHUNK):  # one Pinocchio pass a fulcrum; bounded temporaries
+            b = min(a + VERIFY_CHUNK, n)
+            v = model.verify_frames(table.link_rad[a:b], table.position_m[a:b],
+                                    euler_zyz_to_matrix(table.euler_rad[a:b]), sigma_min=True)
+            for k, x in zip(names, (v.position_error_m, v.orientation_error_rad, v.sigma_min), strict=True):
+                arrays[k][a:b] = x
     else:
         for k in ("pinocchio_position_error_m", "pinocchio_orientation_error_rad", "sigma_min"):
             arrays[k] = np.full(n, np.nan)

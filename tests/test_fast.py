@@ -1,0 +1,138 @@
+"""Issue 13: every optimisation against the code it replaced (kept here, verbatim in its
+arithmetic), to the last bit where the arithmetic is the same."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from irb6_plan import LIMITS, Tool, forward_kinematics
+from irb6_plan.pinocchio_model import SIGMA_AGREEMENT, IRb6Pinocchio, jacobian_singularity, singular_values
+from irb6_plan.rotations import rotation_angle
+from irb6_plan.urdf import link_to_urdf
+
+LO, HI = LIMITS.lower_array, LIMITS.upper_array
+TOOL = Tool(0.05, 0.16)
+
+
+# ----------------------------------------------------------------- the replaced verification
+
+
+def _old_forward_kinematics(m: IRb6Pinocchio, theta) -> np.ndarray:
+    q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
+    out = np.empty((q.shape[0], 4, 4))
+    for i, qi in enumerate(q):
+        pin.framesForwardKinematics(m.model, m.data, qi)
+        out[i] = m.data.oMf[m.tool_frame].homogeneous
+    return out
+
+
+def _old_verify(m: IRb6Pinocchio, theta, pose):
+    fk = _old_forward_kinematics(m, theta)
+    T = np.asarray(pose, dtype=float)
+    dp = np.linalg.norm(fk[..., :3, 3] - T[..., :3, 3], axis=-1)
+    ang = rotation_angle(T[..., :3, :3], fk[..., :3, :3])
+    return dp, ang
+
+
+def _old_sigma(m: IRb6Pinocchio, theta):
+    q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
+    jac = np.empty((q.shape[0], 6, 5))
+    for i, qi in enumerate(q):
+        jac[i] = pin.computeFrameJacobian(m.model, m.data, qi, m.tool_frame, pin.LOCAL_WORLD_ALIGNED)
+    return np.linalg.svd(jac, compute_uv=False)
+
+
+def _hard_configurations(rng, n: int) -> np.ndarray:
+    """Random link coordinates (the formulas hold beyond the limits too), a fifth each within
+    1e-15..1e-1 of: stretched, roll vertical, both at once; a hundred at each limit corner."""
+    th = rng.uniform(LO, HI, (n, 5))
+    k = n // 5
+    tiny = lambda: 10.0 ** rng.uniform(-15, -1, k) * rng.choice([-1.0, 1.0], k)  # noqa: E731
+    th[:k, 2] = th[:k, 1] + tiny()
+    th[k:2 * k, 3] = np.pi / 2 * rng.choice([-1.0, 1.0], k) + tiny()
+    th[2 * k:3 * k, 2] = th[2 * k:3 * k, 1] + tiny()
+    th[2 * k:3 * k, 3] = np.pi / 2 + tiny()
+    th[3 * k:3 * k + 100] = LO
+    th[3 * k + 100:3 * k + 200] = HI
+    th[3 * k + 200:3 * k + 210, 2] = th[3 * k + 200:3 * k + 210, 1]  # exactly stretched
+    return th  # not clipped: the singular states lie partly beyond the limits
+
+
+@pytest.fixture(scope="module")
+def model():
+    return IRb6Pinocchio(TOOL)
+
+
+def test_verify_is_bit_identical_to_the_two_loops(model, rng):
+    th = _hard_configurations(rng, 6000)
+    T = forward_kinematics(th, TOOL)
+    T[::7, :3, 3] += 1e-7  # some wrong poses too
+    dp0, ang0 = _old_verify(model, th, T)
+    for chunk in (1, 333, 8192):
+        v = model.verify(th, T, chunk=chunk)
+        assert np.array_equal(v.position_error_m, dp0) and np.array_equal(v.orientation_error_rad, ang0)
+        assert v.sigma_min is None
+        w = model.verify(th, T, sigma_min=True, chunk=chunk)
+        assert np.array_equal(w.position_error_m, dp0) and np.array_equal(w.orientation_error_rad, ang0)
+    assert np.array_equal(model.forward_kinematics(th), _old_forward_kinematics(model, th))
+    assert v.max_position_error_m == float(dp0.max())
+
+
+def test_sigma_min_equals_the_svd_to_1e_14(model, rng):
+    th = _hard_configurations(rng, 20000)
+    sv0 = _old_sigma(model, th)
+    w = model.verify(th, forward_kinematics(th, TOOL), sigma_min=True)
+    assert np.abs(w.sigma_min - sv0[:, -1]).max() <= SIGMA_AGREEMENT
+    rep = model.singularity(th)
+    assert np.abs(rep.singular_values - sv0).max() <= SIGMA_AGREEMENT
+    assert np.array_equal(rep.sigma_min, w.sigma_min)
+    assert np.array_equal(rep.singular, sv0[:, -1] < 1e-6)
+    assert rep.singular.sum() > 100  # the sample does reach singular states
+
+
+def test_singular_values_tiers_and_shapes(rng):
+    # Random Gram-badly-conditioned matrices, wide and tall, batched in two dimensions.
+    for m, k in ((6, 5), (6, 8), (3, 3), (6, 1)):
+        J = rng.normal(size=(4, 50, m, k))
+        J[0, :, :, 0] = J[0, :, :, -1] * (1 + 1e-13)  # nearly rank-deficient
+        if k > 2:
+            J[1, :, :, 1] = J[1, :, :, 0] * (1 - 1e-9)  # a second small singular value
+        ref = np.linalg.svd(J, compute_uv=False)
+        got = singular_values(J)
+        assert got.shape == ref.shape
+        assert np.abs(got - ref).max() <= SIGMA_AGREEMENT * max(1.0, float(ref.max()) ** 2)
+    assert singular_values(np.zeros((0, 6, 5))).shape == (0, 5)
+
+
+def test_generic_detector_matches_the_svd_on_ur5():
+    erd = pytest.importorskip("example_robot_data")
+    robot = erd.load("ur5")
+    model, data = robot.model, robot.data
+    fid = model.getFrameId("tool0")
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-np.pi, np.pi, (300, model.nq))
+    q[:50, 4] = 10.0 ** rng.uniform(-15, -3, 50)
+    jac = np.array([pin.computeFrameJacobian(model, data, qi, fid, pin.LOCAL_WORLD_ALIGNED) for qi in q])
+    ref = np.linalg.svd(jac, compute_uv=False)
+    rep = jacobian_singularity(model, data, q, fid)
+    assert np.abs(rep.singular_values - ref).max() <= SIGMA_AGREEMENT
+
+
+def test_planner_verification_is_unchanged():
+    """plan()'s Pinocchio columns equal the replaced code's on the shipped examples."""
+    from irb6_plan.plan2 import plan
+    from irb6_plan.plan2.mfp import pose_matrix
+    from irb6_plan.task import load_task
+
+    for name in ("paper_example", "mixed_rough", "spherical_accurate"):
+        from irb6_plan.bench import example_path
+
+        task = load_task(example_path(name))
+        traj = plan(task)
+        m = IRb6Pinocchio(task.tool)
+        dp0, ang0 = _old_verify(m, traj.link_rad, pose_matrix(traj.position_m, traj.euler_rad))
+        assert np.array_equal(traj.pinocchio_position_error_m, dp0)
+        assert np.array_equal(traj.pinocchio_orientation_error_rad, ang0)
+        assert np.abs(traj.sigma_min - _old_sigma(m, traj.link_rad)[:, -1]).max() <= SIGMA_AGREEMENT
