@@ -136,3 +136,61 @@ def test_planner_verification_is_unchanged():
         assert np.array_equal(traj.pinocchio_position_error_m, dp0)
         assert np.array_equal(traj.pinocchio_orientation_error_rad, ang0)
         assert np.abs(traj.sigma_min - _old_sigma(m, traj.link_rad)[:, -1]).max() <= SIGMA_AGREEMENT
+
+
+# ----------------------------------------------------------------- the replaced CSV writer
+
+
+def _old_to_csv_text(traj) -> str:
+    import io
+
+    cols = traj.columns()
+    names = list(cols)
+    buf = io.StringIO()
+    buf.write(",".join(names) + "\n")
+    cells = []
+    for name in names:
+        v = cols[name]
+        if v.dtype.kind == "f":
+            cells.append(np.char.mod("%.17g", v))
+        else:
+            cells.append(v.astype(str))
+    table = np.stack(cells, axis=-1)
+    buf.write("\n".join(",".join(r) for r in table))
+    buf.write("\n")
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize("name,verify", [("paper_example", True), ("correction_free", True),
+                                         ("mixed_rough", False)])
+def test_csv_writer_is_byte_identical(name, verify):
+    """The paper's example (singular states), a shipped example with corrections, and one
+    unverified (NaN columns)."""
+    from irb6_plan.bench import example_path
+    from irb6_plan.plan2 import plan
+    from irb6_plan.task import load_task
+
+    traj = plan(load_task(example_path(name)), verify=verify)
+    if name == "paper_example":
+        assert traj.summary["singular_fulcrum_count"] > 0
+    if name == "correction_free":
+        assert traj.summary["corrections_count"] > 0
+    assert traj.to_csv_text() == _old_to_csv_text(traj)
+
+
+def test_csv_writer_is_byte_identical_on_odd_values_and_many_rows():
+    """More rows than a formatting block, and -0.0, inf, nan, subnormals, huge and tiny values."""
+    from dataclasses import replace
+
+    from irb6_plan.bench import scale_task
+    from irb6_plan.plan2 import plan
+
+    traj = plan(scale_task(8, 1e-5), verify=False)
+    assert len(traj) > 4096
+    t = traj.t_s.copy()
+    odd = [-0.0, np.inf, -np.inf, np.nan, 5e-324, -2.2250738585072014e-308, 1e300, 1e16, 1e17,
+           123456789012345678.0, 1e-5, 0.0001, 0.1, 1 / 3, -2.5, 3.0]
+    t[: len(odd)] = odd
+    odd_traj = replace(traj, t_s=t)
+    assert odd_traj.to_csv_text() == _old_to_csv_text(odd_traj)
+    assert traj.to_csv_text() == _old_to_csv_text(traj)

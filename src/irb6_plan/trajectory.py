@@ -14,7 +14,6 @@ renamed, so a failed or interrupted run leaves no partial file.
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import tempfile
@@ -113,22 +112,26 @@ class Trajectory:
 
     # ------------------------------------------------------------------ writers
     def to_csv_text(self) -> str:
-        """The CSV text (floats as %.17g: exact and byte-identical run to run)."""
+        """The CSV text (floats as %.17g: exact and byte-identical run to run).
+
+        Formatted in bulk: each column becomes a list of Python floats or strings once, and a
+        block of rows is one ``%`` of a repeated row format over the interleaved values (the
+        same C formatter as ``'%.17g' % x``, without a Python step per cell or row)."""
+        import itertools
+
         cols = self.columns()
         names = list(cols)
-        buf = io.StringIO()
-        buf.write(",".join(names) + "\n")
-        cells = []
-        for name in names:
-            v = cols[name]
-            if v.dtype.kind == "f":
-                cells.append(np.char.mod("%.17g", v))
-            else:
-                cells.append(v.astype(str))
-        table = np.stack(cells, axis=-1)
-        buf.write("\n".join(",".join(r) for r in table))
-        buf.write("\n")
-        return buf.getvalue()
+        seqs = [v.tolist() if v.dtype.kind == "f" else v.astype(str).tolist() for v in cols.values()]
+        row = ",".join("%.17g" if v.dtype.kind == "f" else "%s" for v in cols.values()) + "\n"
+        parts = [",".join(names) + "\n"]
+        n, block = len(self), 4096
+        for a in range(0, n, block):
+            b = min(a + block, n)
+            cells = itertools.chain.from_iterable(zip(*(q[a:b] for q in seqs), strict=True))
+            parts.append((row * (b - a)) % tuple(cells))
+        if n == 0:
+            parts.append("\n")
+        return "".join(parts)
 
     def to_json_text(self) -> str:
         """JSON: ``{"columns": [...], "data": {column: [values]}, "summary": {...}}``."""
