@@ -194,3 +194,66 @@ def test_csv_writer_is_byte_identical_on_odd_values_and_many_rows():
     odd_traj = replace(traj, t_s=t)
     assert odd_traj.to_csv_text() == _old_to_csv_text(odd_traj)
     assert traj.to_csv_text() == _old_to_csv_text(traj)
+
+
+# ----------------------------------------------------------------- start-up
+
+
+def _run_python(code: str) -> str:
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import irb6_plan
+
+    src = str(Path(irb6_plan.__file__).resolve().parents[1])
+    env = dict(os.environ, PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
+                          env=env).stdout
+
+
+def test_help_and_import_do_not_import_numpy():
+    out = _run_python(
+        "import sys, contextlib, io\n"
+        "import irb6_plan\n"
+        "print('numpy' in sys.modules, irb6_plan.__version__)\n"
+        "from irb6_plan.cli import main\n"
+        "buf = io.StringIO()\n"
+        "with contextlib.redirect_stdout(buf):\n"
+        "    try:\n"
+        "        main(['--help'])\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "print('numpy' in sys.modules, 'usage: irb6-plan' in buf.getvalue())\n")
+    import irb6_plan
+
+    assert out.split() == ["False", irb6_plan.__version__, "False", "True"]
+
+
+def test_lazy_public_names_are_the_modules_objects():
+    import tomllib
+    from pathlib import Path
+
+    import irb6_plan
+    from irb6_plan import kinematics, params, rotations
+
+    assert irb6_plan.forward_kinematics is kinematics.forward_kinematics
+    assert irb6_plan.LIMITS is params.LIMITS and irb6_plan.wrap_angle is rotations.wrap_angle
+    for name in irb6_plan.__all__:
+        assert getattr(irb6_plan, name) is not None
+        assert name in dir(irb6_plan)
+    ns: dict = {}
+    exec("from irb6_plan import *", ns)
+    assert set(irb6_plan.__all__) <= set(ns)
+    assert irb6_plan.trajectory.Trajectory  # submodules load on attribute access as before
+    with pytest.raises(AttributeError):
+        irb6_plan.no_such_name  # noqa: B018
+    pyproject = Path(irb6_plan.__file__).resolve().parents[2] / "pyproject.toml"
+    if pyproject.is_file():  # a source tree: the version is read from _version.py
+        meta = tomllib.loads(pyproject.read_text())
+        assert meta["project"]["dynamic"] == ["version"]
+        assert meta["tool"]["setuptools"]["dynamic"]["version"]["attr"] == "irb6_plan._version.__version__"
+    out = _run_python("import irb6_plan, sys; from irb6_plan import forward_kinematics; "
+                      "print(irb6_plan.forward_kinematics is forward_kinematics, 'numpy' in sys.modules)")
+    assert out.split() == ["True", "True"]
