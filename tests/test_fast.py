@@ -257,3 +257,86 @@ def test_lazy_public_names_are_the_modules_objects():
     out = _run_python("import irb6_plan, sys; from irb6_plan import forward_kinematics; "
                       "print(irb6_plan.forward_kinematics is forward_kinematics, 'numpy' in sys.modules)")
     assert out.split() == ["True", "True"]
+
+
+# ----------------------------------------------------------------- one pose, all branches
+
+
+def _edge_poses(rng, n: int, tool: Tool, limits) -> np.ndarray:
+    """Poses (n, 4, 4): random in the limits, at limit corners and faces, at singular states
+    (stretched, roll vertical, wrist on the column axis, Θ'5 at the window's edges), out of
+    reach, off the constraint, and with random rotations."""
+    from irb6_plan.rotations import euler_zyz_to_matrix
+
+    lo, hi = limits.lower_array, limits.upper_array
+    th = rng.uniform(lo - 0.2, hi + 0.2, (n, 5))
+    k = n // 10
+    corners = rng.integers(0, 2, (k, 5))
+    th[:k] = np.where(corners, hi, lo)
+    face = rng.integers(0, 5, k)
+    th[k:2 * k][np.arange(k), face] = np.where(rng.integers(0, 2, k), hi[face], lo[face])
+    th[2 * k:3 * k, 2] = th[2 * k:3 * k, 1] + rng.choice([0.0, 1e-13, np.pi], k)
+    th[3 * k:4 * k, 3] = rng.choice([-np.pi / 2, np.pi / 2], k) + rng.choice([0.0, 1e-12, 1e-7], k)
+    th[4 * k:5 * k, 4] = rng.choice([lo[4], hi[4], lo[4] + 2 * np.pi, hi[4] - 2 * np.pi, 0.0], k)
+    T = forward_kinematics(th, tool)
+    # The wrist on the column axis: the flange straight above the shoulder (l6 = 0 only).
+    T[5 * k:6 * k] = forward_kinematics(np.tile([0.3, -np.pi / 2, -np.pi / 2, 0.4, 1.0], (k, 1)), tool)
+    T[5 * k:6 * k:2] = forward_kinematics(np.tile([0.3, -np.pi / 2, -np.pi / 2, np.pi / 2, 1.0], (k, 1))[::2], tool)
+    T[6 * k:7 * k, :3, 3] *= rng.uniform(1.5, 3.0, (k, 1))  # out of reach
+    T[7 * k:8 * k, :3, :3] = euler_zyz_to_matrix(rng.uniform(-np.pi, np.pi, (k, 3)))  # any rotation
+    T[8 * k:8 * k + 5, :3, 3] = 0.0  # the tool point at the base origin
+    return T
+
+
+def _assert_same_result(a, b, tol=1e-15):
+    for name in ("theta", "solutions", "residual_m"):
+        x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
+        assert x.shape == y.shape and x.dtype == y.dtype, name
+        assert np.abs(x - y).max() <= tol, name
+    for name in ("valid", "reachable", "solutions_valid", "states"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert type(x) is type(y) and np.shape(x) == np.shape(y) and np.asarray(x).dtype == np.asarray(y).dtype, name
+        assert np.array_equal(x, y), name
+    assert a.limits is b.limits and a.tool is b.tool and a.constraint_tol == b.constraint_tol
+    assert np.array_equal(a.n_valid, b.n_valid)
+
+
+@pytest.mark.parametrize("tool", [Tool(), Tool(0.05, 0.16), Tool(-0.12, 0.0)])
+def test_single_pose_ik_equals_the_batched_path(tool, rng):
+    from irb6_plan import inverse_kinematics
+    from irb6_plan.kinematics import _inverse_kinematics_array
+    from irb6_plan.params import JointLimits
+
+    narrow = JointLimits(LIMITS.lower[:4] + (-2.0,), LIMITS.upper[:4] + (3.5,))  # a Θ'5 window off ±π
+    wide5 = JointLimits(LIMITS.lower[:4] + (-4.0,), LIMITS.upper[:4] + (4.0,))  # Θ'5 twins inside
+    for limits in (LIMITS, narrow, wide5):
+        T = _edge_poses(rng, 3000, tool, limits)
+        batch = _inverse_kinematics_array(T, tool, limits, 1e-9, 1e-9)  # all poses in one call
+        near = 0
+        for i, Ti in enumerate(T):
+            fast = inverse_kinematics(Ti, tool, limits=limits)
+            _assert_same_result(fast, _inverse_kinematics_array(Ti, tool, limits, 1e-9, 1e-9), tol=0.0)
+            assert fast.pose is Ti
+            # numpy's own arctan2 differs between a pose alone (bit-identical above) and a long
+            # batch (its SIMD loop) by a few ulp, which at the Θ'5 window's edge can even pick
+            # the other 360° twin; so against the batch: the same to 4 ulp of π for almost all.
+            near += bool(np.abs(fast.solutions - batch.solutions[i]).max() <= 4 * np.spacing(np.pi)
+                         and fast.valid == batch.valid[i] and fast.states == batch.states[i]
+                         and np.array_equal(fast.solutions_valid, batch.solutions_valid[i]))
+        assert near >= 0.98 * len(T)  # a tenth of the sample sits on the Θ'5 window's edges
+
+
+def test_single_pose_ik_keeps_the_errors_and_list_input():
+    from irb6_plan import KinematicsInputError, inverse_kinematics
+
+    T = forward_kinematics(np.deg2rad([10, -70, 20, 10, 30]), TOOL)
+    assert np.array_equal(inverse_kinematics(T.tolist(), TOOL).theta, inverse_kinematics(T, TOOL).theta)
+    bad = T.copy()
+    bad[1, 2] = np.nan
+    with pytest.raises(KinematicsInputError, match="finite"):
+        inverse_kinematics(bad)
+    with pytest.raises(KinematicsInputError, match="shape"):
+        inverse_kinematics(np.eye(3))
+    big = T.copy()
+    big[3, :3] = [1e308, 1e308, 0.0]  # finite, but its sum overflows: the batched path decides
+    assert inverse_kinematics(big, TOOL).solutions.shape == (8, 5)

@@ -490,6 +490,112 @@ def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits
     return th, bool(ok)
 
 
+def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits, constraint_tol: float,
+                               limit_tol: float) -> IKResult | None:
+    """:func:`inverse_kinematics` of one pose (4, 4) with ``math`` floats: every operation of
+    the batched path (:func:`_wrist`, :func:`_azimuth`, :func:`_wrist_angles`, :func:`_arm`,
+    :func:`singular_states`) in the same order, without numpy's per-call overhead; the same
+    values (tests compare the two on many poses). None if an entry is not finite (the batched
+    path then raises its error)."""
+    import math
+
+    (x0, y0, a0, o0), (x1, y1, a1, o1), (x2, y2, a2, o2), _ = T.tolist()
+    if not math.isfinite(x0 + y0 + a0 + o0 + x1 + y1 + a1 + o1 + x2 + y2 + a2 + o2 + sum(_)):
+        return None
+    two_pi, pi = 2.0 * math.pi, math.pi
+    sqrt = math.sqrt
+    lo, hi = limits.lower, limits.upper
+    lo_t = [v - limit_tol for v in lo]
+    hi_t = [v + limit_tol for v in hi]
+    k = params.LAMBDA5 + tool.lambda6
+    wx, wy, wz = o0 - k * a0, o1 - k * a1, o2 - k * a2
+    l6 = tool.l6
+    if l6 != 0.0:
+        wx, wy, wz = wx - l6 * x0, wy - l6 * x1, wz - l6 * x2
+    h = params.L1 - wz
+    l2, l3 = params.L2, params.L3
+    rho2 = wx * wx + wy * wy
+    rho = sqrt(rho2)
+    if rho < 1e-12:  # Θ'1 from the roll axis (or 0 if it is vertical too)
+        ah = float(np.hypot(a0, a1))
+        c1, s1 = (a0 / ah, a1 / ah) if ah > 1e-12 else (1.0, 0.0)
+        rho = 0.0
+        rho2 = rho * rho
+    else:
+        inv = 1.0 / rho
+        c1, s1 = wx * inv, wy * inv
+    d2 = rho2 + h * h
+    inv_d = 1.0 / max(sqrt(d2), 1e-300)
+    cos_al = (d2 + (l2 * l2 - l3 * l3)) * (inv_d * (0.5 / l2))
+    reach = abs(cos_al) <= 1.0 + 1e-12
+    cos_al = min(1.0, max(-1.0, cos_al))
+    sin_al = sqrt(1.0 - cos_al * cos_al)
+    lower5 = lo[4]
+    # Every atan2 argument first, then one np.arctan2 call: the same atan2 as the batched
+    # path (numpy's SIMD atan2 and libm's math.atan2 differ in the last bit now and then).
+    ys: list[float] = []
+    xs: list[float] = []
+    for flip in (False, True):
+        if flip:
+            c1, s1, rho = -c1, -s1, -rho
+        u = c1 * a0 + s1 * a1
+        inv_n = 1.0 / max(sqrt(u * u + a2 * a2), 1e-300)
+        ys += (s1, -a2, c1 * x1 - s1 * x0)
+        xs += (c1, u, (a2 * (c1 * x0 + s1 * x1) - u * x2) * inv_n)
+        cphi, sphi = rho * inv_d, h * inv_d
+        for sa in (sin_al, -sin_al):
+            c2 = cphi * cos_al + sphi * sa
+            s2 = sphi * cos_al - cphi * sa
+            ys += (s2, h - l2 * s2)
+            xs += (c2, rho - l2 * c2)
+    yx = np.array(ys + xs)
+    angles = np.arctan2(yx[:14], yx[14:]).tolist()
+    sols: list[float] = []
+    ok: list[bool] = []
+    for th1, th4, th5, th2, th3, th2b, th3b in (angles[:7], angles[7:]):
+        if lower5 > -pi and th5 < lower5:
+            th5 = th5 + two_pi
+        if lower5 + two_pi <= pi and th5 >= lower5 + two_pi:
+            th5 = th5 - two_pi
+        alt5 = th5 + two_pi if th5 < lower5 + pi else th5 - two_pi
+        t5a, t5b = min(th5, alt5), max(th5, alt5)
+        ok14 = reach and lo_t[0] <= th1 <= hi_t[0] and lo_t[3] <= th4 <= hi_t[3]
+        ok5a, ok5b = lo_t[4] <= t5a <= hi_t[4], lo_t[4] <= t5b <= hi_t[4]
+        for t2, t3 in ((th2, th3), (th2b, th3b)):
+            ok123 = ok14 and lo_t[1] <= t2 <= hi_t[1] and lo_t[2] <= t3 <= hi_t[2]
+            sols += (th1, t2, t3, th4, t5a, th1, t2, t3, th4, t5b)
+            ok += (ok123 and ok5a, ok123 and ok5b)
+    residual = o0 * a1 - o1 * a0 + l6 * y2
+    any_ok = True in ok
+    pick = ok.index(True) if any_ok else 0
+    theta = sols[5 * pick:5 * pick + 5]
+    # singular_states(theta), in plain floats
+    tol = 1e-6
+    t1, t2, t3, t4 = theta[1], theta[2], theta[3], theta[4]
+    c3 = math.cos(t3)
+    r = params.L2 * math.cos(t1) + params.L3 * math.cos(t2) + params.LAMBDA5 * c3
+    on_axis, roll_vertical = abs(r) < tol, abs(c3) < tol
+    double = (t4 + two_pi <= hi[4] + tol and t4 >= lo[4] - tol) or (t4 - two_pi >= lo[4] - tol and t4 <= hi[4] + tol)
+    flags = ((SingularState.STRETCHED if abs(math.sin(t2 - t1)) < tol else 0)
+             | (SingularState.COLUMN_ROLL_ALIGNED if roll_vertical and on_axis else 0)
+             | (SingularState.ROLL_VERTICAL if roll_vertical else 0)
+             | (SingularState.FLANGE_ON_AXIS if on_axis else 0)
+             | (SingularState.THETA5_DOUBLE if double else 0))
+    return IKResult(
+        theta=np.array(theta),
+        valid=np.bool_(any_ok and abs(residual) <= constraint_tol),
+        residual_m=np.float64(residual),
+        reachable=np.bool_(reach),
+        solutions=np.array(sols).reshape(8, 5),
+        solutions_valid=np.array(ok),
+        states=np.array(flags, dtype=np.int64),
+        limits=limits,
+        pose=T,
+        tool=tool,
+        constraint_tol=constraint_tol,
+    )
+
+
 def _columns(T: np.ndarray):
     return ((T[..., 0, 3], T[..., 1, 3], T[..., 2, 3]),
             (T[..., 0, 0], T[..., 1, 0], T[..., 2, 0]),
@@ -517,6 +623,17 @@ def inverse_kinematics(
     widens the joint limits. Returns an :class:`IKResult`. For large batches where only the
     solution in the working space is wanted, :func:`inverse_kinematics_batch` is faster.
     """
+    T = np.asarray(pose, dtype=float)
+    if T.shape == (4, 4):  # one pose: plain floats, ten times faster than numpy on size-1 arrays
+        res = _inverse_kinematics_scalar(T, tool, limits, constraint_tol, limit_tol)
+        if res is not None:
+            return res
+    return _inverse_kinematics_array(T, tool, limits, constraint_tol, limit_tol)
+
+
+def _inverse_kinematics_array(pose, tool: Tool, limits: params.JointLimits, constraint_tol: float,
+                              limit_tol: float) -> IKResult:
+    """:func:`inverse_kinematics` with numpy, batched over the leading dimensions."""
     T = _as_array(pose, (4, 4), "pose")
     o, x, a = _columns(T)
     lo = limits.lower_array
