@@ -340,3 +340,23 @@ def test_single_pose_ik_keeps_the_errors_and_list_input():
     big = T.copy()
     big[3, :3] = [1e308, 1e308, 0.0]  # finite, but its sum overflows: the batched path decides
     assert inverse_kinematics(big, TOOL).solutions.shape == (8, 5)
+
+
+# ----------------------------------------------------------------- bounded AIFP evaluation
+
+
+def test_aifp_evaluation_in_chunks_is_bit_identical(monkeypatch):
+    from irb6_plan.bench import example_path
+    from irb6_plan.plan2 import aifp, plan
+    from irb6_plan.task import load_task
+
+    task = load_task(example_path("spherical_accurate"))
+    small = plan(task, verify=False)
+    monkeypatch.setattr(aifp, "EVALUATE_CHUNK", 10**9)
+    whole = plan(task, verify=False)
+    assert (small.kind == "AIFP").sum() > 1000 // 20
+    for name in ("t_s", "position_m", "euler_rad", "link_rad", "tube_distance_m", "orientation_error_rad"):
+        assert np.array_equal(getattr(small, name), getattr(whole, name)), name
+    monkeypatch.setattr(aifp, "EVALUATE_CHUNK", 7)
+    tiny = plan(task, verify=False)
+    assert np.array_equal(tiny.link_rad, whole.link_rad) and np.array_equal(tiny.position_m, whole.position_m)

@@ -98,19 +98,42 @@ class AIFPBatch:
     tube_distance_m: np.ndarray
 
 
-def _evaluate(act_p, act_k, pos_p, pos_k, n, tool):
-    """AIFPs of intervals with divisions n (M,), flattened; returns arrays and per-interval max d."""
+EVALUATE_CHUNK = 32768
+"""AIFPs evaluated at a time: the temporaries of interpolation, forward kinematics and the
+chord distance stay a few MB however many AIFPs a run makes."""
+
+
+def _evaluate(act_p, act_k, pos_p, pos_k, n, tool, keep: bool = True):
+    """AIFPs of intervals with divisions n (M,), flattened; returns arrays and per-interval max d.
+
+    Computed in chunks of :data:`EVALUATE_CHUNK` AIFPs (elementwise, so the values do not
+    depend on the chunk). With ``keep`` False only the per-interval maximum is returned (the
+    other entries None): a search round then holds no (K, 4, 4) poses."""
     m = len(n)
     interval = np.repeat(np.arange(m), n)
     starts = np.cumsum(n) - n
     k = np.arange(interval.size) - np.repeat(starts, n) + 1
     frac = k / (n[interval] + 1.0)
-    act = act_p[interval] + frac[:, None] * (act_k[interval] - act_p[interval])
-    link = from_actuators(act)
-    pose = forward_kinematics(link, tool)
-    d = distance_to_chord(pose[:, :3, 3], pos_p[interval], pos_k[interval])
+    total = interval.size
+    step = max(1, min(EVALUATE_CHUNK, total))
+    if keep:
+        act, link, pose, d = np.empty((total, 5)), np.empty((total, 5)), np.empty((total, 4, 4)), np.empty(total)
+    else:
+        pose_buf, d = np.empty((step, 4, 4)), np.empty(total)
+    for a in range(0, total, step):
+        b = min(a + step, total)
+        iv, fr = interval[a:b], frac[a:b]
+        act_c = act_p[iv] + fr[:, None] * (act_k[iv] - act_p[iv])
+        link_c = from_actuators(act_c)
+        pose_c = pose[a:b] if keep else pose_buf[: b - a]
+        forward_kinematics(link_c, tool, out=pose_c)
+        d[a:b] = distance_to_chord(pose_c[:, :3, 3], pos_p[iv], pos_k[iv])
+        if keep:
+            act[a:b], link[a:b] = act_c, link_c
     worst = np.zeros(m)
     np.maximum.at(worst, interval, d)
+    if not keep:
+        return interval, frac, None, None, None, d, worst
     return interval, frac, act, link, pose, d, worst
 
 
@@ -123,7 +146,7 @@ def probe_tube(act_p, act_k, pos_p, pos_k, dp_m: float, tool: Tool) -> np.ndarra
     two fulcrums, sampled at PROBE_SAMPLES interior points, strays more than DP/2 from their
     chord. No number of AIFPs on that motion can then lie in the tube (they lie on it)."""
     n = np.full(len(act_p), PROBE_SAMPLES, dtype=np.int64)
-    *_, worst = _evaluate(act_p, act_k, pos_p, pos_k, n, tool)
+    *_, worst = _evaluate(act_p, act_k, pos_p, pos_k, n, tool, keep=False)
     return worst > dp_m / 2.0 * (1 + 1e-12)
 
 
@@ -155,7 +178,7 @@ def subdivide(act_p, act_k, pos_p, pos_k, n0, dp_m: float, tool: Tool, budget: i
                 f"({budget} left for AIFPs; the division "
                 f"needs at least {int(np.sum(n))}): raise generation.max_fulcrums or DP, DFW"
             )
-        *_, worst = _evaluate(act_p[todo], act_k[todo], pos_p[todo], pos_k[todo], n[todo], tool)
+        *_, worst = _evaluate(act_p[todo], act_k[todo], pos_p[todo], pos_k[todo], n[todo], tool, keep=False)
         m_now = (n[todo] - n0[todo]) // 2
         passed = worst <= radius * (1 + 1e-12)
         hi[todo[passed]] = m_now[passed]
