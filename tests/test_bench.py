@@ -16,3 +16,13 @@ def test_bench_quick_runs_and_writes_json(tmp_path, capsys):
     assert res["clik"]["poses"] == 5
     assert res["paper_example"]["fulcrums"] == 898
     assert len(res["scale"]["rows"]) == 2
+    # issue 13's figures: each present, the optional peers measured or skipped with a reason
+    assert res["verification"]["errors_bit_identical"] is True
+    assert res["verification"]["sigma_max_difference"] <= 1e-14
+    assert res["planner"]["fulcrums"] == 898 and res["planner"]["peak_bytes_per_fulcrum"] > 0
+    assert res["single_pose"]["ik_all_branches_single_s"] > 0
+    for peer in res["single_pose"]["peers"].values():
+        assert "skipped" in peer or peer["s"] > 0
+    assert "skipped" in res["batch_ik_compiled"] or res["batch_ik_compiled"]["max_difference_rad"] < 1e-9
+    assert res["servo"]["setpoints"] > 0
+    assert res["paper_example"]["help_s"] > 0 and "--help" in table

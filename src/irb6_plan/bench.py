@@ -37,6 +37,31 @@ def _best(fn, repeat: int) -> float:
     return best
 
 
+def _median(fn, repeat: int) -> float:
+    """Median wall time [s] of ``repeat`` calls (the machine is shared: medians, not means)."""
+    ts = []
+    for _ in range(max(1, repeat)):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+
+
+def _per_call(fn, k: int, repeat: int = 5) -> float:
+    """Median over ``repeat`` runs of the time [s] of one call, from ``k`` calls a run."""
+    def loop():
+        for _ in range(k):
+            fn()
+    return _median(loop, repeat) / k
+
+
+PEERS = "the peers are optional: pip install 'irb6_plan[bench]'"
+
+
+def _skipped(what: str, exc: BaseException) -> dict:
+    return {"skipped": f"{what} is not available ({type(exc).__name__}: {exc}); {PEERS}"}
+
+
 def _poses(n: int, seed: int = 7):
     from .kinematics import Tool, forward_kinematics
     from .params import LIMITS
@@ -165,12 +190,22 @@ def bench_paper(repeat: int) -> dict:
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "p.csv"
         cmd = [sys.executable, "-m", "irb6_plan.cli", "plan", str(_paper_example_path()), "-o", str(out), "-q"]
-        t_cli = _best(lambda: subprocess.run(cmd, check=True), repeat)
-        t_import = _best(lambda: subprocess.run([sys.executable, "-c", "import irb6_plan"], check=True), repeat)
-        t_python = _best(lambda: subprocess.run([sys.executable, "-c", "pass"], check=True), repeat)
+        cmds = {"import_irb6_plan_s": "import irb6_plan", "import_numpy_s": "import numpy",
+                "import_kinematics_s": "from irb6_plan import forward_kinematics", "python_startup_s": "pass"}
+        cmds = {k: [sys.executable, "-c", c] for k, c in cmds.items()}
+        cmds["help_s"] = [sys.executable, "-m", "irb6_plan.cli", "--help"]
+        cmds["cli_run_s"] = cmd
+        times: dict[str, list[float]] = {k: [] for k in cmds}
+        for _ in range(max(3, repeat)):  # interleaved medians: the ratios are what matter
+            for k, c in cmds.items():
+                t0 = time.perf_counter()
+                subprocess.run(c, check=True, stdout=subprocess.DEVNULL)
+                times[k].append(time.perf_counter() - t0)
+    start = {k: float(np.median(v)) for k, v in times.items()}
     return {"fulcrums": n, "plan_verified_s": t_full, "plan_unverified_s": t_nover,
-            "target_plan_s": 0.2, "cli_run_s": t_cli, "target_cli_s": 1.0,
-            "import_irb6_plan_s": t_import, "python_startup_s": t_python}
+            "target_plan_s": 0.2, "target_cli_s": 0.25, "target_help_s": 0.06, **start,
+            "import_ratio_to_numpy": start["import_irb6_plan_s"] / start["import_numpy_s"],
+            "import_kinematics_ratio_to_numpy": start["import_kinematics_s"] / start["import_numpy_s"]}
 
 
 def example_path(name: str) -> Path:
@@ -238,6 +273,212 @@ def bench_scale(sizes: list[int], dp_m: float) -> dict:
             "fit_r2": float(r2)}
 
 
+def _replaced_verification(model, theta, T):
+    """The verification that issue 13 replaced: two per-fulcrum loops and a batched SVD."""
+    import pinocchio as pin
+
+    from .rotations import rotation_angle
+    from .urdf import link_to_urdf
+
+    q = link_to_urdf(theta)
+    fk = np.empty((len(q), 4, 4))
+    jac = np.empty((len(q), 6, 5))
+    for i, qi in enumerate(q):
+        pin.framesForwardKinematics(model.model, model.data, qi)
+        fk[i] = model.data.oMf[model.tool_frame].homogeneous
+    for i, qi in enumerate(q):
+        jac[i] = pin.computeFrameJacobian(model.model, model.data, qi, model.tool_frame, pin.LOCAL_WORLD_ALIGNED)
+    dp = np.linalg.norm(fk[:, :3, 3] - T[:, :3, 3], axis=-1)
+    ang = rotation_angle(T[:, :3, :3], fk[:, :3, :3])
+    return dp, ang, np.linalg.svd(jac, compute_uv=False)[:, -1]
+
+
+def bench_verification(n: int, repeat: int) -> dict:
+    """Pinocchio verification of n fulcrums: one pass (pose and Jacobian), σ_min from the Gram
+    matrix's eigenvalues, against the replaced two loops and SVD, in the same run."""
+    from .pinocchio_model import IRb6Pinocchio, singular_values
+    from .urdf import link_to_urdf
+
+    theta, T, tool = _poses(n, seed=3)
+    model = IRb6Pinocchio(tool)
+    q = link_to_urdf(theta)
+    J = model.frame_jacobian(theta)
+    buf = (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6, 5)))
+    fns = {
+        "replaced": lambda: _replaced_verification(model, theta, T),
+        "new": lambda: model.verify(theta, T, sigma_min=True),
+        "pass": lambda: model._frames(q, *buf),
+        "svd": lambda: np.linalg.svd(J, compute_uv=False),
+        "eig": lambda: singular_values(J),
+    }
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(max(1, repeat)):  # interleaved, so that load hits both alike
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t0)
+    med = {k: float(np.median(v)) / n for k, v in times.items()}
+    ref = _replaced_verification(model, theta, T)
+    new = model.verify(theta, T, sigma_min=True)
+    return {
+        "fulcrums": n,
+        "replaced_s_per_fulcrum": med["replaced"], "verify_s_per_fulcrum": med["new"],
+        "speedup": med["replaced"] / med["new"],
+        "pinocchio_pass_s_per_fulcrum": med["pass"],
+        "svd_s_per_fulcrum": med["svd"], "singular_values_s_per_fulcrum": med["eig"],
+        "sigma_speedup": med["svd"] / med["eig"],
+        "sigma_max_difference": float(np.abs(new.sigma_min - ref[2]).max()),
+        "errors_bit_identical": bool(np.array_equal(new.position_error_m, ref[0])
+                                     and np.array_equal(new.orientation_error_rad, ref[1])),
+    }
+
+
+def bench_planner(quick: bool, repeat: int) -> dict:
+    """The planner end to end: plan (every fulcrum verified) and write CSV or NPZ, and its
+    peak memory per fulcrum (tracemalloc). Full run: the paper's example in accurate
+    generation (119,947 fulcrums); quick: in rough generation (898)."""
+    from dataclasses import replace
+
+    from .plan2 import plan
+
+    task = _paper_task()
+    if not quick:
+        task = replace(task, generation=replace(task.generation, kind="accurate", max_fulcrums=10_000_000))
+    traj = plan(task)
+    n = len(traj)
+    t_plan = _median(lambda: plan(task), repeat)
+    with tempfile.TemporaryDirectory() as d:
+        t_csv = _median(lambda: traj.write(Path(d) / "p.csv"), repeat)
+        t_npz = _median(lambda: traj.write(Path(d) / "p.npz"), repeat)
+    kept = sum(v.nbytes for v in vars(traj).values() if isinstance(v, np.ndarray))
+    traj = None  # free it before measuring the peak
+    tracemalloc.start()
+    plan(task)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return {
+        "task": f"paper example, {task.generation.kind}", "fulcrums": n, "plan_s": t_plan,
+        "csv_write_s": t_csv, "npz_write_s": t_npz, "csv_rows_per_s": n / t_csv,
+        "plan_csv_fulcrums_per_s": n / (t_plan + t_csv), "plan_npz_fulcrums_per_s": n / (t_plan + t_npz),
+        "peak_bytes_per_fulcrum": peak / n, "kept_bytes_per_fulcrum": kept / n,
+        "target_csv_fulcrums_per_s": 2e5, "target_npz_fulcrums_per_s": 1e6, "target_peak_bytes_per_fulcrum": 400,
+    }
+
+
+def bench_single_pose(k: int) -> dict:
+    """One pose, all eight branches: the plain-float path against the numpy path it replaced,
+    and the optional peers (Robotics Toolbox's ik_LM and ikine_LM, ikpy) on the same pose."""
+    from .kinematics import _inverse_kinematics_array, inverse_kinematics
+    from .params import LIMITS
+    from .urdf import urdf_path
+
+    theta, T, tool = _poses(64, seed=5)
+    i = iter(range(10**9))
+    ours = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), k)
+    replaced = _per_call(lambda: _inverse_kinematics_array(T[next(i) % 64], tool, LIMITS, 1e-9, 1e-9), k // 10)
+    out = {"ik_all_branches_single_s": ours, "replaced_s": replaced, "speedup": replaced / ours,
+           "target_s": 15e-6, "peers": {}}
+    offset = np.eye(4)
+    offset[:3, 3] = tool.offset
+    try:
+        import roboticstoolbox as rtb
+
+        robot = rtb.Robot.URDF(str(urdf_path()))
+        ok = []
+        lm = _per_call(lambda: ok.append(robot.ik_LM(T[next(i) % 64], end="flange", tool=offset).success), 200, 3)
+        ik = _per_call(lambda: robot.ikine_LM(T[next(i) % 64], end="flange", tool=offset), 20, 3)
+        out["peers"]["rtb_ik_LM"] = {"s": lm, "ratio_to_ours": lm / ours, "success_rate": float(np.mean(ok))}
+        out["peers"]["rtb_ikine_LM"] = {"s": ik, "ratio_to_ours": ik / ours}
+    except Exception as exc:  # an optional peer: absent, or failing on this URDF
+        out["peers"]["rtb_ik_LM"] = _skipped("roboticstoolbox-python", exc)
+    try:
+        import ikpy.chain
+
+        chain = ikpy.chain.Chain.from_urdf_file(str(urdf_path()), base_elements=["base"],
+                                                last_link_vector=tool.offset)
+        t = _per_call(lambda: chain.inverse_kinematics_frame(T[next(i) % 64]), 5, 3)
+        out["peers"]["ikpy"] = {"s": t, "ratio_to_ours": t / ours}
+    except Exception as exc:
+        out["peers"]["ikpy"] = _skipped("ikpy", exc)
+    return out
+
+
+def _numba_kernel():
+    """The working branch of :func:`kinematics._branch` as one compiled loop (numba)."""
+    import math
+
+    import numba
+
+    from . import params
+
+    l1, l2, l3, lam5 = params.L1, params.L2, params.L3, params.LAMBDA5
+
+    @numba.njit(parallel=True, fastmath=False, cache=False)
+    def kernel(T, l6, lam6, lower5, out):  # pragma: no cover - compiled
+        k5 = lam5 + lam6
+        for i in numba.prange(T.shape[0]):
+            xx, xy, xz = T[i, 0, 0], T[i, 1, 0], T[i, 2, 0]
+            ax, ay, az = T[i, 0, 2], T[i, 1, 2], T[i, 2, 2]
+            wx = T[i, 0, 3] - k5 * ax - l6 * xx
+            wy = T[i, 1, 3] - k5 * ay - l6 * xy
+            wz = T[i, 2, 3] - k5 * az - l6 * xz
+            rho = math.sqrt(wx * wx + wy * wy)
+            c1, s1 = wx / rho, wy / rho
+            h = l1 - wz
+            d2 = rho * rho + h * h
+            inv_d = 1.0 / math.sqrt(d2)
+            ca = min(1.0, max(-1.0, (d2 + (l2 * l2 - l3 * l3)) * (inv_d * (0.5 / l2))))
+            sa = math.sqrt(1.0 - ca * ca)
+            cphi, sphi = rho * inv_d, h * inv_d
+            c2, s2 = cphi * ca + sphi * sa, sphi * ca - cphi * sa
+            u = c1 * ax + s1 * ay
+            inv_n = 1.0 / math.sqrt(u * u + az * az)
+            th5 = math.atan2(c1 * xy - s1 * xx, (az * (c1 * xx + s1 * xy) - u * xz) * inv_n)
+            if th5 < lower5:
+                th5 += 2 * math.pi
+            out[i, 0] = math.atan2(s1, c1)
+            out[i, 1] = math.atan2(s2, c2)
+            out[i, 2] = math.atan2(h - l2 * s2, rho - l2 * c2)
+            out[i, 3] = math.atan2(-az, u)
+            out[i, 4] = th5
+
+    return kernel, numba
+
+
+def bench_batch_ik_compiled(n: int, repeat: int, ours_poses_per_s: float) -> dict:
+    """inverse_kinematics_batch against the same branch compiled with numba (optional peer),
+    measured in this run; the first call's compile time is reported apart."""
+    from .kinematics import inverse_kinematics_batch
+    from .params import LIMITS
+
+    theta, T, tool = _poses(n)
+    try:
+        kernel, numba = _numba_kernel()
+    except Exception as exc:
+        return _skipped("numba", exc)
+    out = np.empty((n, 5))
+    t0 = time.perf_counter()
+    kernel(T[:8], tool.l6, tool.lambda6, LIMITS.lower[4], out[:8])
+    compile_s = time.perf_counter() - t0
+    ours = n / _median(lambda: inverse_kinematics_batch(T, tool), repeat)
+    par = n / _median(lambda: kernel(T, tool.l6, tool.lambda6, LIMITS.lower[4], out), repeat)
+    q, _ = inverse_kinematics_batch(T, tool)
+    return {"numba": numba.__version__, "compile_s": compile_s, "numba_poses_per_s": par,
+            "ours_poses_per_s": ours, "ratio": par / ours, "target_ratio": 1.5,
+            "max_difference_rad": float(np.abs(out - q).max())}
+
+
+def bench_servo(repeat: int) -> dict:
+    """Servo setpoints of the paper's example at 2 ms, in process (after one warm-up call)."""
+    from .plan2 import plan
+    from .servo import servo
+
+    traj = plan(_paper_task())
+    sp = servo(traj)
+    t = _median(lambda: servo(traj), repeat)
+    return {"setpoints": len(sp), "servo_s": t, "us_per_setpoint": t / len(sp) * 1e6, "target_s": 0.5}
+
+
 def run(quick: bool = False) -> dict:
     """Run every benchmark; ``quick`` uses small sizes (for the test suite)."""
     n = 20_000 if quick else 1_000_000
@@ -247,7 +488,17 @@ def run(quick: bool = False) -> dict:
     clik = bench_clik(5 if quick else 200, cf_per_pose, kin["ik_single_pose_batch_api_s"])
     paper = bench_paper(1 if quick else 5)
     scale = bench_scale([4, 6] if quick else [8, 16, 32, 50], 1e-3 if quick else 1e-5)
+    verification = bench_verification(2000 if quick else 100_000, 2 if quick else 5)
+    planner = bench_planner(quick, 1 if quick else 3)
+    single = bench_single_pose(200 if quick else 5000)
+    compiled = bench_batch_ik_compiled(n, repeat, kin["ik_batch_poses_per_s"])
+    servo = bench_servo(1 if quick else 5)
     return {
+        "verification": verification,
+        "planner": planner,
+        "single_pose": single,
+        "batch_ik_compiled": compiled,
+        "servo": servo,
         "machine": {"platform": platform.platform(), "python": platform.python_version(),
                     "cpus": os.cpu_count(), "numpy": np.__version__},
         "quick": quick,
@@ -256,6 +507,64 @@ def run(quick: bool = False) -> dict:
         "paper_example": paper,
         "scale": scale,
     }
+
+
+def _peer_cell(peer: dict, ours_s: float) -> tuple[str, str]:
+    if "skipped" in peer:
+        return "skipped: " + peer["skipped"].split(";")[0], ""
+    return f"{peer['s'] * 1e6:.0f} us", f"x{peer['s'] / ours_s:.1f}"
+
+
+def format_issue13(res: dict) -> list[str]:
+    """The figures of issue 13: ours, the peer (or the code replaced), the ratio, the target."""
+    v, pl, sp, c, sv, p = (res["verification"], res["planner"], res["single_pose"], res["batch_ik_compiled"],
+                           res["servo"], res["paper_example"])
+    us = 1e6
+    rows = [
+        "| measure | ours | peer or replaced code | ratio | target |",
+        "| --- | --- | --- | --- | --- |",
+        f"| verification, {v['fulcrums']:,} fulcrums (pose, errors, σ_min) | "
+        f"{v['verify_s_per_fulcrum'] * us:.2f} us/fulcrum | two loops + SVD: {v['replaced_s_per_fulcrum'] * us:.2f} | "
+        f"x{v['speedup']:.2f} | errors bit-identical: {v['errors_bit_identical']} |",
+        f"| of which one Pinocchio pass (pose + Jacobian) | {v['pinocchio_pass_s_per_fulcrum'] * us:.2f} us | | | |",
+        f"| σ_min: Gram eigenvalues (tiered) vs 6x5 SVD | {v['singular_values_s_per_fulcrum'] * us:.2f} us | "
+        f"{v['svd_s_per_fulcrum'] * us:.2f} us | x{v['sigma_speedup']:.2f} | "
+        f"max diff {v['sigma_max_difference']:.1e} <= 1e-14 |",
+        f"| planner + CSV, {pl['task']} ({pl['fulcrums']:,} fulcrums) | {pl['plan_csv_fulcrums_per_s']:.3g} fulcrums/s "
+        f"| | | >= 2e5 |",
+        f"| planner + NPZ | {pl['plan_npz_fulcrums_per_s']:.3g} fulcrums/s | | | >= 1e6 |",
+        f"| plan / CSV / NPZ write | {pl['plan_s']:.3f} / {pl['csv_write_s']:.3f} / {pl['npz_write_s']:.3f} s "
+        f"({pl['csv_rows_per_s']:.3g} CSV rows/s) | | | |",
+        f"| peak memory of plan() | {pl['peak_bytes_per_fulcrum']:.0f} B/fulcrum (the trajectory keeps "
+        f"{pl['kept_bytes_per_fulcrum']:.0f}) | | | <= 400 |",
+        f"| single pose, all eight branches | {sp['ik_all_branches_single_s'] * us:.1f} us | numpy path: "
+        f"{sp['replaced_s'] * us:.0f} us | x{sp['speedup']:.1f} | <= 15 us |",
+    ]
+    for name, label in (("rtb_ik_LM", "Robotics Toolbox ik_LM"), ("rtb_ikine_LM", "Robotics Toolbox ikine_LM"),
+                        ("ikpy", "ikpy inverse_kinematics_frame")):
+        if name in sp["peers"]:
+            cell, ratio = _peer_cell(sp["peers"][name], sp["ik_all_branches_single_s"])
+            rows.append(f"| single pose vs {label} | {sp['ik_all_branches_single_s'] * us:.1f} us | {cell} | {ratio} | "
+                        f"{'>= x8' if name == 'rtb_ik_LM' else ''} |")
+    if "skipped" in c:
+        ours_ik = res["kinematics"]["ik_batch_poses_per_s"]
+        rows.append(f"| batched IK vs a compiled (numba) kernel | {ours_ik:.3g} poses/s "
+                    f"| skipped: {c['skipped'].split(';')[0]} | | within x1.5 |")
+    else:
+        rows.append(f"| batched IK vs a compiled (numba {c['numba']}, parallel) kernel | {c['ours_poses_per_s']:.3g} "
+                    f"poses/s | {c['numba_poses_per_s']:.3g} poses/s (compile {c['compile_s']:.1f} s) | "
+                    f"x{c['ratio']:.2f} | within x1.5 |")
+    rows += [
+        f"| irb6-plan --help | {p['help_s'] * 1e3:.0f} ms | python alone: {p['python_startup_s'] * 1e3:.0f} ms | | "
+        f"<= 60 ms |",
+        f"| import irb6_plan / then its kinematics | {p['import_irb6_plan_s'] * 1e3:.0f} / "
+        f"{p['import_kinematics_s'] * 1e3:.0f} ms | import numpy: {p['import_numpy_s'] * 1e3:.0f} ms | "
+        f"x{p['import_ratio_to_numpy']:.2f} / x{p['import_kinematics_ratio_to_numpy']:.2f} | <= x1.15 |",
+        f"| paper example on the CLI, whole process | {p['cli_run_s'] * 1e3:.0f} ms | | | <= 250 ms |",
+        f"| servo setpoints, paper example, in process | {sv['servo_s']:.3f} s ({sv['setpoints']:,} setpoints, "
+        f"{sv['us_per_setpoint']:.0f} us each) | | | <= 0.5 s |",
+    ]
+    return rows
 
 
 def format_table(res: dict) -> str:
@@ -286,7 +595,9 @@ def format_table(res: dict) -> str:
         f"| paper example, rough + Pinocchio, in process | {p['plan_verified_s'] * 1e3:.1f} ms "
         f"({p['fulcrums']} fulcrums; {p['plan_unverified_s'] * 1e3:.1f} ms unverified) | < 200 ms |",
         f"| CLI whole run, start-up included | {p['cli_run_s'] * 1e3:.0f} ms (python alone "
-        f"{p['python_startup_s'] * 1e3:.0f} ms, import irb6_plan {p['import_irb6_plan_s'] * 1e3:.0f} ms) | < 1000 ms |",
+        f"{p['python_startup_s'] * 1e3:.0f} ms, import irb6_plan {p['import_irb6_plan_s'] * 1e3:.0f} ms) | < 250 ms |",
+        "",
+        *format_issue13(res),
         "",
         f"Scale (rough generation, DP = {s['dp_m']:g} m):",
         "",
