@@ -230,9 +230,11 @@ def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dic
         matrix_to_euler_zyz(batch.pose[:, :3, :3], reference=ref), batch.link, np.zeros(len(m), dtype=bool),
         np.zeros(len(m)), rotation_angle(batch.pose[:, :3, :3], euler_zyz_to_matrix(ref)), np.full(len(m), np.nan),
         main.key[m] + f)
-    table = FulcrumTable.concat([main, aifps])
-    table = table.take(np.argsort(table.key, kind="stable"))
     info = {"initial_N": batch.initial, "final_N": batch.divisions}
+    del batch, ref  # their (K, 4, 4) poses and actuator rows are not needed for the merge
+    table = FulcrumTable.concat([main, aifps])
+    del aifps
+    table = table.take(np.argsort(table.key, kind="stable"))
     return table, info
 
 
