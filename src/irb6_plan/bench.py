@@ -293,13 +293,24 @@ def _replaced_verification(model, theta, T):
     return dp, ang, np.linalg.svd(jac, compute_uv=False)[:, -1]
 
 
-def bench_verification(n: int, repeat: int) -> dict:
-    """Pinocchio verification of n fulcrums: one pass (pose and Jacobian), σ_min from the Gram
-    matrix's eigenvalues, against the replaced two loops and SVD, in the same run."""
+def bench_verification(quick: bool, repeat: int) -> dict:
+    """Pinocchio verification of the planner's fulcrums (the paper's example: accurate
+    generation, 119,947 fulcrums; quick: rough, 898): one pass (pose and Jacobian), σ_min from
+    the Gram matrix's eigenvalues, against the replaced two loops and SVD, in the same run; and
+    σ_min on random poses of the whole working space (more of them near singular states)."""
+    from dataclasses import replace
+
     from .pinocchio_model import IRb6Pinocchio, singular_values
+    from .plan2 import plan
+    from .plan2.mfp import pose_matrix
     from .urdf import link_to_urdf
 
-    theta, T, tool = _poses(n, seed=3)
+    task = _paper_task()
+    if not quick:
+        task = replace(task, generation=replace(task.generation, kind="accurate", max_fulcrums=10_000_000))
+    traj = plan(task, verify=False)
+    theta, T, tool = traj.link_rad, pose_matrix(traj.position_m, traj.euler_rad), task.tool
+    n = len(theta)
     model = IRb6Pinocchio(tool)
     q = link_to_urdf(theta)
     J = model.frame_jacobian(theta)
@@ -318,6 +329,10 @@ def bench_verification(n: int, repeat: int) -> dict:
             fn()
             times[k].append(time.perf_counter() - t0)
     med = {k: float(np.median(v)) / n for k, v in times.items()}
+    m = 2000 if quick else 50_000
+    Jr = model.frame_jacobian(_poses(m, seed=3)[0])
+    t_svd_r = _median(lambda: np.linalg.svd(Jr, compute_uv=False), repeat) / m
+    t_eig_r = _median(lambda: singular_values(Jr), repeat) / m
     ref = _replaced_verification(model, theta, T)
     new = model.verify(theta, T, sigma_min=True)
     return {
@@ -328,6 +343,8 @@ def bench_verification(n: int, repeat: int) -> dict:
         "svd_s_per_fulcrum": med["svd"], "singular_values_s_per_fulcrum": med["eig"],
         "sigma_speedup": med["svd"] / med["eig"],
         "sigma_max_difference": float(np.abs(new.sigma_min - ref[2]).max()),
+        "random_poses": m, "random_svd_s_per_pose": t_svd_r, "random_singular_values_s_per_pose": t_eig_r,
+        "random_sigma_max_difference": float(np.abs(singular_values(Jr) - np.linalg.svd(Jr, compute_uv=False)).max()),
         "errors_bit_identical": bool(np.array_equal(new.position_error_m, ref[0])
                                      and np.array_equal(new.orientation_error_rad, ref[1])),
     }
@@ -488,7 +505,7 @@ def run(quick: bool = False) -> dict:
     clik = bench_clik(5 if quick else 200, cf_per_pose, kin["ik_single_pose_batch_api_s"])
     paper = bench_paper(1 if quick else 5)
     scale = bench_scale([4, 6] if quick else [8, 16, 32, 50], 1e-3 if quick else 1e-5)
-    verification = bench_verification(2000 if quick else 100_000, 2 if quick else 5)
+    verification = bench_verification(quick, 2 if quick else 5)
     planner = bench_planner(quick, 1 if quick else 3)
     single = bench_single_pose(200 if quick else 5000)
     compiled = bench_batch_ik_compiled(n, repeat, kin["ik_batch_poses_per_s"])
@@ -523,13 +540,17 @@ def format_issue13(res: dict) -> list[str]:
     rows = [
         "| measure | ours | peer or replaced code | ratio | target |",
         "| --- | --- | --- | --- | --- |",
-        f"| verification, {v['fulcrums']:,} fulcrums (pose, errors, σ_min) | "
+        f"| verification, the planner's {v['fulcrums']:,} fulcrums (pose, errors, σ_min) | "
         f"{v['verify_s_per_fulcrum'] * us:.2f} us/fulcrum | two loops + SVD: {v['replaced_s_per_fulcrum'] * us:.2f} | "
         f"x{v['speedup']:.2f} | errors bit-identical: {v['errors_bit_identical']} |",
         f"| of which one Pinocchio pass (pose + Jacobian) | {v['pinocchio_pass_s_per_fulcrum'] * us:.2f} us | | | |",
         f"| σ_min: Gram eigenvalues (tiered) vs 6x5 SVD | {v['singular_values_s_per_fulcrum'] * us:.2f} us | "
         f"{v['svd_s_per_fulcrum'] * us:.2f} us | x{v['sigma_speedup']:.2f} | "
         f"max diff {v['sigma_max_difference']:.1e} <= 1e-14 |",
+        f"| σ: the same on {v['random_poses']:,} random poses of the working space | "
+        f"{v['random_singular_values_s_per_pose'] * us:.2f} us | {v['random_svd_s_per_pose'] * us:.2f} us | "
+        f"x{v['random_svd_s_per_pose'] / v['random_singular_values_s_per_pose']:.2f} | "
+        f"max diff {v['random_sigma_max_difference']:.1e} |",
         f"| planner + CSV, {pl['task']} ({pl['fulcrums']:,} fulcrums) | {pl['plan_csv_fulcrums_per_s']:.3g} fulcrums/s "
         f"| | | >= 2e5 |",
         f"| planner + NPZ | {pl['plan_npz_fulcrums_per_s']:.3g} fulcrums/s | | | >= 1e6 |",
