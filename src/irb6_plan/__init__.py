@@ -6,6 +6,7 @@ line's start-up, before its signal handlers are in place) imports no numpy.
 
 from importlib import import_module
 
+from ._version import __version__
 from .errors import (
     CollisionError,
     ConstraintError,
@@ -62,19 +63,8 @@ _LAZY = {
 }
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("irb6_plan")
-    except PackageNotFoundError:  # running from a source tree without installation
-        return "0.0.0+unknown"
-
-
 def __getattr__(name: str):
-    if name == "__version__":
-        value = _version()
-    elif name in _LAZY:
+    if name in _LAZY:
         value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
     else:
         raise AttributeError(f"module 'irb6_plan' has no attribute {name!r}")
@@ -83,7 +73,7 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY) | {"__version__"})
+    return sorted(set(globals()) | set(_LAZY))
 
 
 __all__ = [

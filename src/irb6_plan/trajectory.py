@@ -153,23 +153,25 @@ class Trajectory:
         self._write_csv(buf)
         return buf.getvalue().decode()
 
-    CSV_ROWS_PER_BLOCK = 8192
+    CSV_ROWS_PER_BLOCK = 4096
 
     def _write_csv(self, fh) -> None:
-        """The CSV into a binary file, in blocks of rows (the text of a block at a time, so that
-        a 10⁶-fulcrum file needs no more memory than its columns)."""
+        """The CSV into a binary file, a block of rows at a time (a 10⁶-fulcrum file needs no
+        more memory than its columns), each block formatted in bulk: the columns become lists of
+        Python floats or strings once, and a block is one ``%`` of a repeated row format over the
+        interleaved values (the same C formatter as ``'%.17g' % x``, no Python step per cell)."""
+        import itertools
+
         cols = self.columns()
         names = list(cols)
+        seqs = [v.tolist() if v.dtype.kind == "f" else v.astype(str).tolist() for v in cols.values()]
+        row = ",".join("%.17g" if v.dtype.kind == "f" else "%s" for v in cols.values()) + "\n"
         fh.write((",".join(names) + "\n").encode())
-        n = len(self)
-        for a in range(0, n, self.CSV_ROWS_PER_BLOCK):
-            b = min(n, a + self.CSV_ROWS_PER_BLOCK)
-            cells = []
-            for name in names:
-                v = cols[name][a:b]
-                cells.append(np.char.mod("%.17g", v) if v.dtype.kind == "f" else v.astype(str))
-            table = np.stack(cells, axis=-1)
-            fh.write(("\n".join(",".join(r) for r in table) + "\n").encode())
+        n, block = len(self), self.CSV_ROWS_PER_BLOCK
+        for a in range(0, n, block):
+            b = min(a + block, n)
+            cells = itertools.chain.from_iterable(zip(*(q[a:b] for q in seqs), strict=True))
+            fh.write(((row * (b - a)) % tuple(cells)).encode())
         if n == 0:
             fh.write(b"\n")
 

@@ -1,0 +1,362 @@
+"""Issue 13: every optimisation against the code it replaced (kept here, verbatim in its
+arithmetic), to the last bit where the arithmetic is the same."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from irb6_plan import LIMITS, Tool, forward_kinematics
+from irb6_plan.pinocchio_model import SIGMA_AGREEMENT, IRb6Pinocchio, jacobian_singularity, singular_values
+from irb6_plan.rotations import rotation_angle
+from irb6_plan.urdf import link_to_urdf
+
+LO, HI = LIMITS.lower_array, LIMITS.upper_array
+TOOL = Tool(0.05, 0.16)
+
+
+# ----------------------------------------------------------------- the replaced verification
+
+
+def _old_forward_kinematics(m: IRb6Pinocchio, theta) -> np.ndarray:
+    q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
+    out = np.empty((q.shape[0], 4, 4))
+    for i, qi in enumerate(q):
+        pin.framesForwardKinematics(m.model, m.data, qi)
+        out[i] = m.data.oMf[m.tool_frame].homogeneous
+    return out
+
+
+def _old_verify(m: IRb6Pinocchio, theta, pose):
+    fk = _old_forward_kinematics(m, theta)
+    T = np.asarray(pose, dtype=float)
+    dp = np.linalg.norm(fk[..., :3, 3] - T[..., :3, 3], axis=-1)
+    ang = rotation_angle(T[..., :3, :3], fk[..., :3, :3])
+    return dp, ang
+
+
+def _old_sigma(m: IRb6Pinocchio, theta):
+    q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
+    jac = np.empty((q.shape[0], 6, 5))
+    for i, qi in enumerate(q):
+        jac[i] = pin.computeFrameJacobian(m.model, m.data, qi, m.tool_frame, pin.LOCAL_WORLD_ALIGNED)
+    return np.linalg.svd(jac, compute_uv=False)
+
+
+def _hard_configurations(rng, n: int) -> np.ndarray:
+    """Random link coordinates (the formulas hold beyond the limits too), a fifth each within
+    1e-15..1e-1 of: stretched, roll vertical, both at once; a hundred at each limit corner."""
+    th = rng.uniform(LO, HI, (n, 5))
+    k = n // 5
+    tiny = lambda: 10.0 ** rng.uniform(-15, -1, k) * rng.choice([-1.0, 1.0], k)  # noqa: E731
+    th[:k, 2] = th[:k, 1] + tiny()
+    th[k:2 * k, 3] = np.pi / 2 * rng.choice([-1.0, 1.0], k) + tiny()
+    th[2 * k:3 * k, 2] = th[2 * k:3 * k, 1] + tiny()
+    th[2 * k:3 * k, 3] = np.pi / 2 + tiny()
+    th[3 * k:3 * k + 100] = LO
+    th[3 * k + 100:3 * k + 200] = HI
+    th[3 * k + 200:3 * k + 210, 2] = th[3 * k + 200:3 * k + 210, 1]  # exactly stretched
+    return th  # not clipped: the singular states lie partly beyond the limits
+
+
+@pytest.fixture(scope="module")
+def model():
+    return IRb6Pinocchio(TOOL)
+
+
+def test_verify_is_bit_identical_to_the_two_loops(model, rng):
+    th = _hard_configurations(rng, 6000)
+    T = forward_kinematics(th, TOOL)
+    T[::7, :3, 3] += 1e-7  # some wrong poses too
+    dp0, ang0 = _old_verify(model, th, T)
+    for chunk in (1, 333, 8192):
+        v = model.verify(th, T, chunk=chunk)
+        assert np.array_equal(v.position_error_m, dp0) and np.array_equal(v.orientation_error_rad, ang0)
+        assert v.sigma_min is None
+        w = model.verify(th, T, sigma_min=True, chunk=chunk)
+        assert np.array_equal(w.position_error_m, dp0) and np.array_equal(w.orientation_error_rad, ang0)
+    assert np.array_equal(model.forward_kinematics(th), _old_forward_kinematics(model, th))
+    assert v.max_position_error_m == float(dp0.max())
+
+
+def test_sigma_min_equals_the_svd_to_1e_14(model, rng):
+    th = _hard_configurations(rng, 20000)
+    sv0 = _old_sigma(model, th)
+    w = model.verify(th, forward_kinematics(th, TOOL), sigma_min=True)
+    assert np.abs(w.sigma_min - sv0[:, -1]).max() <= SIGMA_AGREEMENT
+    rep = model.singularity(th)
+    assert np.abs(rep.singular_values - sv0).max() <= SIGMA_AGREEMENT
+    assert np.array_equal(rep.sigma_min, w.sigma_min)
+    assert np.array_equal(rep.singular, sv0[:, -1] < 1e-6)
+    assert rep.singular.sum() > 100  # the sample does reach singular states
+
+
+def test_singular_values_tiers_and_shapes(rng):
+    # Random Gram-badly-conditioned matrices, wide and tall, batched in two dimensions.
+    for m, k in ((6, 5), (6, 8), (3, 3), (6, 1)):
+        J = rng.normal(size=(4, 50, m, k))
+        J[0, :, :, 0] = J[0, :, :, -1] * (1 + 1e-13)  # nearly rank-deficient
+        if k > 2:
+            J[1, :, :, 1] = J[1, :, :, 0] * (1 - 1e-9)  # a second small singular value
+        ref = np.linalg.svd(J, compute_uv=False)
+        got = singular_values(J)
+        assert got.shape == ref.shape
+        assert np.abs(got - ref).max() <= SIGMA_AGREEMENT * max(1.0, float(ref.max()) ** 2)
+    assert singular_values(np.zeros((0, 6, 5))).shape == (0, 5)
+
+
+def test_generic_detector_matches_the_svd_on_ur5():
+    erd = pytest.importorskip("example_robot_data")
+    robot = erd.load("ur5")
+    model, data = robot.model, robot.data
+    fid = model.getFrameId("tool0")
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-np.pi, np.pi, (300, model.nq))
+    q[:50, 4] = 10.0 ** rng.uniform(-15, -3, 50)
+    jac = np.array([pin.computeFrameJacobian(model, data, qi, fid, pin.LOCAL_WORLD_ALIGNED) for qi in q])
+    ref = np.linalg.svd(jac, compute_uv=False)
+    rep = jacobian_singularity(model, data, q, fid)
+    assert np.abs(rep.singular_values - ref).max() <= SIGMA_AGREEMENT
+
+
+def test_planner_verification_is_unchanged():
+    """plan()'s Pinocchio columns equal the replaced code's on the shipped examples."""
+    from irb6_plan.plan2 import plan
+    from irb6_plan.plan2.mfp import pose_matrix
+    from irb6_plan.task import load_task
+
+    for name in ("paper_example", "mixed_rough", "spherical_accurate"):
+        from irb6_plan.bench import example_path
+
+        task = load_task(example_path(name))
+        traj = plan(task)
+        m = IRb6Pinocchio(task.tool)
+        dp0, ang0 = _old_verify(m, traj.link_rad, pose_matrix(traj.position_m, traj.euler_rad))
+        assert np.array_equal(traj.pinocchio_position_error_m, dp0)
+        assert np.array_equal(traj.pinocchio_orientation_error_rad, ang0)
+        assert np.abs(traj.sigma_min - _old_sigma(m, traj.link_rad)[:, -1]).max() <= SIGMA_AGREEMENT
+
+
+# ----------------------------------------------------------------- the replaced CSV writer
+
+
+def _old_to_csv_text(traj) -> str:
+    import io
+
+    cols = traj.columns()
+    names = list(cols)
+    buf = io.StringIO()
+    buf.write(",".join(names) + "\n")
+    cells = []
+    for name in names:
+        v = cols[name]
+        if v.dtype.kind == "f":
+            cells.append(np.char.mod("%.17g", v))
+        else:
+            cells.append(v.astype(str))
+    table = np.stack(cells, axis=-1)
+    buf.write("\n".join(",".join(r) for r in table))
+    buf.write("\n")
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize("name,verify", [("paper_example", True), ("correction_free", True),
+                                         ("mixed_rough", False)])
+def test_csv_writer_is_byte_identical(name, verify):
+    """The paper's example (singular states), a shipped example with corrections, and one
+    unverified (NaN columns)."""
+    from irb6_plan.bench import example_path
+    from irb6_plan.plan2 import plan
+    from irb6_plan.task import load_task
+
+    traj = plan(load_task(example_path(name)), verify=verify)
+    if name == "paper_example":
+        assert traj.summary["singular_fulcrum_count"] > 0
+    if name == "correction_free":
+        assert traj.summary["corrections_count"] > 0
+    assert traj.to_csv_text() == _old_to_csv_text(traj)
+
+
+def test_csv_writer_is_byte_identical_on_odd_values_and_many_rows():
+    """More rows than a formatting block, and -0.0, inf, nan, subnormals, huge and tiny values."""
+    from dataclasses import replace
+
+    from irb6_plan.bench import scale_task
+    from irb6_plan.plan2 import plan
+
+    traj = plan(scale_task(8, 1e-5), verify=False)
+    assert len(traj) > 4096
+    t = traj.t_s.copy()
+    odd = [-0.0, np.inf, -np.inf, np.nan, 5e-324, -2.2250738585072014e-308, 1e300, 1e16, 1e17,
+           123456789012345678.0, 1e-5, 0.0001, 0.1, 1 / 3, -2.5, 3.0]
+    t[: len(odd)] = odd
+    odd_traj = replace(traj, t_s=t)
+    assert odd_traj.to_csv_text() == _old_to_csv_text(odd_traj)
+    assert traj.to_csv_text() == _old_to_csv_text(traj)
+
+
+# ----------------------------------------------------------------- start-up
+
+
+def _run_python(code: str) -> str:
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import irb6_plan
+
+    src = str(Path(irb6_plan.__file__).resolve().parents[1])
+    env = dict(os.environ, PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
+                          env=env).stdout
+
+
+def test_help_and_import_do_not_import_numpy():
+    out = _run_python(
+        "import sys, contextlib, io\n"
+        "import irb6_plan\n"
+        "print('numpy' in sys.modules, irb6_plan.__version__)\n"
+        "from irb6_plan.cli import main\n"
+        "buf = io.StringIO()\n"
+        "with contextlib.redirect_stdout(buf):\n"
+        "    try:\n"
+        "        main(['--help'])\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "print('numpy' in sys.modules, 'usage: irb6-plan' in buf.getvalue())\n")
+    import irb6_plan
+
+    assert out.split() == ["False", irb6_plan.__version__, "False", "True"]
+
+
+def test_lazy_public_names_are_the_modules_objects():
+    import tomllib
+    from pathlib import Path
+
+    import irb6_plan
+    from irb6_plan import kinematics, params, rotations
+
+    assert irb6_plan.forward_kinematics is kinematics.forward_kinematics
+    assert irb6_plan.LIMITS is params.LIMITS and irb6_plan.wrap_angle is rotations.wrap_angle
+    for name in irb6_plan.__all__:
+        assert getattr(irb6_plan, name) is not None
+        assert name in dir(irb6_plan)
+    ns: dict = {}
+    exec("from irb6_plan import *", ns)
+    assert set(irb6_plan.__all__) <= set(ns)
+    assert irb6_plan.trajectory.Trajectory  # submodules load on attribute access as before
+    with pytest.raises(AttributeError):
+        irb6_plan.no_such_name  # noqa: B018
+    pyproject = Path(irb6_plan.__file__).resolve().parents[2] / "pyproject.toml"
+    if pyproject.is_file():  # a source tree: the version is read from _version.py
+        meta = tomllib.loads(pyproject.read_text())
+        assert meta["project"]["dynamic"] == ["version"]
+        assert meta["tool"]["setuptools"]["dynamic"]["version"]["attr"] == "irb6_plan._version.__version__"
+    out = _run_python("import irb6_plan, sys; from irb6_plan import forward_kinematics; "
+                      "print(irb6_plan.forward_kinematics is forward_kinematics, 'numpy' in sys.modules)")
+    assert out.split() == ["True", "True"]
+
+
+# ----------------------------------------------------------------- one pose, all branches
+
+
+def _edge_poses(rng, n: int, tool: Tool, limits) -> np.ndarray:
+    """Poses (n, 4, 4): random in the limits, at limit corners and faces, at singular states
+    (stretched, roll vertical, wrist on the column axis, Θ'5 at the window's edges), out of
+    reach, off the constraint, and with random rotations."""
+    from irb6_plan.rotations import euler_zyz_to_matrix
+
+    lo, hi = limits.lower_array, limits.upper_array
+    th = rng.uniform(lo - 0.2, hi + 0.2, (n, 5))
+    k = n // 10
+    corners = rng.integers(0, 2, (k, 5))
+    th[:k] = np.where(corners, hi, lo)
+    face = rng.integers(0, 5, k)
+    th[k:2 * k][np.arange(k), face] = np.where(rng.integers(0, 2, k), hi[face], lo[face])
+    th[2 * k:3 * k, 2] = th[2 * k:3 * k, 1] + rng.choice([0.0, 1e-13, np.pi], k)
+    th[3 * k:4 * k, 3] = rng.choice([-np.pi / 2, np.pi / 2], k) + rng.choice([0.0, 1e-12, 1e-7], k)
+    th[4 * k:5 * k, 4] = rng.choice([lo[4], hi[4], lo[4] + 2 * np.pi, hi[4] - 2 * np.pi, 0.0], k)
+    T = forward_kinematics(th, tool)
+    # The wrist on the column axis: the flange straight above the shoulder (l6 = 0 only).
+    T[5 * k:6 * k] = forward_kinematics(np.tile([0.3, -np.pi / 2, -np.pi / 2, 0.4, 1.0], (k, 1)), tool)
+    T[5 * k:6 * k:2] = forward_kinematics(np.tile([0.3, -np.pi / 2, -np.pi / 2, np.pi / 2, 1.0], (k, 1))[::2], tool)
+    T[6 * k:7 * k, :3, 3] *= rng.uniform(1.5, 3.0, (k, 1))  # out of reach
+    T[7 * k:8 * k, :3, :3] = euler_zyz_to_matrix(rng.uniform(-np.pi, np.pi, (k, 3)))  # any rotation
+    T[8 * k:8 * k + 5, :3, 3] = 0.0  # the tool point at the base origin
+    return T
+
+
+def _assert_same_result(a, b, tol=1e-15):
+    for name in ("theta", "solutions", "residual_m"):
+        x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
+        assert x.shape == y.shape and x.dtype == y.dtype, name
+        assert np.abs(x - y).max() <= tol, name
+    for name in ("valid", "reachable", "solutions_valid", "states"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert type(x) is type(y) and np.shape(x) == np.shape(y) and np.asarray(x).dtype == np.asarray(y).dtype, name
+        assert np.array_equal(x, y), name
+    assert a.limits is b.limits and a.tool is b.tool and a.constraint_tol == b.constraint_tol
+    assert np.array_equal(a.n_valid, b.n_valid)
+
+
+@pytest.mark.parametrize("tool", [Tool(), Tool(0.05, 0.16), Tool(-0.12, 0.0)])
+def test_single_pose_ik_equals_the_batched_path(tool, rng):
+    from irb6_plan import inverse_kinematics
+    from irb6_plan.kinematics import _inverse_kinematics_array
+    from irb6_plan.params import JointLimits
+
+    narrow = JointLimits(LIMITS.lower[:4] + (-2.0,), LIMITS.upper[:4] + (3.5,))  # a Θ'5 window off ±π
+    wide5 = JointLimits(LIMITS.lower[:4] + (-4.0,), LIMITS.upper[:4] + (4.0,))  # Θ'5 twins inside
+    for limits in (LIMITS, narrow, wide5):
+        T = _edge_poses(rng, 3000, tool, limits)
+        batch = _inverse_kinematics_array(T, tool, limits, 1e-9, 1e-9)  # all poses in one call
+        near = 0
+        for i, Ti in enumerate(T):
+            fast = inverse_kinematics(Ti, tool, limits=limits)
+            _assert_same_result(fast, _inverse_kinematics_array(Ti, tool, limits, 1e-9, 1e-9), tol=0.0)
+            assert fast.pose is Ti
+            # numpy's own arctan2 differs between a pose alone (bit-identical above) and a long
+            # batch (its SIMD loop) by a few ulp, which at the Θ'5 window's edge can even pick
+            # the other 360° twin; so against the batch: the same to 4 ulp of π for almost all.
+            near += bool(np.abs(fast.solutions - batch.solutions[i]).max() <= 4 * np.spacing(np.pi)
+                         and fast.valid == batch.valid[i] and fast.states == batch.states[i]
+                         and np.array_equal(fast.solutions_valid, batch.solutions_valid[i]))
+        assert near >= 0.98 * len(T)  # a tenth of the sample sits on the Θ'5 window's edges
+
+
+def test_single_pose_ik_keeps_the_errors_and_list_input():
+    from irb6_plan import KinematicsInputError, inverse_kinematics
+
+    T = forward_kinematics(np.deg2rad([10, -70, 20, 10, 30]), TOOL)
+    assert np.array_equal(inverse_kinematics(T.tolist(), TOOL).theta, inverse_kinematics(T, TOOL).theta)
+    bad = T.copy()
+    bad[1, 2] = np.nan
+    with pytest.raises(KinematicsInputError, match="finite"):
+        inverse_kinematics(bad)
+    with pytest.raises(KinematicsInputError, match="shape"):
+        inverse_kinematics(np.eye(3))
+    big = T.copy()
+    big[3, :3] = [1e308, 1e308, 0.0]  # finite, but its sum overflows: the batched path decides
+    assert inverse_kinematics(big, TOOL).solutions.shape == (8, 5)
+
+
+# ----------------------------------------------------------------- bounded AIFP evaluation
+
+
+def test_aifp_evaluation_in_chunks_is_bit_identical(monkeypatch):
+    from irb6_plan.bench import example_path
+    from irb6_plan.plan2 import aifp, plan
+    from irb6_plan.task import load_task
+
+    task = load_task(example_path("spherical_accurate"))
+    small = plan(task, verify=False)
+    monkeypatch.setattr(aifp, "EVALUATE_CHUNK", 10**9)
+    whole = plan(task, verify=False)
+    assert (small.kind == "AIFP").sum() > 1000 // 20
+    for name in ("t_s", "position_m", "euler_rad", "link_rad", "tube_distance_m", "orientation_error_rad"):
+        assert np.array_equal(getattr(small, name), getattr(whole, name)), name
+    monkeypatch.setattr(aifp, "EVALUATE_CHUNK", 7)
+    tiny = plan(task, verify=False)
+    assert np.array_equal(tiny.link_rad, whole.link_rad) and np.array_equal(tiny.position_m, whole.position_m)
