@@ -444,3 +444,29 @@ def test_a_widened_tube_is_reported(tmp_path):
     r = run("servo", str(example), "-o", str(tmp_path / "cf.csv"), "--timing", "fastest")
     assert r.returncode == 0, r.stderr
     assert re.search(r"the plan itself strays up to [0-9.e-]+ m .* in \d+ spline intervals", r.stdout)
+
+
+def test_a_setpoint_csv_carries_its_limits_to_the_plot(tmp_path):
+    """Setpoints made with tighter [limits] record them beside the CSV; plot measures against
+    those without --task (it used the controller's defaults before), and view still reads it."""
+    text = PAPER_TEXT + "\n[limits]\nmotor_velocity_deg_s = [3000, 3000, 3000, 3000, 3000]\n"
+    (tmp_path / "tight.toml").write_text(text)
+    assert run("servo", "tight.toml", "-o", "sp.csv", "--timing", "fastest", "-q", cwd=tmp_path).returncode == 0
+    meta = json.loads((tmp_path / "sp.csv.meta.json").read_text())
+    assert meta["format"] == "irb6_plan setpoints" and meta["limits"]["motor_velocity_deg_s"] == [3000.0] * 5
+    from irb6_plan.servo import limits_from_meta
+
+    assert limits_from_meta(meta).motor_velocity_rad_s == pytest.approx((math.radians(3000),) * 5)
+    assert run("plot", "sp.csv", "-o", "f.png", "-q", cwd=tmp_path).returncode == 0
+    assert run("view", "sp.csv", "--html", "v.html", cwd=tmp_path).returncode == 0
+    import irb6_plan.plots as plots
+    from irb6_plan.cli import main
+
+    seen = []
+    real = plots.write_servo_plot
+    plots.write_servo_plot = lambda cols, out, limits, **kw: seen.append(limits)
+    try:
+        assert main(["plot", str(tmp_path / "sp.csv"), "-o", str(tmp_path / "g.png"), "-q"]) == 0
+    finally:
+        plots.write_servo_plot = real
+    assert seen[0].motor_velocity_rad_s == pytest.approx((math.radians(3000),) * 5)

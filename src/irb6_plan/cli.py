@@ -304,7 +304,7 @@ def _load_for_face(source: str, dp: float | None, quiet: bool = True):
         shown = escape(source, 4096)
         if not p.is_file():
             raise PlanError(f"{shown}: no such file")
-        if p.suffix.lower() != ".csv" or meta_path(p).is_file():
+        if p.suffix.lower() != ".csv" or _sidecar_format(meta_path(p)) == "irb6_plan trajectory":
             traj = Trajectory.read(p)
             return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj
         # A setpoint CSV of `servo`, or a plan CSV without its sidecar: the columns alone.
@@ -324,6 +324,16 @@ def _load_for_face(source: str, dp: float | None, quiet: bool = True):
             raise PlanError(f"{shown}: not a trajectory CSV written by irb6-plan ({escape(exc, 200)})") from None
         return cols, dp, None
     raise PlanError(f"{source}: give a task file (.toml) or a trajectory (.csv, .json, .npz)")
+
+
+def _sidecar_format(side: Path) -> str | None:
+    """The ``format`` a CSV's sidecar names (a plan's trajectory or servo setpoints), or None."""
+    import json
+
+    try:
+        return json.loads(side.read_text()).get("format")
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 def _parse_pose(text: str):
@@ -433,12 +443,23 @@ def cmd_plot(args) -> int:
     if "vel1_deg_s" in cols and "kind" not in cols:  # a setpoint CSV of irb6-plan servo
         from .params import CONTROLLER_LIMITS
         from .plots import write_servo_plot
+        from .trajectory import meta_path
 
         limits = CONTROLLER_LIMITS
         if args.task is not None:
             from .task import load_task
 
             limits = load_task(args.task).limits
+        elif meta_path(args.source).is_file():  # the limits the setpoints were made with
+            import json
+
+            from .servo import limits_from_meta
+
+            try:
+                limits = limits_from_meta(json.loads(meta_path(args.source).read_text()))
+            except (ValueError, KeyError, TypeError) as exc:
+                raise PlanError(f"{escape(meta_path(args.source), 4096)}: not a setpoint sidecar ({escape(exc, 200)})"
+                                ) from None
         write_servo_plot(cols, out, limits, title=str(args.source))
         if not args.quiet:
             print(f"wrote {out}")

@@ -694,7 +694,7 @@ class Setpoints:
 
     def write(self, path: str | Path) -> Path:
         """Write by suffix, ``.csv`` or ``.json`` (JointTrajectory), atomically."""
-        from .trajectory import atomic_write
+        from .trajectory import atomic_write, atomic_write_text, meta_path, sidecar_fits
 
         p = Path(path)
         suffix = p.suffix.lower()
@@ -704,7 +704,47 @@ class Setpoints:
             text = json.dumps(self.to_joint_trajectory(), allow_nan=False) + "\n"
         else:
             raise ValueError(f"output {p}: unknown format {suffix!r}; use .csv or .json")
-        return atomic_write(p, lambda fh: fh.write(text.encode()))
+        if suffix != ".csv" or not sidecar_fits(p):
+            return atomic_write(p, lambda fh: fh.write(text.encode()))
+        # Beside the CSV: the limits it was made with (so that `plot` measures against them) and
+        # the task, as a plan's CSV has.
+        side = meta_path(p)
+        atomic_write_text(side, json.dumps(self.meta(), indent=1, allow_nan=False) + "\n")
+        try:
+            return atomic_write(p, lambda fh: fh.write(text.encode()))
+        except BaseException:
+            side.unlink(missing_ok=True)
+            raise
+
+    def meta(self) -> dict:
+        """The setpoints' metadata: the task (TOML text, source), the limits [deg, s] and the
+        summary."""
+        from .task import task_to_toml
+
+        return {"format": "irb6_plan setpoints", "task_source": self.task.source,
+                "task_toml": task_to_toml(self.task), "limits": dict(self.summary["limits"]),
+                "period_s": self.summary["period_s"], "summary": _json_ready(self.summary)}
+
+
+def _json_ready(obj):
+    """Non-finite floats as None, numpy scalars as Python numbers (strict JSON)."""
+    if isinstance(obj, dict):
+        return {k: _json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_ready(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def limits_from_meta(meta: dict) -> MotionLimits:
+    """The :class:`MotionLimits` a setpoint file's metadata records (degrees in the file)."""
+    lm = meta["limits"]
+    rad = [tuple(math.radians(x) for x in lm[k]) for k in
+           ("motor_velocity_deg_s", "motor_acceleration_deg_s2", "link_velocity_deg_s", "link_acceleration_deg_s2")]
+    return MotionLimits(*rad, period_s=float(meta["period_s"]))
 
 
 def servo(traj, limits: MotionLimits | None = None, period_s: float | None = None,
