@@ -86,3 +86,23 @@ def test_view_task_and_pose_shows_the_pose_with_the_tasks_tool_and_path(tmp_path
     paths = {c.get("path", "") for c in cmds}
     assert any("/meshcat/trajectory/tube/" in p for p in paths)
     assert not [c for c in cmds if c["type"] == "set_animation"]  # one pose: static
+
+
+def test_an_interrupted_overwrite_keeps_the_old_csv_and_its_sidecar(tmp_path, traj, monkeypatch):
+    """A signal in the middle of writing a new CSV over an old one: the old CSV and its sidecar
+    are both still there and still read back (the sidecar used to be replaced first)."""
+    out = tmp_path / "t.csv"
+    traj.write(out)
+    before = (out.read_bytes(), meta_path(out).read_bytes())
+
+    def interrupted(self, fh):
+        fh.write(b"index,kind\n")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Trajectory, "_write_csv", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        traj.write(out)
+    assert (out.read_bytes(), meta_path(out).read_bytes()) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv", "t.csv.meta.json"]
+    monkeypatch.undo()
+    assert len(Trajectory.read(out)) == len(traj)

@@ -318,3 +318,20 @@ def test_the_scene_draws_obstacles_the_workpiece_frame_and_clearance_colours(tmp
     table = [c for c in cmds if c.get("path") == "/meshcat/workcell/obstacles/table" and c["type"] == "set_transform"]
     # The table's centre: the workpiece frame (0.6, 0, 0) turned 10°, then (0, 0, 0.6) in it.
     assert np.array(table[0]["matrix"]).reshape(4, 4).T[:3, 3] == pytest.approx([0.6, 0.0, 0.6], abs=1e-6)
+
+
+def test_a_collision_names_the_obstacle_link_and_distance_of_its_own_fulcrum(tmp_path):
+    """A sphere on the path, met long after the first fulcrum: the message names that sphere,
+    the body that comes too near it and its own distance, and every violation reported
+    carries the pair and distance of its own fulcrum (not of fulcrum 1)."""
+    from pathlib import Path
+
+    text = Path("examples/workcell_table.toml").read_text() + (
+        '\n[[obstacle]]\nshape = "sphere"\nname = "blob"\nposition = [0.0, 0.0, 0.80]\nradius = 0.03\n'
+        'attached = "workpiece"\n')
+    task = parse_task(tomllib.loads(text), "blob.toml")
+    with pytest.raises(CollisionError, match=r"tool is [0-9.e-]+ m from obstacle 'blob'"):
+        plan(task, verify=False)
+    traj = plan(task, verify=False, on_collision="report")
+    vs = traj.summary["clearance"]["violations"]
+    assert len({v["distance_m"] for v in vs}) > 1 and any(v["pair"] == ["tool", "blob"] for v in vs)

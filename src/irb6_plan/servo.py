@@ -694,7 +694,7 @@ class Setpoints:
 
     def write(self, path: str | Path) -> Path:
         """Write by suffix, ``.csv`` or ``.json`` (JointTrajectory), atomically."""
-        from .trajectory import atomic_write, atomic_write_text, meta_path, sidecar_fits
+        from .trajectory import atomic_write, sidecar_fits, write_with_sidecar
 
         p = Path(path)
         suffix = p.suffix.lower()
@@ -708,13 +708,8 @@ class Setpoints:
             return atomic_write(p, lambda fh: fh.write(text.encode()))
         # Beside the CSV: the limits it was made with (so that `plot` measures against them) and
         # the task, as a plan's CSV has.
-        side = meta_path(p)
-        atomic_write_text(side, json.dumps(self.meta(), indent=1, allow_nan=False) + "\n")
-        try:
-            return atomic_write(p, lambda fh: fh.write(text.encode()))
-        except BaseException:
-            side.unlink(missing_ok=True)
-            raise
+        return write_with_sidecar(p, lambda fh: fh.write(text.encode()),
+                                  json.dumps(self.meta(), indent=1, allow_nan=False) + "\n")
 
     def meta(self) -> dict:
         """The setpoints' metadata: the task (TOML text, source), the limits [deg, s] and the

@@ -209,15 +209,9 @@ class Trajectory:
 
         if suffix != ".csv":
             return atomic_write(p, emit)
-        side = meta_path(p)
         if not sidecar_fits(p):  # the name leaves no room: the CSV alone (the CLI says so)
             return atomic_write(p, emit)
-        atomic_write_text(side, json.dumps(self.meta(), indent=1, allow_nan=False) + "\n")
-        try:
-            return atomic_write(p, emit)
-        except BaseException:
-            side.unlink(missing_ok=True)
-            raise
+        return write_with_sidecar(p, emit, json.dumps(self.meta(), indent=1, allow_nan=False) + "\n")
 
 
 class OutputError(OSError):
@@ -297,6 +291,8 @@ def atomic_write(path: Path, emit) -> Path:
             os.fsync(fh.fileno())
         os.replace(tmp, target)
         tmp = None
+    except OutputError:
+        raise  # already names its own file (the CSV written inside its sidecar's write)
     except OSError as exc:
         raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
     finally:
@@ -305,6 +301,20 @@ def atomic_write(path: Path, emit) -> Path:
                 os.unlink(tmp)
             except OSError:
                 pass
+    return path
+
+
+def write_with_sidecar(path: Path, emit, meta_text: str) -> Path:
+    """A CSV and its sidecar, each atomically, so that an interrupt leaves the old pair as it
+    was: the sidecar's temporary file is open while the CSV is written and renamed, and is
+    renamed itself only after (a new CSV beside its old sidecar needs an interrupt in that
+    last, small write)."""
+
+    def emit_side(fh) -> None:
+        atomic_write(path, emit)
+        fh.write(meta_text.encode())
+
+    atomic_write(meta_path(path), emit_side)
     return path
 
 

@@ -349,7 +349,7 @@ def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearanc
     evaluations = len(link)
     violations = []
     for j in np.flatnonzero((fd.obstacle_m <= clearance_m) | (fd.tool_arm_m <= clearance_m)):
-        violations.append(_violation(cell, "fulcrum", int(j), int(j), float(t_s[j]), fd, 0))
+        violations.append(_violation(cell, "fulcrum", int(j), int(j), float(t_s[j]), fd, int(j)))
     act = to_actuators(link)
     n = len(link)
     lower = np.full(max(n - 1, 0), np.inf)
