@@ -715,23 +715,11 @@ class Setpoints:
         """The setpoints' metadata: the task (TOML text, source), the limits [deg, s] and the
         summary."""
         from .task import task_to_toml
+        from .trajectory import json_ready
 
         return {"format": "irb6_plan setpoints", "task_source": self.task.source,
                 "task_toml": task_to_toml(self.task), "limits": dict(self.summary["limits"]),
-                "period_s": self.summary["period_s"], "summary": _json_ready(self.summary)}
-
-
-def _json_ready(obj):
-    """Non-finite floats as None, numpy scalars as Python numbers (strict JSON)."""
-    if isinstance(obj, dict):
-        return {k: _json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_ready(v) for v in obj]
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
+                "period_s": self.summary["period_s"], "summary": json_ready(self.summary)}
 
 
 def limits_from_meta(meta: dict) -> MotionLimits:

@@ -110,7 +110,7 @@ class Trajectory:
         t = self.task
         return {"format": "irb6_plan trajectory", "task_source": t.source, "task_toml": task_to_toml(t),
                 "DP_m": t.generation.dp_m, "DF_deg": t.generation.df_deg,
-                "tool": {"l6_m": t.tool.l6, "lambda6_m": t.tool.lambda6}, "summary": _finite(self.summary)}
+                "tool": {"l6_m": t.tool.l6, "lambda6_m": t.tool.lambda6}, "summary": json_ready(self.summary)}
 
     @classmethod
     def read(cls, path: str | Path) -> "Trajectory":
@@ -461,12 +461,13 @@ def require_columns(cols: dict, names, what: str, finite=()) -> None:
             raise ValueError(f"column {n!r}, row {k + 1}: {v[k]!r} is not finite")
 
 
-def _finite(obj):
-    """The summary with non-finite floats as None, so that the JSON is strict."""
+def json_ready(obj):
+    """``obj`` (a summary: dicts, lists, numbers) with non-finite floats as None and numpy
+    scalars as Python numbers, so that its JSON is strict."""
     if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
+        return {k: json_ready(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
+        return [json_ready(v) for v in obj]
     if isinstance(obj, (float, np.floating)):
         return float(obj) if np.isfinite(obj) else None
     if isinstance(obj, np.integer):
