@@ -304,3 +304,12 @@ def test_t5ref_is_the_flange_pose():
     m = resolve_mfp(0, task.fulcrums[0], task.tool, 1e-6, "t")
     flange = forward_kinematics(m.alternatives[0])  # no tool: the flange frame
     assert m.t5ref == pytest.approx(flange, abs=1e-12)
+
+
+def test_choices_name_fulcrums_by_their_csv_number():
+    """One numbering in the summary: a choice at an MFP names its 1-based CSV fulcrum number
+    (and which MFP), not the file's 0-based key."""
+    traj = plan(_edge_task("nearest"), verify=False)
+    last = int(np.flatnonzero(traj.kind == "MFP")[-1]) + 1
+    where = traj.summary["choices"][0]["where"]
+    assert where.endswith(f"fulcrum {last} (MFP 2)") and "fulcrum[" not in where

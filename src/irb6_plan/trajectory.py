@@ -527,6 +527,7 @@ def build_summary(task, arrays: dict, mfps, divisions, choices, aifp_info, windo
     counts = {k: int(np.sum(kind == k)) for k in (KIND_MFP, KIND_AFP, KIND_AIFP)}
     counts["total"] = n
     aifp = kind == KIND_AIFP
+    mfp_index = {k: int(r) + 1 for k, r in enumerate(np.flatnonzero(kind == KIND_MFP))}
     singular_rows = np.flatnonzero(arrays["states"] != 0)
     at_states = []
     for j in singular_rows[:SINGULAR_LISTED]:
@@ -577,7 +578,7 @@ def build_summary(task, arrays: dict, mfps, divisions, choices, aifp_info, windo
         "singular_events": _events(arrays),
         "singular_fulcrum_count": int(len(singular_rows)),
         "singular_fulcrums": at_states,
-        "choices": [c.as_dict() for c in choices],
+        "choices": [c.as_dict(mfp_index) for c in choices],
         "pinocchio": {
             "verified": verified,
             "max_position_error_m": _f(np.nanmax(arrays["pinocchio_position_error_m"])) if verified else float("nan"),

@@ -66,7 +66,7 @@ class _Run:
             return int(self.chooser(question)), getattr(self.chooser, "by", "user")
         return None, ""
 
-    def choose(self, alternatives, previous, where, flags) -> np.ndarray:
+    def choose(self, alternatives, previous, where, flags, mfp: int | None = None) -> np.ndarray:
         run = self
 
         def answer(q):
@@ -77,7 +77,7 @@ class _Run:
         answer.by = "user"
         th, ch = choose_solution(alternatives, previous, self.task.generation.singular, where,
                                  SingularState.describe(flags), answer)
-        self.choices.append(ch)
+        self.choices.append(replace(ch, mfp=mfp))
         return th
 
 
@@ -145,7 +145,7 @@ def _pick_mfp(run: _Run, m: ResolvedMFP, previous: np.ndarray) -> np.ndarray:
     if len(m.alternatives) == 1:
         return m.alternatives[0]
     return run.choose(m.alternatives, previous, f"{run.src}: fulcrum[{m.number}]",
-                      int(singular_states(m.alternatives[0])))
+                      int(singular_states(m.alternatives[0])), mfp=m.number)
 
 
 def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: int, key0: float):

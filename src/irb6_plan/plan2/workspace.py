@@ -43,9 +43,16 @@ class Choice:
     chosen: int
     by: str
     extra: dict = field(default_factory=dict)
+    mfp: int | None = None
+    """The MFP (0-based, as the task file's ``fulcrum[i]``) where the choice was made, if at one."""
 
-    def as_dict(self) -> dict:
-        return {"where": self.where, "states": self.states, "alternatives_deg": self.alternatives_deg,
+    def as_dict(self, mfp_index: dict[int, int] | None = None) -> dict:
+        """As the summary records it; ``mfp_index`` (MFP -> its 1-based CSV fulcrum number) puts
+        the CSV's number in ``where`` (the only numbering the summary and the messages use)."""
+        where = self.where
+        if self.mfp is not None and mfp_index:
+            where = where.replace(f"fulcrum[{self.mfp}]", f"fulcrum {mfp_index[self.mfp]} (MFP {self.mfp + 1})")
+        return {"where": where, "states": self.states, "alternatives_deg": self.alternatives_deg,
                 "chosen": self.chosen, "by": self.by}
 
 
