@@ -64,7 +64,9 @@ class SegmentJob:
 @dataclass(frozen=True)
 class Samples:
     """The segment's fulcrums at length fractions ``f`` (k,), both MFPs included: ideal points
-    and orientations, times, the link coordinates, and the corrected pose where one was needed."""
+    and orientations, times, the link coordinates, and the corrected pose where one was needed;
+    ``solutions`` (k, 8, 5) [rad] and ``solutions_valid`` (k, 8) are the closed form's branches
+    of the ideal pose, kept for the choice at degenerate states (none at the MFPs' rows)."""
 
     f: np.ndarray
     s: np.ndarray
@@ -76,6 +78,8 @@ class Samples:
     euler_rad: np.ndarray
     corrected: np.ndarray
     turned_rad: np.ndarray
+    solutions: np.ndarray
+    solutions_valid: np.ndarray
 
     def merged(self, other: Samples) -> Samples:
         order = np.argsort(np.concatenate([self.f, other.f]), kind="stable")
@@ -101,7 +105,6 @@ class SegmentResult:
     samples: Samples
     division: dict
     window: WindowDecision | None
-    travel: np.ndarray
 
 
 def _span(t0: float, t1: float | None) -> str:
@@ -140,7 +143,8 @@ def _evaluate(job: SegmentJob, travel, f, left=None, right=None) -> Samples:
         pos[bad] = fk[:, :3, 3]
         eul[bad] = matrix_to_euler_zyz(fk[:, :3, :3], reference=e[bad])
         turned[bad] = turn
-    return Samples(f, s, p, e, t, theta, pos, eul, bad, turned)
+    return Samples(f, s, p, e, t, theta, pos, eul, bad, turned, ik.solutions,
+                   ik.solutions_valid & ik.valid[:, None])
 
 
 def _with_ends(job: SegmentJob, travel, inner: Samples) -> Samples:
@@ -153,7 +157,7 @@ def _with_ends(job: SegmentJob, travel, inner: Samples) -> Samples:
 
     def one(f, s, p, e, t, th):
         return Samples(np.array([f]), np.array([s]), p[None], e[None], np.array([t]), th[None], p[None], e[None],
-                       np.array([False]), np.array([0.0]))
+                       np.array([False]), np.array([0.0]), np.zeros((1, 8, 5)), np.zeros((1, 8), dtype=bool))
 
     start = one(0.0, 0.0, a.position_m, a.euler_rad, a.time_s, job.start_theta)
     end = one(1.0, 1.0, b.position_m, end_euler, b.time_s, end_theta)
@@ -327,22 +331,19 @@ def plan_segment(job: SegmentJob, ask) -> SegmentResult:
     division = {"segment": job.index, "shape": job.path.shape, "n": div.n, "limiting": div.limiting,
                 "terms": div.terms, "length_m": job.path.length_m, "refinements": counts,
                 "n_final": len(sm.f) - 1}
-    return SegmentResult(sm, division, window, travel)
+    return SegmentResult(sm, division, window)
 
 
 def several_solutions(job: SegmentJob, sm: Samples):
     """Interior AFPs (rows of ``sm``) with several admissible link coordinates, and those."""
-    inner = np.arange(1, len(sm.f) - 1)
-    keep = inner[~sm.corrected[inner]]
-    if keep.size == 0:
-        return []
-    ik = inverse_kinematics(pose_matrix(sm.ideal_m[keep], sm.ideal_euler_rad[keep]), job.tool)
+    from ..kinematics import singular_states
     from .mfp import unique_rows
 
     out = []
-    for r in np.flatnonzero(ik.valid & (ik.n_valid > 1)):
-        alts = unique_rows(ik.solutions[r][ik.solutions_valid[r]])
+    inner = np.arange(1, len(sm.f) - 1)
+    for r in inner[~sm.corrected[inner] & (np.sum(sm.solutions_valid[inner], axis=-1) > 1)]:
+        alts = unique_rows(sm.solutions[r][sm.solutions_valid[r]])
         if len(alts) > 1:
-            out.append((int(keep[r]), alts, int(ik.states[r])))
+            out.append((int(r), alts, int(singular_states(sm.theta[r]))))
     return out
 
