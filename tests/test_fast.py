@@ -172,9 +172,9 @@ def test_csv_writer_is_byte_identical(name, verify):
 
     traj = plan(load_task(example_path(name)), verify=verify)
     if name == "paper_example":
-        assert traj.summary["singular_fulcrum_count"] > 0
+        assert traj.summary.singular_fulcrum_count > 0
     if name == "correction_free":
-        assert traj.summary["corrections_count"] > 0
+        assert traj.summary.corrections_count > 0
     assert traj.to_csv_text() == _old_to_csv_text(traj)
 
 

@@ -27,4 +27,4 @@ def test_the_guide_runs_as_written(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     ns: dict = {}
     exec(compile(code, "docs/guide.md", "exec"), ns)
-    assert len(ns["same"]) == len(ns["traj"]) and ns["traj"].summary["corrections_count"] == 0
+    assert len(ns["same"]) == len(ns["traj"]) and ns["traj"].summary.corrections_count == 0

@@ -401,8 +401,8 @@ def test_a_small_phi_adjustment_within_df_is_still_made_and_reported():
     from irb6_plan.plan2 import plan
 
     traj = plan(load_task(PAPER))
-    k = traj.summary["mfp_constraint"][1]
-    assert 0.0006 < k["phi_change_deg"] < 0.0007  # the paper's K: within DF, reported
+    k = traj.summary.mfp_constraint[1]
+    assert 0.0006 < k.phi_change_deg < 0.0007  # the paper's K: within DF, reported
 
 
 # ----------------------------------------------------------------------------- resources

@@ -53,7 +53,7 @@ def test_a_dip_outside_is_corrected_to_the_nearest_pose_continuously():
     task, _ = line_task(*DIP)
     traj = plan(task)
     rows = np.flatnonzero(traj.corrected)
-    assert len(rows) > 20 and traj.summary["corrections_count"] == len(rows)
+    assert len(rows) > 20 and traj.summary.corrections_count == len(rows)
     assert 0.05 < traj.correction_m.max() < 0.2
     for j in rows[:: max(1, len(rows) // 4)]:
         bf = brute_force_distance(traj.ideal_m[j], 0.16)
@@ -80,7 +80,7 @@ def test_correction_free_example_is_continuous_and_near_the_brute_force():
     traj = plan(task)
     assert traj.corrected.any()
     assert traj.correction_m.max() < 1e-6
-    j = traj.summary["corrections"][0]["index"] - 1
+    j = traj.summary.corrections[0].index - 1
     assert brute_force_distance(traj.ideal_m[j], 0.16) < 3e-3
     step = np.max(np.abs(np.diff(traj.link_rad, axis=0)), axis=1)
     beside = traj.corrected[:-1] | traj.corrected[1:]
@@ -105,7 +105,7 @@ def test_corrections_are_printed_as_a_table_largest_first():
     head = next(i for i, line in enumerate(lines) if line.strip().startswith("fulcrum  kind"))
     first = lines[head + 1].split()
     assert int(first[0]) == int(np.argmax(traj.correction_m)) + 1  # 1-based, as the CSV's index
-    moved = [c["moved_m"] for c in traj.summary["corrections"]]
+    moved = [c.moved_m for c in traj.summary.corrections]
     assert moved == sorted(moved, reverse=True)
 
 
@@ -147,7 +147,7 @@ def _paper(**gen):
 def test_paper_example_stays_inside_the_window_with_stay():
     jump = plan(_paper())
     stay = plan(_paper(window="stay"))
-    assert not [e for e in stay.summary["singular_events"] if e["state"] == "theta5_window_jump"]
+    assert not [e for e in stay.summary.singular_events if e.state == "theta5_window_jump"]
     t5 = np.rad2deg(stay.link_rad[:, 4])
     assert t5.min() >= -90 - 1e-9 and t5.max() <= 270 + 1e-9
     assert np.max(np.abs(np.diff(t5))) < 2.0  # no jump: regular steps of 1.44°
@@ -160,9 +160,9 @@ def test_paper_example_stays_inside_the_window_with_stay():
     assert np.max(np.abs(np.diff(act5))) < 100.0
     check_guarantees(stay.columns(), _paper(window="stay"))
     # Each summary names the alternative and what it changes.
-    assert jump.summary["window_alternative"]["window"] == "stay"
-    assert jump.summary["window_alternative"]["fulcrums"] == len(stay)
-    assert stay.summary["window_alternative"]["fulcrums"] == len(jump) == 898
+    assert jump.summary.window_alternative.window == "stay"
+    assert jump.summary.window_alternative.fulcrums == len(stay)
+    assert stay.summary.window_alternative.fulcrums == len(jump) == 898
     assert "alternative: generation.window = 'stay' gives 376 fulcrums" in format_summary(jump.summary)
 
 
@@ -192,7 +192,7 @@ def test_stay_works_with_a_tool_offset():
         plan(paper_variant(*texts, name="jump.toml"))
     task = paper_variant(*texts, ('singular = "nearest"', 'singular = "nearest"\nwindow = "stay"'), name="stay.toml")
     traj = plan(task)
-    assert not [e for e in traj.summary["singular_events"] if e["state"] == "theta5_window_jump"]
+    assert not [e for e in traj.summary.singular_events if e.state == "theta5_window_jump"]
     check_guarantees(traj.columns(), task)
 
 
@@ -205,9 +205,9 @@ def test_formula_1_bounds_the_afps_own_euler_steps():
     task, _ = line_task((0.7, 0.7, 0.9), (0.7, -0.7, 0.9), kind="free", df=10.0, dt=1.0,
                         ori0="{ euler = [45.0, 170.0, 0.0] }", ori1="{ euler = [-45.0, 170.0, 0.0] }")
     traj = plan(task)
-    div = traj.summary["afp_divisions"][0]
-    assert div["n"] == 5 and div["limiting"] == "phi" and div["refinements"]["euler"] >= 1
-    assert div["n_final"] > div["n"]
+    div = traj.summary.afp_divisions[0]
+    assert div.n == 5 and div.limiting == "phi" and div.refinements.euler >= 1
+    assert div.n_final > div.n
     az = np.unwrap(np.arctan2(traj.position_m[:, 1], traj.position_m[:, 0]))  # Φ for l6 = 0, by hand
     assert np.rad2deg(np.max(np.abs(np.diff(az)))) <= 20.0 + 1e-9
     assert np.allclose(np.unwrap(traj.euler_rad[:, 0]), az, atol=1e-9)
@@ -236,9 +236,9 @@ def test_the_singular_state_count_is_not_the_capped_list():
                         ori1="{ euler = [6.34, 0.0, 100.0] }")
     task = replace(task, generation=replace(task.generation, dfw_deg=0.2))
     traj = plan(task, verify=False)
-    n = traj.summary["singular_fulcrum_count"]
+    n = traj.summary.singular_fulcrum_count
     assert n == int(np.sum(traj.states != 0)) > 200
-    assert len(traj.summary["singular_fulcrums"]) == 200
+    assert len(traj.summary.singular_fulcrums) == 200
     assert f"fulcrums at a singular state: {n}" in format_summary(traj.summary)
 
 

@@ -15,8 +15,8 @@ def test_phi_auto_takes_the_constraints_value():
     point: Φ = atan2(y, x) = atan2(0.6, −0.65) = 137.2906° at K (by hand), exactly satisfied."""
     task = paper_variant((K_EULER, 'orientation = { euler = ["auto", 1.0, 180.0] }'), name="auto.toml")
     traj = plan(task, verify=False)
-    k = traj.summary["mfp_constraint"][1]
-    assert abs(k["residual_m"]) < 1e-15 and k["phi_change_deg"] == 0.0
+    k = traj.summary.mfp_constraint[1]
+    assert abs(k.residual_m) < 1e-15 and k.phi_change_deg == 0.0
     assert math.degrees(traj.euler_rad[-1, 0]) == pytest.approx(math.degrees(math.atan2(0.6, -0.65)), abs=1e-12)
     assert len(traj) == 898
     again = parse_task(tomllib.loads(task_to_toml(task)), "again.toml")  # written back as "auto"

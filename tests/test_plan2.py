@@ -55,7 +55,7 @@ def test_every_example_meets_every_guarantee(path):
         assert not (cols["kind"] == "AIFP").any()
     else:
         assert (cols["kind"] == "AIFP").any()
-    assert figures["n"] == traj.summary["counts"]["total"]
+    assert figures["n"] == traj.summary.counts.total
 
 
 def test_paper_example_counts_by_hand(paper):
@@ -65,14 +65,14 @@ def test_paper_example_counts_by_hand(paper):
     between AFPs 62 and 63 Ψ crosses −90°, Θ'5 wraps from −89.28° to 269.28° (+358.56°):
     XX = 128·(19/32·358.56 + 0.016), N = 524. Total 2 + 124 + 124·2 + 524 = 898."""
     task, traj = paper
-    c = traj.summary["counts"]
+    c = traj.summary.counts
     xx_jump = 128 * (19 / 32 * 358.56 + 0.016)
     n_jump = math.floor(2 * xx_jump / 104)
     n_reg = math.floor(2 * 128 * abs(19 / 32 * -1.44 + 0.016) / 104)
     assert (n_jump, n_reg) == (524, 2)
-    assert c["MFP"] == 2 and c["AFP"] == 124
-    assert c["AIFP"] == 124 * n_reg + n_jump
-    assert c["total"] == 898
+    assert c.MFP == 2 and c.AFP == 124
+    assert c.AIFP == 124 * n_reg + n_jump
+    assert c.total == 898
 
 
 def test_paper_example_errors_and_values(paper):
@@ -93,22 +93,22 @@ def test_paper_example_errors_and_values(paper):
 
 def test_paper_example_theta5_jump(paper):
     task, traj = paper
-    jumps = [e for e in traj.summary["singular_events"] if e["state"] == "theta5_window_jump"]
+    jumps = [e for e in traj.summary.singular_events if e.state == "theta5_window_jump"]
     assert len(jumps) == 1
     j = jumps[0]
-    assert j["t_s"] == pytest.approx([62 / 125, 63 / 125])
-    assert j["link5_deg"] == pytest.approx([-1.44 * 62, 360 - 1.44 * 63], abs=1e-9)
+    assert j.t_s == pytest.approx([62 / 125, 63 / 125])
+    assert j.link5_deg == pytest.approx([-1.44 * 62, 360 - 1.44 * 63], abs=1e-9)
     # The jump spans N + 1 = 525 parts of the actuator range.
-    assert j["between"][1] - j["between"][0] == 525
-    rv = [e for e in traj.summary["singular_events"] if e["state"] == "roll_vertical"]
-    assert len(rv) == 1 and rv[0]["t_s"][0] == pytest.approx(0.5, abs=0.005)
+    assert j.between[1] - j.between[0] == 525
+    rv = [e for e in traj.summary.singular_events if e.state == "roll_vertical"]
+    assert len(rv) == 1 and rv[0].t_s[0] == pytest.approx(0.5, abs=0.005)
 
 
 def test_paper_example_pinocchio_and_sigma(paper):
     task, traj = paper
-    pin = traj.summary["pinocchio"]
-    assert pin["max_position_error_m"] < 1e-9
-    assert 0 < pin["min_sigma"] < 1
+    pin = traj.summary.pinocchio
+    assert pin.max_position_error_m < 1e-9
+    assert 0 < pin.min_sigma < 1
     assert np.all(traj.sigma_min > 0.1)
 
 
@@ -119,14 +119,14 @@ def _variant(task, **gen):
 def test_free_rough_accurate_on_one_task(paper):
     task, rough = paper
     free = plan(_variant(task, kind="free"))
-    assert free.summary["counts"]["AIFP"] == 0
-    assert free.summary["counts"]["AFP"] == rough.summary["counts"]["AFP"]
+    assert free.summary.counts.AIFP == 0
+    assert free.summary.counts.AFP == rough.summary.counts.AFP
     acc = plan(_variant(task, kind="accurate", dp_m=0.002, constraint_tol_m=1e-6))
-    assert acc.summary["counts"]["AIFP"] > rough.summary["counts"]["AIFP"]
+    assert acc.summary.counts.AIFP > rough.summary.counts.AIFP
     check_guarantees(acc.columns(), _variant(task, kind="accurate", dp_m=0.002))
     # With a loose DP the link term of formula (3) is below the DFW term: the same as rough.
     loose = plan(_variant(task, kind="accurate", dp_m=0.05, constraint_tol_m=1e-6))
-    assert loose.summary["counts"]["AIFP"] == rough.summary["counts"]["AIFP"]
+    assert loose.summary.counts.AIFP == rough.summary.counts.AIFP
 
 
 def test_accurate_paper_example_plans_under_the_default_bound(paper):
@@ -135,13 +135,13 @@ def test_accurate_paper_example_plans_under_the_default_bound(paper):
     the jump turns it by 358.56°. Every interval at least as divided as rough generation."""
     task, rough = paper
     acc = plan(_variant(task, kind="accurate"))
-    c = acc.summary["counts"]
+    c = acc.summary.counts
     r2 = math.hypot(0.455 * math.cos(math.radians(40)), 0.455 * math.sin(math.radians(40)) + 0.67) + 0.255
     n_reg = math.floor(math.radians(1.44) / (0.0002 / (2 * r2)))
     assert n_reg == 321
-    assert c["AFP"] == 124 and c["total"] < task.generation.max_fulcrums
-    assert c["AIFP"] >= 124 * n_reg
-    assert c["AIFP"] > rough.summary["counts"]["AIFP"]
+    assert c.AFP == 124 and c.total < task.generation.max_fulcrums
+    assert c.AIFP >= 124 * n_reg
+    assert c.AIFP > rough.summary.counts.AIFP
     check_guarantees(acc.columns(), _variant(task, kind="accurate"))
 
 
@@ -156,7 +156,7 @@ def test_afps_are_refined_where_the_actuator_motion_leaves_the_tube():
     task = load_task(EXAMPLES[[p.stem for p in EXAMPLES].index("mixed_rough")])
     t2 = _variant(task, dp_m=2e-5, constraint_tol_m=1e-6)
     traj = plan(t2)
-    assert sum(d["refinements"]["tube"] for d in traj.summary["afp_divisions"]) > 0
+    assert sum(d.refinements.tube for d in traj.summary.afp_divisions) > 0
     check_guarantees(traj.columns(), t2)
     mid = from_actuators(0.5 * (traj.actuator_rad[:-1] + traj.actuator_rad[1:]))
     p = forward_kinematics(mid, t2.tool)[:, :3, 3]
@@ -169,7 +169,7 @@ def test_afps_are_refined_where_the_actuator_motion_leaves_the_tube():
     assert dist.max() <= 1e-5 * (1 + 1e-9)
     # Free generation does not refine (the paper: its tube assumption "may be wrong").
     free = plan(_variant(t2, kind="free"))
-    assert all(d["refinements"]["tube"] == 0 for d in free.summary["afp_divisions"])
+    assert all(d.refinements.tube == 0 for d in free.summary.afp_divisions)
 
 
 def test_tube_error_when_no_spacing_keeps_the_tube():
@@ -185,8 +185,8 @@ def test_tube_error_when_no_spacing_keeps_the_tube():
 def test_corrections_are_reported_and_inside_limits():
     task = load_task(EXAMPLES[[p.stem for p in EXAMPLES].index("correction_free")])
     traj = plan(task)
-    corr = traj.summary["corrections"]
-    assert len(corr) > 0 and all(c["moved_m"] > 0 for c in corr)
+    corr = traj.summary.corrections
+    assert len(corr) > 0 and all(c.moved_m > 0 for c in corr)
     assert int(traj.corrected.sum()) == len(corr)
     check_guarantees(traj.columns(), task)
 
@@ -201,10 +201,10 @@ def test_singular_policy_nearest_first_error():
     """K with Ψ = 270°: Θ'5 = 270° and −90° are both in the window (the window's edge)."""
     near = plan(_edge_task("nearest"))
     assert near.link_rad[-1, 4] == pytest.approx(math.radians(270))
-    assert near.summary["choices"][0]["by"] == "policy nearest"
+    assert near.summary.choices[0].by == "policy nearest"
     first = plan(_edge_task("first"))
     assert first.link_rad[-1, 4] == pytest.approx(math.radians(-90))
-    assert any(e["state"] == "theta5_window_jump" for e in first.summary["singular_events"])
+    assert any(e.state == "theta5_window_jump" for e in first.summary.singular_events)
     with pytest.raises(SingularStateError, match="theta5_double"):
         plan(_edge_task("error"))
 
@@ -218,7 +218,7 @@ def test_chooser_is_asked_and_recorded():
 
     traj = plan(_edge_task("error"), chooser=chooser)
     assert len(asked) == 1 and len(asked[0].alternatives) == 2
-    assert traj.summary["choices"][0]["by"] == "user"
+    assert traj.summary.choices[0].by == "user"
 
 
 def test_orientation_only_segment_stays_in_the_sphere():
@@ -246,7 +246,7 @@ T = 1.0
 orientation = { euler = [6.340191745909909, 90.0, 100.0] }
 '''), "only.toml")
     traj = plan(task)
-    assert traj.summary["afp_divisions"][0]["n"] == 5  # |ΔΨ| / 2DF = 100 / 20
+    assert traj.summary.afp_divisions[0].n == 5  # |ΔΨ| / 2DF = 100 / 20
     d = np.linalg.norm(traj.position_m - [0.9, 0.1, 1.0], axis=1)
     assert d.max() <= 1e-4
     check_guarantees(traj.columns(), task)
@@ -268,7 +268,7 @@ def test_trajectory_tool_offset_changes_the_constraint():
     assert task.tool == Tool(0.05, 0.12)
     traj = plan(task)
     # The first three MFPs were given to 1e-6: residuals tiny; the nondefined one was projected.
-    res = [m["residual_m"] for m in traj.summary["mfp_constraint"]]
+    res = [m.residual_m for m in traj.summary.mfp_constraint]
     assert max(abs(r) for r in res[:2]) < 1e-6
 
 
@@ -276,8 +276,8 @@ def test_mfp_exactly_at_roll_vertical_is_announced():
     """Θ = 0: the roll axis vertical, only Φ + Ψ defined; Θ'1 follows the wrist, one solution."""
     task = paper_variant(("[135.0, 359.0, 0.0]", "[135.0, 0.0, 0.0]"), name="vertical.toml")
     traj = plan(task)
-    first = traj.summary["singular_fulcrums"][0]
-    assert first["index"] == 1 and "roll_vertical" in first["states"]
+    first = traj.summary.singular_fulcrums[0]
+    assert first.index == 1 and "roll_vertical" in first.states
     assert traj.link_rad[0, 3] == pytest.approx(-math.pi / 2)
     check_guarantees(traj.columns(), task)
 
@@ -311,5 +311,5 @@ def test_choices_name_fulcrums_by_their_csv_number():
     (and which MFP), not the file's 0-based key."""
     traj = plan(_edge_task("nearest"), verify=False)
     last = int(np.flatnonzero(traj.kind == "MFP")[-1]) + 1
-    where = traj.summary["choices"][0]["where"]
+    where = traj.summary.choices[0].where
     assert where.endswith(f"fulcrum {last} (MFP 2)") and "fulcrum[" not in where

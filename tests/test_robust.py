@@ -200,7 +200,7 @@ def test_theta_near_0_and_360(theta_deg):
 def test_zero_length_segment_same_orientation():
     task = paper_variant(*STILL, name="still.toml")
     traj = plan(task)
-    assert traj.summary["afp_divisions"][0]["n"] == 125  # the time term alone
+    assert traj.summary.afp_divisions[0].n == 125  # the time term alone
     assert np.abs(traj.position_m - [-0.6, 0.6, 1.0]).max() < 1e-12
     check_guarantees(traj.columns(), task)
 

@@ -404,10 +404,10 @@ def test_the_plans_summary_carries_its_feasibility():
     from irb6_plan.plan2 import plan
     from irb6_plan.task import load_task
 
-    f = plan(load_task(PAPER_PATH), verify=False).summary["feasibility"]
-    assert f["feasible"] is False
-    assert f["motor_velocity"]["peak_deg_s"][4] == pytest.approx(27252.608 / 0.008, rel=1e-6)
-    assert f["motor_velocity"]["ratio"][4] == pytest.approx(27252.608 / 0.008 / math.degrees(200), rel=1e-6)
+    f = plan(load_task(PAPER_PATH), verify=False).summary.feasibility
+    assert f.feasible is False
+    assert f.motor_velocity.peak_deg_s[4] == pytest.approx(27252.608 / 0.008, rel=1e-6)
+    assert f.motor_velocity.ratio[4] == pytest.approx(27252.608 / 0.008 / math.degrees(200), rel=1e-6)
 
 
 def test_a_slow_plan_is_feasible_and_strict_writes_it(tmp_path):

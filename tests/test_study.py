@@ -101,14 +101,14 @@ def test_every_cell_agrees_with_planning_that_placement_alone(study):
             assert row["error"].startswith(type(exc).__name__) or row["collisions"] > 0
             continue
         s = traj.summary
-        clean = (not traj.corrected.any() and s["singular_fulcrum_count"] == 0
-                 and not any(e["state"] == "theta5_window_jump" for e in s["singular_events"])
-                 and s["pinocchio"]["jacobian_singular_count"] == 0 and s["clearance"]["min_m"] > 0.01)
+        clean = (not traj.corrected.any() and s.singular_fulcrum_count == 0
+                 and not any(e.state == "theta5_window_jump" for e in s.singular_events)
+                 and s.pinocchio.jacobian_singular_count == 0 and s.clearance.min_m > 0.01)
         assert row["feasible"] == int(clean), cell
         assert row["fulcrums"] == len(traj)
         # min_sigma (analytic Jacobian w.r.t. the URDF angles) is Pinocchio's sigma_min.
         assert row["min_sigma"] == pytest.approx(float(np.min(traj.sigma_min)), abs=1e-9)
-        assert row["min_clearance_m"] == pytest.approx(s["clearance"]["min_m"], abs=1e-12)
+        assert row["min_clearance_m"] == pytest.approx(s.clearance.min_m, abs=1e-12)
         assert traj.sigma_min.min() > DEFAULT_SIGMA_TOL
 
 

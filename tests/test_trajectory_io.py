@@ -25,7 +25,7 @@ def test_write_then_read_gives_the_same_trajectory(tmp_path, traj, suffix):
     back = Trajectory.read(out)
     assert back.task == traj.task and back.task.source == traj.task.source
     assert back.task.tool == traj.task.tool and back.task.generation.dp_m == traj.task.generation.dp_m
-    assert back.summary["counts"] == traj.summary["counts"]
+    assert back.summary.counts == traj.summary.counts
     for f in fields(Trajectory):
         if f.name in ("task", "summary"):
             continue
@@ -106,3 +106,68 @@ def test_an_interrupted_overwrite_keeps_the_old_csv_and_its_sidecar(tmp_path, tr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv", "t.csv.meta.json"]
     monkeypatch.undo()
     assert len(Trajectory.read(out)) == len(traj)
+
+
+def _same(a, b, where="summary"):
+    """a and b equal record by record, field by field (NaN equal to NaN), and of the same types."""
+    import dataclasses
+    import math
+
+    assert type(a) is type(b), (where, type(a), type(b))
+    if dataclasses.is_dataclass(a):
+        for f in dataclasses.fields(a):
+            _same(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+    elif isinstance(a, tuple):
+        assert len(a) == len(b), where
+        for k, (x, y) in enumerate(zip(a, b, strict=True)):
+            _same(x, y, f"{where}[{k}]")
+    elif isinstance(a, float) and math.isnan(a):
+        assert math.isnan(b), where
+    else:
+        assert a == b, (where, a, b)
+
+
+@pytest.fixture(scope="module")
+def summaries(traj):
+    """Plans whose summaries between them fill every record: the paper's example (a window jump,
+    the other policy planned, a choice), the workcell (clearances), a corrected free plan without
+    the Pinocchio check (NaN and None fields), and one whose other window policy cannot be planned."""
+    from helpers import K_EULER, P_EULER, paper_variant
+
+    paper = plan(load_task("examples/paper_example.toml"))
+    cell = plan(load_task("examples/workcell_table.toml"))
+    free = plan(load_task("examples/correction_free.toml"), verify=False)
+    # l6 ≠ 0: rolling the other way plans; the jump leaves the tube (test_limits' case).
+    refused = plan(paper_variant(("l6 = 0.0", "l6 = 0.02"), (K_EULER, "orientation = { psi = 180.0 }"),
+                                 (P_EULER, "orientation = { psi = 0.0 }"),
+                                 ('singular = "nearest"', 'singular = "nearest"\nwindow = "stay"'), name="stay.toml"))
+    return {"mixed": traj, "paper": paper, "cell": cell, "free": free, "refused": refused}
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".json", ".npz"])
+def test_the_summary_reads_back_as_the_same_records(tmp_path, summaries, suffix):
+    from irb6_plan.summary import Summary, WindowAlternative, WindowAlternativeRefused, WindowJump
+
+    s = {k: v.summary for k, v in summaries.items()}
+    assert isinstance(s["paper"].window_alternative, WindowAlternative)
+    assert isinstance(s["refused"].window_alternative, WindowAlternativeRefused)
+    assert any(isinstance(e, WindowJump) for e in s["paper"].singular_events)
+    assert s["cell"].clearance is not None and s["free"].corrections and not s["free"].pinocchio.verified
+    for name, t in summaries.items():
+        out = tmp_path / f"{name}{suffix}"
+        t.write(out)
+        back = Trajectory.read(out).summary
+        assert isinstance(back, Summary)
+        _same(t.summary, back, name)
+
+
+def test_a_summary_with_an_unknown_key_is_not_read(tmp_path, traj):
+    import json
+
+    out = tmp_path / "t.json"
+    traj.write(out)
+    doc = json.loads(out.read_text())
+    doc["summary"]["counts"]["MFPs"] = 3
+    out.write_text(json.dumps(doc))
+    with pytest.raises(PlanError, match=r"not a trajectory written by irb6-plan .*unknown key 'MFPs'"):
+        Trajectory.read(out)

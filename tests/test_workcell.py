@@ -115,26 +115,26 @@ BALL_UNDER_P = '\n[[obstacle]]\nshape = "sphere"\nname = "ball"\nposition = [-0.
 def test_a_task_clear_of_an_obstacle_plans_with_its_clearances_reported():
     task = _task(BALL_UNDER_P.format(z=0.55), "clearance = 0.01")
     traj = plan(task)
-    c = traj.summary["clearance"]
-    assert c["min_m"] > 0.01 and c["motion_min_m"] > 0.01 and c["violations"] == []
-    assert traj.clearance_m.min() == pytest.approx(c["min_m"])
-    assert c["min_index"] == int(np.argmin(traj.clearance_m)) + 1
+    c = traj.summary.clearance
+    assert c.min_m > 0.01 and c.motion_min_m > 0.01 and c.violations == ()
+    assert traj.clearance_m.min() == pytest.approx(c.min_m)
+    assert c.min_index == int(np.argmin(traj.clearance_m)) + 1
     cols = traj.columns()
     assert list(cols)[-1] == "clearance_m"
     # Independent check of the smallest clearance: the wrist housing (a cylinder of radius
     # 0.045 m about the tilt axis, 0.1 m long) over the ball; by brute force on its surface.
-    k = c["min_index"] - 1
-    assert c["min_pair"][1] == "ball"
-    pose = Workcell(task).placements(traj.link_rad[k])[c["min_pair"][0]]
+    k = c.min_index - 1
+    assert c.min_pair[1] == "ball"
+    pose = Workcell(task).placements(traj.link_rad[k])[c.min_pair[0]]
     centre = np.array([-0.62, 0.6, 0.55])
     local = pose[:3, :3].T @ (centre - pose[:3, 3])
-    assert c["min_m"] <= np.linalg.norm(local) - 0.1 + 1e-9
+    assert c.min_m <= np.linalg.norm(local) - 0.1 + 1e-9
 
 
 def test_without_obstacles_the_csv_has_nan_clearance_and_the_summary_none():
     task = _task("")
     traj = plan(task, verify=False)
-    assert traj.summary["clearance"] is None
+    assert traj.summary.clearance is None
     assert np.isnan(traj.clearance_m).all()
 
 
@@ -158,8 +158,8 @@ def test_a_motion_through_an_obstacle_between_clear_fulcrums_is_found():
     with pytest.raises(CollisionError, match=r"the motion between fulcrums \d+ and \d+ .* obstacle 'plate'"):
         plan(t)
     rep = plan(t, on_collision="report", verify=False)
-    v = rep.summary["clearance"]["violations"]
-    assert v and v[0]["where"] == "motion"
+    v = rep.summary.clearance.violations
+    assert v and v[0].where == "motion"
     assert rep.clearance_m.min() > 0  # every fulcrum itself clear
 
 
@@ -281,8 +281,8 @@ def test_the_workcell_example_keeps_its_clearance_from_both_obstacles():
     task = load_task(PAPER_PATH.parent / "workcell_table.toml")
     assert task.obstacles and task.frame is not None and task.generation.clearance_m == 0.01
     traj = plan(task)
-    c = traj.summary["clearance"]
-    assert c["min_m"] > 0.01 and c["motion_min_m"] > 0.01 and c["tool_arm_min_m"] > 0.01
+    c = traj.summary.clearance
+    assert c.min_m > 0.01 and c.motion_min_m > 0.01 and c.tool_arm_min_m > 0.01
     cell = Workcell(task)
     near = {cell.obstacle_pairs[int(k)][1] for k in cell.distances(traj.link_rad).obstacle_pair}
     assert near == {"table", "pillar"}  # each obstacle is the nearest somewhere
@@ -333,5 +333,5 @@ def test_a_collision_names_the_obstacle_link_and_distance_of_its_own_fulcrum(tmp
     with pytest.raises(CollisionError, match=r"tool is [0-9.e-]+ m from obstacle 'blob'"):
         plan(task, verify=False)
     traj = plan(task, verify=False, on_collision="report")
-    vs = traj.summary["clearance"]["violations"]
-    assert len({v["distance_m"] for v in vs}) > 1 and any(v["pair"] == ["tool", "blob"] for v in vs)
+    vs = traj.summary.clearance.violations
+    assert len({v.distance_m for v in vs}) > 1 and any(v.pair == ("tool", "blob") for v in vs)

@@ -261,8 +261,8 @@ def bench_scale(sizes: list[int], dp_m: float) -> dict:
         dt_nover = time.perf_counter() - t1
         rows.append({"mfp": n_mfp, "fulcrums": len(traj), "time_s": dt, "time_unverified_s": dt_nover,
                      "peak_memory_mb": peak / 2**20, "us_per_fulcrum": dt / len(traj) * 1e6,
-                     "max_tube_distance_m": traj.summary["max_tube_distance_m"],
-                     "max_pinocchio_error_m": traj.summary["pinocchio"]["max_position_error_m"]})
+                     "max_tube_distance_m": traj.summary.max_tube_distance_m,
+                     "max_pinocchio_error_m": traj.summary.pinocchio.max_position_error_m})
     x = np.array([r["fulcrums"] for r in rows], dtype=float)
     y = np.array([r["time_s"] for r in rows])
     A = np.stack([np.ones_like(x), x], -1)

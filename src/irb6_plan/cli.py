@@ -159,7 +159,7 @@ def strict_failures(traj, feas) -> list[str]:
                    f"{ratio:.3g} x its limit at fulcrum {index}, t = {t:.6g} s)")
     if bool(np.any(traj.corrected)):
         out.append(f"{int(np.sum(traj.corrected))} fulcrum(s) were corrected into the working space")
-    df = traj.task.generation.df_deg
+    df = traj.task.effective_df_deg
     worst = float(np.rad2deg(np.max(traj.orientation_error_rad))) if len(traj) else 0.0
     if worst > df:
         k = int(np.argmax(traj.orientation_error_rad)) + 1
@@ -224,7 +224,7 @@ def cmd_servo(args) -> int:
     sp = servo(traj, period_s=args.period, timing=args.timing)
     sp.write(out)
     if not args.quiet:
-        print(f"plan: {len(traj)} fulcrums over {traj.summary['duration_s']:.6g} s")
+        print(f"plan: {len(traj)} fulcrums over {traj.summary.duration_s:.6g} s")
         print(format_feasibility(feasibility(traj)))
         print(format_servo_summary(sp.summary))
         print(f"wrote {out} ({len(sp)} setpoints)")
@@ -273,7 +273,7 @@ def cmd_dialog(args) -> int:
     traj = plan(task, chooser=ask_chooser(input, print))
     # The answers at singular states go into the task file, so that planning it again
     # gives this trajectory.
-    answers = tuple(c["chosen"] for c in traj.summary["choices"] if c["by"] == "user")
+    answers = tuple(c.chosen for c in traj.summary.choices if c.by == "user")
     task = replace(task, generation=replace(task.generation, choices=answers))
     atomic_write_text(tpath, task_to_toml(task))
     print(f"wrote task file {tpath}")

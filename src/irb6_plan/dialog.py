@@ -140,10 +140,10 @@ def _check_mfp(i: int, pos, t, ori, tool: Tool) -> str:
     """Why MFP i cannot be planned (the constraint equation, the working space), or ''."""
     from .errors import PlanError
     from .plan2.mfp import resolve_mfp
-    from .task import MainFulcrum, Orientation
+    from .task import DefinedOrientation, MainFulcrum, NondefinedOrientation
 
-    o = (Orientation(True, tuple(ori["euler"]), ori.get("frame", "cartesian")) if "euler" in ori
-         else Orientation(False, None, "cartesian", ori["psi"]))
+    o = (DefinedOrientation(tuple(ori["euler"]), ori.get("frame", "cartesian")) if "euler" in ori
+         else NondefinedOrientation(ori["psi"]))
     try:
         resolve_mfp(i, MainFulcrum(tuple(pos), t, o), tool, MFP_CHECK_TOL_M, f"MFP {i + 1}")
     except PlanError as exc:

@@ -19,6 +19,7 @@ the files speak degrees. ``toppra`` (and through it scipy) is imported inside th
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import math
@@ -33,6 +34,7 @@ from .errors import ServoError
 from .kinematics import forward_kinematics
 from .params import CONTROLLER_LIMITS, LIMITS, MotionLimits
 from .paths import SegmentPath
+from .summary import AccelerationPeaks, FeasibilityCheck, SpeedPeaks, WorstPeak
 
 __all__ = [
     "CONSTRAINT_NAMES",
@@ -183,18 +185,19 @@ class Feasibility:
         k, j = np.unravel_index(int(np.argmax(r)), r.shape)
         return QUANTITIES[k], int(j) + 1, float(r[k, j]), int(self.index[k, j]), float(self.t_s[k, j])
 
-    def as_dict(self) -> dict:
-        """For JSON and the summary, in file units (degrees)."""
+    def record(self) -> FeasibilityCheck:
+        """For the summary and JSON, in file units (degrees)."""
         q, axis, ratio, index, t = self.worst
-        out: dict = {"feasible": self.feasible,
-                     "worst": {"quantity": q, "axis": axis, "ratio": ratio, "index": index, "t_s": t}}
-        for k, name in enumerate(QUANTITIES):
-            unit = "deg_s" if name.endswith("velocity") else "deg_s2"
-            out[name] = {f"peak_{unit}": np.rad2deg(self.peak[k]).tolist(),
-                         f"limit_{unit}": np.rad2deg(self.limit[k]).tolist(),
-                         "ratio": self.ratio[k].tolist(), "index": self.index[k].astype(int).tolist(),
-                         "t_s": self.t_s[k].tolist()}
-        return out
+        deg, ratios = np.rad2deg, self.ratio
+        rows = [(tuple(deg(self.peak[k]).tolist()), tuple(deg(self.limit[k]).tolist()), tuple(ratios[k].tolist()),
+                 tuple(self.index[k].astype(int).tolist()), tuple(self.t_s[k].tolist()))
+                for k in range(len(QUANTITIES))]
+        return FeasibilityCheck(self.feasible, WorstPeak(q, axis, ratio, index, t), SpeedPeaks(*rows[0]),
+                                AccelerationPeaks(*rows[1]), SpeedPeaks(*rows[2]), AccelerationPeaks(*rows[3]))
+
+    def as_dict(self) -> dict:
+        """:meth:`record` as a dict (``dataclasses.asdict``), for JSON."""
+        return dataclasses.asdict(self.record())
 
 
 def feasibility(traj, limits: MotionLimits | None = None) -> Feasibility:

@@ -113,11 +113,11 @@ def evaluate_cell(task: Task, cell) -> dict:
     s = traj.summary
     sigma = _sigma_min_q(traj.link_rad, task.tool)
     singular = int(np.sum((singular_states(traj.link_rad) != 0) | (sigma < DEFAULT_SIGMA_TOL)))
-    clearance = s["clearance"]
+    clearance = s.clearance
     row.update(
         corrections=int(np.sum(traj.corrected)),
-        collisions=len(clearance["violations"]) if clearance else 0,
-        window_jumps=sum(1 for e in s["singular_events"] if e["state"] == "theta5_window_jump"),
+        collisions=len(clearance.violations) if clearance else 0,
+        window_jumps=sum(1 for e in s.singular_events if e.state == "theta5_window_jump"),
         min_sigma=float(sigma.min()),
         min_clearance_m=float(np.min(traj.clearance_m)) if clearance else math.nan,
         fulcrums=len(traj), singular_fulcrums=singular, error="")

@@ -20,6 +20,7 @@ import math
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import ClassVar, Literal, get_args
 
 from .errors import TaskError, escape
 from .kinematics import Tool
@@ -28,19 +29,28 @@ from .params import CONTROLLER_LIMITS, MotionLimits
 __all__ = [
     "FRAMES",
     "GENERATION_KINDS",
+    "DefinedOrientation",
+    "FrameName",
     "Generation",
+    "GenerationKind",
     "LIMIT_KEYS",
     "MainFulcrum",
+    "NondefinedOrientation",
     "OBSTACLE_ATTACHMENTS",
     "OBSTACLE_SHAPES",
     "Obstacle",
+    "ObstacleAttachment",
+    "ObstacleShape",
     "Orientation",
     "SHAPES",
     "SINGULAR_POLICIES",
+    "SegmentShape",
+    "SingularPolicy",
     "WINDOW_POLICIES",
     "Segment",
     "TOOL_RADIUS_M",
     "Task",
+    "WindowPolicy",
     "WorkpieceFrame",
     "load_task",
     "parse_task",
@@ -49,13 +59,20 @@ __all__ = [
     "validate_task",
 ]
 
-SHAPES = ("line", "cylindrical", "spherical")
-FRAMES = ("cartesian", "cylindrical", "spherical")
-GENERATION_KINDS = ("free", "rough", "accurate")
-SINGULAR_POLICIES = ("nearest", "first", "error")
-WINDOW_POLICIES = ("jump", "stay", "error")
-OBSTACLE_SHAPES = ("box", "sphere", "cylinder")
-OBSTACLE_ATTACHMENTS = ("base", "workpiece")
+SegmentShape = Literal["line", "cylindrical", "spherical"]
+FrameName = Literal["cartesian", "cylindrical", "spherical"]
+GenerationKind = Literal["free", "rough", "accurate"]
+SingularPolicy = Literal["nearest", "first", "error"]
+WindowPolicy = Literal["jump", "stay", "error"]
+ObstacleShape = Literal["box", "sphere", "cylinder"]
+ObstacleAttachment = Literal["base", "workpiece"]
+SHAPES = get_args(SegmentShape)
+FRAMES = get_args(FrameName)
+GENERATION_KINDS = get_args(GenerationKind)
+SINGULAR_POLICIES = get_args(SingularPolicy)
+WINDOW_POLICIES = get_args(WindowPolicy)
+OBSTACLE_SHAPES = get_args(ObstacleShape)
+OBSTACLE_ATTACHMENTS = get_args(ObstacleAttachment)
 TOOL_RADIUS_M = 0.008
 """Default radius [m] of the tool's collision cylinder (and of the tool drawn by the viewer)."""
 MIN_MFP, MAX_MFP = 2, 50
@@ -72,20 +89,35 @@ angle is reduced to one turn exactly (``math.fmod``); beyond it the reduction wo
 
 
 @dataclass(frozen=True)
-class Orientation:
-    """An MFP's orientation: ``defined`` Euler angles Φ, Θ, Ψ [deg] in a ``frame`` of Figure 1,
-    or ``nondefined`` with only Ψ [deg] set (Φ and Θ then follow the position). ``phi_auto``:
-    the file gave Φ as "auto" (Cartesian frame): Φ comes from the constraint equation and
-    ``euler_deg[0]`` is only a hint, the azimuth of the point."""
+class DefinedOrientation:
+    """A defined MFP orientation (``orientation = { euler = [...] }``): Euler angles Φ, Θ, Ψ
+    [deg] in a ``frame`` of Figure 1. ``phi_auto``: the file gave Φ as "auto" (Cartesian frame
+    only): Φ comes from the constraint equation and ``euler_deg[0]`` is only a hint, the azimuth
+    of the point."""
 
-    defined: bool
-    euler_deg: tuple[float, float, float] | None = None
-    frame: str = "cartesian"
-    psi_deg: float = 0.0
+    euler_deg: tuple[float, float, float]
+    frame: FrameName = "cartesian"
     phi_auto: bool = False
+    defined: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         _one_of("orientation.frame", self.frame, FRAMES)
+        if self.phi_auto and self.frame != "cartesian":
+            raise TaskError('Φ = "auto" is for Euler angles in the cartesian frame', key="orientation.euler",
+                            value=self.frame)
+
+
+@dataclass(frozen=True)
+class NondefinedOrientation:
+    """A nondefined MFP orientation (``orientation = { psi = ... }``): only Ψ [deg] is given; Φ
+    and Θ follow the position, and the task is planned with DF = 360° (the paper)."""
+
+    psi_deg: float
+    defined: ClassVar[bool] = False
+
+
+Orientation = DefinedOrientation | NondefinedOrientation
+"""An MFP's orientation: one of the two records (``isinstance`` tells which; so does ``.defined``)."""
 
 
 def _one_of(key: str, value, options) -> None:
@@ -105,14 +137,14 @@ class MainFulcrum:
 
     position_m: tuple[float, float, float]
     time_s: float
-    orientation: Orientation
+    orientation: DefinedOrientation | NondefinedOrientation
 
 
 @dataclass(frozen=True)
 class Segment:
     """The trajectory segment between two neighbouring MFPs: its shape and ΔT [s]."""
 
-    shape: str
+    shape: SegmentShape
     dt_s: float
 
     def __post_init__(self) -> None:
@@ -122,25 +154,27 @@ class Segment:
 
 @dataclass(frozen=True)
 class Generation:
-    """Generation parameters: kind, DP [m], DF and DFW [deg], policy and bounds.
+    """Generation parameters: kind, DP [m], DF and DFW [deg], policy and bounds, as the file's
+    ``[generation]`` table gives them (a key the file may leave out is None here).
 
-    ``df_deg_given`` is what the file said; ``df_deg`` is what the planner uses (the paper sets
-    DF = 360° when an orientation is nondefined). ``window`` is the policy where the roll would
-    cross the Θ'5 window's edge: ``jump`` (the paper's behaviour), ``stay`` (roll the other way
-    round, inside the window) or ``error``. ``max_correction_m`` [m] (None: unbounded) stops a
-    run whose largest working-space correction exceeds it. ``choices`` answers the singular-state
-    questions in the order they are asked (what the dialog's user chose), before the policies.
+    ``df_deg`` is the file's DF; the planner uses :attr:`Task.effective_df_deg` (360° where an
+    orientation is nondefined, as the paper says). ``constraint_tol_m`` is the file's
+    ``constraint_tol`` (None: DP/2, :attr:`effective_constraint_tol_m`). ``window`` is the
+    policy where the roll would cross the Θ'5 window's edge: ``jump`` (the paper's behaviour),
+    ``stay`` (roll the other way round, inside the window) or ``error``. ``max_correction_m``
+    [m] (None: unbounded) stops a run whose largest working-space correction exceeds it.
+    ``choices`` answers the singular-state questions in the order they are asked (what the
+    dialog's user chose), before the policies.
     """
 
-    kind: str
+    kind: GenerationKind
     dp_m: float
     df_deg: float
     dfw_deg: float | None
-    singular: str = "nearest"
+    singular: SingularPolicy = "nearest"
     max_fulcrums: int = DEFAULT_MAX_FULCRUMS
     constraint_tol_m: float | None = None
-    df_deg_given: float | None = None
-    window: str = "jump"
+    window: WindowPolicy = "jump"
     max_correction_m: float | None = None
     choices: tuple[int, ...] = ()
     clearance_m: float = 0.0
@@ -161,7 +195,7 @@ class Generation:
             _positive("generation.DFW", self.dfw_deg)
 
     @property
-    def constraint_tolerance_m(self) -> float:
+    def effective_constraint_tol_m(self) -> float:
         """Largest constraint residual accepted at an MFP [m]: the key or DP/2 (the tube radius)."""
         return self.constraint_tol_m if self.constraint_tol_m is not None else self.dp_m / 2
 
@@ -184,14 +218,14 @@ class Obstacle:
     frame (``attached = "base"``) or in the workpiece frame (``"workpiece"``: it moves with
     the workpiece, in the placement study too)."""
 
-    shape: str
+    shape: ObstacleShape
     position_m: tuple[float, float, float]
     rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     size_m: tuple[float, float, float] | None = None
     radius_m: float | None = None
     length_m: float | None = None
     name: str = ""
-    attached: str = "base"
+    attached: ObstacleAttachment = "base"
 
 
 @dataclass(frozen=True)
@@ -211,6 +245,14 @@ class Task:
     """The workpiece frame (``[frame]``); None: the MFPs are given in the base frame."""
     tool_radius_m: float = TOOL_RADIUS_M
     """Radius [m] of the tool's collision cylinder, flange to tool point (``tool.radius``)."""
+
+    @property
+    def effective_df_deg(self) -> float:
+        """The DF [deg] the planner uses: 360 where any MFP's orientation is nondefined (the paper
+        "arbitrarily accepts DF = 360°"), else the file's ``generation.df_deg``."""
+        if any(isinstance(f.orientation, NondefinedOrientation) for f in self.fulcrums):
+            return 360.0
+        return self.generation.df_deg
 
 
 # --------------------------------------------------------------------------- helpers
@@ -317,7 +359,6 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
     if not MIN_MFP <= len(fl) <= MAX_MFP:
         rd.fail("fulcrum", f"{len(fl)} fulcrums", f"a task needs {MIN_MFP} to {MAX_MFP} main fulcrums")
     fulcrums = []
-    any_nondefined = False
     for i, f in enumerate(fl):
         p = f"fulcrum[{i}]"
         rd.table(f, p, {"position", "T", "orientation"}, {"position", "T", "orientation"})
@@ -339,11 +380,10 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
                 rd.fail(f"{p}.orientation.euler", raw, 'Φ = "auto" is for Euler angles in the cartesian frame')
             if auto:
                 e = (math.degrees(math.atan2(pos[1], pos[0])), *e[1:])
-            ori = Orientation(True, e, frame, phi_auto=auto)
+            ori = DefinedOrientation(e, frame, phi_auto=auto)
         elif "psi" in o:
             rd.table(o, f"{p}.orientation", {"psi"}, {"psi"})
-            ori = Orientation(False, None, "cartesian", rd.angle(o, "psi", f"{p}.orientation.psi"))
-            any_nondefined = True
+            ori = NondefinedOrientation(rd.angle(o, "psi", f"{p}.orientation.psi"))
         else:
             rd.fail(f"{p}.orientation", o, "needs 'euler' (defined) or 'psi' (nondefined)")
         if fulcrums and not t > fulcrums[-1].time_s:
@@ -393,10 +433,8 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
         rd.fail("generation.choices", choices, "must be a list of alternative numbers (integers 0..99), "
                 "one per singular-state question in the order they are asked")
     clearance = rd.number(g, "clearance", "generation.clearance", nonneg=True, default=0.0)
-    generation = Generation(
-        kind, dp, 360.0 if any_nondefined else df, dfw, policy, maxf, ctol, df_deg_given=df,
-        window=window, max_correction_m=max_corr, choices=tuple(choices), clearance_m=clearance,
-    )
+    generation = Generation(kind, dp, df, dfw, policy, maxf, ctol, window=window, max_correction_m=max_corr,
+                            choices=tuple(choices), clearance_m=clearance)
     return Task(tool, generation, tuple(fulcrums), tuple(segments), source, limits=_parse_limits(rd, data),
                 obstacles=_parse_obstacles(rd, data), frame=_parse_frame(rd, data), tool_radius_m=tool_radius)
 
@@ -516,7 +554,7 @@ def task_data(task: Task) -> dict:
     """The task as the dict its TOML file parses to (degrees, as in files), values unchanged."""
     g = task.generation
     gen = {"kind": g.kind, "DP": _plain(g.dp_m),
-           "DF": _plain(g.df_deg_given if g.df_deg_given is not None else g.df_deg),
+           "DF": _plain(g.df_deg),
            "singular": g.singular, "max_fulcrums": _plain(g.max_fulcrums), "window": g.window,
            "choices": [_plain(c) for c in g.choices]}
     if g.dfw_deg is not None:
@@ -530,7 +568,7 @@ def task_data(task: Task) -> dict:
     fulcrums = []
     for f in task.fulcrums:
         o = f.orientation
-        if o.defined:
+        if isinstance(o, DefinedOrientation):
             ori = {"euler": [_plain(x) for x in o.euler_deg], "frame": o.frame}
             if o.phi_auto:
                 ori["euler"][0] = "auto"
@@ -603,7 +641,7 @@ def task_to_toml(task: Task) -> str:
         "[generation]",
         f'kind = "{g.kind}"',
         f"DP = {_fmt(g.dp_m)}       # m",
-        f"DF = {_fmt(g.df_deg_given if g.df_deg_given is not None else g.df_deg)}       # deg",
+        f"DF = {_fmt(g.df_deg)}       # deg",
     ]
     if g.dfw_deg is not None:
         lines.append(f"DFW = {_fmt(g.dfw_deg)}      # deg")
@@ -639,7 +677,7 @@ def task_to_toml(task: Task) -> str:
         lines += ["", "[[fulcrum]]", f"position = [{', '.join(_fmt(v) for v in f.position_m)}]   # m",
                   f"T = {_fmt(f.time_s)}   # s"]
         o = f.orientation
-        if o.defined:
+        if isinstance(o, DefinedOrientation):
             frame = "" if o.frame == "cartesian" else f', frame = "{o.frame}"'
             vals = ['"auto"' if o.phi_auto else _fmt(o.euler_deg[0])] + [_fmt(v) for v in o.euler_deg[1:]]
             lines.append(f"orientation = {{ euler = [{', '.join(vals)}]{frame} }}   # deg")

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import params
-from .task import MainFulcrum, Obstacle, Orientation, Task, WorkpieceFrame
+from .task import DefinedOrientation, MainFulcrum, Obstacle, Task, WorkpieceFrame
 
 __all__ = [
     "ARM_BODIES",
@@ -85,14 +85,14 @@ def fulcrums_in_base(task: Task, frame: WorkpieceFrame | None = None) -> tuple[M
     for f in task.fulcrums:
         p = T[:3, :3] @ np.array(f.position_m) + T[:3, 3]
         o = f.orientation
-        if o.defined and o.frame == "cartesian":
+        if isinstance(o, DefinedOrientation) and o.frame == "cartesian":
             e = np.deg2rad(np.array(o.euler_deg))
             yaw = math.atan2(T[1, 0], T[0, 0])
             R = T[:3, :3] @ euler_zyz_to_matrix(e)
             e_base = np.rad2deg(matrix_to_euler_zyz(R, reference=e + np.array([yaw, 0.0, 0.0])))
             if o.phi_auto:
                 e_base[0] = math.degrees(math.atan2(p[1], p[0]))
-            o = Orientation(True, tuple(float(v) for v in e_base), "cartesian", o.psi_deg, o.phi_auto)
+            o = DefinedOrientation(tuple(float(v) for v in e_base), "cartesian", o.phi_auto)
         out.append(MainFulcrum(tuple(float(v) for v in p), f.time_s, o))
     return tuple(out)
 

@@ -20,9 +20,21 @@ from ..errors import CollisionError, CorrectionError, FulcrumBoundError, PlanErr
 from ..kinematics import SingularState, singular_states
 from ..params import HOME_LINK_DEG, LIMITS
 from ..paths import SegmentPath
+from ..report import build_summary
 from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, rotation_angle, wrap_angle
+from ..summary import (
+    KIND_AFP,
+    KIND_AIFP,
+    KIND_MFP,
+    Clearance,
+    SegmentDivision,
+    Violation,
+    WindowAlternative,
+    WindowAlternativeRefused,
+    WindowCrossing,
+)
 from ..task import Task
-from ..trajectory import KIND_AFP, KIND_AIFP, KIND_MFP, Trajectory, build_summary
+from ..trajectory import Trajectory
 from .aifp import initial_divisions_accurate, initial_divisions_rough, subdivide
 from .mfp import ResolvedMFP, resolve_mfp
 from .segment import SegmentJob, SegmentResult, plan_segment, several_solutions
@@ -43,8 +55,8 @@ class _Run:
     chooser: Chooser | None
     replay: list[int]
     choices: list[Choice] = field(default_factory=list)
-    divisions: list[dict] = field(default_factory=list)
-    windows: list = field(default_factory=list)
+    divisions: list[SegmentDivision] = field(default_factory=list)
+    windows: list[WindowCrossing] = field(default_factory=list)
 
     @property
     def src(self) -> str:
@@ -105,18 +117,17 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     check_corrections(run, main)
     table, aifp_info = insert_aifps(run, main, mfps)
     check_timestamps(task, table.t_s, table.segment)
-    clearance = check_collisions(run, table, on_collision) if task.obstacles else None
+    fulcrum_clearance_m, clearance = (check_collisions(run, table, on_collision) if task.obstacles
+                                      else (np.full(len(table), np.nan), None))
     arrays = verify_table(table, task, verify)
-    arrays["clearance_m"] = (clearance.pop("fulcrum_m") if clearance is not None
-                             else np.full(len(table), np.nan))
+    arrays["clearance_m"] = fulcrum_clearance_m
     window_alt = _window_alternative(task, run) if (alternatives and run.windows) else None
-    summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt)
-    summary["feasibility"] = _feasibility(task, arrays)
-    summary["clearance"] = clearance
+    summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt,
+                            _feasibility(task, arrays), clearance)
     return Trajectory(task=task, summary=summary, **arrays)
 
 
-def _feasibility(task: Task, arrays: dict) -> dict:
+def _feasibility(task: Task, arrays: dict):
     """Each axis's peak speed and acceleration at the task's own times against the limits
     (:func:`irb6_plan.servo.feasibility`), for the summary."""
     from types import SimpleNamespace
@@ -125,7 +136,7 @@ def _feasibility(task: Task, arrays: dict) -> dict:
 
     view = SimpleNamespace(task=task, t_s=arrays["t_s"], actuator_rad=arrays["actuator_rad"],
                            link_rad=arrays["link_rad"])
-    return feasibility(view).as_dict()
+    return feasibility(view).record()
 
 
 # ----------------------------------------------------------------------------- stages
@@ -136,8 +147,8 @@ def resolve_mfps(run: _Run) -> list[ResolvedMFP]:
     from ..workcell import fulcrums_in_base
 
     g = run.task.generation
-    return [resolve_mfp(i, f, run.task.tool, g.constraint_tolerance_m, f"{run.src}: fulcrum[{i}]",
-                        np.deg2rad(g.df_deg))
+    return [resolve_mfp(i, f, run.task.tool, g.effective_constraint_tol_m, f"{run.src}: fulcrum[{i}]",
+                        np.deg2rad(run.task.effective_df_deg))
             for i, f in enumerate(fulcrums_in_base(run.task))]
 
 
@@ -172,7 +183,7 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
     for i, seg in enumerate(task.segments):
         a, b = mfps[i], mfps[i + 1]
         job = SegmentJob(i, SegmentPath(seg.shape, a.position_m, b.position_m), a, b, seg.dt_s, task.tool, theta,
-                         g.kind, g.dp_m, np.deg2rad(g.df_deg), g.window, g.max_fulcrums, total, run.src)
+                         g.kind, g.dp_m, np.deg2rad(task.effective_df_deg), g.window, g.max_fulcrums, total, run.src)
         res = plan_segment(job, run.ask)
         if res.window is not None:
             run.windows.append(res.window)
@@ -207,13 +218,14 @@ def check_corrections(run: _Run, main: FulcrumTable) -> None:
             f"{limit:g} m ({int(main.corrected.sum())} fulcrums corrected)")
 
 
-def check_collisions(run: _Run, table: FulcrumTable, on_collision: str = "error") -> dict:
+def check_collisions(run: _Run, table: FulcrumTable, on_collision: str = "error") -> tuple[np.ndarray, Clearance]:
     """Every fulcrum and the motion between neighbouring fulcrums (linear in actuator
     coordinates) against the obstacles and ``generation.clearance``, certified
     (:func:`irb6_plan.workcell.check_motion`). A violation stops the run
     (:class:`CollisionError`, naming the obstacle, the link and the time) unless
     ``on_collision`` is "report". Fulcrums are not moved around obstacles: the corrections of
-    the joint limits know nothing of them (docs/workcell.md)."""
+    the joint limits know nothing of them (docs/workcell.md). Returns each fulcrum's clearance
+    [m] (n,) and the summary's record of them."""
     from ..workcell import Workcell, check_motion
 
     task = run.task
@@ -230,20 +242,22 @@ def check_collisions(run: _Run, table: FulcrumTable, on_collision: str = "error"
     k = int(np.argmin(fd.obstacle_m))
     kt = int(np.argmin(fd.tool_arm_m))
     m = int(np.argmin(mc.interval_lower_m)) if len(mc.interval_lower_m) else None
-    return {
-        "fulcrum_m": fd.obstacle_m,
-        "clearance_m": c,
-        "min_m": float(fd.obstacle_m[k]), "min_index": k + 1, "min_t_s": float(table.t_s[k]),
-        "min_pair": list(cell.obstacle_pairs[int(fd.obstacle_pair[k])]),
-        "motion_min_m": float(mc.interval_lower_m[m]) if m is not None else None,
-        "motion_min_between": [m + 1, m + 2] if m is not None else None,
-        "tool_arm_min_m": float(fd.tool_arm_m[kt]) if cell.tool_arm_pairs else None,
-        "tool_arm_min_index": kt + 1 if cell.tool_arm_pairs else None,
-        "tool_arm_min_pair": list(cell.tool_arm_pairs[int(fd.tool_arm_pair[kt])]) if cell.tool_arm_pairs else None,
-        "radii_m_per_rad": cell.radii_m_per_rad.tolist(),
-        "evaluations": mc.evaluations,
-        "violations": [dict(v, rows=[r + 1 for r in v["rows"]]) for v in mc.violations],
-    }
+    arm = bool(cell.tool_arm_pairs)
+    return fd.obstacle_m, Clearance(
+        clearance_m=c,
+        min_m=float(fd.obstacle_m[k]), min_index=k + 1, min_t_s=float(table.t_s[k]),
+        min_pair=tuple(cell.obstacle_pairs[int(fd.obstacle_pair[k])]),
+        motion_min_m=float(mc.interval_lower_m[m]) if m is not None else None,
+        motion_min_between=(m + 1, m + 2) if m is not None else None,
+        tool_arm_min_m=float(fd.tool_arm_m[kt]) if arm else None,
+        tool_arm_min_index=kt + 1 if arm else None,
+        tool_arm_min_pair=tuple(cell.tool_arm_pairs[int(fd.tool_arm_pair[kt])]) if arm else None,
+        radii_m_per_rad=tuple(cell.radii_m_per_rad.tolist()),
+        evaluations=mc.evaluations,
+        violations=tuple(Violation(v["where"], tuple(r + 1 for r in v["rows"]), v["t_s"],
+                                   None if v["pair"] is None else tuple(v["pair"]), v.get("against"),
+                                   v["distance_m"], v["certified"]) for v in mc.violations),
+    )
 
 
 def _describe_violation(table: FulcrumTable, v: dict, clearance: float) -> str:
@@ -360,7 +374,7 @@ def _chord_distance(table: FulcrumTable, aifp: np.ndarray) -> np.ndarray:
     return distance_to_chord(table.position_m[rows], table.position_m[before], table.position_m[after])
 
 
-def _window_alternative(task: Task, run: _Run) -> dict:
+def _window_alternative(task: Task, run: _Run) -> WindowAlternative | WindowAlternativeRefused:
     """What the other Θ'5 window policy would give: its fulcrum count and Θ'5 range, or why
     it cannot be planned."""
     chosen = {w.chosen for w in run.windows}
@@ -369,10 +383,9 @@ def _window_alternative(task: Task, run: _Run) -> dict:
     try:
         alt = plan(alt_task, verify=False, alternatives=False)
     except PlanError as exc:
-        return {"window": other, "planned": False, "reason": str(exc)}
+        return WindowAlternativeRefused(other, str(exc))
     link5 = np.rad2deg(alt.link_rad[:, 4])
-    return {"window": other, "planned": True, "fulcrums": len(alt),
-            "theta5_range_deg": [float(link5.min()), float(link5.max())],
-            "act5_range_deg": [float(np.rad2deg(alt.actuator_rad[:, 4].min())),
-                               float(np.rad2deg(alt.actuator_rad[:, 4].max()))]}
+    return WindowAlternative(other, len(alt), (float(link5.min()), float(link5.max())),
+                             (float(np.rad2deg(alt.actuator_rad[:, 4].min())),
+                              float(np.rad2deg(alt.actuator_rad[:, 4].max()))))
 

@@ -19,13 +19,14 @@ from ..kinematics import Tool, inverse_kinematics, nearest_admissible
 from ..params import LIMITS
 from ..paths import SegmentPath
 from ..rotations import matrix_to_euler_zyz
+from ..summary import DivisionTerms, Refinements, SegmentDivision, WindowCrossing
 from .afp import AFPDivision, afp_divisions, afp_external, euler_steps_exceed, euler_travel
 from .aifp import probe_tube
 from .mfp import ResolvedMFP, pose_matrix
 from .workspace import SingularQuestion, nearest_solution
 
-__all__ = ["JUMP_RAD", "MAX_HALVINGS", "WINDOW_OPTIONS", "Samples", "SegmentJob", "SegmentResult", "WindowDecision",
-           "plan_segment", "several_solutions"]
+__all__ = ["JUMP_RAD", "MAX_HALVINGS", "WINDOW_OPTIONS", "Samples", "SegmentJob", "SegmentResult", "plan_segment",
+           "several_solutions"]
 
 MAX_HALVINGS = 30
 """How often an AFP interval may be halved (continuity, Euler steps, the tube) [count]."""
@@ -88,23 +89,10 @@ class Samples:
 
 
 @dataclass(frozen=True)
-class WindowDecision:
-    """Where the roll would cross the Θ'5 window's edge in a segment, and what was done."""
-
-    segment: int
-    t_s: tuple[float, float]
-    chosen: str
-    by: str
-    link5_jump_deg: tuple[float, float]
-    stay_possible: bool
-    stay_reason: str
-
-
-@dataclass(frozen=True)
 class SegmentResult:
     samples: Samples
-    division: dict
-    window: WindowDecision | None
+    division: SegmentDivision
+    window: WindowCrossing | None
 
 
 def _span(t0: float, t1: float | None) -> str:
@@ -213,7 +201,7 @@ def _other_way(job: SegmentJob, travel) -> tuple[np.ndarray, AFPDivision, Sample
     return (*best, "")
 
 
-def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[WindowDecision, tuple]:
+def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[WindowCrossing, tuple]:
     """Announce the window crossing, offer jump / stay / stop, and apply the answer."""
     k = int(_window_crossings(sm)[0])
     t0, t1 = float(sm.t_s[k]), float(sm.t_s[k + 1])
@@ -241,7 +229,7 @@ def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[Wind
             f"a full circle) and {who}; alternatives: 'jump' (the paper's behaviour)"
             + (", 'stay' (roll the other way round)" if stay_ok else f" ('stay' is impossible: {reason})"),
             where=where, alternatives=question.alternatives[:2])
-    decision = WindowDecision(job.index, (t0, t1), chosen, by, jump, stay_ok, reason)
+    decision = WindowCrossing(job.index, (t0, t1), chosen, by, jump, stay_ok, reason)
     if chosen == "stay":
         return decision, (alt, alt_div, alt_sm)
     return decision, (travel, div, sm)
@@ -262,7 +250,7 @@ def _criteria(job: SegmentJob, sm: Samples) -> dict[str, np.ndarray]:
     return out
 
 
-def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: WindowDecision | None):
+def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: WindowCrossing | None):
     """Halve intervals until no criterion asks for it; an interval that cannot shrink further
     is a discontinuous correction (CorrectionError) or a tube that cannot be kept (TubeError);
     Euler steps that do not shrink (Φ turning half round) are counted and left."""
@@ -305,7 +293,7 @@ def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int) -> None:
         f"fulcrum spacing removes; {why}")
 
 
-def _raise_tube(job: SegmentJob, sm: Samples, k: int, window: WindowDecision | None) -> None:
+def _raise_tube(job: SegmentJob, sm: Samples, k: int, window: WindowCrossing | None) -> None:
     hint = ""
     if window is not None and window.chosen == "jump" and job.tool.l6 != 0:
         hint = ("; the Θ'5 window jump swings the tool point round the roll axis by l6: "
@@ -328,9 +316,8 @@ def plan_segment(job: SegmentJob, ask) -> SegmentResult:
     if len(_window_crossings(sm)):
         window, (travel, div, sm) = _decide_window(job, travel, div, sm, ask)
     sm, counts = _refine(job, div, travel, sm, window)
-    division = {"segment": job.index, "shape": job.path.shape, "n": div.n, "limiting": div.limiting,
-                "terms": div.terms, "length_m": job.path.length_m, "refinements": counts,
-                "n_final": len(sm.f) - 1}
+    division = SegmentDivision(job.index, job.path.shape, div.n, div.limiting, DivisionTerms(**div.terms),
+                               job.path.length_m, Refinements(**counts), len(sm.f) - 1)
     return SegmentResult(sm, division, window)
 
 

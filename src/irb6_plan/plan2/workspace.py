@@ -9,6 +9,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import SingularStateError
+from ..summary import SingularChoice
 
 __all__ = ["Choice", "SingularQuestion", "choose_solution", "nearest_solution"]
 
@@ -46,14 +47,14 @@ class Choice:
     mfp: int | None = None
     """The MFP (0-based, as the task file's ``fulcrum[i]``) where the choice was made, if at one."""
 
-    def as_dict(self, mfp_index: dict[int, int] | None = None) -> dict:
+    def record(self, mfp_index: dict[int, int] | None = None) -> SingularChoice:
         """As the summary records it; ``mfp_index`` (MFP -> its 1-based CSV fulcrum number) puts
         the CSV's number in ``where`` (the only numbering the summary and the messages use)."""
         where = self.where
         if self.mfp is not None and mfp_index:
             where = where.replace(f"fulcrum[{self.mfp}]", f"fulcrum {mfp_index[self.mfp]} (MFP {self.mfp + 1})")
-        return {"where": where, "states": self.states, "alternatives_deg": self.alternatives_deg,
-                "chosen": self.chosen, "by": self.by}
+        return SingularChoice(where, tuple(self.states), tuple(tuple(a) for a in self.alternatives_deg),
+                              self.chosen, self.by)
 
 
 def nearest_solution(alternatives: np.ndarray, previous: np.ndarray) -> np.ndarray:

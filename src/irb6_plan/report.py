@@ -1,0 +1,273 @@
+"""The run's report: :func:`build_summary` makes the :class:`~irb6_plan.summary.Summary` of a
+plan from its arrays and the planner's records, once; :func:`format_summary` prints it as the
+command line does."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .kinematics import SingularState
+from .summary import (
+    KIND_AFP,
+    KIND_AIFP,
+    KIND_MFP,
+    AIFPDivisions,
+    Clearance,
+    Correction,
+    Counts,
+    FeasibilityCheck,
+    MFPConstraint,
+    PinocchioCheck,
+    SegmentDivision,
+    SingularEvent,
+    SingularFulcrum,
+    Summary,
+    WindowAlternative,
+    WindowAlternativeRefused,
+    WindowCrossing,
+    WindowJump,
+)
+
+__all__ = ["CORRECTIONS_SHOWN", "SINGULAR_LISTED", "build_summary", "format_clearance", "format_corrections",
+           "format_summary", "format_window"]
+
+SINGULAR_LISTED = 200
+"""How many fulcrums at a singular state the summary lists (the count is always complete)."""
+CORRECTIONS_SHOWN = 10
+"""How many corrections the printed summary tabulates (the largest; the count is complete)."""
+
+
+def _f(x) -> float:
+    return float(x) if np.isfinite(x) else float("nan")
+
+
+def _corrections(arrays: dict) -> tuple[Correction, ...]:
+    """Every corrected fulcrum, the largest correction first (1-based CSV fulcrum numbers)."""
+    from .params import LIMITS
+
+    rows = np.flatnonzero(arrays["corrected"])
+    link = arrays["link_rad"]
+    at_limit = (np.abs(link - LIMITS.lower_array) < 1e-9) | (np.abs(link - LIMITS.upper_array) < 1e-9)
+    out = [Correction(int(j + 1), str(arrays["kind"][j]), int(arrays["segment"][j]), _f(arrays["t_s"][j]),
+                      _f(arrays["correction_m"][j]), _f(np.rad2deg(arrays["turned_rad"][j])),
+                      tuple(int(k) + 1 for k in np.flatnonzero(at_limit[j]))) for j in rows]
+    return tuple(sorted(out, key=lambda c: -c.moved_m))
+
+
+def _events(arrays: dict) -> tuple[SingularEvent, ...]:
+    """States passed between neighbouring fulcrums: roll vertical, Θ'5 window jumps."""
+    kind, link, t = arrays["kind"], arrays["link_rad"], arrays["t_s"]
+    events: list[SingularEvent] = []
+    c4 = np.cos(link[:, 3])
+    for j in np.flatnonzero(np.sign(c4[:-1]) * np.sign(c4[1:]) < 0):
+        events.append(SingularEvent("roll_vertical", (int(j + 1), int(j + 2)), (_f(t[j]), _f(t[j + 1]))))
+    main = np.flatnonzero(kind != KIND_AIFP)
+    d5 = np.diff(link[main, 4])
+    act5 = arrays["actuator_rad"][:, 4]
+    for k in np.flatnonzero(np.abs(d5) > np.pi):
+        a, b = main[k], main[k + 1]
+        events.append(WindowJump("theta5_window_jump", (int(a + 1), int(b + 1)), (_f(t[a]), _f(t[b])),
+                                 (_f(np.rad2deg(link[a, 4])), _f(np.rad2deg(link[b, 4]))),
+                                 (_f(np.rad2deg(act5[a])), _f(np.rad2deg(act5[b])))))
+    return tuple(events)
+
+
+def _singular_fulcrums(arrays: dict, rows: np.ndarray) -> tuple[SingularFulcrum, ...]:
+    return tuple(SingularFulcrum(int(j + 1), str(arrays["kind"][j]), _f(arrays["t_s"][j]),
+                                 tuple(SingularState.describe(int(arrays["states"][j]))),
+                                 tuple(np.round(np.rad2deg(arrays["link_rad"][j]), 9).tolist()))
+                 for j in rows[:SINGULAR_LISTED])
+
+
+def _pinocchio(arrays: dict) -> PinocchioCheck:
+    from .pinocchio_model import DEFAULT_SIGMA_TOL
+
+    sig = arrays["sigma_min"]
+    verified = bool(np.isfinite(arrays["pinocchio_position_error_m"]).any())
+    some_sigma = bool(np.isfinite(sig).any())
+    return PinocchioCheck(
+        verified=verified,
+        max_position_error_m=_f(np.nanmax(arrays["pinocchio_position_error_m"])) if verified else float("nan"),
+        max_orientation_error_deg=(_f(np.rad2deg(np.nanmax(arrays["pinocchio_orientation_error_rad"])))
+                                   if verified else float("nan")),
+        min_sigma=_f(np.nanmin(sig)) if some_sigma else float("nan"),
+        min_sigma_index=int(np.nanargmin(sig) + 1) if some_sigma else None,
+        jacobian_singular_count=int(np.sum(sig < DEFAULT_SIGMA_TOL)),
+        jacobian_singular_fulcrums=tuple(int(j + 1) for j in np.flatnonzero(sig < DEFAULT_SIGMA_TOL)
+                                         [:SINGULAR_LISTED]))
+
+
+def _aifp_divisions(aifp_info: dict | None) -> AIFPDivisions | None:
+    if aifp_info is None:
+        return None
+    n0, n1 = aifp_info["initial_N"], aifp_info["final_N"]
+    return AIFPDivisions(int(len(n1)), int(np.sum(n0)), int(np.sum(n1)), int(np.sum(n1 > n0)),
+                         int(np.max(n1)) if len(n1) else 0)
+
+
+def build_summary(task, arrays: dict, mfps, divisions: list[SegmentDivision], choices, aifp_info: dict | None,
+                  windows: list[WindowCrossing], window_alt: WindowAlternative | WindowAlternativeRefused | None,
+                  feasibility: FeasibilityCheck, clearance: Clearance | None) -> Summary:
+    """The run's summary: counts, errors, corrections, singular states and choices, Pinocchio,
+    the feasibility and the clearances. ``arrays`` are the trajectory's; ``mfps`` the resolved
+    MFPs; ``choices`` the planner's :class:`~irb6_plan.plan2.workspace.Choice` records."""
+    kind = arrays["kind"]
+    aifp = kind == KIND_AIFP
+    mfp_rows = np.flatnonzero(kind == KIND_MFP)
+    mfp_index = {k: int(r) + 1 for k, r in enumerate(mfp_rows)}
+    singular_rows = np.flatnonzero(arrays["states"] != 0)
+    ori = arrays["orientation_error_rad"]
+    corrections = _corrections(arrays)
+    g = task.generation
+    return Summary(
+        task=task.source,
+        generation=g.kind,
+        counts=Counts(*(int(np.sum(kind == k)) for k in (KIND_MFP, KIND_AFP, KIND_AIFP)), len(kind)),
+        DP_m=g.dp_m,
+        DF_deg=task.effective_df_deg,
+        DF_deg_given=g.df_deg,
+        DFW_deg=g.dfw_deg,
+        window=g.window,
+        duration_s=_f(arrays["t_s"][-1] - arrays["t_s"][0]),
+        max_path_distance_m=_f(np.max(arrays["path_distance_m"])),
+        max_tube_distance_m=_f(np.max(arrays["tube_distance_m"][aifp])) if aifp.any() else None,
+        max_orientation_error_deg=_f(np.rad2deg(np.max(ori[aifp]))) if aifp.any() else None,
+        max_orientation_error_index=int(np.flatnonzero(aifp)[np.argmax(ori[aifp])] + 1) if aifp.any() else None,
+        afp_divisions=tuple(divisions),
+        aifp_divisions=_aifp_divisions(aifp_info),
+        mfp_constraint=tuple(MFPConstraint(m.number, int(row + 1), float(m.residual_m),
+                                           float(np.rad2deg(m.phi_change_rad)))
+                             for m, row in zip(mfps, mfp_rows, strict=True)),
+        corrections_count=len(corrections),
+        max_correction_m=corrections[0].moved_m if corrections else 0.0,
+        corrections=corrections,
+        window_crossings=tuple(windows),
+        window_alternative=window_alt,
+        singular_events=_events(arrays),
+        singular_fulcrum_count=int(len(singular_rows)),
+        singular_fulcrums=_singular_fulcrums(arrays, singular_rows),
+        choices=tuple(c.record(mfp_index) for c in choices),
+        pinocchio=_pinocchio(arrays),
+        feasibility=feasibility,
+        clearance=clearance,
+    )
+
+
+# ----------------------------------------------------------------------------- the printed summary
+
+
+def _jump_note(summary: Summary) -> str:
+    k = summary.max_orientation_error_index
+    for e in summary.singular_events:
+        if isinstance(e, WindowJump) and e.between[0] < k < e.between[1]:
+            return "; it lies in a Θ'5 window jump, where the roll turns a full circle"
+    return ""
+
+
+def format_corrections(summary: Summary) -> list[str]:
+    """The corrections as a short table, the largest first."""
+    corr = summary.corrections
+    lines = [f"corrections into the working space: {len(corr)}"
+             + (f" (largest {summary.max_correction_m:.4g} m)" if corr else "")]
+    if corr:
+        lines.append("  fulcrum  kind  segment  t [s]        moved [m]    turned [deg]  joints at a limit")
+        for c in corr[:CORRECTIONS_SHOWN]:
+            joints = ",".join(f"Θ'{j}" for j in c.joints_at_limit) or "-"
+            lines.append(f"  {c.index:>7}  {c.kind:<4}  {c.segment:>7}  {c.t_s:<11.6f}  "
+                         f"{c.moved_m:<11.4e}  {c.turned_deg:<12.4f}  {joints}")
+        if len(corr) > CORRECTIONS_SHOWN:
+            lines.append(f"  ... and {len(corr) - CORRECTIONS_SHOWN} more (all in the JSON summary)")
+    return lines
+
+
+def format_window(summary: Summary) -> list[str]:
+    """The Θ'5 window crossings, what was chosen and what the alternative would change."""
+    lines = []
+    for w in summary.window_crossings:
+        what = {"jump": "the roll jumps a full circle (the paper's behaviour)",
+                "stay": "the roll turns the other way round, inside the window"}[w.chosen]
+        lines.append(f"Θ'5 window edge in segment {w.segment} (t = {w.t_s[0]:.4f}..{w.t_s[1]:.4f} s): "
+                     f"{w.chosen} ({w.by}): {what}")
+    alt = summary.window_alternative
+    if isinstance(alt, WindowAlternative):
+        lo, hi = alt.theta5_range_deg
+        lines.append(f"  alternative: generation.window = '{alt.window}' gives {alt.fulcrums} fulcrums "
+                     f"(this run {summary.counts.total}), Θ'5 in [{lo:.3f}, {hi:.3f}] deg")
+    elif alt is not None:
+        lines.append(f"  alternative generation.window = '{alt.window}' cannot be planned: {alt.reason}")
+    return lines
+
+
+def format_clearance(summary: Summary) -> list[str]:
+    """The workcell's clearances: the smallest at a fulcrum and where, the certified bound over
+    the motion, the tool against the arm, and the collisions found (none without obstacles)."""
+    c = summary.clearance
+    if not c:
+        return []
+    lines = [f"smallest clearance to an obstacle: {c.min_m:.4g} m at fulcrum {c.min_index} "
+             f"(t = {c.min_t_s:.6f} s, {c.min_pair[0]} to '{c.min_pair[1]}'); required > "
+             f"{c.clearance_m:g} m"]
+    if c.motion_min_m is not None:
+        lines.append(f"  between fulcrums (certified lower bound): {c.motion_min_m:.4g} m, fulcrums "
+                     f"{c.motion_min_between[0]}..{c.motion_min_between[1]} "
+                     f"({c.evaluations} configurations checked)")
+    if c.tool_arm_min_m is not None:
+        lines.append(f"  tool to the arm: {c.tool_arm_min_m:.4g} m at fulcrum {c.tool_arm_min_index} "
+                     f"({c.tool_arm_min_pair[1]})")
+    for v in c.violations[:CORRECTIONS_SHOWN]:
+        pair = "not certified" if v.pair is None else f"{v.pair[0]} to {v.pair[1]}"
+        lines.append(f"  collision ({v.where}, fulcrums {v.rows[0]}..{v.rows[1]}, t ≈ {v.t_s:.6f} s): "
+                     f"{pair}, {v.distance_m:.4g} m")
+    return lines
+
+
+def _format_event(e: SingularEvent) -> str:
+    if isinstance(e, WindowJump):
+        return (f"Θ'5 window jump between fulcrums {e.between[0]} and {e.between[1]} "
+                f"(t = {e.t_s[0]:.4f}..{e.t_s[1]:.4f} s): Θ'5 {e.link5_deg[0]:.3f} -> "
+                f"{e.link5_deg[1]:.3f} deg, Θa5 {e.act5_deg[0]:.3f} -> {e.act5_deg[1]:.3f} deg")
+    return (f"singular state {e.state} passed between fulcrums "
+            f"{e.between[0]} and {e.between[1]} (t ≈ {e.t_s[0]:.4f} s)")
+
+
+def format_summary(summary: Summary) -> str:
+    """A human-readable summary, as the CLI prints it."""
+    c = summary.counts
+    pin = summary.pinocchio
+    lines = [
+        f"task: {summary.task}  ({summary.generation} generation)",
+        f"fulcrums: {c.total}  (MFP {c.MFP}, AFP {c.AFP}, AIFP {c.AIFP}), duration {summary.duration_s:.6g} s",
+        f"largest distance from the ideal path: {summary.max_path_distance_m:.3e} m"
+        f" (tube radius DP/2 = {summary.DP_m / 2:.3e} m)",
+    ]
+    if c.AIFP:
+        lines += [
+            f"largest AIFP distance from its chord: {summary.max_tube_distance_m:.3e} m",
+            f"largest AIFP orientation error: {summary.max_orientation_error_deg:.4g} deg "
+            f"(fulcrum {summary.max_orientation_error_index}, against the orientation interpolated "
+            f"between its fulcrums{_jump_note(summary)})",
+        ]
+    if summary.DF_deg != summary.DF_deg_given:
+        lines.append(f"DF set to {summary.DF_deg:g} deg (an orientation is nondefined; "
+                     f"the file said {summary.DF_deg_given:g})")
+    for m in summary.mfp_constraint:
+        if m.phi_change_deg != 0.0:
+            lines.append(f"fulcrum {m.index} (MFP): constraint residual {m.residual_m:.3e} m, "
+                         f"Φ adjusted by {m.phi_change_deg:.6f} deg")
+    lines += format_corrections(summary)
+    lines += format_window(summary)
+    lines += [_format_event(e) for e in summary.singular_events]
+    if summary.singular_fulcrum_count:
+        lines.append(f"fulcrums at a singular state: {summary.singular_fulcrum_count}")
+        for f in summary.singular_fulcrums[:5]:
+            lines.append(f"  fulcrum {f.index} ({f.kind}, t = {f.t_s:.6f} s): {'+'.join(f.states)}, "
+                         f"link coordinates {' '.join(f'{v:.4f}' for v in f.link_deg)} deg")
+    for ch in summary.choices:
+        lines.append(f"choice at {ch.where}: {list(ch.states)} -> alternative {ch.chosen} ({ch.by})")
+    lines += format_clearance(summary)
+    lines.append(
+        f"Pinocchio check: largest difference {pin.max_position_error_m:.2e} m, "
+        f"{pin.max_orientation_error_deg:.2e} deg; smallest Jacobian singular value "
+        f"{pin.min_sigma:.4g} at fulcrum {pin.min_sigma_index}"
+    )
+    return "\n".join(lines)

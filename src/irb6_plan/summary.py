@@ -1,0 +1,413 @@
+"""The run's summary as typed records: frozen dataclasses, one field per fact, built once by
+:func:`irb6_plan.report.build_summary` and never changed afterwards.
+
+Field names are the JSON keys of the files (a plan's JSON, NPZ and CSV sidecar carry
+``dataclasses.asdict`` of a :class:`Summary`, non-finite floats as null), so that what a file
+says and what the API gives are the same words. Fulcrums are named by their 1-based CSV
+``index`` (and an MFP also by ``fulcrum``, its 0-based place in the task file, as the file's
+key ``fulcrum[i]``); lengths are [m], angles [deg] (the summary is a file's view), times [s].
+
+:func:`summary_from_json` reads such a dict back into the records (:meth:`Trajectory.read`):
+every field round-trips; a non-finite float reads back as NaN, except where a field may be
+None (``max_tube_distance_m`` of a free plan, say), where JSON's null reads back as None.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+
+__all__ = [
+    "KIND_AFP",
+    "KIND_AIFP",
+    "KIND_MFP",
+    "AIFPDivisions",
+    "AccelerationPeaks",
+    "Clearance",
+    "Correction",
+    "Counts",
+    "DivisionTerms",
+    "FeasibilityCheck",
+    "MFPConstraint",
+    "PinocchioCheck",
+    "Refinements",
+    "SegmentDivision",
+    "SingularChoice",
+    "SingularEvent",
+    "SingularFulcrum",
+    "SpeedPeaks",
+    "Summary",
+    "Violation",
+    "WindowAlternative",
+    "WindowAlternativeRefused",
+    "WindowCrossing",
+    "WindowJump",
+    "WorstPeak",
+    "summary_from_json",
+]
+
+KIND_MFP, KIND_AFP, KIND_AIFP = "MFP", "AFP", "AIFP"
+"""The fulcrum kinds, as the CSV's ``kind`` column and :class:`Counts` name them."""
+
+
+@dataclass(frozen=True)
+class Counts:
+    """How many fulcrums of each kind the trajectory has, and in all."""
+
+    MFP: int
+    AFP: int
+    AIFP: int
+    total: int
+
+
+@dataclass(frozen=True)
+class DivisionTerms:
+    """Each term of formula (1) as a count of pieces: |ΔΦ|, |ΔΘ|, |ΔΨ| over 2·DF, |ΔT| over
+    2·ΔT, and the pieces the sagitta needs within DP/2 (0 if one piece keeps it)."""
+
+    phi: float
+    theta: float
+    psi: float
+    time: float
+    sagitta: float
+
+
+@dataclass(frozen=True)
+class Refinements:
+    """How many AFP intervals of a segment were halved, and why: for a continuous correction,
+    for an Euler step above 2·DF, for the tube; and Euler steps left above 2·DF at the
+    halving bound."""
+
+    continuity: int
+    euler: int
+    tube: int
+    euler_unresolved: int
+
+
+@dataclass(frozen=True)
+class SegmentDivision:
+    """Formula (1) on one segment: ``n`` AFP intervals, the term that set it, and ``n_final``
+    intervals after the refinements."""
+
+    segment: int
+    shape: str
+    n: int
+    limiting: str
+    terms: DivisionTerms
+    length_m: float
+    refinements: Refinements
+    n_final: int
+
+
+@dataclass(frozen=True)
+class AIFPDivisions:
+    """Formulas (2), (3) over all intervals: the N they asked for and the N after the tube test."""
+
+    intervals: int
+    initial_N_total: int
+    final_N_total: int
+    raised_intervals: int
+    max_N: int
+
+
+@dataclass(frozen=True)
+class MFPConstraint:
+    """An MFP's constraint residual [m] and the turn of Φ [deg] that satisfies it; ``fulcrum``
+    is its place in the task file (0-based), ``index`` its CSV number."""
+
+    fulcrum: int
+    index: int
+    residual_m: float
+    phi_change_deg: float
+
+
+@dataclass(frozen=True)
+class Correction:
+    """A fulcrum moved into the working space: how far [m], how much turned [deg], and the
+    joints (1..5) it left at a limit."""
+
+    index: int
+    kind: str
+    segment: int
+    t_s: float
+    moved_m: float
+    turned_deg: float
+    joints_at_limit: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class WindowCrossing:
+    """Where the roll would cross the Θ'5 window's edge in a segment (between the times
+    ``t_s``), what was done (``jump`` or ``stay``) and by whom, the jump of Θ'5 [deg], and
+    whether staying inside the window was possible (else why not)."""
+
+    segment: int
+    t_s: tuple[float, float]
+    chosen: str
+    by: str
+    link5_jump_deg: tuple[float, float]
+    stay_possible: bool
+    stay_reason: str
+
+
+@dataclass(frozen=True)
+class WindowAlternative:
+    """The other Θ'5 window policy, planned: its fulcrum count and the range of Θ'5 and Θa5 [deg]."""
+
+    window: str
+    planned: bool = field(default=True, init=False)
+    fulcrums: int
+    theta5_range_deg: tuple[float, float]
+    act5_range_deg: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class WindowAlternativeRefused:
+    """The other Θ'5 window policy cannot be planned: the planner's reason."""
+
+    window: str
+    planned: bool = field(default=False, init=False)
+    reason: str
+
+
+@dataclass(frozen=True)
+class SingularEvent:
+    """A singular state passed between two neighbouring fulcrums (``between``, their CSV
+    numbers, at the times ``t_s``): ``roll_vertical``, or a :class:`WindowJump`."""
+
+    state: str
+    between: tuple[int, int]
+    t_s: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class WindowJump(SingularEvent):
+    """A Θ'5 window jump (``state = "theta5_window_jump"``) between two main fulcrums:
+    Θ'5 and Θa5 [deg] on either side."""
+
+    link5_deg: tuple[float, float]
+    act5_deg: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class SingularFulcrum:
+    """A fulcrum at a singular state: its states and link coordinates Θ'1..Θ'5 [deg]."""
+
+    index: int
+    kind: str
+    t_s: float
+    states: tuple[str, ...]
+    link_deg: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class SingularChoice:
+    """A choice among admissible solutions: where (fulcrums by their CSV number), the states,
+    the alternatives' link coordinates [deg], the one chosen and by whom."""
+
+    where: str
+    states: tuple[str, ...]
+    alternatives_deg: tuple[tuple[float, ...], ...]
+    chosen: int
+    by: str
+
+
+@dataclass(frozen=True)
+class PinocchioCheck:
+    """Every fulcrum against Pinocchio on the URDF: the largest differences [m, deg], the
+    smallest Jacobian singular value and where, and the fulcrums below its tolerance (the
+    count complete, the list at most :data:`irb6_plan.report.SINGULAR_LISTED`). NaN where the
+    check did not run (``verified`` false)."""
+
+    verified: bool
+    max_position_error_m: float
+    max_orientation_error_deg: float
+    min_sigma: float
+    min_sigma_index: int | None
+    jacobian_singular_count: int
+    jacobian_singular_fulcrums: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class WorstPeak:
+    """The largest peak/limit ratio: which quantity, axis (1..5), where (CSV index) and when [s]."""
+
+    quantity: str
+    axis: int
+    ratio: float
+    index: int
+    t_s: float
+
+
+@dataclass(frozen=True)
+class SpeedPeaks:
+    """Per axis: the peak speed and its limit [deg/s], their ratio, where and when."""
+
+    peak_deg_s: tuple[float, ...]
+    limit_deg_s: tuple[float, ...]
+    ratio: tuple[float, ...]
+    index: tuple[int, ...]
+    t_s: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class AccelerationPeaks:
+    """Per axis: the peak acceleration and its limit [deg/s²], their ratio, where and when."""
+
+    peak_deg_s2: tuple[float, ...]
+    limit_deg_s2: tuple[float, ...]
+    ratio: tuple[float, ...]
+    index: tuple[int, ...]
+    t_s: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class FeasibilityCheck:
+    """The plan's motion at its own times against the task's limits
+    (:func:`irb6_plan.servo.feasibility`), in degrees."""
+
+    feasible: bool
+    worst: WorstPeak
+    motor_velocity: SpeedPeaks
+    motor_acceleration: AccelerationPeaks
+    link_velocity: SpeedPeaks
+    link_acceleration: AccelerationPeaks
+
+
+@dataclass(frozen=True)
+class Violation:
+    """A fulcrum or a motion closer to an obstacle (or the tool to the arm) than the clearance:
+    ``where`` ("fulcrum" or "motion"), ``rows`` the CSV numbers of its fulcrum (twice) or of
+    the motion's two, when [s], the two bodies (None: a motion that could not be certified
+    clear), what the first was near ("obstacle" or "arm"; None with the pair), how near [m]."""
+
+    where: str
+    rows: tuple[int, int]
+    t_s: float
+    pair: tuple[str, str] | None
+    against: str | None
+    distance_m: float
+    certified: bool
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """The workcell's clearances [m]: the smallest at a fulcrum (where, when, between which
+    bodies), the certified lower bound over the motion between fulcrums, the tool against the
+    arm, the joint-space radii [m/rad] of the bound, the configurations evaluated, and the
+    violations found."""
+
+    clearance_m: float
+    min_m: float
+    min_index: int
+    min_t_s: float
+    min_pair: tuple[str, str]
+    motion_min_m: float | None
+    motion_min_between: tuple[int, int] | None
+    tool_arm_min_m: float | None
+    tool_arm_min_index: int | None
+    tool_arm_min_pair: tuple[str, str] | None
+    radii_m_per_rad: tuple[float, ...]
+    evaluations: int
+    violations: tuple[Violation, ...]
+
+
+@dataclass(frozen=True)
+class Summary:
+    """What a PLAN2 run made and met: counts, the generation parameters (DP [m], DF [deg] as
+    planned and as the file gave it: 360 where an orientation is nondefined, DFW [deg]), the
+    largest distances and errors, the divisions, the MFPs' constraint, the corrections (all,
+    the largest first), the Θ'5 window, singular states and choices, the Pinocchio check, the
+    feasibility at the task's times and the clearances (None without obstacles)."""
+
+    task: str
+    generation: str
+    counts: Counts
+    DP_m: float
+    DF_deg: float
+    DF_deg_given: float
+    DFW_deg: float | None
+    window: str
+    duration_s: float
+    max_path_distance_m: float
+    max_tube_distance_m: float | None
+    max_orientation_error_deg: float | None
+    max_orientation_error_index: int | None
+    afp_divisions: tuple[SegmentDivision, ...]
+    aifp_divisions: AIFPDivisions | None
+    mfp_constraint: tuple[MFPConstraint, ...]
+    corrections_count: int
+    max_correction_m: float
+    corrections: tuple[Correction, ...]
+    window_crossings: tuple[WindowCrossing, ...]
+    window_alternative: WindowAlternative | WindowAlternativeRefused | None
+    singular_events: tuple[SingularEvent | WindowJump, ...]
+    singular_fulcrum_count: int
+    singular_fulcrums: tuple[SingularFulcrum, ...]
+    choices: tuple[SingularChoice, ...]
+    pinocchio: PinocchioCheck
+    feasibility: FeasibilityCheck
+    clearance: Clearance | None
+
+
+# ----------------------------------------------------------------------------- reading back
+
+
+def summary_from_json(data: dict) -> Summary:
+    """A :class:`Summary` from the dict its JSON parses to (see the module docstring)."""
+    return _record(Summary, data)
+
+
+def _record(cls, data: dict):
+    if not isinstance(data, dict):
+        raise TypeError(f"{cls.__name__}: expected an object, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls) if f.init]
+    extra = set(data) - {f.name for f in dataclasses.fields(cls)}
+    if extra:
+        raise KeyError(f"{cls.__name__}: unknown key {sorted(extra)[0]!r}")
+    return cls(**{n: _value(hints[n], data[n]) for n in names})
+
+
+def _value(tp, v):
+    """``v`` (parsed JSON) as the annotated type ``tp``."""
+    if isinstance(tp, types.UnionType) or typing.get_origin(tp) is typing.Union:
+        options = [a for a in typing.get_args(tp) if a is not type(None)]
+        if v is None and len(options) < len(typing.get_args(tp)):
+            return None
+        records = [a for a in options if dataclasses.is_dataclass(a)]
+        if records:  # the record whose fields are the keys (WindowJump before SingularEvent, ...)
+            keys = set(v) if isinstance(v, dict) else set()
+            for a in sorted(records, key=lambda a: -len(dataclasses.fields(a))):
+                if keys == {f.name for f in dataclasses.fields(a)} and _discriminates(a, v):
+                    return _record(a, v)
+            raise KeyError(f"no record of {', '.join(a.__name__ for a in records)} has the keys {sorted(keys)}")
+        return _value(options[0], v)
+    if dataclasses.is_dataclass(tp):
+        return _record(tp, v)
+    if typing.get_origin(tp) is tuple:
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_value(args[0], x) for x in v)
+        if len(args) != len(v):
+            raise ValueError(f"expected {len(args)} values, got {len(v)}")
+        return tuple(_value(a, x) for a, x in zip(args, v, strict=True))
+    if tp is float:
+        if v is None:
+            return math.nan
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise TypeError(f"expected a number, got {v!r}")
+        return float(v)
+    if tp is int or tp is bool or tp is str:
+        if not isinstance(v, tp) or (tp is int and isinstance(v, bool)):
+            raise TypeError(f"expected {tp.__name__}, got {v!r}")
+        return v
+    raise TypeError(f"cannot read a {tp!r}")  # pragma: no cover - every field's type is above
+
+
+def _discriminates(cls, v: dict) -> bool:
+    """A record with a constant field (``planned``) takes only data that has its value."""
+    return all(v.get(f.name) == f.default for f in dataclasses.fields(cls) if not f.init)

@@ -1,0 +1,318 @@
+"""Writing and reading trajectories: the CSV (with its ``OUT.csv.meta.json`` sidecar), JSON and
+NPZ formats, the one reader :func:`read_trajectory` (behind :meth:`Trajectory.read`), and the
+atomic writes every output of the package goes through.
+
+Outputs are written to a temporary file in the target folder and renamed, so a failed or
+interrupted run leaves no partial file (:func:`atomic_write`: short temporary names, the umask
+respected as ``open()`` would, an existing file's mode kept).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import secrets
+import stat
+from pathlib import Path
+
+import numpy as np
+
+from .errors import PlanError, show_value
+
+__all__ = ["CSV_ROWS_PER_BLOCK", "OutputError", "atomic_write", "atomic_write_text", "check_writable",
+           "json_ready", "meta_path", "read_csv", "read_trajectory", "require_columns", "sidecar_fits",
+           "write_csv", "write_with_sidecar"]
+
+CSV_ROWS_PER_BLOCK = 4096
+"""Rows a CSV writer formats at a time (:func:`write_csv`)."""
+
+
+def write_csv(fh, cols: dict[str, np.ndarray], rows_per_block: int = CSV_ROWS_PER_BLOCK) -> None:
+    """The table ``cols`` (name -> column, in order) as CSV into a binary file, a block of rows at
+    a time (a 10⁶-fulcrum file needs no more memory than its columns), each block formatted in
+    bulk: the columns become lists of Python floats or strings once, and a block is one ``%`` of
+    a repeated row format over the interleaved values (the same C formatter as ``'%.17g' % x``,
+    no Python step per cell). Floats as %.17g: exact and byte-identical run to run."""
+    names = list(cols)
+    seqs = [v.tolist() if v.dtype.kind == "f" else v.astype(str).tolist() for v in cols.values()]
+    row = ",".join("%.17g" if v.dtype.kind == "f" else "%s" for v in cols.values()) + "\n"
+    fh.write((",".join(names) + "\n").encode())
+    n = len(next(iter(cols.values()))) if cols else 0
+    for a in range(0, n, rows_per_block):
+        b = min(a + rows_per_block, n)
+        cells = itertools.chain.from_iterable(zip(*(q[a:b] for q in seqs), strict=True))
+        fh.write(((row * (b - a)) % tuple(cells)).encode())
+    if n == 0:
+        fh.write(b"\n")
+
+
+class OutputError(OSError):
+    """Writing an output failed; ``filename`` is the user's path, never the temporary name."""
+
+
+def _target(path: Path) -> Path:
+    """The file to replace: a symbolic link's target (the link is kept, as ``sed -i`` does not)."""
+    try:
+        if path.is_symlink():
+            return Path(os.path.realpath(path))
+    except OSError:
+        pass
+    return path
+
+
+def check_writable(path: str | Path) -> None:
+    """Fail now (:class:`OutputError`, with the OS's reason) if ``path`` cannot be written: its
+    folder refuses a new file (read-only, permission), or it is a folder. Nothing is left behind."""
+    p = _target(Path(path))
+    folder = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise OutputError(21, "is a folder, not a file", str(path))
+    if p.exists() and not p.is_file():
+        if not os.access(p, os.W_OK):
+            raise OutputError(13, "Permission denied", str(path))
+        return  # a device or a FIFO: written in place
+    probe = folder / f".irb6-{secrets.token_hex(4)}.tmp"
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except OSError as exc:
+        raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def atomic_write(path: Path, emit) -> Path:
+    """Call ``emit(binary file)`` on a temporary file beside ``path``, then rename it into
+    place; on any failure (or an interrupt) the temporary file is removed and nothing appears.
+
+    The temporary name is short (``.irb6-XXXXXXXX.tmp``, so a 255-character output name works);
+    a new file gets mode 0o666 less the umask, as ``open()`` gives; an existing file keeps its
+    mode; a symbolic link keeps pointing at the replaced file; a device or a FIFO (``/dev/full``
+    behind a link) is written in place. OS errors are :class:`OutputError` naming ``path``."""
+    path = Path(path)
+    target = _target(path)
+    if target.exists() and not target.is_file() and not target.is_dir():
+        try:
+            with open(target, "wb") as fh:
+                emit(fh)
+        except OSError as exc:
+            raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
+        return path
+    folder = target.parent if str(target.parent) else Path(".")
+    mode = None
+    try:
+        mode = stat.S_IMODE(os.stat(target).st_mode) if target.is_file() else None
+    except OSError:
+        mode = None
+    tmp = None
+    try:
+        for _ in range(100):
+            name = folder / f".irb6-{secrets.token_hex(4)}.tmp"
+            try:
+                fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies
+            except FileExistsError:
+                continue
+            tmp = name
+            break
+        else:  # pragma: no cover
+            raise FileExistsError(17, "no free temporary name", str(folder))
+        with os.fdopen(fd, "wb") as fh:
+            if mode is not None:
+                os.fchmod(fh.fileno(), mode)
+            emit(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+        tmp = None
+    except OutputError:
+        raise  # already names its own file (the CSV written inside its sidecar's write)
+    except OSError as exc:
+        raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+    return path
+
+
+def write_with_sidecar(path: Path, emit, meta_text: str) -> Path:
+    """A CSV and its sidecar, each atomically, so that an interrupt leaves the old pair as it
+    was: the sidecar's temporary file is open while the CSV is written and renamed, and is
+    renamed itself only after (a new CSV beside its old sidecar needs an interrupt in that
+    last, small write)."""
+
+    def emit_side(fh) -> None:
+        atomic_write(path, emit)
+        fh.write(meta_text.encode())
+
+    atomic_write(meta_path(path), emit_side)
+    return path
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write text atomically (see :func:`atomic_write`)."""
+    return atomic_write(Path(path), lambda fh: fh.write(text.encode()))
+
+
+def sidecar_fits(csv_path: str | Path) -> bool:
+    """Whether the folder takes the sidecar's longer name (file names are at most 255 bytes)."""
+    p = Path(csv_path)
+    try:
+        limit = os.pathconf(p.parent if str(p.parent) else ".", "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = 255
+    return len(meta_path(p).name.encode()) <= limit
+
+
+def meta_path(csv_path: str | Path) -> Path:
+    """The sidecar of a trajectory CSV: ``OUT.csv`` -> ``OUT.csv.meta.json``."""
+    p = Path(csv_path)
+    return p.with_name(p.name + ".meta.json")
+
+
+def read_trajectory(path: str | Path):
+    """A :class:`~irb6_plan.trajectory.Trajectory` written by its ``write`` (CSV with its
+    sidecar, JSON or NPZ): the same arrays (to the last bit of the files' %.17g degrees), the
+    task (from its TOML text, with its source) and the :class:`~irb6_plan.summary.Summary`
+    (:func:`~irb6_plan.summary.summary_from_json`). Anything else is a PlanError saying why."""
+    import tomllib
+
+    from .kinematics import SingularState
+    from .summary import summary_from_json
+    from .task import parse_task
+    from .trajectory import Trajectory
+
+    p = Path(path)
+    suffix = p.suffix.lower()
+    try:
+        if suffix == ".csv":
+            cols = read_csv(p)
+            meta = json.loads(meta_path(p).read_text())
+        elif suffix == ".json":
+            doc = json.loads(p.read_text())
+            cols = {k: np.array([np.nan if v is None else v for v in vals]) if vals and not isinstance(vals[0], str)
+                    else np.array(vals) for k, vals in doc["data"].items()}
+            meta = dict(doc["meta"], summary=doc["summary"])
+        elif suffix == ".npz":
+            with np.load(p, allow_pickle=False) as z:
+                cols = {k: z[k] for k in z.files if k not in ("meta_json", "summary_json")}
+                meta = dict(json.loads(str(z["meta_json"])), summary=json.loads(str(z["summary_json"])))
+        else:
+            raise PlanError(f"{p}: unknown trajectory format {suffix!r}; use .csv, .json or .npz")
+        task = parse_task(tomllib.loads(meta["task_toml"]), meta["task_source"])
+        summary = summary_from_json(meta["summary"])
+        rad = np.deg2rad
+
+        def stack(names):
+            return np.stack([np.asarray(cols[n], dtype=float) for n in names], -1)
+
+        arrays = dict(
+            kind=np.asarray(cols["kind"]).astype(str), segment=np.asarray(cols["segment"]).astype(int),
+            t_s=np.asarray(cols["t_s"], dtype=float), position_m=stack(["x_m", "y_m", "z_m"]),
+            euler_rad=rad(stack(["phi_deg", "theta_deg", "psi_deg"])),
+            link_rad=rad(stack([f"link{i}_deg" for i in range(1, 6)])),
+            actuator_rad=rad(stack([f"act{i}_deg" for i in range(1, 6)])),
+            corrected=np.asarray(cols["corrected"]).astype(int).astype(bool),
+            ideal_m=stack(["ideal_x_m", "ideal_y_m", "ideal_z_m"]),
+            correction_m=np.asarray(cols["correction_m"], dtype=float),
+            turned_rad=rad(np.asarray(cols["turned_deg"], dtype=float)),
+            path_distance_m=np.asarray(cols["path_distance_m"], dtype=float),
+            tube_distance_m=np.asarray(cols["tube_distance_m"], dtype=float),
+            orientation_error_rad=rad(np.asarray(cols["orientation_error_deg"], dtype=float)),
+            states=np.array([int(SingularState.from_names(str(v))) for v in cols["singular_states"]], dtype=np.int64),
+            pinocchio_position_error_m=np.asarray(cols["pinocchio_position_error_m"], dtype=float),
+            pinocchio_orientation_error_rad=rad(np.asarray(cols["pinocchio_orientation_error_deg"], dtype=float)),
+            sigma_min=np.asarray(cols["sigma_min"], dtype=float),
+            clearance_m=np.asarray(cols["clearance_m"], dtype=float) if "clearance_m" in cols else None)
+    except PlanError:
+        raise
+    except FileNotFoundError as exc:
+        raise PlanError(f"{p}: cannot read {exc.filename}: no such file (a CSV needs its sidecar "
+                        f"{meta_path(p).name}, written with it)") from None
+    except (OSError, ValueError, KeyError, IndexError, TypeError) as exc:
+        raise PlanError(f"{p}: not a trajectory written by irb6-plan ({type(exc).__name__}: {exc})") from None
+    return Trajectory(task=task, summary=summary, **arrays)
+
+
+def read_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a trajectory (or setpoint) CSV written by irb6-plan back into named columns.
+
+    Raises ValueError, saying what is wrong (no header, a cut row, a cell that is not a number,
+    no rows, times that are not finite or decrease), for anything else."""
+    try:
+        text = Path(path).read_text(encoding="utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"not UTF-8 text (byte {exc.start})") from None
+    if not text or not text[0].strip():
+        raise ValueError("no header line")
+    names = text[0].split(",")
+    if len(set(names)) != len(names) or not all(n and n.replace("_", "").isalnum() for n in names):
+        raise ValueError(f"a malformed header: {show_value(text[0])}")
+    rows = [r.split(",") for r in text[1:] if r]
+    if not rows:
+        raise ValueError("a header but no rows")
+    for k, r in enumerate(rows):
+        if len(r) != len(names):
+            raise ValueError(f"row {k + 1} has {len(r)} fields, the header {len(names)} (a cut or damaged file?)")
+    out: dict[str, np.ndarray] = {}
+    for j, name in enumerate(names):
+        vals = [r[j] for r in rows]
+        try:
+            if name in ("kind", "singular_states"):
+                out[name] = np.array(vals)
+            elif name in ("index", "segment", "corrected"):
+                out[name] = np.array(vals, dtype=int)
+            else:
+                out[name] = np.array(vals, dtype=float)
+        except ValueError:
+            bad = next(k for k, v in enumerate(vals) if not _parses(v, name))
+            raise ValueError(f"column {show_value(name)}, row {bad + 1}: {show_value(vals[bad])} "
+                             "is not a number") from None
+    if "t_s" in out:
+        t = out["t_s"]
+        if not np.all(np.isfinite(t)):
+            k = int(np.flatnonzero(~np.isfinite(t))[0])
+            raise ValueError(f"column 't_s', row {k + 1}: {t[k]!r} is not a finite time")
+        if np.any(np.diff(t) < 0):
+            k = int(np.flatnonzero(np.diff(t) < 0)[0])
+            raise ValueError(f"column 't_s': the time decreases at row {k + 2}")
+    return out
+
+
+def _parses(v: str, name: str) -> bool:
+    try:
+        int(v) if name in ("index", "segment", "corrected") else float(v)
+    except ValueError:
+        return False
+    return True
+
+
+def require_columns(cols: dict, names, what: str, finite=()) -> None:
+    """ValueError unless ``cols`` has every column of ``names`` (and ``finite`` ones finite)."""
+    missing = [n for n in names if n not in cols]
+    if missing:
+        more = f" and {len(missing) - 1} more" if len(missing) > 1 else ""
+        raise ValueError(f"the column {missing[0]!r}{more} of {what} is missing")
+    for n in finite:
+        v = cols[n]
+        if v.dtype.kind == "f" and not np.all(np.isfinite(v)):
+            k = int(np.flatnonzero(~np.isfinite(v))[0])
+            raise ValueError(f"column {n!r}, row {k + 1}: {v[k]!r} is not finite")
+
+
+def json_ready(obj):
+    """``obj`` (a record's ``dataclasses.asdict``: dicts, lists, tuples, numbers) with
+    non-finite floats as None and numpy scalars as Python numbers, so that its JSON is strict."""
+    if isinstance(obj, dict):
+        return {k: json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
