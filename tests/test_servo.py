@@ -470,3 +470,21 @@ def test_a_setpoint_csv_carries_its_limits_to_the_plot(tmp_path):
     finally:
         plots.write_servo_plot = real
     assert seen[0].motor_velocity_rad_s == pytest.approx((math.radians(3000),) * 5)
+
+
+def test_the_setpoints_sidecar_is_the_summary_record(paper, slow):
+    """The sidecar's summary has exactly the keys of SetpointSummary and its parts (a key too
+    many or too few fails the reading), and reads back to the same JSON; the fastest timing's
+    limiting record has the optimal duration, the task timing's not."""
+    import dataclasses
+    import json
+
+    from irb6_plan.summary import FastestLimiting, ServoLimiting, SetpointSummary, record_from_json
+    from irb6_plan.trajectory import json_ready
+
+    for (d, _), kind in ((paper, FastestLimiting), (slow, ServoLimiting)):
+        meta = json.loads((d / "sp.csv.meta.json").read_text())
+        back = record_from_json(SetpointSummary, meta["summary"])
+        assert type(back.limiting) is kind
+        assert json_ready(dataclasses.asdict(back)) == meta["summary"]
+        assert meta["limits"] == json_ready(dataclasses.asdict(back.limits)) and meta["period_s"] == back.period_s

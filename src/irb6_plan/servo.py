@@ -34,7 +34,19 @@ from .errors import ServoError
 from .kinematics import forward_kinematics
 from .params import CONTROLLER_LIMITS, LIMITS, MotionLimits
 from .paths import SegmentPath
-from .summary import AccelerationPeaks, FeasibilityCheck, SpeedPeaks, WorstPeak
+from .summary import (
+    AccelerationPeaks,
+    FastestLimiting,
+    FeasibilityCheck,
+    LimitsDeg,
+    PeakRatios,
+    ServoLimiting,
+    SetpointSummary,
+    SpeedPeaks,
+    Stretch,
+    WorstPeak,
+)
+from .task import Task
 
 __all__ = [
     "CONSTRAINT_NAMES",
@@ -629,8 +641,8 @@ class Setpoints:
     path (beside a working-space correction: from the chord of the corrected fulcrums).
     """
 
-    task: object
-    summary: dict
+    task: Task
+    summary: SetpointSummary
     t_s: np.ndarray
     actuator_rad: np.ndarray
     actuator_velocity_rad_s: np.ndarray
@@ -716,13 +728,13 @@ class Setpoints:
 
     def meta(self) -> dict:
         """The setpoints' metadata: the task (TOML text, source), the limits [deg, s] and the
-        summary."""
+        summary (``dataclasses.asdict`` of the records)."""
         from .task import task_to_toml
-        from .trajectory import json_ready
+        from .trajectory_io import json_ready
 
         return {"format": "irb6_plan setpoints", "task_source": self.task.source,
-                "task_toml": task_to_toml(self.task), "limits": dict(self.summary["limits"]),
-                "period_s": self.summary["period_s"], "summary": json_ready(self.summary)}
+                "task_toml": task_to_toml(self.task), "limits": dataclasses.asdict(self.summary.limits),
+                "period_s": self.summary.period_s, "summary": json_ready(dataclasses.asdict(self.summary))}
 
 
 def limits_from_meta(meta: dict) -> MotionLimits:
@@ -817,31 +829,30 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     r = _ratios(geom.spline, s, sd, sdd, lim)
     peak = {name: float(r[:, j].max()) for j, name in enumerate(CONSTRAINT_NAMES)}
     mfp_times = _mfp_arrival(laws, geom, mfp_t[0])
-    summary = {
-        "task": source,
-        "timing": timing,
-        "period_s": h,
-        "setpoints": int(n),
-        "duration_s": float(tk[-1]),
-        "task_duration_s": float(mfp_t[-1] - mfp_t[0]),
-        "limiting": limiting,
-        "stretches": stretches,
-        "mfp_times_s": mfp_times,
-        "task_mfp_times_s": mfp_t.tolist(),
-        "peak_ratio": peak,
-        "largest_peak_ratio": max(peak.values()),
-        "max_path_distance_m": float(np.nanmax(dist)) if np.isfinite(dist).any() else float("nan"),
-        "DP_m": tube.dp_m,
-        "setpoints_beside_corrections": int(np.sum(geom.beside[geom.interval_of(s)])),
-        "widened_intervals": int(geom.widened),
-        "plan_largest_distance_m": float(geom.plan_distance),
-        "knots": int(len(geom.s)),
-        "knots_added": int(added),
-        "limits": {"motor_velocity_deg_s": np.rad2deg(lim.motor_velocity_rad_s).tolist(),
-                   "motor_acceleration_deg_s2": np.rad2deg(lim.motor_acceleration_rad_s2).tolist(),
-                   "link_velocity_deg_s": np.rad2deg(lim.link_velocity_rad_s).tolist(),
-                   "link_acceleration_deg_s2": np.rad2deg(lim.link_acceleration_rad_s2).tolist()},
-    }
+    deg = np.rad2deg
+    summary = SetpointSummary(
+        task=source,
+        timing=timing,
+        period_s=h,
+        setpoints=int(n),
+        duration_s=float(tk[-1]),
+        task_duration_s=float(mfp_t[-1] - mfp_t[0]),
+        limiting=limiting,
+        stretches=tuple(Stretch(**dict(st, mfps=tuple(st["mfps"]))) for st in stretches),
+        mfp_times_s=tuple(mfp_times),
+        task_mfp_times_s=tuple(mfp_t.tolist()),
+        peak_ratio=PeakRatios(**peak),
+        largest_peak_ratio=max(peak.values()),
+        max_path_distance_m=float(np.nanmax(dist)) if np.isfinite(dist).any() else float("nan"),
+        DP_m=tube.dp_m,
+        setpoints_beside_corrections=int(np.sum(geom.beside[geom.interval_of(s)])),
+        widened_intervals=int(geom.widened),
+        plan_largest_distance_m=float(geom.plan_distance),
+        knots=int(len(geom.s)),
+        knots_added=int(added),
+        limits=LimitsDeg(*(tuple(deg(x).tolist()) for x in (lim.motor_velocity_rad_s, lim.motor_acceleration_rad_s2,
+                                                            lim.link_velocity_rad_s, lim.link_acceleration_rad_s2))),
+    )
     return Setpoints(task=task, summary=summary, t_s=t_abs, actuator_rad=q, actuator_velocity_rad_s=v,
                      actuator_acceleration_rad_s2=a, link_rad=th, link_velocity_rad_s=lv,
                      link_acceleration_rad_s2=la, position_m=pos, path_distance_m=dist,
@@ -854,8 +865,7 @@ def _time_laws(geom, lim, h, timing, mfp_t, source):
         law, grid = _optimal(geom, 0, len(geom.s) - 1, lim, source)
         d = math.ceil(law.duration / h - 1e-9) * h
         name, frac = _limiting(law, geom.spline, lim)
-        return [(law, d, 0.0)], [], {"constraint": name, "active_fraction": frac,
-                                     "optimal_duration_s": law.duration, "grid_points": grid}
+        return [(law, d, 0.0)], [], FastestLimiting(name, frac, law.duration, grid)
     laws, stretches = [], []
     best = ("", -1.0)
     grids = 0
@@ -878,8 +888,7 @@ def _time_laws(geom, lim, h, timing, mfp_t, source):
         if frac * law.duration > best[1]:
             best = (name, frac * law.duration)
     total = sum(d for _, d, _ in laws)
-    return laws, stretches, {"constraint": best[0], "active_fraction": best[1] / total if total else 0.0,
-                             "grid_points": grids}
+    return laws, stretches, ServoLimiting(best[0], best[1] / total if total else 0.0, grids)
 
 
 def _mfp_arrival(laws, geom, t0: float) -> list[float]:
@@ -895,27 +904,28 @@ def _mfp_arrival(laws, geom, t0: float) -> list[float]:
     return out
 
 
-def format_servo_summary(summary: dict) -> str:
+def format_servo_summary(summary: SetpointSummary) -> str:
     """A human-readable summary of a setpoint stream, as the CLI prints it."""
-    lim = summary["limiting"]
+    lim = summary.limiting
     lines = [
-        f"servo setpoints: {summary['setpoints']} at {summary['period_s'] * 1e3:g} ms "
-        f"({summary['timing']} timing), duration {summary['duration_s']:.6g} s against the task's "
-        f"{summary['task_duration_s']:.6g} s",
-        f"limiting: {lim['constraint'].replace('_', ' ')} (at >= {ACTIVE:.0%} of its limit for "
-        f"{lim['active_fraction']:.0%} of the time)",
+        f"servo setpoints: {summary.setpoints} at {summary.period_s * 1e3:g} ms "
+        f"({summary.timing} timing), duration {summary.duration_s:.6g} s against the task's "
+        f"{summary.task_duration_s:.6g} s",
+        f"limiting: {lim.constraint.replace('_', ' ')} (at >= {ACTIVE:.0%} of its limit for "
+        f"{lim.active_fraction:.0%} of the time)",
     ]
-    for st in summary["stretches"]:
-        lines.append(f"  span {st['span']} (MFP {st['mfps'][0]} -> {st['mfps'][1]}) stretched from "
-                     f"{st['task_duration_s']:.6g} s to {st['duration_s']:.6g} s by {st['limiting'].replace('_', ' ')}")
-    worst = max(summary["peak_ratio"], key=summary["peak_ratio"].get)
-    lines.append(f"largest use of a limit: {summary['largest_peak_ratio']:.4f} ({worst.replace('_', ' ')})")
-    dist = summary["max_path_distance_m"]
-    lines.append(f"largest distance from the ideal path: {dist:.3e} m (DP/2 = {summary['DP_m'] / 2:.3e} m)"
-                 + (f"; {summary['setpoints_beside_corrections']} setpoints beside a correction, measured "
-                    "from the corrected fulcrums' chord" if summary["setpoints_beside_corrections"] else ""))
-    if summary["widened_intervals"]:
-        lines.append(f"  the plan itself strays up to {summary['plan_largest_distance_m']:.3e} m from the path between "
-                     f"its fulcrums (free generation has no AIFPs): in {summary['widened_intervals']} spline "
+    for st in summary.stretches:
+        lines.append(f"  span {st.span} (MFP {st.mfps[0]} -> {st.mfps[1]}) stretched from "
+                     f"{st.task_duration_s:.6g} s to {st.duration_s:.6g} s by {st.limiting.replace('_', ' ')}")
+    ratios = dataclasses.asdict(summary.peak_ratio)
+    worst = max(ratios, key=ratios.get)
+    lines.append(f"largest use of a limit: {summary.largest_peak_ratio:.4f} ({worst.replace('_', ' ')})")
+    dist = summary.max_path_distance_m
+    lines.append(f"largest distance from the ideal path: {dist:.3e} m (DP/2 = {summary.DP_m / 2:.3e} m)"
+                 + (f"; {summary.setpoints_beside_corrections} setpoints beside a correction, measured "
+                    "from the corrected fulcrums' chord" if summary.setpoints_beside_corrections else ""))
+    if summary.widened_intervals:
+        lines.append(f"  the plan itself strays up to {summary.plan_largest_distance_m:.3e} m from the path between "
+                     f"its fulcrums (free generation has no AIFPs): in {summary.widened_intervals} spline "
                      f"intervals the bound is 1.1 x the plan's own distance, not DP/2")
     return "\n".join(lines)

@@ -1,5 +1,6 @@
 """The run's summary as typed records: frozen dataclasses, one field per fact, built once by
-:func:`irb6_plan.report.build_summary` and never changed afterwards.
+:func:`irb6_plan.report.build_summary` and never changed afterwards; and the servo stage's
+:class:`SetpointSummary`, built once by :func:`irb6_plan.servo.servo`.
 
 Field names are the JSON keys of the files (a plan's JSON, NPZ and CSV sidecar carry
 ``dataclasses.asdict`` of a :class:`Summary`, non-finite floats as null), so that what a file
@@ -21,24 +22,30 @@ import typing
 from dataclasses import dataclass, field
 
 __all__ = [
-    "KIND_AFP",
-    "KIND_AIFP",
-    "KIND_MFP",
     "AIFPDivisions",
     "AccelerationPeaks",
     "Clearance",
     "Correction",
     "Counts",
     "DivisionTerms",
+    "FastestLimiting",
     "FeasibilityCheck",
+    "KIND_AFP",
+    "KIND_AIFP",
+    "KIND_MFP",
+    "LimitsDeg",
     "MFPConstraint",
+    "PeakRatios",
     "PinocchioCheck",
     "Refinements",
     "SegmentDivision",
+    "ServoLimiting",
+    "SetpointSummary",
     "SingularChoice",
     "SingularEvent",
     "SingularFulcrum",
     "SpeedPeaks",
+    "Stretch",
     "Summary",
     "Violation",
     "WindowAlternative",
@@ -46,6 +53,7 @@ __all__ = [
     "WindowCrossing",
     "WindowJump",
     "WorstPeak",
+    "record_from_json",
     "summary_from_json",
 ]
 
@@ -353,15 +361,122 @@ class Summary:
     clearance: Clearance | None
 
 
+# ----------------------------------------------------------------------------- the servo stage
+
+
+@dataclass(frozen=True)
+class ServoLimiting:
+    """What limits a setpoint stream with task timing: the constraint at >= the active level
+    of its limit for the largest share of the time, that share, and the TOPP grid points used."""
+
+    constraint: str
+    active_fraction: float
+    grid_points: int
+
+
+@dataclass(frozen=True)
+class FastestLimiting:
+    """What limits a time-optimal (``fastest``) stream: as :class:`ServoLimiting`, and the
+    optimal duration [s] before rounding up to the period."""
+
+    constraint: str
+    active_fraction: float
+    optimal_duration_s: float
+    grid_points: int
+
+
+@dataclass(frozen=True)
+class Stretch:
+    """A span between two MFPs (0-based, as ``span`` is) that the motors cannot make in its
+    task duration [s]: the duration it gets, the shortest possible, and the limit that sets it."""
+
+    span: int
+    mfps: tuple[int, int]
+    task_duration_s: float
+    duration_s: float
+    shortest_s: float
+    limiting: str
+
+
+@dataclass(frozen=True)
+class PeakRatios:
+    """Each of the 20 limits' largest use over the stream (peak/limit), in the order of
+    :data:`irb6_plan.servo.CONSTRAINT_NAMES`."""
+
+    motor1_velocity: float
+    motor2_velocity: float
+    motor3_velocity: float
+    motor4_velocity: float
+    motor5_velocity: float
+    link1_velocity: float
+    link2_velocity: float
+    link3_velocity: float
+    link4_velocity: float
+    link5_velocity: float
+    motor1_acceleration: float
+    motor2_acceleration: float
+    motor3_acceleration: float
+    motor4_acceleration: float
+    motor5_acceleration: float
+    link1_acceleration: float
+    link2_acceleration: float
+    link3_acceleration: float
+    link4_acceleration: float
+    link5_acceleration: float
+
+
+@dataclass(frozen=True)
+class LimitsDeg:
+    """The motion limits a stream was made with, per axis, in file units [deg/s, deg/s²]."""
+
+    motor_velocity_deg_s: tuple[float, ...]
+    motor_acceleration_deg_s2: tuple[float, ...]
+    link_velocity_deg_s: tuple[float, ...]
+    link_acceleration_deg_s2: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class SetpointSummary:
+    """What :func:`irb6_plan.servo.servo` made: the setpoints at the period [s], the timing
+    and durations [s], what limits it and the spans stretched, when each MFP is reached [s]
+    (and its task time), the largest use of each limit, the largest distance from the ideal
+    path [m] against DP [m], the spline's knots, and the limits used. A setpoint CSV's sidecar
+    carries ``dataclasses.asdict`` of it."""
+
+    task: str
+    timing: str
+    period_s: float
+    setpoints: int
+    duration_s: float
+    task_duration_s: float
+    limiting: ServoLimiting | FastestLimiting
+    stretches: tuple[Stretch, ...]
+    mfp_times_s: tuple[float, ...]
+    task_mfp_times_s: tuple[float, ...]
+    peak_ratio: PeakRatios
+    largest_peak_ratio: float
+    max_path_distance_m: float
+    DP_m: float
+    setpoints_beside_corrections: int
+    widened_intervals: int
+    plan_largest_distance_m: float
+    knots: int
+    knots_added: int
+    limits: LimitsDeg
+
+
 # ----------------------------------------------------------------------------- reading back
 
 
 def summary_from_json(data: dict) -> Summary:
     """A :class:`Summary` from the dict its JSON parses to (see the module docstring)."""
-    return _record(Summary, data)
+    return record_from_json(Summary, data)
 
 
-def _record(cls, data: dict):
+def record_from_json(cls, data: dict):
+    """The record ``cls`` (any of this module's) from the dict its JSON parses to: each field
+    read as its annotation says (records within records, tuples, None where allowed; NaN for
+    a null float); a key too many or too few is an error (KeyError, TypeError)."""
     if not isinstance(data, dict):
         raise TypeError(f"{cls.__name__}: expected an object, got {type(data).__name__}")
     hints = typing.get_type_hints(cls)
@@ -383,11 +498,11 @@ def _value(tp, v):
             keys = set(v) if isinstance(v, dict) else set()
             for a in sorted(records, key=lambda a: -len(dataclasses.fields(a))):
                 if keys == {f.name for f in dataclasses.fields(a)} and _discriminates(a, v):
-                    return _record(a, v)
+                    return record_from_json(a, v)
             raise KeyError(f"no record of {', '.join(a.__name__ for a in records)} has the keys {sorted(keys)}")
         return _value(options[0], v)
     if dataclasses.is_dataclass(tp):
-        return _record(tp, v)
+        return record_from_json(tp, v)
     if typing.get_origin(tp) is tuple:
         args = typing.get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
