@@ -318,7 +318,7 @@ def bench_verification(quick: bool, repeat: int) -> dict:
     fns = {
         "replaced": lambda: _replaced_verification(model, theta, T),
         "new": lambda: model.verify(theta, T, sigma_min=True),
-        "pass": lambda: model._frames(q, *buf),
+        "pass": lambda: model.tool_frames_into(q, *buf),
         "svd": lambda: np.linalg.svd(J, compute_uv=False),
         "eig": lambda: singular_values(J),
     }

@@ -145,7 +145,7 @@ class IRb6Pinocchio:
         )
         self.data = self.model.createData()
 
-    def _frames(self, q: np.ndarray, p: np.ndarray, R: np.ndarray, J: np.ndarray | None) -> None:
+    def tool_frames_into(self, q: np.ndarray, p: np.ndarray, R: np.ndarray, J: np.ndarray | None) -> None:
         """Pinocchio's tool pose (and, if ``J`` is given, its frame Jacobian) at URDF angles
         q (n, 5) into p (n, 3), R (n, 3, 3), J (n, 6, 5): one Pinocchio call a configuration
         (computeFrameJacobian runs the forward kinematics of the chain and places the frame)."""
@@ -173,7 +173,7 @@ class IRb6Pinocchio:
         q = link_to_urdf(t).reshape(-1, 5)
         out = np.zeros((q.shape[0], 4, 4))
         p, R = np.empty((q.shape[0], 3)), np.empty((q.shape[0], 3, 3))
-        self._frames(q, p, R, None)
+        self.tool_frames_into(q, p, R, None)
         out[:, :3, :3] = R
         out[:, :3, 3] = p
         out[:, 3, 3] = 1.0
@@ -233,7 +233,7 @@ class IRb6Pinocchio:
         for a in range(0, n, step):
             b = min(a + step, n)
             m = b - a
-            self._frames(link_to_urdf(flat[a:b]), p[:m], R[:m], None if J is None else J[:m])
+            self.tool_frames_into(link_to_urdf(flat[a:b]), p[:m], R[:m], None if J is None else J[:m])
             dp[a:b] = np.linalg.norm(p[:m] - pos[a:b], axis=-1)
             ang[a:b] = rotation_angle(rot[a:b], R[:m])
             if smin is not None:
