@@ -67,3 +67,39 @@ def test_records_refuse_what_the_file_would():
         replace(g, dp_m=-1)
     with pytest.raises(TaskError, match=r"key 'segment.shape' = 'zigzag'"):
         replace(task.segments[0], shape="zigzag")
+
+
+def test_an_orientation_is_one_of_two_records():
+    """Defined (Euler angles, a frame, Φ = "auto" or not) or nondefined (Ψ only): no flag with
+    fields that mean nothing; Φ = "auto" outside the cartesian frame is refused by the record."""
+    from dataclasses import replace
+
+    from irb6_plan.task import DefinedOrientation, NondefinedOrientation, load_task
+
+    task = load_task("examples/mixed_rough.toml")
+    kinds = [type(f.orientation) for f in task.fulcrums]
+    assert DefinedOrientation in kinds and NondefinedOrientation in kinds
+    nd = next(f.orientation for f in task.fulcrums if isinstance(f.orientation, NondefinedOrientation))
+    assert not nd.defined and not hasattr(nd, "euler_deg") and not hasattr(nd, "frame")
+    d = next(f.orientation for f in task.fulcrums if isinstance(f.orientation, DefinedOrientation))
+    assert d.defined and not hasattr(d, "psi_deg")
+    with pytest.raises(TaskError, match=r"key 'orientation.euler' = 'spherical': Φ = \"auto\" is for"):
+        replace(d, phi_auto=True, frame="spherical")
+
+
+def test_one_df_in_the_file_and_the_one_the_planner_uses():
+    """mixed_rough.toml says DF = 30 and has a nondefined MFP: the file's DF is kept (and written
+    back), the planner takes 360° (the paper), and the summary says both. A defined task's DF
+    changed with dataclasses.replace is the DF planned (an older field once undid it)."""
+    from dataclasses import replace
+
+    from irb6_plan.task import load_task, validate_task
+
+    task = load_task("examples/mixed_rough.toml")
+    assert task.generation.df_deg == 30.0 and task.effective_df_deg == 360.0
+    assert "DF = 30.0" in task_to_toml(task)
+    s = plan(task, verify=False, alternatives=False).summary
+    assert (s.DF_deg, s.DF_deg_given) == (360.0, 30.0)
+    paper = parse_task(tomllib.loads(PAPER_TEXT), "paper.toml")
+    wide = replace(paper, generation=replace(paper.generation, df_deg=20.0))
+    assert paper.effective_df_deg == 60.0 and validate_task(wide).effective_df_deg == 20.0
