@@ -304,18 +304,18 @@ def _assert_same_result(a, b, tol=1e-15):
 @pytest.mark.parametrize("tool", [Tool(), Tool(0.05, 0.16), Tool(-0.12, 0.0)])
 def test_single_pose_ik_equals_the_batched_path(tool, rng):
     from irb6_plan import inverse_kinematics
-    from irb6_plan.kinematics import _inverse_kinematics_array
+    from irb6_plan.kinematics.inverse import inverse_kinematics_array
     from irb6_plan.params import JointLimits
 
     narrow = JointLimits(LIMITS.lower[:4] + (-2.0,), LIMITS.upper[:4] + (3.5,))  # a Θ'5 window off ±π
     wide5 = JointLimits(LIMITS.lower[:4] + (-4.0,), LIMITS.upper[:4] + (4.0,))  # Θ'5 twins inside
     for limits in (LIMITS, narrow, wide5):
         T = _edge_poses(rng, 3000, tool, limits)
-        batch = _inverse_kinematics_array(T, tool, limits, 1e-9, 1e-9)  # all poses in one call
+        batch = inverse_kinematics_array(T, tool, limits, 1e-9, 1e-9)  # all poses in one call
         near = 0
         for i, Ti in enumerate(T):
             fast = inverse_kinematics(Ti, tool, limits=limits)
-            _assert_same_result(fast, _inverse_kinematics_array(Ti, tool, limits, 1e-9, 1e-9), tol=0.0)
+            _assert_same_result(fast, inverse_kinematics_array(Ti, tool, limits, 1e-9, 1e-9), tol=0.0)
             assert fast.pose is Ti
             # numpy's own arctan2 differs between a pose alone (bit-identical above) and a long
             # batch (its SIMD loop) by a few ulp, which at the Θ'5 window's edge can even pick

@@ -15,13 +15,13 @@ from __future__ import annotations
 import numpy as np
 
 from . import params
-from .kinematics import _as_array
+from .kinematics.arrays import as_array
 
 __all__ = ["from_actuators", "to_actuators"]
 
 
 def _check(x, name: str) -> np.ndarray:
-    return _as_array(x, (5,), name)
+    return as_array(x, (5,), name)
 
 
 def to_actuators(theta) -> np.ndarray:

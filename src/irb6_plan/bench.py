@@ -385,14 +385,15 @@ def bench_planner(quick: bool, repeat: int) -> dict:
 def bench_single_pose(k: int) -> dict:
     """One pose, all eight branches: the plain-float path against the numpy path it replaced,
     and the optional peers (Robotics Toolbox's ik_LM and ikine_LM, ikpy) on the same pose."""
-    from .kinematics import _inverse_kinematics_array, inverse_kinematics
+    from .kinematics import inverse_kinematics
+    from .kinematics.inverse import inverse_kinematics_array
     from .params import LIMITS
     from .urdf import urdf_path
 
     theta, T, tool = _poses(64, seed=5)
     i = iter(range(10**9))
     ours = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), k)
-    replaced = _per_call(lambda: _inverse_kinematics_array(T[next(i) % 64], tool, LIMITS, 1e-9, 1e-9), k // 10)
+    replaced = _per_call(lambda: inverse_kinematics_array(T[next(i) % 64], tool, LIMITS, 1e-9, 1e-9), k // 10)
     out = {"ik_all_branches_single_s": ours, "replaced_s": replaced, "speedup": replaced / ours,
            "target_s": 15e-6, "peers": {}}
     offset = np.eye(4)
@@ -421,7 +422,7 @@ def bench_single_pose(k: int) -> dict:
 
 
 def _numba_kernel():
-    """The working branch of :func:`kinematics._branch` as one compiled loop (numba)."""
+    """The working branch of `kinematics.inverse._branch` as one compiled loop (numba)."""
     import math
 
     import numba

@@ -1,0 +1,62 @@
+"""Analytic kinematics of the IRb-6 in link natural coordinates Θ'1..Θ'5 (docs/model.md).
+
+Forward kinematics, the one-step closed-form inverse with every alternative solution, the
+constraint equation of the 5-DOF arm (general tool offset l6), its closed-form projection,
+the geometric Jacobian and the singular states. Batched over leading dimensions; radians
+[rad] and metres [m] throughout.
+
+Forward kinematics (s_i = sin Θ'i, c_i = cos Θ'i)::
+
+    r  = l2 c2 + l3 c3 + λ5 c4
+    p5 = (c1 r, s1 r, l1 − l2 s2 − l3 s3 − λ5 s4)
+    R5 = Rz(Θ'1) · Ry(90° + Θ'4) · Rz(Θ'5)
+    O6 = p5 + R5 · (l6, 0, λ6)
+
+The tool frame has the axes of R5 (its z axis is the roll axis) and its origin at O6.
+
+The package's modules: :mod:`.forward` (the tool and forward kinematics), :mod:`.constraint`
+(the constraint equation and the rigid-transform check), :mod:`.inverse` (the closed-form
+inverse), :mod:`.singular` (singular states and the Jacobian), :mod:`.nearest` (the nearest
+admissible pose, PLAN2's corrections) and :mod:`.arrays` (shape checks and chunking).
+Everything public is re-exported here.
+"""
+
+from .arrays import PARALLEL_MIN  # noqa: F401 (a module constant, as before the split)
+from .constraint import (
+    CONSTRAINT_TOL_M,  # noqa: F401
+    ROTATION_TOL,  # noqa: F401
+    constraint_residual,
+    nearest_constraint_pose,
+    project_to_constraint,
+    rotation_error,  # noqa: F401
+    solve_phi_for_constraint,
+)
+from .forward import Tool, flange_position_and_rotation, forward_kinematics  # noqa: F401
+from .inverse import LIMIT_TOL_RAD, IKResult, inverse_kinematics, inverse_kinematics_batch  # noqa: F401
+from .nearest import (
+    NEAREST_ITERATIONS,  # noqa: F401
+    ORIENTATION_WEIGHT_M,  # noqa: F401
+    clamp_into_limits,
+    nearest_admissible,
+    nearest_admissible_pose,
+)
+from .singular import SingularState, jacobian, singular_states
+
+__all__ = [
+    "IKResult",
+    "SingularState",
+    "Tool",
+    "constraint_residual",
+    "forward_kinematics",
+    "inverse_kinematics",
+    "clamp_into_limits",
+    "inverse_kinematics_batch",
+    "jacobian",
+    "nearest_admissible",
+    "nearest_admissible_pose",
+    "nearest_constraint_pose",
+    "project_to_constraint",
+    "singular_states",
+    "solve_phi_for_constraint",
+]
+

@@ -1,0 +1,45 @@
+"""Array checks and the chunked thread pool of the batched kinematics."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import KinematicsInputError
+
+__all__ = ["PARALLEL_MIN", "as_array", "in_chunks"]
+
+
+def as_array(x, last: tuple[int, ...], name: str) -> np.ndarray:
+    """``x`` as a float array whose trailing shape is ``last``, finite; otherwise
+    :class:`KinematicsInputError` naming ``name``, the shape or the first bad entry."""
+    a = np.asarray(x, dtype=float)
+    if a.ndim < len(last) or a.shape[a.ndim - len(last):] != last:
+        raise KinematicsInputError(
+            f"{name} must have shape (..., {', '.join(map(str, last))}), got {a.shape}"
+        )
+    if not np.all(np.isfinite(a)):
+        bad = np.argwhere(~np.isfinite(a))[0]
+        raise KinematicsInputError(
+            f"{name} must be finite; {name}[{', '.join(map(str, bad))}] = {a[tuple(bad)]}"
+        )
+    return a
+
+
+PARALLEL_MIN = 65536
+"""Batches at least this large are split into chunks over the machine's cores."""
+
+
+def in_chunks(n: int, chunk: int, work, threads: int | None = None) -> None:
+    """Call ``work(start, stop)`` over [0, n) in chunks, on threads when it pays."""
+    import os
+
+    starts = range(0, n, chunk)
+    workers = threads or os.cpu_count() or 1
+    if workers == 1 or n < PARALLEL_MIN:
+        for s0 in starts:
+            work(s0, min(s0 + chunk, n))
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(workers) as ex:
+        list(ex.map(lambda s0: work(s0, min(s0 + chunk, n)), starts))

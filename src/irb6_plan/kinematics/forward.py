@@ -1,0 +1,97 @@
+"""Forward kinematics of the IRb-6: Θ'1..Θ'5 [rad] to tool poses (..., 4, 4) [m], and the tool."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import params
+from ..errors import KinematicsInputError
+from ..rotations import cos_sin
+from .arrays import as_array, in_chunks
+
+__all__ = ["Tool", "flange_position_and_rotation", "forward_kinematics"]
+
+
+@dataclass(frozen=True)
+class Tool:
+    """The task's tool: ``l6`` along the flange's x5 axis and ``lambda6`` along the roll axis
+    beyond the flange [m]. The tool point is O6 = p5 + R5·(l6, 0, λ6)."""
+
+    l6: float = 0.0
+    lambda6: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("l6", "lambda6"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not np.isfinite(v):
+                raise KinematicsInputError(f"Tool.{name} must be a finite number [m], got {v!r}")
+
+    @property
+    def offset(self) -> np.ndarray:
+        """The tool point in the flange frame, (l6, 0, λ6) [m]."""
+        return np.array([self.l6, 0.0, self.lambda6])
+
+def flange_position_and_rotation(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Flange origin p5 (..., 3) [m] and rotation R5 (..., 3, 3) for Θ' (..., 5) [rad]
+    (:func:`forward_kinematics` without a tool)."""
+    T = forward_kinematics(theta)
+    return T[..., :3, 3], T[..., :3, :3]
+
+
+def _fk_into(t: np.ndarray, tool: Tool, out: np.ndarray) -> None:
+    """Forward kinematics of Θ' (n, 5) into ``out`` (n, 4, 4), entry by entry.
+
+    R5 = Rz(Θ'1)·Ry(90° + Θ'4)·Rz(Θ'5) multiplied out: with Ry(90° + Θ'4) = [[−s4, 0, c4],
+    [0, 1, 0], [−c4, 0, −s4]], R5 = [[−c1s4c5 − s1s5, c1s4s5 − s1c5, c1c4],
+    [−s1s4c5 + c1s5, s1s4s5 + c1c5, s1c4], [−c4c5, c4s5, −s4]].
+    """
+    c, s = cos_sin(t)
+    c1, c2, c3, c4, c5 = c.T
+    s1, s2, s3, s4, s5 = s.T
+    s4c5, s4s5 = s4 * c5, s4 * s5
+    r00 = -c1 * s4c5 - s1 * s5
+    r10 = -s1 * s4c5 + c1 * s5
+    r20 = -c4 * c5
+    r02, r12, r22 = c1 * c4, s1 * c4, -s4
+    out[:, 0, 0] = r00
+    out[:, 0, 1] = c1 * s4s5 - s1 * c5
+    out[:, 0, 2] = r02
+    out[:, 1, 0] = r10
+    out[:, 1, 1] = s1 * s4s5 + c1 * c5
+    out[:, 1, 2] = r12
+    out[:, 2, 0] = r20
+    out[:, 2, 1] = c4 * s5
+    out[:, 2, 2] = r22
+    r = params.L2 * c2 + params.L3 * c3 + params.LAMBDA5 * c4
+    l6, lam6 = tool.l6, tool.lambda6
+    out[:, 0, 3] = c1 * r + l6 * r00 + lam6 * r02
+    out[:, 1, 3] = s1 * r + l6 * r10 + lam6 * r12
+    out[:, 2, 3] = (params.L1 - params.L2 * s2 - params.L3 * s3 - params.LAMBDA5 * s4
+                    + l6 * r20 + lam6 * r22)
+    out[:, 3, :3] = 0.0
+    out[:, 3, 3] = 1.0
+
+def forward_kinematics(theta, tool: Tool = Tool(), *, out: np.ndarray | None = None) -> np.ndarray:
+    """Homogeneous matrices (..., 4, 4) of the tool frame in the base frame {0}.
+
+    ``theta``: link natural coordinates Θ'1..Θ'5 (..., 5) [rad]; ``tool``: l6, λ6 [m].
+    Large batches run in chunks on all cores. ``out``: an array of shape (..., 4, 4) to fill
+    (saves the allocation, and its page faults, on repeated large batches).
+    """
+    t = as_array(theta, (5,), "theta")
+    flat = t.reshape(-1, 5)
+    if out is None:
+        result = np.empty(t.shape[:-1] + (4, 4))
+    elif out.shape != t.shape[:-1] + (4, 4) or out.dtype != np.float64 or not out.flags.c_contiguous:
+        raise KinematicsInputError(f"out must be a C-contiguous float64 array of shape {t.shape[:-1] + (4, 4)}")
+    else:
+        result = out
+    out = result.reshape(-1, 4, 4)  # a view: contiguous
+
+    def work(a: int, b: int) -> None:
+        _fk_into(flat[a:b], tool, out[a:b])
+
+    in_chunks(flat.shape[0], 16384, work)
+    return result

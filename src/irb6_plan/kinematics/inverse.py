@@ -1,0 +1,497 @@
+"""The one-step closed-form inverse kinematics of the IRb-6, with every alternative solution."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import params
+from ..errors import KinematicsInputError
+from .arrays import as_array, in_chunks
+from .constraint import CONSTRAINT_TOL_M, ROTATION_TOL, constraint_residual, project_to_constraint, rotation_error
+from .forward import Tool
+from .singular import SingularState, singular_states
+
+__all__ = ["IKResult", "LIMIT_TOL_RAD", "inverse_kinematics", "inverse_kinematics_array", "inverse_kinematics_batch"]
+
+LIMIT_TOL_RAD = 1e-9
+"""Default widening of the joint limits [rad] in the validity test (rounding of limit poses)."""
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Result of :func:`inverse_kinematics` for poses of shape (...).
+
+    - ``theta`` (..., 5) [rad]: the preferred solution, the first valid one of ``solutions``
+      (or, where none is valid, the first geometric one; see ``valid``).
+    - ``valid`` (...): a valid solution exists: the pose is a rigid transform (to
+      :data:`ROTATION_TOL`, see ``rotation_error``), reachable, inside the limits, constraint
+      satisfied to ``constraint_tol``.
+    - ``residual_m`` (...): the constraint residual [m] (:func:`constraint_residual`).
+    - ``reachable`` (...): the wrist centre is within the arm's reach.
+    - ``solutions`` (..., 8, 5) [rad]: every closed-form solution, ordered
+      (Θ'1 branch: azimuth, azimuth + π) × (elbow: working, other) × (Θ'5: the lower, then
+      the upper of the value in the window and its ± 360° twin; both are admissible only at
+      the window's edges).
+    - ``solutions_valid`` (..., 8): which of them are inside the limits (and reachable).
+    - ``states`` (...): :class:`SingularState` flags of ``theta``.
+    - ``rotation_error`` (...): :func:`rotation_error` of each pose; above :data:`ROTATION_TOL`
+      the pose is not a rotation and ``valid`` is False.
+    """
+
+    theta: np.ndarray
+    valid: np.ndarray
+    residual_m: np.ndarray
+    reachable: np.ndarray
+    solutions: np.ndarray
+    solutions_valid: np.ndarray
+    states: np.ndarray
+    limits: params.JointLimits = field(default=params.LIMITS, repr=False)
+    pose: np.ndarray | None = field(default=None, repr=False)
+    tool: Tool = field(default=Tool(), repr=False)
+    constraint_tol: float = field(default=CONSTRAINT_TOL_M, repr=False)
+    rotation_error: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def n_valid(self) -> np.ndarray:
+        """Number of admissible alternative solutions (...)."""
+        return np.sum(self.solutions_valid, axis=-1)
+
+    def checked(self, name: str = "pose") -> np.ndarray:
+        """``theta`` where every pose has a valid solution; otherwise raise for the first one
+        that has none: :class:`ConstraintError` (with the residual and the nearest pose that
+        satisfies the constraint) or :class:`UnreachableError` (out of reach, or which joint
+        limit is crossed, with the nearest admissible pose)."""
+        from ..errors import ConstraintError, UnreachableError
+
+        bad = np.argwhere(~np.atleast_1d(self.valid))
+        if bad.size == 0:
+            return self.theta
+        idx = tuple(bad[0]) if np.ndim(self.valid) else ()
+        label = f"{name}[{', '.join(map(str, idx))}]" if idx else name
+        T = self.pose[idx] if self.pose is not None else None
+        if self.rotation_error is not None and not float(np.asarray(self.rotation_error)[idx]) <= ROTATION_TOL:
+            raise KinematicsInputError(
+                f"{label} is not a rigid transform: its rotation is not orthonormal with det +1 (or its bottom row "
+                f"is not 0 0 0 1): deviation {float(np.asarray(self.rotation_error)[idx]):.3e} > tolerance "
+                f"{ROTATION_TOL:.0e} (kinematics.ROTATION_TOL)")
+        res = float(np.asarray(self.residual_m)[idx])
+        if abs(res) > self.constraint_tol:
+            near = project_to_constraint(T, self.tool)[0] if T is not None else None
+            raise ConstraintError(
+                f"{label} violates the constraint equation: residual {res:.3e} m > tolerance "
+                f"{self.constraint_tol:.1e} m; the nearest pose that satisfies it (turned about "
+                f"z0) is project_to_constraint(pose)[0]:\n{np.array2string(near, precision=6)}",
+                residual_m=res, nearest=near, where=label,
+            )
+        from .nearest import nearest_admissible_pose  # the nearest pose needs this module
+
+        near = nearest_admissible_pose(T, self.tool, limits=self.limits)[0] if T is not None else None
+        if not bool(np.asarray(self.reachable)[idx]):
+            reach = params.L2 + params.L3
+            wrist = f"out of reach of the arm (its wrist at most l2 + l3 = {reach:g} m from the shoulder)"
+            raise UnreachableError(f"{label} is {wrist}; nearest admissible pose:\n"
+                                   f"{np.array2string(near, precision=6)}", nearest=near, where=label)
+        th = np.rad2deg(self.solutions[idx][0])
+        lo, hi = np.rad2deg(self.limits.lower_array), np.rad2deg(self.limits.upper_array)
+        j = int(np.argmax(np.maximum(lo - th, th - hi)))
+        raise UnreachableError(
+            f"{label} needs Θ'{j + 1} = {th[j]:.4f} deg, outside [{lo[j]:g}, {hi[j]:g}] deg "
+            f"(no branch is inside the limits); nearest admissible pose:\n"
+            f"{np.array2string(near, precision=6)}", nearest=near, where=label,
+        )
+
+
+def _wrist(o, x, a, tool: Tool):
+    """Wrist centre w = O6 − l6·x − (λ5 + λ6)·a [m], as three arrays."""
+    k = params.LAMBDA5 + tool.lambda6
+    wx = o[0] - k * a[0]
+    wy = o[1] - k * a[1]
+    wz = o[2] - k * a[2]
+    if tool.l6 != 0.0:
+        wx = wx - tool.l6 * x[0]
+        wy = wy - tool.l6 * x[1]
+        wz = wz - tool.l6 * x[2]
+    return wx, wy, wz
+
+
+def _azimuth(wx, wy, a, flip: bool):
+    """cos, sin of Θ'1 and the wrist's signed distance ρ from the column axis (and ρ²)."""
+    rho2 = wx * wx + wy * wy
+    rho = np.sqrt(rho2)
+    on_axis = rho < 1e-12
+    if np.any(on_axis):  # Θ'1 from the roll axis (or 0 if it is vertical too)
+        ah = np.hypot(a[0], a[1])
+        use_a = on_axis & (ah > 1e-12)
+        safe_ah = np.where(use_a, ah, 1.0)
+        c1 = np.where(on_axis, np.where(use_a, a[0] / safe_ah, 1.0), wx / np.where(on_axis, 1.0, rho))
+        s1 = np.where(on_axis, np.where(use_a, a[1] / safe_ah, 0.0), wy / np.where(on_axis, 1.0, rho))
+        rho = np.where(on_axis, 0.0, rho)
+        rho2 = rho * rho
+    else:
+        inv = 1.0 / rho
+        c1 = wx * inv
+        s1 = wy * inv
+    if flip:
+        c1, s1, rho = -c1, -s1, -rho
+    return c1, s1, rho, rho2
+
+
+def _arm(rho, rho2, h, elbow: int):
+    """Θ'2, Θ'3 of the planar two-link triangle l2(c2, s2) + l3(c3, s3) = (ρ, h), and reach."""
+    l2, l3 = params.L2, params.L3
+    d2 = rho2 + h * h
+    inv_d = 1.0 / np.maximum(np.sqrt(d2), 1e-300)
+    cos_al = (d2 + (l2 * l2 - l3 * l3)) * (inv_d * (0.5 / l2))
+    reach = np.abs(cos_al) <= 1.0 + 1e-12  # d = 0 gives |cos α| = inf: unreachable
+    cos_al = np.clip(cos_al, -1.0, 1.0)
+    sin_al = np.sqrt(1.0 - cos_al * cos_al)
+    cphi = rho * inv_d
+    sphi = h * inv_d
+    if elbow < 0:
+        sin_al = -sin_al
+    c2 = cphi * cos_al + sphi * sin_al
+    s2 = sphi * cos_al - cphi * sin_al
+    return np.arctan2(s2, c2), np.arctan2(h - l2 * s2, rho - l2 * c2), reach
+
+
+def _wrist_angles(c1, s1, x, a, lower5: float):
+    """Θ'4 = atan2(−az, a·u1) and Θ'5 in [lower5, lower5 + 2π)."""
+    u = c1 * a[0] + s1 * a[1]
+    th4 = np.arctan2(-a[2], u)
+    # Normalise (u, −az): it is a unit vector only where the constraint holds exactly.
+    inv_n = 1.0 / np.maximum(np.sqrt(u * u + a[2] * a[2]), 1e-300)
+    s5 = c1 * x[1] - s1 * x[0]
+    c5 = (a[2] * (c1 * x[0] + s1 * x[1]) - u * x[2]) * inv_n
+    th5 = np.arctan2(s5, c5)  # in (−π, π]; shift into [lower5, lower5 + 2π)
+    if lower5 > -np.pi:
+        th5 = np.where(th5 < lower5, th5 + 2 * np.pi, th5)
+    if lower5 + 2 * np.pi <= np.pi:
+        th5 = np.where(th5 >= lower5 + 2 * np.pi, th5 - 2 * np.pi, th5)
+    return th4, th5
+
+
+def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
+    """One closed-form branch, algebraically (five atan2, three square roots a pose).
+
+    ``o``, ``x``, ``a``: tool point and the tool frame's x and z axes, tuples of three arrays.
+    ``flip``: Θ'1 = azimuth of the wrist + π; ``elbow`` +1 is the IRb-6's working elbow
+    (Θ'2 = φ − α), −1 the other. Returns (Θ'1..Θ'5 arrays [rad], reachable mask); Θ'5 lies in
+    [lower5, lower5 + 2π).
+    """
+    wx, wy, wz = _wrist(o, x, a, tool)
+    c1, s1, rho, rho2 = _azimuth(wx, wy, a, flip)
+    th2, th3, reach = _arm(rho, rho2, params.L1 - wz, elbow)
+    th4, th5 = _wrist_angles(c1, s1, x, a, lower5)
+    return (np.arctan2(s1, c1), th2, th3, th4, th5), reach
+
+
+def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits,
+                           constraint_tol: float, limit_tol: float):
+    """:func:`_branch` (Θ'1 = azimuth, working elbow) for one pose with ``math`` floats:
+    the same formulas without numpy's per-call overhead (tests compare the two)."""
+    import math
+
+    ox, oy, oz = float(T[0, 3]), float(T[1, 3]), float(T[2, 3])
+    xx, xy, xz = float(T[0, 0]), float(T[1, 0]), float(T[2, 0])
+    ax, ay, az = float(T[0, 2]), float(T[1, 2]), float(T[2, 2])
+    k = params.LAMBDA5 + tool.lambda6
+    wx, wy, wz = ox - tool.l6 * xx - k * ax, oy - tool.l6 * xy - k * ay, oz - tool.l6 * xz - k * az
+    rho = math.hypot(wx, wy)
+    if rho < 1e-12:
+        ah = math.hypot(ax, ay)
+        c1, s1 = (ax / ah, ay / ah) if ah > 1e-12 else (1.0, 0.0)
+        rho = 0.0
+    else:
+        c1, s1 = wx / rho, wy / rho
+    h = params.L1 - wz
+    l2, l3 = params.L2, params.L3
+    d2 = rho * rho + h * h
+    d = math.sqrt(d2)
+    if d == 0.0:
+        return None, False
+    cos_al = (l2 * l2 + d2 - l3 * l3) / (2.0 * l2 * d)
+    reach = abs(cos_al) <= 1.0 + 1e-12
+    cos_al = min(1.0, max(-1.0, cos_al))
+    sin_al = math.sqrt(1.0 - cos_al * cos_al)
+    cphi, sphi = rho / d, h / d
+    c2 = cphi * cos_al + sphi * sin_al
+    s2 = sphi * cos_al - cphi * sin_al
+    u, v = c1 * ax + s1 * ay, -az
+    n = math.hypot(u, v) or 1.0
+    s4, c4 = v / n, u / n
+    lower5 = limits.lower[4]
+    th5 = (math.atan2(-s1 * xx + c1 * xy, -(s4 * (c1 * xx + s1 * xy) + c4 * xz)) - lower5) % (2 * math.pi) + lower5
+    th = np.array([math.atan2(s1, c1), math.atan2(s2, c2), math.atan2(h - l2 * s2, rho - l2 * c2),
+                   math.atan2(v, u), th5])
+    res = ox * ay - oy * ax + tool.l6 * float(T[2, 1])
+    ok = reach and abs(res) <= constraint_tol and all(
+        lo - limit_tol <= t <= hi + limit_tol for t, lo, hi in zip(th, limits.lower, limits.upper, strict=True))
+    return th, bool(ok)
+
+
+def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits, constraint_tol: float,
+                               limit_tol: float) -> IKResult | None:
+    """:func:`inverse_kinematics` of one pose (4, 4) with ``math`` floats: every operation of
+    the batched path (:func:`_wrist`, :func:`_azimuth`, :func:`_wrist_angles`, :func:`_arm`,
+    :func:`singular_states`) in the same order, without numpy's per-call overhead; the same
+    values (tests compare the two on many poses). None if an entry is not finite (the batched
+    path then raises its error)."""
+    import math
+
+    (x0, y0, a0, o0), (x1, y1, a1, o1), (x2, y2, a2, o2), _ = T.tolist()
+    if not math.isfinite(x0 + y0 + a0 + o0 + x1 + y1 + a1 + o1 + x2 + y2 + a2 + o2 + sum(_)):
+        return None
+    two_pi, pi = 2.0 * math.pi, math.pi
+    sqrt = math.sqrt
+    lo, hi = limits.lower, limits.upper
+    lo_t = [v - limit_tol for v in lo]
+    hi_t = [v + limit_tol for v in hi]
+    k = params.LAMBDA5 + tool.lambda6
+    wx, wy, wz = o0 - k * a0, o1 - k * a1, o2 - k * a2
+    l6 = tool.l6
+    if l6 != 0.0:
+        wx, wy, wz = wx - l6 * x0, wy - l6 * x1, wz - l6 * x2
+    h = params.L1 - wz
+    l2, l3 = params.L2, params.L3
+    rho2 = wx * wx + wy * wy
+    rho = sqrt(rho2)
+    if rho < 1e-12:  # Θ'1 from the roll axis (or 0 if it is vertical too)
+        ah = float(np.hypot(a0, a1))
+        c1, s1 = (a0 / ah, a1 / ah) if ah > 1e-12 else (1.0, 0.0)
+        rho = 0.0
+        rho2 = rho * rho
+    else:
+        inv = 1.0 / rho
+        c1, s1 = wx * inv, wy * inv
+    d2 = rho2 + h * h
+    inv_d = 1.0 / max(sqrt(d2), 1e-300)
+    cos_al = (d2 + (l2 * l2 - l3 * l3)) * (inv_d * (0.5 / l2))
+    reach = abs(cos_al) <= 1.0 + 1e-12
+    cos_al = min(1.0, max(-1.0, cos_al))
+    sin_al = sqrt(1.0 - cos_al * cos_al)
+    lower5 = lo[4]
+    # Every atan2 argument first, then one np.arctan2 call: the same atan2 as the batched
+    # path (numpy's SIMD atan2 and libm's math.atan2 differ in the last bit now and then).
+    ys: list[float] = []
+    xs: list[float] = []
+    for flip in (False, True):
+        if flip:
+            c1, s1, rho = -c1, -s1, -rho
+        u = c1 * a0 + s1 * a1
+        inv_n = 1.0 / max(sqrt(u * u + a2 * a2), 1e-300)
+        ys += (s1, -a2, c1 * x1 - s1 * x0)
+        xs += (c1, u, (a2 * (c1 * x0 + s1 * x1) - u * x2) * inv_n)
+        cphi, sphi = rho * inv_d, h * inv_d
+        for sa in (sin_al, -sin_al):
+            c2 = cphi * cos_al + sphi * sa
+            s2 = sphi * cos_al - cphi * sa
+            ys += (s2, h - l2 * s2)
+            xs += (c2, rho - l2 * c2)
+    yx = np.array(ys + xs)
+    angles = np.arctan2(yx[:14], yx[14:]).tolist()
+    sols: list[float] = []
+    ok: list[bool] = []
+    for th1, th4, th5, th2, th3, th2b, th3b in (angles[:7], angles[7:]):
+        if lower5 > -pi and th5 < lower5:
+            th5 = th5 + two_pi
+        if lower5 + two_pi <= pi and th5 >= lower5 + two_pi:
+            th5 = th5 - two_pi
+        alt5 = th5 + two_pi if th5 < lower5 + pi else th5 - two_pi
+        t5a, t5b = min(th5, alt5), max(th5, alt5)
+        ok14 = reach and lo_t[0] <= th1 <= hi_t[0] and lo_t[3] <= th4 <= hi_t[3]
+        ok5a, ok5b = lo_t[4] <= t5a <= hi_t[4], lo_t[4] <= t5b <= hi_t[4]
+        for t2, t3 in ((th2, th3), (th2b, th3b)):
+            ok123 = ok14 and lo_t[1] <= t2 <= hi_t[1] and lo_t[2] <= t3 <= hi_t[2]
+            sols += (th1, t2, t3, th4, t5a, th1, t2, t3, th4, t5b)
+            ok += (ok123 and ok5a, ok123 and ok5b)
+    residual = o0 * a1 - o1 * a0 + l6 * y2
+    # rotation_error(T), in plain floats: not a rigid transform -> no solution is valid
+    cx, cy, cz = a1 * x2 - a2 * x1, a2 * x0 - a0 * x2, a0 * x1 - a1 * x0
+    b0, b1, b2, b3 = _
+    rot_err = max(abs(x0 * x0 + x1 * x1 + x2 * x2 - 1.0), abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0),
+                  abs(x0 * a0 + x1 * a1 + x2 * a2), abs(y0 - cx), abs(y1 - cy), abs(y2 - cz),
+                  abs(b0), abs(b1), abs(b2), abs(b3 - 1.0))
+    if not rot_err <= ROTATION_TOL:
+        ok = (False,) * len(ok)
+    any_ok = True in ok
+    pick = ok.index(True) if any_ok else 0
+    theta = sols[5 * pick:5 * pick + 5]
+    # singular_states(theta), in plain floats
+    tol = 1e-6
+    t1, t2, t3, t4 = theta[1], theta[2], theta[3], theta[4]
+    c3 = math.cos(t3)
+    r = params.L2 * math.cos(t1) + params.L3 * math.cos(t2) + params.LAMBDA5 * c3
+    on_axis, roll_vertical = abs(r) < tol, abs(c3) < tol
+    double = (t4 + two_pi <= hi[4] + tol and t4 >= lo[4] - tol) or (t4 - two_pi >= lo[4] - tol and t4 <= hi[4] + tol)
+    flags = ((SingularState.STRETCHED if abs(math.sin(t2 - t1)) < tol else 0)
+             | (SingularState.COLUMN_ROLL_ALIGNED if roll_vertical and on_axis else 0)
+             | (SingularState.ROLL_VERTICAL if roll_vertical else 0)
+             | (SingularState.FLANGE_ON_AXIS if on_axis else 0)
+             | (SingularState.THETA5_DOUBLE if double else 0))
+    return IKResult(
+        theta=np.array(theta),
+        valid=np.bool_(any_ok and abs(residual) <= constraint_tol),
+        residual_m=np.float64(residual),
+        reachable=np.bool_(reach),
+        solutions=np.array(sols).reshape(8, 5),
+        solutions_valid=np.array(ok),
+        states=np.array(flags, dtype=np.int64),
+        limits=limits,
+        pose=T,
+        tool=tool,
+        constraint_tol=constraint_tol,
+        rotation_error=np.float64(rot_err),
+    )
+
+
+def _columns(T: np.ndarray):
+    return ((T[..., 0, 3], T[..., 1, 3], T[..., 2, 3]),
+            (T[..., 0, 0], T[..., 1, 0], T[..., 2, 0]),
+            (T[..., 0, 2], T[..., 1, 2], T[..., 2, 2]))
+
+
+def inverse_kinematics(
+    pose,
+    tool: Tool = Tool(),
+    *,
+    limits: params.JointLimits = params.LIMITS,
+    constraint_tol: float = CONSTRAINT_TOL_M,
+    limit_tol: float = LIMIT_TOL_RAD,
+) -> IKResult:
+    """Closed-form inverse kinematics (one step, no iteration) of tool poses (..., 4, 4).
+
+    Steps: wrist centre w = O6 − l6·x − (λ5 + λ6)·a; Θ'1 = atan2(wy, wx) (or + π);
+    Θ'2, Θ'3 from the planar two-link triangle in the arm plane (both elbows);
+    Θ'4 = atan2(−az, a·u1) with u1 = (c1, s1, 0); Θ'5 = atan2(x·y1, −(s4·x·u1 + c4·xz)),
+    which is Rz(Θ'5) = Ry(90° + Θ'4)ᵀ·Rz(Θ'1)ᵀ·R read off, wrapped into the Θ'5 window, with
+    Θ'5 ± 360° as the alternative. Where the wrist is on the column axis Θ'1 is taken from the
+    roll axis (or 0 if that is vertical too).
+
+    ``constraint_tol`` [m] bounds |constraint residual| for ``valid``; ``limit_tol`` [rad]
+    widens the joint limits. Returns an :class:`IKResult`. For large batches where only the
+    solution in the working space is wanted, :func:`inverse_kinematics_batch` is faster.
+    """
+    T = np.asarray(pose, dtype=float)
+    if T.shape == (4, 4):  # one pose: plain floats, ten times faster than numpy on size-1 arrays
+        res = _inverse_kinematics_scalar(T, tool, limits, constraint_tol, limit_tol)
+        if res is not None:
+            return res
+    return inverse_kinematics_array(T, tool, limits, constraint_tol, limit_tol)
+
+
+def inverse_kinematics_array(pose, tool: Tool, limits: params.JointLimits, constraint_tol: float,
+                              limit_tol: float) -> IKResult:
+    """:func:`inverse_kinematics` with numpy, batched over the leading dimensions."""
+    T = as_array(pose, (4, 4), "pose")
+    o, x, a = _columns(T)
+    lo = limits.lower_array
+    hi = limits.upper_array
+    shape = T.shape[:-2]
+    sols = np.empty(shape + (8, 5))
+    reach_all = np.empty(shape + (8,), dtype=bool)
+    wx, wy, wz = _wrist(o, x, a, tool)  # shared by all eight branches
+    h = params.L1 - wz
+    for i1, flip in enumerate((False, True)):
+        c1, s1, rho, rho2 = _azimuth(wx, wy, a, flip)
+        th1 = np.arctan2(s1, c1)
+        th4, th5 = _wrist_angles(c1, s1, x, a, lo[4])
+        alt5 = np.where(th5 < lo[4] + np.pi, th5 + 2 * np.pi, th5 - 2 * np.pi)
+        for ie, elbow in enumerate((1, -1)):
+            th2, th3, reach = _arm(rho, rho2, h, elbow)
+            for i5, t5 in enumerate((np.minimum(th5, alt5), np.maximum(th5, alt5))):
+                k = i1 * 4 + ie * 2 + i5
+                sols[..., k, 0] = th1
+                sols[..., k, 1] = th2
+                sols[..., k, 2] = th3
+                sols[..., k, 3] = th4
+                sols[..., k, 4] = t5
+                reach_all[..., k] = reach
+    in_lim = np.all((sols >= lo - limit_tol) & (sols <= hi + limit_tol), axis=-1)
+    residual = constraint_residual(T, tool)
+    rot_err = rotation_error(T)
+    sol_valid = in_lim & reach_all & (rot_err <= ROTATION_TOL)[..., None]
+    valid = np.any(sol_valid, axis=-1) & (np.abs(residual) <= constraint_tol)
+    first_valid = np.argmax(sol_valid, axis=-1)
+    pick = np.where(np.any(sol_valid, axis=-1), first_valid, 0)
+    theta = np.take_along_axis(sols, pick[..., None, None], axis=-2)[..., 0, :]
+    return IKResult(
+        theta=theta,
+        valid=valid,
+        residual_m=residual,
+        reachable=np.any(reach_all, axis=-1),
+        solutions=sols,
+        solutions_valid=sol_valid,
+        states=singular_states(theta, limits=limits),
+        limits=limits,
+        pose=T,
+        tool=tool,
+        constraint_tol=constraint_tol,
+        rotation_error=rot_err,
+    )
+
+
+def inverse_kinematics_batch(
+    pose,
+    tool: Tool = Tool(),
+    *,
+    limits: params.JointLimits = params.LIMITS,
+    constraint_tol: float = CONSTRAINT_TOL_M,
+    limit_tol: float = LIMIT_TOL_RAD,
+    chunk: int = 16384,
+    threads: int | None = None,
+    out: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The working-space solution only, for large batches: (Θ' (..., 5) [rad], valid (...)).
+
+    Inside the IRb-6's limits only one branch can be admissible (the other elbow has
+    Θ'3 − Θ'2 < 0, the other Θ'1 reaches backwards), so this computes that branch alone, in
+    cache-sized chunks on ``threads`` threads (default: the machine's cores; numpy releases
+    the GIL). ``valid`` means as in :func:`inverse_kinematics`; where Θ'5 sits on the window's
+    edge its ± 360° twin is also admissible and only :func:`inverse_kinematics` lists it.
+    ``out``: a C-contiguous float64 array (..., 5) to fill with Θ'. ``chunk`` (>= 1) and
+    ``threads`` (>= 1, or None) are checked (KinematicsInputError). A pose that is not a
+    rigid transform (:data:`ROTATION_TOL`) is not valid.
+    """
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise KinematicsInputError(f"chunk must be an integer >= 1 (poses per chunk), got {chunk!r}")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
+                                or threads < 1):
+        raise KinematicsInputError(f"threads must be an integer >= 1 or None, got {threads!r}")
+    T = as_array(pose, (4, 4), "pose")
+    if T.ndim == 2:  # one pose: plain floats are ten times faster than numpy here
+        th, ok = _working_branch_scalar(T, tool, limits, constraint_tol, limit_tol)
+        ok = ok and float(rotation_error(T)) <= ROTATION_TOL
+        return (np.zeros(5) if th is None else th), np.bool_(ok)
+    flat = T.reshape(-1, 4, 4)
+    n = flat.shape[0]
+    if out is None:
+        result = np.empty(T.shape[:-2] + (5,))
+    elif out.shape != T.shape[:-2] + (5,) or out.dtype != np.float64 or not out.flags.c_contiguous:
+        raise KinematicsInputError(f"out must be a C-contiguous float64 array of shape {T.shape[:-2] + (5,)}")
+    else:
+        result = out
+    out = result.reshape(n, 5)
+    valid = np.empty(n, dtype=bool)
+    mid = 0.5 * (limits.lower_array + limits.upper_array)
+    half = 0.5 * (limits.upper_array - limits.lower_array) + limit_tol
+    mid[np.abs(mid) < 1e-15] = 0.0
+    # Θ'5 is wrapped into its window by _branch: with a 360° window it needs no test.
+    tested = range(4) if limits.upper[4] - limits.lower[4] >= 2 * np.pi else range(5)
+
+    def work(start: int, stop: int) -> None:
+        blk = flat[start:stop]
+        o, x, a = _columns(blk)
+        th, reach = _branch(o, x, a, tool, limits.lower[4], False, 1)
+        res = o[0] * a[1] - o[1] * a[0] + tool.l6 * blk[:, 2, 1]
+        ok = reach & (np.abs(res) <= constraint_tol) & (rotation_error(blk) <= ROTATION_TOL)
+        for j in tested:
+            ok &= np.abs(th[j] - mid[j] if mid[j] else th[j]) <= half[j]
+        dst = out[start:stop]
+        for j in range(5):
+            dst[:, j] = th[j]
+        valid[start:stop] = ok
+
+    in_chunks(n, chunk, work, threads)
+    return result, valid.reshape(T.shape[:-2])
