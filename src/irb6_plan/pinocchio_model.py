@@ -167,6 +167,30 @@ class IRb6Pinocchio:
             R[i] = M.rotation
             p[i] = M.translation
 
+    def _frames_bulk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_frames` with the Jacobian, the per-call costs cut: Pinocchio's tool poses
+        (n, 4, 4) and frame Jacobians (n, 6, 5) at URDF angles q (n, 5), the same calls and
+        the same values (tested bit for bit against :meth:`_frames`).
+
+        Still one ``computeFrameJacobian`` call a configuration (it runs the chain's forward
+        kinematics and places the frame in ``data.oMf``); what is cut is Python around it: the
+        tool frame's placement is looked up once (``data.oMf`` is written in place, call after
+        call), its 4x4 ``homogeneous`` is read once a call, and the results are collected in
+        lists and stacked in one copy instead of being assigned row by row."""
+        pin = self._pin
+        model, data, fid = self.model, self.data, self.tool_frame
+        cfj, lwa = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+        placement = data.oMf[fid]
+        jac: list = []
+        pose: list = []
+        add_j, add_h = jac.append, pose.append
+        for qi in q:
+            add_j(cfj(model, data, qi, fid, lwa))
+            add_h(placement.homogeneous)
+        if not jac:
+            return np.empty((0, 4, 4)), np.empty((0, 6, 5))
+        return np.array(pose), np.array(jac)
+
     def forward_kinematics(self, theta) -> np.ndarray:
         """Tool-frame matrices (..., 4, 4) for link coordinates Θ' (..., 5) [rad]."""
         t = np.asarray(theta, dtype=float)
@@ -216,7 +240,7 @@ class IRb6Pinocchio:
         """:meth:`verify` of tool points (..., 3) [m] and rotations (..., 3, 3) given apart.
 
         Pinocchio computes every configuration's pose (and Jacobian), one call each, in chunks
-        of ``chunk`` configurations into preallocated arrays, so the temporaries stay a few MB
+        of ``chunk`` configurations (:meth:`_frames_bulk`), so the temporaries stay a few MB
         whatever the batch size.
         """
         t = np.asarray(theta, dtype=float)
@@ -228,16 +252,21 @@ class IRb6Pinocchio:
         dp, ang = np.empty(n), np.empty(n)
         smin = np.empty(n) if sigma_min else None
         step = max(1, min(int(chunk), n))
-        p, R = np.empty((step, 3)), np.empty((step, 3, 3))
-        J = np.empty((step, 6, 5)) if sigma_min else None
+        if not sigma_min:
+            p, R = np.empty((step, 3)), np.empty((step, 3, 3))
         for a in range(0, n, step):
             b = min(a + step, n)
             m = b - a
-            self._frames(link_to_urdf(flat[a:b]), p[:m], R[:m], None if J is None else J[:m])
-            dp[a:b] = np.linalg.norm(p[:m] - pos[a:b], axis=-1)
-            ang[a:b] = rotation_angle(rot[a:b], R[:m])
+            if not sigma_min:
+                self._frames(link_to_urdf(flat[a:b]), p[:m], R[:m], None)
+                pm, Rm = p[:m], R[:m]
+            else:  # the pose and the Jacobian from one Pinocchio call a configuration
+                H, Jm = self._frames_bulk(link_to_urdf(flat[a:b]))
+                pm, Rm = np.ascontiguousarray(H[:, :3, 3]), np.ascontiguousarray(H[:, :3, :3])
+            dp[a:b] = np.linalg.norm(pm - pos[a:b], axis=-1)
+            ang[a:b] = rotation_angle(rot[a:b], Rm)
             if smin is not None:
-                smin[a:b] = singular_values(J[:m])[:, -1]
+                smin[a:b] = singular_values(Jm)[:, -1]
         return Verification(
             float(np.max(dp)) if dp.size else 0.0,
             float(np.max(ang)) if ang.size else 0.0,

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import show_value
+from .formatting import state_names, write_csv_columns
 from .kinematics import SingularState
 
 __all__ = ["COLUMNS", "EXTRA_COLUMNS", "KIND_AFP", "KIND_AIFP", "KIND_MFP", "Trajectory", "atomic_write",
@@ -139,7 +140,7 @@ class Trajectory:
         out["tube_distance_m"] = self.tube_distance_m
         out["orientation_error_deg"] = deg(self.orientation_error_rad)
         out["corrected"] = self.corrected.astype(int)
-        out["singular_states"] = np.array(["+".join(SingularState.describe(int(f))) for f in self.states])
+        out["singular_states"] = state_names(self.states)
         out["sigma_min"] = self.sigma_min
         out["pinocchio_position_error_m"] = self.pinocchio_position_error_m
         out["pinocchio_orientation_error_deg"] = deg(self.pinocchio_orientation_error_rad)
@@ -157,23 +158,9 @@ class Trajectory:
 
     def _write_csv(self, fh) -> None:
         """The CSV into a binary file, a block of rows at a time (a 10⁶-fulcrum file needs no
-        more memory than its columns), each block formatted in bulk: the columns become lists of
-        Python floats or strings once, and a block is one ``%`` of a repeated row format over the
-        interleaved values (the same C formatter as ``'%.17g' % x``, no Python step per cell)."""
-        import itertools
-
-        cols = self.columns()
-        names = list(cols)
-        seqs = [v.tolist() if v.dtype.kind == "f" else v.astype(str).tolist() for v in cols.values()]
-        row = ",".join("%.17g" if v.dtype.kind == "f" else "%s" for v in cols.values()) + "\n"
-        fh.write((",".join(names) + "\n").encode())
-        n, block = len(self), self.CSV_ROWS_PER_BLOCK
-        for a in range(0, n, block):
-            b = min(a + block, n)
-            cells = itertools.chain.from_iterable(zip(*(q[a:b] for q in seqs), strict=True))
-            fh.write(((row * (b - a)) % tuple(cells)).encode())
-        if n == 0:
-            fh.write(b"\n")
+        more memory than its columns), each block formatted in bulk
+        (:func:`irb6_plan.formatting.write_csv_columns`)."""
+        write_csv_columns(fh, self.columns(), self.CSV_ROWS_PER_BLOCK)
 
     def to_json_text(self) -> str:
         """JSON: ``{"columns": [...], "data": {column: [values]}, "summary": {...}}``."""

@@ -1,0 +1,82 @@
+"""Bulk text of the trajectory's columns: the CSV rows a block at a time, and the
+singular-state names by table lookup.
+
+The CSV's floats are CPython's ``'%.17g' % x`` (exact and byte-identical run to run), about
+half a microsecond a value: most of the CSV writer's time. :func:`write_csv_columns` formats
+a block of rows as one ``%`` of a repeated row format, and a column that is the same value
+(to the bit) over a whole block is formatted once and written into the block's row format
+as text; every other cell still goes through ``'%.17g'``, so the bytes are those of the
+row-by-row writer (tests/test_fast.py keeps it as the reference).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+__all__ = ["state_names", "write_csv_columns"]
+
+
+def _cell_format(v: np.ndarray) -> str:
+    return "%.17g" if v.dtype.kind == "f" else "%s"
+
+
+def _constant_text(v: np.ndarray, a: int, b: int, seq: list) -> str | None:
+    """The one cell text of rows a..b of column ``v`` if every row holds the same value (for
+    floats: the same bits, so -0.0 and 0.0, or NaNs of other payloads, are not merged), else
+    None."""
+    part = v[a:b]
+    if v.dtype.kind == "f":
+        bits = part.view(np.int64)
+        same = bool((bits == bits[0]).all())
+    else:
+        same = bool((part == part[0]).all())
+    if not same:
+        return None
+    return (_cell_format(v) % seq[a]).replace("%", "%%")
+
+
+def write_csv_columns(fh, cols: dict, block: int = 4096) -> None:
+    """The CSV of ``cols`` (name -> (n,) array; floats as ``'%.17g'``, the others as ``'%s'``
+    of their ``str``) into the binary file ``fh``: the header, then ``block`` rows at a time,
+    each block one ``%`` of its row format over the interleaved cells (the columns become
+    lists of Python values once); a column constant over a block is one literal cell of the
+    block's format instead."""
+    names = list(cols)
+    arrays = list(cols.values())
+    seqs = [v.tolist() if v.dtype.kind == "f" else v.astype(str).tolist() for v in arrays]
+    fh.write((",".join(names) + "\n").encode())
+    n = len(arrays[0]) if arrays else 0
+    for a in range(0, n, block):
+        b = min(a + block, n)
+        fmt, varying = [], []
+        for v, q in zip(arrays, seqs, strict=True):
+            text = _constant_text(v, a, b, q)
+            if text is None:
+                fmt.append(_cell_format(v))
+                varying.append(q)
+            else:
+                fmt.append(text)
+        row = ",".join(fmt) + "\n"
+        if varying:
+            cells = itertools.chain.from_iterable(zip(*(q[a:b] for q in varying), strict=True))
+            fh.write(((row * (b - a)) % tuple(cells)).encode())
+        else:
+            fh.write((row.replace("%%", "%") * (b - a)).encode())
+    if n == 0:
+        fh.write(b"\n")
+
+
+def state_names(states) -> np.ndarray:
+    """The ``singular_states`` column: each fulcrum's :class:`SingularState` names joined by
+    '+' (empty if none), the array ``np.array(["+".join(SingularState.describe(int(f))) for f
+    in states])`` gives, each distinct flag value named once."""
+    from .kinematics import SingularState
+
+    s = np.asarray(states)
+    if s.size == 0:
+        return np.array([])
+    u, inv = np.unique(s, return_inverse=True)
+    table = np.array(["+".join(SingularState.describe(int(f))) for f in u.tolist()])
+    return table[inv.reshape(s.shape)]
