@@ -360,3 +360,116 @@ def test_aifp_evaluation_in_chunks_is_bit_identical(monkeypatch):
     monkeypatch.setattr(aifp, "EVALUATE_CHUNK", 7)
     tiny = plan(task, verify=False)
     assert np.array_equal(tiny.link_rad, whole.link_rad) and np.array_equal(tiny.position_m, whole.position_m)
+
+
+# ----------------------------------------------------------------- round two: the planner end to end
+
+
+def test_pinocchio_bulk_pass_is_bit_identical_to_the_row_loop(model, rng):
+    """_frames_bulk (one placement lookup, lists stacked) against _frames (row stores)."""
+    theta = _hard_configurations(rng, 3000)
+    q = link_to_urdf(theta)
+    p, R, J = np.empty((len(q), 3)), np.empty((len(q), 3, 3)), np.empty((len(q), 6, 5))
+    model._frames(q, p, R, J)
+    H, Jb = model._frames_bulk(q)
+    assert np.array_equal(Jb, J) and np.array_equal(H[:, :3, :3], R) and np.array_equal(H[:, :3, 3], p)
+    assert np.array_equal(H[:, 3], np.broadcast_to([0.0, 0.0, 0.0, 1.0], (len(q), 4)))
+    H0, J0 = model._frames_bulk(q[:0])
+    assert H0.shape == (0, 4, 4) and J0.shape == (0, 6, 5)
+    v = model.verify(theta, forward_kinematics(theta, model.tool), sigma_min=True)
+    dp0, ang0 = _old_verify(model, theta, forward_kinematics(theta, model.tool))
+    assert np.array_equal(v.position_error_m, dp0) and np.array_equal(v.orientation_error_rad, ang0)
+
+
+def test_state_names_equal_the_row_by_row_names():
+    from irb6_plan.formatting import state_names
+    from irb6_plan.kinematics import SingularState
+
+    flags = np.array([0, 1, 2, 3, 4, 8, 16, 31, 0, 5, 31, 1], dtype=np.int64)
+    old = np.array(["+".join(SingularState.describe(int(f))) for f in flags])
+    new = state_names(flags)
+    assert new.dtype == old.dtype and np.array_equal(new, old)
+    assert state_names(np.zeros(4, dtype=np.int64)).dtype == np.array(["", "", "", ""]).dtype
+    empty = state_names(np.zeros(0, dtype=np.int64))
+    assert empty.dtype == np.array([]).dtype and empty.size == 0
+
+
+def _previous_bulk_csv(cols: dict, block: int = 4096) -> str:
+    """The writer that round two replaced (issue 13, round one), verbatim in its arithmetic."""
+    import itertools
+
+    names = list(cols)
+    seqs = [v.tolist() if v.dtype.kind == "f" else v.astype(str).tolist() for v in cols.values()]
+    row = ",".join("%.17g" if v.dtype.kind == "f" else "%s" for v in cols.values()) + "\n"
+    out = [",".join(names) + "\n"]
+    n = len(next(iter(cols.values())))
+    for a in range(0, n, block):
+        b = min(a + block, n)
+        cells = itertools.chain.from_iterable(zip(*(q[a:b] for q in seqs), strict=True))
+        out.append((row * (b - a)) % tuple(cells))
+    if n == 0:
+        out.append("\n")
+    return "".join(out)
+
+
+def test_csv_constant_columns_are_byte_identical(rng):
+    """Constant blocks (0.0 beside -0.0, NaNs of two payloads, '%' in a text), all-constant
+    rows, blocks of one row, and a varying column, against the previous bulk writer."""
+    import io
+
+    from irb6_plan.formatting import write_csv_columns
+
+    n = 50
+    nan2 = np.frombuffer(np.array([0x7FF8000000000001], dtype=np.int64).tobytes(), dtype=np.float64)[0]
+    cols = {
+        "zero": np.zeros(n), "mixed_zero": np.where(np.arange(n) < 20, 0.0, -0.0),
+        "nan": np.full(n, np.nan), "nans": np.where(np.arange(n) % 7 == 0, nan2, np.nan),
+        "pct": np.array(["a%sb"] * n), "pct2": np.array(["%d" if i % 2 else "%%" for i in range(n)]),
+        "int": np.full(n, 3, dtype=np.int64), "x": rng.normal(size=n), "one_third": np.full(n, 1 / 3),
+    }
+    for block in (1, 3, 20, 4096):
+        buf = io.BytesIO()
+        write_csv_columns(buf, cols, block)
+        assert buf.getvalue().decode() == _previous_bulk_csv(cols, block), block
+        const = {k: v for k, v in cols.items() if k in ("zero", "pct", "int", "one_third")}
+        buf = io.BytesIO()
+        write_csv_columns(buf, const, block)
+        assert buf.getvalue().decode() == _previous_bulk_csv(const, block), block
+    buf = io.BytesIO()
+    write_csv_columns(buf, {k: v[:0] for k, v in cols.items()})
+    assert buf.getvalue().decode() == _previous_bulk_csv({k: v[:0] for k, v in cols.items()})
+
+
+def test_chunked_aifp_stages_are_bit_identical(monkeypatch):
+    """The AIFPs' Euler angles, orientation errors and nearest ideal points in chunks (and
+    the column-wise merge) against one whole-array call, on line, cylindrical and spherical
+    segments."""
+    from irb6_plan.bench import example_path, scale_task
+    from irb6_plan.plan2 import generate, plan
+    from irb6_plan.plan2.table import FulcrumTable
+    from irb6_plan.task import load_task
+
+    def old_merge(main, aifps):
+        table = FulcrumTable.concat([main, FulcrumTable(**aifps)])
+        return table.take(np.argsort(table.key, kind="stable"))
+
+    for task in (load_task(example_path("spherical_accurate")), scale_task(6, 1e-5)):
+        small = plan(task, verify=False)
+        monkeypatch.setattr(generate, "merge_path_order", old_merge)
+        whole = plan(task, verify=False)
+        monkeypatch.undo()
+        assert (whole.kind == "AIFP").sum() > 2 * 17  # more than two chunks below
+        for name in ("t_s", "position_m", "ideal_m", "euler_rad", "link_rad", "orientation_error_rad", "kind"):
+            assert np.array_equal(getattr(small, name), getattr(whole, name)), name
+        monkeypatch.setattr(generate, "AIFP_CHUNK", 17)
+        monkeypatch.setattr(generate.aifp_orientation, "__defaults__", (17,))
+        monkeypatch.setattr(generate.nearest_points, "__defaults__", (17,))
+        tiny = plan(task, verify=False)
+        monkeypatch.undo()
+        monkeypatch.setattr(generate.aifp_orientation, "__defaults__", (10**9,))
+        monkeypatch.setattr(generate.nearest_points, "__defaults__", (10**9,))
+        big = plan(task, verify=False)
+        monkeypatch.undo()
+        for name in ("ideal_m", "euler_rad", "orientation_error_rad"):
+            assert np.array_equal(getattr(tiny, name), getattr(big, name)), name
+            assert np.array_equal(getattr(small, name), getattr(big, name)), name

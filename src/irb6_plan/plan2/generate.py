@@ -29,8 +29,8 @@ from .segment import SegmentJob, SegmentResult, plan_segment, several_solutions
 from .table import FulcrumTable
 from .workspace import Choice, Chooser, SingularQuestion, choose_solution
 
-__all__ = ["check_collisions", "check_corrections", "insert_aifps", "main_fulcrums", "plan", "resolve_mfps",
-           "verify_table"]
+__all__ = ["aifp_orientation", "check_collisions", "check_corrections", "insert_aifps", "main_fulcrums",
+           "merge_path_order", "nearest_points", "plan", "resolve_mfps", "verify_table"]
 
 Progress = Callable[[int, int], None]
 
@@ -103,13 +103,14 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     mfps = resolve_mfps(run)
     main = main_fulcrums(run, mfps, progress)
     check_corrections(run, main)
+    # the other window policy's plan, before this run's AIFPs: its peak memory is not added to theirs
+    window_alt = _window_alternative(task, run) if (alternatives and run.windows) else None
     table, aifp_info = insert_aifps(run, main, mfps)
     check_timestamps(task, table.t_s, table.segment)
     clearance = check_collisions(run, table, on_collision) if task.obstacles else None
     arrays = verify_table(table, task, verify)
     arrays["clearance_m"] = (clearance.pop("fulcrum_m") if clearance is not None
                              else np.full(len(table), np.nan))
-    window_alt = _window_alternative(task, run) if (alternatives and run.windows) else None
     summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt)
     summary["feasibility"] = _feasibility(task, arrays)
     summary["clearance"] = clearance
@@ -297,19 +298,62 @@ def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dic
         sel = seg == k
         if sel.any():
             path = SegmentPath(sg.shape, mfps[k].position_m, mfps[k + 1].position_m)
-            ideal[sel] = path.nearest_point(batch.pose[sel, :3, 3], s_lo[sel], s_hi[sel])
-    aifps = FulcrumTable(
-        np.full(len(m), KIND_AIFP), seg,
-        main.t_s[m] + f * (main.t_s[m + 1] - main.t_s[m]), batch.pose[:, :3, 3], ideal,
-        matrix_to_euler_zyz(batch.pose[:, :3, :3], reference=ref), batch.link, np.zeros(len(m), dtype=bool),
-        np.zeros(len(m)), rotation_angle(batch.pose[:, :3, :3], euler_zyz_to_matrix(ref)), np.full(len(m), np.nan),
-        main.key[m] + f)
+            ideal[sel] = nearest_points(path, batch.pose[sel, :3, 3], s_lo[sel], s_hi[sel])
+    euler, ori_err = aifp_orientation(batch.pose, ref)
+    aifps = {
+        "kind": np.full(len(m), KIND_AIFP), "segment": seg,
+        "t_s": main.t_s[m] + f * (main.t_s[m + 1] - main.t_s[m]), "position_m": batch.pose[:, :3, 3].copy(),
+        "ideal_m": ideal, "euler_rad": euler, "link_rad": batch.link, "corrected": np.zeros(len(m), dtype=bool),
+        "turned_rad": np.zeros(len(m)), "orientation_error_rad": ori_err, "s": np.full(len(m), np.nan),
+        "key": main.key[m] + f}
     info = {"initial_N": batch.initial, "final_N": batch.divisions}
-    del batch, ref  # their (K, 4, 4) poses and actuator rows are not needed for the merge
-    table = FulcrumTable.concat([main, aifps])
-    del aifps
-    table = table.take(np.argsort(table.key, kind="stable"))
-    return table, info
+    del batch, ref, euler, ori_err, ideal, seg  # their (K, 4, 4) poses and actuator rows are not needed for the merge
+    return merge_path_order(main, aifps), info
+
+
+AIFP_CHUNK = 16384
+"""AIFPs whose Euler angles and orientation errors are computed at a time (bounded temporaries)."""
+
+
+def aifp_orientation(pose: np.ndarray, ref: np.ndarray, chunk: int = AIFP_CHUNK) -> tuple[np.ndarray, np.ndarray]:
+    """The AIFPs' Euler angles (K, 3) [rad] (the representation nearest the interpolated
+    ``ref`` (K, 3) [rad]) and their angle [rad] from the interpolated orientation, from the
+    tool poses (K, 4, 4): ``matrix_to_euler_zyz(R, reference=ref)`` and ``rotation_angle(R,
+    euler_zyz_to_matrix(ref))``, row by row the same arithmetic, ``chunk`` rows at a time so
+    that their (K, 3, 3) temporaries stay a few MB (tested bit for bit against the whole)."""
+    k = len(pose)
+    euler, err = np.empty((k, 3)), np.empty(k)
+    for a in range(0, k, max(1, int(chunk))):
+        b = min(a + max(1, int(chunk)), k)
+        rot = pose[a:b, :3, :3]
+        euler[a:b] = matrix_to_euler_zyz(rot, reference=ref[a:b])
+        err[a:b] = rotation_angle(rot, euler_zyz_to_matrix(ref[a:b]))
+    return euler, err
+
+
+def nearest_points(path: SegmentPath, points: np.ndarray, s_lo: np.ndarray, s_hi: np.ndarray,
+                   chunk: int = AIFP_CHUNK) -> np.ndarray:
+    """``path.nearest_point(points, s_lo, s_hi)`` (K, 3) [m], ``chunk`` rows at a time: the
+    row-wise arithmetic is the same, the (K, 16, 3) polyline temporaries stay a few MB."""
+    out = np.empty((len(points), 3))
+    step = max(1, int(chunk))
+    for a in range(0, len(points), step):
+        b = min(a + step, len(points))
+        out[a:b] = path.nearest_point(points[a:b], s_lo[a:b], s_hi[a:b])
+    return out
+
+
+def merge_path_order(main: FulcrumTable, aifps: dict) -> FulcrumTable:
+    """``FulcrumTable.concat([main, FulcrumTable(**aifps)])`` in path order (stable by
+    ``key``), one column at a time: each AIFP column is dropped from ``aifps`` once merged, so
+    the merge holds one table and a column, not two tables."""
+    from dataclasses import fields
+
+    order = np.argsort(np.concatenate([main.key, aifps["key"]]), kind="stable")
+    merged = {}
+    for fl in fields(FulcrumTable):
+        merged[fl.name] = np.concatenate([getattr(main, fl.name), aifps.pop(fl.name)])[order]
+    return FulcrumTable(**merged)
 
 
 def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
