@@ -191,21 +191,36 @@ def bench_paper(repeat: int) -> dict:
         out = Path(d) / "p.csv"
         cmd = [sys.executable, "-m", "irb6_plan.cli", "plan", str(_paper_example_path()), "-o", str(out), "-q"]
         cmds = {"import_irb6_plan_s": "import irb6_plan", "import_numpy_s": "import numpy",
-                "import_kinematics_s": "from irb6_plan import forward_kinematics", "python_startup_s": "pass"}
+                "import_kinematics_s": "from irb6_plan import forward_kinematics", "python_startup_s": "pass",
+                "import_pinocchio_s": "import pinocchio"}
         cmds = {k: [sys.executable, "-c", c] for k, c in cmds.items()}
         cmds["help_s"] = [sys.executable, "-m", "irb6_plan.cli", "--help"]
         cmds["cli_run_s"] = cmd
-        times: dict[str, list[float]] = {k: [] for k in cmds}
-        for _ in range(max(3, repeat)):  # interleaved medians: the ratios are what matter
-            for k, c in cmds.items():
-                t0 = time.perf_counter()
-                subprocess.run(c, check=True, stdout=subprocess.DEVNULL)
-                times[k].append(time.perf_counter() - t0)
-    start = {k: float(np.median(v)) for k, v in times.items()}
+        start = _startup_times(cmds, max(3, repeat), Path(d))
     return {"fulcrums": n, "plan_verified_s": t_full, "plan_unverified_s": t_nover,
             "target_plan_s": 0.2, "target_cli_s": 0.25, "target_help_s": 0.06, **start,
             "import_ratio_to_numpy": start["import_irb6_plan_s"] / start["import_numpy_s"],
             "import_kinematics_ratio_to_numpy": start["import_kinematics_s"] / start["import_numpy_s"]}
+
+
+def _startup_times(cmds: dict, repeat: int, scratch: Path) -> dict:
+    """Median wall times [s] of the commands, interleaved; each also as ``<key>_compiled``
+    with the bytecode cached (``PYTHONPYCACHEPREFIX`` in ``scratch``, warmed once), as pip
+    leaves an installed package: a run under ``PYTHONDONTWRITEBYTECODE`` compiles every
+    module of the package's source again at each start."""
+    env_c = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env_c["PYTHONPYCACHEPREFIX"] = str(scratch / "pycache")
+    runs = {**{k: (c, None) for k, c in cmds.items()}, **{f"{k}_compiled": (c, env_c) for k, c in cmds.items()}}
+    for c, env in runs.values():
+        if env is not None:
+            subprocess.run(c, check=True, stdout=subprocess.DEVNULL, env=env)
+    times: dict[str, list[float]] = {k: [] for k in runs}
+    for _ in range(repeat):  # interleaved medians: the ratios are what matter
+        for k, (c, env) in runs.items():
+            t0 = time.perf_counter()
+            subprocess.run(c, check=True, stdout=subprocess.DEVNULL, env=env)
+            times[k].append(time.perf_counter() - t0)
+    return {k: float(np.median(v)) for k, v in times.items()}
 
 
 def example_path(name: str) -> Path:
@@ -367,6 +382,24 @@ def bench_planner(quick: bool, repeat: int) -> dict:
     with tempfile.TemporaryDirectory() as d:
         t_csv = _median(lambda: traj.write(Path(d) / "p.csv"), repeat)
         t_npz = _median(lambda: traj.write(Path(d) / "p.npz"), repeat)
+    import io
+
+    from .formatting import state_names
+    from .trajectory import Trajectory
+
+    csv_new = _median(lambda: traj._write_csv(io.BytesIO()), repeat)
+    csv_old = _median(lambda: _replaced_csv(traj.columns(), io.BytesIO()), repeat)
+    names_new = _median(lambda: state_names(traj.states), repeat)
+    names_old = _median(lambda: _replaced_state_names(traj.states), repeat)
+    same_csv = traj.to_csv_text().encode() == _replaced_csv(_replaced_columns(traj, Trajectory), io.BytesIO())
+    from .pinocchio_model import IRb6Pinocchio
+    from .urdf import link_to_urdf
+
+    model = IRb6Pinocchio(task.tool)
+    q = link_to_urdf(traj.link_rad)
+    buf = (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6, 5)))
+    pass_old = _median(lambda: model._frames(q, *buf), repeat)
+    pass_new = _median(lambda: model._frames_bulk(q), repeat)
     kept = sum(v.nbytes for v in vars(traj).values() if isinstance(v, np.ndarray))
     traj = None  # free it before measuring the peak
     tracemalloc.start()
@@ -378,8 +411,49 @@ def bench_planner(quick: bool, repeat: int) -> dict:
         "csv_write_s": t_csv, "npz_write_s": t_npz, "csv_rows_per_s": n / t_csv,
         "plan_csv_fulcrums_per_s": n / (t_plan + t_csv), "plan_npz_fulcrums_per_s": n / (t_plan + t_npz),
         "peak_bytes_per_fulcrum": peak / n, "kept_bytes_per_fulcrum": kept / n,
+        "csv_text_s": csv_new, "replaced_csv_text_s": csv_old, "csv_byte_identical": bool(same_csv),
+        "state_names_s": names_new, "replaced_state_names_s": names_old,
+        "pinocchio_pass_s_per_fulcrum": pass_new / n, "replaced_pinocchio_pass_s_per_fulcrum": pass_old / n,
+        "g17_s_per_value": _g17_cost(),
         "target_csv_fulcrums_per_s": 2e5, "target_npz_fulcrums_per_s": 1e6, "target_peak_bytes_per_fulcrum": 400,
     }
+
+
+def _replaced_state_names(states) -> np.ndarray:
+    """The singular-state column as round one built it: one describe() a fulcrum."""
+    from .kinematics import SingularState
+
+    return np.array(["+".join(SingularState.describe(int(f))) for f in states])
+
+
+def _replaced_columns(traj, cls) -> dict:
+    cols = cls.columns(traj)
+    cols["singular_states"] = _replaced_state_names(traj.states)
+    return cols
+
+
+def _replaced_csv(cols: dict, fh) -> bytes:
+    """Round one's CSV writer: every cell through its row format, 4,096 rows a ``%``."""
+    import itertools
+
+    seqs = [v.tolist() if v.dtype.kind == "f" else v.astype(str).tolist() for v in cols.values()]
+    row = ",".join("%.17g" if v.dtype.kind == "f" else "%s" for v in cols.values()) + "\n"
+    fh.write((",".join(cols) + "\n").encode())
+    n = len(next(iter(cols.values())))
+    for a in range(0, n, 4096):
+        b = min(a + 4096, n)
+        cells = itertools.chain.from_iterable(zip(*(q[a:b] for q in seqs), strict=True))
+        fh.write(((row * (b - a)) % tuple(cells)).encode())
+    return fh.getvalue()
+
+
+def _g17_cost() -> float:
+    """CPython's ``'%.17g'`` [s a value] in a bulk ``%`` of 29 floats a row (the CSV's floats):
+    the floor of a CSV writer that formats with it."""
+    x = np.random.default_rng(1).normal(size=(4096, 29)).tolist()
+    row = ",".join(["%.17g"] * 29) + "\n"
+    flat = tuple(v for r in x for v in r)
+    return _median(lambda: (row * 4096) % flat, 5) / (4096 * 29)
 
 
 def bench_single_pose(k: int) -> dict:
@@ -557,6 +631,16 @@ def format_issue13(res: dict) -> list[str]:
         f"| planner + NPZ | {pl['plan_npz_fulcrums_per_s']:.3g} fulcrums/s | | | >= 1e6 |",
         f"| plan / CSV / NPZ write | {pl['plan_s']:.3f} / {pl['csv_write_s']:.3f} / {pl['npz_write_s']:.3f} s "
         f"({pl['csv_rows_per_s']:.3g} CSV rows/s) | | | |",
+        f"| CSV text (constant columns as literal cells, state names looked up) | {pl['csv_text_s']:.3f} s | "
+        f"round one: {pl['replaced_csv_text_s']:.3f} s | x{pl['replaced_csv_text_s'] / pl['csv_text_s']:.2f} | "
+        f"byte-identical: {pl['csv_byte_identical']} |",
+        f"| singular-state names (CSV, NPZ, JSON) | {pl['state_names_s'] * 1e3:.1f} ms | one describe() a row: "
+        f"{pl['replaced_state_names_s'] * 1e3:.0f} ms | x{pl['replaced_state_names_s'] / pl['state_names_s']:.0f} | |",
+        f"| Pinocchio pass (pose + Jacobian) | {pl['pinocchio_pass_s_per_fulcrum'] * us:.2f} us/fulcrum | row "
+        f"stores: {pl['replaced_pinocchio_pass_s_per_fulcrum'] * us:.2f} us | "
+        f"x{pl['replaced_pinocchio_pass_s_per_fulcrum'] / pl['pinocchio_pass_s_per_fulcrum']:.2f} | "
+        "bit-identical (tested) |",
+        f"| CPython '%.17g' in a bulk % | {pl['g17_s_per_value'] * 1e9:.0f} ns/value | | | |",
         f"| peak memory of plan() | {pl['peak_bytes_per_fulcrum']:.0f} B/fulcrum (the trajectory keeps "
         f"{pl['kept_bytes_per_fulcrum']:.0f}) | | | <= 400 |",
         f"| single pose, all eight branches | {sp['ik_all_branches_single_s'] * us:.1f} us | numpy path: "
@@ -577,12 +661,14 @@ def format_issue13(res: dict) -> list[str]:
                     f"poses/s | {c['numba_poses_per_s']:.3g} poses/s (compile {c['compile_s']:.1f} s) | "
                     f"x{c['ratio']:.2f} | within x1.5 |")
     rows += [
-        f"| irb6-plan --help | {p['help_s'] * 1e3:.0f} ms | python alone: {p['python_startup_s'] * 1e3:.0f} ms | | "
-        f"<= 60 ms |",
+        f"| irb6-plan --help | {p['help_s_compiled'] * 1e3:.0f} ms (no bytecode cache: {p['help_s'] * 1e3:.0f}) | "
+        f"python alone: {p['python_startup_s_compiled'] * 1e3:.0f} ms | | <= 60 ms |",
         f"| import irb6_plan / then its kinematics | {p['import_irb6_plan_s'] * 1e3:.0f} / "
         f"{p['import_kinematics_s'] * 1e3:.0f} ms | import numpy: {p['import_numpy_s'] * 1e3:.0f} ms | "
         f"x{p['import_ratio_to_numpy']:.2f} / x{p['import_kinematics_ratio_to_numpy']:.2f} | <= x1.15 |",
-        f"| paper example on the CLI, whole process | {p['cli_run_s'] * 1e3:.0f} ms | | | <= 250 ms |",
+        f"| paper example on the CLI, whole process | {p['cli_run_s_compiled'] * 1e3:.0f} ms (no bytecode cache: "
+        f"{p['cli_run_s'] * 1e3:.0f}) | import pinocchio alone: {p['import_pinocchio_s_compiled'] * 1e3:.0f} ms | "
+        f"x{p['cli_run_s_compiled'] / 0.25:.2f} of the target | <= 250 ms |",
         f"| servo setpoints, paper example, in process | {sv['servo_s']:.3f} s ({sv['setpoints']:,} setpoints, "
         f"{sv['us_per_setpoint']:.0f} us each) | | | <= 0.5 s |",
     ]
