@@ -1,7 +1,12 @@
 """Link natural coordinates Θ'1..Θ'5 <-> actuator natural coordinates Θa1..Θa5 (docs/model.md).
 
 Θa are degrees of motor shaft, zero at the home pose; the API takes and returns radians of
-motor shaft [rad] like every other angle here (the CLI and files print degrees).
+motor shaft [rad] like every other angle here (the CLI and files print degrees). Every
+function takes the variant as ``robot=`` (default :data:`irb6_plan.IRB6`): its k1, k4, k5 and
+screws (the IRp-6 counts the screws from MRROC++'s rounded home lengths, which leaves its
+motors 2 and 3 at +4.598e-7 and +5.574e-5 rad at home). :func:`motor_positions` gives the
+controller's count, from the encoder index (synchro position + Θa); :func:`controller_joints`
+the IRp-6 controller's relative joints.
 
     Θa1 = k1·Θ'1                               (harmonic drive, k1 = −158)
     Θa2 = (2π / lead)·(L2(Θ'2) − L2(−90°))     (ball screw, lead 5 mm)
@@ -12,56 +17,80 @@ motor shaft [rad] like every other angle here (the CLI and files print degrees).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import params
 from .kinematics.arrays import as_array
 
-__all__ = ["from_actuators", "to_actuators"]
+__all__ = ["controller_joints", "from_actuators", "motor_limit_check", "motor_positions", "to_actuators"]
 
 
 def _check(x, name: str) -> np.ndarray:
     return as_array(x, (5,), name)
 
 
-def to_actuators(theta) -> np.ndarray:
-    """Actuator coordinates Θa (..., 5) [rad of motor] from link coordinates Θ' (..., 5) [rad]."""
+def to_actuators(theta, *, robot: params.Robot = params.IRB6) -> np.ndarray:
+    """Actuator coordinates Θa (..., 5) [rad of motor, from home] from link coordinates Θ' (..., 5) [rad]."""
     t = _check(theta, "theta")
+    k1, k4, k5 = robot.k1, robot.k4, robot.k5
     out = np.empty_like(t)
-    out[..., 0] = params.K1 * t[..., 0]
-    for i in (2, 3):
-        drive = params.ACTUATOR_SCREW[i]
+    out[..., 0] = k1 * t[..., 0]
+    for i, drive in ((2, robot.screw2), (3, robot.screw3)):
         travel_mm = drive.length_mm(t[..., i - 1]) - drive.home_length_mm
         out[..., i - 1] = np.deg2rad(drive.deg_per_mm * travel_mm)
-    out[..., 3] = params.K4 * t[..., 3]
-    out[..., 4] = params.K4 * (params.K5 * t[..., 4] + t[..., 3])
+    out[..., 3] = k4 * t[..., 3]
+    out[..., 4] = k4 * (k5 * t[..., 4] + t[..., 3])
     return out
 
 
-def _screw_inverse(drive: params.ScrewDrive, theta_a: np.ndarray) -> np.ndarray:
-    """Link angle [rad] of a screw drive from its motor angle [rad].
-
-    L² = a + b cos θ + c sin θ = a + √(b² + c²)·cos(θ − γ), γ = atan2(c, b). Inside the
-    IRb-6's limits θ − γ lies in (−π, 0), where L is monotonic, so θ = γ − acos(·).
-    """
-    length = drive.home_length_mm + np.rad2deg(theta_a) / drive.deg_per_mm
-    amp = np.hypot(drive.b_mm2, drive.c_mm2)
-    gamma = np.arctan2(drive.c_mm2, drive.b_mm2)
-    cosv = (length * length - drive.a_mm2) / amp
-    return gamma - np.arccos(np.clip(cosv, -1.0, 1.0))
-
-
-def from_actuators(theta_a) -> np.ndarray:
-    """Link coordinates Θ' (..., 5) [rad] from actuator coordinates Θa (..., 5) [rad of motor].
+def from_actuators(theta_a, *, robot: params.Robot = params.IRB6) -> np.ndarray:
+    """Link coordinates Θ' (..., 5) [rad] from actuator coordinates Θa (..., 5) [rad of motor, from home].
 
     The inverse of :func:`to_actuators` on the working space (the screw drives are monotonic
     there; outside it the screw formula picks the branch that contains the working space).
     """
     ta = _check(theta_a, "theta_a")
+    k1, k4, k5 = robot.k1, robot.k4, robot.k5
     out = np.empty_like(ta)
-    out[..., 0] = ta[..., 0] / params.K1
-    out[..., 1] = _screw_inverse(params.ACTUATOR_SCREW[2], ta[..., 1])
-    out[..., 2] = _screw_inverse(params.ACTUATOR_SCREW[3], ta[..., 2])
-    out[..., 3] = ta[..., 3] / params.K4
-    out[..., 4] = (ta[..., 4] / params.K4 - out[..., 3]) / params.K5
+    out[..., 0] = ta[..., 0] / k1
+    out[..., 1] = robot.screw2.link_rad(ta[..., 1])
+    out[..., 2] = robot.screw3.link_rad(ta[..., 2])
+    out[..., 3] = ta[..., 3] / k4
+    out[..., 4] = (ta[..., 4] / k4 - out[..., 3]) / k5
     return out
+
+
+def _synchro(robot: params.Robot) -> np.ndarray:
+    if robot.synchro_rad is None:
+        raise ValueError(f"robot {robot.name!r} has no synchro (encoder) positions: its motors are counted from home "
+                         "only (to_actuators)")
+    return np.array(robot.synchro_rad)
+
+
+def motor_positions(theta, *, robot: params.Robot = params.IRP6P) -> np.ndarray:
+    """Motor positions (..., 5) [rad of motor shaft from the encoder index], as the robot's
+    controller counts them: its synchro positions plus :func:`to_actuators`. No wraps (MRROC++
+    turns motor 5 by 2π into its range, and Θ'4 by 180° below −90°; a pose that needs them is
+    outside the working space here). ValueError for a robot without synchro positions."""
+    return _synchro(robot) + to_actuators(theta, robot=robot)
+
+
+def controller_joints(theta) -> np.ndarray:
+    """The IRp-6 controller's (MRROC++'s) relative joints q (..., 5) [rad] from Θ' (..., 5) [rad]:
+    q = (Θ'1, Θ'2, Θ'3 − Θ'2 − 90°, Θ'4 − Θ'3, Θ'5)."""
+    t = _check(theta, "theta")
+    q = t.copy()
+    q[..., 2] = t[..., 2] - t[..., 1] - 0.5 * math.pi
+    q[..., 3] = t[..., 3] - t[..., 2]
+    return q
+
+
+def motor_limit_check(theta, *, robot: params.Robot = params.IRP6P, tol: float = 1e-9) -> np.ndarray:
+    """Mask (...) of link coordinates Θ' (..., 5) [rad] whose motor positions lie inside the
+    robot's motor limits (± ``tol`` [rad of motor]); all True for a robot without any."""
+    t = _check(theta, "theta")
+    if robot.motor_limits is None:
+        return np.ones(t.shape[:-1], dtype=bool)
+    return robot.motor_limits.contains(motor_positions(t, robot=robot), tol=tol)

@@ -1,6 +1,7 @@
 """Pinocchio on the URDF: the independent check of the analytic kinematics.
 
-Loads ``robots/irb6.urdf`` into Pinocchio, adds the task's tool as an operational frame
+Loads ``robots/irb6.urdf`` (or a variant's, ``robot=``: ``robots/irp6p.urdf``) into
+Pinocchio, adds the task's tool as an operational frame
 ``tool`` at (l6, 0, λ6) in the flange frame, and offers forward kinematics, the 6x5 frame
 Jacobian (LOCAL_WORLD_ALIGNED: linear velocity of the tool point and angular velocity, base
 axes), its singular values, a general Jacobian singularity detector that works for any
@@ -131,12 +132,15 @@ class IRb6Pinocchio:
     Θ' [rad] (the API's coordinates) and map them to the URDF's joint angles themselves.
     """
 
-    def __init__(self, tool: Tool = Tool(), urdf: str | None = None) -> None:
+    def __init__(self, tool: Tool = Tool(), urdf: str | None = None, *, robot=None) -> None:
         import pinocchio as pin
+
+        from .params import IRB6
 
         self._pin = pin
         self.tool = tool
-        self.model = pin.buildModelFromUrdf(str(urdf or urdf_path()))
+        self.robot = IRB6 if robot is None else robot
+        self.model = pin.buildModelFromUrdf(str(urdf or urdf_path(self.robot)))
         flange = self.model.getFrameId(FLANGE_FRAME)
         parent = self.model.frames[flange].parentJoint
         placement = self.model.frames[flange].placement * pin.SE3(np.eye(3), tool.offset)

@@ -11,7 +11,8 @@ from ..errors import KinematicsInputError
 from ..rotations import cos_sin
 from .arrays import as_array, in_chunks
 
-__all__ = ["Tool", "flange_position_and_rotation", "forward_kinematics"]
+__all__ = ["Tool", "controller_frame", "controller_tool", "flange_position_and_rotation", "forward_kinematics",
+           "from_controller_frame"]
 
 
 @dataclass(frozen=True)
@@ -33,14 +34,47 @@ class Tool:
         """The tool point in the flange frame, (l6, 0, λ6) [m]."""
         return np.array([self.l6, 0.0, self.lambda6])
 
-def flange_position_and_rotation(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def flange_position_and_rotation(theta: np.ndarray, *, robot: params.Robot = params.IRB6
+                                 ) -> tuple[np.ndarray, np.ndarray]:
     """Flange origin p5 (..., 3) [m] and rotation R5 (..., 3, 3) for Θ' (..., 5) [rad]
     (:func:`forward_kinematics` without a tool)."""
-    T = forward_kinematics(theta)
+    T = forward_kinematics(theta, robot=robot)
     return T[..., :3, 3], T[..., :3, :3]
 
 
-def _fk_into(t: np.ndarray, tool: Tool, out: np.ndarray) -> None:
+def _turn_z(pose, angle: float) -> np.ndarray:
+    T = np.array(pose, dtype=float)
+    if angle == 0.0:
+        return T
+    c, s = np.cos(angle), np.sin(angle)
+    x, y = T[..., :3, 0].copy(), T[..., :3, 1].copy()
+    T[..., :3, 0] = c * x + s * y
+    T[..., :3, 1] = -s * x + c * y
+    return T
+
+
+def controller_frame(pose, robot: params.Robot = params.IRP6P) -> np.ndarray:
+    """The tool pose (..., 4, 4) [m] in the robot's controller convention, T·Rz(end_frame_rz):
+    for the IRp-6 (MRROC++) the x and y axes reversed, the roll axis and the origin the same.
+    This package's poses (tasks, forward kinematics) use R5 for every variant."""
+    return _turn_z(pose, robot.end_frame_rz_rad)
+
+
+def from_controller_frame(pose, robot: params.Robot = params.IRP6P) -> np.ndarray:
+    """The inverse of :func:`controller_frame`: a controller's tool pose (..., 4, 4) in R5."""
+    return _turn_z(pose, -robot.end_frame_rz_rad)
+
+
+def controller_tool(tx_m: float, tz_m: float, robot: params.Robot = params.IRP6P) -> Tool:
+    """The :class:`Tool` of a controller's tool translation (tx, 0, tz) [m] in its end frame:
+    for the IRp-6 (MRROC++, R5·Rz(180°)) ``Tool(l6 = −tx, lambda6 = tz)``."""
+    c = float(np.cos(robot.end_frame_rz_rad))
+    if abs(abs(c) - 1.0) > 1e-12:
+        raise KinematicsInputError("controller_tool: the end frame must be turned by 0 or 180 deg about the roll axis")
+    return Tool(l6=round(c) * float(tx_m), lambda6=float(tz_m))
+
+
+def _fk_into(t: np.ndarray, tool: Tool, out: np.ndarray, robot: params.Robot) -> None:
     """Forward kinematics of Θ' (n, 5) into ``out`` (n, 4, 4), entry by entry.
 
     R5 = Rz(Θ'1)·Ry(90° + Θ'4)·Rz(Θ'5) multiplied out: with Ry(90° + Θ'4) = [[−s4, 0, c4],
@@ -64,19 +98,24 @@ def _fk_into(t: np.ndarray, tool: Tool, out: np.ndarray) -> None:
     out[:, 2, 0] = r20
     out[:, 2, 1] = c4 * s5
     out[:, 2, 2] = r22
-    r = params.L2 * c2 + params.L3 * c3 + params.LAMBDA5 * c4
+    l1, l2, l3, lam5 = robot.l1, robot.l2, robot.l3, robot.lambda5
+    r = l2 * c2 + l3 * c3 + lam5 * c4
     l6, lam6 = tool.l6, tool.lambda6
     out[:, 0, 3] = c1 * r + l6 * r00 + lam6 * r02
     out[:, 1, 3] = s1 * r + l6 * r10 + lam6 * r12
-    out[:, 2, 3] = (params.L1 - params.L2 * s2 - params.L3 * s3 - params.LAMBDA5 * s4
+    out[:, 2, 3] = (l1 - l2 * s2 - l3 * s3 - lam5 * s4
                     + l6 * r20 + lam6 * r22)
     out[:, 3, :3] = 0.0
     out[:, 3, 3] = 1.0
 
-def forward_kinematics(theta, tool: Tool = Tool(), *, out: np.ndarray | None = None) -> np.ndarray:
+def forward_kinematics(theta, tool: Tool = Tool(), *, out: np.ndarray | None = None,
+                       robot: params.Robot = params.IRB6) -> np.ndarray:
     """Homogeneous matrices (..., 4, 4) of the tool frame in the base frame {0}.
 
-    ``theta``: link natural coordinates Θ'1..Θ'5 (..., 5) [rad]; ``tool``: l6, λ6 [m].
+    ``theta``: link natural coordinates Θ'1..Θ'5 (..., 5) [rad]; ``tool``: l6, λ6 [m];
+    ``robot``: the variant (:data:`irb6_plan.IRB6`, :data:`irb6_plan.IRP6P`), whose lengths
+    are used; the frame is R5 for every variant (:func:`controller_frame` gives the
+    controller's).
     Large batches run in chunks on all cores. ``out``: an array of shape (..., 4, 4) to fill
     (saves the allocation, and its page faults, on repeated large batches).
     """
@@ -91,7 +130,7 @@ def forward_kinematics(theta, tool: Tool = Tool(), *, out: np.ndarray | None = N
     out = result.reshape(-1, 4, 4)  # a view: contiguous
 
     def work(a: int, b: int) -> None:
-        _fk_into(flat[a:b], tool, out[a:b])
+        _fk_into(flat[a:b], tool, out[a:b], robot)
 
     in_chunks(flat.shape[0], 16384, work)
     return result

@@ -47,11 +47,12 @@ class IKResult:
     solutions: np.ndarray
     solutions_valid: np.ndarray
     states: np.ndarray
-    limits: params.JointLimits = field(default=params.LIMITS, repr=False)
+    limits: params.JointLimits = field(default=params.IRB6.limits, repr=False)
     pose: np.ndarray | None = field(default=None, repr=False)
     tool: Tool = field(default=Tool(), repr=False)
     constraint_tol: float = field(default=CONSTRAINT_TOL_M, repr=False)
     rotation_error: np.ndarray | None = field(default=None, repr=False)
+    robot: params.Robot = field(default=params.IRB6, repr=False)
 
     @property
     def n_valid(self) -> np.ndarray:
@@ -87,14 +88,18 @@ class IKResult:
             )
         from .nearest import nearest_admissible_pose  # the nearest pose needs this module
 
-        near = nearest_admissible_pose(T, self.tool, limits=self.limits)[0] if T is not None else None
+        near = (nearest_admissible_pose(T, self.tool, limits=self.limits, robot=self.robot)[0]
+                if T is not None else None)
         if not bool(np.asarray(self.reachable)[idx]):
-            reach = params.L2 + params.L3
+            reach = self.robot.l2 + self.robot.l3
             wrist = f"out of reach of the arm (its wrist at most l2 + l3 = {reach:g} m from the shoulder)"
             raise UnreachableError(f"{label} is {wrist}; nearest admissible pose:\n"
                                    f"{np.array2string(near, precision=6)}", nearest=near, where=label)
-        th = np.rad2deg(self.solutions[idx][0])
+        sol = self.solutions[idx][0]
+        th = np.rad2deg(sol)
         lo, hi = np.rad2deg(self.limits.lower_array), np.rad2deg(self.limits.upper_array)
+        if self.limits.roll_coupling:  # Θ'5's interval at this Θ'4
+            lo[4], hi[4] = np.rad2deg(self.limits.theta5_bounds(float(sol[3])))
         j = int(np.argmax(np.maximum(lo - th, th - hi)))
         raise UnreachableError(
             f"{label} needs Θ'{j + 1} = {th[j]:.4f} deg, outside [{lo[j]:g}, {hi[j]:g}] deg "
@@ -103,9 +108,9 @@ class IKResult:
         )
 
 
-def _wrist(o, x, a, tool: Tool):
+def _wrist(o, x, a, tool: Tool, lambda5: float):
     """Wrist centre w = O6 − l6·x − (λ5 + λ6)·a [m], as three arrays."""
-    k = params.LAMBDA5 + tool.lambda6
+    k = lambda5 + tool.lambda6
     wx = o[0] - k * a[0]
     wy = o[1] - k * a[1]
     wz = o[2] - k * a[2]
@@ -138,9 +143,8 @@ def _azimuth(wx, wy, a, flip: bool):
     return c1, s1, rho, rho2
 
 
-def _arm(rho, rho2, h, elbow: int):
+def _arm(rho, rho2, h, elbow: int, l2: float, l3: float):
     """Θ'2, Θ'3 of the planar two-link triangle l2(c2, s2) + l3(c3, s3) = (ρ, h), and reach."""
-    l2, l3 = params.L2, params.L3
     d2 = rho2 + h * h
     inv_d = 1.0 / np.maximum(np.sqrt(d2), 1e-300)
     cos_al = (d2 + (l2 * l2 - l3 * l3)) * (inv_d * (0.5 / l2))
@@ -156,8 +160,9 @@ def _arm(rho, rho2, h, elbow: int):
     return np.arctan2(s2, c2), np.arctan2(h - l2 * s2, rho - l2 * c2), reach
 
 
-def _wrist_angles(c1, s1, x, a, lower5: float):
-    """Θ'4 = atan2(−az, a·u1) and Θ'5 in [lower5, lower5 + 2π)."""
+def _wrist_angles(c1, s1, x, a, lower5: float, coupling: float = 0.0):
+    """Θ'4 = atan2(−az, a·u1) and Θ'5 in [lower5, lower5 + 2π); with a ``coupling`` c the
+    window's lower edge is lower5 − c·Θ'4 (the IRp-6: JointLimits.roll_coupling)."""
     u = c1 * a[0] + s1 * a[1]
     th4 = np.arctan2(-a[2], u)
     # Normalise (u, −az): it is a unit vector only where the constraint holds exactly.
@@ -165,6 +170,10 @@ def _wrist_angles(c1, s1, x, a, lower5: float):
     s5 = c1 * x[1] - s1 * x[0]
     c5 = (a[2] * (c1 * x[0] + s1 * x[1]) - u * x[2]) * inv_n
     th5 = np.arctan2(s5, c5)  # in (−π, π]; shift into [lower5, lower5 + 2π)
+    if coupling:
+        edge = lower5 - coupling * th4
+        th5 = np.where(th5 < edge, th5 + 2 * np.pi, th5)
+        return th4, np.where(th5 >= edge + 2 * np.pi, th5 - 2 * np.pi, th5)
     if lower5 > -np.pi:
         th5 = np.where(th5 < lower5, th5 + 2 * np.pi, th5)
     if lower5 + 2 * np.pi <= np.pi:
@@ -172,23 +181,24 @@ def _wrist_angles(c1, s1, x, a, lower5: float):
     return th4, th5
 
 
-def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int):
+def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int, robot: params.Robot,
+            coupling: float = 0.0):
     """One closed-form branch, algebraically (five atan2, three square roots a pose).
 
     ``o``, ``x``, ``a``: tool point and the tool frame's x and z axes, tuples of three arrays.
     ``flip``: Θ'1 = azimuth of the wrist + π; ``elbow`` +1 is the IRb-6's working elbow
     (Θ'2 = φ − α), −1 the other. Returns (Θ'1..Θ'5 arrays [rad], reachable mask); Θ'5 lies in
-    [lower5, lower5 + 2π).
+    [lower5 − c·Θ'4, lower5 − c·Θ'4 + 2π) (``coupling`` c, 0 for the IRb-6). ``robot``: its lengths.
     """
-    wx, wy, wz = _wrist(o, x, a, tool)
+    wx, wy, wz = _wrist(o, x, a, tool, robot.lambda5)
     c1, s1, rho, rho2 = _azimuth(wx, wy, a, flip)
-    th2, th3, reach = _arm(rho, rho2, params.L1 - wz, elbow)
-    th4, th5 = _wrist_angles(c1, s1, x, a, lower5)
+    th2, th3, reach = _arm(rho, rho2, robot.l1 - wz, elbow, robot.l2, robot.l3)
+    th4, th5 = _wrist_angles(c1, s1, x, a, lower5, coupling)
     return (np.arctan2(s1, c1), th2, th3, th4, th5), reach
 
 
 def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits,
-                           constraint_tol: float, limit_tol: float):
+                           constraint_tol: float, limit_tol: float, robot: params.Robot = params.IRB6):
     """:func:`_branch` (Θ'1 = azimuth, working elbow) for one pose with ``math`` floats:
     the same formulas without numpy's per-call overhead (tests compare the two)."""
     import math
@@ -196,7 +206,8 @@ def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits
     ox, oy, oz = float(T[0, 3]), float(T[1, 3]), float(T[2, 3])
     xx, xy, xz = float(T[0, 0]), float(T[1, 0]), float(T[2, 0])
     ax, ay, az = float(T[0, 2]), float(T[1, 2]), float(T[2, 2])
-    k = params.LAMBDA5 + tool.lambda6
+    l1, l2, l3 = robot.l1, robot.l2, robot.l3
+    k = robot.lambda5 + tool.lambda6
     wx, wy, wz = ox - tool.l6 * xx - k * ax, oy - tool.l6 * xy - k * ay, oz - tool.l6 * xz - k * az
     rho = math.hypot(wx, wy)
     if rho < 1e-12:
@@ -205,8 +216,7 @@ def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits
         rho = 0.0
     else:
         c1, s1 = wx / rho, wy / rho
-    h = params.L1 - wz
-    l2, l3 = params.L2, params.L3
+    h = l1 - wz
     d2 = rho * rho + h * h
     d = math.sqrt(d2)
     if d == 0.0:
@@ -221,18 +231,22 @@ def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits
     u, v = c1 * ax + s1 * ay, -az
     n = math.hypot(u, v) or 1.0
     s4, c4 = v / n, u / n
-    lower5 = limits.lower[4]
+    coupling = limits.roll_coupling
+    shift5 = coupling * math.atan2(v, u) if coupling else 0.0  # Θ'5's window moves with Θ'4
+    lower5 = limits.lower[4] - shift5
     th5 = (math.atan2(-s1 * xx + c1 * xy, -(s4 * (c1 * xx + s1 * xy) + c4 * xz)) - lower5) % (2 * math.pi) + lower5
     th = np.array([math.atan2(s1, c1), math.atan2(s2, c2), math.atan2(h - l2 * s2, rho - l2 * c2),
                    math.atan2(v, u), th5])
     res = ox * ay - oy * ax + tool.l6 * float(T[2, 1])
+    lo4, hi4 = limits.lower[:4], limits.upper[:4]
     ok = reach and abs(res) <= constraint_tol and all(
-        lo - limit_tol <= t <= hi + limit_tol for t, lo, hi in zip(th, limits.lower, limits.upper, strict=True))
+        lo - limit_tol <= t <= hi + limit_tol for t, lo, hi in zip(th[:4], lo4, hi4, strict=True))
+    ok = ok and limits.lower[4] - limit_tol <= th[4] + shift5 <= limits.upper[4] + limit_tol
     return th, bool(ok)
 
 
 def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits, constraint_tol: float,
-                               limit_tol: float) -> IKResult | None:
+                               limit_tol: float, robot: params.Robot = params.IRB6) -> IKResult | None:
     """:func:`inverse_kinematics` of one pose (4, 4) with ``math`` floats: every operation of
     the batched path (:func:`_wrist`, :func:`_azimuth`, :func:`_wrist_angles`, :func:`_arm`,
     :func:`singular_states`) in the same order, without numpy's per-call overhead; the same
@@ -248,13 +262,14 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
     lo, hi = limits.lower, limits.upper
     lo_t = [v - limit_tol for v in lo]
     hi_t = [v + limit_tol for v in hi]
-    k = params.LAMBDA5 + tool.lambda6
+    l1, l2, l3, lam5 = robot.l1, robot.l2, robot.l3, robot.lambda5
+    coupling = limits.roll_coupling
+    k = lam5 + tool.lambda6
     wx, wy, wz = o0 - k * a0, o1 - k * a1, o2 - k * a2
     l6 = tool.l6
     if l6 != 0.0:
         wx, wy, wz = wx - l6 * x0, wy - l6 * x1, wz - l6 * x2
-    h = params.L1 - wz
-    l2, l3 = params.L2, params.L3
+    h = l1 - wz
     rho2 = wx * wx + wy * wy
     rho = sqrt(rho2)
     if rho < 1e-12:  # Θ'1 from the roll axis (or 0 if it is vertical too)
@@ -271,7 +286,7 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
     reach = abs(cos_al) <= 1.0 + 1e-12
     cos_al = min(1.0, max(-1.0, cos_al))
     sin_al = sqrt(1.0 - cos_al * cos_al)
-    lower5 = lo[4]
+    lower5 = lo5 = lo[4]
     # Every atan2 argument first, then one np.arctan2 call: the same atan2 as the batched
     # path (numpy's SIMD atan2 and libm's math.atan2 differ in the last bit now and then).
     ys: list[float] = []
@@ -294,14 +309,22 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
     sols: list[float] = []
     ok: list[bool] = []
     for th1, th4, th5, th2, th3, th2b, th3b in (angles[:7], angles[7:]):
-        if lower5 > -pi and th5 < lower5:
+        shift5 = 0.0
+        if coupling:  # Θ'5's window moves with Θ'4: its lower edge lo5 − c·Θ'4
+            shift5 = coupling * th4
+            lower5 = lo5 - shift5
+            if th5 < lower5:
+                th5 = th5 + two_pi
+            elif th5 >= lower5 + two_pi:
+                th5 = th5 - two_pi
+        elif lower5 > -pi and th5 < lower5:
             th5 = th5 + two_pi
-        if lower5 + two_pi <= pi and th5 >= lower5 + two_pi:
+        elif lower5 + two_pi <= pi and th5 >= lower5 + two_pi:
             th5 = th5 - two_pi
         alt5 = th5 + two_pi if th5 < lower5 + pi else th5 - two_pi
         t5a, t5b = min(th5, alt5), max(th5, alt5)
         ok14 = reach and lo_t[0] <= th1 <= hi_t[0] and lo_t[3] <= th4 <= hi_t[3]
-        ok5a, ok5b = lo_t[4] <= t5a <= hi_t[4], lo_t[4] <= t5b <= hi_t[4]
+        ok5a, ok5b = lo_t[4] <= t5a + shift5 <= hi_t[4], lo_t[4] <= t5b + shift5 <= hi_t[4]
         for t2, t3 in ((th2, th3), (th2b, th3b)):
             ok123 = ok14 and lo_t[1] <= t2 <= hi_t[1] and lo_t[2] <= t3 <= hi_t[2]
             sols += (th1, t2, t3, th4, t5a, th1, t2, t3, th4, t5b)
@@ -322,9 +345,10 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
     tol = 1e-6
     t1, t2, t3, t4 = theta[1], theta[2], theta[3], theta[4]
     c3 = math.cos(t3)
-    r = params.L2 * math.cos(t1) + params.L3 * math.cos(t2) + params.LAMBDA5 * c3
+    r = l2 * math.cos(t1) + l3 * math.cos(t2) + lam5 * c3
     on_axis, roll_vertical = abs(r) < tol, abs(c3) < tol
-    double = (t4 + two_pi <= hi[4] + tol and t4 >= lo[4] - tol) or (t4 - two_pi >= lo[4] - tol and t4 <= hi[4] + tol)
+    lo4, hi4 = (lo[4] - coupling * t3, hi[4] - coupling * t3) if coupling else (lo[4], hi[4])
+    double = (t4 + two_pi <= hi4 + tol and t4 >= lo4 - tol) or (t4 - two_pi >= lo4 - tol and t4 <= hi4 + tol)
     flags = ((SingularState.STRETCHED if abs(math.sin(t2 - t1)) < tol else 0)
              | (SingularState.COLUMN_ROLL_ALIGNED if roll_vertical and on_axis else 0)
              | (SingularState.ROLL_VERTICAL if roll_vertical else 0)
@@ -343,6 +367,7 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
         tool=tool,
         constraint_tol=constraint_tol,
         rotation_error=np.float64(rot_err),
+        robot=robot,
     )
 
 
@@ -356,9 +381,10 @@ def inverse_kinematics(
     pose,
     tool: Tool = Tool(),
     *,
-    limits: params.JointLimits = params.LIMITS,
+    limits: params.JointLimits | None = None,
     constraint_tol: float = CONSTRAINT_TOL_M,
     limit_tol: float = LIMIT_TOL_RAD,
+    robot: params.Robot = params.IRB6,
 ) -> IKResult:
     """Closed-form inverse kinematics (one step, no iteration) of tool poses (..., 4, 4).
 
@@ -370,19 +396,23 @@ def inverse_kinematics(
     roll axis (or 0 if that is vertical too).
 
     ``constraint_tol`` [m] bounds |constraint residual| for ``valid``; ``limit_tol`` [rad]
-    widens the joint limits. Returns an :class:`IKResult`. For large batches where only the
+    widens the joint limits. ``robot``: the variant (lengths; ``limits`` defaults to its
+    working space ``robot.limits``). Where Θ'5's interval is coupled with Θ'4 (the IRp-6) the
+    window is [its lower edge at Θ'4, + 360°) and the twin is Θ'5 + 360°, admissible where it is
+    still below the upper edge. Returns an :class:`IKResult`. For large batches where only the
     solution in the working space is wanted, :func:`inverse_kinematics_batch` is faster.
     """
+    limits = robot.limits if limits is None else limits
     T = np.asarray(pose, dtype=float)
     if T.shape == (4, 4):  # one pose: plain floats, ten times faster than numpy on size-1 arrays
-        res = _inverse_kinematics_scalar(T, tool, limits, constraint_tol, limit_tol)
+        res = _inverse_kinematics_scalar(T, tool, limits, constraint_tol, limit_tol, robot)
         if res is not None:
             return res
-    return inverse_kinematics_array(T, tool, limits, constraint_tol, limit_tol)
+    return inverse_kinematics_array(T, tool, limits, constraint_tol, limit_tol, robot=robot)
 
 
 def inverse_kinematics_array(pose, tool: Tool, limits: params.JointLimits, constraint_tol: float,
-                              limit_tol: float) -> IKResult:
+                              limit_tol: float, *, robot: params.Robot = params.IRB6) -> IKResult:
     """:func:`inverse_kinematics` with numpy, batched over the leading dimensions."""
     T = as_array(pose, (4, 4), "pose")
     o, x, a = _columns(T)
@@ -391,15 +421,17 @@ def inverse_kinematics_array(pose, tool: Tool, limits: params.JointLimits, const
     shape = T.shape[:-2]
     sols = np.empty(shape + (8, 5))
     reach_all = np.empty(shape + (8,), dtype=bool)
-    wx, wy, wz = _wrist(o, x, a, tool)  # shared by all eight branches
-    h = params.L1 - wz
+    wx, wy, wz = _wrist(o, x, a, tool, robot.lambda5)  # shared by all eight branches
+    h = robot.l1 - wz
+    coupling = limits.roll_coupling
     for i1, flip in enumerate((False, True)):
         c1, s1, rho, rho2 = _azimuth(wx, wy, a, flip)
         th1 = np.arctan2(s1, c1)
-        th4, th5 = _wrist_angles(c1, s1, x, a, lo[4])
-        alt5 = np.where(th5 < lo[4] + np.pi, th5 + 2 * np.pi, th5 - 2 * np.pi)
+        th4, th5 = _wrist_angles(c1, s1, x, a, lo[4], coupling)
+        edge = lo[4] - coupling * th4 if coupling else lo[4]
+        alt5 = np.where(th5 < edge + np.pi, th5 + 2 * np.pi, th5 - 2 * np.pi)
         for ie, elbow in enumerate((1, -1)):
-            th2, th3, reach = _arm(rho, rho2, h, elbow)
+            th2, th3, reach = _arm(rho, rho2, h, elbow, robot.l2, robot.l3)
             for i5, t5 in enumerate((np.minimum(th5, alt5), np.maximum(th5, alt5))):
                 k = i1 * 4 + ie * 2 + i5
                 sols[..., k, 0] = th1
@@ -408,7 +440,10 @@ def inverse_kinematics_array(pose, tool: Tool, limits: params.JointLimits, const
                 sols[..., k, 3] = th4
                 sols[..., k, 4] = t5
                 reach_all[..., k] = reach
-    in_lim = np.all((sols >= lo - limit_tol) & (sols <= hi + limit_tol), axis=-1)
+    if coupling:
+        in_lim = limits.contains(sols, tol=limit_tol)
+    else:
+        in_lim = np.all((sols >= lo - limit_tol) & (sols <= hi + limit_tol), axis=-1)
     residual = constraint_residual(T, tool)
     rot_err = rotation_error(T)
     sol_valid = in_lim & reach_all & (rot_err <= ROTATION_TOL)[..., None]
@@ -423,12 +458,13 @@ def inverse_kinematics_array(pose, tool: Tool, limits: params.JointLimits, const
         reachable=np.any(reach_all, axis=-1),
         solutions=sols,
         solutions_valid=sol_valid,
-        states=singular_states(theta, limits=limits),
+        states=singular_states(theta, limits=limits, robot=robot),
         limits=limits,
         pose=T,
         tool=tool,
         constraint_tol=constraint_tol,
         rotation_error=rot_err,
+        robot=robot,
     )
 
 
@@ -436,12 +472,13 @@ def inverse_kinematics_batch(
     pose,
     tool: Tool = Tool(),
     *,
-    limits: params.JointLimits = params.LIMITS,
+    limits: params.JointLimits | None = None,
     constraint_tol: float = CONSTRAINT_TOL_M,
     limit_tol: float = LIMIT_TOL_RAD,
     chunk: int = 16384,
     threads: int | None = None,
     out: np.ndarray | None = None,
+    robot: params.Robot = params.IRB6,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The working-space solution only, for large batches: (Θ' (..., 5) [rad], valid (...)).
 
@@ -452,8 +489,9 @@ def inverse_kinematics_batch(
     edge its ± 360° twin is also admissible and only :func:`inverse_kinematics` lists it.
     ``out``: a C-contiguous float64 array (..., 5) to fill with Θ'. ``chunk`` (>= 1) and
     ``threads`` (>= 1, or None) are checked (KinematicsInputError). A pose that is not a
-    rigid transform (:data:`ROTATION_TOL`) is not valid.
+    rigid transform (:data:`ROTATION_TOL`) is not valid. ``robot`` as in :func:`inverse_kinematics`.
     """
+    limits = robot.limits if limits is None else limits
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise KinematicsInputError(f"chunk must be an integer >= 1 (poses per chunk), got {chunk!r}")
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
@@ -461,7 +499,7 @@ def inverse_kinematics_batch(
         raise KinematicsInputError(f"threads must be an integer >= 1 or None, got {threads!r}")
     T = as_array(pose, (4, 4), "pose")
     if T.ndim == 2:  # one pose: plain floats are ten times faster than numpy here
-        th, ok = _working_branch_scalar(T, tool, limits, constraint_tol, limit_tol)
+        th, ok = _working_branch_scalar(T, tool, limits, constraint_tol, limit_tol, robot)
         ok = ok and float(rotation_error(T)) <= ROTATION_TOL
         return (np.zeros(5) if th is None else th), np.bool_(ok)
     flat = T.reshape(-1, 4, 4)
@@ -477,17 +515,20 @@ def inverse_kinematics_batch(
     mid = 0.5 * (limits.lower_array + limits.upper_array)
     half = 0.5 * (limits.upper_array - limits.lower_array) + limit_tol
     mid[np.abs(mid) < 1e-15] = 0.0
-    # Θ'5 is wrapped into its window by _branch: with a 360° window it needs no test.
+    # Θ'5 is wrapped into its window by _branch: with a 360° window it needs no test (coupled
+    # or not: the window's lower edge is that of Θ'5's interval at the pose's Θ'4).
     tested = range(4) if limits.upper[4] - limits.lower[4] >= 2 * np.pi else range(5)
+    coupling = limits.roll_coupling
 
     def work(start: int, stop: int) -> None:
         blk = flat[start:stop]
         o, x, a = _columns(blk)
-        th, reach = _branch(o, x, a, tool, limits.lower[4], False, 1)
+        th, reach = _branch(o, x, a, tool, limits.lower[4], False, 1, robot, coupling)
         res = o[0] * a[1] - o[1] * a[0] + tool.l6 * blk[:, 2, 1]
         ok = reach & (np.abs(res) <= constraint_tol) & (rotation_error(blk) <= ROTATION_TOL)
         for j in tested:
-            ok &= np.abs(th[j] - mid[j] if mid[j] else th[j]) <= half[j]
+            tj = th[j] + coupling * th[3] if (j == 4 and coupling) else th[j]
+            ok &= np.abs(tj - mid[j] if mid[j] else tj) <= half[j]
         dst = out[start:stop]
         for j in range(5):
             dst[:, j] = th[j]

@@ -24,17 +24,22 @@ NEAREST_ITERATIONS = 30
 
 
 def clamp_into_limits(solutions, requested_pose, tool: Tool = Tool(), *,
-                      limits: params.JointLimits = params.LIMITS):
+                      limits: params.JointLimits | None = None, robot: params.Robot = params.IRB6):
     """Clamp every closed-form branch (..., 8, 5) [rad] into the joint limits and keep, for
     each pose, the one whose tool point lies nearest to the requested one (..., 4, 4).
 
     Returns (link coordinates (..., 5) [rad], their poses (..., 4, 4), which joints were
     clamped (..., 5)). This is how a pose outside the working space is corrected (PLAN2) and how
-    the nearest admissible pose of an error message is found.
+    the nearest admissible pose of an error message is found. ``limits`` default to
+    ``robot.limits``; a coupled Θ'5 is clipped into its interval at the clipped Θ'4.
     """
+    limits = robot.limits if limits is None else limits
     sols = np.asarray(solutions, dtype=float)
-    clamped = np.clip(sols, limits.lower_array, limits.upper_array)
-    fk = forward_kinematics(clamped, tool)
+    if limits.roll_coupling:
+        clamped = limits.clip(sols)
+    else:
+        clamped = np.clip(sols, limits.lower_array, limits.upper_array)
+    fk = forward_kinematics(clamped, tool, robot=robot)
     cost = np.linalg.norm(fk[..., :3, 3] - np.asarray(requested_pose)[..., None, :3, 3], axis=-1)
     k = np.argmin(cost, axis=-1)[..., None, None]
     theta = np.take_along_axis(clamped, k, axis=-2)[..., 0, :]
@@ -56,9 +61,9 @@ def _left_jacobian_inverse(e: np.ndarray) -> np.ndarray:
     return np.eye(3) - 0.5 * K + c[..., None, None] * (K @ K)
 
 
-def _pose_residual(theta, target, tool: Tool, weight: float) -> np.ndarray:
+def _pose_residual(theta, target, tool: Tool, weight: float, robot: params.Robot) -> np.ndarray:
     """(tool-point difference [m], weight·rotation vector of R·R_targetᵀ [m]) (..., 6)."""
-    T = forward_kinematics(theta, tool)
+    T = forward_kinematics(theta, tool, robot=robot)
     rot = rotation_vector(T[..., :3, :3] @ np.swapaxes(target[..., :3, :3], -1, -2))
     return np.concatenate([T[..., :3, 3] - target[..., :3, 3], weight * rot], axis=-1), T
 
@@ -68,28 +73,28 @@ _START_AXES = ((0.0, 0.0, 1.0), (0.0, 0.0, -1.0), (1.0, 0.0, 0.0), (0.7071, 0.0,
 :func:`nearest_admissible`: the same position with the tool up, down, outward, and at 45°."""
 
 
-def _global_starts(T: np.ndarray, tool: Tool, limits: params.JointLimits) -> np.ndarray:
+def _global_starts(T: np.ndarray, tool: Tool, limits: params.JointLimits, robot: params.Robot) -> np.ndarray:
     """Starts (..., 48, 5) [rad] for the nearest admissible pose: the closed-form branches of
     the requested pose and of the same tool point with five other roll-axis directions (the
     distance comes first, so a far orientation may be the nearest pose)."""
     from ..rotations import rot_y
 
-    out = [inverse_kinematics(T, tool, limits=limits).solutions]
+    out = [inverse_kinematics(T, tool, limits=limits, robot=robot).solutions]
     az = np.arctan2(T[..., 1, 3], T[..., 0, 3])
     for ax in _START_AXES[:5]:
         tilt = np.arctan2(ax[0], ax[2])  # turn of z towards x
         R = rot_z(az) @ rot_y(np.full(az.shape, tilt))
         Tk = T.copy()
         Tk[..., :3, :3] = R
-        out.append(inverse_kinematics(Tk, tool, limits=limits).solutions)
+        out.append(inverse_kinematics(Tk, tool, limits=limits, robot=robot).solutions)
     return np.concatenate(out, axis=-2)
 
 
-def _lm_stage(x, tgt, tool: Tool, w: float, lo, hi, iterations: int):
+def _lm_stage(x, tgt, tool: Tool, w: float, lo, hi, iterations: int, robot: params.Robot):
     """Projected Levenberg–Marquardt on |ΔO6|² + w²·|log(R·R_tᵀ)|² from x (n, 5) [rad]."""
     x = x.copy()
     scale = np.array([1.0, 1.0, 1.0, w, w, w])
-    r, _ = _pose_residual(x, tgt, tool, w)
+    r, _ = _pose_residual(x, tgt, tool, w, robot)
     cost = np.sum(r * r, axis=-1)
     mu = np.full(len(x), 1e-3)
     active = np.ones(len(x), dtype=bool)
@@ -98,7 +103,7 @@ def _lm_stage(x, tgt, tool: Tool, w: float, lo, hi, iterations: int):
         if idx.size == 0:
             break
         xi, ri = x[idx], r[idx]
-        J = jacobian(xi, tool)
+        J = jacobian(xi, tool, robot=robot)
         J[:, 3:, :] = _left_jacobian_inverse(ri[:, 3:] / w) @ J[:, 3:, :]
         J = J * scale[:, None]
         g = np.einsum("nki,nk->ni", J, ri)
@@ -110,7 +115,7 @@ def _lm_stage(x, tgt, tool: Tool, w: float, lo, hi, iterations: int):
         H = H + (mu[idx, None] * (diag + 1e-12) + held)[:, :, None] * np.eye(5)
         step = -np.linalg.solve(H, (g * ~held)[:, :, None])[:, :, 0]
         xn = np.clip(xi + step, lo, hi)
-        rn, _ = _pose_residual(xn, tgt[idx], tool, w)
+        rn, _ = _pose_residual(xn, tgt[idx], tool, w, robot)
         cn = np.sum(rn * rn, axis=-1)
         better = cn < cost[idx]
         b = idx[better]
@@ -122,9 +127,10 @@ def _lm_stage(x, tgt, tool: Tool, w: float, lo, hi, iterations: int):
 
 
 def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
-                       limits: params.JointLimits = params.LIMITS,
+                       limits: params.JointLimits | None = None,
                        orientation_weight_m: float = ORIENTATION_WEIGHT_M,
-                       iterations: int = NEAREST_ITERATIONS, global_starts: bool | None = True):
+                       iterations: int = NEAREST_ITERATIONS, global_starts: bool | None = True,
+                       robot: params.Robot = params.IRB6):
     """The admissible pose nearest to each requested tool pose (..., 4, 4), and its link
     coordinates: the smallest tool-point distance, then the smallest change of orientation.
 
@@ -137,15 +143,27 @@ def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
     Where several starts reach the same cost (to 1e-12 m²) the first is kept, so a caller who
     wants continuity puts the previous fulcrum's coordinates first.
 
+    ``robot``: the variant (lengths; ``limits`` default to ``robot.limits``). Where Θ'5's
+    interval is coupled with Θ'4 and wider than a turn (the IRp-6), Θ'5 is free during the
+    search (any roll has a representative inside) and is turned by whole turns into its
+    interval at the final Θ'4 afterwards.
+
     Returns (Θ' (..., 5) [rad], poses (..., 4, 4), tool-point distance (...) [m],
     orientation change (...) [rad]).
     """
+    limits = robot.limits if limits is None else limits
     T = as_array(pose, (4, 4), "pose")
     lo, hi = limits.lower_array, limits.upper_array
+    coupled = bool(limits.roll_coupling)
+    if coupled:
+        if limits.upper[4] - limits.lower[4] < 2 * np.pi:
+            raise ValueError("nearest_admissible: a coupled Θ'5 interval must be at least a turn wide")
+        lo[4], hi[4] = -np.inf, np.inf
     if global_starts is None:
         x = np.asarray(starts, dtype=float)
     else:
-        own = _global_starts(T, tool, limits) if global_starts else inverse_kinematics(T, tool, limits=limits).solutions
+        own = (_global_starts(T, tool, limits, robot) if global_starts
+               else inverse_kinematics(T, tool, limits=limits, robot=robot).solutions)
         x = own if starts is None else np.concatenate([np.asarray(starts, dtype=float), own], axis=-2)
     x = np.clip(x, lo, hi)  # (..., k, 5)
     target = np.broadcast_to(T[..., None, :, :], x.shape[:-1] + (4, 4))
@@ -158,14 +176,16 @@ def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
     while weights[-1] > orientation_weight_m * 1.0001:
         weights.append(max(weights[-1] / 10.0, float(orientation_weight_m)))
     for w in weights:
-        x, cost = _lm_stage(x, tgt, tool, w, lo, hi, iterations)
+        x, cost = _lm_stage(x, tgt, tool, w, lo, hi, iterations, robot)
+    if coupled:
+        x = limits.turn5_inside(x)
     x = x.reshape(shape + (5,))
     cost = cost.reshape(shape)
     # Ties (within 1e-9 relative, as the Θ'5 twins at the window's edge are): the first start.
     near_best = cost <= np.min(cost, axis=-1, keepdims=True) * (1 + 1e-9) + 1e-18
     best = np.argmax(near_best, axis=-1)
     theta = np.take_along_axis(x, best[..., None, None], axis=-2)[..., 0, :]
-    fk = forward_kinematics(theta, tool)
+    fk = forward_kinematics(theta, tool, robot=robot)
     dist = np.linalg.norm(fk[..., :3, 3] - T[..., :3, 3], axis=-1)
     from ..rotations import rotation_angle
 
@@ -173,11 +193,12 @@ def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
     return theta, fk, dist, turn
 
 
-def nearest_admissible_pose(pose, tool: Tool = Tool(), *, limits: params.JointLimits = params.LIMITS):
+def nearest_admissible_pose(pose, tool: Tool = Tool(), *, limits: params.JointLimits | None = None,
+                            robot: params.Robot = params.IRB6):
     """The admissible pose nearest to one pose (4x4), for error messages: the constraint is
     enforced first (:func:`project_to_constraint`), then :func:`nearest_admissible`.
     Returns the pose and its link coordinates [rad]."""
     T = as_array(pose, (4, 4), "pose")
     Tp, _, _ = project_to_constraint(T, tool)
-    theta, near, _, _ = nearest_admissible(Tp, tool, limits=limits)
+    theta, near, _, _ = nearest_admissible(Tp, tool, limits=limits, robot=robot)
     return near, theta

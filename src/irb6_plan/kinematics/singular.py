@@ -48,20 +48,23 @@ class SingularState(enum.IntFlag):
 _SINGLE_STATES = (SingularState.STRETCHED, SingularState.COLUMN_ROLL_ALIGNED, SingularState.ROLL_VERTICAL,
                   SingularState.FLANGE_ON_AXIS, SingularState.THETA5_DOUBLE)
 
-def singular_states(theta, tol: float = 1e-6, *, limits: params.JointLimits = params.LIMITS):
+def singular_states(theta, tol: float = 1e-6, *, limits: params.JointLimits | None = None,
+                    robot: params.Robot = params.IRB6):
     """:class:`SingularState` flags (...) of link coordinates Θ' (..., 5) [rad].
 
     ``tol`` is the distance from a state: [rad] for angles, [m] for the flange's distance
-    from the column axis.
+    from the column axis. ``limits`` (default ``robot.limits``) place the Θ'5 interval of
+    THETA5_DOUBLE (at the pose's own Θ'4 where it is coupled).
     """
+    limits = robot.limits if limits is None else limits
     t = np.asarray(theta, dtype=float)
     c = np.cos(t)
-    r = params.L2 * c[..., 1] + params.L3 * c[..., 2] + params.LAMBDA5 * c[..., 3]
+    r = robot.l2 * c[..., 1] + robot.l3 * c[..., 2] + robot.lambda5 * c[..., 3]
     flags = np.zeros(t.shape[:-1], dtype=np.int64)
     stretched = np.abs(np.sin(t[..., 2] - t[..., 1])) < tol
     roll_vertical = np.abs(c[..., 3]) < tol
     on_axis = np.abs(r) < tol
-    lo, hi = limits.lower[4], limits.upper[4]
+    lo, hi = limits.theta5_bounds(t[..., 3])
     double = ((t[..., 4] + 2 * np.pi <= hi + tol) & (t[..., 4] >= lo - tol)) | (
         (t[..., 4] - 2 * np.pi >= lo - tol) & (t[..., 4] <= hi + tol)
     )
@@ -73,7 +76,7 @@ def singular_states(theta, tol: float = 1e-6, *, limits: params.JointLimits = pa
     return flags
 
 
-def jacobian(theta, tool: Tool = Tool()) -> np.ndarray:
+def jacobian(theta, tool: Tool = Tool(), *, robot: params.Robot = params.IRB6) -> np.ndarray:
     """Geometric Jacobian (..., 6, 5) of the tool frame w.r.t. Θ'1..Θ'5 (absolute angles).
 
     Rows: linear velocity of the tool point [m/rad], then angular velocity [rad/rad], both in
@@ -83,15 +86,15 @@ def jacobian(theta, tool: Tool = Tool()) -> np.ndarray:
     """
     t = as_array(theta, (5,), "theta")
     c, s = np.cos(t), np.sin(t)
-    T = forward_kinematics(t, tool)
+    T = forward_kinematics(t, tool, robot=robot)
     o6 = T[..., :3, 3]
     a = T[..., :3, 2]
     zeros = np.zeros(t.shape[:-1])
     z0 = np.stack([zeros, zeros, zeros + 1.0], axis=-1)
     y1 = np.stack([-s[..., 0], c[..., 0], zeros], axis=-1)
-    arm2 = params.L2 * np.stack([c[..., 0] * c[..., 1], s[..., 0] * c[..., 1], -s[..., 1]], axis=-1)
-    arm3 = params.L3 * np.stack([c[..., 0] * c[..., 2], s[..., 0] * c[..., 2], -s[..., 2]], axis=-1)
-    wrist = np.array([0.0, 0.0, params.L1]) + arm2 + arm3
+    arm2 = robot.l2 * np.stack([c[..., 0] * c[..., 1], s[..., 0] * c[..., 1], -s[..., 1]], axis=-1)
+    arm3 = robot.l3 * np.stack([c[..., 0] * c[..., 2], s[..., 0] * c[..., 2], -s[..., 2]], axis=-1)
+    wrist = np.array([0.0, 0.0, robot.l1]) + arm2 + arm3
     j = np.zeros(t.shape[:-1] + (6, 5))
     j[..., :3, 0] = np.cross(z0, o6)
     j[..., 3:, 0] = z0

@@ -1,0 +1,1 @@
+../src/irb6_plan/data/robots/irp6p.urdf
