@@ -209,6 +209,37 @@ def cmd_plan(args) -> int:
     return _run_plan(task, out, args.quiet, strict=args.strict)
 
 
+def _robot_option(name: str | None, task=None, task_path: str | None = None, traj=None):
+    """The arm from ``--robot`` and a task or trajectory. A task file without ``[robot]`` takes
+    ``--robot``; one whose ``[robot] model`` differs from it, or a trajectory planned for another
+    arm, is an error (exit 2), never silently overridden. Returns the task (or None) with the robot
+    set, and the robot."""
+    from dataclasses import replace
+
+    from .params import IRB6, ROBOTS
+
+    if task is None and traj is not None:
+        task = traj.task
+    if name is None:
+        return task, getattr(task, "robot", IRB6)
+    robot = ROBOTS[name]
+    if task is None:
+        return None, robot
+    given = True
+    if traj is None and task_path is not None and str(task_path).lower().endswith(".toml"):
+        import tomllib
+
+        try:
+            given = "robot" in tomllib.loads(Path(task_path).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            given = True
+    if task.robot is not robot and (given or traj is not None):
+        what = f"the trajectory was planned for {task.robot.name}" if traj is not None else (
+            f"the task's [robot] model = \"{task.robot.name}\"")
+        raise PlanError(f"--robot {name}: {what}; give one of them (or the same)")
+    return replace(task, robot=robot), robot
+
+
 def cmd_servo(args) -> int:
     import math
 
@@ -217,7 +248,7 @@ def cmd_servo(args) -> int:
     out = _check_output(args.output, (".csv", ".json"), inputs=(args.task,))
     if args.period is not None and not (math.isfinite(args.period) and args.period > 0):
         raise PlanError(f"--period {args.period!r}: the servo period must be a finite number > 0 [s]")
-    task = load_task(args.task)
+    task, _ = _robot_option(args.robot, load_task(args.task), args.task)
     traj = _plan_task(task, args.quiet)
     from .servo import feasibility, format_feasibility, format_servo_summary, servo
 
@@ -235,19 +266,25 @@ def cmd_demo(args) -> int:
     import numpy as np
 
     from . import forward_kinematics, inverse_kinematics, to_actuators
-    from .params import HOME_LINK_DEG
     from .pinocchio_model import IRb6Pinocchio
 
-    home = np.deg2rad(HOME_LINK_DEG)
-    T = forward_kinematics(home)
-    print("home pose Θ' =", HOME_LINK_DEG, "deg")
+    _, robot = _robot_option(args.robot)
+    home = robot.home_rad
+    T = forward_kinematics(home, robot=robot)
+    print(f"robot: {robot.name} ({robot.title})")
+    print("home pose Θ' =", robot.home_deg, "deg")
     print("flange position [m]:", np.round(T[:3, 3], 9), " roll axis:", np.round(T[:3, 2], 9))
     th = np.deg2rad([30.0, -70.0, 15.0, -40.0, 100.0])
-    ik = inverse_kinematics(forward_kinematics(th))
+    ik = inverse_kinematics(forward_kinematics(th, robot=robot), robot=robot)
     print("IK round trip of Θ' = [30, -70, 15, -40, 100] deg ->", np.round(np.rad2deg(ik.theta), 9),
           f"(valid: {bool(ik.valid)}, {int(ik.n_valid)} admissible solution(s))")
-    print("actuators Θa [deg]:", np.round(np.rad2deg(to_actuators(th)), 6))
-    v = IRb6Pinocchio().verify(th, forward_kinematics(th))
+    print("actuators Θa [deg]:", np.round(np.rad2deg(to_actuators(th, robot=robot)), 6))
+    if robot.synchro_rad is not None:
+        from .actuators import controller_joints, motor_positions
+
+        print("controller motors [rad from the encoder index]:", np.round(motor_positions(th, robot=robot), 6))
+        print("controller joints q [rad]:", np.round(controller_joints(th), 9))
+    v = IRb6Pinocchio(robot=robot).verify(th, forward_kinematics(th, robot=robot))
     print(f"Pinocchio check: {v.max_position_error_m:.1e} m, {v.max_orientation_error_rad:.1e} rad")
     return 0
 
@@ -284,7 +321,7 @@ def cmd_dialog(args) -> int:
     return 0
 
 
-def _load_for_face(source: str, dp: float | None, quiet: bool = True):
+def _load_for_face(source: str, dp: float | None, quiet: bool = True, robot: str | None = None):
     """A task file (planned now) or a trajectory CSV: (columns, DP or None, SceneData loader)."""
     import math
 
@@ -295,7 +332,7 @@ def _load_for_face(source: str, dp: float | None, quiet: bool = True):
         from .plan2 import plan
         from .task import load_task
 
-        traj = plan(load_task(p))
+        traj = plan(_robot_option(robot, load_task(p), str(p))[0] or load_task(p))
         return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj
     if p.suffix.lower() in (".csv", ".json", ".npz"):
         from .servo import SETPOINT_COLUMNS
@@ -380,28 +417,30 @@ def cmd_view(args) -> int:
     from .viewer import Scene, SceneData, write_html
 
     if args.pose is not None:
-        from .params import LIMITS
-
         th = _parse_pose(args.pose)
         tool = _parse_tool(args.tool)
-        if not bool(LIMITS.contains(th)):
-            _err("note: this pose is outside the joint limits")
         if args.source is not None:  # the pose with the task's (or trajectory's) tool and path
-            _, dp, traj = _load_for_face(args.source, args.dp)
+            _, dp, traj = _load_for_face(args.source, args.dp, robot=args.robot)
             if traj is None:
                 raise PlanError(f"view {args.source} --pose: give a task file or a trajectory with its metadata")
             if args.tool:
                 raise PlanError("view: --tool and a task file both give the tool; give one")
+            _, robot = _robot_option(args.robot, traj=traj)
             data = SceneData.from_trajectory(traj).with_pose(th)
             print(f"showing the pose with the tool and the path of {args.source}")
         else:
-            data = SceneData.single_pose(th, tool)
+            _, robot = _robot_option(args.robot)
+            data = SceneData.single_pose(th, tool, robot=robot)
+        if not bool(robot.limits.contains(th)):
+            _err(f"note: this pose is outside the {robot.name}'s working space (joint" +
+                 (" and motor" if robot.motor_limits is not None else "") + " limits)")
         animate = False
     else:
         if args.source is None:
             raise PlanError("view: give a task file (.toml), a trajectory (.csv) or --pose")
-        cols, dp, traj = _load_for_face(args.source, args.dp)
+        cols, dp, traj = _load_for_face(args.source, args.dp, robot=args.robot)
         if traj is not None:
+            _robot_option(args.robot, traj=traj)  # a conflict is an error
             data = SceneData.from_trajectory(traj)
         elif "vel1_deg_s" in cols and "kind" not in cols:  # a setpoint CSV of irb6-plan servo
             data = SceneData.from_setpoints(args.source, dp)
@@ -513,6 +552,10 @@ def cmd_bench(args) -> int:
     return bench_main((["--quick"] if args.quick else []) + (["--json", args.json] if args.json else []))
 
 
+_ROBOT_HELP = ("the arm: irb6 (the paper's IRb-6) or irp6p (the IRp-6 as WUT's MRROC++ models it); a task "
+               "without [robot] takes it, a task or trajectory for the other arm is an error (default: the task's)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -536,6 +579,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="task: keep each MFP's time where the motors can, stretch the rest; "
                          "fastest: time-optimal under the limits")
     ps.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    ps.add_argument("--robot", choices=("irb6", "irp6p"), default=None, help=_ROBOT_HELP)
     ps.set_defaults(func=cmd_servo)
     pt = sub.add_parser("study", help="the placement study: the task's workpiece frame at every grid point, planned")
     pt.add_argument("task", help="task file (TOML)")
@@ -557,6 +601,8 @@ def build_parser() -> argparse.ArgumentParser:
     pd.add_argument("-q", "--quiet", action="store_true")
     pd.set_defaults(func=cmd_dialog)
     pm = sub.add_parser("demo", help="print the home pose and an IK round trip")
+    pm.add_argument("--robot", choices=("irb6", "irp6p"), default=None,
+                    help="the arm: irb6 (the paper's IRb-6, default) or irp6p (the IRp-6 as MRROC++ models it)")
     pm.set_defaults(func=cmd_demo)
     pv = sub.add_parser("view", help="meshcat scene of a trajectory (.csv), a task (.toml) or one pose")
     pv.add_argument("source", nargs="?", help="trajectory CSV or task TOML")
@@ -566,6 +612,7 @@ def build_parser() -> argparse.ArgumentParser:
     pv.add_argument("--dp", type=float, help="tube diameter DP [m] for a CSV (a task file has its own)")
     pv.add_argument("--no-animation", action="store_true", help="static scene")
     pv.add_argument("--seconds", type=float, help="live mode: serve this long, then stop")
+    pv.add_argument("--robot", choices=("irb6", "irp6p"), default=None, help=_ROBOT_HELP)
     pv.set_defaults(func=cmd_view)
     pl = sub.add_parser("plot", help="the paper's Figures 7a, 7b, 8, tube and singularity panels; or a setpoint "
                         "CSV's speeds and accelerations against the limits")

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from .errors import TaskError, escape
 from .kinematics import Tool
-from .params import CONTROLLER_LIMITS, MotionLimits
+from .params import CONTROLLER_LIMITS, IRB6, ROBOTS, MotionLimits, Robot
 
 __all__ = [
     "FRAMES",
@@ -211,6 +211,8 @@ class Task:
     """The workpiece frame (``[frame]``); None: the MFPs are given in the base frame."""
     tool_radius_m: float = TOOL_RADIUS_M
     """Radius [m] of the tool's collision cylinder, flange to tool point (``tool.radius``)."""
+    robot: Robot = IRB6
+    """The arm (``[robot] model``): :data:`irb6_plan.IRB6` (default) or :data:`irb6_plan.IRP6P`."""
 
 
 # --------------------------------------------------------------------------- helpers
@@ -302,7 +304,7 @@ class _Reader:
 def parse_task(data: dict, source: str = "<task>") -> Task:
     """Validate a task given as the dict a TOML file parses to; see :func:`load_task`."""
     rd = _Reader(source)
-    rd.table(data, "", {"tool", "generation", "fulcrum", "segment", "limits", "obstacle", "frame"},
+    rd.table(data, "", {"tool", "generation", "fulcrum", "segment", "limits", "obstacle", "frame", "robot"},
              {"tool", "generation", "fulcrum", "segment"})
     tool_t = rd.table(data["tool"], "tool", {"l6", "lambda6", "radius"}, {"l6", "lambda6"})
     tool = Tool(rd.number(tool_t, "l6", "tool.l6", limit=LENGTH_LIMIT_M),
@@ -398,7 +400,16 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
         window=window, max_correction_m=max_corr, choices=tuple(choices), clearance_m=clearance,
     )
     return Task(tool, generation, tuple(fulcrums), tuple(segments), source, limits=_parse_limits(rd, data),
-                obstacles=_parse_obstacles(rd, data), frame=_parse_frame(rd, data), tool_radius_m=tool_radius)
+                obstacles=_parse_obstacles(rd, data), frame=_parse_frame(rd, data), tool_radius_m=tool_radius,
+                robot=_parse_robot(rd, data))
+
+
+def _parse_robot(rd: _Reader, data: dict) -> Robot:
+    """The optional ``[robot]`` table: ``model = "irb6" | "irp6p"`` (default the IRb-6)."""
+    if "robot" not in data:
+        return IRB6
+    rt = rd.table(data["robot"], "robot", {"model"}, {"model"})
+    return ROBOTS[rd.choice(rt, "model", "robot.model", tuple(ROBOTS))]
 
 
 def _parse_frame(rd: _Reader, data: dict) -> WorkpieceFrame | None:
@@ -556,6 +567,8 @@ def task_data(task: Task) -> dict:
             if ob.length_m is not None:
                 d["length"] = _plain(ob.length_m)
             data["obstacle"].append(d)
+    if task.robot is not IRB6:
+        data["robot"] = {"model": task.robot.name}
     lm = task.limits
     if lm != CONTROLLER_LIMITS:
         data["limits"] = {key: [math.degrees(x) for x in v] for key, v in zip(
@@ -593,7 +606,7 @@ def _toml_string(text: str) -> str:
 def task_to_toml(task: Task) -> str:
     """The task as TOML text in the documented format (what ``irb6-plan dialog`` writes)."""
     g = task.generation
-    lines = [
+    lines = [*([f'[robot]\nmodel = "{task.robot.name}"\n'] if task.robot is not IRB6 else []),
         "[tool]",
         f"l6 = {_fmt(task.tool.l6)}          # m",
         f"lambda6 = {_fmt(task.tool.lambda6)}     # m",

@@ -28,7 +28,8 @@ import numpy as np
 from .errors import show_value
 from .kinematics import SingularState
 
-__all__ = ["COLUMNS", "EXTRA_COLUMNS", "KIND_AFP", "KIND_AIFP", "KIND_MFP", "Trajectory", "atomic_write",
+__all__ = ["COLUMNS", "CONTROLLER_COLUMNS", "EXTRA_COLUMNS",
+           "KIND_AFP", "KIND_AIFP", "KIND_MFP", "Trajectory", "atomic_write",
            "atomic_write_text", "read_csv", "require_columns"]
 
 KIND_MFP, KIND_AFP, KIND_AIFP = "MFP", "AFP", "AIFP"
@@ -53,6 +54,10 @@ EXTRA_COLUMNS = [
     "pinocchio_orientation_error_deg",
     "clearance_m",  # smallest distance of a link or the tool to an obstacle (nan: the task has none)
 ]
+CONTROLLER_COLUMNS = [f"motor{i}_rad" for i in range(1, 6)] + [f"joint{i}_rad" for i in range(1, 6)]
+"""Written after the pinned columns for a robot whose controller counts motors from the encoder
+index (the IRp-6, ``[robot] model = "irp6p"``): MRROC++'s motor positions [rad of motor shaft,
+synchro position + Θa, no wraps] and its relative joints q [rad] (docs/model.md)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,12 +90,23 @@ class Trajectory:
     sigma_min: np.ndarray
     clearance_m: np.ndarray | None = None
     """Smallest distance [m] of any moving link or the tool to any obstacle (NaN: no obstacles)."""
+    motor_rad: np.ndarray | None = None
+    """(n, 5) the controller's motor positions [rad from the encoder index]; None for a robot
+    without synchro positions (the IRb-6). Computed from ``link_rad`` unless given (a file's)."""
+    controller_joint_rad: np.ndarray | None = None
+    """(n, 5) the controller's relative joints q [rad] (with ``motor_rad``)."""
     index: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "index", np.arange(1, len(self.kind) + 1))
         if self.clearance_m is None:
             object.__setattr__(self, "clearance_m", np.full(len(self.kind), np.nan))
+        robot = getattr(self.task, "robot", None)
+        if self.motor_rad is None and getattr(robot, "synchro_rad", None) is not None:
+            from .actuators import controller_joints, motor_positions
+
+            object.__setattr__(self, "motor_rad", motor_positions(self.link_rad, robot=robot))
+            object.__setattr__(self, "controller_joint_rad", controller_joints(self.link_rad))
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -144,6 +160,11 @@ class Trajectory:
         out["pinocchio_position_error_m"] = self.pinocchio_position_error_m
         out["pinocchio_orientation_error_deg"] = deg(self.pinocchio_orientation_error_rad)
         out["clearance_m"] = np.asarray(self.clearance_m, dtype=float)
+        if self.motor_rad is not None:
+            for i in range(5):
+                out[f"motor{i + 1}_rad"] = self.motor_rad[:, i]
+            for i in range(5):
+                out[f"joint{i + 1}_rad"] = self.controller_joint_rad[:, i]
         return out
 
     # ------------------------------------------------------------------ writers
@@ -385,6 +406,9 @@ def _read_trajectory(p: Path) -> "Trajectory":
             pinocchio_orientation_error_rad=rad(np.asarray(cols["pinocchio_orientation_error_deg"], dtype=float)),
             sigma_min=np.asarray(cols["sigma_min"], dtype=float),
             clearance_m=np.asarray(cols["clearance_m"], dtype=float) if "clearance_m" in cols else None)
+        if "motor1_rad" in cols:
+            arrays["motor_rad"] = stack([f"motor{i}_rad" for i in range(1, 6)])
+            arrays["controller_joint_rad"] = stack([f"joint{i}_rad" for i in range(1, 6)])
     except PlanError:
         raise
     except FileNotFoundError as exc:
@@ -479,13 +503,34 @@ def _f(x) -> float:
     return float(x) if np.isfinite(x) else float("nan")
 
 
+def _robot_report(robot, link: np.ndarray) -> dict:
+    """The arm, and for a robot with motor position limits the check of every fulcrum against
+    them (like the joint limits; the planner keeps every fulcrum inside, so this is the margin):
+    each motor's range over the trajectory and its limits [rad from the encoder index]."""
+    out: dict = {"model": robot.name}
+    if robot.motor_limits is None:
+        return out
+    from .actuators import motor_positions
+
+    m = motor_positions(link, robot=robot)
+    lo, hi = np.array(robot.motor_limits.lower), np.array(robot.motor_limits.upper)
+    mn, mx = m.min(axis=0), m.max(axis=0)
+    out["motors"] = [{"motor": i + 1, "min_rad": _f(mn[i]), "max_rad": _f(mx[i]), "lower_rad": float(lo[i]),
+                      "upper_rad": float(hi[i]), "margin_rad": _f(min(mn[i] - lo[i], hi[i] - mx[i]))}
+                     for i in range(5)]
+    out["inside_motor_limits"] = bool(np.all(robot.motor_limits.contains(m)))
+    return out
+
+
 def _corrections(task, arrays: dict) -> list[dict]:
     """Every corrected fulcrum, the largest correction first (1-based CSV fulcrum numbers)."""
-    from .params import LIMITS
-
+    limits = task.robot.limits
     rows = np.flatnonzero(arrays["corrected"])
     link = arrays["link_rad"]
-    at_limit = (np.abs(link - LIMITS.lower_array) < 1e-9) | (np.abs(link - LIMITS.upper_array) < 1e-9)
+    lo = np.broadcast_to(limits.lower_array, link.shape).copy()
+    hi = np.broadcast_to(limits.upper_array, link.shape).copy()
+    lo[:, 4], hi[:, 4] = limits.theta5_bounds(link[:, 3])  # a coupled Θ'5: its interval at Θ'4
+    at_limit = (np.abs(link - lo) < 1e-9) | (np.abs(link - hi) < 1e-9)
     out = [{"index": int(j + 1), "kind": str(arrays["kind"][j]), "segment": int(arrays["segment"][j]),
             "t_s": _f(arrays["t_s"][j]), "moved_m": _f(arrays["correction_m"][j]),
             "turned_deg": _f(np.rad2deg(arrays["turned_rad"][j])),
@@ -575,6 +620,7 @@ def build_summary(task, arrays: dict, mfps, divisions, choices, aifp_info, windo
              "link5_jump_deg": list(w.link5_jump_deg), "stay_possible": w.stay_possible,
              "stay_reason": w.stay_reason} for w in windows],
         "window_alternative": window_alt,
+        "robot": _robot_report(task.robot, link),
         "singular_events": _events(arrays),
         "singular_fulcrum_count": int(len(singular_rows)),
         "singular_fulcrums": at_states,

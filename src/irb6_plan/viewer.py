@@ -76,6 +76,15 @@ class SceneData:
     """The task (its obstacles and workpiece frame are drawn), if known."""
     clearance_m: np.ndarray | None = None
     """Each fulcrum's clearance to the obstacles [m] (colours the fulcrums), if known."""
+    robot: object = None
+    """The arm (:data:`irb6_plan.IRB6`, :data:`irb6_plan.IRP6P`); None: the task's, else the IRb-6."""
+
+    @property
+    def arm(self):
+        """The robot shown: ``robot``, else the task's, else :data:`irb6_plan.IRB6`."""
+        from .params import IRB6
+
+        return self.robot or getattr(self.task, "robot", None) or IRB6
 
     @classmethod
     def from_trajectory(cls, traj) -> "SceneData":
@@ -116,15 +125,18 @@ class SceneData:
         from dataclasses import replace
 
         th = np.asarray(theta_rad, dtype=float).reshape(1, 5)
-        p = forward_kinematics(th, self.tool)[:, :3, 3]
+        p = forward_kinematics(th, self.tool, robot=self.arm)[:, :3, 3]
         return replace(self, kind=np.concatenate([["POSE"], self.kind]), t_s=np.concatenate([[self.t_s[0]], self.t_s]),
                        position_m=np.vstack([p, self.position_m]), link_rad=np.vstack([th, self.link_rad]))
 
     @classmethod
-    def single_pose(cls, theta_rad, tool: Tool = Tool()) -> "SceneData":
+    def single_pose(cls, theta_rad, tool: Tool = Tool(), robot=None) -> "SceneData":
+        from .params import IRB6
+
+        robot = IRB6 if robot is None else robot
         th = np.asarray(theta_rad, dtype=float).reshape(1, 5)
-        p = forward_kinematics(th, tool)[:, :3, 3]
-        return cls(np.array(["MFP"]), np.zeros(1), p, th, tool, None, p)
+        p = forward_kinematics(th, tool, robot=robot)[:, :3, 3]
+        return cls(np.array(["MFP"]), np.zeros(1), p, th, tool, None, p, robot=robot)
 
 
 class Scene:
@@ -141,7 +153,7 @@ class Scene:
             self.window = RecordingWindow()
             viewer = meshcat.Visualizer(window=self.window)
         self.vis = viewer
-        model, collision, visual = pin.buildModelsFromUrdf(str(urdf_path()))
+        model, collision, visual = pin.buildModelsFromUrdf(str(urdf_path(data.arm)))
         self._add_tool_visual(pin, model, visual, data.tool)
         self.model = model
         self.viz = MeshcatVisualizer(model, collision, visual)
@@ -211,7 +223,7 @@ class Scene:
                 node.set_object(g.Cylinder(length, radius * self.tube_scale), mat)
                 node.set_transform(_cylinder_pose(a, b))
         root["tool_frame"].set_object(g.triad(max(0.12 * k, 0.02)))
-        root["tool_frame"].set_transform(forward_kinematics(d.link_rad[0], d.tool))
+        root["tool_frame"].set_transform(forward_kinematics(d.link_rad[0], d.tool, robot=d.arm))
 
     def set_view(self, name: str) -> None:
         """Point the camera at the path (``"path"``) or at the whole arm (``"arm"``); see
@@ -232,7 +244,7 @@ class Scene:
         pendant's sliders call this)."""
         th = np.asarray(theta_rad, dtype=float).reshape(5)
         self.viz.display(link_to_urdf(th))
-        self.vis["trajectory/tool_frame"].set_transform(forward_kinematics(th, self.data.tool))
+        self.vis["trajectory/tool_frame"].set_transform(forward_kinematics(th, self.data.tool, robot=self.data.arm))
 
     def legend(self) -> list[dict]:
         """What the scene shows, for the page's legend: label, CSS colour and shape of each
@@ -268,7 +280,7 @@ class Scene:
         q = np.stack([np.interp(times, d.t_s, d.link_rad[:, j]) for j in range(5)], -1)
         anim = ma.Animation(default_framerate=rate)
         live = self.viz.viewer
-        tool_T = forward_kinematics(q, d.tool)
+        tool_T = forward_kinematics(q, d.tool, robot=d.arm)
         for k in range(frames):
             with anim.at_frame(self.vis, k) as frame:
                 self.viz.viewer = frame
@@ -282,7 +294,7 @@ class Scene:
     def readout(self) -> dict:
         """The page's readout, one entry per animation frame (one for a still scene): time from
         the start [s] and :func:`pose_readout` of the frame's link coordinates."""
-        out = pose_readout(self.frame_link_rad, self.data.tool)
+        out = pose_readout(self.frame_link_rad, self.data.tool, robot=self.data.arm)
         out["t_s"] = self.frame_t_s
         out["t0_s"] = float(self.data.t_s[0])
         out["rate_hz"] = self.frame_rate
@@ -301,31 +313,34 @@ def _rows_and_tool(cols: dict):
     return pos, link, Tool(float(np.median(local[:, 0])), float(np.median(local[:, 2])))
 
 
-def pose_readout(theta_rad, tool: Tool = Tool(), model=None) -> dict:
+def pose_readout(theta_rad, tool: Tool = Tool(), model=None, *, robot=None) -> dict:
     """What the readout shows at link coordinates Θ' (n, 5) or (5,) [rad]: the tool point
     ``position_m``, the ZYZ Euler angles ``euler_deg`` (Φ, Θ, Ψ), ``link_deg`` Θ'1..Θ'5,
     ``actuator_deg`` Θa1..Θa5, ``sigma_min`` of Pinocchio's 6x5 tool Jacobian and
     ``singular`` (the names of the singular states, a list per pose). ``model``: an
     :class:`~irb6_plan.pinocchio_model.IRb6Pinocchio` of ``tool`` to reuse (built if None).
-    Arrays are (n, ...) for (n, 5) input and unbatched for (5,)."""
+    Arrays are (n, ...) for (n, 5) input and unbatched for (5,). ``robot``: the arm (default
+    the IRb-6)."""
     from .actuators import to_actuators
     from .kinematics import SingularState, singular_states
+    from .params import IRB6
     from .pinocchio_model import IRb6Pinocchio
     from .rotations import matrix_to_euler_zyz
 
+    robot = IRB6 if robot is None else robot
     th = np.asarray(theta_rad, dtype=float)
     one = th.ndim == 1
     th = th.reshape(-1, 5)
-    T = forward_kinematics(th, tool)
-    model = IRb6Pinocchio(tool) if model is None else model
+    T = forward_kinematics(th, tool, robot=robot)
+    model = IRb6Pinocchio(tool, robot=robot) if model is None else model
     out = {
         "position_m": T[:, :3, 3],
         "rotation": T[:, :3, :3],
         "euler_deg": np.rad2deg(matrix_to_euler_zyz(T[:, :3, :3])),
         "link_deg": np.rad2deg(th),
-        "actuator_deg": np.rad2deg(to_actuators(th)),
+        "actuator_deg": np.rad2deg(to_actuators(th, robot=robot)),
         "sigma_min": model.singularity(th).sigma_min,
-        "singular": [SingularState.describe(int(f)) for f in np.atleast_1d(singular_states(th))],
+        "singular": [SingularState.describe(int(f)) for f in np.atleast_1d(singular_states(th, robot=robot))],
     }
     if one:
         out = {k: v[0] for k, v in out.items()}

@@ -31,7 +31,14 @@ from .constraint import (
     rotation_error,  # noqa: F401
     solve_phi_for_constraint,
 )
-from .forward import Tool, flange_position_and_rotation, forward_kinematics  # noqa: F401
+from .forward import (  # noqa: F401
+    Tool,
+    controller_frame,
+    controller_tool,
+    flange_position_and_rotation,
+    forward_kinematics,
+    from_controller_frame,
+)
 from .inverse import LIMIT_TOL_RAD, IKResult, inverse_kinematics, inverse_kinematics_batch  # noqa: F401
 from .nearest import (
     NEAREST_ITERATIONS,  # noqa: F401
@@ -47,7 +54,10 @@ __all__ = [
     "SingularState",
     "Tool",
     "constraint_residual",
+    "controller_frame",
+    "controller_tool",
     "forward_kinematics",
+    "from_controller_frame",
     "inverse_kinematics",
     "clamp_into_limits",
     "inverse_kinematics_batch",

@@ -39,23 +39,30 @@ __all__ = [
     "ORIENTATION_RATIO",
     "initial_divisions_accurate",
     "initial_divisions_rough",
+    "orientation_ratio",
     "r2_m",
     "subdivide",
 ]
 
-ORIENTATION_RATIO: float = abs(params.K4 * (1.0 - params.K5))
-"""|k4 (1 − k5)| = 52: the smallest ratio of actuator to orientation angle (formula (2))."""
+def orientation_ratio(robot: params.Robot = params.IRB6) -> float:
+    """|k4 (1 − k5)|: the smallest ratio of actuator to orientation angle (formula (2)); 52 for
+    the IRb-6, 51.2 for the IRp-6."""
+    return abs(robot.k4 * (1.0 - robot.k5))
+
+
+ORIENTATION_RATIO: float = orientation_ratio(params.IRB6)
+"""|k4 (1 − k5)| = 52 of the IRb-6 (:func:`orientation_ratio`)."""
 
 LINEAR_ROUNDS = 16
 """Rounds of the paper's "N += 2" before the search speeds up (same result where the tube test
 is monotonic in N; see subdivide)."""
 
 
-def r2_m(tool: Tool) -> float:
+def r2_m(tool: Tool, *, robot: params.Robot = params.IRB6) -> float:
     """R2 of formula (3) [m]: the longest effective turning radius of the task (Figure 4)."""
-    a = math.radians(params.R2_LOWER_ARM_ANGLE_DEG)
-    arm = math.hypot(params.L2 * math.cos(a), params.L2 * math.sin(a) + params.L3)
-    return arm + math.hypot(params.LAMBDA5 + tool.lambda6, tool.l6)
+    a = math.radians(robot.r2_lower_arm_angle_deg)
+    arm = math.hypot(robot.l2 * math.cos(a), robot.l2 * math.sin(a) + robot.l3)
+    return arm + math.hypot(robot.lambda5 + tool.lambda6, tool.l6)
 
 
 def _floor(x: np.ndarray) -> np.ndarray:
@@ -70,18 +77,19 @@ N_CAP = float(2**52)
 """The largest N formulas (2) and (3) return: far beyond any fulcrum bound, exact in float and int64."""
 
 
-def initial_divisions_rough(xx_deg, dfw_deg: float) -> np.ndarray:
+def initial_divisions_rough(xx_deg, dfw_deg: float, *, robot: params.Robot = params.IRB6) -> np.ndarray:
     """Formula (2): N = E(2 XX / |k4 (1 − k5) DFW|); XX and DFW in degrees."""
-    return _floor(2.0 * np.asarray(xx_deg, dtype=float) / (ORIENTATION_RATIO * dfw_deg))
+    return _floor(2.0 * np.asarray(xx_deg, dtype=float) / (orientation_ratio(robot) * dfw_deg))
 
 
-def initial_divisions_accurate(xx_deg, link_steps_rad, dfw_deg: float, dp_m: float, tool: Tool) -> np.ndarray:
+def initial_divisions_accurate(xx_deg, link_steps_rad, dfw_deg: float, dp_m: float, tool: Tool, *,
+                               robot: params.Robot = params.IRB6) -> np.ndarray:
     """Formula (3) in consistent units: N = E(max(XX / (½|k4 (1 − k5)| DFW), XL / (DP / (2 R2)))),
     XX [deg] the largest actuator change of each interval (M,), ``link_steps_rad`` (M, 5) the
     link changes [rad] whose largest is XL; DFW [deg], DP [m]."""
-    orientation = np.asarray(xx_deg, dtype=float) / (0.5 * ORIENTATION_RATIO * dfw_deg)
+    orientation = np.asarray(xx_deg, dtype=float) / (0.5 * orientation_ratio(robot) * dfw_deg)
     xl = np.max(np.abs(np.asarray(link_steps_rad, dtype=float)), axis=-1)
-    position = xl / (dp_m / (2.0 * r2_m(tool)))
+    position = xl / (dp_m / (2.0 * r2_m(tool, robot=robot)))
     return _floor(np.maximum(orientation, position))
 
 
@@ -109,7 +117,7 @@ EVALUATE_CHUNK = 32768
 chord distance stay a few MB however many AIFPs a run makes."""
 
 
-def _evaluate(act_p, act_k, pos_p, pos_k, n, tool, keep: bool = True):
+def _evaluate(act_p, act_k, pos_p, pos_k, n, tool, keep: bool = True, robot: params.Robot = params.IRB6):
     """AIFPs of intervals with divisions n (M,), flattened; returns arrays and per-interval max d.
 
     Computed in chunks of :data:`EVALUATE_CHUNK` AIFPs (elementwise, so the values do not
@@ -130,9 +138,9 @@ def _evaluate(act_p, act_k, pos_p, pos_k, n, tool, keep: bool = True):
         b = min(a + step, total)
         iv, fr = interval[a:b], frac[a:b]
         act_c = act_p[iv] + fr[:, None] * (act_k[iv] - act_p[iv])
-        link_c = from_actuators(act_c)
+        link_c = from_actuators(act_c, robot=robot)
         pose_c = pose[a:b] if keep else pose_buf[: b - a]
-        forward_kinematics(link_c, tool, out=pose_c)
+        forward_kinematics(link_c, tool, out=pose_c, robot=robot)
         d[a:b] = distance_to_chord(pose_c[:, :3, 3], pos_p[iv], pos_k[iv])
         if keep:
             act[a:b], link[a:b] = act_c, link_c
@@ -147,17 +155,18 @@ PROBE_SAMPLES = 15
 """Interior points at which the motion linear in actuator coordinates is probed per interval."""
 
 
-def probe_tube(act_p, act_k, pos_p, pos_k, dp_m: float, tool: Tool) -> np.ndarray:
+def probe_tube(act_p, act_k, pos_p, pos_k, dp_m: float, tool: Tool, *,
+               robot: params.Robot = params.IRB6) -> np.ndarray:
     """Which intervals (M,) leave the tube: the motion linear in actuator coordinates between
     two fulcrums, sampled at PROBE_SAMPLES interior points, strays more than DP/2 from their
     chord. No number of AIFPs on that motion can then lie in the tube (they lie on it)."""
     n = np.full(len(act_p), PROBE_SAMPLES, dtype=np.int64)
-    *_, worst = _evaluate(act_p, act_k, pos_p, pos_k, n, tool, keep=False)
+    *_, worst = _evaluate(act_p, act_k, pos_p, pos_k, n, tool, keep=False, robot=robot)
     return worst > dp_m / 2.0 * (1 + 1e-12)
 
 
 def subdivide(act_p, act_k, pos_p, pos_k, n0, dp_m: float, tool: Tool, budget: int,
-              where: str = "") -> AIFPBatch:
+              where: str = "", *, robot: params.Robot = params.IRB6) -> AIFPBatch:
     """Divide each actuator range (M intervals: (M, 5) [rad] ends, chord ends (M, 3) [m]) into
     N + 1 parts, N from ``n0`` (M,) raised by 2 until every AIFP lies within DP/2 of the chord.
 
@@ -184,7 +193,8 @@ def subdivide(act_p, act_k, pos_p, pos_k, n0, dp_m: float, tool: Tool, budget: i
                 f"({budget} left for AIFPs; the division "
                 f"needs at least {int(np.sum(n))}): raise generation.max_fulcrums or DP, DFW"
             )
-        *_, worst = _evaluate(act_p[todo], act_k[todo], pos_p[todo], pos_k[todo], n[todo], tool, keep=False)
+        *_, worst = _evaluate(act_p[todo], act_k[todo], pos_p[todo], pos_k[todo], n[todo], tool, keep=False,
+                              robot=robot)
         m_now = (n[todo] - n0[todo]) // 2
         passed = worst <= radius * (1 + 1e-12)
         hi[todo[passed]] = m_now[passed]
@@ -199,5 +209,5 @@ def subdivide(act_p, act_k, pos_p, pos_k, n0, dp_m: float, tool: Tool, budget: i
         bis = todo[~done & (hi[todo] >= 0)]  # bisection between a failing and a passing m
         n[bis] = n0[bis] + 2 * ((lo[bis] + hi[bis]) // 2)
         todo = todo[~done]
-    interval, frac, act, link, pose, d, _ = _evaluate(act_p, act_k, pos_p, pos_k, n, tool)
+    interval, frac, act, link, pose, d, _ = _evaluate(act_p, act_k, pos_p, pos_k, n, tool, robot=robot)
     return AIFPBatch(n, n0, interval, frac, act, link, pose, d)

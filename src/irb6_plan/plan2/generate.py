@@ -18,16 +18,15 @@ import numpy as np
 from ..actuators import to_actuators
 from ..errors import CollisionError, CorrectionError, FulcrumBoundError, PlanError
 from ..kinematics import SingularState, singular_states
-from ..params import HOME_LINK_DEG, LIMITS
 from ..paths import SegmentPath
 from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, rotation_angle, wrap_angle
 from ..task import Task
 from ..trajectory import KIND_AFP, KIND_AIFP, KIND_MFP, Trajectory, build_summary
 from .aifp import initial_divisions_accurate, initial_divisions_rough, subdivide
 from .mfp import ResolvedMFP, resolve_mfp
-from .segment import SegmentJob, SegmentResult, plan_segment, several_solutions
+from .segment import SegmentJob, SegmentResult, plan_segment, roll_twins_only, several_solutions
 from .table import FulcrumTable
-from .workspace import Choice, Chooser, SingularQuestion, choose_solution
+from .workspace import Choice, Chooser, SingularQuestion, choose_solution, nearest_solution
 
 __all__ = ["check_collisions", "check_corrections", "insert_aifps", "main_fulcrums", "plan", "resolve_mfps",
            "verify_table"]
@@ -137,15 +136,17 @@ def resolve_mfps(run: _Run) -> list[ResolvedMFP]:
 
     g = run.task.generation
     return [resolve_mfp(i, f, run.task.tool, g.constraint_tolerance_m, f"{run.src}: fulcrum[{i}]",
-                        np.deg2rad(g.df_deg))
+                        np.deg2rad(g.df_deg), robot=run.task.robot)
             for i, f in enumerate(fulcrums_in_base(run.task))]
 
 
 def _pick_mfp(run: _Run, m: ResolvedMFP, previous: np.ndarray) -> np.ndarray:
     if len(m.alternatives) == 1:
         return m.alternatives[0]
+    if run.task.robot.limits.roll_coupling and roll_twins_only(m.alternatives):  # the IRp-6's Θ'5 twins
+        return nearest_solution(m.alternatives, previous)
     return run.choose(m.alternatives, previous, f"{run.src}: fulcrum[{m.number}]",
-                      int(singular_states(m.alternatives[0])), mfp=m.number)
+                      int(singular_states(m.alternatives[0], robot=run.task.robot)), mfp=m.number)
 
 
 def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: int, key0: float):
@@ -163,7 +164,7 @@ def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: i
 def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None) -> FulcrumTable:
     """MFPs and AFPs in path order, segment by segment (:func:`plan_segment`)."""
     task, g = run.task, run.task.generation
-    theta = _pick_mfp(run, mfps[0], np.deg2rad(np.array(HOME_LINK_DEG)))
+    theta = _pick_mfp(run, mfps[0], run.task.robot.home_rad)
     m0 = mfps[0]
     parts = [FulcrumTable(np.array([KIND_MFP]), np.array([0]), np.array([m0.time_s]), m0.position_m[None],
                           m0.position_m[None], m0.euler_rad[None], theta[None], np.array([False]), np.zeros(1),
@@ -172,7 +173,8 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
     for i, seg in enumerate(task.segments):
         a, b = mfps[i], mfps[i + 1]
         job = SegmentJob(i, SegmentPath(seg.shape, a.position_m, b.position_m), a, b, seg.dt_s, task.tool, theta,
-                         g.kind, g.dp_m, np.deg2rad(g.df_deg), g.window, g.max_fulcrums, total, run.src)
+                         g.kind, g.dp_m, np.deg2rad(g.df_deg), g.window, g.max_fulcrums, total, run.src,
+                         task.robot)
         res = plan_segment(job, run.ask)
         if res.window is not None:
             run.windows.append(res.window)
@@ -180,6 +182,9 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
                                       ("jump", "stay").index(res.window.chosen), res.window.by))
         sm = res.samples
         for r, alts, flags in several_solutions(job, sm):  # degenerate states: choose in path order
+            if task.robot.limits.roll_coupling and roll_twins_only(alts):  # the IRp-6's Θ'5 twins: continuity
+                sm.theta[r] = nearest_solution(alts, sm.theta[r - 1])
+                continue
             sm.theta[r] = run.choose(alts, sm.theta[r - 1], f"{job.where(float(sm.t_s[r]))} (AFP)", flags)
         theta = _pick_mfp(run, b, sm.theta[-2])
         sm.theta[-1] = theta
@@ -265,13 +270,14 @@ def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dic
     task, g = run.task, run.task.generation
     if g.kind == "free":
         return main, None
-    act = to_actuators(main.link_rad)
+    act = to_actuators(main.link_rad, robot=task.robot)
     dxx = np.abs(np.diff(act, axis=0))
     xx = np.rad2deg(np.max(dxx, axis=-1))
     if g.kind == "rough":
-        n0 = initial_divisions_rough(xx, g.dfw_deg)
+        n0 = initial_divisions_rough(xx, g.dfw_deg, robot=task.robot)
     else:
-        n0 = initial_divisions_accurate(xx, np.abs(np.diff(main.link_rad, axis=0)), g.dfw_deg, g.dp_m, task.tool)
+        n0 = initial_divisions_accurate(xx, np.abs(np.diff(main.link_rad, axis=0)), g.dfw_deg, g.dp_m, task.tool,
+                                        robot=task.robot)
     budget = g.max_fulcrums - len(main)
     if int(n0.sum()) > budget:
         raise FulcrumBoundError(
@@ -283,9 +289,9 @@ def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dic
     check_memory(len(main) + int(n0.sum()), f"formula ({'2' if g.kind == 'rough' else '3'}) asks for "
                  f"{int(n0.sum())} AIFPs", run.src)
     batch = subdivide(act[:-1], act[1:], main.position_m[:-1], main.position_m[1:], n0, g.dp_m, task.tool,
-                      budget, run.src)
+                      budget, run.src, robot=task.robot)
     m, f = batch.interval, batch.fraction
-    outside = ~LIMITS.contains(batch.link)
+    outside = ~task.robot.limits.contains(batch.link)
     if outside.any():  # cannot happen between admissible ends (docs/plan2.md); a guard, not a correction
         raise PlanError(f"{run.src}: an AIFP left the joint limits between admissible fulcrums (a bug; please report)")
     ref = main.euler_rad[m] + f[:, None] * wrap_angle(main.euler_rad[m + 1] - main.euler_rad[m])
@@ -321,7 +327,8 @@ def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
     tube_d = np.zeros(n)
     arrays = {
         "kind": table.kind, "segment": table.segment, "t_s": table.t_s, "position_m": table.position_m,
-        "euler_rad": table.euler_rad, "link_rad": table.link_rad, "actuator_rad": to_actuators(table.link_rad),
+        "euler_rad": table.euler_rad, "link_rad": table.link_rad,
+        "actuator_rad": to_actuators(table.link_rad, robot=task.robot),
         "corrected": table.corrected, "ideal_m": table.ideal_m,
         "correction_m": np.where(table.corrected, path_d, 0.0),
         "path_distance_m": path_d, "tube_distance_m": tube_d,
@@ -329,11 +336,11 @@ def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
     }
     if aifp.any():
         tube_d[aifp] = _chord_distance(table, aifp)
-    arrays["states"] = singular_states(table.link_rad)
+    arrays["states"] = singular_states(table.link_rad, robot=task.robot)
     if verify:
         from ..pinocchio_model import VERIFY_CHUNK, IRb6Pinocchio
 
-        model = IRb6Pinocchio(task.tool)
+        model = IRb6Pinocchio(task.tool, robot=task.robot)
         names = ("pinocchio_position_error_m", "pinocchio_orientation_error_rad", "sigma_min")
         for k in names:
             arrays[k] = np.empty(n)

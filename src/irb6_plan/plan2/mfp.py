@@ -94,12 +94,15 @@ def unique_rows(a: np.ndarray, tol: float = 1e-9) -> np.ndarray:
 
 
 def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float, where: str,
-                df_rad: float | None = None) -> ResolvedMFP:
+                df_rad: float | None = None, *, robot=None) -> ResolvedMFP:
     """Euler angles, constraint check (error beyond ``constraint_tol_m`` [m], projection by Φ
     within it; a nondefined orientation is always projected), T5ref and every admissible
     closed-form solution of MFP ``number``. The projection takes the nearest admissible Φ; a
     defined orientation whose Φ would turn by more than ``df_rad`` (DF) is an error, with the
     nearest pose that satisfies the constraint (near a vertical roll axis: a tiny tilt)."""
+    from ..params import IRB6
+
+    robot = IRB6 if robot is None else robot
     p = np.array(f.position_m)
     e = mfp_euler(f)
     T = pose_matrix(p, e)
@@ -126,10 +129,11 @@ def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float
             residual_m=residual, nearest=near, where=where,
         )
     Tp = pose_matrix(p, projected)
-    ik = inverse_kinematics(Tp, tool)
+    ik = inverse_kinematics(Tp, tool, robot=robot)
     if not ik.valid:
-        near, near_theta = nearest_admissible_pose(Tp, tool)
-        why = "out of reach" if not ik.reachable else "outside the joint limits"
+        near, near_theta = nearest_admissible_pose(Tp, tool, robot=robot)
+        limits = "the joint limits" if robot.motor_limits is None else f"the {robot.name}'s joint and motor limits"
+        why = "out of reach" if not ik.reachable else f"outside {limits}"
         raise UnreachableError(
             f"{where}: {why} (no closed-form solution inside the working space); the nearest "
             f"admissible pose: {_fmt_pose(near)} at link coordinates "

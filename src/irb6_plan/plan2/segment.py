@@ -16,7 +16,7 @@ import numpy as np
 from ..actuators import to_actuators
 from ..errors import CorrectionError, SingularStateError, TubeError
 from ..kinematics import Tool, inverse_kinematics, nearest_admissible
-from ..params import LIMITS
+from ..params import IRB6, Robot
 from ..paths import SegmentPath
 from ..rotations import matrix_to_euler_zyz
 from .afp import AFPDivision, afp_divisions, afp_external, euler_steps_exceed, euler_travel
@@ -55,6 +55,7 @@ class SegmentJob:
     max_fulcrums: int
     fulcrums_before: int
     source: str
+    robot: Robot = IRB6
 
     def where(self, t0: float | None = None, t1: float | None = None) -> str:
         span = "" if t0 is None else f" between t = {_span(t0, t1)}"
@@ -128,7 +129,7 @@ def _evaluate(job: SegmentJob, travel, f, left=None, right=None) -> Samples:
     a, b, tool = job.a, job.b, job.tool
     s, p, e, t, _ok = afp_external(job.path, a.euler_rad, travel, a.time_s, b.time_s, f, tool)
     T = pose_matrix(p, e)
-    ik = inverse_kinematics(T, tool)
+    ik = inverse_kinematics(T, tool, robot=job.robot)
     theta = ik.theta.copy()
     pos, eul = p.copy(), e.copy()
     bad = ~ik.valid
@@ -138,6 +139,7 @@ def _evaluate(job: SegmentJob, travel, f, left=None, right=None) -> Samples:
         # are the starts; the first time, a wider set (the same point with other tool directions).
         starts = [x[bad][:, None] for x in (left, right) if x is not None]
         th, fk, _d, turn = nearest_admissible(T[bad], tool, np.concatenate(starts, axis=1) if starts else None,
+                                              robot=job.robot,
                                               global_starts=not starts)
         theta[bad] = th
         pos[bad] = fk[:, :3, 3]
@@ -147,9 +149,37 @@ def _evaluate(job: SegmentJob, travel, f, left=None, right=None) -> Samples:
                    ik.solutions_valid & ik.valid[:, None])
 
 
+def roll_twins_only(alternatives: np.ndarray) -> bool:
+    """Whether admissible link coordinates (k, 5) [rad] differ only by whole turns of Θ'5 (the
+    same pose with the roll motor a turn apart: the IRp-6's coupled Θ'5 interval is wider than
+    a turn)."""
+    a = np.asarray(alternatives)
+    turns = (a[:, 4] - a[0, 4]) / (2 * math.pi)
+    return bool(np.all(np.abs(a[:, :4] - a[0, :4]) < 1e-12) and np.all(np.abs(turns - np.round(turns)) < 1e-9))
+
+
+def _roll_continuity(job: SegmentJob, inner: Samples) -> None:
+    """For a robot whose Θ'5 interval moves with Θ'4 (the IRp-6), each uncorrected interior
+    sample, in path order, takes the Θ'5 twin (± whole turns, same pose, both admissible)
+    nearest to the sample before it: the roll stays continuous as long as the motor range
+    allows; only where no twin continues it does the Θ'5 window policy decide."""
+    if not job.robot.limits.roll_coupling:
+        return
+    prev = job.start_theta
+    for r in range(len(inner.f)):
+        if not inner.corrected[r]:
+            ok = inner.solutions_valid[r]
+            same = ok & np.all(np.abs(inner.solutions[r][:, :4] - inner.theta[r, :4]) < 1e-12, axis=-1)
+            if np.count_nonzero(same) > 1:
+                cand = inner.solutions[r][same]
+                inner.theta[r] = cand[int(np.argmin(np.abs(cand[:, 4] - prev[4])))]
+        prev = inner.theta[r]
+
+
 def _with_ends(job: SegmentJob, travel, inner: Samples) -> Samples:
     """The interior samples between the two MFPs; the end MFP takes the admissible link
     coordinates nearest to the last fulcrum before it."""
+    _roll_continuity(job, inner)
     a, b = job.a, job.b
     last = inner.theta[-1] if len(inner.f) else job.start_theta
     end_theta = nearest_solution(b.alternatives, last)
@@ -257,8 +287,9 @@ def _criteria(job: SegmentJob, sm: Samples) -> dict[str, np.ndarray]:
     out = {"continuity": corrected_end & (step > JUMP_RAD),
            "euler": euler_steps_exceed(sm.ideal_euler_rad, job.df_rad)}
     if job.kind != "free":
-        act = to_actuators(sm.theta)
-        out["tube"] = probe_tube(act[:-1], act[1:], sm.position_m[:-1], sm.position_m[1:], job.dp_m, job.tool)
+        act = to_actuators(sm.theta, robot=job.robot)
+        out["tube"] = probe_tube(act[:-1], act[1:], sm.position_m[:-1], sm.position_m[1:], job.dp_m, job.tool,
+                                 robot=job.robot)
     return out
 
 
@@ -294,7 +325,10 @@ def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: Wind
 def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int) -> None:
     d = sm.theta[k + 1] - sm.theta[k]
     j = int(np.argmax(np.abs(d)))
-    lo, hi = np.rad2deg(LIMITS.lower[j]), np.rad2deg(LIMITS.upper[j])
+    limits = job.robot.limits
+    lo, hi = np.rad2deg(limits.lower[j]), np.rad2deg(limits.upper[j])
+    if j == 4 and limits.roll_coupling:  # Θ'5's interval at the left end's Θ'4
+        lo, hi = np.rad2deg(limits.theta5_bounds(float(sm.theta[k, 3])))
     ends = np.rad2deg(sm.theta[k:k + 2, j])
     why = ("two admissible poses are equally near there (beyond a joint limit, or on the column axis); "
            "move the path away from that limit or from the axis")
@@ -344,6 +378,6 @@ def several_solutions(job: SegmentJob, sm: Samples):
     for r in inner[~sm.corrected[inner] & (np.sum(sm.solutions_valid[inner], axis=-1) > 1)]:
         alts = unique_rows(sm.solutions[r][sm.solutions_valid[r]])
         if len(alts) > 1:
-            out.append((int(r), alts, int(singular_states(sm.theta[r]))))
+            out.append((int(r), alts, int(singular_states(sm.theta[r], robot=job.robot))))
     return out
 
