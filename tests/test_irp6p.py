@@ -248,3 +248,20 @@ def test_cli_robot_option_conflict_is_an_error(tmp_path):
     p.write_text(TASK.format(model="bad"))
     r = _cli("servo", str(p), "-o", str(tmp_path / "s.csv"), cwd=tmp_path)
     assert r.returncode == 2 and "robot.model" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_servo_setpoints_carry_the_controller_columns(tmp_path):
+    from irb6_plan.servo import servo
+    from irb6_plan.task import load_task
+
+    p = tmp_path / "t.toml"
+    p.write_text(TASK.format(model="irp6p"))
+    traj = irb6_plan.plan(load_task(p))
+    sp = servo(traj)
+    cols = sp.columns()
+    m = np.stack([cols[f"motor{i}_rad"] for i in range(1, 6)], -1)
+    th = np.deg2rad(np.stack([cols[f"link{i}_deg"] for i in range(1, 6)], -1))
+    assert np.allclose(m[:, 4], 314.665 - 128.0 * (0.6 * th[:, 4] + th[:, 3]), atol=1e-8)
+    assert np.allclose(m[:, 0], -15.9 - 158.0 * th[:, 0], atol=1e-8)
+    assert IRP6P.motor_limits.contains(m).all()
+    assert "motor1_rad" not in servo(irb6_plan.plan(replace(load_task(p), robot=IRB6))).columns()

@@ -30,6 +30,9 @@ def test_write_then_read_gives_the_same_trajectory(tmp_path, traj, suffix):
         if f.name in ("task", "summary"):
             continue
         a, b = getattr(traj, f.name), getattr(back, f.name)
+        if a is None:  # the controller columns of a robot without synchro positions (the IRb-6)
+            assert b is None, f.name
+            continue
         assert a.shape == b.shape, f.name
         if a.dtype.kind not in "fc":
             assert np.array_equal(a, b), f.name

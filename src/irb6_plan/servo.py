@@ -31,7 +31,7 @@ from . import params
 from .actuators import from_actuators, to_actuators
 from .errors import ServoError
 from .kinematics import forward_kinematics
-from .params import CONTROLLER_LIMITS, LIMITS, MotionLimits
+from .params import CONTROLLER_LIMITS, IRB6, MotionLimits
 from .paths import SegmentPath
 
 __all__ = [
@@ -104,46 +104,49 @@ def _screw_derivatives(drive: params.ScrewDrive, theta: np.ndarray) -> tuple[np.
     return 1.0 / da, -dda / da**3
 
 
-def actuator_derivatives(theta, velocity, acceleration):
+def actuator_derivatives(theta, velocity, acceleration, *, robot: params.Robot = IRB6):
     """Actuator coordinates Θa (..., 5) [rad] and their first and second derivatives from the
     link coordinates Θ' (..., 5) [rad] and theirs (time [s] or the path parameter): the inverse
-    direction of :func:`link_derivatives`; Θ̈a = h''(Θ')·Θ̇'² + h'(Θ')·Θ̈' on the screw axes."""
+    direction of :func:`link_derivatives`; Θ̈a = h''(Θ')·Θ̇'² + h'(Θ')·Θ̈' on the screw axes.
+    ``robot``: the variant's transmissions (default the IRb-6)."""
     th = np.asarray(theta, dtype=float)
     v = np.asarray(velocity, dtype=float)
     a = np.asarray(acceleration, dtype=float)
-    q = to_actuators(th)
+    q = to_actuators(th, robot=robot)
+    k1, k4, k5 = robot.k1, robot.k4, robot.k5
     qv = np.empty_like(v)
     qa = np.empty_like(a)
-    qv[..., 0], qa[..., 0] = params.K1 * v[..., 0], params.K1 * a[..., 0]
+    qv[..., 0], qa[..., 0] = k1 * v[..., 0], k1 * a[..., 0]
     for i in (2, 3):
-        g1, g2 = _screw_derivatives(params.ACTUATOR_SCREW[i], th[..., i - 1])
+        g1, g2 = _screw_derivatives(robot.screws[i], th[..., i - 1])
         h1, h2 = 1.0 / g1, -g2 / g1**3  # dΘa/dθ, d²Θa/dθ²
         qv[..., i - 1] = h1 * v[..., i - 1]
         qa[..., i - 1] = h2 * v[..., i - 1] ** 2 + h1 * a[..., i - 1]
-    qv[..., 3], qa[..., 3] = params.K4 * v[..., 3], params.K4 * a[..., 3]
-    qv[..., 4] = params.K4 * (params.K5 * v[..., 4] + v[..., 3])
-    qa[..., 4] = params.K4 * (params.K5 * a[..., 4] + a[..., 3])
+    qv[..., 3], qa[..., 3] = k4 * v[..., 3], k4 * a[..., 3]
+    qv[..., 4] = k4 * (k5 * v[..., 4] + v[..., 3])
+    qa[..., 4] = k4 * (k5 * a[..., 4] + a[..., 3])
     return q, qv, qa
 
 
-def link_derivatives(theta_a, velocity, acceleration):
+def link_derivatives(theta_a, velocity, acceleration, *, robot: params.Robot = IRB6):
     """Link coordinates Θ' (..., 5) [rad] and their first and second derivatives from the
     actuator coordinates Θa (..., 5) [rad] and their derivatives (any parameter: time [s] or the
     path parameter). The screw axes 2 and 3 map non-linearly: Θ̈' = g''(Θa)·Θ̇a² + g'(Θa)·Θ̈a."""
     qa = np.asarray(theta_a, dtype=float)
     v = np.asarray(velocity, dtype=float)
     a = np.asarray(acceleration, dtype=float)
-    th = from_actuators(qa)
+    th = from_actuators(qa, robot=robot)
+    k1, k4, k5 = robot.k1, robot.k4, robot.k5
     lv = np.empty_like(v)
     la = np.empty_like(a)
-    lv[..., 0], la[..., 0] = v[..., 0] / params.K1, a[..., 0] / params.K1
+    lv[..., 0], la[..., 0] = v[..., 0] / k1, a[..., 0] / k1
     for i in (2, 3):
-        g1, g2 = _screw_derivatives(params.ACTUATOR_SCREW[i], th[..., i - 1])
+        g1, g2 = _screw_derivatives(robot.screws[i], th[..., i - 1])
         lv[..., i - 1] = g1 * v[..., i - 1]
         la[..., i - 1] = g2 * v[..., i - 1] ** 2 + g1 * a[..., i - 1]
-    lv[..., 3], la[..., 3] = v[..., 3] / params.K4, a[..., 3] / params.K4
-    lv[..., 4] = (v[..., 4] / params.K4 - lv[..., 3]) / params.K5
-    la[..., 4] = (a[..., 4] / params.K4 - la[..., 3]) / params.K5
+    lv[..., 3], la[..., 3] = v[..., 3] / k4, a[..., 3] / k4
+    lv[..., 4] = (v[..., 4] / k4 - lv[..., 3]) / k5
+    la[..., 4] = (a[..., 4] / k4 - la[..., 3]) / k5
     return th, lv, la
 
 
@@ -266,11 +269,13 @@ class _Geometry:
     mfp: np.ndarray  # knot index of each MFP
     tol: np.ndarray = None  # (m - 1,) admissible distance from the ideal path [m]
     spline: object = None
+    robot: params.Robot = IRB6
 
     def build(self) -> None:
         from scipy.interpolate import CubicSpline
 
         self.spline = CubicSpline(self.s, self.q, bc_type="natural")
+        self.spline.robot = self.robot  # the transmissions that map it to link coordinates
 
     def interval_of(self, s: np.ndarray) -> np.ndarray:
         return np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
@@ -318,7 +323,7 @@ def _geometry(traj) -> _Geometry:
     beside = corrected[ends] | corrected[ends - 1] | corrected[starts]
     pos = np.asarray(traj.position_m, dtype=float)
     g = _Geometry(s=ks / total, q=kq, seg=seg, beside=beside, a=pos[starts], b=pos[ends],
-                  mfp=knot_of[np.flatnonzero(is_mfp)])
+                  mfp=knot_of[np.flatnonzero(is_mfp)], robot=getattr(traj.task, "robot", IRB6))
     g.build()
     return g
 
@@ -383,10 +388,10 @@ def _tube_distance(geom: _Geometry, tube: _Tube, pos: np.ndarray, k: np.ndarray)
 def _check_points(geom: _Geometry, tube: _Tube, tool, s: np.ndarray):
     """Tool points, tube distances and the failing intervals at parameters s."""
     k = geom.interval_of(s)
-    th = from_actuators(geom.spline(s))
-    pos = forward_kinematics(th, tool)[..., :3, 3]
+    th = from_actuators(geom.spline(s), robot=geom.robot)
+    pos = forward_kinematics(th, tool, robot=geom.robot)[..., :3, 3]
     dist = _tube_distance(geom, tube, pos, k)
-    bad = (dist > geom.tol[k]) | ~LIMITS.contains(th)
+    bad = (dist > geom.tol[k]) | ~geom.robot.limits.contains(th)
     return pos, dist, th, np.unique(k[bad])
 
 
@@ -397,7 +402,7 @@ def _check_between_setpoints(geom: _Geometry, tube: _Tube, tool, s, q, period_s:
         return
     f = np.arange(1, DENSE) / DENSE
     mid = (q[:-1, None, :] + f[:, None] * (q[1:] - q[:-1])[:, None, :]).reshape(-1, 5)
-    pos = forward_kinematics(from_actuators(mid), tool)[..., :3, 3]
+    pos = forward_kinematics(from_actuators(mid, robot=geom.robot), tool, robot=geom.robot)[..., :3, 3]
     k = geom.interval_of((s[:-1, None] + f * (s[1:] - s[:-1])[:, None]).ravel())
     dist = _tube_distance(geom, tube, pos, k)
     over = dist > geom.tol[k] * (1 + 1e-9)
@@ -419,7 +424,7 @@ def _certify_geometry(geom: _Geometry, tube: _Tube, tool, source: str) -> int:
     added = 0
     frac = np.arange(DENSE) / DENSE
     q = (geom.q[:-1, None, :] + frac[:, None] * np.diff(geom.q, axis=0)[:, None, :]).reshape(-1, 5)
-    pos = forward_kinematics(from_actuators(q), tool)[..., :3, 3]
+    pos = forward_kinematics(from_actuators(q, robot=geom.robot), tool, robot=geom.robot)[..., :3, 3]
     own = _tube_distance(geom, tube, pos, np.repeat(np.arange(len(geom.s) - 1), DENSE)).reshape(-1, DENSE).max(axis=1)
     geom.tol = np.where(own <= tube.dp_m / 2, tube.dp_m / 2, 1.1 * own)
     geom.widened = int(np.sum(own > tube.dp_m / 2))
@@ -463,7 +468,7 @@ class _Path:
         if key not in self._cache:
             s = self.sa + sigma * self.length
             q, q1, q2 = self.spline(s), self.spline(s, 1) * self.length, self.spline(s, 2) * self.length**2
-            th, l1, l2 = link_derivatives(q, q1, q2)
+            th, l1, l2 = link_derivatives(q, q1, q2, robot=self.spline.robot)
             self._cache = {key: (np.hstack([q, th]), np.hstack([q1, l1]), np.hstack([q2, l2]))}
         return self._cache[key]
 
@@ -529,7 +534,7 @@ def _motion(spline, s, sd, sdd):
     q, q1, q2 = spline(s), spline(s, 1), spline(s, 2)
     v = q1 * sd[:, None]
     a = q2 * (sd * sd)[:, None] + q1 * sdd[:, None]
-    th, lv, la = link_derivatives(q, v, a)
+    th, lv, la = link_derivatives(q, v, a, robot=spline.robot)
     return q, v, a, th, lv, la
 
 
@@ -661,6 +666,16 @@ class Setpoints:
         out["path_distance_m"] = self.path_distance_m
         out["segment"] = self.segment
         out["path_parameter"] = self.path_parameter
+        robot = getattr(self.task, "robot", IRB6)
+        if robot.synchro_rad is not None:  # the controller's counts (trajectory.CONTROLLER_COLUMNS)
+            from .actuators import controller_joints
+
+            motors = np.asarray(robot.synchro_rad) + self.actuator_rad
+            joints = controller_joints(self.link_rad)
+            for i in range(5):
+                out[f"motor{i + 1}_rad"] = motors[:, i]
+            for i in range(5):
+                out[f"joint{i + 1}_rad"] = joints[:, i]
         return out
 
     def to_csv_text(self) -> str:
