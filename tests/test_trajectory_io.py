@@ -1,12 +1,14 @@
 """Trajectory.read round-trips Trajectory.write in all three formats: the same arrays, the task
 (tool, DP, source) and the summary."""
 
+import tomllib
 from dataclasses import fields
 
 import numpy as np
 import pytest
 
 from irb6_plan import PlanError, Trajectory, load_task, plan
+from irb6_plan.task import parse_task
 from irb6_plan.trajectory import meta_path
 
 EXACT = {"kind", "segment", "corrected", "states", "index", "t_s", "position_m", "ideal_m", "correction_m",
@@ -30,6 +32,9 @@ def test_write_then_read_gives_the_same_trajectory(tmp_path, traj, suffix):
         if f.name in ("task", "summary"):
             continue
         a, b = getattr(traj, f.name), getattr(back, f.name)
+        if a is None:  # the controller columns of a robot without synchro positions (the IRb-6)
+            assert b is None, f.name
+            continue
         assert a.shape == b.shape, f.name
         if a.dtype.kind not in "fc":
             assert np.array_equal(a, b), f.name
@@ -131,7 +136,8 @@ def _same(a, b, where="summary"):
 def summaries(traj):
     """Plans whose summaries between them fill every record: the paper's example (a window jump,
     the other policy planned, a choice), the workcell (clearances), a corrected free plan without
-    the Pinocchio check (NaN and None fields), and one whose other window policy cannot be planned."""
+    the Pinocchio check (NaN and None fields), one whose other window policy cannot be planned,
+    and one on the IRp-6 (its motor limits)."""
     from helpers import K_EULER, P_EULER, paper_variant
 
     paper = plan(load_task("examples/paper_example.toml"))
@@ -141,18 +147,22 @@ def summaries(traj):
     refused = plan(paper_variant(("l6 = 0.0", "l6 = 0.02"), (K_EULER, "orientation = { psi = 180.0 }"),
                                  (P_EULER, "orientation = { psi = 0.0 }"),
                                  ('singular = "nearest"', 'singular = "nearest"\nwindow = "stay"'), name="stay.toml"))
-    return {"mixed": traj, "paper": paper, "cell": cell, "free": free, "refused": refused}
+    from test_irp6p import TASK
+
+    irp6p = plan(parse_task(tomllib.loads(TASK.format(model="irp6p")), "irp6p.toml"))  # the motor-limit check
+    return {"mixed": traj, "paper": paper, "cell": cell, "free": free, "refused": refused, "irp6p": irp6p}
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".json", ".npz"])
 def test_the_summary_reads_back_as_the_same_records(tmp_path, summaries, suffix):
-    from irb6_plan.summary import Summary, WindowAlternative, WindowAlternativeRefused, WindowJump
+    from irb6_plan.summary import MotorLimitsCheck, Summary, WindowAlternative, WindowAlternativeRefused, WindowJump
 
     s = {k: v.summary for k, v in summaries.items()}
     assert isinstance(s["paper"].window_alternative, WindowAlternative)
     assert isinstance(s["refused"].window_alternative, WindowAlternativeRefused)
     assert any(isinstance(e, WindowJump) for e in s["paper"].singular_events)
     assert s["cell"].clearance is not None and s["free"].corrections and not s["free"].pinocchio.verified
+    assert isinstance(s["irp6p"].robot, MotorLimitsCheck) and type(s["paper"].robot) is not MotorLimitsCheck
     for name, t in summaries.items():
         out = tmp_path / f"{name}{suffix}"
         t.write(out)

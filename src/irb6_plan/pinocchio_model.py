@@ -1,6 +1,7 @@
 """Pinocchio on the URDF: the independent check of the analytic kinematics.
 
-Loads ``robots/irb6.urdf`` into Pinocchio, adds the task's tool as an operational frame
+Loads ``robots/irb6.urdf`` (or a variant's, ``robot=``: ``robots/irp6p.urdf``) into
+Pinocchio, adds the task's tool as an operational frame
 ``tool`` at (l6, 0, λ6) in the flange frame, and offers forward kinematics, the 6x5 frame
 Jacobian (LOCAL_WORLD_ALIGNED: linear velocity of the tool point and angular velocity, base
 axes), its singular values, a general Jacobian singularity detector that works for any
@@ -131,12 +132,15 @@ class IRb6Pinocchio:
     Θ' [rad] (the API's coordinates) and map them to the URDF's joint angles themselves.
     """
 
-    def __init__(self, tool: Tool = Tool(), urdf: str | None = None) -> None:
+    def __init__(self, tool: Tool = Tool(), urdf: str | None = None, *, robot=None) -> None:
         import pinocchio as pin
+
+        from .params import IRB6
 
         self._pin = pin
         self.tool = tool
-        self.model = pin.buildModelFromUrdf(str(urdf or urdf_path()))
+        self.robot = IRB6 if robot is None else robot
+        self.model = pin.buildModelFromUrdf(str(urdf or urdf_path(self.robot)))
         flange = self.model.getFrameId(FLANGE_FRAME)
         parent = self.model.frames[flange].parentJoint
         placement = self.model.frames[flange].placement * pin.SE3(np.eye(3), tool.offset)
@@ -166,6 +170,30 @@ class IRb6Pinocchio:
             M = oMf[fid]
             R[i] = M.rotation
             p[i] = M.translation
+
+    def tool_frames_bulk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`tool_frames_into` with the Jacobian, the per-call costs cut: Pinocchio's tool poses
+        (n, 4, 4) and frame Jacobians (n, 6, 5) at URDF angles q (n, 5), the same calls and
+        the same values (tested bit for bit against :meth:`tool_frames_into`).
+
+        Still one ``computeFrameJacobian`` call a configuration (it runs the chain's forward
+        kinematics and places the frame in ``data.oMf``); what is cut is Python around it: the
+        tool frame's placement is looked up once (``data.oMf`` is written in place, call after
+        call), its 4x4 ``homogeneous`` is read once a call, and the results are collected in
+        lists and stacked in one copy instead of being assigned row by row."""
+        pin = self._pin
+        model, data, fid = self.model, self.data, self.tool_frame
+        cfj, lwa = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+        placement = data.oMf[fid]
+        jac: list = []
+        pose: list = []
+        add_j, add_h = jac.append, pose.append
+        for qi in q:
+            add_j(cfj(model, data, qi, fid, lwa))
+            add_h(placement.homogeneous)
+        if not jac:
+            return np.empty((0, 4, 4)), np.empty((0, 6, 5))
+        return np.array(pose), np.array(jac)
 
     def forward_kinematics(self, theta) -> np.ndarray:
         """Tool-frame matrices (..., 4, 4) for link coordinates Θ' (..., 5) [rad]."""
@@ -216,7 +244,7 @@ class IRb6Pinocchio:
         """:meth:`verify` of tool points (..., 3) [m] and rotations (..., 3, 3) given apart.
 
         Pinocchio computes every configuration's pose (and Jacobian), one call each, in chunks
-        of ``chunk`` configurations into preallocated arrays, so the temporaries stay a few MB
+        of ``chunk`` configurations (:meth:`tool_frames_bulk`), so the temporaries stay a few MB
         whatever the batch size.
         """
         t = np.asarray(theta, dtype=float)
@@ -228,16 +256,21 @@ class IRb6Pinocchio:
         dp, ang = np.empty(n), np.empty(n)
         smin = np.empty(n) if sigma_min else None
         step = max(1, min(int(chunk), n))
-        p, R = np.empty((step, 3)), np.empty((step, 3, 3))
-        J = np.empty((step, 6, 5)) if sigma_min else None
+        if not sigma_min:
+            p, R = np.empty((step, 3)), np.empty((step, 3, 3))
         for a in range(0, n, step):
             b = min(a + step, n)
             m = b - a
-            self.tool_frames_into(link_to_urdf(flat[a:b]), p[:m], R[:m], None if J is None else J[:m])
-            dp[a:b] = np.linalg.norm(p[:m] - pos[a:b], axis=-1)
-            ang[a:b] = rotation_angle(rot[a:b], R[:m])
+            if not sigma_min:
+                self.tool_frames_into(link_to_urdf(flat[a:b]), p[:m], R[:m], None)
+                pm, Rm = p[:m], R[:m]
+            else:  # the pose and the Jacobian from one Pinocchio call a configuration
+                H, Jm = self.tool_frames_bulk(link_to_urdf(flat[a:b]))
+                pm, Rm = np.ascontiguousarray(H[:, :3, 3]), np.ascontiguousarray(H[:, :3, :3])
+            dp[a:b] = np.linalg.norm(pm - pos[a:b], axis=-1)
+            ang[a:b] = rotation_angle(rot[a:b], Rm)
             if smin is not None:
-                smin[a:b] = singular_values(J[:m])[:, -1]
+                smin[a:b] = singular_values(Jm)[:, -1]
         return Verification(
             float(np.max(dp)) if dp.size else 0.0,
             float(np.max(ang)) if ang.size else 0.0,

@@ -17,7 +17,10 @@ from .summary import (
     Counts,
     FeasibilityCheck,
     MFPConstraint,
+    MotorLimitsCheck,
+    MotorRange,
     PinocchioCheck,
+    RobotCheck,
     SegmentDivision,
     SingularEvent,
     SingularFulcrum,
@@ -41,13 +44,31 @@ def _f(x) -> float:
     return float(x) if np.isfinite(x) else float("nan")
 
 
-def _corrections(arrays: dict) -> tuple[Correction, ...]:
-    """Every corrected fulcrum, the largest correction first (1-based CSV fulcrum numbers)."""
-    from .params import LIMITS
+def _robot_check(robot, link: np.ndarray) -> RobotCheck | MotorLimitsCheck:
+    """The arm, and for a robot with motor position limits the check of every fulcrum against
+    them (like the joint limits; the planner keeps every fulcrum inside, so this is the margin):
+    each motor's range over the trajectory and its limits [rad from the encoder index]."""
+    if robot.motor_limits is None:
+        return RobotCheck(robot.name)
+    from .actuators import motor_positions
 
+    m = motor_positions(link, robot=robot)
+    lo, hi = np.array(robot.motor_limits.lower), np.array(robot.motor_limits.upper)
+    mn, mx = m.min(axis=0), m.max(axis=0)
+    motors = tuple(MotorRange(i + 1, _f(mn[i]), _f(mx[i]), float(lo[i]), float(hi[i]),
+                              _f(min(mn[i] - lo[i], hi[i] - mx[i]))) for i in range(5))
+    return MotorLimitsCheck(robot.name, motors, bool(np.all(robot.motor_limits.contains(m))))
+
+
+def _corrections(task, arrays: dict) -> tuple[Correction, ...]:
+    """Every corrected fulcrum, the largest correction first (1-based CSV fulcrum numbers)."""
+    limits = task.robot.limits
     rows = np.flatnonzero(arrays["corrected"])
     link = arrays["link_rad"]
-    at_limit = (np.abs(link - LIMITS.lower_array) < 1e-9) | (np.abs(link - LIMITS.upper_array) < 1e-9)
+    lo = np.broadcast_to(limits.lower_array, link.shape).copy()
+    hi = np.broadcast_to(limits.upper_array, link.shape).copy()
+    lo[:, 4], hi[:, 4] = limits.theta5_bounds(link[:, 3])  # a coupled Θ'5: its interval at Θ'4
+    at_limit = (np.abs(link - lo) < 1e-9) | (np.abs(link - hi) < 1e-9)
     out = [Correction(int(j + 1), str(arrays["kind"][j]), int(arrays["segment"][j]), _f(arrays["t_s"][j]),
                       _f(arrays["correction_m"][j]), _f(np.rad2deg(arrays["turned_rad"][j])),
                       tuple(int(k) + 1 for k in np.flatnonzero(at_limit[j]))) for j in rows]
@@ -117,7 +138,7 @@ def build_summary(task, arrays: dict, mfps, divisions: list[SegmentDivision], ch
     mfp_index = {k: int(r) + 1 for k, r in enumerate(mfp_rows)}
     singular_rows = np.flatnonzero(arrays["states"] != 0)
     ori = arrays["orientation_error_rad"]
-    corrections = _corrections(arrays)
+    corrections = _corrections(task, arrays)
     g = task.generation
     return Summary(
         task=task.source,
@@ -143,6 +164,7 @@ def build_summary(task, arrays: dict, mfps, divisions: list[SegmentDivision], ch
         corrections=corrections,
         window_crossings=tuple(windows),
         window_alternative=window_alt,
+        robot=_robot_check(task.robot, arrays["link_rad"]),
         singular_events=_events(arrays),
         singular_fulcrum_count=int(len(singular_rows)),
         singular_fulcrums=_singular_fulcrums(arrays, singular_rows),

@@ -35,9 +35,12 @@ __all__ = [
     "KIND_MFP",
     "LimitsDeg",
     "MFPConstraint",
+    "MotorLimitsCheck",
+    "MotorRange",
     "PeakRatios",
     "PinocchioCheck",
     "Refinements",
+    "RobotCheck",
     "SegmentDivision",
     "ServoLimiting",
     "SetpointSummary",
@@ -179,6 +182,35 @@ class WindowAlternativeRefused:
     window: str
     planned: bool = field(default=False, init=False)
     reason: str
+
+
+@dataclass(frozen=True)
+class RobotCheck:
+    """The arm the trajectory was planned for (``params.Robot.name``: "irb6", "irp6p")."""
+
+    model: str
+
+
+@dataclass(frozen=True)
+class MotorRange:
+    """One motor's range over the trajectory and its position limits [rad from the encoder
+    index], and the smaller margin to them [rad]."""
+
+    motor: int
+    min_rad: float
+    max_rad: float
+    lower_rad: float
+    upper_rad: float
+    margin_rad: float
+
+
+@dataclass(frozen=True)
+class MotorLimitsCheck(RobotCheck):
+    """For an arm with motor position limits (the IRp-6): every fulcrum against them, as the
+    joint limits are (the planner keeps every fulcrum inside, so this is the margin)."""
+
+    motors: tuple[MotorRange, ...]
+    inside_motor_limits: bool
 
 
 @dataclass(frozen=True)
@@ -328,8 +360,9 @@ class Summary:
     """What a PLAN2 run made and met: counts, the generation parameters (DP [m], DF [deg] as
     planned and as the file gave it: 360 where an orientation is nondefined, DFW [deg]), the
     largest distances and errors, the divisions, the MFPs' constraint, the corrections (all,
-    the largest first), the Θ'5 window, singular states and choices, the Pinocchio check, the
-    feasibility at the task's times and the clearances (None without obstacles)."""
+    the largest first), the Θ'5 window, the arm (and its motor limits), singular states and
+    choices, the Pinocchio check, the feasibility at the task's times and the clearances (None
+    without obstacles)."""
 
     task: str
     generation: str
@@ -352,6 +385,7 @@ class Summary:
     corrections: tuple[Correction, ...]
     window_crossings: tuple[WindowCrossing, ...]
     window_alternative: WindowAlternative | WindowAlternativeRefused | None
+    robot: RobotCheck | MotorLimitsCheck
     singular_events: tuple[SingularEvent | WindowJump, ...]
     singular_fulcrum_count: int
     singular_fulcrums: tuple[SingularFulcrum, ...]

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .kinematics import SingularState
+from .formatting import state_names, write_csv_columns
 from .report import (
     CORRECTIONS_SHOWN,
     SINGULAR_LISTED,
@@ -47,13 +47,12 @@ from .trajectory_io import (
     read_trajectory,
     require_columns,
     sidecar_fits,
-    write_csv,
     write_with_sidecar,
 )
 
 __all__ = [
     # this module's
-    "COLUMNS", "EXTRA_COLUMNS", "Trajectory",
+    "COLUMNS", "CONTROLLER_COLUMNS", "EXTRA_COLUMNS", "Trajectory",
     # re-exported from summary, report and trajectory_io (where they lived before the split)
     "CORRECTIONS_SHOWN", "KIND_AFP", "KIND_AIFP", "KIND_MFP", "OutputError", "SINGULAR_LISTED", "Summary",
     "atomic_write", "atomic_write_text", "build_summary", "check_writable", "format_clearance",
@@ -82,6 +81,10 @@ EXTRA_COLUMNS = [
     "pinocchio_orientation_error_deg",
     "clearance_m",  # smallest distance of a link or the tool to an obstacle (nan: the task has none)
 ]
+CONTROLLER_COLUMNS = [f"motor{i}_rad" for i in range(1, 6)] + [f"joint{i}_rad" for i in range(1, 6)]
+"""Written after the pinned columns for a robot whose controller counts motors from the encoder
+index (the IRp-6, ``[robot] model = "irp6p"``): MRROC++'s motor positions [rad of motor shaft,
+synchro position + Θa, no wraps] and its relative joints q [rad] (docs/model.md)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,12 +117,23 @@ class Trajectory:
     sigma_min: np.ndarray
     clearance_m: np.ndarray | None = None
     """Smallest distance [m] of any moving link or the tool to any obstacle (NaN: no obstacles)."""
+    motor_rad: np.ndarray | None = None
+    """(n, 5) the controller's motor positions [rad from the encoder index]; None for a robot
+    without synchro positions (the IRb-6). Computed from ``link_rad`` unless given (a file's)."""
+    controller_joint_rad: np.ndarray | None = None
+    """(n, 5) the controller's relative joints q [rad] (with ``motor_rad``)."""
     index: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "index", np.arange(1, len(self.kind) + 1))
         if self.clearance_m is None:
             object.__setattr__(self, "clearance_m", np.full(len(self.kind), np.nan))
+        robot = getattr(self.task, "robot", None)
+        if self.motor_rad is None and getattr(robot, "synchro_rad", None) is not None:
+            from .actuators import controller_joints, motor_positions
+
+            object.__setattr__(self, "motor_rad", motor_positions(self.link_rad, robot=robot))
+            object.__setattr__(self, "controller_joint_rad", controller_joints(self.link_rad))
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -171,11 +185,16 @@ class Trajectory:
         out["tube_distance_m"] = self.tube_distance_m
         out["orientation_error_deg"] = deg(self.orientation_error_rad)
         out["corrected"] = self.corrected.astype(int)
-        out["singular_states"] = np.array(["+".join(SingularState.describe(int(f))) for f in self.states])
+        out["singular_states"] = state_names(self.states)
         out["sigma_min"] = self.sigma_min
         out["pinocchio_position_error_m"] = self.pinocchio_position_error_m
         out["pinocchio_orientation_error_deg"] = deg(self.pinocchio_orientation_error_rad)
         out["clearance_m"] = np.asarray(self.clearance_m, dtype=float)
+        if self.motor_rad is not None:
+            for i in range(5):
+                out[f"motor{i + 1}_rad"] = self.motor_rad[:, i]
+            for i in range(5):
+                out[f"joint{i + 1}_rad"] = self.controller_joint_rad[:, i]
         return out
 
     # ------------------------------------------------------------------ writers
@@ -185,9 +204,13 @@ class Trajectory:
         self._write_csv(buf)
         return buf.getvalue().decode()
 
+    CSV_ROWS_PER_BLOCK = 4096
+
     def _write_csv(self, fh) -> None:
-        """The CSV into a binary file, in blocks of rows (:func:`irb6_plan.trajectory_io.write_csv`)."""
-        write_csv(fh, self.columns())
+        """The CSV into a binary file, a block of rows at a time (a 10⁶-fulcrum file needs no
+        more memory than its columns), each block formatted in bulk
+        (:func:`irb6_plan.formatting.write_csv_columns`)."""
+        write_csv_columns(fh, self.columns(), self.CSV_ROWS_PER_BLOCK)
 
     def to_json_text(self) -> str:
         """JSON: ``{"columns": [...], "data": {column: [values]}, "summary": {...}}``."""

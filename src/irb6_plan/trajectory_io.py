@@ -1,6 +1,7 @@
 """Writing and reading trajectories: the CSV (with its ``OUT.csv.meta.json`` sidecar), JSON and
 NPZ formats, the one reader :func:`read_trajectory` (behind :meth:`Trajectory.read`), and the
-atomic writes every output of the package goes through.
+atomic writes every output of the package goes through. The CSV's bulk text is
+:mod:`irb6_plan.formatting`'s.
 
 Outputs are written to a temporary file in the target folder and renamed, so a failed or
 interrupted run leaves no partial file (:func:`atomic_write`: short temporary names, the umask
@@ -9,7 +10,6 @@ respected as ``open()`` would, an existing file's mode kept).
 
 from __future__ import annotations
 
-import itertools
 import json
 import os
 import secrets
@@ -20,31 +20,8 @@ import numpy as np
 
 from .errors import PlanError, show_value
 
-__all__ = ["CSV_ROWS_PER_BLOCK", "OutputError", "atomic_write", "atomic_write_text", "check_writable",
-           "json_ready", "meta_path", "read_csv", "read_trajectory", "require_columns", "sidecar_fits",
-           "write_csv", "write_with_sidecar"]
-
-CSV_ROWS_PER_BLOCK = 4096
-"""Rows a CSV writer formats at a time (:func:`write_csv`)."""
-
-
-def write_csv(fh, cols: dict[str, np.ndarray], rows_per_block: int = CSV_ROWS_PER_BLOCK) -> None:
-    """The table ``cols`` (name -> column, in order) as CSV into a binary file, a block of rows at
-    a time (a 10⁶-fulcrum file needs no more memory than its columns), each block formatted in
-    bulk: the columns become lists of Python floats or strings once, and a block is one ``%`` of
-    a repeated row format over the interleaved values (the same C formatter as ``'%.17g' % x``,
-    no Python step per cell). Floats as %.17g: exact and byte-identical run to run."""
-    names = list(cols)
-    seqs = [v.tolist() if v.dtype.kind == "f" else v.astype(str).tolist() for v in cols.values()]
-    row = ",".join("%.17g" if v.dtype.kind == "f" else "%s" for v in cols.values()) + "\n"
-    fh.write((",".join(names) + "\n").encode())
-    n = len(next(iter(cols.values()))) if cols else 0
-    for a in range(0, n, rows_per_block):
-        b = min(a + rows_per_block, n)
-        cells = itertools.chain.from_iterable(zip(*(q[a:b] for q in seqs), strict=True))
-        fh.write(((row * (b - a)) % tuple(cells)).encode())
-    if n == 0:
-        fh.write(b"\n")
+__all__ = ["OutputError", "atomic_write", "atomic_write_text", "check_writable", "json_ready", "meta_path",
+           "read_csv", "read_trajectory", "require_columns", "sidecar_fits", "write_with_sidecar"]
 
 
 class OutputError(OSError):
@@ -226,6 +203,9 @@ def read_trajectory(path: str | Path):
             pinocchio_orientation_error_rad=rad(np.asarray(cols["pinocchio_orientation_error_deg"], dtype=float)),
             sigma_min=np.asarray(cols["sigma_min"], dtype=float),
             clearance_m=np.asarray(cols["clearance_m"], dtype=float) if "clearance_m" in cols else None)
+        if "motor1_rad" in cols:
+            arrays["motor_rad"] = stack([f"motor{i}_rad" for i in range(1, 6)])
+            arrays["controller_joint_rad"] = stack([f"joint{i}_rad" for i in range(1, 6)])
     except PlanError:
         raise
     except FileNotFoundError as exc:

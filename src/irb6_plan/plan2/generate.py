@@ -18,7 +18,6 @@ import numpy as np
 from ..actuators import to_actuators
 from ..errors import CollisionError, CorrectionError, FulcrumBoundError, PlanError
 from ..kinematics import SingularState, singular_states
-from ..params import HOME_LINK_DEG, LIMITS
 from ..paths import SegmentPath
 from ..report import build_summary
 from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, rotation_angle, wrap_angle
@@ -37,12 +36,12 @@ from ..task import Task
 from ..trajectory import Trajectory
 from .aifp import initial_divisions_accurate, initial_divisions_rough, subdivide
 from .mfp import ResolvedMFP, resolve_mfp
-from .segment import SegmentJob, SegmentResult, plan_segment, several_solutions
+from .segment import SegmentJob, SegmentResult, plan_segment, roll_twins_only, several_solutions
 from .table import FulcrumTable
-from .workspace import Choice, Chooser, SingularQuestion, choose_solution
+from .workspace import Choice, Chooser, SingularQuestion, choose_solution, nearest_solution
 
-__all__ = ["check_collisions", "check_corrections", "insert_aifps", "main_fulcrums", "plan", "resolve_mfps",
-           "verify_table"]
+__all__ = ["aifp_orientation", "check_collisions", "check_corrections", "insert_aifps", "main_fulcrums",
+           "merge_path_order", "nearest_points", "plan", "resolve_mfps", "verify_table"]
 
 Progress = Callable[[int, int], None]
 
@@ -115,13 +114,14 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     mfps = resolve_mfps(run)
     main = main_fulcrums(run, mfps, progress)
     check_corrections(run, main)
+    # the other window policy's plan, before this run's AIFPs: its peak memory is not added to theirs
+    window_alt = _window_alternative(task, run) if (alternatives and run.windows) else None
     table, aifp_info = insert_aifps(run, main, mfps)
     check_timestamps(task, table.t_s, table.segment)
     fulcrum_clearance_m, clearance = (check_collisions(run, table, on_collision) if task.obstacles
                                       else (np.full(len(table), np.nan), None))
     arrays = verify_table(table, task, verify)
     arrays["clearance_m"] = fulcrum_clearance_m
-    window_alt = _window_alternative(task, run) if (alternatives and run.windows) else None
     summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt,
                             _feasibility(task, arrays), clearance)
     return Trajectory(task=task, summary=summary, **arrays)
@@ -148,15 +148,17 @@ def resolve_mfps(run: _Run) -> list[ResolvedMFP]:
 
     g = run.task.generation
     return [resolve_mfp(i, f, run.task.tool, g.effective_constraint_tol_m, f"{run.src}: fulcrum[{i}]",
-                        np.deg2rad(run.task.effective_df_deg))
+                        np.deg2rad(run.task.effective_df_deg), robot=run.task.robot)
             for i, f in enumerate(fulcrums_in_base(run.task))]
 
 
 def _pick_mfp(run: _Run, m: ResolvedMFP, previous: np.ndarray) -> np.ndarray:
     if len(m.alternatives) == 1:
         return m.alternatives[0]
+    if run.task.robot.limits.roll_coupling and roll_twins_only(m.alternatives):  # the IRp-6's Θ'5 twins
+        return nearest_solution(m.alternatives, previous)
     return run.choose(m.alternatives, previous, f"{run.src}: fulcrum[{m.number}]",
-                      int(singular_states(m.alternatives[0])), mfp=m.number)
+                      int(singular_states(m.alternatives[0], robot=run.task.robot)), mfp=m.number)
 
 
 def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: int, key0: float):
@@ -174,7 +176,7 @@ def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: i
 def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None) -> FulcrumTable:
     """MFPs and AFPs in path order, segment by segment (:func:`plan_segment`)."""
     task, g = run.task, run.task.generation
-    theta = _pick_mfp(run, mfps[0], np.deg2rad(np.array(HOME_LINK_DEG)))
+    theta = _pick_mfp(run, mfps[0], run.task.robot.home_rad)
     m0 = mfps[0]
     parts = [FulcrumTable(np.array([KIND_MFP]), np.array([0]), np.array([m0.time_s]), m0.position_m[None],
                           m0.position_m[None], m0.euler_rad[None], theta[None], np.array([False]), np.zeros(1),
@@ -183,7 +185,8 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
     for i, seg in enumerate(task.segments):
         a, b = mfps[i], mfps[i + 1]
         job = SegmentJob(i, SegmentPath(seg.shape, a.position_m, b.position_m), a, b, seg.dt_s, task.tool, theta,
-                         g.kind, g.dp_m, np.deg2rad(task.effective_df_deg), g.window, g.max_fulcrums, total, run.src)
+                         g.kind, g.dp_m, np.deg2rad(task.effective_df_deg), g.window, g.max_fulcrums, total, run.src,
+                         task.robot)
         res = plan_segment(job, run.ask)
         if res.window is not None:
             run.windows.append(res.window)
@@ -191,6 +194,9 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
                                       ("jump", "stay").index(res.window.chosen), res.window.by))
         sm = res.samples
         for r, alts, flags in several_solutions(job, sm):  # degenerate states: choose in path order
+            if task.robot.limits.roll_coupling and roll_twins_only(alts):  # the IRp-6's Θ'5 twins: continuity
+                sm.theta[r] = nearest_solution(alts, sm.theta[r - 1])
+                continue
             sm.theta[r] = run.choose(alts, sm.theta[r - 1], f"{job.where(float(sm.t_s[r]))} (AFP)", flags)
         theta = _pick_mfp(run, b, sm.theta[-2])
         sm.theta[-1] = theta
@@ -279,13 +285,14 @@ def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dic
     task, g = run.task, run.task.generation
     if g.kind == "free":
         return main, None
-    act = to_actuators(main.link_rad)
+    act = to_actuators(main.link_rad, robot=task.robot)
     dxx = np.abs(np.diff(act, axis=0))
     xx = np.rad2deg(np.max(dxx, axis=-1))
     if g.kind == "rough":
-        n0 = initial_divisions_rough(xx, g.dfw_deg)
+        n0 = initial_divisions_rough(xx, g.dfw_deg, robot=task.robot)
     else:
-        n0 = initial_divisions_accurate(xx, np.abs(np.diff(main.link_rad, axis=0)), g.dfw_deg, g.dp_m, task.tool)
+        n0 = initial_divisions_accurate(xx, np.abs(np.diff(main.link_rad, axis=0)), g.dfw_deg, g.dp_m, task.tool,
+                                        robot=task.robot)
     budget = g.max_fulcrums - len(main)
     if int(n0.sum()) > budget:
         raise FulcrumBoundError(
@@ -297,9 +304,9 @@ def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dic
     check_memory(len(main) + int(n0.sum()), f"formula ({'2' if g.kind == 'rough' else '3'}) asks for "
                  f"{int(n0.sum())} AIFPs", run.src)
     batch = subdivide(act[:-1], act[1:], main.position_m[:-1], main.position_m[1:], n0, g.dp_m, task.tool,
-                      budget, run.src)
+                      budget, run.src, robot=task.robot)
     m, f = batch.interval, batch.fraction
-    outside = ~LIMITS.contains(batch.link)
+    outside = ~task.robot.limits.contains(batch.link)
     if outside.any():  # cannot happen between admissible ends (docs/plan2.md); a guard, not a correction
         raise PlanError(f"{run.src}: an AIFP left the joint limits between admissible fulcrums (a bug; please report)")
     ref = main.euler_rad[m] + f[:, None] * wrap_angle(main.euler_rad[m + 1] - main.euler_rad[m])
@@ -311,19 +318,62 @@ def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dic
         sel = seg == k
         if sel.any():
             path = SegmentPath(sg.shape, mfps[k].position_m, mfps[k + 1].position_m)
-            ideal[sel] = path.nearest_point(batch.pose[sel, :3, 3], s_lo[sel], s_hi[sel])
-    aifps = FulcrumTable(
-        np.full(len(m), KIND_AIFP), seg,
-        main.t_s[m] + f * (main.t_s[m + 1] - main.t_s[m]), batch.pose[:, :3, 3], ideal,
-        matrix_to_euler_zyz(batch.pose[:, :3, :3], reference=ref), batch.link, np.zeros(len(m), dtype=bool),
-        np.zeros(len(m)), rotation_angle(batch.pose[:, :3, :3], euler_zyz_to_matrix(ref)), np.full(len(m), np.nan),
-        main.key[m] + f)
+            ideal[sel] = nearest_points(path, batch.pose[sel, :3, 3], s_lo[sel], s_hi[sel])
+    euler, ori_err = aifp_orientation(batch.pose, ref)
+    aifps = {
+        "kind": np.full(len(m), KIND_AIFP), "segment": seg,
+        "t_s": main.t_s[m] + f * (main.t_s[m + 1] - main.t_s[m]), "position_m": batch.pose[:, :3, 3].copy(),
+        "ideal_m": ideal, "euler_rad": euler, "link_rad": batch.link, "corrected": np.zeros(len(m), dtype=bool),
+        "turned_rad": np.zeros(len(m)), "orientation_error_rad": ori_err, "s": np.full(len(m), np.nan),
+        "key": main.key[m] + f}
     info = {"initial_N": batch.initial, "final_N": batch.divisions}
-    del batch, ref  # their (K, 4, 4) poses and actuator rows are not needed for the merge
-    table = FulcrumTable.concat([main, aifps])
-    del aifps
-    table = table.take(np.argsort(table.key, kind="stable"))
-    return table, info
+    del batch, ref, euler, ori_err, ideal, seg  # their (K, 4, 4) poses and actuator rows are not needed for the merge
+    return merge_path_order(main, aifps), info
+
+
+AIFP_CHUNK = 16384
+"""AIFPs whose Euler angles and orientation errors are computed at a time (bounded temporaries)."""
+
+
+def aifp_orientation(pose: np.ndarray, ref: np.ndarray, chunk: int = AIFP_CHUNK) -> tuple[np.ndarray, np.ndarray]:
+    """The AIFPs' Euler angles (K, 3) [rad] (the representation nearest the interpolated
+    ``ref`` (K, 3) [rad]) and their angle [rad] from the interpolated orientation, from the
+    tool poses (K, 4, 4): ``matrix_to_euler_zyz(R, reference=ref)`` and ``rotation_angle(R,
+    euler_zyz_to_matrix(ref))``, row by row the same arithmetic, ``chunk`` rows at a time so
+    that their (K, 3, 3) temporaries stay a few MB (tested bit for bit against the whole)."""
+    k = len(pose)
+    euler, err = np.empty((k, 3)), np.empty(k)
+    for a in range(0, k, max(1, int(chunk))):
+        b = min(a + max(1, int(chunk)), k)
+        rot = pose[a:b, :3, :3]
+        euler[a:b] = matrix_to_euler_zyz(rot, reference=ref[a:b])
+        err[a:b] = rotation_angle(rot, euler_zyz_to_matrix(ref[a:b]))
+    return euler, err
+
+
+def nearest_points(path: SegmentPath, points: np.ndarray, s_lo: np.ndarray, s_hi: np.ndarray,
+                   chunk: int = AIFP_CHUNK) -> np.ndarray:
+    """``path.nearest_point(points, s_lo, s_hi)`` (K, 3) [m], ``chunk`` rows at a time: the
+    row-wise arithmetic is the same, the (K, 16, 3) polyline temporaries stay a few MB."""
+    out = np.empty((len(points), 3))
+    step = max(1, int(chunk))
+    for a in range(0, len(points), step):
+        b = min(a + step, len(points))
+        out[a:b] = path.nearest_point(points[a:b], s_lo[a:b], s_hi[a:b])
+    return out
+
+
+def merge_path_order(main: FulcrumTable, aifps: dict) -> FulcrumTable:
+    """``FulcrumTable.concat([main, FulcrumTable(**aifps)])`` in path order (stable by
+    ``key``), one column at a time: each AIFP column is dropped from ``aifps`` once merged, so
+    the merge holds one table and a column, not two tables."""
+    from dataclasses import fields
+
+    order = np.argsort(np.concatenate([main.key, aifps["key"]]), kind="stable")
+    merged = {}
+    for fl in fields(FulcrumTable):
+        merged[fl.name] = np.concatenate([getattr(main, fl.name), aifps.pop(fl.name)])[order]
+    return FulcrumTable(**merged)
 
 
 def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
@@ -335,7 +385,8 @@ def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
     tube_d = np.zeros(n)
     arrays = {
         "kind": table.kind, "segment": table.segment, "t_s": table.t_s, "position_m": table.position_m,
-        "euler_rad": table.euler_rad, "link_rad": table.link_rad, "actuator_rad": to_actuators(table.link_rad),
+        "euler_rad": table.euler_rad, "link_rad": table.link_rad,
+        "actuator_rad": to_actuators(table.link_rad, robot=task.robot),
         "corrected": table.corrected, "ideal_m": table.ideal_m,
         "correction_m": np.where(table.corrected, path_d, 0.0),
         "path_distance_m": path_d, "tube_distance_m": tube_d,
@@ -343,11 +394,11 @@ def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
     }
     if aifp.any():
         tube_d[aifp] = _chord_distance(table, aifp)
-    arrays["states"] = singular_states(table.link_rad)
+    arrays["states"] = singular_states(table.link_rad, robot=task.robot)
     if verify:
         from ..pinocchio_model import VERIFY_CHUNK, IRb6Pinocchio
 
-        model = IRb6Pinocchio(task.tool)
+        model = IRb6Pinocchio(task.tool, robot=task.robot)
         names = ("pinocchio_position_error_m", "pinocchio_orientation_error_rad", "sigma_min")
         for k in names:
             arrays[k] = np.empty(n)
