@@ -384,10 +384,10 @@ def bench_planner(quick: bool, repeat: int) -> dict:
         t_npz = _median(lambda: traj.write(Path(d) / "p.npz"), repeat)
     import io
 
-    from .formatting import state_names
+    from .formatting import state_names, write_csv_columns
     from .trajectory import Trajectory
 
-    csv_new = _median(lambda: traj._write_csv(io.BytesIO()), repeat)
+    csv_new = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK), repeat)
     csv_old = _median(lambda: _replaced_csv(traj.columns(), io.BytesIO()), repeat)
     names_new = _median(lambda: state_names(traj.states), repeat)
     names_old = _median(lambda: _replaced_state_names(traj.states), repeat)
