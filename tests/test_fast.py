@@ -172,9 +172,9 @@ def test_csv_writer_is_byte_identical(name, verify):
 
     traj = plan(load_task(example_path(name)), verify=verify)
     if name == "paper_example":
-        assert traj.summary["singular_fulcrum_count"] > 0
+        assert traj.summary.singular_fulcrum_count > 0
     if name == "correction_free":
-        assert traj.summary["corrections_count"] > 0
+        assert traj.summary.corrections_count > 0
     assert traj.to_csv_text() == _old_to_csv_text(traj)
 
 
@@ -366,15 +366,15 @@ def test_aifp_evaluation_in_chunks_is_bit_identical(monkeypatch):
 
 
 def test_pinocchio_bulk_pass_is_bit_identical_to_the_row_loop(model, rng):
-    """_frames_bulk (one placement lookup, lists stacked) against _frames (row stores)."""
+    """tool_frames_bulk (one placement lookup, lists stacked) against tool_frames_into (row stores)."""
     theta = _hard_configurations(rng, 3000)
     q = link_to_urdf(theta)
     p, R, J = np.empty((len(q), 3)), np.empty((len(q), 3, 3)), np.empty((len(q), 6, 5))
-    model._frames(q, p, R, J)
-    H, Jb = model._frames_bulk(q)
+    model.tool_frames_into(q, p, R, J)
+    H, Jb = model.tool_frames_bulk(q)
     assert np.array_equal(Jb, J) and np.array_equal(H[:, :3, :3], R) and np.array_equal(H[:, :3, 3], p)
     assert np.array_equal(H[:, 3], np.broadcast_to([0.0, 0.0, 0.0, 1.0], (len(q), 4)))
-    H0, J0 = model._frames_bulk(q[:0])
+    H0, J0 = model.tool_frames_bulk(q[:0])
     assert H0.shape == (0, 4, 4) and J0.shape == (0, 6, 5)
     v = model.verify(theta, forward_kinematics(theta, model.tool), sigma_min=True)
     dp0, ang0 = _old_verify(model, theta, forward_kinematics(theta, model.tool))

@@ -218,7 +218,7 @@ def test_plan_irp6p_writes_controller_columns_inside_the_motor_limits(tmp_path):
     m = np.stack([cols[f"motor{i}_rad"] for i in range(1, 6)], -1)
     th = np.deg2rad(np.stack([cols[f"link{i}_deg"] for i in range(1, 6)], -1))
     assert np.allclose(m[:, 4], 314.665 - 128.0 * (0.6 * th[:, 4] + th[:, 3]), atol=1e-9)
-    assert IRP6P.motor_limits.contains(m).all() and traj.summary["robot"]["inside_motor_limits"]
+    assert IRP6P.motor_limits.contains(m).all() and traj.summary.robot.inside_motor_limits
     # the roll is continuous (no 360° jump: the twin inside the moving interval is taken)
     assert np.max(np.abs(np.diff(th[:, 4]))) < math.radians(30)
     for suffix in (".csv", ".json", ".npz"):

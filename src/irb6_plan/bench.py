@@ -276,8 +276,8 @@ def bench_scale(sizes: list[int], dp_m: float) -> dict:
         dt_nover = time.perf_counter() - t1
         rows.append({"mfp": n_mfp, "fulcrums": len(traj), "time_s": dt, "time_unverified_s": dt_nover,
                      "peak_memory_mb": peak / 2**20, "us_per_fulcrum": dt / len(traj) * 1e6,
-                     "max_tube_distance_m": traj.summary["max_tube_distance_m"],
-                     "max_pinocchio_error_m": traj.summary["pinocchio"]["max_position_error_m"]})
+                     "max_tube_distance_m": traj.summary.max_tube_distance_m,
+                     "max_pinocchio_error_m": traj.summary.pinocchio.max_position_error_m})
     x = np.array([r["fulcrums"] for r in rows], dtype=float)
     y = np.array([r["time_s"] for r in rows])
     A = np.stack([np.ones_like(x), x], -1)
@@ -333,7 +333,7 @@ def bench_verification(quick: bool, repeat: int) -> dict:
     fns = {
         "replaced": lambda: _replaced_verification(model, theta, T),
         "new": lambda: model.verify(theta, T, sigma_min=True),
-        "pass": lambda: model._frames(q, *buf),
+        "pass": lambda: model.tool_frames_into(q, *buf),
         "svd": lambda: np.linalg.svd(J, compute_uv=False),
         "eig": lambda: singular_values(J),
     }
@@ -384,10 +384,10 @@ def bench_planner(quick: bool, repeat: int) -> dict:
         t_npz = _median(lambda: traj.write(Path(d) / "p.npz"), repeat)
     import io
 
-    from .formatting import state_names
+    from .formatting import state_names, write_csv_columns
     from .trajectory import Trajectory
 
-    csv_new = _median(lambda: traj._write_csv(io.BytesIO()), repeat)
+    csv_new = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK), repeat)
     csv_old = _median(lambda: _replaced_csv(traj.columns(), io.BytesIO()), repeat)
     names_new = _median(lambda: state_names(traj.states), repeat)
     names_old = _median(lambda: _replaced_state_names(traj.states), repeat)
@@ -398,8 +398,8 @@ def bench_planner(quick: bool, repeat: int) -> dict:
     model = IRb6Pinocchio(task.tool)
     q = link_to_urdf(traj.link_rad)
     buf = (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6, 5)))
-    pass_old = _median(lambda: model._frames(q, *buf), repeat)
-    pass_new = _median(lambda: model._frames_bulk(q), repeat)
+    pass_old = _median(lambda: model.tool_frames_into(q, *buf), repeat)
+    pass_new = _median(lambda: model.tool_frames_bulk(q), repeat)
     kept = sum(v.nbytes for v in vars(traj).values() if isinstance(v, np.ndarray))
     traj = None  # free it before measuring the peak
     tracemalloc.start()

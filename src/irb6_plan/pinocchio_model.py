@@ -149,7 +149,7 @@ class IRb6Pinocchio:
         )
         self.data = self.model.createData()
 
-    def _frames(self, q: np.ndarray, p: np.ndarray, R: np.ndarray, J: np.ndarray | None) -> None:
+    def tool_frames_into(self, q: np.ndarray, p: np.ndarray, R: np.ndarray, J: np.ndarray | None) -> None:
         """Pinocchio's tool pose (and, if ``J`` is given, its frame Jacobian) at URDF angles
         q (n, 5) into p (n, 3), R (n, 3, 3), J (n, 6, 5): one Pinocchio call a configuration
         (computeFrameJacobian runs the forward kinematics of the chain and places the frame)."""
@@ -171,10 +171,10 @@ class IRb6Pinocchio:
             R[i] = M.rotation
             p[i] = M.translation
 
-    def _frames_bulk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`_frames` with the Jacobian, the per-call costs cut: Pinocchio's tool poses
+    def tool_frames_bulk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`tool_frames_into` with the Jacobian, the per-call costs cut: Pinocchio's tool poses
         (n, 4, 4) and frame Jacobians (n, 6, 5) at URDF angles q (n, 5), the same calls and
-        the same values (tested bit for bit against :meth:`_frames`).
+        the same values (tested bit for bit against :meth:`tool_frames_into`).
 
         Still one ``computeFrameJacobian`` call a configuration (it runs the chain's forward
         kinematics and places the frame in ``data.oMf``); what is cut is Python around it: the
@@ -201,7 +201,7 @@ class IRb6Pinocchio:
         q = link_to_urdf(t).reshape(-1, 5)
         out = np.zeros((q.shape[0], 4, 4))
         p, R = np.empty((q.shape[0], 3)), np.empty((q.shape[0], 3, 3))
-        self._frames(q, p, R, None)
+        self.tool_frames_into(q, p, R, None)
         out[:, :3, :3] = R
         out[:, :3, 3] = p
         out[:, 3, 3] = 1.0
@@ -244,7 +244,7 @@ class IRb6Pinocchio:
         """:meth:`verify` of tool points (..., 3) [m] and rotations (..., 3, 3) given apart.
 
         Pinocchio computes every configuration's pose (and Jacobian), one call each, in chunks
-        of ``chunk`` configurations (:meth:`_frames_bulk`), so the temporaries stay a few MB
+        of ``chunk`` configurations (:meth:`tool_frames_bulk`), so the temporaries stay a few MB
         whatever the batch size.
         """
         t = np.asarray(theta, dtype=float)
@@ -262,10 +262,10 @@ class IRb6Pinocchio:
             b = min(a + step, n)
             m = b - a
             if not sigma_min:
-                self._frames(link_to_urdf(flat[a:b]), p[:m], R[:m], None)
+                self.tool_frames_into(link_to_urdf(flat[a:b]), p[:m], R[:m], None)
                 pm, Rm = p[:m], R[:m]
             else:  # the pose and the Jacobian from one Pinocchio call a configuration
-                H, Jm = self._frames_bulk(link_to_urdf(flat[a:b]))
+                H, Jm = self.tool_frames_bulk(link_to_urdf(flat[a:b]))
                 pm, Rm = np.ascontiguousarray(H[:, :3, 3]), np.ascontiguousarray(H[:, :3, :3])
             dp[a:b] = np.linalg.norm(pm - pos[a:b], axis=-1)
             ang[a:b] = rotation_angle(rot[a:b], Rm)
