@@ -4,8 +4,6 @@ The names below load on first use (PEP 562), so that ``import irb6_plan`` (and t
 line's start-up, before its signal handlers are in place) imports no numpy.
 """
 
-from importlib import import_module
-
 from ._version import __version__
 from .errors import (
     CollisionError,
@@ -23,17 +21,17 @@ from .errors import (
 
 
 def _start_up_guard() -> None:
-    """When this import is the command line starting (``irb6-plan``, ``python -m irb6_plan.cli``),
-    a termination signal before :func:`irb6_plan.cli.main` takes over ends the process at once
-    with the one-line message and status 130 (nothing has been written yet), not with a
-    KeyboardInterrupt traceback from the middle of an import."""
+    """When this import is the command line starting (``irb6-plan``, ``python -m irb6_plan``,
+    ``python -m irb6_plan.cli``), a termination signal before :func:`irb6_plan.cli.main` takes
+    over ends the process at once with the one-line message and status 130 (nothing has been
+    written yet), not with a KeyboardInterrupt traceback from the middle of an import."""
     import os
     import signal
     import sys
 
     argv = list(getattr(sys, "orig_argv", sys.argv))
     cli = os.path.basename(sys.argv[0] if sys.argv else "") == "irb6-plan" or any(
-        a == "-m" and i + 1 < len(argv) and argv[i + 1] == "irb6_plan.cli" for i, a in enumerate(argv))
+        a == "-m" and i + 1 < len(argv) and argv[i + 1] in ("irb6_plan", "irb6_plan.cli") for i, a in enumerate(argv))
     if not cli:
         return
 
@@ -65,6 +63,8 @@ _LAZY = {
 
 def __getattr__(name: str):
     if name in _LAZY:
+        from importlib import import_module  # here, so that it is no name of the package
+
         value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
     else:
         raise AttributeError(f"module 'irb6_plan' has no attribute {name!r}")

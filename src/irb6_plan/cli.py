@@ -205,38 +205,43 @@ def cmd_plan(args) -> int:
     from .task import load_task
 
     out = _check_output(args.output, inputs=(args.task,))
-    task = load_task(args.task)
+    task, _ = _robot_option(args.robot, load_task(args.task), args.task)
     return _run_plan(task, out, args.quiet, strict=args.strict)
 
 
-def _robot_option(name: str | None, task=None, task_path: str | None = None, traj=None):
+def _robot_option(name: str | None, task=None, task_path: str | None = None, traj=None, source: str | None = None,
+                  planned: bool = False):
     """The arm from ``--robot`` and a task or trajectory. A task file without ``[robot]`` takes
-    ``--robot``; one whose ``[robot] model`` differs from it, or a trajectory planned for another
-    arm, is an error (exit 2), never silently overridden. Returns the task (or None) with the robot
-    set, and the robot."""
+    ``--robot``; one whose ``[robot] model`` differs from it, or a trajectory (or setpoints)
+    planned for another arm, is an error (exit 2) naming the file (``task_path``, else
+    ``source``), never silently overridden; ``planned``: ``task`` is the one a file was made
+    from (a setpoint sidecar's), so it binds as a trajectory's does. Returns the task (or None) with the robot set, and
+    the robot."""
     from dataclasses import replace
 
     from .params import IRB6, ROBOTS
 
     if task is None and traj is not None:
         task = traj.task
+    planned = planned or traj is not None
     if name is None:
         return task, getattr(task, "robot", IRB6)
     robot = ROBOTS[name]
     if task is None:
         return None, robot
     given = True
-    if traj is None and task_path is not None and str(task_path).lower().endswith(".toml"):
+    if not planned and task_path is not None and str(task_path).lower().endswith(".toml"):
         import tomllib
 
         try:
             given = "robot" in tomllib.loads(Path(task_path).read_text(encoding="utf-8"))
         except (OSError, ValueError):
             given = True
-    if task.robot is not robot and (given or traj is not None):
-        what = f"the trajectory was planned for {task.robot.name}" if traj is not None else (
-            f"the task's [robot] model = \"{task.robot.name}\"")
-        raise PlanError(f"--robot {name}: {what}; give one of them (or the same)")
+    if task.robot is not robot and (given or planned):
+        where = escape(task_path if not planned and task_path is not None else (source or task.source), 4096)
+        what = (f"{where} was planned for the {task.robot.name}" if planned else
+                f"{where} is a task for the {task.robot.name} ([robot] model = \"{task.robot.name}\")")
+        raise PlanError(f"--robot {name}: {what}; drop --robot or use --robot {task.robot.name}")
     return replace(task, robot=robot), robot
 
 
@@ -305,8 +310,9 @@ def cmd_dialog(args) -> int:
     from .trajectory import check_writable
 
     check_writable(tpath)
+    _, robot = _robot_option(args.robot)
     task, _ = run_dialog(input_fn=input, print_fn=print)
-    task = replace(task, source=str(tpath))
+    task = replace(task, source=str(tpath), robot=robot)  # the task file then has [robot] (not for the IRb-6)
     traj = plan(task, chooser=ask_chooser(input, print))
     # The answers at singular states go into the task file, so that planning it again
     # gives this trajectory.
@@ -322,7 +328,11 @@ def cmd_dialog(args) -> int:
 
 
 def _load_for_face(source: str, dp: float | None, quiet: bool = True, robot: str | None = None):
-    """A task file (planned now) or a trajectory CSV: (columns, DP or None, SceneData loader)."""
+    """A task file (planned now), a trajectory or a setpoint CSV: (columns, DP or None, the
+    Trajectory or None, the robot). The robot is the file's (a task's ``[robot]``, a
+    trajectory's or the setpoint sidecar's task), ``--robot`` where the file does not say
+    (a task without ``[robot]``, a CSV without its sidecar), else the IRb-6; a ``--robot``
+    that contradicts the file is a PlanError naming it."""
     import math
 
     if dp is not None and not (math.isfinite(dp) and dp > 0):
@@ -332,18 +342,22 @@ def _load_for_face(source: str, dp: float | None, quiet: bool = True, robot: str
         from .plan2 import plan
         from .task import load_task
 
-        traj = plan(_robot_option(robot, load_task(p), str(p))[0] or load_task(p))
-        return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj
+        task, arm = _robot_option(robot, load_task(p), str(p))
+        traj = plan(task)
+        return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj, arm
     if p.suffix.lower() in (".csv", ".json", ".npz"):
         from .servo import SETPOINT_COLUMNS
         from .trajectory import COLUMNS, EXTRA_COLUMNS, Trajectory, meta_path, read_csv, require_columns
+        from .trajectory_io import SETPOINTS_FORMAT
 
         shown = escape(source, 4096)
         if not p.is_file():
             raise PlanError(f"{shown}: no such file")
-        if p.suffix.lower() != ".csv" or _sidecar_format(meta_path(p)) == "irb6_plan trajectory":
+        side = _sidecar_format(meta_path(p)) if p.suffix.lower() == ".csv" else None
+        if p.suffix.lower() != ".csv" or side == "irb6_plan trajectory":
             traj = Trajectory.read(p)
-            return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj
+            _, arm = _robot_option(robot, traj=traj, source=source)  # a conflict is an error
+            return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj, arm
         # A setpoint CSV of `servo`, or a plan CSV without its sidecar: the columns alone.
         try:
             cols = read_csv(p)
@@ -359,8 +373,26 @@ def _load_for_face(source: str, dp: float | None, quiet: bool = True, robot: str
                     raise ValueError(f"column {name!r} holds a position beyond ±{LENGTH_LIMIT_M:g} m")
         except (ValueError, IndexError, KeyError) as exc:
             raise PlanError(f"{shown}: not a trajectory CSV written by irb6-plan ({escape(exc, 200)})") from None
-        return cols, dp, None
+        if side == SETPOINTS_FORMAT:  # the arm the setpoints were made for
+            _, arm = _robot_option(robot, task=_setpoint_task(meta_path(p)), planned=True, source=source)
+        else:
+            _, arm = _robot_option(robot)
+        return cols, dp, None, arm
     raise PlanError(f"{source}: give a task file (.toml) or a trajectory (.csv, .json, .npz)")
+
+
+def _setpoint_task(side: Path):
+    """The task a setpoint sidecar records (its TOML text), with its ``[robot]``."""
+    import json
+    import tomllib
+
+    from .task import parse_task
+
+    try:
+        meta = json.loads(side.read_text())
+        return parse_task(tomllib.loads(meta["task_toml"]), meta["task_source"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise PlanError(f"{escape(side, 4096)}: not a setpoint sidecar ({escape(exc, 200)})") from None
 
 
 def _sidecar_format(side: Path) -> str | None:
@@ -420,12 +452,11 @@ def cmd_view(args) -> int:
         th = _parse_pose(args.pose)
         tool = _parse_tool(args.tool)
         if args.source is not None:  # the pose with the task's (or trajectory's) tool and path
-            _, dp, traj = _load_for_face(args.source, args.dp, robot=args.robot)
+            _, dp, traj, robot = _load_for_face(args.source, args.dp, robot=args.robot)
             if traj is None:
                 raise PlanError(f"view {args.source} --pose: give a task file or a trajectory with its metadata")
             if args.tool:
                 raise PlanError("view: --tool and a task file both give the tool; give one")
-            _, robot = _robot_option(args.robot, traj=traj)
             data = SceneData.from_trajectory(traj).with_pose(th)
             print(f"showing the pose with the tool and the path of {args.source}")
         else:
@@ -438,14 +469,13 @@ def cmd_view(args) -> int:
     else:
         if args.source is None:
             raise PlanError("view: give a task file (.toml), a trajectory (.csv) or --pose")
-        cols, dp, traj = _load_for_face(args.source, args.dp, robot=args.robot)
+        cols, dp, traj, robot = _load_for_face(args.source, args.dp, robot=args.robot)
         if traj is not None:
-            _robot_option(args.robot, traj=traj)  # a conflict is an error
             data = SceneData.from_trajectory(traj)
         elif "vel1_deg_s" in cols and "kind" not in cols:  # a setpoint CSV of irb6-plan servo
-            data = SceneData.from_setpoints(args.source, dp)
+            data = SceneData.from_setpoints(args.source, dp, robot=robot)
         else:
-            data = SceneData.from_csv(args.source, dp)
+            data = SceneData.from_csv(args.source, dp, robot=robot)
         animate = not args.no_animation
     if out is not None:
         write_html(data, out, title=f"irb6_plan: {args.source or 'pose ' + args.pose}", animate=animate)
@@ -478,7 +508,7 @@ def cmd_plot(args) -> int:
     from .plots import write_plot
 
     out = _check_output(args.output, (".png", ".pdf", ".svg"))
-    cols, dp, _ = _load_for_face(args.source, args.dp)
+    cols, dp, _, robot = _load_for_face(args.source, args.dp, robot=args.robot)
     if "vel1_deg_s" in cols and "kind" not in cols:  # a setpoint CSV of irb6-plan servo
         from .params import CONTROLLER_LIMITS
         from .plots import write_servo_plot
@@ -503,7 +533,7 @@ def cmd_plot(args) -> int:
         if not args.quiet:
             print(f"wrote {out}")
         return 0
-    write_plot(cols, out, dp, title=str(args.source))
+    write_plot(cols, out, dp, title=str(args.source), limits=robot.limits)
     if not args.quiet:
         print(f"wrote {out}")
     return 0
@@ -529,7 +559,7 @@ def cmd_study(args) -> int:
     figure = args.figure or "min_clearance_m"
     if figure not in PLOT_FIGURES:
         raise PlanError(f"--figure {figure!r}: choose one of {', '.join(PLOT_FIGURES)}")
-    task = load_task(args.task)
+    task, _ = _robot_option(args.robot, load_task(args.task), args.task)
     cells = cell_frames(task, axes["x"], axes["y"], axes["z"], axes["yaw"])
     t0 = time.perf_counter()
     rows = run_study(task, cells, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
@@ -552,14 +582,30 @@ def cmd_bench(args) -> int:
     return bench_main((["--quick"] if args.quick else []) + (["--json", args.json] if args.json else []))
 
 
+_ROBOT_CHOICES = ("irb6", "irp6p")
+"""``--robot``'s values: the names of :data:`irb6_plan.params.ROBOTS` (a test keeps them equal)."""
 _ROBOT_HELP = ("the arm: irb6 (the paper's IRb-6) or irp6p (the IRp-6 as WUT's MRROC++ models it); a task "
-               "without [robot] takes it, a task or trajectory for the other arm is an error (default: the task's)")
+               "without [robot] takes it, a task, trajectory or setpoint file for the other arm is an error "
+               "(default: the file's)")
+
+
+class _UsageError(Exception):
+    """A command line argparse refuses (an unknown option, a bad choice, a missing argument)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as one line (the README's promise for bad input): the message
+    and where to read the usage, instead of the usage and the message on two or more lines."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise _UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
 
 
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    p = argparse.ArgumentParser(prog="irb6-plan", description="PLAN2 reference trajectories for the ASEA IRb-6.")
+    p = _Parser(prog="irb6-plan", description="PLAN2 reference trajectories for the ASEA IRb-6 and the IRp-6 "
+                "(as WUT's MRROC++ controller models it).")
     p.add_argument("--version", action="version", version=f"irb6-plan {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     pp = sub.add_parser("plan", help="plan a task file and write the trajectory")
@@ -569,6 +615,7 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--strict", action="store_true",
                     help="exit 3 and write nothing if the motors cannot follow the plan at its times, a "
                          "fulcrum was corrected, or the orientation error exceeds DF")
+    pp.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
     pp.set_defaults(func=cmd_plan)
     ps = sub.add_parser("servo", help="plan a task, then write setpoints at the servo period within the limits")
     ps.add_argument("task", help="task file (TOML)")
@@ -579,7 +626,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="task: keep each MFP's time where the motors can, stretch the rest; "
                          "fastest: time-optimal under the limits")
     ps.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
-    ps.add_argument("--robot", choices=("irb6", "irp6p"), default=None, help=_ROBOT_HELP)
+    ps.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
     ps.set_defaults(func=cmd_servo)
     pt = sub.add_parser("study", help="the placement study: the task's workpiece frame at every grid point, planned")
     pt.add_argument("task", help="task file (TOML)")
@@ -594,14 +641,18 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("--workers", type=int, help="run on a Dask LocalCluster of N processes")
     pt.add_argument("--scheduler", help="run on the Dask cluster whose scheduler is at ADDRESS")
     pt.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    pt.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
     pt.set_defaults(func=cmd_study)
     pd = sub.add_parser("dialog", help="the paper's question sequence; writes the task file and plans it")
     pd.add_argument("-o", "--output", default="dialog.csv", help="trajectory output (.csv, .json, .npz)")
     pd.add_argument("--task-out", default="dialog_task.toml", help="where to write the task file")
     pd.add_argument("-q", "--quiet", action="store_true")
+    pd.add_argument("--robot", choices=_ROBOT_CHOICES, default=None,
+                    help="the arm the task is for: irb6 (the paper's IRb-6, default) or irp6p (the IRp-6 as "
+                         "MRROC++ models it); the task file written then has [robot] model = \"irp6p\"")
     pd.set_defaults(func=cmd_dialog)
     pm = sub.add_parser("demo", help="print the home pose and an IK round trip")
-    pm.add_argument("--robot", choices=("irb6", "irp6p"), default=None,
+    pm.add_argument("--robot", choices=_ROBOT_CHOICES, default=None,
                     help="the arm: irb6 (the paper's IRb-6, default) or irp6p (the IRp-6 as MRROC++ models it)")
     pm.set_defaults(func=cmd_demo)
     pv = sub.add_parser("view", help="meshcat scene of a trajectory (.csv), a task (.toml) or one pose")
@@ -612,7 +663,7 @@ def build_parser() -> argparse.ArgumentParser:
     pv.add_argument("--dp", type=float, help="tube diameter DP [m] for a CSV (a task file has its own)")
     pv.add_argument("--no-animation", action="store_true", help="static scene")
     pv.add_argument("--seconds", type=float, help="live mode: serve this long, then stop")
-    pv.add_argument("--robot", choices=("irb6", "irp6p"), default=None, help=_ROBOT_HELP)
+    pv.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
     pv.set_defaults(func=cmd_view)
     pl = sub.add_parser("plot", help="the paper's Figures 7a, 7b, 8, tube and singularity panels; or a setpoint "
                         "CSV's speeds and accelerations against the limits")
@@ -621,6 +672,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--dp", type=float, help="tube diameter DP [m] for a CSV (a task file has its own)")
     pl.add_argument("--task", help="for a setpoint CSV: the task whose [limits] to draw (default MRROC++'s)")
     pl.add_argument("-q", "--quiet", action="store_true")
+    pl.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
     pl.set_defaults(func=cmd_plot)
     pb = sub.add_parser("bench", help="run the benchmarks and print the table")
     pb.add_argument("--quick", action="store_true", help="small sizes")
@@ -671,6 +723,8 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except PlanError as exc:
         return _die(escape(exc, 12000))
+    except _UsageError as exc:
+        return _die(escape(exc, 4096))
     except (KeyboardInterrupt, _Terminated):
         return _die("interrupted; no output file was written", EXIT_INTERRUPTED)
     except EOFError:

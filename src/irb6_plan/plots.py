@@ -78,9 +78,16 @@ def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=
     ax.set_ylabel("distance [m]")
     ax.set_title("distance from the ideal path (AIFPs: from their chord; 0 drawn at 1e-15 m)")
     ax.legend(loc="best", fontsize=8)
-    for i in range(5):
+    for i in range(4):
         _link_panel(ax_of[f"link{i + 1}"], t, cols[f"link{i + 1}_deg"], i,
                     np.rad2deg(limits.lower_array[i]), np.rad2deg(limits.upper_array[i]))
+    if limits.roll_coupling:  # the IRp-6: Θ'5's interval moves with Θ'4 (JointLimits.theta5_bounds)
+        lo5, hi5 = limits.theta5_bounds(np.deg2rad(np.asarray(cols["link4_deg"], dtype=float)))
+        _link_panel(ax_of["link5"], t, cols["link5_deg"], 4, np.rad2deg(lo5), np.rad2deg(hi5),
+                    coupled=(limits.roll_coupling, np.rad2deg(limits.lower[4]), np.rad2deg(limits.upper[4])))
+    else:
+        _link_panel(ax_of["link5"], t, cols["link5_deg"], 4, np.rad2deg(limits.lower[4]),
+                    np.rad2deg(limits.upper[4]))
     _sigma_panel(ax_of["sigma"], cols)
     return fig
 
@@ -108,17 +115,37 @@ def _deviation(ax, cols: dict, dp_m: float | None) -> None:
     ax.legend(loc="best", fontsize=8)
 
 
-def _link_panel(ax, t, y_deg, i: int, lo: float, hi: float) -> None:
-    """Θ'i against t inside the band of its limits, with the nearest approach to a limit."""
-    ax.axhspan(lo, hi, color="#2ca02c", alpha=0.10, lw=0, label="within the limits")
-    for v in (lo, hi):
-        ax.axhline(v, color="#2ca02c", ls="--", lw=0.8)
+def _link_panel(ax, t, y_deg, i: int, lo, hi, coupled=None) -> None:
+    """Θ'i against t inside the band of its limits [deg], with the nearest approach to a limit.
+    ``lo``, ``hi``: numbers, or arrays over t for a band that moves (``coupled`` = (c, lower,
+    upper): Θ'5 + c·Θ'4 in [lower, upper] [deg])."""
+    lo_t = np.broadcast_to(np.asarray(lo, dtype=float), np.shape(t))
+    hi_t = np.broadcast_to(np.asarray(hi, dtype=float), np.shape(t))
+    if coupled is None:
+        ax.axhspan(float(lo), float(hi), color="#2ca02c", alpha=0.10, lw=0, label="within the limits")
+        for v in (lo, hi):
+            ax.axhline(v, color="#2ca02c", ls="--", lw=0.8)
+    else:
+        ax.fill_between(t, lo_t, hi_t, color="#2ca02c", alpha=0.10, lw=0,
+                        label="within the limits (they move with Θ'4)")
+        for v in (lo_t, hi_t):
+            ax.plot(t, v, color="#2ca02c", ls="--", lw=0.8)
     ax.plot(t, y_deg, lw=1.2, color="C0", label=f"Θ'{i + 1}")
-    pad = 0.06 * (hi - lo)
-    ax.set_ylim(min(lo, float(np.min(y_deg))) - pad, max(hi, float(np.max(y_deg))) + pad)
-    margin = float(min(np.min(y_deg - lo), np.min(hi - y_deg)))
-    word = "nearest limit" if margin >= 0 else "BEYOND a limit by"
-    ax.set_title(f"Θ'{i + 1} in its limits [{lo:g}°, {hi:g}°]: {word} {abs(margin):.3g}°", fontsize=9)
+    if len(t):
+        low, high = float(np.min(lo_t)), float(np.max(hi_t))
+        pad = 0.06 * (high - low)
+        ax.set_ylim(min(low, float(np.min(y_deg))) - pad, max(high, float(np.max(y_deg))) + pad)
+        margin = float(min(np.min(y_deg - lo_t), np.min(hi_t - y_deg)))
+        word = "nearest limit" if margin >= 0 else "BEYOND a limit by"
+        shown = f"{word} {abs(margin):.3g}°"
+    else:
+        shown = "no rows"
+    if coupled is None:
+        ax.set_title(f"Θ'{i + 1} in its limits [{float(lo):g}°, {float(hi):g}°]: {shown}", fontsize=9)
+    else:
+        c, a, b = coupled
+        ax.set_title(f"Θ'{i + 1} in its limits, which move with Θ'4 (Θ'5 + {c:.4g}·Θ'4 in [{a:.6g}°, {b:.6g}°]): "
+                     f"{shown}", fontsize=9)
     ax.set_ylabel(f"Θ'{i + 1} [deg]")
     ax.ticklabel_format(axis="y", useOffset=False)
 
@@ -206,9 +233,10 @@ def write_servo_plot(cols: dict, path: str | Path, limits, title: str = "") -> P
     return _save(plot_servo_columns(cols, limits, title), path)
 
 
-def write_plot(cols: dict, path: str | Path, dp_m: float | None = None, title: str = "") -> Path:
-    """Write the sheet to ``path`` (PNG, PDF or SVG by suffix), atomically."""
-    return _save(plot_columns(cols, dp_m, title), path)
+def write_plot(cols: dict, path: str | Path, dp_m: float | None = None, title: str = "", limits=None) -> Path:
+    """Write the sheet to ``path`` (PNG, PDF or SVG by suffix), atomically; ``limits`` as for
+    :func:`plot_columns`."""
+    return _save(plot_columns(cols, dp_m, title, limits), path)
 
 
 def _save(fig, path) -> Path:

@@ -92,7 +92,13 @@ class Trajectory:
     """A PLAN2 trajectory: one row per fulcrum, arrays named with their units.
 
     Shapes: (n,) for scalars, (n, 3) for ``position_m`` and ``euler_rad`` (Φ, Θ, Ψ),
-    (n, 5) for ``link_rad`` (Θ'1..Θ'5) and ``actuator_rad`` (Θa1..Θa5).
+    (n, 5) for ``link_rad`` (Θ'1..Θ'5) and ``actuator_rad`` (Θa1..Θa5, each motor's travel from
+    the home pose [rad of motor shaft]). For an arm whose controller counts motors from the
+    encoder index (the IRp-6), ``motor_rad`` (n, 5) holds the controller's motor positions
+    [rad of motor shaft, synchro position + Θa: what its motor limits bound] and
+    ``controller_joint_rad`` (n, 5) its relative joints q [rad], q = (Θ'1, Θ'2, Θ'3 − Θ'2 − 90°,
+    Θ'4 − Θ'3, Θ'5) (docs/model.md "IRp-6 variant"); both are None for the IRb-6. In the CSV they are the
+    columns ``motor1_rad..motor5_rad`` and ``joint1_rad..joint5_rad``.
     """
 
     task: Task

@@ -20,8 +20,8 @@ import numpy as np
 
 from .errors import PlanError, show_value
 
-__all__ = ["OutputError", "atomic_write", "atomic_write_text", "check_writable", "json_ready", "meta_path",
-           "read_csv", "read_trajectory", "require_columns", "sidecar_fits", "write_with_sidecar"]
+__all__ = ["OutputError", "SETPOINTS_FORMAT", "atomic_write", "atomic_write_text", "check_writable", "json_ready",
+           "meta_path", "read_csv", "read_trajectory", "require_columns", "sidecar_fits", "write_with_sidecar"]
 
 
 class OutputError(OSError):
@@ -169,6 +169,8 @@ def read_trajectory(path: str | Path):
             meta = json.loads(meta_path(p).read_text())
         elif suffix == ".json":
             doc = json.loads(p.read_text())
+            if isinstance(doc, dict) and "joint_names" in doc and "points" in doc and "meta" not in doc:
+                _refuse_setpoints(p, {"format": SETPOINTS_FORMAT})
             cols = {k: np.array([np.nan if v is None else v for v in vals]) if vals and not isinstance(vals[0], str)
                     else np.array(vals) for k, vals in doc["data"].items()}
             meta = dict(doc["meta"], summary=doc["summary"])
@@ -178,6 +180,7 @@ def read_trajectory(path: str | Path):
                 meta = dict(json.loads(str(z["meta_json"])), summary=json.loads(str(z["summary_json"])))
         else:
             raise PlanError(f"{p}: unknown trajectory format {suffix!r}; use .csv, .json or .npz")
+        _refuse_setpoints(p, meta)
         task = parse_task(tomllib.loads(meta["task_toml"]), meta["task_source"])
         summary = summary_from_json(meta["summary"])
         rad = np.deg2rad
@@ -214,6 +217,21 @@ def read_trajectory(path: str | Path):
     except (OSError, ValueError, KeyError, IndexError, TypeError) as exc:
         raise PlanError(f"{p}: not a trajectory written by irb6-plan ({type(exc).__name__}: {exc})") from None
     return Trajectory(task=task, summary=summary, **arrays)
+
+
+SETPOINTS_FORMAT = "irb6_plan setpoints"
+"""The ``format`` of a setpoint file's metadata (``irb6-plan servo``; a trajectory's is
+``"irb6_plan trajectory"``)."""
+
+
+def _refuse_setpoints(path: Path, meta) -> None:
+    """A PlanError saying what a setpoint file is and how to read it, if ``meta`` is one's."""
+    if isinstance(meta, dict) and meta.get("format") == SETPOINTS_FORMAT:
+        how = ("read its columns with irb6_plan.trajectory.read_csv, its task and limits from its sidecar "
+               f"{meta_path(path).name}" if path.suffix.lower() == ".csv" else
+               "it is a ROS 2 JointTrajectory: read it with json")
+        raise PlanError(f"{path}: this is a setpoint file written by irb6-plan servo, not a trajectory; {how}; "
+                        "irb6-plan view and plot show it")
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:

@@ -98,26 +98,28 @@ class SceneData:
                    task.generation.dp_m, np.vstack(pieces), task, getattr(traj, "clearance_m", None))
 
     @classmethod
-    def from_csv(cls, path: str | Path, dp_m: float | None = None) -> "SceneData":
+    def from_csv(cls, path: str | Path, dp_m: float | None = None, robot=None) -> "SceneData":
         """From a trajectory CSV. The tool is recovered from the rows (O6 = p5 + R5·(l6, 0, λ6));
-        the ideal path is drawn through the MFPs and AFPs, which lie on it."""
+        the ideal path is drawn through the MFPs and AFPs, which lie on it. ``robot``: the arm
+        (default the IRb-6)."""
         from .trajectory import read_csv
 
         cols = read_csv(path)
         pos, link, tool = _rows_and_tool(cols)
         on_path = cols["kind"] != "AIFP"
-        return cls(cols["kind"], cols["t_s"], pos, link, tool, dp_m, pos[on_path])
+        return cls(cols["kind"], cols["t_s"], pos, link, tool, dp_m, pos[on_path], robot=robot)
 
     @classmethod
-    def from_setpoints(cls, path: str | Path, dp_m: float | None = None) -> "SceneData":
+    def from_setpoints(cls, path: str | Path, dp_m: float | None = None, robot=None) -> "SceneData":
         """From a setpoint CSV of ``irb6-plan servo``: every servo sample, animated at its own
         times (a Θ'5 window jump then takes as long as the motors need for it); the setpoints'
-        tool points are the path drawn."""
+        tool points are the path drawn. ``robot``: the arm the setpoints were made for (its
+        transmissions give the readout's Θa; default the IRb-6)."""
         from .trajectory import read_csv
 
         cols = read_csv(path)
         pos, link, tool = _rows_and_tool(cols)
-        return cls(np.full(len(pos), "SETPOINT"), cols["t_s"], pos, link, tool, dp_m, pos)
+        return cls(np.full(len(pos), "SETPOINT"), cols["t_s"], pos, link, tool, dp_m, pos, robot=robot)
 
     def with_pose(self, theta_rad) -> "SceneData":
         """This scene's path, tube and markers, with the arm shown at one pose Θ' (5,) [rad]

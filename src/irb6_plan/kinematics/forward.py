@@ -71,7 +71,7 @@ def controller_tool(tx_m: float, tz_m: float, robot: params.Robot = params.IRP6P
     c = float(np.cos(robot.end_frame_rz_rad))
     if abs(abs(c) - 1.0) > 1e-12:
         raise KinematicsInputError("controller_tool: the end frame must be turned by 0 or 180 deg about the roll axis")
-    return Tool(l6=round(c) * float(tx_m), lambda6=float(tz_m))
+    return Tool(l6=round(c) * float(tx_m) + 0.0, lambda6=float(tz_m) + 0.0)  # + 0.0: no -0.0 of tx = 0
 
 
 def _fk_into(t: np.ndarray, tool: Tool, out: np.ndarray, robot: params.Robot) -> None:
