@@ -13,7 +13,7 @@ def test_the_guide_runs_as_written(tmp_path, monkeypatch):
     toml = re.search(r"```toml\n(.*?)\n```", GUIDE, re.S).group(1)
     (tmp_path / "first.toml").write_text(toml + "\n")
     commands = [line for block in re.findall(r"```sh\n(.*?)\n```", GUIDE, re.S) for line in block.splitlines()]
-    assert len(commands) == 5
+    assert len(commands) == 7
     for line in commands:
         words = shlex.split(line)
         assert words[0] == "irb6-plan"
@@ -21,10 +21,12 @@ def test_the_guide_runs_as_written(tmp_path, monkeypatch):
                            cwd=tmp_path)
         assert r.returncode == 0, (line, r.stderr)
     for name in ("first.csv", "first.csv.meta.json", "first.html", "first.png", "first_setpoints.csv",
-                 "first_speeds.png"):
+                 "first_speeds.png", "first_irp6p.csv", "first_irp6p.png"):
         assert (tmp_path / name).is_file(), name
     code = re.search(r"```python\n(.*?)\n```", GUIDE, re.S).group(1)
     monkeypatch.chdir(tmp_path)
     ns: dict = {}
     exec(compile(code, "docs/guide.md", "exec"), ns)
     assert len(ns["same"]) == len(ns["traj"]) and ns["traj"].summary.corrections_count == 0
+    # section 6: the IRp-6's CSV carries the controller's columns
+    assert "motor1_rad" in (tmp_path / "first_irp6p.csv").read_text().splitlines()[0]
