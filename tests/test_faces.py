@@ -106,16 +106,24 @@ def test_view_pose_and_errors(tmp_path, capsys):
     assert "unknown format '.txt'; use .html or .htm" in capsys.readouterr().err
 
 
-def test_view_from_csv_recovers_the_tool(tmp_path):
+def test_view_of_a_csv_takes_the_tool_from_its_sidecar(tmp_path, capsys):
+    """The tool comes from the task the sidecar carries, exactly (it was recovered from the rows
+    by a median fit before, and a CSV without its sidecar was shown with that guess: now it is
+    refused, naming the sidecar)."""
+    from irb6_plan import Trajectory
     from irb6_plan.viewer import SceneData
 
     csv = tmp_path / "t.csv"
     mixed = PAPER.parent / "mixed_rough.toml"
     assert main(["plan", str(mixed), "-o", str(csv), "-q"]) == 0
-    data = SceneData.from_csv(csv, 0.001)
-    assert data.tool.l6 == pytest.approx(0.05, abs=1e-12)
-    assert data.tool.lambda6 == pytest.approx(0.12, abs=1e-12)
+    data = SceneData.from_trajectory(Trajectory.read(csv))
+    assert (data.tool.l6, data.tool.lambda6) == (0.05, 0.12)
     assert main(["view", str(csv), "--dp", "0.001", "--html", str(tmp_path / "v.html")]) == 0
+    (tmp_path / "t.csv.meta.json").unlink()
+    capsys.readouterr()
+    assert main(["view", str(csv), "--dp", "0.001", "--html", str(tmp_path / "w.html")]) == 2
+    assert "t.csv.meta.json is missing" in capsys.readouterr().err
+    assert not (tmp_path / "w.html").exists()
 
 
 def test_plot_writes_the_figure_sheet(tmp_path, capsys):

@@ -167,16 +167,22 @@ def test_view_of_setpoints_takes_the_arm_from_their_sidecar(tmp_path, capsys):
     assert main(["plot", str(sp), "-o", str(tmp_path / "sp.png"), "-q"]) == 0
 
 
-def test_view_of_setpoints_without_sidecar_takes_robot_option(tmp_path):
+def test_setpoints_without_sidecar_are_refused_even_with_robot_option(tmp_path, capsys):
+    """Issue 16: the rows of a setpoint CSV do not say its tool or its arm, so without its sidecar
+    view and plot refuse it (they took --robot and guessed the tool by a fit before), naming the
+    missing sidecar; nothing is written."""
     task = _task(tmp_path)
     sp = tmp_path / "sp.csv"
     assert main(["servo", str(task), "-o", str(sp), "-q"]) == 0
     (tmp_path / "sp.csv.meta.json").unlink()
     html = tmp_path / "v.html"
-    assert main(["view", str(sp), "--html", str(html), "--robot", "irp6p"]) == 0
-    r = _page(html.read_text())["readout"]
-    link, act = np.array(r["link_deg"]), np.array(r["actuator_deg"])
-    assert act[:, 4] == pytest.approx(-128.0 * (0.6 * link[:, 4] + link[:, 3]), abs=0.05)  # the readout's rounding
+    for argv in (["view", str(sp), "--html", str(html), "--robot", "irp6p"],
+                 ["plot", str(sp), "-o", str(tmp_path / "f.png"), "--robot", "irp6p"]):
+        capsys.readouterr()
+        assert main(argv) == 2
+        line = _one_error_line(capsys.readouterr().err)
+        assert str(sp) in line and "sp.csv.meta.json is missing" in line and "irb6-plan servo" in line
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["sp.csv", "t.toml"]
 
 
 # ------------------------------------------------------------------------------------- --robot

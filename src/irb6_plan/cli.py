@@ -327,81 +327,77 @@ def cmd_dialog(args) -> int:
     return 0
 
 
-def _load_for_face(source: str, dp: float | None, quiet: bool = True, robot: str | None = None):
-    """A task file (planned now), a trajectory or a setpoint CSV: (columns, DP or None, the
-    Trajectory or None, the robot). The robot is the file's (a task's ``[robot]``, a
-    trajectory's or the setpoint sidecar's task), ``--robot`` where the file does not say
-    (a task without ``[robot]``, a CSV without its sidecar), else the IRb-6; a ``--robot``
-    that contradicts the file is a PlanError naming it."""
+def _load_for_face(source: str, dp: float | None, robot: str | None = None):
+    """What ``view`` and ``plot`` show, read once: a task file planned now or a trajectory
+    file (a :class:`~irb6_plan.trajectory.Trajectory`), or a setpoint CSV of ``servo`` (a
+    :class:`~irb6_plan.servo.Setpoints`). The arm, the tool and DP are the object's (its task's);
+    a task without ``[robot]`` takes ``--robot``, and a ``--robot`` that contradicts the file is a
+    PlanError naming it. A CSV without its sidecar is refused: the tool is never guessed."""
     import math
 
     if dp is not None and not (math.isfinite(dp) and dp > 0):
         raise PlanError(f"--dp {dp!r}: the tube diameter must be a finite number > 0 [m]")
     p = Path(source)
-    if p.suffix.lower() == ".toml":
+    suffix = p.suffix.lower()
+    if suffix == ".toml":
         from .plan2 import plan
         from .task import load_task
 
-        task, arm = _robot_option(robot, load_task(p), str(p))
-        traj = plan(task)
-        return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj, arm
-    if p.suffix.lower() in (".csv", ".json", ".npz"):
-        from .servo import SETPOINT_COLUMNS
-        from .trajectory import COLUMNS, EXTRA_COLUMNS, Trajectory, meta_path, read_csv, require_columns
+        task, _ = _robot_option(robot, load_task(p), str(p))
+        return plan(task)
+    if suffix in (".csv", ".json", ".npz"):
+        from .trajectory import Trajectory, meta_path
         from .trajectory_io import SETPOINTS_FORMAT
 
-        shown = escape(source, 4096)
         if not p.is_file():
-            raise PlanError(f"{shown}: no such file")
-        side = _sidecar_format(meta_path(p)) if p.suffix.lower() == ".csv" else None
-        if p.suffix.lower() != ".csv" or side == "irb6_plan trajectory":
-            traj = Trajectory.read(p)
-            _, arm = _robot_option(robot, traj=traj, source=source)  # a conflict is an error
-            return traj.columns(), traj.task.generation.dp_m if dp is None else dp, traj, arm
-        # A setpoint CSV of `servo`, or a plan CSV without its sidecar: the columns alone.
-        try:
-            cols = read_csv(p)
-            coords = ["t_s", "x_m", "y_m", "z_m"] + [f"link{i}_deg" for i in range(1, 6)]
-            if "vel1_deg_s" in cols and "kind" not in cols:
-                require_columns(cols, SETPOINT_COLUMNS, "a setpoint CSV", finite=coords)
-            else:
-                require_columns(cols, COLUMNS + EXTRA_COLUMNS, "a trajectory CSV", finite=coords)
-            from .task import LENGTH_LIMIT_M
+            raise PlanError(f"{escape(source, 4096)}: no such file")
+        side = _sidecar(meta_path(p)) if suffix == ".csv" else None
+        if isinstance(side, dict) and side.get("format") == SETPOINTS_FORMAT:  # setpoints of `servo`
+            from .setpoints_io import read_setpoints
 
-            for name in ("x_m", "y_m", "z_m"):
-                if float(abs(cols[name]).max()) > LENGTH_LIMIT_M:
-                    raise ValueError(f"column {name!r} holds a position beyond ±{LENGTH_LIMIT_M:g} m")
-        except (ValueError, IndexError, KeyError) as exc:
-            raise PlanError(f"{shown}: not a trajectory CSV written by irb6-plan ({escape(exc, 200)})") from None
-        if side == SETPOINTS_FORMAT:  # the arm the setpoints were made for
-            _, arm = _robot_option(robot, task=_setpoint_task(meta_path(p)), planned=True, source=source)
-        else:
-            _, arm = _robot_option(robot)
-        return cols, dp, None, arm
+            sp = read_setpoints(p, meta=side)
+            _robot_option(robot, task=sp.task, planned=True, source=source)  # a conflict is an error
+            return sp
+        if suffix != ".csv" or meta_path(p).exists():
+            traj = Trajectory.read(p)
+            _robot_option(robot, traj=traj, source=source)  # a conflict is an error
+            return traj
+        _refuse_without_sidecar(p)
     raise PlanError(f"{source}: give a task file (.toml) or a trajectory (.csv, .json, .npz)")
 
 
-def _setpoint_task(side: Path):
-    """The task a setpoint sidecar records (its TOML text), with its ``[robot]``."""
-    import json
-    import tomllib
-
-    from .task import parse_task
-
-    try:
-        meta = json.loads(side.read_text())
-        return parse_task(tomllib.loads(meta["task_toml"]), meta["task_source"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise PlanError(f"{escape(side, 4096)}: not a setpoint sidecar ({escape(exc, 200)})") from None
-
-
-def _sidecar_format(side: Path) -> str | None:
-    """The ``format`` a CSV's sidecar names (a plan's trajectory or servo setpoints), or None."""
-    import json
+def _refuse_without_sidecar(p: Path) -> None:
+    """A CSV without its sidecar: a damaged file says what is wrong with it; a sound one is
+    refused, naming the missing sidecar and what to do (its tool and arm are not in the rows)."""
+    from .servo import SETPOINT_COLUMNS
+    from .setpoints_io import missing_sidecar
+    from .task import LENGTH_LIMIT_M
+    from .trajectory import COLUMNS, EXTRA_COLUMNS, read_csv, require_columns
 
     try:
-        return json.loads(side.read_text()).get("format")
-    except (OSError, ValueError, AttributeError):
+        cols = read_csv(p)
+        coords = ["t_s", "x_m", "y_m", "z_m"] + [f"link{i}_deg" for i in range(1, 6)]
+        setpoints = "vel1_deg_s" in cols and "kind" not in cols
+        if setpoints:
+            require_columns(cols, SETPOINT_COLUMNS, "a setpoint CSV", finite=coords)
+        else:
+            require_columns(cols, COLUMNS + EXTRA_COLUMNS, "a trajectory CSV", finite=coords)
+        for name in ("x_m", "y_m", "z_m"):
+            if float(abs(cols[name]).max()) > LENGTH_LIMIT_M:
+                raise ValueError(f"column {name!r} holds a position beyond ±{LENGTH_LIMIT_M:g} m")
+    except (ValueError, IndexError, KeyError) as exc:
+        raise PlanError(f"{escape(p, 4096)}: not a trajectory CSV written by irb6-plan ({escape(exc, 200)})") from None
+    raise PlanError(missing_sidecar(p, setpoints=setpoints))
+
+
+def _sidecar(side: Path):
+    """A CSV's sidecar, parsed (a plan's trajectory or servo setpoints name their ``format``),
+    or None if there is none or it is not JSON."""
+    import json
+
+    try:
+        return json.loads(side.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
         return None
 
 
@@ -452,12 +448,11 @@ def cmd_view(args) -> int:
         th = _parse_pose(args.pose)
         tool = _parse_tool(args.tool)
         if args.source is not None:  # the pose with the task's (or trajectory's) tool and path
-            _, dp, traj, robot = _load_for_face(args.source, args.dp, robot=args.robot)
-            if traj is None:
-                raise PlanError(f"view {args.source} --pose: give a task file or a trajectory with its metadata")
+            source = _load_for_face(args.source, args.dp, robot=args.robot)
             if args.tool:
                 raise PlanError("view: --tool and a task file both give the tool; give one")
-            data = SceneData.from_trajectory(traj).with_pose(th)
+            data = _scene_of(source, args.dp).with_pose(th)
+            robot = data.arm
             print(f"showing the pose with the tool and the path of {args.source}")
         else:
             _, robot = _robot_option(args.robot)
@@ -469,13 +464,7 @@ def cmd_view(args) -> int:
     else:
         if args.source is None:
             raise PlanError("view: give a task file (.toml), a trajectory (.csv) or --pose")
-        cols, dp, traj, robot = _load_for_face(args.source, args.dp, robot=args.robot)
-        if traj is not None:
-            data = SceneData.from_trajectory(traj)
-        elif "vel1_deg_s" in cols and "kind" not in cols:  # a setpoint CSV of irb6-plan servo
-            data = SceneData.from_setpoints(args.source, dp, robot=robot)
-        else:
-            data = SceneData.from_csv(args.source, dp, robot=robot)
+        data = _scene_of(_load_for_face(args.source, args.dp, robot=args.robot), args.dp)
         animate = not args.no_animation
     if out is not None:
         write_html(data, out, title=f"irb6_plan: {args.source or 'pose ' + args.pose}", animate=animate)
@@ -506,37 +495,35 @@ def cmd_plot(args) -> int:
 
     matplotlib.use("Agg")  # files only: no window (plots itself leaves a notebook's backend alone)
     from .plots import write_plot
+    from .servo import Setpoints
 
     out = _check_output(args.output, (".png", ".pdf", ".svg"))
-    cols, dp, _, robot = _load_for_face(args.source, args.dp, robot=args.robot)
-    if "vel1_deg_s" in cols and "kind" not in cols:  # a setpoint CSV of irb6-plan servo
-        from .params import CONTROLLER_LIMITS
-        from .plots import write_servo_plot
-        from .trajectory import meta_path
+    source = _load_for_face(args.source, args.dp, robot=args.robot)
+    if isinstance(source, Setpoints):  # its speeds against the limits it was made with, or the --task's
+        from .setpoints_io import setpoint_limits
 
-        limits = CONTROLLER_LIMITS
+        limits = setpoint_limits(source)
         if args.task is not None:
             from .task import load_task
 
             limits = load_task(args.task).limits
-        elif meta_path(args.source).is_file():  # the limits the setpoints were made with
-            import json
-
-            from .servo import limits_from_meta
-
-            try:
-                limits = limits_from_meta(json.loads(meta_path(args.source).read_text()))
-            except (ValueError, KeyError, TypeError) as exc:
-                raise PlanError(f"{escape(meta_path(args.source), 4096)}: not a setpoint sidecar ({escape(exc, 200)})"
-                                ) from None
-        write_servo_plot(cols, out, limits, title=str(args.source))
-        if not args.quiet:
-            print(f"wrote {out}")
-        return 0
-    write_plot(cols, out, dp, title=str(args.source), limits=robot.limits)
+        write_plot(source, out, title=str(args.source), limits=limits)
+    else:  # the arm's joint limits: the file's robot
+        write_plot(source, out, title=str(args.source), dp_m=args.dp, limits=source.task.robot.limits)
     if not args.quiet:
         print(f"wrote {out}")
     return 0
+
+
+def _scene_of(source, dp: float | None):
+    """The scene of what :func:`_load_for_face` read: a trajectory's, or setpoints' (``dp``, if
+    given, replaces their task's DP)."""
+    from .servo import Setpoints
+    from .viewer import SceneData
+
+    if isinstance(source, Setpoints):
+        return SceneData.from_setpoints(source, dp)
+    return SceneData.from_trajectory(source)
 
 
 def cmd_study(args) -> int:

@@ -1,4 +1,7 @@
-"""The paper's figures as matplotlib plots, from a trajectory's columns.
+"""The paper's figures as matplotlib plots, of a :class:`~irb6_plan.trajectory.Trajectory`
+(:func:`plot_trajectory`) or of a :class:`~irb6_plan.servo.Setpoints` (:func:`plot_setpoints`);
+:func:`write_plot` writes either's sheet. DP, the arm's limits and the motion limits are the
+object's own; :func:`plot_columns` and :func:`plot_servo_columns` draw from columns.
 
 One sheet: on the left Figure 7a (x, y, z against t), the deviation of each fulcrum from the
 ideal path per axis (position − ideal: Figure 7a's 5 cm ramp is flat on a 1.6 m axis, its
@@ -18,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_columns", "plot_servo_columns", "write_plot", "write_servo_plot"]
+__all__ = ["plot_columns", "plot_servo_columns", "plot_setpoints", "plot_trajectory", "write_plot",
+           "write_servo_plot"]
 
 MARKERS = {"MFP": ("o", 36, "#d62728"), "AFP": ("s", 10, "#1f77b4"), "AIFP": (".", 4, "#2ca02c")}
 STATE_BAR = 0.045
@@ -228,15 +232,38 @@ def plot_servo_columns(cols: dict, limits, title: str = ""):
     return fig
 
 
-def write_servo_plot(cols: dict, path: str | Path, limits, title: str = "") -> Path:
-    """Write :func:`plot_servo_columns` to ``path`` (PNG, PDF or SVG by suffix), atomically."""
-    return _save(plot_servo_columns(cols, limits, title), path)
+def plot_trajectory(traj, dp_m: float | None = None, title: str = "", limits=None):
+    """The sheet (:func:`plot_columns`) of a :class:`~irb6_plan.trajectory.Trajectory`: its task's
+    DP (``dp_m`` overrides it) and its robot's joint limits (``limits`` overrides them)."""
+    task = traj.task
+    return plot_columns(traj.columns(), task.generation.dp_m if dp_m is None else dp_m, title,
+                        task.robot.limits if limits is None else limits)
 
 
-def write_plot(cols: dict, path: str | Path, dp_m: float | None = None, title: str = "", limits=None) -> Path:
-    """Write the sheet to ``path`` (PNG, PDF or SVG by suffix), atomically; ``limits`` as for
-    :func:`plot_columns`."""
-    return _save(plot_columns(cols, dp_m, title, limits), path)
+def plot_setpoints(setpoints, limits=None, title: str = ""):
+    """The speed and acceleration sheet (:func:`plot_servo_columns`) of a
+    :class:`~irb6_plan.servo.Setpoints`, against the limits it was made with (``limits``, a
+    :class:`~irb6_plan.params.MotionLimits`, overrides them)."""
+    from .setpoints_io import setpoint_limits
+
+    return plot_servo_columns(setpoints.columns(), setpoint_limits(setpoints) if limits is None else limits, title)
+
+
+def write_servo_plot(setpoints, path: str | Path, limits=None, title: str = "") -> Path:
+    """Write :func:`plot_setpoints` to ``path`` (PNG, PDF or SVG by suffix), atomically."""
+    return _save(plot_setpoints(setpoints, limits, title), path)
+
+
+def write_plot(source, path: str | Path, title: str = "", dp_m: float | None = None, limits=None) -> Path:
+    """Write the sheet of a :class:`~irb6_plan.trajectory.Trajectory` (:func:`plot_trajectory`;
+    ``dp_m``, ``limits``: :class:`~irb6_plan.params.JointLimits`) or of a
+    :class:`~irb6_plan.servo.Setpoints` (:func:`write_servo_plot`; ``limits``:
+    :class:`~irb6_plan.params.MotionLimits`) to ``path`` (PNG, PDF or SVG by suffix), atomically."""
+    from .servo import Setpoints
+
+    if isinstance(source, Setpoints):
+        return write_servo_plot(source, path, limits, title=title)
+    return _save(plot_trajectory(source, dp_m, title, limits), path)
 
 
 def _save(fig, path) -> Path:

@@ -227,11 +227,10 @@ SETPOINTS_FORMAT = "irb6_plan setpoints"
 def _refuse_setpoints(path: Path, meta) -> None:
     """A PlanError saying what a setpoint file is and how to read it, if ``meta`` is one's."""
     if isinstance(meta, dict) and meta.get("format") == SETPOINTS_FORMAT:
-        how = ("read its columns with irb6_plan.trajectory.read_csv, its task and limits from its sidecar "
-               f"{meta_path(path).name}" if path.suffix.lower() == ".csv" else
-               "it is a ROS 2 JointTrajectory: read it with json")
-        raise PlanError(f"{path}: this is a setpoint file written by irb6-plan servo, not a trajectory; {how}; "
-                        "irb6-plan view and plot show it")
+        how = ("read it (with its sidecar) with irb6_plan.setpoints_io.read_setpoints; irb6-plan view and plot "
+               "show it" if path.suffix.lower() == ".csv" else
+               "it is a ROS 2 JointTrajectory: read it with json (the setpoint CSV is what view and plot show)")
+        raise PlanError(f"{path}: this is a setpoint file written by irb6-plan servo, not a trajectory; {how}")
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:

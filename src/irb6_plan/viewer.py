@@ -98,28 +98,16 @@ class SceneData:
                    task.generation.dp_m, np.vstack(pieces), task, getattr(traj, "clearance_m", None))
 
     @classmethod
-    def from_csv(cls, path: str | Path, dp_m: float | None = None, robot=None) -> "SceneData":
-        """From a trajectory CSV. The tool is recovered from the rows (O6 = p5 + R5·(l6, 0, λ6));
-        the ideal path is drawn through the MFPs and AFPs, which lie on it. ``robot``: the arm
-        (default the IRb-6)."""
-        from .trajectory import read_csv
-
-        cols = read_csv(path)
-        pos, link, tool = _rows_and_tool(cols)
-        on_path = cols["kind"] != "AIFP"
-        return cls(cols["kind"], cols["t_s"], pos, link, tool, dp_m, pos[on_path], robot=robot)
-
-    @classmethod
-    def from_setpoints(cls, path: str | Path, dp_m: float | None = None, robot=None) -> "SceneData":
-        """From a setpoint CSV of ``irb6-plan servo``: every servo sample, animated at its own
-        times (a Θ'5 window jump then takes as long as the motors need for it); the setpoints'
-        tool points are the path drawn. ``robot``: the arm the setpoints were made for (its
-        transmissions give the readout's Θa; default the IRb-6)."""
-        from .trajectory import read_csv
-
-        cols = read_csv(path)
-        pos, link, tool = _rows_and_tool(cols)
-        return cls(np.full(len(pos), "SETPOINT"), cols["t_s"], pos, link, tool, dp_m, pos, robot=robot)
+    def from_setpoints(cls, setpoints, dp_m: float | None = None) -> "SceneData":
+        """From a :class:`~irb6_plan.servo.Setpoints` (:func:`irb6_plan.setpoints_io.read_setpoints`):
+        every servo sample, animated at its own times (a Θ'5 window jump then takes as long as
+        the motors need for it); the setpoints' tool points are the path drawn. The tool, the
+        robot (its transmissions give the readout's Θa) and DP (``dp_m`` overrides it) are its
+        task's."""
+        task = setpoints.task
+        pos = setpoints.position_m
+        return cls(np.full(len(pos), "SETPOINT"), setpoints.t_s, pos, setpoints.link_rad, task.tool,
+                   task.generation.dp_m if dp_m is None else dp_m, pos, task)
 
     def with_pose(self, theta_rad) -> "SceneData":
         """This scene's path, tube and markers, with the arm shown at one pose Θ' (5,) [rad]
@@ -301,18 +289,6 @@ class Scene:
         out["t0_s"] = float(self.data.t_s[0])
         out["rate_hz"] = self.frame_rate
         return out
-
-
-def _rows_and_tool(cols: dict):
-    """Tool points (n, 3) [m] and link coordinates (n, 5) [rad] of CSV columns, and the tool
-    recovered from them (O6 = p5 + R5·(l6, 0, λ6), the median over the rows)."""
-    from .kinematics import flange_position_and_rotation
-
-    pos = np.stack([cols["x_m"], cols["y_m"], cols["z_m"]], -1)
-    link = np.deg2rad(np.stack([cols[f"link{i}_deg"] for i in range(1, 6)], -1))
-    p5, r5 = flange_position_and_rotation(link)
-    local = np.einsum("nji,nj->ni", r5, pos - p5)
-    return pos, link, Tool(float(np.median(local[:, 0])), float(np.median(local[:, 2])))
 
 
 def pose_readout(theta_rad, tool: Tool = Tool(), model=None, *, robot=None) -> dict:
