@@ -24,7 +24,8 @@ import numpy as np
 from . import params
 from .kinematics.arrays import as_array
 
-__all__ = ["controller_joints", "from_actuators", "motor_limit_check", "motor_positions", "to_actuators"]
+__all__ = ["controller_joints", "from_actuators", "limit_violations", "motor_limit_check", "motor_positions",
+           "to_actuators"]
 
 
 def _check(x, name: str) -> np.ndarray:
@@ -69,11 +70,12 @@ def _synchro(robot: params.Robot) -> np.ndarray:
     return np.array(robot.synchro_rad)
 
 
-def motor_positions(theta, *, robot: params.Robot = params.IRP6P) -> np.ndarray:
+def motor_positions(theta, *, robot: params.Robot = params.IRB6) -> np.ndarray:
     """Motor positions (..., 5) [rad of motor shaft from the encoder index], as the robot's
     controller counts them: its synchro positions plus :func:`to_actuators`. No wraps (MRROC++
     turns motor 5 by 2π into its range, and Θ'4 by 180° below −90°; a pose that needs them is
-    outside the working space here). ValueError for a robot without synchro positions."""
+    outside the working space here). ValueError, naming what is missing, for a robot without
+    synchro positions (the default IRb-6 has none: give ``robot=IRP6P``)."""
     return _synchro(robot) + to_actuators(theta, robot=robot)
 
 
@@ -87,10 +89,46 @@ def controller_joints(theta) -> np.ndarray:
     return q
 
 
-def motor_limit_check(theta, *, robot: params.Robot = params.IRP6P, tol: float = 1e-9) -> np.ndarray:
+def motor_limit_check(theta, *, robot: params.Robot = params.IRB6, tol: float = 1e-9) -> np.ndarray:
     """Mask (...) of link coordinates Θ' (..., 5) [rad] whose motor positions lie inside the
-    robot's motor limits (± ``tol`` [rad of motor]); all True for a robot without any."""
+    robot's motor position limits (± ``tol`` [rad of motor]). ValueError, naming what is
+    missing, for a robot without motor position limits (the default IRb-6 has none: give
+    ``robot=IRP6P``; its working space ``robot.limits`` is then the whole check)."""
     t = _check(theta, "theta")
     if robot.motor_limits is None:
-        return np.ones(t.shape[:-1], dtype=bool)
+        raise ValueError(f"robot {robot.name!r} has no motor position limits (Robot.motor_limits is None): "
+                         "only its joint limits bound it (robot.limits.contains)")
     return robot.motor_limits.contains(motor_positions(t, robot=robot), tol=tol)
+
+
+def limit_violations(theta, *, robot: params.Robot = params.IRB6, tol_rad: float = 1e-9) -> list[str]:
+    """What keeps link coordinates Θ' (5,) [rad] out of the robot's working space, one phrase a
+    limit: ``"Θ'4 = -91.000° < -90° (lower joint limit)"`` for a joint limit
+    (``robot.joint_limits``, beyond ``tol_rad``; Θ'5's interval at this Θ'4 where it is coupled),
+    ``"motor 2 = 101.950 rad > 100 rad (upper motor position limit)"`` for a motor position limit
+    [rad from the encoder index], or a motor within :data:`~irb6_plan.params.MOTOR_LIMIT_MARGIN_RAD`
+    of its limit (the working space's margin). Empty inside the working space."""
+    t = _check(theta, "theta").reshape(5)
+    out: list[str] = []
+    joint = robot.joint_limits
+    lo, hi = list(joint.lower), list(joint.upper)
+    lo[4], hi[4] = (float(v) for v in joint.theta5_bounds(float(t[3])))
+    for j in range(5):
+        deg, lo_d, hi_d = math.degrees(t[j]), math.degrees(lo[j]), math.degrees(hi[j])
+        if t[j] < lo[j] - tol_rad:
+            out.append(f"Θ'{j + 1} = {deg:.3f}° < {lo_d:.6g}° (lower joint limit)")
+        elif t[j] > hi[j] + tol_rad:
+            out.append(f"Θ'{j + 1} = {deg:.3f}° > {hi_d:.6g}° (upper joint limit)")
+    if robot.motor_limits is None:
+        return out
+    m = motor_positions(t, robot=robot)
+    margin = params.MOTOR_LIMIT_MARGIN_RAD
+    for i, (v, a, b) in enumerate(zip(m, robot.motor_limits.lower, robot.motor_limits.upper, strict=True)):
+        if v < a:
+            out.append(f"motor {i + 1} = {v:.3f} rad < {a:g} rad (lower motor position limit)")
+        elif v > b:
+            out.append(f"motor {i + 1} = {v:.3f} rad > {b:g} rad (upper motor position limit)")
+        elif v < a + margin or v > b - margin:
+            out.append(f"motor {i + 1} = {v:.9f} rad, within the working space's {margin:g} rad margin of its "
+                       f"limit {a if v < a + margin else b:g} rad")
+    return out

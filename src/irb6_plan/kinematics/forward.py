@@ -53,21 +53,23 @@ def _turn_z(pose, angle: float) -> np.ndarray:
     return T
 
 
-def controller_frame(pose, robot: params.Robot = params.IRP6P) -> np.ndarray:
+def controller_frame(pose, *, robot: params.Robot = params.IRB6) -> np.ndarray:
     """The tool pose (..., 4, 4) [m] in the robot's controller convention, T·Rz(end_frame_rz):
-    for the IRp-6 (MRROC++) the x and y axes reversed, the roll axis and the origin the same.
-    This package's poses (tasks, forward kinematics) use R5 for every variant."""
+    for the IRp-6 (``robot=IRP6P``, MRROC++) the x and y axes reversed, the roll axis and the
+    origin the same; for the IRb-6 (the default, whose frame is R5) the pose itself. This
+    package's poses (tasks, forward kinematics) use R5 for every variant."""
     return _turn_z(pose, robot.end_frame_rz_rad)
 
 
-def from_controller_frame(pose, robot: params.Robot = params.IRP6P) -> np.ndarray:
+def from_controller_frame(pose, *, robot: params.Robot = params.IRB6) -> np.ndarray:
     """The inverse of :func:`controller_frame`: a controller's tool pose (..., 4, 4) in R5."""
     return _turn_z(pose, -robot.end_frame_rz_rad)
 
 
-def controller_tool(tx_m: float, tz_m: float, robot: params.Robot = params.IRP6P) -> Tool:
+def controller_tool(tx_m: float, tz_m: float, *, robot: params.Robot = params.IRB6) -> Tool:
     """The :class:`Tool` of a controller's tool translation (tx, 0, tz) [m] in its end frame:
-    for the IRp-6 (MRROC++, R5·Rz(180°)) ``Tool(l6 = −tx, lambda6 = tz)``."""
+    for the IRp-6 (``robot=IRP6P``, MRROC++, R5·Rz(180°)) ``Tool(l6 = −tx, lambda6 = tz)``; for
+    the IRb-6 (the default, R5) ``Tool(l6 = tx, lambda6 = tz)``."""
     c = float(np.cos(robot.end_frame_rz_rad))
     if abs(abs(c) - 1.0) > 1e-12:
         raise KinematicsInputError("controller_tool: the end frame must be turned by 0 or 180 deg about the roll axis")
