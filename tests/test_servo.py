@@ -291,8 +291,9 @@ def test_task_timing_stretches_and_reports_an_infeasible_span(tmp_path):
     (tmp_path / "fast.toml").write_text(task_text(SLOW_LINKS, [0.0, 2.5, 2.6], "line"))
     r = run("servo", "fast.toml", "-o", "sp.csv", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    assert "span 1 (MFP 1 -> 2) stretched from 0.1 s to" in r.stdout
-    assert "span 0" not in r.stdout
+    # the second span (MFP 2 -> 3, 0.1 s) is stretched, the first (2.5 s) is not: numbered from 1
+    assert "span 2 (MFP 2 -> 3) stretched from 0.1 s to" in r.stdout
+    assert "span 1 (MFP 1 -> 2)" not in r.stdout and "span 0" not in r.stdout
     cols, _, _, pos = columns(tmp_path / "sp.csv")
     t = cols["t_s"]
     row = int(np.argmin(np.abs(t - 2.5)))

@@ -17,6 +17,7 @@ __all__ = [
     "ACTUATOR_SCREW",
     "IRB6",
     "IRP6P",
+    "MOTOR_LIMIT_MARGIN_RAD",
     "MotorLimits",
     "ROBOTS",
     "Robot",
@@ -294,13 +295,28 @@ class Robot:
         return f"<Robot {self.name}: {self.title}>"
 
 
+MOTOR_LIMIT_MARGIN_RAD = 1e-6
+"""How far inside every motor position limit the working space ends [rad of motor shaft].
+
+The working space of a robot with motor limits is computed from limits moved inwards by this
+much, so that a fulcrum corrected exactly onto a working-space bound (and one that the inverse
+accepts within :data:`irb6_plan.kinematics.LIMIT_TOL_RAD` of it) has its motor strictly inside
+the controller's limit despite rounding: 1e-9 rad of link beyond a bound moves a motor by at
+most 1.8e-7 rad (the steepest transmission, a ball screw's 176 rad of motor per rad of link
+inside the limits), and a motor position of a few hundred rad is rounded to 1e-13 rad. 1e-6 rad
+of motor is 1.3e-8 rad of link or less (the roll's k4·k5 = 76.8 is the gentlest transmission).
+The servo setpoints are checked against the motor limits themselves (docs/servo.md)."""
+
+
 def _working_space(joint: JointLimits, k1: float, k4: float, k5: float, screws: dict[int, ScrewDrive],
                    synchro: tuple, motors: MotorLimits) -> JointLimits:
-    """The joint limits narrowed by the motor limits: motors 1–4 each turn one link
-    monotonically, so each gives a link interval; motor 5 turns k4·(k5·Θ'5 + Θ'4), which bounds
-    Θ'5 + Θ'4/k5 (the coupling). The joint limit of Θ'5 itself is dropped: the caller checks
-    that it never binds inside Θ'4's range."""
-    travel = [(lo - s, hi - s) for lo, hi, s in zip(motors.lower, motors.upper, synchro, strict=True)]
+    """The joint limits narrowed by the motor limits, each moved inwards by
+    :data:`MOTOR_LIMIT_MARGIN_RAD`: motors 1–4 each turn one link monotonically, so each gives a
+    link interval; motor 5 turns k4·(k5·Θ'5 + Θ'4), which bounds Θ'5 + Θ'4/k5 (the coupling).
+    The joint limit of Θ'5 itself is dropped: the caller checks that it never binds inside Θ'4's
+    range."""
+    m = MOTOR_LIMIT_MARGIN_RAD
+    travel = [(lo + m - s, hi - m - s) for lo, hi, s in zip(motors.lower, motors.upper, synchro, strict=True)]
     ends = [sorted((travel[0][0] / k1, travel[0][1] / k1))]
     for i in (2, 3):
         ends.append(sorted(float(screws[i].link_rad(m)) for m in travel[i - 1]))

@@ -32,7 +32,7 @@ from .summary import (
 )
 
 __all__ = ["CORRECTIONS_SHOWN", "SINGULAR_LISTED", "build_summary", "format_clearance", "format_corrections",
-           "format_summary", "format_window"]
+           "format_robot", "format_summary", "format_window", "robot_check"]
 
 SINGULAR_LISTED = 200
 """How many fulcrums at a singular state the summary lists (the count is always complete)."""
@@ -44,20 +44,28 @@ def _f(x) -> float:
     return float(x) if np.isfinite(x) else float("nan")
 
 
-def _robot_check(robot, link: np.ndarray) -> RobotCheck | MotorLimitsCheck:
-    """The arm, and for a robot with motor position limits the check of every fulcrum against
-    them (like the joint limits; the planner keeps every fulcrum inside, so this is the margin):
-    each motor's range over the trajectory and its limits [rad from the encoder index]."""
+def robot_check(robot, link: np.ndarray | None = None, *, motor_rad: np.ndarray | None = None
+                ) -> RobotCheck | MotorLimitsCheck:
+    """The arm, and for a robot with motor position limits the check of every row of link
+    coordinates ``link`` (n, 5) [rad] (or of motor positions ``motor_rad`` (n, 5) [rad from the
+    encoder index], as a file writes them) against them (like the joint limits; the planner keeps
+    every fulcrum inside, so this is the margin): each motor's range and its limits [rad from
+    the encoder index]. ``inside_motor_limits`` is the limits themselves, no tolerance: it holds
+    exactly where every margin is >= 0 (the working space ends
+    :data:`~irb6_plan.params.MOTOR_LIMIT_MARGIN_RAD` inside them)."""
     if robot.motor_limits is None:
         return RobotCheck(robot.name)
-    from .actuators import motor_positions
+    if motor_rad is None:
+        from .actuators import motor_positions
 
-    m = motor_positions(link, robot=robot)
+        motor_rad = motor_positions(link, robot=robot)
+    m = np.asarray(motor_rad, dtype=float)
     lo, hi = np.array(robot.motor_limits.lower), np.array(robot.motor_limits.upper)
     mn, mx = m.min(axis=0), m.max(axis=0)
-    motors = tuple(MotorRange(i + 1, _f(mn[i]), _f(mx[i]), float(lo[i]), float(hi[i]),
-                              _f(min(mn[i] - lo[i], hi[i] - mx[i]))) for i in range(5))
-    return MotorLimitsCheck(robot.name, motors, bool(np.all(robot.motor_limits.contains(m))))
+    margin = np.minimum(mn - lo, hi - mx)
+    motors = tuple(MotorRange(i + 1, _f(mn[i]), _f(mx[i]), float(lo[i]), float(hi[i]), _f(margin[i]))
+                   for i in range(5))
+    return MotorLimitsCheck(robot.name, motors, bool(np.all(margin >= 0.0)))
 
 
 def _corrections(task, arrays: dict) -> tuple[Correction, ...]:
@@ -164,7 +172,7 @@ def build_summary(task, arrays: dict, mfps, divisions: list[SegmentDivision], ch
         corrections=corrections,
         window_crossings=tuple(windows),
         window_alternative=window_alt,
-        robot=_robot_check(task.robot, arrays["link_rad"]),
+        robot=robot_check(task.robot, arrays["link_rad"]),
         singular_events=_events(arrays),
         singular_fulcrum_count=int(len(singular_rows)),
         singular_fulcrums=_singular_fulcrums(arrays, singular_rows),
@@ -204,11 +212,20 @@ def format_corrections(summary: Summary) -> list[str]:
 
 def format_window(summary: Summary) -> list[str]:
     """The Θ'5 window crossings, what was chosen and what the alternative would change."""
+    from .params import IRB6, ROBOTS
+
+    paper = ROBOTS.get(summary.robot.model) is IRB6
     lines = []
     for w in summary.window_crossings:
-        what = {"jump": "the roll jumps a full circle (the paper's behaviour)",
+        what = {"jump": "the roll jumps a full circle" + (" (the paper's behaviour)" if paper else
+                                                          " back, as the roll motor reaches its position limit"),
                 "stay": "the roll turns the other way round, inside the window"}[w.chosen]
-        lines.append(f"Θ'5 window edge in segment {w.segment} (t = {w.t_s[0]:.4f}..{w.t_s[1]:.4f} s): "
+        edge = ""
+        if w.edge_deg is not None and w.theta4_deg is not None:
+            side = "upper" if w.link5_jump_deg[1] < w.link5_jump_deg[0] else "lower"
+            edge = (f" Θ'5 passes its {side} edge {w.edge_deg:.3f} deg (at Θ'4 = {round(w.theta4_deg, 3) + 0.0:.3f} deg"
+                    + ("" if paper else "; the edge moves with Θ'4") + "):")
+        lines.append(f"Θ'5 window edge in segment {w.segment} (t = {w.t_s[0]:.4f}..{w.t_s[1]:.4f} s):{edge} "
                      f"{w.chosen} ({w.by}): {what}")
     alt = summary.window_alternative
     if isinstance(alt, WindowAlternative):
@@ -252,12 +269,30 @@ def _format_event(e: SingularEvent) -> str:
             f"{e.between[0]} and {e.between[1]} (t ≈ {e.t_s[0]:.4f} s)")
 
 
+def format_robot(check: RobotCheck | MotorLimitsCheck) -> list[str]:
+    """The arm (its name and title), and for one with motor position limits one line per motor:
+    its range, its limits and the margin [rad from the encoder index]."""
+    from .params import MOTOR_LIMIT_MARGIN_RAD, ROBOTS
+
+    known = ROBOTS.get(check.model)
+    lines = [f"robot: {check.model}" + (f" ({known.title})" if known is not None else "")]
+    if isinstance(check, MotorLimitsCheck):
+        verdict = "inside" if check.inside_motor_limits else "NOT inside"
+        lines.append(f"  motor positions [rad from the encoder index]: {verdict} the motor position limits "
+                     f"(the working space ends {MOTOR_LIMIT_MARGIN_RAD:g} rad inside each)")
+        for m in check.motors:
+            lines.append(f"  motor {m.motor}: range {m.min_rad:.6f} .. {m.max_rad:.6f}, limits {m.lower_rad:g} .. "
+                         f"{m.upper_rad:g}, margin {m.margin_rad:.4g}")
+    return lines
+
+
 def format_summary(summary: Summary) -> str:
     """A human-readable summary, as the CLI prints it."""
     c = summary.counts
     pin = summary.pinocchio
     lines = [
         f"task: {summary.task}  ({summary.generation} generation)",
+        *format_robot(summary.robot),
         f"fulcrums: {c.total}  (MFP {c.MFP}, AFP {c.AFP}, AIFP {c.AIFP}), duration {summary.duration_s:.6g} s",
         f"largest distance from the ideal path: {summary.max_path_distance_m:.3e} m"
         f" (tube radius DP/2 = {summary.DP_m / 2:.3e} m)",

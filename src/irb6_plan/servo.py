@@ -34,6 +34,7 @@ from .errors import ServoError
 from .kinematics import forward_kinematics
 from .params import CONTROLLER_LIMITS, IRB6, MotionLimits
 from .paths import SegmentPath
+from .report import format_robot, robot_check
 from .summary import (
     AccelerationPeaks,
     FastestLimiting,
@@ -403,10 +404,14 @@ def _tube_distance(geom: _Geometry, tube: _Tube, pos: np.ndarray, k: np.ndarray)
 def _check_points(geom: _Geometry, tube: _Tube, tool, s: np.ndarray):
     """Tool points, tube distances and the failing intervals at parameters s."""
     k = geom.interval_of(s)
-    th = from_actuators(geom.spline(s), robot=geom.robot)
+    q = geom.spline(s)
+    th = from_actuators(q, robot=geom.robot)
     pos = forward_kinematics(th, tool, robot=geom.robot)[..., :3, 3]
     dist = _tube_distance(geom, tube, pos, k)
     bad = (dist > geom.tol[k]) | ~geom.robot.limits.contains(th)
+    motors = geom.robot.motor_limits
+    if motors is not None:  # the positions a controller reads, against its limits themselves (no tolerance)
+        bad |= ~motors.contains(np.asarray(geom.robot.synchro_rad) + q, tol=0.0)
     return pos, dist, th, np.unique(k[bad])
 
 
@@ -431,7 +436,8 @@ def _check_between_setpoints(geom: _Geometry, tube: _Tube, tool, s, q, period_s:
 
 
 def _certify_geometry(geom: _Geometry, tube: _Tube, tool, source: str) -> int:
-    """Refine the spline until DENSE samples per interval are in the tube and the joint limits.
+    """Refine the spline until DENSE samples per interval are in the tube and the joint limits
+    (and the motor position limits, for a robot that has them).
 
     The tube is DP/2 around the ideal path. Where the plan's own motion (linear in the actuator
     coordinates) strays further, as free generation may between its AFPs, the bound is 1.1 times
@@ -455,7 +461,8 @@ def _certify_geometry(geom: _Geometry, tube: _Tube, tool, source: str) -> int:
             break
     raise ServoError(
         f"{source}: the smoothed actuator path cannot be kept within DP/2 = {tube.dp_m / 2:g} m of the "
-        f"ideal path and inside the joint limits near path parameter {geom.s[bad[0]]:.6f} "
+        f"ideal path and inside the joint{' and motor' if geom.robot.motor_limits is not None else ''} limits "
+        f"near path parameter {geom.s[bad[0]]:.6f} "
         f"(after {MAX_REFINEMENTS} refinements)")
 
 
@@ -708,7 +715,11 @@ class Setpoints:
         """The fields of ROS 2 ``trajectory_msgs/msg/JointTrajectory``: the URDF's joints
         (:data:`irb6_plan.urdf.JOINT_NAMES`), positions [rad], velocities [rad/s] and
         accelerations [rad/s²] in the URDF's relative joint coordinates (q3 = Θ'3 − Θ'2,
-        q4 = Θ'4 − Θ'3: linear, so the rates map the same way), time from the first setpoint."""
+        q4 = Θ'4 − Θ'3: linear, so the rates map the same way), time from the first setpoint.
+        For a robot with a controller model (synchro positions: the IRp-6) one more key,
+        ``controller``: its motor positions [rad of motor shaft from the encoder index] and its
+        relative joints [rad], one row per point (the CSV's ``motor*_rad`` and ``joint*_rad``),
+        under names of their own (``motor1``.., ``controller_joint1``..), never the URDF's."""
         from .urdf import JOINT_NAMES, link_to_urdf
 
         pos = link_to_urdf(self.link_rad)
@@ -719,8 +730,24 @@ class Setpoints:
                    "accelerations": acc[k].tolist(), "effort": [],
                    "time_from_start": {"sec": int(ns[k] // 1_000_000_000), "nanosec": int(ns[k] % 1_000_000_000)}}
                   for k in range(len(self))]
-        return {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": "base"},
-                "joint_names": list(JOINT_NAMES), "points": points}
+        out = {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": "base"},
+               "joint_names": list(JOINT_NAMES), "points": points}
+        robot = getattr(self.task, "robot", IRB6)
+        if robot.synchro_rad is not None:
+            from .actuators import controller_joints
+
+            out["controller"] = {
+                "model": robot.name,
+                "note": ("joint_names and points above are the URDF's joints (q3 = Θ'3 − Θ'2, q4 = Θ'4 − Θ'3); "
+                         "these are the controller's (MRROC++'s): motor positions [rad of motor shaft from the "
+                         "encoder index] and relative joints q = (Θ'1, Θ'2, Θ'3 − Θ'2 − 90°, Θ'4 − Θ'3, Θ'5) [rad], "
+                         "one row per point, the setpoint CSV's motor1_rad.. and joint1_rad.. columns"),
+                "motor_names": [f"motor{i}" for i in range(1, 6)],
+                "motor_positions_rad": (np.asarray(robot.synchro_rad) + self.actuator_rad).tolist(),
+                "joint_names": [f"controller_joint{i}" for i in range(1, 6)],
+                "joint_positions_rad": controller_joints(self.link_rad).tolist(),
+            }
+        return out
 
     def write(self, path: str | Path) -> Path:
         """Write by suffix, ``.csv`` or ``.json`` (JointTrajectory), atomically."""
@@ -843,7 +870,10 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     setpoint_seg = geom.seg[geom.interval_of(s)]
     r = _ratios(geom.spline, s, sd, sdd, lim)
     peak = {name: float(r[:, j].max()) for j, name in enumerate(CONSTRAINT_NAMES)}
+    limiting = dataclasses.replace(limiting, **_stream_limiting(r))
     mfp_times = _mfp_arrival(laws, geom, mfp_t[0])
+    robot = getattr(task, "robot", IRB6)
+    motors = np.asarray(robot.synchro_rad) + q if robot.synchro_rad is not None else None
     deg = np.rad2deg
     summary = SetpointSummary(
         task=source,
@@ -867,11 +897,22 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
         knots_added=int(added),
         limits=LimitsDeg(*(tuple(deg(x).tolist()) for x in (lim.motor_velocity_rad_s, lim.motor_acceleration_rad_s2,
                                                             lim.link_velocity_rad_s, lim.link_acceleration_rad_s2))),
+        robot=robot_check(robot, th, motor_rad=motors),
     )
     return Setpoints(task=task, summary=summary, t_s=t_abs, actuator_rad=q, actuator_velocity_rad_s=v,
                      actuator_acceleration_rad_s2=a, link_rad=th, link_velocity_rad_s=lv,
                      link_acceleration_rad_s2=la, position_m=pos, path_distance_m=dist,
                      segment=setpoint_seg.astype(int), path_parameter=s)
+
+
+def _stream_limiting(r: np.ndarray) -> dict:
+    """What limits the written stream, from its setpoints' peak/limit ratios r (n, 20) (the
+    setpoints are a period apart, so a share of them is a share of the time): the constraint at
+    >= :data:`ACTIVE` of its limit for the most setpoints, and that share; where none reaches
+    it (task timing slower than the limits allow), the constraint used most, with the share 0."""
+    active = (r >= ACTIVE).mean(axis=0)
+    j = int(np.argmax(active)) if active.max() > 0 else int(np.argmax(r.max(axis=0)))
+    return {"constraint": CONSTRAINT_NAMES[j], "active_fraction": float(active[j])}
 
 
 def _time_laws(geom, lim, h, timing, mfp_t, source):
@@ -920,20 +961,27 @@ def _mfp_arrival(laws, geom, t0: float) -> list[float]:
 
 
 def format_servo_summary(summary: SetpointSummary) -> str:
-    """A human-readable summary of a setpoint stream, as the CLI prints it."""
+    """A human-readable summary of a setpoint stream, as the CLI prints it. Spans and MFPs are
+    numbered from 1 (the records count them from 0)."""
     lim = summary.limiting
+    ratios = dataclasses.asdict(summary.peak_ratio)
+    worst = max(ratios, key=ratios.get)
     lines = [
         f"servo setpoints: {summary.setpoints} at {summary.period_s * 1e3:g} ms "
         f"({summary.timing} timing), duration {summary.duration_s:.6g} s against the task's "
         f"{summary.task_duration_s:.6g} s",
-        f"limiting: {lim.constraint.replace('_', ' ')} (at >= {ACTIVE:.0%} of its limit for "
-        f"{lim.active_fraction:.0%} of the time)",
     ]
+    if summary.robot is not None:
+        lines += format_robot(summary.robot)
+    if lim.active_fraction > 0:
+        lines.append(f"limiting: {lim.constraint.replace('_', ' ')} (at >= {ACTIVE:.0%} of its limit for "
+                     f"{lim.active_fraction:.0%} of the time)")
+    else:
+        lines.append(f"limiting: none (no limit is used to {ACTIVE:.0%}: the task's times set the pace; "
+                     f"the nearest is {worst.replace('_', ' ')} at {summary.largest_peak_ratio:.0%})")
     for st in summary.stretches:
-        lines.append(f"  span {st.span} (MFP {st.mfps[0]} -> {st.mfps[1]}) stretched from "
+        lines.append(f"  span {st.span + 1} (MFP {st.mfps[0] + 1} -> {st.mfps[1] + 1}) stretched from "
                      f"{st.task_duration_s:.6g} s to {st.duration_s:.6g} s by {st.limiting.replace('_', ' ')}")
-    ratios = dataclasses.asdict(summary.peak_ratio)
-    worst = max(ratios, key=ratios.get)
     lines.append(f"largest use of a limit: {summary.largest_peak_ratio:.4f} ({worst.replace('_', ' ')})")
     dist = summary.max_path_distance_m
     lines.append(f"largest distance from the ideal path: {dist:.3e} m (DP/2 = {summary.DP_m / 2:.3e} m)"

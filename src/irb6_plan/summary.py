@@ -152,8 +152,11 @@ class Correction:
 @dataclass(frozen=True)
 class WindowCrossing:
     """Where the roll would cross the Θ'5 window's edge in a segment (between the times
-    ``t_s``), what was done (``jump`` or ``stay``) and by whom, the jump of Θ'5 [deg], and
-    whether staying inside the window was possible (else why not)."""
+    ``t_s``: for a jump, the two main fulcrums it lies between, as the summary's
+    :class:`WindowJump` has them), what was done (``jump`` or ``stay``) and by whom, the jump of
+    Θ'5 [deg], whether staying inside the window was possible (else why not), the edge of Θ'5's
+    interval the roll would pass [deg] and the tilt Θ'4 [deg] it was taken at (the edge moves
+    with Θ'4 on the IRp-6; None in files written before they were recorded)."""
 
     segment: int
     t_s: tuple[float, float]
@@ -162,6 +165,8 @@ class WindowCrossing:
     link5_jump_deg: tuple[float, float]
     stay_possible: bool
     stay_reason: str
+    edge_deg: float | None = None
+    theta4_deg: float | None = None
 
 
 @dataclass(frozen=True)
@@ -400,8 +405,11 @@ class Summary:
 
 @dataclass(frozen=True)
 class ServoLimiting:
-    """What limits a setpoint stream with task timing: the constraint at >= the active level
-    of its limit for the largest share of the time, that share, and the TOPP grid points used."""
+    """What limits a setpoint stream with task timing, measured on the stream written: the
+    constraint at >= the active level (:data:`irb6_plan.servo.ACTIVE`) of its limit for the
+    largest share of the time, that share, and the TOPP grid points used. Where no limit reaches
+    the active level (the task's times are slower than the limits allow) the share is 0 and the
+    constraint is the one used most (as ``largest_peak_ratio`` has it)."""
 
     constraint: str
     active_fraction: float
@@ -410,8 +418,8 @@ class ServoLimiting:
 
 @dataclass(frozen=True)
 class FastestLimiting:
-    """What limits a time-optimal (``fastest``) stream: as :class:`ServoLimiting`, and the
-    optimal duration [s] before rounding up to the period."""
+    """What limits a time-optimal (``fastest``) stream: as :class:`ServoLimiting` (measured on
+    the stream written), and the optimal duration [s] before rounding up to the period."""
 
     constraint: str
     active_fraction: float
@@ -474,8 +482,8 @@ class SetpointSummary:
     """What :func:`irb6_plan.servo.servo` made: the setpoints at the period [s], the timing
     and durations [s], what limits it and the spans stretched, when each MFP is reached [s]
     (and its task time), the largest use of each limit, the largest distance from the ideal
-    path [m] against DP [m], the spline's knots, and the limits used. A setpoint CSV's sidecar
-    carries ``dataclasses.asdict`` of it."""
+    path [m] against DP [m], the spline's knots, the limits used, and the arm with its motor
+    ranges. A setpoint CSV's sidecar carries ``dataclasses.asdict`` of it."""
 
     task: str
     timing: str
@@ -497,6 +505,9 @@ class SetpointSummary:
     knots: int
     knots_added: int
     limits: LimitsDeg
+    robot: RobotCheck | MotorLimitsCheck | None = None
+    """The arm, and for one with motor position limits every setpoint's motor positions (as the
+    CSV's ``motor1_rad..motor5_rad`` hold them) against them; None in files written before it."""
 
 
 # ----------------------------------------------------------------------------- reading back
@@ -510,15 +521,18 @@ def summary_from_json(data: dict) -> Summary:
 def record_from_json(cls, data: dict):
     """The record ``cls`` (any of this module's) from the dict its JSON parses to: each field
     read as its annotation says (records within records, tuples, None where allowed; NaN for
-    a null float); a key too many or too few is an error (KeyError, TypeError)."""
+    a null float); a key too many or too few is an error (KeyError, TypeError), except that a
+    field with a default (one added after files were written) may be missing and takes it."""
     if not isinstance(data, dict):
         raise TypeError(f"{cls.__name__}: expected an object, got {type(data).__name__}")
     hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls) if f.init]
+    fields = [f for f in dataclasses.fields(cls) if f.init]
     extra = set(data) - {f.name for f in dataclasses.fields(cls)}
     if extra:
         raise KeyError(f"{cls.__name__}: unknown key {sorted(extra)[0]!r}")
-    return cls(**{n: _value(hints[n], data[n]) for n in names})
+    optional = {f.name for f in fields if f.default is not dataclasses.MISSING}
+    return cls(**{f.name: _value(hints[f.name], data[f.name]) for f in fields
+                  if f.name in data or f.name not in optional})
 
 
 def _value(tp, v):
