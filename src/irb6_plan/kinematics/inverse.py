@@ -348,7 +348,8 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
     r = l2 * math.cos(t1) + l3 * math.cos(t2) + lam5 * c3
     on_axis, roll_vertical = abs(r) < tol, abs(c3) < tol
     lo4, hi4 = (lo[4] - coupling * t3, hi[4] - coupling * t3) if coupling else (lo[4], hi[4])
-    double = (t4 + two_pi <= hi4 + tol and t4 >= lo4 - tol) or (t4 - two_pi >= lo4 - tol and t4 <= hi4 + tol)
+    double = ((t4 + two_pi <= hi4 + tol and abs(t4 - lo4) <= tol)
+              or (t4 - two_pi >= lo4 - tol and abs(t4 - hi4) <= tol))  # at an edge, the twin inside
     flags = ((SingularState.STRETCHED if abs(math.sin(t2 - t1)) < tol else 0)
              | (SingularState.COLUMN_ROLL_ALIGNED if roll_vertical and on_axis else 0)
              | (SingularState.ROLL_VERTICAL if roll_vertical else 0)

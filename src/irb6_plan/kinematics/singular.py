@@ -20,7 +20,10 @@ class SingularState(enum.IntFlag):
     solutions merge) and ``COLUMN_ROLL_ALIGNED`` (the roll axis on the column axis).
     Degenerate inverse formulas with full rank: ``ROLL_VERTICAL`` (Θ'4 = ±90°: only Φ + Ψ is
     defined), ``FLANGE_ON_AXIS`` (Θ'1 fixed by the roll axis only) and ``THETA5_DOUBLE``
-    (Θ'5 and Θ'5 ± 360° both inside the window). ``SingularState(4)`` is ROLL_VERTICAL.
+    (Θ'5 on an edge of its window with its twin Θ'5 ± 360° admissible too: the roll can go on
+    only by a turn of the roll motor, a choice; on the IRb-6's 360° window that is Θ'5 = −90°
+    ≡ 270°; inside the IRp-6's 425° window, where a third of the poses have an admissible twin
+    and the roll's continuity picks one, it is not flagged). ``SingularState(4)`` is ROLL_VERTICAL.
     """
 
     NONE = 0
@@ -54,7 +57,8 @@ def singular_states(theta, tol: float = 1e-6, *, limits: params.JointLimits | No
 
     ``tol`` is the distance from a state: [rad] for angles, [m] for the flange's distance
     from the column axis. ``limits`` (default ``robot.limits``) place the Θ'5 interval of
-    THETA5_DOUBLE (at the pose's own Θ'4 where it is coupled).
+    THETA5_DOUBLE (at the pose's own Θ'4 where it is coupled): Θ'5 within ``tol`` of an edge
+    of it, with Θ'5 ± 360° inside it.
     """
     limits = robot.limits if limits is None else limits
     t = np.asarray(theta, dtype=float)
@@ -65,9 +69,9 @@ def singular_states(theta, tol: float = 1e-6, *, limits: params.JointLimits | No
     roll_vertical = np.abs(c[..., 3]) < tol
     on_axis = np.abs(r) < tol
     lo, hi = limits.theta5_bounds(t[..., 3])
-    double = ((t[..., 4] + 2 * np.pi <= hi + tol) & (t[..., 4] >= lo - tol)) | (
-        (t[..., 4] - 2 * np.pi >= lo - tol) & (t[..., 4] <= hi + tol)
-    )
+    t5 = t[..., 4]
+    double = (((t5 + 2 * np.pi <= hi + tol) & (np.abs(t5 - lo) <= tol))
+              | ((t5 - 2 * np.pi >= lo - tol) & (np.abs(t5 - hi) <= tol)))
     flags |= np.where(stretched, SingularState.STRETCHED, 0)
     flags |= np.where(roll_vertical & on_axis, SingularState.COLUMN_ROLL_ALIGNED, 0)
     flags |= np.where(roll_vertical, SingularState.ROLL_VERTICAL, 0)

@@ -36,7 +36,7 @@ from ..task import Task
 from ..trajectory import Trajectory
 from .aifp import initial_divisions_accurate, initial_divisions_rough, subdivide
 from .mfp import ResolvedMFP, resolve_mfp
-from .segment import SegmentJob, SegmentResult, plan_segment, roll_twins_only, several_solutions
+from .segment import SegmentJob, SegmentResult, locate_window, plan_segment, roll_twins_only, several_solutions
 from .table import FulcrumTable
 from .workspace import Choice, Chooser, SingularQuestion, choose_solution, nearest_solution
 
@@ -188,10 +188,10 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
                          g.kind, g.dp_m, np.deg2rad(task.effective_df_deg), g.window, g.max_fulcrums, total, run.src,
                          task.robot)
         res = plan_segment(job, run.ask)
-        if res.window is not None:
-            run.windows.append(res.window)
-            run.choices.append(Choice(job.where(*res.window.t_s), ["theta5_window"], [],
-                                      ("jump", "stay").index(res.window.chosen), res.window.by))
+        if res.window is not None:  # the question's place in the record of choices; its times below
+            run.choices.append(Choice("", ["theta5_window"], [], ("jump", "stay").index(res.window.chosen),
+                                      res.window.by))
+            window_choice = len(run.choices) - 1
         sm = res.samples
         for r, alts, flags in several_solutions(job, sm):  # degenerate states: choose in path order
             if task.robot.limits.roll_coupling and roll_twins_only(alts):  # the IRp-6's Θ'5 twins: continuity
@@ -200,6 +200,10 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
             sm.theta[r] = run.choose(alts, sm.theta[r - 1], f"{job.where(float(sm.t_s[r]))} (AFP)", flags)
         theta = _pick_mfp(run, b, sm.theta[-2])
         sm.theta[-1] = theta
+        if res.window is not None:  # one span for the event: where the final fulcrums wrap
+            window = locate_window(job, sm, res.window)
+            run.windows.append(window)
+            run.choices[window_choice] = replace(run.choices[window_choice], where=job.where(*window.t_s))
         sm.euler_rad[-1] = b.euler_rad  # the MFP as given (the samples continue it by whole turns)
         inner = np.arange(1, len(sm.f) - 1)
         parts.append(_rows(i, res, inner, True, min(i + 1, nseg - 1), float(total)))

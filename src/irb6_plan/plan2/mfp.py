@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..actuators import limit_violations
 from ..errors import ConstraintError, UnreachableError
 from ..kinematics import (
     Tool,
@@ -77,11 +78,19 @@ class ResolvedMFP:
         return self.pose @ back
 
 
-def _fmt_pose(T: np.ndarray) -> str:
-    e = np.rad2deg(matrix_to_euler_zyz(T[:3, :3]))
-    p = T[:3, 3]
+def _fmt_pose(T: np.ndarray, reference: np.ndarray | None = None) -> str:
+    """A pose for a message: position [m] and ZYZ angles [deg], the angles in the form nearest
+    to ``reference`` [rad] (the user's: each shifted by whole turns, or the twin (Φ + 180°, −Θ,
+    Ψ + 180°) where that is nearer), fixed-point."""
+    e = np.round(np.rad2deg(matrix_to_euler_zyz(T[:3, :3], reference=reference)), 4) + 0.0  # no "-0.0000"
+    p = np.round(T[:3, 3], 6) + 0.0
     return (f"position = [{p[0]:.6f}, {p[1]:.6f}, {p[2]:.6f}] m, "
             f"euler = [{e[0]:.4f}, {e[1]:.4f}, {e[2]:.4f}] deg")
+
+
+def _fmt_deg(theta_rad: np.ndarray) -> str:
+    """Link coordinates [rad] as fixed-point degrees, '[135.000, -54.650, ...]'."""
+    return "[" + ", ".join(f"{v:.3f}" for v in np.round(np.rad2deg(theta_rad), 3) + 0.0) + "]"
 
 
 def unique_rows(a: np.ndarray, tol: float = 1e-9) -> np.ndarray:
@@ -116,7 +125,7 @@ def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float
         raise ConstraintError(
             f"{where}: violates the constraint equation of the 5-DOF arm: residual {residual:.3e} m "
             f"> tolerance {constraint_tol_m:.3e} m; the nearest pose that satisfies it (Φ turned by "
-            f"{np.rad2deg(wrap_angle(projected[0] - e[0])):.6f} deg): {_fmt_pose(near)}",
+            f"{np.rad2deg(wrap_angle(projected[0] - e[0])):.6f} deg): {_fmt_pose(near, e)}",
             residual_m=residual, nearest=near, where=where,
         )
     turn = float(wrap_angle(projected[0] - e[0]))
@@ -125,7 +134,7 @@ def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float
         raise ConstraintError(
             f"{where}: satisfying the constraint equation within its tolerance turns Φ by "
             f"{np.rad2deg(turn):.6f} deg, more than DF = {np.rad2deg(df_rad):g} deg (residual {residual:.3e} m); "
-            f"the nearest pose that satisfies it is {np.rad2deg(angle):.6g} deg away: {_fmt_pose(near)}",
+            f"the nearest pose that satisfies it is {np.rad2deg(angle):.6g} deg away: {_fmt_pose(near, e)}",
             residual_m=residual, nearest=near, where=where,
         )
     Tp = pose_matrix(p, projected)
@@ -133,12 +142,14 @@ def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float
     if not ik.valid:
         near, near_theta = nearest_admissible_pose(Tp, tool, robot=robot)
         limits = "the joint limits" if robot.motor_limits is None else f"the {robot.name}'s joint and motor limits"
-        why = "out of reach" if not ik.reachable else f"outside {limits}"
+        why = "out of reach (no closed-form solution inside the working space)"
+        if ik.reachable:  # the working branch (azimuth, working elbow): its Θ'5 twin nearer the limits
+            broken = min((limit_violations(sol, robot=robot) for sol in ik.solutions[:2]), key=len)
+            why = f"outside {limits} (no closed-form solution inside the working space)" + (
+                f": {'; '.join(broken)}" if broken else "")
         raise UnreachableError(
-            f"{where}: {why} (no closed-form solution inside the working space); the nearest "
-            f"admissible pose: {_fmt_pose(near)} at link coordinates "
-            f"{np.array2string(np.rad2deg(near_theta), precision=3)} deg",
-            nearest=near, where=where,
+            f"{where}: {why}; the nearest admissible pose: {_fmt_pose(near, projected)} at link coordinates "
+            f"{_fmt_deg(near_theta)} deg", nearest=near, where=where,
         )
     alts = unique_rows(ik.solutions[ik.solutions_valid])
     return ResolvedMFP(number, p, f.time_s, projected, Tp, alts, residual,

@@ -9,7 +9,7 @@ the length fractions; only the new fulcrums are computed, so a refinement costs 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -25,8 +25,8 @@ from .aifp import probe_tube
 from .mfp import ResolvedMFP, pose_matrix
 from .workspace import SingularQuestion, nearest_solution
 
-__all__ = ["JUMP_RAD", "MAX_HALVINGS", "WINDOW_OPTIONS", "Samples", "SegmentJob", "SegmentResult", "plan_segment",
-           "several_solutions"]
+__all__ = ["JUMP_RAD", "MAX_HALVINGS", "WINDOW_OPTIONS", "Samples", "SegmentJob", "SegmentResult", "locate_window",
+           "plan_segment", "several_solutions"]
 
 MAX_HALVINGS = 30
 """How often an AFP interval may be halved (continuity, Euler steps, the tube) [count]."""
@@ -231,18 +231,51 @@ def _other_way(job: SegmentJob, travel) -> tuple[np.ndarray, AFPDivision, Sample
     return (*best, "")
 
 
+def _edge(job: SegmentJob, sm: Samples, k: int) -> tuple[float, float]:
+    """The edge of Θ'5's interval [deg] that the roll passes between samples k and k + 1 (the
+    upper where Θ'5 wraps downwards), at the tilt Θ'4 [deg] of sample k."""
+    t4 = float(sm.theta[k, 3])
+    lo, hi = job.robot.limits.theta5_bounds(t4)
+    up = sm.theta[k + 1, 4] < sm.theta[k, 4]
+    return float(np.rad2deg(hi if up else lo)), float(np.rad2deg(t4))
+
+
+def _paper_note(robot: Robot) -> str:
+    """' (the paper's behaviour)' for the paper's IRb-6, else nothing."""
+    return " (the paper's behaviour)" if robot is IRB6 else ""
+
+
+def locate_window(job: SegmentJob, sm: Samples, crossing: WindowCrossing) -> WindowCrossing:
+    """The window crossing placed on the segment's final samples (after the refinements and
+    the choices at degenerate states, which may move a jump by a fulcrum): a jump's times, Θ'5
+    on either side and the edge passed, between the fulcrums where Θ'5 wraps. A ``stay`` (no
+    wrap) is returned as it is."""
+    wraps = _window_crossings(sm)
+    if crossing.chosen != "jump" or not len(wraps):
+        return crossing
+    k = int(wraps[0])
+    edge, t4 = _edge(job, sm, k)
+    return replace(crossing, t_s=(float(sm.t_s[k]), float(sm.t_s[k + 1])),
+                   link5_jump_deg=(float(np.rad2deg(sm.theta[k, 4])), float(np.rad2deg(sm.theta[k + 1, 4]))),
+                   edge_deg=edge, theta4_deg=t4)
+
+
 def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[WindowCrossing, tuple]:
     """Announce the window crossing, offer jump / stay / stop, and apply the answer."""
     k = int(_window_crossings(sm)[0])
     t0, t1 = float(sm.t_s[k]), float(sm.t_s[k + 1])
     jump = (float(np.rad2deg(sm.theta[k, 4])), float(np.rad2deg(sm.theta[k + 1, 4])))
+    edge, t4 = _edge(job, sm, k)
+    side = "upper" if jump[1] < jump[0] else "lower"
+    edge_text = f"its {side} edge {edge:.3f} deg at Θ'4 = {round(t4, 3) + 0.0:.3f} deg"
     alt, alt_div, alt_sm, reason = _other_way(job, travel)
     stay_ok = alt_sm is not None
     where = job.where(t0, t1)
     stay_row = alt_sm.theta[np.searchsorted(alt_sm.f, sm.f[k + 1])] if stay_ok else np.full(5, np.nan)
     question = SingularQuestion(
         where, ["theta5_window"], np.stack([sm.theta[k + 1], stay_row, np.full(5, np.nan)]), sm.theta[k],
-        labels=(f"jump: Θ'5 {jump[0]:.3f} -> {jump[1]:.3f} deg, the roll motor turns a full circle",
+        labels=(f"jump: Θ'5 {jump[0]:.3f} -> {jump[1]:.3f} deg, the roll motor turns a full circle"
+                f"{_paper_note(job.robot)}",
                 "stay: roll the other way round, inside the window" + ("" if stay_ok else f" (impossible: {reason})"),
                 "stop"))
     answer, by = ask(question)
@@ -250,16 +283,17 @@ def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[Wind
         answer, by = {"jump": 0, "stay": 1, "error": 2}[job.window], f"policy {job.window}"
     chosen = WINDOW_OPTIONS[answer]
     if chosen == "stay" and not stay_ok:
-        raise SingularStateError(f"{where}: Θ'5 would cross its window's edge ({jump[0]:.3f} -> {jump[1]:.3f} deg) "
-                                 f"and generation.window = 'stay', but {reason}; choose 'jump'", where=where)
+        raise SingularStateError(f"{where}: Θ'5 would cross its window's edge ({edge_text}; {jump[0]:.3f} -> "
+                                 f"{jump[1]:.3f} deg) and generation.window = 'stay', but {reason}; choose 'jump'",
+                                 where=where)
     if chosen == "stop":
         who = "generation.window = 'error'" if by.startswith("policy") else f"the answer was 'stop' ({by})"
         raise SingularStateError(
-            f"{where}: Θ'5 would cross its window's edge ({jump[0]:.3f} -> {jump[1]:.3f} deg; the roll motor turns "
-            f"a full circle) and {who}; alternatives: 'jump' (the paper's behaviour)"
+            f"{where}: Θ'5 would cross its window's edge ({edge_text}; {jump[0]:.3f} -> {jump[1]:.3f} deg; the roll "
+            f"motor turns a full circle) and {who}; alternatives: 'jump'{_paper_note(job.robot)}"
             + (", 'stay' (roll the other way round)" if stay_ok else f" ('stay' is impossible: {reason})"),
             where=where, alternatives=question.alternatives[:2])
-    decision = WindowCrossing(job.index, (t0, t1), chosen, by, jump, stay_ok, reason)
+    decision = WindowCrossing(job.index, (t0, t1), chosen, by, jump, stay_ok, reason, edge, t4)
     if chosen == "stay":
         return decision, (alt, alt_div, alt_sm)
     return decision, (travel, div, sm)
