@@ -7,7 +7,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from irb6_plan import LIMITS, Tool, forward_kinematics
+from irb6_plan import LIMITS, Tool, forward_kinematics, params
+from irb6_plan.kinematics import IKResult, SingularState
+from irb6_plan.kinematics.constraint import ROTATION_TOL
 from irb6_plan.pinocchio_model import SIGMA_AGREEMENT, IRb6Pinocchio, jacobian_singularity, singular_values
 from irb6_plan.rotations import rotation_angle
 from irb6_plan.urdf import link_to_urdf
@@ -473,3 +475,178 @@ def test_chunked_aifp_stages_are_bit_identical(monkeypatch):
         for name in ("ideal_m", "euler_rad", "orientation_error_rad"):
             assert np.array_equal(getattr(tiny, name), getattr(big, name)), name
             assert np.array_equal(getattr(small, name), getattr(big, name)), name
+
+
+# ----------------------------------------------------------------- one pose: the path round two replaced
+
+
+def _old_single_pose_ik(T: np.ndarray, tool: Tool, limits: params.JointLimits, constraint_tol: float,
+                        limit_tol: float, robot: params.Robot = params.IRB6):
+    """The single-pose path before round two (issue 13), verbatim: IntFlag arithmetic, the
+    dataclass's __init__, a loop over the two Θ'1 branches."""
+    import math
+
+    (x0, y0, a0, o0), (x1, y1, a1, o1), (x2, y2, a2, o2), _ = T.tolist()
+    if not math.isfinite(x0 + y0 + a0 + o0 + x1 + y1 + a1 + o1 + x2 + y2 + a2 + o2 + sum(_)):
+        return None
+    two_pi, pi = 2.0 * math.pi, math.pi
+    sqrt = math.sqrt
+    lo, hi = limits.lower, limits.upper
+    lo_t = [v - limit_tol for v in lo]
+    hi_t = [v + limit_tol for v in hi]
+    l1, l2, l3, lam5 = robot.l1, robot.l2, robot.l3, robot.lambda5
+    coupling = limits.roll_coupling
+    k = lam5 + tool.lambda6
+    wx, wy, wz = o0 - k * a0, o1 - k * a1, o2 - k * a2
+    l6 = tool.l6
+    if l6 != 0.0:
+        wx, wy, wz = wx - l6 * x0, wy - l6 * x1, wz - l6 * x2
+    h = l1 - wz
+    rho2 = wx * wx + wy * wy
+    rho = sqrt(rho2)
+    if rho < 1e-12:  # Θ'1 from the roll axis (or 0 if it is vertical too)
+        ah = float(np.hypot(a0, a1))
+        c1, s1 = (a0 / ah, a1 / ah) if ah > 1e-12 else (1.0, 0.0)
+        rho = 0.0
+        rho2 = rho * rho
+    else:
+        inv = 1.0 / rho
+        c1, s1 = wx * inv, wy * inv
+    d2 = rho2 + h * h
+    inv_d = 1.0 / max(sqrt(d2), 1e-300)
+    cos_al = (d2 + (l2 * l2 - l3 * l3)) * (inv_d * (0.5 / l2))
+    reach = abs(cos_al) <= 1.0 + 1e-12
+    cos_al = min(1.0, max(-1.0, cos_al))
+    sin_al = sqrt(1.0 - cos_al * cos_al)
+    lower5 = lo5 = lo[4]
+    # Every atan2 argument first, then one np.arctan2 call: the same atan2 as the batched
+    # path (numpy's SIMD atan2 and libm's math.atan2 differ in the last bit now and then).
+    ys: list[float] = []
+    xs: list[float] = []
+    for flip in (False, True):
+        if flip:
+            c1, s1, rho = -c1, -s1, -rho
+        u = c1 * a0 + s1 * a1
+        inv_n = 1.0 / max(sqrt(u * u + a2 * a2), 1e-300)
+        ys += (s1, -a2, c1 * x1 - s1 * x0)
+        xs += (c1, u, (a2 * (c1 * x0 + s1 * x1) - u * x2) * inv_n)
+        cphi, sphi = rho * inv_d, h * inv_d
+        for sa in (sin_al, -sin_al):
+            c2 = cphi * cos_al + sphi * sa
+            s2 = sphi * cos_al - cphi * sa
+            ys += (s2, h - l2 * s2)
+            xs += (c2, rho - l2 * c2)
+    yx = np.array(ys + xs)
+    angles = np.arctan2(yx[:14], yx[14:]).tolist()
+    sols: list[float] = []
+    ok: list[bool] = []
+    for th1, th4, th5, th2, th3, th2b, th3b in (angles[:7], angles[7:]):
+        shift5 = 0.0
+        if coupling:  # Θ'5's window moves with Θ'4: its lower edge lo5 − c·Θ'4
+            shift5 = coupling * th4
+            lower5 = lo5 - shift5
+            if th5 < lower5:
+                th5 = th5 + two_pi
+            elif th5 >= lower5 + two_pi:
+                th5 = th5 - two_pi
+        elif lower5 > -pi and th5 < lower5:
+            th5 = th5 + two_pi
+        elif lower5 + two_pi <= pi and th5 >= lower5 + two_pi:
+            th5 = th5 - two_pi
+        alt5 = th5 + two_pi if th5 < lower5 + pi else th5 - two_pi
+        t5a, t5b = min(th5, alt5), max(th5, alt5)
+        ok14 = reach and lo_t[0] <= th1 <= hi_t[0] and lo_t[3] <= th4 <= hi_t[3]
+        ok5a, ok5b = lo_t[4] <= t5a + shift5 <= hi_t[4], lo_t[4] <= t5b + shift5 <= hi_t[4]
+        for t2, t3 in ((th2, th3), (th2b, th3b)):
+            ok123 = ok14 and lo_t[1] <= t2 <= hi_t[1] and lo_t[2] <= t3 <= hi_t[2]
+            sols += (th1, t2, t3, th4, t5a, th1, t2, t3, th4, t5b)
+            ok += (ok123 and ok5a, ok123 and ok5b)
+    residual = o0 * a1 - o1 * a0 + l6 * y2
+    # rotation_error(T), in plain floats: not a rigid transform -> no solution is valid
+    cx, cy, cz = a1 * x2 - a2 * x1, a2 * x0 - a0 * x2, a0 * x1 - a1 * x0
+    b0, b1, b2, b3 = _
+    rot_err = max(abs(x0 * x0 + x1 * x1 + x2 * x2 - 1.0), abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0),
+                  abs(x0 * a0 + x1 * a1 + x2 * a2), abs(y0 - cx), abs(y1 - cy), abs(y2 - cz),
+                  abs(b0), abs(b1), abs(b2), abs(b3 - 1.0))
+    if not rot_err <= ROTATION_TOL:
+        ok = (False,) * len(ok)
+    any_ok = True in ok
+    pick = ok.index(True) if any_ok else 0
+    theta = sols[5 * pick:5 * pick + 5]
+    # singular_states(theta), in plain floats
+    tol = 1e-6
+    t1, t2, t3, t4 = theta[1], theta[2], theta[3], theta[4]
+    c3 = math.cos(t3)
+    r = l2 * math.cos(t1) + l3 * math.cos(t2) + lam5 * c3
+    on_axis, roll_vertical = abs(r) < tol, abs(c3) < tol
+    lo4, hi4 = (lo[4] - coupling * t3, hi[4] - coupling * t3) if coupling else (lo[4], hi[4])
+    double = (t4 + two_pi <= hi4 + tol and t4 >= lo4 - tol) or (t4 - two_pi >= lo4 - tol and t4 <= hi4 + tol)
+    flags = ((SingularState.STRETCHED if abs(math.sin(t2 - t1)) < tol else 0)
+             | (SingularState.COLUMN_ROLL_ALIGNED if roll_vertical and on_axis else 0)
+             | (SingularState.ROLL_VERTICAL if roll_vertical else 0)
+             | (SingularState.FLANGE_ON_AXIS if on_axis else 0)
+             | (SingularState.THETA5_DOUBLE if double else 0))
+    return IKResult(
+        theta=np.array(theta),
+        valid=np.bool_(any_ok and abs(residual) <= constraint_tol),
+        residual_m=np.float64(residual),
+        reachable=np.bool_(reach),
+        solutions=np.array(sols).reshape(8, 5),
+        solutions_valid=np.array(ok),
+        states=np.array(flags, dtype=np.int64),
+        limits=limits,
+        pose=T,
+        tool=tool,
+        constraint_tol=constraint_tol,
+        rotation_error=np.float64(rot_err),
+        robot=robot,
+    )
+
+
+def _same_bits(a, b) -> bool:
+    """The same type, dtype, shape and bytes (NaN payloads and signed zeros included)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, (np.ndarray, np.generic)):
+        return a.dtype == b.dtype and np.shape(a) == np.shape(b) and a.tobytes() == b.tobytes()
+    return a is b or a == b
+
+
+def _huge_poses(rng, n: int) -> np.ndarray:
+    """Finite poses whose products overflow (inf, then NaN inside the formulas) and tiny ones."""
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3] = rng.normal(size=(n, 3, 4)) * 10.0 ** rng.uniform(-300, 300, (n, 3, 4)) * (rng.random((n, 3, 4)) < 0.3)
+    T[: n // 2, :3, :3] += np.eye(3)
+    return T
+
+
+@pytest.mark.parametrize("tool", [Tool(), Tool(0.05, 0.16), Tool(-0.12, 0.0)])
+def test_single_pose_ik_is_bit_identical_to_the_replaced_path(tool, rng):
+    """Round two's single-pose path (branches written out, int flags, no dataclass __init__)
+    against the one it replaced, every field to the last bit, on the IRb-6's limits, Θ'5
+    windows off ±π and wider than 360°, the IRp-6 (Θ'5's window coupled with Θ'4), and
+    finite poses whose arithmetic overflows."""
+    from dataclasses import fields, replace
+
+    from irb6_plan import inverse_kinematics
+    from irb6_plan.params import IRB6, IRP6P, JointLimits
+
+    narrow = JointLimits(LIMITS.lower[:4] + (-2.0,), LIMITS.upper[:4] + (3.5,))
+    wide5 = JointLimits(LIMITS.lower[:4] + (-4.0,), LIMITS.upper[:4] + (4.0,))
+    names = {f.name for f in fields(IKResult)}
+    cases = [(IRB6, IRB6.limits), (IRB6, narrow), (IRB6, wide5), (IRP6P, IRP6P.limits)]
+    seen_valid = seen_states = 0
+    for robot, limits in cases:
+        T = np.concatenate([_edge_poses(rng, 2000, tool, limits), _huge_poses(rng, 200)])
+        for Ti in T:
+            new = inverse_kinematics(Ti, tool, limits=limits, robot=robot)
+            ref = _old_single_pose_ik(Ti, tool, limits, 1e-9, 1e-9, robot)
+            if ref is None:  # an entry not finite, or a sum that overflows: the batched path
+                continue
+            assert set(vars(new)) == names
+            for name in names:
+                assert _same_bits(getattr(new, name), getattr(ref, name)), name
+            seen_valid += bool(new.valid)
+            seen_states += bool(new.states)
+        assert replace(new).robot is robot  # an ordinary dataclass instance
+    assert seen_valid > 1000 and seen_states > 500

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+import struct
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -245,28 +247,47 @@ def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits
     return th, bool(ok)
 
 
+# The scalar path's names, looked up once (module globals, not attribute chains).
+_isfinite, _sqrt, _cos, _sin = math.isfinite, math.sqrt, math.cos, math.sin
+_array, _arctan2, _float64, _int64 = np.array, np.arctan2, np.float64, np.int64
+_TRUE, _FALSE, _bool = np.True_, np.False_, np.bool_
+_frombuffer, _pack28 = np.frombuffer, struct.Struct("28d").pack  # 28 floats to an array: a third of np.array's time
+_PI, _TWO_PI = math.pi, 2.0 * math.pi
+_STRETCHED, _COLUMN_ROLL_ALIGNED, _ROLL_VERTICAL, _FLANGE_ON_AXIS, _THETA5_DOUBLE = (
+    int(SingularState.STRETCHED), int(SingularState.COLUMN_ROLL_ALIGNED), int(SingularState.ROLL_VERTICAL),
+    int(SingularState.FLANGE_ON_AXIS), int(SingularState.THETA5_DOUBLE))
+_IK_FIELDS = frozenset(f.name for f in fields(IKResult))
+
+
+def _ik_result(values: dict) -> IKResult:
+    """An :class:`IKResult` of ``values`` (every field by name), without the frozen
+    dataclass's ``__init__`` (one ``object.__setattr__`` a field: a third of a single pose's
+    time). IKResult has no ``__post_init__`` and no slots, so the instance is the same."""
+    res = object.__new__(IKResult)
+    res.__dict__.update(values)
+    return res
+
+
 def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits, constraint_tol: float,
                                limit_tol: float, robot: params.Robot = params.IRB6) -> IKResult | None:
     """:func:`inverse_kinematics` of one pose (4, 4) with ``math`` floats: every operation of
     the batched path (:func:`_wrist`, :func:`_azimuth`, :func:`_wrist_angles`, :func:`_arm`,
     :func:`singular_states`) in the same order, without numpy's per-call overhead; the same
     values (tests compare the two on many poses). None if an entry is not finite (the batched
-    path then raises its error)."""
-    import math
-
-    (x0, y0, a0, o0), (x1, y1, a1, o1), (x2, y2, a2, o2), _ = T.tolist()
-    if not math.isfinite(x0 + y0 + a0 + o0 + x1 + y1 + a1 + o1 + x2 + y2 + a2 + o2 + sum(_)):
+    path then raises its error). The eight branches are written out, the flags are plain
+    ints and the result is filled without the dataclass's ``__init__`` (tests compare this
+    with the loop it replaced, to the last bit)."""
+    (x0, y0, a0, o0), (x1, y1, a1, o1), (x2, y2, a2, o2), bottom = T.tolist()
+    if not _isfinite(x0 + y0 + a0 + o0 + x1 + y1 + a1 + o1 + x2 + y2 + a2 + o2 + sum(bottom)):
         return None
-    two_pi, pi = 2.0 * math.pi, math.pi
-    sqrt = math.sqrt
-    lo, hi = limits.lower, limits.upper
-    lo_t = [v - limit_tol for v in lo]
-    hi_t = [v + limit_tol for v in hi]
-    l1, l2, l3, lam5 = robot.l1, robot.l2, robot.l3, robot.lambda5
+    sqrt = _sqrt
+    lo0, lo1, lo2, lo3, lo5 = limits.lower
+    hi0, hi1, hi2, hi3, hi5 = limits.upper
     coupling = limits.roll_coupling
+    l1, l2, l3, lam5 = robot.l1, robot.l2, robot.l3, robot.lambda5
+    l6 = tool.l6
     k = lam5 + tool.lambda6
     wx, wy, wz = o0 - k * a0, o1 - k * a1, o2 - k * a2
-    l6 = tool.l6
     if l6 != 0.0:
         wx, wy, wz = wx - l6 * x0, wy - l6 * x1, wz - l6 * x2
     h = l1 - wz
@@ -286,28 +307,37 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
     reach = abs(cos_al) <= 1.0 + 1e-12
     cos_al = min(1.0, max(-1.0, cos_al))
     sin_al = sqrt(1.0 - cos_al * cos_al)
-    lower5 = lo5 = lo[4]
+    nsin_al = -sin_al
     # Every atan2 argument first, then one np.arctan2 call: the same atan2 as the batched
     # path (numpy's SIMD atan2 and libm's math.atan2 differ in the last bit now and then).
-    ys: list[float] = []
-    xs: list[float] = []
-    for flip in (False, True):
-        if flip:
-            c1, s1, rho = -c1, -s1, -rho
-        u = c1 * a0 + s1 * a1
-        inv_n = 1.0 / max(sqrt(u * u + a2 * a2), 1e-300)
-        ys += (s1, -a2, c1 * x1 - s1 * x0)
-        xs += (c1, u, (a2 * (c1 * x0 + s1 * x1) - u * x2) * inv_n)
-        cphi, sphi = rho * inv_d, h * inv_d
-        for sa in (sin_al, -sin_al):
-            c2 = cphi * cos_al + sphi * sa
-            s2 = sphi * cos_al - cphi * sa
-            ys += (s2, h - l2 * s2)
-            xs += (c2, rho - l2 * c2)
-    yx = np.array(ys + xs)
-    angles = np.arctan2(yx[:14], yx[14:]).tolist()
+    # Θ'1 = azimuth (c1, s1, ρ), then azimuth + π (−c1, −s1, −ρ); each: Θ'1, Θ'4, Θ'5, then
+    # Θ'2, Θ'3 of the working elbow (+ sin α) and of the other (− sin α).
+    u = c1 * a0 + s1 * a1
+    inv_n = 1.0 / max(sqrt(u * u + a2 * a2), 1e-300)
+    cphi, sphi = rho * inv_d, h * inv_d
+    c2a, s2a = cphi * cos_al + sphi * sin_al, sphi * cos_al - cphi * sin_al
+    c2b, s2b = cphi * cos_al + sphi * nsin_al, sphi * cos_al - cphi * nsin_al
+    fc1, fs1, frho = -c1, -s1, -rho
+    fu = fc1 * a0 + fs1 * a1
+    finv_n = 1.0 / max(sqrt(fu * fu + a2 * a2), 1e-300)
+    fcphi = frho * inv_d
+    fc2a, fs2a = fcphi * cos_al + sphi * sin_al, sphi * cos_al - fcphi * sin_al
+    fc2b, fs2b = fcphi * cos_al + sphi * nsin_al, sphi * cos_al - fcphi * nsin_al
+    yx = _frombuffer(_pack28(
+        s1, -a2, c1 * x1 - s1 * x0, s2a, h - l2 * s2a, s2b, h - l2 * s2b,
+        fs1, -a2, fc1 * x1 - fs1 * x0, fs2a, h - l2 * fs2a, fs2b, h - l2 * fs2b,
+        c1, u, (a2 * (c1 * x0 + s1 * x1) - u * x2) * inv_n, c2a, rho - l2 * c2a, c2b, rho - l2 * c2b,
+        fc1, fu, (a2 * (fc1 * x0 + fs1 * x1) - fu * x2) * finv_n, fc2a, frho - l2 * fc2a, fc2b, frho - l2 * fc2b,
+    ))
+    angles = _arctan2(yx[:14], yx[14:]).tolist()
+    lo_t0, lo_t1, lo_t2, lo_t3, lo_t5 = (lo0 - limit_tol, lo1 - limit_tol, lo2 - limit_tol, lo3 - limit_tol,
+                                         lo5 - limit_tol)
+    hi_t0, hi_t1, hi_t2, hi_t3, hi_t5 = (hi0 + limit_tol, hi1 + limit_tol, hi2 + limit_tol, hi3 + limit_tol,
+                                         hi5 + limit_tol)
+    two_pi = _TWO_PI
     sols: list[float] = []
     ok: list[bool] = []
+    lower5 = lo5
     for th1, th4, th5, th2, th3, th2b, th3b in (angles[:7], angles[7:]):
         shift5 = 0.0
         if coupling:  # Θ'5's window moves with Θ'4: its lower edge lo5 − c·Θ'4
@@ -317,58 +347,59 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
                 th5 = th5 + two_pi
             elif th5 >= lower5 + two_pi:
                 th5 = th5 - two_pi
-        elif lower5 > -pi and th5 < lower5:
+        elif lower5 > -_PI and th5 < lower5:
             th5 = th5 + two_pi
-        elif lower5 + two_pi <= pi and th5 >= lower5 + two_pi:
+        elif lower5 + two_pi <= _PI and th5 >= lower5 + two_pi:
             th5 = th5 - two_pi
-        alt5 = th5 + two_pi if th5 < lower5 + pi else th5 - two_pi
-        t5a, t5b = min(th5, alt5), max(th5, alt5)
-        ok14 = reach and lo_t[0] <= th1 <= hi_t[0] and lo_t[3] <= th4 <= hi_t[3]
-        ok5a, ok5b = lo_t[4] <= t5a + shift5 <= hi_t[4], lo_t[4] <= t5b + shift5 <= hi_t[4]
-        for t2, t3 in ((th2, th3), (th2b, th3b)):
-            ok123 = ok14 and lo_t[1] <= t2 <= hi_t[1] and lo_t[2] <= t3 <= hi_t[2]
-            sols += (th1, t2, t3, th4, t5a, th1, t2, t3, th4, t5b)
-            ok += (ok123 and ok5a, ok123 and ok5b)
+        alt5 = th5 + two_pi if th5 < lower5 + _PI else th5 - two_pi
+        t5a, t5b = (th5, alt5) if th5 <= alt5 else (alt5, th5)
+        ok14 = reach and lo_t0 <= th1 <= hi_t0 and lo_t3 <= th4 <= hi_t3
+        ok5a, ok5b = lo_t5 <= t5a + shift5 <= hi_t5, lo_t5 <= t5b + shift5 <= hi_t5
+        ok1 = ok14 and lo_t1 <= th2 <= hi_t1 and lo_t2 <= th3 <= hi_t2
+        ok2 = ok14 and lo_t1 <= th2b <= hi_t1 and lo_t2 <= th3b <= hi_t2
+        sols += (th1, th2, th3, th4, t5a, th1, th2, th3, th4, t5b,
+                 th1, th2b, th3b, th4, t5a, th1, th2b, th3b, th4, t5b)
+        ok += (ok1 and ok5a, ok1 and ok5b, ok2 and ok5a, ok2 and ok5b)
     residual = o0 * a1 - o1 * a0 + l6 * y2
     # rotation_error(T), in plain floats: not a rigid transform -> no solution is valid
     cx, cy, cz = a1 * x2 - a2 * x1, a2 * x0 - a0 * x2, a0 * x1 - a1 * x0
-    b0, b1, b2, b3 = _
+    b0, b1, b2, b3 = bottom
     rot_err = max(abs(x0 * x0 + x1 * x1 + x2 * x2 - 1.0), abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0),
                   abs(x0 * a0 + x1 * a1 + x2 * a2), abs(y0 - cx), abs(y1 - cy), abs(y2 - cz),
                   abs(b0), abs(b1), abs(b2), abs(b3 - 1.0))
     if not rot_err <= ROTATION_TOL:
-        ok = (False,) * len(ok)
+        ok = [False] * 8
     any_ok = True in ok
     pick = ok.index(True) if any_ok else 0
-    theta = sols[5 * pick:5 * pick + 5]
-    # singular_states(theta), in plain floats
+    # singular_states(theta), in plain floats (its flags as ints)
     tol = 1e-6
-    t1, t2, t3, t4 = theta[1], theta[2], theta[3], theta[4]
-    c3 = math.cos(t3)
-    r = l2 * math.cos(t1) + l3 * math.cos(t2) + lam5 * c3
+    _, t1, t2, t3, t4 = sols[5 * pick:5 * pick + 5]
+    c3 = _cos(t3)
+    r = l2 * _cos(t1) + l3 * _cos(t2) + lam5 * c3
     on_axis, roll_vertical = abs(r) < tol, abs(c3) < tol
-    lo4, hi4 = (lo[4] - coupling * t3, hi[4] - coupling * t3) if coupling else (lo[4], hi[4])
+    lo4, hi4 = (lo5 - coupling * t3, hi5 - coupling * t3) if coupling else (lo5, hi5)
     double = (t4 + two_pi <= hi4 + tol and t4 >= lo4 - tol) or (t4 - two_pi >= lo4 - tol and t4 <= hi4 + tol)
-    flags = ((SingularState.STRETCHED if abs(math.sin(t2 - t1)) < tol else 0)
-             | (SingularState.COLUMN_ROLL_ALIGNED if roll_vertical and on_axis else 0)
-             | (SingularState.ROLL_VERTICAL if roll_vertical else 0)
-             | (SingularState.FLANGE_ON_AXIS if on_axis else 0)
-             | (SingularState.THETA5_DOUBLE if double else 0))
-    return IKResult(
-        theta=np.array(theta),
-        valid=np.bool_(any_ok and abs(residual) <= constraint_tol),
-        residual_m=np.float64(residual),
-        reachable=np.bool_(reach),
-        solutions=np.array(sols).reshape(8, 5),
-        solutions_valid=np.array(ok),
-        states=np.array(flags, dtype=np.int64),
-        limits=limits,
-        pose=T,
-        tool=tool,
-        constraint_tol=constraint_tol,
-        rotation_error=np.float64(rot_err),
-        robot=robot,
-    )
+    flags = ((_STRETCHED if abs(_sin(t2 - t1)) < tol else 0)
+             | (_COLUMN_ROLL_ALIGNED if roll_vertical and on_axis else 0)
+             | (_ROLL_VERTICAL if roll_vertical else 0)
+             | (_FLANGE_ON_AXIS if on_axis else 0)
+             | (_THETA5_DOUBLE if double else 0))
+    solutions = _array(sols).reshape(8, 5)
+    return _ik_result({
+        "theta": solutions[pick].copy(),
+        "valid": _TRUE if any_ok and abs(residual) <= constraint_tol else _FALSE,
+        "residual_m": _float64(residual),
+        "reachable": _TRUE if reach else _FALSE,
+        "solutions": solutions,
+        "solutions_valid": _array(ok, dtype=_bool),
+        "states": _array(flags, dtype=_int64),
+        "limits": limits,
+        "pose": T,
+        "tool": tool,
+        "constraint_tol": constraint_tol,
+        "rotation_error": _float64(rot_err),
+        "robot": robot,
+    })
 
 
 def _columns(T: np.ndarray):
