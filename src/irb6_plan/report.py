@@ -64,14 +64,14 @@ def _corrections(task, arrays: dict) -> tuple[Correction, ...]:
     """Every corrected fulcrum, the largest correction first (1-based CSV fulcrum numbers)."""
     limits = task.robot.limits
     rows = np.flatnonzero(arrays["corrected"])
-    link = arrays["link_rad"]
+    link = arrays["link_rad"][rows]  # the corrected rows only: no (n, 5) temporaries
     lo = np.broadcast_to(limits.lower_array, link.shape).copy()
     hi = np.broadcast_to(limits.upper_array, link.shape).copy()
     lo[:, 4], hi[:, 4] = limits.theta5_bounds(link[:, 3])  # a coupled Θ'5: its interval at Θ'4
     at_limit = (np.abs(link - lo) < 1e-9) | (np.abs(link - hi) < 1e-9)
     out = [Correction(int(j + 1), str(arrays["kind"][j]), int(arrays["segment"][j]), _f(arrays["t_s"][j]),
                       _f(arrays["correction_m"][j]), _f(np.rad2deg(arrays["turned_rad"][j])),
-                      tuple(int(k) + 1 for k in np.flatnonzero(at_limit[j]))) for j in rows]
+                      tuple(int(k) + 1 for k in np.flatnonzero(at_limit[i]))) for i, j in enumerate(rows)]
     return tuple(sorted(out, key=lambda c: -c.moved_m))
 
 

@@ -215,6 +215,44 @@ class Feasibility:
         return dataclasses.asdict(self.record())
 
 
+FEASIBILITY_CHUNK = 16384
+"""Spans a block of :func:`feasibility`'s differences: its temporaries stay a few MB."""
+
+
+def _fold_argmax(best, x: np.ndarray, offset: int):
+    """``(x[j], j + offset)`` per column with j = np.argmax(x, axis=0), folded into ``best``
+    (the same of earlier rows) as one argmax over all rows would give: the first NaN, else
+    the first largest value."""
+    j = np.argmax(x, axis=0)
+    val = x[j, np.arange(x.shape[1])]
+    if best is None:
+        return val, j + offset
+    bval, bj = best
+    take = (val > bval) | (np.isnan(val) & ~np.isnan(bval))
+    return np.where(take, val, bval), np.where(take, j + offset, bj)
+
+
+def _span_peaks(t: np.ndarray, coords: np.ndarray, chunk: int):
+    """(peak |v| a column, its span) and (peak |a| a column, its fulcrum) of :func:`feasibility`,
+    ``chunk`` spans at a time: each block takes one fulcrum before it, so that the corner at its
+    first fulcrum sees the span before. The same arithmetic element by element as the whole
+    arrays: v_k = ΔΘ_k / Δt_k, a at fulcrum k = (v_k − v_(k−1)) / ((Δt_(k−1) + Δt_k)/2), and 0
+    at the first fulcrum (no corner); a two-fulcrum plan has no interior corner."""
+    spans = len(coords) - 1
+    best_v = best_a = None
+    for a in range(0, max(spans, 1), chunk):
+        b = min(a + chunk, spans)
+        lo = max(a - 1, 0)
+        dt = np.diff(t[lo:b + 1])
+        v = np.diff(coords[lo:b + 1], axis=0) / dt[:, None]  # spans lo .. b - 1
+        acc = np.diff(v, axis=0) / (0.5 * (dt[:-1] + dt[1:]))[:, None]  # fulcrums lo + 1 .. b - 1
+        if a == 0:
+            acc = np.vstack([np.zeros((1, coords.shape[1])), acc])  # row k is fulcrum k
+        best_v = _fold_argmax(best_v, np.abs(v[a - lo:]), a)
+        best_a = _fold_argmax(best_a, np.abs(acc), a)
+    return best_v, best_a
+
+
 def feasibility(traj, limits: MotionLimits | None = None) -> Feasibility:
     """Peak motor and link speeds and accelerations of a trajectory at its own times.
 
@@ -231,17 +269,8 @@ def feasibility(traj, limits: MotionLimits | None = None) -> Feasibility:
     t = np.asarray(traj.t_s, dtype=float)
     peaks, where = [], []
     for coords in (np.asarray(traj.actuator_rad), np.asarray(traj.link_rad)):
-        dt = np.diff(t)
-        v = np.diff(coords, axis=0) / dt[:, None]
-        # a[k] at fulcrum k + 1 (interior fulcrums only); a two-fulcrum plan has none.
-        a = np.diff(v, axis=0) / (0.5 * (dt[:-1] + dt[1:]))[:, None]
-        if len(a) == 0:
-            a = np.zeros((1, 5))
-        else:
-            a = np.vstack([np.zeros((1, 5)), a])  # row k is fulcrum k (the first has no corner)
-        for x in (np.abs(v), np.abs(a)):
-            j = np.argmax(x, axis=0)
-            peaks.append(x[j, np.arange(5)])
+        for peak, j in _span_peaks(t, coords, FEASIBILITY_CHUNK):
+            peaks.append(peak)
             where.append(j)
     order = [0, 1, 2, 3]  # motor v, motor a, link v, link a
     peak = np.array([peaks[k] for k in order])

@@ -314,20 +314,28 @@ def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dic
     s_lo = np.where(main.kind[m] == KIND_MFP, 0.0, main.s[m])
     s_hi = np.where(main.kind[m + 1] == KIND_MFP, 1.0, main.s[m + 1])
     ideal = np.empty((len(m), 3))
-    for k, sg in enumerate(task.segments):
-        sel = seg == k
-        if sel.any():
-            path = SegmentPath(sg.shape, mfps[k].position_m, mfps[k + 1].position_m)
-            ideal[sel] = nearest_points(path, batch.pose[sel, :3, 3], s_lo[sel], s_hi[sel])
+    # The AIFPs are in interval order, so each segment's are one run of rows: slices, not gathers.
+    if np.all(seg[1:] >= seg[:-1]):
+        b = np.searchsorted(seg, np.arange(len(task.segments) + 1))
+        runs = [slice(b[k], b[k + 1]) if b[k] < b[k + 1] else None for k in range(len(task.segments))]
+    else:  # not in segment order (a guard): the rows of each segment by mask
+        runs = [(seg == k) if (seg == k).any() else None for k in range(len(task.segments))]
+    for k, (sg, sel) in enumerate(zip(task.segments, runs, strict=True)):
+        if sel is None:
+            continue
+        path = SegmentPath(sg.shape, mfps[k].position_m, mfps[k + 1].position_m)
+        ideal[sel] = nearest_points(path, batch.pose[sel, :3, 3], s_lo[sel], s_hi[sel])
+    del s_lo, s_hi
     euler, ori_err = aifp_orientation(batch.pose, ref)
-    aifps = {
-        "kind": np.full(len(m), KIND_AIFP), "segment": seg,
-        "t_s": main.t_s[m] + f * (main.t_s[m + 1] - main.t_s[m]), "position_m": batch.pose[:, :3, 3].copy(),
-        "ideal_m": ideal, "euler_rad": euler, "link_rad": batch.link, "corrected": np.zeros(len(m), dtype=bool),
-        "turned_rad": np.zeros(len(m)), "orientation_error_rad": ori_err, "s": np.full(len(m), np.nan),
-        "key": main.key[m] + f}
+    del ref
+    aifps = {"segment": seg, "position_m": batch.pose[:, :3, 3].copy(), "ideal_m": ideal, "euler_rad": euler,
+             "link_rad": batch.link, "orientation_error_rad": ori_err}
     info = {"initial_N": batch.initial, "final_N": batch.divisions}
-    del batch, ref, euler, ori_err, ideal, seg  # their (K, 4, 4) poses and actuator rows are not needed for the merge
+    del batch, euler, ori_err, ideal, seg  # the (K, 4, 4) poses and actuator rows go before the other columns come
+    aifps.update({
+        "kind": np.full(len(m), KIND_AIFP), "t_s": main.t_s[m] + f * (main.t_s[m + 1] - main.t_s[m]),
+        "corrected": np.zeros(len(m), dtype=bool), "turned_rad": np.zeros(len(m)), "s": np.full(len(m), np.nan),
+        "key": main.key[m] + f})
     return merge_path_order(main, aifps), info
 
 
@@ -354,12 +362,15 @@ def aifp_orientation(pose: np.ndarray, ref: np.ndarray, chunk: int = AIFP_CHUNK)
 def nearest_points(path: SegmentPath, points: np.ndarray, s_lo: np.ndarray, s_hi: np.ndarray,
                    chunk: int = AIFP_CHUNK) -> np.ndarray:
     """``path.nearest_point(points, s_lo, s_hi)`` (K, 3) [m], ``chunk`` rows at a time: the
-    row-wise arithmetic is the same, the (K, 16, 3) polyline temporaries stay a few MB."""
+    row-wise arithmetic is the same, the (K, 16, 3) polyline temporaries stay a few MB.
+    ``points`` may be a strided view (the AIFPs' poses): each block is copied contiguous, as a
+    gather would give it, so that numpy takes the same loops."""
     out = np.empty((len(points), 3))
     step = max(1, int(chunk))
     for a in range(0, len(points), step):
         b = min(a + step, len(points))
-        out[a:b] = path.nearest_point(points[a:b], s_lo[a:b], s_hi[a:b])
+        out[a:b] = path.nearest_point(np.ascontiguousarray(points[a:b]), np.ascontiguousarray(s_lo[a:b]),
+                                      np.ascontiguousarray(s_hi[a:b]))
     return out
 
 
@@ -381,20 +392,22 @@ def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
     URDF against the fulcrum's external coordinates, and the smallest Jacobian singular value)."""
     n = len(table)
     aifp = table.kind == KIND_AIFP
-    path_d = np.linalg.norm(table.position_m - table.ideal_m, axis=-1)
+    robot = task.robot
+    path_d = _by_rows(np.empty(n), lambda p, q: np.linalg.norm(p - q, axis=-1), table.position_m, table.ideal_m)
     tube_d = np.zeros(n)
     arrays = {
         "kind": table.kind, "segment": table.segment, "t_s": table.t_s, "position_m": table.position_m,
         "euler_rad": table.euler_rad, "link_rad": table.link_rad,
-        "actuator_rad": to_actuators(table.link_rad, robot=task.robot),
+        "actuator_rad": _by_rows(np.empty((n, 5)), lambda t: to_actuators(t, robot=robot), table.link_rad),
         "corrected": table.corrected, "ideal_m": table.ideal_m,
         "correction_m": np.where(table.corrected, path_d, 0.0),
         "path_distance_m": path_d, "tube_distance_m": tube_d,
         "orientation_error_rad": table.orientation_error_rad, "turned_rad": table.turned_rad,
     }
     if aifp.any():
-        tube_d[aifp] = _chord_distance(table, aifp)
-    arrays["states"] = singular_states(table.link_rad, robot=task.robot)
+        _chord_distance_into(tube_d, table, aifp)
+    arrays["states"] = _by_rows(np.empty(n, dtype=np.int64), lambda t: singular_states(t, robot=robot),
+                                table.link_rad)
     if verify:
         from ..pinocchio_model import VERIFY_CHUNK, IRb6Pinocchio
 
@@ -414,15 +427,34 @@ def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
     return arrays
 
 
-def _chord_distance(table: FulcrumTable, aifp: np.ndarray) -> np.ndarray:
-    """Each AIFP's distance [m] from the chord between the MFP/AFP rows around it."""
+TABLE_CHUNK = 32768
+"""Rows a block of :func:`verify_table`'s row-wise functions (actuator coordinates, singular
+states, distances): their temporaries stay a few MB, whatever the fulcrum count."""
+
+
+def _by_rows(out: np.ndarray, fn, *arrays: np.ndarray, chunk: int | None = None) -> np.ndarray:
+    """``out[a:b] = fn(*(x[a:b] for x in arrays))`` block by block: ``fn`` acts row by row, so
+    the result is the whole arrays' to the last bit, with temporaries of a block's size."""
+    chunk = TABLE_CHUNK if chunk is None else chunk
+    for a in range(0, len(out), chunk):
+        b = min(a + chunk, len(out))
+        out[a:b] = fn(*(x[a:b] for x in arrays))
+    return out
+
+
+def _chord_distance_into(out: np.ndarray, table: FulcrumTable, aifp: np.ndarray, chunk: int | None = None) -> None:
+    """Each AIFP's distance [m] from the chord between the MFP/AFP rows around it, into
+    ``out[aifp]``, a block of AIFPs at a time."""
     from ..paths import distance_to_chord
 
+    chunk = TABLE_CHUNK if chunk is None else chunk
     main_rows = np.flatnonzero(~aifp)
     rows = np.flatnonzero(aifp)
-    after = main_rows[np.searchsorted(main_rows, rows)]
-    before = main_rows[np.searchsorted(main_rows, rows) - 1]
-    return distance_to_chord(table.position_m[rows], table.position_m[before], table.position_m[after])
+    pos = table.position_m
+    for a in range(0, len(rows), chunk):
+        r = rows[a:a + chunk]
+        k = np.searchsorted(main_rows, r)
+        out[r] = distance_to_chord(pos[r], pos[main_rows[k - 1]], pos[main_rows[k]])
 
 
 def _window_alternative(task: Task, run: _Run) -> WindowAlternative | WindowAlternativeRefused:
