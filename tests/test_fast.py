@@ -650,3 +650,116 @@ def test_single_pose_ik_is_bit_identical_to_the_replaced_path(tool, rng):
             seen_states += bool(new.states)
         assert replace(new).robot is robot  # an ordinary dataclass instance
     assert seen_valid > 1000 and seen_states > 500
+
+
+# ----------------------------------------------------------------- round two: bounded peak memory
+
+
+def _old_feasibility_peaks(t, coords_list):
+    """servo.feasibility's peaks before round two: whole-array differences (verbatim)."""
+    peaks, where = [], []
+    for coords in coords_list:
+        dt = np.diff(t)
+        v = np.diff(coords, axis=0) / dt[:, None]
+        a = np.diff(v, axis=0) / (0.5 * (dt[:-1] + dt[1:]))[:, None]
+        if len(a) == 0:
+            a = np.zeros((1, 5))
+        else:
+            a = np.vstack([np.zeros((1, 5)), a])
+        for x in (np.abs(v), np.abs(a)):
+            j = np.argmax(x, axis=0)
+            peaks.append(x[j, np.arange(5)])
+            where.append(j)
+    return np.array(peaks), np.array(where)
+
+
+def test_feasibility_in_blocks_is_bit_identical(monkeypatch, rng):
+    """Blocks of 1, 2, 17 spans and one block, against the whole-array code: on a plan, on
+    two and three fulcrums, on ties (the first largest wins), and on repeated times (inf and
+    NaN: the first NaN wins, as np.argmax says)."""
+    from types import SimpleNamespace
+
+    from irb6_plan import servo
+    from irb6_plan.bench import example_path
+    from irb6_plan.plan2 import plan
+    from irb6_plan.task import load_task
+
+    traj = plan(load_task(example_path("paper_example")), verify=False)
+    cases = [(traj.t_s, traj.actuator_rad, traj.link_rad)]
+    for n in (2, 3, 40):
+        t = np.cumsum(rng.uniform(0.001, 0.01, n))
+        cases.append((t, rng.normal(size=(n, 5)), np.round(rng.normal(size=(n, 5)), 1)))  # rounded: ties
+    t = np.cumsum(rng.uniform(0.001, 0.01, 60))
+    t[30] = t[29]  # a zero span: inf speeds, and NaN where the coordinate stays (0 / 0)
+    q = rng.normal(size=(60, 5))
+    q[30, 0] = q[29, 0]
+    cases.append((t, q, q.copy()))
+    for t, act, link in cases:
+        view = SimpleNamespace(task=traj.task, t_s=t, actuator_rad=act, link_rad=link)
+        with np.errstate(divide="ignore", invalid="ignore"):  # the repeated times
+            peak, idx = _old_feasibility_peaks(np.asarray(t, dtype=float), (act, link))
+            for chunk in (1, 2, 17, 10**9):
+                monkeypatch.setattr(servo, "FEASIBILITY_CHUNK", chunk)
+                f = servo.feasibility(view)
+                assert f.peak.tobytes() == peak.tobytes() and np.array_equal(f.index, idx + 1), (len(t), chunk)
+                assert f.index.dtype == (idx + 1).dtype and np.array_equal(f.t_s, np.asarray(t)[idx])
+    assert np.isnan(peak).any() and np.isinf(peak).any()  # the last case has NaN and inf peaks
+
+
+def _old_chord_distance(table, aifp):
+    from irb6_plan.paths import distance_to_chord
+
+    main_rows = np.flatnonzero(~aifp)
+    rows = np.flatnonzero(aifp)
+    after = main_rows[np.searchsorted(main_rows, rows)]
+    before = main_rows[np.searchsorted(main_rows, rows) - 1]
+    return distance_to_chord(table.position_m[rows], table.position_m[before], table.position_m[after])
+
+
+def _old_corrections_at_limit(task, arrays):
+    """report._corrections' joints at a limit before round two: the limit test on all rows."""
+    limits = task.robot.limits
+    rows = np.flatnonzero(arrays["corrected"])
+    link = arrays["link_rad"]
+    lo = np.broadcast_to(limits.lower_array, link.shape).copy()
+    hi = np.broadcast_to(limits.upper_array, link.shape).copy()
+    lo[:, 4], hi[:, 4] = limits.theta5_bounds(link[:, 3])
+    at_limit = (np.abs(link - lo) < 1e-9) | (np.abs(link - hi) < 1e-9)
+    return {int(j + 1): tuple(int(k) + 1 for k in np.flatnonzero(at_limit[j])) for j in rows}
+
+
+@pytest.mark.parametrize("name", ["spherical_accurate", "correction_free", "mixed_rough"])
+def test_trajectory_columns_in_blocks_are_bit_identical(monkeypatch, name):
+    """verify_table's row-wise columns (actuator coordinates, distances, singular states, the
+    AIFPs' chord distances) in blocks of 17 rows against the whole arrays; the corrections'
+    joints at a limit from the corrected rows against the test on every row."""
+    from irb6_plan.actuators import to_actuators
+    from irb6_plan.bench import example_path
+    from irb6_plan.kinematics import singular_states
+    from irb6_plan.plan2 import generate, plan
+    from irb6_plan.plan2.table import FulcrumTable
+    from irb6_plan.summary import KIND_AIFP
+    from irb6_plan.task import load_task
+
+    task = load_task(example_path(name))
+    tables = []
+    real_verify = generate.verify_table
+    monkeypatch.setattr(generate, "verify_table", lambda table, *a: tables.append(table) or real_verify(table, *a))
+    monkeypatch.setattr(generate, "TABLE_CHUNK", 17)
+    traj = plan(task, verify=False)
+    table: FulcrumTable = tables[0]
+    aifp = table.kind == KIND_AIFP
+    assert len(traj) > 3 * 17 and (aifp.sum() > 17 or name == "correction_free")
+    path_d = np.linalg.norm(table.position_m - table.ideal_m, axis=-1)
+    tube_d = np.zeros(len(table))
+    if aifp.any():
+        tube_d[aifp] = _old_chord_distance(table, aifp)
+    old = {"actuator_rad": to_actuators(table.link_rad, robot=task.robot), "path_distance_m": path_d,
+           "correction_m": np.where(table.corrected, path_d, 0.0), "tube_distance_m": tube_d,
+           "states": singular_states(table.link_rad, robot=task.robot)}
+    for k, v in old.items():
+        new = getattr(traj, k)
+        assert new.dtype == v.dtype and new.shape == v.shape and new.tobytes() == v.tobytes(), k
+    at_limit = _old_corrections_at_limit(task, vars(traj))
+    assert {c.index: c.joints_at_limit for c in traj.summary.corrections} == at_limit
+    assert (len(at_limit) > 100) == (name == "correction_free")

@@ -406,17 +406,65 @@ def bench_planner(quick: bool, repeat: int) -> dict:
     plan(task)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
+    stages = plan_memory_by_stage(task)
     return {
         "task": f"paper example, {task.generation.kind}", "fulcrums": n, "plan_s": t_plan,
         "csv_write_s": t_csv, "npz_write_s": t_npz, "csv_rows_per_s": n / t_csv,
         "plan_csv_fulcrums_per_s": n / (t_plan + t_csv), "plan_npz_fulcrums_per_s": n / (t_plan + t_npz),
         "peak_bytes_per_fulcrum": peak / n, "kept_bytes_per_fulcrum": kept / n,
+        "stage_peak_bytes_per_fulcrum": {k: v / n for k, v in stages.items()},
         "csv_text_s": csv_new, "replaced_csv_text_s": csv_old, "csv_byte_identical": bool(same_csv),
         "state_names_s": names_new, "replaced_state_names_s": names_old,
         "pinocchio_pass_s_per_fulcrum": pass_new / n, "replaced_pinocchio_pass_s_per_fulcrum": pass_old / n,
         "g17_s_per_value": _g17_cost(),
         "target_csv_fulcrums_per_s": 2e5, "target_npz_fulcrums_per_s": 1e6, "target_peak_bytes_per_fulcrum": 400,
     }
+
+
+PLAN_STAGES = ("resolve_mfps", "main_fulcrums", "check_corrections", "insert_aifps", "check_collisions",
+               "verify_table", "build_summary")
+"""The public stages of ``plan2.generate.plan`` whose peaks :func:`plan_memory_by_stage` reports
+(besides ``feasibility``, the summary's speed check, and the other window policy's plan)."""
+
+
+def plan_memory_by_stage(task) -> dict[str, int]:
+    """The ``tracemalloc`` peak [B] while each stage of one ``plan(task)`` runs (the memory
+    held when it starts included): the stages of :data:`PLAN_STAGES`, ``servo.feasibility``
+    and ``window_alternative`` (the nested plan of the other Θ'5 window policy, whose own
+    stages are not counted apart). The module attributes are wrapped for this run only."""
+    from . import servo
+    from .plan2 import generate, plan
+
+    peaks: dict[str, int] = {}
+    nested = [0]
+    targets = [(generate, name, name) for name in PLAN_STAGES]
+    targets += [(servo, "feasibility", "feasibility"), (generate, "plan", "window_alternative")]
+    saved = [(mod, name, getattr(mod, name)) for mod, name, _ in targets]
+
+    def wrapped(label, fn, is_plan):
+        def stage(*args, **kwargs):
+            outer = nested[0] == 0
+            if outer:
+                tracemalloc.reset_peak()
+            nested[0] += is_plan
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                nested[0] -= is_plan
+                if outer:
+                    peaks[label] = max(peaks.get(label, 0), tracemalloc.get_traced_memory()[1])
+        return stage
+
+    tracemalloc.start()
+    try:
+        for (mod, name, label), (_, _, fn) in zip(targets, saved, strict=True):
+            setattr(mod, name, wrapped(label, fn, name == "plan"))
+        plan(task)
+    finally:
+        for mod, name, fn in saved:
+            setattr(mod, name, fn)
+        tracemalloc.stop()
+    return peaks
 
 
 def _replaced_state_names(states) -> np.ndarray:
@@ -643,6 +691,8 @@ def format_issue13(res: dict) -> list[str]:
         f"| CPython '%.17g' in a bulk % | {pl['g17_s_per_value'] * 1e9:.0f} ns/value | | | |",
         f"| peak memory of plan() | {pl['peak_bytes_per_fulcrum']:.0f} B/fulcrum (the trajectory keeps "
         f"{pl['kept_bytes_per_fulcrum']:.0f}) | | | <= 400 |",
+        "| its peak by stage (B/fulcrum) | " + ", ".join(
+            f"{k} {v:.0f}" for k, v in pl["stage_peak_bytes_per_fulcrum"].items() if v >= 1) + " | | | |",
         f"| single pose, all eight branches | {sp['ik_all_branches_single_s'] * us:.1f} us | numpy path: "
         f"{sp['replaced_s'] * us:.0f} us | x{sp['speedup']:.1f} | <= 15 us |",
     ]
