@@ -649,6 +649,10 @@ def test_single_pose_ik_is_bit_identical_to_the_replaced_path(tool, rng):
             seen_valid += bool(new.valid)
             seen_states += bool(new.states)
         assert replace(new).robot is robot  # an ordinary dataclass instance
+        assert new.theta.flags.writeable and new.solutions.flags.writeable
+        before = new.solutions.copy()
+        new.theta[:] = -7.0  # Θ' and the solutions share one buffer, not one region
+        assert new.solutions.tobytes() == before.tobytes()
     assert seen_valid > 1000 and seen_states > 500
 
 

@@ -251,7 +251,8 @@ def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits
 _isfinite, _sqrt, _cos, _sin = math.isfinite, math.sqrt, math.cos, math.sin
 _array, _arctan2, _float64, _int64 = np.array, np.arctan2, np.float64, np.int64
 _TRUE, _FALSE, _bool = np.True_, np.False_, np.bool_
-_frombuffer, _pack28 = np.frombuffer, struct.Struct("28d").pack  # 28 floats to an array: a third of np.array's time
+# floats to an array through struct: a third of np.array's time on a list of Python floats
+_frombuffer, _pack28, _pack45 = np.frombuffer, struct.Struct("28d").pack, struct.Struct("45d").pack
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
 _STRETCHED, _COLUMN_ROLL_ALIGNED, _ROLL_VERTICAL, _FLANGE_ON_AXIS, _THETA5_DOUBLE = (
     int(SingularState.STRETCHED), int(SingularState.COLUMN_ROLL_ALIGNED), int(SingularState.ROLL_VERTICAL),
@@ -373,7 +374,8 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
     pick = ok.index(True) if any_ok else 0
     # singular_states(theta), in plain floats (its flags as ints)
     tol = 1e-6
-    _, t1, t2, t3, t4 = sols[5 * pick:5 * pick + 5]
+    theta = sols[5 * pick:5 * pick + 5]
+    _, t1, t2, t3, t4 = theta
     c3 = _cos(t3)
     r = l2 * _cos(t1) + l3 * _cos(t2) + lam5 * c3
     on_axis, roll_vertical = abs(r) < tol, abs(c3) < tol
@@ -384,13 +386,14 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
              | (_ROLL_VERTICAL if roll_vertical else 0)
              | (_FLANGE_ON_AXIS if on_axis else 0)
              | (_THETA5_DOUBLE if double else 0))
-    solutions = _array(sols).reshape(8, 5)
+    # the solutions and Θ' as two views of one writable buffer (one copy of the floats)
+    buf = _frombuffer(bytearray(_pack45(*sols, *theta)))
     return _ik_result({
-        "theta": solutions[pick].copy(),
+        "theta": buf[40:],
         "valid": _TRUE if any_ok and abs(residual) <= constraint_tol else _FALSE,
         "residual_m": _float64(residual),
         "reachable": _TRUE if reach else _FALSE,
-        "solutions": solutions,
+        "solutions": buf[:40].reshape(8, 5),
         "solutions_valid": _array(ok, dtype=_bool),
         "states": _array(flags, dtype=_int64),
         "limits": limits,
