@@ -527,7 +527,15 @@ def bench_single_pose(k: int) -> dict:
         ok = []
         lm = _per_call(lambda: ok.append(robot.ik_LM(T[next(i) % 64], end="flange", tool=offset).success), 200, 3)
         ik = _per_call(lambda: robot.ikine_LM(T[next(i) % 64], end="flange", tool=offset), 20, 3)
-        out["peers"]["rtb_ik_LM"] = {"s": lm, "ratio_to_ours": lm / ours, "success_rate": float(np.mean(ok))}
+        rounds = []  # interleaved rounds: the load of a shared machine hits both alike
+        for _ in range(15):
+            a = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), 300, 1)
+            b = _per_call(lambda: robot.ik_LM(T[next(i) % 64], end="flange", tool=offset), 30, 1)
+            rounds.append((a, b))
+        out["peers"]["rtb_ik_LM"] = {"s": lm, "ratio_to_ours": lm / ours, "success_rate": float(np.mean(ok)),
+                                     "interleaved_ours_s": float(np.median([a for a, _ in rounds])),
+                                     "interleaved_s": float(np.median([b for _, b in rounds])),
+                                     "interleaved_ratio": float(np.median([b / a for a, b in rounds]))}
         out["peers"]["rtb_ikine_LM"] = {"s": ik, "ratio_to_ours": ik / ours}
     except Exception as exc:  # an optional peer: absent, or failing on this URDF
         out["peers"]["rtb_ik_LM"] = _skipped("roboticstoolbox-python", exc)
@@ -702,6 +710,10 @@ def format_issue13(res: dict) -> list[str]:
             cell, ratio = _peer_cell(sp["peers"][name], sp["ik_all_branches_single_s"])
             rows.append(f"| single pose vs {label} | {sp['ik_all_branches_single_s'] * us:.1f} us | {cell} | {ratio} | "
                         f"{'>= x8' if name == 'rtb_ik_LM' else ''} |")
+            peer = sp["peers"][name]
+            if "interleaved_ratio" in peer:
+                rows.append(f"| the same, interleaved rounds (medians) | {peer['interleaved_ours_s'] * us:.1f} us | "
+                            f"{peer['interleaved_s'] * us:.0f} us | x{peer['interleaved_ratio']:.1f} | >= x8 |")
     if "skipped" in c:
         ours_ik = res["kinematics"]["ik_batch_poses_per_s"]
         rows.append(f"| batched IK vs a compiled (numba) kernel | {ours_ik:.3g} poses/s "
