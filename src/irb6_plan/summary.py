@@ -11,6 +11,17 @@ key ``fulcrum[i]``); lengths are [m], angles [deg] (the summary is a file's view
 :func:`summary_from_json` reads such a dict back into the records (:meth:`Trajectory.read`):
 every field round-trips; a non-finite float reads back as NaN, except where a field may be
 None (``max_tube_distance_m`` of a free plan, say), where JSON's null reads back as None.
+
+Files carry the version of this format (:data:`FORMAT_VERSION`, the metadata's
+``format_version``; files of release 0.2.0 and before have none, version 0). A summary of
+this version is read strictly: a key too many or too few is damage and an error. An older or
+newer one is read loosely, so that every file irb6-plan wrote stays readable:
+
+- a missing key takes the record field's default where it has one, else: None where the field
+  may be None, NaN for a float, ``()`` for a list, a record read loosely from ``{}`` for a
+  record, ``RobotCheck(model=robot)`` for ``robot`` (:func:`summary_from_json`'s argument;
+  files before the key had it only in their task), and None for a missing str, int or bool;
+- an unknown key (a newer version's) is ignored: it is not kept in the record.
 """
 
 from __future__ import annotations
@@ -56,9 +67,14 @@ __all__ = [
     "WindowCrossing",
     "WindowJump",
     "WorstPeak",
+    "FORMAT_VERSION",
     "record_from_json",
     "summary_from_json",
 ]
+
+FORMAT_VERSION = 1
+"""The version of the trajectory files' metadata and summary (``format_version``, written since
+release 0.3.0; absent, version 0, in the files of release 0.2.0 and before)."""
 
 KIND_MFP, KIND_AFP, KIND_AIFP = "MFP", "AFP", "AIFP"
 """The fulcrum kinds, as the CSV's ``kind`` column and :class:`Counts` name them."""
@@ -502,48 +518,75 @@ class SetpointSummary:
 # ----------------------------------------------------------------------------- reading back
 
 
-def summary_from_json(data: dict) -> Summary:
-    """A :class:`Summary` from the dict its JSON parses to (see the module docstring)."""
-    return record_from_json(Summary, data)
+def summary_from_json(data: dict, *, loose: bool = False, robot: str = "irb6") -> Summary:
+    """A :class:`Summary` from the dict its JSON parses to: strictly (``loose`` false, a file of
+    :data:`FORMAT_VERSION`) or loosely (an older or newer file; ``robot`` names the arm a
+    summary without a ``robot`` key was planned for). See the module docstring."""
+    if loose and isinstance(data, dict) and "robot" not in data:
+        data = {**data, "robot": {"model": robot}}
+    return record_from_json(Summary, data, loose=loose)
 
 
-def record_from_json(cls, data: dict):
+def record_from_json(cls, data: dict, *, loose: bool = False):
     """The record ``cls`` (any of this module's) from the dict its JSON parses to: each field
     read as its annotation says (records within records, tuples, None where allowed; NaN for
-    a null float); a key too many or too few is an error (KeyError, TypeError)."""
+    a null float). Strictly, a key too many or too few is an error (KeyError); ``loose``, a
+    missing key takes its default and an unknown key is ignored (see the module docstring)."""
     if not isinstance(data, dict):
         raise TypeError(f"{cls.__name__}: expected an object, got {type(data).__name__}")
     hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls) if f.init]
+    fields = [f for f in dataclasses.fields(cls) if f.init]
     extra = set(data) - {f.name for f in dataclasses.fields(cls)}
-    if extra:
+    if extra and not loose:
         raise KeyError(f"{cls.__name__}: unknown key {sorted(extra)[0]!r}")
-    return cls(**{n: _value(hints[n], data[n]) for n in names})
+    values = {}
+    for f in fields:
+        if f.name in data:
+            values[f.name] = _value(hints[f.name], data[f.name], loose)
+        elif not loose:
+            raise KeyError(f"{cls.__name__}: missing key {f.name!r}")
+        elif f.default is not dataclasses.MISSING:
+            values[f.name] = f.default
+        else:
+            values[f.name] = _missing(hints[f.name])
+    return cls(**values)
 
 
-def _value(tp, v):
+def _missing(tp):
+    """The value of a key an older file lacks, read loosely (see the module docstring)."""
+    if isinstance(tp, types.UnionType) or typing.get_origin(tp) is typing.Union:
+        options = [a for a in typing.get_args(tp) if a is not type(None)]
+        if len(options) < len(typing.get_args(tp)):
+            return None
+        records = [a for a in options if dataclasses.is_dataclass(a)]
+        return record_from_json(records[0], {}, loose=True) if records else None
+    if dataclasses.is_dataclass(tp):
+        return record_from_json(tp, {}, loose=True)
+    if typing.get_origin(tp) is tuple:
+        args = typing.get_args(tp)
+        return () if len(args) == 2 and args[1] is Ellipsis else None
+    return math.nan if tp is float else None
+
+
+def _value(tp, v, loose: bool = False):
     """``v`` (parsed JSON) as the annotated type ``tp``."""
     if isinstance(tp, types.UnionType) or typing.get_origin(tp) is typing.Union:
         options = [a for a in typing.get_args(tp) if a is not type(None)]
         if v is None and len(options) < len(typing.get_args(tp)):
             return None
         records = [a for a in options if dataclasses.is_dataclass(a)]
-        if records:  # the record whose fields are the keys (WindowJump before SingularEvent, ...)
-            keys = set(v) if isinstance(v, dict) else set()
-            for a in sorted(records, key=lambda a: -len(dataclasses.fields(a))):
-                if keys == {f.name for f in dataclasses.fields(a)} and _discriminates(a, v):
-                    return record_from_json(a, v)
-            raise KeyError(f"no record of {', '.join(a.__name__ for a in records)} has the keys {sorted(keys)}")
-        return _value(options[0], v)
+        if records:
+            return _union_record(records, v, loose)
+        return _value(options[0], v, loose)
     if dataclasses.is_dataclass(tp):
-        return record_from_json(tp, v)
+        return record_from_json(tp, v, loose=loose)
     if typing.get_origin(tp) is tuple:
         args = typing.get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_value(args[0], x) for x in v)
+            return tuple(_value(args[0], x, loose) for x in v)
         if len(args) != len(v):
             raise ValueError(f"expected {len(args)} values, got {len(v)}")
-        return tuple(_value(a, x) for a, x in zip(args, v, strict=True))
+        return tuple(_value(a, x, loose) for a, x in zip(args, v, strict=True))
     if tp is float:
         if v is None:
             return math.nan
@@ -557,6 +600,23 @@ def _value(tp, v):
     raise TypeError(f"cannot read a {tp!r}")  # pragma: no cover - every field's type is above
 
 
+def _union_record(records, v, loose: bool):
+    """The record of a union whose fields are the keys (WindowJump before SingularEvent, ...);
+    loosely, the one sharing the most keys with ``v`` (the fewest missing on a tie)."""
+    keys = set(v) if isinstance(v, dict) else set()
+    fitting = [a for a in records if _discriminates(a, v if isinstance(v, dict) else {})]
+    for a in sorted(fitting, key=lambda a: -len(dataclasses.fields(a))):
+        if keys == {f.name for f in dataclasses.fields(a)}:
+            return record_from_json(a, v, loose=loose)
+    if loose and fitting:
+        def fit(a):
+            names = {f.name for f in dataclasses.fields(a)}
+            return (len(keys & names), -len(names - keys))
+        return record_from_json(max(fitting, key=fit), v, loose=True)
+    raise KeyError(f"no record of {', '.join(a.__name__ for a in records)} has the keys {sorted(keys)}")
+
+
 def _discriminates(cls, v: dict) -> bool:
-    """A record with a constant field (``planned``) takes only data that has its value."""
-    return all(v.get(f.name) == f.default for f in dataclasses.fields(cls) if not f.init)
+    """A record with a constant field (``planned``) takes only data that has its value
+    (loosely, data without the key too)."""
+    return all(v.get(f.name, f.default) == f.default for f in dataclasses.fields(cls) if not f.init)

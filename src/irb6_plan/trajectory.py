@@ -34,7 +34,7 @@ from .report import (
     format_summary,
     format_window,
 )
-from .summary import KIND_AFP, KIND_AIFP, KIND_MFP, Summary
+from .summary import FORMAT_VERSION, KIND_AFP, KIND_AIFP, KIND_MFP, Summary
 from .task import Task
 from .trajectory_io import (
     OutputError,
@@ -145,14 +145,15 @@ class Trajectory:
                 f"t = {span}; {int(np.sum(self.corrected))} corrected)")
 
     def meta(self) -> dict:
-        """What a reader needs besides the rows: the task (as TOML text, and its source), DP [m],
+        """What a reader needs besides the rows: the format's version
+        (:data:`irb6_plan.summary.FORMAT_VERSION`), the task (as TOML text, and its source), DP [m],
         DF [deg] as planned, the tool [m] and the summary (``dataclasses.asdict`` of the record,
         non-finite floats as null). CSV files carry it in a sidecar ``OUT.csv.meta.json``; JSON
         and NPZ files inside."""
         from .task import task_to_toml
 
         t = self.task
-        return {"format": "irb6_plan trajectory", "task_source": t.source, "task_toml": task_to_toml(t),
+        return {"format": "irb6_plan trajectory", "format_version": FORMAT_VERSION, "task_source": t.source, "task_toml": task_to_toml(t),
                 "DP_m": t.generation.dp_m, "DF_deg": t.effective_df_deg,
                 "tool": {"l6_m": t.tool.l6, "lambda6_m": t.tool.lambda6},
                 "summary": json_ready(asdict(self.summary))}

@@ -153,11 +153,13 @@ def read_trajectory(path: str | Path):
     """A :class:`~irb6_plan.trajectory.Trajectory` written by its ``write`` (CSV with its
     sidecar, JSON or NPZ): the same arrays (to the last bit of the files' %.17g degrees), the
     task (from its TOML text, with its source) and the :class:`~irb6_plan.summary.Summary`
-    (:func:`~irb6_plan.summary.summary_from_json`). Anything else is a PlanError saying why."""
+    (:func:`~irb6_plan.summary.summary_from_json`: strictly for a file of this format version,
+    loosely for an older one, release 0.2.0's say, or a newer one). Anything else is a
+    PlanError saying why."""
     import tomllib
 
     from .kinematics import SingularState
-    from .summary import summary_from_json
+    from .summary import FORMAT_VERSION, summary_from_json
     from .task import parse_task
     from .trajectory import Trajectory
 
@@ -178,8 +180,11 @@ def read_trajectory(path: str | Path):
                 meta = dict(json.loads(str(z["meta_json"])), summary=json.loads(str(z["summary_json"])))
         else:
             raise PlanError(f"{p}: unknown trajectory format {suffix!r}; use .csv, .json or .npz")
-        task = parse_task(tomllib.loads(meta["task_toml"]), meta["task_source"])
-        summary = summary_from_json(meta["summary"])
+        task = parse_task(tomllib.loads(meta["task_toml"]), meta.get("task_source", str(p)))
+        # this version's summary strictly (a key too many or too few is damage); an older or a
+        # newer one loosely (irb6_plan.summary: missing keys defaulted, unknown ones ignored)
+        summary = summary_from_json(meta["summary"], loose=meta.get("format_version", 0) != FORMAT_VERSION,
+                                    robot=task.robot.name)
         rad = np.deg2rad
 
         def stack(names):
