@@ -153,6 +153,8 @@ class TaskError(PlanError):
         self.file = file
         self.key = key
         self.value = value
+        self.reason = message
+        """The message without the file, the key and the value (to name them anew)."""
         where = f"{escape(file, 4096)}: " if file else ""
         keypart = f"key '{escape(key)}'" if key else ""
         valpart = f" = {show_value(value)}" if value is not None else ""

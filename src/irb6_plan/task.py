@@ -101,6 +101,7 @@ class DefinedOrientation:
     defined: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
+        _vector("orientation.euler", self.euler_deg, EULER_LIMIT_DEG, _EULER_UNIT)
         _one_of("orientation.frame", self.frame, FRAMES)
         if self.phi_auto and self.frame != "cartesian":
             raise TaskError('Φ = "auto" is for Euler angles in the cartesian frame', key="orientation.euler",
@@ -115,9 +116,41 @@ class NondefinedOrientation:
     psi_deg: float
     defined: ClassVar[bool] = False
 
+    def __post_init__(self) -> None:
+        _finite("orientation.psi", self.psi_deg, EULER_LIMIT_DEG, _EULER_UNIT)
+
 
 Orientation = DefinedOrientation | NondefinedOrientation
 """An MFP's orientation: one of the two records (``isinstance`` tells which; so does ``.defined``)."""
+
+
+def _finite(key: str, value, limit: float | None = None, unit: str = "") -> float:
+    """A number field checked as the file's reader does: a number, finite, within ±limit."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TaskError("must be a number", key=key, value=value)
+    if not math.isfinite(value):
+        raise TaskError("must be finite", key=key, value=value)
+    if limit is not None and abs(value) > limit:
+        raise TaskError(f"must be within ±{limit:g}{unit}", key=key, value=value)
+    return value
+
+
+def _at_least_zero(key: str, value, limit: float | None = None) -> None:
+    if _finite(key, value, limit) < 0:
+        raise TaskError("must be >= 0", key=key, value=value)
+
+
+def _vector(key: str, value, limit: float | None = None, unit: str = "", *, positive: bool = False) -> None:
+    """A 3-vector field: a tuple of three finite numbers (each > 0 if ``positive``)."""
+    if not isinstance(value, tuple) or len(value) != 3:
+        raise TaskError("must be a list of 3 numbers", key=key, value=list(value) if isinstance(value, list) else value)
+    for i, x in enumerate(value):
+        _finite(f"{key}[{i}]", x, limit, unit)
+        if positive and not x > 0:
+            raise TaskError("must be > 0", key=f"{key}[{i}]", value=x)
+
+
+_EULER_UNIT = " deg (beyond it floats cannot resolve the angle to the precision the tube needs)"
 
 
 def _one_of(key: str, value, options) -> None:
@@ -126,9 +159,14 @@ def _one_of(key: str, value, options) -> None:
         raise TaskError(f"must be one of {', '.join(repr(o) for o in options)}", key=key, value=value)
 
 
-def _positive(key: str, value) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise TaskError("must be a finite number > 0", key=key, value=value)
+def _positive(key: str, value, *, limit: float | None = None, upper: float | None = None) -> None:
+    """A field that must be a finite number > 0 (within ±limit, at most upper)."""
+    if not _finite(key, value) > 0:
+        raise TaskError("must be > 0", key=key, value=value)
+    if limit is not None and value > limit:
+        raise TaskError(f"must be within ±{limit:g}", key=key, value=value)
+    if upper is not None and value > upper:
+        raise TaskError(f"must be <= {upper:g}", key=key, value=value)
 
 
 @dataclass(frozen=True)
@@ -138,6 +176,13 @@ class MainFulcrum:
     position_m: tuple[float, float, float]
     time_s: float
     orientation: DefinedOrientation | NondefinedOrientation
+
+    def __post_init__(self) -> None:
+        _vector("fulcrum.position", self.position_m, LENGTH_LIMIT_M, " m")
+        _at_least_zero("fulcrum.T", self.time_s)
+        if not isinstance(self.orientation, (DefinedOrientation, NondefinedOrientation)):
+            raise TaskError("must be a DefinedOrientation or a NondefinedOrientation", key="fulcrum.orientation",
+                            value=self.orientation)
 
 
 @dataclass(frozen=True)
@@ -187,12 +232,27 @@ class Generation:
         _one_of("generation.kind", self.kind, GENERATION_KINDS)
         _one_of("generation.singular", self.singular, SINGULAR_POLICIES)
         _one_of("generation.window", self.window, WINDOW_POLICIES)
-        _positive("generation.DP", self.dp_m)
-        _positive("generation.DF", self.df_deg)
+        _positive("generation.DP", self.dp_m, limit=LENGTH_LIMIT_M)
+        _positive("generation.DF", self.df_deg, upper=360.0)
         if self.kind != "free" and self.dfw_deg is None:
             raise TaskError(f"missing: {self.kind} generation needs DFW [deg]", key="generation.DFW")
         if self.dfw_deg is not None:
-            _positive("generation.DFW", self.dfw_deg)
+            _positive("generation.DFW", self.dfw_deg, upper=360.0)
+        m = self.max_fulcrums
+        if isinstance(m, bool) or not isinstance(m, int) or not 2 <= m <= MAX_FULCRUMS_LIMIT:
+            raise TaskError(f"must be an integer from 2 to {MAX_FULCRUMS_LIMIT:.0e}", key="generation.max_fulcrums",
+                            value=m)
+        if self.constraint_tol_m is not None:
+            _positive("generation.constraint_tol", self.constraint_tol_m, limit=LENGTH_LIMIT_M)
+        if self.max_correction_m is not None:
+            _at_least_zero("generation.max_correction", self.max_correction_m)
+        c = self.choices
+        if not isinstance(c, tuple) or any(isinstance(x, bool) or not isinstance(x, int) or not 0 <= x < 100
+                                           for x in c):
+            raise TaskError("must be a list of alternative numbers (integers 0..99), one per singular-state "
+                            "question in the order they are asked", key="generation.choices",
+                            value=list(c) if isinstance(c, tuple) else c)
+        _at_least_zero("generation.clearance", self.clearance_m)
 
     @property
     def effective_constraint_tol_m(self) -> float:
@@ -209,6 +269,10 @@ class WorkpieceFrame:
     position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
+    def __post_init__(self) -> None:
+        _vector("frame.position", self.position_m)
+        _vector("frame.rpy_deg", self.rpy_deg)
+
 
 @dataclass(frozen=True)
 class Obstacle:
@@ -216,7 +280,9 @@ class Obstacle:
     (``radius_m``) or a ``cylinder`` (``radius_m``, ``length_m`` along its own z axis), centred
     at ``position_m`` [m] and turned by ``rpy_deg`` [deg] (URDF's roll, pitch, yaw), in the base
     frame (``attached = "base"``) or in the workpiece frame (``"workpiece"``: it moves with
-    the workpiece, in the placement study too)."""
+    the workpiece, in the placement study too). ``name`` "" (the default) is the obstacle's
+    place in its task, ``obstacle[i]``, as the file's reader names an unnamed one (the
+    :class:`Task` gives it)."""
 
     shape: ObstacleShape
     position_m: tuple[float, float, float]
@@ -226,6 +292,26 @@ class Obstacle:
     length_m: float | None = None
     name: str = ""
     attached: ObstacleAttachment = "base"
+
+    def __post_init__(self) -> None:
+        _one_of("obstacle.shape", self.shape, OBSTACLE_SHAPES)
+        _vector("obstacle.position", self.position_m)
+        _vector("obstacle.rpy_deg", self.rpy_deg)
+        if self.shape == "box":
+            if self.size_m is None:
+                raise TaskError("missing required key", key="obstacle.size")
+            _vector("obstacle.size", self.size_m, positive=True)
+        else:
+            if self.radius_m is None:
+                raise TaskError("missing required key", key="obstacle.radius")
+            _positive("obstacle.radius", self.radius_m)
+            if self.shape == "cylinder":
+                if self.length_m is None:
+                    raise TaskError("missing required key", key="obstacle.length")
+                _positive("obstacle.length", self.length_m)
+        if not isinstance(self.name, str) or (self.name and not self.name.strip()):
+            raise TaskError("must be a non-empty string", key="obstacle.name", value=self.name)
+        _one_of("obstacle.attached", self.attached, OBSTACLE_ATTACHMENTS)
 
 
 @dataclass(frozen=True)
@@ -248,6 +334,40 @@ class Task:
     robot: Robot = IRB6
     """The arm (``[robot] model``): :data:`irb6_plan.IRB6` (default) or :data:`irb6_plan.IRP6P`."""
 
+    def __post_init__(self) -> None:
+        _typed("tool", self.tool, Tool)
+        _at_least_zero("tool.lambda6", self.tool.lambda6, LENGTH_LIMIT_M)
+        _finite("tool.l6", self.tool.l6, LENGTH_LIMIT_M)
+        _positive("tool.radius", self.tool_radius_m, limit=LENGTH_LIMIT_M)
+        _typed("generation", self.generation, Generation)
+        _typed("robot", self.robot, Robot, "params.Robot (irb6_plan.IRB6 or irb6_plan.IRP6P)")
+        _typed("limits", self.limits, MotionLimits)
+        if self.frame is not None:
+            _typed("frame", self.frame, WorkpieceFrame)
+        fulcrum_count(len(self.fulcrums))
+        for i, f in enumerate(self.fulcrums):
+            _typed(f"fulcrum[{i}]", f, MainFulcrum)
+            if i and not f.time_s > self.fulcrums[i - 1].time_s:
+                raise TaskError(f"times must increase; the previous fulcrum has T = {self.fulcrums[i - 1].time_s!r}",
+                                key=f"fulcrum[{i}].T", value=f.time_s)
+        if len(self.segments) != len(self.fulcrums) - 1:
+            raise TaskError(f"{len(self.fulcrums)} fulcrums need {len(self.fulcrums) - 1} segments", key="segment",
+                            value=f"{len(self.segments)} segments")
+        for i, sg in enumerate(self.segments):
+            _typed(f"segment[{i}]", sg, Segment)
+        names: set[str] = set()
+        named = []
+        for i, ob in enumerate(self.obstacles):
+            _typed(f"obstacle[{i}]", ob, Obstacle)
+            if not ob.name:  # unnamed: its place, as the file's reader names it
+                ob = replace(ob, name=f"obstacle[{i}]")
+            if ob.name in names:
+                raise TaskError("another obstacle has this name", key=f"obstacle[{i}].name", value=ob.name)
+            names.add(ob.name)
+            named.append(ob)
+        if tuple(named) != self.obstacles:
+            object.__setattr__(self, "obstacles", tuple(named))
+
     @property
     def effective_df_deg(self) -> float:
         """The DF [deg] the planner uses: 360 where any MFP's orientation is nondefined (the paper
@@ -255,6 +375,17 @@ class Task:
         if any(isinstance(f.orientation, NondefinedOrientation) for f in self.fulcrums):
             return 360.0
         return self.generation.df_deg
+
+
+def _typed(key: str, value, cls, what: str = "") -> None:
+    if not isinstance(value, cls):
+        raise TaskError(f"must be a {what or cls.__name__}", key=key, value=value)
+
+
+def fulcrum_count(n: int) -> None:
+    """TaskError unless a task's ``n`` main fulcrums are within MIN_MFP..MAX_MFP."""
+    if not MIN_MFP <= n <= MAX_MFP:
+        raise TaskError(f"a task needs {MIN_MFP} to {MAX_MFP} main fulcrums", key="fulcrum", value=f"{n} fulcrums")
 
 
 # --------------------------------------------------------------------------- helpers
@@ -280,6 +411,18 @@ class _Reader:
         if missing:
             self.fail(f"{key}.{missing[0]}" if key else missing[0], None, "missing required key")
         return data
+
+    def built(self, prefix: str, make, *args, strip: str = "", value=None, **kwargs):
+        """``make(*args, **kwargs)`` (a record); its TaskError named by the file's key: ``strip``
+        (the record's own prefix, "fulcrum.") replaced by ``prefix`` ("fulcrum[1]."), or
+        ``prefix`` put before it; ``value`` (if given) shown instead of the record's."""
+        try:
+            return make(*args, **kwargs)
+        except TaskError as exc:
+            key = exc.key
+            if prefix and key:
+                key = prefix + (key[len(strip):] if strip and key.startswith(strip) else key)
+            self.fail(key, exc.value if value is None else value, exc.reason)
 
     def _float(self, path: str, v) -> float:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -344,28 +487,29 @@ class _Reader:
 
 
 def parse_task(data: dict, source: str = "<task>") -> Task:
-    """Validate a task given as the dict a TOML file parses to; see :func:`load_task`."""
+    """Validate a task given as the dict a TOML file parses to; see :func:`load_task`.
+
+    The reader checks what a file's text can get wrong (tables, keys, numbers, list lengths,
+    angles before their reduction to one turn); the records' ``__post_init__`` check every
+    bound (positive, within limits, an option of a ``Literal``, times increasing, ...), and
+    their errors are named here by the file's key (``fulcrum[1].T``)."""
     rd = _Reader(source)
     rd.table(data, "", {"tool", "generation", "fulcrum", "segment", "limits", "obstacle", "frame", "robot"},
              {"tool", "generation", "fulcrum", "segment"})
     tool_t = rd.table(data["tool"], "tool", {"l6", "lambda6", "radius"}, {"l6", "lambda6"})
-    tool = Tool(rd.number(tool_t, "l6", "tool.l6", limit=LENGTH_LIMIT_M),
-                rd.number(tool_t, "lambda6", "tool.lambda6", nonneg=True, limit=LENGTH_LIMIT_M))
-    tool_radius = TOOL_RADIUS_M
-    if "radius" in tool_t:
-        tool_radius = rd.number(tool_t, "radius", "tool.radius", positive=True, limit=LENGTH_LIMIT_M)
+    tool = Tool(rd.number(tool_t, "l6", "tool.l6"), rd.number(tool_t, "lambda6", "tool.lambda6"))
+    tool_radius = rd.number(tool_t, "radius", "tool.radius", default=TOOL_RADIUS_M)
 
     fl = data["fulcrum"]
     if not isinstance(fl, list):
         rd.fail("fulcrum", fl, "must be an array of tables [[fulcrum]]")
-    if not MIN_MFP <= len(fl) <= MAX_MFP:
-        rd.fail("fulcrum", f"{len(fl)} fulcrums", f"a task needs {MIN_MFP} to {MAX_MFP} main fulcrums")
+    rd.built("", fulcrum_count, len(fl))
     fulcrums = []
     for i, f in enumerate(fl):
         p = f"fulcrum[{i}]"
         rd.table(f, p, {"position", "T", "orientation"}, {"position", "T", "orientation"})
-        pos = rd.vector(f, "position", f"{p}.position", 3, LENGTH_LIMIT_M, " m")
-        t = rd.number(f, "T", f"{p}.T", nonneg=True)
+        pos = rd.vector(f, "position", f"{p}.position", 3)
+        t = rd.number(f, "T", f"{p}.T")
         o = f["orientation"]
         if not isinstance(o, dict):
             rd.fail(f"{p}.orientation", o, "must be a table: { euler = [...] } or { psi = ... }")
@@ -374,72 +518,47 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
             raw = o["euler"]
             auto = isinstance(raw, list) and len(raw) == 3 and raw[0] == "auto"
             e = rd.vector({"euler": [0.0, *raw[1:]] if auto else raw}, "euler", f"{p}.orientation.euler", 3,
-                          EULER_LIMIT_DEG,
-                          " deg (beyond it floats cannot resolve the angle to the precision the tube needs)")
+                          EULER_LIMIT_DEG, _EULER_UNIT)
             e = tuple(math.fmod(x, 360.0) for x in e)  # exact: the same angle within one turn
-            frame = rd.choice(o, "frame", f"{p}.orientation.frame", FRAMES, default="cartesian")
-            if auto and frame != "cartesian":
-                rd.fail(f"{p}.orientation.euler", raw, 'Φ = "auto" is for Euler angles in the cartesian frame')
-            if auto:
+            frame = o.get("frame", "cartesian")
+            if auto and frame == "cartesian":
                 e = (math.degrees(math.atan2(pos[1], pos[0])), *e[1:])
-            ori = DefinedOrientation(e, frame, phi_auto=auto)
+            ori = rd.built(f"{p}.", DefinedOrientation, e, frame, phi_auto=auto,
+                           value=raw if auto and frame != "cartesian" and frame in FRAMES else None)
         elif "psi" in o:
             rd.table(o, f"{p}.orientation", {"psi"}, {"psi"})
             ori = NondefinedOrientation(rd.angle(o, "psi", f"{p}.orientation.psi"))
         else:
             rd.fail(f"{p}.orientation", o, "needs 'euler' (defined) or 'psi' (nondefined)")
-        if fulcrums and not t > fulcrums[-1].time_s:
-            rd.fail(f"{p}.T", t, f"times must increase; the previous fulcrum has T = {fulcrums[-1].time_s!r}")
-        fulcrums.append(MainFulcrum(pos, t, ori))
+        fulcrums.append(rd.built(f"{p}.", MainFulcrum, pos, t, ori, strip="fulcrum."))
 
     sg = data["segment"]
     if not isinstance(sg, list):
         rd.fail("segment", sg, "must be an array of tables [[segment]]")
-    if len(sg) != len(fulcrums) - 1:
-        rd.fail("segment", f"{len(sg)} segments", f"{len(fulcrums)} fulcrums need {len(fulcrums) - 1} segments")
     segments = []
     for i, s in enumerate(sg):
         p = f"segment[{i}]"
         rd.table(s, p, {"shape", "dT"}, {"shape", "dT"})
-        segments.append(Segment(rd.choice(s, "shape", f"{p}.shape", SHAPES),
-                                rd.number(s, "dT", f"{p}.dT", positive=True)))
+        segments.append(rd.built(f"{p}.", Segment, s["shape"], rd.number(s, "dT", f"{p}.dT"), strip="segment."))
 
     g = rd.table(data["generation"], "generation",
                  {"kind", "DP", "DF", "DFW", "singular", "max_fulcrums", "constraint_tol", "window",
                   "max_correction", "choices", "clearance"},
                  {"kind", "DP", "DF"})
-    kind = rd.choice(g, "kind", "generation.kind", GENERATION_KINDS)
-    dp = rd.number(g, "DP", "generation.DP", positive=True, limit=LENGTH_LIMIT_M)
-    df = rd.number(g, "DF", "generation.DF", positive=True, upper=360.0)
-    dfw = None
-    if kind in ("rough", "accurate"):
-        if "DFW" not in g:
-            rd.fail("generation.DFW", None, f"missing: {kind} generation needs DFW [deg]")
-        dfw = rd.number(g, "DFW", "generation.DFW", positive=True, upper=360.0)
-    elif "DFW" in g:
-        dfw = rd.number(g, "DFW", "generation.DFW", positive=True, upper=360.0)
-    policy = rd.choice(g, "singular", "generation.singular", SINGULAR_POLICIES, default="nearest")
-    maxf = g.get("max_fulcrums", DEFAULT_MAX_FULCRUMS)
-    if isinstance(maxf, bool) or not isinstance(maxf, int) or not 2 <= maxf <= MAX_FULCRUMS_LIMIT:
-        rd.fail("generation.max_fulcrums", maxf, f"must be an integer from 2 to {MAX_FULCRUMS_LIMIT:.0e}")
-    ctol = None
-    if "constraint_tol" in g:
-        ctol = rd.number(g, "constraint_tol", "generation.constraint_tol", positive=True, limit=LENGTH_LIMIT_M)
-    window = rd.choice(g, "window", "generation.window", WINDOW_POLICIES, default="jump")
-    max_corr = None
-    if "max_correction" in g:
-        max_corr = rd.number(g, "max_correction", "generation.max_correction", nonneg=True)
     choices = g.get("choices", [])
-    if not isinstance(choices, list) or any(isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < 100
-                                            for c in choices):
-        rd.fail("generation.choices", choices, "must be a list of alternative numbers (integers 0..99), "
-                "one per singular-state question in the order they are asked")
-    clearance = rd.number(g, "clearance", "generation.clearance", nonneg=True, default=0.0)
-    generation = Generation(kind, dp, df, dfw, policy, maxf, ctol, window=window, max_correction_m=max_corr,
-                            choices=tuple(choices), clearance_m=clearance)
-    return Task(tool, generation, tuple(fulcrums), tuple(segments), source, limits=_parse_limits(rd, data),
-                obstacles=_parse_obstacles(rd, data), frame=_parse_frame(rd, data), tool_radius_m=tool_radius,
-                robot=_parse_robot(rd, data))
+    generation = rd.built(
+        "", Generation, g["kind"], rd.number(g, "DP", "generation.DP"), rd.number(g, "DF", "generation.DF"),
+        rd.number(g, "DFW", "generation.DFW") if "DFW" in g else None,
+        singular=g.get("singular", "nearest"), max_fulcrums=g.get("max_fulcrums", DEFAULT_MAX_FULCRUMS),
+        constraint_tol_m=rd.number(g, "constraint_tol", "generation.constraint_tol") if "constraint_tol" in g else None,
+        window=g.get("window", "jump"),
+        max_correction_m=rd.number(g, "max_correction", "generation.max_correction") if "max_correction" in g
+        else None,
+        choices=tuple(choices) if isinstance(choices, list) else choices,
+        clearance_m=rd.number(g, "clearance", "generation.clearance", default=0.0))
+    return rd.built("", Task, tool, generation, tuple(fulcrums), tuple(segments), source,
+                    limits=_parse_limits(rd, data), obstacles=_parse_obstacles(rd, data), frame=_parse_frame(rd, data),
+                    tool_radius_m=tool_radius, robot=_parse_robot(rd, data))
 
 
 def _parse_robot(rd: _Reader, data: dict) -> Robot:
@@ -456,7 +575,7 @@ def _parse_frame(rd: _Reader, data: dict) -> WorkpieceFrame | None:
         return None
     ft = rd.table(data["frame"], "frame", {"position", "rpy_deg"}, {"position"})
     rpy = rd.vector(ft, "rpy_deg", "frame.rpy_deg", 3) if "rpy_deg" in ft else (0.0, 0.0, 0.0)
-    return WorkpieceFrame(rd.vector(ft, "position", "frame.position", 3), rpy)
+    return rd.built("", WorkpieceFrame, rd.vector(ft, "position", "frame.position", 3), rpy)
 
 
 _OBSTACLE_KEYS = {"box": {"size"}, "sphere": {"radius"}, "cylinder": {"radius", "length"}}
@@ -471,7 +590,6 @@ def _parse_obstacles(rd: _Reader, data: dict) -> tuple[Obstacle, ...]:
     if not isinstance(obs, list):
         rd.fail("obstacle", obs, "must be an array of tables [[obstacle]]")
     out = []
-    names: set[str] = set()
     for i, o in enumerate(obs):
         p = f"obstacle[{i}]"
         if not isinstance(o, dict):
@@ -481,24 +599,14 @@ def _parse_obstacles(rd: _Reader, data: dict) -> tuple[Obstacle, ...]:
         rd.table(o, p, {"shape", "position", "rpy_deg", "name", "attached", *need}, {"shape", "position", *need})
         pos = rd.vector(o, "position", f"{p}.position", 3)
         rpy = rd.vector(o, "rpy_deg", f"{p}.rpy_deg", 3) if "rpy_deg" in o else (0.0, 0.0, 0.0)
-        size = radius = length = None
-        if shape == "box":
-            size = rd.vector(o, "size", f"{p}.size", 3)
-            for k, x in enumerate(size):
-                if not x > 0:
-                    rd.fail(f"{p}.size[{k}]", x, "must be > 0")
-        else:
-            radius = rd.number(o, "radius", f"{p}.radius", positive=True)
-            if shape == "cylinder":
-                length = rd.number(o, "length", f"{p}.length", positive=True)
-        name = o.get("name", f"obstacle[{i}]")
-        if not isinstance(name, str) or not name.strip():
+        size = tuple(rd.vector(o, "size", f"{p}.size", 3)) if "size" in need else None
+        radius = rd.number(o, "radius", f"{p}.radius") if "radius" in need else None
+        length = rd.number(o, "length", f"{p}.length") if "length" in need else None
+        name = o.get("name", "")  # unnamed: the task names it obstacle[i]
+        if "name" in o and name == "":
             rd.fail(f"{p}.name", name, "must be a non-empty string")
-        if name in names:
-            rd.fail(f"{p}.name", name, "another obstacle has this name")
-        names.add(name)
-        attached = rd.choice(o, "attached", f"{p}.attached", OBSTACLE_ATTACHMENTS, default="base")
-        out.append(Obstacle(shape, pos, rpy, size, radius, length, name, attached))
+        out.append(rd.built(f"{p}.", Obstacle, shape, pos, rpy, size, radius, length, name, o.get("attached", "base"),
+                            strip="obstacle."))
     return tuple(out)
 
 

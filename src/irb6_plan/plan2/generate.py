@@ -11,12 +11,12 @@ as a short pipeline of named stages over a :class:`~irb6_plan.plan2.table.Fulcru
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Callable
+from typing import Callable, Literal
 
 import numpy as np
 
 from ..actuators import to_actuators
-from ..errors import CollisionError, CorrectionError, FulcrumBoundError, PlanError
+from ..errors import CollisionError, CorrectionError, FulcrumBoundError, PlanError, TaskError
 from ..kinematics import SingularState, singular_states
 from ..paths import SegmentPath
 from ..report import build_summary
@@ -67,8 +67,6 @@ class _Run:
         if self.replay:
             k = self.replay.pop(0)
             if not 0 <= k < len(question.alternatives):
-                from ..errors import TaskError
-
                 raise TaskError(f"answers {question.where} ({', '.join(question.states)}), which has only "
                                 f"alternatives 0..{len(question.alternatives) - 1}", file=self.src,
                                 key="generation.choices", value=k)
@@ -93,7 +91,8 @@ class _Run:
 
 
 def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | None = None,
-         verify: bool = True, alternatives: bool = True, on_collision: str = "error") -> Trajectory:
+         verify: bool = True, alternatives: bool = True,
+         on_collision: Literal["error", "report"] = "error") -> Trajectory:
     """Run PLAN2 on ``task`` and return the :class:`~irb6_plan.trajectory.Trajectory`.
 
     ``chooser`` answers singular-state questions interactively (after the task's recorded
@@ -109,6 +108,8 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     from ..guards import check_timestamps
     from ..task import validate_task
 
+    if on_collision not in ("error", "report"):
+        raise TaskError("plan()'s argument must be 'error' or 'report'", key="on_collision", value=on_collision)
     task = validate_task(task)  # a hand-built Task is checked as a task file is
     run = _Run(task, chooser, list(task.generation.choices))
     mfps = resolve_mfps(run)
