@@ -181,3 +181,32 @@ def test_a_summary_with_an_unknown_key_is_not_read(tmp_path, traj):
     out.write_text(json.dumps(doc))
     with pytest.raises(PlanError, match=r"not a trajectory written by irb6-plan .*unknown key 'MFPs'"):
         Trajectory.read(out)
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".json", ".npz"])
+def test_a_read_trajectory_is_written_again_byte_for_byte(tmp_path, traj, suffix):
+    first, second = tmp_path / f"a{suffix}", tmp_path / f"b{suffix}"
+    traj.write(first)
+    back = Trajectory.read(first)
+    back.write(second)
+    if suffix == ".npz":
+        with np.load(first) as a, np.load(second) as b:
+            assert a.files == b.files
+            for k in a.files:
+                assert a[k].dtype == b[k].dtype and a[k].tobytes() == b[k].tobytes(), k
+    else:
+        assert first.read_bytes() == second.read_bytes()
+    if suffix == ".csv":
+        assert meta_path(first).read_bytes() == meta_path(second).read_bytes()
+    # the degrees written are the file's, and the radians within 1 ulp of the planner's
+    assert np.array_equal(back.columns()["link3_deg"], Trajectory.read(second).columns()["link3_deg"])
+    assert np.all(np.abs(back.link_rad - traj.link_rad) <= np.spacing(np.abs(traj.link_rad)))
+
+
+def test_a_changed_read_trajectory_writes_its_new_radians(tmp_path, traj):
+    from dataclasses import replace
+
+    traj.write(tmp_path / "a.csv")
+    back = Trajectory.read(tmp_path / "a.csv")
+    moved = replace(back, link_rad=back.link_rad + 0.5)
+    assert np.array_equal(moved.columns()["link1_deg"], np.rad2deg(back.link_rad[:, 0] + 0.5))

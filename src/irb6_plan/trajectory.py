@@ -21,6 +21,7 @@ import io
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -122,14 +123,19 @@ class Trajectory:
     without synchro positions (the IRb-6). Computed from ``link_rad`` unless given (a file's)."""
     controller_joint_rad: np.ndarray | None = None
     """(n, 5) the controller's relative joints q [rad] (with ``motor_rad``)."""
+    file_deg: ClassVar[dict[str, np.ndarray] | None] = None
+    """The degree columns as a file gave them (set by :meth:`read` on the trajectory it gives;
+    not a field, so ``dataclasses.replace`` drops it): written again instead of the radians
+    converted back, wherever the radians are still those of the file's degrees, so that a read
+    trajectory is written byte for byte as it was."""
     index: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "index", np.arange(1, len(self.kind) + 1))
         if self.clearance_m is None:
             object.__setattr__(self, "clearance_m", np.full(len(self.kind), np.nan))
-        robot = getattr(self.task, "robot", None)
-        if self.motor_rad is None and getattr(robot, "synchro_rad", None) is not None:
+        robot = self.task.robot
+        if self.motor_rad is None and robot.synchro_rad is not None:
             from .actuators import controller_joints, motor_positions
 
             object.__setattr__(self, "motor_rad", motor_positions(self.link_rad, robot=robot))
@@ -160,36 +166,55 @@ class Trajectory:
 
     @classmethod
     def read(cls, path: str | Path) -> "Trajectory":
-        """Load a trajectory written by :meth:`write` (CSV with its sidecar, JSON or NPZ): the same
-        arrays (to the last bit of the files' %.17g degrees), the task and the summary
-        (:func:`irb6_plan.trajectory_io.read_trajectory`)."""
-        return read_trajectory(path)
+        """Load a trajectory written by :meth:`write` (CSV with its sidecar, JSON or NPZ), the task
+        and the summary (:func:`irb6_plan.trajectory_io.read_trajectory`; files of older versions
+        too, their summaries read loosely).
+
+        What round-trips bit for bit: writing the read trajectory again in its own format gives
+        the same bytes (CSV, its sidecar, JSON; NPZ the same arrays and metadata) for a file of
+        this version, since the file's degree columns are kept (:attr:`file_deg`) and written
+        again; every column of :meth:`columns` is the file's, exactly; the arrays in metres,
+        seconds, counts and flags are the written trajectory's exactly; the radian arrays are the
+        file's degrees converted (``np.deg2rad``), within 1 ulp of the written trajectory's
+        (the files keep degrees, not radians); the task equals the written one (its source too)
+        and the summary the written one (NaN for NaN)."""
+        traj, cols = read_trajectory(path, with_columns=True)
+        object.__setattr__(traj, "file_deg", {k: v for k, v in cols.items() if k.endswith("_deg")})
+        return traj
+
+    def _deg(self, name: str, rad: np.ndarray) -> np.ndarray:
+        """Column ``name`` in degrees: the file's own, if read and ``rad`` is still its value."""
+        kept = self.file_deg.get(name) if self.file_deg else None
+        if kept is not None and kept.shape == rad.shape and np.array_equal(np.deg2rad(kept), rad, equal_nan=True):
+            return kept
+        return np.rad2deg(rad)
 
     def columns(self) -> dict[str, np.ndarray]:
         """The table in file units (degrees), column name -> array, CSV order."""
-        deg = np.rad2deg
         out: dict[str, np.ndarray] = {
             "index": self.index, "kind": self.kind, "segment": self.segment, "t_s": self.t_s,
             "x_m": self.position_m[:, 0], "y_m": self.position_m[:, 1], "z_m": self.position_m[:, 2],
-            "phi_deg": deg(self.euler_rad[:, 0]), "theta_deg": deg(self.euler_rad[:, 1]),
-            "psi_deg": deg(self.euler_rad[:, 2]),
+            "phi_deg": self._deg("phi_deg", self.euler_rad[:, 0]),
+            "theta_deg": self._deg("theta_deg", self.euler_rad[:, 1]),
+            "psi_deg": self._deg("psi_deg", self.euler_rad[:, 2]),
         }
         for i in range(5):
-            out[f"link{i + 1}_deg"] = deg(self.link_rad[:, i])
+            out[f"link{i + 1}_deg"] = self._deg(f"link{i + 1}_deg", self.link_rad[:, i])
         for i in range(5):
-            out[f"act{i + 1}_deg"] = deg(self.actuator_rad[:, i])
+            out[f"act{i + 1}_deg"] = self._deg(f"act{i + 1}_deg", self.actuator_rad[:, i])
         for i, axis in enumerate("xyz"):
             out[f"ideal_{axis}_m"] = self.ideal_m[:, i]
         out["correction_m"] = self.correction_m
-        out["turned_deg"] = deg(self.turned_rad)
+        out["turned_deg"] = self._deg("turned_deg", self.turned_rad)
         out["path_distance_m"] = self.path_distance_m
         out["tube_distance_m"] = self.tube_distance_m
-        out["orientation_error_deg"] = deg(self.orientation_error_rad)
+        out["orientation_error_deg"] = self._deg("orientation_error_deg", self.orientation_error_rad)
         out["corrected"] = self.corrected.astype(int)
         out["singular_states"] = state_names(self.states)
         out["sigma_min"] = self.sigma_min
         out["pinocchio_position_error_m"] = self.pinocchio_position_error_m
-        out["pinocchio_orientation_error_deg"] = deg(self.pinocchio_orientation_error_rad)
+        out["pinocchio_orientation_error_deg"] = self._deg("pinocchio_orientation_error_deg",
+                                                           self.pinocchio_orientation_error_rad)
         out["clearance_m"] = np.asarray(self.clearance_m, dtype=float)
         if self.motor_rad is not None:
             for i in range(5):

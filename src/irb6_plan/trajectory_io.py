@@ -149,13 +149,13 @@ def meta_path(csv_path: str | Path) -> Path:
     return p.with_name(p.name + ".meta.json")
 
 
-def read_trajectory(path: str | Path):
+def read_trajectory(path: str | Path, *, with_columns: bool = False):
     """A :class:`~irb6_plan.trajectory.Trajectory` written by its ``write`` (CSV with its
     sidecar, JSON or NPZ): the same arrays (to the last bit of the files' %.17g degrees), the
     task (from its TOML text, with its source) and the :class:`~irb6_plan.summary.Summary`
     (:func:`~irb6_plan.summary.summary_from_json`: strictly for a file of this format version,
     loosely for an older one, release 0.2.0's say, or a newer one). Anything else is a
-    PlanError saying why."""
+    PlanError saying why. ``with_columns``: ``(trajectory, the file's columns)``."""
     import tomllib
 
     from .kinematics import SingularState
@@ -218,7 +218,10 @@ def read_trajectory(path: str | Path):
                         f"{meta_path(p).name}, written with it)") from None
     except (OSError, ValueError, KeyError, IndexError, TypeError) as exc:
         raise PlanError(f"{p}: not a trajectory written by irb6-plan ({type(exc).__name__}: {exc})") from None
-    return Trajectory(task=task, summary=summary, **arrays)
+    traj = Trajectory(task=task, summary=summary, **arrays)
+    if with_columns:
+        return traj, {k: np.asarray(v, dtype=float) if k.endswith("_deg") else v for k, v in cols.items()}
+    return traj
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
