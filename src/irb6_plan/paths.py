@@ -159,11 +159,3 @@ class SegmentPath:
         closest = a + t[..., None] * d
         k = np.argmin(np.linalg.norm(pts[..., None, :] - closest, axis=-1), axis=-1)
         return np.take_along_axis(closest, k[..., None, None], axis=-2)[..., 0, :]
-
-    def distance_to_path(self, points, s_lo, s_hi, samples: int = 17) -> np.ndarray:
-        """Distance [m] of points (..., 3) from the path between shape parameters s_lo and s_hi
-        (...): exact for a line, the distance to a ``samples``-point polyline otherwise."""
-        pts = np.asarray(points, dtype=float)
-        if self.shape == "line":
-            return distance_to_chord(pts, np.broadcast_to(self.p0, pts.shape), np.broadcast_to(self.p1, pts.shape))
-        return np.linalg.norm(pts - self.nearest_point(pts, s_lo, s_hi, samples), axis=-1)

@@ -8,8 +8,8 @@ each in the band of its limits; at the bottom the smallest Jacobian singular val
 path from 0, with the singular states as thin bars beneath it (they do not hide the curve when
 every fulcrum is singular). MFPs, AFPs and AIFPs have their own markers.
 
-matplotlib is imported here only and the backend is left alone (a notebook keeps its inline
-figures); the command line chooses Agg itself.
+This module imports matplotlib (pyplot, for the figures) and leaves its backend alone (a
+notebook keeps its inline figures); the command line chooses Agg itself.
 """
 
 from __future__ import annotations

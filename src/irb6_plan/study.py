@@ -206,24 +206,15 @@ def study_csv_text(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-def read_study_csv(path) -> list[dict]:
-    """A study CSV back as rows of strings (for plotting and tests)."""
-    from pathlib import Path
-
-    with Path(path).open(newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
 PLOT_FIGURES = ("min_clearance_m", "min_sigma", "fulcrums", "corrections", "collisions")
 
 
 def plot_study(rows: list[dict], path, figure: str = "min_clearance_m", title: str = "") -> None:
     """A map over the grid's x and y [m]: feasible cells (left) and ``figure`` (right; the
-    smallest value over z and yaw where the grid has them). matplotlib is imported here."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    smallest value over z and yaw where the grid has them). matplotlib is imported here; the
+    figure is a ``matplotlib.figure.Figure`` drawn without pyplot, so that no backend is chosen
+    or changed (a notebook keeps its own)."""
+    from matplotlib.figure import Figure
 
     from .trajectory import atomic_write
 
@@ -254,7 +245,8 @@ def plot_study(rows: list[dict], path, figure: str = "min_clearance_m", title: s
         mid = 0.5 * (v[1:] + v[:-1])
         return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
+    fig = Figure(figsize=(11, 4.5), layout="constrained")
+    ax = fig.subplots(1, 2)
     ex, ey = edges(xs), edges(ys)
     ax[0].pcolormesh(ex, ey, feas, cmap="RdYlGn", vmin=0, vmax=1)
     ax[0].set_title("feasible (green): some z, yaw of the cell")
@@ -271,4 +263,3 @@ def plot_study(rows: list[dict], path, figure: str = "min_clearance_m", title: s
 
     p = Path(path)
     atomic_write(p, lambda fh: fig.savefig(fh, format=p.suffix.lstrip(".").lower() or "png"))
-    plt.close(fig)

@@ -25,7 +25,9 @@ from typing import ClassVar
 
 import numpy as np
 
+from .errors import show_value
 from .formatting import state_names, write_csv_columns
+from .kinematics import SingularState
 from .report import (
     CORRECTIONS_SHOWN,
     SINGULAR_LISTED,
@@ -54,8 +56,10 @@ from .trajectory_io import (
 __all__ = [
     # this module's
     "COLUMNS", "CONTROLLER_COLUMNS", "EXTRA_COLUMNS", "Trajectory",
-    # re-exported from summary, report and trajectory_io (where they lived before the split)
-    "CORRECTIONS_SHOWN", "KIND_AFP", "KIND_AIFP", "KIND_MFP", "OutputError", "SINGULAR_LISTED", "Summary",
+    # re-exported from summary, report and trajectory_io (where they lived before the split), and
+    # the two names this module used to import (importable from here before it, so still)
+    "CORRECTIONS_SHOWN", "KIND_AFP", "KIND_AIFP", "KIND_MFP", "OutputError", "SINGULAR_LISTED", "SingularState",
+    "Summary", "show_value",
     "atomic_write", "atomic_write_text", "build_summary", "check_writable", "format_clearance",
     "format_corrections", "format_summary", "format_window", "json_ready", "meta_path", "read_csv",
     "require_columns", "sidecar_fits", "write_with_sidecar",
@@ -159,7 +163,8 @@ class Trajectory:
         from .task import task_to_toml
 
         t = self.task
-        return {"format": "irb6_plan trajectory", "format_version": FORMAT_VERSION, "task_source": t.source, "task_toml": task_to_toml(t),
+        return {"format": "irb6_plan trajectory", "format_version": FORMAT_VERSION,
+                "task_source": t.source, "task_toml": task_to_toml(t),
                 "DP_m": t.generation.dp_m, "DF_deg": t.effective_df_deg,
                 "tool": {"l6_m": t.tool.l6, "lambda6_m": t.tool.lambda6},
                 "summary": json_ready(asdict(self.summary))}

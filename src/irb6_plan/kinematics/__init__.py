@@ -21,17 +21,17 @@ admissible pose, PLAN2's corrections) and :mod:`.arrays` (shape checks and chunk
 Everything public is re-exported here.
 """
 
-from .arrays import PARALLEL_MIN  # noqa: F401 (a module constant, as before the split)
+from .arrays import PARALLEL_MIN
 from .constraint import (
-    CONSTRAINT_TOL_M,  # noqa: F401
-    ROTATION_TOL,  # noqa: F401
+    CONSTRAINT_TOL_M,
+    ROTATION_TOL,
     constraint_residual,
     nearest_constraint_pose,
     project_to_constraint,
-    rotation_error,  # noqa: F401
+    rotation_error,
     solve_phi_for_constraint,
 )
-from .forward import (  # noqa: F401
+from .forward import (
     Tool,
     controller_frame,
     controller_tool,
@@ -39,10 +39,10 @@ from .forward import (  # noqa: F401
     forward_kinematics,
     from_controller_frame,
 )
-from .inverse import LIMIT_TOL_RAD, IKResult, inverse_kinematics, inverse_kinematics_batch  # noqa: F401
+from .inverse import LIMIT_TOL_RAD, IKResult, inverse_kinematics, inverse_kinematics_batch
 from .nearest import (
-    NEAREST_ITERATIONS,  # noqa: F401
-    ORIENTATION_WEIGHT_M,  # noqa: F401
+    NEAREST_ITERATIONS,
+    ORIENTATION_WEIGHT_M,
     clamp_into_limits,
     nearest_admissible,
     nearest_admissible_pose,
@@ -50,23 +50,30 @@ from .nearest import (
 from .singular import SingularState, jacobian, singular_states
 
 __all__ = [
+    "CONSTRAINT_TOL_M",
     "IKResult",
+    "LIMIT_TOL_RAD",
+    "NEAREST_ITERATIONS",
+    "ORIENTATION_WEIGHT_M",
+    "PARALLEL_MIN",
+    "ROTATION_TOL",
     "SingularState",
     "Tool",
+    "clamp_into_limits",
     "constraint_residual",
     "controller_frame",
     "controller_tool",
+    "flange_position_and_rotation",
     "forward_kinematics",
     "from_controller_frame",
     "inverse_kinematics",
-    "clamp_into_limits",
     "inverse_kinematics_batch",
     "jacobian",
     "nearest_admissible",
     "nearest_admissible_pose",
     "nearest_constraint_pose",
     "project_to_constraint",
+    "rotation_error",
     "singular_states",
     "solve_phi_for_constraint",
 ]
-

@@ -169,9 +169,10 @@ def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: i
     n = len(rows)
     kinds = np.array([KIND_AFP] * len(inner) + ([KIND_MFP] if with_end else []))
     segs = np.array([seg] * len(inner) + ([end_seg] if with_end else []), dtype=np.int64)
-    return FulcrumTable(kinds, segs, sm.t_s[rows], sm.position_m[rows], sm.ideal_m[rows], sm.euler_rad[rows],
-                        sm.theta[rows], sm.corrected[rows], sm.turned_rad[rows], np.zeros(n), sm.s[rows],
-                        key0 + np.arange(1, n + 1, dtype=float))
+    return FulcrumTable(kind=kinds, segment=segs, t_s=sm.t_s[rows], position_m=sm.position_m[rows],
+                        ideal_m=sm.ideal_m[rows], euler_rad=sm.euler_rad[rows], link_rad=sm.theta[rows],
+                        corrected=sm.corrected[rows], turned_rad=sm.turned_rad[rows], orientation_error_rad=np.zeros(n),
+                        s=sm.s[rows], key=key0 + np.arange(1, n + 1, dtype=float))
 
 
 def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None) -> FulcrumTable:
@@ -179,9 +180,10 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
     task, g = run.task, run.task.generation
     theta = _pick_mfp(run, mfps[0], run.task.robot.home_rad)
     m0 = mfps[0]
-    parts = [FulcrumTable(np.array([KIND_MFP]), np.array([0]), np.array([m0.time_s]), m0.position_m[None],
-                          m0.position_m[None], m0.euler_rad[None], theta[None], np.array([False]), np.zeros(1),
-                          np.zeros(1), np.zeros(1), np.zeros(1))]
+    parts = [FulcrumTable(kind=np.array([KIND_MFP]), segment=np.array([0]), t_s=np.array([m0.time_s]),
+                          position_m=m0.position_m[None], ideal_m=m0.position_m[None], euler_rad=m0.euler_rad[None],
+                          link_rad=theta[None], corrected=np.array([False]), turned_rad=np.zeros(1),
+                          orientation_error_rad=np.zeros(1), s=np.zeros(1), key=np.zeros(1))]
     total, nseg = 1, len(task.segments)
     for i, seg in enumerate(task.segments):
         a, b = mfps[i], mfps[i + 1]

@@ -3,7 +3,7 @@ outside the working space are corrected by :func:`irb6_plan.kinematics.nearest_a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -43,7 +43,6 @@ class Choice:
     alternatives_deg: list[list[float]]
     chosen: int
     by: str
-    extra: dict = field(default_factory=dict)
     mfp: int | None = None
     """The MFP (0-based, as the task file's ``fulcrum[i]``) where the choice was made, if at one."""
 
