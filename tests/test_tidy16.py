@@ -35,7 +35,8 @@ def test_kinematics_lists_every_name_it_reexports():
 def test_trajectory_still_offers_what_it_did():
     from irb6_plan.errors import show_value
     from irb6_plan.kinematics import SingularState
-    from irb6_plan.trajectory import SingularState as S, show_value as sv
+    from irb6_plan.trajectory import SingularState as S
+    from irb6_plan.trajectory import show_value as sv
 
     assert S is SingularState and sv is show_value
 
