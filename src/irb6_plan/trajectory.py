@@ -21,10 +21,13 @@ import io
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
+from .errors import show_value
 from .formatting import state_names, write_csv_columns
+from .kinematics import SingularState
 from .report import (
     CORRECTIONS_SHOWN,
     SINGULAR_LISTED,
@@ -34,7 +37,7 @@ from .report import (
     format_summary,
     format_window,
 )
-from .summary import KIND_AFP, KIND_AIFP, KIND_MFP, Summary
+from .summary import FORMAT_VERSION, KIND_AFP, KIND_AIFP, KIND_MFP, Summary
 from .task import Task
 from .trajectory_io import (
     OutputError,
@@ -53,8 +56,10 @@ from .trajectory_io import (
 __all__ = [
     # this module's
     "COLUMNS", "CONTROLLER_COLUMNS", "EXTRA_COLUMNS", "Trajectory",
-    # re-exported from summary, report and trajectory_io (where they lived before the split)
-    "CORRECTIONS_SHOWN", "KIND_AFP", "KIND_AIFP", "KIND_MFP", "OutputError", "SINGULAR_LISTED", "Summary",
+    # re-exported from summary, report and trajectory_io (where they lived before the split), and
+    # the two names this module used to import (importable from here before it, so still)
+    "CORRECTIONS_SHOWN", "KIND_AFP", "KIND_AIFP", "KIND_MFP", "OutputError", "SINGULAR_LISTED", "SingularState",
+    "Summary", "show_value",
     "atomic_write", "atomic_write_text", "build_summary", "check_writable", "format_clearance",
     "format_corrections", "format_summary", "format_window", "json_ready", "meta_path", "read_csv",
     "require_columns", "sidecar_fits", "write_with_sidecar",
@@ -128,14 +133,19 @@ class Trajectory:
     without synchro positions (the IRb-6). Computed from ``link_rad`` unless given (a file's)."""
     controller_joint_rad: np.ndarray | None = None
     """(n, 5) the controller's relative joints q [rad] (with ``motor_rad``)."""
+    file_deg: ClassVar[dict[str, np.ndarray] | None] = None
+    """The degree columns as a file gave them (set by :meth:`read` on the trajectory it gives;
+    not a field, so ``dataclasses.replace`` drops it): written again instead of the radians
+    converted back, wherever the radians are still those of the file's degrees, so that a read
+    trajectory is written byte for byte as it was."""
     index: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "index", np.arange(1, len(self.kind) + 1))
         if self.clearance_m is None:
             object.__setattr__(self, "clearance_m", np.full(len(self.kind), np.nan))
-        robot = getattr(self.task, "robot", None)
-        if self.motor_rad is None and getattr(robot, "synchro_rad", None) is not None:
+        robot = self.task.robot
+        if self.motor_rad is None and robot.synchro_rad is not None:
             from .actuators import controller_joints, motor_positions
 
             object.__setattr__(self, "motor_rad", motor_positions(self.link_rad, robot=robot))
@@ -151,50 +161,71 @@ class Trajectory:
                 f"t = {span}; {int(np.sum(self.corrected))} corrected)")
 
     def meta(self) -> dict:
-        """What a reader needs besides the rows: the task (as TOML text, and its source), DP [m],
+        """What a reader needs besides the rows: the format's version
+        (:data:`irb6_plan.summary.FORMAT_VERSION`), the task (as TOML text, and its source), DP [m],
         DF [deg] as planned, the tool [m] and the summary (``dataclasses.asdict`` of the record,
         non-finite floats as null). CSV files carry it in a sidecar ``OUT.csv.meta.json``; JSON
         and NPZ files inside."""
         from .task import task_to_toml
 
         t = self.task
-        return {"format": "irb6_plan trajectory", "task_source": t.source, "task_toml": task_to_toml(t),
+        return {"format": "irb6_plan trajectory", "format_version": FORMAT_VERSION,
+                "task_source": t.source, "task_toml": task_to_toml(t),
                 "DP_m": t.generation.dp_m, "DF_deg": t.effective_df_deg,
                 "tool": {"l6_m": t.tool.l6, "lambda6_m": t.tool.lambda6},
                 "summary": json_ready(asdict(self.summary))}
 
     @classmethod
     def read(cls, path: str | Path) -> "Trajectory":
-        """Load a trajectory written by :meth:`write` (CSV with its sidecar, JSON or NPZ): the same
-        arrays (to the last bit of the files' %.17g degrees), the task and the summary
-        (:func:`irb6_plan.trajectory_io.read_trajectory`)."""
-        return read_trajectory(path)
+        """Load a trajectory written by :meth:`write` (CSV with its sidecar, JSON or NPZ), the task
+        and the summary (:func:`irb6_plan.trajectory_io.read_trajectory`; files of older versions
+        too, their summaries read loosely).
+
+        What round-trips bit for bit: writing the read trajectory again in its own format gives
+        the same bytes (CSV, its sidecar, JSON; NPZ the same arrays and metadata) for a file of
+        this version, since the file's degree columns are kept (:attr:`file_deg`) and written
+        again; every column of :meth:`columns` is the file's, exactly; the arrays in metres,
+        seconds, counts and flags are the written trajectory's exactly; the radian arrays are the
+        file's degrees converted (``np.deg2rad``), within 1 ulp of the written trajectory's
+        (the files keep degrees, not radians); the task equals the written one (its source too)
+        and the summary the written one (NaN for NaN)."""
+        traj, cols = read_trajectory(path, with_columns=True)
+        object.__setattr__(traj, "file_deg", {k: v for k, v in cols.items() if k.endswith("_deg")})
+        return traj
+
+    def _deg(self, name: str, rad: np.ndarray) -> np.ndarray:
+        """Column ``name`` in degrees: the file's own, if read and ``rad`` is still its value."""
+        kept = self.file_deg.get(name) if self.file_deg else None
+        if kept is not None and kept.shape == rad.shape and np.array_equal(np.deg2rad(kept), rad, equal_nan=True):
+            return kept
+        return np.rad2deg(rad)
 
     def columns(self) -> dict[str, np.ndarray]:
         """The table in file units (degrees), column name -> array, CSV order."""
-        deg = np.rad2deg
         out: dict[str, np.ndarray] = {
             "index": self.index, "kind": self.kind, "segment": self.segment, "t_s": self.t_s,
             "x_m": self.position_m[:, 0], "y_m": self.position_m[:, 1], "z_m": self.position_m[:, 2],
-            "phi_deg": deg(self.euler_rad[:, 0]), "theta_deg": deg(self.euler_rad[:, 1]),
-            "psi_deg": deg(self.euler_rad[:, 2]),
+            "phi_deg": self._deg("phi_deg", self.euler_rad[:, 0]),
+            "theta_deg": self._deg("theta_deg", self.euler_rad[:, 1]),
+            "psi_deg": self._deg("psi_deg", self.euler_rad[:, 2]),
         }
         for i in range(5):
-            out[f"link{i + 1}_deg"] = deg(self.link_rad[:, i])
+            out[f"link{i + 1}_deg"] = self._deg(f"link{i + 1}_deg", self.link_rad[:, i])
         for i in range(5):
-            out[f"act{i + 1}_deg"] = deg(self.actuator_rad[:, i])
+            out[f"act{i + 1}_deg"] = self._deg(f"act{i + 1}_deg", self.actuator_rad[:, i])
         for i, axis in enumerate("xyz"):
             out[f"ideal_{axis}_m"] = self.ideal_m[:, i]
         out["correction_m"] = self.correction_m
-        out["turned_deg"] = deg(self.turned_rad)
+        out["turned_deg"] = self._deg("turned_deg", self.turned_rad)
         out["path_distance_m"] = self.path_distance_m
         out["tube_distance_m"] = self.tube_distance_m
-        out["orientation_error_deg"] = deg(self.orientation_error_rad)
+        out["orientation_error_deg"] = self._deg("orientation_error_deg", self.orientation_error_rad)
         out["corrected"] = self.corrected.astype(int)
         out["singular_states"] = state_names(self.states)
         out["sigma_min"] = self.sigma_min
         out["pinocchio_position_error_m"] = self.pinocchio_position_error_m
-        out["pinocchio_orientation_error_deg"] = deg(self.pinocchio_orientation_error_rad)
+        out["pinocchio_orientation_error_deg"] = self._deg("pinocchio_orientation_error_deg",
+                                                           self.pinocchio_orientation_error_rad)
         out["clearance_m"] = np.asarray(self.clearance_m, dtype=float)
         if self.motor_rad is not None:
             for i in range(5):

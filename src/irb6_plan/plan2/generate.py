@@ -11,12 +11,12 @@ as a short pipeline of named stages over a :class:`~irb6_plan.plan2.table.Fulcru
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Callable
+from typing import Callable, Literal
 
 import numpy as np
 
 from ..actuators import to_actuators
-from ..errors import CollisionError, CorrectionError, FulcrumBoundError, PlanError
+from ..errors import CollisionError, CorrectionError, FulcrumBoundError, PlanError, TaskError
 from ..kinematics import SingularState, singular_states
 from ..paths import SegmentPath
 from ..report import build_summary
@@ -67,8 +67,6 @@ class _Run:
         if self.replay:
             k = self.replay.pop(0)
             if not 0 <= k < len(question.alternatives):
-                from ..errors import TaskError
-
                 raise TaskError(f"answers {question.where} ({', '.join(question.states)}), which has only "
                                 f"alternatives 0..{len(question.alternatives) - 1}", file=self.src,
                                 key="generation.choices", value=k)
@@ -93,7 +91,8 @@ class _Run:
 
 
 def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | None = None,
-         verify: bool = True, alternatives: bool = True, on_collision: str = "error") -> Trajectory:
+         verify: bool = True, alternatives: bool = True,
+         on_collision: Literal["error", "report"] = "error") -> Trajectory:
     """Run PLAN2 on ``task`` and return the :class:`~irb6_plan.trajectory.Trajectory`.
 
     ``chooser`` answers singular-state questions interactively (after the task's recorded
@@ -109,6 +108,8 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     from ..guards import check_timestamps
     from ..task import validate_task
 
+    if on_collision not in ("error", "report"):
+        raise TaskError("plan()'s argument must be 'error' or 'report'", key="on_collision", value=on_collision)
     task = validate_task(task)  # a hand-built Task is checked as a task file is
     run = _Run(task, chooser, list(task.generation.choices))
     mfps = resolve_mfps(run)
@@ -168,9 +169,10 @@ def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: i
     n = len(rows)
     kinds = np.array([KIND_AFP] * len(inner) + ([KIND_MFP] if with_end else []))
     segs = np.array([seg] * len(inner) + ([end_seg] if with_end else []), dtype=np.int64)
-    return FulcrumTable(kinds, segs, sm.t_s[rows], sm.position_m[rows], sm.ideal_m[rows], sm.euler_rad[rows],
-                        sm.theta[rows], sm.corrected[rows], sm.turned_rad[rows], np.zeros(n), sm.s[rows],
-                        key0 + np.arange(1, n + 1, dtype=float))
+    return FulcrumTable(kind=kinds, segment=segs, t_s=sm.t_s[rows], position_m=sm.position_m[rows],
+                        ideal_m=sm.ideal_m[rows], euler_rad=sm.euler_rad[rows], link_rad=sm.theta[rows],
+                        corrected=sm.corrected[rows], turned_rad=sm.turned_rad[rows], orientation_error_rad=np.zeros(n),
+                        s=sm.s[rows], key=key0 + np.arange(1, n + 1, dtype=float))
 
 
 def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None) -> FulcrumTable:
@@ -178,9 +180,10 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
     task, g = run.task, run.task.generation
     theta = _pick_mfp(run, mfps[0], run.task.robot.home_rad)
     m0 = mfps[0]
-    parts = [FulcrumTable(np.array([KIND_MFP]), np.array([0]), np.array([m0.time_s]), m0.position_m[None],
-                          m0.position_m[None], m0.euler_rad[None], theta[None], np.array([False]), np.zeros(1),
-                          np.zeros(1), np.zeros(1), np.zeros(1))]
+    parts = [FulcrumTable(kind=np.array([KIND_MFP]), segment=np.array([0]), t_s=np.array([m0.time_s]),
+                          position_m=m0.position_m[None], ideal_m=m0.position_m[None], euler_rad=m0.euler_rad[None],
+                          link_rad=theta[None], corrected=np.array([False]), turned_rad=np.zeros(1),
+                          orientation_error_rad=np.zeros(1), s=np.zeros(1), key=np.zeros(1))]
     total, nseg = 1, len(task.segments)
     for i, seg in enumerate(task.segments):
         a, b = mfps[i], mfps[i + 1]
