@@ -684,6 +684,7 @@ def test_feasibility_in_blocks_is_bit_identical(monkeypatch, rng):
     NaN: the first NaN wins, as np.argmax says)."""
     from types import SimpleNamespace
 
+    from irb6_plan import feasibility as feasibility_module
     from irb6_plan import servo
     from irb6_plan.bench import example_path
     from irb6_plan.plan2 import plan
@@ -704,7 +705,7 @@ def test_feasibility_in_blocks_is_bit_identical(monkeypatch, rng):
         with np.errstate(divide="ignore", invalid="ignore"):  # the repeated times
             peak, idx = _old_feasibility_peaks(np.asarray(t, dtype=float), (act, link))
             for chunk in (1, 2, 17, 10**9):
-                monkeypatch.setattr(servo, "FEASIBILITY_CHUNK", chunk)
+                monkeypatch.setattr(feasibility_module, "FEASIBILITY_CHUNK", chunk)
                 f = servo.feasibility(view)
                 assert f.peak.tobytes() == peak.tobytes() and np.array_equal(f.index, idx + 1), (len(t), chunk)
                 assert f.index.dtype == (idx + 1).dtype and np.array_equal(f.t_s, np.asarray(t)[idx])

@@ -791,7 +791,7 @@ def main(argv: list[str] | None = None) -> int:
     res = run(args.quick)
     print(format_table(res))
     if args.json:
-        from .trajectory import atomic_write_text
+        from .trajectory_io import atomic_write_text
 
         atomic_write_text(args.json, json.dumps(res, indent=1) + "\n")
         print(f"wrote {args.json}")

@@ -84,7 +84,7 @@ def _same_file(a: str | Path, b: str | Path) -> bool:
 def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs: tuple = ()) -> Path:
     """The output path, if its format is known, its folder exists and takes a new file, and it
     is none of ``inputs`` (else a PlanError, or an OutputError for what the OS refuses)."""
-    from .trajectory import check_writable
+    from .trajectory_io import check_writable
 
     p = Path(path)
     shown = escape(path, 4096)
@@ -168,8 +168,8 @@ def strict_failures(traj, feas) -> list[str]:
 
 
 def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool = False) -> int:
+    from .report import format_summary
     from .servo import feasibility, format_feasibility
-    from .trajectory import format_summary
 
     traj = _plan_task(task, quiet, chooser)
     feas = feasibility(traj)
@@ -193,7 +193,7 @@ def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool
 
 def _write_trajectory(traj, output: Path) -> None:
     """Write the trajectory; say so where a CSV's name leaves no room for its sidecar."""
-    from .trajectory import sidecar_fits
+    from .trajectory_io import sidecar_fits
 
     traj.write(output)
     if output.suffix.lower() == ".csv" and not sidecar_fits(output):
@@ -299,15 +299,16 @@ def cmd_dialog(args) -> int:
 
     from .dialog import ask_chooser, run_dialog
     from .plan2 import plan
+    from .report import format_summary
     from .task import task_to_toml
-    from .trajectory import atomic_write_text, format_summary
+    from .trajectory_io import atomic_write_text
 
     if _same_file(args.output, args.task_out):
         raise PlanError(f"output {escape(args.output, 4096)}: is also --task-out; the trajectory would replace "
                         "the task file: give two names")
     out = _check_output(args.output)
     tpath = Path(args.task_out)
-    from .trajectory import check_writable
+    from .trajectory_io import check_writable
 
     check_writable(tpath)
     _, robot = _robot_option(args.robot)
@@ -346,8 +347,8 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
         task, _ = _robot_option(robot, load_task(p), str(p))
         return plan(task)
     if suffix in (".csv", ".json", ".npz"):
-        from .trajectory import Trajectory, meta_path
-        from .trajectory_io import SETPOINTS_FORMAT
+        from .trajectory import Trajectory
+        from .trajectory_io import SETPOINTS_FORMAT, meta_path
 
         if not p.is_file():
             raise PlanError(f"{escape(source, 4096)}: no such file")
@@ -372,7 +373,8 @@ def _refuse_without_sidecar(p: Path) -> None:
     from .servo import SETPOINT_COLUMNS
     from .setpoints_io import missing_sidecar
     from .task import LENGTH_LIMIT_M
-    from .trajectory import COLUMNS, EXTRA_COLUMNS, read_csv, require_columns
+    from .trajectory import COLUMNS, EXTRA_COLUMNS
+    from .trajectory_io import read_csv, require_columns
 
     try:
         cols = read_csv(p)
@@ -531,7 +533,7 @@ def cmd_study(args) -> int:
 
     from .study import cell_frames, parse_axis, plot_study, run_study, study_csv_text
     from .task import load_task
-    from .trajectory import atomic_write_text
+    from .trajectory_io import atomic_write_text
 
     out = _check_output(args.output, (".csv",))
     plot = _check_output(args.plot, (".png", ".pdf", ".svg")) if args.plot else None

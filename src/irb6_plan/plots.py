@@ -269,7 +269,7 @@ def write_plot(source, path: str | Path, title: str = "", dp_m: float | None = N
 def _save(fig, path) -> Path:
     import io
 
-    from .trajectory import atomic_write
+    from .trajectory_io import atomic_write
 
     p = Path(path)
     fmt = p.suffix.lstrip(".").lower() or "png"

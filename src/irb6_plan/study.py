@@ -216,7 +216,7 @@ def plot_study(rows: list[dict], path, figure: str = "min_clearance_m", title: s
     or changed (a notebook keeps its own)."""
     from matplotlib.figure import Figure
 
-    from .trajectory import atomic_write
+    from .trajectory_io import atomic_write
 
     if figure not in PLOT_FIGURES:
         raise PlanError(f"--figure {figure!r}: choose one of {', '.join(PLOT_FIGURES)}")

@@ -328,7 +328,7 @@ class AccelerationPeaks:
 @dataclass(frozen=True)
 class FeasibilityCheck:
     """The plan's motion at its own times against the task's limits
-    (:func:`irb6_plan.servo.feasibility`), in degrees."""
+    (:func:`irb6_plan.feasibility.feasibility`), in degrees."""
 
     feasible: bool
     worst: WorstPeak

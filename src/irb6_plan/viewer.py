@@ -615,7 +615,7 @@ var IRB6_PAGE = {page};
 def write_html(data: SceneData, path: str | Path, *, title: str = "irb6_plan", animate: bool = True) -> Path:
     """Record the scene of ``data`` (animated unless ``animate`` is False) and write it as one
     HTML file (atomically)."""
-    from .trajectory import atomic_write_text
+    from .trajectory_io import atomic_write_text
 
     scene = Scene(data)
     if animate:

@@ -121,8 +121,7 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     check_timestamps(task, table.t_s, table.segment)
     fulcrum_clearance_m, clearance = (check_collisions(run, table, on_collision) if task.obstacles
                                       else (np.full(len(table), np.nan), None))
-    arrays = verify_table(table, task, verify)
-    arrays["clearance_m"] = fulcrum_clearance_m
+    arrays = {**verify_table(table, task, verify), "clearance_m": fulcrum_clearance_m}
     summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt,
                             _feasibility(task, arrays), clearance)
     return Trajectory(task=task, summary=summary, **arrays)
@@ -130,14 +129,10 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
 
 def _feasibility(task: Task, arrays: dict):
     """Each axis's peak speed and acceleration at the task's own times against the limits
-    (:func:`irb6_plan.servo.feasibility`), for the summary."""
-    from types import SimpleNamespace
+    (:func:`irb6_plan.feasibility.feasibility`), for the summary."""
+    from ..feasibility import feasibility_of
 
-    from ..servo import feasibility
-
-    view = SimpleNamespace(task=task, t_s=arrays["t_s"], actuator_rad=arrays["actuator_rad"],
-                           link_rad=arrays["link_rad"])
-    return feasibility(view).record()
+    return feasibility_of(arrays["t_s"], arrays["actuator_rad"], arrays["link_rad"], task.limits).record()
 
 
 # ----------------------------------------------------------------------------- stages
