@@ -133,6 +133,8 @@ def _evaluate(job: SegmentJob, travel, f, left=None, right=None) -> Samples:
         pos[bad] = fk[:, :3, 3]
         eul[bad] = matrix_to_euler_zyz(fk[:, :3, :3], reference=e[bad])
         turned[bad] = turn
+    if job.robot.limits.roll_coupling and left is not None:  # the roll continues from the fulcrum before
+        theta = _nearest_twin(job, theta, left[:, 4])
     return Samples(f, s, p, e, t, theta, pos, eul, bad, turned, ik.solutions,
                    ik.solutions_valid & ik.valid[:, None])
 
@@ -146,21 +148,31 @@ def roll_twins_only(alternatives: np.ndarray) -> bool:
     return bool(np.all(np.abs(a[:, :4] - a[0, :4]) < 1e-12) and np.all(np.abs(turns - np.round(turns)) < 1e-9))
 
 
+def _nearest_twin(job: SegmentJob, theta: np.ndarray, reference5: np.ndarray) -> np.ndarray:
+    """Θ' (k, 5) [rad] with Θ'5 turned by whole turns to the admissible twin (same pose) nearest
+    to ``reference5`` (k,) [rad]; unchanged where no other twin is admissible."""
+    out = np.array(theta, dtype=float)
+    limits = job.robot.limits
+    best = out[:, 4].copy()
+    for turns in (-2, -1, 1, 2):  # the coupled interval is less than two turns wide
+        cand = out.copy()
+        cand[:, 4] += turns * 2 * math.pi
+        better = limits.contains(cand) & (np.abs(cand[:, 4] - reference5) < np.abs(best - reference5))
+        best = np.where(better, cand[:, 4], best)
+    out[:, 4] = best
+    return out
+
+
 def _roll_continuity(job: SegmentJob, inner: Samples) -> None:
-    """For a robot whose Θ'5 interval moves with Θ'4 (the IRp-6), each uncorrected interior
-    sample, in path order, takes the Θ'5 twin (± whole turns, same pose, both admissible)
-    nearest to the sample before it: the roll stays continuous as long as the motor range
-    allows; only where no twin continues it does the Θ'5 window policy decide."""
+    """For a robot whose Θ'5 interval moves with Θ'4 (the IRp-6), each interior sample,
+    corrected or not, in path order, takes the Θ'5 twin (± whole turns, same pose, both
+    admissible) nearest to the sample before it: the roll stays continuous as long as the
+    motor range allows; only where no twin continues it does the Θ'5 window policy decide."""
     if not job.robot.limits.roll_coupling:
         return
     prev = job.start_theta
     for r in range(len(inner.f)):
-        if not inner.corrected[r]:
-            ok = inner.solutions_valid[r]
-            same = ok & np.all(np.abs(inner.solutions[r][:, :4] - inner.theta[r, :4]) < 1e-12, axis=-1)
-            if np.count_nonzero(same) > 1:
-                cand = inner.solutions[r][same]
-                inner.theta[r] = cand[int(np.argmin(np.abs(cand[:, 4] - prev[4])))]
+        inner.theta[r] = _nearest_twin(job, inner.theta[r][None], np.array([prev[4]]))[0]
         prev = inner.theta[r]
 
 
@@ -208,11 +220,25 @@ def _check_bound(job: SegmentJob, intervals: int, what: str, advice: str) -> Non
 # ----------------------------------------------------------------------------- Θ'5 window
 
 
-def _window_crossings(sm: Samples) -> np.ndarray:
+def _twin_steps(sm: Samples) -> np.ndarray:
+    """Largest change of the link coordinates (n − 1,) [rad] between neighbouring samples with
+    Θ'5's change taken modulo a turn (a Θ'5 twin is the same pose)."""
+    d = np.diff(sm.theta, axis=0)
+    d[:, 4] = np.remainder(d[:, 4] + math.pi, 2 * math.pi) - math.pi
+    return np.max(np.abs(d), axis=-1)
+
+
+def _window_crossings(sm: Samples, coupled: bool = False) -> np.ndarray:
     """Intervals between uncorrected fulcrums across which Θ'5 wraps (a change of more than half
-    a turn); beside a correction a wrap is a discontinuity of the correction (``_refine``)."""
+    a turn); beside a correction a wrap is a discontinuity of the correction (``_refine``).
+    With a coupled Θ'5 interval (``coupled``, the IRp-6), a wrap beside a correction whose pose
+    is continuous (the change within ``JUMP_RAD`` modulo a turn of Θ'5) is a crossing too: the
+    correction reaches the end of motor 5's range, and the window policy decides there."""
     wraps = np.abs(np.diff(sm.theta[:, 4])) > math.pi
-    return np.flatnonzero(wraps & ~(sm.corrected[:-1] | sm.corrected[1:]))
+    plain = ~(sm.corrected[:-1] | sm.corrected[1:])
+    if coupled:
+        plain = plain | (_twin_steps(sm) <= JUMP_RAD)
+    return np.flatnonzero(wraps & plain)
 
 
 def _other_way(job: SegmentJob, travel) -> tuple[np.ndarray, AFPDivision, Samples, str]:
@@ -223,7 +249,7 @@ def _other_way(job: SegmentJob, travel) -> tuple[np.ndarray, AFPDivision, Sample
         alt = travel.copy()
         alt[2] += sign * 2 * math.pi
         div, sm = _initial(job, alt)
-        if len(_window_crossings(sm)) == 0:
+        if len(_window_crossings(sm, bool(job.robot.limits.roll_coupling))) == 0:
             if best is None or abs(alt[2]) < abs(best[0][2]):
                 best = (alt, div, sm)
     if best is None:
@@ -240,6 +266,25 @@ def _edge(job: SegmentJob, sm: Samples, k: int) -> tuple[float, float]:
     return float(np.rad2deg(hi if up else lo)), float(np.rad2deg(t4))
 
 
+def _edge_text(job: SegmentJob, sm: Samples, k: int) -> str:
+    """'its lower edge … deg at Θ'4 = … deg' for the crossing between samples k and k + 1; for a
+    robot with motor position limits also the roll motor there, at the end of its range."""
+    edge, t4 = _edge(job, sm, k)
+    side = "upper" if sm.theta[k + 1, 4] < sm.theta[k, 4] else "lower"
+    text = f"its {side} edge {edge:.3f} deg at Θ'4 = {round(t4, 3) + 0.0:.3f} deg"
+    motors = job.robot.motor_limits
+    if motors is not None and job.robot.synchro_rad is not None:
+        from ..actuators import motor_positions
+
+        at_edge = sm.theta[k].copy()
+        at_edge[4] = math.radians(edge)
+        m5 = float(motor_positions(at_edge, robot=job.robot)[4])
+        lo, hi = motors.lower[4], motors.upper[4]
+        bound, which = (hi, "upper") if abs(m5 - hi) <= abs(m5 - lo) else (lo, "lower")
+        text += f": motor 5 = {m5:.3f} rad, at its {which} motor position limit {bound:g} rad"
+    return text
+
+
 def _paper_note(robot: Robot) -> str:
     """' (the paper's behaviour)' for the paper's IRb-6, else nothing."""
     return " (the paper's behaviour)" if robot is IRB6 else ""
@@ -250,7 +295,7 @@ def locate_window(job: SegmentJob, sm: Samples, crossing: WindowCrossing) -> Win
     the choices at degenerate states, which may move a jump by a fulcrum): a jump's times, Θ'5
     on either side and the edge passed, between the fulcrums where Θ'5 wraps. A ``stay`` (no
     wrap) is returned as it is."""
-    wraps = _window_crossings(sm)
+    wraps = _window_crossings(sm, bool(job.robot.limits.roll_coupling))
     if crossing.chosen != "jump" or not len(wraps):
         return crossing
     k = int(wraps[0])
@@ -262,12 +307,11 @@ def locate_window(job: SegmentJob, sm: Samples, crossing: WindowCrossing) -> Win
 
 def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[WindowCrossing, tuple]:
     """Announce the window crossing, offer jump / stay / stop, and apply the answer."""
-    k = int(_window_crossings(sm)[0])
+    k = int(_window_crossings(sm, bool(job.robot.limits.roll_coupling))[0])
     t0, t1 = float(sm.t_s[k]), float(sm.t_s[k + 1])
     jump = (float(np.rad2deg(sm.theta[k, 4])), float(np.rad2deg(sm.theta[k + 1, 4])))
     edge, t4 = _edge(job, sm, k)
-    side = "upper" if jump[1] < jump[0] else "lower"
-    edge_text = f"its {side} edge {edge:.3f} deg at Θ'4 = {round(t4, 3) + 0.0:.3f} deg"
+    edge_text = _edge_text(job, sm, k)
     alt, alt_div, alt_sm, reason = _other_way(job, travel)
     stay_ok = alt_sm is not None
     where = job.where(t0, t1)
@@ -305,7 +349,10 @@ def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[Wind
 def _criteria(job: SegmentJob, sm: Samples) -> dict[str, np.ndarray]:
     """Which intervals each refinement wants halved."""
     corrected_end = sm.corrected[:-1] | sm.corrected[1:]
-    step = np.max(np.abs(np.diff(sm.theta, axis=0)), axis=-1)
+    if job.robot.limits.roll_coupling:  # a Θ'5 twin is the same pose: its wrap is the window's (_window_crossings)
+        step = _twin_steps(sm)
+    else:
+        step = np.max(np.abs(np.diff(sm.theta, axis=0)), axis=-1)
     out = {"continuity": corrected_end & (step > JUMP_RAD),
            "euler": euler_steps_exceed(sm.ideal_euler_rad, job.df_rad)}
     if job.kind != "free":
@@ -315,13 +362,23 @@ def _criteria(job: SegmentJob, sm: Samples) -> dict[str, np.ndarray]:
     return out
 
 
-def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: WindowCrossing | None):
+def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: WindowCrossing | None, ask):
     """Halve intervals until no criterion asks for it; an interval that cannot shrink further
     is a discontinuous correction (CorrectionError) or a tube that cannot be kept (TubeError);
-    Euler steps that do not shrink (Φ turning half round) are counted and left."""
+    Euler steps that do not shrink (Φ turning half round) are counted and left. With a coupled
+    Θ'5 interval a correction may reach the end of motor 5's range only on refined samples: the
+    window policy is applied there (``_decide_window``). Returns (samples, counts, window)."""
     counts = {"continuity": 0, "euler": 0, "tube": 0, "euler_unresolved": 0}
     min_width = (1.0 / div.n) / 2.0**MAX_HALVINGS
+    coupled = bool(job.robot.limits.roll_coupling)
     while True:
+        if coupled and len(_window_crossings(sm, True)):
+            if window is None:
+                window, (new_travel, new_div, new_sm) = _decide_window(job, travel, div, sm, ask)
+                if window.chosen == "stay":
+                    return _refine(job, new_div, new_travel, new_sm, window, ask)
+            elif window.chosen == "stay":
+                _raise_stay_crosses(job, sm, window)
         want = _criteria(job, sm)
         small = np.diff(sm.f) < min_width
         if (want["continuity"] & small).any():
@@ -335,7 +392,7 @@ def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: Wind
             counts[name] += int(np.sum(mask & ~split))
             split |= mask
         if not split.any():
-            return sm, counts
+            return sm, counts, window
         _check_bound(job, len(sm.f) - 1 + int(split.sum()),
                      f"keeping the corrections continuous, the AFPs' Euler steps within 2·DF and the motion "
                      f"in the tube needs more than {len(sm.f) - 1} AFP intervals", "raise DP or DF")
@@ -361,6 +418,17 @@ def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int) -> None:
         f"fulcrum spacing removes; {why}")
 
 
+def _raise_stay_crosses(job: SegmentJob, sm: Samples, window: WindowCrossing) -> None:
+    """The roll turned the other way round ('stay') still reaches an end of motor 5's range
+    where a correction runs along it (found on refined samples)."""
+    k = int(_window_crossings(sm, True)[0])
+    where = job.where(float(sm.t_s[k]), float(sm.t_s[k + 1]))
+    raise SingularStateError(
+        f"{where}: Θ'5 would cross its window's edge ({_edge_text(job, sm, k)}) with the roll turned the other "
+        f"way round ({window.by}: 'stay'), so neither way round keeps motor 5 inside its range; choose 'jump'",
+        where=where)
+
+
 def _raise_tube(job: SegmentJob, sm: Samples, k: int, window: WindowCrossing | None) -> None:
     hint = ""
     if window is not None and window.chosen == "jump" and job.tool.l6 != 0:
@@ -383,7 +451,7 @@ def plan_segment(job: SegmentJob, ask) -> SegmentResult:
     window = None
     if len(_window_crossings(sm)):
         window, (travel, div, sm) = _decide_window(job, travel, div, sm, ask)
-    sm, counts = _refine(job, div, travel, sm, window)
+    sm, counts, window = _refine(job, div, travel, sm, window, ask)
     division = SegmentDivision(job.index, job.path.shape, div.n, div.limiting, DivisionTerms(**div.terms),
                                job.path.length_m, Refinements(**counts), len(sm.f) - 1)
     return SegmentResult(sm, division, window)
