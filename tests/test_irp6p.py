@@ -141,7 +141,8 @@ def test_end_frame_and_tool_mapping():
 
 def test_controller_joints_are_relative():
     th = np.deg2rad([10.0, -80.0, 15.0, -30.0, 40.0])
-    assert np.rad2deg(controller_joints(th)) == pytest.approx([10.0, -80.0, 15.0 + 80.0 - 90.0, -45.0, 40.0])
+    q = controller_joints(th, robot=IRP6P)
+    assert np.rad2deg(q) == pytest.approx([10.0, -80.0, 15.0 + 80.0 - 90.0, -45.0, 40.0])
 
 
 def test_packaged_irp6p_urdf_is_the_generated_one_and_irb6_unchanged():

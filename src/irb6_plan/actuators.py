@@ -79,10 +79,15 @@ def motor_positions(theta, *, robot: params.Robot = params.IRB6) -> np.ndarray:
     return _synchro(robot) + to_actuators(theta, robot=robot)
 
 
-def controller_joints(theta) -> np.ndarray:
-    """The IRp-6 controller's (MRROC++'s) relative joints q (..., 5) [rad] from Θ' (..., 5) [rad]:
-    q = (Θ'1, Θ'2, Θ'3 − Θ'2 − 90°, Θ'4 − Θ'3, Θ'5)."""
+def controller_joints(theta, *, robot: params.Robot = params.IRB6) -> np.ndarray:
+    """The robot's controller's relative joints q (..., 5) [rad] from Θ' (..., 5) [rad]: for the
+    IRp-6 (``robot=IRP6P``, MRROC++) q = (Θ'1, Θ'2, Θ'3 − Θ'2 − 90°, Θ'4 − Θ'3, Θ'5).
+    ValueError, naming what is missing, for a robot without a controller model (synchro
+    positions), as :func:`motor_positions` (the default IRb-6 has none: give ``robot=IRP6P``)."""
     t = _check(theta, "theta")
+    if robot.synchro_rad is None:
+        raise ValueError(f"robot {robot.name!r} has no controller model (no synchro positions): its joints are "
+                         "the link coordinates Θ' themselves; controller_joints is the IRp-6's (robot=IRP6P)")
     q = t.copy()
     q[..., 2] = t[..., 2] - t[..., 1] - 0.5 * math.pi
     q[..., 3] = t[..., 3] - t[..., 2]

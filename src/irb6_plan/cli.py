@@ -229,19 +229,16 @@ def _robot_option(name: str | None, task=None, task_path: str | None = None, tra
     robot = ROBOTS[name]
     if task is None:
         return None, robot
-    given = True
-    if not planned and task_path is not None and str(task_path).lower().endswith(".toml"):
-        import tomllib
+    if not planned:  # a task file: the rule of load_task(path, robot=)
+        from .task import with_robot
 
-        try:
-            given = "robot" in tomllib.loads(Path(task_path).read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            given = True
-    if task.robot is not robot and (given or planned):
-        where = escape(task_path if not planned and task_path is not None else (source or task.source), 4096)
-        what = (f"{where} was planned for the {task.robot.name}" if planned else
-                f"{where} is a task for the {task.robot.name} ([robot] model = \"{task.robot.name}\")")
-        raise PlanError(f"--robot {name}: {what}; drop --robot or use --robot {task.robot.name}")
+        toml = task_path is not None and str(task_path).lower().endswith(".toml")
+        return with_robot(task, robot, named=None if toml else True, option="--robot",
+                          where=task_path if task_path is not None else source), robot
+    if task.robot is not robot:
+        where = escape(source or task.source, 4096)
+        raise PlanError(f"--robot {name}: {where} was planned for the {task.robot.name}; drop --robot or use "
+                        f"--robot {task.robot.name}")
     return replace(task, robot=robot), robot
 
 
@@ -288,7 +285,7 @@ def cmd_demo(args) -> int:
         from .actuators import controller_joints, motor_positions
 
         print("controller motors [rad from the encoder index]:", np.round(motor_positions(th, robot=robot), 6))
-        print("controller joints q [rad]:", np.round(controller_joints(th), 9))
+        print("controller joints q [rad]:", np.round(controller_joints(th, robot=robot), 9))
     v = IRb6Pinocchio(robot=robot).verify(th, forward_kinematics(th, robot=robot))
     print(f"Pinocchio check: {v.max_position_error_m:.1e} m, {v.max_orientation_error_rad:.1e} rad")
     return 0

@@ -577,7 +577,7 @@ class Setpoints:
             from .actuators import controller_joints
 
             motors = np.asarray(robot.synchro_rad) + self.actuator_rad
-            joints = controller_joints(self.link_rad)
+            joints = controller_joints(self.link_rad, robot=robot)
             for i in range(5):
                 out[f"motor{i + 1}_rad"] = motors[:, i]
             for i in range(5):
@@ -629,7 +629,7 @@ class Setpoints:
                 "motor_names": [f"motor{i}" for i in range(1, 6)],
                 "motor_positions_rad": (np.asarray(robot.synchro_rad) + self.actuator_rad).tolist(),
                 "joint_names": [f"controller_joint{i}" for i in range(1, 6)],
-                "joint_positions_rad": controller_joints(self.link_rad).tolist(),
+                "joint_positions_rad": controller_joints(self.link_rad, robot=robot).tolist(),
             }
         return out
 

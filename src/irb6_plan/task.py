@@ -24,7 +24,7 @@ from typing import ClassVar, Literal, get_args
 
 from .errors import TaskError, escape
 from .kinematics import Tool
-from .params import CONTROLLER_LIMITS, IRB6, ROBOTS, MotionLimits, Robot
+from .params import CONTROLLER_LIMITS, IRB6, ROBOTS, MotionLimits, Robot, robot_named
 
 __all__ = [
     "FRAMES",
@@ -57,6 +57,7 @@ __all__ = [
     "task_data",
     "task_to_toml",
     "validate_task",
+    "with_robot",
 ]
 
 SegmentShape = Literal["line", "cylindrical", "spherical"]
@@ -637,8 +638,56 @@ def _parse_limits(rd: _Reader, data: dict) -> MotionLimits:
     return MotionLimits(*values.values(), period_s=period)
 
 
-def load_task(path: str | Path) -> Task:
-    """Load and validate a task TOML file. Raises :class:`TaskError` naming file, key, value."""
+def _file_names_robot(task: Task) -> bool:
+    """Whether ``task`` names its arm: its source task file has ``[robot]``; a task without a
+    readable TOML file (hand-built) names it unless it has the default, the IRb-6."""
+    source = str(getattr(task, "source", ""))
+    if source.lower().endswith(".toml"):
+        try:
+            return "robot" in tomllib.loads(Path(source).read_text(encoding="utf-8-sig"))
+        except (OSError, ValueError, RecursionError):
+            pass
+    return task.robot is not IRB6
+
+
+def with_robot(task: Task, robot: Robot | str | None, *, named: bool | None = None, option: str = "robot",
+               where: str | None = None) -> Task:
+    """``task`` on the arm ``robot`` (a :class:`~irb6_plan.params.Robot` or its name, "irb6" or
+    "irp6p"; None: the task as it is). A task that does not name its arm (no ``[robot]`` in its
+    file) takes ``robot``; one that names another arm is a :class:`TaskError` naming the file,
+    never silently overridden. ``named``: whether the task names its arm (None: its source file
+    is read, see above); ``option``: how the caller spells the choice in the message
+    (``"--robot"`` for the command line, else ``robot=``); ``where``: the file to name (default
+    the task's source). The rule of :func:`load_task`'s and :func:`~irb6_plan.plan`'s
+    ``robot=`` and of the command line's ``--robot``."""
+    if robot is None:
+        return task
+    if isinstance(robot, Robot):
+        chosen = robot
+    else:
+        try:
+            chosen = robot_named(robot)
+        except ValueError as exc:
+            raise TaskError(str(exc), key=option, value=robot) from None
+    if chosen is task.robot:
+        return task
+    if named is None:
+        named = _file_names_robot(task)
+    if named:
+        def spell(name: str) -> str:
+            return f"--robot {name}" if option == "--robot" else f"robot={name!r}"
+
+        file = escape(where if where is not None else str(getattr(task, "source", "<task>")), 4096)
+        raise TaskError(f"{spell(chosen.name)}: {file} is a task for the {task.robot.name} ([robot] model = "
+                        f"\"{task.robot.name}\"); drop {option if option == '--robot' else 'robot='} or use "
+                        f"{spell(task.robot.name)}")
+    return replace(task, robot=chosen)
+
+
+def load_task(path: str | Path, *, robot: Robot | str | None = None) -> Task:
+    """Load and validate a task TOML file. Raises :class:`TaskError` naming file, key, value.
+    ``robot`` (a :class:`~irb6_plan.params.Robot` or its name): the arm of a task without
+    ``[robot]``; a file whose ``[robot]`` names another arm is a TaskError (:func:`with_robot`)."""
     p = Path(path)
     try:
         with open(p, "rb") as fh:
@@ -661,7 +710,7 @@ def load_task(path: str | Path) -> Task:
         raise TaskError("malformed TOML: values nested too deeply", file=str(p)) from None
     except (ValueError, MemoryError) as exc:  # TOMLDecodeError, or an integer of > 4300 digits
         raise TaskError(f"malformed TOML: {escape(exc, 200)}", file=str(p)) from None
-    return parse_task(data, str(p))
+    return with_robot(parse_task(data, str(p)), robot, named=isinstance(data, dict) and "robot" in data)
 
 
 def _plain(x):

@@ -149,7 +149,7 @@ class Trajectory:
             from .actuators import controller_joints, motor_positions
 
             object.__setattr__(self, "motor_rad", motor_positions(self.link_rad, robot=robot))
-            object.__setattr__(self, "controller_joint_rad", controller_joints(self.link_rad))
+            object.__setattr__(self, "controller_joint_rad", controller_joints(self.link_rad, robot=robot))
 
     def __len__(self) -> int:
         return len(self.kind)

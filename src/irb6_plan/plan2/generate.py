@@ -18,6 +18,7 @@ import numpy as np
 from ..actuators import to_actuators
 from ..errors import CollisionError, CorrectionError, FulcrumBoundError, PlanError, TaskError
 from ..kinematics import SingularState, singular_states
+from ..params import Robot
 from ..paths import SegmentPath
 from ..report import build_summary
 from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, rotation_angle, wrap_angle
@@ -92,8 +93,13 @@ class _Run:
 
 def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | None = None,
          verify: bool = True, alternatives: bool = True,
-         on_collision: Literal["error", "report"] = "error") -> Trajectory:
+         on_collision: Literal["error", "report"] = "error", robot: Robot | str | None = None) -> Trajectory:
     """Run PLAN2 on ``task`` and return the :class:`~irb6_plan.trajectory.Trajectory`.
+
+    ``robot`` (a :class:`~irb6_plan.params.Robot` or its name, "irb6" or "irp6p"): the arm of
+    a task that does not name one (no ``[robot]`` in its file, or a hand-built task on the
+    default IRb-6); a task whose file names another arm is a :class:`~irb6_plan.errors.TaskError`
+    (:func:`~irb6_plan.task.with_robot`, the rule of the command line's ``--robot``).
 
     ``chooser`` answers singular-state questions interactively (after the task's recorded
     ``generation.choices``; else the task's policies); ``progress(done, total)`` is called per
@@ -106,11 +112,11 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     Raises the package's errors (:class:`~irb6_plan.errors.PlanError` subclasses) only.
     """
     from ..guards import check_timestamps
-    from ..task import validate_task
+    from ..task import validate_task, with_robot
 
     if on_collision not in ("error", "report"):
         raise TaskError("plan()'s argument must be 'error' or 'report'", key="on_collision", value=on_collision)
-    task = validate_task(task)  # a hand-built Task is checked as a task file is
+    task = with_robot(validate_task(task), robot)  # a hand-built Task is checked as a task file is
     run = _Run(task, chooser, list(task.generation.choices))
     mfps = resolve_mfps(run)
     main = main_fulcrums(run, mfps, progress)
