@@ -34,8 +34,11 @@ class IKResult:
     - ``reachable`` (...): the wrist centre is within the arm's reach.
     - ``solutions`` (..., 8, 5) [rad]: every closed-form solution, ordered
       (Θ'1 branch: azimuth, azimuth + π) × (elbow: working, other) × (Θ'5: the lower, then
-      the upper of the value in the window and its ± 360° twin; both are admissible only at
-      the window's edges).
+      the upper of the value in the window and its ± 360° twin, the same pose). For a 360°
+      window (the IRb-6) both are admissible only at its edges; for a coupled Θ'5 interval
+      wider than a turn (the IRp-6, 425°: ``limits.theta5_bounds``) both are wherever the
+      value lies in the interval's first 65°, about a third of the poses (``n_valid`` counts
+      them; ``theta`` is the lower).
     - ``solutions_valid`` (..., 8): which of them are inside the limits (and reachable).
     - ``states`` (...): :class:`SingularState` flags of ``theta``.
     - ``rotation_error`` (...): :func:`rotation_error` of each pose; above :data:`ROTATION_TOL`
@@ -65,7 +68,10 @@ class IKResult:
         """``theta`` where every pose has a valid solution; otherwise raise for the first one
         that has none: :class:`ConstraintError` (with the residual and the nearest pose that
         satisfies the constraint) or :class:`UnreachableError` (out of reach, or which joint
-        limit is crossed, with the nearest admissible pose)."""
+        limit is crossed, with the nearest admissible pose). For a robot with motor position
+        limits (the IRp-6) the limits named are those that bind, as the planner names them
+        (:func:`~irb6_plan.actuators.limit_violations`): "Θ'4 = -91.000° < -90° (lower joint
+        limit)" or "motor 2 = 101.947 rad > 100 rad (upper motor position limit)"."""
         from ..errors import ConstraintError, UnreachableError
 
         bad = np.argwhere(~np.atleast_1d(self.valid))
@@ -98,6 +104,17 @@ class IKResult:
             raise UnreachableError(f"{label} is {wrist}; nearest admissible pose:\n"
                                    f"{np.array2string(near, precision=6)}", nearest=near, where=label)
         sol = self.solutions[idx][0]
+        if self.robot.motor_limits is not None and self.limits == self.robot.limits:
+            from ..actuators import limit_violations  # the reasons plan gives: joint and motor position limits
+
+            # the branch (Θ'5 twins included) that misses the working space by the fewest limits
+            reasons = min((limit_violations(b, robot=self.robot) for b in self.solutions[idx]),
+                          key=lambda r: len(r) if r else 99)
+            if reasons:
+                raise UnreachableError(
+                    f"{label} needs {'; '.join(reasons)} (no branch is inside the {self.robot.name}'s working "
+                    f"space); nearest admissible pose:\n{np.array2string(near, precision=6)}",
+                    nearest=near, where=label)
         th = np.rad2deg(sol)
         lo, hi = np.rad2deg(self.limits.lower_array), np.rad2deg(self.limits.upper_array)
         if self.limits.roll_coupling:  # Θ'5's interval at this Θ'4
