@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import irb6_plan
+from irb6_plan import IRB6, IRP6P
 
 ROOT = Path(__file__).resolve().parents[1]
 K4, K5, SYNCHRO5, LOW5, HIGH5 = -128.0, 0.6, 314.665, -80.0, 490.0
@@ -95,3 +96,98 @@ def test_where_motor5_suffices_there_is_no_jump(tmp_path, psi):
     th = traj.link_rad
     assert not np.any(np.abs(np.diff(th[:, 4])) > math.pi)
     assert 0 in roll_fits_with(th)
+
+
+# ----------------------------------------------------------------------------- robot= in Python
+
+TASK = """{robot}[tool]
+l6 = 0.0
+lambda6 = 0.16
+[generation]
+kind = "free"
+DP = 0.001
+DF = 20.0
+[[fulcrum]]
+position = [0.60, 0.30, 1.0]
+T = 0.0
+orientation = {{ psi = 30.0 }}
+[[segment]]
+shape = "line"
+dT = 0.1
+[[fulcrum]]
+position = [0.60, -0.30, 1.0]
+T = 1.0
+orientation = {{ psi = 30.0 }}
+"""
+
+
+def test_load_task_and_plan_take_robot_for_a_task_without_one(tmp_path):
+    bare = tmp_path / "bare.toml"
+    bare.write_text(TASK.format(robot=""))
+    assert irb6_plan.load_task(bare).robot is IRB6
+    for robot in (IRP6P, "irp6p"):
+        assert irb6_plan.load_task(bare, robot=robot).robot is IRP6P
+    traj = irb6_plan.plan(irb6_plan.load_task(bare), robot="irp6p", verify=False, alternatives=False)
+    assert traj.task.robot is IRP6P and traj.motor_rad is not None
+    # the motors of the first fulcrum, by hand: motor 5 = 314.665 − 128·(0.6·Θ'5 + Θ'4)
+    assert traj.motor_rad[0, 4] == pytest.approx(motor5(traj.link_rad[0]), abs=1e-9)
+    hand_built = irb6_plan.load_task(bare)
+    assert irb6_plan.plan(hand_built, robot=IRP6P, verify=False, alternatives=False).task.robot is IRP6P
+
+
+def test_a_task_that_names_the_other_arm_is_a_task_error(tmp_path):
+    named = tmp_path / "named.toml"
+    named.write_text(TASK.format(robot='[robot]\nmodel = "irb6"\n'))
+    with pytest.raises(irb6_plan.TaskError) as err:
+        irb6_plan.load_task(named, robot=IRP6P)
+    assert str(named) in str(err.value) and "is a task for the irb6" in str(err.value)
+    task = irb6_plan.load_task(named)
+    with pytest.raises(irb6_plan.TaskError, match="is a task for the irb6"):
+        irb6_plan.plan(task, robot="irp6p", verify=False)
+    assert irb6_plan.load_task(named, robot="irb6").robot is IRB6  # the same arm is no conflict
+    with pytest.raises(irb6_plan.TaskError, match="unknown robot model 'irp7'"):
+        irb6_plan.load_task(named, robot="irp7")
+
+
+def test_controller_joints_takes_robot_like_motor_positions():
+    th = np.deg2rad([10.0, -80.0, 15.0, -30.0, 40.0])
+    q = irb6_plan.controller_joints(th, robot=IRP6P)
+    assert np.rad2deg(q) == pytest.approx([10.0, -80.0, 15.0 + 80.0 - 90.0, -30.0 - 15.0, 40.0])
+    with pytest.raises(ValueError, match="no controller model"):
+        irb6_plan.controller_joints(th)  # the IRb-6 has none, as motor_positions says
+    with pytest.raises(TypeError):
+        irb6_plan.controller_joints(th, IRP6P)  # keyword-only
+
+
+# ----------------------------------------------------------------------------- IKResult.checked()
+
+
+def screw2_motor(theta2_deg):
+    """Motor 2 [rad from the encoder index] by hand: −5 + (2π/5 mm)·(L2(Θ'2) − L2(−90°)),
+    L2(θ) = √(77895.25 + 60902.55 cos θ + 29346.68 sin θ) mm (ww.cc:115–122)."""
+    def length(t):
+        t = math.radians(t)
+        return math.sqrt(77895.25 + 60902.55 * math.cos(t) + 29346.68 * math.sin(t))
+
+    return -5.0 + 2 * math.pi / 5.0 * (length(theta2_deg) - length(-90.0))
+
+
+def test_checked_names_the_binding_limit_as_plan_does():
+    from irb6_plan.plan2.mfp import pose_matrix
+
+    tool = irb6_plan.Tool(0.0, 0.16)
+    P = pose_matrix(np.array([-0.60, 0.60, 1.0]), np.deg2rad([135.0, 359.0, 0.0]))  # the paper's P: Θ'4 = −91°
+    assert len(irb6_plan.inverse_kinematics(P, tool).checked()) == 5  # inside the IRb-6's ±92°
+    with pytest.raises(irb6_plan.UnreachableError) as err:
+        irb6_plan.inverse_kinematics(P, tool, robot=IRP6P).checked()
+    text = str(err.value)
+    assert "Θ'4 = -91.000° < -90° (lower joint limit)" in text
+    assert "motor 5" not in text  # its twin Θ'5 + 360° keeps motor 5 inside: Θ'4 alone binds
+    th = np.deg2rad([30.0, -51.5, 10.0, -20.0, 100.0])  # inside Θ'2's joint limit −50°, beyond motor 2's 100 rad
+    T = irb6_plan.forward_kinematics(th, tool, robot=IRP6P)
+    with pytest.raises(irb6_plan.UnreachableError) as err:
+        irb6_plan.inverse_kinematics(T, tool, robot=IRP6P).checked()
+    expected = screw2_motor(-51.5)
+    assert expected > 100.0
+    assert f"motor 2 = {expected:.3f} rad > 100 rad (upper motor position limit)" in str(err.value)
+    assert "Θ'2" not in str(err.value).splitlines()[0]
