@@ -464,11 +464,12 @@ def _fix_ratio(law: _Law, spline, limits: MotionLimits) -> _Law:
 
 
 def _limiting(law: _Law, spline, limits: MotionLimits) -> tuple[str, float]:
-    """The limit active for the longest time, and that fraction of the law's duration."""
+    """The limit active for the longest time, and that fraction of the law's duration (where none
+    is active, the one used most, with the fraction 0)."""
     s, sd, sdd, w = law.dense()
     r = _ratios(spline, s, sd, sdd, limits)
     time = ((r >= ACTIVE) * w[:, None]).sum(axis=0)
-    j = int(np.argmax(time))
+    j = int(np.argmax(time)) if time.max() > 0 else int(np.argmax(r.max(axis=0)))
     return CONSTRAINT_NAMES[j], float(time[j] / law.duration) if law.duration > 0 else 0.0
 
 
@@ -493,15 +494,22 @@ def _optimal(geom: _Geometry, a: int, b: int, limits: MotionLimits, source: str)
     f = np.arange(GRID_PER_INTERVAL) / GRID_PER_INTERVAL
     grid = np.append((knots[:-1, None] + f * np.diff(knots)[:, None]).ravel(), knots[-1])
     per = 8
+    best = None
     for attempt in range(6):
         law = _topp(geom, grid, limits, source)
         s, sd, sdd, _ = law.dense(per)
         r = _ratios(geom.spline, s, sd, sdd, limits)
-        over = np.maximum(r[:, :10].max(axis=1), np.sqrt(r[:, 10:].max(axis=1))) > 1.0
+        use = np.maximum(r[:, :10].max(axis=1), np.sqrt(r[:, 10:].max(axis=1)))
+        if best is None or use.max() < best[0]:
+            best = (float(use.max()), law, len(grid))
+        over = use > 1.0
         if not over.any() or attempt == 5:
             break
         grid = _split(grid, np.unique(np.minimum(np.flatnonzero(over) // per, len(grid) - 2)), 4)
-    return _fix_ratio(law, geom.spline, limits), len(grid)
+    # Near a point where the path almost stops (a corner in motor space), cutting the grid finer
+    # can make the excess larger; the uniform slow-down then starts from the best law found.
+    _, law, size = best
+    return _fix_ratio(law, geom.spline, limits), size
 
 
 def _topp(geom: _Geometry, grid_s: np.ndarray, limits: MotionLimits, source: str) -> _Law:
@@ -860,9 +868,13 @@ def format_servo_summary(summary: SetpointSummary) -> str:
     if lim.active_fraction > 0:
         lines.append(f"limiting: {lim.constraint.replace('_', ' ')} (at >= {ACTIVE:.0%} of its limit for "
                      f"{lim.active_fraction:.0%} of the time)")
-    else:
+    elif summary.timing == "task" and not summary.stretches:
         lines.append(f"limiting: none (no limit is used to {ACTIVE:.0%}: the task's times set the pace; "
                      f"the nearest is {worst.replace('_', ' ')} at {summary.largest_peak_ratio:.0%})")
+    else:  # time-optimal spans that, rounded up to the period or slowed to hold the limits, stay below
+        lines.append(f"limiting: {worst.replace('_', ' ')} (the most used, at {summary.largest_peak_ratio:.0%}; "
+                     f"no limit is used to {ACTIVE:.0%} because the time-optimal law is slowed to a whole "
+                     "number of periods and, where TOPP-RA's grid could not hold the limits, uniformly)")
     for st in summary.stretches:
         lines.append(f"  span {st.span + 1} (MFP {st.mfps[0] + 1} -> {st.mfps[1] + 1}) stretched from "
                      f"{st.task_duration_s:.6g} s to {st.duration_s:.6g} s by {st.limiting.replace('_', ' ')}")

@@ -424,8 +424,9 @@ class ServoLimiting:
     """What limits a setpoint stream with task timing, measured on the stream written: the
     constraint at >= the active level (:data:`irb6_plan.servo.ACTIVE`) of its limit for the
     largest share of the time, that share, and the TOPP grid points used. Where no limit reaches
-    the active level (the task's times are slower than the limits allow) the share is 0 and the
-    constraint is the one used most (as ``largest_peak_ratio`` has it)."""
+    the active level the share is 0 and the constraint is the one used most (as
+    ``largest_peak_ratio`` has it): the task's times are slower than the limits allow, or a
+    stretched span's time-optimal law was rounded up to the period or slowed uniformly."""
 
     constraint: str
     active_fraction: float

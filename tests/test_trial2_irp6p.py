@@ -1,0 +1,78 @@
+"""Fixes after the second new user's trial of the IRp-6 variant (items 2, 5, 6, 7, 8 of that
+trial): the servo's limiting line, the plot sheet, the summary's tables and small UX slips.
+Expected values are independent: finite differences of the written CSV against the limits in
+its sidecar, MRROC++'s motor limits (github.com/ptroja/mrrocpp, commit 88872f46,
+kinematic_model_irp6p_with_wrist.cc:230-242), or hand calculations in the docstrings."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+# The trial's "corr180": examples/correction_free.toml with the tool rolled 180° on the IRp-6.
+# Its line's middle is corrected onto Θ'2's IRp-6 bound (motor 2 at −110 rad, Θ'2 = −125.374°):
+# a corner in motor space where the time-optimal motion nearly stops.
+CORR180 = (ROOT / "examples" / "correction_free.toml").read_text().replace("psi = 0.0", "psi = 180.0") + \
+    '\n[robot]\nmodel = "irp6p"\n'
+
+
+def cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "irb6_plan.cli", *args], capture_output=True, text=True, cwd=cwd,
+                          env={"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"}, timeout=600)
+
+
+def finite_difference_use(csv: Path) -> float:
+    """The largest |second difference| / period² of the motor columns over their acceleration
+    limits, from the CSV and its sidecar alone."""
+    d = np.genfromtxt(csv, delimiter=",", names=True)
+    limits = json.loads(Path(str(csv) + ".meta.json").read_text())["limits"]
+    h = d["t_s"][1] - d["t_s"][0]
+    q = np.column_stack([d[f"act{i}_deg"] for i in range(1, 6)])
+    a = np.diff(q, 2, axis=0) / h**2
+    return float((np.abs(a) / np.asarray(limits["motor_acceleration_deg_s2"])).max())
+
+
+def test_a_time_optimal_stream_through_a_motor_limit_corner_uses_its_limits(tmp_path):
+    """Fastest timing is time-optimal: some motor's acceleration, measured by finite differences
+    of the written stream, reaches its limit (to within the 1e-3 safety margin, the period's
+    rounding and the finite difference). The old stream was slowed uniformly by 2.65 % (9.752 s
+    instead of 9.51 s) and used 0.9486 of the limit, while the line said "the task's times set
+    the pace", which fastest timing has not."""
+    (tmp_path / "c.toml").write_text(CORR180)
+    for timing in ("fastest", "task"):
+        r = cli("servo", "c.toml", "--timing", timing, "-o", f"{timing}.csv", cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        use = finite_difference_use(tmp_path / f"{timing}.csv")
+        assert 0.99 <= use <= 1.0 + 1e-3, (timing, use)
+        assert "the task's times set the pace" not in r.stdout
+        side = json.loads((tmp_path / f"{timing}.csv.meta.json").read_text())["summary"]
+        assert side["largest_peak_ratio"] >= 0.99 and side["limiting"]["active_fraction"] > 0
+        line = next(x for x in r.stdout.splitlines() if x.startswith("limiting: "))
+        assert line.startswith(f"limiting: {side['limiting']['constraint'].replace('_', ' ')} (at >= 99%")
+        if timing == "task":  # the stretch names a limit the stream uses to >= 99 %
+            st = side["stretches"][0]
+            assert side["peak_ratio"][st["limiting"]] >= 0.99, st
+
+
+def test_fastest_timing_below_99_percent_does_not_blame_the_task_times(tmp_path):
+    """The summary's wording when a time-optimal stream stays under 99 % (as the old corr180
+    stream did, at 0.9486): it names the limit used most and why, never the task's times."""
+    import dataclasses
+
+    from irb6_plan.servo import format_servo_summary
+    from irb6_plan.setpoints_io import read_setpoints
+
+    (tmp_path / "c.toml").write_text(CORR180)
+    assert cli("servo", "c.toml", "--timing", "fastest", "-o", "f.csv", cwd=tmp_path).returncode == 0
+    summary = read_setpoints(tmp_path / "f.csv").summary
+    below = dataclasses.replace(summary, limiting=dataclasses.replace(summary.limiting, active_fraction=0.0),
+                                largest_peak_ratio=0.9486)
+    text = format_servo_summary(below)
+    assert "the task's times set the pace" not in text
+    worst = max(dataclasses.asdict(summary.peak_ratio).items(), key=lambda kv: kv[1])[0]
+    assert f"limiting: {worst.replace('_', ' ')} (the most used, at 95%" in text
