@@ -376,7 +376,7 @@ def test_plot_link_coordinates_in_their_limit_bands():
         bottom, top = ax.get_ylim()
         assert bottom < lo and top > hi  # the whole band is in view
         assert "nearest limit" in ax.get_title()
-    assert "nearest limit 1°" in _axis(fig, "link4").get_title()  # Θ'4 = −91° beside −92°
+    assert ": 1° from its nearest limit" in _axis(fig, "link4").get_title()  # Θ'4 = −91° beside −92°
 
 
 def test_plot_deviation_from_the_ideal_path_per_axis():

@@ -125,8 +125,8 @@ def test_plot_nearest_limit_is_zero_on_the_irp6p_motor_2_limit():
         cols[f"link{i + 1}_deg"] = np.full(n, v)
         cols[f"act{i + 1}_deg"] = np.zeros(n)
     fig = plot_columns(cols, limits=IRP6P.limits)
-    assert "nearest limit 0°" in _axis(fig, "link2").get_title()
-    assert "nearest limit 4.63°" in _axis(plot_columns(cols, limits=IRB6.limits), "link2").get_title()
+    assert ": 0° from its nearest limit" in _axis(fig, "link2").get_title()
+    assert ": 4.63° from its nearest limit" in _axis(plot_columns(cols, limits=IRB6.limits), "link2").get_title()
 
 
 def test_plot_robot_option_and_its_contradiction(tmp_path, capsys):

@@ -76,3 +76,38 @@ def test_fastest_timing_below_99_percent_does_not_blame_the_task_times(tmp_path)
     assert "the task's times set the pace" not in text
     worst = max(dataclasses.asdict(summary.peak_ratio).items(), key=lambda kv: kv[1])[0]
     assert f"limiting: {worst.replace('_', ' ')} (the most used, at 95%" in text
+
+
+def test_the_plot_sheet_has_one_time_axis_labelled_under_each_column(tmp_path):
+    """Every panel spans the same times over the same width of its column; the bottom panel of
+    each column (σ_min on the left, Θ'5 on the right) shows the time tick labels; no title runs
+    past its column; the Θ'i titles give a distance from the nearest limit. corr180's Θ'2 lies
+    on its bound (motor 2 at −110 rad) in the middle: 0° from it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from irb6_plan.plan2 import plan
+    from irb6_plan.plots import plot_trajectory
+    from irb6_plan.task import load_task
+
+    (tmp_path / "c.toml").write_text(CORR180)
+    fig = plot_trajectory(plan(load_task(tmp_path / "c.toml")))
+    fig.canvas.draw()
+    ax = {a.get_label(): a for a in fig.axes}
+    left = ["position", "deviation", "orientation", "actuators", "distance", "sigma"]
+    for name in left[1:]:
+        assert ax[name].get_position().x0 == ax["position"].get_position().x0
+        assert ax[name].get_position().x1 == ax["position"].get_position().x1
+    for name in ax:
+        assert ax[name].get_xlim() == ax["position"].get_xlim()
+    renderer = fig.canvas.get_renderer()
+    for bottom in ("sigma", "link5"):
+        shown = [t for t in ax[bottom].get_xticklabels() if t.get_visible() and t.get_text()]
+        assert len(shown) >= 3, bottom
+        assert ax[bottom].get_xlabel() == "t [s]"
+    width = fig.bbox.width
+    for name in [f"link{i}" for i in range(1, 6)]:
+        box = ax[name].title.get_window_extent(renderer)
+        assert box.x0 >= ax["position"].get_window_extent(renderer).x1 and box.x1 <= width, name
+        assert "° from its nearest limit" in ax[name].get_title() and "nearest limit " not in ax[name].get_title()
+    assert ax["link2"].get_title().endswith(": 0° from its nearest limit")

@@ -6,10 +6,11 @@ object's own; :func:`plot_columns` and :func:`plot_servo_columns` draw from colu
 One sheet: on the left Figure 7a (x, y, z against t), the deviation of each fulcrum from the
 ideal path per axis (position − ideal: Figure 7a's 5 cm ramp is flat on a 1.6 m axis, its
 deviations are not), Figure 7b (Φ, Θ, Ψ), Figure 8 (Θa1..Θa5) and the distance of each fulcrum
-from the ideal path against the tube radius DP/2; on the right the link coordinates Θ'1..Θ'5,
-each in the band of its limits; at the bottom the smallest Jacobian singular value along the
-path from 0, with the singular states as thin bars beneath it (they do not hide the curve when
-every fulcrum is singular). MFPs, AFPs and AIFPs have their own markers.
+from the ideal path against the tube radius DP/2 and, under them, the smallest Jacobian singular
+value along the path from 0; on the right the link coordinates Θ'1..Θ'5, each in the band of its
+limits and titled with its distance from its nearest limit. Every panel has the same time axis,
+labelled under each column's bottom panel. σ_min has the singular states as thin bars beneath
+it (they do not hide the curve when every fulcrum is singular). MFPs, AFPs and AIFPs have their own markers.
 
 This module imports matplotlib (pyplot, for the figures) and leaves its backend alone (a
 notebook keeps its inline figures); the command line chooses Agg itself.
@@ -44,8 +45,11 @@ def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=
     limits = LIMITS if limits is None else limits
     t = cols["t_s"]
     kind = cols["kind"]
-    mosaic = [["position", "link1"], ["deviation", "link2"], ["orientation", "link3"],
-              ["actuators", "link4"], ["distance", "link5"], ["sigma", "sigma"]]
+    # Six panels on the left, five on the right, all on one time axis of the same width (each
+    # column labels it under its bottom panel): 30 mosaic rows, 5 a left panel, 6 a right one.
+    left = ["position", "deviation", "orientation", "actuators", "distance", "sigma"]
+    right = [f"link{i}" for i in range(1, 6)]
+    mosaic = [[left[r // 5], right[r // 6]] for r in range(30)]
     fig, ax_of = plt.subplot_mosaic(mosaic, figsize=(15, 18), sharex=True, constrained_layout=True,
                                     gridspec_kw={"width_ratios": [3, 2]})
     for name, ax in ax_of.items():
@@ -140,17 +144,18 @@ def _link_panel(ax, t, y_deg, i: int, lo, hi, coupled=None) -> None:
         pad = 0.06 * (high - low)
         ax.set_ylim(min(low, float(np.min(y_deg))) - pad, max(high, float(np.max(y_deg))) + pad)
         margin = float(min(np.min(y_deg - lo_t), np.min(hi_t - y_deg)))
-        word = "nearest limit" if margin >= 0 else "BEYOND a limit by"
-        shown = f"{word} {abs(margin):.3g}°"
+        shown = f"{margin:.3g}° from its nearest limit" if margin >= 0 else f"BEYOND a limit by {-margin:.3g}°"
     else:
         shown = "no rows"
     if coupled is None:
         ax.set_title(f"Θ'{i + 1} in its limits [{float(lo):g}°, {float(hi):g}°]: {shown}", fontsize=9)
     else:
         c, a, b = coupled
-        ax.set_title(f"Θ'{i + 1} in its limits, which move with Θ'4 (Θ'5 + {c:.4g}·Θ'4 in [{a:.6g}°, {b:.6g}°]): "
+        ax.set_title(f"Θ'{i + 1} in its limits, which move with Θ'4 (Θ'5 + {c:.4g}·Θ'4 in [{a:.6g}°, {b:.6g}°]):\n"
                      f"{shown}", fontsize=9)
     ax.set_ylabel(f"Θ'{i + 1} [deg]")
+    if i == 4:
+        ax.set_xlabel("t [s]")
     ax.ticklabel_format(axis="y", useOffset=False)
 
 
