@@ -7,6 +7,7 @@ kinematic_model_irp6p_with_wrist.cc:230-242), or hand calculations in the docstr
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -111,3 +112,27 @@ def test_the_plot_sheet_has_one_time_axis_labelled_under_each_column(tmp_path):
         assert box.x0 >= ax["position"].get_window_extent(renderer).x1 and box.x1 <= width, name
         assert "° from its nearest limit" in ax[name].get_title() and "nearest limit " not in ax[name].get_title()
     assert ax["link2"].get_title().endswith(": 0° from its nearest limit")
+
+
+def test_the_corrections_table_names_motor_2_and_the_singular_list_says_how_many_more(tmp_path):
+    """corr180's corrections put motor 2 on its lower limit, −110 rad (MRROC++'s ww.cc:230-242),
+    which is Θ'2 = −125.374°, not Θ'2's −130° joint limit: the table says "motor 2", and each
+    such fulcrum's motor2_rad in the CSV is −110 rad to within the 1e-6 rad margin. Θ'4 is on
+    its own joint limit −90°. 59 fulcrums are singular, 5 are printed: "... and 54 more". The
+    IRb-6 has no motor limits: its table names joints only."""
+    from irb6_plan.trajectory import read_csv
+
+    (tmp_path / "c.toml").write_text(CORR180)
+    r = cli("plan", "c.toml", "-o", "c.csv", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    cols = read_csv(tmp_path / "c.csv")
+    rows = [line.split() for line in r.stdout.splitlines() if line.strip().endswith("motor 2,Θ'4")]
+    assert len(rows) == 10
+    for row in rows:
+        k = int(row[0]) - 1
+        assert abs(cols["motor2_rad"][k] - (-110.0)) <= 1.1e-6 and cols["link4_deg"][k] == -90.0
+    count = int(re.search(r"fulcrums at a singular state: (\d+)", r.stdout).group(1))
+    shown = len(re.findall(r"^  fulcrum \d+ \(", r.stdout, flags=re.M))
+    assert shown == 5 and f"  ... and {count - 5} more" in r.stdout
+    r = cli("plan", str(ROOT / "examples" / "correction_free.toml"), "-o", "b.csv", cwd=tmp_path)
+    assert "motor " not in r.stdout.split("corrections into the working space")[1].split("Pinocchio")[0]

@@ -31,11 +31,13 @@ from .summary import (
     WindowJump,
 )
 
-__all__ = ["CORRECTIONS_SHOWN", "SINGULAR_LISTED", "build_summary", "format_clearance", "format_corrections",
-           "format_robot", "format_summary", "format_window", "robot_check"]
+__all__ = ["CORRECTIONS_SHOWN", "SINGULAR_LISTED", "SINGULAR_SHOWN", "build_summary", "format_clearance",
+           "format_corrections", "format_robot", "format_summary", "format_window", "robot_check"]
 
 SINGULAR_LISTED = 200
 """How many fulcrums at a singular state the summary lists (the count is always complete)."""
+SINGULAR_SHOWN = 5
+"""How many of them the printed summary shows (the first)."""
 CORRECTIONS_SHOWN = 10
 """How many corrections the printed summary tabulates (the largest; the count is complete)."""
 
@@ -76,10 +78,24 @@ def _corrections(task, arrays: dict) -> tuple[Correction, ...]:
     lo = np.broadcast_to(limits.lower_array, link.shape).copy()
     hi = np.broadcast_to(limits.upper_array, link.shape).copy()
     lo[:, 4], hi[:, 4] = limits.theta5_bounds(link[:, 3])  # a coupled Θ'5: its interval at Θ'4
-    at_limit = (np.abs(link - lo) < 1e-9) | (np.abs(link - hi) < 1e-9)
-    out = [Correction(int(j + 1), str(arrays["kind"][j]), int(arrays["segment"][j]), _f(arrays["t_s"][j]),
-                      _f(arrays["correction_m"][j]), _f(np.rad2deg(arrays["turned_rad"][j])),
-                      tuple(int(k) + 1 for k in np.flatnonzero(at_limit[i]))) for i, j in enumerate(rows)]
+    at_lo, at_hi = np.abs(link - lo) < 1e-9, np.abs(link - hi) < 1e-9
+    # The bound is a motor's where the working space's bound is narrower than the joint limit
+    # (Θ'5's, coupled, is always motor 5's); elsewhere the joint limit itself binds.
+    joint = task.robot.joint_limits
+    coupled = bool(limits.roll_coupling)
+    motor_lo = np.append(np.asarray(limits.lower_array[:4]) > np.asarray(joint.lower_array[:4]), coupled)
+    motor_hi = np.append(np.asarray(limits.upper_array[:4]) < np.asarray(joint.upper_array[:4]), coupled)
+
+    def bound(i: int, k: int) -> str:
+        motor = (at_lo[i, k] and motor_lo[k]) or (at_hi[i, k] and motor_hi[k])
+        return f"motor {k + 1}" if motor else f"Θ'{k + 1}"
+
+    out = []
+    for i, j in enumerate(rows):
+        ks = np.flatnonzero(at_lo[i] | at_hi[i])
+        out.append(Correction(int(j + 1), str(arrays["kind"][j]), int(arrays["segment"][j]), _f(arrays["t_s"][j]),
+                              _f(arrays["correction_m"][j]), _f(np.rad2deg(arrays["turned_rad"][j])),
+                              tuple(int(k) + 1 for k in ks), tuple(bound(i, int(k)) for k in ks)))
     return tuple(sorted(out, key=lambda c: -c.moved_m))
 
 
@@ -200,9 +216,9 @@ def format_corrections(summary: Summary) -> list[str]:
     lines = [f"corrections into the working space: {len(corr)}"
              + (f" (largest {summary.max_correction_m:.4g} m)" if corr else "")]
     if corr:
-        lines.append("  fulcrum  kind  segment  t [s]        moved [m]    turned [deg]  joints at a limit")
+        lines.append("  fulcrum  kind  segment  t [s]        moved [m]    turned [deg]  at a limit (joint or motor)")
         for c in corr[:CORRECTIONS_SHOWN]:
-            joints = ",".join(f"Θ'{j}" for j in c.joints_at_limit) or "-"
+            joints = ",".join(c.limits_at or [f"Θ'{j}" for j in c.joints_at_limit]) or "-"
             lines.append(f"  {c.index:>7}  {c.kind:<4}  {c.segment:>7}  {c.t_s:<11.6f}  "
                          f"{c.moved_m:<11.4e}  {c.turned_deg:<12.4f}  {joints}")
         if len(corr) > CORRECTIONS_SHOWN:
@@ -316,9 +332,14 @@ def format_summary(summary: Summary) -> str:
     lines += [_format_event(e) for e in summary.singular_events]
     if summary.singular_fulcrum_count:
         lines.append(f"fulcrums at a singular state: {summary.singular_fulcrum_count}")
-        for f in summary.singular_fulcrums[:5]:
+        for f in summary.singular_fulcrums[:SINGULAR_SHOWN]:
             lines.append(f"  fulcrum {f.index} ({f.kind}, t = {f.t_s:.6f} s): {'+'.join(f.states)}, "
                          f"link coordinates {' '.join(f'{v:.4f}' for v in f.link_deg)} deg")
+        if summary.singular_fulcrum_count > SINGULAR_SHOWN:
+            listed = len(summary.singular_fulcrums)
+            where = ("all in the JSON summary" if listed >= summary.singular_fulcrum_count else
+                     f"the first {listed} in the JSON summary, every one in the singular_states column")
+            lines.append(f"  ... and {summary.singular_fulcrum_count - SINGULAR_SHOWN} more ({where})")
     for ch in summary.choices:
         lines.append(f"choice at {ch.where}: {list(ch.states)} -> alternative {ch.chosen} ({ch.by})")
     lines += format_clearance(summary)

@@ -153,8 +153,10 @@ class MFPConstraint:
 
 @dataclass(frozen=True)
 class Correction:
-    """A fulcrum moved into the working space: how far [m], how much turned [deg], and the
-    joints (1..5) it left at a limit."""
+    """A fulcrum moved into the working space: how far [m], how much turned [deg], the joints
+    (1..5) it left at a limit, and, in the same order, which limit binds each: ``"Θ'2"`` for a
+    joint limit, ``"motor 2"`` for a motor position limit (a robot with motor limits; files
+    written before this field read as empty)."""
 
     index: int
     kind: str
@@ -163,6 +165,7 @@ class Correction:
     moved_m: float
     turned_deg: float
     joints_at_limit: tuple[int, ...]
+    limits_at: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
