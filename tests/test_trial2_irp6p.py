@@ -136,3 +136,81 @@ def test_the_corrections_table_names_motor_2_and_the_singular_list_says_how_many
     assert shown == 5 and f"  ... and {count - 5} more" in r.stdout
     r = cli("plan", str(ROOT / "examples" / "correction_free.toml"), "-o", "b.csv", cwd=tmp_path)
     assert "motor " not in r.stdout.split("corrections into the working space")[1].split("Pinocchio")[0]
+
+
+def test_the_dialog_names_its_arm_and_checks_each_mfp_on_it():
+    """``dialog --robot irp6p``: the banner names the IRp-6, and the paper's P (Θ = 359°) is
+    refused as soon as it is entered because on the IRp-6 it needs Θ'4 = −91° < −90° (the
+    IRb-6 takes it: its Θ'4 goes to −92°, tests/test_cli.py); the task is the IRp-6's."""
+    from irb6_plan import IRP6P
+    from irb6_plan.dialog import run_dialog
+
+    answers = iter(["0", "0.16", "2",
+                    "-0.6 0.6 1", "0", "yes", "no", "135 359 0",  # refused on the IRp-6
+                    "0.90 -0.05 1.10", "0", "yes", "no", "-3.1798 90 30", "line", "0.05",
+                    "0.90 0.05 1.10", "1", "yes", "no", "3.1798 90 30",
+                    "0.0005", "30", "free"])
+    out: list[str] = []
+    task, text = run_dialog(input_fn=lambda prompt: (out.append(prompt), next(answers))[1],
+                            print_fn=lambda *a: out.append(" ".join(map(str, a))), robot=IRP6P)
+    assert out[0].startswith("PLAN2 for the irp6p (IRp-6 (postument)")
+    said = "\n".join(out)
+    assert "not accepted: MFP 1: outside the irp6p's" in said and "Θ'4 = -91.000° < -90°" in said
+    assert task.robot is IRP6P and 'model = "irp6p"' in text
+
+
+def test_view_pose_outside_the_working_space_names_the_limit_and_the_value(tmp_path):
+    """Θ' = (0, −90, 0, −91, 0)° on the IRp-6: Θ'4 = −91° is below its −90° joint limit
+    (MRROC++ ww.cc), and at Θ'4 = −91° Θ'5 must be at least −130.807° + 91°/0.6 = 20.86°
+    (the roll motor's limit, docs/model.md), so Θ'5 = 0 puts motor 5 past its limit too."""
+    r = cli("view", "--pose", "0,-90,0,-91,0", "--robot", "irp6p", "--html", "v.html", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "outside the irp6p's working space: Θ'4 = -91.000° < -90° (lower joint limit)" in r.stderr
+    assert "motor 5 = " in r.stderr and "motor position limit" in r.stderr
+
+
+def test_the_html_page_names_the_arm_and_shows_the_irp6_motor_positions(tmp_path):
+    """The page of an IRp-6 plan names the arm (its title, its legend's data) and its readout
+    carries the motor positions, the CSV's motor1_rad..motor5_rad at the first fulcrum."""
+    from irb6_plan.trajectory import read_csv
+
+    (tmp_path / "c.toml").write_text(CORR180)
+    assert cli("plan", "c.toml", "-o", "c.csv", "-q", cwd=tmp_path).returncode == 0
+    r = cli("view", "c.csv", "--html", "c.html", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    text = (tmp_path / "c.html").read_text()
+    assert "<title>irb6_plan: c.csv on the irp6p</title>" in text
+    page = json.loads(text.split("var IRB6_PAGE = ", 1)[1].split(";\n", 1)[0].replace("<\\/", "</"))
+    assert page["arm"].startswith("irp6p: IRp-6 (postument)")
+    cols = read_csv(tmp_path / "c.csv")
+    first = [cols[f"motor{i}_rad"][0] for i in range(1, 6)]
+    assert np.allclose(page["readout"]["motor_rad"][0], first, atol=1e-4)
+
+
+def test_setpoints_carry_the_controllers_motor_positions_and_joints(tmp_path):
+    """Setpoints.motor_rad / controller_joint_rad are the CSV's motor*_rad / joint*_rad columns
+    (as Trajectory's are); None on the IRb-6. q3 = Θ'3 − Θ'2 − 90° checked from the links."""
+    from irb6_plan.setpoints_io import read_setpoints
+
+    (tmp_path / "c.toml").write_text(CORR180)
+    assert cli("servo", "c.toml", "--timing", "fastest", "-o", "s.csv", "-q", cwd=tmp_path).returncode == 0
+    sp = read_setpoints(tmp_path / "s.csv")
+    d = np.genfromtxt(tmp_path / "s.csv", delimiter=",", names=True)
+    assert np.allclose(sp.motor_rad, np.column_stack([d[f"motor{i}_rad"] for i in range(1, 6)]), atol=1e-9)
+    q3 = np.deg2rad(d["link3_deg"] - d["link2_deg"] - 90.0)
+    assert np.allclose(sp.controller_joint_rad[:, 2], q3, atol=1e-12)
+    import dataclasses
+
+    from irb6_plan import IRB6
+    assert dataclasses.replace(sp, task=dataclasses.replace(sp.task, robot=IRB6)).motor_rad is None
+
+
+def test_the_irp6_urdf_comment_and_the_help_texts(tmp_path):
+    """The IRp-6's URDF speaks of the IRp-6's torques; the IRb-6's file is unchanged (its
+    generator's test); plot and view list every input they accept."""
+    assert "the IRp-6's joint torques" in (ROOT / "robots" / "irp6p.urdf").read_text()
+    assert "the IRb-6's joint torques" in (ROOT / "robots" / "irb6.urdf").read_text()
+    for cmd in ("plot", "view"):
+        r = cli(cmd, "--help", cwd=tmp_path)
+        flat = " ".join(r.stdout.split())
+        assert ".toml" in flat and ".csv, .json or .npz" in flat and "setpoint CSV" in flat, cmd

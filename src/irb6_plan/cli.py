@@ -312,7 +312,7 @@ def cmd_dialog(args) -> int:
 
     check_writable(tpath)
     _, robot = _robot_option(args.robot)
-    task, _ = run_dialog(input_fn=input, print_fn=print)
+    task, _ = run_dialog(input_fn=input, print_fn=print, robot=robot)
     task = replace(task, source=str(tpath), robot=robot)  # the task file then has [robot] (not for the IRb-6)
     traj = plan(task, chooser=ask_chooser(input, print))
     # The answers at singular states go into the task file, so that planning it again
@@ -460,8 +460,10 @@ def cmd_view(args) -> int:
             _, robot = _robot_option(args.robot)
             data = SceneData.single_pose(th, tool, robot=robot)
         if not bool(robot.limits.contains(th)):
-            _err(f"note: this pose is outside the {robot.name}'s working space (joint" +
-                 (" and motor" if robot.motor_limits is not None else "") + " limits)")
+            from .actuators import limit_violations
+
+            why = "; ".join(limit_violations(th, robot=robot)) or "a limit of its working space"
+            _err(f"note: this pose is outside the {robot.name}'s working space: {why}")
         animate = False
     else:
         if args.source is None:
@@ -469,7 +471,8 @@ def cmd_view(args) -> int:
         data = _scene_of(_load_for_face(args.source, args.dp, robot=args.robot), args.dp)
         animate = not args.no_animation
     if out is not None:
-        write_html(data, out, title=f"irb6_plan: {args.source or 'pose ' + args.pose}", animate=animate)
+        write_html(data, out, title=f"irb6_plan: {args.source or 'pose ' + args.pose} on the {data.arm.name}",
+                   animate=animate)
         print(f"wrote {out}")
         return 0
     import meshcat
@@ -645,7 +648,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the arm: irb6 (the paper's IRb-6, default) or irp6p (the IRp-6 as MRROC++ models it)")
     pm.set_defaults(func=cmd_demo)
     pv = sub.add_parser("view", help="meshcat scene of a trajectory (.csv), a task (.toml) or one pose")
-    pv.add_argument("source", nargs="?", help="trajectory CSV or task TOML")
+    pv.add_argument("source", nargs="?", help="a task (.toml), a trajectory (.csv, .json or .npz of irb6-plan plan) "
+                    "or a setpoint CSV of irb6-plan servo (with its sidecar)")
     pv.add_argument("--pose", help="show one pose: five link angles in degrees, 'th1,th2,th3,th4,th5'")
     pv.add_argument("--tool", type=float, nargs=2, metavar=("L6", "LAMBDA6"), help="tool for --pose [m]")
     pv.add_argument("--html", help="write the scene (animation included) to one offline HTML file")
@@ -656,7 +660,8 @@ def build_parser() -> argparse.ArgumentParser:
     pv.set_defaults(func=cmd_view)
     pl = sub.add_parser("plot", help="the paper's Figures 7a, 7b, 8, tube and singularity panels; or a setpoint "
                         "CSV's speeds and accelerations against the limits")
-    pl.add_argument("source", help="trajectory CSV or task TOML")
+    pl.add_argument("source", help="a task (.toml), a trajectory (.csv, .json or .npz of irb6-plan plan) or a "
+                    "setpoint CSV of irb6-plan servo (with its sidecar: speeds and accelerations)")
     pl.add_argument("-o", "--output", required=True, help="figure file: .png, .pdf or .svg")
     pl.add_argument("--dp", type=float, help="tube diameter DP [m] drawn (default: the file's task's)")
     pl.add_argument("--task", help="for a setpoint CSV: the task whose [limits] to draw (default: its own)")

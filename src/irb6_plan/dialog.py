@@ -10,6 +10,7 @@ answer is asked again; the answers become a task file in the documented format.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Callable
 
@@ -75,10 +76,17 @@ class _Asker:
         return self.choice(prompt, ("yes", "no")) == "yes"
 
 
-def run_dialog(input_fn: Callable[[str], str] = input, print_fn: Callable[..., None] = print) -> tuple[Task, str]:
-    """Ask the paper's questions; return the validated task and its TOML text."""
+def run_dialog(input_fn: Callable[[str], str] = input, print_fn: Callable[..., None] = print, *,
+               robot=None) -> tuple[Task, str]:
+    """Ask the paper's questions; return the validated task and its TOML text. ``robot`` (a
+    :class:`~irb6_plan.params.Robot`, default :data:`~irb6_plan.params.IRB6`): the arm the task
+    is for, named in the banner, whose working space checks each MFP as it is entered, and
+    written as the task's ``[robot]``."""
+    from .params import IRB6
+
+    robot = IRB6 if robot is None else robot
     a = _Asker(input_fn, print_fn)
-    print_fn("PLAN2 for the IRb-6: defined kinematics of a task")
+    print_fn(f"PLAN2 for the {robot.name} ({robot.title}): defined kinematics of a task")
     l6 = a.number("l6, tool offset along the flange's x axis [m]")
     lam6 = a.number("lambda6, tool length along the roll axis [m]", nonneg=True)
     n = int(a.ask(f"number of main fulcrums MFP ({MIN_MFP}..{MAX_MFP})", _int_in(MIN_MFP, MAX_MFP)))
@@ -90,7 +98,7 @@ def run_dialog(input_fn: Callable[[str], str] = input, print_fn: Callable[..., N
         print_fn(f"MFP {i + 1} of {n}")
         while True:  # the paper checks each MFP as soon as it is entered
             pos, t, ori = _ask_mfp(a, last_t)
-            why = _check_mfp(i, pos, t, ori, tool)
+            why = _check_mfp(i, pos, t, ori, tool, robot)
             if not why:
                 break
             print_fn(f"  not accepted: {why}; MFP {i + 1} again")
@@ -113,7 +121,7 @@ def run_dialog(input_fn: Callable[[str], str] = input, print_fn: Callable[..., N
         gen["DFW"] = a.ask("orientation error DFW that sets the division of the actuator coordinates "
                            "between fulcrums [deg]", _float_in(0.0, 360.0))
     data = {"tool": {"l6": l6, "lambda6": lam6}, "generation": gen, "fulcrum": fulcrums, "segment": segments}
-    task = parse_task(data, "<dialog>")
+    task = dataclasses.replace(parse_task(data, "<dialog>"), robot=robot)
     return task, task_to_toml(task)
 
 
@@ -136,8 +144,8 @@ MFP_CHECK_TOL_M = 1e-3
 only at the end; planning checks again with the task's own tolerance, DP/2 by default)."""
 
 
-def _check_mfp(i: int, pos, t, ori, tool: Tool) -> str:
-    """Why MFP i cannot be planned (the constraint equation, the working space), or ''."""
+def _check_mfp(i: int, pos, t, ori, tool: Tool, robot=None) -> str:
+    """Why MFP i cannot be planned on ``robot`` (the constraint equation, its working space), or ''."""
     from .errors import PlanError
     from .plan2.mfp import resolve_mfp
     from .task import DefinedOrientation, MainFulcrum, NondefinedOrientation
@@ -145,7 +153,7 @@ def _check_mfp(i: int, pos, t, ori, tool: Tool) -> str:
     o = (DefinedOrientation(tuple(ori["euler"]), ori.get("frame", "cartesian")) if "euler" in ori
          else NondefinedOrientation(ori["psi"]))
     try:
-        resolve_mfp(i, MainFulcrum(tuple(pos), t, o), tool, MFP_CHECK_TOL_M, f"MFP {i + 1}")
+        resolve_mfp(i, MainFulcrum(tuple(pos), t, o), tool, MFP_CHECK_TOL_M, f"MFP {i + 1}", robot=robot)
     except PlanError as exc:
         return str(exc)
     return ""

@@ -126,8 +126,11 @@ class Verification:
 
 
 class IRb6Pinocchio:
-    """The IRb-6 URDF in Pinocchio, with the task's tool frame ``tool``.
+    """An arm's URDF in Pinocchio, with the task's tool frame ``tool``.
 
+    ``robot``: the arm (:data:`~irb6_plan.params.IRB6`, the default, or
+    :data:`~irb6_plan.params.IRP6P`); its packaged URDF (``robots/irb6.urdf``,
+    ``robots/irp6p.urdf``) is loaded unless ``urdf`` names another file; :attr:`robot` keeps it.
     ``model`` is constant; ``data`` is the workspace. Methods take link natural coordinates
     Θ' [rad] (the API's coordinates) and map them to the URDF's joint angles themselves.
     """

@@ -562,6 +562,24 @@ class Setpoints:
     def __len__(self) -> int:
         return len(self.t_s)
 
+    @property
+    def motor_rad(self) -> np.ndarray | None:
+        """(m, 5) the controller's motor positions [rad from the encoder index], its synchro
+        positions plus Θa, as :attr:`irb6_plan.trajectory.Trajectory.motor_rad`; None for an arm
+        without synchro positions (the IRb-6)."""
+        robot = getattr(self.task, "robot", IRB6)
+        return None if robot.synchro_rad is None else np.asarray(robot.synchro_rad) + self.actuator_rad
+
+    @property
+    def controller_joint_rad(self) -> np.ndarray | None:
+        """(m, 5) the controller's relative joints q [rad] (with :attr:`motor_rad`), q = (Θ'1,
+        Θ'2, Θ'3 − Θ'2 − 90°, Θ'4 − Θ'3, Θ'5); None where :attr:`motor_rad` is."""
+        if getattr(self.task, "robot", IRB6).synchro_rad is None:
+            return None
+        from .actuators import controller_joints
+
+        return controller_joints(self.link_rad)
+
     def columns(self) -> dict[str, np.ndarray]:
         """The table in file units (degrees), column name -> array, CSV order."""
         deg = np.rad2deg
@@ -580,12 +598,8 @@ class Setpoints:
         out["path_distance_m"] = self.path_distance_m
         out["segment"] = self.segment
         out["path_parameter"] = self.path_parameter
-        robot = getattr(self.task, "robot", IRB6)
-        if robot.synchro_rad is not None:  # the controller's counts (trajectory.CONTROLLER_COLUMNS)
-            from .actuators import controller_joints
-
-            motors = np.asarray(robot.synchro_rad) + self.actuator_rad
-            joints = controller_joints(self.link_rad)
+        motors, joints = self.motor_rad, self.controller_joint_rad
+        if motors is not None:  # the controller's counts (trajectory.CONTROLLER_COLUMNS)
             for i in range(5):
                 out[f"motor{i + 1}_rad"] = motors[:, i]
             for i in range(5):

@@ -105,6 +105,7 @@ def _coupled_limits_comment(robot: params.Robot) -> str:
     lim = robot.limits
     lo, hi = np.rad2deg(lim.lower_array), np.rad2deg(lim.upper_array)
     v = robot.motion.link_velocity_rad_s
+    arm = "IRb-6's" if robot.name == params.IRB6.name else robot.title.split(" (")[0].split(",")[0] + "'s"
     roll = ""
     if lim.roll_coupling:
         roll = (f"     and the roll interval moves with the tilt (the roll motor's limits; Θ'5 = q5):\n"
@@ -125,7 +126,7 @@ def _coupled_limits_comment(robot: params.Robot) -> str:
         "     88872f46, src/generator/ecp/ecp_g_newsmooth.cc:305-311) per absolute link angle, so q3 and q4\n"
         "     get the sum of two such limits. Motor speed and acceleration limits (200 rad/s, 150 rad/s^2\n"
         "     of motor shaft) act through the transmissions of docs/model.md and are not joint limits.\n"
-        "     effort: no public source gives the IRb-6's joint torques; urdfdom requires the attribute,\n"
+        f"     effort: no public source gives the {arm} joint torques; urdfdom requires the attribute,\n"
         "     so it is 0, meaning \"not given\"; nothing in irb6_plan reads it. -->\n"
     )
 

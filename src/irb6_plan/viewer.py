@@ -298,8 +298,9 @@ def pose_readout(theta_rad, tool: Tool = Tool(), model=None, *, robot=None) -> d
     ``singular`` (the names of the singular states, a list per pose). ``model``: an
     :class:`~irb6_plan.pinocchio_model.IRb6Pinocchio` of ``tool`` to reuse (built if None).
     Arrays are (n, ...) for (n, 5) input and unbatched for (5,). ``robot``: the arm (default
-    the IRb-6)."""
-    from .actuators import to_actuators
+    the IRb-6); for one with synchro positions (the IRp-6) also ``motor_rad``, the controller's
+    motor positions [rad from the encoder index]."""
+    from .actuators import motor_positions, to_actuators
     from .kinematics import SingularState, singular_states
     from .params import IRB6
     from .pinocchio_model import IRb6Pinocchio
@@ -320,6 +321,8 @@ def pose_readout(theta_rad, tool: Tool = Tool(), model=None, *, robot=None) -> d
         "sigma_min": model.singularity(th).sigma_min,
         "singular": [SingularState.describe(int(f)) for f in np.atleast_1d(singular_states(th, robot=robot))],
     }
+    if robot.synchro_rad is not None:  # an arm whose controller counts motor positions (the IRp-6)
+        out["motor_rad"] = motor_positions(th, robot=robot)
     if one:
         out = {k: v[0] for k, v in out.items()}
     return out
@@ -335,6 +338,8 @@ def format_readout(r: dict) -> str:
         "Euler ZYZ   Φ, Θ, Ψ   = " + row(r["euler_deg"], "+8.3f") + " deg",
         "link        Θ'1..Θ'5  = " + row(r["link_deg"], "+8.3f") + " deg",
         "actuator    Θa1..Θa5  = " + row(r["actuator_deg"], "+9.2f") + " deg",
+        *(["motor       1..5      = " + row(r["motor_rad"], "+9.3f") + " rad from the encoder index"]
+          if "motor_rad" in r else []),
         f"σ_min of the 6x5 tool Jacobian = {r['sigma_min']:.4f}",
         "singular states: " + (", ".join(r["singular"]) or "none"),
     ]
@@ -435,7 +440,11 @@ def _page_data(scene: Scene) -> dict:
                "position_m": rows(r["position_m"], 6), "link_deg": rows(r["link_deg"], 4),
                "actuator_deg": rows(r["actuator_deg"], 3), "sigma_min": rows(r["sigma_min"], 6),
                "singular": [", ".join(s) for s in r["singular"]]}
-    return {"views": views, "view": scene.view, "shifted": [n.strip("/") for n in VIEW_SHIFTED],
+    if "motor_rad" in r:
+        readout["motor_rad"] = rows(r["motor_rad"], 4)
+    arm = scene.data.arm
+    return {"arm": f"{arm.name}: {arm.title}", "views": views, "view": scene.view,
+            "shifted": [n.strip("/") for n in VIEW_SHIFTED],
             "legend": scene.legend(), "readout": readout}
 
 
@@ -466,7 +475,7 @@ _PAGE_JS = r"""
   }
   window.irb6SetView = setView;
   var legend = document.getElementById("irb6-legend");
-  var html = "<b>legend</b>";
+  var html = "<div><b>arm</b> " + page.arm + "</div><b>legend</b>";
   page.legend.forEach(function (item) {
     var sw = item.shape === "dot" ? "border-radius: 50%; width: 10px; margin: 0 4px;" :
              item.shape === "line" ? "height: 2px;" : item.shape === "band" ? "opacity: 0.6;" :
@@ -495,6 +504,8 @@ _PAGE_JS = r"""
       "x y z  " + p.map(function (v) { return f(v, 4, 8); }).join(" ") + " m\n" +
       "Θ'1..5 " + r.link_deg[k].map(function (v) { return f(v, 2, 8); }).join(" ") + " deg\n" +
       "Θa1..5 " + r.actuator_deg[k].map(function (v) { return f(v, 1, 9); }).join(" ") + " deg\n" +
+      (r.motor_rad ? "motor  " + r.motor_rad[k].map(function (v) { return f(v, 2, 9); }).join(" ") +
+                     " rad from the encoder index\n" : "") +
       "σ_min  " + f(r.sigma_min[k], 4, 8) + "   singular: " + (r.singular[k] || "none");
     out.setAttribute("data-frame", k);
     out.setAttribute("data-shown", ++updates);

@@ -16,7 +16,7 @@
      88872f46, src/generator/ecp/ecp_g_newsmooth.cc:305-311) per absolute link angle, so q3 and q4
      get the sum of two such limits. Motor speed and acceleration limits (200 rad/s, 150 rad/s^2
      of motor shaft) act through the transmissions of docs/model.md and are not joint limits.
-     effort: no public source gives the IRb-6's joint torques; urdfdom requires the attribute,
+     effort: no public source gives the IRp-6's joint torques; urdfdom requires the attribute,
      so it is 0, meaning "not given"; nothing in irb6_plan reads it. -->
 <robot name="irp6p">
   <link name="base">
