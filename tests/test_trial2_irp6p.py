@@ -214,3 +214,32 @@ def test_the_irp6_urdf_comment_and_the_help_texts(tmp_path):
         r = cli(cmd, "--help", cwd=tmp_path)
         flat = " ".join(r.stdout.split())
         assert ".toml" in flat and ".csv, .json or .npz" in flat and "setpoint CSV" in flat, cmd
+
+
+def test_the_docs_describe_the_tool_not_its_history():
+    """No "earlier version", "old camera" or superseded measurement in the docs; the angle rule
+    matches the task reader (360° is accepted: any angle within ±1e6°, reduced to one turn); the
+    README names every command that takes --robot (from the CLI's own parser)."""
+    import argparse
+
+    from irb6_plan.cli import build_parser
+    from irb6_plan.task import parse_task
+
+    docs = {p.name: p.read_text() for p in [ROOT / "README.md", *(ROOT / "docs").glob("*.md")]}
+    for name, text in docs.items():
+        flat = " ".join(text.split())
+        for phrase in ("An earlier version", "an earlier version", "with the old", "it was 1378 MB",
+                       "(44 s before)", "used to run"):
+            assert phrase not in flat, (name, phrase)
+    assert "[0°, 360°)" not in docs["model.md"]
+    assert "any angle within ±10⁶°; it is reduced to one turn" in " ".join(docs["model.md"].split())
+    task = parse_task({"tool": {"l6": 0.0, "lambda6": 0.16}, "generation": {"kind": "free", "DP": 0.001, "DF": 20.0},
+                       "fulcrum": [{"position": [-0.6, 0.6, 1.0], "T": 0.0, "orientation": {"euler": [135, 360, 0]}},
+                                   {"position": [-0.65, 0.6, 1.0], "T": 1.0, "orientation": {"euler": [135, 361, 0]}}],
+                       "segment": [{"shape": "line", "dT": 0.5}]})
+    assert task.fulcrums[0].orientation.euler_deg[1] == 0.0 and task.fulcrums[1].orientation.euler_deg[1] == 1.0
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    takes = [name for name, p in sub.choices.items() if any("--robot" in a.option_strings for a in p._actions)]
+    readme = " ".join(docs["README.md"].split())
+    sentence = readme.split("take `--robot`")[0].rsplit("file;", 1)[1]
+    assert sorted(re.findall(r"`([a-z]+)`", sentence)) == sorted(takes)
