@@ -153,8 +153,10 @@ class MFPConstraint:
 
 @dataclass(frozen=True)
 class Correction:
-    """A fulcrum moved into the working space: how far [m], how much turned [deg], and the
-    joints (1..5) it left at a limit."""
+    """A fulcrum moved into the working space: how far [m], how much turned [deg], the joints
+    (1..5) it left at a limit, and, in the same order, which limit binds each: ``"Θ'2"`` for a
+    joint limit, ``"motor 2"`` for a motor position limit (a robot with motor limits; files
+    written before this field read as empty)."""
 
     index: int
     kind: str
@@ -163,6 +165,7 @@ class Correction:
     moved_m: float
     turned_deg: float
     joints_at_limit: tuple[int, ...]
+    limits_at: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -424,8 +427,9 @@ class ServoLimiting:
     """What limits a setpoint stream with task timing, measured on the stream written: the
     constraint at >= the active level (:data:`irb6_plan.servo.ACTIVE`) of its limit for the
     largest share of the time, that share, and the TOPP grid points used. Where no limit reaches
-    the active level (the task's times are slower than the limits allow) the share is 0 and the
-    constraint is the one used most (as ``largest_peak_ratio`` has it)."""
+    the active level the share is 0 and the constraint is the one used most (as
+    ``largest_peak_ratio`` has it): the task's times are slower than the limits allow, or a
+    stretched span's time-optimal law was rounded up to the period or slowed uniformly."""
 
     constraint: str
     active_fraction: float
