@@ -172,3 +172,31 @@ def brute_force_distance(point, lambda6: float, step_deg: float = 3.0) -> float:
         f = [np.clip(c[i] + np.linspace(-h, h, 21), lo[i], hi[i]) for i in range(4)]
         best = min(best, float(dist(*np.meshgrid(*f, indexing="ij")).min()))
     return best
+
+
+IRP6P_LINE_BODY = """[tool]
+l6 = 0.0
+lambda6 = 0.1
+
+[generation]
+kind = "rough"
+DP = 0.001
+DF = 10.0
+DFW = 5.0
+
+[[fulcrum]]
+position = [0.6, 0.1, 0.9]
+T = 0.0
+orientation = {{ euler = [9.462322208025617, 90.0, 0.0] }}
+
+[[segment]]
+shape = "line"
+dT = 0.05
+
+[[fulcrum]]
+position = [0.6, 0.2, 0.9]
+T = 1.0
+orientation = {{ euler = [18.43494882292201, 90.0, 200.0] }}
+"""
+"""A short line near the home pose that fits both arms: a task file from its [tool] table on,
+with doubled braces for str.format (the tests prepend a [robot] table or nothing)."""

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import IRP6P_LINE_BODY
 
 import irb6_plan
 from irb6_plan import IRB6, IRP6P, TaskError, Tool, forward_kinematics, inverse_kinematics, to_actuators
@@ -161,33 +162,7 @@ def test_pinocchio_on_the_irp6p_urdf_agrees_with_the_analytic_kinematics():
     assert v.max_position_error_m < 1e-12 and v.max_orientation_error_rad < 1e-12
 
 
-TASK = """[robot]
-model = "{model}"
-
-[tool]
-l6 = 0.0
-lambda6 = 0.1
-
-[generation]
-kind = "rough"
-DP = 0.001
-DF = 10.0
-DFW = 5.0
-
-[[fulcrum]]
-position = [0.6, 0.1, 0.9]
-T = 0.0
-orientation = {{ euler = [9.462322208025617, 90.0, 0.0] }}
-
-[[segment]]
-shape = "line"
-dT = 0.05
-
-[[fulcrum]]
-position = [0.6, 0.2, 0.9]
-T = 1.0
-orientation = {{ euler = [18.43494882292201, 90.0, 200.0] }}
-"""
+TASK = '[robot]\nmodel = "{model}"\n\n' + IRP6P_LINE_BODY
 
 
 def test_task_robot_key_round_trip_and_bad_value(tmp_path):

@@ -11,36 +11,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import IRP6P_LINE_BODY
 
 from irb6_plan.cli import main
 from irb6_plan.params import IRB6, IRP6P
 
 ROOT = Path(__file__).resolve().parents[1]
 
-TASK = """{robot}[tool]
-l6 = 0.0
-lambda6 = 0.1
-
-[generation]
-kind = "rough"
-DP = 0.001
-DF = 10.0
-DFW = 5.0
-
-[[fulcrum]]
-position = [0.6, 0.1, 0.9]
-T = 0.0
-orientation = {{ euler = [9.462322208025617, 90.0, 0.0] }}
-
-[[segment]]
-shape = "line"
-dT = 0.05
-
-[[fulcrum]]
-position = [0.6, 0.2, 0.9]
-T = 1.0
-orientation = {{ euler = [18.43494882292201, 90.0, 200.0] }}
-"""
+TASK = "{robot}" + IRP6P_LINE_BODY
 IRP6P_TABLE = '[robot]\nmodel = "irp6p"\n\n'
 
 
