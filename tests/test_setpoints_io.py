@@ -112,7 +112,7 @@ def _count_reads(monkeypatch):
 @pytest.mark.parametrize("command", ["view", "plot"])
 def test_view_and_plot_read_each_csv_once(made, tmp_path, monkeypatch, command):
     """A plan's CSV and a setpoint CSV are read once (view read a setpoint CSV twice and guessed
-    its tool; plot read its sidecar twice); the setpoint sidecar once."""
+    its tool; plot read its sidecar twice); each sidecar once."""
     d, _, _ = made
     for name in ("p.csv", "sp.csv"):
         out = tmp_path / (f"{name}.png" if command == "plot" else f"{name}.html")
@@ -121,8 +121,7 @@ def test_view_and_plot_read_each_csv_once(made, tmp_path, monkeypatch, command):
         assert main(argv) == 0
         monkeypatch.undo()
         assert seen[name] == 1, (name, seen)
-        if name == "sp.csv":
-            assert seen["sp.csv.meta.json"] == 1, seen
+        assert seen[f"{name}.meta.json"] == 1, seen  # the plan's sidecar too (it was read twice)
 
 
 def test_plot_takes_a_trajectory_or_setpoints(made, tmp_path):

@@ -344,8 +344,7 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
         task, _ = _robot_option(robot, load_task(p), str(p))
         return plan(task)
     if suffix in (".csv", ".json", ".npz"):
-        from .trajectory import Trajectory
-        from .trajectory_io import SETPOINTS_FORMAT, meta_path
+        from .trajectory_io import SETPOINTS_FORMAT, meta_path, read_trajectory
 
         if not p.is_file():
             raise PlanError(f"{escape(source, 4096)}: no such file")
@@ -357,7 +356,7 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
             _robot_option(robot, task=sp.task, planned=True, source=source)  # a conflict is an error
             return sp
         if suffix != ".csv" or meta_path(p).exists():
-            traj = Trajectory.read(p)
+            traj = read_trajectory(p, meta=side if isinstance(side, dict) else None)  # the sidecar read once
             _robot_option(robot, traj=traj, source=source)  # a conflict is an error
             return traj
         _refuse_without_sidecar(p)

@@ -149,13 +149,14 @@ def meta_path(csv_path: str | Path) -> Path:
     return p.with_name(p.name + ".meta.json")
 
 
-def read_trajectory(path: str | Path, *, with_columns: bool = False):
+def read_trajectory(path: str | Path, *, with_columns: bool = False, meta: dict | None = None):
     """A :class:`~irb6_plan.trajectory.Trajectory` written by its ``write`` (CSV with its
     sidecar, JSON or NPZ): the same arrays (to the last bit of the files' %.17g degrees), the
     task (from its TOML text, with its source) and the :class:`~irb6_plan.summary.Summary`
     (:func:`~irb6_plan.summary.summary_from_json`: strictly for a file of this format version,
     loosely for an older one, release 0.2.0's say, or a newer one). Anything else is a
-    PlanError saying why. ``with_columns``: ``(trajectory, the file's columns)``."""
+    PlanError saying why. ``with_columns``: ``(trajectory, the file's columns)``. ``meta``: a CSV's
+    sidecar, already parsed by the caller (so that it is read once)."""
     import tomllib
 
     from .kinematics import SingularState
@@ -168,7 +169,7 @@ def read_trajectory(path: str | Path, *, with_columns: bool = False):
     try:
         if suffix == ".csv":
             cols = read_csv(p)
-            meta = json.loads(meta_path(p).read_text())
+            meta = json.loads(meta_path(p).read_text()) if meta is None else meta
         elif suffix == ".json":
             doc = json.loads(p.read_text())
             if isinstance(doc, dict) and "joint_names" in doc and "points" in doc and "meta" not in doc:
