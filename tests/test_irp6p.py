@@ -241,3 +241,16 @@ def test_servo_setpoints_carry_the_controller_columns(tmp_path):
     assert np.allclose(m[:, 0], -15.9 - 158.0 * th[:, 0], atol=1e-8)
     assert IRP6P.motor_limits.contains(m).all()
     assert "motor1_rad" not in servo(irb6_plan.plan(replace(load_task(p), robot=IRB6))).columns()
+
+
+def test_motors_from_actuators_are_the_synchro_positions_plus_the_travel():
+    """The servo stage's motor columns come from its spline's Θa: the controller's synchro
+    positions (MRROC++ kinematic_model_irp6p_with_wrist.cc:208-211, 5dof.cc:42) plus Θa."""
+    from irb6_plan.actuators import motors_from_actuators
+
+    synchro = np.array([-15.9, -5.0, -8.527, 151.31, 314.665])
+    assert np.array_equal(motors_from_actuators(np.zeros(5), robot=IRP6P), synchro)
+    ta = np.array([[1.0, -2.0, 0.5, 3.0, -4.0]])
+    assert np.array_equal(motors_from_actuators(ta, robot=IRP6P), synchro + ta)
+    with pytest.raises(ValueError, match="synchro"):
+        motors_from_actuators(ta)

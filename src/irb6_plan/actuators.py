@@ -25,7 +25,7 @@ from . import params
 from .kinematics.arrays import as_array
 
 __all__ = ["controller_joints", "from_actuators", "limit_violations", "motor_limit_check", "motor_positions",
-           "to_actuators"]
+           "motors_from_actuators", "to_actuators"]
 
 
 def _check(x, name: str) -> np.ndarray:
@@ -76,7 +76,15 @@ def motor_positions(theta, *, robot: params.Robot = params.IRB6) -> np.ndarray:
     turns motor 5 by 2π into its range, and Θ'4 by 180° below −90°; a pose that needs them is
     outside the working space here). ValueError, naming what is missing, for a robot without
     synchro positions (the default IRb-6 has none: give ``robot=IRP6P``)."""
-    return _synchro(robot) + to_actuators(theta, robot=robot)
+    return motors_from_actuators(to_actuators(theta, robot=robot), robot=robot)
+
+
+def motors_from_actuators(theta_a, *, robot: params.Robot = params.IRB6) -> np.ndarray:
+    """Motor positions (..., 5) [rad of motor shaft from the encoder index] from actuator
+    coordinates Θa (..., 5) [rad of motor, counted from home]: the robot's synchro positions
+    plus Θa (what :func:`motor_positions` does after :func:`to_actuators`; the servo stage's
+    spline is in Θa already). ValueError for a robot without synchro positions."""
+    return _synchro(robot) + _check(theta_a, "theta_a")
 
 
 def controller_joints(theta, *, robot: params.Robot = params.IRB6) -> np.ndarray:

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from . import params
-from .actuators import from_actuators, to_actuators
+from .actuators import from_actuators, motors_from_actuators, to_actuators
 from .errors import ServoError
 from .feasibility import FEASIBILITY_CHUNK, QUANTITIES, Feasibility, feasibility, format_feasibility  # noqa: F401 (servo API)
 from .kinematics import forward_kinematics
@@ -295,7 +295,7 @@ def _check_points(geom: _Geometry, tube: _Tube, tool, s: np.ndarray):
     bad = (dist > geom.tol[k]) | ~geom.robot.limits.contains(th)
     motors = geom.robot.motor_limits
     if motors is not None:  # the positions a controller reads, against its limits themselves (no tolerance)
-        bad |= ~motors.contains(np.asarray(geom.robot.synchro_rad) + q, tol=0.0)
+        bad |= ~motors.contains(motors_from_actuators(q, robot=geom.robot), tol=0.0)
     return pos, dist, th, np.unique(k[bad])
 
 
@@ -568,7 +568,7 @@ class Setpoints:
         positions plus Θa, as :attr:`irb6_plan.trajectory.Trajectory.motor_rad`; None for an arm
         without synchro positions (the IRb-6)."""
         robot = getattr(self.task, "robot", IRB6)
-        return None if robot.synchro_rad is None else np.asarray(robot.synchro_rad) + self.actuator_rad
+        return None if robot.synchro_rad is None else motors_from_actuators(self.actuator_rad, robot=robot)
 
     @property
     def controller_joint_rad(self) -> np.ndarray | None:
@@ -640,8 +640,6 @@ class Setpoints:
                "joint_names": list(JOINT_NAMES), "points": points}
         robot = getattr(self.task, "robot", IRB6)
         if robot.synchro_rad is not None:
-            from .actuators import controller_joints
-
             out["controller"] = {
                 "model": robot.name,
                 "note": ("joint_names and points above are the URDF's joints (q3 = Θ'3 − Θ'2, q4 = Θ'4 − Θ'3); "
@@ -649,9 +647,9 @@ class Setpoints:
                          "encoder index] and relative joints q = (Θ'1, Θ'2, Θ'3 − Θ'2 − 90°, Θ'4 − Θ'3, Θ'5) [rad], "
                          "one row per point, the setpoint CSV's motor1_rad.. and joint1_rad.. columns"),
                 "motor_names": [f"motor{i}" for i in range(1, 6)],
-                "motor_positions_rad": (np.asarray(robot.synchro_rad) + self.actuator_rad).tolist(),
+                "motor_positions_rad": self.motor_rad.tolist(),
                 "joint_names": [f"controller_joint{i}" for i in range(1, 6)],
-                "joint_positions_rad": controller_joints(self.link_rad, robot=robot).tolist(),
+                "joint_positions_rad": self.controller_joint_rad.tolist(),
             }
         return out
 
@@ -779,7 +777,7 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     limiting = dataclasses.replace(limiting, **_stream_limiting(r))
     mfp_times = _mfp_arrival(laws, geom, mfp_t[0])
     robot = getattr(task, "robot", IRB6)
-    motors = np.asarray(robot.synchro_rad) + q if robot.synchro_rad is not None else None
+    motors = motors_from_actuators(q, robot=robot) if robot.synchro_rad is not None else None
     deg = np.rad2deg
     summary = SetpointSummary(
         task=source,
