@@ -181,3 +181,20 @@ def test_trajectory_read_points_a_setpoint_csv_at_read_setpoints(made):
     d, _, _ = made
     with pytest.raises(PlanError, match="read_setpoints"):
         Trajectory.read(d / "sp.csv")
+
+
+def test_read_setpoints_refuses_absurd_positions(made, tmp_path):
+    """The same coordinate check as a trajectory CSV's: a tool point beyond the task files'
+    ±100 m is damage, named by its column."""
+    import shutil
+
+    d, _, _ = made
+    lines = (d / "sp.csv").read_text().splitlines()
+    j = lines[0].split(",").index("x_m")
+    rows = [r.split(",") for r in lines[1:]]
+    rows[2][j] = "1e300"
+    far = tmp_path / "far.csv"
+    far.write_text("\n".join([lines[0]] + [",".join(r) for r in rows]) + "\n")
+    shutil.copy(d / "sp.csv.meta.json", tmp_path / "far.csv.meta.json")
+    with pytest.raises(PlanError, match=r"column 'x_m' holds a position beyond ±100 m"):
+        read_setpoints(far)

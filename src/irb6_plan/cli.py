@@ -368,21 +368,16 @@ def _refuse_without_sidecar(p: Path) -> None:
     refused, naming the missing sidecar and what to do (its tool and arm are not in the rows)."""
     from .servo import SETPOINT_COLUMNS
     from .setpoints_io import missing_sidecar
-    from .task import LENGTH_LIMIT_M
     from .trajectory import COLUMNS, EXTRA_COLUMNS
-    from .trajectory_io import read_csv, require_columns
+    from .trajectory_io import read_csv, require_coordinates
 
     try:
         cols = read_csv(p)
-        coords = ["t_s", "x_m", "y_m", "z_m"] + [f"link{i}_deg" for i in range(1, 6)]
         setpoints = "vel1_deg_s" in cols and "kind" not in cols
         if setpoints:
-            require_columns(cols, SETPOINT_COLUMNS, "a setpoint CSV", finite=coords)
+            require_coordinates(cols, SETPOINT_COLUMNS, "a setpoint CSV")
         else:
-            require_columns(cols, COLUMNS + EXTRA_COLUMNS, "a trajectory CSV", finite=coords)
-        for name in ("x_m", "y_m", "z_m"):
-            if float(abs(cols[name]).max()) > LENGTH_LIMIT_M:
-                raise ValueError(f"column {name!r} holds a position beyond ±{LENGTH_LIMIT_M:g} m")
+            require_coordinates(cols, COLUMNS + EXTRA_COLUMNS, "a trajectory CSV")
     except (ValueError, IndexError, KeyError) as exc:
         raise PlanError(f"{escape(p, 4096)}: not a trajectory CSV written by irb6-plan ({escape(exc, 200)})") from None
     raise PlanError(missing_sidecar(p, setpoints=setpoints))

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PlanError, escape
-from .trajectory_io import SETPOINTS_FORMAT, meta_path, read_csv, require_columns
+from .trajectory_io import SETPOINTS_FORMAT, meta_path, read_csv, require_coordinates
 
 __all__ = ["missing_sidecar", "read_setpoints", "setpoint_limits"]
 
@@ -33,7 +33,7 @@ def read_setpoints(path: str | Path, meta: dict | None = None):
 
     from .servo import SETPOINT_COLUMNS, Setpoints
     from .summary import SetpointSummary, record_from_json
-    from .task import LENGTH_LIMIT_M, parse_task
+    from .task import parse_task
 
     p = Path(path)
     shown = escape(p, 4096)
@@ -45,11 +45,7 @@ def read_setpoints(path: str | Path, meta: dict | None = None):
         raise PlanError(f"{shown}: unknown setpoint format {p.suffix!r}; use the .csv of irb6-plan servo")
     try:
         cols = read_csv(p)
-        coords = ["t_s", "x_m", "y_m", "z_m"] + [f"link{i}_deg" for i in range(1, 6)]
-        require_columns(cols, SETPOINT_COLUMNS, "a setpoint CSV", finite=coords)
-        for name in ("x_m", "y_m", "z_m"):
-            if float(abs(cols[name]).max()) > LENGTH_LIMIT_M:
-                raise ValueError(f"column {name!r} holds a position beyond ±{LENGTH_LIMIT_M:g} m")
+        require_coordinates(cols, SETPOINT_COLUMNS, "a setpoint CSV")
     except OSError as exc:
         raise PlanError(f"{shown}: cannot read it ({escape(exc.strerror or exc, 200)})") from None
     except (ValueError, IndexError, KeyError) as exc:

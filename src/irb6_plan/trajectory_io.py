@@ -20,8 +20,9 @@ import numpy as np
 
 from .errors import PlanError, show_value
 
-__all__ = ["OutputError", "SETPOINTS_FORMAT", "atomic_write", "atomic_write_text", "check_writable", "json_ready",
-           "meta_path", "read_csv", "read_trajectory", "require_columns", "sidecar_fits", "write_with_sidecar"]
+__all__ = ["COORDINATE_COLUMNS", "OutputError", "SETPOINTS_FORMAT", "atomic_write", "atomic_write_text",
+           "check_writable", "json_ready", "meta_path", "read_csv", "read_trajectory", "require_columns",
+           "require_coordinates", "sidecar_fits", "write_with_sidecar"]
 
 
 class OutputError(OSError):
@@ -306,6 +307,21 @@ def require_columns(cols: dict, names, what: str, finite=()) -> None:
         if v.dtype.kind == "f" and not np.all(np.isfinite(v)):
             k = int(np.flatnonzero(~np.isfinite(v))[0])
             raise ValueError(f"column {n!r}, row {k + 1}: {v[k]!r} is not finite")
+
+
+COORDINATE_COLUMNS = ("t_s", "x_m", "y_m", "z_m") + tuple(f"link{i}_deg" for i in range(1, 6))
+"""The columns a trajectory or setpoint CSV needs finite for view and plot: time, tool point, Θ'."""
+
+
+def require_coordinates(cols: dict, names, what: str) -> None:
+    """:func:`require_columns` with :data:`COORDINATE_COLUMNS` finite, and the tool point within
+    the task files' length bound (``task.LENGTH_LIMIT_M``): ValueError saying which fails."""
+    from .task import LENGTH_LIMIT_M
+
+    require_columns(cols, names, what, finite=COORDINATE_COLUMNS)
+    for name in ("x_m", "y_m", "z_m"):
+        if float(abs(cols[name]).max()) > LENGTH_LIMIT_M:
+            raise ValueError(f"column {name!r} holds a position beyond ±{LENGTH_LIMIT_M:g} m")
 
 
 def json_ready(obj):
