@@ -16,3 +16,20 @@ settings.load_profile("ci" if os.environ.get("CI") else "dev")
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261213)
+
+
+@pytest.fixture(params=["compiled", "pure"])
+def csv_writer(request, monkeypatch):
+    """Runs a test with the CSV rows formatted by the C module ``_csv17`` and again by the
+    pure-Python writer (the C module set aside). The compiled run fails, rather than quietly
+    testing the pure writer twice, where the module was not built and IRB6_PLAN_PURE_PYTHON is
+    not set."""
+    from irb6_plan import _native, formatting
+
+    if request.param == "pure":
+        monkeypatch.setattr(formatting, "_CSV17", None)
+    else:
+        assert formatting._CSV17 is not None or _native.PURE_PYTHON, (
+            "irb6_plan._csv17 is not built: install with a C compiler and Python's headers, "
+            "or set IRB6_PLAN_PURE_PYTHON=1 to test the pure-Python code only")
+    return request.param

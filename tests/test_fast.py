@@ -165,7 +165,7 @@ def _old_to_csv_text(traj) -> str:
 
 @pytest.mark.parametrize("name,verify", [("paper_example", True), ("correction_free", True),
                                          ("mixed_rough", False)])
-def test_csv_writer_is_byte_identical(name, verify):
+def test_csv_writer_is_byte_identical(name, verify, csv_writer):
     """The paper's example (singular states), a shipped example with corrections, and one
     unverified (NaN columns)."""
     from irb6_plan.bench import example_path
@@ -180,7 +180,7 @@ def test_csv_writer_is_byte_identical(name, verify):
     assert traj.to_csv_text() == _old_to_csv_text(traj)
 
 
-def test_csv_writer_is_byte_identical_on_odd_values_and_many_rows():
+def test_csv_writer_is_byte_identical_on_odd_values_and_many_rows(csv_writer):
     """More rows than a formatting block, and -0.0, inf, nan, subnormals, huge and tiny values."""
     from dataclasses import replace
 
@@ -414,7 +414,7 @@ def _previous_bulk_csv(cols: dict, block: int = 4096) -> str:
     return "".join(out)
 
 
-def test_csv_constant_columns_are_byte_identical(rng):
+def test_csv_constant_columns_are_byte_identical(rng, csv_writer):
     """Constant blocks (0.0 beside -0.0, NaNs of two payloads, '%' in a text), all-constant
     rows, blocks of one row, and a varying column, against the previous bulk writer."""
     import io

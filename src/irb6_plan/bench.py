@@ -384,10 +384,18 @@ def bench_planner(quick: bool, repeat: int) -> dict:
         t_npz = _median(lambda: traj.write(Path(d) / "p.npz"), repeat)
     import io
 
+    from . import formatting
     from .formatting import state_names, write_csv_columns
     from .trajectory import Trajectory
 
     csv_new = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK), repeat)
+    compiled, formatting._CSV17 = formatting._CSV17, None
+    try:
+        csv_pure = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK),
+                           repeat)
+        same_c = compiled is None or _csv_bytes(traj, compiled) == _csv_bytes(traj, None)
+    finally:
+        formatting._CSV17 = compiled
     csv_old = _median(lambda: _replaced_csv(traj.columns(), io.BytesIO()), repeat)
     names_new = _median(lambda: state_names(traj.states), repeat)
     names_old = _median(lambda: _replaced_state_names(traj.states), repeat)
@@ -414,6 +422,8 @@ def bench_planner(quick: bool, repeat: int) -> dict:
         "peak_bytes_per_fulcrum": peak / n, "kept_bytes_per_fulcrum": kept / n,
         "stage_peak_bytes_per_fulcrum": {k: v / n for k, v in stages.items()},
         "csv_text_s": csv_new, "replaced_csv_text_s": csv_old, "csv_byte_identical": bool(same_csv),
+        "csv_compiled": compiled is not None, "csv_text_pure_python_s": csv_pure,
+        "csv_compiled_byte_identical": bool(same_c),
         "state_names_s": names_new, "replaced_state_names_s": names_old,
         "pinocchio_pass_s_per_fulcrum": pass_new / n, "replaced_pinocchio_pass_s_per_fulcrum": pass_old / n,
         "g17_s_per_value": _g17_cost(),
@@ -493,6 +503,22 @@ def _replaced_csv(cols: dict, fh) -> bytes:
         cells = itertools.chain.from_iterable(zip(*(q[a:b] for q in seqs), strict=True))
         fh.write(((row * (b - a)) % tuple(cells)).encode())
     return fh.getvalue()
+
+
+def _csv_bytes(traj, module) -> bytes:
+    """The CSV text of ``traj`` with ``formatting._CSV17`` set to ``module`` (None: pure Python)."""
+    import io
+
+    from . import formatting
+    from .trajectory import Trajectory
+
+    kept, formatting._CSV17 = formatting._CSV17, module
+    try:
+        buf = io.BytesIO()
+        formatting.write_csv_columns(buf, traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK)
+        return buf.getvalue()
+    finally:
+        formatting._CSV17 = kept
 
 
 def _g17_cost() -> float:
@@ -696,6 +722,11 @@ def format_issue13(res: dict) -> list[str]:
         f"stores: {pl['replaced_pinocchio_pass_s_per_fulcrum'] * us:.2f} us | "
         f"x{pl['replaced_pinocchio_pass_s_per_fulcrum'] / pl['pinocchio_pass_s_per_fulcrum']:.2f} | "
         "bit-identical (tested) |",
+        (f"| CSV text, C rows (`_csv17`) vs the pure-Python writer | {pl['csv_text_s']:.3f} s | "
+         f"{pl['csv_text_pure_python_s']:.3f} s | x{pl['csv_text_pure_python_s'] / pl['csv_text_s']:.2f} | "
+         f"byte-identical: {pl['csv_compiled_byte_identical']} |" if pl["csv_compiled"] else
+         "| CSV text, C rows (`_csv17`) | not built (no C compiler at install, or IRB6_PLAN_PURE_PYTHON set): "
+         "the pure-Python writer ran | | | |"),
         f"| CPython '%.17g' in a bulk % | {pl['g17_s_per_value'] * 1e9:.0f} ns/value | | | |",
         f"| peak memory of plan() | {pl['peak_bytes_per_fulcrum']:.0f} B/fulcrum (the trajectory keeps "
         f"{pl['kept_bytes_per_fulcrum']:.0f}) | | | <= 400 |",

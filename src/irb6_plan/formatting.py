@@ -7,6 +7,11 @@ a block of rows as one ``%`` of a repeated row format, and a column that is the 
 (to the bit) over a whole block is formatted once and written into the block's row format
 as text; every other cell still goes through ``'%.17g'``, so the bytes are those of the
 row-by-row writer (tests/test_fast.py keeps it as the reference).
+
+Where the optional C module ``irb6_plan._csv17`` is built (setup.py; see
+:mod:`irb6_plan._native`), the rows are formatted by it instead: the same bytes, about eight
+times faster (its own ``'%.17g'``, exact, with CPython's formatter for the values it does not
+settle; tests/test_native.py compares the two on millions of values).
 """
 
 from __future__ import annotations
@@ -14,6 +19,10 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+
+from . import _native
+
+_CSV17 = _native.load("_csv17")
 
 __all__ = ["state_names", "write_csv_columns"]
 
@@ -43,6 +52,9 @@ def write_csv_columns(fh, cols: dict, block: int = 4096) -> None:
     each block one ``%`` of its row format over the interleaved cells (the columns become
     lists of Python values once); a column constant over a block is one literal cell of the
     block's format instead."""
+    if _CSV17 is not None:
+        _write_csv_columns_c(fh, cols, block)
+        return
     names = list(cols)
     arrays = list(cols.values())
     seqs = [v.tolist() if v.dtype.kind == "f" else v.astype(str).tolist() for v in arrays]
@@ -64,6 +76,26 @@ def write_csv_columns(fh, cols: dict, block: int = 4096) -> None:
             fh.write(((row * (b - a)) % tuple(cells)).encode())
         else:
             fh.write((row.replace("%%", "%") * (b - a)).encode())
+    if n == 0:
+        fh.write(b"\n")
+
+
+def _write_csv_columns_c(fh, cols: dict, block: int) -> None:
+    """:func:`write_csv_columns` through ``_csv17.format_rows``: float64 columns as arrays,
+    every other column as the list of its cells' text (a float column of another precision as
+    CPython's ``'%.17g'`` of its values, as the pure writer formats it)."""
+    cells = []
+    for v in cols.values():
+        if v.dtype == np.float64:
+            cells.append(np.ascontiguousarray(v))
+        elif v.dtype.kind == "f":
+            cells.append(["%.17g" % x for x in v.tolist()])
+        else:
+            cells.append(v.astype(str).tolist())
+    fh.write((",".join(cols) + "\n").encode())
+    n = len(cells[0]) if cells else 0
+    for a in range(0, n, block):
+        fh.write(_CSV17.format_rows(cells, a, min(a + block, n)))
     if n == 0:
         fh.write(b"\n")
 

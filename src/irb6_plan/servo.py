@@ -607,15 +607,15 @@ class Setpoints:
         return out
 
     def to_csv_text(self) -> str:
-        """The CSV (floats as %.17g: exact, so finite differences of the file are the stream's)."""
-        cols = self.columns()
-        cells = [np.char.mod("%.17g", v + 0.0) if v.dtype.kind == "f" else v.astype(str) for v in cols.values()]
-        table = np.stack(cells, axis=-1)
-        buf = io.StringIO()
-        buf.write(",".join(cols) + "\n")
-        buf.write("\n".join(",".join(r) for r in table))
-        buf.write("\n")
-        return buf.getvalue()
+        """The CSV (floats as %.17g: exact, so finite differences of the file are the stream's;
+        :func:`irb6_plan.formatting.write_csv_columns`)."""
+        from .formatting import write_csv_columns
+
+        # a float's -0.0 is written as 0 (+ 0.0), the stream's sign of zero being no information
+        cols = {k: v + 0.0 if v.dtype.kind == "f" else v for k, v in self.columns().items()}
+        buf = io.BytesIO()
+        write_csv_columns(buf, cols)
+        return buf.getvalue().decode()
 
     def to_joint_trajectory(self) -> dict:
         """The fields of ROS 2 ``trajectory_msgs/msg/JointTrajectory``: the URDF's joints

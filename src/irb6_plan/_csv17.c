@@ -1,0 +1,422 @@
+/* irb6_plan._csv17: the CSV's rows with every float as CPython's '%.17g' % x, byte for byte.
+ *
+ * A float's 17 significant digits are the nearest integer to |x| * 10^(16 - X), X the decimal
+ * exponent of its leading digit. That product is taken in the C `long double` (at least 64 bits
+ * of mantissa, one rounding for 10^0..10^27, two beyond): its error is below 0.011 of a unit of
+ * the 17th digit, so where the product's fraction is not within 1/64 of a half the nearest
+ * integer is the exact rounding's. Every other value (near a tie, outside 1e-36..1e43, zero, inf,
+ * NaN, or where `long double` is no wider than `double`) is formatted by CPython's own
+ * PyOS_double_to_string(x, 'g', 17, 0), which is what '%.17g' % x calls. The layout is then
+ * C's %g: fixed notation for -4 <= X < 17, else d.ddde+XX, trailing zeros removed.
+ * tests/test_native.py compares the two on millions of values, ties and boundaries included.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#define CELL_MAX 32 /* "-1.2345678901234567e-308" is 24 characters */
+
+#if LDBL_MANT_DIG >= 64
+#define FAST_PATH 1
+static const char PAIRS[] = "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+                            "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+                            "8081828384858687888990919293949596979899";
+static const long double P10[28] = {
+    1e0L,  1e1L,  1e2L,  1e3L,  1e4L,  1e5L,  1e6L,  1e7L,  1e8L,  1e9L,  1e10L, 1e11L, 1e12L, 1e13L,
+    1e14L, 1e15L, 1e16L, 1e17L, 1e18L, 1e19L, 1e20L, 1e21L, 1e22L, 1e23L, 1e24L, 1e25L, 1e26L, 1e27L,
+};
+#else
+#define FAST_PATH 0
+#endif
+
+/* CPython's '%.17g' % x into out; the number of characters, or -1 with an exception set. */
+static int g17_cpython(double x, char *out)
+{
+    char *s = PyOS_double_to_string(x, 'g', 17, 0, NULL);
+    if (s == NULL) {
+        return -1;
+    }
+    size_t n = strlen(s);
+    if (n >= CELL_MAX) {
+        PyMem_Free(s);
+        PyErr_SetString(PyExc_SystemError, "_csv17: a formatted float is longer than expected");
+        return -1;
+    }
+    memcpy(out, s, n);
+    PyMem_Free(s);
+    return (int)n;
+}
+
+#if FAST_PATH
+/* |x| * 10^(16 - e): s = 16 - e in -26..52. */
+static long double scaled(double ax, int e)
+{
+    int s = 16 - e;
+    if (s < 0) {
+        return (long double)ax / P10[-s];
+    }
+    if (s <= 27) {
+        return (long double)ax * P10[s];
+    }
+    return ((long double)ax * P10[27]) * P10[s - 27];
+}
+#endif
+
+#define E16 UINT64_C(10000000000000000)
+#define E17 UINT64_C(100000000000000000)
+
+#if FAST_PATH && defined(__SIZEOF_INT128__)
+#define EXACT_PATH 1
+typedef unsigned __int128 u128;
+static const uint64_t P5[28] = {
+    UINT64_C(1), UINT64_C(5), UINT64_C(25), UINT64_C(125), UINT64_C(625), UINT64_C(3125), UINT64_C(15625),
+    UINT64_C(78125), UINT64_C(390625), UINT64_C(1953125), UINT64_C(9765625), UINT64_C(48828125),
+    UINT64_C(244140625), UINT64_C(1220703125), UINT64_C(6103515625), UINT64_C(30517578125),
+    UINT64_C(152587890625), UINT64_C(762939453125), UINT64_C(3814697265625), UINT64_C(19073486328125),
+    UINT64_C(95367431640625), UINT64_C(476837158203125), UINT64_C(2384185791015625),
+    UINT64_C(11920928955078125), UINT64_C(59604644775390625), UINT64_C(298023223876953125),
+    UINT64_C(1490116119384765625), UINT64_C(7450580596923828125),
+};
+
+/* m * 2^k * 10^s for 0 <= s <= 27, exactly: its floor in *fl (UINT64_MAX if >= 2^63), and the
+ * nearest integer, ties to even, returned. */
+static uint64_t exact_scaled(uint64_t m, int k, int s, uint64_t *fl)
+{
+    u128 prod = (u128)m * P5[s]; /* < 2^53 * 5^27 < 2^117 */
+    int sh = k + s;
+    if (sh >= 0) {
+        if (sh >= 64 || (prod >> (63 - sh)) != 0) {
+            *fl = UINT64_MAX;
+            return UINT64_MAX;
+        }
+        *fl = (uint64_t)(prod << sh);
+        return *fl;
+    }
+    sh = -sh;
+    if (sh >= 127) {
+        *fl = 0;
+        return 0;
+    }
+    u128 q = prod >> sh, rem = prod - (q << sh), half = (u128)1 << (sh - 1);
+    if ((q >> 63) != 0) {
+        *fl = UINT64_MAX;
+        return UINT64_MAX;
+    }
+    *fl = (uint64_t)q;
+    return (uint64_t)q + ((rem > half || (rem == half && (q & 1u))) ? 1u : 0u);
+}
+#else
+#define EXACT_PATH 0
+#endif
+
+/* The 17 significant digits of ax > 0 as an integer *d in [10^16, 10^17] (10^17: rounded up to
+ * the next power of ten) and the decimal exponent *e of its leading digit; -1 where CPython
+ * must format it instead. */
+static int digits17(double ax, int *e, uint64_t *d)
+{
+#if FAST_PATH
+    if (!(ax >= 1e-36 && ax < 1e43)) { /* zero, tiny, huge, inf, NaN */
+        return -1;
+    }
+    int k2;
+    double mant = frexp(ax, &k2); /* ax in [2^(k2-1), 2^k2): the decimal exponent is this or one more */
+    int ex = (int)floor((k2 - 1) * 0.30102999566398120);
+#if EXACT_PATH
+    int s = 16 - ex;
+    if (s >= 1 && s <= 26) { /* ax * 10^s in integers: 1e-10 <= ax < 1e16 */
+        uint64_t m = (uint64_t)ldexp(mant, 53), fl;
+        int k = k2 - 53;
+        uint64_t r = exact_scaled(m, k, s, &fl);
+        if (fl >= E17) {
+            ex += 1;
+            r = exact_scaled(m, k, s - 1, &fl);
+        }
+        else if (fl < E16) {
+            ex -= 1;
+            r = exact_scaled(m, k, s + 1, &fl);
+        }
+        if (fl < E16 || fl >= E17) {
+            return -1;
+        }
+        *e = ex;
+        *d = r;
+        return 0;
+    }
+#else
+    (void)mant;
+#endif
+    long double y = scaled(ax, ex);
+    if (y >= 1e17L) {
+        ex += 1;
+        y = scaled(ax, ex);
+    }
+    else if (y < 1e16L) {
+        ex -= 1;
+        y = scaled(ax, ex);
+    }
+    long double fl = floorl(y);
+    long double f = y - fl;
+    if (fabsl(f - 0.5L) <= 0.015625L || fl < 1e16L || fl >= 1e17L) {
+        return -1;
+    }
+    *e = ex;
+    *d = (uint64_t)fl + (f > 0.5L ? 1u : 0u);
+    return 0;
+#else
+    (void)ax;
+    (void)e;
+    (void)d;
+    return -1;
+#endif
+}
+
+/* '%.17g' % x into out (at least CELL_MAX bytes); the number of characters, or -1. */
+static int g17(double x, char *out)
+{
+    int e;
+    uint64_t d;
+    if (digits17(fabs(x), &e, &d) < 0) {
+        return g17_cpython(x, out);
+    }
+    if (d == E17) { /* rounded up to the next power of ten */
+        d = E16;
+        e += 1;
+    }
+    char dig[17];
+    uint32_t hi = (uint32_t)(d / UINT64_C(100000000)), lo = (uint32_t)(d % UINT64_C(100000000));
+    for (int i = 16; i >= 9; i -= 2) { /* two digits at a time */
+        memcpy(dig + i - 1, PAIRS + 2 * (lo % 100u), 2);
+        lo /= 100u;
+    }
+    for (int i = 8; i >= 2; i -= 2) {
+        memcpy(dig + i - 1, PAIRS + 2 * (hi % 100u), 2);
+        hi /= 100u;
+    }
+    dig[0] = (char)('0' + hi);
+    int nd = 17; /* significant digits left once trailing zeros go */
+    while (nd > 1 && dig[nd - 1] == '0') {
+        nd--;
+    }
+    char *p = out;
+    if (x < 0) {
+        *p++ = '-';
+    }
+    if (e < -4 || e >= 17) {
+        *p++ = dig[0];
+        if (nd > 1) {
+            *p++ = '.';
+            memcpy(p, dig + 1, (size_t)(nd - 1));
+            p += nd - 1;
+        }
+        *p++ = 'e';
+        int ae = e;
+        if (ae < 0) {
+            *p++ = '-';
+            ae = -ae;
+        }
+        else {
+            *p++ = '+';
+        }
+        if (ae >= 100) {
+            *p++ = (char)('0' + ae / 100);
+        }
+        *p++ = (char)('0' + (ae / 10) % 10);
+        *p++ = (char)('0' + ae % 10);
+    }
+    else if (e >= 0) {
+        memcpy(p, dig, (size_t)(e + 1));
+        p += e + 1;
+        if (nd > e + 1) {
+            *p++ = '.';
+            memcpy(p, dig + e + 1, (size_t)(nd - e - 1));
+            p += nd - e - 1;
+        }
+    }
+    else {
+        *p++ = '0';
+        *p++ = '.';
+        for (int i = 0; i < -e - 1; i++) {
+            *p++ = '0';
+        }
+        memcpy(p, dig, (size_t)nd);
+        p += nd;
+    }
+    return (int)(p - out);
+}
+
+/* A growing byte buffer. */
+typedef struct {
+    char *data;
+    size_t len, cap;
+} Buffer;
+
+static int reserve(Buffer *b, size_t more)
+{
+    if (b->len + more <= b->cap) {
+        return 0;
+    }
+    size_t cap = b->cap ? b->cap : 1 << 16;
+    while (cap < b->len + more) {
+        cap *= 2;
+    }
+    char *data = PyMem_Realloc(b->data, cap);
+    if (data == NULL) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    b->data = data;
+    b->cap = cap;
+    return 0;
+}
+
+PyDoc_STRVAR(g17_doc, "g17(x: float) -> str\n\n'%.17g' % x, formatted as format_rows formats a float.");
+
+static PyObject *py_g17(PyObject *Py_UNUSED(module), PyObject *arg)
+{
+    double x = PyFloat_AsDouble(arg);
+    if (x == -1.0 && PyErr_Occurred()) {
+        return NULL;
+    }
+    char cell[CELL_MAX];
+    int n = g17(x, cell);
+    if (n < 0) {
+        return NULL;
+    }
+    return PyUnicode_FromStringAndSize(cell, n);
+}
+
+PyDoc_STRVAR(format_rows_doc,
+             "format_rows(columns, start, stop) -> bytes\n\n"
+             "Rows start..stop of the CSV: each row's cells joined by ',' and ended by '\\n'. Each column\n"
+             "is a C-contiguous 1-D float64 array (a cell is '%.17g' % x) or a list of str (a cell is the\n"
+             "str, UTF-8), each at least stop long.");
+
+static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
+{
+    PyObject *columns;
+    Py_ssize_t start, stop;
+    if (!PyArg_ParseTuple(args, "Onn:format_rows", &columns, &start, &stop)) {
+        return NULL;
+    }
+    PyObject *seq = PySequence_Fast(columns, "format_rows: columns must be a sequence");
+    if (seq == NULL) {
+        return NULL;
+    }
+    Py_ssize_t m = PySequence_Fast_GET_SIZE(seq);
+    PyObject **items = PySequence_Fast_ITEMS(seq);
+    Py_buffer *views = PyMem_Calloc(m ? (size_t)m : 1u, sizeof(Py_buffer));
+    Buffer out = {NULL, 0, 0};
+    PyObject *result = NULL;
+    Py_ssize_t got = 0;
+    if (views == NULL) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    if (start < 0 || stop < start) {
+        PyErr_Format(PyExc_ValueError, "format_rows: rows %zd..%zd", start, stop);
+        goto done;
+    }
+    for (; got < m; got++) {
+        PyObject *col = items[got];
+        if (PyList_Check(col)) {
+            views[got].obj = NULL;
+            if (PyList_GET_SIZE(col) < stop) {
+                PyErr_Format(PyExc_ValueError, "format_rows: column %zd has %zd rows, not %zd", got,
+                             PyList_GET_SIZE(col), stop);
+                goto done;
+            }
+            continue;
+        }
+        if (PyObject_GetBuffer(col, &views[got], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+            goto done;
+        }
+        Py_buffer *v = &views[got];
+        if (v->ndim != 1 || v->itemsize != sizeof(double) || strcmp(v->format, "d") != 0) {
+            PyBuffer_Release(v);
+            PyErr_Format(PyExc_TypeError, "format_rows: column %zd is not a 1-D float64 array or a list of str",
+                         got);
+            goto done;
+        }
+        if (v->shape[0] < stop) {
+            PyBuffer_Release(v);
+            PyErr_Format(PyExc_ValueError, "format_rows: column %zd has %zd rows, not %zd", got, v->shape[0],
+                         stop);
+            goto done;
+        }
+    }
+    for (Py_ssize_t r = start; r < stop; r++) {
+        for (Py_ssize_t c = 0; c < m; c++) {
+            if (views[c].obj == NULL) {
+                PyObject *s = PyList_GET_ITEM(items[c], r);
+                Py_ssize_t n;
+                const char *text = PyUnicode_Check(s) ? PyUnicode_AsUTF8AndSize(s, &n) : NULL;
+                if (text == NULL) {
+                    if (!PyErr_Occurred()) {
+                        PyErr_Format(PyExc_TypeError, "format_rows: column %zd row %zd is not a str", c, r);
+                    }
+                    goto done;
+                }
+                if (reserve(&out, (size_t)n + 1) < 0) {
+                    goto done;
+                }
+                memcpy(out.data + out.len, text, (size_t)n);
+                out.len += (size_t)n;
+            }
+            else {
+                if (reserve(&out, CELL_MAX + 1) < 0) {
+                    goto done;
+                }
+                int n = g17(((const double *)views[c].buf)[r], out.data + out.len);
+                if (n < 0) {
+                    goto done;
+                }
+                out.len += (size_t)n;
+            }
+            out.data[out.len++] = c + 1 < m ? ',' : '\n';
+        }
+        if (m == 0) {
+            if (reserve(&out, 1) < 0) {
+                goto done;
+            }
+            out.data[out.len++] = '\n';
+        }
+    }
+    result = PyBytes_FromStringAndSize(out.data ? out.data : "", (Py_ssize_t)out.len);
+done:
+    if (views != NULL) {
+        for (Py_ssize_t c = 0; c < got; c++) {
+            if (views[c].obj != NULL) {
+                PyBuffer_Release(&views[c]);
+            }
+        }
+        PyMem_Free(views);
+    }
+    PyMem_Free(out.data);
+    Py_DECREF(seq);
+    return result;
+}
+
+static PyMethodDef methods[] = {
+    {"g17", py_g17, METH_O, g17_doc},
+    {"format_rows", py_format_rows, METH_VARARGS, format_rows_doc},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_csv17", "The CSV's rows with floats as CPython's '%.17g', in C (irb6_plan.formatting).",
+    -1, methods, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit__csv17(void)
+{
+    PyObject *m = PyModule_Create(&module);
+    if (m != NULL && PyModule_AddIntConstant(m, "FAST_PATH", FAST_PATH) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}

@@ -1,0 +1,132 @@
+"""The optional C speedups against the pure-Python code they mirror, value for value.
+
+Each compiled module must be built where IRB6_PLAN_PURE_PYTHON is not set: a test fails
+rather than let a broken build fall back unnoticed.
+"""
+
+import io
+
+import numpy as np
+import pytest
+
+from irb6_plan import _native
+
+PURE = _native.PURE_PYTHON
+
+
+def _csv17():
+    mod = _native.load("_csv17")
+    if mod is None:
+        assert PURE, ("irb6_plan._csv17 is not built: install with a C compiler and Python's headers, "
+                      "or set IRB6_PLAN_PURE_PYTHON=1 to test the pure-Python code only")
+        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the compiled module is not in use")
+    return mod
+
+
+def test_the_csv_module_is_built_unless_turned_off():
+    assert _native.status()["_csv17"] is (not PURE)
+
+
+def _ties(rng, per_j=4000):
+    """Exact decimal ties at the 17th significant digit: N / 2^j (N odd) in
+    [10^(17-j), 10^(18-j)) has 18 significant digits, the last a 5."""
+    out = []
+    for j in range(2, 18):
+        lo, hi = 10 ** (17 - j) * 2 ** j, min(10 ** (18 - j) * 2 ** j, 2 ** 53)
+        n = rng.integers(lo // 2, hi // 2, per_j) * 2 + 1
+        out += [float(int(v)) / 2 ** j for v in n]
+    # ties at 10^16..10^17 (N + 0.5 needs 2^-1 resolution: below 2^53 only) and their neighbours
+    out += [float(v) + 0.5 for v in rng.integers(2 ** 52, 2 ** 53 - 1, per_j)]
+    return np.array(out)
+
+
+def _values(rng, n=200_000):
+    powers = 10.0 ** np.arange(-330, 309, dtype=float)
+    sets = [
+        rng.integers(0, 2 ** 64, n, dtype=np.uint64).view(np.float64),  # every exponent, NaN payloads
+        rng.normal(size=n) * 10.0 ** rng.integers(-40, 45, n),
+        rng.uniform(-400.0, 400.0, n),  # degrees
+        rng.normal(size=n) * 1e-16,  # residuals
+        powers, np.nextafter(powers, np.inf), np.nextafter(powers, 0.0), -powers,
+        np.nextafter(1e16, 0) * (1 + np.arange(64) * 2.0 ** -52),
+        np.nextafter(1e17, 0) * (1 - np.arange(64) * 2.0 ** -52),
+        np.array([0.0, -0.0, np.inf, -np.inf, np.nan, -np.nan, 5e-324, -5e-324, 2.2250738585072014e-308,
+                  1.7976931348623157e308, 0.1, 0.3, 1 / 3, 2 / 3, 0.5, 1.0, 9.9999999999999995e-5, 1e-4, 1e-5]),
+        _ties(rng), np.nextafter(_ties(rng), np.inf), np.nextafter(_ties(rng), -np.inf),
+        rng.integers(-2 ** 62, 2 ** 62, n).astype(np.float64),
+    ]
+    return np.concatenate(sets)
+
+
+def test_g17_is_cpythons_format_on_every_kind_of_value(rng):
+    """%.17g of about 1.6 million values (random bits, every decade, ties to even, the
+    neighbours of powers of ten and of 10^16 and 10^17, zeros, inf, NaN, subnormals) equals
+    CPython's ``'%.17g' % x``."""
+    mod = _csv17()
+    x = _values(rng)
+    mine = mod.format_rows([x], 0, len(x)).decode().split("\n")[:-1]
+    ref = ["%.17g" % v for v in x.tolist()]
+    bad = [(r, m) for r, m in zip(ref, mine, strict=True) if r != m]
+    assert not bad, bad[:5]
+    assert [mod.g17(v) for v in x[:1000].tolist()] == ref[:1000]
+
+
+def test_format_rows_joins_cells_as_the_pure_writer(rng, monkeypatch):
+    from irb6_plan import formatting
+
+    mod = _csv17()
+    n = 9000
+    cols = {"t_s": rng.normal(size=n), "state": np.array(["", "stretched", "ż+ó"] * 3000),
+            "k": np.arange(n), "ok": np.arange(n) % 2 == 0,
+            "strided": rng.normal(size=2 * n)[::2]}
+    for block in (1, 7, 4096, 100_000):
+        c_buf = io.BytesIO()
+        formatting.write_csv_columns(c_buf, cols, block)
+        with monkeypatch.context() as m:
+            m.setattr(formatting, "_CSV17", None)
+            p_buf = io.BytesIO()
+            formatting.write_csv_columns(p_buf, cols, block)
+        assert formatting._CSV17 is mod
+        assert c_buf.getvalue() == p_buf.getvalue(), block
+
+
+def test_format_rows_refuses_what_it_cannot_format():
+    mod = _csv17()
+    with pytest.raises(TypeError, match="column 1"):
+        mod.format_rows([np.zeros(3), np.zeros(3, dtype=np.float32)], 0, 3)
+    with pytest.raises(TypeError, match="column 0 row 1"):
+        mod.format_rows([["a", 2, "c"]], 0, 3)
+    with pytest.raises(ValueError, match="column 0 has 2 rows"):
+        mod.format_rows([np.zeros(2)], 0, 3)
+    with pytest.raises(ValueError, match="rows"):
+        mod.format_rows([np.zeros(2)], 2, 1)
+    with pytest.raises(ValueError, match="contiguous"):
+        mod.format_rows([np.zeros(4)[::2]], 0, 2)  # not contiguous: the caller copies
+    assert mod.format_rows([], 0, 2) == b"\n\n"
+    assert mod.format_rows([np.zeros(3)], 1, 1) == b""
+
+
+def _servo_csv_before(sp):
+    """The setpoint CSV as servo wrote it before the C writer (np.char.mod a column)."""
+    cols = sp.columns()
+    cells = [np.char.mod("%.17g", v + 0.0) if v.dtype.kind == "f" else v.astype(str) for v in cols.values()]
+    table = np.stack(cells, axis=-1)
+    return ",".join(cols) + "\n" + "\n".join(",".join(r) for r in table) + "\n"
+
+
+@pytest.mark.parametrize("robot_task", ["paper_example", "irp6p"])
+def test_servo_csv_is_byte_identical_to_the_previous_writer(robot_task, csv_writer, tmp_path):
+    from irb6_plan.bench import example_path
+    from irb6_plan.plan2 import plan
+    from irb6_plan.servo import servo
+    from irb6_plan.task import load_task
+
+    if robot_task == "paper_example":
+        task = load_task(example_path("paper_example"))
+    else:
+        from helpers import IRP6P_LINE_BODY
+
+        (tmp_path / "t.toml").write_text('[robot]\nmodel = "irp6p"\n\n' + IRP6P_LINE_BODY.format())
+        task = load_task(tmp_path / "t.toml")
+    sp = servo(plan(task))
+    assert sp.to_csv_text() == _servo_csv_before(sp)
