@@ -130,3 +130,21 @@ def test_servo_csv_is_byte_identical_to_the_previous_writer(robot_task, csv_writ
         task = load_task(tmp_path / "t.toml")
     sp = servo(plan(task))
     assert sp.to_csv_text() == _servo_csv_before(sp)
+
+
+def test_version_names_the_speedups_in_use():
+    import subprocess
+    import sys
+
+    env_on = {k: v for k, v in __import__("os").environ.items() if k != "IRB6_PLAN_PURE_PYTHON"}
+    out = subprocess.run([sys.executable, "-m", "irb6_plan", "--version"], capture_output=True, text=True,
+                         env=env_on, check=True).stdout
+    from irb6_plan import __version__
+
+    assert out.splitlines()[0] == f"irb6-plan {__version__}"
+    built = [m for m in _native.MODULES if _native.load(m) is not None] if not PURE else None
+    if built is not None:
+        assert out.splitlines()[1] == "C speedups: " + (", ".join(built) or "none built")
+    off = subprocess.run([sys.executable, "-m", "irb6_plan", "--version"], capture_output=True, text=True,
+                         env={**env_on, "IRB6_PLAN_PURE_PYTHON": "1"}, check=True).stdout
+    assert off.splitlines()[1] == "C speedups: off (IRB6_PLAN_PURE_PYTHON)"

@@ -584,12 +584,30 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
 
 
+class _Version(argparse.Action):
+    """``--version``: the version, then the optional C speedups in use (looked up only when
+    asked, so that other runs do not load them for it)."""
+
+    def __init__(self, option_strings, dest, version: str, **kwargs):
+        super().__init__(option_strings, dest, default=argparse.SUPPRESS, **kwargs)
+        self.version = version
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from . import _native
+
+        built = [name for name, used in _native.status().items() if used]
+        why = "off (IRB6_PLAN_PURE_PYTHON)" if _native.PURE_PYTHON else ", ".join(built) or "none built"
+        sys.stdout.write(f"{self.version}\nC speedups: {why}\n")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
     p = _Parser(prog="irb6-plan", description="PLAN2 reference trajectories for the ASEA IRb-6 and the IRp-6 "
                 "(as WUT's MRROC++ controller models it).")
-    p.add_argument("--version", action="version", version=f"irb6-plan {__version__}")
+    p.add_argument("--version", action=_Version, nargs=0, version=f"irb6-plan {__version__}",
+                   help="show the version and which optional C speedups are in use, and exit")
     sub = p.add_subparsers(dest="command", required=True)
     pp = sub.add_parser("plan", help="plan a task file and write the trajectory")
     pp.add_argument("task", help="task file (TOML)")
