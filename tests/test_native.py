@@ -77,7 +77,8 @@ def test_format_rows_joins_cells_as_the_pure_writer(rng, monkeypatch):
     mod = _csv17()
     n = 9000
     cols = {"t_s": rng.normal(size=n), "state": np.array(["", "stretched", "ż+ó"] * 3000),
-            "k": np.arange(n), "ok": np.arange(n) % 2 == 0,
+            "k": np.arange(n), "big": np.array([0, -1, 2 ** 63 - 1, -2 ** 63, 10, -10] * 1500),
+            "ok": np.arange(n) % 2 == 0,
             "strided": rng.normal(size=2 * n)[::2]}
     for block in (1, 7, 4096, 100_000):
         c_buf = io.BytesIO()
@@ -94,6 +95,9 @@ def test_format_rows_refuses_what_it_cannot_format():
     mod = _csv17()
     with pytest.raises(TypeError, match="column 1"):
         mod.format_rows([np.zeros(3), np.zeros(3, dtype=np.float32)], 0, 3)
+    with pytest.raises(TypeError, match="column 0"):
+        mod.format_rows([np.zeros(3, dtype=np.uint64)], 0, 3)
+    assert mod.format_rows([np.array([3, -2 ** 63]), np.array([0.5, 2.0])], 0, 2) == b"3,0.5\n-9223372036854775808,2\n"
     with pytest.raises(TypeError, match="column 0 row 1"):
         mod.format_rows([["a", 2, "c"]], 0, 3)
     with pytest.raises(ValueError, match="column 0 has 2 rows"):

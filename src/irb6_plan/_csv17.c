@@ -248,6 +248,26 @@ static int g17(double x, char *out)
     return (int)(p - out);
 }
 
+/* str(v) of an int64 into out; the number of characters. */
+static int int_text(int64_t v, char *out)
+{
+    char tmp[24];
+    int n = 0;
+    uint64_t u = v < 0 ? (uint64_t)0 - (uint64_t)v : (uint64_t)v;
+    do {
+        tmp[n++] = (char)('0' + (int)(u % 10u));
+        u /= 10u;
+    } while (u != 0);
+    int len = 0;
+    if (v < 0) {
+        out[len++] = '-';
+    }
+    while (n > 0) {
+        out[len++] = tmp[--n];
+    }
+    return len;
+}
+
 /* A growing byte buffer. */
 typedef struct {
     char *data;
@@ -292,8 +312,8 @@ static PyObject *py_g17(PyObject *Py_UNUSED(module), PyObject *arg)
 PyDoc_STRVAR(format_rows_doc,
              "format_rows(columns, start, stop) -> bytes\n\n"
              "Rows start..stop of the CSV: each row's cells joined by ',' and ended by '\\n'. Each column\n"
-             "is a C-contiguous 1-D float64 array (a cell is '%.17g' % x) or a list of str (a cell is the\n"
-             "str, UTF-8), each at least stop long.");
+             "is a C-contiguous 1-D float64 array (a cell is '%.17g' % x), int64 array (str(v)) or a list\n"
+             "of str (the str, UTF-8), each at least stop long.");
 
 static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
 {
@@ -309,10 +329,11 @@ static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
     Py_ssize_t m = PySequence_Fast_GET_SIZE(seq);
     PyObject **items = PySequence_Fast_ITEMS(seq);
     Py_buffer *views = PyMem_Calloc(m ? (size_t)m : 1u, sizeof(Py_buffer));
+    char *kinds = PyMem_Calloc(m ? (size_t)m : 1u, 1u); /* 'f' float64, 'i' int64, 0 a list */
     Buffer out = {NULL, 0, 0};
     PyObject *result = NULL;
     Py_ssize_t got = 0;
-    if (views == NULL) {
+    if (views == NULL || kinds == NULL) {
         PyErr_NoMemory();
         goto done;
     }
@@ -335,12 +356,15 @@ static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
             goto done;
         }
         Py_buffer *v = &views[got];
-        if (v->ndim != 1 || v->itemsize != sizeof(double) || strcmp(v->format, "d") != 0) {
+        int is_int = v->itemsize == sizeof(int64_t) && (strcmp(v->format, "q") == 0 ||
+                                                         (strcmp(v->format, "l") == 0 && sizeof(long) == 8));
+        if (v->ndim != 1 || v->itemsize != sizeof(double) || (strcmp(v->format, "d") != 0 && !is_int)) {
             PyBuffer_Release(v);
-            PyErr_Format(PyExc_TypeError, "format_rows: column %zd is not a 1-D float64 array or a list of str",
-                         got);
+            PyErr_Format(PyExc_TypeError,
+                         "format_rows: column %zd is not a 1-D float64 or int64 array or a list of str", got);
             goto done;
         }
+        kinds[got] = is_int ? 'i' : 'f';
         if (v->shape[0] < stop) {
             PyBuffer_Release(v);
             PyErr_Format(PyExc_ValueError, "format_rows: column %zd has %zd rows, not %zd", got, v->shape[0],
@@ -365,6 +389,12 @@ static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
                 }
                 memcpy(out.data + out.len, text, (size_t)n);
                 out.len += (size_t)n;
+            }
+            else if (kinds[c] == 'i') {
+                if (reserve(&out, CELL_MAX + 1) < 0) {
+                    goto done;
+                }
+                out.len += (size_t)int_text(((const int64_t *)views[c].buf)[r], out.data + out.len);
             }
             else {
                 if (reserve(&out, CELL_MAX + 1) < 0) {
@@ -395,6 +425,7 @@ done:
         }
         PyMem_Free(views);
     }
+    PyMem_Free(kinds);
     PyMem_Free(out.data);
     Py_DECREF(seq);
     return result;

@@ -81,12 +81,12 @@ def write_csv_columns(fh, cols: dict, block: int = 4096) -> None:
 
 
 def _write_csv_columns_c(fh, cols: dict, block: int) -> None:
-    """:func:`write_csv_columns` through ``_csv17.format_rows``: float64 columns as arrays,
-    every other column as the list of its cells' text (a float column of another precision as
+    """:func:`write_csv_columns` through ``_csv17.format_rows``: float64 and int64 columns as
+    arrays, every other column as the list of its cells' text (a float column of another precision as
     CPython's ``'%.17g'`` of its values, as the pure writer formats it)."""
     cells = []
     for v in cols.values():
-        if v.dtype == np.float64:
+        if v.dtype == np.float64 or v.dtype == np.int64:
             cells.append(np.ascontiguousarray(v))
         elif v.dtype.kind == "f":
             cells.append(["%.17g" % x for x in v.tolist()])
