@@ -718,47 +718,8 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     for _ in range(MAX_REFINEMENTS):
         if laws is None:
             laws, stretches, limiting = _time_laws(geom, lim, h, timing, mfp_t, source)
-        total = sum(d for _, d, _ in laws)
-        n = int(math.floor(total / h + 1e-9)) + 1
-        if total - (n - 1) * h > 1e-9 * max(1.0, total):
-            n += 1  # hold the last MFP at rest until the next period
-        if n > MAX_SETPOINTS:
-            raise ServoError(f"{source}: {n} setpoints at the period {h:g} s exceed {MAX_SETPOINTS}; "
-                             f"raise the period")
-        tk = np.arange(n) * h
-        s, sd, sdd = np.empty(n), np.zeros(n), np.zeros(n)
-        start = 0.0
-        filled = np.zeros(n, dtype=bool)
-        for law, d, s_hold in laws:
-            sel = (tk >= start - 1e-12) & ~filled
-            if law is None:  # wait at rest
-                s[sel] = s_hold
-            else:
-                ss, ssd, ssdd = law.scaled(d / law.duration).sample(tk[sel] - start)
-                s[sel], sd[sel], sdd[sel] = ss, ssd, ssdd
-            filled |= sel & (tk <= start + d + 1e-12)
-            start += d
-        s[-1], sd[-1], sdd[-1] = geom.s[-1], 0.0, 0.0
-        # The setpoints themselves within every limit: a span whose law, sampled here, uses more
-        # than its limits (between the points measured in _fix_ratio) is slowed by that factor.
-        r = _ratios(geom.spline, s, sd, sdd, lim)
-        over = np.maximum(r[:, :10].max(axis=1), np.sqrt(r[:, 10:].max(axis=1)))
-        if over.max() > 1.0:
-            span = np.clip(np.searchsorted(np.cumsum([d for _, d, _ in laws]), tk, side="left"), 0, len(laws) - 1)
-            for k in np.unique(span[over > 1.0]):
-                law, d, hold = laws[k]
-                c = float(over[span == k].max()) * (1 + 1e-6)
-                laws[k] = (law, math.ceil(d * c / h - 1e-9) * h, hold)
-                for st in stretches:
-                    if st["span"] == k:
-                        st["duration_s"] = laws[k][1]
-            if timing == "task":
-                for k in np.unique(span[over > 1.0]):
-                    if not any(st["span"] == k for st in stretches):
-                        stretches.append({"span": int(k), "mfps": [int(k), int(k) + 1],
-                                          "task_duration_s": float(mfp_t[k + 1] - mfp_t[k]),
-                                          "duration_s": laws[k][1], "shortest_s": laws[k][1],
-                                          "limiting": "between-grid peak"})
+        tk, s, sd, sdd = _sample_laws(laws, geom, h, source)
+        if _slow_overshooting_spans(laws, stretches, geom, tk, s, sd, sdd, lim, h, timing, mfp_t):
             continue
         pos, dist, _, bad = _check_points(geom, tube, task.tool, s)
         if not len(bad):
@@ -770,25 +731,90 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
                          f"after {MAX_REFINEMENTS} refinements")
     q, v, a, th, lv, la = _motion(geom.spline, s, sd, sdd)
     _check_between_setpoints(geom, tube, task.tool, s, q, h, source)
-    t_abs = mfp_t[0] + tk
-    setpoint_seg = geom.seg[geom.interval_of(s)]
+    summary = _setpoint_summary(task, timing, lim, h, geom, tube, laws, stretches, limiting, mfp_t, tk, s, sd, sdd,
+                                q, th, dist, added)
+    return Setpoints(task=task, summary=summary, t_s=mfp_t[0] + tk, actuator_rad=q, actuator_velocity_rad_s=v,
+                     actuator_acceleration_rad_s2=a, link_rad=th, link_velocity_rad_s=lv,
+                     link_acceleration_rad_s2=la, position_m=pos, path_distance_m=dist,
+                     segment=geom.seg[geom.interval_of(s)].astype(int), path_parameter=s)
+
+
+def _sample_laws(laws: list, geom, h: float, source: str):
+    """The setpoint times tk [s from the first MFP] at the period h [s] and the path parameter
+    s, ṡ, s̈ there, each span's time law (scaled to its duration) or rest (None) in turn; the
+    last setpoint at the end of the path, at rest, one more period held where the laws' total
+    is not a whole number of periods. Raises ServoError above :data:`MAX_SETPOINTS`."""
+    total = sum(d for _, d, _ in laws)
+    n = int(math.floor(total / h + 1e-9)) + 1
+    if total - (n - 1) * h > 1e-9 * max(1.0, total):
+        n += 1  # hold the last MFP at rest until the next period
+    if n > MAX_SETPOINTS:
+        raise ServoError(f"{source}: {n} setpoints at the period {h:g} s exceed {MAX_SETPOINTS}; "
+                         f"raise the period")
+    tk = np.arange(n) * h
+    s, sd, sdd = np.empty(n), np.zeros(n), np.zeros(n)
+    start = 0.0
+    filled = np.zeros(n, dtype=bool)
+    for law, d, s_hold in laws:
+        sel = (tk >= start - 1e-12) & ~filled
+        if law is None:  # wait at rest
+            s[sel] = s_hold
+        else:
+            ss, ssd, ssdd = law.scaled(d / law.duration).sample(tk[sel] - start)
+            s[sel], sd[sel], sdd[sel] = ss, ssd, ssdd
+        filled |= sel & (tk <= start + d + 1e-12)
+        start += d
+    s[-1], sd[-1], sdd[-1] = geom.s[-1], 0.0, 0.0
+    return tk, s, sd, sdd
+
+
+def _slow_overshooting_spans(laws: list, stretches: list, geom, tk, s, sd, sdd, lim: MotionLimits, h: float,
+                             timing: str, mfp_t: np.ndarray) -> bool:
+    """The setpoints themselves within every limit: a span whose law, sampled at tk, uses more
+    than its limits (between the points measured in _fix_ratio) is slowed by that factor
+    (its duration rounded up to the period), in ``laws`` and ``stretches`` in place; with task
+    timing a span so slowed is listed as a stretch ("between-grid peak"). True if any was."""
+    r = _ratios(geom.spline, s, sd, sdd, lim)
+    over = np.maximum(r[:, :10].max(axis=1), np.sqrt(r[:, 10:].max(axis=1)))
+    if not over.max() > 1.0:
+        return False
+    span = np.clip(np.searchsorted(np.cumsum([d for _, d, _ in laws]), tk, side="left"), 0, len(laws) - 1)
+    for k in np.unique(span[over > 1.0]):
+        law, d, hold = laws[k]
+        c = float(over[span == k].max()) * (1 + 1e-6)
+        laws[k] = (law, math.ceil(d * c / h - 1e-9) * h, hold)
+        for st in stretches:
+            if st["span"] == k:
+                st["duration_s"] = laws[k][1]
+    if timing == "task":
+        for k in np.unique(span[over > 1.0]):
+            if not any(st["span"] == k for st in stretches):
+                stretches.append({"span": int(k), "mfps": [int(k), int(k) + 1],
+                                  "task_duration_s": float(mfp_t[k + 1] - mfp_t[k]),
+                                  "duration_s": laws[k][1], "shortest_s": laws[k][1],
+                                  "limiting": "between-grid peak"})
+    return True
+
+
+def _setpoint_summary(task, timing: str, lim: MotionLimits, h: float, geom, tube, laws: list, stretches: list,
+                      limiting, mfp_t: np.ndarray, tk, s, sd, sdd, q, th, dist, added: int) -> SetpointSummary:
+    """The run's :class:`SetpointSummary`: timing, stretches, the MFPs' arrival times, the peak
+    limit ratios of the written stream, the path distances, the knots and the robot's check."""
     r = _ratios(geom.spline, s, sd, sdd, lim)
     peak = {name: float(r[:, j].max()) for j, name in enumerate(CONSTRAINT_NAMES)}
-    limiting = dataclasses.replace(limiting, **_stream_limiting(r))
-    mfp_times = _mfp_arrival(laws, geom, mfp_t[0])
     robot = getattr(task, "robot", IRB6)
     motors = motors_from_actuators(q, robot=robot) if robot.synchro_rad is not None else None
     deg = np.rad2deg
-    summary = SetpointSummary(
-        task=source,
+    return SetpointSummary(
+        task=task.source,
         timing=timing,
         period_s=h,
-        setpoints=int(n),
+        setpoints=int(len(tk)),
         duration_s=float(tk[-1]),
         task_duration_s=float(mfp_t[-1] - mfp_t[0]),
-        limiting=limiting,
+        limiting=dataclasses.replace(limiting, **_stream_limiting(r)),
         stretches=tuple(Stretch(**dict(st, mfps=tuple(st["mfps"]))) for st in stretches),
-        mfp_times_s=tuple(mfp_times),
+        mfp_times_s=tuple(_mfp_arrival(laws, geom, mfp_t[0])),
         task_mfp_times_s=tuple(mfp_t.tolist()),
         peak_ratio=PeakRatios(**peak),
         largest_peak_ratio=max(peak.values()),
@@ -803,10 +829,6 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
                                                             lim.link_velocity_rad_s, lim.link_acceleration_rad_s2))),
         robot=robot_check(robot, th, motor_rad=motors),
     )
-    return Setpoints(task=task, summary=summary, t_s=t_abs, actuator_rad=q, actuator_velocity_rad_s=v,
-                     actuator_acceleration_rad_s2=a, link_rad=th, link_velocity_rad_s=lv,
-                     link_acceleration_rad_s2=la, position_m=pos, path_distance_m=dist,
-                     segment=setpoint_seg.astype(int), path_parameter=s)
 
 
 def _stream_limiting(r: np.ndarray) -> dict:
