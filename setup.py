@@ -11,7 +11,7 @@ import sys
 
 from setuptools import Extension, setup
 
-_NAMES: tuple[str, ...] = ()  # the compiled modules, each src/irb6_plan/<name>.c
+_NAMES: tuple[str, ...] = ("_ik1",)  # the compiled modules, each src/irb6_plan/<name>.c
 _FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off", "-fno-fast-math"]
 
 

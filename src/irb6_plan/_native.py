@@ -13,7 +13,7 @@ import os
 __all__ = ["MODULES", "PURE_PYTHON", "load", "status"]
 
 #: The compiled modules the package can use (setup.py builds each, optionally).
-MODULES: tuple[str, ...] = ()
+MODULES: tuple[str, ...] = ("_ik1",)
 
 #: True where ``IRB6_PLAN_PURE_PYTHON`` is set to anything but "" or "0".
 PURE_PYTHON = os.environ.get("IRB6_PLAN_PURE_PYTHON", "") not in ("", "0")

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .. import params
+from .. import _native, params
 from ..errors import KinematicsInputError
 from .arrays import as_array, in_chunks
 from .constraint import CONSTRAINT_TOL_M, ROTATION_TOL, constraint_residual, project_to_constraint, rotation_error
@@ -275,6 +275,12 @@ _STRETCHED, _COLUMN_ROLL_ALIGNED, _ROLL_VERTICAL, _FLANGE_ON_AXIS, _THETA5_DOUBL
     int(SingularState.STRETCHED), int(SingularState.COLUMN_ROLL_ALIGNED), int(SingularState.ROLL_VERTICAL),
     int(SingularState.FLANGE_ON_AXIS), int(SingularState.THETA5_DOUBLE))
 _IK_FIELDS = frozenset(f.name for f in fields(IKResult))
+_F8, _B1 = np.dtype(np.float64), np.dtype(np.bool_)
+# the optional C module (irb6_plan/_ik1.c): this file's arithmetic around numpy's arctan2,
+# the same values to the last bit (tests/test_fast.py); None where it is not built
+_ik1 = _native.load("_ik1")
+if _ik1 is not None:
+    _ik1.configure(ROTATION_TOL, _STRETCHED, _COLUMN_ROLL_ALIGNED, _ROLL_VERTICAL, _FLANGE_ON_AXIS, _THETA5_DOUBLE)
 
 
 def _ik_result(values: dict) -> IKResult:
@@ -294,7 +300,33 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
     values (tests compare the two on many poses). None if an entry is not finite (the batched
     path then raises its error). The eight branches are written out, the flags are plain
     ints and the result is filled without the dataclass's ``__init__`` (tests compare this
-    with the loop it replaced, to the last bit)."""
+    with the loop it replaced, to the last bit). Where the C module ``_ik1`` is built it
+    does this function's arithmetic (everything but numpy's arctan2 and the record), with the
+    same results to the last bit; inputs it does not mirror exactly run the code below."""
+    ik1 = _ik1
+    if ik1 is not None:
+        state = ik1.prepare(T, tool, limits, robot, constraint_tol, limit_tol)
+        if state is None:
+            return None
+        if state is not NotImplemented:
+            yx = _frombuffer(state, _F8, 28)
+            sols, ok, valid, residual, reach, flags, rot_err = ik1.finish(_arctan2(yx[:14], yx[14:]), state)
+            buf = _frombuffer(sols)
+            return _ik_result({
+                "theta": buf[40:],
+                "valid": _TRUE if valid else _FALSE,
+                "residual_m": _float64(residual),
+                "reachable": _TRUE if reach else _FALSE,
+                "solutions": buf[:40].reshape(8, 5),
+                "solutions_valid": _frombuffer(ok, _B1),
+                "states": _array(flags, dtype=_int64),
+                "limits": limits,
+                "pose": T,
+                "tool": tool,
+                "constraint_tol": constraint_tol,
+                "rotation_error": _float64(rot_err),
+                "robot": robot,
+            })
     (x0, y0, a0, o0), (x1, y1, a1, o1), (x2, y2, a2, o2), bottom = T.tolist()
     if not _isfinite(x0 + y0 + a0 + o0 + x1 + y1 + a1 + o1 + x2 + y2 + a2 + o2 + sum(bottom)):
         return None
