@@ -7,10 +7,11 @@
  *     entry of T, or their sum, is not finite (the Python path then returns None too).
  *     NotImplemented: an input this module does not mirror exactly (a number that is not a
  *     float, l2 == 0, a pose that is not a float64 (4, 4) array): run the Python path.
- * finish(angles, state) -> (sols, ok, valid, residual, reachable, flags, rot_err)
+ * finish(angles, state) -> (buf, valid, residual, reachable, flags, rot_err)
  *     angles: numpy's arctan2 of the 28 arguments, float64 (14,) [rad]; state: prepare()'s
- *     bytes. sols: bytearray of 45 float64 (the eight solutions, then Θ' [rad]); ok:
- *     bytearray of 8 bools; valid, reachable: bool; residual [m], rot_err: float; flags: int.
+ *     bytes. buf: a bytearray of 45 float64 (the eight solutions, then Θ' [rad]) and then 8
+ *     bools (which solutions are valid); valid, reachable: bool; residual [m], rot_err:
+ *     float; flags: int (SingularState).
  * configure(rotation_tol, stretched, column_roll_aligned, roll_vertical, flange_on_axis,
  *     theta5_double): the module constants (set once at import).
  *
@@ -366,25 +367,14 @@ static PyObject *finish(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
                        | (on_axis ? f_flange_on_axis : 0)
                        | (dbl ? f_theta5_double : 0);
     const int valid = any_ok && fabs(st.residual) <= st.constraint_tol;
-    PyObject *res = PyTuple_New(7);
-    if (res == NULL)
+    /* one buffer: the 45 floats, then the 8 flags (three array views of it in Python) */
+    PyObject *buf = PyByteArray_FromStringAndSize(NULL, (Py_ssize_t)(sizeof(sols) + sizeof(ok)));
+    if (buf == NULL)
         return NULL;
-    PyObject *items[7] = {
-        PyByteArray_FromStringAndSize((const char *)sols, (Py_ssize_t)sizeof(sols)),
-        PyByteArray_FromStringAndSize((const char *)ok, (Py_ssize_t)sizeof(ok)),
-        PyBool_FromLong(valid), PyFloat_FromDouble(st.residual), PyBool_FromLong(st.reach),
-        PyLong_FromLong(flags), PyFloat_FromDouble(st.rot_err),
-    };
-    for (int i = 0; i < 7; i++) {
-        if (items[i] == NULL) {
-            for (int j = i + 1; j < 7; j++)
-                Py_XDECREF(items[j]);
-            Py_DECREF(res);
-            return NULL;
-        }
-        PyTuple_SET_ITEM(res, i, items[i]);
-    }
-    return res;
+    memcpy(PyByteArray_AS_STRING(buf), sols, sizeof(sols));
+    memcpy(PyByteArray_AS_STRING(buf) + sizeof(sols), ok, sizeof(ok));
+    return Py_BuildValue("(NNdNld)", buf, PyBool_FromLong(valid), st.residual, PyBool_FromLong(st.reach), flags,
+                         st.rot_err);
 }
 
 static PyObject *configure(PyObject *self, PyObject *args)
@@ -402,7 +392,7 @@ static PyMethodDef methods[] = {
      "prepare(T, tool, limits, robot, constraint_tol, limit_tol): the 28 atan2 arguments and the state "
      "(bytes), None (an entry not finite) or NotImplemented (use the Python path)."},
     {"finish", (PyCFunction)(void (*)(void))finish, METH_FASTCALL,
-     "finish(angles, state): (sols, ok, valid, residual [m], reachable, flags, rotation error)."},
+     "finish(angles, state): (buffer of solutions [rad] and flags, valid, residual [m], reachable, states, rotation error)."},
     {"configure", configure, METH_VARARGS, "configure(rotation_tol, five flag values): the module constants."},
     {NULL, NULL, 0, NULL},
 };

@@ -275,7 +275,7 @@ _STRETCHED, _COLUMN_ROLL_ALIGNED, _ROLL_VERTICAL, _FLANGE_ON_AXIS, _THETA5_DOUBL
     int(SingularState.STRETCHED), int(SingularState.COLUMN_ROLL_ALIGNED), int(SingularState.ROLL_VERTICAL),
     int(SingularState.FLANGE_ON_AXIS), int(SingularState.THETA5_DOUBLE))
 _IK_FIELDS = frozenset(f.name for f in fields(IKResult))
-_F8, _B1 = np.dtype(np.float64), np.dtype(np.bool_)
+_ndarray, _F8, _B1, _SHAPE5, _SHAPE85, _SHAPE8 = np.ndarray, np.dtype(np.float64), np.dtype(np.bool_), (5,), (8, 5), (8,)
 # the optional C module (irb6_plan/_ik1.c): this file's arithmetic around numpy's arctan2,
 # the same values to the last bit (tests/test_fast.py); None where it is not built
 _ik1 = _native.load("_ik1")
@@ -310,15 +310,14 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
             return None
         if state is not NotImplemented:
             yx = _frombuffer(state, _F8, 28)
-            sols, ok, valid, residual, reach, flags, rot_err = ik1.finish(_arctan2(yx[:14], yx[14:]), state)
-            buf = _frombuffer(sols)
-            return _ik_result({
-                "theta": buf[40:],
+            buf, valid, residual, reach, flags, rot_err = ik1.finish(_arctan2(yx[:14], yx[14:]), state)
+            return _ik_result({  # three views of one writable buffer: 45 floats, then 8 bools
+                "theta": _ndarray(_SHAPE5, _F8, buf, 320),
                 "valid": _TRUE if valid else _FALSE,
                 "residual_m": _float64(residual),
                 "reachable": _TRUE if reach else _FALSE,
-                "solutions": buf[:40].reshape(8, 5),
-                "solutions_valid": _frombuffer(ok, _B1),
+                "solutions": _ndarray(_SHAPE85, _F8, buf),
+                "solutions_valid": _ndarray(_SHAPE8, _B1, buf, 360),
                 "states": _array(flags, dtype=_int64),
                 "limits": limits,
                 "pose": T,
