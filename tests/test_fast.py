@@ -264,6 +264,21 @@ def test_lazy_public_names_are_the_modules_objects():
 # ----------------------------------------------------------------- one pose, all branches
 
 
+@pytest.fixture(params=["c", "python"])
+def ik_path(request, monkeypatch):
+    """A single-pose test on both paths: the optional C module ``_ik1`` (skipped where it is
+    not in use; tests/test_native.py fails if it was not built) and the pure-Python code."""
+    from irb6_plan.kinematics import inverse
+
+    if request.param == "c":
+        if inverse._ik1 is None:
+            pytest.skip("the C module irb6_plan._ik1 is not in use (tests/test_native.py says why)")
+    else:
+        monkeypatch.setattr(inverse, "_ik1", None)
+    return request.param
+
+
+
 def _edge_poses(rng, n: int, tool: Tool, limits) -> np.ndarray:
     """Poses (n, 4, 4): random in the limits, at limit corners and faces, at singular states
     (stretched, roll vertical, wrist on the column axis, Θ'5 at the window's edges), out of
@@ -304,7 +319,7 @@ def _assert_same_result(a, b, tol=1e-15):
 
 
 @pytest.mark.parametrize("tool", [Tool(), Tool(0.05, 0.16), Tool(-0.12, 0.0)])
-def test_single_pose_ik_equals_the_batched_path(tool, rng):
+def test_single_pose_ik_equals_the_batched_path(tool, rng, ik_path):
     from irb6_plan import inverse_kinematics
     from irb6_plan.kinematics.inverse import inverse_kinematics_array
     from irb6_plan.params import JointLimits
@@ -328,7 +343,7 @@ def test_single_pose_ik_equals_the_batched_path(tool, rng):
         assert near >= 0.98 * len(T)  # a tenth of the sample sits on the Θ'5 window's edges
 
 
-def test_single_pose_ik_keeps_the_errors_and_list_input():
+def test_single_pose_ik_keeps_the_errors_and_list_input(ik_path):
     from irb6_plan import KinematicsInputError, inverse_kinematics
 
     T = forward_kinematics(np.deg2rad([10, -70, 20, 10, 30]), TOOL)
@@ -622,7 +637,7 @@ def _huge_poses(rng, n: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("tool", [Tool(), Tool(0.05, 0.16), Tool(-0.12, 0.0)])
-def test_single_pose_ik_is_bit_identical_to_the_replaced_path(tool, rng):
+def test_single_pose_ik_is_bit_identical_to_the_replaced_path(tool, rng, ik_path):
     """Round two's single-pose path (branches written out, int flags, no dataclass __init__)
     against the one it replaced, every field to the last bit, on the IRb-6's limits, Θ'5
     windows off ±π and wider than 360°, the IRp-6 (Θ'5's window coupled with Θ'4), and
@@ -655,6 +670,195 @@ def test_single_pose_ik_is_bit_identical_to_the_replaced_path(tool, rng):
         new.theta[:] = -7.0  # Θ' and the solutions share one buffer, not one region
         assert new.solutions.tobytes() == before.tobytes()
     assert seen_valid > 1000 and seen_states > 500
+
+
+# ----------------------------------------------------------------- the optional C module _ik1
+
+
+def _c_module():
+    from irb6_plan.kinematics import inverse
+
+    if inverse._ik1 is None:
+        pytest.skip("the C module irb6_plan._ik1 is not in use (tests/test_native.py says why)")
+    return inverse, inverse._ik1
+
+
+def _both_paths(inverse, ik1, T, tool, limits, ctol, ltol, robot):
+    """(C path, pure-Python path) of one pose, by _inverse_kinematics_scalar with and without
+    the module; each may be None (an entry not finite: inverse_kinematics then raises)."""
+    inverse._ik1 = ik1
+    try:
+        c = inverse._inverse_kinematics_scalar(T, tool, limits, ctol, ltol, robot)
+        inverse._ik1 = None
+        py = inverse._inverse_kinematics_scalar(T, tool, limits, ctol, ltol, robot)
+    finally:
+        inverse._ik1 = ik1
+    return c, py
+
+
+def _assert_same_record(c, py):
+    """Every field of two IKResults: arrays by type, dtype, shape, bytes and writability,
+    numpy scalars by type and bytes, the inputs by identity."""
+    assert (c is None) == (py is None)
+    if c is None:
+        return
+    assert list(vars(c)) == list(vars(py))
+    for name, v in vars(py).items():
+        w = getattr(c, name)
+        assert _same_bits(w, v), name
+        if isinstance(v, np.ndarray):
+            assert (w.flags.writeable, w.flags.c_contiguous, w.flags.aligned) == (
+                v.flags.writeable, v.flags.c_contiguous, v.flags.aligned), name
+        elif name in ("pose", "tool", "limits", "robot", "constraint_tol"):
+            assert w is v, name
+
+
+def _column_axis_poses(rng, n: int, tool: Tool, robot) -> np.ndarray:
+    """Poses whose wrist centre is on the column axis (x = y = 0, or within 1e-13 of it): any
+    rotation, a third with the roll axis vertical (then Θ'1 = 0) or nearly so."""
+    from irb6_plan.rotations import euler_zyz_to_matrix
+
+    R = euler_zyz_to_matrix(rng.uniform(-np.pi, np.pi, (n, 3)))
+    k = n // 3
+    tilt = rng.choice([0.0, np.pi, 1e-13, 1e-12, 5e-12], k)  # a vertical roll axis, or nearly
+    R[:k] = euler_zyz_to_matrix(np.stack([rng.uniform(-np.pi, np.pi, k), tilt, rng.uniform(-np.pi, np.pi, k)], -1))
+    w = np.zeros((n, 3))
+    w[:, 2] = rng.uniform(-0.5, 1.5, n)
+    w[::2, :2] = rng.choice([0.0, 1e-13, -3e-13], (len(w[::2]), 2))
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, :3] = R
+    T[:, :3, 3] = w + tool.l6 * R[:, :, 0] + (robot.lambda5 + tool.lambda6) * R[:, :, 2]
+    return T
+
+
+def _theta5_edge_poses(rng, n: int, tool: Tool, limits) -> np.ndarray:
+    """Poses with Θ'5 at its window's edges (coupled with Θ'4 on the IRp-6), exactly, one ulp
+    off, or a turn away."""
+    th = rng.uniform(limits.lower_array, limits.upper_array, (n, 5))
+    lo5, hi5 = limits.theta5_bounds(th[:, 3])
+    edge = np.where(rng.integers(0, 2, n), lo5, hi5)
+    th[:, 4] = edge + rng.choice([0.0, 4e-16, -4e-16, 2 * np.pi, -2 * np.pi, 1e-9, -1e-9], n)
+    return forward_kinematics(th, tool)
+
+
+def _planar_poses(rng, n: int) -> np.ndarray:
+    """Poses in the x-z plane (tool point, x and z axes: y components exactly 0), turned
+    about y by multiples of 90° or at random: atan2 meets exact zeros (Θ'1 = 0 or π,
+    Θ'5 = 0 or ±π, the ends of a (−π, π] window)."""
+    beta = rng.choice([0.0, np.pi / 2, np.pi, -np.pi / 2, 1e-13], n)
+    beta[::3] = rng.uniform(-np.pi, np.pi, len(beta[::3]))
+    c, s = np.cos(beta), np.sin(beta)
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, 0, 0], T[:, 0, 2], T[:, 2, 0], T[:, 2, 2] = c, s, -s, c
+    T[1::2, :3, :3] = T[1::2, :3, :3] @ np.diag([-1.0, -1.0, 1.0])  # turned about z by π
+    T[:, 0, 3] = rng.choice([-1.0, 1.0], n) * rng.uniform(0.0, 1.3, n)
+    T[:, 2, 3] = rng.uniform(-0.5, 1.5, n)
+    return T
+
+
+def _odd_poses(rng, n: int) -> np.ndarray:
+    """Random rotations anywhere in a 4 m box (mostly unreachable and off the constraint),
+    rotations that are not (scaled, sheared, a bottom row not 0 0 0 1), tiny values, and
+    finite entries whose sum overflows."""
+    from irb6_plan.rotations import euler_zyz_to_matrix
+
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, :3] = euler_zyz_to_matrix(rng.uniform(-np.pi, np.pi, (n, 3)))
+    T[:, :3, 3] = rng.uniform(-2.0, 2.0, (n, 3))
+    k = n // 4
+    T[:k, :3, :3] *= rng.choice([1.0 + 1e-7, 0.5, 1.0 - 1e-12, -1.0], (k, 1, 1))
+    T[k:2 * k, :3, :3] += rng.normal(size=(k, 3, 3)) * 10.0 ** rng.uniform(-12, -3, (k, 1, 1))
+    T[2 * k:3 * k, 3] += rng.normal(size=(k, 4)) * (rng.random((k, 4)) < 0.5) * 1e-6
+    T[3 * k:, :3, 3] *= 10.0 ** rng.uniform(-320, -290, (n - 3 * k, 1))
+    rows, cols = rng.integers(0, 4, (2, 20)), rng.integers(0, 4, (2, 20))  # finite, their sum is not
+    T[-20:][np.arange(20), rows[0], cols[0]] = 1.5e308
+    T[-20:][np.arange(20), rows[1], (cols[0] + 1 + cols[1] % 3) % 4] = 1.5e308
+    return T
+
+
+def test_single_pose_ik_c_module_is_bit_identical_to_the_python_path(rng):
+    """irb6_plan._ik1 against the pure-Python path it mirrors, every field to the bit, on
+    26,000 poses: both robots (the IRp-6's coupled Θ'5 window), Θ'5 windows off ±π and wider
+    than a turn, tools with l6 and λ6, limit corners and faces, singular states, the wrist on
+    the column axis, Θ'5 at the window's edges, exact zeros in atan2 (poses in a plane), out of
+    reach, not rigid, overflowing, tiny;
+    other tolerances (0 as an int, wide, NaN); and tools whose lengths overflow the arithmetic."""
+    from irb6_plan.params import IRB6, IRP6P, JointLimits
+
+    inverse, ik1 = _c_module()
+    narrow = JointLimits(LIMITS.lower[:4] + (-2.0,), LIMITS.upper[:4] + (3.5,))
+    wide5 = JointLimits(LIMITS.lower[:4] + (-4.0,), LIMITS.upper[:4] + (4.0,))
+    half_turns = JointLimits(LIMITS.lower[:4] + (-np.pi,), LIMITS.upper[:4] + (np.pi,))  # Θ'5 in [−π, π)
+    cases = [(IRB6, IRB6.limits, Tool()), (IRB6, IRB6.limits, Tool(0.05, 0.16)), (IRB6, narrow, Tool(-0.12, 0.03)),
+             (IRB6, wide5, Tool(0.05, 0.16)), (IRB6, half_turns, Tool(0.05, 0.16)), (IRP6P, IRP6P.limits, Tool()),
+             (IRP6P, IRP6P.limits, Tool(0.07, 0.1))]
+    seen = dict(poses=0, valid=0, unreachable=0, not_rigid=0, states=0, double=0, two_valid=0, none=0)
+    for robot, limits, tool in cases:
+        T = np.concatenate([_edge_poses(rng, 1500, tool, limits), _huge_poses(rng, 200),
+                            _column_axis_poses(rng, 300, tool, robot), _theta5_edge_poses(rng, 900, tool, limits),
+                            _odd_poses(rng, 800), _planar_poses(rng, 300)])
+        for i, Ti in enumerate(T):
+            ctol, ltol = ((1e-9, 1e-9), (0, 0), (1e-3, 0.02), (float("nan"), 1e-9))[i % 8 // 2 if i % 2 else 0]
+            state = ik1.prepare(Ti, tool, limits, robot, ctol, ltol)
+            assert state is not NotImplemented  # the C module does run on these
+            c, py = _both_paths(inverse, ik1, Ti, tool, limits, ctol, ltol, robot)
+            _assert_same_record(c, py)
+            seen["poses"] += 1
+            if c is None:
+                seen["none"] += 1
+                continue
+            seen["valid"] += bool(c.valid)
+            seen["unreachable"] += not c.reachable
+            seen["not_rigid"] += not c.rotation_error <= ROTATION_TOL
+            seen["states"] += bool(c.states)
+            seen["double"] += bool(c.states & SingularState.THETA5_DOUBLE)
+            seen["two_valid"] += bool(c.n_valid >= 2)
+    # tools so long that the wrist centre's arithmetic overflows (inf − inf: NaN distances)
+    for tool in (Tool(1e300, -1e300), Tool(-1.7e308, 1e-320), Tool(5e-324, 1.7e308)):
+        for Ti in np.concatenate([_huge_poses(rng, 200), _odd_poses(rng, 200)]):
+            _assert_same_record(*_both_paths(inverse, ik1, Ti, tool, LIMITS, 1e-9, 1e-9, IRB6))
+            seen["poses"] += 1
+    assert seen["poses"] >= 20000, seen
+    for key, least in (("valid", 5000), ("unreachable", 2000), ("not_rigid", 1000), ("states", 2000),
+                       ("double", 300), ("two_valid", 1000), ("none", 100)):
+        assert seen[key] >= least, (key, seen)
+
+
+def test_single_pose_ik_c_module_reads_any_strides_and_falls_back_exactly():
+    """The C module reads a strided or Fortran-ordered pose as T.tolist() does; inputs whose
+    Python arithmetic it does not mirror (numbers that are not floats, an int a double does not
+    hold) run the pure-Python path (NotImplemented), with the same result; a pose with an
+    entry that is not finite gives None on both paths."""
+    from dataclasses import replace
+
+    from irb6_plan.params import IRB6, IRP6P, JointLimits
+
+    inverse, ik1 = _c_module()
+    T = forward_kinematics(np.deg2rad([10, -70, 20, 10, 30]), TOOL)
+    big = np.zeros((8, 8))
+    big[::2, 1::2] = T
+    for Ti in (big[::2, 1::2], np.asfortranarray(T), T.T.copy().T):
+        assert not Ti.flags.c_contiguous
+        assert ik1.prepare(Ti, TOOL, LIMITS, IRB6, 1e-9, 1e-9) is not NotImplemented
+        _assert_same_record(*_both_paths(inverse, ik1, Ti, TOOL, LIMITS, 1e-9, 1e-9, IRB6))
+    np_limits = JointLimits(tuple(np.float64(v) for v in LIMITS.lower), LIMITS.upper)
+    int_tool = Tool(0, 0)  # Tool takes ints: exact, so the C module takes them too
+    coupled = replace(IRP6P.limits, roll_coupling=np.float64(IRP6P.limits.roll_coupling))
+    for tool, limits, robot, ctol, ltol, runs_c in (
+            (TOOL, LIMITS, IRB6, 1e-9, 1e-9, True), (int_tool, LIMITS, IRB6, 0, 0, True),
+            (TOOL, np_limits, IRB6, 1e-9, 1e-9, False), (TOOL, coupled, IRP6P, 1e-9, 1e-9, False),
+            (TOOL, LIMITS, IRB6, 2**60 + 1, 1e-9, False), (TOOL, LIMITS, IRB6, 1e-9, True, False),
+            (TOOL, LIMITS, IRB6, np.float32(1e-9), 1e-9, False)):
+        state = ik1.prepare(T, tool, limits, robot, ctol, ltol)
+        assert (state is not NotImplemented) == runs_c, (tool, limits, ctol, ltol)
+        _assert_same_record(*_both_paths(inverse, ik1, T, tool, limits, ctol, ltol, robot))
+    assert ik1.prepare(T[:3], TOOL, LIMITS, IRB6, 1e-9, 1e-9) is NotImplemented
+    assert ik1.prepare(T.astype(np.float32), TOOL, LIMITS, IRB6, 1e-9, 1e-9) is NotImplemented
+    for where, value in (((1, 2), np.nan), ((3, 3), np.inf), ((0, 0), -np.inf)):
+        bad = T.copy()
+        bad[where] = value
+        assert ik1.prepare(bad, TOOL, LIMITS, IRB6, 1e-9, 1e-9) is None
+        assert _both_paths(inverse, ik1, bad, TOOL, LIMITS, 1e-9, 1e-9, IRB6) == (None, None)
 
 
 # ----------------------------------------------------------------- round two: bounded peak memory

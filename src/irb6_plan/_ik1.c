@@ -97,6 +97,15 @@ static inline double py_max(double a, double b) { return b > a ? b : a; }
 /* Python's min(a, b): a unless b < a. */
 static inline double py_min(double a, double b) { return b < a ? b : a; }
 
+/* −x as a value of its own, which the compiler cannot fold into the operations that use it
+ * ((−a)·b into −(a·b), x − (−a)·b into x + a·b): exact for numbers, but not for a NaN's sign
+ * bit, which Python (one operation at a time) keeps. */
+static inline double neg(double x)
+{
+    volatile double r = -x;
+    return r;
+}
+
 static PyObject *fallback(void) { Py_RETURN_NOTIMPLEMENTED; }
 
 static PyObject *prepare(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -223,13 +232,13 @@ static PyObject *prepare(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     st.reach = fabs(cos_al) <= 1.0 + 1e-12;
     cos_al = py_min(1.0, py_max(-1.0, cos_al));
     const double sin_al = sqrt(1.0 - cos_al * cos_al);
-    const double nsin_al = -sin_al;
+    const double nsin_al = neg(sin_al);
     const double u = c1 * a0 + s1 * a1;
     const double inv_n = 1.0 / py_max(sqrt(u * u + a2 * a2), 1e-300);
     const double cphi = rho * inv_d, sphi = h * inv_d;
     const double c2a = cphi * cos_al + sphi * sin_al, s2a = sphi * cos_al - cphi * sin_al;
     const double c2b = cphi * cos_al + sphi * nsin_al, s2b = sphi * cos_al - cphi * nsin_al;
-    const double fc1 = -c1, fs1 = -s1, frho = -rho;
+    const double fc1 = neg(c1), fs1 = neg(s1), frho = neg(rho);
     const double fu = fc1 * a0 + fs1 * a1;
     const double finv_n = 1.0 / py_max(sqrt(fu * fu + a2 * a2), 1e-300);
     const double fcphi = frho * inv_d;

@@ -506,7 +506,11 @@ def _g17_cost() -> float:
 
 def bench_single_pose(k: int) -> dict:
     """One pose, all eight branches: the plain-float path against the numpy path it replaced,
-    and the optional peers (Robotics Toolbox's ik_LM and ikine_LM, ikpy) on the same pose."""
+    and the optional peers (Robotics Toolbox's ik_LM and ikine_LM, ikpy) on the same pose.
+    ``path`` names the code that ran ("C (_ik1)" where the optional C module is in use, else
+    "pure Python"); with the C module, ``pure_python_s``, ``c_s`` [s] and ``c_speedup`` compare it with
+    the pure-Python path in interleaved rounds (medians)."""
+    from .kinematics import inverse as inverse_module
     from .kinematics import inverse_kinematics
     from .kinematics.inverse import inverse_kinematics_array
     from .params import LIMITS
@@ -516,8 +520,23 @@ def bench_single_pose(k: int) -> dict:
     i = iter(range(10**9))
     ours = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), k)
     replaced = _per_call(lambda: inverse_kinematics_array(T[next(i) % 64], tool, LIMITS, 1e-9, 1e-9), k // 10)
+    ik1 = inverse_module._ik1
     out = {"ik_all_branches_single_s": ours, "replaced_s": replaced, "speedup": replaced / ours,
-           "target_s": 15e-6, "peers": {}}
+           "target_s": 15e-6, "path": "pure Python" if ik1 is None else "C (_ik1)", "peers": {}}
+    if ik1 is not None:  # the same calls without the C module, in alternating rounds
+        rounds = []
+        try:
+            for _ in range(15):
+                inverse_module._ik1 = None
+                p = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), max(1, k // 5), 1)
+                inverse_module._ik1 = ik1
+                c = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), max(1, k // 5), 1)
+                rounds.append((p, c))
+        finally:
+            inverse_module._ik1 = ik1
+        out["pure_python_s"] = float(np.median([p for p, _ in rounds]))
+        out["c_s"] = float(np.median([c for _, c in rounds]))
+        out["c_speedup"] = float(np.median([p / c for p, c in rounds]))
     offset = np.eye(4)
     offset[:3, 3] = tool.offset
     try:
@@ -701,9 +720,13 @@ def format_issue13(res: dict) -> list[str]:
         f"{pl['kept_bytes_per_fulcrum']:.0f}) | | | <= 400 |",
         "| its peak by stage (B/fulcrum) | " + ", ".join(
             f"{k} {v:.0f}" for k, v in pl["stage_peak_bytes_per_fulcrum"].items() if v >= 1) + " | | | |",
-        f"| single pose, all eight branches | {sp['ik_all_branches_single_s'] * us:.1f} us | numpy path: "
-        f"{sp['replaced_s'] * us:.0f} us | x{sp['speedup']:.1f} | <= 15 us |",
+        f"| single pose, all eight branches ({sp['path']}) | {sp['ik_all_branches_single_s'] * us:.1f} us | "
+        f"numpy path: {sp['replaced_s'] * us:.0f} us | x{sp['speedup']:.1f} | <= 15 us |",
     ]
+    if "c_speedup" in sp:
+        rows.append(f"| the same, C against pure Python, interleaved rounds (medians) | "
+                    f"{sp['c_s'] * us:.1f} us | pure Python: "
+                    f"{sp['pure_python_s'] * us:.1f} us | x{sp['c_speedup']:.2f} | <= 6 us |")
     for name, label in (("rtb_ik_LM", "Robotics Toolbox ik_LM"), ("rtb_ikine_LM", "Robotics Toolbox ikine_LM"),
                         ("ikpy", "ikpy inverse_kinematics_frame")):
         if name in sp["peers"]:

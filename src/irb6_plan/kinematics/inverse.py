@@ -275,7 +275,8 @@ _STRETCHED, _COLUMN_ROLL_ALIGNED, _ROLL_VERTICAL, _FLANGE_ON_AXIS, _THETA5_DOUBL
     int(SingularState.STRETCHED), int(SingularState.COLUMN_ROLL_ALIGNED), int(SingularState.ROLL_VERTICAL),
     int(SingularState.FLANGE_ON_AXIS), int(SingularState.THETA5_DOUBLE))
 _IK_FIELDS = frozenset(f.name for f in fields(IKResult))
-_ndarray, _F8, _B1, _SHAPE5, _SHAPE85, _SHAPE8 = np.ndarray, np.dtype(np.float64), np.dtype(np.bool_), (5,), (8, 5), (8,)
+_ndarray, _F8, _B1 = np.ndarray, np.dtype(np.float64), np.dtype(np.bool_)
+_SHAPE5, _SHAPE85, _SHAPE8 = (5,), (8, 5), (8,)
 # the optional C module (irb6_plan/_ik1.c): this file's arithmetic around numpy's arctan2,
 # the same values to the last bit (tests/test_fast.py); None where it is not built
 _ik1 = _native.load("_ik1")
