@@ -25,6 +25,10 @@
 #include <math.h>
 #include <string.h>
 
+#ifndef M_PI
+#define M_PI 3.14159265358979323846 /* math.pi (some compilers' math.h has no M_PI) */
+#endif
+
 typedef struct {
     double l2, l3, lam5;
     double lo[5], hi[5];
