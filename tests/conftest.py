@@ -21,13 +21,14 @@ def rng():
 @pytest.fixture(params=["compiled", "pure"])
 def csv_writer(request, monkeypatch):
     """Runs a test with the CSV rows formatted by the C module ``_csv17`` and again by the
-    pure-Python writer (the C module set aside). The compiled run fails, rather than quietly
-    testing the pure writer twice, where the module was not built and IRB6_PLAN_PURE_PYTHON is
-    not set."""
+    pure-Python writer (the C module set aside). The compiled run fails where the module was not
+    built and IRB6_PLAN_PURE_PYTHON is not set (and is skipped, saying so, where it is set)."""
     from irb6_plan import _native, formatting
 
     if request.param == "pure":
         monkeypatch.setattr(formatting, "_CSV17", None)
+    elif _native.PURE_PYTHON:
+        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the compiled writer is not in use")
     else:
         assert formatting._CSV17 is not None or _native.PURE_PYTHON, (
             "irb6_plan._csv17 is not built: install with a C compiler and Python's headers, "

@@ -79,7 +79,10 @@ def test_format_rows_joins_cells_as_the_pure_writer(rng, monkeypatch):
     cols = {"t_s": rng.normal(size=n), "state": np.array(["", "stretched", "ż+ó"] * 3000),
             "k": np.arange(n), "big": np.array([0, -1, 2 ** 63 - 1, -2 ** 63, 10, -10] * 1500),
             "ok": np.arange(n) % 2 == 0,
-            "strided": rng.normal(size=2 * n)[::2]}
+            "strided": rng.normal(size=2 * n)[::2],
+            "f32": np.tile(np.array([1.0, 2.0, 2.0, -0.0], dtype=np.float32), n // 4),
+            "f16": rng.normal(size=n).astype(np.float16), "f32_const": np.full(n, 0.1, dtype=np.float32),
+            "big_endian": rng.normal(size=n).astype(">f8")}
     for block in (1, 7, 4096, 100_000):
         c_buf = io.BytesIO()
         formatting.write_csv_columns(c_buf, cols, block)
@@ -89,6 +92,29 @@ def test_format_rows_joins_cells_as_the_pure_writer(rng, monkeypatch):
             formatting.write_csv_columns(p_buf, cols, block)
         assert formatting._CSV17 is mod
         assert c_buf.getvalue() == p_buf.getvalue(), block
+
+
+def test_float32_columns_are_their_values_on_both_paths(csv_writer):
+    """A float32 column that alternates is not taken for a constant one (its bits compared at
+    its own width), and its cells are '%.17g' of its values."""
+    from irb6_plan import formatting
+
+    v = np.array([1.0, 2.0] * 5, dtype=np.float32)
+    for block in (3, 4096):
+        buf = io.BytesIO()
+        formatting.write_csv_columns(buf, {"a": v}, block)
+        assert buf.getvalue() == b"a\n" + b"1\n2\n" * 5
+
+
+def test_columns_of_other_lengths_are_refused_on_both_paths(csv_writer):
+    from irb6_plan import formatting
+
+    for cols, what in (({"a": np.zeros(20), "b": np.zeros(17)}, "'b': 17 rows, the first column has 20"),
+                       ({"a": np.zeros(3), "b": np.array(["x", "y"])}, "'b': 2 rows"),
+                       ({"a": np.float64(1.0)}, "'a': 0-dimensional"),
+                       ({"a": np.zeros((2, 2))}, "'a': 2-dimensional")):
+        with pytest.raises(ValueError, match=what):
+            formatting.write_csv_columns(io.BytesIO(), cols)
 
 
 def test_format_rows_refuses_what_it_cannot_format():

@@ -37,7 +37,9 @@ def _constant_text(v: np.ndarray, a: int, b: int, seq: list) -> str | None:
     None."""
     part = v[a:b]
     if v.dtype.kind == "f":
-        bits = part.view(np.int64)
+        if v.dtype.itemsize not in (2, 4, 8):  # no unsigned integer of a long double's width
+            return None
+        bits = part.view(f"u{v.dtype.itemsize}")  # the float's own width: each value's bits
         same = bool((bits == bits[0]).all())
     else:
         same = bool((part == part[0]).all())
@@ -47,11 +49,12 @@ def _constant_text(v: np.ndarray, a: int, b: int, seq: list) -> str | None:
 
 
 def write_csv_columns(fh, cols: dict, block: int = 4096) -> None:
-    """The CSV of ``cols`` (name -> (n,) array; floats as ``'%.17g'``, the others as ``'%s'``
-    of their ``str``) into the binary file ``fh``: the header, then ``block`` rows at a time,
-    each block one ``%`` of its row format over the interleaved cells (the columns become
-    lists of Python values once); a column constant over a block is one literal cell of the
-    block's format instead."""
+    """The CSV of ``cols`` (name -> (n,) array, every column n rows, else ValueError; floats as
+    ``'%.17g'``, the others as ``'%s'`` of their ``str``) into the binary file ``fh``: the
+    header, then ``block`` rows at a time, each block one ``%`` of its row format over the
+    interleaved cells (the columns become lists of Python values once); a column constant over
+    a block is one literal cell of the block's format instead."""
+    _check_columns(cols)
     if _CSV17 is not None:
         _write_csv_columns_c(fh, cols, block)
         return
@@ -78,6 +81,18 @@ def write_csv_columns(fh, cols: dict, block: int = 4096) -> None:
             fh.write((row.replace("%%", "%") * (b - a)).encode())
     if n == 0:
         fh.write(b"\n")
+
+
+def _check_columns(cols: dict) -> None:
+    """ValueError unless every column is one-dimensional with the first column's length."""
+    n = None
+    for name, v in cols.items():
+        if np.ndim(v) != 1:
+            raise ValueError(f"CSV column {name!r}: {np.ndim(v)}-dimensional, not a column of rows")
+        if n is None:
+            n = len(v)
+        elif len(v) != n:
+            raise ValueError(f"CSV column {name!r}: {len(v)} rows, the first column has {n}")
 
 
 def _write_csv_columns_c(fh, cols: dict, block: int) -> None:
