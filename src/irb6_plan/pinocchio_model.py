@@ -24,8 +24,9 @@ __all__ = ["IRb6Pinocchio", "JacobianReport", "Verification", "jacobian_singular
 
 DEFAULT_SIGMA_TOL = 1e-6
 """Smallest singular value [mixed m, rad] below which a Jacobian is called singular."""
-VERIFY_CHUNK = 8192
-"""Configurations a chunk in :meth:`IRb6Pinocchio.verify_frames` (about 1 MB of temporaries)."""
+VERIFY_CHUNK = 2048
+"""Configurations a chunk in :meth:`IRb6Pinocchio.verify_frames` (about 2.5 MB of temporaries:
+Pinocchio's per-call arrays and the Gram matrices; a small chunk keeps a small task's peak low)."""
 
 
 @dataclass(frozen=True)

@@ -435,7 +435,7 @@ def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
     return arrays
 
 
-TABLE_CHUNK = 32768
+TABLE_CHUNK = 8192
 """Rows a block of :func:`verify_table`'s row-wise functions (actuator coordinates, singular
 states, distances): their temporaries stay a few MB, whatever the fulcrum count."""
 
