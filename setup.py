@@ -7,9 +7,11 @@ keeps the compiler from fusing a multiply and an add, so that the arithmetic is 
 IEEE operations, in the same order, as the Python code.
 """
 
+import os
 import sys
 
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 
 _NAMES: tuple[str, ...] = ("_csv17", "_ik1")  # the compiled modules, each src/irb6_plan/<name>.c
 _FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off", "-fno-fast-math"]
@@ -19,4 +21,16 @@ def _extension(name: str) -> Extension:
     return Extension(f"irb6_plan.{name}", [f"src/irb6_plan/{name}.c"], optional=True, extra_compile_args=_FLAGS)
 
 
-setup(ext_modules=[_extension(name) for name in _NAMES])
+class _BuildExt(build_ext):
+    """build_ext that removes a module built before (in build/ or, in place, beside its
+    source) first: where the compiler then fails, the optional module is absent from the
+    install, not a stale copy built from older source."""
+
+    def build_extension(self, ext):
+        target = self.get_ext_fullpath(ext.name)
+        if os.path.exists(target):
+            os.remove(target)
+        super().build_extension(ext)
+
+
+setup(ext_modules=[_extension(name) for name in _NAMES], cmdclass={"build_ext": _BuildExt})
