@@ -973,3 +973,37 @@ def test_trajectory_columns_in_blocks_are_bit_identical(monkeypatch, name):
     at_limit = _old_corrections_at_limit(task, vars(traj))
     assert {c.index: c.joints_at_limit for c in traj.summary.corrections} == at_limit
     assert (len(at_limit) > 100) == (name == "correction_free")
+
+
+def test_one_pose_rigid_check_is_numpys(rng):
+    """inverse_kinematics_batch of one pose tests rigidity in plain floats: the same verdict as
+    ``rotation_error(T) <= ROTATION_TOL`` (numpy) on rigid, perturbed, reflected, overflowing
+    and NaN-producing poses."""
+    from irb6_plan.kinematics.constraint import ROTATION_TOL, rotation_error
+    from irb6_plan.kinematics.inverse import _rigid_scalar
+    from irb6_plan.rotations import euler_zyz_to_matrix
+
+    R = euler_zyz_to_matrix(rng.uniform(-np.pi, np.pi, (3000, 3)))
+    T = np.zeros((3000, 4, 4))
+    T[:, :3, :3], T[:, :3, 3], T[:, 3, 3] = R, rng.normal(size=(3000, 3)), 1.0
+    cases = [T]
+    for scale in (1e-9, 4e-7, 1e-3):  # around ROTATION_TOL (1e-6) both ways
+        P = T.copy()
+        P[:, :3, :3] += rng.normal(size=(3000, 3, 3)) * scale
+        cases.append(P)
+    F = T.copy()
+    F[:, :3, 1] *= -1  # det R = -1
+    B = T.copy()
+    B[:, 3, :3] = rng.normal(size=(3000, 3)) * 1e-8
+    H = T.copy()
+    H[:, :3, :3] *= 10.0 ** rng.uniform(150, 300, (3000, 1, 1))  # squares overflow: inf, inf - inf
+    cases += [F, B, H]
+    verdicts = []
+    for C in cases:
+        with np.errstate(all="ignore"):
+            want = rotation_error(C) <= ROTATION_TOL
+        got = np.array([_rigid_scalar(c) for c in C])
+        assert (got == want).all()
+        verdicts.append(want.mean())
+    assert verdicts[0] == 1.0 and 0.0 < verdicts[2] < 1.0 and verdicts[3] == 0.0  # both verdicts met
+    assert verdicts[4] == 0.0 and verdicts[6] == 0.0

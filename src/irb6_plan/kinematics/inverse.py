@@ -264,6 +264,18 @@ def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits
     return th, bool(ok)
 
 
+def _rigid_scalar(T: np.ndarray) -> bool:
+    """``rotation_error(T) <= ROTATION_TOL`` for one pose (4, 4) in plain floats: the same
+    terms in the same order (a NaN term is not within the tolerance, as numpy's maximum
+    propagates it), without numpy's per-call overhead (a few µs instead of ~30)."""
+    (x0, y0, a0, _), (x1, y1, a1, _), (x2, y2, a2, _), (b0, b1, b2, b3) = T.tolist()
+    cx, cy, cz = a1 * x2 - a2 * x1, a2 * x0 - a0 * x2, a0 * x1 - a1 * x0
+    tol = ROTATION_TOL
+    return all(e <= tol for e in (abs(x0 * x0 + x1 * x1 + x2 * x2 - 1.0), abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0),
+                                  abs(x0 * a0 + x1 * a1 + x2 * a2), abs(y0 - cx), abs(y1 - cy), abs(y2 - cz),
+                                  abs(b0), abs(b1), abs(b2), abs(b3 - 1.0)))
+
+
 # The scalar path's names, looked up once (module globals, not attribute chains).
 _isfinite, _sqrt, _cos, _sin = math.isfinite, math.sqrt, math.cos, math.sin
 _array, _arctan2, _float64, _int64 = np.array, np.arctan2, np.float64, np.int64
@@ -584,7 +596,7 @@ def inverse_kinematics_batch(
     T = as_array(pose, (4, 4), "pose")
     if T.ndim == 2:  # one pose: plain floats are ten times faster than numpy here
         th, ok = _working_branch_scalar(T, tool, limits, constraint_tol, limit_tol, robot)
-        ok = ok and float(rotation_error(T)) <= ROTATION_TOL
+        ok = ok and _rigid_scalar(T)
         return (np.zeros(5) if th is None else th), np.bool_(ok)
     flat = T.reshape(-1, 4, 4)
     n = flat.shape[0]
