@@ -838,7 +838,7 @@ def format_table(res: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="irb6-plan bench", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="irb6-plan bench", description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--quick", action="store_true", help="small sizes (seconds, not minutes)")
     ap.add_argument("--json", default=None, help="write the results as JSON to this file")
     args = ap.parse_args(argv)
