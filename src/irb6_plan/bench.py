@@ -757,7 +757,7 @@ def format_issue13(res: dict) -> list[str]:
     if "c_speedup" in sp:
         rows.append(f"| the same, C against pure Python, interleaved rounds (medians) | "
                     f"{sp['c_s'] * us:.1f} us | pure Python: "
-                    f"{sp['pure_python_s'] * us:.1f} us | x{sp['c_speedup']:.2f} | <= 6 us |")
+                    f"{sp['pure_python_s'] * us:.1f} us | x{sp['c_speedup']:.2f} | |")
     for name, label in (("rtb_ik_LM", "Robotics Toolbox ik_LM"), ("rtb_ikine_LM", "Robotics Toolbox ikine_LM"),
                         ("ikpy", "ikpy inverse_kinematics_frame")):
         if name in sp["peers"]:
