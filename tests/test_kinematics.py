@@ -338,3 +338,18 @@ def test_singular_state_is_an_int_flag():
     both = SingularState.STRETCHED | SingularState.THETA5_DOUBLE
     assert SingularState.describe(both) == ["stretched", "theta5_double"]
     assert SingularState.from_names("stretched+theta5_double") == both == 17
+
+
+def test_tool_takes_numpy_scalars_as_floats():
+    from irb6_plan import Tool
+    from irb6_plan.errors import KinematicsInputError
+
+    for v in (np.float32(0.25), np.float64(0.25), np.float16(0.25)):
+        t = Tool(l6=v, lambda6=v)
+        assert type(t.l6) is float and t.l6 == 0.25 and type(t.lambda6) is float
+    assert Tool(l6=np.int64(0)).l6 == 0.0 and type(Tool(l6=np.int64(0)).l6) is float
+    assert Tool(l6=np.float64(0.1)) == Tool(l6=0.1)
+    assert type(Tool(l6=1).l6) is int  # a Python number is kept as given
+    for bad in (np.float32("nan"), np.float64("inf"), np.array(0.0), "0.1"):
+        with pytest.raises(KinematicsInputError, match="Tool.l6 must be a finite number"):
+            Tool(l6=bad)

@@ -18,7 +18,8 @@ __all__ = ["Tool", "controller_frame", "controller_tool", "flange_position_and_r
 @dataclass(frozen=True)
 class Tool:
     """The task's tool: ``l6`` along the flange's x5 axis and ``lambda6`` along the roll axis
-    beyond the flange [m]. The tool point is O6 = p5 + R5·(l6, 0, λ6)."""
+    beyond the flange [m]. The tool point is O6 = p5 + R5·(l6, 0, λ6). A numpy scalar is
+    kept as the Python float of its value."""
 
     l6: float = 0.0
     lambda6: float = 0.0
@@ -26,6 +27,9 @@ class Tool:
     def __post_init__(self) -> None:
         for name in ("l6", "lambda6"):
             v = getattr(self, name)
+            if isinstance(v, (np.floating, np.integer)):  # a numpy scalar: its value as a float
+                v = float(v)
+                object.__setattr__(self, name, v)
             if not isinstance(v, (int, float)) or not np.isfinite(v):
                 raise KinematicsInputError(f"Tool.{name} must be a finite number [m], got {v!r}")
 
