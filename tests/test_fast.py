@@ -1007,3 +1007,142 @@ def test_one_pose_rigid_check_is_numpys(rng):
         verdicts.append(want.mean())
     assert verdicts[0] == 1.0 and 0.0 < verdicts[2] < 1.0 and verdicts[3] == 0.0  # both verdicts met
     assert verdicts[4] == 0.0 and verdicts[6] == 0.0
+
+
+# ------------------------------------------------- the optional C passes of inverse_kinematics_batch
+
+
+def _batch_both(T, tool, **kw):
+    """inverse_kinematics_batch on the C path (irb6_plan._ik1's batch passes) and on the numpy
+    path (the module set to None), warnings of overflowing poses silenced on both."""
+    import warnings
+
+    from irb6_plan.kinematics import inverse
+
+    ik1 = inverse._ik1
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        got = inverse.inverse_kinematics_batch(T, tool, **kw)
+        inverse._ik1 = None
+        try:
+            want = inverse.inverse_kinematics_batch(T, tool, **kw)
+        finally:
+            inverse._ik1 = ik1
+    return got, want
+
+
+def _batch_poses(rng, n: int, tool: Tool, robot) -> np.ndarray:
+    """Poses (n, 4, 4) for the batch comparison: _edge_poses' (limits, singular states, Θ'5 at
+    its window's edges, unreachable, any rotation) of ``robot``, and then some with the wrist
+    exactly on the column axis, not rigid, reflected, overflowing, and Θ'5 at the coupled
+    window's edge (Θ'5 + c·Θ'4 at the bounds)."""
+    limits = robot.limits
+    T = _edge_poses(rng, n, tool, limits)
+    lo, hi = limits.lower_array, limits.upper_array
+    k = n // 20
+    th = rng.uniform(lo, hi, (k, 5))
+    if limits.roll_coupling:
+        th[:, 4] = np.where(rng.integers(0, 2, k), lo[4], hi[4]) - limits.roll_coupling * th[:, 3]
+        th[:, 4] = np.nextafter(th[:, 4], th[:, 4] + rng.choice([-1.0, 0.0, 1.0], k))
+    T[:k] = forward_kinematics(th, tool, robot=robot)
+    R = forward_kinematics(rng.uniform(lo, hi, (k, 5)), tool, robot=robot)
+    kk = robot.lambda5 + tool.lambda6
+    R[:, :2, 3] = kk * R[:, :2, 2] + tool.l6 * R[:, :2, 0]  # the wrist on the column axis, ρ ~ 1e-17
+    T[k:2 * k:997] = R[::997]  # sparse: some chunks have one (numpy then computes that chunk)
+    T[2 * k:3 * k, :3, :3] += rng.normal(size=(k, 3, 3)) * rng.choice([1e-9, 4e-7, 1e-3], (k, 1, 1))
+    T[3 * k:4 * k, :3, 1] *= -1  # det R = -1
+    T[4 * k:5 * k, 3, :3] = rng.normal(size=(k, 3)) * 1e-8
+    T[5 * k:6 * k] *= 10.0 ** rng.uniform(150, 300, (k, 1, 1))  # inf, inf - inf, NaN angles
+    T[6 * k:7 * k, :3, 3] *= 10.0 ** rng.uniform(150, 300, (k, 1))
+    return T[rng.permutation(n)]
+
+
+def test_batch_c_module_is_in_use():
+    """The C path of inverse_kinematics_batch runs unless IRB6_PLAN_PURE_PYTHON is set: a
+    missing module fails here (tests/test_native.py: test_ik1_is_built says how to build it)."""
+    from irb6_plan import _native
+    from irb6_plan.kinematics import inverse
+
+    if _native.PURE_PYTHON:
+        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
+    assert inverse._ik1 is not None and hasattr(inverse._ik1, "batch_prepare")
+    tool = Tool(0.05, 0.16)
+    assert inverse._batch_kernel(tool, params.IRB6.limits, params.IRB6, 1e-6, np.zeros(5), np.ones(5), 4)
+    assert inverse._batch_kernel(tool, params.IRP6P.limits, params.IRP6P, 1e-6, np.zeros(5), np.ones(5), 4)
+    # numbers that are not plain floats: numpy's path
+    assert inverse._batch_kernel(Tool(np.float64(0.05), 0.16), params.IRB6.limits, params.IRB6, 1e-6,
+                                 np.zeros(5), np.ones(5), 4) is None
+
+
+@pytest.mark.parametrize("robot", [params.IRB6, params.IRP6P], ids=lambda r: r.name)
+def test_batch_c_path_is_numpys_to_the_bit(rng, robot):
+    """inverse_kinematics_batch with the C passes against the numpy code on 240,000 poses of
+    every kind (_batch_poses), three tools, chunk sizes 16384 and 7 (12,000 poses), one and two threads, with
+    and without ``out``: Θ' (NaNs included) and ``valid`` byte for byte; the chunks with a
+    wrist on the column axis run numpy's code, the others the C passes."""
+    from irb6_plan import _native
+    from irb6_plan.kinematics import inverse
+
+    if _native.PURE_PYTHON:
+        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
+    assert inverse._ik1 is not None, "irb6_plan._ik1 is not built (tests/test_native.py says how)"
+    calls = []
+
+    class Spy:  # the module, counting which chunks ran the C passes
+        def __getattr__(self, name):
+            return getattr(ik1, name)
+
+        @staticmethod
+        def batch_prepare(*args):
+            calls.append(ik1.batch_prepare(*args))
+            return calls[-1]
+
+    ik1 = inverse._ik1
+    inverse._ik1 = Spy()
+    try:
+        for tool in (Tool(0.05, 0.16), Tool(), Tool(-0.03, 0.0)):
+            T = _batch_poses(rng, 80_000, tool, robot)
+            for chunk, threads, use_out in ((16384, 1, False), (16384, 2, True), (7, 2, False), (7, 1, True)):
+                kw = {"chunk": chunk, "threads": threads, "robot": robot}
+                P = T if chunk > 7 else T[:12_000]  # numpy's chunks of 7 are slow
+                if use_out:
+                    (q, ok), (q0, ok0) = _batch_both(P, tool, out=np.empty((len(P), 5)), **kw)
+                else:
+                    (q, ok), (q0, ok0) = _batch_both(P, tool, **kw)
+                assert q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+                assert 0.1 < ok.mean() < 0.9 and np.isnan(q).any()
+    finally:
+        inverse._ik1 = ik1
+    assert True in calls and False in calls  # both the C passes and numpy's chunks ran
+
+
+def test_batch_c_path_other_limits_tolerances_and_shapes(rng):
+    """The C passes with other limits (a Θ'5 window narrower than a turn, so Θ'5 is tested; one
+    that does not start below −π; a coupled one), other tolerances, chunks of one pose, and
+    leading shapes: the numpy path's bytes."""
+    from irb6_plan import KinematicsInputError, _native
+    from irb6_plan.kinematics import inverse
+
+    if _native.PURE_PYTHON:
+        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
+    assert inverse._ik1 is not None, "irb6_plan._ik1 is not built (tests/test_native.py says how)"
+    lo, hi = list(LIMITS.lower), list(LIMITS.upper)
+    narrow = params.JointLimits(tuple(lo[:4] + [-2.0]), tuple(hi[:4] + [2.5]))
+    shifted = params.JointLimits(tuple(lo[:4] + [-1.0]), tuple(hi[:4] + [-1.0 + 2 * np.pi]))
+    above = params.JointLimits(tuple(lo[:4] + [-4.0]), tuple(hi[:4] + [-4.0 + 2 * np.pi]))
+    coupled = params.JointLimits(tuple(lo[:4] + [-1.5]), tuple(hi[:4] + [3.0]), roll_coupling=0.5)
+    tool = Tool(0.02, 0.1)
+    T = _batch_poses(rng, 40_000, tool, params.IRB6)
+    for limits in (narrow, shifted, above, coupled):
+        for tols in ({}, {"constraint_tol": 1e-3, "limit_tol": 1e-6}, {"constraint_tol": 0.0, "limit_tol": 0.0}):
+            (q, ok), (q0, ok0) = _batch_both(T, tool, limits=limits, **tols)
+            assert q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+    (q, ok), (q0, ok0) = _batch_both(T[:3000], tool, chunk=1, threads=2)
+    assert q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+    S = np.swapaxes(T[:6000].reshape(20, 300, 4, 4), 0, 1)  # not contiguous, leading shape (300, 20)
+    (q, ok), (q0, ok0) = _batch_both(S, tool, chunk=1000)
+    assert q.shape == (300, 20, 5) and q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+    bad = T[:10].copy()
+    bad[3, 1, 1] = np.nan
+    with pytest.raises(KinematicsInputError, match="must be finite"):  # refused before either path
+        inverse.inverse_kinematics_batch(bad, tool)

@@ -12,6 +12,8 @@
  *     bytes. buf: a bytearray of 45 float64 (the eight solutions, then Θ' [rad]) and then 8
  *     bools (which solutions are valid); valid, reachable: bool; residual [m], rot_err:
  *     float; flags: int (SingularState).
+ * batch_prepare(...), batch_finish(...): inverse_kinematics_batch's working branch for a
+ *     chunk of poses, before and after numpy's arctan2 (see their comments below).
  * configure(rotation_tol, stretched, column_roll_aligned, roll_vertical, flange_on_axis,
  *     theta5_double): the module constants (set once at import).
  *
@@ -390,6 +392,231 @@ static PyObject *finish(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
                          st.rot_err);
 }
 
+/* ---------------------------------------------------------------- the batched working branch
+ * The arithmetic of kinematics.inverse.inverse_kinematics_batch's work() for one chunk, in two
+ * passes around numpy's arctan2 (which Python calls on the whole chunk in between), with the
+ * GIL released. Each numpy operation is one C operation here, element by element in the same
+ * order: np.maximum and np.clip keep a NaN operand (numpy propagates it), np.where is a
+ * conditional, np.sum over three is left to right, as numpy sums (tests check it). */
+
+/* A buffer of float64 (or bool, fmt "?") with the given number of dimensions: 1 ok, 0 error set. */
+static int get_view(PyObject *obj, Py_buffer *view, int writable, int ndim, const char *fmt, const char *what)
+{
+    if (PyObject_GetBuffer(obj, view, writable ? PyBUF_RECORDS : PyBUF_RECORDS_RO) < 0)
+        return 0;
+    if (view->ndim != ndim || view->format == NULL || strcmp(view->format, fmt) != 0
+        || view->itemsize != (fmt[0] == '?' ? 1 : 8)) {
+        PyBuffer_Release(view);
+        PyErr_Format(PyExc_TypeError, "%s: wrong dtype or number of dimensions", what);
+        return 0;
+    }
+    return 1;
+}
+
+/* np.maximum(v, b) for a number b: v if it is NaN (numpy propagates it) */
+static inline double np_max(double v, double b) { return isnan(v) ? v : (v > b ? v : b); }
+
+/* np.clip(v, -1, 1): a NaN stays as it is */
+static inline double np_clip1(double v)
+{
+    if (isnan(v))
+        return v;
+    return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0 : v);
+}
+
+/* batch_prepare(blk, S, valid, l1, k, l6, use_l6, lsq, half_inv_l2, l2, constraint_tol) -> bool
+ *     blk: poses, float64 (m, 4, 4) (any strides); S: float64 (10, m), C-contiguous, filled
+ *     with the atan2 arguments y (rows 0-4: Θ'1, Θ'2, Θ'3, Θ'4, Θ'5) and x (rows 5-9); valid:
+ *     bool (m,), contiguous, set to reach & |residual| <= constraint_tol & rigid. lsq is
+ *     l2² − l3², half_inv_l2 0.5 / l2 [1/m] (Python's floats); lengths [m]. False (S and
+ *     valid partly written): a wrist centre is on the column axis (ρ < 1e-12), where numpy
+ *     computes the whole chunk differently (Θ'1 from the roll axis): run it in numpy. */
+static PyObject *batch_prepare(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *blk_o, *S_o, *valid_o;
+    double l1, k, l6, lsq, qinv, l2, ctol;
+    int use_l6;
+    if (!PyArg_ParseTuple(args, "OOOdddidddd", &blk_o, &S_o, &valid_o, &l1, &k, &l6, &use_l6, &lsq, &qinv, &l2,
+                          &ctol))
+        return NULL;
+    if (!configured) {
+        PyErr_SetString(PyExc_RuntimeError, "batch_prepare: configure() first");
+        return NULL;
+    }
+    Py_buffer B, S, V;
+    if (!get_view(blk_o, &B, 0, 3, "d", "batch_prepare(blk)"))
+        return NULL;
+    if (!get_view(S_o, &S, 1, 2, "d", "batch_prepare(S)")) {
+        PyBuffer_Release(&B);
+        return NULL;
+    }
+    if (!get_view(valid_o, &V, 1, 1, "?", "batch_prepare(valid)")) {
+        PyBuffer_Release(&B);
+        PyBuffer_Release(&S);
+        return NULL;
+    }
+    const Py_ssize_t m = B.shape[0];
+    if (B.shape[1] != 4 || B.shape[2] != 4 || S.shape[0] != 10 || S.shape[1] != m || S.strides[1] != 8
+        || S.strides[0] != 8 * m || V.shape[0] != m || V.strides[0] != 1) {
+        PyBuffer_Release(&B);
+        PyBuffer_Release(&S);
+        PyBuffer_Release(&V);
+        PyErr_SetString(PyExc_ValueError, "batch_prepare: blk (m, 4, 4), S (10, m) C-contiguous, valid (m,)");
+        return NULL;
+    }
+    const char *base = (const char *)B.buf;
+    const Py_ssize_t t0 = B.strides[0], t1 = B.strides[1], t2 = B.strides[2];
+    double *Y0 = (double *)S.buf, *Y1 = Y0 + m, *Y2 = Y1 + m, *Y3 = Y2 + m, *Y4 = Y3 + m;
+    double *X0 = Y4 + m, *X1 = X0 + m, *X2 = X1 + m, *X3 = X2 + m, *X4 = X3 + m;
+    char *ok = (char *)V.buf;
+    const double tol = rotation_tol;
+    int off_axis = 1;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < m; i++) {
+        const char *p = base + i * t0;
+#define E(r, c) (*(const double *)(p + (r) * t1 + (c) * t2))
+        const double x0 = E(0, 0), y0 = E(0, 1), a0 = E(0, 2), o0 = E(0, 3);
+        const double x1 = E(1, 0), y1 = E(1, 1), a1 = E(1, 2), o1 = E(1, 3);
+        const double x2 = E(2, 0), y2 = E(2, 1), a2 = E(2, 2), o2 = E(2, 3);
+        const double b0 = E(3, 0), b1 = E(3, 1), b2 = E(3, 2), b3 = E(3, 3);
+#undef E
+        /* _wrist */
+        double wx = o0 - k * a0, wy = o1 - k * a1, wz = o2 - k * a2;
+        if (use_l6) {
+            wx = wx - l6 * x0;
+            wy = wy - l6 * x1;
+            wz = wz - l6 * x2;
+        }
+        /* _azimuth (no pose of the chunk on the column axis) */
+        const double rho2 = wx * wx + wy * wy;
+        const double rho = sqrt(rho2);
+        if (rho < 1e-12) {
+            off_axis = 0;
+            break;
+        }
+        const double inv = 1.0 / rho;
+        const double c1 = wx * inv, s1 = wy * inv;
+        /* _arm, the working elbow */
+        const double h = l1 - wz;
+        const double d2 = rho2 + h * h;
+        const double inv_d = 1.0 / np_max(sqrt(d2), 1e-300);
+        double cos_al = (d2 + lsq) * (inv_d * qinv);
+        const int reach = fabs(cos_al) <= 1.0 + 1e-12;
+        cos_al = np_clip1(cos_al);
+        const double sin_al = sqrt(1.0 - cos_al * cos_al);
+        const double cphi = rho * inv_d, sphi = h * inv_d;
+        const double c2 = cphi * cos_al + sphi * sin_al;
+        const double s2 = sphi * cos_al - cphi * sin_al;
+        /* _wrist_angles */
+        const double u = c1 * a0 + s1 * a1;
+        const double inv_n = 1.0 / np_max(sqrt(u * u + a2 * a2), 1e-300);
+        const double s5 = c1 * x1 - s1 * x0;
+        const double c5 = (a2 * (c1 * x0 + s1 * x1) - u * x2) * inv_n;
+        Y0[i] = s1;
+        X0[i] = c1;
+        Y1[i] = s2;
+        X1[i] = c2;
+        Y2[i] = h - l2 * s2;
+        X2[i] = rho - l2 * c2;
+        Y3[i] = -a2;
+        X3[i] = u;
+        Y4[i] = s5;
+        X4[i] = c5;
+        /* the residual and rotation_error(blk) <= ROTATION_TOL (a NaN term fails it) */
+        const double res = o0 * a1 - o1 * a0 + l6 * y2;
+        const double cx = a1 * x2 - a2 * x1, cy = a2 * x0 - a0 * x2, cz = a0 * x1 - a1 * x0;
+        const int rigid = fabs(x0 * x0 + x1 * x1 + x2 * x2 - 1.0) <= tol && fabs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0) <= tol
+                          && fabs(x0 * a0 + x1 * a1 + x2 * a2) <= tol && fabs(y0 - cx) <= tol
+                          && fabs(y1 - cy) <= tol && fabs(y2 - cz) <= tol && fabs(b0) <= tol && fabs(b1) <= tol
+                          && fabs(b2) <= tol && fabs(b3 - 1.0) <= tol;
+        ok[i] = (char)(reach && fabs(res) <= ctol && rigid);
+    }
+    Py_END_ALLOW_THREADS
+    PyBuffer_Release(&B);
+    PyBuffer_Release(&S);
+    PyBuffer_Release(&V);
+    return PyBool_FromLong(off_axis);
+}
+
+/* batch_finish(A, dst, valid, lower5, two_pi, upper_wrap, wrap_lo, wrap_hi, coupling, mid, half, n_tested)
+ *     A: float64 (≥ 5 rows, m), C-contiguous: arctan2 of batch_prepare's arguments [rad];
+ *     dst: float64 (m, 5), C-contiguous: Θ' [rad]; valid: bool (m,), batch_prepare's, and-ed
+ *     with the limit tests. Θ'5 wrapped as _wrist_angles does: coupling c != 0, into
+ *     [lower5 − c·Θ'4, + two_pi); else by wrap_lo (Θ'5 < lower5: + two_pi) and wrap_hi
+ *     (Θ'5 >= upper_wrap = lower5 + two_pi: − two_pi). mid, half: five floats [rad] (mid 0:
+ *     no subtraction); the first n_tested joints are tested |Θ'j − mid_j| <= half_j
+ *     (Θ'5 + c·Θ'4 for the fifth). */
+static PyObject *batch_finish(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *A_o, *dst_o, *valid_o;
+    double lower5, two_pi, upper_wrap, coupling, mid[5], half[5];
+    int wrap_lo, wrap_hi, n_tested;
+    if (!PyArg_ParseTuple(args, "OOOdddiid(ddddd)(ddddd)i", &A_o, &dst_o, &valid_o, &lower5, &two_pi, &upper_wrap,
+                          &wrap_lo, &wrap_hi, &coupling, &mid[0], &mid[1], &mid[2], &mid[3], &mid[4], &half[0],
+                          &half[1], &half[2], &half[3], &half[4], &n_tested))
+        return NULL;
+    if (n_tested < 0 || n_tested > 5) {
+        PyErr_SetString(PyExc_ValueError, "batch_finish: n_tested in 0..5");
+        return NULL;
+    }
+    Py_buffer A, D, V;
+    if (!get_view(A_o, &A, 0, 2, "d", "batch_finish(A)"))
+        return NULL;
+    if (!get_view(dst_o, &D, 1, 2, "d", "batch_finish(dst)")) {
+        PyBuffer_Release(&A);
+        return NULL;
+    }
+    if (!get_view(valid_o, &V, 1, 1, "?", "batch_finish(valid)")) {
+        PyBuffer_Release(&A);
+        PyBuffer_Release(&D);
+        return NULL;
+    }
+    const Py_ssize_t m = V.shape[0];
+    if (A.shape[0] < 5 || A.shape[1] != m || A.strides[1] != 8 || A.strides[0] != 8 * m || D.shape[0] != m
+        || D.shape[1] != 5 || D.strides[1] != 8 || D.strides[0] != 40 || V.strides[0] != 1) {
+        PyBuffer_Release(&A);
+        PyBuffer_Release(&D);
+        PyBuffer_Release(&V);
+        PyErr_SetString(PyExc_ValueError, "batch_finish: A (>= 5, m), dst (m, 5) C-contiguous, valid (m,)");
+        return NULL;
+    }
+    const double *A0 = (const double *)A.buf, *A1 = A0 + m, *A2 = A1 + m, *A3 = A2 + m, *A4 = A3 + m;
+    double *dst = (double *)D.buf;
+    char *ok = (char *)V.buf;
+    const int coupled = coupling != 0.0;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < m; i++) {
+        double th[5] = {A0[i], A1[i], A2[i], A3[i], A4[i]};
+        double th5 = th[4];
+        if (coupled) {
+            const double edge = lower5 - coupling * th[3];
+            th5 = th5 < edge ? th5 + two_pi : th5;
+            th5 = th5 >= edge + two_pi ? th5 - two_pi : th5;
+        } else {
+            if (wrap_lo)
+                th5 = th5 < lower5 ? th5 + two_pi : th5;
+            if (wrap_hi)
+                th5 = th5 >= upper_wrap ? th5 - two_pi : th5;
+        }
+        th[4] = th5;
+        int good = ok[i] != 0;
+        for (int j = 0; j < n_tested; j++) {
+            const double tj = (j == 4 && coupled) ? th[4] + coupling * th[3] : th[j];
+            const double v = mid[j] != 0.0 ? tj - mid[j] : tj;
+            good = good && fabs(v) <= half[j];
+        }
+        memcpy(dst + 5 * i, th, sizeof(th));
+        ok[i] = (char)good;
+    }
+    Py_END_ALLOW_THREADS
+    PyBuffer_Release(&A);
+    PyBuffer_Release(&D);
+    PyBuffer_Release(&V);
+    Py_RETURN_NONE;
+}
+
 static PyObject *configure(PyObject *self, PyObject *args)
 {
     (void)self;
@@ -406,6 +633,12 @@ static PyMethodDef methods[] = {
      "(bytes), None (an entry not finite) or NotImplemented (use the Python path)."},
     {"finish", (PyCFunction)(void (*)(void))finish, METH_FASTCALL,
      "finish(angles, state): (buffer of solutions [rad] and flags, valid, residual [m], reachable, states, rotation error)."},
+    {"batch_prepare", batch_prepare, METH_VARARGS,
+     "batch_prepare(blk, S, valid, l1, k, l6, use_l6, lsq, half_inv_l2, l2, constraint_tol): a chunk's atan2 "
+     "arguments into S (10, m) and reach & residual & rigidity into valid; False: a wrist on the column axis."},
+    {"batch_finish", batch_finish, METH_VARARGS,
+     "batch_finish(A, dst, valid, lower5, two_pi, upper_wrap, wrap_lo, wrap_hi, coupling, mid, half, n_tested): "
+     "Θ'5 wrapped, Θ' [rad] into dst (m, 5), the limit tests and-ed into valid."},
     {"configure", configure, METH_VARARGS, "configure(rotation_tol, five flag values): the module constants."},
     {NULL, NULL, 0, NULL},
 };

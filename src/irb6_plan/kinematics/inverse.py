@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import struct
+import threading
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -630,5 +631,45 @@ def inverse_kinematics_batch(
             dst[:, j] = th[j]
         valid[start:stop] = ok
 
+    kernel = _batch_kernel(tool, limits, robot, constraint_tol, mid, half, len(tested))
+    if kernel is not None:  # the C module's two passes around numpy's arctan2, the same bits
+        prepare, finish, pre, fin = kernel
+        scratch = threading.local()  # each thread's (10, chunk) float64, freed with this call
+        numpy_work = work
+
+        def work(start: int, stop: int) -> None:  # noqa: F811 (the C path of the same chunk)
+            m = stop - start
+            buf = getattr(scratch, "buf", None)
+            if buf is None or buf.size < 10 * m:
+                buf = scratch.buf = np.empty(10 * m)
+            S = buf[:10 * m].reshape(10, m)
+            ok = valid[start:stop]
+            if not prepare(flat[start:stop], S, ok, *pre):  # a wrist on the column axis
+                numpy_work(start, stop)
+                return
+            np.arctan2(S[:5], S[5:], out=S[:5])
+            finish(S, out[start:stop], ok, *fin)
+
     in_chunks(n, chunk, work, threads)
     return result, valid.reshape(T.shape[:-2])
+
+
+def _batch_kernel(tool: Tool, limits: params.JointLimits, robot: params.Robot, constraint_tol: float,
+                  mid: np.ndarray, half: np.ndarray, n_tested: int):
+    """The C module's batch passes and their arguments for :func:`inverse_kinematics_batch`
+    (``mid``, ``half`` [rad]: its limit test), or None where it is not built or a number is not
+    a plain float (numpy's arithmetic with a numpy scalar may differ): numpy runs then."""
+    ik1 = _ik1
+    if ik1 is None:
+        return None
+    nums = (robot.l1, robot.l2, robot.l3, robot.lambda5, tool.l6, tool.lambda6, limits.lower[4],
+            limits.roll_coupling, constraint_tol)
+    if any(type(v) is not float for v in nums) or robot.l2 == 0.0:
+        return None
+    l2, l3, lower5, coupling = robot.l2, robot.l3, limits.lower[4], limits.roll_coupling
+    two_pi = 2 * np.pi  # the Python floats _branch computes with, in its order
+    pre = (robot.l1, robot.lambda5 + tool.lambda6, tool.l6, tool.l6 != 0.0, l2 * l2 - l3 * l3, 0.5 / l2, l2,
+           constraint_tol)
+    fin = (lower5, two_pi, lower5 + two_pi, lower5 > -np.pi, lower5 + two_pi <= np.pi, coupling,
+           tuple(float(v) for v in mid), tuple(float(v) for v in half), n_tested)
+    return ik1.batch_prepare, ik1.batch_finish, pre, fin
