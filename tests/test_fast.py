@@ -1146,3 +1146,88 @@ def test_batch_c_path_other_limits_tolerances_and_shapes(rng):
     bad[3, 1, 1] = np.nan
     with pytest.raises(KinematicsInputError, match="must be finite"):  # refused before either path
         inverse.inverse_kinematics_batch(bad, tool)
+
+
+def test_batch_c_path_at_the_tolerances_edges(rng):
+    """Where a test sits exactly on its bound the C passes decide as numpy does: poses whose
+    |x|² − 1, |z|² − 1 or x·z lands within an ulp of ROTATION_TOL (so that the order of the
+    three-term sums decides; numpy sums left to right), a residual exactly ``constraint_tol``
+    and a joint exactly at its limit (``limit_tol`` 0)."""
+    from irb6_plan import _native
+    from irb6_plan.kinematics import inverse
+
+    if _native.PURE_PYTHON:
+        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
+    assert inverse._ik1 is not None, "irb6_plan._ik1 is not built (tests/test_native.py says how)"
+    tool = Tool(0.02, 0.1)
+    th = rng.uniform(LIMITS.lower_array, LIMITS.upper_array, (60_000, 5))
+    T = forward_kinematics(th, tool)
+    # scale x (or z) to |·|² ≈ 1 + ROTATION_TOL, a few ulps either way; x·z ≈ ±ROTATION_TOL by a tilt
+    s = np.sqrt(1.0 + ROTATION_TOL) * (1.0 + rng.integers(-8, 9, 60_000) * 2.0**-53)
+    T[:20_000, :3, 0] *= s[:20_000, None]
+    T[20_000:40_000, :3, 2] *= s[20_000:40_000, None]
+    eps = ROTATION_TOL * (1.0 + rng.integers(-8, 9, 20_000) * 2.0**-52)
+    T[40_000:, :3, 2] += eps[:, None] * T[40_000:, :3, 0]
+    x, z = T[:, :3, 0], T[:, :3, 2]
+    sums = [(v[:, 0] * w[:, 0] + v[:, 1] * w[:, 1]) + v[:, 2] * w[:, 2] for v, w in ((x, x), (z, z), (x, z))]
+    other = [v[:, 0] * w[:, 0] + (v[:, 1] * w[:, 1] + v[:, 2] * w[:, 2]) for v, w in ((x, x), (z, z), (x, z))]
+    for k, (a, b) in enumerate(zip(sums, other, strict=True)):  # the order decides for some poses
+        sl = slice(20_000 * k, 20_000 * (k + 1))
+        d = np.abs(a - (k < 2))[sl] <= ROTATION_TOL
+        assert (d != (np.abs(b - (k < 2))[sl] <= ROTATION_TOL)).sum() > 100
+    (q, ok), (q0, ok0) = _batch_both(T, tool)
+    assert q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+    assert 0.2 < ok0.mean() < 0.8
+    # a residual exactly the tolerance, and a joint exactly at its limit
+    P = forward_kinematics(th[:2000], tool)
+    res = P[:, 0, 3] * P[:, 1, 2] - P[:, 1, 3] * P[:, 0, 2] + tool.l6 * P[:, 2, 1]
+    q0, ok0 = inverse.inverse_kinematics_batch(P, tool)
+    i = int(np.argmax(np.abs(res) * ok0))
+    (q, ok), (q0, ok0) = _batch_both(P, tool, constraint_tol=float(abs(res[i])))
+    assert ok0[i] and q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+    lo, hi = list(LIMITS.lower), list(LIMITS.upper)
+    for j in range(4):
+        for i in range(10):  # a pose whose Θ'j is on the lower edge exactly, with mid and half as the function has them
+            e = float(q0[i, j])
+            if ok0[i] and abs(e - 0.5 * (e + (e + 2.0))) == 0.5 * ((e + 2.0) - e):
+                break
+        else:
+            raise AssertionError("no pose to put on a limit")
+        lim = params.JointLimits(tuple(lo[:j] + [e] + lo[j + 1:]), tuple(hi[:j] + [e + 2.0] + hi[j + 1:]))
+        (q, ok), (q0j, ok0j) = _batch_both(P, tool, limits=lim, limit_tol=0.0)
+        assert ok0j[i] and q.tobytes() == q0j.tobytes() and ok.tobytes() == ok0j.tobytes()
+
+
+def test_batch_c_path_at_the_reach_and_bottom_row_edges(rng):
+    """The reach test |cos α| <= 1 + 1e-12 and the bottom row's |b| <= ROTATION_TOL decided as
+    numpy does where they hold with equality: wrist centres placed (to the ulp) at the distance
+    where cos α = 1 + 1e-12, and bottom rows of exactly ± ROTATION_TOL."""
+    from irb6_plan import _native
+    from irb6_plan.kinematics import inverse
+
+    if _native.PURE_PYTHON:
+        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
+    assert inverse._ik1 is not None, "irb6_plan._ik1 is not built (tests/test_native.py says how)"
+    robot, tool, n = params.IRB6, Tool(0.02, 0.1), 60_000
+    T = forward_kinematics(rng.uniform(LIMITS.lower_array, LIMITS.upper_array, (n, 5)), tool)
+    l1, l2, l3 = robot.l1, robot.l2, robot.l3
+    c = 1.0 + 1e-12
+    d = l2 * c + np.sqrt(l2 * l2 * c * c - (l2 * l2 - l3 * l3))  # cos α = c at the distance d
+    u = rng.normal(size=(n, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    w = u * (d * (1.0 + rng.integers(-40, 41, (n, 1)) * 2.0**-53))
+    k = robot.lambda5 + tool.lambda6
+    T[:, :3, 3] = w + [0.0, 0.0, l1] + k * T[:, :3, 2] + tool.l6 * T[:, :3, 0]
+    wx, wy, wz = (T[:, i, 3] - k * T[:, i, 2] - tool.l6 * T[:, i, 0] for i in range(3))
+    h = l1 - wz
+    d2 = (wx * wx + wy * wy) + h * h
+    cos_al = (d2 + (l2 * l2 - l3 * l3)) * ((1.0 / np.sqrt(d2)) * (0.5 / l2))
+    assert (np.abs(cos_al) == 1.0 + 1e-12).sum() > 20  # on the edge exactly
+    T[:3000, 3, 0] = ROTATION_TOL * rng.choice([-1.0, 1.0], 3000)
+    T[3000:6000, 3, 1] = ROTATION_TOL
+    T[6000:9000, 3, 2] = -ROTATION_TOL
+    wide = params.JointLimits((-4.0, -4.0, -4.0, -4.0, LIMITS.lower[4]), (4.0, 4.0, 4.0, 4.0, LIMITS.upper[4]))
+    (q, ok), (q0, ok0) = _batch_both(T, tool, constraint_tol=1.0, limits=wide)
+    assert q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+    edge = np.abs(cos_al) == 1.0 + 1e-12
+    assert ok0[edge].any() and ok0[:9000].any()

@@ -294,7 +294,23 @@ def test_checked_raises_clear_errors():
     assert abs(constraint_residual(e.value.nearest)) < 1e-12
 
 
-def test_batch_ik_equals_full_ik_and_single_pose_path(rng):
+@pytest.fixture(params=["c", "numpy"])
+def batch_path(request, monkeypatch):
+    """A test of inverse_kinematics_batch on both paths: the C passes of irb6_plan._ik1 (a
+    failure where the module is not built, unless IRB6_PLAN_PURE_PYTHON is set) and numpy's."""
+    from irb6_plan import _native
+    from irb6_plan.kinematics import inverse
+
+    if request.param == "c":
+        if _native.PURE_PYTHON:
+            pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
+        assert inverse._ik1 is not None, "irb6_plan._ik1 is not built (tests/test_native.py says how)"
+    else:
+        monkeypatch.setattr(inverse, "_ik1", None)
+    return request.param
+
+
+def test_batch_ik_equals_full_ik_and_single_pose_path(rng, batch_path):
     from irb6_plan import inverse_kinematics_batch
 
     tool = Tool(0.05, 0.16)
@@ -314,7 +330,7 @@ def test_batch_ik_equals_full_ik_and_single_pose_path(rng):
     assert not inverse_kinematics_batch(behind)[1]
 
 
-def test_out_arrays(rng):
+def test_out_arrays(rng, batch_path):
     from irb6_plan import inverse_kinematics_batch
 
     th = rng.uniform(LO, HI, (70000, 5))  # above the parallel threshold
