@@ -587,6 +587,11 @@ def inverse_kinematics_batch(
     ``out``: a C-contiguous float64 array (..., 5) to fill with Θ'. ``chunk`` (>= 1) and
     ``threads`` (>= 1, or None) are checked (KinematicsInputError). A pose that is not a
     rigid transform (:data:`ROTATION_TOL`) is not valid. ``robot`` as in :func:`inverse_kinematics`.
+    Where the optional C module ``_ik1`` is built, a chunk's arithmetic runs in it (two passes
+    around numpy's arctan2, the GIL released): the same Θ' and ``valid`` to the bit, about three
+    to four times as fast on large batches; chunks with a wrist centre on the column axis and
+    numbers that are not plain floats run the numpy code. Numpy warns where a pose's arithmetic
+    overflows (RuntimeWarning); the C passes do not.
     """
     limits = robot.limits if limits is None else limits
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
