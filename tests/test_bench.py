@@ -25,4 +25,12 @@ def test_bench_quick_runs_and_writes_json(tmp_path, capsys):
         assert "skipped" in peer or peer["s"] > 0
     assert "skipped" in res["batch_ik_compiled"] or res["batch_ik_compiled"]["max_difference_rad"] < 1e-9
     assert res["servo"]["setpoints"] > 0
+    from irb6_plan import _native
+
+    if _native.PURE_PYTHON:
+        assert "skipped" in res["batch_ik_paths"]
+    else:  # the C modules are in use: both paths measured, the same bytes, and said so
+        assert res["batch_ik_paths"]["bit_identical"] is True
+        assert res["single_pose"]["path"] == "C (_ik1)" and res["planner"]["csv_compiled_byte_identical"] is True
+        assert "C passes (`_ik1`) vs the numpy path" in table
     assert res["paper_example"]["help_s"] > 0 and "--help" in table

@@ -661,6 +661,33 @@ def bench_batch_ik_compiled(n: int, repeat: int, ours_poses_per_s: float) -> dic
             "max_difference_rad": float(np.abs(out - q).max())}
 
 
+def bench_batch_ik_paths(n: int, repeat: int) -> dict:
+    """inverse_kinematics_batch of n poses with the C passes (``_ik1``) and with the numpy path
+    (the module set aside), alternated ``repeat`` times in this run; whether Θ' and ``valid``
+    are the same bytes."""
+    from .kinematics import inverse, inverse_kinematics_batch
+
+    _, T, tool = _poses(n)
+    if inverse._ik1 is None:
+        return {"path": "numpy", "skipped": "the C module _ik1 is not in use (not built, or IRB6_PLAN_PURE_PYTHON)"}
+    c_t, np_t = [], []
+    kept = inverse._ik1
+    try:
+        for _ in range(max(1, repeat)):
+            c_t.append(_median(lambda: inverse_kinematics_batch(T, tool), 1))
+            inverse._ik1 = None
+            np_t.append(_median(lambda: inverse_kinematics_batch(T, tool), 1))
+            inverse._ik1 = kept
+        a = inverse_kinematics_batch(T, tool)
+        inverse._ik1 = None
+        b = inverse_kinematics_batch(T, tool)
+    finally:
+        inverse._ik1 = kept
+    same = a[0].tobytes() == b[0].tobytes() and a[1].tobytes() == b[1].tobytes()
+    return {"path": "C (_ik1)", "c_poses_per_s": n / float(np.median(c_t)),
+            "numpy_path_poses_per_s": n / float(np.median(np_t)), "bit_identical": bool(same)}
+
+
 def bench_servo(repeat: int) -> dict:
     """Servo setpoints of the paper's example at 2 ms, in process (after one warm-up call)."""
     from .plan2 import plan
@@ -685,12 +712,14 @@ def run(quick: bool = False) -> dict:
     planner = bench_planner(quick, 1 if quick else 3)
     single = bench_single_pose(200 if quick else 5000)
     compiled = bench_batch_ik_compiled(n, repeat, kin["ik_batch_poses_per_s"])
+    batch_paths = bench_batch_ik_paths(n, repeat + 2)
     servo = bench_servo(1 if quick else 5)
     return {
         "verification": verification,
         "planner": planner,
         "single_pose": single,
         "batch_ik_compiled": compiled,
+        "batch_ik_paths": batch_paths,
         "servo": servo,
         "machine": {"platform": platform.platform(), "python": platform.python_version(),
                     "cpus": os.cpu_count(), "numpy": np.__version__},
@@ -776,6 +805,14 @@ def format_issue13(res: dict) -> list[str]:
         rows.append(f"| batched IK vs a compiled (numba {c['numba']}, parallel) kernel | {c['ours_poses_per_s']:.3g} "
                     f"poses/s | {c['numba_poses_per_s']:.3g} poses/s (compile {c['compile_s']:.1f} s) | "
                     f"x{c['ratio']:.2f} | within x1.5 |")
+    bp = res.get("batch_ik_paths", {})
+    if "skipped" in bp:
+        rows.append(f"| batched IK, C passes (`_ik1`) vs the numpy path | skipped: {bp['skipped']} | | | |")
+    elif bp:
+        rows.append(f"| batched IK, C passes (`_ik1`) vs the numpy path (alternated) | {bp['c_poses_per_s']:.3g} "
+                    f"poses/s | {bp['numpy_path_poses_per_s']:.3g} poses/s | "
+                    f"x{bp['c_poses_per_s'] / bp['numpy_path_poses_per_s']:.2f} | "
+                    f"bit-identical: {bp['bit_identical']} |")
     rows += [
         f"| irb6-plan --help | {p['help_s_compiled'] * 1e3:.0f} ms (no bytecode cache: {p['help_s'] * 1e3:.0f}) | "
         f"python alone: {p['python_startup_s_compiled'] * 1e3:.0f} ms | | <= 60 ms |",
