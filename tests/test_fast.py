@@ -1069,8 +1069,11 @@ def test_batch_c_module_is_in_use():
     tool = Tool(0.05, 0.16)
     assert inverse._batch_kernel(tool, params.IRB6.limits, params.IRB6, 1e-6, np.zeros(5), np.ones(5), 4)
     assert inverse._batch_kernel(tool, params.IRP6P.limits, params.IRP6P, 1e-6, np.zeros(5), np.ones(5), 4)
-    # numbers that are not plain floats: numpy's path
+    # a Tool keeps numpy scalars as floats, so it takes the C passes too
     assert inverse._batch_kernel(Tool(np.float64(0.05), 0.16), params.IRB6.limits, params.IRB6, 1e-6,
+                                 np.zeros(5), np.ones(5), 4)
+    # numbers that are not plain floats: numpy's path
+    assert inverse._batch_kernel(tool, params.IRB6.limits, params.IRB6, np.float64(1e-6),
                                  np.zeros(5), np.ones(5), 4) is None
 
 
