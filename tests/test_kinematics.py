@@ -369,3 +369,27 @@ def test_tool_takes_numpy_scalars_as_floats():
     for bad in (np.float32("nan"), np.float64("inf"), np.array(0.0), "0.1"):
         with pytest.raises(KinematicsInputError, match="Tool.l6 must be a finite number"):
             Tool(l6=bad)
+
+
+def test_batch_out_and_tolerances_are_checked_alike_on_both_paths():
+    """A read-only or non-array ``out`` is a KinematicsInputError; numpy float64 tolerances
+    give the results of the same Python floats; a bool tool length is refused."""
+    from irb6_plan import Tool, forward_kinematics, inverse_kinematics, inverse_kinematics_batch
+    from irb6_plan.errors import KinematicsInputError
+
+    tool = Tool(0.0, 0.16)
+    T = forward_kinematics(np.deg2rad([[135, -54.16, 28.90, -91, 0]] * 3), tool)
+    ro = np.empty((3, 5))
+    ro.flags.writeable = False
+    for out in (ro, [[0.0] * 5] * 3):
+        with pytest.raises(KinematicsInputError, match="out must be a C-contiguous float64 array of shape"):
+            inverse_kinematics_batch(T, tool, out=out)
+    a = inverse_kinematics_batch(T, tool, constraint_tol=1e-9, limit_tol=1e-9)
+    b = inverse_kinematics_batch(T, tool, constraint_tol=np.float64(1e-9), limit_tol=np.float64(1e-9))
+    assert a[0].tobytes() == b[0].tobytes() and (a[1] == b[1]).all()
+    r1 = inverse_kinematics(T[0], tool, constraint_tol=1e-9)
+    r2 = inverse_kinematics(T[0], tool, constraint_tol=np.float64(1e-9))
+    assert r1.solutions.tobytes() == r2.solutions.tobytes() and type(r2.constraint_tol) is float
+    for bad in (True, False):
+        with pytest.raises(KinematicsInputError, match="Tool.lambda6 must be a finite number"):
+            Tool(0.0, bad)

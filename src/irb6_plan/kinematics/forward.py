@@ -30,7 +30,7 @@ class Tool:
             if isinstance(v, (np.floating, np.integer)):  # a numpy scalar: its value as a float
                 v = float(v)
                 object.__setattr__(self, name, v)
-            if not isinstance(v, (int, float)) or not np.isfinite(v):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
                 raise KinematicsInputError(f"Tool.{name} must be a finite number [m], got {v!r}")
 
     @property

@@ -265,6 +265,12 @@ def _working_branch_scalar(T: np.ndarray, tool: Tool, limits: params.JointLimits
     return th, bool(ok)
 
 
+def _plain(x):
+    """A numpy float64 scalar as the Python float of its value (the same arithmetic; the C
+    paths take plain floats), anything else as given."""
+    return float(x) if type(x) is np.float64 else x
+
+
 def _rigid_scalar(T: np.ndarray) -> bool:
     """``rotation_error(T) <= ROTATION_TOL`` for one pose (4, 4) in plain floats: the same
     terms in the same order (a NaN term is not within the tolerance, as numpy's maximum
@@ -500,6 +506,7 @@ def inverse_kinematics(
     solution in the working space is wanted, :func:`inverse_kinematics_batch` is faster.
     """
     limits = robot.limits if limits is None else limits
+    constraint_tol, limit_tol = _plain(constraint_tol), _plain(limit_tol)
     T = np.asarray(pose, dtype=float)
     if T.shape == (4, 4):  # one pose: plain floats, ten times faster than numpy on size-1 arrays
         res = _inverse_kinematics_scalar(T, tool, limits, constraint_tol, limit_tol, robot)
@@ -584,7 +591,7 @@ def inverse_kinematics_batch(
     cache-sized chunks on ``threads`` threads (default: the machine's cores; numpy releases
     the GIL). ``valid`` means as in :func:`inverse_kinematics`; where Θ'5 sits on the window's
     edge its ± 360° twin is also admissible and only :func:`inverse_kinematics` lists it.
-    ``out``: a C-contiguous float64 array (..., 5) to fill with Θ'. ``chunk`` (>= 1) and
+    ``out``: a writable C-contiguous float64 array (..., 5) to fill with Θ'. ``chunk`` (>= 1) and
     ``threads`` (>= 1, or None) are checked (KinematicsInputError). A pose that is not a
     rigid transform (:data:`ROTATION_TOL`) is not valid. ``robot`` as in :func:`inverse_kinematics`.
     Where the optional C module ``_ik1`` is built, a chunk's arithmetic runs in it (two passes
@@ -592,8 +599,14 @@ def inverse_kinematics_batch(
     to four times as fast on large batches; chunks with a wrist centre on the column axis and
     numbers that are not plain floats run the numpy code. Numpy warns where a pose's arithmetic
     overflows (RuntimeWarning); the C passes do not.
+
+    One pose (4, 4) is solved in plain floats (libm's ``atan2``): its Θ' can differ from the
+    same pose's in a batch in the last bits (~1e-15 rad), and a chunk that holds a wrist centre
+    on the column axis divides by ρ where the others multiply by 1/ρ (again ~1e-15 rad for its
+    other poses); ``valid`` is the same.
     """
     limits = robot.limits if limits is None else limits
+    constraint_tol, limit_tol = _plain(constraint_tol), _plain(limit_tol)
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise KinematicsInputError(f"chunk must be an integer >= 1 (poses per chunk), got {chunk!r}")
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
@@ -608,8 +621,10 @@ def inverse_kinematics_batch(
     n = flat.shape[0]
     if out is None:
         result = np.empty(T.shape[:-2] + (5,))
-    elif out.shape != T.shape[:-2] + (5,) or out.dtype != np.float64 or not out.flags.c_contiguous:
-        raise KinematicsInputError(f"out must be a C-contiguous float64 array of shape {T.shape[:-2] + (5,)}")
+    elif (not isinstance(out, np.ndarray) or out.shape != T.shape[:-2] + (5,) or out.dtype != np.float64
+          or not out.flags.c_contiguous or not out.flags.writeable):
+        raise KinematicsInputError(f"out must be a C-contiguous float64 array of shape "
+                                   f"{T.shape[:-2] + (5,)}, writable")
     else:
         result = out
     out = result.reshape(n, 5)
