@@ -54,15 +54,17 @@ def write_csv_columns(fh, cols: dict, block: int = 4096) -> None:
     header, then ``block`` rows at a time, each block one ``%`` of its row format over the
     interleaved cells (the columns become lists of Python values once); a column constant over
     a block is one literal cell of the block's format instead."""
-    _check_columns(cols)
-    if _CSV17 is not None:
-        _write_csv_columns_c(fh, cols, block)
-        return
-    names = list(cols)
+    n = _check_columns(cols)
+    fh.write((",".join(cols) + "\n").encode())
+    (_write_rows_pure if _CSV17 is None else _write_rows_c)(fh, cols, n, block)
+    if n == 0:
+        fh.write(b"\n")
+
+
+def _write_rows_pure(fh, cols: dict, n: int, block: int) -> None:
+    """The rows of :func:`write_csv_columns` in Python, ``block`` rows a ``%``."""
     arrays = list(cols.values())
     seqs = [v.tolist() if v.dtype.kind == "f" else v.astype(str).tolist() for v in arrays]
-    fh.write((",".join(names) + "\n").encode())
-    n = len(arrays[0]) if arrays else 0
     for a in range(0, n, block):
         b = min(a + block, n)
         fmt, varying = [], []
@@ -79,12 +81,11 @@ def write_csv_columns(fh, cols: dict, block: int = 4096) -> None:
             fh.write(((row * (b - a)) % tuple(cells)).encode())
         else:
             fh.write((row.replace("%%", "%") * (b - a)).encode())
-    if n == 0:
-        fh.write(b"\n")
 
 
-def _check_columns(cols: dict) -> None:
-    """ValueError unless every column is one-dimensional with the first column's length."""
+def _check_columns(cols: dict) -> int:
+    """The rows of every column (0 without columns); ValueError unless every column is
+    one-dimensional with the first column's length."""
     n = None
     for name, v in cols.items():
         if np.ndim(v) != 1:
@@ -93,12 +94,13 @@ def _check_columns(cols: dict) -> None:
             n = len(v)
         elif len(v) != n:
             raise ValueError(f"CSV column {name!r}: {len(v)} rows, the first column has {n}")
+    return 0 if n is None else n
 
 
-def _write_csv_columns_c(fh, cols: dict, block: int) -> None:
-    """:func:`write_csv_columns` through ``_csv17.format_rows``: float64 and int64 columns as
-    arrays, every other column as the list of its cells' text (a float column of another precision as
-    CPython's ``'%.17g'`` of its values, as the pure writer formats it)."""
+def _write_rows_c(fh, cols: dict, n: int, block: int) -> None:
+    """The rows of :func:`write_csv_columns` through ``_csv17.format_rows``: float64 and int64
+    columns as arrays, every other column as the list of its cells' text (a float column of
+    another precision as CPython's ``'%.17g'`` of its values, as the pure writer formats it)."""
     cells = []
     for v in cols.values():
         if v.dtype == np.float64 or v.dtype == np.int64:
@@ -107,12 +109,8 @@ def _write_csv_columns_c(fh, cols: dict, block: int) -> None:
             cells.append(["%.17g" % x for x in v.tolist()])
         else:
             cells.append(v.astype(str).tolist())
-    fh.write((",".join(cols) + "\n").encode())
-    n = len(cells[0]) if cells else 0
     for a in range(0, n, block):
         fh.write(_CSV17.format_rows(cells, a, min(a + block, n)))
-    if n == 0:
-        fh.write(b"\n")
 
 
 def state_names(states) -> np.ndarray:
