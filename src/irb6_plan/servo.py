@@ -719,7 +719,8 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
         if laws is None:
             laws, stretches, limiting = _time_laws(geom, lim, h, timing, mfp_t, source)
         tk, s, sd, sdd = _sample_laws(laws, geom, h, source)
-        if _slow_overshooting_spans(laws, stretches, geom, tk, s, sd, sdd, lim, h, timing, mfp_t):
+        r = _ratios(geom.spline, s, sd, sdd, lim)
+        if _slow_overshooting_spans(laws, stretches, r, tk, h, timing, mfp_t):
             continue
         pos, dist, _, bad = _check_points(geom, tube, task.tool, s)
         if not len(bad):
@@ -731,7 +732,7 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
                          f"after {MAX_REFINEMENTS} refinements")
     q, v, a, th, lv, la = _motion(geom.spline, s, sd, sdd)
     _check_between_setpoints(geom, tube, task.tool, s, q, h, source)
-    summary = _setpoint_summary(task, timing, lim, h, geom, tube, laws, stretches, limiting, mfp_t, tk, s, sd, sdd,
+    summary = _setpoint_summary(task, timing, lim, h, geom, tube, laws, stretches, limiting, mfp_t, tk, s, r,
                                 q, th, dist, added)
     return Setpoints(task=task, summary=summary, t_s=mfp_t[0] + tk, actuator_rad=q, actuator_velocity_rad_s=v,
                      actuator_acceleration_rad_s2=a, link_rad=th, link_velocity_rad_s=lv,
@@ -768,13 +769,13 @@ def _sample_laws(laws: list, geom, h: float, source: str):
     return tk, s, sd, sdd
 
 
-def _slow_overshooting_spans(laws: list, stretches: list, geom, tk, s, sd, sdd, lim: MotionLimits, h: float,
-                             timing: str, mfp_t: np.ndarray) -> bool:
+def _slow_overshooting_spans(laws: list, stretches: list, r: np.ndarray, tk, h: float, timing: str,
+                             mfp_t: np.ndarray) -> bool:
     """The setpoints themselves within every limit: a span whose law, sampled at tk, uses more
-    than its limits (between the points measured in _fix_ratio) is slowed by that factor
-    (its duration rounded up to the period), in ``laws`` and ``stretches`` in place; with task
-    timing a span so slowed is listed as a stretch ("between-grid peak"). True if any was."""
-    r = _ratios(geom.spline, s, sd, sdd, lim)
+    than its limits (its setpoints' peak/limit ratios r (n, 20), :func:`_ratios`; between the
+    points measured in _fix_ratio) is slowed by that factor (its duration rounded up to the
+    period), in ``laws`` and ``stretches`` in place; with task timing a span so slowed is listed
+    as a stretch ("between-grid peak"). True if any was."""
     over = np.maximum(r[:, :10].max(axis=1), np.sqrt(r[:, 10:].max(axis=1)))
     if not over.max() > 1.0:
         return False
@@ -797,10 +798,10 @@ def _slow_overshooting_spans(laws: list, stretches: list, geom, tk, s, sd, sdd, 
 
 
 def _setpoint_summary(task, timing: str, lim: MotionLimits, h: float, geom, tube, laws: list, stretches: list,
-                      limiting, mfp_t: np.ndarray, tk, s, sd, sdd, q, th, dist, added: int) -> SetpointSummary:
+                      limiting, mfp_t: np.ndarray, tk, s, r: np.ndarray, q, th, dist, added: int) -> SetpointSummary:
     """The run's :class:`SetpointSummary`: timing, stretches, the MFPs' arrival times, the peak
-    limit ratios of the written stream, the path distances, the knots and the robot's check."""
-    r = _ratios(geom.spline, s, sd, sdd, lim)
+    limit ratios r (n, 20) of the written stream, the path distances, the knots and the robot's
+    check."""
     peak = {name: float(r[:, j].max()) for j, name in enumerate(CONSTRAINT_NAMES)}
     robot = getattr(task, "robot", IRB6)
     motors = motors_from_actuators(q, robot=robot) if robot.synchro_rad is not None else None
