@@ -9,6 +9,7 @@ tests only check that the benchmark runs (never how fast).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -26,6 +27,18 @@ __all__ = ["main", "run"]
 
 TOOL = (0.05, 0.16)
 POSE_TOL_M = 1e-9
+
+
+@contextlib.contextmanager
+def _set(module, name: str, value):
+    """``module.name`` set to ``value`` inside the block, restored after it (a compiled module
+    set aside to time or compare the pure-Python code it mirrors)."""
+    kept = getattr(module, name)
+    setattr(module, name, value)
+    try:
+        yield
+    finally:
+        setattr(module, name, kept)
 
 
 def _best(fn, repeat: int) -> float:
@@ -389,13 +402,11 @@ def bench_planner(quick: bool, repeat: int) -> dict:
     from .trajectory import Trajectory
 
     csv_new = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK), repeat)
-    compiled, formatting._CSV17 = formatting._CSV17, None
-    try:
+    compiled = formatting._CSV17
+    with _set(formatting, "_CSV17", None):
         csv_pure = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK),
                            repeat)
-        same_c = compiled is None or _csv_bytes(traj, compiled) == _csv_bytes(traj, None)
-    finally:
-        formatting._CSV17 = compiled
+    same_c = compiled is None or _csv_bytes(traj, compiled) == _csv_bytes(traj, None)
     csv_old = _median(lambda: _replaced_csv(traj.columns(), io.BytesIO()), repeat)
     names_new = _median(lambda: state_names(traj.states), repeat)
     names_old = _median(lambda: _replaced_state_names(traj.states), repeat)
@@ -512,13 +523,10 @@ def _csv_bytes(traj, module) -> bytes:
     from . import formatting
     from .trajectory import Trajectory
 
-    kept, formatting._CSV17 = formatting._CSV17, module
-    try:
-        buf = io.BytesIO()
+    buf = io.BytesIO()
+    with _set(formatting, "_CSV17", module):
         formatting.write_csv_columns(buf, traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK)
-        return buf.getvalue()
-    finally:
-        formatting._CSV17 = kept
+    return buf.getvalue()
 
 
 def _g17_cost() -> float:
@@ -551,15 +559,11 @@ def bench_single_pose(k: int) -> dict:
            "target_s": 15e-6, "path": "pure Python" if ik1 is None else "C (_ik1)", "peers": {}}
     if ik1 is not None:  # the same calls without the C module, in alternating rounds
         rounds = []
-        try:
-            for _ in range(15):
-                inverse_module._ik1 = None
+        for _ in range(15):
+            with _set(inverse_module, "_ik1", None):
                 p = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), max(1, k // 5), 1)
-                inverse_module._ik1 = ik1
-                c = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), max(1, k // 5), 1)
-                rounds.append((p, c))
-        finally:
-            inverse_module._ik1 = ik1
+            c = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), max(1, k // 5), 1)
+            rounds.append((p, c))
         out["pure_python_s"] = float(np.median([p for p, _ in rounds]))
         out["c_s"] = float(np.median([c for _, c in rounds]))
         out["c_speedup"] = float(np.median([p / c for p, c in rounds]))
@@ -671,18 +675,13 @@ def bench_batch_ik_paths(n: int, repeat: int) -> dict:
     if inverse._ik1 is None:
         return {"path": "numpy", "skipped": "the C module _ik1 is not in use (not built, or IRB6_PLAN_PURE_PYTHON)"}
     c_t, np_t = [], []
-    kept = inverse._ik1
-    try:
-        for _ in range(max(1, repeat)):
-            c_t.append(_median(lambda: inverse_kinematics_batch(T, tool), 1))
-            inverse._ik1 = None
+    for _ in range(max(1, repeat)):
+        c_t.append(_median(lambda: inverse_kinematics_batch(T, tool), 1))
+        with _set(inverse, "_ik1", None):
             np_t.append(_median(lambda: inverse_kinematics_batch(T, tool), 1))
-            inverse._ik1 = kept
-        a = inverse_kinematics_batch(T, tool)
-        inverse._ik1 = None
+    a = inverse_kinematics_batch(T, tool)
+    with _set(inverse, "_ik1", None):
         b = inverse_kinematics_batch(T, tool)
-    finally:
-        inverse._ik1 = kept
     same = a[0].tobytes() == b[0].tobytes() and a[1].tobytes() == b[1].tobytes()
     return {"path": "C (_ik1)", "c_poses_per_s": n / float(np.median(c_t)),
             "numpy_path_poses_per_s": n / float(np.median(np_t)), "bit_identical": bool(same)}
