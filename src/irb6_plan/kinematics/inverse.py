@@ -271,16 +271,23 @@ def _plain(x):
     return float(x) if type(x) is np.float64 else x
 
 
-def _rigid_scalar(T: np.ndarray) -> bool:
-    """``rotation_error(T) <= ROTATION_TOL`` for one pose (4, 4) in plain floats: the same
-    terms in the same order (a NaN term is not within the tolerance, as numpy's maximum
-    propagates it), without numpy's per-call overhead (a few µs instead of ~30)."""
-    (x0, y0, a0, _), (x1, y1, a1, _), (x2, y2, a2, _), (b0, b1, b2, b3) = T.tolist()
+def _rotation_error_terms(rows: list) -> tuple:
+    """The ten terms of :func:`rotation_error` for one pose's rows (``T.tolist()``) in plain
+    floats, in its order: |x|² − 1, |z|² − 1, x·z, y − z × x, the bottom row's difference from
+    (0, 0, 0, 1), each in absolute value."""
+    (x0, y0, a0, _), (x1, y1, a1, _), (x2, y2, a2, _), (b0, b1, b2, b3) = rows
     cx, cy, cz = a1 * x2 - a2 * x1, a2 * x0 - a0 * x2, a0 * x1 - a1 * x0
+    return (abs(x0 * x0 + x1 * x1 + x2 * x2 - 1.0), abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0),
+            abs(x0 * a0 + x1 * a1 + x2 * a2), abs(y0 - cx), abs(y1 - cy), abs(y2 - cz),
+            abs(b0), abs(b1), abs(b2), abs(b3 - 1.0))
+
+
+def _rigid_scalar(T: np.ndarray) -> bool:
+    """``rotation_error(T) <= ROTATION_TOL`` for one pose (4, 4) in plain floats: a NaN term is
+    not within the tolerance, as numpy's maximum propagates it; without numpy's per-call
+    overhead (a few µs instead of ~30)."""
     tol = ROTATION_TOL
-    return all(e <= tol for e in (abs(x0 * x0 + x1 * x1 + x2 * x2 - 1.0), abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0),
-                                  abs(x0 * a0 + x1 * a1 + x2 * a2), abs(y0 - cx), abs(y1 - cy), abs(y2 - cz),
-                                  abs(b0), abs(b1), abs(b2), abs(b3 - 1.0)))
+    return all(e <= tol for e in _rotation_error_terms(T.tolist()))
 
 
 # The scalar path's names, looked up once (module globals, not attribute chains).
@@ -346,7 +353,8 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
                 "rotation_error": _float64(rot_err),
                 "robot": robot,
             })
-    (x0, y0, a0, o0), (x1, y1, a1, o1), (x2, y2, a2, o2), bottom = T.tolist()
+    rows = T.tolist()
+    (x0, y0, a0, o0), (x1, y1, a1, o1), (x2, y2, a2, o2), bottom = rows
     if not _isfinite(x0 + y0 + a0 + o0 + x1 + y1 + a1 + o1 + x2 + y2 + a2 + o2 + sum(bottom)):
         return None
     sqrt = _sqrt
@@ -431,11 +439,7 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
         ok += (ok1 and ok5a, ok1 and ok5b, ok2 and ok5a, ok2 and ok5b)
     residual = o0 * a1 - o1 * a0 + l6 * y2
     # rotation_error(T), in plain floats: not a rigid transform -> no solution is valid
-    cx, cy, cz = a1 * x2 - a2 * x1, a2 * x0 - a0 * x2, a0 * x1 - a1 * x0
-    b0, b1, b2, b3 = bottom
-    rot_err = max(abs(x0 * x0 + x1 * x1 + x2 * x2 - 1.0), abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0),
-                  abs(x0 * a0 + x1 * a1 + x2 * a2), abs(y0 - cx), abs(y1 - cy), abs(y2 - cz),
-                  abs(b0), abs(b1), abs(b2), abs(b3 - 1.0))
+    rot_err = max(_rotation_error_terms(rows))
     if not rot_err <= ROTATION_TOL:
         ok = [False] * 8
     any_ok = True in ok
