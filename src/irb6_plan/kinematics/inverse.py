@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import struct
 import threading
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -300,7 +300,6 @@ _PI, _TWO_PI = math.pi, 2.0 * math.pi
 _STRETCHED, _COLUMN_ROLL_ALIGNED, _ROLL_VERTICAL, _FLANGE_ON_AXIS, _THETA5_DOUBLE = (
     int(SingularState.STRETCHED), int(SingularState.COLUMN_ROLL_ALIGNED), int(SingularState.ROLL_VERTICAL),
     int(SingularState.FLANGE_ON_AXIS), int(SingularState.THETA5_DOUBLE))
-_IK_FIELDS = frozenset(f.name for f in fields(IKResult))
 _ndarray, _F8, _B1 = np.ndarray, np.dtype(np.float64), np.dtype(np.bool_)
 _SHAPE5, _SHAPE85, _SHAPE8 = (5,), (8, 5), (8,)
 # the optional C module (irb6_plan/_ik1.c): this file's arithmetic around numpy's arctan2,
@@ -310,12 +309,27 @@ if _ik1 is not None:
     _ik1.configure(ROTATION_TOL, _STRETCHED, _COLUMN_ROLL_ALIGNED, _ROLL_VERTICAL, _FLANGE_ON_AXIS, _THETA5_DOUBLE)
 
 
-def _ik_result(values: dict) -> IKResult:
-    """An :class:`IKResult` of ``values`` (every field by name), without the frozen
+def _ik_result(theta, valid, residual, reach, solutions, solutions_valid, flags: int, rot_err: float,
+               limits, T, tool, constraint_tol, robot) -> IKResult:
+    """The single-pose :class:`IKResult` (both the C and the Python path's), without the frozen
     dataclass's ``__init__`` (one ``object.__setattr__`` a field: a third of a single pose's
     time). IKResult has no ``__post_init__`` and no slots, so the instance is the same."""
     res = object.__new__(IKResult)
-    res.__dict__.update(values)
+    res.__dict__.update({
+        "theta": theta,
+        "valid": _TRUE if valid else _FALSE,
+        "residual_m": _float64(residual),
+        "reachable": _TRUE if reach else _FALSE,
+        "solutions": solutions,
+        "solutions_valid": solutions_valid,
+        "states": _array(flags, dtype=_int64),
+        "limits": limits,
+        "pose": T,
+        "tool": tool,
+        "constraint_tol": constraint_tol,
+        "rotation_error": _float64(rot_err),
+        "robot": robot,
+    })
     return res
 
 
@@ -338,21 +352,10 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
         if state is not NotImplemented:
             yx = _frombuffer(state, _F8, 28)
             buf, valid, residual, reach, flags, rot_err = ik1.finish(_arctan2(yx[:14], yx[14:]), state)
-            return _ik_result({  # three views of one writable buffer: 45 floats, then 8 bools
-                "theta": _ndarray(_SHAPE5, _F8, buf, 320),
-                "valid": _TRUE if valid else _FALSE,
-                "residual_m": _float64(residual),
-                "reachable": _TRUE if reach else _FALSE,
-                "solutions": _ndarray(_SHAPE85, _F8, buf),
-                "solutions_valid": _ndarray(_SHAPE8, _B1, buf, 360),
-                "states": _array(flags, dtype=_int64),
-                "limits": limits,
-                "pose": T,
-                "tool": tool,
-                "constraint_tol": constraint_tol,
-                "rotation_error": _float64(rot_err),
-                "robot": robot,
-            })
+            # three views of one writable buffer: 45 floats, then 8 bools
+            return _ik_result(_ndarray(_SHAPE5, _F8, buf, 320), valid, residual, reach, _ndarray(_SHAPE85, _F8, buf),
+                              _ndarray(_SHAPE8, _B1, buf, 360), flags, rot_err, limits, T, tool, constraint_tol,
+                              robot)
     rows = T.tolist()
     (x0, y0, a0, o0), (x1, y1, a1, o1), (x2, y2, a2, o2), bottom = rows
     if not _isfinite(x0 + y0 + a0 + o0 + x1 + y1 + a1 + o1 + x2 + y2 + a2 + o2 + sum(bottom)):
@@ -461,21 +464,8 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
              | (_THETA5_DOUBLE if double else 0))
     # the solutions and Θ' as two views of one writable buffer (one copy of the floats)
     buf = _frombuffer(bytearray(_pack45(*sols, *theta)))
-    return _ik_result({
-        "theta": buf[40:],
-        "valid": _TRUE if any_ok and abs(residual) <= constraint_tol else _FALSE,
-        "residual_m": _float64(residual),
-        "reachable": _TRUE if reach else _FALSE,
-        "solutions": buf[:40].reshape(8, 5),
-        "solutions_valid": _array(ok, dtype=_bool),
-        "states": _array(flags, dtype=_int64),
-        "limits": limits,
-        "pose": T,
-        "tool": tool,
-        "constraint_tol": constraint_tol,
-        "rotation_error": _float64(rot_err),
-        "robot": robot,
-    })
+    return _ik_result(buf[40:], any_ok and abs(residual) <= constraint_tol, residual, reach, buf[:40].reshape(8, 5),
+                      _array(ok, dtype=_bool), flags, rot_err, limits, T, tool, constraint_tol, robot)
 
 
 def _columns(T: np.ndarray):
