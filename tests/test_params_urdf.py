@@ -42,6 +42,33 @@ def test_packaged_urdf_is_the_generated_one():
     assert urdf_path().read_text() == build_urdf()
 
 
+@pytest.mark.parametrize("robot", [params.IRB6, params.IRP6P], ids=lambda r: r.name)
+def test_no_last_bit_reaches_the_urdf_limits_text(robot):
+    """The <limit> numbers are written at 12 digits so that the committed file is the same on
+    every machine: no limit may lie within 64 ulps of a 12-digit rounding boundary (numpy's
+    SIMD transcendental functions are within 4 ulps of the correct result), or a last-bit
+    difference between CPUs could flip its last written digit."""
+    from decimal import Decimal
+
+    from irb6_plan.urdf import URDF_LIMIT_DIGITS, link_velocity_limits_rad_s, urdf_limit_number
+
+    assert URDF_LIMIT_DIGITS <= 15  # at 16 or 17 digits a double's last bit shows in the text
+    qlo, qhi = urdf_limits(robot=robot)
+    values = [*qlo, *qhi, *link_velocity_limits_rad_s(robot=robot)]
+    for x in map(float, values):
+        text = urdf_limit_number(x)
+        assert len(Decimal(text).as_tuple().digits) <= URDF_LIMIT_DIGITS
+        if float(text) == x:
+            continue  # exactly representable in 12 digits (1.5, 3): rounds the same anywhere
+        d = Decimal(abs(x))  # the double's exact value
+        exp = d.adjusted() - URDF_LIMIT_DIGITS + 1  # the last written digit's place
+        frac = (d / Decimal(10) ** exp) % 1  # where x lies between two 12-digit numbers
+        margin = min(abs(frac - Decimal("0.5")), frac, 1 - frac) * Decimal(10) ** exp
+        assert margin > 64 * Decimal(math.ulp(x)), (x, text, margin)
+        # and the text parses back to within half a unit of its last digit
+        assert abs(float(text) - x) <= 0.5 * 10.0 ** exp * (1 + 1e-9)
+
+
 def test_yourdfpy_loads_and_validates_and_matches_params():
     import yourdfpy  # the test extra installs it; a missing one fails here
     robot = yourdfpy.URDF.load(str(urdf_path()), load_meshes=False, build_scene_graph=True)
@@ -51,8 +78,9 @@ def test_yourdfpy_loads_and_validates_and_matches_params():
     qlo, qhi = urdf_limits()
     axes = [(0, 0, 1), (0, 1, 0), (0, 1, 0), (0, 1, 0), (1, 0, 0)]
     for j, lo, hi, ax in zip(revolute, qlo, qhi, axes, strict=True):
-        assert j.limit.lower == pytest.approx(lo, abs=1e-15)
-        assert j.limit.upper == pytest.approx(hi, abs=1e-15)
+        # written at 12 significant digits (urdf.URDF_LIMIT_DIGITS): |x| < 10 rad, so 5e-12
+        assert j.limit.lower == pytest.approx(lo, abs=5e-12)
+        assert j.limit.upper == pytest.approx(hi, abs=5e-12)
         assert tuple(j.axis) == ax
     offsets = {j.name: j.origin[:3, 3] for j in robot.robot.joints}
     assert offsets["joint2"] == pytest.approx([0, 0, params.L1])

@@ -12,6 +12,18 @@ roll axis, as R5 = Rz(Θ'1)·Ry(90° + Θ'4)·Rz(Θ'5) of docs/model.md requires
 
 URDF limits can only bound each relative angle; they are the bounding box of the model's
 absolute limits under the mapping (the model's limits stay the reference: see params.LIMITS).
+
+The numbers are written so that the generated text is the same on every machine:
+
+- the kinematic chain (joint origins, axes, the flange's rpy) exactly, as Python's shortest
+  round-trip repr: its numbers are the model's literals and π/2 combined by +, −, ×, ÷ only,
+  which IEEE 754 rounds the same way on every CPU, so Pinocchio on the URDF agrees with the
+  analytic model to the last bits;
+- the ``<limit>`` attributes through :func:`urdf_limit_number`, at :data:`URDF_LIMIT_DIGITS`
+  (12) significant digits. The IRp-6's limits come from the motor limits through arctan and
+  square roots, whose last bit numpy and libm do not promise across CPUs (seen: 1 ulp between
+  an AVX-512 and an AVX2 machine). Twelve digits round by at most 5e-13 relative (1.4e-12 rad
+  on ±2.9 rad), far above that bit and far below anything a limit means.
 """
 
 from __future__ import annotations
@@ -29,12 +41,14 @@ __all__ = [
     "build_urdf",
     "link_velocity_limits_rad_s",
     "link_to_urdf",
+    "urdf_limit_number",
     "urdf_limits",
     "urdf_path",
     "urdf_to_link",
 ]
 
 JOINT_NAMES = ("joint1", "joint2", "joint3", "joint4", "joint5")
+URDF_LIMIT_DIGITS = 12
 BASE_LINK = "base"
 FLANGE_FRAME = "flange"
 
@@ -67,6 +81,12 @@ def urdf_limits(limits: params.JointLimits | None = None, *, robot: params.Robot
     qlo[2], qhi[2] = lo[2] - hi[1], hi[2] - lo[1]
     qlo[3], qhi[3] = lo[3] - hi[2], hi[3] - lo[2]
     return qlo, qhi
+
+
+def urdf_limit_number(x: float) -> str:
+    """A ``<limit>`` attribute's text [rad or rad/s]: :data:`URDF_LIMIT_DIGITS` significant
+    digits in the shortest form (``1.5``, ``3``, ``2.82646567469``)."""
+    return f"{float(x):.{URDF_LIMIT_DIGITS}g}"
 
 
 _COLOURS = {"1.0 0.55 0.1 1": "orange", "0.35 0.35 0.38 1": "grey", "0.15 0.15 0.15 1": "dark"}
@@ -182,8 +202,8 @@ def build_urdf(robot: params.Robot = params.IRB6) -> str:
             f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
             f'    <origin xyz="{xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g}" rpy="0 0 0"/>\n'
             f'    <axis xyz="{axis[0]} {axis[1]} {axis[2]}"/>\n'
-            f'    <limit lower="{float(qlo[i])!r}" upper="{float(qhi[i])!r}" effort="0" '
-            f'velocity="{float(vel[i])!r}"/>\n'
+            f'    <limit lower="{urdf_limit_number(qlo[i])}" upper="{urdf_limit_number(qhi[i])}" effort="0" '
+            f'velocity="{urdf_limit_number(vel[i])}"/>\n'
             "  </joint>\n"
         )
     out.append(

@@ -104,35 +104,35 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.9670597283903604" upper="2.9670597283903604" effort="0" velocity="1.5"/>
+    <limit lower="-2.96705972839" upper="2.96705972839" effort="0" velocity="1.5"/>
   </joint>
   <joint name="joint2" type="revolute">
     <parent link="link1"/>
     <child link="link2"/>
     <origin xyz="0 0 0.7" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.2689280275926285" upper="-0.8726646259971648" effort="0" velocity="1.5"/>
+    <limit lower="-2.26892802759" upper="-0.872664625997" effort="0" velocity="1.5"/>
   </joint>
   <joint name="joint3" type="revolute">
     <parent link="link2"/>
     <child link="link3"/>
     <origin xyz="0.455 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0.4363323129985824" upper="2.9670597283903604" effort="0" velocity="3.0"/>
+    <limit lower="0.436332312999" upper="2.96705972839" effort="0" velocity="3"/>
   </joint>
   <joint name="joint4" type="revolute">
     <parent link="link3"/>
     <child link="link4"/>
     <origin xyz="0.67 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.303834612632515" upper="2.0420352248333655" effort="0" velocity="3.0"/>
+    <limit lower="-2.30383461263" upper="2.04203522483" effort="0" velocity="3"/>
   </joint>
   <joint name="joint5" type="revolute">
     <parent link="link4"/>
     <child link="link5"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-1.5707963267948966" upper="4.71238898038469" effort="0" velocity="1.5"/>
+    <limit lower="-1.57079632679" upper="4.71238898038" effort="0" velocity="1.5"/>
   </joint>
   <joint name="flange_fixed" type="fixed">
     <parent link="link5"/>

@@ -108,35 +108,35 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.948734170886076" upper="2.8740506265822785" effort="0" velocity="1.5"/>
+    <limit lower="-2.94873417089" upper="2.87405062658" effort="0" velocity="1.5"/>
   </joint>
   <joint name="joint2" type="revolute">
     <parent link="link1"/>
     <child link="link2"/>
     <origin xyz="0 0 0.7" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.188189612397162" upper="-0.9062645739688562" effort="0" velocity="1.5"/>
+    <limit lower="-2.1881896124" upper="-0.906264573969" effort="0" velocity="1.5"/>
   </joint>
   <joint name="joint3" type="revolute">
     <parent link="link2"/>
     <child link="link3"/>
     <origin xyz="0.455 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0.4699322609702738" upper="2.82646567468802" effort="0" velocity="3.0"/>
+    <limit lower="0.46993226097" upper="2.82646567469" effort="0" velocity="3"/>
   </joint>
   <joint name="joint4" type="revolute">
     <parent link="link3"/>
     <child link="link4"/>
     <origin xyz="0.67 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.2090723890857547" upper="2.0420352248333655" effort="0" velocity="3.0"/>
+    <limit lower="-2.20907238909" upper="2.04203522483" effort="0" velocity="3"/>
   </joint>
   <joint name="joint5" type="revolute">
     <parent link="link4"/>
     <child link="link5"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-4.959179319203805" upper="7.756861052470661" effort="0" velocity="1.5"/>
+    <limit lower="-4.9591793192" upper="7.75686105247" effort="0" velocity="1.5"/>
   </joint>
   <joint name="flange_fixed" type="fixed">
     <parent link="link5"/>
