@@ -12,6 +12,28 @@ settings.register_profile(
 settings.register_profile("dev", max_examples=60, deadline=None)
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
+# The numerical tests: the kinematics, the C speedups against the pure-Python path, formatting,
+# the URDF, the planner's and the servo stage's outputs. .ci/run runs them again with the C
+# speedups off and with numpy's SIMD dispatch narrowed (docs/performance.md, "What is exact and
+# what agrees"); `pytest -m numerics` selects them.
+NUMERIC_MODULES = frozenset({
+    "test_actuators", "test_fast", "test_formulas", "test_irp6p", "test_kinematics", "test_limits",
+    "test_native", "test_paper_numbers", "test_params_urdf", "test_phi_auto", "test_pinocchio",
+    "test_plan2", "test_rotation_angle", "test_rotations", "test_servo", "test_trajectory_io",
+    "test_old_files", "test_setpoints_io", "test_paths",
+})
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "numerics: a numerical test, run again with the C speedups off and "
+                            "with numpy's SIMD dispatch narrowed (.ci/run)")
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.stem in NUMERIC_MODULES:
+            item.add_marker(pytest.mark.numerics)
+
 
 @pytest.fixture
 def rng():

@@ -12,6 +12,56 @@ import numpy as np
 from irb6_plan import LIMITS
 from irb6_plan.rotations import euler_zyz_to_matrix
 
+# The agreement rule (docs/performance.md, "What is exact and what agrees"), declared here once for
+# the tests. Within one machine and build a run is identical to the byte from run to run; between
+# the C and the pure-Python paths, between code paths that are meant to give the same numbers
+# (one pose and a batch, chunked and whole) and between machines, every discrete outcome is the
+# same and floats agree within these bounds, NaN being NaN whatever its sign or payload.
+KERNEL_ATOL = 1e-12  # rad or m: the kinematics of one pose or a batch
+KERNEL_RTOL = 1e-12  # relative, for values far from 1 (reach, overflowing tools)
+FILE_ATOL = 1e-9  # in each column's or key's own unit (m, deg, s, rad): a plan's or servo run's outputs
+FILE_RTOL = 1e-9
+
+
+def agree(a, b, *, atol: float = KERNEL_ATOL, rtol: float = KERNEL_RTOL) -> bool:
+    """Whether a and b agree by the rule: the same type, dtype and shape; bools, ints and
+    strings exactly; floats within atol + rtol·|b| where finite, equal infinities, and NaN where
+    the other is NaN (any sign, any payload); ±0 are equal."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, (np.ndarray, np.generic)):
+        if a.dtype != b.dtype or np.shape(a) != np.shape(b):
+            return False
+        if a.dtype.kind not in "fc":
+            return bool(np.array_equal(a, b))
+        x, y = np.asarray(a), np.asarray(b)
+        nan = np.isnan(x)
+        if not np.array_equal(nan, np.isnan(y)):
+            return False
+        fin = np.isfinite(x) & np.isfinite(y)
+        if not np.array_equal(x[~fin & ~nan], y[~fin & ~nan]):  # infinities, where either is
+            return False
+        with np.errstate(over="ignore", invalid="ignore"):
+            return bool(np.all(np.abs(x[fin] - y[fin]) <= atol + rtol * np.abs(y[fin])))
+    if isinstance(a, float):
+        return agree(np.float64(a), np.float64(b), atol=atol, rtol=rtol)
+    return a is b or a == b
+
+
+def assert_agree(a, b, what: str = "", *, atol: float = KERNEL_ATOL, rtol: float = KERNEL_RTOL) -> None:
+    """Assert :func:`agree`, saying where and by how much they differ."""
+    if agree(a, b, atol=atol, rtol=rtol):
+        return
+    detail = f"{type(a).__name__} vs {type(b).__name__}"
+    if isinstance(a, (np.ndarray, np.generic)) and isinstance(b, (np.ndarray, np.generic)):
+        detail += f", {a.dtype}{np.shape(a)} vs {b.dtype}{np.shape(b)}"
+        if np.shape(a) == np.shape(b) and a.dtype.kind in "fc" and b.dtype.kind in "fc":
+            with np.errstate(invalid="ignore", over="ignore"):
+                d = np.abs(np.asarray(a, float) - np.asarray(b, float))
+            detail += f", largest difference {np.nanmax(d) if np.isfinite(d).any() else 'nan/inf'}"
+            detail += f", NaN masks equal: {np.array_equal(np.isnan(a), np.isnan(b))}"
+    raise AssertionError(f"{what}: do not agree by the rule ({detail})")
+
 
 def shape_coords(p: np.ndarray, shape: str) -> np.ndarray:
     """(r, φ, z) or (ρ, φ, ϑ) of points (n, 3), φ unwrapped."""

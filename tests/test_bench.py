@@ -17,7 +17,7 @@ def test_bench_quick_runs_and_writes_json(tmp_path, capsys):
     assert res["paper_example"]["fulcrums"] == 898
     assert len(res["scale"]["rows"]) == 2
     # issue 13's figures: each present, the optional peers measured or skipped with a reason
-    assert res["verification"]["errors_bit_identical"] is True
+    assert res["verification"]["errors_max_difference"] <= 1e-12  # the agreement rule's kinematics bound
     assert res["verification"]["sigma_max_difference"] <= 1e-14
     assert res["planner"]["fulcrums"] == 898 and res["planner"]["peak_bytes_per_fulcrum"] > 0
     assert res["single_pose"]["ik_all_branches_single_s"] > 0
@@ -29,8 +29,8 @@ def test_bench_quick_runs_and_writes_json(tmp_path, capsys):
 
     if _native.PURE_PYTHON:
         assert "skipped" in res["batch_ik_paths"]
-    else:  # the C modules are in use: both paths measured, the same bytes, and said so
-        assert res["batch_ik_paths"]["bit_identical"] is True
+    else:  # the C modules are in use: both paths measured, agreeing by the rule, and said so
+        assert res["batch_ik_paths"]["valid_same"] is True and res["batch_ik_paths"]["max_difference_rad"] <= 1e-12
         assert res["single_pose"]["path"] == "C (_ik1)" and res["planner"]["csv_compiled_byte_identical"] is True
         assert "C passes (`_ik1`) vs the numpy path" in table
     assert res["paper_example"]["help_s"] > 0 and "--help" in table

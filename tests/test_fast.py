@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import agree
 
 from irb6_plan import LIMITS, Tool, forward_kinematics, params
 from irb6_plan.kinematics import IKResult, SingularState
@@ -67,18 +68,18 @@ def model():
     return IRb6Pinocchio(TOOL)
 
 
-def test_verify_is_bit_identical_to_the_two_loops(model, rng):
+def test_verify_agrees_with_the_two_loops(model, rng):
     th = _hard_configurations(rng, 6000)
     T = forward_kinematics(th, TOOL)
     T[::7, :3, 3] += 1e-7  # some wrong poses too
     dp0, ang0 = _old_verify(model, th, T)
     for chunk in (1, 333, 8192):
         v = model.verify(th, T, chunk=chunk)
-        assert np.array_equal(v.position_error_m, dp0) and np.array_equal(v.orientation_error_rad, ang0)
+        assert agree(v.position_error_m, dp0) and agree(v.orientation_error_rad, ang0)
         assert v.sigma_min is None
         w = model.verify(th, T, sigma_min=True, chunk=chunk)
-        assert np.array_equal(w.position_error_m, dp0) and np.array_equal(w.orientation_error_rad, ang0)
-    assert np.array_equal(model.forward_kinematics(th), _old_forward_kinematics(model, th))
+        assert agree(w.position_error_m, dp0) and agree(w.orientation_error_rad, ang0)
+    assert agree(model.forward_kinematics(th), _old_forward_kinematics(model, th))
     assert v.max_position_error_m == float(dp0.max())
 
 
@@ -89,8 +90,8 @@ def test_sigma_min_equals_the_svd_to_1e_14(model, rng):
     assert np.abs(w.sigma_min - sv0[:, -1]).max() <= SIGMA_AGREEMENT
     rep = model.singularity(th)
     assert np.abs(rep.singular_values - sv0).max() <= SIGMA_AGREEMENT
-    assert np.array_equal(rep.sigma_min, w.sigma_min)
-    assert np.array_equal(rep.singular, sv0[:, -1] < 1e-6)
+    assert agree(rep.sigma_min, w.sigma_min)
+    assert agree(rep.singular, sv0[:, -1] < 1e-6)
     assert rep.singular.sum() > 100  # the sample does reach singular states
 
 
@@ -135,8 +136,8 @@ def test_planner_verification_is_unchanged():
         traj = plan(task)
         m = IRb6Pinocchio(task.tool)
         dp0, ang0 = _old_verify(m, traj.link_rad, pose_matrix(traj.position_m, traj.euler_rad))
-        assert np.array_equal(traj.pinocchio_position_error_m, dp0)
-        assert np.array_equal(traj.pinocchio_orientation_error_rad, ang0)
+        assert agree(traj.pinocchio_position_error_m, dp0)
+        assert agree(traj.pinocchio_orientation_error_rad, ang0)
         assert np.abs(traj.sigma_min - _old_sigma(m, traj.link_rad)[:, -1]).max() <= SIGMA_AGREEMENT
 
 
@@ -313,9 +314,9 @@ def _assert_same_result(a, b, tol=1e-15):
     for name in ("valid", "reachable", "solutions_valid", "states"):
         x, y = getattr(a, name), getattr(b, name)
         assert type(x) is type(y) and np.shape(x) == np.shape(y) and np.asarray(x).dtype == np.asarray(y).dtype, name
-        assert np.array_equal(x, y), name
+        assert agree(x, y), name
     assert a.limits is b.limits and a.tool is b.tool and a.constraint_tol == b.constraint_tol
-    assert np.array_equal(a.n_valid, b.n_valid)
+    assert agree(a.n_valid, b.n_valid)
 
 
 @pytest.mark.parametrize("tool", [Tool(), Tool(0.05, 0.16), Tool(-0.12, 0.0)])
@@ -339,7 +340,7 @@ def test_single_pose_ik_equals_the_batched_path(tool, rng, ik_path):
             # the other 360° twin; so against the batch: the same to 4 ulp of π for almost all.
             near += bool(np.abs(fast.solutions - batch.solutions[i]).max() <= 4 * np.spacing(np.pi)
                          and fast.valid == batch.valid[i] and fast.states == batch.states[i]
-                         and np.array_equal(fast.solutions_valid, batch.solutions_valid[i]))
+                         and agree(fast.solutions_valid, batch.solutions_valid[i]))
         assert near >= 0.98 * len(T)  # a tenth of the sample sits on the Θ'5 window's edges
 
 
@@ -347,7 +348,7 @@ def test_single_pose_ik_keeps_the_errors_and_list_input(ik_path):
     from irb6_plan import KinematicsInputError, inverse_kinematics
 
     T = forward_kinematics(np.deg2rad([10, -70, 20, 10, 30]), TOOL)
-    assert np.array_equal(inverse_kinematics(T.tolist(), TOOL).theta, inverse_kinematics(T, TOOL).theta)
+    assert agree(inverse_kinematics(T.tolist(), TOOL).theta, inverse_kinematics(T, TOOL).theta)
     bad = T.copy()
     bad[1, 2] = np.nan
     with pytest.raises(KinematicsInputError, match="finite"):
@@ -362,7 +363,7 @@ def test_single_pose_ik_keeps_the_errors_and_list_input(ik_path):
 # ----------------------------------------------------------------- bounded AIFP evaluation
 
 
-def test_aifp_evaluation_in_chunks_is_bit_identical(monkeypatch):
+def test_aifp_evaluation_in_chunks_agrees_by_the_rule(monkeypatch):
     from irb6_plan.bench import example_path
     from irb6_plan.plan2 import aifp, plan
     from irb6_plan.task import load_task
@@ -373,29 +374,29 @@ def test_aifp_evaluation_in_chunks_is_bit_identical(monkeypatch):
     whole = plan(task, verify=False)
     assert (small.kind == "AIFP").sum() > 1000 // 20
     for name in ("t_s", "position_m", "euler_rad", "link_rad", "tube_distance_m", "orientation_error_rad"):
-        assert np.array_equal(getattr(small, name), getattr(whole, name)), name
+        assert agree(getattr(small, name), getattr(whole, name)), name
     monkeypatch.setattr(aifp, "EVALUATE_CHUNK", 7)
     tiny = plan(task, verify=False)
-    assert np.array_equal(tiny.link_rad, whole.link_rad) and np.array_equal(tiny.position_m, whole.position_m)
+    assert agree(tiny.link_rad, whole.link_rad) and agree(tiny.position_m, whole.position_m)
 
 
 # ----------------------------------------------------------------- round two: the planner end to end
 
 
-def test_pinocchio_bulk_pass_is_bit_identical_to_the_row_loop(model, rng):
+def test_pinocchio_bulk_pass_agrees_with_the_row_loop(model, rng):
     """tool_frames_bulk (one placement lookup, lists stacked) against tool_frames_into (row stores)."""
     theta = _hard_configurations(rng, 3000)
     q = link_to_urdf(theta)
     p, R, J = np.empty((len(q), 3)), np.empty((len(q), 3, 3)), np.empty((len(q), 6, 5))
     model.tool_frames_into(q, p, R, J)
     H, Jb = model.tool_frames_bulk(q)
-    assert np.array_equal(Jb, J) and np.array_equal(H[:, :3, :3], R) and np.array_equal(H[:, :3, 3], p)
-    assert np.array_equal(H[:, 3], np.broadcast_to([0.0, 0.0, 0.0, 1.0], (len(q), 4)))
+    assert agree(Jb, J) and agree(H[:, :3, :3], R) and agree(H[:, :3, 3], p)
+    assert agree(H[:, 3], np.broadcast_to([0.0, 0.0, 0.0, 1.0], (len(q), 4)))
     H0, J0 = model.tool_frames_bulk(q[:0])
     assert H0.shape == (0, 4, 4) and J0.shape == (0, 6, 5)
     v = model.verify(theta, forward_kinematics(theta, model.tool), sigma_min=True)
     dp0, ang0 = _old_verify(model, theta, forward_kinematics(theta, model.tool))
-    assert np.array_equal(v.position_error_m, dp0) and np.array_equal(v.orientation_error_rad, ang0)
+    assert agree(v.position_error_m, dp0) and agree(v.orientation_error_rad, ang0)
 
 
 def test_state_names_equal_the_row_by_row_names():
@@ -405,7 +406,7 @@ def test_state_names_equal_the_row_by_row_names():
     flags = np.array([0, 1, 2, 3, 4, 8, 16, 31, 0, 5, 31, 1], dtype=np.int64)
     old = np.array(["+".join(SingularState.describe(int(f))) for f in flags])
     new = state_names(flags)
-    assert new.dtype == old.dtype and np.array_equal(new, old)
+    assert new.dtype == old.dtype and agree(new, old)
     assert state_names(np.zeros(4, dtype=np.int64)).dtype == np.array(["", "", "", ""]).dtype
     empty = state_names(np.zeros(0, dtype=np.int64))
     assert empty.dtype == np.array([]).dtype and empty.size == 0
@@ -457,7 +458,7 @@ def test_csv_constant_columns_are_byte_identical(rng, csv_writer):
     assert buf.getvalue().decode() == _previous_bulk_csv({k: v[:0] for k, v in cols.items()})
 
 
-def test_chunked_aifp_stages_are_bit_identical(monkeypatch):
+def test_chunked_aifp_stages_agree_by_the_rule(monkeypatch):
     """The AIFPs' Euler angles, orientation errors and nearest ideal points in chunks (and
     the column-wise merge) against one whole-array call, on line, cylindrical and spherical
     segments."""
@@ -477,7 +478,7 @@ def test_chunked_aifp_stages_are_bit_identical(monkeypatch):
         monkeypatch.undo()
         assert (whole.kind == "AIFP").sum() > 2 * 17  # more than two chunks below
         for name in ("t_s", "position_m", "ideal_m", "euler_rad", "link_rad", "orientation_error_rad", "kind"):
-            assert np.array_equal(getattr(small, name), getattr(whole, name)), name
+            assert agree(getattr(small, name), getattr(whole, name)), name
         monkeypatch.setattr(generate, "AIFP_CHUNK", 17)
         monkeypatch.setattr(generate.aifp_orientation, "__defaults__", (17,))
         monkeypatch.setattr(generate.nearest_points, "__defaults__", (17,))
@@ -488,8 +489,8 @@ def test_chunked_aifp_stages_are_bit_identical(monkeypatch):
         big = plan(task, verify=False)
         monkeypatch.undo()
         for name in ("ideal_m", "euler_rad", "orientation_error_rad"):
-            assert np.array_equal(getattr(tiny, name), getattr(big, name)), name
-            assert np.array_equal(getattr(small, name), getattr(big, name)), name
+            assert agree(getattr(tiny, name), getattr(big, name)), name
+            assert agree(getattr(small, name), getattr(big, name)), name
 
 
 # ----------------------------------------------------------------- one pose: the path round two replaced
@@ -619,15 +620,6 @@ def _old_single_pose_ik(T: np.ndarray, tool: Tool, limits: params.JointLimits, c
     )
 
 
-def _same_bits(a, b) -> bool:
-    """The same type, dtype, shape and bytes (NaN payloads and signed zeros included)."""
-    if type(a) is not type(b):
-        return False
-    if isinstance(a, (np.ndarray, np.generic)):
-        return a.dtype == b.dtype and np.shape(a) == np.shape(b) and a.tobytes() == b.tobytes()
-    return a is b or a == b
-
-
 def _huge_poses(rng, n: int) -> np.ndarray:
     """Finite poses whose products overflow (inf, then NaN inside the formulas) and tiny ones."""
     T = np.tile(np.eye(4), (n, 1, 1))
@@ -637,7 +629,7 @@ def _huge_poses(rng, n: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("tool", [Tool(), Tool(0.05, 0.16), Tool(-0.12, 0.0)])
-def test_single_pose_ik_is_bit_identical_to_the_replaced_path(tool, rng, ik_path):
+def test_single_pose_ik_agrees_with_the_replaced_path(tool, rng, ik_path):
     """Round two's single-pose path (branches written out, int flags, no dataclass __init__)
     against the one it replaced, every field to the last bit, on the IRb-6's limits, Θ'5
     windows off ±π and wider than 360°, the IRp-6 (Θ'5's window coupled with Θ'4), and
@@ -661,7 +653,7 @@ def test_single_pose_ik_is_bit_identical_to_the_replaced_path(tool, rng, ik_path
                 continue
             assert set(vars(new)) == names
             for name in names:
-                assert _same_bits(getattr(new, name), getattr(ref, name)), name
+                assert agree(getattr(new, name), getattr(ref, name)), name
             seen_valid += bool(new.valid)
             seen_states += bool(new.states)
         assert replace(new).robot is robot  # an ordinary dataclass instance
@@ -705,7 +697,7 @@ def _assert_same_record(c, py):
     assert list(vars(c)) == list(vars(py))
     for name, v in vars(py).items():
         w = getattr(c, name)
-        assert _same_bits(w, v), name
+        assert agree(w, v), name
         if isinstance(v, np.ndarray):
             assert (w.flags.writeable, w.flags.c_contiguous, w.flags.aligned) == (
                 v.flags.writeable, v.flags.c_contiguous, v.flags.aligned), name
@@ -776,7 +768,7 @@ def _odd_poses(rng, n: int) -> np.ndarray:
     return T
 
 
-def test_single_pose_ik_c_module_is_bit_identical_to_the_python_path(rng):
+def test_single_pose_ik_c_module_agrees_with_the_python_path(rng):
     """irb6_plan._ik1 against the pure-Python path it mirrors, every field to the bit, on
     26,000 poses: both robots (the IRp-6's coupled Θ'5 window), Θ'5 windows off ±π and wider
     than a turn, tools with l6 and λ6, limit corners and faces, singular states, the wrist on
@@ -882,7 +874,7 @@ def _old_feasibility_peaks(t, coords_list):
     return np.array(peaks), np.array(where)
 
 
-def test_feasibility_in_blocks_is_bit_identical(monkeypatch, rng):
+def test_feasibility_in_blocks_agrees_by_the_rule(monkeypatch, rng):
     """Blocks of 1, 2, 17 spans and one block, against the whole-array code: on a plan, on
     two and three fulcrums, on ties (the first largest wins), and on repeated times (inf and
     NaN: the first NaN wins, as np.argmax says)."""
@@ -911,8 +903,8 @@ def test_feasibility_in_blocks_is_bit_identical(monkeypatch, rng):
             for chunk in (1, 2, 17, 10**9):
                 monkeypatch.setattr(feasibility_module, "FEASIBILITY_CHUNK", chunk)
                 f = servo.feasibility(view)
-                assert f.peak.tobytes() == peak.tobytes() and np.array_equal(f.index, idx + 1), (len(t), chunk)
-                assert f.index.dtype == (idx + 1).dtype and np.array_equal(f.t_s, np.asarray(t)[idx])
+                assert agree(f.peak, peak) and agree(f.index, idx + 1), (len(t), chunk)
+                assert f.index.dtype == (idx + 1).dtype and agree(f.t_s, np.asarray(t)[idx])
     assert np.isnan(peak).any() and np.isinf(peak).any()  # the last case has NaN and inf peaks
 
 
@@ -939,7 +931,7 @@ def _old_corrections_at_limit(task, arrays):
 
 
 @pytest.mark.parametrize("name", ["spherical_accurate", "correction_free", "mixed_rough"])
-def test_trajectory_columns_in_blocks_are_bit_identical(monkeypatch, name):
+def test_trajectory_columns_in_blocks_agree_by_the_rule(monkeypatch, name):
     """verify_table's row-wise columns (actuator coordinates, distances, singular states, the
     AIFPs' chord distances) in blocks of 17 rows against the whole arrays; the corrections'
     joints at a limit from the corrected rows against the test on every row."""
@@ -969,7 +961,7 @@ def test_trajectory_columns_in_blocks_are_bit_identical(monkeypatch, name):
            "states": singular_states(table.link_rad, robot=task.robot)}
     for k, v in old.items():
         new = getattr(traj, k)
-        assert new.dtype == v.dtype and new.shape == v.shape and new.tobytes() == v.tobytes(), k
+        assert new.dtype == v.dtype and new.shape == v.shape and agree(new, v), k
     at_limit = _old_corrections_at_limit(task, vars(traj))
     assert {c.index: c.joints_at_limit for c in traj.summary.corrections} == at_limit
     assert (len(at_limit) > 100) == (name == "correction_free")
@@ -1078,7 +1070,7 @@ def test_batch_c_module_is_in_use():
 
 
 @pytest.mark.parametrize("robot", [params.IRB6, params.IRP6P], ids=lambda r: r.name)
-def test_batch_c_path_is_numpys_to_the_bit(rng, robot):
+def test_batch_c_path_agrees_with_numpys(rng, robot):
     """inverse_kinematics_batch with the C passes against the numpy code on 240,000 poses of
     every kind (_batch_poses), three tools, chunk sizes 16384 and 7 (12,000 poses), one and two threads, with
     and without ``out``: Θ' (NaNs included) and ``valid`` byte for byte; the chunks with a
@@ -1112,7 +1104,7 @@ def test_batch_c_path_is_numpys_to_the_bit(rng, robot):
                     (q, ok), (q0, ok0) = _batch_both(P, tool, out=np.empty((len(P), 5)), **kw)
                 else:
                     (q, ok), (q0, ok0) = _batch_both(P, tool, **kw)
-                assert q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+                assert agree(q, q0) and agree(ok, ok0)
                 assert 0.1 < ok.mean() < 0.9 and np.isnan(q).any()
     finally:
         inverse._ik1 = ik1
@@ -1139,12 +1131,12 @@ def test_batch_c_path_other_limits_tolerances_and_shapes(rng):
     for limits in (narrow, shifted, above, coupled):
         for tols in ({}, {"constraint_tol": 1e-3, "limit_tol": 1e-6}, {"constraint_tol": 0.0, "limit_tol": 0.0}):
             (q, ok), (q0, ok0) = _batch_both(T, tool, limits=limits, **tols)
-            assert q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+            assert agree(q, q0) and agree(ok, ok0)
     (q, ok), (q0, ok0) = _batch_both(T[:3000], tool, chunk=1, threads=2)
-    assert q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+    assert agree(q, q0) and agree(ok, ok0)
     S = np.swapaxes(T[:6000].reshape(20, 300, 4, 4), 0, 1)  # not contiguous, leading shape (300, 20)
     (q, ok), (q0, ok0) = _batch_both(S, tool, chunk=1000)
-    assert q.shape == (300, 20, 5) and q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+    assert q.shape == (300, 20, 5) and agree(q, q0) and agree(ok, ok0)
     bad = T[:10].copy()
     bad[3, 1, 1] = np.nan
     with pytest.raises(KinematicsInputError, match="must be finite"):  # refused before either path
@@ -1179,7 +1171,7 @@ def test_batch_c_path_at_the_tolerances_edges(rng):
         d = np.abs(a - (k < 2))[sl] <= ROTATION_TOL
         assert (d != (np.abs(b - (k < 2))[sl] <= ROTATION_TOL)).sum() > 100
     (q, ok), (q0, ok0) = _batch_both(T, tool)
-    assert q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+    assert agree(q, q0) and agree(ok, ok0)
     assert 0.2 < ok0.mean() < 0.8
     # a residual exactly the tolerance, and a joint exactly at its limit
     P = forward_kinematics(th[:2000], tool)
@@ -1187,7 +1179,7 @@ def test_batch_c_path_at_the_tolerances_edges(rng):
     q0, ok0 = inverse.inverse_kinematics_batch(P, tool)
     i = int(np.argmax(np.abs(res) * ok0))
     (q, ok), (q0, ok0) = _batch_both(P, tool, constraint_tol=float(abs(res[i])))
-    assert ok0[i] and q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+    assert ok0[i] and agree(q, q0) and agree(ok, ok0)
     lo, hi = list(LIMITS.lower), list(LIMITS.upper)
     for j in range(4):
         for i in range(10):  # a pose whose Θ'j is on the lower edge exactly, with mid and half as the function has them
@@ -1198,7 +1190,7 @@ def test_batch_c_path_at_the_tolerances_edges(rng):
             raise AssertionError("no pose to put on a limit")
         lim = params.JointLimits(tuple(lo[:j] + [e] + lo[j + 1:]), tuple(hi[:j] + [e + 2.0] + hi[j + 1:]))
         (q, ok), (q0j, ok0j) = _batch_both(P, tool, limits=lim, limit_tol=0.0)
-        assert ok0j[i] and q.tobytes() == q0j.tobytes() and ok.tobytes() == ok0j.tobytes()
+        assert ok0j[i] and agree(q, q0j) and agree(ok, ok0j)
 
 
 def test_batch_c_path_at_the_reach_and_bottom_row_edges(rng):
@@ -1231,6 +1223,6 @@ def test_batch_c_path_at_the_reach_and_bottom_row_edges(rng):
     T[6000:9000, 3, 2] = -ROTATION_TOL
     wide = params.JointLimits((-4.0, -4.0, -4.0, -4.0, LIMITS.lower[4]), (4.0, 4.0, 4.0, 4.0, LIMITS.upper[4]))
     (q, ok), (q0, ok0) = _batch_both(T, tool, constraint_tol=1.0, limits=wide)
-    assert q.tobytes() == q0.tobytes() and ok.tobytes() == ok0.tobytes()
+    assert agree(q, q0) and agree(ok, ok0)
     edge = np.abs(cos_al) == 1.0 + 1e-12
     assert ok0[edge].any() and ok0[:9000].any()

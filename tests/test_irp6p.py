@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import IRP6P_LINE_BODY
+from helpers import IRP6P_LINE_BODY, assert_agree
 
 import irb6_plan
 from irb6_plan import IRB6, IRP6P, TaskError, Tool, forward_kinematics, inverse_kinematics, to_actuators
@@ -120,10 +120,11 @@ def test_inverse_lists_both_roll_twins_and_refuses_what_the_controller_refuses()
     T = forward_kinematics(poses, robot=IRP6P)
     full = inverse_kinematics(T, robot=IRP6P)
     b, ok = irb6_plan.inverse_kinematics_batch(T, robot=IRP6P)
-    assert full.valid.all() and ok.all() and np.array_equal(b, full.theta)
+    assert full.valid.all() and ok.all()
+    assert_agree(b, full.theta, "the batch against all branches")  # other code paths: the agreement rule
     for i in range(0, len(T), 23):
         one = inverse_kinematics(T[i], robot=IRP6P)
-        assert np.array_equal(one.solutions, full.solutions[i])
+        assert_agree(one.solutions, full.solutions[i], f"pose {i} alone against the batch")
         assert np.array_equal(one.solutions_valid, full.solutions_valid[i])
 
 

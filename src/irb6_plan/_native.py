@@ -1,7 +1,9 @@
 """The optional C speedups: which are built, and the switch that turns them off.
 
-Each compiled module (``irb6_plan._csv17``, ...) mirrors a pure-Python function bit for bit
-and is used where it imports. Set the environment variable ``IRB6_PLAN_PURE_PYTHON=1`` (read
+Each compiled module (``irb6_plan._csv17``, ...) mirrors a pure-Python function and is used
+where it imports: the CSV writer gives the same text (formatting a given float is exact), the
+kinematics the same discrete outcomes and floats within the bounds of docs/performance.md
+("What is exact and what agrees"). Set the environment variable ``IRB6_PLAN_PURE_PYTHON=1`` (read
 at import) to run the pure-Python code only, e.g. to compare the two.
 """
 

@@ -373,8 +373,8 @@ def bench_verification(quick: bool, repeat: int) -> dict:
         "sigma_max_difference": float(np.abs(new.sigma_min - ref[2]).max()),
         "random_poses": m, "random_svd_s_per_pose": t_svd_r, "random_singular_values_s_per_pose": t_eig_r,
         "random_sigma_max_difference": float(np.abs(singular_values(Jr) - np.linalg.svd(Jr, compute_uv=False)).max()),
-        "errors_bit_identical": bool(np.array_equal(new.position_error_m, ref[0])
-                                     and np.array_equal(new.orientation_error_rad, ref[1])),
+        "errors_max_difference": float(max(np.abs(new.position_error_m - ref[0]).max(),
+                                           np.abs(new.orientation_error_rad - ref[1]).max())),
     }
 
 
@@ -668,7 +668,7 @@ def bench_batch_ik_compiled(n: int, repeat: int, ours_poses_per_s: float) -> dic
 def bench_batch_ik_paths(n: int, repeat: int) -> dict:
     """inverse_kinematics_batch of n poses with the C passes (``_ik1``) and with the numpy path
     (the module set aside), alternated ``repeat`` times in this run; whether Θ' and ``valid``
-    are the same bytes."""
+    agree (the same ``valid``; the largest difference of Θ' [rad])."""
     from .kinematics import inverse, inverse_kinematics_batch
 
     _, T, tool = _poses(n)
@@ -682,9 +682,9 @@ def bench_batch_ik_paths(n: int, repeat: int) -> dict:
     a = inverse_kinematics_batch(T, tool)
     with _set(inverse, "_ik1", None):
         b = inverse_kinematics_batch(T, tool)
-    same = a[0].tobytes() == b[0].tobytes() and a[1].tobytes() == b[1].tobytes()
     return {"path": "C (_ik1)", "c_poses_per_s": n / float(np.median(c_t)),
-            "numpy_path_poses_per_s": n / float(np.median(np_t)), "bit_identical": bool(same)}
+            "numpy_path_poses_per_s": n / float(np.median(np_t)), "valid_same": bool(np.array_equal(a[1], b[1])),
+            "max_difference_rad": float(np.abs(a[0] - b[0]).max())}
 
 
 def bench_servo(repeat: int) -> dict:
@@ -746,7 +746,7 @@ def format_issue13(res: dict) -> list[str]:
         "| --- | --- | --- | --- | --- |",
         f"| verification, the planner's {v['fulcrums']:,} fulcrums (pose, errors, σ_min) | "
         f"{v['verify_s_per_fulcrum'] * us:.2f} us/fulcrum | two loops + SVD: {v['replaced_s_per_fulcrum'] * us:.2f} | "
-        f"x{v['speedup']:.2f} | errors bit-identical: {v['errors_bit_identical']} |",
+        f"x{v['speedup']:.2f} | errors within {v['errors_max_difference']:.1e} |",
         f"| of which one Pinocchio pass (pose + Jacobian) | {v['pinocchio_pass_s_per_fulcrum'] * us:.2f} us | | | |",
         f"| σ_min: Gram eigenvalues (tiered) vs 6x5 SVD | {v['singular_values_s_per_fulcrum'] * us:.2f} us | "
         f"{v['svd_s_per_fulcrum'] * us:.2f} us | x{v['sigma_speedup']:.2f} | "
@@ -768,7 +768,7 @@ def format_issue13(res: dict) -> list[str]:
         f"| Pinocchio pass (pose + Jacobian) | {pl['pinocchio_pass_s_per_fulcrum'] * us:.2f} us/fulcrum | row "
         f"stores: {pl['replaced_pinocchio_pass_s_per_fulcrum'] * us:.2f} us | "
         f"x{pl['replaced_pinocchio_pass_s_per_fulcrum'] / pl['pinocchio_pass_s_per_fulcrum']:.2f} | "
-        "bit-identical (tested) |",
+        "agree to 1e-12 (tested) |",
         (f"| CSV text, C rows (`_csv17`) vs the pure-Python writer | {pl['csv_text_s']:.3f} s | "
          f"{pl['csv_text_pure_python_s']:.3f} s | x{pl['csv_text_pure_python_s'] / pl['csv_text_s']:.2f} | "
          f"byte-identical: {pl['csv_compiled_byte_identical']} |" if pl["csv_compiled"] else
@@ -811,7 +811,7 @@ def format_issue13(res: dict) -> list[str]:
         rows.append(f"| batched IK, C passes (`_ik1`) vs the numpy path (alternated) | {bp['c_poses_per_s']:.3g} "
                     f"poses/s | {bp['numpy_path_poses_per_s']:.3g} poses/s | "
                     f"x{bp['c_poses_per_s'] / bp['numpy_path_poses_per_s']:.2f} | "
-                    f"bit-identical: {bp['bit_identical']} |")
+                    f"valid the same: {bp['valid_same']}, Θ' within {bp['max_difference_rad']:.1e} rad |")
     rows += [
         f"| irb6-plan --help | {p['help_s_compiled'] * 1e3:.0f} ms (no bytecode cache: {p['help_s'] * 1e3:.0f}) | "
         f"python alone: {p['python_startup_s_compiled'] * 1e3:.0f} ms | | <= 60 ms |",

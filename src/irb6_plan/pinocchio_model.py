@@ -178,7 +178,7 @@ class IRb6Pinocchio:
     def tool_frames_bulk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`tool_frames_into` with the Jacobian, the per-call costs cut: Pinocchio's tool poses
         (n, 4, 4) and frame Jacobians (n, 6, 5) at URDF angles q (n, 5), the same calls and
-        the same values (tested bit for bit against :meth:`tool_frames_into`).
+        the same values (tested against :meth:`tool_frames_into` to 1e-12).
 
         Still one ``computeFrameJacobian`` call a configuration (it runs the chain's forward
         kinematics and places the frame in ``data.oMf``); what is cut is Python around it: the

@@ -341,9 +341,10 @@ def _inverse_kinematics_scalar(T: np.ndarray, tool: Tool, limits: params.JointLi
     values (tests compare the two on many poses). None if an entry is not finite (the batched
     path then raises its error). The eight branches are written out, the flags are plain
     ints and the result is filled without the dataclass's ``__init__`` (tests compare this
-    with the loop it replaced, to the last bit). Where the C module ``_ik1`` is built it
-    does this function's arithmetic (everything but numpy's arctan2 and the record), with the
-    same results to the last bit; inputs it does not mirror exactly run the code below."""
+    with the loop it replaced). Where the C module ``_ik1`` is built it does this function's
+    arithmetic (everything but numpy's arctan2 and the record), with the same discrete
+    outcomes and floats within 1e-12 (docs/performance.md, "What is exact and what agrees");
+    inputs it does not mirror exactly run the code below."""
     ik1 = _ik1
     if ik1 is not None:
         state = ik1.prepare(T, tool, limits, robot, constraint_tol, limit_tol)
@@ -589,7 +590,7 @@ def inverse_kinematics_batch(
     ``threads`` (>= 1, or None) are checked (KinematicsInputError). A pose that is not a
     rigid transform (:data:`ROTATION_TOL`) is not valid. ``robot`` as in :func:`inverse_kinematics`.
     Where the optional C module ``_ik1`` is built, a chunk's arithmetic runs in it (two passes
-    around numpy's arctan2, the GIL released): the same Θ' and ``valid`` to the bit, about three
+    around numpy's arctan2, the GIL released): the same ``valid``, Θ' within 1e-12 rad, about three
     to four times as fast on large batches; chunks with a wrist centre on the column axis and
     numbers that are not plain floats run the numpy code. Numpy warns where a pose's arithmetic
     overflows (RuntimeWarning); the C passes do not.

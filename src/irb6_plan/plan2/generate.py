@@ -356,7 +356,7 @@ def aifp_orientation(pose: np.ndarray, ref: np.ndarray, chunk: int = AIFP_CHUNK)
     ``ref`` (K, 3) [rad]) and their angle [rad] from the interpolated orientation, from the
     tool poses (K, 4, 4): ``matrix_to_euler_zyz(R, reference=ref)`` and ``rotation_angle(R,
     euler_zyz_to_matrix(ref))``, row by row the same arithmetic, ``chunk`` rows at a time so
-    that their (K, 3, 3) temporaries stay a few MB (tested bit for bit against the whole)."""
+    that their (K, 3, 3) temporaries stay a few MB (tested against the whole to 1e-12)."""
     k = len(pose)
     euler, err = np.empty((k, 3)), np.empty(k)
     for a in range(0, k, max(1, int(chunk))):
