@@ -3,13 +3,14 @@
 
 import tomllib
 from dataclasses import fields
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from irb6_plan import PlanError, Trajectory, load_task, plan
 from irb6_plan.task import parse_task
-from irb6_plan.trajectory import meta_path
+from irb6_plan.trajectory_io import meta_path
 
 EXACT = {"kind", "segment", "corrected", "states", "index", "t_s", "position_m", "ideal_m", "correction_m",
          "path_distance_m", "tube_distance_m", "pinocchio_position_error_m", "sigma_min"}
@@ -210,3 +211,75 @@ def test_a_changed_read_trajectory_writes_its_new_radians(tmp_path, traj):
     back = Trajectory.read(tmp_path / "a.csv")
     moved = replace(back, link_rad=back.link_rad + 0.5)
     assert np.array_equal(moved.columns()["link1_deg"], np.rad2deg(back.link_rad[:, 0] + 0.5))
+
+
+def _imports(path):
+    """Every module ``path`` imports (at its top or inside a function), as absolute names."""
+    import ast
+
+    tree = ast.parse(Path(path).read_text(encoding="utf-8"))
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            base = "irb6_plan" if node.level == 1 else ""
+            out.add(f"{base}.{node.module}" if base and node.module else node.module or base)
+        elif isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+    return out
+
+
+def test_the_file_layer_does_not_import_the_record():
+    """trajectory.py imports trajectory_io (the formats), never the other way round, not even
+    inside a function; nor does the columns' declaration import either."""
+    import subprocess
+    import sys
+
+    io_imports = _imports("src/irb6_plan/trajectory_io.py")
+    columns_imports = _imports("src/irb6_plan/trajectory_columns.py")
+    assert "irb6_plan.trajectory" not in io_imports
+    assert not {"irb6_plan.trajectory", "irb6_plan.trajectory_io"} & columns_imports
+    assert "irb6_plan.trajectory_io" in _imports("src/irb6_plan/trajectory.py")
+    code = "import sys, irb6_plan.trajectory_io; print('irb6_plan.trajectory' in sys.modules)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "False"
+
+
+def test_every_column_is_declared_once(tmp_path, traj):
+    """The CSV header, the JSON's and the NPZ's members, the public column lists and the reader's
+    expectations all come from the one declaration."""
+    import ast
+    import json
+
+    from irb6_plan import trajectory_columns as tc
+    from irb6_plan.trajectory import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS
+    from irb6_plan.trajectory_io import read_csv
+
+    names = [c.name for c in tc.TRAJECTORY_COLUMNS]
+    assert len(set(names)) == len(names)
+    assert COLUMNS + EXTRA_COLUMNS + CONTROLLER_COLUMNS == names
+    assert COLUMNS[:4] == ["index", "kind", "segment", "t_s"] and "clearance_m" in EXTRA_COLUMNS
+    irb6 = [n for n in names if n not in CONTROLLER_COLUMNS]  # the IRb-6 has no controller columns
+    traj.write(tmp_path / "t.csv")
+    traj.write(tmp_path / "t.json")
+    traj.write(tmp_path / "t.npz")
+    assert (tmp_path / "t.csv").read_text().splitlines()[0] == ",".join(irb6)
+    assert json.loads((tmp_path / "t.json").read_text())["columns"] == irb6
+    with np.load(tmp_path / "t.npz") as z:
+        assert [k for k in z.files if not k.endswith("_json")] == irb6
+    cols = read_csv(tmp_path / "t.csv")
+    for c in tc.TRAJECTORY_COLUMNS:
+        if c.name in cols:
+            assert {"int": "i", "float": "f", "text": "U"}[c.cells] == cols[c.name].dtype.kind, c.name
+    # the reader expects every declared column that is not derived or optional: each one dropped is named
+    for c in tc.TRAJECTORY_COLUMNS:
+        if c.derived or c.optional:
+            continue
+        with pytest.raises(KeyError, match=repr(c.name)):
+            tc.record_arrays({k: v for k, v in cols.items() if k != c.name})
+    # and no module of the trajectory spells a column's name itself (where it is not also the
+    # record's field's name, as t_s is)
+    only_columns = set(names) - {f.name for f in fields(Trajectory)}
+    for module in ("trajectory", "trajectory_io", "plots"):
+        tree = ast.parse(Path(f"src/irb6_plan/{module}.py").read_text(encoding="utf-8"))
+        spelled = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and n.value in only_columns}
+        assert not spelled, (module, spelled)

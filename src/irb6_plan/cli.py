@@ -344,7 +344,8 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
         task, _ = _robot_option(robot, load_task(p), str(p))
         return plan(task)
     if suffix in (".csv", ".json", ".npz"):
-        from .trajectory_io import SETPOINTS_FORMAT, meta_path, read_trajectory
+        from .trajectory import read_trajectory
+        from .trajectory_io import SETPOINTS_FORMAT, meta_path
 
         if not p.is_file():
             raise PlanError(f"{escape(source, 4096)}: no such file")
@@ -368,7 +369,7 @@ def _refuse_without_sidecar(p: Path) -> None:
     refused, naming the missing sidecar and what to do (its tool and arm are not in the rows)."""
     from .servo import SETPOINT_COLUMNS
     from .setpoints_io import missing_sidecar
-    from .trajectory import COLUMNS, EXTRA_COLUMNS
+    from .trajectory_columns import COLUMNS, EXTRA_COLUMNS
     from .trajectory_io import read_csv, require_coordinates
 
     try:

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .trajectory_columns import columns_of, names_of
+
 __all__ = ["plot_columns", "plot_servo_columns", "plot_setpoints", "plot_trajectory", "write_plot",
            "write_servo_plot"]
 
@@ -33,18 +35,16 @@ STATE_COLOURS = {"stretched": "#d62728", "column_roll_aligned": "#8c564b", "roll
 
 
 def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=None):
-    """A matplotlib Figure of the sheet for CSV-like columns (see trajectory.COLUMNS and
-    EXTRA_COLUMNS). ``limits``: the :class:`~irb6_plan.params.JointLimits` drawn as bands
-    (default :data:`~irb6_plan.params.LIMITS`). Axes are named by their label
-    (``fig.axes[i].get_label()``): position, deviation, orientation, actuators, distance,
-    link1..link5, sigma."""
+    """A matplotlib Figure of the sheet for CSV-like columns (the trajectory's columns,
+    :data:`irb6_plan.trajectory_columns.TRAJECTORY_COLUMNS`). ``limits``: the
+    :class:`~irb6_plan.params.JointLimits` drawn as bands (default :data:`~irb6_plan.params.LIMITS`).
+    Axes are named by their label (``fig.axes[i].get_label()``): position, deviation,
+    orientation, actuators, distance, link1..link5, sigma."""
     import matplotlib.pyplot as plt
 
     from .params import LIMITS
 
     limits = LIMITS if limits is None else limits
-    t = cols["t_s"]
-    kind = cols["kind"]
     # Six panels on the left, five on the right, all on one time axis of the same width (each
     # column labels it under its bottom panel): 30 mosaic rows, 5 a left panel, 6 a right one.
     left = ["position", "deviation", "orientation", "actuators", "distance", "sigma"]
@@ -56,24 +56,32 @@ def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=
         ax.set_label(name)
     if title:
         fig.suptitle(title)
-
-    def lines(ax, names, labels, unit, unwrap=False):
-        for name, label in zip(names, labels, strict=True):
-            y = np.unwrap(cols[name], period=360.0) if unwrap else cols[name]
-            ax.plot(t, y, lw=1, label=label)
-        ax.set_ylabel(unit)
-        ax.legend(loc="best", fontsize=8)
-
-    lines(ax_of["position"], ["x_m", "y_m", "z_m"], ["x", "y", "z"], "position [m]")
+    _lines(ax_of["position"], cols, "position_m", "position [m]")
     ax_of["position"].set_title("Figure 7a: task position x, y, z")
     _deviation(ax_of["deviation"], cols, dp_m)
-    lines(ax_of["orientation"], ["phi_deg", "theta_deg", "psi_deg"], ["Φ", "Θ", "Ψ"], "orientation [deg]",
-          unwrap=True)
+    _lines(ax_of["orientation"], cols, "euler_rad", "orientation [deg]", unwrap=True)
     ax_of["orientation"].set_title("Figure 7b: task orientation Φ, Θ, Ψ (unwrapped: whole turns added for continuity)")
-    lines(ax_of["actuators"], [f"act{i}_deg" for i in range(1, 6)], [f"Θa{i}" for i in range(1, 6)],
-          "actuators [deg]")
+    _lines(ax_of["actuators"], cols, "actuator_rad", "actuators [deg]")
     ax_of["actuators"].set_title("Figure 8: actuator natural coordinates Θa1..Θa5")
-    ax = ax_of["distance"]
+    _distance_panel(ax_of["distance"], cols, dp_m)
+    _link_panels(ax_of, cols, limits)
+    _sigma_panel(ax_of["sigma"], cols)
+    return fig
+
+
+def _lines(ax, cols: dict, field: str, unit: str, unwrap: bool = False) -> None:
+    """The columns of the trajectory's ``field`` against t, each labelled with its symbol."""
+    for c in columns_of(field):
+        y = np.unwrap(cols[c.name], period=360.0) if unwrap else cols[c.name]
+        ax.plot(cols["t_s"], y, lw=1, label=c.symbol)
+    ax.set_ylabel(unit)
+    ax.legend(loc="best", fontsize=8)
+
+
+def _distance_panel(ax, cols: dict, dp_m: float | None) -> None:
+    """Each fulcrum's distance from the ideal path [m] (an AIFP's from its chord), log scale,
+    against the tube radius DP/2."""
+    t, kind = cols["t_s"], cols["kind"]
     floor = 1e-15  # exact zeros (AFPs lie on the path by construction) are drawn here
     d = np.maximum(np.where(kind == "AIFP", cols["tube_distance_m"], cols["path_distance_m"]), floor)
     for k, (m, size, colour) in MARKERS.items():
@@ -86,30 +94,34 @@ def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=
     ax.set_ylabel("distance [m]")
     ax.set_title("distance from the ideal path (AIFPs: from their chord; 0 drawn at 1e-15 m)")
     ax.legend(loc="best", fontsize=8)
+
+
+def _link_panels(ax_of: dict, cols: dict, limits) -> None:
+    """Θ'1..Θ'5 in the bands of ``limits`` (the IRp-6's Θ'5 band moves with Θ'4)."""
+    t = cols["t_s"]
+    link = names_of("link_rad")
     for i in range(4):
-        _link_panel(ax_of[f"link{i + 1}"], t, cols[f"link{i + 1}_deg"], i,
+        _link_panel(ax_of[f"link{i + 1}"], t, cols[link[i]], i,
                     np.rad2deg(limits.lower_array[i]), np.rad2deg(limits.upper_array[i]))
     if limits.roll_coupling:  # the IRp-6: Θ'5's interval moves with Θ'4 (JointLimits.theta5_bounds)
-        lo5, hi5 = limits.theta5_bounds(np.deg2rad(np.asarray(cols["link4_deg"], dtype=float)))
-        _link_panel(ax_of["link5"], t, cols["link5_deg"], 4, np.rad2deg(lo5), np.rad2deg(hi5),
+        lo5, hi5 = limits.theta5_bounds(np.deg2rad(np.asarray(cols[link[3]], dtype=float)))
+        _link_panel(ax_of["link5"], t, cols[link[4]], 4, np.rad2deg(lo5), np.rad2deg(hi5),
                     coupled=(limits.roll_coupling, np.rad2deg(limits.lower[4]), np.rad2deg(limits.upper[4])))
     else:
-        _link_panel(ax_of["link5"], t, cols["link5_deg"], 4, np.rad2deg(limits.lower[4]),
+        _link_panel(ax_of["link5"], t, cols[link[4]], 4, np.rad2deg(limits.lower[4]),
                     np.rad2deg(limits.upper[4]))
-    _sigma_panel(ax_of["sigma"], cols)
-    return fig
 
 
 def _deviation(ax, cols: dict, dp_m: float | None) -> None:
     """Position − ideal point per axis [mm], with ±DP/2."""
-    names = ("ideal_x_m", "ideal_y_m", "ideal_z_m")
+    names = names_of("ideal_m")
     ax.set_title("deviation from the ideal path per axis: position − ideal point")
     if not all(n in cols for n in names):
-        ax.text(0.5, 0.5, "no ideal_x_m, ideal_y_m, ideal_z_m columns in this file", ha="center", va="center",
+        ax.text(0.5, 0.5, f"no {', '.join(names)} columns in this file", ha="center", va="center",
                 transform=ax.transAxes)
         return
     t = cols["t_s"]
-    dev = np.stack([cols[f"{a}_m"] - cols[f"ideal_{a}_m"] for a in "xyz"], -1) * 1e3
+    dev = np.stack([cols[p] - cols[i] for p, i in zip(names_of("position_m"), names, strict=True)], -1) * 1e3
     for k, (axis, colour) in enumerate(zip("xyz", ("C0", "C1", "C2"), strict=True)):
         ax.plot(t, dev[:, k], lw=1, color=colour, label=f"Δ{axis}")
     if len(dev):
@@ -176,10 +188,10 @@ def _sigma_panel(ax, cols: dict) -> None:
     ax.plot(t, sig, lw=1, color="#444444", label="σ_min of the 6x5 Jacobian")
     kind = cols["kind"]
     main = np.flatnonzero(kind != "AIFP")
-    big = np.abs(np.diff(cols["link5_deg"][main])) > 180.0
+    big = np.abs(np.diff(cols[names_of("link_rad")[4]][main])) > 180.0
     for k, (a, b) in enumerate(zip(main[:-1][big], main[1:][big], strict=True)):
         ax.axvspan(t[a], t[b], color="#ff7f0e", alpha=0.4, label="Θ'5 window jump" if k == 0 else None)
-    states = cols.get("singular_states")
+    states = cols.get(names_of("states")[0])
     if states is not None and len(t):
         names = [str(s).split("+") if s else [] for s in states]
         present = [n for n in STATE_COLOURS if any(n in row for row in names)]

@@ -8,11 +8,14 @@ Rows are fulcrums in path order. The CSV starts with exactly these columns::
 ``index`` numbers every fulcrum from 1 in one sequence, as the paper numbers them (its
 fulcrums 377 and 900); ``kind`` is MFP, AFP or AIFP; ``segment`` counts from 0 (an MFP
 belongs to the segment it starts; the last one to the last segment). Further columns follow:
-see :data:`EXTRA_COLUMNS`.
+see :data:`EXTRA_COLUMNS`. Every column is declared once, in
+:mod:`irb6_plan.trajectory_columns`; :meth:`Trajectory.columns` and the reader follow it.
 
 The summary's records live in :mod:`irb6_plan.summary`, how it is built and printed in
-:mod:`irb6_plan.report`, the writers and the one reader in :mod:`irb6_plan.trajectory_io`;
-their public names are importable from here too, as they were before the split.
+:mod:`irb6_plan.report`, the file formats and the one reader of their contents in
+:mod:`irb6_plan.trajectory_io` (which does not import this module: :func:`read_trajectory`
+builds the record here from what it reads). The names this module offered before that split
+are still importable from here.
 """
 
 from __future__ import annotations
@@ -25,71 +28,38 @@ from typing import ClassVar
 
 import numpy as np
 
-from .errors import show_value
-from .formatting import state_names, write_csv_columns
-from .kinematics import SingularState
-from .report import (
-    CORRECTIONS_SHOWN,
-    SINGULAR_LISTED,
-    build_summary,
-    format_clearance,
-    format_corrections,
-    format_summary,
-    format_window,
-)
-from .summary import FORMAT_VERSION, KIND_AFP, KIND_AIFP, KIND_MFP, Summary
-from .task import Task
-from .trajectory_io import (
-    OutputError,
-    atomic_write,
-    atomic_write_text,
-    check_writable,
-    json_ready,
-    meta_path,
-    read_csv,
-    read_trajectory,
-    require_columns,
-    sidecar_fits,
-    write_with_sidecar,
-)
+from .actuators import controller_joints, motor_positions
+from .formatting import write_csv_columns
+from .guards import JSON_BYTES_PER_FULCRUM, check_memory
+from .summary import FORMAT_VERSION, Summary
+from .task import Task, task_to_toml
+from .trajectory_columns import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS, degree_columns, file_columns
+from .trajectory_io import atomic_write, json_ready, read_trajectory_file, sidecar_fits, write_with_sidecar
 
-__all__ = [
-    # this module's
-    "COLUMNS", "CONTROLLER_COLUMNS", "EXTRA_COLUMNS", "Trajectory",
-    # re-exported from summary, report and trajectory_io (where they lived before the split), and
-    # the two names this module used to import (importable from here before it, so still)
-    "CORRECTIONS_SHOWN", "KIND_AFP", "KIND_AIFP", "KIND_MFP", "OutputError", "SINGULAR_LISTED", "SingularState",
-    "Summary", "show_value",
-    "atomic_write", "atomic_write_text", "build_summary", "check_writable", "format_clearance",
-    "format_corrections", "format_summary", "format_window", "json_ready", "meta_path", "read_csv",
-    "require_columns", "sidecar_fits", "write_with_sidecar",
-]
+__all__ = ["COLUMNS", "CONTROLLER_COLUMNS", "EXTRA_COLUMNS", "Trajectory", "read_trajectory"]
 
-COLUMNS = (
-    ["index", "kind", "segment", "t_s", "x_m", "y_m", "z_m", "phi_deg", "theta_deg", "psi_deg"]
-    + [f"link{i}_deg" for i in range(1, 6)]
-    + [f"act{i}_deg" for i in range(1, 6)]
-)
-EXTRA_COLUMNS = [
-    "ideal_x_m",  # the point of the ideal path that the fulcrum stands for (an AIFP: the nearest
-    "ideal_y_m",  # point of the path between its two fulcrums)
-    "ideal_z_m",
-    "correction_m",  # distance of a corrected fulcrum from its ideal point (0 if not corrected)
-    "turned_deg",  # the orientation change of a correction (0 if not corrected)
-    "path_distance_m",  # distance from the ideal point (AFPs: 0 unless corrected; AIFPs: in the tube)
-    "tube_distance_m",  # AIFP: distance from the chord of its two fulcrums (the tube test)
-    "orientation_error_deg",  # AIFP: angle from the linearly interpolated orientation
-    "corrected",  # 1 where the working-space check moved the fulcrum
-    "singular_states",  # SingularState names joined by '+', empty if none
-    "sigma_min",  # smallest singular value of Pinocchio's 6x5 tool Jacobian
-    "pinocchio_position_error_m",
-    "pinocchio_orientation_error_deg",
-    "clearance_m",  # smallest distance of a link or the tool to an obstacle (nan: the task has none)
-]
-CONTROLLER_COLUMNS = [f"motor{i}_rad" for i in range(1, 6)] + [f"joint{i}_rad" for i in range(1, 6)]
-"""Written after the pinned columns for a robot whose controller counts motors from the encoder
-index (the IRp-6, ``[robot] model = "irp6p"``): MRROC++'s motor positions [rad of motor shaft,
-synchro position + Θa, no wraps] and its relative joints q [rad] (docs/model.md)."""
+# Names this module offered before the summary, its report and the files' code moved to their own
+# modules (and the two it used to import): still importable from here, each from the module that
+# defines it, on first use (PEP 562), so that code written against the old layout keeps working.
+_MOVED = {
+    "CORRECTIONS_SHOWN": "report", "SINGULAR_LISTED": "report", "build_summary": "report",
+    "format_clearance": "report", "format_corrections": "report", "format_summary": "report",
+    "format_window": "report",
+    "KIND_AFP": "summary", "KIND_AIFP": "summary", "KIND_MFP": "summary",
+    "OutputError": "trajectory_io", "atomic_write_text": "trajectory_io", "check_writable": "trajectory_io",
+    "meta_path": "trajectory_io", "read_csv": "trajectory_io", "require_columns": "trajectory_io",
+    "SingularState": "kinematics", "show_value": "errors", "state_names": "formatting",
+}
+
+
+def __getattr__(name: str):
+    if name in _MOVED:
+        from importlib import import_module  # here, so that it is no name of the module
+
+        value = getattr(import_module(f".{_MOVED[name]}", __package__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,8 +116,6 @@ class Trajectory:
             object.__setattr__(self, "clearance_m", np.full(len(self.kind), np.nan))
         robot = self.task.robot
         if self.motor_rad is None and robot.synchro_rad is not None:
-            from .actuators import controller_joints, motor_positions
-
             object.__setattr__(self, "motor_rad", motor_positions(self.link_rad, robot=robot))
             object.__setattr__(self, "controller_joint_rad", controller_joints(self.link_rad, robot=robot))
 
@@ -166,8 +134,6 @@ class Trajectory:
         DF [deg] as planned, the tool [m] and the summary (``dataclasses.asdict`` of the record,
         non-finite floats as null). CSV files carry it in a sidecar ``OUT.csv.meta.json``; JSON
         and NPZ files inside."""
-        from .task import task_to_toml
-
         t = self.task
         return {"format": "irb6_plan trajectory", "format_version": FORMAT_VERSION,
                 "task_source": t.source, "task_toml": task_to_toml(t),
@@ -189,9 +155,7 @@ class Trajectory:
         file's degrees converted (``np.deg2rad``), within 1 ulp of the written trajectory's
         (the files keep degrees, not radians); the task equals the written one (its source too)
         and the summary the written one (NaN for NaN)."""
-        traj, cols = read_trajectory(path, with_columns=True)
-        object.__setattr__(traj, "file_deg", {k: v for k, v in cols.items() if k.endswith("_deg")})
-        return traj
+        return read_trajectory(path)
 
     def _deg(self, name: str, rad: np.ndarray) -> np.ndarray:
         """Column ``name`` in degrees: the file's own, if read and ``rad`` is still its value."""
@@ -201,38 +165,10 @@ class Trajectory:
         return np.rad2deg(rad)
 
     def columns(self) -> dict[str, np.ndarray]:
-        """The table in file units (degrees), column name -> array, CSV order."""
-        out: dict[str, np.ndarray] = {
-            "index": self.index, "kind": self.kind, "segment": self.segment, "t_s": self.t_s,
-            "x_m": self.position_m[:, 0], "y_m": self.position_m[:, 1], "z_m": self.position_m[:, 2],
-            "phi_deg": self._deg("phi_deg", self.euler_rad[:, 0]),
-            "theta_deg": self._deg("theta_deg", self.euler_rad[:, 1]),
-            "psi_deg": self._deg("psi_deg", self.euler_rad[:, 2]),
-        }
-        for i in range(5):
-            out[f"link{i + 1}_deg"] = self._deg(f"link{i + 1}_deg", self.link_rad[:, i])
-        for i in range(5):
-            out[f"act{i + 1}_deg"] = self._deg(f"act{i + 1}_deg", self.actuator_rad[:, i])
-        for i, axis in enumerate("xyz"):
-            out[f"ideal_{axis}_m"] = self.ideal_m[:, i]
-        out["correction_m"] = self.correction_m
-        out["turned_deg"] = self._deg("turned_deg", self.turned_rad)
-        out["path_distance_m"] = self.path_distance_m
-        out["tube_distance_m"] = self.tube_distance_m
-        out["orientation_error_deg"] = self._deg("orientation_error_deg", self.orientation_error_rad)
-        out["corrected"] = self.corrected.astype(int)
-        out["singular_states"] = state_names(self.states)
-        out["sigma_min"] = self.sigma_min
-        out["pinocchio_position_error_m"] = self.pinocchio_position_error_m
-        out["pinocchio_orientation_error_deg"] = self._deg("pinocchio_orientation_error_deg",
-                                                           self.pinocchio_orientation_error_rad)
-        out["clearance_m"] = np.asarray(self.clearance_m, dtype=float)
-        if self.motor_rad is not None:
-            for i in range(5):
-                out[f"motor{i + 1}_rad"] = self.motor_rad[:, i]
-            for i in range(5):
-                out[f"joint{i + 1}_rad"] = self.controller_joint_rad[:, i]
-        return out
+        """The table in file units (degrees), column name -> array, in the files' order
+        (:data:`irb6_plan.trajectory_columns.TRAJECTORY_COLUMNS`; the controller's columns only
+        where :attr:`motor_rad` is not None)."""
+        return file_columns(self, self._deg)
 
     # ------------------------------------------------------------------ writers
     def to_csv_text(self) -> str:
@@ -266,8 +202,6 @@ class Trajectory:
             raise ValueError(f"output {p}: unknown format {suffix!r}; use .csv, .json or .npz")
 
         if suffix == ".json":
-            from .guards import JSON_BYTES_PER_FULCRUM, check_memory
-
             check_memory(len(self), "the JSON writer holds every column as Python lists", str(p),
                          per_fulcrum=JSON_BYTES_PER_FULCRUM)
 
@@ -286,3 +220,15 @@ class Trajectory:
         if not sidecar_fits(p):  # the name leaves no room: the CSV alone (the CLI says so)
             return atomic_write(p, emit)
         return write_with_sidecar(p, emit, json.dumps(self.meta(), indent=1, allow_nan=False) + "\n")
+
+
+def read_trajectory(path: str | Path, *, with_columns: bool = False, meta: dict | None = None):
+    """The :class:`Trajectory` written to ``path`` by its :meth:`~Trajectory.write` (CSV with its
+    sidecar, JSON or NPZ; :func:`irb6_plan.trajectory_io.read_trajectory_file` reads it, a
+    PlanError saying why a file is not one), its degree columns kept as the file gave them
+    (:attr:`Trajectory.file_deg`). ``with_columns``: ``(trajectory, the file's columns)``.
+    ``meta``: a CSV's sidecar, already parsed by the caller (so that it is read once)."""
+    f = read_trajectory_file(path, meta=meta)
+    traj = Trajectory(task=f.task, summary=f.summary, **f.arrays)
+    object.__setattr__(traj, "file_deg", {k: f.columns[k] for k in degree_columns() if k in f.columns})
+    return (traj, f.columns) if with_columns else traj

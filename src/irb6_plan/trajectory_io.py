@@ -1,6 +1,8 @@
-"""Writing and reading trajectories: the CSV (with its ``OUT.csv.meta.json`` sidecar), JSON and
-NPZ formats, the one reader :func:`read_trajectory` (behind :meth:`Trajectory.read`), and the
-atomic writes every output of the package goes through. The CSV's bulk text is
+"""Writing and reading trajectory files: the CSV (with its ``OUT.csv.meta.json`` sidecar), JSON
+and NPZ formats, the one reader :func:`read_trajectory_file` (behind :meth:`Trajectory.read`,
+which builds the record from what it reads: this module does not import the record), and the
+atomic writes every output of the package goes through. The columns are
+:mod:`irb6_plan.trajectory_columns`' declaration; the CSV's bulk text is
 :mod:`irb6_plan.formatting`'s.
 
 Outputs are written to a temporary file in the target folder and renamed, so a failed or
@@ -14,15 +16,20 @@ import json
 import os
 import secrets
 import stat
+import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import PlanError, show_value
+from .summary import FORMAT_VERSION, Summary, summary_from_json
+from .task import LENGTH_LIMIT_M, Task, parse_task
+from .trajectory_columns import cell_type, degree_columns, names_of, record_arrays
 
-__all__ = ["COORDINATE_COLUMNS", "OutputError", "SETPOINTS_FORMAT", "atomic_write", "atomic_write_text",
-           "check_writable", "json_ready", "meta_path", "read_csv", "read_trajectory", "require_columns",
-           "require_coordinates", "sidecar_fits", "write_with_sidecar"]
+__all__ = ["COORDINATE_COLUMNS", "OutputError", "SETPOINTS_FORMAT", "TrajectoryFile", "atomic_write",
+           "atomic_write_text", "check_writable", "json_ready", "meta_path", "read_csv", "read_trajectory_file",
+           "require_columns", "require_coordinates", "sidecar_fits", "write_with_sidecar"]
 
 
 class OutputError(OSError):
@@ -150,72 +157,39 @@ def meta_path(csv_path: str | Path) -> Path:
     return p.with_name(p.name + ".meta.json")
 
 
-def read_trajectory(path: str | Path, *, with_columns: bool = False, meta: dict | None = None):
-    """A :class:`~irb6_plan.trajectory.Trajectory` written by its ``write`` (CSV with its
-    sidecar, JSON or NPZ): the same arrays (to the last bit of the files' %.17g degrees), the
-    task (from its TOML text, with its source) and the :class:`~irb6_plan.summary.Summary`
-    (:func:`~irb6_plan.summary.summary_from_json`: strictly for a file of this format version,
-    loosely for an older one, release 0.2.0's say, or a newer one). Anything else is a
-    PlanError saying why. ``with_columns``: ``(trajectory, the file's columns)``. ``meta``: a CSV's
-    sidecar, already parsed by the caller (so that it is read once)."""
-    import tomllib
+@dataclass(frozen=True)
+class TrajectoryFile:
+    """What a trajectory file holds, read (:func:`read_trajectory_file`): its task (from the TOML
+    text, with its source), its :class:`~irb6_plan.summary.Summary`, the record's fields
+    (``arrays``: field name -> array in radians, metres, ..., :func:`~irb6_plan.trajectory_columns.record_arrays`;
+    :class:`~irb6_plan.trajectory.Trajectory` is built from them) and the file's own columns
+    (``columns``: name -> array in the file's units, the degree columns as floats)."""
 
-    from .kinematics import SingularState
-    from .summary import FORMAT_VERSION, summary_from_json
-    from .task import parse_task
-    from .trajectory import Trajectory
+    task: Task
+    summary: Summary
+    arrays: dict
+    columns: dict
 
+
+def read_trajectory_file(path: str | Path, *, meta: dict | None = None) -> TrajectoryFile:
+    """The contents of a trajectory file written by ``Trajectory.write`` (CSV with its sidecar,
+    JSON or NPZ): the same arrays (to the last bit of the files' %.17g degrees), the task and the
+    summary (:func:`~irb6_plan.summary.summary_from_json`: strictly for a file of this format
+    version, loosely for an older one, release 0.2.0's say, or a newer one). Anything else is a
+    PlanError saying why. ``meta``: a CSV's sidecar, already parsed by the caller (so that it is
+    read once). :func:`irb6_plan.trajectory.read_trajectory` builds the record from it."""
     p = Path(path)
-    suffix = p.suffix.lower()
     try:
-        if suffix == ".csv":
-            cols = read_csv(p)
-            meta = json.loads(meta_path(p).read_text()) if meta is None else meta
-        elif suffix == ".json":
-            doc = json.loads(p.read_text())
-            if isinstance(doc, dict) and "joint_names" in doc and "points" in doc and "meta" not in doc:
-                _refuse_setpoints(p, {"format": SETPOINTS_FORMAT})
-            cols = {k: np.array([np.nan if v is None else v for v in vals]) if vals and not isinstance(vals[0], str)
-                    else np.array(vals) for k, vals in doc["data"].items()}
-            meta = dict(doc["meta"], summary=doc["summary"])
-        elif suffix == ".npz":
-            with np.load(p, allow_pickle=False) as z:
-                cols = {k: z[k] for k in z.files if k not in ("meta_json", "summary_json")}
-                meta = dict(json.loads(str(z["meta_json"])), summary=json.loads(str(z["summary_json"])))
-        else:
-            raise PlanError(f"{p}: unknown trajectory format {suffix!r}; use .csv, .json or .npz")
+        cols, meta = _file_columns(p, meta)
         _refuse_setpoints(p, meta)
         task = parse_task(tomllib.loads(meta["task_toml"]), meta.get("task_source", str(p)))
         # this version's summary strictly (a key too many or too few is damage); an older or a
         # newer one loosely (irb6_plan.summary: missing keys defaulted, unknown ones ignored)
         summary = summary_from_json(meta["summary"], loose=meta.get("format_version", 0) != FORMAT_VERSION,
                                     robot=task.robot.name)
-        rad = np.deg2rad
-
-        def stack(names):
-            return np.stack([np.asarray(cols[n], dtype=float) for n in names], -1)
-
-        arrays = dict(
-            kind=np.asarray(cols["kind"]).astype(str), segment=np.asarray(cols["segment"]).astype(int),
-            t_s=np.asarray(cols["t_s"], dtype=float), position_m=stack(["x_m", "y_m", "z_m"]),
-            euler_rad=rad(stack(["phi_deg", "theta_deg", "psi_deg"])),
-            link_rad=rad(stack([f"link{i}_deg" for i in range(1, 6)])),
-            actuator_rad=rad(stack([f"act{i}_deg" for i in range(1, 6)])),
-            corrected=np.asarray(cols["corrected"]).astype(int).astype(bool),
-            ideal_m=stack(["ideal_x_m", "ideal_y_m", "ideal_z_m"]),
-            correction_m=np.asarray(cols["correction_m"], dtype=float),
-            turned_rad=rad(np.asarray(cols["turned_deg"], dtype=float)),
-            path_distance_m=np.asarray(cols["path_distance_m"], dtype=float),
-            tube_distance_m=np.asarray(cols["tube_distance_m"], dtype=float),
-            orientation_error_rad=rad(np.asarray(cols["orientation_error_deg"], dtype=float)),
-            states=np.array([int(SingularState.from_names(str(v))) for v in cols["singular_states"]], dtype=np.int64),
-            pinocchio_position_error_m=np.asarray(cols["pinocchio_position_error_m"], dtype=float),
-            pinocchio_orientation_error_rad=rad(np.asarray(cols["pinocchio_orientation_error_deg"], dtype=float)),
-            sigma_min=np.asarray(cols["sigma_min"], dtype=float),
-            clearance_m=np.asarray(cols["clearance_m"], dtype=float) if "clearance_m" in cols else None)
-        if "motor1_rad" in cols:
-            arrays["motor_rad"] = stack([f"motor{i}_rad" for i in range(1, 6)])
-            arrays["controller_joint_rad"] = stack([f"joint{i}_rad" for i in range(1, 6)])
+        arrays = record_arrays(cols)
+        degrees = set(degree_columns())
+        cols = {k: np.asarray(v, dtype=float) if k in degrees else v for k, v in cols.items()}
     except PlanError:
         raise
     except FileNotFoundError as exc:
@@ -223,10 +197,30 @@ def read_trajectory(path: str | Path, *, with_columns: bool = False, meta: dict 
                         f"{meta_path(p).name}, written with it)") from None
     except (OSError, ValueError, KeyError, IndexError, TypeError) as exc:
         raise PlanError(f"{p}: not a trajectory written by irb6-plan ({type(exc).__name__}: {exc})") from None
-    traj = Trajectory(task=task, summary=summary, **arrays)
-    if with_columns:
-        return traj, {k: np.asarray(v, dtype=float) if k.endswith("_deg") else v for k, v in cols.items()}
-    return traj
+    return TrajectoryFile(task, summary, arrays, cols)
+
+
+def _file_columns(p: Path, meta: dict | None) -> tuple[dict, dict]:
+    """A trajectory file's columns (name -> array) and its metadata (the sidecar's, or the
+    JSON's or NPZ's own, with the summary under ``summary``), by suffix."""
+    suffix = p.suffix.lower()
+    if suffix == ".csv":
+        cols = read_csv(p)
+        meta = json.loads(meta_path(p).read_text()) if meta is None else meta
+    elif suffix == ".json":
+        doc = json.loads(p.read_text())
+        if isinstance(doc, dict) and "joint_names" in doc and "points" in doc and "meta" not in doc:
+            _refuse_setpoints(p, {"format": SETPOINTS_FORMAT})
+        cols = {k: np.array([np.nan if v is None else v for v in vals]) if vals and not isinstance(vals[0], str)
+                else np.array(vals) for k, vals in doc["data"].items()}
+        meta = dict(doc["meta"], summary=doc["summary"])
+    elif suffix == ".npz":
+        with np.load(p, allow_pickle=False) as z:
+            cols = {k: z[k] for k in z.files if k not in ("meta_json", "summary_json")}
+            meta = dict(json.loads(str(z["meta_json"])), summary=json.loads(str(z["summary_json"])))
+    else:
+        raise PlanError(f"{p}: unknown trajectory format {suffix!r}; use .csv, .json or .npz")
+    return cols, meta
 
 
 SETPOINTS_FORMAT = "irb6_plan setpoints"
@@ -267,9 +261,10 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     for j, name in enumerate(names):
         vals = [r[j] for r in rows]
         try:
-            if name in ("kind", "singular_states"):
+            cells = cell_type(name)
+            if cells == "text":
                 out[name] = np.array(vals)
-            elif name in ("index", "segment", "corrected"):
+            elif cells == "int":
                 out[name] = np.array(vals, dtype=int)
             else:
                 out[name] = np.array(vals, dtype=float)
@@ -277,20 +272,21 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
             bad = next(k for k, v in enumerate(vals) if not _parses(v, name))
             raise ValueError(f"column {show_value(name)}, row {bad + 1}: {show_value(vals[bad])} "
                              "is not a number") from None
-    if "t_s" in out:
-        t = out["t_s"]
+    (time,) = names_of("t_s")  # the time column (a setpoint CSV's too)
+    if time in out:
+        t = out[time]
         if not np.all(np.isfinite(t)):
             k = int(np.flatnonzero(~np.isfinite(t))[0])
-            raise ValueError(f"column 't_s', row {k + 1}: {t[k]!r} is not a finite time")
+            raise ValueError(f"column {time!r}, row {k + 1}: {t[k]!r} is not a finite time")
         if np.any(np.diff(t) < 0):
             k = int(np.flatnonzero(np.diff(t) < 0)[0])
-            raise ValueError(f"column 't_s': the time decreases at row {k + 2}")
+            raise ValueError(f"column {time!r}: the time decreases at row {k + 2}")
     return out
 
 
 def _parses(v: str, name: str) -> bool:
     try:
-        int(v) if name in ("index", "segment", "corrected") else float(v)
+        int(v) if cell_type(name) == "int" else float(v)
     except ValueError:
         return False
     return True
@@ -309,17 +305,15 @@ def require_columns(cols: dict, names, what: str, finite=()) -> None:
             raise ValueError(f"column {n!r}, row {k + 1}: {v[k]!r} is not finite")
 
 
-COORDINATE_COLUMNS = ("t_s", "x_m", "y_m", "z_m") + tuple(f"link{i}_deg" for i in range(1, 6))
+COORDINATE_COLUMNS = tuple(names_of("t_s") + names_of("position_m") + names_of("link_rad"))
 """The columns a trajectory or setpoint CSV needs finite for view and plot: time, tool point, Θ'."""
 
 
 def require_coordinates(cols: dict, names, what: str) -> None:
     """:func:`require_columns` with :data:`COORDINATE_COLUMNS` finite, and the tool point within
     the task files' length bound (``task.LENGTH_LIMIT_M``): ValueError saying which fails."""
-    from .task import LENGTH_LIMIT_M
-
     require_columns(cols, names, what, finite=COORDINATE_COLUMNS)
-    for name in ("x_m", "y_m", "z_m"):
+    for name in names_of("position_m"):
         if float(abs(cols[name]).max()) > LENGTH_LIMIT_M:
             raise ValueError(f"column {name!r} holds a position beyond ±{LENGTH_LIMIT_M:g} m")
 
