@@ -111,3 +111,84 @@ def test_a_good_robot_record_is_taken():
 def test_plan_checks_on_collision():
     with pytest.raises(TaskError, match=r"key 'on_collision' = 'eror'"):
         plan(TASK, on_collision="eror", verify=False, alternatives=False)
+
+
+DECLARED = {  # each table's declaration and the record its fields are on
+    "tool": ("TOOL_KEYS", None), "generation": ("GENERATION_KEYS", "Generation"),
+    "fulcrum": ("FULCRUM_KEYS", "MainFulcrum"), "orientation.euler": ("EULER_KEYS", "DefinedOrientation"),
+    "orientation.psi": ("PSI_KEYS", "NondefinedOrientation"), "segment": ("SEGMENT_KEYS", "Segment"),
+    "frame": ("FRAME_KEYS", "WorkpieceFrame"), "obstacle": ("OBSTACLE_KEYS", "Obstacle"),
+    "limits": ("LIMITS_KEYS", None), "robot": ("ROBOT_KEYS", None),
+}
+
+
+def test_every_task_key_is_declared_once():
+    """Each key of a task file has one declaration (task.Key): the records' fields and
+    defaults, the reader's valid keys, task_data's and task_to_toml's keys all come from it, and
+    task.py spells no key's name anywhere else."""
+    import ast
+    import dataclasses
+    import tomllib
+    from pathlib import Path
+
+    from irb6_plan import task as tk
+
+    for table, (decl, record) in DECLARED.items():
+        keys = getattr(tk, decl)
+        assert len({k.toml for k in keys}) == len(keys) and len({k.field for k in keys}) == len(keys), table
+        if record is None:
+            continue
+        fields = {f.name: f for f in dataclasses.fields(getattr(tk, record))}
+        assert {k.field for k in keys} == set(fields) - {"phi_auto"}, table  # phi_auto: the euler key's "auto"
+        for k in keys:  # a record's default is its key's
+            f = fields[k.field]
+            if f.default is not dataclasses.MISSING and k.default is not tk.REQUIRED:
+                assert f.default == k.default, (table, k.toml)
+    # the reader's valid keys are the declaration's
+    for table in ("tool", "generation", "segment", "frame", "limits", "robot"):
+        data = task_data(replace(TASK, frame=WorkpieceFrame((0.0, 0.0, 0.0)), robot=IRP6P))
+        data.setdefault("limits", {})
+        part = data[table][0] if isinstance(data[table], list) else data[table]
+        part["nonsense"] = 1
+        valid = ", ".join(sorted(k.toml for k in getattr(tk, DECLARED[table][0])))
+        with pytest.raises(TaskError, match=f"valid keys here: {valid}$"):
+            parse_task(data, "t.toml")
+    # what is written back is declared, in the declared order
+    text = tk.task_to_toml(TASK)
+    assert tk.parse_task(tomllib.loads(text), TASK.source) == TASK
+    written = [line.split(" = ")[0] for line in text.splitlines() if " = " in line and "[" not in line.split(" = ")[0]]
+    generation = [k.toml for k in tk.GENERATION_KEYS]
+    shown = [w for w in written if w in generation]
+    assert shown == sorted(shown, key=generation.index)
+    assert set(task_data(TASK)["generation"]) <= set(generation)
+    # task.py spells a key's name only in its declaration (the table names aside, and the inline
+    # orientation's keys and the obstacle's shape, which the reader reads first: they choose the rest)
+    names = {k.toml for decl, _ in DECLARED.values() for k in getattr(tk, decl)}
+    exempt = set(tk.TABLES) | {"orientation", "euler", "psi", "frame", "shape"}
+    tree = ast.parse(Path(tk.__file__).read_text(encoding="utf-8"))
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+    declaring = [n for n in calls if getattr(n.func, "id", "") in ("Key", "_default")]
+    inside = {id(m) for n in declaring for m in ast.walk(n)}
+    spelled = {n.value for n in ast.walk(tree)
+               if isinstance(n, ast.Constant) and n.value in names - exempt and id(n) not in inside}
+    assert not spelled
+
+
+def test_validate_task_converts_as_the_reader_without_a_round_trip(monkeypatch):
+    """validate_task gives the loader's task (numbers as floats, angles reduced to one turn)
+    without writing the task out and parsing it back; a task already as read is itself."""
+    from irb6_plan import task as tk
+    from irb6_plan.task import DefinedOrientation, validate_task
+
+    def no(*args, **kwargs):
+        raise AssertionError("validate_task went through the file's dict")
+
+    monkeypatch.setattr(tk, "task_data", no)
+    monkeypatch.setattr(tk, "parse_task", no)
+    assert validate_task(TASK) is TASK
+    first = replace(TASK.fulcrums[0], time_s=0, orientation=DefinedOrientation((400.0, -370.0, 725)))
+    hand = replace(TASK, tool=Tool(0, 0), fulcrums=(first, *TASK.fulcrums[1:]))
+    checked = validate_task(hand)
+    assert type(checked.tool.l6) is float and type(checked.fulcrums[0].time_s) is float
+    assert checked.fulcrums[0].orientation.euler_deg == (40.0, -10.0, 5.0)
+    assert checked.fulcrums[1:] == TASK.fulcrums[1:] and checked.generation is TASK.generation

@@ -12,22 +12,47 @@ where the formulas need it: lengths [m] within ±:data:`LENGTH_LIMIT_M`, Euler a
 ±:data:`EULER_LIMIT_DEG` (reduced to one turn exactly, by ``math.fmod`` in degrees),
 ``max_fulcrums`` at most :data:`MAX_FULCRUMS_LIMIT`, integers within the float range; a task
 file is read up to :data:`MAX_TASK_BYTES`.
+
+Every key of a task file is declared once, as a :class:`Key` of its table's declaration
+(:data:`TOOL_KEYS`, :data:`GENERATION_KEYS`, :data:`FULCRUM_KEYS`, :data:`EULER_KEYS`,
+:data:`PSI_KEYS`, :data:`SEGMENT_KEYS`, :data:`FRAME_KEYS`, :data:`OBSTACLE_KEYS`,
+:data:`LIMITS_KEYS`, :data:`ROBOT_KEYS`): its name in the file, the record's field, how it is
+read and written (its :class:`Form`), its check, its default, when it is written back and the
+comment (its unit) after it. The records' ``__post_init__`` run the checks, once, as a record
+is built (by the file's reader or by hand); the reader (:func:`parse_task`), :func:`task_data`,
+:func:`task_to_toml` and :func:`validate_task` go through the declarations.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import ClassVar, Literal, get_args
+from typing import Callable, ClassVar, Literal, get_args
 
 from .errors import TaskError, escape
 from .kinematics import Tool
 from .params import CONTROLLER_LIMITS, IRB6, ROBOTS, MotionLimits, Robot, robot_named
 
 __all__ = [
+    "EULER_KEYS",
+    "FRAME_KEYS",
     "FRAMES",
+    "FULCRUM_KEYS",
+    "Form",
+    "GENERATION_KEYS",
+    "Key",
+    "LIMITS_KEYS",
+    "OBSTACLE_KEYS",
+    "PSI_KEYS",
+    "REQUIRED",
+    "ROBOT_KEYS",
+    "SEGMENT_KEYS",
+    "TABLES",
+    "TOOL_KEYS",
     "GENERATION_KINDS",
     "DefinedOrientation",
     "FrameName",
@@ -89,40 +114,13 @@ EULER_LIMIT_DEG = 1.0e6
 angle is reduced to one turn exactly (``math.fmod``); beyond it the reduction would be noise."""
 
 
-@dataclass(frozen=True)
-class DefinedOrientation:
-    """A defined MFP orientation (``orientation = { euler = [...] }``): Euler angles Φ, Θ, Ψ
-    [deg] in a ``frame`` of Figure 1. ``phi_auto``: the file gave Φ as "auto" (Cartesian frame
-    only): Φ comes from the constraint equation and ``euler_deg[0]`` is only a hint, the azimuth
-    of the point."""
+_EULER_UNIT = " deg (beyond it floats cannot resolve the angle to the precision the tube needs)"
 
-    euler_deg: tuple[float, float, float]
-    frame: FrameName = "cartesian"
-    phi_auto: bool = False
-    defined: ClassVar[bool] = True
+# --------------------------------------------------------------------------- the checks
+# Each names the key (the record's: "generation.DP"; the reader renames it by the file's key,
+# "fulcrum[1].T") and the value. Every key's bound is one of these, declared with its key below.
 
-    def __post_init__(self) -> None:
-        _vector("orientation.euler", self.euler_deg, EULER_LIMIT_DEG, _EULER_UNIT)
-        _one_of("orientation.frame", self.frame, FRAMES)
-        if self.phi_auto and self.frame != "cartesian":
-            raise TaskError('Φ = "auto" is for Euler angles in the cartesian frame', key="orientation.euler",
-                            value=self.frame)
-
-
-@dataclass(frozen=True)
-class NondefinedOrientation:
-    """A nondefined MFP orientation (``orientation = { psi = ... }``): only Ψ [deg] is given; Φ
-    and Θ follow the position, and the task is planned with DF = 360° (the paper)."""
-
-    psi_deg: float
-    defined: ClassVar[bool] = False
-
-    def __post_init__(self) -> None:
-        _finite("orientation.psi", self.psi_deg, EULER_LIMIT_DEG, _EULER_UNIT)
-
-
-Orientation = DefinedOrientation | NondefinedOrientation
-"""An MFP's orientation: one of the two records (``isinstance`` tells which; so does ``.defined``)."""
+Check = Callable[[str, object], None]
 
 
 def _finite(key: str, value, limit: float | None = None, unit: str = "") -> float:
@@ -151,9 +149,6 @@ def _vector(key: str, value, limit: float | None = None, unit: str = "", *, posi
             raise TaskError("must be > 0", key=f"{key}[{i}]", value=x)
 
 
-_EULER_UNIT = " deg (beyond it floats cannot resolve the angle to the precision the tube needs)"
-
-
 def _one_of(key: str, value, options) -> None:
     """A record's enumerated field checked as the file's key would be (TaskError: key, value)."""
     if value not in options:
@@ -170,6 +165,259 @@ def _positive(key: str, value, *, limit: float | None = None, upper: float | Non
         raise TaskError(f"must be <= {upper:g}", key=key, value=value)
 
 
+def _number(limit: float | None = None, unit: str = "") -> Check:
+    return lambda key, v: _finite(key, v, limit, unit)
+
+
+def _nonneg(limit: float | None = None) -> Check:
+    return lambda key, v: _at_least_zero(key, v, limit)
+
+
+def _over_zero(limit: float | None = None, upper: float | None = None) -> Check:
+    return lambda key, v: _positive(key, v, limit=limit, upper=upper)
+
+
+def _three(limit: float | None = None, unit: str = "", positive: bool = False) -> Check:
+    return lambda key, v: _vector(key, v, limit, unit, positive=positive)
+
+
+def _option(options) -> Check:
+    return lambda key, v: _one_of(key, v, options)
+
+
+def _or_none(check: Check) -> Check:
+    """``check``, for a key whose None means "not given"."""
+    return lambda key, v: None if v is None else check(key, v)
+
+
+def _fulcrum_bound(key: str, m) -> None:
+    if isinstance(m, bool) or not isinstance(m, int) or not 2 <= m <= MAX_FULCRUMS_LIMIT:
+        raise TaskError(f"must be an integer from 2 to {MAX_FULCRUMS_LIMIT:.0e}", key=key, value=m)
+
+
+def _answers(key: str, c) -> None:
+    if not isinstance(c, tuple) or any(isinstance(x, bool) or not isinstance(x, int) or not 0 <= x < 100 for x in c):
+        raise TaskError("must be a list of alternative numbers (integers 0..99), one per singular-state "
+                        "question in the order they are asked", key=key, value=list(c) if isinstance(c, tuple) else c)
+
+
+def _name(key: str, v) -> None:
+    if not isinstance(v, str) or (v and not v.strip()):
+        raise TaskError("must be a non-empty string", key=key, value=v)
+
+
+def _an_orientation(key: str, v) -> None:
+    if not isinstance(v, (DefinedOrientation, NondefinedOrientation)):
+        raise TaskError("must be a DefinedOrientation or a NondefinedOrientation", key=key, value=v)
+
+
+def _each_positive(key: str, v) -> None:
+    for i, x in enumerate(v):
+        if not x > 0:
+            raise TaskError("must be > 0", key=f"{key}[{i}]", value=x)
+
+
+# --------------------------------------------------------------------------- the keys
+
+
+def _plain(x):
+    """numpy scalars as Python numbers, so that a hand-built task is written like a file's."""
+    return x.item() if hasattr(x, "item") and hasattr(x, "dtype") and getattr(x, "ndim", 1) == 0 else x
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string (JSON's escapes are TOML's)."""
+    return json.dumps(text, ensure_ascii=False)
+
+
+def _list_text(values, fmt=_fmt) -> str:
+    return f"[{', '.join(fmt(v) for v in values)}]"
+
+
+@dataclass(frozen=True)
+class Form:
+    """How a key's value is read and written: ``convert(reader, value, path)`` gives the field's
+    value from the file's (or from a record's own, for :func:`validate_task`: numbers as floats),
+    refusing what cannot be converted (a TaskError naming the file's key ``path``); ``data``
+    gives the value of the dict a TOML file parses to, ``text`` its TOML text. ``convert`` None:
+    the key is read by its table's own code (the fulcrum's orientation, an inline table)."""
+
+    convert: Callable[[_Reader, object, str], object] | None
+    data: Callable[[object], object]
+    text: Callable[[object], str]
+
+
+_NUMBER = Form(lambda rd, v, path: rd.float(path, v), _plain, _fmt)
+_VECTOR3 = Form(lambda rd, v, path: rd.vector(v, path, 3), lambda v: [_plain(x) for x in v], _list_text)
+_OPTION = Form(lambda rd, v, path: v, lambda v: v, _toml_string)  # the record checks the option
+_INTEGER = Form(lambda rd, v, path: v, _plain, str)
+_INTEGERS = Form(lambda rd, v, path: tuple(v) if isinstance(v, list) else v, lambda v: [_plain(c) for c in v],
+                 lambda v: _list_text(v, str))
+_NAME = Form(lambda rd, v, path: rd.fail(path, v, "must be a non-empty string") if v == "" else v, lambda v: v,
+             _toml_string)  # "" names no obstacle in a file (a record's "" is "unnamed": obstacle[i])
+_DEGREES5 = Form(lambda rd, v, path: rd.vector(v, path, 5), lambda v: [math.degrees(x) for x in v],
+                 lambda v: _list_text(math.degrees(x) for x in v))  # radians in the record
+_ROBOT = Form(lambda rd, v, path: ROBOTS[rd.option(v, path, tuple(ROBOTS))], lambda r: r.name,
+              lambda r: _toml_string(r.name))
+_ORIENTATION = Form(None, lambda o: _orientation_data(o), lambda o: _orientation_text(o))
+
+REQUIRED = object()
+"""The default of a key the file must give."""
+Keep = Literal["always", "set", "data"]
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a task file, declared once: ``toml`` its name in the file, ``field`` the
+    record's field (``tool.l6``: the task's tool's), ``form`` how it is read and written, ``check``
+    its bound (run when the record is built; TaskError naming the key and the value),
+    ``default`` the value of a key the file leaves out (:data:`REQUIRED`: it must not),
+    ``keep`` when it is written back (``always``; ``set``: unless it has its default, in the
+    dict and in the TOML text; ``data``: always in the dict, in the text unless default),
+    ``comment`` what follows its value in the TOML text (the unit), ``shapes`` the obstacle
+    shapes that have the key and need it (empty: every shape has it)."""
+
+    toml: str
+    field: str
+    form: Form
+    check: Check | None = None
+    default: object = REQUIRED
+    keep: Keep = "always"
+    comment: str = ""
+    shapes: tuple[str, ...] = ()
+
+    def value(self, record):
+        """The key's value in ``record`` (a dotted ``field`` goes through the records on its way)."""
+        for name in self.field.split("."):
+            record = getattr(record, name)
+        return record
+
+    def written(self, value, *, text: bool) -> bool:
+        """Whether ``value`` is written back, in the TOML text (``text``) or the dict."""
+        if self.keep == "always" or (self.keep == "data" and not text):
+            return True
+        return value is not None and not (value == self.default and type(value) is type(self.default))
+
+
+_M, _DEG, _S = "   # m", "   # deg", "   # s"
+TOOL_KEYS = (
+    Key("l6", "tool.l6", _NUMBER, _number(LENGTH_LIMIT_M), comment="          # m"),
+    Key("lambda6", "tool.lambda6", _NUMBER, _nonneg(LENGTH_LIMIT_M), comment="     # m"),
+    Key("radius", "tool_radius_m", _NUMBER, _over_zero(limit=LENGTH_LIMIT_M), TOOL_RADIUS_M, "set",
+        "     # m, the tool's collision cylinder"),
+)
+GENERATION_KEYS = (
+    Key("kind", "kind", _OPTION, _option(GENERATION_KINDS)),
+    Key("DP", "dp_m", _NUMBER, _over_zero(limit=LENGTH_LIMIT_M), comment="       # m"),
+    Key("DF", "df_deg", _NUMBER, _over_zero(upper=360.0), comment="       # deg"),
+    Key("DFW", "dfw_deg", _NUMBER, _or_none(_over_zero(upper=360.0)), None, "set", "      # deg"),
+    Key("singular", "singular", _OPTION, _option(SINGULAR_POLICIES), "nearest"),
+    Key("max_fulcrums", "max_fulcrums", _INTEGER, _fulcrum_bound, DEFAULT_MAX_FULCRUMS, "data"),
+    Key("constraint_tol", "constraint_tol_m", _NUMBER, _or_none(_over_zero(limit=LENGTH_LIMIT_M)), None, "set", _M),
+    Key("window", "window", _OPTION, _option(WINDOW_POLICIES), "jump", "data"),
+    Key("max_correction", "max_correction_m", _NUMBER, _or_none(_nonneg()), None, "set", _M),
+    Key("choices", "choices", _INTEGERS, _answers, (), "data", "   # answers to the singular-state questions"),
+    Key("clearance", "clearance_m", _NUMBER, _nonneg(), 0.0, "set", _M),
+)
+FULCRUM_KEYS = (
+    Key("position", "position_m", _VECTOR3, _three(LENGTH_LIMIT_M, " m"), comment=_M),
+    Key("T", "time_s", _NUMBER, _nonneg(), comment=_S),
+    Key("orientation", "orientation", _ORIENTATION, _an_orientation),
+)
+EULER_KEYS = (  # orientation = { euler = [Φ, Θ, Ψ], frame = "..." } (Φ may be "auto")
+    Key("euler", "euler_deg", _VECTOR3, _three(EULER_LIMIT_DEG, _EULER_UNIT), comment=_DEG),
+    Key("frame", "frame", _OPTION, _option(FRAMES), "cartesian", "data"),
+)
+PSI_KEYS = (  # orientation = { psi = Ψ }
+    Key("psi", "psi_deg", _NUMBER, _number(EULER_LIMIT_DEG, _EULER_UNIT), comment=f"{_DEG}, nondefined"),
+)
+SEGMENT_KEYS = (
+    Key("shape", "shape", _OPTION, _option(SHAPES)),
+    Key("dT", "dt_s", _NUMBER, _over_zero(), comment=_S),
+)
+FRAME_KEYS = (
+    Key("position", "position_m", _VECTOR3, _three(), comment=_M),
+    Key("rpy_deg", "rpy_deg", _VECTOR3, _three(), (0.0, 0.0, 0.0), comment=_DEG),
+)
+OBSTACLE_KEYS = (
+    Key("shape", "shape", _OPTION, _option(OBSTACLE_SHAPES)),
+    Key("name", "name", _NAME, _name, ""),
+    Key("position", "position_m", _VECTOR3, _three(), comment=_M),
+    Key("rpy_deg", "rpy_deg", _VECTOR3, _three(), (0.0, 0.0, 0.0), comment=_DEG),
+    Key("size", "size_m", _VECTOR3, _three(positive=True), None, "set", _M, shapes=("box",)),
+    Key("radius", "radius_m", _NUMBER, _over_zero(), None, "set", _M, shapes=("sphere", "cylinder")),
+    Key("length", "length_m", _NUMBER, _over_zero(), None, "set", _M, shapes=("cylinder",)),
+    Key("attached", "attached", _OPTION, _option(OBSTACLE_ATTACHMENTS), "base", "data"),
+)
+LIMITS_KEYS = (  # degrees in the file, radians in params.MotionLimits (which checks in its own words)
+    *(Key(f"{what}_deg_s{power}", f"{what}_rad_s{power}", _DEGREES5, _each_positive,
+          getattr(CONTROLLER_LIMITS, f"{what}_rad_s{power}"))
+      for what, power in (("motor_velocity", ""), ("motor_acceleration", "2"), ("link_velocity", ""),
+                          ("link_acceleration", "2"))),
+    Key("period_s", "period_s", _NUMBER, _over_zero(), CONTROLLER_LIMITS.period_s),
+)
+ROBOT_KEYS = (Key("model", "robot", _ROBOT, default=IRB6),)
+TABLES = {"tool": True, "generation": True, "fulcrum": True, "segment": True, "limits": False, "obstacle": False,
+          "frame": False, "robot": False}
+"""The task file's top-level tables, each with whether the file must have it."""
+LIMIT_KEYS = tuple(k.toml for k in LIMITS_KEYS[:4])
+"""The ``[limits]`` table's five-number keys [deg/s, deg/s²]; ``period_s`` [s] is the sixth key."""
+
+
+def _default(keys, toml: str):
+    """The declared default of key ``toml`` of ``keys`` (a record's field default)."""
+    return next(k.default for k in keys if k.toml == toml)
+
+
+def _check_keys(record, keys, table: str) -> None:
+    """Every key's declared check on ``record``'s value, named ``table.key``."""
+    for k in keys:
+        if k.check is not None and (not k.shapes or record.shape in k.shapes):
+            k.check(f"{table}.{k.toml}", k.value(record))
+
+
+# --------------------------------------------------------------------------- the records
+
+
+@dataclass(frozen=True)
+class DefinedOrientation:
+    """A defined MFP orientation (``orientation = { euler = [...] }``): Euler angles Φ, Θ, Ψ
+    [deg] in a ``frame`` of Figure 1. ``phi_auto``: the file gave Φ as "auto" (Cartesian frame
+    only): Φ comes from the constraint equation and ``euler_deg[0]`` is only a hint, the azimuth
+    of the point."""
+
+    euler_deg: tuple[float, float, float]
+    frame: FrameName = _default(EULER_KEYS, "frame")
+    phi_auto: bool = False
+    defined: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        _check_keys(self, EULER_KEYS, "orientation")
+        if self.phi_auto and self.frame != "cartesian":
+            raise TaskError('Φ = "auto" is for Euler angles in the cartesian frame', key="orientation.euler",
+                            value=self.frame)
+
+
+@dataclass(frozen=True)
+class NondefinedOrientation:
+    """A nondefined MFP orientation (``orientation = { psi = ... }``): only Ψ [deg] is given; Φ
+    and Θ follow the position, and the task is planned with DF = 360° (the paper)."""
+
+    psi_deg: float
+    defined: ClassVar[bool] = False
+
+    def __post_init__(self) -> None:
+        _check_keys(self, PSI_KEYS, "orientation")
+
+
+Orientation = DefinedOrientation | NondefinedOrientation
+"""An MFP's orientation: one of the two records (``isinstance`` tells which; so does ``.defined``)."""
+
+
 @dataclass(frozen=True)
 class MainFulcrum:
     """A main fulcrum (MFP): tool-point position [m], reference time T [s], orientation."""
@@ -179,11 +427,7 @@ class MainFulcrum:
     orientation: DefinedOrientation | NondefinedOrientation
 
     def __post_init__(self) -> None:
-        _vector("fulcrum.position", self.position_m, LENGTH_LIMIT_M, " m")
-        _at_least_zero("fulcrum.T", self.time_s)
-        if not isinstance(self.orientation, (DefinedOrientation, NondefinedOrientation)):
-            raise TaskError("must be a DefinedOrientation or a NondefinedOrientation", key="fulcrum.orientation",
-                            value=self.orientation)
+        _check_keys(self, FULCRUM_KEYS, "fulcrum")
 
 
 @dataclass(frozen=True)
@@ -194,8 +438,7 @@ class Segment:
     dt_s: float
 
     def __post_init__(self) -> None:
-        _one_of("segment.shape", self.shape, SHAPES)
-        _positive("segment.dT", self.dt_s)
+        _check_keys(self, SEGMENT_KEYS, "segment")
 
 
 @dataclass(frozen=True)
@@ -217,43 +460,22 @@ class Generation:
     dp_m: float
     df_deg: float
     dfw_deg: float | None
-    singular: SingularPolicy = "nearest"
-    max_fulcrums: int = DEFAULT_MAX_FULCRUMS
-    constraint_tol_m: float | None = None
-    window: WindowPolicy = "jump"
-    max_correction_m: float | None = None
-    choices: tuple[int, ...] = ()
-    clearance_m: float = 0.0
+    singular: SingularPolicy = _default(GENERATION_KEYS, "singular")
+    max_fulcrums: int = _default(GENERATION_KEYS, "max_fulcrums")
+    constraint_tol_m: float | None = _default(GENERATION_KEYS, "constraint_tol")
+    window: WindowPolicy = _default(GENERATION_KEYS, "window")
+    max_correction_m: float | None = _default(GENERATION_KEYS, "max_correction")
+    choices: tuple[int, ...] = _default(GENERATION_KEYS, "choices")
+    clearance_m: float = _default(GENERATION_KEYS, "clearance")
     """Smallest admitted distance [m] of any link or the tool to an obstacle, and of the tool to
     the arm (``generation.clearance``; only checked where the task has obstacles)."""
 
     def __post_init__(self) -> None:
-        # The records check what names an option or must be positive, so that a task changed with
-        # dataclasses.replace fails as its file would; plan() checks the rest (validate_task).
-        _one_of("generation.kind", self.kind, GENERATION_KINDS)
-        _one_of("generation.singular", self.singular, SINGULAR_POLICIES)
-        _one_of("generation.window", self.window, WINDOW_POLICIES)
-        _positive("generation.DP", self.dp_m, limit=LENGTH_LIMIT_M)
-        _positive("generation.DF", self.df_deg, upper=360.0)
+        # Every key's bound (GENERATION_KEYS), so that a task changed with dataclasses.replace
+        # fails as its file would.
+        _check_keys(self, GENERATION_KEYS, "generation")
         if self.kind != "free" and self.dfw_deg is None:
             raise TaskError(f"missing: {self.kind} generation needs DFW [deg]", key="generation.DFW")
-        if self.dfw_deg is not None:
-            _positive("generation.DFW", self.dfw_deg, upper=360.0)
-        m = self.max_fulcrums
-        if isinstance(m, bool) or not isinstance(m, int) or not 2 <= m <= MAX_FULCRUMS_LIMIT:
-            raise TaskError(f"must be an integer from 2 to {MAX_FULCRUMS_LIMIT:.0e}", key="generation.max_fulcrums",
-                            value=m)
-        if self.constraint_tol_m is not None:
-            _positive("generation.constraint_tol", self.constraint_tol_m, limit=LENGTH_LIMIT_M)
-        if self.max_correction_m is not None:
-            _at_least_zero("generation.max_correction", self.max_correction_m)
-        c = self.choices
-        if not isinstance(c, tuple) or any(isinstance(x, bool) or not isinstance(x, int) or not 0 <= x < 100
-                                           for x in c):
-            raise TaskError("must be a list of alternative numbers (integers 0..99), one per singular-state "
-                            "question in the order they are asked", key="generation.choices",
-                            value=list(c) if isinstance(c, tuple) else c)
-        _at_least_zero("generation.clearance", self.clearance_m)
 
     @property
     def effective_constraint_tol_m(self) -> float:
@@ -268,11 +490,10 @@ class WorkpieceFrame:
     positions and Cartesian orientations are given in {W}."""
 
     position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy_deg: tuple[float, float, float] = _default(FRAME_KEYS, "rpy_deg")
 
     def __post_init__(self) -> None:
-        _vector("frame.position", self.position_m)
-        _vector("frame.rpy_deg", self.rpy_deg)
+        _check_keys(self, FRAME_KEYS, "frame")
 
 
 @dataclass(frozen=True)
@@ -287,32 +508,18 @@ class Obstacle:
 
     shape: ObstacleShape
     position_m: tuple[float, float, float]
-    rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy_deg: tuple[float, float, float] = _default(OBSTACLE_KEYS, "rpy_deg")
     size_m: tuple[float, float, float] | None = None
     radius_m: float | None = None
     length_m: float | None = None
-    name: str = ""
-    attached: ObstacleAttachment = "base"
+    name: str = _default(OBSTACLE_KEYS, "name")
+    attached: ObstacleAttachment = _default(OBSTACLE_KEYS, "attached")
 
     def __post_init__(self) -> None:
-        _one_of("obstacle.shape", self.shape, OBSTACLE_SHAPES)
-        _vector("obstacle.position", self.position_m)
-        _vector("obstacle.rpy_deg", self.rpy_deg)
-        if self.shape == "box":
-            if self.size_m is None:
-                raise TaskError("missing required key", key="obstacle.size")
-            _vector("obstacle.size", self.size_m, positive=True)
-        else:
-            if self.radius_m is None:
-                raise TaskError("missing required key", key="obstacle.radius")
-            _positive("obstacle.radius", self.radius_m)
-            if self.shape == "cylinder":
-                if self.length_m is None:
-                    raise TaskError("missing required key", key="obstacle.length")
-                _positive("obstacle.length", self.length_m)
-        if not isinstance(self.name, str) or (self.name and not self.name.strip()):
-            raise TaskError("must be a non-empty string", key="obstacle.name", value=self.name)
-        _one_of("obstacle.attached", self.attached, OBSTACLE_ATTACHMENTS)
+        for k in OBSTACLE_KEYS:  # the keys its shape needs (an unknown shape needs none: refused below)
+            if self.shape in k.shapes and k.value(self) is None:
+                raise TaskError("missing required key", key=f"obstacle.{k.toml}")
+        _check_keys(self, OBSTACLE_KEYS, "obstacle")
 
 
 @dataclass(frozen=True)
@@ -330,16 +537,14 @@ class Task:
     """The workcell's obstacles (``[[obstacle]]``), in the order of the file."""
     frame: WorkpieceFrame | None = None
     """The workpiece frame (``[frame]``); None: the MFPs are given in the base frame."""
-    tool_radius_m: float = TOOL_RADIUS_M
+    tool_radius_m: float = _default(TOOL_KEYS, "radius")
     """Radius [m] of the tool's collision cylinder, flange to tool point (``tool.radius``)."""
-    robot: Robot = IRB6
+    robot: Robot = _default(ROBOT_KEYS, "model")
     """The arm (``[robot] model``): :data:`irb6_plan.IRB6` (default) or :data:`irb6_plan.IRP6P`."""
 
     def __post_init__(self) -> None:
         _typed("tool", self.tool, Tool)
-        _at_least_zero("tool.lambda6", self.tool.lambda6, LENGTH_LIMIT_M)
-        _finite("tool.l6", self.tool.l6, LENGTH_LIMIT_M)
-        _positive("tool.radius", self.tool_radius_m, limit=LENGTH_LIMIT_M)
+        _check_keys(self, TOOL_KEYS, "tool")
         _typed("generation", self.generation, Generation)
         _typed("robot", self.robot, Robot, "params.Robot (irb6_plan.IRB6 or irb6_plan.IRP6P)")
         _typed("limits", self.limits, MotionLimits)
@@ -389,10 +594,14 @@ def fulcrum_count(n: int) -> None:
         raise TaskError(f"a task needs {MIN_MFP} to {MAX_MFP} main fulcrums", key="fulcrum", value=f"{n} fulcrums")
 
 
-# --------------------------------------------------------------------------- helpers
+# --------------------------------------------------------------------------- the reader
 
 
 class _Reader:
+    """Converts a task file's values into the records' (its keys' forms), naming the file in
+    every TaskError; the records check the bounds as they are built (their keys' checks), and
+    :meth:`built` names their errors by the file's key."""
+
     def __init__(self, source: str) -> None:
         self.source = source
 
@@ -413,6 +622,21 @@ class _Reader:
             self.fail(f"{key}.{missing[0]}" if key else missing[0], None, "missing required key")
         return data
 
+    def keys(self, data, path: str, keys, shape: str | None = None) -> dict:
+        """Table ``data`` (the file's ``path``) checked against ``keys`` (those an obstacle of
+        ``shape`` has) and read: field -> value, converted by each key's form, or its default."""
+        keys = [k for k in keys if not k.shapes or shape in k.shapes]
+        self.table(data, path, {k.toml for k in keys}, {k.toml for k in keys if k.default is REQUIRED or k.shapes})
+        return {k.field: k.form.convert(self, data[k.toml], f"{path}.{k.toml}") if k.toml in data else k.default
+                for k in keys if k.form.convert is not None}
+
+    def array(self, data: dict, name: str) -> list[tuple[str, object]]:
+        """The file's ``[[name]]`` tables, each with its key (``name[i]``)."""
+        items = data[name]
+        if not isinstance(items, list):
+            self.fail(name, items, f"must be an array of tables [[{name}]]")
+        return [(f"{name}[{i}]", x) for i, x in enumerate(items)]
+
     def built(self, prefix: str, make, *args, strip: str = "", value=None, **kwargs):
         """``make(*args, **kwargs)`` (a record); its TaskError named by the file's key: ``strip``
         (the record's own prefix, "fulcrum.") replaced by ``prefix`` ("fulcrum[1]."), or
@@ -425,7 +649,7 @@ class _Reader:
                 key = prefix + (key[len(strip):] if strip and key.startswith(strip) else key)
             self.fail(key, exc.value if value is None else value, exc.reason)
 
-    def _float(self, path: str, v) -> float:
+    def float(self, path: str, v) -> float:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             self.fail(path, v, "must be a number")
         try:
@@ -436,150 +660,113 @@ class _Reader:
             self.fail(path, v, "must be finite")
         return x
 
-    def number(self, data: dict, key: str, path: str, *, positive=False, nonneg=False,
-               upper: float | None = None, default=None, limit: float | None = None) -> float:
-        if key not in data:
-            if default is not None:
-                return default
-            self.fail(path, None, "missing required key")
-        v = self._float(path, data[key])
-        if limit is not None and abs(v) > limit:
-            self.fail(path, v, f"must be within ±{limit:g}")
-        if positive and not v > 0:
-            self.fail(path, v, "must be > 0")
-        if nonneg and v < 0:
-            self.fail(path, v, "must be >= 0")
-        if upper is not None and v > upper:
-            self.fail(path, v, f"must be <= {upper:g}")
-        return v
-
-    def vector(self, data: dict, key: str, path: str, n: int, limit: float | None = None,
-               what: str = "") -> tuple[float, ...]:
-        if key not in data:
-            self.fail(path, None, "missing required key")
-        v = data[key]
-        if not isinstance(v, list) or len(v) != n:
+    def vector(self, v, path: str, n: int) -> tuple[float, ...]:
+        if not isinstance(v, (list, tuple)) or len(v) != n:
             self.fail(path, v, f"must be a list of {n} numbers")
-        out = []
-        for i, x in enumerate(v):
-            f = self._float(f"{path}[{i}]", x)
-            if limit is not None and abs(f) > limit:
-                self.fail(f"{path}[{i}]", x, f"must be within ±{limit:g}{what}")
-            out.append(f)
-        return tuple(out)
+        return tuple(self.float(f"{path}[{i}]", x) for i, x in enumerate(v))
 
-    def angle(self, data: dict, key: str, path: str) -> float:
-        """An angle [deg] within ±EULER_LIMIT_DEG, reduced to (−360, 360) exactly."""
-        v = self.number(data, key, path)
-        if abs(v) > EULER_LIMIT_DEG:
-            self.fail(path, v, f"must be within ±{EULER_LIMIT_DEG:g} deg (beyond it floats cannot "
-                      "resolve the angle to the precision the tube needs)")
-        return math.fmod(v, 360.0)
+    def angles(self, v, path: str) -> tuple[float, float, float]:
+        """Three angles [deg] within ±EULER_LIMIT_DEG, each reduced to (−360, 360) exactly."""
+        if not isinstance(v, (list, tuple)) or len(v) != 3:
+            self.fail(path, v, "must be a list of 3 numbers")
+        return tuple(self.angle(x, f"{path}[{i}]", shown=x) for i, x in enumerate(v))
 
-    def choice(self, data: dict, key: str, path: str, options: tuple[str, ...], default=None) -> str:
-        if key not in data:
-            if default is not None:
-                return default
-            self.fail(path, None, f"missing required key (one of {', '.join(options)})")
-        v = data[key]
+    def angle(self, v, path: str, shown=None) -> float:
+        """An angle [deg] within ±EULER_LIMIT_DEG, reduced to (−360, 360) exactly (``shown``:
+        the value an error shows, default the number)."""
+        x = self.float(path, v)
+        if abs(x) > EULER_LIMIT_DEG:
+            self.fail(path, x if shown is None else shown, f"must be within ±{EULER_LIMIT_DEG:g}{_EULER_UNIT}")
+        return math.fmod(x, 360.0)  # exact: the same angle within one turn
+
+    def option(self, v, path: str, options: tuple[str, ...]) -> str:
         if v not in options:
             self.fail(path, v, f"must be one of {', '.join(repr(o) for o in options)}")
         return v
+
+    def choice(self, data: dict, key: str, path: str, options: tuple[str, ...]) -> str:
+        if key not in data:
+            self.fail(path, None, f"missing required key (one of {', '.join(options)})")
+        return self.option(data[key], path, options)
+
+    def limit(self, k: Key, value, path: str):
+        """A ``[limits]`` key's value for params.MotionLimits (which checks in its own words, in
+        radians): the key's check on the file's value, then degrees to radians."""
+        self.built("", k.check, path, value)
+        if k.form is not _DEGREES5:
+            return value
+        for i, x in enumerate(value):
+            if not math.radians(x) > 0:  # a subnormal in degrees is 0 in radians
+                self.fail(f"{path}[{i}]", x, "is too small to be a limit (0 in rad)")
+        return tuple(math.radians(x) for x in value)
 
 
 def parse_task(data: dict, source: str = "<task>") -> Task:
     """Validate a task given as the dict a TOML file parses to; see :func:`load_task`.
 
-    The reader checks what a file's text can get wrong (tables, keys, numbers, list lengths,
-    angles before their reduction to one turn); the records' ``__post_init__`` check every
-    bound (positive, within limits, an option of a ``Literal``, times increasing, ...), and
-    their errors are named here by the file's key (``fulcrum[1].T``)."""
+    The reader converts what a file's text gives (tables, keys, numbers, list lengths, angles
+    reduced to one turn: each key's form, :data:`GENERATION_KEYS` and the other tables'
+    declarations); the records' ``__post_init__`` check every key's bound as they are built
+    (the keys' checks: positive, within limits, an option of a ``Literal``, times increasing,
+    ...), and their errors are named here by the file's key (``fulcrum[1].T``)."""
     rd = _Reader(source)
-    rd.table(data, "", {"tool", "generation", "fulcrum", "segment", "limits", "obstacle", "frame", "robot"},
-             {"tool", "generation", "fulcrum", "segment"})
-    tool_t = rd.table(data["tool"], "tool", {"l6", "lambda6", "radius"}, {"l6", "lambda6"})
-    tool = Tool(rd.number(tool_t, "l6", "tool.l6"), rd.number(tool_t, "lambda6", "tool.lambda6"))
-    tool_radius = rd.number(tool_t, "radius", "tool.radius", default=TOOL_RADIUS_M)
-
-    fl = data["fulcrum"]
-    if not isinstance(fl, list):
-        rd.fail("fulcrum", fl, "must be an array of tables [[fulcrum]]")
-    rd.built("", fulcrum_count, len(fl))
-    fulcrums = []
-    for i, f in enumerate(fl):
-        p = f"fulcrum[{i}]"
-        rd.table(f, p, {"position", "T", "orientation"}, {"position", "T", "orientation"})
-        pos = rd.vector(f, "position", f"{p}.position", 3)
-        t = rd.number(f, "T", f"{p}.T")
-        o = f["orientation"]
-        if not isinstance(o, dict):
-            rd.fail(f"{p}.orientation", o, "must be a table: { euler = [...] } or { psi = ... }")
-        if "euler" in o:
-            rd.table(o, f"{p}.orientation", {"euler", "frame"}, {"euler"})
-            raw = o["euler"]
-            auto = isinstance(raw, list) and len(raw) == 3 and raw[0] == "auto"
-            e = rd.vector({"euler": [0.0, *raw[1:]] if auto else raw}, "euler", f"{p}.orientation.euler", 3,
-                          EULER_LIMIT_DEG, _EULER_UNIT)
-            e = tuple(math.fmod(x, 360.0) for x in e)  # exact: the same angle within one turn
-            frame = o.get("frame", "cartesian")
-            if auto and frame == "cartesian":
-                e = (math.degrees(math.atan2(pos[1], pos[0])), *e[1:])
-            ori = rd.built(f"{p}.", DefinedOrientation, e, frame, phi_auto=auto,
-                           value=raw if auto and frame != "cartesian" and frame in FRAMES else None)
-        elif "psi" in o:
-            rd.table(o, f"{p}.orientation", {"psi"}, {"psi"})
-            ori = NondefinedOrientation(rd.angle(o, "psi", f"{p}.orientation.psi"))
-        else:
-            rd.fail(f"{p}.orientation", o, "needs 'euler' (defined) or 'psi' (nondefined)")
-        fulcrums.append(rd.built(f"{p}.", MainFulcrum, pos, t, ori, strip="fulcrum."))
-
-    sg = data["segment"]
-    if not isinstance(sg, list):
-        rd.fail("segment", sg, "must be an array of tables [[segment]]")
-    segments = []
-    for i, s in enumerate(sg):
-        p = f"segment[{i}]"
-        rd.table(s, p, {"shape", "dT"}, {"shape", "dT"})
-        segments.append(rd.built(f"{p}.", Segment, s["shape"], rd.number(s, "dT", f"{p}.dT"), strip="segment."))
-
-    g = rd.table(data["generation"], "generation",
-                 {"kind", "DP", "DF", "DFW", "singular", "max_fulcrums", "constraint_tol", "window",
-                  "max_correction", "choices", "clearance"},
-                 {"kind", "DP", "DF"})
-    choices = g.get("choices", [])
-    generation = rd.built(
-        "", Generation, g["kind"], rd.number(g, "DP", "generation.DP"), rd.number(g, "DF", "generation.DF"),
-        rd.number(g, "DFW", "generation.DFW") if "DFW" in g else None,
-        singular=g.get("singular", "nearest"), max_fulcrums=g.get("max_fulcrums", DEFAULT_MAX_FULCRUMS),
-        constraint_tol_m=rd.number(g, "constraint_tol", "generation.constraint_tol") if "constraint_tol" in g else None,
-        window=g.get("window", "jump"),
-        max_correction_m=rd.number(g, "max_correction", "generation.max_correction") if "max_correction" in g
-        else None,
-        choices=tuple(choices) if isinstance(choices, list) else choices,
-        clearance_m=rd.number(g, "clearance", "generation.clearance", default=0.0))
-    return rd.built("", Task, tool, generation, tuple(fulcrums), tuple(segments), source,
+    rd.table(data, "", set(TABLES), {name for name, needed in TABLES.items() if needed})
+    tool = rd.keys(data["tool"], "tool", TOOL_KEYS)
+    fulcrums = _parse_fulcrums(rd, data)
+    segments = tuple(rd.built(f"{p}.", Segment, **rd.keys(s, p, SEGMENT_KEYS), strip="segment.")
+                     for p, s in rd.array(data, "segment"))
+    generation = rd.built("", Generation, **rd.keys(data["generation"], "generation", GENERATION_KEYS))
+    return rd.built("", Task, Tool(tool["tool.l6"], tool["tool.lambda6"]), generation, fulcrums, segments, source,
                     limits=_parse_limits(rd, data), obstacles=_parse_obstacles(rd, data), frame=_parse_frame(rd, data),
-                    tool_radius_m=tool_radius, robot=_parse_robot(rd, data))
+                    tool_radius_m=tool["tool_radius_m"], robot=_parse_robot(rd, data))
+
+
+def _parse_fulcrums(rd: _Reader, data: dict) -> tuple[MainFulcrum, ...]:
+    """The ``[[fulcrum]]`` tables: position [m], T [s] and the orientation's inline table."""
+    items = rd.array(data, "fulcrum")
+    rd.built("", fulcrum_count, len(items))
+    out = []
+    for p, f in items:
+        v = rd.keys(f, p, FULCRUM_KEYS)
+        ori = _read_orientation(rd, f["orientation"], p, v["position_m"])
+        out.append(rd.built(f"{p}.", MainFulcrum, v["position_m"], v["time_s"], ori, strip="fulcrum."))
+    return tuple(out)
+
+
+def _read_orientation(rd: _Reader, o, p: str, position) -> Orientation:
+    """Fulcrum ``p``'s ``orientation = { euler = [Φ, Θ, Ψ], frame = ... }`` (Φ may be "auto":
+    the azimuth of ``position`` [m] as its hint) or ``{ psi = Ψ }`` [deg], reduced to one turn."""
+    path = f"{p}.orientation"
+    if not isinstance(o, dict):
+        rd.fail(path, o, "must be a table: { euler = [...] } or { psi = ... }")
+    if "euler" in o:
+        rd.table(o, path, {k.toml for k in EULER_KEYS}, {k.toml for k in EULER_KEYS if k.default is REQUIRED})
+        raw = o["euler"]
+        auto = isinstance(raw, list) and len(raw) == 3 and raw[0] == "auto"
+        e = rd.angles([0.0, *raw[1:]] if auto else raw, f"{path}.euler")
+        frame = o.get("frame", _default(EULER_KEYS, "frame"))
+        if auto and frame == "cartesian":
+            e = (math.degrees(math.atan2(position[1], position[0])), *e[1:])
+        return rd.built(f"{p}.", DefinedOrientation, e, frame, phi_auto=auto,
+                        value=raw if auto and frame != "cartesian" and frame in FRAMES else None)
+    if "psi" in o:
+        rd.table(o, path, {k.toml for k in PSI_KEYS}, {k.toml for k in PSI_KEYS})
+        return NondefinedOrientation(rd.angle(o["psi"], f"{path}.psi"))
+    rd.fail(path, o, "needs 'euler' (defined) or 'psi' (nondefined)")
 
 
 def _parse_robot(rd: _Reader, data: dict) -> Robot:
     """The optional ``[robot]`` table: ``model = "irb6" | "irp6p"`` (default the IRb-6)."""
     if "robot" not in data:
-        return IRB6
-    rt = rd.table(data["robot"], "robot", {"model"}, {"model"})
-    return ROBOTS[rd.choice(rt, "model", "robot.model", tuple(ROBOTS))]
+        return _default(ROBOT_KEYS, "model")
+    return rd.keys(data["robot"], "robot", ROBOT_KEYS)["robot"]
 
 
 def _parse_frame(rd: _Reader, data: dict) -> WorkpieceFrame | None:
     """The optional ``[frame]`` table: ``position`` [m] (required) and ``rpy_deg`` [deg]."""
     if "frame" not in data:
         return None
-    ft = rd.table(data["frame"], "frame", {"position", "rpy_deg"}, {"position"})
-    rpy = rd.vector(ft, "rpy_deg", "frame.rpy_deg", 3) if "rpy_deg" in ft else (0.0, 0.0, 0.0)
-    return rd.built("", WorkpieceFrame, rd.vector(ft, "position", "frame.position", 3), rpy)
-
-
-_OBSTACLE_KEYS = {"box": {"size"}, "sphere": {"radius"}, "cylinder": {"radius", "length"}}
+    return rd.built("", WorkpieceFrame, **rd.keys(data["frame"], "frame", FRAME_KEYS))
 
 
 def _parse_obstacles(rd: _Reader, data: dict) -> tuple[Obstacle, ...]:
@@ -587,55 +774,25 @@ def _parse_obstacles(rd: _Reader, data: dict) -> tuple[Obstacle, ...]:
     length [m] as the shape needs (each > 0), an optional name and what it is attached to."""
     if "obstacle" not in data:
         return ()
-    obs = data["obstacle"]
-    if not isinstance(obs, list):
-        rd.fail("obstacle", obs, "must be an array of tables [[obstacle]]")
     out = []
-    for i, o in enumerate(obs):
-        p = f"obstacle[{i}]"
+    for p, o in rd.array(data, "obstacle"):
         if not isinstance(o, dict):
             rd.fail(p, o, "must be a table")
         shape = rd.choice(o, "shape", f"{p}.shape", OBSTACLE_SHAPES)
-        need = _OBSTACLE_KEYS[shape]
-        rd.table(o, p, {"shape", "position", "rpy_deg", "name", "attached", *need}, {"shape", "position", *need})
-        pos = rd.vector(o, "position", f"{p}.position", 3)
-        rpy = rd.vector(o, "rpy_deg", f"{p}.rpy_deg", 3) if "rpy_deg" in o else (0.0, 0.0, 0.0)
-        size = tuple(rd.vector(o, "size", f"{p}.size", 3)) if "size" in need else None
-        radius = rd.number(o, "radius", f"{p}.radius") if "radius" in need else None
-        length = rd.number(o, "length", f"{p}.length") if "length" in need else None
-        name = o.get("name", "")  # unnamed: the task names it obstacle[i]
-        if "name" in o and name == "":
-            rd.fail(f"{p}.name", name, "must be a non-empty string")
-        out.append(rd.built(f"{p}.", Obstacle, shape, pos, rpy, size, radius, length, name, o.get("attached", "base"),
-                            strip="obstacle."))
+        out.append(rd.built(f"{p}.", Obstacle, **rd.keys(o, p, OBSTACLE_KEYS, shape=shape), strip="obstacle."))
     return tuple(out)
-
-
-LIMIT_KEYS = ("motor_velocity_deg_s", "motor_acceleration_deg_s2", "link_velocity_deg_s", "link_acceleration_deg_s2")
-"""The ``[limits]`` table's five-number keys [deg/s, deg/s²]; ``period_s`` [s] is the sixth key."""
 
 
 def _parse_limits(rd: _Reader, data: dict) -> MotionLimits:
     """The optional ``[limits]`` table (degrees, like every file); missing keys keep the defaults."""
     if "limits" not in data:
         return CONTROLLER_LIMITS
-    lt = rd.table(data["limits"], "limits", {*LIMIT_KEYS, "period_s"}, set())
-    d = CONTROLLER_LIMITS
-    values = {}
-    for key, default in zip(LIMIT_KEYS, (d.motor_velocity_rad_s, d.motor_acceleration_rad_s2,
-                                         d.link_velocity_rad_s, d.link_acceleration_rad_s2), strict=True):
-        if key not in lt:
-            values[key] = default
-            continue
-        vec = rd.vector(lt, key, f"limits.{key}", 5)
-        for i, x in enumerate(vec):
-            if not x > 0:
-                rd.fail(f"limits.{key}[{i}]", x, "must be > 0")
-            if not math.radians(x) > 0:  # a subnormal in degrees is 0 in radians
-                rd.fail(f"limits.{key}[{i}]", x, "is too small to be a limit (0 in rad)")
-        values[key] = tuple(math.radians(x) for x in vec)
-    period = rd.number(lt, "period_s", "limits.period_s", positive=True, default=d.period_s)
-    return MotionLimits(*values.values(), period_s=period)
+    given = data["limits"]
+    values = rd.keys(given, "limits", LIMITS_KEYS)
+    for k in LIMITS_KEYS:
+        if k.toml in given:
+            values[k.field] = rd.limit(k, values[k.field], f"limits.{k.toml}")
+    return MotionLimits(**values)
 
 
 def _file_names_robot(task: Task) -> bool:
@@ -713,154 +870,154 @@ def load_task(path: str | Path, *, robot: Robot | str | None = None) -> Task:
     return with_robot(parse_task(data, str(p)), robot, named=isinstance(data, dict) and "robot" in data)
 
 
-def _plain(x):
-    """numpy scalars as Python numbers, so that a hand-built task is checked like a file."""
-    return x.item() if hasattr(x, "item") and hasattr(x, "dtype") and getattr(x, "ndim", 1) == 0 else x
+# --------------------------------------------------------------------------- writing it back
+
+
+def _items(record, keys, *, text: bool):
+    """(key, value) of every key of ``record`` written back (in the TOML ``text`` or the dict)."""
+    for k in keys:
+        v = k.value(record)
+        if k.written(v, text=text):
+            yield k, v
+
+
+def _table_data(record, keys) -> dict:
+    return {k.toml: k.form.data(v) for k, v in _items(record, keys, text=False)}
+
+
+def _table_text(header: str, record, keys) -> list[str]:
+    return [header, *(f"{k.toml} = {k.form.text(v)}{k.comment}" for k, v in _items(record, keys, text=True))]
+
+
+def _orientation_data(o: Orientation) -> dict:
+    """An MFP's orientation as the file's inline table parses to (Φ "auto" as the string)."""
+    if not isinstance(o, DefinedOrientation):
+        return _table_data(o, PSI_KEYS)
+    d = _table_data(o, EULER_KEYS)
+    if o.phi_auto:
+        d["euler"][0] = "auto"
+    return d
+
+
+def _auto_or_number(x) -> str:
+    return _toml_string(x) if x == "auto" else _fmt(x)
+
+
+def _orientation_text(o: Orientation) -> str:
+    """An MFP's orientation as the file's inline table, with the unit's comment."""
+    keys = EULER_KEYS if isinstance(o, DefinedOrientation) else PSI_KEYS
+    items = [f"{k.toml} = {k.form.text(v)}" for k, v in _items(o, keys, text=True)]
+    if isinstance(o, DefinedOrientation) and o.phi_auto:  # Φ written as "auto", the hint dropped
+        items[0] = f"{keys[0].toml} = {_list_text(['auto', *o.euler_deg[1:]], _auto_or_number)}"
+    return f"{{ {', '.join(items)} }}{keys[0].comment}"
 
 
 def task_data(task: Task) -> dict:
     """The task as the dict its TOML file parses to (degrees, as in files), values unchanged."""
-    g = task.generation
-    gen = {"kind": g.kind, "DP": _plain(g.dp_m),
-           "DF": _plain(g.df_deg),
-           "singular": g.singular, "max_fulcrums": _plain(g.max_fulcrums), "window": g.window,
-           "choices": [_plain(c) for c in g.choices]}
-    if g.dfw_deg is not None:
-        gen["DFW"] = _plain(g.dfw_deg)
-    if g.constraint_tol_m is not None:
-        gen["constraint_tol"] = _plain(g.constraint_tol_m)
-    if g.max_correction_m is not None:
-        gen["max_correction"] = _plain(g.max_correction_m)
-    if g.clearance_m != 0.0:
-        gen["clearance"] = _plain(g.clearance_m)
-    fulcrums = []
-    for f in task.fulcrums:
-        o = f.orientation
-        if isinstance(o, DefinedOrientation):
-            ori = {"euler": [_plain(x) for x in o.euler_deg], "frame": o.frame}
-            if o.phi_auto:
-                ori["euler"][0] = "auto"
-        else:
-            ori = {"psi": _plain(o.psi_deg)}
-        fulcrums.append({"position": [_plain(x) for x in f.position_m], "T": _plain(f.time_s), "orientation": ori})
-    data = {"tool": {"l6": _plain(task.tool.l6), "lambda6": _plain(task.tool.lambda6)}, "generation": gen,
-            "fulcrum": fulcrums, "segment": [{"shape": s.shape, "dT": _plain(s.dt_s)} for s in task.segments]}
-    if task.tool_radius_m != TOOL_RADIUS_M:
-        data["tool"]["radius"] = _plain(task.tool_radius_m)
+    data = {"tool": _table_data(task, TOOL_KEYS), "generation": _table_data(task.generation, GENERATION_KEYS),
+            "fulcrum": [_table_data(f, FULCRUM_KEYS) for f in task.fulcrums],
+            "segment": [_table_data(s, SEGMENT_KEYS) for s in task.segments]}
     if task.frame is not None:
-        data["frame"] = {"position": [_plain(x) for x in task.frame.position_m],
-                         "rpy_deg": [_plain(x) for x in task.frame.rpy_deg]}
+        data["frame"] = _table_data(task.frame, FRAME_KEYS)
     if task.obstacles:
-        data["obstacle"] = []
-        for ob in task.obstacles:
-            d = {"shape": ob.shape, "name": ob.name, "position": [_plain(x) for x in ob.position_m],
-                 "rpy_deg": [_plain(x) for x in ob.rpy_deg], "attached": ob.attached}
-            if ob.size_m is not None:
-                d["size"] = [_plain(x) for x in ob.size_m]
-            if ob.radius_m is not None:
-                d["radius"] = _plain(ob.radius_m)
-            if ob.length_m is not None:
-                d["length"] = _plain(ob.length_m)
-            data["obstacle"].append(d)
-    if task.robot is not IRB6:
-        data["robot"] = {"model": task.robot.name}
-    lm = task.limits
-    if lm != CONTROLLER_LIMITS:
-        data["limits"] = {key: [math.degrees(x) for x in v] for key, v in zip(
-            LIMIT_KEYS, (lm.motor_velocity_rad_s, lm.motor_acceleration_rad_s2, lm.link_velocity_rad_s,
-                         lm.link_acceleration_rad_s2), strict=True)}
-        data["limits"]["period_s"] = lm.period_s
+        data["obstacle"] = [_table_data(ob, OBSTACLE_KEYS) for ob in task.obstacles]
+    if task.robot is not _default(ROBOT_KEYS, "model"):
+        data["robot"] = _table_data(task, ROBOT_KEYS)
+    if task.limits != CONTROLLER_LIMITS:
+        data["limits"] = _table_data(task.limits, LIMITS_KEYS)
     return data
 
 
-def validate_task(task: Task) -> Task:
-    """``task`` checked by the same rules as a task file (:func:`parse_task` of
-    :func:`task_data`): a hand-built :class:`Task` with decreasing times, NaN tolerances or an
-    unknown shape raises :class:`TaskError` naming the key and the value. Returns the task as
-    the loader would give it (Euler angles reduced to one turn; the limits as given)."""
-    source = str(getattr(task, "source", "<task>"))
-    try:
-        data = task_data(task)
-    except (AttributeError, TypeError, ValueError, OverflowError) as exc:
-        raise TaskError(f"not a valid Task object ({escape(exc, 120)})", file=source) from None
-    checked = parse_task(data, source)
-    return replace(checked, limits=task.limits) if "limits" in data else checked
-
-
-def _fmt(x: float) -> str:
-    return repr(float(x))
-
-
-def _toml_string(text: str) -> str:
-    """A TOML basic string (JSON's escapes are TOML's)."""
-    import json
-
-    return json.dumps(text, ensure_ascii=False)
-
-
 def task_to_toml(task: Task) -> str:
-    """The task as TOML text in the documented format (what ``irb6-plan dialog`` writes)."""
-    g = task.generation
-    lines = [*([f'[robot]\nmodel = "{task.robot.name}"\n'] if task.robot is not IRB6 else []),
-        "[tool]",
-        f"l6 = {_fmt(task.tool.l6)}          # m",
-        f"lambda6 = {_fmt(task.tool.lambda6)}     # m",
-        *([f"radius = {_fmt(task.tool_radius_m)}     # m, the tool's collision cylinder"]
-          if task.tool_radius_m != TOOL_RADIUS_M else []),
-        "",
-        "[generation]",
-        f'kind = "{g.kind}"',
-        f"DP = {_fmt(g.dp_m)}       # m",
-        f"DF = {_fmt(g.df_deg)}       # deg",
-    ]
-    if g.dfw_deg is not None:
-        lines.append(f"DFW = {_fmt(g.dfw_deg)}      # deg")
-    lines.append(f'singular = "{g.singular}"')
-    if g.max_fulcrums != DEFAULT_MAX_FULCRUMS:
-        lines.append(f"max_fulcrums = {g.max_fulcrums}")
-    if g.constraint_tol_m is not None:
-        lines.append(f"constraint_tol = {_fmt(g.constraint_tol_m)}   # m")
-    if g.window != "jump":
-        lines.append(f'window = "{g.window}"')
-    if g.max_correction_m is not None:
-        lines.append(f"max_correction = {_fmt(g.max_correction_m)}   # m")
-    if g.choices:
-        lines.append(f"choices = [{', '.join(str(c) for c in g.choices)}]   # answers to the singular-state questions")
-    if g.clearance_m != 0.0:
-        lines.append(f"clearance = {_fmt(g.clearance_m)}   # m")
+    """The task as TOML text in the documented format (what ``irb6-plan dialog`` writes): each
+    table's keys in their declared order, those at their default left out (:attr:`Key.keep`)."""
+    sections = []
+    if task.robot is not _default(ROBOT_KEYS, "model"):
+        sections.append(_table_text("[robot]", task, ROBOT_KEYS))
+    sections += [_table_text("[tool]", task, TOOL_KEYS), _table_text("[generation]", task.generation, GENERATION_KEYS)]
     if task.frame is not None:
-        lines += ["", "[frame]", f"position = [{', '.join(_fmt(v) for v in task.frame.position_m)}]   # m",
-                  f"rpy_deg = [{', '.join(_fmt(v) for v in task.frame.rpy_deg)}]   # deg"]
-    for ob in task.obstacles:
-        lines += ["", "[[obstacle]]", f'shape = "{ob.shape}"', f"name = {_toml_string(ob.name)}",
-                  f"position = [{', '.join(_fmt(v) for v in ob.position_m)}]   # m",
-                  f"rpy_deg = [{', '.join(_fmt(v) for v in ob.rpy_deg)}]   # deg"]
-        if ob.size_m is not None:
-            lines.append(f"size = [{', '.join(_fmt(v) for v in ob.size_m)}]   # m")
-        if ob.radius_m is not None:
-            lines.append(f"radius = {_fmt(ob.radius_m)}   # m")
-        if ob.length_m is not None:
-            lines.append(f"length = {_fmt(ob.length_m)}   # m")
-        if ob.attached != "base":
-            lines.append(f'attached = "{ob.attached}"')
+        sections.append(_table_text("[frame]", task.frame, FRAME_KEYS))
+    sections += [_table_text("[[obstacle]]", ob, OBSTACLE_KEYS) for ob in task.obstacles]
     for i, f in enumerate(task.fulcrums):
-        lines += ["", "[[fulcrum]]", f"position = [{', '.join(_fmt(v) for v in f.position_m)}]   # m",
-                  f"T = {_fmt(f.time_s)}   # s"]
-        o = f.orientation
-        if isinstance(o, DefinedOrientation):
-            frame = "" if o.frame == "cartesian" else f', frame = "{o.frame}"'
-            vals = ['"auto"' if o.phi_auto else _fmt(o.euler_deg[0])] + [_fmt(v) for v in o.euler_deg[1:]]
-            lines.append(f"orientation = {{ euler = [{', '.join(vals)}]{frame} }}   # deg")
-        else:
-            lines.append(f"orientation = {{ psi = {_fmt(o.psi_deg)} }}   # deg, nondefined")
+        sections.append(_table_text("[[fulcrum]]", f, FULCRUM_KEYS))
         if i < len(task.segments):
-            s = task.segments[i]
-            lines += ["", "[[segment]]", f'shape = "{s.shape}"', f"dT = {_fmt(s.dt_s)}   # s"]
+            sections.append(_table_text("[[segment]]", task.segments[i], SEGMENT_KEYS))
     if task.limits != CONTROLLER_LIMITS:
-        lm = task.limits
-        lines += ["", "[limits]"]
-        for key, v in zip(LIMIT_KEYS, (lm.motor_velocity_rad_s, lm.motor_acceleration_rad_s2,
-                                       lm.link_velocity_rad_s, lm.link_acceleration_rad_s2), strict=True):
-            lines.append(f"{key} = [{', '.join(_fmt(math.degrees(x)) for x in v)}]")
-        lines.append(f"period_s = {_fmt(lm.period_s)}")
-    return "\n".join(lines) + "\n"
+        sections.append(_table_text("[limits]", task.limits, LIMITS_KEYS))
+    return "\n\n".join("\n".join(s) for s in sections) + "\n"
+
+
+# --------------------------------------------------------------------------- one validation
+
+
+def _same(a, b) -> bool:
+    """``a`` and ``b`` equal to the type of every value (1 and 1.0 differ: a file's reader gives floats)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, tuple):
+        return len(a) == len(b) and all(map(_same, a, b))
+    if dataclasses.is_dataclass(a):
+        return all(_same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+    return a == b
+
+
+def _as_read(rd: _Reader, record, keys, path: str) -> dict:
+    """The fields of ``record`` that a file's reader would give otherwise (its keys' forms:
+    numbers as floats), field -> the reader's value; dotted fields (the task's tool's) too."""
+    out = {}
+    for k in keys:
+        v = k.value(record)
+        if k.form.convert is not None and v is not None:
+            read = k.form.convert(rd, v, f"{path}.{k.toml}")
+            if not _same(read, v):
+                out[k.field] = read
+    return out
+
+
+def _rebuilt(rd: _Reader, record, prefix: str, changes: dict, strip: str = ""):
+    """``record`` with ``changes`` (built again, so its checks run on them), or itself."""
+    return rd.built(prefix, dataclasses.replace, record, **changes, strip=strip) if changes else record
+
+
+def _fulcrum_as_read(rd: _Reader, f: MainFulcrum, p: str) -> MainFulcrum:
+    changes = _as_read(rd, f, FULCRUM_KEYS, p)
+    ori = _read_orientation(rd, _orientation_data(f.orientation), p, changes.get("position_m", f.position_m))
+    if not _same(ori, f.orientation):
+        changes["orientation"] = ori
+    return _rebuilt(rd, f, f"{p}.", changes, strip="fulcrum.")
+
+
+def validate_task(task: Task) -> Task:
+    """``task`` as the loader would give it. Its keys were checked when its records were built
+    (each record's ``__post_init__`` runs its keys' declared checks, as for a file's task), so
+    they are not checked again: a hand-built :class:`Task` with decreasing times, NaN tolerances
+    or an unknown shape never gets here (:class:`TaskError` naming the key and the value). What
+    a file's reader does besides is done here: numbers become floats, Euler angles are reduced
+    to one turn, Φ "auto" takes its hint from the position (each key's form, as the reader
+    converts it); only a record that changes is built again (its checks run on the new
+    values). The limits stay as given, but must be what a file can say (in degrees, finite)."""
+    source = str(getattr(task, "source", "<task>"))
+    if not isinstance(task, Task):
+        missing = next((n for n in ("generation", "fulcrums", "tool") if not hasattr(task, n)), None)
+        why = f"{type(task).__name__!r} object has no attribute {missing!r}" if missing else "not a Task"
+        raise TaskError(f"not a valid Task object ({escape(why, 120)})", file=source)
+    rd = _Reader(source)
+    if task.limits != CONTROLLER_LIMITS:
+        for k in LIMITS_KEYS:
+            path = f"limits.{k.toml}"
+            rd.limit(k, k.form.convert(rd, k.form.data(k.value(task.limits)), path), path)
+    changes = _as_read(rd, task, TOOL_KEYS, "tool")
+    tool = {f.split(".", 1)[1]: changes.pop(f) for f in list(changes) if f.startswith("tool.")}
+    if tool:
+        changes["tool"] = dataclasses.replace(task.tool, **tool)
+    parts = {"generation": _rebuilt(rd, task.generation, "", _as_read(rd, task.generation, GENERATION_KEYS,
+                                                                          "generation")),
+             "fulcrums": tuple(_fulcrum_as_read(rd, f, f"fulcrum[{i}]") for i, f in enumerate(task.fulcrums)),
+             "segments": tuple(_rebuilt(rd, s, f"segment[{i}].", _as_read(rd, s, SEGMENT_KEYS, f"segment[{i}]"),
+                                        strip="segment.") for i, s in enumerate(task.segments)),
+             "obstacles": tuple(_rebuilt(rd, ob, f"obstacle[{i}].", _as_read(rd, ob, OBSTACLE_KEYS, f"obstacle[{i}]"),
+                                         strip="obstacle.") for i, ob in enumerate(task.obstacles)),
+             "frame": None if task.frame is None else _rebuilt(rd, task.frame, "", _as_read(rd, task.frame,
+                                                                                             FRAME_KEYS, "frame"))}
+    changes.update({name: v for name, v in parts.items() if not _same(v, getattr(task, name))})
+    return _rebuilt(rd, task, "", changes)
