@@ -300,7 +300,7 @@ class Key:
         """Whether ``value`` is written back, in the TOML text (``text``) or the dict."""
         if self.keep == "always" or (self.keep == "data" and not text):
             return True
-        return value is not None and not (value == self.default and type(value) is type(self.default))
+        return value is not None and value != self.default
 
 
 _M, _DEG, _S = "   # m", "   # deg", "   # s"
