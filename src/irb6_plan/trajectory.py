@@ -104,7 +104,7 @@ class Trajectory:
     controller_joint_rad: np.ndarray | None = None
     """(n, 5) the controller's relative joints q [rad] (with ``motor_rad``)."""
     file_deg: ClassVar[dict[str, np.ndarray] | None] = None
-    """The degree columns as a file gave them (set by :meth:`read` on the trajectory it gives;
+    """The degree columns as a file gave them (set by :func:`read_trajectory` on the trajectory it gives;
     not a field, so ``dataclasses.replace`` drops it): written again instead of the radians
     converted back, wherever the radians are still those of the file's degrees, so that a read
     trajectory is written byte for byte as it was."""
@@ -144,8 +144,8 @@ class Trajectory:
     @classmethod
     def read(cls, path: str | Path) -> "Trajectory":
         """Load a trajectory written by :meth:`write` (CSV with its sidecar, JSON or NPZ), the task
-        and the summary (:func:`irb6_plan.trajectory_io.read_trajectory`; files of older versions
-        too, their summaries read loosely).
+        and the summary (:func:`read_trajectory`; files of older versions too, their summaries
+        read loosely).
 
         What round-trips bit for bit: writing the read trajectory again in its own format gives
         the same bytes (CSV, its sidecar, JSON; NPZ the same arrays and metadata) for a file of
@@ -157,18 +157,18 @@ class Trajectory:
         and the summary the written one (NaN for NaN)."""
         return read_trajectory(path)
 
-    def _deg(self, name: str, rad: np.ndarray) -> np.ndarray:
-        """Column ``name`` in degrees: the file's own, if read and ``rad`` is still its value."""
+    def _file_degrees(self, name: str, rad: np.ndarray) -> np.ndarray | None:
+        """Degree column ``name`` as its file gave it, if read and ``rad`` is still its value, else None."""
         kept = self.file_deg.get(name) if self.file_deg else None
         if kept is not None and kept.shape == rad.shape and np.array_equal(np.deg2rad(kept), rad, equal_nan=True):
             return kept
-        return np.rad2deg(rad)
+        return None
 
     def columns(self) -> dict[str, np.ndarray]:
         """The table in file units (degrees), column name -> array, in the files' order
         (:data:`irb6_plan.trajectory_columns.TRAJECTORY_COLUMNS`; the controller's columns only
         where :attr:`motor_rad` is not None)."""
-        return file_columns(self, self._deg)
+        return file_columns(self, self._file_degrees)
 
     # ------------------------------------------------------------------ writers
     def to_csv_text(self) -> str:

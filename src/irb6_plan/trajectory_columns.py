@@ -179,11 +179,11 @@ def record_arrays(cols: dict) -> dict[str, np.ndarray]:
     return out
 
 
-def file_columns(record, degrees: Callable[[str, np.ndarray], np.ndarray] | None = None) -> dict[str, np.ndarray]:
+def file_columns(record, kept: Callable[[str, np.ndarray], np.ndarray | None] | None = None) -> dict[str, np.ndarray]:
     """The columns of ``record`` (a :class:`~irb6_plan.trajectory.Trajectory`, or anything with
     its fields) in file units, in the files' order; a field that is None (the controller's of
-    the IRb-6) gives no columns. ``degrees(name, radians)``: a degree column's values (default
-    ``np.rad2deg``), so that a read trajectory writes its file's degrees again."""
+    the IRb-6) gives no columns. ``kept(name, radians)``: a degree column's values as its file
+    gave them, or None (converted), so that a read trajectory writes its file's degrees again."""
     out: dict[str, np.ndarray] = {}
     for c in TRAJECTORY_COLUMNS:
         v = getattr(record, c.field)
@@ -191,5 +191,6 @@ def file_columns(record, degrees: Callable[[str, np.ndarray], np.ndarray] | None
             continue
         if c.index is not None:
             v = v[:, c.index]
-        out[c.name] = degrees(c.name, v) if degrees is not None and c.unit == "deg" else c.codec.to_file(v)
+        own = kept(c.name, v) if kept is not None and c.unit == "deg" else None
+        out[c.name] = c.codec.to_file(v) if own is None else own
     return out
