@@ -1,4 +1,4 @@
-"""Issue 11, "Robust, round two": every number, file, signal and stream a user can throw at it.
+"""Hostile input: every number, file, signal and stream a user can throw at it.
 
 The task-file items are files in tests/data/bad (test_bad_input.py runs each); the rest are
 here: streams, signals, outputs (modes, names, OS errors, over the input), trajectory CSVs,
@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from irb6_plan import KinematicsInputError, TaskError, Tool, forward_kinematics, inverse_kinematics
+from irb6_plan import KinematicsInputError, TaskError, Tool, checked, forward_kinematics, inverse_kinematics
 from irb6_plan.cli import main
 from irb6_plan.kinematics import ROTATION_TOL, inverse_kinematics_batch
 from irb6_plan.task import load_task, parse_task
@@ -349,7 +349,7 @@ def test_ik_rejects_matrices_that_are_not_rotations(damage):
     assert not bool(ik.valid) and not ik.solutions_valid.any()
     assert ik.rotation_error > ROTATION_TOL
     with pytest.raises(KinematicsInputError, match="not a rigid transform"):
-        ik.checked()
+        checked(ik)
     assert not bool(inverse_kinematics_batch(B, tool)[1])
     assert not inverse_kinematics_batch(np.stack([B] * 3), tool)[1].any()
     assert inverse_kinematics_batch(np.stack([T] * 3), tool)[1].all()

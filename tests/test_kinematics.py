@@ -278,19 +278,19 @@ def test_near_singular_roll_vertical_round_trip(theta):
 
 
 def test_checked_raises_clear_errors():
-    from irb6_plan import ConstraintError, UnreachableError
+    from irb6_plan import ConstraintError, UnreachableError, checked
 
     good = forward_kinematics(np.deg2rad([10, -70, 20, 10, 30]))
-    assert inverse_kinematics(good).checked() == pytest.approx(np.deg2rad([10, -70, 20, 10, 30]))
+    assert checked(inverse_kinematics(good)) == pytest.approx(np.deg2rad([10, -70, 20, 10, 30]))
     with pytest.raises(UnreachableError, match=r"pose is out of reach of the arm"):
-        inverse_kinematics(pose([3.0, 0.0, 1.0], [0, 90, 0])).checked()
+        checked(inverse_kinematics(pose([3.0, 0.0, 1.0], [0, 90, 0])))
     behind = forward_kinematics(np.deg2rad([175, -90, 0, 0, 0]))
     with pytest.raises(UnreachableError, match=r"needs Θ'1 = 175\.0000 deg, outside \[-170, 170\] deg"):
-        inverse_kinematics(behind).checked()
+        checked(inverse_kinematics(behind))
     bent = pose([0.8, 0.1, 1.0], [30.0, 60.0, 0.0])  # the roll axis out of the arm plane
     batch = np.stack([good, bent])
     with pytest.raises(ConstraintError, match=r"poses\[1\] violates the constraint equation: residual") as e:
-        inverse_kinematics(batch).checked("poses")
+        checked(inverse_kinematics(batch), "poses")
     assert abs(constraint_residual(e.value.nearest)) < 1e-12
 
 

@@ -49,7 +49,7 @@ _start_up_guard()
 
 _LAZY = {
     "from_actuators": "actuators", "to_actuators": "actuators", "controller_joints": "actuators",
-    "motor_limit_check": "actuators", "motor_positions": "actuators",
+    "motor_limit_check": "actuators", "motor_positions": "actuators", "checked": "diagnose",
     "controller_frame": "kinematics", "controller_tool": "kinematics", "from_controller_frame": "kinematics",
     "IKResult": "kinematics", "SingularState": "kinematics", "Tool": "kinematics",
     "constraint_residual": "kinematics", "forward_kinematics": "kinematics", "inverse_kinematics": "kinematics",

@@ -12,7 +12,7 @@ import numpy as np
 from .. import _native, params
 from ..errors import KinematicsInputError
 from .arrays import as_array, in_chunks
-from .constraint import CONSTRAINT_TOL_M, ROTATION_TOL, constraint_residual, project_to_constraint, rotation_error
+from .constraint import CONSTRAINT_TOL_M, ROTATION_TOL, constraint_residual, rotation_error
 from .forward import Tool
 from .singular import SingularState, singular_states
 
@@ -64,68 +64,6 @@ class IKResult:
     def n_valid(self) -> np.ndarray:
         """Number of admissible alternative solutions (...)."""
         return np.sum(self.solutions_valid, axis=-1)
-
-    def checked(self, name: str = "pose") -> np.ndarray:
-        """``theta`` where every pose has a valid solution; otherwise raise for the first one
-        that has none: :class:`ConstraintError` (with the residual and the nearest pose that
-        satisfies the constraint) or :class:`UnreachableError` (out of reach, or which joint
-        limit is crossed, with the nearest admissible pose). For a robot with motor position
-        limits (the IRp-6) the limits named are those that bind, as the planner names them
-        (:func:`~irb6_plan.actuators.limit_violations`): "Θ'4 = -91.000° < -90° (lower joint
-        limit)" or "motor 2 = 101.947 rad > 100 rad (upper motor position limit)"."""
-        from ..errors import ConstraintError, UnreachableError
-
-        bad = np.argwhere(~np.atleast_1d(self.valid))
-        if bad.size == 0:
-            return self.theta
-        idx = tuple(bad[0]) if np.ndim(self.valid) else ()
-        label = f"{name}[{', '.join(map(str, idx))}]" if idx else name
-        T = self.pose[idx] if self.pose is not None else None
-        if self.rotation_error is not None and not float(np.asarray(self.rotation_error)[idx]) <= ROTATION_TOL:
-            raise KinematicsInputError(
-                f"{label} is not a rigid transform: its rotation is not orthonormal with det +1 (or its bottom row "
-                f"is not 0 0 0 1): deviation {float(np.asarray(self.rotation_error)[idx]):.3e} > tolerance "
-                f"{ROTATION_TOL:.0e} (kinematics.ROTATION_TOL)")
-        res = float(np.asarray(self.residual_m)[idx])
-        if abs(res) > self.constraint_tol:
-            near = project_to_constraint(T, self.tool)[0] if T is not None else None
-            raise ConstraintError(
-                f"{label} violates the constraint equation: residual {res:.3e} m > tolerance "
-                f"{self.constraint_tol:.1e} m; the nearest pose that satisfies it (turned about "
-                f"z0) is project_to_constraint(pose)[0]:\n{np.array2string(near, precision=6)}",
-                residual_m=res, nearest=near, where=label,
-            )
-        from .nearest import nearest_admissible_pose  # the nearest pose needs this module
-
-        near = (nearest_admissible_pose(T, self.tool, limits=self.limits, robot=self.robot)[0]
-                if T is not None else None)
-        if not bool(np.asarray(self.reachable)[idx]):
-            reach = self.robot.l2 + self.robot.l3
-            wrist = f"out of reach of the arm (its wrist at most l2 + l3 = {reach:g} m from the shoulder)"
-            raise UnreachableError(f"{label} is {wrist}; nearest admissible pose:\n"
-                                   f"{np.array2string(near, precision=6)}", nearest=near, where=label)
-        sol = self.solutions[idx][0]
-        if self.robot.motor_limits is not None and self.limits == self.robot.limits:
-            from ..actuators import limit_violations  # the reasons plan gives: joint and motor position limits
-
-            # the branch (Θ'5 twins included) that misses the working space by the fewest limits
-            reasons = min((limit_violations(b, robot=self.robot) for b in self.solutions[idx]),
-                          key=lambda r: len(r) if r else 99)
-            if reasons:
-                raise UnreachableError(
-                    f"{label} needs {'; '.join(reasons)} (no branch is inside the {self.robot.name}'s working "
-                    f"space); nearest admissible pose:\n{np.array2string(near, precision=6)}",
-                    nearest=near, where=label)
-        th = np.rad2deg(sol)
-        lo, hi = np.rad2deg(self.limits.lower_array), np.rad2deg(self.limits.upper_array)
-        if self.limits.roll_coupling:  # Θ'5's interval at this Θ'4
-            lo[4], hi[4] = np.rad2deg(self.limits.theta5_bounds(float(sol[3])))
-        j = int(np.argmax(np.maximum(lo - th, th - hi)))
-        raise UnreachableError(
-            f"{label} needs Θ'{j + 1} = {th[j]:.4f} deg, outside [{lo[j]:g}, {hi[j]:g}] deg "
-            f"(no branch is inside the limits); nearest admissible pose:\n"
-            f"{np.array2string(near, precision=6)}", nearest=near, where=label,
-        )
 
 
 def _wrist(o, x, a, tool: Tool, lambda5: float):

@@ -1,5 +1,5 @@
-"""Fixes after a second new user's trial of the IRp-6 variant: the Θ'5 twins in corrections, the
-Python way to choose the arm, and IKResult.checked()'s reasons. Expected values come from
+"""The IRp-6's roll window: the Θ'5 twins in corrections, the
+Python way to choose the arm, and irb6_plan.checked()'s reasons. Expected values come from
 MRROC++'s constants (github.com/ptroja/mrrocpp, commit 88872f46, kinematic_model_irp6p_with_wrist.cc:
 k4 = −128, motor 5's synchro position 314.665 rad (kinematic_model_irp6p_5dof.cc:42) and its
 limits [−80, 490] rad (ww.cc:230–242)) and the roll ratio k5 = 0.6 of ``IRP6P``, computed here
@@ -52,7 +52,7 @@ def roll_fits_with(theta):
 
 @pytest.mark.parametrize("psi", [0.0, 10.0, -30.0])
 def test_a_correction_that_runs_motor5_out_jumps_once_to_the_twin(tmp_path, psi):
-    """The trial's cases: the correction along motor 2's lower limit turns the roll until motor 5
+    """The cases: the correction along motor 2's lower limit turns the roll until motor 5
     reaches 490 rad. The default window policy (jump) plans: Θ'5 jumps by exactly one turn (the
     same pose) once, where the continuous roll from the first fulcrum leaves motor 5's range."""
     traj = irb6_plan.plan(irb6_plan.load_task(correction_free(tmp_path, psi, "jump")), alternatives=False)
@@ -159,7 +159,7 @@ def test_controller_joints_takes_robot_like_motor_positions():
         irb6_plan.controller_joints(th, IRP6P)  # keyword-only
 
 
-# ----------------------------------------------------------------------------- IKResult.checked()
+# ------------------------------------------------------------------------------ irb6_plan.checked()
 
 
 def screw2_motor(theta2_deg):
@@ -177,16 +177,16 @@ def test_checked_names_the_binding_limit_as_plan_does():
 
     tool = irb6_plan.Tool(0.0, 0.16)
     P = pose_matrix(np.array([-0.60, 0.60, 1.0]), np.deg2rad([135.0, 359.0, 0.0]))  # the paper's P: Θ'4 = −91°
-    assert len(irb6_plan.inverse_kinematics(P, tool).checked()) == 5  # inside the IRb-6's ±92°
+    assert len(irb6_plan.checked(irb6_plan.inverse_kinematics(P, tool))) == 5  # inside the IRb-6's ±92°
     with pytest.raises(irb6_plan.UnreachableError) as err:
-        irb6_plan.inverse_kinematics(P, tool, robot=IRP6P).checked()
+        irb6_plan.checked(irb6_plan.inverse_kinematics(P, tool, robot=IRP6P))
     text = str(err.value)
     assert "Θ'4 = -91.000° < -90° (lower joint limit)" in text
     assert "motor 5" not in text  # its twin Θ'5 + 360° keeps motor 5 inside: Θ'4 alone binds
     th = np.deg2rad([30.0, -51.5, 10.0, -20.0, 100.0])  # inside Θ'2's joint limit −50°, beyond motor 2's 100 rad
     T = irb6_plan.forward_kinematics(th, tool, robot=IRP6P)
     with pytest.raises(irb6_plan.UnreachableError) as err:
-        irb6_plan.inverse_kinematics(T, tool, robot=IRP6P).checked()
+        irb6_plan.checked(irb6_plan.inverse_kinematics(T, tool, robot=IRP6P))
     expected = screw2_motor(-51.5)
     assert expected > 100.0
     assert f"motor 2 = {expected:.3f} rad > 100 rad (upper motor position limit)" in str(err.value)
