@@ -1,5 +1,5 @@
-"""The faces and the command line with the IRp-6 variant: a new user's trial of it found each of
-these (plot drew the IRb-6's bands, view read setpoints as the IRb-6's, --robot missing on plan,
+"""The faces and the command line with the IRp-6 variant: each of
+these is tested (plot drew the IRb-6's bands, view read setpoints as the IRb-6's, --robot missing on plan,
 plot and study, argparse errors on two lines, no ``python -m irb6_plan``)."""
 
 import json
@@ -146,7 +146,7 @@ def test_view_of_setpoints_takes_the_arm_from_their_sidecar(tmp_path, capsys):
 
 
 def test_setpoints_without_sidecar_are_refused_even_with_robot_option(tmp_path, capsys):
-    """Issue 16: the rows of a setpoint CSV do not say its tool or its arm, so without its sidecar
+    """The rows of a setpoint CSV do not say its tool or its arm, so without its sidecar
     view and plot refuse it (they took --robot and guessed the tool by a fit before), naming the
     missing sidecar; nothing is written."""
     task = _task(tmp_path)

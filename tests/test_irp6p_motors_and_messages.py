@@ -1,6 +1,6 @@
-"""Fixes after a new user's trial of the IRp-6 variant: the core, the printed summaries and the
-servo messages. Expected values are MRROC++'s numbers (github.com/ptroja/mrrocpp, commit
-88872f46, kinematic_model_irp6p_with_wrist.cc:230-242 for the motor limits), the documented
+"""The IRp-6's motors in the core, the printed summaries and the servo messages. Expected
+values are MRROC++'s numbers (github.com/ptroja/mrrocpp, commit 88872f46,
+kinematic_model_irp6p_with_wrist.cc:230-242 for the motor limits), the documented
 constants of params.py, or hand calculations in the docstrings."""
 
 from __future__ import annotations
@@ -97,7 +97,7 @@ def test_the_working_space_ends_a_stated_margin_inside_each_motor_limit():
 
 
 def test_a_correction_onto_a_motor_limit_stays_inside_it_in_every_file(tmp_path):
-    """The trial's line: 23 fulcrums corrected onto Θ'2's bound from motor 2. Every fulcrum and
+    """A line with 23 fulcrums corrected onto Θ'2's bound from motor 2. Every fulcrum and
     every servo setpoint has its motors within MRROC++'s limits, no tolerance (the old plan had
     motor 2 at −110.00000000000004, its setpoints down to −110.0000000000091); the summaries'
     margins are >= 0 exactly where they say inside, and motor 2's is the stated 1e-6 rad."""
@@ -183,7 +183,7 @@ def test_plan_and_servo_name_the_arm_and_each_motor(tmp_path):
 
 
 def test_task_timing_does_not_call_a_limit_limiting_that_the_stream_uses_at_47_percent(tmp_path):
-    """The trial's line at task timing uses at most 0.4713 of a limit (motor 1's acceleration):
+    """That line at task timing uses at most 0.4713 of a limit (motor 1's acceleration):
     no limit is active (>= 99%), so nothing limits the stream; the old line said "motor1
     acceleration (at >= 99% of its limit for 39% of the time)", the time-optimal law's."""
     (tmp_path / "l.toml").write_text(LINE.replace('90.0, 30.0', '90.0, 0.0'))
@@ -280,7 +280,7 @@ def test_theta5_double_is_the_window_edge_on_both_arms():
 
 
 def test_the_irp6p_roll_is_not_a_flood_of_singular_fulcrums(tmp_path):
-    """The trial's roll: 169 fulcrums "at a singular state" before, all theta5_double in the
+    """A long roll: 169 fulcrums "at a singular state" before, all theta5_double in the
     twins' overlap; none needs a choice, so none is one now."""
     (tmp_path / "r.toml").write_text(task_text("irp6p", ROLL))
     r = cli("plan", "r.toml", "-o", "r.csv", cwd=tmp_path)

@@ -1,5 +1,4 @@
-"""Fixes after the second new user's trial of the IRp-6 variant (items 2, 5, 6, 7, 8 of that
-trial): the servo's limiting line, the plot sheet, the summary's tables and small UX slips.
+"""The IRp-6 in the servo's limiting line, the plot sheet, the summary's tables and the faces.
 Expected values are independent: finite differences of the written CSV against the limits in
 its sidecar, MRROC++'s motor limits (github.com/ptroja/mrrocpp, commit 88872f46,
 kinematic_model_irp6p_with_wrist.cc:230-242), or hand calculations in the docstrings."""
@@ -15,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-# The trial's "corr180": examples/correction_free.toml with the tool rolled 180° on the IRp-6.
+# "corr180": examples/correction_free.toml with the tool rolled 180° on the IRp-6.
 # Its line's middle is corrected onto Θ'2's IRp-6 bound (motor 2 at −110 rad, Θ'2 = −125.374°):
 # a corner in motor space where the time-optimal motion nearly stops.
 CORR180 = (ROOT / "examples" / "correction_free.toml").read_text().replace("psi = 0.0", "psi = 180.0") + \

@@ -1,4 +1,4 @@
-"""Issue 16's loose ends: the study's plot leaves matplotlib's backend alone, the kinematics
+"""The package's surface: the study's plot leaves matplotlib's backend alone, the kinematics
 package lists every name it re-exports, and irb6_plan.trajectory still offers the names it
 offered before the split."""
 
