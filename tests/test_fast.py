@@ -321,6 +321,8 @@ def _assert_same_result(a, b, tol=1e-15):
 
 @pytest.mark.parametrize("tool", [Tool(), Tool(0.05, 0.16), Tool(-0.12, 0.0)])
 def test_single_pose_ik_equals_the_batched_path(tool, rng, ik_path):
+    """One pose alone against the same pose in a batch, one by one on thousands of poses of every
+    kind; slow (10-15 s a case on a quiet 2-core machine) because it calls one pose at a time."""
     from irb6_plan import inverse_kinematics
     from irb6_plan.kinematics.inverse import inverse_kinematics_array
     from irb6_plan.params import JointLimits

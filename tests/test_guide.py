@@ -10,6 +10,8 @@ GUIDE = (Path(__file__).parent.parent / "docs" / "guide.md").read_text()
 
 
 def test_the_guide_runs_as_written(tmp_path, monkeypatch):
+    """Slow (about 20 s on a quiet 2-core machine): seven commands in fresh processes, each
+    importing numpy and Pinocchio, as a user types them."""
     toml = re.search(r"```toml\n(.*?)\n```", GUIDE, re.S).group(1)
     (tmp_path / "first.toml").write_text(toml + "\n")
     commands = [line for block in re.findall(r"```sh\n(.*?)\n```", GUIDE, re.S) for line in block.splitlines()]
