@@ -601,14 +601,7 @@ class _Version(argparse.Action):
         parser.exit()
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
-
-    p = _Parser(prog="irb6-plan", description="PLAN2 reference trajectories for the ASEA IRb-6 and the IRp-6 "
-                "(as WUT's MRROC++ controller models it).")
-    p.add_argument("--version", action=_Version, nargs=0, version=f"irb6-plan {__version__}",
-                   help="show the version and which optional C speedups are in use, and exit")
-    sub = p.add_subparsers(dest="command", required=True)
+def _add_plan(sub) -> None:
     pp = sub.add_parser("plan", help="plan a task file and write the trajectory")
     pp.add_argument("task", help="task file (TOML)")
     pp.add_argument("-o", "--output", required=True, help="output file: .csv, .json or .npz")
@@ -618,6 +611,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "fulcrum was corrected, or the orientation error exceeds DF")
     pp.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
     pp.set_defaults(func=cmd_plan)
+
+def _add_servo(sub) -> None:
     ps = sub.add_parser("servo", help="plan a task, then write setpoints at the servo period within the limits")
     ps.add_argument("task", help="task file (TOML)")
     ps.add_argument("-o", "--output", required=True, help="setpoints: .csv, or .json (ROS 2 JointTrajectory)")
@@ -629,6 +624,8 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     ps.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
     ps.set_defaults(func=cmd_servo)
+
+def _add_study(sub) -> None:
     pt = sub.add_parser("study", help="the placement study: the task's workpiece frame at every grid point, planned")
     pt.add_argument("task", help="task file (TOML)")
     pt.add_argument("--x", required=True, metavar="A:B:N", help="x of the workpiece frame [m]: N values from A to B")
@@ -644,6 +641,8 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     pt.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
     pt.set_defaults(func=cmd_study)
+
+def _add_dialog(sub) -> None:
     pd = sub.add_parser("dialog", help="the paper's question sequence; writes the task file and plans it")
     pd.add_argument("-o", "--output", default="dialog.csv", help="trajectory output (.csv, .json, .npz)")
     pd.add_argument("--task-out", default="dialog_task.toml", help="where to write the task file")
@@ -652,10 +651,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the arm the task is for: irb6 (the paper's IRb-6, default) or irp6p (the IRp-6 as "
                          "MRROC++ models it); the task file written then has [robot] model = \"irp6p\"")
     pd.set_defaults(func=cmd_dialog)
+
+def _add_demo(sub) -> None:
     pm = sub.add_parser("demo", help="print the home pose and an IK round trip")
     pm.add_argument("--robot", choices=_ROBOT_CHOICES, default=None,
                     help="the arm: irb6 (the paper's IRb-6, default) or irp6p (the IRp-6 as MRROC++ models it)")
     pm.set_defaults(func=cmd_demo)
+
+def _add_view(sub) -> None:
     pv = sub.add_parser("view", help="meshcat scene of a trajectory (.csv), a task (.toml) or one pose")
     pv.add_argument("source", nargs="?", help="a task (.toml), a trajectory (.csv, .json or .npz of irb6-plan plan) "
                     "or a setpoint CSV of irb6-plan servo (with its sidecar)")
@@ -667,6 +670,8 @@ def build_parser() -> argparse.ArgumentParser:
     pv.add_argument("--seconds", type=float, help="live mode: serve this long, then stop")
     pv.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
     pv.set_defaults(func=cmd_view)
+
+def _add_plot(sub) -> None:
     pl = sub.add_parser("plot", help="the paper's Figures 7a, 7b, 8, tube and singularity panels; or a setpoint "
                         "CSV's speeds and accelerations against the limits")
     pl.add_argument("source", help="a task (.toml), a trajectory (.csv, .json or .npz of irb6-plan plan) or a "
@@ -677,10 +682,24 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("-q", "--quiet", action="store_true")
     pl.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
     pl.set_defaults(func=cmd_plot)
+
+def _add_bench(sub) -> None:
     pb = sub.add_parser("bench", help="run the benchmarks and print the table")
     pb.add_argument("--quick", action="store_true", help="small sizes")
     pb.add_argument("--json", default=None, help="also write the results to this JSON file")
     pb.set_defaults(func=cmd_bench)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    p = _Parser(prog="irb6-plan", description="PLAN2 reference trajectories for the ASEA IRb-6 and the IRp-6 "
+                "(as WUT's MRROC++ controller models it).")
+    p.add_argument("--version", action=_Version, nargs=0, version=f"irb6-plan {__version__}",
+                   help="show the version and which optional C speedups are in use, and exit")
+    sub = p.add_subparsers(dest="command", required=True)
+    for add in (_add_plan, _add_servo, _add_study, _add_dialog, _add_demo, _add_view, _add_plot, _add_bench):
+        add(sub)
     return p
 
 

@@ -89,7 +89,7 @@ def urdf_limit_number(x: float) -> str:
     return f"{float(x):.{URDF_LIMIT_DIGITS}g}"
 
 
-_COLOURS = {"1.0 0.55 0.1 1": "orange", "0.35 0.35 0.38 1": "grey", "0.15 0.15 0.15 1": "dark"}
+_COLOURS = {"1.0 0.55 0.1 1": "orange", "0.35 0.35 0.38 1": "grey", "0.15 0.15 0.15 1": "dark"}  # rgba: name
 
 
 def _visual(geometry: str, xyz, rpy, rgba: str) -> str:
@@ -151,33 +151,39 @@ def _coupled_limits_comment(robot: params.Robot) -> str:
     )
 
 
-def build_urdf(robot: params.Robot = params.IRB6) -> str:
-    """The URDF text of a variant (default the IRb-6), generated from :mod:`irb6_plan.params`;
-    the robot element is named after it (``irb6``, ``irp6p``)."""
+def _exact(v) -> str:
+    """Numbers of the kinematic chain, space-separated: Python's shortest round-trip repr (an
+    integer-valued one without its ".0"), the same text on every machine for the same double."""
+    return " ".join(repr(float(x)).removesuffix(".0") if float(x) != 0 else "0" for x in v)
+
+
+_ORANGE, _GREY, _DARK = "1.0 0.55 0.1 1", "0.35 0.35 0.38 1", "0.15 0.15 0.15 1"
+_INERTIAL = ("    <inertial><mass value=\"1.0\"/><origin xyz=\"0 0 0\"/>"
+             "<inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.01\" iyz=\"0\" izz=\"0.01\"/></inertial>\n")
+
+
+def _links(robot: params.Robot) -> dict[str, str]:
+    """Each link's visual and collision shape (only drawn and used for distances, never for the
+    kinematics)."""
     l1, l2, l3, l5 = robot.l1, robot.l2, robot.l3, robot.lambda5
-    qlo, qhi = urdf_limits(robot=robot)
-    orange = "1.0 0.55 0.1 1"
-    grey = "0.35 0.35 0.38 1"
-    dark = "0.15 0.15 0.15 1"
     half = math.pi / 2
-    links = {
-        "base": _visual('<cylinder radius="0.18" length="0.10"/>', (0, 0, 0.05), (0, 0, 0), grey),
-        "link1": _visual(
-            f'<cylinder radius="0.11" length="{l1 - 0.10:.6g}"/>', (0, 0, (l1 - 0.10) / 2 + 0.10),
-            (0, 0, 0), orange,
-        ),
-        "link2": _visual(
-            f'<box size="{l2:.6g} 0.09 0.09"/>', (l2 / 2, 0, 0), (0, 0, 0), orange,
-        ),
-        "link3": _visual(
-            f'<box size="{l3:.6g} 0.07 0.07"/>', (l3 / 2, 0, 0), (0, 0, 0), orange,
-        ),
-        "link4": _visual('<cylinder radius="0.045" length="0.10"/>', (0, 0, 0), (half, 0, 0), grey),
-        "link5": _visual(
-            f'<cylinder radius="0.035" length="{l5:.6g}"/>', (l5 / 2, 0, 0), (0, half, 0), dark,
-        ),
-        "flange": _visual('<cylinder radius="0.04" length="0.01"/>', (0, 0, -0.005), (0, 0, 0), dark),
+    return {
+        "base": _visual('<cylinder radius="0.18" length="0.10"/>', (0, 0, 0.05), (0, 0, 0), _GREY),
+        "link1": _visual(f'<cylinder radius="0.11" length="{l1 - 0.10:.6g}"/>', (0, 0, (l1 - 0.10) / 2 + 0.10),
+                         (0, 0, 0), _ORANGE),
+        "link2": _visual(f'<box size="{l2:.6g} 0.09 0.09"/>', (l2 / 2, 0, 0), (0, 0, 0), _ORANGE),
+        "link3": _visual(f'<box size="{l3:.6g} 0.07 0.07"/>', (l3 / 2, 0, 0), (0, 0, 0), _ORANGE),
+        "link4": _visual('<cylinder radius="0.045" length="0.10"/>', (0, 0, 0), (half, 0, 0), _GREY),
+        "link5": _visual(f'<cylinder radius="0.035" length="{l5:.6g}"/>', (l5 / 2, 0, 0), (0, half, 0), _DARK),
+        "flange": _visual('<cylinder radius="0.04" length="0.01"/>', (0, 0, -0.005), (0, 0, 0), _DARK),
     }
+
+
+def _joints(robot: params.Robot) -> list[str]:
+    """The five revolute joints and the fixed flange joint, as URDF text."""
+    l1, l2, l3 = robot.l1, robot.l2, robot.l3
+    qlo, qhi = urdf_limits(robot=robot)
+    vel = link_velocity_limits_rad_s(robot=robot)
     # (name, parent, child, xyz of the joint in the parent frame, axis)
     joints = [
         ("joint1", "base", "link1", (0, 0, 0), (0, 0, 1)),
@@ -186,32 +192,28 @@ def build_urdf(robot: params.Robot = params.IRB6) -> str:
         ("joint4", "link3", "link4", (l3, 0, 0), (0, 1, 0)),
         ("joint5", "link4", "link5", (0, 0, 0), (1, 0, 0)),
     ]
+    out = [f'  <joint name="{name}" type="revolute">\n'
+           f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
+           f'    <origin xyz="{_exact(xyz)}" rpy="0 0 0"/>\n'
+           f'    <axis xyz="{axis[0]} {axis[1]} {axis[2]}"/>\n'
+           f'    <limit lower="{urdf_limit_number(qlo[i])}" upper="{urdf_limit_number(qhi[i])}" effort="0" '
+           f'velocity="{urdf_limit_number(vel[i])}"/>\n'
+           "  </joint>\n" for i, (name, parent, child, xyz, axis) in enumerate(joints)]
+    out.append('  <joint name="flange_fixed" type="fixed">\n'
+               '    <parent link="link5"/>\n    <child link="flange"/>\n'
+               f'    <origin xyz="{_exact((robot.lambda5, 0, 0))}" rpy="{_exact((0, math.pi / 2, 0))}"/>\n'
+               "  </joint>\n")
+    return out
+
+
+def build_urdf(robot: params.Robot = params.IRB6) -> str:
+    """The URDF text of a variant (default the IRb-6), generated from :mod:`irb6_plan.params`;
+    the robot element is named after it (``irb6``, ``irp6p``)."""
     out = ['<?xml version="1.0"?>\n', "<!-- Generated by irb6_plan.urdf.build_urdf() from "
            "irb6_plan/params.py; do not edit by hand. -->\n", _coupled_limits_comment(robot),
            f'<robot name="{robot.name}">\n']
-    vel = link_velocity_limits_rad_s(robot=robot)
-    inertial = (
-        "    <inertial><mass value=\"1.0\"/><origin xyz=\"0 0 0\"/>"
-        "<inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.01\" iyz=\"0\" izz=\"0.01\"/></inertial>\n"
-    )
-    for name, vis in links.items():
-        out.append(f'  <link name="{name}">\n{vis}{inertial}  </link>\n')
-    for i, (name, parent, child, xyz, axis) in enumerate(joints):
-        out.append(
-            f'  <joint name="{name}" type="revolute">\n'
-            f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
-            f'    <origin xyz="{xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g}" rpy="0 0 0"/>\n'
-            f'    <axis xyz="{axis[0]} {axis[1]} {axis[2]}"/>\n'
-            f'    <limit lower="{urdf_limit_number(qlo[i])}" upper="{urdf_limit_number(qhi[i])}" effort="0" '
-            f'velocity="{urdf_limit_number(vel[i])}"/>\n'
-            "  </joint>\n"
-        )
-    out.append(
-        '  <joint name="flange_fixed" type="fixed">\n'
-        '    <parent link="link5"/>\n    <child link="flange"/>\n'
-        f'    <origin xyz="{l5:.6g} 0 0" rpy="0 {half!r} 0"/>\n'
-        "  </joint>\n"
-    )
+    out += [f'  <link name="{name}">\n{vis}{_INERTIAL}  </link>\n' for name, vis in _links(robot).items()]
+    out += _joints(robot)
     out.append("</robot>\n")
     return "".join(out)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import params
-from ..rotations import rot_z, rotation_vector
+from ..rotations import rot_y, rot_z, rotation_angle, rotation_vector
 from .arrays import as_array
 from .constraint import project_to_constraint
 from .forward import Tool, forward_kinematics
@@ -77,8 +77,6 @@ def _global_starts(T: np.ndarray, tool: Tool, limits: params.JointLimits, robot:
     """Starts (..., 48, 5) [rad] for the nearest admissible pose: the closed-form branches of
     the requested pose and of the same tool point with five other roll-axis directions (the
     distance comes first, so a far orientation may be the nearest pose)."""
-    from ..rotations import rot_y
-
     out = [inverse_kinematics(T, tool, limits=limits, robot=robot).solutions]
     az = np.arctan2(T[..., 1, 3], T[..., 0, 3])
     for ax in _START_AXES[:5]:
@@ -159,13 +157,7 @@ def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
         if limits.upper[4] - limits.lower[4] < 2 * np.pi:
             raise ValueError("nearest_admissible: a coupled Θ'5 interval must be at least a turn wide")
         lo[4], hi[4] = -np.inf, np.inf
-    if global_starts is None:
-        x = np.asarray(starts, dtype=float)
-    else:
-        own = (_global_starts(T, tool, limits, robot) if global_starts
-               else inverse_kinematics(T, tool, limits=limits, robot=robot).solutions)
-        x = own if starts is None else np.concatenate([np.asarray(starts, dtype=float), own], axis=-2)
-    x = np.clip(x, lo, hi)  # (..., k, 5)
+    x = np.clip(_all_starts(T, tool, starts, limits, global_starts, robot), lo, hi)  # (..., k, 5)
     target = np.broadcast_to(T[..., None, :, :], x.shape[:-1] + (4, 4))
     shape = x.shape[:-1]
     x = x.reshape(-1, 5).copy()
@@ -179,18 +171,30 @@ def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
         x, cost = _lm_stage(x, tgt, tool, w, lo, hi, iterations, robot)
     if coupled:
         x = limits.turn5_inside(x)
-    x = x.reshape(shape + (5,))
-    cost = cost.reshape(shape)
-    # Ties (within 1e-9 relative, as the Θ'5 twins at the window's edge are): the first start.
-    near_best = cost <= np.min(cost, axis=-1, keepdims=True) * (1 + 1e-9) + 1e-18
-    best = np.argmax(near_best, axis=-1)
-    theta = np.take_along_axis(x, best[..., None, None], axis=-2)[..., 0, :]
+    theta = _first_best(x.reshape(shape + (5,)), cost.reshape(shape))
     fk = forward_kinematics(theta, tool, robot=robot)
     dist = np.linalg.norm(fk[..., :3, 3] - T[..., :3, 3], axis=-1)
-    from ..rotations import rotation_angle
-
     turn = rotation_angle(fk[..., :3, :3], T[..., :3, :3])
     return theta, fk, dist, turn
+
+
+def _all_starts(T, tool: Tool, starts, limits: params.JointLimits, global_starts, robot: params.Robot):
+    """The search's starts (..., k, 5) [rad]: the caller's, then (unless ``global_starts`` is
+    None) the pose's closed-form branches, or with ``global_starts`` those of the same tool
+    point with five other roll-axis directions."""
+    if global_starts is None:
+        return np.asarray(starts, dtype=float)
+    own = (_global_starts(T, tool, limits, robot) if global_starts
+           else inverse_kinematics(T, tool, limits=limits, robot=robot).solutions)
+    return own if starts is None else np.concatenate([np.asarray(starts, dtype=float), own], axis=-2)
+
+
+def _first_best(x: np.ndarray, cost: np.ndarray) -> np.ndarray:
+    """The start (..., k, 5) of least cost (..., k); ties (within 1e-9 relative, as the Θ'5
+    twins at the window's edge are): the first start."""
+    near_best = cost <= np.min(cost, axis=-1, keepdims=True) * (1 + 1e-9) + 1e-18
+    best = np.argmax(near_best, axis=-1)
+    return np.take_along_axis(x, best[..., None, None], axis=-2)[..., 0, :]
 
 
 def nearest_admissible_pose(pose, tool: Tool = Tool(), *, limits: params.JointLimits | None = None,
