@@ -147,29 +147,10 @@ def _plan_task(task, quiet: bool, chooser=None):
             close()
 
 
-def strict_failures(traj, feas) -> list[str]:
-    """Why a plan is not executable as it stands (empty if it is): infeasible at its times,
-    corrected into the working space, or an orientation error above DF."""
-    import numpy as np
-
-    out = []
-    if not feas.feasible:
-        q, axis, ratio, index, t = feas.worst
-        out.append(f"the motors cannot follow it at its times (axis {axis} {q.replace('_', ' ')} "
-                   f"{ratio:.3g} x its limit at fulcrum {index}, t = {t:.6g} s)")
-    if bool(np.any(traj.corrected)):
-        out.append(f"{int(np.sum(traj.corrected))} fulcrum(s) were corrected into the working space")
-    df = traj.task.effective_df_deg
-    worst = float(np.rad2deg(np.max(traj.orientation_error_rad))) if len(traj) else 0.0
-    if worst > df:
-        k = int(np.argmax(traj.orientation_error_rad)) + 1
-        out.append(f"the orientation error {worst:.4g} deg at fulcrum {k} exceeds DF = {df:g} deg")
-    return out
-
-
 def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool = False) -> int:
     from .report import format_summary
     from .servo import feasibility, format_feasibility
+    from .strict import strict_failures
 
     traj = _plan_task(task, quiet, chooser)
     feas = feasibility(traj)
