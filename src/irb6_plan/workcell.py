@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import params
+from .actuators import from_actuators, to_actuators
 from .task import DefinedOrientation, MainFulcrum, Obstacle, Task, WorkpieceFrame
 
 __all__ = [
@@ -329,6 +330,48 @@ class MotionCheck:
     evaluations: int
 
 
+@dataclass(frozen=True)
+class _Intervals:
+    """The work list of sub-intervals of the motion: the row r of each (between fulcrums r and
+    r + 1), its fractions f0, f1 of that row's motion, its ends in actuator (``a_act``,
+    ``b_act``) and link coordinates (``a_th``, ``b_th``) [rad], and the distances [m] at its
+    ends to the obstacles (``da_o``, ``db_o``) and tool to arm (``da_t``, ``db_t``)."""
+
+    rows: np.ndarray
+    f0: np.ndarray
+    f1: np.ndarray
+    a_act: np.ndarray
+    b_act: np.ndarray
+    a_th: np.ndarray
+    b_th: np.ndarray
+    da_o: np.ndarray
+    db_o: np.ndarray
+    da_t: np.ndarray
+    db_t: np.ndarray
+
+    @classmethod
+    def between_fulcrums(cls, act: np.ndarray, link: np.ndarray, fd: Distances) -> _Intervals:
+        n = len(link)
+        return cls(np.arange(n - 1), np.zeros(n - 1), np.ones(n - 1), act[:-1], act[1:], link[:-1], link[1:],
+                   fd.obstacle_m[:-1], fd.obstacle_m[1:], fd.tool_arm_m[:-1], fd.tool_arm_m[1:])
+
+    def halves(self, sel: np.ndarray, mid_act: np.ndarray, mid_th: np.ndarray, md: Distances) -> _Intervals:
+        """The two halves of the intervals ``sel``, split at their midpoint (``mid_act``,
+        ``mid_th``, distances ``md``)."""
+        fm = 0.5 * (self.f0[sel] + self.f1[sel])
+        cat = np.concatenate
+        return _Intervals(cat([self.rows[sel], self.rows[sel]]), cat([self.f0[sel], fm]), cat([fm, self.f1[sel]]),
+                          cat([self.a_act[sel], mid_act]), cat([mid_act, self.b_act[sel]]),
+                          cat([self.a_th[sel], mid_th]), cat([mid_th, self.b_th[sel]]),
+                          cat([self.da_o[sel], md.obstacle_m]), cat([md.obstacle_m, self.db_o[sel]]),
+                          cat([self.da_t[sel], md.tool_arm_m]), cat([md.tool_arm_m, self.db_t[sel]]))
+
+    def time_s(self, t_s: np.ndarray, k: int, f: float) -> float:
+        """The time [s] at fraction ``f`` of interval k's row."""
+        r = int(self.rows[k])
+        return float(t_s[r] + f * (t_s[r + 1] - t_s[r]))
+
+
 def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearance_m: float,
                  max_halvings: int = MAX_HALVINGS) -> MotionCheck:
     """Every fulcrum and the motion between neighbouring fulcrums, linear in actuator
@@ -342,67 +385,54 @@ def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearanc
     is halved in actuator coordinates; a point closer than the clearance, or an interval that
     is still not certified after ``max_halvings`` halvings, is a violation.
     """
-    from .actuators import from_actuators, to_actuators
-
     link = np.asarray(link_rad, dtype=float)
     fd = cell.distances(link)
     evaluations = len(link)
-    violations = []
-    for j in np.flatnonzero((fd.obstacle_m <= clearance_m) | (fd.tool_arm_m <= clearance_m)):
-        violations.append(_violation(cell, "fulcrum", int(j), int(j), float(t_s[j]), fd, int(j)))
-    act = to_actuators(link)
+    violations = [_violation(cell, "fulcrum", int(j), int(j), float(t_s[j]), fd, int(j))
+                  for j in np.flatnonzero((fd.obstacle_m <= clearance_m) | (fd.tool_arm_m <= clearance_m))]
     n = len(link)
-    lower = np.full(max(n - 1, 0), np.inf)
-    lower_t = np.full(max(n - 1, 0), np.inf)
-    # Work list of sub-intervals: (row, f0, f1, a, b, d_obs a/b, d_tool a/b)
-    rows = np.arange(n - 1)
-    f0, f1 = np.zeros(n - 1), np.ones(n - 1)
-    a_act, b_act = act[:-1], act[1:]
-    a_th, b_th = link[:-1], link[1:]
-    da_o, db_o = fd.obstacle_m[:-1], fd.obstacle_m[1:]
-    da_t, db_t = fd.tool_arm_m[:-1], fd.tool_arm_m[1:]
+    lower, lower_t = np.full(max(n - 1, 0), np.inf), np.full(max(n - 1, 0), np.inf)
+    work = _Intervals.between_fulcrums(to_actuators(link), link, fd)
     bad_rows: set[int] = {v["rows"][0] for v in violations} | {v["rows"][0] - 1 for v in violations}
     for depth in range(max_halvings + 1):
-        delta = cell.bound_m(b_th - a_th)
-        lo_o = 0.5 * (da_o + db_o - delta)
-        lo_t = 0.5 * (da_t + db_t - 2 * delta)
-        open_ = ((lo_o <= clearance_m) | (lo_t <= clearance_m)) & np.isin(rows, list(bad_rows), invert=True)
+        delta = cell.bound_m(work.b_th - work.a_th)
+        lo_o, lo_t = 0.5 * (work.da_o + work.db_o - delta), 0.5 * (work.da_t + work.db_t - 2 * delta)
+        open_ = ((lo_o <= clearance_m) | (lo_t <= clearance_m)) & np.isin(work.rows, list(bad_rows), invert=True)
         leaf = ~open_ | (depth == max_halvings)  # a leaf's bound is the interval's; an open one is split
-        np.minimum.at(lower, rows[leaf], lo_o[leaf])
-        np.minimum.at(lower_t, rows[leaf], lo_t[leaf])
+        np.minimum.at(lower, work.rows[leaf], lo_o[leaf])
+        np.minimum.at(lower_t, work.rows[leaf], lo_t[leaf])
         if not open_.any():
             break
         if depth == max_halvings:
             for k in np.flatnonzero(open_):
-                r = int(rows[k])
-                t = float(t_s[r] + 0.5 * (f0[k] + f1[k]) * (t_s[r + 1] - t_s[r]))
+                r = int(work.rows[k])
+                t = work.time_s(t_s, k, 0.5 * (work.f0[k] + work.f1[k]))
                 violations.append({"where": "motion", "rows": [r, r + 1], "t_s": t, "pair": None,
                                    "distance_m": float(min(lo_o[k], lo_t[k])), "certified": False})
                 bad_rows.add(r)
             break
         sel = np.flatnonzero(open_)
-        mid_act = 0.5 * (a_act[sel] + b_act[sel])
+        mid_act = 0.5 * (work.a_act[sel] + work.b_act[sel])
         mid_th = from_actuators(mid_act)
         md = cell.distances(mid_th)
         evaluations += len(sel)
-        fm = 0.5 * (f0[sel] + f1[sel])
-        r_sel = rows[sel]
-        for k in np.flatnonzero((md.obstacle_m <= clearance_m) | (md.tool_arm_m <= clearance_m)):
-            r = int(r_sel[k])
-            if r in bad_rows:
-                continue
-            t = float(t_s[r] + fm[k] * (t_s[r + 1] - t_s[r]))
-            violations.append(_violation(cell, "motion", r, r + 1, t, md, int(k)))
-            bad_rows.add(r)
-        # the two halves of every open interval
-        rows = np.concatenate([r_sel, r_sel])
-        f0, f1 = np.concatenate([f0[sel], fm]), np.concatenate([fm, f1[sel]])
-        a_act, b_act = np.concatenate([a_act[sel], mid_act]), np.concatenate([mid_act, b_act[sel]])
-        a_th, b_th = np.concatenate([a_th[sel], mid_th]), np.concatenate([mid_th, b_th[sel]])
-        da_o, db_o = np.concatenate([da_o[sel], md.obstacle_m]), np.concatenate([md.obstacle_m, db_o[sel]])
-        da_t, db_t = np.concatenate([da_t[sel], md.tool_arm_m]), np.concatenate([md.tool_arm_m, db_t[sel]])
+        _midpoint_violations(cell, work, sel, md, t_s, clearance_m, violations, bad_rows)
+        work = work.halves(sel, mid_act, mid_th, md)
     violations.sort(key=lambda v: v["t_s"])
     return MotionCheck(fd, lower, lower_t, violations, evaluations)
+
+
+def _midpoint_violations(cell: Workcell, work: _Intervals, sel: np.ndarray, md: Distances, t_s: np.ndarray,
+                         clearance_m: float, violations: list, bad_rows: set[int]) -> None:
+    """Add to ``violations`` (and their rows to ``bad_rows``) each midpoint of the intervals
+    ``sel`` closer than the clearance, one a row."""
+    for k in np.flatnonzero((md.obstacle_m <= clearance_m) | (md.tool_arm_m <= clearance_m)):
+        r = int(work.rows[sel[k]])
+        if r in bad_rows:
+            continue
+        t = work.time_s(t_s, sel[k], 0.5 * (work.f0[sel[k]] + work.f1[sel[k]]))
+        violations.append(_violation(cell, "motion", r, r + 1, t, md, int(k)))
+        bad_rows.add(r)
 
 
 def _violation(cell: Workcell, where: str, r0: int, r1: int, t: float, d: Distances, k: int) -> dict:
