@@ -580,6 +580,17 @@ def draw_workcell(vis, data: SceneData) -> None:
             g.PointsGeometry(data.position_m.T.astype(np.float32), color=colours), g.PointsMaterial(size=0.008)))
 
 
+def script_json(value) -> str:
+    """``value`` as a JavaScript literal that is safe inside an HTML ``<script>`` element: JSON
+    with ``<``, ``>`` and ``&`` (and the line separators JavaScript ends a line at) written as
+    ``\\u`` escapes, so that no text from a file (a path, an obstacle's name) can close the
+    element or open a comment."""
+    text = json.dumps(value, ensure_ascii=False)
+    for ch in ("<", ">", "&", "\u2028", "\u2029"):
+        text = text.replace(ch, f"\\u{ord(ch):04x}")
+    return text
+
+
 def scene_html(scene: Scene, title: str = "irb6_plan") -> str:
     """One self-contained HTML file: meshcat's viewer script inlined, then every recorded
     command replayed in order (no server, no network); then the overlays: the legend with the
@@ -591,8 +602,8 @@ def scene_html(scene: Scene, title: str = "irb6_plan") -> str:
     if scene.window is None:
         raise ValueError("scene_html needs a recorded scene (Scene(data) without a viewer)")
     js = (Path(str(resources.files("meshcat"))) / "viewer" / "dist" / "main.min.js").read_text()
-    cmds = json.dumps([base64.b64encode(c).decode("ascii") for c in scene.window.commands])
-    page = json.dumps(_page_data(scene), ensure_ascii=False).replace("</", "<\\/")
+    cmds = script_json([base64.b64encode(c).decode("ascii") for c in scene.window.commands])
+    page = script_json(_page_data(scene))
     return f"""<!DOCTYPE html>
 <html>
 <head><meta charset="utf-8"><title>{html_lib.escape(title)}</title>
@@ -612,7 +623,7 @@ for (var i = 0; i < commands.length; i++) {{
   for (var j = 0; j < bin.length; j++) buf[j] = bin.charCodeAt(j);
   viewer.handle_command_bytearray(buf);
 }}
-document.title = {json.dumps(title)} + " (" + commands.length + " commands)";
+document.title = {script_json(title)} + " (" + commands.length + " commands)";
 </script>
 <script>
 var IRB6_PAGE = {page};
