@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from importlib import resources
 from pathlib import Path
+
+import pytest
 
 PAPER = Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))
 
@@ -34,3 +39,64 @@ def test_script_json_round_trips_and_has_no_markup():
         lit = script_json({"t": text})
         assert json.loads(lit) == {"t": text}
         assert not set("<>&\u2028\u2029") & set(lit)
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    out.append(int(d.name))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def _listening_addresses(pid: int) -> set[str]:
+    """The local addresses (host:port) on which process ``pid`` listens, from /proc."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    found = set()
+    for table, width in (("/proc/net/tcp", 8), ("/proc/net/tcp6", 32)):
+        for row in Path(table).read_text().splitlines()[1:]:
+            f = row.split()
+            if f[3] == "0A" and f[9] in inodes:  # 0A: LISTEN
+                host, port = f[1].split(":")
+                if width == 8:
+                    host = ".".join(str(int(host[i:i + 2], 16)) for i in (6, 4, 2, 0))
+                found.add(f"{host}:{int(port, 16)}")
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads the listening sockets from Linux's /proc")
+def test_the_live_viewer_listens_on_loopback_only_and_dies_with_its_parent():
+    """`irb6-plan view TASK` serves the scene on 127.0.0.1 alone (web page and ZeroMQ), and its
+    server stops by itself when the viewer is killed with SIGKILL."""
+    p = subprocess.Popen([sys.executable, "-m", "irb6_plan", "view", str(PAPER), "--no-animation", "--seconds", "120"],
+                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        line = ""
+        deadline = time.monotonic() + 90
+        while "meshcat scene at" not in line and time.monotonic() < deadline and p.poll() is None:
+            line = p.stdout.readline()
+        assert "http://127.0.0.1:" in line, (line, p.poll())
+        servers = _children(p.pid)
+        assert len(servers) == 1
+        addrs = _listening_addresses(servers[0])
+        assert len(addrs) == 2 and all(a.startswith("127.0.0.1:") for a in addrs), addrs
+    finally:
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait()
+        p.stdout.close()
+    deadline = time.monotonic() + 10
+    while Path(f"/proc/{servers[0]}").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    gone = not Path(f"/proc/{servers[0]}").exists() or "Z" in Path(f"/proc/{servers[0]}/stat").read_text().split()[2]
+    assert gone, "the viewer's server outlived the viewer"

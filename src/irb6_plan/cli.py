@@ -417,7 +417,7 @@ def _check_seconds(seconds) -> None:
 def cmd_view(args) -> int:
     _check_seconds(args.seconds)  # before the server starts
     out = _check_output(args.html, (".html", ".htm"), inputs=(args.source,)) if args.html else None
-    from .viewer import Scene, SceneData, write_html
+    from .viewer import SceneData, write_html
 
     if args.pose is not None:
         th = _parse_pose(args.pose)
@@ -448,24 +448,39 @@ def cmd_view(args) -> int:
                    animate=animate)
         print(f"wrote {out}")
         return 0
-    import meshcat
+    return _serve_scene(data, animate, args.seconds)
 
-    vis = meshcat.Visualizer()
-    scene = Scene(data, viewer=vis)
-    if animate:
-        scene.animate()
+
+def _serve_scene(data, animate: bool, seconds: float | None) -> int:
+    """The live viewer: the scene on a loopback-only meshcat server (irb6_plan.viewer_server)
+    until Ctrl-C, a termination signal or ``seconds``; the server stops with it."""
     import time
 
+    import meshcat  # the live viewer's client
+
+    from .viewer import Scene
+    from .viewer_server import start
+
     try:
-        print(f"meshcat scene at {vis.url()} (Ctrl-C to stop)", flush=True)
-        if args.seconds is not None:
-            time.sleep(args.seconds)
+        server = start()
+    except RuntimeError as exc:
+        raise PlanError(f"view: {exc}") from None
+    try:
+        vis = meshcat.Visualizer(zmq_url=server.zmq_url)
+        scene = Scene(data, viewer=vis)
+        if animate:
+            scene.animate()
+        print(f"meshcat scene at {vis.url()} (Ctrl-C to stop; this machine only)", flush=True)
+        if seconds is not None:
+            time.sleep(seconds)
             return 0
         while True:
             time.sleep(1.0)
     except (KeyboardInterrupt, _Terminated):  # the documented way to stop it: not an error
         print("viewer stopped", flush=True)
         return 0
+    finally:
+        server.stop()
 
 
 def cmd_plot(args) -> int:
