@@ -7,6 +7,7 @@ the CSV's %.17g numbers (positions up to 3e4 deg: 1e-11 deg, over a 2 ms step sq
 deg/s², against limits of 401 deg/s² and more) and nothing else.
 """
 
+import dataclasses
 import json
 import math
 import re
@@ -135,6 +136,58 @@ def test_limits_table_is_read_in_degrees_and_written_back():
     again = parse_task(tomllib.loads(task_to_toml(task)), "t.toml")
     assert again.limits == task.limits
     assert "[limits]" not in task_to_toml(parse_task(tomllib.loads(PAPER_TEXT), "p.toml"))
+
+
+def test_the_four_motion_limit_quantities_have_one_declaration():
+    """MotionLimits, LimitsDeg, the feasibility rows and records, the servo stage's 20 constraint
+    names and PeakRatios all list LIMIT_QUANTITIES, in its order (the 20 constraints: speeds
+    first, then accelerations, each axis 1..5), spelled here by hand."""
+    from irb6_plan import feasibility, servo, summary
+    from irb6_plan.limit_quantities import CONSTRAINT_NAMES, LIMIT_QUANTITIES, QUANTITIES
+    from irb6_plan.params import MotionLimits
+    from irb6_plan.setpoints import SETPOINT_RATE_COLUMNS
+
+    names = ["motor_velocity", "motor_acceleration", "link_velocity", "link_acceleration"]
+    assert [q.name for q in LIMIT_QUANTITIES] == names and list(QUANTITIES) == names
+    assert feasibility.QUANTITIES is QUANTITIES and servo.QUANTITIES is QUANTITIES
+    assert [f.name for f in dataclasses.fields(MotionLimits)] == [
+        "motor_velocity_rad_s", "motor_acceleration_rad_s2", "link_velocity_rad_s", "link_acceleration_rad_s2",
+        "period_s"]
+    assert [f.name for f in dataclasses.fields(summary.LimitsDeg)] == [
+        "motor_velocity_deg_s", "motor_acceleration_deg_s2", "link_velocity_deg_s", "link_acceleration_deg_s2"]
+    check = [f.name for f in dataclasses.fields(summary.FeasibilityCheck)]
+    assert check == ["feasible", "worst", *names]
+    assert [f.name for f in dataclasses.fields(summary.SpeedPeaks)] == [
+        "peak_deg_s", "limit_deg_s", "ratio", "index", "t_s"]
+    assert [f.name for f in dataclasses.fields(summary.AccelerationPeaks)] == [
+        "peak_deg_s2", "limit_deg_s2", "ratio", "index", "t_s"]
+    by_hand = [f"{c}{i}_{d}" for d in ("velocity", "acceleration") for c in ("motor", "link") for i in range(1, 6)]
+    assert list(CONSTRAINT_NAMES) == by_hand and servo.CONSTRAINT_NAMES is CONSTRAINT_NAMES
+    assert [f.name for f in dataclasses.fields(summary.PeakRatios)] == by_hand
+    assert SETPOINT_RATE_COLUMNS == {
+        "motor_velocity": tuple(f"vel{i}_deg_s" for i in range(1, 6)),
+        "motor_acceleration": tuple(f"acc{i}_deg_s2" for i in range(1, 6)),
+        "link_velocity": tuple(f"link_vel{i}_deg_s" for i in range(1, 6)),
+        "link_acceleration": tuple(f"link_acc{i}_deg_s2" for i in range(1, 6))}
+    lim = CONTROLLER_LIMITS
+    assert lim.velocity_array().tolist() == [200.0] * 5 + [1.5] * 5
+    assert lim.acceleration_array().tolist() == [150.0] * 5 + [7.0] * 5
+
+
+def test_setpoint_columns_are_declared_once():
+    """The CSV header (by hand), the reader's required columns and the written columns of an
+    IRp-6 stream come from SETPOINT_FIELDS (and CONTROLLER_FIELDS) in that order."""
+    from irb6_plan.setpoints import CONTROLLER_FIELDS, SETPOINT_COLUMNS, SETPOINT_EXTRA_COLUMNS, SETPOINT_FIELDS
+
+    assert ",".join(SETPOINT_COLUMNS) == HEADER
+    assert SETPOINT_EXTRA_COLUMNS == ([f"link_vel{i}_deg_s" for i in range(1, 6)]
+                                      + [f"link_acc{i}_deg_s2" for i in range(1, 6)]
+                                      + ["path_distance_m", "segment", "path_parameter"])
+    names = [n for c in SETPOINT_FIELDS + CONTROLLER_FIELDS for n in c.names]
+    assert names == SETPOINT_COLUMNS + SETPOINT_EXTRA_COLUMNS + [f"motor{i}_rad" for i in range(1, 6)] + [
+        f"joint{i}_rad" for i in range(1, 6)]
+    assert [c.in_degrees for c in SETPOINT_FIELDS if c.unit] == [False, True, True, True, True, False, True, True,
+                                                                 False]
 
 
 def test_link_derivatives_match_finite_differences(rng):

@@ -13,17 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .limit_quantities import LIMIT_QUANTITIES, QUANTITIES
 from .params import CONTROLLER_LIMITS, MotionLimits
-from .summary import AccelerationPeaks, FeasibilityCheck, SpeedPeaks, WorstPeak
+from .summary import PEAKS_OF_ORDER, FeasibilityCheck, WorstPeak
 
 __all__ = ["FEASIBILITY_CHUNK", "QUANTITIES", "Feasibility", "feasibility", "feasibility_of", "format_feasibility"]
 
-QUANTITIES = ("motor_velocity", "motor_acceleration", "link_velocity", "link_acceleration")
-"""Rows of :attr:`Feasibility.peak`: what each limit bounds."""
-_UNITS = {"motor_velocity": "deg/s", "motor_acceleration": "deg/s²", "link_velocity": "deg/s",
-          "link_acceleration": "deg/s²"}
-_WORDS = {"motor_velocity": "motor speed", "motor_acceleration": "motor acceleration",
-          "link_velocity": "link speed", "link_acceleration": "link acceleration"}
+# QUANTITIES (limit_quantities): the rows of Feasibility.peak, what each limit bounds.
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,11 +59,11 @@ class Feasibility:
         """For the summary and JSON, in file units (degrees)."""
         q, axis, ratio, index, t = self.worst
         deg, ratios = np.rad2deg, self.ratio
-        rows = [(tuple(deg(self.peak[k]).tolist()), tuple(deg(self.limit[k]).tolist()), tuple(ratios[k].tolist()),
-                 tuple(self.index[k].astype(int).tolist()), tuple(self.t_s[k].tolist()))
-                for k in range(len(QUANTITIES))]
-        return FeasibilityCheck(self.feasible, WorstPeak(q, axis, ratio, index, t), SpeedPeaks(*rows[0]),
-                                AccelerationPeaks(*rows[1]), SpeedPeaks(*rows[2]), AccelerationPeaks(*rows[3]))
+        rows = {qq.name: PEAKS_OF_ORDER[qq.order](
+                    tuple(deg(self.peak[k]).tolist()), tuple(deg(self.limit[k]).tolist()), tuple(ratios[k].tolist()),
+                    tuple(self.index[k].astype(int).tolist()), tuple(self.t_s[k].tolist()))
+                for k, qq in enumerate(LIMIT_QUANTITIES)}
+        return FeasibilityCheck(self.feasible, WorstPeak(q, axis, ratio, index, t), **rows)
 
     def as_dict(self) -> dict:
         """:meth:`record` as a dict (``dataclasses.asdict``), for JSON."""
@@ -133,16 +129,12 @@ def feasibility_of(t_s, actuator_rad, link_rad, limits: MotionLimits) -> Feasibi
     coordinates (n, 5) [rad], against ``limits``."""
     lim = limits
     t = np.asarray(t_s, dtype=float)
-    peaks, where = [], []
-    for coords in (np.asarray(actuator_rad), np.asarray(link_rad)):
-        for peak, j in _span_peaks(t, coords, FEASIBILITY_CHUNK):
-            peaks.append(peak)
-            where.append(j)
-    order = [0, 1, 2, 3]  # motor v, motor a, link v, link a
-    peak = np.array([peaks[k] for k in order])
-    idx = np.array([where[k] for k in order])
-    limit = np.array([lim.motor_velocity_rad_s, lim.motor_acceleration_rad_s2, lim.link_velocity_rad_s,
-                      lim.link_acceleration_rad_s2])
+    # (peak, where) of the speeds and of the accelerations of each coordinate
+    found = {name: _span_peaks(t, np.asarray(coords), FEASIBILITY_CHUNK)
+             for name, coords in (("motor", actuator_rad), ("link", link_rad))}
+    peak = np.array([found[q.coordinate][q.order - 1][0] for q in LIMIT_QUANTITIES])
+    idx = np.array([found[q.coordinate][q.order - 1][1] for q in LIMIT_QUANTITIES])
+    limit = np.array([lim.of(q) for q in LIMIT_QUANTITIES])
     return Feasibility(limits=lim, peak=peak, limit=limit, index=idx + 1, t_s=t[idx])
 
 
@@ -150,16 +142,16 @@ def format_feasibility(f: Feasibility) -> str:
     """Two lines: the verdict with the worst peak, and each quantity's largest ratio."""
     q, axis, ratio, index, t = f.worst
     k = QUANTITIES.index(q)
-    unit = _UNITS[q]
-    where = (f"between fulcrums {index} and {index + 1}" if q.endswith("velocity") else f"at fulcrum {index}")
+    unit = LIMIT_QUANTITIES[k].shown_unit
+    where = (f"between fulcrums {index} and {index + 1}" if LIMIT_QUANTITIES[k].order == 1 else f"at fulcrum {index}")
     verdict = "feasible" if f.feasible else "NOT feasible"
-    first = (f"motors at the task's times: {verdict}; worst: axis {axis} {_WORDS[q]} "
+    first = (f"motors at the task's times: {verdict}; worst: axis {axis} {LIMIT_QUANTITIES[k].words} "
              f"{np.rad2deg(f.peak[k, axis - 1]):.4g} {unit} = {ratio:.3g} x its limit "
              f"{np.rad2deg(f.limit[k, axis - 1]):.6g} {unit} {where} (t = {t:.6g} s)")
     parts = []
-    for kk, name in enumerate(QUANTITIES):
+    for kk, qq in enumerate(LIMIT_QUANTITIES):
         j = int(np.argmax(f.ratio[kk]))
-        parts.append(f"{_WORDS[name]} {f.ratio[kk, j]:.3g} (axis {j + 1})")
+        parts.append(f"{qq.words} {f.ratio[kk, j]:.3g} (axis {j + 1})")
     return first + "\n  largest peak/limit: " + ", ".join(parts)
 
 

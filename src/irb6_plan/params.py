@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .limit_quantities import AXES, LIMIT_QUANTITIES, LimitQuantity
+
 __all__ = [
     "ACTUATOR_SCREW",
     "IRB6",
@@ -172,6 +174,8 @@ class MotionLimits:
     Motor limits bound the actuator natural coordinates Θa1..Θa5 [rad of motor shaft /s,
     /s²]; link limits bound the link natural coordinates Θ'1..Θ'5 [rad/s, rad/s²] (the CSV's
     ``link`` columns); ``period_s`` is the servo period [s]. Every value is positive and finite.
+    The four limit fields are those of :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES`
+    (``api_field``), in its order.
     """
 
     motor_velocity_rad_s: tuple[float, float, float, float, float]
@@ -181,10 +185,10 @@ class MotionLimits:
     period_s: float
 
     def __post_init__(self) -> None:
-        for name in ("motor_velocity_rad_s", "motor_acceleration_rad_s2", "link_velocity_rad_s",
-                     "link_acceleration_rad_s2"):
+        for q in LIMIT_QUANTITIES:
+            name = q.api_field
             v = tuple(float(x) for x in getattr(self, name))
-            if len(v) != 5:
+            if len(v) != AXES:
                 raise ValueError(f"MotionLimits.{name}: needs five values, got {len(v)}")
             for i, x in enumerate(v):
                 if not (math.isfinite(x) and x > 0):
@@ -195,13 +199,20 @@ class MotionLimits:
             raise ValueError(f"MotionLimits.period_s = {p!r}: must be finite and > 0")
         object.__setattr__(self, "period_s", p)
 
+    def of(self, q: LimitQuantity) -> tuple[float, ...]:
+        """The five limits [rad/s or rad/s²] of the quantity ``q`` (its ``api_field``)."""
+        return getattr(self, q.api_field)
+
+    def _order_array(self, order: int) -> np.ndarray:
+        return np.array(sum((self.of(q) for q in LIMIT_QUANTITIES if q.order == order), ()))
+
     def velocity_array(self) -> np.ndarray:
         """Speed limits (10,): motors Θa1..Θa5 [rad/s], then links Θ'1..Θ'5 [rad/s]."""
-        return np.array(self.motor_velocity_rad_s + self.link_velocity_rad_s)
+        return self._order_array(1)
 
     def acceleration_array(self) -> np.ndarray:
         """Acceleration limits (10,): motors [rad/s²], then links [rad/s²]."""
-        return np.array(self.motor_acceleration_rad_s2 + self.link_acceleration_rad_s2)
+        return self._order_array(2)
 
 
 # The generator defaults of WUT's IRp-6 controller MRROC++ (github.com/ptroja/mrrocpp, commit

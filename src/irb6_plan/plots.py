@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .setpoints import SETPOINT_RATE_COLUMNS
+
 __all__ = ["plot_columns", "plot_servo_columns", "plot_setpoints", "plot_trajectory", "write_plot",
            "write_servo_plot"]
 
@@ -209,23 +211,23 @@ def plot_servo_columns(cols: dict, limits, title: str = ""):
     (``limits``: a :class:`~irb6_plan.params.MotionLimits`), so that the limits are the lines ±1."""
     import matplotlib.pyplot as plt
 
+    from .limit_quantities import LIMIT_QUANTITIES
+
     t = cols["t_s"]
     fig, axes = plt.subplots(5, 2, figsize=(12, 13), sharex=True, constrained_layout=True)
     if title:
         fig.suptitle(f"{title}: speed and acceleration of each axis against its limits")
-    rows = (("vel{}_deg_s", "link_vel{}_deg_s", limits.motor_velocity_rad_s, limits.link_velocity_rad_s, "deg/s"),
-            ("acc{}_deg_s2", "link_acc{}_deg_s2", limits.motor_acceleration_rad_s2,
-             limits.link_acceleration_rad_s2, "deg/s²"))
-    for i in range(5):
-        for j, (motor, link, mlim, llim, unit) in enumerate(rows):
+    for j, order in enumerate((1, 2)):  # speeds left, accelerations right
+        motor, link = (next(q for q in LIMIT_QUANTITIES if q.order == order and q.coordinate == c)
+                       for c in ("motor", "link"))
+        for i in range(5):
             ax = axes[i, j]
-            m_deg, l_deg = np.rad2deg(mlim[i]), np.rad2deg(llim[i])
-            ax.plot(t, cols[motor.format(i + 1)] / m_deg, lw=1, color="#1f77b4",
-                    label=f"motor Θa{i + 1} (limit {m_deg:.6g} {unit})")
-            name = link.format(i + 1)
-            if name in cols:
-                ax.plot(t, cols[name] / l_deg, lw=1, color="#ff7f0e",
-                        label=f"link Θ'{i + 1} (limit {l_deg:.6g} {unit})")
+            for q, colour, label in ((motor, "#1f77b4", f"motor Θa{i + 1}"), (link, "#ff7f0e", f"link Θ'{i + 1}")):
+                name = SETPOINT_RATE_COLUMNS[q.name][i]
+                lim_deg = np.rad2deg(limits.of(q)[i])
+                if name in cols:  # a link rate column may be missing in an older file
+                    ax.plot(t, cols[name] / lim_deg, lw=1, color=colour,
+                            label=f"{label} (limit {lim_deg:.6g} {q.shown_unit})")
             for y in (-1.0, 1.0):
                 ax.axhline(y, color="k", ls="--", lw=0.8)
             ax.set_ylabel(f"axis {i + 1}: / limit")

@@ -20,22 +20,22 @@ the files speak degrees. ``toppra`` (and through it scipy) is imported inside th
 from __future__ import annotations
 
 import dataclasses
-import io
-import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from . import params
 from .actuators import from_actuators, motors_from_actuators, to_actuators
 from .errors import ServoError
-from .feasibility import FEASIBILITY_CHUNK, QUANTITIES, Feasibility, feasibility, format_feasibility  # noqa: F401 (servo API)
+from .feasibility import FEASIBILITY_CHUNK, Feasibility, feasibility, format_feasibility  # noqa: F401 (servo API)
 from .kinematics import forward_kinematics
+from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, LIMIT_QUANTITIES, QUANTITIES, RATIO_QUANTITIES
 from .params import CONTROLLER_LIMITS, IRB6, MotionLimits
 from .paths import SegmentPath
 from .report import format_robot, robot_check
+from .setpoints import SETPOINT_COLUMNS, SETPOINT_EXTRA_COLUMNS, Setpoints  # noqa: F401 (servo API)
+from .setpoints_io import limits_from_meta  # noqa: F401 (servo API)
 from .summary import (
     FastestLimiting,
     LimitsDeg,
@@ -44,7 +44,6 @@ from .summary import (
     SetpointSummary,
     Stretch,
 )
-from .task import Task
 
 __all__ = [
     "CONSTRAINT_NAMES",
@@ -60,31 +59,11 @@ __all__ = [
     "servo",
 ]
 
-CONSTRAINT_NAMES = tuple(f"motor{i}_velocity" for i in range(1, 6)) + tuple(
-    f"link{i}_velocity" for i in range(1, 6)) + tuple(f"motor{i}_acceleration" for i in range(1, 6)) + tuple(
-    f"link{i}_acceleration" for i in range(1, 6))
-"""The 20 limits in the order of :func:`_ratios`: 10 speeds (motors, links), 10 accelerations."""
-
-SETPOINT_COLUMNS = (
-    ["t_s"] + [f"act{i}_deg" for i in range(1, 6)] + [f"vel{i}_deg_s" for i in range(1, 6)]
-    + [f"acc{i}_deg_s2" for i in range(1, 6)] + [f"link{i}_deg" for i in range(1, 6)] + ["x_m", "y_m", "z_m"]
-)
-"""The first columns of a setpoint CSV, exactly (issue 10); vel/acc are the actuators'."""
-SETPOINT_EXTRA_COLUMNS = (
-    [f"link_vel{i}_deg_s" for i in range(1, 6)] + [f"link_acc{i}_deg_s2" for i in range(1, 6)]
-    + ["path_distance_m", "segment", "path_parameter"]
-)
-"""Then: link speeds and accelerations, the tool point's distance from the ideal path (beside a
-working-space correction: from the corrected fulcrums' chord), the segment (from 0) and the
-dimensionless path parameter s in [0, 1]."""
-
 TIMINGS = ("task", "fastest")
 SAFETY = 1.0 - 1e-3
 """TOPP-RA is given the limits times this factor: its constraints hold at its grid points, and
 the margin absorbs what the spline does between them (the result is measured and, if need be,
 slowed down uniformly until every limit holds: see :func:`_fix_ratio`)."""
-ACTIVE = 0.99
-"""A limit counts as active where the motion uses at least this fraction of it."""
 DENSE = 8
 """Certification samples per spline interval (the knots included)."""
 MAX_REFINEMENTS = 40
@@ -447,8 +426,19 @@ def _motion(spline, s, sd, sdd):
 def _ratios(spline, s, sd, sdd, limits: MotionLimits) -> np.ndarray:
     """|speed| / limit (10 columns) and |acceleration| / limit (10), per point: CONSTRAINT_NAMES."""
     _, v, a, _, lv, la = _motion(spline, s, sd, sdd)
-    return np.hstack([np.abs(np.hstack([v, lv])) / limits.velocity_array(),
-                      np.abs(np.hstack([a, la])) / limits.acceleration_array()])
+    rates = {("motor", 1): v, ("link", 1): lv, ("motor", 2): a, ("link", 2): la}
+    return np.hstack([np.abs(rates[q.coordinate, q.order]) / np.array(limits.of(q)) for q in RATIO_QUANTITIES])
+
+
+_SPEEDS = slice(0, sum(len(q.constraint_names) for q in RATIO_QUANTITIES if q.order == 1))
+_ACCELERATIONS = slice(_SPEEDS.stop, len(CONSTRAINT_NAMES))
+"""The columns of :func:`_ratios` (CONSTRAINT_NAMES: the speeds first) that are speeds, and accelerations."""
+
+
+def _slowdown(r: np.ndarray) -> np.ndarray:
+    """Per point of the peak/limit ratios r (n, 20), the uniform slow-down c that brings it within
+    every limit (speeds scale as 1/c, accelerations as 1/c²): max(speed ratios, √acceleration ratios)."""
+    return np.maximum(r[:, _SPEEDS].max(axis=1), np.sqrt(r[:, _ACCELERATIONS].max(axis=1)))
 
 
 def _fix_ratio(law: _Law, spline, limits: MotionLimits) -> _Law:
@@ -456,7 +446,7 @@ def _fix_ratio(law: _Law, spline, limits: MotionLimits) -> _Law:
     for _ in range(4):
         s, sd, sdd, _ = law.dense(8)
         r = _ratios(spline, s, sd, sdd, limits)
-        c = max(float(r[:, :10].max()), math.sqrt(float(r[:, 10:].max())))
+        c = max(float(r[:, _SPEEDS].max()), math.sqrt(float(r[:, _ACCELERATIONS].max())))
         if c <= 1.0:
             return law
         law = law.scaled(c * (1 + 1e-9))
@@ -499,7 +489,7 @@ def _optimal(geom: _Geometry, a: int, b: int, limits: MotionLimits, source: str)
         law = _topp(geom, grid, limits, source)
         s, sd, sdd, _ = law.dense(per)
         r = _ratios(geom.spline, s, sd, sdd, limits)
-        use = np.maximum(r[:, :10].max(axis=1), np.sqrt(r[:, 10:].max(axis=1)))
+        use = _slowdown(r)
         if best is None or use.max() < best[0]:
             best = (float(use.max()), law, len(grid))
         over = use > 1.0
@@ -531,164 +521,6 @@ def _topp(geom: _Geometry, grid_s: np.ndarray, limits: MotionLimits, source: str
     sd = np.maximum(np.asarray(sd, dtype=float), 0.0) * (sb - sa)  # dσ/dt -> ds/dt
     sd[0] = sd[-1] = 0.0
     return _Law(grid_s, sd)
-
-
-# --------------------------------------------------------------------------- setpoints
-
-
-@dataclass(frozen=True, eq=False)
-class Setpoints:
-    """A setpoint stream at the servo period: one row per setpoint, arrays named with units.
-
-    Shapes (m,) and (m, 5); ``actuator_*`` are Θa1..Θa5, ``link_*`` Θ'1..Θ'5, ``position_m``
-    (m, 3) the tool point by forward kinematics; ``path_distance_m`` its distance from the ideal
-    path (beside a working-space correction: from the chord of the corrected fulcrums).
-    """
-
-    task: Task
-    summary: SetpointSummary
-    t_s: np.ndarray
-    actuator_rad: np.ndarray
-    actuator_velocity_rad_s: np.ndarray
-    actuator_acceleration_rad_s2: np.ndarray
-    link_rad: np.ndarray
-    link_velocity_rad_s: np.ndarray
-    link_acceleration_rad_s2: np.ndarray
-    position_m: np.ndarray
-    path_distance_m: np.ndarray
-    segment: np.ndarray
-    path_parameter: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.t_s)
-
-    @property
-    def motor_rad(self) -> np.ndarray | None:
-        """(m, 5) the controller's motor positions [rad from the encoder index], its synchro
-        positions plus Θa, as :attr:`irb6_plan.trajectory.Trajectory.motor_rad`; None for an arm
-        without synchro positions (the IRb-6)."""
-        robot = getattr(self.task, "robot", IRB6)
-        return None if robot.synchro_rad is None else motors_from_actuators(self.actuator_rad, robot=robot)
-
-    @property
-    def controller_joint_rad(self) -> np.ndarray | None:
-        """(m, 5) the controller's relative joints q [rad] (with :attr:`motor_rad`), q = (Θ'1,
-        Θ'2, Θ'3 − Θ'2 − 90°, Θ'4 − Θ'3, Θ'5); None where :attr:`motor_rad` is."""
-        if getattr(self.task, "robot", IRB6).synchro_rad is None:
-            return None
-        from .actuators import controller_joints
-
-        return controller_joints(self.link_rad, robot=self.task.robot)
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """The table in file units (degrees), column name -> array, CSV order."""
-        deg = np.rad2deg
-        out: dict[str, np.ndarray] = {"t_s": self.t_s}
-        for prefix, arr in (("act", self.actuator_rad), ("vel", self.actuator_velocity_rad_s),
-                            ("acc", self.actuator_acceleration_rad_s2), ("link", self.link_rad)):
-            unit = {"act": "deg", "vel": "deg_s", "acc": "deg_s2", "link": "deg"}[prefix]
-            for i in range(5):
-                out[f"{prefix}{i + 1}_{unit}"] = deg(arr[:, i])
-        for i, name in enumerate(("x_m", "y_m", "z_m")):
-            out[name] = self.position_m[:, i]
-        for i in range(5):
-            out[f"link_vel{i + 1}_deg_s"] = deg(self.link_velocity_rad_s[:, i])
-        for i in range(5):
-            out[f"link_acc{i + 1}_deg_s2"] = deg(self.link_acceleration_rad_s2[:, i])
-        out["path_distance_m"] = self.path_distance_m
-        out["segment"] = self.segment
-        out["path_parameter"] = self.path_parameter
-        motors, joints = self.motor_rad, self.controller_joint_rad
-        if motors is not None:  # the controller's counts (trajectory.CONTROLLER_COLUMNS)
-            for i in range(5):
-                out[f"motor{i + 1}_rad"] = motors[:, i]
-            for i in range(5):
-                out[f"joint{i + 1}_rad"] = joints[:, i]
-        return out
-
-    def to_csv_text(self) -> str:
-        """The CSV (floats as %.17g: exact, so finite differences of the file are the stream's;
-        :func:`irb6_plan.formatting.write_csv_columns`)."""
-        from .formatting import write_csv_columns
-
-        # a float's -0.0 is written as 0 (+ 0.0), the stream's sign of zero being no information
-        cols = {k: v + 0.0 if v.dtype.kind == "f" else v for k, v in self.columns().items()}
-        buf = io.BytesIO()
-        write_csv_columns(buf, cols)
-        return buf.getvalue().decode()
-
-    def to_joint_trajectory(self) -> dict:
-        """The fields of ROS 2 ``trajectory_msgs/msg/JointTrajectory``: the URDF's joints
-        (:data:`irb6_plan.urdf.JOINT_NAMES`), positions [rad], velocities [rad/s] and
-        accelerations [rad/s²] in the URDF's relative joint coordinates (q3 = Θ'3 − Θ'2,
-        q4 = Θ'4 − Θ'3: linear, so the rates map the same way), time from the first setpoint.
-        For a robot with a controller model (synchro positions: the IRp-6) one more key,
-        ``controller``: its motor positions [rad of motor shaft from the encoder index] and its
-        relative joints [rad], one row per point (the CSV's ``motor*_rad`` and ``joint*_rad``),
-        under names of their own (``motor1``.., ``controller_joint1``..), never the URDF's."""
-        from .urdf import JOINT_NAMES, link_to_urdf
-
-        pos = link_to_urdf(self.link_rad)
-        vel = link_to_urdf(self.link_velocity_rad_s)
-        acc = link_to_urdf(self.link_acceleration_rad_s2)
-        ns = np.rint((self.t_s - self.t_s[0]) * 1e9).astype(np.int64)
-        points = [{"positions": pos[k].tolist(), "velocities": vel[k].tolist(),
-                   "accelerations": acc[k].tolist(), "effort": [],
-                   "time_from_start": {"sec": int(ns[k] // 1_000_000_000), "nanosec": int(ns[k] % 1_000_000_000)}}
-                  for k in range(len(self))]
-        out = {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": "base"},
-               "joint_names": list(JOINT_NAMES), "points": points}
-        robot = getattr(self.task, "robot", IRB6)
-        if robot.synchro_rad is not None:
-            out["controller"] = {
-                "model": robot.name,
-                "note": ("joint_names and points above are the URDF's joints (q3 = Θ'3 − Θ'2, q4 = Θ'4 − Θ'3); "
-                         "these are the controller's (MRROC++'s): motor positions [rad of motor shaft from the "
-                         "encoder index] and relative joints q = (Θ'1, Θ'2, Θ'3 − Θ'2 − 90°, Θ'4 − Θ'3, Θ'5) [rad], "
-                         "one row per point, the setpoint CSV's motor1_rad.. and joint1_rad.. columns"),
-                "motor_names": [f"motor{i}" for i in range(1, 6)],
-                "motor_positions_rad": self.motor_rad.tolist(),
-                "joint_names": [f"controller_joint{i}" for i in range(1, 6)],
-                "joint_positions_rad": self.controller_joint_rad.tolist(),
-            }
-        return out
-
-    def write(self, path: str | Path) -> Path:
-        """Write by suffix, ``.csv`` or ``.json`` (JointTrajectory), atomically."""
-        from .trajectory_io import atomic_write, sidecar_fits, write_with_sidecar
-
-        p = Path(path)
-        suffix = p.suffix.lower()
-        if suffix == ".csv":
-            text = self.to_csv_text()
-        elif suffix == ".json":
-            text = json.dumps(self.to_joint_trajectory(), allow_nan=False) + "\n"
-        else:
-            raise ValueError(f"output {p}: unknown format {suffix!r}; use .csv or .json")
-        if suffix != ".csv" or not sidecar_fits(p):
-            return atomic_write(p, lambda fh: fh.write(text.encode()))
-        # Beside the CSV: the limits it was made with (so that `plot` measures against them) and
-        # the task, as a plan's CSV has.
-        return write_with_sidecar(p, lambda fh: fh.write(text.encode()),
-                                  json.dumps(self.meta(), indent=1, allow_nan=False) + "\n")
-
-    def meta(self) -> dict:
-        """The setpoints' metadata: the task (TOML text, source), the limits [deg, s] and the
-        summary (``dataclasses.asdict`` of the records)."""
-        from .task import task_to_toml
-        from .trajectory_io import json_ready
-
-        return {"format": "irb6_plan setpoints", "task_source": self.task.source,
-                "task_toml": task_to_toml(self.task), "limits": dataclasses.asdict(self.summary.limits),
-                "period_s": self.summary.period_s, "summary": json_ready(dataclasses.asdict(self.summary))}
-
-
-def limits_from_meta(meta: dict) -> MotionLimits:
-    """The :class:`MotionLimits` a setpoint file's metadata records (degrees in the file)."""
-    lm = meta["limits"]
-    rad = [tuple(math.radians(x) for x in lm[k]) for k in
-           ("motor_velocity_deg_s", "motor_acceleration_deg_s2", "link_velocity_deg_s", "link_acceleration_deg_s2")]
-    return MotionLimits(*rad, period_s=float(meta["period_s"]))
 
 
 def servo(traj, limits: MotionLimits | None = None, period_s: float | None = None,
@@ -776,7 +608,7 @@ def _slow_overshooting_spans(laws: list, stretches: list, r: np.ndarray, tk, h: 
     points measured in _fix_ratio) is slowed by that factor (its duration rounded up to the
     period), in ``laws`` and ``stretches`` in place; with task timing a span so slowed is listed
     as a stretch ("between-grid peak"). True if any was."""
-    over = np.maximum(r[:, :10].max(axis=1), np.sqrt(r[:, 10:].max(axis=1)))
+    over = _slowdown(r)
     if not over.max() > 1.0:
         return False
     span = np.clip(np.searchsorted(np.cumsum([d for _, d, _ in laws]), tk, side="left"), 0, len(laws) - 1)
@@ -826,8 +658,7 @@ def _setpoint_summary(task, timing: str, lim: MotionLimits, h: float, geom, tube
         plan_largest_distance_m=float(geom.plan_distance),
         knots=int(len(geom.s)),
         knots_added=int(added),
-        limits=LimitsDeg(*(tuple(deg(x).tolist()) for x in (lim.motor_velocity_rad_s, lim.motor_acceleration_rad_s2,
-                                                            lim.link_velocity_rad_s, lim.link_acceleration_rad_s2))),
+        limits=LimitsDeg(**{q.file_field: tuple(deg(lim.of(q)).tolist()) for q in LIMIT_QUANTITIES}),
         robot=robot_check(robot, th, motor_rad=motors),
     )
 

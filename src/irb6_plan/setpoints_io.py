@@ -1,8 +1,10 @@
-"""Reading setpoints back: :func:`read_setpoints` loads the CSV that ``irb6-plan servo`` writes
-with its ``OUT.csv.meta.json`` sidecar into a :class:`~irb6_plan.servo.Setpoints` (the same
-arrays, the task the stream was made for, with its tool and robot, and the
-:class:`~irb6_plan.summary.SetpointSummary` with the limits, the period and the timing);
-:func:`setpoint_limits` gives those limits as a :class:`~irb6_plan.params.MotionLimits`.
+"""The setpoint files: :func:`write_setpoints` writes a :class:`~irb6_plan.setpoints.Setpoints`
+as the CSV (with its ``OUT.csv.meta.json`` sidecar: the task, the limits and the summary) or
+as the ROS 2 JointTrajectory JSON; :func:`read_setpoints` loads the CSV with its sidecar back
+into a :class:`~irb6_plan.setpoints.Setpoints` (the same arrays, the task the stream was made
+for, with its tool and robot, and the :class:`~irb6_plan.summary.SetpointSummary` with the
+limits, the period and the timing); :func:`setpoint_limits` gives those limits as a
+:class:`~irb6_plan.params.MotionLimits`. The columns are :data:`~irb6_plan.setpoints.SETPOINT_FIELDS`.
 
 A setpoint CSV without its sidecar, or the ROS 2 JointTrajectory JSON (which records neither
 the task nor the limits), is a PlanError saying so: nothing is guessed from the rows.
@@ -11,33 +13,126 @@ the task nor the limits), is a PlanError saying so: nothing is guessed from the 
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from .errors import PlanError, escape
-from .trajectory_io import SETPOINTS_FORMAT, meta_path, read_csv, require_coordinates
+from .formatting import write_csv_columns
+from .limit_quantities import LIMIT_QUANTITIES
+from .params import IRB6, MotionLimits
+from .setpoints import SETPOINT_COLUMNS, SETPOINT_FIELDS, Setpoints
+from .summary import SetpointSummary, record_from_json
+from .task import parse_task, task_to_toml
+from .trajectory_io import (
+    SETPOINTS_FORMAT,
+    atomic_write,
+    json_ready,
+    meta_path,
+    read_csv,
+    require_coordinates,
+    sidecar_fits,
+    write_with_sidecar,
+)
+from .urdf import JOINT_NAMES, link_to_urdf
 
-__all__ = ["missing_sidecar", "read_setpoints", "setpoint_limits"]
+__all__ = ["joint_trajectory", "limits_from_meta", "missing_sidecar", "read_setpoints", "setpoint_limits",
+           "setpoints_csv_text", "setpoints_meta", "write_setpoints"]
 
 
-def read_setpoints(path: str | Path, meta: dict | None = None):
-    """A :class:`~irb6_plan.servo.Setpoints` from a setpoint CSV written by
-    :meth:`~irb6_plan.servo.Setpoints.write` and its sidecar: the arrays (to the last bit of the
-    file's %.17g degrees, in radians), the task (from its TOML text, with its source, tool and robot) and
+# ----------------------------------------------------------------------------- writing
+
+
+def setpoints_csv_text(sp: Setpoints) -> str:
+    """The CSV (floats as %.17g: exact, so finite differences of the file are the stream's;
+    :func:`irb6_plan.formatting.write_csv_columns`)."""
+    # a float's -0.0 is written as 0 (+ 0.0), the stream's sign of zero being no information
+    cols = {k: v + 0.0 if v.dtype.kind == "f" else v for k, v in sp.columns().items()}
+    buf = io.BytesIO()
+    write_csv_columns(buf, cols)
+    return buf.getvalue().decode()
+
+
+_CONTROLLER_NOTE = (
+    "joint_names and points above are the URDF's joints (q3 = Θ'3 − Θ'2, q4 = Θ'4 − Θ'3); "
+    "these are the controller's (MRROC++'s): motor positions [rad of motor shaft from the "
+    "encoder index] and relative joints q = (Θ'1, Θ'2, Θ'3 − Θ'2 − 90°, Θ'4 − Θ'3, Θ'5) [rad], "
+    "one row per point, the setpoint CSV's motor1_rad.. and joint1_rad.. columns")
+
+
+def joint_trajectory(sp: Setpoints) -> dict:
+    """The fields of ROS 2 ``trajectory_msgs/msg/JointTrajectory``: the URDF's joints
+    (:data:`irb6_plan.urdf.JOINT_NAMES`), positions [rad], velocities [rad/s] and
+    accelerations [rad/s²] in the URDF's relative joint coordinates (q3 = Θ'3 − Θ'2,
+    q4 = Θ'4 − Θ'3: linear, so the rates map the same way), time from the first setpoint.
+    For a robot with a controller model (synchro positions: the IRp-6) one more key,
+    ``controller``: its motor positions [rad of motor shaft from the encoder index] and its
+    relative joints [rad], one row per point (the CSV's ``motor*_rad`` and ``joint*_rad``),
+    under names of their own (``motor1``.., ``controller_joint1``..), never the URDF's."""
+    pos = link_to_urdf(sp.link_rad)
+    vel = link_to_urdf(sp.link_velocity_rad_s)
+    acc = link_to_urdf(sp.link_acceleration_rad_s2)
+    ns = np.rint((sp.t_s - sp.t_s[0]) * 1e9).astype(np.int64)
+    points = [{"positions": pos[k].tolist(), "velocities": vel[k].tolist(),
+               "accelerations": acc[k].tolist(), "effort": [],
+               "time_from_start": {"sec": int(ns[k] // 1_000_000_000), "nanosec": int(ns[k] % 1_000_000_000)}}
+              for k in range(len(sp))]
+    out = {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": "base"},
+           "joint_names": list(JOINT_NAMES), "points": points}
+    robot = getattr(sp.task, "robot", IRB6)
+    if robot.synchro_rad is not None:
+        out["controller"] = {
+            "model": robot.name,
+            "note": _CONTROLLER_NOTE,
+            "motor_names": [f"motor{i}" for i in range(1, 6)],
+            "motor_positions_rad": sp.motor_rad.tolist(),
+            "joint_names": [f"controller_joint{i}" for i in range(1, 6)],
+            "joint_positions_rad": sp.controller_joint_rad.tolist(),
+        }
+    return out
+
+
+def setpoints_meta(sp: Setpoints) -> dict:
+    """The setpoints' metadata, the CSV's sidecar: the task (TOML text, source), the limits
+    [deg, s] and the summary (``dataclasses.asdict`` of the records)."""
+    return {"format": SETPOINTS_FORMAT, "task_source": sp.task.source,
+            "task_toml": task_to_toml(sp.task), "limits": dataclasses.asdict(sp.summary.limits),
+            "period_s": sp.summary.period_s, "summary": json_ready(dataclasses.asdict(sp.summary))}
+
+
+def write_setpoints(sp: Setpoints, path: str | Path) -> Path:
+    """Write by suffix, ``.csv`` or ``.json`` (JointTrajectory), atomically."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix == ".csv":
+        text = setpoints_csv_text(sp)
+    elif suffix == ".json":
+        text = json.dumps(joint_trajectory(sp), allow_nan=False) + "\n"
+    else:
+        raise ValueError(f"output {p}: unknown format {suffix!r}; use .csv or .json")
+    if suffix != ".csv" or not sidecar_fits(p):
+        return atomic_write(p, lambda fh: fh.write(text.encode()))
+    # Beside the CSV: the limits it was made with (so that `plot` measures against them) and
+    # the task, as a plan's CSV has.
+    return write_with_sidecar(p, lambda fh: fh.write(text.encode()),
+                              json.dumps(setpoints_meta(sp), indent=1, allow_nan=False) + "\n")
+
+
+# ----------------------------------------------------------------------------- reading
+
+
+def read_setpoints(path: str | Path, meta: dict | None = None) -> Setpoints:
+    """A :class:`~irb6_plan.setpoints.Setpoints` from a setpoint CSV written by
+    :func:`write_setpoints` and its sidecar: the arrays (to the last bit of the file's %.17g
+    degrees, in radians), the task (from its TOML text, with its source, tool and robot) and
     the summary. The CSV and the sidecar are each read once (``meta``: the sidecar's parsed
     JSON, if the caller has read it already). Anything else (no sidecar, the JointTrajectory
     JSON, a damaged file) is a PlanError naming the file and what to do."""
-    import tomllib
-
-    from .servo import SETPOINT_COLUMNS, Setpoints
-    from .summary import SetpointSummary, record_from_json
-    from .task import parse_task
-
     p = Path(path)
     shown = escape(p, 4096)
-    side = meta_path(p)
     if p.suffix.lower() == ".json":
         raise PlanError(f"{shown}: a ROS 2 JointTrajectory records neither the task (its tool, its robot) nor "
                         "the limits; view or plot the setpoint CSV of irb6-plan servo, with its sidecar")
@@ -50,6 +145,15 @@ def read_setpoints(path: str | Path, meta: dict | None = None):
         raise PlanError(f"{shown}: cannot read it ({escape(exc.strerror or exc, 200)})") from None
     except (ValueError, IndexError, KeyError) as exc:
         raise PlanError(f"{shown}: not a setpoint CSV written by irb6-plan servo ({escape(exc, 200)})") from None
+    task, summary = _read_sidecar(p, meta)
+    n = len(cols["t_s"])
+    return Setpoints(task=task, summary=summary, **{c.attr: _read_column(cols, c, n) for c in SETPOINT_FIELDS})
+
+
+def _read_sidecar(p: Path, meta: dict | None):
+    """The task and the :class:`~irb6_plan.summary.SetpointSummary` of the setpoint CSV ``p``'s
+    sidecar (``meta``: its parsed JSON, if read already); PlanError naming what is wrong."""
+    side = meta_path(p)
     try:
         meta = json.loads(side.read_text(encoding="utf-8")) if meta is None else meta
     except FileNotFoundError:
@@ -67,31 +171,29 @@ def read_setpoints(path: str | Path, meta: dict | None = None):
     except (ValueError, KeyError, TypeError, IndexError) as exc:
         raise PlanError(f"{escape(side, 4096)}: not a setpoint sidecar ({type(exc).__name__}: {escape(exc, 200)})"
                         ) from None
-    n = len(cols["t_s"])
+    return task, summary
 
-    def stack(pattern: str):
-        return np.deg2rad(np.stack([np.asarray(cols[pattern.format(i)], dtype=float) for i in range(1, 6)], -1))
 
-    def optional(name: str, fill, dtype=float):
-        return np.asarray(cols[name], dtype=dtype) if name in cols else np.full(n, fill, dtype=dtype)
+def _read_column(cols: dict, c, n: int) -> np.ndarray:
+    """The array of the declared column ``c`` (a :class:`~irb6_plan.setpoints.SetpointColumn`)
+    from the CSV's columns, in API units; where an older file lacks it, ``c.fill`` ((n,) or (n, 5))."""
+    if c.names[0] not in cols:
+        return np.full((n,) if c.axes is None else (n, len(c.axes)), c.fill, dtype=c.dtype)
+    if c.axes is None:
+        return c.from_file(np.asarray(cols[c.names[0]], dtype=c.dtype))
+    return c.from_file(np.stack([np.asarray(cols[name], dtype=c.dtype) for name in c.names], -1))
 
-    nan5 = np.full((n, 5), np.nan)
-    return Setpoints(
-        task=task, summary=summary, t_s=np.asarray(cols["t_s"], dtype=float),
-        actuator_rad=stack("act{}_deg"), actuator_velocity_rad_s=stack("vel{}_deg_s"),
-        actuator_acceleration_rad_s2=stack("acc{}_deg_s2"), link_rad=stack("link{}_deg"),
-        link_velocity_rad_s=stack("link_vel{}_deg_s") if "link_vel1_deg_s" in cols else nan5,
-        link_acceleration_rad_s2=stack("link_acc{}_deg_s2") if "link_acc1_deg_s2" in cols else nan5,
-        position_m=np.stack([np.asarray(cols[a], dtype=float) for a in ("x_m", "y_m", "z_m")], -1),
-        path_distance_m=optional("path_distance_m", np.nan), segment=optional("segment", -1, int),
-        path_parameter=optional("path_parameter", np.nan))
+
+def limits_from_meta(meta: dict) -> MotionLimits:
+    """The :class:`MotionLimits` a setpoint file's metadata records (degrees in the file)."""
+    lm = meta["limits"]
+    return MotionLimits(**{q.api_field: q.from_file(lm[q.file_field]) for q in LIMIT_QUANTITIES},
+                        period_s=float(meta["period_s"]))
 
 
 def setpoint_limits(setpoints):
     """The :class:`~irb6_plan.params.MotionLimits` a :class:`~irb6_plan.servo.Setpoints` was made
     with (its summary's limits [deg] and period [s])."""
-    from .servo import limits_from_meta
-
     return limits_from_meta({"limits": dataclasses.asdict(setpoints.summary.limits),
                              "period_s": setpoints.summary.period_s})
 

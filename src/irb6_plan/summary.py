@@ -32,6 +32,8 @@ import types
 import typing
 from dataclasses import dataclass, field
 
+from .limit_quantities import CONSTRAINT_NAMES, LIMIT_QUANTITIES, quantity
+
 __all__ = [
     "AIFPDivisions",
     "AccelerationPeaks",
@@ -306,39 +308,34 @@ class WorstPeak:
     t_s: float
 
 
-@dataclass(frozen=True)
-class SpeedPeaks:
-    """Per axis: the peak speed and its limit [deg/s], their ratio, where and when."""
-
-    peak_deg_s: tuple[float, ...]
-    limit_deg_s: tuple[float, ...]
-    ratio: tuple[float, ...]
-    index: tuple[int, ...]
-    t_s: tuple[float, ...]
+def _record(name: str, fields: list[tuple[str, type]], doc: str) -> type:
+    """A frozen record of this module named ``name`` with ``fields`` [(name, type)] in order,
+    made from a declaration (its fields are not written out here)."""
+    return dataclasses.make_dataclass(name, fields, frozen=True, namespace={"__module__": __name__, "__doc__": doc})
 
 
-@dataclass(frozen=True)
-class AccelerationPeaks:
-    """Per axis: the peak acceleration and its limit [deg/s²], their ratio, where and when."""
+def _peaks(name: str, q) -> type:
+    """The per-axis peaks of the quantities of ``q``'s time derivative (a
+    :class:`~irb6_plan.limit_quantities.LimitQuantity`), their fields ending in its file unit:
+    the peak and its limit, their ratio, where (the CSV index) and when [s]."""
+    what = q.words.split()[-1]
+    return _record(name, [(f"peak_{q.file_unit}", tuple[float, ...]), (f"limit_{q.file_unit}", tuple[float, ...]),
+                          ("ratio", tuple[float, ...]), ("index", tuple[int, ...]), ("t_s", tuple[float, ...])],
+                   f"Per axis: the peak {what} and its limit [{q.shown_unit}], their ratio, where and when.")
 
-    peak_deg_s2: tuple[float, ...]
-    limit_deg_s2: tuple[float, ...]
-    ratio: tuple[float, ...]
-    index: tuple[int, ...]
-    t_s: tuple[float, ...]
 
+SpeedPeaks = _peaks("SpeedPeaks", quantity("motor_velocity"))
+AccelerationPeaks = _peaks("AccelerationPeaks", quantity("motor_acceleration"))
+PEAKS_OF_ORDER = {1: SpeedPeaks, 2: AccelerationPeaks}
+"""The peaks record of a quantity by its time derivative (:attr:`LimitQuantity.order`)."""
 
-@dataclass(frozen=True)
-class FeasibilityCheck:
+FeasibilityCheck = _record(
+    "FeasibilityCheck",
+    [("feasible", bool), ("worst", WorstPeak)] + [(q.name, PEAKS_OF_ORDER[q.order]) for q in LIMIT_QUANTITIES],
     """The plan's motion at its own times against the task's limits
-    (:func:`irb6_plan.feasibility.feasibility`), in degrees."""
-
-    feasible: bool
-    worst: WorstPeak
-    motor_velocity: SpeedPeaks
-    motor_acceleration: AccelerationPeaks
-    link_velocity: SpeedPeaks
-    link_acceleration: AccelerationPeaks
+    (:func:`irb6_plan.feasibility.feasibility`), in degrees: the verdict, the worst peak and one
+    :class:`SpeedPeaks` or :class:`AccelerationPeaks` per quantity of
+    :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES` (``motor_velocity``, ...).""")
 
 
 @dataclass(frozen=True)
@@ -425,7 +422,7 @@ class Summary:
 @dataclass(frozen=True)
 class ServoLimiting:
     """What limits a setpoint stream with task timing, measured on the stream written: the
-    constraint at >= the active level (:data:`irb6_plan.servo.ACTIVE`) of its limit for the
+    constraint at >= the active level (:data:`irb6_plan.limit_quantities.ACTIVE`) of its limit for the
     largest share of the time, that share, and the TOPP grid points used. Where no limit reaches
     the active level the share is 0 and the constraint is the one used most (as
     ``largest_peak_ratio`` has it): the task's times are slower than the limits allow, or a
@@ -460,41 +457,16 @@ class Stretch:
     limiting: str
 
 
-@dataclass(frozen=True)
-class PeakRatios:
+PeakRatios = _record(
+    "PeakRatios", [(name, float) for name in CONSTRAINT_NAMES],
     """Each of the 20 limits' largest use over the stream (peak/limit), in the order of
-    :data:`irb6_plan.servo.CONSTRAINT_NAMES`."""
+    :data:`irb6_plan.limit_quantities.CONSTRAINT_NAMES` (``motor1_velocity``, ...).""")
 
-    motor1_velocity: float
-    motor2_velocity: float
-    motor3_velocity: float
-    motor4_velocity: float
-    motor5_velocity: float
-    link1_velocity: float
-    link2_velocity: float
-    link3_velocity: float
-    link4_velocity: float
-    link5_velocity: float
-    motor1_acceleration: float
-    motor2_acceleration: float
-    motor3_acceleration: float
-    motor4_acceleration: float
-    motor5_acceleration: float
-    link1_acceleration: float
-    link2_acceleration: float
-    link3_acceleration: float
-    link4_acceleration: float
-    link5_acceleration: float
-
-
-@dataclass(frozen=True)
-class LimitsDeg:
-    """The motion limits a stream was made with, per axis, in file units [deg/s, deg/s²]."""
-
-    motor_velocity_deg_s: tuple[float, ...]
-    motor_acceleration_deg_s2: tuple[float, ...]
-    link_velocity_deg_s: tuple[float, ...]
-    link_acceleration_deg_s2: tuple[float, ...]
+LimitsDeg = _record(
+    "LimitsDeg", [(q.file_field, tuple[float, ...]) for q in LIMIT_QUANTITIES],
+    """The motion limits a stream was made with, per axis, in file units [deg/s, deg/s²]: one
+    field per quantity of :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES`
+    (``motor_velocity_deg_s``, ...).""")
 
 
 @dataclass(frozen=True)

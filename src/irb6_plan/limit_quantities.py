@@ -1,0 +1,118 @@
+"""The four motion-limit quantities, declared once: motor and link speed and acceleration.
+
+Each :class:`LimitQuantity` names what a limit bounds (the motors' actuator coordinates
+Θa1..Θa5 or the links' Θ'1..Θ'5, and their first or second time derivative), its unit in the
+API (radians) and in files (degrees), and its words in messages. Everything that lists the
+four derives from :data:`LIMIT_QUANTITIES`:
+
+- :class:`~irb6_plan.params.MotionLimits`' fields (``motor_velocity_rad_s``, ...) and
+  :class:`~irb6_plan.summary.LimitsDeg`'s (``motor_velocity_deg_s``, ...), in this order;
+- :data:`QUANTITIES`, the rows of :class:`~irb6_plan.feasibility.Feasibility` and the keys of
+  :class:`~irb6_plan.summary.FeasibilityCheck`, in this order;
+- :data:`CONSTRAINT_NAMES`, the 20 per-axis limits of the servo stage and the fields of
+  :class:`~irb6_plan.summary.PeakRatios`: the speeds first, then the accelerations
+  (:data:`RATIO_QUANTITIES`), each axis 1..5 in turn.
+
+No numpy here: the records (:mod:`irb6_plan.summary`) import it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["ACTIVE", "AXES", "CONSTRAINT_NAMES", "LIMIT_QUANTITIES", "QUANTITIES", "RATIO_QUANTITIES",
+           "LimitQuantity", "quantity"]
+
+AXES = 5
+"""Axes of the arm: five motors, five links."""
+
+ACTIVE = 0.99
+"""A limit counts as active where the motion uses at least this fraction of it."""
+
+
+@dataclass(frozen=True)
+class LimitQuantity:
+    """What one motion limit bounds: ``coordinate`` ("motor": Θa, "link": Θ') and its time
+    derivative ``order`` (1: speed, 2: acceleration), with its units."""
+
+    coordinate: str
+    order: int
+
+    @property
+    def derivative(self) -> str:
+        """``"velocity"`` or ``"acceleration"``, as names and keys spell it."""
+        return ("velocity", "acceleration")[self.order - 1]
+
+    @property
+    def name(self) -> str:
+        """``"motor_velocity"``, ...: the row of a feasibility check and its record's key."""
+        return f"{self.coordinate}_{self.derivative}"
+
+    @property
+    def api_unit(self) -> str:
+        """``"rad_s"`` or ``"rad_s2"`` [rad/s, rad/s²], as field names end."""
+        return "rad_s" if self.order == 1 else f"rad_s{self.order}"
+
+    @property
+    def file_unit(self) -> str:
+        """``"deg_s"`` or ``"deg_s2"`` [deg/s, deg/s²], as file keys and columns end."""
+        return "deg_s" if self.order == 1 else f"deg_s{self.order}"
+
+    @property
+    def shown_unit(self) -> str:
+        """``"deg/s"`` or ``"deg/s²"``, as messages print it."""
+        return "deg/s" if self.order == 1 else "deg/s²"
+
+    @property
+    def api_field(self) -> str:
+        """The :class:`~irb6_plan.params.MotionLimits` field: ``"motor_velocity_rad_s"``, ..."""
+        return f"{self.name}_{self.api_unit}"
+
+    @property
+    def file_field(self) -> str:
+        """The :class:`~irb6_plan.summary.LimitsDeg` field and file key: ``"motor_velocity_deg_s"``, ..."""
+        return f"{self.name}_{self.file_unit}"
+
+    @property
+    def words(self) -> str:
+        """``"motor speed"``, ...: the quantity in messages."""
+        return f"{self.coordinate} {'speed' if self.order == 1 else 'acceleration'}"
+
+    @property
+    def constraint_names(self) -> tuple[str, ...]:
+        """The per-axis limits: ``("motor1_velocity", ..., "motor5_velocity")``."""
+        return tuple(f"{self.coordinate}{i}_{self.derivative}" for i in range(1, AXES + 1))
+
+    @staticmethod
+    def to_file(values_rad) -> tuple[float, ...]:
+        """API values [rad/s or rad/s²] in file units [deg/s or deg/s²]."""
+        return tuple(math.degrees(x) for x in values_rad)
+
+    @staticmethod
+    def from_file(values_deg) -> tuple[float, ...]:
+        """File values [deg/s or deg/s²] in API units [rad/s or rad/s²]."""
+        return tuple(math.radians(x) for x in values_deg)
+
+
+LIMIT_QUANTITIES = (LimitQuantity("motor", 1), LimitQuantity("motor", 2), LimitQuantity("link", 1),
+                    LimitQuantity("link", 2))
+"""The four motion-limit quantities, in the order of every record that lists them."""
+
+QUANTITIES = tuple(q.name for q in LIMIT_QUANTITIES)
+"""``("motor_velocity", "motor_acceleration", "link_velocity", "link_acceleration")``."""
+
+RATIO_QUANTITIES = tuple(sorted(LIMIT_QUANTITIES, key=lambda q: q.order))
+"""The quantities speeds first (motors, links), then accelerations: the servo stage's order,
+in which the speed limits and the acceleration limits are each one constraint of TOPP-RA."""
+
+CONSTRAINT_NAMES = tuple(name for q in RATIO_QUANTITIES for name in q.constraint_names)
+"""The 20 per-axis limits in the servo stage's order: 10 speeds (motors, links), 10 accelerations."""
+
+
+def quantity(name: str) -> LimitQuantity:
+    """The :class:`LimitQuantity` named ``name`` (``"motor_velocity"``, ...); KeyError naming the known ones."""
+    for q in LIMIT_QUANTITIES:
+        if q.name == name:
+            return q
+    raise KeyError(f"no motion-limit quantity {name!r}; the quantities are {', '.join(QUANTITIES)}")
