@@ -6,7 +6,9 @@ function takes the variant as ``robot=`` (default :data:`irb6_plan.IRB6`): its k
 screws (the IRp-6 counts the screws from MRROC++'s rounded home lengths, which leaves its
 motors 2 and 3 at +4.598e-7 and +5.574e-5 rad at home). :func:`motor_positions` gives the
 controller's count, from the encoder index (synchro position + Θa); :func:`controller_joints`
-the IRp-6 controller's relative joints.
+the IRp-6 controller's relative joints. :func:`link_derivatives` and
+:func:`actuator_derivatives` map the rates (speeds and accelerations, or path derivatives)
+between the two, exactly (the screw drives' chain rule).
 
     Θa1 = k1·Θ'1                               (harmonic drive, k1 = −158)
     Θa2 = (2π / lead)·(L2(Θ'2) − L2(−90°))     (ball screw, lead 5 mm)
@@ -24,8 +26,8 @@ import numpy as np
 from . import params
 from .kinematics.arrays import as_array
 
-__all__ = ["controller_joints", "from_actuators", "limit_violations", "motor_limit_check", "motor_positions",
-           "motors_from_actuators", "to_actuators"]
+__all__ = ["actuator_derivatives", "controller_joints", "from_actuators", "limit_violations", "link_derivatives",
+           "motor_limit_check", "motor_positions", "motors_from_actuators", "to_actuators"]
 
 
 def _check(x, name: str) -> np.ndarray:
@@ -61,6 +63,69 @@ def from_actuators(theta_a, *, robot: params.Robot = params.IRB6) -> np.ndarray:
     out[..., 3] = ta[..., 3] / k4
     out[..., 4] = (ta[..., 4] / k4 - out[..., 3]) / k5
     return out
+
+
+# --------------------------------------------------------------------------- rates
+
+
+def _screw_derivatives(drive: params.ScrewDrive, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """dΘ/dΘa [rad/rad] and d²Θ/dΘa² [1/rad] of a ball-screw link at link angle θ [rad]."""
+    c = np.deg2rad(drive.deg_per_mm)  # rad of motor per mm
+    f = drive.a_mm2 + drive.b_mm2 * np.cos(theta) + drive.c_mm2 * np.sin(theta)
+    f1 = -drive.b_mm2 * np.sin(theta) + drive.c_mm2 * np.cos(theta)
+    f2 = -drive.b_mm2 * np.cos(theta) - drive.c_mm2 * np.sin(theta)
+    length = np.sqrt(f)
+    l1 = f1 / (2 * length)
+    l2 = (f2 - 2 * l1 * l1) / (2 * length)
+    da = c * l1  # dΘa/dθ
+    dda = c * l2
+    return 1.0 / da, -dda / da**3
+
+
+def actuator_derivatives(theta, velocity, acceleration, *, robot: params.Robot = params.IRB6):
+    """Actuator coordinates Θa (..., 5) [rad] and their first and second derivatives from the
+    link coordinates Θ' (..., 5) [rad] and theirs (time [s] or the path parameter): the inverse
+    direction of :func:`link_derivatives`; Θ̈a = h''(Θ')·Θ̇'² + h'(Θ')·Θ̈' on the screw axes.
+    ``robot``: the variant's transmissions (default the IRb-6)."""
+    th = np.asarray(theta, dtype=float)
+    v = np.asarray(velocity, dtype=float)
+    a = np.asarray(acceleration, dtype=float)
+    q = to_actuators(th, robot=robot)
+    k1, k4, k5 = robot.k1, robot.k4, robot.k5
+    qv = np.empty_like(v)
+    qa = np.empty_like(a)
+    qv[..., 0], qa[..., 0] = k1 * v[..., 0], k1 * a[..., 0]
+    for i in (2, 3):
+        g1, g2 = _screw_derivatives(robot.screws[i], th[..., i - 1])
+        h1, h2 = 1.0 / g1, -g2 / g1**3  # dΘa/dθ, d²Θa/dθ²
+        qv[..., i - 1] = h1 * v[..., i - 1]
+        qa[..., i - 1] = h2 * v[..., i - 1] ** 2 + h1 * a[..., i - 1]
+    qv[..., 3], qa[..., 3] = k4 * v[..., 3], k4 * a[..., 3]
+    qv[..., 4] = k4 * (k5 * v[..., 4] + v[..., 3])
+    qa[..., 4] = k4 * (k5 * a[..., 4] + a[..., 3])
+    return q, qv, qa
+
+
+def link_derivatives(theta_a, velocity, acceleration, *, robot: params.Robot = params.IRB6):
+    """Link coordinates Θ' (..., 5) [rad] and their first and second derivatives from the
+    actuator coordinates Θa (..., 5) [rad] and their derivatives (any parameter: time [s] or the
+    path parameter). The screw axes 2 and 3 map non-linearly: Θ̈' = g''(Θa)·Θ̇a² + g'(Θa)·Θ̈a."""
+    qa = np.asarray(theta_a, dtype=float)
+    v = np.asarray(velocity, dtype=float)
+    a = np.asarray(acceleration, dtype=float)
+    th = from_actuators(qa, robot=robot)
+    k1, k4, k5 = robot.k1, robot.k4, robot.k5
+    lv = np.empty_like(v)
+    la = np.empty_like(a)
+    lv[..., 0], la[..., 0] = v[..., 0] / k1, a[..., 0] / k1
+    for i in (2, 3):
+        g1, g2 = _screw_derivatives(robot.screws[i], th[..., i - 1])
+        lv[..., i - 1] = g1 * v[..., i - 1]
+        la[..., i - 1] = g2 * v[..., i - 1] ** 2 + g1 * a[..., i - 1]
+    lv[..., 3], la[..., 3] = v[..., 3] / k4, a[..., 3] / k4
+    lv[..., 4] = (v[..., 4] / k4 - lv[..., 3]) / k5
+    la[..., 4] = (a[..., 4] / k4 - la[..., 3]) / k5
+    return th, lv, la
 
 
 def _synchro(robot: params.Robot) -> np.ndarray:

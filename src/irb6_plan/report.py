@@ -1,12 +1,18 @@
 """The run's report: :func:`build_summary` makes the :class:`~irb6_plan.summary.Summary` of a
 plan from its arrays and the planner's records, once; :func:`format_summary` prints it as the
-command line does."""
+command line does. For the servo stage, :func:`build_setpoint_summary` makes the
+:class:`~irb6_plan.summary.SetpointSummary` of a setpoint stream and
+:func:`format_servo_summary` prints it."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from .actuators import motors_from_actuators
 from .kinematics import SingularState
+from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, LIMIT_QUANTITIES
 from .summary import (
     KIND_AFP,
     KIND_AIFP,
@@ -15,15 +21,21 @@ from .summary import (
     Clearance,
     Correction,
     Counts,
+    FastestLimiting,
     FeasibilityCheck,
+    LimitsDeg,
     MFPConstraint,
     MotorLimitsCheck,
     MotorRange,
+    PeakRatios,
     PinocchioCheck,
     RobotCheck,
     SegmentDivision,
+    ServoLimiting,
+    SetpointSummary,
     SingularEvent,
     SingularFulcrum,
+    Stretch,
     Summary,
     WindowAlternative,
     WindowAlternativeRefused,
@@ -31,8 +43,9 @@ from .summary import (
     WindowJump,
 )
 
-__all__ = ["CORRECTIONS_SHOWN", "SINGULAR_LISTED", "SINGULAR_SHOWN", "build_summary", "format_clearance",
-           "format_corrections", "format_robot", "format_summary", "format_window", "robot_check"]
+__all__ = ["CORRECTIONS_SHOWN", "SINGULAR_LISTED", "SINGULAR_SHOWN", "build_setpoint_summary", "build_summary",
+           "format_clearance", "format_corrections", "format_robot", "format_servo_summary", "format_summary",
+           "format_window", "robot_check"]
 
 SINGULAR_LISTED = 200
 """How many fulcrums at a singular state the summary lists (the count is always complete)."""
@@ -348,4 +361,84 @@ def format_summary(summary: Summary) -> str:
         f"{pin.max_orientation_error_deg:.2e} deg; smallest Jacobian singular value "
         f"{pin.min_sigma:.4g} at fulcrum {pin.min_sigma_index}"
     )
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- the servo stage
+
+
+def _stream_limiting(r: np.ndarray) -> dict:
+    """What limits the written stream, from its setpoints' peak/limit ratios r (n, 20) (the
+    setpoints are a period apart, so a share of them is a share of the time): the constraint at
+    >= :data:`~irb6_plan.limit_quantities.ACTIVE` of its limit for the most setpoints, and that
+    share; where none reaches it (task timing slower than the limits allow), the constraint used
+    most, with the share 0."""
+    active = (r >= ACTIVE).mean(axis=0)
+    j = int(np.argmax(active)) if active.max() > 0 else int(np.argmax(r.max(axis=0)))
+    return {"constraint": CONSTRAINT_NAMES[j], "active_fraction": float(active[j])}
+
+
+def build_setpoint_summary(task, limits, *, timing: str, period_s: float, t_s: np.ndarray,
+                           mfp_times_s, stretches: tuple[Stretch, ...], limiting: ServoLimiting | FastestLimiting,
+                           ratios: np.ndarray, certificate, actuator_rad: np.ndarray,
+                           link_rad: np.ndarray) -> SetpointSummary:
+    """The :class:`SetpointSummary` of a setpoint stream: its timing, its setpoint times ``t_s``
+    (n,) [s from the first MFP] at the period [s], when it reaches each MFP [s], the stretched
+    spans and the time law's limiting record (its constraint and share measured here on the
+    stream), the peak/limit ratios (n, 20) of its setpoints (columns
+    :data:`~irb6_plan.limit_quantities.CONSTRAINT_NAMES`), the path's certificate (an object
+    with the fields of :class:`irb6_plan.servo.certificate.Certificate`), the limits
+    (:class:`~irb6_plan.params.MotionLimits`) and the arm's check of the actuator and link
+    coordinates (n, 5) [rad]."""
+    peak = {name: float(ratios[:, j].max()) for j, name in enumerate(CONSTRAINT_NAMES)}
+    robot = task.robot
+    motors = motors_from_actuators(actuator_rad, robot=robot) if robot.synchro_rad is not None else None
+    mfp_t = [f.time_s for f in task.fulcrums]
+    return SetpointSummary(
+        task=task.source, timing=timing, period_s=period_s, setpoints=int(len(t_s)), duration_s=float(t_s[-1]),
+        task_duration_s=float(mfp_t[-1] - mfp_t[0]),
+        limiting=dataclasses.replace(limiting, **_stream_limiting(ratios)),
+        stretches=tuple(stretches), mfp_times_s=tuple(mfp_times_s), task_mfp_times_s=tuple(mfp_t),
+        peak_ratio=PeakRatios(**peak), largest_peak_ratio=max(peak.values()),
+        **dataclasses.asdict(certificate),
+        limits=LimitsDeg(**{q.file_field: tuple(np.rad2deg(limits.of(q)).tolist()) for q in LIMIT_QUANTITIES}),
+        robot=robot_check(robot, link_rad, motor_rad=motors),
+    )
+
+
+def format_servo_summary(summary: SetpointSummary) -> str:
+    """A human-readable summary of a setpoint stream, as the CLI prints it. Spans and MFPs are
+    numbered from 1 (the records count them from 0)."""
+    lim = summary.limiting
+    ratios = dataclasses.asdict(summary.peak_ratio)
+    worst = max(ratios, key=ratios.get)
+    lines = [
+        f"servo setpoints: {summary.setpoints} at {summary.period_s * 1e3:g} ms "
+        f"({summary.timing} timing), duration {summary.duration_s:.6g} s against the task's "
+        f"{summary.task_duration_s:.6g} s",
+    ]
+    if summary.robot is not None:
+        lines += format_robot(summary.robot)
+    if lim.active_fraction > 0:
+        lines.append(f"limiting: {lim.constraint.replace('_', ' ')} (at >= {ACTIVE:.0%} of its limit for "
+                     f"{lim.active_fraction:.0%} of the time)")
+    elif summary.timing == "task" and not summary.stretches:
+        lines.append(f"limiting: none (no limit is used to {ACTIVE:.0%}: the task's times set the pace; "
+                     f"the nearest is {worst.replace('_', ' ')} at {summary.largest_peak_ratio:.0%})")
+    else:  # time-optimal spans that, rounded up to the period or slowed to hold the limits, stay below
+        lines.append(f"limiting: {worst.replace('_', ' ')} (the most used, at {summary.largest_peak_ratio:.0%}; "
+                     f"no limit is used to {ACTIVE:.0%} because the time-optimal law is slowed to a whole "
+                     "number of periods and, where TOPP-RA's grid could not hold the limits, uniformly)")
+    for st in summary.stretches:
+        lines.append(f"  span {st.span + 1} (MFP {st.mfps[0] + 1} -> {st.mfps[1] + 1}) stretched from "
+                     f"{st.task_duration_s:.6g} s to {st.duration_s:.6g} s by {st.limiting.replace('_', ' ')}")
+    lines.append(f"largest use of a limit: {summary.largest_peak_ratio:.4f} ({worst.replace('_', ' ')})")
+    dist = summary.max_path_distance_m
+    lines.append(f"largest distance from the ideal path: {dist:.3e} m (DP/2 = {summary.DP_m / 2:.3e} m)"
+                 + (f"; {summary.setpoints_beside_corrections} setpoints beside a correction, measured "
+                    "from the corrected fulcrums' chord" if summary.setpoints_beside_corrections else ""))
+    if summary.widened_intervals:
+        lines.append(f"  the plan itself strays up to {summary.plan_largest_distance_m:.3e} m from the path between "
+                     f"its fulcrums (free generation has no AIFPs): in {summary.widened_intervals} spline "
+                     f"intervals the bound is 1.1 x the plan's own distance, not DP/2")
     return "\n".join(lines)

@@ -1,0 +1,270 @@
+"""The servo stage's geometry and its certificate (docs/servo.md).
+
+The fulcrums' actuator coordinates Θa [rad of motor] are joined by a C2 cubic spline over their
+chord length, the path parameter s in [0, 1] (:class:`Geometry`). Every tool point of the
+spline is checked by forward kinematics to lie in the tube around the ideal path (DP/2 [m];
+beside a working-space correction, around the chord of the corrected fulcrums) and inside the
+joint (and motor position) limits; knots are added where it does not
+(:meth:`Geometry.refine`, :func:`certify_geometry`). scipy (the spline) is imported where the
+spline is built.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .. import params
+from ..actuators import from_actuators, motors_from_actuators
+from ..errors import ServoError
+from ..kinematics import forward_kinematics
+from ..paths import SegmentPath
+
+__all__ = ["DENSE", "MAX_REFINEMENTS", "Certificate", "Geometry", "Intervals", "Tube", "certify_geometry",
+           "check_between_setpoints", "check_points", "geometry"]
+
+DENSE = 8
+"""Certification samples per spline interval (the knots included)."""
+MAX_REFINEMENTS = 40
+"""How many times the knots may be refined (here and in the servo stage's loop)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Intervals:
+    """Per spline interval (m − 1 rows): its segment, whether it lies beside a working-space
+    correction (the tube is then the fulcrums' chord ``a`` -> ``b`` [m], (m − 1, 3)), and the
+    admissible distance from the ideal path ``tol`` [m] (None before :func:`certify_geometry`)."""
+
+    seg: np.ndarray
+    beside: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    tol: np.ndarray | None = None
+
+    def split(self, rows: np.ndarray, parts: int) -> Intervals:
+        """Each interval of ``rows`` cut into ``parts``: its row repeated, every array alike."""
+        pos = np.repeat(rows + 1, parts - 1)
+
+        def cut(x):
+            return None if x is None else np.insert(x, pos, x[rows].repeat(parts - 1, axis=0), axis=0)
+
+        return Intervals(**{f.name: cut(getattr(self, f.name)) for f in dataclasses.fields(self)})
+
+
+@dataclass(frozen=True, eq=False)
+class Geometry:
+    """Knots of the actuator-space spline: their chord-length parameter ``s`` (m,) in [0, 1],
+    their coordinates ``q`` (m, 5) [rad of motor], the :class:`Intervals` between them, the knot
+    of each MFP, the robot (its transmissions map the spline to link coordinates), and what the
+    certificate found: the intervals whose bound is widened to 1.1 x the plan's own distance
+    and that largest distance [m] (NaN before :func:`certify_geometry`)."""
+
+    s: np.ndarray
+    q: np.ndarray
+    intervals: Intervals
+    mfp: np.ndarray
+    robot: params.Robot = params.IRB6
+    widened: int = 0
+    plan_distance: float = float("nan")
+
+    @cached_property
+    def spline(self):
+        """The natural cubic spline Θa(s) through the knots."""
+        from scipy.interpolate import CubicSpline  # scipy is slow to import: only when setpoints are made
+
+        return CubicSpline(self.s, self.q, bc_type="natural")
+
+    @property
+    def tol(self) -> np.ndarray:
+        """(m − 1,) the admissible distance from the ideal path [m] of each interval."""
+        return self.intervals.tol
+
+    def interval_of(self, s: np.ndarray) -> np.ndarray:
+        return np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
+
+    def refine(self, intervals: np.ndarray, parts: int = 4) -> Geometry:
+        """The geometry with each interval of ``intervals`` and its neighbours cut into ``parts``
+        along its chord (the plan's own motion, linear in the actuator coordinates)."""
+        bad = np.zeros(len(self.s) - 1, dtype=bool)
+        for d in (-1, 0, 1):
+            k = np.clip(intervals + d, 0, len(bad) - 1)
+            bad[k] = True
+        rows = np.flatnonzero(bad)
+        f = np.arange(1, parts) / parts
+        s_new = (self.s[rows, None] + f * (self.s[rows + 1] - self.s[rows])[:, None]).ravel()
+        q_new = (self.q[rows, None, :] + f[:, None] * (self.q[rows + 1] - self.q[rows])[:, None, :]).reshape(-1, 5)
+        pos = np.repeat(rows + 1, parts - 1)
+        return dataclasses.replace(
+            self, s=np.insert(self.s, pos, s_new), q=np.insert(self.q, pos, q_new, axis=0),
+            intervals=self.intervals.split(rows, parts),
+            mfp=self.mfp + (parts - 1) * np.searchsorted(rows, self.mfp, side="left"))
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """What the certificate of a setpoint stream found, as :class:`~irb6_plan.summary.SetpointSummary`
+    names it: the largest distance from the ideal path [m] against DP [m], the setpoints beside
+    a correction, the widened intervals and the plan's own largest distance [m], the knots."""
+
+    max_path_distance_m: float
+    DP_m: float
+    setpoints_beside_corrections: int
+    widened_intervals: int
+    plan_largest_distance_m: float
+    knots: int
+    knots_added: int
+
+
+def geometry(traj) -> Geometry:
+    """The spline's knots at the trajectory's fulcrums (a repeated pose dropped)."""
+    q = np.asarray(traj.actuator_rad, dtype=float)
+    is_mfp = np.asarray(traj.kind) == "MFP"
+    corrected = np.asarray(traj.corrected, dtype=bool)
+    chord = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    keep = np.concatenate([[True], chord > 1e-12])  # a repeated pose adds nothing to the path
+    knot_of = np.cumsum(keep) - 1  # each fulcrum's knot
+    seg_f = np.cumsum(is_mfp) - 1  # fulcrum k..k+1 lies in segment seg_f[k]
+    kq = q[keep]
+    ks = np.concatenate([[0.0], np.cumsum(chord[keep[1:]])])
+    total = ks[-1]
+    if not total > 0:
+        raise ServoError(f"{traj.task.source}: the trajectory does not move the motors; nothing to servo")
+    starts = np.flatnonzero(keep)[:-1]  # first fulcrum of each knot interval
+    ends = np.flatnonzero(keep)[1:]
+    seg = np.minimum(seg_f[ends - 1], len(traj.task.segments) - 1)
+    beside = corrected[ends] | corrected[ends - 1] | corrected[starts]
+    pos = np.asarray(traj.position_m, dtype=float)
+    return Geometry(s=ks / total, q=kq, intervals=Intervals(seg=seg, beside=beside, a=pos[starts], b=pos[ends]),
+                    mfp=knot_of[np.flatnonzero(is_mfp)], robot=getattr(traj.task, "robot", params.IRB6))
+
+
+class Tube:
+    """Distance of tool points from each segment's ideal path [m] (an upper bound)."""
+
+    def __init__(self, traj) -> None:
+        task = traj.task
+        mfp_rows = np.flatnonzero(np.asarray(traj.kind) == "MFP")
+        self.dp_m = task.generation.dp_m
+        paths = []
+        for i, seg in enumerate(task.segments):
+            p0, p1 = traj.position_m[mfp_rows[i]], traj.position_m[mfp_rows[i + 1]]
+            path = SegmentPath(seg.shape, p0, p1)
+            if seg.shape == "line" or path.length_m == 0:
+                paths.append((p0, p1, 0.0))
+            else:
+                # A polyline whose pieces stay within DP/100 of the path; that bound is added.
+                n = path.pieces_for_sagitta(self.dp_m / 100, 16, 4096)
+                n = min(n, 4096)
+                poly = path.point(path.s_at_length_fraction(np.linspace(0.0, 1.0, n + 1)))
+                paths.append((poly[:-1], poly[1:], path.max_sagitta(n)))
+        self.paths = tuple(paths)
+
+    def distance(self, points: np.ndarray, seg: np.ndarray) -> np.ndarray:
+        out = np.empty(len(points))
+        for i, (a, b, sag) in enumerate(self.paths):
+            sel = np.flatnonzero(seg == i)
+            if not len(sel):
+                continue
+            pts = points[sel]
+            if np.ndim(a) == 1:
+                out[sel] = _distance_to_piece(pts, a, b)
+                continue
+            best = np.full(len(pts), np.inf)
+            for c in range(0, len(pts), 512):
+                chunk = pts[c:c + 512]
+                best[c:c + 512] = _distance_to_piece(chunk[:, None, :], a[None], b[None]).min(axis=1)
+            out[sel] = best + sag
+        return out
+
+
+def _distance_to_piece(points, a, b) -> np.ndarray:
+    """Distance [m] from points to the closed segment from a to b (a point where a = b)."""
+    d = b - a
+    dd = np.sum(d * d, axis=-1)
+    t = np.clip(np.sum((points - a) * d, axis=-1) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[..., None] * d), axis=-1)
+
+
+def _tube_distance(geom: Geometry, tube: Tube, pos: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Distance [m] of tool points in intervals k from the ideal path; beside a working-space
+    correction (PLAN2 moved those fulcrums off the path, to the nearest admissible pose), from
+    the chord of the interval's corrected fulcrums, the tube PLAN2 keeps there."""
+    iv = geom.intervals
+    dist = tube.distance(pos, iv.seg[k])
+    near = iv.beside[k]
+    if near.any():
+        dist[near] = _distance_to_piece(pos[near], iv.a[k[near]], iv.b[k[near]])
+    return dist
+
+
+def check_points(geom: Geometry, tube: Tube, tool, s: np.ndarray):
+    """Tool points (n, 3) [m], tube distances (n,) [m], link coordinates (n, 5) [rad] and the
+    failing intervals at the path parameters s (n,)."""
+    k = geom.interval_of(s)
+    q = geom.spline(s)
+    th = from_actuators(q, robot=geom.robot)
+    pos = forward_kinematics(th, tool, robot=geom.robot)[..., :3, 3]
+    dist = _tube_distance(geom, tube, pos, k)
+    bad = (dist > geom.tol[k]) | ~geom.robot.limits.contains(th)
+    motors = geom.robot.motor_limits
+    if motors is not None:  # the positions a controller reads, against its limits themselves (no tolerance)
+        bad |= ~motors.contains(motors_from_actuators(q, robot=geom.robot), tol=0.0)
+    return pos, dist, th, np.unique(k[bad])
+
+
+def check_between_setpoints(geom: Geometry, tube: Tube, tool, s, q, period_s: float, source: str) -> None:
+    """A controller moves between two setpoints; the motion linear in the actuator coordinates
+    between neighbours must stay in the tube too (a long ``period_s`` would cut corners)."""
+    if len(s) < 2:
+        return
+    f = np.arange(1, DENSE) / DENSE
+    mid = (q[:-1, None, :] + f[:, None] * (q[1:] - q[:-1])[:, None, :]).reshape(-1, 5)
+    pos = forward_kinematics(from_actuators(mid, robot=geom.robot), tool, robot=geom.robot)[..., :3, 3]
+    k = geom.interval_of((s[:-1, None] + f * (s[1:] - s[:-1])[:, None]).ravel())
+    dist = _tube_distance(geom, tube, pos, k)
+    over = dist > geom.tol[k] * (1 + 1e-9)
+    if over.any():
+        i = int(np.argmax(dist - geom.tol[k]))
+        j = i // len(f)
+        raise ServoError(
+            f"{source}: with a servo period of {period_s:g} s the motion between setpoints {j + 1} and {j + 2} "
+            f"(linear in the actuator coordinates) strays {dist[i]:.3g} m from the path, more than the tube's "
+            f"{geom.tol[k[i]]:.3g} m: use a shorter --period")
+
+
+def _with_bounds(geom: Geometry, tube: Tube, tool) -> Geometry:
+    """The geometry with each interval's bound: DP/2, or where the plan's own motion (linear in
+    the actuator coordinates) strays further, as free generation may between its AFPs, 1.1
+    times the plan's own largest distance in that interval (counted as widened)."""
+    frac = np.arange(DENSE) / DENSE
+    q = (geom.q[:-1, None, :] + frac[:, None] * np.diff(geom.q, axis=0)[:, None, :]).reshape(-1, 5)
+    pos = forward_kinematics(from_actuators(q, robot=geom.robot), tool, robot=geom.robot)[..., :3, 3]
+    own = _tube_distance(geom, tube, pos, np.repeat(np.arange(len(geom.s) - 1), DENSE)).reshape(-1, DENSE).max(axis=1)
+    tol = np.where(own <= tube.dp_m / 2, tube.dp_m / 2, 1.1 * own)
+    return dataclasses.replace(geom, intervals=dataclasses.replace(geom.intervals, tol=tol),
+                               widened=int(np.sum(own > tube.dp_m / 2)), plan_distance=float(own.max()))
+
+
+def certify_geometry(geom: Geometry, tube: Tube, tool, source: str) -> Geometry:
+    """The geometry refined until DENSE samples per interval are in the tube and the joint
+    limits (and the motor position limits, for a robot that has them), with its bounds
+    (:func:`_with_bounds`). The tube is DP/2 around the ideal path."""
+    geom = _with_bounds(geom, tube, tool)
+    frac = np.arange(DENSE) / DENSE
+    start = len(geom.s)
+    for _ in range(MAX_REFINEMENTS):
+        s = np.concatenate([(geom.s[:-1, None] + frac * np.diff(geom.s)[:, None]).ravel(), geom.s[-1:]])
+        _, _, _, bad = check_points(geom, tube, tool, s)
+        if not len(bad):
+            return geom
+        geom = geom.refine(bad)
+        if len(geom.s) > 20 * start + 10_000:
+            break
+    raise ServoError(
+        f"{source}: the smoothed actuator path cannot be kept within DP/2 = {tube.dp_m / 2:g} m of the "
+        f"ideal path and inside the joint{' and motor' if geom.robot.motor_limits is not None else ''} limits "
+        f"near path parameter {geom.s[bad[0]]:.6f} "
+        f"(after {MAX_REFINEMENTS} refinements)")

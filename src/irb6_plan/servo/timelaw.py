@@ -1,0 +1,373 @@
+"""The servo stage's time law: TOPP-RA (``toppra``) along the certified spline (docs/servo.md).
+
+:func:`schedule` gives each span between MFPs (``timing="task"``) or the whole path
+(``"fastest"``) its time-optimal law s(t) under the motor and link speed and acceleration
+limits, kept to the task's duration where the motors can make it; :func:`sample` takes the
+setpoints at the servo period; :func:`ratios` measures them against the limits
+(:data:`~irb6_plan.limit_quantities.CONSTRAINT_NAMES`). Times [s], the path parameter s in
+[0, 1], angles [rad].
+
+This module imports toppra (and through it scipy), which is slow to import: the servo stage
+imports it only when setpoints are made.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import toppra.algorithm as ta
+import toppra.constraint as tc
+from toppra.interpolator import AbstractGeometricPath
+
+from ..actuators import link_derivatives
+from ..errors import ServoError
+from ..limit_quantities import ACTIVE, CONSTRAINT_NAMES, RATIO_QUANTITIES
+from ..params import MotionLimits
+from ..summary import FastestLimiting, ServoLimiting, Stretch
+from .certificate import Geometry
+
+__all__ = ["GRID_PER_INTERVAL", "MAX_SETPOINTS", "SAFETY", "Schedule", "Span", "mfp_arrival", "motion", "ratios",
+           "sample", "schedule", "slow_overshooting_spans"]
+
+SAFETY = 1.0 - 1e-3
+"""TOPP-RA is given the limits times this factor: its constraints hold at its grid points, and
+the margin absorbs what the spline does between them (the result is measured and, if need be,
+slowed down uniformly until every limit holds: see :func:`_fix_ratio`)."""
+MAX_SETPOINTS = 5_000_000
+GRID_PER_INTERVAL = 1
+"""TOPP-RA grid points per spline interval."""
+
+
+class _Path(AbstractGeometricPath):
+    """The spline restricted to [sa, sb], as TOPP-RA sees it: σ in [0, 1], 10 coordinates
+    (Θa1..Θa5 [rad], Θ'1..Θ'5 [rad]) and their exact first and second σ-derivatives."""
+
+    def __init__(self, geom: Geometry, sa: float, sb: float) -> None:
+        self.spline, self.robot, self.sa, self.length = geom.spline, geom.robot, sa, sb - sa
+        self._cache: dict = {}  # the last σ evaluated: TOPP-RA asks for orders 0, 1, 2 in turn
+
+    @property
+    def dof(self) -> int:
+        return 10
+
+    @property
+    def path_interval(self) -> np.ndarray:
+        return np.array([0.0, 1.0])
+
+    def _eval(self, sigma):
+        key = (sigma.tobytes(),)
+        if key not in self._cache:
+            s = self.sa + sigma * self.length
+            q, q1, q2 = self.spline(s), self.spline(s, 1) * self.length, self.spline(s, 2) * self.length**2
+            th, l1, l2 = link_derivatives(q, q1, q2, robot=self.robot)
+            self._cache = {key: (np.hstack([q, th]), np.hstack([q1, l1]), np.hstack([q2, l2]))}
+        return self._cache[key]
+
+    def __call__(self, sigma, order: int = 0) -> np.ndarray:
+        sig = np.atleast_1d(np.asarray(sigma, dtype=float))
+        out = self._eval(sig)[order]
+        return out if np.ndim(sigma) else out[0]
+
+
+@dataclass(frozen=True, eq=False)
+class _Law:
+    """A time law s(t) from TOPP-RA: path parameter s at grid points and ṡ [1/s] there, with
+    constant s̈ ``u`` [1/s²] between them (x = ṡ² linear in s), each interval's duration ``dt``
+    and the grid points' times ``t`` [s]."""
+
+    s: np.ndarray
+    sd: np.ndarray
+    u: np.ndarray = field(init=False)
+    dt: np.ndarray = field(init=False)
+    t: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        ds = np.diff(self.s)
+        x = self.sd**2
+        den = self.sd[:-1] + self.sd[1:]
+        if np.any(den <= 0):
+            raise ServoError("TOPP-RA stopped the motion inside the path")
+        dt = 2 * ds / den
+        for name, value in (("u", (x[1:] - x[:-1]) / (2 * ds)), ("dt", dt),
+                            ("t", np.concatenate([[0.0], np.cumsum(dt)]))):
+            object.__setattr__(self, name, value)  # derived from s and sd, at construction
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def scaled(self, c: float) -> _Law:
+        """The same path c times slower (speeds / c, accelerations / c²)."""
+        return _Law(self.s, self.sd / c)
+
+    def sample(self, t: np.ndarray):
+        """s, ṡ [1/s] and s̈ [1/s²] at times t [s] from the law's start (clipped to its ends)."""
+        t = np.clip(t, 0.0, self.duration)
+        i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.dt) - 1)
+        tau = np.minimum(t - self.t[i], self.dt[i])
+        sd = np.maximum(self.sd[i] + self.u[i] * tau, 0.0)
+        s = np.clip(self.s[i] + self.sd[i] * tau + 0.5 * self.u[i] * tau * tau, self.s[i], self.s[i + 1])
+        sdd = self.u[i].copy()
+        end = t >= self.duration
+        s[end], sd[end], sdd[end] = self.s[-1], 0.0, 0.0
+        return s, sd, sdd
+
+    def dense(self, per: int = 4):
+        """s, ṡ, s̈ and the time weight at ``per`` points of each grid interval (exact: x is linear
+        in s there), for measuring the law between TOPP-RA's grid points."""
+        f = np.arange(per) / per
+        ds = np.diff(self.s)
+        s = (self.s[:-1, None] + f * ds[:, None]).ravel()
+        x = (self.sd[:-1, None] ** 2 + 2 * self.u[:, None] * f * ds[:, None]).ravel()
+        sdd = np.repeat(self.u, per)
+        w = np.repeat(self.dt / per, per)
+        return (np.append(s, self.s[-1]), np.sqrt(np.maximum(np.append(x, self.sd[-1] ** 2), 0.0)),
+                np.append(sdd, 0.0), np.append(w, 0.0))
+
+
+@dataclass(frozen=True, eq=False)
+class Span:
+    """One span of the schedule in turn: its law (None: wait at rest at the path parameter
+    ``hold``) scaled to ``duration_s`` [s]."""
+
+    law: _Law | None
+    duration_s: float
+    hold: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class Schedule:
+    """The spans in order, the stretched spans (task timing) and what limits the laws."""
+
+    spans: tuple[Span, ...]
+    stretches: tuple[Stretch, ...]
+    limiting: ServoLimiting | FastestLimiting
+
+    @property
+    def duration_s(self) -> float:
+        return sum(sp.duration_s for sp in self.spans)
+
+
+# --------------------------------------------------------------------------- the motion and its limits
+
+
+def motion(geom: Geometry, s, sd, sdd):
+    """Actuator and link positions, velocities and accelerations along the spline."""
+    spline = geom.spline
+    q, q1, q2 = spline(s), spline(s, 1), spline(s, 2)
+    v = q1 * sd[:, None]
+    a = q2 * (sd * sd)[:, None] + q1 * sdd[:, None]
+    th, lv, la = link_derivatives(q, v, a, robot=geom.robot)
+    return q, v, a, th, lv, la
+
+
+def ratios(geom: Geometry, s, sd, sdd, limits: MotionLimits) -> np.ndarray:
+    """|rate| / limit per point (n, 20), the columns :data:`CONSTRAINT_NAMES` (speeds, then
+    accelerations: :data:`~irb6_plan.limit_quantities.RATIO_QUANTITIES`)."""
+    _, v, a, _, lv, la = motion(geom, s, sd, sdd)
+    rates = {("motor", 1): v, ("link", 1): lv, ("motor", 2): a, ("link", 2): la}
+    return np.hstack([np.abs(rates[q.coordinate, q.order]) / np.array(limits.of(q)) for q in RATIO_QUANTITIES])
+
+
+_SPEEDS = slice(0, sum(len(q.constraint_names) for q in RATIO_QUANTITIES if q.order == 1))
+_ACCELERATIONS = slice(_SPEEDS.stop, len(CONSTRAINT_NAMES))
+"""The columns of :func:`ratios` that are speeds, and accelerations."""
+
+
+def _slowdown(r: np.ndarray) -> np.ndarray:
+    """Per point of the peak/limit ratios r (n, 20), the uniform slow-down c that brings it within
+    every limit (speeds scale as 1/c, accelerations as 1/c²): max(speed ratios, √acceleration ratios)."""
+    return np.maximum(r[:, _SPEEDS].max(axis=1), np.sqrt(r[:, _ACCELERATIONS].max(axis=1)))
+
+
+def _fix_ratio(law: _Law, geom: Geometry, limits: MotionLimits) -> _Law:
+    """Slow the law uniformly until no limit is exceeded between TOPP-RA's grid points."""
+    for _ in range(4):
+        s, sd, sdd, _ = law.dense(8)
+        r = ratios(geom, s, sd, sdd, limits)
+        c = max(float(r[:, _SPEEDS].max()), math.sqrt(float(r[:, _ACCELERATIONS].max())))
+        if c <= 1.0:
+            return law
+        law = law.scaled(c * (1 + 1e-9))
+    return law
+
+
+def _limiting(law: _Law, geom: Geometry, limits: MotionLimits) -> tuple[str, float]:
+    """The limit active for the longest time, and that fraction of the law's duration (where none
+    is active, the one used most, with the fraction 0)."""
+    s, sd, sdd, w = law.dense()
+    r = ratios(geom, s, sd, sdd, limits)
+    time = ((r >= ACTIVE) * w[:, None]).sum(axis=0)
+    j = int(np.argmax(time)) if time.max() > 0 else int(np.argmax(r.max(axis=0)))
+    return CONSTRAINT_NAMES[j], float(time[j] / law.duration) if law.duration > 0 else 0.0
+
+
+# --------------------------------------------------------------------------- TOPP-RA
+
+
+def _split(grid: np.ndarray, rows: np.ndarray, parts: int) -> np.ndarray:
+    """The grid with intervals ``rows`` (and their neighbours) cut into ``parts`` pieces."""
+    mark = np.zeros(len(grid) - 1, dtype=bool)
+    for d in (-1, 0, 1):
+        mark[np.clip(rows + d, 0, len(mark) - 1)] = True
+    r = np.flatnonzero(mark)
+    f = np.arange(1, parts) / parts
+    new = (grid[r, None] + f * (grid[r + 1] - grid[r])[:, None]).ravel()
+    return np.union1d(grid, new)
+
+
+def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str) -> tuple[_Law, int]:
+    """The time-optimal law from rest at knot a to rest at knot b, and its grid size.
+
+    TOPP-RA's constraints hold at its grid points; where the law, measured exactly between
+    them, exceeds a limit, those grid intervals are cut in four and the problem solved again.
+    What little may remain is removed by a uniform slow-down (:func:`_fix_ratio`)."""
+    knots = geom.s[a:b + 1]
+    f = np.arange(GRID_PER_INTERVAL) / GRID_PER_INTERVAL
+    grid = np.append((knots[:-1, None] + f * np.diff(knots)[:, None]).ravel(), knots[-1])
+    per = 8
+    best = None
+    for attempt in range(6):
+        law = _topp(geom, grid, limits, source)
+        s, sd, sdd, _ = law.dense(per)
+        use = _slowdown(ratios(geom, s, sd, sdd, limits))
+        if best is None or use.max() < best[0]:
+            best = (float(use.max()), law, len(grid))
+        over = use > 1.0
+        if not over.any() or attempt == 5:
+            break
+        grid = _split(grid, np.unique(np.minimum(np.flatnonzero(over) // per, len(grid) - 2)), 4)
+    # Near a point where the path almost stops (a corner in motor space), cutting the grid finer
+    # can make the excess larger; the uniform slow-down then starts from the best law found.
+    _, law, size = best
+    return _fix_ratio(law, geom, limits), size
+
+
+def _topp(geom: Geometry, grid_s: np.ndarray, limits: MotionLimits, source: str) -> _Law:
+    """TOPP-RA from rest to rest on the grid ``grid_s`` of the path parameter."""
+    sa, sb = float(grid_s[0]), float(grid_s[-1])
+    sigma = (grid_s - sa) / (sb - sa)
+    sigma[0], sigma[-1] = 0.0, 1.0
+    path = _Path(geom, sa, sb)
+    vel = tc.JointVelocityConstraint(SAFETY * limits.velocity_array())
+    acc = tc.JointAccelerationConstraint(SAFETY * limits.acceleration_array())
+    inst = ta.TOPPRA([vel, acc], path, gridpoints=sigma, solver_wrapper="seidel")
+    _, sd, _ = inst.compute_parameterization(0.0, 0.0)
+    if sd is None or not np.all(np.isfinite(sd)):
+        raise ServoError(f"{source}: TOPP-RA found no time law along the smoothed path "
+                         f"(path parameter {sa:.6f}..{sb:.6f}): {inst.problem_data.return_code}")
+    sd = np.maximum(np.asarray(sd, dtype=float), 0.0) * (sb - sa)  # dσ/dt -> ds/dt
+    sd[0] = sd[-1] = 0.0
+    return _Law(grid_s, sd)
+
+
+# --------------------------------------------------------------------------- the schedule
+
+
+def _ceil_period(d: float, h: float) -> float:
+    """The duration d [s] rounded up to a whole number of periods h [s]."""
+    return math.ceil(d / h - 1e-9) * h
+
+
+def schedule(geom: Geometry, lim: MotionLimits, h: float, timing: str, mfp_t: np.ndarray, source: str) -> Schedule:
+    """The laws in order, the stretched spans and the limiting constraint: ``"fastest"`` one law
+    over the whole path; ``"task"`` one a span between MFPs at its task duration, or stretched
+    to its shortest (rounded up to the period h [s]) where the motors cannot make it."""
+    if timing == "fastest":
+        law, grid = _optimal(geom, 0, len(geom.s) - 1, lim, source)
+        name, frac = _limiting(law, geom, lim)
+        limiting = FastestLimiting(name, frac, law.duration, grid)
+        return Schedule((Span(law, _ceil_period(law.duration, h)),), (), limiting)
+    spans, stretches = [], []
+    best = ("", -1.0)
+    grids = 0
+    for i in range(len(mfp_t) - 1):
+        a, b = int(geom.mfp[i]), int(geom.mfp[i + 1])
+        wanted = float(mfp_t[i + 1] - mfp_t[i])
+        if b <= a:  # the two MFPs share their actuator coordinates: wait there
+            spans.append(Span(None, wanted, float(geom.s[a])))
+            continue
+        law, grid = _optimal(geom, a, b, lim, source)
+        grids += grid
+        name, frac = _limiting(law, geom, lim)
+        if law.duration <= wanted:
+            spans.append(Span(law, wanted))
+        else:
+            d = _ceil_period(law.duration, h)
+            spans.append(Span(law, d))
+            stretches.append(Stretch(i, (i, i + 1), wanted, d, law.duration, name))
+        if frac * law.duration > best[1]:
+            best = (name, frac * law.duration)
+    total = sum(sp.duration_s for sp in spans)
+    return Schedule(tuple(spans), tuple(stretches), ServoLimiting(best[0], best[1] / total if total else 0.0, grids))
+
+
+def sample(plan: Schedule, geom: Geometry, h: float, source: str):
+    """The setpoint times tk [s from the first MFP] at the period h [s] and the path parameter
+    s, ṡ, s̈ there, each span's time law (scaled to its duration) or rest in turn; the last
+    setpoint at the end of the path, at rest, one more period held where the laws' total is
+    not a whole number of periods. Raises ServoError above :data:`MAX_SETPOINTS`."""
+    total = plan.duration_s
+    n = int(math.floor(total / h + 1e-9)) + 1
+    if total - (n - 1) * h > 1e-9 * max(1.0, total):
+        n += 1  # hold the last MFP at rest until the next period
+    if n > MAX_SETPOINTS:
+        raise ServoError(f"{source}: {n} setpoints at the period {h:g} s exceed {MAX_SETPOINTS}; "
+                         f"raise the period")
+    tk = np.arange(n) * h
+    s, sd, sdd = np.empty(n), np.zeros(n), np.zeros(n)
+    start = 0.0
+    filled = np.zeros(n, dtype=bool)
+    for span in plan.spans:
+        sel = (tk >= start - 1e-12) & ~filled
+        if span.law is None:  # wait at rest
+            s[sel] = span.hold
+        else:
+            ss, ssd, ssdd = span.law.scaled(span.duration_s / span.law.duration).sample(tk[sel] - start)
+            s[sel], sd[sel], sdd[sel] = ss, ssd, ssdd
+        filled |= sel & (tk <= start + span.duration_s + 1e-12)
+        start += span.duration_s
+    s[-1], sd[-1], sdd[-1] = geom.s[-1], 0.0, 0.0
+    return tk, s, sd, sdd
+
+
+def slow_overshooting_spans(plan: Schedule, r: np.ndarray, tk, h: float, timing: str,
+                            mfp_t: np.ndarray) -> Schedule | None:
+    """The setpoints themselves within every limit: a span whose law, sampled at tk, uses more
+    than its limits (its setpoints' peak/limit ratios r (n, 20), :func:`ratios`; between the
+    points measured in _fix_ratio) is slowed by that factor (its duration rounded up to the
+    period). The new schedule, with task timing a span so slowed listed as a stretch
+    ("between-grid peak"); None if no span overshoots."""
+    over = _slowdown(r)
+    if not over.max() > 1.0:
+        return None
+    span = np.clip(np.searchsorted(np.cumsum([sp.duration_s for sp in plan.spans]), tk, side="left"), 0,
+                   len(plan.spans) - 1)
+    slowed = list(plan.spans)
+    overshooting = [int(k) for k in np.unique(span[over > 1.0])]
+    for k in overshooting:
+        c = float(over[span == k].max()) * (1 + 1e-6)
+        slowed[k] = dataclasses.replace(slowed[k], duration_s=_ceil_period(slowed[k].duration_s * c, h))
+    stretches = tuple(dataclasses.replace(st, duration_s=slowed[st.span].duration_s) if st.span in overshooting
+                      else st for st in plan.stretches)
+    if timing == "task":
+        listed = {st.span for st in stretches}
+        stretches += tuple(Stretch(k, (k, k + 1), float(mfp_t[k + 1] - mfp_t[k]), slowed[k].duration_s,
+                                   slowed[k].duration_s, "between-grid peak") for k in overshooting if k not in listed)
+    return dataclasses.replace(plan, spans=tuple(slowed), stretches=stretches)
+
+
+def mfp_arrival(plan: Schedule, geom: Geometry, t0: float) -> list[float]:
+    """When the setpoint stream reaches each MFP [s] (task timing: their T or stretched)."""
+    if len(plan.spans) == 1 and len(geom.mfp) > 2:  # fastest: MFPs are passed on the way
+        span = plan.spans[0]
+        c = span.duration_s / span.law.duration
+        times = np.interp(geom.s[geom.mfp], span.law.s, span.law.t * c)
+        return (t0 + times).tolist()
+    out = [t0]
+    for span in plan.spans:
+        out.append(out[-1] + span.duration_s)
+    return out
