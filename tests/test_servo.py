@@ -174,6 +174,16 @@ def test_the_four_motion_limit_quantities_have_one_declaration():
     assert lim.acceleration_array().tolist() == [150.0] * 5 + [7.0] * 5
 
 
+def test_the_servo_package_imports_toppra_only_when_setpoints_are_made():
+    """toppra (and scipy) are slow to import: importing the servo stage, its records and its
+    summary brings in neither; the time law's module does."""
+    code = ("import sys, irb6_plan.servo, irb6_plan.setpoints_io, irb6_plan.report; "
+            "print('toppra' in sys.modules, 'scipy' in sys.modules); "
+            "import irb6_plan.servo.timelaw; print('toppra' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False", "True"]
+
+
 def test_setpoint_columns_are_declared_once():
     """The CSV header (by hand), the reader's required columns and the written columns of an
     IRp-6 stream come from SETPOINT_FIELDS (and CONTROLLER_FIELDS) in that order."""
