@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .limit_quantities import LIMIT_QUANTITIES
 from .setpoints import SETPOINT_RATE_COLUMNS
 
 __all__ = ["plot_columns", "plot_servo_columns", "plot_setpoints", "plot_trajectory", "write_plot",
@@ -210,8 +211,6 @@ def plot_servo_columns(cols: dict, limits, title: str = ""):
     motor and link speed (left) and acceleration (right), each as a signed fraction of its limit
     (``limits``: a :class:`~irb6_plan.params.MotionLimits`), so that the limits are the lines ±1."""
     import matplotlib.pyplot as plt
-
-    from .limit_quantities import LIMIT_QUANTITIES
 
     t = cols["t_s"]
     fig, axes = plt.subplots(5, 2, figsize=(12, 13), sharex=True, constrained_layout=True)

@@ -401,7 +401,7 @@ def build_setpoint_summary(task, limits, *, timing: str, period_s: float, t_s: n
         stretches=tuple(stretches), mfp_times_s=tuple(mfp_times_s), task_mfp_times_s=tuple(mfp_t),
         peak_ratio=PeakRatios(**peak), largest_peak_ratio=max(peak.values()),
         **dataclasses.asdict(certificate),
-        limits=LimitsDeg(**{q.file_field: tuple(np.rad2deg(limits.of(q)).tolist()) for q in LIMIT_QUANTITIES}),
+        limits=LimitsDeg(**{q.file_field: q.to_file(limits.of(q)) for q in LIMIT_QUANTITIES}),
         robot=robot_check(robot, link_rad, motor_rad=motors),
     )
 

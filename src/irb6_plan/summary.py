@@ -1,6 +1,10 @@
 """The run's summary as typed records: frozen dataclasses, one field per fact, built once by
 :func:`irb6_plan.report.build_summary` and never changed afterwards; and the servo stage's
-:class:`SetpointSummary`, built once by :func:`irb6_plan.servo.servo`.
+:class:`SetpointSummary`, built once by :func:`irb6_plan.report.build_setpoint_summary` for
+:func:`irb6_plan.servo.servo`. The motion-limit records (:class:`LimitsDeg`, :class:`PeakRatios`,
+:class:`FeasibilityCheck` and its :class:`SpeedPeaks` and :class:`AccelerationPeaks`, one record
+in two units) are made from the declaration of the four quantities
+(:data:`irb6_plan.limit_quantities.LIMIT_QUANTITIES`), their fields in its order.
 
 Field names are the JSON keys of the files (a plan's JSON, NPZ and CSV sidecar carry
 ``dataclasses.asdict`` of a :class:`Summary`, non-finite floats as null), so that what a file
