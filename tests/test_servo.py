@@ -552,3 +552,26 @@ def test_the_setpoints_sidecar_is_the_summary_record(paper, slow):
         assert type(back.limiting) is kind
         assert json_ready(dataclasses.asdict(back)) == meta["summary"]
         assert meta["limits"] == json_ready(dataclasses.asdict(back.limits)) and meta["period_s"] == back.period_s
+
+
+def test_refining_the_geometry_builds_a_new_one_whole():
+    """Geometry.refine cuts an interval and its neighbours into four along the chord and returns
+    a new geometry: every per-interval array cut alike, the MFPs' knots moved, the old one as it
+    was (records are built whole)."""
+    from irb6_plan.plan2 import plan
+    from irb6_plan.servo.certificate import Tube, certify_geometry, geometry
+    from irb6_plan.task import load_task
+
+    traj = plan(load_task(PAPER_PATH), verify=False)
+    old = certify_geometry(geometry(traj), Tube(traj), traj.task.tool, "paper")
+    s0, q0, tol0, mfp0 = old.s.copy(), old.q.copy(), old.tol.copy(), old.mfp.copy()
+    new = old.refine(np.array([1]))  # intervals 0, 1, 2: three cut in four, nine knots more
+    assert np.array_equal(old.s, s0) and np.array_equal(old.q, q0) and np.array_equal(old.tol, tol0)
+    assert len(new.s) == len(s0) + 9 and np.all(np.diff(new.s) > 0)
+    for name in ("seg", "beside", "a", "b", "tol"):
+        assert len(getattr(new.intervals, name)) == len(new.s) - 1, name
+    assert new.s[1] == pytest.approx(s0[0] + 0.25 * (s0[1] - s0[0]), abs=1e-15)
+    assert np.allclose(new.q[2], q0[0] + 0.5 * (q0[1] - q0[0]), rtol=0, atol=1e-12)
+    assert np.array_equal(new.tol[:12], np.repeat(tol0[:3], 4)) and np.array_equal(new.tol[12:], tol0[3:])
+    assert new.mfp[0] == mfp0[0] == 0 and np.array_equal(new.mfp[1:], mfp0[1:] + 9)
+    assert new.widened == old.widened and new.plan_distance == old.plan_distance
