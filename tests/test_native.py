@@ -159,7 +159,9 @@ def test_servo_csv_is_byte_identical_to_the_previous_writer(robot_task, csv_writ
         (tmp_path / "t.toml").write_text('[robot]\nmodel = "irp6p"\n\n' + IRP6P_LINE_BODY.format())
         task = load_task(tmp_path / "t.toml")
     sp = servo(plan(task))
-    assert sp.to_csv_text() == _servo_csv_before(sp)
+    from irb6_plan.setpoints_io import setpoints_csv_text
+
+    assert setpoints_csv_text(sp) == _servo_csv_before(sp)
 
 
 def test_version_names_the_speedups_in_use():

@@ -7,6 +7,7 @@ the CSV's %.17g numbers (positions up to 3e4 deg: 1e-11 deg, over a 2 ms step sq
 deg/s², against limits of 401 deg/s² and more) and nothing else.
 """
 
+import dataclasses
 import json
 import math
 import re
@@ -135,6 +136,68 @@ def test_limits_table_is_read_in_degrees_and_written_back():
     again = parse_task(tomllib.loads(task_to_toml(task)), "t.toml")
     assert again.limits == task.limits
     assert "[limits]" not in task_to_toml(parse_task(tomllib.loads(PAPER_TEXT), "p.toml"))
+
+
+def test_the_four_motion_limit_quantities_have_one_declaration():
+    """MotionLimits, LimitsDeg, the feasibility rows and records, the servo stage's 20 constraint
+    names and PeakRatios all list LIMIT_QUANTITIES, in its order (the 20 constraints: speeds
+    first, then accelerations, each axis 1..5), spelled here by hand."""
+    from irb6_plan import feasibility, servo, summary
+    from irb6_plan.limit_quantities import CONSTRAINT_NAMES, LIMIT_QUANTITIES, QUANTITIES
+    from irb6_plan.params import MotionLimits
+    from irb6_plan.setpoints import SETPOINT_RATE_COLUMNS
+
+    names = ["motor_velocity", "motor_acceleration", "link_velocity", "link_acceleration"]
+    assert [q.name for q in LIMIT_QUANTITIES] == names and list(QUANTITIES) == names
+    assert feasibility.QUANTITIES is QUANTITIES and servo.QUANTITIES is QUANTITIES
+    assert [f.name for f in dataclasses.fields(MotionLimits)] == [
+        "motor_velocity_rad_s", "motor_acceleration_rad_s2", "link_velocity_rad_s", "link_acceleration_rad_s2",
+        "period_s"]
+    assert [f.name for f in dataclasses.fields(summary.LimitsDeg)] == [
+        "motor_velocity_deg_s", "motor_acceleration_deg_s2", "link_velocity_deg_s", "link_acceleration_deg_s2"]
+    check = [f.name for f in dataclasses.fields(summary.FeasibilityCheck)]
+    assert check == ["feasible", "worst", *names]
+    assert [f.name for f in dataclasses.fields(summary.SpeedPeaks)] == [
+        "peak_deg_s", "limit_deg_s", "ratio", "index", "t_s"]
+    assert [f.name for f in dataclasses.fields(summary.AccelerationPeaks)] == [
+        "peak_deg_s2", "limit_deg_s2", "ratio", "index", "t_s"]
+    by_hand = [f"{c}{i}_{d}" for d in ("velocity", "acceleration") for c in ("motor", "link") for i in range(1, 6)]
+    assert list(CONSTRAINT_NAMES) == by_hand and servo.CONSTRAINT_NAMES is CONSTRAINT_NAMES
+    assert [f.name for f in dataclasses.fields(summary.PeakRatios)] == by_hand
+    assert SETPOINT_RATE_COLUMNS == {
+        "motor_velocity": tuple(f"vel{i}_deg_s" for i in range(1, 6)),
+        "motor_acceleration": tuple(f"acc{i}_deg_s2" for i in range(1, 6)),
+        "link_velocity": tuple(f"link_vel{i}_deg_s" for i in range(1, 6)),
+        "link_acceleration": tuple(f"link_acc{i}_deg_s2" for i in range(1, 6))}
+    lim = CONTROLLER_LIMITS
+    assert lim.velocity_array().tolist() == [200.0] * 5 + [1.5] * 5
+    assert lim.acceleration_array().tolist() == [150.0] * 5 + [7.0] * 5
+
+
+def test_the_servo_package_imports_toppra_only_when_setpoints_are_made():
+    """toppra (and scipy) are slow to import: importing the servo stage, its records and its
+    summary brings in neither; the time law's module does."""
+    code = ("import sys, irb6_plan.servo, irb6_plan.setpoints_io, irb6_plan.report; "
+            "print('toppra' in sys.modules, 'scipy' in sys.modules); "
+            "import irb6_plan.servo.timelaw; print('toppra' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False", "True"]
+
+
+def test_setpoint_columns_are_declared_once():
+    """The CSV header (by hand), the reader's required columns and the written columns of an
+    IRp-6 stream come from SETPOINT_FIELDS (and CONTROLLER_FIELDS) in that order."""
+    from irb6_plan.setpoints import CONTROLLER_FIELDS, SETPOINT_COLUMNS, SETPOINT_EXTRA_COLUMNS, SETPOINT_FIELDS
+
+    assert ",".join(SETPOINT_COLUMNS) == HEADER
+    assert SETPOINT_EXTRA_COLUMNS == ([f"link_vel{i}_deg_s" for i in range(1, 6)]
+                                      + [f"link_acc{i}_deg_s2" for i in range(1, 6)]
+                                      + ["path_distance_m", "segment", "path_parameter"])
+    names = [n for c in SETPOINT_FIELDS + CONTROLLER_FIELDS for n in c.names]
+    assert names == SETPOINT_COLUMNS + SETPOINT_EXTRA_COLUMNS + [f"motor{i}_rad" for i in range(1, 6)] + [
+        f"joint{i}_rad" for i in range(1, 6)]
+    assert [c.in_degrees for c in SETPOINT_FIELDS if c.unit] == [False, True, True, True, True, False, True, True,
+                                                                 False]
 
 
 def test_link_derivatives_match_finite_differences(rng):
@@ -489,3 +552,26 @@ def test_the_setpoints_sidecar_is_the_summary_record(paper, slow):
         assert type(back.limiting) is kind
         assert json_ready(dataclasses.asdict(back)) == meta["summary"]
         assert meta["limits"] == json_ready(dataclasses.asdict(back.limits)) and meta["period_s"] == back.period_s
+
+
+def test_refining_the_geometry_builds_a_new_one_whole():
+    """Geometry.refine cuts an interval and its neighbours into four along the chord and returns
+    a new geometry: every per-interval array cut alike, the MFPs' knots moved, the old one as it
+    was (records are built whole)."""
+    from irb6_plan.plan2 import plan
+    from irb6_plan.servo.certificate import Tube, certify_geometry, geometry
+    from irb6_plan.task import load_task
+
+    traj = plan(load_task(PAPER_PATH), verify=False)
+    old = certify_geometry(geometry(traj), Tube(traj), traj.task.tool, "paper")
+    s0, q0, tol0, mfp0 = old.s.copy(), old.q.copy(), old.tol.copy(), old.mfp.copy()
+    new = old.refine(np.array([1]))  # intervals 0, 1, 2: three cut in four, nine knots more
+    assert np.array_equal(old.s, s0) and np.array_equal(old.q, q0) and np.array_equal(old.tol, tol0)
+    assert len(new.s) == len(s0) + 9 and np.all(np.diff(new.s) > 0)
+    for name in ("seg", "beside", "a", "b", "tol"):
+        assert len(getattr(new.intervals, name)) == len(new.s) - 1, name
+    assert new.s[1] == pytest.approx(s0[0] + 0.25 * (s0[1] - s0[0]), abs=1e-15)
+    assert np.allclose(new.q[2], q0[0] + 0.5 * (q0[1] - q0[0]), rtol=0, atol=1e-12)
+    assert np.array_equal(new.tol[:12], np.repeat(tol0[:3], 4)) and np.array_equal(new.tol[12:], tol0[3:])
+    assert new.mfp[0] == mfp0[0] == 0 and np.array_equal(new.mfp[1:], mfp0[1:] + 9)
+    assert new.widened == old.widened and new.plan_distance == old.plan_distance

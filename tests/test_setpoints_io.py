@@ -15,7 +15,7 @@ import pytest
 from irb6_plan import PlanError, Trajectory, load_task, plan
 from irb6_plan.cli import main
 from irb6_plan.servo import Setpoints, servo
-from irb6_plan.setpoints_io import read_setpoints, setpoint_limits
+from irb6_plan.setpoints_io import read_setpoints, setpoint_limits, write_setpoints
 
 ROOT = Path(__file__).resolve().parents[1]
 MIXED = ROOT / "examples" / "mixed_rough.toml"  # a tool with l6 = 0.05, lambda6 = 0.12
@@ -28,8 +28,8 @@ def made(tmp_path_factory):
     traj = plan(load_task(MIXED))
     sp = servo(traj)
     traj.write(d / "p.csv")
-    sp.write(d / "sp.csv")
-    sp.write(d / "sp.json")
+    write_setpoints(sp, d / "sp.csv")
+    write_setpoints(sp, d / "sp.json")
     return d, traj, sp
 
 

@@ -234,9 +234,10 @@ def cmd_servo(args) -> int:
     task, _ = _robot_option(args.robot, load_task(args.task), args.task)
     traj = _plan_task(task, args.quiet)
     from .servo import feasibility, format_feasibility, format_servo_summary, servo
+    from .setpoints_io import write_setpoints
 
     sp = servo(traj, period_s=args.period, timing=args.timing)
-    sp.write(out)
+    write_setpoints(sp, out)
     if not args.quiet:
         print(f"plan: {len(traj)} fulcrums over {traj.summary.duration_s:.6g} s")
         print(format_feasibility(feasibility(traj)))
