@@ -100,3 +100,18 @@ def test_the_live_viewer_listens_on_loopback_only_and_dies_with_its_parent():
         time.sleep(0.1)
     gone = not Path(f"/proc/{servers[0]}").exists() or "Z" in Path(f"/proc/{servers[0]}/stat").read_text().split()[2]
     assert gone, "the viewer's server outlived the viewer"
+
+
+def test_text_from_a_file_is_escaped_where_it_is_printed(tmp_path):
+    """An obstacle's name and a task's file name holding ESC, OSC or U+202E reach the summary
+    escaped (as \\x1b, \\u202e), never as raw control characters."""
+    cell = Path(str(resources.files("irb6_plan") / "data" / "examples" / "workcell_table.toml")).read_text()
+    evil_name = "pil\x1b[31mlar\u202e"
+    task = tmp_path / "t\x1b]0;owned\x07.toml"
+    task.write_text(cell.replace('name = "pillar"', 'name = "pil\\u001b[31mlar\\u202e"'))  # the nearest one
+    r = subprocess.run([sys.executable, "-m", "irb6_plan", "plan", str(task), "-o", str(tmp_path / "o.csv")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "\x1b" not in r.stdout and "\x07" not in r.stdout and "\u202e" not in r.stdout
+    assert "\\x1b]0;owned\\x07.toml" in r.stdout  # the file name, escaped
+    assert evil_name not in r.stdout and "pil\\x1b[31mlar\\u202e" in r.stdout  # the obstacle's name, escaped

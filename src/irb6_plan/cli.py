@@ -724,9 +724,26 @@ def _streams() -> None:
             pass
 
 
+class _Escaping:
+    """Standard output for a run: every character that is not printable but a newline or a tab
+    (ESC, OSC, U+202E, ...) is written escaped as repr writes it, so that text from a file (a
+    task's path, an obstacle's name) cannot drive the terminal. Anything else is the stream's."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        self._stream.write("".join(c if c.isprintable() or c in "\n\t" else repr(c)[1:-1] for c in text))
+        return len(text)
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (see the module's docstring)."""
     _stopping.clear()
+    stdout = sys.stdout
     previous = {}
     try:
         for sig in STOP_SIGNALS:
@@ -736,6 +753,8 @@ def main(argv: list[str] | None = None) -> int:
         previous = {}
     try:
         _streams()
+        if sys.stdout is not None:
+            sys.stdout = _Escaping(sys.stdout)
         import warnings
 
         warnings.filterwarnings("ignore", category=RuntimeWarning)  # numpy's: the error says it better
@@ -766,6 +785,8 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # a bug: still one line, no traceback
         return _die(f"internal error ({type(exc).__name__}: {escape(exc, 200)}); please report it", EXIT_INTERNAL)
     finally:
+        if isinstance(sys.stdout, _Escaping):
+            sys.stdout = stdout
         for sig, handler in previous.items():
             try:
                 signal.signal(sig, handler)
