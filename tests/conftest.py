@@ -36,6 +36,23 @@ def pytest_collection_modifyitems(config, items):
 
 
 @pytest.fixture
+def default_signal_dispositions():
+    """The termination signals at their defaults for one in-process test that sends them (SIGINT
+    Python's KeyboardInterrupt, the others SIG_DFL), restored after it: the suite may have been
+    started with some ignored (nohup, a background job), which irb6-plan keeps ignored."""
+    import signal
+
+    from helpers import STOP_SIGNALS
+
+    saved = {sig: signal.getsignal(sig) for sig in STOP_SIGNALS}
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.default_int_handler if sig == signal.SIGINT else signal.SIG_DFL)
+    yield
+    for sig, handler in saved.items():
+        signal.signal(sig, handler)
+
+
+@pytest.fixture
 def rng():
     return np.random.default_rng(20261213)
 

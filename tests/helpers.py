@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import signal
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -61,6 +62,18 @@ def assert_agree(a, b, what: str = "", *, atol: float = KERNEL_ATOL, rtol: float
             detail += f", largest difference {np.nanmax(d) if np.isfinite(d).any() else 'nan/inf'}"
             detail += f", NaN masks equal: {np.array_equal(np.isnan(a), np.isnan(b))}"
     raise AssertionError(f"{what}: do not agree by the rule ({detail})")
+
+
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT") if hasattr(signal, n))
+
+
+def default_signals() -> None:
+    """``preexec_fn`` for a child that a test sends termination signals: each at its default
+    disposition, as a terminal starts a program. A shell that started the suite under ``nohup``
+    or as a background job leaves SIGHUP or SIGINT ignored, the child would inherit that, and
+    irb6-plan rightly keeps an ignored signal ignored."""
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_DFL)
 
 
 def shape_coords(p: np.ndarray, shape: str) -> np.ndarray:

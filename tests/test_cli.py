@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import default_signals
 
 from irb6_plan.trajectory import COLUMNS, read_csv
 
@@ -143,7 +144,7 @@ def test_interrupt_leaves_no_file(tmp_path, sig):
     big.write_text(PAPER.read_text().replace("DFW = 2.0", "DFW = 0.002\nmax_fulcrums = 5000000"))
     out = tmp_path / "big.csv"
     p = subprocess.Popen([sys.executable, "-m", "irb6_plan.cli", "plan", str(big), "-o", str(out)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_signals)
     time.sleep(2.0)
     assert p.poll() is None, "the run ended before the signal; make it bigger"
     p.send_signal(sig)

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import default_signals
 
 from irb6_plan import KinematicsInputError, TaskError, Tool, checked, forward_kinematics, inverse_kinematics
 from irb6_plan.cli import main
@@ -99,7 +100,7 @@ def test_ctrl_c_during_start_up_is_an_interruption(tmp_path, moment):
     being mapped. (Before the interpreter runs any of the package's code, nothing can help.)"""
     p = subprocess.Popen([sys.executable, "-m", "irb6_plan.cli", "plan", str(PAPER), "-o", str(tmp_path / "p.csv")],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=dict(os.environ, PYTHONPATH=SRC))
+                         env=dict(os.environ, PYTHONPATH=SRC), preexec_fn=default_signals)
     try:
         lib = {"numpy loading": "numpy", "pinocchio loading": "pinocchio"}.get(moment)
         deadline = time.monotonic() + 30
@@ -127,7 +128,7 @@ def test_ctrl_c_during_start_up_is_an_interruption(tmp_path, moment):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGQUIT, signal.SIGTERM, signal.SIGINT])
-def test_signal_while_writing_leaves_nothing(tmp_path, capsys, monkeypatch, sig):
+def test_signal_while_writing_leaves_nothing(tmp_path, capsys, monkeypatch, sig, default_signal_dispositions):
     """A termination signal in the middle of the write: exit 130, no output, no temporary file."""
     from irb6_plan.trajectory import Trajectory
 
@@ -305,7 +306,7 @@ def test_view_refuses_absurd_tools(tmp_path, capsys, tool):
 def test_ctrl_c_on_the_live_viewer_is_not_an_error():
     p = subprocess.Popen([sys.executable, "-m", "irb6_plan.cli", "view", "--pose", "0,-90,0,0,0", "--no-animation"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=dict(os.environ, PYTHONPATH=SRC))
+                         env=dict(os.environ, PYTHONPATH=SRC), preexec_fn=default_signals)
     try:
         seen = []
         while not seen or "meshcat scene at" not in seen[-1]:
