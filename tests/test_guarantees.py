@@ -115,3 +115,37 @@ def test_text_from_a_file_is_escaped_where_it_is_printed(tmp_path):
     assert "\x1b" not in r.stdout and "\x07" not in r.stdout and "\u202e" not in r.stdout
     assert "\\x1b]0;owned\\x07.toml" in r.stdout  # the file name, escaped
     assert evil_name not in r.stdout and "pil\\x1b[31mlar\\u202e" in r.stdout  # the obstacle's name, escaped
+
+
+def _cli(*args, cwd, stdin=subprocess.DEVNULL):
+    return subprocess.run([sys.executable, "-m", "irb6_plan", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, stdin=stdin)
+
+
+def test_a_sidecar_never_replaces_an_input(tmp_path):
+    """`plan o.csv.meta.json -o o.csv` and `dialog -o d.csv --task-out d.csv.meta.json` are
+    refused before any work (exit 2): the CSV's sidecar would have replaced the task file."""
+    task = tmp_path / "o.csv.meta.json"
+    task.write_text(PAPER.read_text())
+    r = _cli("plan", task.name, "-o", "o.csv", "-q", cwd=tmp_path)
+    assert r.returncode == 2 and "its sidecar o.csv.meta.json is o.csv.meta.json" in r.stderr
+    assert task.read_text() == PAPER.read_text() and sorted(p.name for p in tmp_path.iterdir()) == [task.name]
+    r = _cli("servo", task.name, "-o", "o.csv", "-q", cwd=tmp_path)
+    assert r.returncode == 2 and task.read_text() == PAPER.read_text()
+    r = _cli("dialog", "-o", "d.csv", "--task-out", "d.csv.meta.json", cwd=tmp_path)
+    assert r.returncode == 2 and "its sidecar d.csv.meta.json" in r.stderr and r.stdout == ""
+    assert sorted(p.name for p in tmp_path.iterdir()) == [task.name]
+
+
+def test_a_sidecar_that_is_not_a_regular_file_is_refused_before_any_work(tmp_path):
+    """A sidecar path that is a folder, or a link to /dev/full, is an OS refusal (exit 4) found
+    before planning: the old CSV is left as it was."""
+    (tmp_path / "x.csv.meta.json").mkdir()
+    r = _cli("plan", PAPER, "-o", "x.csv", "-q", cwd=tmp_path)
+    assert r.returncode == 4 and "x.csv.meta.json: the sidecar is not a regular file" in r.stderr
+    assert not (tmp_path / "x.csv").exists()
+    if Path("/dev/full").exists():
+        (tmp_path / "y.csv").write_text("old\n")
+        (tmp_path / "y.csv.meta.json").symlink_to("/dev/full")
+        r = _cli("plan", PAPER, "-o", "y.csv", "-q", cwd=tmp_path)
+        assert r.returncode == 4 and (tmp_path / "y.csv").read_text() == "old\n"

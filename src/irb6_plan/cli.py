@@ -81,10 +81,13 @@ def _same_file(a: str | Path, b: str | Path) -> bool:
         return False
 
 
-def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs: tuple = ()) -> Path:
+def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs: tuple = (),
+                  sidecar: bool = False) -> Path:
     """The output path, if its format is known, its folder exists and takes a new file, and it
-    is none of ``inputs`` (else a PlanError, or an OutputError for what the OS refuses)."""
-    from .trajectory_io import check_writable
+    is none of ``inputs`` (else a PlanError, or an OutputError for what the OS refuses). With
+    ``sidecar``, a CSV's sidecar (``OUT.csv.meta.json``) is checked alike, before any work: it
+    must not be an input either, and it must be a regular file or new."""
+    from .trajectory_io import OutputError, check_writable, meta_path, sidecar_fits
 
     p = Path(path)
     shown = escape(path, 4096)
@@ -99,6 +102,15 @@ def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs
             raise PlanError(f"output {shown}: is the input {escape(src, 4096)}; writing it would replace the "
                             "input: give another output name")
     check_writable(p)
+    if sidecar and p.suffix.lower() == ".csv" and sidecar_fits(p):  # else the CSV is written alone, said so
+        side = meta_path(p)
+        for src in inputs:
+            if src is not None and _same_file(side, src):
+                raise PlanError(f"output {shown}: its sidecar {escape(str(side), 4096)} is {escape(src, 4096)}, "
+                                "which this run reads or writes: give another output name")
+        if side.exists() and not side.is_file():
+            raise OutputError(21 if side.is_dir() else 22, "the sidecar is not a regular file", str(side))
+        check_writable(side)
     return p
 
 
@@ -185,7 +197,7 @@ def _write_trajectory(traj, output: Path) -> None:
 def cmd_plan(args) -> int:
     from .task import load_task
 
-    out = _check_output(args.output, inputs=(args.task,))
+    out = _check_output(args.output, inputs=(args.task,), sidecar=True)
     task, _ = _robot_option(args.robot, load_task(args.task), args.task)
     return _run_plan(task, out, args.quiet, strict=args.strict)
 
@@ -228,7 +240,7 @@ def cmd_servo(args) -> int:
 
     from .task import load_task
 
-    out = _check_output(args.output, (".csv", ".json"), inputs=(args.task,))
+    out = _check_output(args.output, (".csv", ".json"), inputs=(args.task,), sidecar=True)
     if args.period is not None and not (math.isfinite(args.period) and args.period > 0):
         raise PlanError(f"--period {args.period!r}: the servo period must be a finite number > 0 [s]")
     task, _ = _robot_option(args.robot, load_task(args.task), args.task)
@@ -285,7 +297,7 @@ def cmd_dialog(args) -> int:
     if _same_file(args.output, args.task_out):
         raise PlanError(f"output {escape(args.output, 4096)}: is also --task-out; the trajectory would replace "
                         "the task file: give two names")
-    out = _check_output(args.output)
+    out = _check_output(args.output, inputs=(args.task_out,), sidecar=True)
     tpath = Path(args.task_out)
     from .trajectory_io import check_writable
 
