@@ -149,3 +149,19 @@ def test_a_sidecar_that_is_not_a_regular_file_is_refused_before_any_work(tmp_pat
         (tmp_path / "y.csv.meta.json").symlink_to("/dev/full")
         r = _cli("plan", PAPER, "-o", "y.csv", "-q", cwd=tmp_path)
         assert r.returncode == 4 and (tmp_path / "y.csv").read_text() == "old\n"
+
+
+def test_the_servo_period_is_bounded_where_it_is_given(tmp_path):
+    """A servo period outside [1e-5, 1] s is refused before any work (exit 2), naming the
+    option or the key and the bound: 1e12 s used to give one setpoint at t = 0, the end pose."""
+    from irb6_plan.limit_quantities import PERIOD_BOUNDS_S
+
+    assert PERIOD_BOUNDS_S == (1e-5, 1.0)
+    for period in ("1e12", "5e-324", "1.5", "0"):
+        r = _cli("servo", PAPER, "-o", "s.csv", "--period", period, "-q", cwd=tmp_path)
+        assert r.returncode == 2 and "--period" in r.stderr and "within [1e-05, 1] s" in r.stderr, (period, r.stderr)
+    task = tmp_path / "t.toml"
+    task.write_text(PAPER.read_text() + "\n[limits]\nperiod_s = 1e300\n")
+    r = _cli("servo", task, "-o", "s.csv", "-q", cwd=tmp_path)
+    assert r.returncode == 2 and "'limits.period_s' = 1e+300" in r.stderr and "within [1e-05, 1] s" in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.toml"]

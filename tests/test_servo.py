@@ -389,7 +389,7 @@ def test_fastest_single_axis_move_is_near_the_bang_coast_bang_time(tmp_path):
 
 
 @pytest.mark.parametrize("args, fragment", [
-    (["--period", "0"], "--period 0.0: the servo period must be a finite number > 0"),
+    (["--period", "0"], "--period 0.0: the servo period must be within [1e-05, 1] s"),
     (["--period", "nan"], "--period nan"),
     (["--period", "-0.002"], "--period -0.002"),
 ])

@@ -29,6 +29,7 @@ from .errors import (
     escape,
     show_value,
 )
+from .limit_quantities import PERIOD_BOUNDS_S
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OS_ERROR", "EXIT_STRICT", "main"]
 
@@ -241,8 +242,9 @@ def cmd_servo(args) -> int:
     from .task import load_task
 
     out = _check_output(args.output, (".csv", ".json"), inputs=(args.task,), sidecar=True)
-    if args.period is not None and not (math.isfinite(args.period) and args.period > 0):
-        raise PlanError(f"--period {args.period!r}: the servo period must be a finite number > 0 [s]")
+    lo, hi = PERIOD_BOUNDS_S
+    if args.period is not None and not (math.isfinite(args.period) and lo <= args.period <= hi):
+        raise PlanError(f"--period {args.period!r}: the servo period must be within [{lo:g}, {hi:g}] s")
     task, _ = _robot_option(args.robot, load_task(args.task), args.task)
     traj = _plan_task(task, args.quiet)
     from .servo import feasibility, format_feasibility, format_servo_summary, servo
@@ -627,7 +629,8 @@ def _add_servo(sub) -> None:
     ps.add_argument("task", help="task file (TOML)")
     ps.add_argument("-o", "--output", required=True, help="setpoints: .csv, or .json (ROS 2 JointTrajectory)")
     ps.add_argument("--period", type=float, default=None,
-                    help="servo period [s] (default: the task's [limits] period_s, else 0.002)")
+                    help=f"servo period [s], within [{PERIOD_BOUNDS_S[0]:g}, {PERIOD_BOUNDS_S[1]:g}] (default: the "
+                         "task's [limits] period_s, else 0.002)")
     ps.add_argument("--timing", choices=("task", "fastest"), default="task",
                     help="task: keep each MFP's time where the motors can, stretch the rest; "
                          "fastest: time-optimal under the limits")

@@ -21,8 +21,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["ACTIVE", "AXES", "CONSTRAINT_NAMES", "LIMIT_QUANTITIES", "QUANTITIES", "RATIO_QUANTITIES",
-           "LimitQuantity", "quantity"]
+__all__ = ["ACTIVE", "AXES", "CONSTRAINT_NAMES", "LIMIT_QUANTITIES", "PERIOD_BOUNDS_S", "QUANTITIES",
+           "RATIO_QUANTITIES", "LimitQuantity", "quantity"]
 
 AXES = 5
 """Axes of the arm: five motors, five links."""
@@ -116,3 +116,9 @@ def quantity(name: str) -> LimitQuantity:
         if q.name == name:
             return q
     raise KeyError(f"no motion-limit quantity {name!r}; the quantities are {', '.join(QUANTITIES)}")
+
+
+PERIOD_BOUNDS_S = (1e-5, 1.0)
+"""The servo periods [s] a setpoint stream may have: a controller's are between about 0.1 and
+20 ms (MRROC++'s 2 ms); below 1e-5 s the count of setpoints (10^5 a second of motion) grows
+without use, and above 1 s a stream is no longer a servo's."""

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .limit_quantities import AXES, LIMIT_QUANTITIES, LimitQuantity
+from .limit_quantities import AXES, LIMIT_QUANTITIES, PERIOD_BOUNDS_S, LimitQuantity
 
 __all__ = [
     "ACTUATOR_SCREW",
@@ -195,8 +195,9 @@ class MotionLimits:
                     raise ValueError(f"MotionLimits.{name}[{i}] = {x!r}: must be finite and > 0")
             object.__setattr__(self, name, v)
         p = float(self.period_s)
-        if not (math.isfinite(p) and p > 0):
-            raise ValueError(f"MotionLimits.period_s = {p!r}: must be finite and > 0")
+        lo, hi = PERIOD_BOUNDS_S
+        if not (math.isfinite(p) and lo <= p <= hi):
+            raise ValueError(f"MotionLimits.period_s = {p!r}: the servo period must be within [{lo:g}, {hi:g}] s")
         object.__setattr__(self, "period_s", p)
 
     def of(self, q: LimitQuantity) -> tuple[float, ...]:

@@ -35,6 +35,7 @@ from typing import Callable, ClassVar, Literal, get_args
 
 from .errors import TaskError, escape
 from .kinematics import Tool
+from .limit_quantities import PERIOD_BOUNDS_S
 from .params import CONTROLLER_LIMITS, IRB6, ROBOTS, MotionLimits, Robot, robot_named
 
 __all__ = [
@@ -163,6 +164,13 @@ def _positive(key: str, value, *, limit: float | None = None, upper: float | Non
         raise TaskError(f"must be within ±{limit:g}", key=key, value=value)
     if upper is not None and value > upper:
         raise TaskError(f"must be <= {upper:g}", key=key, value=value)
+
+
+def _servo_period(key: str, value) -> None:
+    """The servo period [s], within :data:`~irb6_plan.limit_quantities.PERIOD_BOUNDS_S`."""
+    lo, hi = PERIOD_BOUNDS_S
+    if not lo <= _finite(key, value) <= hi:
+        raise TaskError(f"the servo period must be within [{lo:g}, {hi:g}] s", key=key, value=value)
 
 
 def _number(limit: float | None = None, unit: str = "") -> Check:
@@ -358,7 +366,7 @@ LIMITS_KEYS = (  # degrees in the file, radians in params.MotionLimits (which ch
           getattr(CONTROLLER_LIMITS, f"{what}_rad_s{power}"))
       for what, power in (("motor_velocity", ""), ("motor_acceleration", "2"), ("link_velocity", ""),
                           ("link_acceleration", "2"))),
-    Key("period_s", "period_s", _NUMBER, _over_zero(), CONTROLLER_LIMITS.period_s),
+    Key("period_s", "period_s", _NUMBER, lambda key, v: _servo_period(key, v), CONTROLLER_LIMITS.period_s),
 )
 ROBOT_KEYS = (Key("model", "robot", _ROBOT, default=IRB6),)
 TABLES = {"tool": True, "generation": True, "fulcrum": True, "segment": True, "limits": False, "obstacle": False,

@@ -32,7 +32,7 @@ import numpy as np
 from ..actuators import actuator_derivatives, link_derivatives
 from ..errors import ServoError
 from ..feasibility import FEASIBILITY_CHUNK, Feasibility, feasibility, format_feasibility
-from ..limit_quantities import ACTIVE, CONSTRAINT_NAMES, QUANTITIES
+from ..limit_quantities import ACTIVE, CONSTRAINT_NAMES, PERIOD_BOUNDS_S, QUANTITIES
 from ..params import CONTROLLER_LIMITS, MotionLimits
 from ..report import build_setpoint_summary, format_servo_summary
 from ..setpoints import SETPOINT_COLUMNS, SETPOINT_EXTRA_COLUMNS, Setpoints
@@ -132,8 +132,9 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     task = traj.task
     lim = limits if limits is not None else getattr(task, "limits", CONTROLLER_LIMITS)
     h = lim.period_s if period_s is None else float(period_s)
-    if not (math.isfinite(h) and h > 0):
-        raise ServoError(f"period {period_s!r}: the servo period must be a finite number > 0 [s]")
+    lo, hi = PERIOD_BOUNDS_S
+    if not (math.isfinite(h) and lo <= h <= hi):
+        raise ServoError(f"period {period_s!r}: the servo period must be within [{lo:g}, {hi:g}] s")
     if timing not in TIMINGS:
         raise ServoError(f"timing {timing!r}: use 'task' or 'fastest'")
     start = geometry(traj)
