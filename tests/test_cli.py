@@ -70,7 +70,7 @@ def test_same_task_gives_byte_identical_csv(tmp_path):
     (["plan", "missing.toml", "-o", "x.csv"], "missing.toml: no such file"),
     (["plan", "PAPER", "-o", "x.txt"], "unknown format '.txt'"),
     (["plan", "PAPER", "-o", "nodir/x.csv"], "folder 'nodir' does not exist"),
-    (["plan", ".", "-o", "x.csv"], "is a directory"),
+    (["plan", ".", "-o", "x.csv"], "is a folder, not a regular file"),
 ])
 def test_cli_errors(tmp_path, args, fragment):
     args = [str(PAPER) if a == "PAPER" else a for a in args]

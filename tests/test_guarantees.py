@@ -165,3 +165,22 @@ def test_the_servo_period_is_bounded_where_it_is_given(tmp_path):
     r = _cli("servo", task, "-o", "s.csv", "-q", cwd=tmp_path)
     assert r.returncode == 2 and "'limits.period_s' = 1e+300" in r.stderr and "within [1e-05, 1] s" in r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.toml"]
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+def test_inputs_are_regular_files_checked_before_they_are_read(tmp_path):
+    """A FIFO as the task file or as a CSV's sidecar, or a sidecar linked to /dev/zero, is
+    refused at once (exit 2, naming why) instead of waiting for a writer or reading forever."""
+    os.mkfifo(tmp_path / "fifo.toml")
+    r = subprocess.run([sys.executable, "-m", "irb6_plan", "plan", "fifo.toml", "-o", "o.csv"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120)  # a hang fails here instead of blocking the suite
+    assert r.returncode == 2 and "fifo.toml: is a FIFO, not a regular file" in r.stderr
+    assert _cli("plan", PAPER, "-o", "t.csv", "-q", cwd=tmp_path).returncode == 0
+    side = tmp_path / "t.csv.meta.json"
+    for make in (lambda: os.mkfifo(side), lambda: side.symlink_to("/dev/zero")):
+        side.unlink()
+        make()
+        r = subprocess.run([sys.executable, "-m", "irb6_plan", "plot", "t.csv", "-o", "t.png"], cwd=tmp_path,
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and "not a regular file: a sidecar is read from a file" in r.stderr, r.stderr
+        assert not (tmp_path / "t.png").exists()

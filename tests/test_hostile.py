@@ -418,7 +418,8 @@ def test_task_reads_are_bounded(tmp_path, capsys):
             continue
         t0 = time.perf_counter()
         rc, _, err = in_process(capsys, "plan", path, "-o", str(tmp_path / "o.csv"))
-        assert rc == 2 and "larger than 4 MiB" in one_line(err) and path in err
+        why = "is a device, not a regular file" if path == "/dev/zero" else "larger than 4 MiB"
+        assert rc == 2 and why in one_line(err) and path in err
         assert time.perf_counter() - t0 < 10
     assert sorted(p.name for p in tmp_path.iterdir()) == ["big.toml"]
 

@@ -5,6 +5,7 @@ a CSV without its sidecar is refused instead of its tool being guessed by a fit.
 
 import dataclasses
 import json
+import os
 import pathlib
 from dataclasses import fields
 from pathlib import Path
@@ -104,8 +105,17 @@ def _count_reads(monkeypatch):
         seen[self.name] = seen.get(self.name, 0) + 1
         return real_bytes(self, *a, **k)
 
+    real_open = os.open
+
+    def os_open(path, flags, *a, **k):  # the bounded reads (guards.read_regular) open the file themselves
+        if not flags & (os.O_WRONLY | os.O_RDWR):
+            name = pathlib.Path(path).name
+            seen[name] = seen.get(name, 0) + 1
+        return real_open(path, flags, *a, **k)
+
     monkeypatch.setattr(pathlib.Path, "read_text", read_text)
     monkeypatch.setattr(pathlib.Path, "read_bytes", read_bytes)
+    monkeypatch.setattr(os, "open", os_open)
     return seen
 
 

@@ -385,8 +385,10 @@ def _sidecar(side: Path):
     or None if there is none or it is not JSON."""
     import json
 
+    from .guards import MAX_SIDECAR_BYTES, read_regular
+
     try:
-        return json.loads(side.read_text(encoding="utf-8"))
+        return json.loads(read_regular(side, MAX_SIDECAR_BYTES, "sidecar").decode("utf-8"))
     except (OSError, ValueError):
         return None
 

@@ -20,7 +20,8 @@ import os
 
 from .errors import ResourceError, TaskError
 
-__all__ = ["BYTES_PER_FULCRUM", "JSON_BYTES_PER_FULCRUM", "available_memory_bytes", "check_memory",
+__all__ = ["BYTES_PER_FULCRUM", "MAX_SIDECAR_BYTES", "read_regular", "JSON_BYTES_PER_FULCRUM", "available_memory_bytes",
+           "check_memory",
            "check_timestamps", "format_bytes"]
 
 BYTES_PER_FULCRUM = 1000
@@ -108,3 +109,36 @@ def check_timestamps(task, t_s, segment) -> None:
         f"only {max(0, round((t1 - t0) / ulp)) + 1} distinct times (fulcrums {j + 1} and {j + 2} share "
         f"t = {float(t[j])!r} s): lengthen the span, or count the times from nearer 0",
         file=task.source, key=f"fulcrum[{k + 1}].T", value=t1)
+
+
+MAX_SIDECAR_BYTES = 256 * 2**20
+"""The most a sidecar (``OUT.csv.meta.json``) is read [bytes]: its task text (at most 4 MiB)
+and its summary, whose lists (corrections, singular events) grow with the task: a plan of
+10^6 corrections writes about 200 MB."""
+
+
+def read_regular(path, limit_bytes: int, what: str) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit_bytes``; ``what`` names it in the
+    message. Anything else is refused before it is read, with a ValueError that says why: a FIFO
+    (reading it would wait for a writer), a device (``/dev/zero`` never ends), a folder, or a
+    file larger than the bound (by its size, before reading). OS errors are the OS's."""
+    import stat
+
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO's open would block without it
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = "a folder" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode) else "a device"
+            raise ValueError(f"is {kind}, not a regular file: a {what} is read from a file")
+        if st.st_size > limit_bytes:
+            raise ValueError(f"larger than {limit_bytes / 2**20:g} MiB, the most a {what} is read "
+                             f"({format_bytes(st.st_size)}): not a {what}?")
+        with os.fdopen(fd, "rb", closefd=True) as fh:
+            fd = -1
+            raw = fh.read(limit_bytes + 1)
+    finally:
+        if fd >= 0:
+            os.close(fd)
+    if len(raw) > limit_bytes:  # it grew while read
+        raise ValueError(f"larger than {limit_bytes / 2**20:g} MiB, the most a {what} is read: not a {what}?")
+    return raw

@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Callable, ClassVar, Literal, get_args
 
 from .errors import TaskError, escape
+from .guards import read_regular
 from .kinematics import Tool
 from .limit_quantities import PERIOD_BOUNDS_S
 from .params import CONTROLLER_LIMITS, IRB6, ROBOTS, MotionLimits, Robot, robot_named
@@ -855,12 +856,12 @@ def load_task(path: str | Path, *, robot: Robot | str | None = None) -> Task:
     ``[robot]``; a file whose ``[robot]`` names another arm is a TaskError (:func:`with_robot`)."""
     p = Path(path)
     try:
-        with open(p, "rb") as fh:
-            raw = fh.read(MAX_TASK_BYTES + 1)  # bounded: /dev/zero or a 10 GB file is refused
-        if len(raw) > MAX_TASK_BYTES:
-            raise TaskError(f"larger than {MAX_TASK_BYTES // 2**20} MiB, the most a task file is read "
-                            "(a task is at most a few hundred kB): not a task file?", file=str(p))
+        raw = read_regular(p, MAX_TASK_BYTES, "task file")  # bounded: /dev/zero, a FIFO or 10 GB are refused
         text = raw.decode("utf-8-sig")  # a byte-order mark (some editors write one) is not part of the text
+    except ValueError as exc:
+        if isinstance(exc, UnicodeDecodeError):
+            raise TaskError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", file=str(p)) from None
+        raise TaskError(str(exc), file=str(p)) from None
     except FileNotFoundError:
         raise TaskError("no such file", file=str(p)) from None
     except IsADirectoryError:

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PlanError, show_value
+from .guards import MAX_SIDECAR_BYTES, read_regular
 from .summary import FORMAT_VERSION, Summary, summary_from_json
 from .task import LENGTH_LIMIT_M, Task, parse_task
 from .trajectory_columns import cell_type, degree_columns, names_of, record_arrays
@@ -206,7 +207,8 @@ def _file_columns(p: Path, meta: dict | None) -> tuple[dict, dict]:
     suffix = p.suffix.lower()
     if suffix == ".csv":
         cols = read_csv(p)
-        meta = json.loads(meta_path(p).read_text()) if meta is None else meta
+        if meta is None:
+            meta = json.loads(read_regular(meta_path(p), MAX_SIDECAR_BYTES, "sidecar").decode("utf-8"))
     elif suffix == ".json":
         doc = json.loads(p.read_text())
         if isinstance(doc, dict) and "joint_names" in doc and "points" in doc and "meta" not in doc:
