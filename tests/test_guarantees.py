@@ -184,3 +184,14 @@ def test_inputs_are_regular_files_checked_before_they_are_read(tmp_path):
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 2 and "not a regular file: a sidecar is read from a file" in r.stderr, r.stderr
         assert not (tmp_path / "t.png").exists()
+
+
+def test_a_stream_that_keeps_answering_wrong_ends_the_dialog(tmp_path):
+    """`yes | irb6-plan dialog` used to be asked for ever (107 MB of output in 20 s): after
+    dialog.MAX_ANSWERS unaccepted answers to one question it stops, exit 2, nothing written."""
+    from irb6_plan.dialog import MAX_ANSWERS
+
+    r = subprocess.run([sys.executable, "-m", "irb6_plan", "dialog", "-o", "y.csv", "--task-out", "y.toml"],
+                       input="y\n" * 10_000, capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert r.returncode == 2 and f"{MAX_ANSWERS} answers in a row were not accepted" in r.stderr
+    assert r.stdout.count("not accepted") == MAX_ANSWERS and list(tmp_path.iterdir()) == []

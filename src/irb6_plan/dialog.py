@@ -16,10 +16,21 @@ from typing import Callable
 
 import numpy as np
 
+from .errors import PlanError
 from .kinematics import Tool
 from .task import FRAMES, GENERATION_KINDS, MAX_MFP, MIN_MFP, SHAPES, Task, parse_task, task_to_toml
 
-__all__ = ["ask_chooser", "run_dialog"]
+__all__ = ["MAX_ANSWERS", "ask_chooser", "run_dialog"]
+
+MAX_ANSWERS = 20
+"""How many answers in a row a question takes that are not accepted before the dialog stops
+(exit 2): a person retypes a few times; a stream that keeps answering wrong (``yes |``) is
+not a person, and would otherwise be asked for ever."""
+
+
+def _too_many(what: str, last: str) -> PlanError:
+    return PlanError(f"dialog: {what}: {MAX_ANSWERS} answers in a row were not accepted (the last: {last}); "
+                     "nothing was written")
 
 
 class _Asker:
@@ -28,12 +39,15 @@ class _Asker:
         self.print = print_fn
 
     def ask(self, prompt: str, parse):
-        while True:
+        why = ""
+        for _ in range(MAX_ANSWERS):
             answer = self.input(f"{prompt}: ").strip()
             try:
                 return parse(answer)
             except ValueError as exc:
-                self.print(f"  not accepted: {exc}")
+                why = str(exc)
+                self.print(f"  not accepted: {why}")
+        raise _too_many(repr(prompt.strip()), why)
 
     def number(self, prompt: str, *, positive=False, nonneg=False, greater=None) -> float:
         def parse(s: str) -> float:
@@ -96,12 +110,14 @@ def run_dialog(input_fn: Callable[[str], str] = input, print_fn: Callable[..., N
     tool = Tool(l6, lam6)
     for i in range(n):
         print_fn(f"MFP {i + 1} of {n}")
-        while True:  # the paper checks each MFP as soon as it is entered
+        for _ in range(MAX_ANSWERS):  # the paper checks each MFP as soon as it is entered
             pos, t, ori = _ask_mfp(a, last_t)
             why = _check_mfp(i, pos, t, ori, tool, robot)
             if not why:
                 break
             print_fn(f"  not accepted: {why}; MFP {i + 1} again")
+        else:
+            raise _too_many(f"MFP {i + 1}", why)
         last_t = t
         nondefined = nondefined or "psi" in ori
         fulcrums.append({"position": pos, "T": t, "orientation": ori})
