@@ -104,9 +104,13 @@ def test_corrections_are_printed_as_a_table_largest_first():
     lines = text.splitlines()
     head = next(i for i, line in enumerate(lines) if line.strip().startswith("fulcrum  kind"))
     first = lines[head + 1].split()
-    assert int(first[0]) == int(np.argmax(traj.correction_m)) + 1  # 1-based, as the CSV's index
-    moved = [c.moved_m for c in traj.summary.corrections]
-    assert moved == sorted(moved, reverse=True)
+    # 1-based, as the CSV's index: the largest (sizes within 1e-9 m are a tie, listed in path order)
+    assert traj.correction_m[int(first[0]) - 1] >= traj.correction_m.max() - 1e-9
+    rows = traj.summary.corrections
+    for a, b in zip(rows, rows[1:], strict=False):  # largest first; within 1e-9 m, path order
+        assert a.moved_m >= b.moved_m - 1e-9
+        if abs(a.moved_m - b.moved_m) < 0.5e-9:
+            assert a.index < b.index
 
 
 # ------------------------------------------------------------------------- nearest admissible
@@ -271,3 +275,29 @@ def test_a_discontinuous_correction_is_not_taken_for_a_window_crossing():
         task, _ = line_task((0.25, 0.5, 1.0), (0.25, -0.5, 1.0), l6=0.05, extra=f'window = "{window}"')
         with pytest.raises(CorrectionError, match=r"no continuous correction exists.*Θ'5"):
             plan(task, verify=False)
+
+
+def test_the_corrections_are_listed_alike_whatever_numpys_simd(tmp_path):
+    """The corrections of a symmetric path come in pairs of equal size; their order does not
+    follow the last bits of the SIMD loop numpy picks (AVX-512, AVX2, baseline): sizes equal to
+    1e-9 m are listed in path order."""
+    import json
+    import os
+    from pathlib import Path
+
+    try:  # numpy 2; numpy 1.26 keeps it in numpy.core
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    except ImportError:  # pragma: no cover
+        from numpy.core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+
+    example = Path(__file__).parent.parent / "examples" / "correction_free.toml"
+    found = " ".join(x for x in __cpu_dispatch__ if __cpu_features__.get(x))
+    orders = []
+    for env in ({}, {"NPY_DISABLE_CPU_FEATURES": found}):
+        out = tmp_path / f"c{len(orders)}.csv"
+        r = subprocess.run([sys.executable, "-m", "irb6_plan", "plan", str(example), "-o", str(out), "-q"],
+                           capture_output=True, text=True, env=dict(os.environ, **env))
+        assert r.returncode == 0, r.stderr
+        summary = json.loads((tmp_path / (out.name + ".meta.json")).read_text())["summary"]
+        orders.append([c["index"] for c in summary["corrections"]])
+    assert len(orders[0]) > 100 and orders[0] == orders[1]

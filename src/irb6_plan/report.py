@@ -7,6 +7,7 @@ command line does. For the servo stage, :func:`build_setpoint_summary` makes the
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -54,6 +55,10 @@ SINGULAR_SHOWN = 5
 CORRECTIONS_SHOWN = 10
 """How many corrections the printed summary tabulates (the largest; the count is complete)."""
 
+
+CORRECTION_TIE_M = 1e-9
+"""Corrections whose sizes [m] agree to this are listed in path order (the file bound of the
+agreement rule)."""
 
 def _f(x) -> float:
     return float(x) if np.isfinite(x) else float("nan")
@@ -109,7 +114,10 @@ def _corrections(task, arrays: dict) -> tuple[Correction, ...]:
         out.append(Correction(int(j + 1), str(arrays["kind"][j]), int(arrays["segment"][j]), _f(arrays["t_s"][j]),
                               _f(arrays["correction_m"][j]), _f(np.rad2deg(arrays["turned_rad"][j])),
                               tuple(int(k) + 1 for k in ks), tuple(bound(i, int(k)) for k in ks)))
-    return tuple(sorted(out, key=lambda c: -c.moved_m))
+    # Largest first; sizes equal to CORRECTION_TIE_M in path order, so that the last bits of one
+    # CPU's arithmetic cannot reorder a symmetric path's equal corrections (docs/performance.md).
+    return tuple(sorted(out, key=lambda c: (-round(c.moved_m / CORRECTION_TIE_M) if math.isfinite(c.moved_m)
+                                            else 0, c.index)))
 
 
 def _events(arrays: dict) -> tuple[SingularEvent, ...]:
