@@ -269,7 +269,7 @@ def test_stop_as_an_answer_is_not_blamed_on_the_window_policy():
 def test_a_discontinuous_correction_is_not_taken_for_a_window_crossing():
     """With l6 ≠ 0 the nearest pose beside the column turns the roll to reach the point (Θ'5 = 270°
     beyond the working space, 0° before it): that is a jump of the correction, refused as such
-    under either window policy, not offered as a window choice that cannot help. Slow (about 20 s
+    under either window policy, not offered as a window choice that cannot help. Slow (about 40 s
     on a quiet 2-core machine): each policy searches every fulcrum's nearest pose beside the column."""
     for window in ("jump", "stay"):
         task, _ = line_task((0.25, 0.5, 1.0), (0.25, -0.5, 1.0), l6=0.05, extra=f'window = "{window}"')

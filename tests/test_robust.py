@@ -70,8 +70,8 @@ def _planned_and_checked(data):
 @given(tasks())
 def test_planner_meets_every_guarantee_or_raises_its_own_error(data):
     """Any generated task plans with every guarantee met, or is refused with the package's own
-    error. Slow (the suite's longest, about a minute on a quiet 2-core machine): each of its 200
-    examples (the "ci" profile) plans a whole task and checks it with Pinocchio."""
+    error. Slow (up to a minute on a quiet 2-core machine): each of its examples (200 in the
+    "ci" profile CI uses, 60 otherwise) plans a whole task and checks it with Pinocchio."""
     traj = _planned_and_checked(data)
     if traj is not None:
         assert np.all(np.isfinite(traj.actuator_rad))
@@ -100,7 +100,7 @@ def leaving_tasks(draw):
 def test_tasks_leaving_the_working_space_are_corrected_continuously_or_refused(data):
     """Corrected: every fulcrum inside the limits, continuous beside the corrections (no joint
     step above the refinement's bound), every AIFP in the tube; or refused with the package's
-    own error (no continuous correction, the bound). Slow (about 20 s on a quiet 2-core machine):
+    own error (no continuous correction, the bound). Slow (about 40 s on a quiet 2-core machine):
     every example plans a task with corrections, the planner's slowest stage."""
     from irb6_plan.plan2.segment import JUMP_RAD
 
