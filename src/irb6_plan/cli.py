@@ -29,7 +29,7 @@ from .errors import (
     escape,
     show_value,
 )
-from .limit_quantities import PERIOD_BOUNDS_S
+from .limit_quantities import PERIOD_BOUNDS_S, period_problem
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OS_ERROR", "EXIT_STRICT", "main"]
 
@@ -237,14 +237,12 @@ def _robot_option(name: str | None, task=None, task_path: str | None = None, tra
 
 
 def cmd_servo(args) -> int:
-    import math
-
     from .task import load_task
 
     out = _check_output(args.output, (".csv", ".json"), inputs=(args.task,), sidecar=True)
-    lo, hi = PERIOD_BOUNDS_S
-    if args.period is not None and not (math.isfinite(args.period) and lo <= args.period <= hi):
-        raise PlanError(f"--period {args.period!r}: the servo period must be within [{lo:g}, {hi:g}] s")
+    why = period_problem(args.period) if args.period is not None else None
+    if why:
+        raise PlanError(f"--period {args.period!r}: {why}")
     task, _ = _robot_option(args.robot, load_task(args.task), args.task)
     traj = _plan_task(task, args.quiet)
     from .servo import feasibility, format_feasibility, format_servo_summary, servo

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["ACTIVE", "AXES", "CONSTRAINT_NAMES", "LIMIT_QUANTITIES", "PERIOD_BOUNDS_S", "QUANTITIES",
+__all__ = ["ACTIVE", "AXES", "CONSTRAINT_NAMES", "LIMIT_QUANTITIES", "PERIOD_BOUNDS_S", "QUANTITIES", "period_problem",
            "RATIO_QUANTITIES", "LimitQuantity", "quantity"]
 
 AXES = 5
@@ -122,3 +122,11 @@ PERIOD_BOUNDS_S = (1e-5, 1.0)
 """The servo periods [s] a setpoint stream may have: a controller's are between about 0.1 and
 20 ms (MRROC++'s 2 ms); below 1e-5 s the count of setpoints (10^5 a second of motion) grows
 without use, and above 1 s a stream is no longer a servo's."""
+
+
+def period_problem(period_s: float) -> str | None:
+    """Why ``period_s`` [s] is no servo period (not finite, or outside :data:`PERIOD_BOUNDS_S`),
+    in the words every check of it uses; None if it is one."""
+    lo, hi = PERIOD_BOUNDS_S
+    p = float(period_s)
+    return None if math.isfinite(p) and lo <= p <= hi else f"the servo period must be within [{lo:g}, {hi:g}] s"

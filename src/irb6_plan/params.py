@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .limit_quantities import AXES, LIMIT_QUANTITIES, PERIOD_BOUNDS_S, LimitQuantity
+from .limit_quantities import AXES, LIMIT_QUANTITIES, LimitQuantity, period_problem
 
 __all__ = [
     "ACTUATOR_SCREW",
@@ -195,9 +195,9 @@ class MotionLimits:
                     raise ValueError(f"MotionLimits.{name}[{i}] = {x!r}: must be finite and > 0")
             object.__setattr__(self, name, v)
         p = float(self.period_s)
-        lo, hi = PERIOD_BOUNDS_S
-        if not (math.isfinite(p) and lo <= p <= hi):
-            raise ValueError(f"MotionLimits.period_s = {p!r}: the servo period must be within [{lo:g}, {hi:g}] s")
+        why = period_problem(p)
+        if why:
+            raise ValueError(f"MotionLimits.period_s = {p!r}: {why}")
         object.__setattr__(self, "period_s", p)
 
     def of(self, q: LimitQuantity) -> tuple[float, ...]:

@@ -36,7 +36,7 @@ from typing import Callable, ClassVar, Literal, get_args
 from .errors import TaskError, escape
 from .guards import read_regular
 from .kinematics import Tool
-from .limit_quantities import PERIOD_BOUNDS_S
+from .limit_quantities import period_problem
 from .params import CONTROLLER_LIMITS, IRB6, ROBOTS, MotionLimits, Robot, robot_named
 
 __all__ = [
@@ -169,9 +169,9 @@ def _positive(key: str, value, *, limit: float | None = None, upper: float | Non
 
 def _servo_period(key: str, value) -> None:
     """The servo period [s], within :data:`~irb6_plan.limit_quantities.PERIOD_BOUNDS_S`."""
-    lo, hi = PERIOD_BOUNDS_S
-    if not lo <= _finite(key, value) <= hi:
-        raise TaskError(f"the servo period must be within [{lo:g}, {hi:g}] s", key=key, value=value)
+    why = period_problem(_finite(key, value))  # "must be finite" first, from _finite
+    if why:
+        raise TaskError(why, key=key, value=value)
 
 
 def _number(limit: float | None = None, unit: str = "") -> Check:
@@ -367,7 +367,7 @@ LIMITS_KEYS = (  # degrees in the file, radians in params.MotionLimits (which ch
           getattr(CONTROLLER_LIMITS, f"{what}_rad_s{power}"))
       for what, power in (("motor_velocity", ""), ("motor_acceleration", "2"), ("link_velocity", ""),
                           ("link_acceleration", "2"))),
-    Key("period_s", "period_s", _NUMBER, lambda key, v: _servo_period(key, v), CONTROLLER_LIMITS.period_s),
+    Key("period_s", "period_s", _NUMBER, _servo_period, CONTROLLER_LIMITS.period_s),
 )
 ROBOT_KEYS = (Key("model", "robot", _ROBOT, default=IRB6),)
 TABLES = {"tool": True, "generation": True, "fulcrum": True, "segment": True, "limits": False, "obstacle": False,

@@ -23,7 +23,6 @@ its summary is built and printed by :mod:`irb6_plan.report`. Angles are radians 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -32,7 +31,7 @@ import numpy as np
 from ..actuators import actuator_derivatives, link_derivatives
 from ..errors import ServoError
 from ..feasibility import FEASIBILITY_CHUNK, Feasibility, feasibility, format_feasibility
-from ..limit_quantities import ACTIVE, CONSTRAINT_NAMES, PERIOD_BOUNDS_S, QUANTITIES
+from ..limit_quantities import ACTIVE, CONSTRAINT_NAMES, QUANTITIES, period_problem
 from ..params import CONTROLLER_LIMITS, MotionLimits
 from ..report import build_setpoint_summary, format_servo_summary
 from ..setpoints import SETPOINT_COLUMNS, SETPOINT_EXTRA_COLUMNS, Setpoints
@@ -132,9 +131,9 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     task = traj.task
     lim = limits if limits is not None else getattr(task, "limits", CONTROLLER_LIMITS)
     h = lim.period_s if period_s is None else float(period_s)
-    lo, hi = PERIOD_BOUNDS_S
-    if not (math.isfinite(h) and lo <= h <= hi):
-        raise ServoError(f"period {period_s!r}: the servo period must be within [{lo:g}, {hi:g}] s")
+    why = period_problem(h)
+    if why:
+        raise ServoError(f"period {period_s!r}: {why}")
     if timing not in TIMINGS:
         raise ServoError(f"timing {timing!r}: use 'task' or 'fastest'")
     start = geometry(traj)
