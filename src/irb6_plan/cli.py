@@ -27,6 +27,7 @@ from .errors import (
     EXIT_STRICT,
     PlanError,
     escape,
+    printable,
     show_value,
 )
 from .limit_quantities import PERIOD_BOUNDS_S, period_problem
@@ -748,7 +749,7 @@ class _Escaping:
         self._stream = stream
 
     def write(self, text: str) -> int:
-        self._stream.write("".join(c if c.isprintable() or c in "\n\t" else repr(c)[1:-1] for c in text))
+        self._stream.write(printable(text, keep="\n\t"))
         return len(text)
 
     def __getattr__(self, name: str):

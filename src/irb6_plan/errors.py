@@ -15,6 +15,7 @@ __all__ = [
     "TubeError",
     "UnreachableError",
     "escape",
+    "printable",
     "show_value",
 ]
 
@@ -34,14 +35,19 @@ SHOWN_CHARS = 60
 """Longer values are shortened in messages to about this many characters, with their length."""
 
 
+def printable(text: str, keep: str = "") -> str:
+    """``text`` with every character that is not printable (ESC, a newline, U+202E) escaped as
+    repr writes it (\\x1b, \\n, \\u202e), but those in ``keep``."""
+    return "".join(c if c.isprintable() or c in keep else repr(c)[1:-1] for c in text)
+
+
 def escape(text: object, limit: int = SHOWN_CHARS) -> str:
     """``text`` for a one-line message: every control or other non-printable character escaped
     as repr does (a newline as \\n, ESC as \\x1b), shortened beyond ``limit`` characters
     (with an ellipsis and the full length)."""
     s = str(text)
     long = len(s) > limit
-    head = s[:limit] if long else s
-    out = "".join(c if c.isprintable() else repr(c)[1:-1] for c in head)
+    out = printable(s[:limit] if long else s)
     return f"{out}… ({len(s)} characters)" if long else out
 
 
