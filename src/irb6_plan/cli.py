@@ -382,12 +382,10 @@ def _refuse_without_sidecar(p: Path) -> None:
 def _sidecar(side: Path):
     """A CSV's sidecar, parsed (a plan's trajectory or servo setpoints name their ``format``),
     or None if there is none or it is not JSON."""
-    import json
-
-    from .guards import MAX_SIDECAR_BYTES, read_regular
+    from .trajectory_io import read_sidecar
 
     try:
-        return json.loads(read_regular(side, MAX_SIDECAR_BYTES, "sidecar").decode("utf-8"))
+        return read_sidecar(side)
     except (OSError, ValueError):
         return None
 

@@ -22,7 +22,6 @@ import numpy as np
 
 from .errors import PlanError, escape
 from .formatting import write_csv_columns
-from .guards import MAX_SIDECAR_BYTES, read_regular
 from .limit_quantities import LIMIT_QUANTITIES
 from .params import IRB6, MotionLimits
 from .setpoints import SETPOINT_COLUMNS, SETPOINT_FIELDS, Setpoints
@@ -34,6 +33,7 @@ from .trajectory_io import (
     json_ready,
     meta_path,
     read_csv,
+    read_sidecar,
     require_coordinates,
     sidecar_fits,
     write_with_sidecar,
@@ -156,7 +156,7 @@ def _read_sidecar(p: Path, meta: dict | None):
     sidecar (``meta``: its parsed JSON, if read already); PlanError naming what is wrong."""
     side = meta_path(p)
     try:
-        meta = json.loads(read_regular(side, MAX_SIDECAR_BYTES, "sidecar").decode("utf-8")) if meta is None else meta
+        meta = read_sidecar(side) if meta is None else meta
     except FileNotFoundError:
         raise PlanError(missing_sidecar(p, setpoints=True)) from None
     except (OSError, ValueError) as exc:

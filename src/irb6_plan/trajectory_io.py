@@ -28,7 +28,7 @@ from .summary import FORMAT_VERSION, Summary, summary_from_json
 from .task import LENGTH_LIMIT_M, Task, parse_task
 from .trajectory_columns import cell_type, degree_columns, names_of, record_arrays
 
-__all__ = ["COORDINATE_COLUMNS", "OutputError", "SETPOINTS_FORMAT", "TrajectoryFile", "atomic_write",
+__all__ = ["COORDINATE_COLUMNS", "OutputError", "SETPOINTS_FORMAT", "TrajectoryFile", "atomic_write", "read_sidecar",
            "atomic_write_text", "check_writable", "json_ready", "meta_path", "read_csv", "read_trajectory_file",
            "require_columns", "require_coordinates", "sidecar_fits", "write_with_sidecar"]
 
@@ -152,6 +152,13 @@ def sidecar_fits(csv_path: str | Path) -> bool:
     return len(meta_path(p).name.encode()) <= limit
 
 
+def read_sidecar(side: str | Path):
+    """A sidecar's JSON, parsed: read as a regular file of at most
+    :data:`~irb6_plan.guards.MAX_SIDECAR_BYTES` (a FIFO or a device is refused, a ValueError,
+    as is text that is not UTF-8 JSON; OS errors are the OS's)."""
+    return json.loads(read_regular(side, MAX_SIDECAR_BYTES, "sidecar").decode("utf-8"))
+
+
 def meta_path(csv_path: str | Path) -> Path:
     """The sidecar of a trajectory CSV: ``OUT.csv`` -> ``OUT.csv.meta.json``."""
     p = Path(csv_path)
@@ -208,7 +215,7 @@ def _file_columns(p: Path, meta: dict | None) -> tuple[dict, dict]:
     if suffix == ".csv":
         cols = read_csv(p)
         if meta is None:
-            meta = json.loads(read_regular(meta_path(p), MAX_SIDECAR_BYTES, "sidecar").decode("utf-8"))
+            meta = read_sidecar(meta_path(p))
     elif suffix == ".json":
         doc = json.loads(p.read_text())
         if isinstance(doc, dict) and "joint_names" in doc and "points" in doc and "meta" not in doc:
