@@ -1,0 +1,211 @@
+"""The CSV writers side by side, in one run: the C rows (``_csv17``, ``'%.17g'``), the
+pure-Python block writer (``'%.17g'``), polars' ``write_csv``, ``pyarrow.csv.write_csv`` and a
+block writer of Python's ``repr`` (shortest round trip, as polars and pyarrow write floats).
+
+    python benchmarks/csv_writers.py [--quick] [--repeat N] [--json FILE]
+
+Not a user's command. Each writer formats the same columns (the trajectory's own: int64, float64
+and the state-name strings) into memory, in ``--repeat`` interleaved rounds (5 unless told),
+the best wall-clock and CPU time kept; the columns are
+(a) the paper's example as shipped (898 rows) and (b) the paper's example in accurate
+generation (119,947 rows; ``--quick``: the scaled task of 8 MFPs instead). The cold import of
+polars and of pyarrow (numpy already imported, as in the command line) is measured in fresh
+interpreters with ``python -X importtime``. A writer that is not available (the C module not
+built, polars or pyarrow not installed) is a row that says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import itertools
+import json
+import re
+import subprocess
+import sys
+import time
+from dataclasses import replace
+
+import numpy as np
+
+
+def _timed(fn) -> tuple[float, float]:
+    """One call of ``fn``: (wall-clock, this process's CPU time over all its threads) [s]."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - w0, time.process_time() - c0
+
+
+def _repr_rows(cols: dict, block: int = 4096) -> bytes:
+    """The CSV in blocks of ``block`` rows, each one ``%`` of a repeated row format whose
+    float cells are ``%r`` (Python's repr: the shortest text that reads back to the value)."""
+    arrays = list(cols.values())
+    seqs = [v.tolist() if v.dtype.kind in "fi" else v.astype(str).tolist() for v in arrays]
+    row = ",".join("%r" if v.dtype.kind == "f" else "%s" for v in arrays) + "\n"
+    n = len(arrays[0])
+    buf = io.BytesIO()
+    buf.write((",".join(cols) + "\n").encode())
+    for a in range(0, n, block):
+        b = min(a + block, n)
+        cells = itertools.chain.from_iterable(zip(*(q[a:b] for q in seqs), strict=True))
+        buf.write(((row * (b - a)) % tuple(cells)).encode())
+    return buf.getvalue()
+
+
+def _formatting_writer(module):
+    """``formatting.write_csv_columns`` with its C module set to ``module`` (None: pure Python)."""
+    from irb6_plan import formatting
+
+    def write(cols: dict) -> bytes:
+        saved = getattr(formatting, "_CSV17", None)
+        formatting._CSV17 = module
+        try:
+            buf = io.BytesIO()
+            formatting.write_csv_columns(buf, cols, 4096)
+            return buf.getvalue()
+        finally:
+            formatting._CSV17 = saved
+    return write
+
+
+def _polars(cols: dict) -> bytes:
+    import polars as pl  # the peer, imported where measured
+
+    buf = io.BytesIO()
+    pl.DataFrame(cols).write_csv(buf, quote_style="never")
+    return buf.getvalue()
+
+
+def _pyarrow(cols: dict) -> bytes:
+    import pyarrow as pa  # the peer, imported where measured
+    import pyarrow.csv as pacsv
+
+    buf = io.BytesIO()
+    pacsv.write_csv(pa.table(cols), buf, pacsv.WriteOptions(quoting_style="none", quoting_header="none"))
+    return buf.getvalue()
+
+
+def writers() -> dict:
+    """Name -> the writer (columns -> bytes), or the reason it is not available."""
+    from irb6_plan import _native
+
+    out: dict = {}
+    c = _native.load("_csv17") if "_csv17" in _native.MODULES else None
+    out["_csv17 (C, %.17g)"] = _formatting_writer(c) if c is not None else "not built"
+    out["pure Python (%.17g)"] = _formatting_writer(None) if "_csv17" in _native.MODULES else "removed"
+    for name, fn, mod in (("polars write_csv", _polars, "polars"), ("pyarrow.csv.write_csv", _pyarrow, "pyarrow")):
+        try:
+            __import__(mod)
+            out[name] = fn
+        except ImportError as exc:
+            out[name] = f"not installed ({exc})"
+    out["repr block writer"] = _repr_rows
+    return out
+
+
+def _values_agree(cols: dict, text: bytes) -> bool:
+    """Every cell of ``text`` reads back to its column's value (floats bit for bit, NaN as NaN)."""
+    lines = text.decode().split("\n")
+    if lines[0] != ",".join(cols):
+        return False
+    rows = [r.split(",") for r in lines[1:] if r]
+    for j, v in enumerate(cols.values()):
+        got = [r[j] for r in rows]
+        if v.dtype.kind == "f":
+            g = np.array([float(x) for x in got])
+            if not np.array_equal(g.view(np.uint64), v.view(np.uint64)) and not (
+                    np.array_equal(g, v, equal_nan=True) and np.array_equal(np.signbit(g), np.signbit(v))):
+                return False
+        elif v.dtype.kind == "i":
+            if [int(x) for x in got] != v.tolist():
+                return False
+        elif got != v.astype(str).tolist():
+            return False
+    return True
+
+
+def import_seconds(module: str, runs: int = 3) -> float | str:
+    """The cold import of ``module`` [s] after numpy's (``-X importtime``'s cumulative time of
+    its top-level package), best of ``runs`` fresh interpreters."""
+    best = None
+    for _ in range(runs):
+        r = subprocess.run([sys.executable, "-X", "importtime", "-c", f"import numpy; import {module}"],
+                           capture_output=True, text=True)
+        if r.returncode:
+            return "not installed"
+        us = [int(m.group(1)) for m in re.finditer(rf"^import time:\s+\d+ \|\s+(\d+) \| {module}$",
+                                                   r.stderr, re.M)]
+        best = us[-1] / 1e6 if best is None else min(best, us[-1] / 1e6)
+    return best
+
+
+def tables(quick: bool) -> dict:
+    """Name -> the trajectory's columns of (a) the paper's example and (b) a large plan."""
+    from irb6_plan.bench import example_path, scale_task
+    from irb6_plan.plan2 import plan
+    from irb6_plan.task import load_task
+
+    task = load_task(example_path("paper_example"))
+    big = scale_task(8, 1e-5) if quick else replace(
+        task, generation=replace(task.generation, kind="accurate", max_fulcrums=10_000_000))
+    small, large = plan(task), plan(big, verify=not quick)
+    what = "scaled task, 8 MFPs" if quick else "paper example, accurate"
+    return {f"paper example ({len(small)} rows)": small.columns(), f"{what} ({len(large)} rows)": large.columns()}
+
+
+def run(quick: bool, repeat: int) -> dict:
+    """Each writer on each table in interleaved rounds (one call of every writer a round, after
+    one call each to warm up), so that the load of a shared machine falls on all alike; the best
+    wall-clock and the best CPU time of the rounds."""
+    res: dict = {"repeat": repeat, "tables": {}, "import_s": {m: import_seconds(m) for m in ("polars", "pyarrow")}}
+    ws = writers()
+    for tname, cols in tables(quick).items():
+        live = {k: w for k, w in ws.items() if not isinstance(w, str)}
+        row: dict = {k: {"skipped": w} for k, w in ws.items() if isinstance(w, str)}
+        for k, w in live.items():
+            row[k] = {"values_exact": _values_agree(cols, w(cols)), "bytes": len(w(cols)), "s": [], "cpu_s": []}
+        for _ in range(repeat):
+            for k, w in live.items():
+                wall, cpu = _timed(lambda w=w, cols=cols: w(cols))
+                row[k]["s"].append(wall)
+                row[k]["cpu_s"].append(cpu)
+        for k in live:
+            row[k]["s"], row[k]["cpu_s"] = min(row[k]["s"]), min(row[k]["cpu_s"])
+        res["tables"][tname] = row
+    return res
+
+
+def _print(res: dict) -> None:
+    imports = res["import_s"]
+    for tname, row in res["tables"].items():
+        print(f"\n{tname}, best of {res['repeat']} interleaved rounds:")
+        for wname, v in row.items():
+            if "skipped" in v:
+                print(f"  {wname:24s} skipped: {v['skipped']}")
+                continue
+            lib = wname.split()[0].split(".")[0]
+            cold = ""
+            if isinstance(imports.get(lib), float):
+                cold = f", with its cold import {v['s'] + imports[lib]:.4f} s"
+            print(f"  {wname:24s} {v['s']:8.4f} s (CPU {v['cpu_s']:.4f} s){cold}; {v['bytes']:,} B, "
+                  f"values exact: {v['values_exact']}")
+    for m, s in imports.items():
+        print(f"import {m} (cold, after numpy): " + (f"{s:.3f} s" if isinstance(s, float) else s))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="a small large table (the test suite's size)")
+    ap.add_argument("--repeat", type=int, default=5, help="interleaved rounds; the best is kept")
+    ap.add_argument("--json", help="write the results to this file")
+    args = ap.parse_args(argv)
+    res = run(args.quick, max(1, args.repeat))
+    _print(res)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(res, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
