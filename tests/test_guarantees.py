@@ -138,8 +138,8 @@ def test_a_sidecar_never_replaces_an_input(tmp_path):
 
 
 def test_a_sidecar_that_is_not_a_regular_file_is_refused_before_any_work(tmp_path):
-    """A sidecar path that is a folder, or a link to /dev/full, is an OS refusal (exit 4) found
-    before planning: the old CSV is left as it was."""
+    """A sidecar path that is a folder is an OS refusal (exit 4), a link (to /dev/full) a refused
+    output (exit 2), each found before planning: the old CSV is left as it was."""
     (tmp_path / "x.csv.meta.json").mkdir()
     r = _cli("plan", PAPER, "-o", "x.csv", "-q", cwd=tmp_path)
     assert r.returncode == 4 and "x.csv.meta.json: the sidecar is not a regular file" in r.stderr
@@ -148,7 +148,8 @@ def test_a_sidecar_that_is_not_a_regular_file_is_refused_before_any_work(tmp_pat
         (tmp_path / "y.csv").write_text("old\n")
         (tmp_path / "y.csv.meta.json").symlink_to("/dev/full")
         r = _cli("plan", PAPER, "-o", "y.csv", "-q", cwd=tmp_path)
-        assert r.returncode == 4 and (tmp_path / "y.csv").read_text() == "old\n"
+        assert r.returncode == 2 and "y.csv.meta.json: is a symbolic link" in r.stderr
+        assert (tmp_path / "y.csv").read_text() == "old\n"
 
 
 def test_the_servo_period_is_bounded_where_it_is_given(tmp_path):

@@ -191,15 +191,17 @@ def test_a_255_character_output_name_works(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == [out.name]
 
 
-def test_disk_full_is_an_os_error_naming_the_users_path(tmp_path, capsys):
+def test_a_link_to_a_device_is_refused_naming_the_users_path(tmp_path, capsys):
+    """An output never writes through a link (to /dev/full here): exit 2, naming the path; a
+    full disk is an OS error (exit 4): test_disk_full_in_the_middle_of_a_write."""
     if not os.path.exists("/dev/full"):
         pytest.skip("no /dev/full")
     link = tmp_path / "full.csv"
     link.symlink_to("/dev/full")
     rc, _, err = in_process(capsys, "plan", str(PAPER), "-o", str(link), "-q")
-    assert rc == 4
+    assert rc == 2
     line = one_line(err)
-    assert f"{link}: No space left on device" in line and ".tmp" not in line
+    assert f"{link}: is a symbolic link (to /dev/full)" in line and ".tmp" not in line
     assert [p.name for p in tmp_path.iterdir()] == ["full.csv"]
 
 

@@ -25,6 +25,7 @@ from .errors import (
     EXIT_INTERRUPTED,
     EXIT_OS_ERROR,
     EXIT_STRICT,
+    STOP_SIGNAL_NAMES,
     PlanError,
     escape,
     printable,
@@ -35,7 +36,7 @@ from .limit_quantities import PERIOD_BOUNDS_S, period_problem
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OS_ERROR", "EXIT_STRICT", "main"]
 
 OUTPUT_SUFFIXES = (".csv", ".json", ".npz")
-STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT") if hasattr(signal, n))
+STOP_SIGNALS = tuple(getattr(signal, n) for n in STOP_SIGNAL_NAMES if hasattr(signal, n))
 """The termination signals a shell or a supervisor sends; each ends a run cleanly (exit 130)."""
 MAX_VIEW_SECONDS = 1.0e7
 """``view --seconds`` at most this [s] (116 days)."""
@@ -69,9 +70,27 @@ def _on_signal(signum, frame):  # pragma: no cover - exercised by subprocess tes
     if _stopping:  # already stopping: let the clean-up (temporary files) finish
         return
     _stopping.append(signum)
-    if signum == signal.SIGINT:
-        raise KeyboardInterrupt
-    raise _Terminated(signum)
+    exc = KeyboardInterrupt() if signum == signal.SIGINT else _Terminated(signum)
+    writers = sys.modules.get("irb6_plan.trajectory_io")
+    if writers is not None and writers.defer_signal(exc):  # a writer's renames: acted on after them
+        return
+    raise exc
+
+
+def _ignore_stop_signals() -> None:
+    """An interrupted command line ends with 130 whatever signals follow: they are ignored until
+    the process has exited (Python's finalization restores the default action of a handled
+    signal, under which a second SIGTERM in its last milliseconds used to end it with 143; an
+    ignored one it leaves ignored). Only for the command-line process
+    (:data:`irb6_plan.COMMAND_LINE`), never for a program that calls :func:`main`."""
+    from . import COMMAND_LINE
+
+    if COMMAND_LINE:
+        for sig in STOP_SIGNALS:
+            try:
+                signal.signal(sig, signal.SIG_IGN)
+            except (ValueError, OSError):  # pragma: no cover - not the main thread
+                pass
 
 
 def _same_file(a: str | Path, b: str | Path) -> bool:
@@ -89,10 +108,15 @@ def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs
     is none of ``inputs`` (else a PlanError, or an OutputError for what the OS refuses). With
     ``sidecar``, a CSV's sidecar (``OUT.csv.meta.json``) is checked alike, before any work: it
     must not be an input either, and it must be a regular file or new."""
-    from .trajectory_io import OutputError, check_writable, meta_path, sidecar_fits
+    from .trajectory_io import OutputError, check_writable, meta_path, refuse_link_or_special, sidecar_fits
 
     p = Path(path)
     shown = escape(path, 4096)
+    try:
+        path.encode("utf-8")
+    except UnicodeEncodeError as exc:  # a byte that is not UTF-8 (os.fsdecode gives it as a surrogate)
+        raise PlanError(f"output {shown}: its name is not UTF-8 text (character {exc.start + 1}): give a UTF-8 "
+                        "name") from None
     if p.suffix.lower() not in suffixes:
         raise PlanError(f"output {shown}: unknown format {show_value(p.suffix)}; "
                         f"use {', '.join(suffixes[:-1])} or {suffixes[-1]}")
@@ -110,6 +134,7 @@ def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs
             if src is not None and _same_file(side, src):
                 raise PlanError(f"output {shown}: its sidecar {escape(str(side), 4096)} is {escape(src, 4096)}, "
                                 "which this run reads or writes: give another output name")
+        refuse_link_or_special(side)  # a link or a FIFO: exit 2, as for the output itself
         if side.exists() and not side.is_file():
             raise OutputError(21 if side.is_dir() else 22, "the sidecar is not a regular file", str(side))
         check_writable(side)
@@ -365,15 +390,15 @@ def _refuse_without_sidecar(p: Path) -> None:
     from .servo import SETPOINT_COLUMNS
     from .setpoints_io import missing_sidecar
     from .trajectory_columns import COLUMNS, EXTRA_COLUMNS
-    from .trajectory_io import read_csv, require_coordinates
+    from .trajectory_io import check_table, read_csv
 
     try:
         cols = read_csv(p)
         setpoints = "vel1_deg_s" in cols and "kind" not in cols
         if setpoints:
-            require_coordinates(cols, SETPOINT_COLUMNS, "a setpoint CSV")
+            check_table(cols, SETPOINT_COLUMNS, "a setpoint CSV")
         else:
-            require_coordinates(cols, COLUMNS + EXTRA_COLUMNS, "a trajectory CSV")
+            check_table(cols, COLUMNS + EXTRA_COLUMNS, "a trajectory CSV")
     except (ValueError, IndexError, KeyError) as exc:
         raise PlanError(f"{escape(p, 4096)}: not a trajectory CSV written by irb6-plan ({escape(exc, 200)})") from None
     raise PlanError(missing_sidecar(p, setpoints=setpoints))
@@ -806,6 +831,8 @@ def main(argv: list[str] | None = None) -> int:
                 signal.signal(sig, handler)
             except (ValueError, TypeError):
                 pass
+        if _stopping:
+            _ignore_stop_signals()
 
 
 if __name__ == "__main__":  # pragma: no cover

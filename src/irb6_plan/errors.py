@@ -9,6 +9,7 @@ __all__ = [
     "KinematicsInputError",
     "PlanError",
     "ResourceError",
+    "STOP_SIGNAL_NAMES",
     "ServoError",
     "SingularStateError",
     "TaskError",
@@ -30,6 +31,9 @@ EXIT_OS_ERROR = 4
 """The operating system refused: disk full, read-only folder, permission, a broken stream."""
 EXIT_INTERRUPTED = 130
 """Interrupted by SIGINT (Ctrl-C), SIGTERM, SIGHUP or SIGQUIT; nothing was written."""
+STOP_SIGNAL_NAMES = ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT")
+"""The termination signals a shell or a supervisor sends: each ends a command-line run with
+:data:`EXIT_INTERRUPTED`, and the writers hold them back across their renames."""
 
 SHOWN_CHARS = 60
 """Longer values are shortened in messages to about this many characters, with their length."""

@@ -20,8 +20,8 @@ import os
 
 from .errors import ResourceError, TaskError
 
-__all__ = ["BYTES_PER_FULCRUM", "MAX_SIDECAR_BYTES", "read_regular", "JSON_BYTES_PER_FULCRUM", "available_memory_bytes",
-           "check_memory",
+__all__ = ["BYTES_PER_FULCRUM", "MAX_SIDECAR_BYTES", "MAX_TABLE_BYTES", "READ_BYTES_PER_BYTE", "read_regular",
+           "JSON_BYTES_PER_FULCRUM", "available_memory_bytes", "check_memory", "check_read_memory",
            "check_timestamps", "format_bytes"]
 
 BYTES_PER_FULCRUM = 1000
@@ -88,6 +88,23 @@ def check_memory(fulcrums: float, what: str, where: str, per_fulcrum: float = BY
         "raise DP, DF, DFW or dT, or split the task")
 
 
+def check_read_memory(size_bytes: int, path, what: str) -> None:
+    """Refuse (:class:`ResourceError`, naming ``path``) a ``what`` of ``size_bytes`` whose
+    reading would need more memory than is available (:data:`READ_BYTES_PER_BYTE` a byte)."""
+    need = float(size_bytes) * READ_BYTES_PER_BYTE
+    if need < CHECK_ABOVE_BYTES:
+        return
+    avail = available_memory_bytes()
+    if avail is None or need <= avail:
+        return
+    from .errors import escape
+
+    raise ResourceError(
+        f"{escape(path, 4096)}: reading this {what} of {format_bytes(size_bytes)} needs about {format_bytes(need)} "
+        f"of memory, more than the {format_bytes(avail)} available: read it on a larger machine, or write the "
+        "plan as .npz (the most compact to read)")
+
+
 def check_timestamps(task, t_s, segment) -> None:
     """Every fulcrum's time later than the one before, else a :class:`TaskError` naming the
     segment's end time: MFP times that are valid but too close for floating point near their
@@ -117,11 +134,25 @@ and its summary, whose lists (corrections, singular events) grow with the task: 
 10^6 corrections writes about 200 MB."""
 
 
-def read_regular(path, limit_bytes: int, what: str) -> bytes:
+MAX_TABLE_BYTES = 4 * 2**30
+"""The most a trajectory or setpoint file (CSV, JSON, NPZ: its members uncompressed) is read
+[bytes]: the largest the writers make is a setpoint CSV of the servo's 5·10⁶ setpoints (its
+bound, ``servo.timelaw.MAX_SETPOINTS``) at about 710 B a row (measured), 3.6 GB; a plan of
+``task.DEFAULT_MAX_FULCRUMS`` (10⁶) fulcrums writes about 0.5 GB of CSV (511 B a row,
+measured), 0.65 GB of JSON."""
+READ_BYTES_PER_BYTE = 8
+"""Peak memory of reading a trajectory or setpoint file, per byte of the file (measured: a
+trajectory CSV 6.0, a setpoint CSV 5.5, JSON 2.7, NPZ 2.6; rounded up): checked against the
+memory available before a large file is read (:func:`check_read_memory`)."""
+
+
+def read_regular(path, limit_bytes: int, what: str, memory: bool = False) -> bytes:
     """The bytes of the regular file ``path``, at most ``limit_bytes``; ``what`` names it in the
     message. Anything else is refused before it is read, with a ValueError that says why: a FIFO
     (reading it would wait for a writer), a device (``/dev/zero`` never ends), a folder, or a
-    file larger than the bound (by its size, before reading). OS errors are the OS's."""
+    file larger than the bound (by its size, before reading). ``memory``: also refuse, a
+    :class:`ResourceError`, a file whose parsing needs more memory than is available
+    (:func:`check_read_memory`). OS errors are the OS's."""
     import stat
 
     fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO's open would block without it
@@ -133,9 +164,16 @@ def read_regular(path, limit_bytes: int, what: str) -> bytes:
         if st.st_size > limit_bytes:
             raise ValueError(f"larger than {limit_bytes / 2**20:g} MiB, the most a {what} is read "
                              f"({format_bytes(st.st_size)}): not a {what}?")
+        if memory:
+            check_read_memory(st.st_size, path, what)
         with os.fdopen(fd, "rb", closefd=True) as fh:
             fd = -1
-            raw = fh.read(limit_bytes + 1)
+            raw = fh.read(st.st_size + 1)  # its size, not the bound: read(n) reserves n bytes at once
+            while len(raw) > st.st_size and len(raw) <= limit_bytes:  # it grows while read: up to the bound
+                more = fh.read(min(2**20, limit_bytes + 1 - len(raw)))
+                if not more:
+                    break
+                raw += more
     finally:
         if fd >= 0:
             os.close(fd)

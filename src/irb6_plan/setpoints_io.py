@@ -20,8 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import PlanError, escape
+from .errors import PlanError, ResourceError, escape, show_value
 from .formatting import write_csv_columns
+from .guards import MAX_TABLE_BYTES, read_regular
 from .limit_quantities import LIMIT_QUANTITIES
 from .params import IRB6, MotionLimits
 from .setpoints import SETPOINT_COLUMNS, SETPOINT_FIELDS, Setpoints
@@ -30,11 +31,12 @@ from .task import parse_task, task_to_toml
 from .trajectory_io import (
     SETPOINTS_FORMAT,
     atomic_write,
+    check_pair,
+    check_table,
     json_ready,
     meta_path,
-    read_csv,
+    parse_csv,
     read_sidecar,
-    require_coordinates,
     sidecar_fits,
     write_with_sidecar,
 )
@@ -118,8 +120,7 @@ def write_setpoints(sp: Setpoints, path: str | Path) -> Path:
         return atomic_write(p, lambda fh: fh.write(text.encode()))
     # Beside the CSV: the limits it was made with (so that `plot` measures against them) and
     # the task, as a plan's CSV has.
-    return write_with_sidecar(p, lambda fh: fh.write(text.encode()),
-                              json.dumps(setpoints_meta(sp), indent=1, allow_nan=False) + "\n")
+    return write_with_sidecar(p, lambda fh: fh.write(text.encode()), setpoints_meta(sp))
 
 
 # ----------------------------------------------------------------------------- reading
@@ -140,20 +141,25 @@ def read_setpoints(path: str | Path, meta: dict | None = None) -> Setpoints:
     if p.suffix.lower() != ".csv":
         raise PlanError(f"{shown}: unknown setpoint format {p.suffix!r}; use the .csv of irb6-plan servo")
     try:
-        cols = read_csv(p)
-        require_coordinates(cols, SETPOINT_COLUMNS, "a setpoint CSV")
+        raw = read_regular(p, MAX_TABLE_BYTES, "setpoint CSV", memory=True)
+        cols = parse_csv(raw)
+        check_table(cols, SETPOINT_COLUMNS, "a setpoint CSV")
     except OSError as exc:
         raise PlanError(f"{shown}: cannot read it ({escape(exc.strerror or exc, 200)})") from None
+    except MemoryError:
+        raise ResourceError(f"{shown}: not enough memory to read this setpoint CSV") from None
     except (ValueError, IndexError, KeyError) as exc:
         raise PlanError(f"{shown}: not a setpoint CSV written by irb6-plan servo ({escape(exc, 200)})") from None
-    task, summary = _read_sidecar(p, meta)
+    task, summary, meta = _read_sidecar(p, meta)
+    check_pair(p, raw, meta)
     n = len(cols["t_s"])
     return Setpoints(task=task, summary=summary, **{c.attr: _read_column(cols, c, n) for c in SETPOINT_FIELDS})
 
 
 def _read_sidecar(p: Path, meta: dict | None):
-    """The task and the :class:`~irb6_plan.summary.SetpointSummary` of the setpoint CSV ``p``'s
-    sidecar (``meta``: its parsed JSON, if read already); PlanError naming what is wrong."""
+    """The task, the :class:`~irb6_plan.summary.SetpointSummary` and the parsed JSON of the
+    setpoint CSV ``p``'s sidecar (``meta``: its parsed JSON, if read already); PlanError naming
+    what is wrong."""
     side = meta_path(p)
     try:
         meta = read_sidecar(side) if meta is None else meta
@@ -165,14 +171,16 @@ def _read_sidecar(p: Path, meta: dict | None):
         if not isinstance(meta, dict) or meta.get("format") != SETPOINTS_FORMAT:
             raise ValueError(f"its format is {meta.get('format') if isinstance(meta, dict) else None!r}, "
                              f"not {SETPOINTS_FORMAT!r}")
+        if not isinstance(meta.get("task_toml"), str):
+            raise ValueError(f"its task_toml is {show_value(meta.get('task_toml'))}, not the task file's text")
         task = parse_task(tomllib.loads(meta["task_toml"]), meta["task_source"])
         summary = record_from_json(SetpointSummary, meta["summary"])
     except PlanError as exc:
         raise PlanError(f"{escape(side, 4096)}: its task: {exc}") from None
-    except (ValueError, KeyError, TypeError, IndexError) as exc:
+    except (ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError) as exc:
         raise PlanError(f"{escape(side, 4096)}: not a setpoint sidecar ({type(exc).__name__}: {escape(exc, 200)})"
                         ) from None
-    return task, summary
+    return task, summary, meta
 
 
 def _read_column(cols: dict, c, n: int) -> np.ndarray:

@@ -219,7 +219,7 @@ class Trajectory:
             return atomic_write(p, emit)
         if not sidecar_fits(p):  # the name leaves no room: the CSV alone (the CLI says so)
             return atomic_write(p, emit)
-        return write_with_sidecar(p, emit, json.dumps(self.meta(), indent=1, allow_nan=False) + "\n")
+        return write_with_sidecar(p, emit, self.meta())
 
 
 def read_trajectory(path: str | Path, *, with_columns: bool = False, meta: dict | None = None):

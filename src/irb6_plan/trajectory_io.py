@@ -7,64 +7,207 @@ atomic writes every output of the package goes through. The columns are
 
 Outputs are written to a temporary file in the target folder and renamed, so a failed or
 interrupted run leaves no partial file (:func:`atomic_write`: short temporary names, the umask
-respected as ``open()`` would, an existing file's mode kept).
+respected as ``open()`` would, an existing file's mode kept); an output never follows a
+symbolic link nor writes through a FIFO, a device or a socket: those are refused
+(:func:`refuse_link_or_special`). A CSV and its sidecar are written as a pair, the sidecar
+carrying the CSV's digest (:data:`PAIR_KEY`), which the readers check (:func:`check_pair`).
+Every file is read within a bound (:data:`~irb6_plan.guards.MAX_TABLE_BYTES`,
+:data:`~irb6_plan.guards.MAX_SIDECAR_BYTES`) and every table read, whatever its format, is
+validated by one function (:func:`check_table`).
 """
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
 import os
 import secrets
 import stat
 import tomllib
+import zipfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import PlanError, show_value
-from .guards import MAX_SIDECAR_BYTES, read_regular
-from .summary import FORMAT_VERSION, Summary, summary_from_json
+from .errors import STOP_SIGNAL_NAMES, PlanError, ResourceError, escape, show_value
+from .guards import MAX_SIDECAR_BYTES, MAX_TABLE_BYTES, format_bytes, read_regular
+from .summary import FORMAT_VERSION, KIND_AFP, KIND_AIFP, KIND_MFP, Summary, summary_from_json
 from .task import LENGTH_LIMIT_M, Task, parse_task
-from .trajectory_columns import cell_type, degree_columns, names_of, record_arrays
+from .trajectory_columns import TRAJECTORY_COLUMNS, cell_type, degree_columns, names_of, record_arrays
 
-__all__ = ["COORDINATE_COLUMNS", "OutputError", "SETPOINTS_FORMAT", "TrajectoryFile", "atomic_write", "read_sidecar",
-           "atomic_write_text", "check_writable", "json_ready", "meta_path", "read_csv", "read_trajectory_file",
-           "require_columns", "require_coordinates", "sidecar_fits", "write_with_sidecar"]
+FULCRUM_KINDS = (KIND_MFP, KIND_AFP, KIND_AIFP)
+"""The values of a trajectory file's ``kind`` column."""
+
+__all__ = ["COORDINATE_COLUMNS", "FULCRUM_KINDS", "NPZ_MEMBERS_MAX", "OutputError", "PAIR_KEY", "SETPOINTS_FORMAT",
+           "TrajectoryFile", "atomic_write", "atomic_write_text", "check_pair", "check_table", "check_writable",
+           "json_ready", "meta_path", "parse_csv", "read_csv", "read_sidecar", "read_trajectory_file",
+           "refuse_link_or_special", "require_columns", "require_coordinates", "sidecar_fits", "write_with_sidecar"]
 
 
 class OutputError(OSError):
     """Writing an output failed; ``filename`` is the user's path, never the temporary name."""
 
 
-def _target(path: Path) -> Path:
-    """The file to replace: a symbolic link's target (the link is kept, as ``sed -i`` does not)."""
+def refuse_link_or_special(path: str | Path) -> None:
+    """The rule of every output: it never follows a symbolic link nor writes through a special
+    file. A PlanError (exit 2) naming ``path`` if it is a link (whatever it points at: a file,
+    ``/dev/stdout``, nothing) or a FIFO, a device or a socket; nothing is written then. A new
+    name, a regular file or a folder (which the write refuses, an OS error) pass."""
+    p = Path(path)
     try:
-        if path.is_symlink():
-            return Path(os.path.realpath(path))
-    except OSError:
-        pass
-    return path
+        st = os.lstat(p)
+    except OSError:  # a new file (or a folder the OS refuses: the write says so)
+        return
+    shown = escape(p, 4096)
+    if stat.S_ISLNK(st.st_mode):
+        try:
+            to = escape(os.readlink(p), 4096)
+        except OSError:  # pragma: no cover - removed meanwhile
+            to = "?"
+        raise PlanError(f"output {shown}: is a symbolic link (to {to}); an output never writes through a link "
+                        "(nor replaces one): nothing was written; give the file's own path, or remove the link")
+    if not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)):
+        kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
+                else "a device")
+        raise PlanError(f"output {shown}: is {kind}, not a regular file; an output is only written to a regular "
+                        "file (never through a FIFO, a device or a socket): nothing was written; give a file name")
 
 
 def check_writable(path: str | Path) -> None:
-    """Fail now (:class:`OutputError`, with the OS's reason) if ``path`` cannot be written: its
-    folder refuses a new file (read-only, permission), or it is a folder. Nothing is left behind."""
-    p = _target(Path(path))
+    """Fail now if ``path`` cannot be written: a link or a special file (a PlanError,
+    :func:`refuse_link_or_special`), or its folder refuses a new file (read-only, permission),
+    or it is a folder (:class:`OutputError`, with the OS's reason). Nothing is left behind."""
+    p = Path(path)
+    refuse_link_or_special(p)
     folder = p.parent if str(p.parent) else Path(".")
     if p.is_dir():
         raise OutputError(21, "is a folder, not a file", str(path))
-    if p.exists() and not p.is_file():
-        if not os.access(p, os.W_OK):
-            raise OutputError(13, "Permission denied", str(path))
-        return  # a device or a FIFO: written in place
-    probe = folder / f".irb6-{secrets.token_hex(4)}.tmp"
+    made: list[Path] = []
     try:
-        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with _signals_held():
+            fd, _ = _new_temporary(folder, 0o600, made)
+            os.close(fd)
     except OSError as exc:
         raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
-    os.close(fd)
-    os.unlink(probe)
+    finally:
+        for probe in made:
+            try:
+                os.unlink(probe)
+            except OSError:
+                pass
+
+
+_held = [0]
+"""How deep the writers are in :func:`_signals_held` blocks (0: not holding)."""
+_deferred: list[BaseException] = []
+"""The interrupt a signal handler deferred (:func:`defer_signal`) while the writers held the signals."""
+
+
+def defer_signal(exc: BaseException) -> bool:
+    """For a signal handler (the command line's): while a writer holds the signals, keep
+    ``exc`` (KeyboardInterrupt, a termination) to be raised when it lets go, and say True;
+    otherwise False (raise it now). Python runs handlers in the main thread whatever thread
+    the signal came to, so a signal mask alone cannot keep one out of a block."""
+    if _held[0]:
+        _deferred.append(exc)
+        return True
+    return False
+
+
+@contextmanager
+def _signals_held():
+    """The termination signals (:data:`~irb6_plan.errors.STOP_SIGNAL_NAMES`) held back while
+    the block runs, acted on when it ends: masked in this thread, and an interrupt that a
+    cooperating handler defers (:func:`defer_signal`) raised at the end, so that the renames
+    of a pair are done both or neither and no temporary file's name is lost (a no-op mask
+    where the platform has none)."""
+    import signal
+
+    held = {getattr(signal, n) for n in STOP_SIGNAL_NAMES if hasattr(signal, n)}
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    except (AttributeError, ValueError, OSError):  # pragma: no cover - no pthread_sigmask
+        old = None
+    _held[0] += 1
+    try:
+        yield
+    finally:
+        _held[0] -= 1  # first: a handler may raise as soon as the mask is lifted
+        exc = _deferred.pop() if not _held[0] and _deferred else None
+        if exc is not None:
+            _deferred.clear()
+        if old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        if exc is not None:
+            raise exc
+
+
+def _new_temporary(folder: Path, mode: int, names: list | None = None) -> tuple[int, Path]:
+    """A new file ``.irb6-XXXXXXXX.tmp`` in ``folder`` (short: a 255-character output name
+    works), opened for writing: (descriptor, name). Its name is added to ``names`` before the
+    file is made (and taken off again if the name was taken), so that whatever interrupts
+    the call, the caller's clean-up knows every file it made."""
+    names = [] if names is None else names
+    for _ in range(100):
+        name = folder / f".irb6-{secrets.token_hex(4)}.tmp"
+        names.append(name)
+        try:
+            return os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode), name
+        except FileExistsError:
+            names.pop()
+            continue
+    raise FileExistsError(17, "no free temporary name", str(folder))  # pragma: no cover
+
+
+def _kept_mode(path: Path) -> int | None:
+    """The mode of the regular file ``path`` replaced (kept by its new content), or None."""
+    try:
+        st = os.lstat(path)
+    except OSError:
+        return None
+    return stat.S_IMODE(st.st_mode) if stat.S_ISREG(st.st_mode) else None
+
+
+def _write_all(outputs) -> None:
+    """Write each ``(path, emit)`` of ``outputs`` (``emit(binary file)``) to a temporary file
+    beside its path, in order, then rename them all into place, with the signals held, so that
+    an interrupt or a failure leaves every old file as it was and no temporary file behind."""
+    temps: list[Path] = []  # the temporary files made and not yet renamed, in the order of outputs
+    try:
+        for path, _ in outputs:
+            refuse_link_or_special(path)
+        for path, emit in outputs:
+            folder = path.parent if str(path.parent) else Path(".")
+            mode = _kept_mode(path)
+            try:
+                with _signals_held():
+                    fd, _ = _new_temporary(folder, 0o666, temps)  # the umask applies, as open() does
+                with os.fdopen(fd, "wb") as fh:
+                    if mode is not None:
+                        os.fchmod(fh.fileno(), mode)
+                    emit(fh)
+                    fh.flush()
+                    os.fsync(fh.fileno())
+            except OutputError:
+                raise
+            except OSError as exc:
+                raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
+        with _signals_held():
+            for path, _ in outputs:
+                try:
+                    os.replace(temps[0], path)  # a link made meanwhile is replaced itself, never followed
+                except OSError as exc:
+                    raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
+                temps.pop(0)
+    finally:
+        for tmp in temps:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
 
 
 def atomic_write(path: Path, emit) -> Path:
@@ -73,68 +216,70 @@ def atomic_write(path: Path, emit) -> Path:
 
     The temporary name is short (``.irb6-XXXXXXXX.tmp``, so a 255-character output name works);
     a new file gets mode 0o666 less the umask, as ``open()`` gives; an existing file keeps its
-    mode; a symbolic link keeps pointing at the replaced file; a device or a FIFO (``/dev/full``
-    behind a link) is written in place. OS errors are :class:`OutputError` naming ``path``."""
+    mode. A symbolic link, a FIFO, a device or a socket at ``path`` is refused, a PlanError
+    (:func:`refuse_link_or_special`). OS errors are :class:`OutputError` naming ``path``."""
     path = Path(path)
-    target = _target(path)
-    if target.exists() and not target.is_file() and not target.is_dir():
-        try:
-            with open(target, "wb") as fh:
-                emit(fh)
-        except OSError as exc:
-            raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
-        return path
-    folder = target.parent if str(target.parent) else Path(".")
-    mode = None
-    try:
-        mode = stat.S_IMODE(os.stat(target).st_mode) if target.is_file() else None
-    except OSError:
-        mode = None
-    tmp = None
-    try:
-        for _ in range(100):
-            name = folder / f".irb6-{secrets.token_hex(4)}.tmp"
-            try:
-                fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies
-            except FileExistsError:
-                continue
-            tmp = name
-            break
-        else:  # pragma: no cover
-            raise FileExistsError(17, "no free temporary name", str(folder))
-        with os.fdopen(fd, "wb") as fh:
-            if mode is not None:
-                os.fchmod(fh.fileno(), mode)
-            emit(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-        tmp = None
-    except OutputError:
-        raise  # already names its own file (the CSV written inside its sidecar's write)
-    except OSError as exc:
-        raise OutputError(exc.errno, exc.strerror or str(exc), str(path)) from None
-    finally:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
+    _write_all([(path, emit)])
     return path
 
 
-def write_with_sidecar(path: Path, emit, meta_text: str) -> Path:
-    """A CSV and its sidecar, each atomically, so that an interrupt leaves the old pair as it
-    was: the sidecar's temporary file is open while the CSV is written and renamed, and is
-    renamed itself only after (a new CSV beside its old sidecar needs an interrupt in that
-    last, small write)."""
+PAIR_KEY = "csv_digest"
+"""The sidecar's key that binds it to its CSV: ``{"sha256": the CSV's bytes' SHA-256 (hex),
+"rows": its data rows}``, computed while the CSV is written. A reader refuses a pair whose
+CSV does not have that digest (a cut CSV, or a CSV and a sidecar of two runs). Sidecars
+written before it was introduced have no such key: their pairs are read unchecked."""
+
+
+class _Digesting:
+    """A binary file that also takes the SHA-256 and the line count of what is written to it."""
+
+    def __init__(self, fh) -> None:
+        self._fh, self.sha, self.lines = fh, hashlib.sha256(), 0
+
+    def write(self, data) -> int:
+        self.sha.update(data)
+        self.lines += bytes(data).count(b"\n")
+        return self._fh.write(data)
+
+
+def write_with_sidecar(path: Path, emit, meta: dict) -> Path:
+    """A CSV (``emit(binary file)``) and its sidecar (``meta`` as JSON, with :data:`PAIR_KEY`:
+    the CSV's digest, taken while it is written), atomically as a pair: both are written to
+    temporary files, then both renamed, with the signals held; an interrupt or a failure
+    leaves the old pair as it was. Two runs writing one name at once can still leave one's
+    CSV beside the other's sidecar: the digest makes a reader refuse that pair."""
+    path = Path(path)
+    digest: dict = {}
+
+    def emit_csv(fh) -> None:
+        out = _Digesting(fh)
+        emit(out)
+        digest.update(sha256=out.sha.hexdigest(), rows=max(out.lines - 1, 0))
 
     def emit_side(fh) -> None:
-        atomic_write(path, emit)
-        fh.write(meta_text.encode())
+        fh.write((json.dumps({**meta, PAIR_KEY: digest}, indent=1, allow_nan=False) + "\n").encode())
 
-    atomic_write(meta_path(path), emit_side)
+    _write_all([(path, emit_csv), (meta_path(path), emit_side)])
     return path
+
+
+def check_pair(csv_path: str | Path, raw: bytes, meta) -> None:
+    """PlanError naming both files unless the CSV's bytes ``raw`` are those its sidecar's
+    ``meta`` was written with (:data:`PAIR_KEY`); a sidecar without the key (an older file's)
+    is not checked."""
+    record = meta.get(PAIR_KEY) if isinstance(meta, dict) else None
+    if record is None:
+        return
+    csv, side = escape(csv_path, 4096), escape(meta_path(csv_path).name, 4096)
+    if not (isinstance(record, dict) and isinstance(record.get("sha256"), str)
+            and isinstance(record.get("rows"), int)):
+        raise PlanError(f"{csv}: its sidecar {side} has a damaged {PAIR_KEY!r}: {show_value(record)}")
+    sha = hashlib.sha256(raw).hexdigest()
+    if sha != record["sha256"]:
+        rows = max(raw.count(b"\n") - 1, 0)
+        raise PlanError(f"{csv}: does not match its sidecar {side}, which was written with a CSV of "
+                        f"{record['rows']} rows (sha256 {escape(record['sha256'], 16)}…); this one has {rows} "
+                        f"(sha256 {sha[:16]}…): a cut CSV, or a CSV and a sidecar of two runs; plan again")
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
@@ -155,8 +300,16 @@ def sidecar_fits(csv_path: str | Path) -> bool:
 def read_sidecar(side: str | Path):
     """A sidecar's JSON, parsed: read as a regular file of at most
     :data:`~irb6_plan.guards.MAX_SIDECAR_BYTES` (a FIFO or a device is refused, a ValueError,
-    as is text that is not UTF-8 JSON; OS errors are the OS's)."""
-    return json.loads(read_regular(side, MAX_SIDECAR_BYTES, "sidecar").decode("utf-8"))
+    as is text that is not UTF-8 JSON, or nested too deeply; OS errors are the OS's)."""
+    return _json(read_regular(side, MAX_SIDECAR_BYTES, "sidecar"))
+
+
+def _json(raw: bytes):
+    """Parsed JSON text; a ValueError for anything else (not UTF-8, nested too deeply)."""
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except RecursionError:
+        raise ValueError("JSON nested too deeply") from None
 
 
 def meta_path(csv_path: str | Path) -> Path:
@@ -179,17 +332,29 @@ class TrajectoryFile:
     columns: dict
 
 
+_READ_ERRORS = (OSError, ValueError, KeyError, IndexError, TypeError, AttributeError, EOFError, RecursionError,
+                zipfile.BadZipFile)
+"""What reading a damaged file can raise (in numpy, zipfile, tomllib and json too): each
+becomes a PlanError naming the file (MemoryError a ResourceError)."""
+
+
 def read_trajectory_file(path: str | Path, *, meta: dict | None = None) -> TrajectoryFile:
     """The contents of a trajectory file written by ``Trajectory.write`` (CSV with its sidecar,
     JSON or NPZ): the same arrays (to the last bit of the files' %.17g degrees), the task and the
     summary (:func:`~irb6_plan.summary.summary_from_json`: strictly for a file of this format
-    version, loosely for an older one, release 0.2.0's say, or a newer one). Anything else is a
-    PlanError saying why. ``meta``: a CSV's sidecar, already parsed by the caller (so that it is
-    read once). :func:`irb6_plan.trajectory.read_trajectory` builds the record from it."""
+    version, loosely for an older one, release 0.2.0's say, or a newer one). The file is read
+    within its bound (:data:`~irb6_plan.guards.MAX_TABLE_BYTES`), a CSV checked against its
+    sidecar's digest (:func:`check_pair`) and the table by :func:`check_table`, whatever the
+    format. Anything else is a PlanError saying why. ``meta``: a CSV's sidecar, already parsed by
+    the caller (so that it is read once). :func:`irb6_plan.trajectory.read_trajectory` builds
+    the record from it."""
     p = Path(path)
     try:
         cols, meta = _file_columns(p, meta)
         _refuse_setpoints(p, meta)
+        check_table(cols, _REQUIRED, "a trajectory file")
+        if not isinstance(meta.get("task_toml"), str):
+            raise ValueError(f"its task_toml is {show_value(meta.get('task_toml'))}, not the task file's text")
         task = parse_task(tomllib.loads(meta["task_toml"]), meta.get("task_source", str(p)))
         # this version's summary strictly (a key too many or too few is damage); an older or a
         # newer one loosely (irb6_plan.summary: missing keys defaulted, unknown ones ignored)
@@ -201,10 +366,13 @@ def read_trajectory_file(path: str | Path, *, meta: dict | None = None) -> Traje
     except PlanError:
         raise
     except FileNotFoundError as exc:
-        raise PlanError(f"{p}: cannot read {exc.filename}: no such file (a CSV needs its sidecar "
-                        f"{meta_path(p).name}, written with it)") from None
-    except (OSError, ValueError, KeyError, IndexError, TypeError) as exc:
-        raise PlanError(f"{p}: not a trajectory written by irb6-plan ({type(exc).__name__}: {exc})") from None
+        raise PlanError(f"{escape(p, 4096)}: cannot read {escape(exc.filename, 4096)}: no such file (a CSV needs its "
+                        f"sidecar {escape(meta_path(p).name, 4096)}, written with it)") from None
+    except MemoryError:
+        raise ResourceError(f"{escape(p, 4096)}: not enough memory to read this trajectory file") from None
+    except _READ_ERRORS as exc:
+        raise PlanError(f"{escape(p, 4096)}: not a trajectory written by irb6-plan ({type(exc).__name__}: "
+                        f"{escape(exc, 200)})") from None
     return TrajectoryFile(task, summary, arrays, cols)
 
 
@@ -212,23 +380,63 @@ def _file_columns(p: Path, meta: dict | None) -> tuple[dict, dict]:
     """A trajectory file's columns (name -> array) and its metadata (the sidecar's, or the
     JSON's or NPZ's own, with the summary under ``summary``), by suffix."""
     suffix = p.suffix.lower()
+    if suffix not in (".csv", ".json", ".npz"):
+        raise PlanError(f"{escape(p, 4096)}: unknown trajectory format {show_value(suffix)}; use .csv, .json or .npz")
+    raw = read_regular(p, MAX_TABLE_BYTES, f"trajectory {suffix[1:].upper()}", memory=True)
     if suffix == ".csv":
-        cols = read_csv(p)
+        cols = parse_csv(raw)
         if meta is None:
             meta = read_sidecar(meta_path(p))
-    elif suffix == ".json":
-        doc = json.loads(p.read_text())
-        if isinstance(doc, dict) and "joint_names" in doc and "points" in doc and "meta" not in doc:
-            _refuse_setpoints(p, {"format": SETPOINTS_FORMAT})
-        cols = {k: np.array([np.nan if v is None else v for v in vals]) if vals and not isinstance(vals[0], str)
-                else np.array(vals) for k, vals in doc["data"].items()}
-        meta = dict(doc["meta"], summary=doc["summary"])
-    elif suffix == ".npz":
-        with np.load(p, allow_pickle=False) as z:
-            cols = {k: z[k] for k in z.files if k not in ("meta_json", "summary_json")}
-            meta = dict(json.loads(str(z["meta_json"])), summary=json.loads(str(z["summary_json"])))
-    else:
-        raise PlanError(f"{p}: unknown trajectory format {suffix!r}; use .csv, .json or .npz")
+        check_pair(p, raw, meta)
+        return cols, meta
+    if suffix == ".json":
+        return _json_columns(p, _json(raw))
+    return _npz_columns(raw)
+
+
+def _json_columns(p: Path, doc) -> tuple[dict, dict]:
+    """The columns and the metadata of a trajectory JSON's parsed document ``doc``."""
+    if isinstance(doc, dict) and "joint_names" in doc and "points" in doc and "meta" not in doc:
+        _refuse_setpoints(p, {"format": SETPOINTS_FORMAT})
+    if not isinstance(doc, dict):
+        raise ValueError(f"its document is {type(doc).__name__}, not an object")
+    for key in ("data", "meta", "summary"):
+        if not isinstance(doc.get(key), dict):
+            raise ValueError(f"its {key!r} is {show_value(doc.get(key))}, not an object")
+    cols = {}
+    for k, vals in doc["data"].items():
+        if not isinstance(vals, list) or not vals:
+            raise ValueError(f"column {show_value(k)} is {show_value(vals)}, not a list of values")
+        try:
+            cols[k] = np.array(vals) if isinstance(vals[0], str) else np.array([np.nan if v is None else v
+                                                                               for v in vals])
+        except (ValueError, TypeError, OverflowError):  # lists of unequal lengths, say
+            raise ValueError(f"column {show_value(k)}: its values are not one number or text each") from None
+    return cols, dict(doc["meta"], summary=doc["summary"])
+
+
+NPZ_MEMBERS_MAX = 2 * (len(TRAJECTORY_COLUMNS) + 2)
+"""The most members a trajectory NPZ may have: twice what this version writes (its columns and
+``meta_json``, ``summary_json``), so that a newer file with more columns is still read."""
+
+
+def _npz_columns(raw: bytes) -> tuple[dict, dict]:
+    """The columns and the metadata of a trajectory NPZ's bytes, its members counted and their
+    uncompressed sizes bounded (:data:`NPZ_MEMBERS_MAX`, :data:`~irb6_plan.guards.MAX_TABLE_BYTES`)
+    before any is loaded (a zip bomb is refused); no pickles."""
+    if not raw:
+        raise ValueError("an empty file")
+    with zipfile.ZipFile(io.BytesIO(raw)) as zf:
+        infos = zf.infolist()
+    if len(infos) > NPZ_MEMBERS_MAX:
+        raise ValueError(f"{len(infos)} members, more than the {NPZ_MEMBERS_MAX} a trajectory has")
+    size = sum(i.file_size for i in infos)
+    if size > MAX_TABLE_BYTES:
+        raise ValueError(f"its members hold {format_bytes(size)} uncompressed, more than the "
+                         f"{MAX_TABLE_BYTES / 2**30:g} GiB a trajectory file is read")
+    with np.load(io.BytesIO(raw), allow_pickle=False) as z:
+        cols = {k: z[k] for k in z.files if k not in ("meta_json", "summary_json")}
+        meta = dict(_json(str(z["meta_json"]).encode()), summary=_json(str(z["summary_json"]).encode()))
     return cols, meta
 
 
@@ -243,16 +451,23 @@ def _refuse_setpoints(path: Path, meta) -> None:
         how = ("read it (with its sidecar) with irb6_plan.setpoints_io.read_setpoints; irb6-plan view and plot "
                "show it" if path.suffix.lower() == ".csv" else
                "it is a ROS 2 JointTrajectory: read it with json (the setpoint CSV is what view and plot show)")
-        raise PlanError(f"{path}: this is a setpoint file written by irb6-plan servo, not a trajectory; {how}")
+        raise PlanError(f"{escape(path, 4096)}: this is a setpoint file written by irb6-plan servo, not a trajectory; "
+                        f"{how}")
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a trajectory (or setpoint) CSV written by irb6-plan back into named columns.
+    """Read a trajectory (or setpoint) CSV written by irb6-plan back into named columns: the
+    file read within :data:`~irb6_plan.guards.MAX_TABLE_BYTES` (a FIFO, a device or a larger
+    file refused), then :func:`parse_csv`. Raises ValueError, saying what is wrong, for
+    anything else; OS errors are the OS's."""
+    return parse_csv(read_regular(path, MAX_TABLE_BYTES, "CSV", memory=True))
 
-    Raises ValueError, saying what is wrong (no header, a cut row, a cell that is not a number,
-    no rows, times that are not finite or decrease), for anything else."""
+
+def parse_csv(raw: bytes) -> dict[str, np.ndarray]:
+    """The named columns of a CSV's bytes. Raises ValueError, saying what is wrong (no header, a
+    cut row, a cell that is not a number, no rows, times that are not finite or decrease)."""
     try:
-        text = Path(path).read_text(encoding="utf-8").splitlines()
+        text = raw.decode("utf-8").splitlines()
     except UnicodeDecodeError as exc:
         raise ValueError(f"not UTF-8 text (byte {exc.start})") from None
     if not text or not text[0].strip():
@@ -281,16 +496,21 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
             bad = next(k for k, v in enumerate(vals) if not _parses(v, name))
             raise ValueError(f"column {show_value(name)}, row {bad + 1}: {show_value(vals[bad])} "
                              "is not a number") from None
+    _check_times(out)
+    return out
+
+
+def _check_times(cols: dict) -> None:
+    """ValueError unless the time column (if any) is finite and does not decrease."""
     (time,) = names_of("t_s")  # the time column (a setpoint CSV's too)
-    if time in out:
-        t = out[time]
+    if time in cols:
+        t = cols[time]
         if not np.all(np.isfinite(t)):
             k = int(np.flatnonzero(~np.isfinite(t))[0])
             raise ValueError(f"column {time!r}, row {k + 1}: {t[k]!r} is not a finite time")
         if np.any(np.diff(t) < 0):
             k = int(np.flatnonzero(np.diff(t) < 0)[0])
             raise ValueError(f"column {time!r}: the time decreases at row {k + 2}")
-    return out
 
 
 def _parses(v: str, name: str) -> bool:
@@ -316,6 +536,35 @@ def require_columns(cols: dict, names, what: str, finite=()) -> None:
 
 COORDINATE_COLUMNS = tuple(names_of("t_s") + names_of("position_m") + names_of("link_rad"))
 """The columns a trajectory or setpoint CSV needs finite for view and plot: time, tool point, Θ'."""
+_REQUIRED = tuple(c.name for c in TRAJECTORY_COLUMNS if not c.derived and c.optional is None)
+"""The columns every trajectory file has (the derived ``index`` and the optional ones aside)."""
+_DTYPE_KINDS = {"float": "fiu", "int": "iub", "text": "U"}
+"""The numpy dtype kinds a column of each cell type may have when read (no complex, no objects)."""
+
+
+def check_table(cols: dict, names, what: str) -> None:
+    """The one validation of a table read from a file, whatever its format (CSV, JSON, NPZ;
+    trajectory or setpoints): every column of ``names`` there, every column one-dimensional,
+    all of one length (at least one row), of its cells' type (real numbers, integers, text: no
+    complex numbers, no objects), the time finite and not decreasing, the coordinates
+    (:data:`COORDINATE_COLUMNS`) finite, the tool point within the task files' length bound
+    (``task.LENGTH_LIMIT_M``) and a ``kind`` MFP, AFP or AIFP. ValueError saying which fails."""
+    lengths = set()
+    for name, v in cols.items():
+        v = np.asarray(v)
+        if v.ndim != 1 or v.dtype.kind not in _DTYPE_KINDS[cell_type(name)]:
+            raise ValueError(f"column {show_value(name)} holds {v.dtype.name} of shape {v.shape}, not one "
+                             f"{cell_type(name)} a row")
+        lengths.add(len(v))
+    if len(lengths) > 1 or 0 in lengths:
+        raise ValueError(f"its columns have {sorted(lengths)[:4]} rows: one length of at least 1 is needed")
+    require_coordinates(cols, names, what)
+    _check_times(cols)
+    if "kind" in cols:
+        bad = np.flatnonzero(~np.isin(cols["kind"], FULCRUM_KINDS))
+        if bad.size:
+            raise ValueError(f"column 'kind', row {bad[0] + 1}: {show_value(str(cols['kind'][bad[0]]))} is none of "
+                             f"{', '.join(FULCRUM_KINDS)}")
 
 
 def require_coordinates(cols: dict, names, what: str) -> None:

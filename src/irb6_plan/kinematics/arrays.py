@@ -9,10 +9,18 @@ from ..errors import KinematicsInputError
 __all__ = ["PARALLEL_MIN", "as_array", "in_chunks"]
 
 
+def real_array(x, name: str) -> np.ndarray:
+    """``x`` as a float array; complex numbers are a :class:`KinematicsInputError` naming
+    ``name`` (converting them would drop their imaginary parts silently)."""
+    if np.iscomplexobj(x):
+        raise KinematicsInputError(f"{name} must be real numbers, got complex ones")
+    return np.asarray(x, dtype=float)
+
+
 def as_array(x, last: tuple[int, ...], name: str) -> np.ndarray:
     """``x`` as a float array whose trailing shape is ``last``, finite; otherwise
     :class:`KinematicsInputError` naming ``name``, the shape or the first bad entry."""
-    a = np.asarray(x, dtype=float)
+    a = real_array(x, name)
     if a.ndim < len(last) or a.shape[a.ndim - len(last):] != last:
         raise KinematicsInputError(
             f"{name} must have shape (..., {', '.join(map(str, last))}), got {a.shape}"

@@ -11,7 +11,7 @@ import numpy as np
 
 from .. import _native, params
 from ..errors import KinematicsInputError
-from .arrays import as_array, in_chunks
+from .arrays import as_array, in_chunks, real_array
 from .constraint import CONSTRAINT_TOL_M, ROTATION_TOL, constraint_residual, rotation_error
 from .forward import Tool
 from .singular import SingularState, singular_states
@@ -440,7 +440,7 @@ def inverse_kinematics(
     """
     limits = robot.limits if limits is None else limits
     constraint_tol, limit_tol = _plain(constraint_tol), _plain(limit_tol)
-    T = np.asarray(pose, dtype=float)
+    T = real_array(pose, "pose")
     if T.shape == (4, 4):  # one pose: plain floats, ten times faster than numpy on size-1 arrays
         res = _inverse_kinematics_scalar(T, tool, limits, constraint_tol, limit_tol, robot)
         if res is not None:
