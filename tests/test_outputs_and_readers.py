@@ -63,7 +63,8 @@ def test_an_output_that_is_a_link_is_refused_and_its_target_kept(tmp_path, capsy
     important.write_text("keep me\n")
     cases = [("plan", SMALL, "-o", "{}.csv"), ("servo", SMALL, "-o", "{}.csv"), ("plot", SMALL, "-o", "{}.png"),
              ("view", SMALL, "--html", "{}.html"), ("study", SMALL, "--x", "0:1:2", "--y", "0:1:2", "-o", "{}.csv"),
-             ("dialog", "-o", "d.csv", "--task-out", "{}.toml")]
+             ("dialog", "-o", "d.csv", "--task-out", "{}.toml"), ("bench", "--quick", "--json", "{}.json"),
+             ("study", SMALL, "--x", "0:1:2", "--y", "0:1:2", "-o", "st.csv", "--plot", "{}.png")]
     for k, case in enumerate(cases):
         link = tmp_path / f"o{k}"
         argv = [str(a).format(link) for a in case]
@@ -272,6 +273,18 @@ def test_running_out_of_memory_while_reading_says_so(tmp_path, capsys, monkeypat
     assert "DFW" not in err
 
 
+def test_running_out_of_memory_in_a_study_says_it_is_the_grid(tmp_path, capsys, monkeypatch):
+    from irb6_plan import study
+
+    def no_memory(*args, **kw):
+        raise MemoryError
+
+    monkeypatch.setattr(study, "run_study", no_memory)
+    rc, err = _err(capsys, "study", SMALL, "--x", "0:1:2", "--y", "0:1:2", "-o", tmp_path / "s.csv", "-q")
+    assert rc == 2 and "not enough memory for the study grid" in err and "DFW" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_complex_poses_are_refused_not_cut_to_their_real_part():
     pose = forward_kinematics(np.deg2rad([10.0, -80.0, 10.0, -20.0, 5.0]))
     with pytest.raises(KinematicsInputError, match="complex"):
@@ -344,13 +357,17 @@ def test_an_interrupt_between_the_renames_of_a_pair_is_acted_on_after_both(tmp_p
     assert len(Trajectory.read(tmp_path / "o.csv")) == len(files["traj"])
 
 
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux's /proc")
 def test_signals_that_follow_an_interrupt_still_end_with_130(tmp_path):
     """A second SIGTERM within ~50 ms of the first used to end the run with 143 (Python's
-    finalization restores the default action): a burst of them now ends it with 130."""
+    finalization restores the default action): a burst of them, from the moment the run has
+    loaded numpy (which only cli.main does, its handlers in place), now ends it with 130."""
     p = subprocess.Popen([sys.executable, "-m", "irb6_plan", "plan", str(SMALL), "-o", "o.csv", "-q"],
                          cwd=tmp_path, stderr=subprocess.PIPE, preexec_fn=default_signals)
-    time.sleep(0.5)  # in the run, or still starting up: either way 130
-    end = time.monotonic() + 20
+    end = time.monotonic() + 60
+    maps = Path(f"/proc/{p.pid}/maps")
+    while p.poll() is None and time.monotonic() < end and "_multiarray_umath" not in maps.read_text():
+        time.sleep(0.005)
     while p.poll() is None and time.monotonic() < end:
         p.send_signal(signal.SIGTERM)
         time.sleep(0.002)

@@ -597,9 +597,21 @@ def cmd_study(args) -> int:
 
 def cmd_bench(args) -> int:
     from .bench import main as bench_main
+    from .trajectory_io import check_writable
+
+    if args.json:
+        check_writable(args.json)  # a link, a FIFO, a read-only folder: refused before the minutes of work
 
     return bench_main((["--quick"] if args.quick else []) + (["--json", args.json] if args.json else []))
 
+
+_MEMORY_ADVICE = {
+    None: "not enough memory while planning this task (raise DP, DF, DFW or dT, or split the task)",
+    "study": "not enough memory for the study grid (give fewer grid points, or split the grid over several runs)",
+    "bench": "not enough memory for the benchmarks (run them with --quick, or on a larger machine)",
+    "view": "not enough memory to show this (a trajectory of fewer fulcrums, or --no-animation)",
+}
+"""What a MemoryError that nothing caught before says, by command (the readers name their file)."""
 
 _ROBOT_CHOICES = ("irb6", "irp6p")
 """``--robot``'s values: the names of :data:`irb6_plan.params.ROBOTS` (a test keeps them equal)."""
@@ -784,6 +796,7 @@ def main(argv: list[str] | None = None) -> int:
     _stopping.clear()
     stdout = sys.stdout
     previous = {}
+    command = None
     try:
         for sig in STOP_SIGNALS:
             if signal.getsignal(sig) is not signal.SIG_IGN:  # nohup, a background job: stay ignored
@@ -798,6 +811,7 @@ def main(argv: list[str] | None = None) -> int:
 
         warnings.filterwarnings("ignore", category=RuntimeWarning)  # numpy's: the error says it better
         args = build_parser().parse_args(_join_option_values(sys.argv[1:] if argv is None else list(argv)))
+        command = args.command
         return args.func(args)
     except PlanError as exc:
         return _die(escape(exc, 12000))
@@ -817,8 +831,8 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_OS_ERROR
         where = escape(exc.filename, 4096) if exc.filename else "standard output or error"
         return _die(f"{where}: {exc.strerror or escape(exc, 200)}", EXIT_OS_ERROR)
-    except MemoryError:
-        return _die("not enough memory for this task (raise DP, DF, DFW or dT, or split the task)")
+    except MemoryError:  # the readers and the planner's estimates say more, where they know it
+        return _die(_MEMORY_ADVICE.get(command, _MEMORY_ADVICE[None]))
     except RecursionError:
         return _die("input nested too deeply")
     except Exception as exc:  # a bug: still one line, no traceback
