@@ -31,6 +31,7 @@ newer one is read loosely, so that every file irb6-plan wrote stays readable:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -527,7 +528,7 @@ def record_from_json(cls, data: dict, *, loose: bool = False):
     module docstring)."""
     if not isinstance(data, dict):
         raise TypeError(f"{cls.__name__}: expected an object, got {type(data).__name__}")
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     fields = [f for f in dataclasses.fields(cls) if f.init]
     extra = set(data) - {f.name for f in dataclasses.fields(cls)}
     if extra and not loose:
@@ -543,6 +544,13 @@ def record_from_json(cls, data: dict, *, loose: bool = False):
         else:
             values[f.name] = _missing(hints[f.name])
     return cls(**values)
+
+
+@functools.cache
+def _hints(cls) -> dict:
+    """``typing.get_type_hints(cls)``, once a record class: it evaluates every annotation's
+    text, two thirds of reading a sidecar's summary when done at each read."""
+    return typing.get_type_hints(cls)
 
 
 def _missing(tp):
