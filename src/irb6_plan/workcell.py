@@ -23,6 +23,7 @@ import numpy as np
 
 from . import params
 from .actuators import from_actuators, to_actuators
+from .errors import TaskError
 from .task import DefinedOrientation, MainFulcrum, Obstacle, Task, WorkpieceFrame
 
 __all__ = [
@@ -44,6 +45,10 @@ ARM_BODIES = ("link1", "link2", "link3", "link4", "link5", "flange")
 stands on the floor and does not move: it is not checked)."""
 TOOL_ARM_BODIES = ("base", "link1", "link2", "link3")
 """The links the tool is checked against (not link4, link5, the flange: it is fixed to them)."""
+BROAD_PHASE_SLACK_M = 1e-4
+"""Margin [m] of the broad phase of the obstacle distances: a pair is computed unless its
+bounding spheres are further apart than the nearest pair's centres plus this (coal's distances
+are good to far less, so no pair that coal would find nearest is skipped)."""
 MAX_HALVINGS = 40
 """How often an interval between fulcrums may be halved before its clearance counts as not
 certified [count]."""
@@ -83,7 +88,7 @@ def fulcrums_in_base(task: Task, frame: WorkpieceFrame | None = None) -> tuple[M
         return task.fulcrums
     T = frame_matrix(frame.position_m, frame.rpy_deg)
     out = []
-    for f in task.fulcrums:
+    for i, f in enumerate(task.fulcrums):
         p = T[:3, :3] @ np.array(f.position_m) + T[:3, 3]
         o = f.orientation
         if isinstance(o, DefinedOrientation) and o.frame == "cartesian":
@@ -94,7 +99,13 @@ def fulcrums_in_base(task: Task, frame: WorkpieceFrame | None = None) -> tuple[M
             if o.phi_auto:
                 e_base[0] = math.degrees(math.atan2(p[1], p[0]))
             o = DefinedOrientation(tuple(float(v) for v in e_base), "cartesian", o.phi_auto)
-        out.append(MainFulcrum(tuple(float(v) for v in p), f.time_s, o))
+        try:
+            out.append(MainFulcrum(tuple(float(v) for v in p), f.time_s, o))
+        except TaskError as exc:  # the frame placed it out of bounds: name the file and both keys
+            raise TaskError(f"placed by [frame] (position {list(frame.position_m)} m, rpy_deg "
+                            f"{list(frame.rpy_deg)}), it is at {[float(v) for v in p]} m in the base frame: "
+                            f"{exc.reason}", file=str(task.source), key=f"fulcrum[{i}].position",
+                            value=list(f.position_m)) from None
     return tuple(out)
 
 
@@ -167,15 +178,23 @@ class Distances:
 
 
 class Workcell:
-    """The arm's collision primitives (from the URDF), the task's tool as a cylinder from the
-    flange to the tool point (radius ``task.tool_radius_m``), and the task's obstacles, in one
-    Pinocchio GeometryModel. ``frame`` places the workpiece frame (default: the task's)."""
+    """The arm's collision primitives (from the URDF) and the task's tool as a cylinder from the
+    flange to the tool point (radius ``task.tool_radius_m``), in a Pinocchio GeometryModel with
+    the tool–arm pairs; and the task's obstacles, fixed coal shapes. ``frame`` places the
+    workpiece frame (default: the task's).
+
+    The obstacles are kept out of the GeometryModel (Pinocchio's ``addGeometryObject`` costs a
+    time that grows with the square of the geometries already there: 2,000 obstacles took 27 s
+    to add). Each configuration's obstacle distances go through a broad phase first: a pair
+    whose bounding spheres are further apart than the nearest pair's centres
+    (:data:`BROAD_PHASE_SLACK_M` added) cannot be the nearest and is not computed; the others
+    are coal's distances. The time is linear in the number of obstacles."""
 
     def __init__(self, task: Task, frame: WorkpieceFrame | None = None) -> None:
         import coal
         import pinocchio as pin
 
-        self._pin = pin
+        self._pin, self._coal = pin, coal
         self.task = task
         self.frame = task.frame if frame is None else frame
         model, geom = _robot()
@@ -187,6 +206,27 @@ class Workcell:
         for g in self.geom.geometryObjects:
             self.pieces.setdefault(g.name, []).append((np.array(g.placement.translation),
                                                        _coal_sphere(g.geometry)))
+        self._add_tool(task)
+        ids = {g.name: k for k, g in enumerate(self.geom.geometryObjects)}
+        movers = [b for b in (*ARM_BODIES, "tool") if b in ids]
+        self._movers = [ids[b] for b in movers]
+        self._mover_radius = np.array([_coal_sphere(self.geom.geometryObjects[k].geometry) for k in self._movers])
+        self.obstacle_names = [ob.name for ob in task.obstacles]
+        self._obstacles = [_Fixed(ob, self.frame, coal) for ob in task.obstacles]
+        self._obs_centre = np.array([o.centre for o in self._obstacles]).reshape(-1, 3)
+        self._obs_radius = np.array([o.radius for o in self._obstacles])
+        self.obstacle_pairs = [(b, n) for n in self.obstacle_names for b in movers]
+        self.tool_arm_pairs = [("tool", b) for b in TOOL_ARM_BODIES] if self.has_tool else []
+        for a, b in self.tool_arm_pairs:
+            self.geom.addCollisionPair(pin.CollisionPair(ids[a], ids[b]))
+        self.gdata = pin.GeometryData(self.geom)
+        self.radii_m_per_rad = displacement_radii(self.pieces)
+
+    def _add_tool(self, task: Task) -> None:
+        """The tool's cylinder, from the flange to the tool point, if the tool has a length."""
+        import coal
+
+        pin = self._pin
         tool = task.tool
         length = float(math.hypot(tool.l6, tool.lambda6))
         self.has_tool = length > 0
@@ -197,31 +237,18 @@ class Workcell:
             go = pin.GeometryObject("tool", fr.parentJoint, placement, coal.Cylinder(task.tool_radius_m, length))
             self.geom.addGeometryObject(go)
             self.pieces["tool"] = [(np.array(placement.translation), math.hypot(task.tool_radius_m, 0.5 * length))]
-        self.obstacle_names = []
-        for ob in task.obstacles:
-            T = obstacle_matrix(ob, self.frame)
-            go = pin.GeometryObject(f"obstacle:{ob.name}", 0, pin.SE3(T[:3, :3], T[:3, 3]), _coal_shape(coal, ob))
-            self.geom.addGeometryObject(go)
-            self.obstacle_names.append(ob.name)
-        ids = {g.name: k for k, g in enumerate(self.geom.geometryObjects)}
-        movers = [b for b in (*ARM_BODIES, "tool") if b in ids]
-        self.obstacle_pairs = [(b, n) for n in self.obstacle_names for b in movers]
-        self.tool_arm_pairs = [("tool", b) for b in TOOL_ARM_BODIES] if self.has_tool else []
-        for a, b in self.obstacle_pairs:
-            self.geom.addCollisionPair(pin.CollisionPair(ids[a], ids[f"obstacle:{b}"]))
-        for a, b in self.tool_arm_pairs:
-            self.geom.addCollisionPair(pin.CollisionPair(ids[a], ids[b]))
-        self.gdata = pin.GeometryData(self.geom)
-        self.radii_m_per_rad = displacement_radii(self.pieces)
 
     def placements(self, theta) -> dict[str, np.ndarray]:
-        """Every geometry's pose (4, 4) in the base frame at link coordinates Θ' (5,) [rad]."""
+        """Every geometry's pose (4, 4) in the base frame at link coordinates Θ' (5,) [rad]: the
+        arm's and the tool's by name, the obstacles' as ``obstacle:NAME``."""
         from .urdf import link_to_urdf
 
         pin = self._pin
         pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata,
                                      link_to_urdf(np.asarray(theta, dtype=float)))
-        return {g.name: self.gdata.oMg[k].homogeneous.copy() for k, g in enumerate(self.geom.geometryObjects)}
+        out = {g.name: self.gdata.oMg[k].homogeneous.copy() for k, g in enumerate(self.geom.geometryObjects)}
+        out.update({f"obstacle:{o.name}": o.matrix.copy() for o in self._obstacles})
+        return out
 
     def distances(self, theta) -> Distances:
         """:class:`Distances` at link coordinates Θ' (..., 5) [rad], flattened to (n,)."""
@@ -229,31 +256,99 @@ class Workcell:
 
         pin = self._pin
         q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
-        n, n_obs = len(q), len(self.obstacle_pairs)
-        d = np.empty((n, len(self.geom.collisionPairs)))
+        n = len(q)
+        do, po = np.full(n, np.inf), np.zeros(n, dtype=np.int64)
+        dt = np.empty((n, len(self.tool_arm_pairs)))
         for i, qi in enumerate(q):
-            pin.computeDistances(self.model, self.data, self.geom, self.gdata, qi)
-            d[i] = [r.min_distance for r in self.gdata.distanceResults]
+            if self.tool_arm_pairs:
+                pin.computeDistances(self.model, self.data, self.geom, self.gdata, qi)
+                dt[i] = [r.min_distance for r in self.gdata.distanceResults]
+            else:
+                pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata, qi)
+            if self._obstacles:
+                do[i], po[i] = self._nearest_obstacle()
         inf = np.full(n, np.inf)
         zero = np.zeros(n, dtype=np.int64)
-        do, dt = d[:, :n_obs], d[:, n_obs:]
-        return Distances(do.min(axis=1) if n_obs else inf, do.argmin(axis=1) if n_obs else zero,
-                         dt.min(axis=1) if dt.shape[1] else inf, dt.argmin(axis=1) if dt.shape[1] else zero)
+        return Distances(do, po, dt.min(axis=1) if dt.shape[1] else inf, dt.argmin(axis=1) if dt.shape[1] else zero)
+
+    def _candidates(self, within_m: float | None) -> tuple[np.ndarray, np.ndarray, list]:
+        """The pairs (indices into :attr:`obstacle_pairs`, ascending) at the placements in
+        ``gdata`` whose bounding spheres come within ``within_m`` [m] (None: within the nearest
+        pair's centre distance, plus :data:`BROAD_PHASE_SLACK_M`), their bounding spheres'
+        distances [m], and the movers' coal transforms."""
+        coal = self._coal
+        oMg = self.gdata.oMg
+        tfs = [coal.Transform3s(oMg[k].rotation, oMg[k].translation) for k in self._movers]
+        centres = np.array([oMg[k].translation for k in self._movers])
+        diff = self._obs_centre[:, None, :] - centres[None, :, :]
+        apart = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))  # (obstacles, movers)
+        lower = (apart - self._mover_radius[None, :] - self._obs_radius[:, None]).ravel()
+        if within_m is None:  # centres lie inside their shapes: no pair is further apart than its centres
+            within_m = float(apart.min()) + BROAD_PHASE_SLACK_M
+        cand = np.flatnonzero(lower <= within_m)
+        return cand, lower[cand], tfs
+
+    def _nearest_obstacle(self) -> tuple[float, int]:
+        """The smallest distance [m] of a mover to an obstacle at the placements in ``gdata``
+        and its pair (the first of equal ones, in :attr:`obstacle_pairs` order). The candidates
+        are taken nearest bounding sphere first, until one's sphere is further than the
+        nearest distance found (plus :data:`BROAD_PHASE_SLACK_M`)."""
+        coal = self._coal
+        cand, lower, tfs = self._candidates(None)
+        m = len(self._movers)
+        best, best_k = math.inf, 0
+        for i in np.argsort(lower, kind="stable"):
+            if lower[i] > best + BROAD_PHASE_SLACK_M:
+                break
+            k = int(cand[i])
+            j, b = divmod(k, m)
+            ob = self._obstacles[j]
+            d = float(coal.distance(self.geom.geometryObjects[self._movers[b]].geometry, tfs[b], ob.shape, ob.tf,
+                                    coal.DistanceRequest(), coal.DistanceResult()))
+            if d < best or (d == best and k < best_k):
+                best, best_k = d, k
+        return best, best_k
 
     def collisions(self, theta) -> np.ndarray:
         """Mask (n,) of configurations Θ' (..., 5) [rad] where coal reports a contact of any
         checked pair (obstacles and tool–arm)."""
         from .urdf import link_to_urdf
 
-        pin = self._pin
+        pin, coal = self._pin, self._coal
         q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
-        return np.array([bool(pin.computeCollisions(self.model, self.data, self.geom, self.gdata, qi, False))
-                         for qi in q], dtype=bool)
+        m = len(self._movers)
+        out = np.zeros(len(q), dtype=bool)
+        for i, qi in enumerate(q):
+            out[i] = bool(pin.computeCollisions(self.model, self.data, self.geom, self.gdata, qi, False))
+            if out[i] or not self._obstacles:
+                continue
+            cand, _, tfs = self._candidates(BROAD_PHASE_SLACK_M)  # only overlapping bounding spheres can touch
+            for k in cand:
+                j, b = divmod(int(k), m)
+                ob = self._obstacles[j]
+                if coal.collide(self.geom.geometryObjects[self._movers[b]].geometry, tfs[b], ob.shape, ob.tf,
+                                coal.CollisionRequest(), coal.CollisionResult()):
+                    out[i] = True
+                    break
+        return out
 
     def bound_m(self, dtheta) -> np.ndarray:
         """Σ_i R_i·|ΔΘ'_i| [m] (...,): the largest displacement of any point of the arm and the
         tool over a motion whose link coordinates change monotonically by ``dtheta`` (..., 5)."""
         return np.abs(np.asarray(dtheta, dtype=float)) @ self.radii_m_per_rad
+
+
+class _Fixed:
+    """An obstacle placed in the base frame: its name, pose ``matrix`` (4, 4) and coal ``tf``,
+    coal ``shape``, and bounding sphere (``centre`` [m], ``radius`` [m])."""
+
+    def __init__(self, ob: Obstacle, frame: WorkpieceFrame | None, coal) -> None:
+        self.name = ob.name
+        self.matrix = obstacle_matrix(ob, frame)
+        self.tf = coal.Transform3s(self.matrix[:3, :3], self.matrix[:3, 3])
+        self.shape = _coal_shape(coal, ob)
+        self.centre = self.matrix[:3, 3].copy()
+        self.radius = _coal_sphere(self.shape)
 
 
 @functools.lru_cache(maxsize=1)
