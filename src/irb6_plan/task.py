@@ -10,8 +10,9 @@ Every problem is a :class:`~irb6_plan.errors.TaskError` naming the file, the key
 value, so that the command line can print one line and exit with status 2. Values are bounded
 where the formulas need it: lengths [m] within ±:data:`LENGTH_LIMIT_M`, Euler angles within
 ±:data:`EULER_LIMIT_DEG` (reduced to one turn exactly, by ``math.fmod`` in degrees),
-``max_fulcrums`` at most :data:`MAX_FULCRUMS_LIMIT`, integers within the float range; a task
-file is read up to :data:`MAX_TASK_BYTES`.
+``max_fulcrums`` at most :data:`MAX_FULCRUMS_LIMIT`, integers within the float range, at most
+:data:`MAX_OBSTACLES` obstacles; a task file is read up to :data:`MAX_TASK_BYTES`, and its TOML
+nests at most :data:`MAX_TOML_DEPTH` deep (checked before it is parsed).
 
 Every key of a task file is declared once, as a :class:`Key` of its table's declaration
 (:data:`TOOL_KEYS`, :data:`GENERATION_KEYS`, :data:`FULCRUM_KEYS`, :data:`EULER_KEYS`,
@@ -28,6 +29,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -114,6 +116,17 @@ LENGTH_LIMIT_M = 100.0
 EULER_LIMIT_DEG = 1.0e6
 """Euler angles [deg] beyond this are refused: up to it floats resolve 1.2e-10 deg, and the
 angle is reduced to one turn exactly (``math.fmod``); beyond it the reduction would be noise."""
+
+
+MAX_OBSTACLES = 1000
+"""The most ``[[obstacle]]`` tables a task may have [count]: a workstation has tens; at 1,000
+the paper's example plans in 4.4 s (2.7 s without obstacles; the clearance check is linear in
+the obstacles), and each cell of a study plans it again."""
+MAX_TOML_DEPTH = 32
+"""The deepest a task file's TOML may nest [levels]: table-header and key parts (dots) plus
+open ``[`` and ``{``. The format needs 3 (``[[fulcrum]]``, its ``orientation = { euler = [...] }``);
+Python's TOML parser takes a time that grows with the square of the depth (a 400,000-deep
+dotted header ran for minutes), so deeper files are refused before they are parsed."""
 
 
 _EULER_UNIT = " deg (beyond it floats cannot resolve the angle to the precision the tube needs)"
@@ -349,8 +362,8 @@ SEGMENT_KEYS = (
     Key("dT", "dt_s", _NUMBER, _over_zero(), comment=_S),
 )
 FRAME_KEYS = (
-    Key("position", "position_m", _VECTOR3, _three(), comment=_M),
-    Key("rpy_deg", "rpy_deg", _VECTOR3, _three(), (0.0, 0.0, 0.0), comment=_DEG),
+    Key("position", "position_m", _VECTOR3, _three(LENGTH_LIMIT_M, " m"), comment=_M),
+    Key("rpy_deg", "rpy_deg", _VECTOR3, _three(EULER_LIMIT_DEG, _EULER_UNIT), (0.0, 0.0, 0.0), comment=_DEG),
 )
 OBSTACLE_KEYS = (
     Key("shape", "shape", _OPTION, _option(OBSTACLE_SHAPES)),
@@ -570,6 +583,7 @@ class Task:
                             value=f"{len(self.segments)} segments")
         for i, sg in enumerate(self.segments):
             _typed(f"segment[{i}]", sg, Segment)
+        obstacle_count(len(self.obstacles))
         names: set[str] = set()
         named = []
         for i, ob in enumerate(self.obstacles):
@@ -601,6 +615,13 @@ def fulcrum_count(n: int) -> None:
     """TaskError unless a task's ``n`` main fulcrums are within MIN_MFP..MAX_MFP."""
     if not MIN_MFP <= n <= MAX_MFP:
         raise TaskError(f"a task needs {MIN_MFP} to {MAX_MFP} main fulcrums", key="fulcrum", value=f"{n} fulcrums")
+
+
+def obstacle_count(n: int) -> None:
+    """TaskError unless a task's ``n`` obstacles are at most :data:`MAX_OBSTACLES`."""
+    if n > MAX_OBSTACLES:
+        raise TaskError(f"a task has at most {MAX_OBSTACLES} obstacles (MAX_OBSTACLES)", key="obstacle",
+                        value=f"{n} obstacles")
 
 
 # --------------------------------------------------------------------------- the reader
@@ -783,8 +804,10 @@ def _parse_obstacles(rd: _Reader, data: dict) -> tuple[Obstacle, ...]:
     length [m] as the shape needs (each > 0), an optional name and what it is attached to."""
     if "obstacle" not in data:
         return ()
+    items = rd.array(data, "obstacle")
+    rd.built("", obstacle_count, len(items))  # before any is read
     out = []
-    for p, o in rd.array(data, "obstacle"):
+    for p, o in items:
         if not isinstance(o, dict):
             rd.fail(p, o, "must be a table")
         shape = rd.choice(o, "shape", f"{p}.shape", OBSTACLE_SHAPES)
@@ -850,6 +873,33 @@ def with_robot(task: Task, robot: Robot | str | None, *, named: bool | None = No
     return replace(task, robot=chosen)
 
 
+_TOML_SKIPPED = re.compile(r'"""(?:[^\\]|\\.)*?"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*', re.S)
+"""What cannot nest in TOML: strings (a key's quoted part is one part) and comments."""
+
+
+def toml_depth(text: str) -> int:
+    """An upper bound on how deep ``text`` (TOML) nests: the most ``[`` and ``{`` open at once
+    plus the most dots of one key or table header (the dots before the first '=' of a piece
+    of text between newlines, '{' and ','), outside strings and comments. Linear in the text
+    and in C (``re`` and numpy), before it is parsed. Valid TOML is overrated only by
+    brackets and dots that TOML does not nest in (an array's rows), which no task file has;
+    malformed text is the parser's to refuse."""
+    import numpy as np  # the package's own dependency, loaded by every command anyway
+
+    code = np.frombuffer(_TOML_SKIPPED.sub('""', text).encode("utf-8", "surrogatepass"), dtype=np.uint8)
+    if not len(code):
+        return 0
+    step = np.isin(code, (ord("["), ord("{"))).astype(np.int32) - np.isin(code, (ord("]"), ord("}")))
+    brackets = int(np.cumsum(step, dtype=np.int32).max(initial=0))
+    sep = np.isin(code, (ord("\n"), ord("{"), ord(",")))  # where a key may start
+    piece = np.cumsum(sep, dtype=np.int32)
+    eq_seen = np.cumsum(code == ord("="), dtype=np.int32)
+    at_start = np.zeros(int(piece[-1]) + 1, dtype=np.int32)
+    at_start[piece[sep]] = eq_seen[sep]
+    key_dot = (code == ord(".")) & (eq_seen == at_start[piece])  # no '=' yet in its piece
+    return brackets + int(np.bincount(piece, weights=key_dot).max())
+
+
 def load_task(path: str | Path, *, robot: Robot | str | None = None) -> Task:
     """Load and validate a task TOML file. Raises :class:`TaskError` naming file, key, value.
     ``robot`` (a :class:`~irb6_plan.params.Robot` or its name): the arm of a task without
@@ -870,6 +920,10 @@ def load_task(path: str | Path, *, robot: Robot | str | None = None) -> Task:
         raise TaskError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", file=str(p)) from None
     except OSError as exc:
         raise TaskError(f"cannot read: {exc.strerror}", file=str(p)) from None
+    depth = toml_depth(text)
+    if depth > MAX_TOML_DEPTH:
+        raise TaskError(f"TOML nested {depth} levels deep (open [ and {{ and a key's or header's dots); a task "
+                        f"file nests at most {MAX_TOML_DEPTH} (MAX_TOML_DEPTH)", file=str(p))
     try:
         data = tomllib.loads(text)
     except RecursionError:
