@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -28,8 +29,9 @@ import numpy as np
 from .errors import PlanError
 from .task import Task, WorkpieceFrame
 
-__all__ = ["CHUNK", "STUDY_COLUMNS", "GridAxis", "cell_frames", "evaluate_cell", "parse_axis", "plot_study",
-           "run_study", "study_csv_text"]
+__all__ = ["CHUNK", "MAX_STUDY_CELLS", "MAX_WORKERS_PER_CPU", "SCHEDULER_SCHEMES", "SCHEDULER_TIMEOUT_S",
+           "STUDY_COLUMNS", "GridAxis", "cell_frames", "check_study", "evaluate_cell", "max_workers", "parse_axis",
+           "plot_study", "run_study", "study_csv_text"]
 
 STUDY_COLUMNS = ("x_m", "y_m", "z_m", "yaw_deg", "feasible", "corrections", "collisions", "window_jumps",
                  "min_sigma", "min_clearance_m", "fulcrums")
@@ -37,6 +39,20 @@ STUDY_COLUMNS = ("x_m", "y_m", "z_m", "yaw_deg", "feasible", "corrections", "col
 EXTRA_STUDY_COLUMNS = ("singular_fulcrums", "error")
 CHUNK = 16
 """Cells per task sent to a Dask worker [count]."""
+MAX_STUDY_CELLS = 100_000
+"""The most cells a study plans [count] (the product of the N of --x, --y, --z, --yaw): each
+cell plans the task (the workcell example: about 0.1 s), so 100,000 cells are hours of work
+on one core, and their table about 100 MB of memory; more is a mistyped N."""
+MAX_WORKERS_PER_CPU = 1
+"""``--workers`` at most this many processes per CPU this process may use [count]: each cell
+is CPU-bound on one thread, so a worker beyond the CPUs adds no speed, only a process of its
+own (about 30 MB at its start, far more once it has planned)."""
+SCHEDULER_SCHEMES = ("tcp",)
+"""The address schemes ``--scheduler`` accepts (``tcp://HOST:PORT``, or ``HOST:PORT``): tls://
+needs certificates and ucx:// a UCX installation, which the command line has no options for."""
+SCHEDULER_TIMEOUT_S = 10.0
+"""How long [s] the connection to a ``--scheduler`` may take, its greeting included, before
+the study stops: a scheduler on a local network answers in milliseconds."""
 
 
 @dataclass(frozen=True)
@@ -67,13 +83,49 @@ def parse_axis(option: str, text: str) -> GridAxis:
         raise PlanError(f"{option} {text!r}: A and B must be finite and N an integer >= 1")
     if n == 1 and a != b:
         raise PlanError(f"{option} {text!r}: N = 1 needs A = B")
+    if n > MAX_STUDY_CELLS:
+        raise PlanError(f"{option} {text!r}: N = {n} is more than the {MAX_STUDY_CELLS} cells a study plans "
+                        "(MAX_STUDY_CELLS)")
     return GridAxis(option.lstrip("-"), a, b, n)
+
+
+def max_workers() -> int:
+    """The most ``--workers`` [count]: :data:`MAX_WORKERS_PER_CPU` per CPU this process may use."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        cpus = os.cpu_count() or 1
+    return MAX_WORKERS_PER_CPU * max(cpus, 1)
+
+
+def check_study(axes, workers: int | None = None, scheduler: str | None = None) -> int:
+    """The number of cells of the grid ``axes`` (GridAxis or None each: --x, --y, --z, --yaw),
+    checked with ``workers`` and ``scheduler`` before any work: at most
+    :data:`MAX_STUDY_CELLS` cells, 1 to :func:`max_workers` workers, a scheduler address of
+    :data:`SCHEDULER_SCHEMES`. A :class:`PlanError` naming the option otherwise."""
+    given = [a for a in axes if a is not None]
+    cells = math.prod(a.n for a in given)
+    if cells > MAX_STUDY_CELLS:
+        sizes = " x ".join(str(a.n) for a in given)
+        raise PlanError(f"study: {', '.join('--' + a.name for a in given)} give {sizes} = {cells} cells, more than "
+                        f"the {MAX_STUDY_CELLS} a study plans (MAX_STUDY_CELLS): take fewer steps")
+    if workers is not None and not 1 <= workers <= max_workers():
+        raise PlanError(f"--workers {workers}: give 1 to {max_workers()} processes ({MAX_WORKERS_PER_CPU} per CPU "
+                        "this process may use, MAX_WORKERS_PER_CPU)")
+    if scheduler is not None:
+        scheme = scheduler.split("://", 1)[0] if "://" in scheduler else "tcp"
+        if scheme not in SCHEDULER_SCHEMES:
+            raise PlanError(f"--scheduler {scheduler}: scheme {scheme!r} is not supported; give "
+                            f"{' or '.join(f'{s}://HOST:PORT' for s in SCHEDULER_SCHEMES)} (or HOST:PORT)")
+    return cells
 
 
 def cell_frames(task: Task, x: GridAxis, y: GridAxis, z: GridAxis | None = None,
                 yaw: GridAxis | None = None) -> np.ndarray:
     """The grid's cells (k, 4): x, y, z [m], yaw [deg], x varying slowest, yaw fastest. Without
-    ``z`` or ``yaw`` the task frame's own (0 without a ``[frame]``)."""
+    ``z`` or ``yaw`` the task frame's own (0 without a ``[frame]``). At most
+    :data:`MAX_STUDY_CELLS` (:func:`check_study`, before anything is allocated)."""
+    check_study((x, y, z, yaw))
     f = task.frame or WorkpieceFrame()
     zs = z.values if z is not None else np.array([f.position_m[2]])
     yaws = yaw.values if yaw is not None else np.array([f.rpy_deg[2]])
@@ -140,6 +192,9 @@ def run_study(task: Task, cells: np.ndarray, *, workers: int | None = None, sche
     from tqdm import tqdm
 
     cells = np.asarray(cells, dtype=float).reshape(-1, 4)
+    if len(cells) > MAX_STUDY_CELLS:
+        raise PlanError(f"study: {len(cells)} cells, more than the {MAX_STUDY_CELLS} a study plans (MAX_STUDY_CELLS)")
+    check_study((), workers, scheduler)
     bar = tqdm(total=len(cells), unit="cell", file=sys.stderr, disable=not progress or None, mininterval=0.5,
                leave=False)
     try:
@@ -160,18 +215,17 @@ def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str
     except ImportError:
         raise PlanError("--workers and --scheduler need Dask's distributed scheduler: pip install "
                         "'irb6_plan[study]'") from None
-    if workers is not None and workers < 1:
-        raise PlanError(f"--workers {workers}: give a number of processes >= 1")
-    cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
-        client = Client(cluster)
-    else:
-        try:
-            client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise PlanError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    import psutil  # distributed's own dependency: the worker processes, to stop them at a signal
+
+    before = {c.pid for c in psutil.Process().children(recursive=True)}
+    cluster = client = None
     try:
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+            client = Client(cluster)
+        else:
+            _probe_scheduler(scheduler)
+            client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
         task_f = client.scatter(task, broadcast=True)
         starts = range(0, len(cells), CHUNK)
         futures = {client.submit(_evaluate_chunk, task_f, cells[i:i + CHUNK], pure=False): i for i in starts}
@@ -181,10 +235,71 @@ def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str
             out[i] = fut.result()
             bar.update(len(out[i]))
         return [r for i in starts for r in out[i]]
+    except BaseException:  # a signal, an error: the worker processes end now, not after Dask's goodbyes
+        _end_processes({c for c in psutil.Process().children(recursive=True) if c.pid not in before})
+        raise
     finally:
-        client.close()
+        if client is not None:
+            client.close(timeout=SCHEDULER_TIMEOUT_S)
         if cluster is not None:
-            cluster.close()
+            cluster.close(timeout=SCHEDULER_TIMEOUT_S)
+
+
+def _end_processes(procs) -> None:
+    """Terminate ``procs`` (psutil processes: a LocalCluster's), then kill any still there after
+    1 s; Dask's logging is silenced first (it would report the workers it lost)."""
+    import logging
+
+    import psutil
+
+    logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
+    for proc in procs:
+        try:
+            proc.terminate()
+        except psutil.Error:
+            pass
+    _, alive = psutil.wait_procs(list(procs), timeout=1.0)
+    for proc in alive:
+        try:
+            proc.kill()
+        except psutil.Error:
+            pass
+
+
+def _probe_scheduler(address: str) -> None:
+    """Connect to the Dask scheduler at ``address`` and take its greeting within
+    :data:`SCHEDULER_TIMEOUT_S` (Dask's own connect waits for the greeting without a timeout:
+    a port that accepts and never answers would hang the study). An OSError naming the address
+    (exit 4) where the system refuses the connection; a PlanError (exit 2) where nothing answers."""
+    import asyncio
+    import socket
+    from concurrent.futures import ThreadPoolExecutor
+
+    from distributed.comm import connect
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    where = f"--scheduler {address}"
+    try:
+        host, port = parse_host_port(parse_address(address if "://" in address else f"tcp://{address}")[1])
+    except ValueError as exc:
+        raise PlanError(f"{where}: not an address ({exc}); give tcp://HOST:PORT") from None
+    try:  # the system's answer first: a closed port is refused at once
+        socket.create_connection((host, port), timeout=SCHEDULER_TIMEOUT_S).close()
+    except TimeoutError:
+        raise PlanError(f"{where}: no answer within {SCHEDULER_TIMEOUT_S:g} s (SCHEDULER_TIMEOUT_S)") from None
+    except OSError as exc:
+        raise OSError(exc.errno, f"cannot connect to the Dask scheduler ({exc.strerror or exc})", where) from None
+
+    async def greet():
+        comm = await asyncio.wait_for(connect(address, timeout=SCHEDULER_TIMEOUT_S), SCHEDULER_TIMEOUT_S)
+        await comm.close()
+
+    with ThreadPoolExecutor(1) as pool:  # its own event loop, in a notebook's too
+        try:
+            pool.submit(asyncio.run, greet()).result()
+        except (TimeoutError, asyncio.TimeoutError, OSError) as exc:
+            raise PlanError(f"{where}: no Dask scheduler answered within {SCHEDULER_TIMEOUT_S:g} s "
+                            f"(SCHEDULER_TIMEOUT_S; {type(exc).__name__})") from None
 
 
 def _cell_text(v) -> str:
