@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from typing import Callable
 
 import numpy as np
@@ -20,12 +21,52 @@ from .errors import PlanError
 from .kinematics import Tool
 from .task import FRAMES, GENERATION_KINDS, MAX_MFP, MIN_MFP, SHAPES, Task, parse_task, task_to_toml
 
-__all__ = ["MAX_ANSWERS", "ask_chooser", "run_dialog"]
+__all__ = ["MAX_ANSWERS", "MAX_ANSWER_CHARS", "MAX_DIALOG_CHARS", "ask_chooser", "bounded_input", "run_dialog"]
 
 MAX_ANSWERS = 20
 """How many answers in a row a question takes that are not accepted before the dialog stops
 (exit 2): a person retypes a few times; a stream that keeps answering wrong (``yes |``) is
 not a person, and would otherwise be asked for ever."""
+
+
+MAX_ANSWER_CHARS = 1000
+"""The longest answer line [characters]: an answer is a few numbers (three coordinates are
+some 60 characters); a longer line is not typed (``dialog < /dev/zero`` has no line end)."""
+MAX_DIALOG_CHARS = 2**20
+"""The most a dialog reads from its input in all [characters]: a whole dialog of 50 MFPs with
+every answer retyped a few times is some 100 kB."""
+
+
+def bounded_input(stream=None, out=None) -> Callable[[str], str]:
+    """An ``input`` for the dialog that reads at most :data:`MAX_ANSWER_CHARS` a line and
+    :data:`MAX_DIALOG_CHARS` in all from ``stream`` (default: standard input; a terminal keeps
+    its line editing), writing each prompt to ``out`` (default: standard output). EOFError at
+    the end of the input; a PlanError (exit 2) past a bound, before more is read."""
+    read = [0]
+
+    def ask(prompt: str) -> str:
+        src = sys.stdin if stream is None else stream
+        if src is None:
+            raise EOFError
+        if stream is None and src.isatty():
+            line = input(prompt) + "\n"
+        else:
+            dst = sys.stdout if out is None else out
+            dst.write(prompt)
+            dst.flush()
+            line = src.readline(MAX_ANSWER_CHARS + 1)
+            if not line:
+                raise EOFError
+        read[0] += len(line)
+        if len(line) > MAX_ANSWER_CHARS and (len(line) > MAX_ANSWER_CHARS + 1 or not line.endswith("\n")):
+            raise PlanError(f"dialog: an answer is longer than {MAX_ANSWER_CHARS} characters (MAX_ANSWER_CHARS); "
+                            "nothing was written")
+        if read[0] > MAX_DIALOG_CHARS:
+            raise PlanError(f"dialog: the answers are more than {MAX_DIALOG_CHARS} characters in all "
+                            "(MAX_DIALOG_CHARS); nothing was written")
+        return line.rstrip("\n")
+
+    return ask
 
 
 def _too_many(what: str, last: str) -> PlanError:
