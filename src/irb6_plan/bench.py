@@ -718,6 +718,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="small sizes (seconds, not minutes)")
     ap.add_argument("--json", default=None, help="write the results as JSON to this file")
     args = ap.parse_args(argv)
+    if args.json:  # an output the system refuses fails now, not after the benchmark's minutes
+        from .trajectory_io import check_writable
+
+        check_writable(args.json)
     res = run(args.quick)
     print(format_table(res))
     if args.json:
