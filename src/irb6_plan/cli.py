@@ -289,7 +289,7 @@ def cmd_demo(args) -> int:
 def cmd_dialog(args) -> int:
     from dataclasses import replace
 
-    from .dialog import ask_chooser, run_dialog
+    from .dialog import ask_chooser, bounded_input, run_dialog
     from .plan2 import plan
     from .report import format_summary
     from .task import task_to_toml
@@ -304,9 +304,10 @@ def cmd_dialog(args) -> int:
 
     check_writable(tpath)
     _, robot = _robot_option(args.robot)
-    task, _ = run_dialog(input_fn=input, print_fn=print, robot=robot)
+    ask = bounded_input()  # each answer line and the whole input bounded: /dev/zero has no line end
+    task, _ = run_dialog(input_fn=ask, print_fn=print, robot=robot)
     task = replace(task, source=str(tpath), robot=robot)  # the task file then has [robot] (not for the IRb-6)
-    traj = plan(task, chooser=ask_chooser(input, print))
+    traj = plan(task, chooser=ask_chooser(ask, print))
     # The answers at singular states go into the task file, so that planning it again
     # gives this trajectory.
     answers = tuple(c.chosen for c in traj.summary.choices if c.by == "user")
@@ -536,7 +537,7 @@ def _scene_of(source, dp: float | None):
 def cmd_study(args) -> int:
     import time
 
-    from .study import cell_frames, parse_axis, plot_study, run_study, study_csv_text
+    from .study import cell_frames, check_study, parse_axis, plot_study, run_study, study_csv_text
     from .task import load_task
     from .trajectory_io import atomic_write_text
 
@@ -546,6 +547,7 @@ def cmd_study(args) -> int:
             for k in ("x", "y", "z", "yaw")}
     if args.workers is not None and args.scheduler is not None:
         raise PlanError("study: give --workers or --scheduler, not both")
+    check_study(axes.values(), args.workers, args.scheduler)  # cells, workers, scheduler: before any work
     if args.figure is not None and plot is None:
         raise PlanError("study: --figure chooses what --plot maps; give --plot too")
     from .study import PLOT_FIGURES
