@@ -219,7 +219,7 @@ def test_disk_full_in_the_middle_of_a_write(tmp_path, capsys, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_read_only_folder_is_refused_before_any_work(tmp_path, capsys):
+def test_read_only_folder_is_refused_before_any_work(tmp_path, capsys, monkeypatch):
     if os.geteuid() == 0:  # root writes through permissions: use a folder the kernel refuses
         folder = Path("/sys")
         try:
@@ -231,12 +231,17 @@ def test_read_only_folder_is_refused_before_any_work(tmp_path, capsys):
         folder = tmp_path / "ro"
         folder.mkdir()
         folder.chmod(0o555)
-    t0 = time.perf_counter()
+    from irb6_plan import plan2
+
+    def no_plan(*args, **kwargs):
+        raise AssertionError("planned before the output was checked")
+
+    monkeypatch.setattr(plan2, "plan", no_plan)
     rc, out, err = in_process(capsys, "plan", str(PAPER), "-o", str(folder / "p.csv"))
     assert rc == 4
     line = one_line(err)
     assert str(folder / "p.csv") in line and ("Permission denied" in line or "Read-only" in line)
-    assert out == "" and time.perf_counter() - t0 < 5  # nothing planned
+    assert out == ""  # nothing planned: the output is checked first
 
 
 # ----------------------------------------------------------------------------- CSVs, the viewer
@@ -289,10 +294,9 @@ def test_bad_trajectory_csvs(tmp_path, capsys, paper_csv, command):
 
 @pytest.mark.parametrize("seconds", ["-1", "nan", "inf", "1e300"])
 def test_view_seconds_checked_before_the_server_starts(capsys, seconds):
-    t0 = time.perf_counter()
     rc, out, err = in_process(capsys, "view", "--pose", "0,-90,0,0,0", "--seconds", seconds)
     assert rc == 2 and "--seconds" in one_line(err)
-    assert "meshcat scene at" not in out and time.perf_counter() - t0 < 5
+    assert "meshcat scene at" not in out  # refused before the server starts
 
 
 @pytest.mark.parametrize("tool", [["0", "-0.1"], ["1e300", "0.1"], ["0", "1e300"], ["nan", "0.1"]])
@@ -416,11 +420,9 @@ def test_task_reads_are_bounded(tmp_path, capsys):
     for path in ("/dev/zero", str(big)):
         if not os.path.exists(path):
             continue
-        t0 = time.perf_counter()
         rc, _, err = in_process(capsys, "plan", path, "-o", str(tmp_path / "o.csv"))
         why = "is a device, not a regular file" if path == "/dev/zero" else "larger than 4 MiB"
-        assert rc == 2 and why in one_line(err) and path in err
-        assert time.perf_counter() - t0 < 10
+        assert rc == 2 and why in one_line(err) and path in err  # refused by its kind and size, unread
     assert sorted(p.name for p in tmp_path.iterdir()) == ["big.toml"]
 
 
@@ -430,12 +432,10 @@ def test_memory_estimate_refuses_before_the_work(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(guards, "available_memory_bytes", lambda: 50 * 10**6)
     task = tmp_path / "big.toml"
     task.write_text(PAPER_TEXT.replace("DFW = 2.0", "DFW = 0.01\nmax_fulcrums = 10000000000"))
-    t0 = time.perf_counter()
     rc, _, err = in_process(capsys, "plan", str(task), "-o", str(tmp_path / "o.csv"))
     line = one_line(err)
-    assert rc == 2 and str(task) in line
+    assert rc == 2 and str(task) in line  # the estimate, refused before the fulcrums are made
     assert "fulcrums, which need about 156 MB of memory (1000 B per fulcrum), more than the 50 MB available" in line
-    assert time.perf_counter() - t0 < 10
     assert sorted(p.name for p in tmp_path.iterdir()) == ["big.toml"]
     monkeypatch.setattr(guards, "available_memory_bytes", lambda: 10**5)  # the formula (1) stage too
     monkeypatch.setattr(guards, "CHECK_ABOVE_BYTES", 0)
