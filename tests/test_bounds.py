@@ -339,3 +339,17 @@ def test_bench_json_is_checked_before_the_benchmark(tmp_path, capsys, monkeypatc
     target = tmp_path / "missing" / "b.json"
     rc, out, err = run_main(capsys, "bench", "--quick", "--json", str(target))
     assert rc == 4 and str(target) in one_line(err) and out == ""
+
+
+def test_the_docs_state_the_declared_bounds():
+    from irb6_plan.dialog import MAX_ANSWER_CHARS, MAX_DIALOG_CHARS
+    from irb6_plan.study import MAX_STUDY_CELLS, SCHEDULER_TIMEOUT_S
+
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    guide, workcell = (docs / "guide.md").read_text(), (docs / "workcell.md").read_text()
+    for text in (f"at most {MAX_TOML_DEPTH} deep", f"at most {MAX_OBSTACLES} `[[obstacle]]`",
+                 f"at most {MAX_STUDY_CELLS} cells", f"at most {MAX_ANSWER_CHARS} characters",
+                 f"{MAX_DIALOG_CHARS // 2**20} MiB in all"):
+        assert text in " ".join(guide.split()), text
+    for text in (f"at most {MAX_STUDY_CELLS}", f"within {SCHEDULER_TIMEOUT_S:g} s", f"up to {MAX_OBSTACLES}"):
+        assert text in " ".join(workcell.split()), text
