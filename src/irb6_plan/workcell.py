@@ -1,5 +1,5 @@
-"""The workcell: the arm's collision geometry, the tool, the obstacles and the workpiece frame,
-as a Pinocchio GeometryModel with coal shapes (docs/workcell.md).
+"""The workcell: the arm's collision geometry and the tool (a Pinocchio GeometryModel), the
+obstacles (fixed coal shapes beside it) and the workpiece frame (docs/workcell.md).
 
 :class:`Workcell` answers, per configuration and batched over fulcrums, the smallest distance
 [m] of any moving link or the tool to any obstacle, and of the tool to the arm (the links not
