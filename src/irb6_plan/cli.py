@@ -598,11 +598,7 @@ def cmd_study(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import main as bench_main
-    from .trajectory_io import check_writable
-
-    if args.json:
-        check_writable(args.json)  # a link, a FIFO, a read-only folder: refused before the minutes of work
+    from .bench import main as bench_main  # bench.main checks --json before its minutes of work
 
     return bench_main((["--quick"] if args.quick else []) + (["--json", args.json] if args.json else []))
 
