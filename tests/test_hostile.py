@@ -423,7 +423,7 @@ def test_task_reads_are_bounded(tmp_path, capsys):
         if not os.path.exists(path):
             continue
         rc, _, err = in_process(capsys, "plan", path, "-o", str(tmp_path / "o.csv"))
-        why = "is a device, not a regular file" if path == "/dev/zero" else "larger than 4 MiB"
+        why = "is a device, not a regular file" if path == "/dev/zero" else "larger than 1 MiB"
         assert rc == 2 and why in one_line(err) and path in err  # refused by its kind and size, unread
     assert sorted(p.name for p in tmp_path.iterdir()) == ["big.toml"]
 
@@ -450,16 +450,16 @@ def test_memory_estimate_refuses_before_the_work(tmp_path, capsys, monkeypatch):
 
 def test_messages_escape_and_shorten(tmp_path, capsys):
     task = tmp_path / "t.toml"
-    task.write_text(PAPER_TEXT.replace('kind = "rough"', 'kind = "' + "\\u001b[2J\\n" * 100000 + '"')
+    task.write_text(PAPER_TEXT.replace('kind = "rough"', 'kind = "' + "\\u001b[2J\\n" * 50000 + '"')
                     .replace("[tool]", '[tool]\n"\\u001b]0;pwned\\u0007" = 1', 1))
     rc, _, err = in_process(capsys, "plan", str(task), "-o", str(tmp_path / "o.csv"))
     line = one_line(err)
     assert rc == 2 and "\x1b" not in err and "\x07" not in err and len(line) < 400
     assert "\\x1b]0;pwned\\x07" in line
-    task.write_text(PAPER_TEXT.replace('kind = "rough"', 'kind = "' + "\\u001b[2J\\n" * 100000 + '"'))
+    task.write_text(PAPER_TEXT.replace('kind = "rough"', 'kind = "' + "\\u001b[2J\\n" * 50000 + '"'))
     rc, _, err = in_process(capsys, "plan", str(task), "-o", str(tmp_path / "o.csv"))
     line = one_line(err)
-    assert rc == 2 and "(500000 characters)" in line and len(line) < 400
+    assert rc == 2 and "(250000 characters)" in line and len(line) < 400
 
 
 # ----------------------------------------------------------------------------- the fuzz test

@@ -129,7 +129,7 @@ def check_timestamps(task, t_s, segment) -> None:
 
 
 MAX_SIDECAR_BYTES = 256 * 2**20
-"""The most a sidecar (``OUT.csv.meta.json``) is read [bytes]: its task text (at most 4 MiB)
+"""The most a sidecar (``OUT.csv.meta.json``) is read [bytes]: its task text (at most 1 MiB)
 and its summary, whose lists (corrections, singular events) grow with the task: a plan of
 10^6 corrections writes about 200 MB."""
 

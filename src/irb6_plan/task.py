@@ -109,8 +109,9 @@ MIN_MFP, MAX_MFP = 2, 50
 DEFAULT_MAX_FULCRUMS = 1_000_000
 MAX_FULCRUMS_LIMIT = 10**10
 """The largest ``max_fulcrums`` accepted (no machine holds more; the memory check refuses far less)."""
-MAX_TASK_BYTES = 4 * 2**20
-"""A task file is read up to this size [bytes] (4 MiB; a task is at most a few hundred kB)."""
+MAX_TASK_BYTES = 2**20
+"""A task file is read up to this size [bytes] (1 MiB: a task of 1,000 obstacles and 50 fulcrums is about
+100 kB, and Python's TOML parser takes about 10 s a MiB of small tables)."""
 LENGTH_LIMIT_M = 100.0
 """Positions, tool offsets and tolerances [m] beyond this are refused (the arm reaches ~1.5 m)."""
 EULER_LIMIT_DEG = 1.0e6
