@@ -73,3 +73,18 @@ def csv_writer(request, monkeypatch):
             "irb6_plan._csv17 is not built: install with a C compiler and Python's headers, "
             "or set IRB6_PLAN_PURE_PYTHON=1 to test the pure-Python code only")
     return request.param
+
+
+@pytest.fixture(params=["c", "python"])
+def ik_path(request, monkeypatch):
+    """A single-pose inverse-kinematics test on both paths: the optional C kernel ``_ik1``
+    (skipped where it is not in use; tests/test_native.py fails if it was not built) and the
+    numpy path, the reference, which runs where the module is not built."""
+    from irb6_plan.kinematics import inverse
+
+    if request.param == "c":
+        if inverse._ik1 is None:
+            pytest.skip("the C module irb6_plan._ik1 is not in use (tests/test_native.py says why)")
+    else:
+        monkeypatch.setattr(inverse, "_ik1", None)
+    return request.param

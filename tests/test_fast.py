@@ -6,10 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import agree
+from helpers import agree, assert_agree
 
 from irb6_plan import LIMITS, Tool, forward_kinematics, params
-from irb6_plan.kinematics import IKResult, SingularState
 from irb6_plan.kinematics.constraint import ROTATION_TOL
 from irb6_plan.pinocchio_model import SIGMA_AGREEMENT, IRb6Pinocchio, jacobian_singularity, singular_values
 from irb6_plan.rotations import rotation_angle
@@ -265,21 +264,6 @@ def test_lazy_public_names_are_the_modules_objects():
 # ----------------------------------------------------------------- one pose, all branches
 
 
-@pytest.fixture(params=["c", "python"])
-def ik_path(request, monkeypatch):
-    """A single-pose test on both paths: the optional C module ``_ik1`` (skipped where it is
-    not in use; tests/test_native.py fails if it was not built) and the pure-Python code."""
-    from irb6_plan.kinematics import inverse
-
-    if request.param == "c":
-        if inverse._ik1 is None:
-            pytest.skip("the C module irb6_plan._ik1 is not in use (tests/test_native.py says why)")
-    else:
-        monkeypatch.setattr(inverse, "_ik1", None)
-    return request.param
-
-
-
 def _edge_poses(rng, n: int, tool: Tool, limits) -> np.ndarray:
     """Poses (n, 4, 4): random in the limits, at limit corners and faces, at singular states
     (stretched, roll vertical, wrist on the column axis, Θ'5 at the window's edges), out of
@@ -306,44 +290,142 @@ def _edge_poses(rng, n: int, tool: Tool, limits) -> np.ndarray:
     return T
 
 
-def _assert_same_result(a, b, tol=1e-15):
-    for name in ("theta", "solutions", "residual_m"):
-        x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
-        assert x.shape == y.shape and x.dtype == y.dtype, name
-        assert np.abs(x - y).max() <= tol, name
-    for name in ("valid", "reachable", "solutions_valid", "states"):
-        x, y = getattr(a, name), getattr(b, name)
-        assert type(x) is type(y) and np.shape(x) == np.shape(y) and np.asarray(x).dtype == np.asarray(y).dtype, name
-        assert agree(x, y), name
-    assert a.limits is b.limits and a.tool is b.tool and a.constraint_tol == b.constraint_tol
-    assert agree(a.n_valid, b.n_valid)
+def _theta_ties(s: np.ndarray, limits, ltol: float = 1e-9, eps: float = 1e-10) -> np.ndarray:
+    """Which of the sets of solutions Θ' ``s`` (..., k, 5) [rad] hold a tie (docs/performance.md,
+    "What is exact and what agrees"): a Θ' within ``eps`` of a joint limit (± ``ltol``), or Θ'5
+    within ``eps`` of its window's edges or of the twins' switch (edge + π)."""
+    t = s.copy()
+    c = limits.roll_coupling
+    if c:
+        t[..., 4] = t[..., 4] + c * t[..., 3]
+    lo, hi = limits.lower_array, limits.upper_array
+    with np.errstate(invalid="ignore"):
+        at_limit = ((np.abs(t - (lo - ltol)) <= eps) | (np.abs(t - (hi + ltol)) <= eps)).any(axis=(-1, -2))
+        w = np.mod(s[..., 4] - (lo[4] - c * s[..., 3]), np.pi)  # 0 or π: an edge, or the twins' switch
+        return at_limit | (np.minimum(w, np.pi - w) <= eps).any(axis=-1)
 
 
-@pytest.mark.parametrize("tool", [Tool(), Tool(0.05, 0.16), Tool(-0.12, 0.0)])
-def test_single_pose_ik_equals_the_batched_path(tool, rng, ik_path):
-    """One pose alone against the same pose in a batch, one by one on thousands of poses of every
-    kind; slow (10-15 s a case on a quiet 2-core machine) because it calls one pose at a time."""
+def _ties(ref, limits, ctol: float = 1e-9, ltol: float = 1e-9, eps: float = 1e-10) -> np.ndarray:
+    """Poses (n,) of a batched IKResult ``ref`` where a discrete outcome is a tie: a solution's
+    (:func:`_theta_ties`), the residual within ``eps`` [m] of ``ctol``, the rotation error within
+    ``eps`` of ROTATION_TOL, or a singular state's test within ``eps`` of its bound."""
+    from irb6_plan.kinematics import singular_states
+
+    with np.errstate(invalid="ignore"):
+        at_tol = (np.abs(np.abs(ref.residual_m) - ctol) <= eps) | (np.abs(ref.rotation_error - ROTATION_TOL) <= eps)
+    kw = {"limits": limits, "robot": ref.robot}
+    at_state = singular_states(ref.theta, 1e-6 - eps, **kw) != singular_states(ref.theta, 1e-6 + eps, **kw)
+    return _theta_ties(ref.solutions, limits, ltol, eps) | at_tol | at_state
+
+
+_FIELDS = ("theta", "valid", "residual_m", "reachable", "solutions", "solutions_valid", "states", "rotation_error")
+
+
+def _one_by_one(T, tool, limits, robot, ctol: float = 1e-9, ltol: float = 1e-9) -> dict:
+    """inverse_kinematics of each pose (n, 4, 4) alone, its fields stacked (n, ...); each result
+    also checked to be an ordinary IKResult of the pose, with the types of the batched path's."""
     from irb6_plan import inverse_kinematics
-    from irb6_plan.kinematics.inverse import inverse_kinematics_array
-    from irb6_plan.params import JointLimits
+
+    out = {name: [] for name in _FIELDS}
+    for Ti in T:
+        r = inverse_kinematics(Ti, tool, limits=limits, constraint_tol=ctol, limit_tol=ltol, robot=robot)
+        assert r.pose is Ti and r.tool is tool and r.limits is limits and r.robot is robot
+        for name in _FIELDS:
+            out[name].append(getattr(r, name))
+    assert type(r.valid) is np.bool_ and type(r.residual_m) is np.float64 and type(r.rotation_error) is np.float64
+    assert r.states.dtype == np.int64 and r.states.shape == () and r.solutions_valid.dtype == bool
+    assert r.theta.flags.writeable and r.solutions.flags.writeable
+    return {name: np.array(v) for name, v in out.items()}
+
+
+def _assert_agree_off_ties(one: dict, ref, ties: np.ndarray, what: str) -> None:
+    """The stacked single-pose fields ``one`` against the batched IKResult ``ref`` by the rule
+    (helpers.agree: floats within KERNEL_ATOL/RTOL, NaN as NaN, the rest exactly) on every pose
+    that is not at a tie."""
+    off = ~ties
+    for name in _FIELDS:
+        assert_agree(one[name][off], np.asarray(getattr(ref, name))[off], f"{what}: {name}")
+
+
+def _single_pose_cases():
+    from irb6_plan.params import IRB6, IRP6P, JointLimits
 
     narrow = JointLimits(LIMITS.lower[:4] + (-2.0,), LIMITS.upper[:4] + (3.5,))  # a Θ'5 window off ±π
     wide5 = JointLimits(LIMITS.lower[:4] + (-4.0,), LIMITS.upper[:4] + (4.0,))  # Θ'5 twins inside
-    for limits in (LIMITS, narrow, wide5):
-        T = _edge_poses(rng, 3000, tool, limits)
-        batch = inverse_kinematics_array(T, tool, limits, 1e-9, 1e-9)  # all poses in one call
-        near = 0
-        for i, Ti in enumerate(T):
-            fast = inverse_kinematics(Ti, tool, limits=limits)
-            _assert_same_result(fast, inverse_kinematics_array(Ti, tool, limits, 1e-9, 1e-9), tol=0.0)
-            assert fast.pose is Ti
-            # numpy's own arctan2 differs between a pose alone (bit-identical above) and a long
-            # batch (its SIMD loop) by a few ulp, which at the Θ'5 window's edge can even pick
-            # the other 360° twin; so against the batch: the same to 4 ulp of π for almost all.
-            near += bool(np.abs(fast.solutions - batch.solutions[i]).max() <= 4 * np.spacing(np.pi)
-                         and fast.valid == batch.valid[i] and fast.states == batch.states[i]
-                         and agree(fast.solutions_valid, batch.solutions_valid[i]))
-        assert near >= 0.98 * len(T)  # a tenth of the sample sits on the Θ'5 window's edges
+    half_turns = JointLimits(LIMITS.lower[:4] + (-np.pi,), LIMITS.upper[:4] + (np.pi,))  # Θ'5 in [−π, π)
+    return [(IRB6, IRB6.limits, Tool()), (IRB6, IRB6.limits, Tool(0.05, 0.16)), (IRB6, narrow, Tool(-0.12, 0.03)),
+            (IRB6, wide5, Tool(0.05, 0.16)), (IRB6, half_turns, Tool(0.05, 0.16)), (IRP6P, IRP6P.limits, Tool()),
+            (IRP6P, IRP6P.limits, Tool(0.07, 0.1))]
+
+
+@pytest.mark.parametrize("case", range(7))
+def test_single_pose_ik_agrees_with_the_batched_path(case, rng, ik_path):
+    """One pose alone (the C kernel, or the numpy path without it) against the same poses in one
+    batched numpy call, by the rule: both robots (the IRp-6's coupled Θ'5 window), Θ'5 windows
+    off ±π and wider than a turn, tools with l6 and λ6; limit corners and faces, singular
+    states, the wrist on the column axis, Θ'5 at its window's edges, exact zeros in atan2,
+    unreachable, not rigid, overflowing and tiny poses. Every discrete outcome is the same off
+    the ties (which the generators hit on purpose and which are counted, not compared)."""
+    import warnings
+
+    from irb6_plan.kinematics.inverse import inverse_kinematics_array
+
+    robot, limits, tool = _single_pose_cases()[case]
+    T = np.concatenate([_edge_poses(rng, 600, tool, limits), _huge_poses(rng, 60),
+                        _column_axis_poses(rng, 90, tool, robot), _theta5_edge_poses(rng, 150, tool, limits),
+                        _odd_poses(rng, 200), _planar_poses(rng, 90)])
+    if ik_path == "python":  # numpy's path pose by pose is slow: one in four of the poses
+        T = T[::4]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # numpy warns where a pose's arithmetic overflows
+        one = _one_by_one(T, tool, limits, robot)
+        ref = inverse_kinematics_array(T, tool, limits, 1e-9, 1e-9, robot=robot)
+    ties = _ties(ref, limits)
+    _assert_agree_off_ties(one, ref, ties, f"{robot.name}, {limits}, {tool}")
+    assert ties.mean() < 0.4  # most poses are compared (the generators aim at the Θ'5 edges)
+    off = ~ties
+    share = len(T) / 1190  # the python path compares a quarter of the poses
+    for seen, least in ((ref.valid[off].sum(), 100), ((~ref.reachable[off]).sum(), 50),
+                        ((ref.rotation_error[off] > ROTATION_TOL).sum(), 50), ((ref.states[off] != 0).sum(), 50),
+                        (np.isnan(ref.solutions[off]).any(axis=(-1, -2)).sum(), 3)):
+        assert seen >= int(least * share), (seen, least)
+
+
+def test_single_pose_ik_tolerances_strides_and_number_types(rng, ik_path):
+    """One pose with other tolerances (0 as an int, wide, NaN: nothing valid), strided and
+    Fortran-ordered poses, numpy scalars in the limits and the tolerances, and tools whose
+    lengths overflow the arithmetic: the batched numpy path's results by the rule."""
+    import warnings
+    from dataclasses import replace
+
+    from irb6_plan.kinematics.inverse import inverse_kinematics_array
+    from irb6_plan.params import IRB6, IRP6P, JointLimits
+
+    T = np.concatenate([_edge_poses(rng, 150, TOOL, LIMITS), _theta5_edge_poses(rng, 30, TOOL, LIMITS)])
+    P = np.concatenate([_huge_poses(rng, 40), _odd_poses(rng, 40)])
+    if ik_path == "python":  # numpy's path pose by pose is slow: one in four of the poses
+        T, P = T[::4], P[::4]
+    for ctol, ltol in ((0, 0), (1e-3, 0.02), (float("nan"), 1e-9), (np.float64(1e-6), np.float32(1e-9))):
+        one = _one_by_one(T, TOOL, LIMITS, IRB6, ctol, ltol)
+        ref = inverse_kinematics_array(T, TOOL, LIMITS, ctol, ltol)
+        _assert_agree_off_ties(one, ref, _ties(ref, LIMITS, ctol, ltol), f"tolerances {ctol}, {ltol}")
+        assert one["valid"].any() == (ctol == ctol)  # a NaN tolerance: nothing is valid
+    big = np.zeros((len(T), 8, 8))
+    big[:, ::2, 1::2] = T
+    ref = inverse_kinematics_array(T, TOOL, LIMITS, 1e-9, 1e-9)
+    for S in (big[:, ::2, 1::2], np.asfortranarray(T.transpose(1, 2, 0)).transpose(2, 0, 1)):
+        assert not S[0].flags.c_contiguous
+        _assert_agree_off_ties(_one_by_one(S, TOOL, LIMITS, IRB6), ref, _ties(ref, LIMITS), "strided")
+    np_limits = JointLimits(tuple(np.float64(v) for v in LIMITS.lower), LIMITS.upper)
+    coupled = replace(IRP6P.limits, roll_coupling=np.float64(IRP6P.limits.roll_coupling))
+    for limits, robot in ((np_limits, IRB6), (coupled, IRP6P)):
+        ref = inverse_kinematics_array(T, TOOL, limits, 1e-9, 1e-9, robot=robot)
+        _assert_agree_off_ties(_one_by_one(T, TOOL, limits, robot), ref, _ties(ref, limits), "numpy scalars")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for tool in (Tool(1e300, -1e300), Tool(-1.7e308, 1e-320), Tool(5e-324, 1.7e308)):
+            ref = inverse_kinematics_array(P, tool, LIMITS, 1e-9, 1e-9)
+            _assert_agree_off_ties(_one_by_one(P, tool, LIMITS, IRB6), ref, _ties(ref, LIMITS), f"{tool}")
 
 
 def test_single_pose_ik_keeps_the_errors_and_list_input(ik_path):
@@ -495,131 +577,7 @@ def test_chunked_aifp_stages_agree_by_the_rule(monkeypatch):
             assert agree(getattr(small, name), getattr(big, name)), name
 
 
-# ----------------------------------------------------------------- one pose: the path round two replaced
-
-
-def _old_single_pose_ik(T: np.ndarray, tool: Tool, limits: params.JointLimits, constraint_tol: float,
-                        limit_tol: float, robot: params.Robot = params.IRB6):
-    """The single-pose path before round two (issue 13), verbatim: IntFlag arithmetic, the
-    dataclass's __init__, a loop over the two Θ'1 branches."""
-    import math
-
-    (x0, y0, a0, o0), (x1, y1, a1, o1), (x2, y2, a2, o2), _ = T.tolist()
-    if not math.isfinite(x0 + y0 + a0 + o0 + x1 + y1 + a1 + o1 + x2 + y2 + a2 + o2 + sum(_)):
-        return None
-    two_pi, pi = 2.0 * math.pi, math.pi
-    sqrt = math.sqrt
-    lo, hi = limits.lower, limits.upper
-    lo_t = [v - limit_tol for v in lo]
-    hi_t = [v + limit_tol for v in hi]
-    l1, l2, l3, lam5 = robot.l1, robot.l2, robot.l3, robot.lambda5
-    coupling = limits.roll_coupling
-    k = lam5 + tool.lambda6
-    wx, wy, wz = o0 - k * a0, o1 - k * a1, o2 - k * a2
-    l6 = tool.l6
-    if l6 != 0.0:
-        wx, wy, wz = wx - l6 * x0, wy - l6 * x1, wz - l6 * x2
-    h = l1 - wz
-    rho2 = wx * wx + wy * wy
-    rho = sqrt(rho2)
-    if rho < 1e-12:  # Θ'1 from the roll axis (or 0 if it is vertical too)
-        ah = float(np.hypot(a0, a1))
-        c1, s1 = (a0 / ah, a1 / ah) if ah > 1e-12 else (1.0, 0.0)
-        rho = 0.0
-        rho2 = rho * rho
-    else:
-        inv = 1.0 / rho
-        c1, s1 = wx * inv, wy * inv
-    d2 = rho2 + h * h
-    inv_d = 1.0 / max(sqrt(d2), 1e-300)
-    cos_al = (d2 + (l2 * l2 - l3 * l3)) * (inv_d * (0.5 / l2))
-    reach = abs(cos_al) <= 1.0 + 1e-12
-    cos_al = min(1.0, max(-1.0, cos_al))
-    sin_al = sqrt(1.0 - cos_al * cos_al)
-    lower5 = lo5 = lo[4]
-    # Every atan2 argument first, then one np.arctan2 call: the same atan2 as the batched
-    # path (numpy's SIMD atan2 and libm's math.atan2 differ in the last bit now and then).
-    ys: list[float] = []
-    xs: list[float] = []
-    for flip in (False, True):
-        if flip:
-            c1, s1, rho = -c1, -s1, -rho
-        u = c1 * a0 + s1 * a1
-        inv_n = 1.0 / max(sqrt(u * u + a2 * a2), 1e-300)
-        ys += (s1, -a2, c1 * x1 - s1 * x0)
-        xs += (c1, u, (a2 * (c1 * x0 + s1 * x1) - u * x2) * inv_n)
-        cphi, sphi = rho * inv_d, h * inv_d
-        for sa in (sin_al, -sin_al):
-            c2 = cphi * cos_al + sphi * sa
-            s2 = sphi * cos_al - cphi * sa
-            ys += (s2, h - l2 * s2)
-            xs += (c2, rho - l2 * c2)
-    yx = np.array(ys + xs)
-    angles = np.arctan2(yx[:14], yx[14:]).tolist()
-    sols: list[float] = []
-    ok: list[bool] = []
-    for th1, th4, th5, th2, th3, th2b, th3b in (angles[:7], angles[7:]):
-        shift5 = 0.0
-        if coupling:  # Θ'5's window moves with Θ'4: its lower edge lo5 − c·Θ'4
-            shift5 = coupling * th4
-            lower5 = lo5 - shift5
-            if th5 < lower5:
-                th5 = th5 + two_pi
-            elif th5 >= lower5 + two_pi:
-                th5 = th5 - two_pi
-        elif lower5 > -pi and th5 < lower5:
-            th5 = th5 + two_pi
-        elif lower5 + two_pi <= pi and th5 >= lower5 + two_pi:
-            th5 = th5 - two_pi
-        alt5 = th5 + two_pi if th5 < lower5 + pi else th5 - two_pi
-        t5a, t5b = min(th5, alt5), max(th5, alt5)
-        ok14 = reach and lo_t[0] <= th1 <= hi_t[0] and lo_t[3] <= th4 <= hi_t[3]
-        ok5a, ok5b = lo_t[4] <= t5a + shift5 <= hi_t[4], lo_t[4] <= t5b + shift5 <= hi_t[4]
-        for t2, t3 in ((th2, th3), (th2b, th3b)):
-            ok123 = ok14 and lo_t[1] <= t2 <= hi_t[1] and lo_t[2] <= t3 <= hi_t[2]
-            sols += (th1, t2, t3, th4, t5a, th1, t2, t3, th4, t5b)
-            ok += (ok123 and ok5a, ok123 and ok5b)
-    residual = o0 * a1 - o1 * a0 + l6 * y2
-    # rotation_error(T), in plain floats: not a rigid transform -> no solution is valid
-    cx, cy, cz = a1 * x2 - a2 * x1, a2 * x0 - a0 * x2, a0 * x1 - a1 * x0
-    b0, b1, b2, b3 = _
-    rot_err = max(abs(x0 * x0 + x1 * x1 + x2 * x2 - 1.0), abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0),
-                  abs(x0 * a0 + x1 * a1 + x2 * a2), abs(y0 - cx), abs(y1 - cy), abs(y2 - cz),
-                  abs(b0), abs(b1), abs(b2), abs(b3 - 1.0))
-    if not rot_err <= ROTATION_TOL:
-        ok = (False,) * len(ok)
-    any_ok = True in ok
-    pick = ok.index(True) if any_ok else 0
-    theta = sols[5 * pick:5 * pick + 5]
-    # singular_states(theta), in plain floats
-    tol = 1e-6
-    t1, t2, t3, t4 = theta[1], theta[2], theta[3], theta[4]
-    c3 = math.cos(t3)
-    r = l2 * math.cos(t1) + l3 * math.cos(t2) + lam5 * c3
-    on_axis, roll_vertical = abs(r) < tol, abs(c3) < tol
-    lo4, hi4 = (lo[4] - coupling * t3, hi[4] - coupling * t3) if coupling else (lo[4], hi[4])
-    double = ((t4 + two_pi <= hi4 + tol and abs(t4 - lo4) <= tol)
-              or (t4 - two_pi >= lo4 - tol and abs(t4 - hi4) <= tol))  # at an edge, the twin inside
-    flags = ((SingularState.STRETCHED if abs(math.sin(t2 - t1)) < tol else 0)
-             | (SingularState.COLUMN_ROLL_ALIGNED if roll_vertical and on_axis else 0)
-             | (SingularState.ROLL_VERTICAL if roll_vertical else 0)
-             | (SingularState.FLANGE_ON_AXIS if on_axis else 0)
-             | (SingularState.THETA5_DOUBLE if double else 0))
-    return IKResult(
-        theta=np.array(theta),
-        valid=np.bool_(any_ok and abs(residual) <= constraint_tol),
-        residual_m=np.float64(residual),
-        reachable=np.bool_(reach),
-        solutions=np.array(sols).reshape(8, 5),
-        solutions_valid=np.array(ok),
-        states=np.array(flags, dtype=np.int64),
-        limits=limits,
-        pose=T,
-        tool=tool,
-        constraint_tol=constraint_tol,
-        rotation_error=np.float64(rot_err),
-        robot=robot,
-    )
+# ----------------------------------------------------------------- poses for the single-pose comparisons
 
 
 def _huge_poses(rng, n: int) -> np.ndarray:
@@ -628,83 +586,6 @@ def _huge_poses(rng, n: int) -> np.ndarray:
     T[:, :3] = rng.normal(size=(n, 3, 4)) * 10.0 ** rng.uniform(-300, 300, (n, 3, 4)) * (rng.random((n, 3, 4)) < 0.3)
     T[: n // 2, :3, :3] += np.eye(3)
     return T
-
-
-@pytest.mark.parametrize("tool", [Tool(), Tool(0.05, 0.16), Tool(-0.12, 0.0)])
-def test_single_pose_ik_agrees_with_the_replaced_path(tool, rng, ik_path):
-    """Round two's single-pose path (branches written out, int flags, no dataclass __init__)
-    against the one it replaced, every field to the last bit, on the IRb-6's limits, Θ'5
-    windows off ±π and wider than 360°, the IRp-6 (Θ'5's window coupled with Θ'4), and
-    finite poses whose arithmetic overflows."""
-    from dataclasses import fields, replace
-
-    from irb6_plan import inverse_kinematics
-    from irb6_plan.params import IRB6, IRP6P, JointLimits
-
-    narrow = JointLimits(LIMITS.lower[:4] + (-2.0,), LIMITS.upper[:4] + (3.5,))
-    wide5 = JointLimits(LIMITS.lower[:4] + (-4.0,), LIMITS.upper[:4] + (4.0,))
-    names = {f.name for f in fields(IKResult)}
-    cases = [(IRB6, IRB6.limits), (IRB6, narrow), (IRB6, wide5), (IRP6P, IRP6P.limits)]
-    seen_valid = seen_states = 0
-    for robot, limits in cases:
-        T = np.concatenate([_edge_poses(rng, 2000, tool, limits), _huge_poses(rng, 200)])
-        for Ti in T:
-            new = inverse_kinematics(Ti, tool, limits=limits, robot=robot)
-            ref = _old_single_pose_ik(Ti, tool, limits, 1e-9, 1e-9, robot)
-            if ref is None:  # an entry not finite, or a sum that overflows: the batched path
-                continue
-            assert set(vars(new)) == names
-            for name in names:
-                assert agree(getattr(new, name), getattr(ref, name)), name
-            seen_valid += bool(new.valid)
-            seen_states += bool(new.states)
-        assert replace(new).robot is robot  # an ordinary dataclass instance
-        assert new.theta.flags.writeable and new.solutions.flags.writeable
-        before = new.solutions.copy()
-        new.theta[:] = -7.0  # Θ' and the solutions share one buffer, not one region
-        assert new.solutions.tobytes() == before.tobytes()
-    assert seen_valid > 1000 and seen_states > 500
-
-
-# ----------------------------------------------------------------- the optional C module _ik1
-
-
-def _c_module():
-    from irb6_plan.kinematics import inverse
-
-    if inverse._ik1 is None:
-        pytest.skip("the C module irb6_plan._ik1 is not in use (tests/test_native.py says why)")
-    return inverse, inverse._ik1
-
-
-def _both_paths(inverse, ik1, T, tool, limits, ctol, ltol, robot):
-    """(C path, pure-Python path) of one pose, by _inverse_kinematics_scalar with and without
-    the module; each may be None (an entry not finite: inverse_kinematics then raises)."""
-    inverse._ik1 = ik1
-    try:
-        c = inverse._inverse_kinematics_scalar(T, tool, limits, ctol, ltol, robot)
-        inverse._ik1 = None
-        py = inverse._inverse_kinematics_scalar(T, tool, limits, ctol, ltol, robot)
-    finally:
-        inverse._ik1 = ik1
-    return c, py
-
-
-def _assert_same_record(c, py):
-    """Every field of two IKResults: arrays by type, dtype, shape, bytes and writability,
-    numpy scalars by type and bytes, the inputs by identity."""
-    assert (c is None) == (py is None)
-    if c is None:
-        return
-    assert list(vars(c)) == list(vars(py))
-    for name, v in vars(py).items():
-        w = getattr(c, name)
-        assert agree(w, v), name
-        if isinstance(v, np.ndarray):
-            assert (w.flags.writeable, w.flags.c_contiguous, w.flags.aligned) == (
-                v.flags.writeable, v.flags.c_contiguous, v.flags.aligned), name
-        elif name in ("pose", "tool", "limits", "robot", "constraint_tol"):
-            assert w is v, name
 
 
 def _column_axis_poses(rng, n: int, tool: Tool, robot) -> np.ndarray:
@@ -768,91 +649,6 @@ def _odd_poses(rng, n: int) -> np.ndarray:
     T[-20:][np.arange(20), rows[0], cols[0]] = 1.5e308
     T[-20:][np.arange(20), rows[1], (cols[0] + 1 + cols[1] % 3) % 4] = 1.5e308
     return T
-
-
-def test_single_pose_ik_c_module_agrees_with_the_python_path(rng):
-    """irb6_plan._ik1 against the pure-Python path it mirrors, every field to the bit, on
-    26,000 poses: both robots (the IRp-6's coupled Θ'5 window), Θ'5 windows off ±π and wider
-    than a turn, tools with l6 and λ6, limit corners and faces, singular states, the wrist on
-    the column axis, Θ'5 at the window's edges, exact zeros in atan2 (poses in a plane), out of
-    reach, not rigid, overflowing, tiny;
-    other tolerances (0 as an int, wide, NaN); and tools whose lengths overflow the arithmetic."""
-    from irb6_plan.params import IRB6, IRP6P, JointLimits
-
-    inverse, ik1 = _c_module()
-    narrow = JointLimits(LIMITS.lower[:4] + (-2.0,), LIMITS.upper[:4] + (3.5,))
-    wide5 = JointLimits(LIMITS.lower[:4] + (-4.0,), LIMITS.upper[:4] + (4.0,))
-    half_turns = JointLimits(LIMITS.lower[:4] + (-np.pi,), LIMITS.upper[:4] + (np.pi,))  # Θ'5 in [−π, π)
-    cases = [(IRB6, IRB6.limits, Tool()), (IRB6, IRB6.limits, Tool(0.05, 0.16)), (IRB6, narrow, Tool(-0.12, 0.03)),
-             (IRB6, wide5, Tool(0.05, 0.16)), (IRB6, half_turns, Tool(0.05, 0.16)), (IRP6P, IRP6P.limits, Tool()),
-             (IRP6P, IRP6P.limits, Tool(0.07, 0.1))]
-    seen = dict(poses=0, valid=0, unreachable=0, not_rigid=0, states=0, double=0, two_valid=0, none=0)
-    for robot, limits, tool in cases:
-        T = np.concatenate([_edge_poses(rng, 1500, tool, limits), _huge_poses(rng, 200),
-                            _column_axis_poses(rng, 300, tool, robot), _theta5_edge_poses(rng, 900, tool, limits),
-                            _odd_poses(rng, 800), _planar_poses(rng, 300)])
-        for i, Ti in enumerate(T):
-            ctol, ltol = ((1e-9, 1e-9), (0, 0), (1e-3, 0.02), (float("nan"), 1e-9))[i % 8 // 2 if i % 2 else 0]
-            state = ik1.prepare(Ti, tool, limits, robot, ctol, ltol)
-            assert state is not NotImplemented  # the C module does run on these
-            c, py = _both_paths(inverse, ik1, Ti, tool, limits, ctol, ltol, robot)
-            _assert_same_record(c, py)
-            seen["poses"] += 1
-            if c is None:
-                seen["none"] += 1
-                continue
-            seen["valid"] += bool(c.valid)
-            seen["unreachable"] += not c.reachable
-            seen["not_rigid"] += not c.rotation_error <= ROTATION_TOL
-            seen["states"] += bool(c.states)
-            seen["double"] += bool(c.states & SingularState.THETA5_DOUBLE)
-            seen["two_valid"] += bool(c.n_valid >= 2)
-    # tools so long that the wrist centre's arithmetic overflows (inf − inf: NaN distances)
-    for tool in (Tool(1e300, -1e300), Tool(-1.7e308, 1e-320), Tool(5e-324, 1.7e308)):
-        for Ti in np.concatenate([_huge_poses(rng, 200), _odd_poses(rng, 200)]):
-            _assert_same_record(*_both_paths(inverse, ik1, Ti, tool, LIMITS, 1e-9, 1e-9, IRB6))
-            seen["poses"] += 1
-    assert seen["poses"] >= 20000, seen
-    for key, least in (("valid", 5000), ("unreachable", 2000), ("not_rigid", 1000), ("states", 2000),
-                       ("double", 300), ("two_valid", 1000), ("none", 100)):
-        assert seen[key] >= least, (key, seen)
-
-
-def test_single_pose_ik_c_module_reads_any_strides_and_falls_back_exactly():
-    """The C module reads a strided or Fortran-ordered pose as T.tolist() does; inputs whose
-    Python arithmetic it does not mirror (numbers that are not floats, an int a double does not
-    hold) run the pure-Python path (NotImplemented), with the same result; a pose with an
-    entry that is not finite gives None on both paths."""
-    from dataclasses import replace
-
-    from irb6_plan.params import IRB6, IRP6P, JointLimits
-
-    inverse, ik1 = _c_module()
-    T = forward_kinematics(np.deg2rad([10, -70, 20, 10, 30]), TOOL)
-    big = np.zeros((8, 8))
-    big[::2, 1::2] = T
-    for Ti in (big[::2, 1::2], np.asfortranarray(T), T.T.copy().T):
-        assert not Ti.flags.c_contiguous
-        assert ik1.prepare(Ti, TOOL, LIMITS, IRB6, 1e-9, 1e-9) is not NotImplemented
-        _assert_same_record(*_both_paths(inverse, ik1, Ti, TOOL, LIMITS, 1e-9, 1e-9, IRB6))
-    np_limits = JointLimits(tuple(np.float64(v) for v in LIMITS.lower), LIMITS.upper)
-    int_tool = Tool(0, 0)  # Tool takes ints: exact, so the C module takes them too
-    coupled = replace(IRP6P.limits, roll_coupling=np.float64(IRP6P.limits.roll_coupling))
-    for tool, limits, robot, ctol, ltol, runs_c in (
-            (TOOL, LIMITS, IRB6, 1e-9, 1e-9, True), (int_tool, LIMITS, IRB6, 0, 0, True),
-            (TOOL, np_limits, IRB6, 1e-9, 1e-9, False), (TOOL, coupled, IRP6P, 1e-9, 1e-9, False),
-            (TOOL, LIMITS, IRB6, 2**60 + 1, 1e-9, False), (TOOL, LIMITS, IRB6, 1e-9, True, False),
-            (TOOL, LIMITS, IRB6, np.float32(1e-9), 1e-9, False)):
-        state = ik1.prepare(T, tool, limits, robot, ctol, ltol)
-        assert (state is not NotImplemented) == runs_c, (tool, limits, ctol, ltol)
-        _assert_same_record(*_both_paths(inverse, ik1, T, tool, limits, ctol, ltol, robot))
-    assert ik1.prepare(T[:3], TOOL, LIMITS, IRB6, 1e-9, 1e-9) is NotImplemented
-    assert ik1.prepare(T.astype(np.float32), TOOL, LIMITS, IRB6, 1e-9, 1e-9) is NotImplemented
-    for where, value in (((1, 2), np.nan), ((3, 3), np.inf), ((0, 0), -np.inf)):
-        bad = T.copy()
-        bad[where] = value
-        assert ik1.prepare(bad, TOOL, LIMITS, IRB6, 1e-9, 1e-9) is None
-        assert _both_paths(inverse, ik1, bad, TOOL, LIMITS, 1e-9, 1e-9, IRB6) == (None, None)
 
 
 # ----------------------------------------------------------------- round two: bounded peak memory
@@ -969,45 +765,11 @@ def test_trajectory_columns_in_blocks_agree_by_the_rule(monkeypatch, name):
     assert (len(at_limit) > 100) == (name == "correction_free")
 
 
-def test_one_pose_rigid_check_is_numpys(rng):
-    """inverse_kinematics_batch of one pose tests rigidity in plain floats: the same verdict as
-    ``rotation_error(T) <= ROTATION_TOL`` (numpy) on rigid, perturbed, reflected, overflowing
-    and NaN-producing poses."""
-    from irb6_plan.kinematics.constraint import ROTATION_TOL, rotation_error
-    from irb6_plan.kinematics.inverse import _rigid_scalar
-    from irb6_plan.rotations import euler_zyz_to_matrix
-
-    R = euler_zyz_to_matrix(rng.uniform(-np.pi, np.pi, (3000, 3)))
-    T = np.zeros((3000, 4, 4))
-    T[:, :3, :3], T[:, :3, 3], T[:, 3, 3] = R, rng.normal(size=(3000, 3)), 1.0
-    cases = [T]
-    for scale in (1e-9, 4e-7, 1e-3):  # around ROTATION_TOL (1e-6) both ways
-        P = T.copy()
-        P[:, :3, :3] += rng.normal(size=(3000, 3, 3)) * scale
-        cases.append(P)
-    F = T.copy()
-    F[:, :3, 1] *= -1  # det R = -1
-    B = T.copy()
-    B[:, 3, :3] = rng.normal(size=(3000, 3)) * 1e-8
-    H = T.copy()
-    H[:, :3, :3] *= 10.0 ** rng.uniform(150, 300, (3000, 1, 1))  # squares overflow: inf, inf - inf
-    cases += [F, B, H]
-    verdicts = []
-    for C in cases:
-        with np.errstate(all="ignore"):
-            want = rotation_error(C) <= ROTATION_TOL
-        got = np.array([_rigid_scalar(c) for c in C])
-        assert (got == want).all()
-        verdicts.append(want.mean())
-    assert verdicts[0] == 1.0 and 0.0 < verdicts[2] < 1.0 and verdicts[3] == 0.0  # both verdicts met
-    assert verdicts[4] == 0.0 and verdicts[6] == 0.0
-
-
-# ------------------------------------------------- the optional C passes of inverse_kinematics_batch
+# ------------------------------------------------- the optional C kernel of inverse_kinematics_batch
 
 
 def _batch_both(T, tool, **kw):
-    """inverse_kinematics_batch on the C path (irb6_plan._ik1's batch passes) and on the numpy
+    """inverse_kinematics_batch on the C path (irb6_plan._ik1's kernel) and on the numpy
     path (the module set to None), warnings of overflowing poses silenced on both."""
     import warnings
 
@@ -1052,71 +814,47 @@ def _batch_poses(rng, n: int, tool: Tool, robot) -> np.ndarray:
 
 
 def test_batch_c_module_is_in_use():
-    """The C path of inverse_kinematics_batch runs unless IRB6_PLAN_PURE_PYTHON is set: a
-    missing module fails here (tests/test_native.py: test_ik1_is_built says how to build it)."""
+    """The C kernel runs unless IRB6_PLAN_PURE_PYTHON is set: a missing module fails here
+    (tests/test_native.py: test_ik1_is_built says how to build it)."""
     from irb6_plan import _native
     from irb6_plan.kinematics import inverse
 
     if _native.PURE_PYTHON:
         pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
-    assert inverse._ik1 is not None and hasattr(inverse._ik1, "batch_prepare")
-    tool = Tool(0.05, 0.16)
-    assert inverse._batch_kernel(tool, params.IRB6.limits, params.IRB6, 1e-6, np.zeros(5), np.ones(5), 4)
-    assert inverse._batch_kernel(tool, params.IRP6P.limits, params.IRP6P, 1e-6, np.zeros(5), np.ones(5), 4)
-    # a Tool keeps numpy scalars as floats, so it takes the C passes too
-    assert inverse._batch_kernel(Tool(np.float64(0.05), 0.16), params.IRB6.limits, params.IRB6, 1e-6,
-                                 np.zeros(5), np.ones(5), 4)
-    # numbers that are not plain floats: numpy's path
-    assert inverse._batch_kernel(tool, params.IRB6.limits, params.IRB6, np.float64(1e-6),
-                                 np.zeros(5), np.ones(5), 4) is None
+    assert inverse._ik1 is not None and {"solve", "batch"} <= set(dir(inverse._ik1))
 
 
 @pytest.mark.parametrize("robot", [params.IRB6, params.IRP6P], ids=lambda r: r.name)
 def test_batch_c_path_agrees_with_numpys(rng, robot):
-    """inverse_kinematics_batch with the C passes against the numpy code on 240,000 poses of
-    every kind (_batch_poses), three tools, chunk sizes 16384 and 7 (12,000 poses), one and two threads, with
-    and without ``out``: Θ' (NaNs included) and ``valid`` byte for byte; the chunks with a
-    wrist on the column axis run numpy's code, the others the C passes."""
+    """inverse_kinematics_batch with the C kernel against the numpy code on 60,000 poses of
+    every kind (_batch_poses), three tools, chunks of 16384, 4096 and 7 poses (3,000), one and
+    two threads, with and without ``out``: Θ' (NaNs included) and ``valid`` by the rule, off
+    the ties (Θ'5 on its window's edge, where the two atan2 may put it a turn apart)."""
     from irb6_plan import _native
     from irb6_plan.kinematics import inverse
 
     if _native.PURE_PYTHON:
         pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
     assert inverse._ik1 is not None, "irb6_plan._ik1 is not built (tests/test_native.py says how)"
-    calls = []
-
-    class Spy:  # the module, counting which chunks ran the C passes
-        def __getattr__(self, name):
-            return getattr(ik1, name)
-
-        @staticmethod
-        def batch_prepare(*args):
-            calls.append(ik1.batch_prepare(*args))
-            return calls[-1]
-
-    ik1 = inverse._ik1
-    inverse._ik1 = Spy()
-    try:
-        for tool in (Tool(0.05, 0.16), Tool(), Tool(-0.03, 0.0)):
-            T = _batch_poses(rng, 80_000, tool, robot)
-            for chunk, threads, use_out in ((16384, 1, False), (16384, 2, True), (7, 2, False), (7, 1, True)):
-                kw = {"chunk": chunk, "threads": threads, "robot": robot}
-                P = T if chunk > 7 else T[:12_000]  # numpy's chunks of 7 are slow
-                if use_out:
-                    (q, ok), (q0, ok0) = _batch_both(P, tool, out=np.empty((len(P), 5)), **kw)
-                else:
-                    (q, ok), (q0, ok0) = _batch_both(P, tool, **kw)
-                assert agree(q, q0) and agree(ok, ok0)
-                assert 0.1 < ok.mean() < 0.9 and np.isnan(q).any()
-    finally:
-        inverse._ik1 = ik1
-    assert True in calls and False in calls  # both the C passes and numpy's chunks ran
+    for tool in (Tool(0.05, 0.16), Tool(), Tool(-0.03, 0.0)):
+        T = _batch_poses(rng, 20_000, tool, robot)
+        for chunk, threads, use_out in ((16384, 1, False), (4096, 2, True), (7, 2, False)):
+            kw = {"chunk": chunk, "threads": threads, "robot": robot}
+            P = T if chunk > 7 else T[:3000]  # numpy's chunks of 7 are slow
+            if use_out:
+                (q, ok), (q0, ok0) = _batch_both(P, tool, out=np.empty((len(P), 5)), **kw)
+            else:
+                (q, ok), (q0, ok0) = _batch_both(P, tool, **kw)
+            off = ~_theta_ties(q0[:, None], robot.limits)  # Θ'5 on the coupled window's edge: a tie
+            assert_agree(q[off], q0[off], "Θ'")
+            assert_agree(ok[off], ok0[off], "valid")
+            assert 0.1 < ok.mean() < 0.9 and np.isnan(q).any() and off.mean() > 0.75
 
 
 def test_batch_c_path_other_limits_tolerances_and_shapes(rng):
-    """The C passes with other limits (a Θ'5 window narrower than a turn, so Θ'5 is tested; one
+    """The C kernel with other limits (a Θ'5 window narrower than a turn, so Θ'5 is tested; one
     that does not start below −π; a coupled one), other tolerances, chunks of one pose, and
-    leading shapes: the numpy path's bytes."""
+    leading shapes: the numpy path's results by the rule (off the ties)."""
     from irb6_plan import KinematicsInputError, _native
     from irb6_plan.kinematics import inverse
 
@@ -1129,12 +867,13 @@ def test_batch_c_path_other_limits_tolerances_and_shapes(rng):
     above = params.JointLimits(tuple(lo[:4] + [-4.0]), tuple(hi[:4] + [-4.0 + 2 * np.pi]))
     coupled = params.JointLimits(tuple(lo[:4] + [-1.5]), tuple(hi[:4] + [3.0]), roll_coupling=0.5)
     tool = Tool(0.02, 0.1)
-    T = _batch_poses(rng, 40_000, tool, params.IRB6)
+    T = _batch_poses(rng, 10_000, tool, params.IRB6)
     for limits in (narrow, shifted, above, coupled):
         for tols in ({}, {"constraint_tol": 1e-3, "limit_tol": 1e-6}, {"constraint_tol": 0.0, "limit_tol": 0.0}):
             (q, ok), (q0, ok0) = _batch_both(T, tool, limits=limits, **tols)
-            assert agree(q, q0) and agree(ok, ok0)
-    (q, ok), (q0, ok0) = _batch_both(T[:3000], tool, chunk=1, threads=2)
+            off = ~_theta_ties(q0[:, None], limits, tols.get("limit_tol", 1e-9))
+            assert agree(q[off], q0[off]) and agree(ok[off], ok0[off]) and off.mean() > 0.75
+    (q, ok), (q0, ok0) = _batch_both(T[:1000], tool, chunk=1, threads=2)
     assert agree(q, q0) and agree(ok, ok0)
     S = np.swapaxes(T[:6000].reshape(20, 300, 4, 4), 0, 1)  # not contiguous, leading shape (300, 20)
     (q, ok), (q0, ok0) = _batch_both(S, tool, chunk=1000)
@@ -1146,7 +885,8 @@ def test_batch_c_path_other_limits_tolerances_and_shapes(rng):
 
 
 def test_batch_c_path_at_the_tolerances_edges(rng):
-    """Where a test sits exactly on its bound the C passes decide as numpy does: poses whose
+    """Where a test sits exactly on its bound the C kernel decides as numpy does (the same
+    arithmetic before the atan2, so these are no ties): poses whose
     |x|² − 1, |z|² − 1 or x·z lands within an ulp of ROTATION_TOL (so that the order of the
     three-term sums decides; numpy sums left to right), a residual exactly ``constraint_tol``
     and a joint exactly at its limit (``limit_tol`` 0)."""

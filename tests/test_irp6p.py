@@ -103,7 +103,7 @@ def test_the_roll_interval_moves_with_the_tilt():
     assert -10.0 < box[0][4] and box[1][4] < 10.0
 
 
-def test_inverse_lists_both_roll_twins_and_refuses_what_the_controller_refuses():
+def test_inverse_lists_both_roll_twins_and_refuses_what_the_controller_refuses(ik_path):
     th = np.deg2rad([20.0, -80.0, 10.0, 0.0, -100.0])  # Θ'5 + 360° = 260° is inside [−130.8°, 294.4°] too
     ik = inverse_kinematics(forward_kinematics(th, robot=IRP6P), robot=IRP6P)
     sols = ik.solutions[ik.solutions_valid]

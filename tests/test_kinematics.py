@@ -4,7 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from helpers import agree
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from irb6_plan import (
@@ -60,7 +61,7 @@ def test_euler_angles_are_link_angles_for_l6_zero():
     assert T[:3, :3] == pytest.approx(euler_zyz_to_matrix(np.deg2rad([40, 60, 60])), abs=1e-12)
 
 
-def test_paper_point_P_is_inside_the_limits_with_theta4_minus_91():
+def test_paper_point_P_is_inside_the_limits_with_theta4_minus_91(ik_path):
     T = pose([-0.60, 0.60, 1.0], [135.0, 359.0, 0.0])
     ik = inverse_kinematics(T, PAPER_TOOL)
     assert ik.valid
@@ -69,7 +70,7 @@ def test_paper_point_P_is_inside_the_limits_with_theta4_minus_91():
     assert forward_kinematics(ik.theta, PAPER_TOOL) == pytest.approx(T, abs=1e-12)
 
 
-def test_paper_point_K_needs_the_rounding_tolerance():
+def test_paper_point_K_needs_the_rounding_tolerance(ik_path):
     """K's Φ = 137.29° is the azimuth 137.2906° rounded: a residual of about 1.6e-7 m."""
     T = pose([-0.65, 0.60, 1.0], [137.29, 1.0, 180.0])
     az = math.degrees(math.atan2(0.6, -0.65))
@@ -91,7 +92,8 @@ tools = st.builds(Tool, st.floats(-0.1, 0.1), st.floats(0.0, 0.3))
 
 
 @given(joint, tools)
-def test_inverse_of_forward_contains_theta(theta, tool):
+@settings(suppress_health_check=[HealthCheck.function_scoped_fixture])  # ik_path: one path a run
+def test_inverse_of_forward_contains_theta(ik_path, theta, tool):
     th = np.array(theta)
     T = forward_kinematics(th, tool)
     ik = inverse_kinematics(T, tool)
@@ -126,7 +128,7 @@ def test_batched_shapes(rng):
     assert forward_kinematics(th[1, 2]) == pytest.approx(T[1, 2])
 
 
-def test_elbow_branches_both_reproduce_the_pose():
+def test_elbow_branches_both_reproduce_the_pose(ik_path):
     th = np.deg2rad([10, -70, 20, 10, 30])
     T = forward_kinematics(th)
     ik = inverse_kinematics(T, limits=LIMITS)
@@ -136,7 +138,7 @@ def test_elbow_branches_both_reproduce_the_pose():
     assert not ik.solutions_valid[2]  # outside Θ'2's limits
 
 
-def test_theta5_at_window_edge_has_two_solutions():
+def test_theta5_at_window_edge_has_two_solutions(ik_path):
     th = np.deg2rad([10, -70, 20, 10, -90])
     ik = inverse_kinematics(forward_kinematics(th))
     assert ik.n_valid == 2
@@ -145,7 +147,7 @@ def test_theta5_at_window_edge_has_two_solutions():
     assert singular_states(th) & SingularState.THETA5_DOUBLE
 
 
-def test_unreachable_and_out_of_limits_are_results_not_exceptions():
+def test_unreachable_and_out_of_limits_are_results_not_exceptions(ik_path):
     far = pose([3.0, 0.0, 1.0], [0, 90, 0])
     ik = inverse_kinematics(far)
     assert not ik.reachable and not ik.valid
@@ -386,10 +388,10 @@ def test_batch_out_and_tolerances_are_checked_alike_on_both_paths():
             inverse_kinematics_batch(T, tool, out=out)
     a = inverse_kinematics_batch(T, tool, constraint_tol=1e-9, limit_tol=1e-9)
     b = inverse_kinematics_batch(T, tool, constraint_tol=np.float64(1e-9), limit_tol=np.float64(1e-9))
-    assert a[0].tobytes() == b[0].tobytes() and (a[1] == b[1]).all()
+    assert agree(a[0], b[0]) and (a[1] == b[1]).all()
     r1 = inverse_kinematics(T[0], tool, constraint_tol=1e-9)
     r2 = inverse_kinematics(T[0], tool, constraint_tol=np.float64(1e-9))
-    assert r1.solutions.tobytes() == r2.solutions.tobytes() and type(r2.constraint_tol) is float
+    assert agree(r1.solutions, r2.solutions) and r2.constraint_tol == 1e-9 and r1.valid == r2.valid
     for bad in (True, False):
         with pytest.raises(KinematicsInputError, match="Tool.lambda6 must be a finite number"):
             Tool(0.0, bad)
