@@ -821,7 +821,7 @@ def test_batch_c_module_is_in_use():
 
     if _native.PURE_PYTHON:
         pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
-    assert inverse._ik1 is not None and {"solve", "batch"} <= set(dir(inverse._ik1))
+    assert inverse._ik1 is not None and {"solve", "batch_prepare", "batch_finish"} <= set(dir(inverse._ik1))
 
 
 @pytest.mark.parametrize("robot", [params.IRB6, params.IRP6P], ids=lambda r: r.name)

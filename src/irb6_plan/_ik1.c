@@ -7,14 +7,16 @@
  *     residual, reachable, flags, rot_err): buf a bytearray of 45 float64 (the eight
  *     solutions, then Θ' [rad]) followed by 8 bools (which solutions are valid); valid,
  *     reachable: bool; residual [m], rot_err: float; flags: int (SingularState of Θ').
- * batch(blk, dst, valid, l1, l2, l3, k, l6, lower5, coupling, constraint_tol, mid, half, n_tested)
- *     inverse_kinematics_batch's working branch for a chunk of poses, the GIL released.
+ * batch_prepare(blk, S, valid, ...), batch_finish(A, dst, valid, ...)
+ *     inverse_kinematics_batch's working branch for a chunk of poses, the GIL released: the
+ *     same branch_args and wrap5 as solve(), around numpy's arctan2 of the whole chunk (its
+ *     SIMD loop: two to four times libm's atan2 one value at a time), which Python calls.
  * configure(rotation_tol, stretched, column_roll_aligned, roll_vertical, flange_on_axis,
  *     theta5_double): the module constants (set once at import).
  *
  * The formulas, the order of the checks and the thresholds are those of the numpy code
- * (_wrist, _azimuth, _arm, _wrist_angles, inverse_kinematics_array, singular_states); atan2,
- * sqrt, cos and sin are libm's. Results agree with numpy's within docs/performance.md's rule
+ * (_wrist, _azimuth, _arm, _wrist_angles, inverse_kinematics_array, singular_states); sqrt,
+ * cos and sin are libm's, atan2 libm's for one pose and numpy's for a chunk. Results agree with numpy's within docs/performance.md's rule
  * ("What is exact and what agrees"), not to the bit. */
 
 #define PY_SSIZE_T_CLEAN
@@ -56,10 +58,10 @@ static inline double np_clip1(double v)
     return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0 : v);
 }
 
-/* One closed-form branch of one pose (inverse.py's _branch): Θ'1..Θ'5 [rad] into th, Θ'5 in
- * [lower5 − c·Θ'4, + 2π); returns whether the wrist centre is within reach. flip: Θ'1 =
- * azimuth + π; elbow +1 the working elbow, −1 the other. */
-static int branch(const Pose *p, const Geometry *g, int flip, int elbow, double th[5])
+/* One closed-form branch of one pose (inverse.py's _branch) up to its five atan2: the
+ * arguments (y[j], x[j]) of Θ'1..Θ'5 [rad]; returns whether the wrist centre is within reach.
+ * flip: Θ'1 = azimuth + π; elbow +1 the working elbow, −1 the other. */
+static int branch_args(const Pose *p, const Geometry *g, int flip, int elbow, double y[5], double x5[5])
 {
     const double *x = p->x, *a = p->a, *o = p->o;
     /* _wrist */
@@ -101,24 +103,43 @@ static int branch(const Pose *p, const Geometry *g, int flip, int elbow, double 
     /* _wrist_angles */
     const double u = c1 * a[0] + s1 * a[1];
     const double inv_n = 1.0 / np_max(sqrt(u * u + a[2] * a[2]), 1e-300);
-    const double s5 = c1 * x[1] - s1 * x[0];
-    const double c5 = (a[2] * (c1 * x[0] + s1 * x[1]) - u * x[2]) * inv_n;
-    th[0] = atan2(s1, c1);
-    th[1] = atan2(s2, c2);
-    th[2] = atan2(h - g->l2 * s2, rho - g->l2 * c2);
-    th[3] = atan2(-a[2], u);
-    double th5 = atan2(s5, c5);
+    y[0] = s1;
+    x5[0] = c1;
+    y[1] = s2;
+    x5[1] = c2;
+    y[2] = h - g->l2 * s2;
+    x5[2] = rho - g->l2 * c2;
+    y[3] = -a[2];
+    x5[3] = u;
+    y[4] = c1 * x[1] - s1 * x[0];
+    x5[4] = (a[2] * (c1 * x[0] + s1 * x[1]) - u * x[2]) * inv_n;
+    return reach;
+}
+
+/* Θ'5 = atan2(...) in (−π, π] [rad] wrapped into its window [lower5 − c·Θ'4, + 2π) (_wrist_angles). */
+static double wrap5(double th5, double th4, const Geometry *g)
+{
     if (g->coupling != 0.0) {
-        const double edge = g->lower5 - g->coupling * th[3];
+        const double edge = g->lower5 - g->coupling * th4;
         th5 = th5 < edge ? th5 + TWO_PI : th5;
-        th5 = th5 >= edge + TWO_PI ? th5 - TWO_PI : th5;
-    } else {
-        if (g->lower5 > -M_PI && th5 < g->lower5)
-            th5 = th5 + TWO_PI;
-        if (g->lower5 + TWO_PI <= M_PI && th5 >= g->lower5 + TWO_PI)
-            th5 = th5 - TWO_PI;
+        return th5 >= edge + TWO_PI ? th5 - TWO_PI : th5;
     }
-    th[4] = th5;
+    if (g->lower5 > -M_PI && th5 < g->lower5)
+        th5 = th5 + TWO_PI;
+    if (g->lower5 + TWO_PI <= M_PI && th5 >= g->lower5 + TWO_PI)
+        th5 = th5 - TWO_PI;
+    return th5;
+}
+
+/* One closed-form branch of one pose (inverse.py's _branch): Θ'1..Θ'5 [rad] into th, libm's
+ * atan2; returns whether the wrist centre is within reach. */
+static int branch(const Pose *p, const Geometry *g, int flip, int elbow, double th[5])
+{
+    double y[5], x[5];
+    const int reach = branch_args(p, g, flip, elbow, y, x);
+    for (int j = 0; j < 5; j++)
+        th[j] = atan2(y[j], x[j]);
+    th[4] = wrap5(th[4], th[3], g);
     return reach;
 }
 
@@ -318,60 +339,120 @@ static int in_limits(const double th[5], double coupling, const double mid[5], c
     return good;
 }
 
-/* batch(blk, dst, valid, l1, l2, l3, k, l6, lower5, coupling, constraint_tol, mid, half, n_tested)
- *     blk: poses, float64 (m, 4, 4) (any strides); dst: float64 (m, 5), C-contiguous, gets Θ'
- *     [rad] of the working branch; valid: bool (m,), contiguous, gets reach & |residual| <=
- *     constraint_tol & rigid & the limit test. k = λ5 + λ6 [m]; mid, half: five floats [rad]. */
-static PyObject *batch(PyObject *self, PyObject *args)
+/* batch_prepare(blk, S, valid, l1, l2, l3, k, l6, lower5, coupling, constraint_tol)
+ *     inverse_kinematics_batch's working branch of a chunk up to the atan2 (branch_args), the
+ *     GIL released. blk: poses, float64 (m, 4, 4) (any strides); S: float64 (10, m),
+ *     C-contiguous, gets the atan2 arguments y (rows 0-4: Θ'1..Θ'5) and x (rows 5-9); valid:
+ *     bool (m,), contiguous, gets reach & |residual| <= constraint_tol & rigid. k = λ5 + λ6 [m]. */
+static PyObject *batch_prepare(PyObject *self, PyObject *args)
 {
     (void)self;
-    PyObject *blk_o, *dst_o, *valid_o;
+    PyObject *blk_o, *S_o, *valid_o;
     Geometry g;
-    double ctol, mid[5], half[5];
-    int n_tested;
-    if (!PyArg_ParseTuple(args, "OOOdddddddd(ddddd)(ddddd)i", &blk_o, &dst_o, &valid_o, &g.l1, &g.l2, &g.l3, &g.k,
-                          &g.l6, &g.lower5, &g.coupling, &ctol, &mid[0], &mid[1], &mid[2], &mid[3], &mid[4], &half[0],
-                          &half[1], &half[2], &half[3], &half[4], &n_tested))
+    double ctol;
+    if (!PyArg_ParseTuple(args, "OOOdddddddd", &blk_o, &S_o, &valid_o, &g.l1, &g.l2, &g.l3, &g.k, &g.l6, &g.lower5,
+                          &g.coupling, &ctol))
         return NULL;
-    if (!configured || n_tested < 0 || n_tested > 5) {
-        PyErr_SetString(PyExc_ValueError, "batch: configure() first; n_tested in 0..5");
+    if (!configured) {
+        PyErr_SetString(PyExc_RuntimeError, "batch_prepare: configure() first");
         return NULL;
     }
-    Py_buffer B, D, V;
-    if (!get_view(blk_o, &B, 0, 3, "d", "batch(blk)"))
+    Py_buffer B, S, V;
+    if (!get_view(blk_o, &B, 0, 3, "d", "batch_prepare(blk)"))
         return NULL;
-    if (!get_view(dst_o, &D, 1, 2, "d", "batch(dst)")) {
+    if (!get_view(S_o, &S, 1, 2, "d", "batch_prepare(S)")) {
         PyBuffer_Release(&B);
         return NULL;
     }
-    if (!get_view(valid_o, &V, 1, 1, "?", "batch(valid)")) {
+    if (!get_view(valid_o, &V, 1, 1, "?", "batch_prepare(valid)")) {
         PyBuffer_Release(&B);
-        PyBuffer_Release(&D);
+        PyBuffer_Release(&S);
         return NULL;
     }
     const Py_ssize_t m = B.shape[0];
-    if (B.shape[1] != 4 || B.shape[2] != 4 || D.shape[0] != m || D.shape[1] != 5 || D.strides[1] != 8
-        || D.strides[0] != 40 || V.shape[0] != m || V.strides[0] != 1) {
+    if (B.shape[1] != 4 || B.shape[2] != 4 || S.shape[0] != 10 || S.shape[1] != m || S.strides[1] != 8
+        || S.strides[0] != 8 * m || V.shape[0] != m || V.strides[0] != 1) {
         PyBuffer_Release(&B);
-        PyBuffer_Release(&D);
+        PyBuffer_Release(&S);
         PyBuffer_Release(&V);
-        PyErr_SetString(PyExc_ValueError, "batch: blk (m, 4, 4), dst (m, 5) C-contiguous, valid (m,)");
+        PyErr_SetString(PyExc_ValueError, "batch_prepare: blk (m, 4, 4), S (10, m) C-contiguous, valid (m,)");
         return NULL;
     }
     const char *base = (const char *)B.buf;
-    double *dst = (double *)D.buf;
+    double *Y = (double *)S.buf, *X = Y + 5 * m;
     char *ok = (char *)V.buf;
     Py_BEGIN_ALLOW_THREADS
     for (Py_ssize_t i = 0; i < m; i++) {
         Pose p;
+        double y[5], x[5];
         read_pose(base + i * B.strides[0], B.strides[1], B.strides[2], &p);
-        double *th = dst + 5 * i;
-        const int reach = branch(&p, &g, 0, 1, th);
-        ok[i] = (char)(reach && fabs(residual_of(&p, g.l6)) <= ctol && rotation_error(&p) <= rotation_tol
-                       && in_limits(th, g.coupling, mid, half, n_tested));
+        const int reach = branch_args(&p, &g, 0, 1, y, x);
+        for (int j = 0; j < 5; j++) {
+            Y[j * m + i] = y[j];
+            X[j * m + i] = x[j];
+        }
+        ok[i] = (char)(reach && fabs(residual_of(&p, g.l6)) <= ctol && rotation_error(&p) <= rotation_tol);
     }
     Py_END_ALLOW_THREADS
     PyBuffer_Release(&B);
+    PyBuffer_Release(&S);
+    PyBuffer_Release(&V);
+    Py_RETURN_NONE;
+}
+
+/* batch_finish(A, dst, valid, lower5, coupling, mid, half, n_tested)
+ *     A: float64 (>= 5, m), C-contiguous: the atan2 of batch_prepare's arguments [rad]; dst:
+ *     float64 (m, 5), C-contiguous, gets Θ' with Θ'5 wrapped (wrap5); valid: batch_prepare's,
+ *     and-ed with the limit test (in_limits; mid, half: five floats [rad]). GIL released. */
+static PyObject *batch_finish(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *A_o, *dst_o, *valid_o;
+    Geometry g = {0};
+    double mid[5], half[5];
+    int n_tested;
+    if (!PyArg_ParseTuple(args, "OOOdd(ddddd)(ddddd)i", &A_o, &dst_o, &valid_o, &g.lower5, &g.coupling, &mid[0],
+                          &mid[1], &mid[2], &mid[3], &mid[4], &half[0], &half[1], &half[2], &half[3], &half[4],
+                          &n_tested))
+        return NULL;
+    if (n_tested < 0 || n_tested > 5) {
+        PyErr_SetString(PyExc_ValueError, "batch_finish: n_tested in 0..5");
+        return NULL;
+    }
+    Py_buffer A, D, V;
+    if (!get_view(A_o, &A, 0, 2, "d", "batch_finish(A)"))
+        return NULL;
+    if (!get_view(dst_o, &D, 1, 2, "d", "batch_finish(dst)")) {
+        PyBuffer_Release(&A);
+        return NULL;
+    }
+    if (!get_view(valid_o, &V, 1, 1, "?", "batch_finish(valid)")) {
+        PyBuffer_Release(&A);
+        PyBuffer_Release(&D);
+        return NULL;
+    }
+    const Py_ssize_t m = V.shape[0];
+    if (A.shape[0] < 5 || A.shape[1] != m || A.strides[1] != 8 || A.strides[0] != 8 * m || D.shape[0] != m
+        || D.shape[1] != 5 || D.strides[1] != 8 || D.strides[0] != 40 || V.strides[0] != 1) {
+        PyBuffer_Release(&A);
+        PyBuffer_Release(&D);
+        PyBuffer_Release(&V);
+        PyErr_SetString(PyExc_ValueError, "batch_finish: A (>= 5, m), dst (m, 5) C-contiguous, valid (m,)");
+        return NULL;
+    }
+    const double *th_rows = (const double *)A.buf;
+    double *dst = (double *)D.buf;
+    char *ok = (char *)V.buf;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < m; i++) {
+        double *th = dst + 5 * i;
+        for (int j = 0; j < 5; j++)
+            th[j] = th_rows[j * m + i];
+        th[4] = wrap5(th[4], th[3], &g);
+        ok[i] = (char)(ok[i] && in_limits(th, g.coupling, mid, half, n_tested));
+    }
+    Py_END_ALLOW_THREADS
+    PyBuffer_Release(&A);
     PyBuffer_Release(&D);
     PyBuffer_Release(&V);
     Py_RETURN_NONE;
@@ -392,9 +473,12 @@ static PyMethodDef methods[] = {
      "solve(T, tool, limits, robot, constraint_tol, limit_tol): one pose's eight solutions "
      "(buffer of solutions and Θ' [rad], then their validity), valid, residual [m], reachable, "
      "singular-state flags, rotation error; None where an entry of T is not finite."},
-    {"batch", batch, METH_VARARGS,
-     "batch(blk, dst, valid, l1, l2, l3, k, l6, lower5, coupling, constraint_tol, mid, half, n_tested): "
-     "a chunk's working branch: Θ' [rad] into dst (m, 5), its validity into valid (m,)."},
+    {"batch_prepare", batch_prepare, METH_VARARGS,
+     "batch_prepare(blk, S, valid, l1, l2, l3, k, l6, lower5, coupling, constraint_tol): a chunk's working "
+     "branch up to the atan2: their arguments into S (10, m), reach & residual & rigidity into valid (m,)."},
+    {"batch_finish", batch_finish, METH_VARARGS,
+     "batch_finish(A, dst, valid, lower5, coupling, mid, half, n_tested): Θ' [rad] from the atan2 A into dst "
+     "(m, 5), Θ'5 wrapped, the limit test and-ed into valid."},
     {"configure", configure, METH_VARARGS, "configure(rotation_tol, five flag values): the module constants."},
     {NULL, NULL, 0, NULL},
 };

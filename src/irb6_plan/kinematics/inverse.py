@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -154,8 +155,9 @@ def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int, robot: p
 
 
 # The optional C module (irb6_plan/_ik1.c): the formulas of _branch, inverse_kinematics_array
-# and singular_states for one pose at a time, with libm's atan2; None where it is not built (or
-# IRB6_PLAN_PURE_PYTHON is set). Its results agree with numpy's by docs/performance.md's rule.
+# and singular_states for one pose at a time (libm's atan2 for one pose, numpy's for a chunk of
+# inverse_kinematics_batch); None where it is not built (or IRB6_PLAN_PURE_PYTHON is set). Its
+# results agree with numpy's by docs/performance.md's rule.
 _ik1 = _native.load("_ik1")
 if _ik1 is not None:
     _ik1.configure(ROTATION_TOL, *(int(s) for s in (SingularState.STRETCHED, SingularState.COLUMN_ROLL_ALIGNED,
@@ -301,8 +303,9 @@ def inverse_kinematics_batch(
     ``out``: a writable C-contiguous float64 array (..., 5) to fill with Θ'. ``chunk`` (>= 1) and
     ``threads`` (>= 1, or None) are checked (KinematicsInputError). A pose that is not a
     rigid transform (:data:`ROTATION_TOL`) is not valid. ``robot`` as in :func:`inverse_kinematics`.
-    Where the optional C module ``_ik1`` is built, each chunk runs in it (one loop over the
-    poses, libm's ``atan2``, the GIL released), else in numpy (:func:`_branch`): the same
+    Where the optional C module ``_ik1`` is built, each chunk runs in it (a loop over the poses
+    before and one after numpy's ``arctan2`` of the chunk, the GIL released), else in numpy
+    (:func:`_branch`): the same
     discrete outcomes and floats within docs/performance.md's bounds, a pose's results its own
     whatever the chunk holds. Numpy warns where a pose's arithmetic overflows (RuntimeWarning);
     the C module does not.
@@ -342,12 +345,22 @@ def _batch_work(flat: np.ndarray, out: np.ndarray, valid: np.ndarray, tool: Tool
     # or not: the window's lower edge is that of Θ'5's interval at the pose's Θ'4).
     tested = range(4) if limits.upper[4] - limits.lower[4] >= 2 * np.pi else range(5)
     coupling = limits.roll_coupling
-    if _ik1 is not None:  # one C loop a chunk, the GIL released: the threads run side by side
-        kernel, args = _ik1.batch, (robot.l1, robot.l2, robot.l3, robot.lambda5 + tool.lambda6, tool.l6,
-                                    limits.lower[4], coupling, constraint_tol, tuple(mid), tuple(half), len(tested))
+    if _ik1 is not None:  # the C kernel around numpy's arctan2 of the chunk, the GIL released throughout
+        prepare, finish = _ik1.batch_prepare, _ik1.batch_finish
+        pre = (robot.l1, robot.l2, robot.l3, robot.lambda5 + tool.lambda6, tool.l6, limits.lower[4], coupling,
+               constraint_tol)
+        fin = (limits.lower[4], coupling, tuple(mid), tuple(half), len(tested))
+        scratch = threading.local()  # each thread's (10, chunk) float64, freed with the call
 
         def c_work(start: int, stop: int) -> None:
-            kernel(flat[start:stop], out[start:stop], valid[start:stop], *args)
+            m = stop - start
+            buf = getattr(scratch, "buf", None)
+            if buf is None or buf.size < 10 * m:
+                buf = scratch.buf = np.empty(10 * m)
+            S = buf[:10 * m].reshape(10, m)
+            prepare(flat[start:stop], S, valid[start:stop], *pre)
+            np.arctan2(S[:5], S[5:], out=S[:5])
+            finish(S, out[start:stop], valid[start:stop], *fin)
 
         return c_work
 
