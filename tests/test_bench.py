@@ -33,7 +33,7 @@ def test_bench_quick_runs_and_writes_json(tmp_path, capsys):
     else:  # the C modules are in use: both paths measured, agreeing by the rule, and said so
         assert res["batch_ik_paths"]["valid_same"] is True and res["batch_ik_paths"]["max_difference_rad"] <= 1e-12
         assert res["single_pose"]["path"] == "C (_ik1)" and res["planner"]["csv_compiled_byte_identical"] is True
-        assert "C passes (`_ik1`) vs the numpy path" in table
+        assert "C kernel (`_ik1`) vs the numpy path" in table
     assert res["paper_example"]["help_s"] > 0 and "--help" in table
 
 

@@ -490,11 +490,11 @@ def _g17_cost() -> float:
 
 
 def bench_single_pose(k: int) -> dict:
-    """One pose, all eight branches: the single-pose path against the batched numpy path on the
-    same pose (benchmarks/peers.py compares it with other libraries). ``path`` names the code
-    that ran ("C (_ik1)" where the optional C module is in use, else
-    "pure Python"); with the C module, ``pure_python_s``, ``c_s`` [s] and ``c_speedup`` compare it with
-    the pure-Python path in interleaved rounds (medians)."""
+    """One pose, all eight branches: ``inverse_kinematics`` against the batched numpy path on the
+    same pose (benchmarks/peers.py compares it with other libraries), target ``target_s``.
+    ``path`` names the code that ran ("C (_ik1)" where the optional C kernel is in use, else
+    "numpy", the same code as the batched path); with the C kernel, ``numpy_path_s``, ``c_s`` [s]
+    and ``c_speedup`` compare it with the numpy path in interleaved rounds (medians)."""
     from .kinematics import inverse as inverse_module
     from .kinematics import inverse_kinematics
     from .kinematics.inverse import inverse_kinematics_array
@@ -506,24 +506,25 @@ def bench_single_pose(k: int) -> dict:
     batched = _per_call(lambda: inverse_kinematics_array(T[next(i) % 64], tool, LIMITS, 1e-9, 1e-9), k // 10)
     ik1 = inverse_module._ik1
     out = {"ik_all_branches_single_s": ours, "numpy_batched_s": batched, "speedup": batched / ours,
-           "target_s": 20e-6, "path": "pure Python" if ik1 is None else "C (_ik1)"}
-    if ik1 is not None:  # the same calls without the C module, in alternating rounds
+           "target_s": 20e-6, "path": "numpy" if ik1 is None else "C (_ik1)"}
+    if ik1 is not None:  # the same calls without the C kernel (the numpy path), in alternating rounds
         rounds = []
         for _ in range(15):
             with _set(inverse_module, "_ik1", None):
                 p = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), max(1, k // 5), 1)
             c = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), max(1, k // 5), 1)
             rounds.append((p, c))
-        out["pure_python_s"] = float(np.median([p for p, _ in rounds]))
+        out["numpy_path_s"] = float(np.median([p for p, _ in rounds]))
         out["c_s"] = float(np.median([c for _, c in rounds]))
         out["c_speedup"] = float(np.median([p / c for p, c in rounds]))
     return out
 
 
 def bench_batch_ik_paths(n: int, repeat: int) -> dict:
-    """inverse_kinematics_batch of n poses with the C passes (``_ik1``) and with the numpy path
+    """inverse_kinematics_batch of n poses with the C kernel (``_ik1``) and with the numpy path
     (the module set aside), alternated ``repeat`` times in this run; whether Θ' and ``valid``
-    agree (the same ``valid``; the largest difference of Θ' [rad])."""
+    agree (the same ``valid``; the largest difference of Θ' [rad]). The target, within 2x of
+    the best compiled kernel, is measured by benchmarks/peers.py (numba)."""
     from .kinematics import inverse, inverse_kinematics_batch
 
     _, T, tool = _poses(n)
@@ -628,15 +629,15 @@ def _ik_rows(sp: dict, bp: dict) -> list[str]:
     us = 1e6
     rows = [f"| single pose, all eight branches ({sp['path']}) | {sp['ik_all_branches_single_s'] * us:.1f} us | "
             f"the batched numpy path on one pose: {sp['numpy_batched_s'] * us:.0f} us | x{sp['speedup']:.1f} | "
-            f"<= 20 us |"]
+            f"<= {sp['target_s'] * us:.0f} us (>= x5 Robotics Toolbox's ik_LM: benchmarks/peers.py) |"]
     if "c_speedup" in sp:
-        rows.append(f"| the same, C against pure Python, interleaved rounds (medians) | "
-                    f"{sp['c_s'] * us:.1f} us | pure Python: "
-                    f"{sp['pure_python_s'] * us:.1f} us | x{sp['c_speedup']:.2f} | |")
+        rows.append(f"| the same, C kernel against the numpy path, interleaved rounds (medians) | "
+                    f"{sp['c_s'] * us:.1f} us | numpy path: "
+                    f"{sp['numpy_path_s'] * us:.1f} us | x{sp['c_speedup']:.2f} | |")
     if "skipped" in bp:
-        rows.append(f"| batched IK, C passes (`_ik1`) vs the numpy path | skipped: {bp['skipped']} | | | |")
+        rows.append(f"| batched IK, C kernel (`_ik1`) vs the numpy path | skipped: {bp['skipped']} | | | |")
     elif bp:
-        rows.append(f"| batched IK, C passes (`_ik1`) vs the numpy path (alternated) | {bp['c_poses_per_s']:.3g} "
+        rows.append(f"| batched IK, C kernel (`_ik1`) vs the numpy path (alternated) | {bp['c_poses_per_s']:.3g} "
                     f"poses/s | {bp['numpy_path_poses_per_s']:.3g} poses/s | "
                     f"x{bp['c_poses_per_s'] / bp['numpy_path_poses_per_s']:.2f} | "
                     f"valid the same: {bp['valid_same']}, Θ' within {bp['max_difference_rad']:.1e} rad |")
