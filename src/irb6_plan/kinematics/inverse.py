@@ -298,17 +298,17 @@ def inverse_kinematics_batch(
     Inside the IRb-6's limits only one branch can be admissible (the other elbow has
     Θ'3 − Θ'2 < 0, the other Θ'1 reaches backwards), so this computes that branch alone, in
     cache-sized chunks on ``threads`` threads (default: the machine's cores; numpy and the C
-    module release the GIL). ``valid`` means as in :func:`inverse_kinematics`; where Θ'5 sits on the window's
-    edge its ± 360° twin is also admissible and only :func:`inverse_kinematics` lists it.
+    module release the GIL). ``valid`` means as in :func:`inverse_kinematics`; where Θ'5 sits
+    on the window's edge its ± 360° twin is also admissible and only :func:`inverse_kinematics`
+    lists it.
     ``out``: a writable C-contiguous float64 array (..., 5) to fill with Θ'. ``chunk`` (>= 1) and
     ``threads`` (>= 1, or None) are checked (KinematicsInputError). A pose that is not a
     rigid transform (:data:`ROTATION_TOL`) is not valid. ``robot`` as in :func:`inverse_kinematics`.
     Where the optional C module ``_ik1`` is built, each chunk runs in it (a loop over the poses
     before and one after numpy's ``arctan2`` of the chunk, the GIL released), else in numpy
-    (:func:`_branch`): the same
-    discrete outcomes and floats within docs/performance.md's bounds, a pose's results its own
-    whatever the chunk holds. Numpy warns where a pose's arithmetic overflows (RuntimeWarning);
-    the C module does not.
+    (:func:`_branch`): the same discrete outcomes and floats within docs/performance.md's
+    bounds, a pose's results its own whatever the chunk holds. Numpy warns where a pose's
+    arithmetic overflows (RuntimeWarning); the C module does not.
     """
     limits = robot.limits if limits is None else limits
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
