@@ -174,6 +174,74 @@ static int digits17(double ax, int *e, uint64_t *d)
 #endif
 }
 
+/* The 17 digits of d (10^16 <= d < 10^17) into dig, two at a time; the number of significant
+ * digits left once trailing zeros go. */
+static int digit_chars(uint64_t d, char *dig)
+{
+    uint32_t hi = (uint32_t)(d / UINT64_C(100000000)), lo = (uint32_t)(d % UINT64_C(100000000));
+    for (int i = 16; i >= 9; i -= 2) {
+        memcpy(dig + i - 1, PAIRS + 2 * (lo % 100u), 2);
+        lo /= 100u;
+    }
+    for (int i = 8; i >= 2; i -= 2) {
+        memcpy(dig + i - 1, PAIRS + 2 * (hi % 100u), 2);
+        hi /= 100u;
+    }
+    dig[0] = (char)('0' + hi);
+    int nd = 17;
+    while (nd > 1 && dig[nd - 1] == '0') {
+        nd--;
+    }
+    return nd;
+}
+
+/* The nd digits dig as d.ddde+XX (exponent e, at least two digits) at p; the end. */
+static char *exponent_layout(const char *dig, int nd, int e, char *p)
+{
+    *p++ = dig[0];
+    if (nd > 1) {
+        *p++ = '.';
+        memcpy(p, dig + 1, (size_t)(nd - 1));
+        p += nd - 1;
+    }
+    *p++ = 'e';
+    if (e < 0) {
+        *p++ = '-';
+        e = -e;
+    }
+    else {
+        *p++ = '+';
+    }
+    if (e >= 100) {
+        *p++ = (char)('0' + e / 100);
+    }
+    *p++ = (char)('0' + (e / 10) % 10);
+    *p++ = (char)('0' + e % 10);
+    return p;
+}
+
+/* The nd digits dig in fixed notation (exponent -4 <= e < 17) at p; the end. */
+static char *fixed_layout(const char *dig, int nd, int e, char *p)
+{
+    if (e >= 0) {
+        memcpy(p, dig, (size_t)(e + 1));
+        p += e + 1;
+        if (nd > e + 1) {
+            *p++ = '.';
+            memcpy(p, dig + e + 1, (size_t)(nd - e - 1));
+            p += nd - e - 1;
+        }
+        return p;
+    }
+    *p++ = '0';
+    *p++ = '.';
+    for (int i = 0; i < -e - 1; i++) {
+        *p++ = '0';
+    }
+    memcpy(p, dig, (size_t)nd);
+    return p + nd;
+}
+
 /* '%.17g' % x into out (at least CELL_MAX bytes); the number of characters, or -1. */
 static int g17(double x, char *out)
 {
@@ -187,64 +255,12 @@ static int g17(double x, char *out)
         e += 1;
     }
     char dig[17];
-    uint32_t hi = (uint32_t)(d / UINT64_C(100000000)), lo = (uint32_t)(d % UINT64_C(100000000));
-    for (int i = 16; i >= 9; i -= 2) { /* two digits at a time */
-        memcpy(dig + i - 1, PAIRS + 2 * (lo % 100u), 2);
-        lo /= 100u;
-    }
-    for (int i = 8; i >= 2; i -= 2) {
-        memcpy(dig + i - 1, PAIRS + 2 * (hi % 100u), 2);
-        hi /= 100u;
-    }
-    dig[0] = (char)('0' + hi);
-    int nd = 17; /* significant digits left once trailing zeros go */
-    while (nd > 1 && dig[nd - 1] == '0') {
-        nd--;
-    }
+    int nd = digit_chars(d, dig);
     char *p = out;
     if (x < 0) {
         *p++ = '-';
     }
-    if (e < -4 || e >= 17) {
-        *p++ = dig[0];
-        if (nd > 1) {
-            *p++ = '.';
-            memcpy(p, dig + 1, (size_t)(nd - 1));
-            p += nd - 1;
-        }
-        *p++ = 'e';
-        int ae = e;
-        if (ae < 0) {
-            *p++ = '-';
-            ae = -ae;
-        }
-        else {
-            *p++ = '+';
-        }
-        if (ae >= 100) {
-            *p++ = (char)('0' + ae / 100);
-        }
-        *p++ = (char)('0' + (ae / 10) % 10);
-        *p++ = (char)('0' + ae % 10);
-    }
-    else if (e >= 0) {
-        memcpy(p, dig, (size_t)(e + 1));
-        p += e + 1;
-        if (nd > e + 1) {
-            *p++ = '.';
-            memcpy(p, dig + e + 1, (size_t)(nd - e - 1));
-            p += nd - e - 1;
-        }
-    }
-    else {
-        *p++ = '0';
-        *p++ = '.';
-        for (int i = 0; i < -e - 1; i++) {
-            *p++ = '0';
-        }
-        memcpy(p, dig, (size_t)nd);
-        p += nd;
-    }
+    p = (e < -4 || e >= 17) ? exponent_layout(dig, nd, e, p) : fixed_layout(dig, nd, e, p);
     return (int)(p - out);
 }
 
@@ -309,6 +325,98 @@ static PyObject *py_g17(PyObject *Py_UNUSED(module), PyObject *arg)
     return PyUnicode_FromStringAndSize(cell, n);
 }
 
+/* Column c of format_rows: a list of str (kinds[c] = 0, views[c].obj NULL) or a C-contiguous 1-D
+ * float64 ('f') or int64 ('i') array held in views[c], at least stop rows long; 0, or -1 with an
+ * exception set (and views[c] not held). */
+static int take_column(PyObject *col, Py_ssize_t c, Py_ssize_t stop, Py_buffer *views, char *kinds)
+{
+    if (PyList_Check(col)) {
+        views[c].obj = NULL;
+        if (PyList_GET_SIZE(col) < stop) {
+            PyErr_Format(PyExc_ValueError, "format_rows: column %zd has %zd rows, not %zd", c,
+                         PyList_GET_SIZE(col), stop);
+            return -1;
+        }
+        return 0;
+    }
+    if (PyObject_GetBuffer(col, &views[c], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        return -1;
+    }
+    Py_buffer *v = &views[c];
+    int is_int = v->itemsize == sizeof(int64_t) && (strcmp(v->format, "q") == 0 ||
+                                                     (strcmp(v->format, "l") == 0 && sizeof(long) == 8));
+    if (v->ndim != 1 || v->itemsize != sizeof(double) || (strcmp(v->format, "d") != 0 && !is_int)) {
+        PyBuffer_Release(v);
+        PyErr_Format(PyExc_TypeError,
+                     "format_rows: column %zd is not a 1-D float64 or int64 array or a list of str", c);
+        return -1;
+    }
+    kinds[c] = is_int ? 'i' : 'f';
+    if (v->shape[0] < stop) {
+        PyBuffer_Release(v);
+        PyErr_Format(PyExc_ValueError, "format_rows: column %zd has %zd rows, not %zd", c, v->shape[0], stop);
+        return -1;
+    }
+    return 0;
+}
+
+/* Cell (r, c) appended to out, not yet its ',' or '\n' (room for which is reserved); 0, or -1
+ * with an exception set. */
+static int append_cell(Buffer *out, PyObject *col, const Py_buffer *view, char kind, Py_ssize_t c, Py_ssize_t r)
+{
+    if (view->obj == NULL) {
+        PyObject *s = PyList_GET_ITEM(col, r);
+        Py_ssize_t n;
+        const char *text = PyUnicode_Check(s) ? PyUnicode_AsUTF8AndSize(s, &n) : NULL;
+        if (text == NULL) {
+            if (!PyErr_Occurred()) {
+                PyErr_Format(PyExc_TypeError, "format_rows: column %zd row %zd is not a str", c, r);
+            }
+            return -1;
+        }
+        if (reserve(out, (size_t)n + 1) < 0) {
+            return -1;
+        }
+        memcpy(out->data + out->len, text, (size_t)n);
+        out->len += (size_t)n;
+        return 0;
+    }
+    if (reserve(out, CELL_MAX + 1) < 0) {
+        return -1;
+    }
+    if (kind == 'i') {
+        out->len += (size_t)int_text(((const int64_t *)view->buf)[r], out->data + out->len);
+        return 0;
+    }
+    int n = g17(((const double *)view->buf)[r], out->data + out->len);
+    if (n < 0) {
+        return -1;
+    }
+    out->len += (size_t)n;
+    return 0;
+}
+
+/* Rows start..stop of the m columns appended to out; 0, or -1 with an exception set. */
+static int append_rows(Buffer *out, PyObject **items, Py_ssize_t m, const Py_buffer *views, const char *kinds,
+                       Py_ssize_t start, Py_ssize_t stop)
+{
+    for (Py_ssize_t r = start; r < stop; r++) {
+        for (Py_ssize_t c = 0; c < m; c++) {
+            if (append_cell(out, items[c], &views[c], kinds[c], c, r) < 0) {
+                return -1;
+            }
+            out->data[out->len++] = c + 1 < m ? ',' : '\n';
+        }
+        if (m == 0) {
+            if (reserve(out, 1) < 0) {
+                return -1;
+            }
+            out->data[out->len++] = '\n';
+        }
+    }
+    return 0;
+}
+
 PyDoc_STRVAR(format_rows_doc,
              "format_rows(columns, start, stop) -> bytes\n\n"
              "Rows start..stop of the CSV: each row's cells joined by ',' and ended by '\\n'. Each column\n"
@@ -332,7 +440,7 @@ static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
     char *kinds = PyMem_Calloc(m ? (size_t)m : 1u, 1u); /* 'f' float64, 'i' int64, 0 a list */
     Buffer out = {NULL, 0, 0};
     PyObject *result = NULL;
-    Py_ssize_t got = 0;
+    Py_ssize_t got = 0; /* columns taken: views[0..got) held where .obj is not NULL */
     if (views == NULL || kinds == NULL) {
         PyErr_NoMemory();
         goto done;
@@ -342,80 +450,13 @@ static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
         goto done;
     }
     for (; got < m; got++) {
-        PyObject *col = items[got];
-        if (PyList_Check(col)) {
-            views[got].obj = NULL;
-            if (PyList_GET_SIZE(col) < stop) {
-                PyErr_Format(PyExc_ValueError, "format_rows: column %zd has %zd rows, not %zd", got,
-                             PyList_GET_SIZE(col), stop);
-                goto done;
-            }
-            continue;
-        }
-        if (PyObject_GetBuffer(col, &views[got], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
-            goto done;
-        }
-        Py_buffer *v = &views[got];
-        int is_int = v->itemsize == sizeof(int64_t) && (strcmp(v->format, "q") == 0 ||
-                                                         (strcmp(v->format, "l") == 0 && sizeof(long) == 8));
-        if (v->ndim != 1 || v->itemsize != sizeof(double) || (strcmp(v->format, "d") != 0 && !is_int)) {
-            PyBuffer_Release(v);
-            PyErr_Format(PyExc_TypeError,
-                         "format_rows: column %zd is not a 1-D float64 or int64 array or a list of str", got);
-            goto done;
-        }
-        kinds[got] = is_int ? 'i' : 'f';
-        if (v->shape[0] < stop) {
-            PyBuffer_Release(v);
-            PyErr_Format(PyExc_ValueError, "format_rows: column %zd has %zd rows, not %zd", got, v->shape[0],
-                         stop);
+        if (take_column(items[got], got, stop, views, kinds) < 0) {
             goto done;
         }
     }
-    for (Py_ssize_t r = start; r < stop; r++) {
-        for (Py_ssize_t c = 0; c < m; c++) {
-            if (views[c].obj == NULL) {
-                PyObject *s = PyList_GET_ITEM(items[c], r);
-                Py_ssize_t n;
-                const char *text = PyUnicode_Check(s) ? PyUnicode_AsUTF8AndSize(s, &n) : NULL;
-                if (text == NULL) {
-                    if (!PyErr_Occurred()) {
-                        PyErr_Format(PyExc_TypeError, "format_rows: column %zd row %zd is not a str", c, r);
-                    }
-                    goto done;
-                }
-                if (reserve(&out, (size_t)n + 1) < 0) {
-                    goto done;
-                }
-                memcpy(out.data + out.len, text, (size_t)n);
-                out.len += (size_t)n;
-            }
-            else if (kinds[c] == 'i') {
-                if (reserve(&out, CELL_MAX + 1) < 0) {
-                    goto done;
-                }
-                out.len += (size_t)int_text(((const int64_t *)views[c].buf)[r], out.data + out.len);
-            }
-            else {
-                if (reserve(&out, CELL_MAX + 1) < 0) {
-                    goto done;
-                }
-                int n = g17(((const double *)views[c].buf)[r], out.data + out.len);
-                if (n < 0) {
-                    goto done;
-                }
-                out.len += (size_t)n;
-            }
-            out.data[out.len++] = c + 1 < m ? ',' : '\n';
-        }
-        if (m == 0) {
-            if (reserve(&out, 1) < 0) {
-                goto done;
-            }
-            out.data[out.len++] = '\n';
-        }
+    if (append_rows(&out, items, m, views, kinds, start, stop) == 0) {
+        result = PyBytes_FromStringAndSize(out.data ? out.data : "", (Py_ssize_t)out.len);
     }
-    result = PyBytes_FromStringAndSize(out.data ? out.data : "", (Py_ssize_t)out.len);
 done:
     if (views != NULL) {
         for (Py_ssize_t c = 0; c < got; c++) {
