@@ -1,8 +1,11 @@
 """The package's surface: the study's plot leaves matplotlib's backend alone, the kinematics
-package lists every name it re-exports, and irb6_plan.trajectory still offers the names it
-offered before the split."""
+package lists every name it re-exports, irb6_plan.trajectory offers the record types and
+helpers it re-exports from their own modules, removed names stay removed, and docs/plan2.md's
+"where it lives" table names every module of the package and no module that does not exist."""
 
 import importlib
+import re
+from pathlib import Path
 
 import pytest
 
@@ -32,7 +35,7 @@ def test_kinematics_lists_every_name_it_reexports():
     assert public <= set(k.__all__)
 
 
-def test_trajectory_still_offers_what_it_did():
+def test_trajectory_reexports_its_record_types_and_helpers():
     from irb6_plan.errors import show_value
     from irb6_plan.kinematics import SingularState
     from irb6_plan.trajectory import SingularState as S
@@ -41,10 +44,37 @@ def test_trajectory_still_offers_what_it_did():
     assert S is SingularState and sv is show_value
 
 
-def test_dead_code_is_gone():
+def test_removed_names_stay_removed():
     from irb6_plan import study
     from irb6_plan.paths import SegmentPath
     from irb6_plan.plan2.workspace import Choice
 
     assert not hasattr(study, "read_study_csv") and not hasattr(SegmentPath, "distance_to_path")
     assert "extra" not in Choice.__dataclass_fields__
+
+
+ROOT = Path(__file__).parent.parent
+
+
+def _where_it_lives_paths() -> set[str]:
+    """The file paths (``irb6_plan/...``, ``benchmarks/...``) in the "where it lives" column of
+    docs/plan2.md's table."""
+    lines = (ROOT / "docs" / "plan2.md").read_text(encoding="utf-8").splitlines()
+    start = lines.index("| step | where it lives |")
+    paths = set()
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        where = line.rstrip().rstrip("|").rsplit(" | ", 1)[-1]
+        paths |= set(re.findall(r"`((?:irb6_plan|benchmarks)/[\w/]+\.(?:py|c))`", where))
+    return paths
+
+
+def test_where_it_lives_names_every_module_and_only_modules_that_exist():
+    named = _where_it_lives_paths()
+    src = ROOT / "src"
+    modules = {p.relative_to(src).as_posix() for p in src.glob("irb6_plan/**/*") if p.suffix in (".py", ".c")}
+    modules |= {p.relative_to(ROOT).as_posix() for p in (ROOT / "benchmarks").glob("*.py")}
+    assert modules, "no modules found under src/irb6_plan"
+    assert sorted(modules - named) == [], "modules docs/plan2.md's table does not name"
+    assert sorted(named - modules) == [], "docs/plan2.md's table names files that do not exist"
