@@ -207,9 +207,9 @@ PATH_NODES = ("/trajectory/ideal_path", "/trajectory/tube", "/trajectory/MFP", "
               "/trajectory/AIFPs")
 PATH_SPAN = 0.35
 """The path's drawn pixels span at least this share of the frame's width or height (measured:
-0.49 of the width; the old whole-arm camera drew the paper's 5 cm line 0.013 wide)."""
+0.49 of the width; a camera framing the whole arm draws the paper's 5 cm line 0.013 wide)."""
 PATH_PIXELS = 0.004
-"""... and cover at least this share of the frame's pixels (measured 0.012; old camera 0.00007)."""
+"""... and cover at least this share of the frame's pixels (measured 0.012; a whole-arm camera 0.00007)."""
 
 
 def _page(html: str) -> dict:

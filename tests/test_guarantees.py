@@ -154,7 +154,7 @@ def test_a_sidecar_that_is_not_a_regular_file_is_refused_before_any_work(tmp_pat
 
 def test_the_servo_period_is_bounded_where_it_is_given(tmp_path):
     """A servo period outside [1e-5, 1] s is refused before any work (exit 2), naming the
-    option or the key and the bound: 1e12 s used to give one setpoint at t = 0, the end pose."""
+    option or the key and the bound (1e12 s would give one setpoint at t = 0, the end pose)."""
     from irb6_plan.limit_quantities import PERIOD_BOUNDS_S
 
     assert PERIOD_BOUNDS_S == (1e-5, 1.0)
@@ -188,7 +188,7 @@ def test_inputs_are_regular_files_checked_before_they_are_read(tmp_path):
 
 
 def test_a_stream_that_keeps_answering_wrong_ends_the_dialog(tmp_path):
-    """`yes | irb6-plan dialog` used to be asked for ever (107 MB of output in 20 s): after
+    """`yes | irb6-plan dialog` is not asked for ever (unbounded, 107 MB of output in 20 s): after
     dialog.MAX_ANSWERS unaccepted answers to one question it stops, exit 2, nothing written."""
     from irb6_plan.dialog import MAX_ANSWERS
 

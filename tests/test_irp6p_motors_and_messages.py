@@ -98,8 +98,8 @@ def test_the_working_space_ends_a_stated_margin_inside_each_motor_limit():
 
 def test_a_correction_onto_a_motor_limit_stays_inside_it_in_every_file(tmp_path):
     """A line with 23 fulcrums corrected onto Θ'2's bound from motor 2. Every fulcrum and
-    every servo setpoint has its motors within MRROC++'s limits, no tolerance (the old plan had
-    motor 2 at −110.00000000000004, its setpoints down to −110.0000000000091); the summaries'
+    every servo setpoint has its motors within MRROC++'s limits, no tolerance (a correction onto the bound
+    by rounding alone puts motor 2 at −110.00000000000004, its setpoints down to −110.0000000000091); the summaries'
     margins are >= 0 exactly where they say inside, and motor 2's is the stated 1e-6 rad."""
     (tmp_path / "corr.toml").write_text(CORR)
     r = cli("plan", "corr.toml", "-o", "corr.csv", cwd=tmp_path)
@@ -128,7 +128,7 @@ def test_the_motor_check_says_inside_only_with_a_non_negative_margin():
     m = np.tile(np.array([0.0, -5.0, 0.0, 150.0, 300.0]), (3, 1))
     ok = robot_check(IRP6P, motor_rad=m)
     assert ok.inside_motor_limits and ok.motors[1].margin_rad == pytest.approx(105.0)
-    m[1, 1] = -110.0 - 4e-14  # the old plan's motor 2: beyond the limit by rounding
+    m[1, 1] = -110.0 - 4e-14  # motor 2 beyond the limit by rounding
     bad = robot_check(IRP6P, motor_rad=m)
     assert not bad.inside_motor_limits and bad.motors[1].margin_rad < 0
     m[1, 1] = -110.0  # on the limit is inside
@@ -184,8 +184,8 @@ def test_plan_and_servo_name_the_arm_and_each_motor(tmp_path):
 
 def test_task_timing_does_not_call_a_limit_limiting_that_the_stream_uses_at_47_percent(tmp_path):
     """That line at task timing uses at most 0.4713 of a limit (motor 1's acceleration):
-    no limit is active (>= 99%), so nothing limits the stream; the old line said "motor1
-    acceleration (at >= 99% of its limit for 39% of the time)", the time-optimal law's."""
+    no limit is active (>= 99%), so nothing limits the stream, and the line does not say "motor1
+    acceleration (at >= 99% of its limit for 39% of the time)", which is the time-optimal law's."""
     (tmp_path / "l.toml").write_text(LINE.replace('90.0, 30.0', '90.0, 0.0'))
     r = cli("servo", "l.toml", "-o", "sp.csv", cwd=tmp_path)
     assert r.returncode == 0, r.stderr

@@ -40,8 +40,8 @@ def finite_difference_use(csv: Path) -> float:
 def test_a_time_optimal_stream_through_a_motor_limit_corner_uses_its_limits(tmp_path):
     """Fastest timing is time-optimal: some motor's acceleration, measured by finite differences
     of the written stream, reaches its limit (to within the 1e-3 safety margin, the period's
-    rounding and the finite difference). The old stream was slowed uniformly by 2.65 % (9.752 s
-    instead of 9.51 s) and used 0.9486 of the limit, while the line said "the task's times set
+    rounding and the finite difference), not a stream slowed uniformly (by 2.65 %: 9.752 s
+    instead of 9.51 s, using 0.9486 of the limit); and the line never says "the task's times set
     the pace", which fastest timing has not."""
     (tmp_path / "c.toml").write_text(CORR180)
     for timing in ("fastest", "task"):
@@ -60,8 +60,8 @@ def test_a_time_optimal_stream_through_a_motor_limit_corner_uses_its_limits(tmp_
 
 
 def test_fastest_timing_below_99_percent_does_not_blame_the_task_times(tmp_path):
-    """The summary's wording when a time-optimal stream stays under 99 % (as the old corr180
-    stream did, at 0.9486): it names the limit used most and why, never the task's times."""
+    """The summary's wording when a time-optimal stream stays under 99 % (as a uniformly
+    slowed corr180 stream does, at 0.9486): it names the limit used most and why, never the task's times."""
     import dataclasses
 
     from irb6_plan.servo import format_servo_summary

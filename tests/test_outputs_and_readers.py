@@ -57,7 +57,7 @@ def _err(capsys, *argv) -> tuple[int, str]:
 
 
 def test_an_output_that_is_a_link_is_refused_and_its_target_kept(tmp_path, capsys):
-    """`ln -s important.txt o.csv; irb6-plan plan t.toml -o o.csv` used to replace important.txt;
+    """`ln -s important.txt o.csv; irb6-plan plan t.toml -o o.csv` leaves important.txt as it was:
     a link as any output (or as a CSV's sidecar) is refused, exit 2 naming it, before any work."""
     important = tmp_path / "important.txt"
     important.write_text("keep me\n")
@@ -84,8 +84,8 @@ def test_an_output_that_is_a_link_is_refused_and_its_target_kept(tmp_path, capsy
 
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
 def test_an_output_that_is_a_fifo_or_a_device_is_refused(tmp_path, capsys, files):
-    """A FIFO nobody reads used to block the run for ever; a device (/dev/null behind a name)
-    was written in place. Both are refused at once (exit 2), the library's writers too."""
+    """An output that is a FIFO (nobody reads it: the run would block for ever) or a device
+    (/dev/null behind a name) is refused at once (exit 2), by the library's writers too."""
     fifo = tmp_path / "o.csv"
     os.mkfifo(fifo)
     rc, err = _err(capsys, "plan", SMALL, "-o", fifo, "-q")
@@ -109,8 +109,8 @@ def test_a_name_that_is_not_utf8_is_refused_with_exit_2(tmp_path, capsys):
 
 
 def test_a_cut_csv_or_another_runs_sidecar_is_refused(tmp_path, capsys, files):
-    """A CSV cut at a row boundary, or beside a sidecar written with another CSV, used to be read
-    (exit 0): the sidecar's digest (PAIR_KEY) refuses the pair, exit 2 naming both files."""
+    """A CSV cut at a row boundary, or beside a sidecar written with another CSV, is not read
+    as if whole: the sidecar's digest (PAIR_KEY) refuses the pair, exit 2 naming both files."""
     text = files["csv"].read_bytes()
     side = meta_path(files["csv"]).read_bytes()
     assert json.loads(side)[PAIR_KEY]["rows"] == len(files["traj"])
@@ -166,7 +166,7 @@ def test_an_npz_is_bounded_by_its_members_before_they_are_loaded(tmp_path, monke
 
 
 def test_a_file_too_large_for_its_bound_or_the_memory_is_refused_before_it_is_read(tmp_path, monkeypatch):
-    """A 2 GB CSV used to take 4.2 GB before 'malformed header': its size is checked first,
+    """A 2 GB CSV is refused before it is read (parsing it would take 4.2 GB): its size is checked first,
     against the bound and against the memory its parsing needs (ResourceError naming it)."""
     from irb6_plan import guards
 
@@ -182,8 +182,8 @@ def test_a_file_too_large_for_its_bound_or_the_memory_is_refused_before_it_is_re
 
 
 def test_reading_a_small_csv_needs_little_memory(files):
-    """The sidecar's reader used to reserve its whole bound (256 MiB) for every read: a 10 kB
-    trajectory CSV and its sidecar now take less than 4 MB (peak of Python's allocations)."""
+    """The sidecar's reader does not reserve its whole bound (256 MiB) for every read: a 10 kB
+    trajectory CSV and its sidecar take less than 4 MB (peak of Python's allocations)."""
     Trajectory.read(files["csv"])
     tracemalloc.start()
     try:
@@ -206,8 +206,8 @@ def _json_with(files, tmp_path, name, change) -> Path:
 
 
 def test_one_validation_of_a_read_table_whatever_its_format(tmp_path, files):
-    """JSON trajectories used to skip the CSV's checks (NaN or decreasing times, x = 1e300 and
-    kind = 7 were accepted), and a CSV with its sidecar accepted x_m = 1e300; one check now."""
+    """JSON trajectories get the CSV's checks (NaN or decreasing times, x = 1e300 and
+    kind = 7 are refused), and so does a CSV with its sidecar (x_m = 1e300): one check for all."""
 
     def col(name, k, v):
         return lambda d: d["data"][name].__setitem__(k, v)
@@ -299,8 +299,8 @@ def test_complex_poses_are_refused_not_cut_to_their_real_part():
 
 
 def test_an_interrupt_between_creating_and_recording_a_temporary_leaves_nothing(tmp_path, monkeypatch):
-    """A signal in the gap between os.open and recording the temporary name used to leave an
-    empty .irb6-*.tmp: the writers hold the termination signals across that gap (and across
+    """A signal in the gap between os.open and recording the temporary name leaves no empty
+    .irb6-*.tmp: the writers hold the termination signals across that gap (and across
     their renames), so the signal, sent from inside os.open here, arrives after it."""
 
     class Stop(Exception):
@@ -330,7 +330,7 @@ def test_an_interrupt_between_creating_and_recording_a_temporary_leaves_nothing(
 
 def test_an_interrupt_between_the_renames_of_a_pair_is_acted_on_after_both(tmp_path, monkeypatch, files):
     """The command line's handler defers an interrupt that comes while a writer holds the
-    signals: a SIGTERM after the CSV's rename used to leave it without its sidecar; now both
+    signals: a SIGTERM after the CSV's rename does not leave it without its sidecar; both
     are renamed, then the run stops, and the pair reads."""
     from irb6_plan import cli
 
@@ -359,9 +359,9 @@ def test_an_interrupt_between_the_renames_of_a_pair_is_acted_on_after_both(tmp_p
 
 @pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux's /proc")
 def test_signals_that_follow_an_interrupt_still_end_with_130(tmp_path):
-    """A second SIGTERM within ~50 ms of the first used to end the run with 143 (Python's
+    """A second SIGTERM within ~50 ms of the first does not end the run with 143 (Python's
     finalization restores the default action): a burst of them, from the moment the run has
-    loaded numpy (which only cli.main does, its handlers in place), now ends it with 130."""
+    loaded numpy (which only cli.main does, its handlers in place), ends it with 130."""
     p = subprocess.Popen([sys.executable, "-m", "irb6_plan", "plan", str(SMALL), "-o", "o.csv", "-q"],
                          cwd=tmp_path, stderr=subprocess.PIPE, preexec_fn=default_signals)
     end = time.monotonic() + 60

@@ -1,4 +1,5 @@
-"""Servo setpoints (issue 10), checked from the written files with independent arithmetic.
+"""Servo setpoints within the motors' and links' limits, checked from the written files with
+independent arithmetic.
 
 Speeds and accelerations are checked by finite differences of the written setpoints: a
 difference quotient of a motion is the mean of its derivative over the step, so it stays within

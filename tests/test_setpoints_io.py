@@ -1,4 +1,4 @@
-"""One reader for view and plot (issue 16, item 3): setpoints are read back into a
+"""One reader for view and plot: setpoints are read back into a
 :class:`~irb6_plan.servo.Setpoints` (the task, and so the exact tool and robot, and the limits
 from the sidecar), view and plot take a Trajectory or a Setpoints, each file is read once, and
 a CSV without its sidecar is refused instead of its tool being guessed by a fit."""

@@ -96,7 +96,8 @@ def test_view_task_and_pose_shows_the_pose_with_the_tasks_tool_and_path(tmp_path
 
 def test_an_interrupted_overwrite_keeps_the_old_csv_and_its_sidecar(tmp_path, traj, monkeypatch):
     """A signal in the middle of writing a new CSV over an old one: the old CSV and its sidecar
-    are both still there and still read back (the sidecar used to be replaced first)."""
+    are both still there and still read back (both are written beside them first and renamed into
+    place together, with the signals held)."""
     out = tmp_path / "t.csv"
     traj.write(out)
     before = (out.read_bytes(), meta_path(out).read_bytes())
