@@ -5,8 +5,8 @@ The CSV's floats are CPython's ``'%.17g' % x`` (exact and byte-identical run to 
 half a microsecond a value: most of the CSV writer's time. :func:`write_csv_columns` formats
 a block of rows as one ``%`` of a repeated row format, and a column that is the same value
 (to the bit) over a whole block is formatted once and written into the block's row format
-as text; every other cell still goes through ``'%.17g'``, so the bytes are those of the
-row-by-row writer (tests/test_fast.py keeps it as the reference).
+as text; every other cell still goes through ``'%.17g'``, so the bytes are those of the CSV
+formatted one cell at a time (tests/test_speedups.py compares the two).
 
 Where the optional C module ``irb6_plan._csv17`` is built (setup.py; see
 :mod:`irb6_plan._native`), the rows are formatted by it instead: the same bytes, about eight

@@ -1,5 +1,10 @@
-"""Issue 13: every optimisation against the code it replaced (kept here, verbatim in its
-arithmetic), to the last bit where the arithmetic is the same."""
+"""The fast paths agree with independent references by the rule (tests/helpers.py; docs/performance.md,
+"What is exact and what agrees"): Pinocchio's check in bulk against Pinocchio's own calls one
+configuration at a time and numpy's SVD; the CSV writers (the pure-Python blocks and the C rows)
+against the CSV formatted one cell at a time, byte for byte (formatting a float is exact); stages
+run in blocks or chunks against the same stage on whole arrays; ``import irb6_plan`` and
+``--help`` without numpy; one-pose inverse kinematics and the C kernel of the batch against the
+numpy batch."""
 
 from __future__ import annotations
 
@@ -18,10 +23,14 @@ LO, HI = LIMITS.lower_array, LIMITS.upper_array
 TOOL = Tool(0.05, 0.16)
 
 
-# ----------------------------------------------------------------- the replaced verification
+# ----------------------------------------------------------------- Pinocchio in bulk and row by row
+# The references below call Pinocchio once per configuration (framesForwardKinematics,
+# computeFrameJacobian) and take numpy's SVD: an independent oracle for the bulk pass
+# (IRb6Pinocchio.verify, tool_frames_bulk) and the closed-form singular values, which share
+# none of their code.
 
 
-def _old_forward_kinematics(m: IRb6Pinocchio, theta) -> np.ndarray:
+def _row_by_row_forward_kinematics(m: IRb6Pinocchio, theta) -> np.ndarray:
     q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
     out = np.empty((q.shape[0], 4, 4))
     for i, qi in enumerate(q):
@@ -30,15 +39,15 @@ def _old_forward_kinematics(m: IRb6Pinocchio, theta) -> np.ndarray:
     return out
 
 
-def _old_verify(m: IRb6Pinocchio, theta, pose):
-    fk = _old_forward_kinematics(m, theta)
+def _row_by_row_verify(m: IRb6Pinocchio, theta, pose):
+    fk = _row_by_row_forward_kinematics(m, theta)
     T = np.asarray(pose, dtype=float)
     dp = np.linalg.norm(fk[..., :3, 3] - T[..., :3, 3], axis=-1)
     ang = rotation_angle(T[..., :3, :3], fk[..., :3, :3])
     return dp, ang
 
 
-def _old_sigma(m: IRb6Pinocchio, theta):
+def _svd_singular_values(m: IRb6Pinocchio, theta):
     q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
     jac = np.empty((q.shape[0], 6, 5))
     for i, qi in enumerate(q):
@@ -71,20 +80,20 @@ def test_verify_agrees_with_the_two_loops(model, rng):
     th = _hard_configurations(rng, 6000)
     T = forward_kinematics(th, TOOL)
     T[::7, :3, 3] += 1e-7  # some wrong poses too
-    dp0, ang0 = _old_verify(model, th, T)
+    dp0, ang0 = _row_by_row_verify(model, th, T)
     for chunk in (1, 333, 8192):
         v = model.verify(th, T, chunk=chunk)
         assert agree(v.position_error_m, dp0) and agree(v.orientation_error_rad, ang0)
         assert v.sigma_min is None
         w = model.verify(th, T, sigma_min=True, chunk=chunk)
         assert agree(w.position_error_m, dp0) and agree(w.orientation_error_rad, ang0)
-    assert agree(model.forward_kinematics(th), _old_forward_kinematics(model, th))
+    assert agree(model.forward_kinematics(th), _row_by_row_forward_kinematics(model, th))
     assert v.max_position_error_m == float(dp0.max())
 
 
 def test_sigma_min_equals_the_svd_to_1e_14(model, rng):
     th = _hard_configurations(rng, 20000)
-    sv0 = _old_sigma(model, th)
+    sv0 = _svd_singular_values(model, th)
     w = model.verify(th, forward_kinematics(th, TOOL), sigma_min=True)
     assert np.abs(w.sigma_min - sv0[:, -1]).max() <= SIGMA_AGREEMENT
     rep = model.singularity(th)
@@ -122,8 +131,8 @@ def test_generic_detector_matches_the_svd_on_ur5():
     assert np.abs(rep.singular_values - ref).max() <= SIGMA_AGREEMENT
 
 
-def test_planner_verification_is_unchanged():
-    """plan()'s Pinocchio columns equal the replaced code's on the shipped examples."""
+def test_planner_verification_agrees_with_pinocchio_row_by_row():
+    """plan()'s Pinocchio columns agree with Pinocchio row by row on the shipped examples."""
     from irb6_plan.plan2 import plan
     from irb6_plan.plan2.mfp import pose_matrix
     from irb6_plan.task import load_task
@@ -134,38 +143,29 @@ def test_planner_verification_is_unchanged():
         task = load_task(example_path(name))
         traj = plan(task)
         m = IRb6Pinocchio(task.tool)
-        dp0, ang0 = _old_verify(m, traj.link_rad, pose_matrix(traj.position_m, traj.euler_rad))
+        dp0, ang0 = _row_by_row_verify(m, traj.link_rad, pose_matrix(traj.position_m, traj.euler_rad))
         assert agree(traj.pinocchio_position_error_m, dp0)
         assert agree(traj.pinocchio_orientation_error_rad, ang0)
-        assert np.abs(traj.sigma_min - _old_sigma(m, traj.link_rad)[:, -1]).max() <= SIGMA_AGREEMENT
+        assert np.abs(traj.sigma_min - _svd_singular_values(m, traj.link_rad)[:, -1]).max() <= SIGMA_AGREEMENT
 
 
-# ----------------------------------------------------------------- the replaced CSV writer
+# ----------------------------------------------------------------- the CSV writers, cell by cell
 
 
-def _old_to_csv_text(traj) -> str:
-    import io
-
-    cols = traj.columns()
-    names = list(cols)
-    buf = io.StringIO()
-    buf.write(",".join(names) + "\n")
-    cells = []
-    for name in names:
-        v = cols[name]
-        if v.dtype.kind == "f":
-            cells.append(np.char.mod("%.17g", v))
-        else:
-            cells.append(v.astype(str))
-    table = np.stack(cells, axis=-1)
-    buf.write("\n".join(",".join(r) for r in table))
-    buf.write("\n")
-    return buf.getvalue()
+def _cellwise_csv(cols: dict) -> str:
+    """The CSV of ``cols`` by its definition, one cell at a time: the header, then each row's
+    cells (``'%.17g' % x`` of a float through np.char.mod, ``str`` of anything else) joined by
+    ',' and ended by a newline. An independent oracle: it shares no code with the block writers
+    (formatting.write_csv_columns' one ``%`` over a block's row format, its constant blocks,
+    and the C rows of _csv17)."""
+    cells = [np.char.mod("%.17g", v) if v.dtype.kind == "f" else v.astype(str) for v in cols.values()]
+    rows = [",".join(r) for r in zip(*cells, strict=True)]
+    return ",".join(cols) + "\n" + "\n".join(rows) + "\n"
 
 
 @pytest.mark.parametrize("name,verify", [("paper_example", True), ("correction_free", True),
                                          ("mixed_rough", False)])
-def test_csv_writer_is_byte_identical(name, verify, csv_writer):
+def test_csv_writer_is_the_csv_cell_by_cell(name, verify, csv_writer):
     """The paper's example (singular states), a shipped example with corrections, and one
     unverified (NaN columns)."""
     from irb6_plan.bench import example_path
@@ -177,10 +177,10 @@ def test_csv_writer_is_byte_identical(name, verify, csv_writer):
         assert traj.summary.singular_fulcrum_count > 0
     if name == "correction_free":
         assert traj.summary.corrections_count > 0
-    assert traj.to_csv_text() == _old_to_csv_text(traj)
+    assert traj.to_csv_text() == _cellwise_csv(traj.columns())
 
 
-def test_csv_writer_is_byte_identical_on_odd_values_and_many_rows(csv_writer):
+def test_csv_writer_is_the_csv_cell_by_cell_on_odd_values_and_many_rows(csv_writer):
     """More rows than a formatting block, and -0.0, inf, nan, subnormals, huge and tiny values."""
     from dataclasses import replace
 
@@ -194,8 +194,8 @@ def test_csv_writer_is_byte_identical_on_odd_values_and_many_rows(csv_writer):
            123456789012345678.0, 1e-5, 0.0001, 0.1, 1 / 3, -2.5, 3.0]
     t[: len(odd)] = odd
     odd_traj = replace(traj, t_s=t)
-    assert odd_traj.to_csv_text() == _old_to_csv_text(odd_traj)
-    assert traj.to_csv_text() == _old_to_csv_text(traj)
+    assert odd_traj.to_csv_text() == _cellwise_csv(odd_traj.columns())
+    assert traj.to_csv_text() == _cellwise_csv(traj.columns())
 
 
 # ----------------------------------------------------------------- start-up
@@ -248,7 +248,7 @@ def test_lazy_public_names_are_the_modules_objects():
     ns: dict = {}
     exec("from irb6_plan import *", ns)
     assert set(irb6_plan.__all__) <= set(ns)
-    assert irb6_plan.trajectory.Trajectory  # submodules load on attribute access as before
+    assert irb6_plan.trajectory.Trajectory  # submodules load on attribute access
     with pytest.raises(AttributeError):
         irb6_plan.no_such_name  # noqa: B018
     pyproject = Path(irb6_plan.__file__).resolve().parents[2] / "pyproject.toml"
@@ -464,7 +464,7 @@ def test_aifp_evaluation_in_chunks_agrees_by_the_rule(monkeypatch):
     assert agree(tiny.link_rad, whole.link_rad) and agree(tiny.position_m, whole.position_m)
 
 
-# ----------------------------------------------------------------- round two: the planner end to end
+# ----------------------------------------------------------------- the planner's bulk passes
 
 
 def test_pinocchio_bulk_pass_agrees_with_the_row_loop(model, rng):
@@ -479,7 +479,7 @@ def test_pinocchio_bulk_pass_agrees_with_the_row_loop(model, rng):
     H0, J0 = model.tool_frames_bulk(q[:0])
     assert H0.shape == (0, 4, 4) and J0.shape == (0, 6, 5)
     v = model.verify(theta, forward_kinematics(theta, model.tool), sigma_min=True)
-    dp0, ang0 = _old_verify(model, theta, forward_kinematics(theta, model.tool))
+    dp0, ang0 = _row_by_row_verify(model, theta, forward_kinematics(theta, model.tool))
     assert agree(v.position_error_m, dp0) and agree(v.orientation_error_rad, ang0)
 
 
@@ -488,35 +488,17 @@ def test_state_names_equal_the_row_by_row_names():
     from irb6_plan.kinematics import SingularState
 
     flags = np.array([0, 1, 2, 3, 4, 8, 16, 31, 0, 5, 31, 1], dtype=np.int64)
-    old = np.array(["+".join(SingularState.describe(int(f))) for f in flags])
-    new = state_names(flags)
-    assert new.dtype == old.dtype and agree(new, old)
+    want = np.array(["+".join(SingularState.describe(int(f))) for f in flags])  # one row at a time
+    got = state_names(flags)
+    assert got.dtype == want.dtype and agree(got, want)
     assert state_names(np.zeros(4, dtype=np.int64)).dtype == np.array(["", "", "", ""]).dtype
     empty = state_names(np.zeros(0, dtype=np.int64))
     assert empty.dtype == np.array([]).dtype and empty.size == 0
 
 
-def _previous_bulk_csv(cols: dict, block: int = 4096) -> str:
-    """The writer that round two replaced (issue 13, round one), verbatim in its arithmetic."""
-    import itertools
-
-    names = list(cols)
-    seqs = [v.tolist() if v.dtype.kind == "f" else v.astype(str).tolist() for v in cols.values()]
-    row = ",".join("%.17g" if v.dtype.kind == "f" else "%s" for v in cols.values()) + "\n"
-    out = [",".join(names) + "\n"]
-    n = len(next(iter(cols.values())))
-    for a in range(0, n, block):
-        b = min(a + block, n)
-        cells = itertools.chain.from_iterable(zip(*(q[a:b] for q in seqs), strict=True))
-        out.append((row * (b - a)) % tuple(cells))
-    if n == 0:
-        out.append("\n")
-    return "".join(out)
-
-
-def test_csv_constant_columns_are_byte_identical(rng, csv_writer):
+def test_csv_constant_columns_are_the_csv_cell_by_cell(rng, csv_writer):
     """Constant blocks (0.0 beside -0.0, NaNs of two payloads, '%' in a text), all-constant
-    rows, blocks of one row, and a varying column, against the previous bulk writer."""
+    rows, blocks of one row, and a varying column, against the CSV cell by cell."""
     import io
 
     from irb6_plan.formatting import write_csv_columns
@@ -532,14 +514,14 @@ def test_csv_constant_columns_are_byte_identical(rng, csv_writer):
     for block in (1, 3, 20, 4096):
         buf = io.BytesIO()
         write_csv_columns(buf, cols, block)
-        assert buf.getvalue().decode() == _previous_bulk_csv(cols, block), block
+        assert buf.getvalue().decode() == _cellwise_csv(cols), block
         const = {k: v for k, v in cols.items() if k in ("zero", "pct", "int", "one_third")}
         buf = io.BytesIO()
         write_csv_columns(buf, const, block)
-        assert buf.getvalue().decode() == _previous_bulk_csv(const, block), block
+        assert buf.getvalue().decode() == _cellwise_csv(const), block
     buf = io.BytesIO()
     write_csv_columns(buf, {k: v[:0] for k, v in cols.items()})
-    assert buf.getvalue().decode() == _previous_bulk_csv({k: v[:0] for k, v in cols.items()})
+    assert buf.getvalue().decode() == _cellwise_csv({k: v[:0] for k, v in cols.items()})
 
 
 def test_chunked_aifp_stages_agree_by_the_rule(monkeypatch):
@@ -551,13 +533,13 @@ def test_chunked_aifp_stages_agree_by_the_rule(monkeypatch):
     from irb6_plan.plan2.table import FulcrumTable
     from irb6_plan.task import load_task
 
-    def old_merge(main, aifps):
+    def sorted_merge(main, aifps):  # the merge by its definition: concatenate, then a stable sort
         table = FulcrumTable.concat([main, FulcrumTable(**aifps)])
         return table.take(np.argsort(table.key, kind="stable"))
 
     for task in (load_task(example_path("spherical_accurate")), scale_task(6, 1e-5)):
         small = plan(task, verify=False)
-        monkeypatch.setattr(generate, "merge_path_order", old_merge)
+        monkeypatch.setattr(generate, "merge_path_order", sorted_merge)
         whole = plan(task, verify=False)
         monkeypatch.undo()
         assert (whole.kind == "AIFP").sum() > 2 * 17  # more than two chunks below
@@ -651,11 +633,15 @@ def _odd_poses(rng, n: int) -> np.ndarray:
     return T
 
 
-# ----------------------------------------------------------------- round two: bounded peak memory
+# ----------------------------------------------------------------- bounded peak memory: blocks against whole arrays
+# The references below compute each quantity on the whole arrays at once, by its definition
+# (finite differences, the chord test, the limit test on every row): independent of the
+# block loops under test, which split the rows and carry the running maxima.
 
 
-def _old_feasibility_peaks(t, coords_list):
-    """servo.feasibility's peaks before round two: whole-array differences (verbatim)."""
+def _whole_array_peaks(t, coords_list):
+    """The peak speeds and accelerations of each of ``coords_list`` over times ``t`` [s] and
+    their rows, from finite differences of the whole arrays."""
     peaks, where = [], []
     for coords in coords_list:
         dt = np.diff(t)
@@ -697,7 +683,7 @@ def test_feasibility_in_blocks_agrees_by_the_rule(monkeypatch, rng):
     for t, act, link in cases:
         view = SimpleNamespace(task=traj.task, t_s=t, actuator_rad=act, link_rad=link)
         with np.errstate(divide="ignore", invalid="ignore"):  # the repeated times
-            peak, idx = _old_feasibility_peaks(np.asarray(t, dtype=float), (act, link))
+            peak, idx = _whole_array_peaks(np.asarray(t, dtype=float), (act, link))
             for chunk in (1, 2, 17, 10**9):
                 monkeypatch.setattr(feasibility_module, "FEASIBILITY_CHUNK", chunk)
                 f = servo.feasibility(view)
@@ -706,7 +692,8 @@ def test_feasibility_in_blocks_agrees_by_the_rule(monkeypatch, rng):
     assert np.isnan(peak).any() and np.isinf(peak).any()  # the last case has NaN and inf peaks
 
 
-def _old_chord_distance(table, aifp):
+def _whole_array_chord_distance(table, aifp):
+    """Each AIFP's distance [m] to the chord between the main fulcrums around it."""
     from irb6_plan.paths import distance_to_chord
 
     main_rows = np.flatnonzero(~aifp)
@@ -716,8 +703,9 @@ def _old_chord_distance(table, aifp):
     return distance_to_chord(table.position_m[rows], table.position_m[before], table.position_m[after])
 
 
-def _old_corrections_at_limit(task, arrays):
-    """report._corrections' joints at a limit before round two: the limit test on all rows."""
+def _joints_at_limit_on_every_row(task, arrays):
+    """The corrected rows' joints at a limit (1-based, as the summary has them): the limit test
+    on every row, then the corrected rows taken."""
     limits = task.robot.limits
     rows = np.flatnonzero(arrays["corrected"])
     link = arrays["link_rad"]
@@ -753,14 +741,14 @@ def test_trajectory_columns_in_blocks_agree_by_the_rule(monkeypatch, name):
     path_d = np.linalg.norm(table.position_m - table.ideal_m, axis=-1)
     tube_d = np.zeros(len(table))
     if aifp.any():
-        tube_d[aifp] = _old_chord_distance(table, aifp)
-    old = {"actuator_rad": to_actuators(table.link_rad, robot=task.robot), "path_distance_m": path_d,
+        tube_d[aifp] = _whole_array_chord_distance(table, aifp)
+    want = {"actuator_rad": to_actuators(table.link_rad, robot=task.robot), "path_distance_m": path_d,
            "correction_m": np.where(table.corrected, path_d, 0.0), "tube_distance_m": tube_d,
            "states": singular_states(table.link_rad, robot=task.robot)}
-    for k, v in old.items():
+    for k, v in want.items():
         new = getattr(traj, k)
         assert new.dtype == v.dtype and new.shape == v.shape and agree(new, v), k
-    at_limit = _old_corrections_at_limit(task, vars(traj))
+    at_limit = _joints_at_limit_on_every_row(task, vars(traj))
     assert {c.index: c.joints_at_limit for c in traj.summary.corrections} == at_limit
     assert (len(at_limit) > 100) == (name == "correction_free")
 
