@@ -4,7 +4,7 @@ Each extension is ``optional``: where it does not compile (no C compiler, no Pyt
 pip warns and installs the package without it, and the pure-Python code it mirrors runs
 instead: the CSV writer's text is the same to the byte, the kinematics' discrete outcomes the
 same and their floats within docs/performance.md's bounds ("What is exact and what agrees";
-tests/test_native.py, tests/test_fast.py). ``-ffp-contract=off`` keeps the compiler from
+tests/test_native.py, tests/test_speedups.py). ``-ffp-contract=off`` keeps the compiler from
 fusing a multiply and an add, so that the arithmetic is the same IEEE operations, in the same
 order, as the Python code (only the transcendental functions are libm's rather than numpy's).
 """
