@@ -49,6 +49,13 @@ BROAD_PHASE_SLACK_M = 1e-4
 """Margin [m] of the broad phase of the obstacle distances: a pair is computed unless its
 bounding spheres are further apart than the nearest pair's centres plus this (coal's distances
 are good to far less, so no pair that coal would find nearest is skipped)."""
+GJK_TOLERANCE_M = 1e-10
+"""Convergence tolerance of coal's GJK for every distance here (obstacles, tool–arm,
+:func:`shape_distance`). Coal's default, 1e-6, leaves distances up to about 1e-6 m too large
+(measured against exact distances on examples/workcell_table.toml: 9.5e-7 m), more than the
+1e-9 m to which the outputs are promised; at 1e-10 they are within 1e-10 m, at no measurable
+cost. GJK starts from coal's default guess, not the previous configuration's result, so a
+distance does not depend on what was computed before it."""
 MAX_HALVINGS = 40
 """How often an interval between fulcrums may be halved before its clearance counts as not
 certified [count]."""
@@ -220,6 +227,9 @@ class Workcell:
         for a, b in self.tool_arm_pairs:
             self.geom.addCollisionPair(pin.CollisionPair(ids[a], ids[b]))
         self.gdata = pin.GeometryData(self.geom)
+        self._request = _distance_request(coal)
+        for k in range(len(self.gdata.distanceRequests)):  # Pinocchio's warm-start from the last pose
+            self.gdata.distanceRequests[k] = _distance_request(coal)
         self.radii_m_per_rad = displacement_radii(self.pieces)
 
     def _add_tool(self, task: Task) -> None:
@@ -304,7 +314,7 @@ class Workcell:
             j, b = divmod(k, m)
             ob = self._obstacles[j]
             d = float(coal.distance(self.geom.geometryObjects[self._movers[b]].geometry, tfs[b], ob.shape, ob.tf,
-                                    coal.DistanceRequest(), coal.DistanceResult()))
+                                    self._request, coal.DistanceResult()))
             if d < best or (d == best and k < best_k):
                 best, best_k = d, k
         return best, best_k
@@ -372,8 +382,16 @@ def shape_distance(a: Obstacle, b: Obstacle, frame: WorkpieceFrame | None = None
         T = obstacle_matrix(ob, frame)
         return coal.Transform3s(T[:3, :3], T[:3, 3])
 
-    return float(coal.distance(_coal_shape(coal, a), tf(a), _coal_shape(coal, b), tf(b), coal.DistanceRequest(),
+    return float(coal.distance(_coal_shape(coal, a), tf(a), _coal_shape(coal, b), tf(b), _distance_request(coal),
                                coal.DistanceResult()))
+
+
+def _distance_request(coal):
+    """Coal's distance request with GJK converged to :data:`GJK_TOLERANCE_M` from its default
+    initial guess."""
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = GJK_TOLERANCE_M
+    return request
 
 
 def _coal_sphere(shape) -> float:
