@@ -335,3 +335,59 @@ def test_a_collision_names_the_obstacle_link_and_distance_of_its_own_fulcrum(tmp
     traj = plan(task, verify=False, on_collision="report")
     vs = traj.summary.clearance.violations
     assert len({v.distance_m for v in vs}) > 1 and any(v.pair == ("tool", "blob") for v in vs)
+
+
+def _nearest_in(kind: str, dims, M, x):
+    """The point of a solid box (half sides) or cylinder (radius, half length about z) placed
+    at M (4, 4) nearest to x."""
+    y = M[:3, :3].T @ (x - M[:3, 3])
+    if kind == "box":
+        y = np.clip(y, -np.asarray(dims), dims)
+    else:
+        r, h = dims
+        y[2] = min(max(y[2], -h), h)
+        y[:2] *= min(1.0, r / math.hypot(y[0], y[1]))
+    return M[:3, :3] @ y + M[:3, 3]
+
+
+def _support(kind: str, dims, M, n):
+    """max over the solid of n·x: the box's or the cylinder's support function."""
+    m = M[:3, :3].T @ n
+    if kind == "box":
+        return n @ M[:3, 3] + np.abs(m) @ np.asarray(dims)
+    r, h = dims
+    return n @ M[:3, 3] + h * abs(m[2]) + r * math.hypot(m[0], m[1])
+
+
+def _distance_bracket(a, Ma, b, Mb, steps=200):
+    """Lower and upper bounds [m] on the distance of two disjoint convex solids: alternating
+    projections give a point of each (their distance is an upper bound), and the plane normal
+    to the segment between them separates the solids by at least the gap of their support
+    functions (a lower bound)."""
+    x = Ma[:3, 3].copy()
+    for _ in range(steps):
+        y = _nearest_in(*b, Mb, x)
+        x = _nearest_in(*a, Ma, y)
+    upper = float(np.linalg.norm(y - x))
+    n = (y - x) / upper
+    return -_support(*b, Mb, -n) - _support(*a, Ma, n), upper
+
+
+def test_an_obstacle_distance_agrees_with_the_exact_one():
+    """The example's wrist housing (a cylinder r 0.045 m, length 0.1 m) against its pillar (r
+    0.08 m, length 1 m), at a pose of its line where GJK at coal's default tolerance (1e-6) was
+    9.5e-7 m off: the distance agrees with the exact one, bracketed to 1e-12 m by projections
+    and a separating plane, within the file tolerance."""
+    from helpers import FILE_ATOL, PAPER_PATH
+
+    from irb6_plan.task import load_task
+
+    cell = Workcell(load_task(PAPER_PATH.parent / "workcell_table.toml"))
+    theta = np.array([0.2012848832, -2.004414834, 0.2136422345, math.pi / 3, 0.0])
+    d = cell.distances(theta)
+    assert cell.obstacle_pairs[int(d.obstacle_pair[0])] == ("link4", "pillar")
+    pose = cell.placements(theta)
+    lower, upper = _distance_bracket(("cylinder", (0.045, 0.05)), pose["link4"],
+                                     ("cylinder", (0.08, 0.5)), pose["obstacle:pillar"])
+    assert 0 <= upper - lower < 1e-12
+    assert lower - FILE_ATOL <= d.obstacle_m[0] <= upper + FILE_ATOL
