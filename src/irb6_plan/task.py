@@ -38,7 +38,7 @@ from typing import Callable, ClassVar, Literal, get_args
 from .errors import TaskError, escape
 from .guards import read_regular
 from .kinematics import Tool
-from .limit_quantities import period_problem
+from .limit_quantities import LIMIT_QUANTITIES, period_problem
 from .params import CONTROLLER_LIMITS, IRB6, ROBOTS, MotionLimits, Robot, robot_named
 
 __all__ = [
@@ -377,10 +377,8 @@ OBSTACLE_KEYS = (
     Key("attached", "attached", _OPTION, _option(OBSTACLE_ATTACHMENTS), "base", "data"),
 )
 LIMITS_KEYS = (  # degrees in the file, radians in params.MotionLimits (which checks in its own words)
-    *(Key(f"{what}_deg_s{power}", f"{what}_rad_s{power}", _DEGREES5, _each_positive,
-          getattr(CONTROLLER_LIMITS, f"{what}_rad_s{power}"))
-      for what, power in (("motor_velocity", ""), ("motor_acceleration", "2"), ("link_velocity", ""),
-                          ("link_acceleration", "2"))),
+    *(Key(q.file_field, q.api_field, _DEGREES5, _each_positive, getattr(CONTROLLER_LIMITS, q.api_field))
+      for q in LIMIT_QUANTITIES),
     Key("period_s", "period_s", _NUMBER, _servo_period, CONTROLLER_LIMITS.period_s),
 )
 ROBOT_KEYS = (Key("model", "robot", _ROBOT, default=IRB6),)
