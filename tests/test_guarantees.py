@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -196,3 +197,23 @@ def test_a_stream_that_keeps_answering_wrong_ends_the_dialog(tmp_path):
                        input="y\n" * 10_000, capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert r.returncode == 2 and f"{MAX_ANSWERS} answers in a row were not accepted" in r.stderr
     assert r.stdout.count("not accepted") == MAX_ANSWERS and list(tmp_path.iterdir()) == []
+
+
+def test_each_written_guarantee_names_tests_that_exist():
+    """docs/guide.md's "7. Guarantees" is the one place the rules are written: each rule names
+    the tests that keep it, and each named test is defined in tests/ (a renamed or deleted test
+    fails here, not silently in the docs)."""
+    root = Path(__file__).resolve().parents[1]
+    guide = (root / "docs" / "guide.md").read_text()
+    section = guide[guide.index("## 7. Guarantees"):]
+    section = section[:section.index("\nNext:")]
+    rules = [r for r in section.split("\n- **")[1:]]
+    assert len(rules) == 8, len(rules)
+    defined = set()
+    for f in (root / "tests").glob("test_*.py"):
+        defined |= set(re.findall(r"^def (test_\w+)", f.read_text(), re.M))
+    for rule in rules:
+        named = re.findall(r"\b(test_\w+)", rule)
+        assert named, f"a guarantee names no test: {rule[:60]!r}"
+        missing = [t for t in named if t not in defined]
+        assert not missing, f"{rule[:50]!r} names tests that do not exist: {missing}"
