@@ -3,6 +3,7 @@ the Θ'5 window as a choice, formula (3) in consistent units and formula (1) on 
 Euler angles."""
 
 import math
+from pathlib import Path
 import subprocess
 import sys
 from dataclasses import replace
@@ -17,6 +18,7 @@ from irb6_plan.plan2 import plan
 from irb6_plan.plan2.segment import JUMP_RAD, _span
 from irb6_plan.task import load_task
 from irb6_plan.trajectory import format_summary
+from irb6_plan.report import CORRECTION_TIE_M
 
 BEHIND = ((-0.85, 0.25, 1.0), (-0.85, -0.25, 1.0))  # the azimuth passes 180°, beyond Θ'1 = ±170°
 THROUGH_AXIS = ((0.5, 0.3, 1.0), (-0.5, -0.3, 1.0))
@@ -104,12 +106,13 @@ def test_corrections_are_printed_as_a_table_largest_first():
     lines = text.splitlines()
     head = next(i for i, line in enumerate(lines) if line.strip().startswith("fulcrum  kind"))
     first = lines[head + 1].split()
-    # 1-based, as the CSV's index: the largest (sizes within 1e-9 m are a tie, listed in path order)
-    assert traj.correction_m[int(first[0]) - 1] >= traj.correction_m.max() - 1e-9
+    # 1-based, as the CSV's index: the largest (sizes within CORRECTION_TIE_M are a tie, in path order)
+    assert traj.correction_m[int(first[0]) - 1] >= traj.correction_m.max() - CORRECTION_TIE_M
+    assert traj.summary.max_correction_m == traj.correction_m.max()
     rows = traj.summary.corrections
-    for a, b in zip(rows, rows[1:], strict=False):  # largest first; within 1e-9 m, path order
-        assert a.moved_m >= b.moved_m - 1e-9
-        if abs(a.moved_m - b.moved_m) < 0.5e-9:
+    for a, b in zip(rows, rows[1:], strict=False):  # largest first; within CORRECTION_TIE_M, path order
+        assert a.moved_m >= b.moved_m - CORRECTION_TIE_M
+        if abs(a.moved_m - b.moved_m) < 0.5 * CORRECTION_TIE_M:
             assert a.index < b.index
 
 
@@ -301,3 +304,15 @@ def test_the_corrections_are_listed_alike_whatever_numpys_simd(tmp_path):
         summary = json.loads((tmp_path / (out.name + ".meta.json")).read_text())["summary"]
         orders.append([c["index"] for c in summary["corrections"]])
     assert len(orders[0]) > 100 and orders[0] == orders[1]
+
+
+def test_the_largest_correction_is_the_largest_row_and_listed_first():
+    """examples/correction_free.toml corrects 193 fulcrums by 0.7 to 32 nm, many within a
+    nanometre of each other: the summary's largest is the file's largest row (it was the first
+    of the largest tie, 3.16e-8 m for 3.23e-8 m), and the list goes largest first."""
+    traj = plan(load_task(Path(__file__).parents[1] / "examples" / "correction_free.toml"), verify=False)
+    rows = traj.summary.corrections
+    assert len(rows) == int(traj.corrected.sum()) > 100
+    assert traj.summary.max_correction_m == traj.correction_m.max() > 3.2e-8
+    assert rows[0].moved_m >= traj.correction_m.max() - CORRECTION_TIE_M
+    assert all(a.moved_m >= b.moved_m - CORRECTION_TIE_M for a, b in zip(rows, rows[1:], strict=False))

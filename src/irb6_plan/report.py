@@ -58,7 +58,8 @@ CORRECTIONS_SHOWN = 10
 
 CORRECTION_TIE_M = 1e-9
 """Corrections whose sizes [m] agree to this are listed in path order (the file bound of the
-agreement rule)."""
+agreement rule: the nearest-pose search's sizes differ from CPU to CPU by more than the
+kinematics' 1e-12). The summary's largest correction is the largest size itself."""
 
 def _f(x) -> float:
     return float(x) if np.isfinite(x) else float("nan")
@@ -205,7 +206,7 @@ def build_summary(task, arrays: dict, mfps, divisions: list[SegmentDivision], ch
                                            float(np.rad2deg(m.phi_change_rad)))
                              for m, row in zip(mfps, mfp_rows, strict=True)),
         corrections_count=len(corrections),
-        max_correction_m=corrections[0].moved_m if corrections else 0.0,
+        max_correction_m=max((c.moved_m for c in corrections), default=0.0),
         corrections=corrections,
         window_crossings=tuple(windows),
         window_alternative=window_alt,
