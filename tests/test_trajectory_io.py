@@ -11,6 +11,7 @@ import pytest
 from irb6_plan import PlanError, Trajectory, load_task, plan
 from irb6_plan.task import parse_task
 from irb6_plan.trajectory_io import meta_path
+from irb6_plan.trajectory_columns import TRAJECTORY_COLUMNS
 
 EXACT = {"kind", "segment", "corrected", "states", "index", "t_s", "position_m", "ideal_m", "correction_m",
          "path_distance_m", "tube_distance_m", "pinocchio_position_error_m", "sigma_min"}
@@ -29,8 +30,9 @@ def test_write_then_read_gives_the_same_trajectory(tmp_path, traj, suffix):
     assert back.task == traj.task and back.task.source == traj.task.source
     assert back.task.tool == traj.task.tool and back.task.generation.dp_m == traj.task.generation.dp_m
     assert back.summary.counts == traj.summary.counts
+    assert traj.file_deg is None and set(back.file_deg) <= {c.name for c in TRAJECTORY_COLUMNS}  # the file's degrees
     for f in fields(Trajectory):
-        if f.name in ("task", "summary"):
+        if f.name in ("task", "summary", "file_deg"):
             continue
         a, b = getattr(traj, f.name), getattr(back, f.name)
         if a is None:  # the controller columns of a robot without synchro positions (the IRb-6)

@@ -24,7 +24,6 @@ import io
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import ClassVar
 
 import numpy as np
 
@@ -103,11 +102,12 @@ class Trajectory:
     without synchro positions (the IRb-6). Computed from ``link_rad`` unless given (a file's)."""
     controller_joint_rad: np.ndarray | None = None
     """(n, 5) the controller's relative joints q [rad] (with ``motor_rad``)."""
-    file_deg: ClassVar[dict[str, np.ndarray] | None] = None
-    """The degree columns as a file gave them (set by :func:`read_trajectory` on the trajectory it gives;
-    not a field, so ``dataclasses.replace`` drops it): written again instead of the radians
-    converted back, wherever the radians are still those of the file's degrees, so that a read
-    trajectory is written byte for byte as it was."""
+    file_deg: dict[str, np.ndarray] | None = field(default=None, repr=False)
+    """The degree columns as a file gave them (:func:`read_trajectory` passes them; None for a
+    planned trajectory): written again instead of the radians converted back, wherever the
+    radians are still those of the file's degrees (checked at each write, so a trajectory built
+    from this one with other radians writes its own), so that a read trajectory is written byte
+    for byte as it was."""
     index: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
@@ -229,6 +229,6 @@ def read_trajectory(path: str | Path, *, with_columns: bool = False, meta: dict 
     (:attr:`Trajectory.file_deg`). ``with_columns``: ``(trajectory, the file's columns)``.
     ``meta``: a CSV's sidecar, already parsed by the caller (so that it is read once)."""
     f = read_trajectory_file(path, meta=meta)
-    traj = Trajectory(task=f.task, summary=f.summary, **f.arrays)
-    object.__setattr__(traj, "file_deg", {k: f.columns[k] for k in degree_columns() if k in f.columns})
+    traj = Trajectory(task=f.task, summary=f.summary, **f.arrays,
+                      file_deg={k: f.columns[k] for k in degree_columns() if k in f.columns})
     return (traj, f.columns) if with_columns else traj
