@@ -10,8 +10,8 @@ import pytest
 
 from irb6_plan import PlanError, Trajectory, load_task, plan
 from irb6_plan.task import parse_task
-from irb6_plan.trajectory_io import meta_path
 from irb6_plan.trajectory_columns import TRAJECTORY_COLUMNS
+from irb6_plan.trajectory_io import meta_path
 
 EXACT = {"kind", "segment", "corrected", "states", "index", "t_s", "position_m", "ideal_m", "correction_m",
          "path_distance_m", "tube_distance_m", "pinocchio_position_error_m", "sigma_min"}
