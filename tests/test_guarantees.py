@@ -19,7 +19,7 @@ PAPER = Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_exa
 
 def test_text_from_a_file_cannot_inject_script_into_the_html(tmp_path):
     """A task whose path holds HTML: the offline scene embeds it escaped, never as markup."""
-    evil = tmp_path / "x</script><svg onload=alert(1)>"
+    evil = tmp_path / "x</script><svg onload=alert(1)>\x1b[31m"  # and an ESC for the <title>
     evil.mkdir(parents=True)  # "x<" and, inside it, "script><svg onload=alert(1)>"
     shutil.copy(PAPER, evil / "t.toml")
     out = tmp_path / "v.html"
@@ -29,6 +29,7 @@ def test_text_from_a_file_cannot_inject_script_into_the_html(tmp_path):
     page = out.read_text()
     assert "<svg onload" not in page and "</script><svg" not in page
     assert page.count("</script>") == page.count("<script>")  # every element closes where it was meant to
+    assert "\x1b" not in page and "\\x1b[31m" in page[:page.index("</title>")]
 
 
 def test_script_json_round_trips_and_has_no_markup():
@@ -217,3 +218,27 @@ def test_each_written_guarantee_names_tests_that_exist():
         assert named, f"a guarantee names no test: {rule[:60]!r}"
         missing = [t for t in named if t not in defined]
         assert not missing, f"{rule[:50]!r} names tests that do not exist: {missing}"
+
+
+def test_a_file_name_holding_escapes_is_escaped_in_the_study_table_and_the_figure(monkeypatch):
+    """The study's ``error`` column and a figure's title are written from text that holds the
+    task's file name: an ESC or a U+202E there is escaped, as on the terminal."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import irb6_plan.plan2 as plan2
+    from irb6_plan import PlanError, load_task
+    from irb6_plan.plots import plot_columns
+    from irb6_plan.study import evaluate_cell
+
+    task = load_task(PAPER)
+    traj = plan2.plan(task)  # verified: the σ_min panel has values
+
+    def refuse(*args, **kwargs):
+        raise PlanError("t\x1b[31m.toml: \u202eno")
+
+    monkeypatch.setattr(plan2, "plan", refuse)
+    row = evaluate_cell(task, (0.6, 0.0, 0.0, 0.0))
+    assert "\x1b" not in row["error"] and "\u202e" not in row["error"] and "\\x1b[31m" in row["error"]
+    fig = plot_columns(traj.columns(), title="t\x1b[31m.toml")
+    assert "\x1b" not in fig._suptitle.get_text() and "\\x1b" in fig._suptitle.get_text()

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import printable
 from .limit_quantities import LIMIT_QUANTITIES
 from .setpoints import SETPOINT_RATE_COLUMNS
 from .trajectory_columns import columns_of, names_of
@@ -57,7 +58,7 @@ def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=
     for name, ax in ax_of.items():
         ax.set_label(name)
     if title:
-        fig.suptitle(title)
+        fig.suptitle(printable(title))  # a file name may hold ESC
     _lines(ax_of["position"], cols, "position_m", "position [m]")
     ax_of["position"].set_title("Figure 7a: task position x, y, z")
     _deviation(ax_of["deviation"], cols, dp_m)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .errors import PlanError
+from .errors import PlanError, printable
 from .task import Task, WorkpieceFrame
 
 __all__ = ["CHUNK", "MAX_STUDY_CELLS", "MAX_WORKERS_PER_CPU", "SCHEDULER_SCHEMES", "SCHEDULER_TIMEOUT_S",
@@ -160,7 +160,7 @@ def evaluate_cell(task: Task, cell) -> dict:
     except PlanError as exc:
         row.update(feasible=0, corrections="", collisions="", window_jumps="", min_sigma=math.nan,
                    min_clearance_m=math.nan, fulcrums=0, singular_fulcrums="",
-                   error=f"{type(exc).__name__}: {exc}")
+                   error=printable(f"{type(exc).__name__}: {exc}"))  # a file name may hold ESC
         return row
     s = traj.summary
     sigma = _sigma_min_q(traj.link_rad, task.tool)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import printable
 from .kinematics import Tool, forward_kinematics
 from .urdf import link_to_urdf, urdf_path
 
@@ -606,7 +607,7 @@ def scene_html(scene: Scene, title: str = "irb6_plan") -> str:
     page = script_json(_page_data(scene))
     return f"""<!DOCTYPE html>
 <html>
-<head><meta charset="utf-8"><title>{html_lib.escape(title)}</title>
+<head><meta charset="utf-8"><title>{html_lib.escape(printable(title))}</title>
 <style>{_PAGE_CSS}</style>
 </head>
 <body>
