@@ -4,6 +4,7 @@ run against the in-process one, the map, and the command line's bad input."""
 import csv
 import io
 import math
+import socket
 import subprocess
 import sys
 import tomllib
@@ -115,7 +116,13 @@ def test_every_cell_agrees_with_planning_that_placement_alone(study):
 def test_a_dask_local_cluster_gives_the_same_table(study):
     pytest.importorskip("distributed")
     task, cells, rows = study
-    remote = run_study(task, cells, workers=2, progress=False)
+    with socket.socket() as busy:  # Dask's usual HTTP port taken, as by another cluster: no warning
+        try:
+            busy.bind(("127.0.0.1", 8787))
+            busy.listen()
+        except OSError:  # taken already
+            pass
+        remote = run_study(task, cells, workers=2, progress=False)
     assert study_csv_text(remote) == study_csv_text(rows)
 
 

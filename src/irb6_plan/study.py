@@ -221,7 +221,10 @@ def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str
     cluster = client = None
     try:
         if scheduler is None:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+            # No dashboard; the scheduler's HTTP routes on a free loopback port (by default they
+            # take 8787, and a second cluster on the machine warns and moves)
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
             client = Client(cluster)
         else:
             _probe_scheduler(scheduler)
