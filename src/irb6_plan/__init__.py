@@ -24,8 +24,8 @@ from .errors import (
 def _command_line() -> bool:
     """Whether this process is the command line (``irb6-plan``, ``python -m irb6_plan``,
     ``python -m irb6_plan.cli``), not a program or a test that imports the package."""
-    import os
-    import sys
+    import os  # here, not at the top: no name of the package (as in __getattr__)
+    import sys  # here, not at the top: no name of the package (as in __getattr__)
 
     argv = list(getattr(sys, "orig_argv", sys.argv))
     return os.path.basename(sys.argv[0] if sys.argv else "") == "irb6-plan" or any(
@@ -42,8 +42,8 @@ def _start_up_guard() -> None:
     :func:`irb6_plan.cli.main` takes over ends the process at once with the one-line message
     and status 130 (nothing has been written yet), not with a KeyboardInterrupt traceback from
     the middle of an import."""
-    import os
-    import signal
+    import os  # here, not at the top: no name of the package (as in __getattr__)
+    import signal  # here, not at the top: no name of the package (as in __getattr__)
 
     if not COMMAND_LINE:
         return

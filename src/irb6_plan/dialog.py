@@ -19,7 +19,21 @@ import numpy as np
 
 from .errors import PlanError
 from .kinematics import Tool
-from .task import FRAMES, GENERATION_KINDS, MAX_MFP, MIN_MFP, SHAPES, Task, parse_task, task_to_toml
+from .params import IRB6
+from .plan2.mfp import resolve_mfp
+from .task import (
+    FRAMES,
+    GENERATION_KINDS,
+    MAX_MFP,
+    MIN_MFP,
+    SHAPES,
+    DefinedOrientation,
+    MainFulcrum,
+    NondefinedOrientation,
+    Task,
+    parse_task,
+    task_to_toml,
+)
 
 __all__ = ["MAX_ANSWERS", "MAX_ANSWER_CHARS", "MAX_DIALOG_CHARS", "ask_chooser", "bounded_input", "run_dialog"]
 
@@ -137,8 +151,6 @@ def run_dialog(input_fn: Callable[[str], str] = input, print_fn: Callable[..., N
     :class:`~irb6_plan.params.Robot`, default :data:`~irb6_plan.params.IRB6`): the arm the task
     is for, named in the banner, whose working space checks each MFP as it is entered, and
     written as the task's ``[robot]``."""
-    from .params import IRB6
-
     robot = IRB6 if robot is None else robot
     a = _Asker(input_fn, print_fn)
     print_fn(f"PLAN2 for the {robot.name} ({robot.title}): defined kinematics of a task")
@@ -203,10 +215,6 @@ only at the end; planning checks again with the task's own tolerance, DP/2 by de
 
 def _check_mfp(i: int, pos, t, ori, tool: Tool, robot=None) -> str:
     """Why MFP i cannot be planned on ``robot`` (the constraint equation, its working space), or ''."""
-    from .errors import PlanError
-    from .plan2.mfp import resolve_mfp
-    from .task import DefinedOrientation, MainFulcrum, NondefinedOrientation
-
     o = (DefinedOrientation(tuple(ori["euler"]), ori.get("frame", "cartesian")) if "euler" in ori
          else NondefinedOrientation(ori["psi"]))
     try:

@@ -21,6 +21,7 @@ import itertools
 import numpy as np
 
 from . import _native
+from .kinematics import SingularState
 
 _CSV17 = _native.load("_csv17")
 
@@ -117,8 +118,6 @@ def state_names(states) -> np.ndarray:
     """The ``singular_states`` column: each fulcrum's :class:`SingularState` names joined by
     '+' (empty if none), the array ``np.array(["+".join(SingularState.describe(int(f))) for f
     in states])`` gives, each distinct flag value named once."""
-    from .kinematics import SingularState
-
     s = np.asarray(states)
     if s.size == 0:
         return np.array([])

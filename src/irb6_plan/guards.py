@@ -17,8 +17,11 @@ from __future__ import annotations
 
 import math
 import os
+import stat
 
-from .errors import ResourceError, TaskError
+import numpy as np
+
+from .errors import ResourceError, TaskError, escape
 
 __all__ = ["BYTES_PER_FULCRUM", "MAX_SIDECAR_BYTES", "MAX_TABLE_BYTES", "READ_BYTES_PER_BYTE", "read_regular",
            "JSON_BYTES_PER_FULCRUM", "available_memory_bytes", "check_memory", "check_read_memory",
@@ -97,8 +100,6 @@ def check_read_memory(size_bytes: int, path, what: str) -> None:
     avail = available_memory_bytes()
     if avail is None or need <= avail:
         return
-    from .errors import escape
-
     raise ResourceError(
         f"{escape(path, 4096)}: reading this {what} of {format_bytes(size_bytes)} needs about {format_bytes(need)} "
         f"of memory, more than the {format_bytes(avail)} available: read it on a larger machine, or write the "
@@ -109,8 +110,6 @@ def check_timestamps(task, t_s, segment) -> None:
     """Every fulcrum's time later than the one before, else a :class:`TaskError` naming the
     segment's end time: MFP times that are valid but too close for floating point near their
     magnitude (T = 1e9 s and 1e9 + 1e-6 s) cannot give the segment's fulcrums distinct times."""
-    import numpy as np
-
     t = np.asarray(t_s, dtype=float)
     bad = np.flatnonzero(~(np.diff(t) > 0))
     if bad.size == 0:
@@ -153,8 +152,6 @@ def read_regular(path, limit_bytes: int, what: str, memory: bool = False) -> byt
     file larger than the bound (by its size, before reading). ``memory``: also refuse, a
     :class:`ResourceError`, a file whose parsing needs more memory than is available
     (:func:`check_read_memory`). OS errors are the OS's."""
-    import stat
-
     fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO's open would block without it
     try:
         st = os.fstat(fd)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kinematics import Tool
+from .params import IRB6
 from .rotations import rotation_angle
 from .urdf import FLANGE_FRAME, link_to_urdf, urdf_path
 
@@ -103,7 +104,7 @@ def jacobian_singularity(model, data, q, frame_id: int, sigma_tol: float = DEFAU
     from :func:`singular_values`). A configuration is singular where the smallest singular
     value is below ``sigma_tol``.
     """
-    import pinocchio as pin
+    import pinocchio as pin  # pinocchio: slow to import, only the model checks need it
 
     qq = np.asarray(q, dtype=float)
     flat = qq.reshape(-1, qq.shape[-1])
@@ -137,9 +138,7 @@ class IRb6Pinocchio:
     """
 
     def __init__(self, tool: Tool = Tool(), urdf: str | None = None, *, robot=None) -> None:
-        import pinocchio as pin
-
-        from .params import IRB6
+        import pinocchio as pin  # pinocchio: slow to import, only the model checks need it
 
         self._pin = pin
         self.tool = tool

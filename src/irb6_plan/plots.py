@@ -18,13 +18,18 @@ notebook keeps its inline figures); the command line chooses Agg itself.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
 
 from .limit_quantities import LIMIT_QUANTITIES
+from .params import LIMITS
+from .servo import Setpoints
 from .setpoints import SETPOINT_RATE_COLUMNS
+from .setpoints_io import setpoint_limits
 from .trajectory_columns import columns_of, names_of
+from .trajectory_io import atomic_write
 
 __all__ = ["plot_columns", "plot_servo_columns", "plot_setpoints", "plot_trajectory", "write_plot",
            "write_servo_plot"]
@@ -42,9 +47,7 @@ def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=
     :class:`~irb6_plan.params.JointLimits` drawn as bands (default :data:`~irb6_plan.params.LIMITS`).
     Axes are named by their label (``fig.axes[i].get_label()``): position, deviation,
     orientation, actuators, distance, link1..link5, sigma."""
-    import matplotlib.pyplot as plt
-
-    from .params import LIMITS
+    import matplotlib.pyplot as plt  # matplotlib: slow to import, only plots need it
 
     limits = LIMITS if limits is None else limits
     # Six panels on the left, five on the right, all on one time axis of the same width (each
@@ -221,7 +224,7 @@ def plot_servo_columns(cols: dict, limits, title: str = ""):
     """A Figure of a setpoint stream (columns of ``irb6-plan servo``'s CSV): for each axis, its
     motor and link speed (left) and acceleration (right), each as a signed fraction of its limit
     (``limits``: a :class:`~irb6_plan.params.MotionLimits`), so that the limits are the lines ±1."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # matplotlib: slow to import, only plots need it
 
     t = cols["t_s"]
     fig, axes = plt.subplots(5, 2, figsize=(12, 13), sharex=True, constrained_layout=True)
@@ -261,8 +264,6 @@ def plot_setpoints(setpoints, limits=None, title: str = ""):
     """The speed and acceleration sheet (:func:`plot_servo_columns`) of a
     :class:`~irb6_plan.servo.Setpoints`, against the limits it was made with (``limits``, a
     :class:`~irb6_plan.params.MotionLimits`, overrides them)."""
-    from .setpoints_io import setpoint_limits
-
     return plot_servo_columns(setpoints.columns(), setpoint_limits(setpoints) if limits is None else limits, title)
 
 
@@ -276,23 +277,18 @@ def write_plot(source, path: str | Path, title: str = "", dp_m: float | None = N
     ``dp_m``, ``limits``: :class:`~irb6_plan.params.JointLimits`) or of a
     :class:`~irb6_plan.servo.Setpoints` (:func:`write_servo_plot`; ``limits``:
     :class:`~irb6_plan.params.MotionLimits`) to ``path`` (PNG, PDF or SVG by suffix), atomically."""
-    from .servo import Setpoints
-
     if isinstance(source, Setpoints):
         return write_servo_plot(source, path, limits, title=title)
     return _save(plot_trajectory(source, dp_m, title, limits), path)
 
 
 def _save(fig, path) -> Path:
-    import io
-
-    from .trajectory_io import atomic_write
 
     p = Path(path)
     fmt = p.suffix.lstrip(".").lower() or "png"
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=110)
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # matplotlib: slow to import, only plots need it
 
     plt.close(fig)
     return atomic_write(p, lambda fh: fh.write(buf.getvalue()))

@@ -11,9 +11,11 @@ import math
 
 import numpy as np
 
-from .actuators import motors_from_actuators
+from .actuators import motor_positions, motors_from_actuators
 from .kinematics import SingularState
 from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, LIMIT_QUANTITIES
+from .params import IRB6, MOTOR_LIMIT_MARGIN_RAD, ROBOTS
+from .pinocchio_model import DEFAULT_SIGMA_TOL
 from .summary import (
     KIND_AFP,
     KIND_AIFP,
@@ -76,8 +78,6 @@ def robot_check(robot, link: np.ndarray | None = None, *, motor_rad: np.ndarray 
     if robot.motor_limits is None:
         return RobotCheck(robot.name)
     if motor_rad is None:
-        from .actuators import motor_positions
-
         motor_rad = motor_positions(link, robot=robot)
     m = np.asarray(motor_rad, dtype=float)
     lo, hi = np.array(robot.motor_limits.lower), np.array(robot.motor_limits.upper)
@@ -146,8 +146,6 @@ def _singular_fulcrums(arrays: dict, rows: np.ndarray) -> tuple[SingularFulcrum,
 
 
 def _pinocchio(arrays: dict) -> PinocchioCheck:
-    from .pinocchio_model import DEFAULT_SIGMA_TOL
-
     sig = arrays["sigma_min"]
     verified = bool(np.isfinite(arrays["pinocchio_position_error_m"]).any())
     some_sigma = bool(np.isfinite(sig).any())
@@ -249,8 +247,6 @@ def format_corrections(summary: Summary) -> list[str]:
 
 def format_window(summary: Summary) -> list[str]:
     """The Θ'5 window crossings, what was chosen and what the alternative would change."""
-    from .params import IRB6, ROBOTS
-
     paper = ROBOTS.get(summary.robot.model) is IRB6
     lines = []
     for w in summary.window_crossings:
@@ -309,8 +305,6 @@ def _format_event(e: SingularEvent) -> str:
 def format_robot(check: RobotCheck | MotorLimitsCheck) -> list[str]:
     """The arm (its name and title), and for one with motor position limits one line per motor:
     its range, its limits and the margin [rad from the encoder index]."""
-    from .params import MOTOR_LIMIT_MARGIN_RAD, ROBOTS
-
     known = ROBOTS.get(check.model)
     lines = [f"robot: {check.model}" + (f" ({known.title})" if known is not None else "")]
     if isinstance(check, MotorLimitsCheck):

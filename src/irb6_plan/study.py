@@ -18,16 +18,27 @@ or on a running Dask cluster with ``scheduler``; the table is the same either wa
 
 from __future__ import annotations
 
+import asyncio
 import csv
 import io
+import logging
 import math
 import os
+import socket
+import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
 from .errors import PlanError
+from .kinematics import jacobian, singular_states
+from .pinocchio_model import DEFAULT_SIGMA_TOL
+from .plan2 import plan
 from .task import Task, WorkpieceFrame
+from .trajectory_io import atomic_write
+from .urdf import urdf_to_link
 
 __all__ = ["CHUNK", "MAX_STUDY_CELLS", "MAX_WORKERS_PER_CPU", "SCHEDULER_SCHEMES", "SCHEDULER_TIMEOUT_S",
            "STUDY_COLUMNS", "GridAxis", "cell_frames", "check_study", "evaluate_cell", "max_workers", "parse_axis",
@@ -136,9 +147,6 @@ def cell_frames(task: Task, x: GridAxis, y: GridAxis, z: GridAxis | None = None,
 def _sigma_min_q(link_rad: np.ndarray, tool) -> np.ndarray:
     """Smallest singular value (n,) of the analytic tool Jacobian w.r.t. the URDF angles q
     (Pinocchio's frame Jacobian, LOCAL_WORLD_ALIGNED)."""
-    from .kinematics import jacobian
-    from .urdf import urdf_to_link
-
     dtheta_dq = urdf_to_link(np.eye(5)).T
     j = jacobian(link_rad, tool) @ dtheta_dq
     return np.linalg.svd(j, compute_uv=False)[..., -1]
@@ -147,10 +155,6 @@ def _sigma_min_q(link_rad: np.ndarray, tool) -> np.ndarray:
 def evaluate_cell(task: Task, cell) -> dict:
     """Plan ``task`` with its workpiece frame at ``cell`` = (x, y, z [m], yaw [deg]) (roll and
     pitch of the task's frame kept) and count what makes it infeasible."""
-    from .kinematics import singular_states
-    from .pinocchio_model import DEFAULT_SIGMA_TOL
-    from .plan2 import plan
-
     x, y, z, yaw = (float(v) for v in cell)
     base = task.frame or WorkpieceFrame()
     placed = replace(task, frame=WorkpieceFrame((x, y, z), (base.rpy_deg[0], base.rpy_deg[1], yaw)))
@@ -187,9 +191,7 @@ def run_study(task: Task, cells: np.ndarray, *, workers: int | None = None, sche
     """One row per cell (in the order of ``cells``): in-process, on a Dask LocalCluster of
     ``workers`` processes, or on the Dask scheduler at ``scheduler``; a tqdm bar on stderr
     unless ``progress`` is False."""
-    import sys
-
-    from tqdm import tqdm
+    from tqdm import tqdm  # tqdm: only a study that shows its progress bar needs it
 
     cells = np.asarray(cells, dtype=float).reshape(-1, 4)
     if len(cells) > MAX_STUDY_CELLS:
@@ -211,7 +213,7 @@ def run_study(task: Task, cells: np.ndarray, *, workers: int | None = None, sche
 
 def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str | None, bar) -> list[dict]:
     try:
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, LocalCluster, as_completed  # distributed (optional): only a study on a cluster
     except ImportError:
         raise PlanError("--workers and --scheduler need Dask's distributed scheduler: pip install "
                         "'irb6_plan[study]'") from None
@@ -248,9 +250,7 @@ def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str
 def _end_processes(procs) -> None:
     """Terminate ``procs`` (psutil processes: a LocalCluster's), then kill any still there after
     1 s; Dask's logging is silenced first (it would report the workers it lost)."""
-    import logging
-
-    import psutil
+    import psutil  # psutil (with distributed): only a study on a cluster
 
     logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
     for proc in procs:
@@ -271,12 +271,8 @@ def _probe_scheduler(address: str) -> None:
     :data:`SCHEDULER_TIMEOUT_S` (Dask's own connect waits for the greeting without a timeout:
     a port that accepts and never answers would hang the study). An OSError naming the address
     (exit 4) where the system refuses the connection; a PlanError (exit 2) where nothing answers."""
-    import asyncio
-    import socket
-    from concurrent.futures import ThreadPoolExecutor
-
-    from distributed.comm import connect
-    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.comm import connect  # distributed (optional): only a study on a cluster
+    from distributed.comm.addressing import parse_address, parse_host_port  # distributed (optional): cluster only
 
     where = f"--scheduler {address}"
     try:
@@ -329,9 +325,7 @@ def plot_study(rows: list[dict], path, figure: str = "min_clearance_m", title: s
     smallest value over z and yaw where the grid has them). matplotlib is imported here; the
     figure is a ``matplotlib.figure.Figure`` drawn without pyplot, so that no backend is chosen
     or changed (a notebook keeps its own)."""
-    from matplotlib.figure import Figure
-
-    from .trajectory_io import atomic_write
+    from matplotlib.figure import Figure  # matplotlib: slow to import, only plots need it
 
     if figure not in PLOT_FIGURES:
         raise PlanError(f"--figure {figure!r}: choose one of {', '.join(PLOT_FIGURES)}")
@@ -374,7 +368,5 @@ def plot_study(rows: list[dict], path, figure: str = "min_clearance_m", title: s
         a.set_aspect("equal")
     if title:
         fig.suptitle(title)
-    from pathlib import Path
-
     p = Path(path)
     atomic_write(p, lambda fh: fig.savefig(fh, format=p.suffix.lstrip(".").lower() or "png"))

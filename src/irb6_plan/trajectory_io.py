@@ -23,6 +23,7 @@ import io
 import json
 import os
 import secrets
+import signal
 import stat
 import tomllib
 import zipfile
@@ -124,8 +125,6 @@ def _signals_held():
     cooperating handler defers (:func:`defer_signal`) raised at the end, so that the renames
     of a pair are done both or neither and no temporary file's name is lost (a no-op mask
     where the platform has none)."""
-    import signal
-
     held = {getattr(signal, n) for n in STOP_SIGNAL_NAMES if hasattr(signal, n)}
     try:
         old = signal.pthread_sigmask(signal.SIG_BLOCK, held)

@@ -17,14 +17,23 @@ teach-pendant notebook alike.
 from __future__ import annotations
 
 import base64
+import html as html_lib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from .kinematics import Tool, forward_kinematics
+from .actuators import motor_positions, to_actuators
+from .kinematics import SingularState, Tool, forward_kinematics, singular_states
+from .params import IRB6
+from .paths import SegmentPath
+from .pinocchio_model import IRb6Pinocchio
+from .rotations import matrix_to_euler_zyz
+from .trajectory_io import atomic_write_text
 from .urdf import link_to_urdf, urdf_path
+from .workcell import frame_matrix, obstacle_matrix
 
 __all__ = ["RecordingWindow", "Scene", "SceneData", "format_readout", "pose_readout", "scene_html",
            "write_html"]
@@ -55,7 +64,7 @@ class RecordingWindow:
         self.commands: list[bytes] = []
 
     def send(self, command) -> None:
-        import umsgpack
+        import umsgpack  # umsgpack (meshcat's): only a live viewer's commands need it
 
         self.commands.append(umsgpack.packb(command.lower()))
 
@@ -82,14 +91,10 @@ class SceneData:
     @property
     def arm(self):
         """The robot shown: ``robot``, else the task's, else :data:`irb6_plan.IRB6`."""
-        from .params import IRB6
-
         return self.robot or getattr(self.task, "robot", None) or IRB6
 
     @classmethod
     def from_trajectory(cls, traj) -> "SceneData":
-        from .paths import SegmentPath
-
         task = traj.task
         mfp = traj.position_m[traj.kind == "MFP"]
         pieces = [SegmentPath(s.shape, mfp[i], mfp[i + 1]).point(np.linspace(0, 1, 64))
@@ -112,8 +117,6 @@ class SceneData:
     def with_pose(self, theta_rad) -> "SceneData":
         """This scene's path, tube and markers, with the arm shown at one pose Θ' (5,) [rad]
         (a first row of kind "POSE", which draws no marker; for a static scene)."""
-        from dataclasses import replace
-
         th = np.asarray(theta_rad, dtype=float).reshape(1, 5)
         p = forward_kinematics(th, self.tool, robot=self.arm)[:, :3, 3]
         return replace(self, kind=np.concatenate([["POSE"], self.kind]), t_s=np.concatenate([[self.t_s[0]], self.t_s]),
@@ -121,8 +124,6 @@ class SceneData:
 
     @classmethod
     def single_pose(cls, theta_rad, tool: Tool = Tool(), robot=None) -> "SceneData":
-        from .params import IRB6
-
         robot = IRB6 if robot is None else robot
         th = np.asarray(theta_rad, dtype=float).reshape(1, 5)
         p = forward_kinematics(th, tool, robot=robot)[:, :3, 3]
@@ -133,9 +134,9 @@ class Scene:
     """A meshcat scene of the IRb-6 and a trajectory, on a live server or recorded."""
 
     def __init__(self, data: SceneData, viewer=None) -> None:
-        import meshcat
-        import pinocchio as pin
-        from pinocchio.visualize import MeshcatVisualizer
+        import meshcat  # meshcat: slow to import, only the viewer needs it
+        import pinocchio as pin  # pinocchio: slow to import, only the viewer needs it
+        from pinocchio.visualize import MeshcatVisualizer  # pinocchio: slow to import, only the viewer needs it
 
         self.data = data
         self.window = None
@@ -167,7 +168,7 @@ class Scene:
         length = float(np.hypot(tool.l6, tool.lambda6))
         if length <= 0:
             return
-        import coal
+        import coal  # coal (Pinocchio's collision library): slow to import, only a workcell needs it
 
         flange = model.getFrameId("flange")
         fr = model.frames[flange]
@@ -178,7 +179,7 @@ class Scene:
         visual.addGeometryObject(geom)
 
     def _draw_static(self) -> None:
-        import meshcat.geometry as g
+        import meshcat.geometry as g  # meshcat: slow to import, only the viewer needs it
 
         d = self.data
         k = self.marker_scale
@@ -258,7 +259,7 @@ class Scene:
     def animate(self, fps: int = 30) -> int:
         """Record the trajectory as a meshcat animation in real time (play, scrub, loop with
         meshcat's controls). Returns the number of frames."""
-        import meshcat.animation as ma
+        import meshcat.animation as ma  # meshcat: slow to import, only the viewer needs it
 
         d = self.data
         if len(d.t_s) < 2 or d.t_s[-1] <= d.t_s[0]:
@@ -300,12 +301,6 @@ def pose_readout(theta_rad, tool: Tool = Tool(), model=None, *, robot=None) -> d
     Arrays are (n, ...) for (n, 5) input and unbatched for (5,). ``robot``: the arm (default
     the IRb-6); for one with synchro positions (the IRp-6) also ``motor_rad``, the controller's
     motor positions [rad from the encoder index]."""
-    from .actuators import motor_positions, to_actuators
-    from .kinematics import SingularState, singular_states
-    from .params import IRB6
-    from .pinocchio_model import IRb6Pinocchio
-    from .rotations import matrix_to_euler_zyz
-
     robot = IRB6 if robot is None else robot
     th = np.asarray(theta_rad, dtype=float)
     one = th.ndim == 1
@@ -552,9 +547,7 @@ def draw_workcell(vis, data: SceneData) -> None:
     task = data.task
     if task is None:
         return
-    import meshcat.geometry as g
-
-    from .workcell import frame_matrix, obstacle_matrix
+    import meshcat.geometry as g  # meshcat: slow to import, only the viewer needs it
 
     root = vis["workcell"]
     mat = g.MeshLambertMaterial(color=OBSTACLE_COLOUR, opacity=0.5, transparent=True)
@@ -596,9 +589,6 @@ def scene_html(scene: Scene, title: str = "irb6_plan") -> str:
     command replayed in order (no server, no network); then the overlays: the legend with the
     camera buttons (keys P and A; ``#arm`` in the address opens the whole-arm view) and the
     readout, which follows meshcat's animation clock to the frame shown."""
-    import html as html_lib
-    from importlib import resources
-
     if scene.window is None:
         raise ValueError("scene_html needs a recorded scene (Scene(data) without a viewer)")
     js = (Path(str(resources.files("meshcat"))) / "viewer" / "dist" / "main.min.js").read_text()
@@ -637,8 +627,6 @@ var IRB6_PAGE = {page};
 def write_html(data: SceneData, path: str | Path, *, title: str = "irb6_plan", animate: bool = True) -> Path:
     """Record the scene of ``data`` (animated unless ``animate`` is False) and write it as one
     HTML file (atomically)."""
-    from .trajectory_io import atomic_write_text
-
     scene = Scene(data)
     if animate:
         scene.animate()

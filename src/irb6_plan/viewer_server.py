@@ -11,9 +11,12 @@ parent. Run as ``python -m irb6_plan.viewer_server PARENT_PID``; it prints ``zmq
 
 from __future__ import annotations
 
+import functools
 import os
+import selectors
 import subprocess
 import sys
+import time
 
 __all__ = ["HOST", "START_TIMEOUT_S", "ViewerServer", "start"]
 
@@ -43,9 +46,6 @@ class ViewerServer:
 def start() -> ViewerServer:
     """Start the server in a child process and wait (at most :data:`START_TIMEOUT_S`) until it
     says where it listens; a :class:`RuntimeError` names what went wrong otherwise."""
-    import selectors
-    import time
-
     proc = subprocess.Popen([sys.executable, "-u", "-m", "irb6_plan.viewer_server", str(os.getpid())],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL,
                             start_new_session=True)
@@ -78,9 +78,7 @@ def start() -> ViewerServer:
 def _serve(parent_pid: int) -> None:
     """The child: meshcat's bridge with its web server bound to :data:`HOST`, stopping when
     the parent is gone."""
-    import functools
-
-    import tornado.ioloop
+    import tornado.ioloop  # tornado (meshcat's server): only the live viewer needs it
     from meshcat.servers import zmqserver  # the live viewer's server: imported in the child only
 
     class LoopbackBridge(zmqserver.ZMQWebSocketBridge):

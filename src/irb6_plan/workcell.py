@@ -24,7 +24,9 @@ import numpy as np
 from . import params
 from .actuators import from_actuators, to_actuators
 from .errors import TaskError
+from .rotations import euler_zyz_to_matrix, matrix_to_euler_zyz
 from .task import DefinedOrientation, MainFulcrum, Obstacle, Task, WorkpieceFrame
+from .urdf import link_to_urdf, urdf_path
 
 __all__ = [
     "ARM_BODIES",
@@ -81,8 +83,6 @@ def fulcrums_in_base(task: Task, frame: WorkpieceFrame | None = None) -> tuple[M
     task's own ``[frame]`` unless given). Orientations in the cylindrical or spherical frames of
     Figure 1 and nondefined ones are the robot's (they follow the position about the column
     axis): only their position moves. Φ = "auto" takes the hint of the base-frame azimuth."""
-    from .rotations import euler_zyz_to_matrix, matrix_to_euler_zyz
-
     frame = task.frame if frame is None else frame
     if frame is None:
         return task.fulcrums
@@ -191,8 +191,8 @@ class Workcell:
     are coal's distances. The time is linear in the number of obstacles."""
 
     def __init__(self, task: Task, frame: WorkpieceFrame | None = None) -> None:
-        import coal
-        import pinocchio as pin
+        import coal  # coal (Pinocchio's collision library): slow to import, only a workcell needs it
+        import pinocchio as pin  # pinocchio: slow to import, only a workcell needs it
 
         self._pin, self._coal = pin, coal
         self.task = task
@@ -224,7 +224,7 @@ class Workcell:
 
     def _add_tool(self, task: Task) -> None:
         """The tool's cylinder, from the flange to the tool point, if the tool has a length."""
-        import coal
+        import coal  # coal (Pinocchio's collision library): slow to import, only a workcell needs it
 
         pin = self._pin
         tool = task.tool
@@ -241,8 +241,6 @@ class Workcell:
     def placements(self, theta) -> dict[str, np.ndarray]:
         """Every geometry's pose (4, 4) in the base frame at link coordinates Θ' (5,) [rad]: the
         arm's and the tool's by name, the obstacles' as ``obstacle:NAME``."""
-        from .urdf import link_to_urdf
-
         pin = self._pin
         pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata,
                                      link_to_urdf(np.asarray(theta, dtype=float)))
@@ -252,8 +250,6 @@ class Workcell:
 
     def distances(self, theta) -> Distances:
         """:class:`Distances` at link coordinates Θ' (..., 5) [rad], flattened to (n,)."""
-        from .urdf import link_to_urdf
-
         pin = self._pin
         q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
         n = len(q)
@@ -312,8 +308,6 @@ class Workcell:
     def collisions(self, theta) -> np.ndarray:
         """Mask (n,) of configurations Θ' (..., 5) [rad] where coal reports a contact of any
         checked pair (obstacles and tool–arm)."""
-        from .urdf import link_to_urdf
-
         pin, coal = self._pin, self._coal
         q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
         m = len(self._movers)
@@ -355,9 +349,7 @@ class _Fixed:
 def _robot():
     """The URDF's model and collision GeometryModel, parsed once per process (a Workcell copies
     the geometry before adding its tool and obstacles; the model is only read)."""
-    import pinocchio as pin
-
-    from .urdf import urdf_path
+    import pinocchio as pin  # pinocchio: slow to import, only a workcell needs it
 
     model, geom, _ = pin.buildModelsFromUrdf(str(urdf_path()))
     return model, geom
@@ -366,7 +358,7 @@ def _robot():
 def shape_distance(a: Obstacle, b: Obstacle, frame: WorkpieceFrame | None = None) -> float:
     """Coal's distance [m] between two obstacles (negative: penetration depth), ``frame``
     placing those attached to the workpiece."""
-    import coal
+    import coal  # coal (Pinocchio's collision library): slow to import, only a workcell needs it
 
     def tf(ob):
         T = obstacle_matrix(ob, frame)
@@ -377,7 +369,7 @@ def shape_distance(a: Obstacle, b: Obstacle, frame: WorkpieceFrame | None = None
 
 
 def _coal_sphere(shape) -> float:
-    import coal
+    import coal  # coal (Pinocchio's collision library): slow to import, only a workcell needs it
 
     if isinstance(shape, coal.Box):
         return _bounding_sphere("box", tuple(2 * np.asarray(shape.halfSide)))

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from ..errors import KinematicsInputError
@@ -39,15 +42,11 @@ PARALLEL_MIN = 65536
 
 def in_chunks(n: int, chunk: int, work, threads: int | None = None) -> None:
     """Call ``work(start, stop)`` over [0, n) in chunks, on threads when it pays."""
-    import os
-
     starts = range(0, n, chunk)
     workers = threads or os.cpu_count() or 1
     if workers == 1 or n < PARALLEL_MIN:
         for s0 in starts:
             work(s0, min(s0 + chunk, n))
         return
-    from concurrent.futures import ThreadPoolExecutor
-
     with ThreadPoolExecutor(workers) as ex:
         list(ex.map(lambda s0: work(s0, min(s0 + chunk, n)), starts))

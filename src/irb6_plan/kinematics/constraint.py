@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..rotations import rot_z
+from ..rotations import rot_z, rotation_angle
 from .arrays import as_array
 from .forward import Tool
 
@@ -121,8 +121,6 @@ def nearest_constraint_pose(pose, tool: Tool = Tool(), iterations: int = 50) -> 
     Unlike :func:`project_to_constraint` (a turn about z0, that is a change of Φ alone) this
     may tilt the roll axis: near a vertical roll axis a tiny tilt satisfies the constraint
     where Φ alone would turn by up to 90°."""
-    from ..rotations import rotation_angle
-
     T = as_array(pose, (4, 4), "pose")
     o = T[:3, 3]
     c = np.array([-o[1], o[0], 0.0])  # ∂g/∂a

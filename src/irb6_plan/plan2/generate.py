@@ -10,16 +10,19 @@ as a short pipeline of named stages over a :class:`~irb6_plan.plan2.table.Fulcru
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Callable, Literal
 
 import numpy as np
 
 from ..actuators import to_actuators
 from ..errors import CollisionError, CorrectionError, FulcrumBoundError, PlanError, TaskError
+from ..feasibility import feasibility_of
+from ..guards import check_memory, check_timestamps
 from ..kinematics import SingularState, singular_states
 from ..params import Robot
-from ..paths import SegmentPath
+from ..paths import SegmentPath, distance_to_chord
+from ..pinocchio_model import VERIFY_CHUNK, IRb6Pinocchio
 from ..report import build_summary
 from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, rotation_angle, wrap_angle
 from ..summary import (
@@ -33,8 +36,9 @@ from ..summary import (
     WindowAlternativeRefused,
     WindowCrossing,
 )
-from ..task import Task
+from ..task import Task, validate_task, with_robot
 from ..trajectory import Trajectory
+from ..workcell import Workcell, check_motion, fulcrums_in_base
 from .aifp import initial_divisions_accurate, initial_divisions_rough, subdivide
 from .mfp import ResolvedMFP, resolve_mfp
 from .segment import SegmentJob, SegmentResult, locate_window, plan_segment, roll_twins_only, several_solutions
@@ -111,9 +115,6 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     summary's ``clearance.violations``; the placement study counts them).
     Raises the package's errors (:class:`~irb6_plan.errors.PlanError` subclasses) only.
     """
-    from ..guards import check_timestamps
-    from ..task import validate_task, with_robot
-
     if on_collision not in ("error", "report"):
         raise TaskError("plan()'s argument must be 'error' or 'report'", key="on_collision", value=on_collision)
     task = with_robot(validate_task(task), robot)  # a hand-built Task is checked as a task file is
@@ -136,8 +137,6 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
 def _feasibility(task: Task, arrays: dict):
     """Each axis's peak speed and acceleration at the task's own times against the limits
     (:func:`irb6_plan.feasibility.feasibility`), for the summary."""
-    from ..feasibility import feasibility_of
-
     return feasibility_of(arrays["t_s"], arrays["actuator_rad"], arrays["link_rad"], task.limits).record()
 
 
@@ -146,8 +145,6 @@ def _feasibility(task: Task, arrays: dict):
 
 def resolve_mfps(run: _Run) -> list[ResolvedMFP]:
     """Each MFP's Euler angles, the constraint check and its admissible link coordinates."""
-    from ..workcell import fulcrums_in_base
-
     g = run.task.generation
     return [resolve_mfp(i, f, run.task.tool, g.effective_constraint_tol_m, f"{run.src}: fulcrum[{i}]",
                         np.deg2rad(run.task.effective_df_deg), robot=run.task.robot)
@@ -240,8 +237,6 @@ def check_collisions(run: _Run, table: FulcrumTable, on_collision: str = "error"
     ``on_collision`` is "report". Fulcrums are not moved around obstacles: the corrections of
     the joint limits know nothing of them (docs/workcell.md). Returns each fulcrum's clearance
     [m] (n,) and the summary's record of them."""
-    from ..workcell import Workcell, check_motion
-
     task = run.task
     c = task.generation.clearance_m
     cell = Workcell(task)
@@ -307,8 +302,6 @@ def insert_aifps(run: _Run, main: FulcrumTable, mfps) -> tuple[FulcrumTable, dic
             f"{run.src}: formula ({'2' if g.kind == 'rough' else '3'}) asks for {int(n0.sum())} AIFPs; with "
             f"{len(main)} MFPs and AFPs that exceeds generation.max_fulcrums = {g.max_fulcrums}: raise it, or "
             "raise DFW (and DP for accurate generation)")
-    from ..guards import check_memory
-
     check_memory(len(main) + int(n0.sum()), f"formula ({'2' if g.kind == 'rough' else '3'}) asks for "
                  f"{int(n0.sum())} AIFPs", run.src)
     batch = subdivide(act[:-1], act[1:], main.position_m[:-1], main.position_m[1:], n0, g.dp_m, task.tool,
@@ -386,8 +379,6 @@ def merge_path_order(main: FulcrumTable, aifps: dict) -> FulcrumTable:
     """``FulcrumTable.concat([main, FulcrumTable(**aifps)])`` in path order (stable by
     ``key``), one column at a time: each AIFP column is dropped from ``aifps`` once merged, so
     the merge holds one table and a column, not two tables."""
-    from dataclasses import fields
-
     order = np.argsort(np.concatenate([main.key, aifps["key"]]), kind="stable")
     merged = {}
     for fl in fields(FulcrumTable):
@@ -417,8 +408,6 @@ def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
     arrays["states"] = _by_rows(np.empty(n, dtype=np.int64), lambda t: singular_states(t, robot=robot),
                                 table.link_rad)
     if verify:
-        from ..pinocchio_model import VERIFY_CHUNK, IRb6Pinocchio
-
         model = IRb6Pinocchio(task.tool, robot=task.robot)
         names = ("pinocchio_position_error_m", "pinocchio_orientation_error_rad", "sigma_min")
         for k in names:
@@ -453,8 +442,6 @@ def _by_rows(out: np.ndarray, fn, *arrays: np.ndarray, chunk: int | None = None)
 def _chord_distance_into(out: np.ndarray, table: FulcrumTable, aifp: np.ndarray, chunk: int | None = None) -> None:
     """Each AIFP's distance [m] from the chord between the MFP/AFP rows around it, into
     ``out[aifp]``, a block of AIFPs at a time."""
-    from ..paths import distance_to_chord
-
     chunk = TABLE_CHUNK if chunk is None else chunk
     main_rows = np.flatnonzero(~aifp)
     rows = np.flatnonzero(aifp)

@@ -17,6 +17,7 @@ from ..kinematics import (
     nearest_constraint_pose,
     solve_phi_for_constraint,
 )
+from ..params import IRB6
 from ..rotations import euler_zyz_to_matrix, local_frame, matrix_to_euler_zyz, wrap_angle
 from ..task import MainFulcrum
 
@@ -109,8 +110,6 @@ def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float
     closed-form solution of MFP ``number``. The projection takes the nearest admissible Φ; a
     defined orientation whose Φ would turn by more than ``df_rad`` (DF) is an error, with the
     nearest pose that satisfies the constraint (near a vertical roll axis: a tiny tilt)."""
-    from ..params import IRB6
-
     robot = IRB6 if robot is None else robot
     p = np.array(f.position_m)
     e = mfp_euler(f)

@@ -13,16 +13,17 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..actuators import to_actuators
-from ..errors import CorrectionError, SingularStateError, TubeError
-from ..kinematics import Tool, inverse_kinematics, nearest_admissible
+from ..actuators import motor_positions, to_actuators
+from ..errors import CorrectionError, FulcrumBoundError, SingularStateError, TubeError
+from ..guards import check_memory
+from ..kinematics import Tool, inverse_kinematics, nearest_admissible, singular_states
 from ..params import IRB6, Robot
 from ..paths import SegmentPath
 from ..rotations import matrix_to_euler_zyz
 from ..summary import DivisionTerms, Refinements, SegmentDivision, WindowCrossing
 from .afp import AFPDivision, afp_divisions, afp_external, euler_steps_exceed, euler_travel
 from .aifp import probe_tube
-from .mfp import ResolvedMFP, pose_matrix
+from .mfp import ResolvedMFP, pose_matrix, unique_rows
 from .workspace import SingularQuestion, nearest_solution
 
 __all__ = ["JUMP_RAD", "MAX_HALVINGS", "WINDOW_OPTIONS", "Samples", "SegmentJob", "SegmentResult", "locate_window",
@@ -207,13 +208,9 @@ def _check_bound(job: SegmentJob, intervals: int, what: str, advice: str) -> Non
     if intervals >= 2**62:
         what = what.replace(str(intervals), "more than 10^18")
     if job.fulcrums_before + intervals > job.max_fulcrums:
-        from ..errors import FulcrumBoundError
-
         raise FulcrumBoundError(
             f"{job.where()}: {what}; with the {job.fulcrums_before} fulcrums before it that exceeds "
             f"generation.max_fulcrums = {job.max_fulcrums}: raise it, or {advice}")
-    from ..guards import check_memory
-
     check_memory(job.fulcrums_before + intervals, what, job.where())
 
 
@@ -274,8 +271,6 @@ def _edge_text(job: SegmentJob, sm: Samples, k: int) -> str:
     text = f"its {side} edge {edge:.3f} deg at Θ'4 = {round(t4, 3) + 0.0:.3f} deg"
     motors = job.robot.motor_limits
     if motors is not None and job.robot.synchro_rad is not None:
-        from ..actuators import motor_positions
-
         at_edge = sm.theta[k].copy()
         at_edge[4] = math.radians(edge)
         m5 = float(motor_positions(at_edge, robot=job.robot)[4])
@@ -459,9 +454,6 @@ def plan_segment(job: SegmentJob, ask) -> SegmentResult:
 
 def several_solutions(job: SegmentJob, sm: Samples):
     """Interior AFPs (rows of ``sm``) with several admissible link coordinates, and those."""
-    from ..kinematics import singular_states
-    from .mfp import unique_rows
-
     out = []
     inner = np.arange(1, len(sm.f) - 1)
     for r in inner[~sm.corrected[inner] & (np.sum(sm.solutions_valid[inner], axis=-1) > 1)]:
