@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import io
 import json
 import os
 import platform
@@ -18,10 +19,26 @@ import sys
 import tempfile
 import time
 import tracemalloc
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
+
+from . import formatting, servo
+from .formatting import state_names, write_csv_columns
+from .kinematics import Tool, forward_kinematics, inverse, inverse_kinematics, inverse_kinematics_batch
+from .kinematics import inverse as inverse_module
+from .kinematics.inverse import inverse_kinematics_array
+from .params import HOME_LINK_DEG, LIMITS
+from .pinocchio_model import IRb6Pinocchio, singular_values
+from .plan2 import generate, plan
+from .plan2.mfp import pose_matrix
+from .rotations import matrix_to_euler_zyz
+from .task import load_task, parse_task
+from .trajectory import Trajectory
+from .trajectory_io import atomic_write_text, check_writable
+from .urdf import link_to_urdf, urdf_to_link
 
 __all__ = ["main", "run"]
 
@@ -69,9 +86,6 @@ def _per_call(fn, k: int, repeat: int = 5) -> float:
 
 
 def _poses(n: int, seed: int = 7):
-    from .kinematics import Tool, forward_kinematics
-    from .params import LIMITS
-
     rng = np.random.default_rng(seed)
     theta = rng.uniform(LIMITS.lower_array, LIMITS.upper_array, (n, 5))
     tool = Tool(*TOOL)
@@ -80,8 +94,6 @@ def _poses(n: int, seed: int = 7):
 
 def bench_kinematics(n: int, repeat: int) -> dict:
     """Batched FK and IK of n reachable poses (tool included), a single pose, all branches."""
-    from .kinematics import forward_kinematics, inverse_kinematics, inverse_kinematics_batch
-
     theta, T, tool = _poses(n)
     t_fk = _best(lambda: forward_kinematics(theta, tool), repeat)
     buf_T = np.empty_like(T)
@@ -124,7 +136,7 @@ def bench_kinematics(n: int, repeat: int) -> dict:
 
 def _clik(model, data, fid, oMdes, q0, it_max=1000, eps=POSE_TOL_M, damp=1e-12):
     """Pinocchio's damped least-squares (CLIK) as in its documentation's example."""
-    import pinocchio as pin
+    import pinocchio as pin  # pinocchio: slow to import, only its own benchmarks need it
 
     q = q0.copy()
     for i in range(it_max):
@@ -143,11 +155,7 @@ def _clik(model, data, fid, oMdes, q0, it_max=1000, eps=POSE_TOL_M, damp=1e-12):
 
 def bench_clik(m: int, closed_form_s_per_pose: float, single_s: float) -> dict:
     """Pinocchio CLIK on m of the same poses, to the same 1e-9 m, from the home pose."""
-    import pinocchio as pin
-
-    from .params import HOME_LINK_DEG, LIMITS
-    from .pinocchio_model import IRb6Pinocchio
-    from .urdf import link_to_urdf, urdf_to_link
+    import pinocchio as pin  # pinocchio: slow to import, only its own benchmarks need it
 
     theta, T, tool = _poses(m, seed=11)
     model = IRb6Pinocchio(tool)
@@ -179,15 +187,11 @@ def bench_clik(m: int, closed_form_s_per_pose: float, single_s: float) -> dict:
 
 
 def _paper_task():
-    from .task import load_task
-
     return load_task(Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml")))
 
 
 def bench_paper(repeat: int) -> dict:
     """The paper's example, rough generation, every fulcrum verified with Pinocchio."""
-    from .plan2 import plan
-
     task = _paper_task()
     plan(task)  # warm: imports, Pinocchio model load
     t_full = _best(lambda: plan(task), repeat)
@@ -240,10 +244,6 @@ def _paper_example_path() -> Path:
 
 def scale_task(n_mfp: int, dp_m: float = 1e-5):
     """A task of n_mfp MFPs (2..50) mixing line, cylindrical and spherical segments."""
-    from .kinematics import Tool, forward_kinematics
-    from .rotations import matrix_to_euler_zyz
-    from .task import parse_task
-
     tool = Tool(0.0, 0.16)
     s = np.linspace(0.0, 1.0, 50)[:n_mfp]
     roll = np.where(np.arange(n_mfp) % 2 == 0, -60.0, 240.0)  # the wrist rolls 300° a segment
@@ -265,8 +265,6 @@ def scale_task(n_mfp: int, dp_m: float = 1e-5):
 
 def bench_scale(sizes: list[int], dp_m: float) -> dict:
     """Fulcrums, time and peak memory for growing tasks; a linear fit of time on fulcrums."""
-    from .plan2 import plan
-
     rows = []
     for n_mfp in sizes:
         task = scale_task(n_mfp, dp_m)
@@ -298,7 +296,7 @@ def _pinocchio_floor(model, q) -> None:
     """The floor of the verification: a bare loop of the Pinocchio calls it makes for each
     fulcrum (the frame Jacobian, which runs the chain's forward kinematics and places the tool
     frame), with nothing stored."""
-    import pinocchio as pin
+    import pinocchio as pin  # pinocchio: slow to import, only its own benchmarks need it
 
     for qi in q:
         pin.computeFrameJacobian(model.model, model.data, qi, model.tool_frame, pin.LOCAL_WORLD_ALIGNED)
@@ -310,12 +308,6 @@ def bench_verification(quick: bool, repeat: int) -> dict:
     the Gram matrix's eigenvalues, against the floor (a bare loop of the same Pinocchio calls)
     in the same run; the SVD against the eigenvalues; and σ_min on random poses of the whole
     working space (more of them near singular states)."""
-    from dataclasses import replace
-
-    from .pinocchio_model import IRb6Pinocchio, singular_values
-    from .plan2 import plan
-    from .plan2.mfp import pose_matrix
-    from .urdf import link_to_urdf
 
     task = _paper_task()
     if not quick:
@@ -364,9 +356,6 @@ def bench_planner(quick: bool, repeat: int) -> dict:
     """The planner end to end: plan (every fulcrum verified) and write CSV or NPZ, and its
     peak memory per fulcrum (tracemalloc). Full run: the paper's example in accurate
     generation (119,947 fulcrums); quick: in rough generation (898)."""
-    from dataclasses import replace
-
-    from .plan2 import plan
 
     task = _paper_task()
     if not quick:
@@ -377,11 +366,6 @@ def bench_planner(quick: bool, repeat: int) -> dict:
     with tempfile.TemporaryDirectory() as d:
         t_csv = _median(lambda: traj.write(Path(d) / "p.csv"), repeat)
         t_npz = _median(lambda: traj.write(Path(d) / "p.npz"), repeat)
-    import io
-
-    from . import formatting
-    from .formatting import state_names, write_csv_columns
-    from .trajectory import Trajectory
 
     csv_new = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK), repeat)
     compiled = formatting._CSV17
@@ -390,9 +374,6 @@ def bench_planner(quick: bool, repeat: int) -> dict:
                            repeat)
     same_c = compiled is None or _csv_bytes(traj, compiled) == _csv_bytes(traj, None)
     names_new = _median(lambda: state_names(traj.states), repeat)
-    from .pinocchio_model import IRb6Pinocchio
-    from .urdf import link_to_urdf
-
     model = IRb6Pinocchio(task.tool)
     q = link_to_urdf(traj.link_rad)
     buf = (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6, 5)))
@@ -432,9 +413,6 @@ def plan_memory_by_stage(task) -> dict[str, int]:
     held when it starts included): the stages of :data:`PLAN_STAGES`, ``servo.feasibility``
     and ``window_alternative`` (the nested plan of the other Θ'5 window policy, whose own
     stages are not counted apart). The module attributes are wrapped for this run only."""
-    from . import servo
-    from .plan2 import generate, plan
-
     peaks: dict[str, int] = {}
     nested = [0]
     targets = [(generate, name, name) for name in PLAN_STAGES]
@@ -469,10 +447,6 @@ def plan_memory_by_stage(task) -> dict[str, int]:
 
 def _csv_bytes(traj, module) -> bytes:
     """The CSV text of ``traj`` with ``formatting._CSV17`` set to ``module`` (None: pure Python)."""
-    import io
-
-    from . import formatting
-    from .trajectory import Trajectory
 
     buf = io.BytesIO()
     with _set(formatting, "_CSV17", module):
@@ -495,11 +469,6 @@ def bench_single_pose(k: int) -> dict:
     ``path`` names the code that ran ("C (_ik1)" where the optional C kernel is in use, else
     "numpy", the same code as the batched path); with the C kernel, ``numpy_path_s``, ``c_s`` [s]
     and ``c_speedup`` compare it with the numpy path in interleaved rounds (medians)."""
-    from .kinematics import inverse as inverse_module
-    from .kinematics import inverse_kinematics
-    from .kinematics.inverse import inverse_kinematics_array
-    from .params import LIMITS
-
     theta, T, tool = _poses(64, seed=5)
     i = iter(range(10**9))
     ours = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), k)
@@ -525,8 +494,6 @@ def bench_batch_ik_paths(n: int, repeat: int) -> dict:
     (the module set aside), alternated ``repeat`` times in this run; whether Θ' and ``valid``
     agree (the same ``valid``; the largest difference of Θ' [rad]). The target, within 2x of
     the best compiled kernel, is measured by benchmarks/peers.py (numba)."""
-    from .kinematics import inverse, inverse_kinematics_batch
-
     _, T, tool = _poses(n)
     if inverse._ik1 is None:
         return {"path": "numpy", "skipped": "the C module _ik1 is not in use (not built, or IRB6_PLAN_PURE_PYTHON)"}
@@ -545,12 +512,9 @@ def bench_batch_ik_paths(n: int, repeat: int) -> dict:
 
 def bench_servo(repeat: int) -> dict:
     """Servo setpoints of the paper's example at 2 ms, in process (after one warm-up call)."""
-    from .plan2 import plan
-    from .servo import servo
-
     traj = plan(_paper_task())
-    sp = servo(traj)
-    t = _median(lambda: servo(traj), repeat)
+    sp = servo.servo(traj)
+    t = _median(lambda: servo.servo(traj), repeat)
     return {"setpoints": len(sp), "servo_s": t, "us_per_setpoint": t / len(sp) * 1e6, "target_s": 0.5}
 
 
@@ -720,14 +684,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None, help="write the results as JSON to this file")
     args = ap.parse_args(argv)
     if args.json:  # an output the system refuses fails now, not after the benchmark's minutes
-        from .trajectory_io import check_writable
-
         check_writable(args.json)
     res = run(args.quick)
     print(format_table(res))
     if args.json:
-        from .trajectory_io import atomic_write_text
-
         atomic_write_text(args.json, json.dumps(res, indent=1) + "\n")
         print(f"wrote {args.json}")
     return 0
