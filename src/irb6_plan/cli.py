@@ -14,11 +14,16 @@ interruption too.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import sys
+import time
+import warnings
+from dataclasses import replace
 from pathlib import Path
 
+from . import COMMAND_LINE, __version__
 from .errors import (
     EXIT_BAD_INPUT,
     EXIT_INTERNAL,
@@ -83,8 +88,6 @@ def _ignore_stop_signals() -> None:
     signal, under which a second SIGTERM in its last milliseconds used to end it with 143; an
     ignored one it leaves ignored). Only for the command-line process
     (:data:`irb6_plan.COMMAND_LINE`), never for a program that calls :func:`main`."""
-    from . import COMMAND_LINE
-
     if COMMAND_LINE:
         for sig in STOP_SIGNALS:
             try:
@@ -108,7 +111,13 @@ def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs
     is none of ``inputs`` (else a PlanError, or an OutputError for what the OS refuses). With
     ``sidecar``, a CSV's sidecar (``OUT.csv.meta.json``) is checked alike, before any work: it
     must not be an input either, and it must be a regular file or new."""
-    from .trajectory_io import OutputError, check_writable, meta_path, refuse_link_or_special, sidecar_fits
+    from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
+        OutputError,
+        check_writable,
+        meta_path,
+        refuse_link_or_special,
+        sidecar_fits,
+    )
 
     p = Path(path)
     shown = escape(path, 4096)
@@ -150,7 +159,7 @@ def _progress_bar(quiet: bool):
             return None, None
     except (OSError, ValueError, AttributeError):
         return None, None
-    from tqdm import tqdm
+    from tqdm import tqdm  # tqdm: only a run that shows its progress bar needs it
 
     bar = {"t": None, "broken": False}
 
@@ -176,7 +185,7 @@ def _progress_bar(quiet: bool):
 
 
 def _plan_task(task, quiet: bool, chooser=None):
-    from .plan2 import plan
+    from .plan2 import plan  # numpy-using: loaded when the command runs, not for --help
 
     progress, close = _progress_bar(quiet)
     try:
@@ -187,9 +196,9 @@ def _plan_task(task, quiet: bool, chooser=None):
 
 
 def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool = False) -> int:
-    from .report import format_summary
-    from .servo import feasibility, format_feasibility
-    from .strict import strict_failures
+    from .report import format_summary  # numpy-using: loaded when the command runs, not for --help
+    from .servo import feasibility, format_feasibility  # numpy-using: loaded when the command runs, not for --help
+    from .strict import strict_failures  # numpy-using: loaded when the command runs, not for --help
 
     traj = _plan_task(task, quiet, chooser)
     feas = feasibility(traj)
@@ -213,7 +222,7 @@ def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool
 
 def _write_trajectory(traj, output: Path) -> None:
     """Write the trajectory; say so where a CSV's name leaves no room for its sidecar."""
-    from .trajectory_io import sidecar_fits
+    from .trajectory_io import sidecar_fits  # numpy-using: loaded when the command runs, not for --help
 
     traj.write(output)
     if output.suffix.lower() == ".csv" and not sidecar_fits(output):
@@ -222,7 +231,7 @@ def _write_trajectory(traj, output: Path) -> None:
 
 
 def cmd_plan(args) -> int:
-    from .task import load_task
+    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
 
     out = _check_output(args.output, inputs=(args.task,), sidecar=True)
     task, _ = _robot_option(args.robot, load_task(args.task), args.task)
@@ -237,9 +246,8 @@ def _robot_option(name: str | None, task=None, task_path: str | None = None, tra
     ``source``), never silently overridden; ``planned``: ``task`` is the one a file was made
     from (a setpoint sidecar's), so it binds as a trajectory's does. Returns the task (or None) with the robot set, and
     the robot."""
-    from dataclasses import replace
-
-    from .params import IRB6, ROBOTS
+    from .params import IRB6, ROBOTS  # numpy-using: loaded when the command runs, not for --help
+    from .task import with_robot  # numpy-using: loaded when the command runs, not for --help
 
     if task is None and traj is not None:
         task = traj.task
@@ -250,8 +258,6 @@ def _robot_option(name: str | None, task=None, task_path: str | None = None, tra
     if task is None:
         return None, robot
     if not planned:  # a task file: the rule of load_task(path, robot=)
-        from .task import with_robot
-
         toml = task_path is not None and str(task_path).lower().endswith(".toml")
         return with_robot(task, robot, named=None if toml else True, option="--robot",
                           where=task_path if task_path is not None else source), robot
@@ -263,7 +269,14 @@ def _robot_option(name: str | None, task=None, task_path: str | None = None, tra
 
 
 def cmd_servo(args) -> int:
-    from .task import load_task
+    from .servo import (  # numpy-using: loaded when the command runs, not for --help
+        feasibility,
+        format_feasibility,
+        format_servo_summary,
+        servo,
+    )
+    from .setpoints_io import write_setpoints  # numpy-using: loaded when the command runs, not for --help
+    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
 
     out = _check_output(args.output, (".csv", ".json"), inputs=(args.task,), sidecar=True)
     why = period_problem(args.period) if args.period is not None else None
@@ -271,9 +284,6 @@ def cmd_servo(args) -> int:
         raise PlanError(f"--period {args.period!r}: {why}")
     task, _ = _robot_option(args.robot, load_task(args.task), args.task)
     traj = _plan_task(task, args.quiet)
-    from .servo import feasibility, format_feasibility, format_servo_summary, servo
-    from .setpoints_io import write_setpoints
-
     sp = servo(traj, period_s=args.period, timing=args.timing)
     write_setpoints(sp, out)
     if not args.quiet:
@@ -285,10 +295,18 @@ def cmd_servo(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    import numpy as np
+    import numpy as np  # numpy: loaded when the command runs, not for --help
 
-    from . import forward_kinematics, inverse_kinematics, to_actuators
-    from .pinocchio_model import IRb6Pinocchio
+    from . import (  # numpy-using: loaded when the command runs, not for --help
+        forward_kinematics,
+        inverse_kinematics,
+        to_actuators,
+    )
+    from .actuators import (  # numpy-using: loaded when the command runs, not for --help
+        controller_joints,
+        motor_positions,
+    )
+    from .pinocchio_model import IRb6Pinocchio  # numpy-using: loaded when the command runs, not for --help
 
     _, robot = _robot_option(args.robot)
     home = robot.home_rad
@@ -302,8 +320,6 @@ def cmd_demo(args) -> int:
           f"(valid: {bool(ik.valid)}, {int(ik.n_valid)} admissible solution(s))")
     print("actuators Θa [deg]:", np.round(np.rad2deg(to_actuators(th, robot=robot)), 6))
     if robot.synchro_rad is not None:
-        from .actuators import controller_joints, motor_positions
-
         print("controller motors [rad from the encoder index]:", np.round(motor_positions(th, robot=robot), 6))
         print("controller joints q [rad]:", np.round(controller_joints(th, robot=robot), 9))
     v = IRb6Pinocchio(robot=robot).verify(th, forward_kinematics(th, robot=robot))
@@ -312,21 +328,24 @@ def cmd_demo(args) -> int:
 
 
 def cmd_dialog(args) -> int:
-    from dataclasses import replace
-
-    from .dialog import ask_chooser, bounded_input, run_dialog
-    from .plan2 import plan
-    from .report import format_summary
-    from .task import task_to_toml
-    from .trajectory_io import atomic_write_text
+    from .dialog import (  # numpy-using: loaded when the command runs, not for --help
+        ask_chooser,
+        bounded_input,
+        run_dialog,
+    )
+    from .plan2 import plan  # numpy-using: loaded when the command runs, not for --help
+    from .report import format_summary  # numpy-using: loaded when the command runs, not for --help
+    from .task import task_to_toml  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
+        atomic_write_text,
+        check_writable,
+    )
 
     if _same_file(args.output, args.task_out):
         raise PlanError(f"output {escape(args.output, 4096)}: is also --task-out; the trajectory would replace "
                         "the task file: give two names")
     out = _check_output(args.output, inputs=(args.task_out,), sidecar=True)
     tpath = Path(args.task_out)
-    from .trajectory_io import check_writable
-
     check_writable(tpath)
     _, robot = _robot_option(args.robot)
     ask = bounded_input()  # each answer line and the whole input bounded: /dev/zero has no line end
@@ -352,28 +371,24 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
     :class:`~irb6_plan.servo.Setpoints`). The arm, the tool and DP are the object's (its task's);
     a task without ``[robot]`` takes ``--robot``, and a ``--robot`` that contradicts the file is a
     PlanError naming it. A CSV without its sidecar is refused: the tool is never guessed."""
-    import math
-
     if dp is not None and not (math.isfinite(dp) and dp > 0):
         raise PlanError(f"--dp {dp!r}: the tube diameter must be a finite number > 0 [m]")
     p = Path(source)
     suffix = p.suffix.lower()
-    if suffix == ".toml":
-        from .plan2 import plan
-        from .task import load_task
+    from .plan2 import plan  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints_io import read_setpoints  # numpy-using: loaded when the command runs, not for --help
+    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory import read_trajectory  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory_io import SETPOINTS_FORMAT, meta_path  # numpy-using: loaded when the command runs, not for --help
 
+    if suffix == ".toml":
         task, _ = _robot_option(robot, load_task(p), str(p))
         return plan(task)
     if suffix in (".csv", ".json", ".npz"):
-        from .trajectory import read_trajectory
-        from .trajectory_io import SETPOINTS_FORMAT, meta_path
-
         if not p.is_file():
             raise PlanError(f"{escape(source, 4096)}: no such file")
         side = _sidecar(meta_path(p)) if suffix == ".csv" else None
         if isinstance(side, dict) and side.get("format") == SETPOINTS_FORMAT:  # setpoints of `servo`
-            from .setpoints_io import read_setpoints
-
             sp = read_setpoints(p, meta=side)
             _robot_option(robot, task=sp.task, planned=True, source=source)  # a conflict is an error
             return sp
@@ -388,10 +403,10 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
 def _refuse_without_sidecar(p: Path) -> None:
     """A CSV without its sidecar: a damaged file says what is wrong with it; a sound one is
     refused, naming the missing sidecar and what to do (its tool and arm are not in the rows)."""
-    from .servo import SETPOINT_COLUMNS
-    from .setpoints_io import missing_sidecar
-    from .trajectory_columns import COLUMNS, EXTRA_COLUMNS
-    from .trajectory_io import check_table, read_csv
+    from .servo import SETPOINT_COLUMNS  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints_io import missing_sidecar  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory_columns import COLUMNS, EXTRA_COLUMNS  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory_io import check_table, read_csv  # numpy-using: loaded when the command runs, not for --help
 
     try:
         cols = read_csv(p)
@@ -408,7 +423,7 @@ def _refuse_without_sidecar(p: Path) -> None:
 def _sidecar(side: Path):
     """A CSV's sidecar, parsed (a plan's trajectory or servo setpoints name their ``format``),
     or None if there is none or it is not JSON."""
-    from .trajectory_io import read_sidecar
+    from .trajectory_io import read_sidecar  # numpy-using: loaded when the command runs, not for --help
 
     try:
         return read_sidecar(side)
@@ -417,7 +432,7 @@ def _sidecar(side: Path):
 
 
 def _parse_pose(text: str):
-    import numpy as np
+    import numpy as np  # numpy: loaded when the command runs, not for --help
 
     try:
         vals = [float(v) for v in text.replace(" ", "").split(",")]
@@ -431,10 +446,8 @@ def _parse_pose(text: str):
 
 def _parse_tool(values):
     """--tool L6 LAMBDA6 [m], by the task file's rules (tool.l6, tool.lambda6)."""
-    import math
-
-    from .kinematics import Tool
-    from .task import LENGTH_LIMIT_M
+    from .kinematics import Tool  # numpy-using: loaded when the command runs, not for --help
+    from .task import LENGTH_LIMIT_M  # numpy-using: loaded when the command runs, not for --help
 
     if not values:
         return Tool()
@@ -447,8 +460,6 @@ def _parse_tool(values):
 
 
 def _check_seconds(seconds) -> None:
-    import math
-
     if seconds is not None and not (math.isfinite(seconds) and 0 <= seconds <= MAX_VIEW_SECONDS):
         raise PlanError(f"--seconds {show_value(seconds)}: must be a finite number of seconds from 0 to "
                         f"{MAX_VIEW_SECONDS:g}")
@@ -457,7 +468,8 @@ def _check_seconds(seconds) -> None:
 def cmd_view(args) -> int:
     _check_seconds(args.seconds)  # before the server starts
     out = _check_output(args.html, (".html", ".htm"), inputs=(args.source,)) if args.html else None
-    from .viewer import SceneData, write_html
+    from .actuators import limit_violations  # numpy-using: loaded when the command runs, not for --help
+    from .viewer import SceneData, write_html  # numpy-using: loaded when the command runs, not for --help
 
     if args.pose is not None:
         th = _parse_pose(args.pose)
@@ -473,8 +485,6 @@ def cmd_view(args) -> int:
             _, robot = _robot_option(args.robot)
             data = SceneData.single_pose(th, tool, robot=robot)
         if not bool(robot.limits.contains(th)):
-            from .actuators import limit_violations
-
             why = "; ".join(limit_violations(th, robot=robot)) or "a limit of its working space"
             _err(f"note: this pose is outside the {robot.name}'s working space: {why}")
         animate = False
@@ -494,12 +504,10 @@ def cmd_view(args) -> int:
 def _serve_scene(data, animate: bool, seconds: float | None) -> int:
     """The live viewer: the scene on a loopback-only meshcat server (irb6_plan.viewer_server)
     until Ctrl-C, a termination signal or ``seconds``; the server stops with it."""
-    import time
-
     import meshcat  # the live viewer's client
 
-    from .viewer import Scene
-    from .viewer_server import start
+    from .viewer import Scene  # numpy-using: loaded when the command runs, not for --help
+    from .viewer_server import start  # the live viewer's server: only view without --html needs it
 
     try:
         server = start()
@@ -524,21 +532,19 @@ def _serve_scene(data, animate: bool, seconds: float | None) -> int:
 
 
 def cmd_plot(args) -> int:
-    import matplotlib
+    import matplotlib  # matplotlib: slow to import (about 1 s), only plot needs it
+
+    from .plots import write_plot  # numpy-using: loaded when the command runs, not for --help
+    from .servo import Setpoints  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints_io import setpoint_limits  # numpy-using: loaded when the command runs, not for --help
+    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
 
     matplotlib.use("Agg")  # files only: no window (plots itself leaves a notebook's backend alone)
-    from .plots import write_plot
-    from .servo import Setpoints
-
     out = _check_output(args.output, (".png", ".pdf", ".svg"))
     source = _load_for_face(args.source, args.dp, robot=args.robot)
     if isinstance(source, Setpoints):  # its speeds against the limits it was made with, or the --task's
-        from .setpoints_io import setpoint_limits
-
         limits = setpoint_limits(source)
         if args.task is not None:
-            from .task import load_task
-
             limits = load_task(args.task).limits
         write_plot(source, out, title=str(args.source), limits=limits)
     else:  # the arm's joint limits: the file's robot
@@ -551,8 +557,8 @@ def cmd_plot(args) -> int:
 def _scene_of(source, dp: float | None):
     """The scene of what :func:`_load_for_face` read: a trajectory's, or setpoints' (``dp``, if
     given, replaces their task's DP)."""
-    from .servo import Setpoints
-    from .viewer import SceneData
+    from .servo import Setpoints  # numpy-using: loaded when the command runs, not for --help
+    from .viewer import SceneData  # numpy-using: loaded when the command runs, not for --help
 
     if isinstance(source, Setpoints):
         return SceneData.from_setpoints(source, dp)
@@ -560,11 +566,17 @@ def _scene_of(source, dp: float | None):
 
 
 def cmd_study(args) -> int:
-    import time
-
-    from .study import cell_frames, check_study, parse_axis, plot_study, run_study, study_csv_text
-    from .task import load_task
-    from .trajectory_io import atomic_write_text
+    from .study import (  # numpy-using: loaded when the command runs, not for --help
+        PLOT_FIGURES,
+        cell_frames,
+        check_study,
+        parse_axis,
+        plot_study,
+        run_study,
+        study_csv_text,
+    )
+    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory_io import atomic_write_text  # numpy-using: loaded when the command runs, not for --help
 
     out = _check_output(args.output, (".csv",))
     plot = _check_output(args.plot, (".png", ".pdf", ".svg")) if args.plot else None
@@ -575,8 +587,6 @@ def cmd_study(args) -> int:
     check_study(axes.values(), args.workers, args.scheduler)  # cells, workers, scheduler: before any work
     if args.figure is not None and plot is None:
         raise PlanError("study: --figure chooses what --plot maps; give --plot too")
-    from .study import PLOT_FIGURES
-
     figure = args.figure or "min_clearance_m"
     if figure not in PLOT_FIGURES:
         raise PlanError(f"--figure {figure!r}: choose one of {', '.join(PLOT_FIGURES)}")
@@ -639,7 +649,7 @@ class _Version(argparse.Action):
         self.version = version
 
     def __call__(self, parser, namespace, values, option_string=None):
-        from . import _native
+        from . import _native  # the C speedups, looked up only for --version
 
         built = [name for name, used in _native.status().items() if used]
         why = "off (IRB6_PLAN_PURE_PYTHON)" if _native.PURE_PYTHON else ", ".join(built) or "none built"
@@ -738,8 +748,6 @@ def _add_bench(sub) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
-
     p = _Parser(prog="irb6-plan", description="PLAN2 reference trajectories for the ASEA IRb-6 and the IRp-6 "
                 "(as WUT's MRROC++ controller models it).")
     p.add_argument("--version", action=_Version, nargs=0, version=f"irb6-plan {__version__}",
@@ -805,8 +813,6 @@ def main(argv: list[str] | None = None) -> int:
         _streams()
         if sys.stdout is not None:
             sys.stdout = _Escaping(sys.stdout)
-        import warnings
-
         warnings.filterwarnings("ignore", category=RuntimeWarning)  # numpy's: the error says it better
         args = build_parser().parse_args(_join_option_values(sys.argv[1:] if argv is None else list(argv)))
         command = args.command
