@@ -227,7 +227,7 @@ def test_a_file_name_holding_escapes_is_escaped_in_the_study_table_and_the_figur
 
     matplotlib.use("Agg")
     import irb6_plan.plan2 as plan2
-    from irb6_plan import PlanError, load_task
+    from irb6_plan import PlanError, load_task, study
     from irb6_plan.plots import plot_columns
     from irb6_plan.study import evaluate_cell
 
@@ -237,7 +237,7 @@ def test_a_file_name_holding_escapes_is_escaped_in_the_study_table_and_the_figur
     def refuse(*args, **kwargs):
         raise PlanError("t\x1b[31m.toml: \u202eno")
 
-    monkeypatch.setattr(plan2, "plan", refuse)
+    monkeypatch.setattr(study, "plan", refuse)
     row = evaluate_cell(task, (0.6, 0.0, 0.0, 0.0))
     assert "\x1b" not in row["error"] and "\u202e" not in row["error"] and "\\x1b[31m" in row["error"]
     fig = plot_columns(traj.columns(), title="t\x1b[31m.toml")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ..errors import KinematicsInputError
@@ -39,15 +41,15 @@ PARALLEL_MIN = 65536
 
 def in_chunks(n: int, chunk: int, work, threads: int | None = None) -> None:
     """Call ``work(start, stop)`` over [0, n) in chunks, on threads when it pays."""
-    import os
-
     starts = range(0, n, chunk)
     workers = threads or os.cpu_count() or 1
     if workers == 1 or n < PARALLEL_MIN:
         for s0 in starts:
             work(s0, min(s0 + chunk, n))
         return
-    from concurrent.futures import ThreadPoolExecutor
+    # stdlib, but 30 ms to import (threading, queue, logging): only a batch large enough to
+    # split needs it, and the kinematics import stays close to numpy's own
+    from concurrent.futures import ThreadPoolExecutor  # lazy: see the comment above
 
     with ThreadPoolExecutor(workers) as ex:
         list(ex.map(lambda s0: work(s0, min(s0 + chunk, n)), starts))
