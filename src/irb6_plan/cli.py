@@ -76,8 +76,10 @@ def _on_signal(signum, frame):  # pragma: no cover - exercised by subprocess tes
         return
     _stopping.append(signum)
     exc = KeyboardInterrupt() if signum == signal.SIGINT else _Terminated(signum)
-    writers = sys.modules.get("irb6_plan.trajectory_io")
-    if writers is not None and writers.defer_signal(exc):  # a writer's renames: acted on after them
+    # the writers' module may be half imported when the signal comes: no defer_signal yet, and
+    # no writer holding the signals either
+    defer = getattr(sys.modules.get("irb6_plan.trajectory_io"), "defer_signal", None)
+    if defer is not None and defer(exc):  # a writer's renames: acted on after them
         return
     raise exc
 
