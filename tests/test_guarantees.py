@@ -242,3 +242,17 @@ def test_a_file_name_holding_escapes_is_escaped_in_the_study_table_and_the_figur
     assert "\x1b" not in row["error"] and "\u202e" not in row["error"] and "\\x1b[31m" in row["error"]
     fig = plot_columns(traj.columns(), title="t\x1b[31m.toml")
     assert "\x1b" not in fig._suptitle.get_text() and "\\x1b" in fig._suptitle.get_text()
+
+
+def test_a_signal_while_the_writers_module_is_half_imported_is_an_interrupt(monkeypatch):
+    """The command line's handler asks the writers' module whether a pair's renames hold the
+    signal; while that module is still importing it has no such function yet: the signal is an
+    interrupt (exit 130), not an AttributeError (exit 1)."""
+    import types
+
+    from irb6_plan import cli
+
+    monkeypatch.setitem(sys.modules, "irb6_plan.trajectory_io", types.ModuleType("irb6_plan.trajectory_io"))
+    monkeypatch.setattr(cli, "_stopping", [])
+    with pytest.raises(KeyboardInterrupt):
+        cli._on_signal(signal.SIGINT, None)
