@@ -353,3 +353,50 @@ def test_the_docs_state_the_declared_bounds():
         assert text in " ".join(guide.split()), text
     for text in (f"at most {MAX_STUDY_CELLS}", f"within {SCHEDULER_TIMEOUT_S:g} s", f"up to {MAX_OBSTACLES}"):
         assert text in " ".join(workcell.split()), text
+
+
+@pytest.mark.parametrize("reply", [b"HTTP/1.1 400 Bad Request\r\n\r\n", b"\xff" * 64,
+                                   b"\x01" + b"\x00" * 12 + b"\x01\x00\x00"], ids=["http", "noise", "short-frame"])
+def test_a_peer_that_is_not_a_dask_scheduler_is_named_so(tmp_path, capsys, reply):
+    """A port that answers with bytes Dask cannot decode (an HTTP server, noise): one line
+    saying it is not a Dask scheduler, exit 2 (not an out-of-memory message, nor exit 1)."""
+    pytest.importorskip("distributed")
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+
+    def answer():
+        for _ in range(4):
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            with conn:
+                conn.sendall(reply * 4)
+
+    threading.Thread(target=answer, daemon=True).start()
+    address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    try:
+        rc, _, err = run_main(capsys, "study", str(EXAMPLES / "workcell_table.toml"), "--x", "0.5:0.6:2", "--y",
+                              "0:0:1", "--scheduler", address, "-o", str(tmp_path / "s.csv"))
+    finally:
+        server.close()
+    line = one_line(err)
+    assert rc == 2 and f"--scheduler {address}: " in line, line
+    assert "not as a Dask scheduler" in line or "no Dask scheduler answered" in line, line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_scheduler_without_workers_is_named_so(tmp_path):
+    """A running scheduler with no worker: the study says so (exit 2), where Dask's "No valid
+    workers found" (a TimeoutError, so an OSError) was reported as an OS error on the output."""
+    pytest.importorskip("distributed")
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=0, processes=False, protocol="tcp://", host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        r = subprocess.run([sys.executable, "-m", "irb6_plan", "study", str(EXAMPLES / "workcell_table.toml"),
+                            "--x", "0.5:0.6:2", "--y", "0:0:1", "--scheduler", cluster.scheduler_address, "-o",
+                            str(tmp_path / "s.csv")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "the scheduler has no workers" in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -12,6 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from helpers import FILE_ATOL, FILE_RTOL, assert_agree
 
 from irb6_plan import PlanError, plan
 from irb6_plan.pinocchio_model import DEFAULT_SIGMA_TOL
@@ -61,6 +62,24 @@ position = [0.6, 0.4, 0.5]
 radius = 0.08
 length = 1.0
 """
+
+
+def assert_rows_agree(got: list[dict], want: list[dict], columns) -> None:
+    """Study rows (CSV cells as text) in ``columns``: numbers by the files' rule (another process
+    may differ in the last bits: docs/performance.md), text exactly."""
+    assert len(got) == len(want)
+    for g, w in zip(got, want, strict=True):
+        for name in columns:
+            try:
+                x, y = float(g[name]), float(w[name])
+            except ValueError:
+                assert g[name] == w[name], name
+                continue
+            assert_agree(x, y, name, atol=FILE_ATOL, rtol=FILE_RTOL)
+
+
+def _rows(text: str) -> list[dict]:
+    return list(csv.DictReader(io.StringIO(text)))
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +142,9 @@ def test_a_dask_local_cluster_gives_the_same_table(study):
         except OSError:  # taken already
             pass
         remote = run_study(task, cells, workers=2, progress=False)
-    assert study_csv_text(remote) == study_csv_text(rows)
+    text = study_csv_text(remote)
+    assert text.splitlines()[0] == study_csv_text(rows).splitlines()[0]
+    assert_rows_agree(_rows(text), _rows(study_csv_text(rows)), text.splitlines()[0].split(","))
 
 
 def test_the_command_line_writes_the_table_and_the_map(tmp_path, study):
@@ -139,8 +160,7 @@ def test_the_command_line_writes_the_table_and_the_map(tmp_path, study):
     # The same cells as the in-process study (the task's source differs only in the error text).
     got = list(csv.DictReader(io.StringIO(out.read_text())))
     want = list(csv.DictReader(io.StringIO(study_csv_text(rows))))
-    for g, w in zip(got, want, strict=True):
-        assert [g[k] for k in STUDY_COLUMNS] == [w[k] for k in STUDY_COLUMNS]
+    assert_rows_agree(got, want, STUDY_COLUMNS)
     from PIL import Image
 
     with Image.open(png) as im:

@@ -231,7 +231,11 @@ def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str
         else:
             _probe_scheduler(scheduler)
             client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
-        task_f = client.scatter(task, broadcast=True)
+        try:
+            task_f = client.scatter(task, broadcast=True)
+        except TimeoutError as exc:  # Dask's "No valid workers found": the cluster, not an OS error
+            where = f"--scheduler {scheduler}: the scheduler" if scheduler else "the Dask cluster"
+            raise PlanError(f"{where} has no workers ({exc}); start some with `dask worker ADDRESS`") from None
         starts = range(0, len(cells), CHUNK)
         futures = {client.submit(_evaluate_chunk, task_f, cells[i:i + CHUNK], pure=False): i for i in starts}
         out: dict[int, list[dict]] = {}
@@ -299,6 +303,9 @@ def _probe_scheduler(address: str) -> None:
         except (TimeoutError, asyncio.TimeoutError, OSError) as exc:
             raise PlanError(f"{where}: no Dask scheduler answered within {SCHEDULER_TIMEOUT_S:g} s "
                             f"(SCHEDULER_TIMEOUT_S; {type(exc).__name__})") from None
+        except Exception as exc:  # a peer's bytes Dask cannot decode (a MemoryError from a length too)
+            raise PlanError(f"{where}: answered, but not as a Dask scheduler ({type(exc).__name__}); "
+                            "give the address `dask scheduler` printed") from None
 
 
 def _cell_text(v) -> str:
