@@ -14,6 +14,8 @@ __all__ = ["PARALLEL_MIN", "as_array", "in_chunks"]
 def real_array(x, name: str) -> np.ndarray:
     """``x`` as a float array; complex numbers are a :class:`KinematicsInputError` naming
     ``name`` (converting them would drop their imaginary parts silently)."""
+    if type(x) is np.ndarray and x.dtype == np.float64:  # already real floats: a third of one pose's IK
+        return x
     if np.iscomplexobj(x):
         raise KinematicsInputError(f"{name} must be real numbers, got complex ones")
     return np.asarray(x, dtype=float)
