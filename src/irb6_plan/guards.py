@@ -23,8 +23,8 @@ import numpy as np
 
 from .errors import ResourceError, TaskError, escape
 
-__all__ = ["BYTES_PER_FULCRUM", "MAX_SIDECAR_BYTES", "MAX_TABLE_BYTES", "READ_BYTES_PER_BYTE", "read_regular",
-           "JSON_BYTES_PER_FULCRUM", "available_memory_bytes", "check_memory", "check_read_memory",
+__all__ = ["BYTES_PER_FULCRUM", "MAX_SIDECAR_BYTES", "MAX_TABLE_BYTES", "READ_BYTES_PER_BYTE", "file_kind",
+           "read_regular", "JSON_BYTES_PER_FULCRUM", "available_memory_bytes", "check_memory", "check_read_memory",
            "check_timestamps", "format_bytes"]
 
 BYTES_PER_FULCRUM = 1000
@@ -145,6 +145,14 @@ trajectory CSV 6.0, a setpoint CSV 5.5, JSON 2.7, NPZ 2.6; rounded up): checked 
 memory available before a large file is read (:func:`check_read_memory`)."""
 
 
+def file_kind(mode: int) -> str:
+    """What a file that is not a regular one is, by its ``st_mode``: "a folder", "a FIFO",
+    "a socket" or "a device" (the words of the messages that refuse it)."""
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    return "a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode) else "a device"
+
+
 def read_regular(path, limit_bytes: int, what: str, memory: bool = False) -> bytes:
     """The bytes of the regular file ``path``, at most ``limit_bytes``; ``what`` names it in the
     message. Anything else is refused before it is read, with a ValueError that says why: a FIFO
@@ -156,8 +164,7 @@ def read_regular(path, limit_bytes: int, what: str, memory: bool = False) -> byt
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
-            kind = "a folder" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode) else "a device"
-            raise ValueError(f"is {kind}, not a regular file: a {what} is read from a file")
+            raise ValueError(f"is {file_kind(st.st_mode)}, not a regular file: a {what} is read from a file")
         if st.st_size > limit_bytes:
             raise ValueError(f"larger than {limit_bytes / 2**20:g} MiB, the most a {what} is read "
                              f"({format_bytes(st.st_size)}): not a {what}?")

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import STOP_SIGNAL_NAMES, PlanError, ResourceError, escape, show_value
-from .guards import MAX_SIDECAR_BYTES, MAX_TABLE_BYTES, format_bytes, read_regular
+from .guards import MAX_SIDECAR_BYTES, MAX_TABLE_BYTES, file_kind, format_bytes, read_regular
 from .summary import FORMAT_VERSION, KIND_AFP, KIND_AIFP, KIND_MFP, Summary, summary_from_json
 from .task import LENGTH_LIMIT_M, Task, parse_task
 from .trajectory_columns import TRAJECTORY_COLUMNS, cell_type, degree_columns, names_of, record_arrays
@@ -71,10 +71,9 @@ def refuse_link_or_special(path: str | Path) -> None:
         raise PlanError(f"output {shown}: is a symbolic link (to {to}); an output never writes through a link "
                         "(nor replaces one): nothing was written; give the file's own path, or remove the link")
     if not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)):
-        kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
-                else "a device")
-        raise PlanError(f"output {shown}: is {kind}, not a regular file; an output is only written to a regular "
-                        "file (never through a FIFO, a device or a socket): nothing was written; give a file name")
+        raise PlanError(f"output {shown}: is {file_kind(st.st_mode)}, not a regular file; an output is only "
+                        "written to a regular file (never through a FIFO, a device or a socket): nothing was written; "
+                        "give a file name")
 
 
 def check_writable(path: str | Path) -> None:
