@@ -212,6 +212,13 @@ def test_unsupported_scheduler_schemes_are_refused_up_front(tmp_path, capsys, ad
     assert rc == 2 and f"--scheduler {address}" in line and "give tcp://HOST:PORT" in line
 
 
+def _study_on(capsys, tmp_path, address: str):
+    """``irb6-plan study`` of the workcell example on a two-cell grid at ``--scheduler address``,
+    writing into ``tmp_path``: (status, stdout, stderr)."""
+    return run_main(capsys, "study", str(EXAMPLES / "workcell_table.toml"), "--x", "0.5:0.6:2", "--y", "0:0:1",
+                    "--scheduler", address, "-o", str(tmp_path / "s.csv"))
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -221,8 +228,7 @@ def _free_port() -> int:
 def test_a_closed_scheduler_port_is_an_os_error_naming_it(tmp_path, capsys):
     pytest.importorskip("distributed")
     address = f"tcp://127.0.0.1:{_free_port()}"
-    rc, _, err = run_main(capsys, "study", str(EXAMPLES / "workcell_table.toml"), "--x", "0.5:0.6:2", "--y", "0:0:1",
-                          "--scheduler", address, "-o", str(tmp_path / "s.csv"))
+    rc, _, err = _study_on(capsys, tmp_path, address)
     line = one_line(err)
     assert rc == 4 and f"--scheduler {address}" in line and "refused" in line.lower()
     assert list(tmp_path.iterdir()) == []
@@ -243,8 +249,7 @@ def test_a_scheduler_that_never_answers_times_out(tmp_path, capsys, monkeypatch)
     t.start()
     address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
     try:
-        rc, _, err = run_main(capsys, "study", str(EXAMPLES / "workcell_table.toml"), "--x", "0.5:0.6:2", "--y",
-                              "0:0:1", "--scheduler", address, "-o", str(tmp_path / "s.csv"))
+        rc, _, err = _study_on(capsys, tmp_path, address)
     finally:
         server.close()
         for conn, _ in held:
@@ -377,8 +382,7 @@ def test_a_peer_that_is_not_a_dask_scheduler_is_named_so(tmp_path, capsys, reply
     threading.Thread(target=answer, daemon=True).start()
     address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
     try:
-        rc, _, err = run_main(capsys, "study", str(EXAMPLES / "workcell_table.toml"), "--x", "0.5:0.6:2", "--y",
-                              "0:0:1", "--scheduler", address, "-o", str(tmp_path / "s.csv"))
+        rc, _, err = _study_on(capsys, tmp_path, address)
     finally:
         server.close()
     line = one_line(err)
