@@ -281,6 +281,7 @@ def cmd_servo(args) -> int:
     from .task import load_task  # numpy-using: loaded when the command runs, not for --help
 
     out = _check_output(args.output, (".csv", ".json"), inputs=(args.task,), sidecar=True)
+    # servo() checks the period too; here it is checked before the task is planned (seconds to minutes)
     why = period_problem(args.period) if args.period is not None else None
     if why:
         raise PlanError(f"--period {args.period!r}: {why}")
