@@ -18,6 +18,7 @@ import signal
 import stat
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import replace
 from importlib import resources
@@ -136,8 +137,8 @@ def test_signal_while_writing_leaves_nothing(tmp_path, capsys, monkeypatch, sig,
 
     def slow(self, fh):
         fh.write(b"index,kind\n" * 1000)
-        os.kill(os.getpid(), sig)
-        time.sleep(0.5)  # the handler runs here
+        signal.pthread_kill(threading.get_ident(), sig)  # to this thread: os.kill may reach another
+        time.sleep(0.5)  # the handler runs here (or where the writer lets go of the signals)
         real(self, fh)
 
     monkeypatch.setattr(Trajectory, "_write_csv", slow)

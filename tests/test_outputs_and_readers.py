@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 import tracemalloc
 import zipfile
@@ -314,7 +315,10 @@ def test_an_interrupt_between_creating_and_recording_a_temporary_leaves_nothing(
     def open_then_signal(path, *args, **kw):
         fd = real_open(path, *args, **kw)
         if ".irb6-" in str(path):
-            os.kill(os.getpid(), signal.SIGTERM)
+            # to this thread, which holds the signal: pending until the mask is lifted. A
+            # signal to the process (os.kill) may go to another of pytest's threads and be
+            # acted on at any later moment, after the write even.
+            signal.pthread_kill(threading.get_ident(), signal.SIGTERM)
         return fd
 
     saved = signal.signal(signal.SIGTERM, raise_stop)
@@ -326,6 +330,29 @@ def test_an_interrupt_between_creating_and_recording_a_temporary_leaves_nothing(
         monkeypatch.undo()
         signal.signal(signal.SIGTERM, saved)
     assert list(tmp_path.iterdir()) == []
+
+
+def _signal_from_another_thread(sig):
+    """Send ``sig`` as a terminal or a ``kill`` does to a process whose main thread holds it:
+    another thread takes it (raise() there is synchronous), and Python runs the handler in the
+    main thread at its next check, inside the held block. (A new thread inherits the mask.)"""
+
+    def unblock_and_raise():
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {sig})
+        signal.raise_signal(sig)
+
+    t = threading.Thread(target=unblock_and_raise)
+    t.start()
+    t.join()
+
+
+def _wait_until(done, what, timeout_s=10.0):
+    """Sleep in small steps (each lets the main thread run a pending handler) until ``done()``."""
+    end = time.monotonic() + timeout_s
+    while not done():
+        if time.monotonic() > end:
+            pytest.fail(f"waited {timeout_s} s for {what}")
+        time.sleep(0.001)
 
 
 def test_an_interrupt_between_the_renames_of_a_pair_is_acted_on_after_both(tmp_path, monkeypatch, files):
@@ -341,7 +368,8 @@ def test_an_interrupt_between_the_renames_of_a_pair_is_acted_on_after_both(tmp_p
         real_replace(src, dst)
         calls.append(dst)
         if len(calls) == 1:
-            os.kill(os.getpid(), signal.SIGTERM)
+            _signal_from_another_thread(signal.SIGTERM)
+            _wait_until(lambda: cli._stopping, "the handler to run in the main thread")
 
     cli._stopping.clear()
     saved = signal.signal(signal.SIGTERM, cli._on_signal)
