@@ -81,7 +81,7 @@ def _numba_kernel():
 
     from irb6_plan import params
 
-    l1, l2, l3, lam5 = params.L1, params.L2, params.L3, params.LAMBDA5
+    l1, l2, l3, lam5 = params.IRB6.l1, params.IRB6.l2, params.IRB6.l3, params.IRB6.lambda5
 
     @numba.njit(parallel=True, fastmath=False, cache=False)
     def kernel(T, l6, lam6, lower5, out):  # pragma: no cover - compiled
@@ -119,7 +119,7 @@ def batch_ik_numba(n: int, repeat: int) -> dict:
     """inverse_kinematics_batch against the same branch compiled with numba (optional peer),
     measured in this run; the first call's compile time is reported apart."""
     from irb6_plan.kinematics import inverse_kinematics_batch
-    from irb6_plan.params import LIMITS
+    from irb6_plan.params import IRB6
 
     theta, T, tool = _poses(n)
     try:
@@ -128,10 +128,10 @@ def batch_ik_numba(n: int, repeat: int) -> dict:
         return _skipped("numba", exc)
     out = np.empty((n, 5))
     t0 = time.perf_counter()
-    kernel(T[:8], tool.l6, tool.lambda6, LIMITS.lower[4], out[:8])
+    kernel(T[:8], tool.l6, tool.lambda6, IRB6.limits.lower[4], out[:8])
     compile_s = time.perf_counter() - t0
     ours = n / _median(lambda: inverse_kinematics_batch(T, tool), repeat)
-    par = n / _median(lambda: kernel(T, tool.l6, tool.lambda6, LIMITS.lower[4], out), repeat)
+    par = n / _median(lambda: kernel(T, tool.l6, tool.lambda6, IRB6.limits.lower[4], out), repeat)
     q, _ = inverse_kinematics_batch(T, tool)
     return {"numba": numba.__version__, "compile_s": compile_s, "numba_poses_per_s": par,
             "ours_poses_per_s": ours, "ratio": par / ours, "target_ratio": 2.0,

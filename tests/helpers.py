@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from irb6_plan import LIMITS
+from irb6_plan import IRB6
 from irb6_plan.rotations import euler_zyz_to_matrix
 
 # The agreement rule (docs/performance.md, "What is exact and what agrees"), declared here once for
@@ -118,7 +118,7 @@ def check_guarantees(cols: dict, task, tol_path=1e-9, tol_pin=1e-9) -> dict:
     euler = np.deg2rad(np.stack([cols["phi_deg"], cols["theta_deg"], cols["psi_deg"]], -1))
     t = cols["t_s"]
     assert np.all(np.diff(t) > 0), "times must increase"
-    assert np.all(LIMITS.contains(link, tol=1e-9)), "every fulcrum inside the joint limits"
+    assert np.all(IRB6.limits.contains(link, tol=1e-9)), "every fulcrum inside the joint limits"
     mfp_rows = np.flatnonzero(kind == "MFP")
     assert len(mfp_rows) == len(task.fulcrums)
     corrected = cols["corrected"].astype(bool)
@@ -213,7 +213,7 @@ def brute_force_distance(point, lambda6: float, step_deg: float = 3.0) -> float:
     """The smallest distance [m] from ``point`` of the tool point (l6 = 0) over a grid of link
     coordinates inside the limits, refined on a finer grid around the 12 best cells. The tool
     point is written out here from the model (O6 = p5 + λ6·a), not taken from the package."""
-    lo, hi = LIMITS.lower_array, LIMITS.upper_array
+    lo, hi = IRB6.limits.lower_array, IRB6.limits.upper_array
     k = 0.095 + lambda6
 
     def dist(t1, t2, t3, t4):

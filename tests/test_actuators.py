@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from irb6_plan import LIMITS, KinematicsInputError, from_actuators, to_actuators
+from irb6_plan import IRB6, KinematicsInputError, from_actuators, to_actuators
 
 
 def deg(x):
@@ -39,7 +39,8 @@ def test_hand_values():
     assert got[4] == pytest.approx(-3712.0)
 
 
-@given(st.tuples(*[st.floats(float(lo), float(hi)) for lo, hi in zip(LIMITS.lower, LIMITS.upper, strict=True)]))
+@given(st.tuples(*[st.floats(float(lo), float(hi))
+                   for lo, hi in zip(IRB6.limits.lower, IRB6.limits.upper, strict=True)]))
 def test_round_trip_to_1e_9_deg(theta):
     th = np.array(theta)
     back = from_actuators(to_actuators(th))
@@ -47,7 +48,7 @@ def test_round_trip_to_1e_9_deg(theta):
 
 
 def test_round_trip_batched_at_the_limits():
-    corners = np.array(np.meshgrid(*zip(LIMITS.lower, LIMITS.upper, strict=True))).reshape(5, -1).T
+    corners = np.array(np.meshgrid(*zip(IRB6.limits.lower, IRB6.limits.upper, strict=True))).reshape(5, -1).T
     back = from_actuators(to_actuators(corners))
     assert np.abs(deg(back - corners)).max() < 1e-9
 

@@ -106,7 +106,7 @@ def test_the_broad_phase_finds_the_pair_every_pair_would(rng):
 
     import coal
 
-    from irb6_plan import LIMITS
+    from irb6_plan import IRB6
     from irb6_plan.workcell import Workcell, _coal_shape, obstacle_matrix
 
     task = load_task(EXAMPLES / "workcell_table.toml")
@@ -114,7 +114,7 @@ def test_the_broad_phase_finds_the_pair_every_pair_would(rng):
                          name=f"s{i}") for i, r in enumerate(rng.uniform(0.01, 0.1, 40)))
     task = replace(task, obstacles=obs)
     cell = Workcell(task)
-    poses = rng.uniform(LIMITS.lower_array, LIMITS.upper_array, (12, 5))
+    poses = rng.uniform(IRB6.limits.lower_array, IRB6.limits.upper_array, (12, 5))
     d = cell.distances(poses)
     ids = {g.name: k for k, g in enumerate(cell.geom.geometryObjects)}
     for i, th in enumerate(poses):

@@ -361,14 +361,14 @@ def _axis(fig, name: str):
 
 
 def test_plot_link_coordinates_in_their_limit_bands():
-    from irb6_plan.params import LIMITS
+    from irb6_plan.params import IRB6
     from irb6_plan.plots import plot_columns
 
     cols = _columns()
     fig = plot_columns(cols, 0.0002)
     for i in range(5):
         ax = _axis(fig, f"link{i + 1}")
-        lo, hi = np.rad2deg(LIMITS.lower_array[i]), np.rad2deg(LIMITS.upper_array[i])
+        lo, hi = np.rad2deg(IRB6.limits.lower_array[i]), np.rad2deg(IRB6.limits.upper_array[i])
         assert len(ax.patches) == 1  # the band
         ys = [float(np.asarray(line.get_ydata())[0]) for line in ax.lines]
         assert ys[:2] == pytest.approx([lo, hi])  # the limit lines

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from irb6_plan import (
-    LIMITS,
+    IRB6,
     KinematicsInputError,
     SingularState,
     Tool,
@@ -26,7 +26,7 @@ from irb6_plan import (
 from irb6_plan.kinematics import flange_position_and_rotation
 
 PAPER_TOOL = Tool(l6=0.0, lambda6=0.16)
-LO, HI = LIMITS.lower_array, LIMITS.upper_array
+LO, HI = IRB6.limits.lower_array, IRB6.limits.upper_array
 
 
 def pose(position, euler_deg):
@@ -131,7 +131,7 @@ def test_batched_shapes(rng):
 def test_elbow_branches_both_reproduce_the_pose(ik_path):
     th = np.deg2rad([10, -70, 20, 10, 30])
     T = forward_kinematics(th)
-    ik = inverse_kinematics(T, limits=LIMITS)
+    ik = inverse_kinematics(T, limits=IRB6.limits)
     other = ik.solutions[2]  # Θ'1 azimuth branch, other elbow
     assert not np.allclose(other, th)
     assert forward_kinematics(other) == pytest.approx(T, abs=1e-12)
@@ -221,7 +221,7 @@ def test_jacobian_matches_finite_differences(rng):
 def test_nearest_admissible_pose_is_inside():
     far = pose([1.8, 0.2, 1.0], [0, 90, 0])
     T, th = nearest_admissible_pose(far)
-    assert LIMITS.contains(th)
+    assert IRB6.limits.contains(th)
     assert inverse_kinematics(T).valid
     # Against a brute-force sample of the working space: no sampled point is much nearer.
     grid = np.random.default_rng(1).uniform(LO, HI, (200000, 5))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from helpers import K_EULER, P_EULER, brute_force_distance, check_guarantees, line_task, paper_variant
 
-from irb6_plan import LIMITS, CorrectionError, SingularStateError, Tool, TubeError
+from irb6_plan import IRB6, CorrectionError, SingularStateError, Tool, TubeError
 from irb6_plan.kinematics import nearest_admissible
 from irb6_plan.plan2 import plan
 from irb6_plan.plan2.segment import JUMP_RAD, _span
@@ -126,7 +126,7 @@ def test_nearest_admissible_against_brute_force_for_random_targets():
     T = np.tile(np.eye(4), (len(targets), 1, 1))
     T[:, :3, 3] = targets
     theta, pose, dist, _ = nearest_admissible(T, tool)
-    assert np.all(LIMITS.contains(theta))
+    assert np.all(IRB6.limits.contains(theta))
     for k, p in enumerate(targets):
         bf = brute_force_distance(np.array(p), 0.16)
         assert dist[k] <= bf * 1.02 + 1e-6, (p, dist[k], bf)

@@ -51,6 +51,13 @@ def test_removed_names_stay_removed():
 
     assert not hasattr(study, "read_study_csv") and not hasattr(SegmentPath, "distance_to_path")
     assert "extra" not in Choice.__dataclass_fields__
+    import irb6_plan
+    from irb6_plan import params
+
+    for name in ("L1", "L2", "L3", "LAMBDA5", "K1", "K4", "K5", "ACTUATOR_SCREW", "LIMITS", "HOME_LINK_DEG",
+                 "R2_LOWER_ARM_ANGLE_DEG"):  # each number is read from its arm's record (IRB6.l1, IRB6.limits...)
+        assert not hasattr(params, name), name
+    assert "LIMITS" not in irb6_plan.__all__ and not hasattr(irb6_plan, "LIMITS")
 
 
 ROOT = Path(__file__).parent.parent

@@ -152,7 +152,7 @@ def test_r2_by_hand():
     from irb6_plan import params
 
     l2, l3, l5, l6, lam6 = 0.455, 0.670, 0.095, 0.0, 0.16
-    assert (params.L2, params.L3, params.LAMBDA5) == (l2, l3, l5)
+    assert (params.IRB6.l2, params.IRB6.l3, params.IRB6.lambda5) == (l2, l3, l5)
     c, s = math.cos(math.radians(40)), math.sin(math.radians(40))
     arm = math.sqrt((l2 * c) ** 2 + (l2 * s + l3) ** 2)
     r2 = arm + math.sqrt((l5 + lam6) ** 2 + l6**2)

@@ -11,25 +11,25 @@ from irb6_plan.urdf import JOINT_NAMES, build_urdf, link_to_urdf, urdf_limits, u
 
 def test_lengths_are_model_md():
     # docs/model.md "Frames and lengths", typed in here by hand.
-    assert (params.L1, params.L2, params.L3, params.LAMBDA5) == (0.700, 0.455, 0.670, 0.095)
+    assert (params.IRB6.l1, params.IRB6.l2, params.IRB6.l3, params.IRB6.lambda5) == (0.700, 0.455, 0.670, 0.095)
 
 
 def test_limits_are_model_md_in_degrees():
     expected = [(-170, 170), (-130, -50), (-25, 40), (-92, 92), (-90, 270)]
     for i, (lo, hi) in enumerate(expected):
-        assert math.degrees(params.LIMITS.lower[i]) == pytest.approx(lo, abs=1e-12)
-        assert math.degrees(params.LIMITS.upper[i]) == pytest.approx(hi, abs=1e-12)
+        assert math.degrees(params.IRB6.limits.lower[i]) == pytest.approx(lo, abs=1e-12)
+        assert math.degrees(params.IRB6.limits.upper[i]) == pytest.approx(hi, abs=1e-12)
     # The Θ'5 window is 360° wide (paper).
-    assert params.LIMITS.upper[4] - params.LIMITS.lower[4] == pytest.approx(2 * math.pi)
+    assert params.IRB6.limits.upper[4] - params.IRB6.limits.lower[4] == pytest.approx(2 * math.pi)
 
 
 def test_transmissions_and_screw_home_lengths():
-    assert (params.K1, params.K4, params.K5) == (-158.0, -128.0, 19 / 32)
+    assert (params.IRB6.k1, params.IRB6.k4, params.IRB6.k5) == (-158.0, -128.0, 19 / 32)
     # |k4 (1 - k5)| = 52, the paper's smallest orientation-to-actuator ratio.
-    assert abs(params.K4 * (1 - params.K5)) == pytest.approx(52.0, abs=1e-12)
+    assert abs(params.IRB6.k4 * (1 - params.IRB6.k5)) == pytest.approx(52.0, abs=1e-12)
     # docs/model.md: L2(-90°) = 220.3374 mm, L3(0) = 183.8348 mm.
-    assert params.ACTUATOR_SCREW[2].home_length_mm == pytest.approx(220.3374, abs=1e-4)
-    assert params.ACTUATOR_SCREW[3].home_length_mm == pytest.approx(183.8348, abs=1e-4)
+    assert params.IRB6.screws[2].home_length_mm == pytest.approx(220.3374, abs=1e-4)
+    assert params.IRB6.screws[3].home_length_mm == pytest.approx(183.8348, abs=1e-4)
 
 
 def test_joint_limits_validation():
@@ -83,14 +83,14 @@ def test_yourdfpy_loads_and_validates_and_matches_params():
         assert j.limit.upper == pytest.approx(hi, abs=5e-12)
         assert tuple(j.axis) == ax
     offsets = {j.name: j.origin[:3, 3] for j in robot.robot.joints}
-    assert offsets["joint2"] == pytest.approx([0, 0, params.L1])
-    assert offsets["joint3"] == pytest.approx([params.L2, 0, 0])
-    assert offsets["joint4"] == pytest.approx([params.L3, 0, 0])
-    assert offsets["flange_fixed"] == pytest.approx([params.LAMBDA5, 0, 0])
+    assert offsets["joint2"] == pytest.approx([0, 0, params.IRB6.l1])
+    assert offsets["joint3"] == pytest.approx([params.IRB6.l2, 0, 0])
+    assert offsets["joint4"] == pytest.approx([params.IRB6.l3, 0, 0])
+    assert offsets["flange_fixed"] == pytest.approx([params.IRB6.lambda5, 0, 0])
     # Every link has a visual so that meshcat can draw it.
     assert all(link.visuals for link in robot.robot.links)
     # yourdfpy's own forward kinematics at home: flange at (0.765, 0, 1.155) m.
-    robot.update_cfg(link_to_urdf(np.deg2rad(params.HOME_LINK_DEG)))
+    robot.update_cfg(link_to_urdf(np.deg2rad(params.IRB6.home_deg)))
     T = robot.get_transform("flange", "base")
     assert T[:3, 3] == pytest.approx([0.765, 0.0, 1.155], abs=1e-12)
 

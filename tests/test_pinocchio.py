@@ -7,10 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from irb6_plan import LIMITS, SingularState, Tool, forward_kinematics, jacobian, singular_states
+from irb6_plan import IRB6, SingularState, Tool, forward_kinematics, jacobian, singular_states
 from irb6_plan.pinocchio_model import IRb6Pinocchio, jacobian_singularity
 
-LO, HI = LIMITS.lower_array, LIMITS.upper_array
+LO, HI = IRB6.limits.lower_array, IRB6.limits.upper_array
 TOOL = Tool(0.04, 0.16)
 
 

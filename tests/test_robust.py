@@ -9,12 +9,12 @@ from helpers import PAPER_TEXT, check_guarantees, paper_variant
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from irb6_plan import LIMITS, PlanError, TaskError, Tool, forward_kinematics, inverse_kinematics
+from irb6_plan import IRB6, PlanError, TaskError, Tool, forward_kinematics, inverse_kinematics
 from irb6_plan.plan2 import plan
 from irb6_plan.rotations import matrix_to_euler_zyz
 from irb6_plan.task import load_task, parse_task
 
-LO, HI = LIMITS.lower_array, LIMITS.upper_array
+LO, HI = IRB6.limits.lower_array, IRB6.limits.upper_array
 SLOW = settings(max_examples=40, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 

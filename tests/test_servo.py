@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 from helpers import PAPER_PATH, PAPER_TEXT
 
-from irb6_plan import LIMITS, Tool, forward_kinematics
-from irb6_plan.params import CONTROLLER_LIMITS, K1
+from irb6_plan import IRB6, Tool, forward_kinematics
+from irb6_plan.params import CONTROLLER_LIMITS
 from irb6_plan.rotations import matrix_to_euler_zyz
 from irb6_plan.task import parse_task, task_to_toml
 from irb6_plan.trajectory import read_csv
@@ -205,7 +205,7 @@ def test_link_derivatives_match_finite_differences(rng):
     from irb6_plan import from_actuators, to_actuators
     from irb6_plan.servo import link_derivatives
 
-    lo, hi = LIMITS.lower_array, LIMITS.upper_array
+    lo, hi = IRB6.limits.lower_array, IRB6.limits.upper_array
     th0 = lo + (hi - lo) * rng.uniform(0.1, 0.9, (50, 5))
     q0 = to_actuators(th0)
     v = rng.normal(0, 20, (50, 5))
@@ -246,7 +246,7 @@ def test_paper_setpoints_stay_in_the_tube_and_the_joint_limits(paper):
 
     d, _ = paper
     cols, act, link, pos = columns(d / "sp.csv")
-    assert np.all(LIMITS.contains(link))
+    assert np.all(IRB6.limits.contains(link))
     # Independent forward kinematics: Pinocchio on the URDF, from the CSV's link coordinates.
     model = IRb6Pinocchio(TOOL)
     rows = np.arange(0, len(link), 3)
@@ -376,7 +376,7 @@ def test_fastest_single_axis_move_is_near_the_bang_coast_bang_time(tmp_path):
     r = run("servo", "arc.toml", "-o", "sp.csv", "--timing", "fastest", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     cols, act, link, _ = columns(tmp_path / "sp.csv")
-    D, v, a = abs(K1) * math.radians(120.0), 200.0, 150.0
+    D, v, a = abs(IRB6.k1) * math.radians(120.0), 200.0, 150.0
     bound = D / v + v / a
     assert bound == pytest.approx(2.988, abs=1e-3)
     duration = cols["t_s"][-1] - cols["t_s"][0]
@@ -459,7 +459,7 @@ def test_setpoints_beside_corrections_stay_in_the_corrected_chords_tube(tmp_path
     d = np.min([distance_to_segment(p, fp[j], fp[j + 1]) for j in range(len(fp) - 1)
                 if np.linalg.norm(fp[j + 1] - fp[j]) > 0], axis=0)
     assert d.max() <= 0.001 * (1 + 1e-6)
-    assert np.all(LIMITS.contains(link))
+    assert np.all(IRB6.limits.contains(link))
 
 
 def test_the_plans_summary_carries_its_feasibility():

@@ -13,13 +13,13 @@ import pinocchio as pin
 import pytest
 from helpers import agree, assert_agree
 
-from irb6_plan import LIMITS, Tool, forward_kinematics, params
+from irb6_plan import IRB6, Tool, forward_kinematics, params
 from irb6_plan.kinematics.constraint import ROTATION_TOL
 from irb6_plan.pinocchio_model import SIGMA_AGREEMENT, IRb6Pinocchio, jacobian_singularity, singular_values
 from irb6_plan.rotations import rotation_angle
 from irb6_plan.urdf import link_to_urdf
 
-LO, HI = LIMITS.lower_array, LIMITS.upper_array
+LO, HI = IRB6.limits.lower_array, IRB6.limits.upper_array
 TOOL = Tool(0.05, 0.16)
 
 
@@ -241,7 +241,7 @@ def test_lazy_public_names_are_the_modules_objects():
     from irb6_plan import kinematics, params, rotations
 
     assert irb6_plan.forward_kinematics is kinematics.forward_kinematics
-    assert irb6_plan.LIMITS is params.LIMITS and irb6_plan.wrap_angle is rotations.wrap_angle
+    assert irb6_plan.IRB6 is params.IRB6 and irb6_plan.wrap_angle is rotations.wrap_angle
     for name in irb6_plan.__all__:
         assert getattr(irb6_plan, name) is not None
         assert name in dir(irb6_plan)
@@ -350,9 +350,9 @@ def _assert_agree_off_ties(one: dict, ref, ties: np.ndarray, what: str) -> None:
 def _single_pose_cases():
     from irb6_plan.params import IRB6, IRP6P, JointLimits
 
-    narrow = JointLimits(LIMITS.lower[:4] + (-2.0,), LIMITS.upper[:4] + (3.5,))  # a Θ'5 window off ±π
-    wide5 = JointLimits(LIMITS.lower[:4] + (-4.0,), LIMITS.upper[:4] + (4.0,))  # Θ'5 twins inside
-    half_turns = JointLimits(LIMITS.lower[:4] + (-np.pi,), LIMITS.upper[:4] + (np.pi,))  # Θ'5 in [−π, π)
+    narrow = JointLimits(IRB6.limits.lower[:4] + (-2.0,), IRB6.limits.upper[:4] + (3.5,))  # a Θ'5 window off ±π
+    wide5 = JointLimits(IRB6.limits.lower[:4] + (-4.0,), IRB6.limits.upper[:4] + (4.0,))  # Θ'5 twins inside
+    half_turns = JointLimits(IRB6.limits.lower[:4] + (-np.pi,), IRB6.limits.upper[:4] + (np.pi,))  # Θ'5 in [−π, π)
     return [(IRB6, IRB6.limits, Tool()), (IRB6, IRB6.limits, Tool(0.05, 0.16)), (IRB6, narrow, Tool(-0.12, 0.03)),
             (IRB6, wide5, Tool(0.05, 0.16)), (IRB6, half_turns, Tool(0.05, 0.16)), (IRP6P, IRP6P.limits, Tool()),
             (IRP6P, IRP6P.limits, Tool(0.07, 0.1))]
@@ -401,22 +401,22 @@ def test_single_pose_ik_tolerances_strides_and_number_types(rng, ik_path):
     from irb6_plan.kinematics.inverse import inverse_kinematics_array
     from irb6_plan.params import IRB6, IRP6P, JointLimits
 
-    T = np.concatenate([_edge_poses(rng, 150, TOOL, LIMITS), _theta5_edge_poses(rng, 30, TOOL, LIMITS)])
+    T = np.concatenate([_edge_poses(rng, 150, TOOL, IRB6.limits), _theta5_edge_poses(rng, 30, TOOL, IRB6.limits)])
     P = np.concatenate([_huge_poses(rng, 40), _odd_poses(rng, 40)])
     if ik_path == "python":  # numpy's path pose by pose is slow: one in four of the poses
         T, P = T[::4], P[::4]
     for ctol, ltol in ((0, 0), (1e-3, 0.02), (float("nan"), 1e-9), (np.float64(1e-6), np.float32(1e-9))):
-        one = _one_by_one(T, TOOL, LIMITS, IRB6, ctol, ltol)
-        ref = inverse_kinematics_array(T, TOOL, LIMITS, ctol, ltol)
-        _assert_agree_off_ties(one, ref, _ties(ref, LIMITS, ctol, ltol), f"tolerances {ctol}, {ltol}")
+        one = _one_by_one(T, TOOL, IRB6.limits, IRB6, ctol, ltol)
+        ref = inverse_kinematics_array(T, TOOL, IRB6.limits, ctol, ltol)
+        _assert_agree_off_ties(one, ref, _ties(ref, IRB6.limits, ctol, ltol), f"tolerances {ctol}, {ltol}")
         assert one["valid"].any() == (ctol == ctol)  # a NaN tolerance: nothing is valid
     big = np.zeros((len(T), 8, 8))
     big[:, ::2, 1::2] = T
-    ref = inverse_kinematics_array(T, TOOL, LIMITS, 1e-9, 1e-9)
+    ref = inverse_kinematics_array(T, TOOL, IRB6.limits, 1e-9, 1e-9)
     for S in (big[:, ::2, 1::2], np.asfortranarray(T.transpose(1, 2, 0)).transpose(2, 0, 1)):
         assert not S[0].flags.c_contiguous
-        _assert_agree_off_ties(_one_by_one(S, TOOL, LIMITS, IRB6), ref, _ties(ref, LIMITS), "strided")
-    np_limits = JointLimits(tuple(np.float64(v) for v in LIMITS.lower), LIMITS.upper)
+        _assert_agree_off_ties(_one_by_one(S, TOOL, IRB6.limits, IRB6), ref, _ties(ref, IRB6.limits), "strided")
+    np_limits = JointLimits(tuple(np.float64(v) for v in IRB6.limits.lower), IRB6.limits.upper)
     coupled = replace(IRP6P.limits, roll_coupling=np.float64(IRP6P.limits.roll_coupling))
     for limits, robot in ((np_limits, IRB6), (coupled, IRP6P)):
         ref = inverse_kinematics_array(T, TOOL, limits, 1e-9, 1e-9, robot=robot)
@@ -424,8 +424,8 @@ def test_single_pose_ik_tolerances_strides_and_number_types(rng, ik_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for tool in (Tool(1e300, -1e300), Tool(-1.7e308, 1e-320), Tool(5e-324, 1.7e308)):
-            ref = inverse_kinematics_array(P, tool, LIMITS, 1e-9, 1e-9)
-            _assert_agree_off_ties(_one_by_one(P, tool, LIMITS, IRB6), ref, _ties(ref, LIMITS), f"{tool}")
+            ref = inverse_kinematics_array(P, tool, IRB6.limits, 1e-9, 1e-9)
+            _assert_agree_off_ties(_one_by_one(P, tool, IRB6.limits, IRB6), ref, _ties(ref, IRB6.limits), f"{tool}")
 
 
 def test_single_pose_ik_keeps_the_errors_and_list_input(ik_path):
@@ -849,7 +849,7 @@ def test_batch_c_path_other_limits_tolerances_and_shapes(rng):
     if _native.PURE_PYTHON:
         pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
     assert inverse._ik1 is not None, "irb6_plan._ik1 is not built (tests/test_native.py says how)"
-    lo, hi = list(LIMITS.lower), list(LIMITS.upper)
+    lo, hi = list(IRB6.limits.lower), list(IRB6.limits.upper)
     narrow = params.JointLimits(tuple(lo[:4] + [-2.0]), tuple(hi[:4] + [2.5]))
     shifted = params.JointLimits(tuple(lo[:4] + [-1.0]), tuple(hi[:4] + [-1.0 + 2 * np.pi]))
     above = params.JointLimits(tuple(lo[:4] + [-4.0]), tuple(hi[:4] + [-4.0 + 2 * np.pi]))
@@ -885,7 +885,7 @@ def test_batch_c_path_at_the_tolerances_edges(rng):
         pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
     assert inverse._ik1 is not None, "irb6_plan._ik1 is not built (tests/test_native.py says how)"
     tool = Tool(0.02, 0.1)
-    th = rng.uniform(LIMITS.lower_array, LIMITS.upper_array, (60_000, 5))
+    th = rng.uniform(IRB6.limits.lower_array, IRB6.limits.upper_array, (60_000, 5))
     T = forward_kinematics(th, tool)
     # scale x (or z) to |·|² ≈ 1 + ROTATION_TOL, a few ulps either way; x·z ≈ ±ROTATION_TOL by a tilt
     s = np.sqrt(1.0 + ROTATION_TOL) * (1.0 + rng.integers(-8, 9, 60_000) * 2.0**-53)
@@ -910,7 +910,7 @@ def test_batch_c_path_at_the_tolerances_edges(rng):
     i = int(np.argmax(np.abs(res) * ok0))
     (q, ok), (q0, ok0) = _batch_both(P, tool, constraint_tol=float(abs(res[i])))
     assert ok0[i] and agree(q, q0) and agree(ok, ok0)
-    lo, hi = list(LIMITS.lower), list(LIMITS.upper)
+    lo, hi = list(IRB6.limits.lower), list(IRB6.limits.upper)
     for j in range(4):
         for i in range(10):  # a pose whose Θ'j is on the lower edge exactly, with mid and half as the function has them
             e = float(q0[i, j])
@@ -934,7 +934,7 @@ def test_batch_c_path_at_the_reach_and_bottom_row_edges(rng):
         pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
     assert inverse._ik1 is not None, "irb6_plan._ik1 is not built (tests/test_native.py says how)"
     robot, tool, n = params.IRB6, Tool(0.02, 0.1), 60_000
-    T = forward_kinematics(rng.uniform(LIMITS.lower_array, LIMITS.upper_array, (n, 5)), tool)
+    T = forward_kinematics(rng.uniform(IRB6.limits.lower_array, IRB6.limits.upper_array, (n, 5)), tool)
     l1, l2, l3 = robot.l1, robot.l2, robot.l3
     c = 1.0 + 1e-12
     d = l2 * c + np.sqrt(l2 * l2 * c * c - (l2 * l2 - l3 * l3))  # cos α = c at the distance d
@@ -951,7 +951,8 @@ def test_batch_c_path_at_the_reach_and_bottom_row_edges(rng):
     T[:3000, 3, 0] = ROTATION_TOL * rng.choice([-1.0, 1.0], 3000)
     T[3000:6000, 3, 1] = ROTATION_TOL
     T[6000:9000, 3, 2] = -ROTATION_TOL
-    wide = params.JointLimits((-4.0, -4.0, -4.0, -4.0, LIMITS.lower[4]), (4.0, 4.0, 4.0, 4.0, LIMITS.upper[4]))
+    lim = IRB6.limits
+    wide = params.JointLimits((-4.0, -4.0, -4.0, -4.0, lim.lower[4]), (4.0, 4.0, 4.0, 4.0, lim.upper[4]))
     (q, ok), (q0, ok0) = _batch_both(T, tool, constraint_tol=1.0, limits=wide)
     assert agree(q, q0) and agree(ok, ok0)
     edge = np.abs(cos_al) == 1.0 + 1e-12

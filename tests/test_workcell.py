@@ -79,9 +79,9 @@ def test_the_displacement_bound_holds_on_random_motions(rng):
     the certified bound on the corners of each primitive)."""
     task = _task('\n[[obstacle]]\nshape = "sphere"\nposition = [2.0, 2.0, 2.0]\nradius = 0.1\n')
     cell = Workcell(task)
-    from irb6_plan import LIMITS
+    from irb6_plan import IRB6
 
-    lo, hi = LIMITS.lower_array, LIMITS.upper_array
+    lo, hi = IRB6.limits.lower_array, IRB6.limits.upper_array
     corners = {}
     for g in cell.geom.geometryObjects:
         if g.name.startswith("obstacle") or g.name == "base":

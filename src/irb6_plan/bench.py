@@ -30,7 +30,7 @@ from .formatting import state_names, write_csv_columns
 from .kinematics import Tool, forward_kinematics, inverse, inverse_kinematics, inverse_kinematics_batch
 from .kinematics import inverse as inverse_module
 from .kinematics.inverse import inverse_kinematics_array
-from .params import HOME_LINK_DEG, LIMITS
+from .params import IRB6
 from .pinocchio_model import IRb6Pinocchio, singular_values
 from .plan2 import generate, plan
 from .plan2.mfp import pose_matrix
@@ -87,7 +87,7 @@ def _per_call(fn, k: int, repeat: int = 5) -> float:
 
 def _poses(n: int, seed: int = 7):
     rng = np.random.default_rng(seed)
-    theta = rng.uniform(LIMITS.lower_array, LIMITS.upper_array, (n, 5))
+    theta = rng.uniform(IRB6.limits.lower_array, IRB6.limits.upper_array, (n, 5))
     tool = Tool(*TOOL)
     return theta, forward_kinematics(theta, tool), tool
 
@@ -159,7 +159,7 @@ def bench_clik(m: int, closed_form_s_per_pose: float, single_s: float) -> dict:
 
     theta, T, tool = _poses(m, seed=11)
     model = IRb6Pinocchio(tool)
-    q0 = link_to_urdf(np.deg2rad(HOME_LINK_DEG))
+    q0 = link_to_urdf(np.deg2rad(IRB6.home_deg))
     failures = 0
     outside = 0
     iters = []
@@ -169,7 +169,7 @@ def bench_clik(m: int, closed_form_s_per_pose: float, single_s: float) -> dict:
         iters.append(it)
         if not ok:
             failures += 1
-        elif not LIMITS.contains(urdf_to_link(q)):
+        elif not IRB6.limits.contains(urdf_to_link(q)):
             outside += 1
     per_pose = (time.perf_counter() - t0) / m
     return {
@@ -472,7 +472,7 @@ def bench_single_pose(k: int) -> dict:
     theta, T, tool = _poses(64, seed=5)
     i = iter(range(10**9))
     ours = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), k)
-    batched = _per_call(lambda: inverse_kinematics_array(T[next(i) % 64], tool, LIMITS, 1e-9, 1e-9), k // 10)
+    batched = _per_call(lambda: inverse_kinematics_array(T[next(i) % 64], tool, IRB6.limits, 1e-9, 1e-9), k // 10)
     ik1 = inverse_module._ik1
     out = {"ik_all_branches_single_s": ours, "numpy_batched_s": batched, "speedup": batched / ours,
            "target_s": 20e-6, "path": "numpy" if ik1 is None else "C (_ik1)"}

@@ -16,7 +16,6 @@ import numpy as np
 from .limit_quantities import AXES, LIMIT_QUANTITIES, LimitQuantity, period_problem
 
 __all__ = [
-    "ACTUATOR_SCREW",
     "IRB6",
     "IRP6P",
     "MOTOR_LIMIT_MARGIN_RAD",
@@ -24,17 +23,8 @@ __all__ = [
     "ROBOTS",
     "Robot",
     "robot_named",
-    "HOME_LINK_DEG",
     "JointLimits",
-    "K1",
-    "K4",
-    "K5",
-    "L1",
-    "L2",
-    "L3",
-    "LAMBDA5",
     "CONTROLLER_LIMITS",
-    "LIMITS",
     "MotionLimits",
     "ScrewDrive",
 ]
@@ -456,14 +446,3 @@ def robot_named(name: str) -> Robot:
         return ROBOTS[name]
     except (KeyError, TypeError):
         raise ValueError(f"unknown robot model {name!r}; choose one of {', '.join(ROBOTS)}") from None
-
-
-# The old public names: aliases of the IRb-6's fields (nothing in irb6_plan reads them).
-L1, L2, L3, LAMBDA5 = IRB6.l1, IRB6.l2, IRB6.l3, IRB6.lambda5
-K1, K4, K5 = IRB6.k1, IRB6.k4, IRB6.k5
-ACTUATOR_SCREW: dict[int, ScrewDrive] = IRB6.screws
-LIMITS = IRB6.limits
-"""The working space of the IRb-6 in link natural coordinates [rad] (alias of ``IRB6.limits``)."""
-HOME_LINK_DEG = IRB6.home_deg
-"""The home (synchro) pose Θ' [deg] (alias of ``IRB6.home_deg``)."""
-R2_LOWER_ARM_ANGLE_DEG = IRB6.r2_lower_arm_angle_deg

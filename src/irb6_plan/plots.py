@@ -25,7 +25,7 @@ import numpy as np
 
 from .errors import printable
 from .limit_quantities import LIMIT_QUANTITIES
-from .params import LIMITS
+from .params import IRB6
 from .servo import Setpoints
 from .setpoints import SETPOINT_RATE_COLUMNS
 from .setpoints_io import setpoint_limits
@@ -45,12 +45,12 @@ STATE_COLOURS = {"stretched": "#d62728", "column_roll_aligned": "#8c564b", "roll
 def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=None):
     """A matplotlib Figure of the sheet for CSV-like columns (the trajectory's columns,
     :data:`irb6_plan.trajectory_columns.TRAJECTORY_COLUMNS`). ``limits``: the
-    :class:`~irb6_plan.params.JointLimits` drawn as bands (default :data:`~irb6_plan.params.LIMITS`).
+    :class:`~irb6_plan.params.JointLimits` drawn as bands (default the IRb-6's, ``IRB6.limits``).
     Axes are named by their label (``fig.axes[i].get_label()``): position, deviation,
     orientation, actuators, distance, link1..link5, sigma."""
     import matplotlib.pyplot as plt  # matplotlib: slow to import, only plots need it
 
-    limits = LIMITS if limits is None else limits
+    limits = IRB6.limits if limits is None else limits
     # Six panels on the left, five on the right, all on one time axis of the same width (each
     # column labels it under its bottom panel): 30 mosaic rows, 5 a left panel, 6 a right one.
     left = ["position", "deviation", "orientation", "actuators", "distance", "sigma"]

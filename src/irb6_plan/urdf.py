@@ -11,7 +11,7 @@ about x; the fixed joint to ``flange`` turns by Ry(90°) so that the flange's z 
 roll axis, as R5 = Rz(Θ'1)·Ry(90° + Θ'4)·Rz(Θ'5) of docs/model.md requires.
 
 URDF limits can only bound each relative angle; they are the bounding box of the model's
-absolute limits under the mapping (the model's limits stay the reference: see params.LIMITS).
+absolute limits under the mapping (the model's limits stay the reference: see params.Robot.limits).
 
 The numbers are written so that the generated text is the same on every machine:
 

@@ -137,8 +137,8 @@ def _bounding_sphere(shape: str, dims: tuple[float, ...]) -> float:
     return float(dims[0])
 
 
-def displacement_radii(pieces: dict[str, list[tuple[np.ndarray, float]]], l2: float = params.L2,
-                       l3: float = params.L3) -> np.ndarray:
+def displacement_radii(pieces: dict[str, list[tuple[np.ndarray, float]]], l2: float = params.IRB6.l2,
+                       l3: float = params.IRB6.l3) -> np.ndarray:
     """R_i [m/rad] (5,): for every point x of the arm's and the tool's collision geometry and
     every configuration, |∂x/∂Θ'_i| ≤ R_i (docs/workcell.md, "The certified bound").
 
