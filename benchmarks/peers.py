@@ -6,8 +6,9 @@ Not a user's command (``irb6-plan bench`` measures the package's own code); the 
 optional (``pip install ".[bench]"``: Robotics Toolbox, ikpy, numba) and a row whose peer is
 absent says it was skipped and why. It measures one pose, all eight branches, against Robotics
 Toolbox's ``ik_LM`` and ``ikine_LM`` and ikpy on the same URDF and poses (target: ours at least
-5x faster than ``ik_LM``), and the batched inverse against the same working branch compiled with
-numba (target: ours within 2x of it).
+5x faster than ``ik_LM``), the batched inverse against the same working branch compiled with
+numba (target: ours within 2x of it), and both against Pinocchio's damped least squares (CLIK,
+from its documentation, on the same URDF and poses; target: the batch at least 1000x faster).
 """
 
 from __future__ import annotations
@@ -22,6 +23,14 @@ import numpy as np
 from irb6_plan.bench import _median, _per_call, _poses
 
 PEERS = "the peers are optional: pip install '.[bench]'"
+POSE_TOL_M = 1e-9
+"""CLIK stops when the position and the orientation errors are both below this [m, rad]."""
+TARGET_RTB_RATIO = 5.0
+"""One pose, all eight branches: at least this many times faster than Robotics Toolbox's ``ik_LM``."""
+TARGET_NUMBA_RATIO = 2.0
+"""The batched inverse: within this factor of the same branch compiled with numba."""
+TARGET_CLIK_SPEEDUP = 1000.0
+"""The batched inverse: at least this many times faster a pose than Pinocchio's CLIK."""
 
 
 def _skipped(what: str, exc: BaseException) -> dict:
@@ -134,20 +143,76 @@ def batch_ik_numba(n: int, repeat: int) -> dict:
     par = n / _median(lambda: kernel(T, tool.l6, tool.lambda6, IRB6.limits.lower[4], out), repeat)
     q, _ = inverse_kinematics_batch(T, tool)
     return {"numba": numba.__version__, "compile_s": compile_s, "numba_poses_per_s": par,
-            "ours_poses_per_s": ours, "ratio": par / ours, "target_ratio": 2.0,
+            "ours_poses_per_s": ours, "ratio": par / ours,
             "max_difference_rad": float(np.abs(out - q).max())}
 
 
+def _clik(model, data, fid, oMdes, q0, it_max=1000, eps=POSE_TOL_M, damp=1e-12):
+    """Pinocchio's damped least-squares (CLIK) as in its documentation's example."""
+    import pinocchio as pin  # pinocchio: slow to import, only this peer needs it here
+
+    q = q0.copy()
+    for i in range(it_max):
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacement(model, data, fid)
+        iMd = data.oMf[fid].actInv(oMdes)
+        err = pin.log(iMd).vector
+        if np.linalg.norm(err[:3]) < eps and np.linalg.norm(err[3:]) < eps:
+            return q, True, i
+        J = pin.computeFrameJacobian(model, data, q, fid)
+        J = -np.dot(pin.Jlog6(iMd.inverse()), J)
+        v = -J.T.dot(np.linalg.solve(J.dot(J.T) + damp * np.eye(6), err))
+        q = pin.integrate(model, q, v)
+    return q, False, it_max
+
+
+def clik_peer(m: int, n: int, repeat: int) -> dict:
+    """Pinocchio's CLIK on m poses to 1e-9, from the home pose (how many fail, how many converge
+    outside the joint limits), against the closed form: batched on n poses, and one
+    ``inverse_kinematics_batch`` call of one pose."""
+    import pinocchio as pin  # pinocchio: slow to import, only this peer needs it here
+
+    from irb6_plan.kinematics import inverse_kinematics_batch
+    from irb6_plan.params import IRB6
+    from irb6_plan.pinocchio_model import IRb6Pinocchio
+    from irb6_plan.urdf import link_to_urdf, urdf_to_link
+
+    _, T, tool = _poses(m, seed=11)
+    model = IRb6Pinocchio(tool)
+    q0 = link_to_urdf(np.deg2rad(IRB6.home_deg))
+    failures, outside, iters = 0, 0, []
+    t0 = time.perf_counter()
+    for k in range(m):
+        q, ok, it = _clik(model.model, model.data, model.tool_frame, pin.SE3(T[k]), q0)
+        iters.append(it)
+        failures += not ok
+        outside += ok and not IRB6.limits.contains(urdf_to_link(q))
+    per_pose = (time.perf_counter() - t0) / m
+    _, Tn, _ = _poses(n)
+    batch = _median(lambda: inverse_kinematics_batch(Tn, tool), repeat) / n
+    single = _per_call(lambda: inverse_kinematics_batch(T[0], tool), 2000)
+    return {"poses": m, "clik_s_per_pose": per_pose, "clik_failures": failures,
+            "clik_converged_outside_limits": int(outside), "clik_median_iterations": float(np.median(iters)),
+            "closed_form_batch_s_per_pose": batch, "speedup_batch_vs_clik": per_pose / batch,
+            "speedup_single_vs_clik": per_pose / single}
+
+
 def run(quick: bool) -> dict:
+    n = 20_000 if quick else 1_000_000
     return {"single_pose": single_pose_peers(200 if quick else 5000),
-            "batch_ik_numba": batch_ik_numba(20_000 if quick else 1_000_000, 2 if quick else 3)}
+            "batch_ik_numba": batch_ik_numba(n, 2 if quick else 3),
+            "clik": clik_peer(5 if quick else 200, n, 2 if quick else 3)}
+
+
+def _verdict(met: bool) -> str:
+    return "met" if met else "missed"
 
 
 def format_rows(res: dict) -> list[str]:
-    sp, nb = res["single_pose"], res["batch_ik_numba"]
+    sp, nb, c = res["single_pose"], res["batch_ik_numba"], res["clik"]
     ours = sp["ours_s"]
     rows = ["| measure | ours | peer | ratio | target |", "| --- | --- | --- | --- | --- |"]
-    for name, label, target in (("rtb_ik_LM", "Robotics Toolbox ik_LM", ">= x5"),
+    for name, label, target in (("rtb_ik_LM", "Robotics Toolbox ik_LM", f">= x{TARGET_RTB_RATIO:g}"),
                                 ("rtb_ikine_LM", "Robotics Toolbox ikine_LM", ""),
                                 ("ikpy", "ikpy inverse_kinematics_frame", "")):
         peer = sp.get(name)
@@ -157,18 +222,29 @@ def format_rows(res: dict) -> list[str]:
             rows.append(f"| single pose vs {label} | {ours * 1e6:.1f} us | skipped: {peer['skipped'].split(';')[0]} "
                         f"| | {target} |")
             continue
+        verdict = f": {_verdict(peer['s'] / ours >= TARGET_RTB_RATIO)}" if target else ""
         rows.append(f"| single pose vs {label} | {ours * 1e6:.1f} us | {peer['s'] * 1e6:.0f} us | "
-                    f"x{peer['s'] / ours:.1f} | {target} |")
+                    f"x{peer['s'] / ours:.1f} | {target}{verdict} |")
         if "interleaved_ratio" in peer:
+            verdict = f": {_verdict(peer['interleaved_ratio'] >= TARGET_RTB_RATIO)}" if target else ""
             rows.append(f"| the same, interleaved rounds (medians) | {peer['interleaved_ours_s'] * 1e6:.1f} us | "
-                        f"{peer['interleaved_s'] * 1e6:.0f} us | x{peer['interleaved_ratio']:.1f} | {target} |")
+                        f"{peer['interleaved_s'] * 1e6:.0f} us | x{peer['interleaved_ratio']:.1f} | "
+                        f"{target}{verdict} |")
+    within = f"within x{TARGET_NUMBA_RATIO:g}"
     if "skipped" in nb:
         rows.append(f"| batched IK vs a compiled (numba) kernel | | skipped: {nb['skipped'].split(';')[0]} | | "
-                    "within x2 |")
+                    f"{within} |")
     else:
         rows.append(f"| batched IK vs a compiled (numba {nb['numba']}, parallel) kernel | {nb['ours_poses_per_s']:.3g} "
                     f"poses/s | {nb['numba_poses_per_s']:.3g} poses/s (compile {nb['compile_s']:.1f} s) | "
-                    f"numba/ours x{nb['ratio']:.2f} | within x2 |")
+                    f"numba/ours x{nb['ratio']:.2f} | {within}: {_verdict(nb['ratio'] <= TARGET_NUMBA_RATIO)} |")
+    rows += [f"| batched IK vs Pinocchio's CLIK, {c['poses']} poses | {c['closed_form_batch_s_per_pose'] * 1e6:.2f} "
+             f"us/pose | {c['clik_s_per_pose'] * 1e3:.2f} ms/pose, {c['clik_median_iterations']:.0f} iterations "
+             f"(median) | x{c['speedup_batch_vs_clik']:.3g} | >= x{TARGET_CLIK_SPEEDUP:g}: "
+             f"{_verdict(c['speedup_batch_vs_clik'] >= TARGET_CLIK_SPEEDUP)} |",
+             f"| one closed-form call (inverse_kinematics_batch) vs CLIK | | | x{c['speedup_single_vs_clik']:.3g} | |",
+             f"| CLIK failures / converged outside the limits | 0 / 0 | {c['clik_failures']} / "
+             f"{c['clik_converged_outside_limits']} | | |"]
     return rows
 
 

@@ -1,9 +1,11 @@
-"""Benchmarks: closed-form kinematics against Pinocchio's damped least squares, PLAN2 end to
-end, the command line's start-up, and PLAN2's scaling. ``python -m irb6_plan.bench`` or
-``irb6-plan bench``; ``--quick`` for a small run; ``--json PATH`` writes the table.
+"""Benchmarks: the closed-form kinematics, PLAN2 end to end with its Pinocchio verification and
+writers, the command line's start-up, the servo setpoints, and PLAN2's scaling, each target of
+:data:`TARGETS` with its verdict. ``python -m irb6_plan.bench`` or ``irb6-plan bench``;
+``--quick`` for a small run; ``--json PATH`` writes the results.
 
 Speed is reported as throughput, times and ratios measured in one run on this machine; the
-tests only check that the benchmark runs (never how fast).
+tests only check that the benchmark runs (never how fast). Other libraries (Pinocchio's damped
+least squares, Robotics Toolbox, ikpy, numba) are measured by benchmarks/peers.py.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import sys
 import tempfile
 import time
 import tracemalloc
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -31,19 +33,61 @@ from .kinematics import Tool, forward_kinematics, inverse, inverse_kinematics, i
 from .kinematics import inverse as inverse_module
 from .kinematics.inverse import inverse_kinematics_array
 from .params import IRB6
-from .pinocchio_model import IRb6Pinocchio, singular_values
+from .pinocchio_model import IRb6Pinocchio
 from .plan2 import generate, plan
 from .plan2.mfp import pose_matrix
 from .rotations import matrix_to_euler_zyz
 from .task import load_task, parse_task
 from .trajectory import Trajectory
 from .trajectory_io import atomic_write_text, check_writable
-from .urdf import link_to_urdf, urdf_to_link
+from .urdf import link_to_urdf
 
-__all__ = ["main", "run"]
+__all__ = ["TARGETS", "Target", "main", "run"]
 
 TOOL = (0.05, 0.16)
-POSE_TOL_M = 1e-9
+
+
+@dataclass(frozen=True)
+class Target:
+    """A target of the package's speed or size: ``res[section][key]`` against ``bound``, met when
+    at most it (``at_most``) or at least it; printed times ``scale`` in ``unit``."""
+
+    label: str
+    section: str
+    key: str
+    bound: float
+    at_most: bool
+    unit: str
+    scale: float = 1.0
+
+    def measured(self, res: dict) -> float:
+        return float(res[self.section][self.key])
+
+    def met(self, res: dict) -> bool:
+        v = self.measured(res)
+        return v <= self.bound if self.at_most else v >= self.bound
+
+    def figures(self, value: float) -> str:
+        return f"{value * self.scale:.3g} {self.unit}"
+
+
+TARGETS = (
+    Target("IK largest position error (batched)", "kinematics", "ik_max_position_error_m", 1e-9, True, "m"),
+    Target("paper example, rough + Pinocchio, in process", "paper_example", "plan_verified_s", 0.2, True, "ms", 1e3),
+    Target("planner + CSV", "planner", "plan_csv_fulcrums_per_s", 2e5, False, "fulcrums/s"),
+    Target("planner + NPZ", "planner", "plan_npz_fulcrums_per_s", 1e6, False, "fulcrums/s"),
+    Target("peak memory of plan()", "planner", "peak_bytes_per_fulcrum", 400, True, "B/fulcrum"),
+    Target("single pose, all eight branches", "single_pose", "ik_all_branches_single_s", 20e-6, True, "us", 1e6),
+    Target("irb6-plan --help, bytecode cached", "paper_example", "help_s_compiled", 0.06, True, "ms", 1e3),
+    Target("import irb6_plan, to import numpy", "paper_example", "import_ratio_to_numpy", 1.15, True, "x"),
+    Target("paper example on the CLI, whole process, bytecode cached", "paper_example", "cli_run_s_compiled", 0.25,
+           True, "ms", 1e3),
+    Target("servo setpoints, paper example, in process", "servo", "servo_s", 0.5, True, "s"),
+)
+"""The targets ``irb6-plan bench`` measures, each declared here once (benchmarks/peers.py has
+the targets against other libraries); the results' ``targets`` and the printed table say of
+each whether this run met it. The planner's are set on the paper example in accurate
+generation (the full run); ``--quick`` measures them on its rough generation."""
 
 
 @contextlib.contextmanager
@@ -128,61 +172,6 @@ def bench_kinematics(n: int, repeat: int) -> dict:
         "ik_max_position_error_m": err,
         "ik_single_pose_s": t_single,
         "ik_single_pose_batch_api_s": t_single_b,
-        "ik_target_min_poses_per_s": 5e6,
-        "ik_aim_poses_per_s": 2e7,
-        "ik_arithmetic_limit_poses_per_s": 5e7,
-    }
-
-
-def _clik(model, data, fid, oMdes, q0, it_max=1000, eps=POSE_TOL_M, damp=1e-12):
-    """Pinocchio's damped least-squares (CLIK) as in its documentation's example."""
-    import pinocchio as pin  # pinocchio: slow to import, only its own benchmarks need it
-
-    q = q0.copy()
-    for i in range(it_max):
-        pin.forwardKinematics(model, data, q)
-        pin.updateFramePlacement(model, data, fid)
-        iMd = data.oMf[fid].actInv(oMdes)
-        err = pin.log(iMd).vector
-        if np.linalg.norm(err[:3]) < eps and np.linalg.norm(err[3:]) < eps:
-            return q, True, i
-        J = pin.computeFrameJacobian(model, data, q, fid)
-        J = -np.dot(pin.Jlog6(iMd.inverse()), J)
-        v = -J.T.dot(np.linalg.solve(J.dot(J.T) + damp * np.eye(6), err))
-        q = pin.integrate(model, q, v)
-    return q, False, it_max
-
-
-def bench_clik(m: int, closed_form_s_per_pose: float, single_s: float) -> dict:
-    """Pinocchio CLIK on m of the same poses, to the same 1e-9 m, from the home pose."""
-    import pinocchio as pin  # pinocchio: slow to import, only its own benchmarks need it
-
-    theta, T, tool = _poses(m, seed=11)
-    model = IRb6Pinocchio(tool)
-    q0 = link_to_urdf(np.deg2rad(IRB6.home_deg))
-    failures = 0
-    outside = 0
-    iters = []
-    t0 = time.perf_counter()
-    for k in range(m):
-        q, ok, it = _clik(model.model, model.data, model.tool_frame, pin.SE3(T[k]), q0)
-        iters.append(it)
-        if not ok:
-            failures += 1
-        elif not IRB6.limits.contains(urdf_to_link(q)):
-            outside += 1
-    per_pose = (time.perf_counter() - t0) / m
-    return {
-        "poses": m,
-        "clik_s_per_pose": per_pose,
-        "clik_failures": failures,
-        "clik_converged_outside_limits": outside,
-        "clik_median_iterations": float(np.median(iters)),
-        "closed_form_batch_s_per_pose": closed_form_s_per_pose,
-        "speedup_batch_vs_clik": per_pose / closed_form_s_per_pose,
-        "speedup_single_vs_clik": per_pose / single_s,
-        "closed_form_failures": 0,
-        "target_speedup": 1000.0,
     }
 
 
@@ -199,16 +188,15 @@ def bench_paper(repeat: int) -> dict:
     n = len(plan(task, verify=False))
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "p.csv"
-        cmd = [sys.executable, "-m", "irb6_plan.cli", "plan", str(_paper_example_path()), "-o", str(out), "-q"]
+        cmd = [sys.executable, "-m", "irb6_plan", "plan", str(_paper_example_path()), "-o", str(out), "-q"]
         cmds = {"import_irb6_plan_s": "import irb6_plan", "import_numpy_s": "import numpy",
                 "import_kinematics_s": "from irb6_plan import forward_kinematics", "python_startup_s": "pass",
                 "import_pinocchio_s": "import pinocchio"}
         cmds = {k: [sys.executable, "-c", c] for k, c in cmds.items()}
-        cmds["help_s"] = [sys.executable, "-m", "irb6_plan.cli", "--help"]
+        cmds["help_s"] = [sys.executable, "-m", "irb6_plan", "--help"]
         cmds["cli_run_s"] = cmd
         start = _startup_times(cmds, max(3, repeat), Path(d))
-    return {"fulcrums": n, "plan_verified_s": t_full, "plan_unverified_s": t_nover,
-            "target_plan_s": 0.2, "target_cli_s": 0.25, "target_help_s": 0.06, **start,
+    return {"fulcrums": n, "plan_verified_s": t_full, "plan_unverified_s": t_nover, **start,
             "import_ratio_to_numpy": start["import_irb6_plan_s"] / start["import_numpy_s"],
             "import_kinematics_ratio_to_numpy": start["import_kinematics_s"] / start["import_numpy_s"]}
 
@@ -304,10 +292,9 @@ def _pinocchio_floor(model, q) -> None:
 
 def bench_verification(quick: bool, repeat: int) -> dict:
     """Pinocchio verification of the planner's fulcrums (the paper's example: accurate
-    generation, 119,947 fulcrums; quick: rough, 898): one pass (pose and Jacobian), σ_min from
-    the Gram matrix's eigenvalues, against the floor (a bare loop of the same Pinocchio calls)
-    in the same run; the SVD against the eigenvalues; and σ_min on random poses of the whole
-    working space (more of them near singular states)."""
+    generation, 119,947 fulcrums; quick: rough, 898): ``verify`` (one Pinocchio pass for the
+    pose and the Jacobian, the errors, σ_min), and that pass alone, against the floor (a bare
+    loop of the same Pinocchio calls), interleaved in the same run."""
 
     task = _paper_task()
     if not quick:
@@ -317,38 +304,25 @@ def bench_verification(quick: bool, repeat: int) -> dict:
     n = len(theta)
     model = IRb6Pinocchio(tool)
     q = link_to_urdf(theta)
-    J = model.frame_jacobian(theta)
-    buf = (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6, 5)))
     fns = {
         "floor": lambda: _pinocchio_floor(model, q),
-        "new": lambda: model.verify(theta, T, sigma_min=True),
-        "pass": lambda: model.tool_frames_into(q, *buf),
-        "svd": lambda: np.linalg.svd(J, compute_uv=False),
-        "eig": lambda: singular_values(J),
+        "verify": lambda: model.verify(theta, T, sigma_min=True),
+        "pass": lambda: model.tool_frames_bulk(q),
     }
     times: dict[str, list[float]] = {k: [] for k in fns}
-    for _ in range(max(1, repeat)):  # interleaved, so that load hits both alike
+    for _ in range(max(1, repeat)):  # interleaved, so that load hits them alike
         for k, fn in fns.items():
             t0 = time.perf_counter()
             fn()
             times[k].append(time.perf_counter() - t0)
     med = {k: float(np.median(v)) / n for k, v in times.items()}
-    m = 2000 if quick else 50_000
-    Jr = model.frame_jacobian(_poses(m, seed=3)[0])
-    t_svd_r = _median(lambda: np.linalg.svd(Jr, compute_uv=False), repeat) / m
-    t_eig_r = _median(lambda: singular_values(Jr), repeat) / m
-    new = model.verify(theta, T, sigma_min=True)
+    checked = model.verify(theta, T, sigma_min=True)
     return {
         "fulcrums": n,
-        "floor_s_per_fulcrum": med["floor"], "verify_s_per_fulcrum": med["new"],
-        "verify_to_floor": med["new"] / med["floor"],
+        "floor_s_per_fulcrum": med["floor"], "verify_s_per_fulcrum": med["verify"],
+        "verify_to_floor": med["verify"] / med["floor"],
         "pinocchio_pass_s_per_fulcrum": med["pass"],
-        "svd_s_per_fulcrum": med["svd"], "singular_values_s_per_fulcrum": med["eig"],
-        "sigma_speedup": med["svd"] / med["eig"],
-        "sigma_max_difference": float(np.abs(new.sigma_min - np.linalg.svd(J, compute_uv=False)[:, -1]).max()),
-        "random_poses": m, "random_svd_s_per_pose": t_svd_r, "random_singular_values_s_per_pose": t_eig_r,
-        "random_sigma_max_difference": float(np.abs(singular_values(Jr) - np.linalg.svd(Jr, compute_uv=False)).max()),
-        "max_position_error_m": float(new.position_error_m.max()),
+        "max_position_error_m": float(checked.position_error_m.max()),
     }
 
 
@@ -374,11 +348,6 @@ def bench_planner(quick: bool, repeat: int) -> dict:
                            repeat)
     same_c = compiled is None or _csv_bytes(traj, compiled) == _csv_bytes(traj, None)
     names_new = _median(lambda: state_names(traj.states), repeat)
-    model = IRb6Pinocchio(task.tool)
-    q = link_to_urdf(traj.link_rad)
-    buf = (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6, 5)))
-    pass_old = _median(lambda: model.tool_frames_into(q, *buf), repeat)
-    pass_new = _median(lambda: model.tool_frames_bulk(q), repeat)
     kept = sum(v.nbytes for v in vars(traj).values() if isinstance(v, np.ndarray))
     traj = None  # free it before measuring the peak
     tracemalloc.start()
@@ -396,9 +365,7 @@ def bench_planner(quick: bool, repeat: int) -> dict:
         "csv_compiled": compiled is not None, "csv_text_pure_python_s": csv_pure,
         "csv_compiled_byte_identical": bool(same_c),
         "state_names_s": names_new,
-        "pinocchio_pass_s_per_fulcrum": pass_new / n, "row_stores_pinocchio_pass_s_per_fulcrum": pass_old / n,
         "g17_s_per_value": _g17_cost(),
-        "target_csv_fulcrums_per_s": 2e5, "target_npz_fulcrums_per_s": 1e6, "target_peak_bytes_per_fulcrum": 400,
     }
 
 
@@ -465,7 +432,7 @@ def _g17_cost() -> float:
 
 def bench_single_pose(k: int) -> dict:
     """One pose, all eight branches: ``inverse_kinematics`` against the batched numpy path on the
-    same pose (benchmarks/peers.py compares it with other libraries), target ``target_s``.
+    same pose (benchmarks/peers.py compares it with other libraries).
     ``path`` names the code that ran ("C (_ik1)" where the optional C kernel is in use, else
     "numpy", the same code as the batched path); with the C kernel, ``numpy_path_s``, ``c_s`` [s]
     and ``c_speedup`` compare it with the numpy path in interleaved rounds (medians)."""
@@ -475,7 +442,7 @@ def bench_single_pose(k: int) -> dict:
     batched = _per_call(lambda: inverse_kinematics_array(T[next(i) % 64], tool, IRB6.limits, 1e-9, 1e-9), k // 10)
     ik1 = inverse_module._ik1
     out = {"ik_all_branches_single_s": ours, "numpy_batched_s": batched, "speedup": batched / ours,
-           "target_s": 20e-6, "path": "numpy" if ik1 is None else "C (_ik1)"}
+           "path": "numpy" if ik1 is None else "C (_ik1)"}
     if ik1 is not None:  # the same calls without the C kernel (the numpy path), in alternating rounds
         rounds = []
         for _ in range(15):
@@ -515,95 +482,93 @@ def bench_servo(repeat: int) -> dict:
     traj = plan(_paper_task())
     sp = servo.servo(traj)
     t = _median(lambda: servo.servo(traj), repeat)
-    return {"setpoints": len(sp), "servo_s": t, "us_per_setpoint": t / len(sp) * 1e6, "target_s": 0.5}
+    return {"setpoints": len(sp), "servo_s": t, "us_per_setpoint": t / len(sp) * 1e6}
 
 
 def run(quick: bool = False) -> dict:
-    """Run every benchmark; ``quick`` uses small sizes (for the test suite)."""
+    """Run every benchmark; ``quick`` uses small sizes (for the test suite). ``targets`` lists
+    each of :data:`TARGETS` with this run's figure and whether it met the bound."""
     n = 20_000 if quick else 1_000_000
     repeat = 2 if quick else 3
-    kin = bench_kinematics(n, repeat)
-    cf_per_pose = 1.0 / kin["ik_batch_poses_per_s"]
-    clik = bench_clik(5 if quick else 200, cf_per_pose, kin["ik_single_pose_batch_api_s"])
-    paper = bench_paper(1 if quick else 5)
-    scale = bench_scale([4, 6] if quick else [8, 16, 32, 50], 1e-3 if quick else 1e-5)
-    verification = bench_verification(quick, 2 if quick else 5)
-    planner = bench_planner(quick, 1 if quick else 3)
-    single = bench_single_pose(200 if quick else 5000)
-    batch_paths = bench_batch_ik_paths(n, repeat + 2)
-    servo = bench_servo(1 if quick else 5)
-    return {
-        "verification": verification,
-        "planner": planner,
-        "single_pose": single,
-        "batch_ik_paths": batch_paths,
-        "servo": servo,
+    res = {
         "machine": {"platform": platform.platform(), "python": platform.python_version(),
                     "cpus": os.cpu_count(), "numpy": np.__version__},
         "quick": quick,
-        "kinematics": kin,
-        "clik": clik,
-        "paper_example": paper,
-        "scale": scale,
+        "kinematics": bench_kinematics(n, repeat),
+        "paper_example": bench_paper(1 if quick else 5),
+        "scale": bench_scale([4, 6] if quick else [8, 16, 32, 50], 1e-3 if quick else 1e-5),
+        "verification": bench_verification(quick, 2 if quick else 5),
+        "planner": bench_planner(quick, 1 if quick else 3),
+        "single_pose": bench_single_pose(200 if quick else 5000),
+        "batch_ik_paths": bench_batch_ik_paths(n, repeat + 2),
+        "servo": bench_servo(1 if quick else 5),
     }
+    res["targets"] = [{"target": t.label, "measured": t.measured(res), "bound": t.bound,
+                       "at_most": t.at_most, "unit": t.unit, "scale": t.scale, "met": t.met(res)} for t in TARGETS]
+    return res
 
 
-def _verification_rows(v: dict, pl: dict) -> list[str]:
+def format_verdicts(res: dict) -> list[str]:
+    """The targets' table: each target of :data:`TARGETS`, this run's figure, the bound and
+    the verdict (met, or missed by how much)."""
+    rows = ["| target | this run | bound | verdict |", "| --- | --- | --- | --- |"]
+    for t in TARGETS:
+        v = t.measured(res)
+        label = f"{t.label} ({res['planner']['task']})" if t.section == "planner" else t.label
+        if t.met(res):
+            verdict = "met"
+        else:
+            short = v / t.bound if t.at_most else t.bound / v if v > 0 else float("inf")
+            verdict = f"missed, x{short:.2f} from the bound"
+        rows.append(f"| {label} | {t.figures(v)} | {'<=' if t.at_most else '>='} {t.figures(t.bound)} | {verdict} |")
+    return rows
+
+
+def _verification_rows(v: dict) -> list[str]:
     us = 1e6
     return [
         f"| verification, the planner's {v['fulcrums']:,} fulcrums (pose, errors, σ_min) | "
         f"{v['verify_s_per_fulcrum'] * us:.2f} us/fulcrum | the floor (a bare loop of its Pinocchio calls): "
-        f"{v['floor_s_per_fulcrum'] * us:.2f} us | x{v['verify_to_floor']:.2f} of the floor | |",
-        f"| of which one Pinocchio pass (pose + Jacobian) | {v['pinocchio_pass_s_per_fulcrum'] * us:.2f} us | | | |",
-        f"| σ_min: Gram eigenvalues (tiered) vs 6x5 SVD | {v['singular_values_s_per_fulcrum'] * us:.2f} us | "
-        f"{v['svd_s_per_fulcrum'] * us:.2f} us | x{v['sigma_speedup']:.2f} | "
-        f"max diff {v['sigma_max_difference']:.1e} <= 1e-14 |",
-        f"| σ: the same on {v['random_poses']:,} random poses of the working space | "
-        f"{v['random_singular_values_s_per_pose'] * us:.2f} us | {v['random_svd_s_per_pose'] * us:.2f} us | "
-        f"x{v['random_svd_s_per_pose'] / v['random_singular_values_s_per_pose']:.2f} | "
-        f"max diff {v['random_sigma_max_difference']:.1e} |",
-        f"| Pinocchio pass (pose + Jacobian), bulk vs row stores | {pl['pinocchio_pass_s_per_fulcrum'] * us:.2f} "
-        f"us/fulcrum | {pl['row_stores_pinocchio_pass_s_per_fulcrum'] * us:.2f} us | "
-        f"x{pl['row_stores_pinocchio_pass_s_per_fulcrum'] / pl['pinocchio_pass_s_per_fulcrum']:.2f} | |",
+        f"{v['floor_s_per_fulcrum'] * us:.2f} us | x{v['verify_to_floor']:.2f} of the floor |",
+        f"| of which one Pinocchio pass (pose + Jacobian) | {v['pinocchio_pass_s_per_fulcrum'] * us:.2f} us | | |",
     ]
 
 
 def _planner_rows(pl: dict) -> list[str]:
     return [
         f"| planner + CSV, {pl['task']} ({pl['fulcrums']:,} fulcrums) | {pl['plan_csv_fulcrums_per_s']:.3g} fulcrums/s "
-        f"| | | >= 2e5 |",
-        f"| planner + NPZ | {pl['plan_npz_fulcrums_per_s']:.3g} fulcrums/s | | | >= 1e6 |",
+        f"| | |",
+        f"| planner + NPZ | {pl['plan_npz_fulcrums_per_s']:.3g} fulcrums/s | | |",
         f"| plan / CSV / NPZ write | {pl['plan_s']:.3f} / {pl['csv_write_s']:.3f} / {pl['npz_write_s']:.3f} s "
-        f"({pl['csv_rows_per_s']:.3g} CSV rows/s) | | | |",
-        f"| singular-state names (CSV, NPZ, JSON) | {pl['state_names_s'] * 1e3:.1f} ms | | | |",
+        f"({pl['csv_rows_per_s']:.3g} CSV rows/s) | | |",
+        f"| singular-state names (CSV, NPZ, JSON) | {pl['state_names_s'] * 1e3:.1f} ms | | |",
         (f"| CSV text, C rows (`_csv17`) vs the pure-Python writer | {pl['csv_text_s']:.3f} s | "
-         f"{pl['csv_text_pure_python_s']:.3f} s | x{pl['csv_text_pure_python_s'] / pl['csv_text_s']:.2f} | "
+         f"{pl['csv_text_pure_python_s']:.3f} s | x{pl['csv_text_pure_python_s'] / pl['csv_text_s']:.2f}, "
          f"byte-identical: {pl['csv_compiled_byte_identical']} |" if pl["csv_compiled"] else
          "| CSV text, C rows (`_csv17`) | not built (no C compiler at install, or IRB6_PLAN_PURE_PYTHON set): "
-         "the pure-Python writer ran | | | |"),
-        f"| CPython '%.17g' in a bulk % | {pl['g17_s_per_value'] * 1e9:.0f} ns/value | | | |",
+         "the pure-Python writer ran | | |"),
+        f"| CPython '%.17g' in a bulk % | {pl['g17_s_per_value'] * 1e9:.0f} ns/value | | |",
         f"| peak memory of plan() | {pl['peak_bytes_per_fulcrum']:.0f} B/fulcrum (the trajectory keeps "
-        f"{pl['kept_bytes_per_fulcrum']:.0f}) | | | <= 400 |",
+        f"{pl['kept_bytes_per_fulcrum']:.0f}) | | |",
         "| its peak by stage (B/fulcrum) | " + ", ".join(
-            f"{k} {v:.0f}" for k, v in pl["stage_peak_bytes_per_fulcrum"].items() if v >= 1) + " | | | |",
+            f"{k} {v:.0f}" for k, v in pl["stage_peak_bytes_per_fulcrum"].items() if v >= 1) + " | | |",
     ]
 
 
 def _ik_rows(sp: dict, bp: dict) -> list[str]:
     us = 1e6
     rows = [f"| single pose, all eight branches ({sp['path']}) | {sp['ik_all_branches_single_s'] * us:.1f} us | "
-            f"the batched numpy path on one pose: {sp['numpy_batched_s'] * us:.0f} us | x{sp['speedup']:.1f} | "
-            f"<= {sp['target_s'] * us:.0f} us (>= x5 Robotics Toolbox's ik_LM: benchmarks/peers.py) |"]
+            f"the batched numpy path on one pose: {sp['numpy_batched_s'] * us:.0f} us | x{sp['speedup']:.1f} |"]
     if "c_speedup" in sp:
         rows.append(f"| the same, C kernel against the numpy path, interleaved rounds (medians) | "
                     f"{sp['c_s'] * us:.1f} us | numpy path: "
-                    f"{sp['numpy_path_s'] * us:.1f} us | x{sp['c_speedup']:.2f} | |")
+                    f"{sp['numpy_path_s'] * us:.1f} us | x{sp['c_speedup']:.2f} |")
     if "skipped" in bp:
-        rows.append(f"| batched IK, C kernel (`_ik1`) vs the numpy path | skipped: {bp['skipped']} | | | |")
+        rows.append(f"| batched IK, C kernel (`_ik1`) vs the numpy path | skipped: {bp['skipped']} | | |")
     elif bp:
         rows.append(f"| batched IK, C kernel (`_ik1`) vs the numpy path (alternated) | {bp['c_poses_per_s']:.3g} "
                     f"poses/s | {bp['numpy_path_poses_per_s']:.3g} poses/s | "
-                    f"x{bp['c_poses_per_s'] / bp['numpy_path_poses_per_s']:.2f} | "
+                    f"x{bp['c_poses_per_s'] / bp['numpy_path_poses_per_s']:.2f}, "
                     f"valid the same: {bp['valid_same']}, Θ' within {bp['max_difference_rad']:.1e} rad |")
     return rows
 
@@ -611,59 +576,53 @@ def _ik_rows(sp: dict, bp: dict) -> list[str]:
 def _start_up_rows(p: dict, sv: dict) -> list[str]:
     return [
         f"| irb6-plan --help | {p['help_s_compiled'] * 1e3:.0f} ms (no bytecode cache: {p['help_s'] * 1e3:.0f}) | "
-        f"python alone: {p['python_startup_s_compiled'] * 1e3:.0f} ms | | <= 60 ms |",
+        f"python alone: {p['python_startup_s_compiled'] * 1e3:.0f} ms | |",
         f"| import irb6_plan / then its kinematics | {p['import_irb6_plan_s'] * 1e3:.0f} / "
         f"{p['import_kinematics_s'] * 1e3:.0f} ms | import numpy: {p['import_numpy_s'] * 1e3:.0f} ms | "
-        f"x{p['import_ratio_to_numpy']:.2f} / x{p['import_kinematics_ratio_to_numpy']:.2f} | <= x1.15 |",
+        f"x{p['import_ratio_to_numpy']:.2f} / x{p['import_kinematics_ratio_to_numpy']:.2f} |",
         f"| paper example on the CLI, whole process | {p['cli_run_s_compiled'] * 1e3:.0f} ms (no bytecode cache: "
-        f"{p['cli_run_s'] * 1e3:.0f}) | import pinocchio alone: {p['import_pinocchio_s_compiled'] * 1e3:.0f} ms | "
-        f"x{p['cli_run_s_compiled'] / 0.25:.2f} of the target | <= 250 ms |",
+        f"{p['cli_run_s'] * 1e3:.0f}) | import pinocchio alone: {p['import_pinocchio_s_compiled'] * 1e3:.0f} ms | |",
         f"| servo setpoints, paper example, in process | {sv['servo_s']:.3f} s ({sv['setpoints']:,} setpoints, "
-        f"{sv['us_per_setpoint']:.0f} us each) | | | <= 0.5 s |",
+        f"{sv['us_per_setpoint']:.0f} us each) | | |",
     ]
 
 
-def format_targets(res: dict) -> list[str]:
-    """The targets' table: each measure, ours, the alternative measured in the same run (the
-    pure-Python path, the floor, another method), the ratio and the target."""
-    return ["| measure | ours | alternative, same run | ratio | target |", "| --- | --- | --- | --- | --- |",
-            *_verification_rows(res["verification"], res["planner"]), *_planner_rows(res["planner"]),
+def format_measures(res: dict) -> list[str]:
+    """The measures' table: each measure, ours, the alternative measured in the same run (the
+    pure-Python path, the floor, another method) and the ratio."""
+    return ["| measure | ours | alternative, same run | ratio |", "| --- | --- | --- | --- |",
+            *_verification_rows(res["verification"]), *_planner_rows(res["planner"]),
             *_ik_rows(res["single_pose"], res.get("batch_ik_paths", {})),
             *_start_up_rows(res["paper_example"], res["servo"])]
 
 
+def _kinematics_rows(k: dict, p: dict) -> list[str]:
+    return [
+        f"| batched IK, {k['poses']:,} poses (2 threads) | {k['ik_batch_poses_per_s']:.3g} poses/s |",
+        f"| batched IK, one thread | {k['ik_batch_1thread_poses_per_s']:.3g} poses/s |",
+        f"| IK with all eight branches | {k['ik_all_branches_poses_per_s']:.3g} poses/s |",
+        f"| batched FK | {k['fk_poses_per_s']:.3g} poses/s |",
+        f"| batched IK / FK into preallocated `out` | {k['ik_batch_out_poses_per_s']:.3g} / "
+        f"{k['fk_out_poses_per_s']:.3g} poses/s |",
+        f"| IK largest position error | {k['ik_max_position_error_m']:.1e} m |",
+        f"| single pose, inverse_kinematics | {k['ik_single_pose_s'] * 1e6:.1f} us |",
+        f"| single pose, inverse_kinematics_batch | {k['ik_single_pose_batch_api_s'] * 1e6:.1f} us |",
+        f"| paper example, rough, in process, unverified | {p['plan_unverified_s'] * 1e3:.1f} ms "
+        f"({p['fulcrums']} fulcrums) |",
+        f"| CLI whole run, start-up included, no bytecode cache | {p['cli_run_s'] * 1e3:.0f} ms (python alone "
+        f"{p['python_startup_s'] * 1e3:.0f} ms, import irb6_plan {p['import_irb6_plan_s'] * 1e3:.0f} ms) |",
+    ]
+
+
 def format_table(res: dict) -> str:
-    k, c, p, s = res["kinematics"], res["clik"], res["paper_example"], res["scale"]
+    s = res["scale"]
     lines = [
         f"machine: {res['machine']['platform']}, {res['machine']['cpus']} cores, Python "
-        f"{res['machine']['python']}, numpy {res['machine']['numpy']}",
-        "",
-        "| measure | value | target |",
-        "| --- | --- | --- |",
-        f"| batched IK, {k['poses']:,} poses (2 threads) | {k['ik_batch_poses_per_s']:.3g} poses/s | >= 5e6, aim 2e7 |",
-        f"| batched IK, one thread | {k['ik_batch_1thread_poses_per_s']:.3g} poses/s | |",
-        f"| IK with all eight branches | {k['ik_all_branches_poses_per_s']:.3g} poses/s | |",
-        f"| batched FK | {k['fk_poses_per_s']:.3g} poses/s | >= IK |",
-        f"| batched IK / FK into preallocated `out` | {k['ik_batch_out_poses_per_s']:.3g} / "
-        f"{k['fk_out_poses_per_s']:.3g} poses/s | |",
-        f"| IK largest position error | {k['ik_max_position_error_m']:.1e} m | <= 1e-9 m |",
-        f"| IK distance to the 5e7 poses/s limit | "
-        f"x{k['ik_arithmetic_limit_poses_per_s'] / k['ik_batch_poses_per_s']:.1f} | |",
-        f"| single pose, inverse_kinematics | {k['ik_single_pose_s'] * 1e6:.1f} us | |",
-        f"| single pose, inverse_kinematics_batch | {k['ik_single_pose_batch_api_s'] * 1e6:.1f} us | |",
-        f"| Pinocchio CLIK, {c['poses']} poses | {c['clik_s_per_pose'] * 1e3:.2f} ms/pose, "
-        f"{c['clik_median_iterations']:.0f} iterations (median) | |",
-        f"| CLIK failures / converged outside limits | {c['clik_failures']} / "
-        f"{c['clik_converged_outside_limits']} (closed form: 0) | |",
-        f"| speed-up, batched closed form vs CLIK | x{c['speedup_batch_vs_clik']:.3g} | >= 1000 |",
-        f"| speed-up, one closed-form call (inverse_kinematics_batch) vs CLIK | x{c['speedup_single_vs_clik']:.3g} | |",
-        f"| paper example, rough + Pinocchio, in process | {p['plan_verified_s'] * 1e3:.1f} ms "
-        f"({p['fulcrums']} fulcrums; {p['plan_unverified_s'] * 1e3:.1f} ms unverified) | < 200 ms |",
-        f"| CLI whole run, start-up included | {p['cli_run_s'] * 1e3:.0f} ms (python alone "
-        f"{p['python_startup_s'] * 1e3:.0f} ms, import irb6_plan {p['import_irb6_plan_s'] * 1e3:.0f} ms) | < 250 ms |",
-        "",
-        *format_targets(res),
-        "",
+        f"{res['machine']['python']}, numpy {res['machine']['numpy']}"
+        + (" (quick: small sizes)" if res["quick"] else ""),
+        "", *format_verdicts(res), "",
+        "| measure | value |", "| --- | --- |", *_kinematics_rows(res["kinematics"], res["paper_example"]),
+        "", *format_measures(res), "",
         f"Scale (rough generation, DP = {s['dp_m']:g} m):",
         "",
         "| MFPs | fulcrums | time [s] | unverified [s] | us/fulcrum | peak memory [MB] | largest tube distance [m] |",
