@@ -1,12 +1,12 @@
 """irb6_plan: PLAN2 reference trajectories for the ASEA IRb-6 / IRp-6, checked by Pinocchio.
 
 The names below load on first use (PEP 562), so that ``import irb6_plan`` (and the command
-line's start-up, before its signal handlers are in place) imports no numpy.
+line's start-up, :mod:`irb6_plan.__main__`) imports no numpy. Importing the package changes
+nothing in the process (no signal handler, no warning filter).
 """
 
 from ._version import __version__
 from .errors import (
-    STOP_SIGNAL_NAMES,
     CollisionError,
     ConstraintError,
     CorrectionError,
@@ -19,46 +19,6 @@ from .errors import (
     TubeError,
     UnreachableError,
 )
-
-
-def _command_line() -> bool:
-    """Whether this process is the command line (``irb6-plan``, ``python -m irb6_plan``,
-    ``python -m irb6_plan.cli``), not a program or a test that imports the package."""
-    import os  # here, not at the top: no name of the package (as in __getattr__)
-    import sys  # here, not at the top: no name of the package (as in __getattr__)
-
-    argv = list(getattr(sys, "orig_argv", sys.argv))
-    return os.path.basename(sys.argv[0] if sys.argv else "") == "irb6-plan" or any(
-        a == "-m" and i + 1 < len(argv) and argv[i + 1] in ("irb6_plan", "irb6_plan.cli") for i, a in enumerate(argv))
-
-
-COMMAND_LINE = _command_line()
-"""This process is the command line (it may then hold back the termination signals at its end:
-:func:`irb6_plan.cli.main`); an importing program's signals are never touched."""
-
-
-def _start_up_guard() -> None:
-    """When this import is the command line starting, a termination signal before
-    :func:`irb6_plan.cli.main` takes over ends the process at once with the one-line message
-    and status 130 (nothing has been written yet), not with a KeyboardInterrupt traceback from
-    the middle of an import."""
-    import os  # here, not at the top: no name of the package (as in __getattr__)
-    import signal  # here, not at the top: no name of the package (as in __getattr__)
-
-    if not COMMAND_LINE:
-        return
-
-    def stop(signum, frame):  # pragma: no cover - exercised by a subprocess test
-        os.write(2, b"irb6-plan: error: interrupted; no output file was written\n")
-        os._exit(130)
-
-    for name in STOP_SIGNAL_NAMES:
-        sig = getattr(signal, name, None)
-        if sig is not None and signal.getsignal(sig) is not signal.SIG_IGN:
-            signal.signal(sig, stop)
-
-
-_start_up_guard()
 
 _LAZY = {
     "from_actuators": "actuators", "to_actuators": "actuators", "controller_joints": "actuators",

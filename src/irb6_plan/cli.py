@@ -8,7 +8,9 @@ before any work where it can be); 130 interrupted (SIGINT, SIGTERM, SIGHUP, SIGQ
 is written, no temporary file is left); 1 an internal error (a bug: please report it). Stopping
 the live viewer with Ctrl-C is not an error (0). Heavy modules (numpy, Pinocchio, toppra) load
 only inside :func:`main`, after the signal handlers, so that Ctrl-C during start-up is an
-interruption too.
+interruption too (before :func:`main`, :mod:`irb6_plan.__main__` guards the process's start).
+Importing this module changes nothing in the process: :func:`main` installs its handlers for
+its run and restores them after it.
 """
 
 from __future__ import annotations
@@ -23,13 +25,15 @@ import warnings
 from dataclasses import replace
 from pathlib import Path
 
-from . import COMMAND_LINE, __version__
+from . import __version__
 from .errors import (
+    ERROR_PREFIX,
     EXIT_BAD_INPUT,
     EXIT_INTERNAL,
     EXIT_INTERRUPTED,
     EXIT_OS_ERROR,
     EXIT_STRICT,
+    INTERRUPTED,
     STOP_SIGNAL_NAMES,
     PlanError,
     escape,
@@ -60,7 +64,7 @@ def _err(line: str) -> None:
 
 
 def _die(msg: str, code: int = EXIT_BAD_INPUT) -> int:
-    _err(f"irb6-plan: error: {msg}")
+    _err(f"{ERROR_PREFIX}{msg}")
     return code
 
 
@@ -87,15 +91,14 @@ def _on_signal(signum, frame):  # pragma: no cover - exercised by subprocess tes
 def _ignore_stop_signals() -> None:
     """An interrupted command line ends with 130 whatever signals follow: they are ignored until
     the process has exited (Python's finalization restores the default action of a handled
-    signal, under which a second SIGTERM in its last milliseconds used to end it with 143; an
-    ignored one it leaves ignored). Only for the command-line process
-    (:data:`irb6_plan.COMMAND_LINE`), never for a program that calls :func:`main`."""
-    if COMMAND_LINE:
-        for sig in STOP_SIGNALS:
-            try:
-                signal.signal(sig, signal.SIG_IGN)
-            except (ValueError, OSError):  # pragma: no cover - not the main thread
-                pass
+    signal, under which a second SIGTERM in its last milliseconds would end it with 143; an
+    ignored one it leaves ignored). Only for the command line's own process
+    (:func:`command_line`), never for a program that calls :func:`main`."""
+    for sig in STOP_SIGNALS:
+        try:
+            signal.signal(sig, signal.SIG_IGN)
+        except (ValueError, OSError):  # pragma: no cover - not the main thread
+            pass
 
 
 def _same_file(a: str | Path, b: str | Path) -> bool:
@@ -801,7 +804,19 @@ class _Escaping:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (see the module's docstring)."""
+    """Run the command line on ``argv`` (default ``sys.argv[1:]``); returns the exit status (see
+    the module's docstring). The termination signals are handled for the run and restored after it."""
+    return _run(argv, process=False)
+
+
+def command_line() -> int:
+    """The command line on ``sys.argv`` as this process's whole work (:mod:`irb6_plan.__main__`):
+    :func:`main`, except that after an interruption the termination signals stay ignored until
+    the process has exited, so that it ends with 130 whatever follows."""
+    return _run(None, process=True)
+
+
+def _run(argv: list[str] | None, process: bool) -> int:
     _stopping.clear()
     stdout = sys.stdout
     previous = {}
@@ -825,7 +840,7 @@ def main(argv: list[str] | None = None) -> int:
     except _UsageError as exc:
         return _die(escape(exc, 4096))
     except (KeyboardInterrupt, _Terminated):
-        return _die("interrupted; no output file was written", EXIT_INTERRUPTED)
+        return _die(INTERRUPTED, EXIT_INTERRUPTED)
     except EOFError:
         return _die("input ended before the dialog was complete; nothing was written")
     except OSError as exc:
@@ -847,14 +862,15 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if isinstance(sys.stdout, _Escaping):
             sys.stdout = stdout
-        for sig, handler in previous.items():
-            try:
-                signal.signal(sig, handler)
-            except (ValueError, TypeError):
-                pass
-        if _stopping:
-            _ignore_stop_signals()
+        if process and _stopping:
+            _ignore_stop_signals()  # not the handlers before the run: the run is over
+        else:
+            for sig, handler in previous.items():
+                try:
+                    signal.signal(sig, handler)
+                except (ValueError, TypeError):
+                    pass
 
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+if __name__ == "__main__":  # pragma: no cover - ``python -m irb6_plan.cli``, as ``python -m irb6_plan``
+    sys.exit(command_line())

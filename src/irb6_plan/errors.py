@@ -31,6 +31,10 @@ EXIT_OS_ERROR = 4
 """The operating system refused: disk full, read-only folder, permission, a broken stream."""
 EXIT_INTERRUPTED = 130
 """Interrupted by SIGINT (Ctrl-C), SIGTERM, SIGHUP or SIGQUIT; nothing was written."""
+ERROR_PREFIX = "irb6-plan: error: "
+"""The start of the command line's one line on stderr for every error."""
+INTERRUPTED = "interrupted; no output file was written"
+"""What the command line says when it ends with :data:`EXIT_INTERRUPTED`."""
 STOP_SIGNAL_NAMES = ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT")
 """The termination signals a shell or a supervisor sends: each ends a command-line run with
 :data:`EXIT_INTERRUPTED`, and the writers hold them back across their renames."""
