@@ -134,3 +134,21 @@ def test_urdf_joint_speeds_are_mrrocpp_link_speeds_not_placeholders():
     text = urdf_path().read_text()
     assert "Coupled limits" in text and "-25 deg <= q2 + q3      <= 40 deg" in text
     assert "-92 deg <= q2 + q3 + q4 <= 92 deg" in text and "joint_max_velocity = 1.5" in text
+
+
+def test_a_file_planned_for_one_arm_refuses_the_other():
+    """params.planned_robot: the file's arm whatever is asked, unless another arm is asked for:
+    then an error naming the file and both spellings of the way out."""
+    from irb6_plan.errors import PlanError
+    from irb6_plan.params import IRB6, IRP6P, planned_robot
+
+    assert planned_robot(IRB6, None, where="p.csv") is IRB6
+    assert planned_robot(IRP6P, "irp6p", where="p.csv") is IRP6P and planned_robot(IRB6, IRB6, where="p.csv") is IRB6
+    with pytest.raises(PlanError, match=r"^robot='irp6p': p\.csv was planned for the irb6; drop robot= or use "
+                                        r"robot='irb6'$"):
+        planned_robot(IRB6, IRP6P, where="p.csv")
+    with pytest.raises(PlanError, match=r"^--robot irb6: p\.csv was planned for the irp6p; drop --robot or use "
+                                        r"--robot irp6p$"):
+        planned_robot(IRP6P, "irb6", where="p.csv", option="--robot")
+    with pytest.raises(ValueError, match="unknown robot model"):
+        planned_robot(IRB6, "irb7", where="p.csv")

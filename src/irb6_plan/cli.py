@@ -36,6 +36,7 @@ from .errors import (
     INTERRUPTED,
     STOP_SIGNAL_NAMES,
     PlanError,
+    TaskError,
     escape,
     printable,
     show_value,
@@ -245,13 +246,12 @@ def cmd_plan(args) -> int:
 
 def _robot_option(name: str | None, task=None, task_path: str | None = None, traj=None, source: str | None = None,
                   planned: bool = False):
-    """The arm from ``--robot`` and a task or trajectory. A task file without ``[robot]`` takes
-    ``--robot``; one whose ``[robot] model`` differs from it, or a trajectory (or setpoints)
-    planned for another arm, is an error (exit 2) naming the file (``task_path``, else
-    ``source``), never silently overridden; ``planned``: ``task`` is the one a file was made
-    from (a setpoint sidecar's), so it binds as a trajectory's does. Returns the task (or None) with the robot set, and
-    the robot."""
-    from .params import IRB6, ROBOTS  # numpy-using: loaded when the command runs, not for --help
+    """``--robot`` applied to a task or a trajectory by the library's rules: a task file's by
+    :func:`irb6_plan.task.with_robot`, a file made for an arm's (a trajectory; ``planned``:
+    ``task`` is the one a file was made from, a setpoint sidecar's) by
+    :func:`irb6_plan.params.planned_robot`; a conflict names the file (``task_path``, else
+    ``source``). Returns the task (or None) with the robot set, and the robot."""
+    from .params import IRB6, ROBOTS, planned_robot  # numpy-using: loaded when the command runs, not for --help
     from .task import with_robot  # numpy-using: loaded when the command runs, not for --help
 
     if task is None and traj is not None:
@@ -266,11 +266,7 @@ def _robot_option(name: str | None, task=None, task_path: str | None = None, tra
         toml = task_path is not None and str(task_path).lower().endswith(".toml")
         return with_robot(task, robot, named=None if toml else True, option="--robot",
                           where=task_path if task_path is not None else source), robot
-    if task.robot is not robot:
-        where = escape(source or task.source, 4096)
-        raise PlanError(f"--robot {name}: {where} was planned for the {task.robot.name}; drop --robot or use "
-                        f"--robot {task.robot.name}")
-    return replace(task, robot=robot), robot
+    return task, planned_robot(task.robot, robot, where=source or task.source, option="--robot")
 
 
 def cmd_servo(args) -> int:
@@ -451,18 +447,21 @@ def _parse_pose(text: str):
 
 
 def _parse_tool(values):
-    """--tool L6 LAMBDA6 [m], by the task file's rules (tool.l6, tool.lambda6)."""
+    """--tool L6 LAMBDA6 [m], checked by the task file's own bounds of ``tool.l6`` and
+    ``tool.lambda6`` (:data:`irb6_plan.task.TOOL_KEYS`)."""
     from .kinematics import Tool  # numpy-using: loaded when the command runs, not for --help
-    from .task import LENGTH_LIMIT_M  # numpy-using: loaded when the command runs, not for --help
+    from .task import TOOL_KEYS  # numpy-using: loaded when the command runs, not for --help
 
     if not values:
         return Tool()
-    l6, lam6 = values
-    if not (math.isfinite(l6) and abs(l6) <= LENGTH_LIMIT_M):
-        raise PlanError(f"--tool L6 = {show_value(l6)}: must be a finite length within ±{LENGTH_LIMIT_M:g} m")
-    if not (math.isfinite(lam6) and 0 <= lam6 <= LENGTH_LIMIT_M):
-        raise PlanError(f"--tool LAMBDA6 = {show_value(lam6)}: must be a finite length from 0 to {LENGTH_LIMIT_M:g} m")
-    return Tool(l6, lam6)
+    checks = {k.toml: k.check for k in TOOL_KEYS}
+    for name, value in zip(("l6", "lambda6"), values, strict=True):
+        try:
+            checks[name](name, value)
+        except TaskError as exc:
+            raise PlanError(f"--tool {name.upper()} = {show_value(value)}: {exc.reason} (a length [m], bounded "
+                            f"as a task file's tool.{name})") from None
+    return Tool(*values)
 
 
 def _check_seconds(seconds) -> None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import PlanError, escape
 from .limit_quantities import AXES, LIMIT_QUANTITIES, LimitQuantity, period_problem
 
 __all__ = [
@@ -22,6 +23,7 @@ __all__ = [
     "MotorLimits",
     "ROBOTS",
     "Robot",
+    "planned_robot",
     "robot_named",
     "JointLimits",
     "CONTROLLER_LIMITS",
@@ -446,3 +448,21 @@ def robot_named(name: str) -> Robot:
         return ROBOTS[name]
     except (KeyError, TypeError):
         raise ValueError(f"unknown robot model {name!r}; choose one of {', '.join(ROBOTS)}") from None
+
+
+def planned_robot(planned: Robot, asked: Robot | str | None, *, where: str, option: str = "robot") -> Robot:
+    """The arm of a file made for ``planned`` (a trajectory, setpoints) when ``asked`` (a
+    :class:`Robot`, its name, or None: no choice) is asked for: always ``planned``; asking for
+    another arm is a PlanError naming the file ``where``, never a silent override. ``option``:
+    how the caller spells the choice (``"--robot"`` on the command line, else ``robot=``)."""
+    if asked is None:
+        return planned
+    chosen = asked if isinstance(asked, Robot) else robot_named(asked)
+    if chosen is not planned:
+        def spell(name: str) -> str:
+            return f"--robot {name}" if option == "--robot" else f"robot={name!r}"
+
+        drop = option if option == "--robot" else "robot="
+        raise PlanError(f"{spell(chosen.name)}: {escape(where, 4096)} was planned for the {planned.name}; drop "
+                        f"{drop} or use {spell(planned.name)}")
+    return planned
