@@ -29,10 +29,13 @@ def test_bench_quick_runs_and_writes_json(tmp_path, capsys):
     assert res["servo"]["setpoints"] > 0
     # each target printed once with its verdict, which agrees with its figure against its bound
     assert [t["target"] for t in res["targets"]] == [t.label for t in TARGETS]
-    for t in res["targets"]:
+    lines = table.splitlines()
+    start = lines.index("| target | this run | bound | verdict |") + 2
+    verdicts = lines[start:lines.index("", start)]
+    assert len(verdicts) == len(TARGETS)
+    for t, row in zip(res["targets"], verdicts, strict=True):
         assert t["met"] == (t["measured"] <= t["bound"] if t["at_most"] else t["measured"] >= t["bound"])
-        rows = [r for r in table.splitlines() if r.startswith(f"| {t['target']}")]
-        assert len(rows) == 1 and rows[0].endswith("| met |" if t["met"] else " from the bound |"), t
+        assert row.startswith(f"| {t['target']}") and row.endswith("| met |" if t["met"] else " from the bound |"), t
     from irb6_plan import _native
 
     if _native.PURE_PYTHON:
