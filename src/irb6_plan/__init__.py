@@ -1,12 +1,12 @@
 """irb6_plan: PLAN2 reference trajectories for the ASEA IRb-6 / IRp-6, checked by Pinocchio.
 
 The names below load on first use (PEP 562), so that ``import irb6_plan`` (and the command
-line's start-up, before its signal handlers are in place) imports no numpy.
+line's start-up, :mod:`irb6_plan.__main__`) imports no numpy. Importing the package changes
+nothing in the process (no signal handler, no warning filter).
 """
 
 from ._version import __version__
 from .errors import (
-    STOP_SIGNAL_NAMES,
     CollisionError,
     ConstraintError,
     CorrectionError,
@@ -20,46 +20,6 @@ from .errors import (
     UnreachableError,
 )
 
-
-def _command_line() -> bool:
-    """Whether this process is the command line (``irb6-plan``, ``python -m irb6_plan``,
-    ``python -m irb6_plan.cli``), not a program or a test that imports the package."""
-    import os  # here, not at the top: no name of the package (as in __getattr__)
-    import sys  # here, not at the top: no name of the package (as in __getattr__)
-
-    argv = list(getattr(sys, "orig_argv", sys.argv))
-    return os.path.basename(sys.argv[0] if sys.argv else "") == "irb6-plan" or any(
-        a == "-m" and i + 1 < len(argv) and argv[i + 1] in ("irb6_plan", "irb6_plan.cli") for i, a in enumerate(argv))
-
-
-COMMAND_LINE = _command_line()
-"""This process is the command line (it may then hold back the termination signals at its end:
-:func:`irb6_plan.cli.main`); an importing program's signals are never touched."""
-
-
-def _start_up_guard() -> None:
-    """When this import is the command line starting, a termination signal before
-    :func:`irb6_plan.cli.main` takes over ends the process at once with the one-line message
-    and status 130 (nothing has been written yet), not with a KeyboardInterrupt traceback from
-    the middle of an import."""
-    import os  # here, not at the top: no name of the package (as in __getattr__)
-    import signal  # here, not at the top: no name of the package (as in __getattr__)
-
-    if not COMMAND_LINE:
-        return
-
-    def stop(signum, frame):  # pragma: no cover - exercised by a subprocess test
-        os.write(2, b"irb6-plan: error: interrupted; no output file was written\n")
-        os._exit(130)
-
-    for name in STOP_SIGNAL_NAMES:
-        sig = getattr(signal, name, None)
-        if sig is not None and signal.getsignal(sig) is not signal.SIG_IGN:
-            signal.signal(sig, stop)
-
-
-_start_up_guard()
-
 _LAZY = {
     "from_actuators": "actuators", "to_actuators": "actuators", "controller_joints": "actuators",
     "motor_limit_check": "actuators", "motor_positions": "actuators", "checked": "diagnose",
@@ -69,7 +29,7 @@ _LAZY = {
     "inverse_kinematics_batch": "kinematics", "jacobian": "kinematics", "nearest_admissible": "kinematics",
     "nearest_admissible_pose": "kinematics", "project_to_constraint": "kinematics",
     "singular_states": "kinematics", "solve_phi_for_constraint": "kinematics",
-    "LIMITS": "params", "JointLimits": "params", "IRB6": "params", "IRP6P": "params", "Robot": "params",
+    "JointLimits": "params", "IRB6": "params", "IRP6P": "params", "Robot": "params",
     "plan": "plan2", "Task": "task", "load_task": "task", "Trajectory": "trajectory",
     "euler_zyz_to_matrix": "rotations", "local_frame": "rotations", "matrix_to_euler_zyz": "rotations",
     "wrap_angle": "rotations",
@@ -101,7 +61,6 @@ __all__ = [
     "IRP6P",
     "JointLimits",
     "KinematicsInputError",
-    "LIMITS",
     "PlanError",
     "Robot",
     "ServoError",

@@ -8,7 +8,9 @@ before any work where it can be); 130 interrupted (SIGINT, SIGTERM, SIGHUP, SIGQ
 is written, no temporary file is left); 1 an internal error (a bug: please report it). Stopping
 the live viewer with Ctrl-C is not an error (0). Heavy modules (numpy, Pinocchio, toppra) load
 only inside :func:`main`, after the signal handlers, so that Ctrl-C during start-up is an
-interruption too.
+interruption too (before :func:`main`, :mod:`irb6_plan.__main__` guards the process's start).
+Importing this module changes nothing in the process: :func:`main` installs its handlers for
+its run and restores them after it.
 """
 
 from __future__ import annotations
@@ -23,15 +25,18 @@ import warnings
 from dataclasses import replace
 from pathlib import Path
 
-from . import COMMAND_LINE, __version__
+from . import __version__
 from .errors import (
+    ERROR_PREFIX,
     EXIT_BAD_INPUT,
     EXIT_INTERNAL,
     EXIT_INTERRUPTED,
     EXIT_OS_ERROR,
     EXIT_STRICT,
+    INTERRUPTED,
     STOP_SIGNAL_NAMES,
     PlanError,
+    TaskError,
     escape,
     printable,
     show_value,
@@ -60,7 +65,7 @@ def _err(line: str) -> None:
 
 
 def _die(msg: str, code: int = EXIT_BAD_INPUT) -> int:
-    _err(f"irb6-plan: error: {msg}")
+    _err(f"{ERROR_PREFIX}{msg}")
     return code
 
 
@@ -87,15 +92,14 @@ def _on_signal(signum, frame):  # pragma: no cover - exercised by subprocess tes
 def _ignore_stop_signals() -> None:
     """An interrupted command line ends with 130 whatever signals follow: they are ignored until
     the process has exited (Python's finalization restores the default action of a handled
-    signal, under which a second SIGTERM in its last milliseconds used to end it with 143; an
-    ignored one it leaves ignored). Only for the command-line process
-    (:data:`irb6_plan.COMMAND_LINE`), never for a program that calls :func:`main`."""
-    if COMMAND_LINE:
-        for sig in STOP_SIGNALS:
-            try:
-                signal.signal(sig, signal.SIG_IGN)
-            except (ValueError, OSError):  # pragma: no cover - not the main thread
-                pass
+    signal, under which a second SIGTERM in its last milliseconds would end it with 143; an
+    ignored one it leaves ignored). Only for the command line's own process
+    (:func:`command_line`), never for a program that calls :func:`main`."""
+    for sig in STOP_SIGNALS:
+        try:
+            signal.signal(sig, signal.SIG_IGN)
+        except (ValueError, OSError):  # pragma: no cover - not the main thread
+            pass
 
 
 def _same_file(a: str | Path, b: str | Path) -> bool:
@@ -242,13 +246,12 @@ def cmd_plan(args) -> int:
 
 def _robot_option(name: str | None, task=None, task_path: str | None = None, traj=None, source: str | None = None,
                   planned: bool = False):
-    """The arm from ``--robot`` and a task or trajectory. A task file without ``[robot]`` takes
-    ``--robot``; one whose ``[robot] model`` differs from it, or a trajectory (or setpoints)
-    planned for another arm, is an error (exit 2) naming the file (``task_path``, else
-    ``source``), never silently overridden; ``planned``: ``task`` is the one a file was made
-    from (a setpoint sidecar's), so it binds as a trajectory's does. Returns the task (or None) with the robot set, and
-    the robot."""
-    from .params import IRB6, ROBOTS  # numpy-using: loaded when the command runs, not for --help
+    """``--robot`` applied to a task or a trajectory by the library's rules: a task file's by
+    :func:`irb6_plan.task.with_robot`, a file made for an arm's (a trajectory; ``planned``:
+    ``task`` is the one a file was made from, a setpoint sidecar's) by
+    :func:`irb6_plan.params.planned_robot`; a conflict names the file (``task_path``, else
+    ``source``). Returns the task (or None) with the robot set, and the robot."""
+    from .params import IRB6, ROBOTS, planned_robot  # numpy-using: loaded when the command runs, not for --help
     from .task import with_robot  # numpy-using: loaded when the command runs, not for --help
 
     if task is None and traj is not None:
@@ -263,11 +266,7 @@ def _robot_option(name: str | None, task=None, task_path: str | None = None, tra
         toml = task_path is not None and str(task_path).lower().endswith(".toml")
         return with_robot(task, robot, named=None if toml else True, option="--robot",
                           where=task_path if task_path is not None else source), robot
-    if task.robot is not robot:
-        where = escape(source or task.source, 4096)
-        raise PlanError(f"--robot {name}: {where} was planned for the {task.robot.name}; drop --robot or use "
-                        f"--robot {task.robot.name}")
-    return replace(task, robot=robot), robot
+    return task, planned_robot(task.robot, robot, where=source or task.source, option="--robot")
 
 
 def cmd_servo(args) -> int:
@@ -448,18 +447,21 @@ def _parse_pose(text: str):
 
 
 def _parse_tool(values):
-    """--tool L6 LAMBDA6 [m], by the task file's rules (tool.l6, tool.lambda6)."""
+    """--tool L6 LAMBDA6 [m], checked by the task file's own bounds of ``tool.l6`` and
+    ``tool.lambda6`` (:data:`irb6_plan.task.TOOL_KEYS`)."""
     from .kinematics import Tool  # numpy-using: loaded when the command runs, not for --help
-    from .task import LENGTH_LIMIT_M  # numpy-using: loaded when the command runs, not for --help
+    from .task import TOOL_KEYS  # numpy-using: loaded when the command runs, not for --help
 
     if not values:
         return Tool()
-    l6, lam6 = values
-    if not (math.isfinite(l6) and abs(l6) <= LENGTH_LIMIT_M):
-        raise PlanError(f"--tool L6 = {show_value(l6)}: must be a finite length within ±{LENGTH_LIMIT_M:g} m")
-    if not (math.isfinite(lam6) and 0 <= lam6 <= LENGTH_LIMIT_M):
-        raise PlanError(f"--tool LAMBDA6 = {show_value(lam6)}: must be a finite length from 0 to {LENGTH_LIMIT_M:g} m")
-    return Tool(l6, lam6)
+    checks = {k.toml: k.check for k in TOOL_KEYS}
+    for name, value in zip(("l6", "lambda6"), values, strict=True):
+        try:
+            checks[name](name, value)
+        except TaskError as exc:
+            raise PlanError(f"--tool {name.upper()} = {show_value(value)}: {exc.reason} (a length [m], bounded "
+                            f"as a task file's tool.{name})") from None
+    return Tool(*values)
 
 
 def _check_seconds(seconds) -> None:
@@ -801,7 +803,19 @@ class _Escaping:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (see the module's docstring)."""
+    """Run the command line on ``argv`` (default ``sys.argv[1:]``); returns the exit status (see
+    the module's docstring). The termination signals are handled for the run and restored after it."""
+    return _run(argv, process=False)
+
+
+def command_line() -> int:
+    """The command line on ``sys.argv`` as this process's whole work (:mod:`irb6_plan.__main__`):
+    :func:`main`, except that after an interruption the termination signals stay ignored until
+    the process has exited, so that it ends with 130 whatever follows."""
+    return _run(None, process=True)
+
+
+def _run(argv: list[str] | None, process: bool) -> int:
     _stopping.clear()
     stdout = sys.stdout
     previous = {}
@@ -825,7 +839,7 @@ def main(argv: list[str] | None = None) -> int:
     except _UsageError as exc:
         return _die(escape(exc, 4096))
     except (KeyboardInterrupt, _Terminated):
-        return _die("interrupted; no output file was written", EXIT_INTERRUPTED)
+        return _die(INTERRUPTED, EXIT_INTERRUPTED)
     except EOFError:
         return _die("input ended before the dialog was complete; nothing was written")
     except OSError as exc:
@@ -847,14 +861,15 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if isinstance(sys.stdout, _Escaping):
             sys.stdout = stdout
-        for sig, handler in previous.items():
-            try:
-                signal.signal(sig, handler)
-            except (ValueError, TypeError):
-                pass
-        if _stopping:
-            _ignore_stop_signals()
+        if process and _stopping:
+            _ignore_stop_signals()  # not the handlers before the run: the run is over
+        else:
+            for sig, handler in previous.items():
+                try:
+                    signal.signal(sig, handler)
+                except (ValueError, TypeError):
+                    pass
 
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+if __name__ == "__main__":  # pragma: no cover - ``python -m irb6_plan.cli``, as ``python -m irb6_plan``
+    sys.exit(command_line())

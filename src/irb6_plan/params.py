@@ -13,28 +13,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import PlanError, escape
 from .limit_quantities import AXES, LIMIT_QUANTITIES, LimitQuantity, period_problem
 
 __all__ = [
-    "ACTUATOR_SCREW",
     "IRB6",
     "IRP6P",
     "MOTOR_LIMIT_MARGIN_RAD",
     "MotorLimits",
     "ROBOTS",
     "Robot",
+    "planned_robot",
     "robot_named",
-    "HOME_LINK_DEG",
     "JointLimits",
-    "K1",
-    "K4",
-    "K5",
-    "L1",
-    "L2",
-    "L3",
-    "LAMBDA5",
     "CONTROLLER_LIMITS",
-    "LIMITS",
     "MotionLimits",
     "ScrewDrive",
 ]
@@ -458,12 +450,19 @@ def robot_named(name: str) -> Robot:
         raise ValueError(f"unknown robot model {name!r}; choose one of {', '.join(ROBOTS)}") from None
 
 
-# The old public names: aliases of the IRb-6's fields (nothing in irb6_plan reads them).
-L1, L2, L3, LAMBDA5 = IRB6.l1, IRB6.l2, IRB6.l3, IRB6.lambda5
-K1, K4, K5 = IRB6.k1, IRB6.k4, IRB6.k5
-ACTUATOR_SCREW: dict[int, ScrewDrive] = IRB6.screws
-LIMITS = IRB6.limits
-"""The working space of the IRb-6 in link natural coordinates [rad] (alias of ``IRB6.limits``)."""
-HOME_LINK_DEG = IRB6.home_deg
-"""The home (synchro) pose Θ' [deg] (alias of ``IRB6.home_deg``)."""
-R2_LOWER_ARM_ANGLE_DEG = IRB6.r2_lower_arm_angle_deg
+def planned_robot(planned: Robot, asked: Robot | str | None, *, where: str, option: str = "robot") -> Robot:
+    """The arm of a file made for ``planned`` (a trajectory, setpoints) when ``asked`` (a
+    :class:`Robot`, its name, or None: no choice) is asked for: always ``planned``; asking for
+    another arm is a PlanError naming the file ``where``, never a silent override. ``option``:
+    how the caller spells the choice (``"--robot"`` on the command line, else ``robot=``)."""
+    if asked is None:
+        return planned
+    chosen = asked if isinstance(asked, Robot) else robot_named(asked)
+    if chosen is not planned:
+        def spell(name: str) -> str:
+            return f"--robot {name}" if option == "--robot" else f"robot={name!r}"
+
+        drop = option if option == "--robot" else "robot="
+        raise PlanError(f"{spell(chosen.name)}: {escape(where, 4096)} was planned for the {planned.name}; drop "
+                        f"{drop} or use {spell(planned.name)}")
+    return planned
