@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 from helpers import default_signals
 
-from irb6_plan.trajectory import COLUMNS, read_csv
+from irb6_plan.trajectory import COLUMNS
+from irb6_plan.trajectory_io import read_csv
 
 PAPER = Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))
 HEADER = ("index,kind,segment,t_s,x_m,y_m,z_m,phi_deg,theta_deg,psi_deg,link1_deg,link2_deg,"

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from irb6_plan import read_trajectory
 from irb6_plan.cli import main
 
 PAPER = Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))
@@ -110,13 +111,12 @@ def test_view_of_a_csv_takes_the_tool_from_its_sidecar(tmp_path, capsys):
     """The tool comes from the task the sidecar carries, exactly (it was recovered from the rows
     by a median fit before, and a CSV without its sidecar was shown with that guess: now it is
     refused, naming the sidecar)."""
-    from irb6_plan import Trajectory
     from irb6_plan.viewer import SceneData
 
     csv = tmp_path / "t.csv"
     mixed = PAPER.parent / "mixed_rough.toml"
     assert main(["plan", str(mixed), "-o", str(csv), "-q"]) == 0
-    data = SceneData.from_trajectory(Trajectory.read(csv))
+    data = SceneData.from_trajectory(read_trajectory(csv))
     assert (data.tool.l6, data.tool.lambda6) == (0.05, 0.12)
     assert main(["view", str(csv), "--dp", "0.001", "--html", str(tmp_path / "v.html")]) == 0
     (tmp_path / "t.csv.meta.json").unlink()
@@ -185,7 +185,7 @@ def test_view_animates_setpoints_in_real_time(tmp_path):
     its limits): the scene animates every servo sample at its own time, 30 frames a second."""
     sp = tmp_path / "sp.csv"
     assert main(["servo", str(PAPER), "-o", str(sp), "--timing", "fastest", "-q"]) == 0
-    from irb6_plan.trajectory import read_csv
+    from irb6_plan.trajectory_io import read_csv
 
     duration = float(read_csv(sp)["t_s"][-1])
     out = tmp_path / "sp.html"

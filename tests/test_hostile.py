@@ -131,17 +131,17 @@ def test_ctrl_c_during_start_up_is_an_interruption(tmp_path, moment):
 @pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGQUIT, signal.SIGTERM, signal.SIGINT])
 def test_signal_while_writing_leaves_nothing(tmp_path, capsys, monkeypatch, sig, default_signal_dispositions):
     """A termination signal in the middle of the write: exit 130, no output, no temporary file."""
-    from irb6_plan.trajectory import Trajectory
+    from irb6_plan import trajectory_io
 
-    real = Trajectory._write_csv
+    real = trajectory_io._write_trajectory_csv
 
-    def slow(self, fh):
+    def slow(traj, fh):
         fh.write(b"index,kind\n" * 1000)
         signal.pthread_kill(threading.get_ident(), sig)  # to this thread: os.kill may reach another
         time.sleep(0.5)  # the handler runs here (or where the writer lets go of the signals)
-        real(self, fh)
+        real(traj, fh)
 
-    monkeypatch.setattr(Trajectory, "_write_csv", slow)
+    monkeypatch.setattr(trajectory_io, "_write_trajectory_csv", slow)
     rc, _, err = in_process(capsys, "plan", str(PAPER), "-o", str(tmp_path / "p.csv"), "-q")
     assert rc == 130
     assert one_line(err).endswith("interrupted; no output file was written")
@@ -168,7 +168,7 @@ def test_outputs_respect_the_umask(tmp_path, capsys, paper_csv, umask):
         for name in ("p.csv", "p.json", "p.npz"):
             assert main(["plan", str(PAPER), "-o", str(tmp_path / name), "-q"]) == 0
         assert main(["plot", str(paper_csv), "-o", str(tmp_path / "f.png"), "-q"]) == 0
-        from irb6_plan.trajectory import atomic_write_text
+        from irb6_plan.trajectory_io import atomic_write_text
 
         atomic_write_text(tmp_path / "t.toml", PAPER_TEXT)  # dialog's task file, the HTML: the same writer
     finally:
@@ -209,13 +209,13 @@ def test_a_link_to_a_device_is_refused_naming_the_users_path(tmp_path, capsys):
 def test_disk_full_in_the_middle_of_a_write(tmp_path, capsys, monkeypatch):
     import errno
 
-    from irb6_plan.trajectory import Trajectory
+    from irb6_plan import trajectory_io
 
-    def full(self, fh):
+    def full(traj, fh):
         fh.write(b"index,kind\n")
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(Trajectory, "_write_csv", full)
+    monkeypatch.setattr(trajectory_io, "_write_trajectory_csv", full)
     out = tmp_path / "p.csv"
     rc, _, err = in_process(capsys, "plan", str(PAPER), "-o", str(out), "-q")
     assert rc == 4 and f"{out}: No space left on device" in one_line(err)

@@ -14,7 +14,17 @@ import pytest
 from helpers import IRP6P_LINE_BODY, assert_agree
 
 import irb6_plan
-from irb6_plan import IRB6, IRP6P, TaskError, Tool, forward_kinematics, inverse_kinematics, to_actuators
+from irb6_plan import (
+    IRB6,
+    IRP6P,
+    TaskError,
+    Tool,
+    forward_kinematics,
+    inverse_kinematics,
+    read_trajectory,
+    to_actuators,
+    write_trajectory,
+)
 from irb6_plan.actuators import controller_joints, motor_limit_check, motor_positions
 from irb6_plan.kinematics import controller_frame, controller_tool
 from irb6_plan.urdf import build_urdf, urdf_path
@@ -185,7 +195,7 @@ def test_task_robot_key_round_trip_and_bad_value(tmp_path):
 
 def test_plan_irp6p_writes_controller_columns_inside_the_motor_limits(tmp_path):
     from irb6_plan.task import load_task
-    from irb6_plan.trajectory import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS, Trajectory
+    from irb6_plan.trajectory import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS
 
     p = tmp_path / "t.toml"
     p.write_text(TASK.format(model="irp6p"))
@@ -199,8 +209,8 @@ def test_plan_irp6p_writes_controller_columns_inside_the_motor_limits(tmp_path):
     # the roll is continuous (no 360° jump: the twin inside the moving interval is taken)
     assert np.max(np.abs(np.diff(th[:, 4]))) < math.radians(30)
     for suffix in (".csv", ".json", ".npz"):
-        out = traj.write(tmp_path / f"o{suffix}")
-        back = Trajectory.read(out)
+        out = write_trajectory(traj, tmp_path / f"o{suffix}")
+        back = read_trajectory(out)
         assert back.task.robot is IRP6P
         for k in CONTROLLER_COLUMNS:
             assert np.array_equal(back.columns()[k], cols[k]), (suffix, k)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from helpers import IRP6P_LINE_BODY
 
+from irb6_plan import read_trajectory
 from irb6_plan.cli import main
 from irb6_plan.params import IRB6, IRP6P
 
@@ -72,7 +73,7 @@ def test_plot_draws_the_irp6p_working_space_and_its_moving_roll_band(tmp_path, m
     assert "[-90°, 92°]" in _axis(fig, "link4").get_title()
     ax5 = _axis(fig, "link5")
     assert "move with Θ'4" in ax5.get_title()
-    from irb6_plan.trajectory import read_csv
+    from irb6_plan.trajectory_io import read_csv
 
     cols = read_csv(csv)  # the band's edges, as drawn, against the documented Θ'5 + Θ'4/0.6 range
     t4 = np.deg2rad(cols["link4_deg"])
@@ -248,7 +249,6 @@ def test_python_m_irb6_plan_runs_the_command_line(tmp_path):
 
 
 def test_trajectory_read_of_a_setpoint_file_says_what_it_is(tmp_path):
-    import irb6_plan
     from irb6_plan.errors import PlanError
 
     task = _task(tmp_path)
@@ -256,7 +256,7 @@ def test_trajectory_read_of_a_setpoint_file_says_what_it_is(tmp_path):
         sp = tmp_path / name
         assert main(["servo", str(task), "-o", str(sp), "-q"]) == 0
         with pytest.raises(PlanError, match="setpoint file written by irb6-plan servo") as e:
-            irb6_plan.Trajectory.read(sp)
+            read_trajectory(sp)
         assert str(sp) in str(e.value) and "KeyError" not in str(e.value)
 
 

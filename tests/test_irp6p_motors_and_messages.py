@@ -17,7 +17,7 @@ import pytest
 
 import irb6_plan
 from irb6_plan import IRB6, IRP6P, SingularState, UnreachableError, singular_states
-from irb6_plan.trajectory import read_csv
+from irb6_plan.trajectory_io import read_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 MOTOR_LOWER = (-470.0, -110.0, -80.0, -70.0, -80.0)  # ww.cc:230-242 [rad from the encoder index]

@@ -119,7 +119,7 @@ def test_the_corrections_table_names_motor_2_and_the_singular_list_says_how_many
     such fulcrum's motor2_rad in the CSV is −110 rad to within the 1e-6 rad margin. Θ'4 is on
     its own joint limit −90°. 59 fulcrums are singular, 5 are printed: "... and 54 more". The
     IRb-6 has no motor limits: its table names joints only."""
-    from irb6_plan.trajectory import read_csv
+    from irb6_plan.trajectory_io import read_csv
 
     (tmp_path / "c.toml").write_text(CORR180)
     r = cli("plan", "c.toml", "-o", "c.csv", cwd=tmp_path)
@@ -171,7 +171,7 @@ def test_view_pose_outside_the_working_space_names_the_limit_and_the_value(tmp_p
 def test_the_html_page_names_the_arm_and_shows_the_irp6_motor_positions(tmp_path):
     """The page of an IRp-6 plan names the arm (its title, its legend's data) and its readout
     carries the motor positions, the CSV's motor1_rad..motor5_rad at the first fulcrum."""
-    from irb6_plan.trajectory import read_csv
+    from irb6_plan.trajectory_io import read_csv
 
     (tmp_path / "c.toml").write_text(CORR180)
     assert cli("plan", "c.toml", "-o", "c.csv", "-q", cwd=tmp_path).returncode == 0

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from irb6_plan import PlanError, Trajectory, load_task, plan
+from irb6_plan import PlanError, load_task, plan, read_trajectory, write_trajectory
 from irb6_plan.report import format_summary
 from irb6_plan.summary import RobotCheck, Summary
 
@@ -23,7 +23,7 @@ def _kinds() -> list[str]:
 
 @pytest.mark.parametrize("suffix", [".csv", ".json", ".npz"])
 def test_a_file_of_release_0_2_0_is_read(suffix):
-    t = Trajectory.read(DATA / f"v0_2_0_small{suffix}")
+    t = read_trajectory(DATA / f"v0_2_0_small{suffix}")
     kinds = _kinds()
     assert len(t) == len(kinds) == 21
     assert isinstance(t.summary, Summary)
@@ -47,47 +47,47 @@ def traj():
 
 
 def test_files_say_their_format_version(tmp_path, traj):
-    traj.write(tmp_path / "t.json")
-    traj.write(tmp_path / "t.csv")
+    write_trajectory(traj, tmp_path / "t.json")
+    write_trajectory(traj, tmp_path / "t.csv")
     assert json.loads((tmp_path / "t.json").read_text())["meta"]["format_version"] == 1
     assert json.loads((tmp_path / "t.csv.meta.json").read_text())["format_version"] == 1
-    traj.write(tmp_path / "t.npz")
+    write_trajectory(traj, tmp_path / "t.npz")
     with np.load(tmp_path / "t.npz") as z:
         assert json.loads(str(z["meta_json"]))["format_version"] == 1
 
 
 def test_a_newer_file_is_read_and_its_unknown_keys_ignored(tmp_path, traj):
     out = tmp_path / "t.json"
-    traj.write(out)
+    write_trajectory(traj, out)
     doc = json.loads(out.read_text())
     doc["meta"]["format_version"] = 99
     doc["summary"]["counts"]["MFPs"] = 3
     doc["summary"]["new_fact"] = {"x": 1}
     del doc["summary"]["clearance"]
     out.write_text(json.dumps(doc))
-    back = Trajectory.read(out)
+    back = read_trajectory(out)
     assert back.summary.counts == traj.summary.counts and back.summary.clearance is None
     assert not hasattr(back.summary, "new_fact")
 
 
 def test_an_older_summary_without_records_reads_them_empty(tmp_path, traj):
     out = tmp_path / "t.json"
-    traj.write(out)
+    write_trajectory(traj, out)
     doc = json.loads(out.read_text())
     del doc["meta"]["format_version"]
     for key in ("feasibility", "window", "corrections", "max_tube_distance_m", "duration_s"):
         del doc["summary"][key]
     out.write_text(json.dumps(doc))
-    s = Trajectory.read(out).summary
+    s = read_trajectory(out).summary
     assert s.corrections == () and s.window is None and s.max_tube_distance_m is None
     assert np.isnan(s.duration_s) and np.isnan(s.feasibility.worst.ratio) and s.feasibility.feasible is None
 
 
 def test_a_summary_of_this_version_missing_a_key_is_damage(tmp_path, traj):
     out = tmp_path / "t.json"
-    traj.write(out)
+    write_trajectory(traj, out)
     doc = json.loads(out.read_text())
     del doc["summary"]["robot"]
     out.write_text(json.dumps(doc))
     with pytest.raises(PlanError, match=r"not a trajectory written by irb6-plan .*missing key 'robot'"):
-        Trajectory.read(out)
+        read_trajectory(out)

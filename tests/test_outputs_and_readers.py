@@ -22,10 +22,18 @@ from helpers import default_signals
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from irb6_plan import KinematicsInputError, PlanError, forward_kinematics, load_task, plan, trajectory_io
+from irb6_plan import (
+    KinematicsInputError,
+    PlanError,
+    forward_kinematics,
+    load_task,
+    plan,
+    read_trajectory,
+    trajectory_io,
+    write_trajectory,
+)
 from irb6_plan.cli import main
 from irb6_plan.errors import ResourceError
-from irb6_plan.trajectory import Trajectory
 from irb6_plan.trajectory_io import PAIR_KEY, atomic_write_text, meta_path
 
 SMALL = Path(__file__).parent / "data" / "v0_2_0" / "small.toml"
@@ -42,7 +50,7 @@ def files(tmp_path_factory) -> dict:
     traj = plan(load_task(SMALL), verify=False, alternatives=False)
     out = {"traj": traj, "dir": d}
     for suffix in ("csv", "json", "npz"):
-        out[suffix] = traj.write(d / f"t.{suffix}")
+        out[suffix] = write_trajectory(traj, d / f"t.{suffix}")
     out["sp"] = write_setpoints(servo(traj, period_s=0.01), d / "sp.csv")
     return out
 
@@ -92,7 +100,7 @@ def test_an_output_that_is_a_fifo_or_a_device_is_refused(tmp_path, capsys, files
     rc, err = _err(capsys, "plan", SMALL, "-o", fifo, "-q")
     assert rc == 2 and f"output {fifo}: is a FIFO, not a regular file" in err
     with pytest.raises(PlanError, match="is a FIFO"):
-        files["traj"].write(fifo)
+        write_trajectory(files["traj"], fifo)
     for special in ("/dev/null", "/dev/stdout"):
         if os.path.exists(special):
             with pytest.raises(PlanError, match="is a (device|symbolic link)"):
@@ -123,7 +131,7 @@ def test_a_cut_csv_or_another_runs_sidecar_is_refused(tmp_path, capsys, files):
     meta_path(other).write_bytes(side)
     for bad in (cut, other):
         with pytest.raises(PlanError, match=f"does not match its sidecar {meta_path(bad).name}"):
-            Trajectory.read(bad)
+            read_trajectory(bad)
         for argv in (("plot", bad, "-o", tmp_path / "p.png"), ("view", bad, "--html", tmp_path / "v.html")):
             rc, err = _err(capsys, *argv)
             assert rc == 2 and f"{bad}: does not match its sidecar" in err, err
@@ -144,7 +152,7 @@ def test_a_sidecar_without_the_digest_is_read_unchecked(tmp_path, files):
     p = tmp_path / "old.csv"
     p.write_bytes(files["csv"].read_bytes())
     meta_path(p).write_text(json.dumps(meta))
-    assert len(Trajectory.read(p)) == len(files["traj"])
+    assert len(read_trajectory(p)) == len(files["traj"])
 
 
 # ----------------------------------------------------------------------------- bounds
@@ -159,11 +167,11 @@ def test_an_npz_is_bounded_by_its_members_before_they_are_loaded(tmp_path, monke
         z.writestr("x_m.npy", b"\0" * (2 * 2**20))
     assert bomb.stat().st_size < 2**14
     with pytest.raises(PlanError, match="uncompressed, more than"):
-        Trajectory.read(bomb)
+        read_trajectory(bomb)
     many = tmp_path / "many.npz"
     np.savez(many, **{f"c{k}": np.zeros(1) for k in range(trajectory_io.NPZ_MEMBERS_MAX + 1)})
     with pytest.raises(PlanError, match="members, more than"):
-        Trajectory.read(many)
+        read_trajectory(many)
 
 
 def test_a_file_too_large_for_its_bound_or_the_memory_is_refused_before_it_is_read(tmp_path, monkeypatch):
@@ -176,19 +184,19 @@ def test_a_file_too_large_for_its_bound_or_the_memory_is_refused_before_it_is_re
         fh.truncate(4 * 2**20)  # sparse: nothing is written or read
     monkeypatch.setattr(guards, "available_memory_bytes", lambda: 2**20)
     with pytest.raises(ResourceError, match=f"{big}: reading this trajectory CSV of 4.19 MB needs about"):
-        Trajectory.read(big)
+        read_trajectory(big)
     monkeypatch.setattr(trajectory_io, "MAX_TABLE_BYTES", 2**20)
     with pytest.raises(PlanError, match="larger than 1 MiB, the most a trajectory CSV is read"):
-        Trajectory.read(big)
+        read_trajectory(big)
 
 
 def test_reading_a_small_csv_needs_little_memory(files):
     """The sidecar's reader does not reserve its whole bound (256 MiB) for every read: a 10 kB
     trajectory CSV and its sidecar take less than 4 MB (peak of Python's allocations)."""
-    Trajectory.read(files["csv"])
+    read_trajectory(files["csv"])
     tracemalloc.start()
     try:
-        Trajectory.read(files["csv"])
+        read_trajectory(files["csv"])
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
@@ -223,7 +231,7 @@ def test_one_validation_of_a_read_table_whatever_its_format(tmp_path, files):
            "nested": (col("z_m", 1, [1.0, 2.0]), "column 'z_m'")}
     for name, (change, why) in bad.items():
         with pytest.raises(PlanError, match=why):
-            Trajectory.read(_json_with(files, tmp_path, name, change))
+            read_trajectory(_json_with(files, tmp_path, name, change))
     text = files["csv"].read_text().splitlines(keepends=True)
     cells = text[2].split(",")
     cells[4] = "1e300"  # x_m
@@ -233,7 +241,7 @@ def test_one_validation_of_a_read_table_whatever_its_format(tmp_path, files):
     del meta[PAIR_KEY]  # an older file's sidecar: its rows are still checked
     meta_path(far).write_text(json.dumps(meta))
     with pytest.raises(PlanError, match="column 'x_m' holds a position beyond"):
-        Trajectory.read(far)
+        read_trajectory(far)
 
 
 def test_damaged_files_are_plan_errors_naming_them(tmp_path, capsys, files):
@@ -256,7 +264,7 @@ def test_damaged_files_are_plan_errors_naming_them(tmp_path, capsys, files):
     for p, why in ((empty, "an empty file"), (deep, "nested too deeply"), (toml5, "its task_toml is 5"),
                    (complex_npz, "column 'x_m' holds complex128")):
         with pytest.raises(PlanError, match=why):
-            Trajectory.read(p)
+            read_trajectory(p)
         rc, err = _err(capsys, "plot", p, "-o", tmp_path / "p.png")
         assert rc == 2 and str(p) in err and "input ended" not in err, err
 
@@ -376,13 +384,13 @@ def test_an_interrupt_between_the_renames_of_a_pair_is_acted_on_after_both(tmp_p
     try:
         monkeypatch.setattr(os, "replace", replace_then_signal)
         with pytest.raises(cli._Terminated):
-            files["traj"].write(tmp_path / "o.csv")
+            write_trajectory(files["traj"], tmp_path / "o.csv")
     finally:
         monkeypatch.undo()
         signal.signal(signal.SIGTERM, saved)
         cli._stopping.clear()
     assert len(calls) == 2 and sorted(p.name for p in tmp_path.iterdir()) == ["o.csv", "o.csv.meta.json"]
-    assert len(Trajectory.read(tmp_path / "o.csv")) == len(files["traj"])
+    assert len(read_trajectory(tmp_path / "o.csv")) == len(files["traj"])
 
 
 @pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux's /proc")
@@ -437,7 +445,7 @@ def _read_or_refuse(path: Path) -> None:
     (tracemalloc runs across the whole fuzz test: started and stopped once)."""
     tracemalloc.reset_peak()
     try:
-        Trajectory.read(path)
+        read_trajectory(path)
     except PlanError:
         pass
     peak = tracemalloc.get_traced_memory()[1]

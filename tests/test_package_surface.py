@@ -35,15 +35,6 @@ def test_kinematics_lists_every_name_it_reexports():
     assert public <= set(k.__all__)
 
 
-def test_trajectory_reexports_its_record_types_and_helpers():
-    from irb6_plan.errors import show_value
-    from irb6_plan.kinematics import SingularState
-    from irb6_plan.trajectory import SingularState as S
-    from irb6_plan.trajectory import show_value as sv
-
-    assert S is SingularState and sv is show_value
-
-
 def test_removed_names_stay_removed():
     from irb6_plan import study
     from irb6_plan.paths import SegmentPath
@@ -51,6 +42,13 @@ def test_removed_names_stay_removed():
 
     assert not hasattr(study, "read_study_csv") and not hasattr(SegmentPath, "distance_to_path")
     assert "extra" not in Choice.__dataclass_fields__
+    # the trajectory module is the record alone: its files are irb6_plan.trajectory_io's, and the
+    # names it offered before the record's summary, report and files had modules of their own are gone
+    from irb6_plan import trajectory
+    from irb6_plan.trajectory import Trajectory
+
+    assert not {"write", "read", "meta", "to_csv_text", "to_json_text"} & set(vars(Trajectory))
+    assert not {"read_trajectory", "read_csv", "format_summary", "SingularState", "show_value"} & set(vars(trajectory))
 
 
 ROOT = Path(__file__).parent.parent

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from helpers import K_EULER, P_EULER, check_guarantees, paper_variant
 
-from irb6_plan import SingularStateError, Tool
+from irb6_plan import SingularStateError, Tool, trajectory_csv_text
 from irb6_plan.actuators import to_actuators
 from irb6_plan.plan2 import plan
 from irb6_plan.task import load_task, parse_task
@@ -260,7 +260,7 @@ def test_mfps_closer_than_dp():
 
 def test_deterministic_csv(paper):
     task, traj = paper
-    assert plan(task).to_csv_text() == traj.to_csv_text()
+    assert trajectory_csv_text(plan(task)) == trajectory_csv_text(traj)
 
 
 def test_trajectory_tool_offset_changes_the_constraint():

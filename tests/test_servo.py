@@ -25,7 +25,7 @@ from irb6_plan import LIMITS, Tool, forward_kinematics
 from irb6_plan.params import CONTROLLER_LIMITS, K1
 from irb6_plan.rotations import matrix_to_euler_zyz
 from irb6_plan.task import parse_task, task_to_toml
-from irb6_plan.trajectory import read_csv
+from irb6_plan.trajectory_io import read_csv
 
 ROOT = Path(__file__).parent.parent
 HEADER = ("t_s,act1_deg,act2_deg,act3_deg,act4_deg,act5_deg,vel1_deg_s,vel2_deg_s,vel3_deg_s,vel4_deg_s,"
@@ -545,7 +545,7 @@ def test_the_setpoints_sidecar_is_the_summary_record(paper, slow):
     import json
 
     from irb6_plan.summary import FastestLimiting, ServoLimiting, SetpointSummary, record_from_json
-    from irb6_plan.trajectory import json_ready
+    from irb6_plan.trajectory_io import json_ready
 
     for (d, _), kind in ((paper, FastestLimiting), (slow, ServoLimiting)):
         meta = json.loads((d / "sp.csv.meta.json").read_text())

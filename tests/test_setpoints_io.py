@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from irb6_plan import PlanError, Trajectory, load_task, plan
+from irb6_plan import PlanError, load_task, plan, read_trajectory, write_trajectory
 from irb6_plan.cli import main
 from irb6_plan.servo import Setpoints, servo
 from irb6_plan.setpoints_io import read_setpoints, setpoint_limits, write_setpoints
@@ -28,7 +28,7 @@ def made(tmp_path_factory):
     d = tmp_path_factory.mktemp("sp")
     traj = plan(load_task(MIXED))
     sp = servo(traj)
-    traj.write(d / "p.csv")
+    write_trajectory(traj, d / "p.csv")
     write_setpoints(sp, d / "sp.csv")
     write_setpoints(sp, d / "sp.json")
     return d, traj, sp
@@ -190,7 +190,7 @@ def test_view_pose_over_setpoints_uses_their_tool(made, tmp_path):
 def test_trajectory_read_points_a_setpoint_csv_at_read_setpoints(made):
     d, _, _ = made
     with pytest.raises(PlanError, match="read_setpoints"):
-        Trajectory.read(d / "sp.csv")
+        read_trajectory(d / "sp.csv")
 
 
 def test_read_setpoints_refuses_absurd_positions(made, tmp_path):

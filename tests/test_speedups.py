@@ -13,7 +13,7 @@ import pinocchio as pin
 import pytest
 from helpers import agree, assert_agree
 
-from irb6_plan import LIMITS, Tool, forward_kinematics, params
+from irb6_plan import LIMITS, Tool, forward_kinematics, params, trajectory_csv_text
 from irb6_plan.kinematics.constraint import ROTATION_TOL
 from irb6_plan.pinocchio_model import SIGMA_AGREEMENT, IRb6Pinocchio, jacobian_singularity, singular_values
 from irb6_plan.rotations import rotation_angle
@@ -177,7 +177,7 @@ def test_csv_writer_is_the_csv_cell_by_cell(name, verify, csv_writer):
         assert traj.summary.singular_fulcrum_count > 0
     if name == "correction_free":
         assert traj.summary.corrections_count > 0
-    assert traj.to_csv_text() == _cellwise_csv(traj.columns())
+    assert trajectory_csv_text(traj) == _cellwise_csv(traj.columns())
 
 
 def test_csv_writer_is_the_csv_cell_by_cell_on_odd_values_and_many_rows(csv_writer):
@@ -194,8 +194,8 @@ def test_csv_writer_is_the_csv_cell_by_cell_on_odd_values_and_many_rows(csv_writ
            123456789012345678.0, 1e-5, 0.0001, 0.1, 1 / 3, -2.5, 3.0]
     t[: len(odd)] = odd
     odd_traj = replace(traj, t_s=t)
-    assert odd_traj.to_csv_text() == _cellwise_csv(odd_traj.columns())
-    assert traj.to_csv_text() == _cellwise_csv(traj.columns())
+    assert trajectory_csv_text(odd_traj) == _cellwise_csv(odd_traj.columns())
+    assert trajectory_csv_text(traj) == _cellwise_csv(traj.columns())
 
 
 # ----------------------------------------------------------------- start-up

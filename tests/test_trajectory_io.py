@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from irb6_plan import PlanError, Trajectory, load_task, plan
+from irb6_plan import PlanError, Trajectory, load_task, plan, read_trajectory, trajectory_io, write_trajectory
 from irb6_plan.task import parse_task
 from irb6_plan.trajectory_columns import TRAJECTORY_COLUMNS
 from irb6_plan.trajectory_io import meta_path
@@ -25,8 +25,8 @@ def traj():
 @pytest.mark.parametrize("suffix", [".csv", ".json", ".npz"])
 def test_write_then_read_gives_the_same_trajectory(tmp_path, traj, suffix):
     out = tmp_path / f"t{suffix}"
-    traj.write(out)
-    back = Trajectory.read(out)
+    write_trajectory(traj, out)
+    back = read_trajectory(out)
     assert back.task == traj.task and back.task.source == traj.task.source
     assert back.task.tool == traj.task.tool and back.task.generation.dp_m == traj.task.generation.dp_m
     assert back.summary.counts == traj.summary.counts
@@ -49,11 +49,11 @@ def test_write_then_read_gives_the_same_trajectory(tmp_path, traj, suffix):
 
 def test_a_csv_without_its_sidecar_is_a_clear_error(tmp_path, traj):
     out = tmp_path / "t.csv"
-    traj.write(out)
+    write_trajectory(traj, out)
     assert meta_path(out).is_file()
     meta_path(out).unlink()
     with pytest.raises(PlanError, match=r"needs its sidecar t\.csv\.meta\.json"):
-        Trajectory.read(out)
+        read_trajectory(out)
 
 
 def test_repr_is_short(traj):
@@ -68,7 +68,7 @@ def test_view_and_plot_read_every_format_and_draw_the_tube(tmp_path, traj, suffi
     from irb6_plan.cli import main
 
     out = tmp_path / f"t{suffix}"
-    traj.write(out)
+    write_trajectory(traj, out)
     assert main(["view", str(out), "--html", str(tmp_path / "v.html")]) == 0
     paths = {c.get("path", "") for c in _commands((tmp_path / "v.html").read_text())}
     assert any("/meshcat/trajectory/tube/" in p for p in paths)  # DP came from the file, no --dp
@@ -101,20 +101,20 @@ def test_an_interrupted_overwrite_keeps_the_old_csv_and_its_sidecar(tmp_path, tr
     are both still there and still read back (both are written beside them first and renamed into
     place together, with the signals held)."""
     out = tmp_path / "t.csv"
-    traj.write(out)
+    write_trajectory(traj, out)
     before = (out.read_bytes(), meta_path(out).read_bytes())
 
-    def interrupted(self, fh):
+    def interrupted(traj, fh):
         fh.write(b"index,kind\n")
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(Trajectory, "_write_csv", interrupted)
+    monkeypatch.setattr(trajectory_io, "_write_trajectory_csv", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        traj.write(out)
+        write_trajectory(traj, out)
     assert (out.read_bytes(), meta_path(out).read_bytes()) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv", "t.csv.meta.json"]
     monkeypatch.undo()
-    assert len(Trajectory.read(out)) == len(traj)
+    assert len(read_trajectory(out)) == len(traj)
 
 
 def _same(a, b, where="summary"):
@@ -169,8 +169,8 @@ def test_the_summary_reads_back_as_the_same_records(tmp_path, summaries, suffix)
     assert isinstance(s["irp6p"].robot, MotorLimitsCheck) and type(s["paper"].robot) is not MotorLimitsCheck
     for name, t in summaries.items():
         out = tmp_path / f"{name}{suffix}"
-        t.write(out)
-        back = Trajectory.read(out).summary
+        write_trajectory(t, out)
+        back = read_trajectory(out).summary
         assert isinstance(back, Summary)
         _same(t.summary, back, name)
 
@@ -179,20 +179,20 @@ def test_a_summary_with_an_unknown_key_is_not_read(tmp_path, traj):
     import json
 
     out = tmp_path / "t.json"
-    traj.write(out)
+    write_trajectory(traj, out)
     doc = json.loads(out.read_text())
     doc["summary"]["counts"]["MFPs"] = 3
     out.write_text(json.dumps(doc))
     with pytest.raises(PlanError, match=r"not a trajectory written by irb6-plan .*unknown key 'MFPs'"):
-        Trajectory.read(out)
+        read_trajectory(out)
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".json", ".npz"])
 def test_a_read_trajectory_is_written_again_byte_for_byte(tmp_path, traj, suffix):
     first, second = tmp_path / f"a{suffix}", tmp_path / f"b{suffix}"
-    traj.write(first)
-    back = Trajectory.read(first)
-    back.write(second)
+    write_trajectory(traj, first)
+    back = read_trajectory(first)
+    write_trajectory(back, second)
     if suffix == ".npz":
         with np.load(first) as a, np.load(second) as b:
             assert a.files == b.files
@@ -203,15 +203,15 @@ def test_a_read_trajectory_is_written_again_byte_for_byte(tmp_path, traj, suffix
     if suffix == ".csv":
         assert meta_path(first).read_bytes() == meta_path(second).read_bytes()
     # the degrees written are the file's, and the radians within 1 ulp of the planner's
-    assert np.array_equal(back.columns()["link3_deg"], Trajectory.read(second).columns()["link3_deg"])
+    assert np.array_equal(back.columns()["link3_deg"], read_trajectory(second).columns()["link3_deg"])
     assert np.all(np.abs(back.link_rad - traj.link_rad) <= np.spacing(np.abs(traj.link_rad)))
 
 
 def test_a_changed_read_trajectory_writes_its_new_radians(tmp_path, traj):
     from dataclasses import replace
 
-    traj.write(tmp_path / "a.csv")
-    back = Trajectory.read(tmp_path / "a.csv")
+    write_trajectory(traj, tmp_path / "a.csv")
+    back = read_trajectory(tmp_path / "a.csv")
     moved = replace(back, link_rad=back.link_rad + 0.5)
     assert np.array_equal(moved.columns()["link1_deg"], np.rad2deg(back.link_rad[:, 0] + 0.5))
 
@@ -231,18 +231,20 @@ def _imports(path):
     return out
 
 
-def test_the_file_layer_does_not_import_the_record():
-    """trajectory.py imports trajectory_io (the formats), never the other way round, not even
-    inside a function; nor does the columns' declaration import either."""
+def test_the_record_does_not_import_its_files():
+    """trajectory_io.py (the formats) imports trajectory.py (the record), never the other way
+    round, not even inside a function; nor does the columns' declaration import either, and the
+    record imports no helper of the planner (actuators) and no file code (formatting, guards)."""
     import subprocess
     import sys
 
-    io_imports = _imports("src/irb6_plan/trajectory_io.py")
+    record_imports = _imports("src/irb6_plan/trajectory.py")
     columns_imports = _imports("src/irb6_plan/trajectory_columns.py")
-    assert "irb6_plan.trajectory" not in io_imports
+    assert not {"irb6_plan.trajectory_io", "irb6_plan.actuators", "irb6_plan.formatting",
+                "irb6_plan.guards"} & record_imports
     assert not {"irb6_plan.trajectory", "irb6_plan.trajectory_io"} & columns_imports
-    assert "irb6_plan.trajectory_io" in _imports("src/irb6_plan/trajectory.py")
-    code = "import sys, irb6_plan.trajectory_io; print('irb6_plan.trajectory' in sys.modules)"
+    assert "irb6_plan.trajectory" in _imports("src/irb6_plan/trajectory_io.py")
+    code = "import sys, irb6_plan.trajectory; print('irb6_plan.trajectory_io' in sys.modules)"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "False"
 
@@ -262,9 +264,9 @@ def test_every_column_is_declared_once(tmp_path, traj):
     assert COLUMNS + EXTRA_COLUMNS + CONTROLLER_COLUMNS == names
     assert COLUMNS[:4] == ["index", "kind", "segment", "t_s"] and "clearance_m" in EXTRA_COLUMNS
     irb6 = [n for n in names if n not in CONTROLLER_COLUMNS]  # the IRb-6 has no controller columns
-    traj.write(tmp_path / "t.csv")
-    traj.write(tmp_path / "t.json")
-    traj.write(tmp_path / "t.npz")
+    write_trajectory(traj, tmp_path / "t.csv")
+    write_trajectory(traj, tmp_path / "t.json")
+    write_trajectory(traj, tmp_path / "t.npz")
     assert (tmp_path / "t.csv").read_text().splitlines()[0] == ",".join(irb6)
     assert json.loads((tmp_path / "t.json").read_text())["columns"] == irb6
     with np.load(tmp_path / "t.npz") as z:

@@ -71,6 +71,8 @@ _LAZY = {
     "singular_states": "kinematics", "solve_phi_for_constraint": "kinematics",
     "LIMITS": "params", "JointLimits": "params", "IRB6": "params", "IRP6P": "params", "Robot": "params",
     "plan": "plan2", "Task": "task", "load_task": "task", "Trajectory": "trajectory",
+    "read_trajectory": "trajectory_io", "trajectory_csv_text": "trajectory_io", "trajectory_json_text": "trajectory_io",
+    "trajectory_meta": "trajectory_io", "write_trajectory": "trajectory_io",
     "euler_zyz_to_matrix": "rotations", "local_frame": "rotations", "matrix_to_euler_zyz": "rotations",
     "wrap_angle": "rotations",
 }
@@ -134,8 +136,13 @@ __all__ = [
     "nearest_admissible_pose",
     "plan",
     "project_to_constraint",
+    "read_trajectory",
     "singular_states",
     "solve_phi_for_constraint",
     "to_actuators",
+    "trajectory_csv_text",
+    "trajectory_json_text",
+    "trajectory_meta",
     "wrap_angle",
+    "write_trajectory",
 ]

@@ -26,8 +26,8 @@ import numpy as np
 from . import params
 from .kinematics.arrays import as_array
 
-__all__ = ["actuator_derivatives", "controller_joints", "from_actuators", "limit_violations", "link_derivatives",
-           "motor_limit_check", "motor_positions", "motors_from_actuators", "to_actuators"]
+__all__ = ["actuator_derivatives", "controller_arrays", "controller_joints", "from_actuators", "limit_violations",
+           "link_derivatives", "motor_limit_check", "motor_positions", "motors_from_actuators", "to_actuators"]
 
 
 def _check(x, name: str) -> np.ndarray:
@@ -165,6 +165,19 @@ def controller_joints(theta, *, robot: params.Robot = params.IRB6) -> np.ndarray
     q[..., 2] = t[..., 2] - t[..., 1] - 0.5 * math.pi
     q[..., 3] = t[..., 3] - t[..., 2]
     return q
+
+
+def controller_arrays(robot: params.Robot, link_rad, actuator_rad=None) -> dict[str, np.ndarray]:
+    """A record's controller fields for ``robot``: ``{"motor_rad": motor positions (n, 5) [rad
+    from the encoder index], "controller_joint_rad": relative joints q (n, 5) [rad]}`` from the
+    link coordinates ``link_rad`` [rad] (the motors from ``actuator_rad`` [rad of motor] where
+    given: a stream made in Θa), or ``{}`` for a robot without a controller model (the IRb-6),
+    so that ``Trajectory(..., **controller_arrays(robot, link_rad))`` builds the record whole."""
+    if robot.synchro_rad is None:
+        return {}
+    motors = (motor_positions(link_rad, robot=robot) if actuator_rad is None
+              else motors_from_actuators(actuator_rad, robot=robot))
+    return {"motor_rad": motors, "controller_joint_rad": controller_joints(link_rad, robot=robot)}
 
 
 def motor_limit_check(theta, *, robot: params.Robot = params.IRB6, tol: float = 1e-9) -> np.ndarray:

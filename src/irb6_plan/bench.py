@@ -36,8 +36,7 @@ from .plan2 import generate, plan
 from .plan2.mfp import pose_matrix
 from .rotations import matrix_to_euler_zyz
 from .task import load_task, parse_task
-from .trajectory import Trajectory
-from .trajectory_io import atomic_write_text, check_writable
+from .trajectory_io import CSV_ROWS_PER_BLOCK, atomic_write_text, check_writable, write_trajectory
 from .urdf import link_to_urdf, urdf_to_link
 
 __all__ = ["main", "run"]
@@ -364,13 +363,13 @@ def bench_planner(quick: bool, repeat: int) -> dict:
     n = len(traj)
     t_plan = _median(lambda: plan(task), repeat)
     with tempfile.TemporaryDirectory() as d:
-        t_csv = _median(lambda: traj.write(Path(d) / "p.csv"), repeat)
-        t_npz = _median(lambda: traj.write(Path(d) / "p.npz"), repeat)
+        t_csv = _median(lambda: write_trajectory(traj, Path(d) / "p.csv"), repeat)
+        t_npz = _median(lambda: write_trajectory(traj, Path(d) / "p.npz"), repeat)
 
-    csv_new = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK), repeat)
+    csv_new = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), CSV_ROWS_PER_BLOCK), repeat)
     compiled = formatting._CSV17
     with _set(formatting, "_CSV17", None):
-        csv_pure = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK),
+        csv_pure = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), CSV_ROWS_PER_BLOCK),
                            repeat)
     same_c = compiled is None or _csv_bytes(traj, compiled) == _csv_bytes(traj, None)
     names_new = _median(lambda: state_names(traj.states), repeat)
@@ -450,7 +449,7 @@ def _csv_bytes(traj, module) -> bytes:
 
     buf = io.BytesIO()
     with _set(formatting, "_CSV17", module):
-        formatting.write_csv_columns(buf, traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK)
+        formatting.write_csv_columns(buf, traj.columns(), CSV_ROWS_PER_BLOCK)
     return buf.getvalue()
 
 

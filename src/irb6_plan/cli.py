@@ -224,9 +224,12 @@ def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool
 
 def _write_trajectory(traj, output: Path) -> None:
     """Write the trajectory; say so where a CSV's name leaves no room for its sidecar."""
-    from .trajectory_io import sidecar_fits  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
+        sidecar_fits,
+        write_trajectory,
+    )
 
-    traj.write(output)
+    write_trajectory(traj, output)
     if output.suffix.lower() == ".csv" and not sidecar_fits(output):
         _err(f"note: {escape(output.name, 80)} leaves no room in a file name for its metadata sidecar; "
              "view and plot will need --dp (or write .json or .npz)")
@@ -381,8 +384,12 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
     from .plan2 import plan  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import read_setpoints  # numpy-using: loaded when the command runs, not for --help
     from .task import load_task  # numpy-using: loaded when the command runs, not for --help
-    from .trajectory import read_trajectory  # numpy-using: loaded when the command runs, not for --help
-    from .trajectory_io import SETPOINTS_FORMAT, meta_path  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
+        SETPOINTS_FORMAT,
+        MetaKey,
+        meta_path,
+        read_trajectory,
+    )
 
     if suffix == ".toml":
         task, _ = _robot_option(robot, load_task(p), str(p))
@@ -391,7 +398,7 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
         if not p.is_file():
             raise PlanError(f"{escape(source, 4096)}: no such file")
         side = _sidecar(meta_path(p)) if suffix == ".csv" else None
-        if isinstance(side, dict) and side.get("format") == SETPOINTS_FORMAT:  # setpoints of `servo`
+        if isinstance(side, dict) and side.get(MetaKey.FORMAT) == SETPOINTS_FORMAT:  # setpoints of `servo`
             sp = read_setpoints(p, meta=side)
             _robot_option(robot, task=sp.task, planned=True, source=source)  # a conflict is an error
             return sp

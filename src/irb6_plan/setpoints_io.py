@@ -15,21 +15,20 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from .errors import PlanError, ResourceError, escape, show_value
+from .errors import PlanError, ResourceError, escape
 from .formatting import write_csv_columns
 from .guards import MAX_TABLE_BYTES, read_regular
 from .limit_quantities import LIMIT_QUANTITIES
 from .params import IRB6, MotionLimits
 from .setpoints import SETPOINT_COLUMNS, SETPOINT_FIELDS, Setpoints
 from .summary import SetpointSummary, record_from_json
-from .task import parse_task, task_to_toml
 from .trajectory_io import (
     SETPOINTS_FORMAT,
+    MetaKey,
     atomic_write,
     check_pair,
     check_table,
@@ -38,6 +37,8 @@ from .trajectory_io import (
     parse_csv,
     read_sidecar,
     sidecar_fits,
+    task_from_meta,
+    task_meta,
     write_with_sidecar,
 )
 from .urdf import JOINT_NAMES, link_to_urdf
@@ -101,9 +102,9 @@ def joint_trajectory(sp: Setpoints) -> dict:
 def setpoints_meta(sp: Setpoints) -> dict:
     """The setpoints' metadata, the CSV's sidecar: the task (TOML text, source), the limits
     [deg, s] and the summary (``dataclasses.asdict`` of the records)."""
-    return {"format": SETPOINTS_FORMAT, "task_source": sp.task.source,
-            "task_toml": task_to_toml(sp.task), "limits": dataclasses.asdict(sp.summary.limits),
-            "period_s": sp.summary.period_s, "summary": json_ready(dataclasses.asdict(sp.summary))}
+    return {MetaKey.FORMAT: SETPOINTS_FORMAT, **task_meta(sp.task),
+            MetaKey.LIMITS: dataclasses.asdict(sp.summary.limits), MetaKey.PERIOD: sp.summary.period_s,
+            MetaKey.SUMMARY: json_ready(dataclasses.asdict(sp.summary))}
 
 
 def write_setpoints(sp: Setpoints, path: str | Path) -> Path:
@@ -168,13 +169,11 @@ def _read_sidecar(p: Path, meta: dict | None):
     except (OSError, ValueError) as exc:
         raise PlanError(f"{escape(side, 4096)}: not a setpoint sidecar ({escape(exc, 200)})") from None
     try:
-        if not isinstance(meta, dict) or meta.get("format") != SETPOINTS_FORMAT:
-            raise ValueError(f"its format is {meta.get('format') if isinstance(meta, dict) else None!r}, "
+        if not isinstance(meta, dict) or meta.get(MetaKey.FORMAT) != SETPOINTS_FORMAT:
+            raise ValueError(f"its format is {meta.get(MetaKey.FORMAT) if isinstance(meta, dict) else None!r}, "
                              f"not {SETPOINTS_FORMAT!r}")
-        if not isinstance(meta.get("task_toml"), str):
-            raise ValueError(f"its task_toml is {show_value(meta.get('task_toml'))}, not the task file's text")
-        task = parse_task(tomllib.loads(meta["task_toml"]), meta["task_source"])
-        summary = record_from_json(SetpointSummary, meta["summary"])
+        task = task_from_meta(meta)
+        summary = record_from_json(SetpointSummary, meta[MetaKey.SUMMARY])
     except PlanError as exc:
         raise PlanError(f"{escape(side, 4096)}: its task: {exc}") from None
     except (ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError) as exc:
@@ -195,16 +194,16 @@ def _read_column(cols: dict, c, n: int) -> np.ndarray:
 
 def limits_from_meta(meta: dict) -> MotionLimits:
     """The :class:`MotionLimits` a setpoint file's metadata records (degrees in the file)."""
-    lm = meta["limits"]
+    lm = meta[MetaKey.LIMITS]
     return MotionLimits(**{q.api_field: q.from_file(lm[q.file_field]) for q in LIMIT_QUANTITIES},
-                        period_s=float(meta["period_s"]))
+                        period_s=float(meta[MetaKey.PERIOD]))
 
 
 def setpoint_limits(setpoints):
     """The :class:`~irb6_plan.params.MotionLimits` a :class:`~irb6_plan.servo.Setpoints` was made
     with (its summary's limits [deg] and period [s])."""
-    return limits_from_meta({"limits": dataclasses.asdict(setpoints.summary.limits),
-                             "period_s": setpoints.summary.period_s})
+    return limits_from_meta({MetaKey.LIMITS: dataclasses.asdict(setpoints.summary.limits),
+                             MetaKey.PERIOD: setpoints.summary.period_s})
 
 
 def missing_sidecar(csv_path: str | Path, setpoints: bool = False) -> str:

@@ -11,54 +11,25 @@ belongs to the segment it starts; the last one to the last segment). Further col
 see :data:`EXTRA_COLUMNS`. Every column is declared once, in
 :mod:`irb6_plan.trajectory_columns`; :meth:`Trajectory.columns` and the reader follow it.
 
-The summary's records live in :mod:`irb6_plan.summary`, how it is built and printed in
-:mod:`irb6_plan.report`, the file formats and the one reader of their contents in
-:mod:`irb6_plan.trajectory_io` (which does not import this module: :func:`read_trajectory`
-builds the record here from what it reads). The names this module offered before that split
-are still importable from here.
+This module is the record alone: its summary's records live in :mod:`irb6_plan.summary`, how
+the summary is built and printed in :mod:`irb6_plan.report`, its file formats (writing,
+reading: :func:`irb6_plan.trajectory_io.write_trajectory`,
+:func:`irb6_plan.trajectory_io.read_trajectory`) in :mod:`irb6_plan.trajectory_io`. Whoever
+builds a record gives it every field (the controller's arrays too:
+:func:`irb6_plan.actuators.controller_arrays`).
 """
 
 from __future__ import annotations
 
-import io
-import json
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .actuators import controller_joints, motor_positions
-from .formatting import write_csv_columns
-from .guards import JSON_BYTES_PER_FULCRUM, check_memory
-from .summary import FORMAT_VERSION, Summary
-from .task import Task, task_to_toml
-from .trajectory_columns import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS, degree_columns, file_columns
-from .trajectory_io import atomic_write, json_ready, read_trajectory_file, sidecar_fits, write_with_sidecar
+from .summary import Summary
+from .task import Task
+from .trajectory_columns import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS, file_columns
 
-__all__ = ["COLUMNS", "CONTROLLER_COLUMNS", "EXTRA_COLUMNS", "Trajectory", "read_trajectory"]
-
-# Names this module offered before the summary, its report and the files' code moved to their own
-# modules (and the two it used to import): still importable from here, each from the module that
-# defines it, on first use (PEP 562), so that code written against the old layout keeps working.
-_MOVED = {
-    "CORRECTIONS_SHOWN": "report", "SINGULAR_LISTED": "report", "build_summary": "report",
-    "format_clearance": "report", "format_corrections": "report", "format_summary": "report",
-    "format_window": "report",
-    "KIND_AFP": "summary", "KIND_AIFP": "summary", "KIND_MFP": "summary",
-    "OutputError": "trajectory_io", "atomic_write_text": "trajectory_io", "check_writable": "trajectory_io",
-    "meta_path": "trajectory_io", "read_csv": "trajectory_io", "require_columns": "trajectory_io",
-    "SingularState": "kinematics", "show_value": "errors", "state_names": "formatting",
-}
-
-
-def __getattr__(name: str):
-    if name in _MOVED:
-        from importlib import import_module  # here, so that it is no name of the module
-
-        value = getattr(import_module(f".{_MOVED[name]}", __package__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__all__ = ["COLUMNS", "CONTROLLER_COLUMNS", "EXTRA_COLUMNS", "Trajectory"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,11 +70,13 @@ class Trajectory:
     """Smallest distance [m] of any moving link or the tool to any obstacle (NaN: no obstacles)."""
     motor_rad: np.ndarray | None = None
     """(n, 5) the controller's motor positions [rad from the encoder index]; None for a robot
-    without synchro positions (the IRb-6). Computed from ``link_rad`` unless given (a file's)."""
+    without synchro positions (the IRb-6); given by whoever builds the record
+    (:func:`irb6_plan.actuators.controller_arrays`, or a file's columns)."""
     controller_joint_rad: np.ndarray | None = None
     """(n, 5) the controller's relative joints q [rad] (with ``motor_rad``)."""
     file_deg: dict[str, np.ndarray] | None = field(default=None, repr=False)
-    """The degree columns as a file gave them (:func:`read_trajectory` passes them; None for a
+    """The degree columns as a file gave them (:func:`~irb6_plan.trajectory_io.read_trajectory`
+    passes them; None for a
     planned trajectory): written again instead of the radians converted back, wherever the
     radians are still those of the file's degrees (checked at each write, so a trajectory built
     from this one with other radians writes its own), so that a read trajectory is written byte
@@ -114,10 +87,11 @@ class Trajectory:
         object.__setattr__(self, "index", np.arange(1, len(self.kind) + 1))
         if self.clearance_m is None:
             object.__setattr__(self, "clearance_m", np.full(len(self.kind), np.nan))
-        robot = self.task.robot
-        if self.motor_rad is None and robot.synchro_rad is not None:
-            object.__setattr__(self, "motor_rad", motor_positions(self.link_rad, robot=robot))
-            object.__setattr__(self, "controller_joint_rad", controller_joints(self.link_rad, robot=robot))
+        has_controller = self.task.robot.synchro_rad is not None
+        if (self.motor_rad is not None, self.controller_joint_rad is not None) != (has_controller,) * 2:
+            raise ValueError(f"a trajectory of the {self.task.robot.name} is built with "
+                             f"{'its' if has_controller else 'no'} controller's arrays (motor_rad, "
+                             "controller_joint_rad: irb6_plan.actuators.controller_arrays)")
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -127,35 +101,6 @@ class Trajectory:
         span = f"{self.t_s[0]:.6g}..{self.t_s[-1]:.6g} s" if len(self) else "empty"
         return (f"Trajectory({self.task.source!r}, {len(self)} fulcrums: MFP {c.MFP}, AFP {c.AFP}, AIFP {c.AIFP}; "
                 f"t = {span}; {int(np.sum(self.corrected))} corrected)")
-
-    def meta(self) -> dict:
-        """What a reader needs besides the rows: the format's version
-        (:data:`irb6_plan.summary.FORMAT_VERSION`), the task (as TOML text, and its source), DP [m],
-        DF [deg] as planned, the tool [m] and the summary (``dataclasses.asdict`` of the record,
-        non-finite floats as null). CSV files carry it in a sidecar ``OUT.csv.meta.json``; JSON
-        and NPZ files inside."""
-        t = self.task
-        return {"format": "irb6_plan trajectory", "format_version": FORMAT_VERSION,
-                "task_source": t.source, "task_toml": task_to_toml(t),
-                "DP_m": t.generation.dp_m, "DF_deg": t.effective_df_deg,
-                "tool": {"l6_m": t.tool.l6, "lambda6_m": t.tool.lambda6},
-                "summary": json_ready(asdict(self.summary))}
-
-    @classmethod
-    def read(cls, path: str | Path) -> "Trajectory":
-        """Load a trajectory written by :meth:`write` (CSV with its sidecar, JSON or NPZ), the task
-        and the summary (:func:`read_trajectory`; files of older versions too, their summaries
-        read loosely).
-
-        What round-trips bit for bit: writing the read trajectory again in its own format gives
-        the same bytes (CSV, its sidecar, JSON; NPZ the same arrays and metadata) for a file of
-        this version, since the file's degree columns are kept (:attr:`file_deg`) and written
-        again; every column of :meth:`columns` is the file's, exactly; the arrays in metres,
-        seconds, counts and flags are the written trajectory's exactly; the radian arrays are the
-        file's degrees converted (``np.deg2rad``), within 1 ulp of the written trajectory's
-        (the files keep degrees, not radians); the task equals the written one (its source too)
-        and the summary the written one (NaN for NaN)."""
-        return read_trajectory(path)
 
     def _file_degrees(self, name: str, rad: np.ndarray) -> np.ndarray | None:
         """Degree column ``name`` as its file gave it, if read and ``rad`` is still its value, else None."""
@@ -169,66 +114,3 @@ class Trajectory:
         (:data:`irb6_plan.trajectory_columns.TRAJECTORY_COLUMNS`; the controller's columns only
         where :attr:`motor_rad` is not None)."""
         return file_columns(self, self._file_degrees)
-
-    # ------------------------------------------------------------------ writers
-    def to_csv_text(self) -> str:
-        """The CSV text (floats as %.17g: exact and byte-identical run to run)."""
-        buf = io.BytesIO()
-        self._write_csv(buf)
-        return buf.getvalue().decode()
-
-    CSV_ROWS_PER_BLOCK = 4096
-
-    def _write_csv(self, fh) -> None:
-        """The CSV into a binary file, a block of rows at a time (a 10⁶-fulcrum file needs no
-        more memory than its columns), each block formatted in bulk
-        (:func:`irb6_plan.formatting.write_csv_columns`)."""
-        write_csv_columns(fh, self.columns(), self.CSV_ROWS_PER_BLOCK)
-
-    def to_json_text(self) -> str:
-        """JSON: ``{"columns": [...], "data": {column: [values]}, "summary": {...}}``."""
-        cols = self.columns()
-        data = {k: (np.where(np.isfinite(v), v, None).tolist() if v.dtype.kind == "f" else v.tolist())
-                for k, v in cols.items()}
-        meta = self.meta()
-        return json.dumps({"columns": list(cols), "data": data, "summary": meta.pop("summary"), "meta": meta},
-                          indent=1, allow_nan=False) + "\n"
-
-    def write(self, path: str | Path) -> Path:
-        """Write by suffix: ``.csv``, ``.json`` or ``.npz``; atomically (temporary + rename)."""
-        p = Path(path)
-        suffix = p.suffix.lower()
-        if suffix not in (".csv", ".json", ".npz"):
-            raise ValueError(f"output {p}: unknown format {suffix!r}; use .csv, .json or .npz")
-
-        if suffix == ".json":
-            check_memory(len(self), "the JSON writer holds every column as Python lists", str(p),
-                         per_fulcrum=JSON_BYTES_PER_FULCRUM)
-
-        def emit(fh) -> None:
-            if suffix == ".csv":
-                self._write_csv(fh)
-            elif suffix == ".json":
-                fh.write(self.to_json_text().encode())
-            else:
-                meta = self.meta()
-                np.savez(fh, summary_json=np.array(json.dumps(meta.pop("summary"), allow_nan=False)),
-                         meta_json=np.array(json.dumps(meta, allow_nan=False)), **self.columns())
-
-        if suffix != ".csv":
-            return atomic_write(p, emit)
-        if not sidecar_fits(p):  # the name leaves no room: the CSV alone (the CLI says so)
-            return atomic_write(p, emit)
-        return write_with_sidecar(p, emit, self.meta())
-
-
-def read_trajectory(path: str | Path, *, with_columns: bool = False, meta: dict | None = None):
-    """The :class:`Trajectory` written to ``path`` by its :meth:`~Trajectory.write` (CSV with its
-    sidecar, JSON or NPZ; :func:`irb6_plan.trajectory_io.read_trajectory_file` reads it, a
-    PlanError saying why a file is not one), its degree columns kept as the file gave them
-    (:attr:`Trajectory.file_deg`). ``with_columns``: ``(trajectory, the file's columns)``.
-    ``meta``: a CSV's sidecar, already parsed by the caller (so that it is read once)."""
-    f = read_trajectory_file(path, meta=meta)
-    traj = Trajectory(task=f.task, summary=f.summary, **f.arrays,
-                      file_deg={k: f.columns[k] for k in degree_columns() if k in f.columns})
-    return (traj, f.columns) if with_columns else traj

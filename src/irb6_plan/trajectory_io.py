@@ -1,9 +1,10 @@
 """Writing and reading trajectory files: the CSV (with its ``OUT.csv.meta.json`` sidecar), JSON
-and NPZ formats, the one reader :func:`read_trajectory_file` (behind :meth:`Trajectory.read`,
-which builds the record from what it reads: this module does not import the record), and the
-atomic writes every output of the package goes through. The columns are
+and NPZ formats (:func:`write_trajectory`, :func:`read_trajectory`, the one reader
+:func:`read_trajectory_file` behind it), the metadata's keys (:class:`MetaKey`, the setpoint
+files' too), and the atomic writes every output of the package goes through. The columns are
 :mod:`irb6_plan.trajectory_columns`' declaration; the CSV's bulk text is
-:mod:`irb6_plan.formatting`'s.
+:mod:`irb6_plan.formatting`'s. The record, :class:`~irb6_plan.trajectory.Trajectory`, knows
+nothing of its files.
 
 Outputs are written to a temporary file in the target folder and renamed, so a failed or
 interrupted run leaves no partial file (:func:`atomic_write`: short temporary names, the umask
@@ -18,6 +19,7 @@ validated by one function (:func:`check_table`).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import io
 import json
@@ -33,19 +35,86 @@ from pathlib import Path
 
 import numpy as np
 
+from .actuators import controller_arrays
 from .errors import STOP_SIGNAL_NAMES, PlanError, ResourceError, escape, show_value
-from .guards import MAX_SIDECAR_BYTES, MAX_TABLE_BYTES, file_kind, format_bytes, read_regular
+from .formatting import write_csv_columns
+from .guards import (
+    JSON_BYTES_PER_FULCRUM,
+    MAX_SIDECAR_BYTES,
+    MAX_TABLE_BYTES,
+    check_memory,
+    file_kind,
+    format_bytes,
+    read_regular,
+)
 from .summary import FORMAT_VERSION, KIND_AFP, KIND_AIFP, KIND_MFP, Summary, summary_from_json
-from .task import LENGTH_LIMIT_M, Task, parse_task
+from .task import LENGTH_LIMIT_M, Task, parse_task, task_to_toml
+from .trajectory import Trajectory
 from .trajectory_columns import TRAJECTORY_COLUMNS, cell_type, degree_columns, names_of, record_arrays
 
 FULCRUM_KINDS = (KIND_MFP, KIND_AFP, KIND_AIFP)
 """The values of a trajectory file's ``kind`` column."""
 
-__all__ = ["COORDINATE_COLUMNS", "FULCRUM_KINDS", "NPZ_MEMBERS_MAX", "OutputError", "PAIR_KEY", "SETPOINTS_FORMAT",
-           "TrajectoryFile", "atomic_write", "atomic_write_text", "check_pair", "check_table", "check_writable",
-           "json_ready", "meta_path", "parse_csv", "read_csv", "read_sidecar", "read_trajectory_file",
-           "refuse_link_or_special", "require_columns", "require_coordinates", "sidecar_fits", "write_with_sidecar"]
+__all__ = ["COORDINATE_COLUMNS", "CSV_ROWS_PER_BLOCK", "FULCRUM_KINDS", "NPZ_MEMBERS_MAX", "MetaKey", "OutputError",
+           "PAIR_KEY", "SETPOINTS_FORMAT", "TRAJECTORY_FORMAT", "TrajectoryFile", "atomic_write", "atomic_write_text",
+           "check_pair", "check_table", "check_writable", "json_ready", "meta_path", "parse_csv", "read_csv",
+           "read_sidecar", "read_trajectory", "read_trajectory_file", "refuse_link_or_special", "require_columns",
+           "require_coordinates", "sidecar_fits", "task_from_meta", "task_meta", "trajectory_csv_text",
+           "trajectory_json_text", "trajectory_meta", "write_trajectory", "write_with_sidecar"]
+
+TRAJECTORY_FORMAT = "irb6_plan trajectory"
+"""The ``format`` of a trajectory file's metadata (``irb6-plan plan``)."""
+SETPOINTS_FORMAT = "irb6_plan setpoints"
+"""The ``format`` of a setpoint file's metadata (``irb6-plan servo``)."""
+
+
+class MetaKey:
+    """The keys of a file's metadata (a CSV's sidecar, a trajectory JSON's ``meta``, an NPZ's
+    ``meta_json``) and of the containers that hold it, each named once: every writer and reader
+    of the trajectory and setpoint files uses these."""
+
+    FORMAT = "format"
+    """:data:`TRAJECTORY_FORMAT` or :data:`SETPOINTS_FORMAT`."""
+    FORMAT_VERSION = "format_version"
+    """The trajectory format's version (:data:`irb6_plan.summary.FORMAT_VERSION`)."""
+    TASK_SOURCE = "task_source"
+    """The task file's path, as the task records it."""
+    TASK_TOML = "task_toml"
+    """The task as TOML text (:func:`irb6_plan.task.task_to_toml`)."""
+    DP = "DP_m"
+    """The task's DP [m]."""
+    DF = "DF_deg"
+    """DF [deg] as planned."""
+    TOOL = "tool"
+    """The tool: ``{L6: l6 [m], LAMBDA6: λ6 [m]}``."""
+    L6 = "l6_m"
+    LAMBDA6 = "lambda6_m"
+    SUMMARY = "summary"
+    """The summary, ``dataclasses.asdict`` of its record (:func:`json_ready`)."""
+    LIMITS = "limits"
+    """A setpoint file's motion limits [deg, s] (``dataclasses.asdict``)."""
+    PERIOD = "period_s"
+    """A setpoint file's servo period [s]."""
+    JSON_COLUMNS, JSON_DATA, JSON_META = "columns", "data", "meta"
+    """A trajectory JSON's members beside :data:`SUMMARY`: the column names, column -> values, the metadata."""
+    NPZ_META, NPZ_SUMMARY = "meta_json", "summary_json"
+    """A trajectory NPZ's members beside its columns: the metadata and the summary, as JSON text."""
+
+
+def task_meta(task: Task) -> dict:
+    """The metadata's task: its source and its TOML text (:data:`MetaKey.TASK_SOURCE`, :data:`MetaKey.TASK_TOML`)."""
+    return {MetaKey.TASK_SOURCE: task.source, MetaKey.TASK_TOML: task_to_toml(task)}
+
+
+def task_from_meta(meta: dict, source: str | None = None) -> Task:
+    """The task a file's metadata carries (:func:`task_meta`), its source the metadata's (else
+    ``source``; None: the metadata must have one, a KeyError). ValueError if its TOML text is
+    not text; the task's own errors are PlanErrors."""
+    toml = meta.get(MetaKey.TASK_TOML)
+    if not isinstance(toml, str):
+        raise ValueError(f"its {MetaKey.TASK_TOML} is {show_value(toml)}, not the task file's text")
+    given = meta[MetaKey.TASK_SOURCE] if source is None else meta.get(MetaKey.TASK_SOURCE, source)
+    return parse_task(tomllib.loads(toml), given)
 
 
 class OutputError(OSError):
@@ -316,9 +385,82 @@ def meta_path(csv_path: str | Path) -> Path:
     return p.with_name(p.name + ".meta.json")
 
 
+CSV_ROWS_PER_BLOCK = 4096
+"""Rows the trajectory CSV formats at a time (a 10⁶-fulcrum file needs no more memory than its columns)."""
+TRAJECTORY_SUFFIXES = (".csv", ".json", ".npz")
+"""The trajectory files' formats, by suffix."""
+
+
+def trajectory_meta(traj: Trajectory) -> dict:
+    """What a reader needs besides the rows (:class:`MetaKey`): the format and its version
+    (:data:`irb6_plan.summary.FORMAT_VERSION`), the task (as TOML text, and its source), DP [m],
+    DF [deg] as planned, the tool [m] and the summary (``dataclasses.asdict`` of the record,
+    non-finite floats as null). CSV files carry it in a sidecar ``OUT.csv.meta.json``; JSON
+    and NPZ files inside."""
+    t = traj.task
+    return {MetaKey.FORMAT: TRAJECTORY_FORMAT, MetaKey.FORMAT_VERSION: FORMAT_VERSION, **task_meta(t),
+            MetaKey.DP: t.generation.dp_m, MetaKey.DF: t.effective_df_deg,
+            MetaKey.TOOL: {MetaKey.L6: t.tool.l6, MetaKey.LAMBDA6: t.tool.lambda6},
+            MetaKey.SUMMARY: json_ready(dataclasses.asdict(traj.summary))}
+
+
+def _write_trajectory_csv(traj: Trajectory, fh) -> None:
+    """The trajectory's CSV into a binary file, :data:`CSV_ROWS_PER_BLOCK` rows at a time, each
+    block formatted in bulk (:func:`irb6_plan.formatting.write_csv_columns`; floats as %.17g:
+    exact and byte-identical run to run)."""
+    write_csv_columns(fh, traj.columns(), CSV_ROWS_PER_BLOCK)
+
+
+def trajectory_csv_text(traj: Trajectory) -> str:
+    """The trajectory's CSV text (the rows :func:`write_trajectory` writes to a ``.csv``)."""
+    buf = io.BytesIO()
+    _write_trajectory_csv(traj, buf)
+    return buf.getvalue().decode()
+
+
+def trajectory_json_text(traj: Trajectory) -> str:
+    """The trajectory's JSON: ``{"columns": [...], "data": {column: [values]}, "summary": {...},
+    "meta": {...}}`` (:class:`MetaKey`; non-finite floats as null)."""
+    cols = traj.columns()
+    data = {k: (np.where(np.isfinite(v), v, None).tolist() if v.dtype.kind == "f" else v.tolist())
+            for k, v in cols.items()}
+    meta = trajectory_meta(traj)
+    return json.dumps({MetaKey.JSON_COLUMNS: list(cols), MetaKey.JSON_DATA: data,
+                       MetaKey.SUMMARY: meta.pop(MetaKey.SUMMARY), MetaKey.JSON_META: meta},
+                      indent=1, allow_nan=False) + "\n"
+
+
+def _write_trajectory_npz(traj: Trajectory, fh) -> None:
+    """The trajectory's NPZ into a binary file: its columns, the metadata and the summary as JSON text."""
+    meta = trajectory_meta(traj)
+    np.savez(fh, **{MetaKey.NPZ_SUMMARY: np.array(json.dumps(meta.pop(MetaKey.SUMMARY), allow_nan=False)),
+                    MetaKey.NPZ_META: np.array(json.dumps(meta, allow_nan=False))}, **traj.columns())
+
+
+def write_trajectory(traj: Trajectory, path: str | Path) -> Path:
+    """Write ``traj`` by suffix: ``.csv`` (with its sidecar ``OUT.csv.meta.json``, written as a
+    pair: :func:`write_with_sidecar`; the CSV alone where the folder's names leave no room for
+    the sidecar's: :func:`sidecar_fits`), ``.json`` or ``.npz``; atomically (temporary +
+    rename). ValueError for another suffix; :func:`read_trajectory` reads each back."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in TRAJECTORY_SUFFIXES:
+        raise ValueError(f"output {p}: unknown format {suffix!r}; use .csv, .json or .npz")
+    if suffix == ".json":
+        check_memory(len(traj), "the JSON writer holds every column as Python lists", str(p),
+                     per_fulcrum=JSON_BYTES_PER_FULCRUM)
+        return atomic_write(p, lambda fh: fh.write(trajectory_json_text(traj).encode()))
+    if suffix == ".npz":
+        return atomic_write(p, lambda fh: _write_trajectory_npz(traj, fh))
+    if not sidecar_fits(p):  # the name leaves no room: the CSV alone (the CLI says so)
+        return atomic_write(p, lambda fh: _write_trajectory_csv(traj, fh))
+    return write_with_sidecar(p, lambda fh: _write_trajectory_csv(traj, fh), trajectory_meta(traj))
+
+
 @dataclass(frozen=True)
 class TrajectoryFile:
-    """What a trajectory file holds, read (:func:`read_trajectory_file`): its task (from the TOML
+    """What a trajectory file holds, read (:func:`read_trajectory_file`; :func:`read_trajectory`
+    builds the record from it): its task (from the TOML
     text, with its source), its :class:`~irb6_plan.summary.Summary`, the record's fields
     (``arrays``: field name -> array in radians, metres, ..., :func:`~irb6_plan.trajectory_columns.record_arrays`;
     :class:`~irb6_plan.trajectory.Trajectory` is built from them) and the file's own columns
@@ -337,26 +479,23 @@ becomes a PlanError naming the file (MemoryError a ResourceError)."""
 
 
 def read_trajectory_file(path: str | Path, *, meta: dict | None = None) -> TrajectoryFile:
-    """The contents of a trajectory file written by ``Trajectory.write`` (CSV with its sidecar,
+    """The contents of a trajectory file written by :func:`write_trajectory` (CSV with its sidecar,
     JSON or NPZ): the same arrays (to the last bit of the files' %.17g degrees), the task and the
     summary (:func:`~irb6_plan.summary.summary_from_json`: strictly for a file of this format
     version, loosely for an older one, release 0.2.0's say, or a newer one). The file is read
     within its bound (:data:`~irb6_plan.guards.MAX_TABLE_BYTES`), a CSV checked against its
     sidecar's digest (:func:`check_pair`) and the table by :func:`check_table`, whatever the
     format. Anything else is a PlanError saying why. ``meta``: a CSV's sidecar, already parsed by
-    the caller (so that it is read once). :func:`irb6_plan.trajectory.read_trajectory` builds
-    the record from it."""
+    the caller (so that it is read once). :func:`read_trajectory` builds the record from it."""
     p = Path(path)
     try:
         cols, meta = _file_columns(p, meta)
         _refuse_setpoints(p, meta)
         check_table(cols, _REQUIRED, "a trajectory file")
-        if not isinstance(meta.get("task_toml"), str):
-            raise ValueError(f"its task_toml is {show_value(meta.get('task_toml'))}, not the task file's text")
-        task = parse_task(tomllib.loads(meta["task_toml"]), meta.get("task_source", str(p)))
+        task = task_from_meta(meta, str(p))
         # this version's summary strictly (a key too many or too few is damage); an older or a
         # newer one loosely (irb6_plan.summary: missing keys defaulted, unknown ones ignored)
-        summary = summary_from_json(meta["summary"], loose=meta.get("format_version", 0) != FORMAT_VERSION,
+        summary = summary_from_json(meta[MetaKey.SUMMARY], loose=meta.get(MetaKey.FORMAT_VERSION, 0) != FORMAT_VERSION,
                                     robot=task.robot.name)
         arrays = record_arrays(cols)
         degrees = set(degree_columns())
@@ -374,11 +513,36 @@ def read_trajectory_file(path: str | Path, *, meta: dict | None = None) -> Traje
     return TrajectoryFile(task, summary, arrays, cols)
 
 
+def read_trajectory(path: str | Path, *, with_columns: bool = False, meta: dict | None = None):
+    """The :class:`~irb6_plan.trajectory.Trajectory` written to ``path`` by :func:`write_trajectory`
+    (CSV with its sidecar, JSON or NPZ; :func:`read_trajectory_file` reads it, a PlanError
+    saying why a file is not one), the task and the summary (files of older versions too, their
+    summaries read loosely), its degree columns kept as the file gave them
+    (:attr:`~irb6_plan.trajectory.Trajectory.file_deg`), the controller's arrays computed where
+    an older file of the IRp-6 lacks them. ``with_columns``: ``(trajectory, the file's
+    columns)``. ``meta``: a CSV's sidecar, already parsed by the caller (so that it is read once).
+
+    What round-trips bit for bit: writing the read trajectory again in its own format gives
+    the same bytes (CSV, its sidecar, JSON; NPZ the same arrays and metadata) for a file of
+    this version, since the file's degree columns are kept and written again; every column of
+    ``columns()`` is the file's, exactly; the arrays in metres, seconds, counts and flags are the
+    written trajectory's exactly; the radian arrays are the file's degrees converted
+    (``np.deg2rad``), within 1 ulp of the written trajectory's (the files keep degrees, not
+    radians); the task equals the written one (its source too) and the summary the written one
+    (NaN for NaN)."""
+    f = read_trajectory_file(path, meta=meta)
+    arrays = f.arrays if "motor_rad" in f.arrays else {**f.arrays, **controller_arrays(f.task.robot,
+                                                                                         f.arrays["link_rad"])}
+    traj = Trajectory(task=f.task, summary=f.summary, **arrays,
+                      file_deg={k: f.columns[k] for k in degree_columns() if k in f.columns})
+    return (traj, f.columns) if with_columns else traj
+
+
 def _file_columns(p: Path, meta: dict | None) -> tuple[dict, dict]:
     """A trajectory file's columns (name -> array) and its metadata (the sidecar's, or the
     JSON's or NPZ's own, with the summary under ``summary``), by suffix."""
     suffix = p.suffix.lower()
-    if suffix not in (".csv", ".json", ".npz"):
+    if suffix not in TRAJECTORY_SUFFIXES:
         raise PlanError(f"{escape(p, 4096)}: unknown trajectory format {show_value(suffix)}; use .csv, .json or .npz")
     raw = read_regular(p, MAX_TABLE_BYTES, f"trajectory {suffix[1:].upper()}", memory=True)
     if suffix == ".csv":
@@ -394,15 +558,15 @@ def _file_columns(p: Path, meta: dict | None) -> tuple[dict, dict]:
 
 def _json_columns(p: Path, doc) -> tuple[dict, dict]:
     """The columns and the metadata of a trajectory JSON's parsed document ``doc``."""
-    if isinstance(doc, dict) and "joint_names" in doc and "points" in doc and "meta" not in doc:
-        _refuse_setpoints(p, {"format": SETPOINTS_FORMAT})
+    if isinstance(doc, dict) and "joint_names" in doc and "points" in doc and MetaKey.JSON_META not in doc:
+        _refuse_setpoints(p, {MetaKey.FORMAT: SETPOINTS_FORMAT})
     if not isinstance(doc, dict):
         raise ValueError(f"its document is {type(doc).__name__}, not an object")
-    for key in ("data", "meta", "summary"):
+    for key in (MetaKey.JSON_DATA, MetaKey.JSON_META, MetaKey.SUMMARY):
         if not isinstance(doc.get(key), dict):
             raise ValueError(f"its {key!r} is {show_value(doc.get(key))}, not an object")
     cols = {}
-    for k, vals in doc["data"].items():
+    for k, vals in doc[MetaKey.JSON_DATA].items():
         if not isinstance(vals, list) or not vals:
             raise ValueError(f"column {show_value(k)} is {show_value(vals)}, not a list of values")
         try:
@@ -410,7 +574,7 @@ def _json_columns(p: Path, doc) -> tuple[dict, dict]:
                                                                                for v in vals])
         except (ValueError, TypeError, OverflowError):  # lists of unequal lengths, say
             raise ValueError(f"column {show_value(k)}: its values are not one number or text each") from None
-    return cols, dict(doc["meta"], summary=doc["summary"])
+    return cols, {**doc[MetaKey.JSON_META], MetaKey.SUMMARY: doc[MetaKey.SUMMARY]}
 
 
 NPZ_MEMBERS_MAX = 2 * (len(TRAJECTORY_COLUMNS) + 2)
@@ -433,19 +597,15 @@ def _npz_columns(raw: bytes) -> tuple[dict, dict]:
         raise ValueError(f"its members hold {format_bytes(size)} uncompressed, more than the "
                          f"{MAX_TABLE_BYTES / 2**30:g} GiB a trajectory file is read")
     with np.load(io.BytesIO(raw), allow_pickle=False) as z:
-        cols = {k: z[k] for k in z.files if k not in ("meta_json", "summary_json")}
-        meta = dict(_json(str(z["meta_json"]).encode()), summary=_json(str(z["summary_json"]).encode()))
+        cols = {k: z[k] for k in z.files if k not in (MetaKey.NPZ_META, MetaKey.NPZ_SUMMARY)}
+        meta = {**_json(str(z[MetaKey.NPZ_META]).encode()),
+                MetaKey.SUMMARY: _json(str(z[MetaKey.NPZ_SUMMARY]).encode())}
     return cols, meta
-
-
-SETPOINTS_FORMAT = "irb6_plan setpoints"
-"""The ``format`` of a setpoint file's metadata (``irb6-plan servo``; a trajectory's is
-``"irb6_plan trajectory"``)."""
 
 
 def _refuse_setpoints(path: Path, meta) -> None:
     """A PlanError saying what a setpoint file is and how to read it, if ``meta`` is one's."""
-    if isinstance(meta, dict) and meta.get("format") == SETPOINTS_FORMAT:
+    if isinstance(meta, dict) and meta.get(MetaKey.FORMAT) == SETPOINTS_FORMAT:
         how = ("read it (with its sidecar) with irb6_plan.setpoints_io.read_setpoints; irb6-plan view and plot "
                "show it" if path.suffix.lower() == ".csv" else
                "it is a ROS 2 JointTrajectory: read it with json (the setpoint CSV is what view and plot show)")

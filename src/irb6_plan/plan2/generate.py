@@ -15,7 +15,7 @@ from typing import Callable, Literal
 
 import numpy as np
 
-from ..actuators import to_actuators
+from ..actuators import controller_arrays, to_actuators
 from ..errors import CollisionError, CorrectionError, FulcrumBoundError, PlanError, TaskError
 from ..feasibility import feasibility_of
 from ..guards import check_memory, check_timestamps
@@ -129,6 +129,7 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     fulcrum_clearance_m, clearance = (check_collisions(run, table, on_collision) if task.obstacles
                                       else (np.full(len(table), np.nan), None))
     arrays = {**verify_table(table, task, verify), "clearance_m": fulcrum_clearance_m}
+    arrays.update(controller_arrays(task.robot, arrays["link_rad"]))  # the record is built whole
     summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt,
                             _feasibility(task, arrays), clearance)
     return Trajectory(task=task, summary=summary, **arrays)
