@@ -64,7 +64,7 @@ def test_fastest_timing_below_99_percent_does_not_blame_the_task_times(tmp_path)
     slowed corr180 stream does, at 0.9486): it names the limit used most and why, never the task's times."""
     import dataclasses
 
-    from irb6_plan.servo import format_servo_summary
+    from irb6_plan.report import format_servo_summary
     from irb6_plan.setpoints_io import read_setpoints
 
     (tmp_path / "c.toml").write_text(CORR180)

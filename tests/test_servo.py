@@ -143,14 +143,14 @@ def test_the_four_motion_limit_quantities_have_one_declaration():
     """MotionLimits, LimitsDeg, the feasibility rows and records, the servo stage's 20 constraint
     names and PeakRatios all list LIMIT_QUANTITIES, in its order (the 20 constraints: speeds
     first, then accelerations, each axis 1..5), spelled here by hand."""
-    from irb6_plan import feasibility, servo, summary
+    from irb6_plan import feasibility, summary
     from irb6_plan.limit_quantities import CONSTRAINT_NAMES, LIMIT_QUANTITIES, QUANTITIES
     from irb6_plan.params import MotionLimits
     from irb6_plan.setpoints import SETPOINT_RATE_COLUMNS
 
     names = ["motor_velocity", "motor_acceleration", "link_velocity", "link_acceleration"]
     assert [q.name for q in LIMIT_QUANTITIES] == names and list(QUANTITIES) == names
-    assert feasibility.QUANTITIES is QUANTITIES and servo.QUANTITIES is QUANTITIES
+    assert feasibility.QUANTITIES is QUANTITIES
     assert [f.name for f in dataclasses.fields(MotionLimits)] == [
         "motor_velocity_rad_s", "motor_acceleration_rad_s2", "link_velocity_rad_s", "link_acceleration_rad_s2",
         "period_s"]
@@ -163,7 +163,7 @@ def test_the_four_motion_limit_quantities_have_one_declaration():
     assert [f.name for f in dataclasses.fields(summary.AccelerationPeaks)] == [
         "peak_deg_s2", "limit_deg_s2", "ratio", "index", "t_s"]
     by_hand = [f"{c}{i}_{d}" for d in ("velocity", "acceleration") for c in ("motor", "link") for i in range(1, 6)]
-    assert list(CONSTRAINT_NAMES) == by_hand and servo.CONSTRAINT_NAMES is CONSTRAINT_NAMES
+    assert list(CONSTRAINT_NAMES) == by_hand
     assert [f.name for f in dataclasses.fields(summary.PeakRatios)] == by_hand
     assert SETPOINT_RATE_COLUMNS == {
         "motor_velocity": tuple(f"vel{i}_deg_s" for i in range(1, 6)),
@@ -203,7 +203,7 @@ def test_setpoint_columns_are_declared_once():
 
 def test_link_derivatives_match_finite_differences(rng):
     from irb6_plan import from_actuators, to_actuators
-    from irb6_plan.servo import link_derivatives
+    from irb6_plan.actuators import link_derivatives
 
     lo, hi = LIMITS.lower_array, LIMITS.upper_array
     th0 = lo + (hi - lo) * rng.uniform(0.1, 0.9, (50, 5))
@@ -519,7 +519,7 @@ def test_a_setpoint_csv_carries_its_limits_to_the_plot(tmp_path):
     assert run("servo", "tight.toml", "-o", "sp.csv", "--timing", "fastest", "-q", cwd=tmp_path).returncode == 0
     meta = json.loads((tmp_path / "sp.csv.meta.json").read_text())
     assert meta["format"] == "irb6_plan setpoints" and meta["limits"]["motor_velocity_deg_s"] == [3000.0] * 5
-    from irb6_plan.servo import limits_from_meta
+    from irb6_plan.setpoints_io import limits_from_meta
 
     assert limits_from_meta(meta).motor_velocity_rad_s == pytest.approx((math.radians(3000),) * 5)
     assert run("plot", "sp.csv", "-o", "f.png", "-q", cwd=tmp_path).returncode == 0

@@ -198,8 +198,8 @@ def _plan_task(task, quiet: bool, chooser=None):
 
 
 def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool = False) -> int:
-    from .report import format_summary  # numpy-using: loaded when the command runs, not for --help
-    from .servo import feasibility, format_feasibility  # numpy-using: loaded when the command runs, not for --help
+    from .feasibility import feasibility  # numpy-using: loaded when the command runs, not for --help
+    from .report import format_feasibility, format_summary  # numpy-using: loaded when the command runs
     from .strict import strict_failures  # numpy-using: loaded when the command runs, not for --help
 
     traj = _plan_task(task, quiet, chooser)
@@ -274,12 +274,9 @@ def _robot_option(name: str | None, task=None, task_path: str | None = None, tra
 
 
 def cmd_servo(args) -> int:
-    from .servo import (  # numpy-using: loaded when the command runs, not for --help
-        feasibility,
-        format_feasibility,
-        format_servo_summary,
-        servo,
-    )
+    from .feasibility import feasibility  # numpy-using: loaded when the command runs, not for --help
+    from .report import format_feasibility, format_servo_summary  # numpy-using: loaded when the command runs
+    from .servo import servo  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import write_setpoints  # numpy-using: loaded when the command runs, not for --help
     from .task import load_task  # numpy-using: loaded when the command runs, not for --help
 
@@ -413,7 +410,7 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
 def _refuse_without_sidecar(p: Path) -> None:
     """A CSV without its sidecar: a damaged file says what is wrong with it; a sound one is
     refused, naming the missing sidecar and what to do (its tool and arm are not in the rows)."""
-    from .servo import SETPOINT_COLUMNS  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints import SETPOINT_COLUMNS  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import missing_sidecar  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_columns import COLUMNS, EXTRA_COLUMNS  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_io import check_table, read_csv  # numpy-using: loaded when the command runs, not for --help
@@ -545,7 +542,7 @@ def cmd_plot(args) -> int:
     import matplotlib  # matplotlib: slow to import (about 1 s), only plot needs it
 
     from .plots import write_plot  # numpy-using: loaded when the command runs, not for --help
-    from .servo import Setpoints  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints import Setpoints  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import setpoint_limits  # numpy-using: loaded when the command runs, not for --help
     from .task import load_task  # numpy-using: loaded when the command runs, not for --help
 
@@ -567,7 +564,7 @@ def cmd_plot(args) -> int:
 def _scene_of(source, dp: float | None):
     """The scene of what :func:`_load_for_face` read: a trajectory's, or setpoints' (``dp``, if
     given, replaces their task's DP)."""
-    from .servo import Setpoints  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints import Setpoints  # numpy-using: loaded when the command runs, not for --help
     from .viewer import SceneData  # numpy-using: loaded when the command runs, not for --help
 
     if isinstance(source, Setpoints):

@@ -1,9 +1,10 @@
 """PLAN2's motion against the motors: peak speeds and accelerations at the task's own times.
 
 The check that the planner's summary carries (``summary.feasibility``) and ``irb6-plan plan``
-prints; ``--strict`` refuses a plan that fails it. Between neighbouring fulcrums the motion is
-linear in the actuator coordinates, so each span has one velocity and each interior fulcrum one
-velocity jump (docs/servo.md). Radians [rad, rad/s, rad/s²] in the API, degrees in the record.
+prints (:func:`irb6_plan.report.format_feasibility`); ``--strict`` refuses a plan that fails
+it. Between neighbouring fulcrums the motion is linear in the actuator coordinates, so each
+span has one velocity and each interior fulcrum one velocity jump (docs/servo.md). Radians
+[rad, rad/s, rad/s²] in the API, degrees in the record.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from .limit_quantities import LIMIT_QUANTITIES, QUANTITIES
 from .params import CONTROLLER_LIMITS, MotionLimits
 from .summary import PEAKS_OF_ORDER, FeasibilityCheck, WorstPeak
 
-__all__ = ["FEASIBILITY_CHUNK", "QUANTITIES", "Feasibility", "feasibility", "feasibility_of", "format_feasibility"]
+__all__ = ["FEASIBILITY_CHUNK", "QUANTITIES", "Feasibility", "feasibility", "feasibility_of"]
 
 # QUANTITIES (limit_quantities): the rows of Feasibility.peak, what each limit bounds.
 
@@ -136,23 +137,6 @@ def feasibility_of(t_s, actuator_rad, link_rad, limits: MotionLimits) -> Feasibi
     idx = np.array([found[q.coordinate][q.order - 1][1] for q in LIMIT_QUANTITIES])
     limit = np.array([lim.of(q) for q in LIMIT_QUANTITIES])
     return Feasibility(limits=lim, peak=peak, limit=limit, index=idx + 1, t_s=t[idx])
-
-
-def format_feasibility(f: Feasibility) -> str:
-    """Two lines: the verdict with the worst peak, and each quantity's largest ratio."""
-    q, axis, ratio, index, t = f.worst
-    k = QUANTITIES.index(q)
-    unit = LIMIT_QUANTITIES[k].shown_unit
-    where = (f"between fulcrums {index} and {index + 1}" if LIMIT_QUANTITIES[k].order == 1 else f"at fulcrum {index}")
-    verdict = "feasible" if f.feasible else "NOT feasible"
-    first = (f"motors at the task's times: {verdict}; worst: axis {axis} {LIMIT_QUANTITIES[k].words} "
-             f"{np.rad2deg(f.peak[k, axis - 1]):.4g} {unit} = {ratio:.3g} x its limit "
-             f"{np.rad2deg(f.limit[k, axis - 1]):.6g} {unit} {where} (t = {t:.6g} s)")
-    parts = []
-    for kk, qq in enumerate(LIMIT_QUANTITIES):
-        j = int(np.argmax(f.ratio[kk]))
-        parts.append(f"{qq.words} {f.ratio[kk, j]:.3g} (axis {j + 1})")
-    return first + "\n  largest peak/limit: " + ", ".join(parts)
 
 
 # --------------------------------------------------------------------------- geometry

@@ -26,8 +26,7 @@ import numpy as np
 from .errors import printable
 from .limit_quantities import LIMIT_QUANTITIES
 from .params import LIMITS
-from .servo import Setpoints
-from .setpoints import SETPOINT_RATE_COLUMNS
+from .setpoints import SETPOINT_RATE_COLUMNS, Setpoints
 from .setpoints_io import setpoint_limits
 from .trajectory_columns import columns_of, names_of
 from .trajectory_io import atomic_write

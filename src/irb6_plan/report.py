@@ -1,8 +1,8 @@
 """The run's report: :func:`build_summary` makes the :class:`~irb6_plan.summary.Summary` of a
 plan from its arrays and the planner's records, once; :func:`format_summary` prints it as the
-command line does. For the servo stage, :func:`build_setpoint_summary` makes the
-:class:`~irb6_plan.summary.SetpointSummary` of a setpoint stream and
-:func:`format_servo_summary` prints it."""
+command line does, :func:`format_feasibility` the feasibility at the task's times. For the servo
+stage, :func:`build_setpoint_summary` makes the :class:`~irb6_plan.summary.SetpointSummary` of a
+setpoint stream and :func:`format_servo_summary` prints it."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 
 from .actuators import motor_positions, motors_from_actuators
 from .kinematics import SingularState
-from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, LIMIT_QUANTITIES
+from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, LIMIT_QUANTITIES, QUANTITIES
 from .params import IRB6, MOTOR_LIMIT_MARGIN_RAD, ROBOTS
 from .pinocchio_model import DEFAULT_SIGMA_TOL
 from .summary import (
@@ -47,8 +47,8 @@ from .summary import (
 )
 
 __all__ = ["CORRECTIONS_SHOWN", "SINGULAR_LISTED", "SINGULAR_SHOWN", "build_setpoint_summary", "build_summary",
-           "format_clearance", "format_corrections", "format_robot", "format_servo_summary", "format_summary",
-           "format_window", "robot_check"]
+           "format_clearance", "format_corrections", "format_feasibility", "format_robot", "format_servo_summary",
+           "format_summary", "format_window", "robot_check"]
 
 SINGULAR_LISTED = 200
 """How many fulcrums at a singular state the summary lists (the count is always complete)."""
@@ -445,3 +445,21 @@ def format_servo_summary(summary: SetpointSummary) -> str:
                      f"its fulcrums (free generation has no AIFPs): in {summary.widened_intervals} spline "
                      f"intervals the bound is 1.1 x the plan's own distance, not DP/2")
     return "\n".join(lines)
+
+
+def format_feasibility(f) -> str:
+    """Two lines of a :class:`~irb6_plan.feasibility.Feasibility`: the verdict with the worst peak,
+    and each quantity's largest ratio."""
+    q, axis, ratio, index, t = f.worst
+    k = QUANTITIES.index(q)
+    unit = LIMIT_QUANTITIES[k].shown_unit
+    where = (f"between fulcrums {index} and {index + 1}" if LIMIT_QUANTITIES[k].order == 1 else f"at fulcrum {index}")
+    verdict = "feasible" if f.feasible else "NOT feasible"
+    first = (f"motors at the task's times: {verdict}; worst: axis {axis} {LIMIT_QUANTITIES[k].words} "
+             f"{np.rad2deg(f.peak[k, axis - 1]):.4g} {unit} = {ratio:.3g} x its limit "
+             f"{np.rad2deg(f.limit[k, axis - 1]):.6g} {unit} {where} (t = {t:.6g} s)")
+    parts = []
+    for kk, qq in enumerate(LIMIT_QUANTITIES):
+        j = int(np.argmax(f.ratio[kk]))
+        parts.append(f"{qq.words} {f.ratio[kk, j]:.3g} (axis {j + 1})")
+    return first + "\n  largest peak/limit: " + ", ".join(parts)

@@ -15,8 +15,10 @@ Two things live here:
   :mod:`irb6_plan.servo.certificate`); TOPP-RA (``toppra``) finds the time law under the motor
   and link speed and acceleration limits (:mod:`irb6_plan.servo.timelaw`).
 
-The stream is a :class:`~irb6_plan.setpoints.Setpoints` (its files: :mod:`irb6_plan.setpoints_io`),
-its summary is built and printed by :mod:`irb6_plan.report`. Angles are radians [rad], speeds
+The stream is a :class:`~irb6_plan.setpoints.Setpoints` (its columns:
+:data:`irb6_plan.trajectory_columns.SETPOINT_TABLE`; its files: :mod:`irb6_plan.setpoints_io`),
+its summary is built and printed by :mod:`irb6_plan.report` (as is the feasibility's,
+:func:`irb6_plan.report.format_feasibility`). Angles are radians [rad], speeds
 [rad/s], accelerations [rad/s²], times [s] and lengths [m]; the files speak degrees. ``toppra``
 (and through it scipy) is imported only when setpoints are made.
 """
@@ -28,14 +30,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..actuators import actuator_derivatives, link_derivatives
 from ..errors import ServoError
-from ..feasibility import FEASIBILITY_CHUNK, Feasibility, feasibility, format_feasibility
-from ..limit_quantities import ACTIVE, CONSTRAINT_NAMES, QUANTITIES, period_problem
+from ..feasibility import Feasibility, feasibility
+from ..limit_quantities import period_problem
 from ..params import CONTROLLER_LIMITS, MotionLimits
-from ..report import build_setpoint_summary, format_servo_summary
-from ..setpoints import SETPOINT_COLUMNS, SETPOINT_EXTRA_COLUMNS, Setpoints
-from ..setpoints_io import limits_from_meta
+from ..report import build_setpoint_summary
+from ..setpoints import Setpoints
 from .certificate import (
     MAX_REFINEMENTS,
     Certificate,
@@ -50,24 +50,7 @@ from .certificate import (
 if TYPE_CHECKING:
     from .timelaw import Schedule
 
-__all__ = [
-    "ACTIVE",
-    "CONSTRAINT_NAMES",
-    "FEASIBILITY_CHUNK",
-    "QUANTITIES",
-    "SETPOINT_COLUMNS",
-    "SETPOINT_EXTRA_COLUMNS",
-    "TIMINGS",
-    "Feasibility",
-    "Setpoints",
-    "actuator_derivatives",
-    "feasibility",
-    "format_feasibility",
-    "format_servo_summary",
-    "limits_from_meta",
-    "link_derivatives",
-    "servo",
-]
+__all__ = ["TIMINGS", "Feasibility", "Setpoints", "feasibility", "servo"]
 
 TIMINGS = ("task", "fastest")
 
