@@ -187,18 +187,28 @@ def test_the_servo_package_imports_toppra_only_when_setpoints_are_made():
 
 def test_setpoint_columns_are_declared_once():
     """The CSV header (by hand), the reader's required columns and the written columns of an
-    IRp-6 stream come from SETPOINT_FIELDS (and CONTROLLER_FIELDS) in that order."""
-    from irb6_plan.setpoints import CONTROLLER_FIELDS, SETPOINT_COLUMNS, SETPOINT_EXTRA_COLUMNS, SETPOINT_FIELDS
+    IRp-6 stream come from SETPOINT_TABLE in that order; a column the setpoint and the
+    trajectory tables share (by hand) is one declaration: the same field, unit, conversion and
+    label in both."""
+    from irb6_plan.setpoints import SETPOINT_COLUMNS, SETPOINT_EXTRA_COLUMNS
+    from irb6_plan.trajectory_columns import SETPOINT_TABLE, TRAJECTORY_COLUMNS
 
+    axes = range(1, 6)
     assert ",".join(SETPOINT_COLUMNS) == HEADER
-    assert SETPOINT_EXTRA_COLUMNS == ([f"link_vel{i}_deg_s" for i in range(1, 6)]
-                                      + [f"link_acc{i}_deg_s2" for i in range(1, 6)]
+    assert SETPOINT_EXTRA_COLUMNS == ([f"link_vel{i}_deg_s" for i in axes] + [f"link_acc{i}_deg_s2" for i in axes]
                                       + ["path_distance_m", "segment", "path_parameter"])
-    names = [n for c in SETPOINT_FIELDS + CONTROLLER_FIELDS for n in c.names]
-    assert names == SETPOINT_COLUMNS + SETPOINT_EXTRA_COLUMNS + [f"motor{i}_rad" for i in range(1, 6)] + [
-        f"joint{i}_rad" for i in range(1, 6)]
-    assert [c.in_degrees for c in SETPOINT_FIELDS if c.unit] == [False, True, True, True, True, False, True, True,
-                                                                 False]
+    motors = [f"motor{i}_rad" for i in axes] + [f"joint{i}_rad" for i in axes]
+    assert [c.name for c in SETPOINT_TABLE] == SETPOINT_COLUMNS + SETPOINT_EXTRA_COLUMNS + motors
+    degrees = [c.name for c in SETPOINT_TABLE if c.codec.to_file is np.rad2deg]
+    assert degrees == [n for n in SETPOINT_COLUMNS + SETPOINT_EXTRA_COLUMNS if "_deg" in n]
+    trajectory = {c.name: c for c in TRAJECTORY_COLUMNS}
+    shared = [c for c in SETPOINT_TABLE if c.name in trajectory]
+    assert [c.name for c in shared] == (["t_s"] + [f"act{i}_deg" for i in axes] + [f"link{i}_deg" for i in axes]
+                                        + ["x_m", "y_m", "z_m", "path_distance_m", "segment"] + motors)
+    for c in shared:
+        t = trajectory[c.name]
+        assert (c.field, c.unit, c.index, c.symbol, c.doc, c.codec) == (t.field, t.unit, t.index, t.symbol, t.doc,
+                                                                        t.codec), c.name
 
 
 def test_link_derivatives_match_finite_differences(rng):

@@ -484,8 +484,8 @@ def test_pinocchio_bulk_pass_agrees_with_the_row_loop(model, rng):
 
 
 def test_state_names_equal_the_row_by_row_names():
-    from irb6_plan.formatting import state_names
     from irb6_plan.kinematics import SingularState
+    from irb6_plan.trajectory_columns import state_names
 
     flags = np.array([0, 1, 2, 3, 4, 8, 16, 31, 0, 5, 31, 1], dtype=np.int64)
     want = np.array(["+".join(SingularState.describe(int(f))) for f in flags])  # one row at a time

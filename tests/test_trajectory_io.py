@@ -242,7 +242,7 @@ def test_the_record_does_not_import_its_files():
     columns_imports = _imports("src/irb6_plan/trajectory_columns.py")
     assert not {"irb6_plan.trajectory_io", "irb6_plan.actuators", "irb6_plan.formatting",
                 "irb6_plan.guards"} & record_imports
-    assert not {"irb6_plan.trajectory", "irb6_plan.trajectory_io"} & columns_imports
+    assert not {"irb6_plan.trajectory", "irb6_plan.trajectory_io", "irb6_plan.formatting"} & columns_imports
     assert "irb6_plan.trajectory" in _imports("src/irb6_plan/trajectory_io.py")
     code = "import sys, irb6_plan.trajectory; print('irb6_plan.trajectory_io' in sys.modules)"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from . import formatting, servo
-from .formatting import state_names, write_csv_columns
+from .formatting import write_csv_columns
 from .kinematics import Tool, forward_kinematics, inverse, inverse_kinematics, inverse_kinematics_batch
 from .kinematics import inverse as inverse_module
 from .kinematics.inverse import inverse_kinematics_array
@@ -36,6 +36,7 @@ from .plan2 import generate, plan
 from .plan2.mfp import pose_matrix
 from .rotations import matrix_to_euler_zyz
 from .task import load_task, parse_task
+from .trajectory_columns import state_names
 from .trajectory_io import CSV_ROWS_PER_BLOCK, atomic_write_text, check_writable, write_trajectory
 from .urdf import link_to_urdf, urdf_to_link
 

@@ -410,14 +410,14 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
 def _refuse_without_sidecar(p: Path) -> None:
     """A CSV without its sidecar: a damaged file says what is wrong with it; a sound one is
     refused, naming the missing sidecar and what to do (its tool and arm are not in the rows)."""
-    from .setpoints import SETPOINT_COLUMNS  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints import SETPOINT_COLUMNS, is_setpoint_table  # numpy-using: loaded when the command runs
     from .setpoints_io import missing_sidecar  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_columns import COLUMNS, EXTRA_COLUMNS  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_io import check_table, read_csv  # numpy-using: loaded when the command runs, not for --help
 
     try:
         cols = read_csv(p)
-        setpoints = "vel1_deg_s" in cols and "kind" not in cols
+        setpoints = is_setpoint_table(cols)
         if setpoints:
             check_table(cols, SETPOINT_COLUMNS, "a setpoint CSV")
         else:

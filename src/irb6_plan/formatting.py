@@ -1,5 +1,5 @@
-"""Bulk text of the trajectory's columns: the CSV rows a block at a time, and the
-singular-state names by table lookup.
+"""Bulk text of a table's columns: the CSV rows a block at a time (the singular-state names are
+:func:`irb6_plan.trajectory_columns.state_names`).
 
 The CSV's floats are CPython's ``'%.17g' % x`` (exact and byte-identical run to run), about
 half a microsecond a value: most of the CSV writer's time. :func:`write_csv_columns` formats
@@ -21,11 +21,10 @@ import itertools
 import numpy as np
 
 from . import _native
-from .kinematics import SingularState
 
 _CSV17 = _native.load("_csv17")
 
-__all__ = ["state_names", "write_csv_columns"]
+__all__ = ["write_csv_columns"]
 
 
 def _cell_format(v: np.ndarray) -> str:
@@ -112,15 +111,3 @@ def _write_rows_c(fh, cols: dict, n: int, block: int) -> None:
             cells.append(v.astype(str).tolist())
     for a in range(0, n, block):
         fh.write(_CSV17.format_rows(cells, a, min(a + block, n)))
-
-
-def state_names(states) -> np.ndarray:
-    """The ``singular_states`` column: each fulcrum's :class:`SingularState` names joined by
-    '+' (empty if none), the array ``np.array(["+".join(SingularState.describe(int(f))) for f
-    in states])`` gives, each distinct flag value named once."""
-    s = np.asarray(states)
-    if s.size == 0:
-        return np.array([])
-    u, inv = np.unique(s, return_inverse=True)
-    table = np.array(["+".join(SingularState.describe(int(f))) for f in u.tolist()])
-    return table[inv.reshape(s.shape)]

@@ -28,13 +28,17 @@ from .limit_quantities import LIMIT_QUANTITIES
 from .params import LIMITS
 from .setpoints import SETPOINT_RATE_COLUMNS, Setpoints
 from .setpoints_io import setpoint_limits
-from .trajectory_columns import columns_of, names_of
+from .summary import KIND_AFP, KIND_AIFP, KIND_MFP
+from .trajectory_columns import SETPOINT_TABLE, columns_of, name_of, names_of
 from .trajectory_io import atomic_write
 
 __all__ = ["plot_columns", "plot_servo_columns", "plot_setpoints", "plot_trajectory", "write_plot",
            "write_servo_plot"]
 
-MARKERS = {"MFP": ("o", 36, "#d62728"), "AFP": ("s", 10, "#1f77b4"), "AIFP": (".", 4, "#2ca02c")}
+MARKERS = {KIND_MFP: ("o", 36, "#d62728"), KIND_AFP: ("s", 10, "#1f77b4"), KIND_AIFP: (".", 4, "#2ca02c")}
+_TIME, _KIND, _TUBE, _PATH, _SIGMA = (name_of(f) for f in ("t_s", "kind", "tube_distance_m", "path_distance_m",
+                                                            "sigma_min"))
+"""The columns the sheet draws by name (:mod:`irb6_plan.trajectory_columns`: the record's fields)."""
 STATE_BAR = 0.045
 """Height of one singular state's bar on the σ_min panel, as a share of the panel's height."""
 STATE_COLOURS = {"stretched": "#d62728", "column_roll_aligned": "#8c564b", "roll_vertical": "#9467bd",
@@ -78,7 +82,7 @@ def _lines(ax, cols: dict, field: str, unit: str, unwrap: bool = False) -> None:
     """The columns of the trajectory's ``field`` against t, each labelled with its symbol."""
     for c in columns_of(field):
         y = np.unwrap(cols[c.name], period=360.0) if unwrap else cols[c.name]
-        ax.plot(cols["t_s"], y, lw=1, label=c.symbol)
+        ax.plot(cols[_TIME], y, lw=1, label=c.symbol)
     ax.set_ylabel(unit)
     ax.legend(loc="best", fontsize=8)
 
@@ -86,9 +90,9 @@ def _lines(ax, cols: dict, field: str, unit: str, unwrap: bool = False) -> None:
 def _distance_panel(ax, cols: dict, dp_m: float | None) -> None:
     """Each fulcrum's distance from the ideal path [m] (an AIFP's from its chord), log scale,
     against the tube radius DP/2."""
-    t, kind = cols["t_s"], cols["kind"]
+    t, kind = cols[_TIME], cols[_KIND]
     floor = 1e-15  # exact zeros (AFPs lie on the path by construction) are drawn here
-    d = np.maximum(np.where(kind == "AIFP", cols["tube_distance_m"], cols["path_distance_m"]), floor)
+    d = np.maximum(np.where(kind == KIND_AIFP, cols[_TUBE], cols[_PATH]), floor)
     for k, (m, size, colour) in MARKERS.items():
         sel = kind == k
         if sel.any():
@@ -103,7 +107,7 @@ def _distance_panel(ax, cols: dict, dp_m: float | None) -> None:
 
 def _link_panels(ax_of: dict, cols: dict, limits) -> None:
     """Θ'1..Θ'5 in the bands of ``limits`` (the IRp-6's Θ'5 band moves with Θ'4)."""
-    t = cols["t_s"]
+    t = cols[_TIME]
     link = names_of("link_rad")
     for i in range(4):
         _link_panel(ax_of[f"link{i + 1}"], t, cols[link[i]], i,
@@ -125,7 +129,7 @@ def _deviation(ax, cols: dict, dp_m: float | None) -> None:
         ax.text(0.5, 0.5, f"no {', '.join(names)} columns in this file", ha="center", va="center",
                 transform=ax.transAxes)
         return
-    t = cols["t_s"]
+    t = cols[_TIME]
     dev = np.stack([cols[p] - cols[i] for p, i in zip(names_of("position_m"), names, strict=True)], -1) * 1e3
     for k, (axis, colour) in enumerate(zip("xyz", ("C0", "C1", "C2"), strict=True)):
         ax.plot(t, dev[:, k], lw=1, color=colour, label=f"Δ{axis}")
@@ -188,11 +192,11 @@ def _sigma_panel(ax, cols: dict) -> None:
     """σ_min from 0 (no offset notation), the Θ'5 window jumps shaded, and each singular state
     as a thin bar along the bottom over the fulcrums that have it (from the middles to their
     neighbours, so a lone fulcrum has a visible width)."""
-    t = cols["t_s"]
-    sig = cols["sigma_min"]
+    t = cols[_TIME]
+    sig = cols[_SIGMA]
     ax.plot(t, sig, lw=1, color="#444444", label="σ_min of the 6x5 Jacobian")
-    kind = cols["kind"]
-    main = np.flatnonzero(kind != "AIFP")
+    kind = cols[_KIND]
+    main = np.flatnonzero(kind != KIND_AIFP)
     big = np.abs(np.diff(cols[names_of("link_rad")[4]][main])) > 180.0
     for k, (a, b) in enumerate(zip(main[:-1][big], main[1:][big], strict=True)):
         ax.axvspan(t[a], t[b], color="#ff7f0e", alpha=0.4, label="Θ'5 window jump" if k == 0 else None)
@@ -226,7 +230,7 @@ def plot_servo_columns(cols: dict, limits, title: str = ""):
     (``limits``: a :class:`~irb6_plan.params.MotionLimits`), so that the limits are the lines ±1."""
     import matplotlib.pyplot as plt  # matplotlib: slow to import, only plots need it
 
-    t = cols["t_s"]
+    t = cols[name_of("t_s", SETPOINT_TABLE)]
     fig, axes = plt.subplots(5, 2, figsize=(12, 13), sharex=True, constrained_layout=True)
     if title:
         fig.suptitle(f"{title}: speed and acceleration of each axis against its limits")

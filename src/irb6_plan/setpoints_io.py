@@ -4,7 +4,8 @@ as the ROS 2 JointTrajectory JSON; :func:`read_setpoints` loads the CSV with its
 into a :class:`~irb6_plan.setpoints.Setpoints` (the same arrays, the task the stream was made
 for, with its tool and robot, and the :class:`~irb6_plan.summary.SetpointSummary` with the
 limits, the period and the timing); :func:`setpoint_limits` gives those limits as a
-:class:`~irb6_plan.params.MotionLimits`. The columns are :data:`~irb6_plan.setpoints.SETPOINT_FIELDS`.
+:class:`~irb6_plan.params.MotionLimits`. The columns are
+:data:`~irb6_plan.trajectory_columns.SETPOINT_TABLE`.
 
 A setpoint CSV without its sidecar, or the ROS 2 JointTrajectory JSON (which records neither
 the task nor the limits), is a PlanError saying so: nothing is guessed from the rows.
@@ -19,13 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .actuators import controller_arrays
 from .errors import PlanError, ResourceError, escape
 from .formatting import write_csv_columns
 from .guards import MAX_TABLE_BYTES, read_regular
 from .limit_quantities import LIMIT_QUANTITIES
 from .params import IRB6, MotionLimits
-from .setpoints import SETPOINT_COLUMNS, SETPOINT_FIELDS, Setpoints
+from .setpoints import SETPOINT_COLUMNS, Setpoints
 from .summary import SetpointSummary, record_from_json
+from .trajectory_columns import SETPOINT_TABLE, record_arrays
 from .trajectory_io import (
     SETPOINTS_FORMAT,
     MetaKey,
@@ -153,8 +156,9 @@ def read_setpoints(path: str | Path, meta: dict | None = None) -> Setpoints:
         raise PlanError(f"{shown}: not a setpoint CSV written by irb6-plan servo ({escape(exc, 200)})") from None
     task, summary, meta = _read_sidecar(p, meta)
     check_pair(p, raw, meta)
-    n = len(cols["t_s"])
-    return Setpoints(task=task, summary=summary, **{c.attr: _read_column(cols, c, n) for c in SETPOINT_FIELDS})
+    arrays = record_arrays(cols, SETPOINT_TABLE)  # an older file's missing columns: their fill
+    return Setpoints(task=task, summary=summary, **arrays,
+                     **controller_arrays(task.robot, arrays["link_rad"], actuator_rad=arrays["actuator_rad"]))
 
 
 def _read_sidecar(p: Path, meta: dict | None):
@@ -180,16 +184,6 @@ def _read_sidecar(p: Path, meta: dict | None):
         raise PlanError(f"{escape(side, 4096)}: not a setpoint sidecar ({type(exc).__name__}: {escape(exc, 200)})"
                         ) from None
     return task, summary, meta
-
-
-def _read_column(cols: dict, c, n: int) -> np.ndarray:
-    """The array of the declared column ``c`` (a :class:`~irb6_plan.setpoints.SetpointColumn`)
-    from the CSV's columns, in API units; where an older file lacks it, ``c.fill`` ((n,) or (n, 5))."""
-    if c.names[0] not in cols:
-        return np.full((n,) if c.axes is None else (n, len(c.axes)), c.fill, dtype=c.dtype)
-    if c.axes is None:
-        return c.from_file(np.asarray(cols[c.names[0]], dtype=c.dtype))
-    return c.from_file(np.stack([np.asarray(cols[name], dtype=c.dtype) for name in c.names], -1))
 
 
 def limits_from_meta(meta: dict) -> MotionLimits:

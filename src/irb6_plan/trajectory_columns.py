@@ -1,29 +1,48 @@
-"""The trajectory's columns, each declared once (:data:`TRAJECTORY_COLUMNS`): its name in the
-files (with its unit), the :class:`~irb6_plan.trajectory.Trajectory` field it comes from (in
-radians, metres, seconds, counts and flags), its cells' type and how the field's values become
-the file's (radians to degrees, flags to 0/1, singular-state flags to their names) and back.
+"""The tables' columns, each declared once: its name in the files (with its unit), the record's
+field it comes from (in radians, metres, seconds, counts and flags), its cells' type and how the
+field's values become the file's (radians to degrees, flags to 0/1, singular-state flags to
+their names) and back.
 
-The CSV's header and cells, the JSON's and the NPZ's members (:meth:`Trajectory.columns`), the
-reader's expectations (:func:`record_arrays`, :func:`cell_type`) and the plots' names
-(:func:`names_of`) are all derived from it. The lowest layer of the trajectory's modules: it
-imports neither the record nor its reader.
+The columns the trajectory (:data:`TRAJECTORY_COLUMNS`, the
+:class:`~irb6_plan.trajectory.Trajectory`'s) and the setpoint stream (:data:`SETPOINT_TABLE`,
+the :class:`~irb6_plan.setpoints.Setpoints`') share (the time, the tool point, Θ', Θa, the
+segment, the path distance, the controller's motors and joints) are declared once here and
+placed in each table with that table's role (:func:`placed`). The CSV's header and cells, the
+JSON's and the NPZ's members (:func:`file_columns`), the readers' expectations
+(:func:`record_arrays`, :func:`cell_type`) and the plots' names (:func:`names_of`,
+:func:`name_of`) are all derived from them. A record's module: it imports neither a record's
+files nor the planner.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 from dataclasses import dataclass
 from typing import Callable, Literal
 
 import numpy as np
 
-from .formatting import state_names
 from .kinematics import SingularState
 
-__all__ = ["COLUMNS", "CONTROLLER_COLUMNS", "Codec", "Column", "EXTRA_COLUMNS", "TRAJECTORY_COLUMNS", "cell_type",
-           "columns_of", "degree_columns", "file_columns", "names_of", "record_arrays"]
+__all__ = ["COLUMNS", "CONTROLLER_COLUMNS", "Codec", "Column", "EXTRA_COLUMNS", "SETPOINT_TABLE", "TRAJECTORY_COLUMNS",
+           "cell_type", "columns_of", "degree_columns", "file_columns", "name_of", "names_of", "placed",
+           "record_arrays", "state_names"]
 
 Cells = Literal["float", "int", "text"]
 Group = Literal["pinned", "extra", "controller"]
+
+
+def state_names(states) -> np.ndarray:
+    """The ``singular_states`` column: each fulcrum's :class:`SingularState` names joined by
+    '+' (empty if none), the array ``np.array(["+".join(SingularState.describe(int(f))) for f
+    in states])`` gives, each distinct flag value named once."""
+    s = np.asarray(states)
+    if s.size == 0:
+        return np.array([])
+    u, inv = np.unique(s, return_inverse=True)
+    table = np.array(["+".join(SingularState.describe(int(f))) for f in u.tolist()])
+    return table[inv.reshape(s.shape)]
 
 
 def _states_from_names(v: np.ndarray) -> np.ndarray:
@@ -44,33 +63,39 @@ _COUNT = Codec(lambda v: v, lambda v: np.asarray(v).astype(int))
 _TEXT = Codec(lambda v: v, lambda v: np.asarray(v).astype(str))
 _FLAG = Codec(lambda v: v.astype(int), lambda v: np.asarray(v).astype(int).astype(bool))
 _STATES = Codec(state_names, _states_from_names)
-_CODECS = {"m": _FLOAT, "s": _FLOAT, "rad": _FLOAT, "1": _FLOAT, "deg": _DEGREES, "count": _COUNT,
-           "text": _TEXT, "flag": _FLAG, "states": _STATES}
+_CODECS = {"m": _FLOAT, "s": _FLOAT, "rad": _FLOAT, "1": _FLOAT, "deg": _DEGREES, "deg_s": _DEGREES,
+           "deg_s2": _DEGREES, "count": _COUNT, "text": _TEXT, "flag": _FLAG, "states": _STATES}
 _CELLS: dict[str, Cells] = {"count": "int", "flag": "int", "text": "text", "states": "text"}
 
 
 @dataclass(frozen=True)
 class Column:
-    """One column of a trajectory file.
+    """One column of a table's files.
 
-    ``name``: its name in the files; ``field``: the :class:`~irb6_plan.trajectory.Trajectory`
-    field it is made from, ``index`` the component of an (n, k) field (None: an (n,) field);
-    ``unit``: the file's unit ("m", "s", "deg", "rad", "1": a pure number) or what the cells
-    are ("count", "flag": 0/1, "text", "states": singular-state names joined by '+');
-    ``group``: ``pinned`` (the first columns, exactly), ``extra`` or ``controller`` (only for
-    an arm whose controller counts motors from the encoder index); ``optional``: the column
-    whose absence from a file leaves the field None (older files, the IRb-6); ``derived``: the
-    record computes the field itself (not read back); ``symbol``: the plots' label."""
+    What it is (declared once, whatever the table): ``name``, its name in the files; ``field``,
+    the record's field it is made from, ``index`` the component of an (n, k) field (None: an
+    (n,) field); ``unit``, the file's unit ("m", "s", "deg", "deg_s", "deg_s2", "rad", "1": a
+    pure number) or what the cells are ("count", "flag": 0/1, "text", "states": singular-state
+    names joined by '+'); ``symbol``, the plots' label; ``quantity``, the motion-limit quantity
+    it is the rate of (or None).
+
+    Its role in one table (:func:`placed`): ``group``, ``pinned`` (the first columns, exactly),
+    ``extra`` or ``controller`` (only for an arm whose controller counts motors from the
+    encoder index); ``optional``, the column whose absence from a file leaves the field
+    ``fill`` (older files, the IRb-6; ``fill`` None: the field is left out, the record's
+    default); ``derived``, the record's builder computes the field itself (not read back)."""
 
     name: str
     field: str
     unit: str
     index: int | None = None
+    symbol: str = ""
+    quantity: str | None = None
+    doc: str = ""
     group: Group = "pinned"
     optional: str | None = None
+    fill: float | None = None
     derived: bool = False
-    symbol: str = ""
-    doc: str = ""
 
     @property
     def codec(self) -> Codec:
@@ -82,30 +107,53 @@ class Column:
         return _CELLS.get(self.unit, "float")
 
 
-def _vector(names, field: str, unit: str, symbols=None, **kw) -> list[Column]:
+def _vector(names, field: str, unit: str, symbols=None, **kw) -> tuple[Column, ...]:
     symbols = symbols or [""] * len(names)
-    return [Column(n, field, unit, index=i, symbol=s, **kw) for i, (n, s) in enumerate(zip(names, symbols,
-                                                                                              strict=True))]
+    return tuple(Column(n, field, unit, index=i, symbol=s, **kw)
+                 for i, (n, s) in enumerate(zip(names, symbols, strict=True)))
+
+
+def placed(columns: tuple[Column, ...], group: Group = "pinned", *, optional: bool = False,
+           fill: float | None = None, derived: bool = False) -> tuple[Column, ...]:
+    """``columns`` (one field's) with a table's role: ``group``; ``optional``: a file may lack
+    them (the first one's absence leaves the field ``fill``); ``derived``: not read back."""
+    first = columns[0].name if optional else None
+    return tuple(dataclasses.replace(c, group=group, optional=first, fill=fill, derived=derived) for c in columns)
 
 
 _AXES = range(1, 6)
+NAN = float("nan")
+
+# ------------------------------------------------------------------ the columns both tables have
+TIME = (Column("t_s", "t_s", "s", symbol="t"),)
+POSITION = _vector(["x_m", "y_m", "z_m"], "position_m", "m", ["x", "y", "z"])
+LINK = _vector([f"link{i}_deg" for i in _AXES], "link_rad", "deg", [f"Θ'{i}" for i in _AXES])
+ACTUATOR = _vector([f"act{i}_deg" for i in _AXES], "actuator_rad", "deg", [f"Θa{i}" for i in _AXES])
+SEGMENT = (Column("segment", "segment", "count", doc="the segment, from 0 (an MFP: the one it starts)"),)
+PATH_DISTANCE = (Column("path_distance_m", "path_distance_m", "m",
+                        doc="distance from the ideal path (a trajectory's AFPs: 0 unless corrected; AIFPs: in "
+                            "the tube; beside a working-space correction: from the corrected fulcrums' chord)"),)
+MOTOR = _vector([f"motor{i}_rad" for i in _AXES], "motor_rad", "rad",
+                doc="the controller's motor positions [rad of motor shaft, synchro position + Θa]")
+CONTROLLER_JOINT = _vector([f"joint{i}_rad" for i in _AXES], "controller_joint_rad", "rad",
+                           doc="the controller's relative joints q [rad]")
+
 TRAJECTORY_COLUMNS: tuple[Column, ...] = (
     Column("index", "index", "count", derived=True, doc="every fulcrum from 1 in one sequence (the paper's)"),
     Column("kind", "kind", "text", doc="MFP, AFP or AIFP"),
-    Column("segment", "segment", "count", doc="the segment, from 0 (an MFP: the one it starts)"),
-    Column("t_s", "t_s", "s", symbol="t"),
-    *_vector(["x_m", "y_m", "z_m"], "position_m", "m", ["x", "y", "z"]),
+    *SEGMENT,
+    *TIME,
+    *POSITION,
     *_vector(["phi_deg", "theta_deg", "psi_deg"], "euler_rad", "deg", ["Φ", "Θ", "Ψ"]),
-    *_vector([f"link{i}_deg" for i in _AXES], "link_rad", "deg", [f"Θ'{i}" for i in _AXES]),
-    *_vector([f"act{i}_deg" for i in _AXES], "actuator_rad", "deg", [f"Θa{i}" for i in _AXES]),
+    *LINK,
+    *ACTUATOR,
     *_vector(["ideal_x_m", "ideal_y_m", "ideal_z_m"], "ideal_m", "m", group="extra",
              doc="the point of the ideal path the fulcrum stands for (an AIFP: the nearest point of the path "
                  "between its two fulcrums)"),
     Column("correction_m", "correction_m", "m", group="extra",
            doc="distance of a corrected fulcrum from its ideal point (0 if not corrected)"),
     Column("turned_deg", "turned_rad", "deg", group="extra", doc="the orientation change of a correction"),
-    Column("path_distance_m", "path_distance_m", "m", group="extra",
-           doc="distance from the ideal point (AFPs: 0 unless corrected; AIFPs: in the tube)"),
+    *placed(PATH_DISTANCE, "extra"),
     Column("tube_distance_m", "tube_distance_m", "m", group="extra",
            doc="AIFP: distance from the chord of its two fulcrums (the tube test)"),
     Column("orientation_error_deg", "orientation_error_rad", "deg", group="extra",
@@ -118,16 +166,42 @@ TRAJECTORY_COLUMNS: tuple[Column, ...] = (
     Column("pinocchio_orientation_error_deg", "pinocchio_orientation_error_rad", "deg", group="extra"),
     Column("clearance_m", "clearance_m", "m", group="extra", optional="clearance_m",
            doc="smallest distance of a link or the tool to an obstacle (nan: the task has none)"),
-    *_vector([f"motor{i}_rad" for i in _AXES], "motor_rad", "rad", group="controller", optional="motor1_rad",
-             doc="the controller's motor positions [rad of motor shaft, synchro position + Θa]"),
-    *_vector([f"joint{i}_rad" for i in _AXES], "controller_joint_rad", "rad", group="controller",
-             optional="motor1_rad", doc="the controller's relative joints q [rad]"),
+    *placed(MOTOR, "controller", optional=True),
+    *placed(CONTROLLER_JOINT, "controller", optional=True),
 )
-"""Every column of a trajectory file, in the files' order."""
+"""Every column of a trajectory file, in the files' order (:class:`~irb6_plan.trajectory.Trajectory`'s fields)."""
 
 
-def _group(group: Group) -> list[str]:
-    return [c.name for c in TRAJECTORY_COLUMNS if c.group == group]
+def _rates(stem: str, field: str, unit: str, quantity: str) -> tuple[Column, ...]:
+    return _vector([f"{stem}{i}_{unit}" for i in _AXES], field, unit, quantity=quantity)
+
+
+SETPOINT_TABLE: tuple[Column, ...] = (
+    *TIME,
+    *ACTUATOR,
+    *_rates("vel", "actuator_velocity_rad_s", "deg_s", "motor_velocity"),
+    *_rates("acc", "actuator_acceleration_rad_s2", "deg_s2", "motor_acceleration"),
+    *LINK,
+    *POSITION,
+    *placed(_rates("link_vel", "link_velocity_rad_s", "deg_s", "link_velocity"), "extra", optional=True, fill=NAN),
+    *placed(_rates("link_acc", "link_acceleration_rad_s2", "deg_s2", "link_acceleration"), "extra", optional=True,
+            fill=NAN),
+    *placed(PATH_DISTANCE, "extra", optional=True, fill=NAN),
+    *placed(SEGMENT, "extra", optional=True, fill=-1),
+    *placed((Column("path_parameter", "path_parameter", "1", doc="the path parameter s in [0, 1]"),), "extra",
+            optional=True, fill=NAN),
+    *placed(MOTOR, "controller", derived=True),
+    *placed(CONTROLLER_JOINT, "controller", derived=True),
+)
+"""Every column of a setpoint CSV, in its order (:class:`~irb6_plan.setpoints.Setpoints`' fields):
+the pinned ones first (the actuators' velocities and accelerations ``vel``/``acc``), then the
+link speeds and accelerations, the path distance, the segment and the path parameter, which
+files written before them lack; then, for a robot with a controller model, its motors and
+joints, computed from the stream (not read back)."""
+
+
+def _group(group: Group, table: tuple[Column, ...] = TRAJECTORY_COLUMNS) -> list[str]:
+    return [c.name for c in table if c.group == group]
 
 
 COLUMNS = _group("pinned")
@@ -139,53 +213,75 @@ CONTROLLER_COLUMNS = _group("controller")
 index (the IRp-6, ``[robot] model = "irp6p"``): MRROC++'s motor positions [rad of motor shaft,
 synchro position + Θa, no wraps] and its relative joints q [rad] (docs/model.md)."""
 
-_BY_NAME = {c.name: c for c in TRAJECTORY_COLUMNS}
-_BY_FIELD: dict[str, list[Column]] = {}
-for _c in TRAJECTORY_COLUMNS:
-    _BY_FIELD.setdefault(_c.field, []).append(_c)
+
+@functools.cache
+def _by_field(table: tuple[Column, ...]) -> dict[str, list[Column]]:
+    """A table's columns by the record's field, in the table's order."""
+    out: dict[str, list[Column]] = {}
+    for c in table:
+        out.setdefault(c.field, []).append(c)
+    return out
 
 
-def names_of(field: str) -> list[str]:
+_BY_NAME = {c.name: c for c in SETPOINT_TABLE + TRAJECTORY_COLUMNS}  # a shared column: one declaration
+
+
+def names_of(field: str, table: tuple[Column, ...] = TRAJECTORY_COLUMNS) -> list[str]:
     """The columns made from the record's ``field`` (``"position_m"`` -> x_m, y_m, z_m)."""
-    return [c.name for c in _BY_FIELD[field]]
+    return [c.name for c in _by_field(table)[field]]
 
 
-def columns_of(field: str) -> list[Column]:
+def name_of(field: str, table: tuple[Column, ...] = TRAJECTORY_COLUMNS) -> str:
+    """The one column made from the (n,) field ``field`` (``"t_s"`` -> t_s)."""
+    (name,) = names_of(field, table)
+    return name
+
+
+def columns_of(field: str, table: tuple[Column, ...] = TRAJECTORY_COLUMNS) -> list[Column]:
     """The declarations of the columns made from ``field``."""
-    return list(_BY_FIELD[field])
+    return list(_by_field(table)[field])
 
 
 def cell_type(name: str) -> Cells:
-    """The CSV cells' type of column ``name``; a column not declared here (a setpoint CSV's) is float."""
+    """The CSV cells' type of column ``name`` (of either table); an undeclared one is float."""
     c = _BY_NAME.get(name)
     return "float" if c is None else c.cells
 
 
 def degree_columns() -> list[str]:
-    """The columns in degrees (those a read trajectory keeps as the file gave them)."""
+    """The trajectory's columns in degrees (those a read trajectory keeps as the file gave them)."""
     return [c.name for c in TRAJECTORY_COLUMNS if c.unit == "deg"]
 
 
-def record_arrays(cols: dict) -> dict[str, np.ndarray]:
+def record_arrays(cols: dict, table: tuple[Column, ...] = TRAJECTORY_COLUMNS) -> dict[str, np.ndarray]:
     """The record's fields (radians, metres, ...) from a file's columns (degrees, ...): a KeyError
-    names the first missing column; a field whose ``optional`` column is absent is left out."""
+    names the first missing column; a field whose ``optional`` column is absent is its ``fill``
+    (left out if None); a ``derived`` one is left out (its builder computes it)."""
     out: dict[str, np.ndarray] = {}
-    for field, group in _BY_FIELD.items():
+    n = len(next(iter(cols.values()))) if cols else 0
+    for field, group in _by_field(table).items():
         first = group[0]
-        if first.derived or (first.optional is not None and first.optional not in cols):
+        if first.derived:
+            continue
+        if first.optional is not None and first.optional not in cols:
+            if first.fill is not None:
+                shape = (n,) if first.index is None else (n, len(group))
+                out[field] = np.full(shape, first.fill, dtype=int if first.cells == "int" else float)
             continue
         parts = [c.codec.from_file(cols[c.name]) for c in group]
         out[field] = parts[0] if first.index is None else np.stack(parts, -1)
     return out
 
 
-def file_columns(record, kept: Callable[[str, np.ndarray], np.ndarray | None] | None = None) -> dict[str, np.ndarray]:
-    """The columns of ``record`` (a :class:`~irb6_plan.trajectory.Trajectory`, or anything with
-    its fields) in file units, in the files' order; a field that is None (the controller's of
+def file_columns(record, kept: Callable[[str, np.ndarray], np.ndarray | None] | None = None,
+                 table: tuple[Column, ...] = TRAJECTORY_COLUMNS) -> dict[str, np.ndarray]:
+    """The columns of ``record`` (a :class:`~irb6_plan.trajectory.Trajectory`, a
+    :class:`~irb6_plan.setpoints.Setpoints` with ``table=SETPOINT_TABLE``, or anything with
+    their fields) in file units, in the table's order; a field that is None (the controller's of
     the IRb-6) gives no columns. ``kept(name, radians)``: a degree column's values as its file
     gave them, or None (converted), so that a read trajectory writes its file's degrees again."""
     out: dict[str, np.ndarray] = {}
-    for c in TRAJECTORY_COLUMNS:
+    for c in table:
         v = getattr(record, c.field)
         if v is None:
             continue

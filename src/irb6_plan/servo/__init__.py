@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..actuators import controller_arrays
 from ..errors import ServoError
 from ..feasibility import Feasibility, feasibility
 from ..limit_quantities import period_problem
@@ -139,4 +140,5 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     return Setpoints(task=task, summary=summary, t_s=mfp_t[0] + p.tk, actuator_rad=q, actuator_velocity_rad_s=v,
                      actuator_acceleration_rad_s2=a, link_rad=th, link_velocity_rad_s=lv,
                      link_acceleration_rad_s2=la, position_m=p.pos, path_distance_m=dist,
-                     segment=geom.intervals.seg[k].astype(int), path_parameter=p.s)
+                     segment=geom.intervals.seg[k].astype(int), path_parameter=p.s,
+                     **controller_arrays(task.robot, th, actuator_rad=q))  # the record is built whole
