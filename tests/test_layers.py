@@ -1,7 +1,9 @@
-"""The package's import graph: no module imports another that imports it back, directly or
-through others, whether the import stands at the top of the module or inside a function; and
-every import inside a function says on its line why it is there (a heavy optional module, or
-one the command line's start-up must not load)."""
+"""The package's import graph: its layers (:data:`LAYERS`), and no import from a lower layer up
+to a higher one; no module imports another that imports it back, directly or through others;
+whether the import stands at the top of the module or inside a function, or names its module
+by a string (``importlib.import_module``, the package's lazy names); and every import inside a
+function says on its line why it is there (a heavy optional module, or one the command line's
+start-up must not load)."""
 
 from __future__ import annotations
 
@@ -51,13 +53,59 @@ def _parsed(path: Path) -> tuple[str, ast.Module]:
     return text, ast.parse(text)
 
 
+DYNAMIC = {"irb6_plan._native": "the optional C modules (_csv17, _ik1): no Python module of the graph"}
+"""The modules allowed an ``import_module`` whose module the graph cannot read, and why."""
+
+
+def _string_names(arg: ast.expr, tables: dict[str, list[str]]) -> list[str] | None:
+    """The module names an ``import_module`` argument spells: a constant, or an f-string around
+    one lookup in a module-level dict of names (``f".{_LAZY[name]}"``: each of its values); None
+    for anything else."""
+    if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+        return [arg.value]
+    if not isinstance(arg, ast.JoinedStr):
+        return None
+    looked = [v.value for v in arg.values if isinstance(v, ast.FormattedValue)]
+    if len(looked) != 1 or not (isinstance(looked[0], ast.Subscript) and isinstance(looked[0].value, ast.Name)
+                                and looked[0].value.id in tables):
+        return None
+    text = [v.value if isinstance(v, ast.Constant) else None for v in arg.values]
+    k = text.index(None)
+    head, tail = "".join(text[:k]), "".join(text[k + 1:])
+    return [head + v + tail for v in tables[looked[0].value.id]]
+
+
+def _string_targets(mods: dict[str, Path], here: str, tree: ast.Module) -> list[str]:
+    """The package's modules that ``import_module`` calls in module ``here`` name by a string
+    (:func:`_string_names`; a relative name is taken from ``here``'s package)."""
+    tables = {t.id: [v.value for v in node.value.values if isinstance(v, ast.Constant) and isinstance(v.value, str)]
+              for node in tree.body if isinstance(node, ast.Assign) and isinstance(node.value, ast.Dict)
+              for t in node.targets if isinstance(t, ast.Name)}
+    package = here if mods[here].name == "__init__.py" else here.rpartition(".")[0]
+    out = []
+    for call in ast.walk(tree):
+        if not (isinstance(call, ast.Call) and call.args
+                and getattr(call.func, "id", getattr(call.func, "attr", None)) == "import_module"):
+            continue
+        names = _string_names(call.args[0], tables)
+        assert names is not None or here in DYNAMIC, (
+            f"{here}, line {call.lineno}: an import_module whose module the import graph cannot read")
+        for name in names or ():
+            full = package + name if name.startswith(".") else name
+            if full in mods and full != here:
+                out.append(full)
+    return out
+
+
 def import_graph() -> dict[str, set[str]]:
     mods = _modules()
     graph: dict[str, set[str]] = {m: set() for m in mods}
     for m, p in mods.items():
-        for node in ast.walk(_parsed(p)[1]):
+        tree = _parsed(p)[1]
+        for node in ast.walk(tree):
             if isinstance(node, (ast.Import, ast.ImportFrom)):
                 graph[m].update(_targets(mods, m, node))
+        graph[m].update(_string_targets(mods, m, tree))
     return graph
 
 
@@ -141,3 +189,56 @@ def test_every_import_inside_a_function_says_why():
     bare = [f"{p.relative_to(PACKAGE.parent)}:{n}" for p in sorted(PACKAGE.rglob("*.py"))
             for n in uncommented(*_parsed(p))]
     assert bare == [], "imports inside functions without a comment on their line: " + ", ".join(bare)
+
+
+LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
+    ("base", frozenset({"_version", "_native", "errors", "limit_quantities", "rotations", "params", "guards",
+                        "strict"})),
+    ("kinematics", frozenset({"kinematics", "kinematics.arrays", "kinematics.constraint", "kinematics.forward",
+                              "kinematics.inverse", "kinematics.nearest", "kinematics.singular", "actuators", "urdf",
+                              "paths", "pinocchio_model", "diagnose"})),
+    ("records", frozenset({"task", "summary", "trajectory_columns", "trajectory", "setpoints"})),
+    ("formats", frozenset({"formatting", "trajectory_io", "setpoints_io"})),
+    ("checks and report", frozenset({"feasibility", "report"})),
+    ("stages", frozenset({"plan2", "plan2.afp", "plan2.aifp", "plan2.generate", "plan2.mfp", "plan2.segment",
+                          "plan2.table", "plan2.workspace", "servo", "servo.certificate", "servo.timelaw", "workcell",
+                          "study", "dialog", "plots", "viewer", "viewer_server"})),
+    ("command line", frozenset({"", "__main__", "cli", "bench"})),
+)
+"""The package's layers, lowest first (module names without ``irb6_plan.``; "" the package
+itself, whose lazy names reach every layer): a module imports only from its own layer or a
+lower one. The records know nothing of their files, the formats nothing of the stages that
+make the records, the stages nothing of the command line."""
+
+def _layer_of() -> dict[str, int]:
+    return {("irb6_plan." + m).rstrip("."): k for k, (_, mods) in enumerate(LAYERS) for m in mods}
+
+
+def upward_imports(graph: dict[str, set[str]], layer: dict[str, int]) -> list[str]:
+    """Each import that runs from a lower layer up to a higher one: ``"a -> b (records -> formats)"``."""
+    return [f"{m} -> {t} ({LAYERS[layer[m]][0]} -> {LAYERS[layer[t]][0]})"
+            for m in sorted(graph) for t in sorted(graph[m]) if layer[t] > layer[m]]
+
+
+def test_every_module_has_one_layer():
+    names = [m for _, mods in LAYERS for m in mods]
+    assert len(names) == len(set(names))
+    assert set(_layer_of()) == set(_modules())
+
+
+def test_the_layer_check_finds_an_upward_import():
+    layer = {"a": 0, "b": 1}
+    assert upward_imports({"a": {"b"}, "b": set()}, layer) == [f"a -> b ({LAYERS[0][0]} -> {LAYERS[1][0]})"]
+    assert upward_imports({"a": set(), "b": {"a"}}, layer) == []
+
+
+def test_no_import_runs_from_a_lower_layer_up():
+    assert upward_imports(import_graph(), _layer_of()) == []
+
+
+def test_the_graph_sees_the_packages_lazy_names():
+    graph = import_graph()
+    assert {"irb6_plan.trajectory_io", "irb6_plan.plan2", "irb6_plan.actuators"} <= graph["irb6_plan"]
+    source = "from importlib import import_module\nT = {'a': 'x'}\nimport_module(f'.{T[n]}', __name__)\n"
+    mods = {"p": Path("p/__init__.py"), "p.x": Path("p/x.py")}
+    assert _string_targets(mods, "p", ast.parse(source)) == ["p.x"]
