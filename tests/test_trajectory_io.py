@@ -288,3 +288,31 @@ def test_every_column_is_declared_once(tmp_path, traj):
         tree = ast.parse(Path(f"src/irb6_plan/{module}.py").read_text(encoding="utf-8"))
         spelled = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and n.value in only_columns}
         assert not spelled, (module, spelled)
+
+
+def test_a_record_is_built_whole(traj):
+    """The record computes nothing through the planner's helpers: its builder gives the
+    controller's arrays (actuators.controller_arrays), and a record of an arm with a controller
+    model built without them (or of the IRb-6 with them) is refused."""
+    from dataclasses import replace
+
+    from irb6_plan import IRP6P
+    from irb6_plan.actuators import controller_arrays, controller_joints, motor_positions
+
+    assert controller_arrays(traj.task.robot, traj.link_rad) == {}
+    with pytest.raises(ValueError, match="controller"):
+        replace(traj, task=replace(traj.task, robot=IRP6P))
+    with pytest.raises(ValueError, match="controller"):
+        replace(traj, motor_rad=traj.link_rad, controller_joint_rad=traj.link_rad)
+    given = controller_arrays(IRP6P, traj.link_rad)
+    assert np.array_equal(given["motor_rad"], motor_positions(traj.link_rad, robot=IRP6P))
+    assert np.array_equal(given["controller_joint_rad"], controller_joints(traj.link_rad, robot=IRP6P))
+    assert replace(traj, task=replace(traj.task, robot=IRP6P), **given).motor_rad is given["motor_rad"]
+
+
+def test_a_setpoint_table_is_told_from_a_trajectorys_by_the_declarations():
+    from irb6_plan.setpoints import SETPOINT_COLUMNS, is_setpoint_table
+    from irb6_plan.trajectory_columns import COLUMNS, EXTRA_COLUMNS
+
+    assert is_setpoint_table(SETPOINT_COLUMNS) and not is_setpoint_table(COLUMNS + EXTRA_COLUMNS)
+    assert not is_setpoint_table([*SETPOINT_COLUMNS, "kind"]) and not is_setpoint_table(["t_s", "x_m"])
