@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 # "corr180": examples/correction_free.toml with the tool rolled 180° on the IRp-6.
@@ -188,7 +189,8 @@ def test_the_html_page_names_the_arm_and_shows_the_irp6_motor_positions(tmp_path
 
 def test_setpoints_carry_the_controllers_motor_positions_and_joints(tmp_path):
     """Setpoints.motor_rad / controller_joint_rad are the CSV's motor*_rad / joint*_rad columns
-    (as Trajectory's are); None on the IRb-6. q3 = Θ'3 − Θ'2 − 90° checked from the links."""
+    (as Trajectory's are); None on the IRb-6, whose setpoints are refused with them (the record
+    is built whole by its builder). q3 = Θ'3 − Θ'2 − 90° checked from the links."""
     from irb6_plan.setpoints_io import read_setpoints
 
     (tmp_path / "c.toml").write_text(CORR180)
@@ -201,7 +203,11 @@ def test_setpoints_carry_the_controllers_motor_positions_and_joints(tmp_path):
     import dataclasses
 
     from irb6_plan import IRB6
-    assert dataclasses.replace(sp, task=dataclasses.replace(sp.task, robot=IRB6)).motor_rad is None
+    irb6 = dataclasses.replace(sp.task, robot=IRB6)
+    with pytest.raises(ValueError, match="controller"):
+        dataclasses.replace(sp, task=irb6)
+    bare = dataclasses.replace(sp, task=irb6, motor_rad=None, controller_joint_rad=None)
+    assert "motor1_rad" not in bare.columns() and "motor1_rad" in sp.columns()
 
 
 def test_the_irp6_urdf_comment_and_the_help_texts(tmp_path):

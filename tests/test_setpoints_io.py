@@ -54,6 +54,9 @@ def test_read_setpoints_round_trips_write(made):
         if f.name in ("task", "summary"):
             continue
         a, b = getattr(sp, f.name), getattr(back, f.name)
+        if a is None:  # the IRb-6's controller arrays
+            assert b is None, f.name
+            continue
         assert a.shape == b.shape, f.name
         if a.dtype.kind != "f":
             assert np.array_equal(a, b), f.name
