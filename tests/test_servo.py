@@ -25,7 +25,7 @@ from irb6_plan import IRB6, Tool, forward_kinematics
 from irb6_plan.params import CONTROLLER_LIMITS
 from irb6_plan.rotations import matrix_to_euler_zyz
 from irb6_plan.task import parse_task, task_to_toml
-from irb6_plan.trajectory import read_csv
+from irb6_plan.trajectory_io import read_csv
 
 ROOT = Path(__file__).parent.parent
 HEADER = ("t_s,act1_deg,act2_deg,act3_deg,act4_deg,act5_deg,vel1_deg_s,vel2_deg_s,vel3_deg_s,vel4_deg_s,"
@@ -143,14 +143,14 @@ def test_the_four_motion_limit_quantities_have_one_declaration():
     """MotionLimits, LimitsDeg, the feasibility rows and records, the servo stage's 20 constraint
     names and PeakRatios all list LIMIT_QUANTITIES, in its order (the 20 constraints: speeds
     first, then accelerations, each axis 1..5), spelled here by hand."""
-    from irb6_plan import feasibility, servo, summary
+    from irb6_plan import feasibility, summary
     from irb6_plan.limit_quantities import CONSTRAINT_NAMES, LIMIT_QUANTITIES, QUANTITIES
     from irb6_plan.params import MotionLimits
     from irb6_plan.setpoints import SETPOINT_RATE_COLUMNS
 
     names = ["motor_velocity", "motor_acceleration", "link_velocity", "link_acceleration"]
     assert [q.name for q in LIMIT_QUANTITIES] == names and list(QUANTITIES) == names
-    assert feasibility.QUANTITIES is QUANTITIES and servo.QUANTITIES is QUANTITIES
+    assert feasibility.QUANTITIES is QUANTITIES
     assert [f.name for f in dataclasses.fields(MotionLimits)] == [
         "motor_velocity_rad_s", "motor_acceleration_rad_s2", "link_velocity_rad_s", "link_acceleration_rad_s2",
         "period_s"]
@@ -163,7 +163,7 @@ def test_the_four_motion_limit_quantities_have_one_declaration():
     assert [f.name for f in dataclasses.fields(summary.AccelerationPeaks)] == [
         "peak_deg_s2", "limit_deg_s2", "ratio", "index", "t_s"]
     by_hand = [f"{c}{i}_{d}" for d in ("velocity", "acceleration") for c in ("motor", "link") for i in range(1, 6)]
-    assert list(CONSTRAINT_NAMES) == by_hand and servo.CONSTRAINT_NAMES is CONSTRAINT_NAMES
+    assert list(CONSTRAINT_NAMES) == by_hand
     assert [f.name for f in dataclasses.fields(summary.PeakRatios)] == by_hand
     assert SETPOINT_RATE_COLUMNS == {
         "motor_velocity": tuple(f"vel{i}_deg_s" for i in range(1, 6)),
@@ -187,23 +187,33 @@ def test_the_servo_package_imports_toppra_only_when_setpoints_are_made():
 
 def test_setpoint_columns_are_declared_once():
     """The CSV header (by hand), the reader's required columns and the written columns of an
-    IRp-6 stream come from SETPOINT_FIELDS (and CONTROLLER_FIELDS) in that order."""
-    from irb6_plan.setpoints import CONTROLLER_FIELDS, SETPOINT_COLUMNS, SETPOINT_EXTRA_COLUMNS, SETPOINT_FIELDS
+    IRp-6 stream come from SETPOINT_TABLE in that order; a column the setpoint and the
+    trajectory tables share (by hand) is one declaration: the same field, unit, conversion and
+    label in both."""
+    from irb6_plan.setpoints import SETPOINT_COLUMNS, SETPOINT_EXTRA_COLUMNS
+    from irb6_plan.trajectory_columns import SETPOINT_TABLE, TRAJECTORY_COLUMNS
 
+    axes = range(1, 6)
     assert ",".join(SETPOINT_COLUMNS) == HEADER
-    assert SETPOINT_EXTRA_COLUMNS == ([f"link_vel{i}_deg_s" for i in range(1, 6)]
-                                      + [f"link_acc{i}_deg_s2" for i in range(1, 6)]
+    assert SETPOINT_EXTRA_COLUMNS == ([f"link_vel{i}_deg_s" for i in axes] + [f"link_acc{i}_deg_s2" for i in axes]
                                       + ["path_distance_m", "segment", "path_parameter"])
-    names = [n for c in SETPOINT_FIELDS + CONTROLLER_FIELDS for n in c.names]
-    assert names == SETPOINT_COLUMNS + SETPOINT_EXTRA_COLUMNS + [f"motor{i}_rad" for i in range(1, 6)] + [
-        f"joint{i}_rad" for i in range(1, 6)]
-    assert [c.in_degrees for c in SETPOINT_FIELDS if c.unit] == [False, True, True, True, True, False, True, True,
-                                                                 False]
+    motors = [f"motor{i}_rad" for i in axes] + [f"joint{i}_rad" for i in axes]
+    assert [c.name for c in SETPOINT_TABLE] == SETPOINT_COLUMNS + SETPOINT_EXTRA_COLUMNS + motors
+    degrees = [c.name for c in SETPOINT_TABLE if c.codec.to_file is np.rad2deg]
+    assert degrees == [n for n in SETPOINT_COLUMNS + SETPOINT_EXTRA_COLUMNS if "_deg" in n]
+    trajectory = {c.name: c for c in TRAJECTORY_COLUMNS}
+    shared = [c for c in SETPOINT_TABLE if c.name in trajectory]
+    assert [c.name for c in shared] == (["t_s"] + [f"act{i}_deg" for i in axes] + [f"link{i}_deg" for i in axes]
+                                        + ["x_m", "y_m", "z_m", "path_distance_m", "segment"] + motors)
+    for c in shared:
+        t = trajectory[c.name]
+        assert (c.field, c.unit, c.index, c.symbol, c.doc, c.codec) == (t.field, t.unit, t.index, t.symbol, t.doc,
+                                                                        t.codec), c.name
 
 
 def test_link_derivatives_match_finite_differences(rng):
     from irb6_plan import from_actuators, to_actuators
-    from irb6_plan.servo import link_derivatives
+    from irb6_plan.actuators import link_derivatives
 
     lo, hi = IRB6.limits.lower_array, IRB6.limits.upper_array
     th0 = lo + (hi - lo) * rng.uniform(0.1, 0.9, (50, 5))
@@ -519,7 +529,7 @@ def test_a_setpoint_csv_carries_its_limits_to_the_plot(tmp_path):
     assert run("servo", "tight.toml", "-o", "sp.csv", "--timing", "fastest", "-q", cwd=tmp_path).returncode == 0
     meta = json.loads((tmp_path / "sp.csv.meta.json").read_text())
     assert meta["format"] == "irb6_plan setpoints" and meta["limits"]["motor_velocity_deg_s"] == [3000.0] * 5
-    from irb6_plan.servo import limits_from_meta
+    from irb6_plan.setpoints_io import limits_from_meta
 
     assert limits_from_meta(meta).motor_velocity_rad_s == pytest.approx((math.radians(3000),) * 5)
     assert run("plot", "sp.csv", "-o", "f.png", "-q", cwd=tmp_path).returncode == 0
@@ -545,7 +555,7 @@ def test_the_setpoints_sidecar_is_the_summary_record(paper, slow):
     import json
 
     from irb6_plan.summary import FastestLimiting, ServoLimiting, SetpointSummary, record_from_json
-    from irb6_plan.trajectory import json_ready
+    from irb6_plan.trajectory_io import json_ready
 
     for (d, _), kind in ((paper, FastestLimiting), (slow, ServoLimiting)):
         meta = json.loads((d / "sp.csv.meta.json").read_text())

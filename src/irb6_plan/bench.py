@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from . import formatting, servo
-from .formatting import state_names, write_csv_columns
+from .formatting import write_csv_columns
 from .kinematics import Tool, forward_kinematics, inverse, inverse_kinematics, inverse_kinematics_batch
 from .kinematics import inverse as inverse_module
 from .kinematics.inverse import inverse_kinematics_array
@@ -38,8 +38,8 @@ from .plan2 import generate, plan
 from .plan2.mfp import pose_matrix
 from .rotations import matrix_to_euler_zyz
 from .task import load_task, parse_task
-from .trajectory import Trajectory
-from .trajectory_io import atomic_write_text, check_writable
+from .trajectory_columns import state_names
+from .trajectory_io import CSV_ROWS_PER_BLOCK, atomic_write_text, check_writable, write_trajectory
 from .urdf import link_to_urdf
 
 __all__ = ["TARGETS", "Target", "main", "run"]
@@ -338,13 +338,13 @@ def bench_planner(quick: bool, repeat: int) -> dict:
     n = len(traj)
     t_plan = _median(lambda: plan(task), repeat)
     with tempfile.TemporaryDirectory() as d:
-        t_csv = _median(lambda: traj.write(Path(d) / "p.csv"), repeat)
-        t_npz = _median(lambda: traj.write(Path(d) / "p.npz"), repeat)
+        t_csv = _median(lambda: write_trajectory(traj, Path(d) / "p.csv"), repeat)
+        t_npz = _median(lambda: write_trajectory(traj, Path(d) / "p.npz"), repeat)
 
-    csv_new = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK), repeat)
+    csv_new = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), CSV_ROWS_PER_BLOCK), repeat)
     compiled = formatting._CSV17
     with _set(formatting, "_CSV17", None):
-        csv_pure = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK),
+        csv_pure = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), CSV_ROWS_PER_BLOCK),
                            repeat)
     same_c = compiled is None or _csv_bytes(traj, compiled) == _csv_bytes(traj, None)
     names_new = _median(lambda: state_names(traj.states), repeat)
@@ -417,7 +417,7 @@ def _csv_bytes(traj, module) -> bytes:
 
     buf = io.BytesIO()
     with _set(formatting, "_CSV17", module):
-        formatting.write_csv_columns(buf, traj.columns(), Trajectory.CSV_ROWS_PER_BLOCK)
+        formatting.write_csv_columns(buf, traj.columns(), CSV_ROWS_PER_BLOCK)
     return buf.getvalue()
 
 

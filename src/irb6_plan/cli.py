@@ -202,8 +202,8 @@ def _plan_task(task, quiet: bool, chooser=None):
 
 
 def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool = False) -> int:
-    from .report import format_summary  # numpy-using: loaded when the command runs, not for --help
-    from .servo import feasibility, format_feasibility  # numpy-using: loaded when the command runs, not for --help
+    from .feasibility import feasibility  # numpy-using: loaded when the command runs, not for --help
+    from .report import format_feasibility, format_summary  # numpy-using: loaded when the command runs
     from .strict import strict_failures  # numpy-using: loaded when the command runs, not for --help
 
     traj = _plan_task(task, quiet, chooser)
@@ -228,9 +228,12 @@ def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool
 
 def _write_trajectory(traj, output: Path) -> None:
     """Write the trajectory; say so where a CSV's name leaves no room for its sidecar."""
-    from .trajectory_io import sidecar_fits  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
+        sidecar_fits,
+        write_trajectory,
+    )
 
-    traj.write(output)
+    write_trajectory(traj, output)
     if output.suffix.lower() == ".csv" and not sidecar_fits(output):
         _err(f"note: {escape(output.name, 80)} leaves no room in a file name for its metadata sidecar; "
              "view and plot will need --dp (or write .json or .npz)")
@@ -270,12 +273,9 @@ def _robot_option(name: str | None, task=None, task_path: str | None = None, tra
 
 
 def cmd_servo(args) -> int:
-    from .servo import (  # numpy-using: loaded when the command runs, not for --help
-        feasibility,
-        format_feasibility,
-        format_servo_summary,
-        servo,
-    )
+    from .feasibility import feasibility  # numpy-using: loaded when the command runs, not for --help
+    from .report import format_feasibility, format_servo_summary  # numpy-using: loaded when the command runs
+    from .servo import servo  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import write_setpoints  # numpy-using: loaded when the command runs, not for --help
     from .task import load_task  # numpy-using: loaded when the command runs, not for --help
 
@@ -380,8 +380,12 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
     from .plan2 import plan  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import read_setpoints  # numpy-using: loaded when the command runs, not for --help
     from .task import load_task  # numpy-using: loaded when the command runs, not for --help
-    from .trajectory import read_trajectory  # numpy-using: loaded when the command runs, not for --help
-    from .trajectory_io import SETPOINTS_FORMAT, meta_path  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
+        SETPOINTS_FORMAT,
+        MetaKey,
+        meta_path,
+        read_trajectory,
+    )
 
     if suffix == ".toml":
         task, _ = _robot_option(robot, load_task(p), str(p))
@@ -390,7 +394,7 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
         if not p.is_file():
             raise PlanError(f"{escape(source, 4096)}: no such file")
         side = _sidecar(meta_path(p)) if suffix == ".csv" else None
-        if isinstance(side, dict) and side.get("format") == SETPOINTS_FORMAT:  # setpoints of `servo`
+        if isinstance(side, dict) and side.get(MetaKey.FORMAT) == SETPOINTS_FORMAT:  # setpoints of `servo`
             sp = read_setpoints(p, meta=side)
             _robot_option(robot, task=sp.task, planned=True, source=source)  # a conflict is an error
             return sp
@@ -405,14 +409,14 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
 def _refuse_without_sidecar(p: Path) -> None:
     """A CSV without its sidecar: a damaged file says what is wrong with it; a sound one is
     refused, naming the missing sidecar and what to do (its tool and arm are not in the rows)."""
-    from .servo import SETPOINT_COLUMNS  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints import SETPOINT_COLUMNS, is_setpoint_table  # numpy-using: loaded when the command runs
     from .setpoints_io import missing_sidecar  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_columns import COLUMNS, EXTRA_COLUMNS  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_io import check_table, read_csv  # numpy-using: loaded when the command runs, not for --help
 
     try:
         cols = read_csv(p)
-        setpoints = "vel1_deg_s" in cols and "kind" not in cols
+        setpoints = is_setpoint_table(cols)
         if setpoints:
             check_table(cols, SETPOINT_COLUMNS, "a setpoint CSV")
         else:
@@ -540,7 +544,7 @@ def cmd_plot(args) -> int:
     import matplotlib  # matplotlib: slow to import (about 1 s), only plot needs it
 
     from .plots import write_plot  # numpy-using: loaded when the command runs, not for --help
-    from .servo import Setpoints  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints import Setpoints  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import setpoint_limits  # numpy-using: loaded when the command runs, not for --help
     from .task import load_task  # numpy-using: loaded when the command runs, not for --help
 
@@ -562,7 +566,7 @@ def cmd_plot(args) -> int:
 def _scene_of(source, dp: float | None):
     """The scene of what :func:`_load_for_face` read: a trajectory's, or setpoints' (``dp``, if
     given, replaces their task's DP)."""
-    from .servo import Setpoints  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints import Setpoints  # numpy-using: loaded when the command runs, not for --help
     from .viewer import SceneData  # numpy-using: loaded when the command runs, not for --help
 
     if isinstance(source, Setpoints):

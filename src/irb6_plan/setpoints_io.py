@@ -4,7 +4,8 @@ as the ROS 2 JointTrajectory JSON; :func:`read_setpoints` loads the CSV with its
 into a :class:`~irb6_plan.setpoints.Setpoints` (the same arrays, the task the stream was made
 for, with its tool and robot, and the :class:`~irb6_plan.summary.SetpointSummary` with the
 limits, the period and the timing); :func:`setpoint_limits` gives those limits as a
-:class:`~irb6_plan.params.MotionLimits`. The columns are :data:`~irb6_plan.setpoints.SETPOINT_FIELDS`.
+:class:`~irb6_plan.params.MotionLimits`. The columns are
+:data:`~irb6_plan.trajectory_columns.SETPOINT_TABLE`.
 
 A setpoint CSV without its sidecar, or the ROS 2 JointTrajectory JSON (which records neither
 the task nor the limits), is a PlanError saying so: nothing is guessed from the rows.
@@ -15,21 +16,22 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from .errors import PlanError, ResourceError, escape, show_value
+from .actuators import controller_arrays
+from .errors import PlanError, ResourceError, escape
 from .formatting import write_csv_columns
 from .guards import MAX_TABLE_BYTES, read_regular
 from .limit_quantities import LIMIT_QUANTITIES
 from .params import IRB6, MotionLimits
-from .setpoints import SETPOINT_COLUMNS, SETPOINT_FIELDS, Setpoints
+from .setpoints import SETPOINT_COLUMNS, Setpoints
 from .summary import SetpointSummary, record_from_json
-from .task import parse_task, task_to_toml
+from .trajectory_columns import SETPOINT_TABLE, record_arrays
 from .trajectory_io import (
     SETPOINTS_FORMAT,
+    MetaKey,
     atomic_write,
     check_pair,
     check_table,
@@ -38,6 +40,8 @@ from .trajectory_io import (
     parse_csv,
     read_sidecar,
     sidecar_fits,
+    task_from_meta,
+    task_meta,
     write_with_sidecar,
 )
 from .urdf import JOINT_NAMES, link_to_urdf
@@ -101,9 +105,9 @@ def joint_trajectory(sp: Setpoints) -> dict:
 def setpoints_meta(sp: Setpoints) -> dict:
     """The setpoints' metadata, the CSV's sidecar: the task (TOML text, source), the limits
     [deg, s] and the summary (``dataclasses.asdict`` of the records)."""
-    return {"format": SETPOINTS_FORMAT, "task_source": sp.task.source,
-            "task_toml": task_to_toml(sp.task), "limits": dataclasses.asdict(sp.summary.limits),
-            "period_s": sp.summary.period_s, "summary": json_ready(dataclasses.asdict(sp.summary))}
+    return {MetaKey.FORMAT: SETPOINTS_FORMAT, **task_meta(sp.task),
+            MetaKey.LIMITS: dataclasses.asdict(sp.summary.limits), MetaKey.PERIOD: sp.summary.period_s,
+            MetaKey.SUMMARY: json_ready(dataclasses.asdict(sp.summary))}
 
 
 def write_setpoints(sp: Setpoints, path: str | Path) -> Path:
@@ -152,8 +156,9 @@ def read_setpoints(path: str | Path, meta: dict | None = None) -> Setpoints:
         raise PlanError(f"{shown}: not a setpoint CSV written by irb6-plan servo ({escape(exc, 200)})") from None
     task, summary, meta = _read_sidecar(p, meta)
     check_pair(p, raw, meta)
-    n = len(cols["t_s"])
-    return Setpoints(task=task, summary=summary, **{c.attr: _read_column(cols, c, n) for c in SETPOINT_FIELDS})
+    arrays = record_arrays(cols, SETPOINT_TABLE)  # an older file's missing columns: their fill
+    return Setpoints(task=task, summary=summary, **arrays,
+                     **controller_arrays(task.robot, arrays["link_rad"], actuator_rad=arrays["actuator_rad"]))
 
 
 def _read_sidecar(p: Path, meta: dict | None):
@@ -168,13 +173,11 @@ def _read_sidecar(p: Path, meta: dict | None):
     except (OSError, ValueError) as exc:
         raise PlanError(f"{escape(side, 4096)}: not a setpoint sidecar ({escape(exc, 200)})") from None
     try:
-        if not isinstance(meta, dict) or meta.get("format") != SETPOINTS_FORMAT:
-            raise ValueError(f"its format is {meta.get('format') if isinstance(meta, dict) else None!r}, "
+        if not isinstance(meta, dict) or meta.get(MetaKey.FORMAT) != SETPOINTS_FORMAT:
+            raise ValueError(f"its format is {meta.get(MetaKey.FORMAT) if isinstance(meta, dict) else None!r}, "
                              f"not {SETPOINTS_FORMAT!r}")
-        if not isinstance(meta.get("task_toml"), str):
-            raise ValueError(f"its task_toml is {show_value(meta.get('task_toml'))}, not the task file's text")
-        task = parse_task(tomllib.loads(meta["task_toml"]), meta["task_source"])
-        summary = record_from_json(SetpointSummary, meta["summary"])
+        task = task_from_meta(meta)
+        summary = record_from_json(SetpointSummary, meta[MetaKey.SUMMARY])
     except PlanError as exc:
         raise PlanError(f"{escape(side, 4096)}: its task: {exc}") from None
     except (ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError) as exc:
@@ -183,28 +186,18 @@ def _read_sidecar(p: Path, meta: dict | None):
     return task, summary, meta
 
 
-def _read_column(cols: dict, c, n: int) -> np.ndarray:
-    """The array of the declared column ``c`` (a :class:`~irb6_plan.setpoints.SetpointColumn`)
-    from the CSV's columns, in API units; where an older file lacks it, ``c.fill`` ((n,) or (n, 5))."""
-    if c.names[0] not in cols:
-        return np.full((n,) if c.axes is None else (n, len(c.axes)), c.fill, dtype=c.dtype)
-    if c.axes is None:
-        return c.from_file(np.asarray(cols[c.names[0]], dtype=c.dtype))
-    return c.from_file(np.stack([np.asarray(cols[name], dtype=c.dtype) for name in c.names], -1))
-
-
 def limits_from_meta(meta: dict) -> MotionLimits:
     """The :class:`MotionLimits` a setpoint file's metadata records (degrees in the file)."""
-    lm = meta["limits"]
+    lm = meta[MetaKey.LIMITS]
     return MotionLimits(**{q.api_field: q.from_file(lm[q.file_field]) for q in LIMIT_QUANTITIES},
-                        period_s=float(meta["period_s"]))
+                        period_s=float(meta[MetaKey.PERIOD]))
 
 
 def setpoint_limits(setpoints):
     """The :class:`~irb6_plan.params.MotionLimits` a :class:`~irb6_plan.servo.Setpoints` was made
     with (its summary's limits [deg] and period [s])."""
-    return limits_from_meta({"limits": dataclasses.asdict(setpoints.summary.limits),
-                             "period_s": setpoints.summary.period_s})
+    return limits_from_meta({MetaKey.LIMITS: dataclasses.asdict(setpoints.summary.limits),
+                             MetaKey.PERIOD: setpoints.summary.period_s})
 
 
 def missing_sidecar(csv_path: str | Path, setpoints: bool = False) -> str:
