@@ -45,6 +45,7 @@ from .summary import (
     WindowCrossing,
     WindowJump,
 )
+from .trajectory_columns import off_path
 
 __all__ = ["CORRECTIONS_SHOWN", "SINGULAR_LISTED", "SINGULAR_SHOWN", "build_setpoint_summary", "build_summary",
            "format_clearance", "format_corrections", "format_robot", "format_servo_summary", "format_summary",
@@ -216,6 +217,7 @@ def build_summary(task, arrays: dict, mfps, divisions: list[SegmentDivision], ch
         pinocchio=_pinocchio(arrays),
         feasibility=feasibility,
         clearance=clearance,
+        off_path_count=int(np.sum(off_path(arrays["path_distance_m"], g.dp_m))),
     )
 
 
@@ -329,6 +331,9 @@ def format_summary(summary: Summary) -> str:
         f"largest distance from the ideal path: {summary.max_path_distance_m:.3e} m"
         f" (tube radius DP/2 = {summary.DP_m / 2:.3e} m)",
     ]
+    if summary.off_path_count:
+        lines.append(f"fulcrums farther than DP/2 from the ideal path: {summary.off_path_count} "
+                     f"(flagged in the off_path column)")
     if c.AIFP:
         lines += [
             f"largest AIFP distance from its chord: {summary.max_tube_distance_m:.3e} m",

@@ -419,6 +419,9 @@ class Summary:
     pinocchio: PinocchioCheck
     feasibility: FeasibilityCheck
     clearance: Clearance | None
+    off_path_count: int | None = None
+    """Fulcrums farther than DP/2 from the ideal path (the trajectory's ``off_path`` column):
+    the corrected ones and the AIFPs between them; None in files written before it."""
 
 
 # ----------------------------------------------------------------------------- the servo stage

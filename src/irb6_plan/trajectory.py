@@ -32,7 +32,7 @@ from .formatting import write_csv_columns
 from .guards import JSON_BYTES_PER_FULCRUM, check_memory
 from .summary import FORMAT_VERSION, Summary
 from .task import Task, task_to_toml
-from .trajectory_columns import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS, degree_columns, file_columns
+from .trajectory_columns import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS, degree_columns, file_columns, off_path
 from .trajectory_io import atomic_write, json_ready, read_trajectory_file, sidecar_fits, write_with_sidecar
 
 __all__ = ["COLUMNS", "CONTROLLER_COLUMNS", "EXTRA_COLUMNS", "Trajectory", "read_trajectory"]
@@ -109,9 +109,13 @@ class Trajectory:
     from this one with other radians writes its own), so that a read trajectory is written byte
     for byte as it was."""
     index: np.ndarray = field(init=False)
+    off_path: np.ndarray = field(init=False)
+    """(n,) True where the fulcrum lies farther than DP/2 from the ideal path
+    (:func:`~irb6_plan.trajectory_columns.off_path`)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "index", np.arange(1, len(self.kind) + 1))
+        object.__setattr__(self, "off_path", off_path(self.path_distance_m, self.task.generation.dp_m))
         if self.clearance_m is None:
             object.__setattr__(self, "clearance_m", np.full(len(self.kind), np.nan))
         robot = self.task.robot

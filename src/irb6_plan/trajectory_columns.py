@@ -20,7 +20,7 @@ from .formatting import state_names
 from .kinematics import SingularState
 
 __all__ = ["COLUMNS", "CONTROLLER_COLUMNS", "Codec", "Column", "EXTRA_COLUMNS", "TRAJECTORY_COLUMNS", "cell_type",
-           "columns_of", "degree_columns", "file_columns", "names_of", "record_arrays"]
+           "columns_of", "degree_columns", "file_columns", "names_of", "off_path", "record_arrays"]
 
 Cells = Literal["float", "int", "text"]
 Group = Literal["pinned", "extra", "controller"]
@@ -118,12 +118,21 @@ TRAJECTORY_COLUMNS: tuple[Column, ...] = (
     Column("pinocchio_orientation_error_deg", "pinocchio_orientation_error_rad", "deg", group="extra"),
     Column("clearance_m", "clearance_m", "m", group="extra", optional="clearance_m",
            doc="smallest distance of a link or the tool to an obstacle (nan: the task has none)"),
+    Column("off_path", "off_path", "flag", group="extra", derived=True,
+           doc="1 where the fulcrum lies farther than DP/2 from the ideal path (path_distance_m > DP/2: "
+               "corrected fulcrums, and AIFPs between them, which are not corrected themselves)"),
     *_vector([f"motor{i}_rad" for i in _AXES], "motor_rad", "rad", group="controller", optional="motor1_rad",
              doc="the controller's motor positions [rad of motor shaft, synchro position + Θa]"),
     *_vector([f"joint{i}_rad" for i in _AXES], "controller_joint_rad", "rad", group="controller",
              optional="motor1_rad", doc="the controller's relative joints q [rad]"),
 )
 """Every column of a trajectory file, in the files' order."""
+
+
+def off_path(path_distance_m: np.ndarray, dp_m: float) -> np.ndarray:
+    """The ``off_path`` flags (n,): the rows whose distance from the ideal path (``path_distance_m``
+    (n,) [m]) exceeds the tube radius DP/2 (``dp_m`` [m])."""
+    return np.asarray(path_distance_m) > dp_m / 2
 
 
 def _group(group: Group) -> list[str]:
