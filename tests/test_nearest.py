@@ -116,6 +116,15 @@ def _reachable_least_turn(t1, tr, tz, lam, Rt, step_deg=0.2, fine=100):
     return np.minimum(coarse[np.arange(len(k)), k], np.min(sweep(t4f), -1))
 
 
+BANDS = 8
+"""Bands of Θ'4 (each split in two halves of Θ'3) whose best grid points start the refinement."""
+
+
+def _band_minima(d: np.ndarray, band: np.ndarray) -> np.ndarray:
+    """The index (n, bands) of the least of ``d`` (n, G) among the grid points of each band (G,)."""
+    return np.stack([np.flatnonzero(band == b)[np.argmin(d[:, band == b], -1)] for b in np.unique(band)], -1)
+
+
 def brute_force(T: np.ndarray, tool: Tool):
     """The least tool-point distance (n,) [m] and, of the poses that reach it, the least turn
     (n,) [rad], for poses T (n, 4, 4) and a tool on the roll axis."""
@@ -129,10 +138,14 @@ def brute_force(T: np.ndarray, tool: Tool):
     axes = [np.linspace(LO[i], HI[i], int(np.ceil((HI[i] - LO[i]) / np.deg2rad(2.5))) + 1) for i in (1, 2, 3)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
     gr, gz = _planar(grid[:, 0], grid[:, 1], grid[:, 2], lam)
-    starts = np.concatenate([np.argpartition((gr - tr[a:a + 64, None])**2 + (gz - tz[a:a + 64, None])**2, 3, -1)[:, :3]
+    # Starts: the best grid point in each band of Θ'4 (and each half of Θ'3): one in every basin.
+    band = (np.digitize(grid[:, 2], np.linspace(LO[3], HI[3], BANDS + 1)[1:-1]) * 2
+            + (grid[:, 1] > 0.5 * (LO[2] + HI[2])))
+    starts = np.concatenate([_band_minima((gr - tr[a:a + 64, None])**2 + (gz - tz[a:a + 64, None])**2, band)
                              for a in range(0, len(p), 64)])
-    x, dp = _refine(grid[starts].reshape(-1, 3), np.repeat(tr, 3), np.repeat(tz, 3), lam)
-    best = np.argmin(dp.reshape(-1, 3), -1) + 3 * np.arange(len(p))
+    k = starts.shape[1]
+    x, dp = _refine(grid[starts].reshape(-1, 3), np.repeat(tr, k), np.repeat(tz, k), lam)
+    best = np.argmin(dp.reshape(-1, k), -1) + k * np.arange(len(p))
     dp, t4 = dp[best], x[best, 2]
     turn = _least_turn(t1, t4, T[:, :3, :3])
     reach = dp < 1e-9
