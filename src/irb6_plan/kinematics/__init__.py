@@ -41,11 +41,14 @@ from .forward import (
 )
 from .inverse import LIMIT_TOL_RAD, IKResult, inverse_kinematics, inverse_kinematics_batch
 from .nearest import (
+    NEAR_TIE_M,
     NEAREST_ITERATIONS,
     ORIENTATION_WEIGHT_M,
+    TURN_TIE_RAD,
     clamp_into_limits,
     nearest_admissible,
     nearest_admissible_pose,
+    nearest_by_distance_then_turn,
 )
 from .singular import SingularState, jacobian, singular_states
 
@@ -53,11 +56,13 @@ __all__ = [
     "CONSTRAINT_TOL_M",
     "IKResult",
     "LIMIT_TOL_RAD",
+    "NEAR_TIE_M",
     "NEAREST_ITERATIONS",
     "ORIENTATION_WEIGHT_M",
     "PARALLEL_MIN",
     "ROTATION_TOL",
     "SingularState",
+    "TURN_TIE_RAD",
     "Tool",
     "clamp_into_limits",
     "constraint_residual",
@@ -71,6 +76,7 @@ __all__ = [
     "jacobian",
     "nearest_admissible",
     "nearest_admissible_pose",
+    "nearest_by_distance_then_turn",
     "nearest_constraint_pose",
     "project_to_constraint",
     "rotation_error",

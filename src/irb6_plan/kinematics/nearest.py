@@ -12,8 +12,8 @@ from .forward import Tool, forward_kinematics
 from .inverse import inverse_kinematics
 from .singular import jacobian
 
-__all__ = ["NEAREST_ITERATIONS", "NEAR_TIE_M", "ORIENTATION_WEIGHT_M", "PRUNE_M", "TURN_TIE_RAD", "clamp_into_limits",
-           "nearest_admissible", "nearest_admissible_pose", "nearest_by_distance_then_turn"]
+__all__ = ["NEAREST_ITERATIONS", "NEAR_TIE_M", "ORIENTATION_WEIGHT_M", "PRUNE_M", "RESTORE_STEPS", "TURN_TIE_RAD",
+           "clamp_into_limits", "nearest_admissible", "nearest_admissible_pose", "nearest_by_distance_then_turn"]
 
 ORIENTATION_WEIGHT_M = 1e-4
 """Weight [m/rad] of the orientation change in the nearest admissible pose: a turn of 1 rad
