@@ -74,16 +74,17 @@ _START_AXES = ((0.0, 0.0, 1.0), (0.0, 0.0, -1.0), (1.0, 0.0, 0.0), (0.7071, 0.0,
 
 NEAR_TIE_M = 1e-9
 """Tool-point distances [m] within this of the nearest are equally near in
-:func:`nearest_admissible`: of those poses, the one that turns the least is kept."""
+:func:`nearest_by_distance_then_turn`: of those poses, the one that turns the least is kept."""
 PRUNE_M = 1e-4
 """A start whose tool point, brought as near as it goes, stays this much [m] farther than the
-nearest start's is dropped before the orientation stages of :func:`nearest_admissible`."""
+nearest start's is dropped before the orientation stages of :func:`nearest_by_distance_then_turn`."""
 RESTORE_STEPS = 1
 """Steps on the distance alone after each trial step of the orientation stages of
 :func:`nearest_by_distance_then_turn` (:func:`_lm_stage`'s ``restore``)."""
 TURN_TIE_RAD = 1e-6
-"""Orientation changes [rad] within this of the least are alike in :func:`nearest_admissible`
-(the same pose, reached from several starts): of those, the first start's is kept."""
+"""Orientation changes [rad] within this of the least are alike in
+:func:`nearest_by_distance_then_turn` (the same pose, reached from several starts): of those,
+the first start's is kept."""
 
 
 def _roll_is_free(limits: params.JointLimits) -> bool:
@@ -98,7 +99,7 @@ def _search_box(limits: params.JointLimits) -> tuple[np.ndarray, np.ndarray]:
     if _roll_is_free(limits):
         lo[4], hi[4] = -np.inf, np.inf
     elif limits.roll_coupling:
-        raise ValueError("nearest_admissible: a coupled Θ'5 interval must be at least a turn wide")
+        raise ValueError("nearest_by_distance_then_turn: a coupled Θ'5 interval must be at least a turn wide")
     return lo, hi
 
 
@@ -185,6 +186,7 @@ def _projected_step(x, J, r, mu, lo, hi, floor: float = 1e-12):
     Jacobian J (n, k, 5), damping mu (n,) times (the diagonal + ``floor``): joints at a limit
     whose gradient pushes outward are held, the step is clipped into the box."""
     g = np.einsum("nki,nk->ni", J, r)
+    # Joints at a limit whose gradient pushes outward are held (projected method).
     held = ((x <= lo + 1e-12) & (g > 0)) | ((x >= hi - 1e-12) & (g < 0))
     Jf = J * ~held[:, None, :]
     H = np.einsum("nki,nkj->nij", Jf, Jf)
