@@ -120,7 +120,7 @@ def test_a_task_clear_of_an_obstacle_plans_with_its_clearances_reported():
     assert traj.clearance_m.min() == pytest.approx(c.min_m)
     assert c.min_index == int(np.argmin(traj.clearance_m)) + 1
     cols = traj.columns()
-    assert list(cols)[-1] == "clearance_m"
+    assert list(cols)[-2:] == ["clearance_m", "off_path"]  # off_path: appended after every other column
     # Independent check of the smallest clearance: the wrist housing (a cylinder of radius
     # 0.045 m about the tilt axis, 0.1 m long) over the ball; by brute force on its surface.
     k = c.min_index - 1
