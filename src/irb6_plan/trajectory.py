@@ -27,7 +27,7 @@ import numpy as np
 
 from .summary import Summary
 from .task import Task
-from .trajectory_columns import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS, file_columns
+from .trajectory_columns import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS, file_columns, off_path
 
 __all__ = ["COLUMNS", "CONTROLLER_COLUMNS", "EXTRA_COLUMNS", "Trajectory"]
 
@@ -82,9 +82,13 @@ class Trajectory:
     from this one with other radians writes its own), so that a read trajectory is written byte
     for byte as it was."""
     index: np.ndarray = field(init=False)
+    off_path: np.ndarray = field(init=False)
+    """(n,) True where the fulcrum lies farther than DP/2 from the ideal path
+    (:func:`~irb6_plan.trajectory_columns.off_path`)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "index", np.arange(1, len(self.kind) + 1))
+        object.__setattr__(self, "off_path", off_path(self.path_distance_m, self.task.generation.dp_m))
         if self.clearance_m is None:
             object.__setattr__(self, "clearance_m", np.full(len(self.kind), np.nan))
         has_controller = self.task.robot.synchro_rad is not None

@@ -26,7 +26,7 @@ import numpy as np
 from .kinematics import SingularState
 
 __all__ = ["COLUMNS", "CONTROLLER_COLUMNS", "Codec", "Column", "EXTRA_COLUMNS", "SETPOINT_TABLE", "TRAJECTORY_COLUMNS",
-           "cell_type", "columns_of", "degree_columns", "file_columns", "name_of", "names_of", "placed",
+           "cell_type", "columns_of", "degree_columns", "file_columns", "name_of", "names_of", "off_path", "placed",
            "record_arrays", "state_names"]
 
 Cells = Literal["float", "int", "text"]
@@ -166,6 +166,9 @@ TRAJECTORY_COLUMNS: tuple[Column, ...] = (
     Column("pinocchio_orientation_error_deg", "pinocchio_orientation_error_rad", "deg", group="extra"),
     Column("clearance_m", "clearance_m", "m", group="extra", optional="clearance_m",
            doc="smallest distance of a link or the tool to an obstacle (nan: the task has none)"),
+    Column("off_path", "off_path", "flag", group="extra", derived=True,
+           doc="1 where the fulcrum lies farther than DP/2 from the ideal path (path_distance_m > DP/2: "
+               "corrected fulcrums, and AIFPs between them, which are not corrected themselves)"),
     *placed(MOTOR, "controller", optional=True),
     *placed(CONTROLLER_JOINT, "controller", optional=True),
 )
@@ -198,6 +201,12 @@ the pinned ones first (the actuators' velocities and accelerations ``vel``/``acc
 link speeds and accelerations, the path distance, the segment and the path parameter, which
 files written before them lack; then, for a robot with a controller model, its motors and
 joints, computed from the stream (not read back)."""
+
+
+def off_path(path_distance_m: np.ndarray, dp_m: float) -> np.ndarray:
+    """The ``off_path`` flags (n,): the rows whose distance from the ideal path (``path_distance_m``
+    (n,) [m]) exceeds the tube radius DP/2 (``dp_m`` [m])."""
+    return np.asarray(path_distance_m) > dp_m / 2
 
 
 def _group(group: Group, table: tuple[Column, ...] = TRAJECTORY_COLUMNS) -> list[str]:
