@@ -143,7 +143,7 @@ def tables(quick: bool) -> dict:
     """Name -> the trajectory's columns of (a) the paper's example and (b) a large plan."""
     from irb6_plan.bench import example_path, scale_task
     from irb6_plan.plan2 import plan
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     task = load_task(example_path("paper_example"))
     big = scale_task(8, 1e-5) if quick else replace(

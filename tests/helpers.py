@@ -171,7 +171,7 @@ K_EULER = "orientation = { euler = [137.29, 1.0, 180.0] }"
 
 def paper_variant(*replacements: tuple[str, str], name: str = "variant.toml"):
     """The paper's example task with text replacements applied (each must match)."""
-    from irb6_plan.task import parse_task
+    from irb6_plan.task_io import parse_task
 
     text = PAPER_TEXT
     for old, new in replacements:
@@ -183,7 +183,7 @@ def paper_variant(*replacements: tuple[str, str], name: str = "variant.toml"):
 def line_task(p0, p1, *, kind="rough", l6=0.0, ori0="{ psi = 0.0 }", ori1="{ psi = 0.0 }", extra="",
               dp=0.001, df=20.0, dt=0.02, t1=1.0, name="line.toml"):
     """A one-segment straight-line task (TOML text parsed), nondefined orientations by default."""
-    from irb6_plan.task import parse_task
+    from irb6_plan.task_io import parse_task
 
     text = f"""[tool]
 l6 = {l6}

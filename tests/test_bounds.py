@@ -21,7 +21,8 @@ import pytest
 
 from irb6_plan import TaskError
 from irb6_plan.cli import main
-from irb6_plan.task import MAX_OBSTACLES, MAX_TOML_DEPTH, Obstacle, WorkpieceFrame, load_task, toml_depth
+from irb6_plan.task import MAX_OBSTACLES, Obstacle, WorkpieceFrame
+from irb6_plan.task_io import MAX_TOML_DEPTH, load_task, toml_depth
 
 EXAMPLES = Path(str(resources.files("irb6_plan") / "data" / "examples"))
 PAPER_TEXT = (EXAMPLES / "paper_example.toml").read_text()
@@ -135,7 +136,7 @@ def test_the_broad_phase_finds_the_pair_every_pair_would(rng):
 
 
 def test_toml_depth_is_refused_before_parsing(tmp_path, monkeypatch):
-    import irb6_plan.task as task_module
+    import irb6_plan.task_io as task_module
 
     def no_parse(text):
         raise AssertionError("parsed")

@@ -146,7 +146,7 @@ def test_plot_writes_the_figure_sheet(tmp_path, capsys):
 def test_plot_panels_from_columns():
     from irb6_plan.plan2 import plan
     from irb6_plan.plots import plot_columns
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     traj = plan(load_task(PAPER))
     fig = plot_columns(traj.columns(), 0.0002)
@@ -273,7 +273,7 @@ def _screenshot_uri(uri: str, png: Path, tmp_path: Path) -> None:
 def test_page_has_legend_views_and_readout_matching_the_animation(tmp_path):
     from irb6_plan.pinocchio_model import IRb6Pinocchio
     from irb6_plan.plan2 import plan
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     out = tmp_path / "scene.html"
     assert main(["view", str(PAPER), "--html", str(out)]) == 0

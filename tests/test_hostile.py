@@ -31,7 +31,7 @@ from helpers import default_signals
 from irb6_plan import KinematicsInputError, TaskError, Tool, checked, forward_kinematics, inverse_kinematics
 from irb6_plan.cli import main
 from irb6_plan.kinematics import ROTATION_TOL, inverse_kinematics_batch
-from irb6_plan.task import load_task, parse_task
+from irb6_plan.task_io import load_task, parse_task
 
 PAPER = Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))
 PAPER_TEXT = PAPER.read_text()

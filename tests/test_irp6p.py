@@ -167,7 +167,7 @@ TASK = '[robot]\nmodel = "{model}"\n\n' + IRP6P_LINE_BODY
 
 
 def test_task_robot_key_round_trip_and_bad_value(tmp_path):
-    from irb6_plan.task import load_task, task_to_toml
+    from irb6_plan.task_io import load_task, task_to_toml
 
     p = tmp_path / "t.toml"
     p.write_text(TASK.format(model="irp6p"))
@@ -184,7 +184,7 @@ def test_task_robot_key_round_trip_and_bad_value(tmp_path):
 
 
 def test_plan_irp6p_writes_controller_columns_inside_the_motor_limits(tmp_path):
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
     from irb6_plan.trajectory import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS, Trajectory
 
     p = tmp_path / "t.toml"
@@ -229,7 +229,7 @@ def test_cli_robot_option_conflict_is_an_error(tmp_path):
 
 def test_servo_setpoints_carry_the_controller_columns(tmp_path):
     from irb6_plan.servo import servo
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     p = tmp_path / "t.toml"
     p.write_text(TASK.format(model="irp6p"))

@@ -195,7 +195,7 @@ def test_dialog_robot_option_writes_the_robot_table(tmp_path, monkeypatch):
     import tomllib
 
     from irb6_plan import dialog
-    from irb6_plan.task import load_task, parse_task
+    from irb6_plan.task_io import load_task, parse_task
 
     def fake(input_fn, print_fn, robot=None):
         return parse_task(tomllib.loads(TASK.format(robot="")), "dialog"), None

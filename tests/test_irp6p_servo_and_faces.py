@@ -88,7 +88,7 @@ def test_the_plot_sheet_has_one_time_axis_labelled_under_each_column(tmp_path):
     matplotlib.use("Agg")
     from irb6_plan.plan2 import plan
     from irb6_plan.plots import plot_trajectory
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     (tmp_path / "c.toml").write_text(CORR180)
     fig = plot_trajectory(plan(load_task(tmp_path / "c.toml")))
@@ -222,7 +222,7 @@ def test_the_docs_describe_the_tool_not_its_history():
     import argparse
 
     from irb6_plan.cli import build_parser
-    from irb6_plan.task import parse_task
+    from irb6_plan.task_io import parse_task
 
     docs = {p.name: p.read_text() for p in [ROOT / "README.md", *(ROOT / "docs").glob("*.md")]}
     for name, text in docs.items():

@@ -17,7 +17,7 @@ from irb6_plan.kinematics import nearest_admissible
 from irb6_plan.plan2 import plan
 from irb6_plan.plan2.segment import JUMP_RAD, _span
 from irb6_plan.report import CORRECTION_TIE_M
-from irb6_plan.task import load_task
+from irb6_plan.task_io import load_task
 from irb6_plan.trajectory import format_summary
 
 BEHIND = ((-0.85, 0.25, 1.0), (-0.85, -0.25, 1.0))  # the azimuth passes 180°, beyond Θ'1 = ±170°

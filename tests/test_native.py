@@ -149,7 +149,7 @@ def test_servo_csv_is_byte_identical_to_the_previous_writer(robot_task, csv_writ
     from irb6_plan.bench import example_path
     from irb6_plan.plan2 import plan
     from irb6_plan.servo import servo
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     if robot_task == "paper_example":
         task = load_task(example_path("paper_example"))

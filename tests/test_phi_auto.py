@@ -7,7 +7,7 @@ import pytest
 from helpers import K_EULER, PAPER_TEXT, paper_variant
 
 from irb6_plan import TaskError, plan
-from irb6_plan.task import parse_task, task_to_toml
+from irb6_plan.task_io import parse_task, task_to_toml
 
 
 def test_phi_auto_takes_the_constraints_value():
@@ -31,20 +31,24 @@ def test_phi_auto_is_for_the_cartesian_frame_only():
         parse_task(tomllib.loads(PAPER_TEXT.replace(K_EULER, 'orientation = { euler = ["AUTO", 1.0, 180.0] }')), "b")
 
 
-def test_validation_of_a_task_keeps_every_field():
-    """plan() re-validates the task it is given; that must keep Φ = "auto", the workcell's
-    obstacles and frame, and the tool's radius (a check on the validation, not the planner)."""
-    from irb6_plan.task import load_task, validate_task
+def test_phi_auto_takes_its_hint_from_the_fulcrum_as_built():
+    """Φ = "auto"'s hint is the azimuth of the fulcrum's position, set by the fulcrum's record: a
+    hand-built fulcrum, or one moved with dataclasses.replace, has the hint a file would give."""
+    from dataclasses import replace
 
-    for path in ("examples/workcell_table.toml", "examples/paper_example.toml"):
-        task = load_task(path)
-        assert validate_task(task) == task
+    from irb6_plan.task import DefinedOrientation, MainFulcrum
+
     auto = paper_variant((K_EULER, 'orientation = { euler = ["auto", 1.0, 180.0] }'), name="auto.toml")
-    assert validate_task(auto) == auto
+    f = auto.fulcrums[1]
+    assert f.orientation.euler_deg[0] == math.degrees(math.atan2(0.6, -0.65))
+    hand = MainFulcrum(f.position_m, f.time_s, DefinedOrientation((123.0, 1.0, 180.0), phi_auto=True))
+    assert hand == f
+    moved = replace(f, position_m=(0.0, 0.7, f.position_m[2]))
+    assert moved.orientation.euler_deg == (90.0, 1.0, 180.0) and moved.orientation.phi_auto
 
 
 def test_a_task_file_with_a_utf8_bom_loads(tmp_path):
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     p = tmp_path / "bom.toml"
     p.write_bytes(b"\xef\xbb\xbf" + PAPER_TEXT.encode())
@@ -55,7 +59,7 @@ def test_records_refuse_what_the_file_would():
     """A misspelt kind through dataclasses.replace is a TaskError naming the key, as in a file."""
     from dataclasses import replace
 
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     task = load_task("examples/paper_example.toml")
     g = task.generation
@@ -74,7 +78,8 @@ def test_an_orientation_is_one_of_two_records():
     fields that mean nothing; Φ = "auto" outside the cartesian frame is refused by the record."""
     from dataclasses import replace
 
-    from irb6_plan.task import DefinedOrientation, NondefinedOrientation, load_task
+    from irb6_plan.task import DefinedOrientation, NondefinedOrientation
+    from irb6_plan.task_io import load_task
 
     task = load_task("examples/mixed_rough.toml")
     kinds = [type(f.orientation) for f in task.fulcrums]
@@ -93,7 +98,7 @@ def test_one_df_in_the_file_and_the_one_the_planner_uses():
     changed with dataclasses.replace is the DF planned (an older field once undid it)."""
     from dataclasses import replace
 
-    from irb6_plan.task import load_task, validate_task
+    from irb6_plan.task_io import load_task
 
     task = load_task("examples/mixed_rough.toml")
     assert task.generation.df_deg == 30.0 and task.effective_df_deg == 360.0
@@ -102,4 +107,4 @@ def test_one_df_in_the_file_and_the_one_the_planner_uses():
     assert (s.DF_deg, s.DF_deg_given) == (360.0, 30.0)
     paper = parse_task(tomllib.loads(PAPER_TEXT), "paper.toml")
     wide = replace(paper, generation=replace(paper.generation, df_deg=20.0))
-    assert paper.effective_df_deg == 60.0 and validate_task(wide).effective_df_deg == 20.0
+    assert paper.effective_df_deg == 60.0 and wide.effective_df_deg == 20.0

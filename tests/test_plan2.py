@@ -13,7 +13,7 @@ from helpers import K_EULER, P_EULER, check_guarantees, paper_variant
 from irb6_plan import SingularStateError, Tool
 from irb6_plan.actuators import to_actuators
 from irb6_plan.plan2 import plan
-from irb6_plan.task import load_task, parse_task
+from irb6_plan.task_io import load_task, parse_task
 
 EXAMPLES = sorted(Path(str(resources.files("irb6_plan") / "data" / "examples")).glob("*.toml"))
 

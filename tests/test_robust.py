@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from irb6_plan import LIMITS, PlanError, TaskError, Tool, forward_kinematics, inverse_kinematics
 from irb6_plan.plan2 import plan
 from irb6_plan.rotations import matrix_to_euler_zyz
-from irb6_plan.task import load_task, parse_task
+from irb6_plan.task_io import load_task, parse_task
 
 LO, HI = LIMITS.lower_array, LIMITS.upper_array
 SLOW = settings(max_examples=40, deadline=None,

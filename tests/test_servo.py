@@ -24,7 +24,7 @@ from helpers import PAPER_PATH, PAPER_TEXT
 from irb6_plan import LIMITS, Tool, forward_kinematics
 from irb6_plan.params import CONTROLLER_LIMITS, K1
 from irb6_plan.rotations import matrix_to_euler_zyz
-from irb6_plan.task import parse_task, task_to_toml
+from irb6_plan.task_io import parse_task, task_to_toml
 from irb6_plan.trajectory import read_csv
 
 ROOT = Path(__file__).parent.parent
@@ -428,7 +428,7 @@ def test_feasibility_worst_span_is_the_window_jump(paper):
     712), at 27252.6° in 8 ms split into 525 parts: hand arithmetic from the plan CSV."""
     from irb6_plan.plan2 import plan
     from irb6_plan.servo import feasibility
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     d, _ = paper
     f = feasibility(plan(load_task(PAPER_PATH)))
@@ -467,7 +467,7 @@ def test_the_plans_summary_carries_its_feasibility():
     −8946.304°) in the 8 ms between AFPs 62 and 63, uniformly over 525 AIFP spans: 3,406,576°/s,
     297 times the controller's 200 rad/s (by hand)."""
     from irb6_plan.plan2 import plan
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     f = plan(load_task(PAPER_PATH), verify=False).summary.feasibility
     assert f.feasible is False
@@ -561,7 +561,7 @@ def test_refining_the_geometry_builds_a_new_one_whole():
     was (records are built whole)."""
     from irb6_plan.plan2 import plan
     from irb6_plan.servo.certificate import Tube, certify_geometry, geometry
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     traj = plan(load_task(PAPER_PATH), verify=False)
     old = certify_geometry(geometry(traj), Tube(traj), traj.task.tool, "paper")

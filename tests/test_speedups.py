@@ -133,9 +133,9 @@ def test_generic_detector_matches_the_svd_on_ur5():
 
 def test_planner_verification_agrees_with_pinocchio_row_by_row():
     """plan()'s Pinocchio columns agree with Pinocchio row by row on the shipped examples."""
+    from irb6_plan import load_task
     from irb6_plan.plan2 import plan
     from irb6_plan.plan2.mfp import pose_matrix
-    from irb6_plan.task import load_task
 
     for name in ("paper_example", "mixed_rough", "spherical_accurate"):
         from irb6_plan.bench import example_path
@@ -168,9 +168,9 @@ def _cellwise_csv(cols: dict) -> str:
 def test_csv_writer_is_the_csv_cell_by_cell(name, verify, csv_writer):
     """The paper's example (singular states), a shipped example with corrections, and one
     unverified (NaN columns)."""
+    from irb6_plan import load_task
     from irb6_plan.bench import example_path
     from irb6_plan.plan2 import plan
-    from irb6_plan.task import load_task
 
     traj = plan(load_task(example_path(name)), verify=verify)
     if name == "paper_example":
@@ -448,9 +448,9 @@ def test_single_pose_ik_keeps_the_errors_and_list_input(ik_path):
 
 
 def test_aifp_evaluation_in_chunks_agrees_by_the_rule(monkeypatch):
+    from irb6_plan import load_task
     from irb6_plan.bench import example_path
     from irb6_plan.plan2 import aifp, plan
-    from irb6_plan.task import load_task
 
     task = load_task(example_path("spherical_accurate"))
     small = plan(task, verify=False)
@@ -528,10 +528,10 @@ def test_chunked_aifp_stages_agree_by_the_rule(monkeypatch):
     """The AIFPs' Euler angles, orientation errors and nearest ideal points in chunks (and
     the column-wise merge) against one whole-array call, on line, cylindrical and spherical
     segments."""
+    from irb6_plan import load_task
     from irb6_plan.bench import example_path, scale_task
     from irb6_plan.plan2 import generate, plan
     from irb6_plan.plan2.table import FulcrumTable
-    from irb6_plan.task import load_task
 
     def sorted_merge(main, aifps):  # the merge by its definition: concatenate, then a stable sort
         table = FulcrumTable.concat([main, FulcrumTable(**aifps)])
@@ -665,10 +665,9 @@ def test_feasibility_in_blocks_agrees_by_the_rule(monkeypatch, rng):
     from types import SimpleNamespace
 
     from irb6_plan import feasibility as feasibility_module
-    from irb6_plan import servo
+    from irb6_plan import load_task, servo
     from irb6_plan.bench import example_path
     from irb6_plan.plan2 import plan
-    from irb6_plan.task import load_task
 
     traj = plan(load_task(example_path("paper_example")), verify=False)
     cases = [(traj.t_s, traj.actuator_rad, traj.link_rad)]
@@ -721,13 +720,13 @@ def test_trajectory_columns_in_blocks_agree_by_the_rule(monkeypatch, name):
     """verify_table's row-wise columns (actuator coordinates, distances, singular states, the
     AIFPs' chord distances) in blocks of 17 rows against the whole arrays; the corrections'
     joints at a limit from the corrected rows against the test on every row."""
+    from irb6_plan import load_task
     from irb6_plan.actuators import to_actuators
     from irb6_plan.bench import example_path
     from irb6_plan.kinematics import singular_states
     from irb6_plan.plan2 import generate, plan
     from irb6_plan.plan2.table import FulcrumTable
     from irb6_plan.summary import KIND_AIFP
-    from irb6_plan.task import load_task
 
     task = load_task(example_path(name))
     tables = []

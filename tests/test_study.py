@@ -17,7 +17,8 @@ from helpers import FILE_ATOL, FILE_RTOL, assert_agree
 from irb6_plan import PlanError, plan
 from irb6_plan.pinocchio_model import DEFAULT_SIGMA_TOL
 from irb6_plan.study import STUDY_COLUMNS, cell_frames, parse_axis, run_study, study_csv_text
-from irb6_plan.task import WorkpieceFrame, parse_task
+from irb6_plan.task import WorkpieceFrame
+from irb6_plan.task_io import parse_task
 
 STUDY_TASK = """
 [tool]

@@ -3,13 +3,15 @@
 checks its own enumerated argument."""
 
 import math
+import tomllib
 from dataclasses import replace
 
 import pytest
 
-from irb6_plan import IRP6P, Tool, load_task, plan
+from irb6_plan import IRP6P, Tool, load_task, plan, task_io
 from irb6_plan.errors import KinematicsInputError, TaskError
-from irb6_plan.task import NondefinedOrientation, Obstacle, WorkpieceFrame, parse_task, task_data
+from irb6_plan.task import NondefinedOrientation, Obstacle, WorkpieceFrame
+from irb6_plan.task_io import parse_task, task_data
 
 TASK = load_task("examples/paper_example.toml")
 G, F0, S0 = TASK.generation, TASK.fulcrums[0], TASK.segments[0]
@@ -154,41 +156,72 @@ def test_every_task_key_is_declared_once():
         with pytest.raises(TaskError, match=f"valid keys here: {valid}$"):
             parse_task(data, "t.toml")
     # what is written back is declared, in the declared order
-    text = tk.task_to_toml(TASK)
-    assert tk.parse_task(tomllib.loads(text), TASK.source) == TASK
+    text = task_io.task_to_toml(TASK)
+    assert parse_task(tomllib.loads(text), TASK.source) == TASK
     written = [line.split(" = ")[0] for line in text.splitlines() if " = " in line and "[" not in line.split(" = ")[0]]
     generation = [k.toml for k in tk.GENERATION_KEYS]
     shown = [w for w in written if w in generation]
     assert shown == sorted(shown, key=generation.index)
     assert set(task_data(TASK)["generation"]) <= set(generation)
-    # task.py spells a key's name only in its declaration (the table names aside, and the inline
-    # orientation's keys and the obstacle's shape, which the reader reads first: they choose the rest)
+    # task.py and task_io.py spell a key's name only in its declaration (the table names aside,
+    # and the inline orientation's keys and the obstacle's shape, which the reader reads first:
+    # they choose the rest)
     names = {k.toml for decl, _ in DECLARED.values() for k in getattr(tk, decl)}
     exempt = set(tk.TABLES) | {"orientation", "euler", "psi", "frame", "shape"}
-    tree = ast.parse(Path(tk.__file__).read_text(encoding="utf-8"))
-    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
-    declaring = [n for n in calls if getattr(n.func, "id", "") in ("Key", "_default")]
-    inside = {id(m) for n in declaring for m in ast.walk(n)}
-    spelled = {n.value for n in ast.walk(tree)
-               if isinstance(n, ast.Constant) and n.value in names - exempt and id(n) not in inside}
-    assert not spelled
+    for module in (tk, task_io):
+        tree = ast.parse(Path(module.__file__).read_text(encoding="utf-8"))
+        calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+        declaring = [n for n in calls if getattr(n.func, "id", "") in ("Key", "_default")]
+        inside = {id(m) for n in declaring for m in ast.walk(n)}
+        spelled = {n.value for n in ast.walk(tree)
+                   if isinstance(n, ast.Constant) and n.value in names - exempt and id(n) not in inside}
+        assert not spelled, module.__name__
 
 
-def test_validate_task_converts_as_the_reader_without_a_round_trip(monkeypatch):
-    """validate_task gives the loader's task (numbers as floats, angles reduced to one turn)
-    without writing the task out and parsing it back; a task already as read is itself."""
-    from irb6_plan import task as tk
-    from irb6_plan.task import DefinedOrientation, validate_task
+def test_a_hand_built_record_holds_what_the_reader_would():
+    """Numbers as floats, Euler angles and Ψ within one turn, as the file's reader gives them:
+    a record is as read when it is built, by hand too (nothing converts it again later)."""
+    from irb6_plan.task import DefinedOrientation, MainFulcrum
 
-    def no(*args, **kwargs):
-        raise AssertionError("validate_task went through the file's dict")
-
-    monkeypatch.setattr(tk, "task_data", no)
-    monkeypatch.setattr(tk, "parse_task", no)
-    assert validate_task(TASK) is TASK
     first = replace(TASK.fulcrums[0], time_s=0, orientation=DefinedOrientation((400.0, -370.0, 725)))
     hand = replace(TASK, tool=Tool(0, 0), fulcrums=(first, *TASK.fulcrums[1:]))
-    checked = validate_task(hand)
-    assert type(checked.tool.l6) is float and type(checked.fulcrums[0].time_s) is float
-    assert checked.fulcrums[0].orientation.euler_deg == (40.0, -10.0, 5.0)
-    assert checked.fulcrums[1:] == TASK.fulcrums[1:] and checked.generation is TASK.generation
+    assert type(hand.tool.l6) is float and type(hand.fulcrums[0].time_s) is float
+    assert hand.fulcrums[0].orientation.euler_deg == (40.0, -10.0, 5.0)
+    assert NondefinedOrientation(-725).psi_deg == -5.0 and type(NondefinedOrientation(30).psi_deg) is float
+    assert MainFulcrum((1, 0, 2), 1, NondefinedOrientation(0.0)).position_m == (1.0, 0.0, 2.0)
+    assert type(replace(G, dp_m=1).dp_m) is float and replace(G, dfw_deg=None, kind="free").dfw_deg is None
+    assert Obstacle("sphere", (0, 0, 1), radius_m=1).radius_m == 1.0
+    text = task_io.task_to_toml(hand)
+    assert parse_task(tomllib.loads(text), TASK.source) == hand  # the file's task is the hand-built one
+    with pytest.raises(TaskError, match=r"key 'fulcrum.T' = .*: is beyond the range of floating-point numbers"):
+        replace(first, time_s=10**400)
+
+
+def test_plan_takes_a_task_as_built_and_refuses_what_is_not_one(monkeypatch):
+    """plan() does not convert or check a Task again (no pass through the file's reader or
+    writer); an object that is not a Task is a one-line TaskError."""
+    from irb6_plan.task import validate_task
+
+    def no(*args, **kwargs):
+        raise AssertionError("the task went through the file's reader or writer again")
+
+    task = load_task("examples/correction_free.toml")
+    for name in ("parse_task", "task_data", "_table_data", "_read_orientation"):
+        monkeypatch.setattr(task_io, name, no)
+    assert validate_task(TASK) is TASK
+    assert len(plan(task, verify=False, alternatives=False)) > 2
+    with pytest.raises(TaskError, match=r"^<task>: not a valid Task object \('dict' object has no attribute"):
+        plan({"fulcrums": ()}, verify=False)
+
+
+def test_hand_built_limits_are_what_a_file_can_say():
+    """[limits] are degrees in the file: a MotionLimits (radians) whose degrees overflow is refused
+    by the task, naming the key (1e307 rad/s is inf deg/s)."""
+    from irb6_plan.params import CONTROLLER_LIMITS
+
+    huge = replace(CONTROLLER_LIMITS, motor_velocity_rad_s=(1e307,) * 5)
+    with pytest.raises(TaskError, match=r"^key 'limits.motor_velocity_deg_s\[0\]' = inf: must be finite$"):
+        replace(TASK, limits=huge)
+    assert replace(TASK, limits=replace(CONTROLLER_LIMITS, period_s=0.004)).limits.period_s == 0.004
+
+

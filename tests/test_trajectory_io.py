@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from irb6_plan import PlanError, Trajectory, load_task, plan
-from irb6_plan.task import parse_task
+from irb6_plan.task_io import parse_task
 from irb6_plan.trajectory_columns import TRAJECTORY_COLUMNS
 from irb6_plan.trajectory_io import meta_path
 

@@ -9,7 +9,8 @@ import pytest
 from helpers import PAPER_TEXT, line_task
 
 from irb6_plan import CollisionError, TaskError, plan
-from irb6_plan.task import Obstacle, parse_task, task_to_toml
+from irb6_plan.task import Obstacle
+from irb6_plan.task_io import parse_task, task_to_toml
 from irb6_plan.workcell import Workcell, check_motion, shape_distance
 
 # ----------------------------------------------------------------------------- by hand
@@ -276,7 +277,7 @@ def test_obstacles_attached_to_the_workpiece_move_with_it_and_base_ones_do_not()
 def test_the_workcell_example_keeps_its_clearance_from_both_obstacles():
     from helpers import PAPER_PATH
 
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     task = load_task(PAPER_PATH.parent / "workcell_table.toml")
     assert task.obstacles and task.frame is not None and task.generation.clearance_m == 0.01
@@ -304,7 +305,7 @@ def test_the_scene_draws_obstacles_the_workpiece_frame_and_clearance_colours(tmp
     import umsgpack
     from helpers import PAPER_PATH
 
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
     from irb6_plan.viewer import SceneData, write_html
 
     traj = plan(load_task(PAPER_PATH.parent / "workcell_table.toml"))
@@ -380,7 +381,7 @@ def test_an_obstacle_distance_agrees_with_the_exact_one():
     and a separating plane, within the file tolerance."""
     from helpers import FILE_ATOL, PAPER_PATH
 
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     cell = Workcell(load_task(PAPER_PATH.parent / "workcell_table.toml"))
     theta = np.array([0.2012848832, -2.004414834, 0.2136422345, math.pi / 3, 0.0])

@@ -70,7 +70,7 @@ _LAZY = {
     "nearest_admissible_pose": "kinematics", "project_to_constraint": "kinematics",
     "singular_states": "kinematics", "solve_phi_for_constraint": "kinematics",
     "LIMITS": "params", "JointLimits": "params", "IRB6": "params", "IRP6P": "params", "Robot": "params",
-    "plan": "plan2", "Task": "task", "load_task": "task", "Trajectory": "trajectory",
+    "plan": "plan2", "Task": "task", "load_task": "task_io", "Trajectory": "trajectory",
     "euler_zyz_to_matrix": "rotations", "local_frame": "rotations", "matrix_to_euler_zyz": "rotations",
     "wrap_angle": "rotations",
 }

@@ -35,7 +35,7 @@ from .pinocchio_model import IRb6Pinocchio, singular_values
 from .plan2 import generate, plan
 from .plan2.mfp import pose_matrix
 from .rotations import matrix_to_euler_zyz
-from .task import load_task, parse_task
+from .task_io import load_task, parse_task
 from .trajectory import Trajectory
 from .trajectory_io import atomic_write_text, check_writable
 from .urdf import link_to_urdf, urdf_to_link

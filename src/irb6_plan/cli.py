@@ -233,7 +233,7 @@ def _write_trajectory(traj, output: Path) -> None:
 
 
 def cmd_plan(args) -> int:
-    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import load_task  # numpy-using: loaded when the command runs, not for --help
 
     out = _check_output(args.output, inputs=(args.task,), sidecar=True)
     task, _ = _robot_option(args.robot, load_task(args.task), args.task)
@@ -249,7 +249,7 @@ def _robot_option(name: str | None, task=None, task_path: str | None = None, tra
     from (a setpoint sidecar's), so it binds as a trajectory's does. Returns the task (or None) with the robot set, and
     the robot."""
     from .params import IRB6, ROBOTS  # numpy-using: loaded when the command runs, not for --help
-    from .task import with_robot  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import with_robot  # numpy-using: loaded when the command runs, not for --help
 
     if task is None and traj is not None:
         task = traj.task
@@ -278,7 +278,7 @@ def cmd_servo(args) -> int:
         servo,
     )
     from .setpoints_io import write_setpoints  # numpy-using: loaded when the command runs, not for --help
-    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import load_task  # numpy-using: loaded when the command runs, not for --help
 
     out = _check_output(args.output, (".csv", ".json"), inputs=(args.task,), sidecar=True)
     # servo() checks the period too; here it is checked before the task is planned (seconds to minutes)
@@ -338,7 +338,7 @@ def cmd_dialog(args) -> int:
     )
     from .plan2 import plan  # numpy-using: loaded when the command runs, not for --help
     from .report import format_summary  # numpy-using: loaded when the command runs, not for --help
-    from .task import task_to_toml  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import task_to_toml  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
         atomic_write_text,
         check_writable,
@@ -380,7 +380,7 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
     suffix = p.suffix.lower()
     from .plan2 import plan  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import read_setpoints  # numpy-using: loaded when the command runs, not for --help
-    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import load_task  # numpy-using: loaded when the command runs, not for --help
     from .trajectory import read_trajectory  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_io import SETPOINTS_FORMAT, meta_path  # numpy-using: loaded when the command runs, not for --help
 
@@ -540,7 +540,7 @@ def cmd_plot(args) -> int:
     from .plots import write_plot  # numpy-using: loaded when the command runs, not for --help
     from .servo import Setpoints  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import setpoint_limits  # numpy-using: loaded when the command runs, not for --help
-    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import load_task  # numpy-using: loaded when the command runs, not for --help
 
     matplotlib.use("Agg")  # files only: no window (plots itself leaves a notebook's backend alone)
     out = _check_output(args.output, (".png", ".pdf", ".svg"))
@@ -578,7 +578,7 @@ def cmd_study(args) -> int:
         run_study,
         study_csv_text,
     )
-    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import load_task  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_io import atomic_write_text  # numpy-using: loaded when the command runs, not for --help
 
     out = _check_output(args.output, (".csv",))

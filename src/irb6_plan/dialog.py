@@ -31,9 +31,8 @@ from .task import (
     MainFulcrum,
     NondefinedOrientation,
     Task,
-    parse_task,
-    task_to_toml,
 )
+from .task_io import parse_task, task_to_toml
 
 __all__ = ["MAX_ANSWERS", "MAX_ANSWER_CHARS", "MAX_DIALOG_CHARS", "ask_chooser", "bounded_input", "run_dialog"]
 

@@ -27,7 +27,7 @@ from .limit_quantities import LIMIT_QUANTITIES
 from .params import IRB6, MotionLimits
 from .setpoints import SETPOINT_COLUMNS, SETPOINT_FIELDS, Setpoints
 from .summary import SetpointSummary, record_from_json
-from .task import parse_task, task_to_toml
+from .task_io import parse_task, task_to_toml
 from .trajectory_io import (
     SETPOINTS_FORMAT,
     atomic_write,

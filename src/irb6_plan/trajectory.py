@@ -31,7 +31,8 @@ from .actuators import controller_joints, motor_positions
 from .formatting import write_csv_columns
 from .guards import JSON_BYTES_PER_FULCRUM, check_memory
 from .summary import FORMAT_VERSION, Summary
-from .task import Task, task_to_toml
+from .task import Task
+from .task_io import task_to_toml
 from .trajectory_columns import COLUMNS, CONTROLLER_COLUMNS, EXTRA_COLUMNS, degree_columns, file_columns
 from .trajectory_io import atomic_write, json_ready, read_trajectory_file, sidecar_fits, write_with_sidecar
 

@@ -36,7 +36,8 @@ import numpy as np
 from .errors import STOP_SIGNAL_NAMES, PlanError, ResourceError, escape, show_value
 from .guards import MAX_SIDECAR_BYTES, MAX_TABLE_BYTES, file_kind, format_bytes, read_regular
 from .summary import FORMAT_VERSION, KIND_AFP, KIND_AIFP, KIND_MFP, Summary, summary_from_json
-from .task import LENGTH_LIMIT_M, Task, parse_task
+from .task import LENGTH_LIMIT_M, Task
+from .task_io import parse_task
 from .trajectory_columns import TRAJECTORY_COLUMNS, cell_type, degree_columns, names_of, record_arrays
 
 FULCRUM_KINDS = (KIND_MFP, KIND_AFP, KIND_AIFP)

@@ -36,7 +36,8 @@ from ..summary import (
     WindowAlternativeRefused,
     WindowCrossing,
 )
-from ..task import Task, validate_task, with_robot
+from ..task import Task, validate_task
+from ..task_io import with_robot
 from ..trajectory import Trajectory
 from ..workcell import Workcell, check_motion, fulcrums_in_base
 from .aifp import initial_divisions_accurate, initial_divisions_rough, subdivide
@@ -103,7 +104,7 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     ``robot`` (a :class:`~irb6_plan.params.Robot` or its name, "irb6" or "irp6p"): the arm of
     a task that does not name one (no ``[robot]`` in its file, or a hand-built task on the
     default IRb-6); a task whose file names another arm is a :class:`~irb6_plan.errors.TaskError`
-    (:func:`~irb6_plan.task.with_robot`, the rule of the command line's ``--robot``).
+    (:func:`~irb6_plan.task_io.with_robot`, the rule of the command line's ``--robot``).
 
     ``chooser`` answers singular-state questions interactively (after the task's recorded
     ``generation.choices``; else the task's policies); ``progress(done, total)`` is called per
@@ -117,7 +118,7 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     """
     if on_collision not in ("error", "report"):
         raise TaskError("plan()'s argument must be 'error' or 'report'", key="on_collision", value=on_collision)
-    task = with_robot(validate_task(task), robot)  # a hand-built Task is checked as a task file is
+    task = with_robot(validate_task(task), robot)  # a Task is valid as built; validate_task refuses a non-Task
     run = _Run(task, chooser, list(task.generation.choices))
     mfps = resolve_mfps(run)
     main = main_fulcrums(run, mfps, progress)
