@@ -390,39 +390,40 @@ def merge_path_order(main: FulcrumTable, aifps: dict) -> FulcrumTable:
 def verify_table(table: FulcrumTable, task: Task, verify: bool) -> dict:
     """The trajectory's arrays, each fulcrum checked with Pinocchio (forward kinematics of the
     URDF against the fulcrum's external coordinates, and the smallest Jacobian singular value)."""
-    n = len(table)
     aifp = table.kind == KIND_AIFP
     robot = task.robot
-    path_d = _by_rows(np.empty(n), lambda p, q: np.linalg.norm(p - q, axis=-1), table.position_m, table.ideal_m)
-    tube_d = np.zeros(n)
-    arrays = {
+    path_d = _by_rows(lambda p, q: np.linalg.norm(p - q, axis=-1), table.position_m, table.ideal_m)
+    return {
         "kind": table.kind, "segment": table.segment, "t_s": table.t_s, "position_m": table.position_m,
         "euler_rad": table.euler_rad, "link_rad": table.link_rad,
-        "actuator_rad": _by_rows(np.empty((n, 5)), lambda t: to_actuators(t, robot=robot), table.link_rad),
+        "actuator_rad": _by_rows(lambda t: to_actuators(t, robot=robot), table.link_rad),
         "corrected": table.corrected, "ideal_m": table.ideal_m,
         "correction_m": np.where(table.corrected, path_d, 0.0),
-        "path_distance_m": path_d, "tube_distance_m": tube_d,
+        "path_distance_m": path_d, "tube_distance_m": _chord_distances(table, aifp),
         "orientation_error_rad": table.orientation_error_rad, "turned_rad": table.turned_rad,
+        "states": _by_rows(lambda t: singular_states(t, robot=robot), table.link_rad),
+        **_pinocchio_checks(table, task, verify),
     }
-    if aifp.any():
-        _chord_distance_into(tube_d, table, aifp)
-    arrays["states"] = _by_rows(np.empty(n, dtype=np.int64), lambda t: singular_states(t, robot=robot),
-                                table.link_rad)
-    if verify:
-        model = IRb6Pinocchio(task.tool, robot=task.robot)
-        names = ("pinocchio_position_error_m", "pinocchio_orientation_error_rad", "sigma_min")
-        for k in names:
-            arrays[k] = np.empty(n)
-        for a in range(0, n, VERIFY_CHUNK):  # one Pinocchio pass a fulcrum; bounded temporaries
-            b = min(a + VERIFY_CHUNK, n)
-            v = model.verify_frames(table.link_rad[a:b], table.position_m[a:b],
-                                    euler_zyz_to_matrix(table.euler_rad[a:b]), sigma_min=True)
-            for k, x in zip(names, (v.position_error_m, v.orientation_error_rad, v.sigma_min), strict=True):
-                arrays[k][a:b] = x
-    else:
-        for k in ("pinocchio_position_error_m", "pinocchio_orientation_error_rad", "sigma_min"):
-            arrays[k] = np.full(n, np.nan)
-    return arrays
+
+
+PINOCCHIO_COLUMNS = {"pinocchio_position_error_m": "position_error_m",
+                     "pinocchio_orientation_error_rad": "orientation_error_rad", "sigma_min": "sigma_min"}
+"""The trajectory's columns of the Pinocchio check, each with its field of the check's
+:class:`~irb6_plan.pinocchio_model.Verification`."""
+
+
+def _pinocchio_checks(table: FulcrumTable, task: Task, verify: bool) -> dict:
+    """The Pinocchio check's columns (:data:`PINOCCHIO_COLUMNS`), one pass a fulcrum,
+    :data:`~irb6_plan.pinocchio_model.VERIFY_CHUNK` fulcrums at a time (bounded temporaries);
+    NaN without ``verify``."""
+    n = len(table)
+    if not verify:
+        return {k: np.full(n, np.nan) for k in PINOCCHIO_COLUMNS}
+    model = IRb6Pinocchio(task.tool, robot=task.robot)
+    blocks = [model.verify_frames(table.link_rad[a:a + VERIFY_CHUNK], table.position_m[a:a + VERIFY_CHUNK],
+                                  euler_zyz_to_matrix(table.euler_rad[a:a + VERIFY_CHUNK]), sigma_min=True)
+              for a in range(0, n, VERIFY_CHUNK)]
+    return {k: np.concatenate([getattr(v, f) for v in blocks]) for k, f in PINOCCHIO_COLUMNS.items()}
 
 
 TABLE_CHUNK = 8192
@@ -430,27 +431,30 @@ TABLE_CHUNK = 8192
 states, distances): their temporaries stay a few MB, whatever the fulcrum count."""
 
 
-def _by_rows(out: np.ndarray, fn, *arrays: np.ndarray, chunk: int | None = None) -> np.ndarray:
-    """``out[a:b] = fn(*(x[a:b] for x in arrays))`` block by block: ``fn`` acts row by row, so
-    the result is the whole arrays' to the last bit, with temporaries of a block's size."""
+def _by_rows(fn, *arrays: np.ndarray, chunk: int | None = None) -> np.ndarray:
+    """``fn(*arrays)`` block by block: ``fn`` acts row by row, so the result is the whole
+    arrays' to the last bit, with temporaries of a block's size (the blocks concatenated)."""
     chunk = TABLE_CHUNK if chunk is None else chunk
-    for a in range(0, len(out), chunk):
-        b = min(a + chunk, len(out))
-        out[a:b] = fn(*(x[a:b] for x in arrays))
-    return out
+    n = len(arrays[0])
+    return np.concatenate([fn(*(x[a:a + chunk] for x in arrays)) for a in range(0, n, chunk)])
 
 
-def _chord_distance_into(out: np.ndarray, table: FulcrumTable, aifp: np.ndarray, chunk: int | None = None) -> None:
-    """Each AIFP's distance [m] from the chord between the MFP/AFP rows around it, into
-    ``out[aifp]``, a block of AIFPs at a time."""
+def _chord_distances(table: FulcrumTable, aifp: np.ndarray, chunk: int | None = None) -> np.ndarray:
+    """Each fulcrum's distance [m] from the chord between the MFP/AFP rows around it (0 at an
+    MFP or AFP: the chord's end), a block of AIFPs at a time."""
     chunk = TABLE_CHUNK if chunk is None else chunk
     main_rows = np.flatnonzero(~aifp)
     rows = np.flatnonzero(aifp)
     pos = table.position_m
-    for a in range(0, len(rows), chunk):
-        r = rows[a:a + chunk]
+
+    def block(r: np.ndarray) -> np.ndarray:
         k = np.searchsorted(main_rows, r)
-        out[r] = distance_to_chord(pos[r], pos[main_rows[k - 1]], pos[main_rows[k]])
+        return distance_to_chord(pos[r], pos[main_rows[k - 1]], pos[main_rows[k]])
+
+    if not len(rows):
+        return np.zeros(len(table))
+    distances = np.concatenate([block(rows[a:a + chunk]) for a in range(0, len(rows), chunk)])
+    return np.bincount(rows, weights=distances, minlength=len(table))  # 0 + each AIFP's distance: exact
 
 
 def _window_alternative(task: Task, run: _Run) -> WindowAlternative | WindowAlternativeRefused:
