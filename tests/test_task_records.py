@@ -205,7 +205,9 @@ def test_plan_takes_a_task_as_built_and_refuses_what_is_not_one(monkeypatch):
     def no(*args, **kwargs):
         raise AssertionError("the task went through the file's reader or writer again")
 
-    task = load_task("examples/correction_free.toml")
+    from helpers import line_task
+
+    task, _ = line_task((0.6, 0.0, 1.0), (0.6, 0.05, 1.0), kind="free", dt=0.1)
     for name in ("parse_task", "task_data", "_table_data", "_read_orientation"):
         monkeypatch.setattr(task_io, name, no)
     assert validate_task(TASK) is TASK
@@ -225,3 +227,28 @@ def test_hand_built_limits_are_what_a_file_can_say():
     assert replace(TASK, limits=replace(CONTROLLER_LIMITS, period_s=0.004)).limits.period_s == 0.004
 
 
+
+
+def test_the_dialog_builds_the_records_and_names_their_bounds(monkeypatch):
+    """The dialog builds the task's records from its answers (no file's dict read back): an MFP
+    beyond a record's bound is asked again with the record's words; a bound the answers do not
+    check (DP within ±100 m) ends the dialog naming the key, as a file's would."""
+    from irb6_plan.dialog import run_dialog
+
+    def no(*args, **kwargs):
+        raise AssertionError("the dialog went through the file's reader")
+
+    monkeypatch.setattr(task_io, "parse_task", no)
+    answers = ["0", "0.16", "2", "1000 0 1", "0", "no", "0",  # beyond ±100 m: asked again
+               "-0.6 0.6 1", "0", "yes", "no", "495 359 0", "line", "0.004",
+               "-0.65 0.6 1", "1", "no", "-400", "0.001", "free"]
+    said: list[str] = []
+    it = iter(answers)
+    task, text = run_dialog(input_fn=lambda prompt: next(it), print_fn=lambda *a: said.append(" ".join(map(str, a))))
+    assert any("key 'fulcrum.position[0]' = 1000.0: must be within ±100 m; MFP 1 again" in s for s in said)
+    assert task.fulcrums[0].orientation.euler_deg == (135.0, 359.0, 0.0)  # one turn, as a file's
+    assert task.fulcrums[1].orientation.psi_deg == -40.0 and task.effective_df_deg == 360.0
+    assert task.source == "<dialog>"
+    it = iter([*answers[:-2], "1000", "free"])
+    with pytest.raises(TaskError, match=r"^<dialog>: key 'generation.DP' = 1000.0: must be within ±100$"):
+        run_dialog(input_fn=lambda prompt: next(it), print_fn=lambda *a: None)

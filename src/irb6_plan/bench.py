@@ -35,7 +35,8 @@ from .pinocchio_model import IRb6Pinocchio, singular_values
 from .plan2 import generate, plan
 from .plan2.mfp import pose_matrix
 from .rotations import matrix_to_euler_zyz
-from .task_io import load_task, parse_task
+from .task import DefinedOrientation, Generation, MainFulcrum, Segment, Task
+from .task_io import load_task
 from .trajectory import Trajectory
 from .trajectory_io import atomic_write_text, check_writable
 from .urdf import link_to_urdf, urdf_to_link
@@ -252,15 +253,11 @@ def scale_task(n_mfp: int, dp_m: float = 1e-5):
                       np.deg2rad(roll)], axis=-1)
     T = forward_kinematics(theta, tool)
     eul = np.rad2deg(matrix_to_euler_zyz(T[:, :3, :3]))
-    shapes = ["line", "cylindrical", "spherical"]
-    data = {
-        "tool": {"l6": 0.0, "lambda6": 0.16},
-        "generation": {"kind": "rough", "DP": dp_m, "DF": 60.0, "DFW": 2.0, "max_fulcrums": 5_000_000},
-        "fulcrum": [{"position": T[k, :3, 3].tolist(), "T": 0.4 * k,
-                     "orientation": {"euler": eul[k].tolist()}} for k in range(n_mfp)],
-        "segment": [{"shape": shapes[k % 3], "dT": 0.002} for k in range(n_mfp - 1)],
-    }
-    return parse_task(data, f"<scale {n_mfp} MFPs>")
+    shapes = ("line", "cylindrical", "spherical")
+    return Task(tool, Generation("rough", dp_m, 60.0, 2.0, max_fulcrums=5_000_000),
+                tuple(MainFulcrum(tuple(T[k, :3, 3].tolist()), 0.4 * k, DefinedOrientation(tuple(eul[k].tolist())))
+                      for k in range(n_mfp)),
+                tuple(Segment(shapes[k % 3], 0.002) for k in range(n_mfp - 1)), f"<scale {n_mfp} MFPs>")
 
 
 def bench_scale(sizes: list[int], dp_m: float) -> dict:

@@ -10,14 +10,13 @@ answer is asked again; the answers become a task file in the documented format.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 from typing import Callable
 
 import numpy as np
 
-from .errors import PlanError
+from .errors import PlanError, TaskError
 from .kinematics import Tool
 from .params import IRB6
 from .plan2.mfp import resolve_mfp
@@ -28,13 +27,19 @@ from .task import (
     MIN_MFP,
     SHAPES,
     DefinedOrientation,
+    Generation,
     MainFulcrum,
     NondefinedOrientation,
+    Orientation,
+    Segment,
     Task,
 )
-from .task_io import parse_task, task_to_toml
+from .task_io import task_to_toml
 
 __all__ = ["MAX_ANSWERS", "MAX_ANSWER_CHARS", "MAX_DIALOG_CHARS", "ask_chooser", "bounded_input", "run_dialog"]
+
+DIALOG = "<dialog>"
+"""The task's source, and the file its errors name, when the dialog builds it."""
 
 MAX_ANSWERS = 20
 """How many answers in a row a question takes that are not accepted before the dialog stops
@@ -156,55 +161,56 @@ def run_dialog(input_fn: Callable[[str], str] = input, print_fn: Callable[..., N
     l6 = a.number("l6, tool offset along the flange's x axis [m]")
     lam6 = a.number("lambda6, tool length along the roll axis [m]", nonneg=True)
     n = int(a.ask(f"number of main fulcrums MFP ({MIN_MFP}..{MAX_MFP})", _int_in(MIN_MFP, MAX_MFP)))
-    fulcrums, segments = [], []
+    fulcrums: list[MainFulcrum] = []
+    segments: list[Segment] = []
     last_t = None
-    nondefined = False
     tool = Tool(l6, lam6)
     for i in range(n):
         print_fn(f"MFP {i + 1} of {n}")
         for _ in range(MAX_ANSWERS):  # the paper checks each MFP as soon as it is entered
-            pos, t, ori = _ask_mfp(a, last_t)
-            why = _check_mfp(i, pos, t, ori, tool, robot)
+            fulcrum, why = _entered_mfp(a, i, last_t, tool, robot)
             if not why:
                 break
             print_fn(f"  not accepted: {why}; MFP {i + 1} again")
         else:
             raise _too_many(f"MFP {i + 1}", why)
-        last_t = t
-        nondefined = nondefined or "psi" in ori
-        fulcrums.append({"position": pos, "T": t, "orientation": ori})
+        last_t = fulcrum.time_s
+        fulcrums.append(fulcrum)
         if i < n - 1:
             shape = a.choice(f"  shape of the segment to MFP {i + 2}", SHAPES)
-            dt = a.number("  discretisation time dT of the segment [s]", positive=True)
-            segments.append({"shape": shape, "dT": dt})
+            segments.append(Segment(shape, a.number("  discretisation time dT of the segment [s]", positive=True)))
     dp = a.number("admissible position error DP [m]", positive=True)
-    if nondefined:
+    if any(isinstance(f.orientation, NondefinedOrientation) for f in fulcrums):
         print_fn("DF = 360 deg (an orientation is nondefined)")
         df = 360.0
     else:
         df = a.ask("admissible orientation error DF [deg]", _float_in(0.0, 360.0))
     kind = a.choice("kind of generation", GENERATION_KINDS)
-    gen = {"kind": kind, "DP": dp, "DF": df}
-    if kind != "free":
-        gen["DFW"] = a.ask("orientation error DFW that sets the division of the actuator coordinates "
-                           "between fulcrums [deg]", _float_in(0.0, 360.0))
-    data = {"tool": {"l6": l6, "lambda6": lam6}, "generation": gen, "fulcrum": fulcrums, "segment": segments}
-    task = dataclasses.replace(parse_task(data, "<dialog>"), robot=robot)
+    dfw = None if kind == "free" else a.ask("orientation error DFW that sets the division of the actuator "
+                                            "coordinates between fulcrums [deg]", _float_in(0.0, 360.0))
+    try:
+        task = Task(tool, Generation(kind, dp, df, dfw), tuple(fulcrums), tuple(segments), DIALOG, robot=robot)
+    except TaskError as exc:  # a bound the answers' own checks do not know (DP, l6 within ±100 m): named as a file's
+        raise TaskError(exc.reason, file=DIALOG, key=exc.key, value=exc.value) from None
     return task, task_to_toml(task)
 
 
-def _ask_mfp(a: _Asker, last_t):
+def _ask_mfp(a: _Asker, last_t) -> MainFulcrum:
     """One MFP's questions: position, time, and the orientation (defined and given, defined and
     computed in a frame of Figure 1, or nondefined)."""
-    pos = a.numbers("  x y z of the tool point [m]", 3)
+    pos = tuple(a.numbers("  x y z of the tool point [m]", 3))
     t = a.number("  time T [s]", nonneg=True, greater=last_t)
+    return MainFulcrum(pos, t, _ask_orientation(a))
+
+
+def _ask_orientation(a: _Asker) -> Orientation:
     if a.yes("  is the orientation defined?"):
         if a.yes("  is it to be computed in a coordinate system?"):
             frame = a.choice("  which coordinate system", FRAMES)
             # Computed: the tool frame is the frame of Figure 1 at the point (Φ = Θ = Ψ = 0 in it).
-            return pos, t, {"euler": [0.0, 0.0, 0.0], "frame": frame}
-        return pos, t, {"euler": a.numbers("  Euler angles Phi Theta Psi [deg]", 3)}
-    return pos, t, {"psi": a.number("  Psi (Phi and Theta follow the position) [deg]")}
+            return DefinedOrientation((0.0, 0.0, 0.0), frame)
+        return DefinedOrientation(tuple(a.numbers("  Euler angles Phi Theta Psi [deg]", 3)))
+    return NondefinedOrientation(a.number("  Psi (Phi and Theta follow the position) [deg]"))
 
 
 MFP_CHECK_TOL_M = 1e-3
@@ -212,15 +218,15 @@ MFP_CHECK_TOL_M = 1e-3
 only at the end; planning checks again with the task's own tolerance, DP/2 by default)."""
 
 
-def _check_mfp(i: int, pos, t, ori, tool: Tool, robot=None) -> str:
-    """Why MFP i cannot be planned on ``robot`` (the constraint equation, its working space), or ''."""
-    o = (DefinedOrientation(tuple(ori["euler"]), ori.get("frame", "cartesian")) if "euler" in ori
-         else NondefinedOrientation(ori["psi"]))
+def _entered_mfp(a: _Asker, i: int, last_t, tool: Tool, robot=None) -> tuple[MainFulcrum | None, str]:
+    """MFP i as entered, and why it cannot be planned on ``robot`` (its record's bounds, the
+    constraint equation, its working space), or ''."""
     try:
-        resolve_mfp(i, MainFulcrum(tuple(pos), t, o), tool, MFP_CHECK_TOL_M, f"MFP {i + 1}", robot=robot)
-    except PlanError as exc:
-        return str(exc)
-    return ""
+        fulcrum = _ask_mfp(a, last_t)
+        resolve_mfp(i, fulcrum, tool, MFP_CHECK_TOL_M, f"MFP {i + 1}", robot=robot)
+    except PlanError as exc:  # a TaskError of the records too: the MFP is asked again
+        return None, str(exc)
+    return fulcrum, ""
 
 
 def _to_float(s: str) -> float:
