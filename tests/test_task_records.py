@@ -131,12 +131,16 @@ def test_every_task_key_is_declared_once():
     import ast
     import dataclasses
     import tomllib
+    import typing
     from pathlib import Path
 
     from irb6_plan import task as tk
 
+    kinds = set(typing.get_args(tk.FormName))
+    assert set(task_io.FORMS) == kinds and set(tk.HELD) <= kinds  # each kind read, written and held once
     for table, (decl, record) in DECLARED.items():
         keys = getattr(tk, decl)
+        assert {k.form for k in keys} <= kinds, table
         assert len({k.toml for k in keys}) == len(keys) and len({k.field for k in keys}) == len(keys), table
         if record is None:
             continue

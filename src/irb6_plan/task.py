@@ -59,7 +59,6 @@ __all__ = [
     "FrameName",
     "Generation",
     "GenerationKind",
-    "LIMIT_KEYS",
     "MainFulcrum",
     "NondefinedOrientation",
     "OBSTACLE_ATTACHMENTS",
@@ -347,8 +346,6 @@ ROBOT_KEYS = (Key("model", "robot", "robot", default=IRB6),)
 TABLES = {"tool": True, "generation": True, "fulcrum": True, "segment": True, "limits": False, "obstacle": False,
           "frame": False, "robot": False}
 """The task file's top-level tables, each with whether the file must have it."""
-LIMIT_KEYS = tuple(k.toml for k in LIMITS_KEYS[:4])
-"""The ``[limits]`` table's five-number keys [deg/s, deg/s²]; ``period_s`` [s] is the sixth key."""
 
 
 def _default(keys, toml: str):
