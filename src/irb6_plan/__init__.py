@@ -30,7 +30,7 @@ _LAZY = {
     "nearest_admissible_pose": "kinematics", "project_to_constraint": "kinematics",
     "singular_states": "kinematics", "solve_phi_for_constraint": "kinematics",
     "JointLimits": "params", "IRB6": "params", "IRP6P": "params", "Robot": "params",
-    "plan": "plan2", "Task": "task", "load_task": "task", "Trajectory": "trajectory",
+    "plan": "plan2", "Task": "task", "load_task": "task_io", "Trajectory": "trajectory",
     "read_trajectory": "trajectory_io", "trajectory_csv_text": "trajectory_io", "trajectory_json_text": "trajectory_io",
     "trajectory_meta": "trajectory_io", "write_trajectory": "trajectory_io",
     "euler_zyz_to_matrix": "rotations", "local_frame": "rotations", "matrix_to_euler_zyz": "rotations",

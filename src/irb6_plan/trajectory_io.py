@@ -48,7 +48,8 @@ from .guards import (
     read_regular,
 )
 from .summary import FORMAT_VERSION, KIND_AFP, KIND_AIFP, KIND_MFP, Summary, summary_from_json
-from .task import LENGTH_LIMIT_M, Task, parse_task, task_to_toml
+from .task import LENGTH_LIMIT_M, Task
+from .task_io import parse_task, task_to_toml
 from .trajectory import Trajectory
 from .trajectory_columns import TRAJECTORY_COLUMNS, cell_type, degree_columns, names_of, record_arrays
 
