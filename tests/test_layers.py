@@ -198,7 +198,7 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
                               "kinematics.inverse", "kinematics.nearest", "kinematics.singular", "actuators", "urdf",
                               "paths", "pinocchio_model", "diagnose"})),
     ("records", frozenset({"task", "summary", "trajectory_columns", "trajectory", "setpoints"})),
-    ("formats", frozenset({"formatting", "trajectory_io", "setpoints_io"})),
+    ("formats", frozenset({"formatting", "task_io", "trajectory_io", "setpoints_io"})),
     ("checks and report", frozenset({"feasibility", "report"})),
     ("stages", frozenset({"plan2", "plan2.afp", "plan2.aifp", "plan2.generate", "plan2.mfp", "plan2.segment",
                           "plan2.table", "plan2.workspace", "servo", "servo.certificate", "servo.timelaw", "workcell",
