@@ -112,13 +112,15 @@ class DivisionTerms:
 @dataclass(frozen=True)
 class Refinements:
     """How many AFP intervals of a segment were halved, and why: for a continuous correction,
-    for an Euler step above 2·DF, for the tube; and Euler steps left above 2·DF at the
-    halving bound."""
+    for an Euler step above 2·DF, for the tube; Euler steps left above 2·DF at the halving
+    bound; and ``continued``, how often the nearest poses jumped and the correction was
+    continued from the neighbouring fulcrum's pose instead (docs/plan2.md)."""
 
     continuity: int
     euler: int
     tube: int
     euler_unresolved: int
+    continued: int = 0
 
 
 @dataclass(frozen=True)

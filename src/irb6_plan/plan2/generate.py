@@ -187,7 +187,7 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
         a, b = mfps[i], mfps[i + 1]
         job = SegmentJob(i, SegmentPath(seg.shape, a.position_m, b.position_m), a, b, seg.dt_s, task.tool, theta,
                          g.kind, g.dp_m, np.deg2rad(task.effective_df_deg), g.window, g.max_fulcrums, total, run.src,
-                         task.robot)
+                         task.robot, g.max_correction_m)
         res = plan_segment(job, run.ask)
         if res.window is not None:  # the question's place in the record of choices; its times below
             run.choices.append(Choice("", ["theta5_window"], [], ("jump", "stay").index(res.window.chosen),

@@ -23,6 +23,7 @@ from ..rotations import matrix_to_euler_zyz
 from ..summary import DivisionTerms, Refinements, SegmentDivision, WindowCrossing
 from .afp import AFPDivision, afp_divisions, afp_external, euler_steps_exceed, euler_travel
 from .aifp import probe_tube
+from .continuation import CONTINUATION_FACTOR, continuation_bound, continued_pose, same_pose
 from .mfp import ResolvedMFP, pose_matrix, unique_rows
 from .workspace import SingularQuestion, nearest_solution
 
@@ -58,6 +59,7 @@ class SegmentJob:
     fulcrums_before: int
     source: str
     robot: Robot = IRB6
+    max_correction_m: float | None = None
 
     def where(self, t0: float | None = None, t1: float | None = None) -> str:
         span = "" if t0 is None else f" between t = {_span(t0, t1)}"
@@ -83,6 +85,9 @@ class Samples:
     turned_rad: np.ndarray
     solutions: np.ndarray
     solutions_valid: np.ndarray
+    continued: np.ndarray
+    """(k,) whether the row's correction was continued from its neighbour's pose rather than the
+    nearest (``_continue_across``)."""
 
     def merged(self, other: Samples) -> Samples:
         order = np.argsort(np.concatenate([self.f, other.f]), kind="stable")
@@ -111,10 +116,12 @@ def _span(t0: float, t1: float | None) -> str:
 # ----------------------------------------------------------------------------- sampling
 
 
-def _evaluate(job: SegmentJob, travel, f, left=None, right=None) -> Samples:
+def _evaluate(job: SegmentJob, travel, f, left=None, right=None, continued=None) -> Samples:
     """AFPs at interior fractions ``f``: ideal pose, the closed-form inverse, and for poses
     outside the working space the nearest admissible pose (starts: the neighbours' link
-    coordinates ``left``/``right`` (k, 5) first, for continuity, then the clamped branches)."""
+    coordinates ``left``/``right`` (k, 5) first, for continuity, then the clamped branches);
+    where ``continued`` (k,) says a neighbour's correction was continued, the correction is
+    continued from ``left`` too (:func:`~irb6_plan.plan2.continuation.continued_pose`)."""
     a, b, tool = job.a, job.b, job.tool
     s, p, e, t, _ok = afp_external(job.path, a.euler_rad, travel, a.time_s, b.time_s, f, tool)
     T = pose_matrix(p, e)
@@ -136,8 +143,14 @@ def _evaluate(job: SegmentJob, travel, f, left=None, right=None) -> Samples:
         turned[bad] = turn
     if job.robot.limits.roll_coupling and left is not None:  # the roll continues from the fulcrum before
         theta = _nearest_twin(job, theta, left[:, 4])
+    cont = np.zeros(len(f), dtype=bool)
+    if continued is not None and (continued & bad).any():  # between continued corrections: continue
+        c = continued & bad
+        th, fk, _d, turn = continued_pose(T[c], left[c], tool, job.robot)
+        theta[c], pos[c], turned[c], cont[c] = th, fk[:, :3, 3], turn, True
+        eul[c] = matrix_to_euler_zyz(fk[:, :3, :3], reference=e[c])
     return Samples(f, s, p, e, t, theta, pos, eul, bad, turned, ik.solutions,
-                   ik.solutions_valid & ik.valid[:, None])
+                   ik.solutions_valid & ik.valid[:, None], cont)
 
 
 def roll_twins_only(alternatives: np.ndarray) -> bool:
@@ -188,7 +201,8 @@ def _with_ends(job: SegmentJob, travel, inner: Samples) -> Samples:
 
     def one(f, s, p, e, t, th):
         return Samples(np.array([f]), np.array([s]), p[None], e[None], np.array([t]), th[None], p[None], e[None],
-                       np.array([False]), np.array([0.0]), np.zeros((1, 8, 5)), np.zeros((1, 8), dtype=bool))
+                       np.array([False]), np.array([0.0]), np.zeros((1, 8, 5)), np.zeros((1, 8), dtype=bool),
+                       np.array([False]))
 
     start = one(0.0, 0.0, a.position_m, a.euler_rad, a.time_s, job.start_theta)
     end = one(1.0, 1.0, b.position_m, end_euler, b.time_s, end_theta)
@@ -225,16 +239,13 @@ def _twin_steps(sm: Samples) -> np.ndarray:
     return np.max(np.abs(d), axis=-1)
 
 
-def _window_crossings(sm: Samples, coupled: bool = False) -> np.ndarray:
-    """Intervals between uncorrected fulcrums across which Θ'5 wraps (a change of more than half
-    a turn); beside a correction a wrap is a discontinuity of the correction (``_refine``).
-    With a coupled Θ'5 interval (``coupled``, the IRp-6), a wrap beside a correction whose pose
-    is continuous (the change within ``JUMP_RAD`` modulo a turn of Θ'5) is a crossing too: the
-    correction reaches the end of motor 5's range, and the window policy decides there."""
+def _window_crossings(sm: Samples) -> np.ndarray:
+    """Intervals across which Θ'5 wraps (a change of more than half a turn) between uncorrected
+    fulcrums, or beside a correction whose pose is continuous (the change within ``JUMP_RAD``
+    modulo a turn of Θ'5): the correction reaches the window's edge (the end of motor 5's range
+    on the IRp-6), and the window policy decides there, not the continuity of the correction."""
     wraps = np.abs(np.diff(sm.theta[:, 4])) > math.pi
-    plain = ~(sm.corrected[:-1] | sm.corrected[1:])
-    if coupled:
-        plain = plain | (_twin_steps(sm) <= JUMP_RAD)
+    plain = ~(sm.corrected[:-1] | sm.corrected[1:]) | (_twin_steps(sm) <= JUMP_RAD)
     return np.flatnonzero(wraps & plain)
 
 
@@ -246,7 +257,7 @@ def _other_way(job: SegmentJob, travel) -> tuple[np.ndarray, AFPDivision, Sample
         alt = travel.copy()
         alt[2] += sign * 2 * math.pi
         div, sm = _initial(job, alt)
-        if len(_window_crossings(sm, bool(job.robot.limits.roll_coupling))) == 0:
+        if len(_window_crossings(sm)) == 0:
             if best is None or abs(alt[2]) < abs(best[0][2]):
                 best = (alt, div, sm)
     if best is None:
@@ -290,7 +301,7 @@ def locate_window(job: SegmentJob, sm: Samples, crossing: WindowCrossing) -> Win
     the choices at degenerate states, which may move a jump by a fulcrum): a jump's times, Θ'5
     on either side and the edge passed, between the fulcrums where Θ'5 wraps. A ``stay`` (no
     wrap) is returned as it is."""
-    wraps = _window_crossings(sm, bool(job.robot.limits.roll_coupling))
+    wraps = _window_crossings(sm)
     if crossing.chosen != "jump" or not len(wraps):
         return crossing
     k = int(wraps[0])
@@ -302,7 +313,7 @@ def locate_window(job: SegmentJob, sm: Samples, crossing: WindowCrossing) -> Win
 
 def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[WindowCrossing, tuple]:
     """Announce the window crossing, offer jump / stay / stop, and apply the answer."""
-    k = int(_window_crossings(sm, bool(job.robot.limits.roll_coupling))[0])
+    k = int(_window_crossings(sm)[0])
     t0, t1 = float(sm.t_s[k]), float(sm.t_s[k + 1])
     jump = (float(np.rad2deg(sm.theta[k, 4])), float(np.rad2deg(sm.theta[k + 1, 4])))
     edge, t4 = _edge(job, sm, k)
@@ -344,10 +355,7 @@ def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[Wind
 def _criteria(job: SegmentJob, sm: Samples) -> dict[str, np.ndarray]:
     """Which intervals each refinement wants halved."""
     corrected_end = sm.corrected[:-1] | sm.corrected[1:]
-    if job.robot.limits.roll_coupling:  # a Θ'5 twin is the same pose: its wrap is the window's (_window_crossings)
-        step = _twin_steps(sm)
-    else:
-        step = np.max(np.abs(np.diff(sm.theta, axis=0)), axis=-1)
+    step = _twin_steps(sm)  # a Θ'5 twin is the same pose: its wrap is the window's (_window_crossings)
     out = {"continuity": corrected_end & (step > JUMP_RAD),
            "euler": euler_steps_exceed(sm.ideal_euler_rad, job.df_rad)}
     if job.kind != "free":
@@ -360,14 +368,16 @@ def _criteria(job: SegmentJob, sm: Samples) -> dict[str, np.ndarray]:
 def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: WindowCrossing | None, ask):
     """Halve intervals until no criterion asks for it; an interval that cannot shrink further
     is a discontinuous correction (CorrectionError) or a tube that cannot be kept (TubeError);
-    Euler steps that do not shrink (Φ turning half round) are counted and left. With a coupled
-    Θ'5 interval a correction may reach the end of motor 5's range only on refined samples: the
-    window policy is applied there (``_decide_window``). Returns (samples, counts, window)."""
-    counts = {"continuity": 0, "euler": 0, "tube": 0, "euler_unresolved": 0}
+    Euler steps that do not shrink (Φ turning half round) are counted and left. A correction
+    may reach the window's edge (the end of motor 5's range on the IRp-6) only on refined
+    samples: the window policy is applied there (``_decide_window``), as between uncorrected
+    fulcrums. Returns (samples, counts, window)."""
+    counts = {"continuity": 0, "euler": 0, "tube": 0, "euler_unresolved": 0, "continued": 0}
     min_width = (1.0 / div.n) / 2.0**MAX_HALVINGS
-    coupled = bool(job.robot.limits.roll_coupling)
+    tried: set[float] = set()
+    marches: dict[float, _March | None] = {}
     while True:
-        if coupled and len(_window_crossings(sm, True)):
+        if len(_window_crossings(sm)):
             if window is None:
                 window, (new_travel, new_div, new_sm) = _decide_window(job, travel, div, sm, ask)
                 if window.chosen == "stay":
@@ -376,8 +386,17 @@ def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: Wind
                 _raise_stay_crosses(job, sm, window)
         want = _criteria(job, sm)
         small = np.diff(sm.f) < min_width
+        jumps = want["continuity"] & (np.diff(sm.f) < min_width * 2.0**(MAX_HALVINGS - CONTINUE_AFTER_HALVINGS))
+        k = next((int(i) for i in np.flatnonzero(jumps) if float(sm.f[i]) not in tried), None)
+        if k is not None and counts["continued"] < MAX_CONTINUATIONS:  # continuity before nearness
+            tried.add(float(sm.f[k]))
+            new_sm, marches[float(sm.f[k])] = _continue_across(job, sm, k, job.max_correction_m)
+            if new_sm is not None:
+                sm, counts["continued"] = new_sm, counts["continued"] + 1
+                continue
         if (want["continuity"] & small).any():
-            _raise_discontinuous(job, sm, int(np.flatnonzero(want["continuity"] & small)[0]))
+            k = int(np.flatnonzero(want["continuity"] & small)[0])
+            _raise_discontinuous(job, sm, k, _nearest_march(marches, float(sm.f[k])))
         if "tube" in want and (want["tube"] & small).any():
             _raise_tube(job, sm, int(np.flatnonzero(want["tube"] & small)[0]), window)
         counts["euler_unresolved"] = int(np.sum(want["euler"] & small))
@@ -393,10 +412,95 @@ def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: Wind
                      f"in the tube needs more than {len(sm.f) - 1} AFP intervals", "raise DP or DF")
         k = np.flatnonzero(split)
         mids = 0.5 * (sm.f[k] + sm.f[k + 1])
-        sm = sm.merged(_evaluate(job, travel, mids, sm.theta[k], sm.theta[k + 1]))
+        cont = sm.continued[k] | sm.continued[k + 1]
+        sm = sm.merged(_evaluate(job, travel, mids, sm.theta[k], sm.theta[k + 1], cont))
 
 
-def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int) -> None:
+CONTINUE_AFTER_HALVINGS = 10
+"""An interval beside a correction still changing by more than ``JUMP_RAD`` after this many
+halvings is taken as the nearest poses' jump: the correction is continued from a neighbour
+there (``_continue_across``) [count]."""
+MAX_CONTINUATIONS = 16
+"""How often one segment's corrections may be continued from a neighbour (``_continue_across``)
+before a jump that recurs is refused [count]."""
+
+
+@dataclass(frozen=True)
+class _March:
+    """A correction continued row by row from a fulcrum's pose: the rows (m,), their link
+    coordinates (m, 5) [rad], poses (m, 4, 4) and distances (m,) [m], and its bound [m]; ``ok``
+    whether it rejoined the nearest poses (or reached the MFP) within the bound."""
+
+    rows: np.ndarray
+    theta: np.ndarray
+    fk: np.ndarray
+    dist_m: np.ndarray
+    turned_rad: np.ndarray
+    bound_m: float
+    ok: bool
+
+    @property
+    def largest_m(self) -> float:
+        return float(self.dist_m.max(initial=0.0))
+
+
+def _march(job: SegmentJob, sm: Samples, start: int, step: int, max_correction_m: float | None) -> _March:
+    """The correction continued from row ``start`` in the direction ``step`` (±1) until it
+    rejoins the pose already there (the nearest, or the closed form's), or reaches the MFP."""
+    T = pose_matrix(sm.ideal_m, sm.ideal_euler_rad)
+    nearest_m = np.linalg.norm(sm.position_m - sm.ideal_m, axis=-1)
+    prev, r, got = sm.theta[start], start + step, []
+    while True:
+        th, fk, d, turn = (x[0] for x in continued_pose(T[r][None], prev[None], job.tool, job.robot))
+        if same_pose(th, sm.theta[r]):
+            break
+        if r in (0, len(sm.f) - 1):  # an MFP is reached exactly, or the continuation fails there
+            if d > SAME_POSITION_M:
+                got.append((r, th, fk, d, turn))
+            break
+        got.append((r, th, fk, d, turn))
+        prev, r = th, r + step
+    rows = np.array([g[0] for g in got], dtype=int)
+    dist = np.array([g[3] for g in got])
+    bound = continuation_bound(float(nearest_m[rows].max(initial=0.0)), job.dp_m, max_correction_m)
+    ends_ok = not len(rows) or rows[-1] not in (0, len(sm.f) - 1)
+    return _March(rows, np.array([g[1] for g in got]).reshape(-1, 5), np.array([g[2] for g in got]).reshape(-1, 4, 4),
+                  dist, np.array([g[4] for g in got]), bound, bool(ends_ok and dist.max(initial=0.0) <= bound))
+
+
+SAME_POSITION_M = 1e-9
+"""A continuation that reaches an MFP's position within this [m] has reached the MFP."""
+
+
+def _continue_across(job: SegmentJob, sm: Samples, k: int, max_correction_m: float | None):
+    """Continuity before nearness: where the nearest poses jump between rows k and k + 1, the
+    correction continued from row k onwards, or from row k + 1 backwards, whichever moves the
+    tool point less (within its bound, ``continuation_bound``). Returns (samples, the march)
+    with ``samples`` None where neither continuation holds (the march that came nearest)."""
+    marches = [_march(job, sm, k, 1, max_correction_m), _march(job, sm, k + 1, -1, max_correction_m)]
+    good = [m for m in marches if m.ok and len(m.rows)]
+    if not good and any(m.ok for m in marches):  # the nearest poses continue already: no jump
+        return None, None
+    if not good:
+        return None, min(marches, key=lambda m: m.largest_m - m.bound_m)
+    m = min(good, key=lambda m: m.largest_m)
+    out = Samples(**{name: getattr(sm, name).copy() for name in sm.__dataclass_fields__})
+    r = m.rows
+    out.theta[r], out.position_m[r], out.turned_rad[r] = m.theta, m.fk[:, :3, 3], m.turned_rad
+    out.euler_rad[r] = matrix_to_euler_zyz(m.fk[:, :3, :3], reference=sm.ideal_euler_rad[r])
+    out.corrected[r] = out.continued[r] = True
+    return out, m
+
+
+def _nearest_march(marches: dict, f: float):
+    """The continuation tried at the interval starting nearest to the fraction ``f`` (None if none)."""
+    tried = [m for m in marches.values() if m is not None]
+    if not tried:
+        return None
+    return marches[min((g for g, m in marches.items() if m is not None), key=lambda g: abs(g - f))]
+
+
+def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int, march: _March | None = None) -> None:
     d = sm.theta[k + 1] - sm.theta[k]
     j = int(np.argmax(np.abs(d)))
     limits = job.robot.limits
@@ -406,6 +510,11 @@ def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int) -> None:
     ends = np.rad2deg(sm.theta[k:k + 2, j])
     why = ("two admissible poses are equally near there (beyond a joint limit, or on the column axis); "
            "move the path away from that limit or from the axis")
+    if march is not None:
+        why = (f"the correction continued from the neighbouring fulcrum's pose would move the tool point "
+               f"{march.largest_m:.3g} m from the path, more than {march.bound_m:.3g} m (the larger of "
+               f"{CONTINUATION_FACTOR:g} times the nearest poses' distance, DP/2 and generation.max_correction): "
+               f"move the path away from that limit, or raise generation.max_correction to accept it")
     raise CorrectionError(
         f"{job.where(float(sm.t_s[k]), float(sm.t_s[k + 1]))}: the path leaves the working space and no "
         f"continuous correction exists: the nearest admissible poses on either side need Θ'{j + 1} = "
@@ -414,14 +523,15 @@ def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int) -> None:
 
 
 def _raise_stay_crosses(job: SegmentJob, sm: Samples, window: WindowCrossing) -> None:
-    """The roll turned the other way round ('stay') still reaches an end of motor 5's range
-    where a correction runs along it (found on refined samples)."""
-    k = int(_window_crossings(sm, True)[0])
+    """The roll turned the other way round ('stay') still reaches the window's edge (an end of
+    motor 5's range on the IRp-6) where a correction runs along it (found on refined samples)."""
+    k = int(_window_crossings(sm)[0])
     where = job.where(float(sm.t_s[k]), float(sm.t_s[k + 1]))
+    inside = "motor 5 inside its range" if job.robot.motor_limits is not None else "Θ'5 inside its window"
     raise SingularStateError(
         f"{where}: Θ'5 would cross its window's edge ({_edge_text(job, sm, k)}) with the roll turned the other "
-        f"way round ({window.by}: 'stay'), so neither way round keeps motor 5 inside its range; choose 'jump'",
-        where=where)
+        f"way round ({window.by}: 'stay'), so neither way round keeps {inside} (the corrections turn the roll "
+        f"there); choose 'jump', or move the path away from the working space's edge", where=where)
 
 
 def _raise_tube(job: SegmentJob, sm: Samples, k: int, window: WindowCrossing | None) -> None:

@@ -1,0 +1,72 @@
+"""Continuity before nearness: a working-space correction continued from the neighbouring
+fulcrum's pose (docs/plan2.md, "Continuity before nearness").
+
+Where the nearest admissible pose flips the tool over between two neighbouring fulcrums (Θ'4 or
+Θ'5 jumping) a continuous correction may still exist a little farther from the path: the local
+minimum reached from the neighbour's link coordinates. :func:`continued_pose` finds it by a
+local search from those coordinates alone, inside the joint limits, with the roll measured as
+an angle (Θ'5 free during the search, then turned by whole turns into its window: a roll that
+reaches the window's edge is a window crossing, which the window policy decides).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from ..kinematics import Tool, forward_kinematics, nearest_admissible
+from ..params import Robot
+from ..rotations import rotation_angle
+
+__all__ = ["CONTINUATION_FACTOR", "continuation_bound", "continued_pose", "same_pose"]
+
+CONTINUATION_FACTOR = 10.0
+"""A correction continued from the neighbour is taken where the nearest pose would jump, if it
+moves the tool point at most this many times as far as the nearest poses of the same fulcrums
+do (or at most DP/2, or at most ``generation.max_correction``) [count]."""
+SAME_POSE_RAD = 1e-6
+"""Link coordinates closer than this [rad] (Θ'5 modulo a turn) are one pose: a continuation
+that reaches the nearest pose has rejoined it."""
+
+
+def continuation_bound(nearest_m: float, dp_m: float, max_correction_m: float | None) -> float:
+    """The largest distance [m] a continued correction may move the tool point, where the
+    nearest poses of the same fulcrums move it ``nearest_m`` [m] at most: the largest of
+    ``CONTINUATION_FACTOR``·``nearest_m``, the tube radius DP/2 and ``max_correction``."""
+    return max(CONTINUATION_FACTOR * nearest_m, 0.5 * dp_m, max_correction_m or 0.0)
+
+
+def _free_roll(robot: Robot):
+    """The robot's joint limits with Θ'5 unbounded where its window is a plain interval at least
+    a turn wide (any roll then has a representative inside); the coupled IRp-6's search frees
+    it itself (:func:`~irb6_plan.kinematics.nearest_admissible`)."""
+    lim = robot.limits
+    if lim.roll_coupling or lim.upper[4] - lim.lower[4] < 2 * math.pi:
+        return lim
+    big = 8 * math.pi  # a search from inside the window turns the roll by less than a turn
+    return replace(lim, lower=(*lim.lower[:4], lim.lower[4] - big), upper=(*lim.upper[:4], lim.upper[4] + big))
+
+
+def continued_pose(pose: np.ndarray, start: np.ndarray, tool: Tool, robot: Robot):
+    """The admissible pose reached from the link coordinates ``start`` (k, 5) [rad] for each
+    requested pose (k, 4, 4): the nearest pose's search (:func:`nearest_admissible`) from that
+    start alone, Θ'5 measured as an angle and turned into its window afterwards.
+
+    Returns (Θ' (k, 5) [rad], poses (k, 4, 4), tool-point distance (k,) [m], orientation
+    change (k,) [rad])."""
+    theta, _fk, _d, _t = nearest_admissible(pose, tool, np.asarray(start, dtype=float)[:, None],
+                                            limits=_free_roll(robot), global_starts=None, robot=robot)
+    theta = robot.limits.turn5_inside(theta)  # the same roll, inside the window
+    fk = forward_kinematics(theta, tool, robot=robot)
+    return (theta, fk, np.linalg.norm(fk[:, :3, 3] - pose[:, :3, 3], axis=-1),
+            rotation_angle(fk[:, :3, :3], pose[:, :3, :3]))
+
+
+def same_pose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether link coordinates (..., 5) [rad] are one pose (within ``SAME_POSE_RAD``, Θ'5
+    modulo a turn)."""
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    d[..., 4] = np.remainder(d[..., 4] + math.pi, 2 * math.pi) - math.pi
+    return np.max(np.abs(d), axis=-1) < SAME_POSE_RAD
