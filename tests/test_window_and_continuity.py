@@ -11,9 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import brute_force_distance
 from scipy.optimize import least_squares
 
-from irb6_plan import LIMITS, CorrectionError, SingularStateError
+from irb6_plan import LIMITS, SingularStateError
 from irb6_plan.plan2 import plan
 from irb6_plan.task import load_task
 
@@ -90,3 +91,59 @@ def test_jump_and_error_decide_at_the_same_crossing(tmp_path):
     with pytest.raises(SingularStateError, match="would cross its window's edge") as e:
         plan(_task("psi_turn_stay_reachable.toml", window="error"), verify=False, alternatives=False)
     assert "no continuous correction" not in str(e.value)
+
+
+def _beside_corrections_continuous(tr) -> None:
+    """Every interval beside a corrected row changes the link coordinates by at most 1 deg
+    (Θ'5 modulo a turn: a window jump is the roll alone)."""
+    beside = tr.corrected[:-1].astype(bool) | tr.corrected[1:].astype(bool)
+    assert _twin_steps_deg(tr.link_rad)[beside].max() <= math.degrees(STEP_RAD) + 1e-9
+
+
+@pytest.mark.parametrize("window", ["jump", "stay"])
+def test_near_the_column_axis_the_policy_decides_where_corrections_meet_the_edge(window):
+    """The corrected roll meets the window's edge: 'jump' jumps there (once), 'stay' rolls the
+    other way round (refused before under every policy as 'no continuous correction ...
+    Θ'5 = -90.000 deg and 269.1 deg')."""
+    tr = plan(_task("psi_turn_near_column_axis.toml", window=window), verify=False, alternatives=False)
+    assert tr.corrected.sum() > 0
+    _beside_corrections_continuous(tr)
+    wraps = np.flatnonzero(_roll_steps_deg(tr.link_rad) > 180.0)
+    assert len(wraps) == (1 if window == "jump" else 0)
+    (crossing,) = tr.summary.window_crossings
+    assert crossing.chosen == window
+    # every tool point is at least as far from the ideal point as the robot can reach at all
+    lam = tr.task.tool.lambda6
+    k = int(np.argmax(np.linalg.norm(tr.position_m - tr.ideal_m, axis=-1)))
+    assert np.linalg.norm(tr.position_m[k] - tr.ideal_m[k]) >= brute_force_distance(tr.ideal_m[k], lam, 6.0) - 1e-3
+
+
+def test_near_the_column_axis_error_names_the_window(tmp_path):
+    text = (DATA / "psi_turn_near_column_axis.toml").read_text().replace('window = "stay"', 'window = "error"')
+    (tmp_path / "t.toml").write_text(text)
+    r = _cli(["plan", "t.toml", "-o", "out.csv"], tmp_path)
+    assert r.returncode == 2, r.stdout + r.stderr
+    msg = r.stderr.strip()
+    assert len(msg.splitlines()) == 1 and "Traceback" not in msg
+    assert "Θ'5 would cross its window's edge" in msg and "generation.window = 'error'" in msg
+    assert "no continuous correction" not in msg and not (tmp_path / "out.csv").exists()
+
+
+# ----------------------------------------------------------------------------- continuity before nearness
+
+
+def test_a_correction_continued_where_the_nearest_pose_flips_the_tool():
+    """Θ = 178 deg beside the column: the nearest pose would flip the tool over (refused before as
+    'Θ'4 = 92.000 deg and -71.348 deg ... two admissible poses are equally near'); the correction
+    continued from the neighbour is continuous, within 1 deg a step, and as near as an
+    independent continuation of the tool point from the first MFP."""
+    tr = plan(_task("vertical_roll_beside_column.toml"), verify=False, alternatives=False)
+    assert tr.summary.afp_divisions[0].refinements.continued >= 1
+    _beside_corrections_continuous(tr)
+    assert np.all(_twin_steps_deg(tr.link_rad) < 45.0), "the tool is never turned over between fulcrums"
+    moved = np.linalg.norm(tr.position_m - tr.ideal_m, axis=-1)
+    independent = _continued_distances(tr.link_rad[0], tr.ideal_m, tr.task.tool.lambda6)
+    # the planner also weighs the orientation (1e-4 m/rad): its distance is the position's
+    # local minimum's or a little more
+    assert moved.max() >= independent.max() - 1e-6
+    assert moved.max() <= independent.max() + 1e-3
