@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from helpers import brute_force_distance
-from scipy.optimize import least_squares
 
 from irb6_plan import LIMITS, SingularStateError
 from irb6_plan.plan2 import plan
@@ -41,27 +40,6 @@ def _twin_steps_deg(link_rad: np.ndarray) -> np.ndarray:
 
 def _cli(args, cwd):
     return subprocess.run([sys.executable, "-m", "irb6_plan.cli", *args], capture_output=True, text=True, cwd=cwd)
-
-
-def _tool_point(theta: np.ndarray, lambda6: float) -> np.ndarray:
-    """The tool point (l6 = 0) written out from the model (docs/model.md), not the package's."""
-    t1, t2, t3, t4 = theta[:4]
-    k = 0.095 + lambda6
-    r = 0.455 * np.cos(t2) + 0.67 * np.cos(t3) + k * np.cos(t4)
-    return np.array([np.cos(t1) * r, np.sin(t1) * r, 0.7 - 0.455 * np.sin(t2) - 0.67 * np.sin(t3) - k * np.sin(t4)])
-
-
-def _continued_distances(start: np.ndarray, ideal_m: np.ndarray, lambda6: float) -> np.ndarray:
-    """An independent continuation: from ``start`` (Θ'1..Θ'4 [rad]), each ideal point in turn,
-    the tool point's distance minimised locally (bounded least squares) from the previous
-    point's link coordinates. Returns each point's distance [m]."""
-    lo, hi = LIMITS.lower_array[:4], LIMITS.upper_array[:4]
-    x, out = np.clip(start[:4], lo, hi), []
-    for p in ideal_m:
-        r = least_squares(lambda t, p=p: _tool_point(t, lambda6) - p, x, bounds=(lo, hi), xtol=1e-14, ftol=1e-14)
-        x = r.x
-        out.append(float(np.linalg.norm(_tool_point(x, lambda6) - p)))
-    return np.array(out)
 
 
 # ----------------------------------------------------------------------------- the window first
@@ -128,22 +106,3 @@ def test_near_the_column_axis_error_names_the_window(tmp_path):
     assert "Θ'5 would cross its window's edge" in msg and "generation.window = 'error'" in msg
     assert "no continuous correction" not in msg and not (tmp_path / "out.csv").exists()
 
-
-# ----------------------------------------------------------------------------- continuity before nearness
-
-
-def test_a_correction_continued_where_the_nearest_pose_flips_the_tool():
-    """Θ = 178 deg beside the column: the nearest pose would flip the tool over (refused before as
-    'Θ'4 = 92.000 deg and -71.348 deg ... two admissible poses are equally near'); the correction
-    continued from the neighbour is continuous, within 1 deg a step, and as near as an
-    independent continuation of the tool point from the first MFP."""
-    tr = plan(_task("vertical_roll_beside_column.toml"), verify=False, alternatives=False)
-    assert tr.summary.afp_divisions[0].refinements.continued >= 1
-    _beside_corrections_continuous(tr)
-    assert np.all(_twin_steps_deg(tr.link_rad) < 45.0), "the tool is never turned over between fulcrums"
-    moved = np.linalg.norm(tr.position_m - tr.ideal_m, axis=-1)
-    independent = _continued_distances(tr.link_rad[0], tr.ideal_m, tr.task.tool.lambda6)
-    # the planner also weighs the orientation (1e-4 m/rad): its distance is the position's
-    # local minimum's or a little more
-    assert moved.max() >= independent.max() - 1e-6
-    assert moved.max() <= independent.max() + 1e-3

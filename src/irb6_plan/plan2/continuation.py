@@ -22,10 +22,12 @@ from ..rotations import rotation_angle
 
 __all__ = ["CONTINUATION_FACTOR", "continuation_bound", "continued_pose", "same_pose"]
 
-CONTINUATION_FACTOR = 10.0
+CONTINUATION_FACTOR = 2.0
 """A correction continued from the neighbour is taken where the nearest pose would jump, if it
 moves the tool point at most this many times as far as the nearest poses of the same fulcrums
-do (or at most DP/2, or at most ``generation.max_correction``) [count]."""
+do (or at most DP/2, or at most ``generation.max_correction``) [count]. Twice: the flips met
+gain a few per cent of the distance (0.3 mm of 5.8 mm), while a continuation through the
+column axis or behind the column moves the tool ever farther."""
 SAME_POSE_RAD = 1e-6
 """Link coordinates closer than this [rad] (Θ'5 modulo a turn) are one pose: a continuation
 that reaches the nearest pose has rejoined it."""

@@ -420,7 +420,7 @@ CONTINUE_AFTER_HALVINGS = 10
 """An interval beside a correction still changing by more than ``JUMP_RAD`` after this many
 halvings is taken as the nearest poses' jump: the correction is continued from a neighbour
 there (``_continue_across``) [count]."""
-MAX_CONTINUATIONS = 16
+MAX_CONTINUATIONS = 8
 """How often one segment's corrections may be continued from a neighbour (``_continue_across``)
 before a jump that recurs is refused [count]."""
 
@@ -449,16 +449,19 @@ def _march(job: SegmentJob, sm: Samples, start: int, step: int, max_correction_m
     rejoins the pose already there (the nearest, or the closed form's), or reaches the MFP."""
     T = pose_matrix(sm.ideal_m, sm.ideal_euler_rad)
     nearest_m = np.linalg.norm(sm.position_m - sm.ideal_m, axis=-1)
-    prev, r, got = sm.theta[start], start + step, []
+    prev, r, got, nearest_max = sm.theta[start], start + step, [], 0.0
     while True:
         th, fk, d, turn = (x[0] for x in continued_pose(T[r][None], prev[None], job.tool, job.robot))
         if same_pose(th, sm.theta[r]):
             break
+        nearest_max = max(nearest_max, float(nearest_m[r]))
         if r in (0, len(sm.f) - 1):  # an MFP is reached exactly, or the continuation fails there
             if d > SAME_POSITION_M:
                 got.append((r, th, fk, d, turn))
             break
         got.append((r, th, fk, d, turn))
+        if d > continuation_bound(nearest_max, job.dp_m, max_correction_m):  # beyond the bound already
+            break
         prev, r = th, r + step
     rows = np.array([g[0] for g in got], dtype=int)
     dist = np.array([g[3] for g in got])
@@ -479,8 +482,8 @@ def _continue_across(job: SegmentJob, sm: Samples, k: int, max_correction_m: flo
     with ``samples`` None where neither continuation holds (the march that came nearest)."""
     marches = [_march(job, sm, k, 1, max_correction_m), _march(job, sm, k + 1, -1, max_correction_m)]
     good = [m for m in marches if m.ok and len(m.rows)]
-    if not good and any(m.ok for m in marches):  # the nearest poses continue already: no jump
-        return None, None
+    if not good and any(m.ok for m in marches):  # the nearest poses continue already from one side
+        return None, next(m for m in marches if m.ok)
     if not good:
         return None, min(marches, key=lambda m: m.largest_m - m.bound_m)
     m = min(good, key=lambda m: m.largest_m)
@@ -510,7 +513,10 @@ def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int, march: _March | N
     ends = np.rad2deg(sm.theta[k:k + 2, j])
     why = ("two admissible poses are equally near there (beyond a joint limit, or on the column axis); "
            "move the path away from that limit or from the axis")
-    if march is not None:
+    if march is not None and march.ok:  # the continuation from one side slid onto the other side's pose
+        why = ("a correction continued from the fulcrum on either side ends on the other side's pose: the "
+               "continuous correction ends there (at that limit); move the path away from that limit")
+    elif march is not None:
         why = (f"the correction continued from the neighbouring fulcrum's pose would move the tool point "
                f"{march.largest_m:.3g} m from the path, more than {march.bound_m:.3g} m (the larger of "
                f"{CONTINUATION_FACTOR:g} times the nearest poses' distance, DP/2 and generation.max_correction): "
