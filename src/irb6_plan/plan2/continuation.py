@@ -4,7 +4,8 @@ fulcrum's pose (docs/plan2.md, "Continuity before nearness").
 Where the nearest admissible pose flips the tool over between two neighbouring fulcrums (Θ'4 or
 Θ'5 jumping) a continuous correction may still exist a little farther from the path: the local
 minimum reached from the neighbour's link coordinates. :func:`continued_pose` finds it by a
-local search from those coordinates alone, inside the joint limits, with the roll measured as
+local search from those coordinates alone (the nearest pose's cost, at its own weight from the
+first step), inside the joint limits, with the roll measured as
 an angle (Θ'5 free during the search, then turned by whole turns into its window: a roll that
 reaches the window's edge is a window crossing, which the window policy decides).
 """
@@ -16,9 +17,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..kinematics import Tool, forward_kinematics, nearest_admissible
+from ..kinematics import ORIENTATION_WEIGHT_M, Tool, forward_kinematics, jacobian
 from ..params import Robot
-from ..rotations import rotation_angle
+from ..rotations import rotation_angle, rotation_vector
 
 __all__ = ["CONTINUATION_FACTOR", "continuation_bound", "continued_pose", "same_pose"]
 
@@ -58,12 +59,52 @@ def continued_pose(pose: np.ndarray, start: np.ndarray, tool: Tool, robot: Robot
 
     Returns (Θ' (k, 5) [rad], poses (k, 4, 4), tool-point distance (k,) [m], orientation
     change (k,) [rad])."""
-    theta, _fk, _d, _t = nearest_admissible(pose, tool, np.asarray(start, dtype=float)[:, None],
-                                            limits=_free_roll(robot), global_starts=None, robot=robot)
-    theta = robot.limits.turn5_inside(theta)  # the same roll, inside the window
+    theta = robot.limits.turn5_inside(_local_search(pose, np.asarray(start, dtype=float), tool, robot))
+    # the same roll, inside the window
     fk = forward_kinematics(theta, tool, robot=robot)
     return (theta, fk, np.linalg.norm(fk[:, :3, 3] - pose[:, :3, 3], axis=-1),
             rotation_angle(fk[:, :3, :3], pose[:, :3, :3]))
+
+
+LOCAL_ITERATIONS = 60
+"""Largest number of damped Gauss–Newton steps of a continuation's local search [count]."""
+
+
+def _residual(theta, pose, tool: Tool, robot: Robot, w: float) -> np.ndarray:
+    """(tool-point difference [m], w·rotation vector of R·R_poseᵀ [m]) (k, 6)."""
+    fk = forward_kinematics(theta, tool, robot=robot)
+    rot = rotation_vector(fk[:, :3, :3] @ np.swapaxes(pose[:, :3, :3], -1, -2))
+    return np.concatenate([fk[:, :3, 3] - pose[:, :3, 3], w * rot], axis=-1)
+
+
+def _local_search(pose, x, tool: Tool, robot: Robot, w: float = ORIENTATION_WEIGHT_M):
+    """Damped Gauss–Newton (Levenberg–Marquardt) on |ΔO6|² + w²·|log(R·R_poseᵀ)|² from ``x``
+    (k, 5) [rad] at the nearest pose's own weight from the first step (no well-conditioned
+    stage first: that would pull the roll towards the requested orientation, across a flip),
+    inside Θ'1..Θ'4's limits and Θ'5 free. Returns the link coordinates (k, 5) [rad]."""
+    lim = _free_roll(robot)
+    lo, hi = lim.lower_array, lim.upper_array
+    x = np.clip(x, lo, hi)
+    r = _residual(x, pose, tool, robot, w)
+    cost, mu = np.sum(r * r, axis=-1), np.full(len(x), 1e-3)
+    for _ in range(LOCAL_ITERATIONS):
+        J = jacobian(x, tool, robot=robot)
+        J[:, 3:, :] *= w
+        g = np.einsum("nki,nk->ni", J, r)
+        held = ((x <= lo + 1e-12) & (g > 0)) | ((x >= hi - 1e-12) & (g < 0))
+        Jf = J * ~held[:, None, :]
+        H = np.einsum("nki,nkj->nij", Jf, Jf)
+        H = H + (mu[:, None] * (np.einsum("nii->ni", H) + 1e-12) + held)[:, :, None] * np.eye(5)
+        xn = np.clip(x - np.linalg.solve(H, (g * ~held)[:, :, None])[:, :, 0], lo, hi)
+        rn = _residual(xn, pose, tool, robot, w)
+        cn = np.sum(rn * rn, axis=-1)
+        better = cn < cost
+        done = (mu > 1e8) | (np.max(np.abs(xn - x), axis=-1) < 1e-13)
+        x, r, cost = np.where(better[:, None], xn, x), np.where(better[:, None], rn, r), np.where(better, cn, cost)
+        mu = np.where(better, mu * 0.2, mu * 10.0)
+        if np.all(done):
+            break
+    return x
 
 
 def same_pose(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -388,7 +388,8 @@ def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: Wind
         small = np.diff(sm.f) < min_width
         jumps = want["continuity"] & (np.diff(sm.f) < min_width * 2.0**(MAX_HALVINGS - CONTINUE_AFTER_HALVINGS))
         k = next((int(i) for i in np.flatnonzero(jumps) if float(sm.f[i]) not in tried), None)
-        if k is not None and counts["continued"] < MAX_CONTINUATIONS:  # continuity before nearness
+        failed = any(m is not None and not m.ok for m in marches.values())  # a jump no continuation removes
+        if k is not None and counts["continued"] < MAX_CONTINUATIONS and not failed:  # continuity before nearness
             tried.add(float(sm.f[k]))
             new_sm, marches[float(sm.f[k])] = _continue_across(job, sm, k, job.max_correction_m)
             if new_sm is not None:
@@ -513,7 +514,11 @@ def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int, march: _March | N
     ends = np.rad2deg(sm.theta[k:k + 2, j])
     why = ("two admissible poses are equally near there (beyond a joint limit, or on the column axis); "
            "move the path away from that limit or from the axis")
-    if march is not None and march.ok:  # the continuation from one side slid onto the other side's pose
+    if march is not None and len(march.rows) and march.rows[-1] in (0, len(sm.f) - 1):
+        why = (f"a correction continued from the neighbouring fulcrum's pose runs on to the MFP but does not "
+               f"reach its pose ({march.dist_m[-1]:.3g} m away, turned otherwise): no continuous correction joins "
+               f"the two MFPs there; move the path away from that limit")
+    elif march is not None and march.ok:  # the continuation from one side slid onto the other side's pose
         why = ("a correction continued from the fulcrum on either side ends on the other side's pose: the "
                "continuous correction ends there (at that limit); move the path away from that limit")
     elif march is not None:
