@@ -542,7 +542,8 @@ def _raise_stay_crosses(job: SegmentJob, sm: Samples, window: WindowCrossing) ->
     raise SingularStateError(
         f"{where}: Θ'5 would cross its window's edge ({_edge_text(job, sm, k)}) with the roll turned the other "
         f"way round ({window.by}: 'stay'), so neither way round keeps {inside} (the corrections turn the roll "
-        f"there); choose 'jump', or move the path away from the working space's edge", where=where)
+        f"there); 'jump' jumps there if the corrections are otherwise continuous, or move the path away from "
+        f"the working space's edge", where=where)
 
 
 def _raise_tube(job: SegmentJob, sm: Samples, k: int, window: WindowCrossing | None) -> None:
