@@ -269,14 +269,17 @@ def test_stop_as_an_answer_is_not_blamed_on_the_window_policy():
 
 
 def test_a_discontinuous_correction_is_not_taken_for_a_window_crossing():
-    """With l6 ≠ 0 the nearest pose beside the column turns the roll to reach the point (Θ'5 = 270°
-    beyond the working space, 0° before it): that is a jump of the correction, refused as such
-    under either window policy, not offered as a window choice that cannot help. Slow (about 40 s
-    on a quiet 2-core machine): each policy searches every fulcrum's nearest pose beside the column."""
-    for window in ("jump", "stay"):
-        task, _ = line_task((0.25, 0.5, 1.0), (0.25, -0.5, 1.0), l6=0.05, extra=f'window = "{window}"')
-        with pytest.raises(CorrectionError, match=r"no continuous correction exists.*Θ'5"):
-            plan(task, verify=False)
+    """With l6 ≠ 0 the nearest pose beside the column turns the roll to reach the point: under
+    'jump' that is a jump of the correction inside Θ'5's window (no window crossing to choose),
+    refused as such; under 'stay' the window is decided first, and the roll turned the other way
+    round meets the window's edge, which is named as the cause. Slow (about 40 s on a quiet
+    2-core machine): each policy searches every fulcrum's nearest pose beside the column."""
+    task, _ = line_task((0.25, 0.5, 1.0), (0.25, -0.5, 1.0), l6=0.05, extra='window = "jump"')
+    with pytest.raises(CorrectionError, match=r"no continuous correction exists.*Θ'5"):
+        plan(task, verify=False)
+    task, _ = line_task((0.25, 0.5, 1.0), (0.25, -0.5, 1.0), l6=0.05, extra='window = "stay"')
+    with pytest.raises(SingularStateError, match=r"Θ'5 would cross its window's edge.*policy stay"):
+        plan(task, verify=False)
 
 
 def test_the_corrections_are_listed_alike_whatever_numpys_simd(tmp_path):
