@@ -200,9 +200,9 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ("records", frozenset({"task", "summary", "trajectory_columns", "trajectory", "setpoints"})),
     ("formats", frozenset({"formatting", "task_io", "trajectory_io", "setpoints_io"})),
     ("checks and report", frozenset({"feasibility", "report"})),
-    ("stages", frozenset({"plan2", "plan2.afp", "plan2.aifp", "plan2.generate", "plan2.mfp", "plan2.segment",
-                          "plan2.table", "plan2.workspace", "servo", "servo.certificate", "servo.timelaw", "workcell",
-                          "study", "dialog", "plots", "viewer", "viewer_server"})),
+    ("stages", frozenset({"plan2", "plan2.afp", "plan2.aifp", "plan2.continuation", "plan2.generate", "plan2.mfp",
+                          "plan2.segment", "plan2.table", "plan2.workspace", "servo", "servo.certificate",
+                          "servo.timelaw", "workcell", "study", "dialog", "plots", "viewer", "viewer_server"})),
     ("command line", frozenset({"", "__main__", "cli", "bench"})),
 )
 """The package's layers, lowest first (module names without ``irb6_plan.``; "" the package
