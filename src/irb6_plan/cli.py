@@ -45,7 +45,6 @@ from .limit_quantities import PERIOD_BOUNDS_S, period_problem
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OS_ERROR", "EXIT_STRICT", "main"]
 
-OUTPUT_SUFFIXES = (".csv", ".json", ".npz")
 STOP_SIGNALS = tuple(getattr(signal, n) for n in STOP_SIGNAL_NAMES if hasattr(signal, n))
 """The termination signals a shell or a supervisor sends; each ends a run cleanly (exit 130)."""
 MAX_VIEW_SECONDS = 1.0e7
@@ -102,58 +101,12 @@ def _ignore_stop_signals() -> None:
             pass
 
 
-def _same_file(a: str | Path, b: str | Path) -> bool:
-    try:
-        if os.path.exists(a) and os.path.exists(b):
-            return os.path.samefile(a, b)
-        return os.path.realpath(a) == os.path.realpath(b)
-    except OSError:
-        return False
-
-
-def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs: tuple = (),
+def _check_output(path: str, suffixes: tuple[str, ...] | None = None, inputs: tuple = (),
                   sidecar: bool = False) -> Path:
-    """The output path, if its format is known, its folder exists and takes a new file, and it
-    is none of ``inputs`` (else a PlanError, or an OutputError for what the OS refuses). With
-    ``sidecar``, a CSV's sidecar (``OUT.csv.meta.json``) is checked alike, before any work: it
-    must not be an input either, and it must be a regular file or new."""
-    from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
-        OutputError,
-        check_writable,
-        meta_path,
-        refuse_link_or_special,
-        sidecar_fits,
-    )
+    """:func:`irb6_plan.trajectory_io.check_output`: the library's rules for an output path."""
+    from .trajectory_io import check_output  # numpy-using: loaded when the command runs, not for --help
 
-    p = Path(path)
-    shown = escape(path, 4096)
-    try:
-        path.encode("utf-8")
-    except UnicodeEncodeError as exc:  # a byte that is not UTF-8 (os.fsdecode gives it as a surrogate)
-        raise PlanError(f"output {shown}: its name is not UTF-8 text (character {exc.start + 1}): give a UTF-8 "
-                        "name") from None
-    if p.suffix.lower() not in suffixes:
-        raise PlanError(f"output {shown}: unknown format {show_value(p.suffix)}; "
-                        f"use {', '.join(suffixes[:-1])} or {suffixes[-1]}")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise PlanError(f"output {shown}: folder {show_value(str(parent))} does not exist")
-    for src in inputs:
-        if src is not None and _same_file(p, src):
-            raise PlanError(f"output {shown}: is the input {escape(src, 4096)}; writing it would replace the "
-                            "input: give another output name")
-    check_writable(p)
-    if sidecar and p.suffix.lower() == ".csv" and sidecar_fits(p):  # else the CSV is written alone, said so
-        side = meta_path(p)
-        for src in inputs:
-            if src is not None and _same_file(side, src):
-                raise PlanError(f"output {shown}: its sidecar {escape(str(side), 4096)} is {escape(src, 4096)}, "
-                                "which this run reads or writes: give another output name")
-        refuse_link_or_special(side)  # a link or a FIFO: exit 2, as for the output itself
-        if side.exists() and not side.is_file():
-            raise OutputError(21 if side.is_dir() else 22, "the sidecar is not a regular file", str(side))
-        check_writable(side)
-    return p
+    return check_output(path, suffixes, inputs=inputs, sidecar=sidecar)
 
 
 def _progress_bar(quiet: bool):
@@ -341,9 +294,10 @@ def cmd_dialog(args) -> int:
     from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
         atomic_write_text,
         check_writable,
+        same_file,
     )
 
-    if _same_file(args.output, args.task_out):
+    if same_file(args.output, args.task_out):
         raise PlanError(f"output {escape(args.output, 4096)}: is also --task-out; the trajectory would replace "
                         "the task file: give two names")
     out = _check_output(args.output, inputs=(args.task_out,), sidecar=True)

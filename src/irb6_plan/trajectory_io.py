@@ -749,3 +749,50 @@ def json_ready(obj):
     return obj
 
 
+def same_file(a: str | Path, b: str | Path) -> bool:
+    """Whether two paths name one file (or would: the same resolved path where either is new)."""
+    try:
+        if os.path.exists(a) and os.path.exists(b):
+            return os.path.samefile(a, b)
+        return os.path.realpath(a) == os.path.realpath(b)
+    except OSError:
+        return False
+
+
+def check_output(path: str, suffixes: tuple[str, ...] | None = None, inputs: tuple = (),
+                 sidecar: bool = False) -> Path:
+    """The output path, if its format is known, its folder exists and takes a new file, and it
+    is none of ``inputs`` (else a PlanError, or an OutputError for what the OS refuses). With
+    ``sidecar``, a CSV's sidecar (``OUT.csv.meta.json``) is checked alike, before any work: it
+    must not be an input either, and it must be a regular file or new. ``suffixes``: the
+    formats taken (default :data:`TRAJECTORY_SUFFIXES`)."""
+    suffixes = TRAJECTORY_SUFFIXES if suffixes is None else suffixes
+    p = Path(path)
+    shown = escape(path, 4096)
+    try:
+        path.encode("utf-8")
+    except UnicodeEncodeError as exc:  # a byte that is not UTF-8 (os.fsdecode gives it as a surrogate)
+        raise PlanError(f"output {shown}: its name is not UTF-8 text (character {exc.start + 1}): give a UTF-8 "
+                        "name") from None
+    if p.suffix.lower() not in suffixes:
+        raise PlanError(f"output {shown}: unknown format {show_value(p.suffix)}; "
+                        f"use {', '.join(suffixes[:-1])} or {suffixes[-1]}")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise PlanError(f"output {shown}: folder {show_value(str(parent))} does not exist")
+    for src in inputs:
+        if src is not None and same_file(p, src):
+            raise PlanError(f"output {shown}: is the input {escape(src, 4096)}; writing it would replace the "
+                            "input: give another output name")
+    check_writable(p)
+    if sidecar and p.suffix.lower() == ".csv" and sidecar_fits(p):  # else the CSV is written alone, said so
+        side = meta_path(p)
+        for src in inputs:
+            if src is not None and same_file(side, src):
+                raise PlanError(f"output {shown}: its sidecar {escape(str(side), 4096)} is {escape(src, 4096)}, "
+                                "which this run reads or writes: give another output name")
+        refuse_link_or_special(side)  # a link or a FIFO: exit 2, as for the output itself
+        if side.exists() and not side.is_file():
+            raise OutputError(21 if side.is_dir() else 22, "the sidecar is not a regular file", str(side))
+        check_writable(side)
+    return p
