@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import signal
+import time
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -74,6 +75,31 @@ def default_signals() -> None:
     irb6-plan rightly keeps an ignored signal ignored."""
     for sig in STOP_SIGNALS:
         signal.signal(sig, signal.SIG_DFL)
+
+
+def caught_signals(pid: int) -> int:
+    """The signals the process ``pid`` catches, as Linux's /proc/PID/status bit mask ``SigCgt``."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return int(line.split()[1], 16)
+    return 0
+
+
+def wait_for_handlers(pid: int, timeout_s: float = 60.0) -> None:
+    """Wait until the process ``pid`` catches SIGHUP (which Python alone does not: irb6-plan's
+    start-up guard or its run's handlers are in place), so that a signal sent next meets them,
+    however slowly a loaded machine starts the interpreter. Without Linux's /proc: 2 s."""
+    if not Path(f"/proc/{pid}/status").exists():
+        time.sleep(2.0)
+        return
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        try:
+            if caught_signals(pid) & (1 << (signal.SIGHUP - 1)):
+                return
+        except OSError:  # the process has ended
+            return
+        time.sleep(0.002)
 
 
 def shape_coords(p: np.ndarray, shape: str) -> np.ndarray:

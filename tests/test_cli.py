@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import default_signals
+from helpers import default_signals, wait_for_handlers
 
 from irb6_plan.trajectory import COLUMNS
 from irb6_plan.trajectory_io import read_csv
@@ -146,7 +146,8 @@ def test_interrupt_leaves_no_file(tmp_path, sig):
     out = tmp_path / "big.csv"
     p = subprocess.Popen([sys.executable, "-m", "irb6_plan.cli", "plan", str(big), "-o", str(out)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_signals)
-    time.sleep(2.0)
+    wait_for_handlers(p.pid)  # a signal before the interpreter runs the package's code: nothing can help
+    time.sleep(0.5)  # into the run
     assert p.poll() is None, "the run ended before the signal; make it bigger"
     p.send_signal(sig)
     _, err = p.communicate(timeout=60)

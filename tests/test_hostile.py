@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import default_signals
+from helpers import caught_signals, default_signals
 
 from irb6_plan import KinematicsInputError, TaskError, Tool, checked, forward_kinematics, inverse_kinematics
 from irb6_plan.cli import main
@@ -85,13 +85,6 @@ def test_ascii_stdout_prints_the_summary(tmp_path):
     assert "\\u0398'5 window" in r.stdout  # Θ escaped, not a UnicodeEncodeError
 
 
-def _caught(pid: int) -> int:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("SigCgt:"):
-            return int(line.split()[1], 16)
-    return 0
-
-
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux's /proc")
 @pytest.mark.parametrize("moment", ["handlers installed", "numpy loading", "pinocchio loading"])
 def test_ctrl_c_during_start_up_is_an_interruption(tmp_path, moment):
@@ -107,7 +100,7 @@ def test_ctrl_c_during_start_up_is_an_interruption(tmp_path, moment):
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and p.poll() is None:
             try:
-                ready = _caught(p.pid) & (1 << (signal.SIGHUP - 1)) and (
+                ready = caught_signals(p.pid) & (1 << (signal.SIGHUP - 1)) and (
                     lib is None or lib in Path(f"/proc/{p.pid}/maps").read_text())
             except OSError:
                 ready = False
