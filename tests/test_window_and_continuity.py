@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from helpers import brute_force_distance
 
-from irb6_plan import LIMITS, SingularStateError
+from irb6_plan import IRB6, SingularStateError
 from irb6_plan.plan2 import plan
-from irb6_plan.task import load_task
+from irb6_plan.task_io import load_task
 
 DATA = Path(__file__).parent / "data"
 STEP_RAD = math.radians(1.0)  # the planner's JUMP_RAD, stated here for the independent check
@@ -51,7 +51,7 @@ def test_stay_plans_the_psi_turn_on_a_reachable_line():
     correction ... Θ'5 = -90.000 deg and 269.999 deg')."""
     tr = plan(_task("psi_turn_stay_reachable.toml"), verify=False, alternatives=False)
     assert np.all(_roll_steps_deg(tr.link_rad) < 180.0), "the roll stays inside the window"
-    lo, hi = np.rad2deg(LIMITS.lower[4]), np.rad2deg(LIMITS.upper[4])
+    lo, hi = np.rad2deg(IRB6.limits.lower[4]), np.rad2deg(IRB6.limits.upper[4])
     assert np.all((np.rad2deg(tr.link_rad[:, 4]) >= lo) & (np.rad2deg(tr.link_rad[:, 4]) <= hi))
     assert np.rad2deg(tr.link_rad[-1, 4] - tr.link_rad[0, 4]) > 90.0, "the roll turned the positive way"
     moved = np.linalg.norm(tr.position_m - tr.ideal_m, axis=-1)
