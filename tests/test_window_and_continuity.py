@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from helpers import brute_force_distance
 
-from irb6_plan import IRB6, SingularStateError
+from irb6_plan import IRB6, CorrectionError, SingularStateError
 from irb6_plan.plan2 import plan
 from irb6_plan.task_io import load_task
 
@@ -106,3 +106,13 @@ def test_near_the_column_axis_error_names_the_window(tmp_path):
     assert "Θ'5 would cross its window's edge" in msg and "generation.window = 'error'" in msg
     assert "no continuous correction" not in msg and not (tmp_path / "out.csv").exists()
 
+
+
+def test_a_refusal_beside_the_column_names_why_no_continuous_correction_exists():
+    """Θ = 178° beside the column: the nearest poses flip Θ'4 (92° against -71.3°); the
+    correction continued from either MFP's pose runs on to the other MFP without reaching its
+    pose, so the refusal says that no continuous correction joins the two MFPs (not only that
+    two poses are equally near)."""
+    with pytest.raises(CorrectionError, match=r"Θ'4 = 92\.000 deg and -71\.\d+ deg.*"
+                                              r"no continuous correction joins the two MFPs there"):
+        plan(_task("theta178_beside_column.toml"), verify=False, alternatives=False)
