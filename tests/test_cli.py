@@ -147,7 +147,7 @@ def test_interrupt_leaves_no_file(tmp_path, sig):
     p = subprocess.Popen([sys.executable, "-m", "irb6_plan.cli", "plan", str(big), "-o", str(out)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_signals)
     wait_for_handlers(p.pid)  # a signal before the interpreter runs the package's code: nothing can help
-    time.sleep(0.5)  # into the run
+    time.sleep(2.0)  # into the planning
     assert p.poll() is None, "the run ended before the signal; make it bigger"
     p.send_signal(sig)
     _, err = p.communicate(timeout=60)

@@ -452,6 +452,22 @@ def _read_or_refuse(path: Path) -> None:
     assert peak < READ_PEAK_BYTES, peak
 
 
+def test_an_npz_whose_member_names_an_unknown_compression_is_refused(files, tmp_path):
+    """A member whose header names an unknown compression method (zipfile raises
+    NotImplementedError for it) is a PlanError naming the file, as every other damage is (the
+    fuzz below found it)."""
+    import struct
+
+    raw = bytearray(files["npz"].read_bytes())
+    for sig, at in ((b"PK\x01\x02", 10), (b"PK\x03\x04", 8)):  # central directory, local header
+        i = raw.find(sig)
+        raw[i + at:i + at + 2] = struct.pack("<H", 99)
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(bytes(raw))
+    with pytest.raises(PlanError, match="bad.npz"):
+        read_trajectory(bad)
+
+
 @pytest.mark.parametrize("target", ["csv", "sidecar", "json", "npz"])
 def test_fuzz_every_mutation_of_a_real_file_is_read_or_refused(files, tmp_path_factory, target):
     """Mutated real outputs (bytes flipped, inserted, repeated, the file cut): each is read or

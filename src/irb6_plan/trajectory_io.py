@@ -474,8 +474,9 @@ class TrajectoryFile:
 
 
 _READ_ERRORS = (OSError, ValueError, KeyError, IndexError, TypeError, AttributeError, EOFError, RecursionError,
-                zipfile.BadZipFile)
-"""What reading a damaged file can raise (in numpy, zipfile, tomllib and json too): each
+                zipfile.BadZipFile, NotImplementedError)
+"""What reading a damaged file can raise (in numpy, zipfile, tomllib and json too; zipfile raises
+NotImplementedError for a member whose header names an unknown compression method): each
 becomes a PlanError naming the file (MemoryError a ResourceError)."""
 
 
