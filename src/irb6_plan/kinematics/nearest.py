@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import params
-from ..rotations import rot_y, rot_z, rotation_angle, rotation_vector
+from ..rotations import TWO_PI, rot_y, rot_z, rotation_angle, rotation_vector, wrap_angle, wrap_to_window
 from .arrays import as_array
 from .constraint import project_to_constraint
 from .forward import Tool, forward_kinematics
@@ -109,9 +109,8 @@ def _into_box(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     beyond the upper, put at the edge nearer round the circle."""
     x = np.clip(np.asarray(x, dtype=float), lo, hi)
     if not np.isinf(hi[4]):
-        two_pi = 2 * np.pi
-        r = lo[4] + np.mod(x[..., 4] - lo[4], two_pi)
-        x[..., 4] = np.where(r <= hi[4], r, np.where(r - hi[4] <= lo[4] + two_pi - r, hi[4], lo[4]))
+        r = wrap_to_window(x[..., 4], lo[4])
+        x[..., 4] = np.where(r <= hi[4], r, np.where(r - hi[4] <= lo[4] + TWO_PI - r, hi[4], lo[4]))
     return x
 
 
@@ -364,7 +363,7 @@ def _first_of_alike(x: np.ndarray) -> np.ndarray:
     """Mask (..., k) of the link coordinates (..., k, 5) [rad] unlike every earlier one of their
     row (all five within 1e-7 rad, Θ'5 round the circle): the same pose from several starts."""
     d = x[..., :, None, :] - x[..., None, :, :]
-    d[..., 4] = np.mod(d[..., 4] + np.pi, 2 * np.pi) - np.pi
+    d[..., 4] = wrap_angle(d[..., 4])
     alike = np.all(np.abs(d) < 1e-7, axis=-1)
     return ~np.any(np.tril(alike, -1), axis=-1)
 

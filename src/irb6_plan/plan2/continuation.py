@@ -19,7 +19,7 @@ import numpy as np
 
 from ..kinematics import ORIENTATION_WEIGHT_M, Tool, forward_kinematics, jacobian
 from ..params import Robot
-from ..rotations import rotation_angle, rotation_vector
+from ..rotations import rotation_angle, rotation_vector, wrap_angle
 
 __all__ = ["CONTINUATION_FACTOR", "continuation_bound", "continued_pose", "same_pose"]
 
@@ -111,5 +111,5 @@ def same_pose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Whether link coordinates (..., 5) [rad] are one pose (within ``SAME_POSE_RAD``, Θ'5
     modulo a turn)."""
     d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
-    d[..., 4] = np.remainder(d[..., 4] + math.pi, 2 * math.pi) - math.pi
+    d[..., 4] = wrap_angle(d[..., 4])
     return np.max(np.abs(d), axis=-1) < SAME_POSE_RAD
