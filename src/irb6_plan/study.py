@@ -27,29 +27,41 @@ import os
 import socket
 import sys
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import PlanError, printable
-from .kinematics import jacobian, singular_states
+from .errors import PlanError, TaskError
 from .pinocchio_model import DEFAULT_SIGMA_TOL
 from .plan2 import plan
-from .task import Task, WorkpieceFrame
-from .trajectory_io import atomic_write
-from .urdf import urdf_to_link
+from .study_batch import (
+    CYCLE_COLUMNS,
+    evaluate_cells,
+    is_feasible,
+    not_planned,
+    placed_task,
+    sigma_min_q,
+    singular_mask,
+)
+from .study_plot import PLOT_FIGURES, plot_study
+from .task import Task
 
-__all__ = ["CHUNK", "MAX_STUDY_CELLS", "MAX_WORKERS_PER_CPU", "SCHEDULER_SCHEMES", "SCHEDULER_TIMEOUT_S",
-           "STUDY_COLUMNS", "GridAxis", "cell_frames", "check_study", "evaluate_cell", "max_workers", "parse_axis",
-           "plot_study", "run_study", "study_csv_text"]
+__all__ = ["CHUNK", "CYCLE_COLUMNS", "MAX_STUDY_CELLS", "MAX_WORKERS_PER_CPU", "PLOT_FIGURES", "SCHEDULER_SCHEMES",
+           "SCHEDULER_TIMEOUT_S", "STUDY_COLUMNS", "GridAxis", "best_cycle", "cell_frames", "check_study",
+           "describe_best_cycle", "evaluate_cell", "evaluate_cells", "max_workers", "parse_axis", "plot_study",
+           "run_study", "study_csv_text"]
 
 STUDY_COLUMNS = ("x_m", "y_m", "z_m", "yaw_deg", "feasible", "corrections", "collisions", "window_jumps",
                  "min_sigma", "min_clearance_m", "fulcrums")
-"""The first columns of a study CSV, exactly; ``singular_fulcrums`` and ``error`` follow."""
+"""The first columns of a study CSV, exactly; with ``--cycle`` :data:`CYCLE_COLUMNS` follow them,
+then ``singular_fulcrums`` and ``error``."""
 EXTRA_STUDY_COLUMNS = ("singular_fulcrums", "error")
 CHUNK = 16
-"""Cells per task sent to a Dask worker [count]."""
+"""Cells a block [count]: the cells whose checks run as one batch, in-process and in each task
+sent to a Dask worker (the task itself is sent to every worker once)."""
+GRID_ROUNDING_RTOL = 1e-12
+"""A grid value is written with the fewest decimals (at most 15) that move no value of its axis
+by more than this times max(1, |value|) [relative]: 0.6, not linspace's 0.6000000000000001."""
 MAX_STUDY_CELLS = 100_000
 """The most cells a study plans [count] (the product of the N of --x, --y, --z, --yaw): each
 cell plans the task (the workcell example: about 0.1 s), so 100,000 cells are hours of work
@@ -77,7 +89,13 @@ class GridAxis:
 
     @property
     def values(self) -> np.ndarray:
-        return np.linspace(self.start, self.stop, self.n) if self.n > 1 else np.array([self.start])
+        """The N values [m or deg], rounded to the grid's own decimals (:data:`GRID_ROUNDING_RTOL`)."""
+        v = np.linspace(self.start, self.stop, self.n) if self.n > 1 else np.array([self.start])
+        for digits in range(16):
+            r = np.round(v, digits) + 0.0  # + 0.0: -0.0 is written 0.0
+            if np.all(np.abs(r - v) <= GRID_ROUNDING_RTOL * np.maximum(1.0, np.abs(v))):
+                return r
+        return v
 
 
 def parse_axis(option: str, text: str) -> GridAxis:
@@ -134,41 +152,35 @@ def check_study(axes, workers: int | None = None, scheduler: str | None = None) 
 def cell_frames(task: Task, x: GridAxis, y: GridAxis, z: GridAxis | None = None,
                 yaw: GridAxis | None = None) -> np.ndarray:
     """The grid's cells (k, 4): x, y, z [m], yaw [deg], x varying slowest, yaw fastest. Without
-    ``z`` or ``yaw`` the task frame's own (0 without a ``[frame]``). At most
-    :data:`MAX_STUDY_CELLS` (:func:`check_study`, before anything is allocated)."""
+    ``z`` or ``yaw`` the task frame's own. At most :data:`MAX_STUDY_CELLS` (:func:`check_study`,
+    before anything is allocated). A task without a ``[frame]`` is a :class:`TaskError`: its MFPs
+    are in the base frame, and moving a frame they are not given in would change nothing."""
     check_study((x, y, z, yaw))
-    f = task.frame or WorkpieceFrame()
+    if task.frame is None:
+        raise TaskError("missing table [frame]: the placement study moves the workpiece frame, and this task "
+                        "gives its MFPs in the base frame; add [frame] (position = [x, y, z] in m) and give the "
+                        "MFPs in it", file=task.source)
+    f = task.frame
     zs = z.values if z is not None else np.array([f.position_m[2]])
     yaws = yaw.values if yaw is not None else np.array([f.rpy_deg[2]])
     g = np.meshgrid(x.values, y.values, zs, yaws, indexing="ij")
     return np.stack([a.ravel() for a in g], -1)
 
 
-def _sigma_min_q(link_rad: np.ndarray, tool) -> np.ndarray:
-    """Smallest singular value (n,) of the analytic tool Jacobian w.r.t. the URDF angles q
-    (Pinocchio's frame Jacobian, LOCAL_WORLD_ALIGNED)."""
-    dtheta_dq = urdf_to_link(np.eye(5)).T
-    j = jacobian(link_rad, tool) @ dtheta_dq
-    return np.linalg.svd(j, compute_uv=False)[..., -1]
-
-
 def evaluate_cell(task: Task, cell) -> dict:
     """Plan ``task`` with its workpiece frame at ``cell`` = (x, y, z [m], yaw [deg]) (roll and
-    pitch of the task's frame kept) and count what makes it infeasible."""
+    pitch of the task's frame kept) with one ``plan()`` call and count what makes it
+    infeasible: the row of one placement alone, which :func:`evaluate_cells` gives batched."""
     x, y, z, yaw = (float(v) for v in cell)
-    base = task.frame or WorkpieceFrame()
-    placed = replace(task, frame=WorkpieceFrame((x, y, z), (base.rpy_deg[0], base.rpy_deg[1], yaw)))
+    placed = placed_task(task, cell)
     row = {"x_m": x, "y_m": y, "z_m": z, "yaw_deg": yaw}
     try:
         traj = plan(placed, verify=False, alternatives=False, on_collision="report")
     except PlanError as exc:
-        row.update(feasible=0, corrections="", collisions="", window_jumps="", min_sigma=math.nan,
-                   min_clearance_m=math.nan, fulcrums=0, singular_fulcrums="",
-                   error=printable(f"{type(exc).__name__}: {exc}"))  # a file name may hold ESC
-        return row
+        return not_planned(row, exc)
     s = traj.summary
-    sigma = _sigma_min_q(traj.link_rad, task.tool)
-    singular = int(np.sum((singular_states(traj.link_rad) != 0) | (sigma < DEFAULT_SIGMA_TOL)))
+    sigma = sigma_min_q(traj.link_rad, task.tool, task.robot)
+    singular = int(np.sum(singular_mask(traj.link_rad, sigma, task.robot)))
     clearance = s.clearance
     row.update(
         corrections=int(np.sum(traj.corrected)),
@@ -177,20 +189,16 @@ def evaluate_cell(task: Task, cell) -> dict:
         min_sigma=float(sigma.min()),
         min_clearance_m=float(np.min(traj.clearance_m)) if clearance else math.nan,
         fulcrums=len(traj), singular_fulcrums=singular, error="")
-    row["feasible"] = int(row["corrections"] == 0 and row["collisions"] == 0 and row["window_jumps"] == 0
-                          and singular == 0)
+    row["feasible"] = is_feasible(row)
     return row
 
 
-def _evaluate_chunk(task: Task, cells: np.ndarray) -> list[dict]:
-    return [evaluate_cell(task, c) for c in cells]
-
-
 def run_study(task: Task, cells: np.ndarray, *, workers: int | None = None, scheduler: str | None = None,
-              progress: bool = True) -> list[dict]:
-    """One row per cell (in the order of ``cells``): in-process, on a Dask LocalCluster of
-    ``workers`` processes, or on the Dask scheduler at ``scheduler``; a tqdm bar on stderr
-    unless ``progress`` is False."""
+              progress: bool = True, cycle: bool = False) -> list[dict]:
+    """One row per cell (in the order of ``cells``), :data:`CHUNK` cells a block
+    (:func:`evaluate_cells`; with ``cycle`` the fastest servo duration of each feasible one):
+    in-process, on a Dask LocalCluster of ``workers`` processes, or on the Dask scheduler at
+    ``scheduler``; a tqdm bar on stderr unless ``progress`` is False."""
     from tqdm import tqdm  # tqdm: only a study that shows its progress bar needs it
 
     cells = np.asarray(cells, dtype=float).reshape(-1, 4)
@@ -202,16 +210,17 @@ def run_study(task: Task, cells: np.ndarray, *, workers: int | None = None, sche
     try:
         if workers is None and scheduler is None:
             rows = []
-            for c in cells:
-                rows.append(evaluate_cell(task, c))
-                bar.update(1)
+            for i in range(0, len(cells), CHUNK):
+                rows.extend(evaluate_cells(task, cells[i:i + CHUNK], cycle))
+                bar.update(len(cells[i:i + CHUNK]))
             return rows
-        return _run_dask(task, cells, workers, scheduler, bar)
+        return _run_dask(task, cells, workers, scheduler, bar, cycle)
     finally:
         bar.close()
 
 
-def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str | None, bar) -> list[dict]:
+def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str | None, bar,
+              cycle: bool) -> list[dict]:
     try:
         from distributed import Client, LocalCluster, as_completed  # distributed (optional): only a study on a cluster
     except ImportError:
@@ -237,7 +246,7 @@ def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str
             where = f"--scheduler {scheduler}: the scheduler" if scheduler else "the Dask cluster"
             raise PlanError(f"{where} has no workers ({exc}); start some with `dask worker ADDRESS`") from None
         starts = range(0, len(cells), CHUNK)
-        futures = {client.submit(_evaluate_chunk, task_f, cells[i:i + CHUNK], pure=False): i for i in starts}
+        futures = {client.submit(evaluate_cells, task_f, cells[i:i + CHUNK], cycle, pure=False): i for i in starts}
         out: dict[int, list[dict]] = {}
         for fut in as_completed(futures):
             i = futures[fut]
@@ -315,68 +324,36 @@ def _cell_text(v) -> str:
 
 
 def study_csv_text(rows: list[dict]) -> str:
-    """The study as CSV text: :data:`STUDY_COLUMNS`, then ``singular_fulcrums`` and ``error``
-    (empty where the cell planned; counts are empty where it did not; floats as the shortest
-    text that reads back to the same number)."""
+    """The study as CSV text: :data:`STUDY_COLUMNS`, :data:`CYCLE_COLUMNS` where the rows have
+    them, then ``singular_fulcrums`` and ``error`` (empty where the cell planned; counts are
+    empty where it did not; floats as the shortest text that reads back to the same number)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    names = (*STUDY_COLUMNS, *EXTRA_STUDY_COLUMNS)
+    cycle = CYCLE_COLUMNS if any(CYCLE_COLUMNS[0] in r for r in rows) else ()
+    names = (*STUDY_COLUMNS, *cycle, *EXTRA_STUDY_COLUMNS)
     w.writerow(names)
     for r in rows:
         w.writerow([_cell_text(r[k]) for k in names])
     return buf.getvalue()
 
 
-PLOT_FIGURES = ("min_clearance_m", "min_sigma", "fulcrums", "corrections", "collisions")
+def best_cycle(rows: list[dict]) -> dict | None:
+    """The feasible row with the shortest ``cycle_s`` (the first of equal ones in the grid's
+    order), or None where no feasible row has one."""
+    timed = [r for r in rows if r["feasible"] and isinstance(r.get(CYCLE_COLUMNS[0]), float)]
+    return min(timed, key=lambda r: r[CYCLE_COLUMNS[0]]) if timed else None
 
 
-def plot_study(rows: list[dict], path, figure: str = "min_clearance_m", title: str = "") -> None:
-    """A map over the grid's x and y [m]: feasible cells (left) and ``figure`` (right; the
-    smallest value over z and yaw where the grid has them). matplotlib is imported here; the
-    figure is a ``matplotlib.figure.Figure`` drawn without pyplot, so that no backend is chosen
-    or changed (a notebook keeps its own)."""
-    from matplotlib.figure import Figure  # matplotlib: slow to import, only plots need it
-
-    if figure not in PLOT_FIGURES:
-        raise PlanError(f"--figure {figure!r}: choose one of {', '.join(PLOT_FIGURES)}")
-
-    def num(v):
-        try:
-            return float(v)
-        except (TypeError, ValueError):
-            return math.nan
-
-    xs = sorted({num(r["x_m"]) for r in rows})
-    ys = sorted({num(r["y_m"]) for r in rows})
-    feas = np.zeros((len(ys), len(xs)))
-    val = np.full((len(ys), len(xs)), np.nan)
-    for r in rows:
-        i, j = ys.index(num(r["y_m"])), xs.index(num(r["x_m"]))
-        feas[i, j] = max(feas[i, j], num(r["feasible"]))
-        v = num(r[figure])
-        if math.isfinite(v):
-            val[i, j] = v if math.isnan(val[i, j]) else min(val[i, j], v)
-
-    def edges(v):
-        v = np.asarray(v)
-        if len(v) == 1:
-            return np.array([v[0] - 0.5, v[0] + 0.5])
-        mid = 0.5 * (v[1:] + v[:-1])
-        return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
-
-    fig = Figure(figsize=(11, 4.5), layout="constrained")
-    ax = fig.subplots(1, 2)
-    ex, ey = edges(xs), edges(ys)
-    ax[0].pcolormesh(ex, ey, feas, cmap="RdYlGn", vmin=0, vmax=1)
-    ax[0].set_title("feasible (green): some z, yaw of the cell")
-    m = ax[1].pcolormesh(ex, ey, val, cmap="viridis")
-    fig.colorbar(m, ax=ax[1], label=figure)
-    ax[1].set_title(f"{figure} (smallest over z, yaw)")
-    for a in ax:
-        a.set_xlabel("x of the workpiece frame [m]")
-        a.set_ylabel("y [m]")
-        a.set_aspect("equal")
-    if title:
-        fig.suptitle(title)
-    p = Path(path)
-    atomic_write(p, lambda fh: fig.savefig(fh, format=p.suffix.lstrip(".").lower() or "png"))
+def describe_best_cycle(rows: list[dict], clearance_m: float) -> str:
+    """One line naming the placement of :func:`best_cycle` and the margins that bind there:
+    its cycle [s] and the limit that sets it, its smallest clearance [m] against the task's
+    ``clearance_m``, and its σ_min against :data:`~irb6_plan.pinocchio_model.DEFAULT_SIGMA_TOL`."""
+    r = best_cycle(rows)
+    if r is None:
+        return "shortest cycle: no feasible placement"
+    where = f"x = {r['x_m']:g} m, y = {r['y_m']:g} m, z = {r['z_m']:g} m, yaw = {r['yaw_deg']:g} deg"
+    c = r["min_clearance_m"]
+    room = (f"clearance {c:.4g} m ({c - clearance_m:.3g} m beyond generation.clearance = {clearance_m:g} m)"
+            if math.isfinite(c) else "no obstacles")
+    return (f"shortest cycle: {r['cycle_s']:.6g} s at {where}, limited by {r['cycle_limit']}; there {room}, "
+            f"σ_min {r['min_sigma']:.4g} (singular below {DEFAULT_SIGMA_TOL:g})")

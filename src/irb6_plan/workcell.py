@@ -478,7 +478,7 @@ class _Intervals:
 
 
 def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearance_m: float,
-                 max_halvings: int = MAX_HALVINGS) -> MotionCheck:
+                 max_halvings: int = MAX_HALVINGS, fulcrum: Distances | None = None) -> MotionCheck:
     """Every fulcrum and the motion between neighbouring fulcrums, linear in actuator
     coordinates, against ``clearance_m`` [m] (docs/workcell.md).
 
@@ -489,9 +489,12 @@ def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearanc
     lengths), so the bound holds with the end differences. An interval that is not certified
     is halved in actuator coordinates; a point closer than the clearance, or an interval that
     is still not certified after ``max_halvings`` halvings, is a violation.
+
+    ``fulcrum``: the fulcrums' distances, if the caller has them (``cell.distances(link_rad)``,
+    or lower bounds where those decide nothing: the placement study's).
     """
     link = np.asarray(link_rad, dtype=float)
-    fd = cell.distances(link)
+    fd = cell.distances(link) if fulcrum is None else fulcrum
     evaluations = len(link)
     violations = [_violation(cell, "fulcrum", int(j), int(j), float(t_s[j]), fd, int(j))
                   for j in np.flatnonzero((fd.obstacle_m <= clearance_m) | (fd.tool_arm_m <= clearance_m))]
