@@ -9,14 +9,17 @@ import subprocess
 import sys
 import tomllib
 from dataclasses import replace
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import pytest
 from helpers import FILE_ATOL, FILE_RTOL, assert_agree
 
 from irb6_plan import PlanError, plan
+from irb6_plan.errors import CollisionError, TaskError, printable
 from irb6_plan.pinocchio_model import DEFAULT_SIGMA_TOL
-from irb6_plan.study import STUDY_COLUMNS, cell_frames, parse_axis, run_study, study_csv_text
+from irb6_plan.study import STUDY_COLUMNS, cell_frames, evaluate_cell, parse_axis, run_study, study_csv_text
 from irb6_plan.task import WorkpieceFrame
 from irb6_plan.task_io import parse_task
 
@@ -63,6 +66,9 @@ position = [0.6, 0.4, 0.5]
 radius = 0.08
 length = 1.0
 """
+
+
+EXAMPLES = Path(str(resources.files("irb6_plan") / "data" / "examples"))
 
 
 def assert_rows_agree(got: list[dict], want: list[dict], columns) -> None:
@@ -117,9 +123,13 @@ def test_every_cell_agrees_with_planning_that_placement_alone(study):
         placed = replace(task, frame=WorkpieceFrame(tuple(cell[:3]), (0.0, 0.0, cell[3])))
         try:
             traj = plan(placed)
+        except CollisionError as exc:  # the batched distances find the same violations
+            assert row["feasible"] == 0 and row["error"] == ""
+            assert row["collisions"] == len(exc.violations) > 0
+            continue
         except PlanError as exc:
             assert row["feasible"] == 0
-            assert row["error"].startswith(type(exc).__name__) or row["collisions"] > 0
+            assert row["error"] == printable(f"{type(exc).__name__}: {exc}")
             continue
         s = traj.summary
         clean = (not traj.corrected.any() and s.singular_fulcrum_count == 0
@@ -204,6 +214,123 @@ def test_a_collision_ends_plan_with_exit_2_naming_obstacle_link_and_time(tmp_pat
 
 
 def test_parse_axis_values():
-    assert parse_axis("--x", "0.2:0.6:5").values.tolist() == pytest.approx([0.2, 0.3, 0.4, 0.5, 0.6])
+    # the grid's own decimals: 0.6, not linspace's 0.6000000000000001; 1/3 steps keep 12 decimals at most
+    assert parse_axis("--x", "0.2:0.6:5").values.tolist() == [0.2, 0.3, 0.4, 0.5, 0.6]
+    assert parse_axis("--x", "0:1:11").values.tolist() == [k / 10 for k in range(11)]
+    assert repr(float(parse_axis("--y", "-0.4:0.4:9").values[4])) == "0.0"  # not -0.0
+    third = parse_axis("--z", "0:1:4").values
+    assert_agree(third, np.array([0.0, 1 / 3, 2 / 3, 1.0]), "1/3 steps", atol=1e-12, rtol=0)
     assert parse_axis("--yaw", "-30:-30:1").values.tolist() == [-30.0]
     assert math.isclose(parse_axis("--z", "1:0:3").values[1], 0.5)
+
+
+def test_a_task_without_a_frame_is_refused_naming_the_file_and_the_table(tmp_path):
+    text = STUDY_TASK.replace("[frame]\nposition = [0.6, 0.0, 0.0]\n", "")
+    assert "[frame]" not in text
+    task = parse_task(tomllib.loads(text), "noframe.toml")
+    with pytest.raises(TaskError, match=r"^noframe\.toml: missing table \[frame\]"):
+        cell_frames(task, parse_axis("--x", "0.3:0.8:3"), parse_axis("--y", "-0.4:0.4:3"))
+    task_file = tmp_path / "noframe.toml"
+    task_file.write_text(text)
+    out = tmp_path / "s.csv"
+    r = subprocess.run([sys.executable, "-m", "irb6_plan.cli", "study", str(task_file), "--x", "0.3:0.8:3",
+                        "--y", "0:0:1", "-o", str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "noframe.toml" in r.stderr and "missing table [frame]" in r.stderr
+    assert not out.exists()
+
+
+def test_the_csv_holds_the_grid_values_as_typed(study):
+    _, _, rows = study
+    xs = [line.split(",")[0] for line in study_csv_text(rows).splitlines()[1:]]
+    assert xs == ["0.3"] * 3 + ["0.55"] * 3 + ["0.8"] * 3
+
+
+def test_the_blocks_agree_with_one_plan_call_per_placement(study):
+    """The batched rows (blocks of placements, distances from bounds where they decide the
+    same) against evaluate_cell, which plans each placement with one plan() call."""
+    task, cells, rows = study
+    alone = [evaluate_cell(task, c) for c in cells[[0, 2, 4, 8]]]  # out of reach, the pillar, feasible
+    got = [rows[k] for k in (0, 2, 4, 8)]
+    assert {r["feasible"] for r in alone} == {0, 1} and any(r["error"] for r in alone)
+    assert any(isinstance(r["collisions"], int) and r["collisions"] > 0 for r in alone)
+    names = (*STUDY_COLUMNS, "singular_fulcrums", "error")
+    assert_rows_agree(_rows(study_csv_text(got)), _rows(study_csv_text(alone)), names)
+
+
+def test_the_distance_bounds_are_below_the_distances():
+    """lower_bounds against coal's distances at the example's fulcrums and at random
+    configurations inside the joint limits, and the batched joint frames against Pinocchio's."""
+    import pinocchio as pin
+
+    from irb6_plan import IRB6
+    from irb6_plan.study_batch import _joint_frames, lower_bounds
+    from irb6_plan.task_io import load_task
+    from irb6_plan.urdf import link_to_urdf
+    from irb6_plan.workcell import Workcell
+
+    task = load_task(EXAMPLES / "workcell_table.toml")
+    cell = Workcell(task)
+    lo, hi = np.array(IRB6.limits.lower), np.array(IRB6.limits.upper)
+    rng = np.random.default_rng(3)
+    theta = lo + (hi - lo) * rng.random((150, 5))
+    d = cell.distances(theta)
+    lb_o, lb_t = lower_bounds(cell, theta)
+    assert np.all(lb_o <= d.obstacle_m) and np.all(lb_t <= d.tool_arm_m)
+    assert np.median(d.obstacle_m - lb_o) < 0.05  # bounds that decide: not far below
+    q = link_to_urdf(theta[:5])
+    rot, pos = _joint_frames(cell.model, q)
+    data = cell.model.createData()
+    for i in range(5):
+        pin.forwardKinematics(cell.model, data, q[i])
+        for j in range(cell.model.njoints):
+            assert_agree(pos[i, j], np.array(data.oMi[j].translation), "joint origin")
+            assert_agree(rot[i, j], np.array(data.oMi[j].rotation), "joint rotation")
+
+
+def test_cycle_is_the_fastest_servo_duration_of_a_feasible_placement(study):
+    from irb6_plan.servo import servo
+    from irb6_plan.study import describe_best_cycle
+    from irb6_plan.study_batch import evaluate_cells, placed_task
+
+    task, cells, rows = study
+    k = next(i for i, r in enumerate(rows) if r["feasible"])
+    bad = next(i for i, r in enumerate(rows) if not r["feasible"])
+    got = evaluate_cells(task, cells[[k, bad]], cycle=True)
+    sp = servo(plan(placed_task(task, cells[k])), timing="fastest")
+    assert_agree(got[0]["cycle_s"], float(sp.summary.duration_s), "cycle_s", atol=FILE_ATOL, rtol=FILE_RTOL)
+    assert got[0]["cycle_limit"] == sp.summary.limiting.constraint
+    assert got[1]["cycle_s"] == "" and got[1]["cycle_limit"] == ""
+    header = study_csv_text(got).splitlines()[0].split(",")
+    assert header[len(STUDY_COLUMNS):len(STUDY_COLUMNS) + 2] == ["cycle_s", "cycle_limit"]
+    line = describe_best_cycle(got, 0.01)
+    assert f"x = {cells[k][0]:g} m, y = {cells[k][1]:g} m" in line and sp.summary.limiting.constraint in line
+
+
+def test_the_best_cycle_is_the_shortest_feasible_one():
+    from irb6_plan.study import best_cycle, describe_best_cycle
+
+    def row(x, feasible, cycle):
+        return {"x_m": x, "y_m": 0.0, "z_m": 0.0, "yaw_deg": 0.0, "feasible": feasible, "cycle_s": cycle,
+                "cycle_limit": "motor1_acceleration", "min_clearance_m": 0.0125, "min_sigma": 0.25}
+
+    rows = [row(0.1, 1, 3.0), row(0.2, 0, ""), row(0.3, 1, 2.5), row(0.4, 1, 2.5), row(0.5, 0, "")]
+    assert best_cycle(rows)["x_m"] == 0.3  # the first of equal ones
+    line = describe_best_cycle(rows, 0.01)
+    assert line.startswith("shortest cycle: 2.5 s at x = 0.3 m") and "motor1_acceleration" in line
+    assert "clearance 0.0125 m (0.0025 m beyond generation.clearance = 0.01 m)" in line and "σ_min 0.25" in line
+    assert describe_best_cycle(rows[1:2], 0.01) == "shortest cycle: no feasible placement"
+
+
+def test_the_map_tells_the_three_kinds_of_cell_apart_and_draws_base_and_obstacles(study):
+    from irb6_plan.study_plot import CELL_CLASSES, _grid, footprints
+
+    task, _, rows = study
+    _, _, cls, _ = _grid(rows, "min_clearance_m")
+    assert set(np.unique(cls)) == {0.0, 1.0, 2.0}  # not planned, infeasible, feasible: each its own colour
+    assert len({c for _, c in CELL_CLASSES}) == 3
+    outlines = dict(footprints(task))
+    assert set(outlines) == {"base", "pillar"}  # the table moves with the workpiece: no one place
+    assert_agree(outlines["base"].max(axis=0), np.array([0.18, 0.18]), "base radius (URDF)", atol=1e-3, rtol=0)
+    assert_agree(outlines["pillar"].min(axis=0), np.array([0.52, 0.32]), "pillar", atol=1e-3, rtol=0)
+    assert_agree(outlines["pillar"].max(axis=0), np.array([0.68, 0.48]), "pillar", atol=1e-3, rtol=0)
