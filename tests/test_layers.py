@@ -202,7 +202,8 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ("checks and report", frozenset({"feasibility", "report"})),
     ("stages", frozenset({"plan2", "plan2.afp", "plan2.aifp", "plan2.continuation", "plan2.generate", "plan2.mfp",
                           "plan2.segment", "plan2.table", "plan2.workspace", "servo", "servo.certificate",
-                          "servo.timelaw", "workcell", "study", "study_batch", "study_plot", "dialog", "plots", "viewer", "viewer_server"})),
+                          "servo.timelaw", "workcell", "study", "study_batch", "study_plot", "dialog", "plots",
+                          "viewer", "viewer_server"})),
     ("command line", frozenset({"", "__main__", "cli", "bench"})),
 )
 """The package's layers, lowest first (module names without ``irb6_plan.``; "" the package

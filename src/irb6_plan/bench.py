@@ -84,6 +84,8 @@ TARGETS = (
     Target("paper example on the CLI, whole process, bytecode cached", "paper_example", "cli_run_s_compiled", 0.25,
            True, "ms", 1e3),
     Target("servo setpoints, paper example, in process", "servo", "servo_s", 0.5, True, "s"),
+    Target("placement study, per placement / one plan() of the task", "study", "per_placement_to_plan", 0.2, True,
+           "x"),
 )
 """The targets ``irb6-plan bench`` measures, each declared here once (benchmarks/peers.py has
 the targets against other libraries); the results' ``targets`` and the printed table say of
@@ -482,6 +484,36 @@ def bench_servo(repeat: int) -> dict:
     return {"setpoints": len(sp), "servo_s": t, "us_per_setpoint": t / len(sp) * 1e6}
 
 
+def bench_study(quick: bool) -> dict:
+    """The placement study of the workcell example (obstacles, the certified motion check) on
+    a grid about its own placement, in-process, per placement, without and with ``--cycle``,
+    against one ``plan()`` of the task (verified, as ``irb6-plan plan`` plans it) and one
+    ``plan()`` + ``servo(timing="fastest")``, all in this run."""
+    from . import study  # the study (and through it coal and pinocchio): only this benchmark
+
+    task = load_task(example_path("workcell_table"))
+    x, y = (study.parse_axis("--x", "0.5:0.7:3"), study.parse_axis("--y", "-0.1:0.1:3")) if quick else (
+        study.parse_axis("--x", "0.45:0.75:5"), study.parse_axis("--y", "-0.2:0.2:5"))
+    cells = study.cell_frames(task, x, y)
+    plan(task)  # warm-up: imports, the URDF
+    plan_s = _median(lambda: plan(task), 3)
+    t0 = time.perf_counter()
+    rows = study.run_study(task, cells, progress=False)
+    per = (time.perf_counter() - t0) / len(cells)
+    few = cells[:2] if quick else cells[:5]
+    servo.servo(plan(task), timing="fastest")  # warm-up: toppra, scipy
+    plan_servo_s = _median(lambda: servo.servo(plan(task), timing="fastest"), 1 if quick else 3)
+    t0 = time.perf_counter()
+    timed = study.run_study(task, few, progress=False, cycle=True)
+    per_cycle = (time.perf_counter() - t0) / len(few)
+    return {"task": "workcell_table.toml", "placements": len(cells), "feasible": sum(r["feasible"] for r in rows),
+            "plan_s": plan_s, "per_placement_s": per, "per_placement_to_plan": per / plan_s,
+            "cycle_placements": len(few), "cycle_feasible": sum(r["feasible"] for r in timed),
+            "plan_servo_s": plan_servo_s, "per_placement_cycle_s": per_cycle,
+            "per_placement_cycle_to_plan": per_cycle / plan_s,
+            "per_placement_cycle_to_plan_servo": per_cycle / plan_servo_s}
+
+
 def run(quick: bool = False) -> dict:
     """Run every benchmark; ``quick`` uses small sizes (for the test suite). ``targets`` lists
     each of :data:`TARGETS` with this run's figure and whether it met the bound."""
@@ -499,6 +531,7 @@ def run(quick: bool = False) -> dict:
         "single_pose": bench_single_pose(200 if quick else 5000),
         "batch_ik_paths": bench_batch_ik_paths(n, repeat + 2),
         "servo": bench_servo(1 if quick else 5),
+        "study": bench_study(quick),
     }
     res["targets"] = [{"target": t.label, "measured": t.measured(res), "bound": t.bound,
                        "at_most": t.at_most, "unit": t.unit, "scale": t.scale, "met": t.met(res)} for t in TARGETS]
@@ -590,7 +623,19 @@ def format_measures(res: dict) -> list[str]:
     return ["| measure | ours | alternative, same run | ratio |", "| --- | --- | --- | --- |",
             *_verification_rows(res["verification"]), *_planner_rows(res["planner"]),
             *_ik_rows(res["single_pose"], res.get("batch_ik_paths", {})),
-            *_start_up_rows(res["paper_example"], res["servo"])]
+            *_start_up_rows(res["paper_example"], res["servo"]), *_study_rows(res["study"])]
+
+
+def _study_rows(st: dict) -> list[str]:
+    ms = 1e3
+    return [
+        f"| placement study, {st['task']}, {st['placements']} placements ({st['feasible']} feasible), per placement "
+        f"| {st['per_placement_s'] * ms:.1f} ms | one plan() of the task: {st['plan_s'] * ms:.1f} ms "
+        f"| x{st['per_placement_to_plan']:.2f} |",
+        f"| the same with --cycle, {st['cycle_placements']} placements ({st['cycle_feasible']} feasible) "
+        f"| {st['per_placement_cycle_s'] * ms:.0f} ms | plan() + servo fastest: {st['plan_servo_s'] * ms:.0f} ms "
+        f"| x{st['per_placement_cycle_to_plan_servo']:.2f} (x{st['per_placement_cycle_to_plan']:.2f} of plan()) |",
+    ]
 
 
 def _kinematics_rows(k: dict, p: dict) -> list[str]:

@@ -136,33 +136,37 @@ def _joint_frames(model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def lower_bounds(cell: Workcell, link_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Lower bounds [m] (n,) of :meth:`Workcell.distances` at link coordinates (n, 5) [rad]: of
     the obstacle distance, each moving body's covering spheres (:func:`_cover`) against each
-    obstacle's own shape; of the tool–arm distance, the two bodies' covering spheres (+inf
+    obstacle's own shape; of the tool–arm distance, the two bodies' bounding spheres (+inf
     where there is no pair)."""
     names = [g.name for g in cell.geom.geometryObjects]
     movers = [b for b in (*ARM_BODIES, "tool") if b in names]
     bodies = movers + [b for b in TOOL_ARM_BODIES if b not in movers]
-    index = [names.index(b) for b in bodies]
-    covers = [_cover(cell.geom.geometryObjects[g].geometry) for g in index]
+    objects = [cell.geom.geometryObjects[names.index(b)] for b in bodies]
+    covers = [_cover(go.geometry) for go in objects]
+    local = np.stack([c @ np.asarray(go.placement.rotation).T + np.asarray(go.placement.translation)
+                      for go, (c, _) in zip(objects, covers, strict=True)])  # (bodies, spheres, 3)
     q = link_to_urdf(np.asarray(link_rad, dtype=float)).reshape(-1, 5)
     rot, pos = _joint_frames(cell.model, q)
-    spheres = []  # each body's sphere centres in the base frame (n, spheres, 3)
-    for g, (c, _) in zip(index, covers, strict=True):
-        go = cell.geom.geometryObjects[g]
-        local = c @ np.asarray(go.placement.rotation).T + np.asarray(go.placement.translation)
-        spheres.append(np.einsum("nij,sj->nsi", rot[:, go.parentJoint], local) + pos[:, go.parentJoint, None])
+    joint = [go.parentJoint for go in objects]
+    spheres = (rot[:, joint, None] * local[None, :, :, None, :]).sum(-1) + pos[:, joint, None]  # base frame
+    m_ = len(movers)
+    mover_r = np.repeat([r for _, r in covers[:m_]], local.shape[1])
     lb_o = np.full(len(q), np.inf)
     for ob in cell.task.obstacles:
-        m = obstacle_matrix(ob, cell.frame)
-        for k in range(len(movers)):
-            d = _signed_distance(spheres[k].reshape(-1, 3), ob, m).reshape(len(q), -1)
-            lb_o = np.minimum(lb_o, d.min(axis=1) - covers[k][1])
+        d = _signed_distance(spheres[:, :m_].reshape(-1, 3), ob, obstacle_matrix(ob, cell.frame))
+        lb_o = np.minimum(lb_o, (d.reshape(len(q), -1) - mover_r).min(axis=1))
+    spheres = list(np.swapaxes(spheres, 0, 1))
     lb_t = np.full(len(q), np.inf)
-    t = bodies.index("tool") if "tool" in bodies else None
-    for _, b in cell.tool_arm_pairs:
-        k = bodies.index(b)
-        apart = np.linalg.norm(spheres[t][:, :, None] - spheres[k][:, None], axis=-1).min(axis=(1, 2))
-        lb_t = np.minimum(lb_t, apart - covers[t][1] - covers[k][1])
+    for _, b in cell.tool_arm_pairs:  # bounding spheres: the tool is seldom near the arm
+        t, k = bodies.index("tool"), bodies.index(b)
+        apart = np.sqrt(np.sum((spheres[t].mean(axis=1) - spheres[k].mean(axis=1)) ** 2, axis=-1))
+        lb_t = np.minimum(lb_t, apart - _radius(cell, "tool") - _radius(cell, b))
     return lb_o, lb_t
+
+
+def _radius(cell: Workcell, body: str) -> float:
+    """The bounding sphere's radius [m] of a body's primitive, about its centre."""
+    return max(r for _, r in cell.pieces[body])
 
 
 def _fulcrum_distances(cell: Workcell, link: np.ndarray, clearance_m: float) -> tuple[Distances, float]:
