@@ -203,7 +203,9 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ("stages", frozenset({"plan2", "plan2.afp", "plan2.aifp", "plan2.continuation", "plan2.generate", "plan2.mfp",
                           "plan2.segment", "plan2.table", "plan2.workspace", "servo", "servo.certificate",
                           "servo.timelaw", "workcell", "study", "dialog", "plots", "viewer", "viewer_server"})),
-    ("command line", frozenset({"", "__main__", "cli", "bench"})),
+    ("command line", frozenset({"", "__main__", "cli", "bench", "commands", "commands.common", "commands.plan",
+                                "commands.servo", "commands.study", "commands.dialog", "commands.demo",
+                                "commands.view", "commands.plot", "commands.bench"})),
 )
 """The package's layers, lowest first (module names without ``irb6_plan.``; "" the package
 itself, whose lazy names reach every layer): a module imports only from its own layer or a

@@ -33,7 +33,7 @@ from irb6_plan import (
     write_trajectory,
 )
 from irb6_plan.cli import main
-from irb6_plan.errors import ResourceError
+from irb6_plan.errors import ResourceError, Terminated
 from irb6_plan.trajectory_io import PAIR_KEY, atomic_write_text, meta_path
 
 SMALL = Path(__file__).parent / "data" / "v0_2_0" / "small.toml"
@@ -383,7 +383,7 @@ def test_an_interrupt_between_the_renames_of_a_pair_is_acted_on_after_both(tmp_p
     saved = signal.signal(signal.SIGTERM, cli._on_signal)
     try:
         monkeypatch.setattr(os, "replace", replace_then_signal)
-        with pytest.raises(cli._Terminated):
+        with pytest.raises(Terminated):
             write_trajectory(files["traj"], tmp_path / "o.csv")
     finally:
         monkeypatch.undo()

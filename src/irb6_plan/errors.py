@@ -10,6 +10,7 @@ __all__ = [
     "PlanError",
     "ResourceError",
     "STOP_SIGNAL_NAMES",
+    "Terminated",
     "ServoError",
     "SingularStateError",
     "TaskError",
@@ -115,6 +116,11 @@ def show_value(value: object) -> str:
         s = f"<{type(value).__name__}>"
     return escape(s, 3 * SHOWN_CHARS) if len(s) > 3 * SHOWN_CHARS else "".join(
         c if c.isprintable() else repr(c)[1:-1] for c in s)
+
+
+class Terminated(Exception):
+    """A termination signal (SIGTERM, SIGHUP, SIGQUIT) arrived: the command line's handlers
+    raise it, as Python raises KeyboardInterrupt for SIGINT."""
 
 
 class PlanError(Exception):

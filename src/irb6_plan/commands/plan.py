@@ -1,0 +1,43 @@
+"""``irb6-plan plan TASK -o OUT``: plan a task file and write the trajectory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import EXIT_STRICT, escape
+from ..feasibility import feasibility
+from ..report import format_feasibility, format_summary
+from ..strict import strict_failures
+from ..task_io import load_task
+from ..trajectory_io import check_output
+from . import err
+from .common import plan_task, robot_option, write_trajectory_noting
+
+
+def run(args) -> int:
+    out = check_output(args.output, inputs=(args.task,), sidecar=True)
+    task, _ = robot_option(args.robot, load_task(args.task), args.task)
+    return run_plan(task, out, args.quiet, strict=args.strict)
+
+
+def run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool = False) -> int:
+    """Plan ``task``, refuse it under ``strict`` (exit 3, nothing written), write ``output``,
+    print the summary and the feasibility line unless ``quiet``."""
+    traj = plan_task(task, quiet, chooser)
+    feas = feasibility(traj)
+    if strict:
+        why = strict_failures(traj, feas)
+        if why:
+            if not quiet:
+                print(format_summary(traj.summary))
+                print(format_feasibility(feas))
+            err(f"irb6-plan: strict: {escape(task.source, 4096)}: not written: " + "; ".join(why))
+            return EXIT_STRICT
+    if output is not None:
+        write_trajectory_noting(traj, output)
+    if not quiet:
+        print(format_summary(traj.summary))
+        print(format_feasibility(feas))
+        if output is not None:
+            print(f"wrote {output} ({len(traj)} fulcrums)")
+    return 0
