@@ -116,10 +116,28 @@ def _corrections(task, arrays: dict) -> tuple[Correction, ...]:
         out.append(Correction(int(j + 1), str(arrays["kind"][j]), int(arrays["segment"][j]), _f(arrays["t_s"][j]),
                               _f(arrays["correction_m"][j]), _f(np.rad2deg(arrays["turned_rad"][j])),
                               tuple(int(k) + 1 for k in ks), tuple(bound(i, int(k)) for k in ks)))
-    # Largest first; sizes equal to CORRECTION_TIE_M in path order, so that the last bits of one
-    # CPU's arithmetic cannot reorder a symmetric path's equal corrections (docs/performance.md).
-    return tuple(sorted(out, key=lambda c: (-round(c.moved_m / CORRECTION_TIE_M) if math.isfinite(c.moved_m)
-                                            else 0, c.index)))
+    return _largest_first(out)
+
+
+def _largest_first(corrections: list[Correction]) -> tuple[Correction, ...]:
+    """Largest first; each correction within :data:`CORRECTION_TIE_M` of the largest one not yet
+    listed is a tie with it, and ties go in path order, so that the last bits of one CPU's
+    arithmetic cannot reorder a symmetric path's equal corrections (docs/performance.md). A tie
+    is measured from its group's largest (not rounded to a grid, whose cell edges two equal
+    sizes can straddle): only sizes that differ by CORRECTION_TIE_M itself, to the last bits,
+    could group otherwise on another machine."""
+    size = [c.moved_m if math.isfinite(c.moved_m) else -math.inf for c in corrections]
+    ordered = sorted(range(len(corrections)), key=lambda i: (-size[i], corrections[i].index))
+    out: list[Correction] = []
+    k = 0
+    while k < len(ordered):
+        lead = size[ordered[k]]
+        end = k + 1
+        while end < len(ordered) and lead - size[ordered[end]] <= CORRECTION_TIE_M:
+            end += 1
+        out.extend(sorted((corrections[i] for i in ordered[k:end]), key=lambda c: c.index))
+        k = end
+    return tuple(out)
 
 
 def _events(arrays: dict) -> tuple[SingularEvent, ...]:
