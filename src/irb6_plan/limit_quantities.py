@@ -75,6 +75,18 @@ class LimitQuantity:
         return f"{self.name}_{self.file_unit}"
 
     @property
+    def column_stem(self) -> str:
+        """``"vel"``, ``"acc"``, ``"link_vel"``, ``"link_acc"``: a setpoint CSV's columns of this
+        quantity are ``{stem}{axis}_{file_unit}`` (``vel1_deg_s``, ...)."""
+        return ("" if self.coordinate == "motor" else "link_") + ("vel", "acc")[self.order - 1]
+
+    @property
+    def series_field(self) -> str:
+        """The :class:`~irb6_plan.setpoints.Setpoints` field of this quantity's time series
+        [rad/s, rad/s²]: ``"actuator_velocity_rad_s"`` (the motors move the actuators Θa), ..."""
+        return f"{'actuator' if self.coordinate == 'motor' else 'link'}_{self.derivative}_{self.api_unit}"
+
+    @property
     def words(self) -> str:
         """``"motor speed"``, ...: the quantity in messages."""
         return f"{self.coordinate} {'speed' if self.order == 1 else 'acceleration'}"

@@ -170,6 +170,9 @@ class MotionLimits:
     (``api_field``), in its order.
     """
 
+    # Written out, not made from LIMIT_QUANTITIES: a dataclass's fields are its constructor's
+    # signature, which help(), editors and type checkers read; a test keeps them equal to the
+    # quantities' api_field, in their order.
     motor_velocity_rad_s: tuple[float, float, float, float, float]
     motor_acceleration_rad_s2: tuple[float, float, float, float, float]
     link_velocity_rad_s: tuple[float, float, float, float, float]

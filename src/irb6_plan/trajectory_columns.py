@@ -24,6 +24,7 @@ from typing import Callable, Literal
 import numpy as np
 
 from .kinematics import SingularState
+from .limit_quantities import LIMIT_QUANTITIES
 
 __all__ = ["COLUMNS", "CONTROLLER_COLUMNS", "Codec", "Column", "EXTRA_COLUMNS", "SETPOINT_TABLE", "TRAJECTORY_COLUMNS",
            "cell_type", "columns_of", "degree_columns", "file_columns", "name_of", "names_of", "off_path", "placed",
@@ -175,20 +176,22 @@ TRAJECTORY_COLUMNS: tuple[Column, ...] = (
 """Every column of a trajectory file, in the files' order (:class:`~irb6_plan.trajectory.Trajectory`'s fields)."""
 
 
-def _rates(stem: str, field: str, unit: str, quantity: str) -> tuple[Column, ...]:
-    return _vector([f"{stem}{i}_{unit}" for i in _AXES], field, unit, quantity=quantity)
+def _rates(coordinate: str, group: Group = "pinned", **place) -> tuple[Column, ...]:
+    """The columns of the speeds, then the accelerations, of the motors' or the links' axes,
+    each quantity's stem, unit and record field as :data:`LIMIT_QUANTITIES` declares them, each
+    quantity :func:`placed` with ``group`` and ``place``."""
+    return tuple(col for q in LIMIT_QUANTITIES if q.coordinate == coordinate
+                 for col in placed(_vector([f"{q.column_stem}{i}_{q.file_unit}" for i in _AXES], q.series_field,
+                                           q.file_unit, quantity=q.name), group, **place))
 
 
 SETPOINT_TABLE: tuple[Column, ...] = (
     *TIME,
     *ACTUATOR,
-    *_rates("vel", "actuator_velocity_rad_s", "deg_s", "motor_velocity"),
-    *_rates("acc", "actuator_acceleration_rad_s2", "deg_s2", "motor_acceleration"),
+    *_rates("motor"),
     *LINK,
     *POSITION,
-    *placed(_rates("link_vel", "link_velocity_rad_s", "deg_s", "link_velocity"), "extra", optional=True, fill=NAN),
-    *placed(_rates("link_acc", "link_acceleration_rad_s2", "deg_s2", "link_acceleration"), "extra", optional=True,
-            fill=NAN),
+    *_rates("link", "extra", optional=True, fill=NAN),
     *placed(PATH_DISTANCE, "extra", optional=True, fill=NAN),
     *placed(SEGMENT, "extra", optional=True, fill=-1),
     *placed((Column("path_parameter", "path_parameter", "1", doc="the path parameter s in [0, 1]"),), "extra",
