@@ -187,6 +187,7 @@ def test_the_command_line_writes_the_table_and_the_map(tmp_path, study):
     (["--x", "0:1:2", "--y", "0:0:1", "--workers", "2", "--scheduler", "tcp://x:1"], "not both"),
     (["--x", "0:1:2", "--y", "0:0:1", "--figure", "min_sigma"], "give --plot too"),
     (["--x", "0:1:2", "--y", "0:0:1", "--plot", "m.png", "--figure", "speed"], "--figure 'speed'"),
+    (["--x", "0:1:2", "--y", "0:0:1", "--plot", "m.png", "--figure", "cycle_s"], "give --cycle too"),
 ])
 def test_bad_study_arguments_exit_2_with_one_line(tmp_path, args, needle):
     task_file = tmp_path / "study.toml"
@@ -334,3 +335,20 @@ def test_the_map_tells_the_three_kinds_of_cell_apart_and_draws_base_and_obstacle
     assert_agree(outlines["base"].max(axis=0), np.array([0.18, 0.18]), "base radius (URDF)", atol=1e-3, rtol=0)
     assert_agree(outlines["pillar"].min(axis=0), np.array([0.52, 0.32]), "pillar", atol=1e-3, rtol=0)
     assert_agree(outlines["pillar"].max(axis=0), np.array([0.68, 0.48]), "pillar", atol=1e-3, rtol=0)
+
+
+def test_the_command_line_with_cycle_names_the_shortest(tmp_path):
+    task_file = tmp_path / "study.toml"
+    task_file.write_text(STUDY_TASK)
+    out, png = tmp_path / "s.csv", tmp_path / "map.png"
+    r = subprocess.run([sys.executable, "-m", "irb6_plan.cli", "study", str(task_file), "--x", "0.6:0.6:1",
+                        "--y", "0:0:1", "--cycle", "-o", str(out), "--plot", str(png), "--figure", "cycle_s"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(io.StringIO(out.read_text())))
+    assert list(rows[0])[len(STUDY_COLUMNS):len(STUDY_COLUMNS) + 2] == ["cycle_s", "cycle_limit"]
+    feasible = [row for row in rows if row["feasible"] == "1"]
+    assert feasible and all(float(row["cycle_s"]) > 0 and row["cycle_limit"] for row in feasible)
+    assert all(row["cycle_s"] == "" for row in rows if row["feasible"] == "0")
+    best = min(feasible, key=lambda row: float(row["cycle_s"]))
+    assert f"shortest cycle: {float(best['cycle_s']):.6g} s at x = 0.6 m, y = {float(best['y_m']):g} m" in r.stdout

@@ -500,7 +500,7 @@ def bench_study(quick: bool) -> dict:
     t0 = time.perf_counter()
     rows = study.run_study(task, cells, progress=False)
     per = (time.perf_counter() - t0) / len(cells)
-    few = cells[:2] if quick else cells[:5]
+    few = cells[[k for k, r in enumerate(rows) if r["feasible"]][:2 if quick else 5]]
     servo.servo(plan(task), timing="fastest")  # warm-up: toppra, scipy
     plan_servo_s = _median(lambda: servo.servo(plan(task), timing="fastest"), 1 if quick else 3)
     t0 = time.perf_counter()

@@ -166,7 +166,9 @@ def _add_study(sub) -> None:
     pt.add_argument("-o", "--output", required=True, help="the study table: .csv")
     pt.add_argument("--plot", help="map of feasibility and a figure over x, y: .png, .pdf or .svg")
     pt.add_argument("--figure", help="what --plot maps beside feasibility: min_clearance_m (default), min_sigma, "
-                    "fulcrums, corrections, collisions")
+                    "fulcrums, corrections, collisions, cycle_s (with --cycle)")
+    pt.add_argument("--cycle", action="store_true", help="add cycle_s: the `servo --timing fastest` duration [s] of "
+                    "each feasible placement, and name the shortest")
     pt.add_argument("--workers", type=int, help="run on a Dask LocalCluster of N processes")
     pt.add_argument("--scheduler", help="run on the Dask cluster whose scheduler is at ADDRESS")
     pt.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
