@@ -219,6 +219,9 @@ def test_parse_axis_values():
     assert parse_axis("--x", "0.2:0.6:5").values.tolist() == [0.2, 0.3, 0.4, 0.5, 0.6]
     assert parse_axis("--x", "0:1:11").values.tolist() == [k / 10 for k in range(11)]
     assert repr(float(parse_axis("--y", "-0.4:0.4:9").values[4])) == "0.0"  # not -0.0
+    from irb6_plan.study_batch import decimals
+
+    assert decimals([3.7520000000000002, 1876 * 0.002])[0] == 3.752  # a cycle of 1876 periods of 2 ms
     third = parse_axis("--z", "0:1:4").values
     assert_agree(third, np.array([0.0, 1 / 3, 2 / 3, 1.0]), "1/3 steps", atol=1e-12, rtol=0)
     assert parse_axis("--yaw", "-30:-30:1").values.tolist() == [-30.0]
@@ -352,3 +355,18 @@ def test_the_command_line_with_cycle_names_the_shortest(tmp_path):
     assert all(row["cycle_s"] == "" for row in rows if row["feasible"] == "0")
     best = min(feasible, key=lambda row: float(row["cycle_s"]))
     assert f"shortest cycle: {float(best['cycle_s']):.6g} s at x = 0.6 m, y = {float(best['y_m']):g} m" in r.stdout
+
+
+def test_a_running_scheduler_gives_the_same_table_with_cycle(study):
+    """``scheduler=ADDRESS`` on a running cluster (here a LocalCluster with one in-process
+    worker: a `dask scheduler` and `dask worker` started by hand answer the same protocol;
+    docs/workcell.md has that run) gives the in-process table, cycle_s included."""
+    distributed = pytest.importorskip("distributed")
+    task, cells, rows = study
+    few = cells[[0, next(i for i, r in enumerate(rows) if r["feasible"])]]  # out of reach, feasible
+    here = run_study(task, few, progress=False, cycle=True)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as lc:
+        there = run_study(task, few, scheduler=lc.scheduler_address, progress=False, cycle=True)
+    text = study_csv_text(there)
+    assert "cycle_s" in text.splitlines()[0]
+    assert_rows_agree(_rows(text), _rows(study_csv_text(here)), text.splitlines()[0].split(","))

@@ -36,6 +36,7 @@ from .pinocchio_model import DEFAULT_SIGMA_TOL
 from .plan2 import plan
 from .study_batch import (
     CYCLE_COLUMNS,
+    decimals,
     evaluate_cells,
     is_feasible,
     not_planned,
@@ -59,9 +60,7 @@ EXTRA_STUDY_COLUMNS = ("singular_fulcrums", "error")
 CHUNK = 16
 """Cells a block [count]: the cells whose checks run as one batch, in-process and in each task
 sent to a Dask worker (the task itself is sent to every worker once)."""
-GRID_ROUNDING_RTOL = 1e-12
-"""A grid value is written with the fewest decimals (at most 15) that move no value of its axis
-by more than this times max(1, |value|) [relative]: 0.6, not linspace's 0.6000000000000001."""
+
 MAX_STUDY_CELLS = 100_000
 """The most cells a study plans [count] (the product of the N of --x, --y, --z, --yaw): each
 cell plans the task (the workcell example: about 0.1 s), so 100,000 cells are hours of work
@@ -89,13 +88,8 @@ class GridAxis:
 
     @property
     def values(self) -> np.ndarray:
-        """The N values [m or deg], rounded to the grid's own decimals (:data:`GRID_ROUNDING_RTOL`)."""
-        v = np.linspace(self.start, self.stop, self.n) if self.n > 1 else np.array([self.start])
-        for digits in range(16):
-            r = np.round(v, digits) + 0.0  # + 0.0: -0.0 is written 0.0
-            if np.all(np.abs(r - v) <= GRID_ROUNDING_RTOL * np.maximum(1.0, np.abs(v))):
-                return r
-        return v
+        """The N values [m or deg], with the grid's own decimals (:func:`~irb6_plan.study_batch.decimals`)."""
+        return decimals(np.linspace(self.start, self.stop, self.n) if self.n > 1 else np.array([self.start]))
 
 
 def parse_axis(option: str, text: str) -> GridAxis:
@@ -250,7 +244,7 @@ def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str
         out: dict[int, list[dict]] = {}
         for fut in as_completed(futures):
             i = futures[fut]
-            out[i] = fut.result()
+            out[i] = _block_result(fut, scheduler)
             bar.update(len(out[i]))
         return [r for i in starts for r in out[i]]
     except BaseException:  # a signal, an error: the worker processes end now, not after Dask's goodbyes
@@ -261,6 +255,19 @@ def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str
             client.close(timeout=SCHEDULER_TIMEOUT_S)
         if cluster is not None:
             cluster.close(timeout=SCHEDULER_TIMEOUT_S)
+
+
+def _block_result(fut, scheduler: str | None) -> list[dict]:
+    """A block's rows from its Dask future; a :class:`PlanError` where the cluster could not
+    read the block's task (Dask's "Error during deserialization": another irb6_plan there)."""
+    try:
+        return fut.result()
+    except RuntimeError as exc:
+        if "deserializ" not in str(exc):
+            raise
+        where = f"--scheduler {scheduler}" if scheduler else "the Dask cluster"
+        raise PlanError(f"{where}: the cluster could not read the study's tasks (Dask: error during "
+                        "deserialization): its scheduler and workers need this irb6_plan version installed") from None
 
 
 def _end_processes(procs) -> None:

@@ -33,19 +33,34 @@ from .task import Obstacle, Task, WorkpieceFrame
 from .urdf import link_to_urdf, urdf_to_link
 from .workcell import ARM_BODIES, TOOL_ARM_BODIES, Distances, Workcell, check_motion, obstacle_matrix
 
-__all__ = ["CYCLE_COLUMNS", "evaluate_cells", "is_feasible", "not_planned", "placed_task", "sigma_min_q",
+__all__ = ["CYCLE_COLUMNS", "decimals", "evaluate_cells", "is_feasible", "not_planned", "placed_task", "sigma_min_q",
            "singular_mask"]
 
 LOWER_BOUND_MARGIN_M = 1e-6
 """A fulcrum's distance is computed exactly (coal) unless a lower bound of it exceeds the
 clearance (and certifies its intervals) by more than this [m]: far more than the rounding of
 the bounds and coal's GJK tolerance, far less than any clearance a task asks for."""
-COVER_SPHERES = 16
+DECIMALS_RTOL = 1e-12
+"""A grid value or a cycle time is written with the fewest decimals (at most 15) that move no
+value by more than this times max(1, |value|) [relative]: 0.6, not linspace's
+0.6000000000000001; 3.752 s, not 3.7520000000000002 (1876 periods of 2 ms)."""
+COVER_SPHERES = 8
 """Spheres that cover each collision primitive for the lower bounds of its distances [count]."""
 CYCLE_COLUMNS = ("cycle_s", "cycle_limit")
 """The columns ``--cycle`` adds after :data:`irb6_plan.study.STUDY_COLUMNS`: the fastest
 servo duration [s] of a feasible placement, and the limit that bounds it (as the setpoint
 summary's ``limiting.constraint`` names it); empty where the placement is not feasible."""
+
+
+def decimals(v) -> np.ndarray:
+    """``v`` (an array) rounded to the fewest decimals that keep every value within
+    :data:`DECIMALS_RTOL` of itself (``v`` as it is where no count up to 15 does)."""
+    v = np.asarray(v, dtype=float)
+    for digits in range(16):
+        r = np.round(v, digits) + 0.0  # + 0.0: -0.0 is written 0.0
+        if np.all(np.abs(r - v) <= DECIMALS_RTOL * np.maximum(1.0, np.abs(v))):
+            return r
+    return v
 
 
 def placed_task(task: Task, cell) -> Task:
@@ -283,7 +298,7 @@ def _cycle(p: _Placed) -> None:
     except PlanError as exc:
         p.row["error"] = printable(f"servo: {type(exc).__name__}: {exc}")
         return
-    p.row.update(cycle_s=float(sp.summary.duration_s), cycle_limit=sp.summary.limiting.constraint)
+    p.row.update(cycle_s=float(decimals([sp.summary.duration_s])[0]), cycle_limit=sp.summary.limiting.constraint)
 
 
 def evaluate_cells(task: Task, cells, cycle: bool = False) -> list[dict]:
