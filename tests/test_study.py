@@ -365,7 +365,8 @@ def test_a_running_scheduler_gives_the_same_table_with_cycle(study):
     task, cells, rows = study
     few = cells[[0, next(i for i, r in enumerate(rows) if r["feasible"])]]  # out of reach, feasible
     here = run_study(task, few, progress=False, cycle=True)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as lc:
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
+                                  dashboard_address=None) as lc:
         there = run_study(task, few, scheduler=lc.scheduler_address, progress=False, cycle=True)
     text = study_csv_text(there)
     assert "cycle_s" in text.splitlines()[0]

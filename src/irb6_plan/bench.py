@@ -492,15 +492,15 @@ def bench_study(quick: bool) -> dict:
     from . import study  # the study (and through it coal and pinocchio): only this benchmark
 
     task = load_task(example_path("workcell_table"))
-    x, y = (study.parse_axis("--x", "0.5:0.7:3"), study.parse_axis("--y", "-0.1:0.1:3")) if quick else (
+    x, y = (study.parse_axis("--x", "0.55:0.65:2"), study.parse_axis("--y", "-0.05:0.05:2")) if quick else (
         study.parse_axis("--x", "0.45:0.75:5"), study.parse_axis("--y", "-0.2:0.2:5"))
     cells = study.cell_frames(task, x, y)
     plan(task)  # warm-up: imports, the URDF
-    plan_s = _median(lambda: plan(task), 3)
+    plan_s = _median(lambda: plan(task), 1 if quick else 3)
     t0 = time.perf_counter()
     rows = study.run_study(task, cells, progress=False)
     per = (time.perf_counter() - t0) / len(cells)
-    few = cells[[k for k, r in enumerate(rows) if r["feasible"]][:2 if quick else 5]]
+    few = cells[[k for k, r in enumerate(rows) if r["feasible"]][:1 if quick else 5]]
     servo.servo(plan(task), timing="fastest")  # warm-up: toppra, scipy
     plan_servo_s = _median(lambda: servo.servo(plan(task), timing="fastest"), 1 if quick else 3)
     t0 = time.perf_counter()

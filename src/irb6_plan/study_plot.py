@@ -94,7 +94,7 @@ def _grid(rows: list[dict], figure: str):
     val = np.full((len(ys), len(xs)), np.nan)
     for r in rows:
         i, j = ys.index(_num(r["y_m"])), xs.index(_num(r["x_m"]))
-        planned = not r["error"] or _num(r["fulcrums"]) > 0
+        planned = not r.get("error") or _num(r.get("fulcrums")) > 0  # a row without them: planned
         cls[i, j] = max(cls[i, j], 2 if _num(r["feasible"]) == 1 else 1 if planned else 0)
         v = _num(r.get(figure))
         if math.isfinite(v):
