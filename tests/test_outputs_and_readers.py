@@ -289,7 +289,9 @@ def test_running_out_of_memory_in_a_study_says_it_is_the_grid(tmp_path, capsys, 
         raise MemoryError
 
     monkeypatch.setattr(study, "run_study", no_memory)
-    rc, err = _err(capsys, "study", SMALL, "--x", "0:1:2", "--y", "0:1:2", "-o", tmp_path / "s.csv", "-q")
+    framed = tmp_path.parent / f"{tmp_path.name}_framed.toml"  # the study needs a [frame]; outside tmp_path
+    framed.write_text(SMALL.read_text() + "\n[frame]\nposition = [0.0, 0.0, 0.0]\n")
+    rc, err = _err(capsys, "study", framed, "--x", "0:1:2", "--y", "0:1:2", "-o", tmp_path / "s.csv", "-q")
     assert rc == 2 and "not enough memory for the study grid" in err and "DFW" not in err
     assert list(tmp_path.iterdir()) == []
 

@@ -6,17 +6,9 @@ from __future__ import annotations
 
 import time
 
+from .. import study
 from ..errors import PlanError
-from ..study import (
-    PLOT_FIGURES,
-    cell_frames,
-    check_study,
-    describe_best_cycle,
-    parse_axis,
-    plot_study,
-    run_study,
-    study_csv_text,
-)
+from ..study import PLOT_FIGURES, cell_frames, check_study, describe_best_cycle, parse_axis, plot_study, study_csv_text
 from ..task_io import load_task
 from ..trajectory_io import atomic_write_text, check_output
 from .common import robot_option
@@ -40,8 +32,8 @@ def run(args) -> int:
     task, _ = robot_option(args.robot, load_task(args.task), args.task)
     cells = cell_frames(task, axes["x"], axes["y"], axes["z"], axes["yaw"])
     t0 = time.perf_counter()
-    rows = run_study(task, cells, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
-                     cycle=args.cycle)
+    rows = study.run_study(task, cells, workers=args.workers, scheduler=args.scheduler,  # looked up at the call
+                           progress=not args.quiet, cycle=args.cycle)
     elapsed = time.perf_counter() - t0
     atomic_write_text(out, study_csv_text(rows))
     if plot is not None:
