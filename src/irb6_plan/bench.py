@@ -487,8 +487,9 @@ def bench_servo(repeat: int) -> dict:
 def bench_study(quick: bool) -> dict:
     """The placement study of the workcell example (obstacles, the certified motion check) on
     a grid about its own placement, in-process, per placement, without and with ``--cycle``,
-    against one ``plan()`` of the task (verified, as ``irb6-plan plan`` plans it) and one
-    ``plan()`` + ``servo(timing="fastest")``, all in this run."""
+    against one ``plan()`` of the task (verified, as ``irb6-plan plan`` plans it), one
+    ``plan()`` + ``servo(timing="fastest")``, and the same placements one ``plan()`` each, all
+    in this run."""
     from . import study  # the study (and through it coal and pinocchio): only this benchmark
 
     task = load_task(example_path("workcell_table"))
@@ -500,6 +501,10 @@ def bench_study(quick: bool) -> dict:
     t0 = time.perf_counter()
     rows = study.run_study(task, cells, progress=False)
     per = (time.perf_counter() - t0) / len(cells)
+    t0 = time.perf_counter()
+    for c in cells:  # the same placements, one plan() each (the study before its blocks)
+        study.evaluate_cell(task, c)
+    per_alone = (time.perf_counter() - t0) / len(cells)
     few = cells[[k for k, r in enumerate(rows) if r["feasible"]][:1 if quick else 5]]
     servo.servo(plan(task), timing="fastest")  # warm-up: toppra, scipy
     plan_servo_s = _median(lambda: servo.servo(plan(task), timing="fastest"), 1 if quick else 3)
@@ -508,6 +513,7 @@ def bench_study(quick: bool) -> dict:
     per_cycle = (time.perf_counter() - t0) / len(few)
     return {"task": "workcell_table.toml", "placements": len(cells), "feasible": sum(r["feasible"] for r in rows),
             "plan_s": plan_s, "per_placement_s": per, "per_placement_to_plan": per / plan_s,
+            "per_placement_plan_each_s": per_alone, "per_placement_to_plan_each": per / per_alone,
             "cycle_placements": len(few), "cycle_feasible": sum(r["feasible"] for r in timed),
             "plan_servo_s": plan_servo_s, "per_placement_cycle_s": per_cycle,
             "per_placement_cycle_to_plan": per_cycle / plan_s,
@@ -632,6 +638,8 @@ def _study_rows(st: dict) -> list[str]:
         f"| placement study, {st['task']}, {st['placements']} placements ({st['feasible']} feasible), per placement "
         f"| {st['per_placement_s'] * ms:.1f} ms | one plan() of the task: {st['plan_s'] * ms:.1f} ms "
         f"| x{st['per_placement_to_plan']:.2f} |",
+        f"| the same placements, one plan() each (unverified) | {st['per_placement_plan_each_s'] * ms:.1f} ms | "
+        f"the study's blocks: {st['per_placement_s'] * ms:.1f} ms | x{st['per_placement_to_plan_each']:.2f} |",
         f"| the same with --cycle, {st['cycle_placements']} placements ({st['cycle_feasible']} feasible) "
         f"| {st['per_placement_cycle_s'] * ms:.0f} ms | plan() + servo fastest: {st['plan_servo_s'] * ms:.0f} ms "
         f"| x{st['per_placement_cycle_to_plan_servo']:.2f} (x{st['per_placement_cycle_to_plan']:.2f} of plan()) |",
