@@ -10,6 +10,7 @@ as a short pipeline of named stages over a :class:`~irb6_plan.plan2.table.Fulcru
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field, fields, replace
 from typing import Callable, Literal
 
@@ -46,10 +47,22 @@ from .segment import SegmentJob, SegmentResult, locate_window, plan_segment, rol
 from .table import FulcrumTable
 from .workspace import Choice, Chooser, SingularQuestion, choose_solution, nearest_solution
 
-__all__ = ["aifp_orientation", "check_collisions", "check_corrections", "insert_aifps", "main_fulcrums",
-           "merge_path_order", "nearest_points", "plan", "resolve_mfps", "verify_table"]
+__all__ = ["STAGES", "StageHook", "aifp_orientation", "check_collisions", "check_corrections", "insert_aifps",
+           "main_fulcrums", "merge_path_order", "nearest_points", "plan", "resolve_mfps", "verify_table"]
 
 Progress = Callable[[int, int], None]
+StageHook = Callable[[str], contextlib.AbstractContextManager]
+"""Called with a stage's name (one of :data:`STAGES`), it returns the context manager that
+:func:`plan` runs the stage inside (a benchmark measures each stage's memory with it)."""
+STAGES = ("resolve_mfps", "main_fulcrums", "check_corrections", "window_alternative", "insert_aifps",
+          "check_collisions", "verify_table", "feasibility", "build_summary")
+"""The stages of :func:`plan`, in the order it runs them; ``window_alternative`` (the other Θ'5
+window policy's plan, only where the window was met) and ``check_collisions`` (only with
+obstacles) may not run."""
+
+
+def _no_hook(name: str) -> contextlib.AbstractContextManager:
+    return contextlib.nullcontext()
 
 
 @dataclass
@@ -98,7 +111,8 @@ class _Run:
 
 def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | None = None,
          verify: bool = True, alternatives: bool = True,
-         on_collision: Literal["error", "report"] = "error", robot: Robot | str | None = None) -> Trajectory:
+         on_collision: Literal["error", "report"] = "error", robot: Robot | str | None = None,
+         stage_hook: StageHook | None = None) -> Trajectory:
     """Run PLAN2 on ``task`` and return the :class:`~irb6_plan.trajectory.Trajectory`.
 
     ``robot`` (a :class:`~irb6_plan.params.Robot` or its name, "irb6" or "irp6p"): the arm of
@@ -113,26 +127,42 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     the other window policy too, so that the summary can say what it would change;
     ``on_collision`` is what a fulcrum or a motion closer to an obstacle than the clearance does:
     ``"error"`` (:class:`~irb6_plan.errors.CollisionError`) or ``"report"`` (listed in the
-    summary's ``clearance.violations``; the placement study counts them).
+    summary's ``clearance.violations``; the placement study counts them). ``stage_hook(name)``
+    gives the context manager each stage of :data:`STAGES` runs inside (none by default).
     Raises the package's errors (:class:`~irb6_plan.errors.PlanError` subclasses) only.
     """
     if on_collision not in ("error", "report"):
         raise TaskError("plan()'s argument must be 'error' or 'report'", key="on_collision", value=on_collision)
     task = with_robot(validate_task(task), robot)  # a Task is valid as built; validate_task refuses a non-Task
     run = _Run(task, chooser, list(task.generation.choices))
-    mfps = resolve_mfps(run)
-    main = main_fulcrums(run, mfps, progress)
-    check_corrections(run, main)
-    # the other window policy's plan, before this run's AIFPs: its peak memory is not added to theirs
-    window_alt = _window_alternative(task, run) if (alternatives and run.windows) else None
-    table, aifp_info = insert_aifps(run, main, mfps)
+    stage = stage_hook or _no_hook
+    with stage("resolve_mfps"):
+        mfps = resolve_mfps(run)
+    with stage("main_fulcrums"):
+        main = main_fulcrums(run, mfps, progress)
+    with stage("check_corrections"):
+        check_corrections(run, main)
+    window_alt = None  # the other window policy's plan, before this run's AIFPs: its peak is not added to theirs
+    if alternatives and run.windows:
+        with stage("window_alternative"):
+            window_alt = _window_alternative(task, run)
+    with stage("insert_aifps"):
+        table, aifp_info = insert_aifps(run, main, mfps)
+        del main
     check_timestamps(task, table.t_s, table.segment)
-    fulcrum_clearance_m, clearance = (check_collisions(run, table, on_collision) if task.obstacles
-                                      else (np.full(len(table), np.nan), None))
-    arrays = {**verify_table(table, task, verify), "clearance_m": fulcrum_clearance_m}
-    arrays.update(controller_arrays(task.robot, arrays["link_rad"]))  # the record is built whole
-    summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt,
-                            _feasibility(task, arrays), clearance)
+    fulcrum_clearance_m, clearance = np.full(len(table), np.nan), None
+    if task.obstacles:
+        with stage("check_collisions"):
+            fulcrum_clearance_m, clearance = check_collisions(run, table, on_collision)
+    with stage("verify_table"):
+        arrays = {**verify_table(table, task, verify), "clearance_m": fulcrum_clearance_m}
+        del table
+        arrays.update(controller_arrays(task.robot, arrays["link_rad"]))  # the record is built whole
+    with stage("feasibility"):
+        feasible = _feasibility(task, arrays)
+    with stage("build_summary"):
+        summary = build_summary(task, arrays, mfps, run.divisions, run.choices, aifp_info, run.windows, window_alt,
+                                feasible, clearance)
     return Trajectory(task=task, summary=summary, **arrays)
 
 
@@ -212,6 +242,7 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
         parts.append(_rows(i, res, inner, True, min(i + 1, nseg - 1), float(total)))
         run.divisions.append(res.division)
         total += len(sm.f) - 1
+        del res, sm, inner  # the segment's samples go before the next segment's (or the concatenation) come
         if progress is not None:
             progress(i + 1, nseg)
     return FulcrumTable.concat(parts)
