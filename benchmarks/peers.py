@@ -2,7 +2,8 @@
 
     python benchmarks/peers.py [--quick] [--json FILE]
 
-Not a user's command (``irb6-plan bench`` measures the package's own code); the peers are
+Not a user's command: ``irb6-plan bench`` runs it in its own run where it finds this file (and
+prints these targets' verdicts, whose bounds it declares); alone, it prints its own table. The peers are
 optional (``pip install ".[bench]"``: Robotics Toolbox, ikpy, numba) and a row whose peer is
 absent says it was skipped and why. It measures one pose, all eight branches, against Robotics
 Toolbox's ``ik_LM`` and ``ikine_LM`` and ikpy on the same URDF and poses (target: ours at least
@@ -20,16 +21,23 @@ import time
 
 import numpy as np
 
-from irb6_plan.bench import _median, _per_call, _poses
+from irb6_plan.bench import TARGETS, _median, _per_call, _poses
 
 PEERS = "the peers are optional: pip install '.[bench]'"
 POSE_TOL_M = 1e-9
 """CLIK stops when the position and the orientation errors are both below this [m, rad]."""
-TARGET_RTB_RATIO = 5.0
+
+
+def _bound(key: str) -> float:
+    """The bound of irb6_plan.bench's target on ``peer_figures[key]`` (each declared there once)."""
+    return next(t.bound for t in TARGETS if t.section == "peer_figures" and t.key == key)
+
+
+TARGET_RTB_RATIO = _bound("rtb_ik_LM_ratio")
 """One pose, all eight branches: at least this many times faster than Robotics Toolbox's ``ik_LM``."""
-TARGET_NUMBA_RATIO = 2.0
+TARGET_NUMBA_RATIO = _bound("numba_ratio")
 """The batched inverse: within this factor of the same branch compiled with numba."""
-TARGET_CLIK_SPEEDUP = 1000.0
+TARGET_CLIK_SPEEDUP = _bound("clik_speedup")
 """The batched inverse: at least this many times faster a pose than Pinocchio's CLIK."""
 
 

@@ -27,6 +27,17 @@ def test_bench_quick_runs_and_writes_json(tmp_path, capsys):
     assert "peers" not in res["single_pose"] and "batch_ik_compiled" not in res  # benchmarks/peers.py has them
     assert "clik" not in res  # Pinocchio's CLIK is a peer too
     assert res["servo"]["setpoints"] > 0
+    # free generation of the paper's line (2 s at dT = 0.5 ms: 2,001 fulcrums), against its floor
+    fl = res["free_line"]
+    assert fl["fulcrums"] == 2001 and fl["peak_bytes_per_fulcrum"] > 0 and fl["end_to_end_to_floor"] > 0
+    assert list(fl["stage_peak_bytes_per_fulcrum"])[:2] == ["resolve_mfps", "main_fulcrums"]
+    # the peers (benchmarks/peers.py, found in this checkout) ran in the same run, each skipped or measured
+    peers = res["peers"]
+    assert "table" in peers and "single pose vs Robotics Toolbox ik_LM" in table and "CLIK" in table
+    assert res["peer_figures"]["clik_speedup"] > 0 and peers["clik"]["poses"] == 5
+    for peer in ("rtb_ik_LM", "ikpy"):
+        assert "skipped" in peers["single_pose"][peer] or peers["single_pose"][peer]["s"] > 0
+    assert "skipped" in peers["batch_ik_numba"] or peers["batch_ik_numba"]["max_difference_rad"] < 1e-9
     # each target printed once with its verdict, which agrees with its figure against its bound
     assert [t["target"] for t in res["targets"]] == [t.label for t in TARGETS]
     lines = table.splitlines()
@@ -34,8 +45,12 @@ def test_bench_quick_runs_and_writes_json(tmp_path, capsys):
     verdicts = lines[start:lines.index("", start)]
     assert len(verdicts) == len(TARGETS)
     for t, row in zip(res["targets"], verdicts, strict=True):
+        assert row.startswith(f"| {t['target']}"), t
+        if t["measured"] is None:  # a peer not installed
+            assert t["met"] is None and row.endswith(f"| skipped: {t['skipped']} |"), t
+            continue
         assert t["met"] == (t["measured"] <= t["bound"] if t["at_most"] else t["measured"] >= t["bound"])
-        assert row.startswith(f"| {t['target']}") and row.endswith("| met |" if t["met"] else " from the bound |"), t
+        assert row.endswith("| met |" if t["met"] else " from the bound |"), t
     from irb6_plan import _native
 
     if _native.PURE_PYTHON:
@@ -62,22 +77,38 @@ def test_a_target_verdict_says_met_or_by_how_much_it_missed(monkeypatch):
     assert rows[3] == "| a rate | 80 1/s | >= 100 1/s | missed, x1.25 from the bound |"
 
 
-def test_the_peers_benchmark_runs_and_says_what_it_skipped(tmp_path):
-    """benchmarks/peers.py (not a user's command) measures ours against each optional peer, or
-    says it skipped it and why."""
-    import subprocess
-    import sys
-    from pathlib import Path
+def test_a_target_without_its_figure_is_skipped_with_the_reason(monkeypatch):
+    """A peer that did not run: no figure, the verdict "skipped" and why (figures made up here)."""
+    from irb6_plan import bench
+    from irb6_plan.bench import Target, format_verdicts, peer_figures
 
-    script = Path(__file__).parent.parent / "benchmarks" / "peers.py"
-    out = tmp_path / "peers.json"
-    r = subprocess.run([sys.executable, str(script), "--quick", "--json", str(out)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    res = json.loads(out.read_text())
-    assert res["single_pose"]["ours_s"] > 0
-    for peer in ("rtb_ik_LM", "ikpy"):
-        assert "skipped" in res["single_pose"][peer] or res["single_pose"][peer]["s"] > 0
-    nb = res["batch_ik_numba"]
-    assert "skipped" in nb or nb["max_difference_rad"] < 1e-9
-    assert "single pose vs Robotics Toolbox ik_LM" in r.stdout and "numba" in r.stdout
-    assert res["clik"]["poses"] == 5 and res["clik"]["speedup_batch_vs_clik"] > 0 and "CLIK" in r.stdout
+    t = Target("a peer", "peer_figures", "numba_ratio", 2.0, True, "x")
+    figures = peer_figures({"single_pose": {"rtb_ik_LM": {"interleaved_ratio": 7.0}},
+                            "batch_ik_numba": {"skipped": "numba is not available (ImportError); pip"},
+                            "clik": {"speedup_batch_vs_clik": 3e3}})
+    assert figures == {"rtb_ik_LM_ratio": 7.0, "clik_speedup": 3e3, "skipped": "numba is not available (ImportError)"}
+    res = {"peer_figures": figures}
+    assert t.measured(res) is None and t.met(res) is None
+    monkeypatch.setattr(bench, "TARGETS", (t,))
+    rows = format_verdicts(res)
+    assert rows[2] == "| a peer | | <= 2 x | skipped: numba is not available (ImportError) |"
+
+
+def test_bench_refuses_a_peers_folder_without_the_script(tmp_path, capsys):
+    """``--peers DIR`` without peers.py in it: exit 2 before anything is measured, naming it."""
+    import pytest
+
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", "--quick", "--peers", str(tmp_path)])
+    assert exc.value.code == 2 and f"--peers {tmp_path}: no peers.py there" in capsys.readouterr().err
+
+
+def test_the_memory_by_stage_comes_from_plans_stage_hook():
+    """Each stage of plan() that runs on the paper's example (it meets the Θ'5 window; no
+    obstacles), by the hook, in plan's order."""
+    from irb6_plan.bench import _paper_task, plan_memory_by_stage
+    from irb6_plan.plan2 import generate
+
+    peaks = plan_memory_by_stage(_paper_task())
+    assert list(peaks) == [s for s in generate.STAGES if s != "check_collisions"]
+    assert all(v > 0 for v in peaks.values())

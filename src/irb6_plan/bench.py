@@ -51,7 +51,8 @@ TOOL = (0.05, 0.16)
 @dataclass(frozen=True)
 class Target:
     """A target of the package's speed or size: ``res[section][key]`` against ``bound``, met when
-    at most it (``at_most``) or at least it; printed times ``scale`` in ``unit``."""
+    at most it (``at_most``) or at least it; printed times ``scale`` in ``unit``. A figure this
+    run did not measure (a peer not installed) is None, its verdict "skipped"."""
 
     label: str
     section: str
@@ -61,15 +62,22 @@ class Target:
     unit: str
     scale: float = 1.0
 
-    def measured(self, res: dict) -> float:
-        return float(res[self.section][self.key])
+    def measured(self, res: dict) -> float | None:
+        v = res.get(self.section, {}).get(self.key)
+        return None if v is None else float(v)
 
-    def met(self, res: dict) -> bool:
+    def met(self, res: dict) -> bool | None:
         v = self.measured(res)
+        if v is None:
+            return None
         return v <= self.bound if self.at_most else v >= self.bound
 
     def figures(self, value: float) -> str:
         return f"{value * self.scale:.3g} {self.unit}"
+
+    def skipped(self, res: dict) -> str:
+        """Why this run has no figure (the section's ``skipped``, else "not measured")."""
+        return str(res.get(self.section, {}).get("skipped", "not measured"))
 
 
 TARGETS = (
@@ -84,11 +92,21 @@ TARGETS = (
     Target("paper example on the CLI, whole process, bytecode cached", "paper_example", "cli_run_s_compiled", 0.25,
            True, "ms", 1e3),
     Target("servo setpoints, paper example, in process", "servo", "servo_s", 0.5, True, "s"),
+    Target("free generation, peak memory of plan()", "free_line", "peak_bytes_per_fulcrum", 600, True,
+           "B/fulcrum"),
+    Target("free generation, plan + check + CSV, to the floor", "free_line", "end_to_end_to_floor", 3.0, True, "x"),
+    Target("single pose against Robotics Toolbox's ik_LM (interleaved)", "peer_figures", "rtb_ik_LM_ratio", 5.0,
+           False, "x"),
+    Target("batched IK: numba's kernel of the same branch over ours", "peer_figures", "numba_ratio", 2.0, True, "x"),
+    Target("batched IK against Pinocchio's CLIK, a pose", "peer_figures", "clik_speedup", 1000.0, False, "x"),
 )
-"""The targets ``irb6-plan bench`` measures, each declared here once (benchmarks/peers.py has
-the targets against other libraries); the results' ``targets`` and the printed table say of
-each whether this run met it. The planner's are set on the paper example in accurate
-generation (the full run); ``--quick`` measures them on its rough generation."""
+"""The targets ``irb6-plan bench`` measures, each declared here once (benchmarks/peers.py reads
+the bounds against other libraries from here); the results' ``targets`` and the printed table
+say of each whether this run met it. The planner's are set on the paper example in accurate
+generation (the full run); ``--quick`` measures them on its rough generation. The free
+generation's are on the paper's line over 200 s (200,001 fulcrums; ``--quick``: 2 s). The
+peers' (``peer_figures``) need benchmarks/peers.py and its optional libraries: without them
+the verdict says skipped and why."""
 
 
 @contextlib.contextmanager
@@ -366,47 +384,27 @@ def bench_planner(quick: bool, repeat: int) -> dict:
     }
 
 
-PLAN_STAGES = ("resolve_mfps", "main_fulcrums", "check_corrections", "insert_aifps", "check_collisions",
-               "verify_table", "build_summary")
-"""The public stages of ``plan2.generate.plan`` whose peaks :func:`plan_memory_by_stage` reports
-(besides ``feasibility``, the summary's speed check, and the other window policy's plan)."""
-
-
 def plan_memory_by_stage(task) -> dict[str, int]:
     """The ``tracemalloc`` peak [B] while each stage of one ``plan(task)`` runs (the memory
-    held when it starts included): the stages of :data:`PLAN_STAGES`, ``servo.feasibility``
-    and ``window_alternative`` (the nested plan of the other Θ'5 window policy, whose own
-    stages are not counted apart). The module attributes are wrapped for this run only."""
+    held when it starts included), by the name :data:`~irb6_plan.plan2.generate.STAGES` gives
+    it; ``window_alternative`` is the nested plan of the other Θ'5 window policy, whose own
+    stages are not counted apart. Measured through ``plan``'s ``stage_hook``."""
     peaks: dict[str, int] = {}
-    nested = [0]
-    targets = [(generate, name, name) for name in PLAN_STAGES]
-    targets += [(servo, "feasibility", "feasibility"), (generate, "plan", "window_alternative")]
-    saved = [(mod, name, getattr(mod, name)) for mod, name, _ in targets]
 
-    def wrapped(label, fn, is_plan):
-        def stage(*args, **kwargs):
-            outer = nested[0] == 0
-            if outer:
-                tracemalloc.reset_peak()
-            nested[0] += is_plan
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                nested[0] -= is_plan
-                if outer:
-                    peaks[label] = max(peaks.get(label, 0), tracemalloc.get_traced_memory()[1])
-        return stage
+    @contextlib.contextmanager
+    def measured(name: str):
+        tracemalloc.reset_peak()
+        try:
+            yield
+        finally:
+            peaks[name] = max(peaks.get(name, 0), tracemalloc.get_traced_memory()[1])
 
     tracemalloc.start()
     try:
-        for (mod, name, label), (_, _, fn) in zip(targets, saved, strict=True):
-            setattr(mod, name, wrapped(label, fn, name == "plan"))
-        plan(task)
+        plan(task, stage_hook=measured)
     finally:
-        for mod, name, fn in saved:
-            setattr(mod, name, fn)
         tracemalloc.stop()
-    return peaks
+    return {name: peaks[name] for name in generate.STAGES if name in peaks}
 
 
 def _csv_bytes(traj, module) -> bytes:
@@ -482,9 +480,92 @@ def bench_servo(repeat: int) -> dict:
     return {"setpoints": len(sp), "servo_s": t, "us_per_setpoint": t / len(sp) * 1e6}
 
 
-def run(quick: bool = False) -> dict:
-    """Run every benchmark; ``quick`` uses small sizes (for the test suite). ``targets`` lists
-    each of :data:`TARGETS` with this run's figure and whether it met the bound."""
+FREE_LINE_DT_S = 0.0005
+"""dT [s] of the free-generation benchmark: formula (1) gives T / (2·dT) AFP intervals."""
+
+
+def free_line_task(duration_s: float) -> Task:
+    """The paper's line (P to K of paper_example.toml) in free generation over ``duration_s``
+    seconds at dT = :data:`FREE_LINE_DT_S`: duration_s / (2·dT) + 1 fulcrums (200,001 at 200 s)."""
+    task = _paper_task()
+    p, k = task.fulcrums
+    return replace(task, fulcrums=(p, replace(k, time_s=p.time_s + duration_s)),
+                   segments=tuple(replace(sg, dt_s=FREE_LINE_DT_S) for sg in task.segments),
+                   generation=replace(task.generation, kind="free", max_fulcrums=10_000_000))
+
+
+def bench_free_line(quick: bool, repeat: int) -> dict:
+    """Free generation of the paper's line (:func:`free_line_task`, 200 s; quick: 2 s): the
+    peak memory of ``plan()`` a fulcrum (tracemalloc) and by stage, and plan + check + CSV
+    (``plan`` with the Pinocchio check, then ``write_trajectory`` to a CSV) a fulcrum against
+    the floor, a bare loop of the check's Pinocchio calls on the same fulcrums
+    (:func:`_pinocchio_floor`), interleaved in ``repeat`` rounds (medians); also ``plan``
+    without the check, to split the time."""
+    task = free_line_task(2.0 if quick else 200.0)
+    traj = plan(task)
+    n = len(traj)
+    model = IRb6Pinocchio(task.tool, robot=task.robot)
+    q = link_to_urdf(traj.link_rad)
+    traj = None  # free it before measuring the peak
+    tracemalloc.start()
+    plan(task)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    stages = plan_memory_by_stage(task)
+    times: dict[str, list[float]] = {"end_to_end": [], "unverified": [], "floor": []}
+    with tempfile.TemporaryDirectory() as d:
+        fns = {"end_to_end": lambda: write_trajectory(plan(task), Path(d) / "free.csv"),
+               "unverified": lambda: plan(task, verify=False), "floor": lambda: _pinocchio_floor(model, q)}
+        for _ in range(max(1, repeat)):  # interleaved, so that load hits them alike
+            for k, fn in fns.items():
+                t0 = time.perf_counter()
+                fn()
+                times[k].append(time.perf_counter() - t0)
+    med = {k: float(np.median(v)) / n for k, v in times.items()}
+    return {"task": f"the paper's line, free, {task.fulcrums[1].time_s - task.fulcrums[0].time_s:g} s",
+            "fulcrums": n, "peak_bytes_per_fulcrum": peak / n,
+            "stage_peak_bytes_per_fulcrum": {k: v / n for k, v in stages.items()},
+            "end_to_end_s_per_fulcrum": med["end_to_end"], "unverified_s_per_fulcrum": med["unverified"],
+            "floor_s_per_fulcrum": med["floor"], "end_to_end_to_floor": med["end_to_end"] / med["floor"]}
+
+
+PEERS_SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "peers.py"
+"""benchmarks/peers.py of the repository this module sits in (a source checkout or an editable
+install); an installed wheel has no benchmarks/ (``--peers DIR`` names one)."""
+
+
+def run_peers(script: Path | None, quick: bool) -> dict:
+    """benchmarks/peers.py's ``run(quick)`` (the other libraries, each skipped where absent),
+    loaded from ``script``; ``{"skipped": why}`` without it."""
+    if script is None:
+        return {"skipped": "not asked for (--no-peers)"}
+    if not script.is_file():
+        return {"skipped": f"{script} not found (a source checkout has benchmarks/peers.py; --peers DIR names it)"}
+    import importlib.util  # only where the peers are loaded
+
+    spec = importlib.util.spec_from_file_location("irb6_plan_benchmark_peers", script)
+    peers = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(peers)
+    res = peers.run(quick)
+    return {**res, "table": peers.format_rows(res)}
+
+
+def peer_figures(peers: dict) -> dict:
+    """The peers' figures that :data:`TARGETS` bounds, each where its peer ran (else absent),
+    with ``skipped`` naming the peers that did not."""
+    if "skipped" in peers:
+        return {"skipped": peers["skipped"]}
+    lm, nb, c = peers["single_pose"].get("rtb_ik_LM", {}), peers["batch_ik_numba"], peers["clik"]
+    out = {"rtb_ik_LM_ratio": lm.get("interleaved_ratio"), "numba_ratio": nb.get("ratio"),
+           "clik_speedup": c.get("speedup_batch_vs_clik")}
+    skipped = [v["skipped"].split(";")[0] for v in (lm, nb, c) if "skipped" in v]
+    return {**{k: v for k, v in out.items() if v is not None}, **({"skipped": "; ".join(skipped)} if skipped else {})}
+
+
+def run(quick: bool = False, peers: Path | None = PEERS_SCRIPT) -> dict:
+    """Run every benchmark; ``quick`` uses small sizes (for the test suite); ``peers``: the
+    script of the other libraries' benchmarks (:data:`PEERS_SCRIPT`; None: not run). ``targets``
+    lists each of :data:`TARGETS` with this run's figure and whether it met the bound."""
     n = 20_000 if quick else 1_000_000
     repeat = 2 if quick else 3
     res = {
@@ -499,9 +580,13 @@ def run(quick: bool = False) -> dict:
         "single_pose": bench_single_pose(200 if quick else 5000),
         "batch_ik_paths": bench_batch_ik_paths(n, repeat + 2),
         "servo": bench_servo(1 if quick else 5),
+        "free_line": bench_free_line(quick, 2 if quick else 3),
+        "peers": run_peers(peers, quick),
     }
-    res["targets"] = [{"target": t.label, "measured": t.measured(res), "bound": t.bound,
-                       "at_most": t.at_most, "unit": t.unit, "scale": t.scale, "met": t.met(res)} for t in TARGETS]
+    res["peer_figures"] = peer_figures(res["peers"])
+    res["targets"] = [{"target": t.label, "measured": t.measured(res), "bound": t.bound, "at_most": t.at_most,
+                       "unit": t.unit, "scale": t.scale, "met": t.met(res),
+                       **({"skipped": t.skipped(res)} if t.met(res) is None else {})} for t in TARGETS]
     return res
 
 
@@ -511,13 +596,18 @@ def format_verdicts(res: dict) -> list[str]:
     rows = ["| target | this run | bound | verdict |", "| --- | --- | --- | --- |"]
     for t in TARGETS:
         v = t.measured(res)
-        label = f"{t.label} ({res['planner']['task']})" if t.section == "planner" else t.label
+        task = res.get(t.section, {}).get("task") if t.section in ("planner", "free_line") else None
+        label = f"{t.label} ({task})" if task else t.label
+        bound = f"{'<=' if t.at_most else '>='} {t.figures(t.bound)}"
+        if v is None:
+            rows.append(f"| {label} | | {bound} | skipped: {t.skipped(res)} |")
+            continue
         if t.met(res):
             verdict = "met"
         else:
             short = v / t.bound if t.at_most else t.bound / v if v > 0 else float("inf")
             verdict = f"missed, x{short:.2f} from the bound"
-        rows.append(f"| {label} | {t.figures(v)} | {'<=' if t.at_most else '>='} {t.figures(t.bound)} | {verdict} |")
+        rows.append(f"| {label} | {t.figures(v)} | {bound} | {verdict} |")
     return rows
 
 
@@ -584,13 +674,25 @@ def _start_up_rows(p: dict, sv: dict) -> list[str]:
     ]
 
 
+def _free_rows(fl: dict) -> list[str]:
+    us = 1e6
+    return [
+        f"| free generation, {fl['task']} ({fl['fulcrums']:,} fulcrums): plan + check + CSV | "
+        f"{fl['end_to_end_s_per_fulcrum'] * us:.2f} us/fulcrum | the floor (a bare loop of the check's Pinocchio "
+        f"calls): {fl['floor_s_per_fulcrum'] * us:.2f} us | x{fl['end_to_end_to_floor']:.1f} of the floor |",
+        f"| of which plan() without the check | {fl['unverified_s_per_fulcrum'] * us:.2f} us/fulcrum | | |",
+        f"| its peak memory of plan() | {fl['peak_bytes_per_fulcrum']:.0f} B/fulcrum; by stage: " + ", ".join(
+            f"{k} {v:.0f}" for k, v in fl["stage_peak_bytes_per_fulcrum"].items() if v >= 1) + " | | |",
+    ]
+
+
 def format_measures(res: dict) -> list[str]:
     """The measures' table: each measure, ours, the alternative measured in the same run (the
     pure-Python path, the floor, another method) and the ratio."""
     return ["| measure | ours | alternative, same run | ratio |", "| --- | --- | --- | --- |",
             *_verification_rows(res["verification"]), *_planner_rows(res["planner"]),
             *_ik_rows(res["single_pose"], res.get("batch_ik_paths", {})),
-            *_start_up_rows(res["paper_example"], res["servo"])]
+            *_start_up_rows(res["paper_example"], res["servo"]), *_free_rows(res["free_line"])]
 
 
 def _kinematics_rows(k: dict, p: dict) -> list[str]:
@@ -620,6 +722,8 @@ def format_table(res: dict) -> str:
         "", *format_verdicts(res), "",
         "| measure | value |", "| --- | --- |", *_kinematics_rows(res["kinematics"], res["paper_example"]),
         "", *format_measures(res), "",
+        *(["Against other libraries (benchmarks/peers.py, in this run):", "", *res["peers"]["table"], ""]
+          if "table" in res["peers"] else [f"Against other libraries: skipped ({res['peers']['skipped']})", ""]),
         f"Scale (rough generation, DP = {s['dp_m']:g} m):",
         "",
         "| MFPs | fulcrums | time [s] | unverified [s] | us/fulcrum | peak memory [MB] | largest tube distance [m] |",
@@ -638,10 +742,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="irb6-plan bench", description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--quick", action="store_true", help="small sizes (seconds, not minutes)")
     ap.add_argument("--json", default=None, help="write the results as JSON to this file")
+    peers = ap.add_mutually_exclusive_group()
+    peers.add_argument("--peers", metavar="DIR", default=None,
+                       help="the folder with peers.py, the other libraries' benchmarks, run in the same run "
+                            "(default: the repository's benchmarks/, where this package runs from a checkout)")
+    peers.add_argument("--no-peers", action="store_true", help="do not run the other libraries' benchmarks")
     args = ap.parse_args(argv)
+    script = None if args.no_peers else PEERS_SCRIPT if args.peers is None else Path(args.peers) / PEERS_SCRIPT.name
+    if args.peers is not None and not script.is_file():
+        ap.error(f"--peers {args.peers}: no {PEERS_SCRIPT.name} there")
     if args.json:  # an output the system refuses fails now, not after the benchmark's minutes
         check_writable(args.json)
-    res = run(args.quick)
+    res = run(args.quick, script)
     print(format_table(res))
     if args.json:
         atomic_write_text(args.json, json.dumps(res, indent=1) + "\n")
