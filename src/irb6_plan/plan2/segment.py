@@ -70,8 +70,9 @@ class SegmentJob:
 class Samples:
     """The segment's fulcrums at length fractions ``f`` (k,), both MFPs included: ideal points
     and orientations, times, the link coordinates, and the corrected pose where one was needed;
-    ``solutions`` (k, 8, 5) [rad] and ``solutions_valid`` (k, 8) are the closed form's branches
-    of the ideal pose, kept for the choice at degenerate states (none at the MFPs' rows)."""
+    ``several`` (k,) says where the closed form gives the ideal pose several admissible branches
+    (a degenerate state: :func:`several_solutions` solves those rows again for the choice; never
+    at the MFPs' rows)."""
 
     f: np.ndarray
     s: np.ndarray
@@ -83,8 +84,7 @@ class Samples:
     euler_rad: np.ndarray
     corrected: np.ndarray
     turned_rad: np.ndarray
-    solutions: np.ndarray
-    solutions_valid: np.ndarray
+    several: np.ndarray
     continued: np.ndarray
     """(k,) whether the row's correction was continued from its neighbour's pose rather than the
     nearest (``_continue_across``)."""
@@ -93,6 +93,7 @@ class Samples:
         order = np.argsort(np.concatenate([self.f, other.f]), kind="stable")
         return Samples(**{k: np.concatenate([getattr(self, k), getattr(other, k)])[order]
                           for k in self.__dataclass_fields__})
+
 
 
 @dataclass(frozen=True)
@@ -116,7 +117,32 @@ def _span(t0: float, t1: float | None) -> str:
 # ----------------------------------------------------------------------------- sampling
 
 
-def _evaluate(job: SegmentJob, travel, f, left=None, right=None, continued=None) -> Samples:
+EVALUATE_CHUNK = 4096
+"""AFPs evaluated at a time (:func:`_evaluate`: row by row the same arithmetic, the inverse's
+temporaries bounded)."""
+
+
+def _evaluate(job: SegmentJob, travel, f, left=None, right=None, continued=None, ends: bool = False) -> Samples:
+    """:func:`_evaluate_block` on :data:`EVALUATE_CHUNK` fractions at a time, each block
+    written into the whole arrays (no second copy of them); with ``ends``, the arrays have a
+    row before and after ``f``'s for the segment's MFPs (:func:`_with_ends` fills them)."""
+    pad = int(ends)
+    if len(f) <= EVALUATE_CHUNK and not pad:
+        return _evaluate_block(job, travel, f, left, right, continued)
+    out: dict = {}
+    for a in range(0, max(len(f), 1), EVALUATE_CHUNK):
+        rows = slice(a, a + EVALUATE_CHUNK)
+        part = _evaluate_block(job, travel, f[rows],
+                               *(None if x is None else x[rows] for x in (left, right, continued)))
+        for k in Samples.__dataclass_fields__:
+            v = getattr(part, k)
+            if k not in out:
+                out[k] = np.zeros((len(f) + 2 * pad,) + v.shape[1:], v.dtype)
+            out[k][pad + a:pad + a + len(v)] = v
+    return Samples(**out)
+
+
+def _evaluate_block(job: SegmentJob, travel, f, left=None, right=None, continued=None) -> Samples:
     """AFPs at interior fractions ``f``: ideal pose, the closed-form inverse, and for poses
     outside the working space the nearest admissible pose (starts: the neighbours' link
     coordinates ``left``/``right`` (k, 5) first, for continuity, then the clamped branches);
@@ -149,8 +175,8 @@ def _evaluate(job: SegmentJob, travel, f, left=None, right=None, continued=None)
         th, fk, _d, turn = continued_pose(T[c], left[c], tool, job.robot)
         theta[c], pos[c], turned[c], cont[c] = th, fk[:, :3, 3], turn, True
         eul[c] = matrix_to_euler_zyz(fk[:, :3, :3], reference=e[c])
-    return Samples(f, s, p, e, t, theta, pos, eul, bad, turned, ik.solutions,
-                   ik.solutions_valid & ik.valid[:, None], cont)
+    several = np.count_nonzero(ik.solutions_valid, axis=-1) > 1
+    return Samples(f, s, p, e, t, theta, pos, eul, bad, turned, several & ik.valid, cont)
 
 
 def roll_twins_only(alternatives: np.ndarray) -> bool:
@@ -190,23 +216,24 @@ def _roll_continuity(job: SegmentJob, inner: Samples) -> None:
         prev = inner.theta[r]
 
 
-def _with_ends(job: SegmentJob, travel, inner: Samples) -> Samples:
-    """The interior samples between the two MFPs; the end MFP takes the admissible link
-    coordinates nearest to the last fulcrum before it."""
+def _with_ends(job: SegmentJob, travel, sm: Samples) -> Samples:
+    """The interior samples (rows 1 to k − 2 of ``sm``) between the two MFPs, which rows 0 and
+    k − 1 receive (in place); the end MFP takes the admissible link coordinates nearest to the
+    last fulcrum before it."""
+    inner = Samples(**{k: getattr(sm, k)[1:-1] for k in Samples.__dataclass_fields__})  # views
     _roll_continuity(job, inner)
     a, b = job.a, job.b
     last = inner.theta[-1] if len(inner.f) else job.start_theta
     end_theta = nearest_solution(b.alternatives, last)
     end_euler = a.euler_rad + travel  # whole turns chosen to continue the segment
-
-    def one(f, s, p, e, t, th):
-        return Samples(np.array([f]), np.array([s]), p[None], e[None], np.array([t]), th[None], p[None], e[None],
-                       np.array([False]), np.array([0.0]), np.zeros((1, 8, 5)), np.zeros((1, 8), dtype=bool),
-                       np.array([False]))
-
-    start = one(0.0, 0.0, a.position_m, a.euler_rad, a.time_s, job.start_theta)
-    end = one(1.0, 1.0, b.position_m, end_euler, b.time_s, end_theta)
-    return start.merged(inner).merged(end)
+    for r, (f, m, e, th) in ((0, (0.0, a, a.euler_rad, job.start_theta)), (-1, (1.0, b, end_euler, end_theta))):
+        sm.f[r] = sm.s[r] = f
+        sm.ideal_m[r] = sm.position_m[r] = m.position_m
+        sm.ideal_euler_rad[r] = sm.euler_rad[r] = e
+        sm.t_s[r], sm.theta[r] = m.time_s, th
+        sm.corrected[r] = sm.several[r] = sm.continued[r] = False
+        sm.turned_rad[r] = 0.0
+    return sm
 
 
 def _initial(job: SegmentJob, travel) -> tuple[AFPDivision, Samples]:
@@ -215,7 +242,7 @@ def _initial(job: SegmentJob, travel) -> tuple[AFPDivision, Samples]:
     _check_bound(job, div.n, f"formula (1) asks for {div.n} AFP intervals (limited by {div.limiting})",
                  "raise DP, DF or dT")
     f = np.arange(1, div.n) / div.n
-    return div, _with_ends(job, travel, _evaluate(job, travel, f))
+    return div, _with_ends(job, travel, _evaluate(job, travel, f, ends=True))
 
 
 def _check_bound(job: SegmentJob, intervals: int, what: str, advice: str) -> None:
@@ -231,10 +258,11 @@ def _check_bound(job: SegmentJob, intervals: int, what: str, advice: str) -> Non
 # ----------------------------------------------------------------------------- Θ'5 window
 
 
-def _twin_steps(sm: Samples) -> np.ndarray:
+def _twin_steps(sm: Samples, rows: np.ndarray | None = None) -> np.ndarray:
     """Largest change of the link coordinates (n − 1,) [rad] between neighbouring samples with
-    Θ'5's change taken modulo a turn (a Θ'5 twin is the same pose)."""
-    d = np.diff(sm.theta, axis=0)
+    Θ'5's change taken modulo a turn (a Θ'5 twin is the same pose); with ``rows``, only the
+    intervals starting there."""
+    d = np.diff(sm.theta, axis=0) if rows is None else sm.theta[rows + 1] - sm.theta[rows]
     d[:, 4] = np.remainder(d[:, 4] + math.pi, 2 * math.pi) - math.pi
     return np.max(np.abs(d), axis=-1)
 
@@ -244,22 +272,26 @@ def _window_crossings(sm: Samples) -> np.ndarray:
     fulcrums, or beside a correction whose pose is continuous (the change within ``JUMP_RAD``
     modulo a turn of Θ'5): the correction reaches the window's edge (the end of motor 5's range
     on the IRp-6), and the window policy decides there, not the continuity of the correction."""
-    wraps = np.abs(np.diff(sm.theta[:, 4])) > math.pi
-    plain = ~(sm.corrected[:-1] | sm.corrected[1:]) | (_twin_steps(sm) <= JUMP_RAD)
-    return np.flatnonzero(wraps & plain)
+    wraps = np.flatnonzero(np.abs(np.diff(sm.theta[:, 4])) > math.pi)  # few: the other tests only there
+    plain = ~(sm.corrected[wraps] | sm.corrected[wraps + 1]) | (_twin_steps(sm, wraps) <= JUMP_RAD)
+    return wraps[plain]
 
 
 def _other_way(job: SegmentJob, travel) -> tuple[np.ndarray, AFPDivision, Samples, str]:
     """The segment with the roll turned the other way round (Ψ's change ± 360°): the one of
     the two that keeps Θ'5 inside the window, or the reason why neither does."""
     best = None
+    ways = []
     for sign in (1.0, -1.0):
         alt = travel.copy()
         alt[2] += sign * 2 * math.pi
+        ways.append(alt)
+    for alt in sorted(ways, key=lambda w: abs(w[2])):  # the shorter turn first (stable: + on a tie)
         div, sm = _initial(job, alt)
-        if len(_window_crossings(sm)) == 0:
-            if best is None or abs(alt[2]) < abs(best[0][2]):
-                best = (alt, div, sm)
+        if len(_window_crossings(sm)) == 0:  # the shorter way that keeps Θ'5 inside: the longer is not needed
+            best = (alt, div, sm)
+            break
+        del sm  # the first way's samples go before the second's come
     if best is None:
         return travel, None, None, "turning the roll the other way round still crosses the window's edge"
     return (*best, "")
@@ -578,8 +610,12 @@ def several_solutions(job: SegmentJob, sm: Samples):
     """Interior AFPs (rows of ``sm``) with several admissible link coordinates, and those."""
     out = []
     inner = np.arange(1, len(sm.f) - 1)
-    for r in inner[~sm.corrected[inner] & (np.sum(sm.solutions_valid[inner], axis=-1) > 1)]:
-        alts = unique_rows(sm.solutions[r][sm.solutions_valid[r]])
+    rows = inner[~sm.corrected[inner] & sm.several[inner]]
+    if not len(rows):
+        return out
+    ik = inverse_kinematics(pose_matrix(sm.ideal_m[rows], sm.ideal_euler_rad[rows]), job.tool, robot=job.robot)
+    for i, r in enumerate(rows):
+        alts = unique_rows(ik.solutions[i][ik.solutions_valid[i]])
         if len(alts) > 1:
             out.append((int(r), alts, int(singular_states(sm.theta[r], robot=job.robot))))
     return out
