@@ -213,6 +213,10 @@ def _add_bench(sub) -> None:
     pb = sub.add_parser("bench", help="run the benchmarks and print the table")
     pb.add_argument("--quick", action="store_true", help="small sizes")
     pb.add_argument("--json", default=None, help="also write the results to this JSON file")
+    peers = pb.add_mutually_exclusive_group()
+    peers.add_argument("--peers", metavar="DIR", default=None,
+                       help="the folder of peers.py, the other libraries' benchmarks (default: the repository's)")
+    peers.add_argument("--no-peers", action="store_true", help="leave the other libraries out")
 
 
 def build_parser() -> argparse.ArgumentParser:
