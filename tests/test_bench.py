@@ -95,12 +95,10 @@ def test_a_target_without_its_figure_is_skipped_with_the_reason(monkeypatch):
 
 
 def test_bench_refuses_a_peers_folder_without_the_script(tmp_path, capsys):
-    """``--peers DIR`` without peers.py in it: exit 2 before anything is measured, naming it."""
-    import pytest
-
-    with pytest.raises(SystemExit) as exc:
-        main(["bench", "--quick", "--peers", str(tmp_path)])
-    assert exc.value.code == 2 and f"--peers {tmp_path}: no peers.py there" in capsys.readouterr().err
+    """``--peers DIR`` without peers.py in it: exit 2 before anything is measured, one line naming it."""
+    assert main(["bench", "--quick", "--peers", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"irb6-plan bench: error: --peers {tmp_path}: no peers.py there\n"
 
 
 def test_the_memory_by_stage_comes_from_plans_stage_hook():

@@ -749,8 +749,9 @@ def main(argv: list[str] | None = None) -> int:
     peers.add_argument("--no-peers", action="store_true", help="do not run the other libraries' benchmarks")
     args = ap.parse_args(argv)
     script = None if args.no_peers else PEERS_SCRIPT if args.peers is None else Path(args.peers) / PEERS_SCRIPT.name
-    if args.peers is not None and not script.is_file():
-        ap.error(f"--peers {args.peers}: no {PEERS_SCRIPT.name} there")
+    if args.peers is not None and not script.is_file():  # bad input: one line, exit 2, nothing measured
+        print(f"irb6-plan bench: error: --peers {args.peers}: no {PEERS_SCRIPT.name} there", file=sys.stderr)
+        return 2
     if args.json:  # an output the system refuses fails now, not after the benchmark's minutes
         check_writable(args.json)
     res = run(args.quick, script)
