@@ -1,17 +1,22 @@
 """The CSV writers side by side, in one run: the C rows (``_csv17``, ``'%.17g'``), the
 pure-Python block writer (``'%.17g'``), polars' ``write_csv``, ``pyarrow.csv.write_csv`` and a
-block writer of Python's ``repr`` (shortest round trip, as polars and pyarrow write floats).
+block writer of Python's ``repr`` (shortest round trip, as polars and pyarrow write floats), at
+about 1k, 120k and 1M rows, warm (in a process that has imported the writer) and cold (the
+writer's import counted once, as in a command-line run).
 
     python benchmarks/csv_writers.py [--quick] [--repeat N] [--json FILE]
 
 Not a user's command. Each writer formats the same columns (the trajectory's own: int64, float64
 and the state-name strings) into memory, in ``--repeat`` interleaved rounds (5 unless told),
 the best wall-clock and CPU time kept; the columns are
-(a) the paper's example as shipped (898 rows) and (b) the paper's example in accurate
-generation (119,947 rows; ``--quick``: the scaled task of 8 MFPs instead). The cold import of
-polars and of pyarrow (numpy already imported, as in the command line) is measured in fresh
-interpreters with ``python -X importtime``. A writer that is not available (the C module not
-built, polars or pyarrow not installed) is a row that says so.
+(a) the paper's example as shipped (898 rows), (b) the paper's example in accurate generation
+(119,947 rows; ``--quick``: the scaled task of 8 MFPs instead) and (c) (b)'s rows repeated to
+1,000,000 rows (not with ``--quick``; the pure-Python and ``repr`` writers are left out there,
+:data:`SLOW_WRITERS`: a minute a call, eight times the C rows at the other sizes). The cold
+import of each writer's module (polars, pyarrow, the C module; numpy already imported, as in
+the command line) is measured in fresh interpreters with ``python -X importtime``. A writer
+that is not available (the C module not built, polars or pyarrow not installed) is a row that
+says so.
 """
 
 from __future__ import annotations
@@ -133,14 +138,29 @@ def import_seconds(module: str, runs: int = 3) -> float | str:
                            capture_output=True, text=True)
         if r.returncode:
             return "not installed"
-        us = [int(m.group(1)) for m in re.finditer(rf"^import time:\s+\d+ \|\s+(\d+) \| {module}$",
+        us = [int(m.group(1)) for m in re.finditer(rf"^import time:\s+\d+ \|\s+(\d+) \|\s+{re.escape(module)}$",
                                                    r.stderr, re.M)]
         best = us[-1] / 1e6 if best is None else min(best, us[-1] / 1e6)
     return best
 
 
+LARGEST_ROWS = 1_000_000
+"""Rows of the largest table: the accurate paper example's rows repeated."""
+SLOW_WRITERS = ("pure Python (%.17g)", "repr block writer")
+"""Writers not run on the largest table (a minute a call)."""
+IMPORTS = {"_csv17 (C, %.17g)": "irb6_plan._csv17", "polars write_csv": "polars", "pyarrow.csv.write_csv": "pyarrow"}
+"""The module each writer imports, whose cold import its cold figure counts once."""
+
+
+def _repeated(cols: dict, n: int) -> dict:
+    """``cols``' rows repeated to ``n`` rows."""
+    k = -(-n // len(next(iter(cols.values()))))
+    return {name: np.tile(v, k)[:n] for name, v in cols.items()}
+
+
 def tables(quick: bool) -> dict:
-    """Name -> the trajectory's columns of (a) the paper's example and (b) a large plan."""
+    """Name -> the trajectory's columns of (a) the paper's example, (b) a large plan and,
+    unless ``quick``, (c) (b)'s rows repeated to :data:`LARGEST_ROWS`."""
     from irb6_plan.bench import example_path, scale_task
     from irb6_plan.plan2 import plan
     from irb6_plan.task_io import load_task
@@ -150,18 +170,23 @@ def tables(quick: bool) -> dict:
         task, generation=replace(task.generation, kind="accurate", max_fulcrums=10_000_000))
     small, large = plan(task), plan(big, verify=not quick)
     what = "scaled task, 8 MFPs" if quick else "paper example, accurate"
-    return {f"paper example ({len(small)} rows)": small.columns(), f"{what} ({len(large)} rows)": large.columns()}
+    out = {f"paper example ({len(small)} rows)": small.columns(), f"{what} ({len(large)} rows)": large.columns()}
+    if not quick:
+        out[f"{what}, repeated ({LARGEST_ROWS:,} rows)"] = _repeated(large.columns(), LARGEST_ROWS)
+    return out
 
 
 def run(quick: bool, repeat: int) -> dict:
     """Each writer on each table in interleaved rounds (one call of every writer a round, after
     one call each to warm up), so that the load of a shared machine falls on all alike; the best
     wall-clock and the best CPU time of the rounds."""
-    res: dict = {"repeat": repeat, "tables": {}, "import_s": {m: import_seconds(m) for m in ("polars", "pyarrow")}}
+    res: dict = {"repeat": repeat, "tables": {}, "import_s": {m: import_seconds(m) for m in IMPORTS.values()}}
     ws = writers()
     for tname, cols in tables(quick).items():
-        live = {k: w for k, w in ws.items() if not isinstance(w, str)}
+        largest = len(next(iter(cols.values()))) >= LARGEST_ROWS
+        live = {k: w for k, w in ws.items() if not isinstance(w, str) and not (largest and k in SLOW_WRITERS)}
         row: dict = {k: {"skipped": w} for k, w in ws.items() if isinstance(w, str)}
+        row.update({k: {"skipped": "not run at this size (a minute a call)"} for k in SLOW_WRITERS if largest})
         for k, w in live.items():
             row[k] = {"values_exact": _values_agree(cols, w(cols)), "bytes": len(w(cols)), "s": [], "cpu_s": []}
         for _ in range(repeat):
@@ -171,8 +196,25 @@ def run(quick: bool, repeat: int) -> dict:
                 row[k]["cpu_s"].append(cpu)
         for k in live:
             row[k]["s"], row[k]["cpu_s"] = min(row[k]["s"]), min(row[k]["cpu_s"])
+            imp = res["import_s"].get(IMPORTS.get(k, ""), 0.0)
+            row[k]["cold_s"] = row[k]["s"] + (imp if isinstance(imp, float) else 0.0)
         res["tables"][tname] = row
+    res["ratios"] = c_ratios(res)
     return res
+
+
+def c_ratios(res: dict) -> dict:
+    """Each table: the C rows' speed over the fastest well-kept writer (polars, pyarrow), warm
+    and cold (> 1: C faster); the rule keeps hand-written C only where this exceeds 1.5."""
+    out = {}
+    for tname, row in res["tables"].items():
+        c = row.get("_csv17 (C, %.17g)", {})
+        peers = [row[k] for k in ("polars write_csv", "pyarrow.csv.write_csv") if "s" in row.get(k, {})]
+        if "s" not in c or not peers:
+            continue
+        out[tname] = {"warm": min(p["s"] for p in peers) / c["s"],
+                      "cold": min(p["cold_s"] for p in peers) / c["cold_s"]}
+    return out
 
 
 def _print(res: dict) -> None:
@@ -183,14 +225,13 @@ def _print(res: dict) -> None:
             if "skipped" in v:
                 print(f"  {wname:24s} skipped: {v['skipped']}")
                 continue
-            lib = wname.split()[0].split(".")[0]
-            cold = ""
-            if isinstance(imports.get(lib), float):
-                cold = f", with its cold import {v['s'] + imports[lib]:.4f} s"
-            print(f"  {wname:24s} {v['s']:8.4f} s (CPU {v['cpu_s']:.4f} s){cold}; {v['bytes']:,} B, "
-                  f"values exact: {v['values_exact']}")
+            print(f"  {wname:24s} {v['s']:8.4f} s (CPU {v['cpu_s']:.4f} s), with its cold import {v['cold_s']:.4f} s; "
+                  f"{v['bytes']:,} B, values exact: {v['values_exact']}")
     for m, s in imports.items():
-        print(f"import {m} (cold, after numpy): " + (f"{s:.3f} s" if isinstance(s, float) else s))
+        print(f"import {m} (cold, after numpy): " + (f"{s:.4f} s" if isinstance(s, float) else s))
+    for tname, r in res["ratios"].items():
+        print(f"{tname}: C over the fastest of polars and pyarrow: warm x{r['warm']:.2f}, cold x{r['cold']:.2f} "
+              f"(the rule keeps C where > x1.5)")
 
 
 def main(argv=None) -> int:
