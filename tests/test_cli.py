@@ -90,10 +90,10 @@ def test_demo():
 
 
 DIALOG = "\n".join([
-    "0", "0.16", "2",
+    "0", "0.16", "0.0002", "2",
     "-0.6 0.6 1", "0", "yes", "no", "135 359 0", "line", "0.004",
     "-0.65,0.6,1", "-1", "1", "yes", "no", "137.29 1 180",
-    "0.0002", "60", "rough", "2",
+    "60", "rough", "2",
     "0",  # at the Θ'5 window's edge: jump, as the paper's program does
 ]) + "\n"
 
@@ -164,18 +164,18 @@ def test_import_is_light():
 
 
 def test_dialog_checks_each_mfp_when_entered_and_computes_frame_orientations():
-    """An MFP out of reach is refused right after its questions and asked again; "computed in a
-    coordinate system" takes the tool frame from the frame of Figure 1 and asks no angles; a
+    """An MFP out of reach is refused right after its questions and asked again; "the axes of a
+    frame at the point" takes the tool frame from the frame of Figure 1 and asks no angles; a
     word where a number belongs is told plainly."""
     from irb6_plan.dialog import run_dialog
 
     answers = iter([
-        "0", "0.16", "2",
+        "0", "0.16", "0.001", "2",
         "3 0 1", "0", "no", "0",  # MFP 1 out of reach: refused at once
         "abc 0.6 1",  # not a number
         "-0.6 0.6 1", "0", "yes", "no", "135 359 0", "line", "0.004",
-        "-0.65 0.6 1", "1", "yes", "yes", "spherical",  # computed: no angles asked
-        "0.001", "60", "free",
+        "-0.65 0.6 1", "1", "yes", "yes", "spherical",  # the axes of a frame: no angles asked
+        "60", "free",
     ])
     out: list[str] = []
     task, text = run_dialog(input_fn=lambda prompt: (out.append(prompt), next(answers))[1],
@@ -183,6 +183,6 @@ def test_dialog_checks_each_mfp_when_entered_and_computes_frame_orientations():
     said = "\n".join(out)
     assert "not accepted: MFP 1: out of reach" in said and "MFP 1 again" in said
     assert "'abc' is not a number" in said and "could not convert" not in said
-    assert sum("Euler angles" in line for line in out) == 1  # only the defined, given MFP
+    assert sum("Euler angles Phi Theta Psi" in line for line in out) == 1  # only the defined, given MFP
     f = task.fulcrums[1].orientation
     assert f.defined and f.frame == "spherical" and f.euler_deg == (0.0, 0.0, 0.0)

@@ -145,11 +145,11 @@ def test_the_dialog_names_its_arm_and_checks_each_mfp_on_it():
     from irb6_plan import IRP6P
     from irb6_plan.dialog import run_dialog
 
-    answers = iter(["0", "0.16", "2",
+    answers = iter(["0", "0.16", "0.0005", "2",
                     "-0.6 0.6 1", "0", "yes", "no", "135 359 0",  # refused on the IRp-6
                     "0.90 -0.05 1.10", "0", "yes", "no", "-3.1798 90 30", "line", "0.05",
                     "0.90 0.05 1.10", "1", "yes", "no", "3.1798 90 30",
-                    "0.0005", "30", "free"])
+                    "30", "free"])
     out: list[str] = []
     task, text = run_dialog(input_fn=lambda prompt: (out.append(prompt), next(answers))[1],
                             print_fn=lambda *a: out.append(" ".join(map(str, a))), robot=IRP6P)

@@ -235,24 +235,25 @@ def test_hand_built_limits_are_what_a_file_can_say():
 
 def test_the_dialog_builds_the_records_and_names_their_bounds(monkeypatch):
     """The dialog builds the task's records from its answers (no file's dict read back): an MFP
-    beyond a record's bound is asked again with the record's words; a bound the answers do not
-    check (DP within ±100 m) ends the dialog naming the key, as a file's would."""
-    from irb6_plan.dialog import run_dialog
+    beyond a record's bound, and a DP beyond its key's (within ±100 m), are asked again with the
+    records' words."""
+    from irb6_plan.dialog import DEFAULTS_EXAMPLE, run_dialog
+
+    defaults = task_io.load_task(task_io.example_path(DEFAULTS_EXAMPLE))  # the offered answers: a file
 
     def no(*args, **kwargs):
         raise AssertionError("the dialog went through the file's reader")
 
     monkeypatch.setattr(task_io, "parse_task", no)
-    answers = ["0", "0.16", "2", "1000 0 1", "0", "no", "0",  # beyond ±100 m: asked again
+    answers = ["0", "0.16", "1000", "0.001", "2", "1000 0 1", "0", "no", "0",  # beyond ±100 m: asked again
                "-0.6 0.6 1", "0", "yes", "no", "495 359 0", "line", "0.004",
-               "-0.65 0.6 1", "1", "no", "-400", "0.001", "free"]
+               "-0.65 0.6 1", "1", "no", "-400", "free"]
     said: list[str] = []
     it = iter(answers)
-    task, text = run_dialog(input_fn=lambda prompt: next(it), print_fn=lambda *a: said.append(" ".join(map(str, a))))
+    task, text = run_dialog(input_fn=lambda prompt: next(it), print_fn=lambda *a: said.append(" ".join(map(str, a))),
+                            defaults=defaults)
     assert any("key 'fulcrum.position[0]' = 1000.0: must be within ±100 m; MFP 1 again" in s for s in said)
+    assert "  not accepted: key 'generation.DP' = 1000.0: must be within ±100" in said  # by the key's own bound
     assert task.fulcrums[0].orientation.euler_deg == (135.0, 359.0, 0.0)  # one turn, as a file's
     assert task.fulcrums[1].orientation.psi_deg == -40.0 and task.effective_df_deg == 360.0
-    assert task.source == "<dialog>"
-    it = iter([*answers[:-2], "1000", "free"])
-    with pytest.raises(TaskError, match=r"^<dialog>: key 'generation.DP' = 1000.0: must be within ±100$"):
-        run_dialog(input_fn=lambda prompt: next(it), print_fn=lambda *a: None)
+    assert task.source == "<dialog>" and task.generation.dp_m == 0.001

@@ -22,7 +22,6 @@ import tempfile
 import time
 import tracemalloc
 from dataclasses import dataclass, replace
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +37,7 @@ from .plan2 import generate, plan
 from .plan2.mfp import pose_matrix
 from .rotations import matrix_to_euler_zyz
 from .task import DefinedOrientation, Generation, MainFulcrum, Segment, Task
-from .task_io import load_task
+from .task_io import example_path, load_task
 from .trajectory_columns import state_names
 from .trajectory_io import CSV_ROWS_PER_BLOCK, atomic_write_text, check_writable, write_trajectory
 from .urdf import link_to_urdf
@@ -177,7 +176,7 @@ def bench_kinematics(n: int, repeat: int) -> dict:
 
 
 def _paper_task():
-    return load_task(Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml")))
+    return load_task(example_path("paper_example"))
 
 
 def bench_paper(repeat: int) -> dict:
@@ -220,11 +219,6 @@ def _startup_times(cmds: dict, repeat: int, scratch: Path) -> dict:
             subprocess.run(c, check=True, stdout=subprocess.DEVNULL, env=env)
             times[k].append(time.perf_counter() - t0)
     return {k: float(np.median(v)) for k, v in times.items()}
-
-
-def example_path(name: str) -> Path:
-    """The shipped example ``name`` (``paper_example``, ``mixed_rough``, ...) as a path."""
-    return Path(str(resources.files("irb6_plan") / "data" / "examples" / f"{name}.toml"))
 
 
 def _paper_example_path() -> Path:

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import shlex
 
 import numpy as np
 
 from .actuators import motor_positions, motors_from_actuators
+from .errors import escape
 from .kinematics import SingularState
 from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, LIMIT_QUANTITIES, QUANTITIES
 from .params import IRB6, MOTOR_LIMIT_MARGIN_RAD, ROBOTS
@@ -47,7 +49,7 @@ from .summary import (
 )
 from .trajectory_columns import off_path
 
-__all__ = ["CORRECTIONS_SHOWN", "SINGULAR_LISTED", "SINGULAR_SHOWN", "build_setpoint_summary", "build_summary",
+__all__ = ["CORRECTIONS_SHOWN", "NEXT", "SINGULAR_LISTED", "SINGULAR_SHOWN", "build_setpoint_summary", "build_summary",
            "format_clearance", "format_corrections", "format_feasibility", "format_robot", "format_servo_summary",
            "format_summary", "format_window", "robot_check"]
 
@@ -224,12 +226,35 @@ def build_summary(task, arrays: dict, mfps, divisions: list[SegmentDivision], ch
 # ----------------------------------------------------------------------------- the printed summary
 
 
+NEXT = "  next: "
+"""How the line that names an alarm's next step begins (every alarm of the summary has one)."""
+
+
+def _command(*words: str) -> str:
+    """A command line the user can paste: each word quoted for the shell, a file name shown
+    printably (:func:`~irb6_plan.errors.escape`)."""
+    return "irb6-plan " + " ".join(shlex.quote(escape(w, 200)) for w in words)
+
+
 def _jump_note(summary: Summary) -> str:
     k = summary.max_orientation_error_index
     for e in summary.singular_events:
         if isinstance(e, WindowJump) and e.between[0] < k < e.between[1]:
             return "; it lies in a Θ'5 window jump, where the roll turns a full circle"
     return ""
+
+
+def _jump_next(summary: Summary) -> list[str]:
+    """The orientation error of a Θ'5 window jump: how to keep the roll inside the window."""
+    if not _jump_note(summary):
+        return []
+    alt = summary.window_alternative
+    if isinstance(alt, WindowAlternativeRefused):
+        return [f"{NEXT}the roll cannot stay inside the window here ({alt.reason}); move the MFPs' Ψ "
+                "so that Θ'5 need not pass its edge"]
+    other = alt.window if isinstance(alt, WindowAlternative) else "stay"
+    return [f"{NEXT}to roll the other way round, inside the Θ'5 window, without the jump: set "
+            f"generation.window = \"{other}\" in the task file (the alternative below)"]
 
 
 def format_corrections(summary: Summary) -> list[str]:
@@ -245,6 +270,8 @@ def format_corrections(summary: Summary) -> list[str]:
                          f"{c.moved_m:<11.4e}  {c.turned_deg:<12.4f}  {joints}")
         if len(corr) > CORRECTIONS_SHOWN:
             lines.append(f"  ... and {len(corr) - CORRECTIONS_SHOWN} more (all in the JSON summary)")
+        lines.append(f"{NEXT}the path leaves the working space there; `{_command('view', summary.task)}` shows "
+                     "where, and generation.max_correction [m] refuses a plan whose correction is larger")
     return lines
 
 
@@ -293,6 +320,9 @@ def format_clearance(summary: Summary) -> list[str]:
         pair = "not certified" if v.pair is None else f"{v.pair[0]} to {v.pair[1]}"
         lines.append(f"  collision ({v.where}, fulcrums {v.rows[0]}..{v.rows[1]}, t ≈ {v.t_s:.6f} s): "
                      f"{pair}, {v.distance_m:.4g} m")
+    if c.violations:
+        lines.append(f"{NEXT}move the workpiece ([frame]) or the obstacles; `{_command('study', summary.task)} "
+                     "--x A:B:N --y A:B:N -o STUDY.csv` tries placements of [frame]")
     return lines
 
 
@@ -317,6 +347,9 @@ def format_robot(check: RobotCheck | MotorLimitsCheck) -> list[str]:
         for m in check.motors:
             lines.append(f"  motor {m.motor}: range {m.min_rad:.6f} .. {m.max_rad:.6f}, limits {m.lower_rad:g} .. "
                          f"{m.upper_rad:g}, margin {m.margin_rad:.4g}")
+        if not check.inside_motor_limits:
+            lines.append(f"{NEXT}the motors with a negative margin pass their limits: move the MFPs (or their Ψ) "
+                         "so that those motors turn less")
     return lines
 
 
@@ -334,12 +367,15 @@ def format_summary(summary: Summary) -> str:
     if summary.off_path_count:
         lines.append(f"fulcrums farther than DP/2 from the ideal path: {summary.off_path_count} "
                      f"(flagged in the off_path column)")
+        lines.append(f"{NEXT}they are corrections at the edge of the working space: `{_command('view', summary.task)}` "
+                     "shows where; move the MFPs there farther inside the arm's reach")
     if c.AIFP:
         lines += [
             f"largest AIFP distance from its chord: {summary.max_tube_distance_m:.3e} m",
             f"largest AIFP orientation error: {summary.max_orientation_error_deg:.4g} deg "
             f"(fulcrum {summary.max_orientation_error_index}, against the orientation interpolated "
             f"between its fulcrums{_jump_note(summary)})",
+            *_jump_next(summary),
         ]
     if summary.DF_deg != summary.DF_deg_given:
         lines.append(f"DF set to {summary.DF_deg:g} deg (an orientation is nondefined; "
@@ -452,9 +488,10 @@ def format_servo_summary(summary: SetpointSummary) -> str:
     return "\n".join(lines)
 
 
-def format_feasibility(f) -> str:
+def format_feasibility(f, task: str | None = None) -> str:
     """Two lines of a :class:`~irb6_plan.feasibility.Feasibility`: the verdict with the worst peak,
-    and each quantity's largest ratio."""
+    and each quantity's largest ratio; where it is not feasible, a third with the next step
+    (the servo stage's time-optimal timing for the task file ``task``, "TASK.toml" if not given)."""
     q, axis, ratio, index, t = f.worst
     k = QUANTITIES.index(q)
     unit = LIMIT_QUANTITIES[k].shown_unit
@@ -467,4 +504,8 @@ def format_feasibility(f) -> str:
     for kk, qq in enumerate(LIMIT_QUANTITIES):
         j = int(np.argmax(f.ratio[kk]))
         parts.append(f"{qq.words} {f.ratio[kk, j]:.3g} (axis {j + 1})")
-    return first + "\n  largest peak/limit: " + ", ".join(parts)
+    text = first + "\n  largest peak/limit: " + ", ".join(parts)
+    if not f.feasible:
+        text += (f"\n{NEXT}`{_command('servo', task or 'TASK.toml', '--timing', 'fastest')}` writes setpoints "
+                 "that keep every limit, as fast as the limits allow (docs/servo.md); or give the MFPs later times T")
+    return text

@@ -58,8 +58,11 @@ from .task import (
     obstacle_count,
 )
 
-__all__ = ["FORMS", "MAX_TASK_BYTES", "MAX_TOML_DEPTH", "Form", "load_task", "parse_task", "task_data",
-           "task_to_toml", "toml_depth", "with_robot"]
+__all__ = ["EXAMPLES", "FORMS", "MAX_TASK_BYTES", "MAX_TOML_DEPTH", "Form", "example_path", "load_task", "parse_task",
+           "task_data", "task_to_toml", "toml_depth", "with_robot"]
+
+EXAMPLES = ("data", "examples")
+"""Where the package ships its example task files (``<name>.toml``), inside the package."""
 
 MAX_TASK_BYTES = 2**20
 """A task file is read up to this size [bytes] (1 MiB: a task of 1,000 obstacles and 50 fulcrums is about
@@ -510,3 +513,12 @@ def task_to_toml(task: Task) -> str:
     if task.limits != CONTROLLER_LIMITS:
         sections.append(_table_text("[limits]", task.limits, LIMITS_KEYS))
     return "\n\n".join("\n".join(s) for s in sections) + "\n"
+
+
+def example_path(name: str) -> Path:
+    """The shipped example task ``name`` (``paper_example``, ``mixed_rough``, ...) as a path
+    (:data:`EXAMPLES`); with ``name`` "" the folder that holds them."""
+    from importlib import resources  # the package's data: only a run that reads an example needs it
+
+    folder = Path(str(resources.files("irb6_plan").joinpath(*EXAMPLES)))
+    return folder / f"{name}.toml" if name else folder
