@@ -7,6 +7,10 @@ ROOT = Path(__file__).parent.parent
 README = (ROOT / "README.md").read_text()
 
 
+def steps_of(block: str) -> list[str]:
+    return [s.strip() for s in block.split("&&")]
+
+
 def test_readme_opens_with_the_two_commands():
     blocks = re.findall(r"```sh\n(.*?)\n```", README, re.S)
     assert len(blocks) >= 2
@@ -14,6 +18,13 @@ def test_readme_opens_with_the_two_commands():
     assert "\n" not in install_run and "\n" not in install_test
     assert "pip install ." in install_run and "irb6-plan plan examples/paper_example.toml" in install_run
     assert 'pip install ".[test]"' in install_test and "pytest" in install_test
+    # The first command leaves `irb6-plan` on the PATH of the shell it ran in, so that the
+    # guide's bare `irb6-plan` works next: the venv is activated before the command is used.
+    for block in (install_run, install_test):
+        steps = steps_of(block)
+        assert steps[:2] == ["python3 -m venv .venv", ". .venv/bin/activate"], block
+        assert not any(s.startswith(".venv/bin/") for s in steps), block
+    assert steps_of(install_run)[-1].startswith("irb6-plan plan ")
     # Nothing but the title and one sentence before them.
     head = README[: README.index("```sh")]
     assert head.count("\n\n") <= 3
