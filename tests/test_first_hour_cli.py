@@ -99,6 +99,19 @@ def test_the_dialog_writes_the_task_file_then_plans_and_prints_the_motor_line(tm
     assert rc == 0 and (tmp_path / "d.csv").read_bytes() == (tmp_path / "e.csv").read_bytes()
 
 
+def test_a_task_the_planner_refuses_is_kept_and_its_error_names_the_written_file(tmp_path, capsys, monkeypatch):
+    """Enter to every question but DFW = 1e-5 deg (formula (2) then asks for 1.6e8 AIFPs): the
+    planner refuses, and the error names the task file, which holds every answer."""
+    from irb6_plan.task_io import load_task
+
+    tpath = tmp_path / "d.toml"
+    rc, out, err = cli(capsys, "dialog", "-o", tmp_path / "d.csv", "--task-out", tpath,
+                       stdin="\n" * 18 + "0.00001\n0\n", monkeypatch=monkeypatch)  # 0: jump, at the window
+    one_line_error(rc, err, f"{tpath}: formula (2) asks for", "generation.max_fulcrums")
+    assert load_task(tpath).generation.dfw_deg == 1e-5
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.toml"]
+
+
 # ----------------------------------------------------------------------------- the alarms
 
 
@@ -199,9 +212,9 @@ def test_fk_euler_angles_are_the_link_angles_for_l6_zero_and_agree_with_pinocchi
     from irb6_plan.pinocchio_model import IRb6Pinocchio
 
     r = fk_json(capsys, 40, -80, 5, -30, 60, "--tool", "0,0.16")
-    assert_agree(r["euler_deg"], [40.0, 60.0, 60.0], "Euler angles [deg]", atol=1e-9)
+    assert_agree(np.array(r["euler_deg"]), np.array([40.0, 60.0, 60.0]), "Euler angles [deg]", atol=1e-9)
     T = IRb6Pinocchio(Tool(0.0, 0.16)).forward_kinematics(np.deg2rad([40, -80, 5, -30, 60]))
-    assert_agree(r["position_m"], T[:3, 3], "tool point [m]", atol=1e-12)
+    assert_agree(np.array(r["position_m"]), T[:3, 3], "tool point [m]", atol=1e-12)
 
 
 def test_ik_of_the_papers_p_lists_eight_branches_and_why(capsys):
@@ -210,7 +223,7 @@ def test_ik_of_the_papers_p_lists_eight_branches_and_why(capsys):
     r = ik_json(capsys, -0.6, 0.6, 1, 135, 359, 0, "--tool", "0,0.16")
     assert r["valid"] and len(r["branches"]) == 8
     first = r["branches"][r["valid_branches"][0] - 1]
-    assert_agree([first["link_deg"][0], first["link_deg"][3]], [135.0, -91.0], "Θ'1, Θ'4 [deg]", atol=1e-9)
+    assert_agree(np.array(first["link_deg"])[[0, 3]], np.array([135.0, -91.0]), "Θ'1, Θ'4 [deg]", atol=1e-9)
     for b in r["branches"]:
         assert b["valid"] == (not b["reasons"])
     assert all(b["reasons"] for b in r["branches"] if b["branch"] not in r["valid_branches"])
@@ -220,11 +233,11 @@ def test_ik_round_trips_fk_as_printed(capsys):
     """The pose `fk` prints, typed into `ik`, gives the link coordinates back (to the 6 decimals printed)."""
     rc, out, _ = cli(capsys, "fk", 30, -70, 15, -40, 100, "--tool", "0.05,0.16")
     words = next(line for line in out.splitlines() if line.startswith("pose:")).replace(";", "").split()
-    x, y, z, phi, theta, psi = words[4:7] + words[11:14]
+    x, y, z, phi, theta, psi = words[5:8] + words[13:16]
     r = ik_json(capsys, x, y, z, phi, theta, psi, "--tool", "0.05,0.16")
     assert r["valid"]
-    assert_agree(r["branches"][r["valid_branches"][0] - 1]["link_deg"], [30, -70, 15, -40, 100],
-                 "Θ' [deg]", atol=1e-5)
+    assert_agree(np.array(r["branches"][r["valid_branches"][0] - 1]["link_deg"]),
+                 np.array([30.0, -70.0, 15.0, -40.0, 100.0]), "Θ' [deg]", atol=1e-5)
 
 
 def test_ik_on_the_irp6p_gives_motors_and_names_the_joint_limit(capsys):

@@ -490,8 +490,8 @@ def format_servo_summary(summary: SetpointSummary) -> str:
 
 def format_feasibility(f, task: str | None = None) -> str:
     """Two lines of a :class:`~irb6_plan.feasibility.Feasibility`: the verdict with the worst peak,
-    and each quantity's largest ratio; where it is not feasible, a third with the next step
-    (the servo stage's time-optimal timing for the task file ``task``, "TASK.toml" if not given)."""
+    and each quantity's largest ratio; where it is not feasible and the plan's task file
+    ``task`` is given, a third with the next step (the servo stage's time-optimal timing)."""
     q, axis, ratio, index, t = f.worst
     k = QUANTITIES.index(q)
     unit = LIMIT_QUANTITIES[k].shown_unit
@@ -505,7 +505,7 @@ def format_feasibility(f, task: str | None = None) -> str:
         j = int(np.argmax(f.ratio[kk]))
         parts.append(f"{qq.words} {f.ratio[kk, j]:.3g} (axis {j + 1})")
     text = first + "\n  largest peak/limit: " + ", ".join(parts)
-    if not f.feasible:
-        text += (f"\n{NEXT}`{_command('servo', task or 'TASK.toml', '--timing', 'fastest')}` writes setpoints "
+    if not f.feasible and task is not None:
+        text += (f"\n{NEXT}`{_command('servo', task, '--timing', 'fastest')}` writes setpoints "
                  "that keep every limit, as fast as the limits allow (docs/servo.md); or give the MFPs later times T")
     return text

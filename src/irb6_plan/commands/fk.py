@@ -1,5 +1,6 @@
 """``irb6-plan fk TH1 TH2 TH3 TH4 TH5``: the tool pose of link coordinates [deg] (x, y, z [m];
-Φ, Θ, Ψ [deg], the ZYZ angles with Θ in [0, 180]), its actuator (and, on the IRp-6, motor)
+Φ, Θ, Ψ [deg], the ZYZ angles nearest (Θ'1, 90° + Θ'4, Θ'5), which they are for l6 = 0,
+docs/model.md), its actuator (and, on the IRp-6, motor)
 coordinates, and whether they are inside the working space; ``--json`` for scripts. ``ik``
 of the printed pose gives these link coordinates back."""
 
@@ -20,9 +21,10 @@ def pose(link_deg, tool, robot) -> dict:
     """The pose and the working space's verdict of Θ' ``link_deg`` (5,) [deg], as a dict."""
     theta = np.deg2rad(link_deg)
     T = forward_kinematics(theta, tool, robot=robot)
+    near = np.array([theta[0], np.pi / 2 + theta[3], theta[4]])  # the link angles' own representation
     why = limit_violations(theta, robot=robot)
     return {"robot": robot.name, "tool_m": {"l6": tool.l6, "lambda6": tool.lambda6}, "link_deg": listed(link_deg),
-            "position_m": listed(T[:3, 3]), "euler_deg": listed(np.rad2deg(matrix_to_euler_zyz(T[:3, :3]))),
+            "position_m": listed(T[:3, 3]), "euler_deg": listed(np.rad2deg(matrix_to_euler_zyz(T[:3, :3], near))),
             "inside_working_space": not why, "reasons": why}
 
 

@@ -87,7 +87,7 @@ def coordinates(theta: np.ndarray, robot, indent: str = "  ") -> list[str]:
 
 
 def _row(v) -> str:
-    return " ".join(f"{x:.6f}" for x in v)
+    return " ".join(f"{round(x, 6) + 0.0:.6f}" for x in v)  # + 0.0: no "-0.000000"
 
 
 def _branch(k: int, sol: np.ndarray, admissible: bool, constraint: str, robot) -> dict:
