@@ -205,7 +205,8 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
                           "servo.timelaw", "workcell", "study", "dialog", "plots", "viewer", "viewer_server"})),
     ("command line", frozenset({"", "__main__", "cli", "bench", "commands", "commands.common", "commands.plan",
                                 "commands.servo", "commands.study", "commands.dialog", "commands.demo",
-                                "commands.view", "commands.plot", "commands.bench"})),
+                                "commands.view", "commands.plot", "commands.bench", "commands.examples",
+                                "commands.init", "commands.ik", "commands.fk"})),
 )
 """The package's layers, lowest first (module names without ``irb6_plan.``; "" the package
 itself, whose lazy names reach every layer): a module imports only from its own layer or a

@@ -1,4 +1,5 @@
-"""The command line: ``irb6-plan plan | servo | study | dialog | view | plot | demo | bench``.
+"""The command line: ``irb6-plan plan | servo | study | dialog | view | plot | demo | bench |
+examples | init | ik | fk``.
 
 Exit statuses: 0 ok; 2 bad input of any kind, or a task that cannot be planned (one line on
 stderr naming the file, the key and the value; nothing is written); 3 ``plan --strict`` refused
@@ -50,7 +51,8 @@ STOP_SIGNALS = tuple(getattr(signal, n) for n in STOP_SIGNAL_NAMES if hasattr(si
 """The termination signals a shell or a supervisor sends; each ends a run cleanly (exit 130)."""
 COMMANDS = {"plan": "commands.plan", "servo": "commands.servo", "study": "commands.study",
             "dialog": "commands.dialog", "demo": "commands.demo", "view": "commands.view",
-            "plot": "commands.plot", "bench": "commands.bench"}
+            "plot": "commands.plot", "bench": "commands.bench", "examples": "commands.examples",
+            "init": "commands.init", "ik": "commands.ik", "fk": "commands.fk"}
 """Each command's module (in :mod:`irb6_plan.commands`, with its ``run(args)``): imported only
 when that command runs, so that ``--help`` and each command load only what they use."""
 
@@ -209,6 +211,46 @@ def _add_plot(sub) -> None:
     pl.add_argument("-q", "--quiet", action="store_true")
     pl.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
 
+def _add_examples(sub) -> None:
+    pe = sub.add_parser("examples", help="list the task files the package ships, or copy one (or all) here")
+    pe.add_argument("name", nargs="?", help="the example to copy (its name without .toml), or 'all'")
+    pe.add_argument("-o", "--output", metavar="DIR", help="the folder to copy into (default: the current folder)")
+    pe.add_argument("--force", action="store_true", help="overwrite a file that exists (else exit 2)")
+
+
+def _add_init(sub) -> None:
+    pi = sub.add_parser("init", help="write a commented template task that plans as written")
+    pi.add_argument("task", metavar="TASK.toml", help="the task file to write")
+    pi.add_argument("--force", action="store_true", help="overwrite a file that exists (else exit 2)")
+
+
+_TOOL_HELP = "the tool, l6 and lambda6 [m], e.g. 0,0.16 (default: the flange, 0,0)"
+
+
+def _add_ik(sub) -> None:
+    pk = sub.add_parser("ik", help="every closed-form branch of a tool pose (m, deg): link, actuator (and motor) "
+                        "coordinates, which are valid and why the others are not")
+    for name in ("x", "y", "z"):  # one argument each: argparse cannot print a tuple metavar in its errors
+        pk.add_argument(name, metavar=name.upper(), help=f"the tool point's {name} [m]")
+    pk.add_argument("phi", metavar="PHI", help="ZYZ Euler angle Φ [deg], or auto (the Φ the 5-axis arm can reach)")
+    pk.add_argument("theta", metavar="THETA", help="ZYZ Euler angle Θ [deg]")
+    pk.add_argument("psi", metavar="PSI", help="ZYZ Euler angle Ψ [deg]")
+    pk.add_argument("--tool", metavar="L6,LAMBDA6", help=_TOOL_HELP)
+    pk.add_argument("--tol", metavar="M", help="the constraint residual accepted [m] (default 1e-6)")
+    pk.add_argument("--json", action="store_true", help="print one JSON object (for scripts)")
+    pk.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
+
+
+def _add_fk(sub) -> None:
+    pf = sub.add_parser("fk", help="the tool pose (m, deg) and the actuator (and motor) coordinates of link "
+                        "coordinates [deg]")
+    for k in range(1, 6):  # one argument each: argparse cannot print a tuple metavar in its errors
+        pf.add_argument(f"th{k}", metavar=f"TH{k}", help=f"link coordinate Θ'{k} [deg]")
+    pf.add_argument("--tool", metavar="L6,LAMBDA6", help=_TOOL_HELP)
+    pf.add_argument("--json", action="store_true", help="print one JSON object (for scripts)")
+    pf.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
+
+
 def _add_bench(sub) -> None:
     pb = sub.add_parser("bench", help="run the benchmarks and print the table")
     pb.add_argument("--quick", action="store_true", help="small sizes")
@@ -221,7 +263,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action=_Version, nargs=0, version=f"irb6-plan {__version__}",
                    help="show the version and which optional C speedups are in use, and exit")
     sub = p.add_subparsers(dest="command", required=True)
-    for add in (_add_plan, _add_servo, _add_study, _add_dialog, _add_demo, _add_view, _add_plot, _add_bench):
+    for add in (_add_plan, _add_servo, _add_study, _add_dialog, _add_demo, _add_view, _add_plot,
+                _add_examples, _add_init, _add_ik, _add_fk, _add_bench):
         add(sub)
     return p
 

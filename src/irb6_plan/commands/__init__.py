@@ -1,5 +1,6 @@
 """The command line's commands, one module each (``plan``, ``servo``, ``study``, ``dialog``,
-``demo``, ``view``, ``plot``, ``bench``): each has ``run(args) -> int``, its exit status.
+``demo``, ``view``, ``plot``, ``bench``, ``examples``, ``init``, ``ik``, ``fk``): each has
+``run(args) -> int``, its exit status.
 
 :mod:`irb6_plan.cli` declares every command's options (argparse, light to import, so that
 ``--help`` is quick) and imports only the module of the command that runs, by its table of

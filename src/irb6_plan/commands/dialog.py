@@ -1,14 +1,16 @@
-"""``irb6-plan dialog``: the paper's question sequence; writes the task file and plans it."""
+"""``irb6-plan dialog``: the paper's questions; writes the task file, then plans it and prints
+plan's summary (the motors' feasibility at the task's times and each alarm's next step too)."""
 
 from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
 
-from ..dialog import ask_chooser, bounded_input, run_dialog
+from .. import dialog  # through the module: a test's monkeypatch of its questions reaches the command
 from ..errors import PlanError, escape
+from ..feasibility import feasibility
 from ..plan2 import plan
-from ..report import format_summary
+from ..report import format_feasibility, format_summary
 from ..task_io import task_to_toml
 from ..trajectory_io import atomic_write_text, check_output, check_writable, same_file
 from .common import robot_option, write_trajectory_noting
@@ -22,18 +24,23 @@ def run(args) -> int:
     tpath = Path(args.task_out)
     check_writable(tpath)
     _, robot = robot_option(args.robot)
-    ask = bounded_input()  # each answer line and the whole input bounded: /dev/zero has no line end
-    task, _ = run_dialog(input_fn=ask, print_fn=print, robot=robot)
+    ask = dialog.bounded_input()  # each answer line and the whole input bounded: /dev/zero has no line end
+    task, _ = dialog.run_dialog(input_fn=ask, print_fn=print, robot=robot)
     task = replace(task, source=str(tpath), robot=robot)  # the task file then has [robot] (not for the IRb-6)
-    traj = plan(task, chooser=ask_chooser(ask, print))
-    # The answers at singular states go into the task file, so that planning it again
+    # The answers are kept before the planning, which may refuse the task: its errors name this file.
+    atomic_write_text(tpath, task_to_toml(task))
+    print(f"wrote task file {escape(str(tpath), 4096)}")
+    traj = plan(task, chooser=dialog.ask_chooser(ask, print))
+    # The answers at singular states go into the task file too, so that planning it again
     # gives this trajectory.
     answers = tuple(c.chosen for c in traj.summary.choices if c.by == "user")
-    task = replace(task, generation=replace(task.generation, choices=answers))
-    atomic_write_text(tpath, task_to_toml(task))
-    print(f"wrote task file {tpath}")
+    if answers:
+        task = replace(task, generation=replace(task.generation, choices=answers))
+        atomic_write_text(tpath, task_to_toml(task))
+        print(f"wrote the answers at singular states into {escape(str(tpath), 4096)}")
     write_trajectory_noting(traj, out)
     if not args.quiet:
         print(format_summary(traj.summary))
-        print(f"wrote {out} ({len(traj)} fulcrums)")
+        print(format_feasibility(feasibility(traj), task.source))
+        print(f"wrote {escape(str(out), 4096)} ({len(traj)} fulcrums)")
     return 0

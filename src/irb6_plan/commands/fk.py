@@ -31,7 +31,8 @@ def pose(link_deg, tool, robot) -> dict:
 def run(args) -> int:
     _, robot = robot_option(args.robot)
     tool = tool_option(args.tool)
-    link = [number(w, f"TH{i + 1}", "deg", ANGLE_LIMIT_DEG) for i, w in enumerate(args.theta)]
+    words = [getattr(args, f"th{k}") for k in range(1, 6)]
+    link = [number(w, f"TH{k + 1}", "deg", ANGLE_LIMIT_DEG) for k, w in enumerate(words)]
     r = pose(link, tool, robot)
     if args.json:
         print(json.dumps(r, indent=2, ensure_ascii=False))

@@ -154,7 +154,7 @@ def format_ik(r: dict, robot, tool: Tool) -> str:
 def run(args) -> int:
     _, robot = robot_option(args.robot)
     tool = tool_option(args.tool)
-    pos = [number(w, n, "m", LENGTH_LIMIT_M) for w, n in zip(args.position, ("X", "Y", "Z"), strict=True)]
+    pos = [number(w, n, "m", LENGTH_LIMIT_M) for w, n in zip((args.x, args.y, args.z), ("X", "Y", "Z"), strict=True)]
     phi = None if args.phi.lower() == "auto" else number(args.phi, "PHI", "deg", ANGLE_LIMIT_DEG)
     euler = [phi, number(args.theta, "THETA", "deg", ANGLE_LIMIT_DEG), number(args.psi, "PSI", "deg", ANGLE_LIMIT_DEG)]
     tol = IK_TOL_M if args.tol is None else number(args.tol, "--tol", "m", LENGTH_LIMIT_M)

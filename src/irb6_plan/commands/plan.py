@@ -30,14 +30,14 @@ def run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool 
         if why:
             if not quiet:
                 print(format_summary(traj.summary))
-                print(format_feasibility(feas))
+                print(format_feasibility(feas, task.source))
             err(f"irb6-plan: strict: {escape(task.source, 4096)}: not written: " + "; ".join(why))
             return EXIT_STRICT
     if output is not None:
         write_trajectory_noting(traj, output)
     if not quiet:
         print(format_summary(traj.summary))
-        print(format_feasibility(feas))
+        print(format_feasibility(feas, task.source))
         if output is not None:
             print(f"wrote {output} ({len(traj)} fulcrums)")
     return 0
