@@ -10,8 +10,8 @@ from ..errors import PlanError, escape
 from ..trajectory_io import atomic_write_text, check_output
 
 TEMPLATE = '''\
-# A task for irb6-plan (docs/guide.md explains every key): the tool point moves along a
-# straight line 0.2 m long in 4 s, its roll axis horizontal. Plan it with
+# A task for irb6-plan: the tool point moves along a straight line 0.2 m long in 4 s, its
+# roll axis horizontal (the project's docs/plan2.md, "The task file", has every key). Plan it with
 #   irb6-plan plan {name} -o {stem}.csv
 # Lengths are metres, angles degrees, times seconds.
 
