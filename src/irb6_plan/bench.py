@@ -98,6 +98,8 @@ TARGETS = (
            False, "x"),
     Target("batched IK: numba's kernel of the same branch over ours", "peer_figures", "numba_ratio", 2.0, True, "x"),
     Target("batched IK against Pinocchio's CLIK, a pose", "peer_figures", "clik_speedup", 1000.0, False, "x"),
+    Target("placement study, per placement / one plan() of the task", "study", "per_placement_to_plan", 0.2, True,
+           "x"),
 )
 """The targets ``irb6-plan bench`` measures, each declared here once (benchmarks/peers.py reads
 the bounds against other libraries from here); the results' ``targets`` and the printed table
@@ -556,6 +558,42 @@ def peer_figures(peers: dict) -> dict:
     return {**{k: v for k, v in out.items() if v is not None}, **({"skipped": "; ".join(skipped)} if skipped else {})}
 
 
+def bench_study(quick: bool) -> dict:
+    """The placement study of the workcell example (obstacles, the certified motion check) on
+    a grid about its own placement, in-process, per placement, without and with ``--cycle``,
+    against one ``plan()`` of the task (verified, as ``irb6-plan plan`` plans it), one
+    ``plan()`` + ``servo(timing="fastest")``, and the same placements one ``plan()`` each, all
+    in this run."""
+    from . import study  # the study (and through it coal and pinocchio): only this benchmark
+
+    task = load_task(example_path("workcell_table"))
+    x, y = (study.parse_axis("--x", "0.55:0.65:2"), study.parse_axis("--y", "-0.05:0.05:2")) if quick else (
+        study.parse_axis("--x", "0.45:0.75:5"), study.parse_axis("--y", "-0.2:0.2:5"))
+    cells = study.cell_frames(task, x, y)
+    plan(task)  # warm-up: imports, the URDF
+    plan_s = _median(lambda: plan(task), 1 if quick else 3)
+    t0 = time.perf_counter()
+    rows = study.run_study(task, cells, progress=False)
+    per = (time.perf_counter() - t0) / len(cells)
+    t0 = time.perf_counter()
+    for c in cells:  # the same placements, one plan() each (the study before its blocks)
+        study.evaluate_cell(task, c)
+    per_alone = (time.perf_counter() - t0) / len(cells)
+    few = cells[[k for k, r in enumerate(rows) if r["feasible"]][:1 if quick else 5]]
+    servo.servo(plan(task), timing="fastest")  # warm-up: toppra, scipy
+    plan_servo_s = _median(lambda: servo.servo(plan(task), timing="fastest"), 1 if quick else 3)
+    t0 = time.perf_counter()
+    timed = study.run_study(task, few, progress=False, cycle=True)
+    per_cycle = (time.perf_counter() - t0) / len(few)
+    return {"task": "workcell_table.toml", "placements": len(cells), "feasible": sum(r["feasible"] for r in rows),
+            "plan_s": plan_s, "per_placement_s": per, "per_placement_to_plan": per / plan_s,
+            "per_placement_plan_each_s": per_alone, "per_placement_to_plan_each": per / per_alone,
+            "cycle_placements": len(few), "cycle_feasible": sum(r["feasible"] for r in timed),
+            "plan_servo_s": plan_servo_s, "per_placement_cycle_s": per_cycle,
+            "per_placement_cycle_to_plan": per_cycle / plan_s,
+            "per_placement_cycle_to_plan_servo": per_cycle / plan_servo_s}
+
+
 def run(quick: bool = False, peers: Path | None = PEERS_SCRIPT) -> dict:
     """Run every benchmark; ``quick`` uses small sizes (for the test suite); ``peers``: the
     script of the other libraries' benchmarks (:data:`PEERS_SCRIPT`; None: not run). ``targets``
@@ -574,6 +612,7 @@ def run(quick: bool = False, peers: Path | None = PEERS_SCRIPT) -> dict:
         "single_pose": bench_single_pose(200 if quick else 5000),
         "batch_ik_paths": bench_batch_ik_paths(n, repeat + 2),
         "servo": bench_servo(1 if quick else 5),
+        "study": bench_study(quick),
         "free_line": bench_free_line(quick, 2 if quick else 3),
         "peers": run_peers(peers, quick),
     }
@@ -686,7 +725,22 @@ def format_measures(res: dict) -> list[str]:
     return ["| measure | ours | alternative, same run | ratio |", "| --- | --- | --- | --- |",
             *_verification_rows(res["verification"]), *_planner_rows(res["planner"]),
             *_ik_rows(res["single_pose"], res.get("batch_ik_paths", {})),
-            *_start_up_rows(res["paper_example"], res["servo"]), *_free_rows(res["free_line"])]
+            *_start_up_rows(res["paper_example"], res["servo"]), *_free_rows(res["free_line"]),
+            *_study_rows(res["study"])]
+
+
+def _study_rows(st: dict) -> list[str]:
+    ms = 1e3
+    return [
+        f"| placement study, {st['task']}, {st['placements']} placements ({st['feasible']} feasible), per placement "
+        f"| {st['per_placement_s'] * ms:.1f} ms | one plan() of the task: {st['plan_s'] * ms:.1f} ms "
+        f"| x{st['per_placement_to_plan']:.2f} |",
+        f"| the same placements, one plan() each (unverified) | {st['per_placement_plan_each_s'] * ms:.1f} ms | "
+        f"the study's blocks: {st['per_placement_s'] * ms:.1f} ms | x{st['per_placement_to_plan_each']:.2f} |",
+        f"| the same with --cycle, {st['cycle_placements']} placements ({st['cycle_feasible']} feasible) "
+        f"| {st['per_placement_cycle_s'] * ms:.0f} ms | plan() + servo fastest: {st['plan_servo_s'] * ms:.0f} ms "
+        f"| x{st['per_placement_cycle_to_plan_servo']:.2f} (x{st['per_placement_cycle_to_plan']:.2f} of plan()) |",
+    ]
 
 
 def _kinematics_rows(k: dict, p: dict) -> list[str]:
