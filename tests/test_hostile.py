@@ -227,12 +227,12 @@ def test_read_only_folder_is_refused_before_any_work(tmp_path, capsys, monkeypat
         folder = tmp_path / "ro"
         folder.mkdir()
         folder.chmod(0o555)
-    from irb6_plan import plan2
+    from irb6_plan.commands import common  # the commands' planning: the name they call
 
     def no_plan(*args, **kwargs):
         raise AssertionError("planned before the output was checked")
 
-    monkeypatch.setattr(plan2, "plan", no_plan)
+    monkeypatch.setattr(common, "plan", no_plan)
     rc, out, err = in_process(capsys, "plan", str(PAPER), "-o", str(folder / "p.csv"))
     assert rc == 4
     line = one_line(err)
