@@ -4,6 +4,7 @@ correction continued from the neighbouring fulcrum's pose where the nearest pose
 tool over). Each case is a small task under tests/data/, planned through plan() or the CLI."""
 
 import math
+import re
 import subprocess
 import sys
 from dataclasses import replace
@@ -13,7 +14,7 @@ import numpy as np
 import pytest
 from helpers import brute_force_distance
 
-from irb6_plan import IRB6, CorrectionError, SingularStateError
+from irb6_plan import IRB6, SingularStateError
 from irb6_plan.plan2 import plan
 from irb6_plan.task_io import load_task
 
@@ -107,12 +108,93 @@ def test_near_the_column_axis_error_names_the_window(tmp_path):
     assert "no continuous correction" not in msg and not (tmp_path / "out.csv").exists()
 
 
+# ----------------------------------------------------------------------------- continuity before nearness
+# An independent continuation: the tool pose written out from the model (docs/model.md: r = l2 c2 + l3 c3 +
+# λ5 c4, p5 = (c1 r, s1 r, l1 − l2 s2 − l3 s3 − λ5 s4), R5 = Rz(Θ'1)·Ry(90° + Θ'4)·Rz(Θ'5), O6 = p5 + λ6·z5),
+# small steps along the path, each a bounded least-squares search (scipy) from the pose before it.
 
-def test_a_refusal_beside_the_column_names_why_no_continuous_correction_exists():
-    """Θ = 178° beside the column: the nearest poses flip Θ'4 (92° against -71.3°); the
-    correction continued from either MFP's pose runs on to the other MFP without reaching its
-    pose, so the refusal says that no continuous correction joins the two MFPs (not only that
-    two poses are equally near)."""
-    with pytest.raises(CorrectionError, match=r"Θ'4 = 92\.000 deg and -71\.\d+ deg.*"
-                                              r"no continuous correction joins the two MFPs there"):
-        plan(_task("theta178_beside_column.toml"), verify=False, alternatives=False)
+L1, L2, L3, L5 = 0.7, 0.455, 0.67, 0.095  # m, the IRb-6's lengths (docs/model.md)
+W_M = 1e-4  # m/rad: the nearest pose's weight of a turn against a distance (docs/plan2.md, "Corrections")
+
+
+def _rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _tool_pose(t, lambda6):
+    r = L2 * math.cos(t[1]) + L3 * math.cos(t[2]) + L5 * math.cos(t[3])
+    z5 = L1 - L2 * math.sin(t[1]) - L3 * math.sin(t[2]) - L5 * math.sin(t[3])
+    p5 = np.array([math.cos(t[0]) * r, math.sin(t[0]) * r, z5])
+    R = _rz(t[0]) @ _ry(math.pi / 2 + t[3]) @ _rz(t[4])
+    return p5 + lambda6 * R[:, 2], R
+
+
+def _turn_vector(R):
+    """The rotation vector of R [rad] (angles below 179°, as between neighbouring poses here)."""
+    angle = math.acos(min(1.0, max(-1.0, (np.trace(R) - 1.0) / 2.0)))
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return 0.5 * v if angle < 1e-9 else angle / (2.0 * math.sin(angle)) * v
+
+
+def independent_continuation(points, rotations, start_rad, lambda6):
+    """Link coordinates (n, 5) [rad] and tool-point distances (n,) [m] of the correction continued
+    along the path: at each point the least-squares pose (|ΔO6|² + W_M²·|turn|²) inside the joint
+    limits, searched from the pose at the point before (the first from ``start_rad``)."""
+    from scipy.optimize import least_squares  # scipy: only this check needs it
+
+    lo, hi = IRB6.limits.lower_array.copy(), IRB6.limits.upper_array.copy()
+    lo[4], hi[4] = lo[4] - 4 * math.pi, hi[4] + 4 * math.pi  # the roll as an angle
+    x, out, dist = np.asarray(start_rad, dtype=float), [], []
+    for p, R in zip(points, rotations, strict=True):
+        def residual(t, p=p, R=R):
+            o6, r5 = _tool_pose(t, lambda6)
+            return np.concatenate([o6 - p, W_M * _turn_vector(r5 @ R.T)])
+
+        x = least_squares(residual, np.clip(x, lo, hi), bounds=(lo, hi), xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+        out.append(x)
+        dist.append(float(np.linalg.norm(_tool_pose(x, lambda6)[0] - p)))
+    return np.array(out), np.array(dist)
+
+
+THETA178 = "theta178_beside_column.toml"
+THETA178_MAX_CORRECTION_M = 0.0058  # the refusal's advice, rounded up from 5.78 mm
+
+
+def test_theta_178_beside_the_column_plans_the_continuous_correction():
+    """Θ = 178° on a line 0.33 m from the column: with generation.max_correction = 0.0058 m (what
+    the refusal below advises), the plan takes the continuous correction, not the nearest poses
+    that turn the tool over. Every AFP's correction is the independent continuation's (to 1e-6 m),
+    at most 5.8 mm, the tool tilted 4°, and no link changes by more than 1° beside a correction."""
+    tr = plan(_task(THETA178, max_correction_m=THETA178_MAX_CORRECTION_M), verify=False, alternatives=False)
+    assert tr.summary.afp_divisions[0].refinements.continued >= 1
+    _beside_corrections_continuous(tr)
+    assert np.all(np.rad2deg(tr.link_rad[:, 3]) > 80.0), "the wrist is never turned over"
+    assert 0.0055 < tr.correction_m.max() <= THETA178_MAX_CORRECTION_M
+    assert np.rad2deg(tr.turned_rad.max()) < 4.0 + 1e-6
+    afp = np.flatnonzero(tr.kind != "AIFP")
+    rot = [_rz(math.atan2(p[1], p[0])) @ _ry(math.radians(178.0)) for p in tr.ideal_m[afp]]  # Φ: the azimuth (l6 = 0)
+    link, dist = independent_continuation(tr.ideal_m[afp], rot, tr.link_rad[0], tr.task.tool.lambda6)
+    moved = np.linalg.norm(tr.position_m[afp] - tr.ideal_m[afp], axis=-1)
+    np.testing.assert_allclose(moved, dist, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(np.rad2deg(link[:, :4]), np.rad2deg(tr.link_rad[afp, :4]), rtol=0, atol=1e-3)
+
+
+def test_theta_178_beside_the_column_refusal_says_how_to_take_the_continuous_correction(tmp_path):
+    """Without max_correction the continuous correction (5.8 mm) is more than twice the nearest
+    poses' distance (they keep the tool point by turning the tool over, by up to 172°) and more
+    than DP/2: refused (exit status 2) in one line that says a continuous correction exists, how
+    far it moves the tool, and the value of generation.max_correction that takes it."""
+    (tmp_path / "t.toml").write_text((DATA / THETA178).read_text())
+    r = _cli(["plan", "t.toml", "-o", "out.csv"], tmp_path)
+    assert r.returncode == 2, r.stdout + r.stderr
+    msg = r.stderr.strip()
+    assert len(msg.splitlines()) == 1 and "Traceback" not in msg and not (tmp_path / "out.csv").exists()
+    assert "Θ'4 = 92.000 deg and -" in msg and "a continuous correction exists" in msg
+    assert re.search(r"moves the tool point up to 0\.0057\d m from the path, more than 0\.0005 m", msg), msg
+    assert f"set generation.max_correction = {THETA178_MAX_CORRECTION_M:g} to take it" in msg

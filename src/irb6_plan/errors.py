@@ -117,6 +117,13 @@ def show_value(value: object) -> str:
         c if c.isprintable() else repr(c)[1:-1] for c in s)
 
 
+def fixed(value: float, digits: int = 3) -> str:
+    """``value`` with ``digits`` decimals, as messages and the summary print angles and lengths:
+    a value that rounds to zero is printed 0.000, never -0.000."""
+    text = f"{value:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0.0 else text
+
+
 class PlanError(Exception):
     """Base class of every error irb6_plan raises on purpose."""
 

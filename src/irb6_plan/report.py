@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from .actuators import motor_positions, motors_from_actuators
+from .errors import fixed
 from .kinematics import SingularState
 from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, LIMIT_QUANTITIES, QUANTITIES
 from .params import IRB6, MOTOR_LIMIT_MARGIN_RAD, ROBOTS
@@ -259,7 +260,8 @@ def format_window(summary: Summary) -> list[str]:
         edge = ""
         if w.edge_deg is not None and w.theta4_deg is not None:
             side = "upper" if w.link5_jump_deg[1] < w.link5_jump_deg[0] else "lower"
-            edge = (f" Θ'5 passes its {side} edge {w.edge_deg:.3f} deg (at Θ'4 = {round(w.theta4_deg, 3) + 0.0:.3f} deg"
+            passes = "would pass" if w.chosen == "stay" else "passes"  # under stay it turns away before the edge
+            edge = (f" Θ'5 {passes} its {side} edge {fixed(w.edge_deg)} deg (at Θ'4 = {fixed(w.theta4_deg)} deg"
                     + ("" if paper else "; the edge moves with Θ'4") + "):")
         lines.append(f"Θ'5 window edge in segment {w.segment} (t = {w.t_s[0]:.4f}..{w.t_s[1]:.4f} s):{edge} "
                      f"{w.chosen} ({w.by}): {what}")
@@ -267,7 +269,7 @@ def format_window(summary: Summary) -> list[str]:
     if isinstance(alt, WindowAlternative):
         lo, hi = alt.theta5_range_deg
         lines.append(f"  alternative: generation.window = '{alt.window}' gives {alt.fulcrums} fulcrums "
-                     f"(this run {summary.counts.total}), Θ'5 in [{lo:.3f}, {hi:.3f}] deg")
+                     f"(this run {summary.counts.total}), Θ'5 in [{fixed(lo)}, {fixed(hi)}] deg")
     elif alt is not None:
         lines.append(f"  alternative generation.window = '{alt.window}' cannot be planned: {alt.reason}")
     return lines
@@ -299,8 +301,8 @@ def format_clearance(summary: Summary) -> list[str]:
 def _format_event(e: SingularEvent) -> str:
     if isinstance(e, WindowJump):
         return (f"Θ'5 window jump between fulcrums {e.between[0]} and {e.between[1]} "
-                f"(t = {e.t_s[0]:.4f}..{e.t_s[1]:.4f} s): Θ'5 {e.link5_deg[0]:.3f} -> "
-                f"{e.link5_deg[1]:.3f} deg, Θa5 {e.act5_deg[0]:.3f} -> {e.act5_deg[1]:.3f} deg")
+                f"(t = {e.t_s[0]:.4f}..{e.t_s[1]:.4f} s): Θ'5 {fixed(e.link5_deg[0])} -> "
+                f"{fixed(e.link5_deg[1])} deg, Θa5 {fixed(e.act5_deg[0])} -> {fixed(e.act5_deg[1])} deg")
     return (f"singular state {e.state} passed between fulcrums "
             f"{e.between[0]} and {e.between[1]} (t ≈ {e.t_s[0]:.4f} s)")
 

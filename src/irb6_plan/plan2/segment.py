@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..actuators import motor_positions, to_actuators
-from ..errors import CorrectionError, FulcrumBoundError, SingularStateError, TubeError
+from ..errors import CorrectionError, FulcrumBoundError, SingularStateError, TubeError, fixed
 from ..guards import check_memory
 from ..kinematics import Tool, inverse_kinematics, nearest_admissible, singular_states
 from ..params import IRB6, Robot
@@ -279,7 +279,7 @@ def _edge_text(job: SegmentJob, sm: Samples, k: int) -> str:
     robot with motor position limits also the roll motor there, at the end of its range."""
     edge, t4 = _edge(job, sm, k)
     side = "upper" if sm.theta[k + 1, 4] < sm.theta[k, 4] else "lower"
-    text = f"its {side} edge {edge:.3f} deg at Θ'4 = {round(t4, 3) + 0.0:.3f} deg"
+    text = f"its {side} edge {fixed(edge)} deg at Θ'4 = {fixed(t4)} deg"
     motors = job.robot.motor_limits
     if motors is not None and job.robot.synchro_rad is not None:
         at_edge = sm.theta[k].copy()
@@ -287,7 +287,7 @@ def _edge_text(job: SegmentJob, sm: Samples, k: int) -> str:
         m5 = float(motor_positions(at_edge, robot=job.robot)[4])
         lo, hi = motors.lower[4], motors.upper[4]
         bound, which = (hi, "upper") if abs(m5 - hi) <= abs(m5 - lo) else (lo, "lower")
-        text += f": motor 5 = {m5:.3f} rad, at its {which} motor position limit {bound:g} rad"
+        text += f": motor 5 = {fixed(m5)} rad, at its {which} motor position limit {bound:g} rad"
     return text
 
 
@@ -324,7 +324,7 @@ def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[Wind
     stay_row = alt_sm.theta[np.searchsorted(alt_sm.f, sm.f[k + 1])] if stay_ok else np.full(5, np.nan)
     question = SingularQuestion(
         where, ["theta5_window"], np.stack([sm.theta[k + 1], stay_row, np.full(5, np.nan)]), sm.theta[k],
-        labels=(f"jump: Θ'5 {jump[0]:.3f} -> {jump[1]:.3f} deg, the roll motor turns a full circle"
+        labels=(f"jump: Θ'5 {fixed(jump[0])} -> {fixed(jump[1])} deg, the roll motor turns a full circle"
                 f"{_paper_note(job.robot)}",
                 "stay: roll the other way round, inside the window" + ("" if stay_ok else f" (impossible: {reason})"),
                 "stop"))
@@ -333,14 +333,14 @@ def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[Wind
         answer, by = {"jump": 0, "stay": 1, "error": 2}[job.window], f"policy {job.window}"
     chosen = WINDOW_OPTIONS[answer]
     if chosen == "stay" and not stay_ok:
-        raise SingularStateError(f"{where}: Θ'5 would cross its window's edge ({edge_text}; {jump[0]:.3f} -> "
-                                 f"{jump[1]:.3f} deg) and generation.window = 'stay', but {reason}; choose 'jump'",
+        raise SingularStateError(f"{where}: Θ'5 would cross its window's edge ({edge_text}; {fixed(jump[0])} -> "
+                                 f"{fixed(jump[1])} deg) and generation.window = 'stay', but {reason}; choose 'jump'",
                                  where=where)
     if chosen == "stop":
         who = "generation.window = 'error'" if by.startswith("policy") else f"the answer was 'stop' ({by})"
         raise SingularStateError(
-            f"{where}: Θ'5 would cross its window's edge ({edge_text}; {jump[0]:.3f} -> {jump[1]:.3f} deg; the roll "
-            f"motor turns a full circle) and {who}; alternatives: 'jump'{_paper_note(job.robot)}"
+            f"{where}: Θ'5 would cross its window's edge ({edge_text}; {fixed(jump[0])} -> {fixed(jump[1])} deg; "
+            f"the roll motor turns a full circle) and {who}; alternatives: 'jump'{_paper_note(job.robot)}"
             + (", 'stay' (roll the other way round)" if stay_ok else f" ('stay' is impossible: {reason})"),
             where=where, alternatives=question.alternatives[:2])
     decision = WindowCrossing(job.index, (t0, t1), chosen, by, jump, stay_ok, reason, edge, t4)
@@ -429,8 +429,9 @@ before a jump that recurs is refused [count]."""
 @dataclass(frozen=True)
 class _March:
     """A correction continued row by row from a fulcrum's pose: the rows (m,), their link
-    coordinates (m, 5) [rad], poses (m, 4, 4) and distances (m,) [m], and its bound [m]; ``ok``
-    whether it rejoined the nearest poses (or reached the MFP) within the bound."""
+    coordinates (m, 5) [rad], poses (m, 4, 4), distances (m,) [m] and turns (m,) [rad], its bound
+    [m] and how it ended (``MARCH_ENDS``); ``ok`` whether it joins the poses beyond it within the
+    bound."""
 
     rows: np.ndarray
     theta: np.ndarray
@@ -438,38 +439,55 @@ class _March:
     dist_m: np.ndarray
     turned_rad: np.ndarray
     bound_m: float
-    ok: bool
+    end: str
 
     @property
     def largest_m(self) -> float:
         return float(self.dist_m.max(initial=0.0))
 
+    @property
+    def joins(self) -> bool:
+        """Whether it is a continuous correction: it rejoins the poses already there or reaches
+        the MFP (however far it moves the tool on the way)."""
+        return self.end in ("rejoined", "mfp")
+
+    @property
+    def ok(self) -> bool:
+        return self.joins and self.largest_m <= self.bound_m
+
+
+MARCH_ENDS = ("rejoined", "mfp", "missed", "max_correction")
+"""How a continued correction ends: it rejoins the nearest (or the closed form's) poses, reaches
+the MFP's pose, reaches the MFP's row without its pose, or moves the tool farther than
+``generation.max_correction`` (where it stops: the run refuses such a correction anyway)."""
+
 
 def _march(job: SegmentJob, sm: Samples, start: int, step: int, max_correction_m: float | None) -> _March:
     """The correction continued from row ``start`` in the direction ``step`` (±1) until it
-    rejoins the pose already there (the nearest, or the closed form's), or reaches the MFP."""
+    rejoins the pose already there (the nearest, or the closed form's), reaches the MFP, or
+    moves the tool farther than ``max_correction_m``. It goes on beyond the bound, so that a
+    refusal can say how far the continuous correction would move the tool."""
     T = pose_matrix(sm.ideal_m, sm.ideal_euler_rad)
     nearest_m = np.linalg.norm(sm.position_m - sm.ideal_m, axis=-1)
-    prev, r, got, nearest_max = sm.theta[start], start + step, [], 0.0
+    prev, r, got, end = sm.theta[start], start + step, [], "rejoined"
     while True:
         th, fk, d, turn = (x[0] for x in continued_pose(T[r][None], prev[None], job.tool, job.robot))
         if same_pose(th, sm.theta[r]):
             break
-        nearest_max = max(nearest_max, float(nearest_m[r]))
         if r in (0, len(sm.f) - 1):  # an MFP is reached exactly, or the continuation fails there
-            if d > SAME_POSITION_M:
+            end = "missed" if d > SAME_POSITION_M else "mfp"
+            if end == "missed":
                 got.append((r, th, fk, d, turn))
             break
         got.append((r, th, fk, d, turn))
-        if d > continuation_bound(nearest_max, job.dp_m, max_correction_m):  # beyond the bound already
+        if max_correction_m is not None and d > max_correction_m:
+            end = "max_correction"
             break
         prev, r = th, r + step
     rows = np.array([g[0] for g in got], dtype=int)
-    dist = np.array([g[3] for g in got])
     bound = continuation_bound(float(nearest_m[rows].max(initial=0.0)), job.dp_m, max_correction_m)
-    ends_ok = not len(rows) or rows[-1] not in (0, len(sm.f) - 1)
     return _March(rows, np.array([g[1] for g in got]).reshape(-1, 5), np.array([g[2] for g in got]).reshape(-1, 4, 4),
-                  dist, np.array([g[4] for g in got]), bound, bool(ends_ok and dist.max(initial=0.0) <= bound))
+                  np.array([g[3] for g in got]), np.array([g[4] for g in got]), bound, end)
 
 
 SAME_POSITION_M = 1e-9
@@ -480,13 +498,16 @@ def _continue_across(job: SegmentJob, sm: Samples, k: int, max_correction_m: flo
     """Continuity before nearness: where the nearest poses jump between rows k and k + 1, the
     correction continued from row k onwards, or from row k + 1 backwards, whichever moves the
     tool point less (within its bound, ``continuation_bound``). Returns (samples, the march)
-    with ``samples`` None where neither continuation holds (the march that came nearest)."""
+    with ``samples`` None where neither continuation holds (then the march that tells why:
+    one that joins but moves the tool too far, before one that stops at max_correction,
+    before one that misses the MFP)."""
     marches = [_march(job, sm, k, 1, max_correction_m), _march(job, sm, k + 1, -1, max_correction_m)]
     good = [m for m in marches if m.ok and len(m.rows)]
     if not good and any(m.ok for m in marches):  # the nearest poses continue already from one side
         return None, next(m for m in marches if m.ok)
     if not good:
-        return None, min(marches, key=lambda m: m.largest_m - m.bound_m)
+        return None, min(marches, key=lambda m: (0 if m.joins else 1 if m.end == "max_correction" else 2,
+                                                 m.largest_m))
     m = min(good, key=lambda m: m.largest_m)
     out = Samples(**{name: getattr(sm, name).copy() for name in sm.__dataclass_fields__})
     r = m.rows
@@ -512,25 +533,42 @@ def _raise_discontinuous(job: SegmentJob, sm: Samples, k: int, march: _March | N
     if j == 4 and limits.roll_coupling:  # Θ'5's interval at the left end's Θ'4
         lo, hi = np.rad2deg(limits.theta5_bounds(float(sm.theta[k, 3])))
     ends = np.rad2deg(sm.theta[k:k + 2, j])
-    why = ("two admissible poses are equally near there (beyond a joint limit, or on the column axis); "
-           "move the path away from that limit or from the axis")
-    if march is not None and len(march.rows) and march.rows[-1] in (0, len(sm.f) - 1):
-        why = (f"a correction continued from the neighbouring fulcrum's pose runs on to the MFP but does not "
-               f"reach its pose ({march.dist_m[-1]:.3g} m away, turned otherwise): no continuous correction joins "
-               f"the two MFPs there; move the path away from that limit")
-    elif march is not None and march.ok:  # the continuation from one side slid onto the other side's pose
-        why = ("a correction continued from the fulcrum on either side ends on the other side's pose: the "
-               "continuous correction ends there (at that limit); move the path away from that limit")
-    elif march is not None:
-        why = (f"the correction continued from the neighbouring fulcrum's pose would move the tool point "
-               f"{march.largest_m:.3g} m from the path, more than {march.bound_m:.3g} m (the larger of "
-               f"{CONTINUATION_FACTOR:g} times the nearest poses' distance, DP/2 and generation.max_correction): "
-               f"move the path away from that limit, or raise generation.max_correction to accept it")
     raise CorrectionError(
         f"{job.where(float(sm.t_s[k]), float(sm.t_s[k + 1]))}: the path leaves the working space and no "
         f"continuous correction exists: the nearest admissible poses on either side need Θ'{j + 1} = "
-        f"{ends[0]:.3f} deg and {ends[1]:.3f} deg (its limits [{lo:g}, {hi:g}] deg), a jump that no closer "
-        f"fulcrum spacing removes; {why}")
+        f"{fixed(ends[0])} deg and {fixed(ends[1])} deg (its limits [{lo:g}, {hi:g}] deg), a jump that no closer "
+        f"fulcrum spacing removes; {_why_discontinuous(job, sm, k, march)}")
+
+
+def _why_discontinuous(job: SegmentJob, sm: Samples, k: int, march: _March | None) -> str:
+    """Why no continued correction removes the jump between rows k and k + 1, and what to do."""
+    if march is None:
+        return ("two admissible poses are equally near there (beyond a joint limit, or on the column axis); "
+                "move the path away from that limit or from the axis")
+    if march.end == "missed":
+        return (f"a correction continued from the neighbouring fulcrum's pose runs on to the MFP but does not "
+                f"reach its pose ({march.dist_m[-1]:.3g} m away, turned otherwise): no continuous correction joins "
+                f"the two MFPs there; move the path away from that limit")
+    if march.end == "max_correction":
+        return (f"a correction continued from the neighbouring fulcrum's pose moves the tool point more than "
+                f"generation.max_correction = {job.max_correction_m:g} m from the path before it rejoins the "
+                f"nearest poses; raise generation.max_correction, or move the path away from that limit")
+    if march.ok:  # the continuation from one side slid onto the other side's pose
+        return ("a correction continued from the fulcrum on either side ends on the other side's pose: the "
+                "continuous correction ends there (at that limit); move the path away from that limit")
+    turned = math.degrees(float(np.max(sm.turned_rad[k:k + 2])))
+    return (f"a continuous correction exists (continued from the neighbouring fulcrum's pose), but it moves the "
+            f"tool point up to {march.largest_m:.3g} m from the path, more than {march.bound_m:.3g} m (the larger "
+            f"of {CONTINUATION_FACTOR:g} times the nearest poses' distance, DP/2 and generation.max_correction), "
+            f"where the nearest poses turn the tool by up to {turned:.1f} deg instead; set "
+            f"generation.max_correction = {_round_up(march.largest_m)} to take it, or move the path away from "
+            f"that limit")
+
+
+def _round_up(x_m: float) -> str:
+    """``x_m`` [m] rounded up to two significant digits, as a user would write it in the task."""
+    e = math.floor(math.log10(x_m)) - 1 if x_m > 0 else 0
+    return f"{math.ceil(x_m / 10.0**e) * 10.0**e:.{max(0, -e)}f}"
 
 
 def _raise_stay_crosses(job: SegmentJob, sm: Samples, window: WindowCrossing) -> None:
