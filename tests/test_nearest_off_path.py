@@ -1,8 +1,9 @@
 """Rows farther than DP/2 from the ideal path are flagged (``off_path``) and counted: a rough
-line grazing the column (tests/data/rough_line_grazing_column.toml), where the AIFPs between
+line grazing the column (examples/limits/rough_line_grazing_column.toml), where the AIFPs between
 corrected fulcrums lie on the motion between them, centimetres from the ideal line, though
 they are not corrected themselves."""
 
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,7 @@ from irb6_plan import load_task, plan
 from irb6_plan.report import format_summary
 from irb6_plan.trajectory_columns import COLUMNS, EXTRA_COLUMNS
 
-TASK = Path(__file__).parent / "data" / "rough_line_grazing_column.toml"
+TASK = Path(str(resources.files("irb6_plan") / "data" / "examples" / "limits" / "rough_line_grazing_column.toml"))
 P, K = np.array([0.12, 0.40, 1.0]), np.array([0.12, -0.40, 1.0])  # the task's line [m]
 
 

@@ -1,13 +1,14 @@
 """PLAN2's order of decisions (docs/plan2.md, "The order of the decisions"): the Θ'5 window
 policy first, beside corrections too; then the correction; then continuity before nearness (a
 correction continued from the neighbouring fulcrum's pose where the nearest pose flips the
-tool over). Each case is a small task under tests/data/, planned through plan() or the CLI."""
+tool over). Each case is a small task in examples/limits/, planned through plan() or the CLI."""
 
 import math
 import re
 import subprocess
 import sys
 from dataclasses import replace
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,7 @@ from irb6_plan import IRB6, SingularStateError
 from irb6_plan.plan2 import plan
 from irb6_plan.task_io import load_task
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(str(resources.files("irb6_plan") / "data" / "examples" / "limits"))  # the docs' worked examples
 STEP_RAD = math.radians(1.0)  # the planner's JUMP_RAD, stated here for the independent check
 
 
@@ -185,16 +186,34 @@ def test_theta_178_beside_the_column_plans_the_continuous_correction():
     np.testing.assert_allclose(np.rad2deg(link[:, :4]), np.rad2deg(tr.link_rad[afp, :4]), rtol=0, atol=1e-3)
 
 
-def test_theta_178_beside_the_column_refusal_says_how_to_take_the_continuous_correction(tmp_path):
-    """Without max_correction the continuous correction (5.8 mm) is more than twice the nearest
-    poses' distance (they keep the tool point by turning the tool over, by up to 172°) and more
-    than DP/2: refused (exit status 2) in one line that says a continuous correction exists, how
-    far it moves the tool, and the value of generation.max_correction that takes it."""
-    (tmp_path / "t.toml").write_text((DATA / THETA178).read_text())
-    r = _cli(["plan", "t.toml", "-o", "out.csv"], tmp_path)
-    assert r.returncode == 2, r.stdout + r.stderr
-    msg = r.stderr.strip()
-    assert len(msg.splitlines()) == 1 and "Traceback" not in msg and not (tmp_path / "out.csv").exists()
-    assert "Θ'4 = 92.000 deg and -" in msg and "a continuous correction exists" in msg
-    assert re.search(r"moves the tool point up to 0\.0057\d m from the path, more than 0\.0005 m", msg), msg
-    assert f"set generation.max_correction = {THETA178_MAX_CORRECTION_M:g} to take it" in msg
+# ----------------------------------------------------------------------------- the docs' worked examples
+
+PLAN2_MD = (Path(__file__).parent.parent / "docs" / "plan2.md").read_text()
+ROOT = Path(__file__).parent.parent
+DOCS_EXIT = {"psi_turn_stay_reachable.toml": 0, "psi_turn_near_column_axis.toml": 0,
+             "theta178_beside_column.toml": 2, "rough_line_grazing_column.toml": 0}
+
+
+def test_the_worked_examples_run_as_written(tmp_path):
+    """Each `irb6-plan plan examples/limits/...` command of docs/plan2.md's worked examples runs
+    from the checkout's top folder (examples/ is the packaged examples) with the exit status the
+    page gives. The Θ = 178° refusal is one line that says a continuous correction exists, how far
+    it moves the tool (5.78 mm, against the nearest poses, which turn the tool over by up to 172°)
+    and the generation.max_correction that takes it. Slow (about a minute on a quiet 2-core
+    machine): four plans in fresh processes."""
+    (tmp_path / "examples").symlink_to(ROOT / "examples")
+    commands = re.findall(r"`irb6-plan (plan examples/limits/(\w+\.toml) -o out\.csv)`", PLAN2_MD)
+    assert sorted(name for _, name in commands) == sorted(DOCS_EXIT)
+    for line, name in commands:
+        r = _cli(line.split(), tmp_path)
+        assert r.returncode == DOCS_EXIT[name], (line, r.stdout + r.stderr)
+        assert (tmp_path / "out.csv").exists() == (DOCS_EXIT[name] == 0)
+        if name == "psi_turn_stay_reachable.toml":
+            assert "Θ'5 would pass its lower edge -90.000 deg" in r.stdout and "-0.000" not in r.stdout
+        if name == THETA178:
+            msg = r.stderr.strip()
+            assert len(msg.splitlines()) == 1 and "Traceback" not in msg
+            assert "Θ'4 = 92.000 deg and -" in msg and "a continuous correction exists" in msg
+            assert re.search(r"moves the tool point up to 0\.0057\d m from the path, more than 0\.0005 m", msg), msg
+            assert f"set generation.max_correction = {THETA178_MAX_CORRECTION_M:g} to take it" in msg
+        (tmp_path / "out.csv").unlink(missing_ok=True)
