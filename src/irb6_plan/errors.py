@@ -10,6 +10,7 @@ __all__ = [
     "PlanError",
     "ResourceError",
     "STOP_SIGNAL_NAMES",
+    "Terminated",
     "ServoError",
     "SingularStateError",
     "TaskError",
@@ -122,6 +123,11 @@ def fixed(value: float, digits: int = 3) -> str:
     a value that rounds to zero is printed 0.000, never -0.000."""
     text = f"{value:.{digits}f}"
     return text[1:] if text.startswith("-") and float(text) == 0.0 else text
+
+
+class Terminated(Exception):
+    """A termination signal (SIGTERM, SIGHUP, SIGQUIT) arrived: the command line's handlers
+    raise it, as Python raises KeyboardInterrupt for SIGINT."""
 
 
 class PlanError(Exception):
