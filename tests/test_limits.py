@@ -318,3 +318,12 @@ def test_the_largest_correction_is_the_largest_row_and_listed_first():
     assert traj.summary.max_correction_m == traj.correction_m.max() > 3.2e-8
     assert rows[0].moved_m >= traj.correction_m.max() - CORRECTION_TIE_M
     assert all(a.moved_m >= b.moved_m - CORRECTION_TIE_M for a, b in zip(rows, rows[1:], strict=False))
+
+
+def test_messages_never_print_a_negative_zero():
+    """errors.fixed: what rounds to zero prints 0.000 (a Θ'5 of -1e-9 deg is 0.000, not -0.000)."""
+    from irb6_plan.errors import fixed
+
+    assert [fixed(v) for v in (-0.0, -1e-9, -0.0004, 0.0, -0.25, 269.9996)] == [
+        "0.000", "0.000", "0.000", "0.000", "-0.250", "270.000"]
+    assert fixed(-0.00004, 4) == "0.0000" and fixed(-0.00005, 5) == "-0.00005"
