@@ -192,8 +192,7 @@ def test_every_import_inside_a_function_says_why():
 
 
 LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
-    ("base", frozenset({"_version", "_native", "errors", "limit_quantities", "rotations", "params", "guards",
-                        "strict"})),
+    ("base", frozenset({"_version", "_native", "errors", "limit_quantities", "rotations", "params", "guards"})),
     ("kinematics", frozenset({"kinematics", "kinematics.arrays", "kinematics.constraint", "kinematics.forward",
                               "kinematics.inverse", "kinematics.nearest", "kinematics.singular", "actuators", "urdf",
                               "paths", "pinocchio_model", "diagnose"})),
@@ -201,6 +200,7 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ("formats", frozenset({"formatting", "task_io", "trajectory_io", "setpoints_io"})),
     ("checks and report", frozenset({"feasibility", "report"})),
     ("stages", frozenset({"plan2", "plan2.afp", "plan2.aifp", "plan2.continuation", "plan2.generate", "plan2.mfp",
+                          "strict",  # plan --strict's verdict: the servo stage's task timing
                           "plan2.segment", "plan2.table", "plan2.workspace", "servo", "servo.certificate",
                           "servo.timelaw", "workcell", "study", "dialog", "plots", "viewer", "viewer_server"})),
     ("command line", frozenset({"", "__main__", "cli", "bench"})),

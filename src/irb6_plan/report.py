@@ -47,9 +47,10 @@ from .summary import (
 )
 from .trajectory_columns import off_path
 
-__all__ = ["CORRECTIONS_SHOWN", "SINGULAR_LISTED", "SINGULAR_SHOWN", "build_setpoint_summary", "build_summary",
-           "format_clearance", "format_corrections", "format_feasibility", "format_robot", "format_servo_summary",
-           "format_summary", "format_window", "robot_check"]
+__all__ = ["CORRECTIONS_SHOWN", "FEASIBILITY_CHECKED", "SINGULAR_LISTED", "SINGULAR_SHOWN", "STRETCHES_SHOWN",
+           "build_setpoint_summary", "build_summary", "format_clearance", "format_corrections", "format_feasibility",
+           "format_robot", "format_servo_summary", "format_summary", "format_timing_verdict", "format_window",
+           "robot_check"]
 
 SINGULAR_LISTED = 200
 """How many fulcrums at a singular state the summary lists (the count is always complete)."""
@@ -57,6 +58,11 @@ SINGULAR_SHOWN = 5
 """How many of them the printed summary shows (the first)."""
 CORRECTIONS_SHOWN = 10
 """How many corrections the printed summary tabulates (the largest; the count is complete)."""
+STRETCHES_SHOWN = 3
+"""How many stretched spans the strict verdict's line names (the count is complete)."""
+FEASIBILITY_CHECKED = ("checked: each straight span's speed and each interior fulcrum's velocity jump at the "
+                       "plan's times, not the ramps from and to rest (--strict and servo --timing task count them)")
+"""What :func:`format_feasibility` says it measured: it does not decide ``plan --strict``."""
 
 
 CORRECTION_TIE_M = 1e-9
@@ -437,6 +443,9 @@ def format_servo_summary(summary: SetpointSummary) -> str:
         lines.append(f"limiting: {worst.replace('_', ' ')} (the most used, at {summary.largest_peak_ratio:.0%}; "
                      f"no limit is used to {ACTIVE:.0%} because the time-optimal law is slowed to a whole "
                      "number of periods and, where TOPP-RA's grid could not hold the limits, uniformly)")
+    if summary.timing == "task":  # the one verdict: plan --strict decides the motors by this stream
+        lines.append("MFP times: every one kept (plan --strict accepts the motors)" if not summary.stretches else
+                     f"MFP times: {len(summary.stretches)} span(s) stretched (plan --strict refuses the plan)")
     for st in summary.stretches:
         lines.append(f"  span {st.span + 1} (MFP {st.mfps[0] + 1} -> {st.mfps[1] + 1}) stretched from "
                      f"{st.task_duration_s:.6g} s to {st.duration_s:.6g} s by {st.limiting.replace('_', ' ')}")
@@ -453,8 +462,8 @@ def format_servo_summary(summary: SetpointSummary) -> str:
 
 
 def format_feasibility(f) -> str:
-    """Two lines of a :class:`~irb6_plan.feasibility.Feasibility`: the verdict with the worst peak,
-    and each quantity's largest ratio."""
+    """Three lines of a :class:`~irb6_plan.feasibility.Feasibility`: the verdict with the worst peak,
+    each quantity's largest ratio, and what was checked (:data:`FEASIBILITY_CHECKED`)."""
     q, axis, ratio, index, t = f.worst
     k = QUANTITIES.index(q)
     unit = LIMIT_QUANTITIES[k].shown_unit
@@ -467,4 +476,20 @@ def format_feasibility(f) -> str:
     for kk, qq in enumerate(LIMIT_QUANTITIES):
         j = int(np.argmax(f.ratio[kk]))
         parts.append(f"{qq.words} {f.ratio[kk, j]:.3g} (axis {j + 1})")
-    return first + "\n  largest peak/limit: " + ", ".join(parts)
+    return (first + "\n  largest peak/limit: " + ", ".join(parts) + "\n  " + FEASIBILITY_CHECKED)
+
+
+def format_timing_verdict(verdict) -> str:
+    """The line of ``plan --strict``'s motors verdict (a :class:`~irb6_plan.strict.TimingVerdict`):
+    the servo stage's task timing, ramps from and to rest included, keeps every MFP's time, or
+    the spans it stretches (numbered from 1), or why it makes no stream."""
+    head = "motors (servo --timing task, ramps from and to rest included): "
+    if verdict.refused is not None:
+        return head + f"no stream ({verdict.refused})"
+    if not verdict.stretches:
+        return head + "every MFP's time kept"
+    spans = "; ".join(f"span {st.span + 1} (MFP {st.mfps[0] + 1} -> {st.mfps[1] + 1}) {st.task_duration_s:.6g} s "
+                      f"-> {st.duration_s:.6g} s" for st in verdict.stretches[:STRETCHES_SHOWN])
+    more = len(verdict.stretches) - STRETCHES_SHOWN
+    return head + f"{len(verdict.stretches)} span(s) stretched: {spans}" + (f"; {more} more" if more > 0 else "")
+
