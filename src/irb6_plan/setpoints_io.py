@@ -1,14 +1,16 @@
 """The setpoint files: :func:`write_setpoints` writes a :class:`~irb6_plan.setpoints.Setpoints`
-as the CSV (with its ``OUT.csv.meta.json`` sidecar: the task, the limits and the summary) or
-as the ROS 2 JointTrajectory JSON; :func:`read_setpoints` loads the CSV with its sidecar back
-into a :class:`~irb6_plan.setpoints.Setpoints` (the same arrays, the task the stream was made
-for, with its tool and robot, and the :class:`~irb6_plan.summary.SetpointSummary` with the
-limits, the period and the timing); :func:`setpoint_limits` gives those limits as a
-:class:`~irb6_plan.params.MotionLimits`. The columns are
-:data:`~irb6_plan.trajectory_columns.SETPOINT_TABLE`.
+as the CSV, as the ROS 2 JointTrajectory JSON or as a ROS 2 bag (``.mcap``, with the optional
+``rosbags``), each with its ``OUT.meta.json`` sidecar (:func:`setpoints_meta`: the task and its
+arm, the limits, the period and the summary); :func:`read_setpoints` loads the CSV with its
+sidecar back into a :class:`~irb6_plan.setpoints.Setpoints` (the same arrays, the task the
+stream was made for, with its tool and robot, and the
+:class:`~irb6_plan.summary.SetpointSummary` with the limits, the period and the timing);
+:func:`setpoint_limits` gives those limits as a :class:`~irb6_plan.params.MotionLimits`. The
+columns are :data:`~irb6_plan.trajectory_columns.SETPOINT_TABLE`. No file holds a ``-0.0``.
 
-A setpoint CSV without its sidecar, or the ROS 2 JointTrajectory JSON (which records neither
-the task nor the limits), is a PlanError saying so: nothing is guessed from the rows.
+A setpoint CSV without its sidecar is a PlanError saying so: nothing is guessed from the rows.
+The JointTrajectory JSON and the bag hold the URDF's joints only (not the motors' coordinates,
+nor the tool points), so they are not read back: a PlanError names the CSV to read instead.
 """
 
 from __future__ import annotations
@@ -46,8 +48,9 @@ from .trajectory_io import (
 )
 from .urdf import JOINT_NAMES, link_to_urdf
 
-__all__ = ["joint_trajectory", "limits_from_meta", "missing_sidecar", "read_setpoints", "setpoint_limits",
-           "setpoints_csv_text", "setpoints_meta", "write_setpoints"]
+__all__ = ["JOINT_STATES_TOPIC", "JOINT_TRAJECTORY_TOPIC", "ROS_EXTRA", "SETPOINT_SUFFIXES", "joint_trajectory",
+           "limits_from_meta", "mcap_bytes", "missing_sidecar", "read_setpoints", "ros_missing", "setpoint_limits",
+           "setpoints_bytes", "setpoints_csv_text", "setpoints_meta", "write_setpoints"]
 
 
 # ----------------------------------------------------------------------------- writing
@@ -70,6 +73,16 @@ _CONTROLLER_NOTE = (
     "one row per point, the setpoint CSV's motor1_rad.. and joint1_rad.. columns")
 
 
+def _urdf_stream(sp: Setpoints):
+    """The stream in the URDF's joints (:data:`irb6_plan.urdf.JOINT_NAMES`): positions [rad],
+    velocities [rad/s], accelerations [rad/s²] (n, 5), without a ``-0.0`` (+ 0.0: a sign of
+    zero is no information), and each setpoint's time from the first [ns] (n,)."""
+    pos, vel, acc = (link_to_urdf(a) + 0.0 for a in (sp.link_rad, sp.link_velocity_rad_s,
+                                                     sp.link_acceleration_rad_s2))
+    ns = np.rint((sp.t_s - sp.t_s[0]) * 1e9).astype(np.int64)
+    return pos, vel, acc, ns
+
+
 def joint_trajectory(sp: Setpoints) -> dict:
     """The fields of ROS 2 ``trajectory_msgs/msg/JointTrajectory``: the URDF's joints
     (:data:`irb6_plan.urdf.JOINT_NAMES`), positions [rad], velocities [rad/s] and
@@ -79,10 +92,7 @@ def joint_trajectory(sp: Setpoints) -> dict:
     ``controller``: its motor positions [rad of motor shaft from the encoder index] and its
     relative joints [rad], one row per point (the CSV's ``motor*_rad`` and ``joint*_rad``),
     under names of their own (``motor1``.., ``controller_joint1``..), never the URDF's."""
-    pos = link_to_urdf(sp.link_rad)
-    vel = link_to_urdf(sp.link_velocity_rad_s)
-    acc = link_to_urdf(sp.link_acceleration_rad_s2)
-    ns = np.rint((sp.t_s - sp.t_s[0]) * 1e9).astype(np.int64)
+    pos, vel, acc, ns = _urdf_stream(sp)
     points = [{"positions": pos[k].tolist(), "velocities": vel[k].tolist(),
                "accelerations": acc[k].tolist(), "effort": [],
                "time_from_start": {"sec": int(ns[k] // 1_000_000_000), "nanosec": int(ns[k] % 1_000_000_000)}}
@@ -95,9 +105,9 @@ def joint_trajectory(sp: Setpoints) -> dict:
             "model": robot.name,
             "note": _CONTROLLER_NOTE,
             "motor_names": [f"motor{i}" for i in range(1, 6)],
-            "motor_positions_rad": sp.motor_rad.tolist(),
+            "motor_positions_rad": (sp.motor_rad + 0.0).tolist(),
             "joint_names": [f"controller_joint{i}" for i in range(1, 6)],
-            "joint_positions_rad": sp.controller_joint_rad.tolist(),
+            "joint_positions_rad": (sp.controller_joint_rad + 0.0).tolist(),
         }
     return out
 
@@ -110,21 +120,98 @@ def setpoints_meta(sp: Setpoints) -> dict:
             MetaKey.SUMMARY: json_ready(dataclasses.asdict(sp.summary))}
 
 
+SETPOINT_SUFFIXES = (".csv", ".json", ".mcap")
+"""The setpoint files' formats, by suffix: the CSV, the ROS 2 JointTrajectory JSON, the ROS 2 bag."""
+ROS_EXTRA = "ros"
+"""The optional extra (pyproject.toml) that brings ``rosbags``, which writes the ``.mcap`` bag."""
+JOINT_TRAJECTORY_TOPIC, JOINT_STATES_TOPIC = "/joint_trajectory", "/joint_states"
+"""The bag's topics: the whole ``trajectory_msgs/msg/JointTrajectory`` once, one
+``sensor_msgs/msg/JointState`` a setpoint."""
+
+
+def ros_missing(path: str | Path) -> str | None:
+    """The one line that refuses ``path`` when it asks for a ROS 2 bag (``.mcap``) and the
+    ``rosbags`` library is not installed (None otherwise): found without importing it."""
+    import importlib.util  # the look-up of an optional library, only for this check
+
+    if Path(path).suffix.lower() != ".mcap" or importlib.util.find_spec("rosbags") is not None:
+        return None
+    return (f"{escape(path, 4096)}: a ROS 2 bag (.mcap) is written by the rosbags library, which is not installed: "
+            f"pip install 'irb6_plan[{ROS_EXTRA}]' (or write .csv or .json)")
+
+
+def _bag_messages(sp: Setpoints, ts):
+    """(topic, message type, [(time [ns], message)]) of the bag, in the typestore ``ts``: the
+    JointTrajectory at 0 (:func:`joint_trajectory`'s fields) and a JointState a setpoint,
+    stamped at its time from the first setpoint (the servo period apart)."""
+    T = ts.types
+    pos, vel, acc, ns = _urdf_stream(sp)
+    names, none = list(JOINT_NAMES), np.empty(0)
+
+    def stamp(t: int):
+        return T["builtin_interfaces/msg/Time"](sec=int(t // 1_000_000_000), nanosec=int(t % 1_000_000_000))
+
+    def header(t: int):
+        return T["std_msgs/msg/Header"](stamp=stamp(t), frame_id="base")
+
+    points = [T["trajectory_msgs/msg/JointTrajectoryPoint"](
+        positions=pos[k], velocities=vel[k], accelerations=acc[k], effort=none,
+        time_from_start=T["builtin_interfaces/msg/Duration"](sec=int(ns[k] // 1_000_000_000),
+                                                             nanosec=int(ns[k] % 1_000_000_000)))
+        for k in range(len(ns))]
+    trajectory = T["trajectory_msgs/msg/JointTrajectory"](header=header(0), joint_names=names, points=points)
+    states = [(int(t), T["sensor_msgs/msg/JointState"](header=header(int(t)), name=names, position=pos[k],
+                                                       velocity=vel[k], effort=none)) for k, t in enumerate(ns)]
+    return [(JOINT_TRAJECTORY_TOPIC, "trajectory_msgs/msg/JointTrajectory", [(0, trajectory)]),
+            (JOINT_STATES_TOPIC, "sensor_msgs/msg/JointState", states)]
+
+
+def mcap_bytes(sp: Setpoints) -> bytes:
+    """The ROS 2 bag (MCAP storage, rosbag2 version 9, ROS 2 Humble's message definitions) of the
+    stream: :data:`JOINT_TRAJECTORY_TOPIC` and :data:`JOINT_STATES_TOPIC` (:func:`_bag_messages`).
+    rosbags writes a bag folder; its one ``.mcap`` file is the output (ROS 2 and rosbags read a
+    lone ``.mcap``). PlanError if rosbags is not installed."""
+    import tempfile  # a scratch folder for the bag, only when a bag is written
+
+    try:
+        from rosbags.rosbag2 import StoragePlugin, Writer  # optional extra `ros`, only when a bag is written
+        from rosbags.typesys import Stores, get_typestore  # optional extra `ros`, only when a bag is written
+    except ImportError:
+        raise PlanError(ros_missing("SETPOINTS.mcap") or "rosbags cannot be imported") from None
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    with tempfile.TemporaryDirectory(prefix="irb6-bag-") as tmp:
+        bag = Path(tmp) / "setpoints"
+        with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            for topic, msgtype, messages in _bag_messages(sp, ts):
+                conn = writer.add_connection(topic, msgtype, typestore=ts)
+                for t, msg in messages:
+                    writer.write(conn, t, ts.serialize_cdr(msg, msgtype))
+        return (bag / f"{bag.name}.mcap").read_bytes()
+
+
+def setpoints_bytes(sp: Setpoints, suffix: str) -> bytes:
+    """The file of the stream in the format of ``suffix`` (:data:`SETPOINT_SUFFIXES`)."""
+    if suffix == ".csv":
+        return setpoints_csv_text(sp).encode()
+    if suffix == ".json":
+        return (json.dumps(joint_trajectory(sp), allow_nan=False) + "\n").encode()
+    return mcap_bytes(sp)
+
+
 def write_setpoints(sp: Setpoints, path: str | Path) -> Path:
-    """Write by suffix, ``.csv`` or ``.json`` (JointTrajectory), atomically."""
+    """Write by suffix, ``.csv``, ``.json`` (JointTrajectory) or ``.mcap`` (ROS 2 bag), atomically,
+    with its sidecar ``path.meta.json`` (:func:`setpoints_meta`: the task, the arm, the limits,
+    the period, the summary) where the folder takes its name."""
     p = Path(path)
     suffix = p.suffix.lower()
-    if suffix == ".csv":
-        text = setpoints_csv_text(sp)
-    elif suffix == ".json":
-        text = json.dumps(joint_trajectory(sp), allow_nan=False) + "\n"
-    else:
-        raise ValueError(f"output {p}: unknown format {suffix!r}; use .csv or .json")
-    if suffix != ".csv" or not sidecar_fits(p):
-        return atomic_write(p, lambda fh: fh.write(text.encode()))
-    # Beside the CSV: the limits it was made with (so that `plot` measures against them) and
-    # the task, as a plan's CSV has.
-    return write_with_sidecar(p, lambda fh: fh.write(text.encode()), setpoints_meta(sp))
+    if suffix not in SETPOINT_SUFFIXES:
+        raise ValueError(f"output {p}: unknown format {suffix!r}; use " + ", ".join(SETPOINT_SUFFIXES))
+    data = setpoints_bytes(sp, suffix)
+    if not sidecar_fits(p):
+        return atomic_write(p, lambda fh: fh.write(data))
+    # Beside the file: the limits it was made with (so that `plot` measures against them), the
+    # period, the task and its arm, as a plan's CSV has.
+    return write_with_sidecar(p, lambda fh: fh.write(data), setpoints_meta(sp))
 
 
 # ----------------------------------------------------------------------------- reading
@@ -139,9 +226,10 @@ def read_setpoints(path: str | Path, meta: dict | None = None) -> Setpoints:
     JSON, a damaged file) is a PlanError naming the file and what to do."""
     p = Path(path)
     shown = escape(p, 4096)
-    if p.suffix.lower() == ".json":
-        raise PlanError(f"{shown}: a ROS 2 JointTrajectory records neither the task (its tool, its robot) nor "
-                        "the limits; view or plot the setpoint CSV of irb6-plan servo, with its sidecar")
+    if p.suffix.lower() in (".json", ".mcap"):
+        raise PlanError(f"{shown}: a ROS 2 JointTrajectory records neither the task's motor coordinates nor the "
+                        "tool points (its sidecar has the task and the limits); view or plot the setpoint CSV "
+                        "of irb6-plan servo, with its sidecar")
     if p.suffix.lower() != ".csv":
         raise PlanError(f"{shown}: unknown setpoint format {p.suffix!r}; use the .csv of irb6-plan servo")
     try:

@@ -738,13 +738,14 @@ def require_coordinates(cols: dict, names, what: str) -> None:
 
 def json_ready(obj):
     """``obj`` (a record's ``dataclasses.asdict``: dicts, lists, tuples, numbers) with
-    non-finite floats as None and numpy scalars as Python numbers, so that its JSON is strict."""
+    non-finite floats as None, ``-0.0`` as 0.0 and numpy scalars as Python numbers, so that its
+    JSON is strict."""
     if isinstance(obj, dict):
         return {k: json_ready(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [json_ready(v) for v in obj]
     if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None
+        return float(obj) + 0.0 if np.isfinite(obj) else None  # + 0.0: no -0.0 in a file
     if isinstance(obj, np.integer):
         return int(obj)
     return obj
