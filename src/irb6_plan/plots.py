@@ -224,17 +224,55 @@ def _sigma_panel(ax, cols: dict) -> None:
     ax.legend(loc="upper right", fontsize=8)
 
 
+def _jerk_deg_s3(cols: dict):
+    """The stream's jerk as a controller sees it: the third differences of the positions at the
+    period, (p[k+1] − 3 p[k] + 3 p[k−1] − p[k−2]) / h³ [deg/s³], at the middle of its four
+    setpoints; motors (Θa, ``act*_deg``) and links (Θ', ``link*_deg``), each (m − 3, 5), and their
+    times [s]."""
+    t = np.asarray(cols[name_of("t_s", SETPOINT_TABLE)], dtype=float)
+    h = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    out = []
+    for field in ("actuator_rad", "link_rad"):
+        p = np.stack([np.asarray(cols[n], dtype=float) for n in names_of(field, SETPOINT_TABLE)], axis=-1)
+        out.append(np.diff(p, n=3, axis=0) / h**3)
+    return 0.5 * (t[:-3] + t[3:]), out[0], out[1]
+
+
+def _jerk_limits_deg(limits):
+    """The motor and link jerk limits [deg/s³] (2, 5) of ``limits``, or None where it has none."""
+    jerk = getattr(limits, "jerk_array", None)
+    return None if jerk is None else np.rad2deg(np.asarray(jerk(), dtype=float)).reshape(2, 5)
+
+
+def _jerk_panel(ax, tj, jerks, lim, i: int) -> None:
+    """Axis ``i``'s motor and link jerk (:func:`_jerk_deg_s3`) as signed fractions of their
+    limits ``lim`` (2, 5) [deg/s³], or in deg/s³ where there are none."""
+    for k, (colour, label) in enumerate((("#1f77b4", f"motor Θa{i + 1}"), ("#ff7f0e", f"link Θ'{i + 1}"))):
+        if lim is None:
+            ax.plot(tj, jerks[k][:, i], lw=1, color=colour, label=f"{label} [deg/s³]")
+        else:
+            ax.plot(tj, jerks[k][:, i] / lim[k, i], lw=1, color=colour,
+                    label=f"{label} (limit {lim[k, i]:.6g} deg/s³)")
+    if lim is not None:
+        for y in (-1.0, 1.0):
+            ax.axhline(y, color="k", ls="--", lw=0.8)
+    ax.set_ylabel(f"axis {i + 1}: / limit" if lim is not None else f"axis {i + 1}: deg/s³")
+    ax.legend(loc="lower right", fontsize=7)
+
+
 def plot_servo_columns(cols: dict, limits, title: str = ""):
     """A Figure of a setpoint stream (columns of ``irb6-plan servo``'s CSV): for each axis, its
-    motor and link speed (left) and acceleration (right), each as a signed fraction of its limit
-    (``limits``: a :class:`~irb6_plan.params.MotionLimits`), so that the limits are the lines ±1."""
+    motor and link speed (left), acceleration (middle) and jerk (right: third differences of the
+    positions at the period, :func:`_jerk_deg_s3`), each as a signed fraction of its limit
+    (``limits``: a :class:`~irb6_plan.params.MotionLimits`), so that the limits are the lines ±1;
+    the jerk in deg/s³ where ``limits`` has no jerk limits."""
     import matplotlib.pyplot as plt  # matplotlib: slow to import, only plots need it
 
     t = cols[name_of("t_s", SETPOINT_TABLE)]
-    fig, axes = plt.subplots(5, 2, figsize=(12, 13), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(5, 3, figsize=(17, 13), sharex=True, constrained_layout=True)
     if title:
-        fig.suptitle(f"{title}: speed and acceleration of each axis against its limits")
-    for j, order in enumerate((1, 2)):  # speeds left, accelerations right
+        fig.suptitle(f"{title}: speed, acceleration and jerk of each axis against its limits")
+    for j, order in enumerate((1, 2)):  # speeds left, accelerations in the middle
         motor, link = (next(q for q in LIMIT_QUANTITIES if q.order == order and q.coordinate == c)
                        for c in ("motor", "link"))
         for i in range(5):
@@ -249,8 +287,12 @@ def plot_servo_columns(cols: dict, limits, title: str = ""):
                 ax.axhline(y, color="k", ls="--", lw=0.8)
             ax.set_ylabel(f"axis {i + 1}: / limit")
             ax.legend(loc="lower right", fontsize=7)
-            if i == 0:
-                ax.set_title("speed / its limit" if j == 0 else "acceleration / its limit")
+    tj, *jerks = _jerk_deg_s3(cols)
+    lim = _jerk_limits_deg(limits)
+    for i in range(5):
+        _jerk_panel(axes[i, 2], tj, jerks, lim, i)
+    for ax, what in zip(axes[0], ("speed", "acceleration", "jerk"), strict=True):
+        ax.set_title(f"{what} / its limit" if what != "jerk" or lim is not None else "jerk (no limit given)")
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     return fig
