@@ -66,8 +66,9 @@ def test_read_setpoints_round_trips_write(made):
 
 def test_read_setpoints_refuses_what_it_cannot_read_exactly(made, tmp_path):
     d, _, _ = made
-    with pytest.raises(PlanError, match="JointTrajectory records neither the task"):
-        read_setpoints(d / "sp.json")
+    for name in ("sp.json", "sp.mcap"):  # the URDF's joints only: the CSV is named instead
+        with pytest.raises(PlanError, match="JointTrajectory records neither the task.*setpoint CSV"):
+            read_setpoints(d / name)
     lone = tmp_path / "lone.csv"
     lone.write_text((d / "sp.csv").read_text())
     with pytest.raises(PlanError, match=r"its sidecar lone\.csv\.meta\.json is missing") as e:
