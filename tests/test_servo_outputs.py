@@ -222,3 +222,35 @@ def test_the_command_line_gives_one_verdict(tmp_path):
     assert r.returncode == 3 and "stretches span 1 (MFP 1 -> 2) from 1 s to" in r.stderr, r.stderr
     assert "checked: each straight span's speed" in r.stdout
     assert not (tmp_path / "p.csv").exists()
+
+
+def test_the_setpoint_plot_draws_the_jerk_against_its_limits():
+    """Positions c·t³ [deg] at 2 ms: the third differences are exactly 6c deg/s³ (a cubic's), drawn
+    over the jerk limit where the limits have one, in deg/s³ where not."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from irb6_plan import plots
+    from irb6_plan.params import CONTROLLER_LIMITS
+    from irb6_plan.trajectory_columns import SETPOINT_TABLE
+
+    t = np.arange(50) * 0.002
+    cols = {c.name: np.zeros_like(t) for c in SETPOINT_TABLE}
+    cols["t_s"] = t
+    for i in range(1, 6):
+        cols[f"act{i}_deg"], cols[f"link{i}_deg"] = 10.0 * i * t**3, -2.0 * i * t**3
+    fig = plots.plot_servo_columns(cols, CONTROLLER_LIMITS)
+    assert len(fig.axes) == 15 and fig.axes[2].get_title().startswith("jerk")
+    jerk_lim = getattr(CONTROLLER_LIMITS, "jerk_array", None)
+    for i in range(5):
+        motor, link = fig.axes[3 * i + 2].lines[:2]
+        assert len(motor.get_xdata()) == len(t) - 3
+        assert_agree(motor.get_xdata(), (t[:-3] + t[3:]) / 2, "the jerk's times", atol=1e-15, rtol=0)
+        expect = np.array([60.0 * (i + 1), -12.0 * (i + 1)])  # deg/s³, 6c
+        if jerk_lim is not None:
+            expect = expect / np.rad2deg(np.asarray(jerk_lim()).reshape(2, 5)[:, i])
+        assert_agree(np.array([motor.get_ydata(), link.get_ydata()]), expect[:, None] * np.ones((2, len(t) - 3)),
+                     f"axis {i + 1}", atol=1e-6, rtol=1e-6)
+    plt.close(fig)
