@@ -47,10 +47,10 @@ from .summary import (
 )
 from .trajectory_columns import off_path
 
-__all__ = ["CORRECTIONS_SHOWN", "FEASIBILITY_CHECKED", "SINGULAR_LISTED", "SINGULAR_SHOWN", "STRETCHES_SHOWN",
-           "build_setpoint_summary", "build_summary", "format_clearance", "format_corrections", "format_feasibility",
-           "format_robot", "format_servo_summary", "format_summary", "format_timing_verdict", "format_window",
-           "robot_check"]
+__all__ = ["CORRECTIONS_SHOWN", "SINGULAR_LISTED", "SINGULAR_SHOWN", "build_setpoint_summary", "build_summary",
+           "format_clearance", "format_corrections", "format_feasibility", "format_robot", "format_servo_summary",
+           "format_summary", "format_window", "robot_check"]
+__all__ += ["FEASIBILITY_CHECKED", "STRETCHES_SHOWN", "format_timing_verdict"]  # plan --strict's verdict lines
 
 SINGULAR_LISTED = 200
 """How many fulcrums at a singular state the summary lists (the count is always complete)."""
@@ -60,9 +60,9 @@ CORRECTIONS_SHOWN = 10
 """How many corrections the printed summary tabulates (the largest; the count is complete)."""
 STRETCHES_SHOWN = 3
 """How many stretched spans the strict verdict's line names (the count is complete)."""
-FEASIBILITY_CHECKED = ("checked: each straight span's speed and each interior fulcrum's velocity jump at the "
-                       "plan's times, not the ramps from and to rest (--strict and servo --timing task count them)")
-"""What :func:`format_feasibility` says it measured: it does not decide ``plan --strict``."""
+FEASIBILITY_CHECKED = ("checked: each straight span's speed and each interior fulcrum's velocity jump, not the "
+                       "ramps from and to rest (--strict counts them)")
+"""What :func:`format_feasibility`'s first line says it measured: it does not decide ``plan --strict``."""
 
 
 CORRECTION_TIE_M = 1e-9
@@ -462,8 +462,8 @@ def format_servo_summary(summary: SetpointSummary) -> str:
 
 
 def format_feasibility(f) -> str:
-    """Three lines of a :class:`~irb6_plan.feasibility.Feasibility`: the verdict with the worst peak,
-    each quantity's largest ratio, and what was checked (:data:`FEASIBILITY_CHECKED`)."""
+    """Two lines of a :class:`~irb6_plan.feasibility.Feasibility`: the verdict with the worst peak,
+    and each quantity's largest ratio."""
     q, axis, ratio, index, t = f.worst
     k = QUANTITIES.index(q)
     unit = LIMIT_QUANTITIES[k].shown_unit
@@ -471,12 +471,12 @@ def format_feasibility(f) -> str:
     verdict = "feasible" if f.feasible else "NOT feasible"
     first = (f"motors at the task's times: {verdict}; worst: axis {axis} {LIMIT_QUANTITIES[k].words} "
              f"{np.rad2deg(f.peak[k, axis - 1]):.4g} {unit} = {ratio:.3g} x its limit "
-             f"{np.rad2deg(f.limit[k, axis - 1]):.6g} {unit} {where} (t = {t:.6g} s)")
+             f"{np.rad2deg(f.limit[k, axis - 1]):.6g} {unit} {where} (t = {t:.6g} s); {FEASIBILITY_CHECKED}")
     parts = []
     for kk, qq in enumerate(LIMIT_QUANTITIES):
         j = int(np.argmax(f.ratio[kk]))
         parts.append(f"{qq.words} {f.ratio[kk, j]:.3g} (axis {j + 1})")
-    return (first + "\n  largest peak/limit: " + ", ".join(parts) + "\n  " + FEASIBILITY_CHECKED)
+    return first + "\n  largest peak/limit: " + ", ".join(parts)
 
 
 def format_timing_verdict(verdict) -> str:
