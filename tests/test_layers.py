@@ -203,7 +203,9 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
                           "strict",  # plan --strict's verdict: the servo stage's task timing
                           "plan2.segment", "plan2.table", "plan2.workspace", "servo", "servo.certificate",
                           "servo.timelaw", "workcell", "study", "dialog", "plots", "viewer", "viewer_server"})),
-    ("command line", frozenset({"", "__main__", "cli", "bench"})),
+    ("command line", frozenset({"", "__main__", "cli", "bench", "commands", "commands.common", "commands.plan",
+                                "commands.servo", "commands.study", "commands.dialog", "commands.demo",
+                                "commands.view", "commands.plot", "commands.bench"})),
 )
 """The package's layers, lowest first (module names without ``irb6_plan.``; "" the package
 itself, whose lazy names reach every layer): a module imports only from its own layer or a
