@@ -15,6 +15,7 @@ import pytest
 from helpers import FILE_ATOL, FILE_RTOL, assert_agree, line_task
 
 from irb6_plan import PlanError, load_task, plan
+from irb6_plan.cli import main
 from irb6_plan.report import format_servo_summary
 from irb6_plan.servo import servo
 from irb6_plan.setpoints_io import mcap_bytes, ros_missing, write_setpoints
@@ -154,6 +155,22 @@ def test_a_bag_without_rosbags_is_one_line_naming_the_extra(written, monkeypatch
         mcap_bytes(sp)
 
 
+def test_servo_to_a_bag_without_rosbags_is_refused_before_planning(monkeypatch, tmp_path, capsys):
+    """Exit 2, one line naming the extra, nothing written, the task not planned."""
+    import importlib.util
+
+    import irb6_plan.commands.servo as command
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "rosbags" else real(name, *a))
+    monkeypatch.setattr(command, "plan_task", lambda *a, **k: pytest.fail("planned"))
+    out = tmp_path / "sp.mcap"
+    assert main(["servo", str(SPHERICAL), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(out) in err[0] and "irb6_plan[ros]" in err[0] and "Traceback" not in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
 # ----------------------------------------------------------------------------- the one verdict
 
 
@@ -217,11 +234,17 @@ def test_a_verdict_given_is_not_made_again(monkeypatch):
 
 def test_the_command_line_gives_one_verdict(tmp_path):
     """plan --strict on the spherical example: exit 3, nothing written, naming the stretch; the
-    feasibility lines say what they checked."""
+    feasibility line says what it checked and the servo verdict's line follows it. servo writes
+    that stream as a bag, with its sidecar."""
     r = run("plan", str(SPHERICAL), "-o", "p.csv", "--strict", cwd=tmp_path)
     assert r.returncode == 3 and "stretches span 1 (MFP 1 -> 2) from 1 s to" in r.stderr, r.stderr
     assert "checked: each straight span's speed" in r.stdout
+    assert "motors (servo --timing task, ramps from and to rest included): 1 span(s) stretched: span 1" in r.stdout
     assert not (tmp_path / "p.csv").exists()
+    s = run("servo", str(SPHERICAL), "-o", "sp.mcap", "-q", cwd=tmp_path)
+    assert s.returncode == 0, s.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sp.mcap", "sp.mcap.meta.json"]
+    assert len([m for topic, _, m in _bag(tmp_path / "sp.mcap") if topic == "/joint_states"]) > 800
 
 
 def test_the_setpoint_plot_draws_the_jerk_against_its_limits():

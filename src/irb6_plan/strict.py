@@ -74,7 +74,7 @@ def strict_failures(traj, verdict: TimingVerdict | None = None) -> list[str]:
     a reason: the servo stage stretches it (``verdict``, its :func:`timing_verdict`, made here
     if not given), corrected into the working space, or an orientation error [deg] above DF."""
     out = []
-    why = timing_reason(verdict if isinstance(verdict, TimingVerdict) else timing_verdict(traj))
+    why = timing_reason(timing_verdict(traj) if verdict is None else verdict)
     if why:
         out.append(why)
     if bool(np.any(traj.corrected)):

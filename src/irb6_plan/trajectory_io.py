@@ -762,11 +762,12 @@ def same_file(a: str | Path, b: str | Path) -> bool:
 
 
 def check_output(path: str, suffixes: tuple[str, ...] | None = None, inputs: tuple = (),
-                 sidecar: bool = False) -> Path:
+                 sidecar: bool | tuple[str, ...] = False) -> Path:
     """The output path, if its format is known, its folder exists and takes a new file, and it
     is none of ``inputs`` (else a PlanError, or an OutputError for what the OS refuses). With
     ``sidecar``, a CSV's sidecar (``OUT.csv.meta.json``) is checked alike, before any work: it
-    must not be an input either, and it must be a regular file or new. ``suffixes``: the
+    must not be an input either, and it must be a regular file or new (``sidecar`` a tuple of
+    suffixes: the formats that have one, as every setpoint file has). ``suffixes``: the
     formats taken (default :data:`TRAJECTORY_SUFFIXES`)."""
     suffixes = TRAJECTORY_SUFFIXES if suffixes is None else suffixes
     p = Path(path)
@@ -787,7 +788,8 @@ def check_output(path: str, suffixes: tuple[str, ...] | None = None, inputs: tup
             raise PlanError(f"output {shown}: is the input {escape(src, 4096)}; writing it would replace the "
                             "input: give another output name")
     check_writable(p)
-    if sidecar and p.suffix.lower() == ".csv" and sidecar_fits(p):  # else the CSV is written alone, said so
+    beside = (".csv",) if sidecar is True else tuple(sidecar or ())
+    if p.suffix.lower() in beside and sidecar_fits(p):  # else the file is written alone, said so
         side = meta_path(p)
         for src in inputs:
             if src is not None and same_file(side, src):

@@ -6,8 +6,8 @@ from pathlib import Path
 
 from ..errors import EXIT_STRICT, escape
 from ..feasibility import feasibility
-from ..report import format_feasibility, format_summary
-from ..strict import strict_failures
+from ..report import format_feasibility, format_summary, format_timing_verdict
+from ..strict import strict_failures, timing_verdict
 from ..task_io import load_task
 from ..trajectory_io import check_output
 from . import err
@@ -22,22 +22,26 @@ def run(args) -> int:
 
 def run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool = False) -> int:
     """Plan ``task``, refuse it under ``strict`` (exit 3, nothing written), write ``output``,
-    print the summary and the feasibility line unless ``quiet``."""
+    print the summary and the feasibility line unless ``quiet``; under ``strict`` also the
+    servo stage's verdict on the motors (:func:`~irb6_plan.strict.timing_verdict`), the one
+    ``servo --timing task`` gives."""
     traj = plan_task(task, quiet, chooser)
     feas = feasibility(traj)
+    verdict = timing_verdict(traj) if strict else None
+    lines = [format_feasibility(feas)] + ([format_timing_verdict(verdict)] if strict else [])
     if strict:
-        why = strict_failures(traj, feas)
+        why = strict_failures(traj, verdict)
         if why:
             if not quiet:
                 print(format_summary(traj.summary))
-                print(format_feasibility(feas))
+                print("\n".join(lines))
             err(f"irb6-plan: strict: {escape(task.source, 4096)}: not written: " + "; ".join(why))
             return EXIT_STRICT
     if output is not None:
         write_trajectory_noting(traj, output)
     if not quiet:
         print(format_summary(traj.summary))
-        print(format_feasibility(feas))
+        print("\n".join(lines))
         if output is not None:
             print(f"wrote {output} ({len(traj)} fulcrums)")
     return 0

@@ -8,14 +8,17 @@ from ..feasibility import feasibility
 from ..limit_quantities import period_problem
 from ..report import format_feasibility, format_servo_summary
 from ..servo import servo
-from ..setpoints_io import write_setpoints
+from ..setpoints_io import SETPOINT_SUFFIXES, ros_missing, write_setpoints
 from ..task_io import load_task
 from ..trajectory_io import check_output
 from .common import plan_task, robot_option
 
 
 def run(args) -> int:
-    out = check_output(args.output, (".csv", ".json"), inputs=(args.task,), sidecar=True)
+    out = check_output(args.output, SETPOINT_SUFFIXES, inputs=(args.task,), sidecar=SETPOINT_SUFFIXES)
+    missing = ros_missing(out)  # a bag needs the optional rosbags: said before the task is planned
+    if missing:
+        raise PlanError(missing)
     # servo() checks the period too; here it is checked before the task is planned (seconds to minutes)
     why = period_problem(args.period) if args.period is not None else None
     if why:
