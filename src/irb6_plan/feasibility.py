@@ -1,9 +1,11 @@
 """PLAN2's motion against the motors: peak speeds and accelerations at the task's own times.
 
-The check that the planner's summary carries (``summary.feasibility``) and ``irb6-plan plan``
-prints (:func:`irb6_plan.report.format_feasibility`); ``--strict`` refuses a plan that fails
-it. Between neighbouring fulcrums the motion is linear in the actuator coordinates, so each
-span has one velocity and each interior fulcrum one velocity jump (docs/servo.md). Radians
+The measure that the planner's summary carries (``summary.feasibility``) and ``irb6-plan plan``
+prints (:func:`irb6_plan.report.format_feasibility`). Between neighbouring fulcrums the motion
+is linear in the actuator coordinates, so each span has one velocity and each interior fulcrum
+one velocity jump (docs/servo.md). It does not count the ramps from and to rest and decides
+nothing: ``--strict`` asks the servo stage's task timing instead
+(:func:`irb6_plan.strict.timing_verdict`, the one verdict with ``servo --timing task``). Radians
 [rad, rad/s, rad/s²] in the API, degrees in the record.
 """
 
