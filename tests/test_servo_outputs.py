@@ -16,7 +16,7 @@ from helpers import FILE_ATOL, FILE_RTOL, assert_agree, line_task
 
 from irb6_plan import PlanError, load_task, plan
 from irb6_plan.cli import main
-from irb6_plan.report import format_servo_summary
+from irb6_plan.report import format_servo_summary, format_timing_verdict
 from irb6_plan.servo import servo
 from irb6_plan.setpoints_io import mcap_bytes, ros_missing, write_setpoints
 from irb6_plan.strict import TimingVerdict, strict_failures, timing_verdict
@@ -221,6 +221,9 @@ def test_a_slow_line_passes_both():
     v = timing_verdict(traj)
     assert v == TimingVerdict() and v.kept and strict_failures(traj, v) == []
     assert _at_mfps(servo(traj, timing="task"))
+    assert format_timing_verdict(v).endswith("ramps from and to rest included): every MFP's time kept")
+    assert format_timing_verdict(TimingVerdict(refused="x: use a shorter --period")).endswith(
+        "no stream (x: use a shorter --period)")
 
 
 def test_a_verdict_given_is_not_made_again(monkeypatch):
