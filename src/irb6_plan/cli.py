@@ -141,14 +141,15 @@ def _add_plan(sub) -> None:
     pp.add_argument("-o", "--output", required=True, help="output file: .csv, .json or .npz")
     pp.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     pp.add_argument("--strict", action="store_true",
-                    help="exit 3 and write nothing if the motors cannot follow the plan at its times, a "
-                         "fulcrum was corrected, or the orientation error exceeds DF")
+                    help="exit 3 and write nothing if `servo --timing task` would stretch an MFP's time "
+                         "(the ramps from and to rest counted), a fulcrum was corrected, or the orientation "
+                         "error exceeds DF")
     pp.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
 
 def _add_servo(sub) -> None:
     ps = sub.add_parser("servo", help="plan a task, then write setpoints at the servo period within the limits")
     ps.add_argument("task", help="task file (TOML)")
-    ps.add_argument("-o", "--output", required=True, help="setpoints: .csv, or .json (ROS 2 JointTrajectory)")
+    ps.add_argument("-o", "--output", required=True, help="setpoints: .csv, .json (ROS 2 JointTrajectory) or .mcap (a ROS 2 bag; the `ros` extra)")
     ps.add_argument("--period", type=float, default=None,
                     help=f"servo period [s], within [{PERIOD_BOUNDS_S[0]:g}, {PERIOD_BOUNDS_S[1]:g}] (default: the "
                          "task's [limits] period_s, else 0.002)")
