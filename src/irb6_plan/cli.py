@@ -149,7 +149,8 @@ def _add_plan(sub) -> None:
 def _add_servo(sub) -> None:
     ps = sub.add_parser("servo", help="plan a task, then write setpoints at the servo period within the limits")
     ps.add_argument("task", help="task file (TOML)")
-    ps.add_argument("-o", "--output", required=True, help="setpoints: .csv, .json (ROS 2 JointTrajectory) or .mcap (a ROS 2 bag; the `ros` extra)")
+    ps.add_argument("-o", "--output", required=True, help="setpoints: .csv, .json (ROS 2 JointTrajectory) or .mcap "
+                    "(a ROS 2 bag; the `ros` extra)")
     ps.add_argument("--period", type=float, default=None,
                     help=f"servo period [s], within [{PERIOD_BOUNDS_S[0]:g}, {PERIOD_BOUNDS_S[1]:g}] (default: the "
                          "task's [limits] period_s, else 0.002)")
