@@ -15,6 +15,7 @@ from helpers import IRP6P_LINE_BODY, assert_agree
 
 import irb6_plan
 from irb6_plan import (
+    FLANGE,
     IRB6,
     IRP6P,
     TaskError,
@@ -115,32 +116,32 @@ def test_the_roll_interval_moves_with_the_tilt():
 
 def test_inverse_lists_both_roll_twins_and_refuses_what_the_controller_refuses(ik_path):
     th = np.deg2rad([20.0, -80.0, 10.0, 0.0, -100.0])  # Θ'5 + 360° = 260° is inside [−130.8°, 294.4°] too
-    ik = inverse_kinematics(forward_kinematics(th, robot=IRP6P), robot=IRP6P)
+    ik = inverse_kinematics(forward_kinematics(th, FLANGE, robot=IRP6P), FLANGE, robot=IRP6P)
     sols = ik.solutions[ik.solutions_valid]
     assert len(sols) == 2 and np.allclose(np.rad2deg(sols[:, 4]), [-100.0, 260.0])
     assert np.allclose(ik.theta, th)
     th2 = np.deg2rad([20.0, -80.0, 10.0, 0.0, 100.0])  # 100° − 360° is below the interval: one solution
-    assert int(inverse_kinematics(forward_kinematics(th2, robot=IRP6P), robot=IRP6P).n_valid) == 1
+    assert int(inverse_kinematics(forward_kinematics(th2, FLANGE, robot=IRP6P), FLANGE, robot=IRP6P).n_valid) == 1
     # Θ'4 = −91° (the paper's P) is inside the IRb-6's limits, outside the IRp-6's [−90°, 92°]
     p = np.deg2rad([135.0, -54.0, 29.0, -91.0, 0.0])
-    assert bool(inverse_kinematics(forward_kinematics(p)).valid)
-    assert not bool(inverse_kinematics(forward_kinematics(p, robot=IRP6P), robot=IRP6P).valid)
+    assert bool(inverse_kinematics(forward_kinematics(p, FLANGE), FLANGE).valid)
+    assert not bool(inverse_kinematics(forward_kinematics(p, FLANGE, robot=IRP6P), FLANGE, robot=IRP6P).valid)
     # the batch and the one-pose paths agree with the batched inverse on random poses
     poses = _poses(400)
-    T = forward_kinematics(poses, robot=IRP6P)
-    full = inverse_kinematics(T, robot=IRP6P)
-    b, ok = irb6_plan.inverse_kinematics_batch(T, robot=IRP6P)
+    T = forward_kinematics(poses, FLANGE, robot=IRP6P)
+    full = inverse_kinematics(T, FLANGE, robot=IRP6P)
+    b, ok = irb6_plan.inverse_kinematics_batch(T, FLANGE, robot=IRP6P)
     assert full.valid.all() and ok.all()
     assert_agree(b, full.theta, "the batch against all branches")  # other code paths: the agreement rule
     for i in range(0, len(T), 23):
-        one = inverse_kinematics(T[i], robot=IRP6P)
+        one = inverse_kinematics(T[i], FLANGE, robot=IRP6P)
         assert_agree(one.solutions, full.solutions[i], f"pose {i} alone against the batch")
         assert np.array_equal(one.solutions_valid, full.solutions_valid[i])
 
 
 def test_end_frame_and_tool_mapping():
     th = _poses(50)
-    T = forward_kinematics(th, robot=IRP6P)
+    T = forward_kinematics(th, FLANGE, robot=IRP6P)
     C = controller_frame(T, robot=IRP6P)
     assert np.allclose(C[:, :3, 0], -T[:, :3, 0]) and np.allclose(C[:, :3, 1], -T[:, :3, 1])
     assert np.array_equal(C[:, :3, 2], T[:, :3, 2]) and np.array_equal(C[:, :3, 3], T[:, :3, 3])

@@ -273,9 +273,9 @@ def test_theta5_double_is_the_window_edge_on_both_arms():
     assert [bool(f & SingularState.THETA5_DOUBLE) for f in flags] == [False, False, True]
     # the one-pose inverse flags as the batched one
     for row in p:
-        T = irb6_plan.forward_kinematics(row, robot=IRP6P)
-        one = irb6_plan.inverse_kinematics(T, robot=IRP6P)
-        many = irb6_plan.inverse_kinematics(T[None], robot=IRP6P)
+        T = irb6_plan.forward_kinematics(row, irb6_plan.FLANGE, robot=IRP6P)
+        one = irb6_plan.inverse_kinematics(T, irb6_plan.FLANGE, robot=IRP6P)
+        many = irb6_plan.inverse_kinematics(T[None], irb6_plan.FLANGE, robot=IRP6P)
         assert int(one.states) == int(many.states[0])
 
 
@@ -338,7 +338,7 @@ def test_controller_functions_default_to_the_irb6_and_say_what_it_lacks():
         irb6_plan.motor_positions(th)
     with pytest.raises(ValueError, match="no motor position limits"):
         irb6_plan.motor_limit_check(th)
-    T = irb6_plan.forward_kinematics(th)
+    T = irb6_plan.forward_kinematics(th, irb6_plan.FLANGE)
     assert np.array_equal(irb6_plan.controller_frame(T), T)  # the IRb-6's frame is R5
     assert np.array_equal(irb6_plan.from_controller_frame(T), T)
     assert irb6_plan.controller_tool(0.1, 0.2) == irb6_plan.Tool(0.1, 0.2)

@@ -9,6 +9,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from irb6_plan import (
+    FLANGE,
     IRB6,
     KinematicsInputError,
     SingularState,
@@ -37,7 +38,7 @@ def pose(position, euler_deg):
 
 
 def test_home_pose_of_model_md():
-    T = forward_kinematics(np.deg2rad([0, -90, 0, 0, 0]))
+    T = forward_kinematics(np.deg2rad([0, -90, 0, 0, 0]), FLANGE)
     assert T[:3, 3] == pytest.approx([0.765, 0.0, 1.155], abs=1e-12)
     assert T[:3, 2] == pytest.approx([1, 0, 0], abs=1e-12)  # roll axis along +x0
 
@@ -71,15 +72,17 @@ def test_paper_point_P_is_inside_the_limits_with_theta4_minus_91(ik_path):
 
 
 def test_paper_point_K_needs_the_rounding_tolerance(ik_path):
-    """K's Φ = 137.29° is the azimuth 137.2906° rounded: a residual of about 1.6e-7 m."""
+    """K's Φ = 137.29° is the azimuth 137.2906° rounded: a residual of about 1.6e-7 m, inside
+    the default tolerance (10 µm), outside a tight one, which then names the constraint."""
     T = pose([-0.65, 0.60, 1.0], [137.29, 1.0, 180.0])
     az = math.degrees(math.atan2(0.6, -0.65))
     hand = math.sin(math.radians(1.0)) * math.hypot(0.65, 0.6) * math.sin(math.radians(137.29 - az))
     res = constraint_residual(T, PAPER_TOOL)
     assert res == pytest.approx(hand, rel=1e-9)
     assert 1e-7 < abs(res) < 2e-7
-    assert not inverse_kinematics(T, PAPER_TOOL).valid
-    assert inverse_kinematics(T, PAPER_TOOL, constraint_tol=1e-6).valid
+    assert inverse_kinematics(T, PAPER_TOOL).valid
+    tight = inverse_kinematics(T, PAPER_TOOL, constraint_tol=1e-9)
+    assert not tight.valid and "constraint" in tight.reason
     Tp, delta, ok = project_to_constraint(T, PAPER_TOOL)
     assert ok and math.degrees(delta) == pytest.approx(az - 137.29, abs=1e-9)
     ik = inverse_kinematics(Tp, PAPER_TOOL)
@@ -120,27 +123,27 @@ def test_seeded_round_trip_over_the_working_space(rng):
 
 def test_batched_shapes(rng):
     th = rng.uniform(LO, HI, (3, 4, 5))
-    T = forward_kinematics(th)
+    T = forward_kinematics(th, FLANGE)
     assert T.shape == (3, 4, 4, 4)
-    ik = inverse_kinematics(T)
+    ik = inverse_kinematics(T, FLANGE)
     assert ik.theta.shape == (3, 4, 5) and ik.solutions.shape == (3, 4, 8, 5)
     assert ik.valid.shape == (3, 4)
-    assert forward_kinematics(th[1, 2]) == pytest.approx(T[1, 2])
+    assert forward_kinematics(th[1, 2], FLANGE) == pytest.approx(T[1, 2])
 
 
 def test_elbow_branches_both_reproduce_the_pose(ik_path):
     th = np.deg2rad([10, -70, 20, 10, 30])
-    T = forward_kinematics(th)
-    ik = inverse_kinematics(T, limits=IRB6.limits)
+    T = forward_kinematics(th, FLANGE)
+    ik = inverse_kinematics(T, FLANGE, limits=IRB6.limits)
     other = ik.solutions[2]  # Θ'1 azimuth branch, other elbow
     assert not np.allclose(other, th)
-    assert forward_kinematics(other) == pytest.approx(T, abs=1e-12)
+    assert forward_kinematics(other, FLANGE) == pytest.approx(T, abs=1e-12)
     assert not ik.solutions_valid[2]  # outside Θ'2's limits
 
 
 def test_theta5_at_window_edge_has_two_solutions(ik_path):
     th = np.deg2rad([10, -70, 20, 10, -90])
-    ik = inverse_kinematics(forward_kinematics(th))
+    ik = inverse_kinematics(forward_kinematics(th, FLANGE), FLANGE)
     assert ik.n_valid == 2
     valid5 = np.rad2deg(ik.solutions[ik.solutions_valid][:, 4])
     assert sorted(valid5) == pytest.approx([-90.0, 270.0])
@@ -149,10 +152,10 @@ def test_theta5_at_window_edge_has_two_solutions(ik_path):
 
 def test_unreachable_and_out_of_limits_are_results_not_exceptions(ik_path):
     far = pose([3.0, 0.0, 1.0], [0, 90, 0])
-    ik = inverse_kinematics(far)
+    ik = inverse_kinematics(far, FLANGE)
     assert not ik.reachable and not ik.valid
-    behind = forward_kinematics(np.deg2rad([175, -90, 0, 0, 0]))  # Θ'1 beyond 170°
-    ik = inverse_kinematics(behind)
+    behind = forward_kinematics(np.deg2rad([175, -90, 0, 0, 0]), FLANGE)  # Θ'1 beyond 170°
+    ik = inverse_kinematics(behind, FLANGE)
     assert ik.reachable and not ik.valid
 
 
@@ -222,10 +225,10 @@ def test_nearest_admissible_pose_is_inside():
     far = pose([1.8, 0.2, 1.0], [0, 90, 0])
     T, th = nearest_admissible_pose(far)
     assert IRB6.limits.contains(th)
-    assert inverse_kinematics(T).valid
+    assert inverse_kinematics(T, FLANGE).valid
     # Against a brute-force sample of the working space: no sampled point is much nearer.
     grid = np.random.default_rng(1).uniform(LO, HI, (200000, 5))
-    sampled = np.linalg.norm(forward_kinematics(grid)[:, :3, 3] - far[:3, 3], axis=-1).min()
+    sampled = np.linalg.norm(forward_kinematics(grid, FLANGE)[:, :3, 3] - far[:3, 3], axis=-1).min()
     assert np.linalg.norm(T[:3, 3] - far[:3, 3]) < sampled + 0.02
 
 
@@ -238,16 +241,16 @@ def test_nearest_admissible_pose_is_inside():
 )
 def test_forward_errors(bad, match):
     with pytest.raises(KinematicsInputError, match=match):
-        forward_kinematics(bad)
+        forward_kinematics(bad, FLANGE)
 
 
 def test_inverse_errors():
     with pytest.raises(KinematicsInputError, match=r"pose must have shape \(\.\.\., 4, 4\)"):
-        inverse_kinematics(np.eye(3))
+        inverse_kinematics(np.eye(3), FLANGE)
     T = np.eye(4)
     T[0, 3] = np.inf
     with pytest.raises(KinematicsInputError, match=r"pose\[0, 3\] = inf"):
-        inverse_kinematics(T)
+        inverse_kinematics(T, FLANGE)
     with pytest.raises(KinematicsInputError, match="Tool.l6 must be a finite number"):
         Tool(l6=float("nan"))
 
@@ -282,18 +285,18 @@ def test_near_singular_roll_vertical_round_trip(theta):
 def test_checked_raises_clear_errors():
     from irb6_plan import ConstraintError, UnreachableError, checked
 
-    good = forward_kinematics(np.deg2rad([10, -70, 20, 10, 30]))
-    assert checked(inverse_kinematics(good)) == pytest.approx(np.deg2rad([10, -70, 20, 10, 30]))
+    good = forward_kinematics(np.deg2rad([10, -70, 20, 10, 30]), FLANGE)
+    assert checked(inverse_kinematics(good, FLANGE)) == pytest.approx(np.deg2rad([10, -70, 20, 10, 30]))
     with pytest.raises(UnreachableError, match=r"pose is out of reach of the arm"):
-        checked(inverse_kinematics(pose([3.0, 0.0, 1.0], [0, 90, 0])))
-    behind = forward_kinematics(np.deg2rad([175, -90, 0, 0, 0]))
+        checked(inverse_kinematics(pose([3.0, 0.0, 1.0], [0, 90, 0]), FLANGE))
+    behind = forward_kinematics(np.deg2rad([175, -90, 0, 0, 0]), FLANGE)
     with pytest.raises(UnreachableError, match=r"needs Θ'1 = 175\.0000 deg, outside \[-170, 170\] deg"):
-        checked(inverse_kinematics(behind))
+        checked(inverse_kinematics(behind, FLANGE))
     bent = pose([0.8, 0.1, 1.0], [30.0, 60.0, 0.0])  # the roll axis out of the arm plane
     batch = np.stack([good, bent])
     with pytest.raises(ConstraintError, match=r"poses\[1\] violates the constraint equation: residual") as e:
-        checked(inverse_kinematics(batch), "poses")
-    assert abs(constraint_residual(e.value.nearest)) < 1e-12
+        checked(inverse_kinematics(batch, FLANGE), "poses")
+    assert abs(constraint_residual(e.value.nearest, FLANGE)) < 1e-12
 
 
 @pytest.fixture(params=["c", "numpy"])
@@ -326,10 +329,10 @@ def test_batch_ik_equals_full_ik_and_single_pose_path(rng, batch_path):
         q1, ok1 = inverse_kinematics_batch(T[k], tool)
         assert ok1 and np.abs(q1 - q[k]).max() < 1e-12
     far = pose([3.0, 0.0, 1.0], [0, 90, 0])
-    assert not inverse_kinematics_batch(far)[1]
-    assert not inverse_kinematics_batch(far[None])[1][0]
-    behind = forward_kinematics(np.deg2rad([175, -90, 0, 0, 0]))
-    assert not inverse_kinematics_batch(behind)[1]
+    assert not inverse_kinematics_batch(far, FLANGE)[1]
+    assert not inverse_kinematics_batch(far[None], FLANGE)[1][0]
+    behind = forward_kinematics(np.deg2rad([175, -90, 0, 0, 0]), FLANGE)
+    assert not inverse_kinematics_batch(behind, FLANGE)[1]
 
 
 def test_out_arrays(rng, batch_path):
@@ -343,9 +346,9 @@ def test_out_arrays(rng, batch_path):
     got, ok = inverse_kinematics_batch(T, PAPER_TOOL, out=q)
     assert got is q and ok.all() and np.abs(q - th).max() < 1e-9
     with pytest.raises(KinematicsInputError, match="out must be a C-contiguous float64 array of shape"):
-        forward_kinematics(th, out=np.empty((10, 4, 4)))
+        forward_kinematics(th, FLANGE, out=np.empty((10, 4, 4)))
     with pytest.raises(KinematicsInputError, match=r"shape \(70000, 5\)"):
-        inverse_kinematics_batch(T, out=np.empty((70000, 4)))
+        inverse_kinematics_batch(T, FLANGE, out=np.empty((70000, 4)))
 
 
 def test_singular_state_is_an_int_flag():

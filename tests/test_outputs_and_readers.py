@@ -23,6 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from irb6_plan import (
+    FLANGE,
     KinematicsInputError,
     PlanError,
     forward_kinematics,
@@ -295,13 +296,13 @@ def test_running_out_of_memory_in_a_study_says_it_is_the_grid(tmp_path, capsys, 
 
 
 def test_complex_poses_are_refused_not_cut_to_their_real_part():
-    pose = forward_kinematics(np.deg2rad([10.0, -80.0, 10.0, -20.0, 5.0]))
+    pose = forward_kinematics(np.deg2rad([10.0, -80.0, 10.0, -20.0, 5.0]), FLANGE)
     with pytest.raises(KinematicsInputError, match="complex"):
-        forward_kinematics(np.deg2rad([10.0, -80.0, 10.0, -20.0, 5.0]) + 1e-3j)
+        forward_kinematics(np.deg2rad([10.0, -80.0, 10.0, -20.0, 5.0]) + 1e-3j, FLANGE)
     from irb6_plan import inverse_kinematics
 
     with pytest.raises(KinematicsInputError, match="complex"):
-        inverse_kinematics(pose + 0j)
+        inverse_kinematics(pose + 0j, FLANGE)
 
 
 # ----------------------------------------------------------------------------- interrupts

@@ -142,7 +142,7 @@ def test_theta4_at_p_is_minus_91():
     assert theta4 == -91.0
     # Forward kinematics at Θ'1 = 135°, Θ'4 = −91° has the roll axis a = (c1c4, s1c4, −s4),
     # whose ZYZ angle Θ = atan2(√(ax² + ay²), az) is 1° (≡ −1°, the shorter representation).
-    T = ip.forward_kinematics(np.deg2rad([135.0, -54.16, 28.90, theta4, 0.0]))
+    T = ip.forward_kinematics(np.deg2rad([135.0, -54.16, 28.90, theta4, 0.0]), ip.FLANGE)
     euler = np.rad2deg(ip.matrix_to_euler_zyz(T[:3, :3], reference=np.deg2rad([135.0, -1.0, 0.0])))
     assert euler == pytest.approx([135.0, -1.0, 0.0], abs=1e-9)
 

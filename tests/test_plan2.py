@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from helpers import K_EULER, P_EULER, check_guarantees, paper_variant
 
-from irb6_plan import SingularStateError, Tool, trajectory_csv_text
+from irb6_plan import FLANGE, SingularStateError, Tool, trajectory_csv_text
 from irb6_plan.actuators import to_actuators
 from irb6_plan.plan2 import plan
 from irb6_plan.task_io import load_task, parse_task
@@ -302,7 +302,7 @@ def test_t5ref_is_the_flange_pose():
 
     task = load_task(EXAMPLES[[p.stem for p in EXAMPLES].index("mixed_rough")])
     m = resolve_mfp(0, task.fulcrums[0], task.tool, 1e-6, "t")
-    flange = forward_kinematics(m.alternatives[0])  # no tool: the flange frame
+    flange = forward_kinematics(m.alternatives[0], FLANGE)  # no tool: the flange frame
     assert m.t5ref == pytest.approx(flange, abs=1e-12)
 
 

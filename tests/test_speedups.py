@@ -13,7 +13,7 @@ import pinocchio as pin
 import pytest
 from helpers import agree, assert_agree
 
-from irb6_plan import IRB6, Tool, forward_kinematics, params, trajectory_csv_text
+from irb6_plan import FLANGE, IRB6, Tool, forward_kinematics, params, trajectory_csv_text
 from irb6_plan.kinematics.constraint import ROTATION_TOL
 from irb6_plan.pinocchio_model import SIGMA_AGREEMENT, IRb6Pinocchio, jacobian_singularity, singular_values
 from irb6_plan.rotations import rotation_angle
@@ -423,7 +423,8 @@ def test_single_pose_ik_tolerances_strides_and_number_types(rng, ik_path):
         _assert_agree_off_ties(_one_by_one(T, TOOL, limits, robot), ref, _ties(ref, limits), "numpy scalars")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for tool in (Tool(1e300, -1e300), Tool(-1.7e308, 1e-320), Tool(5e-324, 1.7e308)):
+        for tool in (_unchecked_tool(1e300, -1e300), _unchecked_tool(-1.7e308, 1e-320),
+                     _unchecked_tool(5e-324, 1.7e308)):
             ref = inverse_kinematics_array(P, tool, IRB6.limits, 1e-9, 1e-9)
             _assert_agree_off_ties(_one_by_one(P, tool, IRB6.limits, IRB6), ref, _ties(ref, IRB6.limits), f"{tool}")
 
@@ -436,9 +437,9 @@ def test_single_pose_ik_keeps_the_errors_and_list_input(ik_path):
     bad = T.copy()
     bad[1, 2] = np.nan
     with pytest.raises(KinematicsInputError, match="finite"):
-        inverse_kinematics(bad)
+        inverse_kinematics(bad, FLANGE)
     with pytest.raises(KinematicsInputError, match="shape"):
-        inverse_kinematics(np.eye(3))
+        inverse_kinematics(np.eye(3), FLANGE)
     big = T.copy()
     big[3, :3] = [1e308, 1e308, 0.0]  # finite, but its sum overflows: the batched path decides
     assert inverse_kinematics(big, TOOL).solutions.shape == (8, 5)
@@ -586,6 +587,15 @@ def _column_axis_poses(rng, n: int, tool: Tool, robot) -> np.ndarray:
     T[:, :3, :3] = R
     T[:, :3, 3] = w + tool.l6 * R[:, :, 0] + (robot.lambda5 + tool.lambda6) * R[:, :, 2]
     return T
+
+
+def _unchecked_tool(l6: float, lambda6: float) -> Tool:
+    """A Tool past the bound Tool itself refuses (longer than the arm): the kernels' arithmetic
+    on overflowing tools, which the API no longer takes but the kernels still must not split on."""
+    tool = object.__new__(Tool)
+    object.__setattr__(tool, "l6", l6)
+    object.__setattr__(tool, "lambda6", lambda6)
+    return tool
 
 
 def _theta5_edge_poses(rng, n: int, tool: Tool, limits) -> np.ndarray:

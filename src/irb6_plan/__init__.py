@@ -24,7 +24,8 @@ _LAZY = {
     "from_actuators": "actuators", "to_actuators": "actuators", "controller_joints": "actuators",
     "motor_limit_check": "actuators", "motor_positions": "actuators", "checked": "diagnose",
     "controller_frame": "kinematics", "controller_tool": "kinematics", "from_controller_frame": "kinematics",
-    "IKResult": "kinematics", "SingularState": "kinematics", "Tool": "kinematics",
+    "IKResult": "kinematics", "IKReason": "kinematics", "SingularState": "kinematics", "Tool": "kinematics",
+    "FLANGE": "kinematics",
     "constraint_residual": "kinematics", "forward_kinematics": "kinematics", "inverse_kinematics": "kinematics",
     "inverse_kinematics_batch": "kinematics", "jacobian": "kinematics", "nearest_admissible": "kinematics",
     "nearest_admissible_pose": "kinematics", "project_to_constraint": "kinematics",
@@ -34,7 +35,7 @@ _LAZY = {
     "read_trajectory": "trajectory_io", "trajectory_csv_text": "trajectory_io", "trajectory_json_text": "trajectory_io",
     "trajectory_meta": "trajectory_io", "write_trajectory": "trajectory_io",
     "euler_zyz_to_matrix": "rotations", "local_frame": "rotations", "matrix_to_euler_zyz": "rotations",
-    "wrap_angle": "rotations",
+    "wrap_angle": "rotations", "pose_from_xyz_euler": "rotations", "pose_from_xyz_euler_deg": "rotations",
 }
 
 
@@ -57,7 +58,9 @@ __all__ = [
     "CollisionError",
     "ConstraintError",
     "CorrectionError",
+    "FLANGE",
     "FulcrumBoundError",
+    "IKReason",
     "IKResult",
     "IRB6",
     "IRP6P",
@@ -94,6 +97,8 @@ __all__ = [
     "nearest_admissible",
     "nearest_admissible_pose",
     "plan",
+    "pose_from_xyz_euler",
+    "pose_from_xyz_euler_deg",
     "project_to_constraint",
     "read_trajectory",
     "singular_states",

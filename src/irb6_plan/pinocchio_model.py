@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import KinematicsInputError
 from .kinematics import Tool
 from .params import IRB6
 from .rotations import rotation_angle
@@ -135,9 +136,13 @@ class IRb6Pinocchio:
     ``robots/irp6p.urdf``) is loaded unless ``urdf`` names another file; :attr:`robot` keeps it.
     ``model`` is constant; ``data`` is the workspace. Methods take link natural coordinates
     Θ' [rad] (the API's coordinates) and map them to the URDF's joint angles themselves.
+    ``tool`` is required (:data:`~irb6_plan.kinematics.FLANGE` for none), so that a plan made
+    with a tool is never verified at the flange by an argument left out.
     """
 
-    def __init__(self, tool: Tool = Tool(), urdf: str | None = None, *, robot=None) -> None:
+    def __init__(self, tool: Tool, urdf: str | None = None, *, robot=None) -> None:
+        if not isinstance(tool, Tool):  # before pinocchio's import: a slip is named at once
+            raise KinematicsInputError(f"IRb6Pinocchio: tool must be a Tool (FLANGE for none), got {tool!r}")
         import pinocchio as pin  # pinocchio: slow to import, only the model checks need it
 
         self._pin = pin

@@ -13,6 +13,8 @@ __all__ = [
     "euler_zyz_to_matrix",
     "local_frame",
     "matrix_to_euler_zyz",
+    "pose_from_xyz_euler",
+    "pose_from_xyz_euler_deg",
     "rot_y",
     "rotation_angle",
     "rotation_vector",
@@ -96,6 +98,29 @@ def euler_zyz_to_matrix(euler: np.ndarray) -> np.ndarray:
     r[..., 2, 1] = st * sp
     r[..., 2, 2] = ct
     return r
+
+
+def pose_from_xyz_euler(xyz_m, phi_theta_psi_rad) -> np.ndarray:
+    """The tool pose (..., 4, 4): position ``xyz_m`` (..., 3) [m], rotation
+    Rz(Φ)·Ry(Θ)·Rz(Ψ) of ``phi_theta_psi_rad`` (..., 3) [rad] (ZYZ, Paul's convention, as the
+    task files' Φ, Θ, Ψ in the base frame). Leading dimensions broadcast. The twin in degrees
+    is :func:`pose_from_xyz_euler_deg`."""
+    p = np.asarray(xyz_m, dtype=float)
+    e = np.asarray(phi_theta_psi_rad, dtype=float)
+    if p.shape[-1:] != (3,) or e.shape[-1:] != (3,):
+        raise ValueError(f"xyz_m and the Euler angles need 3 values each (..., 3), got shapes {p.shape} and {e.shape}")
+    shape = np.broadcast_shapes(p.shape[:-1], e.shape[:-1])
+    T = np.zeros(shape + (4, 4))
+    T[..., :3, :3] = euler_zyz_to_matrix(e)
+    T[..., :3, 3] = p
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def pose_from_xyz_euler_deg(xyz_m, phi_theta_psi_deg) -> np.ndarray:
+    """:func:`pose_from_xyz_euler` with Φ, Θ, Ψ in degrees [deg] (position still in metres
+    [m]), as a task file or the command line gives them."""
+    return pose_from_xyz_euler(xyz_m, np.deg2rad(np.asarray(phi_theta_psi_deg, dtype=float)))
 
 
 def matrix_to_euler_zyz(

@@ -124,7 +124,7 @@ class SceneData:
                        position_m=np.vstack([p, self.position_m]), link_rad=np.vstack([th, self.link_rad]))
 
     @classmethod
-    def single_pose(cls, theta_rad, tool: Tool = Tool(), robot=None) -> "SceneData":
+    def single_pose(cls, theta_rad, tool: Tool, robot=None) -> "SceneData":
         robot = IRB6 if robot is None else robot
         th = np.asarray(theta_rad, dtype=float).reshape(1, 5)
         p = forward_kinematics(th, tool, robot=robot)[:, :3, 3]
@@ -293,7 +293,7 @@ class Scene:
         return out
 
 
-def pose_readout(theta_rad, tool: Tool = Tool(), model=None, *, robot=None) -> dict:
+def pose_readout(theta_rad, tool: Tool, model=None, *, robot=None) -> dict:
     """What the readout shows at link coordinates Θ' (n, 5) or (5,) [rad]: the tool point
     ``position_m``, the ZYZ Euler angles ``euler_deg`` (Φ, Θ, Ψ), ``link_deg`` Θ'1..Θ'5,
     ``actuator_deg`` Θa1..Θa5, ``sigma_min`` of Pinocchio's 6x5 tool Jacobian and

@@ -16,8 +16,9 @@ The tool frame has the axes of R5 (its z axis is the roll axis) and its origin a
 
 The package's modules: :mod:`.forward` (the tool and forward kinematics), :mod:`.constraint`
 (the constraint equation and the rigid-transform check), :mod:`.inverse` (the closed-form
-inverse), :mod:`.singular` (singular states and the Jacobian), :mod:`.nearest` (the nearest
-admissible pose, PLAN2's corrections) and :mod:`.arrays` (shape checks and chunking).
+inverse), :mod:`.reasons` (why an IK branch is not valid), :mod:`.singular` (singular states
+and the Jacobian), :mod:`.nearest` (the nearest admissible pose, PLAN2's corrections) and
+:mod:`.arrays` (shape checks and chunking).
 Everything public is re-exported here.
 """
 
@@ -32,6 +33,8 @@ from .constraint import (
     solve_phi_for_constraint,
 )
 from .forward import (
+    FLANGE,
+    TOOL_LENGTH_MAX_M,
     Tool,
     controller_frame,
     controller_tool,
@@ -50,10 +53,13 @@ from .nearest import (
     nearest_admissible_pose,
     nearest_by_distance_then_turn,
 )
+from .reasons import IKReason
 from .singular import SingularState, jacobian, singular_states
 
 __all__ = [
     "CONSTRAINT_TOL_M",
+    "FLANGE",
+    "IKReason",
     "IKResult",
     "LIMIT_TOL_RAD",
     "NEAR_TIE_M",
@@ -62,6 +68,7 @@ __all__ = [
     "PARALLEL_MIN",
     "ROTATION_TOL",
     "SingularState",
+    "TOOL_LENGTH_MAX_M",
     "TURN_TIE_RAD",
     "Tool",
     "clamp_into_limits",

@@ -11,15 +11,20 @@ from .forward import Tool
 __all__ = ["CONSTRAINT_TOL_M", "ROTATION_TOL", "constraint_residual", "nearest_constraint_pose",
            "project_to_constraint", "rotation_error", "solve_phi_for_constraint"]
 
-CONSTRAINT_TOL_M = 1e-9
-"""Default largest constraint residual [m] for a pose to count as satisfying it (IK validity)."""
+CONSTRAINT_TOL_M = 1e-5
+"""Default largest constraint residual [m] for a pose to count as satisfying it (IK validity):
+10 µm. A pose typed at the precision this package prints its angles (4 decimals of a degree,
+an error up to 5e-5° = 8.7e-7 rad in Φ) has a residual up to ρ·8.7e-7 m, 1.7e-6 m at the
+whole arm's length (1.92 m); 10 µm takes it with a margin of 5, and a pose within it is
+reached to about that distance, well inside any task's tube (DP/2). Beyond it, IK says why
+(:class:`~irb6_plan.kinematics.IKReason` ``CONSTRAINT``, ``IKResult.reason``)."""
 ROTATION_TOL = 1e-6
 """Largest deviation of a pose from a rigid transform for IK validity: every entry of
 RᵀR − I (via |x|² − 1, |z|² − 1, x·z and y − z × x, which also fixes det R = +1) and of the
 bottom row from (0, 0, 0, 1), in absolute terms. Poses rounded to 7 decimals pass."""
 
 
-def constraint_residual(pose, tool: Tool = Tool()) -> np.ndarray:
+def constraint_residual(pose, tool: Tool) -> np.ndarray:
     """The constraint equation of the 5-DOF arm, evaluated at tool poses (..., 4, 4) [m].
 
     The wrist centre w = O6 − l6·x − (λ5 + λ6)·a and the roll axis a must lie in one
@@ -39,7 +44,7 @@ def constraint_residual(pose, tool: Tool = Tool()) -> np.ndarray:
     return o[..., 0] * a[..., 1] - o[..., 1] * a[..., 0] + tool.l6 * y[..., 2]
 
 
-def solve_phi_for_constraint(position, theta, psi, tool: Tool = Tool(), phi_hint=None, vertical: str = "hint"):
+def solve_phi_for_constraint(position, theta, psi, tool: Tool, phi_hint=None, vertical: str = "hint"):
     """Φ [rad] that makes the pose (position, Rz(Φ)Ry(Θ)Rz(Ψ)) satisfy the constraint.
 
     With the ZYZ matrix, g = sin Θ·(ρ·sin(Φ − φ_p) + l6·sin Ψ), where ρ and φ_p are the
@@ -74,7 +79,7 @@ def solve_phi_for_constraint(position, theta, psi, tool: Tool = Tool(), phi_hint
     return phi, ok | free
 
 
-def project_to_constraint(pose, tool: Tool = Tool()):
+def project_to_constraint(pose, tool: Tool):
     """The nearest pose that satisfies the constraint, turning the orientation about z0.
 
     The position is kept and the rotation is pre-multiplied by Rz(δ) with the smallest |δ|
@@ -113,7 +118,7 @@ def _exp_so3(w: np.ndarray) -> np.ndarray:
     return np.eye(3) + np.sin(th) / th * K + (1 - np.cos(th)) / th**2 * (K @ K)
 
 
-def nearest_constraint_pose(pose, tool: Tool = Tool(), iterations: int = 50) -> tuple[np.ndarray, float]:
+def nearest_constraint_pose(pose, tool: Tool, iterations: int = 50) -> tuple[np.ndarray, float]:
     """The pose nearest in orientation to ``pose`` (4, 4) that satisfies the constraint, the
     position kept: the rotation turned by the smallest rotation found (minimum-norm Newton
     steps on the rotation vector, left-composed), and the angle [rad] it is turned by.

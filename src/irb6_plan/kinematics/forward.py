@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,8 +12,13 @@ from ..errors import KinematicsInputError
 from ..rotations import cos_sin
 from .arrays import as_array, in_chunks
 
-__all__ = ["Tool", "controller_frame", "controller_tool", "flange_position_and_rotation", "forward_kinematics",
+__all__ = ["ANGLE_SLIP_TURNS", "FLANGE", "TOOL_LENGTH_MAX_M", "Tool", "angle_bounds", "check_link_angles",
+           "controller_frame", "controller_tool", "flange_position_and_rotation", "forward_kinematics",
            "from_controller_frame"]
+
+TOOL_LENGTH_MAX_M = max(r.l1 + r.l2 + r.l3 + r.lambda5 for r in params.ROBOTS.values())
+"""Largest |l6|, |λ6| [m] a :class:`Tool` takes: the whole arm stretched out (l1 + l2 + l3 + λ5,
+1.92 m); a longer tool could not be held, and is almost surely a length in millimetres."""
 
 
 @dataclass(frozen=True)
@@ -32,17 +38,65 @@ class Tool:
                 object.__setattr__(self, name, v)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
                 raise KinematicsInputError(f"Tool.{name} must be a finite number [m], got {v!r}")
+            if abs(v) > TOOL_LENGTH_MAX_M:
+                raise KinematicsInputError(
+                    f"Tool.{name} = {v!r} m is longer than the whole arm ({TOOL_LENGTH_MAX_M:.2f} m): the "
+                    f"tool is in metres (a tool of {v!r} mm is Tool.{name} = {v / 1000!r})")
 
     @property
     def offset(self) -> np.ndarray:
         """The tool point in the flange frame, (l6, 0, λ6) [m]."""
         return np.array([self.l6, 0.0, self.lambda6])
 
+
+FLANGE = Tool(0.0, 0.0)
+"""No tool: the tool point is the flange's centre O5. The kinematics functions take a tool
+without a default, so that a pose planned with a tool is never read as the flange's by an
+argument left out; pass ``FLANGE`` where the flange is meant."""
+
+
+ANGLE_SLIP_TURNS = 2
+"""How many turns outside its joint's limits a link angle may lie before it is taken for
+degrees (:func:`angle_bounds`): Θ'5's ±360° twins and windows moved by a turn stay inside,
+while a pose typed in degrees (tens of degrees a joint) lies far beyond."""
+
+
+@functools.lru_cache(maxsize=8)
+def angle_bounds(limits: params.JointLimits) -> tuple[np.ndarray, np.ndarray]:
+    """The link angles (lower (5,), upper (5,)) [rad] beyond which a value is no joint angle of
+    the arm: its limits widened by :data:`ANGLE_SLIP_TURNS` turns (Θ'5 from the whole coupled
+    interval of the IRp-6). Outside them a value is almost surely in degrees."""
+    wide = ANGLE_SLIP_TURNS * 2 * np.pi
+    lo, hi = limits.lower_array - wide, limits.upper_array + wide
+    c = limits.roll_coupling
+    if c:
+        t4 = np.array([limits.lower[3], limits.upper[3]])
+        lo[4] = limits.lower[4] - np.max(c * t4) - wide
+        hi[4] = limits.upper[4] - np.min(c * t4) + wide
+    lo.setflags(write=False)  # cached: shared by every call
+    hi.setflags(write=False)
+    return lo, hi
+
+
+def check_link_angles(t: np.ndarray, robot: params.Robot, name: str = "theta") -> None:
+    """Raise :class:`KinematicsInputError` where Θ' (n, 5) [rad] lies outside
+    :func:`angle_bounds`: the API takes radians, and such a value is almost surely degrees."""
+    lo, hi = angle_bounds(robot.limits)
+    bad = (t < lo) | (t > hi)
+    if bad.any():
+        row, j = np.argwhere(bad)[0]
+        lo_deg, hi_deg = np.rad2deg(robot.limits.lower[j]), np.rad2deg(robot.limits.upper[j])
+        raise KinematicsInputError(
+            f"{name}: Θ'{j + 1} = {t[row, j]:.6g} rad is no angle of the joint (more than "
+            f"{ANGLE_SLIP_TURNS * 360} deg outside its limits [{lo_deg:.0f}, {hi_deg:.0f}] deg): the API "
+            f"takes radians; for angles in degrees pass np.radians(...)")
+
+
 def flange_position_and_rotation(theta: np.ndarray, *, robot: params.Robot = params.IRB6
                                  ) -> tuple[np.ndarray, np.ndarray]:
     """Flange origin p5 (..., 3) [m] and rotation R5 (..., 3, 3) for Θ' (..., 5) [rad]
-    (:func:`forward_kinematics` without a tool)."""
-    T = forward_kinematics(theta, robot=robot)
+    (:func:`forward_kinematics` with :data:`FLANGE`)."""
+    T = forward_kinematics(theta, FLANGE, robot=robot)
     return T[..., :3, 3], T[..., :3, :3]
 
 
@@ -114,11 +168,13 @@ def _fk_into(t: np.ndarray, tool: Tool, out: np.ndarray, robot: params.Robot) ->
     out[:, 3, :3] = 0.0
     out[:, 3, 3] = 1.0
 
-def forward_kinematics(theta, tool: Tool = Tool(), *, out: np.ndarray | None = None,
+def forward_kinematics(theta, tool: Tool, *, out: np.ndarray | None = None,
                        robot: params.Robot = params.IRB6) -> np.ndarray:
     """Homogeneous matrices (..., 4, 4) of the tool frame in the base frame {0}.
 
-    ``theta``: link natural coordinates Θ'1..Θ'5 (..., 5) [rad]; ``tool``: l6, λ6 [m];
+    ``theta``: link natural coordinates Θ'1..Θ'5 (..., 5) [rad] (a value more than two turns
+    outside its joint's limits is refused as degrees, :func:`check_link_angles`); ``tool``:
+    l6, λ6 [m], required (:data:`FLANGE` for none);
     ``robot``: the variant (:data:`irb6_plan.IRB6`, :data:`irb6_plan.IRP6P`), whose lengths
     are used; the frame is R5 for every variant (:func:`controller_frame` gives the
     controller's).
@@ -135,7 +191,11 @@ def forward_kinematics(theta, tool: Tool = Tool(), *, out: np.ndarray | None = N
         result = out
     out = result.reshape(-1, 4, 4)  # a view: contiguous
 
+    if not isinstance(tool, Tool):
+        raise KinematicsInputError(f"tool must be a Tool (FLANGE for none), got {tool!r}")
+
     def work(a: int, b: int) -> None:
+        check_link_angles(flat[a:b], robot)  # in the chunk: its floats are in cache
         _fk_into(flat[a:b], tool, out[a:b], robot)
 
     in_chunks(flat.shape[0], 16384, work)

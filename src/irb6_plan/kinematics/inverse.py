@@ -12,6 +12,7 @@ from ..errors import KinematicsInputError
 from .arrays import as_array, in_chunks, real_array
 from .constraint import CONSTRAINT_TOL_M, ROTATION_TOL, constraint_residual, rotation_error
 from .forward import Tool
+from .reasons import IKReason, branch_reasons, describe_reasons
 from .singular import SingularState, singular_states
 
 __all__ = ["IKResult", "LIMIT_TOL_RAD", "inverse_kinematics", "inverse_kinematics_array", "inverse_kinematics_batch"]
@@ -28,7 +29,7 @@ class IKResult:
       (or, where none is valid, the first geometric one; see ``valid``).
     - ``valid`` (...): a valid solution exists: the pose is a rigid transform (to
       :data:`ROTATION_TOL`, see ``rotation_error``), reachable, inside the limits, constraint
-      satisfied to ``constraint_tol``.
+      satisfied to ``constraint_tol``; where it is False, ``reason`` says why.
     - ``residual_m`` (...): the constraint residual [m] (:func:`constraint_residual`).
     - ``reachable`` (...): the wrist centre is within the arm's reach.
     - ``solutions`` (..., 8, 5) [rad]: every closed-form solution, ordered
@@ -42,6 +43,8 @@ class IKResult:
     - ``states`` (...): :class:`SingularState` flags of ``theta``.
     - ``rotation_error`` (...): :func:`rotation_error` of each pose; above :data:`ROTATION_TOL`
       the pose is not a rotation and ``valid`` is False.
+    - ``branch_flags`` (..., 8), ``reasons``, ``reason``: why each branch, and the pose, is not
+      valid (:class:`IKReason`; computed when asked, from the fields above).
     """
 
     theta: np.ndarray
@@ -57,11 +60,49 @@ class IKResult:
     constraint_tol: float = field(default=CONSTRAINT_TOL_M, repr=False)
     rotation_error: np.ndarray | None = field(default=None, repr=False)
     robot: params.Robot = field(default=params.IRB6, repr=False)
+    limit_tol: float = field(default=LIMIT_TOL_RAD, repr=False)
 
     @property
     def n_valid(self) -> np.ndarray:
         """Number of admissible alternative solutions (...)."""
         return np.sum(self.solutions_valid, axis=-1)
+
+    @property
+    def branch_flags(self) -> np.ndarray:
+        """:class:`IKReason` flags (..., 8) of ``solutions``: 0 where a branch is valid (inside
+        the limits, reachable, the pose rigid and on the constraint)."""
+        return branch_reasons(self.solutions, self.reachable, self.residual_m, self.rotation_error, self.limits,
+                              self.constraint_tol, self.limit_tol)
+
+    def _words(self, flags: int, idx: tuple, k: int) -> str:
+        return describe_reasons(flags, theta=self.solutions[idx + (k,)], limits=self.limits,
+                                residual_m=float(np.asarray(self.residual_m)[idx]), constraint_tol=self.constraint_tol)
+
+    @property
+    def reasons(self):
+        """Why each branch is not valid, in words ("" where it is): a tuple of 8 strings for one
+        pose, an array (..., 8) of them for a batch."""
+        flags = self.branch_flags
+        words = np.empty(flags.shape, dtype=object)
+        for idx in np.ndindex(flags.shape[:-1]):
+            for k in range(flags.shape[-1]):
+                words[idx + (k,)] = self._words(int(flags[idx + (k,)]), idx, k)
+        return tuple(words) if flags.ndim == 1 else words
+
+    @property
+    def reason(self):
+        """Why ``valid`` is False, in words ("" where it is True): the reasons of the branch
+        that misses by the fewest conditions. A string for one pose, an array (...) for a batch."""
+        flags = self.branch_flags
+        count = np.zeros(flags.shape, dtype=np.int64)
+        for bit in IKReason:
+            count += (flags & int(bit)) != 0
+        best = np.argmin(count, axis=-1)
+        words = np.empty(flags.shape[:-1], dtype=object)
+        for idx in np.ndindex(flags.shape[:-1]):
+            ok = bool(np.asarray(self.valid)[idx])
+            words[idx] = "" if ok else self._words(int(flags[idx + (int(best[idx]),)]), idx, int(best[idx]))
+        return words[()] if flags.ndim == 1 else words
 
 
 def _wrist(o, x, a, tool: Tool, lambda5: float):
@@ -177,7 +218,8 @@ def _one_pose(T: np.ndarray, tool: Tool, limits: params.JointLimits, constraint_
                     residual_m=np.float64(residual), reachable=np.bool_(reach),
                     solutions=np.ndarray((8, 5), np.float64, buf), solutions_valid=np.ndarray((8,), np.bool_, buf, 360),
                     states=np.array(flags, dtype=np.int64), limits=limits, pose=T, tool=tool,
-                    constraint_tol=constraint_tol, rotation_error=np.float64(rot_err), robot=robot)
+                    constraint_tol=constraint_tol, rotation_error=np.float64(rot_err), robot=robot,
+                    limit_tol=limit_tol)
 
 
 def _columns(T: np.ndarray):
@@ -188,7 +230,7 @@ def _columns(T: np.ndarray):
 
 def inverse_kinematics(
     pose,
-    tool: Tool = Tool(),
+    tool: Tool,
     *,
     limits: params.JointLimits | None = None,
     constraint_tol: float = CONSTRAINT_TOL_M,
@@ -204,7 +246,9 @@ def inverse_kinematics(
     Θ'5 ± 360° as the alternative. Where the wrist is on the column axis Θ'1 is taken from the
     roll axis (or 0 if that is vertical too).
 
-    ``constraint_tol`` [m] bounds |constraint residual| for ``valid``; ``limit_tol`` [rad]
+    ``tool``: l6, λ6 [m], required (:data:`~irb6_plan.kinematics.FLANGE` for none).
+    ``constraint_tol`` [m] bounds |constraint residual| for ``valid`` (the default
+    :data:`CONSTRAINT_TOL_M`, 10 µm, takes a pose typed at 4 decimals); ``limit_tol`` [rad]
     widens the joint limits. ``robot``: the variant (lengths; ``limits`` defaults to its
     working space ``robot.limits``). Where Θ'5's interval is coupled with Θ'4 (the IRp-6) the
     window is [its lower edge at Θ'4, + 360°) and the twin is Θ'5 + 360°, admissible where it is
@@ -278,12 +322,13 @@ def inverse_kinematics_array(pose, tool: Tool, limits: params.JointLimits, const
         constraint_tol=constraint_tol,
         rotation_error=rot_err,
         robot=robot,
+        limit_tol=limit_tol,
     )
 
 
 def inverse_kinematics_batch(
     pose,
-    tool: Tool = Tool(),
+    tool: Tool,
     *,
     limits: params.JointLimits | None = None,
     constraint_tol: float = CONSTRAINT_TOL_M,
@@ -292,8 +337,11 @@ def inverse_kinematics_batch(
     threads: int | None = None,
     out: np.ndarray | None = None,
     robot: params.Robot = params.IRB6,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The working-space solution only, for large batches: (Θ' (..., 5) [rad], valid (...)).
+    reasons: bool = False,
+) -> tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The working-space solution only, for large batches: (Θ' (..., 5) [rad], valid (...)),
+    and with ``reasons=True`` a third array (...) of :class:`IKReason` flags, why the working
+    branch is not valid (0 where it is; computed for those poses alone, after the batch).
 
     Inside the IRb-6's limits only one branch can be admissible (the other elbow has
     Θ'3 − Θ'2 < 0, the other Θ'1 reaches backwards), so this computes that branch alone, in
@@ -330,7 +378,16 @@ def inverse_kinematics_batch(
     valid = np.empty(n, dtype=bool)
     in_chunks(n, chunk, _batch_work(flat, result.reshape(n, 5), valid, tool, limits, constraint_tol, limit_tol, robot),
               threads)
-    return result, (valid[0] if T.ndim == 2 else valid.reshape(T.shape[:-2]))
+    shaped = valid[0] if T.ndim == 2 else valid.reshape(T.shape[:-2])
+    if not reasons:
+        return result, shaped
+    why = np.zeros(n, dtype=np.int64)
+    bad = np.flatnonzero(~valid)
+    if bad.size:  # the working branch: Θ'1 towards the wrist, the working elbow, both Θ'5 twins
+        full = inverse_kinematics_array(flat[bad], tool, limits, constraint_tol, limit_tol, robot=robot)
+        f0, f1 = full.branch_flags[:, 0], full.branch_flags[:, 1]
+        why[bad] = np.where((f0 & f1) != 0, f0 & f1, f0 | f1)  # what no twin avoids, else what each misses
+    return result, shaped, (why[0] if T.ndim == 2 else why.reshape(T.shape[:-2]))
 
 
 def _batch_work(flat: np.ndarray, out: np.ndarray, valid: np.ndarray, tool: Tool, limits: params.JointLimits,

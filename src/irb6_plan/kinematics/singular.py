@@ -80,7 +80,7 @@ def singular_states(theta, tol: float = 1e-6, *, limits: params.JointLimits | No
     return flags
 
 
-def jacobian(theta, tool: Tool = Tool(), *, robot: params.Robot = params.IRB6) -> np.ndarray:
+def jacobian(theta, tool: Tool, *, robot: params.Robot = params.IRB6) -> np.ndarray:
     """Geometric Jacobian (..., 6, 5) of the tool frame w.r.t. Θ'1..Θ'5 (absolute angles).
 
     Rows: linear velocity of the tool point [m/rad], then angular velocity [rad/rad], both in

@@ -18,22 +18,14 @@ from ..kinematics import (
     solve_phi_for_constraint,
 )
 from ..params import IRB6
-from ..rotations import euler_zyz_to_matrix, local_frame, matrix_to_euler_zyz, wrap_angle
+from ..rotations import euler_zyz_to_matrix, local_frame, matrix_to_euler_zyz, pose_from_xyz_euler, wrap_angle
 from ..task import MainFulcrum
 
 __all__ = ["ResolvedMFP", "mfp_euler", "pose_matrix", "resolve_mfp"]
 
 
-def pose_matrix(position, euler) -> np.ndarray:
-    """Homogeneous matrices (..., 4, 4) from positions (..., 3) [m] and ZYZ angles (..., 3) [rad]."""
-    p = np.asarray(position, dtype=float)
-    e = np.asarray(euler, dtype=float)
-    shape = np.broadcast_shapes(p.shape[:-1], e.shape[:-1])
-    T = np.zeros(shape + (4, 4))
-    T[..., :3, :3] = euler_zyz_to_matrix(e)
-    T[..., :3, 3] = p
-    T[..., 3, 3] = 1.0
-    return T
+pose_matrix = pose_from_xyz_euler
+"""Homogeneous matrices (..., 4, 4) from positions (..., 3) [m] and ZYZ angles (..., 3) [rad]."""
 
 
 def mfp_euler(f: MainFulcrum) -> np.ndarray:
