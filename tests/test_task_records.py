@@ -84,8 +84,8 @@ def test_a_bad_record_is_refused_as_its_file_would_be(name):
 
 def test_the_file_reader_names_the_same_rule_by_the_file_key():
     data = task_data(TASK)
-    data["fulcrum"][1]["position"][2] = 1e3
-    with pytest.raises(TaskError, match=r"key 'fulcrum\[1\]\.position\[2\]' = 1000\.0: must be within ±100 m"):
+    data["fulcrum"][1]["position"][2] = 1e5  # beyond any reach even as millimetres: the record's bound
+    with pytest.raises(TaskError, match=r"key 'fulcrum\[1\]\.position\[2\]' = 100000\.0: must be within ±100 m"):
         parse_task(data, "t.toml")
     data = task_data(TASK)
     data["segment"][0]["dT"] = -1.0

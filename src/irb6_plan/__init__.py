@@ -33,7 +33,7 @@ _LAZY = {
     "JointLimits": "params", "IRB6": "params", "IRP6P": "params", "Robot": "params",
     "plan": "plan2", "Task": "task", "load_task": "task_io", "Trajectory": "trajectory",
     "read_trajectory": "trajectory_io", "trajectory_csv_text": "trajectory_io", "trajectory_json_text": "trajectory_io",
-    "trajectory_meta": "trajectory_io", "write_trajectory": "trajectory_io",
+    "trajectory_meta": "trajectory_io", "write_trajectory": "trajectory_io", "write_task": "trajectory_io",
     "euler_zyz_to_matrix": "rotations", "local_frame": "rotations", "matrix_to_euler_zyz": "rotations",
     "wrap_angle": "rotations", "pose_from_xyz_euler": "rotations", "pose_from_xyz_euler_deg": "rotations",
 }
@@ -108,5 +108,6 @@ __all__ = [
     "trajectory_json_text",
     "trajectory_meta",
     "wrap_angle",
+    "write_task",
     "write_trajectory",
 ]

@@ -589,6 +589,16 @@ class Task:
         if tuple(named) != self.obstacles:
             object.__setattr__(self, "obstacles", tuple(named))
 
+    def with_fulcrum(self, fulcrum: MainFulcrum, segment: Segment | None = None) -> "Task":
+        """A new Task with ``fulcrum`` appended as its last MFP (its T [s] after the last one's),
+        joined to the last one by ``segment`` (default: a copy of the task's last segment, its
+        shape and dT). This task is unchanged; the new one is checked as any Task is (times
+        increasing, at most MAX_MFP fulcrums). :func:`irb6_plan.write_task` writes it to a file."""
+        _typed("fulcrum", fulcrum, MainFulcrum)
+        seg = self.segments[-1] if segment is None else segment
+        _typed("segment", seg, Segment)
+        return replace(self, fulcrums=self.fulcrums + (fulcrum,), segments=self.segments + (seg,))
+
     @property
     def effective_df_deg(self) -> float:
         """The DF [deg] the planner uses: 360 where any MFP's orientation is nondefined (the paper

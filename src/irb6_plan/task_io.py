@@ -24,7 +24,7 @@ from typing import Callable
 
 from .errors import TaskError, escape
 from .guards import read_regular
-from .kinematics.forward import Tool
+from .kinematics.forward import TOOL_LENGTH_MAX_M, Tool
 from .params import CONTROLLER_LIMITS, IRB6, ROBOTS, MotionLimits, Robot, robot_named
 from .task import (
     _EULER_UNIT,
@@ -58,7 +58,8 @@ from .task import (
     obstacle_count,
 )
 
-__all__ = ["FORMS", "MAX_TASK_BYTES", "MAX_TOML_DEPTH", "Form", "load_task", "parse_task", "task_data",
+__all__ = ["DP_REACH_FRACTION", "FORMS", "MAX_TASK_BYTES", "MAX_TOML_DEPTH", "POSITION_REACH_M", "Form",
+           "dp_bound_m", "load_task", "parse_task", "task_data",
            "task_to_toml", "toml_depth", "with_robot"]
 
 MAX_TASK_BYTES = 2**20
@@ -69,6 +70,30 @@ MAX_TOML_DEPTH = 32
 open ``[`` and ``{``. The format needs 3 (``[[fulcrum]]``, its ``orientation = { euler = [...] }``);
 Python's TOML parser takes a time that grows with the square of the depth (a 400,000-deep
 dotted header ran for minutes), so deeper files are refused before they are parsed."""
+
+POSITION_REACH_M = 2 * TOOL_LENGTH_MAX_M
+"""Largest |coordinate| [m] of a fulcrum's (or the frame's) position a task file takes: the whole
+arm stretched out with the longest tool :class:`~irb6_plan.kinematics.Tool` takes (3.84 m). No
+arm reaches beyond it; such a number is almost surely millimetres, and the error says so."""
+DP_REACH_FRACTION = 1 / 20
+"""Largest DP a task file takes, as a fraction of the arm's reach l2 + l3 + λ5 (:func:`dp_bound_m`,
+6.1 cm for both arms): a tube wider than that is no tolerance of a path (the examples' DP are
+0.2 mm to 2 cm), while a DP meant in millimetres (0.2, 0.5) lies far beyond it."""
+
+
+def dp_bound_m(robot: Robot) -> float:
+    """The largest DP [m] a task file of ``robot`` takes (:data:`DP_REACH_FRACTION` of its reach)."""
+    return DP_REACH_FRACTION * (robot.l2 + robot.l3 + robot.lambda5)
+
+
+def _in_metres(rd: "_Reader", key: str, position) -> None:
+    """A TaskError naming millimetres where a coordinate of ``position`` [m] is beyond
+    :data:`POSITION_REACH_M` but within it as millimetres (larger ones: the records' bound)."""
+    for i, x in enumerate(position):
+        if isinstance(x, float) and POSITION_REACH_M < abs(x) <= 1000 * POSITION_REACH_M:
+            rd.fail(f"{key}[{i}]", x, f"is beyond any reach of the arm (|x| <= {POSITION_REACH_M:.2f} m): positions "
+                                      f"are in metres (if you meant {x:g} mm, write {x / 1000:g})")
+
 
 # --------------------------------------------------------------------------- the forms
 
@@ -249,9 +274,25 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
     segments = tuple(rd.built(f"{p}.", Segment, **rd.keys(s, p, SEGMENT_KEYS), strip="segment.")
                      for p, s in rd.array(data, "segment"))
     generation = rd.built("", Generation, **rd.keys(data["generation"], "generation", GENERATION_KEYS))
-    return rd.built("", Task, Tool(tool["tool.l6"], tool["tool.lambda6"]), generation, fulcrums, segments, source,
-                    limits=_parse_limits(rd, data), obstacles=_parse_obstacles(rd, data), frame=_parse_frame(rd, data),
-                    tool_radius_m=tool["tool_radius_m"], robot=_parse_robot(rd, data))
+    robot = _parse_robot(rd, data)
+    if generation.dp_m > dp_bound_m(robot):
+        rd.fail("generation.DP", generation.dp_m,
+                f"is a tube wider than a twentieth of the arm's reach ({dp_bound_m(robot):.3f} m): DP is in metres "
+                f"(if you meant {generation.dp_m:g} mm, write {generation.dp_m / 1000:g})")
+    return rd.built("", Task, _tool(rd, tool["tool.l6"], tool["tool.lambda6"]), generation, fulcrums,
+                    segments, source, limits=_parse_limits(rd, data), obstacles=_parse_obstacles(rd, data),
+                    frame=_parse_frame(rd, data), tool_radius_m=tool["tool_radius_m"], robot=robot)
+
+
+def _tool(rd: "_Reader", l6: float, lambda6: float) -> Tool:
+    """The ``[tool]``'s lengths [m] as a Tool: one longer than the whole arm, but not as
+    millimetres, named as millimetres; then the keys' own checks (the task's bounds)."""
+    for k, v in zip(TOOL_KEYS[:2], (l6, lambda6), strict=True):
+        if isinstance(v, float) and TOOL_LENGTH_MAX_M < abs(v) <= 1000 * TOOL_LENGTH_MAX_M:
+            rd.fail(f"tool.{k.toml}", v, f"is longer than the whole arm ({TOOL_LENGTH_MAX_M:.2f} m): the tool is in "
+                                         f"metres (if you meant {v:g} mm, write {v / 1000:g})")
+        rd.built("", k.check, f"tool.{k.toml}", v)
+    return Tool(l6, lambda6)
 
 
 def _parse_fulcrums(rd: _Reader, data: dict) -> tuple[MainFulcrum, ...]:
@@ -261,6 +302,7 @@ def _parse_fulcrums(rd: _Reader, data: dict) -> tuple[MainFulcrum, ...]:
     out = []
     for p, f in items:
         v = rd.keys(f, p, FULCRUM_KEYS)
+        _in_metres(rd, f"{p}.position", v["position_m"])
         ori = _read_orientation(rd, f["orientation"], p)
         out.append(rd.built(f"{p}.", MainFulcrum, v["position_m"], v["time_s"], ori, strip="fulcrum."))
     return tuple(out)
@@ -298,7 +340,9 @@ def _parse_frame(rd: _Reader, data: dict) -> WorkpieceFrame | None:
     """The optional ``[frame]`` table: ``position`` [m] (required) and ``rpy_deg`` [deg]."""
     if "frame" not in data:
         return None
-    return rd.built("", WorkpieceFrame, **rd.keys(data["frame"], "frame", FRAME_KEYS))
+    v = rd.keys(data["frame"], "frame", FRAME_KEYS)
+    _in_metres(rd, "frame.position", v["position_m"])
+    return rd.built("", WorkpieceFrame, **v)
 
 
 def _parse_obstacles(rd: _Reader, data: dict) -> tuple[Obstacle, ...]:

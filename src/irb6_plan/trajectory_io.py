@@ -61,7 +61,7 @@ __all__ = ["COORDINATE_COLUMNS", "CSV_ROWS_PER_BLOCK", "FULCRUM_KINDS", "NPZ_MEM
            "check_pair", "check_table", "check_writable", "json_ready", "meta_path", "parse_csv", "read_csv",
            "read_sidecar", "read_trajectory", "read_trajectory_file", "refuse_link_or_special", "require_columns",
            "require_coordinates", "sidecar_fits", "task_from_meta", "task_meta", "trajectory_csv_text",
-           "trajectory_json_text", "trajectory_meta", "write_trajectory", "write_with_sidecar"]
+           "trajectory_json_text", "trajectory_meta", "write_task", "write_trajectory", "write_with_sidecar"]
 
 TRAJECTORY_FORMAT = "irb6_plan trajectory"
 """The ``format`` of a trajectory file's metadata (``irb6-plan plan``)."""
@@ -353,6 +353,13 @@ def check_pair(csv_path: str | Path, raw: bytes, meta) -> None:
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """Write text atomically (see :func:`atomic_write`)."""
     return atomic_write(Path(path), lambda fh: fh.write(text.encode()))
+
+
+def write_task(task: Task, path: str | Path) -> Path:
+    """Write ``task`` as a task file (:func:`~irb6_plan.task_io.task_to_toml`, what ``load_task``
+    reads back) atomically at ``path``; returns the path. It lives beside the atomic writer
+    (task_io, which this module imports, cannot import it back)."""
+    return atomic_write_text(path, task_to_toml(task))
 
 
 def sidecar_fits(csv_path: str | Path) -> bool:

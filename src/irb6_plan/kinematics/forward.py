@@ -39,9 +39,11 @@ class Tool:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
                 raise KinematicsInputError(f"Tool.{name} must be a finite number [m], got {v!r}")
             if abs(v) > TOOL_LENGTH_MAX_M:
+                plausible = abs(v) <= 1000 * TOOL_LENGTH_MAX_M
+                mm = f" (a tool of {v!r} mm is Tool.{name} = {v / 1000!r})" if plausible else ""
                 raise KinematicsInputError(
                     f"Tool.{name} = {v!r} m is longer than the whole arm ({TOOL_LENGTH_MAX_M:.2f} m): the "
-                    f"tool is in metres (a tool of {v!r} mm is Tool.{name} = {v / 1000!r})")
+                    f"tool is in metres{mm}")
 
     @property
     def offset(self) -> np.ndarray:

@@ -1,0 +1,148 @@
+"""A user's first hour with the API: unit slips named, the tool never silently the flange, IK
+saying why, a pose built from a position and Euler angles, a taught pose saved to a task file."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import FILE_ATOL, FILE_RTOL, agree
+
+import irb6_plan as ip
+from irb6_plan import FLANGE, IKReason, KinematicsInputError, TaskError, Tool
+from irb6_plan.task import DefinedOrientation, MainFulcrum, Segment
+from irb6_plan.task_io import POSITION_REACH_M, dp_bound_m, load_task
+
+EXAMPLES = Path(ip.__file__).parent / "data" / "examples"
+PAPER_TOOL = Tool(0.0, 0.16)
+ISSUE_DEG = [135.0, -54.16, 28.90, -91.0, 0.0]
+
+
+def test_angles_in_degrees_are_refused_naming_radians():
+    with pytest.raises(KinematicsInputError, match=r"Θ'1 = 135 rad .*radians.*np\.radians"):
+        ip.forward_kinematics(ISSUE_DEG, PAPER_TOOL)
+    with pytest.raises(KinematicsInputError, match=r"np\.radians"):
+        ip.forward_kinematics(np.array([ISSUE_DEG] * 3), PAPER_TOOL, robot=ip.IRP6P)
+    ok = ip.forward_kinematics(np.radians(ISSUE_DEG), PAPER_TOOL)  # the same pose in radians
+    assert ok.shape == (4, 4)
+    # Θ'5's ±360° twins, and angles a turn or two off the limits, are still angles
+    ip.forward_kinematics(np.radians([0.0, -90.0, 0.0, 0.0, 270.0 + 700.0]), PAPER_TOOL)
+
+
+def test_a_tool_in_millimetres_is_refused_naming_metres():
+    with pytest.raises(KinematicsInputError, match=r"Tool\.lambda6 = 160 m .*metres.*Tool\.lambda6 = 0\.16"):
+        Tool(lambda6=160)
+    with pytest.raises(KinematicsInputError, match=r"Tool\.l6 = -50"):
+        Tool(l6=-50.0)
+    assert Tool(0.0, 1.5).lambda6 == 1.5  # long, but not longer than the arm
+
+
+def test_the_tool_is_never_the_flange_by_an_argument_left_out():
+    T = np.eye(4)
+    for call in (lambda: ip.forward_kinematics(np.zeros(5)), lambda: ip.inverse_kinematics(T),
+                 lambda: ip.inverse_kinematics_batch(T), lambda: ip.jacobian(np.zeros(5)),
+                 lambda: ip.constraint_residual(T)):
+        with pytest.raises(TypeError, match="tool"):
+            call()
+    from irb6_plan.pinocchio_model import IRb6Pinocchio
+
+    with pytest.raises(TypeError, match="tool"):
+        IRb6Pinocchio()
+    with pytest.raises(KinematicsInputError, match="FLANGE"):
+        IRb6Pinocchio(None)
+    # FLANGE is the flange: the tool point 0.16 m nearer along the roll axis
+    th = np.radians([135.0, -54.16, 28.90, -60.0, 10.0])
+    a = ip.forward_kinematics(th, PAPER_TOOL)
+    b = ip.forward_kinematics(th, FLANGE)
+    assert agree(a[:3, 3] - b[:3, 3], 0.16 * b[:3, 2])
+
+
+def test_a_pose_typed_at_four_decimals_is_valid_and_a_tighter_tolerance_says_why():
+    """Φ = 14.0362° (the point's azimuth atan2(0.25, 1) = 14.03624…° at 4 decimals)."""
+    assert math.degrees(math.atan2(0.25, 1.0)) == pytest.approx(14.0362, abs=5e-5)
+    T = ip.pose_from_xyz_euler_deg([1.0, 0.25, 0.6], [14.0362, 150.0, 0.0])
+    ik = ip.inverse_kinematics(T, PAPER_TOOL)
+    assert 1e-7 < abs(float(ik.residual_m)) < ip.kinematics.CONSTRAINT_TOL_M
+    assert ik.valid and ik.reason == "" and ik.reasons[0] == ""
+    tight = ip.inverse_kinematics(T, PAPER_TOOL, constraint_tol=1e-9)
+    assert not tight.valid
+    assert "constraint" in tight.reason and "project_to_constraint" in tight.reason
+    assert int(tight.branch_flags[0]) == IKReason.CONSTRAINT
+    _, ok, why = ip.inverse_kinematics_batch(np.stack([T, T]), PAPER_TOOL, constraint_tol=1e-9, reasons=True)
+    assert not ok.any() and list(why) == [IKReason.CONSTRAINT] * 2
+    _, ok, why = ip.inverse_kinematics_batch(T, PAPER_TOOL, reasons=True)
+    assert ok and why == 0
+
+
+def test_invalid_poses_carry_their_reasons_one_and_batched():
+    far = ip.pose_from_xyz_euler_deg([3.0, 0.0, 1.0], [0.0, 90.0, 0.0])
+    behind = ip.forward_kinematics(np.radians([175.0, -90.0, 0.0, 0.0, 0.0]), PAPER_TOOL)  # Θ'1 beyond 170°
+    bent = far.copy()
+    bent[0, 0] = 2.0  # not a rotation
+    ik = ip.inverse_kinematics(far, PAPER_TOOL)
+    assert not ik.valid and "beyond the arm's reach" in ik.reason
+    ik = ip.inverse_kinematics(behind, PAPER_TOOL)
+    assert not ik.valid and ik.reason.startswith("Θ'1 = 175.0000 deg outside [-170, 170] deg")
+    assert "not a rigid transform" in ip.inverse_kinematics(bent, PAPER_TOOL).reason
+    poses = np.stack([far, behind, bent, ip.forward_kinematics(np.radians([10, -70, 20, 10, 30]), PAPER_TOOL)])
+    both = ip.inverse_kinematics(poses, PAPER_TOOL)
+    assert list(both.valid) == [False, False, False, True] and both.reason[3] == ""
+    assert both.reasons.shape == (4, 8) and "reach" in both.reasons[0, 0]
+    _, ok, why = ip.inverse_kinematics_batch(poses, PAPER_TOOL, reasons=True)
+    assert list(ok) == [False, False, False, True]
+    assert IKReason.UNREACHABLE in IKReason(int(why[0])) and IKReason(int(why[1])) == IKReason.LIMIT_1
+    assert IKReason.NOT_RIGID in IKReason(int(why[2])) and why[3] == 0
+
+
+def test_pose_from_position_and_euler_angles_is_the_forward_kinematics_pose():
+    th = np.radians([30.0, -70.0, 15.0, -40.0, 100.0])
+    T = ip.forward_kinematics(th, PAPER_TOOL)
+    euler = ip.matrix_to_euler_zyz(T[:3, :3])
+    assert agree(ip.pose_from_xyz_euler(T[:3, 3], euler), T)
+    assert agree(ip.pose_from_xyz_euler_deg(T[:3, 3], np.degrees(euler)), T)
+    many = ip.pose_from_xyz_euler_deg(np.zeros((2, 3)), [[0.0, 90.0, 0.0], [90.0, 0.0, 0.0]])
+    assert agree(many[0, :3, 2], np.array([1.0, 0.0, 0.0])) and agree(many[1, :3, 0], np.array([0.0, 1.0, 0.0]))
+    with pytest.raises(ValueError, match="3 values"):
+        ip.pose_from_xyz_euler([1.0, 2.0], [0.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("line, new, key, hint", [
+    ("DP = 0.0002", "DP = 0.5", "generation.DP", "write 0.0005"),
+    ("lambda6 = 0.16", "lambda6 = 160", "tool.lambda6", "write 0.16"),
+    ("position = [-0.60, 0.60, 1.0]", "position = [-600, 600, 1000]", r"fulcrum\[0\].position\[0\]", "write -0.6"),
+])
+def test_a_task_file_in_millimetres_is_refused_naming_metres(tmp_path, line, new, key, hint):
+    text = (EXAMPLES / "paper_example.toml").read_text()
+    assert line in text
+    (tmp_path / "t.toml").write_text(text.replace(line, new, 1))
+    with pytest.raises(TaskError, match=rf"t\.toml: key '{key}' = .*metres.*{hint}"):
+        load_task(tmp_path / "t.toml")
+
+
+def test_the_unit_bounds_come_from_the_arm():
+    for robot in (ip.IRB6, ip.IRP6P):
+        reach = robot.l2 + robot.l3 + robot.lambda5
+        assert dp_bound_m(robot) == pytest.approx(reach / 20)
+        assert dp_bound_m(robot) > 0.05  # the largest DP of the package's tests and examples
+    assert POSITION_REACH_M == pytest.approx(2 * max(r.l1 + r.l2 + r.l3 + r.lambda5 for r in (ip.IRB6, ip.IRP6P)))
+
+
+def test_a_taught_pose_is_appended_written_and_read_back(tmp_path):
+    task = load_task(EXAMPLES / "paper_example.toml")
+    th = np.radians([140.0, -60.0, 25.0, -80.0, 10.0])
+    T = ip.forward_kinematics(th, task.tool)
+    euler = tuple(np.degrees(ip.matrix_to_euler_zyz(T[:3, :3])).tolist())
+    mfp = MainFulcrum(tuple(T[:3, 3].tolist()), task.fulcrums[-1].time_s + 1.0, DefinedOrientation(euler))
+    taught = task.with_fulcrum(mfp)
+    assert len(taught.fulcrums) == 3 and len(task.fulcrums) == 2  # the task itself unchanged
+    assert taught.segments[-1] == task.segments[-1]
+    path = ip.write_task(taught, tmp_path / "taught.toml")
+    back = load_task(path)
+    assert back.fulcrums[-1].position_m == mfp.position_m and back.fulcrums[-1].time_s == mfp.time_s
+    assert agree(np.array(back.fulcrums[-1].orientation.euler_deg), np.array(euler), atol=FILE_ATOL, rtol=FILE_RTOL)
+    assert ip.inverse_kinematics(ip.pose_from_xyz_euler_deg(back.fulcrums[-1].position_m, euler), task.tool).valid
+    arc = task.with_fulcrum(mfp, Segment("cylindrical", 0.002))
+    assert arc.segments[-1].shape == "cylindrical"
+    with pytest.raises(TaskError, match="times must increase"):
+        task.with_fulcrum(MainFulcrum(mfp.position_m, 0.5, mfp.orientation))
+
