@@ -440,3 +440,39 @@ def test_pose_readout_batches_and_formats():
     assert one["link_deg"] == pytest.approx([10.0, -60.0, 20.0, 90.0, 45.0]) and one["sigma_min"].shape == ()
     text = format_readout(one)
     assert "σ_min of the 6x5 tool Jacobian" in text and "roll_vertical" in text and "-0.00" not in text
+
+
+def test_plot_clearance_over_time_and_the_units_of_sigma():
+    """A file with clearances gets a clearance panel (against the required clearance); one
+    without (or all NaN, a task without obstacles) does not; σ_min's axis names its units."""
+    from irb6_plan.plots import plot_columns
+
+    cols = _columns()
+    cols["clearance_m"] = 0.05 + 0.02 * cols["t_s"]
+    fig = plot_columns(cols, 0.0002, clearance_m=0.01)
+    ax = _axis(fig, "clearance")
+    assert np.asarray(ax.lines[0].get_ydata()) == pytest.approx(cols["clearance_m"])
+    assert float(np.asarray(ax.lines[1].get_ydata())[0]) == pytest.approx(0.01)
+    assert "smallest 0.05 m" in ax.get_title() and ax.get_ylabel() == "clearance [m]"
+    assert _axis(fig, "sigma").get_ylabel() == "σ_min [m/rad, rad/rad]"
+    cols["clearance_m"] = np.full(len(cols["t_s"]), np.nan)
+    assert "clearance" not in [a.get_label() for a in plot_columns(cols, 0.0002).axes]
+
+
+def test_plot_motor_positions_against_the_motor_limits():
+    """The IRp-6's sheet draws each controller motor as a share of its range between its limits
+    (0 the lower, 1 the upper) and names the nearest approach; the IRb-6's has no motor panel."""
+    from irb6_plan.params import IRB6, IRP6P
+    from irb6_plan.plots import plot_columns
+
+    cols = _columns()
+    lo, hi = np.asarray(IRP6P.motor_limits.lower), np.asarray(IRP6P.motor_limits.upper)
+    for i in range(5):
+        cols[f"motor{i + 1}_rad"] = lo[i] + (0.25 + 0.1 * i) * (hi[i] - lo[i]) + 0.0 * cols["t_s"]
+    cols["motor2_rad"][-1] = hi[1] - 0.5  # half a radian below motor 2's upper limit
+    ax = _axis(plot_columns(cols, 0.0002, limits=IRP6P.limits, motor_limits=IRP6P.motor_limits), "motors")
+    share = np.asarray(ax.lines[1].get_ydata())
+    assert share[0] == pytest.approx(0.35) and share[-1] == pytest.approx(1 - 0.5 / (hi[1] - lo[1]))
+    assert "0.5 rad from the nearest limit" in ax.get_title()
+    assert f"motor 2 in [{lo[1]:.4g}, {hi[1]:.4g}] rad" in [line.get_label() for line in ax.lines]
+    assert "motors" not in [a.get_label() for a in plot_columns(cols, 0.0002, limits=IRB6.limits).axes]

@@ -19,6 +19,7 @@ notebook keeps its inline figures); the command line chooses Agg itself.
 from __future__ import annotations
 
 import io
+import math
 from pathlib import Path
 
 import numpy as np
@@ -36,8 +37,8 @@ __all__ = ["plot_columns", "plot_servo_columns", "plot_setpoints", "plot_traject
            "write_servo_plot"]
 
 MARKERS = {KIND_MFP: ("o", 36, "#d62728"), KIND_AFP: ("s", 10, "#1f77b4"), KIND_AIFP: (".", 4, "#2ca02c")}
-_TIME, _KIND, _TUBE, _PATH, _SIGMA = (name_of(f) for f in ("t_s", "kind", "tube_distance_m", "path_distance_m",
-                                                            "sigma_min"))
+_TIME, _KIND, _TUBE, _PATH, _SIGMA, _CLEARANCE = (name_of(f) for f in ("t_s", "kind", "tube_distance_m",
+                                                                        "path_distance_m", "sigma_min", "clearance_m"))
 """The columns the sheet draws by name (:mod:`irb6_plan.trajectory_columns`: the record's fields)."""
 STATE_BAR = 0.045
 """Height of one singular state's bar on the σ_min panel, as a share of the panel's height."""
@@ -45,20 +46,30 @@ STATE_COLOURS = {"stretched": "#d62728", "column_roll_aligned": "#8c564b", "roll
                  "flange_on_axis": "#e377c2", "theta5_double": "#17becf"}
 
 
-def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=None):
+def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=None, *, motor_limits=None,
+                 clearance_m: float | None = None):
     """A matplotlib Figure of the sheet for CSV-like columns (the trajectory's columns,
     :data:`irb6_plan.trajectory_columns.TRAJECTORY_COLUMNS`). ``limits``: the
     :class:`~irb6_plan.params.JointLimits` drawn as bands (default the IRb-6's, ``IRB6.limits``).
     Axes are named by their label (``fig.axes[i].get_label()``): position, deviation,
-    orientation, actuators, distance, link1..link5, sigma."""
+    orientation, actuators, distance, link1..link5, sigma; and ``clearance`` (the clearance to
+    the obstacles against t, where the columns have it; ``clearance_m``: the task's required
+    clearance [m], drawn as a line) and ``motors`` (the controller's motor positions within
+    their limits, where the columns have them and ``motor_limits``, a
+    :class:`~irb6_plan.params.MotorLimits`, is given: the IRp-6)."""
     import matplotlib.pyplot as plt  # matplotlib: slow to import, only plots need it
 
     limits = IRB6.limits if limits is None else limits
-    # Six panels on the left, five on the right, all on one time axis of the same width (each
-    # column labels it under its bottom panel): 30 mosaic rows, 5 a left panel, 6 a right one.
-    left = ["position", "deviation", "orientation", "actuators", "distance", "sigma"]
-    right = [f"link{i}" for i in range(1, 6)]
-    mosaic = [[left[r // 5], right[r // 6]] for r in range(30)]
+    clearance = cols.get(_CLEARANCE)
+    has_clearance = clearance is not None and bool(np.isfinite(np.asarray(clearance, dtype=float)).any())
+    has_motors = motor_limits is not None and all(n in cols for n in names_of("motor_rad"))
+    # The left panels and the right ones, all on one time axis of the same width (each column
+    # labels it under its bottom panel): as many mosaic rows as both counts divide.
+    left = ["position", "deviation", "orientation", "actuators", "distance", *(["clearance"] * has_clearance),
+            "sigma"]
+    right = [f"link{i}" for i in range(1, 6)] + ["motors"] * has_motors
+    rows = math.lcm(len(left), len(right))
+    mosaic = [[left[r * len(left) // rows], right[r * len(right) // rows]] for r in range(rows)]
     fig, ax_of = plt.subplot_mosaic(mosaic, figsize=(15, 18), sharex=True, constrained_layout=True,
                                     gridspec_kw={"width_ratios": [3, 2]})
     for name, ax in ax_of.items():
@@ -74,8 +85,49 @@ def plot_columns(cols: dict, dp_m: float | None = None, title: str = "", limits=
     ax_of["actuators"].set_title("Figure 8: actuator natural coordinates Θa1..Θa5")
     _distance_panel(ax_of["distance"], cols, dp_m)
     _link_panels(ax_of, cols, limits)
+    if has_clearance:
+        _clearance_panel(ax_of["clearance"], cols, clearance_m)
+    if has_motors:
+        ax_of["link5"].set_xlabel("")
+        _motor_panel(ax_of["motors"], cols, motor_limits)
     _sigma_panel(ax_of["sigma"], cols)
     return fig
+
+
+def _clearance_panel(ax, cols: dict, required_m: float | None) -> None:
+    """The smallest distance of a link or the tool to an obstacle [m] against t, and the task's
+    required clearance."""
+    t, c = cols[_TIME], np.asarray(cols[_CLEARANCE], dtype=float)
+    ax.plot(t, c, lw=1.2, color="#8c564b", label="clearance: nearest link or tool to an obstacle")
+    if required_m:
+        ax.axhline(required_m, color="k", ls="--", lw=1, label=f"required clearance {required_m:g} m")
+    low = float(np.nanmin(c))
+    ax.set_title(f"clearance to the obstacles (smallest {low:.4g} m)")
+    ax.set_ylabel("clearance [m]")
+    ax.ticklabel_format(axis="y", useOffset=False)
+    ax.legend(loc="best", fontsize=8)
+
+
+def _motor_panel(ax, cols: dict, motor_limits) -> None:
+    """Each controller motor's position as a share of its range between its limits (0: the
+    lower, 1: the upper), with the nearest approach named in the title."""
+    t = cols[_TIME]
+    lo, hi = np.asarray(motor_limits.lower, dtype=float), np.asarray(motor_limits.upper, dtype=float)
+    margins = []
+    for i, name in enumerate(names_of("motor_rad")):
+        m = np.asarray(cols[name], dtype=float)
+        ax.plot(t, (m - lo[i]) / (hi[i] - lo[i]), lw=1, label=f"motor {i + 1} in [{lo[i]:.4g}, {hi[i]:.4g}] rad")
+        if len(m):
+            margins.append(float(min(np.min(m - lo[i]), np.min(hi[i] - m))))
+    ax.axhspan(0.0, 1.0, color="#2ca02c", alpha=0.10, lw=0, label="within the motor limits")
+    for v in (0.0, 1.0):
+        ax.axhline(v, color="#2ca02c", ls="--", lw=0.8)
+    worst = min(margins) if margins else float("nan")
+    shown = f"{worst:.4g} rad from the nearest limit" if worst >= 0 else f"BEYOND a limit by {-worst:.4g} rad"
+    ax.set_title(f"controller motor positions between their limits: {shown}", fontsize=9)
+    ax.set_ylabel("(motor − lower) / range")
+    ax.set_xlabel("t [s]")
+    ax.legend(loc="best", fontsize=7)
 
 
 def _lines(ax, cols: dict, field: str, unit: str, unwrap: bool = False) -> None:
@@ -194,7 +246,7 @@ def _sigma_panel(ax, cols: dict) -> None:
     neighbours, so a lone fulcrum has a visible width)."""
     t = cols[_TIME]
     sig = cols[_SIGMA]
-    ax.plot(t, sig, lw=1, color="#444444", label="σ_min of the 6x5 Jacobian")
+    ax.plot(t, sig, lw=1, color="#444444", label="σ_min of the 6x5 Jacobian (rows: m/rad linear, rad/rad angular)")
     kind = cols[_KIND]
     main = np.flatnonzero(kind != KIND_AIFP)
     big = np.abs(np.diff(cols[names_of("link_rad")[4]][main])) > 180.0
@@ -218,7 +270,7 @@ def _sigma_panel(ax, cols: dict) -> None:
     top = float(np.nanmax(sig)) if len(sig) else 1.0
     ax.set_ylim(0.0, 1.12 * top if top > 0 else 1.0)
     ax.ticklabel_format(axis="y", useOffset=False)
-    ax.set_ylabel("σ_min")
+    ax.set_ylabel("σ_min [m/rad, rad/rad]")
     ax.set_xlabel("t [s]")
     ax.set_title("smallest Jacobian singular value (Pinocchio), from 0; singular states as bars beneath")
     ax.legend(loc="upper right", fontsize=8)
@@ -261,7 +313,8 @@ def plot_trajectory(traj, dp_m: float | None = None, title: str = "", limits=Non
     DP (``dp_m`` overrides it) and its robot's joint limits (``limits`` overrides them)."""
     task = traj.task
     return plot_columns(traj.columns(), task.generation.dp_m if dp_m is None else dp_m, title,
-                        task.robot.limits if limits is None else limits)
+                        task.robot.limits if limits is None else limits, motor_limits=task.robot.motor_limits,
+                        clearance_m=task.generation.clearance_m)
 
 
 def plot_setpoints(setpoints, limits=None, title: str = ""):
