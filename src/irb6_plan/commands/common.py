@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PlanError, TaskError, escape, show_value
-from ..kinematics import Tool
+from ..kinematics import FLANGE, Tool
 from ..params import IRB6, ROBOTS, planned_robot
 from ..plan2 import plan
 from ..setpoints import SETPOINT_COLUMNS, Setpoints, is_setpoint_table
@@ -182,7 +182,7 @@ def parse_tool(values):
     """--tool L6 LAMBDA6 [m], checked by the task file's own bounds of ``tool.l6`` and
     ``tool.lambda6`` (:data:`irb6_plan.task.TOOL_KEYS`)."""
     if not values:
-        return Tool()
+        return FLANGE  # no --tool: the flange, said so by name
     checks = {k.toml: k.check for k in TOOL_KEYS}
     for name, value in zip(("l6", "lambda6"), values, strict=True):
         try:

@@ -381,13 +381,22 @@ def inverse_kinematics_batch(
     shaped = valid[0] if T.ndim == 2 else valid.reshape(T.shape[:-2])
     if not reasons:
         return result, shaped
-    why = np.zeros(n, dtype=np.int64)
+    why = _batch_reasons(flat, valid, tool, limits, constraint_tol, limit_tol, robot)
+    return result, shaped, (why[0] if T.ndim == 2 else why.reshape(T.shape[:-2]))
+
+
+def _batch_reasons(flat: np.ndarray, valid: np.ndarray, tool: Tool, limits: params.JointLimits,
+                   constraint_tol: float, limit_tol: float, robot: params.Robot) -> np.ndarray:
+    """:class:`IKReason` flags (n,) of the working branch of poses ``flat`` (n, 4, 4), 0 where
+    ``valid``: the full IK of the others, its branches with Θ'1 towards the wrist and the working
+    elbow (both Θ'5 twins): what neither twin avoids, else what each misses."""
+    why = np.zeros(len(flat), dtype=np.int64)
     bad = np.flatnonzero(~valid)
-    if bad.size:  # the working branch: Θ'1 towards the wrist, the working elbow, both Θ'5 twins
+    if bad.size:
         full = inverse_kinematics_array(flat[bad], tool, limits, constraint_tol, limit_tol, robot=robot)
         f0, f1 = full.branch_flags[:, 0], full.branch_flags[:, 1]
-        why[bad] = np.where((f0 & f1) != 0, f0 & f1, f0 | f1)  # what no twin avoids, else what each misses
-    return result, shaped, (why[0] if T.ndim == 2 else why.reshape(T.shape[:-2]))
+        why[bad] = np.where((f0 & f1) != 0, f0 & f1, f0 | f1)
+    return why
 
 
 def _batch_work(flat: np.ndarray, out: np.ndarray, valid: np.ndarray, tool: Tool, limits: params.JointLimits,
