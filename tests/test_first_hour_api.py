@@ -146,3 +146,20 @@ def test_a_taught_pose_is_appended_written_and_read_back(tmp_path):
     with pytest.raises(TaskError, match="times must increase"):
         task.with_fulcrum(MainFulcrum(mfp.position_m, 0.5, mfp.orientation))
 
+
+
+def test_a_pose_typed_from_the_pendants_readout_is_valid():
+    """The numbers the teach pendant prints (position, Euler angles), typed back, give a pose IK
+    takes as the arm's: the readout's decimals are within the constraint's tolerance."""
+    import re
+
+    from irb6_plan.viewer import format_readout, pose_readout
+
+    # at the 4 decimals of a metre and 3 of a degree printed before, both were refused (residuals 1.5e-5 m, 2.3e-5 m)
+    for deg in ([-45.8, -50.9, -24.8, 10.8, 239.1], [63.4, -87.1, -14.2, 14.8, -31.4]):
+        text = format_readout(pose_readout(np.radians(deg), PAPER_TOOL))
+        xyz, euler = ([float(v) for v in re.search(rf"{key}.*= (.*) (m|deg)$", text, re.M).group(1).split(",")]
+                      for key in ("tool point", "Euler ZYZ"))
+        ik = ip.inverse_kinematics(ip.pose_from_xyz_euler_deg(xyz, euler), PAPER_TOOL)
+        assert ik.valid, ik.reason
+        assert agree(np.degrees(ik.theta), np.array(deg), atol=1e-3, rtol=0.0)

@@ -293,7 +293,8 @@ def test_clearance_colours_by_hand():
     from irb6_plan.viewer import clearance_colours
 
     rgb = clearance_colours(np.array([0.0, 0.01, 0.06, 0.11, 0.5, np.nan]), 0.01)
-    want = np.array([[1, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 1, 0], [0.5, 0.5, 0.5]]).T
+    near, far, mid = [0.85, 0.0, 0.75], [0.0, 0.75, 0.85], [0.425, 0.375, 0.8]  # magenta, cyan: no marker's
+    want = np.array([near, near, mid, far, far, [0.5, 0.5, 0.5]]).T
     assert np.abs(rgb - want).max() < 1e-12
 
 

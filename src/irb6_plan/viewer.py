@@ -36,8 +36,8 @@ from .trajectory_io import atomic_write_text
 from .urdf import link_to_urdf, urdf_path
 from .workcell import frame_matrix, obstacle_matrix
 
-__all__ = ["RecordingWindow", "Scene", "SceneData", "format_readout", "pose_readout", "scene_html",
-           "write_html"]
+__all__ = ["RecordingWindow", "Scene", "SceneData", "format_readout", "legend_text", "pose_readout", "scene_html",
+           "workcell_legend", "write_html"]
 
 COLOURS = {"MFP": 0xD62728, "AFP": 0x1F77B4, "AIFP": 0x2CA02C, "SETPOINT": 0x9467BD, "path": 0x222222,
            "tube": 0xF5C518}
@@ -241,7 +241,7 @@ class Scene:
     def legend(self) -> list[dict]:
         """What the scene shows, for the page's legend: label, CSS colour and shape of each
         marker kind present, the ideal path, the tube (with DP and how much it is thickened)
-        and the tool frame."""
+        and the tool frame; the workcell's obstacles, frame and clearance colours where drawn."""
         d = self.data
         names = {"MFP": "MFP: main fulcrum (task point)", "AFP": "AFP: fulcrum on the ideal path",
                  "AIFP": "AIFP: fulcrum between AFPs, in the tube", "SETPOINT": "SETPOINT: servo sample"}
@@ -255,7 +255,7 @@ class Scene:
             items.append({"label": f"tube: DP = {d.dp_m * 1e3:.4g} mm{drawn}", "colour": f"#{COLOURS['tube']:06x}",
                           "shape": "band"})
         items.append({"label": "tool frame: x red, y green, z blue", "colour": "#d62728", "shape": "triad"})
-        return items
+        return items + workcell_legend(d)
 
     def animate(self, fps: int = 30) -> int:
         """Record the trajectory as a meshcat animation in real time (play, scrub, loop with
@@ -324,14 +324,31 @@ def pose_readout(theta_rad, tool: Tool, model=None, *, robot=None) -> dict:
     return out
 
 
+def legend_text(scene: "Scene", colour: bool = False) -> str:
+    """The scene's legend (:meth:`Scene.legend`) as lines of text, for the live viewer's terminal
+    (meshcat's own page has no room for it): each row's colour as a hex code, or with ``colour``
+    as a coloured block (ANSI 24-bit colour, for a terminal)."""
+    lines = []
+    for item in scene.legend():
+        css = item["colour"]
+        hexes = [css[i:i + 7] for i in range(len(css)) if css[i] == "#"][:2]
+        if colour:
+            mark = "".join(f"\x1b[38;2;{int(h[1:3], 16)};{int(h[3:5], 16)};{int(h[5:7], 16)}m██\x1b[0m" for h in hexes)
+        else:
+            mark = "..".join(hexes)
+        lines.append(f"  {mark}  {item['label']}")
+    return "\n".join(["legend:", *lines])
+
+
 def format_readout(r: dict) -> str:
     """One pose of :func:`pose_readout` as lines of text (the teach pendant's readout)."""
     def row(values, fmt):  # + 0.0: no "-0.000"
         return ", ".join(format(float(np.round(v, 6)) + 0.0, fmt) for v in values)
 
     lines = [
-        "tool point  x, y, z   = " + row(r["position_m"], "+.4f") + " m",
-        "Euler ZYZ   Φ, Θ, Ψ   = " + row(r["euler_deg"], "+8.3f") + " deg",
+        # a pose typed back at these decimals (1 µm, 1e-4°) is within IK's CONSTRAINT_TOL_M
+        "tool point  x, y, z   = " + row(r["position_m"], "+.6f") + " m",
+        "Euler ZYZ   Φ, Θ, Ψ   = " + row(r["euler_deg"], "+9.4f") + " deg",
         "link        Θ'1..Θ'5  = " + row(r["link_deg"], "+8.3f") + " deg",
         "actuator    Θa1..Θa5  = " + row(r["actuator_deg"], "+9.2f") + " deg",
         *(["motor       1..5      = " + row(r["motor_rad"], "+9.3f") + " rad from the encoder index"]
@@ -475,6 +492,7 @@ _PAGE_JS = r"""
   page.legend.forEach(function (item) {
     var sw = item.shape === "dot" ? "border-radius: 50%; width: 10px; margin: 0 4px;" :
              item.shape === "line" ? "height: 2px;" : item.shape === "band" ? "opacity: 0.6;" :
+             item.shape === "gradient" ? "width: 36px;" :
              "background: linear-gradient(90deg, #d62728 33%, #2ca02c 33% 66%, #1f77b4 66%) !important;";
     html += '<div class="row"><span class="swatch" style="background: ' + item.colour + "; " + sw +
             '"></span>' + item.label + "</div>";
@@ -527,23 +545,53 @@ _PAGE_JS = r"""
 
 # ----------------------------------------------------------------------------- the workcell
 
-OBSTACLE_COLOUR = 0xB03030
+OBSTACLE_COLOUR = 0x9AA5B1
+"""Obstacles are a translucent blue-grey: no marker's colour (the MFPs are red), nor the arm's."""
 CLEARANCE_SCALE_M = 0.1
-"""Fulcrums are coloured from red (at the clearance) to green (this much [m] beyond it)."""
+"""Fulcrums are coloured from magenta (at the clearance) to cyan (this much [m] beyond it)."""
+CLEARANCE_NEAR_RGB = (0.85, 0.0, 0.75)
+"""Magenta: a fulcrum at the required clearance or nearer (not the MFPs' red)."""
+CLEARANCE_FAR_RGB = (0.0, 0.75, 0.85)
+"""Cyan: :data:`CLEARANCE_SCALE_M` or more beyond it (not the AIFPs' green)."""
 
 
 def clearance_colours(clearance_m: np.ndarray, required_m: float = 0.0) -> np.ndarray:
-    """RGB colours (3, n) in [0, 1]: red at or below ``required_m`` [m], yellow half way, green
-    ``CLEARANCE_SCALE_M`` beyond it and further (a NaN clearance: grey)."""
+    """RGB colours (3, n) in [0, 1]: :data:`CLEARANCE_NEAR_RGB` at or below ``required_m`` [m],
+    :data:`CLEARANCE_FAR_RGB` ``CLEARANCE_SCALE_M`` beyond it and further, linearly between
+    (a NaN clearance: grey)."""
     d = np.asarray(clearance_m, dtype=float)
     u = np.clip((d - required_m) / CLEARANCE_SCALE_M, 0.0, 1.0)
-    rgb = np.stack([np.clip(2 * (1 - u), 0, 1), np.clip(2 * u, 0, 1), np.zeros_like(u)])
+    near, far = np.asarray(CLEARANCE_NEAR_RGB)[:, None], np.asarray(CLEARANCE_FAR_RGB)[:, None]
+    rgb = near * (1 - u) + far * u
     rgb[:, ~np.isfinite(d)] = 0.5
     return rgb
 
 
+def _css(rgb) -> str:
+    return "#" + "".join(f"{round(255 * v):02x}" for v in rgb)
+
+
+def workcell_legend(data: "SceneData") -> list[dict]:
+    """The legend's rows of the workcell (those drawn): obstacles, the workpiece frame and the
+    clearance colours with their scale [m]."""
+    task, items = data.task, []
+    if task is None:
+        return items
+    if getattr(task, "obstacles", ()):
+        items.append({"label": "obstacle (translucent)", "colour": f"#{OBSTACLE_COLOUR:06x}", "shape": "band"})
+    if getattr(task, "frame", None) is not None:
+        items.append({"label": "workpiece frame: x red, y green, z blue", "colour": "#d62728", "shape": "triad"})
+    c = data.clearance_m
+    if c is not None and np.isfinite(c).any():
+        req = task.generation.clearance_m
+        items.append({"label": f"clearance to the obstacles: {req:g} m or less … {req + CLEARANCE_SCALE_M:g} m or more",
+                      "colour": f"linear-gradient(90deg, {_css(CLEARANCE_NEAR_RGB)}, {_css(CLEARANCE_FAR_RGB)})",
+                      "shape": "gradient"})
+    return items
+
+
 def draw_workcell(vis, data: SceneData) -> None:
-    """Draw the task's obstacles (translucent red), its workpiece frame (a triad) and, where the
+    """Draw the task's obstacles (translucent blue-grey), its workpiece frame (a triad) and, where the
     clearances are known, the fulcrums coloured by clearance (``trajectory/clearance``)."""
     task = data.task
     if task is None:

@@ -4,12 +4,13 @@
 from __future__ import annotations
 
 import math
+import sys
 import time
 
 from ..actuators import limit_violations
 from ..errors import PlanError, Terminated, show_value
 from ..trajectory_io import check_output
-from ..viewer import Scene, SceneData, write_html
+from ..viewer import Scene, SceneData, format_readout, legend_text, pose_readout, write_html
 from ..viewer_server import start
 from . import err
 from .common import is_setpoints, load_for_face, parse_pose, parse_tool, robot_option
@@ -88,6 +89,9 @@ def _serve_scene(data, animate: bool, seconds: float | None) -> int:
         if animate:
             scene.animate()
         print(f"meshcat scene at {vis.url()} (Ctrl-C to stop; this machine only)", flush=True)
+        print(legend_text(scene, colour=sys.stdout.isatty()))  # meshcat's page has no legend: the terminal
+        first = pose_readout(data.link_rad[0], data.tool, robot=data.arm)
+        print("readout at the first frame:\n" + format_readout(first), flush=True)
         if seconds is not None:
             time.sleep(seconds)
             return 0
