@@ -158,7 +158,7 @@ class Scene:
         self.frame_link_rad = data.link_rad[:1]
         self.frame_rate = 0.0
         self._draw_static()
-        self.views = camera_views(data.path_m, data.position_m)
+        self.views = camera_views(data.path_m, data.position_m, arm_points(data.link_rad, data.arm))
         self.view = "path" if _extent(data.path_m) > 1e-3 else "arm"
         self.set_view(self.view)
         draw_workcell(self.vis, data)
@@ -375,13 +375,69 @@ def _y_up(v) -> list[float]:
     return [float(v[0]), float(v[2]), float(-v[1])]
 
 
-def camera_views(path_m: np.ndarray, position_m: np.ndarray) -> dict:
+def arm_points(link_rad: np.ndarray, robot, poses: int = 3, per_link: int = 8) -> np.ndarray:
+    """Points (k, 3) [m] along the arm's links (column, lower arm, upper arm, wrist to the
+    flange) at ``poses`` of the rows of ``link_rad`` (n, 5) [rad] (first, middle, last): what
+    may stand between a camera and the path."""
+    from .kinematics import FLANGE  # the flange: the links, not the tool
+
+    th = np.asarray(link_rad, dtype=float).reshape(-1, 5)
+    if not len(th):
+        return np.zeros((0, 3))
+    th = th[np.unique(np.linspace(0, len(th) - 1, poses).round().astype(int))]
+    c, s = np.cos(th), np.sin(th)
+    shoulder = np.stack([np.zeros(len(th)), np.zeros(len(th)), np.full(len(th), robot.l1)], -1)
+    elbow = shoulder + robot.l2 * np.stack([c[:, 0] * c[:, 1], s[:, 0] * c[:, 1], -s[:, 1]], -1)
+    wrist = elbow + robot.l3 * np.stack([c[:, 0] * c[:, 2], s[:, 0] * c[:, 2], -s[:, 2]], -1)
+    flange = forward_kinematics(th, FLANGE, robot=robot)[:, :3, 3]
+    u = np.linspace(0.0, 1.0, per_link)[:, None, None]
+    chain = [np.zeros_like(shoulder), shoulder, elbow, wrist, flange]
+    return np.concatenate([(a + u * (b - a)).reshape(-1, 3) for a, b in zip(chain[:-1], chain[1:], strict=True)])
+
+
+def _occlusion(view: np.ndarray, centre: np.ndarray, distance: float, arm: np.ndarray) -> float:
+    """How much of the arm (points ``arm``) is in the frame seen from ``centre + distance·view``:
+    each point within the field of view weighs by how near the frame's middle it is and by how
+    near the camera (a link near the camera fills the frame, behind the path or not), three
+    times over where it stands in front of the path."""
+    if not len(arm):
+        return 0.0
+    rel = arm - (centre + distance * view)
+    depth = -rel @ view  # along the line of sight, from the camera
+    seen = depth > 0.05 * distance
+    off = np.linalg.norm(rel + depth[:, None] * view, axis=-1) / np.maximum(depth, 1e-9)
+    half = np.tan(np.deg2rad(CAMERA_FOV_DEG) / 2)
+    near = np.where(depth < distance, 3.0, 1.0)
+    return float(np.sum(np.where(seen & (off < 1.2 * half), near, 0.0)))
+
+
+def _path_view(centre: np.ndarray, distance: float, preferred: np.ndarray, longest, arm: np.ndarray) -> np.ndarray:
+    """The path view's direction: ``preferred`` unless the arm stands in front of the path
+    there; then the direction of least occlusion among azimuths every 15° and elevations of
+    20°..70°, the nearest to ``preferred`` of equals (and square to the path where it can be)."""
+    best, score = preferred, _occlusion(preferred, centre, distance, arm)
+    if score == 0.0:
+        return preferred
+    for el in np.deg2rad([20.0, 35.0, 50.0, 70.0]):
+        for az in np.deg2rad(np.arange(0.0, 360.0, 15.0)):
+            v = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+            along = 0.0 if longest is None else abs(float(v @ longest))
+            sc = _occlusion(v, centre, distance, arm) + 0.3 * along + 0.1 * (1.0 - float(v @ preferred))
+            if v[2] < 0 or sc >= score:
+                continue
+            best, score = v, sc
+    return best
+
+
+def camera_views(path_m: np.ndarray, position_m: np.ndarray, arm_m: np.ndarray | None = None) -> dict:
     """Two camera views, each (centre [m], camera offset from it [m], world frame):
 
     ``"path"`` looks at the centre of the path's bounding box from a distance that puts its
     bounding sphere in PATH_FILL of the frame's height, from outside the arm (away from the
     column) and 30° above, turned square to the path's longest direction, so that the arm
-    stands behind the path rather than in front of it;
+    stands behind the path rather than in front of it; where points of the arm's links
+    (``arm_m``, :func:`arm_points`) would still stand in front of it there, from the direction
+    where the fewest do (:func:`_path_view`);
     ``"arm"`` frames the column and the task from the side of the arm's plane, the whole arm.
     """
     pts = path_m if len(path_m) else position_m
@@ -393,12 +449,15 @@ def camera_views(path_m: np.ndarray, position_m: np.ndarray) -> dict:
     outward = outward / np.linalg.norm(outward) if np.linalg.norm(outward) > 1e-6 else np.array([1.0, 0.0, 0.0])
     view = np.cos(np.deg2rad(30.0)) * outward + np.array([0.0, 0.0, np.sin(np.deg2rad(30.0))])
     centred = pts - centre
+    longest = None
     if len(pts) >= 2 and np.linalg.norm(centred) > 0:
         longest = np.linalg.svd(centred, full_matrices=False)[2][0]
         square = view - (view @ longest) * longest  # look across the path, not along it
         if np.linalg.norm(square) > 0.3:
             view = square
     view = view / np.linalg.norm(view)
+    if arm_m is not None:
+        view = _path_view(centre, distance, view, longest, arm_m)
     task = position_m.mean(axis=0)
     arm_lo = np.minimum(np.minimum(position_m.min(axis=0), 0.0), [0.0, 0.0, COLUMN_TOP_M])
     arm_hi = np.maximum(np.maximum(position_m.max(axis=0), 0.0), [0.0, 0.0, COLUMN_TOP_M])
