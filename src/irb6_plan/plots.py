@@ -340,12 +340,19 @@ def write_plot(source, path: str | Path, title: str = "", dp_m: float | None = N
 
 
 def _save(fig, path) -> Path:
+    """Render ``fig`` and write it atomically; the figure is closed and its cyclic garbage
+    collected here, whether it rendered or not, so that what matplotlib held (fonts, buffers)
+    is freed within this call and not at whatever moment the collector next runs."""
+    import gc
+
+    import matplotlib.pyplot as plt  # matplotlib: slow to import, only plots need it
 
     p = Path(path)
     fmt = p.suffix.lstrip(".").lower() or "png"
     buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=110)
-    import matplotlib.pyplot as plt  # matplotlib: slow to import, only plots need it
-
-    plt.close(fig)
+    try:
+        fig.savefig(buf, format=fmt, dpi=110)
+    finally:
+        plt.close(fig)
+        gc.collect()
     return atomic_write(p, lambda fh: fh.write(buf.getvalue()))
