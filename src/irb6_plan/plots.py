@@ -18,6 +18,7 @@ notebook keeps its inline figures); the command line chooses Agg itself.
 
 from __future__ import annotations
 
+import gc
 import io
 import math
 from pathlib import Path
@@ -343,8 +344,6 @@ def _save(fig, path) -> Path:
     """Render ``fig`` and write it atomically; the figure is closed and its cyclic garbage
     collected here, whether it rendered or not, so that what matplotlib held (fonts, buffers)
     is freed within this call and not at whatever moment the collector next runs."""
-    import gc
-
     import matplotlib.pyplot as plt  # matplotlib: slow to import, only plots need it
 
     p = Path(path)

@@ -27,7 +27,7 @@ import numpy as np
 
 from .actuators import motor_positions, to_actuators
 from .errors import printable
-from .kinematics import SingularState, Tool, forward_kinematics, singular_states
+from .kinematics import FLANGE, SingularState, Tool, forward_kinematics, singular_states
 from .params import IRB6
 from .paths import SegmentPath
 from .pinocchio_model import IRb6Pinocchio
@@ -379,8 +379,6 @@ def arm_points(link_rad: np.ndarray, robot, poses: int = 3, per_link: int = 8) -
     """Points (k, 3) [m] along the arm's links (column, lower arm, upper arm, wrist to the
     flange) at ``poses`` of the rows of ``link_rad`` (n, 5) [rad] (first, middle, last): what
     may stand between a camera and the path."""
-    from .kinematics import FLANGE  # the flange: the links, not the tool
-
     th = np.asarray(link_rad, dtype=float).reshape(-1, 5)
     if not len(th):
         return np.zeros((0, 3))
