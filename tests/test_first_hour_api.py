@@ -163,3 +163,9 @@ def test_a_pose_typed_from_the_pendants_readout_is_valid():
         ik = ip.inverse_kinematics(ip.pose_from_xyz_euler_deg(xyz, euler), PAPER_TOOL)
         assert ik.valid, ik.reason
         assert agree(np.degrees(ik.theta), np.array(deg), atol=1e-3, rtol=0.0)
+
+
+def test_free_generation_takes_a_wide_dp(tmp_path):
+    text = (EXAMPLES / "paper_example.toml").read_text().replace('kind = "rough"', 'kind = "free"', 1)
+    (tmp_path / "free.toml").write_text(text.replace("DP = 0.0002", "DP = 1.0", 1))
+    assert load_task(tmp_path / "free.toml").generation.dp_m == 1.0

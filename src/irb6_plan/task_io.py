@@ -76,9 +76,11 @@ POSITION_REACH_M = 2 * TOOL_LENGTH_MAX_M
 arm stretched out with the longest tool :class:`~irb6_plan.kinematics.Tool` takes (3.84 m). No
 arm reaches beyond it; such a number is almost surely millimetres, and the error says so."""
 DP_REACH_FRACTION = 1 / 20
-"""Largest DP a task file takes, as a fraction of the arm's reach l2 + l3 + λ5 (:func:`dp_bound_m`,
-6.1 cm for both arms): a tube wider than that is no tolerance of a path (the examples' DP are
-0.2 mm to 2 cm), while a DP meant in millimetres (0.2, 0.5) lies far beyond it."""
+"""Largest DP a rough or accurate task file takes, as a fraction of the arm's reach l2 + l3 + λ5
+(:func:`dp_bound_m`, 6.1 cm for both arms): a tube wider than that is no tolerance of a path (the
+examples' DP are 0.2 mm to 2 cm), while a DP meant in millimetres (0.2, 0.5) lies far beyond it.
+Free generation keeps no tube, and a DP of a metre there (fulcrums only where the path bends
+that much) is a choice: it is not bounded."""
 
 
 def dp_bound_m(robot: Robot) -> float:
@@ -275,7 +277,7 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
                      for p, s in rd.array(data, "segment"))
     generation = rd.built("", Generation, **rd.keys(data["generation"], "generation", GENERATION_KEYS))
     robot = _parse_robot(rd, data)
-    if generation.dp_m > dp_bound_m(robot):
+    if generation.kind != "free" and generation.dp_m > dp_bound_m(robot):  # free keeps no tube: a wide DP is a choice
         rd.fail("generation.DP", generation.dp_m,
                 f"is a tube wider than a twentieth of the arm's reach ({dp_bound_m(robot):.3f} m): DP is in metres "
                 f"(if you meant {generation.dp_m:g} mm, write {generation.dp_m / 1000:g})")
