@@ -192,8 +192,7 @@ def test_every_import_inside_a_function_says_why():
 
 
 LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
-    ("base", frozenset({"_version", "_native", "errors", "limit_quantities", "rotations", "params", "guards",
-                        "strict"})),
+    ("base", frozenset({"_version", "_native", "errors", "limit_quantities", "rotations", "params", "guards"})),
     ("kinematics", frozenset({"kinematics", "kinematics.arrays", "kinematics.constraint", "kinematics.forward",
                               "kinematics.inverse", "kinematics.nearest", "kinematics.reasons", "kinematics.singular",
                               "actuators", "urdf",
@@ -202,8 +201,10 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ("formats", frozenset({"formatting", "task_io", "trajectory_io", "setpoints_io"})),
     ("checks and report", frozenset({"feasibility", "report"})),
     ("stages", frozenset({"plan2", "plan2.afp", "plan2.aifp", "plan2.continuation", "plan2.generate", "plan2.mfp",
+                          "strict",  # plan --strict's verdict: the servo stage's task timing
                           "plan2.segment", "plan2.table", "plan2.workspace", "servo", "servo.certificate",
-                          "servo.timelaw", "workcell", "study", "dialog", "plots", "viewer", "viewer_server"})),
+                          "servo.timelaw", "workcell", "study", "study_batch", "study_plot", "dialog", "plots",
+                          "viewer", "viewer_server"})),
     ("command line", frozenset({"", "__main__", "cli", "bench", "commands", "commands.common", "commands.plan",
                                 "commands.servo", "commands.study", "commands.dialog", "commands.demo",
                                 "commands.view", "commands.plot", "commands.bench", "commands.examples",

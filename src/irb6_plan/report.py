@@ -13,7 +13,7 @@ import shlex
 import numpy as np
 
 from .actuators import motor_positions, motors_from_actuators
-from .errors import escape
+from .errors import escape, fixed
 from .kinematics import SingularState
 from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, LIMIT_QUANTITIES, QUANTITIES
 from .params import IRB6, MOTOR_LIMIT_MARGIN_RAD, ROBOTS
@@ -52,6 +52,7 @@ from .trajectory_columns import off_path
 __all__ = ["CORRECTIONS_SHOWN", "NEXT", "SINGULAR_LISTED", "SINGULAR_SHOWN", "build_setpoint_summary", "build_summary",
            "format_clearance", "format_corrections", "format_feasibility", "format_robot", "format_servo_summary",
            "format_summary", "format_window", "robot_check"]
+__all__ += ["FEASIBILITY_CHECKED", "STRETCHES_SHOWN", "format_timing_verdict"]  # plan --strict's verdict lines
 
 SINGULAR_LISTED = 200
 """How many fulcrums at a singular state the summary lists (the count is always complete)."""
@@ -59,6 +60,11 @@ SINGULAR_SHOWN = 5
 """How many of them the printed summary shows (the first)."""
 CORRECTIONS_SHOWN = 10
 """How many corrections the printed summary tabulates (the largest; the count is complete)."""
+STRETCHES_SHOWN = 3
+"""How many stretched spans the strict verdict's line names (the count is complete)."""
+FEASIBILITY_CHECKED = ("checked: each straight span's speed and each interior fulcrum's velocity jump, not the "
+                       "ramps from and to rest (--strict counts them)")
+"""What :func:`format_feasibility`'s first line says it measured: it does not decide ``plan --strict``."""
 
 
 CORRECTION_TIE_M = 1e-9
@@ -304,7 +310,8 @@ def format_window(summary: Summary) -> list[str]:
         edge = ""
         if w.edge_deg is not None and w.theta4_deg is not None:
             side = "upper" if w.link5_jump_deg[1] < w.link5_jump_deg[0] else "lower"
-            edge = (f" Θ'5 passes its {side} edge {w.edge_deg:.3f} deg (at Θ'4 = {round(w.theta4_deg, 3) + 0.0:.3f} deg"
+            passes = "would pass" if w.chosen == "stay" else "passes"  # under stay it turns away before the edge
+            edge = (f" Θ'5 {passes} its {side} edge {fixed(w.edge_deg)} deg (at Θ'4 = {fixed(w.theta4_deg)} deg"
                     + ("" if paper else "; the edge moves with Θ'4") + "):")
         lines.append(f"Θ'5 window edge in segment {w.segment} (t = {w.t_s[0]:.4f}..{w.t_s[1]:.4f} s):{edge} "
                      f"{w.chosen} ({w.by}): {what}")
@@ -312,7 +319,7 @@ def format_window(summary: Summary) -> list[str]:
     if isinstance(alt, WindowAlternative):
         lo, hi = alt.theta5_range_deg
         lines.append(f"  alternative: generation.window = '{alt.window}' gives {alt.fulcrums} fulcrums "
-                     f"(this run {summary.counts.total}), Θ'5 in [{lo:.3f}, {hi:.3f}] deg")
+                     f"(this run {summary.counts.total}), Θ'5 in [{fixed(lo)}, {fixed(hi)}] deg")
     elif alt is not None:
         lines.append(f"  alternative generation.window = '{alt.window}' cannot be planned: {alt.reason}")
     return lines
@@ -347,8 +354,8 @@ def format_clearance(summary: Summary) -> list[str]:
 def _format_event(e: SingularEvent) -> str:
     if isinstance(e, WindowJump):
         return (f"Θ'5 window jump between fulcrums {e.between[0]} and {e.between[1]} "
-                f"(t = {e.t_s[0]:.4f}..{e.t_s[1]:.4f} s): Θ'5 {e.link5_deg[0]:.3f} -> "
-                f"{e.link5_deg[1]:.3f} deg, Θa5 {e.act5_deg[0]:.3f} -> {e.act5_deg[1]:.3f} deg")
+                f"(t = {e.t_s[0]:.4f}..{e.t_s[1]:.4f} s): Θ'5 {fixed(e.link5_deg[0])} -> "
+                f"{fixed(e.link5_deg[1])} deg, Θa5 {fixed(e.act5_deg[0])} -> {fixed(e.act5_deg[1])} deg")
     return (f"singular state {e.state} passed between fulcrums "
             f"{e.between[0]} and {e.between[1]} (t ≈ {e.t_s[0]:.4f} s)")
 
@@ -491,6 +498,9 @@ def format_servo_summary(summary: SetpointSummary) -> str:
         lines.append(f"limiting: {worst.replace('_', ' ')} (the most used, at {summary.largest_peak_ratio:.0%}; "
                      f"no limit is used to {ACTIVE:.0%} because the time-optimal law is slowed to a whole "
                      "number of periods and, where TOPP-RA's grid could not hold the limits, uniformly)")
+    if summary.timing == "task":  # the one verdict: plan --strict decides the motors by this stream
+        lines.append("MFP times: every one kept (plan --strict accepts the motors)" if not summary.stretches else
+                     f"MFP times: {len(summary.stretches)} span(s) stretched (plan --strict refuses the plan)")
     for st in summary.stretches:
         lines.append(f"  span {st.span + 1} (MFP {st.mfps[0] + 1} -> {st.mfps[1] + 1}) stretched from "
                      f"{st.task_duration_s:.6g} s to {st.duration_s:.6g} s by {st.limiting.replace('_', ' ')}")
@@ -517,7 +527,7 @@ def format_feasibility(f, task: str | None = None) -> str:
     verdict = "feasible" if f.feasible else "NOT feasible"
     first = (f"motors at the task's times: {verdict}; worst: axis {axis} {LIMIT_QUANTITIES[k].words} "
              f"{np.rad2deg(f.peak[k, axis - 1]):.4g} {unit} = {ratio:.3g} x its limit "
-             f"{np.rad2deg(f.limit[k, axis - 1]):.6g} {unit} {where} (t = {t:.6g} s)")
+             f"{np.rad2deg(f.limit[k, axis - 1]):.6g} {unit} {where} (t = {t:.6g} s); {FEASIBILITY_CHECKED}")
     parts = []
     for kk, qq in enumerate(LIMIT_QUANTITIES):
         j = int(np.argmax(f.ratio[kk]))
@@ -527,3 +537,19 @@ def format_feasibility(f, task: str | None = None) -> str:
         text += (f"\n{NEXT}`{_command('servo', task, '--timing', 'fastest')}` writes setpoints "
                  "that keep every limit, as fast as the limits allow (docs/servo.md); or give the MFPs later times T")
     return text
+
+
+def format_timing_verdict(verdict) -> str:
+    """The line of ``plan --strict``'s motors verdict (a :class:`~irb6_plan.strict.TimingVerdict`):
+    the servo stage's task timing, ramps from and to rest included, keeps every MFP's time, or
+    the spans it stretches (numbered from 1), or why it makes no stream."""
+    head = "motors (servo --timing task, ramps from and to rest included): "
+    if verdict.refused is not None:
+        return head + f"no stream ({verdict.refused})"
+    if not verdict.stretches:
+        return head + "every MFP's time kept"
+    spans = "; ".join(f"span {st.span + 1} (MFP {st.mfps[0] + 1} -> {st.mfps[1] + 1}) {st.task_duration_s:.6g} s "
+                      f"-> {st.duration_s:.6g} s" for st in verdict.stretches[:STRETCHES_SHOWN])
+    more = len(verdict.stretches) - STRETCHES_SHOWN
+    return head + f"{len(verdict.stretches)} span(s) stretched: {spans}" + (f"; {more} more" if more > 0 else "")
+
