@@ -194,7 +194,8 @@ def test_every_import_inside_a_function_says_why():
 LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ("base", frozenset({"_version", "_native", "errors", "limit_quantities", "rotations", "params", "guards"})),
     ("kinematics", frozenset({"kinematics", "kinematics.arrays", "kinematics.constraint", "kinematics.forward",
-                              "kinematics.inverse", "kinematics.nearest", "kinematics.singular", "actuators", "urdf",
+                              "kinematics.inverse", "kinematics.nearest", "kinematics.reasons", "kinematics.singular",
+                              "actuators", "urdf",
                               "paths", "pinocchio_model", "diagnose"})),
     ("records", frozenset({"task", "summary", "trajectory_columns", "trajectory", "setpoints"})),
     ("formats", frozenset({"formatting", "task_io", "trajectory_io", "setpoints_io"})),

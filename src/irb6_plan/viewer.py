@@ -27,7 +27,7 @@ import numpy as np
 
 from .actuators import motor_positions, to_actuators
 from .errors import printable
-from .kinematics import SingularState, Tool, forward_kinematics, singular_states
+from .kinematics import FLANGE, SingularState, Tool, forward_kinematics, singular_states
 from .params import IRB6
 from .paths import SegmentPath
 from .pinocchio_model import IRb6Pinocchio
@@ -36,8 +36,8 @@ from .trajectory_io import atomic_write_text
 from .urdf import link_to_urdf, urdf_path
 from .workcell import frame_matrix, obstacle_matrix
 
-__all__ = ["RecordingWindow", "Scene", "SceneData", "format_readout", "pose_readout", "scene_html",
-           "write_html"]
+__all__ = ["RecordingWindow", "Scene", "SceneData", "format_readout", "legend_text", "pose_readout", "scene_html",
+           "workcell_legend", "write_html"]
 
 COLOURS = {"MFP": 0xD62728, "AFP": 0x1F77B4, "AIFP": 0x2CA02C, "SETPOINT": 0x9467BD, "path": 0x222222,
            "tube": 0xF5C518}
@@ -124,7 +124,7 @@ class SceneData:
                        position_m=np.vstack([p, self.position_m]), link_rad=np.vstack([th, self.link_rad]))
 
     @classmethod
-    def single_pose(cls, theta_rad, tool: Tool = Tool(), robot=None) -> "SceneData":
+    def single_pose(cls, theta_rad, tool: Tool, robot=None) -> "SceneData":
         robot = IRB6 if robot is None else robot
         th = np.asarray(theta_rad, dtype=float).reshape(1, 5)
         p = forward_kinematics(th, tool, robot=robot)[:, :3, 3]
@@ -158,7 +158,7 @@ class Scene:
         self.frame_link_rad = data.link_rad[:1]
         self.frame_rate = 0.0
         self._draw_static()
-        self.views = camera_views(data.path_m, data.position_m)
+        self.views = camera_views(data.path_m, data.position_m, arm_points(data.link_rad, data.arm))
         self.view = "path" if _extent(data.path_m) > 1e-3 else "arm"
         self.set_view(self.view)
         draw_workcell(self.vis, data)
@@ -241,7 +241,7 @@ class Scene:
     def legend(self) -> list[dict]:
         """What the scene shows, for the page's legend: label, CSS colour and shape of each
         marker kind present, the ideal path, the tube (with DP and how much it is thickened)
-        and the tool frame."""
+        and the tool frame; the workcell's obstacles, frame and clearance colours where drawn."""
         d = self.data
         names = {"MFP": "MFP: main fulcrum (task point)", "AFP": "AFP: fulcrum on the ideal path",
                  "AIFP": "AIFP: fulcrum between AFPs, in the tube", "SETPOINT": "SETPOINT: servo sample"}
@@ -255,7 +255,7 @@ class Scene:
             items.append({"label": f"tube: DP = {d.dp_m * 1e3:.4g} mm{drawn}", "colour": f"#{COLOURS['tube']:06x}",
                           "shape": "band"})
         items.append({"label": "tool frame: x red, y green, z blue", "colour": "#d62728", "shape": "triad"})
-        return items
+        return items + workcell_legend(d)
 
     def animate(self, fps: int = 30) -> int:
         """Record the trajectory as a meshcat animation in real time (play, scrub, loop with
@@ -293,7 +293,7 @@ class Scene:
         return out
 
 
-def pose_readout(theta_rad, tool: Tool = Tool(), model=None, *, robot=None) -> dict:
+def pose_readout(theta_rad, tool: Tool, model=None, *, robot=None) -> dict:
     """What the readout shows at link coordinates Θ' (n, 5) or (5,) [rad]: the tool point
     ``position_m``, the ZYZ Euler angles ``euler_deg`` (Φ, Θ, Ψ), ``link_deg`` Θ'1..Θ'5,
     ``actuator_deg`` Θa1..Θa5, ``sigma_min`` of Pinocchio's 6x5 tool Jacobian and
@@ -324,14 +324,31 @@ def pose_readout(theta_rad, tool: Tool = Tool(), model=None, *, robot=None) -> d
     return out
 
 
+def legend_text(scene: "Scene", colour: bool = False) -> str:
+    """The scene's legend (:meth:`Scene.legend`) as lines of text, for the live viewer's terminal
+    (meshcat's own page has no room for it): each row's colour as a hex code, or with ``colour``
+    as a coloured block (ANSI 24-bit colour, for a terminal)."""
+    lines = []
+    for item in scene.legend():
+        css = item["colour"]
+        hexes = [css[i:i + 7] for i in range(len(css)) if css[i] == "#"][:2]
+        if colour:
+            mark = "".join(f"\x1b[38;2;{int(h[1:3], 16)};{int(h[3:5], 16)};{int(h[5:7], 16)}m██\x1b[0m" for h in hexes)
+        else:
+            mark = "..".join(hexes)
+        lines.append(f"  {mark}  {item['label']}")
+    return "\n".join(["legend:", *lines])
+
+
 def format_readout(r: dict) -> str:
     """One pose of :func:`pose_readout` as lines of text (the teach pendant's readout)."""
     def row(values, fmt):  # + 0.0: no "-0.000"
         return ", ".join(format(float(np.round(v, 6)) + 0.0, fmt) for v in values)
 
     lines = [
-        "tool point  x, y, z   = " + row(r["position_m"], "+.4f") + " m",
-        "Euler ZYZ   Φ, Θ, Ψ   = " + row(r["euler_deg"], "+8.3f") + " deg",
+        # a pose typed back at these decimals (1 µm, 1e-4°) is within IK's CONSTRAINT_TOL_M
+        "tool point  x, y, z   = " + row(r["position_m"], "+.6f") + " m",
+        "Euler ZYZ   Φ, Θ, Ψ   = " + row(r["euler_deg"], "+9.4f") + " deg",
         "link        Θ'1..Θ'5  = " + row(r["link_deg"], "+8.3f") + " deg",
         "actuator    Θa1..Θa5  = " + row(r["actuator_deg"], "+9.2f") + " deg",
         *(["motor       1..5      = " + row(r["motor_rad"], "+9.3f") + " rad from the encoder index"]
@@ -358,13 +375,67 @@ def _y_up(v) -> list[float]:
     return [float(v[0]), float(v[2]), float(-v[1])]
 
 
-def camera_views(path_m: np.ndarray, position_m: np.ndarray) -> dict:
+def arm_points(link_rad: np.ndarray, robot, poses: int = 3, per_link: int = 8) -> np.ndarray:
+    """Points (k, 3) [m] along the arm's links (column, lower arm, upper arm, wrist to the
+    flange) at ``poses`` of the rows of ``link_rad`` (n, 5) [rad] (first, middle, last): what
+    may stand between a camera and the path."""
+    th = np.asarray(link_rad, dtype=float).reshape(-1, 5)
+    if not len(th):
+        return np.zeros((0, 3))
+    th = th[np.unique(np.linspace(0, len(th) - 1, poses).round().astype(int))]
+    c, s = np.cos(th), np.sin(th)
+    shoulder = np.stack([np.zeros(len(th)), np.zeros(len(th)), np.full(len(th), robot.l1)], -1)
+    elbow = shoulder + robot.l2 * np.stack([c[:, 0] * c[:, 1], s[:, 0] * c[:, 1], -s[:, 1]], -1)
+    wrist = elbow + robot.l3 * np.stack([c[:, 0] * c[:, 2], s[:, 0] * c[:, 2], -s[:, 2]], -1)
+    flange = forward_kinematics(th, FLANGE, robot=robot)[:, :3, 3]
+    u = np.linspace(0.0, 1.0, per_link)[:, None, None]
+    chain = [np.zeros_like(shoulder), shoulder, elbow, wrist, flange]
+    return np.concatenate([(a + u * (b - a)).reshape(-1, 3) for a, b in zip(chain[:-1], chain[1:], strict=True)])
+
+
+def _occlusion(view: np.ndarray, centre: np.ndarray, distance: float, arm: np.ndarray) -> float:
+    """How much of the arm (points ``arm``) is in the frame seen from ``centre + distance·view``:
+    each point within the field of view weighs by how near the frame's middle it is and by how
+    near the camera (a link near the camera fills the frame, behind the path or not), three
+    times over where it stands in front of the path."""
+    if not len(arm):
+        return 0.0
+    rel = arm - (centre + distance * view)
+    depth = -rel @ view  # along the line of sight, from the camera
+    seen = depth > 0.05 * distance
+    off = np.linalg.norm(rel + depth[:, None] * view, axis=-1) / np.maximum(depth, 1e-9)
+    half = np.tan(np.deg2rad(CAMERA_FOV_DEG) / 2)
+    near = np.where(depth < distance, 3.0, 1.0)
+    return float(np.sum(np.where(seen & (off < 1.2 * half), near, 0.0)))
+
+
+def _path_view(centre: np.ndarray, distance: float, preferred: np.ndarray, longest, arm: np.ndarray) -> np.ndarray:
+    """The path view's direction: ``preferred`` unless the arm stands in front of the path
+    there; then the direction of least occlusion among azimuths every 15° and elevations of
+    20°..70°, the nearest to ``preferred`` of equals (and square to the path where it can be)."""
+    best, score = preferred, _occlusion(preferred, centre, distance, arm)
+    if score == 0.0:
+        return preferred
+    for el in np.deg2rad([20.0, 35.0, 50.0, 70.0]):
+        for az in np.deg2rad(np.arange(0.0, 360.0, 15.0)):
+            v = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+            along = 0.0 if longest is None else abs(float(v @ longest))
+            sc = _occlusion(v, centre, distance, arm) + 0.3 * along + 0.1 * (1.0 - float(v @ preferred))
+            if v[2] < 0 or sc >= score:
+                continue
+            best, score = v, sc
+    return best
+
+
+def camera_views(path_m: np.ndarray, position_m: np.ndarray, arm_m: np.ndarray | None = None) -> dict:
     """Two camera views, each (centre [m], camera offset from it [m], world frame):
 
     ``"path"`` looks at the centre of the path's bounding box from a distance that puts its
     bounding sphere in PATH_FILL of the frame's height, from outside the arm (away from the
     column) and 30° above, turned square to the path's longest direction, so that the arm
-    stands behind the path rather than in front of it;
+    stands behind the path rather than in front of it; where points of the arm's links
+    (``arm_m``, :func:`arm_points`) would still stand in front of it there, from the direction
+    where the fewest do (:func:`_path_view`);
     ``"arm"`` frames the column and the task from the side of the arm's plane, the whole arm.
     """
     pts = path_m if len(path_m) else position_m
@@ -376,12 +447,15 @@ def camera_views(path_m: np.ndarray, position_m: np.ndarray) -> dict:
     outward = outward / np.linalg.norm(outward) if np.linalg.norm(outward) > 1e-6 else np.array([1.0, 0.0, 0.0])
     view = np.cos(np.deg2rad(30.0)) * outward + np.array([0.0, 0.0, np.sin(np.deg2rad(30.0))])
     centred = pts - centre
+    longest = None
     if len(pts) >= 2 and np.linalg.norm(centred) > 0:
         longest = np.linalg.svd(centred, full_matrices=False)[2][0]
         square = view - (view @ longest) * longest  # look across the path, not along it
         if np.linalg.norm(square) > 0.3:
             view = square
     view = view / np.linalg.norm(view)
+    if arm_m is not None:
+        view = _path_view(centre, distance, view, longest, arm_m)
     task = position_m.mean(axis=0)
     arm_lo = np.minimum(np.minimum(position_m.min(axis=0), 0.0), [0.0, 0.0, COLUMN_TOP_M])
     arm_hi = np.maximum(np.maximum(position_m.max(axis=0), 0.0), [0.0, 0.0, COLUMN_TOP_M])
@@ -475,6 +549,7 @@ _PAGE_JS = r"""
   page.legend.forEach(function (item) {
     var sw = item.shape === "dot" ? "border-radius: 50%; width: 10px; margin: 0 4px;" :
              item.shape === "line" ? "height: 2px;" : item.shape === "band" ? "opacity: 0.6;" :
+             item.shape === "gradient" ? "width: 36px;" :
              "background: linear-gradient(90deg, #d62728 33%, #2ca02c 33% 66%, #1f77b4 66%) !important;";
     html += '<div class="row"><span class="swatch" style="background: ' + item.colour + "; " + sw +
             '"></span>' + item.label + "</div>";
@@ -527,23 +602,53 @@ _PAGE_JS = r"""
 
 # ----------------------------------------------------------------------------- the workcell
 
-OBSTACLE_COLOUR = 0xB03030
+OBSTACLE_COLOUR = 0x9AA5B1
+"""Obstacles are a translucent blue-grey: no marker's colour (the MFPs are red), nor the arm's."""
 CLEARANCE_SCALE_M = 0.1
-"""Fulcrums are coloured from red (at the clearance) to green (this much [m] beyond it)."""
+"""Fulcrums are coloured from magenta (at the clearance) to cyan (this much [m] beyond it)."""
+CLEARANCE_NEAR_RGB = (0.85, 0.0, 0.75)
+"""Magenta: a fulcrum at the required clearance or nearer (not the MFPs' red)."""
+CLEARANCE_FAR_RGB = (0.0, 0.75, 0.85)
+"""Cyan: :data:`CLEARANCE_SCALE_M` or more beyond it (not the AIFPs' green)."""
 
 
 def clearance_colours(clearance_m: np.ndarray, required_m: float = 0.0) -> np.ndarray:
-    """RGB colours (3, n) in [0, 1]: red at or below ``required_m`` [m], yellow half way, green
-    ``CLEARANCE_SCALE_M`` beyond it and further (a NaN clearance: grey)."""
+    """RGB colours (3, n) in [0, 1]: :data:`CLEARANCE_NEAR_RGB` at or below ``required_m`` [m],
+    :data:`CLEARANCE_FAR_RGB` ``CLEARANCE_SCALE_M`` beyond it and further, linearly between
+    (a NaN clearance: grey)."""
     d = np.asarray(clearance_m, dtype=float)
     u = np.clip((d - required_m) / CLEARANCE_SCALE_M, 0.0, 1.0)
-    rgb = np.stack([np.clip(2 * (1 - u), 0, 1), np.clip(2 * u, 0, 1), np.zeros_like(u)])
+    near, far = np.asarray(CLEARANCE_NEAR_RGB)[:, None], np.asarray(CLEARANCE_FAR_RGB)[:, None]
+    rgb = near * (1 - u) + far * u
     rgb[:, ~np.isfinite(d)] = 0.5
     return rgb
 
 
+def _css(rgb) -> str:
+    return "#" + "".join(f"{round(255 * v):02x}" for v in rgb)
+
+
+def workcell_legend(data: "SceneData") -> list[dict]:
+    """The legend's rows of the workcell (those drawn): obstacles, the workpiece frame and the
+    clearance colours with their scale [m]."""
+    task, items = data.task, []
+    if task is None:
+        return items
+    if getattr(task, "obstacles", ()):
+        items.append({"label": "obstacle (translucent)", "colour": f"#{OBSTACLE_COLOUR:06x}", "shape": "band"})
+    if getattr(task, "frame", None) is not None:
+        items.append({"label": "workpiece frame: x red, y green, z blue", "colour": "#d62728", "shape": "triad"})
+    c = data.clearance_m
+    if c is not None and np.isfinite(c).any():
+        req = task.generation.clearance_m
+        items.append({"label": f"clearance to the obstacles: {req:g} m or less … {req + CLEARANCE_SCALE_M:g} m or more",
+                      "colour": f"linear-gradient(90deg, {_css(CLEARANCE_NEAR_RGB)}, {_css(CLEARANCE_FAR_RGB)})",
+                      "shape": "gradient"})
+    return items
+
+
 def draw_workcell(vis, data: SceneData) -> None:
-    """Draw the task's obstacles (translucent red), its workpiece frame (a triad) and, where the
+    """Draw the task's obstacles (translucent blue-grey), its workpiece frame (a triad) and, where the
     clearances are known, the fulcrums coloured by clearance (``trajectory/clearance``)."""
     task = data.task
     if task is None:
