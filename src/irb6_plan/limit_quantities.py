@@ -1,4 +1,5 @@
-"""The four motion-limit quantities, declared once: motor and link speed and acceleration.
+"""The motion-limit quantities, declared once: motor and link speed and acceleration (the four
+of every record), and motor and link jerk (the servo stage's smoothness).
 
 Each :class:`LimitQuantity` names what a limit bounds (the motors' actuator coordinates
 Θa1..Θa5 or the links' Θ'1..Θ'5, and their first or second time derivative), its unit in the
@@ -11,7 +12,9 @@ four derives from :data:`LIMIT_QUANTITIES`:
   :class:`~irb6_plan.summary.FeasibilityCheck`, in this order;
 - :data:`CONSTRAINT_NAMES`, the 20 per-axis limits of the servo stage and the fields of
   :class:`~irb6_plan.summary.PeakRatios`: the speeds first, then the accelerations
-  (:data:`RATIO_QUANTITIES`), each axis 1..5 in turn.
+  (:data:`RATIO_QUANTITIES`), each axis 1..5 in turn;
+- :data:`JERK_QUANTITIES`, the jerk limits of :class:`~irb6_plan.params.MotionLimits`
+  (``motor_jerk_rad_s3``, ``link_jerk_rad_s3``), their default :data:`JERK_RISE_S`.
 
 No numpy here: the records (:mod:`irb6_plan.summary`) import it.
 """
@@ -21,7 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["ACTIVE", "AXES", "CONSTRAINT_NAMES", "LIMIT_QUANTITIES", "PERIOD_BOUNDS_S", "QUANTITIES", "period_problem",
+__all__ = ["ACTIVE", "AXES", "CONSTRAINT_NAMES", "JERK_QUANTITIES", "JERK_RISE_S", "LIMIT_QUANTITIES", "PERIOD_BOUNDS_S", "QUANTITIES", "period_problem",
            "RATIO_QUANTITIES", "LimitQuantity", "quantity"]
 
 AXES = 5
@@ -34,15 +37,15 @@ ACTIVE = 0.99
 @dataclass(frozen=True)
 class LimitQuantity:
     """What one motion limit bounds: ``coordinate`` ("motor": Θa, "link": Θ') and its time
-    derivative ``order`` (1: speed, 2: acceleration), with its units."""
+    derivative ``order`` (1: speed, 2: acceleration, 3: jerk), with its units."""
 
     coordinate: str
     order: int
 
     @property
     def derivative(self) -> str:
-        """``"velocity"`` or ``"acceleration"``, as names and keys spell it."""
-        return ("velocity", "acceleration")[self.order - 1]
+        """``"velocity"``, ``"acceleration"`` or ``"jerk"``, as names and keys spell it."""
+        return ("velocity", "acceleration", "jerk")[self.order - 1]
 
     @property
     def name(self) -> str:
@@ -51,18 +54,18 @@ class LimitQuantity:
 
     @property
     def api_unit(self) -> str:
-        """``"rad_s"`` or ``"rad_s2"`` [rad/s, rad/s²], as field names end."""
+        """``"rad_s"``, ``"rad_s2"`` or ``"rad_s3"`` [rad/s, rad/s², rad/s³], as field names end."""
         return "rad_s" if self.order == 1 else f"rad_s{self.order}"
 
     @property
     def file_unit(self) -> str:
-        """``"deg_s"`` or ``"deg_s2"`` [deg/s, deg/s²], as file keys and columns end."""
+        """``"deg_s"``, ``"deg_s2"`` or ``"deg_s3"`` [deg/s, deg/s², deg/s³], as file keys and columns end."""
         return "deg_s" if self.order == 1 else f"deg_s{self.order}"
 
     @property
     def shown_unit(self) -> str:
-        """``"deg/s"`` or ``"deg/s²"``, as messages print it."""
-        return "deg/s" if self.order == 1 else "deg/s²"
+        """``"deg/s"``, ``"deg/s²"`` or ``"deg/s³"``, as messages print it."""
+        return "deg/s" + ("", "²", "³")[self.order - 1]
 
     @property
     def api_field(self) -> str:
@@ -77,7 +80,7 @@ class LimitQuantity:
     @property
     def words(self) -> str:
         """``"motor speed"``, ...: the quantity in messages."""
-        return f"{self.coordinate} {'speed' if self.order == 1 else 'acceleration'}"
+        return f"{self.coordinate} {('speed', 'acceleration', 'jerk')[self.order - 1]}"
 
     @property
     def constraint_names(self) -> tuple[str, ...]:
@@ -98,6 +101,15 @@ class LimitQuantity:
 LIMIT_QUANTITIES = (LimitQuantity("motor", 1), LimitQuantity("motor", 2), LimitQuantity("link", 1),
                     LimitQuantity("link", 2))
 """The four motion-limit quantities, in the order of every record that lists them."""
+
+JERK_QUANTITIES = (LimitQuantity("motor", 3), LimitQuantity("link", 3))
+"""The jerk limits, motors then links: what the servo stage's setpoints keep (third
+differences at the servo period), not part of the four quantities' records."""
+
+JERK_RISE_S = 0.05
+"""The default jerk limits [s]: each axis reaches its acceleration limit from zero in this time
+(jerk = acceleration limit / JERK_RISE_S). MRROC++ defines no jerk limit; 50 ms is 25 servo
+periods of its 2 ms, short against a rest-to-rest move of the arm (0.3 s and more)."""
 
 QUANTITIES = tuple(q.name for q in LIMIT_QUANTITIES)
 """``("motor_velocity", "motor_acceleration", "link_velocity", "link_acceleration")``."""

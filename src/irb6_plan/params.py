@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .limit_quantities import AXES, LIMIT_QUANTITIES, LimitQuantity, period_problem
+from .limit_quantities import AXES, JERK_QUANTITIES, JERK_RISE_S, LIMIT_QUANTITIES, LimitQuantity, period_problem
 
 __all__ = [
     "ACTUATOR_SCREW",
@@ -175,7 +175,9 @@ class MotionLimits:
     /s²]; link limits bound the link natural coordinates Θ'1..Θ'5 [rad/s, rad/s²] (the CSV's
     ``link`` columns); ``period_s`` is the servo period [s]. Every value is positive and finite.
     The four limit fields are those of :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES`
-    (``api_field``), in its order.
+    (``api_field``), in its order; the jerk limits [rad/s³] those of
+    :data:`~irb6_plan.limit_quantities.JERK_QUANTITIES`, by default (None) each acceleration
+    limit over :data:`~irb6_plan.limit_quantities.JERK_RISE_S`.
     """
 
     motor_velocity_rad_s: tuple[float, float, float, float, float]
@@ -183,9 +185,16 @@ class MotionLimits:
     link_velocity_rad_s: tuple[float, float, float, float, float]
     link_acceleration_rad_s2: tuple[float, float, float, float, float]
     period_s: float
+    motor_jerk_rad_s3: tuple[float, float, float, float, float] | None = None
+    link_jerk_rad_s3: tuple[float, float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
-        for q in LIMIT_QUANTITIES:
+        for q in JERK_QUANTITIES:
+            if getattr(self, q.api_field) is None:
+                acc = getattr(self, next(a.api_field for a in LIMIT_QUANTITIES if a.coordinate == q.coordinate
+                                         and a.order == 2))
+                object.__setattr__(self, q.api_field, tuple(float(x) / JERK_RISE_S for x in acc))
+        for q in LIMIT_QUANTITIES + JERK_QUANTITIES:
             name = q.api_field
             v = tuple(float(x) for x in getattr(self, name))
             if len(v) != AXES:
@@ -214,6 +223,10 @@ class MotionLimits:
     def acceleration_array(self) -> np.ndarray:
         """Acceleration limits (10,): motors [rad/s²], then links [rad/s²]."""
         return self._order_array(2)
+
+    def jerk_array(self) -> np.ndarray:
+        """Jerk limits (10,): motors [rad/s³], then links [rad/s³]."""
+        return np.array(sum((self.of(q) for q in JERK_QUANTITIES), ()))
 
 
 # The generator defaults of WUT's IRp-6 controller MRROC++ (github.com/ptroja/mrrocpp, commit

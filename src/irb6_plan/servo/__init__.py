@@ -94,7 +94,7 @@ def _certified_pass(geom: Geometry, tube: Tube, task, lim: MotionLimits, h: floa
     """Time laws, setpoints and their check, in turn, until every setpoint is within the limits
     (a span that overshoots is slowed) and in the tube (the knots are refined and the laws made
     again where a setpoint is not), at most :data:`MAX_REFINEMENTS` times."""
-    from . import timelaw  # imports toppra (and scipy), slow to import: only when setpoints are made
+    from . import timelaw
 
     plan = None
     for _ in range(MAX_REFINEMENTS):
@@ -102,14 +102,15 @@ def _certified_pass(geom: Geometry, tube: Tube, task, lim: MotionLimits, h: floa
             plan = timelaw.schedule(geom, lim, h, timing, mfp_t, task.source)
         tk, s, sd, sdd = timelaw.sample(plan, geom, h, task.source)
         r = timelaw.ratios(geom, s, sd, sdd, lim)
-        slowed = timelaw.slow_overshooting_spans(plan, r, tk, h, timing, mfp_t)
+        q, _, _, th, _, _ = timelaw.motion(geom, s, sd, sdd)
+        slowed = timelaw.slow_overshooting_spans(plan, r, tk, h, timing, mfp_t, timelaw.jerk_ratios(q, th, h, lim))
         if slowed is not None:
             plan = slowed
             continue
         pos, dist, _, bad = check_points(geom, tube, task.tool, s)
         if not len(bad):
             return _Pass(geom, plan, tk, s, sd, sdd, r, pos, dist)
-        geom = geom.refine(bad)
+        geom = geom.shrink(bad)
         plan = None
     raise ServoError(f"{task.source}: the setpoints could not be certified within DP/2 of the ideal path "
                      f"after {MAX_REFINEMENTS} refinements")
@@ -126,7 +127,7 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     and is stretched to its shortest feasible duration (rounded up to the period) where not.
     Raises :class:`~irb6_plan.errors.ServoError` if the geometry cannot be certified.
     """
-    from . import timelaw  # imports toppra (and scipy), slow to import: only when setpoints are made
+    from . import timelaw
 
     task = traj.task
     lim = limits if limits is not None else getattr(task, "limits", CONTROLLER_LIMITS)

@@ -1,12 +1,12 @@
 """The servo stage's geometry and its certificate (docs/servo.md).
 
-The fulcrums' actuator coordinates Θa [rad of motor] are joined by a C2 cubic spline over their
-chord length, the path parameter s in [0, 1] (:class:`Geometry`). Every tool point of the
-spline is checked by forward kinematics to lie in the tube around the ideal path (DP/2 [m];
-beside a working-space correction, around the chord of the corrected fulcrums) and inside the
-joint (and motor position) limits; knots are added where it does not
-(:meth:`Geometry.refine`, :func:`certify_geometry`). scipy (the spline) is imported where the
-spline is built.
+The path is PLAN2's own: linear in the actuator coordinates Θa [rad of motor] between the
+fulcrums, over their chord length, the path parameter s in [0, 1], each corner blended C2
+(:class:`Geometry`, :mod:`irb6_plan.servo.path`). Every tool point of the path is checked by
+forward kinematics to lie in the tube around the ideal path (DP/2 [m]; beside a working-space
+correction, around the chord of the corrected fulcrums) and inside the joint (and motor
+position) limits; the blends are narrowed where it does not (:meth:`Geometry.shrink`,
+:func:`certify_geometry`).
 """
 
 from __future__ import annotations
@@ -22,19 +22,22 @@ from ..actuators import from_actuators, motors_from_actuators
 from ..errors import ServoError
 from ..kinematics import forward_kinematics
 from ..paths import SegmentPath
+from .path import BlendedPath, clip_blends, widest_blends
 
 __all__ = ["DENSE", "MAX_REFINEMENTS", "Certificate", "Geometry", "Intervals", "Tube", "certify_geometry",
            "check_between_setpoints", "check_points", "geometry"]
 
 DENSE = 8
-"""Certification samples per spline interval (the knots included)."""
+"""Certification samples per knot interval (the knots included), and per blend."""
 MAX_REFINEMENTS = 40
-"""How many times the knots may be refined (here and in the servo stage's loop)."""
+"""How many times the blends may be narrowed (here and in the servo stage's loop)."""
+SHRINK = 4
+"""A blend found outside the tube is narrowed by this factor (its deviation from the chords with it)."""
 
 
 @dataclass(frozen=True, eq=False)
 class Intervals:
-    """Per spline interval (m − 1 rows): its segment, whether it lies beside a working-space
+    """Per knot interval (m − 1 rows): its segment, whether it lies beside a working-space
     correction (the tube is then the fulcrums' chord ``a`` -> ``b`` [m], (m − 1, 3)), and the
     admissible distance from the ideal path ``tol`` [m] (None before :func:`certify_geometry`)."""
 
@@ -56,11 +59,12 @@ class Intervals:
 
 @dataclass(frozen=True, eq=False)
 class Geometry:
-    """Knots of the actuator-space spline: their chord-length parameter ``s`` (m,) in [0, 1],
+    """Knots of the actuator-space path: their chord-length parameter ``s`` (m,) in [0, 1],
     their coordinates ``q`` (m, 5) [rad of motor], the :class:`Intervals` between them, the knot
-    of each MFP, the robot (its transmissions map the spline to link coordinates), and what the
+    of each MFP, the robot (its transmissions map the path to link coordinates), and what the
     certificate found: the intervals whose bound is widened to 1.1 x the plan's own distance
-    and that largest distance [m] (NaN before :func:`certify_geometry`)."""
+    and that largest distance [m] (NaN before :func:`certify_geometry`); ``blend`` (m,) the
+    corners' half-widths [of s] (None: the widest the chords allow)."""
 
     s: np.ndarray
     q: np.ndarray
@@ -69,18 +73,41 @@ class Geometry:
     robot: params.Robot = params.IRB6
     widened: int = 0
     plan_distance: float = float("nan")
+    blend: np.ndarray | None = None
 
     @cached_property
-    def spline(self):
-        """The natural cubic spline Θa(s) through the knots."""
-        from scipy.interpolate import CubicSpline  # scipy is slow to import: only when setpoints are made
+    def path(self) -> BlendedPath:
+        """Θa(s) and its derivatives: the chords through the knots, each corner blended."""
+        return BlendedPath(self.s, self.q, self.blends)
 
-        return CubicSpline(self.s, self.q, bc_type="natural")
+    @property
+    def blends(self) -> np.ndarray:
+        """(m,) the corners' half-widths [of s]."""
+        return widest_blends(self.s) if self.blend is None else clip_blends(self.s, self.blend)
+
+    def shrink(self, intervals: np.ndarray) -> Geometry:
+        """The geometry with the blends at both ends of each interval of ``intervals`` narrowed
+        :data:`SHRINK` times (the path moves towards the chords, the plan's own motion)."""
+        blend = self.blends.copy()
+        k = np.asarray(intervals, dtype=int)
+        blend[k] /= SHRINK
+        blend[np.minimum(k + 1, len(blend) - 1)] /= SHRINK
+        return dataclasses.replace(self, blend=blend)
 
     @property
     def tol(self) -> np.ndarray:
         """(m − 1,) the admissible distance from the ideal path [m] of each interval."""
         return self.intervals.tol
+
+    def samples(self, per: int = DENSE) -> np.ndarray:
+        """Path parameters (sorted): ``per`` per knot interval (the knots included) and ``per``
+        across each blend, so that a narrow blend is measured too."""
+        f = np.arange(per) / per
+        s = np.append((self.s[:-1, None] + f * np.diff(self.s)[:, None]).ravel(), self.s[-1])
+        d = self.blends
+        j = np.flatnonzero(d > 0)
+        across = (self.s[j, None] + d[j, None] * (2 * np.arange(1, per) / per - 1)).ravel()
+        return np.union1d(s, across)
 
     def interval_of(self, s: np.ndarray) -> np.ndarray:
         return np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
@@ -97,8 +124,9 @@ class Geometry:
         s_new = (self.s[rows, None] + f * (self.s[rows + 1] - self.s[rows])[:, None]).ravel()
         q_new = (self.q[rows, None, :] + f[:, None] * (self.q[rows + 1] - self.q[rows])[:, None, :]).reshape(-1, 5)
         pos = np.repeat(rows + 1, parts - 1)
+        blend = None if self.blend is None else np.insert(self.blend, pos, np.inf)
         return dataclasses.replace(
-            self, s=np.insert(self.s, pos, s_new), q=np.insert(self.q, pos, q_new, axis=0),
+            self, s=np.insert(self.s, pos, s_new), q=np.insert(self.q, pos, q_new, axis=0), blend=blend,
             intervals=self.intervals.split(rows, parts),
             mfp=self.mfp + (parts - 1) * np.searchsorted(rows, self.mfp, side="left"))
 
@@ -119,7 +147,7 @@ class Certificate:
 
 
 def geometry(traj) -> Geometry:
-    """The spline's knots at the trajectory's fulcrums (a repeated pose dropped)."""
+    """The path's knots at the trajectory's fulcrums (a repeated pose dropped)."""
     q = np.asarray(traj.actuator_rad, dtype=float)
     is_mfp = np.asarray(traj.kind) == "MFP"
     corrected = np.asarray(traj.corrected, dtype=bool)
@@ -204,7 +232,7 @@ def check_points(geom: Geometry, tube: Tube, tool, s: np.ndarray):
     """Tool points (n, 3) [m], tube distances (n,) [m], link coordinates (n, 5) [rad] and the
     failing intervals at the path parameters s (n,)."""
     k = geom.interval_of(s)
-    q = geom.spline(s)
+    q = geom.path(s)
     th = from_actuators(q, robot=geom.robot)
     pos = forward_kinematics(th, tool, robot=geom.robot)[..., :3, 3]
     dist = _tube_distance(geom, tube, pos, k)
@@ -249,22 +277,17 @@ def _with_bounds(geom: Geometry, tube: Tube, tool) -> Geometry:
 
 
 def certify_geometry(geom: Geometry, tube: Tube, tool, source: str) -> Geometry:
-    """The geometry refined until DENSE samples per interval are in the tube and the joint
+    """The geometry's blends narrowed until its samples (:meth:`Geometry.samples`) are in the tube and the joint
     limits (and the motor position limits, for a robot that has them), with its bounds
     (:func:`_with_bounds`). The tube is DP/2 around the ideal path."""
     geom = _with_bounds(geom, tube, tool)
-    frac = np.arange(DENSE) / DENSE
-    start = len(geom.s)
     for _ in range(MAX_REFINEMENTS):
-        s = np.concatenate([(geom.s[:-1, None] + frac * np.diff(geom.s)[:, None]).ravel(), geom.s[-1:]])
-        _, _, _, bad = check_points(geom, tube, tool, s)
+        _, _, _, bad = check_points(geom, tube, tool, geom.samples())
         if not len(bad):
             return geom
-        geom = geom.refine(bad)
-        if len(geom.s) > 20 * start + 10_000:
-            break
+        geom = geom.shrink(bad)
     raise ServoError(
-        f"{source}: the smoothed actuator path cannot be kept within DP/2 = {tube.dp_m / 2:g} m of the "
+        f"{source}: the blended actuator path cannot be kept within DP/2 = {tube.dp_m / 2:g} m of the "
         f"ideal path and inside the joint{' and motor' if geom.robot.motor_limits is not None else ''} limits "
         f"near path parameter {geom.s[bad[0]]:.6f} "
-        f"(after {MAX_REFINEMENTS} refinements)")
+        f"(after narrowing its blends {MAX_REFINEMENTS} times)")

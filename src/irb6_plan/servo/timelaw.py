@@ -18,58 +18,35 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import toppra.algorithm as ta
-import toppra.constraint as tc
-from toppra.interpolator import AbstractGeometricPath
 
 from ..actuators import link_derivatives
 from ..errors import ServoError
 from ..limit_quantities import ACTIVE, CONSTRAINT_NAMES, RATIO_QUANTITIES
 from ..params import MotionLimits
 from ..summary import FastestLimiting, ServoLimiting, Stretch
+from . import topp
 from .certificate import Geometry
+from .smooth import Smoothed, window_s
 
-__all__ = ["GRID_PER_INTERVAL", "MAX_SETPOINTS", "SAFETY", "Schedule", "Span", "mfp_arrival", "motion", "ratios",
+__all__ = ["GRID_MIN", "GRID_PER_BLEND", "GRID_POINTS", "GRID_ROUNDS", "SMOOTH_ROUNDS", "jerk_ratios", "MAX_SETPOINTS", "SAFETY", "Schedule", "Span", "mfp_arrival", "motion", "ratios",
            "sample", "schedule", "slow_overshooting_spans"]
 
-SAFETY = 1.0 - 1e-3
+SAFETY = 1.0 - 1e-6
 """TOPP-RA is given the limits times this factor: its constraints hold at its grid points, and
 the margin absorbs what the spline does between them (the result is measured and, if need be,
 slowed down uniformly until every limit holds: see :func:`_fix_ratio`)."""
 MAX_SETPOINTS = 5_000_000
-GRID_PER_INTERVAL = 1
-"""TOPP-RA grid points per spline interval."""
-
-
-class _Path(AbstractGeometricPath):
-    """The spline restricted to [sa, sb], as TOPP-RA sees it: σ in [0, 1], 10 coordinates
-    (Θa1..Θa5 [rad], Θ'1..Θ'5 [rad]) and their exact first and second σ-derivatives."""
-
-    def __init__(self, geom: Geometry, sa: float, sb: float) -> None:
-        self.spline, self.robot, self.sa, self.length = geom.spline, geom.robot, sa, sb - sa
-        self._cache: dict = {}  # the last σ evaluated: TOPP-RA asks for orders 0, 1, 2 in turn
-
-    @property
-    def dof(self) -> int:
-        return 10
-
-    @property
-    def path_interval(self) -> np.ndarray:
-        return np.array([0.0, 1.0])
-
-    def _eval(self, sigma):
-        key = (sigma.tobytes(),)
-        if key not in self._cache:
-            s = self.sa + sigma * self.length
-            q, q1, q2 = self.spline(s), self.spline(s, 1) * self.length, self.spline(s, 2) * self.length**2
-            th, l1, l2 = link_derivatives(q, q1, q2, robot=self.robot)
-            self._cache = {key: (np.hstack([q, th]), np.hstack([q1, l1]), np.hstack([q2, l2]))}
-        return self._cache[key]
-
-    def __call__(self, sigma, order: int = 0) -> np.ndarray:
-        sig = np.atleast_1d(np.asarray(sigma, dtype=float))
-        out = self._eval(sig)[order]
-        return out if np.ndim(sigma) else out[0]
+GRID_POINTS = 4000
+"""Grid intervals of the time law over the whole path (uniform in s; the knots and the blends
+are added to them)."""
+GRID_MIN = 200
+"""Grid intervals at least in one span between MFPs (task timing)."""
+GRID_PER_BLEND = 4
+"""Grid intervals across each blend."""
+GRID_ROUNDS = 3
+SMOOTH_ROUNDS = 3
+"""How many times the law is capped where its smoothed form exceeds a limit."""
+"""How many times the grid is cut finer where the law exceeds a limit between its points."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,8 +133,8 @@ class Schedule:
 
 def motion(geom: Geometry, s, sd, sdd):
     """Actuator and link positions, velocities and accelerations along the spline."""
-    spline = geom.spline
-    q, q1, q2 = spline(s), spline(s, 1), spline(s, 2)
+    path = geom.path
+    q, q1, q2 = path(s), path(s, 1), path(s, 2)
     v = q1 * sd[:, None]
     a = q2 * (sd * sd)[:, None] + q1 * sdd[:, None]
     th, lv, la = link_derivatives(q, v, a, robot=geom.robot)
@@ -170,6 +147,17 @@ def ratios(geom: Geometry, s, sd, sdd, limits: MotionLimits) -> np.ndarray:
     _, v, a, _, lv, la = motion(geom, s, sd, sdd)
     rates = {("motor", 1): v, ("link", 1): lv, ("motor", 2): a, ("link", 2): la}
     return np.hstack([np.abs(rates[q.coordinate, q.order]) / np.array(limits.of(q)) for q in RATIO_QUANTITIES])
+
+
+def jerk_ratios(q: np.ndarray, th: np.ndarray, h: float, limits: MotionLimits) -> np.ndarray:
+    """|jerk| / limit per setpoint (n, 10: motors, links), the jerk measured as a controller
+    sees it: third differences of the positions q, th (n, 5) [rad] at the period h [s], the
+    stream at rest before and after; each setpoint gets the larger of the two differences
+    it is the middle of."""
+    x = np.hstack([q, th])
+    pad = np.vstack([x[:1], x[:1], x, x[-1:], x[-1:]])
+    j = np.abs(np.diff(pad, 3, axis=0)) / h**3 / limits.jerk_array()  # (n + 1, 10)
+    return np.maximum(j[:-1], j[1:])
 
 
 _SPEEDS = slice(0, sum(len(q.constraint_names) for q in RATIO_QUANTITIES if q.order == 1))
@@ -205,7 +193,21 @@ def _limiting(law: _Law, geom: Geometry, limits: MotionLimits) -> tuple[str, flo
     return CONSTRAINT_NAMES[j], float(time[j] / law.duration) if law.duration > 0 else 0.0
 
 
-# --------------------------------------------------------------------------- TOPP-RA
+# --------------------------------------------------------------------------- the time-optimal law
+
+
+def _grid(geom: Geometry, a: int, b: int) -> np.ndarray:
+    """The grid from knot a to knot b: :data:`GRID_POINTS` over the whole path (at least
+    :data:`GRID_MIN` in any span), the knots, and :data:`GRID_PER_BLEND` intervals across each
+    blend (its curvature is where the limits bind)."""
+    knots = geom.s[a:b + 1]
+    sa, sb = float(knots[0]), float(knots[-1])
+    n = max(GRID_MIN, math.ceil(GRID_POINTS * (sb - sa) / (geom.s[-1] - geom.s[0])))
+    d = geom.blends[a:b + 1]
+    j = np.flatnonzero(d > 0)
+    across = (knots[j, None] + d[j, None] * (2 * np.arange(GRID_PER_BLEND + 1) / GRID_PER_BLEND - 1)).ravel()
+    grid = np.union1d(np.union1d(np.linspace(sa, sb, n + 1), knots), across[(across > sa) & (across < sb)])
+    return grid[np.concatenate([[True], np.diff(grid) > 1e-15 * max(1.0, sb - sa)])]
 
 
 def _split(grid: np.ndarray, rows: np.ndarray, parts: int) -> np.ndarray:
@@ -219,48 +221,118 @@ def _split(grid: np.ndarray, rows: np.ndarray, parts: int) -> np.ndarray:
     return np.union1d(grid, new)
 
 
-def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str) -> tuple[_Law, int]:
+def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str, cap=None) -> tuple[_Law, int]:
     """The time-optimal law from rest at knot a to rest at knot b, and its grid size.
 
-    TOPP-RA's constraints hold at its grid points; where the law, measured exactly between
-    them, exceeds a limit, those grid intervals are cut in four and the problem solved again.
-    What little may remain is removed by a uniform slow-down (:func:`_fix_ratio`)."""
-    knots = geom.s[a:b + 1]
-    f = np.arange(GRID_PER_INTERVAL) / GRID_PER_INTERVAL
-    grid = np.append((knots[:-1, None] + f * np.diff(knots)[:, None]).ravel(), knots[-1])
+    The constraints hold at the grid points (:mod:`irb6_plan.servo.topp`); where the law,
+    measured exactly between them, exceeds a limit, those grid intervals are cut in four and
+    the problem solved again (:data:`GRID_ROUNDS` times at most); what little may remain is
+    removed by a uniform slow-down (:func:`_fix_ratio`)."""
+    grid = _grid(geom, a, b)
     per = 8
-    best = None
-    for attempt in range(6):
-        law = _topp(geom, grid, limits, source)
+    for attempt in range(GRID_ROUNDS + 1):
+        law = _topp(geom, grid, limits, source, cap)
         s, sd, sdd, _ = law.dense(per)
-        use = _slowdown(ratios(geom, s, sd, sdd, limits))
-        if best is None or use.max() < best[0]:
-            best = (float(use.max()), law, len(grid))
-        over = use > 1.0
-        if not over.any() or attempt == 5:
+        over = _slowdown(ratios(geom, s, sd, sdd, limits)) > 1.0
+        if not over.any() or attempt == GRID_ROUNDS:
             break
         grid = _split(grid, np.unique(np.minimum(np.flatnonzero(over) // per, len(grid) - 2)), 4)
-    # Near a point where the path almost stops (a corner in motor space), cutting the grid finer
-    # can make the excess larger; the uniform slow-down then starts from the best law found.
-    _, law, size = best
-    return _fix_ratio(law, geom, limits), size
+    return _fix_ratio(law, geom, limits), len(grid)
 
 
-def _topp(geom: Geometry, grid_s: np.ndarray, limits: MotionLimits, source: str) -> _Law:
-    """TOPP-RA from rest to rest on the grid ``grid_s`` of the path parameter."""
-    sa, sb = float(grid_s[0]), float(grid_s[-1])
-    sigma = (grid_s - sa) / (sb - sa)
-    sigma[0], sigma[-1] = 0.0, 1.0
-    path = _Path(geom, sa, sb)
-    vel = tc.JointVelocityConstraint(SAFETY * limits.velocity_array())
-    acc = tc.JointAccelerationConstraint(SAFETY * limits.acceleration_array())
-    inst = ta.TOPPRA([vel, acc], path, gridpoints=sigma, solver_wrapper="seidel")
-    _, sd, _ = inst.compute_parameterization(0.0, 0.0)
-    if sd is None or not np.all(np.isfinite(sd)):
-        raise ServoError(f"{source}: TOPP-RA found no time law along the smoothed path "
-                         f"(path parameter {sa:.6f}..{sb:.6f}): {inst.problem_data.return_code}")
-    sd = np.maximum(np.asarray(sd, dtype=float), 0.0) * (sb - sa)  # dσ/dt -> ds/dt
-    sd[0] = sd[-1] = 0.0
+def _smooth_optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str,
+                    h: float) -> tuple[Smoothed, int]:
+    """The time-optimal law from knot a to knot b (:func:`_optimal`) smoothed to the jerk
+    (:class:`~irb6_plan.servo.smooth.Smoothed`), and its grid size. The law is first held to
+    ṡ² ≤ (J / 2|p‴|)^(2/3) (the jerk of the path's own third derivative, half of each limit
+    J); where the smoothed law, measured every period h [s], still exceeds a limit, the law is
+    capped there (:func:`_local_cap`) and made again, :data:`SMOOTH_ROUNDS` times at most; what
+    remains is removed by a uniform slow-down (here for speeds and accelerations, on the
+    setpoints for the jerk)."""
+    cap = _jerk_cap(geom, limits)
+    tf = window_s(limits)
+    for attempt in range(SMOOTH_ROUNDS + 1):
+        law, grid = _optimal(geom, a, b, limits, source, cap)
+        smooth = Smoothed(law, tf)
+        if attempt == SMOOTH_ROUNDS:
+            break
+        cap, over = _local_cap(smooth, geom, limits, h, cap)
+        if not over:
+            break
+    return _fix_ratio(smooth, geom, limits), grid
+
+
+def _jerk_cap(geom: Geometry, limits: MotionLimits):
+    """ṡ² ≤ (J / 2|p‴|)^(2/3) for each of the 10 coordinates p (links: p‴ by differences of
+    their exact p'' on a fine grid), as a function of s."""
+    s = geom.samples(8)
+    path = geom.path
+    q, q1, q2 = path(s), path(s, 1), path(s, 2)
+    _, _, l2 = link_derivatives(q, q1, q2, robot=geom.robot)
+    d3 = np.hstack([path(s, 3), np.gradient(l2, s, axis=0)])
+    with np.errstate(divide="ignore"):
+        x = np.min((0.5 * limits.jerk_array() / np.abs(d3)) ** (2 / 3), axis=1)
+    x = np.minimum(x, np.minimum(np.append(x[1:], np.inf), np.append(np.inf, x[:-1])))
+    return _bound_of_s(s, x)
+
+
+_NO_BOUND = 1e30
+"""ṡ² [1/s²] standing for no bound in :func:`_bound_of_s` (finite, so that interpolating
+next to it stays finite)."""
+
+
+def _bound_of_s(s: np.ndarray, x: np.ndarray):
+    """The bound x (n,) on ṡ² at the path parameters s (n,, non-decreasing) as a function of s,
+    linear between them: at a repeated s the smallest x."""
+    u, first = np.unique(s, return_index=True)
+    xs = np.minimum.reduceat(np.minimum(x, _NO_BOUND), first)
+    return lambda grid: np.interp(grid, u, xs)
+
+
+def _local_cap(smooth: Smoothed, geom: Geometry, limits: MotionLimits, h: float, cap):
+    """Where the smoothed law, sampled every h [s], uses more than a limit (c > 1: speeds / c,
+    accelerations / c², jerks / c³ bring it back), the law's ṡ² over the window that was
+    averaged there, divided by c² and a margin; the new cap (a function of s) and whether any
+    limit was exceeded."""
+    t = np.arange(0.0, smooth.duration + h, h)
+    s, sd, sdd = smooth.sample(t)
+    q, _, _, th, _, _ = motion(geom, s, sd, sdd)
+    c = np.maximum(_slowdown(ratios(geom, s, sd, sdd, limits)), np.cbrt(jerk_ratios(q, th, h, limits).max(axis=1)))
+    if not c.max() > 1.0:
+        return cap, False
+    w = max(int(round(smooth.tf / h)) + 1, 1)
+    reach = np.lib.stride_tricks.sliding_window_view(np.concatenate([c, np.ones(w)]), w).max(axis=1)[:len(t)]
+    sb, sdb, _ = smooth.base.sample(t)  # the base law over [t, t + tf] is averaged into c's samples there
+    inside = (t > 0) & (t < smooth.base.duration)  # at rest outside: nothing to cap
+    sb, sdb, reach = sb[inside], sdb[inside], reach[inside]
+    own = _bound_of_s(sb, np.where(reach > 1.0, sdb**2 / (reach * 1.02) ** 2, np.inf))
+
+    def new_cap(grid):
+        return own(grid) if cap is None else np.minimum(own(grid), cap(grid))
+
+    return new_cap, True
+
+
+def _topp(geom: Geometry, grid_s: np.ndarray, limits: MotionLimits, source: str, cap=None) -> _Law:
+    """The reachability analysis from rest to rest on the grid ``grid_s`` of the path parameter,
+    under the 10 coordinates' speed and acceleration limits (times :data:`SAFETY`) and, if
+    given, ṡ² ≤ ``cap(s)`` [1/s²]."""
+    ds = np.diff(grid_s)
+    path = geom.path
+    q, q1, q2 = path(grid_s), path(grid_s, 1), path(grid_s, 2)
+    _, l1, l2 = link_derivatives(q, q1, q2, robot=geom.robot)
+    d1, d2 = np.hstack([q1, l1]), np.hstack([q2, l2])
+    vel, acc = SAFETY * limits.velocity_array(), SAFETY * limits.acceleration_array()
+    with np.errstate(divide="ignore"):
+        x_max = np.min(vel**2 / (d1 * d1), axis=1)
+    if cap is not None:
+        x_max = np.minimum(x_max, cap(grid_s))
+    c, e = topp.interval_rows(d1, d2, ds)
+    x = topp.reachability(c, e, np.tile(acc, 2), x_max, ds)
+    sd = np.sqrt(x)
+    if not np.all(np.isfinite(sd)) or np.any(sd[1:-2] + sd[2:-1] <= 0):
+        raise ServoError(f"{source}: no time law along the path (path parameter {grid_s[0]:.6f}.."
+                         f"{grid_s[-1]:.6f}): the motion stops inside it")
     return _Law(grid_s, sd)
 
 
@@ -277,7 +349,7 @@ def schedule(geom: Geometry, lim: MotionLimits, h: float, timing: str, mfp_t: np
     over the whole path; ``"task"`` one a span between MFPs at its task duration, or stretched
     to its shortest (rounded up to the period h [s]) where the motors cannot make it."""
     if timing == "fastest":
-        law, grid = _optimal(geom, 0, len(geom.s) - 1, lim, source)
+        law, grid = _smooth_optimal(geom, 0, len(geom.s) - 1, lim, source, h)
         name, frac = _limiting(law, geom, lim)
         limiting = FastestLimiting(name, frac, law.duration, grid)
         return Schedule((Span(law, _ceil_period(law.duration, h)),), (), limiting)
@@ -290,7 +362,7 @@ def schedule(geom: Geometry, lim: MotionLimits, h: float, timing: str, mfp_t: np
         if b <= a:  # the two MFPs share their actuator coordinates: wait there
             spans.append(Span(None, wanted, float(geom.s[a])))
             continue
-        law, grid = _optimal(geom, a, b, lim, source)
+        law, grid = _smooth_optimal(geom, a, b, lim, source, h)
         grids += grid
         name, frac = _limiting(law, geom, lim)
         if law.duration <= wanted:
@@ -335,13 +407,14 @@ def sample(plan: Schedule, geom: Geometry, h: float, source: str):
 
 
 def slow_overshooting_spans(plan: Schedule, r: np.ndarray, tk, h: float, timing: str,
-                            mfp_t: np.ndarray) -> Schedule | None:
+                            mfp_t: np.ndarray, rj: np.ndarray | None = None) -> Schedule | None:
     """The setpoints themselves within every limit: a span whose law, sampled at tk, uses more
     than its limits (its setpoints' peak/limit ratios r (n, 20), :func:`ratios`; between the
     points measured in _fix_ratio) is slowed by that factor (its duration rounded up to the
     period). The new schedule, with task timing a span so slowed listed as a stretch
-    ("between-grid peak"); None if no span overshoots."""
-    over = _slowdown(r)
+    ("between-grid peak"); None if no span overshoots. ``rj`` (n, 10): the setpoints' jerk
+    ratios (:func:`jerk_ratios`; a motion slowed by c has jerks / c³)."""
+    over = _slowdown(r) if rj is None else np.maximum(_slowdown(r), np.cbrt(rj.max(axis=1)))
     if not over.max() > 1.0:
         return None
     span = np.clip(np.searchsorted(np.cumsum([sp.duration_s for sp in plan.spans]), tk, side="left"), 0,
@@ -365,8 +438,7 @@ def mfp_arrival(plan: Schedule, geom: Geometry, t0: float) -> list[float]:
     if len(plan.spans) == 1 and len(geom.mfp) > 2:  # fastest: MFPs are passed on the way
         span = plan.spans[0]
         c = span.duration_s / span.law.duration
-        times = np.interp(geom.s[geom.mfp], span.law.s, span.law.t * c)
-        return (t0 + times).tolist()
+        return (t0 + span.law.time_at(geom.s[geom.mfp]) * c).tolist()
     out = [t0]
     for span in plan.spans:
         out.append(out[-1] + span.duration_s)

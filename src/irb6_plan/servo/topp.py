@@ -1,0 +1,114 @@
+"""Time-optimal path parametrisation by reachability analysis, in numpy (docs/servo.md).
+
+The method of TOPP-RA (Pham & Pham 2018): on a grid s_0 < ... < s_N of the path parameter,
+the unknowns are x_i = ṡ² at the grid points and u_i = s̈ on each interval, x_(i+1) = x_i +
+2 Δ_i u_i. Every constraint is |c·u + e·x| ≤ a (a row), and a speed bound x ≤ x_max. With
+the *interpolation* discretisation the acceleration rows of an interval hold at both its
+ends: at s_i, c = p'_i, e = p''_i; at s_(i+1), c = p'_(i+1) + 2Δ p''_(i+1), e = p''_(i+1).
+
+Each stage is a 2-variable LP. For a given x a row bounds u between two lines in x
+(α x + β_lo ≤ u ≤ α x + β_up, α = −e/c, β = ∓a/|c|), so x is feasible exactly when every lower
+line lies below every upper line: one linear inequality in x per pair. The pairs that do not
+involve the next stage are evaluated for every stage at once; the backward pass (the largest
+controllable x_i given the next stage's) and the greedy forward pass (the largest u_i) then
+run once over the stages. Rest at both ends: x_0 = x_N = 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["interval_rows", "reachability"]
+
+_TINY = 1e-300
+
+
+def interval_rows(d1: np.ndarray, d2: np.ndarray, ds: np.ndarray):
+    """The rows (c, e) (N, 2k) of the interpolation discretisation from the path's first and
+    second derivatives d1, d2 (N + 1, k) at the grid points and the grid steps ds (N,):
+    each coordinate's acceleration at the interval's start, then at its end."""
+    c_end = d1[1:] + 2 * ds[:, None] * d2[1:]
+    return np.hstack([d1[:-1], c_end]), np.hstack([d2[:-1], d2[1:]])
+
+
+def _lines(c: np.ndarray, e: np.ndarray, a: np.ndarray):
+    """Each row's lines u = α x + β_lo and u = α x + β_up; a row with c = 0 bounds x alone
+    (returned as x_only (N,)), its lines at ±inf."""
+    valid = np.abs(c) > _TINY
+    cc = np.where(valid, c, 1.0)
+    alpha = np.where(valid, -e / cc, 0.0)
+    width = np.where(valid, a / np.abs(cc), np.inf)
+    ee = np.abs(np.where(valid, 0.0, e))
+    x_only = np.min(np.where(ee > _TINY, a / np.where(ee > _TINY, ee, 1.0), np.inf), axis=1)
+    return alpha, -width, width, x_only
+
+
+def _static_bound(alpha, width, half_inv):
+    """Per stage, the largest x the pairs of lines allow that do not involve the next stage:
+    row l's lower line against row m's upper line and the reverse give together
+    x ≤ (w_l + w_m) / |α_l − α_m|; the floor x_(i+1) ≥ 0 (the line u = −x/2Δ) against each
+    row's upper line gives x ≤ w / (−1/2Δ − α) where that is positive."""
+    il, im = np.triu_indices(alpha.shape[1], 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        pair = np.min((width[:, il] + width[:, im]) / np.abs(alpha[:, il] - alpha[:, im]), axis=1)
+        kf = -half_inv[:, None] - alpha
+        floor = np.min(np.where(kf > 0, width / np.where(kf > 0, kf, 1.0), np.inf), axis=1)
+    return np.minimum(np.nan_to_num(pair, nan=np.inf), floor)
+
+
+def _candidates(slope: np.ndarray, offset: np.ndarray, top: np.ndarray, probes: int = 5):
+    """Per stage, the lines y = slope·z + offset (N, R) that are lowest at one of ``probes``
+    points of z in [0, top] (N,): the lower envelope's lines there, which the sequential
+    passes evaluate (the other lines are above them at those points)."""
+    z = top[:, None, None] * np.linspace(0.0, 1.0, probes)[None, None, :]
+    with np.errstate(invalid="ignore"):
+        y = np.nan_to_num(slope[:, :, None] * z + offset[:, :, None], nan=np.inf)
+    low = np.argmin(y, axis=1)  # (N, probes), a line may repeat
+    return np.take_along_axis(slope, low, axis=1).tolist(), np.take_along_axis(offset, low, axis=1).tolist()
+
+
+def reachability(c: np.ndarray, e: np.ndarray, a: np.ndarray, x_max: np.ndarray, ds: np.ndarray) -> np.ndarray:
+    """x = ṡ² (N + 1,) at the grid points of the time-optimal law from rest to rest.
+
+    ``c``, ``e`` (N, R) the rows of each interval, ``a`` (R,) their bounds (> 0), ``x_max``
+    (N + 1,) the speed bound at each grid point, ``ds`` (N,) the grid steps (> 0)."""
+    alpha, lo, up, x_only = _lines(c, e, np.broadcast_to(a, c.shape))
+    half_inv = 1.0 / (2 * ds)
+    static = np.minimum(np.minimum(x_max[:-1], x_only), _static_bound(alpha, up, half_inv))
+    static = np.maximum(static, 0.0)
+    # The upper line u = (h − x)/2Δ (x_(i+1) ≤ h, the next stage's bound) against each lower line.
+    kd = alpha + half_inv[:, None]
+    pos = kd > 0
+    g = np.where(pos, half_inv[:, None] / np.where(pos, kd, 1.0), 0.0)
+    b = np.where(pos, -lo / np.where(pos, kd, 1.0), np.inf)
+    top = np.minimum(np.append(static[1:], 0.0), np.finfo(float).max)
+    hi = _backward(static.tolist(), _candidates(g, b, top))
+    return _forward(hi, _candidates(alpha, up, np.minimum(static, np.finfo(float).max)), (2 * ds).tolist())
+
+
+def _backward(static: list, lines: list) -> list:
+    """The controllable sets' upper ends, from rest at the end (plain floats: the loop is
+    sequential, and numpy's per-call cost would dominate it)."""
+    n = len(static)
+    hi = [0.0] * (n + 1)
+    h = 0.0
+    for i in range(n - 1, -1, -1):
+        g, b = lines[0][i], lines[1][i]
+        h = min(static[i], min([gg * h + bb for gg, bb in zip(g, b, strict=True)]))
+        h = hi[i] = h if h > 0.0 else 0.0
+    return hi
+
+
+def _forward(hi: list, lines: list, two_ds: list) -> np.ndarray:
+    """The greedy forward pass from rest: at each stage the largest u that keeps x_(i+1)
+    controllable (x_(i+1) ≤ hi_(i+1)) and the rows of the stage."""
+    n = len(two_ds)
+    x = [0.0] * (n + 1)
+    xi = 0.0
+    for i in range(n):
+        alpha, up = lines[0][i], lines[1][i]
+        u = min(min([al * xi + uu for al, uu in zip(alpha, up, strict=True)]), (hi[i + 1] - xi) / two_ds[i])
+        xn = xi + two_ds[i] * u
+        xi = x[i + 1] = min(xn if xn > 0.0 else 0.0, hi[i + 1])
+    x[-1] = 0.0
+    return np.array(x)
