@@ -144,7 +144,7 @@ def test_the_four_motion_limit_quantities_have_one_declaration():
     names and PeakRatios all list LIMIT_QUANTITIES, in its order (the 20 constraints: speeds
     first, then accelerations, each axis 1..5), spelled here by hand."""
     from irb6_plan import feasibility, servo, summary
-    from irb6_plan.limit_quantities import CONSTRAINT_NAMES, LIMIT_QUANTITIES, QUANTITIES
+    from irb6_plan.limit_quantities import CONSTRAINT_NAMES, JERK_QUANTITIES, LIMIT_QUANTITIES, QUANTITIES
     from irb6_plan.params import MotionLimits
     from irb6_plan.setpoints import SETPOINT_RATE_COLUMNS
 
@@ -153,7 +153,9 @@ def test_the_four_motion_limit_quantities_have_one_declaration():
     assert feasibility.QUANTITIES is QUANTITIES and servo.QUANTITIES is QUANTITIES
     assert [f.name for f in dataclasses.fields(MotionLimits)] == [
         "motor_velocity_rad_s", "motor_acceleration_rad_s2", "link_velocity_rad_s", "link_acceleration_rad_s2",
-        "period_s"]
+        "period_s", "motor_jerk_rad_s3", "link_jerk_rad_s3"]
+    assert [(q.api_field, q.file_field, q.words) for q in JERK_QUANTITIES] == [
+        ("motor_jerk_rad_s3", "motor_jerk_deg_s3", "motor jerk"), ("link_jerk_rad_s3", "link_jerk_deg_s3", "link jerk")]
     assert [f.name for f in dataclasses.fields(summary.LimitsDeg)] == [
         "motor_velocity_deg_s", "motor_acceleration_deg_s2", "link_velocity_deg_s", "link_acceleration_deg_s2"]
     check = [f.name for f in dataclasses.fields(summary.FeasibilityCheck)]
@@ -173,16 +175,17 @@ def test_the_four_motion_limit_quantities_have_one_declaration():
     lim = CONTROLLER_LIMITS
     assert lim.velocity_array().tolist() == [200.0] * 5 + [1.5] * 5
     assert lim.acceleration_array().tolist() == [150.0] * 5 + [7.0] * 5
+    # The default jerk: each axis reaches its acceleration limit in 50 ms.
+    assert lim.jerk_array().tolist() == [3000.0] * 5 + [140.0] * 5
 
 
-def test_the_servo_package_imports_toppra_only_when_setpoints_are_made():
-    """toppra (and scipy) are slow to import: importing the servo stage, its records and its
-    summary brings in neither; the time law's module does."""
-    code = ("import sys, irb6_plan.servo, irb6_plan.setpoints_io, irb6_plan.report; "
-            "print('toppra' in sys.modules, 'scipy' in sys.modules); "
-            "import irb6_plan.servo.timelaw; print('toppra' in sys.modules)")
+def test_the_servo_stage_imports_neither_toppra_nor_scipy():
+    """toppra (and scipy, matplotlib) are slow to import: the servo stage, its time law and its
+    records are numpy alone (toppra is the tests' oracle)."""
+    code = ("import sys, irb6_plan.servo, irb6_plan.setpoints_io, irb6_plan.report, irb6_plan.servo.timelaw; "
+            "print(*(m in sys.modules for m in ('toppra', 'scipy', 'matplotlib')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.split() == ["False", "False", "True"]
+    assert out.split() == ["False", "False", "False"]
 
 
 def test_setpoint_columns_are_declared_once():

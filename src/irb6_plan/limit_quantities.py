@@ -24,8 +24,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["ACTIVE", "AXES", "CONSTRAINT_NAMES", "JERK_QUANTITIES", "JERK_RISE_S", "LIMIT_QUANTITIES", "PERIOD_BOUNDS_S", "QUANTITIES", "period_problem",
-           "RATIO_QUANTITIES", "LimitQuantity", "quantity"]
+__all__ = ["ACTIVE", "AXES", "CONSTRAINT_NAMES", "JERK_QUANTITIES", "JERK_RISE_S", "LIMIT_QUANTITIES",
+           "PERIOD_BOUNDS_S", "QUANTITIES", "period_problem", "RATIO_QUANTITIES", "LimitQuantity", "quantity"]
 
 AXES = 5
 """Axes of the arm: five motors, five links."""

@@ -9,16 +9,17 @@ Two things live here:
   mean of the two adjacent spans (the motion starts and ends at rest). Link coordinates are
   taken at the fulcrums the same way.
 - :func:`servo`: a setpoint stream at the servo period that the arm can execute on the planned
-  path. The fulcrums' actuator coordinates are joined by a C2 cubic spline over their
-  chord length; every setpoint's tool point is checked by forward kinematics to lie within DP/2
-  of the ideal path and inside the joint limits (knots are added where it does not:
-  :mod:`irb6_plan.servo.certificate`); TOPP-RA (``toppra``) finds the time law under the motor
-  and link speed and acceleration limits (:mod:`irb6_plan.servo.timelaw`).
+  path. The path is PLAN2's own, linear in the actuator coordinates between the fulcrums, each
+  corner blended C2 (:mod:`irb6_plan.servo.path`); every setpoint's tool point is checked by
+  forward kinematics to lie within DP/2 of the ideal path and inside the joint limits (the
+  blends are narrowed where it does not: :mod:`irb6_plan.servo.certificate`); a time-optimal
+  law under the motor and link speed and acceleration limits, smoothed to their jerk limits,
+  times it (:mod:`irb6_plan.servo.timelaw`).
 
 The stream is a :class:`~irb6_plan.setpoints.Setpoints` (its files: :mod:`irb6_plan.setpoints_io`),
 its summary is built and printed by :mod:`irb6_plan.report`. Angles are radians [rad], speeds
-[rad/s], accelerations [rad/s²], times [s] and lengths [m]; the files speak degrees. ``toppra``
-(and through it scipy) is imported only when setpoints are made.
+[rad/s], accelerations [rad/s²], times [s] and lengths [m]; the files speak degrees. numpy
+alone: neither toppra nor scipy is imported.
 """
 
 from __future__ import annotations

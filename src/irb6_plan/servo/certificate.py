@@ -24,7 +24,7 @@ from ..kinematics import forward_kinematics
 from ..paths import SegmentPath
 from .path import BlendedPath, clip_blends, widest_blends
 
-__all__ = ["DENSE", "MAX_REFINEMENTS", "Certificate", "Geometry", "Intervals", "Tube", "certify_geometry",
+__all__ = ["COLLINEAR_RAD", "DENSE", "MAX_REFINEMENTS", "Certificate", "Geometry", "Intervals", "Tube", "certify_geometry",
            "check_between_setpoints", "check_points", "geometry"]
 
 DENSE = 8
@@ -32,6 +32,9 @@ DENSE = 8
 MAX_REFINEMENTS = 40
 """How many times the blends may be narrowed (here and in the servo stage's loop)."""
 SHRINK = 4
+COLLINEAR_RAD = 1e-6
+"""A fulcrum whose two chords turn by less than this [rad, in actuator coordinates] lies on
+its neighbours' chord: PLAN2's AIFPs do to ~1e-8 rad, its AFPs turn by degrees."""
 """A blend found outside the tube is narrowed by this factor (its deviation from the chords with it)."""
 
 
@@ -79,6 +82,11 @@ class Geometry:
     def path(self) -> BlendedPath:
         """Θa(s) and its derivatives: the chords through the knots, each corner blended."""
         return BlendedPath(self.s, self.q, self.blends)
+
+    @cached_property
+    def memo(self) -> dict:
+        """Evaluations of the path kept by the servo stage's time law (this geometry's alone)."""
+        return {}
 
     @property
     def blends(self) -> np.ndarray:
@@ -146,26 +154,42 @@ class Certificate:
     knots_added: int
 
 
+def _collinear(q: np.ndarray, keep: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    """Of the fulcrums ``keep`` (bool), those not ``fixed`` whose two chords (to the kept
+    neighbours, in actuator coordinates) turn by less than :data:`COLLINEAR_RAD`."""
+    idx = np.flatnonzero(keep)
+    d = np.diff(q[idx], axis=0)
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    turn = np.arccos(np.clip(np.sum(d[:-1] * d[1:], axis=1), -1.0, 1.0))
+    out = np.zeros(len(q), dtype=bool)
+    out[idx[1:-1]] = (turn < COLLINEAR_RAD) & ~fixed[idx[1:-1]]
+    return out
+
+
 def geometry(traj) -> Geometry:
-    """The path's knots at the trajectory's fulcrums (a repeated pose dropped)."""
+    """The path's knots at the trajectory's fulcrums: a repeated pose dropped, and a fulcrum
+    on the chord of its neighbours (an AIFP of PLAN2, collinear in the actuator coordinates
+    to ~1e-8 rad: :func:`_collinear`) dropped, so that a corner's blend may be as wide as its
+    whole chords; every MFP and every corrected fulcrum stays a knot."""
     q = np.asarray(traj.actuator_rad, dtype=float)
     is_mfp = np.asarray(traj.kind) == "MFP"
     corrected = np.asarray(traj.corrected, dtype=bool)
     chord = np.linalg.norm(np.diff(q, axis=0), axis=1)
     keep = np.concatenate([[True], chord > 1e-12])  # a repeated pose adds nothing to the path
-    knot_of = np.cumsum(keep) - 1  # each fulcrum's knot
+    if not chord.sum() > 0:
+        raise ServoError(f"{traj.task.source}: the trajectory does not move the motors; nothing to servo")
+    if keep.sum() > 2:
+        keep &= ~_collinear(q, keep, is_mfp | corrected)
+    knot_of = np.cumsum(keep) - 1  # each fulcrum's knot (at or before it)
     seg_f = np.cumsum(is_mfp) - 1  # fulcrum k..k+1 lies in segment seg_f[k]
     kq = q[keep]
-    ks = np.concatenate([[0.0], np.cumsum(chord[keep[1:]])])
-    total = ks[-1]
-    if not total > 0:
-        raise ServoError(f"{traj.task.source}: the trajectory does not move the motors; nothing to servo")
+    ks = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(kq, axis=0), axis=1))])
     starts = np.flatnonzero(keep)[:-1]  # first fulcrum of each knot interval
     ends = np.flatnonzero(keep)[1:]
     seg = np.minimum(seg_f[ends - 1], len(traj.task.segments) - 1)
     beside = corrected[ends] | corrected[ends - 1] | corrected[starts]
     pos = np.asarray(traj.position_m, dtype=float)
-    return Geometry(s=ks / total, q=kq, intervals=Intervals(seg=seg, beside=beside, a=pos[starts], b=pos[ends]),
+    return Geometry(s=ks / ks[-1], q=kq, intervals=Intervals(seg=seg, beside=beside, a=pos[starts], b=pos[ends]),
                     mfp=knot_of[np.flatnonzero(is_mfp)], robot=getattr(traj.task, "robot", params.IRB6))
 
 

@@ -1,14 +1,13 @@
-"""The servo stage's time law: TOPP-RA (``toppra``) along the certified spline (docs/servo.md).
+"""The servo stage's time law along the certified path (docs/servo.md).
 
 :func:`schedule` gives each span between MFPs (``timing="task"``) or the whole path
 (``"fastest"``) its time-optimal law s(t) under the motor and link speed and acceleration
-limits, kept to the task's duration where the motors can make it; :func:`sample` takes the
-setpoints at the servo period; :func:`ratios` measures them against the limits
-(:data:`~irb6_plan.limit_quantities.CONSTRAINT_NAMES`). Times [s], the path parameter s in
-[0, 1], angles [rad].
-
-This module imports toppra (and through it scipy), which is slow to import: the servo stage
-imports it only when setpoints are made.
+limits (:mod:`irb6_plan.servo.topp`, on a grid of :data:`GRID_POINTS` and every blend), made
+smooth to the jerk (:mod:`irb6_plan.servo.smooth`) and kept to the task's duration where the
+motors can make it; :func:`sample` takes the setpoints at the servo period; :func:`ratios`
+and :func:`jerk_ratios` measure them against the limits
+(:data:`~irb6_plan.limit_quantities.CONSTRAINT_NAMES`, :data:`~irb6_plan.limit_quantities.JERK_QUANTITIES`).
+Times [s], the path parameter s in [0, 1], angles [rad]. numpy alone.
 """
 
 from __future__ import annotations
@@ -28,13 +27,14 @@ from . import topp
 from .certificate import Geometry
 from .smooth import Smoothed, window_s
 
-__all__ = ["GRID_MIN", "GRID_PER_BLEND", "GRID_POINTS", "GRID_ROUNDS", "SMOOTH_ROUNDS", "jerk_ratios", "MAX_SETPOINTS", "SAFETY", "Schedule", "Span", "mfp_arrival", "motion", "ratios",
+__all__ = ["BLEND_TURN", "GRID_MIN", "GRID_PER_BLEND", "GRID_POINTS", "GRID_ROUNDS", "JERK_CAP", "MAX_SETPOINTS", "SAFETY",
+           "SMOOTH_ROUNDS", "Schedule", "Span", "derivatives", "jerk_ratios", "mfp_arrival", "motion", "ratios",
            "sample", "schedule", "slow_overshooting_spans"]
 
 SAFETY = 1.0 - 1e-6
-"""TOPP-RA is given the limits times this factor: its constraints hold at its grid points, and
-the margin absorbs what the spline does between them (the result is measured and, if need be,
-slowed down uniformly until every limit holds: see :func:`_fix_ratio`)."""
+"""The time law is given the limits times this factor (its constraints hold at its grid points;
+the result is measured between them and, if need be, slowed down uniformly until every limit
+holds: see :func:`_fix_ratio`)."""
 MAX_SETPOINTS = 5_000_000
 GRID_POINTS = 4000
 """Grid intervals of the time law over the whole path (uniform in s; the knots and the blends
@@ -42,16 +42,24 @@ are added to them)."""
 GRID_MIN = 200
 """Grid intervals at least in one span between MFPs (task timing)."""
 GRID_PER_BLEND = 4
-"""Grid intervals across each blend."""
+"""Grid intervals across each blend that turns the path (:data:`BLEND_TURN`)."""
+BLEND_TURN = 1e-4
+"""A blend turns the path where its chords' slopes differ by more than this fraction of the
+path's largest slope; the collinear AIFPs' blends (1e-8 and less) need no grid of their own."""
 GRID_ROUNDS = 3
 SMOOTH_ROUNDS = 3
 """How many times the law is capped where its smoothed form exceeds a limit."""
+JERK_CAP = 1.0
+"""The law starts held to |p‴|·ṡ³ ≤ JERK_CAP × each jerk limit (the path's own third derivative;
+the other terms of the jerk are measured and capped where they bind). Measured on the line and
+corner tasks of the tests: 0.5 gives 2.44 s and 2.73 s, 1.0 2.06 s and 2.49 s, 2.0 1.84 s and
+2.42 s but leaves 3.5 % of jerk to the uniform slow-down and costs 30 % more time to compute."""
 """How many times the grid is cut finer where the law exceeds a limit between its points."""
 
 
 @dataclass(frozen=True, eq=False)
 class _Law:
-    """A time law s(t) from TOPP-RA: path parameter s at grid points and ṡ [1/s] there, with
+    """A time-optimal law s(t): path parameter s at grid points and ṡ [1/s] there, with
     constant s̈ ``u`` [1/s²] between them (x = ṡ² linear in s), each interval's duration ``dt``
     and the grid points' times ``t`` [s]."""
 
@@ -66,7 +74,7 @@ class _Law:
         x = self.sd**2
         den = self.sd[:-1] + self.sd[1:]
         if np.any(den <= 0):
-            raise ServoError("TOPP-RA stopped the motion inside the path")
+            raise ServoError("the time law stops the motion inside the path")
         dt = 2 * ds / den
         for name, value in (("u", (x[1:] - x[:-1]) / (2 * ds)), ("dt", dt),
                             ("t", np.concatenate([[0.0], np.cumsum(dt)]))):
@@ -94,7 +102,7 @@ class _Law:
 
     def dense(self, per: int = 4):
         """s, ṡ, s̈ and the time weight at ``per`` points of each grid interval (exact: x is linear
-        in s there), for measuring the law between TOPP-RA's grid points."""
+        in s there), for measuring the law between its grid points."""
         f = np.arange(per) / per
         ds = np.diff(self.s)
         s = (self.s[:-1, None] + f * ds[:, None]).ravel()
@@ -131,22 +139,37 @@ class Schedule:
 # --------------------------------------------------------------------------- the motion and its limits
 
 
+def derivatives(geom: Geometry, s: np.ndarray):
+    """Θa (n, 5) [rad], Θ' (n, 5) [rad] and the 10 coordinates' (Θa, then Θ') first and second
+    derivatives in s (n, 10) at the path parameters s: velocities are p'·ṡ, accelerations
+    p''·ṡ² + p'·s̈ (the chain rule, exact for the links too)."""
+    memo = geom.memo  # the time laws are measured again and again at the same s (a grid, its dense points)
+    key = s.tobytes()
+    if key not in memo:
+        path = geom.path
+        q, q1, q2 = path(s), path(s, 1), path(s, 2)
+        th, l1, l2 = link_derivatives(q, q1, q2, robot=geom.robot)
+        if len(memo) >= 8:
+            memo.clear()
+        memo[key] = (q, th, np.hstack([q1, l1]), np.hstack([q2, l2]))
+    return memo[key]
+
+
 def motion(geom: Geometry, s, sd, sdd):
-    """Actuator and link positions, velocities and accelerations along the spline."""
-    path = geom.path
-    q, q1, q2 = path(s), path(s, 1), path(s, 2)
-    v = q1 * sd[:, None]
-    a = q2 * (sd * sd)[:, None] + q1 * sdd[:, None]
-    th, lv, la = link_derivatives(q, v, a, robot=geom.robot)
-    return q, v, a, th, lv, la
+    """Actuator and link positions, velocities and accelerations along the path."""
+    q, th, d1, d2 = derivatives(geom, s)
+    v = d1 * sd[:, None]
+    a = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
+    return q, v[:, :5], a[:, :5], th, v[:, 5:], a[:, 5:]
 
 
 def ratios(geom: Geometry, s, sd, sdd, limits: MotionLimits) -> np.ndarray:
     """|rate| / limit per point (n, 20), the columns :data:`CONSTRAINT_NAMES` (speeds, then
-    accelerations: :data:`~irb6_plan.limit_quantities.RATIO_QUANTITIES`)."""
-    _, v, a, _, lv, la = motion(geom, s, sd, sdd)
-    rates = {("motor", 1): v, ("link", 1): lv, ("motor", 2): a, ("link", 2): la}
-    return np.hstack([np.abs(rates[q.coordinate, q.order]) / np.array(limits.of(q)) for q in RATIO_QUANTITIES])
+    accelerations: :data:`~irb6_plan.limit_quantities.RATIO_QUANTITIES`, motors then links)."""
+    _, _, d1, d2 = derivatives(geom, s)
+    v = np.abs(d1 * sd[:, None]) / limits.velocity_array()
+    a = np.abs(d2 * (sd * sd)[:, None] + d1 * sdd[:, None]) / limits.acceleration_array()
+    return np.hstack([v, a])
 
 
 def jerk_ratios(q: np.ndarray, th: np.ndarray, h: float, limits: MotionLimits) -> np.ndarray:
@@ -172,9 +195,9 @@ def _slowdown(r: np.ndarray) -> np.ndarray:
 
 
 def _fix_ratio(law: _Law, geom: Geometry, limits: MotionLimits) -> _Law:
-    """Slow the law uniformly until no limit is exceeded between TOPP-RA's grid points."""
+    """Slow the law uniformly until no speed or acceleration limit is exceeded between its grid points."""
     for _ in range(4):
-        s, sd, sdd, _ = law.dense(8)
+        s, sd, sdd, _ = law.dense(4)
         r = ratios(geom, s, sd, sdd, limits)
         c = max(float(r[:, _SPEEDS].max()), math.sqrt(float(r[:, _ACCELERATIONS].max())))
         if c <= 1.0:
@@ -199,12 +222,13 @@ def _limiting(law: _Law, geom: Geometry, limits: MotionLimits) -> tuple[str, flo
 def _grid(geom: Geometry, a: int, b: int) -> np.ndarray:
     """The grid from knot a to knot b: :data:`GRID_POINTS` over the whole path (at least
     :data:`GRID_MIN` in any span), the knots, and :data:`GRID_PER_BLEND` intervals across each
-    blend (its curvature is where the limits bind)."""
+    blend that turns the path (its curvature is where the limits bind)."""
     knots = geom.s[a:b + 1]
     sa, sb = float(knots[0]), float(knots[-1])
     n = max(GRID_MIN, math.ceil(GRID_POINTS * (sb - sa) / (geom.s[-1] - geom.s[0])))
     d = geom.blends[a:b + 1]
-    j = np.flatnonzero(d > 0)
+    turn = np.linalg.norm(geom.path.turn[a:b + 1], axis=1)
+    j = np.flatnonzero((d > 0) & (turn > BLEND_TURN * np.linalg.norm(geom.path.slope, axis=1).max()))
     across = (knots[j, None] + d[j, None] * (2 * np.arange(GRID_PER_BLEND + 1) / GRID_PER_BLEND - 1)).ravel()
     grid = np.union1d(np.union1d(np.linspace(sa, sb, n + 1), knots), across[(across > sa) & (across < sb)])
     return grid[np.concatenate([[True], np.diff(grid) > 1e-15 * max(1.0, sb - sa)])]
@@ -221,15 +245,17 @@ def _split(grid: np.ndarray, rows: np.ndarray, parts: int) -> np.ndarray:
     return np.union1d(grid, new)
 
 
-def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str, cap=None) -> tuple[_Law, int]:
-    """The time-optimal law from rest at knot a to rest at knot b, and its grid size.
+def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str, cap=None,
+             grid: np.ndarray | None = None) -> tuple[_Law, np.ndarray]:
+    """The time-optimal law from rest at knot a to rest at knot b, and its grid (by default
+    :func:`_grid`'s; ``cap``: a bound on ṡ² as a function of s, :func:`_topp`).
 
     The constraints hold at the grid points (:mod:`irb6_plan.servo.topp`); where the law,
     measured exactly between them, exceeds a limit, those grid intervals are cut in four and
     the problem solved again (:data:`GRID_ROUNDS` times at most); what little may remain is
     removed by a uniform slow-down (:func:`_fix_ratio`)."""
-    grid = _grid(geom, a, b)
-    per = 8
+    grid = _grid(geom, a, b) if grid is None else grid
+    per = 4
     for attempt in range(GRID_ROUNDS + 1):
         law = _topp(geom, grid, limits, source, cap)
         s, sd, sdd, _ = law.dense(per)
@@ -237,33 +263,33 @@ def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str, 
         if not over.any() or attempt == GRID_ROUNDS:
             break
         grid = _split(grid, np.unique(np.minimum(np.flatnonzero(over) // per, len(grid) - 2)), 4)
-    return _fix_ratio(law, geom, limits), len(grid)
+    return (_fix_ratio(law, geom, limits) if over.any() else law), grid
 
 
 def _smooth_optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str,
                     h: float) -> tuple[Smoothed, int]:
     """The time-optimal law from knot a to knot b (:func:`_optimal`) smoothed to the jerk
     (:class:`~irb6_plan.servo.smooth.Smoothed`), and its grid size. The law is first held to
-    ṡ² ≤ (J / 2|p‴|)^(2/3) (the jerk of the path's own third derivative, half of each limit
-    J); where the smoothed law, measured every period h [s], still exceeds a limit, the law is
+    ṡ² ≤ (JERK_CAP·J / |p‴|)^(2/3) (the jerk of the path's own third derivative, J each limit); where the smoothed law, measured every period h [s], still exceeds a limit, the law is
     capped there (:func:`_local_cap`) and made again, :data:`SMOOTH_ROUNDS` times at most; what
     remains is removed by a uniform slow-down (here for speeds and accelerations, on the
     setpoints for the jerk)."""
     cap = _jerk_cap(geom, limits)
     tf = window_s(limits)
+    grid = None
     for attempt in range(SMOOTH_ROUNDS + 1):
-        law, grid = _optimal(geom, a, b, limits, source, cap)
+        law, grid = _optimal(geom, a, b, limits, source, cap, grid)
         smooth = Smoothed(law, tf)
         if attempt == SMOOTH_ROUNDS:
             break
         cap, over = _local_cap(smooth, geom, limits, h, cap)
         if not over:
             break
-    return _fix_ratio(smooth, geom, limits), grid
+    return _fix_ratio(smooth, geom, limits), len(grid)
 
 
 def _jerk_cap(geom: Geometry, limits: MotionLimits):
-    """ṡ² ≤ (J / 2|p‴|)^(2/3) for each of the 10 coordinates p (links: p‴ by differences of
+    """ṡ² ≤ (JERK_CAP·J / |p‴|)^(2/3) for each of the 10 coordinates p (links: p‴ by differences of
     their exact p'' on a fine grid), as a function of s."""
     s = geom.samples(8)
     path = geom.path
@@ -271,7 +297,7 @@ def _jerk_cap(geom: Geometry, limits: MotionLimits):
     _, _, l2 = link_derivatives(q, q1, q2, robot=geom.robot)
     d3 = np.hstack([path(s, 3), np.gradient(l2, s, axis=0)])
     with np.errstate(divide="ignore"):
-        x = np.min((0.5 * limits.jerk_array() / np.abs(d3)) ** (2 / 3), axis=1)
+        x = np.min((JERK_CAP * limits.jerk_array() / np.abs(d3)) ** (2 / 3), axis=1)
     x = np.minimum(x, np.minimum(np.append(x[1:], np.inf), np.append(np.inf, x[:-1])))
     return _bound_of_s(s, x)
 
@@ -318,10 +344,7 @@ def _topp(geom: Geometry, grid_s: np.ndarray, limits: MotionLimits, source: str,
     under the 10 coordinates' speed and acceleration limits (times :data:`SAFETY`) and, if
     given, ṡ² ≤ ``cap(s)`` [1/s²]."""
     ds = np.diff(grid_s)
-    path = geom.path
-    q, q1, q2 = path(grid_s), path(grid_s, 1), path(grid_s, 2)
-    _, l1, l2 = link_derivatives(q, q1, q2, robot=geom.robot)
-    d1, d2 = np.hstack([q1, l1]), np.hstack([q2, l2])
+    _, _, d1, d2 = derivatives(geom, grid_s)
     vel, acc = SAFETY * limits.velocity_array(), SAFETY * limits.acceleration_array()
     with np.errstate(divide="ignore"):
         x_max = np.min(vel**2 / (d1 * d1), axis=1)

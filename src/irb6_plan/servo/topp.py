@@ -21,6 +21,9 @@ import numpy as np
 __all__ = ["interval_rows", "reachability"]
 
 _TINY = 1e-300
+_NO_BOUND = 1e30
+"""ṡ² [1/s²] standing for no speed bound (a finite start for the Newton steps)."""
+_NEWTON_STEPS = 60
 
 
 def interval_rows(d1: np.ndarray, d2: np.ndarray, ds: np.ndarray):
@@ -43,28 +46,39 @@ def _lines(c: np.ndarray, e: np.ndarray, a: np.ndarray):
     return alpha, -width, width, x_only
 
 
-def _static_bound(alpha, width, half_inv):
-    """Per stage, the largest x the pairs of lines allow that do not involve the next stage:
-    row l's lower line against row m's upper line and the reverse give together
-    x ≤ (w_l + w_m) / |α_l − α_m|; the floor x_(i+1) ≥ 0 (the line u = −x/2Δ) against each
-    row's upper line gives x ≤ w / (−1/2Δ − α) where that is positive."""
-    il, im = np.triu_indices(alpha.shape[1], 1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        pair = np.min((width[:, il] + width[:, im]) / np.abs(alpha[:, il] - alpha[:, im]), axis=1)
-        kf = -half_inv[:, None] - alpha
-        floor = np.min(np.where(kf > 0, width / np.where(kf > 0, kf, 1.0), np.inf), axis=1)
-    return np.minimum(np.nan_to_num(pair, nan=np.inf), floor)
+def _static_bound(alpha, width, half_inv, start):
+    """Per stage, the largest x ≤ ``start`` that the lines not involving the next stage allow:
+    every row's lower line α x − w and the floor x_(i+1) ≥ 0 (the line u = −x/2Δ) below every
+    row's upper line α x + w. F(x) = max(lower lines) − min(upper lines) is convex and negative
+    at x = 0, so Newton's steps from above reach its root exactly, in a few steps (F is
+    piecewise linear)."""
+    a_lo = np.hstack([alpha, -half_inv[:, None]])
+    b_lo = np.hstack([-width, np.zeros((len(alpha), 1))])
+    x = start.copy()
+    rows = np.arange(len(x))
+    for _ in range(_NEWTON_STEPS):
+        lo = a_lo * x[:, None] + b_lo
+        up = alpha * x[:, None] + width
+        lm, um = np.argmax(lo, axis=1), np.argmin(up, axis=1)
+        f = lo[rows, lm] - up[rows, um]
+        slope = a_lo[rows, lm] - alpha[rows, um]
+        act = (f > 1e-12 * np.abs(x)) & (slope > 0)
+        if not act.any():
+            break
+        x[act] = np.maximum(x[act] - f[act] / slope[act], 0.0)
+    return x
 
 
-def _candidates(slope: np.ndarray, offset: np.ndarray, top: np.ndarray, probes: int = 5):
-    """Per stage, the lines y = slope·z + offset (N, R) that are lowest at one of ``probes``
-    points of z in [0, top] (N,): the lower envelope's lines there, which the sequential
-    passes evaluate (the other lines are above them at those points)."""
-    z = top[:, None, None] * np.linspace(0.0, 1.0, probes)[None, None, :]
+def _candidates(slope: np.ndarray, offset: np.ndarray, top: np.ndarray) -> list:
+    """Per stage, the three lines y = slope·z + offset (N, R) lowest at z = 0, top/2 and top
+    (N,): the lower envelope's lines on [0, top], which the sequential passes evaluate (the
+    law is measured between its grid points afterwards, whatever it uses), as rows
+    (slope0, slope1, slope2, offset0, offset1, offset2) of plain floats."""
+    z = top[:, None, None] * np.array([0.0, 0.5, 1.0])[None, None, :]
     with np.errstate(invalid="ignore"):
         y = np.nan_to_num(slope[:, :, None] * z + offset[:, :, None], nan=np.inf)
-    low = np.argmin(y, axis=1)  # (N, probes), a line may repeat
-    return np.take_along_axis(slope, low, axis=1).tolist(), np.take_along_axis(offset, low, axis=1).tolist()
+    low = np.argmin(y, axis=1)  # (N, 3), a line may repeat
+    return np.hstack([np.take_along_axis(slope, low, axis=1), np.take_along_axis(offset, low, axis=1)]).tolist()
 
 
 def reachability(c: np.ndarray, e: np.ndarray, a: np.ndarray, x_max: np.ndarray, ds: np.ndarray) -> np.ndarray:
@@ -74,8 +88,8 @@ def reachability(c: np.ndarray, e: np.ndarray, a: np.ndarray, x_max: np.ndarray,
     (N + 1,) the speed bound at each grid point, ``ds`` (N,) the grid steps (> 0)."""
     alpha, lo, up, x_only = _lines(c, e, np.broadcast_to(a, c.shape))
     half_inv = 1.0 / (2 * ds)
-    static = np.minimum(np.minimum(x_max[:-1], x_only), _static_bound(alpha, up, half_inv))
-    static = np.maximum(static, 0.0)
+    start = np.clip(np.minimum(x_max[:-1], x_only), 0.0, _NO_BOUND)
+    static = _static_bound(alpha, up, half_inv, start)
     # The upper line u = (h − x)/2Δ (x_(i+1) ≤ h, the next stage's bound) against each lower line.
     kd = alpha + half_inv[:, None]
     pos = kd > 0
@@ -93,8 +107,8 @@ def _backward(static: list, lines: list) -> list:
     hi = [0.0] * (n + 1)
     h = 0.0
     for i in range(n - 1, -1, -1):
-        g, b = lines[0][i], lines[1][i]
-        h = min(static[i], min([gg * h + bb for gg, bb in zip(g, b, strict=True)]))
+        g0, g1, g2, b0, b1, b2 = lines[i]
+        h = min(static[i], g0 * h + b0, g1 * h + b1, g2 * h + b2)
         h = hi[i] = h if h > 0.0 else 0.0
     return hi
 
@@ -106,9 +120,10 @@ def _forward(hi: list, lines: list, two_ds: list) -> np.ndarray:
     x = [0.0] * (n + 1)
     xi = 0.0
     for i in range(n):
-        alpha, up = lines[0][i], lines[1][i]
-        u = min(min([al * xi + uu for al, uu in zip(alpha, up, strict=True)]), (hi[i + 1] - xi) / two_ds[i])
-        xn = xi + two_ds[i] * u
+        a0, a1, a2, u0, u1, u2 = lines[i]
+        step = two_ds[i]
+        u = min(a0 * xi + u0, a1 * xi + u1, a2 * xi + u2, (hi[i + 1] - xi) / step)
+        xn = xi + step * u
         xi = x[i + 1] = min(xn if xn > 0.0 else 0.0, hi[i + 1])
     x[-1] = 0.0
     return np.array(x)

@@ -1,0 +1,225 @@
+"""The servo stage's time law on PLAN2's own path, checked against independent arithmetic and
+against toppra (the TOPP-RA library, kept as the oracle in the test extra).
+
+- the blended path: through every knot, its closed-form derivatives against finite
+  differences, its acceleration-order derivative continuous;
+- the time-optimal law (vel/acc only) against toppra on the same path at the same fine grid
+  (>= 4,000 points), and on line tasks against a bound by hand: each straight segment from
+  rest to rest, each axis alone, at its speed and acceleration limits;
+- the jerk: the written stream's third differences at the servo period within the limits, its
+  acceleration continuous and zero at both ends.
+
+Tolerances: the time laws agree with toppra to 0.5 % of the duration (the target); the finite
+differences of the CSV to 1e-6 of a limit (its %.17g rounding, as tests/test_servo.py says).
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from irb6_plan.actuators import link_derivatives
+from irb6_plan.params import CONTROLLER_LIMITS
+from irb6_plan.servo import certificate, timelaw
+from irb6_plan.servo.path import BlendedPath, widest_blends
+from irb6_plan.servo.smooth import Smoothed
+from irb6_plan.task import load_task
+from irb6_plan.trajectory import read_csv
+
+DATA = Path(__file__).parent / "data"
+TASKS = {name: DATA / f"servo_{name}.toml" for name in ("corner", "line_slow", "arc")}
+LINE_TASKS = ("corner", "line_slow")
+FD_TOL = 1e-6
+TOPPRA_RTOL = 0.005
+
+
+@pytest.fixture(scope="module")
+def planned():
+    """The three tasks planned, with their certified geometry (planned once per module)."""
+    from irb6_plan.plan2 import plan
+
+    out = {}
+    for name, path in TASKS.items():
+        traj = plan(load_task(path))
+        tube = certificate.Tube(traj)
+        out[name] = traj, certificate.certify_geometry(certificate.geometry(traj), tube, traj.task.tool, name)
+    return out
+
+
+# ---------------------------------------------------------------------------- the path
+
+
+def test_blended_path_passes_every_knot_with_exact_derivatives(rng):
+    s = np.cumsum(np.r_[0.0, rng.uniform(0.5, 1.5, 6)])
+    s /= s[-1]
+    q = rng.normal(size=(7, 5))
+    path = BlendedPath(s, q, widest_blends(s))
+    np.testing.assert_allclose(path(s), q, rtol=0, atol=1e-12)
+    x = np.linspace(0.0, 1.0, 200_001)
+    h = x[1] - x[0]
+    for nu in (0, 1):  # q' and q'' against central differences of q and q' (smooth everywhere)
+        f, df = path(x, nu), path(x, nu + 1)
+        fd = (f[2:] - f[:-2]) / (2 * h)
+        assert np.abs(fd - df[1:-1]).max() <= 1e-4 * np.abs(df).max()
+    # q'' is continuous (C2): its steps between neighbours are those of a bounded q'''.
+    assert np.abs(np.diff(path(x, 2), axis=0)).max() <= 1.01 * h * np.abs(path(x, 3)).max()
+    # q''' against differences of q'' inside one blend (it steps at a blend's ends only).
+    k, d = 3, path.blend[3]
+    inner = np.linspace(s[k] - 0.9 * d, s[k] + 0.9 * d, 10_001)
+    f, df = path(inner, 2), path(inner, 3)
+    hh = inner[1] - inner[0]
+    assert np.abs((f[2:] - f[:-2]) / (2 * hh) - df[1:-1]).max() <= 1e-4 * np.abs(df).max()
+
+
+def test_blended_path_is_the_polyline_outside_its_blends(rng):
+    s = np.array([0.0, 0.3, 0.5, 1.0])
+    q = rng.normal(size=(4, 5))
+    blend = np.array([0.0, 0.05, 0.05, 0.0])
+    path = BlendedPath(s, q, blend)
+    x = np.array([0.1, 0.2, 0.4, 0.7, 0.9])
+    k = np.searchsorted(s, x) - 1
+    chord = q[k] + (x - s[k])[:, None] * (q[k + 1] - q[k]) / (s[k + 1] - s[k])[:, None]
+    np.testing.assert_allclose(path(x), chord, rtol=0, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------- the law against toppra
+
+
+def _toppra_duration(geom, sa, sb, grid, limits=CONTROLLER_LIMITS):
+    """toppra's time-optimal duration [s] from rest to rest on the path's s in [sa, sb], at the
+    grid points ``grid``, its path built from the path's q, q', q'' and the link map."""
+    toppra = pytest.importorskip("toppra")
+    import toppra.algorithm as ta
+    import toppra.constraint as tc
+    from toppra.interpolator import AbstractGeometricPath
+
+    length = sb - sa
+
+    class Path10(AbstractGeometricPath):
+        dof = 10
+        path_interval = np.array([0.0, 1.0])
+
+        def __call__(self, sigma, order=0):
+            x = sa + np.atleast_1d(sigma) * length
+            p = geom.path
+            q, q1, q2 = p(x), p(x, 1) * length, p(x, 2) * length**2
+            th, l1, l2 = link_derivatives(q, q1, q2, robot=geom.robot)
+            return [np.hstack([q, th]), np.hstack([q1, l1]), np.hstack([q2, l2])][order]
+
+    assert toppra  # the library itself, imported above
+    sigma = (grid - sa) / length
+    inst = ta.TOPPRA([tc.JointVelocityConstraint(limits.velocity_array()),
+                      tc.JointAccelerationConstraint(limits.acceleration_array())],
+                     Path10(), gridpoints=sigma, solver_wrapper="seidel")
+    _, sd, _ = inst.compute_parameterization(0.0, 0.0)
+    return float(np.sum(2 * np.diff(sigma) / (sd[:-1] + sd[1:])))
+
+
+def _own_law(geom):
+    """The package's vel/acc law over the whole path (no jerk filter) and its final grid."""
+    law, grid = timelaw._optimal(geom, 0, len(geom.s) - 1, CONTROLLER_LIMITS, "test")
+    assert len(grid) >= timelaw.GRID_POINTS
+    return law, grid
+
+
+@pytest.mark.parametrize("name", list(TASKS))
+def test_the_time_law_is_toppras_on_the_same_path(planned, name):
+    _, geom = planned[name]
+    law, grid = _own_law(geom)
+    theirs = _toppra_duration(geom, grid[0], grid[-1], grid)
+    assert law.duration <= (1 + TOPPRA_RTOL) * theirs
+    assert law.duration >= (1 - TOPPRA_RTOL) * theirs
+
+
+def _rest_to_rest_s(travel, vmax, amax):
+    """The shortest rest-to-rest time [s] over ``travel`` at speed vmax and acceleration amax:
+    a trapezoid, or a triangle where the speed is not reached."""
+    travel = np.abs(travel)
+    tri = 2 * np.sqrt(travel / amax)
+    return np.where(travel >= vmax**2 / amax, travel / vmax + vmax / amax, tri)
+
+
+def _line_bound_s(traj, limits=CONTROLLER_LIMITS):
+    """Each straight segment from rest to rest, each axis alone, on the exact line (the plan's
+    fulcrums, on it to DP): per segment and axis the trapezoid time of the axis's travel (its
+    total variation along the segment), motors and links; the slowest axis; summed."""
+    rows = np.flatnonzero(np.asarray(traj.kind) == "MFP")
+    act = np.asarray(traj.actuator_rad)
+    link = np.asarray(traj.link_rad)
+    total = 0.0
+    for a, b in zip(rows[:-1], rows[1:], strict=True):
+        t_m = _rest_to_rest_s(np.abs(np.diff(act[a:b + 1], axis=0)).sum(0), np.array(limits.motor_velocity_rad_s),
+                              np.array(limits.motor_acceleration_rad_s2))
+        t_l = _rest_to_rest_s(np.abs(np.diff(link[a:b + 1], axis=0)).sum(0), np.array(limits.link_velocity_rad_s),
+                              np.array(limits.link_acceleration_rad_s2))
+        total += float(max(t_m.max(), t_l.max()))
+    return total
+
+
+@pytest.mark.parametrize("name", LINE_TASKS)
+def test_fastest_on_a_line_task_is_near_the_rest_to_rest_bound(planned, name):
+    """The law on PLAN2's path (the corner cut inside the tube, not stopped at) is within
+    1.10 x the bound that stops at every MFP and lets each axis move alone."""
+    traj, geom = planned[name]
+    law, _ = _own_law(geom)
+    bound = _line_bound_s(traj)
+    assert law.duration <= 1.10 * bound, (law.duration, bound)
+
+
+# ---------------------------------------------------------------------------- the jerk filter
+
+
+def test_the_moving_average_makes_the_acceleration_continuous():
+    """A bang-bang law s(t) filtered over tf: s̈ continuous, zero at both ends, s⃛ within
+    the steps of s̈ over tf; the motion takes tf longer and ends where the law does."""
+    s = np.linspace(0.0, 1.0, 401)
+    sd = np.sqrt(np.minimum(s, 1 - s) * 2.0)  # s̈ = ±1: ṡ² = 2·s up, 2·(1 − s) down
+    base = timelaw._Law(s, sd)
+    tf = 0.1
+    sm = Smoothed(base, tf)
+    assert sm.duration == pytest.approx(base.duration + tf, rel=1e-12)
+    t = np.linspace(0.0, sm.duration, 20_001)
+    ss, v, a = sm.sample(t)
+    assert ss[0] == 0.0 and ss[-1] == pytest.approx(1.0, abs=1e-12) and np.all(np.diff(ss) >= -1e-15)
+    assert abs(a[0]) < 1e-9 and abs(a[-1]) < 1e-9 and abs(v[0]) < 1e-12 and abs(v[-1]) < 1e-9
+    dt = t[1] - t[0]
+    assert np.abs(np.diff(a)).max() <= (2.0 / tf) * dt * 1.01  # |s⃛| <= (max s̈ − min s̈) / tf
+    np.testing.assert_allclose(np.gradient(ss, dt)[5:-5], v[5:-5], rtol=0, atol=1e-6)
+
+
+def _third_differences(x, h):
+    pad = np.vstack([x[:1], x[:1], x, x[-1:], x[-1:]])
+    return np.diff(pad, 3, axis=0) / h**3
+
+
+def _stream_checks(csv, limits=CONTROLLER_LIMITS):
+    cols = read_csv(csv)
+    t = cols["t_s"]
+    h = float(t[1] - t[0])
+    act = np.deg2rad(np.stack([cols[f"act{i}_deg"] for i in range(1, 6)], -1))
+    link = np.deg2rad(np.stack([cols[f"link{i}_deg"] for i in range(1, 6)], -1))
+    acc = np.stack([cols[f"acc{i}_deg_s2"] for i in range(1, 6)], -1)
+    assert np.all(acc[0] == 0.0) and np.all(np.abs(acc[-1]) <= 1e-9)
+    for x, jmax in ((act, limits.motor_jerk_rad_s3), (link, limits.link_jerk_rad_s3)):
+        j = np.abs(_third_differences(x, h))
+        assert np.all(j <= np.array(jmax) * (1 + FD_TOL)), j.max(0) / jmax
+    # Continuous acceleration: a step between neighbours is at most what the jerk limit allows.
+    a = np.deg2rad(acc)
+    assert np.all(np.abs(np.diff(a, axis=0)) <= np.array(limits.motor_jerk_rad_s3) * h * (1 + 1e-3))
+    return float(t[-1] - t[0])
+
+
+@pytest.mark.parametrize("name", list(TASKS))
+def test_the_written_stream_is_smooth_to_the_jerk(tmp_path, name):
+    from irb6_plan.cli import main
+
+    out = tmp_path / "sp.csv"
+    assert main(["servo", str(TASKS[name]), "-o", str(out), "--timing", "fastest", "-q"]) == 0
+    _stream_checks(out)
+
+
+def test_the_rest_to_rest_bound_by_hand():
+    """The helper's trapezoid and triangle: 1 rad at 1 rad/s and 1 rad/s² takes 2 s; 0.25 rad 1 s."""
+    np.testing.assert_allclose(_rest_to_rest_s(np.array([1.0, 0.25, 4.0]), 1.0, 1.0), [2.0, 1.0, 5.0])
+    assert math.isclose(float(_rest_to_rest_s(np.array(2.0), 2.0, 1.0)), 2 * math.sqrt(2))
