@@ -24,8 +24,8 @@ from ..kinematics import forward_kinematics
 from ..paths import SegmentPath
 from .path import BlendedPath, clip_blends, widest_blends
 
-__all__ = ["COLLINEAR_RAD", "DENSE", "MAX_REFINEMENTS", "Certificate", "Geometry", "Intervals", "Tube", "certify_geometry",
-           "check_between_setpoints", "check_points", "geometry"]
+__all__ = ["COLLINEAR_RAD", "DENSE", "MAX_REFINEMENTS", "Certificate", "Geometry", "Intervals", "Tube",
+           "certify_geometry", "check_between_setpoints", "check_points", "geometry"]
 
 DENSE = 8
 """Certification samples per knot interval (the knots included), and per blend."""

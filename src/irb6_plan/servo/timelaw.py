@@ -27,9 +27,9 @@ from . import topp
 from .certificate import Geometry
 from .smooth import Smoothed, window_s
 
-__all__ = ["BLEND_TURN", "GRID_MIN", "GRID_PER_BLEND", "GRID_POINTS", "GRID_ROUNDS", "JERK_CAP", "MAX_SETPOINTS", "SAFETY",
-           "SMOOTH_ROUNDS", "Schedule", "Span", "derivatives", "jerk_ratios", "mfp_arrival", "motion", "ratios",
-           "sample", "schedule", "slow_overshooting_spans"]
+__all__ = ["BLEND_TURN", "GRID_MIN", "GRID_PER_BLEND", "GRID_POINTS", "GRID_ROUNDS", "JERK_CAP", "MAX_SETPOINTS",
+           "SAFETY", "SMOOTH_ROUNDS", "Schedule", "Span", "derivatives", "jerk_ratios", "mfp_arrival", "motion",
+           "ratios", "sample", "schedule", "slow_overshooting_spans"]
 
 SAFETY = 1.0 - 1e-6
 """The time law is given the limits times this factor (its constraints hold at its grid points;
@@ -270,7 +270,8 @@ def _smooth_optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source
                     h: float) -> tuple[Smoothed, int]:
     """The time-optimal law from knot a to knot b (:func:`_optimal`) smoothed to the jerk
     (:class:`~irb6_plan.servo.smooth.Smoothed`), and its grid size. The law is first held to
-    ṡ² ≤ (JERK_CAP·J / |p‴|)^(2/3) (the jerk of the path's own third derivative, J each limit); where the smoothed law, measured every period h [s], still exceeds a limit, the law is
+    ṡ² ≤ (JERK_CAP·J / |p‴|)^(2/3) (the jerk of the path's own third derivative, J each
+    limit); where the smoothed law, measured every period h [s], still exceeds a limit, the law is
     capped there (:func:`_local_cap`) and made again, :data:`SMOOTH_ROUNDS` times at most; what
     remains is removed by a uniform slow-down (here for speeds and accelerations, on the
     setpoints for the jerk)."""
