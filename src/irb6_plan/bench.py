@@ -695,3 +695,16 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
+
+
+def bench_servo_start(repeat: int) -> dict:
+    """Cold CLI processes in one run, interleaved: ``irb6-plan servo`` against ``irb6-plan plan``
+    on the paper's example (median wall times [s], bytecode cached; the servo stage's own
+    start-up and work is the difference, its target at most 1.5 x plan)."""
+    with tempfile.TemporaryDirectory() as d:
+        base = [sys.executable, "-m", "irb6_plan.cli"]
+        cmds = {c: [*base, c, str(_paper_example_path()), "-o", str(Path(d) / f"{c}.csv"), "-q"]
+                for c in ("plan", "servo")}
+        t = _startup_times(cmds, max(3, repeat), Path(d))
+    return {"plan_cli_s": t["plan_compiled"], "servo_cli_s": t["servo_compiled"],
+            "ratio": t["servo_compiled"] / t["plan_compiled"], "target_ratio": 1.5}
