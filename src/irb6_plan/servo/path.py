@@ -63,7 +63,8 @@ class BlendedPath:
         k = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
         # The blend containing s, if any: around knot k (just after it) or knot k + 1 (just before it).
         nxt = np.minimum(k + 1, len(self.s) - 1)
-        j = np.where(s - self.s[k] < self.blend[k], k, np.where(self.s[nxt] - s < self.blend[nxt], nxt, -1))
+        d = self.blend
+        j = np.where(np.abs(s - self.s[k]) < d[k], k, np.where(np.abs(self.s[nxt] - s) < d[nxt], nxt, -1))
         inside = j >= 0
         # Outside a blend the chord k; inside the blend of knot j, the chord before j (line L1) plus the blend.
         k = np.where(inside, j - 1, k)

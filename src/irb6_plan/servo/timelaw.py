@@ -290,17 +290,21 @@ def _smooth_optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source
 
 
 def _jerk_cap(geom: Geometry, limits: MotionLimits):
-    """ṡ² ≤ (JERK_CAP·J / |p‴|)^(2/3) for each of the 10 coordinates p (links: p‴ by differences of
-    their exact p'' on a fine grid), as a function of s."""
-    s = geom.samples(8)
+    """ṡ² ≤ (JERK_CAP·J / |p‴|)^(2/3) for each of the 10 coordinates p (links: p‴ by a central
+    difference of their exact p''), as a function of s (evaluated at the grid's points)."""
     path = geom.path
-    q, q1, q2 = path(s), path(s, 1), path(s, 2)
-    _, _, l2 = link_derivatives(q, q1, q2, robot=geom.robot)
-    d3 = np.hstack([path(s, 3), np.gradient(l2, s, axis=0)])
-    with np.errstate(divide="ignore"):
-        x = np.min((JERK_CAP * limits.jerk_array() / np.abs(d3)) ** (2 / 3), axis=1)
-    x = np.minimum(x, np.minimum(np.append(x[1:], np.inf), np.append(np.inf, x[:-1])))
-    return _bound_of_s(s, x)
+    step = 1e-7 * (geom.s[-1] - geom.s[0])  # a central difference of the exact Θ''
+
+    def link_second(x):
+        return link_derivatives(path(x), path(x, 1), path(x, 2), robot=geom.robot)[2]
+
+    def cap(s):
+        hi, lo = np.minimum(s + step, geom.s[-1]), np.maximum(s - step, geom.s[0])
+        d3 = np.hstack([path(s, 3), (link_second(hi) - link_second(lo)) / (hi - lo)[:, None]])
+        with np.errstate(divide="ignore"):
+            return np.minimum(np.min((JERK_CAP * limits.jerk_array() / np.abs(d3)) ** (2 / 3), axis=1), _NO_BOUND)
+
+    return cap
 
 
 _NO_BOUND = 1e30
