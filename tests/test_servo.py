@@ -24,6 +24,7 @@ from helpers import PAPER_PATH, PAPER_TEXT
 from irb6_plan import LIMITS, Tool, forward_kinematics
 from irb6_plan.params import CONTROLLER_LIMITS, K1
 from irb6_plan.rotations import matrix_to_euler_zyz
+from irb6_plan.servo.smooth import window_s
 from irb6_plan.task import parse_task, task_to_toml
 from irb6_plan.trajectory import read_csv
 
@@ -285,7 +286,9 @@ def test_paper_fastest_duration_and_axis_against_a_hand_bound(paper):
     v, a = 1.5, 150.0 / (128 * 19 / 32)
     bound = sum(D / v + v / a if D > v * v / a else 2 * math.sqrt(D / a) for D in strokes)
     assert len(strokes) == 3 and bound == pytest.approx(8.53, abs=0.01)
-    assert bound <= duration <= 1.03 * bound
+    # The jerk limits (the default: each acceleration limit reached in 50 ms) cost 9.5 % here:
+    # the roll motor's reversals are blended corners whose jerk binds.
+    assert bound <= duration <= 1.12 * bound
     assert "limiting: link5 velocity" in out
     doc = (ROOT / "docs" / "paper-example.md").read_text()
     m = re.search(r"fastest` runs \*\*([0-9.]+) s\*\*", doc)
@@ -383,7 +386,8 @@ def test_fastest_single_axis_move_is_near_the_bang_coast_bang_time(tmp_path):
     bound = D / v + v / a
     assert bound == pytest.approx(2.988, abs=1e-3)
     duration = cols["t_s"][-1] - cols["t_s"][0]
-    assert bound <= duration <= 1.03 * bound
+    # The jerk filter adds its window (0.1 s by default) to a rest-to-rest move.
+    assert bound <= duration <= 1.03 * bound + window_s(CONTROLLER_LIMITS)
     assert "limiting: motor1" in r.stdout
     assert_within_limits(act, link, 0.002)
     assert np.ptp(link[:, 1:], axis=0).max() < 1e-6  # the other links stay put

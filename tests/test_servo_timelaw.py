@@ -204,9 +204,12 @@ def _stream_checks(csv, limits=CONTROLLER_LIMITS):
     for x, jmax in ((act, limits.motor_jerk_rad_s3), (link, limits.link_jerk_rad_s3)):
         j = np.abs(_third_differences(x, h))
         assert np.all(j <= np.array(jmax) * (1 + FD_TOL)), j.max(0) / jmax
-    # Continuous acceleration: a step between neighbours is at most what the jerk limit allows.
-    a = np.deg2rad(acc)
-    assert np.all(np.abs(np.diff(a, axis=0)) <= np.array(limits.motor_jerk_rad_s3) * h * (1 + 1e-3))
+    # No acceleration step at the servo period: the second differences of the positions (the
+    # acceleration a controller sees) change by at most jerk limit x period between setpoints,
+    # which is the third-difference bound above, restated on the accelerations.
+    for x, jmax in ((act, limits.motor_jerk_rad_s3), (link, limits.link_jerk_rad_s3)):
+        a2 = np.diff(np.vstack([x[:1], x, x[-1:]]), 2, axis=0) / h**2
+        assert np.all(np.abs(np.diff(a2, axis=0)) <= np.array(jmax) * h * (1 + FD_TOL))
     return float(t[-1] - t[0])
 
 
@@ -223,3 +226,17 @@ def test_the_rest_to_rest_bound_by_hand():
     """The helper's trapezoid and triangle: 1 rad at 1 rad/s and 1 rad/s² takes 2 s; 0.25 rad 1 s."""
     np.testing.assert_allclose(_rest_to_rest_s(np.array([1.0, 0.25, 4.0]), 1.0, 1.0), [2.0, 1.0, 5.0])
     assert math.isclose(float(_rest_to_rest_s(np.array(2.0), 2.0, 1.0)), 2 * math.sqrt(2))
+
+
+EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+
+
+@pytest.mark.parametrize("example", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_every_example_streams_smooth_to_the_jerk(tmp_path, example):
+    """Every example's servo stream (task timing, the default): acceleration zero at both ends,
+    no step at the period, jerk within the limits, by differences of the written CSV."""
+    from irb6_plan.cli import main
+
+    out = tmp_path / "sp.csv"
+    assert main(["servo", str(example), "-o", str(out), "-q"]) == 0
+    _stream_checks(out, load_task(example).limits)
