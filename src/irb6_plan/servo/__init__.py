@@ -95,7 +95,7 @@ def _certified_pass(geom: Geometry, tube: Tube, task, lim: MotionLimits, h: floa
     """Time laws, setpoints and their check, in turn, until every setpoint is within the limits
     (a span that overshoots is slowed) and in the tube (the knots are refined and the laws made
     again where a setpoint is not), at most :data:`MAX_REFINEMENTS` times."""
-    from . import timelaw
+    from . import timelaw  # the time law (numpy alone): loaded when setpoints are made
 
     plan = None
     for _ in range(MAX_REFINEMENTS):
@@ -128,7 +128,7 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     and is stretched to its shortest feasible duration (rounded up to the period) where not.
     Raises :class:`~irb6_plan.errors.ServoError` if the geometry cannot be certified.
     """
-    from . import timelaw
+    from . import timelaw  # the time law (numpy alone): loaded when setpoints are made
 
     task = traj.task
     lim = limits if limits is not None else getattr(task, "limits", CONTROLLER_LIMITS)
