@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 # "corr180": examples/correction_free.toml with the tool rolled 180° on the IRp-6.
