@@ -12,7 +12,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 # "corr180": examples/correction_free.toml with the tool rolled 180° on the IRp-6.
@@ -38,9 +37,6 @@ def finite_difference_use(csv: Path) -> float:
     return float((np.abs(a) / np.asarray(limits["motor_acceleration_deg_s2"])).max())
 
 
-@pytest.mark.xfail(strict=True, reason="the jerk-limited stream crawls through the corner's blend, narrowed to "
-                   "~1e-8 of the path by the tube, and its span is then slowed uniformly for the jerk there: "
-                   "it uses 3 % of an acceleration limit, not 99 % (a known gap of the jerk filter)")
 def test_a_time_optimal_stream_through_a_motor_limit_corner_uses_its_limits(tmp_path):
     """Fastest timing is time-optimal: some motor's acceleration, measured by finite differences
     of the written stream, reaches its limit (to within the 1e-3 safety margin, the period's

@@ -152,7 +152,7 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
         plan_largest_distance_m=float(geom.plan_distance), knots=int(len(geom.s)),
         knots_added=int(len(geom.s) - len(start.s)))
     summary = build_setpoint_summary(
-        task, lim, timing=timing, period_s=h, t_s=p.tk, mfp_times_s=timelaw.mfp_arrival(p.plan, geom, mfp_t[0]),
+        task, lim, timing=timing, period_s=h, t_s=p.tk, mfp_times_s=timelaw.mfp_arrival(p.plan, geom, mfp_t[0], timing),
         stretches=p.plan.stretches, limiting=p.plan.limiting, ratios=p.r, certificate=certificate,
         actuator_rad=q, link_rad=th)
     return Setpoints(task=task, summary=summary, t_s=mfp_t[0] + p.tk, actuator_rad=q, actuator_velocity_rad_s=v,

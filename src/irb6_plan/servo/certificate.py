@@ -24,7 +24,7 @@ from ..kinematics import forward_kinematics
 from ..paths import SegmentPath
 from .path import BlendedPath, clip_blends, widest_blends
 
-__all__ = ["COLLINEAR_RAD", "DENSE", "MAX_REFINEMENTS", "Certificate", "Geometry", "Intervals", "Tube",
+__all__ = ["BLEND_FLOOR", "COLLINEAR_RAD", "DENSE", "MAX_REFINEMENTS", "Certificate", "Geometry", "Intervals", "Tube",
            "certify_geometry", "check_between_setpoints", "check_points", "geometry"]
 
 DENSE = 8
@@ -32,6 +32,10 @@ DENSE = 8
 MAX_REFINEMENTS = 40
 """How many times the blends may be narrowed (here and in the servo stage's loop)."""
 SHRINK = 4
+BLEND_FLOOR = 1e-5
+"""A blend narrowed below this half-width [of s] is removed: the path keeps the plan's own corner
+there and the time law stops at it (velocity zero, so no curvature is needed; a blend that
+narrow would make the path's third derivative ~ 1/d^2 and the motion crawl through it anyway)."""
 COLLINEAR_RAD = 1e-6
 """A fulcrum whose two chords turn by less than this [rad, in actuator coordinates] lies on
 its neighbours' chord: PLAN2's AIFPs do to ~1e-8 rad, its AFPs turn by degrees."""
@@ -95,11 +99,13 @@ class Geometry:
 
     def shrink(self, intervals: np.ndarray) -> Geometry:
         """The geometry with the blends at both ends of each interval of ``intervals`` narrowed
-        :data:`SHRINK` times (the path moves towards the chords, the plan's own motion)."""
+        :data:`SHRINK` times (the path moves towards the chords, the plan's own motion), and removed
+        below :data:`BLEND_FLOOR`."""
         blend = self.blends.copy()
         k = np.asarray(intervals, dtype=int)
         blend[k] /= SHRINK
         blend[np.minimum(k + 1, len(blend) - 1)] /= SHRINK
+        blend[blend < BLEND_FLOOR] = 0.0  # a corner stopped at (BLEND_FLOOR)
         return dataclasses.replace(self, blend=blend)
 
     @property

@@ -29,7 +29,7 @@ from .smooth import Smoothed, window_s
 
 __all__ = ["BLEND_TURN", "GRID_MIN", "GRID_PER_BLEND", "GRID_POINTS", "GRID_ROUNDS", "JERK_CAP", "MAX_SETPOINTS",
            "SAFETY", "SMOOTH_ROUNDS", "Schedule", "Span", "derivatives", "jerk_ratios", "mfp_arrival", "motion",
-           "ratios", "sample", "schedule", "slow_overshooting_spans"]
+           "ratios", "sample", "schedule", "slow_overshooting_spans", "stops"]
 
 SAFETY = 1.0 - 1e-6
 """The time law is given the limits times this factor (its constraints hold at its grid points;
@@ -116,11 +116,13 @@ class _Law:
 @dataclass(frozen=True, eq=False)
 class Span:
     """One span of the schedule in turn: its law (None: wait at rest at the path parameter
-    ``hold``) scaled to ``duration_s`` [s]."""
+    ``hold``) scaled to ``duration_s`` [s], and which span between MFPs it is part of (task
+    timing; a span between MFPs with stopped corners has one Span a piece between them)."""
 
     law: _Law | None
     duration_s: float
     hold: float = 0.0
+    mfp_span: int = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -289,6 +291,13 @@ def _smooth_optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source
     return _fix_ratio(smooth, geom, limits), len(grid)
 
 
+def stops(geom: Geometry, a: int, b: int) -> np.ndarray:
+    """The knots strictly between knots a and b whose corner has no blend (the certificate removed
+    it: :data:`~irb6_plan.servo.certificate.BLEND_FLOOR`): the motion stops there."""
+    inner = np.arange(a + 1, b)
+    return inner[geom.blends[inner] <= 0]
+
+
 def _jerk_cap(geom: Geometry, limits: MotionLimits):
     """ṡ² ≤ (JERK_CAP·J / |p‴|)^(2/3) for each of the 10 coordinates p (links: p‴ by a central
     difference of their exact p''), as a function of s (evaluated at the grid's points)."""
@@ -372,35 +381,52 @@ def _ceil_period(d: float, h: float) -> float:
     return math.ceil(d / h - 1e-9) * h
 
 
+def _pieces(geom: Geometry, a: int, b: int, lim: MotionLimits, source: str, h: float):
+    """The time-optimal laws from knot a to knot b, one from rest to rest between each two stopped
+    corners (:func:`stops`), each smoothed on its own (:func:`_smooth_optimal`): the laws, their
+    grid sizes in all, and the limit active longest over them with that fraction of their time."""
+    ends = [a, *stops(geom, a, b).tolist(), b]
+    laws, grids, best = [], 0, ("", -1.0)
+    for pa, pb in zip(ends[:-1], ends[1:], strict=False):
+        law, grid = _smooth_optimal(geom, pa, pb, lim, source, h)
+        name, frac = _limiting(law, geom, lim)
+        laws.append(law)
+        grids += grid
+        if frac * law.duration > best[1]:
+            best = (name, frac * law.duration)
+    total = sum(law.duration for law in laws)
+    return laws, grids, (best[0], best[1] / total if total else 0.0)
+
+
 def schedule(geom: Geometry, lim: MotionLimits, h: float, timing: str, mfp_t: np.ndarray, source: str) -> Schedule:
     """The laws in order, the stretched spans and the limiting constraint: ``"fastest"`` one law
-    over the whole path; ``"task"`` one a span between MFPs at its task duration, or stretched
-    to its shortest (rounded up to the period h [s]) where the motors cannot make it."""
+    over the whole path; ``"task"`` laws for each span between MFPs at its task duration, or
+    stretched to its shortest (rounded up to the period h [s]) where the motors cannot make it.
+    A path with stopped corners has one law (one :class:`Span`) from rest to rest between each
+    two of them (:func:`_pieces`), each slowed on its own where its setpoints need it."""
     if timing == "fastest":
-        law, grid = _smooth_optimal(geom, 0, len(geom.s) - 1, lim, source, h)
-        name, frac = _limiting(law, geom, lim)
-        limiting = FastestLimiting(name, frac, law.duration, grid)
-        return Schedule((Span(law, _ceil_period(law.duration, h)),), (), limiting)
-    spans, stretches = [], []
-    best = ("", -1.0)
-    grids = 0
+        laws, grids, (name, frac) = _pieces(geom, 0, len(geom.s) - 1, lim, source, h)
+        total = sum(law.duration for law in laws)
+        return Schedule(tuple(Span(law, _ceil_period(law.duration, h)) for law in laws), (),
+                        FastestLimiting(name, frac, total, grids))
+    spans, stretches, best, grids = [], [], ("", -1.0), 0
     for i in range(len(mfp_t) - 1):
         a, b = int(geom.mfp[i]), int(geom.mfp[i + 1])
         wanted = float(mfp_t[i + 1] - mfp_t[i])
         if b <= a:  # the two MFPs share their actuator coordinates: wait there
-            spans.append(Span(None, wanted, float(geom.s[a])))
+            spans.append(Span(None, wanted, float(geom.s[a]), i))
             continue
-        law, grid = _smooth_optimal(geom, a, b, lim, source, h)
+        laws, grid, (name, frac) = _pieces(geom, a, b, lim, source, h)
         grids += grid
-        name, frac = _limiting(law, geom, lim)
-        if law.duration <= wanted:
-            spans.append(Span(law, wanted))
+        shortest = sum(law.duration for law in laws)
+        if shortest <= wanted:  # each piece slowed alike to the task's duration
+            spans += [Span(law, law.duration * wanted / shortest, 0.0, i) for law in laws]
         else:
-            d = _ceil_period(law.duration, h)
-            spans.append(Span(law, d))
-            stretches.append(Stretch(i, (i, i + 1), wanted, d, law.duration, name))
-        if frac * law.duration > best[1]:
-            best = (name, frac * law.duration)
+            parts = [Span(law, _ceil_period(law.duration, h), 0.0, i) for law in laws]
+            spans += parts
+            stretches.append(Stretch(i, (i, i + 1), wanted, sum(p.duration_s for p in parts), shortest, name))
+        if frac * shortest > best[1]:
+            best = (name, frac * shortest)
     total = sum(sp.duration_s for sp in spans)
     return Schedule(tuple(spans), tuple(stretches), ServoLimiting(best[0], best[1] / total if total else 0.0, grids))
 
@@ -439,9 +465,9 @@ def slow_overshooting_spans(plan: Schedule, r: np.ndarray, tk, h: float, timing:
     """The setpoints themselves within every limit: a span whose law, sampled at tk, uses more
     than its limits (its setpoints' peak/limit ratios r (n, 20), :func:`ratios`; between the
     points measured in _fix_ratio) is slowed by that factor (its duration rounded up to the
-    period). The new schedule, with task timing a span so slowed listed as a stretch
-    ("between-grid peak"); None if no span overshoots. ``rj`` (n, 10): the setpoints' jerk
-    ratios (:func:`jerk_ratios`; a motion slowed by c has jerks / c³)."""
+    period). The new schedule, with task timing the span between MFPs that holds a span so
+    slowed listed as a stretch ("between-grid peak"); None if no span overshoots. ``rj`` (n, 10):
+    the setpoints' jerk ratios (:func:`jerk_ratios`; a motion slowed by c has jerks / c³)."""
     over = _slowdown(r) if rj is None else np.maximum(_slowdown(r), np.cbrt(rj.max(axis=1)))
     if not over.max() > 1.0:
         return None
@@ -452,22 +478,36 @@ def slow_overshooting_spans(plan: Schedule, r: np.ndarray, tk, h: float, timing:
     for k in overshooting:
         c = float(over[span == k].max()) * (1 + 1e-6)
         slowed[k] = dataclasses.replace(slowed[k], duration_s=_ceil_period(slowed[k].duration_s * c, h))
-    stretches = tuple(dataclasses.replace(st, duration_s=slowed[st.span].duration_s) if st.span in overshooting
+
+    def span_s(i):  # the duration [s] of the span i between MFPs, all its pieces
+        return sum(sp.duration_s for sp in slowed if sp.mfp_span == i)
+
+    hit = {slowed[k].mfp_span for k in overshooting}
+    stretches = tuple(dataclasses.replace(st, duration_s=span_s(st.span)) if st.span in hit
                       else st for st in plan.stretches)
     if timing == "task":
         listed = {st.span for st in stretches}
-        stretches += tuple(Stretch(k, (k, k + 1), float(mfp_t[k + 1] - mfp_t[k]), slowed[k].duration_s,
-                                   slowed[k].duration_s, "between-grid peak") for k in overshooting if k not in listed)
+        stretches += tuple(Stretch(i, (i, i + 1), float(mfp_t[i + 1] - mfp_t[i]), span_s(i), span_s(i),
+                                   "between-grid peak") for i in sorted(hit - listed))
     return dataclasses.replace(plan, spans=tuple(slowed), stretches=stretches)
 
 
-def mfp_arrival(plan: Schedule, geom: Geometry, t0: float) -> list[float]:
-    """When the setpoint stream reaches each MFP [s] (task timing: their T or stretched)."""
-    if len(plan.spans) == 1 and len(geom.mfp) > 2:  # fastest: MFPs are passed on the way
-        span = plan.spans[0]
-        c = span.duration_s / span.law.duration
-        return (t0 + span.law.time_at(geom.s[geom.mfp]) * c).tolist()
+def mfp_arrival(plan: Schedule, geom: Geometry, t0: float, timing: str) -> list[float]:
+    """When the setpoint stream reaches each MFP [s] (task timing: their T or stretched; fastest:
+    passed on the way, in the piece that holds it)."""
     out = [t0]
-    for span in plan.spans:
-        out.append(out[-1] + span.duration_s)
+    if timing == "fastest":
+        start, mfp_s, done = t0, geom.s[geom.mfp], 1
+        for span in plan.spans:
+            law = span.law
+            inside = mfp_s[done:] <= law.base.s[-1] + 1e-15
+            n = int(np.sum(np.cumprod(inside)))
+            if n:
+                out += (start + law.time_at(mfp_s[done:done + n]) * (span.duration_s / law.duration)).tolist()
+                done += n
+            start += span.duration_s
+        out[-1] = start
+        return out
+    for i in range(len(geom.mfp) - 1):
+        out.append(out[-1] + sum(sp.duration_s for sp in plan.spans if sp.mfp_span == i))
     return out
