@@ -123,8 +123,15 @@ def _own_law(geom):
     return law, grid
 
 
-@pytest.mark.parametrize("name", list(TASKS))
-def test_the_time_law_is_toppras_on_the_same_path(planned, name):
+COARSE_GRID = 1000
+"""Grid intervals of the toppra comparison: the two laws are compared on the same grid, and
+toppra's own per-point loop is what the test costs (at 4,000 points 6-36 s a task)."""
+
+
+@pytest.mark.parametrize("name", ["corner", "arc"])
+def test_the_time_law_is_toppras_on_the_same_path(planned, name, monkeypatch):
+    """One task a kind of path (lines with a corner, an arc; the line alone is the bound test's)."""
+    monkeypatch.setattr(timelaw, "GRID_POINTS", COARSE_GRID)
     _, geom = planned[name]
     law, grid = _own_law(geom)
     theirs = _toppra_duration(geom, grid[0], grid[-1], grid)
