@@ -248,21 +248,21 @@ def _split(grid: np.ndarray, rows: np.ndarray, parts: int) -> np.ndarray:
 
 
 def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str, cap=None,
-             grid: np.ndarray | None = None) -> tuple[_Law, np.ndarray]:
+             grid: np.ndarray | None = None, rounds: int = GRID_ROUNDS) -> tuple[_Law, np.ndarray]:
     """The time-optimal law from rest at knot a to rest at knot b, and its grid (by default
     :func:`_grid`'s; ``cap``: a bound on ṡ² as a function of s, :func:`_topp`).
 
     The constraints hold at the grid points (:mod:`irb6_plan.servo.topp`); where the law,
     measured exactly between them, exceeds a limit, those grid intervals are cut in four and
-    the problem solved again (:data:`GRID_ROUNDS` times at most); what little may remain is
+    the problem solved again (``rounds`` times at most); what little may remain is
     removed by a uniform slow-down (:func:`_fix_ratio`)."""
     grid = _grid(geom, a, b) if grid is None else grid
     per = 4
-    for attempt in range(GRID_ROUNDS + 1):
+    for attempt in range(rounds + 1):
         law = _topp(geom, grid, limits, source, cap)
         s, sd, sdd, _ = law.dense(per)
         over = _slowdown(ratios(geom, s, sd, sdd, limits)) > 1.0
-        if not over.any() or attempt == GRID_ROUNDS:
+        if not over.any() or attempt == rounds:
             break
         grid = _split(grid, np.unique(np.minimum(np.flatnonzero(over) // per, len(grid) - 2)), 4)
     return (_fix_ratio(law, geom, limits) if over.any() else law), grid
@@ -281,7 +281,8 @@ def _smooth_optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source
     tf = window_s(limits)
     grid = None
     for attempt in range(SMOOTH_ROUNDS + 1):
-        law, grid = _optimal(geom, a, b, limits, source, cap, grid)
+        # the grid refined in the first round is reused as it is (refining it again each round cost 3x the time)
+        law, grid = _optimal(geom, a, b, limits, source, cap, grid, GRID_ROUNDS if grid is None else 0)
         smooth = Smoothed(law, tf)
         if attempt == SMOOTH_ROUNDS:
             break
