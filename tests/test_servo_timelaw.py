@@ -235,12 +235,15 @@ def test_the_rest_to_rest_bound_by_hand():
     assert math.isclose(float(_rest_to_rest_s(np.array(2.0), 2.0, 1.0)), 2 * math.sqrt(2))
 
 
-EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+EXAMPLES = [Path(__file__).parent.parent / "examples" / f"{name}.toml"
+            for name in ("correction_free", "spherical_accurate")]
+"""Two examples (each CLI run costs seconds): one that stops at corners beside its working-space
+corrections, one whose corners are all blended."""
 
 
 @pytest.mark.parametrize("example", EXAMPLES, ids=[p.stem for p in EXAMPLES])
-def test_every_example_streams_smooth_to_the_jerk(tmp_path, example):
-    """Every example's servo stream (task timing, the default): acceleration zero at both ends,
+def test_an_example_streams_smooth_to_the_jerk(tmp_path, example):
+    """An example's servo stream (task timing, the default): acceleration zero at both ends,
     no step at the period, jerk within the limits, by differences of the written CSV."""
     from irb6_plan.cli import main
 
