@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 import signal
+import time
 import tomllib
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from irb6_plan import LIMITS
+from irb6_plan import IRB6
 from irb6_plan.rotations import euler_zyz_to_matrix
 
 # The agreement rule (docs/performance.md, "What is exact and what agrees"), declared here once for
@@ -76,6 +77,31 @@ def default_signals() -> None:
         signal.signal(sig, signal.SIG_DFL)
 
 
+def caught_signals(pid: int) -> int:
+    """The signals the process ``pid`` catches, as Linux's /proc/PID/status bit mask ``SigCgt``."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return int(line.split()[1], 16)
+    return 0
+
+
+def wait_for_handlers(pid: int, timeout_s: float = 60.0) -> None:
+    """Wait until the process ``pid`` catches SIGHUP (which Python alone does not: irb6-plan's
+    start-up guard or its run's handlers are in place), so that a signal sent next meets them,
+    however slowly a loaded machine starts the interpreter. Without Linux's /proc: 2 s."""
+    if not Path(f"/proc/{pid}/status").exists():
+        time.sleep(2.0)
+        return
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        try:
+            if caught_signals(pid) & (1 << (signal.SIGHUP - 1)):
+                return
+        except OSError:  # the process has ended
+            return
+        time.sleep(0.002)
+
+
 def shape_coords(p: np.ndarray, shape: str) -> np.ndarray:
     """(r, φ, z) or (ρ, φ, ϑ) of points (n, 3), φ unwrapped."""
     if shape == "cylindrical":
@@ -118,7 +144,7 @@ def check_guarantees(cols: dict, task, tol_path=1e-9, tol_pin=1e-9) -> dict:
     euler = np.deg2rad(np.stack([cols["phi_deg"], cols["theta_deg"], cols["psi_deg"]], -1))
     t = cols["t_s"]
     assert np.all(np.diff(t) > 0), "times must increase"
-    assert np.all(LIMITS.contains(link, tol=1e-9)), "every fulcrum inside the joint limits"
+    assert np.all(IRB6.limits.contains(link, tol=1e-9)), "every fulcrum inside the joint limits"
     mfp_rows = np.flatnonzero(kind == "MFP")
     assert len(mfp_rows) == len(task.fulcrums)
     corrected = cols["corrected"].astype(bool)
@@ -171,7 +197,7 @@ K_EULER = "orientation = { euler = [137.29, 1.0, 180.0] }"
 
 def paper_variant(*replacements: tuple[str, str], name: str = "variant.toml"):
     """The paper's example task with text replacements applied (each must match)."""
-    from irb6_plan.task import parse_task
+    from irb6_plan.task_io import parse_task
 
     text = PAPER_TEXT
     for old, new in replacements:
@@ -183,7 +209,7 @@ def paper_variant(*replacements: tuple[str, str], name: str = "variant.toml"):
 def line_task(p0, p1, *, kind="rough", l6=0.0, ori0="{ psi = 0.0 }", ori1="{ psi = 0.0 }", extra="",
               dp=0.001, df=20.0, dt=0.02, t1=1.0, name="line.toml"):
     """A one-segment straight-line task (TOML text parsed), nondefined orientations by default."""
-    from irb6_plan.task import parse_task
+    from irb6_plan.task_io import parse_task
 
     text = f"""[tool]
 l6 = {l6}
@@ -213,7 +239,7 @@ def brute_force_distance(point, lambda6: float, step_deg: float = 3.0) -> float:
     """The smallest distance [m] from ``point`` of the tool point (l6 = 0) over a grid of link
     coordinates inside the limits, refined on a finer grid around the 12 best cells. The tool
     point is written out here from the model (O6 = p5 + λ6·a), not taken from the package."""
-    lo, hi = LIMITS.lower_array, LIMITS.upper_array
+    lo, hi = IRB6.limits.lower_array, IRB6.limits.upper_array
     k = 0.095 + lambda6
 
     def dist(t1, t2, t3, t4):

@@ -21,7 +21,8 @@ import pytest
 
 from irb6_plan import TaskError
 from irb6_plan.cli import main
-from irb6_plan.task import MAX_OBSTACLES, MAX_TOML_DEPTH, Obstacle, WorkpieceFrame, load_task, toml_depth
+from irb6_plan.task import MAX_OBSTACLES, Obstacle, WorkpieceFrame
+from irb6_plan.task_io import MAX_TOML_DEPTH, load_task, toml_depth
 
 EXAMPLES = Path(str(resources.files("irb6_plan") / "data" / "examples"))
 PAPER_TEXT = (EXAMPLES / "paper_example.toml").read_text()
@@ -106,7 +107,7 @@ def test_the_broad_phase_finds_the_pair_every_pair_would(rng):
 
     import coal
 
-    from irb6_plan import LIMITS
+    from irb6_plan import IRB6
     from irb6_plan.workcell import Workcell, _coal_shape, obstacle_matrix
 
     task = load_task(EXAMPLES / "workcell_table.toml")
@@ -114,7 +115,7 @@ def test_the_broad_phase_finds_the_pair_every_pair_would(rng):
                          name=f"s{i}") for i, r in enumerate(rng.uniform(0.01, 0.1, 40)))
     task = replace(task, obstacles=obs)
     cell = Workcell(task)
-    poses = rng.uniform(LIMITS.lower_array, LIMITS.upper_array, (12, 5))
+    poses = rng.uniform(IRB6.limits.lower_array, IRB6.limits.upper_array, (12, 5))
     d = cell.distances(poses)
     ids = {g.name: k for k, g in enumerate(cell.geom.geometryObjects)}
     for i, th in enumerate(poses):
@@ -135,7 +136,7 @@ def test_the_broad_phase_finds_the_pair_every_pair_would(rng):
 
 
 def test_toml_depth_is_refused_before_parsing(tmp_path, monkeypatch):
-    import irb6_plan.task as task_module
+    import irb6_plan.task_io as task_module
 
     def no_parse(text):
         raise AssertionError("parsed")

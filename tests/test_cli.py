@@ -11,9 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import default_signals
+from helpers import default_signals, wait_for_handlers
 
-from irb6_plan.trajectory import COLUMNS, read_csv
+from irb6_plan.trajectory import COLUMNS
+from irb6_plan.trajectory_io import read_csv
 
 PAPER = Path(str(resources.files("irb6_plan") / "data" / "examples" / "paper_example.toml"))
 HEADER = ("index,kind,segment,t_s,x_m,y_m,z_m,phi_deg,theta_deg,psi_deg,link1_deg,link2_deg,"
@@ -145,7 +146,8 @@ def test_interrupt_leaves_no_file(tmp_path, sig):
     out = tmp_path / "big.csv"
     p = subprocess.Popen([sys.executable, "-m", "irb6_plan.cli", "plan", str(big), "-o", str(out)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_signals)
-    time.sleep(2.0)
+    wait_for_handlers(p.pid)  # a signal before the interpreter runs the package's code: nothing can help
+    time.sleep(2.0)  # into the planning
     assert p.poll() is None, "the run ended before the signal; make it bigger"
     p.send_signal(sig)
     _, err = p.communicate(timeout=60)

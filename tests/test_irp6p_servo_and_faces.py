@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 # "corr180": examples/correction_free.toml with the tool rolled 180° on the IRp-6.
@@ -64,7 +65,7 @@ def test_fastest_timing_below_99_percent_does_not_blame_the_task_times(tmp_path)
     slowed corr180 stream does, at 0.9486): it names the limit used most and why, never the task's times."""
     import dataclasses
 
-    from irb6_plan.servo import format_servo_summary
+    from irb6_plan.report import format_servo_summary
     from irb6_plan.setpoints_io import read_setpoints
 
     (tmp_path / "c.toml").write_text(CORR180)
@@ -88,7 +89,7 @@ def test_the_plot_sheet_has_one_time_axis_labelled_under_each_column(tmp_path):
     matplotlib.use("Agg")
     from irb6_plan.plan2 import plan
     from irb6_plan.plots import plot_trajectory
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     (tmp_path / "c.toml").write_text(CORR180)
     fig = plot_trajectory(plan(load_task(tmp_path / "c.toml")))
@@ -119,7 +120,7 @@ def test_the_corrections_table_names_motor_2_and_the_singular_list_says_how_many
     such fulcrum's motor2_rad in the CSV is −110 rad to within the 1e-6 rad margin. Θ'4 is on
     its own joint limit −90°. 59 fulcrums are singular, 5 are printed: "... and 54 more". The
     IRb-6 has no motor limits: its table names joints only."""
-    from irb6_plan.trajectory import read_csv
+    from irb6_plan.trajectory_io import read_csv
 
     (tmp_path / "c.toml").write_text(CORR180)
     r = cli("plan", "c.toml", "-o", "c.csv", cwd=tmp_path)
@@ -171,7 +172,7 @@ def test_view_pose_outside_the_working_space_names_the_limit_and_the_value(tmp_p
 def test_the_html_page_names_the_arm_and_shows_the_irp6_motor_positions(tmp_path):
     """The page of an IRp-6 plan names the arm (its title, its legend's data) and its readout
     carries the motor positions, the CSV's motor1_rad..motor5_rad at the first fulcrum."""
-    from irb6_plan.trajectory import read_csv
+    from irb6_plan.trajectory_io import read_csv
 
     (tmp_path / "c.toml").write_text(CORR180)
     assert cli("plan", "c.toml", "-o", "c.csv", "-q", cwd=tmp_path).returncode == 0
@@ -188,7 +189,8 @@ def test_the_html_page_names_the_arm_and_shows_the_irp6_motor_positions(tmp_path
 
 def test_setpoints_carry_the_controllers_motor_positions_and_joints(tmp_path):
     """Setpoints.motor_rad / controller_joint_rad are the CSV's motor*_rad / joint*_rad columns
-    (as Trajectory's are); None on the IRb-6. q3 = Θ'3 − Θ'2 − 90° checked from the links."""
+    (as Trajectory's are); None on the IRb-6, whose setpoints are refused with them (the record
+    is built whole by its builder). q3 = Θ'3 − Θ'2 − 90° checked from the links."""
     from irb6_plan.setpoints_io import read_setpoints
 
     (tmp_path / "c.toml").write_text(CORR180)
@@ -201,7 +203,11 @@ def test_setpoints_carry_the_controllers_motor_positions_and_joints(tmp_path):
     import dataclasses
 
     from irb6_plan import IRB6
-    assert dataclasses.replace(sp, task=dataclasses.replace(sp.task, robot=IRB6)).motor_rad is None
+    irb6 = dataclasses.replace(sp.task, robot=IRB6)
+    with pytest.raises(ValueError, match="controller"):
+        dataclasses.replace(sp, task=irb6)
+    bare = dataclasses.replace(sp, task=irb6, motor_rad=None, controller_joint_rad=None)
+    assert "motor1_rad" not in bare.columns() and "motor1_rad" in sp.columns()
 
 
 def test_the_irp6_urdf_comment_and_the_help_texts(tmp_path):
@@ -222,7 +228,7 @@ def test_the_docs_describe_the_tool_not_its_history():
     import argparse
 
     from irb6_plan.cli import build_parser
-    from irb6_plan.task import parse_task
+    from irb6_plan.task_io import parse_task
 
     docs = {p.name: p.read_text() for p in [ROOT / "README.md", *(ROOT / "docs").glob("*.md")]}
     for name, text in docs.items():

@@ -12,13 +12,12 @@ import numpy as np
 import pytest
 from helpers import K_EULER, P_EULER, brute_force_distance, check_guarantees, line_task, paper_variant
 
-from irb6_plan import LIMITS, CorrectionError, SingularStateError, Tool, TubeError
+from irb6_plan import IRB6, CorrectionError, SingularStateError, Tool, TubeError
 from irb6_plan.kinematics import nearest_admissible
 from irb6_plan.plan2 import plan
 from irb6_plan.plan2.segment import JUMP_RAD, _span
-from irb6_plan.report import CORRECTION_TIE_M
-from irb6_plan.task import load_task
-from irb6_plan.trajectory import format_summary
+from irb6_plan.report import CORRECTION_TIE_M, format_summary
+from irb6_plan.task_io import load_task
 
 BEHIND = ((-0.85, 0.25, 1.0), (-0.85, -0.25, 1.0))  # the azimuth passes 180°, beyond Θ'1 = ±170°
 THROUGH_AXIS = ((0.5, 0.3, 1.0), (-0.5, -0.3, 1.0))
@@ -126,7 +125,7 @@ def test_nearest_admissible_against_brute_force_for_random_targets():
     T = np.tile(np.eye(4), (len(targets), 1, 1))
     T[:, :3, 3] = targets
     theta, pose, dist, _ = nearest_admissible(T, tool)
-    assert np.all(LIMITS.contains(theta))
+    assert np.all(IRB6.limits.contains(theta))
     for k, p in enumerate(targets):
         bf = brute_force_distance(np.array(p), 0.16)
         assert dist[k] <= bf * 1.02 + 1e-6, (p, dist[k], bf)
@@ -270,14 +269,17 @@ def test_stop_as_an_answer_is_not_blamed_on_the_window_policy():
 
 
 def test_a_discontinuous_correction_is_not_taken_for_a_window_crossing():
-    """With l6 ≠ 0 the nearest pose beside the column turns the roll to reach the point (Θ'5 = 270°
-    beyond the working space, 0° before it): that is a jump of the correction, refused as such
-    under either window policy, not offered as a window choice that cannot help. Slow (about 40 s
-    on a quiet 2-core machine): each policy searches every fulcrum's nearest pose beside the column."""
-    for window in ("jump", "stay"):
-        task, _ = line_task((0.25, 0.5, 1.0), (0.25, -0.5, 1.0), l6=0.05, extra=f'window = "{window}"')
-        with pytest.raises(CorrectionError, match=r"no continuous correction exists.*Θ'5"):
-            plan(task, verify=False)
+    """With l6 ≠ 0 the nearest pose beside the column turns the roll to reach the point: under
+    'jump' that is a jump of the correction inside Θ'5's window (no window crossing to choose),
+    refused as such; under 'stay' the window is decided first, and the roll turned the other way
+    round meets the window's edge, which is named as the cause. Slow (about 40 s on a quiet
+    2-core machine): each policy searches every fulcrum's nearest pose beside the column."""
+    task, _ = line_task((0.25, 0.5, 1.0), (0.25, -0.5, 1.0), l6=0.05, extra='window = "jump"')
+    with pytest.raises(CorrectionError, match=r"no continuous correction exists.*Θ'5"):
+        plan(task, verify=False)
+    task, _ = line_task((0.25, 0.5, 1.0), (0.25, -0.5, 1.0), l6=0.05, extra='window = "stay"')
+    with pytest.raises(SingularStateError, match=r"Θ'5 would cross its window's edge.*policy stay"):
+        plan(task, verify=False)
 
 
 def test_the_corrections_are_listed_alike_whatever_numpys_simd(tmp_path):

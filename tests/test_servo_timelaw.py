@@ -24,8 +24,8 @@ from irb6_plan.params import CONTROLLER_LIMITS
 from irb6_plan.servo import certificate, timelaw
 from irb6_plan.servo.path import BlendedPath, widest_blends
 from irb6_plan.servo.smooth import Smoothed
-from irb6_plan.task import load_task
-from irb6_plan.trajectory import read_csv
+from irb6_plan.task_io import load_task
+from irb6_plan.trajectory_io import read_csv
 
 DATA = Path(__file__).parent / "data"
 TASKS = {name: DATA / f"servo_{name}.toml" for name in ("corner", "line_slow", "arc")}

@@ -9,7 +9,8 @@ import pytest
 from helpers import PAPER_TEXT, line_task
 
 from irb6_plan import CollisionError, TaskError, plan
-from irb6_plan.task import Obstacle, parse_task, task_to_toml
+from irb6_plan.task import Obstacle
+from irb6_plan.task_io import parse_task, task_to_toml
 from irb6_plan.workcell import Workcell, check_motion, shape_distance
 
 # ----------------------------------------------------------------------------- by hand
@@ -79,9 +80,9 @@ def test_the_displacement_bound_holds_on_random_motions(rng):
     the certified bound on the corners of each primitive)."""
     task = _task('\n[[obstacle]]\nshape = "sphere"\nposition = [2.0, 2.0, 2.0]\nradius = 0.1\n')
     cell = Workcell(task)
-    from irb6_plan import LIMITS
+    from irb6_plan import IRB6
 
-    lo, hi = LIMITS.lower_array, LIMITS.upper_array
+    lo, hi = IRB6.limits.lower_array, IRB6.limits.upper_array
     corners = {}
     for g in cell.geom.geometryObjects:
         if g.name.startswith("obstacle") or g.name == "base":
@@ -120,7 +121,7 @@ def test_a_task_clear_of_an_obstacle_plans_with_its_clearances_reported():
     assert traj.clearance_m.min() == pytest.approx(c.min_m)
     assert c.min_index == int(np.argmin(traj.clearance_m)) + 1
     cols = traj.columns()
-    assert list(cols)[-1] == "clearance_m"
+    assert list(cols)[-2:] == ["clearance_m", "off_path"]  # off_path: appended after every other column
     # Independent check of the smallest clearance: the wrist housing (a cylinder of radius
     # 0.045 m about the tilt axis, 0.1 m long) over the ball; by brute force on its surface.
     k = c.min_index - 1
@@ -276,7 +277,7 @@ def test_obstacles_attached_to_the_workpiece_move_with_it_and_base_ones_do_not()
 def test_the_workcell_example_keeps_its_clearance_from_both_obstacles():
     from helpers import PAPER_PATH
 
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     task = load_task(PAPER_PATH.parent / "workcell_table.toml")
     assert task.obstacles and task.frame is not None and task.generation.clearance_m == 0.01
@@ -304,7 +305,7 @@ def test_the_scene_draws_obstacles_the_workpiece_frame_and_clearance_colours(tmp
     import umsgpack
     from helpers import PAPER_PATH
 
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
     from irb6_plan.viewer import SceneData, write_html
 
     traj = plan(load_task(PAPER_PATH.parent / "workcell_table.toml"))
@@ -380,7 +381,7 @@ def test_an_obstacle_distance_agrees_with_the_exact_one():
     and a separating plane, within the file tolerance."""
     from helpers import FILE_ATOL, PAPER_PATH
 
-    from irb6_plan.task import load_task
+    from irb6_plan.task_io import load_task
 
     cell = Workcell(load_task(PAPER_PATH.parent / "workcell_table.toml"))
     theta = np.array([0.2012848832, -2.004414834, 0.2136422345, math.pi / 3, 0.0])

@@ -8,7 +8,9 @@ before any work where it can be); 130 interrupted (SIGINT, SIGTERM, SIGHUP, SIGQ
 is written, no temporary file is left); 1 an internal error (a bug: please report it). Stopping
 the live viewer with Ctrl-C is not an error (0). Heavy modules (numpy, Pinocchio, toppra) load
 only inside :func:`main`, after the signal handlers, so that Ctrl-C during start-up is an
-interruption too.
+interruption too (before :func:`main`, :mod:`irb6_plan.__main__` guards the process's start).
+Importing this module changes nothing in the process: :func:`main` installs its handlers for
+its run and restores them after it.
 """
 
 from __future__ import annotations
@@ -23,15 +25,18 @@ import warnings
 from dataclasses import replace
 from pathlib import Path
 
-from . import COMMAND_LINE, __version__
+from . import __version__
 from .errors import (
+    ERROR_PREFIX,
     EXIT_BAD_INPUT,
     EXIT_INTERNAL,
     EXIT_INTERRUPTED,
     EXIT_OS_ERROR,
     EXIT_STRICT,
+    INTERRUPTED,
     STOP_SIGNAL_NAMES,
     PlanError,
+    TaskError,
     escape,
     printable,
     show_value,
@@ -40,7 +45,6 @@ from .limit_quantities import PERIOD_BOUNDS_S, period_problem
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OS_ERROR", "EXIT_STRICT", "main"]
 
-OUTPUT_SUFFIXES = (".csv", ".json", ".npz")
 STOP_SIGNALS = tuple(getattr(signal, n) for n in STOP_SIGNAL_NAMES if hasattr(signal, n))
 """The termination signals a shell or a supervisor sends; each ends a run cleanly (exit 130)."""
 MAX_VIEW_SECONDS = 1.0e7
@@ -60,7 +64,7 @@ def _err(line: str) -> None:
 
 
 def _die(msg: str, code: int = EXIT_BAD_INPUT) -> int:
-    _err(f"irb6-plan: error: {msg}")
+    _err(f"{ERROR_PREFIX}{msg}")
     return code
 
 
@@ -87,69 +91,22 @@ def _on_signal(signum, frame):  # pragma: no cover - exercised by subprocess tes
 def _ignore_stop_signals() -> None:
     """An interrupted command line ends with 130 whatever signals follow: they are ignored until
     the process has exited (Python's finalization restores the default action of a handled
-    signal, under which a second SIGTERM in its last milliseconds used to end it with 143; an
-    ignored one it leaves ignored). Only for the command-line process
-    (:data:`irb6_plan.COMMAND_LINE`), never for a program that calls :func:`main`."""
-    if COMMAND_LINE:
-        for sig in STOP_SIGNALS:
-            try:
-                signal.signal(sig, signal.SIG_IGN)
-            except (ValueError, OSError):  # pragma: no cover - not the main thread
-                pass
+    signal, under which a second SIGTERM in its last milliseconds would end it with 143; an
+    ignored one it leaves ignored). Only for the command line's own process
+    (:func:`command_line`), never for a program that calls :func:`main`."""
+    for sig in STOP_SIGNALS:
+        try:
+            signal.signal(sig, signal.SIG_IGN)
+        except (ValueError, OSError):  # pragma: no cover - not the main thread
+            pass
 
 
-def _same_file(a: str | Path, b: str | Path) -> bool:
-    try:
-        if os.path.exists(a) and os.path.exists(b):
-            return os.path.samefile(a, b)
-        return os.path.realpath(a) == os.path.realpath(b)
-    except OSError:
-        return False
-
-
-def _check_output(path: str, suffixes: tuple[str, ...] = OUTPUT_SUFFIXES, inputs: tuple = (),
+def _check_output(path: str, suffixes: tuple[str, ...] | None = None, inputs: tuple = (),
                   sidecar: bool = False) -> Path:
-    """The output path, if its format is known, its folder exists and takes a new file, and it
-    is none of ``inputs`` (else a PlanError, or an OutputError for what the OS refuses). With
-    ``sidecar``, a CSV's sidecar (``OUT.csv.meta.json``) is checked alike, before any work: it
-    must not be an input either, and it must be a regular file or new."""
-    from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
-        OutputError,
-        check_writable,
-        meta_path,
-        refuse_link_or_special,
-        sidecar_fits,
-    )
+    """:func:`irb6_plan.trajectory_io.check_output`: the library's rules for an output path."""
+    from .trajectory_io import check_output  # numpy-using: loaded when the command runs, not for --help
 
-    p = Path(path)
-    shown = escape(path, 4096)
-    try:
-        path.encode("utf-8")
-    except UnicodeEncodeError as exc:  # a byte that is not UTF-8 (os.fsdecode gives it as a surrogate)
-        raise PlanError(f"output {shown}: its name is not UTF-8 text (character {exc.start + 1}): give a UTF-8 "
-                        "name") from None
-    if p.suffix.lower() not in suffixes:
-        raise PlanError(f"output {shown}: unknown format {show_value(p.suffix)}; "
-                        f"use {', '.join(suffixes[:-1])} or {suffixes[-1]}")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise PlanError(f"output {shown}: folder {show_value(str(parent))} does not exist")
-    for src in inputs:
-        if src is not None and _same_file(p, src):
-            raise PlanError(f"output {shown}: is the input {escape(src, 4096)}; writing it would replace the "
-                            "input: give another output name")
-    check_writable(p)
-    if sidecar and p.suffix.lower() == ".csv" and sidecar_fits(p):  # else the CSV is written alone, said so
-        side = meta_path(p)
-        for src in inputs:
-            if src is not None and _same_file(side, src):
-                raise PlanError(f"output {shown}: its sidecar {escape(str(side), 4096)} is {escape(src, 4096)}, "
-                                "which this run reads or writes: give another output name")
-        refuse_link_or_special(side)  # a link or a FIFO: exit 2, as for the output itself
-        if side.exists() and not side.is_file():
-            raise OutputError(21 if side.is_dir() else 22, "the sidecar is not a regular file", str(side))
-        check_writable(side)
-    return p
+    return check_output(path, suffixes, inputs=inputs, sidecar=sidecar)
 
 
 def _progress_bar(quiet: bool):
@@ -198,8 +155,8 @@ def _plan_task(task, quiet: bool, chooser=None):
 
 
 def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool = False) -> int:
-    from .report import format_summary  # numpy-using: loaded when the command runs, not for --help
-    from .servo import feasibility, format_feasibility  # numpy-using: loaded when the command runs, not for --help
+    from .feasibility import feasibility  # numpy-using: loaded when the command runs, not for --help
+    from .report import format_feasibility, format_summary  # numpy-using: loaded when the command runs
     from .strict import strict_failures  # numpy-using: loaded when the command runs, not for --help
 
     traj = _plan_task(task, quiet, chooser)
@@ -224,16 +181,19 @@ def _run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool
 
 def _write_trajectory(traj, output: Path) -> None:
     """Write the trajectory; say so where a CSV's name leaves no room for its sidecar."""
-    from .trajectory_io import sidecar_fits  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
+        sidecar_fits,
+        write_trajectory,
+    )
 
-    traj.write(output)
+    write_trajectory(traj, output)
     if output.suffix.lower() == ".csv" and not sidecar_fits(output):
         _err(f"note: {escape(output.name, 80)} leaves no room in a file name for its metadata sidecar; "
              "view and plot will need --dp (or write .json or .npz)")
 
 
 def cmd_plan(args) -> int:
-    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import load_task  # numpy-using: loaded when the command runs, not for --help
 
     out = _check_output(args.output, inputs=(args.task,), sidecar=True)
     task, _ = _robot_option(args.robot, load_task(args.task), args.task)
@@ -242,14 +202,13 @@ def cmd_plan(args) -> int:
 
 def _robot_option(name: str | None, task=None, task_path: str | None = None, traj=None, source: str | None = None,
                   planned: bool = False):
-    """The arm from ``--robot`` and a task or trajectory. A task file without ``[robot]`` takes
-    ``--robot``; one whose ``[robot] model`` differs from it, or a trajectory (or setpoints)
-    planned for another arm, is an error (exit 2) naming the file (``task_path``, else
-    ``source``), never silently overridden; ``planned``: ``task`` is the one a file was made
-    from (a setpoint sidecar's), so it binds as a trajectory's does. Returns the task (or None) with the robot set, and
-    the robot."""
-    from .params import IRB6, ROBOTS  # numpy-using: loaded when the command runs, not for --help
-    from .task import with_robot  # numpy-using: loaded when the command runs, not for --help
+    """``--robot`` applied to a task or a trajectory by the library's rules: a task file's by
+    :func:`irb6_plan.task.with_robot`, a file made for an arm's (a trajectory; ``planned``:
+    ``task`` is the one a file was made from, a setpoint sidecar's) by
+    :func:`irb6_plan.params.planned_robot`; a conflict names the file (``task_path``, else
+    ``source``). Returns the task (or None) with the robot set, and the robot."""
+    from .params import IRB6, ROBOTS, planned_robot  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import with_robot  # numpy-using: loaded when the command runs, not for --help
 
     if task is None and traj is not None:
         task = traj.task
@@ -263,22 +222,15 @@ def _robot_option(name: str | None, task=None, task_path: str | None = None, tra
         toml = task_path is not None and str(task_path).lower().endswith(".toml")
         return with_robot(task, robot, named=None if toml else True, option="--robot",
                           where=task_path if task_path is not None else source), robot
-    if task.robot is not robot:
-        where = escape(source or task.source, 4096)
-        raise PlanError(f"--robot {name}: {where} was planned for the {task.robot.name}; drop --robot or use "
-                        f"--robot {task.robot.name}")
-    return replace(task, robot=robot), robot
+    return task, planned_robot(task.robot, robot, where=source or task.source, option="--robot")
 
 
 def cmd_servo(args) -> int:
-    from .servo import (  # numpy-using: loaded when the command runs, not for --help
-        feasibility,
-        format_feasibility,
-        format_servo_summary,
-        servo,
-    )
+    from .feasibility import feasibility  # numpy-using: loaded when the command runs, not for --help
+    from .report import format_feasibility, format_servo_summary  # numpy-using: loaded when the command runs
+    from .servo import servo  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import write_setpoints  # numpy-using: loaded when the command runs, not for --help
-    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import load_task  # numpy-using: loaded when the command runs, not for --help
 
     out = _check_output(args.output, (".csv", ".json"), inputs=(args.task,), sidecar=True)
     # servo() checks the period too; here it is checked before the task is planned (seconds to minutes)
@@ -338,13 +290,14 @@ def cmd_dialog(args) -> int:
     )
     from .plan2 import plan  # numpy-using: loaded when the command runs, not for --help
     from .report import format_summary  # numpy-using: loaded when the command runs, not for --help
-    from .task import task_to_toml  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import task_to_toml  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
         atomic_write_text,
         check_writable,
+        same_file,
     )
 
-    if _same_file(args.output, args.task_out):
+    if same_file(args.output, args.task_out):
         raise PlanError(f"output {escape(args.output, 4096)}: is also --task-out; the trajectory would replace "
                         "the task file: give two names")
     out = _check_output(args.output, inputs=(args.task_out,), sidecar=True)
@@ -380,9 +333,13 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
     suffix = p.suffix.lower()
     from .plan2 import plan  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import read_setpoints  # numpy-using: loaded when the command runs, not for --help
-    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
-    from .trajectory import read_trajectory  # numpy-using: loaded when the command runs, not for --help
-    from .trajectory_io import SETPOINTS_FORMAT, meta_path  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .trajectory_io import (  # numpy-using: loaded when the command runs, not for --help
+        SETPOINTS_FORMAT,
+        MetaKey,
+        meta_path,
+        read_trajectory,
+    )
 
     if suffix == ".toml":
         task, _ = _robot_option(robot, load_task(p), str(p))
@@ -391,7 +348,7 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
         if not p.is_file():
             raise PlanError(f"{escape(source, 4096)}: no such file")
         side = _sidecar(meta_path(p)) if suffix == ".csv" else None
-        if isinstance(side, dict) and side.get("format") == SETPOINTS_FORMAT:  # setpoints of `servo`
+        if isinstance(side, dict) and side.get(MetaKey.FORMAT) == SETPOINTS_FORMAT:  # setpoints of `servo`
             sp = read_setpoints(p, meta=side)
             _robot_option(robot, task=sp.task, planned=True, source=source)  # a conflict is an error
             return sp
@@ -406,14 +363,14 @@ def _load_for_face(source: str, dp: float | None, robot: str | None = None):
 def _refuse_without_sidecar(p: Path) -> None:
     """A CSV without its sidecar: a damaged file says what is wrong with it; a sound one is
     refused, naming the missing sidecar and what to do (its tool and arm are not in the rows)."""
-    from .servo import SETPOINT_COLUMNS  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints import SETPOINT_COLUMNS, is_setpoint_table  # numpy-using: loaded when the command runs
     from .setpoints_io import missing_sidecar  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_columns import COLUMNS, EXTRA_COLUMNS  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_io import check_table, read_csv  # numpy-using: loaded when the command runs, not for --help
 
     try:
         cols = read_csv(p)
-        setpoints = "vel1_deg_s" in cols and "kind" not in cols
+        setpoints = is_setpoint_table(cols)
         if setpoints:
             check_table(cols, SETPOINT_COLUMNS, "a setpoint CSV")
         else:
@@ -448,18 +405,21 @@ def _parse_pose(text: str):
 
 
 def _parse_tool(values):
-    """--tool L6 LAMBDA6 [m], by the task file's rules (tool.l6, tool.lambda6)."""
+    """--tool L6 LAMBDA6 [m], checked by the task file's own bounds of ``tool.l6`` and
+    ``tool.lambda6`` (:data:`irb6_plan.task.TOOL_KEYS`)."""
     from .kinematics import Tool  # numpy-using: loaded when the command runs, not for --help
-    from .task import LENGTH_LIMIT_M  # numpy-using: loaded when the command runs, not for --help
+    from .task import TOOL_KEYS  # numpy-using: loaded when the command runs, not for --help
 
     if not values:
         return Tool()
-    l6, lam6 = values
-    if not (math.isfinite(l6) and abs(l6) <= LENGTH_LIMIT_M):
-        raise PlanError(f"--tool L6 = {show_value(l6)}: must be a finite length within ±{LENGTH_LIMIT_M:g} m")
-    if not (math.isfinite(lam6) and 0 <= lam6 <= LENGTH_LIMIT_M):
-        raise PlanError(f"--tool LAMBDA6 = {show_value(lam6)}: must be a finite length from 0 to {LENGTH_LIMIT_M:g} m")
-    return Tool(l6, lam6)
+    checks = {k.toml: k.check for k in TOOL_KEYS}
+    for name, value in zip(("l6", "lambda6"), values, strict=True):
+        try:
+            checks[name](name, value)
+        except TaskError as exc:
+            raise PlanError(f"--tool {name.upper()} = {show_value(value)}: {exc.reason} (a length [m], bounded "
+                            f"as a task file's tool.{name})") from None
+    return Tool(*values)
 
 
 def _check_seconds(seconds) -> None:
@@ -538,9 +498,9 @@ def cmd_plot(args) -> int:
     import matplotlib  # matplotlib: slow to import (about 1 s), only plot needs it
 
     from .plots import write_plot  # numpy-using: loaded when the command runs, not for --help
-    from .servo import Setpoints  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints import Setpoints  # numpy-using: loaded when the command runs, not for --help
     from .setpoints_io import setpoint_limits  # numpy-using: loaded when the command runs, not for --help
-    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import load_task  # numpy-using: loaded when the command runs, not for --help
 
     matplotlib.use("Agg")  # files only: no window (plots itself leaves a notebook's backend alone)
     out = _check_output(args.output, (".png", ".pdf", ".svg"))
@@ -560,7 +520,7 @@ def cmd_plot(args) -> int:
 def _scene_of(source, dp: float | None):
     """The scene of what :func:`_load_for_face` read: a trajectory's, or setpoints' (``dp``, if
     given, replaces their task's DP)."""
-    from .servo import Setpoints  # numpy-using: loaded when the command runs, not for --help
+    from .setpoints import Setpoints  # numpy-using: loaded when the command runs, not for --help
     from .viewer import SceneData  # numpy-using: loaded when the command runs, not for --help
 
     if isinstance(source, Setpoints):
@@ -578,7 +538,7 @@ def cmd_study(args) -> int:
         run_study,
         study_csv_text,
     )
-    from .task import load_task  # numpy-using: loaded when the command runs, not for --help
+    from .task_io import load_task  # numpy-using: loaded when the command runs, not for --help
     from .trajectory_io import atomic_write_text  # numpy-using: loaded when the command runs, not for --help
 
     out = _check_output(args.output, (".csv",))
@@ -801,7 +761,19 @@ class _Escaping:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (see the module's docstring)."""
+    """Run the command line on ``argv`` (default ``sys.argv[1:]``); returns the exit status (see
+    the module's docstring). The termination signals are handled for the run and restored after it."""
+    return _run(argv, process=False)
+
+
+def command_line() -> int:
+    """The command line on ``sys.argv`` as this process's whole work (:mod:`irb6_plan.__main__`):
+    :func:`main`, except that after an interruption the termination signals stay ignored until
+    the process has exited, so that it ends with 130 whatever follows."""
+    return _run(None, process=True)
+
+
+def _run(argv: list[str] | None, process: bool) -> int:
     _stopping.clear()
     stdout = sys.stdout
     previous = {}
@@ -825,7 +797,7 @@ def main(argv: list[str] | None = None) -> int:
     except _UsageError as exc:
         return _die(escape(exc, 4096))
     except (KeyboardInterrupt, _Terminated):
-        return _die("interrupted; no output file was written", EXIT_INTERRUPTED)
+        return _die(INTERRUPTED, EXIT_INTERRUPTED)
     except EOFError:
         return _die("input ended before the dialog was complete; nothing was written")
     except OSError as exc:
@@ -847,14 +819,15 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if isinstance(sys.stdout, _Escaping):
             sys.stdout = stdout
-        for sig, handler in previous.items():
-            try:
-                signal.signal(sig, handler)
-            except (ValueError, TypeError):
-                pass
-        if _stopping:
-            _ignore_stop_signals()
+        if process and _stopping:
+            _ignore_stop_signals()  # not the handlers before the run: the run is over
+        else:
+            for sig, handler in previous.items():
+                try:
+                    signal.signal(sig, handler)
+                except (ValueError, TypeError):
+                    pass
 
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+if __name__ == "__main__":  # pragma: no cover - ``python -m irb6_plan.cli``, as ``python -m irb6_plan``
+    sys.exit(command_line())

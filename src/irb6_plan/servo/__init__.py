@@ -16,8 +16,10 @@ Two things live here:
   law under the motor and link speed and acceleration limits, smoothed to their jerk limits,
   times it (:mod:`irb6_plan.servo.timelaw`).
 
-The stream is a :class:`~irb6_plan.setpoints.Setpoints` (its files: :mod:`irb6_plan.setpoints_io`),
-its summary is built and printed by :mod:`irb6_plan.report`. Angles are radians [rad], speeds
+The stream is a :class:`~irb6_plan.setpoints.Setpoints` (its columns:
+:data:`irb6_plan.trajectory_columns.SETPOINT_TABLE`; its files: :mod:`irb6_plan.setpoints_io`),
+its summary is built and printed by :mod:`irb6_plan.report` (as is the feasibility's,
+:func:`irb6_plan.report.format_feasibility`). Angles are radians [rad], speeds
 [rad/s], accelerations [rad/s²], times [s] and lengths [m]; the files speak degrees. numpy
 alone: neither toppra nor scipy is imported.
 """
@@ -29,14 +31,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..actuators import actuator_derivatives, link_derivatives
+from ..actuators import controller_arrays
 from ..errors import ServoError
-from ..feasibility import FEASIBILITY_CHUNK, Feasibility, feasibility, format_feasibility
-from ..limit_quantities import ACTIVE, CONSTRAINT_NAMES, QUANTITIES, period_problem
+from ..feasibility import Feasibility, feasibility
+from ..limit_quantities import period_problem
 from ..params import CONTROLLER_LIMITS, MotionLimits
-from ..report import build_setpoint_summary, format_servo_summary
-from ..setpoints import SETPOINT_COLUMNS, SETPOINT_EXTRA_COLUMNS, Setpoints
-from ..setpoints_io import limits_from_meta
+from ..report import build_setpoint_summary
+from ..setpoints import Setpoints
 from .certificate import (
     MAX_REFINEMENTS,
     Certificate,
@@ -51,24 +52,7 @@ from .certificate import (
 if TYPE_CHECKING:
     from .timelaw import Schedule
 
-__all__ = [
-    "ACTIVE",
-    "CONSTRAINT_NAMES",
-    "FEASIBILITY_CHUNK",
-    "QUANTITIES",
-    "SETPOINT_COLUMNS",
-    "SETPOINT_EXTRA_COLUMNS",
-    "TIMINGS",
-    "Feasibility",
-    "Setpoints",
-    "actuator_derivatives",
-    "feasibility",
-    "format_feasibility",
-    "format_servo_summary",
-    "limits_from_meta",
-    "link_derivatives",
-    "servo",
-]
+__all__ = ["TIMINGS", "Feasibility", "Setpoints", "feasibility", "servo"]
 
 TIMINGS = ("task", "fastest")
 
@@ -158,4 +142,5 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     return Setpoints(task=task, summary=summary, t_s=mfp_t[0] + p.tk, actuator_rad=q, actuator_velocity_rad_s=v,
                      actuator_acceleration_rad_s2=a, link_rad=th, link_velocity_rad_s=lv,
                      link_acceleration_rad_s2=la, position_m=p.pos, path_distance_m=dist,
-                     segment=geom.intervals.seg[k].astype(int), path_parameter=p.s)
+                     segment=geom.intervals.seg[k].astype(int), path_parameter=p.s,
+                     **controller_arrays(task.robot, th, actuator_rad=q))  # the record is built whole
