@@ -1,8 +1,9 @@
 """The servo stage's time law on PLAN2's own path, checked against independent arithmetic and
 against toppra (the TOPP-RA library, kept as the oracle in the test extra).
 
-- the blended path: through every knot, its closed-form derivatives against finite
-  differences, its acceleration-order derivative continuous;
+- the blended path: through its MFP knots, cutting the other corners by what it says, its
+  closed-form derivatives against finite differences, its acceleration-order derivative
+  continuous, no third derivative where evenly spaced knots turn alike;
 - the time-optimal law (vel/acc only) against toppra on the same path at the same fine grid
   (>= 4,000 points), and on line tasks against a bound by hand: each straight segment from
   rest to rest, each axis alone, at its speed and acceleration limits;
@@ -50,12 +51,14 @@ def planned():
 # ---------------------------------------------------------------------------- the path
 
 
-def test_blended_path_passes_every_knot_with_exact_derivatives(rng):
-    s = np.cumsum(np.r_[0.0, rng.uniform(0.5, 1.5, 6)])
+def test_blended_path_passes_its_through_knots_with_exact_derivatives(rng):
+    s = np.cumsum(np.r_[0.0, rng.uniform(0.5, 1.5, 8)])
     s /= s[-1]
-    q = rng.normal(size=(7, 5))
-    path = BlendedPath(s, q, widest_blends(s))
-    np.testing.assert_allclose(path(s), q, rtol=0, atol=1e-12)
+    q = rng.normal(size=(9, 5))
+    through = np.zeros(9, dtype=bool)
+    through[[0, 4, 8]] = True
+    path = BlendedPath(s, q, widest_blends(s, through), through)
+    np.testing.assert_allclose(path(s[through]), q[through], rtol=0, atol=1e-12)
     x = np.linspace(0.0, 1.0, 200_001)
     h = x[1] - x[0]
     for nu in (0, 1):  # q' and q'' against central differences of q and q' (smooth everywhere)
@@ -64,12 +67,35 @@ def test_blended_path_passes_every_knot_with_exact_derivatives(rng):
         assert np.abs(fd - df[1:-1]).max() <= 1e-4 * np.abs(df).max()
     # q'' is continuous (C2): its steps between neighbours are those of a bounded q'''.
     assert np.abs(np.diff(path(x, 2), axis=0)).max() <= 1.01 * h * np.abs(path(x, 3)).max()
-    # q''' against differences of q'' inside one blend (it steps at a blend's ends only).
-    k, d = 3, path.blend[3]
-    inner = np.linspace(s[k] - 0.9 * d, s[k] + 0.9 * d, 10_001)
-    f, df = path(inner, 2), path(inner, 3)
-    hh = inner[1] - inner[0]
-    assert np.abs((f[2:] - f[:-2]) / (2 * hh) - df[1:-1]).max() <= 1e-4 * np.abs(df).max()
+    # q''' against differences of q'' away from where it steps (a blend's ends and its knot).
+    d = path.blend
+    steps = np.concatenate([s, s - d, s + d])
+    away = np.min(np.abs(x[1:-1, None] - steps[None, :]), axis=1) > 3 * h
+    f, df = path(x, 2), path(x, 3)
+    fd = (f[2:] - f[:-2]) / (2 * h)
+    assert np.abs(fd - df[1:-1])[away].max() <= 1e-4 * np.abs(df).max()
+
+
+def test_a_cut_corner_misses_its_knot_by_a_sixth_of_turn_times_half_width(rng):
+    s = np.array([0.0, 0.4, 1.0])
+    q = rng.normal(size=(3, 5))
+    d = 0.1
+    path = BlendedPath(s, q, np.array([0.0, d, 0.0]))
+    turn = (q[2] - q[1]) / 0.6 - (q[1] - q[0]) / 0.4
+    np.testing.assert_allclose(path(s[1:2])[0] - q[1], turn * d / 6, rtol=0, atol=1e-12)
+
+
+def test_evenly_spaced_equal_turns_make_no_third_derivative():
+    """Knots evenly spaced along a curve that turns alike at each (a parabola): the cut blends'
+    curvatures sum to a constant between the first and last blends, q''' = 0 there."""
+    k = np.arange(11.0)
+    s = k / 10
+    q = np.outer(k * k, [1.0, -2.0, 0.5, 0.0, 3.0]) * 1e-2
+    path = BlendedPath(s, q, widest_blends(s))
+    x = np.linspace(0.2, 0.8, 601)
+    turn = np.linalg.norm(path.turn[1])
+    assert np.abs(path(x, 3)).max() <= 1e-9 * turn / 0.1**2
+    np.testing.assert_allclose(path(x, 2), np.broadcast_to(path.turn[1] / 0.1, (len(x), 5)), rtol=1e-9, atol=0)
 
 
 def test_blended_path_is_the_polyline_outside_its_blends(rng):

@@ -31,7 +31,7 @@ DENSE = 8
 """Certification samples per knot interval (the knots included), and per blend."""
 MAX_REFINEMENTS = 40
 """How many times the blends may be narrowed (here and in the servo stage's loop)."""
-SHRINK = 4
+SHRINK = 1.5
 BLEND_FLOOR = 1e-5
 """A blend narrowed below this half-width [of s] is removed: the path keeps the plan's own corner
 there and the time law stops at it (velocity zero, so no curvature is needed; a blend that
@@ -84,8 +84,16 @@ class Geometry:
 
     @cached_property
     def path(self) -> BlendedPath:
-        """Θa(s) and its derivatives: the chords through the knots, each corner blended."""
-        return BlendedPath(self.s, self.q, self.blends)
+        """Θa(s) and its derivatives: the chords through the knots, each corner blended (through
+        the MFPs, cutting the other corners)."""
+        return BlendedPath(self.s, self.q, self.blends, self.through)
+
+    @property
+    def through(self) -> np.ndarray:
+        """(m,) the knots the path passes (the MFPs); it cuts the other corners."""
+        out = np.zeros(len(self.s), dtype=bool)
+        out[self.mfp] = True
+        return out
 
     @cached_property
     def memo(self) -> dict:
@@ -95,7 +103,8 @@ class Geometry:
     @property
     def blends(self) -> np.ndarray:
         """(m,) the corners' half-widths [of s]."""
-        return widest_blends(self.s) if self.blend is None else clip_blends(self.s, self.blend)
+        through = self.through
+        return widest_blends(self.s, through) if self.blend is None else clip_blends(self.s, self.blend, through)
 
     def shrink(self, intervals: np.ndarray) -> Geometry:
         """The geometry with the blends at both ends of each interval of ``intervals`` narrowed

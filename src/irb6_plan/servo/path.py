@@ -1,17 +1,26 @@
 """PLAN2's own path in actuator coordinates, its corners blended (docs/servo.md).
 
 PLAN2's motion between neighbouring fulcrums is linear in the actuator coordinates Θa [rad of
-motor]: a polyline through the knots, parametrised by its chord length s in [0, 1]. At a knot
-where the direction changes, the two chords L1 (before) and L2 (after, both extended) are
-blended over [s_k − d, s_k + d]:
+motor]: a polyline P(s) through the knots, parametrised by its chord length s in [0, 1]. Each
+corner k (the chords' slopes change by ΔD_k there) adds a correction C_k to it, zero outside
+[s_k − d_k, s_k + d_k] (d_k its half-width, x = (s − s_k + d_k) / 2d_k in [0, 1], u = s − s_k):
 
-    q(s) = L1(s) + (L2(s) − L1(s)) · φ((s − s_k + d) / (2d)),  φ(x) = 6x⁵ − 15x⁴ + 10x³,
+- a knot the path must pass (an MFP, ``through``): the two chords L1, L2 (extended) blended by
+  the quintic smooth step φ(x) = 6x⁵ − 15x⁴ + 10x³, q = L1 + (L2 − L1) φ(x), that is
+  C_k = ΔD_k (u φ(x) − max(u, 0)), zero at the knot; d_k at most half of each neighbouring
+  chord;
+- any other corner is cut: the slope turns from one chord's to the next's with a curvature
+  q'' = ΔD_k · hat(x) / 2d_k (hat(x) = 4 min(x, 1 − x), of unit area), so
+  C_k = ΔD_k · (4/3) d_k · min(x, 1 − x)³: it misses the knot by |ΔD_k| d_k / 6, q'' peaks at
+  |ΔD_k| / d_k, and q''' = ±|ΔD_k| / d_k² steps at the blend's ends and middle. d_k at most the
+  shorter neighbouring chord: neighbouring blends overlap (the corrections add), and where the
+  knots are evenly spaced along a curve PLAN2 sampled, the hats sum to a curvature linear between
+  the knots (a partition of unity): q''' is then the change of the turn from knot to knot, not
+  the turn itself, and the motion is not jerked at every fulcrum.
 
-φ the quintic smooth step (φ', φ'' zero at both ends), so the path is C2, passes through the
-knot itself (L1 = L2 there), and strays about |ΔD| d / 4 from the polyline (ΔD the change of
-the chords' slopes). A blend's half-width d is at most half of each neighbouring chord (no two
-blends overlap); the certificate shrinks it where the tube asks. The derivatives q', q'', q'''
-(in s) are in closed form. Pure numpy.
+The path is C2 (q'' continuous, q''' bounded). Support ends at the neighbouring knots at most, so
+an interval between two knots is touched by its two ends' corrections alone. The derivatives
+q', q'', q''' (in s) are in closed form. Pure numpy.
 """
 
 from __future__ import annotations
@@ -21,18 +30,21 @@ import numpy as np
 __all__ = ["BlendedPath", "clip_blends", "widest_blends"]
 
 
-def widest_blends(s: np.ndarray) -> np.ndarray:
-    """The widest half-widths (m,) the knots s (m,) allow: half of the shorter neighbouring
-    chord at an interior knot, 0 at the ends."""
+def widest_blends(s: np.ndarray, through: np.ndarray | None = None) -> np.ndarray:
+    """The widest half-widths (m,) the knots s (m,) allow: the shorter neighbouring chord at an
+    interior knot, half of it where ``through`` (m,) (None: no knot), 0 at the ends."""
     ds = np.diff(s)
     out = np.zeros(len(s))
-    out[1:-1] = 0.5 * np.minimum(ds[:-1], ds[1:])
+    out[1:-1] = np.minimum(ds[:-1], ds[1:])
+    if through is not None:
+        out[np.asarray(through, bool)] *= 0.5
+    out[[0, -1]] = 0.0
     return out
 
 
-def clip_blends(s: np.ndarray, blend: np.ndarray) -> np.ndarray:
+def clip_blends(s: np.ndarray, blend: np.ndarray, through: np.ndarray | None = None) -> np.ndarray:
     """``blend`` (m,) clipped to :func:`widest_blends` of the knots s."""
-    return np.minimum(blend, widest_blends(s))
+    return np.minimum(blend, widest_blends(s, through))
 
 
 def _phi(x: np.ndarray, nu: int) -> np.ndarray:
@@ -46,14 +58,40 @@ def _phi(x: np.ndarray, nu: int) -> np.ndarray:
     return 60 * (6 * x * x - 6 * x + 1)
 
 
+def _through(u, w, x, nu: int) -> np.ndarray:
+    """The through blend's correction / ΔD and its derivatives in s: u φ(x) − max(u, 0)."""
+    if nu == 0:
+        return u * _phi(x, 0) - np.maximum(u, 0.0)
+    if nu == 1:
+        return _phi(x, 0) + u * _phi(x, 1) / w - (u >= 0)
+    if nu == 2:
+        return (2 * _phi(x, 1) + u * _phi(x, 2) / w) / w
+    return (3 * _phi(x, 2) + u * _phi(x, 3) / w) / (w * w)
+
+
+def _cut(w, x, nu: int) -> np.ndarray:
+    """The cut blend's correction / ΔD and its derivatives in s: (2/3) w min(x, 1 − x)³."""
+    m = np.minimum(x, 1.0 - x)
+    side = np.where(x < 0.5, 1.0, -1.0)
+    if nu == 0:
+        return (2.0 / 3.0) * w * m**3
+    if nu == 1:
+        return 2 * side * m * m
+    if nu == 2:
+        return 4 * m / w
+    return 4 * side / (w * w)
+
+
 class BlendedPath:
     """Θa(s) (n, 5) [rad] on the polyline through knots ``s`` (m,) in [0, 1], ``q`` (m, 5), with
-    the corner at each knot blended over the half-width ``blend`` (m,) [of s]. Called as
-    ``path(s, nu)`` (like a spline): the derivative of order nu = 0..3 in s."""
+    the corner at each knot blended over the half-width ``blend`` (m,) [of s], clipped to
+    :func:`widest_blends`: through the knot where ``through`` (m,) is True (None: at no knot),
+    cut elsewhere. Called as ``path(s, nu)`` (like a spline): the derivative of order nu = 0..3."""
 
-    def __init__(self, s: np.ndarray, q: np.ndarray, blend: np.ndarray) -> None:
+    def __init__(self, s: np.ndarray, q: np.ndarray, blend: np.ndarray, through: np.ndarray | None = None) -> None:
         self.s, self.q = np.asarray(s, float), np.asarray(q, float)
-        self.blend = clip_blends(self.s, np.asarray(blend, float))
+        self.through = np.zeros(len(self.s), bool) if through is None else np.asarray(through, bool)
+        self.blend = clip_blends(self.s, np.asarray(blend, float), self.through)
         self.slope = np.diff(self.q, axis=0) / np.diff(self.s)[:, None]  # (m − 1, 5) dΘa/ds per chord
         self.turn = np.zeros_like(self.q)  # ΔD at each knot (0 at the ends)
         self.turn[1:-1] = self.slope[1:] - self.slope[:-1]
@@ -61,35 +99,18 @@ class BlendedPath:
     def __call__(self, s, nu: int = 0) -> np.ndarray:
         s = np.asarray(s, float)
         k = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
-        # The blend containing s, if any: around knot k (just after it) or knot k + 1 (just before it).
-        nxt = np.minimum(k + 1, len(self.s) - 1)
-        d = self.blend
-        j = np.where(np.abs(s - self.s[k]) < d[k], k, np.where(np.abs(self.s[nxt] - s) < d[nxt], nxt, -1))
-        inside = j >= 0
-        # Outside a blend the chord k; inside the blend of knot j, the chord before j (line L1) plus the blend.
-        k = np.where(inside, j - 1, k)
-        knot = np.where(inside, j, k)
-        u = s - self.s[knot]
-        out = (self.q[knot] + u[:, None] * self.slope[k]) if nu == 0 else (
+        out = (self.q[k] + (s - self.s[k])[:, None] * self.slope[k]) if nu == 0 else (
             self.slope[k].copy() if nu == 1 else np.zeros((len(s), 5)))
-        sel = np.flatnonzero(inside)
-        if len(sel):
-            jj = j[sel]
-            out[sel] += self._blend_term(u[sel], self.blend[jj], self.turn[jj], nu)
+        for j in (k, k + 1):  # the chord's two ends: no other corner's correction reaches it
+            d = self.blend[j]
+            u = s - self.s[j]
+            sel = np.flatnonzero((d > 0) & (-d <= u) & (u < d))  # right-continuous q''' where it steps
+            if not len(sel):
+                continue
+            jj, u, w = j[sel], u[sel], 2 * d[sel]
+            x = np.clip((u + d[sel]) / w, 0.0, 1.0)
+            f = _cut(w, x, nu)
+            at = np.flatnonzero(self.through[jj])  # the few MFPs: their own form
+            f[at] = _through(u[at], w[at], x[at], nu)
+            out[sel] += self.turn[jj] * f[:, None]
         return out
-
-    @staticmethod
-    def _blend_term(u, d, turn, nu: int) -> np.ndarray:
-        """What the blend adds to the line before the knot (u = s − s_k, |u| ≤ d):
-        ΔD · u · φ(x), x = (u + d) / 2d, and its derivatives in s of order nu."""
-        w = 2 * d
-        x = np.clip((u + d) / np.where(w > 0, w, 1.0), 0.0, 1.0)
-        if nu == 0:
-            f = u * _phi(x, 0)
-        elif nu == 1:
-            f = _phi(x, 0) + u * _phi(x, 1) / w
-        elif nu == 2:
-            f = (2 * _phi(x, 1) + u * _phi(x, 2) / w) / w
-        else:
-            f = (3 * _phi(x, 2) + u * _phi(x, 3) / w) / (w * w)
-        return turn * f[:, None]
