@@ -27,9 +27,9 @@ from . import topp
 from .certificate import Geometry
 from .smooth import Smoothed, window_s
 
-__all__ = ["BLEND_TURN", "GRID_MIN", "GRID_PER_BLEND", "GRID_POINTS", "GRID_ROUNDS", "JERK_CAP", "MAX_SETPOINTS",
-           "SAFETY", "SMOOTH_ROUNDS", "Schedule", "Span", "derivatives", "jerk_ratios", "mfp_arrival", "motion",
-           "ratios", "sample", "schedule", "slow_overshooting_spans", "stops"]
+__all__ = ["BLEND_TURN", "GRID_MERGE", "GRID_MIN", "GRID_PER_BLEND", "GRID_POINTS", "GRID_ROUNDS", "JERK_CAP",
+           "MAX_SETPOINTS", "SAFETY", "SMOOTH_GRID_ROUNDS", "SMOOTH_ROUNDS", "Schedule", "Span", "derivatives",
+           "jerk_ratios", "mfp_arrival", "motion", "ratios", "sample", "schedule", "slow_overshooting_spans", "stops"]
 
 SAFETY = 1.0 - 1e-6
 """The time law is given the limits times this factor (its constraints hold at its grid points;
@@ -41,20 +41,30 @@ GRID_POINTS = 4000
 are added to them)."""
 GRID_MIN = 200
 """Grid intervals at least in one span between MFPs (task timing)."""
+GRID_MERGE = 1e-9
+"""Grid points closer than this fraction of the span are merged: an interval of 1e-14 beside a
+knot let the law's s̈ swing there and the refinement chase it (correction_free: 5 % slower)."""
 GRID_PER_BLEND = 4
 """Grid intervals across each blend that turns the path (:data:`BLEND_TURN`)."""
 BLEND_TURN = 1e-4
 """A blend turns the path where its chords' slopes differ by more than this fraction of the
 path's largest slope; the collinear AIFPs' blends (1e-8 and less) need no grid of their own."""
 GRID_ROUNDS = 3
+"""How many times the grid is cut finer where the law exceeds a limit between its points (the
+vel/acc law alone, :func:`_optimal`)."""
+SMOOTH_GRID_ROUNDS = 0
+"""The same for the law smoothed to the jerk (:func:`_smooth_optimal`): its smoothing rounds cap it
+where it exceeds anyway. Measured on the six examples: 0 rounds instead of 3 moves the durations by
+-0.5 %..+1.3 % (mixed_rough 7.086 s -> 7.182 s, workcell_table 3.076 s -> 3.130 s, the rest within
+0.1 %) and halves the time to compute them (paper example 0.87 s -> 0.45 s of CPU)."""
 SMOOTH_ROUNDS = 3
 """How many times the law is capped where its smoothed form exceeds a limit."""
 JERK_CAP = 1.0
 """The law starts held to |p‴|·ṡ³ ≤ JERK_CAP × each jerk limit (the path's own third derivative;
 the other terms of the jerk are measured and capped where they bind). Measured on the line and
-corner tasks of the tests: 0.5 gives 2.44 s and 2.73 s, 1.0 2.06 s and 2.49 s, 2.0 1.84 s and
-2.42 s but leaves 3.5 % of jerk to the uniform slow-down and costs 30 % more time to compute."""
-"""How many times the grid is cut finer where the law exceeds a limit between its points."""
+corner tasks of the tests (with the earlier blends through every knot): 0.5 gives 2.44 s and
+2.73 s, 1.0 2.06 s and 2.49 s, 2.0 1.84 s and 2.42 s but leaves 3.5 % of jerk to the uniform
+slow-down and costs 30 % more time to compute."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,7 +243,11 @@ def _grid(geom: Geometry, a: int, b: int) -> np.ndarray:
     j = np.flatnonzero((d > 0) & (turn > BLEND_TURN * np.linalg.norm(geom.path.slope, axis=1).max()))
     across = (knots[j, None] + d[j, None] * (2 * np.arange(GRID_PER_BLEND + 1) / GRID_PER_BLEND - 1)).ravel()
     grid = np.union1d(np.union1d(np.linspace(sa, sb, n + 1), knots), across[(across > sa) & (across < sb)])
-    return grid[np.concatenate([[True], np.diff(grid) > 1e-15 * max(1.0, sb - sa)])]
+    gap = GRID_MERGE * (sb - sa)  # points closer than this are one (a knot beside a uniform point)
+    keep = np.concatenate([[True], np.diff(grid) > gap])
+    keep[-1] = True
+    keep[:-1] &= grid[:-1] < sb - gap
+    return grid[keep]
 
 
 def _split(grid: np.ndarray, rows: np.ndarray, parts: int) -> np.ndarray:
@@ -282,7 +296,7 @@ def _smooth_optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source
     grid = None
     for attempt in range(SMOOTH_ROUNDS + 1):
         # the grid refined in the first round is reused as it is (refining it again each round cost 3x the time)
-        law, grid = _optimal(geom, a, b, limits, source, cap, grid, GRID_ROUNDS if grid is None else 0)
+        law, grid = _optimal(geom, a, b, limits, source, cap, grid, SMOOTH_GRID_ROUNDS if grid is None else 0)
         smooth = Smoothed(law, tf)
         if attempt == SMOOTH_ROUNDS:
             break

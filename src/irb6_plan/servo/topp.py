@@ -55,17 +55,20 @@ def _static_bound(alpha, width, half_inv, start):
     a_lo = np.hstack([alpha, -half_inv[:, None]])
     b_lo = np.hstack([-width, np.zeros((len(alpha), 1))])
     x = start.copy()
-    rows = np.arange(len(x))
+    live = np.arange(len(x))  # the stages still stepping (most settle in a step or two)
     for _ in range(_NEWTON_STEPS):
-        lo = a_lo * x[:, None] + b_lo
-        up = alpha * x[:, None] + width
+        xl, al, bl, alp, wl = x[live], a_lo[live], b_lo[live], alpha[live], width[live]
+        lo = al * xl[:, None] + bl
+        up = alp * xl[:, None] + wl
+        rows = np.arange(len(live))
         lm, um = np.argmax(lo, axis=1), np.argmin(up, axis=1)
         f = lo[rows, lm] - up[rows, um]
-        slope = a_lo[rows, lm] - alpha[rows, um]
-        act = (f > 1e-12 * np.abs(x)) & (slope > 0)
+        slope = al[rows, lm] - alp[rows, um]
+        act = (f > 1e-12 * np.abs(xl)) & (slope > 0)
         if not act.any():
             break
-        x[act] = np.maximum(x[act] - f[act] / slope[act], 0.0)
+        live = live[act]
+        x[live] = np.maximum(xl[act] - f[act] / slope[act], 0.0)
     return x
 
 
