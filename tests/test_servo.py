@@ -140,6 +140,49 @@ def test_limits_table_is_read_in_degrees_and_written_back():
     assert "[limits]" not in task_to_toml(parse_task(tomllib.loads(PAPER_TEXT), "p.toml"))
 
 
+def test_jerk_limits_are_read_in_degrees_or_derived_from_the_accelerations():
+    """[limits] motor_jerk_deg_s3 / link_jerk_deg_s3: read in degrees; left out, each axis's
+    acceleration limit over 50 ms (here 5000 deg/s² -> 100000 deg/s³, by hand), and not written
+    back; given, written back as given."""
+    only_acc = parse_task(tomllib.loads(PAPER_TEXT + "\n[limits]\nmotor_acceleration_deg_s2 = [5000, 5000, 5000, "
+                                                     "5000, 5000]\n"), "a.toml")
+    assert only_acc.limits.motor_jerk_rad_s3 is None and only_acc.limits.link_jerk_rad_s3 is None
+    np.testing.assert_allclose(only_acc.limits.jerk_array()[:5], math.radians(100_000.0), rtol=1e-12)
+    np.testing.assert_allclose(only_acc.limits.jerk_array()[5:], 140.0, rtol=1e-12)  # 7 rad/s² / 50 ms
+    assert "jerk" not in task_to_toml(only_acc)
+    text = PAPER_TEXT + ("\n[limits]\nmotor_jerk_deg_s3 = [1e5, 1e5, 1e5, 1e5, 2e5]\n"
+                         "link_jerk_deg_s3 = [9000, 9000, 9000, 9000, 9000]\n")
+    task = parse_task(tomllib.loads(text), "j.toml")
+    assert task.limits.motor_jerk_rad_s3[4] == pytest.approx(math.radians(2e5))
+    assert task.limits.link_jerk_rad_s3 == pytest.approx((math.radians(9000),) * 5)
+    assert task.limits.motor_acceleration_rad_s2 == (150.0,) * 5  # not given: the default
+    again = parse_task(tomllib.loads(task_to_toml(task)), "j.toml")
+    assert again.limits == task.limits
+
+
+@pytest.mark.parametrize("value, shown", [("[1e5, 1e5, 0, 1e5, 1e5]", "'limits.motor_jerk_deg_s3[2]' = 0"),
+                                          ("[1e5, 1e5]", "'limits.motor_jerk_deg_s3' = [100000.0, 100000.0]"),
+                                          ('"fast"', "'limits.motor_jerk_deg_s3' = 'fast'")])
+def test_a_bad_jerk_limit_is_bad_input(tmp_path, capsys, value, shown):
+    from irb6_plan.cli import main
+
+    (tmp_path / "bad.toml").write_text(PAPER_TEXT + f"\n[limits]\nmotor_jerk_deg_s3 = {value}\n")
+    assert main(["servo", str(tmp_path / "bad.toml"), "-o", str(tmp_path / "sp.csv"), "-q"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "bad.toml" in err and shown in err, err
+    assert not (tmp_path / "sp.csv").exists()
+
+
+def test_a_sidecar_without_jerk_limits_derives_them_from_its_accelerations():
+    """A setpoint sidecar written before the jerk limits: its accelerations over 50 ms (by hand)."""
+    from irb6_plan.setpoints_io import limits_from_meta
+
+    old = {"limits": {"motor_velocity_deg_s": [1000.0] * 5, "motor_acceleration_deg_s2": [2000.0] * 5,
+                      "link_velocity_deg_s": [50.0] * 5, "link_acceleration_deg_s2": [100.0] * 5}, "period_s": 0.002}
+    np.testing.assert_allclose(limits_from_meta(old).jerk_array(), np.radians([40_000.0] * 5 + [2000.0] * 5),
+                               rtol=1e-12)
+
+
 def test_the_four_motion_limit_quantities_have_one_declaration():
     """MotionLimits, LimitsDeg, the feasibility rows and records, the servo stage's 20 constraint
     names and PeakRatios all list LIMIT_QUANTITIES, in its order (the 20 constraints: speeds
@@ -158,7 +201,8 @@ def test_the_four_motion_limit_quantities_have_one_declaration():
     assert [(q.api_field, q.file_field, q.words) for q in JERK_QUANTITIES] == [
         ("motor_jerk_rad_s3", "motor_jerk_deg_s3", "motor jerk"), ("link_jerk_rad_s3", "link_jerk_deg_s3", "link jerk")]
     assert [f.name for f in dataclasses.fields(summary.LimitsDeg)] == [
-        "motor_velocity_deg_s", "motor_acceleration_deg_s2", "link_velocity_deg_s", "link_acceleration_deg_s2"]
+        "motor_velocity_deg_s", "motor_acceleration_deg_s2", "link_velocity_deg_s", "link_acceleration_deg_s2",
+        "motor_jerk_deg_s3", "link_jerk_deg_s3"]
     check = [f.name for f in dataclasses.fields(summary.FeasibilityCheck)]
     assert check == ["feasible", "worst", *names]
     assert [f.name for f in dataclasses.fields(summary.SpeedPeaks)] == [
@@ -529,9 +573,11 @@ def test_a_widened_tube_is_reported(tmp_path):
 
 
 def test_a_setpoint_csv_carries_its_limits_to_the_plot(tmp_path):
-    """Setpoints made with tighter [limits] record them beside the CSV; plot measures against
-    those without --task (it used the controller's defaults before), and view still reads it."""
-    text = PAPER_TEXT + "\n[limits]\nmotor_velocity_deg_s = [3000, 3000, 3000, 3000, 3000]\n"
+    """Setpoints made with tighter [limits] record them beside the CSV, the jerks too; plot
+    measures against those without --task (it used the controller's defaults before), and view
+    still reads it."""
+    text = PAPER_TEXT + ("\n[limits]\nmotor_velocity_deg_s = [3000, 3000, 3000, 3000, 3000]\n"
+                         "motor_jerk_deg_s3 = [4e5, 4e5, 4e5, 4e5, 4e5]\n")
     (tmp_path / "tight.toml").write_text(text)
     assert run("servo", "tight.toml", "-o", "sp.csv", "--timing", "fastest", "-q", cwd=tmp_path).returncode == 0
     meta = json.loads((tmp_path / "sp.csv.meta.json").read_text())
@@ -539,6 +585,9 @@ def test_a_setpoint_csv_carries_its_limits_to_the_plot(tmp_path):
     from irb6_plan.setpoints_io import limits_from_meta
 
     assert limits_from_meta(meta).motor_velocity_rad_s == pytest.approx((math.radians(3000),) * 5)
+    # The task's own jerks: the motors' as given, the links' derived (7 rad/s² / 50 ms = 140 rad/s³).
+    assert meta["limits"]["motor_jerk_deg_s3"] == [4e5] * 5
+    assert limits_from_meta(meta).jerk_array() == pytest.approx([math.radians(4e5)] * 5 + [140.0] * 5)
     assert run("plot", "sp.csv", "-o", "f.png", "-q", cwd=tmp_path).returncode == 0
     assert run("view", "sp.csv", "--html", "v.html", cwd=tmp_path).returncode == 0
     import irb6_plan.plots as plots
@@ -552,6 +601,7 @@ def test_a_setpoint_csv_carries_its_limits_to_the_plot(tmp_path):
     finally:
         plots.write_servo_plot = real
     assert seen[0].motor_velocity_rad_s == pytest.approx((math.radians(3000),) * 5)
+    assert seen[0].motor_jerk_rad_s3 == pytest.approx((math.radians(4e5),) * 5)
 
 
 def test_the_setpoints_sidecar_is_the_summary_record(paper, slow):

@@ -168,8 +168,10 @@ class MotionLimits:
     ``link`` columns); ``period_s`` is the servo period [s]. Every value is positive and finite.
     The four limit fields are those of :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES`
     (``api_field``), in its order; the jerk limits [rad/s³] those of
-    :data:`~irb6_plan.limit_quantities.JERK_QUANTITIES`, by default (None) each acceleration
-    limit over :data:`~irb6_plan.limit_quantities.JERK_RISE_S`.
+    :data:`~irb6_plan.limit_quantities.JERK_QUANTITIES`: None (the default) stands for each
+    acceleration limit over :data:`~irb6_plan.limit_quantities.JERK_RISE_S` (:meth:`of` and
+    :meth:`jerk_array` give it), so that a task that sets only its accelerations gets jerks
+    derived from them.
     """
 
     motor_velocity_rad_s: tuple[float, float, float, float, float]
@@ -181,13 +183,10 @@ class MotionLimits:
     link_jerk_rad_s3: tuple[float, float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
-        for q in JERK_QUANTITIES:
-            if getattr(self, q.api_field) is None:
-                acc = getattr(self, next(a.api_field for a in LIMIT_QUANTITIES if a.coordinate == q.coordinate
-                                         and a.order == 2))
-                object.__setattr__(self, q.api_field, tuple(float(x) / JERK_RISE_S for x in acc))
         for q in LIMIT_QUANTITIES + JERK_QUANTITIES:
             name = q.api_field
+            if q in JERK_QUANTITIES and getattr(self, name) is None:
+                continue  # derived from the acceleration limits when asked (of)
             v = tuple(float(x) for x in getattr(self, name))
             if len(v) != AXES:
                 raise ValueError(f"MotionLimits.{name}: needs five values, got {len(v)}")
@@ -202,8 +201,12 @@ class MotionLimits:
         object.__setattr__(self, "period_s", p)
 
     def of(self, q: LimitQuantity) -> tuple[float, ...]:
-        """The five limits [rad/s or rad/s²] of the quantity ``q`` (its ``api_field``)."""
-        return getattr(self, q.api_field)
+        """The five limits [rad/s, rad/s² or rad/s³] of the quantity ``q`` (its ``api_field``); a
+        jerk left None: the same coordinate's acceleration limits / :data:`JERK_RISE_S`."""
+        v = getattr(self, q.api_field)
+        if v is None:
+            return tuple(x / JERK_RISE_S for x in self.of(LimitQuantity(q.coordinate, 2)))
+        return v
 
     def _order_array(self, order: int) -> np.ndarray:
         return np.array(sum((self.of(q) for q in LIMIT_QUANTITIES if q.order == order), ()))

@@ -13,7 +13,7 @@ import numpy as np
 
 from .actuators import motor_positions, motors_from_actuators
 from .kinematics import SingularState
-from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, LIMIT_QUANTITIES, QUANTITIES
+from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, JERK_QUANTITIES, LIMIT_QUANTITIES, QUANTITIES
 from .params import IRB6, MOTOR_LIMIT_MARGIN_RAD, ROBOTS
 from .pinocchio_model import DEFAULT_SIGMA_TOL
 from .summary import (
@@ -409,7 +409,7 @@ def build_setpoint_summary(task, limits, *, timing: str, period_s: float, t_s: n
         stretches=tuple(stretches), mfp_times_s=tuple(mfp_times_s), task_mfp_times_s=tuple(mfp_t),
         peak_ratio=PeakRatios(**peak), largest_peak_ratio=max(peak.values()),
         **dataclasses.asdict(certificate),
-        limits=LimitsDeg(**{q.file_field: q.to_file(limits.of(q)) for q in LIMIT_QUANTITIES}),
+        limits=LimitsDeg(**{q.file_field: q.to_file(limits.of(q)) for q in LIMIT_QUANTITIES + JERK_QUANTITIES}),
         robot=robot_check(robot, link_rad, motor_rad=motors),
     )
 

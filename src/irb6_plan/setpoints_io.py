@@ -24,7 +24,7 @@ from .actuators import controller_arrays
 from .errors import PlanError, ResourceError, escape
 from .formatting import write_csv_columns
 from .guards import MAX_TABLE_BYTES, read_regular
-from .limit_quantities import LIMIT_QUANTITIES
+from .limit_quantities import JERK_QUANTITIES, LIMIT_QUANTITIES
 from .params import IRB6, MotionLimits
 from .setpoints import SETPOINT_COLUMNS, Setpoints
 from .summary import SetpointSummary, record_from_json
@@ -189,7 +189,9 @@ def _read_sidecar(p: Path, meta: dict | None):
 def limits_from_meta(meta: dict) -> MotionLimits:
     """The :class:`MotionLimits` a setpoint file's metadata records (degrees in the file)."""
     lm = meta[MetaKey.LIMITS]
-    return MotionLimits(**{q.api_field: q.from_file(lm[q.file_field]) for q in LIMIT_QUANTITIES},
+    jerks = {q.api_field: q.from_file(lm[q.file_field]) for q in JERK_QUANTITIES
+             if lm.get(q.file_field) is not None}  # an older file's: derived from the accelerations
+    return MotionLimits(**{q.api_field: q.from_file(lm[q.file_field]) for q in LIMIT_QUANTITIES}, **jerks,
                         period_s=float(meta[MetaKey.PERIOD]))
 
 

@@ -37,7 +37,7 @@ import types
 import typing
 from dataclasses import dataclass, field
 
-from .limit_quantities import CONSTRAINT_NAMES, LIMIT_QUANTITIES, quantity
+from .limit_quantities import CONSTRAINT_NAMES, JERK_QUANTITIES, LIMIT_QUANTITIES, quantity
 
 __all__ = [
     "AIFPDivisions",
@@ -315,8 +315,8 @@ class WorstPeak:
     t_s: float
 
 
-def _record(name: str, fields: list[tuple[str, type]], doc: str) -> type:
-    """A frozen record of this module named ``name`` with ``fields`` [(name, type)] in order,
+def _record(name: str, fields: list[tuple], doc: str) -> type:
+    """A frozen record of this module named ``name`` with ``fields`` [(name, type[, field])] in order,
     made from a declaration (its fields are not written out here)."""
     return dataclasses.make_dataclass(name, fields, frozen=True, namespace={"__module__": __name__, "__doc__": doc})
 
@@ -473,10 +473,13 @@ PeakRatios = _record(
     :data:`irb6_plan.limit_quantities.CONSTRAINT_NAMES` (``motor1_velocity``, ...).""")
 
 LimitsDeg = _record(
-    "LimitsDeg", [(q.file_field, tuple[float, ...]) for q in LIMIT_QUANTITIES],
-    """The motion limits a stream was made with, per axis, in file units [deg/s, deg/s²]: one
-    field per quantity of :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES`
-    (``motor_velocity_deg_s``, ...).""")
+    "LimitsDeg", [(q.file_field, tuple[float, ...]) for q in LIMIT_QUANTITIES]
+    + [(q.file_field, tuple[float, ...] | None, dataclasses.field(default=None)) for q in JERK_QUANTITIES],
+    """The motion limits a stream was made with, per axis, in file units [deg/s, deg/s², deg/s³]:
+    one field per quantity of :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES`
+    (``motor_velocity_deg_s``, ...), then the jerks of
+    :data:`~irb6_plan.limit_quantities.JERK_QUANTITIES` (``motor_jerk_deg_s3``, ...; None in a
+    file written before they were: derived from the accelerations, as the stream was).""")
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,7 @@ from typing import Callable, ClassVar, Literal, get_args
 
 from .errors import TaskError, escape
 from .kinematics.forward import Tool
-from .limit_quantities import LIMIT_QUANTITIES, period_problem
+from .limit_quantities import JERK_QUANTITIES, LIMIT_QUANTITIES, period_problem
 from .params import CONTROLLER_LIMITS, IRB6, MotionLimits, Robot
 
 __all__ = [
@@ -340,6 +340,8 @@ OBSTACLE_KEYS = (
 LIMITS_KEYS = (  # degrees in the file, radians in params.MotionLimits (which checks in its own words)
     *(Key(q.file_field, q.api_field, "degrees5", _each_positive, getattr(CONTROLLER_LIMITS, q.api_field))
       for q in LIMIT_QUANTITIES),
+    *(Key(q.file_field, q.api_field, "degrees5", _each_positive, None, "set")
+      for q in JERK_QUANTITIES),  # None: each acceleration limit / JERK_RISE_S (MotionLimits.of)
     Key("period_s", "period_s", "number", _servo_period, CONTROLLER_LIMITS.period_s),
 )
 ROBOT_KEYS = (Key("model", "robot", "robot", default=IRB6),)
@@ -541,7 +543,7 @@ class Task:
     segments: tuple[Segment, ...]
     source: str = field(default="<task>", compare=False)
     limits: MotionLimits = CONTROLLER_LIMITS
-    """Motor and link speed and acceleration limits and the servo period (the ``[limits]`` table)."""
+    """Motor and link speed, acceleration and jerk limits and the servo period (the ``[limits]`` table)."""
     obstacles: tuple[Obstacle, ...] = ()
     """The workcell's obstacles (``[[obstacle]]``), in the order of the file."""
     frame: WorkpieceFrame | None = None
@@ -604,7 +606,7 @@ def _limits_in_degrees(limits: MotionLimits) -> None:
     if limits is CONTROLLER_LIMITS:
         return
     for k in LIMITS_KEYS:
-        if k.form == "degrees5":
+        if k.form == "degrees5" and k.value(limits) is not None:  # a jerk left None is derived
             for i, x in enumerate(k.value(limits)):
                 _finite(f"limits.{k.toml}[{i}]", math.degrees(x))
 
