@@ -84,6 +84,7 @@ TARGETS = (
     Target("paper example on the CLI, whole process, bytecode cached", "paper_example", "cli_run_s_compiled", 0.25,
            True, "ms", 1e3),
     Target("servo setpoints, paper example, in process", "servo", "servo_s", 0.5, True, "s"),
+    Target("servo to plan, paper example, cold CLI processes", "servo_start", "ratio", 1.5, True, "x"),
 )
 """The targets ``irb6-plan bench`` measures, each declared here once (benchmarks/peers.py has
 the targets against other libraries); the results' ``targets`` and the printed table say of
@@ -482,6 +483,19 @@ def bench_servo(repeat: int) -> dict:
     return {"setpoints": len(sp), "servo_s": t, "us_per_setpoint": t / len(sp) * 1e6}
 
 
+def bench_servo_start(repeat: int) -> dict:
+    """Cold CLI processes in one run, interleaved: ``irb6-plan servo`` against ``irb6-plan plan``
+    on the paper's example (median wall times [s], bytecode cached; the servo stage's own
+    start-up and work is the difference, its target at most 1.5 x plan)."""
+    with tempfile.TemporaryDirectory() as d:
+        base = [sys.executable, "-m", "irb6_plan.cli"]
+        cmds = {c: [*base, c, str(_paper_example_path()), "-o", str(Path(d) / f"{c}.csv"), "-q"]
+                for c in ("plan", "servo")}
+        t = _startup_times(cmds, repeat, Path(d))
+    return {"plan_cli_s": t["plan_compiled"], "servo_cli_s": t["servo_compiled"],
+            "ratio": t["servo_compiled"] / t["plan_compiled"]}
+
+
 def run(quick: bool = False) -> dict:
     """Run every benchmark; ``quick`` uses small sizes (for the test suite). ``targets`` lists
     each of :data:`TARGETS` with this run's figure and whether it met the bound."""
@@ -499,6 +513,7 @@ def run(quick: bool = False) -> dict:
         "single_pose": bench_single_pose(200 if quick else 5000),
         "batch_ik_paths": bench_batch_ik_paths(n, repeat + 2),
         "servo": bench_servo(1 if quick else 5),
+        "servo_start": bench_servo_start(1 if quick else 3),
     }
     res["targets"] = [{"target": t.label, "measured": t.measured(res), "bound": t.bound,
                        "at_most": t.at_most, "unit": t.unit, "scale": t.scale, "met": t.met(res)} for t in TARGETS]
@@ -570,7 +585,7 @@ def _ik_rows(sp: dict, bp: dict) -> list[str]:
     return rows
 
 
-def _start_up_rows(p: dict, sv: dict) -> list[str]:
+def _start_up_rows(p: dict, sv: dict, ss: dict) -> list[str]:
     return [
         f"| irb6-plan --help | {p['help_s_compiled'] * 1e3:.0f} ms (no bytecode cache: {p['help_s'] * 1e3:.0f}) | "
         f"python alone: {p['python_startup_s_compiled'] * 1e3:.0f} ms | |",
@@ -581,6 +596,8 @@ def _start_up_rows(p: dict, sv: dict) -> list[str]:
         f"{p['cli_run_s'] * 1e3:.0f}) | import pinocchio alone: {p['import_pinocchio_s_compiled'] * 1e3:.0f} ms | |",
         f"| servo setpoints, paper example, in process | {sv['servo_s']:.3f} s ({sv['setpoints']:,} setpoints, "
         f"{sv['us_per_setpoint']:.0f} us each) | | |",
+        f"| servo on the CLI, paper example, cold process, bytecode cached | {ss['servo_cli_s']:.2f} s | plan: "
+        f"{ss['plan_cli_s']:.2f} s | x{ss['ratio']:.2f} |",
     ]
 
 
@@ -590,7 +607,7 @@ def format_measures(res: dict) -> list[str]:
     return ["| measure | ours | alternative, same run | ratio |", "| --- | --- | --- | --- |",
             *_verification_rows(res["verification"]), *_planner_rows(res["planner"]),
             *_ik_rows(res["single_pose"], res.get("batch_ik_paths", {})),
-            *_start_up_rows(res["paper_example"], res["servo"])]
+            *_start_up_rows(res["paper_example"], res["servo"], res["servo_start"])]
 
 
 def _kinematics_rows(k: dict, p: dict) -> list[str]:
@@ -652,15 +669,3 @@ def main(argv: list[str] | None = None) -> int:
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
 
-
-def bench_servo_start(repeat: int) -> dict:
-    """Cold CLI processes in one run, interleaved: ``irb6-plan servo`` against ``irb6-plan plan``
-    on the paper's example (median wall times [s], bytecode cached; the servo stage's own
-    start-up and work is the difference, its target at most 1.5 x plan)."""
-    with tempfile.TemporaryDirectory() as d:
-        base = [sys.executable, "-m", "irb6_plan.cli"]
-        cmds = {c: [*base, c, str(_paper_example_path()), "-o", str(Path(d) / f"{c}.csv"), "-q"]
-                for c in ("plan", "servo")}
-        t = _startup_times(cmds, max(3, repeat), Path(d))
-    return {"plan_cli_s": t["plan_compiled"], "servo_cli_s": t["servo_compiled"],
-            "ratio": t["servo_compiled"] / t["plan_compiled"], "target_ratio": 1.5}
