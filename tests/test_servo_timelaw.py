@@ -234,13 +234,13 @@ def _stream_checks(csv, limits=CONTROLLER_LIMITS):
     link = np.deg2rad(np.stack([cols[f"link{i}_deg"] for i in range(1, 6)], -1))
     acc = np.stack([cols[f"acc{i}_deg_s2"] for i in range(1, 6)], -1)
     assert np.all(acc[0] == 0.0) and np.all(np.abs(acc[-1]) <= 1e-9)
-    for x, jmax in ((act, limits.motor_jerk_rad_s3), (link, limits.link_jerk_rad_s3)):
+    for x, jmax in ((act, limits.jerk_array()[:5]), (link, limits.jerk_array()[5:])):
         j = np.abs(_third_differences(x, h))
         assert np.all(j <= np.array(jmax) * (1 + FD_TOL)), j.max(0) / jmax
     # No acceleration step at the servo period: the second differences of the positions (the
     # acceleration a controller sees) change by at most jerk limit x period between setpoints,
     # which is the third-difference bound above, restated on the accelerations.
-    for x, jmax in ((act, limits.motor_jerk_rad_s3), (link, limits.link_jerk_rad_s3)):
+    for x, jmax in ((act, limits.jerk_array()[:5]), (link, limits.jerk_array()[5:])):
         a2 = np.diff(np.vstack([x[:1], x, x[-1:]]), 2, axis=0) / h**2
         assert np.all(np.abs(np.diff(a2, axis=0)) <= np.array(jmax) * h * (1 + FD_TOL))
     return float(t[-1] - t[0])
