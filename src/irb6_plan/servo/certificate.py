@@ -22,7 +22,7 @@ from ..actuators import from_actuators, motors_from_actuators
 from ..errors import ServoError
 from ..kinematics import forward_kinematics
 from ..paths import SegmentPath
-from .path import BlendedPath, clip_blends, widest_blends
+from .path import BlendedPath, clip_blends, distinct, widest_blends
 
 __all__ = ["BLEND_FLOOR", "COLLINEAR_RAD", "DENSE", "MAX_REFINEMENTS", "Certificate", "Geometry", "Intervals", "Tube",
            "certify_geometry", "check_between_setpoints", "check_points", "geometry"]
@@ -130,7 +130,7 @@ class Geometry:
         d = self.blends
         j = np.flatnonzero(d > 0)
         across = (self.s[j, None] + d[j, None] * (2 * np.arange(1, per) / per - 1)).ravel()
-        return np.union1d(s, across)
+        return distinct(s, across)
 
     def interval_of(self, s: np.ndarray) -> np.ndarray:
         return np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
@@ -279,7 +279,7 @@ def check_points(geom: Geometry, tube: Tube, tool, s: np.ndarray):
     motors = geom.robot.motor_limits
     if motors is not None:  # the positions a controller reads, against its limits themselves (no tolerance)
         bad |= ~motors.contains(motors_from_actuators(q, robot=geom.robot), tol=0.0)
-    return pos, dist, th, np.unique(k[bad])
+    return pos, dist, th, distinct(k[bad])
 
 
 def check_between_setpoints(geom: Geometry, tube: Tube, tool, s, q, period_s: float, source: str) -> None:

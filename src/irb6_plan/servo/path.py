@@ -27,7 +27,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["BlendedPath", "clip_blends", "widest_blends"]
+__all__ = ["BlendedPath", "clip_blends", "distinct", "widest_blends"]
+
+
+def distinct(*arrays: np.ndarray) -> np.ndarray:
+    """The distinct values of the arrays, sorted: ``np.union1d`` / ``np.unique`` without them
+    (numpy 2 loads ``numpy.ma`` for those, a fifth of a second of the command's start-up here)."""
+    x = np.sort(np.concatenate([np.ravel(a) for a in arrays]))
+    return x[np.concatenate([[True], x[1:] != x[:-1]])] if len(x) else x
 
 
 def widest_blends(s: np.ndarray, through: np.ndarray | None = None) -> np.ndarray:

@@ -25,6 +25,7 @@ from ..params import MotionLimits
 from ..summary import FastestLimiting, ServoLimiting, Stretch
 from . import topp
 from .certificate import Geometry
+from .path import distinct
 from .smooth import Smoothed, window_s
 
 __all__ = ["BLEND_TURN", "GRID_MERGE", "GRID_MIN", "GRID_PER_BLEND", "GRID_POINTS", "GRID_ROUNDS", "JERK_CAP",
@@ -242,7 +243,7 @@ def _grid(geom: Geometry, a: int, b: int) -> np.ndarray:
     turn = np.linalg.norm(geom.path.turn[a:b + 1], axis=1)
     j = np.flatnonzero((d > 0) & (turn > BLEND_TURN * np.linalg.norm(geom.path.slope, axis=1).max()))
     across = (knots[j, None] + d[j, None] * (2 * np.arange(GRID_PER_BLEND + 1) / GRID_PER_BLEND - 1)).ravel()
-    grid = np.union1d(np.union1d(np.linspace(sa, sb, n + 1), knots), across[(across > sa) & (across < sb)])
+    grid = distinct(np.linspace(sa, sb, n + 1), knots, across[(across > sa) & (across < sb)])
     gap = GRID_MERGE * (sb - sa)  # points closer than this are one (a knot beside a uniform point)
     keep = np.concatenate([[True], np.diff(grid) > gap])
     keep[-1] = True
@@ -258,7 +259,7 @@ def _split(grid: np.ndarray, rows: np.ndarray, parts: int) -> np.ndarray:
     r = np.flatnonzero(mark)
     f = np.arange(1, parts) / parts
     new = (grid[r, None] + f * (grid[r + 1] - grid[r])[:, None]).ravel()
-    return np.union1d(grid, new)
+    return distinct(grid, new)
 
 
 def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str, cap=None,
@@ -278,7 +279,7 @@ def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str, 
         over = _slowdown(ratios(geom, s, sd, sdd, limits)) > 1.0
         if not over.any() or attempt == rounds:
             break
-        grid = _split(grid, np.unique(np.minimum(np.flatnonzero(over) // per, len(grid) - 2)), 4)
+        grid = _split(grid, distinct(np.minimum(np.flatnonzero(over) // per, len(grid) - 2)), 4)
     return (_fix_ratio(law, geom, limits) if over.any() else law), grid
 
 
@@ -339,7 +340,8 @@ next to it stays finite)."""
 def _bound_of_s(s: np.ndarray, x: np.ndarray):
     """The bound x (n,) on ṡ² at the path parameters s (n,, non-decreasing) as a function of s,
     linear between them: at a repeated s the smallest x."""
-    u, first = np.unique(s, return_index=True)
+    first = np.flatnonzero(np.concatenate([[True], s[1:] != s[:-1]]))  # s is sorted
+    u = s[first]
     xs = np.minimum.reduceat(np.minimum(x, _NO_BOUND), first)
     return lambda grid: np.interp(grid, u, xs)
 
@@ -489,7 +491,7 @@ def slow_overshooting_spans(plan: Schedule, r: np.ndarray, tk, h: float, timing:
     span = np.clip(np.searchsorted(np.cumsum([sp.duration_s for sp in plan.spans]), tk, side="left"), 0,
                    len(plan.spans) - 1)
     slowed = list(plan.spans)
-    overshooting = [int(k) for k in np.unique(span[over > 1.0])]
+    overshooting = [int(k) for k in distinct(span[over > 1.0])]
     for k in overshooting:
         c = float(over[span == k].max()) * (1 + 1e-6)
         slowed[k] = dataclasses.replace(slowed[k], duration_s=_ceil_period(slowed[k].duration_s * c, h))
