@@ -323,7 +323,16 @@ def _jerk_cap(geom: Geometry, limits: MotionLimits):
     def link_second(x):
         return link_derivatives(path(x), path(x, 1), path(x, 2), robot=geom.robot)[2]
 
+    seen: dict = {}  # the smoothing rounds ask again at the same grid
+
     def cap(s):
+        key = s.tobytes()
+        if key not in seen:
+            seen.clear()
+            seen[key] = bound(s)
+        return seen[key]
+
+    def bound(s):
         hi, lo = np.minimum(s + step, geom.s[-1]), np.maximum(s - step, geom.s[0])
         d3 = np.hstack([path(s, 3), (link_second(hi) - link_second(lo)) / (hi - lo)[:, None]])
         with np.errstate(divide="ignore"):
