@@ -203,8 +203,8 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ("stages", frozenset({"plan2", "plan2.afp", "plan2.aifp", "plan2.continuation", "plan2.generate", "plan2.mfp",
                           "strict",  # plan --strict's verdict: the servo stage's task timing
                           "plan2.segment", "plan2.table", "plan2.workspace", "servo", "servo.certificate",
-                          "servo.timelaw", "workcell", "study", "study_batch", "study_plot", "dialog", "plots",
-                          "viewer", "viewer_server"})),
+                          "servo.path", "servo.smooth", "servo.timelaw", "servo.topp", "workcell", "study",
+                          "study_batch", "study_plot", "dialog", "plots", "viewer", "viewer_server"})),
     ("command line", frozenset({"", "__main__", "cli", "bench", "commands", "commands.common", "commands.plan",
                                 "commands.servo", "commands.study", "commands.dialog", "commands.demo",
                                 "commands.view", "commands.plot", "commands.bench", "commands.examples",

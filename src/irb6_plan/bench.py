@@ -91,6 +91,7 @@ TARGETS = (
     Target("paper example on the CLI, whole process, bytecode cached", "paper_example", "cli_run_s_compiled", 0.25,
            True, "ms", 1e3),
     Target("servo setpoints, paper example, in process", "servo", "servo_s", 0.5, True, "s"),
+    Target("servo to plan, paper example, cold CLI processes", "servo_start", "ratio", 1.5, True, "x"),
     Target("free generation, peak memory of plan()", "free_line", "peak_bytes_per_fulcrum", 600, True,
            "B/fulcrum"),
     Target("free generation, plan + check + CSV, to the floor", "free_line", "end_to_end_to_floor", 3.0, True, "x"),
@@ -476,6 +477,19 @@ def bench_servo(repeat: int) -> dict:
     return {"setpoints": len(sp), "servo_s": t, "us_per_setpoint": t / len(sp) * 1e6}
 
 
+def bench_servo_start(repeat: int) -> dict:
+    """Cold CLI processes in one run, interleaved: ``irb6-plan servo`` against ``irb6-plan plan``
+    on the paper's example (median wall times [s], bytecode cached; the servo stage's own
+    start-up and work is the difference, its target at most 1.5 x plan)."""
+    with tempfile.TemporaryDirectory() as d:
+        base = [sys.executable, "-m", "irb6_plan.cli"]
+        cmds = {c: [*base, c, str(_paper_example_path()), "-o", str(Path(d) / f"{c}.csv"), "-q"]
+                for c in ("plan", "servo")}
+        t = _startup_times(cmds, repeat, Path(d))
+    return {"plan_cli_s": t["plan_compiled"], "servo_cli_s": t["servo_compiled"],
+            "ratio": t["servo_compiled"] / t["plan_compiled"]}
+
+
 FREE_LINE_DT_S = 0.0005
 """dT [s] of the free-generation benchmark: formula (1) gives T / (2·dT) AFP intervals."""
 
@@ -612,6 +626,7 @@ def run(quick: bool = False, peers: Path | None = PEERS_SCRIPT) -> dict:
         "single_pose": bench_single_pose(200 if quick else 5000),
         "batch_ik_paths": bench_batch_ik_paths(n, repeat + 2),
         "servo": bench_servo(1 if quick else 5),
+        "servo_start": bench_servo_start(1 if quick else 3),
         "study": bench_study(quick),
         "free_line": bench_free_line(quick, 2 if quick else 3),
         "peers": run_peers(peers, quick),
@@ -693,7 +708,7 @@ def _ik_rows(sp: dict, bp: dict) -> list[str]:
     return rows
 
 
-def _start_up_rows(p: dict, sv: dict) -> list[str]:
+def _start_up_rows(p: dict, sv: dict, ss: dict) -> list[str]:
     return [
         f"| irb6-plan --help | {p['help_s_compiled'] * 1e3:.0f} ms (no bytecode cache: {p['help_s'] * 1e3:.0f}) | "
         f"python alone: {p['python_startup_s_compiled'] * 1e3:.0f} ms | |",
@@ -704,6 +719,8 @@ def _start_up_rows(p: dict, sv: dict) -> list[str]:
         f"{p['cli_run_s'] * 1e3:.0f}) | import pinocchio alone: {p['import_pinocchio_s_compiled'] * 1e3:.0f} ms | |",
         f"| servo setpoints, paper example, in process | {sv['servo_s']:.3f} s ({sv['setpoints']:,} setpoints, "
         f"{sv['us_per_setpoint']:.0f} us each) | | |",
+        f"| servo on the CLI, paper example, cold process, bytecode cached | {ss['servo_cli_s']:.2f} s | plan: "
+        f"{ss['plan_cli_s']:.2f} s | x{ss['ratio']:.2f} |",
     ]
 
 
@@ -725,7 +742,7 @@ def format_measures(res: dict) -> list[str]:
     return ["| measure | ours | alternative, same run | ratio |", "| --- | --- | --- | --- |",
             *_verification_rows(res["verification"]), *_planner_rows(res["planner"]),
             *_ik_rows(res["single_pose"], res.get("batch_ik_paths", {})),
-            *_start_up_rows(res["paper_example"], res["servo"]), *_free_rows(res["free_line"]),
+            *_start_up_rows(res["paper_example"], res["servo"], res["servo_start"]), *_free_rows(res["free_line"]),
             *_study_rows(res["study"])]
 
 
@@ -812,3 +829,4 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
+

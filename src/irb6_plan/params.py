@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import PlanError, escape
-from .limit_quantities import AXES, LIMIT_QUANTITIES, LimitQuantity, period_problem
+from .limit_quantities import AXES, JERK_QUANTITIES, JERK_RISE_S, LIMIT_QUANTITIES, LimitQuantity, period_problem
 
 __all__ = [
     "IRB6",
@@ -167,7 +167,11 @@ class MotionLimits:
     /s²]; link limits bound the link natural coordinates Θ'1..Θ'5 [rad/s, rad/s²] (the CSV's
     ``link`` columns); ``period_s`` is the servo period [s]. Every value is positive and finite.
     The four limit fields are those of :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES`
-    (``api_field``), in its order.
+    (``api_field``), in its order; the jerk limits [rad/s³] those of
+    :data:`~irb6_plan.limit_quantities.JERK_QUANTITIES`: None (the default) stands for each
+    acceleration limit over :data:`~irb6_plan.limit_quantities.JERK_RISE_S` (:meth:`of` and
+    :meth:`jerk_array` give it), so that a task that sets only its accelerations gets jerks
+    derived from them.
     """
 
     # Written out, not made from LIMIT_QUANTITIES: a dataclass's fields are its constructor's
@@ -178,10 +182,14 @@ class MotionLimits:
     link_velocity_rad_s: tuple[float, float, float, float, float]
     link_acceleration_rad_s2: tuple[float, float, float, float, float]
     period_s: float
+    motor_jerk_rad_s3: tuple[float, float, float, float, float] | None = None
+    link_jerk_rad_s3: tuple[float, float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
-        for q in LIMIT_QUANTITIES:
+        for q in LIMIT_QUANTITIES + JERK_QUANTITIES:
             name = q.api_field
+            if q in JERK_QUANTITIES and getattr(self, name) is None:
+                continue  # derived from the acceleration limits when asked (of)
             v = tuple(float(x) for x in getattr(self, name))
             if len(v) != AXES:
                 raise ValueError(f"MotionLimits.{name}: needs five values, got {len(v)}")
@@ -196,8 +204,12 @@ class MotionLimits:
         object.__setattr__(self, "period_s", p)
 
     def of(self, q: LimitQuantity) -> tuple[float, ...]:
-        """The five limits [rad/s or rad/s²] of the quantity ``q`` (its ``api_field``)."""
-        return getattr(self, q.api_field)
+        """The five limits [rad/s, rad/s² or rad/s³] of the quantity ``q`` (its ``api_field``); a
+        jerk left None: the same coordinate's acceleration limits / :data:`JERK_RISE_S`."""
+        v = getattr(self, q.api_field)
+        if v is None:
+            return tuple(x / JERK_RISE_S for x in self.of(LimitQuantity(q.coordinate, 2)))
+        return v
 
     def _order_array(self, order: int) -> np.ndarray:
         return np.array(sum((self.of(q) for q in LIMIT_QUANTITIES if q.order == order), ()))
@@ -209,6 +221,10 @@ class MotionLimits:
     def acceleration_array(self) -> np.ndarray:
         """Acceleration limits (10,): motors [rad/s²], then links [rad/s²]."""
         return self._order_array(2)
+
+    def jerk_array(self) -> np.ndarray:
+        """Jerk limits (10,): motors [rad/s³], then links [rad/s³]."""
+        return np.array(sum((self.of(q) for q in JERK_QUANTITIES), ()))
 
 
 # The generator defaults of WUT's IRp-6 controller MRROC++ (github.com/ptroja/mrrocpp, commit

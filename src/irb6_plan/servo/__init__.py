@@ -9,18 +9,19 @@ Two things live here:
   mean of the two adjacent spans (the motion starts and ends at rest). Link coordinates are
   taken at the fulcrums the same way.
 - :func:`servo`: a setpoint stream at the servo period that the arm can execute on the planned
-  path. The fulcrums' actuator coordinates are joined by a C2 cubic spline over their
-  chord length; every setpoint's tool point is checked by forward kinematics to lie within DP/2
-  of the ideal path and inside the joint limits (knots are added where it does not:
-  :mod:`irb6_plan.servo.certificate`); TOPP-RA (``toppra``) finds the time law under the motor
-  and link speed and acceleration limits (:mod:`irb6_plan.servo.timelaw`).
+  path. The path is PLAN2's own, linear in the actuator coordinates between the fulcrums, each
+  corner blended C2 (:mod:`irb6_plan.servo.path`); every setpoint's tool point is checked by
+  forward kinematics to lie within DP/2 of the ideal path and inside the joint limits (the
+  blends are narrowed where it does not: :mod:`irb6_plan.servo.certificate`); a time-optimal
+  law under the motor and link speed and acceleration limits, smoothed to their jerk limits,
+  times it (:mod:`irb6_plan.servo.timelaw`).
 
 The stream is a :class:`~irb6_plan.setpoints.Setpoints` (its columns:
 :data:`irb6_plan.trajectory_columns.SETPOINT_TABLE`; its files: :mod:`irb6_plan.setpoints_io`),
 its summary is built and printed by :mod:`irb6_plan.report` (as is the feasibility's,
 :func:`irb6_plan.report.format_feasibility`). Angles are radians [rad], speeds
-[rad/s], accelerations [rad/s²], times [s] and lengths [m]; the files speak degrees. ``toppra``
-(and through it scipy) is imported only when setpoints are made.
+[rad/s], accelerations [rad/s²], times [s] and lengths [m]; the files speak degrees. numpy
+alone: neither toppra nor scipy is imported.
 """
 
 from __future__ import annotations
@@ -78,7 +79,7 @@ def _certified_pass(geom: Geometry, tube: Tube, task, lim: MotionLimits, h: floa
     """Time laws, setpoints and their check, in turn, until every setpoint is within the limits
     (a span that overshoots is slowed) and in the tube (the knots are refined and the laws made
     again where a setpoint is not), at most :data:`MAX_REFINEMENTS` times."""
-    from . import timelaw  # imports toppra (and scipy), slow to import: only when setpoints are made
+    from . import timelaw  # the time law (numpy alone): loaded when setpoints are made
 
     plan = None
     for _ in range(MAX_REFINEMENTS):
@@ -86,14 +87,15 @@ def _certified_pass(geom: Geometry, tube: Tube, task, lim: MotionLimits, h: floa
             plan = timelaw.schedule(geom, lim, h, timing, mfp_t, task.source)
         tk, s, sd, sdd = timelaw.sample(plan, geom, h, task.source)
         r = timelaw.ratios(geom, s, sd, sdd, lim)
-        slowed = timelaw.slow_overshooting_spans(plan, r, tk, h, timing, mfp_t)
+        q, _, _, th, _, _ = timelaw.motion(geom, s, sd, sdd)
+        slowed = timelaw.slow_overshooting_spans(plan, r, tk, h, timing, mfp_t, timelaw.jerk_ratios(q, th, h, lim))
         if slowed is not None:
             plan = slowed
             continue
         pos, dist, _, bad = check_points(geom, tube, task.tool, s)
         if not len(bad):
             return _Pass(geom, plan, tk, s, sd, sdd, r, pos, dist)
-        geom = geom.refine(bad)
+        geom = geom.shrink(bad)
         plan = None
     raise ServoError(f"{task.source}: the setpoints could not be certified within DP/2 of the ideal path "
                      f"after {MAX_REFINEMENTS} refinements")
@@ -110,7 +112,7 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     and is stretched to its shortest feasible duration (rounded up to the period) where not.
     Raises :class:`~irb6_plan.errors.ServoError` if the geometry cannot be certified.
     """
-    from . import timelaw  # imports toppra (and scipy), slow to import: only when setpoints are made
+    from . import timelaw  # the time law (numpy alone): loaded when setpoints are made
 
     task = traj.task
     lim = limits if limits is not None else getattr(task, "limits", CONTROLLER_LIMITS)
@@ -134,7 +136,7 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
         plan_largest_distance_m=float(geom.plan_distance), knots=int(len(geom.s)),
         knots_added=int(len(geom.s) - len(start.s)))
     summary = build_setpoint_summary(
-        task, lim, timing=timing, period_s=h, t_s=p.tk, mfp_times_s=timelaw.mfp_arrival(p.plan, geom, mfp_t[0]),
+        task, lim, timing=timing, period_s=h, t_s=p.tk, mfp_times_s=timelaw.mfp_arrival(p.plan, geom, mfp_t[0], timing),
         stretches=p.plan.stretches, limiting=p.plan.limiting, ratios=p.r, certificate=certificate,
         actuator_rad=q, link_rad=th)
     return Setpoints(task=task, summary=summary, t_s=mfp_t[0] + p.tk, actuator_rad=q, actuator_velocity_rad_s=v,

@@ -1,12 +1,12 @@
 """The servo stage's geometry and its certificate (docs/servo.md).
 
-The fulcrums' actuator coordinates Θa [rad of motor] are joined by a C2 cubic spline over their
-chord length, the path parameter s in [0, 1] (:class:`Geometry`). Every tool point of the
-spline is checked by forward kinematics to lie in the tube around the ideal path (DP/2 [m];
-beside a working-space correction, around the chord of the corrected fulcrums) and inside the
-joint (and motor position) limits; knots are added where it does not
-(:meth:`Geometry.refine`, :func:`certify_geometry`). scipy (the spline) is imported where the
-spline is built.
+The path is PLAN2's own: linear in the actuator coordinates Θa [rad of motor] between the
+fulcrums, over their chord length, the path parameter s in [0, 1], each corner blended C2
+(:class:`Geometry`, :mod:`irb6_plan.servo.path`). Every tool point of the path is checked by
+forward kinematics to lie in the tube around the ideal path (DP/2 [m]; beside a working-space
+correction, around the chord of the corrected fulcrums) and inside the joint (and motor
+position) limits; the blends are narrowed where it does not (:meth:`Geometry.shrink`,
+:func:`certify_geometry`).
 """
 
 from __future__ import annotations
@@ -22,19 +22,29 @@ from ..actuators import from_actuators, motors_from_actuators
 from ..errors import ServoError
 from ..kinematics import forward_kinematics
 from ..paths import SegmentPath
+from .path import BlendedPath, clip_blends, distinct, widest_blends
 
-__all__ = ["DENSE", "MAX_REFINEMENTS", "Certificate", "Geometry", "Intervals", "Tube", "certify_geometry",
-           "check_between_setpoints", "check_points", "geometry"]
+__all__ = ["BLEND_FLOOR", "COLLINEAR_RAD", "DENSE", "MAX_REFINEMENTS", "Certificate", "Geometry", "Intervals", "Tube",
+           "certify_geometry", "check_between_setpoints", "check_points", "geometry"]
 
 DENSE = 8
-"""Certification samples per spline interval (the knots included)."""
+"""Certification samples per knot interval (the knots included), and per blend."""
 MAX_REFINEMENTS = 40
-"""How many times the knots may be refined (here and in the servo stage's loop)."""
+"""How many times the blends may be narrowed (here and in the servo stage's loop)."""
+SHRINK = 1.5
+BLEND_FLOOR = 1e-5
+"""A blend narrowed below this half-width [of s] is removed: the path keeps the plan's own corner
+there and the time law stops at it (velocity zero, so no curvature is needed; a blend that
+narrow would make the path's third derivative ~ 1/d^2 and the motion crawl through it anyway)."""
+COLLINEAR_RAD = 1e-6
+"""A fulcrum whose two chords turn by less than this [rad, in actuator coordinates] lies on
+its neighbours' chord: PLAN2's AIFPs do to ~1e-8 rad, its AFPs turn by degrees."""
+"""A blend found outside the tube is narrowed by this factor (its deviation from the chords with it)."""
 
 
 @dataclass(frozen=True, eq=False)
 class Intervals:
-    """Per spline interval (m − 1 rows): its segment, whether it lies beside a working-space
+    """Per knot interval (m − 1 rows): its segment, whether it lies beside a working-space
     correction (the tube is then the fulcrums' chord ``a`` -> ``b`` [m], (m − 1, 3)), and the
     admissible distance from the ideal path ``tol`` [m] (None before :func:`certify_geometry`)."""
 
@@ -56,11 +66,12 @@ class Intervals:
 
 @dataclass(frozen=True, eq=False)
 class Geometry:
-    """Knots of the actuator-space spline: their chord-length parameter ``s`` (m,) in [0, 1],
+    """Knots of the actuator-space path: their chord-length parameter ``s`` (m,) in [0, 1],
     their coordinates ``q`` (m, 5) [rad of motor], the :class:`Intervals` between them, the knot
-    of each MFP, the robot (its transmissions map the spline to link coordinates), and what the
+    of each MFP, the robot (its transmissions map the path to link coordinates), and what the
     certificate found: the intervals whose bound is widened to 1.1 x the plan's own distance
-    and that largest distance [m] (NaN before :func:`certify_geometry`)."""
+    and that largest distance [m] (NaN before :func:`certify_geometry`); ``blend`` (m,) the
+    corners' half-widths [of s] (None: the widest the chords allow)."""
 
     s: np.ndarray
     q: np.ndarray
@@ -69,18 +80,57 @@ class Geometry:
     robot: params.Robot = params.IRB6
     widened: int = 0
     plan_distance: float = float("nan")
+    blend: np.ndarray | None = None
 
     @cached_property
-    def spline(self):
-        """The natural cubic spline Θa(s) through the knots."""
-        from scipy.interpolate import CubicSpline  # scipy is slow to import: only when setpoints are made
+    def path(self) -> BlendedPath:
+        """Θa(s) and its derivatives: the chords through the knots, each corner blended (through
+        the MFPs, cutting the other corners)."""
+        return BlendedPath(self.s, self.q, self.blends, self.through)
 
-        return CubicSpline(self.s, self.q, bc_type="natural")
+    @property
+    def through(self) -> np.ndarray:
+        """(m,) the knots the path passes (the MFPs); it cuts the other corners."""
+        out = np.zeros(len(self.s), dtype=bool)
+        out[self.mfp] = True
+        return out
+
+    @cached_property
+    def memo(self) -> dict:
+        """Evaluations of the path kept by the servo stage's time law (this geometry's alone)."""
+        return {}
+
+    @property
+    def blends(self) -> np.ndarray:
+        """(m,) the corners' half-widths [of s]."""
+        through = self.through
+        return widest_blends(self.s, through) if self.blend is None else clip_blends(self.s, self.blend, through)
+
+    def shrink(self, intervals: np.ndarray) -> Geometry:
+        """The geometry with the blends at both ends of each interval of ``intervals`` narrowed
+        :data:`SHRINK` times (the path moves towards the chords, the plan's own motion), and removed
+        below :data:`BLEND_FLOOR`."""
+        blend = self.blends.copy()
+        k = np.asarray(intervals, dtype=int)
+        blend[k] /= SHRINK
+        blend[np.minimum(k + 1, len(blend) - 1)] /= SHRINK
+        blend[blend < BLEND_FLOOR] = 0.0  # a corner stopped at (BLEND_FLOOR)
+        return dataclasses.replace(self, blend=blend)
 
     @property
     def tol(self) -> np.ndarray:
         """(m − 1,) the admissible distance from the ideal path [m] of each interval."""
         return self.intervals.tol
+
+    def samples(self, per: int = DENSE) -> np.ndarray:
+        """Path parameters (sorted): ``per`` per knot interval (the knots included) and ``per``
+        across each blend, so that a narrow blend is measured too."""
+        f = np.arange(per) / per
+        s = np.append((self.s[:-1, None] + f * np.diff(self.s)[:, None]).ravel(), self.s[-1])
+        d = self.blends
+        j = np.flatnonzero(d > 0)
+        across = (self.s[j, None] + d[j, None] * (2 * np.arange(1, per) / per - 1)).ravel()
+        return distinct(s, across)
 
     def interval_of(self, s: np.ndarray) -> np.ndarray:
         return np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
@@ -97,8 +147,9 @@ class Geometry:
         s_new = (self.s[rows, None] + f * (self.s[rows + 1] - self.s[rows])[:, None]).ravel()
         q_new = (self.q[rows, None, :] + f[:, None] * (self.q[rows + 1] - self.q[rows])[:, None, :]).reshape(-1, 5)
         pos = np.repeat(rows + 1, parts - 1)
+        blend = None if self.blend is None else np.insert(self.blend, pos, np.inf)
         return dataclasses.replace(
-            self, s=np.insert(self.s, pos, s_new), q=np.insert(self.q, pos, q_new, axis=0),
+            self, s=np.insert(self.s, pos, s_new), q=np.insert(self.q, pos, q_new, axis=0), blend=blend,
             intervals=self.intervals.split(rows, parts),
             mfp=self.mfp + (parts - 1) * np.searchsorted(rows, self.mfp, side="left"))
 
@@ -118,26 +169,42 @@ class Certificate:
     knots_added: int
 
 
+def _collinear(q: np.ndarray, keep: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    """Of the fulcrums ``keep`` (bool), those not ``fixed`` whose two chords (to the kept
+    neighbours, in actuator coordinates) turn by less than :data:`COLLINEAR_RAD`."""
+    idx = np.flatnonzero(keep)
+    d = np.diff(q[idx], axis=0)
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    turn = np.arccos(np.clip(np.sum(d[:-1] * d[1:], axis=1), -1.0, 1.0))
+    out = np.zeros(len(q), dtype=bool)
+    out[idx[1:-1]] = (turn < COLLINEAR_RAD) & ~fixed[idx[1:-1]]
+    return out
+
+
 def geometry(traj) -> Geometry:
-    """The spline's knots at the trajectory's fulcrums (a repeated pose dropped)."""
+    """The path's knots at the trajectory's fulcrums: a repeated pose dropped, and a fulcrum
+    on the chord of its neighbours (an AIFP of PLAN2, collinear in the actuator coordinates
+    to ~1e-8 rad: :func:`_collinear`) dropped, so that a corner's blend may be as wide as its
+    whole chords; every MFP and every corrected fulcrum stays a knot."""
     q = np.asarray(traj.actuator_rad, dtype=float)
     is_mfp = np.asarray(traj.kind) == "MFP"
     corrected = np.asarray(traj.corrected, dtype=bool)
     chord = np.linalg.norm(np.diff(q, axis=0), axis=1)
     keep = np.concatenate([[True], chord > 1e-12])  # a repeated pose adds nothing to the path
-    knot_of = np.cumsum(keep) - 1  # each fulcrum's knot
+    if not chord.sum() > 0:
+        raise ServoError(f"{traj.task.source}: the trajectory does not move the motors; nothing to servo")
+    if keep.sum() > 2:
+        keep &= ~_collinear(q, keep, is_mfp | corrected)
+    knot_of = np.cumsum(keep) - 1  # each fulcrum's knot (at or before it)
     seg_f = np.cumsum(is_mfp) - 1  # fulcrum k..k+1 lies in segment seg_f[k]
     kq = q[keep]
-    ks = np.concatenate([[0.0], np.cumsum(chord[keep[1:]])])
-    total = ks[-1]
-    if not total > 0:
-        raise ServoError(f"{traj.task.source}: the trajectory does not move the motors; nothing to servo")
+    ks = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(kq, axis=0), axis=1))])
     starts = np.flatnonzero(keep)[:-1]  # first fulcrum of each knot interval
     ends = np.flatnonzero(keep)[1:]
     seg = np.minimum(seg_f[ends - 1], len(traj.task.segments) - 1)
     beside = corrected[ends] | corrected[ends - 1] | corrected[starts]
     pos = np.asarray(traj.position_m, dtype=float)
-    return Geometry(s=ks / total, q=kq, intervals=Intervals(seg=seg, beside=beside, a=pos[starts], b=pos[ends]),
+    return Geometry(s=ks / ks[-1], q=kq, intervals=Intervals(seg=seg, beside=beside, a=pos[starts], b=pos[ends]),
                     mfp=knot_of[np.flatnonzero(is_mfp)], robot=getattr(traj.task, "robot", params.IRB6))
 
 
@@ -204,7 +271,7 @@ def check_points(geom: Geometry, tube: Tube, tool, s: np.ndarray):
     """Tool points (n, 3) [m], tube distances (n,) [m], link coordinates (n, 5) [rad] and the
     failing intervals at the path parameters s (n,)."""
     k = geom.interval_of(s)
-    q = geom.spline(s)
+    q = geom.path(s)
     th = from_actuators(q, robot=geom.robot)
     pos = forward_kinematics(th, tool, robot=geom.robot)[..., :3, 3]
     dist = _tube_distance(geom, tube, pos, k)
@@ -212,7 +279,7 @@ def check_points(geom: Geometry, tube: Tube, tool, s: np.ndarray):
     motors = geom.robot.motor_limits
     if motors is not None:  # the positions a controller reads, against its limits themselves (no tolerance)
         bad |= ~motors.contains(motors_from_actuators(q, robot=geom.robot), tol=0.0)
-    return pos, dist, th, np.unique(k[bad])
+    return pos, dist, th, distinct(k[bad])
 
 
 def check_between_setpoints(geom: Geometry, tube: Tube, tool, s, q, period_s: float, source: str) -> None:
@@ -249,22 +316,17 @@ def _with_bounds(geom: Geometry, tube: Tube, tool) -> Geometry:
 
 
 def certify_geometry(geom: Geometry, tube: Tube, tool, source: str) -> Geometry:
-    """The geometry refined until DENSE samples per interval are in the tube and the joint
+    """The geometry's blends narrowed until its samples (:meth:`Geometry.samples`) are in the tube and the joint
     limits (and the motor position limits, for a robot that has them), with its bounds
     (:func:`_with_bounds`). The tube is DP/2 around the ideal path."""
     geom = _with_bounds(geom, tube, tool)
-    frac = np.arange(DENSE) / DENSE
-    start = len(geom.s)
     for _ in range(MAX_REFINEMENTS):
-        s = np.concatenate([(geom.s[:-1, None] + frac * np.diff(geom.s)[:, None]).ravel(), geom.s[-1:]])
-        _, _, _, bad = check_points(geom, tube, tool, s)
+        _, _, _, bad = check_points(geom, tube, tool, geom.samples())
         if not len(bad):
             return geom
-        geom = geom.refine(bad)
-        if len(geom.s) > 20 * start + 10_000:
-            break
+        geom = geom.shrink(bad)
     raise ServoError(
-        f"{source}: the smoothed actuator path cannot be kept within DP/2 = {tube.dp_m / 2:g} m of the "
+        f"{source}: the blended actuator path cannot be kept within DP/2 = {tube.dp_m / 2:g} m of the "
         f"ideal path and inside the joint{' and motor' if geom.robot.motor_limits is not None else ''} limits "
         f"near path parameter {geom.s[bad[0]]:.6f} "
-        f"(after {MAX_REFINEMENTS} refinements)")
+        f"(after narrowing its blends {MAX_REFINEMENTS} times)")

@@ -1,14 +1,13 @@
-"""The servo stage's time law: TOPP-RA (``toppra``) along the certified spline (docs/servo.md).
+"""The servo stage's time law along the certified path (docs/servo.md).
 
 :func:`schedule` gives each span between MFPs (``timing="task"``) or the whole path
 (``"fastest"``) its time-optimal law s(t) under the motor and link speed and acceleration
-limits, kept to the task's duration where the motors can make it; :func:`sample` takes the
-setpoints at the servo period; :func:`ratios` measures them against the limits
-(:data:`~irb6_plan.limit_quantities.CONSTRAINT_NAMES`). Times [s], the path parameter s in
-[0, 1], angles [rad].
-
-This module imports toppra (and through it scipy), which is slow to import: the servo stage
-imports it only when setpoints are made.
+limits (:mod:`irb6_plan.servo.topp`, on a grid of :data:`GRID_POINTS` and every blend), made
+smooth to the jerk (:mod:`irb6_plan.servo.smooth`) and kept to the task's duration where the
+motors can make it; :func:`sample` takes the setpoints at the servo period; :func:`ratios`
+and :func:`jerk_ratios` measure them against the limits
+(:data:`~irb6_plan.limit_quantities.CONSTRAINT_NAMES`, :data:`~irb6_plan.limit_quantities.JERK_QUANTITIES`).
+Times [s], the path parameter s in [0, 1], angles [rad]. numpy alone.
 """
 
 from __future__ import annotations
@@ -18,63 +17,60 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import toppra.algorithm as ta
-import toppra.constraint as tc
-from toppra.interpolator import AbstractGeometricPath
 
 from ..actuators import link_derivatives
 from ..errors import ServoError
 from ..limit_quantities import ACTIVE, CONSTRAINT_NAMES, RATIO_QUANTITIES
 from ..params import MotionLimits
 from ..summary import FastestLimiting, ServoLimiting, Stretch
+from . import topp
 from .certificate import Geometry
+from .path import distinct
+from .smooth import Smoothed, window_s
 
-__all__ = ["GRID_PER_INTERVAL", "MAX_SETPOINTS", "SAFETY", "Schedule", "Span", "mfp_arrival", "motion", "ratios",
-           "sample", "schedule", "slow_overshooting_spans"]
+__all__ = ["BLEND_TURN", "GRID_MERGE", "GRID_MIN", "GRID_PER_BLEND", "GRID_POINTS", "GRID_ROUNDS", "JERK_CAP",
+           "MAX_SETPOINTS", "SAFETY", "SMOOTH_GRID_ROUNDS", "SMOOTH_ROUNDS", "Schedule", "Span", "derivatives",
+           "jerk_ratios", "mfp_arrival", "motion", "ratios", "sample", "schedule", "slow_overshooting_spans", "stops"]
 
-SAFETY = 1.0 - 1e-3
-"""TOPP-RA is given the limits times this factor: its constraints hold at its grid points, and
-the margin absorbs what the spline does between them (the result is measured and, if need be,
-slowed down uniformly until every limit holds: see :func:`_fix_ratio`)."""
+SAFETY = 1.0 - 1e-6
+"""The time law is given the limits times this factor (its constraints hold at its grid points;
+the result is measured between them and, if need be, slowed down uniformly until every limit
+holds: see :func:`_fix_ratio`)."""
 MAX_SETPOINTS = 5_000_000
-GRID_PER_INTERVAL = 1
-"""TOPP-RA grid points per spline interval."""
-
-
-class _Path(AbstractGeometricPath):
-    """The spline restricted to [sa, sb], as TOPP-RA sees it: σ in [0, 1], 10 coordinates
-    (Θa1..Θa5 [rad], Θ'1..Θ'5 [rad]) and their exact first and second σ-derivatives."""
-
-    def __init__(self, geom: Geometry, sa: float, sb: float) -> None:
-        self.spline, self.robot, self.sa, self.length = geom.spline, geom.robot, sa, sb - sa
-        self._cache: dict = {}  # the last σ evaluated: TOPP-RA asks for orders 0, 1, 2 in turn
-
-    @property
-    def dof(self) -> int:
-        return 10
-
-    @property
-    def path_interval(self) -> np.ndarray:
-        return np.array([0.0, 1.0])
-
-    def _eval(self, sigma):
-        key = (sigma.tobytes(),)
-        if key not in self._cache:
-            s = self.sa + sigma * self.length
-            q, q1, q2 = self.spline(s), self.spline(s, 1) * self.length, self.spline(s, 2) * self.length**2
-            th, l1, l2 = link_derivatives(q, q1, q2, robot=self.robot)
-            self._cache = {key: (np.hstack([q, th]), np.hstack([q1, l1]), np.hstack([q2, l2]))}
-        return self._cache[key]
-
-    def __call__(self, sigma, order: int = 0) -> np.ndarray:
-        sig = np.atleast_1d(np.asarray(sigma, dtype=float))
-        out = self._eval(sig)[order]
-        return out if np.ndim(sigma) else out[0]
+GRID_POINTS = 4000
+"""Grid intervals of the time law over the whole path (uniform in s; the knots and the blends
+are added to them)."""
+GRID_MIN = 200
+"""Grid intervals at least in one span between MFPs (task timing)."""
+GRID_MERGE = 1e-9
+"""Grid points closer than this fraction of the span are merged: an interval of 1e-14 beside a
+knot let the law's s̈ swing there and the refinement chase it (correction_free: 5 % slower)."""
+GRID_PER_BLEND = 4
+"""Grid intervals across each blend that turns the path (:data:`BLEND_TURN`)."""
+BLEND_TURN = 1e-4
+"""A blend turns the path where its chords' slopes differ by more than this fraction of the
+path's largest slope; the collinear AIFPs' blends (1e-8 and less) need no grid of their own."""
+GRID_ROUNDS = 3
+"""How many times the grid is cut finer where the law exceeds a limit between its points (the
+vel/acc law alone, :func:`_optimal`)."""
+SMOOTH_GRID_ROUNDS = 0
+"""The same for the law smoothed to the jerk (:func:`_smooth_optimal`): its smoothing rounds cap it
+where it exceeds anyway. Measured on the six examples: 0 rounds instead of 3 moves the durations by
+-0.5 %..+1.3 % (mixed_rough 7.086 s -> 7.182 s, workcell_table 3.076 s -> 3.130 s, the rest within
+0.1 %) and halves the time to compute them (paper example 0.87 s -> 0.45 s of CPU)."""
+SMOOTH_ROUNDS = 3
+"""How many times the law is capped where its smoothed form exceeds a limit."""
+JERK_CAP = 1.0
+"""The law starts held to |p‴|·ṡ³ ≤ JERK_CAP × each jerk limit (the path's own third derivative;
+the other terms of the jerk are measured and capped where they bind). Measured on the line and
+corner tasks of the tests (with the earlier blends through every knot): 0.5 gives 2.44 s and
+2.73 s, 1.0 2.06 s and 2.49 s, 2.0 1.84 s and 2.42 s but leaves 3.5 % of jerk to the uniform
+slow-down and costs 30 % more time to compute."""
 
 
 @dataclass(frozen=True, eq=False)
 class _Law:
-    """A time law s(t) from TOPP-RA: path parameter s at grid points and ṡ [1/s] there, with
+    """A time-optimal law s(t): path parameter s at grid points and ṡ [1/s] there, with
     constant s̈ ``u`` [1/s²] between them (x = ṡ² linear in s), each interval's duration ``dt``
     and the grid points' times ``t`` [s]."""
 
@@ -89,7 +85,7 @@ class _Law:
         x = self.sd**2
         den = self.sd[:-1] + self.sd[1:]
         if np.any(den <= 0):
-            raise ServoError("TOPP-RA stopped the motion inside the path")
+            raise ServoError("the time law stops the motion inside the path")
         dt = 2 * ds / den
         for name, value in (("u", (x[1:] - x[:-1]) / (2 * ds)), ("dt", dt),
                             ("t", np.concatenate([[0.0], np.cumsum(dt)]))):
@@ -117,7 +113,7 @@ class _Law:
 
     def dense(self, per: int = 4):
         """s, ṡ, s̈ and the time weight at ``per`` points of each grid interval (exact: x is linear
-        in s there), for measuring the law between TOPP-RA's grid points."""
+        in s there), for measuring the law between its grid points."""
         f = np.arange(per) / per
         ds = np.diff(self.s)
         s = (self.s[:-1, None] + f * ds[:, None]).ravel()
@@ -131,11 +127,13 @@ class _Law:
 @dataclass(frozen=True, eq=False)
 class Span:
     """One span of the schedule in turn: its law (None: wait at rest at the path parameter
-    ``hold``) scaled to ``duration_s`` [s]."""
+    ``hold``) scaled to ``duration_s`` [s], and which span between MFPs it is part of (task
+    timing; a span between MFPs with stopped corners has one Span a piece between them)."""
 
     law: _Law | None
     duration_s: float
     hold: float = 0.0
+    mfp_span: int = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,22 +152,48 @@ class Schedule:
 # --------------------------------------------------------------------------- the motion and its limits
 
 
+def derivatives(geom: Geometry, s: np.ndarray):
+    """Θa (n, 5) [rad], Θ' (n, 5) [rad] and the 10 coordinates' (Θa, then Θ') first and second
+    derivatives in s (n, 10) at the path parameters s: velocities are p'·ṡ, accelerations
+    p''·ṡ² + p'·s̈ (the chain rule, exact for the links too)."""
+    memo = geom.memo  # the time laws are measured again and again at the same s (a grid, its dense points)
+    key = s.tobytes()
+    if key not in memo:
+        path = geom.path
+        q, q1, q2 = path(s), path(s, 1), path(s, 2)
+        th, l1, l2 = link_derivatives(q, q1, q2, robot=geom.robot)
+        if len(memo) >= 8:
+            memo.clear()
+        memo[key] = (q, th, np.hstack([q1, l1]), np.hstack([q2, l2]))
+    return memo[key]
+
+
 def motion(geom: Geometry, s, sd, sdd):
-    """Actuator and link positions, velocities and accelerations along the spline."""
-    spline = geom.spline
-    q, q1, q2 = spline(s), spline(s, 1), spline(s, 2)
-    v = q1 * sd[:, None]
-    a = q2 * (sd * sd)[:, None] + q1 * sdd[:, None]
-    th, lv, la = link_derivatives(q, v, a, robot=geom.robot)
-    return q, v, a, th, lv, la
+    """Actuator and link positions, velocities and accelerations along the path."""
+    q, th, d1, d2 = derivatives(geom, s)
+    v = d1 * sd[:, None]
+    a = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
+    return q, v[:, :5], a[:, :5], th, v[:, 5:], a[:, 5:]
 
 
 def ratios(geom: Geometry, s, sd, sdd, limits: MotionLimits) -> np.ndarray:
     """|rate| / limit per point (n, 20), the columns :data:`CONSTRAINT_NAMES` (speeds, then
-    accelerations: :data:`~irb6_plan.limit_quantities.RATIO_QUANTITIES`)."""
-    _, v, a, _, lv, la = motion(geom, s, sd, sdd)
-    rates = {("motor", 1): v, ("link", 1): lv, ("motor", 2): a, ("link", 2): la}
-    return np.hstack([np.abs(rates[q.coordinate, q.order]) / np.array(limits.of(q)) for q in RATIO_QUANTITIES])
+    accelerations: :data:`~irb6_plan.limit_quantities.RATIO_QUANTITIES`, motors then links)."""
+    _, _, d1, d2 = derivatives(geom, s)
+    v = np.abs(d1 * sd[:, None]) / limits.velocity_array()
+    a = np.abs(d2 * (sd * sd)[:, None] + d1 * sdd[:, None]) / limits.acceleration_array()
+    return np.hstack([v, a])
+
+
+def jerk_ratios(q: np.ndarray, th: np.ndarray, h: float, limits: MotionLimits) -> np.ndarray:
+    """|jerk| / limit per setpoint (n, 10: motors, links), the jerk measured as a controller
+    sees it: third differences of the positions q, th (n, 5) [rad] at the period h [s], the
+    stream at rest before and after; each setpoint gets the larger of the two differences
+    it is the middle of."""
+    x = np.hstack([q, th])
+    pad = np.vstack([x[:1], x[:1], x, x[-1:], x[-1:]])
+    j = np.abs(np.diff(pad, 3, axis=0)) / h**3 / limits.jerk_array()  # (n + 1, 10)
+    return np.maximum(j[:-1], j[1:])
 
 
 _SPEEDS = slice(0, sum(len(q.constraint_names) for q in RATIO_QUANTITIES if q.order == 1))
@@ -184,9 +208,9 @@ def _slowdown(r: np.ndarray) -> np.ndarray:
 
 
 def _fix_ratio(law: _Law, geom: Geometry, limits: MotionLimits) -> _Law:
-    """Slow the law uniformly until no limit is exceeded between TOPP-RA's grid points."""
+    """Slow the law uniformly until no speed or acceleration limit is exceeded between its grid points."""
     for _ in range(4):
-        s, sd, sdd, _ = law.dense(8)
+        s, sd, sdd, _ = law.dense(4)
         r = ratios(geom, s, sd, sdd, limits)
         c = max(float(r[:, _SPEEDS].max()), math.sqrt(float(r[:, _ACCELERATIONS].max())))
         if c <= 1.0:
@@ -205,7 +229,26 @@ def _limiting(law: _Law, geom: Geometry, limits: MotionLimits) -> tuple[str, flo
     return CONSTRAINT_NAMES[j], float(time[j] / law.duration) if law.duration > 0 else 0.0
 
 
-# --------------------------------------------------------------------------- TOPP-RA
+# --------------------------------------------------------------------------- the time-optimal law
+
+
+def _grid(geom: Geometry, a: int, b: int) -> np.ndarray:
+    """The grid from knot a to knot b: :data:`GRID_POINTS` over the whole path (at least
+    :data:`GRID_MIN` in any span), the knots, and :data:`GRID_PER_BLEND` intervals across each
+    blend that turns the path (its curvature is where the limits bind)."""
+    knots = geom.s[a:b + 1]
+    sa, sb = float(knots[0]), float(knots[-1])
+    n = max(GRID_MIN, math.ceil(GRID_POINTS * (sb - sa) / (geom.s[-1] - geom.s[0])))
+    d = geom.blends[a:b + 1]
+    turn = np.linalg.norm(geom.path.turn[a:b + 1], axis=1)
+    j = np.flatnonzero((d > 0) & (turn > BLEND_TURN * np.linalg.norm(geom.path.slope, axis=1).max()))
+    across = (knots[j, None] + d[j, None] * (2 * np.arange(GRID_PER_BLEND + 1) / GRID_PER_BLEND - 1)).ravel()
+    grid = distinct(np.linspace(sa, sb, n + 1), knots, across[(across > sa) & (across < sb)])
+    gap = GRID_MERGE * (sb - sa)  # points closer than this are one (a knot beside a uniform point)
+    keep = np.concatenate([[True], np.diff(grid) > gap])
+    keep[-1] = True
+    keep[:-1] &= grid[:-1] < sb - gap
+    return grid[keep]
 
 
 def _split(grid: np.ndarray, rows: np.ndarray, parts: int) -> np.ndarray:
@@ -216,51 +259,143 @@ def _split(grid: np.ndarray, rows: np.ndarray, parts: int) -> np.ndarray:
     r = np.flatnonzero(mark)
     f = np.arange(1, parts) / parts
     new = (grid[r, None] + f * (grid[r + 1] - grid[r])[:, None]).ravel()
-    return np.union1d(grid, new)
+    return distinct(grid, new)
 
 
-def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str) -> tuple[_Law, int]:
-    """The time-optimal law from rest at knot a to rest at knot b, and its grid size.
+def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str, cap=None,
+             grid: np.ndarray | None = None, rounds: int = GRID_ROUNDS) -> tuple[_Law, np.ndarray]:
+    """The time-optimal law from rest at knot a to rest at knot b, and its grid (by default
+    :func:`_grid`'s; ``cap``: a bound on ṡ² as a function of s, :func:`_topp`).
 
-    TOPP-RA's constraints hold at its grid points; where the law, measured exactly between
-    them, exceeds a limit, those grid intervals are cut in four and the problem solved again.
-    What little may remain is removed by a uniform slow-down (:func:`_fix_ratio`)."""
-    knots = geom.s[a:b + 1]
-    f = np.arange(GRID_PER_INTERVAL) / GRID_PER_INTERVAL
-    grid = np.append((knots[:-1, None] + f * np.diff(knots)[:, None]).ravel(), knots[-1])
-    per = 8
-    best = None
-    for attempt in range(6):
-        law = _topp(geom, grid, limits, source)
+    The constraints hold at the grid points (:mod:`irb6_plan.servo.topp`); where the law,
+    measured exactly between them, exceeds a limit, those grid intervals are cut in four and
+    the problem solved again (``rounds`` times at most); what little may remain is
+    removed by a uniform slow-down (:func:`_fix_ratio`)."""
+    grid = _grid(geom, a, b) if grid is None else grid
+    per = 4
+    for attempt in range(rounds + 1):
+        law = _topp(geom, grid, limits, source, cap)
         s, sd, sdd, _ = law.dense(per)
-        use = _slowdown(ratios(geom, s, sd, sdd, limits))
-        if best is None or use.max() < best[0]:
-            best = (float(use.max()), law, len(grid))
-        over = use > 1.0
-        if not over.any() or attempt == 5:
+        over = _slowdown(ratios(geom, s, sd, sdd, limits)) > 1.0
+        if not over.any() or attempt == rounds:
             break
-        grid = _split(grid, np.unique(np.minimum(np.flatnonzero(over) // per, len(grid) - 2)), 4)
-    # Near a point where the path almost stops (a corner in motor space), cutting the grid finer
-    # can make the excess larger; the uniform slow-down then starts from the best law found.
-    _, law, size = best
-    return _fix_ratio(law, geom, limits), size
+        grid = _split(grid, distinct(np.minimum(np.flatnonzero(over) // per, len(grid) - 2)), 4)
+    return (_fix_ratio(law, geom, limits) if over.any() else law), grid
 
 
-def _topp(geom: Geometry, grid_s: np.ndarray, limits: MotionLimits, source: str) -> _Law:
-    """TOPP-RA from rest to rest on the grid ``grid_s`` of the path parameter."""
-    sa, sb = float(grid_s[0]), float(grid_s[-1])
-    sigma = (grid_s - sa) / (sb - sa)
-    sigma[0], sigma[-1] = 0.0, 1.0
-    path = _Path(geom, sa, sb)
-    vel = tc.JointVelocityConstraint(SAFETY * limits.velocity_array())
-    acc = tc.JointAccelerationConstraint(SAFETY * limits.acceleration_array())
-    inst = ta.TOPPRA([vel, acc], path, gridpoints=sigma, solver_wrapper="seidel")
-    _, sd, _ = inst.compute_parameterization(0.0, 0.0)
-    if sd is None or not np.all(np.isfinite(sd)):
-        raise ServoError(f"{source}: TOPP-RA found no time law along the smoothed path "
-                         f"(path parameter {sa:.6f}..{sb:.6f}): {inst.problem_data.return_code}")
-    sd = np.maximum(np.asarray(sd, dtype=float), 0.0) * (sb - sa)  # dσ/dt -> ds/dt
-    sd[0] = sd[-1] = 0.0
+def _smooth_optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str,
+                    h: float) -> tuple[Smoothed, int]:
+    """The time-optimal law from knot a to knot b (:func:`_optimal`) smoothed to the jerk
+    (:class:`~irb6_plan.servo.smooth.Smoothed`), and its grid size. The law is first held to
+    ṡ² ≤ (JERK_CAP·J / |p‴|)^(2/3) (the jerk of the path's own third derivative, J each
+    limit); where the smoothed law, measured every period h [s], still exceeds a limit, the law is
+    capped there (:func:`_local_cap`) and made again, :data:`SMOOTH_ROUNDS` times at most; what
+    remains is removed by a uniform slow-down (here for speeds and accelerations, on the
+    setpoints for the jerk)."""
+    cap = _jerk_cap(geom, limits)
+    tf = window_s(limits)
+    grid = None
+    for attempt in range(SMOOTH_ROUNDS + 1):
+        # the grid refined in the first round is reused as it is (refining it again each round cost 3x the time)
+        law, grid = _optimal(geom, a, b, limits, source, cap, grid, SMOOTH_GRID_ROUNDS if grid is None else 0)
+        smooth = Smoothed(law, tf)
+        if attempt == SMOOTH_ROUNDS:
+            break
+        cap, over = _local_cap(smooth, geom, limits, h, cap)
+        if not over:
+            break
+    return _fix_ratio(smooth, geom, limits), len(grid)
+
+
+def stops(geom: Geometry, a: int, b: int) -> np.ndarray:
+    """The knots strictly between knots a and b whose corner has no blend (the certificate removed
+    it: :data:`~irb6_plan.servo.certificate.BLEND_FLOOR`): the motion stops there."""
+    inner = np.arange(a + 1, b)
+    return inner[geom.blends[inner] <= 0]
+
+
+def _jerk_cap(geom: Geometry, limits: MotionLimits):
+    """ṡ² ≤ (JERK_CAP·J / |p‴|)^(2/3) for each of the 10 coordinates p (links: p‴ by a central
+    difference of their exact p''), as a function of s (evaluated at the grid's points)."""
+    path = geom.path
+    step = 1e-7 * (geom.s[-1] - geom.s[0])  # a central difference of the exact Θ''
+
+    def link_second(x):
+        return link_derivatives(path(x), path(x, 1), path(x, 2), robot=geom.robot)[2]
+
+    seen: dict = {}  # the smoothing rounds ask again at the same grid
+
+    def cap(s):
+        key = s.tobytes()
+        if key not in seen:
+            seen.clear()
+            seen[key] = bound(s)
+        return seen[key]
+
+    def bound(s):
+        hi, lo = np.minimum(s + step, geom.s[-1]), np.maximum(s - step, geom.s[0])
+        d3 = np.hstack([path(s, 3), (link_second(hi) - link_second(lo)) / (hi - lo)[:, None]])
+        with np.errstate(divide="ignore"):
+            return np.minimum(np.min((JERK_CAP * limits.jerk_array() / np.abs(d3)) ** (2 / 3), axis=1), _NO_BOUND)
+
+    return cap
+
+
+_NO_BOUND = 1e30
+"""ṡ² [1/s²] standing for no bound in :func:`_bound_of_s` (finite, so that interpolating
+next to it stays finite)."""
+
+
+def _bound_of_s(s: np.ndarray, x: np.ndarray):
+    """The bound x (n,) on ṡ² at the path parameters s (n,, non-decreasing) as a function of s,
+    linear between them: at a repeated s the smallest x."""
+    first = np.flatnonzero(np.concatenate([[True], s[1:] != s[:-1]]))  # s is sorted
+    u = s[first]
+    xs = np.minimum.reduceat(np.minimum(x, _NO_BOUND), first)
+    return lambda grid: np.interp(grid, u, xs)
+
+
+def _local_cap(smooth: Smoothed, geom: Geometry, limits: MotionLimits, h: float, cap):
+    """Where the smoothed law, sampled every h [s], uses more than a limit (c > 1: speeds / c,
+    accelerations / c², jerks / c³ bring it back), the law's ṡ² over the window that was
+    averaged there, divided by c² and a margin; the new cap (a function of s) and whether any
+    limit was exceeded."""
+    t = np.arange(0.0, smooth.duration + h, h)
+    s, sd, sdd = smooth.sample(t)
+    q, _, _, th, _, _ = motion(geom, s, sd, sdd)
+    c = np.maximum(_slowdown(ratios(geom, s, sd, sdd, limits)), np.cbrt(jerk_ratios(q, th, h, limits).max(axis=1)))
+    if not c.max() > 1.0:
+        return cap, False
+    w = max(int(round(smooth.tf / h)) + 1, 1)
+    reach = np.lib.stride_tricks.sliding_window_view(np.concatenate([c, np.ones(w)]), w).max(axis=1)[:len(t)]
+    sb, sdb, _ = smooth.base.sample(t)  # the base law over [t, t + tf] is averaged into c's samples there
+    inside = (t > 0) & (t < smooth.base.duration)  # at rest outside: nothing to cap
+    sb, sdb, reach = sb[inside], sdb[inside], reach[inside]
+    own = _bound_of_s(sb, np.where(reach > 1.0, sdb**2 / (reach * 1.02) ** 2, np.inf))
+
+    def new_cap(grid):
+        return own(grid) if cap is None else np.minimum(own(grid), cap(grid))
+
+    return new_cap, True
+
+
+def _topp(geom: Geometry, grid_s: np.ndarray, limits: MotionLimits, source: str, cap=None) -> _Law:
+    """The reachability analysis from rest to rest on the grid ``grid_s`` of the path parameter,
+    under the 10 coordinates' speed and acceleration limits (times :data:`SAFETY`) and, if
+    given, ṡ² ≤ ``cap(s)`` [1/s²]."""
+    ds = np.diff(grid_s)
+    _, _, d1, d2 = derivatives(geom, grid_s)
+    vel, acc = SAFETY * limits.velocity_array(), SAFETY * limits.acceleration_array()
+    with np.errstate(divide="ignore"):
+        x_max = np.min(vel**2 / (d1 * d1), axis=1)
+    if cap is not None:
+        x_max = np.minimum(x_max, cap(grid_s))
+    c, e = topp.interval_rows(d1, d2, ds)
+    x = topp.reachability(c, e, np.tile(acc, 2), x_max, ds)
+    sd = np.sqrt(x)
+    if not np.all(np.isfinite(sd)) or np.any(sd[1:-2] + sd[2:-1] <= 0):
+        raise ServoError(f"{source}: no time law along the path (path parameter {grid_s[0]:.6f}.."
+                         f"{grid_s[-1]:.6f}): the motion stops inside it")
     return _Law(grid_s, sd)
 
 
@@ -272,35 +407,52 @@ def _ceil_period(d: float, h: float) -> float:
     return math.ceil(d / h - 1e-9) * h
 
 
+def _pieces(geom: Geometry, a: int, b: int, lim: MotionLimits, source: str, h: float):
+    """The time-optimal laws from knot a to knot b, one from rest to rest between each two stopped
+    corners (:func:`stops`), each smoothed on its own (:func:`_smooth_optimal`): the laws, their
+    grid sizes in all, and the limit active longest over them with that fraction of their time."""
+    ends = [a, *stops(geom, a, b).tolist(), b]
+    laws, grids, best = [], 0, ("", -1.0)
+    for pa, pb in zip(ends[:-1], ends[1:], strict=False):
+        law, grid = _smooth_optimal(geom, pa, pb, lim, source, h)
+        name, frac = _limiting(law, geom, lim)
+        laws.append(law)
+        grids += grid
+        if frac * law.duration > best[1]:
+            best = (name, frac * law.duration)
+    total = sum(law.duration for law in laws)
+    return laws, grids, (best[0], best[1] / total if total else 0.0)
+
+
 def schedule(geom: Geometry, lim: MotionLimits, h: float, timing: str, mfp_t: np.ndarray, source: str) -> Schedule:
     """The laws in order, the stretched spans and the limiting constraint: ``"fastest"`` one law
-    over the whole path; ``"task"`` one a span between MFPs at its task duration, or stretched
-    to its shortest (rounded up to the period h [s]) where the motors cannot make it."""
+    over the whole path; ``"task"`` laws for each span between MFPs at its task duration, or
+    stretched to its shortest (rounded up to the period h [s]) where the motors cannot make it.
+    A path with stopped corners has one law (one :class:`Span`) from rest to rest between each
+    two of them (:func:`_pieces`), each slowed on its own where its setpoints need it."""
     if timing == "fastest":
-        law, grid = _optimal(geom, 0, len(geom.s) - 1, lim, source)
-        name, frac = _limiting(law, geom, lim)
-        limiting = FastestLimiting(name, frac, law.duration, grid)
-        return Schedule((Span(law, _ceil_period(law.duration, h)),), (), limiting)
-    spans, stretches = [], []
-    best = ("", -1.0)
-    grids = 0
+        laws, grids, (name, frac) = _pieces(geom, 0, len(geom.s) - 1, lim, source, h)
+        total = sum(law.duration for law in laws)
+        return Schedule(tuple(Span(law, _ceil_period(law.duration, h)) for law in laws), (),
+                        FastestLimiting(name, frac, total, grids))
+    spans, stretches, best, grids = [], [], ("", -1.0), 0
     for i in range(len(mfp_t) - 1):
         a, b = int(geom.mfp[i]), int(geom.mfp[i + 1])
         wanted = float(mfp_t[i + 1] - mfp_t[i])
         if b <= a:  # the two MFPs share their actuator coordinates: wait there
-            spans.append(Span(None, wanted, float(geom.s[a])))
+            spans.append(Span(None, wanted, float(geom.s[a]), i))
             continue
-        law, grid = _optimal(geom, a, b, lim, source)
+        laws, grid, (name, frac) = _pieces(geom, a, b, lim, source, h)
         grids += grid
-        name, frac = _limiting(law, geom, lim)
-        if law.duration <= wanted:
-            spans.append(Span(law, wanted))
+        shortest = sum(law.duration for law in laws)
+        if shortest <= wanted:  # each piece slowed alike to the task's duration
+            spans += [Span(law, law.duration * wanted / shortest, 0.0, i) for law in laws]
         else:
-            d = _ceil_period(law.duration, h)
-            spans.append(Span(law, d))
-            stretches.append(Stretch(i, (i, i + 1), wanted, d, law.duration, name))
-        if frac * law.duration > best[1]:
-            best = (name, frac * law.duration)
+            parts = [Span(law, _ceil_period(law.duration, h), 0.0, i) for law in laws]
+            spans += parts
+            stretches.append(Stretch(i, (i, i + 1), wanted, sum(p.duration_s for p in parts), shortest, name))
+        if frac * shortest > best[1]:
+            best = (name, frac * shortest)
     total = sum(sp.duration_s for sp in spans)
     return Schedule(tuple(spans), tuple(stretches), ServoLimiting(best[0], best[1] / total if total else 0.0, grids))
 
@@ -335,39 +487,53 @@ def sample(plan: Schedule, geom: Geometry, h: float, source: str):
 
 
 def slow_overshooting_spans(plan: Schedule, r: np.ndarray, tk, h: float, timing: str,
-                            mfp_t: np.ndarray) -> Schedule | None:
+                            mfp_t: np.ndarray, rj: np.ndarray | None = None) -> Schedule | None:
     """The setpoints themselves within every limit: a span whose law, sampled at tk, uses more
     than its limits (its setpoints' peak/limit ratios r (n, 20), :func:`ratios`; between the
     points measured in _fix_ratio) is slowed by that factor (its duration rounded up to the
-    period). The new schedule, with task timing a span so slowed listed as a stretch
-    ("between-grid peak"); None if no span overshoots."""
-    over = _slowdown(r)
+    period). The new schedule, with task timing the span between MFPs that holds a span so
+    slowed listed as a stretch ("between-grid peak"); None if no span overshoots. ``rj`` (n, 10):
+    the setpoints' jerk ratios (:func:`jerk_ratios`; a motion slowed by c has jerks / c³)."""
+    over = _slowdown(r) if rj is None else np.maximum(_slowdown(r), np.cbrt(rj.max(axis=1)))
     if not over.max() > 1.0:
         return None
     span = np.clip(np.searchsorted(np.cumsum([sp.duration_s for sp in plan.spans]), tk, side="left"), 0,
                    len(plan.spans) - 1)
     slowed = list(plan.spans)
-    overshooting = [int(k) for k in np.unique(span[over > 1.0])]
+    overshooting = [int(k) for k in distinct(span[over > 1.0])]
     for k in overshooting:
         c = float(over[span == k].max()) * (1 + 1e-6)
         slowed[k] = dataclasses.replace(slowed[k], duration_s=_ceil_period(slowed[k].duration_s * c, h))
-    stretches = tuple(dataclasses.replace(st, duration_s=slowed[st.span].duration_s) if st.span in overshooting
+
+    def span_s(i):  # the duration [s] of the span i between MFPs, all its pieces
+        return sum(sp.duration_s for sp in slowed if sp.mfp_span == i)
+
+    hit = {slowed[k].mfp_span for k in overshooting}
+    stretches = tuple(dataclasses.replace(st, duration_s=span_s(st.span)) if st.span in hit
                       else st for st in plan.stretches)
     if timing == "task":
         listed = {st.span for st in stretches}
-        stretches += tuple(Stretch(k, (k, k + 1), float(mfp_t[k + 1] - mfp_t[k]), slowed[k].duration_s,
-                                   slowed[k].duration_s, "between-grid peak") for k in overshooting if k not in listed)
+        stretches += tuple(Stretch(i, (i, i + 1), float(mfp_t[i + 1] - mfp_t[i]), span_s(i), span_s(i),
+                                   "between-grid peak") for i in sorted(hit - listed))
     return dataclasses.replace(plan, spans=tuple(slowed), stretches=stretches)
 
 
-def mfp_arrival(plan: Schedule, geom: Geometry, t0: float) -> list[float]:
-    """When the setpoint stream reaches each MFP [s] (task timing: their T or stretched)."""
-    if len(plan.spans) == 1 and len(geom.mfp) > 2:  # fastest: MFPs are passed on the way
-        span = plan.spans[0]
-        c = span.duration_s / span.law.duration
-        times = np.interp(geom.s[geom.mfp], span.law.s, span.law.t * c)
-        return (t0 + times).tolist()
+def mfp_arrival(plan: Schedule, geom: Geometry, t0: float, timing: str) -> list[float]:
+    """When the setpoint stream reaches each MFP [s] (task timing: their T or stretched; fastest:
+    passed on the way, in the piece that holds it)."""
     out = [t0]
-    for span in plan.spans:
-        out.append(out[-1] + span.duration_s)
+    if timing == "fastest":
+        start, mfp_s, done = t0, geom.s[geom.mfp], 1
+        for span in plan.spans:
+            law = span.law
+            inside = mfp_s[done:] <= law.base.s[-1] + 1e-15
+            n = int(np.sum(np.cumprod(inside)))
+            if n:
+                out += (start + law.time_at(mfp_s[done:done + n]) * (span.duration_s / law.duration)).tolist()
+                done += n
+            start += span.duration_s
+        out[-1] = start
+        return out
+    for i in range(len(geom.mfp) - 1):
+        out.append(out[-1] + sum(sp.duration_s for sp in plan.spans if sp.mfp_span == i))
     return out
