@@ -223,7 +223,7 @@ def test_jacobian_matches_finite_differences(rng):
 
 def test_nearest_admissible_pose_is_inside():
     far = pose([1.8, 0.2, 1.0], [0, 90, 0])
-    T, th = nearest_admissible_pose(far)
+    T, th = nearest_admissible_pose(far, FLANGE)
     assert IRB6.limits.contains(th)
     assert inverse_kinematics(T, FLANGE).valid
     # Against a brute-force sample of the working space: no sampled point is much nearer.

@@ -23,7 +23,7 @@ NEAREST_ITERATIONS = 30
 """Largest number of Levenberg–Marquardt steps of :func:`nearest_admissible`."""
 
 
-def clamp_into_limits(solutions, requested_pose, tool: Tool = Tool(), *,
+def clamp_into_limits(solutions, requested_pose, tool: Tool, *,
                       limits: params.JointLimits | None = None, robot: params.Robot = params.IRB6):
     """Clamp every closed-form branch (..., 8, 5) [rad] into the joint limits and keep, for
     each pose, the one whose tool point lies nearest to the requested one (..., 4, 4).
@@ -227,7 +227,7 @@ def _distance_stage(x, tgt, tool: Tool, lo, hi, iterations: int, robot: params.R
     return x
 
 
-def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
+def nearest_admissible(pose, tool: Tool, starts=None, *,
                        limits: params.JointLimits | None = None,
                        orientation_weight_m: float = ORIENTATION_WEIGHT_M,
                        iterations: int = NEAREST_ITERATIONS, global_starts: bool | None = True,
@@ -281,7 +281,7 @@ def nearest_admissible(pose, tool: Tool = Tool(), starts=None, *,
     return theta, fk, dist, turn
 
 
-def nearest_by_distance_then_turn(pose, tool: Tool = Tool(), *, limits: params.JointLimits | None = None,
+def nearest_by_distance_then_turn(pose, tool: Tool, *, limits: params.JointLimits | None = None,
                                   orientation_weight_m: float = ORIENTATION_WEIGHT_M,
                                   iterations: int = NEAREST_ITERATIONS, robot: params.Robot = params.IRB6):
     """The admissible pose nearest to each tool pose (..., 4, 4) and its link coordinates: the
@@ -395,7 +395,7 @@ def _nearest_then_least_turn(dist: np.ndarray, turn: np.ndarray) -> np.ndarray:
     return np.argmax(near & (turn <= least + TURN_TIE_RAD), axis=-1)
 
 
-def nearest_admissible_pose(pose, tool: Tool = Tool(), *, limits: params.JointLimits | None = None,
+def nearest_admissible_pose(pose, tool: Tool, *, limits: params.JointLimits | None = None,
                             robot: params.Robot = params.IRB6):
     """The admissible pose nearest to a pose (4, 4) (or each of (..., 4, 4)), for error
     messages: the constraint is enforced first (:func:`project_to_constraint`), then
