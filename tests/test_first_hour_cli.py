@@ -244,7 +244,7 @@ def test_ik_on_the_irp6p_gives_motors_and_names_the_joint_limit(capsys):
     """P needs Θ'4 = −91°, below the IRp-6's −90° (MRROC++): refused, with the limit named."""
     r = ik_json(capsys, -0.6, 0.6, 1, 135, 359, 0, "--tool", "0,0.16", "--robot", "irp6p")
     assert not r["valid"]
-    assert any("Θ'4 = -91.000° < -90°" in why for b in r["branches"] for why in b["reasons"])
+    assert any("Θ'4 = -91.0000 deg outside [-90," in why for b in r["branches"] for why in b["reasons"])
     assert all(len(b["motor_rad"]) == 5 for b in r["branches"] if b["actuator_deg"] is not None)
 
 
@@ -253,7 +253,8 @@ def test_ik_names_the_constraint_and_auto_satisfies_it(capsys):
     within the default --tol, refused at --tol 1e-9 in every branch, and `auto` meets it."""
     assert ik_json(capsys, -0.65, 0.6, 1, 137.29, 1, 180, "--tool", "0,0.16")["valid"]
     tight = ik_json(capsys, -0.65, 0.6, 1, 137.29, 1, 180, "--tool", "0,0.16", "--tol", "1e-9")
-    assert not tight["valid"] and all(any("constraint equation" in w for w in b["reasons"]) for b in tight["branches"])
+    assert not tight["valid"]
+    assert all(any("constraint's residual" in w for w in b["reasons"]) for b in tight["branches"])
     auto = ik_json(capsys, -0.65, 0.6, 1, "auto", 1, 180, "--tool", "0,0.16", "--tol", "1e-9")
     assert auto["valid"] and auto["phi_auto"]
     assert auto["euler_deg"][0] == pytest.approx(math.degrees(math.atan2(0.6, -0.65)), abs=1e-9)
@@ -279,3 +280,11 @@ def test_bad_numbers_are_one_line_errors(capsys, argv, fragments):
     rc, out, err = cli(capsys, *argv)
     one_line_error(rc, err, *fragments)
     assert out == ""
+
+
+def test_ik_says_a_point_beyond_the_arm_is_out_of_reach(capsys):
+    """x = 3 m is beyond the whole arm (1.92 m, docs/model.md): every branch says so, not only
+    which joint limit the closed form's nearest answer breaks."""
+    r = ik_json(capsys, 3, 0, 1, "auto", 90, 0)
+    assert not r["valid"] and r["valid_branches"] == []
+    assert all(any("beyond the arm's reach" in w for w in b["reasons"]) for b in r["branches"])

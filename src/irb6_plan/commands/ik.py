@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ..actuators import limit_violations, motor_positions, to_actuators
+from ..actuators import motor_positions, to_actuators
 from ..errors import PlanError, TaskError, escape
 from ..kinematics import Tool, inverse_kinematics
 from ..kinematics.constraint import solve_phi_for_constraint
@@ -90,12 +90,11 @@ def _row(v) -> str:
     return " ".join(f"{round(x, 6) + 0.0:.6f}" for x in v)  # + 0.0: no "-0.000000"
 
 
-def _branch(k: int, sol: np.ndarray, admissible: bool, constraint: str, robot) -> dict:
+def _branch(k: int, sol: np.ndarray, why: str, robot) -> dict:
+    """Branch ``k``'s entry: its solution ``sol`` [rad] and ``why`` it is not valid (the
+    library's words, :attr:`~irb6_plan.kinematics.IKResult.reasons`; "" where it is valid)."""
     az, elbow, five = BRANCHES[k]
-    reasons = ["out of reach (no closed-form solution of this branch)"] if np.isnan(sol).any() else []
-    if not reasons:
-        reasons = [] if admissible else (limit_violations(sol, robot=robot) or ["outside the working space"])
-    reasons += [constraint] if constraint else []
+    reasons = [w for w in why.split("; ") if w] if why else []
     real = not np.isnan(sol).any()
     return {"branch": k + 1, "azimuth": az, "elbow": elbow, "theta5": five, "valid": not reasons,
             "reasons": reasons, "link_deg": listed(np.rad2deg(sol)),
@@ -121,10 +120,7 @@ def solve(position, euler_deg, tool: Tool, robot, tol_m: float) -> dict:
     res = inverse_kinematics(pose_matrix(position, np.deg2rad([phi, theta, psi])), tool, robot=robot,
                              constraint_tol=tol_m)
     residual = float(res.residual_m)
-    constraint = "" if abs(residual) <= tol_m else (
-        f"the pose violates the constraint equation of the 5-axis arm: residual {residual:.3e} m > tolerance "
-        f"{tol_m:.3e} m (give PHI as auto, or a larger --tol)")
-    branches = [_branch(k, res.solutions[k], bool(res.solutions_valid[k]), constraint, robot) for k in range(8)]
+    branches = [_branch(k, res.solutions[k], res.reasons[k], robot) for k in range(8)]
     return {"robot": robot.name, "tool_m": {"l6": tool.l6, "lambda6": tool.lambda6},
             "position_m": list(map(float, position)), "euler_deg": [phi, theta, psi], "phi_auto": auto,
             "constraint_residual_m": residual, "constraint_tol_m": tol_m, "valid": bool(res.valid),
@@ -139,7 +135,9 @@ def format_ik(r: dict, robot, tool: Tool) -> str:
              f"{phi:.6f} {theta:.6f} {psi:.6f} deg" + (" (Φ auto: from the constraint equation)" if r["phi_auto"]
                                                        else ""),
              f"constraint residual: {r['constraint_residual_m']:.3e} m "
-             f"(tolerance {r['constraint_tol_m']:.3e} m, --tol)"]
+             f"(tolerance {r['constraint_tol_m']:.3e} m, --tol)"
+             + ("" if abs(r["constraint_residual_m"]) <= r["constraint_tol_m"] else
+                ": over it; give PHI as auto (the Φ that meets the constraint), or a larger --tol")]
     valid = r["valid_branches"]
     lines.append(f"valid branches: {', '.join(map(str, valid))} of 8 (branch {valid[0]} is the planner's)" if valid
                  else "valid branches: none of 8")
