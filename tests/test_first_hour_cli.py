@@ -5,6 +5,7 @@ process: fast), against values typed from the paper, docs/model.md or Pinocchio.
 
 import json
 import math
+import shlex
 import tomllib
 
 import numpy as np
@@ -115,7 +116,8 @@ def test_a_task_the_planner_refuses_is_kept_and_its_error_names_the_written_file
 # ----------------------------------------------------------------------------- the alarms
 
 
-def test_every_alarm_of_the_paper_example_names_its_next_step(tmp_path, capsys):
+def test_every_alarm_of_the_paper_example_names_its_next_step(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the next steps' outputs are relative names
     rc, out, err = cli(capsys, "plan", PAPER_PATH, "-o", tmp_path / "p.csv")
     assert rc == 0, err
     lines = out.splitlines()
@@ -124,7 +126,12 @@ def test_every_alarm_of_the_paper_example_names_its_next_step(tmp_path, capsys):
     orient = next(i for i, line in enumerate(lines) if line.startswith("largest AIFP orientation error: 179.7 deg"))
     assert orient + 1 in nxt and 'generation.window = "stay"' in lines[orient + 1]
     after = lines[motors + 2]  # the verdict, the ratios, then the next step
-    assert motors + 2 in nxt and f"`irb6-plan servo {PAPER_PATH} --timing fastest`" in after
+    assert motors + 2 in nxt and f"`irb6-plan servo {PAPER_PATH} --timing fastest -o setpoints.csv`" in after
+    # the step runs as printed
+    words = shlex.split(after.split("`")[1])
+    assert words[0] == "irb6-plan"
+    rc, _, err = cli(capsys, *words[1:], "-q")
+    assert rc == 0 and (tmp_path / "setpoints.csv").is_file(), err
 
 
 # ----------------------------------------------------------------------------- examples and init

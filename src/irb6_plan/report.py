@@ -294,8 +294,10 @@ def format_corrections(summary: Summary) -> list[str]:
                          f"{c.moved_m:<11.4e}  {c.turned_deg:<12.4f}  {joints}")
         if len(corr) > CORRECTIONS_SHOWN:
             lines.append(f"  ... and {len(corr) - CORRECTIONS_SHOWN} more (all in the JSON summary)")
-        lines.append(f"{NEXT}the path leaves the working space there; `{_command('view', summary.task)}` shows "
-                     "where, and generation.max_correction [m] refuses a plan whose correction is larger")
+        plot = _command("plot", summary.task, "-o", "tube.png")
+        lines.append(f"{NEXT}the path leaves the working space there; `{plot}` "
+                     "draws each fulcrum's distance from the path against DP/2 (the CSV's corrected column flags the "
+                     "rows), and generation.max_correction [m] refuses a plan whose correction is larger")
     return lines
 
 
@@ -392,8 +394,9 @@ def format_summary(summary: Summary) -> str:
     if summary.off_path_count:
         lines.append(f"fulcrums farther than DP/2 from the ideal path: {summary.off_path_count} "
                      f"(flagged in the off_path column)")
-        lines.append(f"{NEXT}they are corrections at the edge of the working space: `{_command('view', summary.task)}` "
-                     "shows where; move the MFPs there farther inside the arm's reach")
+        lines.append(f"{NEXT}they lie beside corrections at the edge of the working space: "
+                     f"`{_command('plot', summary.task, '-o', 'tube.png')}` draws where; move the MFPs there farther "
+                     "inside the arm's reach")
     if c.AIFP:
         lines += [
             f"largest AIFP distance from its chord: {summary.max_tube_distance_m:.3e} m",
@@ -534,7 +537,7 @@ def format_feasibility(f, task: str | None = None) -> str:
         parts.append(f"{qq.words} {f.ratio[kk, j]:.3g} (axis {j + 1})")
     text = first + "\n  largest peak/limit: " + ", ".join(parts)
     if not f.feasible and task is not None:
-        text += (f"\n{NEXT}`{_command('servo', task, '--timing', 'fastest')}` writes setpoints "
+        text += (f"\n{NEXT}`{_command('servo', task, '--timing', 'fastest', '-o', 'setpoints.csv')}` writes setpoints "
                  "that keep every limit, as fast as the limits allow (docs/servo.md); or give the MFPs later times T")
     return text
 
