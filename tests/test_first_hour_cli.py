@@ -86,6 +86,18 @@ def test_a_df_too_small_for_an_mfp_is_asked_again():
     assert task.generation.df_deg == 30.0
 
 
+def test_a_dp_typed_in_millimetres_is_asked_again_as_the_task_file_would_refuse_it():
+    """DP = 0.2 (meant as 0.2 mm) is a 20 cm tube, wider than a twentieth of the reach (6.1 cm):
+    the dialog says so at once and takes the next answer, as loading the task file would refuse it."""
+    from irb6_plan.dialog import run_dialog
+
+    answers = iter(["", "", "0.2", "0.0002"])
+    said: list[str] = []
+    task, _ = run_dialog(input_fn=lambda p: next(answers, ""), print_fn=lambda *a: said.append(" ".join(map(str, a))))
+    assert any("generation.DP = 0.2 is a tube wider" in s and "write 0.0002" in s for s in said)
+    assert task.generation.dp_m == 0.0002
+
+
 def test_the_dialog_writes_the_task_file_then_plans_and_prints_the_motor_line(tmp_path, capsys, monkeypatch):
     answers = "\n".join(["", "", "0.0005", "", *NEAR_PHI,  # refused, asked again
                          "0.9 -0.05 1.1", "0", "yes", "no", "auto 90 30", "line", "0.05",

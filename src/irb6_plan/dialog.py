@@ -42,7 +42,7 @@ from .task import (
     Segment,
     Task,
 )
-from .task_io import example_path, load_task, task_to_toml
+from .task_io import dp_problem, example_path, load_task, task_to_toml
 
 __all__ = ["AUTO", "DEFAULTS_EXAMPLE", "MAX_ANSWERS", "MAX_ANSWER_CHARS", "MAX_DIALOG_CHARS", "ask_chooser",
            "bounded_input", "run_dialog"]
@@ -139,8 +139,10 @@ class _Asker:
 
         return self.ask(prompt, parse, _shown(default))
 
-    def key(self, prompt: str, keys, name: str, table: str, default: float | None = None) -> float:
-        """A number checked by the task's own declaration of key ``table.name`` (its bounds)."""
+    def key(self, prompt: str, keys, name: str, table: str, default: float | None = None,
+            problem: Callable[[float], str | None] | None = None) -> float:
+        """A number checked by the task's own declaration of key ``table.name`` (its bounds),
+        and by ``problem`` (why a value is refused, or None) where the file's reader checks more."""
         key = next(k for k in keys if k.toml == name)
 
         def parse(s: str) -> float:
@@ -149,6 +151,9 @@ class _Asker:
                 key.check(f"{table}.{name}", v)
             except TaskError as exc:
                 raise ValueError(str(exc)) from None
+            why = problem(v) if problem is not None else None
+            if why:
+                raise ValueError(f"{table}.{name} = {v:g} {why}")
             return v
 
         return self.ask(prompt, parse, _shown(default))
@@ -209,8 +214,10 @@ def run_dialog(input_fn: Callable[[str], str] = input, print_fn: Callable[..., N
     print_fn("Enter takes the answer in [brackets] (the paper's example, Section 3).")
     tool = Tool(a.key("l6, tool offset along the flange's x axis [m]", TOOL_KEYS, "l6", "tool", d.tool.l6),
                 a.key("lambda6, tool length along the roll axis [m]", TOOL_KEYS, "lambda6", "tool", d.tool.lambda6))
+    # bounded as a rough or accurate task's (the kind is asked later; a free task with a wider DP
+    # is a task file's choice)
     dp = a.key("admissible position error DP, the diameter of the tube around the path [m]", GENERATION_KEYS,
-               "DP", "generation", d.generation.dp_m)
+               "DP", "generation", d.generation.dp_m, problem=lambda v: dp_problem(v, "rough", robot))
     tol = Generation("free", dp, 360.0, None).effective_constraint_tol_m  # the task's own tolerance
     n = int(a.ask(f"number of main fulcrums MFP ({MIN_MFP}..{MAX_MFP})", _int_in(MIN_MFP, MAX_MFP),
                   str(len(d.fulcrums))))

@@ -59,8 +59,8 @@ from .task import (
 )
 
 __all__ = ["DP_REACH_FRACTION", "EXAMPLES", "FORMS", "MAX_TASK_BYTES", "MAX_TOML_DEPTH", "POSITION_REACH_M", "Form",
-           "dp_bound_m", "example_path", "load_task", "parse_task", "task_data", "task_to_toml", "toml_depth",
-           "with_robot"]
+           "dp_bound_m", "dp_problem", "example_path", "load_task", "parse_task", "task_data", "task_to_toml",
+           "toml_depth", "with_robot"]
 
 EXAMPLES = ("data", "examples")
 """Where the package ships its example task files (``<name>.toml``), inside the package."""
@@ -89,6 +89,15 @@ that much) is a choice: it is not bounded."""
 def dp_bound_m(robot: Robot) -> float:
     """The largest DP [m] a task file of ``robot`` takes (:data:`DP_REACH_FRACTION` of its reach)."""
     return DP_REACH_FRACTION * (robot.l2 + robot.l3 + robot.lambda5)
+
+
+def dp_problem(dp_m: float, kind: str, robot: Robot) -> str | None:
+    """Why ``DP`` = ``dp_m`` [m] is refused for a ``kind`` of generation on ``robot`` (a tube
+    wider than :func:`dp_bound_m`, almost surely millimetres), or None."""
+    if kind == "free" or not dp_m > dp_bound_m(robot):  # free keeps no tube: a wide DP is a choice
+        return None
+    return (f"is a tube wider than a twentieth of the arm's reach ({dp_bound_m(robot):.3f} m): DP is in metres "
+            f"(if you meant {dp_m:g} mm, write {dp_m / 1000:g})")
 
 
 def _in_metres(rd: "_Reader", key: str, position) -> None:
@@ -280,10 +289,9 @@ def parse_task(data: dict, source: str = "<task>") -> Task:
                      for p, s in rd.array(data, "segment"))
     generation = rd.built("", Generation, **rd.keys(data["generation"], "generation", GENERATION_KEYS))
     robot = _parse_robot(rd, data)
-    if generation.kind != "free" and generation.dp_m > dp_bound_m(robot):  # free keeps no tube: a wide DP is a choice
-        rd.fail("generation.DP", generation.dp_m,
-                f"is a tube wider than a twentieth of the arm's reach ({dp_bound_m(robot):.3f} m): DP is in metres "
-                f"(if you meant {generation.dp_m:g} mm, write {generation.dp_m / 1000:g})")
+    why = dp_problem(generation.dp_m, generation.kind, robot)
+    if why:
+        rd.fail("generation.DP", generation.dp_m, why)
     return rd.built("", Task, _tool(rd, tool["tool.l6"], tool["tool.lambda6"]), generation, fulcrums,
                     segments, source, limits=_parse_limits(rd, data), obstacles=_parse_obstacles(rd, data),
                     frame=_parse_frame(rd, data), tool_radius_m=tool["tool_radius_m"], robot=robot)
