@@ -307,3 +307,18 @@ def test_ik_says_a_point_beyond_the_arm_is_out_of_reach(capsys):
     r = ik_json(capsys, 3, 0, 1, "auto", 90, 0)
     assert not r["valid"] and r["valid_branches"] == []
     assert all(any("beyond the arm's reach" in w for w in b["reasons"]) for b in r["branches"])
+
+
+def test_enter_at_the_window_question_takes_the_policy_and_input_ending_there_keeps_the_file(
+        tmp_path, capsys, monkeypatch):
+    """The Θ'5 window's question offers the task's policy as its [default] (the paper's example:
+    window = "jump", answer 0); input ending at it says the task file is kept and how to plan it."""
+    tpath = tmp_path / "d.toml"
+    rc, out, err = cli(capsys, "dialog", "-o", tmp_path / "d.csv", "--task-out", tpath,
+                       stdin="\n" * 19, monkeypatch=monkeypatch)
+    assert "which alternative is to be accepted [0]: " in out
+    one_line_error(rc, err, "input ended at a question of the planner", f"irb6-plan plan {tpath}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.toml"]
+    rc, out, err = cli(capsys, "dialog", "-o", tmp_path / "d.csv", "--task-out", tpath,
+                       stdin="\n" * 20, monkeypatch=monkeypatch)
+    assert rc == 0, err

@@ -383,6 +383,7 @@ def ask_chooser(input_fn: Callable[[str], str], print_fn: Callable[..., None]):
             coords = "" if np.isnan(alt).all() else " ".join(f"{v:.4f}" for v in np.rad2deg(alt))
             print_fn(f"  [{k}] {label}{coords}")
         prompt = "  which alternative is to be accepted" if q.labels else "  which link coordinates are to be accepted"
-        return int(_Asker(input_fn, print_fn).ask(prompt, _int_in(0, len(q.alternatives) - 1)))
+        default = None if q.default is None else str(q.default)  # Enter: what the task's policy would take
+        return int(_Asker(input_fn, print_fn).ask(prompt, _int_in(0, len(q.alternatives) - 1), default))
 
     return choose

@@ -30,7 +30,12 @@ def run(args) -> int:
     # The answers are kept before the planning, which may refuse the task: its errors name this file.
     atomic_write_text(tpath, task_to_toml(task))
     print(f"wrote task file {escape(str(tpath), 4096)}")
-    traj = plan(task, chooser=dialog.ask_chooser(ask, print))
+    try:
+        traj = plan(task, chooser=dialog.ask_chooser(ask, print))
+    except EOFError:  # the planner's questions come after the file is written: it is kept
+        raise PlanError(f"input ended at a question of the planner; the task file {escape(str(tpath), 4096)} "
+                        f"holds every answer before it: plan it with `irb6-plan plan {escape(str(tpath), 4096)} "
+                        "-o OUT.csv` (its generation.window answers the Θ'5 window's question)") from None
     # The answers at singular states go into the task file too, so that planning it again
     # gives this trajectory.
     answers = tuple(c.chosen for c in traj.summary.choices if c.by == "user")

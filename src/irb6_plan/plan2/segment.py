@@ -37,6 +37,8 @@ JUMP_RAD = math.radians(1.0)
 [rad] is halved until they do not: a change that does not shrink is a jump, and the correction
 is not continuous there."""
 WINDOW_OPTIONS = ("jump", "stay", "stop")
+POLICY_OPTION = {"jump": "jump", "stay": "stay", "error": "stop"}
+"""The option of :data:`WINDOW_OPTIONS` each ``generation.window`` policy takes where nobody answers."""
 
 
 @dataclass(frozen=True)
@@ -359,10 +361,11 @@ def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[Wind
         labels=(f"jump: Θ'5 {fixed(jump[0])} -> {fixed(jump[1])} deg, the roll motor turns a full circle"
                 f"{_paper_note(job.robot)}",
                 "stay: roll the other way round, inside the window" + ("" if stay_ok else f" (impossible: {reason})"),
-                "stop"))
+                "stop: plan nothing, and say where (as generation.window = 'error')"),
+        default=WINDOW_OPTIONS.index(POLICY_OPTION[job.window]))
     answer, by = ask(question)
     if answer is None:
-        answer, by = {"jump": 0, "stay": 1, "error": 2}[job.window], f"policy {job.window}"
+        answer, by = question.default, f"policy {job.window}"
     chosen = WINDOW_OPTIONS[answer]
     if chosen == "stay" and not stay_ok:
         raise SingularStateError(f"{where}: Θ'5 would cross its window's edge ({edge_text}; {fixed(jump[0])} -> "

@@ -19,13 +19,15 @@ class SingularQuestion:
     """What PLAN2 announces at a singular state: where, which state, the admissible link
     coordinates [rad] (a row of NaN where an option has none, such as "stop"), the previous
     fulcrum's link coordinates [rad] for reference, and, where the options are more than link
-    coordinates (the Θ'5 window: jump, stay, stop), a label for each."""
+    coordinates (the Θ'5 window: jump, stay, stop), a label for each; ``default``: the index the
+    task's own policy takes where nobody answers (None: no policy decides this question)."""
 
     where: str
     states: list[str]
     alternatives: np.ndarray
     previous: np.ndarray
     labels: tuple[str, ...] = ()
+    default: int | None = None
 
 
 Chooser = Callable[[SingularQuestion], int]
