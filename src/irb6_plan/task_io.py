@@ -22,6 +22,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 from .errors import TaskError, escape
 from .guards import read_regular
 from .kinematics.forward import TOOL_LENGTH_MAX_M, Tool
@@ -443,8 +445,6 @@ def toml_depth(text: str) -> int:
     and in C (``re`` and numpy), before it is parsed. Valid TOML is overrated only by
     brackets and dots that TOML does not nest in (an array's rows), which no task file has;
     malformed text is the parser's to refuse."""
-    import numpy as np  # the package's own dependency, loaded by every command anyway
-
     code = np.frombuffer(_TOML_SKIPPED.sub('""', text).encode("utf-8", "surrogatepass"), dtype=np.uint8)
     if not len(code):
         return 0

@@ -27,7 +27,6 @@ alone: neither toppra nor scipy is imported.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -38,6 +37,7 @@ from ..limit_quantities import period_problem
 from ..params import CONTROLLER_LIMITS, MotionLimits
 from ..report import build_setpoint_summary
 from ..setpoints import Setpoints
+from . import timelaw
 from .certificate import (
     MAX_REFINEMENTS,
     Certificate,
@@ -48,9 +48,7 @@ from .certificate import (
     check_points,
     geometry,
 )
-
-if TYPE_CHECKING:
-    from .timelaw import Schedule
+from .timelaw import Schedule
 
 __all__ = ["TIMINGS", "Feasibility", "Setpoints", "feasibility", "servo"]
 
@@ -79,7 +77,6 @@ def _certified_pass(geom: Geometry, tube: Tube, task, lim: MotionLimits, h: floa
     """Time laws, setpoints and their check, in turn, until every setpoint is within the limits
     (a span that overshoots is slowed) and in the tube (the knots are refined and the laws made
     again where a setpoint is not), at most :data:`MAX_REFINEMENTS` times."""
-    from . import timelaw  # the time law (numpy alone): loaded when setpoints are made
 
     plan = None
     for _ in range(MAX_REFINEMENTS):
@@ -112,7 +109,6 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     and is stretched to its shortest feasible duration (rounded up to the period) where not.
     Raises :class:`~irb6_plan.errors.ServoError` if the geometry cannot be certified.
     """
-    from . import timelaw  # the time law (numpy alone): loaded when setpoints are made
 
     task = traj.task
     lim = limits if limits is not None else getattr(task, "limits", CONTROLLER_LIMITS)
