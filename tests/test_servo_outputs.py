@@ -70,6 +70,7 @@ def test_every_setpoint_file_has_its_sidecar(written, suffix):
     assert meta["summary"]["robot"]["model"] == "irb6"
     assert meta["task_source"] == str(SPHERICAL) and "[[fulcrum]]" in meta["task_toml"]
     check_pair(p, p.read_bytes(), meta)  # the sidecar's digest is this file's
+    assert meta["csv_digest"]["rows"] == len(sp)  # its data rows: the setpoints, whatever the format
     with pytest.raises(PlanError, match="does not match its sidecar"):
         check_pair(p, p.read_bytes() + b" ", meta)
 

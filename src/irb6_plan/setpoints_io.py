@@ -211,7 +211,8 @@ def write_setpoints(sp: Setpoints, path: str | Path) -> Path:
         return atomic_write(p, lambda fh: fh.write(data))
     # Beside the file: the limits it was made with (so that `plot` measures against them), the
     # period, the task and its arm, as a plan's CSV has.
-    return write_with_sidecar(p, lambda fh: fh.write(data), setpoints_meta(sp))
+    return write_with_sidecar(p, lambda fh: fh.write(data), setpoints_meta(sp),
+                              rows=None if suffix == ".csv" else len(sp))
 
 
 # ----------------------------------------------------------------------------- reading

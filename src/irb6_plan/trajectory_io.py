@@ -292,8 +292,10 @@ def atomic_write(path: Path, emit) -> Path:
 
 
 PAIR_KEY = "csv_digest"
-"""The sidecar's key that binds it to its CSV: ``{"sha256": the CSV's bytes' SHA-256 (hex),
-"rows": its data rows}``, computed while the CSV is written. A reader refuses a pair whose
+"""The sidecar's key that binds it to its file (a CSV, or setpoints' JSON or bag; the key's
+name is older than those): ``{"sha256": the file's bytes' SHA-256 (hex), "rows": its data
+rows (a CSV's lines after the header; the setpoints of a JSON or bag)}``, computed while the
+file is written. A reader refuses a pair whose
 CSV does not have that digest (a cut CSV, or a CSV and a sidecar of two runs). Sidecars
 written before it was introduced have no such key: their pairs are read unchecked."""
 
@@ -310,19 +312,20 @@ class _Digesting:
         return self._fh.write(data)
 
 
-def write_with_sidecar(path: Path, emit, meta: dict) -> Path:
+def write_with_sidecar(path: Path, emit, meta: dict, rows: int | None = None) -> Path:
     """A CSV (``emit(binary file)``) and its sidecar (``meta`` as JSON, with :data:`PAIR_KEY`:
     the CSV's digest, taken while it is written), atomically as a pair: both are written to
     temporary files, then both renamed, with the signals held; an interrupt or a failure
     leaves the old pair as it was. Two runs writing one name at once can still leave one's
-    CSV beside the other's sidecar: the digest makes a reader refuse that pair."""
+    CSV beside the other's sidecar: the digest makes a reader refuse that pair. ``rows``: the
+    data rows of a file that is no CSV (default: the CSV's lines after its header)."""
     path = Path(path)
     digest: dict = {}
 
     def emit_csv(fh) -> None:
         out = _Digesting(fh)
         emit(out)
-        digest.update(sha256=out.sha.hexdigest(), rows=max(out.lines - 1, 0))
+        digest.update(sha256=out.sha.hexdigest(), rows=max(out.lines - 1, 0) if rows is None else int(rows))
 
     def emit_side(fh) -> None:
         fh.write((json.dumps({**meta, PAIR_KEY: digest}, indent=1, allow_nan=False) + "\n").encode())
@@ -344,10 +347,11 @@ def check_pair(csv_path: str | Path, raw: bytes, meta) -> None:
         raise PlanError(f"{csv}: its sidecar {side} has a damaged {PAIR_KEY!r}: {show_value(record)}")
     sha = hashlib.sha256(raw).hexdigest()
     if sha != record["sha256"]:
-        rows = max(raw.count(b"\n") - 1, 0)
-        raise PlanError(f"{csv}: does not match its sidecar {side}, which was written with a CSV of "
-                        f"{record['rows']} rows (sha256 {escape(record['sha256'], 16)}…); this one has {rows} "
-                        f"(sha256 {sha[:16]}…): a cut CSV, or a CSV and a sidecar of two runs; plan again")
+        lines = max(raw.count(b"\n") - 1, 0)
+        rows = f"{lines} rows " if Path(csv_path).suffix.lower() == ".csv" else ""
+        raise PlanError(f"{csv}: does not match its sidecar {side}, which was written with a file of "
+                        f"{record['rows']} rows (sha256 {escape(record['sha256'], 16)}…); this one has {rows}"
+                        f"(sha256 {sha[:16]}…): a cut file, or a file and a sidecar of two runs; plan again")
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
