@@ -1,8 +1,13 @@
 """The benchmark runs on a small size and reports every figure (no timing is asserted)."""
 
 import json
+from pathlib import Path
 
 from irb6_plan.cli import main
+
+PEERS = Path(__file__).resolve().parents[1] / "benchmarks"
+"""The repository's benchmarks/ (peers.py): named, since an installed package (not editable, as
+CI installs it) does not sit beside it."""
 
 
 def test_bench_quick_runs_and_writes_json(tmp_path, capsys):
@@ -11,7 +16,7 @@ def test_bench_quick_runs_and_writes_json(tmp_path, capsys):
     from irb6_plan.bench import TARGETS
 
     out = tmp_path / "bench.json"
-    assert main(["bench", "--quick", "--json", str(out)]) == 0
+    assert main(["bench", "--quick", "--peers", str(PEERS), "--json", str(out)]) == 0
     table = capsys.readouterr().out
     assert "batched IK" in table and "Linear fit" in table
     res = json.loads(out.read_text())
@@ -31,7 +36,7 @@ def test_bench_quick_runs_and_writes_json(tmp_path, capsys):
     fl = res["free_line"]
     assert fl["fulcrums"] == 2001 and fl["peak_bytes_per_fulcrum"] > 0 and fl["end_to_end_to_floor"] > 0
     assert list(fl["stage_peak_bytes_per_fulcrum"])[:2] == ["resolve_mfps", "main_fulcrums"]
-    # the peers (benchmarks/peers.py, found in this checkout) ran in the same run, each skipped or measured
+    # the peers (this checkout's benchmarks/peers.py) ran in the same run, each skipped or measured
     peers = res["peers"]
     assert "table" in peers and "single pose vs Robotics Toolbox ik_LM" in table and "CLIK" in table
     assert res["peer_figures"]["clik_speedup"] > 0 and peers["clik"]["poses"] == 5

@@ -325,11 +325,21 @@ def test_frame_rpy_is_bounded_like_an_angle(tmp_path):
 
 
 def test_a_fulcrum_placed_out_of_range_by_the_frame_names_the_file_and_the_fulcrum(tmp_path, capsys):
+    from dataclasses import replace
+
+    from irb6_plan.workcell import fulcrums_in_base
+
     f = tmp_path / "far.toml"
     f.write_text(PAPER_TEXT.replace("[-0.60, 0.60, 1.0]", "[0.6, 0.6, 1.0]") + "\n[frame]\nposition = [99.9, 0, 0]\n")
     rc, _, err = run_main(capsys, "plan", str(f), "-o", str(tmp_path / "o.csv"))
-    line = one_line(err)
-    assert rc == 2 and str(f) in line and "key 'fulcrum[0].position'" in line and "placed by [frame]" in line
+    line = one_line(err)  # a task file's frame that far is refused as millimetres, before it places anything
+    assert rc == 2 and str(f) in line and "key 'frame.position[0]' = 99.9" in line and "write 0.0999" in line
+    # a frame that a program builds (a record's bound, not a file's) places the fulcrum out of range
+    f.write_text(PAPER_TEXT.replace("[-0.60, 0.60, 1.0]", "[0.6, 0.6, 1.0]"))
+    task = replace(load_task(f), frame=WorkpieceFrame((99.9, 0.0, 0.0)))  # fulcrum[0] at x = 100.5 m
+    with pytest.raises(TaskError, match=r"placed by \[frame\]") as exc:
+        fulcrums_in_base(task)
+    assert exc.value.key == "fulcrum[0].position"
     f.write_text(PAPER_TEXT + "\n[frame]\nposition = [1e300, 0, 0]\n")
     rc, _, err = run_main(capsys, "plan", str(f), "-o", str(tmp_path / "o.csv"))
     assert rc == 2 and str(f) in one_line(err) and "key 'frame.position[0]'" in err

@@ -229,7 +229,7 @@ def test_robot_choices_are_the_robots():
     p = build_parser()
     sub = next(a for a in p._actions if a.dest == "command")
     for name, sp in sub.choices.items():
-        if name == "bench":
+        if name in ("bench", "examples", "init"):  # no arm: benchmarks, and task files copied or written
             continue
         robot = [a for a in sp._actions if a.dest == "robot"]
         assert robot and tuple(robot[0].choices) == tuple(ROBOTS), name

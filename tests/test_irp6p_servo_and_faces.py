@@ -81,7 +81,8 @@ def test_fastest_timing_below_99_percent_does_not_blame_the_task_times(tmp_path)
 
 def test_the_plot_sheet_has_one_time_axis_labelled_under_each_column(tmp_path):
     """Every panel spans the same times over the same width of its column; the bottom panel of
-    each column (σ_min on the left, Θ'5 on the right) shows the time tick labels; no title runs
+    each column (σ_min on the left; on the right the motors' panel, which the IRp-6's sheet adds
+    under Θ'5) shows the time tick labels; no title runs
     past its column; the Θ'i titles give a distance from the nearest limit. corr180's Θ'2 lies
     on its bound (motor 2 at −110 rad) in the middle: 0° from it."""
     import matplotlib
@@ -102,7 +103,7 @@ def test_the_plot_sheet_has_one_time_axis_labelled_under_each_column(tmp_path):
     for name in ax:
         assert ax[name].get_xlim() == ax["position"].get_xlim()
     renderer = fig.canvas.get_renderer()
-    for bottom in ("sigma", "link5"):
+    for bottom in ("sigma", "motors"):
         shown = [t for t in ax[bottom].get_xticklabels() if t.get_visible() and t.get_text()]
         assert len(shown) >= 3, bottom
         assert ax[bottom].get_xlabel() == "t [s]"

@@ -499,8 +499,8 @@ def format_servo_summary(summary: SetpointSummary) -> str:
                      f"the nearest is {worst.replace('_', ' ')} at {summary.largest_peak_ratio:.0%})")
     else:  # time-optimal spans that, rounded up to the period or slowed to hold the limits, stay below
         lines.append(f"limiting: {worst.replace('_', ' ')} (the most used, at {summary.largest_peak_ratio:.0%}; "
-                     f"no limit is used to {ACTIVE:.0%} because the time-optimal law is slowed to a whole "
-                     "number of periods and, where TOPP-RA's grid could not hold the limits, uniformly)")
+                     f"no speed or acceleration limit is used to {ACTIVE:.0%}: the law is smoothed to the "
+                     "jerk limits, slowed where the jerk would pass them, and rounded up to whole periods)")
     if summary.timing == "task":  # the one verdict: plan --strict decides the motors by this stream
         lines.append("MFP times: every one kept (plan --strict accepts the motors)" if not summary.stretches else
                      f"MFP times: {len(summary.stretches)} span(s) stretched (plan --strict refuses the plan)")
