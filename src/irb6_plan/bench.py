@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import io
 import json
 import os
@@ -142,6 +143,18 @@ def _median(fn, repeat: int) -> float:
     return float(np.median(ts))
 
 
+def _interleaved_medians(fns: dict, repeat: int) -> dict[str, float]:
+    """Median wall time [s] of each of ``fns`` (name -> callable), called in turn in
+    ``repeat`` rounds (at least one), so that the machine's load hits them alike."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(max(1, repeat)):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t0)
+    return {k: float(np.median(v)) for k, v in times.items()}
+
+
 def _per_call(fn, k: int, repeat: int = 5) -> float:
     """Median over ``repeat`` runs of the time [s] of one call, from ``k`` calls a run."""
     def loop():
@@ -233,13 +246,9 @@ def _startup_times(cmds: dict, repeat: int, scratch: Path) -> dict:
     for c, env in runs.values():
         if env is not None:
             subprocess.run(c, check=True, stdout=subprocess.DEVNULL, env=env)
-    times: dict[str, list[float]] = {k: [] for k in runs}
-    for _ in range(repeat):  # interleaved medians: the ratios are what matter
-        for k, (c, env) in runs.items():
-            t0 = time.perf_counter()
-            subprocess.run(c, check=True, stdout=subprocess.DEVNULL, env=env)
-            times[k].append(time.perf_counter() - t0)
-    return {k: float(np.median(v)) for k, v in times.items()}
+    # interleaved medians: the ratios are what matter
+    return _interleaved_medians({k: functools.partial(subprocess.run, c, check=True, stdout=subprocess.DEVNULL,
+                                                      env=env) for k, (c, env) in runs.items()}, repeat)
 
 
 def _paper_example_path() -> Path:
@@ -321,13 +330,7 @@ def bench_verification(quick: bool, repeat: int) -> dict:
         "verify": lambda: model.verify(theta, T, sigma_min=True),
         "pass": lambda: model.tool_frames_bulk(q),
     }
-    times: dict[str, list[float]] = {k: [] for k in fns}
-    for _ in range(max(1, repeat)):  # interleaved, so that load hits them alike
-        for k, fn in fns.items():
-            t0 = time.perf_counter()
-            fn()
-            times[k].append(time.perf_counter() - t0)
-    med = {k: float(np.median(v)) / n for k, v in times.items()}
+    med = {k: v / n for k, v in _interleaved_medians(fns, repeat).items()}
     checked = model.verify(theta, T, sigma_min=True)
     return {
         "fulcrums": n,
@@ -522,16 +525,10 @@ def bench_free_line(quick: bool, repeat: int) -> dict:
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     stages = plan_memory_by_stage(task)
-    times: dict[str, list[float]] = {"end_to_end": [], "unverified": [], "floor": []}
     with tempfile.TemporaryDirectory() as d:
         fns = {"end_to_end": lambda: write_trajectory(plan(task), Path(d) / "free.csv"),
                "unverified": lambda: plan(task, verify=False), "floor": lambda: _pinocchio_floor(model, q)}
-        for _ in range(max(1, repeat)):  # interleaved, so that load hits them alike
-            for k, fn in fns.items():
-                t0 = time.perf_counter()
-                fn()
-                times[k].append(time.perf_counter() - t0)
-    med = {k: float(np.median(v)) / n for k, v in times.items()}
+        med = {k: v / n for k, v in _interleaved_medians(fns, repeat).items()}
     return {"task": f"the paper's line, free, {task.fulcrums[1].time_s - task.fulcrums[0].time_s:g} s",
             "fulcrums": n, "peak_bytes_per_fulcrum": peak / n,
             "stage_peak_bytes_per_fulcrum": {k: v / n for k, v in stages.items()},
