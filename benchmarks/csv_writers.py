@@ -57,19 +57,18 @@ def _repr_rows(cols: dict, block: int = 4096) -> bytes:
     return buf.getvalue()
 
 
-def _formatting_writer(module):
-    """``formatting.write_csv_columns`` with its C module set to ``module`` (None: pure Python)."""
-    from irb6_plan import formatting
+def _formatting_writer(pure: bool):
+    """``formatting.write_csv_columns`` by the C rows (``_csv17``) or, ``pure``, by the
+    pure-Python writer (``_native.pure_python``)."""
+    import contextlib
+
+    from irb6_plan import _native, formatting
 
     def write(cols: dict) -> bytes:
-        saved = getattr(formatting, "_CSV17", None)
-        formatting._CSV17 = module
-        try:
+        with _native.pure_python("_csv17") if pure else contextlib.nullcontext():
             buf = io.BytesIO()
             formatting.write_csv_columns(buf, cols, 4096)
             return buf.getvalue()
-        finally:
-            formatting._CSV17 = saved
     return write
 
 
@@ -95,9 +94,9 @@ def writers() -> dict:
     from irb6_plan import _native
 
     out: dict = {}
-    c = _native.load("_csv17") if "_csv17" in _native.MODULES else None
-    out["_csv17 (C, %.17g)"] = _formatting_writer(c) if c is not None else "not built"
-    out["pure Python (%.17g)"] = _formatting_writer(None) if "_csv17" in _native.MODULES else "removed"
+    c = _native.status().get("_csv17", False)
+    out["_csv17 (C, %.17g)"] = _formatting_writer(False) if c else "not built (or IRB6_PLAN_PURE_PYTHON)"
+    out["pure Python (%.17g)"] = _formatting_writer(True) if "_csv17" in _native.MODULES else "removed"
     for name, fn, mod in (("polars write_csv", _polars, "polars"), ("pyarrow.csv.write_csv", _pyarrow, "pyarrow")):
         try:
             __import__(mod)

@@ -58,33 +58,36 @@ def rng():
 
 
 @pytest.fixture(params=["compiled", "pure"])
-def csv_writer(request, monkeypatch):
+def csv_writer(request):
     """Runs a test with the CSV rows formatted by the C module ``_csv17`` and again by the
-    pure-Python writer (the C module set aside). The compiled run fails where the module was not
-    built and IRB6_PLAN_PURE_PYTHON is not set (and is skipped, saying so, where it is set)."""
-    from irb6_plan import _native, formatting
+    pure-Python writer (``_native.pure_python("_csv17")``). The compiled run fails where the module
+    was not built and IRB6_PLAN_PURE_PYTHON is not set (and is skipped, saying so, where it is set)."""
+    from irb6_plan import _native
 
     if request.param == "pure":
-        monkeypatch.setattr(formatting, "_CSV17", None)
-    elif _native.PURE_PYTHON:
+        with _native.pure_python("_csv17"):
+            yield request.param
+        return
+    if _native.PURE_PYTHON:
         pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the compiled writer is not in use")
-    else:
-        assert formatting._CSV17 is not None or _native.PURE_PYTHON, (
-            "irb6_plan._csv17 is not built: install with a C compiler and Python's headers, "
-            "or set IRB6_PLAN_PURE_PYTHON=1 to test the pure-Python code only")
-    return request.param
+    assert _native.status()["_csv17"], (
+        "irb6_plan._csv17 is not built: install with a C compiler and Python's headers, "
+        "or set IRB6_PLAN_PURE_PYTHON=1 to test the pure-Python code only")
+    yield request.param
 
 
 @pytest.fixture(params=["c", "python"])
-def ik_path(request, monkeypatch):
+def ik_path(request):
     """A single-pose inverse-kinematics test on both paths: the optional C kernel ``_ik1``
     (skipped where it is not in use; tests/test_native.py fails if it was not built) and the
-    numpy path, the reference, which runs where the module is not built."""
-    from irb6_plan.kinematics import inverse
+    numpy path, the reference (``_native.pure_python("_ik1")``), which runs where the module is
+    not built."""
+    from irb6_plan import _native
 
-    if request.param == "c":
-        if inverse._ik1 is None:
-            pytest.skip("the C module irb6_plan._ik1 is not in use (tests/test_native.py says why)")
-    else:
-        monkeypatch.setattr(inverse, "_ik1", None)
-    return request.param
+    if request.param == "python":
+        with _native.pure_python("_ik1"):
+            yield request.param
+        return
+    if not _native.status()["_ik1"]:
+        pytest.skip("the C module irb6_plan._ik1 is not in use (tests/test_native.py says why)")
+    yield request.param

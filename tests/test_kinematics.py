@@ -300,19 +300,20 @@ def test_checked_raises_clear_errors():
 
 
 @pytest.fixture(params=["c", "numpy"])
-def batch_path(request, monkeypatch):
+def batch_path(request):
     """A test of inverse_kinematics_batch on both paths: the C passes of irb6_plan._ik1 (a
-    failure where the module is not built, unless IRB6_PLAN_PURE_PYTHON is set) and numpy's."""
+    failure where the module is not built, unless IRB6_PLAN_PURE_PYTHON is set) and numpy's
+    (``_native.pure_python("_ik1")``)."""
     from irb6_plan import _native
-    from irb6_plan.kinematics import inverse
 
-    if request.param == "c":
-        if _native.PURE_PYTHON:
-            pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
-        assert inverse._ik1 is not None, "irb6_plan._ik1 is not built (tests/test_native.py says how)"
-    else:
-        monkeypatch.setattr(inverse, "_ik1", None)
-    return request.param
+    if request.param == "numpy":
+        with _native.pure_python("_ik1"):
+            yield request.param
+        return
+    if _native.PURE_PYTHON:
+        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
+    assert _native.status()["_ik1"], "irb6_plan._ik1 is not built (tests/test_native.py says how)"
+    yield request.param
 
 
 def test_batch_ik_equals_full_ik_and_single_pose_path(rng, batch_path):

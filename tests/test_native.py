@@ -71,7 +71,7 @@ def test_g17_is_cpythons_format_on_every_kind_of_value(rng):
     assert [mod.g17(v) for v in x[:1000].tolist()] == ref[:1000]
 
 
-def test_format_rows_joins_cells_as_the_pure_writer(rng, monkeypatch):
+def test_format_rows_joins_cells_as_the_pure_writer(rng):
     from irb6_plan import formatting
 
     mod = _csv17()
@@ -86,11 +86,10 @@ def test_format_rows_joins_cells_as_the_pure_writer(rng, monkeypatch):
     for block in (1, 7, 4096, 100_000):
         c_buf = io.BytesIO()
         formatting.write_csv_columns(c_buf, cols, block)
-        with monkeypatch.context() as m:
-            m.setattr(formatting, "_CSV17", None)
+        with _native.pure_python("_csv17"):
             p_buf = io.BytesIO()
             formatting.write_csv_columns(p_buf, cols, block)
-        assert formatting._CSV17 is mod
+        assert formatting._CSV17 is mod and _native.status()["_csv17"]
         assert c_buf.getvalue() == p_buf.getvalue(), block
 
 

@@ -767,20 +767,17 @@ def test_trajectory_columns_in_blocks_agree_by_the_rule(monkeypatch, name):
 
 def _batch_both(T, tool, **kw):
     """inverse_kinematics_batch on the C path (irb6_plan._ik1's kernel) and on the numpy
-    path (the module set to None), warnings of overflowing poses silenced on both."""
+    path (``_native.pure_python("_ik1")``), warnings of overflowing poses silenced on both."""
     import warnings
 
+    from irb6_plan import _native
     from irb6_plan.kinematics import inverse
 
-    ik1 = inverse._ik1
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         got = inverse.inverse_kinematics_batch(T, tool, **kw)
-        inverse._ik1 = None
-        try:
+        with _native.pure_python("_ik1"):
             want = inverse.inverse_kinematics_batch(T, tool, **kw)
-        finally:
-            inverse._ik1 = ik1
     return got, want
 
 

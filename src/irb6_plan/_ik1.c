@@ -1,18 +1,22 @@
 /* irb6_plan._ik1: the closed-form inverse kinematics of kinematics/inverse.py in C, one branch
  * of one pose at a time (branch() below), for the two entries that use it:
  *
- * solve(T, tool, limits, robot, constraint_tol, limit_tol) -> tuple | None
- *     inverse_kinematics of one pose, all eight branches. T: float64 (4, 4), any strides. None:
- *     an entry of T is not finite (the numpy path then raises its error). Else (buf, valid,
- *     residual, reachable, flags, rot_err): buf a bytearray of 45 float64 (the eight
- *     solutions, then Θ' [rad]) followed by 8 bools (which solutions are valid); valid,
- *     reachable: bool; residual [m], rot_err: float; flags: int (SingularState of Θ').
+ * solve(T, tool, limits, robot, constraint_tol, limit_tol) -> IKResult | None
+ *     inverse_kinematics of one pose, all eight branches, as the finished record: T float64
+ *     (4, 4), any strides. None: an entry of T is not finite (the numpy path then raises its
+ *     error). The record's arrays are views of one buffer made here (solutions (8, 5) and
+ *     theta (5,) [rad], states a 0-d int64, solutions_valid (8,) bool), its 0-d results numpy
+ *     scalars (valid, reachable np.bool_; residual_m, rotation_error np.float64), the other
+ *     fields the arguments; it is made as the dataclass's own __init__ makes it (object.__new__,
+ *     then object.__setattr__ of each field), without its Python frame.
  * batch_prepare(blk, S, valid, ...), batch_finish(A, dst, valid, ...)
  *     inverse_kinematics_batch's working branch for a chunk of poses, the GIL released: the
  *     same branch_args and wrap5 as solve(), around numpy's arctan2 of the whole chunk (its
  *     SIMD loop: two to four times libm's atan2 one value at a time), which Python calls.
  * configure(rotation_tol, stretched, column_roll_aligned, roll_vertical, flange_on_axis,
- *     theta5_double): the module constants (set once at import).
+ *     theta5_double, result_type, field_names, ndarray, float64, bool_, int64): the module
+ *     constants and the types solve() builds with (set once at import; field_names must be
+ *     result_type's fields, in any order, and the record's fields are exactly FIELDS below).
  *
  * The formulas, the order of the checks and the thresholds are those of the numpy code
  * (_wrist, _azimuth, _arm, _wrist_angles, inverse_kinematics_array, singular_states); sqrt,
@@ -22,6 +26,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #ifndef M_PI
@@ -34,6 +39,27 @@ static long f_stretched, f_column_roll_aligned, f_roll_vertical, f_flange_on_axi
 static int configured = 0;
 
 static PyObject *s_l1, *s_l2, *s_l3, *s_lambda5, *s_l6, *s_lambda6, *s_lower, *s_upper, *s_roll_coupling;
+
+/* What solve() builds its record with (configure): the record's type, numpy's ndarray type,
+ * the scalar types float64 and int64 (called on a Python number), np.True_ and np.False_, the
+ * dtypes of the buffer's views and their shapes and byte offsets. */
+static PyObject *result_type, *ndarray_type, *float64_type, *np_true, *np_false;
+static PyObject *dt_f8, *dt_bool, *dt_i8, *shape_sols, *shape_theta, *shape_ok, *shape_0d;
+static PyObject *off_sols, *off_theta, *off_states, *off_ok;
+
+/* The record's fields, in the order solve() fills them (field_names must hold exactly these). */
+enum { F_THETA, F_VALID, F_RESIDUAL, F_REACHABLE, F_SOLUTIONS, F_SOLUTIONS_VALID, F_STATES, F_LIMITS, F_POSE,
+       F_TOOL, F_CONSTRAINT_TOL, F_ROTATION_ERROR, F_ROBOT, F_LIMIT_TOL, N_FIELDS };
+static const char *const FIELDS[N_FIELDS] = {"theta", "valid", "residual_m", "reachable", "solutions",
+                                             "solutions_valid", "states", "limits", "pose", "tool",
+                                             "constraint_tol", "rotation_error", "robot", "limit_tol"};
+static PyObject *field_name[N_FIELDS];
+
+/* The buffer of one record: 40 + 5 float64 (solutions, theta) [rad], one int64 (states), 8 bools. */
+#define OFF_THETA (40 * 8)
+#define OFF_STATES (45 * 8)
+#define OFF_OK (46 * 8)
+#define BUF_BYTES (OFF_OK + 8)
 
 /* The robot's and the tool's numbers a branch needs: lengths [m], Θ'5's lower edge [rad] and
  * the roll coupling c (0: the window does not move with Θ'4). */
@@ -262,11 +288,74 @@ static void eight_solutions(const Pose *p, const Geometry *g, double sols[40], i
         }
 }
 
+/* np.ndarray(shape, dtype, buf, offset): a view of the record's buffer; NULL with an error set. */
+static PyObject *view_of(PyObject *buf, PyObject *shape, PyObject *dtype, PyObject *offset)
+{
+    PyObject *args[4] = {shape, dtype, buf, offset};
+    return PyObject_Vectorcall(ndarray_type, args, 4, NULL);
+}
+
+/* A numpy float64 of v; NULL with an error set. */
+static PyObject *float64_of(double v)
+{
+    PyObject *f = PyFloat_FromDouble(v);
+    if (f == NULL)
+        return NULL;
+    PyObject *r = PyObject_CallOneArg(float64_type, f);
+    Py_DECREF(f);
+    return r;
+}
+
+/* The record from its fields (new references, stolen; a NULL one means an error is set): as the
+ * dataclass's __init__ makes it, object.__new__ and then object.__setattr__ of each field. */
+static PyObject *make_record(PyObject *values[N_FIELDS])
+{
+    PyObject *rec = NULL;
+    int ok = 1;
+    for (int i = 0; i < N_FIELDS; i++)
+        ok = ok && values[i] != NULL;
+    if (ok)
+        rec = ((PyTypeObject *)result_type)->tp_alloc((PyTypeObject *)result_type, 0);
+    for (int i = 0; i < N_FIELDS; i++) {
+        if (rec != NULL && PyObject_GenericSetAttr(rec, field_name[i], values[i]) < 0)
+            Py_CLEAR(rec);
+        Py_XDECREF(values[i]);
+    }
+    return rec;
+}
+
+/* The limit test of solve(): which of the eight solutions are valid (into ok), whether any is, and
+ * the first valid one's index (0 where none is) into *pick. */
+static int valid_solutions(const double sols[40], const int reach[8], double rot_err, const double lo[5],
+                           const double hi[5], double coupling, double ltol, char ok[8], int *pick)
+{
+    int any_ok = 0;
+    *pick = 0;
+    for (int k = 0; k < 8; k++) {
+        const double *t = sols + 5 * k;
+        int in = reach[k] && rot_err <= rotation_tol;
+        for (int j = 0; j < 5 && in; j++) {
+            const double v = (j == 4 && coupling != 0.0) ? t[4] + coupling * t[3] : t[j];
+            in = v >= lo[j] - ltol && v <= hi[j] + ltol;
+        }
+        ok[k] = (char)in;
+        if (in && !any_ok) {
+            any_ok = 1;
+            *pick = k;
+        }
+    }
+    return any_ok;
+}
+
 static PyObject *solve(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)self;
     if (nargs != 6) {
         PyErr_SetString(PyExc_TypeError, "solve() takes 6 arguments");
+        return NULL;
+    }
+    if (result_type == NULL) {
+        PyErr_SetString(PyExc_RuntimeError, "solve: configure() first");
         return NULL;
     }
     PyObject *tool = args[1], *limits = args[2], *robot = args[3];
@@ -285,32 +374,37 @@ static PyObject *solve(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     g.k = lam5 + lam6;
     g.lower5 = lo[4];
     double sols[40];
-    int reach[8], any_reach = 0, any_ok = 0, pick = 0;
+    int reach[8], any_reach = 0, pick;
     eight_solutions(&p, &g, sols, reach);
     const double residual = residual_of(&p, g.l6), rot_err = rotation_error(&p);
-    PyObject *buf = PyByteArray_FromStringAndSize(NULL, 45 * sizeof(double) + 8);
+    PyObject *buf = PyByteArray_FromStringAndSize(NULL, BUF_BYTES);
     if (buf == NULL)
         return NULL;
-    char *bytes = PyByteArray_AS_STRING(buf), *ok = bytes + 45 * sizeof(double);
-    for (int k = 0; k < 8; k++) {
-        const double *t = sols + 5 * k;
-        int in = reach[k] && rot_err <= rotation_tol;
-        for (int j = 0; j < 5 && in; j++) {
-            const double v = (j == 4 && g.coupling != 0.0) ? t[4] + g.coupling * t[3] : t[j];
-            in = v >= lo[j] - ltol && v <= hi[j] + ltol;
-        }
-        ok[k] = (char)in;
+    char *bytes = PyByteArray_AS_STRING(buf);
+    const int any_ok = valid_solutions(sols, reach, rot_err, lo, hi, g.coupling, ltol, bytes + OFF_OK, &pick);
+    for (int k = 0; k < 8; k++)
         any_reach |= reach[k];
-        if (in && !any_ok) {
-            any_ok = 1;
-            pick = k;
-        }
-    }
+    const int64_t flags = singular_flags(sols + 5 * pick, g.l2, g.l3, lam5, lo, hi, g.coupling);
     memcpy(bytes, sols, sizeof(sols));
-    memcpy(bytes + 40 * sizeof(double), sols + 5 * pick, 5 * sizeof(double));
-    const long flags = singular_flags(sols + 5 * pick, g.l2, g.l3, lam5, lo, hi, g.coupling);
-    return Py_BuildValue("(NNdNld)", buf, PyBool_FromLong(any_ok && fabs(residual) <= ctol), residual,
-                         PyBool_FromLong(any_reach), flags, rot_err);
+    memcpy(bytes + OFF_THETA, sols + 5 * pick, 5 * sizeof(double));
+    memcpy(bytes + OFF_STATES, &flags, sizeof(flags));
+    PyObject *v[N_FIELDS];
+    v[F_THETA] = view_of(buf, shape_theta, dt_f8, off_theta);
+    v[F_VALID] = Py_NewRef(any_ok && fabs(residual) <= ctol ? np_true : np_false);
+    v[F_RESIDUAL] = float64_of(residual);
+    v[F_REACHABLE] = Py_NewRef(any_reach ? np_true : np_false);
+    v[F_SOLUTIONS] = view_of(buf, shape_sols, dt_f8, off_sols);
+    v[F_SOLUTIONS_VALID] = view_of(buf, shape_ok, dt_bool, off_ok);
+    v[F_STATES] = view_of(buf, shape_0d, dt_i8, off_states);
+    v[F_LIMITS] = Py_NewRef(limits);
+    v[F_POSE] = Py_NewRef(args[0]);
+    v[F_TOOL] = Py_NewRef(tool);
+    v[F_CONSTRAINT_TOL] = Py_NewRef(args[4]);
+    v[F_ROTATION_ERROR] = float64_of(rot_err);
+    v[F_ROBOT] = Py_NewRef(robot);
+    v[F_LIMIT_TOL] = Py_NewRef(args[5]);
+    Py_DECREF(buf);
+    return make_record(v);
 }
 
 /* A buffer of float64 (or bool, fmt "?") with the given number of dimensions: 1 ok, 0 error set. */
@@ -458,28 +552,94 @@ static PyObject *batch_finish(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* field_names (a tuple of str) holds exactly FIELDS: 0, or -1 with an error set. */
+static int check_fields(PyObject *names)
+{
+    if (!PyTuple_Check(names) || PyTuple_GET_SIZE(names) != N_FIELDS) {
+        PyErr_Format(PyExc_ValueError, "configure: the record must have the %d fields solve() fills", N_FIELDS);
+        return -1;
+    }
+    for (int i = 0; i < N_FIELDS; i++) {
+        const int has = PySequence_Contains(names, field_name[i]);
+        if (has <= 0) {
+            if (has == 0)
+                PyErr_Format(PyExc_ValueError, "configure: the record has no field %s", FIELDS[i]);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* The dtype of the numpy scalar type t (np.dtype(t), from an instance's .dtype); NULL with an error set. */
+static PyObject *dtype_of(PyObject *t)
+{
+    PyObject *zero = PyObject_CallOneArg(t, Py_False);
+    if (zero == NULL)
+        return NULL;
+    PyObject *dt = PyObject_GetAttrString(zero, "dtype");
+    Py_DECREF(zero);
+    return dt;
+}
+
+/* The dtypes, shapes and offsets of the record's views and np.True_, np.False_ (from the
+ * scalar types float64, bool_, int64): 0, or -1 with an error set. */
+static int make_constants(PyObject *f8, PyObject *b1, PyObject *i8)
+{
+    if (dt_f8 != NULL) /* made at the first configure() */
+        return 0;
+    if ((dt_f8 = dtype_of(f8)) == NULL || (dt_bool = dtype_of(b1)) == NULL || (dt_i8 = dtype_of(i8)) == NULL
+        || (np_true = PyObject_CallOneArg(b1, Py_True)) == NULL || (np_false = PyObject_CallOneArg(b1, Py_False)) == NULL)
+        return -1;
+    shape_sols = Py_BuildValue("(ii)", 8, 5);
+    shape_theta = Py_BuildValue("(i)", 5);
+    shape_ok = Py_BuildValue("(i)", 8);
+    shape_0d = PyTuple_New(0);
+    off_sols = PyLong_FromLong(0);
+    off_theta = PyLong_FromLong(OFF_THETA);
+    off_states = PyLong_FromLong(OFF_STATES);
+    off_ok = PyLong_FromLong(OFF_OK);
+    if (!shape_sols || !shape_theta || !shape_ok || !shape_0d || !off_sols || !off_theta || !off_states || !off_ok) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    return 0;
+}
+
 static PyObject *configure(PyObject *self, PyObject *args)
 {
     (void)self;
-    if (!PyArg_ParseTuple(args, "dlllll", &rotation_tol, &f_stretched, &f_column_roll_aligned, &f_roll_vertical,
-                          &f_flange_on_axis, &f_theta5_double))
+    PyObject *rtype, *names, *nd, *f8, *b1, *i8;
+    if (!PyArg_ParseTuple(args, "dlllllOOOOOO", &rotation_tol, &f_stretched, &f_column_roll_aligned, &f_roll_vertical,
+                          &f_flange_on_axis, &f_theta5_double, &rtype, &names, &nd, &f8, &b1, &i8))
         return NULL;
+    if (!PyType_Check(rtype) || !PyType_Check(nd) || !PyType_Check(f8) || !PyType_Check(b1) || !PyType_Check(i8)) {
+        PyErr_SetString(PyExc_TypeError, "configure: result_type, ndarray, float64, bool_, int64 must be types");
+        return NULL;
+    }
+    if (check_fields(names) < 0)
+        return NULL;
+    Py_XSETREF(ndarray_type, Py_NewRef(nd));
+    Py_XSETREF(float64_type, Py_NewRef(f8));
+    if (make_constants(f8, b1, i8) < 0)
+        return NULL;
+    Py_XSETREF(result_type, Py_NewRef(rtype));
     configured = 1;
     Py_RETURN_NONE;
 }
 
 static PyMethodDef methods[] = {
     {"solve", (PyCFunction)(void (*)(void))solve, METH_FASTCALL,
-     "solve(T, tool, limits, robot, constraint_tol, limit_tol): one pose's eight solutions "
-     "(buffer of solutions and Θ' [rad], then their validity), valid, residual [m], reachable, "
-     "singular-state flags, rotation error; None where an entry of T is not finite."},
+     "solve(T, tool, limits, robot, constraint_tol, limit_tol): one pose's eight solutions as the finished "
+     "record (configure's result_type); None where an entry of T is not finite."},
     {"batch_prepare", batch_prepare, METH_VARARGS,
      "batch_prepare(blk, S, valid, l1, l2, l3, k, l6, lower5, coupling, constraint_tol): a chunk's working "
      "branch up to the atan2: their arguments into S (10, m), reach & residual & rigidity into valid (m,)."},
     {"batch_finish", batch_finish, METH_VARARGS,
      "batch_finish(A, dst, valid, lower5, coupling, mid, half, n_tested): Θ' [rad] from the atan2 A into dst "
      "(m, 5), Θ'5 wrapped, the limit test and-ed into valid."},
-    {"configure", configure, METH_VARARGS, "configure(rotation_tol, five flag values): the module constants."},
+    {"configure", configure, METH_VARARGS,
+     "configure(rotation_tol, five flag values, result_type, field_names, ndarray, float64, bool_, int64): the "
+     "module constants and the types solve() builds its record with (once, at import)."},
     {NULL, NULL, 0, NULL},
 };
 
@@ -500,6 +660,8 @@ PyMODINIT_FUNC PyInit__ik1(void)
     INTERN(s_lower, "lower");
     INTERN(s_upper, "upper");
     INTERN(s_roll_coupling, "roll_coupling");
+    for (int i = 0; i < N_FIELDS; i++)
+        INTERN(field_name[i], FIELDS[i]);
 #undef INTERN
     return PyModule_Create(&module);
 }

@@ -27,10 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import formatting, servo
+from . import _native, formatting, servo
 from .formatting import write_csv_columns
-from .kinematics import Tool, forward_kinematics, inverse, inverse_kinematics, inverse_kinematics_batch
-from .kinematics import inverse as inverse_module
+from .kinematics import Tool, forward_kinematics, inverse_kinematics, inverse_kinematics_batch
 from .kinematics.inverse import inverse_kinematics_array
 from .params import IRB6
 from .pinocchio_model import IRb6Pinocchio
@@ -110,18 +109,6 @@ generation (the full run); ``--quick`` measures them on its rough generation. Th
 generation's are on the paper's line over 200 s (200,001 fulcrums; ``--quick``: 2 s). The
 peers' (``peer_figures``) need benchmarks/peers.py and its optional libraries: without them
 the verdict says skipped and why."""
-
-
-@contextlib.contextmanager
-def _set(module, name: str, value):
-    """``module.name`` set to ``value`` inside the block, restored after it (a compiled module
-    set aside to time or compare the pure-Python code it mirrors)."""
-    kept = getattr(module, name)
-    setattr(module, name, value)
-    try:
-        yield
-    finally:
-        setattr(module, name, kept)
 
 
 def _best(fn, repeat: int) -> float:
@@ -357,11 +344,11 @@ def bench_planner(quick: bool, repeat: int) -> dict:
         t_npz = _median(lambda: write_trajectory(traj, Path(d) / "p.npz"), repeat)
 
     csv_new = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), CSV_ROWS_PER_BLOCK), repeat)
-    compiled = formatting._CSV17
-    with _set(formatting, "_CSV17", None):
+    compiled = _native.status()["_csv17"]
+    with _native.pure_python("_csv17"):
         csv_pure = _median(lambda: write_csv_columns(io.BytesIO(), traj.columns(), CSV_ROWS_PER_BLOCK),
                            repeat)
-    same_c = compiled is None or _csv_bytes(traj, compiled) == _csv_bytes(traj, None)
+    same_c = not compiled or _csv_bytes(traj, pure=False) == _csv_bytes(traj, pure=True)
     names_new = _median(lambda: state_names(traj.states), repeat)
     kept = sum(v.nbytes for v in vars(traj).values() if isinstance(v, np.ndarray))
     traj = None  # free it before measuring the peak
@@ -377,7 +364,7 @@ def bench_planner(quick: bool, repeat: int) -> dict:
         "peak_bytes_per_fulcrum": peak / n, "kept_bytes_per_fulcrum": kept / n,
         "stage_peak_bytes_per_fulcrum": {k: v / n for k, v in stages.items()},
         "csv_text_s": csv_new,
-        "csv_compiled": compiled is not None, "csv_text_pure_python_s": csv_pure,
+        "csv_compiled": compiled, "csv_text_pure_python_s": csv_pure,
         "csv_compiled_byte_identical": bool(same_c),
         "state_names_s": names_new,
         "g17_s_per_value": _g17_cost(),
@@ -407,11 +394,12 @@ def plan_memory_by_stage(task) -> dict[str, int]:
     return {name: peaks[name] for name in generate.STAGES if name in peaks}
 
 
-def _csv_bytes(traj, module) -> bytes:
-    """The CSV text of ``traj`` with ``formatting._CSV17`` set to ``module`` (None: pure Python)."""
+def _csv_bytes(traj, pure: bool) -> bytes:
+    """The CSV text of ``traj`` by the C rows (``_csv17``, where in use) or, ``pure``, by the
+    pure-Python writer (:func:`irb6_plan._native.pure_python`)."""
 
     buf = io.BytesIO()
-    with _set(formatting, "_CSV17", module):
+    with _native.pure_python("_csv17") if pure else contextlib.nullcontext():
         formatting.write_csv_columns(buf, traj.columns(), CSV_ROWS_PER_BLOCK)
     return buf.getvalue()
 
@@ -435,13 +423,13 @@ def bench_single_pose(k: int) -> dict:
     i = iter(range(10**9))
     ours = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), k)
     batched = _per_call(lambda: inverse_kinematics_array(T[next(i) % 64], tool, IRB6.limits, 1e-9, 1e-9), k // 10)
-    ik1 = inverse_module._ik1
+    ik1 = _native.status()["_ik1"]
     out = {"ik_all_branches_single_s": ours, "numpy_batched_s": batched, "speedup": batched / ours,
-           "path": "numpy" if ik1 is None else "C (_ik1)"}
-    if ik1 is not None:  # the same calls without the C kernel (the numpy path), in alternating rounds
+           "path": "C (_ik1)" if ik1 else "numpy"}
+    if ik1:  # the same calls without the C kernel (the numpy path), in alternating rounds
         rounds = []
         for _ in range(15):
-            with _set(inverse_module, "_ik1", None):
+            with _native.pure_python("_ik1"):
                 p = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), max(1, k // 5), 1)
             c = _per_call(lambda: inverse_kinematics(T[next(i) % 64], tool), max(1, k // 5), 1)
             rounds.append((p, c))
@@ -453,19 +441,20 @@ def bench_single_pose(k: int) -> dict:
 
 def bench_batch_ik_paths(n: int, repeat: int) -> dict:
     """inverse_kinematics_batch of n poses with the C kernel (``_ik1``) and with the numpy path
-    (the module set aside), alternated ``repeat`` times in this run; whether Θ' and ``valid``
-    agree (the same ``valid``; the largest difference of Θ' [rad]). The target, within 2x of
-    the best compiled kernel, is measured by benchmarks/peers.py (numba)."""
+    (the module set aside by :func:`irb6_plan._native.pure_python`), alternated ``repeat``
+    times in this run; whether Θ' and ``valid`` agree (the same ``valid``; the largest
+    difference of Θ' [rad]). The target, within 2x of the best compiled kernel, is measured by
+    benchmarks/peers.py (numba)."""
     _, T, tool = _poses(n)
-    if inverse._ik1 is None:
+    if not _native.status()["_ik1"]:
         return {"path": "numpy", "skipped": "the C module _ik1 is not in use (not built, or IRB6_PLAN_PURE_PYTHON)"}
     c_t, np_t = [], []
     for _ in range(max(1, repeat)):
         c_t.append(_median(lambda: inverse_kinematics_batch(T, tool), 1))
-        with _set(inverse, "_ik1", None):
+        with _native.pure_python("_ik1"):
             np_t.append(_median(lambda: inverse_kinematics_batch(T, tool), 1))
     a = inverse_kinematics_batch(T, tool)
-    with _set(inverse, "_ik1", None):
+    with _native.pure_python("_ik1"):
         b = inverse_kinematics_batch(T, tool)
     return {"path": "C (_ik1)", "c_poses_per_s": n / float(np.median(c_t)),
             "numpy_path_poses_per_s": n / float(np.median(np_t)), "valid_same": bool(np.array_equal(a[1], b[1])),

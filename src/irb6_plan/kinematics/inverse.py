@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -21,7 +21,7 @@ LIMIT_TOL_RAD = 1e-9
 """Default widening of the joint limits [rad] in the validity test (rounding of limit poses)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class IKResult:
     """Result of :func:`inverse_kinematics` for poses of shape (...).
 
@@ -197,29 +197,16 @@ def _branch(o, x, a, tool: Tool, lower5: float, flip: bool, elbow: int, robot: p
 
 # The optional C module (irb6_plan/_ik1.c): the formulas of _branch, inverse_kinematics_array
 # and singular_states for one pose at a time (libm's atan2 for one pose, numpy's for a chunk of
-# inverse_kinematics_batch); None where it is not built (or IRB6_PLAN_PURE_PYTHON is set). Its
-# results agree with numpy's by docs/performance.md's rule.
+# inverse_kinematics_batch); None where it is not built (or IRB6_PLAN_PURE_PYTHON is set), and
+# set aside inside irb6_plan._native.pure_python(). Its results agree with numpy's by
+# docs/performance.md's rule. For one pose it returns the finished IKResult, made as the
+# dataclass's __init__ makes it (the same fields; configure checks their names).
 _ik1 = _native.load("_ik1")
 if _ik1 is not None:
     _ik1.configure(ROTATION_TOL, *(int(s) for s in (SingularState.STRETCHED, SingularState.COLUMN_ROLL_ALIGNED,
                                                      SingularState.ROLL_VERTICAL, SingularState.FLANGE_ON_AXIS,
-                                                     SingularState.THETA5_DOUBLE)))
-
-
-def _one_pose(T: np.ndarray, tool: Tool, limits: params.JointLimits, constraint_tol: float, limit_tol: float,
-              robot: params.Robot) -> IKResult | None:
-    """:func:`inverse_kinematics` of one pose (4, 4) by the C module (None: an entry is not
-    finite, the numpy path then raises its error)."""
-    got = _ik1.solve(T, tool, limits, robot, constraint_tol, limit_tol)
-    if got is None:
-        return None
-    buf, valid, residual, reach, flags, rot_err = got  # buf: 40 + 5 float64 [rad], then 8 bools
-    return IKResult(theta=np.ndarray((5,), np.float64, buf, 320), valid=np.bool_(valid),
-                    residual_m=np.float64(residual), reachable=np.bool_(reach),
-                    solutions=np.ndarray((8, 5), np.float64, buf), solutions_valid=np.ndarray((8,), np.bool_, buf, 360),
-                    states=np.array(flags, dtype=np.int64), limits=limits, pose=T, tool=tool,
-                    constraint_tol=constraint_tol, rotation_error=np.float64(rot_err), robot=robot,
-                    limit_tol=limit_tol)
+                                                     SingularState.THETA5_DOUBLE)),
+                   IKResult, tuple(f.name for f in fields(IKResult)), np.ndarray, np.float64, np.bool_, np.int64)
 
 
 def _columns(T: np.ndarray):
@@ -261,9 +248,9 @@ def inverse_kinematics(
     """
     limits = robot.limits if limits is None else limits
     T = real_array(pose, "pose")
-    if T.shape == (4, 4) and _ik1 is not None:  # one pose: numpy's per-call overhead is most of its time
-        res = _one_pose(T, tool, limits, constraint_tol, limit_tol, robot)
-        if res is not None:
+    if T.shape == (4, 4) and _ik1 is not None and _native.in_use("_ik1"):  # one pose: numpy's per-call
+        res = _ik1.solve(T, tool, limits, robot, constraint_tol, limit_tol)  # overhead is most of its time
+        if res is not None:  # None: an entry is not finite, the numpy path raises its error
             return res
     return inverse_kinematics_array(T, tool, limits, constraint_tol, limit_tol, robot=robot)
 
@@ -411,7 +398,7 @@ def _batch_work(flat: np.ndarray, out: np.ndarray, valid: np.ndarray, tool: Tool
     # or not: the window's lower edge is that of Θ'5's interval at the pose's Θ'4).
     tested = range(4) if limits.upper[4] - limits.lower[4] >= 2 * np.pi else range(5)
     coupling = limits.roll_coupling
-    if _ik1 is not None:  # the C kernel around numpy's arctan2 of the chunk, the GIL released throughout
+    if _ik1 is not None and _native.in_use("_ik1"):  # the C kernel around numpy's arctan2 of the chunk
         prepare, finish = _ik1.batch_prepare, _ik1.batch_finish
         pre = (robot.l1, robot.l2, robot.l3, robot.lambda5 + tool.lambda6, tool.l6, limits.lower[4], coupling,
                constraint_tol)
