@@ -82,7 +82,9 @@ def test_format_rows_joins_cells_as_the_pure_writer(rng):
             "strided": rng.normal(size=2 * n)[::2],
             "f32": np.tile(np.array([1.0, 2.0, 2.0, -0.0], dtype=np.float32), n // 4),
             "f16": rng.normal(size=n).astype(np.float16), "f32_const": np.full(n, 0.1, dtype=np.float32),
-            "big_endian": rng.normal(size=n).astype(">f8")}
+            "big_endian": rng.normal(size=n).astype(">f8"), "zero": np.zeros(n), "minus_zero": np.full(n, -0.0),
+            "nan": np.full(n, np.nan), "e22": np.full(n, 1e22), "k_const": np.full(n, -7),
+            "steps": np.repeat(rng.normal(size=n // 3000), 3000)}  # constant over some blocks, not others
     for block in (1, 7, 4096, 100_000):
         c_buf = io.BytesIO()
         formatting.write_csv_columns(c_buf, cols, block)
@@ -91,6 +93,26 @@ def test_format_rows_joins_cells_as_the_pure_writer(rng):
             formatting.write_csv_columns(p_buf, cols, block)
         assert formatting._CSV17 is mod and _native.status()["_csv17"]
         assert c_buf.getvalue() == p_buf.getvalue(), block
+
+
+def test_a_table_formatted_on_threads_is_the_csv_cell_by_cell(rng):
+    """From formatting.PARALLEL_ROWS rows on, the C rows are formatted a few blocks at once on
+    threads: the text is each cell's '%.17g' % x (Python's own formatting, the oracle) or str,
+    joined row by row, in order; hard values included (subnormals, 0.1, 1e22, -0.0, NaN, ties)."""
+    from irb6_plan import formatting
+
+    _csv17()
+    n = formatting.PARALLEL_ROWS + 4099
+    hard = np.array([5e-324, -2.2250738585072014e-308, 0.1, 1e22, -0.0, 0.0, np.nan, np.inf, 1e16, 1e17,
+                     9007199254740993.0, 0.5, 2.5e-5, 123456789012345678.0])
+    x = np.where(rng.random(n) < 0.2, rng.choice(hard, n), rng.normal(size=n) * 10.0 ** rng.integers(-40, 40, n))
+    cols = {"x": x, "k": np.arange(n) - 5, "s": np.array(["", "stretched"])[np.arange(n) % 2],
+            "c": np.full(n, 0.1)}
+    buf = io.BytesIO()
+    formatting.write_csv_columns(buf, cols, 4096)
+    rows = (f"{'%.17g' % a},{k},{s},0.10000000000000001" for a, k, s in zip(x.tolist(), range(-5, n - 5),
+                                                                           cols["s"].tolist(), strict=True))
+    assert buf.getvalue().decode() == "x,k,s,c\n" + "\n".join(rows) + "\n"
 
 
 def test_float32_columns_are_their_values_on_both_paths(csv_writer):

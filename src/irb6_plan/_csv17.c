@@ -29,6 +29,15 @@ static const long double P10[28] = {
     1e0L,  1e1L,  1e2L,  1e3L,  1e4L,  1e5L,  1e6L,  1e7L,  1e8L,  1e9L,  1e10L, 1e11L, 1e12L, 1e13L,
     1e14L, 1e15L, 1e16L, 1e17L, 1e18L, 1e19L, 1e20L, 1e21L, 1e22L, 1e23L, 1e24L, 1e25L, 1e26L, 1e27L,
 };
+/* 10^n as the nearest double, n in P10D_MIN..P10D_MAX: a first guess of a value's decimal exponent
+ * (exact for 0 <= n <= 22; the guess is checked against the exact product, so the others may be off). */
+#define P10D_MIN (-10)
+#define P10D_MAX 43
+static const double P10D[P10D_MAX - P10D_MIN + 1] = {
+    1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+    1e8,   1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22, 1e23, 1e24, 1e25,
+    1e26,  1e27, 1e28, 1e29, 1e30, 1e31, 1e32, 1e33, 1e34, 1e35, 1e36, 1e37, 1e38, 1e39, 1e40, 1e41, 1e42, 1e43,
+};
 #else
 #define FAST_PATH 0
 #endif
@@ -84,7 +93,7 @@ static const uint64_t P5[28] = {
 
 /* m * 2^k * 10^s for 0 <= s <= 27, exactly: its floor in *fl (UINT64_MAX if >= 2^63), and the
  * nearest integer, ties to even, returned. */
-static uint64_t exact_scaled(uint64_t m, int k, int s, uint64_t *fl)
+static inline uint64_t exact_scaled(uint64_t m, int k, int s, uint64_t *fl)
 {
     u128 prod = (u128)m * P5[s]; /* < 2^53 * 5^27 < 2^117 */
     int sh = k + s;
@@ -116,19 +125,25 @@ static uint64_t exact_scaled(uint64_t m, int k, int s, uint64_t *fl)
 /* The 17 significant digits of ax > 0 as an integer *d in [10^16, 10^17] (10^17: rounded up to
  * the next power of ten) and the decimal exponent *e of its leading digit; -1 where CPython
  * must format it instead. */
-static int digits17(double ax, int *e, uint64_t *d)
+static inline int digits17(double ax, int *e, uint64_t *d)
 {
 #if FAST_PATH
     if (!(ax >= 1e-36 && ax < 1e43)) { /* zero, tiny, huge, inf, NaN */
         return -1;
     }
-    int k2;
-    double mant = frexp(ax, &k2); /* ax in [2^(k2-1), 2^k2): the decimal exponent is this or one more */
-    int ex = (int)floor((k2 - 1) * 0.30102999566398120);
+    uint64_t bits;
+    memcpy(&bits, &ax, sizeof bits);
+    const int be = (int)(bits >> 52); /* a normal number here (ax >= 1e-36): the biased exponent, sign 0 */
+    const int k2 = be - 1022;         /* ax in [2^(k2-1), 2^k2), as frexp has it */
+    /* floor((k2 - 1) * log10(2)), exact for |k2| < 1600 (78913 / 2^18 = log10(2) to 6e-7) */
+    int ex = (int)(((int64_t)(k2 - 1) * 78913) >> 18);
+    if (ex + 1 >= P10D_MIN && ex + 1 <= P10D_MAX && ax >= P10D[ex + 1 - P10D_MIN]) {
+        ex += 1; /* the leading digit's exponent is ex or ex + 1; a misjudged boundary is caught below */
+    }
 #if EXACT_PATH
     int s = 16 - ex;
     if (s >= 1 && s <= 26) { /* ax * 10^s in integers: 1e-10 <= ax < 1e16 */
-        uint64_t m = (uint64_t)ldexp(mant, 53), fl;
+        uint64_t m = (bits & ((UINT64_C(1) << 52) - 1)) | (UINT64_C(1) << 52), fl; /* ax = m * 2^k */
         int k = k2 - 53;
         uint64_t r = exact_scaled(m, k, s, &fl);
         if (fl >= E17) {
@@ -146,8 +161,6 @@ static int digits17(double ax, int *e, uint64_t *d)
         *d = r;
         return 0;
     }
-#else
-    (void)mant;
 #endif
     long double y = scaled(ax, ex);
     if (y >= 1e17L) {
@@ -174,20 +187,24 @@ static int digits17(double ax, int *e, uint64_t *d)
 #endif
 }
 
-/* The 17 digits of d (10^16 <= d < 10^17) into dig, two at a time; the number of significant
- * digits left once trailing zeros go. */
-static int digit_chars(uint64_t d, char *dig)
+/* The four digits of v < 10^4 into p, two at a time. */
+static inline void four_digits(uint32_t v, char *p)
 {
-    uint32_t hi = (uint32_t)(d / UINT64_C(100000000)), lo = (uint32_t)(d % UINT64_C(100000000));
-    for (int i = 16; i >= 9; i -= 2) {
-        memcpy(dig + i - 1, PAIRS + 2 * (lo % 100u), 2);
-        lo /= 100u;
-    }
-    for (int i = 8; i >= 2; i -= 2) {
-        memcpy(dig + i - 1, PAIRS + 2 * (hi % 100u), 2);
-        hi /= 100u;
-    }
-    dig[0] = (char)('0' + hi);
+    memcpy(p, PAIRS + 2 * (v / 100u), 2);
+    memcpy(p + 2, PAIRS + 2 * (v % 100u), 2);
+}
+
+/* The 17 digits of d (10^16 <= d < 10^17) into dig: the first, then four groups of four (chains
+ * that do not wait on each other); the number of significant digits left once trailing zeros go. */
+static inline int digit_chars(uint64_t d, char *dig)
+{
+    const uint64_t r = d % E16;
+    const uint32_t hi = (uint32_t)(r / UINT64_C(100000000)), lo = (uint32_t)(r % UINT64_C(100000000));
+    dig[0] = (char)('0' + (int)(d / E16));
+    four_digits(hi / 10000u, dig + 1);
+    four_digits(hi % 10000u, dig + 5);
+    four_digits(lo / 10000u, dig + 9);
+    four_digits(lo % 10000u, dig + 13);
     int nd = 17;
     while (nd > 1 && dig[nd - 1] == '0') {
         nd--;
@@ -242,14 +259,32 @@ static char *fixed_layout(const char *dig, int nd, int e, char *p)
     return p + nd;
 }
 
-/* '%.17g' % x into out (at least CELL_MAX bytes); the number of characters, or -1. */
-static int g17(double x, char *out)
+/* '%.17g' % x of a zero, an infinity or a NaN into out ("0", "-0", "inf", "-inf", "nan": CPython's
+ * text, a NaN's sign not written); the number of characters, 0 for any other x. */
+static int g17_special(double x, char *out)
 {
-    int e;
-    uint64_t d;
-    if (digits17(fabs(x), &e, &d) < 0) {
-        return g17_cpython(x, out);
+    const char *t;
+    if (x == 0.0) {
+        t = signbit(x) ? "-0" : "0";
     }
+    else if (isnan(x)) {
+        t = "nan";
+    }
+    else if (isinf(x)) {
+        t = x > 0 ? "inf" : "-inf";
+    }
+    else {
+        return 0;
+    }
+    size_t n = strlen(t);
+    memcpy(out, t, n);
+    return (int)n;
+}
+
+/* '%.17g' % x into out from its 17 digits d and decimal exponent e (digits17's); the number of
+ * characters. */
+static int g17_digits(double x, int e, uint64_t d, char *out)
+{
     if (d == E17) { /* rounded up to the next power of ten */
         d = E16;
         e += 1;
@@ -262,6 +297,18 @@ static int g17(double x, char *out)
     }
     p = (e < -4 || e >= 17) ? exponent_layout(dig, nd, e, p) : fixed_layout(dig, nd, e, p);
     return (int)(p - out);
+}
+
+/* '%.17g' % x into out (at least CELL_MAX bytes), the GIL held; the number of characters, or -1. */
+static int g17(double x, char *out)
+{
+    int e;
+    uint64_t d;
+    if (digits17(fabs(x), &e, &d) == 0) {
+        return g17_digits(x, e, d, out);
+    }
+    int n = g17_special(x, out);
+    return n > 0 ? n : g17_cpython(x, out);
 }
 
 /* str(v) of an int64 into out; the number of characters. */
@@ -284,12 +331,13 @@ static int int_text(int64_t v, char *out)
     return len;
 }
 
-/* A growing byte buffer. */
+/* A growing byte buffer (the raw allocator: it grows without the GIL). */
 typedef struct {
     char *data;
     size_t len, cap;
 } Buffer;
 
+/* Room for more bytes in b: 0, or -1 (out of memory; no exception set, the GIL may not be held). */
 static int reserve(Buffer *b, size_t more)
 {
     if (b->len + more <= b->cap) {
@@ -299,9 +347,8 @@ static int reserve(Buffer *b, size_t more)
     while (cap < b->len + more) {
         cap *= 2;
     }
-    char *data = PyMem_Realloc(b->data, cap);
+    char *data = PyMem_RawRealloc(b->data, cap);
     if (data == NULL) {
-        PyErr_NoMemory();
         return -1;
     }
     b->data = data;
@@ -325,24 +372,51 @@ static PyObject *py_g17(PyObject *Py_UNUSED(module), PyObject *arg)
     return PyUnicode_FromStringAndSize(cell, n);
 }
 
-/* Column c of format_rows: a list of str (kinds[c] = 0, views[c].obj NULL) or a C-contiguous 1-D
- * float64 ('f') or int64 ('i') array held in views[c], at least stop rows long; 0, or -1 with an
- * exception set (and views[c] not held). */
-static int take_column(PyObject *col, Py_ssize_t c, Py_ssize_t stop, Py_buffer *views, char *kinds)
+/* One column of format_rows: a float64 ('f') or int64 ('i') array (view held), or a list of str
+ * ('s': the UTF-8 text and length of rows start..stop, taken with the GIL; the list keeps them
+ * alive); const_len >= 0 where every row of an array column is the same value, whose text is
+ * const_text. */
+typedef struct {
+    Py_buffer view;
+    char kind;
+    const char **text;
+    Py_ssize_t *len;
+    int const_len;
+    char const_text[CELL_MAX];
+} Column;
+
+/* Column c of format_rows into col, at least stop rows long; 0, or -1 with an exception set (and
+ * nothing held). */
+static int take_column(PyObject *obj, Py_ssize_t c, Py_ssize_t start, Py_ssize_t stop, Column *col)
 {
-    if (PyList_Check(col)) {
-        views[c].obj = NULL;
-        if (PyList_GET_SIZE(col) < stop) {
-            PyErr_Format(PyExc_ValueError, "format_rows: column %zd has %zd rows, not %zd", c,
-                         PyList_GET_SIZE(col), stop);
+    if (PyList_Check(obj)) {
+        col->kind = 's';
+        if (PyList_GET_SIZE(obj) < stop) {
+            PyErr_Format(PyExc_ValueError, "format_rows: column %zd has %zd rows, not %zd", c, PyList_GET_SIZE(obj), stop);
             return -1;
+        }
+        col->text = PyMem_Malloc((size_t)(stop - start + 1) * sizeof(char *));
+        col->len = PyMem_Malloc((size_t)(stop - start + 1) * sizeof(Py_ssize_t));
+        if (col->text == NULL || col->len == NULL) {
+            PyErr_NoMemory();
+            return -1;
+        }
+        for (Py_ssize_t r = start; r < stop; r++) {
+            PyObject *s = PyList_GET_ITEM(obj, r);
+            col->text[r - start] = PyUnicode_Check(s) ? PyUnicode_AsUTF8AndSize(s, &col->len[r - start]) : NULL;
+            if (col->text[r - start] == NULL) {
+                if (!PyErr_Occurred()) {
+                    PyErr_Format(PyExc_TypeError, "format_rows: column %zd row %zd is not a str", c, r);
+                }
+                return -1;
+            }
         }
         return 0;
     }
-    if (PyObject_GetBuffer(col, &views[c], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+    if (PyObject_GetBuffer(obj, &col->view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
         return -1;
     }
-    Py_buffer *v = &views[c];
+    Py_buffer *v = &col->view;
     int is_int = v->itemsize == sizeof(int64_t) && (strcmp(v->format, "q") == 0 ||
                                                      (strcmp(v->format, "l") == 0 && sizeof(long) == 8));
     if (v->ndim != 1 || v->itemsize != sizeof(double) || (strcmp(v->format, "d") != 0 && !is_int)) {
@@ -351,66 +425,91 @@ static int take_column(PyObject *col, Py_ssize_t c, Py_ssize_t stop, Py_buffer *
                      "format_rows: column %zd is not a 1-D float64 or int64 array or a list of str", c);
         return -1;
     }
-    kinds[c] = is_int ? 'i' : 'f';
     if (v->shape[0] < stop) {
         PyBuffer_Release(v);
         PyErr_Format(PyExc_ValueError, "format_rows: column %zd has %zd rows, not %zd", c, v->shape[0], stop);
         return -1;
     }
+    col->kind = is_int ? 'i' : 'f';
     return 0;
 }
 
-/* Cell (r, c) appended to out, not yet its ',' or '\n' (room for which is reserved); 0, or -1
- * with an exception set. */
-static int append_cell(Buffer *out, PyObject *col, const Py_buffer *view, char kind, Py_ssize_t c, Py_ssize_t r)
+/* The one cell text of rows start..stop of an array column if every row holds the same bits there
+ * (into col->const_text): its length, or -1 where the rows differ (or there are fewer than two),
+ * -2 with an exception set. GIL held. */
+static int constant_text(Column *col, Py_ssize_t start, Py_ssize_t stop)
 {
-    if (view->obj == NULL) {
-        PyObject *s = PyList_GET_ITEM(col, r);
-        Py_ssize_t n;
-        const char *text = PyUnicode_Check(s) ? PyUnicode_AsUTF8AndSize(s, &n) : NULL;
-        if (text == NULL) {
-            if (!PyErr_Occurred()) {
-                PyErr_Format(PyExc_TypeError, "format_rows: column %zd row %zd is not a str", c, r);
-            }
-            return -1;
-        }
-        if (reserve(out, (size_t)n + 1) < 0) {
-            return -1;
-        }
-        memcpy(out->data + out->len, text, (size_t)n);
-        out->len += (size_t)n;
-        return 0;
-    }
-    if (reserve(out, CELL_MAX + 1) < 0) {
+    if (col->kind == 's' || stop - start < 2) {
         return -1;
     }
-    if (kind == 'i') {
-        out->len += (size_t)int_text(((const int64_t *)view->buf)[r], out->data + out->len);
-        return 0;
+    const uint64_t *bits = (const uint64_t *)col->view.buf;
+    for (Py_ssize_t r = start + 1; r < stop; r++) {
+        if (bits[r] != bits[start]) {
+            return -1;
+        }
     }
-    int n = g17(((const double *)view->buf)[r], out->data + out->len);
-    if (n < 0) {
-        return -1;
+    if (col->kind == 'i') {
+        return int_text(((const int64_t *)col->view.buf)[start], col->const_text);
     }
-    out->len += (size_t)n;
-    return 0;
+    int n = g17(((const double *)col->view.buf)[start], col->const_text);
+    return n < 0 ? -2 : n;
 }
 
-/* Rows start..stop of the m columns appended to out; 0, or -1 with an exception set. */
-static int append_rows(Buffer *out, PyObject **items, Py_ssize_t m, const Py_buffer *views, const char *kinds,
-                       Py_ssize_t start, Py_ssize_t stop)
+/* '%.17g' % x into out without the GIL: CPython's formatter, for the values digits17 does not
+ * settle, with the GIL taken back for the call (*ts: this thread's saved state); -1 as g17. */
+static int g17_released(double x, char *out, PyThreadState **ts)
+{
+    int e;
+    uint64_t d;
+    if (digits17(fabs(x), &e, &d) == 0) {
+        return g17_digits(x, e, d, out);
+    }
+    int n = g17_special(x, out);
+    if (n > 0) {
+        return n;
+    }
+    PyEval_RestoreThread(*ts);
+    n = g17_cpython(x, out);
+    *ts = PyEval_SaveThread();
+    return n;
+}
+
+/* Rows start..stop of the m columns appended to out, the GIL released (*ts). 0; -1 out of memory
+ * (no exception set); -2 with an exception set by CPython's formatter. */
+static int append_rows(Buffer *out, Column *cols, Py_ssize_t m, Py_ssize_t start, Py_ssize_t stop, PyThreadState **ts)
 {
     for (Py_ssize_t r = start; r < stop; r++) {
+        if (reserve(out, (size_t)m * (CELL_MAX + 1) + 1) < 0) {
+            return -1;
+        }
         for (Py_ssize_t c = 0; c < m; c++) {
-            if (append_cell(out, items[c], &views[c], kinds[c], c, r) < 0) {
-                return -1;
+            Column *col = &cols[c];
+            char *p = out->data + out->len;
+            if (col->const_len >= 0) {
+                memcpy(p, col->const_text, (size_t)col->const_len);
+                out->len += (size_t)col->const_len;
+            }
+            else if (col->kind == 'f') {
+                int n = g17_released(((const double *)col->view.buf)[r], p, ts);
+                if (n < 0) {
+                    return -2;
+                }
+                out->len += (size_t)n;
+            }
+            else if (col->kind == 'i') {
+                out->len += (size_t)int_text(((const int64_t *)col->view.buf)[r], p);
+            }
+            else {
+                size_t n = (size_t)col->len[r - start];
+                if (reserve(out, n + (size_t)(m - c) * (CELL_MAX + 1) + 1) < 0) {
+                    return -1;
+                }
+                memcpy(out->data + out->len, col->text[r - start], n);
+                out->len += n;
             }
             out->data[out->len++] = c + 1 < m ? ',' : '\n';
         }
         if (m == 0) {
-            if (reserve(out, 1) < 0) {
-                return -1;
-            }
             out->data[out->len++] = '\n';
         }
     }
@@ -421,7 +520,32 @@ PyDoc_STRVAR(format_rows_doc,
              "format_rows(columns, start, stop) -> bytes\n\n"
              "Rows start..stop of the CSV: each row's cells joined by ',' and ended by '\\n'. Each column\n"
              "is a C-contiguous 1-D float64 array (a cell is '%.17g' % x), int64 array (str(v)) or a list\n"
-             "of str (the str, UTF-8), each at least stop long.");
+             "of str (the str, UTF-8), each at least stop long. The rows are formatted with the GIL\n"
+             "released (the columns must not change meanwhile), so threads may format blocks at once.");
+
+/* The rows of format_rows once its m columns are taken: the result, or NULL with an exception set. */
+static PyObject *formatted(Column *cols, Py_ssize_t m, Py_ssize_t start, Py_ssize_t stop)
+{
+    for (Py_ssize_t c = 0; c < m; c++) {
+        if ((cols[c].const_len = constant_text(&cols[c], start, stop)) == -2) {
+            return NULL;
+        }
+    }
+    Buffer out = {NULL, 0, 0};
+    int rc;
+    PyThreadState *ts = PyEval_SaveThread();
+    rc = append_rows(&out, cols, m, start, stop, &ts);
+    PyEval_RestoreThread(ts);
+    PyObject *result = NULL;
+    if (rc == -1) {
+        PyErr_NoMemory();
+    }
+    else if (rc == 0) {
+        result = PyBytes_FromStringAndSize(out.data ? out.data : "", (Py_ssize_t)out.len);
+    }
+    PyMem_RawFree(out.data);
+    return result;
+}
 
 static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
 {
@@ -436,38 +560,34 @@ static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
     }
     Py_ssize_t m = PySequence_Fast_GET_SIZE(seq);
     PyObject **items = PySequence_Fast_ITEMS(seq);
-    Py_buffer *views = PyMem_Calloc(m ? (size_t)m : 1u, sizeof(Py_buffer));
-    char *kinds = PyMem_Calloc(m ? (size_t)m : 1u, 1u); /* 'f' float64, 'i' int64, 0 a list */
-    Buffer out = {NULL, 0, 0};
+    Column *cols = PyMem_Calloc(m ? (size_t)m : 1u, sizeof(Column));
     PyObject *result = NULL;
-    Py_ssize_t got = 0; /* columns taken: views[0..got) held where .obj is not NULL */
-    if (views == NULL || kinds == NULL) {
+    Py_ssize_t got = 0; /* columns taken: cols[0..got) hold a view or text arrays */
+    if (cols == NULL) {
         PyErr_NoMemory();
-        goto done;
     }
-    if (start < 0 || stop < start) {
+    else if (start < 0 || stop < start) {
         PyErr_Format(PyExc_ValueError, "format_rows: rows %zd..%zd", start, stop);
-        goto done;
     }
-    for (; got < m; got++) {
-        if (take_column(items[got], got, stop, views, kinds) < 0) {
-            goto done;
+    else {
+        while (got < m && take_column(items[got], got, start, stop, &cols[got]) == 0) {
+            got++;
+        }
+        if (got == m) {
+            result = formatted(cols, m, start, stop);
+        }
+        else {
+            got++; /* the failed column's text arrays are freed too (its view is not held) */
         }
     }
-    if (append_rows(&out, items, m, views, kinds, start, stop) == 0) {
-        result = PyBytes_FromStringAndSize(out.data ? out.data : "", (Py_ssize_t)out.len);
-    }
-done:
-    if (views != NULL) {
-        for (Py_ssize_t c = 0; c < got; c++) {
-            if (views[c].obj != NULL) {
-                PyBuffer_Release(&views[c]);
-            }
+    for (Py_ssize_t c = 0; cols != NULL && c < got; c++) {
+        if (cols[c].kind == 'f' || cols[c].kind == 'i') {
+            PyBuffer_Release(&cols[c].view);
         }
-        PyMem_Free(views);
+        PyMem_Free(cols[c].text);
+        PyMem_Free(cols[c].len);
     }
-    PyMem_Free(kinds);
-    PyMem_Free(out.data);
+    PyMem_Free(cols);
     Py_DECREF(seq);
     return result;
 }

@@ -9,14 +9,17 @@ as text; every other cell still goes through ``'%.17g'``, so the bytes are those
 formatted one cell at a time (tests/test_speedups.py compares the two).
 
 Where the optional C module ``irb6_plan._csv17`` is built (setup.py; see
-:mod:`irb6_plan._native`), the rows are formatted by it instead: the same bytes, about eight
-times faster (its own ``'%.17g'``, exact, with CPython's formatter for the values it does not
-settle; tests/test_native.py compares the two on millions of values).
+:mod:`irb6_plan._native`, whose ``pure_python()`` sets it aside), the rows are formatted by it
+instead: the same bytes, about eight times faster (its own ``'%.17g'``, exact, with CPython's
+formatter for the values it does not settle; tests/test_native.py compares the two on
+millions of values), and from :data:`PARALLEL_ROWS` rows on several blocks at once on threads.
 """
 
 from __future__ import annotations
 
 import itertools
+import os
+from collections import deque
 
 import numpy as np
 
@@ -24,7 +27,11 @@ from . import _native
 
 _CSV17 = _native.load("_csv17")
 
-__all__ = ["write_csv_columns"]
+__all__ = ["PARALLEL_ROWS", "write_csv_columns"]
+
+PARALLEL_ROWS = 65536
+"""Tables of at least this many rows have their blocks formatted on the machine's cores at once
+(the C rows only, which release the GIL; the text is the same)."""
 
 
 def _cell_format(v: np.ndarray) -> str:
@@ -56,7 +63,7 @@ def write_csv_columns(fh, cols: dict, block: int = 4096) -> None:
     a block is one literal cell of the block's format instead."""
     n = _check_columns(cols)
     fh.write((",".join(cols) + "\n").encode())
-    (_write_rows_pure if _CSV17 is None else _write_rows_c)(fh, cols, n, block)
+    (_write_rows_c if _CSV17 is not None and _native.in_use("_csv17") else _write_rows_pure)(fh, cols, n, block)
     if n == 0:
         fh.write(b"\n")
 
@@ -100,7 +107,9 @@ def _check_columns(cols: dict) -> int:
 def _write_rows_c(fh, cols: dict, n: int, block: int) -> None:
     """The rows of :func:`write_csv_columns` through ``_csv17.format_rows``: float64 and int64
     columns as arrays, every other column as the list of its cells' text (a float column of
-    another precision as CPython's ``'%.17g'`` of its values, as the pure writer formats it)."""
+    another precision as CPython's ``'%.17g'`` of its values, as the pure writer formats it).
+    From :data:`PARALLEL_ROWS` rows on, the blocks are formatted on threads (a few blocks ahead
+    of the one written, in order)."""
     cells = []
     for v in cols.values():
         if v.dtype == np.float64 or v.dtype == np.int64:
@@ -109,5 +118,20 @@ def _write_rows_c(fh, cols: dict, n: int, block: int) -> None:
             cells.append(["%.17g" % x for x in v.tolist()])
         else:
             cells.append(v.astype(str).tolist())
-    for a in range(0, n, block):
-        fh.write(_CSV17.format_rows(cells, a, min(a + block, n)))
+    starts = range(0, n, block)
+    workers = min(os.cpu_count() or 1, len(starts))
+    if workers < 2 or n < PARALLEL_ROWS:
+        for a in starts:
+            fh.write(_CSV17.format_rows(cells, a, min(a + block, n)))
+        return
+    # stdlib, but 30 ms to import: only a table large enough to split needs it
+    from concurrent.futures import ThreadPoolExecutor  # lazy: see the comment above
+
+    with ThreadPoolExecutor(workers) as ex:
+        pending: deque = deque()
+        for a in starts:
+            pending.append(ex.submit(_CSV17.format_rows, cells, a, min(a + block, n)))
+            if len(pending) > 2 * workers:
+                fh.write(pending.popleft().result())
+        while pending:
+            fh.write(pending.popleft().result())
