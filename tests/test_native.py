@@ -212,3 +212,39 @@ def test_ik1_is_built():
     from irb6_plan.kinematics import inverse
 
     assert inverse._ik1 is _native.load("_ik1")  # and the kinematics use it
+
+
+def test_pure_python_sets_the_compiled_modules_aside_inside_its_block_only():
+    """``_native.pure_python()`` turns the named modules off for the calls inside the block (the
+    batched IK then runs numpy's path, which warns where a pose's arithmetic overflows; the C
+    kernel does not), nests, restores them after (also after an exception), leaves other
+    threads alone and refuses a name that is not a compiled module."""
+    import threading
+    import warnings
+
+    from irb6_plan.kinematics import Tool, inverse_kinematics_batch
+
+    if PURE:
+        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the compiled modules are not in use")
+    T = np.tile(np.eye(4), (3, 1, 1))
+    T[:, :3, 3] = 1e300  # the wrist's arithmetic overflows
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        inverse_kinematics_batch(T, Tool())  # the C kernel: no warning
+        with _native.pure_python("_ik1"):
+            assert _native.status() == {"_csv17": True, "_ik1": False}
+            with pytest.raises(RuntimeWarning):
+                inverse_kinematics_batch(T, Tool())
+            with _native.pure_python():
+                assert not any(_native.status().values())
+            seen = []
+            thread = threading.Thread(target=lambda: seen.append(_native.in_use("_ik1")))
+            thread.start()
+            thread.join()
+            assert seen == [True] and not _native.in_use("_ik1")
+        with pytest.raises(KeyError), _native.pure_python():
+            raise KeyError("inside")
+    assert all(_native.status().values())
+    with pytest.raises(ValueError, match="no compiled module _ik2"):
+        with _native.pure_python("_ik2"):
+            pass
