@@ -243,8 +243,9 @@ def inverse_kinematics(
     solution in the working space is wanted, :func:`inverse_kinematics_batch` is faster.
 
     One pose (4, 4) runs in the optional C module ``_ik1`` where it is built (libm's ``atan2``;
-    ``irb6_plan._native.pure_python()`` sets it aside), a batch in numpy (:func:`inverse_kinematics_array`, the reference): the same discrete
-    outcomes and floats within docs/performance.md's bounds ("What is exact and what agrees").
+    ``irb6_plan._native.pure_python()`` sets it aside), a batch in numpy
+    (:func:`inverse_kinematics_array`, the reference): the same discrete outcomes and floats
+    within docs/performance.md's bounds ("What is exact and what agrees").
     """
     limits = robot.limits if limits is None else limits
     T = real_array(pose, "pose")
