@@ -474,43 +474,67 @@ static int g17_released(double x, char *out, PyThreadState **ts)
     return n;
 }
 
-/* Rows start..stop of the m columns appended to out, the GIL released (*ts). 0; -1 out of memory
- * (no exception set); -2 with an exception set by CPython's formatter. */
-static int append_rows(Buffer *out, Column *cols, Py_ssize_t m, Py_ssize_t start, Py_ssize_t stop, PyThreadState **ts)
+/* Rows of a tile: the array columns' values of this many rows are copied together first (each
+ * column read in sequence), so that a row's cells come from one small buffer, not from m places
+ * far apart in memory. */
+#define TILE 64
+
+/* Cell c of row r (value v: its bits, of an array column) appended to out, room reserved for a
+ * cell; the number of characters, or -1 with an exception set by CPython's formatter. */
+static int append_cell(char *p, const Column *col, uint64_t v, Py_ssize_t r, Py_ssize_t start, PyThreadState **ts)
 {
-    for (Py_ssize_t r = start; r < stop; r++) {
-        if (reserve(out, (size_t)m * (CELL_MAX + 1) + 1) < 0) {
-            return -1;
-        }
+    if (col->const_len >= 0) {
+        memcpy(p, col->const_text, (size_t)col->const_len);
+        return col->const_len;
+    }
+    if (col->kind == 'f') {
+        double x;
+        memcpy(&x, &v, sizeof x);
+        return g17_released(x, p, ts);
+    }
+    if (col->kind == 'i') {
+        return int_text((int64_t)v, p);
+    }
+    memcpy(p, col->text[r - start], (size_t)col->len[r - start]);
+    return (int)col->len[r - start];
+}
+
+/* Rows start..stop of the m columns appended to out, the GIL released (*ts), TILE rows at a time
+ * (tile: room for TILE * m values). 0; -1 out of memory (no exception set); -2 with an exception
+ * set by CPython's formatter. */
+static int append_rows(Buffer *out, const Column *cols, Py_ssize_t m, Py_ssize_t start, Py_ssize_t stop,
+                       uint64_t *tile, PyThreadState **ts)
+{
+    for (Py_ssize_t r0 = start; r0 < stop; r0 += TILE) {
+        const Py_ssize_t k = stop - r0 < TILE ? stop - r0 : TILE;
         for (Py_ssize_t c = 0; c < m; c++) {
-            Column *col = &cols[c];
-            char *p = out->data + out->len;
-            if (col->const_len >= 0) {
-                memcpy(p, col->const_text, (size_t)col->const_len);
-                out->len += (size_t)col->const_len;
+            if (cols[c].kind != 's' && cols[c].const_len < 0) {
+                const uint64_t *src = (const uint64_t *)cols[c].view.buf + r0;
+                for (Py_ssize_t i = 0; i < k; i++) {
+                    tile[i * m + c] = src[i];
+                }
             }
-            else if (col->kind == 'f') {
-                int n = g17_released(((const double *)col->view.buf)[r], p, ts);
+        }
+        for (Py_ssize_t i = 0; i < k; i++) {
+            const Py_ssize_t r = r0 + i;
+            size_t need = (size_t)m * (CELL_MAX + 1) + 1;
+            for (Py_ssize_t c = 0; c < m; c++) {
+                need += cols[c].kind == 's' ? (size_t)cols[c].len[r - start] : 0;
+            }
+            if (reserve(out, need) < 0) {
+                return -1;
+            }
+            for (Py_ssize_t c = 0; c < m; c++) {
+                int n = append_cell(out->data + out->len, &cols[c], tile[i * m + c], r, start, ts);
                 if (n < 0) {
                     return -2;
                 }
                 out->len += (size_t)n;
+                out->data[out->len++] = c + 1 < m ? ',' : '\n';
             }
-            else if (col->kind == 'i') {
-                out->len += (size_t)int_text(((const int64_t *)col->view.buf)[r], p);
+            if (m == 0) {
+                out->data[out->len++] = '\n';
             }
-            else {
-                size_t n = (size_t)col->len[r - start];
-                if (reserve(out, n + (size_t)(m - c) * (CELL_MAX + 1) + 1) < 0) {
-                    return -1;
-                }
-                memcpy(out->data + out->len, col->text[r - start], n);
-                out->len += n;
-            }
-            out->data[out->len++] = c + 1 < m ? ',' : '\n';
-        }
-        if (m == 0) {
-            out->data[out->len++] = '\n';
         }
     }
     return 0;
@@ -532,10 +556,14 @@ static PyObject *formatted(Column *cols, Py_ssize_t m, Py_ssize_t start, Py_ssiz
         }
     }
     Buffer out = {NULL, 0, 0};
-    int rc;
-    PyThreadState *ts = PyEval_SaveThread();
-    rc = append_rows(&out, cols, m, start, stop, &ts);
-    PyEval_RestoreThread(ts);
+    uint64_t *tile = PyMem_RawMalloc((size_t)TILE * (size_t)(m ? m : 1) * sizeof(uint64_t));
+    int rc = -1;
+    if (tile != NULL) {
+        PyThreadState *ts = PyEval_SaveThread();
+        rc = append_rows(&out, cols, m, start, stop, tile, &ts);
+        PyEval_RestoreThread(ts);
+    }
+    PyMem_RawFree(tile);
     PyObject *result = NULL;
     if (rc == -1) {
         PyErr_NoMemory();
