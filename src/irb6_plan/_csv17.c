@@ -18,7 +18,8 @@
 #include <stdint.h>
 #include <string.h>
 
-#define CELL_MAX 32 /* "-1.2345678901234567e-308" is 24 characters */
+#define CELL_MAX 48 /* the room a cell is formatted into: "-1.2345678901234567e-308" is 24 characters, and
+                     * the digits, copied 16 or 17 at a time, may be written up to 35 bytes in */
 
 #if LDBL_MANT_DIG >= 64
 #define FAST_PATH 1
@@ -116,7 +117,7 @@ static inline uint64_t exact_scaled(uint64_t m, int k, int s, uint64_t *fl)
         return UINT64_MAX;
     }
     *fl = (uint64_t)q;
-    return (uint64_t)q + ((rem > half || (rem == half && (q & 1u))) ? 1u : 0u);
+    return (uint64_t)q + (uint64_t)((rem > half) | ((rem == half) & (unsigned)(q & 1u))); /* no branch */
 }
 #else
 #define EXACT_PATH 0
@@ -137,8 +138,9 @@ static inline int digits17(double ax, int *e, uint64_t *d)
     const int k2 = be - 1022;         /* ax in [2^(k2-1), 2^k2), as frexp has it */
     /* floor((k2 - 1) * log10(2)), exact for |k2| < 1600 (78913 / 2^18 = log10(2) to 6e-7) */
     int ex = (int)(((int64_t)(k2 - 1) * 78913) >> 18);
-    if (ex + 1 >= P10D_MIN && ex + 1 <= P10D_MAX && ax >= P10D[ex + 1 - P10D_MIN]) {
-        ex += 1; /* the leading digit's exponent is ex or ex + 1; a misjudged boundary is caught below */
+    if (ex + 1 >= P10D_MIN && ex + 1 <= P10D_MAX) {
+        ex += ax >= P10D[ex + 1 - P10D_MIN]; /* ex or ex + 1 (no branch: either is as likely); a
+                                                misjudged boundary is caught below */
     }
 #if EXACT_PATH
     int s = 16 - ex;
@@ -218,17 +220,12 @@ static char *exponent_layout(const char *dig, int nd, int e, char *p)
     *p++ = dig[0];
     if (nd > 1) {
         *p++ = '.';
-        memcpy(p, dig + 1, (size_t)(nd - 1));
+        memcpy(p, dig + 1, 16); /* all 16, the ones past nd overwritten or past the cell */
         p += nd - 1;
     }
     *p++ = 'e';
-    if (e < 0) {
-        *p++ = '-';
-        e = -e;
-    }
-    else {
-        *p++ = '+';
-    }
+    *p++ = e < 0 ? '-' : '+';
+    e = e < 0 ? -e : e;
     if (e >= 100) {
         *p++ = (char)('0' + e / 100);
     }
@@ -237,25 +234,24 @@ static char *exponent_layout(const char *dig, int nd, int e, char *p)
     return p;
 }
 
-/* The nd digits dig in fixed notation (exponent -4 <= e < 17) at p; the end. */
+/* The nd digits dig (40 bytes, 17 digits) in fixed notation (exponent -4 <= e < 17) at p, whole
+ * groups of digits copied (the ones past the cell's end are overwritten by the next cell, or
+ * past the text); the end. */
 static char *fixed_layout(const char *dig, int nd, int e, char *p)
 {
     if (e >= 0) {
-        memcpy(p, dig, (size_t)(e + 1));
+        memcpy(p, dig, 17);
         p += e + 1;
         if (nd > e + 1) {
-            *p++ = '.';
-            memcpy(p, dig + e + 1, (size_t)(nd - e - 1));
-            p += nd - e - 1;
+            *p = '.';
+            memcpy(p + 1, dig + e + 1, 16);
+            p += nd - e;
         }
         return p;
     }
-    *p++ = '0';
-    *p++ = '.';
-    for (int i = 0; i < -e - 1; i++) {
-        *p++ = '0';
-    }
-    memcpy(p, dig, (size_t)nd);
+    memcpy(p, "0.000", 5);
+    p += 1 - e; /* "0." and -e - 1 zeros */
+    memcpy(p, dig, 17);
     return p + nd;
 }
 
@@ -289,12 +285,11 @@ static int g17_digits(double x, int e, uint64_t d, char *out)
         d = E16;
         e += 1;
     }
-    char dig[17];
+    char dig[40]; /* 17 digits, and room for fixed_layout's whole copies */
     int nd = digit_chars(d, dig);
     char *p = out;
-    if (x < 0) {
-        *p++ = '-';
-    }
+    *p = '-';
+    p += signbit(x) != 0; /* x < 0 here (no zero): no branch on a sign as likely as not */
     p = (e < -4 || e >= 17) ? exponent_layout(dig, nd, e, p) : fixed_layout(dig, nd, e, p);
     return (int)(p - out);
 }
@@ -331,17 +326,23 @@ static int int_text(int64_t v, char *out)
     return len;
 }
 
-/* A growing byte buffer (the raw allocator: it grows without the GIL). */
+/* A byte buffer: one that grows (the raw allocator: it grows without the GIL), or, fixed, the
+ * room of a bytes object sized beforehand. */
 typedef struct {
     char *data;
     size_t len, cap;
+    int fixed;
 } Buffer;
 
-/* Room for more bytes in b: 0, or -1 (out of memory; no exception set, the GIL may not be held). */
+/* Room for more bytes in b: 0, or -1 (out of memory, or a fixed buffer full; no exception set,
+ * the GIL may not be held). */
 static int reserve(Buffer *b, size_t more)
 {
     if (b->len + more <= b->cap) {
         return 0;
+    }
+    if (b->fixed) {
+        return -1;
     }
     size_t cap = b->cap ? b->cap : 1 << 16;
     while (cap < b->len + more) {
@@ -548,6 +549,26 @@ PyDoc_STRVAR(format_rows_doc,
              "released (the columns must not change meanwhile), so threads may format blocks at once.");
 
 /* The rows of format_rows once its m columns are taken: the result, or NULL with an exception set. */
+/* The most bytes rows start..stop of the m columns take (a float's text is at most 24 characters,
+ * an int64's 20), with the room append_rows asks for beyond the last row's start. */
+static size_t rows_bound(const Column *cols, Py_ssize_t m, Py_ssize_t start, Py_ssize_t stop)
+{
+    size_t row = (size_t)m + 1, total = (size_t)m * (CELL_MAX + 1) + 1;
+    for (Py_ssize_t c = 0; c < m; c++) {
+        if (cols[c].kind == 's') {
+            for (Py_ssize_t r = start; r < stop; r++) {
+                total += (size_t)cols[c].len[r - start];
+            }
+        }
+        else {
+            row += cols[c].const_len >= 0 ? (size_t)cols[c].const_len : (cols[c].kind == 'f' ? 24u : 20u);
+        }
+    }
+    return total + row * (size_t)(stop - start);
+}
+
+/* The rows of format_rows once its m columns are taken, formatted straight into the bytes object
+ * returned (sized by rows_bound, then cut to the text); NULL with an exception set. */
 static PyObject *formatted(Column *cols, Py_ssize_t m, Py_ssize_t start, Py_ssize_t stop)
 {
     for (Py_ssize_t c = 0; c < m; c++) {
@@ -555,24 +576,27 @@ static PyObject *formatted(Column *cols, Py_ssize_t m, Py_ssize_t start, Py_ssiz
             return NULL;
         }
     }
-    Buffer out = {NULL, 0, 0};
+    const size_t bound = rows_bound(cols, m, start, stop);
+    PyObject *result = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)bound);
     uint64_t *tile = PyMem_RawMalloc((size_t)TILE * (size_t)(m ? m : 1) * sizeof(uint64_t));
     int rc = -1;
-    if (tile != NULL) {
+    Buffer out = {result ? PyBytes_AS_STRING(result) : NULL, 0, bound, 1};
+    if (result != NULL && tile != NULL) {
         PyThreadState *ts = PyEval_SaveThread();
         rc = append_rows(&out, cols, m, start, stop, tile, &ts);
         PyEval_RestoreThread(ts);
     }
     PyMem_RawFree(tile);
-    PyObject *result = NULL;
-    if (rc == -1) {
-        PyErr_NoMemory();
+    if (rc == 0) {
+        _PyBytes_Resize(&result, (Py_ssize_t)out.len); /* NULL with an exception set if it fails */
+        return result;
     }
-    else if (rc == 0) {
-        result = PyBytes_FromStringAndSize(out.data ? out.data : "", (Py_ssize_t)out.len);
+    Py_XDECREF(result);
+    if (rc == -1 && !PyErr_Occurred()) {
+        PyErr_SetString(tile == NULL ? PyExc_MemoryError : PyExc_SystemError,
+                        "_csv17: out of memory, or the rows longer than their bound");
     }
-    PyMem_RawFree(out.data);
-    return result;
+    return NULL;
 }
 
 static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
