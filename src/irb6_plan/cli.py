@@ -28,7 +28,7 @@ import warnings
 from importlib import import_module
 
 from . import __version__
-from .commands import err
+from .commands import TOOL_FORM, err
 from .errors import (
     ERROR_PREFIX,
     EXIT_BAD_INPUT,
@@ -104,6 +104,12 @@ _ROBOT_CHOICES = ("irb6", "irp6p")
 _ROBOT_HELP = ("the arm: irb6 (the paper's IRb-6) or irp6p (the IRp-6 as WUT's MRROC++ models it); a task "
                "without [robot] takes it, a task, trajectory or setpoint file for the other arm is an error "
                "(default: the file's)")
+
+
+def _add_tool(parser, where: str = "") -> None:
+    """``--tool``, the same for every command that takes it (:data:`irb6_plan.commands.TOOL_FORM`)."""
+    parser.add_argument("--tool", metavar=TOOL_FORM, help=f"the tool, l6 and lambda6 [m], e.g. 0,0.16 or 0 0.16 "
+                        f"(default: the flange, 0,0){where}")
 
 
 class _UsageError(Exception):
@@ -197,7 +203,7 @@ def _add_view(sub) -> None:
     pv.add_argument("source", nargs="?", help="a task (.toml), a trajectory (.csv, .json or .npz of irb6-plan plan) "
                     "or a setpoint CSV of irb6-plan servo (with its sidecar)")
     pv.add_argument("--pose", help="show one pose: five link angles in degrees, 'th1,th2,th3,th4,th5'")
-    pv.add_argument("--tool", type=float, nargs=2, metavar=("L6", "LAMBDA6"), help="tool for --pose [m]")
+    _add_tool(pv, "; for --pose without a file")
     pv.add_argument("--html", help="write the scene (animation included) to one offline HTML file")
     pv.add_argument("--dp", type=float, help="tube diameter DP [m] for setpoints (default: their task's)")
     pv.add_argument("--no-animation", action="store_true", help="static scene")
@@ -228,9 +234,6 @@ def _add_init(sub) -> None:
     pi.add_argument("--force", action="store_true", help="overwrite a file that exists (else exit 2)")
 
 
-_TOOL_HELP = "the tool, l6 and lambda6 [m], e.g. 0,0.16 (default: the flange, 0,0)"
-
-
 def _add_ik(sub) -> None:
     pk = sub.add_parser("ik", help="every closed-form branch of a tool pose (m, deg): link, actuator (and motor) "
                         "coordinates, which are valid and why the others are not")
@@ -239,7 +242,7 @@ def _add_ik(sub) -> None:
     pk.add_argument("phi", metavar="PHI", help="ZYZ Euler angle Φ [deg], or auto (the Φ the 5-axis arm can reach)")
     pk.add_argument("theta", metavar="THETA", help="ZYZ Euler angle Θ [deg]")
     pk.add_argument("psi", metavar="PSI", help="ZYZ Euler angle Ψ [deg]")
-    pk.add_argument("--tool", metavar="L6,LAMBDA6", help=_TOOL_HELP)
+    _add_tool(pk)
     pk.add_argument("--tol", metavar="M", help="the constraint residual accepted [m] (default 1e-6)")
     pk.add_argument("--json", action="store_true", help="print one JSON object (for scripts)")
     pk.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
@@ -250,7 +253,7 @@ def _add_fk(sub) -> None:
                         "coordinates [deg]")
     for k in range(1, 6):  # one argument each: argparse cannot print a tuple metavar in its errors
         pf.add_argument(f"th{k}", metavar=f"TH{k}", help=f"link coordinate Θ'{k} [deg]")
-    pf.add_argument("--tool", metavar="L6,LAMBDA6", help=_TOOL_HELP)
+    _add_tool(pf)
     pf.add_argument("--json", action="store_true", help="print one JSON object (for scripts)")
     pf.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
 
@@ -277,17 +280,35 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+_JOINED_OPTIONS = ("--pose", "--x", "--y", "--z", "--yaw", "--tool")
+"""The options whose value is one word that may start with '-' (a negative angle or length)."""
+
+
 def _join_option_values(argv: list[str]) -> list[str]:
     """``--pose -10,-90,0,0,0`` as ``--pose=-10,-90,0,0,0``: argparse takes a value that starts
-    with '-' for an option, and half the working space has a negative Θ'1."""
-    out, it = [], iter(argv)
-    for a in it:
-        if a in ("--pose", "--x", "--y", "--z", "--yaw"):
-            nxt = next(it, None)
-            out.append(a if nxt is None else f"{a}={nxt}")
-        else:
+    with '-' for an option, and half the working space has a negative Θ'1. ``--tool L6 LAMBDA6``
+    (two numbers) becomes ``--tool=L6,LAMBDA6``, the one form the tool is parsed from
+    (:data:`irb6_plan.commands.TOOL_FORM`)."""
+    out, k = [], 0
+    while k < len(argv):
+        a = argv[k]
+        if a not in _JOINED_OPTIONS or k + 1 == len(argv):
             out.append(a)
+            k += 1
+            continue
+        value, k = argv[k + 1], k + 2
+        if a == "--tool" and "," not in value and k < len(argv) and _is_number(argv[k]):
+            value, k = f"{value},{argv[k]}", k + 1
+        out.append(f"{a}={value}")
     return out
+
+
+def _is_number(word: str) -> bool:
+    try:
+        float(word)
+    except ValueError:
+        return False
+    return True
 
 
 def _streams() -> None:

@@ -12,6 +12,12 @@ from __future__ import annotations
 
 import sys
 
+TOOL_FORM = "L6,LAMBDA6"
+"""``--tool``'s one form (``view``, ``ik``, ``fk``): the tool's l6 and lambda6 [m] in one word, a comma
+between (:func:`irb6_plan.commands.common.tool_option`). The command line also takes them as two
+words, ``--tool L6 LAMBDA6``, and joins them into this form before argparse sees them
+(:mod:`irb6_plan.cli`)."""
+
 
 def err(line: str) -> None:
     """One line on stderr, if there is a stderr (``2>&-`` leaves none): never raises."""

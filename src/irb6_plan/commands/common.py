@@ -29,7 +29,7 @@ from ..trajectory_io import (
     sidecar_fits,
     write_trajectory,
 )
-from . import err
+from . import TOOL_FORM, err
 
 
 def progress_bar(quiet: bool):
@@ -178,16 +178,25 @@ def parse_pose(text: str):
     return np.deg2rad(vals)
 
 
-def parse_tool(values):
-    """--tool L6 LAMBDA6 [m], checked by the task file's own bounds of ``tool.l6`` and
-    ``tool.lambda6`` (:data:`irb6_plan.task.TOOL_KEYS`)."""
-    if not values:
+def tool_option(text: str | None) -> Tool:
+    """``--tool L6,LAMBDA6`` [m] as a :class:`~irb6_plan.kinematics.Tool`, each length checked by
+    the task file's own bound of ``tool.l6`` and ``tool.lambda6`` (:data:`irb6_plan.task.TOOL_KEYS`);
+    None: the flange. Anything else is a PlanError naming the option, the value and the reason."""
+    if text is None:
         return FLANGE  # no --tool: the flange, said so by name
-    checks = {k.toml: k.check for k in TOOL_KEYS}
-    for name, value in zip(("l6", "lambda6"), values, strict=True):
+    words = text.replace(" ", "").split(",")
+    keys = {k.toml: k for k in TOOL_KEYS}
+    if len(words) != 2:
+        raise PlanError(f"--tool {escape(text, 80)!r}: give {TOOL_FORM} [m], two numbers (a comma or a space between)")
+    values = []
+    for name, word in zip(("l6", "lambda6"), words, strict=True):
         try:
-            checks[name](name, value)
+            value = float(word)
+            keys[name].check(keys[name].field, value)
+        except ValueError:
+            raise PlanError(f"--tool {escape(text, 80)!r}: {name} {escape(word, 40)!r} is not a number [m]") from None
         except TaskError as exc:
-            raise PlanError(f"--tool {name.upper()} = {show_value(value)}: {exc.reason} (a length [m], bounded "
-                            f"as a task file's tool.{name})") from None
+            raise PlanError(f"--tool {escape(text, 80)!r}: {name} {exc.reason} (a length [m], bounded as a "
+                            f"task file's {keys[name].field})") from None
+        values.append(value)
     return Tool(*values)

@@ -13,8 +13,8 @@ import numpy as np
 from ..actuators import limit_violations
 from ..kinematics import forward_kinematics
 from ..rotations import matrix_to_euler_zyz
-from .common import robot_option
-from .ik import ANGLE_LIMIT_DEG, coordinates, header, listed, number, tool_option
+from .common import robot_option, tool_option
+from .ik import ANGLE_LIMIT_DEG, coordinates, header, listed, number
 
 
 def pose(link_deg, tool, robot) -> dict:

@@ -1,7 +1,7 @@
 """``irb6-plan ik X Y Z PHI THETA PSI``: every closed-form branch of a tool pose (m, deg; Φ may
 be ``auto``), its link, actuator (and, on the IRp-6, motor) coordinates, which branches are
 valid and why the others are not; ``--json`` for scripts. The words of both ``ik`` and ``fk``
-(numbers, ``--tool``, the JSON) are here."""
+(numbers, the JSON) are here; ``--tool`` is every command's, in :mod:`.common`."""
 
 from __future__ import annotations
 
@@ -11,12 +11,13 @@ import math
 import numpy as np
 
 from ..actuators import motor_positions, to_actuators
-from ..errors import PlanError, TaskError, escape
+from ..errors import PlanError, escape
 from ..kinematics import Tool, inverse_kinematics
 from ..kinematics.constraint import solve_phi_for_constraint
 from ..plan2.mfp import pose_matrix
-from ..task import LENGTH_LIMIT_M, TOOL_KEYS
-from .common import robot_option
+from ..task import LENGTH_LIMIT_M
+from . import TOOL_FORM
+from .common import robot_option, tool_option
 
 ANGLE_LIMIT_DEG = 360.0
 """The command line's angles are degrees within ±360: beyond a turn they are almost surely radians
@@ -45,24 +46,6 @@ def number(word: str, name: str, unit: str, limit: float) -> float:
     return v
 
 
-def tool_option(text: str | None) -> Tool:
-    """``--tool L6,LAMBDA6`` [m] as a :class:`~irb6_plan.kinematics.Tool`, checked by the task
-    file's own bounds of ``tool.l6`` and ``tool.lambda6``; None: the flange (0, 0)."""
-    if text is None:
-        return Tool(0.0, 0.0)
-    parts = text.replace(" ", "").split(",")
-    if len(parts) != 2:
-        raise PlanError(f"--tool {escape(text, 80)!r}: give L6,LAMBDA6 [m], two numbers and a comma")
-    values = [number(w, "--tool", "m", LENGTH_LIMIT_M) for w in parts]
-    keys = [next(k for k in TOOL_KEYS if k.toml == name) for name in ("l6", "lambda6")]
-    for key, v in zip(keys, values, strict=True):  # the file's bounds
-        try:
-            key.check(f"tool.{key.toml}", v)
-        except TaskError as exc:
-            raise PlanError(f"--tool {escape(text, 80)!r}: {exc.reason} ({key.toml})") from None
-    return Tool(*values)
-
-
 def listed(a) -> list | None:
     """An array as a JSON list, NaN as null (strict JSON)."""
     if a is None:
@@ -72,7 +55,7 @@ def listed(a) -> list | None:
 
 def header(robot, tool: Tool) -> list[str]:
     """The arm and the tool, never silent: a pose means nothing without them."""
-    flange = " (the flange; --tool L6,LAMBDA6 for a tool)" if tool == Tool(0.0, 0.0) else ""
+    flange = f" (the flange; --tool {TOOL_FORM} for a tool)" if tool == Tool(0.0, 0.0) else ""
     return [f"robot: {robot.name} ({robot.title})", f"tool: l6 = {tool.l6:g} m, lambda6 = {tool.lambda6:g} m{flange}"]
 
 

@@ -13,7 +13,7 @@ from ..trajectory_io import check_output
 from ..viewer import Scene, SceneData, format_readout, legend_text, pose_readout, write_html
 from ..viewer_server import start
 from . import err
-from .common import is_setpoints, load_for_face, parse_pose, parse_tool, robot_option
+from .common import is_setpoints, load_for_face, parse_pose, robot_option, tool_option
 
 MAX_VIEW_SECONDS = 1.0e7
 """``view --seconds`` at most this [s] (116 days)."""
@@ -49,7 +49,7 @@ def _pose_scene(args):
     """The scene of ``--pose``: alone with ``--tool``, or with a file's tool and path; a note
     where the pose is outside the arm's working space."""
     th = parse_pose(args.pose)
-    tool = parse_tool(args.tool)
+    tool = tool_option(args.tool)
     if args.source is not None:  # the pose with the task's (or trajectory's) tool and path
         source = load_for_face(args.source, args.dp, robot=args.robot)
         if args.tool:
