@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from irb6_plan import IRB6
+from irb6_plan.cli import main
 from irb6_plan.rotations import euler_zyz_to_matrix
 
 # The agreement rule (docs/performance.md, "What is exact and what agrees"), declared here once for
@@ -289,3 +290,23 @@ orientation = {{ euler = [18.43494882292201, 90.0, 200.0] }}
 """
 """A short line near the home pose that fits both arms: a task file from its [tool] table on,
 with doubled braces for str.format (the tests prepend a [robot] table or nothing)."""
+
+
+def cli(capsys, *argv, stdin=None, monkeypatch=None) -> tuple[int, str, str]:
+    """The command line in this process (fast): its exit status, stdout and stderr; ``stdin``
+    (with ``monkeypatch``) the text typed."""
+    if stdin is not None:
+        import io
+
+        monkeypatch.setattr("sys.stdin", io.StringIO(stdin))
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def one_line_error(rc: int, err: str, *fragments: str) -> None:
+    """Exit 2 with one line on stderr, no traceback, holding every fragment."""
+    assert rc == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    for f in fragments:
+        assert f in err, (f, err)

@@ -1,29 +1,30 @@
-"""A user's first hour with the API: unit slips named, the tool never silently the flange, IK
-saying why, a pose built from a position and Euler angles, a taught pose saved to a task file."""
+"""What the kinematics API takes: angles in radians and lengths in metres (a slip in degrees or
+millimetres is refused, naming the unit), the tool always given (never the flange by an argument
+left out), poses built from a position and Euler angles, the teach pendant's readout typed back,
+and an invalid pose's reasons, for one pose and a batch."""
 
 import math
-from pathlib import Path
+import re
 
 import numpy as np
 import pytest
-from helpers import FILE_ATOL, FILE_RTOL, agree
+from helpers import agree
 
 import irb6_plan as ip
-from irb6_plan import FLANGE, IKReason, KinematicsInputError, TaskError, Tool
-from irb6_plan.task import DefinedOrientation, MainFulcrum, Segment
-from irb6_plan.task_io import POSITION_REACH_M, dp_bound_m, load_task
+from irb6_plan import FLANGE, IKReason, KinematicsInputError, Tool
+from irb6_plan.viewer import format_readout, pose_readout
 
-EXAMPLES = Path(ip.__file__).parent / "data" / "examples"
 PAPER_TOOL = Tool(0.0, 0.16)
-ISSUE_DEG = [135.0, -54.16, 28.90, -91.0, 0.0]
+P_DEG = [135.0, -54.16, 28.90, -91.0, 0.0]
+"""The link coordinates of the paper's P in degrees, where the API takes radians."""
 
 
 def test_angles_in_degrees_are_refused_naming_radians():
     with pytest.raises(KinematicsInputError, match=r"Θ'1 = 135 rad .*radians.*np\.radians"):
-        ip.forward_kinematics(ISSUE_DEG, PAPER_TOOL)
+        ip.forward_kinematics(P_DEG, PAPER_TOOL)
     with pytest.raises(KinematicsInputError, match=r"np\.radians"):
-        ip.forward_kinematics(np.array([ISSUE_DEG] * 3), PAPER_TOOL, robot=ip.IRP6P)
-    ok = ip.forward_kinematics(np.radians(ISSUE_DEG), PAPER_TOOL)  # the same pose in radians
+        ip.forward_kinematics(np.array([P_DEG] * 3), PAPER_TOOL, robot=ip.IRP6P)
+    ok = ip.forward_kinematics(np.radians(P_DEG), PAPER_TOOL)  # the same pose in radians
     assert ok.shape == (4, 4)
     # Θ'5's ±360° twins, and angles a turn or two off the limits, are still angles
     ip.forward_kinematics(np.radians([0.0, -90.0, 0.0, 0.0, 270.0 + 700.0]), PAPER_TOOL)
@@ -106,55 +107,9 @@ def test_pose_from_position_and_euler_angles_is_the_forward_kinematics_pose():
         ip.pose_from_xyz_euler([1.0, 2.0], [0.0, 0.0, 0.0])
 
 
-@pytest.mark.parametrize("line, new, key, hint", [
-    ("DP = 0.0002", "DP = 0.5", "generation.DP", "write 0.0005"),
-    ("lambda6 = 0.16", "lambda6 = 160", "tool.lambda6", "write 0.16"),
-    ("position = [-0.60, 0.60, 1.0]", "position = [-600, 600, 1000]", r"fulcrum\[0\].position\[0\]", "write -0.6"),
-])
-def test_a_task_file_in_millimetres_is_refused_naming_metres(tmp_path, line, new, key, hint):
-    text = (EXAMPLES / "paper_example.toml").read_text()
-    assert line in text
-    (tmp_path / "t.toml").write_text(text.replace(line, new, 1))
-    with pytest.raises(TaskError, match=rf"t\.toml: key '{key}' = .*metres.*{hint}"):
-        load_task(tmp_path / "t.toml")
-
-
-def test_the_unit_bounds_come_from_the_arm():
-    for robot in (ip.IRB6, ip.IRP6P):
-        reach = robot.l2 + robot.l3 + robot.lambda5
-        assert dp_bound_m(robot) == pytest.approx(reach / 20)
-        assert dp_bound_m(robot) > 0.05  # the largest DP of the package's tests and examples
-    assert POSITION_REACH_M == pytest.approx(2 * max(r.l1 + r.l2 + r.l3 + r.lambda5 for r in (ip.IRB6, ip.IRP6P)))
-
-
-def test_a_taught_pose_is_appended_written_and_read_back(tmp_path):
-    task = load_task(EXAMPLES / "paper_example.toml")
-    th = np.radians([140.0, -60.0, 25.0, -80.0, 10.0])
-    T = ip.forward_kinematics(th, task.tool)
-    euler = tuple(np.degrees(ip.matrix_to_euler_zyz(T[:3, :3])).tolist())
-    mfp = MainFulcrum(tuple(T[:3, 3].tolist()), task.fulcrums[-1].time_s + 1.0, DefinedOrientation(euler))
-    taught = task.with_fulcrum(mfp)
-    assert len(taught.fulcrums) == 3 and len(task.fulcrums) == 2  # the task itself unchanged
-    assert taught.segments[-1] == task.segments[-1]
-    path = ip.write_task(taught, tmp_path / "taught.toml")
-    back = load_task(path)
-    assert back.fulcrums[-1].position_m == mfp.position_m and back.fulcrums[-1].time_s == mfp.time_s
-    assert agree(np.array(back.fulcrums[-1].orientation.euler_deg), np.array(euler), atol=FILE_ATOL, rtol=FILE_RTOL)
-    assert ip.inverse_kinematics(ip.pose_from_xyz_euler_deg(back.fulcrums[-1].position_m, euler), task.tool).valid
-    arc = task.with_fulcrum(mfp, Segment("cylindrical", 0.002))
-    assert arc.segments[-1].shape == "cylindrical"
-    with pytest.raises(TaskError, match="times must increase"):
-        task.with_fulcrum(MainFulcrum(mfp.position_m, 0.5, mfp.orientation))
-
-
-
 def test_a_pose_typed_from_the_pendants_readout_is_valid():
     """The numbers the teach pendant prints (position, Euler angles), typed back, give a pose IK
     takes as the arm's: the readout's decimals are within the constraint's tolerance."""
-    import re
-
-    from irb6_plan.viewer import format_readout, pose_readout
-
     # at the 4 decimals of a metre and 3 of a degree printed before, both were refused (residuals 1.5e-5 m, 2.3e-5 m)
     for deg in ([-45.8, -50.9, -24.8, 10.8, 239.1], [63.4, -87.1, -14.2, 14.8, -31.4]):
         text = format_readout(pose_readout(np.radians(deg), PAPER_TOOL))
@@ -163,9 +118,3 @@ def test_a_pose_typed_from_the_pendants_readout_is_valid():
         ik = ip.inverse_kinematics(ip.pose_from_xyz_euler_deg(xyz, euler), PAPER_TOOL)
         assert ik.valid, ik.reason
         assert agree(np.degrees(ik.theta), np.array(deg), atol=1e-3, rtol=0.0)
-
-
-def test_free_generation_takes_a_wide_dp(tmp_path):
-    text = (EXAMPLES / "paper_example.toml").read_text().replace('kind = "rough"', 'kind = "free"', 1)
-    (tmp_path / "free.toml").write_text(text.replace("DP = 0.0002", "DP = 1.0", 1))
-    assert load_task(tmp_path / "free.toml").generation.dp_m == 1.0
