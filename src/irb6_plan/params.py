@@ -8,6 +8,7 @@ formula (3) of the paper) reads from here.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -159,31 +160,9 @@ class JointLimits:
         return t
 
 
-@dataclass(frozen=True)
-class MotionLimits:
-    """Speed and acceleration limits of the five motors and links, and the servo period.
-
-    Motor limits bound the actuator natural coordinates Θa1..Θa5 [rad of motor shaft /s,
-    /s²]; link limits bound the link natural coordinates Θ'1..Θ'5 [rad/s, rad/s²] (the CSV's
-    ``link`` columns); ``period_s`` is the servo period [s]. Every value is positive and finite.
-    The four limit fields are those of :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES`
-    (``api_field``), in its order; the jerk limits [rad/s³] those of
-    :data:`~irb6_plan.limit_quantities.JERK_QUANTITIES`: None (the default) stands for each
-    acceleration limit over :data:`~irb6_plan.limit_quantities.JERK_RISE_S` (:meth:`of` and
-    :meth:`jerk_array` give it), so that a task that sets only its accelerations gets jerks
-    derived from them.
-    """
-
-    # Written out, not made from LIMIT_QUANTITIES: a dataclass's fields are its constructor's
-    # signature, which help(), editors and type checkers read; a test keeps them equal to the
-    # quantities' api_field, in their order.
-    motor_velocity_rad_s: tuple[float, float, float, float, float]
-    motor_acceleration_rad_s2: tuple[float, float, float, float, float]
-    link_velocity_rad_s: tuple[float, float, float, float, float]
-    link_acceleration_rad_s2: tuple[float, float, float, float, float]
-    period_s: float
-    motor_jerk_rad_s3: tuple[float, float, float, float, float] | None = None
-    link_jerk_rad_s3: tuple[float, float, float, float, float] | None = None
+class _MotionLimitsRules:
+    """What :class:`MotionLimits` does with its fields (checks them, gives them by quantity and
+    as arrays); the fields themselves are made from the quantities' declaration below."""
 
     def __post_init__(self) -> None:
         for q in LIMIT_QUANTITIES + JERK_QUANTITIES:
@@ -227,6 +206,33 @@ class MotionLimits:
         return np.array(sum((self.of(q) for q in JERK_QUANTITIES), ()))
 
 
+_AXIS_VALUES = tuple[(float,) * AXES]
+"""A per-axis value: motors or links 1..5."""
+
+MotionLimits = dataclasses.make_dataclass(
+    "MotionLimits",
+    [(q.api_field, _AXIS_VALUES) for q in LIMIT_QUANTITIES] + [("period_s", float)]
+    + [(q.api_field, _AXIS_VALUES | None, dataclasses.field(default=None)) for q in JERK_QUANTITIES],
+    bases=(_MotionLimitsRules,), frozen=True, namespace={"__module__": __name__, "__doc__": """Speed and
+    acceleration limits of the five motors and links, and the servo period.
+
+    Motor limits bound the actuator natural coordinates Θa1..Θa5 [rad of motor shaft /s,
+    /s²]; link limits bound the link natural coordinates Θ'1..Θ'5 [rad/s, rad/s²] (the CSV's
+    ``link`` columns); ``period_s`` is the servo period [s]. Every value is positive and finite.
+    The fields are made from the declaration, not written out: the four limits are those of
+    :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES` (``api_field``: ``motor_velocity_rad_s``,
+    ``motor_acceleration_rad_s2``, ``link_velocity_rad_s``, ``link_acceleration_rad_s2``), in its
+    order, then ``period_s``, then the jerk limits [rad/s³] of
+    :data:`~irb6_plan.limit_quantities.JERK_QUANTITIES` (``motor_jerk_rad_s3``,
+    ``link_jerk_rad_s3``): None (the default) stands for each acceleration limit over
+    :data:`~irb6_plan.limit_quantities.JERK_RISE_S` (:meth:`of` and :meth:`jerk_array` give it),
+    so that a task that sets only its accelerations gets jerks derived from them.
+    """})
+# Made by make_dataclass, as irb6_plan.summary's records are: help() and the constructor's
+# signature show every field; a static type checker does not see them, which matters to no user
+# (the package has no py.typed marker, so their checkers read it as untyped).
+
+
 # The generator defaults of WUT's IRp-6 controller MRROC++ (github.com/ptroja/mrrocpp, commit
 # 88872f46): src/generator/ecp/ecp_g_newsmooth.cc:305-311 and ecp_g_spline.cc:242-248 set, on
 # every axis, motor_max_velocity = 200 rad/s, motor_max_acceleration = 150 rad/s²,
@@ -234,10 +240,10 @@ class MotionLimits:
 # src/base/lib/impconst.h:47 sets the servo step EDP_STEP = 0.002 s. They are what that
 # controller's trajectory generators accept, not the motors' ratings (which are not public).
 CONTROLLER_LIMITS = MotionLimits(
-    motor_velocity_rad_s=(200.0,) * 5,  # type: ignore[arg-type]
-    motor_acceleration_rad_s2=(150.0,) * 5,  # type: ignore[arg-type]
-    link_velocity_rad_s=(1.5,) * 5,  # type: ignore[arg-type]
-    link_acceleration_rad_s2=(7.0,) * 5,  # type: ignore[arg-type]
+    motor_velocity_rad_s=(200.0,) * 5,
+    motor_acceleration_rad_s2=(150.0,) * 5,
+    link_velocity_rad_s=(1.5,) * 5,
+    link_acceleration_rad_s2=(7.0,) * 5,
     period_s=0.002,
 )
 """Default motion limits: MRROC++'s generator defaults for the IRp-6 and its servo period."""
