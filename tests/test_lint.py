@@ -79,3 +79,100 @@ def test_no_function_in_src_is_longer_than_the_limit():
         long += [f"{path.relative_to(ROOT)}: {n} {k} lines"
                  for n, k in c_function_lengths(path.read_text(encoding="utf-8")) if k > MAX_FUNCTION_LINES]
     assert not long, f"functions over {MAX_FUNCTION_LINES} lines: " + "; ".join(long)
+
+
+# ----------------------------------------------------------------------------- imports inside functions
+
+#: The heavy optional modules an import inside a function may load without more reason than its
+#: comment: each costs a second or more to import, or is an optional extra that may be missing.
+HEAVY_MODULES = frozenset({
+    "pinocchio", "coal", "toppra", "matplotlib", "meshcat",
+    "tornado",  # meshcat's server (the live viewer)
+    "dask", "distributed",  # the study on a cluster (extra `study`)
+    "rosbags",  # the ROS 2 bag (extra `ros`)
+})
+
+#: A comment that measures: a figure with a time unit ("24 ms", "0.5-1.3 ms", "1 s").
+MEASURED = re.compile(r"\d(?:[\d.]*)(?:\s*[-–]\s*[\d.]+)?\s*(?:ms|µs|s)\b")
+
+#: Imports inside functions whose cost is not measured yet (module: the imported names); each
+#: entry must still hold such an import (a test below), so that one moved or measured is struck off.
+NOT_YET_MEASURED = {
+    "irb6_plan.bench": ("importlib.util", ".study"),
+    "irb6_plan.strict": (".servo",),
+    "irb6_plan.study": ("tqdm", "psutil"),
+    "irb6_plan.study_batch": (".plan2", ".servo"),
+    "irb6_plan.study_plot": (".workcell",),
+}
+
+
+def _inner_imports(source: str):
+    """(line, imported module as written, comment) of each import inside a function of ``source``."""
+    import ast
+
+    lines = source.splitlines()
+    found = {}
+    for fn in ast.walk(ast.parse(source)):
+        if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for node in ast.walk(fn):
+                if isinstance(node, ast.Import):
+                    names = [a.name for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.module is None:  # from . import x
+                    names = ["." * node.level + a.name for a in node.names]
+                elif isinstance(node, ast.ImportFrom):
+                    names = ["." * node.level + node.module]
+                else:
+                    continue
+                text = lines[node.lineno - 1]
+                found[node.lineno] = (names, text.partition("#")[2].strip())
+    return [(n, name, comment) for n, (names, comment) in sorted(found.items()) for name in names]
+
+
+def unjustified_imports(source: str, pending: tuple[str, ...] = ()) -> list[tuple[int, str]]:
+    """(line, module) of each import inside a function that is not of a heavy optional module
+    (:data:`HEAVY_MODULES`, with a comment) nor carries a measured cost in its comment
+    (:data:`MEASURED`), other than the modules ``pending``."""
+    bad = []
+    for n, name, comment in _inner_imports(source):
+        heavy = name.split(".")[0] in HEAVY_MODULES
+        if name in pending or (comment and (heavy or MEASURED.search(comment))):
+            continue
+        bad.append((n, name))
+    return bad
+
+
+def test_the_import_check_tells_a_heavy_or_measured_import_from_a_bad_reason():
+    source = ("import os\n\n\ndef f():\n    import json  # only f needs it\n"
+              "    import pinocchio as pin  # pinocchio: slow, only f needs it\n"
+              "    from matplotlib import pyplot  # only plots\n"
+              "    from tqdm import tqdm  # tqdm: 57-130 ms to import, only a progress bar needs it\n"
+              "    from .servo import servo  # the servo stage\n"
+              "    import coal\n"
+              "    from concurrent.futures import ThreadPoolExecutor  # 24 ms\n"
+              "    from . import study, workcell  # the study\n")
+    bad = [(5, "json"), (9, ".servo"), (10, "coal"), (12, ".study"), (12, ".workcell")]
+    assert unjustified_imports(source) == bad
+    assert unjustified_imports(source, pending=(".servo", ".workcell")) == [(5, "json"), (10, "coal"), (12, ".study")]
+
+
+def test_every_import_inside_a_function_is_heavy_or_measured():
+    """An import inside a function in src/ is of a heavy optional module, or its comment gives
+    the start-up cost that keeps it there (python -X importtime)."""
+    package = ROOT / "src" / "irb6_plan"
+    bad = []
+    for path in sorted(package.rglob("*.py")):
+        parts = path.relative_to(package.parent).with_suffix("").parts
+        module = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        bad += [f"{path.relative_to(ROOT)}:{n} ({name})"
+                for n, name in unjustified_imports(path.read_text(encoding="utf-8"), NOT_YET_MEASURED.get(module, ()))]
+    assert not bad, ("imports inside functions neither of a heavy optional module nor with a measured cost "
+                     "(move them to the top of the module, or give the figure): " + ", ".join(bad))
+
+
+def test_each_import_not_yet_measured_is_still_there():
+    package = ROOT / "src" / "irb6_plan"
+    for module, names in NOT_YET_MEASURED.items():
+        path = package.joinpath(*module.split(".")[1:]).with_suffix(".py")
+        inner = {name for _, name, _ in _inner_imports(path.read_text(encoding="utf-8"))}
+        gone = [name for name in names if name not in inner]
+        assert not gone, f"{module}: {gone} moved or gone: strike them off NOT_YET_MEASURED"

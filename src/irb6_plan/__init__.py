@@ -5,6 +5,8 @@ line's start-up, :mod:`irb6_plan.__main__`) imports no numpy. Importing the pack
 nothing in the process (no signal handler, no warning filter).
 """
 
+import importlib as _importlib  # private: no name of the package's API
+
 from ._version import __version__
 from .errors import (
     CollisionError,
@@ -41,9 +43,7 @@ _LAZY = {
 
 def __getattr__(name: str):
     if name in _LAZY:
-        from importlib import import_module  # here, so that it is no name of the package
-
-        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+        value = getattr(_importlib.import_module(f".{_LAZY[name]}", __name__), name)
     else:
         raise AttributeError(f"module 'irb6_plan' has no attribute {name!r}")
     globals()[name] = value

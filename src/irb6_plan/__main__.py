@@ -38,7 +38,7 @@ def run() -> int:
     """The command line on ``sys.argv``, as this process's whole work: the start-up guard, then
     :func:`irb6_plan.cli.command_line`; returns the exit status."""
     start_up_guard()
-    from .cli import command_line  # after the guard: the command line's imports are start-up too
+    from .cli import command_line  # after the guard: its imports (24-54 ms, -X importtime) are start-up too
 
     return command_line()
 

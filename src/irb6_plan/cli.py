@@ -27,7 +27,7 @@ import sys
 import warnings
 from importlib import import_module
 
-from . import __version__
+from . import __version__, _native
 from .commands import TOOL_FORM, err
 from .errors import (
     ERROR_PREFIX,
@@ -133,8 +133,6 @@ class _Version(argparse.Action):
         self.version = version
 
     def __call__(self, parser, namespace, values, option_string=None):
-        from . import _native  # the C speedups, looked up only for --version
-
         built = [name for name, used in _native.status().items() if used]
         why = "off (IRB6_PLAN_PURE_PYTHON)" if _native.PURE_PYTHON else ", ".join(built) or "none built"
         sys.stdout.write(f"{self.version}\nC speedups: {why}\n")

@@ -16,8 +16,10 @@ nor the tool points), so they are not read back: a PlanError names the CSV to re
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import io
 import json
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -132,8 +134,6 @@ JOINT_TRAJECTORY_TOPIC, JOINT_STATES_TOPIC = "/joint_trajectory", "/joint_states
 def ros_missing(path: str | Path) -> str | None:
     """The one line that refuses ``path`` when it asks for a ROS 2 bag (``.mcap``) and the
     ``rosbags`` library is not installed (None otherwise): found without importing it."""
-    import importlib.util  # the look-up of an optional library, only for this check
-
     if Path(path).suffix.lower() != ".mcap" or importlib.util.find_spec("rosbags") is not None:
         return None
     return (f"{escape(path, 4096)}: a ROS 2 bag (.mcap) is written by the rosbags library, which is not installed: "
@@ -171,8 +171,6 @@ def mcap_bytes(sp: Setpoints) -> bytes:
     stream: :data:`JOINT_TRAJECTORY_TOPIC` and :data:`JOINT_STATES_TOPIC` (:func:`_bag_messages`).
     rosbags writes a bag folder; its one ``.mcap`` file is the output (ROS 2 and rosbags read a
     lone ``.mcap``). PlanError if rosbags is not installed."""
-    import tempfile  # a scratch folder for the bag, only when a bag is written
-
     try:
         from rosbags.rosbag2 import StoragePlugin, Writer  # optional extra `ros`, only when a bag is written
         from rosbags.typesys import Stores, get_typestore  # optional extra `ros`, only when a bag is written

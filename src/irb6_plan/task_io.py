@@ -572,7 +572,7 @@ def task_to_toml(task: Task) -> str:
 def example_path(name: str) -> Path:
     """The shipped example task ``name`` (``paper_example``, ``mixed_rough``, ...) as a path
     (:data:`EXAMPLES`); with ``name`` "" the folder that holds them."""
-    from importlib import resources  # the package's data: only a run that reads an example needs it
+    from importlib import resources  # 13-36 ms to import: only a run that reads an example needs it
 
     folder = Path(str(resources.files("irb6_plan").joinpath(*EXAMPLES)))
     return folder / f"{name}.toml" if name else folder

@@ -24,6 +24,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import umsgpack
 
 from .actuators import motor_positions, to_actuators
 from .errors import printable
@@ -65,8 +66,6 @@ class RecordingWindow:
         self.commands: list[bytes] = []
 
     def send(self, command) -> None:
-        import umsgpack  # umsgpack (meshcat's): only a live viewer's commands need it
-
         self.commands.append(umsgpack.packb(command.lower()))
 
 

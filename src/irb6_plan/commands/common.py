@@ -43,7 +43,7 @@ def progress_bar(quiet: bool):
             return None, None
     except (OSError, ValueError, AttributeError):
         return None, None
-    from tqdm import tqdm  # tqdm: only a run that shows its progress bar needs it
+    from tqdm import tqdm  # 58-150 ms to import: only a run that shows its progress bar needs it
 
     bar = {"t": None, "broken": False}
 

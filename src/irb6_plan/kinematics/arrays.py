@@ -49,9 +49,9 @@ def in_chunks(n: int, chunk: int, work, threads: int | None = None) -> None:
         for s0 in starts:
             work(s0, min(s0 + chunk, n))
         return
-    # stdlib, but 30 ms to import (threading, queue, logging): only a batch large enough to
+    # stdlib, but 12-31 ms to import (threading, queue, logging): only a batch large enough to
     # split needs it, and the kinematics import stays close to numpy's own
-    from concurrent.futures import ThreadPoolExecutor  # lazy: see the comment above
+    from concurrent.futures import ThreadPoolExecutor  # 12-31 ms: see the comment above
 
     with ThreadPoolExecutor(workers) as ex:
         list(ex.map(lambda s0: work(s0, min(s0 + chunk, n)), starts))
