@@ -107,25 +107,28 @@ NOT_YET_MEASURED = {
 
 
 def _inner_imports(source: str):
-    """(line, imported module as written, comment) of each import inside a function of ``source``."""
+    """(line, imported module as written, comment) of each import inside a function of ``source``
+    (one walk of the tree, each node once)."""
     import ast
 
     lines = source.splitlines()
-    found = {}
-    for fn in ast.walk(ast.parse(source)):
-        if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
-            for node in ast.walk(fn):
-                if isinstance(node, ast.Import):
-                    names = [a.name for a in node.names]
-                elif isinstance(node, ast.ImportFrom) and node.module is None:  # from . import x
-                    names = ["." * node.level + a.name for a in node.names]
-                elif isinstance(node, ast.ImportFrom):
-                    names = ["." * node.level + node.module]
-                else:
-                    continue
-                text = lines[node.lineno - 1]
-                found[node.lineno] = (names, text.partition("#")[2].strip())
-    return [(n, name, comment) for n, (names, comment) in sorted(found.items()) for name in names]
+    found = []
+    stack = [(node, False) for node in ast.parse(source).body]
+    while stack:
+        node, inside = stack.pop()
+        if inside and isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif inside and isinstance(node, ast.ImportFrom) and node.module is None:  # from . import x
+            names = ["." * node.level + a.name for a in node.names]
+        elif inside and isinstance(node, ast.ImportFrom):
+            names = ["." * node.level + node.module]
+        else:
+            inside = inside or isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+            stack.extend((child, inside) for child in ast.iter_child_nodes(node))
+            continue
+        comment = lines[node.lineno - 1].partition("#")[2].strip()
+        found += [(node.lineno, name, comment) for name in names]
+    return sorted(found)
 
 
 def unjustified_imports(source: str, pending: tuple[str, ...] = ()) -> list[tuple[int, str]]:
