@@ -100,7 +100,9 @@ _MEMORY_ADVICE = {
 """What a MemoryError that nothing caught before says, by command (the readers name their file)."""
 
 _ROBOT_CHOICES = ("irb6", "irp6p")
-"""``--robot``'s values: the names of :data:`irb6_plan.params.ROBOTS` (a test keeps them equal)."""
+"""``--robot``'s values: the names of :data:`irb6_plan.params.ROBOTS`, written again here (a test
+keeps them equal) because importing params loads numpy: 210-260 ms against the parser's 35-60 ms
+(``python -X importtime``, 2026-12-18), which ``--help`` and a bad argument would pay."""
 _ROBOT_HELP = ("the arm: irb6 (the paper's IRb-6) or irp6p (the IRp-6 as WUT's MRROC++ models it); a task "
                "without [robot] takes it, a task, trajectory or setpoint file for the other arm is an error "
                "(default: the file's)")
