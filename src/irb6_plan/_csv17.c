@@ -119,6 +119,29 @@ static inline uint64_t exact_scaled(uint64_t m, int k, int s, uint64_t *fl)
     *fl = (uint64_t)q;
     return (uint64_t)q + (uint64_t)((rem > half) | ((rem == half) & (unsigned)(q & 1u))); /* no branch */
 }
+/* digits17 for 1e-10 <= ax < 1e16 (bits: its IEEE bits; ax in [2^(k2-1), 2^k2); ex: its decimal
+ * exponent or one less): ax * 10^(16 - ex) exactly in integers, rounded half to even. */
+static inline int exact_digits(uint64_t bits, int k2, int ex, int *e, uint64_t *d)
+{
+    const int s = 16 - ex;
+    const uint64_t m = (bits & ((UINT64_C(1) << 52) - 1)) | (UINT64_C(1) << 52); /* ax = m * 2^k */
+    const int k = k2 - 53;
+    uint64_t fl, r = exact_scaled(m, k, s, &fl);
+    if (fl >= E17) {
+        ex += 1;
+        r = exact_scaled(m, k, s - 1, &fl);
+    }
+    else if (fl < E16) {
+        ex -= 1;
+        r = exact_scaled(m, k, s + 1, &fl);
+    }
+    if (fl < E16 || fl >= E17) {
+        return -1;
+    }
+    *e = ex;
+    *d = r;
+    return 0;
+}
 #else
 #define EXACT_PATH 0
 #endif
@@ -143,25 +166,8 @@ static inline int digits17(double ax, int *e, uint64_t *d)
                                                 misjudged boundary is caught below */
     }
 #if EXACT_PATH
-    int s = 16 - ex;
-    if (s >= 1 && s <= 26) { /* ax * 10^s in integers: 1e-10 <= ax < 1e16 */
-        uint64_t m = (bits & ((UINT64_C(1) << 52) - 1)) | (UINT64_C(1) << 52), fl; /* ax = m * 2^k */
-        int k = k2 - 53;
-        uint64_t r = exact_scaled(m, k, s, &fl);
-        if (fl >= E17) {
-            ex += 1;
-            r = exact_scaled(m, k, s - 1, &fl);
-        }
-        else if (fl < E16) {
-            ex -= 1;
-            r = exact_scaled(m, k, s + 1, &fl);
-        }
-        if (fl < E16 || fl >= E17) {
-            return -1;
-        }
-        *e = ex;
-        *d = r;
-        return 0;
+    if (16 - ex >= 1 && 16 - ex <= 26) { /* ax * 10^s in integers: 1e-10 <= ax < 1e16 */
+        return exact_digits(bits, k2, ex, e, d);
     }
 #endif
     long double y = scaled(ax, ex);

@@ -124,8 +124,9 @@ def _write_rows_c(fh, cols: dict, n: int, block: int) -> None:
         for a in starts:
             fh.write(_CSV17.format_rows(cells, a, min(a + block, n)))
         return
-    # stdlib, but 30 ms to import: only a table large enough to split needs it
-    from concurrent.futures import ThreadPoolExecutor  # lazy: see the comment above
+    # stdlib, but 12-31 ms to import (threading, queue, logging): only a table large enough to
+    # split needs it, and a command's start stays close to numpy's own
+    from concurrent.futures import ThreadPoolExecutor  # 12-31 ms: see the comment above
 
     with ThreadPoolExecutor(workers) as ex:
         pending: deque = deque()
