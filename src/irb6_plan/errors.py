@@ -141,13 +141,31 @@ class KinematicsInputError(PlanError, ValueError):
 class UnreachableError(PlanError):
     """A pose lies outside the working space (reach or joint limits).
 
-    ``nearest`` holds the nearest admissible pose found (a 4x4 matrix) when one is known.
+    ``nearest`` holds the nearest admissible pose found (a 4x4 matrix) when one is known;
+    ``reason`` is the message without it (what the placement study tabulates). Where finding
+    it is a search (``find_nearest() -> (pose, words added to the message)``: a planned MFP's),
+    the search runs when the message or ``nearest`` is first read, not when the error is raised.
     """
 
-    def __init__(self, message: str, *, nearest=None, where: str = "") -> None:
+    def __init__(self, message: str, *, nearest=None, where: str = "", find_nearest=None) -> None:
         super().__init__(message)
-        self.nearest = nearest
+        self.reason = message
         self.where = where
+        self._nearest, self._find, self._more = nearest, find_nearest, ""
+
+    def _found(self) -> None:
+        if self._find is not None:
+            self._nearest, self._more = self._find()
+            self._find = None
+
+    @property
+    def nearest(self):
+        self._found()
+        return self._nearest
+
+    def __str__(self) -> str:
+        self._found()
+        return self.reason + self._more
 
 
 class ConstraintError(PlanError):

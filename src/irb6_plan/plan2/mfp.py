@@ -3,6 +3,7 @@ constraint check and the closed-form inverse (the first block of the paper's Fig
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,6 +96,14 @@ def unique_rows(a: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     return np.array(out).reshape(-1, a.shape[-1])
 
 
+def _nearest_admissible(pose: np.ndarray, tool: Tool, robot, reference: np.ndarray) -> tuple[np.ndarray, str]:
+    """The nearest admissible pose (4, 4) of an unreachable MFP's ``pose`` and the words that
+    name it in the error (a search: only when the message is read)."""
+    near, near_theta = nearest_admissible_pose(pose, tool, robot=robot)
+    return near, (f"; the nearest admissible pose: {_fmt_pose(near, reference)} at link coordinates "
+                  f"{_fmt_deg(near_theta)} deg")
+
+
 def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float, where: str,
                 df_rad: float | None = None, *, robot=None) -> ResolvedMFP:
     """Euler angles, constraint check (error beyond ``constraint_tol_m`` [m], projection by Φ
@@ -131,17 +140,14 @@ def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float
     Tp = pose_matrix(p, projected)
     ik = inverse_kinematics(Tp, tool, robot=robot)
     if not ik.valid:
-        near, near_theta = nearest_admissible_pose(Tp, tool, robot=robot)
         limits = "the joint limits" if robot.motor_limits is None else f"the {robot.name}'s joint and motor limits"
         why = "out of reach (no closed-form solution inside the working space)"
         if ik.reachable:  # the working branch (azimuth, working elbow): its Θ'5 twin nearer the limits
             broken = min((limit_violations(sol, robot=robot) for sol in ik.solutions[:2]), key=len)
             why = f"outside {limits} (no closed-form solution inside the working space)" + (
                 f": {'; '.join(broken)}" if broken else "")
-        raise UnreachableError(
-            f"{where}: {why}; the nearest admissible pose: {_fmt_pose(near, projected)} at link coordinates "
-            f"{_fmt_deg(near_theta)} deg", nearest=near, where=where,
-        )
+        raise UnreachableError(f"{where}: {why}", where=where,
+                               find_nearest=functools.partial(_nearest_admissible, Tp, tool, robot, projected))
     alts = unique_rows(ik.solutions[ik.solutions_valid])
     return ResolvedMFP(number, p, f.time_s, projected, Tp, alts, residual,
                        float(wrap_angle(projected[0] - e[0])), tool)
