@@ -17,7 +17,7 @@ import pytest
 from helpers import FILE_ATOL, FILE_RTOL, assert_agree
 
 from irb6_plan import PlanError, plan
-from irb6_plan.errors import CollisionError, TaskError, printable
+from irb6_plan.errors import CollisionError, TaskError, UnreachableError, printable
 from irb6_plan.pinocchio_model import DEFAULT_SIGMA_TOL
 from irb6_plan.study import STUDY_COLUMNS, cell_frames, evaluate_cell, parse_axis, run_study, study_csv_text
 from irb6_plan.task import WorkpieceFrame
@@ -127,9 +127,12 @@ def test_every_cell_agrees_with_planning_that_placement_alone(study):
             assert row["feasible"] == 0 and row["error"] == ""
             assert row["collisions"] == len(exc.violations) > 0
             continue
-        except PlanError as exc:
+        except PlanError as exc:  # the study's text is plan()'s without the nearest pose plan() prints
             assert row["feasible"] == 0
-            assert row["error"] == printable(f"{type(exc).__name__}: {exc}")
+            message = printable(f"{type(exc).__name__}: {exc}")
+            assert row["error"] and message.startswith(row["error"])
+            if isinstance(exc, UnreachableError):
+                assert message[len(row["error"]):].startswith("; the nearest admissible pose: position = [")
             continue
         s = traj.summary
         clean = (not traj.corrected.any() and s.singular_fulcrum_count == 0
@@ -280,7 +283,7 @@ def test_the_distance_bounds_are_below_the_distances():
     theta = lo + (hi - lo) * rng.random((150, 5))
     d = cell.distances(theta)
     lb_o, lb_t = lower_bounds(cell, theta)
-    assert np.all(lb_o <= d.obstacle_m) and np.all(lb_t <= d.tool_arm_m)
+    assert np.all(lb_o <= np.maximum(d.obstacle_m, 0.0)) and np.all(lb_t <= np.maximum(d.tool_arm_m, 0.0))
     assert np.median(d.obstacle_m - lb_o) < 0.05  # bounds that decide: not far below
     q = link_to_urdf(theta[:5])
     rot, pos = _joint_frames(cell.model, q)
@@ -371,3 +374,30 @@ def test_a_running_scheduler_gives_the_same_table_with_cycle(study):
     text = study_csv_text(there)
     assert "cycle_s" in text.splitlines()[0]
     assert_rows_agree(_rows(text), _rows(study_csv_text(here)), text.splitlines()[0].split(","))
+
+
+def test_a_moved_workcell_and_the_batched_exact_distances_agree_with_a_fresh_workcell():
+    """Workcell.at(frame) (one workcell, the attached obstacles moved) and nearest_obstacles at
+    the study's batched body poses against a Workcell built at that frame and its distances,
+    at random configurations: the distances by the files' rule, the pairs exactly."""
+    from irb6_plan import IRB6
+    from irb6_plan.study_batch import _Bodies, placed_task
+    from irb6_plan.task_io import load_task
+    from irb6_plan.workcell import Workcell
+
+    task = load_task(EXAMPLES / "workcell_table.toml")
+    placed = placed_task(task, (0.55, 0.12, 0.0, 25.0))
+    moved, fresh = Workcell(task).at(placed.frame), Workcell(placed)
+    lo, hi = np.array(IRB6.limits.lower), np.array(IRB6.limits.upper)
+    theta = lo + (hi - lo) * np.random.default_rng(5).random((60, 5))
+    want = fresh.distances(theta)
+    got = moved.distances(theta)
+    assert_agree(got.obstacle_m, want.obstacle_m, "moved", atol=FILE_ATOL, rtol=FILE_RTOL)
+    bodies = _Bodies.of(moved)
+    rot, pos = bodies.placed(moved, theta)
+    lb_p, _ = bodies.bounds(moved, rot, pos)
+    assert np.all(lb_p.min(axis=1) <= np.maximum(want.obstacle_m, 0.0))  # overlapping: at most 0
+    d, pair = moved.nearest_obstacles(*bodies.movers_at(rot, pos), lb_p)
+    assert (want.obstacle_m < 0).any() and (want.obstacle_m > 0.01).any()  # touching and clear poses
+    assert_agree(d, want.obstacle_m, "batched", atol=FILE_ATOL, rtol=FILE_RTOL)
+    assert np.array_equal(pair, want.obstacle_pair)

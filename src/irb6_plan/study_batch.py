@@ -18,6 +18,7 @@ Pinocchio verification, which changes no fulcrum) and its ``servo(timing="fastes
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -33,7 +34,8 @@ from .task import Obstacle, Task, WorkpieceFrame
 from .urdf import link_to_urdf, urdf_to_link
 from .workcell import ARM_BODIES, TOOL_ARM_BODIES, Distances, Workcell, check_motion, obstacle_matrix
 
-__all__ = ["CYCLE_COLUMNS", "decimals", "evaluate_cells", "is_feasible", "not_planned", "placed_task", "sigma_min_q",
+__all__ = ["CYCLE_COLUMNS", "decimals", "error_text", "evaluate_cells", "is_feasible", "not_planned", "placed_task",
+           "sigma_min_q",
            "singular_mask"]
 
 LOWER_BOUND_MARGIN_M = 1e-6
@@ -86,8 +88,16 @@ def not_planned(row: dict, exc: PlanError) -> dict:
     """``row`` of a placement that could not be planned: counts empty, the error's class and message."""
     row.update(feasible=0, corrections="", collisions="", window_jumps="", min_sigma=math.nan,
                min_clearance_m=math.nan, fulcrums=0, singular_fulcrums="",
-               error=printable(f"{type(exc).__name__}: {exc}"))  # a file name may hold ESC
+               error=error_text(exc))
     return row
+
+
+def error_text(exc: PlanError) -> str:
+    """The ``error`` cell of a placement that did not plan: the error's class and its reason
+    (an unreachable MFP's without the nearest admissible pose, a search the table does not
+    need: ``irb6-plan plan`` of that placement prints it), non-printable characters escaped (a
+    file name may hold ESC)."""
+    return printable(f"{type(exc).__name__}: {getattr(exc, 'reason', exc)}")
 
 
 def _signed_distance(p: np.ndarray, ob: Obstacle, m: np.ndarray) -> np.ndarray:
@@ -95,12 +105,36 @@ def _signed_distance(p: np.ndarray, ob: Obstacle, m: np.ndarray) -> np.ndarray:
     (4, 4) (negative inside)."""
     local = (p - m[:3, 3]) @ m[:3, :3]  # R^T (p - t), row by row
     if ob.shape == "sphere":
-        return np.linalg.norm(local, axis=-1) - ob.radius_m
+        return _local_distance(local, "sphere", ob.radius_m)
     if ob.shape == "box":
-        q = np.abs(local) - 0.5 * np.asarray(ob.size_m)
-    else:  # a cylinder along its own z
-        q = np.stack([np.hypot(local[:, 0], local[:, 1]) - ob.radius_m, np.abs(local[:, 2]) - 0.5 * ob.length_m], -1)
-    return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
+        return _local_distance(local, "box", 0.5 * np.asarray(ob.size_m))
+    return _local_distance(local, "cylinder", (ob.radius_m, 0.5 * ob.length_m))
+
+
+def _local_distance(local: np.ndarray, shape: str, half) -> np.ndarray:
+    """Signed distance [m] (n,) of points ``local`` (n, 3) [m], in a primitive's own frame, to
+    the primitive: a sphere (``half`` its radius), a box (its half sides), a cylinder along its
+    own z (radius, half length)."""
+    x, y, z = local[:, 0], local[:, 1], local[:, 2]  # column by column: numpy reduces an axis of 3 slowly
+    if shape == "sphere":
+        return np.sqrt(x * x + y * y + z * z) - half
+    if shape == "box":
+        q = (np.abs(x) - half[0], np.abs(y) - half[1], np.abs(z) - half[2])
+    else:
+        q = (np.hypot(x, y) - half[0], np.abs(z) - half[1])
+    out = sum(np.maximum(c, 0.0) ** 2 for c in q)
+    return np.sqrt(out) + np.minimum(functools.reduce(np.maximum, q), 0.0)
+
+
+def _primitive_distance(local: np.ndarray, shape) -> np.ndarray:
+    """:func:`_local_distance` to a coal primitive (a URDF's collision geometry)."""
+    import coal  # coal (Pinocchio's collision library): only a workcell needs it
+
+    if isinstance(shape, coal.Sphere):
+        return _local_distance(local, "sphere", float(shape.radius))
+    if isinstance(shape, coal.Box):
+        return _local_distance(local, "box", np.asarray(shape.halfSide, dtype=float))
+    return _local_distance(local, "cylinder", (float(shape.radius), float(shape.halfLength)))
 
 
 def _cover(shape) -> tuple[np.ndarray, float]:
@@ -142,93 +176,145 @@ def _joint_frames(model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         i, k = [(1, 2), (2, 0), (0, 1)][a]
         turn[:, a, a] = 1.0
         turn[:, i, i], turn[:, i, k], turn[:, k, i], turn[:, k, k] = c, -s, s, c
-        base = rot[:, parent] @ np.asarray(jp.rotation)
+        base = (rot[:, parent].reshape(-1, 3) @ np.asarray(jp.rotation)).reshape(n, 3, 3)
         rot[:, j] = base @ turn
-        pos[:, j] = pos[:, parent] + rot[:, parent] @ np.asarray(jp.translation)
+        pos[:, j] = pos[:, parent] + (rot[:, parent].reshape(-1, 3) @ np.asarray(jp.translation)).reshape(n, 3)
     return rot, pos
+
+
+@dataclass(frozen=True)
+class _Bodies:
+    """The bodies whose distances the study bounds, read once from a :class:`Workcell`: the
+    movers (:data:`ARM_BODIES`, the tool; the first ``movers``) and then the other bodies the
+    tool is checked against; each one's parent joint, its primitive's placement in that joint's
+    frame (``rot`` (b, 3, 3), ``pos`` (b, 3) [m]), its covering spheres' centres there
+    (``local`` (b, spheres, 3) [m]), their radius (``radius`` (b,) [m]) and its coal shape."""
+
+    names: tuple[str, ...]
+    movers: int
+    joint: np.ndarray
+    rot: np.ndarray
+    pos: np.ndarray
+    local: np.ndarray
+    radius: np.ndarray
+    shapes: tuple
+
+    @classmethod
+    def of(cls, cell: Workcell) -> _Bodies:
+        names = [g.name for g in cell.geom.geometryObjects]
+        movers = [b for b in (*ARM_BODIES, "tool") if b in names]
+        bodies = movers + [b for b in TOOL_ARM_BODIES if b not in movers]
+        objects = [cell.geom.geometryObjects[names.index(b)] for b in bodies]
+        covers = [_cover(go.geometry) for go in objects]
+        rot = np.stack([np.asarray(go.placement.rotation) for go in objects])
+        pos = np.stack([np.asarray(go.placement.translation) for go in objects])
+        local = np.stack([c @ r.T + p for (c, _), r, p in zip(covers, rot, pos, strict=True)])
+        return cls(tuple(bodies), len(movers), np.array([go.parentJoint for go in objects]), rot, pos, local,
+                   np.array([r for _, r in covers]), tuple(go.geometry for go in objects))
+
+    def placed(self, cell: Workcell, link_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The joints' frames at link coordinates (n, 5) [rad]: rotations (n, joints, 3, 3) and
+        origins (n, joints, 3) [m] in the base frame (:func:`_joint_frames`)."""
+        return _joint_frames(cell.model, link_to_urdf(np.asarray(link_rad, dtype=float)).reshape(-1, 5))
+
+    def movers_at(self, rot: np.ndarray, pos: np.ndarray, bodies=None) -> tuple[np.ndarray, np.ndarray]:
+        """The primitives' poses in the base frame at the joint frames ``rot``, ``pos``: of the
+        movers (or of ``bodies``, indices into :attr:`names`), (n, b, 3, 3) and (n, b, 3) [m]."""
+        b = np.arange(self.movers) if bodies is None else np.asarray(bodies)
+        r = rot[:, self.joint[b]]
+        return _apply(r, self.rot[b]), pos[:, self.joint[b]] + _apply(r, self.pos[b, :, None])[..., 0]
+
+    def bounds(self, cell: Workcell, rot: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lower bounds [m] at the joint frames ``rot``, ``pos``: of each mover–obstacle pair's
+        distance (n, pairs, in :attr:`Workcell.obstacle_pairs` order), each mover's covering
+        spheres against the obstacle's own shape; and of the tool–arm distance (n,), the tool's
+        covering spheres against each arm body's own shape (+inf where there is no pair). Where
+        two shapes overlap a bound is at most 0, not a bound of coal's penetration depth: every
+        fulcrum and pair at or below the clearance is computed exactly."""
+        n, m = len(rot), self.movers
+        spheres = np.swapaxes(_apply(rot[:, self.joint], np.swapaxes(self.local, 1, 2)), 2, 3)
+        spheres += pos[:, self.joint, None]
+        mover_r = np.repeat(self.radius[:m], self.local.shape[1])
+        pairs = [(_signed_distance(spheres[:, :m].reshape(-1, 3), ob, obstacle_matrix(ob, cell.frame))
+                  - np.tile(mover_r, n)).reshape(n, m, -1).min(axis=2) for ob in cell.task.obstacles]
+        lb_p = np.concatenate(pairs, axis=1) if pairs else np.zeros((n, 0))
+        lb_t = np.full(n, np.inf)
+        for _, b in cell.tool_arm_pairs:  # the tool's covering spheres against the arm body's own shape
+            t, k = self.names.index("tool"), self.names.index(b)
+            r, o = (a[:, 0] for a in self.movers_at(rot, pos, [k]))
+            local = (spheres[:, t] - o[:, None]) @ r  # R^T (p - o), sphere by sphere
+            d = _primitive_distance(local.reshape(-1, 3), self.shapes[k]).reshape(n, -1)
+            lb_t = np.minimum(lb_t, d.min(axis=1) - self.radius[t])
+        return lb_p, lb_t
+
+
+def _apply(r: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Rotations ``r`` (n, b, 3, 3) applied to ``x`` (b, 3, k): (n, b, 3, k), one product a body
+    (numpy's broadcast product of many small matrices is ten times slower)."""
+    n, b = r.shape[:2]
+    out = np.swapaxes(r, 0, 1).reshape(b, n * 3, 3) @ x
+    return np.swapaxes(out.reshape(b, n, 3, -1), 0, 1)
 
 
 def lower_bounds(cell: Workcell, link_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Lower bounds [m] (n,) of :meth:`Workcell.distances` at link coordinates (n, 5) [rad]: of
-    the obstacle distance, each moving body's covering spheres (:func:`_cover`) against each
-    obstacle's own shape; of the tool–arm distance, the two bodies' bounding spheres (+inf
-    where there is no pair)."""
-    names = [g.name for g in cell.geom.geometryObjects]
-    movers = [b for b in (*ARM_BODIES, "tool") if b in names]
-    bodies = movers + [b for b in TOOL_ARM_BODIES if b not in movers]
-    objects = [cell.geom.geometryObjects[names.index(b)] for b in bodies]
-    covers = [_cover(go.geometry) for go in objects]
-    local = np.stack([c @ np.asarray(go.placement.rotation).T + np.asarray(go.placement.translation)
-                      for go, (c, _) in zip(objects, covers, strict=True)])  # (bodies, spheres, 3)
-    q = link_to_urdf(np.asarray(link_rad, dtype=float)).reshape(-1, 5)
-    rot, pos = _joint_frames(cell.model, q)
-    joint = [go.parentJoint for go in objects]
-    spheres = (rot[:, joint, None] * local[None, :, :, None, :]).sum(-1) + pos[:, joint, None]  # base frame
-    m_ = len(movers)
-    mover_r = np.repeat([r for _, r in covers[:m_]], local.shape[1])
-    lb_o = np.full(len(q), np.inf)
-    for ob in cell.task.obstacles:
-        d = _signed_distance(spheres[:, :m_].reshape(-1, 3), ob, obstacle_matrix(ob, cell.frame))
-        lb_o = np.minimum(lb_o, (d.reshape(len(q), -1) - mover_r).min(axis=1))
-    spheres = list(np.swapaxes(spheres, 0, 1))
-    lb_t = np.full(len(q), np.inf)
-    for _, b in cell.tool_arm_pairs:  # bounding spheres: the tool is seldom near the arm
-        t, k = bodies.index("tool"), bodies.index(b)
-        apart = np.sqrt(np.sum((spheres[t].mean(axis=1) - spheres[k].mean(axis=1)) ** 2, axis=-1))
-        lb_t = np.minimum(lb_t, apart - _radius(cell, "tool") - _radius(cell, b))
-    return lb_o, lb_t
+    the obstacle distance, the smallest of :meth:`_Bodies.bounds`' pairs (+inf without
+    obstacles); of the tool–arm distance, its bound."""
+    bodies = _Bodies.of(cell)
+    lb_p, lb_t = bodies.bounds(cell, *bodies.placed(cell, link_rad))
+    return (lb_p.min(axis=1) if lb_p.shape[1] else np.full(len(lb_t), np.inf)), lb_t
 
 
-def _radius(cell: Workcell, body: str) -> float:
-    """The bounding sphere's radius [m] of a body's primitive, about its centre."""
-    return max(r for _, r in cell.pieces[body])
-
-
-def _fulcrum_distances(cell: Workcell, link: np.ndarray, clearance_m: float) -> tuple[Distances, float]:
-    """The fulcrums' distances for :func:`~irb6_plan.workcell.check_motion`: coal's where a
-    fulcrum could be a violation, an end of an interval its lower bounds do not certify, or the
-    nearest fulcrum; the lower bounds elsewhere, where they decide the same. With the smallest
+def _fulcrum_distances(cell: Workcell, bodies: _Bodies, link: np.ndarray,
+                       clearance_m: float) -> tuple[Distances, float]:
+    """The fulcrums' distances for :func:`~irb6_plan.workcell.check_motion`: exact (coal's)
+    where a fulcrum could be a violation, an end of an interval its lower bounds do not certify,
+    or the nearest fulcrum (a branch and bound: exact wherever a bound is not above the nearest
+    distance found); the lower bounds elsewhere, where they decide the same. With the smallest
     fulcrum distance to an obstacle [m] (exact)."""
-    lb_o, lb_t = lower_bounds(cell, link)
+    rot, pos = bodies.placed(cell, link)
+    lb_p, lb_t = bodies.bounds(cell, rot, pos)
+    lb_o = lb_p.min(axis=1)
     above = clearance_m + LOWER_BOUND_MARGIN_M
-    need = (lb_o <= above) | (lb_t <= above)
-    if len(link) > 1:
+    need_o, need_t = lb_o <= above, lb_t <= above
+    if len(link) > 1:  # an interval the bounds do not certify is check_motion's to halve, from exact ends
         delta = cell.bound_m(np.diff(link, axis=0))
         fail = (0.5 * (lb_o[:-1] + lb_o[1:] - delta) <= above) | (0.5 * (lb_t[:-1] + lb_t[1:] - 2 * delta) <= above)
-        need[:-1] |= fail
-        need[1:] |= fail
+        # of the kind whose bounds could open a part of it: min(ends) − δ (tool–arm: 2δ) bounds every part's
+        for need, lb, k in ((need_o, lb_o, 1), (need_t, lb_t, 2)):
+            weak = fail & (np.minimum(lb[:-1], lb[1:]) - k * delta <= above)
+            need[:-1] |= weak
+            need[1:] |= weak
     do, dt = lb_o.copy(), lb_t.copy()
     po, pt = np.zeros(len(link), dtype=np.int64), np.zeros(len(link), dtype=np.int64)
-
-    def exact(rows) -> None:
+    rows = np.flatnonzero(need_t)
+    if len(rows):  # the tool near the arm: Pinocchio's tool–arm pairs
         d = cell.distances(link[rows])
-        do[rows], po[rows], dt[rows], pt[rows] = d.obstacle_m, d.obstacle_pair, d.tool_arm_m, d.tool_arm_pair
-        need[rows] = True
-
-    exact(np.flatnonzero(need))
-    best = float(do[need].min()) if need.any() else math.inf
-    while True:  # the nearest fulcrum: exact wherever a bound is not above the nearest found
-        rows = np.flatnonzero(~need & (lb_o <= best))
-        if not len(rows):
-            return Distances(do, po, dt, pt), best
-        if best == math.inf:  # none yet: the lowest bound's first
-            rows = rows[np.argmin(lb_o[rows])][None]
-        exact(rows)
+        dt[rows], pt[rows] = d.tool_arm_m, d.tool_arm_pair
+    rows, best = np.flatnonzero(need_o), math.inf
+    if not len(rows) and len(link):  # none near: the lowest bound's first
+        rows = np.argmin(lb_o)[None]
+    while len(rows):
+        r, p = bodies.movers_at(rot[rows], pos[rows])
+        do[rows], po[rows] = cell.nearest_obstacles(r, p, lb_p[rows])
+        need_o[rows] = True
         best = min(best, float(do[rows].min()))
+        rows = np.flatnonzero(~need_o & (lb_o <= best))
+    return Distances(do, po, dt, pt), best
 
 
-def _collisions(placed: Task, table) -> tuple[int, float]:
+def _collisions(cell: Workcell, bodies: _Bodies, placed: Task, table) -> tuple[int, float]:
     """The violations [count] of every fulcrum and motion (as ``plan(on_collision="report")``
-    finds them) and the smallest fulcrum clearance [m]."""
-    cell = Workcell(placed)
+    finds them) and the smallest fulcrum clearance [m], ``cell`` at the placement's frame."""
     c = placed.generation.clearance_m
-    fd, best = _fulcrum_distances(cell, table.link_rad, c)
+    fd, best = _fulcrum_distances(cell, bodies, table.link_rad, c)
     return len(check_motion(cell, table.t_s, table.link_rad, c, fulcrum=fd).violations), best
 
 
-def _geometry(task: Task, cell) -> _Placed:
+def _geometry(task: Task, cell, scene: tuple[Workcell, _Bodies] | None) -> _Placed:
     """The planner's stages for one placement (as ``plan(verify=False, alternatives=False,
-    on_collision="report")`` runs them), the counts that need the run's own records."""
+    on_collision="report")`` runs them), the counts that need the run's own records; ``scene``:
+    the task's workcell and its bodies (None without obstacles), built once for a block."""
     placed = placed_task(task, cell)
     row = {"x_m": float(cell[0]), "y_m": float(cell[1]), "z_m": float(cell[2]), "yaw_deg": float(cell[3])}
     try:
@@ -238,7 +324,8 @@ def _geometry(task: Task, cell) -> _Placed:
         check_corrections(run, main)
         table, _ = insert_aifps(run, main, mfps)
         check_timestamps(placed, table.t_s, table.segment)
-        collisions, clearance = _collisions(placed, table) if placed.obstacles else (0, math.nan)
+        collisions, clearance = (0, math.nan) if scene is None else _collisions(
+            scene[0].at(placed.frame), scene[1], placed, table)
     except PlanError as exc:
         return _Placed(not_planned(row, exc))
     row.update(corrections=int(np.sum(table.corrected)), collisions=collisions, min_clearance_m=clearance,
@@ -304,7 +391,11 @@ def _cycle(p: _Placed) -> None:
 def evaluate_cells(task: Task, cells, cycle: bool = False) -> list[dict]:
     """One row per cell of ``cells`` (k, 4): x, y, z [m], yaw [deg] (in order), the block's
     checks batched; with ``cycle`` the :data:`CYCLE_COLUMNS` too."""
-    block = [_geometry(task, c) for c in np.asarray(cells, dtype=float).reshape(-1, 4)]
+    scene = None
+    if task.obstacles:  # one workcell for the block: each placement moves only its attached obstacles
+        cell = Workcell(task)
+        scene = cell, _Bodies.of(cell)
+    block = [_geometry(task, c, scene) for c in np.asarray(cells, dtype=float).reshape(-1, 4)]
     _checks(block, task.tool, task.robot)
     if cycle:
         for p in block:

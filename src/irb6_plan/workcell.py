@@ -15,6 +15,7 @@ docs/workcell.md). Pinocchio and coal are imported only when a :class:`Workcell`
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 from dataclasses import dataclass
@@ -219,9 +220,7 @@ class Workcell:
         self._movers = [ids[b] for b in movers]
         self._mover_radius = np.array([_coal_sphere(self.geom.geometryObjects[k].geometry) for k in self._movers])
         self.obstacle_names = [ob.name for ob in task.obstacles]
-        self._obstacles = [_Fixed(ob, self.frame, coal) for ob in task.obstacles]
-        self._obs_centre = np.array([o.centre for o in self._obstacles]).reshape(-1, 3)
-        self._obs_radius = np.array([o.radius for o in self._obstacles])
+        self._place_obstacles()
         self.obstacle_pairs = [(b, n) for n in self.obstacle_names for b in movers]
         self.tool_arm_pairs = [("tool", b) for b in TOOL_ARM_BODIES] if self.has_tool else []
         for a, b in self.tool_arm_pairs:
@@ -231,6 +230,20 @@ class Workcell:
         for k in range(len(self.gdata.distanceRequests)):  # Pinocchio's warm-start from the last pose
             self.gdata.distanceRequests[k] = _distance_request(coal)
         self.radii_m_per_rad = displacement_radii(self.pieces)
+
+    def _place_obstacles(self) -> None:
+        self._obstacles = [_Fixed(ob, self.frame, self._coal) for ob in self.task.obstacles]
+        self._obs_centre = np.array([o.centre for o in self._obstacles]).reshape(-1, 3)
+        self._obs_radius = np.array([o.radius for o in self._obstacles])
+
+    def at(self, frame: WorkpieceFrame | None) -> Workcell:
+        """This workcell with the workpiece frame at ``frame``: the obstacles attached to the
+        workpiece moved, the arm, the tool and their Pinocchio models shared (a placement
+        study's placements, one after another; not for two threads at once)."""
+        other = copy.copy(self)
+        other.frame = frame
+        other._place_obstacles()
+        return other
 
     def _add_tool(self, task: Task) -> None:
         """The tool's cylinder, from the flange to the tool point, if the tool has a length."""
@@ -314,6 +327,33 @@ class Workcell:
             if d < best or (d == best and k < best_k):
                 best, best_k = d, k
         return best, best_k
+
+    def nearest_obstacles(self, rot: np.ndarray, pos: np.ndarray, lower_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The smallest distance [m] (n,) of a mover to an obstacle and its pair (n,) (as
+        :meth:`distances` gives them), the movers' geometries placed at ``rot`` (n, movers, 3, 3)
+        and ``pos`` (n, movers, 3) [m] in the base frame (movers in :data:`ARM_BODIES` order, the
+        tool last), with lower bounds ``lower_m`` (n, pairs) [m] of each pair's distance (in
+        :attr:`obstacle_pairs` order) as the broad phase: a pair is computed unless its bound is
+        above the nearest distance found (plus :data:`BROAD_PHASE_SLACK_M`), and every pair
+        whose bound is not above zero (the deepest penetration, not only the first found)."""
+        coal = self._coal
+        m = len(self._movers)
+        shapes = [self.geom.geometryObjects[k].geometry for k in self._movers]
+        best_m, best_pair = np.full(len(rot), np.inf), np.zeros(len(rot), dtype=np.int64)
+        for i, order in enumerate(np.argsort(lower_m, axis=1, kind="stable")):
+            best, best_k, tfs = math.inf, 0, {}
+            for k in order:
+                if lower_m[i, k] > max(best, 0.0) + BROAD_PHASE_SLACK_M:
+                    break
+                j, b = divmod(int(k), m)
+                if b not in tfs:
+                    tfs[b] = coal.Transform3s(rot[i, b], pos[i, b])
+                ob = self._obstacles[j]
+                d = float(coal.distance(shapes[b], tfs[b], ob.shape, ob.tf, self._request, coal.DistanceResult()))
+                if d < best or (d == best and k < best_k):
+                    best, best_k = d, int(k)
+            best_m[i], best_pair[i] = best, best_k
+        return best_m, best_pair
 
     def collisions(self, theta) -> np.ndarray:
         """Mask (n,) of configurations Θ' (..., 5) [rad] where coal reports a contact of any
