@@ -199,6 +199,12 @@ class _Bodies:
     radius: np.ndarray
     shapes: tuple
 
+    @property
+    def bound(self) -> np.ndarray:
+        """Each primitive's bounding-sphere radius [m] (b,) about its centre: its covering
+        spheres' farthest reach."""
+        return (np.linalg.norm(self.local - self.pos[:, None], axis=-1) + self.radius[:, None]).max(axis=1)
+
     @classmethod
     def of(cls, cell: Workcell) -> _Bodies:
         names = [g.name for g in cell.geom.geometryObjects]
@@ -224,28 +230,54 @@ class _Bodies:
         r = rot[:, self.joint[b]]
         return _apply(r, self.rot[b]), pos[:, self.joint[b]] + _apply(r, self.pos[b, :, None])[..., 0]
 
-    def bounds(self, cell: Workcell, rot: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, cell: Workcell, rot: np.ndarray, pos: np.ndarray,
+               within_m: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
         """Lower bounds [m] at the joint frames ``rot``, ``pos``: of each mover–obstacle pair's
-        distance (n, pairs, in :attr:`Workcell.obstacle_pairs` order), each mover's covering
-        spheres against the obstacle's own shape; and of the tool–arm distance (n,), the tool's
-        covering spheres against each arm body's own shape (+inf where there is no pair). Where
-        two shapes overlap a bound is at most 0, not a bound of coal's penetration depth: every
+        distance (n, pairs, in :attr:`Workcell.obstacle_pairs` order) and of the tool–arm
+        distance (n,; +inf where there is no pair). First each body's bounding sphere (about its
+        primitive's centre) against the other's own shape; where that is not above
+        ``within_m`` [m] beyond the clearance-or-nearest (the nearest pair's centre distance,
+        an upper bound of the nearest distance), the body's covering spheres instead. Where two
+        shapes overlap a bound is at most 0, not a bound of coal's penetration depth: every
         fulcrum and pair at or below the clearance is computed exactly."""
         n, m = len(rot), self.movers
-        spheres = np.swapaxes(_apply(rot[:, self.joint], np.swapaxes(self.local, 1, 2)), 2, 3)
-        spheres += pos[:, self.joint, None]
-        mover_r = np.repeat(self.radius[:m], self.local.shape[1])
-        pairs = [(_signed_distance(spheres[:, :m].reshape(-1, 3), ob, obstacle_matrix(ob, cell.frame))
-                  - np.tile(mover_r, n)).reshape(n, m, -1).min(axis=2) for ob in cell.task.obstacles]
-        lb_p = np.concatenate(pairs, axis=1) if pairs else np.zeros((n, 0))
+        r, t = self.movers_at(rot, pos, range(len(self.names)))  # every primitive's pose
+        lb_p, centre_d = np.zeros((n, m * len(cell.task.obstacles))), []
+        for j, ob in enumerate(cell.task.obstacles):
+            d = _signed_distance(t[:, :m].reshape(-1, 3), ob, obstacle_matrix(ob, cell.frame)).reshape(n, m)
+            lb_p[:, j * m:(j + 1) * m] = d - self.bound[:m]
+            centre_d.append(d)
+        c = cell.task.generation.clearance_m
+        near = max(min((float(d.min()) for d in centre_d), default=math.inf), c) + within_m
+        for j, ob in enumerate(cell.task.obstacles):
+            rows, b = np.nonzero(lb_p[:, j * m:(j + 1) * m] <= near)
+            pts = self.spheres(rot, pos, rows, b)
+            fine = _signed_distance(pts.reshape(-1, 3), ob, obstacle_matrix(ob, cell.frame)).reshape(pts.shape[:2])
+            lb_p[rows, j * m + b] = np.maximum(lb_p[rows, j * m + b], fine.min(axis=1) - self.radius[b])
         lb_t = np.full(n, np.inf)
-        for _, b in cell.tool_arm_pairs:  # the tool's covering spheres against the arm body's own shape
-            t, k = self.names.index("tool"), self.names.index(b)
-            r, o = (a[:, 0] for a in self.movers_at(rot, pos, [k]))
-            local = (spheres[:, t] - o[:, None]) @ r  # R^T (p - o), sphere by sphere
-            d = _primitive_distance(local.reshape(-1, 3), self.shapes[k]).reshape(n, -1)
-            lb_t = np.minimum(lb_t, d.min(axis=1) - self.radius[t])
+        tool = self.names.index("tool") if cell.tool_arm_pairs else 0
+        for _, body in cell.tool_arm_pairs:  # the tool against the arm body's own shape
+            k = self.names.index(body)
+            coarse = _primitive_distance(_into(r[:, k], t[:, k], t[:, tool, None])[:, 0], self.shapes[k])
+            lb = coarse - self.bound[tool]
+            rows = np.flatnonzero(lb <= c + within_m)
+            pts = _into(r[rows, k], t[rows, k], self.spheres(rot, pos, rows, np.full(len(rows), tool)))
+            fine = _primitive_distance(pts.reshape(-1, 3), self.shapes[k]).reshape(pts.shape[:2])
+            lb[rows] = np.maximum(lb[rows], fine.min(axis=1) - self.radius[tool])
+            lb_t = np.minimum(lb_t, lb)
         return lb_p, lb_t
+
+    def spheres(self, rot: np.ndarray, pos: np.ndarray, rows: np.ndarray, bodies: np.ndarray) -> np.ndarray:
+        """The covering spheres' centres (k, spheres, 3) [m] in the base frame of body
+        ``bodies[i]`` at fulcrum ``rows[i]`` (joint frames ``rot``, ``pos``)."""
+        j = self.joint[bodies]
+        return self.local[bodies] @ np.swapaxes(rot[rows, j], 1, 2) + pos[rows, j][:, None]
+
+
+def _into(r: np.ndarray, t: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Points ``p`` (k, s, 3) [m] in the frames of rotations ``r`` (k, 3, 3) and origins ``t``
+    (k, 3): R^T (p − t), point by point."""
+    return (p - t[:, None]) @ r
 
 
 def _apply(r: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -273,12 +305,13 @@ def _fulcrum_distances(cell: Workcell, bodies: _Bodies, link: np.ndarray,
     distance found); the lower bounds elsewhere, where they decide the same. With the smallest
     fulcrum distance to an obstacle [m] (exact)."""
     rot, pos = bodies.placed(cell, link)
-    lb_p, lb_t = bodies.bounds(cell, rot, pos)
+    delta = cell.bound_m(np.diff(link, axis=0))
+    # the covering spheres where a bound within twice the largest motion of the clearance or the nearest could matter
+    lb_p, lb_t = bodies.bounds(cell, rot, pos, 2 * float(delta.max(initial=0.0)) + LOWER_BOUND_MARGIN_M)
     lb_o = lb_p.min(axis=1)
     above = clearance_m + LOWER_BOUND_MARGIN_M
     need_o, need_t = lb_o <= above, lb_t <= above
     if len(link) > 1:  # an interval the bounds do not certify is check_motion's to halve, from exact ends
-        delta = cell.bound_m(np.diff(link, axis=0))
         fail = (0.5 * (lb_o[:-1] + lb_o[1:] - delta) <= above) | (0.5 * (lb_t[:-1] + lb_t[1:] - 2 * delta) <= above)
         # of the kind whose bounds could open a part of it: min(ends) − δ (tool–arm: 2δ) bounds every part's
         for need, lb, k in ((need_o, lb_o, 1), (need_t, lb_t, 2)):
