@@ -23,6 +23,7 @@ import csv
 import io
 import logging
 import math
+import multiprocessing
 import os
 import socket
 import sys
@@ -30,6 +31,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm import tqdm
 
 from .errors import PlanError, TaskError
 from .pinocchio_model import DEFAULT_SIGMA_TOL
@@ -47,10 +49,10 @@ from .study_batch import (
 from .study_plot import PLOT_FIGURES, plot_study
 from .task import Task
 
-__all__ = ["CHUNK", "CYCLE_COLUMNS", "MAX_STUDY_CELLS", "MAX_WORKERS_PER_CPU", "PLOT_FIGURES", "SCHEDULER_SCHEMES",
-           "SCHEDULER_TIMEOUT_S", "STUDY_COLUMNS", "GridAxis", "best_cycle", "cell_frames", "check_study",
-           "describe_best_cycle", "evaluate_cell", "evaluate_cells", "max_workers", "parse_axis", "plot_study",
-           "run_study", "study_csv_text"]
+__all__ = ["CHUNK", "CYCLE_COLUMNS", "LOCAL_START_METHOD", "MAX_STUDY_CELLS", "MAX_WORKERS_PER_CPU", "PLOT_FIGURES",
+           "SCHEDULER_SCHEMES", "SCHEDULER_TIMEOUT_S", "STUDY_COLUMNS", "GridAxis", "best_cycle", "cell_frames",
+           "check_study", "describe_best_cycle", "evaluate_cell", "evaluate_cells", "max_workers", "parse_axis",
+           "plot_study", "run_study", "study_csv_text"]
 
 STUDY_COLUMNS = ("x_m", "y_m", "z_m", "yaw_deg", "feasible", "corrections", "collisions", "window_jumps",
                  "min_sigma", "min_clearance_m", "fulcrums")
@@ -69,6 +71,11 @@ MAX_WORKERS_PER_CPU = 1
 """``--workers`` at most this many processes per CPU this process may use [count]: each cell
 is CPU-bound on one thread, so a worker beyond the CPUs adds no speed, only a process of its
 own (about 30 MB at its start, far more once it has planned)."""
+LOCAL_START_METHOD = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+"""How ``--workers`` starts its worker processes: forked from the study's process where the
+system can (Linux, macOS), which has imported numpy, Pinocchio, coal and the planner already;
+Dask's default, spawn, has each worker import them again (measured on 2 cores, 200 placements:
+the workers' CPU time 11.0 s spawned against 8.6 s forked, for about 6 s of planning)."""
 SCHEDULER_SCHEMES = ("tcp",)
 """The address schemes ``--scheduler`` accepts (``tcp://HOST:PORT``, or ``HOST:PORT``): tls://
 needs certificates and ucx:// a UCX installation, which the command line has no options for."""
@@ -193,8 +200,6 @@ def run_study(task: Task, cells: np.ndarray, *, workers: int | None = None, sche
     (:func:`evaluate_cells`; with ``cycle`` the fastest servo duration of each feasible one):
     in-process, on a Dask LocalCluster of ``workers`` processes, or on the Dask scheduler at
     ``scheduler``; a tqdm bar on stderr unless ``progress`` is False."""
-    from tqdm import tqdm  # tqdm: only a study that shows its progress bar needs it
-
     cells = np.asarray(cells, dtype=float).reshape(-1, 4)
     if len(cells) > MAX_STUDY_CELLS:
         raise PlanError(f"study: {len(cells)} cells, more than the {MAX_STUDY_CELLS} a study plans (MAX_STUDY_CELLS)")
@@ -220,16 +225,13 @@ def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str
     except ImportError:
         raise PlanError("--workers and --scheduler need Dask's distributed scheduler: pip install "
                         "'irb6_plan[study]'") from None
-    import psutil  # distributed's own dependency: the worker processes, to stop them at a signal
+    import psutil  # psutil (optional: distributed's dependency, not the package's): the workers, to stop them
 
     before = {c.pid for c in psutil.Process().children(recursive=True)}
     cluster = client = None
     try:
         if scheduler is None:
-            # No dashboard; the scheduler's HTTP routes on a free loopback port (by default they
-            # take 8787, and a second cluster on the machine warns and moves)
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
+            cluster = _local_cluster(LocalCluster, workers)
             client = Client(cluster)
         else:
             _probe_scheduler(scheduler)
@@ -257,6 +259,19 @@ def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str
             cluster.close(timeout=SCHEDULER_TIMEOUT_S)
 
 
+def _local_cluster(local_cluster, workers: int):
+    """A LocalCluster of ``workers`` processes, one thread each, started by
+    :data:`LOCAL_START_METHOD`, without Dask's per-worker profiler (a sample of the thread's
+    stack every 10 ms); no dashboard, the scheduler's HTTP routes on a free loopback port (by
+    default they take 8787, and a second cluster on the machine warns and moves)."""
+    import dask  # dask (optional, with distributed): its configuration, only a study on a cluster
+
+    with dask.config.set({"distributed.worker.multiprocessing-method": LOCAL_START_METHOD,
+                          "distributed.worker.profile.enabled": False}):
+        return local_cluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                             scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
+
+
 def _block_result(fut, scheduler: str | None) -> list[dict]:
     """A block's rows from its Dask future; a :class:`PlanError` where the cluster could not
     read the block's task (Dask's "Error during deserialization": another irb6_plan there)."""
@@ -273,7 +288,7 @@ def _block_result(fut, scheduler: str | None) -> list[dict]:
 def _end_processes(procs) -> None:
     """Terminate ``procs`` (psutil processes: a LocalCluster's), then kill any still there after
     1 s; Dask's logging is silenced first (it would report the workers it lost)."""
-    import psutil  # psutil (with distributed): only a study on a cluster
+    import psutil  # psutil (optional: distributed's dependency, not the package's): only a study on a cluster
 
     logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
     for proc in procs:

@@ -28,6 +28,7 @@ from .errors import PlanError, printable
 from .guards import check_timestamps
 from .kinematics import jacobian, singular_states
 from .pinocchio_model import DEFAULT_SIGMA_TOL, singular_values
+from .plan2 import plan
 from .plan2.generate import _Run, check_corrections, insert_aifps, main_fulcrums, resolve_mfps
 from .summary import KIND_AIFP
 from .task import Obstacle, Task, WorkpieceFrame
@@ -103,7 +104,7 @@ def error_text(exc: PlanError) -> str:
 def _signed_distance(p: np.ndarray, ob: Obstacle, m: np.ndarray) -> np.ndarray:
     """Signed distance [m] (n,) of points ``p`` (n, 3) [m] to the obstacle ``ob`` at pose ``m``
     (4, 4) (negative inside)."""
-    local = (p - m[:3, 3]) @ m[:3, :3]  # R^T (p - t), row by row
+    local = _mm(p - m[:3, 3], m[:3, :3])  # R^T (p - t), row by row
     if ob.shape == "sphere":
         return _local_distance(local, "sphere", ob.radius_m)
     if ob.shape == "box":
@@ -176,9 +177,8 @@ def _joint_frames(model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         i, k = [(1, 2), (2, 0), (0, 1)][a]
         turn[:, a, a] = 1.0
         turn[:, i, i], turn[:, i, k], turn[:, k, i], turn[:, k, k] = c, -s, s, c
-        base = (rot[:, parent].reshape(-1, 3) @ np.asarray(jp.rotation)).reshape(n, 3, 3)
-        rot[:, j] = base @ turn
-        pos[:, j] = pos[:, parent] + (rot[:, parent].reshape(-1, 3) @ np.asarray(jp.translation)).reshape(n, 3)
+        rot[:, j] = _mm(_mm(rot[:, parent], np.asarray(jp.rotation)), turn)
+        pos[:, j] = pos[:, parent] + _mm(rot[:, parent], np.asarray(jp.translation)[:, None])[..., 0]
     return rot, pos
 
 
@@ -271,21 +271,26 @@ class _Bodies:
         """The covering spheres' centres (k, spheres, 3) [m] in the base frame of body
         ``bodies[i]`` at fulcrum ``rows[i]`` (joint frames ``rot``, ``pos``)."""
         j = self.joint[bodies]
-        return self.local[bodies] @ np.swapaxes(rot[rows, j], 1, 2) + pos[rows, j][:, None]
+        return _mm(self.local[bodies], np.swapaxes(rot[rows, j], 1, 2)) + pos[rows, j][:, None]
 
 
 def _into(r: np.ndarray, t: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Points ``p`` (k, s, 3) [m] in the frames of rotations ``r`` (k, 3, 3) and origins ``t``
     (k, 3): R^T (p − t), point by point."""
-    return (p - t[:, None]) @ r
+    return _mm(p - t[:, None], r)
 
 
 def _apply(r: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Rotations ``r`` (n, b, 3, 3) applied to ``x`` (b, 3, k): (n, b, 3, k), one product a body
-    (numpy's broadcast product of many small matrices is ten times slower)."""
-    n, b = r.shape[:2]
-    out = np.swapaxes(r, 0, 1).reshape(b, n * 3, 3) @ x
-    return np.swapaxes(out.reshape(b, n, 3, -1), 0, 1)
+    """Rotations ``r`` (n, b, 3, 3) applied to ``x`` (b, 3, k): (n, b, 3, k)."""
+    return _mm(r, x[None])
+
+
+def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for a (..., i, 3) and b (..., 3, k), broadcast, as three products summed in
+    order: the same bits in every process (BLAS's sums depend on its thread count, one in a
+    Dask worker), and faster than numpy's product of many small matrices."""
+    return a[..., :, 0, None] * b[..., None, 0, :] + a[..., :, 1, None] * b[..., None, 1, :] \
+        + a[..., :, 2, None] * b[..., None, 2, :]
 
 
 def lower_bounds(cell: Workcell, link_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -407,8 +412,7 @@ def _checks(block: list[_Placed], tool, robot) -> None:
 
 def _cycle(p: _Placed) -> None:
     """``cycle_s`` and ``cycle_limit`` of a feasible placement (empty otherwise)."""
-    from .plan2 import plan  # the whole planner: a Trajectory for servo()
-    from .servo import servo  # servo (toppra, scipy): only a study with --cycle needs it
+    from .servo import servo  # servo: 0.2-0.5 s to import (measured), only a study with --cycle needs it
 
     p.row.update(cycle_s="", cycle_limit="")
     if not p.row["feasible"]:

@@ -16,6 +16,7 @@ import numpy as np
 
 from .errors import PlanError
 from .trajectory_io import atomic_write
+from .workcell import Workcell, obstacle_matrix
 
 __all__ = ["CELL_CLASSES", "PLOT_FIGURES", "footprints", "plot_study"]
 
@@ -69,8 +70,6 @@ def footprints(task) -> list[tuple[str, np.ndarray]]:
     """(name, outline (k, 2) [m]) seen from above: the arm's base (its URDF collision
     cylinder), then each obstacle fixed in the base frame. An obstacle attached to the
     workpiece moves with each placement, so it has no one place on the map."""
-    from .workcell import Workcell, obstacle_matrix  # pinocchio and coal: only a map that draws them
-
     out = []
     base = next(g for g in Workcell(task).geom.geometryObjects if g.name == "base")
     ring = _shape_points("sphere", None, float(base.geometry.radius), None)
