@@ -271,8 +271,9 @@ def test_sigterm_ends_a_dask_study_and_its_workers(tmp_path):
                          text=True)
     try:
         proc, workers = psutil.Process(p.pid), []
-        while p.poll() is None and len(workers) < 2:  # the LocalCluster's worker processes
-            workers = [c for c in proc.children(recursive=True) if "spawn_main" in " ".join(c.cmdline())]
+        while p.poll() is None and len(workers) < 2:  # the LocalCluster's worker processes, forked or spawned
+            workers = [c for c in proc.children(recursive=True)
+                       if c.cmdline() == proc.cmdline() or "spawn_main" in " ".join(c.cmdline())]
             threading.Event().wait(0.1)
         p.send_signal(signal.SIGTERM)
         _, err = p.communicate(timeout=60)  # a hang guard, not a measured time

@@ -102,6 +102,10 @@ TARGETS = (
     Target("batched IK against Pinocchio's CLIK, a pose", "peer_figures", "clik_speedup", 1000.0, False, "x"),
     Target("placement study, per placement / one plan() of the task", "study", "per_placement_to_plan", 0.2, True,
            "x"),
+    Target("placement study, --cycle, per placement / plan() + servo fastest", "study",
+           "per_placement_cycle_to_plan_servo", 0.2, True, "x"),
+    Target("placement study of 200 placements, --workers 2 / in process", "study", "dask_to_in_process", 1.0, True,
+           "x"),
 )
 """The targets ``irb6-plan bench`` measures, each declared here once (benchmarks/peers.py reads
 the bounds against other libraries from here); the results' ``targets`` and the printed table
@@ -596,13 +600,35 @@ def bench_study(quick: bool) -> dict:
     t0 = time.perf_counter()
     timed = study.run_study(task, few, progress=False, cycle=True)
     per_cycle = (time.perf_counter() - t0) / len(few)
-    return {"task": "workcell_table.toml", "placements": len(cells), "feasible": sum(r["feasible"] for r in rows),
+    dask = {} if quick else _bench_study_dask(study, task)
+    return {**dask, "task": "workcell_table.toml", "placements": len(cells),
+            "feasible": sum(r["feasible"] for r in rows),
             "plan_s": plan_s, "per_placement_s": per, "per_placement_to_plan": per / plan_s,
             "per_placement_plan_each_s": per_alone, "per_placement_to_plan_each": per / per_alone,
             "cycle_placements": len(few), "cycle_feasible": sum(r["feasible"] for r in timed),
             "plan_servo_s": plan_servo_s, "per_placement_cycle_s": per_cycle,
             "per_placement_cycle_to_plan": per_cycle / plan_s,
             "per_placement_cycle_to_plan_servo": per_cycle / plan_servo_s}
+
+
+def _bench_study_dask(study, task: Task) -> dict:
+    """A 20 × 10 study of the workcell (200 placements) in process and on a 2-process Dask
+    LocalCluster (``--workers 2``, its start and close included), interleaved, best of two
+    each; ``skipped`` without distributed."""
+    try:
+        import distributed  # noqa: F401  # distributed (optional): only this benchmark's Dask half
+    except ImportError:
+        return {"skipped": "Dask's distributed is not installed (pip install 'irb6_plan[study]')"}
+    cells = study.cell_frames(task, study.parse_axis("--x", "0.4:0.95:20"), study.parse_axis("--y", "-0.3:0.3:10"))
+    times: dict[str, list[float]] = {"in": [], "workers": []}
+    for _ in range(2):
+        for k, workers in (("in", None), ("workers", 2)):
+            t0 = time.perf_counter()
+            study.run_study(task, cells, workers=workers, progress=False)
+            times[k].append(time.perf_counter() - t0)
+    best = {k: min(v) for k, v in times.items()}
+    return {"dask_placements": len(cells), "dask_in_process_s": best["in"], "dask_workers_s": best["workers"],
+            "dask_to_in_process": best["workers"] / best["in"]}
 
 
 def run(quick: bool = False, peers: Path | None = PEERS_SCRIPT) -> dict:
@@ -754,6 +780,9 @@ def _study_rows(st: dict) -> list[str]:
         f"| the same with --cycle, {st['cycle_placements']} placements ({st['cycle_feasible']} feasible) "
         f"| {st['per_placement_cycle_s'] * ms:.0f} ms | plan() + servo fastest: {st['plan_servo_s'] * ms:.0f} ms "
         f"| x{st['per_placement_cycle_to_plan_servo']:.2f} (x{st['per_placement_cycle_to_plan']:.2f} of plan()) |",
+        *([f"| the study of {st['dask_placements']} placements on 2 Dask workers (start included) "
+           f"| {st['dask_workers_s']:.2f} s | in process: {st['dask_in_process_s']:.2f} s "
+           f"| x{st['dask_to_in_process']:.2f} |"] if "dask_to_in_process" in st else []),
     ]
 
 

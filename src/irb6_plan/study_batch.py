@@ -418,7 +418,9 @@ def _cycle(p: _Placed) -> None:
     if not p.row["feasible"]:
         return
     try:
-        sp = servo(plan(p.task, verify=False, alternatives=False, on_collision="report"), timing="fastest")
+        # the fulcrums do not depend on the obstacles (the planner does not move them around
+        # obstacles), and the collision check above has run: servo's trajectory is planned without it
+        sp = servo(plan(replace(p.task, obstacles=()), verify=False, alternatives=False), timing="fastest")
     except PlanError as exc:
         p.row["error"] = printable(f"servo: {type(exc).__name__}: {exc}")
         return
