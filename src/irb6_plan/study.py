@@ -225,7 +225,7 @@ def _run_dask(task: Task, cells: np.ndarray, workers: int | None, scheduler: str
     except ImportError:
         raise PlanError("--workers and --scheduler need Dask's distributed scheduler: pip install "
                         "'irb6_plan[study]'") from None
-    import psutil  # psutil (optional: distributed's dependency, not the package's): the workers, to stop them
+    import psutil  # psutil: 60-120 ms to import, optional (distributed's dependency): the workers, to stop them
 
     before = {c.pid for c in psutil.Process().children(recursive=True)}
     cluster = client = None
@@ -288,7 +288,7 @@ def _block_result(fut, scheduler: str | None) -> list[dict]:
 def _end_processes(procs) -> None:
     """Terminate ``procs`` (psutil processes: a LocalCluster's), then kill any still there after
     1 s; Dask's logging is silenced first (it would report the workers it lost)."""
-    import psutil  # psutil (optional: distributed's dependency, not the package's): only a study on a cluster
+    import psutil  # psutil: 60-120 ms to import, optional (distributed's dependency): only a study on a cluster
 
     logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
     for proc in procs:
