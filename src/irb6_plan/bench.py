@@ -587,9 +587,8 @@ def bench_study(quick: bool) -> dict:
     cells = study.cell_frames(task, x, y)
     plan(task)  # warm-up: imports, the URDF
     plan_s = _median(lambda: plan(task), 1 if quick else 3)
-    t0 = time.perf_counter()
     rows = study.run_study(task, cells, progress=False)
-    per = (time.perf_counter() - t0) / len(cells)
+    per = _median(lambda: study.run_study(task, cells, progress=False), 1 if quick else 3) / len(cells)  # as plan_s
     t0 = time.perf_counter()
     for c in cells:  # the same placements, one plan() each (the study before its blocks)
         study.evaluate_cell(task, c)
