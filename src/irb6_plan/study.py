@@ -23,7 +23,6 @@ import csv
 import io
 import logging
 import math
-import multiprocessing
 import os
 import socket
 import sys
@@ -71,11 +70,12 @@ MAX_WORKERS_PER_CPU = 1
 """``--workers`` at most this many processes per CPU this process may use [count]: each cell
 is CPU-bound on one thread, so a worker beyond the CPUs adds no speed, only a process of its
 own (about 30 MB at its start, far more once it has planned)."""
-LOCAL_START_METHOD = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-"""How ``--workers`` starts its worker processes: forked from the study's process where the
-system can (Linux, macOS), which has imported numpy, Pinocchio, coal and the planner already;
-Dask's default, spawn, has each worker import them again (measured on 2 cores, 200 placements:
-the workers' CPU time 11.0 s spawned against 8.6 s forked, for about 6 s of planning)."""
+LOCAL_START_METHOD = "fork" if sys.platform.startswith("linux") else "spawn"
+"""How ``--workers`` starts its worker processes: on Linux forked from the study's process,
+which has imported numpy, Pinocchio, coal and the planner already; elsewhere Dask's default,
+spawn (macOS's system libraries are not safe to fork), which has each worker import them again
+(measured on 2 cores, 200 placements: the cluster's start 4.7 s spawned against 0.4 s forked,
+the workers' CPU time 11.0 s against 8.6 s, for about 6 s of planning)."""
 SCHEDULER_SCHEMES = ("tcp",)
 """The address schemes ``--scheduler`` accepts (``tcp://HOST:PORT``, or ``HOST:PORT``): tls://
 needs certificates and ucx:// a UCX installation, which the command line has no options for."""
