@@ -82,6 +82,10 @@ def _certified_pass(geom: Geometry, tube: Tube, task, lim: MotionLimits, h: floa
     for _ in range(MAX_REFINEMENTS):
         if plan is None:
             plan = timelaw.schedule(geom, lim, h, timing, mfp_t, task.source)
+            if plan.stop_at:  # a corner at an MFP taken slower than a stop there: stop
+                geom = certify_geometry(geom.stopped_at(plan.stop_at), tube, task.tool, task.source)
+                plan = None
+                continue
         tk, s, sd, sdd = timelaw.sample(plan, geom, h, task.source)
         r = timelaw.ratios(geom, s, sd, sdd, lim)
         q, _, _, th, _, _ = timelaw.motion(geom, s, sd, sdd)
@@ -119,6 +123,8 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
     if timing not in TIMINGS:
         raise ServoError(f"timing {timing!r}: use 'task' or 'fastest'")
     start = geometry(traj)
+    if timing == "task":  # at rest at every MFP: no blend there
+        start = start.stopped_at(start.mfp[1:-1])
     tube = Tube(traj)
     mfp_t = np.array([f.time_s for f in task.fulcrums])
     p = _certified_pass(certify_geometry(start, tube, task.tool, task.source), tube, task, lim, h, timing, mfp_t)

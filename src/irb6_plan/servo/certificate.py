@@ -117,6 +117,13 @@ class Geometry:
         blend[blend < BLEND_FLOOR] = 0.0  # a corner stopped at (BLEND_FLOOR)
         return dataclasses.replace(self, blend=blend)
 
+    def stopped_at(self, knots) -> Geometry:
+        """The geometry with no blend at the knots ``knots`` (MFPs the motion stops at: at rest the
+        path may turn on the spot, and their neighbours' cuts may reach them)."""
+        blend = self.blends.copy()
+        blend[np.asarray(knots, dtype=int)] = 0.0
+        return dataclasses.replace(self, blend=blend)
+
     @property
     def tol(self) -> np.ndarray:
         """(m − 1,) the admissible distance from the ideal path [m] of each interval."""

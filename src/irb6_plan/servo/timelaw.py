@@ -26,7 +26,7 @@ from ..summary import FastestLimiting, ServoLimiting, Stretch
 from . import topp
 from .certificate import Geometry
 from .path import distinct
-from .smooth import Smoothed, window_s
+from .smooth import Smoothed, _signs, window_s, with_plateaus
 
 __all__ = ["BLEND_TURN", "GRID_MERGE", "GRID_MIN", "GRID_PER_BLEND", "GRID_POINTS", "GRID_ROUNDS", "JERK_CAP",
            "MAX_SETPOINTS", "SAFETY", "SMOOTH_GRID_ROUNDS", "SMOOTH_ROUNDS", "Schedule", "Span", "derivatives",
@@ -60,7 +60,7 @@ where it exceeds anyway. Measured on the six examples: 0 rounds instead of 3 mov
 0.1 %) and halves the time to compute them (paper example 0.87 s -> 0.45 s of CPU)."""
 SMOOTH_ROUNDS = 3
 """How many times the law is capped where its smoothed form exceeds a limit."""
-JERK_CAP = 1.0
+JERK_CAP = 2.0
 """The law starts held to |p‴|·ṡ³ ≤ JERK_CAP × each jerk limit (the path's own third derivative;
 the other terms of the jerk are measured and capped where they bind). Measured on the line and
 corner tasks of the tests (with the earlier blends through every knot): 0.5 gives 2.44 s and
@@ -138,11 +138,15 @@ class Span:
 
 @dataclass(frozen=True, eq=False)
 class Schedule:
-    """The spans in order, the stretched spans (task timing) and what limits the laws."""
+    """The spans in order, the stretched spans (task timing), what limits the laws and where they
+    would rather stop."""
 
     spans: tuple[Span, ...]
     stretches: tuple[Stretch, ...]
     limiting: ServoLimiting | FastestLimiting
+    stop_at: tuple[int, ...] = ()
+    """MFP knots the laws pass so slowly that the motion should stop there instead (``fastest``;
+    :data:`STOP_BELOW`): the schedule is to be made again on the geometry stopped at them."""
 
     @property
     def duration_s(self) -> float:
@@ -288,23 +292,79 @@ def _smooth_optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source
     """The time-optimal law from knot a to knot b (:func:`_optimal`) smoothed to the jerk
     (:class:`~irb6_plan.servo.smooth.Smoothed`), and its grid size. The law is first held to
     ṡ² ≤ (JERK_CAP·J / |p‴|)^(2/3) (the jerk of the path's own third derivative, J each
-    limit); where the smoothed law, measured every period h [s], still exceeds a limit, the law is
-    capped there (:func:`_local_cap`) and made again, :data:`SMOOTH_ROUNDS` times at most; what
-    remains is removed by a uniform slow-down (here for speeds and accelerations, on the
-    setpoints for the jerk)."""
+    limit), then refined (:func:`_refined`) as it is and, where a cruise at every peak of ṡ
+    promises to end sooner (:func:`_flat_pays`), with those cruises; the one that ends sooner
+    once its setpoints' jerk is within the limits is kept."""
     cap = _jerk_cap(geom, limits)
-    tf = window_s(limits)
-    grid = None
+    rise = window_s(limits)
+    law, grid = _optimal(geom, a, b, limits, source, cap, None, SMOOTH_GRID_ROUNDS)
+    best = None
+    for flat in (False, True) if _flat_pays(law, geom, limits, h, rise) else (False,):
+        smooth, final_grid, c = _refined(geom, a, b, limits, source, h, (law, grid, cap), flat)
+        if best is None or smooth.duration * c < best[0]:  # a jerk c³ over its limit costs c
+            best = (smooth.duration * c, smooth, final_grid)
+    return best[1], len(best[2])
+
+
+def _refined(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str, h: float, first, flat: bool):
+    """The law ``first`` (the law, its grid, its cap on ṡ²) smoothed: ``flat``, with a cruise at
+    every peak (:func:`~irb6_plan.servo.smooth.with_plateaus`) and sharp valley
+    (:func:`_valley_cap`) of ṡ; averaged over its window (:func:`_window`); where the result,
+    measured every period h [s], still exceeds a limit, capped there (:func:`_local_cap`) and
+    made again, :data:`SMOOTH_ROUNDS` times at most; the speeds and accelerations then brought
+    within the limits by a uniform slow-down. The law, its grid and the slow-down its jerk still
+    needs (≥ 1; the setpoints get it: :func:`slow_overshooting_spans`)."""
+    law, grid, cap = first
+    rise = window_s(limits)
     for attempt in range(SMOOTH_ROUNDS + 1):
-        # the grid refined in the first round is reused as it is (refining it again each round cost 3x the time)
-        law, grid = _optimal(geom, a, b, limits, source, cap, grid, SMOOTH_GRID_ROUNDS if grid is None else 0)
-        smooth = Smoothed(law, tf)
-        if attempt == SMOOTH_ROUNDS:
+        if attempt:  # the grid of the first round is reused as it is (refining it each round cost 3x the time)
+            law, grid = _optimal(geom, a, b, limits, source, cap, grid, 0)
+        for _ in range(VALLEY_ROUNDS if flat else 0):
+            valley = _valley_cap(with_plateaus(law, rise), geom, limits, h, rise)
+            if valley is None:
+                break
+            cap = _both(cap, valley)
+            law, grid = _optimal(geom, a, b, limits, source, cap, grid, 0)
+        law = with_plateaus(law, rise) if flat else law
+        smooth = Smoothed(law, _window(law, geom, limits, h, rise))
+        cap, c = _local_cap(smooth, geom, limits, h, cap, last=attempt == SMOOTH_ROUNDS)
+        if c <= 1.0 + LOCAL_TOL:
             break
-        cap, over = _local_cap(smooth, geom, limits, h, cap)
-        if not over:
-            break
-    return _fix_ratio(smooth, geom, limits), len(grid)
+    return _fix_ratio(smooth, geom, limits), grid, max(c, 1.0)
+
+
+def _steps(law: _Law, geom: Geometry, limits: MotionLimits, h: float, rise: float) -> np.ndarray:
+    """How much each coordinate's acceleration changes over ``rise`` [s] (n, 10), in jerk limits
+    × ``rise``, sampled every period h [s] over the law, at rest before and after it."""
+    s, sd, sdd = law.sample(np.arange(0.0, law.duration + h, h))
+    _, _, a, _, _, la = motion(geom, s, sd, sdd)
+    k = max(int(round(rise / h)), 1)
+    rest = np.zeros((k, 10))
+    acc = np.vstack([rest, np.hstack([a, la]), rest])
+    return np.abs(acc[k:] - acc[:-k]) / (limits.jerk_array() * rise)
+
+
+def _window(law: _Law, geom: Geometry, limits: MotionLimits, h: float, rise: float) -> float:
+    """The moving average's window T_f [s] for the law: over any time ``rise`` [s] (the longest
+    acceleration / jerk) each coordinate's acceleration changes by Δ_i at most (sampled every
+    period h [s]); T_f = max_i Δ_i / J_i (J_i its jerk limit), at least one period. A law
+    that swings an acceleration from −limit to +limit within ``rise`` gets 2·``rise`` (the
+    worst case); with a cruise at every peak of ṡ (:func:`with_plateaus`) a law on a line
+    steps by one limit at a time, and T_f = ``rise``. The setpoints are measured afterwards
+    (:func:`_local_cap`, :func:`slow_overshooting_spans`): the window is not taken on trust."""
+    return max(float(_steps(law, geom, limits, h, rise).max()) * rise, h)
+
+
+def _flat_pays(law: _Law, geom: Geometry, limits: MotionLimits, h: float, rise: float) -> bool:
+    """Whether the law with a cruise at every peak of ṡ (:func:`~irb6_plan.servo.smooth.with_plateaus`),
+    averaged over its own window, ends sooner than the law averaged over its (:func:`_window`).
+    One peak (a line from rest to rest) gains: T0 + 2·rise becomes about √(T0² + rise²) + rise;
+    a law with many peaks and valleys (a curved path) loses, each peak's cruise costing time
+    while its valleys keep the window long."""
+    cut = with_plateaus(law, rise)
+    if cut is law:
+        return False
+    return cut.duration + _window(cut, geom, limits, h, rise) < law.duration + _window(law, geom, limits, h, rise)
 
 
 def stops(geom: Geometry, a: int, b: int) -> np.ndarray:
@@ -355,17 +415,68 @@ def _bound_of_s(s: np.ndarray, x: np.ndarray):
     return lambda grid: np.interp(grid, u, xs)
 
 
-def _local_cap(smooth: Smoothed, geom: Geometry, limits: MotionLimits, h: float, cap):
+VALLEY_ROUNDS = 2
+"""How many times the law is made again with a cruise at the valleys of ṡ that need one."""
+
+
+def _valley_cap(law: _Law, geom: Geometry, limits: MotionLimits, h: float, rise: float):
+    """The valleys of ṡ (slowing down, perhaps a cruise, speeding up) across which some
+    coordinate's acceleration swings by more than one limit within ``rise`` [s]: a cap ṡ² ≤ the
+    valley's [1/s²] over it and √x·rise/2 on each side (a cruise of ``rise`` at least, which the
+    moving average then sees alone while it passes the valley); None if no valley needs it."""
+    sg = _signs(law.u)
+    nz = np.flatnonzero(sg)
+    k = np.flatnonzero((sg[nz[:-1]] < 0) & (sg[nz[1:]] > 0))
+    if not len(k):
+        return None
+    lo, hi = nz[k] + 1, nz[k + 1]
+    d = _steps(law, geom, limits, h, rise)
+    k_rise = max(int(round(rise / h)), 1)
+    bad = (np.flatnonzero(d.max(axis=1) > 1.0 + 1e-6) - k_rise) * h  # the time the swing ends
+    if not len(bad):
+        return None
+    near = np.array([np.any((bad >= law.t[a] - rise) & (bad <= law.t[b] + 2 * rise))
+                     for a, b in zip(lo, hi, strict=True)])
+    if not near.any():
+        return None
+    x = law.sd**2
+    xv = np.array([x[a:b + 1].min() for a, b in zip(lo[near], hi[near], strict=True)])
+    m = np.sqrt(xv) * rise * 0.55
+    starts, ends = law.s[lo[near]] - m, law.s[hi[near]] + m
+
+    def cap(grid):
+        out = np.full(len(grid), _NO_BOUND)
+        for a, b, v in zip(starts, ends, xv, strict=True):
+            sel = (grid >= a) & (grid <= b)
+            out[sel] = np.minimum(out[sel], v)
+        return out
+
+    return cap
+
+
+def _both(cap, other):
+    """The smaller of two caps on ṡ² (functions of s; ``cap`` may be None)."""
+    return other if cap is None else (lambda grid: np.minimum(cap(grid), other(grid)))
+
+
+LOCAL_TOL = 1e-3
+"""The smoothed law is capped locally (:func:`_local_cap`) where it exceeds a limit by more than this
+fraction; less is left to the uniform slow-downs (:func:`_fix_ratio`, and on the setpoints
+:func:`slow_overshooting_spans`), which cost at most that fraction of the duration."""
+
+
+def _local_cap(smooth: Smoothed, geom: Geometry, limits: MotionLimits, h: float, cap, last: bool = False):
     """Where the smoothed law, sampled every h [s], uses more than a limit (c > 1: speeds / c,
     accelerations / c², jerks / c³ bring it back), the law's ṡ² over the window that was
-    averaged there, divided by c² and a margin; the new cap (a function of s) and whether any
-    limit was exceeded."""
+    averaged there, divided by c² and a margin: the new cap (a function of s; the old one if no
+    limit is exceeded by more than :data:`LOCAL_TOL`, or if ``last``), and the largest c."""
     t = np.arange(0.0, smooth.duration + h, h)
     s, sd, sdd = smooth.sample(t)
     q, _, _, th, _, _ = motion(geom, s, sd, sdd)
     c = np.maximum(_slowdown(ratios(geom, s, sd, sdd, limits)), np.cbrt(jerk_ratios(q, th, h, limits).max(axis=1)))
-    if not c.max() > 1.0:
-        return cap, False
+    worst = float(c.max())
+    if last or not worst > 1.0 + LOCAL_TOL:
+        return cap, worst
     w = max(int(round(smooth.tf / h)) + 1, 1)
     reach = np.lib.stride_tricks.sliding_window_view(np.concatenate([c, np.ones(w)]), w).max(axis=1)[:len(t)]
     sb, sdb, _ = smooth.base.sample(t)  # the base law over [t, t + tf] is averaged into c's samples there
@@ -376,7 +487,7 @@ def _local_cap(smooth: Smoothed, geom: Geometry, limits: MotionLimits, h: float,
     def new_cap(grid):
         return own(grid) if cap is None else np.minimum(own(grid), cap(grid))
 
-    return new_cap, True
+    return new_cap, worst
 
 
 def _topp(geom: Geometry, grid_s: np.ndarray, limits: MotionLimits, source: str, cap=None) -> _Law:
@@ -407,21 +518,45 @@ def _ceil_period(d: float, h: float) -> float:
     return math.ceil(d / h - 1e-9) * h
 
 
+STOP_BELOW = 0.25
+"""``fastest`` timing stops at an MFP that its law passes slower than this fraction of the lower
+of the two neighbouring spans' peak speeds: a corner taken that slowly costs more than a stop (the
+moving average sees the swing of the law's acceleration through it; from rest to rest each side
+costs one window). Measured on the corner task of the tests (two lines at 90°, the MFP passed at
+0.14 of the peaks): 1.95 s passed, 1.61 s stopped."""
+
+
+def _slow_mfps(law: Smoothed, geom: Geometry, a: int, b: int) -> list[int]:
+    """The MFP knots strictly between knots a and b that ``law`` passes slower than
+    :data:`STOP_BELOW` of the peak speeds on either side (up to the neighbouring MFPs)."""
+    base = law.base
+    knots = [int(k) for k in geom.mfp if a <= k <= b]
+    ends = sorted({a, *knots, b})
+    if len(ends) < 3:
+        return []
+    at = np.interp(geom.s[ends], base.s, base.sd)
+    peak = [float(base.sd[(base.s >= geom.s[p]) & (base.s <= geom.s[q])].max(initial=0.0))
+            for p, q in zip(ends[:-1], ends[1:], strict=True)]
+    return [ends[i] for i in range(1, len(ends) - 1) if at[i] < STOP_BELOW * min(peak[i - 1], peak[i])]
+
+
 def _pieces(geom: Geometry, a: int, b: int, lim: MotionLimits, source: str, h: float):
     """The time-optimal laws from knot a to knot b, one from rest to rest between each two stopped
     corners (:func:`stops`), each smoothed on its own (:func:`_smooth_optimal`): the laws, their
-    grid sizes in all, and the limit active longest over them with that fraction of their time."""
+    grid sizes in all, the limit active longest over them with that fraction of their time, and
+    the MFPs they pass too slowly (:func:`_slow_mfps`)."""
     ends = [a, *stops(geom, a, b).tolist(), b]
-    laws, grids, best = [], 0, ("", -1.0)
+    laws, grids, best, slow = [], 0, ("", -1.0), []
     for pa, pb in zip(ends[:-1], ends[1:], strict=False):
         law, grid = _smooth_optimal(geom, pa, pb, lim, source, h)
+        slow += _slow_mfps(law, geom, pa, pb)
         name, frac = _limiting(law, geom, lim)
         laws.append(law)
         grids += grid
         if frac * law.duration > best[1]:
             best = (name, frac * law.duration)
     total = sum(law.duration for law in laws)
-    return laws, grids, (best[0], best[1] / total if total else 0.0)
+    return laws, grids, (best[0], best[1] / total if total else 0.0), tuple(slow)
 
 
 def schedule(geom: Geometry, lim: MotionLimits, h: float, timing: str, mfp_t: np.ndarray, source: str) -> Schedule:
@@ -431,10 +566,10 @@ def schedule(geom: Geometry, lim: MotionLimits, h: float, timing: str, mfp_t: np
     A path with stopped corners has one law (one :class:`Span`) from rest to rest between each
     two of them (:func:`_pieces`), each slowed on its own where its setpoints need it."""
     if timing == "fastest":
-        laws, grids, (name, frac) = _pieces(geom, 0, len(geom.s) - 1, lim, source, h)
+        laws, grids, (name, frac), slow = _pieces(geom, 0, len(geom.s) - 1, lim, source, h)
         total = sum(law.duration for law in laws)
         return Schedule(tuple(Span(law, _ceil_period(law.duration, h)) for law in laws), (),
-                        FastestLimiting(name, frac, total, grids))
+                        FastestLimiting(name, frac, total, grids), slow)
     spans, stretches, best, grids = [], [], ("", -1.0), 0
     for i in range(len(mfp_t) - 1):
         a, b = int(geom.mfp[i]), int(geom.mfp[i + 1])
@@ -442,7 +577,7 @@ def schedule(geom: Geometry, lim: MotionLimits, h: float, timing: str, mfp_t: np
         if b <= a:  # the two MFPs share their actuator coordinates: wait there
             spans.append(Span(None, wanted, float(geom.s[a]), i))
             continue
-        laws, grid, (name, frac) = _pieces(geom, a, b, lim, source, h)
+        laws, grid, (name, frac), _ = _pieces(geom, a, b, lim, source, h)  # every MFP a stop already
         grids += grid
         shortest = sum(law.duration for law in laws)
         if shortest <= wanted:  # each piece slowed alike to the task's duration
