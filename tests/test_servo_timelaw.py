@@ -24,7 +24,7 @@ from irb6_plan.actuators import link_derivatives
 from irb6_plan.params import CONTROLLER_LIMITS
 from irb6_plan.servo import certificate, timelaw
 from irb6_plan.servo.path import BlendedPath, widest_blends
-from irb6_plan.servo.smooth import Smoothed
+from irb6_plan.servo.smooth import Smoothed, with_plateaus
 from irb6_plan.task_io import load_task
 from irb6_plan.trajectory_io import read_csv
 
@@ -149,15 +149,11 @@ def _own_law(geom):
     return law, grid
 
 
-COARSE_GRID = 1000
-"""Grid intervals of the toppra comparison: the two laws are compared on the same grid, and
-toppra's own per-point loop is what the test costs (at 4,000 points 6-36 s a task)."""
-
-
-@pytest.mark.parametrize("name", ["corner", "arc"])
-def test_the_time_law_is_toppras_on_the_same_path(planned, name, monkeypatch):
-    """One task a kind of path (lines with a corner, an arc; the line alone is the bound test's)."""
-    monkeypatch.setattr(timelaw, "GRID_POINTS", COARSE_GRID)
+@pytest.mark.parametrize("name", ["line_slow", "arc"])
+def test_the_time_law_is_toppras_on_the_same_path(planned, name):
+    """A line and an arc, on the law's own grid (at least GRID_POINTS = 4,000 intervals): toppra's
+    per-point loop is what the test costs (about 0.4 s a task here; the corner's 12,000 points
+    take 1.3 s, and agree to 0.13 %)."""
     _, geom = planned[name]
     law, grid = _own_law(geom)
     theirs = _toppra_duration(geom, grid[0], grid[-1], grid)
@@ -192,12 +188,16 @@ def _line_bound_s(traj, limits=CONTROLLER_LIMITS):
 
 @pytest.mark.parametrize("name", LINE_TASKS)
 def test_fastest_on_a_line_task_is_near_the_rest_to_rest_bound(planned, name):
-    """The law on PLAN2's path (the corner cut inside the tube, not stopped at) is within
-    1.10 x the bound that stops at every MFP and lets each axis move alone."""
-    traj, geom = planned[name]
-    law, _ = _own_law(geom)
+    """The setpoints ``fastest`` writes (smooth to the jerk, in the tube) take at most 1.10 x the
+    bound that stops at every MFP and lets each axis move alone at its speed and acceleration
+    limits (measured: the slow line 1.060, the corner 1.097)."""
+    from irb6_plan.servo import servo
+
+    traj, _ = planned[name]
+    stream = servo(traj, timing="fastest")
+    duration = float(stream.t_s[-1] - stream.t_s[0])
     bound = _line_bound_s(traj)
-    assert law.duration <= 1.10 * bound, (law.duration, bound)
+    assert duration <= 1.10 * bound, (duration, bound)
 
 
 # ---------------------------------------------------------------------------- the jerk filter
@@ -219,6 +219,24 @@ def test_the_moving_average_makes_the_acceleration_continuous():
     dt = t[1] - t[0]
     assert np.abs(np.diff(a)).max() <= (2.0 / tf) * dt * 1.01  # |s⃛| <= (max s̈ − min s̈) / tf
     np.testing.assert_allclose(np.gradient(ss, dt)[5:-5], v[5:-5], rtol=0, atol=1e-6)
+
+
+def test_a_cruise_at_the_peak_halves_the_window_of_a_bang_bang_law():
+    """s from 0 to 1 at s̈ = ±1 takes T0 = 2; cut flat to cruise for tf at its peak it takes
+    √(T0² + tf²) (the cruise speed v solves v² + tf·v − 1 = 0), and averaged over tf alone
+    its s⃛ stays within 1/tf (one step of s̈ at a time), half the 2/tf of the peak left sharp."""
+    s = np.linspace(0.0, 1.0, 401)
+    base = timelaw._Law(s, np.sqrt(np.minimum(s, 1 - s) * 2.0))
+    tf = 0.1
+    cut = with_plateaus(base, tf)
+    # to 1e-6: the cut cruises 1e-6 longer than asked, so that rounding never leaves it short
+    assert cut.duration == pytest.approx(math.sqrt(4.0 + tf * tf), rel=1e-6)
+    v = (-tf + math.sqrt(tf * tf + 4.0)) / 2
+    assert cut.sd.max() == pytest.approx(v, rel=1e-6)
+    sm = Smoothed(cut, tf)
+    t = np.linspace(0.0, sm.duration, 40_001)
+    assert np.abs(sm.jerk(t)).max() <= (1.0 / tf) * (1 + 1e-9)
+    assert np.abs(Smoothed(base, tf).jerk(t)).max() == pytest.approx(2.0 / tf, rel=1e-9)
 
 
 def _third_differences(x, h):
