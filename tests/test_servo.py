@@ -185,8 +185,9 @@ def test_a_sidecar_without_jerk_limits_derives_them_from_its_accelerations():
 
 def test_the_four_motion_limit_quantities_have_one_declaration():
     """MotionLimits, LimitsDeg, the feasibility rows and records, the servo stage's 20 constraint
-    names and PeakRatios all list LIMIT_QUANTITIES, in its order (the 20 constraints: speeds
-    first, then accelerations, each axis 1..5), spelled here by hand."""
+    names and PeakRatios all list LIMIT_QUANTITIES, in its order (the 20 constraints: motor
+    speeds, motor accelerations, link speeds, link accelerations, each axis 1..5; JerkRatios the
+    motors' then the links' jerks), spelled here by hand."""
     from irb6_plan import feasibility, summary
     from irb6_plan.limit_quantities import CONSTRAINT_NAMES, JERK_QUANTITIES, LIMIT_QUANTITIES, QUANTITIES
     from irb6_plan.params import MotionLimits
@@ -209,9 +210,12 @@ def test_the_four_motion_limit_quantities_have_one_declaration():
         "peak_deg_s", "limit_deg_s", "ratio", "index", "t_s"]
     assert [f.name for f in dataclasses.fields(summary.AccelerationPeaks)] == [
         "peak_deg_s2", "limit_deg_s2", "ratio", "index", "t_s"]
-    by_hand = [f"{c}{i}_{d}" for d in ("velocity", "acceleration") for c in ("motor", "link") for i in range(1, 6)]
+    by_hand = [f"{c}{i}_{d}" for c, d in (("motor", "velocity"), ("motor", "acceleration"), ("link", "velocity"),
+                                          ("link", "acceleration")) for i in range(1, 6)]
     assert list(CONSTRAINT_NAMES) == by_hand
     assert [f.name for f in dataclasses.fields(summary.PeakRatios)] == by_hand
+    jerks = [f"{c}{i}_jerk" for c in ("motor", "link") for i in range(1, 6)]
+    assert [f.name for f in dataclasses.fields(summary.JerkRatios)] == jerks
     assert SETPOINT_RATE_COLUMNS == {
         "motor_velocity": tuple(f"vel{i}_deg_s" for i in range(1, 6)),
         "motor_acceleration": tuple(f"acc{i}_deg_s2" for i in range(1, 6)),

@@ -14,6 +14,7 @@ Tolerances: the time laws agree with toppra to 0.5 % of the duration (the target
 differences of the CSV to 1e-6 of a limit (its %.17g rounding, as tests/test_servo.py says).
 """
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -25,6 +26,7 @@ from irb6_plan.params import CONTROLLER_LIMITS
 from irb6_plan.servo import certificate, timelaw
 from irb6_plan.servo.path import BlendedPath, widest_blends
 from irb6_plan.servo.smooth import Smoothed, with_plateaus
+from irb6_plan.setpoints_io import read_setpoints
 from irb6_plan.task_io import load_task
 from irb6_plan.trajectory_io import read_csv
 
@@ -252,9 +254,13 @@ def _stream_checks(csv, limits=CONTROLLER_LIMITS):
     link = np.deg2rad(np.stack([cols[f"link{i}_deg"] for i in range(1, 6)], -1))
     acc = np.stack([cols[f"acc{i}_deg_s2"] for i in range(1, 6)], -1)
     assert np.all(acc[0] == 0.0) and np.all(np.abs(acc[-1]) <= 1e-9)
-    for x, jmax in ((act, limits.jerk_array()[:5]), (link, limits.jerk_array()[5:])):
+    peaks = dataclasses.asdict(read_setpoints(csv).summary.peak_jerk_ratio)
+    for x, jmax, coordinate in ((act, limits.jerk_array()[:5], "motor"), (link, limits.jerk_array()[5:], "link")):
         j = np.abs(_third_differences(x, h))
         assert np.all(j <= np.array(jmax) * (1 + FD_TOL)), j.max(0) / jmax
+        # the summary's jerk peaks are these third differences' (to the CSV's rounding)
+        said = np.array([peaks[f"{coordinate}{i}_jerk"] for i in range(1, 6)])
+        np.testing.assert_allclose(said, j.max(0) / jmax, rtol=0, atol=FD_TOL)
     # No acceleration step at the servo period: the second differences of the positions (the
     # acceleration a controller sees) change by at most jerk limit x period between setpoints,
     # which is the third-difference bound above, restated on the accelerations.
@@ -267,10 +273,17 @@ def _stream_checks(csv, limits=CONTROLLER_LIMITS):
 @pytest.mark.parametrize("name", list(TASKS))
 def test_the_written_stream_is_smooth_to_the_jerk(tmp_path, name):
     from irb6_plan.cli import main
+    from irb6_plan.report import format_servo_summary
 
     out = tmp_path / "sp.csv"
     assert main(["servo", str(TASKS[name]), "-o", str(out), "--timing", "fastest", "-q"]) == 0
     _stream_checks(out)
+    peaks = dataclasses.asdict(read_setpoints(out).summary.peak_jerk_ratio)
+    line = next(x for x in format_servo_summary(read_setpoints(out).summary).splitlines() if "jerk limit" in x)
+    worst = max(peaks, key=peaks.get)
+    assert f"motor jerk {max(v for k, v in peaks.items() if k.startswith('motor')):.4f}" in line
+    assert f"link jerk {max(v for k, v in peaks.items() if k.startswith('link')):.4f}" in line
+    assert f"({worst.replace('_', ' ')})" in line
 
 
 def test_the_rest_to_rest_bound_by_hand():

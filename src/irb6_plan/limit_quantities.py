@@ -11,10 +11,11 @@ four derives from :data:`LIMIT_QUANTITIES`:
 - :data:`QUANTITIES`, the rows of :class:`~irb6_plan.feasibility.Feasibility` and the keys of
   :class:`~irb6_plan.summary.FeasibilityCheck`, in this order;
 - :data:`CONSTRAINT_NAMES`, the 20 per-axis limits of the servo stage and the fields of
-  :class:`~irb6_plan.summary.PeakRatios`: the speeds first, then the accelerations
-  (:data:`RATIO_QUANTITIES`), each axis 1..5 in turn;
+  :class:`~irb6_plan.summary.PeakRatios`, in this order, each axis 1..5 in turn (the servo
+  stage takes its speed and acceleration columns by each quantity's ``order``, not by place);
 - :data:`JERK_QUANTITIES`, the jerk limits of :class:`~irb6_plan.params.MotionLimits`
-  (``motor_jerk_rad_s3``, ``link_jerk_rad_s3``), their default :data:`JERK_RISE_S`.
+  (``motor_jerk_rad_s3``, ``link_jerk_rad_s3``), their default :data:`JERK_RISE_S`, and
+  :data:`JERK_NAMES`, the fields of :class:`~irb6_plan.summary.JerkRatios`.
 
 No numpy here: the records (:mod:`irb6_plan.summary`) import it.
 """
@@ -24,8 +25,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["ACTIVE", "AXES", "CONSTRAINT_NAMES", "JERK_QUANTITIES", "JERK_RISE_S", "LIMIT_QUANTITIES",
-           "PERIOD_BOUNDS_S", "QUANTITIES", "period_problem", "RATIO_QUANTITIES", "LimitQuantity", "quantity"]
+__all__ = ["ACTIVE", "AXES", "CONSTRAINT_NAMES", "JERK_NAMES", "JERK_QUANTITIES", "JERK_RISE_S", "LIMIT_QUANTITIES",
+           "PERIOD_BOUNDS_S", "QUANTITIES", "period_problem", "LimitQuantity", "quantity"]
 
 AXES = 5
 """Axes of the arm: five motors, five links."""
@@ -126,12 +127,14 @@ periods of its 2 ms, short against a rest-to-rest move of the arm (0.3 s and mor
 QUANTITIES = tuple(q.name for q in LIMIT_QUANTITIES)
 """``("motor_velocity", "motor_acceleration", "link_velocity", "link_acceleration")``."""
 
-RATIO_QUANTITIES = tuple(sorted(LIMIT_QUANTITIES, key=lambda q: q.order))
-"""The quantities speeds first (motors, links), then accelerations: the servo stage's order,
-in which the speed limits and the acceleration limits are each one constraint of TOPP-RA."""
+CONSTRAINT_NAMES = tuple(name for q in LIMIT_QUANTITIES for name in q.constraint_names)
+"""The 20 per-axis limits in the order of :data:`LIMIT_QUANTITIES` (``motor1_velocity`` ..
+``motor5_velocity``, ``motor1_acceleration`` .., then the links'): the columns of the servo
+stage's peak/limit ratios and the fields of :class:`~irb6_plan.summary.PeakRatios`."""
 
-CONSTRAINT_NAMES = tuple(name for q in RATIO_QUANTITIES for name in q.constraint_names)
-"""The 20 per-axis limits in the servo stage's order: 10 speeds (motors, links), 10 accelerations."""
+JERK_NAMES = tuple(name for q in JERK_QUANTITIES for name in q.constraint_names)
+"""The 10 per-axis jerk limits (``motor1_jerk`` .., ``link1_jerk`` ..): the fields of
+:class:`~irb6_plan.summary.JerkRatios`."""
 
 
 def quantity(name: str) -> LimitQuantity:

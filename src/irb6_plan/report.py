@@ -15,7 +15,7 @@ import numpy as np
 from .actuators import motor_positions, motors_from_actuators
 from .errors import escape, fixed
 from .kinematics import SingularState
-from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, JERK_QUANTITIES, LIMIT_QUANTITIES, QUANTITIES
+from .limit_quantities import ACTIVE, CONSTRAINT_NAMES, JERK_NAMES, JERK_QUANTITIES, LIMIT_QUANTITIES, QUANTITIES
 from .params import IRB6, MOTOR_LIMIT_MARGIN_RAD, ROBOTS
 from .pinocchio_model import DEFAULT_SIGMA_TOL
 from .summary import (
@@ -28,6 +28,7 @@ from .summary import (
     Counts,
     FastestLimiting,
     FeasibilityCheck,
+    JerkRatios,
     LimitsDeg,
     MFPConstraint,
     MotorLimitsCheck,
@@ -452,13 +453,14 @@ def _stream_limiting(r: np.ndarray) -> dict:
 
 def build_setpoint_summary(task, limits, *, timing: str, period_s: float, t_s: np.ndarray,
                            mfp_times_s, stretches: tuple[Stretch, ...], limiting: ServoLimiting | FastestLimiting,
-                           ratios: np.ndarray, certificate, actuator_rad: np.ndarray,
+                           ratios: np.ndarray, jerk_ratios: np.ndarray, certificate, actuator_rad: np.ndarray,
                            link_rad: np.ndarray) -> SetpointSummary:
     """The :class:`SetpointSummary` of a setpoint stream: its timing, its setpoint times ``t_s``
     (n,) [s from the first MFP] at the period [s], when it reaches each MFP [s], the stretched
     spans and the time law's limiting record (its constraint and share measured here on the
     stream), the peak/limit ratios (n, 20) of its setpoints (columns
-    :data:`~irb6_plan.limit_quantities.CONSTRAINT_NAMES`), the path's certificate (an object
+    :data:`~irb6_plan.limit_quantities.CONSTRAINT_NAMES`) and of their jerks (n, 10; columns
+    :data:`~irb6_plan.limit_quantities.JERK_NAMES`, the checks' third differences), the path's certificate (an object
     with the fields of :class:`irb6_plan.servo.certificate.Certificate`), the limits
     (:class:`~irb6_plan.params.MotionLimits`) and the arm's check of the actuator and link
     coordinates (n, 5) [rad]."""
@@ -475,6 +477,7 @@ def build_setpoint_summary(task, limits, *, timing: str, period_s: float, t_s: n
         **dataclasses.asdict(certificate),
         limits=LimitsDeg(**{q.file_field: q.to_file(limits.of(q)) for q in LIMIT_QUANTITIES + JERK_QUANTITIES}),
         robot=robot_check(robot, link_rad, motor_rad=motors),
+        peak_jerk_ratio=JerkRatios(**{name: float(jerk_ratios[:, j].max()) for j, name in enumerate(JERK_NAMES)}),
     )
 
 
@@ -508,6 +511,11 @@ def format_servo_summary(summary: SetpointSummary) -> str:
         lines.append(f"  span {st.span + 1} (MFP {st.mfps[0] + 1} -> {st.mfps[1] + 1}) stretched from "
                      f"{st.task_duration_s:.6g} s to {st.duration_s:.6g} s by {st.limiting.replace('_', ' ')}")
     lines.append(f"largest use of a limit: {summary.largest_peak_ratio:.4f} ({worst.replace('_', ' ')})")
+    if summary.peak_jerk_ratio is not None:
+        jerks = dataclasses.asdict(summary.peak_jerk_ratio)
+        lines.append("largest use of a jerk limit: " + ", ".join(
+            f"{q.words} {max(jerks[n] for n in q.constraint_names):.4f}" for q in JERK_QUANTITIES)
+            + f" ({max(jerks, key=jerks.get).replace('_', ' ')})")
     dist = summary.max_path_distance_m
     lines.append(f"largest distance from the ideal path: {dist:.3e} m (DP/2 = {summary.DP_m / 2:.3e} m)"
                  + (f"; {summary.setpoints_beside_corrections} setpoints beside a correction, measured "

@@ -37,7 +37,7 @@ import types
 import typing
 from dataclasses import dataclass, field
 
-from .limit_quantities import CONSTRAINT_NAMES, JERK_QUANTITIES, LIMIT_QUANTITIES, quantity
+from .limit_quantities import CONSTRAINT_NAMES, JERK_NAMES, JERK_QUANTITIES, LIMIT_QUANTITIES, quantity
 
 __all__ = [
     "AIFPDivisions",
@@ -48,6 +48,7 @@ __all__ = [
     "DivisionTerms",
     "FastestLimiting",
     "FeasibilityCheck",
+    "JerkRatios",
     "KIND_AFP",
     "KIND_AIFP",
     "KIND_MFP",
@@ -472,6 +473,12 @@ PeakRatios = _record(
     """Each of the 20 limits' largest use over the stream (peak/limit), in the order of
     :data:`irb6_plan.limit_quantities.CONSTRAINT_NAMES` (``motor1_velocity``, ...).""")
 
+JerkRatios = _record(
+    "JerkRatios", [(name, float) for name in JERK_NAMES],
+    """Each of the 10 jerk limits' largest use over the stream (peak/limit), the jerk measured as
+    the setpoints' checks measure it (third differences of the positions at the servo period), in
+    the order of :data:`irb6_plan.limit_quantities.JERK_NAMES` (``motor1_jerk``, ...).""")
+
 LimitsDeg = _record(
     "LimitsDeg", [(q.file_field, tuple[float, ...]) for q in LIMIT_QUANTITIES]
     + [(q.file_field, tuple[float, ...] | None, dataclasses.field(default=None)) for q in JERK_QUANTITIES],
@@ -513,6 +520,8 @@ class SetpointSummary:
     robot: RobotCheck | MotorLimitsCheck | None = None
     """The arm, and for one with motor position limits every setpoint's motor positions (as the
     CSV's ``motor1_rad..motor5_rad`` hold them) against them; None in files written before it."""
+    peak_jerk_ratio: JerkRatios | None = None
+    """The jerk limits' largest use (:class:`JerkRatios`); None in files written before it."""
 
 
 # ----------------------------------------------------------------------------- reading back

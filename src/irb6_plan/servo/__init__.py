@@ -139,7 +139,8 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
         knots_added=int(len(geom.s) - len(start.s)))
     summary = build_setpoint_summary(
         task, lim, timing=timing, period_s=h, t_s=p.tk, mfp_times_s=timelaw.mfp_arrival(p.plan, geom, mfp_t[0], timing),
-        stretches=p.plan.stretches, limiting=p.plan.limiting, ratios=p.r, certificate=certificate,
+        stretches=p.plan.stretches, limiting=p.plan.limiting, ratios=p.r,
+        jerk_ratios=timelaw.jerk_ratios(q, th, h, lim), certificate=certificate,
         actuator_rad=q, link_rad=th)
     return Setpoints(task=task, summary=summary, t_s=mfp_t[0] + p.tk, actuator_rad=q, actuator_velocity_rad_s=v,
                      actuator_acceleration_rad_s2=a, link_rad=th, link_velocity_rad_s=lv,

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..actuators import link_derivatives
 from ..errors import ServoError
-from ..limit_quantities import ACTIVE, CONSTRAINT_NAMES, RATIO_QUANTITIES
+from ..limit_quantities import ACTIVE, AXES, CONSTRAINT_NAMES, LIMIT_QUANTITIES
 from ..params import MotionLimits
 from ..summary import FastestLimiting, ServoLimiting, Stretch
 from . import topp
@@ -181,12 +181,12 @@ def motion(geom: Geometry, s, sd, sdd):
 
 
 def ratios(geom: Geometry, s, sd, sdd, limits: MotionLimits) -> np.ndarray:
-    """|rate| / limit per point (n, 20), the columns :data:`CONSTRAINT_NAMES` (speeds, then
-    accelerations: :data:`~irb6_plan.limit_quantities.RATIO_QUANTITIES`, motors then links)."""
+    """|rate| / limit per point (n, 20), the columns :data:`CONSTRAINT_NAMES` (the quantities
+    of :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES` in turn, each axis 1..5)."""
     _, _, d1, d2 = derivatives(geom, s)
     v = np.abs(d1 * sd[:, None]) / limits.velocity_array()
     a = np.abs(d2 * (sd * sd)[:, None] + d1 * sdd[:, None]) / limits.acceleration_array()
-    return np.hstack([v, a])
+    return np.hstack([v, a])[:, _COLUMNS]
 
 
 def jerk_ratios(q: np.ndarray, th: np.ndarray, h: float, limits: MotionLimits) -> np.ndarray:
@@ -200,9 +200,20 @@ def jerk_ratios(q: np.ndarray, th: np.ndarray, h: float, limits: MotionLimits) -
     return np.maximum(j[:-1], j[1:])
 
 
-_SPEEDS = slice(0, sum(len(q.constraint_names) for q in RATIO_QUANTITIES if q.order == 1))
-_ACCELERATIONS = slice(_SPEEDS.stop, len(CONSTRAINT_NAMES))
-"""The columns of :func:`ratios` that are speeds, and accelerations."""
+def _columns():
+    """Where each column of :func:`ratios` comes from in [speeds (motors, links), accelerations
+    (motors, links)] (the velocity_array / acceleration_array layout), and which columns are
+    speeds and which accelerations: each quantity's block by its coordinate and order."""
+    src, speeds, accelerations = [], [], []
+    for q in LIMIT_QUANTITIES:
+        start = (q.order - 1) * 2 * AXES + (0 if q.coordinate == "motor" else AXES)
+        (speeds if q.order == 1 else accelerations).extend(range(len(src), len(src) + AXES))
+        src.extend(range(start, start + AXES))
+    return np.array(src), np.array(speeds), np.array(accelerations)
+
+
+_COLUMNS, _SPEEDS, _ACCELERATIONS = _columns()
+"""The columns of :func:`ratios`: their source, and which are speeds, and accelerations."""
 
 
 def _slowdown(r: np.ndarray) -> np.ndarray:
