@@ -53,6 +53,11 @@ path's largest slope; the collinear AIFPs' blends (1e-8 and less) need no grid o
 GRID_ROUNDS = 3
 """How many times the grid is cut finer where the law exceeds a limit between its points (the
 vel/acc law alone, :func:`_optimal`)."""
+SMOOTH_GRID_POINTS = 2000
+"""Grid intervals of the law smoothed to the jerk over the whole path (:func:`_smooth_optimal`;
+the vel/acc law's are :data:`GRID_POINTS`): its setpoints are measured between the grid points
+anyway. Measured on the six examples and the three tasks of the tests against 4,000: durations
+-0.2 %..+0.1 % (correction_free +1.3 %, 8.314 s -> 8.424 s), 40 % less time to compute them."""
 SMOOTH_GRID_ROUNDS = 0
 """The same for the law smoothed to the jerk (:func:`_smooth_optimal`): its smoothing rounds cap it
 where it exceeds anyway. Measured on the six examples: 0 rounds instead of 3 moves the durations by
@@ -186,7 +191,10 @@ def ratios(geom: Geometry, s, sd, sdd, limits: MotionLimits) -> np.ndarray:
     _, _, d1, d2 = derivatives(geom, s)
     v = np.abs(d1 * sd[:, None]) / limits.velocity_array()
     a = np.abs(d2 * (sd * sd)[:, None] + d1 * sdd[:, None]) / limits.acceleration_array()
-    return np.hstack([v, a])[:, _COLUMNS]
+    out = np.empty((len(s), len(CONSTRAINT_NAMES)))
+    for dst, src, order in _BLOCKS:
+        out[:, dst] = (v if order == 1 else a)[:, src]
+    return out
 
 
 def jerk_ratios(q: np.ndarray, th: np.ndarray, h: float, limits: MotionLimits) -> np.ndarray:
@@ -201,19 +209,19 @@ def jerk_ratios(q: np.ndarray, th: np.ndarray, h: float, limits: MotionLimits) -
 
 
 def _columns():
-    """Where each column of :func:`ratios` comes from in [speeds (motors, links), accelerations
-    (motors, links)] (the velocity_array / acceleration_array layout), and which columns are
-    speeds and which accelerations: each quantity's block by its coordinate and order."""
-    src, speeds, accelerations = [], [], []
-    for q in LIMIT_QUANTITIES:
-        start = (q.order - 1) * 2 * AXES + (0 if q.coordinate == "motor" else AXES)
-        (speeds if q.order == 1 else accelerations).extend(range(len(src), len(src) + AXES))
-        src.extend(range(start, start + AXES))
-    return np.array(src), np.array(speeds), np.array(accelerations)
+    """Each quantity's block of :func:`ratios`' columns (destination slice, source slice in the
+    motors-then-links layout of velocity_array / acceleration_array, its order), and which
+    columns are speeds and which accelerations: by each quantity's coordinate and order."""
+    blocks, speeds, accelerations = [], [], []
+    for k, q in enumerate(LIMIT_QUANTITIES):
+        start = 0 if q.coordinate == "motor" else AXES
+        blocks.append((slice(k * AXES, (k + 1) * AXES), slice(start, start + AXES), q.order))
+        (speeds if q.order == 1 else accelerations).extend(range(k * AXES, (k + 1) * AXES))
+    return tuple(blocks), np.array(speeds), np.array(accelerations)
 
 
-_COLUMNS, _SPEEDS, _ACCELERATIONS = _columns()
-"""The columns of :func:`ratios`: their source, and which are speeds, and accelerations."""
+_BLOCKS, _SPEEDS, _ACCELERATIONS = _columns()
+"""The blocks of :func:`ratios`' columns, and which columns are speeds, and accelerations."""
 
 
 def _slowdown(r: np.ndarray) -> np.ndarray:
@@ -247,13 +255,13 @@ def _limiting(law: _Law, geom: Geometry, limits: MotionLimits) -> tuple[str, flo
 # --------------------------------------------------------------------------- the time-optimal law
 
 
-def _grid(geom: Geometry, a: int, b: int) -> np.ndarray:
-    """The grid from knot a to knot b: :data:`GRID_POINTS` over the whole path (at least
+def _grid(geom: Geometry, a: int, b: int, points: int = GRID_POINTS) -> np.ndarray:
+    """The grid from knot a to knot b: ``points`` intervals over the whole path (at least
     :data:`GRID_MIN` in any span), the knots, and :data:`GRID_PER_BLEND` intervals across each
     blend that turns the path (its curvature is where the limits bind)."""
     knots = geom.s[a:b + 1]
     sa, sb = float(knots[0]), float(knots[-1])
-    n = max(GRID_MIN, math.ceil(GRID_POINTS * (sb - sa) / (geom.s[-1] - geom.s[0])))
+    n = max(GRID_MIN, math.ceil(points * (sb - sa) / (geom.s[-1] - geom.s[0])))
     d = geom.blends[a:b + 1]
     turn = np.linalg.norm(geom.path.turn[a:b + 1], axis=1)
     j = np.flatnonzero((d > 0) & (turn > BLEND_TURN * np.linalg.norm(geom.path.slope, axis=1).max()))
@@ -287,6 +295,8 @@ def _optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source: str, 
     the problem solved again (``rounds`` times at most); what little may remain is
     removed by a uniform slow-down (:func:`_fix_ratio`)."""
     grid = _grid(geom, a, b) if grid is None else grid
+    if not rounds:  # measured by its caller (the law smoothed to the jerk is, after smoothing)
+        return _topp(geom, grid, limits, source, cap), grid
     per = 4
     for attempt in range(rounds + 1):
         law = _topp(geom, grid, limits, source, cap)
@@ -308,7 +318,7 @@ def _smooth_optimal(geom: Geometry, a: int, b: int, limits: MotionLimits, source
     once its setpoints' jerk is within the limits is kept."""
     cap = _jerk_cap(geom, limits)
     rise = window_s(limits)
-    law, grid = _optimal(geom, a, b, limits, source, cap, None, SMOOTH_GRID_ROUNDS)
+    law, grid = _optimal(geom, a, b, limits, source, cap, _grid(geom, a, b, SMOOTH_GRID_POINTS), SMOOTH_GRID_ROUNDS)
     best = None
     for flat in (False, True) if _flat_pays(law, geom, limits, h, rise) else (False,):
         smooth, final_grid, c = _refined(geom, a, b, limits, source, h, (law, grid, cap), flat)
