@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ServoError
+from .servo import servo
 
 __all__ = ["TimingVerdict", "strict_failures", "timing_verdict"]
 
@@ -43,8 +44,6 @@ def timing_verdict(traj, limits=None) -> TimingVerdict:
     """:class:`TimingVerdict` of the trajectory ``traj`` under ``limits`` (default: the task's,
     as :func:`~irb6_plan.servo.servo` takes them), from the stream that ``servo --timing task``
     writes (its summary's ``stretches``)."""
-    from .servo import servo  # the servo stage (and its time law) loads only when strict mode asks it
-
     try:
         sp = servo(traj, limits=limits, timing="task")
     except ServoError as exc:
