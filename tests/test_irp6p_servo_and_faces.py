@@ -27,21 +27,26 @@ def cli(*args, cwd):
                           env={"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"}, timeout=600)
 
 
-def finite_difference_use(csv: Path) -> float:
-    """The largest |second difference| / period² of the motor columns over their acceleration
-    limits, from the CSV and its sidecar alone."""
+def finite_difference_use(csv: Path, order: int = 2) -> float:
+    """The largest |difference of ``order``| / period^order of the motor columns over their
+    acceleration (2) or jerk (3) limits, from the CSV and its sidecar alone (at rest before and
+    after, for the jerk)."""
     d = np.genfromtxt(csv, delimiter=",", names=True)
     limits = json.loads(Path(str(csv) + ".meta.json").read_text())["limits"]
     h = d["t_s"][1] - d["t_s"][0]
     q = np.column_stack([d[f"act{i}_deg"] for i in range(1, 6)])
-    a = np.diff(q, 2, axis=0) / h**2
-    return float((np.abs(a) / np.asarray(limits["motor_acceleration_deg_s2"])).max())
+    if order == 3:
+        q = np.vstack([q[:1], q[:1], q, q[-1:], q[-1:]])
+    a = np.diff(q, order, axis=0) / h**order
+    key = "motor_acceleration_deg_s2" if order == 2 else "motor_jerk_deg_s3"
+    return float((np.abs(a) / np.asarray(limits[key])).max())
 
 
 def test_a_time_optimal_stream_through_a_motor_limit_corner_uses_its_limits(tmp_path):
-    """Fastest timing is time-optimal: some motor's acceleration, measured by finite differences
-    of the written stream, reaches its limit (to within the 1e-3 safety margin, the period's
-    rounding and the finite difference), not a stream slowed uniformly (by 2.65 %: 9.752 s
+    """Fastest timing is time-optimal: some motor's acceleration or jerk (the moving average's
+    window of one rise time makes the jerk bind where the acceleration turns), measured by finite
+    differences of the written stream, reaches its limit (to within the 1e-3 safety margin, the
+    period's rounding and the finite difference), not a stream slowed uniformly (by 2.65 %: 9.752 s
     instead of 9.51 s, using 0.9486 of the limit); and the line never says "the task's times set
     the pace", which fastest timing has not."""
     (tmp_path / "c.toml").write_text(CORR180)
@@ -49,15 +54,17 @@ def test_a_time_optimal_stream_through_a_motor_limit_corner_uses_its_limits(tmp_
         r = cli("servo", "c.toml", "--timing", timing, "-o", f"{timing}.csv", cwd=tmp_path)
         assert r.returncode == 0, r.stderr
         use = finite_difference_use(tmp_path / f"{timing}.csv")
-        assert 0.99 <= use <= 1.0 + 1e-3, (timing, use)
+        jerk = finite_difference_use(tmp_path / f"{timing}.csv", 3)
+        assert use <= 1.0 + 1e-3 and jerk <= 1.0 + 1e-3 and max(use, jerk) >= 0.99, (timing, use, jerk)
         assert "the task's times set the pace" not in r.stdout
         side = json.loads((tmp_path / f"{timing}.csv.meta.json").read_text())["summary"]
-        assert side["largest_peak_ratio"] >= 0.99 and side["limiting"]["active_fraction"] > 0
+        assert max(side["largest_peak_ratio"], *side["peak_jerk_ratio"].values()) >= 0.99
         line = next(x for x in r.stdout.splitlines() if x.startswith("limiting: "))
-        assert line.startswith(f"limiting: {side['limiting']['constraint'].replace('_', ' ')} (at >= 99%")
-        if timing == "task":  # the stretch names a limit the stream uses to >= 99 %
+        worded = "(at >= 99%" if side["limiting"]["active_fraction"] > 0 else "(the most used"
+        assert line.startswith(f"limiting: {side['limiting']['constraint'].replace('_', ' ')} {worded}")
+        if timing == "task":  # the stretch names a limit the stream uses to >= 99 %, or its most used
             st = side["stretches"][0]
-            assert side["peak_ratio"][st["limiting"]] >= 0.99, st
+            assert side["peak_ratio"][st["limiting"]] >= min(0.99, side["largest_peak_ratio"]), st
 
 
 def test_fastest_timing_below_99_percent_does_not_blame_the_task_times(tmp_path):

@@ -344,8 +344,8 @@ def test_paper_fastest_duration_and_axis_against_a_hand_bound(paper):
     v, a = 1.5, 150.0 / (128 * 19 / 32)
     bound = sum(D / v + v / a if D > v * v / a else 2 * math.sqrt(D / a) for D in strokes)
     assert len(strokes) == 3 and bound == pytest.approx(8.53, abs=0.01)
-    # The jerk limits (the default: each acceleration limit reached in 50 ms) cost 1.4 % here
-    # (8.646 s): the moving average's 0.1 s and the roll motor's reversals, corners cut in the tube.
+    # The jerk limits (the default: each acceleration limit reached in 50 ms) cost 1.5 % here
+    # (8.66 s): the moving average's window and the roll motor's reversals, corners cut in the tube.
     assert bound <= duration <= 1.03 * bound
     assert "limiting: link5 velocity" in out
     doc = (ROOT / "docs" / "paper-example.md").read_text()
