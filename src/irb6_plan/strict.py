@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import servo as servo_stage
 from .errors import ServoError
-from .servo import servo
 
 __all__ = ["TimingVerdict", "strict_failures", "timing_verdict"]
 
@@ -45,7 +45,7 @@ def timing_verdict(traj, limits=None) -> TimingVerdict:
     as :func:`~irb6_plan.servo.servo` takes them), from the stream that ``servo --timing task``
     writes (its summary's ``stretches``)."""
     try:
-        sp = servo(traj, limits=limits, timing="task")
+        sp = servo_stage.servo(traj, limits=limits, timing="task")
     except ServoError as exc:
         return TimingVerdict(refused=str(exc))
     return TimingVerdict(stretches=tuple(sp.summary.stretches))
