@@ -99,7 +99,6 @@ MEASURED = re.compile(r"\d(?:[\d.]*)(?:\s*[-–]\s*[\d.]+)?\s*(?:ms|µs|s)\b")
 #: entry must still hold such an import (a test below), so that one moved or measured is struck off.
 NOT_YET_MEASURED = {
     "irb6_plan.bench": ("importlib.util", ".study"),
-    "irb6_plan.strict": (".servo",),
     "irb6_plan.study": ("tqdm", "psutil"),
     "irb6_plan.study_batch": (".plan2", ".servo"),
     "irb6_plan.study_plot": (".workcell",),
