@@ -67,10 +67,10 @@ SMOOTH_ROUNDS = 3
 """How many times the law is capped where its smoothed form exceeds a limit."""
 JERK_CAP = 2.0
 """The law starts held to |p‴|·ṡ³ ≤ JERK_CAP × each jerk limit (the path's own third derivative;
-the other terms of the jerk are measured and capped where they bind). Measured on the line and
-corner tasks of the tests (with the earlier blends through every knot): 0.5 gives 2.44 s and
-2.73 s, 1.0 2.06 s and 2.49 s, 2.0 1.84 s and 2.42 s but leaves 3.5 % of jerk to the uniform
-slow-down and costs 30 % more time to compute."""
+the other terms of the jerk are measured and capped where they bind). Measured with the window
+rule of :func:`_window` (fastest, the tests' tasks and two examples): 1.0 gives the slow line
+1.024 s, correction_free 8.744 s; 2.0 gives 0.978 s and 8.324 s; 3.0 0.986 s and 8.788 s (the
+corner and workcell_table alike for all three)."""
 
 
 @dataclass(frozen=True, eq=False)
