@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import servo as servo_stage
 from .errors import ServoError
 
 __all__ = ["TimingVerdict", "strict_failures", "timing_verdict"]
@@ -43,10 +44,8 @@ def timing_verdict(traj, limits=None) -> TimingVerdict:
     """:class:`TimingVerdict` of the trajectory ``traj`` under ``limits`` (default: the task's,
     as :func:`~irb6_plan.servo.servo` takes them), from the stream that ``servo --timing task``
     writes (its summary's ``stretches``)."""
-    from .servo import servo  # the servo stage (and its time law) loads only when strict mode asks it
-
     try:
-        sp = servo(traj, limits=limits, timing="task")
+        sp = servo_stage.servo(traj, limits=limits, timing="task")
     except ServoError as exc:
         return TimingVerdict(refused=str(exc))
     return TimingVerdict(stretches=tuple(sp.summary.stretches))
