@@ -71,7 +71,7 @@ def test_g17_is_cpythons_format_on_every_kind_of_value(rng):
     assert [mod.g17(v) for v in x[:1000].tolist()] == ref[:1000]
 
 
-def test_format_rows_joins_cells_as_the_pure_writer(rng, monkeypatch):
+def test_format_rows_joins_cells_as_the_pure_writer(rng):
     from irb6_plan import formatting
 
     mod = _csv17()
@@ -82,16 +82,37 @@ def test_format_rows_joins_cells_as_the_pure_writer(rng, monkeypatch):
             "strided": rng.normal(size=2 * n)[::2],
             "f32": np.tile(np.array([1.0, 2.0, 2.0, -0.0], dtype=np.float32), n // 4),
             "f16": rng.normal(size=n).astype(np.float16), "f32_const": np.full(n, 0.1, dtype=np.float32),
-            "big_endian": rng.normal(size=n).astype(">f8")}
+            "big_endian": rng.normal(size=n).astype(">f8"), "zero": np.zeros(n), "minus_zero": np.full(n, -0.0),
+            "nan": np.full(n, np.nan), "e22": np.full(n, 1e22), "k_const": np.full(n, -7),
+            "steps": np.repeat(rng.normal(size=n // 3000), 3000)}  # constant over some blocks, not others
     for block in (1, 7, 4096, 100_000):
         c_buf = io.BytesIO()
         formatting.write_csv_columns(c_buf, cols, block)
-        with monkeypatch.context() as m:
-            m.setattr(formatting, "_CSV17", None)
+        with _native.pure_python("_csv17"):
             p_buf = io.BytesIO()
             formatting.write_csv_columns(p_buf, cols, block)
-        assert formatting._CSV17 is mod
+        assert formatting._CSV17 is mod and _native.status()["_csv17"]
         assert c_buf.getvalue() == p_buf.getvalue(), block
+
+
+def test_a_table_formatted_on_threads_is_the_csv_cell_by_cell(rng):
+    """From formatting.PARALLEL_ROWS rows on, the C rows are formatted a few blocks at once on
+    threads: the text is each cell's '%.17g' % x (Python's own formatting, the oracle) or str,
+    joined row by row, in order; hard values included (subnormals, 0.1, 1e22, -0.0, NaN, ties)."""
+    from irb6_plan import formatting
+
+    _csv17()
+    n = formatting.PARALLEL_ROWS + 4099
+    hard = np.array([5e-324, -2.2250738585072014e-308, 0.1, 1e22, -0.0, 0.0, np.nan, np.inf, 1e16, 1e17,
+                     9007199254740993.0, 0.5, 2.5e-5, 123456789012345678.0])
+    x = np.where(rng.random(n) < 0.2, rng.choice(hard, n), rng.normal(size=n) * 10.0 ** rng.integers(-40, 40, n))
+    cols = {"x": x, "k": np.arange(n) - 5, "s": np.array(["", "stretched"])[np.arange(n) % 2],
+            "c": np.full(n, 0.1)}
+    buf = io.BytesIO()
+    formatting.write_csv_columns(buf, cols, 4096)
+    rows = (f"{'%.17g' % a},{k},{s},0.10000000000000001" for a, k, s in zip(x.tolist(), range(-5, n - 5),
+                                                                           cols["s"].tolist(), strict=True))
+    assert buf.getvalue().decode() == "x,k,s,c\n" + "\n".join(rows) + "\n"
 
 
 def test_float32_columns_are_their_values_on_both_paths(csv_writer):
@@ -191,3 +212,39 @@ def test_ik1_is_built():
     from irb6_plan.kinematics import inverse
 
     assert inverse._ik1 is _native.load("_ik1")  # and the kinematics use it
+
+
+def test_pure_python_sets_the_compiled_modules_aside_inside_its_block_only():
+    """``_native.pure_python()`` turns the named modules off for the calls inside the block (the
+    batched IK then runs numpy's path, which warns where a pose's arithmetic overflows; the C
+    kernel does not), nests, restores them after (also after an exception), leaves other
+    threads alone and refuses a name that is not a compiled module."""
+    import threading
+    import warnings
+
+    from irb6_plan.kinematics import Tool, inverse_kinematics_batch
+
+    if PURE:
+        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the compiled modules are not in use")
+    T = np.tile(np.eye(4), (3, 1, 1))
+    T[:, :3, 3] = 1e300  # the wrist's arithmetic overflows
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        inverse_kinematics_batch(T, Tool())  # the C kernel: no warning
+        with _native.pure_python("_ik1"):
+            assert _native.status() == {"_csv17": True, "_ik1": False}
+            with pytest.raises(RuntimeWarning):
+                inverse_kinematics_batch(T, Tool())
+            with _native.pure_python():
+                assert not any(_native.status().values())
+            seen = []
+            thread = threading.Thread(target=lambda: seen.append(_native.in_use("_ik1")))
+            thread.start()
+            thread.join()
+            assert seen == [True] and not _native.in_use("_ik1")
+        with pytest.raises(KeyError), _native.pure_python():
+            raise KeyError("inside")
+    assert all(_native.status().values())
+    with pytest.raises(ValueError, match="no compiled module _ik2"):
+        with _native.pure_python("_ik2"):
+            pass
