@@ -95,13 +95,6 @@ HEAVY_MODULES = frozenset({
 #: A comment that measures: a figure with a time unit ("24 ms", "0.5-1.3 ms", "1 s").
 MEASURED = re.compile(r"\d(?:[\d.]*)(?:\s*[-–]\s*[\d.]+)?\s*(?:ms|µs|s)\b")
 
-#: Imports inside functions whose cost is not measured yet (module: the imported names); each
-#: entry must still hold such an import (a test below), so that one moved or measured is struck off.
-NOT_YET_MEASURED = {
-    "irb6_plan.bench": ("importlib.util", ".study"),
-}
-
-
 def _inner_imports(source: str):
     """(line, imported module as written, comment) of each import inside a function of ``source``
     (one walk of the tree, each node once)."""
@@ -160,18 +153,9 @@ def test_every_import_inside_a_function_is_heavy_or_measured():
     package = ROOT / "src" / "irb6_plan"
     bad = []
     for path in sorted(package.rglob("*.py")):
-        parts = path.relative_to(package.parent).with_suffix("").parts
-        module = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
         bad += [f"{path.relative_to(ROOT)}:{n} ({name})"
-                for n, name in unjustified_imports(path.read_text(encoding="utf-8"), NOT_YET_MEASURED.get(module, ()))]
+                for n, name in unjustified_imports(path.read_text(encoding="utf-8"))]
     assert not bad, ("imports inside functions neither of a heavy optional module nor with a measured cost "
                      "(move them to the top of the module, or give the figure): " + ", ".join(bad))
 
 
-def test_each_import_not_yet_measured_is_still_there():
-    package = ROOT / "src" / "irb6_plan"
-    for module, names in NOT_YET_MEASURED.items():
-        path = package.joinpath(*module.split(".")[1:]).with_suffix(".py")
-        inner = {name for _, name, _ in _inner_imports(path.read_text(encoding="utf-8"))}
-        gone = [name for name in names if name not in inner]
-        assert not gone, f"{module}: {gone} moved or gone: strike them off NOT_YET_MEASURED"

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import functools
+import importlib.util
 import io
 import json
 import os
@@ -27,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _native, formatting, servo
+from . import _native, formatting, servo, study
 from .formatting import write_csv_columns
 from .kinematics import Tool, forward_kinematics, inverse_kinematics, inverse_kinematics_batch
 from .kinematics.inverse import inverse_kinematics_array
@@ -541,7 +542,6 @@ def run_peers(script: Path | None, quick: bool) -> dict:
         return {"skipped": "not asked for (--no-peers)"}
     if not script.is_file():
         return {"skipped": f"{script} not found (a source checkout has benchmarks/peers.py; --peers DIR names it)"}
-    import importlib.util  # only where the peers are loaded
 
     spec = importlib.util.spec_from_file_location("irb6_plan_benchmark_peers", script)
     peers = importlib.util.module_from_spec(spec)
@@ -568,7 +568,6 @@ def bench_study(quick: bool) -> dict:
     against one ``plan()`` of the task (verified, as ``irb6-plan plan`` plans it), one
     ``plan()`` + ``servo(timing="fastest")``, and the same placements one ``plan()`` each, all
     in this run."""
-    from . import study  # the study (and through it coal and pinocchio): only this benchmark
 
     task = load_task(example_path("workcell_table"))
     x, y = (study.parse_axis("--x", "0.55:0.65:2"), study.parse_axis("--y", "-0.05:0.05:2")) if quick else (
