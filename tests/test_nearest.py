@@ -180,3 +180,34 @@ def test_nearest_admissible_pose_against_brute_force(lambda6):
     assert far.size == 0, [(int(i), dist[i], bf_dist[i]) for i in far[:5]]
     worse = np.flatnonzero(np.rad2deg(turn - bf_turn) > TURN_ATOL_DEG)
     assert worse.size == 0, [(int(i), np.rad2deg(turn[i]), np.rad2deg(bf_turn[i])) for i in worse[:5]]
+
+
+@pytest.mark.parametrize("l6", [-0.05, 0.05, 0.2])
+def test_nearest_pose_with_a_tool_offset_keeps_the_roll_an_angle(l6):
+    """With l6 != 0 the roll moves the tool point, and the free roll of the search once ran off
+    by turns (Θ'5 = 31.5 rad for the paper's first MFP with l6 = -0.05), which the forward
+    kinematics refuses as an angle in degrees: the nearest pose must come back inside the joint
+    limits, its pose the forward kinematics of its link coordinates."""
+    from irb6_plan.rotations import pose_from_xyz_euler_deg
+
+    tool = Tool(l6=l6, lambda6=0.16)
+    T = pose_from_xyz_euler_deg([-0.60, 0.60, 1.0], [135.0, 359.0, 0.0])
+    near, theta = nearest_admissible_pose(T, tool)
+    lim = params.IRB6.limits
+    assert np.all(theta >= lim.lower_array - 1e-9) and np.all(theta <= lim.upper_array + 1e-9), np.degrees(theta)
+    np.testing.assert_allclose(forward_kinematics(theta, tool), near, atol=1e-12)
+    # no farther than the requested point's distance to the pose the IK clamps into the limits
+    assert np.linalg.norm(near[:3, 3] - T[:3, 3]) < 0.05
+
+
+def test_an_unreachable_error_prints_when_its_nearest_pose_search_fails():
+    """The nearest pose is searched when the message is read; if that search fails, the message
+    still prints (the reason, and why no nearest pose is given) instead of raising from str()."""
+    from irb6_plan.errors import KinematicsInputError, UnreachableError
+
+    def fails():
+        raise KinematicsInputError("theta: no angle")
+
+    e = UnreachableError("fulcrum[0]: outside the joint limits", find_nearest=fails)
+    assert str(e) == "fulcrum[0]: outside the joint limits; no nearest admissible pose was found (theta: no angle)"
+    assert e.nearest is None and e.reason == "fulcrum[0]: outside the joint limits"

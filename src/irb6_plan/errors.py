@@ -155,8 +155,11 @@ class UnreachableError(PlanError):
 
     def _found(self) -> None:
         if self._find is not None:
-            self._nearest, self._more = self._find()
-            self._find = None
+            find, self._find = self._find, None
+            try:
+                self._nearest, self._more = find()
+            except (PlanError, ValueError, ArithmeticError) as exc:  # the message must still print
+                self._more = f"; no nearest admissible pose was found ({exc})"
 
     @property
     def nearest(self):

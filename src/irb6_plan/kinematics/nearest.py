@@ -192,7 +192,10 @@ def _projected_step(x, J, r, mu, lo, hi, floor: float = 1e-12):
     diag = np.einsum("nii->ni", H)
     H = H + (mu[:, None] * (diag + floor) + held)[:, :, None] * np.eye(5)
     step = -np.linalg.solve(H, (g * ~held)[:, :, None])[:, :, 0]
-    return np.clip(x + step, lo, hi)
+    x = np.clip(x + step, lo, hi)
+    if np.isinf(hi[4]):  # a free roll: the same pose a turn on, kept on [-π, π) so that steps never run it off by turns
+        x[:, 4] = wrap_angle(x[:, 4])
+    return x
 
 
 def _distance_stage(x, tgt, tool: Tool, lo, hi, iterations: int, robot: params.Robot) -> np.ndarray:
