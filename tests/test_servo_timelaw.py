@@ -280,10 +280,9 @@ def test_the_written_stream_is_smooth_to_the_jerk(tmp_path, name):
     _stream_checks(out)
     peaks = dataclasses.asdict(read_setpoints(out).summary.peak_jerk_ratio)
     line = next(x for x in format_servo_summary(read_setpoints(out).summary).splitlines() if "jerk limit" in x)
-    worst = max(peaks, key=peaks.get)
-    assert f"motor jerk {max(v for k, v in peaks.items() if k.startswith('motor')):.4f}" in line
-    assert f"link jerk {max(v for k, v in peaks.items() if k.startswith('link')):.4f}" in line
-    assert f"({worst.replace('_', ' ')})" in line
+    for kind in ("motor", "link"):  # each quantity's largest use, named by its axis
+        axis = max((k for k in peaks if k.startswith(kind)), key=peaks.get)
+        assert f"{kind} jerk {peaks[axis]:.4f} ({axis.replace('_', ' ')})" in line, line
 
 
 def test_the_rest_to_rest_bound_by_hand():

@@ -440,15 +440,16 @@ def format_summary(summary: Summary) -> str:
 # ----------------------------------------------------------------------------- the servo stage
 
 
-def _stream_limiting(r: np.ndarray) -> dict:
-    """What limits the written stream, from its setpoints' peak/limit ratios r (n, 20) (the
-    setpoints are a period apart, so a share of them is a share of the time): the constraint at
-    >= :data:`~irb6_plan.limit_quantities.ACTIVE` of its limit for the most setpoints, and that
-    share; where none reaches it (task timing slower than the limits allow), the constraint used
-    most, with the share 0."""
-    active = (r >= ACTIVE).mean(axis=0)
+def _stream_limiting(r: np.ndarray, jerk: np.ndarray) -> dict:
+    """What limits the written stream, from its setpoints' peak/limit ratios r (n, 20) and jerk
+    ratios (n, 10) (the setpoints are a period apart, so a share of them is a share of the
+    time): the constraint, a jerk's included, at >= :data:`~irb6_plan.limit_quantities.ACTIVE`
+    of its limit for the most setpoints, and that share; where none reaches it (task timing
+    slower than the limits allow), the speed or acceleration used most, with the share 0."""
+    names = CONSTRAINT_NAMES + JERK_NAMES
+    active = (np.concatenate([r, jerk[:len(r)]], axis=1) >= ACTIVE).mean(axis=0)
     j = int(np.argmax(active)) if active.max() > 0 else int(np.argmax(r.max(axis=0)))
-    return {"constraint": CONSTRAINT_NAMES[j], "active_fraction": float(active[j])}
+    return {"constraint": names[j], "active_fraction": float(active[j])}
 
 
 def build_setpoint_summary(task, limits, *, timing: str, period_s: float, t_s: np.ndarray,
@@ -471,7 +472,7 @@ def build_setpoint_summary(task, limits, *, timing: str, period_s: float, t_s: n
     return SetpointSummary(
         task=task.source, timing=timing, period_s=period_s, setpoints=int(len(t_s)), duration_s=float(t_s[-1]),
         task_duration_s=float(mfp_t[-1] - mfp_t[0]),
-        limiting=dataclasses.replace(limiting, **_stream_limiting(ratios)),
+        limiting=dataclasses.replace(limiting, **_stream_limiting(ratios, jerk_ratios)),
         stretches=tuple(stretches), mfp_times_s=tuple(mfp_times_s), task_mfp_times_s=tuple(mfp_t),
         peak_ratio=PeakRatios(**peak), largest_peak_ratio=max(peak.values()),
         **dataclasses.asdict(certificate),
@@ -495,8 +496,9 @@ def format_servo_summary(summary: SetpointSummary) -> str:
     if summary.robot is not None:
         lines += format_robot(summary.robot)
     if lim.active_fraction > 0:
+        share = f"{lim.active_fraction:.0%}" if lim.active_fraction >= 0.005 else "under 1%"  # a jerk's ramps are short
         lines.append(f"limiting: {lim.constraint.replace('_', ' ')} (at >= {ACTIVE:.0%} of its limit for "
-                     f"{lim.active_fraction:.0%} of the time)")
+                     f"{share} of the time)")
     elif summary.timing == "task" and not summary.stretches:
         lines.append(f"limiting: none (no limit is used to {ACTIVE:.0%}: the task's times set the pace; "
                      f"the nearest is {worst.replace('_', ' ')} at {summary.largest_peak_ratio:.0%})")
@@ -513,9 +515,9 @@ def format_servo_summary(summary: SetpointSummary) -> str:
     lines.append(f"largest use of a limit: {summary.largest_peak_ratio:.4f} ({worst.replace('_', ' ')})")
     if summary.peak_jerk_ratio is not None:
         jerks = dataclasses.asdict(summary.peak_jerk_ratio)
+        most = {q: max(q.constraint_names, key=jerks.get) for q in JERK_QUANTITIES}  # each quantity's axis
         lines.append("largest use of a jerk limit: " + ", ".join(
-            f"{q.words} {max(jerks[n] for n in q.constraint_names):.4f}" for q in JERK_QUANTITIES)
-            + f" ({max(jerks, key=jerks.get).replace('_', ' ')})")
+            f"{q.words} {jerks[n]:.4f} ({n.replace('_', ' ')})" for q, n in most.items()))
     dist = summary.max_path_distance_m
     lines.append(f"largest distance from the ideal path: {dist:.3e} m (DP/2 = {summary.DP_m / 2:.3e} m)"
                  + (f"; {summary.setpoints_beside_corrections} setpoints beside a correction, measured "
