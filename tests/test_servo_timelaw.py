@@ -144,9 +144,9 @@ def _toppra_duration(geom, sa, sb, grid, limits=CONTROLLER_LIMITS):
     return float(np.sum(2 * np.diff(sigma) / (sd[:-1] + sd[1:])))
 
 
-def _own_law(geom):
+def _own_law(geom, limits=CONTROLLER_LIMITS):
     """The package's vel/acc law over the whole path (no jerk filter) and its final grid."""
-    law, grid = timelaw._optimal(geom, 0, len(geom.s) - 1, CONTROLLER_LIMITS, "test")
+    law, grid = timelaw._optimal(geom, 0, len(geom.s) - 1, limits, "test")
     assert len(grid) >= timelaw.GRID_POINTS
     return law, grid
 
@@ -161,6 +161,24 @@ def test_the_time_law_is_toppras_on_the_same_path(planned, name):
     theirs = _toppra_duration(geom, grid[0], grid[-1], grid)
     assert law.duration <= (1 + TOPPRA_RTOL) * theirs
     assert law.duration >= (1 - TOPPRA_RTOL) * theirs
+
+
+ALL_EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+
+
+@pytest.mark.parametrize("example", ALL_EXAMPLES + [TASKS["corner"]], ids=lambda p: p.stem)
+def test_every_examples_time_law_is_toppras(example):
+    """toppra is the oracle of the package's own TOPP-RA: on every shipped example (and the
+    corner), with the task's own limits, on the law's own grid (at least 4,000 intervals), the
+    durations agree within 0.5 %."""
+    from irb6_plan.plan2 import plan
+
+    task = load_task(example)
+    traj = plan(task)
+    geom = certificate.certify_geometry(certificate.geometry(traj), certificate.Tube(traj), task.tool, example.stem)
+    law, grid = _own_law(geom, task.limits)
+    theirs = _toppra_duration(geom, grid[0], grid[-1], grid, task.limits)
+    assert abs(law.duration - theirs) <= TOPPRA_RTOL * theirs, (law.duration, theirs)
 
 
 def _rest_to_rest_s(travel, vmax, amax):
