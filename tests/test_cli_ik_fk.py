@@ -123,6 +123,8 @@ def test_the_tool_is_one_word_or_two(capsys, words):
     (["0", "-0.1"], "lambda6 must be >= 0"),
     (["0,nan"], "lambda6 must be finite"),
     (["1e300", "0.1"], "l6 must be within ±100"),
+    (["0", "160"], "lambda6 = 160 is longer than the whole arm (1.92 m): the tool is in metres "
+                   "(if you meant 160 mm, write 0.16)"),  # a task file's words for the same slip
     (["0,abc"], "lambda6 'abc' is not a number [m]"),
     (["0,1,2"], "give L6,LAMBDA6 [m], two numbers"),
 ])

@@ -26,7 +26,7 @@ import numpy as np
 
 from .errors import TaskError, escape
 from .guards import read_regular
-from .kinematics.forward import TOOL_LENGTH_MAX_M, Tool
+from .kinematics.forward import TOOL_LENGTH_MAX_M, Tool, tool_length_slip
 from .params import CONTROLLER_LIMITS, IRB6, ROBOTS, MotionLimits, Robot, robot_named
 from .task import (
     _EULER_UNIT,
@@ -303,9 +303,9 @@ def _tool(rd: "_Reader", l6: float, lambda6: float) -> Tool:
     """The ``[tool]``'s lengths [m] as a Tool: one longer than the whole arm, but not as
     millimetres, named as millimetres; then the keys' own checks (the task's bounds)."""
     for k, v in zip(TOOL_KEYS[:2], (l6, lambda6), strict=True):
-        if isinstance(v, float) and TOOL_LENGTH_MAX_M < abs(v) <= 1000 * TOOL_LENGTH_MAX_M:
-            rd.fail(f"tool.{k.toml}", v, f"is longer than the whole arm ({TOOL_LENGTH_MAX_M:.2f} m): the tool is in "
-                                         f"metres (if you meant {v:g} mm, write {v / 1000:g})")
+        slip = tool_length_slip(v, "write {}") if isinstance(v, float) and abs(v) <= 1000 * TOOL_LENGTH_MAX_M else None
+        if slip:
+            rd.fail(f"tool.{k.toml}", v, slip)
         rd.built("", k.check, f"tool.{k.toml}", v)
     return Tool(l6, lambda6)
 

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PlanError, TaskError, escape, show_value
-from ..kinematics import FLANGE, Tool
+from ..kinematics import FLANGE, TOOL_LENGTH_MAX_M, Tool
+from ..kinematics.forward import tool_length_slip
 from ..params import IRB6, ROBOTS, planned_robot
 from ..plan2 import plan
 from ..setpoints import SETPOINT_COLUMNS, Setpoints, is_setpoint_table
@@ -192,6 +193,9 @@ def tool_option(text: str | None) -> Tool:
     for name, word in zip(("l6", "lambda6"), words, strict=True):
         try:
             value = float(word)
+            slip = tool_length_slip(value, "write {}") if abs(value) <= 1000 * TOOL_LENGTH_MAX_M else None
+            if slip:  # the task file's rule and words for a length in mm
+                raise PlanError(f"--tool {escape(text, 80)!r}: {name} = {value:g} {slip}")
             keys[name].check(keys[name].field, value)
         except ValueError:
             raise PlanError(f"--tool {escape(text, 80)!r}: {name} {escape(word, 40)!r} is not a number [m]") from None

@@ -12,13 +12,25 @@ from ..errors import KinematicsInputError
 from ..rotations import cos_sin
 from .arrays import as_array, in_chunks
 
-__all__ = ["ANGLE_SLIP_TURNS", "FLANGE", "TOOL_LENGTH_MAX_M", "Tool", "angle_bounds", "check_link_angles",
+__all__ = ["ANGLE_SLIP_TURNS", "FLANGE", "TOOL_LENGTH_MAX_M", "Tool", "tool_length_slip", "angle_bounds",
+           "check_link_angles",
            "controller_frame", "controller_tool", "flange_position_and_rotation", "forward_kinematics",
            "from_controller_frame"]
 
 TOOL_LENGTH_MAX_M = max(r.l1 + r.l2 + r.l3 + r.lambda5 for r in params.ROBOTS.values())
 """Largest |l6|, |λ6| [m] a :class:`Tool` takes: the whole arm stretched out (l1 + l2 + l3 + λ5,
 1.92 m); a longer tool could not be held, and is almost surely a length in millimetres."""
+
+
+def tool_length_slip(v: float, written: str) -> str | None:
+    """Why a tool length ``v`` [m] is a unit slip: longer than the whole arm
+    (:data:`TOOL_LENGTH_MAX_M`), with, where ``v`` would be a tool in millimetres, the length in
+    metres as ``written`` spells it (``"write {}"``, ``"Tool.l6 = {}"``); None for a length that
+    fits. The one rule of the API's :class:`Tool`, a task file's ``[tool]`` and ``--tool``."""
+    if abs(v) <= TOOL_LENGTH_MAX_M:
+        return None
+    mm = f" (if you meant {v:g} mm, {written.format(f'{v / 1000:g}')})" if abs(v) <= 1000 * TOOL_LENGTH_MAX_M else ""
+    return f"is longer than the whole arm ({TOOL_LENGTH_MAX_M:.2f} m): the tool is in metres{mm}"
 
 
 @dataclass(frozen=True)
@@ -38,12 +50,9 @@ class Tool:
                 object.__setattr__(self, name, v)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
                 raise KinematicsInputError(f"Tool.{name} must be a finite number [m], got {v!r}")
-            if abs(v) > TOOL_LENGTH_MAX_M:
-                plausible = abs(v) <= 1000 * TOOL_LENGTH_MAX_M
-                mm = f" (a tool of {v!r} mm is Tool.{name} = {v / 1000!r})" if plausible else ""
-                raise KinematicsInputError(
-                    f"Tool.{name} = {v!r} m is longer than the whole arm ({TOOL_LENGTH_MAX_M:.2f} m): the "
-                    f"tool is in metres{mm}")
+            slip = tool_length_slip(v, f"Tool.{name} = {{}}")
+            if slip:
+                raise KinematicsInputError(f"Tool.{name} = {v!r} m {slip}")
 
     @property
     def offset(self) -> np.ndarray:
