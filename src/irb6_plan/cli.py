@@ -106,6 +106,7 @@ keeps them equal) because importing params loads numpy: 210-260 ms against the p
 _ROBOT_HELP = ("the arm: irb6 (the paper's IRb-6) or irp6p (the IRp-6 as WUT's MRROC++ models it); a task "
                "without [robot] takes it, a task, trajectory or setpoint file for the other arm is an error "
                "(default: the file's)")
+_ARM_HELP = "the arm: irb6 (the paper's IRb-6, the default) or irp6p (the IRp-6 as WUT's MRROC++ models it)"
 
 
 def _add_tool(parser, where: str = "") -> None:
@@ -212,9 +213,9 @@ def _add_view(sub) -> None:
 
 def _add_plot(sub) -> None:
     pl = sub.add_parser("plot", help="the paper's Figures 7a, 7b, 8, tube and singularity panels; or a setpoint "
-                        "CSV's speeds and accelerations against the limits")
+                        "CSV's speeds, accelerations and jerks against the limits")
     pl.add_argument("source", help="a task (.toml), a trajectory (.csv, .json or .npz of irb6-plan plan) or a "
-                    "setpoint CSV of irb6-plan servo (with its sidecar: speeds and accelerations)")
+                    "setpoint CSV of irb6-plan servo (with its sidecar: speeds, accelerations and jerks)")
     pl.add_argument("-o", "--output", required=True, help="figure file: .png, .pdf or .svg")
     pl.add_argument("--dp", type=float, help="tube diameter DP [m] drawn (default: the file's task's)")
     pl.add_argument("--task", help="for a setpoint CSV: the task whose [limits] to draw (default: its own)")
@@ -245,7 +246,7 @@ def _add_ik(sub) -> None:
     _add_tool(pk)
     pk.add_argument("--tol", metavar="M", help="the constraint residual accepted [m] (default 1e-6)")
     pk.add_argument("--json", action="store_true", help="print one JSON object (for scripts)")
-    pk.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
+    pk.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ARM_HELP)
 
 
 def _add_fk(sub) -> None:
@@ -255,7 +256,7 @@ def _add_fk(sub) -> None:
         pf.add_argument(f"th{k}", metavar=f"TH{k}", help=f"link coordinate Θ'{k} [deg]")
     _add_tool(pf)
     pf.add_argument("--json", action="store_true", help="print one JSON object (for scripts)")
-    pf.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ROBOT_HELP)
+    pf.add_argument("--robot", choices=_ROBOT_CHOICES, default=None, help=_ARM_HELP)
 
 
 def _add_bench(sub) -> None:

@@ -41,8 +41,10 @@ def run(args) -> int:
     if not args.quiet:
         feasible = sum(r["feasible"] for r in rows)
         errors = sum(1 for r in rows if r["error"])
-        print(f"study of {task.source}: {len(rows)} placements, {feasible} feasible, {errors} not planned "
-              f"(an error), {elapsed:.3g} s ({1e3 * elapsed / max(len(rows), 1):.3g} ms per placement)")
+        n = len(rows)
+        print(f"study of {task.source}: {n} placement{'s' if n != 1 else ''}, {feasible} feasible, "
+              f"{n - feasible - errors} planned but not feasible, {errors} not planned (an error), "
+              f"{elapsed:.3g} s ({1e3 * elapsed / max(n, 1):.0f} ms per placement)")
         if args.cycle:
             print(describe_best_cycle(rows, task.generation.clearance_m))
         print(f"wrote {out}" + (f" and {plot}" if plot is not None else ""))
