@@ -393,6 +393,8 @@ def _run(argv: list[str] | None, process: bool) -> int:
     except RecursionError:
         return _die("input nested too deeply")
     except Exception as exc:  # a bug: still one line, no traceback
+        if _stopping:  # a signal's Terminated, turned by an import it broke into another error (numpy's ImportError)
+            return _die(INTERRUPTED, EXIT_INTERRUPTED)
         return _die(f"internal error ({type(exc).__name__}: {escape(exc, 200)}); please report it", EXIT_INTERNAL)
     finally:
         if isinstance(sys.stdout, _Escaping):
