@@ -13,6 +13,10 @@ Where the optional C module ``irb6_plan._csv17`` is built (setup.py; see
 instead: the same bytes, about eight times faster (its own ``'%.17g'``, exact, with CPython's
 formatter for the values it does not settle; tests/test_native.py compares the two on
 millions of values), and from :data:`PARALLEL_ROWS` rows on several blocks at once on threads.
+Why hand-written C and not a well-kept writer (measured, docs/performance.md "The CSV writer"):
+against polars' ``write_csv``, the fastest, the C rows are ×2.2 faster at 898 rows warm (×12 in a
+command-line run), ×1.26 at 120k (×2.2 in a command-line run) and ×1.15 at 1M rows (×1.30); polars
+would add a 176 MB dependency and write other text for the same numbers (shortest round trip).
 """
 
 from __future__ import annotations
