@@ -132,7 +132,8 @@ def test_every_cell_agrees_with_planning_that_placement_alone(study):
             message = printable(f"{type(exc).__name__}: {exc}")
             assert row["error"] and message.startswith(row["error"])
             if isinstance(exc, UnreachableError):
-                assert message[len(row["error"]):].startswith("; the nearest admissible pose: position = [")
+                assert message[len(row["error"]):].startswith(
+                    "; the nearest admissible pose (in the arm's base frame): position = [")
             continue
         s = traj.summary
         clean = (not traj.corrected.any() and s.singular_fulcrum_count == 0

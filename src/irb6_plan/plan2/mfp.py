@@ -100,8 +100,8 @@ def _nearest_admissible(pose: np.ndarray, tool: Tool, robot, reference: np.ndarr
     """The nearest admissible pose (4, 4) of an unreachable MFP's ``pose`` and the words that
     name it in the error (a search: only when the message is read)."""
     near, near_theta = nearest_admissible_pose(pose, tool, robot=robot)
-    return near, (f"; the nearest admissible pose: {_fmt_pose(near, reference)} at link coordinates "
-                  f"{_fmt_deg(near_theta)} deg")
+    return near, (f"; the nearest admissible pose (in the arm's base frame): {_fmt_pose(near, reference)} "
+                  f"at link coordinates {_fmt_deg(near_theta)} deg")
 
 
 def resolve_mfp(number: int, f: MainFulcrum, tool: Tool, constraint_tol_m: float, where: str,
