@@ -303,7 +303,7 @@ def _tool(rd: "_Reader", l6: float, lambda6: float) -> Tool:
     """The ``[tool]``'s lengths [m] as a Tool: one longer than the whole arm, but not as
     millimetres, named as millimetres; then the keys' own checks (the task's bounds)."""
     for k, v in zip(TOOL_KEYS[:2], (l6, lambda6), strict=True):
-        slip = tool_length_slip(v, "write {}") if isinstance(v, float) and abs(v) <= 1000 * TOOL_LENGTH_MAX_M else None
+        slip = tool_length_slip(v, "write {}", mm_only=True) if isinstance(v, float) else None
         if slip:
             rd.fail(f"tool.{k.toml}", v, slip)
         rd.built("", k.check, f"tool.{k.toml}", v)

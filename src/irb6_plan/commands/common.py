@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PlanError, TaskError, escape, show_value
-from ..kinematics import FLANGE, TOOL_LENGTH_MAX_M, Tool
+from ..kinematics import FLANGE, Tool
 from ..kinematics.forward import tool_length_slip
 from ..params import IRB6, ROBOTS, planned_robot
 from ..plan2 import plan
@@ -193,7 +193,7 @@ def tool_option(text: str | None) -> Tool:
     for name, word in zip(("l6", "lambda6"), words, strict=True):
         try:
             value = float(word)
-            slip = tool_length_slip(value, "write {}") if abs(value) <= 1000 * TOOL_LENGTH_MAX_M else None
+            slip = tool_length_slip(value, "write {}", mm_only=True)
             if slip:  # the task file's rule and words for a length in mm
                 raise PlanError(f"--tool {escape(text, 80)!r}: {name} = {value:g} {slip}")
             keys[name].check(keys[name].field, value)

@@ -22,15 +22,17 @@ TOOL_LENGTH_MAX_M = max(r.l1 + r.l2 + r.l3 + r.lambda5 for r in params.ROBOTS.va
 1.92 m); a longer tool could not be held, and is almost surely a length in millimetres."""
 
 
-def tool_length_slip(v: float, written: str) -> str | None:
+def tool_length_slip(v: float, written: str, *, mm_only: bool = False) -> str | None:
     """Why a tool length ``v`` [m] is a unit slip: longer than the whole arm
     (:data:`TOOL_LENGTH_MAX_M`), with, where ``v`` would be a tool in millimetres, the length in
     metres as ``written`` spells it (``"write {}"``, ``"Tool.l6 = {}"``); None for a length that
-    fits. The one rule of the API's :class:`Tool`, a task file's ``[tool]`` and ``--tool``."""
-    if abs(v) <= TOOL_LENGTH_MAX_M:
+    fits, and with ``mm_only`` also for one too long to be millimetres (the caller's own bounds
+    then name it). The one rule of the API's :class:`Tool`, a task file's ``[tool]`` and ``--tool``."""
+    in_mm = TOOL_LENGTH_MAX_M < abs(v) <= 1000 * TOOL_LENGTH_MAX_M
+    if abs(v) <= TOOL_LENGTH_MAX_M or (mm_only and not in_mm):
         return None
-    mm = f" (if you meant {v:g} mm, {written.format(f'{v / 1000:g}')})" if abs(v) <= 1000 * TOOL_LENGTH_MAX_M else ""
-    return f"is longer than the whole arm ({TOOL_LENGTH_MAX_M:.2f} m): the tool is in metres{mm}"
+    hint = f" (if you meant {v:g} mm, {written.format(f'{v / 1000:g}')})" if in_mm else ""
+    return f"is longer than the whole arm ({TOOL_LENGTH_MAX_M:.2f} m): the tool is in metres{hint}"
 
 
 @dataclass(frozen=True)
