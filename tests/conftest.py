@@ -62,18 +62,11 @@ def csv_writer(request):
     """Runs a test with the CSV rows formatted by the C module ``_csv17`` and again by the
     pure-Python writer (``_native.pure_python("_csv17")``). The compiled run fails where the module
     was not built and IRB6_PLAN_PURE_PYTHON is not set (and is skipped, saying so, where it is set)."""
-    from irb6_plan import _native
+    from helpers import on_each_path
 
-    if request.param == "pure":
-        with _native.pure_python("_csv17"):
-            yield request.param
-        return
-    if _native.PURE_PYTHON:
-        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the compiled writer is not in use")
-    assert _native.status()["_csv17"], (
+    yield from on_each_path(request.param, "pure", "_csv17", required=True, missing=(
         "irb6_plan._csv17 is not built: install with a C compiler and Python's headers, "
-        "or set IRB6_PLAN_PURE_PYTHON=1 to test the pure-Python code only")
-    yield request.param
+        "or set IRB6_PLAN_PURE_PYTHON=1 to test the pure-Python code only"))
 
 
 @pytest.fixture(params=["c", "python"])
@@ -82,12 +75,7 @@ def ik_path(request):
     (skipped where it is not in use; tests/test_native.py fails if it was not built) and the
     numpy path, the reference (``_native.pure_python("_ik1")``), which runs where the module is
     not built."""
-    from irb6_plan import _native
+    from helpers import on_each_path
 
-    if request.param == "python":
-        with _native.pure_python("_ik1"):
-            yield request.param
-        return
-    if not _native.status()["_ik1"]:
-        pytest.skip("the C module irb6_plan._ik1 is not in use (tests/test_native.py says why)")
-    yield request.param
+    yield from on_each_path(request.param, "python", "_ik1", required=False,
+                            missing="the C module irb6_plan._ik1 is not built (tests/test_native.py says why)")

@@ -310,3 +310,25 @@ def one_line_error(rc: int, err: str, *fragments: str) -> None:
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     for f in fragments:
         assert f in err, (f, err)
+
+
+def on_each_path(param: str, pure: str, module: str, *, required: bool, missing: str):
+    """The body of a fixture that runs a test on the C module ``module`` and on the pure-Python
+    code: for the parameter ``pure`` inside ``_native.pure_python(module)``; for the other,
+    skipped where IRB6_PLAN_PURE_PYTHON is set, and where the module is not built a failure
+    (``required``) or a skip, with the words ``missing``. Use as ``yield from on_each_path(...)``."""
+    import pytest
+
+    from irb6_plan import _native
+
+    if param == pure:
+        with _native.pure_python(module):
+            yield param
+        return
+    if _native.PURE_PYTHON:
+        pytest.skip(f"IRB6_PLAN_PURE_PYTHON is set: irb6_plan.{module} is not in use")
+    if not _native.status()[module]:
+        if required:
+            pytest.fail(missing)
+        pytest.skip(missing)
+    yield param

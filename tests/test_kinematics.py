@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import agree
+from helpers import agree, on_each_path
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -304,16 +304,8 @@ def batch_path(request):
     """A test of inverse_kinematics_batch on both paths: the C passes of irb6_plan._ik1 (a
     failure where the module is not built, unless IRB6_PLAN_PURE_PYTHON is set) and numpy's
     (``_native.pure_python("_ik1")``)."""
-    from irb6_plan import _native
-
-    if request.param == "numpy":
-        with _native.pure_python("_ik1"):
-            yield request.param
-        return
-    if _native.PURE_PYTHON:
-        pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the pure-Python path is chosen")
-    assert _native.status()["_ik1"], "irb6_plan._ik1 is not built (tests/test_native.py says how)"
-    yield request.param
+    yield from on_each_path(request.param, "numpy", "_ik1", required=True,
+                            missing="irb6_plan._ik1 is not built (tests/test_native.py says how)")
 
 
 def test_batch_ik_equals_full_ik_and_single_pose_path(rng, batch_path):
