@@ -447,7 +447,7 @@ def _stream_limiting(r: np.ndarray, jerk: np.ndarray) -> dict:
     of its limit for the most setpoints, and that share; where none reaches it (task timing
     slower than the limits allow), the speed or acceleration used most, with the share 0."""
     names = CONSTRAINT_NAMES + JERK_NAMES
-    active = (np.concatenate([r, jerk[:len(r)]], axis=1) >= ACTIVE).mean(axis=0)
+    active = (np.concatenate([r, jerk], axis=1) >= ACTIVE).mean(axis=0)
     j = int(np.argmax(active)) if active.max() > 0 else int(np.argmax(r.max(axis=0)))
     return {"constraint": names[j], "active_fraction": float(active[j])}
 
