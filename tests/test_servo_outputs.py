@@ -281,3 +281,18 @@ def test_the_setpoint_plot_draws_the_jerk_against_its_limits():
         assert_agree(np.array([motor.get_ydata(), link.get_ydata()]), expect[:, None] * np.ones((2, len(t) - 3)),
                      f"axis {i + 1}", atol=1e-6, rtol=1e-6)
     plt.close(fig)
+
+
+def test_the_limiting_constraint_counts_the_jerk_limits():
+    """A stream whose speeds and accelerations stay below the active level (0.99) but whose
+    motor-2 jerk reaches it at one setpoint in four is limited by that jerk; where nothing is
+    active, the speed or acceleration used most is named with the share 0."""
+    from irb6_plan.limit_quantities import CONSTRAINT_NAMES, JERK_NAMES
+    from irb6_plan.report import _stream_limiting
+
+    r = np.full((4, len(CONSTRAINT_NAMES)), 0.5)
+    r[:, CONSTRAINT_NAMES.index("motor4_acceleration")] = 0.98
+    jerk = np.zeros((4, len(JERK_NAMES)))
+    jerk[1, JERK_NAMES.index("motor2_jerk")] = 0.9985
+    assert _stream_limiting(r, jerk) == {"constraint": "motor2_jerk", "active_fraction": 0.25}
+    assert _stream_limiting(r, np.zeros_like(jerk)) == {"constraint": "motor4_acceleration", "active_fraction": 0.0}
