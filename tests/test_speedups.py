@@ -391,6 +391,41 @@ def test_single_pose_ik_agrees_with_the_batched_path(case, rng, ik_path):
         assert seen >= int(least * share), (seen, least)
 
 
+@pytest.mark.parametrize("case", range(7))
+def test_batched_ik_in_the_c_module_agrees_with_numpy(case, rng):
+    """A batch of poses through inverse_kinematics (the C module's eight branches around numpy's
+    arctan2, in chunks) against the numpy reference, inverse_kinematics_array, on the cases of
+    the single-pose test (both robots, Θ'5 windows, tools), by the rule off the ties; strided
+    poses and a batch of shape (a, b, 4, 4) too."""
+    import warnings
+
+    from irb6_plan import _native, inverse_kinematics
+    from irb6_plan.kinematics import inverse
+
+    if not _native.status()["_ik1"]:
+        pytest.skip("irb6_plan._ik1 is not in use (tests/test_native.py says why)")
+    robot, limits, tool = _single_pose_cases()[case]
+    T = np.concatenate([_edge_poses(rng, 600, tool, limits), _huge_poses(rng, 60),
+                        _column_axis_poses(rng, 90, tool, robot), _theta5_edge_poses(rng, 150, tool, limits),
+                        _odd_poses(rng, 200), _planar_poses(rng, 90)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # numpy warns where a pose's arithmetic overflows
+        ref = inverse.inverse_kinematics_array(T, tool, limits, 1e-9, 1e-9, robot=robot)
+        got = inverse_kinematics(T, tool, limits=limits, constraint_tol=1e-9, limit_tol=1e-9, robot=robot)
+        big = np.zeros((len(T), 8, 8))
+        big[:, ::2, 1::2] = T
+        strided = inverse_kinematics(big[:, ::2, 1::2], tool, limits=limits, constraint_tol=1e-9, limit_tol=1e-9,
+                                     robot=robot)
+        shaped = inverse_kinematics(T[:1188].reshape(4, 297, 4, 4), tool, limits=limits, constraint_tol=1e-9,
+                                    limit_tol=1e-9, robot=robot)
+    ties = _ties(ref, limits)
+    for res in (got, strided):
+        _assert_agree_off_ties({name: np.asarray(getattr(res, name)) for name in _FIELDS}, ref, ties, f"case {case}")
+    assert shaped.theta.shape == (4, 297, 5) and shaped.solutions.shape == (4, 297, 8, 5)
+    assert_agree(shaped.theta.reshape(-1, 5), got.theta[:1188], "a (4, 297) batch")
+    assert ties.mean() < 0.4
+
+
 def test_single_pose_ik_tolerances_strides_and_number_types(rng, ik_path):
     """One pose with other tolerances (0 as an int, wide, NaN: nothing valid), strided and
     Fortran-ordered poses, numpy scalars in the limits and the tolerances, and tools whose

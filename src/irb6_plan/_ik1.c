@@ -9,6 +9,10 @@
  *     scalars (valid, reachable np.bool_; residual_m, rotation_error np.float64), the other
  *     fields the arguments; it is made as the dataclass's own __init__ makes it (object.__new__,
  *     then object.__setattr__ of each field), without its Python frame.
+ * many_prepare(T, S, ...), many_finish(A, ...)
+ *     inverse_kinematics of a batch of finite poses, all eight branches, the GIL released: the
+ *     same branch_args, wrap5 and record entries as solve(), around numpy's arctan2 of the whole
+ *     batch, into the record's arrays (made by the caller).
  * batch_prepare(blk, S, valid, ...), batch_finish(A, dst, valid, ...)
  *     inverse_kinematics_batch's working branch for a chunk of poses, the GIL released: the
  *     same branch_args and wrap5 as solve(), around numpy's arctan2 of the whole chunk (its
@@ -271,21 +275,28 @@ static int pose_argument(PyObject *T, Pose *p)
 
 /* The eight solutions of one pose in inverse_kinematics_array's order (Θ'1 branch × elbow ×
  * Θ'5 lower, upper) into sols, the reach of each into reach. */
+static void twin_solutions(const double th[5], int ok, const Geometry *g, double sols[10], int reach[2])
+{
+    const double edge = g->coupling != 0.0 ? g->lower5 - g->coupling * th[3] : g->lower5;
+    const double alt5 = th[4] < edge + M_PI ? th[4] + TWO_PI : th[4] - TWO_PI;
+    for (int i5 = 0; i5 < 2; i5++) {
+        memcpy(sols + 5 * i5, th, 5 * sizeof(double));
+        sols[5 * i5 + 4] = i5 == 0 ? np_min(th[4], alt5) : np_max(th[4], alt5);
+        reach[i5] = ok;
+    }
+}
+
+/* The four branches in that order (Θ'1 branch × elbow): b = i1 * 2 + ie, flip i1, elbow +1 for ie 0. */
+#define BRANCH_FLIP(b) ((b) / 2)
+#define BRANCH_ELBOW(b) ((b) % 2 == 0 ? 1 : -1)
+
 static void eight_solutions(const Pose *p, const Geometry *g, double sols[40], int reach[8])
 {
-    for (int i1 = 0; i1 < 2; i1++)
-        for (int ie = 0; ie < 2; ie++) {
-            double th[5];
-            const int ok = branch(p, g, i1, ie == 0 ? 1 : -1, th);
-            const double edge = g->coupling != 0.0 ? g->lower5 - g->coupling * th[3] : g->lower5;
-            const double alt5 = th[4] < edge + M_PI ? th[4] + TWO_PI : th[4] - TWO_PI;
-            for (int i5 = 0; i5 < 2; i5++) {
-                const int k = i1 * 4 + ie * 2 + i5;
-                memcpy(sols + 5 * k, th, sizeof(th));
-                sols[5 * k + 4] = i5 == 0 ? np_min(th[4], alt5) : np_max(th[4], alt5);
-                reach[k] = ok;
-            }
-        }
+    for (int b = 0; b < 4; b++) {
+        double th[5];
+        const int ok = branch(p, g, BRANCH_FLIP(b), BRANCH_ELBOW(b), th);
+        twin_solutions(th, ok, g, sols + 10 * b, reach + 2 * b);
+    }
 }
 
 /* np.ndarray(shape, dtype, buf, offset): a view of the record's buffer; NULL with an error set. */
@@ -347,6 +358,22 @@ static int valid_solutions(const double sols[40], const int reach[8], double rot
     return any_ok;
 }
 
+/* One pose's record entries from its eight solutions (solve() and many_finish): which are valid
+ * (ok), the first valid (theta), its flags, and whether the pose is valid and reachable. */
+static void finish_pose(const double sols[40], const int reach[8], double residual, double rot_err,
+                        const Geometry *g, double lam5, const double lo[5], const double hi[5], double ctol,
+                        double ltol, char ok[8], double theta[5], int64_t *flags, char *valid, char *any_reach)
+{
+    int pick, r = 0;
+    const int any_ok = valid_solutions(sols, reach, rot_err, lo, hi, g->coupling, ltol, ok, &pick);
+    for (int k = 0; k < 8; k++)
+        r |= reach[k];
+    memcpy(theta, sols + 5 * pick, 5 * sizeof(double));
+    *flags = singular_flags(theta, g->l2, g->l3, lam5, lo, hi, g->coupling);
+    *valid = (char)(any_ok && fabs(residual) <= ctol);
+    *any_reach = (char)r;
+}
+
 static PyObject *solve(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)self;
@@ -373,24 +400,24 @@ static PyObject *solve(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         return NULL;
     g.k = lam5 + lam6;
     g.lower5 = lo[4];
-    double sols[40];
-    int reach[8], any_reach = 0, pick;
+    double sols[40], theta[5];
+    int reach[8];
+    int64_t flags;
+    char any_ok, any_reach;
     eight_solutions(&p, &g, sols, reach);
     const double residual = residual_of(&p, g.l6), rot_err = rotation_error(&p);
     PyObject *buf = PyByteArray_FromStringAndSize(NULL, BUF_BYTES);
     if (buf == NULL)
         return NULL;
     char *bytes = PyByteArray_AS_STRING(buf);
-    const int any_ok = valid_solutions(sols, reach, rot_err, lo, hi, g.coupling, ltol, bytes + OFF_OK, &pick);
-    for (int k = 0; k < 8; k++)
-        any_reach |= reach[k];
-    const int64_t flags = singular_flags(sols + 5 * pick, g.l2, g.l3, lam5, lo, hi, g.coupling);
+    finish_pose(sols, reach, residual, rot_err, &g, lam5, lo, hi, ctol, ltol, bytes + OFF_OK, theta, &flags, &any_ok,
+                &any_reach);
     memcpy(bytes, sols, sizeof(sols));
-    memcpy(bytes + OFF_THETA, sols + 5 * pick, 5 * sizeof(double));
+    memcpy(bytes + OFF_THETA, theta, sizeof(theta));
     memcpy(bytes + OFF_STATES, &flags, sizeof(flags));
     PyObject *v[N_FIELDS];
     v[F_THETA] = view_of(buf, shape_theta, dt_f8, off_theta);
-    v[F_VALID] = Py_NewRef(any_ok && fabs(residual) <= ctol ? np_true : np_false);
+    v[F_VALID] = Py_NewRef(any_ok ? np_true : np_false);
     v[F_RESIDUAL] = float64_of(residual);
     v[F_REACHABLE] = Py_NewRef(any_reach ? np_true : np_false);
     v[F_SOLUTIONS] = view_of(buf, shape_sols, dt_f8, off_sols);
@@ -552,6 +579,161 @@ static PyObject *batch_finish(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* many_prepare(T, S, reach4, residual, rot_err, l1, l2, l3, k, l6, lower5, coupling)
+ *     inverse_kinematics of m finite poses, the four branches up to their atan2 (branch_args),
+ *     the GIL released: T float64 (m, 4, 4), any strides; S float64 (2, 20, m) C-contiguous gets
+ *     the arguments y (S[0]) and x (S[1]), row 5 * b + j for Θ'(j + 1) of branch b (Θ'1 branch ×
+ *     elbow); reach4 bool (m, 4), residual and rot_err float64 (m,), C-contiguous.
+ * many_finish(A, reach4, residual, rot_err, sols, ok, theta, valid, reach, states, l2, l3, lambda5,
+ *             lower5, coupling, lo, hi, constraint_tol, limit_tol)
+ *     A float64 (>= 20, m): numpy's atan2 of S; the record's arrays as solve() fills them: sols
+ *     (m, 8, 5), ok (m, 8), theta (m, 5) [rad], valid, reach (m,) bool, states int64 (m,). */
+static int c_contiguous(const Py_buffer *v)
+{
+    Py_ssize_t size = v->itemsize;
+    for (int d = v->ndim - 1; d >= 0; d--) {
+        if (v->strides[d] != size)
+            return 0;
+        size *= v->shape[d];
+    }
+    return 1;
+}
+
+/* Buffers of obj[i] with ndim[i] dimensions and format fmt[i] ("d", "?", or "q" for int64,
+ * also "l"), writable from index first_writable on, C-contiguous from index first_contiguous on,
+ * each with m = shape[0] of the first: 1 ok, 0 error set (none held). */
+static int get_views(PyObject *const *obj, Py_buffer *v, int n, const int *ndim, const char *fmt,
+                     int first_writable, int first_contiguous, const char *what)
+{
+    int got = 0, ok = 1;
+    for (; got < n && ok; got++) {
+        const char f = fmt[got];
+        ok = PyObject_GetBuffer(obj[got], &v[got], got >= first_writable ? PyBUF_RECORDS : PyBUF_RECORDS_RO) == 0;
+        if (!ok)
+            break;
+        const char *vf = v[got].format;
+        ok = v[got].ndim == ndim[got] && vf != NULL && v[got].itemsize == (f == '?' ? 1 : 8)
+             && (f == 'q' ? (strcmp(vf, "q") == 0 || strcmp(vf, "l") == 0) : (vf[0] == f && vf[1] == 0))
+             && (got < first_contiguous || c_contiguous(&v[got])) && v[got].shape[0] == v[0].shape[0];
+        if (!ok)
+            PyBuffer_Release(&v[got]);
+    }
+    if (ok)
+        return 1;
+    for (int i = 0; i < got; i++)
+        PyBuffer_Release(&v[i]);
+    if (!PyErr_Occurred())
+        PyErr_Format(PyExc_ValueError, "%s: wrong dtype, shape or strides of an array", what);
+    return 0;
+}
+
+static void release_views(Py_buffer *v, int n)
+{
+    for (int i = 0; i < n; i++)
+        PyBuffer_Release(&v[i]);
+}
+
+static PyObject *many_prepare(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *obj[5];
+    Geometry g;
+    if (!PyArg_ParseTuple(args, "OOOOOddddddd", &obj[0], &obj[1], &obj[2], &obj[3], &obj[4], &g.l1, &g.l2, &g.l3,
+                          &g.k, &g.l6, &g.lower5, &g.coupling))
+        return NULL;
+    static const int ndim[5] = {3, 3, 2, 1, 1};
+    Py_buffer v[5];
+    if (!get_views(obj, v, 1, ndim, "d", 1, 1, "many_prepare(T)"))
+        return NULL;
+    if (!get_views(obj + 2, v + 2, 3, ndim + 2, "?dd", 0, 0, "many_prepare")) {
+        release_views(v, 1);
+        return NULL;
+    }
+    if (!get_views(obj + 1, v + 1, 1, ndim + 1, "d", 0, 0, "many_prepare(S)")) {
+        release_views(v, 1);
+        release_views(v + 2, 3);
+        return NULL;
+    }
+    const Py_ssize_t m = v[0].shape[0];
+    if (v[0].shape[1] != 4 || v[0].shape[2] != 4 || v[1].shape[0] != 2 || v[1].shape[1] != 20 || v[1].shape[2] != m
+        || !c_contiguous(&v[1]) || v[2].shape[0] != m || v[2].shape[1] != 4 || v[3].shape[0] != m) {
+        release_views(v, 5);
+        PyErr_SetString(PyExc_ValueError, "many_prepare: T (m, 4, 4), S (2, 20, m), reach4 (m, 4), (m,) arrays");
+        return NULL;
+    }
+    const char *base = (const char *)v[0].buf;
+    double *Y = (double *)v[1].buf, *X = Y + 20 * m, *res = (double *)v[3].buf, *rot = (double *)v[4].buf;
+    char *r4 = (char *)v[2].buf;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < m; i++) {
+        Pose p;
+        read_pose(base + i * v[0].strides[0], v[0].strides[1], v[0].strides[2], &p);
+        for (int b = 0; b < 4; b++) {
+            double y[5], x[5];
+            r4[4 * i + b] = (char)branch_args(&p, &g, BRANCH_FLIP(b), BRANCH_ELBOW(b), y, x);
+            for (int j = 0; j < 5; j++) {
+                Y[(5 * b + j) * m + i] = y[j];
+                X[(5 * b + j) * m + i] = x[j];
+            }
+        }
+        res[i] = residual_of(&p, g.l6);
+        rot[i] = rotation_error(&p);
+    }
+    Py_END_ALLOW_THREADS
+    release_views(v, 5);
+    Py_RETURN_NONE;
+}
+
+static PyObject *many_finish(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *obj[10];
+    Geometry g = {0};
+    double lam5, lo[5], hi[5], ctol, ltol;
+    if (!PyArg_ParseTuple(args, "OOOOOOOOOOddddd(ddddd)(ddddd)dd", &obj[0], &obj[1], &obj[2], &obj[3], &obj[4],
+                          &obj[5], &obj[6], &obj[7], &obj[8], &obj[9], &g.l2, &g.l3, &lam5, &g.lower5, &g.coupling,
+                          &lo[0], &lo[1], &lo[2], &lo[3], &lo[4], &hi[0], &hi[1], &hi[2], &hi[3], &hi[4], &ctol, &ltol))
+        return NULL;
+    static const int ndim[10] = {2, 2, 1, 1, 3, 2, 2, 1, 1, 1};
+    Py_buffer v[10];
+    if (!get_views(obj, v, 1, ndim, "d", 1, 1, "many_finish(A)"))
+        return NULL;
+    if (!get_views(obj + 1, v + 1, 9, ndim + 1, "?ddd?d??q", 3, 0, "many_finish")) {
+        release_views(v, 1);
+        return NULL;
+    }
+    const Py_ssize_t m = v[1].shape[0];
+    if (v[0].shape[0] < 20 || v[0].shape[1] != m || v[1].shape[1] != 4 || v[4].shape[1] != 8 || v[4].shape[2] != 5
+        || v[5].shape[1] != 8 || v[6].shape[1] != 5) {
+        release_views(v, 10);
+        PyErr_SetString(PyExc_ValueError, "many_finish: A (>= 20, m), reach4 (m, 4), sols (m, 8, 5), ok (m, 8), "
+                                          "theta (m, 5), the others (m,)");
+        return NULL;
+    }
+    const double *A = (const double *)v[0].buf, *res = (const double *)v[2].buf, *rot = (const double *)v[3].buf;
+    const char *r4 = (const char *)v[1].buf;
+    double *sols = (double *)v[4].buf, *theta = (double *)v[6].buf;
+    char *ok = (char *)v[5].buf, *valid = (char *)v[7].buf, *reach = (char *)v[8].buf;
+    int64_t *states = (int64_t *)v[9].buf;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < m; i++) {
+        double *s = sols + 40 * i;
+        int r8[8];
+        for (int b = 0; b < 4; b++) {
+            double th[5];
+            for (int j = 0; j < 5; j++)
+                th[j] = A[(5 * b + j) * m + i];
+            th[4] = wrap5(th[4], th[3], &g);
+            twin_solutions(th, r4[4 * i + b], &g, s + 10 * b, r8 + 2 * b);
+        }
+        finish_pose(s, r8, res[i], rot[i], &g, lam5, lo, hi, ctol, ltol, ok + 8 * i, theta + 5 * i, states + i,
+                    valid + i, reach + i);
+    }
+    Py_END_ALLOW_THREADS
+    release_views(v, 10);
+    Py_RETURN_NONE;
+}
+
 /* field_names (a tuple of str) holds exactly FIELDS: 0, or -1 with an error set. */
 static int check_fields(PyObject *names)
 {
@@ -631,6 +813,12 @@ static PyMethodDef methods[] = {
     {"solve", (PyCFunction)(void (*)(void))solve, METH_FASTCALL,
      "solve(T, tool, limits, robot, constraint_tol, limit_tol): one pose's eight solutions as the finished "
      "record (configure's result_type); None where an entry of T is not finite."},
+    {"many_prepare", many_prepare, METH_VARARGS,
+     "many_prepare(T, S, reach4, residual, rot_err, l1, l2, l3, k, l6, lower5, coupling): the four branches "
+     "of m finite poses up to the atan2: their arguments into S (2, 20, m)."},
+    {"many_finish", many_finish, METH_VARARGS,
+     "many_finish(A, reach4, residual, rot_err, sols, ok, theta, valid, reach, states, l2, l3, lambda5, lower5, "
+     "coupling, lo, hi, constraint_tol, limit_tol): the record's arrays from the atan2 A of many_prepare's S."},
     {"batch_prepare", batch_prepare, METH_VARARGS,
      "batch_prepare(blk, S, valid, l1, l2, l3, k, l6, lower5, coupling, constraint_tol): a chunk's working "
      "branch up to the atan2: their arguments into S (10, m), reach & residual & rigidity into valid (m,)."},

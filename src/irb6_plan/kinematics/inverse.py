@@ -242,18 +242,56 @@ def inverse_kinematics(
     still below the upper edge. Returns an :class:`IKResult`. For large batches where only the
     solution in the working space is wanted, :func:`inverse_kinematics_batch` is faster.
 
-    One pose (4, 4) runs in the optional C module ``_ik1`` where it is built (libm's ``atan2``;
-    ``irb6_plan._native.pure_python()`` sets it aside), a batch in numpy
+    One pose (4, 4) or a batch runs in the optional C module ``_ik1`` where it is built (libm's
+    ``atan2`` for one pose, numpy's for a batch; ``irb6_plan._native.pure_python()`` sets it
+    aside), else in numpy
     (:func:`inverse_kinematics_array`, the reference): the same discrete outcomes and floats
     within docs/performance.md's bounds ("What is exact and what agrees").
     """
     limits = robot.limits if limits is None else limits
     T = real_array(pose, "pose")
-    if T.shape == (4, 4) and _ik1 is not None and _native.in_use("_ik1"):  # one pose: numpy's per-call
-        res = _ik1.solve(T, tool, limits, robot, constraint_tol, limit_tol)  # overhead is most of its time
-        if res is not None:  # None: an entry is not finite, the numpy path raises its error
-            return res
+    if _ik1 is not None and _native.in_use("_ik1"):
+        if T.shape == (4, 4):  # one pose: numpy's per-call overhead is most of its time
+            res = _ik1.solve(T, tool, limits, robot, constraint_tol, limit_tol)
+            if res is not None:  # None: an entry is not finite, the numpy path raises its error
+                return res
+        elif T.ndim > 2:
+            return _solve_many(as_array(T, (4, 4), "pose"), tool, limits, constraint_tol, limit_tol, robot)
     return inverse_kinematics_array(T, tool, limits, constraint_tol, limit_tol, robot=robot)
+
+
+SOLVE_CHUNK = 8192
+"""Poses of a batch :func:`inverse_kinematics` solves in the C module at a time (its (40, chunk)
+float64 atan2 arguments stay a few MB)."""
+
+
+def _solve_many(T: np.ndarray, tool: Tool, limits: params.JointLimits, constraint_tol: float, limit_tol: float,
+                robot: params.Robot) -> IKResult:
+    """:func:`inverse_kinematics` of finite poses T (..., 4, 4) in the C module: per chunk, the
+    four branches' atan2 arguments (``_ik1.many_prepare``), numpy's arctan2 of them (its SIMD
+    loop, as :func:`inverse_kinematics_batch`), and the record's arrays (``_ik1.many_finish``)."""
+    shape = T.shape[:-2]
+    n = int(np.prod(shape, dtype=np.int64))
+    flat = T.reshape(n, 4, 4)
+    sols, ok, theta = np.empty((n, 8, 5)), np.empty((n, 8), dtype=bool), np.empty((n, 5))
+    valid, reach, residual = np.empty(n, dtype=bool), np.empty(n, dtype=bool), np.empty(n)
+    rot_err, states = np.empty(n), np.empty(n, dtype=np.int64)
+    pre = (robot.l1, robot.l2, robot.l3, robot.lambda5 + tool.lambda6, tool.l6, limits.lower[4], limits.roll_coupling)
+    fin = (robot.l2, robot.l3, robot.lambda5, limits.lower[4], limits.roll_coupling, tuple(limits.lower),
+           tuple(limits.upper), constraint_tol, limit_tol)
+    for a in range(0, n, SOLVE_CHUNK):
+        r = slice(a, min(a + SOLVE_CHUNK, n))
+        m = r.stop - a
+        S, reach4 = np.empty((2, 20, m)), np.empty((m, 4), dtype=bool)
+        _ik1.many_prepare(flat[r], S, reach4, residual[r], rot_err[r], *pre)
+        np.arctan2(S[0], S[1], out=S[0])
+        _ik1.many_finish(S[0], reach4, residual[r], rot_err[r], sols[r], ok[r], theta[r], valid[r], reach[r],
+                         states[r], *fin)
+    return IKResult(theta=theta.reshape(shape + (5,)), valid=valid.reshape(shape), residual_m=residual.reshape(shape),
+                    reachable=reach.reshape(shape), solutions=sols.reshape(shape + (8, 5)),
+                    solutions_valid=ok.reshape(shape + (8,)), states=states.reshape(shape), limits=limits, pose=T,
+                    tool=tool, constraint_tol=constraint_tol, rotation_error=rot_err.reshape(shape), robot=robot,
+                    limit_tol=limit_tol)
 
 
 def inverse_kinematics_array(pose, tool: Tool, limits: params.JointLimits, constraint_tol: float,
