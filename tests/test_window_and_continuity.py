@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import brute_force_distance
+from helpers import assert_agree, brute_force_distance
 
 from irb6_plan import IRB6, SingularStateError
 from irb6_plan.plan2 import plan
@@ -217,3 +217,30 @@ def test_the_worked_examples_run_as_written(tmp_path):
             assert re.search(r"moves the tool point up to 0\.0057\d m from the path, more than 0\.0005 m", msg), msg
             assert f"set generation.max_correction = {THETA178_MAX_CORRECTION_M:g} to take it" in msg
         (tmp_path / "out.csv").unlink(missing_ok=True)
+
+
+@pytest.mark.parametrize("window", ["jump", "stay"])
+def test_the_other_policy_of_a_free_run_is_the_whole_plan_of_that_policy(window, monkeypatch):
+    """The summary's window_alternative of a free run (the other policy planned only where it
+    differs: the window's segment the other way, the segment after it as it was) is what the
+    task planned whole with that policy gives: its fulcrum count and Θ'5 and motor 5 ranges."""
+    from irb6_plan.bench import free_line_task
+    from irb6_plan.plan2 import generate
+
+    base = free_line_task(2.0)  # the paper's line P -> K, there and back: the window in the first segment
+    p, k = base.fulcrums
+    task = replace(base, fulcrums=(p, k, replace(p, time_s=k.time_s + 2.0)), segments=base.segments * 2,
+                   generation=replace(base.generation, window=window))
+    planned = []
+    real_plan_one = generate._plan_one
+    monkeypatch.setattr(generate, "_plan_one", lambda run, mfps, job, way=None: planned.append(
+        (run.task.generation.window, job.index, way is not None)) or real_plan_one(run, mfps, job, way))
+    summary = plan(task, verify=False).summary
+    other = "stay" if window == "jump" else "jump"
+    assert len(summary.window_crossings) == 1 and planned == [(window, 0, False), (window, 1, False), (other, 0, True)]
+    whole = plan(replace(task, generation=replace(task.generation, window=other)), verify=False, alternatives=False)
+    link5, act5 = np.rad2deg(whole.link_rad[:, 4]), np.rad2deg(whole.actuator_rad[:, 4])
+    alt = summary.window_alternative
+    assert alt.window == other and alt.fulcrums == len(whole)
+    assert_agree(np.array(alt.theta5_range_deg), np.array([link5.min(), link5.max()]), "Θ'5 range [deg]")
+    assert_agree(np.array(alt.act5_range_deg), np.array([act5.min(), act5.max()]), "motor 5 range [deg]")

@@ -75,6 +75,7 @@ class _Run:
     choices: list[Choice] = field(default_factory=list)
     divisions: list[SegmentDivision] = field(default_factory=list)
     windows: list[WindowCrossing] = field(default_factory=list)
+    planned: list = field(default_factory=list)  # each segment's _Planned (main_fulcrums)
 
     @property
     def src(self) -> str:
@@ -145,7 +146,7 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     window_alt = None  # the other window policy's plan, before this run's AIFPs: its peak is not added to theirs
     if alternatives and run.windows:
         with stage("window_alternative"):
-            window_alt = _window_alternative(task, run)
+            window_alt = _window_alternative(task, run, mfps, main)
     with stage("insert_aifps"):
         table, aifp_info = insert_aifps(run, main, mfps)
         del main
@@ -205,9 +206,54 @@ def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: i
                         s=sm.s[rows], key=key0 + np.arange(1, n + 1, dtype=float))
 
 
-def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None) -> FulcrumTable:
-    """MFPs and AFPs in path order, segment by segment (:func:`plan_segment`)."""
+@dataclass(frozen=True)
+class _Planned:
+    """One segment as planned: its arrival link coordinates [rad] (5,), its rows [start, stop)
+    of the main table (its AFPs and end MFP), its window decision and the other policy's travel
+    (:class:`~irb6_plan.plan2.segment.SegmentResult`)."""
+
+    start_theta: np.ndarray
+    rows: tuple[int, int]
+    window: WindowCrossing | None
+    other_travel: np.ndarray | None
+
+
+def _segment_job(run: _Run, mfps: list[ResolvedMFP], i: int, theta: np.ndarray, total: int) -> SegmentJob:
     task, g = run.task, run.task.generation
+    a, b, seg = mfps[i], mfps[i + 1], task.segments[i]
+    return SegmentJob(i, SegmentPath(seg.shape, a.position_m, b.position_m), a, b, seg.dt_s, task.tool, theta, g.kind,
+                      g.dp_m, np.deg2rad(task.effective_df_deg), g.window, g.max_fulcrums, total, run.src, task.robot,
+                      g.max_correction_m)
+
+
+def _plan_one(run: _Run, mfps: list[ResolvedMFP], job: SegmentJob, way=None) -> SegmentResult:
+    """Segment ``job.index`` planned (:func:`plan_segment`), its choices made in path order and
+    its end MFP picked (into its samples' last row); the window event recorded in ``run``."""
+    task = run.task
+    res = plan_segment(job, run.ask, way)
+    if res.window is not None:  # the question's place in the record of choices; its times below
+        run.choices.append(Choice("", ["theta5_window"], [], ("jump", "stay").index(res.window.chosen), res.window.by))
+        window_choice = len(run.choices) - 1
+    sm = res.samples
+    for r, alts, flags in several_solutions(job, sm):  # degenerate states: choose in path order
+        if task.robot.limits.roll_coupling and roll_twins_only(alts):  # the IRp-6's Θ'5 twins: continuity
+            sm.theta[r] = nearest_solution(alts, sm.theta[r - 1])
+            continue
+        sm.theta[r] = run.choose(alts, sm.theta[r - 1], f"{job.where(float(sm.t_s[r]))} (AFP)", flags)
+    sm.theta[-1] = _pick_mfp(run, mfps[job.index + 1], sm.theta[-2])
+    if res.window is not None:  # one span for the event: where the final fulcrums wrap
+        window = locate_window(job, sm, res.window)
+        run.windows.append(window)
+        run.choices[window_choice] = replace(run.choices[window_choice], where=job.where(*window.t_s))
+    sm.euler_rad[-1] = mfps[job.index + 1].euler_rad  # the MFP as given (the samples continue it by whole turns)
+    run.divisions.append(res.division)
+    return res
+
+
+def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None) -> FulcrumTable:
+    """MFPs and AFPs in path order, segment by segment (:func:`plan_segment`); each segment's
+    record (:class:`_Planned`) into ``run.planned``."""
+    task = run.task
     theta = _pick_mfp(run, mfps[0], run.task.robot.home_rad)
     m0 = mfps[0]
     parts = [FulcrumTable(kind=np.array([KIND_MFP]), segment=np.array([0]), t_s=np.array([m0.time_s]),
@@ -215,32 +261,13 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
                           link_rad=theta[None], corrected=np.array([False]), turned_rad=np.zeros(1),
                           orientation_error_rad=np.zeros(1), s=np.zeros(1), key=np.zeros(1))]
     total, nseg = 1, len(task.segments)
-    for i, seg in enumerate(task.segments):
-        a, b = mfps[i], mfps[i + 1]
-        job = SegmentJob(i, SegmentPath(seg.shape, a.position_m, b.position_m), a, b, seg.dt_s, task.tool, theta,
-                         g.kind, g.dp_m, np.deg2rad(task.effective_df_deg), g.window, g.max_fulcrums, total, run.src,
-                         task.robot, g.max_correction_m)
-        res = plan_segment(job, run.ask)
-        if res.window is not None:  # the question's place in the record of choices; its times below
-            run.choices.append(Choice("", ["theta5_window"], [], ("jump", "stay").index(res.window.chosen),
-                                      res.window.by))
-            window_choice = len(run.choices) - 1
+    for i in range(nseg):
+        res = _plan_one(run, mfps, _segment_job(run, mfps, i, theta, total))
         sm = res.samples
-        for r, alts, flags in several_solutions(job, sm):  # degenerate states: choose in path order
-            if task.robot.limits.roll_coupling and roll_twins_only(alts):  # the IRp-6's Θ'5 twins: continuity
-                sm.theta[r] = nearest_solution(alts, sm.theta[r - 1])
-                continue
-            sm.theta[r] = run.choose(alts, sm.theta[r - 1], f"{job.where(float(sm.t_s[r]))} (AFP)", flags)
-        theta = _pick_mfp(run, b, sm.theta[-2])
-        sm.theta[-1] = theta
-        if res.window is not None:  # one span for the event: where the final fulcrums wrap
-            window = locate_window(job, sm, res.window)
-            run.windows.append(window)
-            run.choices[window_choice] = replace(run.choices[window_choice], where=job.where(*window.t_s))
-        sm.euler_rad[-1] = b.euler_rad  # the MFP as given (the samples continue it by whole turns)
         inner = np.arange(1, len(sm.f) - 1)
         parts.append(_rows(i, res, inner, True, min(i + 1, nseg - 1), float(total)))
-        run.divisions.append(res.division)
+        run.planned.append(_Planned(theta, (total, total + len(sm.f) - 1), res.window, res.other_travel))
+        theta = sm.theta[-1].copy()
         total += len(sm.f) - 1
         del res, sm, inner  # the segment's samples go before the next segment's (or the concatenation) come
         if progress is not None:
@@ -489,13 +516,21 @@ def _chord_distances(table: FulcrumTable, aifp: np.ndarray, chunk: int | None = 
     return np.bincount(rows, weights=distances, minlength=len(table))  # 0 + each AIFP's distance: exact
 
 
-def _window_alternative(task: Task, run: _Run) -> WindowAlternative | WindowAlternativeRefused:
+def _window_alternative(task: Task, run: _Run, mfps: list[ResolvedMFP],
+                        main: FulcrumTable) -> WindowAlternative | WindowAlternativeRefused:
     """What the other Θ'5 window policy would give: its fulcrum count and Θ'5 range, or why
-    it cannot be planned."""
+    it cannot be planned: ``plan()`` of the task with that policy, or where the policies alone
+    decided a free run without obstacles, only the segments that it plans otherwise
+    (:func:`_other_policy_free`)."""
     chosen = {w.chosen for w in run.windows}
     other = "stay" if "jump" in chosen else "jump"
     alt_task = replace(task, generation=replace(task.generation, window=other, choices=()))
     try:
+        by_policy = run.chooser is None and not task.generation.choices
+        quick = (_other_policy_free(alt_task, run, mfps, main)
+                 if by_policy and task.generation.kind == "free" and not task.obstacles else None)
+        if quick is not None:
+            return WindowAlternative(other, *quick)
         alt = plan(alt_task, verify=False, alternatives=False)
     except PlanError as exc:
         return WindowAlternativeRefused(other, str(exc))
@@ -504,3 +539,64 @@ def _window_alternative(task: Task, run: _Run) -> WindowAlternative | WindowAlte
                              (float(np.rad2deg(alt.actuator_rad[:, 4].min())),
                               float(np.rad2deg(alt.actuator_rad[:, 4].max()))))
 
+
+def _other_policy_free(alt_task: Task, run: _Run, mfps: list[ResolvedMFP], main: FulcrumTable):
+    """``plan(alt_task, verify=False)``'s fulcrum count and ranges of Θ'5 and of motor 5 [deg]
+    for a free run that the policies decided (``run``: its segments, ``main``: its table): a
+    segment that starts as it did and met no window has the same rows; one that met it is
+    planned the other way (its travel known); the segments after a change are planned again.
+    None where the other plan would refuse after its segments (a correction beyond
+    ``generation.max_correction``, times that do not increase): ``plan()`` says why."""
+    other, robot = alt_task.generation.window, alt_task.robot
+    alt = _Run(alt_task, None, [])
+    theta, total = main.link_rad[0].copy(), 1
+    acc = _AltRows(main.link_rad[:1], main.position_m[:1], main.ideal_m[:1], main.t_s[:1], main.corrected[:1], robot)
+    for i, rec in enumerate(run.planned):
+        same = bool(np.array_equal(theta, rec.start_theta)) and total <= rec.rows[0]
+        if same and rec.window is None:
+            r = slice(*rec.rows)
+            acc.add(main.link_rad[r], main.position_m[r], main.ideal_m[r], main.t_s[r], main.corrected[r])
+            theta = main.link_rad[r.stop - 1].copy()
+        else:
+            way = (None if not same or rec.other_travel is None else
+                   (rec.other_travel, replace(rec.window, chosen=other, by=f"policy {other}")))
+            sm = _plan_one(alt, mfps, _segment_job(alt, mfps, i, theta, total), way).samples
+            acc.add(sm.theta[1:], sm.position_m[1:], sm.ideal_m[1:], sm.t_s[1:], sm.corrected[1:])
+            theta = sm.theta[-1].copy()
+            del sm
+        total = acc.count
+    limit = alt_task.generation.max_correction_m
+    if not acc.increasing or (limit is not None and acc.corrected and acc.moved_m > limit):
+        return None
+    return acc.count, acc.link5_deg, acc.motor5_deg
+
+
+class _AltRows:
+    """The running count, Θ'5 and motor 5 ranges [rad], largest correction [m] and time order
+    of a table's rows added a block at a time (:func:`_other_policy_free`)."""
+
+    def __init__(self, link, position, ideal, t_s, corrected, robot: Robot):
+        self.robot, self.count, self.corrected, self.increasing = robot, 0, False, True
+        self.lo5 = self.lo_m5 = np.inf
+        self.hi5 = self.hi_m5 = -np.inf
+        self.moved_m, self.last_t = -np.inf, -np.inf
+        self.add(link, position, ideal, t_s, corrected)
+
+    def add(self, link, position, ideal, t_s, corrected) -> None:
+        if not len(t_s):
+            return
+        m5 = _by_rows(lambda t: to_actuators(t, robot=self.robot)[:, 4], link)
+        moved = _by_rows(lambda p, q: np.linalg.norm(p - q, axis=-1), position, ideal)
+        self.lo5, self.hi5 = min(self.lo5, float(link[:, 4].min())), max(self.hi5, float(link[:, 4].max()))
+        self.lo_m5, self.hi_m5 = min(self.lo_m5, float(m5.min())), max(self.hi_m5, float(m5.max()))
+        self.moved_m, self.corrected = max(self.moved_m, float(moved.max())), self.corrected or bool(corrected.any())
+        self.increasing = self.increasing and t_s[0] > self.last_t and bool(np.all(np.diff(t_s) > 0))
+        self.last_t, self.count = float(t_s[-1]), self.count + len(t_s)
+
+    @property
+    def link5_deg(self) -> tuple[float, float]:
+        return float(np.rad2deg(self.lo5)), float(np.rad2deg(self.hi5))
+
+    @property
+    def motor5_deg(self) -> tuple[float, float]:
+        return float(np.rad2deg(self.lo_m5)), float(np.rad2deg(self.hi_m5))

@@ -100,9 +100,15 @@ class Samples:
 
 @dataclass(frozen=True)
 class SegmentResult:
+    """The segment's samples, its division and window decision, and ``other_travel``: the Euler
+    travel [rad] (3,) that the other Θ'5 window policy takes, where the window was met on the
+    initial samples and that way exists (None otherwise): :func:`plan_segment`'s ``way`` plans
+    it without deciding again."""
+
     samples: Samples
     division: SegmentDivision
     window: WindowCrossing | None
+    other_travel: np.ndarray | None = None
 
 
 def _span(t0: float, t1: float | None) -> str:
@@ -380,8 +386,8 @@ def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[Wind
             where=where, alternatives=question.alternatives[:2])
     decision = WindowCrossing(job.index, (t0, t1), chosen, by, jump, stay_ok, reason, edge, t4)
     if chosen == "stay":
-        return decision, (alt, alt_div, alt_sm)
-    return decision, (travel, div, sm)
+        return decision, (alt, alt_div, alt_sm), travel
+    return decision, (travel, div, sm), (alt if stay_ok else None)
 
 
 # ----------------------------------------------------------------------------- refinement
@@ -414,7 +420,7 @@ def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: Wind
     while True:
         if len(_window_crossings(sm)):
             if window is None:
-                window, (new_travel, new_div, new_sm) = _decide_window(job, travel, div, sm, ask)
+                window, (new_travel, new_div, new_sm), _other = _decide_window(job, travel, div, sm, ask)
                 if window.chosen == "stay":
                     return _refine(job, new_div, new_travel, new_sm, window, ask)
             elif window.chosen == "stay":
@@ -633,18 +639,26 @@ def _raise_tube(job: SegmentJob, sm: Samples, k: int, window: WindowCrossing | N
 # ----------------------------------------------------------------------------- the stage
 
 
-def plan_segment(job: SegmentJob, ask) -> SegmentResult:
+def plan_segment(job: SegmentJob, ask, way: tuple[np.ndarray, WindowCrossing] | None = None) -> SegmentResult:
     """The fulcrums of one segment (both MFPs included) after formula (1), the corrections,
-    the window policy and the refinements. ``ask(question)`` returns (answer or None, by)."""
-    travel = euler_travel(job.a.euler_rad, job.b.euler_rad)
-    div, sm = _initial(job, travel)
-    window = None
-    if len(_window_crossings(sm)):
-        window, (travel, div, sm) = _decide_window(job, travel, div, sm, ask)
+    the window policy and the refinements. ``ask(question)`` returns (answer or None, by).
+    ``way``: (Euler travel [rad], the window decision) known already (another run's
+    ``other_travel`` and its policy's decision): the segment is planned that way, as the
+    decision would have planned it, without the samples that decide."""
+    other = None
+    if way is not None:
+        travel, window = way
+        div, sm = _initial(job, travel)
+    else:
+        travel = euler_travel(job.a.euler_rad, job.b.euler_rad)
+        div, sm = _initial(job, travel)
+        window = None
+        if len(_window_crossings(sm)):
+            window, (travel, div, sm), other = _decide_window(job, travel, div, sm, ask)
     sm, counts, window = _refine(job, div, travel, sm, window, ask)
     division = SegmentDivision(job.index, job.path.shape, div.n, div.limiting, DivisionTerms(**div.terms),
                                job.path.length_m, Refinements(**counts), len(sm.f) - 1)
-    return SegmentResult(sm, division, window)
+    return SegmentResult(sm, division, window, other)
 
 
 def several_solutions(job: SegmentJob, sm: Samples):
