@@ -222,8 +222,9 @@ def test_the_worked_examples_run_as_written(tmp_path):
 @pytest.mark.parametrize("window", ["jump", "stay"])
 def test_the_other_policy_of_a_free_run_is_the_whole_plan_of_that_policy(window, monkeypatch):
     """The summary's window_alternative of a free run (the other policy planned only where it
-    differs: the window's segment the other way, the segment after it as it was) is what the
-    task planned whole with that policy gives: its fulcrum count and Θ'5 and motor 5 ranges."""
+    differs: the window's segment the other way from the samples that decided, the segment
+    after it as it was) is what the task planned whole with that policy gives: its fulcrum
+    count and Θ'5 and motor 5 ranges."""
     from irb6_plan.bench import free_line_task
     from irb6_plan.plan2 import generate
 
@@ -237,7 +238,7 @@ def test_the_other_policy_of_a_free_run_is_the_whole_plan_of_that_policy(window,
         (run.task.generation.window, job.index, way is not None)) or real_plan_one(run, mfps, job, way))
     summary = plan(task, verify=False).summary
     other = "stay" if window == "jump" else "jump"
-    assert len(summary.window_crossings) == 1 and planned == [(window, 0, False), (window, 1, False), (other, 0, True)]
+    assert len(summary.window_crossings) == 1 and planned == [(window, 0, False), (other, 0, True), (window, 1, False)]
     whole = plan(replace(task, generation=replace(task.generation, window=other)), verify=False, alternatives=False)
     link5, act5 = np.rad2deg(whole.link_rad[:, 4]), np.rad2deg(whole.actuator_rad[:, 4])
     alt = summary.window_alternative

@@ -139,14 +139,16 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     stage = stage_hook or _no_hook
     with stage("resolve_mfps"):
         mfps = resolve_mfps(run)
+    other = _OtherPolicy(task) if alternatives and _OtherPolicy.applies(task, chooser) else None
     with stage("main_fulcrums"):
-        main = main_fulcrums(run, mfps, progress)
+        main = main_fulcrums(run, mfps, progress, other)
     with stage("check_corrections"):
         check_corrections(run, main)
     window_alt = None  # the other window policy's plan, before this run's AIFPs: its peak is not added to theirs
     if alternatives and run.windows:
         with stage("window_alternative"):
-            window_alt = _window_alternative(task, run, mfps, main)
+            window_alt = _window_alternative(task, run, mfps, main, other)
+    del other
     with stage("insert_aifps"):
         table, aifp_info = insert_aifps(run, main, mfps)
         del main
@@ -209,13 +211,11 @@ def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: i
 @dataclass(frozen=True)
 class _Planned:
     """One segment as planned: its arrival link coordinates [rad] (5,), its rows [start, stop)
-    of the main table (its AFPs and end MFP), its window decision and the other policy's travel
-    (:class:`~irb6_plan.plan2.segment.SegmentResult`)."""
+    of the main table (its AFPs and end MFP) and its window decision."""
 
     start_theta: np.ndarray
     rows: tuple[int, int]
     window: WindowCrossing | None
-    other_travel: np.ndarray | None
 
 
 def _segment_job(run: _Run, mfps: list[ResolvedMFP], i: int, theta: np.ndarray, total: int) -> SegmentJob:
@@ -250,9 +250,11 @@ def _plan_one(run: _Run, mfps: list[ResolvedMFP], job: SegmentJob, way=None) -> 
     return res
 
 
-def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None) -> FulcrumTable:
+def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None,
+                  other: _OtherPolicy | None = None) -> FulcrumTable:
     """MFPs and AFPs in path order, segment by segment (:func:`plan_segment`); each segment's
-    record (:class:`_Planned`) into ``run.planned``."""
+    record (:class:`_Planned`) into ``run.planned``, and into ``other`` (the other window
+    policy's plan, kept beside) where given."""
     task = run.task
     theta = _pick_mfp(run, mfps[0], run.task.robot.home_rad)
     m0 = mfps[0]
@@ -263,10 +265,15 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
     total, nseg = 1, len(task.segments)
     for i in range(nseg):
         res = _plan_one(run, mfps, _segment_job(run, mfps, i, theta, total))
+        way, res = res.other, replace(res, other=None)
         sm = res.samples
+        rec = _Planned(theta, (total, total + len(sm.f) - 1), res.window)
+        run.planned.append(rec)
+        if other is not None:  # before this segment's rows come: the other way's samples go first
+            other.segment(mfps, i, rec, sm, way)
+        del way
         inner = np.arange(1, len(sm.f) - 1)
         parts.append(_rows(i, res, inner, True, min(i + 1, nseg - 1), float(total)))
-        run.planned.append(_Planned(theta, (total, total + len(sm.f) - 1), res.window, res.other_travel))
         theta = sm.theta[-1].copy()
         total += len(sm.f) - 1
         del res, sm, inner  # the segment's samples go before the next segment's (or the concatenation) come
@@ -516,82 +523,122 @@ def _chord_distances(table: FulcrumTable, aifp: np.ndarray, chunk: int | None = 
     return np.bincount(rows, weights=distances, minlength=len(table))  # 0 + each AIFP's distance: exact
 
 
-def _window_alternative(task: Task, run: _Run, mfps: list[ResolvedMFP],
-                        main: FulcrumTable) -> WindowAlternative | WindowAlternativeRefused:
+def _window_alternative(task: Task, run: _Run, mfps: list[ResolvedMFP], main: FulcrumTable,
+                        other: _OtherPolicy | None = None) -> WindowAlternative | WindowAlternativeRefused:
     """What the other Θ'5 window policy would give: its fulcrum count and Θ'5 range, or why
-    it cannot be planned: ``plan()`` of the task with that policy, or where the policies alone
-    decided a free run without obstacles, only the segments that it plans otherwise
-    (:func:`_other_policy_free`)."""
+    it cannot be planned: from ``other`` (:class:`_OtherPolicy`, kept beside the run) where it
+    was, else ``plan()`` of the task with that policy."""
     chosen = {w.chosen for w in run.windows}
-    other = "stay" if "jump" in chosen else "jump"
-    alt_task = replace(task, generation=replace(task.generation, window=other, choices=()))
+    policy = "stay" if "jump" in chosen else "jump"
+    alt_task = replace(task, generation=replace(task.generation, window=policy, choices=()))
     try:
-        by_policy = run.chooser is None and not task.generation.choices
-        quick = (_other_policy_free(alt_task, run, mfps, main)
-                 if by_policy and task.generation.kind == "free" and not task.obstacles else None)
+        quick = other.result(mfps, main) if other is not None else None
         if quick is not None:
-            return WindowAlternative(other, *quick)
+            return WindowAlternative(policy, *quick)
         alt = plan(alt_task, verify=False, alternatives=False)
     except PlanError as exc:
-        return WindowAlternativeRefused(other, str(exc))
+        return WindowAlternativeRefused(policy, str(exc))
     link5 = np.rad2deg(alt.link_rad[:, 4])
-    return WindowAlternative(other, len(alt), (float(link5.min()), float(link5.max())),
+    return WindowAlternative(policy, len(alt), (float(link5.min()), float(link5.max())),
                              (float(np.rad2deg(alt.actuator_rad[:, 4].min())),
                               float(np.rad2deg(alt.actuator_rad[:, 4].max()))))
 
 
-def _other_policy_free(alt_task: Task, run: _Run, mfps: list[ResolvedMFP], main: FulcrumTable):
-    """``plan(alt_task, verify=False)``'s fulcrum count and ranges of Θ'5 and of motor 5 [deg]
-    for a free run that the policies decided (``run``: its segments, ``main``: its table): a
-    segment that starts as it did and met no window has the same rows; one that met it is
-    planned the other way (its travel known); the segments after a change are planned again.
-    None where the other plan would refuse after its segments (a correction beyond
-    ``generation.max_correction``, times that do not increase): ``plan()`` says why."""
-    other, robot = alt_task.generation.window, alt_task.robot
-    alt = _Run(alt_task, None, [])
-    theta, total = main.link_rad[0].copy(), 1
-    acc = _AltRows(main.link_rad[:1], main.position_m[:1], main.ideal_m[:1], main.t_s[:1], main.corrected[:1], robot)
-    for i, rec in enumerate(run.planned):
-        same = bool(np.array_equal(theta, rec.start_theta)) and total <= rec.rows[0]
-        if same and rec.window is None:
-            r = slice(*rec.rows)
-            acc.add(main.link_rad[r], main.position_m[r], main.ideal_m[r], main.t_s[r], main.corrected[r])
-            theta = main.link_rad[r.stop - 1].copy()
-        else:
-            way = (None if not same or rec.other_travel is None else
-                   (rec.other_travel, replace(rec.window, chosen=other, by=f"policy {other}")))
-            sm = _plan_one(alt, mfps, _segment_job(alt, mfps, i, theta, total), way).samples
-            acc.add(sm.theta[1:], sm.position_m[1:], sm.ideal_m[1:], sm.t_s[1:], sm.corrected[1:])
-            theta = sm.theta[-1].copy()
-            del sm
-        total = acc.count
-    limit = alt_task.generation.max_correction_m
-    if not acc.increasing or (limit is not None and acc.corrected and acc.moved_m > limit):
-        return None
-    return acc.count, acc.link5_deg, acc.motor5_deg
+class _OtherPolicy:
+    """The other Θ'5 window policy's plan of a free run without obstacles that the policies
+    decide (no chooser, no recorded choices), kept beside the run's own, segment by segment:
+    a segment that starts as the run's did and met no window has its rows; one that met the
+    window on its initial samples is planned the other way from the samples that decided
+    (``SegmentResult.other``); from the first segment that starts otherwise on, the segments
+    are planned again, after the run's (:meth:`result`). Only the summary's figures are kept."""
+
+    def __init__(self, task: Task):
+        policy = "stay" if task.generation.window == "jump" else "jump"
+        self.task = replace(task, generation=replace(task.generation, window=policy, choices=()))
+        self.run = _Run(self.task, None, [])
+        self.theta, self.total, self.resume = None, 1, None
+        self.pieces: list = []  # in path order: rows (start, stop) of the run's table, or an _AltRows
+        self.refused: PlanError | None = None
+
+    @staticmethod
+    def applies(task: Task, chooser: Chooser | None) -> bool:
+        g = task.generation
+        return chooser is None and not g.choices and g.kind == "free" and not task.obstacles and g.window != "error"
+
+    def segment(self, mfps: list[ResolvedMFP], i: int, rec: _Planned, sm, way) -> None:
+        """Segment ``i`` of the run planned (``rec``, its final samples ``sm``; ``way``: its
+        ``SegmentResult.other``): the other policy's segment, where it can be had now."""
+        if self.theta is None:
+            self.theta = rec.start_theta.copy()
+        if self.refused is not None or self.resume is not None:
+            return
+        if not (np.array_equal(self.theta, rec.start_theta) and self.total <= rec.rows[0]) or (
+                rec.window is not None and way is None):
+            self.resume = i
+            return
+        if rec.window is None:
+            self.pieces.append(rec.rows)
+            self.theta, self.total = sm.theta[-1].copy(), self.total + rec.rows[1] - rec.rows[0]
+            return
+        policy = self.task.generation.window
+        self._plan(mfps, i, (replace(rec.window, chosen=policy, by=f"policy {policy}"), way))
+
+    def _plan(self, mfps: list[ResolvedMFP], i: int, way=None) -> None:
+        try:
+            sm = _plan_one(self.run, mfps, _segment_job(self.run, mfps, i, self.theta, self.total), way).samples
+        except PlanError as exc:
+            self.refused = exc
+            return
+        self.pieces.append(_AltRows(sm.theta[1:], sm.position_m[1:], sm.ideal_m[1:], sm.t_s[1:], sm.corrected[1:],
+                                    self.task.robot))
+        self.theta, self.total = sm.theta[-1].copy(), self.total + len(sm.f) - 1
+
+    def result(self, mfps: list[ResolvedMFP], main: FulcrumTable):
+        """(fulcrum count, Θ'5 range [deg], motor 5 range [deg]) of ``plan(self.task,
+        verify=False)``, after the run's segments (``main``: its table); raises its PlanError;
+        None where that plan would refuse after its segments (a correction beyond
+        ``generation.max_correction``, times that do not increase): ``plan()`` says why."""
+        for i in range(self.resume if self.resume is not None else len(self.task.segments), len(self.task.segments)):
+            if self.refused is None:
+                self._plan(mfps, i)
+        if self.refused is not None:
+            raise self.refused
+        r = slice(0, 1)
+        acc = _AltRows(main.link_rad[r], main.position_m[r], main.ideal_m[r], main.t_s[r], main.corrected[r],
+                       self.task.robot)
+        for piece in self.pieces:
+            if isinstance(piece, tuple):
+                r = slice(*piece)
+                piece = _AltRows(main.link_rad[r], main.position_m[r], main.ideal_m[r], main.t_s[r],
+                                 main.corrected[r], self.task.robot)
+            acc.join(piece)
+        limit = self.task.generation.max_correction_m
+        if not acc.increasing or (limit is not None and acc.corrected and acc.moved_m > limit):
+            return None
+        return acc.count, acc.link5_deg, acc.motor5_deg
 
 
 class _AltRows:
-    """The running count, Θ'5 and motor 5 ranges [rad], largest correction [m] and time order
-    of a table's rows added a block at a time (:func:`_other_policy_free`)."""
+    """Rows of a table (link coordinates, positions, ideal points, times, corrected), kept as
+    their count, Θ'5 and motor 5 ranges [rad], largest correction [m] and time order
+    (:class:`_OtherPolicy`); :meth:`join` appends the rows after them."""
 
     def __init__(self, link, position, ideal, t_s, corrected, robot: Robot):
-        self.robot, self.count, self.corrected, self.increasing = robot, 0, False, True
-        self.lo5 = self.lo_m5 = np.inf
-        self.hi5 = self.hi_m5 = -np.inf
-        self.moved_m, self.last_t = -np.inf, -np.inf
-        self.add(link, position, ideal, t_s, corrected)
-
-    def add(self, link, position, ideal, t_s, corrected) -> None:
-        if not len(t_s):
-            return
-        m5 = _by_rows(lambda t: to_actuators(t, robot=self.robot)[:, 4], link)
+        m5 = _by_rows(lambda t: to_actuators(t, robot=robot)[:, 4], link)
         moved = _by_rows(lambda p, q: np.linalg.norm(p - q, axis=-1), position, ideal)
-        self.lo5, self.hi5 = min(self.lo5, float(link[:, 4].min())), max(self.hi5, float(link[:, 4].max()))
-        self.lo_m5, self.hi_m5 = min(self.lo_m5, float(m5.min())), max(self.hi_m5, float(m5.max()))
-        self.moved_m, self.corrected = max(self.moved_m, float(moved.max())), self.corrected or bool(corrected.any())
-        self.increasing = self.increasing and t_s[0] > self.last_t and bool(np.all(np.diff(t_s) > 0))
-        self.last_t, self.count = float(t_s[-1]), self.count + len(t_s)
+        self.count = len(t_s)
+        self.lo5, self.hi5 = float(link[:, 4].min()), float(link[:, 4].max())
+        self.lo_m5, self.hi_m5 = float(m5.min()), float(m5.max())
+        self.moved_m, self.corrected = float(moved.max()), bool(corrected.any())
+        self.first_t, self.last_t = float(t_s[0]), float(t_s[-1])
+        self.increasing = bool(np.all(np.diff(t_s) > 0))
+
+    def join(self, after: _AltRows) -> None:
+        self.increasing = self.increasing and after.increasing and after.first_t > self.last_t
+        self.count, self.last_t = self.count + after.count, after.last_t
+        self.lo5, self.hi5 = min(self.lo5, after.lo5), max(self.hi5, after.hi5)
+        self.lo_m5, self.hi_m5 = min(self.lo_m5, after.lo_m5), max(self.hi_m5, after.hi_m5)
+        self.moved_m, self.corrected = max(self.moved_m, after.moved_m), self.corrected or after.corrected
 
     @property
     def link5_deg(self) -> tuple[float, float]:

@@ -100,15 +100,15 @@ class Samples:
 
 @dataclass(frozen=True)
 class SegmentResult:
-    """The segment's samples, its division and window decision, and ``other_travel``: the Euler
-    travel [rad] (3,) that the other Θ'5 window policy takes, where the window was met on the
-    initial samples and that way exists (None otherwise): :func:`plan_segment`'s ``way`` plans
-    it without deciding again."""
+    """The segment's samples, its division and window decision, and ``other``: where the window
+    was met on the initial samples and the other Θ'5 window policy has a way, that way's
+    (Euler travel [rad] (3,), division, initial samples), which :func:`plan_segment`'s ``way``
+    plans without deciding again (None otherwise; drop it once used: it is a segment's samples)."""
 
     samples: Samples
     division: SegmentDivision
     window: WindowCrossing | None
-    other_travel: np.ndarray | None = None
+    other: tuple | None = None
 
 
 def _span(t0: float, t1: float | None) -> str:
@@ -386,8 +386,8 @@ def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[Wind
             where=where, alternatives=question.alternatives[:2])
     decision = WindowCrossing(job.index, (t0, t1), chosen, by, jump, stay_ok, reason, edge, t4)
     if chosen == "stay":
-        return decision, (alt, alt_div, alt_sm), travel
-    return decision, (travel, div, sm), (alt if stay_ok else None)
+        return decision, (alt, alt_div, alt_sm), (travel, div, sm)
+    return decision, (travel, div, sm), ((alt, alt_div, alt_sm) if stay_ok else None)
 
 
 # ----------------------------------------------------------------------------- refinement
@@ -639,16 +639,15 @@ def _raise_tube(job: SegmentJob, sm: Samples, k: int, window: WindowCrossing | N
 # ----------------------------------------------------------------------------- the stage
 
 
-def plan_segment(job: SegmentJob, ask, way: tuple[np.ndarray, WindowCrossing] | None = None) -> SegmentResult:
+def plan_segment(job: SegmentJob, ask, way: tuple | None = None) -> SegmentResult:
     """The fulcrums of one segment (both MFPs included) after formula (1), the corrections,
     the window policy and the refinements. ``ask(question)`` returns (answer or None, by).
-    ``way``: (Euler travel [rad], the window decision) known already (another run's
-    ``other_travel`` and its policy's decision): the segment is planned that way, as the
-    decision would have planned it, without the samples that decide."""
+    ``way``: (the window decision, and another run's ``other``: (Euler travel [rad], division,
+    initial samples)) known already: the segment is planned that way, as the decision would
+    have planned it, from those samples (used up)."""
     other = None
     if way is not None:
-        travel, window = way
-        div, sm = _initial(job, travel)
+        window, (travel, div, sm) = way
     else:
         travel = euler_travel(job.a.euler_rad, job.b.euler_rad)
         div, sm = _initial(job, travel)
