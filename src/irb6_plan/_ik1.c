@@ -88,47 +88,56 @@ static inline double np_clip1(double v)
     return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0 : v);
 }
 
-/* One closed-form branch of one pose (inverse.py's _branch) up to its five atan2: the
- * arguments (y[j], x[j]) of Θ'1..Θ'5 [rad]; returns whether the wrist centre is within reach.
- * flip: Θ'1 = azimuth + π; elbow +1 the working elbow, −1 the other. */
-static int branch_args(const Pose *p, const Geometry *g, int flip, int elbow, double y[5], double x5[5])
+/* The parts of inverse.py's _branch that the branches share: the wrist centre's azimuth
+ * (c1, s1) and distance ρ from the column axis (_wrist, _azimuth; on the column axis Θ'1 comes
+ * from the roll axis, or is 0 if it is vertical too), and the arm triangle's h, 1/d, cos α and
+ * sin α (_arm, the working elbow; the other negates sin α). */
+typedef struct {
+    double c1, s1, rho, rho2, h, inv_d, cos_al, sin_al;
+    int reach;
+} Shared;
+
+static void shared_args(const Pose *p, const Geometry *g, Shared *sh)
 {
     const double *x = p->x, *a = p->a, *o = p->o;
-    /* _wrist */
     double wx = o[0] - g->k * a[0], wy = o[1] - g->k * a[1], wz = o[2] - g->k * a[2];
     if (g->l6 != 0.0) {
         wx = wx - g->l6 * x[0];
         wy = wy - g->l6 * x[1];
         wz = wz - g->l6 * x[2];
     }
-    /* _azimuth: on the column axis Θ'1 comes from the roll axis (or is 0 if it is vertical too) */
-    double rho2 = wx * wx + wy * wy, rho = sqrt(rho2), c1, s1;
-    if (rho < 1e-12) {
+    sh->rho2 = wx * wx + wy * wy;
+    sh->rho = sqrt(sh->rho2);
+    if (sh->rho < 1e-12) {
         const double ah = hypot(a[0], a[1]);
-        c1 = ah > 1e-12 ? a[0] / ah : 1.0;
-        s1 = ah > 1e-12 ? a[1] / ah : 0.0;
-        rho = 0.0;
-        rho2 = 0.0;
+        sh->c1 = ah > 1e-12 ? a[0] / ah : 1.0;
+        sh->s1 = ah > 1e-12 ? a[1] / ah : 0.0;
+        sh->rho = 0.0;
+        sh->rho2 = 0.0;
     } else {
-        const double inv = 1.0 / rho;
-        c1 = wx * inv;
-        s1 = wy * inv;
+        const double inv = 1.0 / sh->rho;
+        sh->c1 = wx * inv;
+        sh->s1 = wy * inv;
     }
-    if (flip) {
-        c1 = -c1;
-        s1 = -s1;
-        rho = -rho;
-    }
-    /* _arm */
-    const double h = g->l1 - wz, d2 = rho2 + h * h;
-    const double inv_d = 1.0 / np_max(sqrt(d2), 1e-300);
-    double cos_al = (d2 + (g->l2 * g->l2 - g->l3 * g->l3)) * (inv_d * (0.5 / g->l2));
-    const int reach = fabs(cos_al) <= 1.0 + 1e-12;
-    cos_al = np_clip1(cos_al);
-    double sin_al = sqrt(1.0 - cos_al * cos_al);
-    if (elbow < 0)
-        sin_al = -sin_al;
-    const double cphi = rho * inv_d, sphi = h * inv_d;
+    sh->h = g->l1 - wz;
+    const double d2 = sh->rho2 + sh->h * sh->h;
+    sh->inv_d = 1.0 / np_max(sqrt(d2), 1e-300);
+    double cos_al = (d2 + (g->l2 * g->l2 - g->l3 * g->l3)) * (sh->inv_d * (0.5 / g->l2));
+    sh->reach = fabs(cos_al) <= 1.0 + 1e-12;
+    sh->cos_al = np_clip1(cos_al);
+    sh->sin_al = sqrt(1.0 - sh->cos_al * sh->cos_al);
+}
+
+/* One closed-form branch from the shared parts (inverse.py's _branch) up to its five atan2:
+ * the arguments (y[j], x[j]) of Θ'1..Θ'5 [rad]; returns whether the wrist centre is within
+ * reach. flip: Θ'1 = azimuth + π; elbow +1 the working elbow, −1 the other. */
+static int branch_from(const Pose *p, const Geometry *g, const Shared *sh, int flip, int elbow, double y[5],
+                       double x5[5])
+{
+    const double *x = p->x, *a = p->a;
+    const double c1 = flip ? -sh->c1 : sh->c1, s1 = flip ? -sh->s1 : sh->s1, rho = flip ? -sh->rho : sh->rho;
+    const double sin_al = elbow < 0 ? -sh->sin_al : sh->sin_al, cos_al = sh->cos_al, h = sh->h;
+    const double cphi = rho * sh->inv_d, sphi = h * sh->inv_d;
     const double c2 = cphi * cos_al + sphi * sin_al, s2 = sphi * cos_al - cphi * sin_al;
     /* _wrist_angles */
     const double u = c1 * a[0] + s1 * a[1];
@@ -143,7 +152,15 @@ static int branch_args(const Pose *p, const Geometry *g, int flip, int elbow, do
     x5[3] = u;
     y[4] = c1 * x[1] - s1 * x[0];
     x5[4] = (a[2] * (c1 * x[0] + s1 * x[1]) - u * x[2]) * inv_n;
-    return reach;
+    return sh->reach;
+}
+
+/* One closed-form branch of one pose (inverse.py's _branch) up to its five atan2. */
+static int branch_args(const Pose *p, const Geometry *g, int flip, int elbow, double y[5], double x5[5])
+{
+    Shared sh;
+    shared_args(p, g, &sh);
+    return branch_from(p, g, &sh, flip, elbow, y, x5);
 }
 
 /* Θ'5 = atan2(...) in (−π, π] [rad] wrapped into its window [lower5 − c·Θ'4, + 2π) (_wrist_angles). */
@@ -667,10 +684,12 @@ static PyObject *many_prepare(PyObject *self, PyObject *args)
     Py_BEGIN_ALLOW_THREADS
     for (Py_ssize_t i = 0; i < m; i++) {
         Pose p;
+        Shared sh;
         read_pose(base + i * v[0].strides[0], v[0].strides[1], v[0].strides[2], &p);
+        shared_args(&p, &g, &sh);
         for (int b = 0; b < 4; b++) {
             double y[5], x[5];
-            r4[4 * i + b] = (char)branch_args(&p, &g, BRANCH_FLIP(b), BRANCH_ELBOW(b), y, x);
+            r4[4 * i + b] = (char)branch_from(&p, &g, &sh, BRANCH_FLIP(b), BRANCH_ELBOW(b), y, x);
             for (int j = 0; j < 5; j++) {
                 Y[(5 * b + j) * m + i] = y[j];
                 X[(5 * b + j) * m + i] = x[j];
