@@ -195,13 +195,16 @@ def _pick_mfp(run: _Run, m: ResolvedMFP, previous: np.ndarray) -> np.ndarray:
                       int(singular_states(m.alternatives[0], robot=run.task.robot)), mfp=m.number)
 
 
-def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: int, key0: float):
-    """Table rows of a segment's samples: its interior AFPs and, optionally, its end MFP."""
+def _rows(seg: int, res: SegmentResult, end_seg: int, key0: float) -> FulcrumTable:
+    """Table rows of a segment's samples: its interior AFPs and its end MFP (views of the
+    samples' rows 1 on: :meth:`FulcrumTable.concat` copies them)."""
     sm = res.samples
-    rows = np.concatenate([inner, [len(sm.f) - 1]]) if with_end else inner
-    n = len(rows)
-    kinds = np.array([KIND_AFP] * len(inner) + ([KIND_MFP] if with_end else []))
-    segs = np.array([seg] * len(inner) + ([end_seg] if with_end else []), dtype=np.int64)
+    rows = slice(1, len(sm.f))
+    n = len(sm.f) - 1
+    last = np.zeros(n, dtype=np.intp)
+    last[-1] = 1
+    kinds = np.array([KIND_AFP, KIND_MFP])[last]
+    segs = np.where(last == 1, end_seg, seg).astype(np.int64)
     return FulcrumTable(kind=kinds, segment=segs, t_s=sm.t_s[rows], position_m=sm.position_m[rows],
                         ideal_m=sm.ideal_m[rows], euler_rad=sm.euler_rad[rows], link_rad=sm.theta[rows],
                         corrected=sm.corrected[rows], turned_rad=sm.turned_rad[rows], orientation_error_rad=np.zeros(n),
@@ -272,11 +275,10 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None,
         if other is not None:  # before this segment's rows come: the other way's samples go first
             other.segment(mfps, i, rec, sm, way)
         del way
-        inner = np.arange(1, len(sm.f) - 1)
-        parts.append(_rows(i, res, inner, True, min(i + 1, nseg - 1), float(total)))
+        parts.append(_rows(i, res, min(i + 1, nseg - 1), float(total)))
         theta = sm.theta[-1].copy()
         total += len(sm.f) - 1
-        del res, sm, inner  # the segment's samples go before the next segment's (or the concatenation) come
+        del res, sm  # the segment's samples go before the next segment's (or the concatenation) come
         if progress is not None:
             progress(i + 1, nseg)
     return FulcrumTable.concat(parts)
