@@ -220,6 +220,21 @@ def test_fastest_on_a_line_task_is_near_the_rest_to_rest_bound(planned, name):
     assert duration <= 1.10 * bound, (duration, bound)
 
 
+def test_fastest_says_where_it_stops_and_is_at_rest_there(planned):
+    """The corner's MFP is passed so slowly that ``fastest`` stops there: the summary names it
+    (``stopped_at_mfps``, printed as MFP 2), and the written stream is at rest when it reaches
+    it (every motor's velocity column within 1e-9 rad/s at the setpoint of its arrival time)."""
+    from irb6_plan.report import format_servo_summary
+    from irb6_plan.servo import servo
+
+    traj, _ = planned["corner"]
+    stream = servo(traj, timing="fastest")
+    assert stream.summary.stopped_at_mfps == (1,)
+    k = int(np.argmin(np.abs(stream.t_s - stream.t_s[0] - stream.summary.mfp_times_s[1])))
+    assert np.abs(stream.actuator_velocity_rad_s[k]).max() < 1e-9
+    assert "stops: at rest at MFP 2 (" in format_servo_summary(stream.summary)
+
+
 # ---------------------------------------------------------------------------- the jerk filter
 
 

@@ -455,7 +455,7 @@ def _stream_limiting(r: np.ndarray, jerk: np.ndarray) -> dict:
 def build_setpoint_summary(task, limits, *, timing: str, period_s: float, t_s: np.ndarray,
                            mfp_times_s, stretches: tuple[Stretch, ...], limiting: ServoLimiting | FastestLimiting,
                            ratios: np.ndarray, jerk_ratios: np.ndarray, certificate, actuator_rad: np.ndarray,
-                           link_rad: np.ndarray) -> SetpointSummary:
+                           link_rad: np.ndarray, stopped_at_mfps: tuple[int, ...] = ()) -> SetpointSummary:
     """The :class:`SetpointSummary` of a setpoint stream: its timing, its setpoint times ``t_s``
     (n,) [s from the first MFP] at the period [s], when it reaches each MFP [s], the stretched
     spans and the time law's limiting record (its constraint and share measured here on the
@@ -464,7 +464,7 @@ def build_setpoint_summary(task, limits, *, timing: str, period_s: float, t_s: n
     :data:`~irb6_plan.limit_quantities.JERK_NAMES`, the checks' third differences), the path's certificate (an object
     with the fields of :class:`irb6_plan.servo.certificate.Certificate`), the limits
     (:class:`~irb6_plan.params.MotionLimits`) and the arm's check of the actuator and link
-    coordinates (n, 5) [rad]."""
+    coordinates (n, 5) [rad]; ``stopped_at_mfps``: the interior MFPs (from 0) where it is at rest."""
     peak = {name: float(ratios[:, j].max()) for j, name in enumerate(CONSTRAINT_NAMES)}
     robot = task.robot
     motors = motors_from_actuators(actuator_rad, robot=robot) if robot.synchro_rad is not None else None
@@ -479,6 +479,7 @@ def build_setpoint_summary(task, limits, *, timing: str, period_s: float, t_s: n
         limits=LimitsDeg(**{q.file_field: q.to_file(limits.of(q)) for q in LIMIT_QUANTITIES + JERK_QUANTITIES}),
         robot=robot_check(robot, link_rad, motor_rad=motors),
         peak_jerk_ratio=JerkRatios(**{name: float(jerk_ratios[:, j].max()) for j, name in enumerate(JERK_NAMES)}),
+        stopped_at_mfps=tuple(int(i) for i in stopped_at_mfps),
     )
 
 
@@ -506,6 +507,9 @@ def format_servo_summary(summary: SetpointSummary) -> str:
         lines.append(f"limiting: {worst.replace('_', ' ')} (the most used, at {summary.largest_peak_ratio:.0%}; "
                      f"no speed or acceleration limit is used to {ACTIVE:.0%}: the law is smoothed to the "
                      "jerk limits, slowed where the jerk would pass them, and rounded up to whole periods)")
+    if summary.timing == "fastest" and summary.stopped_at_mfps:  # why fastest may equal task timing
+        lines.append(f"stops: at rest at MFP {', '.join(str(i + 1) for i in summary.stopped_at_mfps)} (a corner too "
+                     "sharp to blend, or one the law would pass so slowly that stopping there is faster)")
     if summary.timing == "task":  # the one verdict: plan --strict decides the motors by this stream
         lines.append("MFP times: every one kept (plan --strict accepts the motors)" if not summary.stretches else
                      f"MFP times: {len(summary.stretches)} span(s) stretched (plan --strict refuses the plan)")

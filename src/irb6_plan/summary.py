@@ -522,6 +522,11 @@ class SetpointSummary:
     CSV's ``motor1_rad..motor5_rad`` hold them) against them; None in files written before it."""
     peak_jerk_ratio: JerkRatios | None = None
     """The jerk limits' largest use (:class:`JerkRatios`); None in files written before it."""
+    stopped_at_mfps: tuple[int, ...] = ()
+    """The interior MFPs (numbered from 0) where the stream comes to rest: with ``task`` timing
+    every one; with ``fastest``, those whose corner is too sharp to blend and those its law would
+    pass slower than a stop pays (:data:`irb6_plan.servo.timelaw.STOP_BELOW`). Empty in files
+    written before it."""
 
 
 # ----------------------------------------------------------------------------- reading back

@@ -141,7 +141,8 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
         task, lim, timing=timing, period_s=h, t_s=p.tk, mfp_times_s=timelaw.mfp_arrival(p.plan, geom, mfp_t[0], timing),
         stretches=p.plan.stretches, limiting=p.plan.limiting, ratios=p.r,
         jerk_ratios=timelaw.jerk_ratios(q, th, h, lim), certificate=certificate,
-        actuator_rad=q, link_rad=th)
+        actuator_rad=q, link_rad=th,
+        stopped_at_mfps=tuple(i for i, k in enumerate(geom.mfp[1:-1], 1) if geom.blends[k] <= 0))
     return Setpoints(task=task, summary=summary, t_s=mfp_t[0] + p.tk, actuator_rad=q, actuator_velocity_rad_s=v,
                      actuator_acceleration_rad_s2=a, link_rad=th, link_velocity_rad_s=lv,
                      link_acceleration_rad_s2=la, position_m=p.pos, path_distance_m=dist,
