@@ -146,3 +146,25 @@ def test_ik_says_a_point_beyond_the_arm_is_out_of_reach(capsys):
     r = ik_json(capsys, 3, 0, 1, "auto", 90, 0)
     assert not r["valid"] and r["valid_branches"] == []
     assert all(any("beyond the arm's reach" in w for w in b["reasons"]) for b in r["branches"])
+
+
+@pytest.mark.parametrize("words", [["-10", "-90", "0", "0", "0"], ["-10,", "-90,", "0,", "0,", "0"]])
+def test_the_pose_is_one_word_or_five(tmp_path, capsys, words):
+    """``view --pose`` takes the five angles as ``--tool`` takes its two: one word with commas,
+    or a word each; and it bounds them as ``fk`` does (±360°, with fk's words)."""
+    rc, _, err = cli(capsys, "view", "--pose", *words, "--html", tmp_path / "pose.html")
+    assert rc == 0, err
+    assert (tmp_path / "pose.html").stat().st_size > 0
+    rc, out, err = cli(capsys, "view", "--pose", "10,-90,0,0,500", "--html", tmp_path / "far.html")
+    one_line_error(rc, err, "--pose TH5 '500': must be within ±360 deg (the command line takes degrees)")
+    assert not (tmp_path / "far.html").exists()
+
+
+def test_a_usage_error_names_the_program_once(capsys):
+    """argparse's refusals are one line with the program named once: ``irb6-plan: error:
+    unrecognized arguments: ...``, and a command's own name where it is a command's."""
+    rc, _, err = cli(capsys, "fk", "0", "-90", "0", "0", "0", "--tool", "0.05", "0.16", "0.2")
+    one_line_error(rc, err, "unrecognized arguments: 0.2 (see irb6-plan --help)")
+    assert err.count("irb6-plan") == 2  # the prefix and the help to read
+    rc, _, err = cli(capsys, "ik", "1", "2")
+    one_line_error(rc, err, "irb6-plan ik: the following arguments are required")

@@ -550,6 +550,7 @@ def test_a_slow_plan_is_feasible_and_strict_writes_it(tmp_path):
     r = run("plan", "one.toml", "-o", "one.csv", "--strict", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "motors at the task's times: feasible" in r.stdout and (tmp_path / "one.csv").is_file()
+    assert "also counts the ramps" not in r.stdout  # --strict printed its verdict: no next step to it
 
 
 def test_a_period_too_long_for_the_tube_is_refused(tmp_path):

@@ -124,7 +124,8 @@ class _Parser(argparse.ArgumentParser):
     and where to read the usage, instead of the usage and the message on two or more lines."""
 
     def error(self, message: str):  # type: ignore[override]
-        raise _UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
+        where = f"{self.prog}: " if " " in self.prog else ""  # a command's name; the program's is the prefix already
+        raise _UsageError(f"{where}{message} (see {self.prog} --help)")
 
 
 class _Version(argparse.Action):
@@ -203,7 +204,8 @@ def _add_view(sub) -> None:
     pv = sub.add_parser("view", help="meshcat scene of a trajectory (.csv), a task (.toml) or one pose")
     pv.add_argument("source", nargs="?", help="a task (.toml), a trajectory (.csv, .json or .npz of irb6-plan plan) "
                     "or a setpoint CSV of irb6-plan servo (with its sidecar)")
-    pv.add_argument("--pose", help="show one pose: five link angles in degrees, 'th1,th2,th3,th4,th5'")
+    pv.add_argument("--pose", help="show one pose: five link angles in degrees, 'th1,th2,th3,th4,th5' or "
+                    "th1 th2 th3 th4 th5")
     _add_tool(pv, "; for --pose without a file")
     pv.add_argument("--html", help="write the scene (animation included) to one offline HTML file")
     pv.add_argument("--dp", type=float, help="tube diameter DP [m] for setpoints (default: their task's)")
@@ -281,15 +283,18 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-_JOINED_OPTIONS = ("--pose", "--x", "--y", "--z", "--yaw", "--tool")
-"""The options whose value is one word that may start with '-' (a negative angle or length)."""
+_JOINED_OPTIONS = {"--pose": 5, "--x": 1, "--y": 1, "--z": 1, "--yaw": 1, "--tool": 2}
+"""The options whose value is one word that may start with '-' (a negative angle or length), with
+how many comma-separated numbers it holds: ``--pose`` five angles, ``--tool`` two lengths (each
+may also be given as that many words)."""
 
 
 def _join_option_values(argv: list[str]) -> list[str]:
     """``--pose -10,-90,0,0,0`` as ``--pose=-10,-90,0,0,0``: argparse takes a value that starts
-    with '-' for an option, and half the working space has a negative Θ'1. ``--tool L6 LAMBDA6``
-    (two numbers) becomes ``--tool=L6,LAMBDA6``, the one form the tool is parsed from
-    (:data:`irb6_plan.commands.TOOL_FORM`)."""
+    with '-' for an option, and half the working space has a negative Θ'1. A value given as
+    several numbers (``--tool L6 LAMBDA6``, ``--pose -10 -90 0 0 0``, ``--tool 0.05, 0.16``) is
+    joined with commas up to the option's count (:data:`_JOINED_OPTIONS`), the one form it is
+    parsed from (:data:`irb6_plan.commands.TOOL_FORM`)."""
     out, k = [], 0
     while k < len(argv):
         a = argv[k]
@@ -298,8 +303,9 @@ def _join_option_values(argv: list[str]) -> list[str]:
             k += 1
             continue
         value, k = argv[k + 1], k + 2
-        if a == "--tool" and "," not in value and k < len(argv) and _is_number(argv[k]):
-            value, k = f"{value},{argv[k]}", k + 1
+        while (len([w for w in value.split(",") if w.strip()]) < _JOINED_OPTIONS[a] and k < len(argv)
+               and _is_number(argv[k].rstrip(","))):
+            value, k = f"{value.rstrip(',')},{argv[k]}", k + 1
         out.append(f"{a}={value}")
     return out
 

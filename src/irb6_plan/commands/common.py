@@ -167,16 +167,34 @@ def is_setpoints(source) -> bool:
     return isinstance(source, Setpoints)
 
 
-def parse_pose(text: str):
-    """``--pose 'th1,th2,th3,th4,th5'`` [deg] -> the link angles [rad]."""
+ANGLE_LIMIT_DEG = 360.0
+"""The command line's angles are degrees within ±360: beyond a turn they are almost surely radians
+or a slip, and are refused."""
+
+
+def number(word: str, name: str, unit: str, limit: float) -> float:
+    """``word`` as a finite number within ±``limit`` [unit], or a one-line PlanError naming it."""
     try:
-        vals = [float(v) for v in text.replace(" ", "").split(",")]
+        v = float(word)
     except ValueError:
-        raise PlanError(f"--pose {show_value(text)}: give five link angles in degrees, e.g. '0,-90,0,0,0'") from None
-    if len(vals) != 5 or not all(np.isfinite(vals)) or max(abs(v) for v in vals) > 1e6:
-        raise PlanError(f"--pose {show_value(text)}: give five finite link angles in degrees (within ±1e6), "
-                        "e.g. '0,-90,0,0,0'")
-    return np.deg2rad(vals)
+        raise PlanError(f"{name} {escape(word, 80)!r}: not a number [{unit}]") from None
+    if not math.isfinite(v):
+        raise PlanError(f"{name} {escape(word, 80)!r}: must be a finite number [{unit}]")
+    if abs(v) > limit:
+        words = {"deg": "degrees", "m": "metres"}[unit]
+        raise PlanError(f"{name} {escape(word, 80)!r}: must be within ±{limit:g} {unit} (the command line "
+                        f"takes {words})")
+    return v
+
+
+def parse_pose(text: str):
+    """``--pose 'th1,th2,th3,th4,th5'`` [deg] -> the link angles [rad], each as ``fk`` takes it
+    (:func:`number`, within ±:data:`ANGLE_LIMIT_DEG`)."""
+    words = text.replace(" ", "").split(",")
+    if len(words) != 5:
+        raise PlanError(f"--pose {show_value(text)}: give five link angles in degrees, e.g. '0,-90,0,0,0' "
+                        "or 0 -90 0 0 0")
+    return np.deg2rad([number(w, f"--pose TH{k + 1}", "deg", ANGLE_LIMIT_DEG) for k, w in enumerate(words)])
 
 
 def tool_option(text: str | None) -> Tool:

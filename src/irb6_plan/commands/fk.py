@@ -13,8 +13,8 @@ import numpy as np
 from ..actuators import limit_violations
 from ..kinematics import forward_kinematics
 from ..rotations import matrix_to_euler_zyz
-from .common import robot_option, tool_option
-from .ik import ANGLE_LIMIT_DEG, coordinates, header, listed, number
+from .common import ANGLE_LIMIT_DEG, number, robot_option, tool_option
+from .ik import coordinates, header, listed
 
 
 def pose(link_deg, tool, robot) -> dict:

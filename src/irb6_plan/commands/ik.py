@@ -17,11 +17,8 @@ from ..kinematics.constraint import solve_phi_for_constraint
 from ..plan2.mfp import pose_matrix
 from ..task import LENGTH_LIMIT_M
 from . import TOOL_FORM
-from .common import robot_option, tool_option
+from .common import ANGLE_LIMIT_DEG, number, robot_option, tool_option
 
-ANGLE_LIMIT_DEG = 360.0
-"""The command line's angles are degrees within ±360: beyond a turn they are almost surely radians
-or a slip, and are refused."""
 IK_TOL_M = 1e-6
 """The constraint residual [m] ``ik`` accepts by default (``--tol``): a pose typed as ``fk``
 prints it (9 decimals in m, 6 in deg) is within 2e-8 m of the constraint."""
@@ -29,21 +26,6 @@ BRANCHES = tuple((az, elbow, five) for az in ("azimuth", "azimuth + 180°") for 
                  for five in ("lower", "upper"))
 """The eight closed-form branches in :attr:`~irb6_plan.kinematics.IKResult.solutions`' order:
 Θ'1's branch, the elbow, and which of Θ'5 and its twin 360° away."""
-
-
-def number(word: str, name: str, unit: str, limit: float) -> float:
-    """``word`` as a finite number within ±``limit`` [unit], or a one-line PlanError naming it."""
-    try:
-        v = float(word)
-    except ValueError:
-        raise PlanError(f"{name} {escape(word, 80)!r}: not a number [{unit}]") from None
-    if not math.isfinite(v):
-        raise PlanError(f"{name} {escape(word, 80)!r}: must be a finite number [{unit}]")
-    if abs(v) > limit:
-        words = {"deg": "degrees", "m": "metres"}[unit]
-        raise PlanError(f"{name} {escape(word, 80)!r}: must be within ±{limit:g} {unit} (the command line "
-                        f"takes {words})")
-    return v
 
 
 def listed(a) -> list | None:
