@@ -574,7 +574,7 @@ def test_a_widened_tube_is_reported(tmp_path):
     example = PAPER_PATH.parent / "correction_free.toml"
     r = run("servo", str(example), "-o", str(tmp_path / "cf.csv"), "--timing", "fastest")
     assert r.returncode == 0, r.stderr
-    assert re.search(r"the plan itself strays up to [0-9.e-]+ m .* in \d+ spline intervals", r.stdout)
+    assert re.search(r"the plan itself strays up to [0-9.e-]+ m .* in \d+ of the path's intervals", r.stdout)
 
 
 def test_a_setpoint_csv_carries_its_limits_to_the_plot(tmp_path):

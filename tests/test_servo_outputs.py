@@ -296,3 +296,20 @@ def test_the_limiting_constraint_counts_the_jerk_limits():
     jerk[1, JERK_NAMES.index("motor2_jerk")] = 0.9985
     assert _stream_limiting(r, jerk) == {"constraint": "motor2_jerk", "active_fraction": 0.25}
     assert _stream_limiting(r, np.zeros_like(jerk)) == {"constraint": "motor4_acceleration", "active_fraction": 0.0}
+
+
+def test_the_limiting_line_gives_a_share_below_one_percent_in_words(written):
+    """A constraint active at fewer than half a percent of the setpoints (a jerk's short ramps)
+    reads "under 1%" of the time, not "0%"; at a half percent and above, the share rounded."""
+    import dataclasses
+
+    from irb6_plan.report import format_servo_summary
+
+    _, sp = written
+    lim = sp.summary.limiting
+    line = {share: next(x for x in format_servo_summary(dataclasses.replace(
+        sp.summary, limiting=dataclasses.replace(lim, constraint="motor2_jerk", active_fraction=share))).splitlines()
+        if x.startswith("limiting:")) for share in (0.004, 0.006, 0.25)}
+    assert line[0.004] == "limiting: motor2 jerk (at >= 99% of its limit for under 1% of the time)"
+    assert line[0.006] == "limiting: motor2 jerk (at >= 99% of its limit for 1% of the time)"
+    assert line[0.25].endswith("for 25% of the time)")

@@ -528,8 +528,8 @@ def format_servo_summary(summary: SetpointSummary) -> str:
                     "from the corrected fulcrums' chord" if summary.setpoints_beside_corrections else ""))
     if summary.widened_intervals:
         lines.append(f"  the plan itself strays up to {summary.plan_largest_distance_m:.3e} m from the path between "
-                     f"its fulcrums (free generation has no AIFPs): in {summary.widened_intervals} spline "
-                     f"intervals the bound is 1.1 x the plan's own distance, not DP/2")
+                     f"its fulcrums (free generation has no AIFPs): in {summary.widened_intervals} of the "
+                     f"path's intervals the bound is 1.1 x the plan's own distance, not DP/2")
     return "\n".join(lines)
 
 
