@@ -260,9 +260,10 @@ def inverse_kinematics(
     return inverse_kinematics_array(T, tool, limits, constraint_tol, limit_tol, robot=robot)
 
 
-SOLVE_CHUNK = 8192
-"""Poses of a batch :func:`inverse_kinematics` solves in the C module at a time (its (40, chunk)
-float64 atan2 arguments stay a few MB)."""
+SOLVE_CHUNK = 512
+"""Poses of a batch :func:`inverse_kinematics` solves in the C module at a time: its (40, chunk)
+float64 atan2 arguments (160 kB) stay in the cache between the three passes (measured: 512
+poses a chunk take about half the time a pose of 8,192)."""
 
 
 def _solve_many(T: np.ndarray, tool: Tool, limits: params.JointLimits, constraint_tol: float, limit_tol: float,
