@@ -29,6 +29,7 @@ import signal
 import stat
 import tomllib
 import zipfile
+from collections import deque
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -300,16 +301,57 @@ CSV does not have that digest (a cut CSV, or a CSV and a sidecar of two runs). S
 written before it was introduced have no such key: their pairs are read unchecked."""
 
 
-class _Digesting:
-    """A binary file that also takes the SHA-256 and the line count of what is written to it."""
+DIGEST_THREAD_BYTES = 4 << 20
+"""Bytes a file written with a sidecar has reached when its SHA-256 moves to a thread of its own
+(hashlib releases the GIL on large buffers): each block is hashed while the next is formatted
+and written. A smaller file is hashed as it is written (a thread's start would cost more)."""
+DIGEST_PENDING = 4
+"""Blocks handed to the hashing thread and not yet hashed, at most (the writer waits)."""
 
-    def __init__(self, fh) -> None:
-        self._fh, self.sha, self.lines = fh, hashlib.sha256(), 0
+
+class _Digesting:
+    """A binary file that also takes the SHA-256 (and, with ``count_lines``, the line count) of
+    what is written to it; from :data:`DIGEST_THREAD_BYTES` on, ``bytes`` blocks are hashed on
+    a thread, in order (:meth:`hexdigest` waits for them). Use it as a context manager, so that
+    the thread ends whatever the writer raises."""
+
+    def __init__(self, fh, count_lines: bool = True) -> None:
+        self._fh, self.sha, self.lines, self._count = fh, hashlib.sha256(), 0, count_lines
+        self._written, self._pool, self._pending = 0, None, deque()
 
     def write(self, data) -> int:
-        self.sha.update(data)
-        self.lines += bytes(data).count(b"\n")
+        self._written += len(data)
+        if self._pool is None and self._written >= DIGEST_THREAD_BYTES and isinstance(data, bytes):
+            # stdlib, 12-31 ms to import (threading, queue): only a file this large needs it
+            from concurrent.futures import ThreadPoolExecutor  # 12-31 ms: see the comment above
+
+            self._pool = ThreadPoolExecutor(1)  # one worker: the blocks are hashed in order
+        if self._pool is not None and isinstance(data, bytes):  # immutable: safe to hash later
+            self._pending.append(self._pool.submit(self.sha.update, data))
+            if len(self._pending) > DIGEST_PENDING:
+                self._pending.popleft().result()
+        else:
+            self._drain()
+            self.sha.update(data)
+        if self._count:
+            self.lines += bytes(data).count(b"\n")
         return self._fh.write(data)
+
+    def _drain(self) -> None:
+        while self._pending:
+            self._pending.popleft().result()
+
+    def hexdigest(self) -> str:
+        """The SHA-256 (hex) of everything written, once every block is hashed."""
+        self._drain()
+        return self.sha.hexdigest()
+
+    def __enter__(self) -> _Digesting:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def write_with_sidecar(path: Path, emit, meta: dict, rows: int | None = None) -> Path:
@@ -318,14 +360,15 @@ def write_with_sidecar(path: Path, emit, meta: dict, rows: int | None = None) ->
     temporary files, then both renamed, with the signals held; an interrupt or a failure
     leaves the old pair as it was. Two runs writing one name at once can still leave one's
     CSV beside the other's sidecar: the digest makes a reader refuse that pair. ``rows``: the
-    data rows of a file that is no CSV (default: the CSV's lines after its header)."""
+    file's data rows where the writer knows them (a CSV's table, or the setpoints of a file
+    that is no CSV); default: the CSV's lines after its header, counted as it is written."""
     path = Path(path)
     digest: dict = {}
 
     def emit_csv(fh) -> None:
-        out = _Digesting(fh)
-        emit(out)
-        digest.update(sha256=out.sha.hexdigest(), rows=max(out.lines - 1, 0) if rows is None else int(rows))
+        with _Digesting(fh, count_lines=rows is None) as out:
+            emit(out)
+            digest.update(sha256=out.hexdigest(), rows=max(out.lines - 1, 0) if rows is None else int(rows))
 
     def emit_side(fh) -> None:
         fh.write((json.dumps({**meta, PAIR_KEY: digest}, indent=1, allow_nan=False) + "\n").encode())
@@ -466,7 +509,7 @@ def write_trajectory(traj: Trajectory, path: str | Path) -> Path:
         return atomic_write(p, lambda fh: _write_trajectory_npz(traj, fh))
     if not sidecar_fits(p):  # the name leaves no room: the CSV alone (the CLI says so)
         return atomic_write(p, lambda fh: _write_trajectory_csv(traj, fh))
-    return write_with_sidecar(p, lambda fh: _write_trajectory_csv(traj, fh), trajectory_meta(traj))
+    return write_with_sidecar(p, lambda fh: _write_trajectory_csv(traj, fh), trajectory_meta(traj), rows=len(traj))
 
 
 @dataclass(frozen=True)
