@@ -157,6 +157,54 @@ def test_format_rows_refuses_what_it_cannot_format():
     assert mod.format_rows([np.zeros(3)], 1, 1) == b""
 
 
+def test_call_rows_collects_each_calls_result_and_the_watched_arrays():
+    """call_rows on a hand-made function: each row passed in x, the result and a watched array
+    (strided, updated in place by the call) copied row by row; its refusals and a raised error."""
+    mod = _csv17()
+    x, state = np.empty(2), np.zeros((3, 2))
+    watched = state.T  # a strided view, as a binding's column-major matrix is
+
+    def fn(a, v, b):
+        state[:] = v.sum() * np.arange(6.0).reshape(3, 2)
+        return np.array([[a * v[0], b * v[1]]])
+
+    q = np.array([[1.0, 2.0], [3.0, -4.0], [0.5, 0.25]])
+    out, dest = np.empty((3, 2)), np.empty((3, 2, 3))
+    mod.call_rows(fn, (2.0, x, -1.0), x, q, out, [(watched, dest)])
+    assert np.array_equal(out, q * [2.0, -1.0])
+    assert np.array_equal(dest, q.sum(axis=1)[:, None, None] * np.arange(6.0).reshape(3, 2).T)
+    mod.call_rows(fn, (1.0, x, 1.0), x, q[:0], None, ())
+    with pytest.raises(ValueError, match="x must be one of args"):
+        mod.call_rows(fn, (1.0, x.copy(), 1.0), x, q, out, ())
+    with pytest.raises(ValueError, match="fn gave 2 values, out's rows hold 3"):
+        mod.call_rows(fn, (1.0, x, 1.0), x, q, np.empty((3, 3)), ())
+    with pytest.raises(ValueError, match="rows"):
+        mod.call_rows(fn, (1.0, x, 1.0), x, q, np.empty((2, 2)), ())
+    with pytest.raises(TypeError, match="float64"):
+        mod.call_rows(fn, (1.0, x, 1.0), x, q.astype(np.float32), out, ())
+
+    def fails(v):
+        raise RuntimeError("from fn")
+
+    with pytest.raises(RuntimeError, match="from fn"):
+        mod.call_rows(fails, (x,), x, q, out, ())
+
+
+def test_singular_values_refuses_what_it_cannot_take():
+    mod = _csv17()
+    with pytest.raises(ValueError, match="p <= m <= 8"):
+        mod.singular_values(np.zeros((2, 9, 9)), np.empty((2, 9)))
+    with pytest.raises(ValueError, match="out"):
+        mod.singular_values(np.zeros((2, 6, 5)), np.empty((2, 6)))
+    with pytest.raises(TypeError, match="float64"):
+        mod.singular_values(np.zeros((2, 6, 5), dtype=np.float32), np.empty((2, 5)))
+    out = np.empty((3, 5))
+    a = np.zeros((3, 6, 5))
+    a[1, 0, 0], a[2] = np.nan, 1e-200 * np.eye(6, 5)
+    assert mod.singular_values(a, out) == [1, 2]  # left to the caller: not finite, out of scale
+    assert np.array_equal(out[0], np.zeros(5)) and np.isnan(out[1:]).all()
+
+
 def _servo_csv_before(sp):
     """The setpoint CSV as servo wrote it before the C writer (np.char.mod a column)."""
     cols = sp.columns()

@@ -76,6 +76,18 @@ def model():
     return IRb6Pinocchio(TOOL)
 
 
+@pytest.fixture(params=["c", "python"])
+def check_path(request):
+    """A test of the Pinocchio check on both paths: the C loops of ``_csv17`` (``call_rows``,
+    ``singular_values``; a failure where the module was not built) and the numpy path, the
+    reference (``_native.pure_python("_csv17")``)."""
+    from helpers import on_each_path
+
+    yield from on_each_path(request.param, "python", "_csv17", required=True, missing=(
+        "irb6_plan._csv17 is not built: install with a C compiler and Python's headers, "
+        "or set IRB6_PLAN_PURE_PYTHON=1 to test the pure-Python code only"))
+
+
 def test_verify_agrees_with_the_two_loops(model, rng):
     th = _hard_configurations(rng, 6000)
     T = forward_kinematics(th, TOOL)
@@ -91,7 +103,7 @@ def test_verify_agrees_with_the_two_loops(model, rng):
     assert v.max_position_error_m == float(dp0.max())
 
 
-def test_sigma_min_equals_the_svd_to_1e_14(model, rng):
+def test_sigma_min_equals_the_svd_to_1e_14(model, rng, check_path):
     th = _hard_configurations(rng, 20000)
     sv0 = _svd_singular_values(model, th)
     w = model.verify(th, forward_kinematics(th, TOOL), sigma_min=True)
@@ -103,7 +115,7 @@ def test_sigma_min_equals_the_svd_to_1e_14(model, rng):
     assert rep.singular.sum() > 100  # the sample does reach singular states
 
 
-def test_singular_values_tiers_and_shapes(rng):
+def test_singular_values_tiers_and_shapes(rng, check_path):
     # Random Gram-badly-conditioned matrices, wide and tall, batched in two dimensions.
     for m, k in ((6, 5), (6, 8), (3, 3), (6, 1)):
         J = rng.normal(size=(4, 50, m, k))
@@ -115,6 +127,29 @@ def test_singular_values_tiers_and_shapes(rng):
         assert got.shape == ref.shape
         assert np.abs(got - ref).max() <= SIGMA_AGREEMENT * max(1.0, float(ref.max()) ** 2)
     assert singular_values(np.zeros((0, 6, 5))).shape == (0, 5)
+
+
+def test_singular_values_near_rank_deficiency_and_odd_entries(rng, check_path):
+    """Matrices U·diag(σ)·Vᵀ with σ spread over 1e-16..3 and, in a third, the two smallest
+    10⁻¹⁰ times smaller again (the Gram tiers' hard case), against the SVD; entries that are
+    not finite or far out of scale (which the C rotations leave to numpy) fare as on numpy's
+    path."""
+    n = 3000
+    U = np.linalg.qr(rng.normal(size=(n, 6, 6)))[0][:, :, :5]
+    V = np.linalg.qr(rng.normal(size=(n, 5, 5)))[0]
+    s = np.sort(10.0 ** rng.uniform(-16, 0.5, (n, 5)), axis=1)[:, ::-1]
+    s[: n // 3, -2:] *= 1e-10
+    A = (U * s[:, None, :]) @ V
+    A[6] *= 1e-300  # squares that underflow (the C rotations leave it to numpy)
+    ref = np.linalg.svd(A, compute_uv=False)
+    got = singular_values(A)
+    scale = np.maximum(1.0, ref[:, :1])
+    assert np.all(np.abs(got - ref) <= SIGMA_AGREEMENT * scale)
+    bad = A[:3].copy()
+    bad[0, 2, 3], bad[1, 0, 0], bad[2, 5, 4] = np.nan, np.inf, -np.inf
+    with np.errstate(invalid="ignore"):
+        with pytest.raises(np.linalg.LinAlgError):  # numpy's path on those rows, as before
+            singular_values(bad)
 
 
 def test_generic_detector_matches_the_svd_on_ur5():
@@ -468,8 +503,9 @@ def test_aifp_evaluation_in_chunks_agrees_by_the_rule(monkeypatch):
 # ----------------------------------------------------------------- the planner's bulk passes
 
 
-def test_pinocchio_bulk_pass_agrees_with_the_row_loop(model, rng):
-    """tool_frames_bulk (one placement lookup, lists stacked) against tool_frames_into (row stores)."""
+def test_pinocchio_bulk_pass_agrees_with_the_row_loop(model, rng, check_path):
+    """tool_frames_bulk (the C loop, or one placement lookup and lists stacked) against
+    tool_frames_into (row stores): the same Pinocchio calls, the same values."""
     theta = _hard_configurations(rng, 3000)
     q = link_to_urdf(theta)
     p, R, J = np.empty((len(q), 3)), np.empty((len(q), 3, 3)), np.empty((len(q), 6, 5))
@@ -479,6 +515,8 @@ def test_pinocchio_bulk_pass_agrees_with_the_row_loop(model, rng):
     assert agree(H[:, 3], np.broadcast_to([0.0, 0.0, 0.0, 1.0], (len(q), 4)))
     H0, J0 = model.tool_frames_bulk(q[:0])
     assert H0.shape == (0, 4, 4) and J0.shape == (0, 6, 5)
+    p1, R1, J1 = model.tool_pass(q[7:8])
+    assert agree(p1, p[7:8]) and agree(R1, R[7:8]) and agree(J1, J[7:8])
     v = model.verify(theta, forward_kinematics(theta, model.tool), sigma_min=True)
     dp0, ang0 = _row_by_row_verify(model, theta, forward_kinematics(theta, model.tool))
     assert agree(v.position_error_m, dp0) and agree(v.orientation_error_rad, ang0)

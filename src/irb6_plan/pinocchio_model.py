@@ -16,11 +16,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _native
 from .errors import KinematicsInputError
 from .kinematics import Tool
 from .params import IRB6
 from .rotations import rotation_angle
 from .urdf import FLANGE_FRAME, link_to_urdf, urdf_path
+
+_C = _native.load("_csv17")
+"""The optional C module whose two loops the check uses where it is in use (``singular_values``,
+``call_rows``; :mod:`irb6_plan._native`: ``pure_python("_csv17")`` sets it aside, with the CSV rows)."""
 
 __all__ = ["IRb6Pinocchio", "JacobianReport", "Verification", "jacobian_singularity", "singular_values"]
 
@@ -52,20 +57,22 @@ _RAYLEIGH_K = 0.8
 """Twice the largest measured |‖J·v_min‖ − σ_min|·σ_2 / (eps·tr JᵀJ) (0.37, the same sample)."""
 
 
+SV_C_MAX = 8
+"""The largest matrix side (rows and columns) the C singular values take; larger ones go to numpy."""
+
+
 def singular_values(jac) -> np.ndarray:
     """Singular values (..., p), largest first, of matrices (..., m, k), p = min(m, k); the
-    values of ``np.linalg.svd(jac, compute_uv=False)`` to :data:`SIGMA_AGREEMENT` (1e-14).
+    values of ``np.linalg.svd(jac, compute_uv=False)`` to :data:`SIGMA_AGREEMENT` (1e-14) for
+    matrices of the IRb-6's Jacobians' size (entries up to a few m or rad).
 
-    From the eigenvalues of the p x p Gram matrix G = AᵀA (A = J, or Jᵀ if k > m), about
-    2.5 times faster than the SVD for 6x5 Jacobians. Forming G squares the condition:
-    √λ_min has an error of about eps·tr(G)/σ_min, which is large next to a singular state. So
-    in three tiers, each used only where its error bound is within 1e-14:
-
-    1. σ = √λ(G) (``np.linalg.eigvalsh``), where 1.6·eps·tr(G) ≤ 1e-14·σ_min;
-    2. else σ_i = ‖A·v_i‖ with the eigenvectors v_i of G (``np.linalg.eigh``): the Rayleigh
-       quotient's error is second order in the eigenvector's, about eps·tr(G)/σ_2, so it stays
-       accurate at σ_min → 0 unless σ_2 is small too; used where 0.8·eps·tr(G) ≤ 1e-14·σ_2;
-    3. else (two small singular values at once) the SVD itself.
+    Where the C module is in use (``_csv17.singular_values``; sides up to :data:`SV_C_MAX`), by
+    one-sided Jacobi rotations of each matrix's columns until they are orthogonal: orthogonal
+    rotations of the matrix itself, so the error is a few eps times the largest value whatever
+    the conditioning (measured against LAPACK's SVD: 2.4e-15 on the IRb-6's Jacobians, 1.3e-15
+    of the largest value on random and nearly rank-deficient matrices); a matrix it leaves (an
+    entry not finite, or beyond 2^±450, or no convergence) goes to the numpy path. That path,
+    the reference, is :func:`_gram_singular_values`'s three tiers.
     """
     J = np.asarray(jac, dtype=float)
     m, k = J.shape[-2:]
@@ -75,6 +82,31 @@ def singular_values(jac) -> np.ndarray:
     p = A.shape[-1]
     if A.shape[0] == 0 or p == 0:
         return np.zeros(J.shape[:-2] + (p,))
+    if _C is None or not _native.in_use("_csv17") or A.shape[1] > SV_C_MAX:
+        return _gram_singular_values(A).reshape(J.shape[:-2] + (p,))
+    sv = np.empty((A.shape[0], p))
+    left = _C.singular_values(np.ascontiguousarray(A), sv)
+    if left:
+        sv[left] = _gram_singular_values(A[left])
+    return sv.reshape(J.shape[:-2] + (p,))
+
+
+def _gram_singular_values(A: np.ndarray) -> np.ndarray:
+    """Singular values (n, p), largest first, of matrices A (n, m, p), m >= p, n >= 1: numpy's
+    path of :func:`singular_values`, within :data:`SIGMA_AGREEMENT` of the SVD.
+
+    From the eigenvalues of the p x p Gram matrix G = AᵀA, about 2.5 times faster than the SVD
+    for 6x5 Jacobians. Forming G squares the condition: √λ_min has an error of about
+    eps·tr(G)/σ_min, which is large next to a singular state. So in three tiers, each used
+    only where its error bound is within 1e-14:
+
+    1. σ = √λ(G) (``np.linalg.eigvalsh``), where 1.6·eps·tr(G) ≤ 1e-14·σ_min;
+    2. else σ_i = ‖A·v_i‖ with the eigenvectors v_i of G (``np.linalg.eigh``): the Rayleigh
+       quotient's error is second order in the eigenvector's, about eps·tr(G)/σ_2, so it stays
+       accurate at σ_min → 0 unless σ_2 is small too; used where 0.8·eps·tr(G) ≤ 1e-14·σ_2;
+    3. else (two small singular values at once) the SVD itself.
+    """
+    p = A.shape[-1]
     G = np.swapaxes(A, -1, -2) @ A
     sv = np.sqrt(np.maximum(np.linalg.eigvalsh(G)[:, ::-1], 0.0))
     bound = _EPS * np.trace(G, axis1=-2, axis2=-1)
@@ -87,7 +119,7 @@ def singular_values(jac) -> np.ndarray:
         hard = _RAYLEIGH_K * bound[loose] > SIGMA_AGREEMENT * s2
         if hard.any():
             sv[loose[hard]] = np.linalg.svd(Al[hard], compute_uv=False)
-    return sv.reshape(J.shape[:-2] + (p,))
+    return sv
 
 
 def _report(sv: np.ndarray, sigma_tol: float) -> JacobianReport:
@@ -182,13 +214,51 @@ class IRb6Pinocchio:
     def tool_frames_bulk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`tool_frames_into` with the Jacobian, the per-call costs cut: Pinocchio's tool poses
         (n, 4, 4) and frame Jacobians (n, 6, 5) at URDF angles q (n, 5), the same calls and
-        the same values (tested against :meth:`tool_frames_into` to 1e-12).
+        the same values (tested against :meth:`tool_frames_into` to 1e-12); see :meth:`tool_pass`."""
+        p, R, J = self.tool_pass(q)
+        H = np.zeros((len(p), 4, 4))
+        H[:, :3, :3], H[:, :3, 3], H[:, 3, 3] = R, p, 1.0
+        return H, J
 
-        Still one ``computeFrameJacobian`` call a configuration (it runs the chain's forward
-        kinematics and places the frame in ``data.oMf``); what is cut is Python around it: the
-        tool frame's placement is looked up once (``data.oMf`` is written in place, call after
-        call), its 4x4 ``homogeneous`` is read once a call, and the results are collected in
-        lists and stacked in one copy instead of being assigned row by row."""
+    def tool_pass(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pinocchio's tool points (n, 3) [m], rotations (n, 3, 3) and frame Jacobians (n, 6, 5)
+        at URDF angles q (n, 5): one ``computeFrameJacobian`` call a configuration (it runs the
+        chain's forward kinematics and places the frame in ``data.oMf``), what is around it cut.
+
+        Where the C module is in use, the loop is ``_csv17.call_rows``: it calls Pinocchio for
+        each row and copies the returned Jacobian and the tool frame's translation and rotation,
+        read through the arrays Pinocchio's bindings give as views of ``data.oMf`` (updated in
+        place, call after call; checked on the first and last rows of each pass). Else in
+        Python: the frame's placement looked up once, its 4x4 ``homogeneous`` read once a call,
+        the results collected in lists and stacked in one copy."""
+        q = np.ascontiguousarray(q, dtype=float)
+        if len(q) and _C is not None and _native.in_use("_csv17"):
+            got = self._c_pass(q)
+            if got is not None:
+                return got
+        return self._python_pass(q)
+
+    def _c_pass(self, q: np.ndarray):
+        """:meth:`tool_pass` by ``_csv17.call_rows``, or None where the placement's arrays turn
+        out not to be views of Pinocchio's own (the bindings changed): then the Python loop."""
+        pin = self._pin
+        model, data, fid = self.model, self.data, self.tool_frame
+        placement = data.oMf[fid]
+        n = len(q)
+        p, R, J = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6, 5))
+        x = np.empty(q.shape[1])
+        call = (model, data, x, fid, pin.LOCAL_WORLD_ALIGNED)
+        _C.call_rows(pin.computeFrameJacobian, call, x, q, J, ((placement.translation, p), (placement.rotation, R)))
+        last = placement.homogeneous  # a copy, of the last row's call
+        pin.computeFrameJacobian(model, data, q[0], fid, pin.LOCAL_WORLD_ALIGNED)
+        first = placement.homogeneous
+        if not (np.array_equal(last[:3, :3], R[-1]) and np.array_equal(last[:3, 3], p[-1])
+                and np.array_equal(first[:3, :3], R[0]) and np.array_equal(first[:3, 3], p[0])):
+            return None
+        return p, R, J
+
+    def _python_pass(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`tool_pass` in Python."""
         pin = self._pin
         model, data, fid = self.model, self.data, self.tool_frame
         cfj, lwa = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
@@ -200,8 +270,9 @@ class IRb6Pinocchio:
             add_j(cfj(model, data, qi, fid, lwa))
             add_h(placement.homogeneous)
         if not jac:
-            return np.empty((0, 4, 4)), np.empty((0, 6, 5))
-        return np.array(pose), np.array(jac)
+            return np.empty((0, 3)), np.empty((0, 3, 3)), np.empty((0, 6, 5))
+        H, J = np.concatenate(pose).reshape(-1, 4, 4), np.concatenate(jac).reshape(-1, 6, 5)
+        return np.ascontiguousarray(H[:, :3, 3]), np.ascontiguousarray(H[:, :3, :3]), J
 
     def forward_kinematics(self, theta) -> np.ndarray:
         """Tool-frame matrices (..., 4, 4) for link coordinates Θ' (..., 5) [rad]."""
@@ -252,7 +323,7 @@ class IRb6Pinocchio:
         """:meth:`verify` of tool points (..., 3) [m] and rotations (..., 3, 3) given apart.
 
         Pinocchio computes every configuration's pose (and Jacobian), one call each, in chunks
-        of ``chunk`` configurations (:meth:`tool_frames_bulk`), so the temporaries stay a few MB
+        of ``chunk`` configurations (:meth:`tool_pass`), so the temporaries stay a few MB
         whatever the batch size.
         """
         t = np.asarray(theta, dtype=float)
@@ -273,8 +344,7 @@ class IRb6Pinocchio:
                 self.tool_frames_into(link_to_urdf(flat[a:b]), p[:m], R[:m], None)
                 pm, Rm = p[:m], R[:m]
             else:  # the pose and the Jacobian from one Pinocchio call a configuration
-                H, Jm = self.tool_frames_bulk(link_to_urdf(flat[a:b]))
-                pm, Rm = np.ascontiguousarray(H[:, :3, 3]), np.ascontiguousarray(H[:, :3, :3])
+                pm, Rm, Jm = self.tool_pass(link_to_urdf(flat[a:b]))
             dp[a:b] = np.linalg.norm(pm - pos[a:b], axis=-1)
             ang[a:b] = rotation_angle(rot[a:b], Rm)
             if smin is not None:
