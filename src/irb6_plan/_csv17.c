@@ -9,6 +9,9 @@
  * PyOS_double_to_string(x, 'g', 17, 0), which is what '%.17g' % x calls. The layout is then
  * C's %g: fixed notation for -4 <= X < 17, else d.ddde+XX, trailing zeros removed.
  * tests/test_native.py compares the two on millions of values, ties and boundaries included.
+ *
+ * Beside the rows, at the end of this file, the two loops of the Pinocchio check (singular_values,
+ * call_rows; irb6_plan.pinocchio_model), which are no formatting.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -653,9 +656,10 @@ static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
 /* ------------------------------------------------------------------------------------------------
  * Two loops of the Pinocchio check (irb6_plan.pinocchio_model), which Python would run one
  * configuration at a time: the singular values of many small matrices, and one call of a function
- * a row, its result and the arrays it updates collected. Neither formats anything; they live in
- * this module because it is the one the check's owner keeps in C (the pure-Python code is the
- * reference: tests/test_speedups.py compares the two, and both with numpy's SVD).
+ * a row, its result and the arrays it updates collected. Neither formats anything: they are kept
+ * here rather than in a module of their own to keep one optional build fewer, and
+ * pure_python("_csv17") sets them aside with the rows. The numpy code they replace is the
+ * reference (tests/test_speedups.py runs the check on both, and both against numpy's SVD).
  */
 
 #define SV_MAX 8                   /* the largest m (rows) and p (columns) singular_values takes */
@@ -994,7 +998,8 @@ static PyMethodDef methods[] = {
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_csv17", "The CSV's rows with floats as CPython's '%.17g', in C (irb6_plan.formatting).",
+    PyModuleDef_HEAD_INIT, "_csv17", "The CSV's rows with floats as CPython's '%.17g', in C (irb6_plan.formatting), and the two loops "
+    "of the Pinocchio check (irb6_plan.pinocchio_model).",
     -1, methods, NULL, NULL, NULL, NULL,
 };
 
