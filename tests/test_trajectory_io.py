@@ -316,3 +316,28 @@ def test_a_setpoint_table_is_told_from_a_trajectorys_by_the_declarations():
 
     assert is_setpoint_table(SETPOINT_COLUMNS) and not is_setpoint_table(COLUMNS + EXTRA_COLUMNS)
     assert not is_setpoint_table([*SETPOINT_COLUMNS, "kind"]) and not is_setpoint_table(["t_s", "x_m"])
+
+
+def test_a_large_files_digest_taken_on_a_thread_is_its_bytes(tmp_path):
+    """Past DIGEST_THREAD_BYTES the sidecar's SHA-256 is taken on a thread, block by block, in
+    order: it is still the file's own (hashlib over the bytes read back), a mutable block
+    (hashed at once, after the pending ones) included; the rows are the ones given, or the
+    lines counted where none are."""
+    import hashlib
+    import json
+
+    rng = np.random.default_rng(3)
+    blocks = [rng.integers(0, 256, 300_000, dtype=np.uint8).tobytes() + b"\n" for _ in range(20)]
+    total = sum(map(len, blocks))
+    assert total > 1.4 * trajectory_io.DIGEST_THREAD_BYTES  # some blocks hashed each way
+
+    def emit(fh):
+        for i, b in enumerate(blocks):
+            fh.write(bytearray(b) if i == 17 else b)  # a bytearray, which may change: hashed at once
+
+    for rows in (None, 7):
+        out = trajectory_io.write_with_sidecar(tmp_path / "big.csv", emit, {"k": 1}, rows=rows)
+        raw = out.read_bytes()
+        digest = json.loads(meta_path(out).read_text())[trajectory_io.PAIR_KEY]
+        assert len(raw) == total and digest["sha256"] == hashlib.sha256(raw).hexdigest()
+        assert digest["rows"] == (raw.count(b"\n") - 1 if rows is None else 7)
