@@ -668,6 +668,30 @@ static PyObject *py_format_rows(PyObject *Py_UNUSED(module), PyObject *args)
 #define SV_BIG 0x1p+450            /* entries beyond this magnitude, or nonzero below SV_SMALL, are left */
 #define SV_SMALL 0x1p-450          /* to the caller: their squares would overflow or lose digits */
 
+/* One Jacobi rotation of columns x and y (m values; squared norms *nx, *ny, updated): none where
+ * they are orthogonal to SV_TOL already (returns 0), else the one that makes them orthogonal (1). */
+static int rotate_pair(double *x, double *y, Py_ssize_t m, double *nx, double *ny)
+{
+    double ga = 0.0;
+    for (Py_ssize_t i = 0; i < m; i++) {
+        ga += x[i] * y[i];
+    }
+    if (ga * ga <= (SV_TOL * SV_TOL) * *nx * *ny) { /* in range: entries within SV_SMALL..SV_BIG */
+        return 0;
+    }
+    double zeta = (*ny - *nx) / (2.0 * ga);
+    double t = fabs(zeta) > 1e150 ? 0.5 / zeta : copysign(1.0, zeta) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
+    double c = 1.0 / sqrt(1.0 + t * t), s = c * t;
+    for (Py_ssize_t i = 0; i < m; i++) {
+        double a = x[i], b = y[i];
+        x[i] = c * a - s * b;
+        y[i] = s * a + c * b;
+    }
+    *nx -= t * ga; /* the rotation's exact effect on the two squared norms */
+    *ny += t * ga;
+    return 1;
+}
+
 /* The singular values of one m x p matrix a (row-major, p <= m <= SV_MAX) into sv, largest first,
  * by one-sided Jacobi (Hestenes) rotations of its columns: each pair is rotated until every two
  * columns are orthogonal to SV_TOL; the singular values are then the columns' norms. The rotations
@@ -705,24 +729,7 @@ static int jacobi_sv(const double *a, Py_ssize_t m, Py_ssize_t p, double *sv)
         }
         for (Py_ssize_t j = 0; j + 1 < p; j++) {
             for (Py_ssize_t k = j + 1; k < p; k++) {
-                double ga = 0.0;
-                for (Py_ssize_t i = 0; i < m; i++) {
-                    ga += u[j][i] * u[k][i];
-                }
-                if (ga * ga <= (SV_TOL * SV_TOL) * nn[j] * nn[k]) { /* in range: entries within SV_SMALL..SV_BIG */
-                    continue;
-                }
-                rotated = 1;
-                double zeta = (nn[k] - nn[j]) / (2.0 * ga);
-                double t = fabs(zeta) > 1e150 ? 0.5 / zeta : copysign(1.0, zeta) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
-                double c = 1.0 / sqrt(1.0 + t * t), s = c * t;
-                for (Py_ssize_t i = 0; i < m; i++) {
-                    double x = u[j][i], y = u[k][i];
-                    u[j][i] = c * x - s * y;
-                    u[k][i] = s * x + c * y;
-                }
-                nn[j] -= t * ga; /* the rotation's exact effect on the two squared norms */
-                nn[k] += t * ga;
+                rotated |= rotate_pair(u[j], u[k], m, &nn[j], &nn[k]);
             }
         }
     }
