@@ -75,6 +75,7 @@ class _Run:
     choices: list[Choice] = field(default_factory=list)
     divisions: list[SegmentDivision] = field(default_factory=list)
     windows: list[WindowCrossing] = field(default_factory=list)
+    planned: list = field(default_factory=list)  # each segment's _Planned (main_fulcrums)
 
     @property
     def src(self) -> str:
@@ -138,14 +139,16 @@ def plan(task: Task, *, chooser: Chooser | None = None, progress: Progress | Non
     stage = stage_hook or _no_hook
     with stage("resolve_mfps"):
         mfps = resolve_mfps(run)
+    other = _OtherPolicy(task) if alternatives and _OtherPolicy.applies(task, chooser) else None
     with stage("main_fulcrums"):
-        main = main_fulcrums(run, mfps, progress)
+        main = main_fulcrums(run, mfps, progress, other)
     with stage("check_corrections"):
         check_corrections(run, main)
     window_alt = None  # the other window policy's plan, before this run's AIFPs: its peak is not added to theirs
     if alternatives and run.windows:
         with stage("window_alternative"):
-            window_alt = _window_alternative(task, run)
+            window_alt = _window_alternative(task, run, mfps, main, other)
+    del other
     with stage("insert_aifps"):
         table, aifp_info = insert_aifps(run, main, mfps)
         del main
@@ -192,22 +195,70 @@ def _pick_mfp(run: _Run, m: ResolvedMFP, previous: np.ndarray) -> np.ndarray:
                       int(singular_states(m.alternatives[0], robot=run.task.robot)), mfp=m.number)
 
 
-def _rows(seg, res: SegmentResult, inner: np.ndarray, with_end: bool, end_seg: int, key0: float):
-    """Table rows of a segment's samples: its interior AFPs and, optionally, its end MFP."""
+def _rows(seg: int, res: SegmentResult, end_seg: int, key0: float) -> FulcrumTable:
+    """Table rows of a segment's samples: its interior AFPs and its end MFP (views of the
+    samples' rows 1 on: :meth:`FulcrumTable.concat` copies them)."""
     sm = res.samples
-    rows = np.concatenate([inner, [len(sm.f) - 1]]) if with_end else inner
-    n = len(rows)
-    kinds = np.array([KIND_AFP] * len(inner) + ([KIND_MFP] if with_end else []))
-    segs = np.array([seg] * len(inner) + ([end_seg] if with_end else []), dtype=np.int64)
+    rows = slice(1, len(sm.f))
+    n = len(sm.f) - 1
+    last = np.zeros(n, dtype=np.intp)
+    last[-1] = 1
+    kinds = np.array([KIND_AFP, KIND_MFP])[last]
+    segs = np.where(last == 1, end_seg, seg).astype(np.int64)
     return FulcrumTable(kind=kinds, segment=segs, t_s=sm.t_s[rows], position_m=sm.position_m[rows],
                         ideal_m=sm.ideal_m[rows], euler_rad=sm.euler_rad[rows], link_rad=sm.theta[rows],
                         corrected=sm.corrected[rows], turned_rad=sm.turned_rad[rows], orientation_error_rad=np.zeros(n),
                         s=sm.s[rows], key=key0 + np.arange(1, n + 1, dtype=float))
 
 
-def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None) -> FulcrumTable:
-    """MFPs and AFPs in path order, segment by segment (:func:`plan_segment`)."""
+@dataclass(frozen=True)
+class _Planned:
+    """One segment as planned: its arrival link coordinates [rad] (5,), its rows [start, stop)
+    of the main table (its AFPs and end MFP) and its window decision."""
+
+    start_theta: np.ndarray
+    rows: tuple[int, int]
+    window: WindowCrossing | None
+
+
+def _segment_job(run: _Run, mfps: list[ResolvedMFP], i: int, theta: np.ndarray, total: int) -> SegmentJob:
     task, g = run.task, run.task.generation
+    a, b, seg = mfps[i], mfps[i + 1], task.segments[i]
+    return SegmentJob(i, SegmentPath(seg.shape, a.position_m, b.position_m), a, b, seg.dt_s, task.tool, theta, g.kind,
+                      g.dp_m, np.deg2rad(task.effective_df_deg), g.window, g.max_fulcrums, total, run.src, task.robot,
+                      g.max_correction_m)
+
+
+def _plan_one(run: _Run, mfps: list[ResolvedMFP], job: SegmentJob, way=None) -> SegmentResult:
+    """Segment ``job.index`` planned (:func:`plan_segment`), its choices made in path order and
+    its end MFP picked (into its samples' last row); the window event recorded in ``run``."""
+    task = run.task
+    res = plan_segment(job, run.ask, way)
+    if res.window is not None:  # the question's place in the record of choices; its times below
+        run.choices.append(Choice("", ["theta5_window"], [], ("jump", "stay").index(res.window.chosen), res.window.by))
+        window_choice = len(run.choices) - 1
+    sm = res.samples
+    for r, alts, flags in several_solutions(job, sm):  # degenerate states: choose in path order
+        if task.robot.limits.roll_coupling and roll_twins_only(alts):  # the IRp-6's Θ'5 twins: continuity
+            sm.theta[r] = nearest_solution(alts, sm.theta[r - 1])
+            continue
+        sm.theta[r] = run.choose(alts, sm.theta[r - 1], f"{job.where(float(sm.t_s[r]))} (AFP)", flags)
+    sm.theta[-1] = _pick_mfp(run, mfps[job.index + 1], sm.theta[-2])
+    if res.window is not None:  # one span for the event: where the final fulcrums wrap
+        window = locate_window(job, sm, res.window)
+        run.windows.append(window)
+        run.choices[window_choice] = replace(run.choices[window_choice], where=job.where(*window.t_s))
+    sm.euler_rad[-1] = mfps[job.index + 1].euler_rad  # the MFP as given (the samples continue it by whole turns)
+    run.divisions.append(res.division)
+    return res
+
+
+def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None,
+                  other: _OtherPolicy | None = None) -> FulcrumTable:
+    """MFPs and AFPs in path order, segment by segment (:func:`plan_segment`); each segment's
+    record (:class:`_Planned`) into ``run.planned``, and into ``other`` (the other window
+    policy's plan, kept beside) where given."""
+    task = run.task
     theta = _pick_mfp(run, mfps[0], run.task.robot.home_rad)
     m0 = mfps[0]
     parts = [FulcrumTable(kind=np.array([KIND_MFP]), segment=np.array([0]), t_s=np.array([m0.time_s]),
@@ -215,34 +266,19 @@ def main_fulcrums(run: _Run, mfps: list[ResolvedMFP], progress: Progress | None)
                           link_rad=theta[None], corrected=np.array([False]), turned_rad=np.zeros(1),
                           orientation_error_rad=np.zeros(1), s=np.zeros(1), key=np.zeros(1))]
     total, nseg = 1, len(task.segments)
-    for i, seg in enumerate(task.segments):
-        a, b = mfps[i], mfps[i + 1]
-        job = SegmentJob(i, SegmentPath(seg.shape, a.position_m, b.position_m), a, b, seg.dt_s, task.tool, theta,
-                         g.kind, g.dp_m, np.deg2rad(task.effective_df_deg), g.window, g.max_fulcrums, total, run.src,
-                         task.robot, g.max_correction_m)
-        res = plan_segment(job, run.ask)
-        if res.window is not None:  # the question's place in the record of choices; its times below
-            run.choices.append(Choice("", ["theta5_window"], [], ("jump", "stay").index(res.window.chosen),
-                                      res.window.by))
-            window_choice = len(run.choices) - 1
+    for i in range(nseg):
+        res = _plan_one(run, mfps, _segment_job(run, mfps, i, theta, total))
+        way, res = res.other, replace(res, other=None)
         sm = res.samples
-        for r, alts, flags in several_solutions(job, sm):  # degenerate states: choose in path order
-            if task.robot.limits.roll_coupling and roll_twins_only(alts):  # the IRp-6's Θ'5 twins: continuity
-                sm.theta[r] = nearest_solution(alts, sm.theta[r - 1])
-                continue
-            sm.theta[r] = run.choose(alts, sm.theta[r - 1], f"{job.where(float(sm.t_s[r]))} (AFP)", flags)
-        theta = _pick_mfp(run, b, sm.theta[-2])
-        sm.theta[-1] = theta
-        if res.window is not None:  # one span for the event: where the final fulcrums wrap
-            window = locate_window(job, sm, res.window)
-            run.windows.append(window)
-            run.choices[window_choice] = replace(run.choices[window_choice], where=job.where(*window.t_s))
-        sm.euler_rad[-1] = b.euler_rad  # the MFP as given (the samples continue it by whole turns)
-        inner = np.arange(1, len(sm.f) - 1)
-        parts.append(_rows(i, res, inner, True, min(i + 1, nseg - 1), float(total)))
-        run.divisions.append(res.division)
+        rec = _Planned(theta, (total, total + len(sm.f) - 1), res.window)
+        run.planned.append(rec)
+        if other is not None:  # before this segment's rows come: the other way's samples go first
+            other.segment(mfps, i, rec, sm, way)
+        del way
+        parts.append(_rows(i, res, min(i + 1, nseg - 1), float(total)))
+        theta = sm.theta[-1].copy()
         total += len(sm.f) - 1
-        del res, sm, inner  # the segment's samples go before the next segment's (or the concatenation) come
+        del res, sm  # the segment's samples go before the next segment's (or the concatenation) come
         if progress is not None:
             progress(i + 1, nseg)
     return FulcrumTable.concat(parts)
@@ -489,18 +525,127 @@ def _chord_distances(table: FulcrumTable, aifp: np.ndarray, chunk: int | None = 
     return np.bincount(rows, weights=distances, minlength=len(table))  # 0 + each AIFP's distance: exact
 
 
-def _window_alternative(task: Task, run: _Run) -> WindowAlternative | WindowAlternativeRefused:
+def _window_alternative(task: Task, run: _Run, mfps: list[ResolvedMFP], main: FulcrumTable,
+                        other: _OtherPolicy | None = None) -> WindowAlternative | WindowAlternativeRefused:
     """What the other Θ'5 window policy would give: its fulcrum count and Θ'5 range, or why
-    it cannot be planned."""
+    it cannot be planned: from ``other`` (:class:`_OtherPolicy`, kept beside the run) where it
+    was, else ``plan()`` of the task with that policy."""
     chosen = {w.chosen for w in run.windows}
-    other = "stay" if "jump" in chosen else "jump"
-    alt_task = replace(task, generation=replace(task.generation, window=other, choices=()))
+    policy = "stay" if "jump" in chosen else "jump"
+    alt_task = replace(task, generation=replace(task.generation, window=policy, choices=()))
     try:
+        quick = other.result(mfps, main) if other is not None else None
+        if quick is not None:
+            return WindowAlternative(policy, *quick)
         alt = plan(alt_task, verify=False, alternatives=False)
     except PlanError as exc:
-        return WindowAlternativeRefused(other, str(exc))
+        return WindowAlternativeRefused(policy, str(exc))
     link5 = np.rad2deg(alt.link_rad[:, 4])
-    return WindowAlternative(other, len(alt), (float(link5.min()), float(link5.max())),
+    return WindowAlternative(policy, len(alt), (float(link5.min()), float(link5.max())),
                              (float(np.rad2deg(alt.actuator_rad[:, 4].min())),
                               float(np.rad2deg(alt.actuator_rad[:, 4].max()))))
 
+
+class _OtherPolicy:
+    """The other Θ'5 window policy's plan of a free run without obstacles that the policies
+    decide (no chooser, no recorded choices), kept beside the run's own, segment by segment:
+    a segment that starts as the run's did and met no window has its rows; one that met the
+    window on its initial samples is planned the other way from the samples that decided
+    (``SegmentResult.other``); from the first segment that starts otherwise on, the segments
+    are planned again, after the run's (:meth:`result`). Only the summary's figures are kept."""
+
+    def __init__(self, task: Task):
+        policy = "stay" if task.generation.window == "jump" else "jump"
+        self.task = replace(task, generation=replace(task.generation, window=policy, choices=()))
+        self.run = _Run(self.task, None, [])
+        self.theta, self.total, self.resume = None, 1, None
+        self.pieces: list = []  # in path order: rows (start, stop) of the run's table, or an _AltRows
+        self.refused: PlanError | None = None
+
+    @staticmethod
+    def applies(task: Task, chooser: Chooser | None) -> bool:
+        g = task.generation
+        return chooser is None and not g.choices and g.kind == "free" and not task.obstacles and g.window != "error"
+
+    def segment(self, mfps: list[ResolvedMFP], i: int, rec: _Planned, sm, way) -> None:
+        """Segment ``i`` of the run planned (``rec``, its final samples ``sm``; ``way``: its
+        ``SegmentResult.other``): the other policy's segment, where it can be had now."""
+        if self.theta is None:
+            self.theta = rec.start_theta.copy()
+        if self.refused is not None or self.resume is not None:
+            return
+        if not (np.array_equal(self.theta, rec.start_theta) and self.total <= rec.rows[0]) or (
+                rec.window is not None and way is None):
+            self.resume = i
+            return
+        if rec.window is None:
+            self.pieces.append(rec.rows)
+            self.theta, self.total = sm.theta[-1].copy(), self.total + rec.rows[1] - rec.rows[0]
+            return
+        policy = self.task.generation.window
+        self._plan(mfps, i, (replace(rec.window, chosen=policy, by=f"policy {policy}"), way))
+
+    def _plan(self, mfps: list[ResolvedMFP], i: int, way=None) -> None:
+        try:
+            sm = _plan_one(self.run, mfps, _segment_job(self.run, mfps, i, self.theta, self.total), way).samples
+        except PlanError as exc:
+            self.refused = exc
+            return
+        self.pieces.append(_AltRows(sm.theta[1:], sm.position_m[1:], sm.ideal_m[1:], sm.t_s[1:], sm.corrected[1:],
+                                    self.task.robot))
+        self.theta, self.total = sm.theta[-1].copy(), self.total + len(sm.f) - 1
+
+    def result(self, mfps: list[ResolvedMFP], main: FulcrumTable):
+        """(fulcrum count, Θ'5 range [deg], motor 5 range [deg]) of ``plan(self.task,
+        verify=False)``, after the run's segments (``main``: its table); raises its PlanError;
+        None where that plan would refuse after its segments (a correction beyond
+        ``generation.max_correction``, times that do not increase): ``plan()`` says why."""
+        for i in range(self.resume if self.resume is not None else len(self.task.segments), len(self.task.segments)):
+            if self.refused is None:
+                self._plan(mfps, i)
+        if self.refused is not None:
+            raise self.refused
+        r = slice(0, 1)
+        acc = _AltRows(main.link_rad[r], main.position_m[r], main.ideal_m[r], main.t_s[r], main.corrected[r],
+                       self.task.robot)
+        for piece in self.pieces:
+            if isinstance(piece, tuple):
+                r = slice(*piece)
+                piece = _AltRows(main.link_rad[r], main.position_m[r], main.ideal_m[r], main.t_s[r],
+                                 main.corrected[r], self.task.robot)
+            acc.join(piece)
+        limit = self.task.generation.max_correction_m
+        if not acc.increasing or (limit is not None and acc.corrected and acc.moved_m > limit):
+            return None
+        return acc.count, acc.link5_deg, acc.motor5_deg
+
+
+class _AltRows:
+    """Rows of a table (link coordinates, positions, ideal points, times, corrected), kept as
+    their count, Θ'5 and motor 5 ranges [rad], largest correction [m] and time order
+    (:class:`_OtherPolicy`); :meth:`join` appends the rows after them."""
+
+    def __init__(self, link, position, ideal, t_s, corrected, robot: Robot):
+        m5 = _by_rows(lambda t: to_actuators(t, robot=robot)[:, 4], link)
+        moved = _by_rows(lambda p, q: np.linalg.norm(p - q, axis=-1), position, ideal)
+        self.count = len(t_s)
+        self.lo5, self.hi5 = float(link[:, 4].min()), float(link[:, 4].max())
+        self.lo_m5, self.hi_m5 = float(m5.min()), float(m5.max())
+        self.moved_m, self.corrected = float(moved.max()), bool(corrected.any())
+        self.first_t, self.last_t = float(t_s[0]), float(t_s[-1])
+        self.increasing = bool(np.all(np.diff(t_s) > 0))
+
+    def join(self, after: _AltRows) -> None:
+        self.increasing = self.increasing and after.increasing and after.first_t > self.last_t
+        self.count, self.last_t = self.count + after.count, after.last_t
+        self.lo5, self.hi5 = min(self.lo5, after.lo5), max(self.hi5, after.hi5)
+        self.lo_m5, self.hi_m5 = min(self.lo_m5, after.lo_m5), max(self.hi_m5, after.hi_m5)
+        self.moved_m, self.corrected = max(self.moved_m, after.moved_m), self.corrected or after.corrected
+
+    @property
+    def link5_deg(self) -> tuple[float, float]:
+        return float(np.rad2deg(self.lo5)), float(np.rad2deg(self.hi5))
+
+    @property
+    def motor5_deg(self) -> tuple[float, float]:
+        return float(np.rad2deg(self.lo_m5)), float(np.rad2deg(self.hi_m5))

@@ -100,9 +100,15 @@ class Samples:
 
 @dataclass(frozen=True)
 class SegmentResult:
+    """The segment's samples, its division and window decision, and ``other``: where the window
+    was met on the initial samples and the other Θ'5 window policy has a way, that way's
+    (Euler travel [rad] (3,), division, initial samples), which :func:`plan_segment`'s ``way``
+    plans without deciding again (None otherwise; drop it once used: it is a segment's samples)."""
+
     samples: Samples
     division: SegmentDivision
     window: WindowCrossing | None
+    other: tuple | None = None
 
 
 def _span(t0: float, t1: float | None) -> str:
@@ -380,8 +386,8 @@ def _decide_window(job: SegmentJob, travel, div, sm: Samples, ask) -> tuple[Wind
             where=where, alternatives=question.alternatives[:2])
     decision = WindowCrossing(job.index, (t0, t1), chosen, by, jump, stay_ok, reason, edge, t4)
     if chosen == "stay":
-        return decision, (alt, alt_div, alt_sm)
-    return decision, (travel, div, sm)
+        return decision, (alt, alt_div, alt_sm), (travel, div, sm)
+    return decision, (travel, div, sm), ((alt, alt_div, alt_sm) if stay_ok else None)
 
 
 # ----------------------------------------------------------------------------- refinement
@@ -414,7 +420,7 @@ def _refine(job: SegmentJob, div: AFPDivision, travel, sm: Samples, window: Wind
     while True:
         if len(_window_crossings(sm)):
             if window is None:
-                window, (new_travel, new_div, new_sm) = _decide_window(job, travel, div, sm, ask)
+                window, (new_travel, new_div, new_sm), _other = _decide_window(job, travel, div, sm, ask)
                 if window.chosen == "stay":
                     return _refine(job, new_div, new_travel, new_sm, window, ask)
             elif window.chosen == "stay":
@@ -633,18 +639,25 @@ def _raise_tube(job: SegmentJob, sm: Samples, k: int, window: WindowCrossing | N
 # ----------------------------------------------------------------------------- the stage
 
 
-def plan_segment(job: SegmentJob, ask) -> SegmentResult:
+def plan_segment(job: SegmentJob, ask, way: tuple | None = None) -> SegmentResult:
     """The fulcrums of one segment (both MFPs included) after formula (1), the corrections,
-    the window policy and the refinements. ``ask(question)`` returns (answer or None, by)."""
-    travel = euler_travel(job.a.euler_rad, job.b.euler_rad)
-    div, sm = _initial(job, travel)
-    window = None
-    if len(_window_crossings(sm)):
-        window, (travel, div, sm) = _decide_window(job, travel, div, sm, ask)
+    the window policy and the refinements. ``ask(question)`` returns (answer or None, by).
+    ``way``: (the window decision, and another run's ``other``: (Euler travel [rad], division,
+    initial samples)) known already: the segment is planned that way, as the decision would
+    have planned it, from those samples (used up)."""
+    other = None
+    if way is not None:
+        window, (travel, div, sm) = way
+    else:
+        travel = euler_travel(job.a.euler_rad, job.b.euler_rad)
+        div, sm = _initial(job, travel)
+        window = None
+        if len(_window_crossings(sm)):
+            window, (travel, div, sm), other = _decide_window(job, travel, div, sm, ask)
     sm, counts, window = _refine(job, div, travel, sm, window, ask)
     division = SegmentDivision(job.index, job.path.shape, div.n, div.limiting, DivisionTerms(**div.terms),
                                job.path.length_m, Refinements(**counts), len(sm.f) - 1)
-    return SegmentResult(sm, division, window)
+    return SegmentResult(sm, division, window, other)
 
 
 def several_solutions(job: SegmentJob, sm: Samples):
