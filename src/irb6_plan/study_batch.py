@@ -77,12 +77,14 @@ def placed_task(task: Task, cell) -> Task:
 @dataclass
 class _Placed:
     """One placement's geometry: its row so far, and (where it planned) its fulcrums' link
-    coordinates [rad] (n, 5), the rows of its MFPs and AFPs, and its task."""
+    coordinates [rad] (n, 5), the rows of its MFPs and AFPs, its task and its fulcrums'
+    times [s] (n,)."""
 
     row: dict
     link_rad: np.ndarray | None = None
     main: np.ndarray | None = None
     task: Task | None = None
+    t_s: np.ndarray | None = None
 
 
 def not_planned(row: dict, exc: PlanError) -> dict:
@@ -102,14 +104,16 @@ def error_text(exc: PlanError) -> str:
 
 
 def _signed_distance(p: np.ndarray, ob: Obstacle, m: np.ndarray) -> np.ndarray:
-    """Signed distance [m] (n,) of points ``p`` (n, 3) [m] to the obstacle ``ob`` at pose ``m``
-    (4, 4) (negative inside)."""
-    local = _mm(p - m[:3, 3], m[:3, :3])  # R^T (p - t), row by row
+    """Signed distance [m] (n, k) of points ``p`` (n, k, 3) [m] to the obstacle ``ob`` at poses
+    ``m`` (n, 4, 4), one a row (negative inside)."""
+    local = _mm(p - m[:, None, :3, 3], m[:, :3, :3]).reshape(-1, 3)  # R^T (p - t), point by point
     if ob.shape == "sphere":
-        return _local_distance(local, "sphere", ob.radius_m)
-    if ob.shape == "box":
-        return _local_distance(local, "box", 0.5 * np.asarray(ob.size_m))
-    return _local_distance(local, "cylinder", (ob.radius_m, 0.5 * ob.length_m))
+        d = _local_distance(local, "sphere", ob.radius_m)
+    elif ob.shape == "box":
+        d = _local_distance(local, "box", 0.5 * np.asarray(ob.size_m))
+    else:
+        d = _local_distance(local, "cylinder", (ob.radius_m, 0.5 * ob.length_m))
+    return d.reshape(p.shape[:2])
 
 
 def _local_distance(local: np.ndarray, shape: str, half) -> np.ndarray:
@@ -230,8 +234,8 @@ class _Bodies:
         r = rot[:, self.joint[b]]
         return _apply(r, self.rot[b]), pos[:, self.joint[b]] + _apply(r, self.pos[b, :, None])[..., 0]
 
-    def bounds(self, cell: Workcell, rot: np.ndarray, pos: np.ndarray,
-               within_m: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, cell: Workcell, rot: np.ndarray, pos: np.ndarray, within_m=math.inf,
+               poses: list[np.ndarray] | None = None, starts=(0,)) -> tuple[np.ndarray, np.ndarray]:
         """Lower bounds [m] at the joint frames ``rot``, ``pos``: of each mover–obstacle pair's
         distance (n, pairs, in :attr:`Workcell.obstacle_pairs` order) and of the tool–arm
         distance (n,; +inf where there is no pair). First each body's bounding sphere (about its
@@ -239,20 +243,28 @@ class _Bodies:
         ``within_m`` [m] beyond the clearance-or-nearest (the nearest pair's centre distance,
         an upper bound of the nearest distance), the body's covering spheres instead. Where two
         shapes overlap a bound is at most 0, not a bound of coal's penetration depth: every
-        fulcrum and pair at or below the clearance is computed exactly."""
-        n, m = len(rot), self.movers
+        fulcrum and pair at or below the clearance is computed exactly.
+
+        A batch of placements: ``starts`` their first rows (the nearest is each one's own),
+        ``within_m`` one value or one a placement, ``poses`` each obstacle's pose at every row
+        (n, 4, 4) (default: ``cell``'s, at every row)."""
+        n, m, c = len(rot), self.movers, cell.task.generation.clearance_m
+        obstacles = cell.task.obstacles
+        if poses is None:
+            poses = [np.broadcast_to(obstacle_matrix(ob, cell.frame), (n, 4, 4)) for ob in obstacles]
+        starts = np.asarray(starts, dtype=np.int64)
+        counts = np.diff(np.append(starts, n))
+        within = np.repeat(np.broadcast_to(np.asarray(within_m, dtype=float), starts.shape), counts)
         r, t = self.movers_at(rot, pos, range(len(self.names)))  # every primitive's pose
-        lb_p, centre_d = np.zeros((n, m * len(cell.task.obstacles))), []
-        for j, ob in enumerate(cell.task.obstacles):
-            d = _signed_distance(t[:, :m].reshape(-1, 3), ob, obstacle_matrix(ob, cell.frame)).reshape(n, m)
+        lb_p, centre = np.zeros((n, m * len(obstacles))), np.full(n, np.inf)
+        for j, ob in enumerate(obstacles):
+            d = _signed_distance(t[:, :m], ob, poses[j])
             lb_p[:, j * m:(j + 1) * m] = d - self.bound[:m]
-            centre_d.append(d)
-        c = cell.task.generation.clearance_m
-        near = max(min((float(d.min()) for d in centre_d), default=math.inf), c) + within_m
-        for j, ob in enumerate(cell.task.obstacles):
-            rows, b = np.nonzero(lb_p[:, j * m:(j + 1) * m] <= near)
-            pts = self.spheres(rot, pos, rows, b)
-            fine = _signed_distance(pts.reshape(-1, 3), ob, obstacle_matrix(ob, cell.frame)).reshape(pts.shape[:2])
+            centre = np.minimum(centre, d.min(axis=1))
+        near = np.repeat(np.maximum(np.minimum.reduceat(centre, starts), c), counts) + within if n else within
+        for j, ob in enumerate(obstacles):
+            rows, b = np.nonzero(lb_p[:, j * m:(j + 1) * m] <= near[:, None])
+            fine = _signed_distance(self.spheres(rot, pos, rows, b), ob, poses[j][rows])
             lb_p[rows, j * m + b] = np.maximum(lb_p[rows, j * m + b], fine.min(axis=1) - self.radius[b])
         lb_t = np.full(n, np.inf)
         tool = self.names.index("tool") if cell.tool_arm_pairs else 0
@@ -260,7 +272,7 @@ class _Bodies:
             k = self.names.index(body)
             coarse = _primitive_distance(_into(r[:, k], t[:, k], t[:, tool, None])[:, 0], self.shapes[k])
             lb = coarse - self.bound[tool]
-            rows = np.flatnonzero(lb <= c + within_m)
+            rows = np.flatnonzero(lb <= c + within)
             pts = _into(r[rows, k], t[rows, k], self.spheres(rot, pos, rows, np.full(len(rows), tool)))
             fine = _primitive_distance(pts.reshape(-1, 3), self.shapes[k]).reshape(pts.shape[:2])
             lb[rows] = np.maximum(lb[rows], fine.min(axis=1) - self.radius[tool])
@@ -288,9 +300,17 @@ def _apply(r: np.ndarray, x: np.ndarray) -> np.ndarray:
 def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a @ b`` for a (..., i, 3) and b (..., 3, k), broadcast, as three products summed in
     order: the same bits in every process (BLAS's sums depend on its thread count, one in a
-    Dask worker), and faster than numpy's product of many small matrices."""
-    return a[..., :, 0, None] * b[..., None, 0, :] + a[..., :, 1, None] * b[..., None, 1, :] \
-        + a[..., :, 2, None] * b[..., None, 2, :]
+    Dask worker). Each element of the product is one pass over the leading axes, laid out
+    last (numpy's product of many small matrices, or a broadcast over an inner axis of 3,
+    loops a few elements at a time: 3-4 times slower on a block's fulcrums)."""
+    lead = np.broadcast_shapes(a.shape[:-2], b.shape[:-2])
+    at = np.ascontiguousarray(np.moveaxis(np.broadcast_to(a, lead + a.shape[-2:]), (-2, -1), (0, 1)))
+    bt = np.ascontiguousarray(np.moveaxis(np.broadcast_to(b, lead + b.shape[-2:]), (-2, -1), (0, 1)))
+    out = np.empty((a.shape[-2], b.shape[-1], *lead))
+    for i in range(a.shape[-2]):
+        for k in range(b.shape[-1]):
+            out[i, k] = at[i, 0] * bt[0, k] + at[i, 1] * bt[1, k] + at[i, 2] * bt[2, k]
+    return np.moveaxis(out, (0, 1), (-2, -1))
 
 
 def lower_bounds(cell: Workcell, link_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -302,17 +322,16 @@ def lower_bounds(cell: Workcell, link_rad: np.ndarray) -> tuple[np.ndarray, np.n
     return (lb_p.min(axis=1) if lb_p.shape[1] else np.full(len(lb_t), np.inf)), lb_t
 
 
-def _fulcrum_distances(cell: Workcell, bodies: _Bodies, link: np.ndarray,
+def _fulcrum_distances(cell: Workcell, bodies: _Bodies, link: np.ndarray, frames: tuple[np.ndarray, np.ndarray],
+                       lower: tuple[np.ndarray, np.ndarray], delta: np.ndarray,
                        clearance_m: float) -> tuple[Distances, float]:
     """The fulcrums' distances for :func:`~irb6_plan.workcell.check_motion`: exact (coal's)
     where a fulcrum could be a violation, an end of an interval its lower bounds do not certify,
     or the nearest fulcrum (a branch and bound: exact wherever a bound is not above the nearest
-    distance found); the lower bounds elsewhere, where they decide the same. With the smallest
-    fulcrum distance to an obstacle [m] (exact)."""
-    rot, pos = bodies.placed(cell, link)
-    delta = cell.bound_m(np.diff(link, axis=0))
-    # the covering spheres where a bound within twice the largest motion of the clearance or the nearest could matter
-    lb_p, lb_t = bodies.bounds(cell, rot, pos, 2 * float(delta.max(initial=0.0)) + LOWER_BOUND_MARGIN_M)
+    distance found); the lower bounds elsewhere, where they decide the same. ``frames``: the
+    joint frames at ``link``, ``lower``: their :meth:`_Bodies.bounds`, ``delta`` [m] the
+    intervals' :meth:`Workcell.bound_m`. With the smallest fulcrum distance to an obstacle [m] (exact)."""
+    (rot, pos), (lb_p, lb_t) = frames, lower
     lb_o = lb_p.min(axis=1)
     above = clearance_m + LOWER_BOUND_MARGIN_M
     need_o, need_t = lb_o <= above, lb_t <= above
@@ -341,18 +360,36 @@ def _fulcrum_distances(cell: Workcell, bodies: _Bodies, link: np.ndarray,
     return Distances(do, po, dt, pt), best
 
 
-def _collisions(cell: Workcell, bodies: _Bodies, placed: Task, table) -> tuple[int, float]:
+def _collisions(cell: Workcell, bodies: _Bodies, planned: list[_Placed]) -> None:
     """The violations [count] of every fulcrum and motion (as ``plan(on_collision="report")``
-    finds them) and the smallest fulcrum clearance [m], ``cell`` at the placement's frame."""
-    c = placed.generation.clearance_m
-    fd, best = _fulcrum_distances(cell, bodies, table.link_rad, c)
-    return len(check_motion(cell, table.t_s, table.link_rad, c, fulcrum=fd).violations), best
+    finds them) and the smallest fulcrum clearance [m] of each placement of ``planned`` (in
+    their rows), ``cell`` the task's workcell: the joint frames and the distance bounds of all
+    their fulcrums in one batch, then each placement's exact distances and motion check."""
+    if not planned:
+        return
+    c = cell.task.generation.clearance_m
+    moved = [cell.at(p.task.frame) for p in planned]
+    counts = [len(p.link_rad) for p in planned]
+    starts = np.cumsum([0, *counts[:-1]])
+    link = np.concatenate([p.link_rad for p in planned])
+    rot, pos = bodies.placed(cell, link)
+    deltas = [cell.bound_m(np.diff(p.link_rad, axis=0)) for p in planned]
+    # the covering spheres where a bound within twice the largest motion of the clearance or the nearest could matter
+    within = [2 * float(d.max(initial=0.0)) + LOWER_BOUND_MARGIN_M for d in deltas]
+    poses = [np.repeat(np.stack([w._obstacles[j].matrix for w in moved]), counts, axis=0)
+             for j in range(len(cell.task.obstacles))]
+    lb_p, lb_t = bodies.bounds(cell, rot, pos, np.array(within), poses, starts)
+    for p, w, d, i, k in zip(planned, moved, deltas, starts, counts, strict=True):
+        s = slice(i, i + k)
+        fd, best = _fulcrum_distances(w, bodies, p.link_rad, (rot[s], pos[s]), (lb_p[s], lb_t[s]), d, c)
+        p.row.update(collisions=len(check_motion(w, p.t_s, p.link_rad, c, fulcrum=fd).violations),
+                     min_clearance_m=best)
 
 
-def _geometry(task: Task, cell, scene: tuple[Workcell, _Bodies] | None) -> _Placed:
+def _geometry(task: Task, cell) -> _Placed:
     """The planner's stages for one placement (as ``plan(verify=False, alternatives=False,
-    on_collision="report")`` runs them), the counts that need the run's own records; ``scene``:
-    the task's workcell and its bodies (None without obstacles), built once for a block."""
+    on_collision="report")`` runs them), the counts that need the run's own records; the
+    collision check is :func:`_collisions`' (no collision and no clearance until it has run)."""
     placed = placed_task(task, cell)
     row = {"x_m": float(cell[0]), "y_m": float(cell[1]), "z_m": float(cell[2]), "yaw_deg": float(cell[3])}
     try:
@@ -362,13 +399,11 @@ def _geometry(task: Task, cell, scene: tuple[Workcell, _Bodies] | None) -> _Plac
         check_corrections(run, main)
         table, _ = insert_aifps(run, main, mfps)
         check_timestamps(placed, table.t_s, table.segment)
-        collisions, clearance = (0, math.nan) if scene is None else _collisions(
-            scene[0].at(placed.frame), scene[1], placed, table)
     except PlanError as exc:
         return _Placed(not_planned(row, exc))
-    row.update(corrections=int(np.sum(table.corrected)), collisions=collisions, min_clearance_m=clearance,
+    row.update(corrections=int(np.sum(table.corrected)), collisions=0, min_clearance_m=math.nan,
                fulcrums=len(table), error="")
-    return _Placed(row, table.link_rad, np.flatnonzero(table.kind != KIND_AIFP), placed)
+    return _Placed(row, table.link_rad, np.flatnonzero(table.kind != KIND_AIFP), placed, table.t_s)
 
 
 def _window_jumps(link_rad: np.ndarray, main: np.ndarray) -> int:
@@ -429,12 +464,11 @@ def _cycle(p: _Placed) -> None:
 
 def evaluate_cells(task: Task, cells, cycle: bool = False) -> list[dict]:
     """One row per cell of ``cells`` (k, 4): x, y, z [m], yaw [deg] (in order), the block's
-    checks batched; with ``cycle`` the :data:`CYCLE_COLUMNS` too."""
-    scene = None
+    collision checks and checks batched; with ``cycle`` the :data:`CYCLE_COLUMNS` too."""
+    block = [_geometry(task, c) for c in np.asarray(cells, dtype=float).reshape(-1, 4)]
     if task.obstacles:  # one workcell for the block: each placement moves only its attached obstacles
         cell = Workcell(task)
-        scene = cell, _Bodies.of(cell)
-    block = [_geometry(task, c, scene) for c in np.asarray(cells, dtype=float).reshape(-1, 4)]
+        _collisions(cell, _Bodies.of(cell), [p for p in block if p.link_rad is not None])
     _checks(block, task.tool, task.robot)
     if cycle:
         for p in block:
