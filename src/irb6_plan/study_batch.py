@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .errors import PlanError, printable
+from .errors import PlanError, TaskError, printable
 from .guards import check_timestamps
 from .kinematics import jacobian, singular_states
 from .pinocchio_model import DEFAULT_SIGMA_TOL, singular_values
@@ -33,7 +33,15 @@ from .plan2.generate import _Run, check_corrections, insert_aifps, main_fulcrums
 from .summary import KIND_AIFP
 from .task import Obstacle, Task, WorkpieceFrame
 from .urdf import link_to_urdf, urdf_to_link
-from .workcell import ARM_BODIES, TOOL_ARM_BODIES, Distances, Workcell, check_motion, obstacle_matrix
+from .workcell import (
+    ARM_BODIES,
+    TOOL_ARM_BODIES,
+    Distances,
+    Workcell,
+    check_motion,
+    fulcrums_in_frames,
+    obstacle_matrix,
+)
 
 __all__ = ["CYCLE_COLUMNS", "decimals", "error_text", "evaluate_cells", "is_feasible", "not_planned", "placed_task",
            "sigma_min_q",
@@ -69,21 +77,28 @@ def decimals(v) -> np.ndarray:
 def placed_task(task: Task, cell) -> Task:
     """``task`` with its workpiece frame at ``cell`` = (x, y, z [m], yaw [deg]), the roll and
     pitch of the task's frame kept."""
+    return replace(task, frame=_placed_frame(task, cell))
+
+
+def _placed_frame(task: Task, cell) -> WorkpieceFrame:
+    """The workpiece frame of :func:`placed_task`."""
     x, y, z, yaw = (float(v) for v in cell)
     base = task.frame or WorkpieceFrame()
-    return replace(task, frame=WorkpieceFrame((x, y, z), (base.rpy_deg[0], base.rpy_deg[1], yaw)))
+    return WorkpieceFrame((x, y, z), (base.rpy_deg[0], base.rpy_deg[1], yaw))
 
 
 @dataclass
 class _Placed:
     """One placement's geometry: its row so far, and (where it planned) its fulcrums' link
-    coordinates [rad] (n, 5), the rows of its MFPs and AFPs, its task and its fulcrums'
+    coordinates [rad] (n, 5), the rows of its MFPs and AFPs, its task with the MFPs in the base
+    frame (no frame: it plans as the task placed does), its workpiece frame and its fulcrums'
     times [s] (n,)."""
 
     row: dict
     link_rad: np.ndarray | None = None
     main: np.ndarray | None = None
     task: Task | None = None
+    frame: WorkpieceFrame | None = None
     t_s: np.ndarray | None = None
 
 
@@ -368,7 +383,7 @@ def _collisions(cell: Workcell, bodies: _Bodies, planned: list[_Placed]) -> None
     if not planned:
         return
     c = cell.task.generation.clearance_m
-    moved = [cell.at(p.task.frame) for p in planned]
+    moved = [cell.at(p.frame) for p in planned]
     counts = [len(p.link_rad) for p in planned]
     starts = np.cumsum([0, *counts[:-1]])
     link = np.concatenate([p.link_rad for p in planned])
@@ -386,24 +401,28 @@ def _collisions(cell: Workcell, bodies: _Bodies, planned: list[_Placed]) -> None
                      min_clearance_m=best)
 
 
-def _geometry(task: Task, cell) -> _Placed:
+def _geometry(task: Task, cell, frame: WorkpieceFrame, base) -> _Placed:
     """The planner's stages for one placement (as ``plan(verify=False, alternatives=False,
-    on_collision="report")`` runs them), the counts that need the run's own records; the
-    collision check is :func:`_collisions`' (no collision and no clearance until it has run)."""
-    placed = placed_task(task, cell)
+    on_collision="report")`` runs them), the counts that need the run's own records; ``base``:
+    the placement's MFPs in the base frame (:func:`~irb6_plan.workcell.fulcrums_in_frames`, or
+    its TaskError) at ``frame``, planned as the task without a frame. The collision check is
+    :func:`_collisions`' (no collision and no clearance until it has run)."""
     row = {"x_m": float(cell[0]), "y_m": float(cell[1]), "z_m": float(cell[2]), "yaw_deg": float(cell[3])}
     try:
-        run = _Run(placed, None, list(placed.generation.choices))
+        if isinstance(base, TaskError):
+            raise base
+        in_base = replace(task, frame=None, fulcrums=base)
+        run = _Run(in_base, None, list(in_base.generation.choices))
         mfps = resolve_mfps(run)
         main = main_fulcrums(run, mfps, None)
         check_corrections(run, main)
         table, _ = insert_aifps(run, main, mfps)
-        check_timestamps(placed, table.t_s, table.segment)
+        check_timestamps(in_base, table.t_s, table.segment)
     except PlanError as exc:
         return _Placed(not_planned(row, exc))
     row.update(corrections=int(np.sum(table.corrected)), collisions=0, min_clearance_m=math.nan,
                fulcrums=len(table), error="")
-    return _Placed(row, table.link_rad, np.flatnonzero(table.kind != KIND_AIFP), placed, table.t_s)
+    return _Placed(row, table.link_rad, np.flatnonzero(table.kind != KIND_AIFP), in_base, frame, table.t_s)
 
 
 def _window_jumps(link_rad: np.ndarray, main: np.ndarray) -> int:
@@ -465,7 +484,10 @@ def _cycle(p: _Placed) -> None:
 def evaluate_cells(task: Task, cells, cycle: bool = False) -> list[dict]:
     """One row per cell of ``cells`` (k, 4): x, y, z [m], yaw [deg] (in order), the block's
     collision checks and checks batched; with ``cycle`` the :data:`CYCLE_COLUMNS` too."""
-    block = [_geometry(task, c) for c in np.asarray(cells, dtype=float).reshape(-1, 4)]
+    cells = np.asarray(cells, dtype=float).reshape(-1, 4)
+    frames = [_placed_frame(task, c) for c in cells]
+    block = [_geometry(task, c, f, base) for c, f, base in zip(cells, frames, fulcrums_in_frames(task, frames),
+                                                              strict=True)]
     if task.obstacles:  # one workcell for the block: each placement moves only its attached obstacles
         cell = Workcell(task)
         _collisions(cell, _Bodies.of(cell), [p for p in block if p.link_rad is not None])

@@ -39,6 +39,7 @@ __all__ = [
     "displacement_radii",
     "frame_matrix",
     "fulcrums_in_base",
+    "fulcrums_in_frames",
     "rpy_matrix",
     "shape_distance",
 ]
@@ -94,26 +95,51 @@ def fulcrums_in_base(task: Task, frame: WorkpieceFrame | None = None) -> tuple[M
     frame = task.frame if frame is None else frame
     if frame is None:
         return task.fulcrums
-    T = frame_matrix(frame.position_m, frame.rpy_deg)
+    out = fulcrums_in_frames(task, [frame])[0]
+    if isinstance(out, TaskError):
+        raise out
+    return out
+
+
+def fulcrums_in_frames(task: Task, frames) -> list:
+    """:func:`fulcrums_in_base` at each workpiece frame of ``frames``, the conversions of all
+    of them in one batch (a placement study's block): per frame the MFPs in the base frame, or
+    the :class:`TaskError` of the first one that frame places out of bounds."""
+    T = np.stack([frame_matrix(f.position_m, f.rpy_deg) for f in frames])  # (frames, 4, 4)
+    fulcrums = task.fulcrums
+    p = np.swapaxes(T[:, :3, :3] @ np.array([f.position_m for f in fulcrums]).reshape(-1, 3).T, 1, 2) \
+        + T[:, None, :3, 3]  # (frames, n, 3)
+    cart = [i for i, f in enumerate(fulcrums)
+            if isinstance(f.orientation, DefinedOrientation) and f.orientation.frame == "cartesian"]
+    e_base = {}
+    if cart:
+        e = np.deg2rad(np.array([fulcrums[i].orientation.euler_deg for i in cart]))  # (k, 3)
+        yaw = np.array([math.atan2(t[1, 0], t[0, 0]) for t in T])
+        ref = e[None] + np.stack([yaw, np.zeros_like(yaw), np.zeros_like(yaw)], -1)[:, None]
+        euler = np.rad2deg(matrix_to_euler_zyz(T[:, None, :3, :3] @ euler_zyz_to_matrix(e)[None], reference=ref))
+        e_base = {i: euler[:, k] for k, i in enumerate(cart)}
+    return [_placed_fulcrums(task, frame, p[k], {i: v[k] for i, v in e_base.items()})
+            for k, frame in enumerate(frames)]
+
+
+def _placed_fulcrums(task: Task, frame: WorkpieceFrame, p: np.ndarray, e_base: dict):
+    """The MFPs at base-frame positions ``p`` (n, 3) [m] with the Euler angles ``e_base[i]``
+    [deg] of the Cartesian ones, or the TaskError of the first out of bounds."""
     out = []
     for i, f in enumerate(task.fulcrums):
-        p = T[:3, :3] @ np.array(f.position_m) + T[:3, 3]
         o = f.orientation
-        if isinstance(o, DefinedOrientation) and o.frame == "cartesian":
-            e = np.deg2rad(np.array(o.euler_deg))
-            yaw = math.atan2(T[1, 0], T[0, 0])
-            R = T[:3, :3] @ euler_zyz_to_matrix(e)
-            e_base = np.rad2deg(matrix_to_euler_zyz(R, reference=e + np.array([yaw, 0.0, 0.0])))
+        if i in e_base:
+            e = e_base[i].copy()
             if o.phi_auto:
-                e_base[0] = math.degrees(math.atan2(p[1], p[0]))
-            o = DefinedOrientation(tuple(float(v) for v in e_base), "cartesian", o.phi_auto)
+                e[0] = math.degrees(math.atan2(p[i, 1], p[i, 0]))
+            o = DefinedOrientation(tuple(float(v) for v in e), "cartesian", o.phi_auto)
         try:
-            out.append(MainFulcrum(tuple(float(v) for v in p), f.time_s, o))
+            out.append(MainFulcrum(tuple(float(v) for v in p[i]), f.time_s, o))
         except TaskError as exc:  # the frame placed it out of bounds: name the file and both keys
-            raise TaskError(f"placed by [frame] (position {list(frame.position_m)} m, rpy_deg "
-                            f"{list(frame.rpy_deg)}), it is at {[float(v) for v in p]} m in the base frame: "
-                            f"{exc.reason}", file=str(task.source), key=f"fulcrum[{i}].position",
-                            value=list(f.position_m)) from None
+            return TaskError(f"placed by [frame] (position {list(frame.position_m)} m, rpy_deg "
+                             f"{list(frame.rpy_deg)}), it is at {[float(v) for v in p[i]]} m in the base frame: "
+                             f"{exc.reason}", file=str(task.source), key=f"fulcrum[{i}].position",
+                             value=list(f.position_m))
     return tuple(out)
 
 
@@ -220,6 +246,8 @@ class Workcell:
         self._movers = [ids[b] for b in movers]
         self._mover_radius = np.array([_coal_sphere(self.geom.geometryObjects[k].geometry) for k in self._movers])
         self.obstacle_names = [ob.name for ob in task.obstacles]
+        self._obstacle_shapes = [_coal_shape(coal, ob) for ob in task.obstacles]
+        self._functors: dict = {}
         self._place_obstacles()
         self.obstacle_pairs = [(b, n) for n in self.obstacle_names for b in movers]
         self.tool_arm_pairs = [("tool", b) for b in TOOL_ARM_BODIES] if self.has_tool else []
@@ -232,7 +260,8 @@ class Workcell:
         self.radii_m_per_rad = displacement_radii(self.pieces)
 
     def _place_obstacles(self) -> None:
-        self._obstacles = [_Fixed(ob, self.frame, self._coal) for ob in self.task.obstacles]
+        self._obstacles = [_Fixed(ob, self.frame, self._coal, shape)
+                           for ob, shape in zip(self.task.obstacles, self._obstacle_shapes, strict=True)]
         self._obs_centre = np.array([o.centre for o in self._obstacles]).reshape(-1, 3)
         self._obs_radius = np.array([o.radius for o in self._obstacles])
 
@@ -335,25 +364,39 @@ class Workcell:
         tool last), with lower bounds ``lower_m`` (n, pairs) [m] of each pair's distance (in
         :attr:`obstacle_pairs` order) as the broad phase: a pair is computed unless its bound is
         above the nearest distance found (plus :data:`BROAD_PHASE_SLACK_M`), and every pair
-        whose bound is not above zero (the deepest penetration, not only the first found)."""
+        whose bound is not above zero (the deepest penetration, not only the first found).
+        Coal's distance functor of each pair (the same distances as ``coal.distance``, in half
+        the time), one transform a mover, set for each configuration."""
         coal = self._coal
         m = len(self._movers)
-        shapes = [self.geom.geometryObjects[k].geometry for k in self._movers]
+        tfs, result = [coal.Transform3s() for _ in range(m)], coal.DistanceResult()
         best_m, best_pair = np.full(len(rot), np.inf), np.zeros(len(rot), dtype=np.int64)
-        for i, order in enumerate(np.argsort(lower_m, axis=1, kind="stable")):
-            best, best_k, tfs = math.inf, 0, {}
+        for i, order in enumerate(np.argsort(lower_m, axis=1, kind="stable").tolist()):
+            best, best_k, placed, low = math.inf, 0, set(), lower_m[i].tolist()
             for k in order:
-                if lower_m[i, k] > max(best, 0.0) + BROAD_PHASE_SLACK_M:
+                if low[k] > max(best, 0.0) + BROAD_PHASE_SLACK_M:
                     break
-                j, b = divmod(int(k), m)
-                if b not in tfs:
-                    tfs[b] = coal.Transform3s(rot[i, b], pos[i, b])
-                ob = self._obstacles[j]
-                d = float(coal.distance(shapes[b], tfs[b], ob.shape, ob.tf, self._request, coal.DistanceResult()))
+                j, b = divmod(k, m)
+                if b not in placed:
+                    tfs[b].setRotation(rot[i, b])
+                    tfs[b].setTranslation(pos[i, b])
+                    placed.add(b)
+                result.clear()
+                d = float(self._functor(k)(tfs[b], self._obstacles[j].tf, self._request, result))
                 if d < best or (d == best and k < best_k):
-                    best, best_k = d, int(k)
+                    best, best_k = d, k
             best_m[i], best_pair[i] = best, best_k
         return best_m, best_pair
+
+    def _functor(self, k: int):
+        """Coal's distance functor of obstacle pair ``k`` (mover, obstacle shape), made once and
+        shared by the workcells :meth:`at` gives (their obstacles' shapes are this one's)."""
+        f = self._functors.get(k)
+        if f is None:
+            j, b = divmod(k, len(self._movers))
+            f = self._functors[k] = self._coal.ComputeDistance(
+                self.geom.geometryObjects[self._movers[b]].geometry, self._obstacle_shapes[j])
+        return f
 
     def collisions(self, theta) -> np.ndarray:
         """Mask (n,) of configurations Θ' (..., 5) [rad] where coal reports a contact of any
@@ -386,11 +429,11 @@ class _Fixed:
     """An obstacle placed in the base frame: its name, pose ``matrix`` (4, 4) and coal ``tf``,
     coal ``shape``, and bounding sphere (``centre`` [m], ``radius`` [m])."""
 
-    def __init__(self, ob: Obstacle, frame: WorkpieceFrame | None, coal) -> None:
+    def __init__(self, ob: Obstacle, frame: WorkpieceFrame | None, coal, shape) -> None:
         self.name = ob.name
         self.matrix = obstacle_matrix(ob, frame)
         self.tf = coal.Transform3s(self.matrix[:3, :3], self.matrix[:3, 3])
-        self.shape = _coal_shape(coal, ob)
+        self.shape = shape
         self.centre = self.matrix[:3, 3].copy()
         self.radius = _coal_sphere(self.shape)
 
