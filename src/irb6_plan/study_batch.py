@@ -57,6 +57,9 @@ value by more than this times max(1, |value|) [relative]: 0.6, not linspace's
 0.6000000000000001; 3.752 s, not 3.7520000000000002 (1876 periods of 2 ms)."""
 COVER_SPHERES = 8
 """Spheres that cover each collision primitive for the lower bounds of its distances [count]."""
+MM_LAID_OUT_MIN = 64
+"""Leading elements [count] from which :func:`_mm` lays its operands out over them (below it,
+numpy's broadcast over the small axes costs fewer calls than the layout saves)."""
 CYCLE_COLUMNS = ("cycle_s", "cycle_limit")
 """The columns ``--cycle`` adds after :data:`irb6_plan.study.STUDY_COLUMNS`: the fastest
 servo duration [s] of a feasible placement, and the limit that bounds it (as the setpoint
@@ -118,17 +121,17 @@ def error_text(exc: PlanError) -> str:
     return printable(f"{type(exc).__name__}: {getattr(exc, 'reason', exc)}")
 
 
-def _signed_distance(p: np.ndarray, ob: Obstacle, m: np.ndarray) -> np.ndarray:
-    """Signed distance [m] (n, k) of points ``p`` (n, k, 3) [m] to the obstacle ``ob`` at poses
-    ``m`` (n, 4, 4), one a row (negative inside)."""
-    local = _mm(p - m[:, None, :3, 3], m[:, :3, :3]).reshape(-1, 3)  # R^T (p - t), point by point
+def _obstacle_distance(local: np.ndarray, ob: Obstacle) -> np.ndarray:
+    """Signed distance [m] (...) of points ``local`` (..., 3) [m], in the obstacle ``ob``'s own
+    frame, to it (negative inside)."""
+    flat = local.reshape(-1, 3)
     if ob.shape == "sphere":
-        d = _local_distance(local, "sphere", ob.radius_m)
+        d = _local_distance(flat, "sphere", ob.radius_m)
     elif ob.shape == "box":
-        d = _local_distance(local, "box", 0.5 * np.asarray(ob.size_m))
+        d = _local_distance(flat, "box", 0.5 * np.asarray(ob.size_m))
     else:
-        d = _local_distance(local, "cylinder", (ob.radius_m, 0.5 * ob.length_m))
-    return d.reshape(p.shape[:2])
+        d = _local_distance(flat, "cylinder", (ob.radius_m, 0.5 * ob.length_m))
+    return d.reshape(local.shape[:-1])
 
 
 def _local_distance(local: np.ndarray, shape: str, half) -> np.ndarray:
@@ -270,41 +273,46 @@ class _Bodies:
         starts = np.asarray(starts, dtype=np.int64)
         counts = np.diff(np.append(starts, n))
         within = np.repeat(np.broadcast_to(np.asarray(within_m, dtype=float), starts.shape), counts)
-        r, t = self.movers_at(rot, pos, range(len(self.names)))  # every primitive's pose
+        t = self.centres(rot, pos)  # every primitive's centre
         lb_p, centre = np.zeros((n, m * len(obstacles))), np.full(n, np.inf)
         for j, ob in enumerate(obstacles):
-            d = _signed_distance(t[:, :m], ob, poses[j])
+            d = _obstacle_distance(_mm(t[:, :m] - poses[j][:, None, :3, 3], poses[j][:, :3, :3]), ob)
             lb_p[:, j * m:(j + 1) * m] = d - self.bound[:m]
             centre = np.minimum(centre, d.min(axis=1))
         near = np.repeat(np.maximum(np.minimum.reduceat(centre, starts), c), counts) + within if n else within
         for j, ob in enumerate(obstacles):
             rows, b = np.nonzero(lb_p[:, j * m:(j + 1) * m] <= near[:, None])
-            fine = _signed_distance(self.spheres(rot, pos, rows, b), ob, poses[j][rows])
+            pose = poses[j][rows]
+            fine = _obstacle_distance(self.spheres(rot, pos, rows, b, pose[:, :3, :3], pose[:, :3, 3]), ob)
             lb_p[rows, j * m + b] = np.maximum(lb_p[rows, j * m + b], fine.min(axis=1) - self.radius[b])
         lb_t = np.full(n, np.inf)
         tool = self.names.index("tool") if cell.tool_arm_pairs else 0
         for _, body in cell.tool_arm_pairs:  # the tool against the arm body's own shape
             k = self.names.index(body)
-            coarse = _primitive_distance(_into(r[:, k], t[:, k], t[:, tool, None])[:, 0], self.shapes[k])
+            frame = _mm(rot[:, self.joint[k]], self.rot[k])  # the body's primitive's rotation
+            coarse = _primitive_distance(_mm((t[:, tool] - t[:, k])[:, None], frame)[:, 0], self.shapes[k])
             lb = coarse - self.bound[tool]
             rows = np.flatnonzero(lb <= c + within)
-            pts = _into(r[rows, k], t[rows, k], self.spheres(rot, pos, rows, np.full(len(rows), tool)))
-            fine = _primitive_distance(pts.reshape(-1, 3), self.shapes[k]).reshape(pts.shape[:2])
-            lb[rows] = np.maximum(lb[rows], fine.min(axis=1) - self.radius[tool])
+            if len(rows):  # the tool's covering spheres in the body's frame
+                pts = self.spheres(rot, pos, rows, np.full(len(rows), tool), frame[rows], t[rows, k])
+                fine = _primitive_distance(pts.reshape(-1, 3), self.shapes[k]).reshape(pts.shape[:2])
+                lb[rows] = np.maximum(lb[rows], fine.min(axis=1) - self.radius[tool])
             lb_t = np.minimum(lb_t, lb)
         return lb_p, lb_t
 
-    def spheres(self, rot: np.ndarray, pos: np.ndarray, rows: np.ndarray, bodies: np.ndarray) -> np.ndarray:
-        """The covering spheres' centres (k, spheres, 3) [m] in the base frame of body
-        ``bodies[i]`` at fulcrum ``rows[i]`` (joint frames ``rot``, ``pos``)."""
+    def centres(self, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        """Every primitive's centre (n, b, 3) [m] in the base frame at the joint frames ``rot``, ``pos``."""
+        return pos[:, self.joint] + _apply(rot[:, self.joint], self.pos[:, :, None])[..., 0]
+
+    def spheres(self, rot: np.ndarray, pos: np.ndarray, rows: np.ndarray, bodies: np.ndarray,
+                to_rot: np.ndarray, to_pos: np.ndarray) -> np.ndarray:
+        """The covering spheres' centres (k, spheres, 3) [m] of body ``bodies[i]`` at fulcrum
+        ``rows[i]`` (joint frames ``rot``, ``pos``) in the frame of rotation ``to_rot[i]`` and
+        origin ``to_pos[i]`` (an obstacle's, a body's): R^T (R_j x + t_j − t), the two
+        rotations composed first."""
         j = self.joint[bodies]
-        return _mm(self.local[bodies], np.swapaxes(rot[rows, j], 1, 2)) + pos[rows, j][:, None]
-
-
-def _into(r: np.ndarray, t: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Points ``p`` (k, s, 3) [m] in the frames of rotations ``r`` (k, 3, 3) and origins ``t``
-    (k, 3): R^T (p − t), point by point."""
-    return _mm(p - t[:, None], r)
+        composed = _mm(np.swapaxes(rot[rows, j], 1, 2), to_rot)  # R_j^T R, as rows act on the right
+        return _mm(self.local[bodies], composed) + _mm((pos[rows, j] - to_pos)[:, None], to_rot)
 
 
 def _apply(r: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -319,6 +327,9 @@ def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     last (numpy's product of many small matrices, or a broadcast over an inner axis of 3,
     loops a few elements at a time: 3-4 times slower on a block's fulcrums)."""
     lead = np.broadcast_shapes(a.shape[:-2], b.shape[:-2])
+    if math.prod(lead) < MM_LAID_OUT_MIN:  # few: numpy's broadcast, a dozen calls
+        return a[..., :, 0, None] * b[..., None, 0, :] + a[..., :, 1, None] * b[..., None, 1, :] \
+            + a[..., :, 2, None] * b[..., None, 2, :]
     at = np.ascontiguousarray(np.moveaxis(np.broadcast_to(a, lead + a.shape[-2:]), (-2, -1), (0, 1)))
     bt = np.ascontiguousarray(np.moveaxis(np.broadcast_to(b, lead + b.shape[-2:]), (-2, -1), (0, 1)))
     out = np.empty((a.shape[-2], b.shape[-1], *lead))
@@ -361,7 +372,7 @@ def _fulcrum_distances(cell: Workcell, bodies: _Bodies, link: np.ndarray, frames
     po, pt = np.zeros(len(link), dtype=np.int64), np.zeros(len(link), dtype=np.int64)
     rows = np.flatnonzero(need_t)
     if len(rows):  # the tool near the arm: Pinocchio's tool–arm pairs
-        d = cell.distances(link[rows])
+        d = cell.distances(link[rows], obstacles=False)
         dt[rows], pt[rows] = d.tool_arm_m, d.tool_arm_pair
     rows, best = np.flatnonzero(need_o), math.inf
     if not len(rows) and len(link):  # none near: the lowest bound's first
@@ -373,6 +384,17 @@ def _fulcrum_distances(cell: Workcell, bodies: _Bodies, link: np.ndarray, frames
         best = min(best, float(do[rows].min()))
         rows = np.flatnonzero(~need_o & (lb_o <= best))
     return Distances(do, po, dt, pt), best
+
+
+def _exact_distances(cell: Workcell, bodies: _Bodies, link: np.ndarray) -> Distances:
+    """:meth:`Workcell.distances` at link coordinates (..., 5) [rad], the obstacles' from the
+    batched body poses (:meth:`Workcell.nearest_obstacles`, the bounds its broad phase: coal
+    on the pairs that could be the nearest only), the tool–arm ones Pinocchio's."""
+    link = np.asarray(link, dtype=float).reshape(-1, 5)
+    rot, pos = bodies.placed(cell, link)
+    do, po = cell.nearest_obstacles(*bodies.movers_at(rot, pos), bodies.bounds(cell, rot, pos)[0])
+    arm = cell.distances(link, obstacles=False)
+    return Distances(do, po, arm.tool_arm_m, arm.tool_arm_pair)
 
 
 def _collisions(cell: Workcell, bodies: _Bodies, planned: list[_Placed]) -> None:
@@ -397,8 +419,9 @@ def _collisions(cell: Workcell, bodies: _Bodies, planned: list[_Placed]) -> None
     for p, w, d, i, k in zip(planned, moved, deltas, starts, counts, strict=True):
         s = slice(i, i + k)
         fd, best = _fulcrum_distances(w, bodies, p.link_rad, (rot[s], pos[s]), (lb_p[s], lb_t[s]), d, c)
-        p.row.update(collisions=len(check_motion(w, p.t_s, p.link_rad, c, fulcrum=fd).violations),
-                     min_clearance_m=best)
+        motion = check_motion(w, p.t_s, p.link_rad, c, fulcrum=fd,
+                              distances=functools.partial(_exact_distances, w, bodies))
+        p.row.update(collisions=len(motion.violations), min_clearance_m=best)
 
 
 def _geometry(task: Task, cell, frame: WorkpieceFrame, base) -> _Placed:

@@ -300,8 +300,9 @@ class Workcell:
         out.update({f"obstacle:{o.name}": o.matrix.copy() for o in self._obstacles})
         return out
 
-    def distances(self, theta) -> Distances:
-        """:class:`Distances` at link coordinates Θ' (..., 5) [rad], flattened to (n,)."""
+    def distances(self, theta, obstacles: bool = True) -> Distances:
+        """:class:`Distances` at link coordinates Θ' (..., 5) [rad], flattened to (n,); without
+        ``obstacles`` the tool–arm ones alone (the obstacle distances +inf)."""
         pin = self._pin
         q = link_to_urdf(np.asarray(theta, dtype=float)).reshape(-1, 5)
         n = len(q)
@@ -313,7 +314,7 @@ class Workcell:
                 dt[i] = [r.min_distance for r in self.gdata.distanceResults]
             else:
                 pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata, qi)
-            if self._obstacles:
+            if self._obstacles and obstacles:
                 do[i], po[i] = self._nearest_obstacle()
         inf = np.full(n, np.inf)
         zero = np.zeros(n, dtype=np.int64)
@@ -561,7 +562,8 @@ class _Intervals:
 
 
 def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearance_m: float,
-                 max_halvings: int = MAX_HALVINGS, fulcrum: Distances | None = None) -> MotionCheck:
+                 max_halvings: int = MAX_HALVINGS, fulcrum: Distances | None = None,
+                 distances=None) -> MotionCheck:
     """Every fulcrum and the motion between neighbouring fulcrums, linear in actuator
     coordinates, against ``clearance_m`` [m] (docs/workcell.md).
 
@@ -574,8 +576,11 @@ def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearanc
     is still not certified after ``max_halvings`` halvings, is a violation.
 
     ``fulcrum``: the fulcrums' distances, if the caller has them (``cell.distances(link_rad)``,
-    or lower bounds where those decide nothing: the placement study's).
+    or lower bounds where those decide nothing: the placement study's); ``distances``: what
+    gives the subdivision points' (default ``cell.distances``; the same values another way:
+    the placement study's batched ones).
     """
+    distances = cell.distances if distances is None else distances
     link = np.asarray(link_rad, dtype=float)
     fd = cell.distances(link) if fulcrum is None else fulcrum
     evaluations = len(link)
@@ -605,7 +610,7 @@ def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearanc
         sel = np.flatnonzero(open_)
         mid_act = 0.5 * (work.a_act[sel] + work.b_act[sel])
         mid_th = from_actuators(mid_act)
-        md = cell.distances(mid_th)
+        md = distances(mid_th)
         evaluations += len(sel)
         _midpoint_violations(cell, work, sel, md, t_s, clearance_m, violations, bad_rows)
         work = work.halves(sel, mid_act, mid_th, md)
