@@ -348,80 +348,77 @@ def lower_bounds(cell: Workcell, link_rad: np.ndarray) -> tuple[np.ndarray, np.n
     return (lb_p.min(axis=1) if lb_p.shape[1] else np.full(len(lb_t), np.inf)), lb_t
 
 
-def _fulcrum_distances(cell: Workcell, bodies: _Bodies, link: np.ndarray, frames: tuple[np.ndarray, np.ndarray],
-                       lower: tuple[np.ndarray, np.ndarray], delta: np.ndarray,
-                       clearance_m: float) -> tuple[Distances, float]:
-    """The fulcrums' distances for :func:`~irb6_plan.workcell.check_motion`: exact (coal's)
-    where a fulcrum could be a violation, an end of an interval its lower bounds do not certify,
-    or the nearest fulcrum (a branch and bound: exact wherever a bound is not above the nearest
-    distance found); the lower bounds elsewhere, where they decide the same. ``frames``: the
-    joint frames at ``link``, ``lower``: their :meth:`_Bodies.bounds`, ``delta`` [m] the
-    intervals' :meth:`Workcell.bound_m`. With the smallest fulcrum distance to an obstacle [m] (exact)."""
+def _fulcrum_distances(moved: list[Workcell], bodies: _Bodies, link: np.ndarray, owner: np.ndarray,
+                       frames: tuple[np.ndarray, np.ndarray], lower: tuple[np.ndarray, np.ndarray],
+                       delta: np.ndarray, clearance_m: float) -> tuple[Distances, np.ndarray]:
+    """The fulcrums' distances for :func:`~irb6_plan.workcell.check_motion`, of a block's
+    placements at once (fulcrum i of placement ``owner[i]``, at its workcell ``moved[owner[i]]``):
+    exact (coal's) where a fulcrum could be a violation, an end of an interval its lower bounds
+    do not certify, or its placement's nearest fulcrum (a branch and bound: exact wherever a
+    bound is not above the nearest distance found); the lower bounds elsewhere, where they
+    decide the same. ``frames``: the joint frames at ``link``, ``lower``: their
+    :meth:`_Bodies.bounds`, ``delta`` [m] :meth:`Workcell.bound_m` of each step to the next
+    fulcrum. With each placement's smallest fulcrum distance to an obstacle [m] (exact)."""
     (rot, pos), (lb_p, lb_t) = frames, lower
     lb_o = lb_p.min(axis=1)
     above = clearance_m + LOWER_BOUND_MARGIN_M
     need_o, need_t = lb_o <= above, lb_t <= above
-    if len(link) > 1:  # an interval the bounds do not certify is check_motion's to halve, from exact ends
-        fail = (0.5 * (lb_o[:-1] + lb_o[1:] - delta) <= above) | (0.5 * (lb_t[:-1] + lb_t[1:] - 2 * delta) <= above)
-        # of the kind whose bounds could open a part of it: min(ends) − δ (tool–arm: 2δ) bounds every part's
-        for need, lb, k in ((need_o, lb_o, 1), (need_t, lb_t, 2)):
-            weak = fail & (np.minimum(lb[:-1], lb[1:]) - k * delta <= above)
-            need[:-1] |= weak
-            need[1:] |= weak
+    # an interval (within a placement) the bounds do not certify is check_motion's to halve, from exact ends
+    fail = (owner[:-1] == owner[1:]) & ((0.5 * (lb_o[:-1] + lb_o[1:] - delta) <= above)
+                                        | (0.5 * (lb_t[:-1] + lb_t[1:] - 2 * delta) <= above))
+    # of the kind whose bounds could open a part of it: min(ends) − δ (tool–arm: 2δ) bounds every part's
+    for need, lb, k in ((need_o, lb_o, 1), (need_t, lb_t, 2)):
+        weak = fail & (np.minimum(lb[:-1], lb[1:]) - k * delta <= above)
+        need[:-1] |= weak
+        need[1:] |= weak
     do, dt = lb_o.copy(), lb_t.copy()
     po, pt = np.zeros(len(link), dtype=np.int64), np.zeros(len(link), dtype=np.int64)
     rows = np.flatnonzero(need_t)
-    if len(rows):  # the tool near the arm: Pinocchio's tool–arm pairs
-        d = cell.distances(link[rows], obstacles=False)
+    if len(rows):  # the tool near the arm: Pinocchio's tool–arm pairs (the obstacles' places change nothing)
+        d = moved[0].distances(link[rows], obstacles=False)
         dt[rows], pt[rows] = d.tool_arm_m, d.tool_arm_pair
-    rows, best = np.flatnonzero(need_o), math.inf
-    if not len(rows) and len(link):  # none near: the lowest bound's first
-        rows = np.argmin(lb_o)[None]
+    best = np.full(len(moved), np.inf)
+    idle = np.setdiff1d(np.arange(len(moved)), owner[need_o])  # none near: the lowest bound's first
+    lowest = [i + int(np.argmin(lb_o[i:j])) for i, j in zip(np.searchsorted(owner, idle),
+                                                            np.searchsorted(owner, idle + 1), strict=True)]
+    rows = np.union1d(np.flatnonzero(need_o), np.array(lowest, dtype=np.int64))
     while len(rows):
         r, p = bodies.movers_at(rot[rows], pos[rows])
-        do[rows], po[rows] = cell.nearest_obstacles(r, p, lb_p[rows])
+        for part in np.split(np.arange(len(rows)), np.flatnonzero(np.diff(owner[rows])) + 1):  # a placement's
+            at = rows[part]
+            do[at], po[at] = moved[owner[at[0]]].nearest_obstacles(r[part], p[part], lb_p[at])
         need_o[rows] = True
-        best = min(best, float(do[rows].min()))
-        rows = np.flatnonzero(~need_o & (lb_o <= best))
+        np.minimum.at(best, owner[rows], do[rows])
+        rows = np.flatnonzero(~need_o & (lb_o <= best[owner]))
     return Distances(do, po, dt, pt), best
-
-
-def _exact_distances(cell: Workcell, bodies: _Bodies, link: np.ndarray) -> Distances:
-    """:meth:`Workcell.distances` at link coordinates (..., 5) [rad], the obstacles' from the
-    batched body poses (:meth:`Workcell.nearest_obstacles`, the bounds its broad phase: coal
-    on the pairs that could be the nearest only), the tool–arm ones Pinocchio's."""
-    link = np.asarray(link, dtype=float).reshape(-1, 5)
-    rot, pos = bodies.placed(cell, link)
-    do, po = cell.nearest_obstacles(*bodies.movers_at(rot, pos), bodies.bounds(cell, rot, pos)[0])
-    arm = cell.distances(link, obstacles=False)
-    return Distances(do, po, arm.tool_arm_m, arm.tool_arm_pair)
 
 
 def _collisions(cell: Workcell, bodies: _Bodies, planned: list[_Placed]) -> None:
     """The violations [count] of every fulcrum and motion (as ``plan(on_collision="report")``
     finds them) and the smallest fulcrum clearance [m] of each placement of ``planned`` (in
-    their rows), ``cell`` the task's workcell: the joint frames and the distance bounds of all
-    their fulcrums in one batch, then each placement's exact distances and motion check."""
+    their rows), ``cell`` the task's workcell: the joint frames, the distance bounds and the
+    exact distances of all their fulcrums in one batch, then each placement's motion check."""
     if not planned:
         return
     c = cell.task.generation.clearance_m
     moved = [cell.at(p.frame) for p in planned]
     counts = [len(p.link_rad) for p in planned]
     starts = np.cumsum([0, *counts[:-1]])
+    owner = np.repeat(np.arange(len(planned)), counts)
     link = np.concatenate([p.link_rad for p in planned])
     rot, pos = bodies.placed(cell, link)
-    deltas = [cell.bound_m(np.diff(p.link_rad, axis=0)) for p in planned]
+    delta = cell.bound_m(np.diff(link, axis=0))  # the last of each placement but the last: to the next one's first
     # the covering spheres where a bound within twice the largest motion of the clearance or the nearest could matter
-    within = [2 * float(d.max(initial=0.0)) + LOWER_BOUND_MARGIN_M for d in deltas]
-    poses = [np.repeat(np.stack([w._obstacles[j].matrix for w in moved]), counts, axis=0)
+    within = 2 * np.maximum.reduceat(np.where(owner[:-1] == owner[1:], delta, 0.0), starts) + LOWER_BOUND_MARGIN_M
+    poses = [np.repeat(np.stack([w.obstacle_matrices[j] for w in moved]), counts, axis=0)
              for j in range(len(cell.task.obstacles))]
-    lb_p, lb_t = bodies.bounds(cell, rot, pos, np.array(within), poses, starts)
-    for p, w, d, i, k in zip(planned, moved, deltas, starts, counts, strict=True):
+    lower = bodies.bounds(cell, rot, pos, within, poses, starts)
+    fd, best = _fulcrum_distances(moved, bodies, link, owner, (rot, pos), lower, delta, c)
+    for p, w, i, k, nearest in zip(planned, moved, starts, counts, best.tolist(), strict=True):
         s = slice(i, i + k)
-        fd, best = _fulcrum_distances(w, bodies, p.link_rad, (rot[s], pos[s]), (lb_p[s], lb_t[s]), d, c)
-        motion = check_motion(w, p.t_s, p.link_rad, c, fulcrum=fd,
-                              distances=functools.partial(_exact_distances, w, bodies))
-        p.row.update(collisions=len(motion.violations), min_clearance_m=best)
+        mine = Distances(fd.obstacle_m[s], fd.obstacle_pair[s], fd.tool_arm_m[s], fd.tool_arm_pair[s])
+        p.row.update(collisions=len(check_motion(w, p.t_s, p.link_rad, c, fulcrum=mine).violations),
+                     min_clearance_m=nearest)
 
 
 def _geometry(task: Task, cell, frame: WorkpieceFrame, base) -> _Placed:

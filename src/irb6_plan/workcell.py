@@ -265,6 +265,11 @@ class Workcell:
         self._obs_centre = np.array([o.centre for o in self._obstacles]).reshape(-1, 3)
         self._obs_radius = np.array([o.radius for o in self._obstacles])
 
+    @property
+    def obstacle_matrices(self) -> list[np.ndarray]:
+        """Each obstacle's pose (4, 4) in the base frame, at this workcell's workpiece frame."""
+        return [o.matrix for o in self._obstacles]
+
     def at(self, frame: WorkpieceFrame | None) -> Workcell:
         """This workcell with the workpiece frame at ``frame``: the obstacles attached to the
         workpiece moved, the arm, the tool and their Pinocchio models shared (a placement
@@ -562,8 +567,7 @@ class _Intervals:
 
 
 def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearance_m: float,
-                 max_halvings: int = MAX_HALVINGS, fulcrum: Distances | None = None,
-                 distances=None) -> MotionCheck:
+                 max_halvings: int = MAX_HALVINGS, fulcrum: Distances | None = None) -> MotionCheck:
     """Every fulcrum and the motion between neighbouring fulcrums, linear in actuator
     coordinates, against ``clearance_m`` [m] (docs/workcell.md).
 
@@ -576,11 +580,8 @@ def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearanc
     is still not certified after ``max_halvings`` halvings, is a violation.
 
     ``fulcrum``: the fulcrums' distances, if the caller has them (``cell.distances(link_rad)``,
-    or lower bounds where those decide nothing: the placement study's); ``distances``: what
-    gives the subdivision points' (default ``cell.distances``; the same values another way:
-    the placement study's batched ones).
+    or lower bounds where those decide nothing: the placement study's).
     """
-    distances = cell.distances if distances is None else distances
     link = np.asarray(link_rad, dtype=float)
     fd = cell.distances(link) if fulcrum is None else fulcrum
     evaluations = len(link)
@@ -610,7 +611,7 @@ def check_motion(cell: Workcell, t_s: np.ndarray, link_rad: np.ndarray, clearanc
         sel = np.flatnonzero(open_)
         mid_act = 0.5 * (work.a_act[sel] + work.b_act[sel])
         mid_th = from_actuators(mid_act)
-        md = distances(mid_th)
+        md = cell.distances(mid_th)
         evaluations += len(sel)
         _midpoint_violations(cell, work, sel, md, t_s, clearance_m, violations, bad_rows)
         work = work.halves(sel, mid_act, mid_th, md)
