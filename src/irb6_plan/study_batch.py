@@ -289,12 +289,13 @@ class _Bodies:
         tool = self.names.index("tool") if cell.tool_arm_pairs else 0
         for _, body in cell.tool_arm_pairs:  # the tool against the arm body's own shape
             k = self.names.index(body)
-            frame = _mm(rot[:, self.joint[k]], self.rot[k])  # the body's primitive's rotation
-            coarse = _primitive_distance(_mm((t[:, tool] - t[:, k])[:, None], frame)[:, 0], self.shapes[k])
-            lb = coarse - self.bound[tool]
+            joint = rot[:, self.joint[k]]  # the tool's centre in the body's joint frame, then its primitive's
+            local = _mm(_mm((t[:, tool] - t[:, k])[:, None], joint), self.rot[k])[:, 0]
+            lb = _primitive_distance(local, self.shapes[k]) - self.bound[tool]
             rows = np.flatnonzero(lb <= c + within)
             if len(rows):  # the tool's covering spheres in the body's frame
-                pts = self.spheres(rot, pos, rows, np.full(len(rows), tool), frame[rows], t[rows, k])
+                frame = _mm(joint[rows], self.rot[k])  # the body's primitive's rotation
+                pts = self.spheres(rot, pos, rows, np.full(len(rows), tool), frame, t[rows, k])
                 fine = _primitive_distance(pts.reshape(-1, 3), self.shapes[k]).reshape(pts.shape[:2])
                 lb[rows] = np.maximum(lb[rows], fine.min(axis=1) - self.radius[tool])
             lb_t = np.minimum(lb_t, lb)
