@@ -284,7 +284,9 @@ def test_the_distance_bounds_are_below_the_distances():
     theta = lo + (hi - lo) * rng.random((150, 5))
     d = cell.distances(theta)
     lb_o, lb_t = lower_bounds(cell, theta)
-    assert np.all(lb_o <= np.maximum(d.obstacle_m, 0.0)) and np.all(lb_t <= np.maximum(d.tool_arm_m, 0.0))
+    # where a box's face decides, the bound is the distance itself: coal's to within its tolerance
+    assert np.all(lb_o <= np.maximum(d.obstacle_m, 0.0) + FILE_ATOL)
+    assert np.all(lb_t <= np.maximum(d.tool_arm_m, 0.0))
     assert np.median(d.obstacle_m - lb_o) < 0.05  # bounds that decide: not far below
     q = link_to_urdf(theta[:5])
     rot, pos = _joint_frames(cell.model, q)
@@ -396,9 +398,35 @@ def test_a_moved_workcell_and_the_batched_exact_distances_agree_with_a_fresh_wor
     assert_agree(got.obstacle_m, want.obstacle_m, "moved", atol=FILE_ATOL, rtol=FILE_RTOL)
     bodies = _Bodies.of(moved)
     rot, pos = bodies.placed(moved, theta)
-    lb_p, _ = bodies.bounds(moved, rot, pos)
-    assert np.all(lb_p.min(axis=1) <= np.maximum(want.obstacle_m, 0.0))  # overlapping: at most 0
-    d, pair = moved.nearest_obstacles(*bodies.movers_at(rot, pos), lb_p)
+    lb_p, _, exact = bodies.bounds(moved, rot, pos)
+    assert np.all(lb_p.min(axis=1) <= np.maximum(want.obstacle_m, 0.0) + FILE_ATOL)  # overlapping: at most 0
+    d, pair = moved.nearest_obstacles(*bodies.movers_at(rot, pos), lb_p, exact)
     assert (want.obstacle_m < 0).any() and (want.obstacle_m > 0.01).any()  # touching and clear poses
     assert_agree(d, want.obstacle_m, "batched", atol=FILE_ATOL, rtol=FILE_RTOL)
     assert np.array_equal(pair, want.obstacle_pair)
+
+
+def test_a_box_face_distance_is_coals_where_it_is_given():
+    """study_batch._face_distance (a mover's distance to a box where a face decides it) against
+    coal's distance at random poses about a table-sized box, for the movers' shapes: within the
+    files' rule where given, and given at some poses, not at others."""
+    import coal
+
+    from irb6_plan.study_batch import _face_distance
+    from irb6_plan.workcell import GJK_TOLERANCE_M
+
+    rng = np.random.default_rng(7)
+    half = np.array([0.25, 0.2, 0.025])
+    box, request = coal.Box(*(2 * half)), coal.DistanceRequest()
+    request.gjk_tolerance = GJK_TOLERANCE_M
+    for shape in (coal.Cylinder(0.01, 0.16), coal.Box(0.1, 0.05, 0.3), coal.Sphere(0.05)):
+        q = rng.normal(size=(300, 4))
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+        rot = np.array([coal.Quaternion(*v).toRotationMatrix() for v in q])
+        centre = (rng.random((300, 3)) - 0.5) * np.array([0.8, 0.8, 0.6])
+        d = _face_distance(shape, rot, centre, half)
+        given = np.flatnonzero(~np.isnan(d))
+        assert 0 < len(given) < len(d)
+        want = [coal.distance(shape, coal.Transform3s(rot[i], centre[i]), box, coal.Transform3s(), request,
+                              coal.DistanceResult()) for i in given]
+        assert_agree(d[given], np.array(want), type(shape).__name__, atol=FILE_ATOL, rtol=FILE_RTOL)

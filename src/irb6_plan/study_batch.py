@@ -160,6 +160,39 @@ def _primitive_distance(local: np.ndarray, shape) -> np.ndarray:
     return _local_distance(local, "cylinder", (float(shape.radius), float(shape.halfLength)))
 
 
+def _face_distance(shape, rot: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """The distance [m] (k,) of a coal primitive (a cylinder along its own z, a box, a sphere) at
+    rotations ``rot`` (k, 3, 3) and centres ``centre`` (k, 3) [m] in a box's frame to the box
+    (half sides ``half`` [m]), exact where a face of the box separates them and the primitive's
+    support point towards that face lies over it: every point of the primitive is at least
+    that far from the face's plane, the whole box behind it, and the point of the face below
+    the support point is that far. NaN elsewhere (coal's to compute)."""
+    import coal  # coal (Pinocchio's collision library): only a workcell needs it
+
+    out = np.full(len(rot), np.nan)
+    for i in range(3):
+        for sign in (1.0, -1.0):  # the face of outward normal sign·e_i; the support towards it, u = −sign·e_i
+            if isinstance(shape, coal.Sphere):
+                s = centre.copy()
+                s[:, i] -= sign * float(shape.radius)
+            elif isinstance(shape, coal.Box):
+                s = centre - sum(float(h) * np.sign(sign * rot[:, i, c])[:, None] * rot[:, :, c]
+                                 for c, h in enumerate(shape.halfSide))
+            else:
+                a = rot[:, :, 2]  # the cylinder's axis
+                au = -sign * a[:, i]
+                w = -au[:, None] * a
+                w[:, i] -= sign
+                norm = np.sqrt(w[:, 0] ** 2 + w[:, 1] ** 2 + w[:, 2] ** 2)
+                w *= (float(shape.radius) / np.where(norm > 0, norm, 1.0) * (norm > 0))[:, None]
+                s = centre + float(shape.halfLength) * np.sign(au)[:, None] * a + w
+            gap = sign * s[:, i] - half[i]
+            j, k = (i + 1) % 3, (i + 2) % 3
+            over = (gap > 0) & (np.abs(s[:, j]) <= half[j]) & (np.abs(s[:, k]) <= half[k])
+            out[over] = gap[over]
+    return out
+
+
 def _cover(shape) -> tuple[np.ndarray, float]:
     """Sphere centres (k, 3) in a coal primitive's own frame and one radius [m] whose spheres
     hold it: :data:`COVER_SPHERES` equal slabs along its longest axis (a box's, a cylinder's
@@ -265,7 +298,9 @@ class _Bodies:
 
         A batch of placements: ``starts`` their first rows (the nearest is each one's own),
         ``within_m`` one value or one a placement, ``poses`` each obstacle's pose at every row
-        (n, 4, 4) (default: ``cell``'s, at every row)."""
+        (n, 4, 4) (default: ``cell``'s, at every row). Third, (n, pairs): where the bound is
+        the distance itself (a box's face decides it, :func:`_face_distance`; coal's to within
+        its GJK tolerance)."""
         n, m, c = len(rot), self.movers, cell.task.generation.clearance_m
         obstacles = cell.task.obstacles
         if poses is None:
@@ -275,8 +310,10 @@ class _Bodies:
         within = np.repeat(np.broadcast_to(np.asarray(within_m, dtype=float), starts.shape), counts)
         t = self.centres(rot, pos)  # every primitive's centre
         lb_p, centre = np.zeros((n, m * len(obstacles))), np.full(n, np.inf)
+        exact, local = np.zeros(lb_p.shape, dtype=bool), []
         for j, ob in enumerate(obstacles):
-            d = _obstacle_distance(_mm(t[:, :m] - poses[j][:, None, :3, 3], poses[j][:, :3, :3]), ob)
+            local.append(_mm(t[:, :m] - poses[j][:, None, :3, 3], poses[j][:, :3, :3]))  # the centres in its frame
+            d = _obstacle_distance(local[j], ob)
             lb_p[:, j * m:(j + 1) * m] = d - self.bound[:m]
             centre = np.minimum(centre, d.min(axis=1))
         near = np.repeat(np.maximum(np.minimum.reduceat(centre, starts), c), counts) + within if n else within
@@ -285,6 +322,9 @@ class _Bodies:
             pose = poses[j][rows]
             fine = _obstacle_distance(self.spheres(rot, pos, rows, b, pose[:, :3, :3], pose[:, :3, 3]), ob)
             lb_p[rows, j * m + b] = np.maximum(lb_p[rows, j * m + b], fine.min(axis=1) - self.radius[b])
+            if ob.shape == "box":  # where a face decides, the distance itself
+                self._faces(ob, rot, rows, b, pose, local[j][rows, b], lb_p[:, j * m:(j + 1) * m],
+                            exact[:, j * m:(j + 1) * m])
         lb_t = np.full(n, np.inf)
         tool = self.names.index("tool") if cell.tool_arm_pairs else 0
         for _, body in cell.tool_arm_pairs:  # the tool against the arm body's own shape
@@ -299,7 +339,21 @@ class _Bodies:
                 fine = _primitive_distance(pts.reshape(-1, 3), self.shapes[k]).reshape(pts.shape[:2])
                 lb[rows] = np.maximum(lb[rows], fine.min(axis=1) - self.radius[tool])
             lb_t = np.minimum(lb_t, lb)
-        return lb_p, lb_t
+        return lb_p, lb_t, exact
+
+    def _faces(self, ob: Obstacle, rot: np.ndarray, rows: np.ndarray, b: np.ndarray, pose: np.ndarray,
+               centre: np.ndarray, lb: np.ndarray, exact: np.ndarray) -> None:
+        """Set ``lb`` (n, movers) to the exact distance of mover ``b[i]`` at fulcrum ``rows[i]``
+        to the box ``ob`` (at ``pose[i]``; the mover's centre there ``centre[i]``) where
+        :func:`_face_distance` gives it, and mark those in ``exact``."""
+        turn = _mm(_mm(np.swapaxes(pose[:, :3, :3], 1, 2), rot[rows, self.joint[b]]), self.rot[b])
+        half = 0.5 * np.asarray(ob.size_m)
+        for k in range(self.movers):
+            sel = np.flatnonzero(b == k)
+            d = _face_distance(self.shapes[k], turn[sel], centre[sel], half)
+            ok = ~np.isnan(d)
+            lb[rows[sel[ok]], k] = d[ok]
+            exact[rows[sel[ok]], k] = True
 
     def centres(self, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
         """Every primitive's centre (n, b, 3) [m] in the base frame at the joint frames ``rot``, ``pos``."""
@@ -345,7 +399,7 @@ def lower_bounds(cell: Workcell, link_rad: np.ndarray) -> tuple[np.ndarray, np.n
     the obstacle distance, the smallest of :meth:`_Bodies.bounds`' pairs (+inf without
     obstacles); of the tool–arm distance, its bound."""
     bodies = _Bodies.of(cell)
-    lb_p, lb_t = bodies.bounds(cell, *bodies.placed(cell, link_rad))
+    lb_p, lb_t, _ = bodies.bounds(cell, *bodies.placed(cell, link_rad))
     return (lb_p.min(axis=1) if lb_p.shape[1] else np.full(len(lb_t), np.inf)), lb_t
 
 
@@ -360,7 +414,7 @@ def _fulcrum_distances(moved: list[Workcell], bodies: _Bodies, link: np.ndarray,
     decide the same. ``frames``: the joint frames at ``link``, ``lower``: their
     :meth:`_Bodies.bounds`, ``delta`` [m] :meth:`Workcell.bound_m` of each step to the next
     fulcrum. With each placement's smallest fulcrum distance to an obstacle [m] (exact)."""
-    (rot, pos), (lb_p, lb_t) = frames, lower
+    (rot, pos), (lb_p, lb_t, exact) = frames, lower
     lb_o = lb_p.min(axis=1)
     above = clearance_m + LOWER_BOUND_MARGIN_M
     need_o, need_t = lb_o <= above, lb_t <= above
@@ -387,7 +441,7 @@ def _fulcrum_distances(moved: list[Workcell], bodies: _Bodies, link: np.ndarray,
         r, p = bodies.movers_at(rot[rows], pos[rows])
         for part in np.split(np.arange(len(rows)), np.flatnonzero(np.diff(owner[rows])) + 1):  # a placement's
             at = rows[part]
-            do[at], po[at] = moved[owner[at[0]]].nearest_obstacles(r[part], p[part], lb_p[at])
+            do[at], po[at] = moved[owner[at[0]]].nearest_obstacles(r[part], p[part], lb_p[at], exact[at])
         need_o[rows] = True
         np.minimum.at(best, owner[rows], do[rows])
         rows = np.flatnonzero(~need_o & (lb_o <= best[owner]))

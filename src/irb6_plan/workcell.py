@@ -363,7 +363,8 @@ class Workcell:
                 best, best_k = d, k
         return best, best_k
 
-    def nearest_obstacles(self, rot: np.ndarray, pos: np.ndarray, lower_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def nearest_obstacles(self, rot: np.ndarray, pos: np.ndarray, lower_m: np.ndarray,
+                          exact: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The smallest distance [m] (n,) of a mover to an obstacle and its pair (n,) (as
         :meth:`distances` gives them), the movers' geometries placed at ``rot`` (n, movers, 3, 3)
         and ``pos`` (n, movers, 3) [m] in the base frame (movers in :data:`ARM_BODIES` order, the
@@ -372,16 +373,22 @@ class Workcell:
         above the nearest distance found (plus :data:`BROAD_PHASE_SLACK_M`), and every pair
         whose bound is not above zero (the deepest penetration, not only the first found).
         Coal's distance functor of each pair (the same distances as ``coal.distance``, in half
-        the time), one transform a mover, set for each configuration."""
+        the time), one transform a mover, set for each configuration; where ``exact`` (n, pairs)
+        is set, ``lower_m`` is the pair's distance and coal is not asked."""
         coal = self._coal
         m = len(self._movers)
         tfs, result = [coal.Transform3s() for _ in range(m)], coal.DistanceResult()
         best_m, best_pair = np.full(len(rot), np.inf), np.zeros(len(rot), dtype=np.int64)
+        known = np.zeros(lower_m.shape, dtype=bool) if exact is None else exact
         for i, order in enumerate(np.argsort(lower_m, axis=1, kind="stable").tolist()):
-            best, best_k, placed, low = math.inf, 0, set(), lower_m[i].tolist()
+            best, best_k, placed, low, given = math.inf, 0, set(), lower_m[i].tolist(), known[i].tolist()
             for k in order:
                 if low[k] > max(best, 0.0) + BROAD_PHASE_SLACK_M:
                     break
+                if given[k]:
+                    if low[k] < best or (low[k] == best and k < best_k):
+                        best, best_k = low[k], k
+                    continue
                 j, b = divmod(k, m)
                 if b not in placed:
                     tfs[b].setRotation(rot[i, b])
