@@ -163,34 +163,34 @@ def _primitive_distance(local: np.ndarray, shape) -> np.ndarray:
 def _face_distance(shape, rot: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.ndarray:
     """The distance [m] (k,) of a coal primitive (a cylinder along its own z, a box, a sphere) at
     rotations ``rot`` (k, 3, 3) and centres ``centre`` (k, 3) [m] in a box's frame to the box
-    (half sides ``half`` [m]), exact where a face of the box separates them and the primitive's
-    support point towards that face lies over it: every point of the primitive is at least
-    that far from the face's plane, the whole box behind it, and the point of the face below
-    the support point is that far. NaN elsewhere (coal's to compute)."""
+    (half sides ``half`` [m]), exact where the box's face its centre lies farthest beyond (in
+    half sides) separates them and the primitive's support point towards that face lies over
+    it: every point of the primitive is at least that far from the face's plane, the whole box
+    behind it, and the point of the face below the support point is that far. NaN elsewhere
+    (coal's to compute)."""
     import coal  # coal (Pinocchio's collision library): only a workcell needs it
 
-    out = np.full(len(rot), np.nan)
-    for i in range(3):
-        for sign in (1.0, -1.0):  # the face of outward normal sign·e_i; the support towards it, u = −sign·e_i
-            if isinstance(shape, coal.Sphere):
-                s = centre.copy()
-                s[:, i] -= sign * float(shape.radius)
-            elif isinstance(shape, coal.Box):
-                s = centre - sum(float(h) * np.sign(sign * rot[:, i, c])[:, None] * rot[:, :, c]
-                                 for c, h in enumerate(shape.halfSide))
-            else:
-                a = rot[:, :, 2]  # the cylinder's axis
-                au = -sign * a[:, i]
-                w = -au[:, None] * a
-                w[:, i] -= sign
-                norm = np.sqrt(w[:, 0] ** 2 + w[:, 1] ** 2 + w[:, 2] ** 2)
-                w *= (float(shape.radius) / np.where(norm > 0, norm, 1.0) * (norm > 0))[:, None]
-                s = centre + float(shape.halfLength) * np.sign(au)[:, None] * a + w
-            gap = sign * s[:, i] - half[i]
-            j, k = (i + 1) % 3, (i + 2) % 3
-            over = (gap > 0) & (np.abs(s[:, j]) <= half[j]) & (np.abs(s[:, k]) <= half[k])
-            out[over] = gap[over]
-    return out
+    k = np.arange(len(rot))
+    i = np.argmax(np.abs(centre) / half, axis=1)  # the face of outward normal sign·e_i
+    sign = np.where(centre[k, i] >= 0, 1.0, -1.0)
+    if isinstance(shape, coal.Sphere):  # the support towards the face, in direction u = −sign·e_i
+        s = centre.copy()
+        s[k, i] -= sign * float(shape.radius)
+    elif isinstance(shape, coal.Box):
+        s = centre - sum(float(h) * np.sign(sign * rot[k, i, c])[:, None] * rot[:, :, c]
+                         for c, h in enumerate(shape.halfSide))
+    else:
+        a = rot[:, :, 2]  # the cylinder's axis
+        au = -sign * a[k, i]
+        w = -au[:, None] * a
+        w[k, i] -= sign
+        norm = np.sqrt(w[:, 0] ** 2 + w[:, 1] ** 2 + w[:, 2] ** 2)
+        w *= (float(shape.radius) / np.where(norm > 0, norm, 1.0) * (norm > 0))[:, None]
+        s = centre + float(shape.halfLength) * np.sign(au)[:, None] * a + w
+    gap = sign * s[k, i] - half[i]
+    j, m = (i + 1) % 3, (i + 2) % 3
+    over = (gap > 0) & (np.abs(s[k, j]) <= half[j]) & (np.abs(s[k, m]) <= half[m])
+    return np.where(over, gap, np.nan)
 
 
 def _cover(shape) -> tuple[np.ndarray, float]:
