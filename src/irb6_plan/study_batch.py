@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .errors import PlanError, printable
+from .errors import PlanError, TaskError, printable
 from .guards import check_timestamps
 from .kinematics import jacobian, singular_states
 from .pinocchio_model import DEFAULT_SIGMA_TOL, singular_values
@@ -33,7 +33,15 @@ from .plan2.generate import _Run, check_corrections, insert_aifps, main_fulcrums
 from .summary import KIND_AIFP
 from .task import Obstacle, Task, WorkpieceFrame
 from .urdf import link_to_urdf, urdf_to_link
-from .workcell import ARM_BODIES, TOOL_ARM_BODIES, Distances, Workcell, check_motion, obstacle_matrix
+from .workcell import (
+    ARM_BODIES,
+    TOOL_ARM_BODIES,
+    Distances,
+    Workcell,
+    check_motion,
+    fulcrums_in_frames,
+    obstacle_matrix,
+)
 
 __all__ = ["CYCLE_COLUMNS", "decimals", "error_text", "evaluate_cells", "is_feasible", "not_planned", "placed_task",
            "sigma_min_q",
@@ -49,6 +57,9 @@ value by more than this times max(1, |value|) [relative]: 0.6, not linspace's
 0.6000000000000001; 3.752 s, not 3.7520000000000002 (1876 periods of 2 ms)."""
 COVER_SPHERES = 8
 """Spheres that cover each collision primitive for the lower bounds of its distances [count]."""
+MM_LAID_OUT_MIN = 64
+"""Leading elements [count] from which :func:`_mm` lays its operands out over them (below it,
+numpy's broadcast over the small axes costs fewer calls than the layout saves)."""
 CYCLE_COLUMNS = ("cycle_s", "cycle_limit")
 """The columns ``--cycle`` adds after :data:`irb6_plan.study.STUDY_COLUMNS`: the fastest
 servo duration [s] of a feasible placement, and the limit that bounds it (as the setpoint
@@ -69,20 +80,29 @@ def decimals(v) -> np.ndarray:
 def placed_task(task: Task, cell) -> Task:
     """``task`` with its workpiece frame at ``cell`` = (x, y, z [m], yaw [deg]), the roll and
     pitch of the task's frame kept."""
+    return replace(task, frame=_placed_frame(task, cell))
+
+
+def _placed_frame(task: Task, cell) -> WorkpieceFrame:
+    """The workpiece frame of :func:`placed_task`."""
     x, y, z, yaw = (float(v) for v in cell)
     base = task.frame or WorkpieceFrame()
-    return replace(task, frame=WorkpieceFrame((x, y, z), (base.rpy_deg[0], base.rpy_deg[1], yaw)))
+    return WorkpieceFrame((x, y, z), (base.rpy_deg[0], base.rpy_deg[1], yaw))
 
 
 @dataclass
 class _Placed:
     """One placement's geometry: its row so far, and (where it planned) its fulcrums' link
-    coordinates [rad] (n, 5), the rows of its MFPs and AFPs, and its task."""
+    coordinates [rad] (n, 5), the rows of its MFPs and AFPs, its task with the MFPs in the base
+    frame (no frame: it plans as the task placed does), its workpiece frame and its fulcrums'
+    times [s] (n,)."""
 
     row: dict
     link_rad: np.ndarray | None = None
     main: np.ndarray | None = None
     task: Task | None = None
+    frame: WorkpieceFrame | None = None
+    t_s: np.ndarray | None = None
 
 
 def not_planned(row: dict, exc: PlanError) -> dict:
@@ -101,15 +121,17 @@ def error_text(exc: PlanError) -> str:
     return printable(f"{type(exc).__name__}: {getattr(exc, 'reason', exc)}")
 
 
-def _signed_distance(p: np.ndarray, ob: Obstacle, m: np.ndarray) -> np.ndarray:
-    """Signed distance [m] (n,) of points ``p`` (n, 3) [m] to the obstacle ``ob`` at pose ``m``
-    (4, 4) (negative inside)."""
-    local = _mm(p - m[:3, 3], m[:3, :3])  # R^T (p - t), row by row
+def _obstacle_distance(local: np.ndarray, ob: Obstacle) -> np.ndarray:
+    """Signed distance [m] (...) of points ``local`` (..., 3) [m], in the obstacle ``ob``'s own
+    frame, to it (negative inside)."""
+    flat = local.reshape(-1, 3)
     if ob.shape == "sphere":
-        return _local_distance(local, "sphere", ob.radius_m)
-    if ob.shape == "box":
-        return _local_distance(local, "box", 0.5 * np.asarray(ob.size_m))
-    return _local_distance(local, "cylinder", (ob.radius_m, 0.5 * ob.length_m))
+        d = _local_distance(flat, "sphere", ob.radius_m)
+    elif ob.shape == "box":
+        d = _local_distance(flat, "box", 0.5 * np.asarray(ob.size_m))
+    else:
+        d = _local_distance(flat, "cylinder", (ob.radius_m, 0.5 * ob.length_m))
+    return d.reshape(local.shape[:-1])
 
 
 def _local_distance(local: np.ndarray, shape: str, half) -> np.ndarray:
@@ -136,6 +158,39 @@ def _primitive_distance(local: np.ndarray, shape) -> np.ndarray:
     if isinstance(shape, coal.Box):
         return _local_distance(local, "box", np.asarray(shape.halfSide, dtype=float))
     return _local_distance(local, "cylinder", (float(shape.radius), float(shape.halfLength)))
+
+
+def _face_distance(shape, rot: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """The distance [m] (k,) of a coal primitive (a cylinder along its own z, a box, a sphere) at
+    rotations ``rot`` (k, 3, 3) and centres ``centre`` (k, 3) [m] in a box's frame to the box
+    (half sides ``half`` [m]), exact where the box's face its centre lies farthest beyond (in
+    half sides) separates them and the primitive's support point towards that face lies over
+    it: every point of the primitive is at least that far from the face's plane, the whole box
+    behind it, and the point of the face below the support point is that far. NaN elsewhere
+    (coal's to compute)."""
+    import coal  # coal (Pinocchio's collision library): only a workcell needs it
+
+    k = np.arange(len(rot))
+    i = np.argmax(np.abs(centre) / half, axis=1)  # the face of outward normal sign·e_i
+    sign = np.where(centre[k, i] >= 0, 1.0, -1.0)
+    if isinstance(shape, coal.Sphere):  # the support towards the face, in direction u = −sign·e_i
+        s = centre.copy()
+        s[k, i] -= sign * float(shape.radius)
+    elif isinstance(shape, coal.Box):
+        s = centre - sum(float(h) * np.sign(sign * rot[k, i, c])[:, None] * rot[:, :, c]
+                         for c, h in enumerate(shape.halfSide))
+    else:
+        a = rot[:, :, 2]  # the cylinder's axis
+        au = -sign * a[k, i]
+        w = -au[:, None] * a
+        w[k, i] -= sign
+        norm = np.sqrt(w[:, 0] ** 2 + w[:, 1] ** 2 + w[:, 2] ** 2)
+        w *= (float(shape.radius) / np.where(norm > 0, norm, 1.0) * (norm > 0))[:, None]
+        s = centre + float(shape.halfLength) * np.sign(au)[:, None] * a + w
+    gap = sign * s[k, i] - half[i]
+    j, m = (i + 1) % 3, (i + 2) % 3
+    over = (gap > 0) & (np.abs(s[k, j]) <= half[j]) & (np.abs(s[k, m]) <= half[m])
+    return np.where(over, gap, np.nan)
 
 
 def _cover(shape) -> tuple[np.ndarray, float]:
@@ -230,8 +285,8 @@ class _Bodies:
         r = rot[:, self.joint[b]]
         return _apply(r, self.rot[b]), pos[:, self.joint[b]] + _apply(r, self.pos[b, :, None])[..., 0]
 
-    def bounds(self, cell: Workcell, rot: np.ndarray, pos: np.ndarray,
-               within_m: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, cell: Workcell, rot: np.ndarray, pos: np.ndarray, within_m=math.inf,
+               poses: list[np.ndarray] | None = None, starts=(0,)) -> tuple[np.ndarray, np.ndarray]:
         """Lower bounds [m] at the joint frames ``rot``, ``pos``: of each mover–obstacle pair's
         distance (n, pairs, in :attr:`Workcell.obstacle_pairs` order) and of the tool–arm
         distance (n,; +inf where there is no pair). First each body's bounding sphere (about its
@@ -239,45 +294,80 @@ class _Bodies:
         ``within_m`` [m] beyond the clearance-or-nearest (the nearest pair's centre distance,
         an upper bound of the nearest distance), the body's covering spheres instead. Where two
         shapes overlap a bound is at most 0, not a bound of coal's penetration depth: every
-        fulcrum and pair at or below the clearance is computed exactly."""
-        n, m = len(rot), self.movers
-        r, t = self.movers_at(rot, pos, range(len(self.names)))  # every primitive's pose
-        lb_p, centre_d = np.zeros((n, m * len(cell.task.obstacles))), []
-        for j, ob in enumerate(cell.task.obstacles):
-            d = _signed_distance(t[:, :m].reshape(-1, 3), ob, obstacle_matrix(ob, cell.frame)).reshape(n, m)
+        fulcrum and pair at or below the clearance is computed exactly.
+
+        A batch of placements: ``starts`` their first rows (the nearest is each one's own),
+        ``within_m`` one value or one a placement, ``poses`` each obstacle's pose at every row
+        (n, 4, 4) (default: ``cell``'s, at every row). Third, (n, pairs): where the bound is
+        the distance itself (a box's face decides it, :func:`_face_distance`; coal's to within
+        its GJK tolerance)."""
+        n, m, c = len(rot), self.movers, cell.task.generation.clearance_m
+        obstacles = cell.task.obstacles
+        if poses is None:
+            poses = [np.broadcast_to(obstacle_matrix(ob, cell.frame), (n, 4, 4)) for ob in obstacles]
+        starts = np.asarray(starts, dtype=np.int64)
+        counts = np.diff(np.append(starts, n))
+        within = np.repeat(np.broadcast_to(np.asarray(within_m, dtype=float), starts.shape), counts)
+        t = self.centres(rot, pos)  # every primitive's centre
+        lb_p, centre = np.zeros((n, m * len(obstacles))), np.full(n, np.inf)
+        exact, local = np.zeros(lb_p.shape, dtype=bool), []
+        for j, ob in enumerate(obstacles):
+            local.append(_mm(t[:, :m] - poses[j][:, None, :3, 3], poses[j][:, :3, :3]))  # the centres in its frame
+            d = _obstacle_distance(local[j], ob)
             lb_p[:, j * m:(j + 1) * m] = d - self.bound[:m]
-            centre_d.append(d)
-        c = cell.task.generation.clearance_m
-        near = max(min((float(d.min()) for d in centre_d), default=math.inf), c) + within_m
-        for j, ob in enumerate(cell.task.obstacles):
-            rows, b = np.nonzero(lb_p[:, j * m:(j + 1) * m] <= near)
-            pts = self.spheres(rot, pos, rows, b)
-            fine = _signed_distance(pts.reshape(-1, 3), ob, obstacle_matrix(ob, cell.frame)).reshape(pts.shape[:2])
+            centre = np.minimum(centre, d.min(axis=1))
+        near = np.repeat(np.maximum(np.minimum.reduceat(centre, starts), c), counts) + within if n else within
+        for j, ob in enumerate(obstacles):
+            rows, b = np.nonzero(lb_p[:, j * m:(j + 1) * m] <= near[:, None])
+            pose = poses[j][rows]
+            fine = _obstacle_distance(self.spheres(rot, pos, rows, b, pose[:, :3, :3], pose[:, :3, 3]), ob)
             lb_p[rows, j * m + b] = np.maximum(lb_p[rows, j * m + b], fine.min(axis=1) - self.radius[b])
+            if ob.shape == "box":  # where a face decides, the distance itself
+                self._faces(ob, rot, rows, b, pose, local[j][rows, b], lb_p[:, j * m:(j + 1) * m],
+                            exact[:, j * m:(j + 1) * m])
         lb_t = np.full(n, np.inf)
         tool = self.names.index("tool") if cell.tool_arm_pairs else 0
         for _, body in cell.tool_arm_pairs:  # the tool against the arm body's own shape
             k = self.names.index(body)
-            coarse = _primitive_distance(_into(r[:, k], t[:, k], t[:, tool, None])[:, 0], self.shapes[k])
-            lb = coarse - self.bound[tool]
-            rows = np.flatnonzero(lb <= c + within_m)
-            pts = _into(r[rows, k], t[rows, k], self.spheres(rot, pos, rows, np.full(len(rows), tool)))
-            fine = _primitive_distance(pts.reshape(-1, 3), self.shapes[k]).reshape(pts.shape[:2])
-            lb[rows] = np.maximum(lb[rows], fine.min(axis=1) - self.radius[tool])
+            joint = rot[:, self.joint[k]]  # the tool's centre in the body's joint frame, then its primitive's
+            local = _mm(_mm((t[:, tool] - t[:, k])[:, None], joint), self.rot[k])[:, 0]
+            lb = _primitive_distance(local, self.shapes[k]) - self.bound[tool]
+            rows = np.flatnonzero(lb <= c + within)
+            if len(rows):  # the tool's covering spheres in the body's frame
+                frame = _mm(joint[rows], self.rot[k])  # the body's primitive's rotation
+                pts = self.spheres(rot, pos, rows, np.full(len(rows), tool), frame, t[rows, k])
+                fine = _primitive_distance(pts.reshape(-1, 3), self.shapes[k]).reshape(pts.shape[:2])
+                lb[rows] = np.maximum(lb[rows], fine.min(axis=1) - self.radius[tool])
             lb_t = np.minimum(lb_t, lb)
-        return lb_p, lb_t
+        return lb_p, lb_t, exact
 
-    def spheres(self, rot: np.ndarray, pos: np.ndarray, rows: np.ndarray, bodies: np.ndarray) -> np.ndarray:
-        """The covering spheres' centres (k, spheres, 3) [m] in the base frame of body
-        ``bodies[i]`` at fulcrum ``rows[i]`` (joint frames ``rot``, ``pos``)."""
+    def _faces(self, ob: Obstacle, rot: np.ndarray, rows: np.ndarray, b: np.ndarray, pose: np.ndarray,
+               centre: np.ndarray, lb: np.ndarray, exact: np.ndarray) -> None:
+        """Set ``lb`` (n, movers) to the exact distance of mover ``b[i]`` at fulcrum ``rows[i]``
+        to the box ``ob`` (at ``pose[i]``; the mover's centre there ``centre[i]``) where
+        :func:`_face_distance` gives it, and mark those in ``exact``."""
+        turn = _mm(_mm(np.swapaxes(pose[:, :3, :3], 1, 2), rot[rows, self.joint[b]]), self.rot[b])
+        half = 0.5 * np.asarray(ob.size_m)
+        for k in range(self.movers):
+            sel = np.flatnonzero(b == k)
+            d = _face_distance(self.shapes[k], turn[sel], centre[sel], half)
+            ok = ~np.isnan(d)
+            lb[rows[sel[ok]], k] = d[ok]
+            exact[rows[sel[ok]], k] = True
+
+    def centres(self, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        """Every primitive's centre (n, b, 3) [m] in the base frame at the joint frames ``rot``, ``pos``."""
+        return pos[:, self.joint] + _apply(rot[:, self.joint], self.pos[:, :, None])[..., 0]
+
+    def spheres(self, rot: np.ndarray, pos: np.ndarray, rows: np.ndarray, bodies: np.ndarray,
+                to_rot: np.ndarray, to_pos: np.ndarray) -> np.ndarray:
+        """The covering spheres' centres (k, spheres, 3) [m] of body ``bodies[i]`` at fulcrum
+        ``rows[i]`` (joint frames ``rot``, ``pos``) in the frame of rotation ``to_rot[i]`` and
+        origin ``to_pos[i]`` (an obstacle's, a body's): R^T (R_j x + t_j − t), the two
+        rotations composed first."""
         j = self.joint[bodies]
-        return _mm(self.local[bodies], np.swapaxes(rot[rows, j], 1, 2)) + pos[rows, j][:, None]
-
-
-def _into(r: np.ndarray, t: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Points ``p`` (k, s, 3) [m] in the frames of rotations ``r`` (k, 3, 3) and origins ``t``
-    (k, 3): R^T (p − t), point by point."""
-    return _mm(p - t[:, None], r)
+        composed = _mm(np.swapaxes(rot[rows, j], 1, 2), to_rot)  # R_j^T R, as rows act on the right
+        return _mm(self.local[bodies], composed) + _mm((pos[rows, j] - to_pos)[:, None], to_rot)
 
 
 def _apply(r: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -288,9 +378,20 @@ def _apply(r: np.ndarray, x: np.ndarray) -> np.ndarray:
 def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a @ b`` for a (..., i, 3) and b (..., 3, k), broadcast, as three products summed in
     order: the same bits in every process (BLAS's sums depend on its thread count, one in a
-    Dask worker), and faster than numpy's product of many small matrices."""
-    return a[..., :, 0, None] * b[..., None, 0, :] + a[..., :, 1, None] * b[..., None, 1, :] \
-        + a[..., :, 2, None] * b[..., None, 2, :]
+    Dask worker). Each element of the product is one pass over the leading axes, laid out
+    last (numpy's product of many small matrices, or a broadcast over an inner axis of 3,
+    loops a few elements at a time: 3-4 times slower on a block's fulcrums)."""
+    lead = np.broadcast_shapes(a.shape[:-2], b.shape[:-2])
+    if math.prod(lead) < MM_LAID_OUT_MIN:  # few: numpy's broadcast, a dozen calls
+        return a[..., :, 0, None] * b[..., None, 0, :] + a[..., :, 1, None] * b[..., None, 1, :] \
+            + a[..., :, 2, None] * b[..., None, 2, :]
+    at = np.ascontiguousarray(np.moveaxis(np.broadcast_to(a, lead + a.shape[-2:]), (-2, -1), (0, 1)))
+    bt = np.ascontiguousarray(np.moveaxis(np.broadcast_to(b, lead + b.shape[-2:]), (-2, -1), (0, 1)))
+    out = np.empty((a.shape[-2], b.shape[-1], *lead))
+    for i in range(a.shape[-2]):
+        for k in range(b.shape[-1]):
+            out[i, k] = at[i, 0] * bt[0, k] + at[i, 1] * bt[1, k] + at[i, 2] * bt[2, k]
+    return np.moveaxis(out, (0, 1), (-2, -1))
 
 
 def lower_bounds(cell: Workcell, link_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -298,77 +399,105 @@ def lower_bounds(cell: Workcell, link_rad: np.ndarray) -> tuple[np.ndarray, np.n
     the obstacle distance, the smallest of :meth:`_Bodies.bounds`' pairs (+inf without
     obstacles); of the tool–arm distance, its bound."""
     bodies = _Bodies.of(cell)
-    lb_p, lb_t = bodies.bounds(cell, *bodies.placed(cell, link_rad))
+    lb_p, lb_t, _ = bodies.bounds(cell, *bodies.placed(cell, link_rad))
     return (lb_p.min(axis=1) if lb_p.shape[1] else np.full(len(lb_t), np.inf)), lb_t
 
 
-def _fulcrum_distances(cell: Workcell, bodies: _Bodies, link: np.ndarray,
-                       clearance_m: float) -> tuple[Distances, float]:
-    """The fulcrums' distances for :func:`~irb6_plan.workcell.check_motion`: exact (coal's)
-    where a fulcrum could be a violation, an end of an interval its lower bounds do not certify,
-    or the nearest fulcrum (a branch and bound: exact wherever a bound is not above the nearest
-    distance found); the lower bounds elsewhere, where they decide the same. With the smallest
-    fulcrum distance to an obstacle [m] (exact)."""
-    rot, pos = bodies.placed(cell, link)
-    delta = cell.bound_m(np.diff(link, axis=0))
-    # the covering spheres where a bound within twice the largest motion of the clearance or the nearest could matter
-    lb_p, lb_t = bodies.bounds(cell, rot, pos, 2 * float(delta.max(initial=0.0)) + LOWER_BOUND_MARGIN_M)
+def _fulcrum_distances(moved: list[Workcell], bodies: _Bodies, link: np.ndarray, owner: np.ndarray,
+                       frames: tuple[np.ndarray, np.ndarray], lower: tuple[np.ndarray, np.ndarray],
+                       delta: np.ndarray, clearance_m: float) -> tuple[Distances, np.ndarray]:
+    """The fulcrums' distances for :func:`~irb6_plan.workcell.check_motion`, of a block's
+    placements at once (fulcrum i of placement ``owner[i]``, at its workcell ``moved[owner[i]]``):
+    exact (coal's) where a fulcrum could be a violation, an end of an interval its lower bounds
+    do not certify, or its placement's nearest fulcrum (a branch and bound: exact wherever a
+    bound is not above the nearest distance found); the lower bounds elsewhere, where they
+    decide the same. ``frames``: the joint frames at ``link``, ``lower``: their
+    :meth:`_Bodies.bounds`, ``delta`` [m] :meth:`Workcell.bound_m` of each step to the next
+    fulcrum. With each placement's smallest fulcrum distance to an obstacle [m] (exact)."""
+    (rot, pos), (lb_p, lb_t, exact) = frames, lower
     lb_o = lb_p.min(axis=1)
     above = clearance_m + LOWER_BOUND_MARGIN_M
     need_o, need_t = lb_o <= above, lb_t <= above
-    if len(link) > 1:  # an interval the bounds do not certify is check_motion's to halve, from exact ends
-        fail = (0.5 * (lb_o[:-1] + lb_o[1:] - delta) <= above) | (0.5 * (lb_t[:-1] + lb_t[1:] - 2 * delta) <= above)
-        # of the kind whose bounds could open a part of it: min(ends) − δ (tool–arm: 2δ) bounds every part's
-        for need, lb, k in ((need_o, lb_o, 1), (need_t, lb_t, 2)):
-            weak = fail & (np.minimum(lb[:-1], lb[1:]) - k * delta <= above)
-            need[:-1] |= weak
-            need[1:] |= weak
+    # an interval (within a placement) the bounds do not certify is check_motion's to halve, from exact ends
+    fail = (owner[:-1] == owner[1:]) & ((0.5 * (lb_o[:-1] + lb_o[1:] - delta) <= above)
+                                        | (0.5 * (lb_t[:-1] + lb_t[1:] - 2 * delta) <= above))
+    # of the kind whose bounds could open a part of it: min(ends) − δ (tool–arm: 2δ) bounds every part's
+    for need, lb, k in ((need_o, lb_o, 1), (need_t, lb_t, 2)):
+        weak = fail & (np.minimum(lb[:-1], lb[1:]) - k * delta <= above)
+        need[:-1] |= weak
+        need[1:] |= weak
     do, dt = lb_o.copy(), lb_t.copy()
     po, pt = np.zeros(len(link), dtype=np.int64), np.zeros(len(link), dtype=np.int64)
     rows = np.flatnonzero(need_t)
-    if len(rows):  # the tool near the arm: Pinocchio's tool–arm pairs
-        d = cell.distances(link[rows])
+    if len(rows):  # the tool near the arm: Pinocchio's tool–arm pairs (the obstacles' places change nothing)
+        d = moved[0].distances(link[rows], obstacles=False)
         dt[rows], pt[rows] = d.tool_arm_m, d.tool_arm_pair
-    rows, best = np.flatnonzero(need_o), math.inf
-    if not len(rows) and len(link):  # none near: the lowest bound's first
-        rows = np.argmin(lb_o)[None]
+    best = np.full(len(moved), np.inf)
+    idle = np.setdiff1d(np.arange(len(moved)), owner[need_o])  # none near: the lowest bound's first
+    lowest = [i + int(np.argmin(lb_o[i:j])) for i, j in zip(np.searchsorted(owner, idle),
+                                                            np.searchsorted(owner, idle + 1), strict=True)]
+    rows = np.union1d(np.flatnonzero(need_o), np.array(lowest, dtype=np.int64))
     while len(rows):
         r, p = bodies.movers_at(rot[rows], pos[rows])
-        do[rows], po[rows] = cell.nearest_obstacles(r, p, lb_p[rows])
+        for part in np.split(np.arange(len(rows)), np.flatnonzero(np.diff(owner[rows])) + 1):  # a placement's
+            at = rows[part]
+            do[at], po[at] = moved[owner[at[0]]].nearest_obstacles(r[part], p[part], lb_p[at], exact[at])
         need_o[rows] = True
-        best = min(best, float(do[rows].min()))
-        rows = np.flatnonzero(~need_o & (lb_o <= best))
+        np.minimum.at(best, owner[rows], do[rows])
+        rows = np.flatnonzero(~need_o & (lb_o <= best[owner]))
     return Distances(do, po, dt, pt), best
 
 
-def _collisions(cell: Workcell, bodies: _Bodies, placed: Task, table) -> tuple[int, float]:
+def _collisions(cell: Workcell, bodies: _Bodies, planned: list[_Placed]) -> None:
     """The violations [count] of every fulcrum and motion (as ``plan(on_collision="report")``
-    finds them) and the smallest fulcrum clearance [m], ``cell`` at the placement's frame."""
-    c = placed.generation.clearance_m
-    fd, best = _fulcrum_distances(cell, bodies, table.link_rad, c)
-    return len(check_motion(cell, table.t_s, table.link_rad, c, fulcrum=fd).violations), best
+    finds them) and the smallest fulcrum clearance [m] of each placement of ``planned`` (in
+    their rows), ``cell`` the task's workcell: the joint frames, the distance bounds and the
+    exact distances of all their fulcrums in one batch, then each placement's motion check."""
+    if not planned:
+        return
+    c = cell.task.generation.clearance_m
+    moved = [cell.at(p.frame) for p in planned]
+    counts = [len(p.link_rad) for p in planned]
+    starts = np.cumsum([0, *counts[:-1]])
+    owner = np.repeat(np.arange(len(planned)), counts)
+    link = np.concatenate([p.link_rad for p in planned])
+    rot, pos = bodies.placed(cell, link)
+    delta = cell.bound_m(np.diff(link, axis=0))  # the last of each placement but the last: to the next one's first
+    # the covering spheres where a bound within twice the largest motion of the clearance or the nearest could matter
+    within = 2 * np.maximum.reduceat(np.where(owner[:-1] == owner[1:], delta, 0.0), starts) + LOWER_BOUND_MARGIN_M
+    poses = [np.repeat(np.stack([w.obstacle_matrices[j] for w in moved]), counts, axis=0)
+             for j in range(len(cell.task.obstacles))]
+    lower = bodies.bounds(cell, rot, pos, within, poses, starts)
+    fd, best = _fulcrum_distances(moved, bodies, link, owner, (rot, pos), lower, delta, c)
+    for p, w, i, k, nearest in zip(planned, moved, starts, counts, best.tolist(), strict=True):
+        s = slice(i, i + k)
+        mine = Distances(fd.obstacle_m[s], fd.obstacle_pair[s], fd.tool_arm_m[s], fd.tool_arm_pair[s])
+        p.row.update(collisions=len(check_motion(w, p.t_s, p.link_rad, c, fulcrum=mine).violations),
+                     min_clearance_m=nearest)
 
 
-def _geometry(task: Task, cell, scene: tuple[Workcell, _Bodies] | None) -> _Placed:
+def _geometry(task: Task, cell, frame: WorkpieceFrame, base) -> _Placed:
     """The planner's stages for one placement (as ``plan(verify=False, alternatives=False,
-    on_collision="report")`` runs them), the counts that need the run's own records; ``scene``:
-    the task's workcell and its bodies (None without obstacles), built once for a block."""
-    placed = placed_task(task, cell)
+    on_collision="report")`` runs them), the counts that need the run's own records; ``base``:
+    the placement's MFPs in the base frame (:func:`~irb6_plan.workcell.fulcrums_in_frames`, or
+    its TaskError) at ``frame``, planned as the task without a frame. The collision check is
+    :func:`_collisions`' (no collision and no clearance until it has run)."""
     row = {"x_m": float(cell[0]), "y_m": float(cell[1]), "z_m": float(cell[2]), "yaw_deg": float(cell[3])}
     try:
-        run = _Run(placed, None, list(placed.generation.choices))
+        if isinstance(base, TaskError):
+            raise base
+        in_base = replace(task, frame=None, fulcrums=base)
+        run = _Run(in_base, None, list(in_base.generation.choices))
         mfps = resolve_mfps(run)
         main = main_fulcrums(run, mfps, None)
         check_corrections(run, main)
         table, _ = insert_aifps(run, main, mfps)
-        check_timestamps(placed, table.t_s, table.segment)
-        collisions, clearance = (0, math.nan) if scene is None else _collisions(
-            scene[0].at(placed.frame), scene[1], placed, table)
+        check_timestamps(in_base, table.t_s, table.segment)
     except PlanError as exc:
         return _Placed(not_planned(row, exc))
-    row.update(corrections=int(np.sum(table.corrected)), collisions=collisions, min_clearance_m=clearance,
+    row.update(corrections=int(np.sum(table.corrected)), collisions=0, min_clearance_m=math.nan,
                fulcrums=len(table), error="")
-    return _Placed(row, table.link_rad, np.flatnonzero(table.kind != KIND_AIFP), placed)
+    return _Placed(row, table.link_rad, np.flatnonzero(table.kind != KIND_AIFP), in_base, frame, table.t_s)
 
 
 def _window_jumps(link_rad: np.ndarray, main: np.ndarray) -> int:
@@ -429,12 +558,14 @@ def _cycle(p: _Placed) -> None:
 
 def evaluate_cells(task: Task, cells, cycle: bool = False) -> list[dict]:
     """One row per cell of ``cells`` (k, 4): x, y, z [m], yaw [deg] (in order), the block's
-    checks batched; with ``cycle`` the :data:`CYCLE_COLUMNS` too."""
-    scene = None
+    collision checks and checks batched; with ``cycle`` the :data:`CYCLE_COLUMNS` too."""
+    cells = np.asarray(cells, dtype=float).reshape(-1, 4)
+    frames = [_placed_frame(task, c) for c in cells]
+    block = [_geometry(task, c, f, base) for c, f, base in zip(cells, frames, fulcrums_in_frames(task, frames),
+                                                              strict=True)]
     if task.obstacles:  # one workcell for the block: each placement moves only its attached obstacles
         cell = Workcell(task)
-        scene = cell, _Bodies.of(cell)
-    block = [_geometry(task, c, scene) for c in np.asarray(cells, dtype=float).reshape(-1, 4)]
+        _collisions(cell, _Bodies.of(cell), [p for p in block if p.link_rad is not None])
     _checks(block, task.tool, task.robot)
     if cycle:
         for p in block:
