@@ -11,11 +11,13 @@ order, as the Python code (only the transcendental functions are libm's rather t
 
 import os
 import sys
+from pathlib import Path
 
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
-_NAMES: tuple[str, ...] = ("_csv17", "_ik1")  # the compiled modules, each src/irb6_plan/<name>.c
+_NAMES = tuple(sorted(p.stem for p in Path(__file__).parent.joinpath("src", "irb6_plan").glob("_*.c")))
+"""The compiled modules: every src/irb6_plan/_<name>.c (irb6_plan._native.MODULES names the same)."""
 _FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off", "-fno-fast-math"]
 
 

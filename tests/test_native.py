@@ -5,6 +5,7 @@ rather than let a broken build fall back unnoticed.
 """
 
 import io
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,17 +15,25 @@ from irb6_plan import _native
 PURE = _native.PURE_PYTHON
 
 
-def _csv17():
-    mod = _native.load("_csv17")
+def _built(name: str):
+    mod = _native.load(name)
     if mod is None:
-        assert PURE, ("irb6_plan._csv17 is not built: install with a C compiler and Python's headers, "
+        assert PURE, (f"irb6_plan.{name} is not built: install with a C compiler and Python's headers, "
                       "or set IRB6_PLAN_PURE_PYTHON=1 to test the pure-Python code only")
         pytest.skip("IRB6_PLAN_PURE_PYTHON is set: the compiled module is not in use")
     return mod
 
 
-def test_the_csv_module_is_built_unless_turned_off():
-    assert _native.status()["_csv17"] is (not PURE)
+def _csv17():
+    return _built("_csv17")
+
+
+def _check():
+    return _built("_check")
+
+
+def test_the_csv_and_check_modules_are_built_unless_turned_off():
+    assert _native.status()["_csv17"] is (not PURE) and _native.status()["_check"] is (not PURE)
 
 
 def _ties(rng, per_j=4000):
@@ -160,7 +169,7 @@ def test_format_rows_refuses_what_it_cannot_format():
 def test_call_rows_collects_each_calls_result_and_the_watched_arrays():
     """call_rows on a hand-made function: each row passed in x, the result and a watched array
     (strided, updated in place by the call) copied row by row; its refusals and a raised error."""
-    mod = _csv17()
+    mod = _check()
     x, state = np.empty(2), np.zeros((3, 2))
     watched = state.T  # a strided view, as a binding's column-major matrix is
 
@@ -191,7 +200,7 @@ def test_call_rows_collects_each_calls_result_and_the_watched_arrays():
 
 
 def test_singular_values_refuses_what_it_cannot_take():
-    mod = _csv17()
+    mod = _check()
     with pytest.raises(ValueError, match="p <= m <= 8"):
         mod.singular_values(np.zeros((2, 9, 9)), np.empty((2, 9)))
     with pytest.raises(ValueError, match="out"):
@@ -280,7 +289,7 @@ def test_pure_python_sets_the_compiled_modules_aside_inside_its_block_only():
         warnings.simplefilter("error")
         inverse_kinematics_batch(T, Tool())  # the C kernel: no warning
         with _native.pure_python("_ik1"):
-            assert _native.status() == {"_csv17": True, "_ik1": False}
+            assert _native.status() == {"_check": True, "_csv17": True, "_ik1": False}
             with pytest.raises(RuntimeWarning):
                 inverse_kinematics_batch(T, Tool())
             with _native.pure_python():
@@ -296,3 +305,10 @@ def test_pure_python_sets_the_compiled_modules_aside_inside_its_block_only():
     with pytest.raises(ValueError, match="no compiled module _ik2"):
         with _native.pure_python("_ik2"):
             pass
+
+
+def test_every_c_source_is_a_module_the_package_knows():
+    """setup.py builds every ``src/irb6_plan/_*.c``; ``_native.MODULES`` (what ``--version``,
+    ``status()`` and ``pure_python()`` know) names exactly those."""
+    src = Path(__file__).resolve().parents[1] / "src" / "irb6_plan"
+    assert sorted(p.stem for p in src.glob("_*.c")) == sorted(_native.MODULES)

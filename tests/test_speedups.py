@@ -78,9 +78,9 @@ def model():
 
 @pytest.fixture(params=["c", "python"])
 def check_path(request):
-    """A test of the Pinocchio check on both paths: the C loops of ``_csv17`` (``call_rows``,
+    """A test of the Pinocchio check on both paths: the C loops of ``_check`` (``call_rows``,
     ``singular_values``; a failure where the module was not built) and the numpy path, the
-    reference (``_native.pure_python("_csv17")``)."""
+    reference (``_native.pure_python("_check")``)."""
     from helpers import on_each_path
 
     yield from on_each_path(request.param, "python", "_csv17", required=True, missing=(

@@ -10,7 +10,8 @@ kinematics the same discrete outcomes and floats within the bounds of docs/perfo
   inside the block, in this thread (a :mod:`contextvars` variable, so threads and asyncio tasks
   started elsewhere are not affected), e.g. to time or compare the two paths in one process,
   as ``irb6-plan bench`` and the tests do. The code that uses a module asks :func:`in_use`
-  once a call (the single-pose and batched inverse kinematics, the CSV writer).
+  once a call (the single-pose and batched inverse kinematics, the CSV writer, the Pinocchio
+  check).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import os
 __all__ = ["MODULES", "PURE_PYTHON", "in_use", "load", "pure_python", "status"]
 
 #: The compiled modules the package can use (setup.py builds each, optionally).
-MODULES: tuple[str, ...] = ("_csv17", "_ik1")
+MODULES: tuple[str, ...] = ("_check", "_csv17", "_ik1")
 
 #: True where ``IRB6_PLAN_PURE_PYTHON`` is set to anything but "" or "0".
 PURE_PYTHON = os.environ.get("IRB6_PLAN_PURE_PYTHON", "") not in ("", "0")

@@ -23,9 +23,9 @@ from .params import IRB6
 from .rotations import rotation_angle
 from .urdf import FLANGE_FRAME, link_to_urdf, urdf_path
 
-_C = _native.load("_csv17")
+_C = _native.load("_check")
 """The optional C module whose two loops the check uses where it is in use (``singular_values``,
-``call_rows``; :mod:`irb6_plan._native`: ``pure_python("_csv17")`` sets it aside, with the CSV rows)."""
+``call_rows``; :mod:`irb6_plan._native`: ``pure_python("_check")`` sets it aside)."""
 
 __all__ = ["IRb6Pinocchio", "JacobianReport", "Verification", "jacobian_singularity", "singular_values"]
 
@@ -66,7 +66,7 @@ def singular_values(jac) -> np.ndarray:
     values of ``np.linalg.svd(jac, compute_uv=False)`` to :data:`SIGMA_AGREEMENT` (1e-14) for
     matrices of the IRb-6's Jacobians' size (entries up to a few m or rad).
 
-    Where the C module is in use (``_csv17.singular_values``; sides up to :data:`SV_C_MAX`), by
+    Where the C module is in use (``_check.singular_values``; sides up to :data:`SV_C_MAX`), by
     one-sided Jacobi rotations of each matrix's columns until they are orthogonal: orthogonal
     rotations of the matrix itself, so the error is a few eps times the largest value whatever
     the conditioning (measured against LAPACK's SVD: 2.4e-15 on the IRb-6's Jacobians, 1.3e-15
@@ -82,7 +82,7 @@ def singular_values(jac) -> np.ndarray:
     p = A.shape[-1]
     if A.shape[0] == 0 or p == 0:
         return np.zeros(J.shape[:-2] + (p,))
-    if _C is None or not _native.in_use("_csv17") or A.shape[1] > SV_C_MAX:
+    if _C is None or not _native.in_use("_check") or A.shape[1] > SV_C_MAX:
         return _gram_singular_values(A).reshape(J.shape[:-2] + (p,))
     sv = np.empty((A.shape[0], p))
     left = _C.singular_values(np.ascontiguousarray(A), sv)
@@ -225,21 +225,21 @@ class IRb6Pinocchio:
         at URDF angles q (n, 5): one ``computeFrameJacobian`` call a configuration (it runs the
         chain's forward kinematics and places the frame in ``data.oMf``), what is around it cut.
 
-        Where the C module is in use, the loop is ``_csv17.call_rows``: it calls Pinocchio for
+        Where the C module is in use, the loop is ``_check.call_rows``: it calls Pinocchio for
         each row and copies the returned Jacobian and the tool frame's translation and rotation,
         read through the arrays Pinocchio's bindings give as views of ``data.oMf`` (updated in
         place, call after call; checked on the first and last rows of each pass). Else in
         Python: the frame's placement looked up once, its 4x4 ``homogeneous`` read once a call,
         the results collected in lists and stacked in one copy."""
         q = np.ascontiguousarray(q, dtype=float)
-        if len(q) and _C is not None and _native.in_use("_csv17"):
+        if len(q) and _C is not None and _native.in_use("_check"):
             got = self._c_pass(q)
             if got is not None:
                 return got
         return self._python_pass(q)
 
     def _c_pass(self, q: np.ndarray):
-        """:meth:`tool_pass` by ``_csv17.call_rows``, or None where the placement's arrays turn
+        """:meth:`tool_pass` by ``_check.call_rows``, or None where the placement's arrays turn
         out not to be views of Pinocchio's own (the bindings changed): then the Python loop."""
         pin = self._pin
         model, data, fid = self.model, self.data, self.tool_frame

@@ -1,0 +1,366 @@
+/* irb6_plan._check: two loops of the Pinocchio check (irb6_plan.pinocchio_model), which Python
+ * would run one configuration at a time: the singular values of many small matrices (one-sided
+ * Jacobi rotations of each matrix's columns, so the condition number is not squared), and one call
+ * of a function a row, its result and the arrays it updates collected (the computeFrameJacobian
+ * pass). The numpy code they replace is the reference: tests/test_speedups.py runs the check on
+ * both, and both against numpy's SVD; tests/test_native.py covers the refusals.
+ */
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#define SV_MAX 8                   /* the largest m (rows) and p (columns) singular_values takes */
+#define SV_SWEEPS 60               /* sweeps after which a matrix is left to the caller */
+#define SV_TOL (8.0 * DBL_EPSILON) /* two columns are orthogonal where |a_j.a_k| <= SV_TOL |a_j| |a_k| */
+#define SV_BIG 0x1p+450            /* entries beyond this magnitude, or nonzero below SV_SMALL, are left */
+#define SV_SMALL 0x1p-450          /* to the caller: their squares would overflow or lose digits */
+
+/* One Jacobi rotation of columns x and y (m values; squared norms *nx, *ny, updated): none where
+ * they are orthogonal to SV_TOL already (returns 0), else the one that makes them orthogonal (1). */
+static int rotate_pair(double *x, double *y, Py_ssize_t m, double *nx, double *ny)
+{
+    double ga = 0.0;
+    for (Py_ssize_t i = 0; i < m; i++) {
+        ga += x[i] * y[i];
+    }
+    if (ga * ga <= (SV_TOL * SV_TOL) * *nx * *ny) { /* in range: entries within SV_SMALL..SV_BIG */
+        return 0;
+    }
+    double zeta = (*ny - *nx) / (2.0 * ga);
+    double t = fabs(zeta) > 1e150 ? 0.5 / zeta : copysign(1.0, zeta) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
+    double c = 1.0 / sqrt(1.0 + t * t), s = c * t;
+    for (Py_ssize_t i = 0; i < m; i++) {
+        double a = x[i], b = y[i];
+        x[i] = c * a - s * b;
+        y[i] = s * a + c * b;
+    }
+    *nx -= t * ga; /* the rotation's exact effect on the two squared norms */
+    *ny += t * ga;
+    return 1;
+}
+
+/* The singular values of one m x p matrix a (row-major, p <= m <= SV_MAX) into sv, largest first,
+ * by one-sided Jacobi (Hestenes) rotations of its columns: each pair is rotated until every two
+ * columns are orthogonal to SV_TOL; the singular values are then the columns' norms. The rotations
+ * are orthogonal and act on the matrix itself, not on its Gram matrix, so the values' error is a
+ * few eps times the largest, whatever the conditioning (no squared condition number). 0, or -1
+ * where the matrix is left to the caller (an entry not finite or out of SV_SMALL..SV_BIG, or no
+ * convergence within SV_SWEEPS). */
+static int jacobi_sv(const double *a, Py_ssize_t m, Py_ssize_t p, double *sv)
+{
+    double u[SV_MAX][SV_MAX]; /* u[j]: column j */
+    double big = 0.0;
+    for (Py_ssize_t i = 0; i < m; i++) {
+        for (Py_ssize_t j = 0; j < p; j++) {
+            double x = a[i * p + j];
+            if (!isfinite(x)) {
+                return -1;
+            }
+            big = fmax(big, fabs(x));
+            u[j][i] = x;
+        }
+    }
+    if (big > SV_BIG || (big > 0.0 && big < SV_SMALL)) {
+        return -1;
+    }
+    double nn[SV_MAX]; /* the columns' squared norms, taken afresh each sweep, updated by each rotation */
+    int rotated = 1;
+    for (int sweep = 0; sweep < SV_SWEEPS && rotated; sweep++) {
+        rotated = 0;
+        for (Py_ssize_t j = 0; j < p; j++) {
+            double ss = 0.0;
+            for (Py_ssize_t i = 0; i < m; i++) {
+                ss += u[j][i] * u[j][i];
+            }
+            nn[j] = ss;
+        }
+        for (Py_ssize_t j = 0; j + 1 < p; j++) {
+            for (Py_ssize_t k = j + 1; k < p; k++) {
+                rotated |= rotate_pair(u[j], u[k], m, &nn[j], &nn[k]);
+            }
+        }
+    }
+    if (rotated) {
+        return -1;
+    }
+    for (Py_ssize_t j = 0; j < p; j++) {
+        double ss = 0.0;
+        for (Py_ssize_t i = 0; i < m; i++) {
+            ss += u[j][i] * u[j][i];
+        }
+        double v = sqrt(ss);
+        Py_ssize_t r = j;
+        for (; r > 0 && sv[r - 1] < v; r--) { /* insertion: largest first */
+            sv[r] = sv[r - 1];
+        }
+        sv[r] = v;
+    }
+    return 0;
+}
+
+/* A float64 buffer of obj (C-contiguous where `contiguous`, writable where `writable`) with ndim
+ * dimensions (any, if ndim < 0); 0, or -1 with an exception naming `what` (nothing held). */
+static int float_buffer(PyObject *obj, Py_buffer *v, int ndim, int contiguous, int writable, const char *what)
+{
+    int flags = PyBUF_FORMAT | (contiguous ? PyBUF_C_CONTIGUOUS : PyBUF_STRIDES) | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, v, flags) < 0) {
+        return -1;
+    }
+    if (v->itemsize != sizeof(double) || strcmp(v->format, "d") != 0 || (ndim >= 0 && v->ndim != ndim)) {
+        PyBuffer_Release(v);
+        PyErr_Format(PyExc_TypeError, "_csv17: %s must be a float64 array%s", what,
+                     ndim == 3 ? " (n, m, p)" : ndim == 2 ? " (n, k)" : "");
+        return -1;
+    }
+    return 0;
+}
+
+PyDoc_STRVAR(singular_values_doc,
+             "singular_values(a, out) -> list[int]\n\n"
+             "The singular values of each m x p matrix of a (n, m, p), C-contiguous float64, p <= m <= 8,\n"
+             "largest first, into out (n, p), by one-sided Jacobi rotations (error a few eps times the largest\n"
+             "value). Returns the rows left undone (an entry not finite or beyond 2**-450..2**450 in magnitude,\n"
+             "or no convergence; their out rows are NaN) for the caller to compute otherwise.");
+
+static PyObject *py_singular_values(PyObject *Py_UNUSED(module), PyObject *args)
+{
+    PyObject *ao, *oo;
+    Py_buffer a, o;
+    if (!PyArg_ParseTuple(args, "OO:singular_values", &ao, &oo) || float_buffer(ao, &a, 3, 1, 0, "a") < 0) {
+        return NULL;
+    }
+    if (float_buffer(oo, &o, 2, 1, 1, "out") < 0) {
+        PyBuffer_Release(&a);
+        return NULL;
+    }
+    Py_ssize_t n = a.shape[0], m = a.shape[1], p = a.shape[2];
+    PyObject *left = NULL;
+    Py_ssize_t *undone = NULL, nu = 0;
+    if (p > m || m > SV_MAX || o.shape[0] != n || o.shape[1] != p) {
+        PyErr_Format(PyExc_ValueError, "singular_values: a is (%zd, %zd, %zd) and out (%zd, %zd): needs p <= m <= %d "
+                     "and out (n, p)", n, m, p, o.shape[0], o.shape[1], SV_MAX);
+    }
+    else if ((undone = PyMem_Malloc((size_t)(n ? n : 1) * sizeof(Py_ssize_t))) == NULL) {
+        PyErr_NoMemory();
+    }
+    else {
+        const double *src = a.buf;
+        double *dst = o.buf;
+        Py_BEGIN_ALLOW_THREADS
+        for (Py_ssize_t r = 0; r < n; r++) {
+            if (jacobi_sv(src + r * m * p, m, p, dst + r * p) < 0) {
+                undone[nu++] = r;
+                for (Py_ssize_t j = 0; j < p; j++) {
+                    dst[r * p + j] = NAN;
+                }
+            }
+        }
+        Py_END_ALLOW_THREADS
+        left = PyList_New(nu);
+        for (Py_ssize_t i = 0; left != NULL && i < nu; i++) {
+            PyObject *r = PyLong_FromSsize_t(undone[i]);
+            if (r == NULL) {
+                Py_CLEAR(left);
+                break;
+            }
+            PyList_SET_ITEM(left, i, r);
+        }
+    }
+    PyMem_Free(undone);
+    PyBuffer_Release(&a);
+    PyBuffer_Release(&o);
+    return left;
+}
+
+/* The values of the float64 buffer v (any strides, at most 2 dimensions, else PyBuffer_ToContiguous),
+ * in C order, into dst; count of them is v->len / 8. 0, or -1 with an exception set. */
+static int copy_values(const Py_buffer *v, double *dst)
+{
+    const char *base = v->buf;
+    if (v->ndim == 0) {
+        dst[0] = *(const double *)base;
+        return 0;
+    }
+    if (v->ndim == 1) {
+        for (Py_ssize_t i = 0; i < v->shape[0]; i++) {
+            dst[i] = *(const double *)(base + i * v->strides[0]);
+        }
+        return 0;
+    }
+    if (v->ndim == 2) {
+        for (Py_ssize_t i = 0; i < v->shape[0]; i++) {
+            for (Py_ssize_t j = 0; j < v->shape[1]; j++) {
+                *dst++ = *(const double *)(base + i * v->strides[0] + j * v->strides[1]);
+            }
+        }
+        return 0;
+    }
+    return PyBuffer_ToContiguous(dst, v, v->len, 'C');
+}
+
+#define WATCH_MAX 8 /* the most watched arrays of call_rows */
+
+PyDoc_STRVAR(call_rows_doc,
+             "call_rows(fn, args, x, q, out, watched) -> None\n\n"
+             "For each row i of q (n, k), C-contiguous float64: copy it into x (k float64 values, C-contiguous,\n"
+             "writable; an item of the tuple args), call fn(*args), copy its result (a float64 array of out's\n"
+             "row size, any strides) into out[i] (out: C-contiguous float64, n rows; None: the result is\n"
+             "dropped), then each (view, dest) pair of watched (at most 8): the float64 array view (any\n"
+             "strides, s values, read after the call: memory fn updates) into dest[i] (C-contiguous, n rows\n"
+             "of s). fn must not keep x. An exception of fn, or a signal's, stops the loop and is raised.");
+
+typedef struct {
+    Py_buffer x, q, out, view[WATCH_MAX], dest[WATCH_MAX];
+    int has_x, has_q, has_out, nview, ndest;
+} CallBuffers;
+
+static void release_calls(CallBuffers *b)
+{
+    if (b->has_x) {
+        PyBuffer_Release(&b->x);
+    }
+    if (b->has_q) {
+        PyBuffer_Release(&b->q);
+    }
+    if (b->has_out) {
+        PyBuffer_Release(&b->out);
+    }
+    for (int w = 0; w < b->nview; w++) {
+        PyBuffer_Release(&b->view[w]);
+    }
+    for (int w = 0; w < b->ndest; w++) {
+        PyBuffer_Release(&b->dest[w]);
+    }
+}
+
+/* call_rows' arguments' buffers into b, checked against n = q's rows; 0, or -1 with an exception. */
+static int take_calls(PyObject *fargs, PyObject *x, PyObject *q, PyObject *out, PyObject *watched, CallBuffers *b)
+{
+    int in_args = 0;
+    for (Py_ssize_t i = 0; i < PyTuple_GET_SIZE(fargs); i++) {
+        in_args |= PyTuple_GET_ITEM(fargs, i) == x;
+    }
+    if (!in_args) {
+        PyErr_SetString(PyExc_ValueError, "call_rows: x must be one of args");
+        return -1;
+    }
+    if (float_buffer(x, &b->x, -1, 1, 1, "x") < 0 || !(b->has_x = 1) || float_buffer(q, &b->q, 2, 1, 0, "q") < 0) {
+        return -1;
+    }
+    b->has_q = 1;
+    Py_ssize_t n = b->q.shape[0];
+    if (b->q.shape[1] * (Py_ssize_t)sizeof(double) != b->x.len) {
+        PyErr_Format(PyExc_ValueError, "call_rows: q's rows have %zd values, x %zd", b->q.shape[1], b->x.len / 8);
+        return -1;
+    }
+    if (out != Py_None) {
+        if (float_buffer(out, &b->out, -1, 1, 1, "out") < 0) {
+            return -1;
+        }
+        b->has_out = 1;
+        if (b->out.ndim < 1 || b->out.shape[0] != n) {
+            PyErr_Format(PyExc_ValueError, "call_rows: out must have %zd rows", n);
+            return -1;
+        }
+    }
+    PyObject *seq = PySequence_Fast(watched, "call_rows: watched must be a sequence of (view, dest) pairs");
+    if (seq == NULL) {
+        return -1;
+    }
+    int rc = 0;
+    Py_ssize_t nw = PySequence_Fast_GET_SIZE(seq);
+    if (nw > WATCH_MAX) {
+        PyErr_Format(PyExc_ValueError, "call_rows: at most %d watched arrays, not %zd", WATCH_MAX, nw);
+        rc = -1;
+    }
+    for (Py_ssize_t w = 0; rc == 0 && w < nw; w++) {
+        PyObject *pair = PySequence_Fast_GET_ITEM(seq, w);
+        if (!PyTuple_Check(pair) || PyTuple_GET_SIZE(pair) != 2) {
+            PyErr_SetString(PyExc_TypeError, "call_rows: watched must be a sequence of (view, dest) pairs");
+            rc = -1;
+        }
+        else if (float_buffer(PyTuple_GET_ITEM(pair, 0), &b->view[w], -1, 0, 0, "a watched view") < 0) {
+            rc = -1;
+        }
+        else if (b->nview++, float_buffer(PyTuple_GET_ITEM(pair, 1), &b->dest[w], -1, 1, 1, "a watched dest") < 0) {
+            rc = -1;
+        }
+        else if (b->ndest++, b->dest[w].ndim < 1 || b->dest[w].shape[0] != n || b->dest[w].len != n * b->view[w].len) {
+            PyErr_Format(PyExc_ValueError, "call_rows: watched dest %zd must have %zd rows of its view's size", w, n);
+            rc = -1;
+        }
+    }
+    Py_DECREF(seq);
+    return rc;
+}
+
+static PyObject *py_call_rows(PyObject *Py_UNUSED(module), PyObject *args)
+{
+    PyObject *fn, *fargs, *x, *q, *out, *watched;
+    if (!PyArg_ParseTuple(args, "OO!OOOO:call_rows", &fn, &PyTuple_Type, &fargs, &x, &q, &out, &watched)) {
+        return NULL;
+    }
+    CallBuffers b;
+    memset(&b, 0, sizeof b);
+    int rc = take_calls(fargs, x, q, out, watched, &b);
+    Py_ssize_t n = rc == 0 ? b.q.shape[0] : 0, k = rc == 0 ? b.q.shape[1] : 0;
+    Py_ssize_t row = b.has_out ? b.out.len / (n ? n : 1) : 0;
+    for (Py_ssize_t i = 0; rc == 0 && i < n; i++) {
+        memcpy(b.x.buf, (const double *)b.q.buf + i * k, (size_t)k * sizeof(double));
+        PyObject *res = PyObject_Call(fn, fargs, NULL);
+        if (res == NULL) {
+            rc = -1;
+            break;
+        }
+        if (b.has_out) {
+            Py_buffer r;
+            if (float_buffer(res, &r, -1, 0, 0, "fn's result") < 0) {
+                rc = -1;
+            }
+            else {
+                if (r.len != row) {
+                    PyErr_Format(PyExc_ValueError, "call_rows: fn gave %zd values, out's rows hold %zd", r.len / 8, row / 8);
+                    rc = -1;
+                }
+                else {
+                    rc = copy_values(&r, (double *)((char *)b.out.buf + i * row));
+                }
+                PyBuffer_Release(&r);
+            }
+        }
+        Py_DECREF(res);
+        for (int w = 0; rc == 0 && w < b.nview; w++) {
+            rc = copy_values(&b.view[w], (double *)((char *)b.dest[w].buf + i * b.view[w].len));
+        }
+        if (rc == 0 && (i & 1023) == 1023) {
+            rc = PyErr_CheckSignals();
+        }
+    }
+    release_calls(&b);
+    if (rc < 0) {
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
+static PyMethodDef methods[] = {
+    {"singular_values", py_singular_values, METH_VARARGS, singular_values_doc},
+    {"call_rows", py_call_rows, METH_VARARGS, call_rows_doc},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_check", "Two loops of the Pinocchio check in C (irb6_plan.pinocchio_model): "
+    "singular values of many small matrices, and one call of a function a row.",
+    -1, methods, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit__check(void)
+{
+    return PyModule_Create(&module);
+}
