@@ -108,7 +108,7 @@ def parse_axis(option: str, text: str) -> GridAxis:
             raise ValueError
         a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
-        raise PlanError(f"{option} {text!r}: give A:B:N (from A to B in N steps, e.g. 0.2:0.6:5)") from None
+        raise PlanError(f"{option} {text!r}: give A:B:N (N values from A to B, e.g. 0.2:0.6:5)") from None
     if not (math.isfinite(a) and math.isfinite(b)) or n < 1:
         raise PlanError(f"{option} {text!r}: A and B must be finite and N an integer >= 1")
     if n == 1 and a != b:
