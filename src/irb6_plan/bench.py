@@ -562,6 +562,12 @@ def peer_figures(peers: dict) -> dict:
     return {**{k: v for k, v in out.items() if v is not None}, **({"skipped": "; ".join(skipped)} if skipped else {})}
 
 
+STUDY_ROUNDS = 7
+"""Rounds of the study against ``plan()``, each timed in turn (medians): one ``plan()`` of the
+workcell task varies by a third from call to call on a shared machine, the study of 25
+placements less."""
+
+
 def bench_study(quick: bool) -> dict:
     """The placement study of the workcell example (obstacles, the certified motion check) on
     a grid about its own placement, in-process, per placement, without and with ``--cycle``,
@@ -574,9 +580,11 @@ def bench_study(quick: bool) -> dict:
         study.parse_axis("--x", "0.45:0.75:5"), study.parse_axis("--y", "-0.2:0.2:5"))
     cells = study.cell_frames(task, x, y)
     plan(task)  # warm-up: imports, the URDF
-    plan_s = _median(lambda: plan(task), 1 if quick else 3)
     rows = study.run_study(task, cells, progress=False)
-    per = _median(lambda: study.run_study(task, cells, progress=False), 1 if quick else 3) / len(cells)  # as plan_s
+    rounds = 1 if quick else STUDY_ROUNDS
+    med = _interleaved_medians({"plan": lambda: plan(task),
+                                "study": lambda: study.run_study(task, cells, progress=False)}, rounds)
+    plan_s, per = med["plan"], med["study"] / len(cells)
     t0 = time.perf_counter()
     for c in cells:  # the same placements, one plan() each (the study before its blocks)
         study.evaluate_cell(task, c)
