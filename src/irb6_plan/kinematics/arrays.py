@@ -44,8 +44,8 @@ PARALLEL_MIN = 65536
 def in_chunks(n: int, chunk: int, work, threads: int | None = None) -> None:
     """Call ``work(start, stop)`` over [0, n) in chunks, on threads when it pays."""
     starts = range(0, n, chunk)
-    workers = threads or os.cpu_count() or 1
-    if workers == 1 or n < PARALLEL_MIN:
+    workers = 1 if n < PARALLEL_MIN else threads or os.cpu_count() or 1  # cpu_count: ~10 us a call
+    if workers == 1:
         for s0 in starts:
             work(s0, min(s0 + chunk, n))
         return
