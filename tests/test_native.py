@@ -312,3 +312,13 @@ def test_every_c_source_is_a_module_the_package_knows():
     ``status()`` and ``pure_python()`` know) names exactly those."""
     src = Path(__file__).resolve().parents[1] / "src" / "irb6_plan"
     assert sorted(p.stem for p in src.glob("_*.c")) == sorted(_native.MODULES)
+
+
+def test_many_finish_refuses_an_array_it_would_read_wrongly():
+    """``_ik1.many_finish`` reads its atan2 results A as C-contiguous rows of m: a strided A is
+    refused by name (reading it by its first element's address would take other values)."""
+    mod = _built("_ik1")
+    strided = np.zeros((40, 6))[:, ::2]  # (40, 3), every other column
+    others = [np.zeros(1)] * 9
+    with pytest.raises(ValueError, match=r"many_finish\(A\)"):
+        mod.many_finish(strided, *others, 0.1, 0.2, 0.3, 0.4, 0.5, (0.0,) * 5, (0.0,) * 5, 1e-6, 1e-6)

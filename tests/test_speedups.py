@@ -83,8 +83,8 @@ def check_path(request):
     reference (``_native.pure_python("_check")``)."""
     from helpers import on_each_path
 
-    yield from on_each_path(request.param, "python", "_csv17", required=True, missing=(
-        "irb6_plan._csv17 is not built: install with a C compiler and Python's headers, "
+    yield from on_each_path(request.param, "python", "_check", required=True, missing=(
+        "irb6_plan._check is not built: install with a C compiler and Python's headers, "
         "or set IRB6_PLAN_PURE_PYTHON=1 to test the pure-Python code only"))
 
 

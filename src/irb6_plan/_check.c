@@ -113,7 +113,7 @@ static int float_buffer(PyObject *obj, Py_buffer *v, int ndim, int contiguous, i
     }
     if (v->itemsize != sizeof(double) || strcmp(v->format, "d") != 0 || (ndim >= 0 && v->ndim != ndim)) {
         PyBuffer_Release(v);
-        PyErr_Format(PyExc_TypeError, "_csv17: %s must be a float64 array%s", what,
+        PyErr_Format(PyExc_TypeError, "_check: %s must be a float64 array%s", what,
                      ndim == 3 ? " (n, m, p)" : ndim == 2 ? " (n, k)" : "");
         return -1;
     }
@@ -362,5 +362,10 @@ static struct PyModuleDef module = {
 
 PyMODINIT_FUNC PyInit__check(void)
 {
-    return PyModule_Create(&module);
+    PyObject *m = PyModule_Create(&module);
+    if (m != NULL && PyModule_AddIntConstant(m, "SV_MAX", SV_MAX) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
 }

@@ -715,7 +715,7 @@ static PyObject *many_finish(PyObject *self, PyObject *args)
         return NULL;
     static const int ndim[10] = {2, 2, 1, 1, 3, 2, 2, 1, 1, 1};
     Py_buffer v[10];
-    if (!get_views(obj, v, 1, ndim, "d", 1, 1, "many_finish(A)"))
+    if (!get_views(obj, v, 1, ndim, "d", 1, 0, "many_finish(A)")) /* read as C-contiguous (m columns a row) */
         return NULL;
     if (!get_views(obj + 1, v + 1, 9, ndim + 1, "?ddd?d??q", 3, 0, "many_finish")) {
         release_views(v, 1);

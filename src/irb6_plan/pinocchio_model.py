@@ -57,8 +57,9 @@ _RAYLEIGH_K = 0.8
 """Twice the largest measured |‖J·v_min‖ − σ_min|·σ_2 / (eps·tr JᵀJ) (0.37, the same sample)."""
 
 
-SV_C_MAX = 8
-"""The largest matrix side (rows and columns) the C singular values take; larger ones go to numpy."""
+SV_C_MAX = _C.SV_MAX if _C is not None else 0
+"""The largest matrix side (rows and columns) the C singular values take (the module's ``SV_MAX``);
+larger ones go to numpy."""
 
 
 def singular_values(jac) -> np.ndarray:
