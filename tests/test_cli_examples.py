@@ -74,7 +74,7 @@ def test_init_writes_a_commented_template_that_plans_as_written(tmp_path, capsys
     rc, out, err = cli(capsys, "plan", task, "-o", tmp_path / "mine.csv")
     assert rc == 0, err
     assert "motors at the task's times: feasible" in out
-    assert "--strict` also counts the ramps from and to rest" in out  # feasible between fulcrums is not the verdict
+    assert "--strict -o " in out and "mine.csv` also counts the ramps from and to rest" in out  # runnable as printed
     rc, _, err = cli(capsys, "init", task)
     one_line_error(rc, err, "exists; nothing was written")
     rc, _, err = cli(capsys, "init", tmp_path / "mine.txt")

@@ -160,11 +160,14 @@ def test_the_pose_is_one_word_or_five(tmp_path, capsys, words):
     assert not (tmp_path / "far.html").exists()
 
 
-def test_a_usage_error_names_the_program_once(capsys):
-    """argparse's refusals are one line with the program named once: ``irb6-plan: error:
-    unrecognized arguments: ...``, and a command's own name where it is a command's."""
+def test_a_usage_error_names_the_program_once_and_the_command(capsys):
+    """argparse's refusals are one line with the program named once, and the command whose
+    words they are with its own help: ``irb6-plan: error: irb6-plan fk: unrecognized arguments:
+    0.2 (see irb6-plan fk --help)``; a word that is no command, with the program's help."""
     rc, _, err = cli(capsys, "fk", "0", "-90", "0", "0", "0", "--tool", "0.05", "0.16", "0.2")
-    one_line_error(rc, err, "unrecognized arguments: 0.2 (see irb6-plan --help)")
-    assert err.count("irb6-plan") == 2  # the prefix and the help to read
+    one_line_error(rc, err, "irb6-plan: error: irb6-plan fk: unrecognized arguments: 0.2 (see irb6-plan fk --help)")
     rc, _, err = cli(capsys, "ik", "1", "2")
     one_line_error(rc, err, "irb6-plan ik: the following arguments are required")
+    rc, _, err = cli(capsys, "frobnicate")
+    one_line_error(rc, err, "irb6-plan: error: argument command: invalid choice: 'frobnicate'")
+    assert err.count("irb6-plan") == 2  # the prefix and the help to read

@@ -280,7 +280,18 @@ def build_parser() -> argparse.ArgumentParser:
     for add in (_add_plan, _add_servo, _add_study, _add_dialog, _add_demo, _add_view, _add_plot,
                 _add_examples, _add_init, _add_ik, _add_fk, _add_bench):
         add(sub)
+    p.commands = sub.choices  # each command's parser, for the words it does not take
     return p
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    """The command line parsed; words no option or argument takes are refused by the command's
+    own parser (``irb6-plan fk: unrecognized arguments: ... (see irb6-plan fk --help)``)."""
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
 
 
 _JOINED_OPTIONS = {"--pose": 5, "--x": 1, "--y": 1, "--z": 1, "--yaw": 1, "--tool": 2}
@@ -373,7 +384,7 @@ def _run(argv: list[str] | None, process: bool) -> int:
         if sys.stdout is not None:
             sys.stdout = _Escaping(sys.stdout)
         warnings.filterwarnings("ignore", category=RuntimeWarning)  # numpy's: the error says it better
-        args = build_parser().parse_args(_join_option_values(sys.argv[1:] if argv is None else list(argv)))
+        args = _parse(_join_option_values(sys.argv[1:] if argv is None else list(argv)))
         command = args.command
         return import_module(f".{COMMANDS[args.command]}", __package__).run(args)
     except PlanError as exc:

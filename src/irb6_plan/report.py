@@ -533,11 +533,12 @@ def format_servo_summary(summary: SetpointSummary) -> str:
     return "\n".join(lines)
 
 
-def format_feasibility(f, task: str | None = None, strict: bool = False) -> str:
+def format_feasibility(f, task: str | None = None, strict: bool = False, output: str | None = None) -> str:
     """Two lines of a :class:`~irb6_plan.feasibility.Feasibility`: the verdict with the worst peak,
     and each quantity's largest ratio; where the plan's task file ``task`` is given, a third with
-    the next step: where it is not feasible, the servo stage's time-optimal timing; where it is
-    and ``strict`` (the verdict with the ramps follows) is not, ``plan --strict``."""
+    the next step: where it is not feasible, the servo stage's time-optimal timing; where it is,
+    the plan's ``output`` is given and ``strict`` (the verdict with the ramps follows) is not,
+    ``plan TASK --strict -o OUTPUT``."""
     q, axis, ratio, index, t = f.worst
     k = QUANTITIES.index(q)
     unit = LIMIT_QUANTITIES[k].shown_unit
@@ -554,8 +555,8 @@ def format_feasibility(f, task: str | None = None, strict: bool = False) -> str:
     if not f.feasible and task is not None:
         text += (f"\n{NEXT}`{_command('servo', task, '--timing', 'fastest', '-o', 'setpoints.csv')}` writes setpoints "
                  "that keep every limit, as fast as the limits allow (docs/servo.md); or give the MFPs later times T")
-    elif task is not None and not strict:  # feasible between fulcrums is not yet the motors' verdict
-        text += (f"\n{NEXT}`{_command('plan', task, '--strict')}` also counts the ramps from and to rest "
+    elif task is not None and output is not None and not strict:  # feasible between fulcrums: not yet the verdict
+        text += (f"\n{NEXT}`{_command('plan', task, '--strict', '-o', output)}` also counts the ramps from and to rest "
                  "(the servo stage's task timing) and writes only a plan the motors can follow")
     return text
 
