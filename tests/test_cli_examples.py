@@ -22,6 +22,11 @@ def test_every_alarm_of_the_paper_example_names_its_next_step(tmp_path, capsys, 
     assert orient + 1 in nxt and 'generation.window = "stay"' in lines[orient + 1]
     after = lines[motors + 2]  # the verdict, the ratios, then the next step
     assert motors + 2 in nxt and f"`irb6-plan servo {PAPER_PATH} --timing fastest -o setpoints.csv`" in after
+    # the worst peak is at the Θ'5 window jump: no later time removes it, the window policy does
+    jump = "Θ'5 window jump between fulcrums 187 and 712"  # as the summary's event line names it
+    assert any(line.startswith(jump) for line in lines)
+    assert motors + 3 in nxt and f"{jump}: generation.window = 'stay'" in lines[motors + 3]
+    assert "later times T" not in after
     # the step runs as printed
     words = shlex.split(after.split("`")[1])
     assert words[0] == "irb6-plan"

@@ -533,12 +533,14 @@ def format_servo_summary(summary: SetpointSummary) -> str:
     return "\n".join(lines)
 
 
-def format_feasibility(f, task: str | None = None, strict: bool = False, output: str | None = None) -> str:
+def format_feasibility(f, task: str | None = None, strict: bool = False, output: str | None = None,
+                       jumps: tuple[tuple[int, int], ...] = ()) -> str:
     """Two lines of a :class:`~irb6_plan.feasibility.Feasibility`: the verdict with the worst peak,
     and each quantity's largest ratio; where the plan's task file ``task`` is given, a third with
-    the next step: where it is not feasible, the servo stage's time-optimal timing; where it is,
-    the plan's ``output`` is given and ``strict`` (the verdict with the ramps follows) is not,
-    ``plan TASK --strict -o OUTPUT``."""
+    the next step: where it is not feasible, the ``window`` policy if the worst peak is axis 5's
+    at one of the Θ'5 window ``jumps`` (the fulcrums on either side, numbered as printed), else
+    the servo stage's time-optimal timing; where it is feasible, the plan's ``output`` is given
+    and ``strict`` (the verdict with the ramps follows) is not, ``plan TASK --strict -o OUTPUT``."""
     q, axis, ratio, index, t = f.worst
     k = QUANTITIES.index(q)
     unit = LIMIT_QUANTITIES[k].shown_unit
@@ -552,9 +554,14 @@ def format_feasibility(f, task: str | None = None, strict: bool = False, output:
         j = int(np.argmax(f.ratio[kk]))
         parts.append(f"{qq.words} {f.ratio[kk, j]:.3g} (axis {j + 1})")
     text = first + "\n  largest peak/limit: " + ", ".join(parts)
+    jump = next((j for j in jumps if axis == 5 and index in j), None)
     if not f.feasible and task is not None:
         text += (f"\n{NEXT}`{_command('servo', task, '--timing', 'fastest', '-o', 'setpoints.csv')}` writes setpoints "
-                 "that keep every limit, as fast as the limits allow (docs/servo.md); or give the MFPs later times T")
+                 "that keep every limit, as fast as the limits allow (docs/servo.md)"
+                 + ("" if jump is not None else "; or give the MFPs later times T"))
+        if jump is not None:  # no later time T removes a full turn of the roll between two fulcrums
+            text += (f"\n{NEXT}the worst is at the Θ'5 window jump between fulcrums {jump[0]} and {jump[1]}: "
+                     "generation.window = 'stay' keeps Θ'5 in its window (the alternative line above)")
     elif task is not None and output is not None and not strict:  # feasible between fulcrums: not yet the verdict
         text += (f"\n{NEXT}`{_command('plan', task, '--strict', '-o', output)}` also counts the ramps from and to rest "
                  "(the servo stage's task timing) and writes only a plan the motors can follow")

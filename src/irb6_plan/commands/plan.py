@@ -28,7 +28,8 @@ def run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool 
     traj = plan_task(task, quiet, chooser)
     feas = feasibility(traj)
     verdict = timing_verdict(traj) if strict else None
-    lines = [format_feasibility(feas, task.source, strict, None if output is None else str(output))]
+    jumps = tuple(e.between for e in traj.summary.singular_events if e.state == "theta5_window_jump")
+    lines = [format_feasibility(feas, task.source, strict, None if output is None else str(output), jumps)]
     lines += [format_timing_verdict(verdict)] if strict else []
     if strict:
         why = strict_failures(traj, verdict)
