@@ -341,3 +341,25 @@ def test_a_large_files_digest_taken_on_a_thread_is_its_bytes(tmp_path):
         digest = json.loads(meta_path(out).read_text())[trajectory_io.PAIR_KEY]
         assert len(raw) == total and digest["sha256"] == hashlib.sha256(raw).hexdigest()
         assert digest["rows"] == (raw.count(b"\n") - 1 if rows is None else 7)
+
+
+def test_a_large_file_failing_mid_write_leaves_the_old_pair_and_no_hashing_thread(tmp_path):
+    """A writer that raises after DIGEST_THREAD_BYTES (the digest on its thread, blocks pending)
+    leaves the previous CSV and sidecar as they were, no temporary file, and no thread behind;
+    the error is the writer's own."""
+    import threading
+
+    old = trajectory_io.write_with_sidecar(tmp_path / "big.csv", lambda fh: fh.write(b"a,b\n1,2\n"), {"k": 1})
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    block = b"x" * (1 << 20) + b"\n"
+    threads = set(threading.enumerate())
+
+    def emit(fh):
+        for _ in range(trajectory_io.DIGEST_THREAD_BYTES // len(block) + 3):
+            fh.write(block)
+        raise RuntimeError("the writer failed")
+
+    with pytest.raises(RuntimeError, match="the writer failed"):
+        trajectory_io.write_with_sidecar(old, emit, {"k": 2})
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    assert set(threading.enumerate()) <= threads  # the hashing thread has ended (others may have too)
