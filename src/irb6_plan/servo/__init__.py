@@ -137,12 +137,13 @@ def servo(traj, limits: MotionLimits | None = None, period_s: float | None = Non
         setpoints_beside_corrections=int(np.sum(geom.intervals.beside[k])), widened_intervals=int(geom.widened),
         plan_largest_distance_m=float(geom.plan_distance), knots=int(len(geom.s)),
         knots_added=int(len(geom.s) - len(start.s)))
+    rest = timelaw.stops(geom, 0, len(geom.s) - 1)  # the interior knots the stream is at rest at
     summary = build_setpoint_summary(
         task, lim, timing=timing, period_s=h, t_s=p.tk, mfp_times_s=timelaw.mfp_arrival(p.plan, geom, mfp_t[0], timing),
         stretches=p.plan.stretches, limiting=p.plan.limiting, ratios=p.r,
         jerk_ratios=timelaw.jerk_ratios(q, th, h, lim), certificate=certificate,
         actuator_rad=q, link_rad=th,
-        stopped_at_mfps=tuple(i for i, k in enumerate(geom.mfp[1:-1], 1) if geom.blends[k] <= 0))
+        stopped_at_mfps=tuple(int(i) for i in np.flatnonzero(np.isin(geom.mfp, rest))))
     return Setpoints(task=task, summary=summary, t_s=mfp_t[0] + p.tk, actuator_rad=q, actuator_velocity_rad_s=v,
                      actuator_acceleration_rad_s2=a, link_rad=th, link_velocity_rad_s=lv,
                      link_acceleration_rad_s2=la, position_m=p.pos, path_distance_m=dist,
