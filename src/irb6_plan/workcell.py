@@ -385,17 +385,16 @@ class Workcell:
             for k in order:
                 if low[k] > max(best, 0.0) + BROAD_PHASE_SLACK_M:
                     break
-                if given[k]:
-                    if low[k] < best or (low[k] == best and k < best_k):
-                        best, best_k = low[k], k
-                    continue
-                j, b = divmod(k, m)
-                if b not in placed:
-                    tfs[b].setRotation(rot[i, b])
-                    tfs[b].setTranslation(pos[i, b])
-                    placed.add(b)
-                result.clear()
-                d = float(self._functor(k)(tfs[b], self._obstacles[j].tf, self._request, result))
+                if given[k]:  # the bound is the distance itself
+                    d = low[k]
+                else:
+                    j, b = divmod(k, m)
+                    if b not in placed:
+                        tfs[b].setRotation(rot[i, b])
+                        tfs[b].setTranslation(pos[i, b])
+                        placed.add(b)
+                    result.clear()
+                    d = float(self._functor(k)(tfs[b], self._obstacles[j].tf, self._request, result))
                 if d < best or (d == best and k < best_k):
                     best, best_k = d, k
             best_m[i], best_pair[i] = best, best_k
