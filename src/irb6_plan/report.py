@@ -22,6 +22,7 @@ from .summary import (
     KIND_AFP,
     KIND_AIFP,
     KIND_MFP,
+    WINDOW_JUMP_STATE,
     AIFPDivisions,
     Clearance,
     Correction,
@@ -161,7 +162,7 @@ def _events(arrays: dict) -> tuple[SingularEvent, ...]:
     act5 = arrays["actuator_rad"][:, 4]
     for k in np.flatnonzero(np.abs(d5) > np.pi):
         a, b = main[k], main[k + 1]
-        events.append(WindowJump("theta5_window_jump", (int(a + 1), int(b + 1)), (_f(t[a]), _f(t[b])),
+        events.append(WindowJump(WINDOW_JUMP_STATE, (int(a + 1), int(b + 1)), (_f(t[a]), _f(t[b])),
                                  (_f(np.rad2deg(link[a, 4])), _f(np.rad2deg(link[b, 4]))),
                                  (_f(np.rad2deg(act5[a])), _f(np.rad2deg(act5[b])))))
     return tuple(events)

@@ -46,6 +46,7 @@ from .study_batch import (
     singular_mask,
 )
 from .study_plot import PLOT_FIGURES, plot_study
+from .summary import WINDOW_JUMP_STATE
 from .task import Task
 
 __all__ = ["CHUNK", "CYCLE_COLUMNS", "LOCAL_START_METHOD", "MAX_STUDY_CELLS", "MAX_WORKERS_PER_CPU", "PLOT_FIGURES",
@@ -186,7 +187,7 @@ def evaluate_cell(task: Task, cell) -> dict:
     row.update(
         corrections=int(np.sum(traj.corrected)),
         collisions=len(clearance.violations) if clearance else 0,
-        window_jumps=sum(1 for e in s.singular_events if e.state == "theta5_window_jump"),
+        window_jumps=sum(1 for e in s.singular_events if e.state == WINDOW_JUMP_STATE),
         min_sigma=float(sigma.min()),
         min_clearance_m=float(np.min(traj.clearance_m)) if clearance else math.nan,
         fulcrums=len(traj), singular_fulcrums=singular, error="")

@@ -70,6 +70,7 @@ __all__ = [
     "Stretch",
     "Summary",
     "Violation",
+    "WINDOW_JUMP_STATE",
     "WindowAlternative",
     "WindowAlternativeRefused",
     "WindowCrossing",
@@ -257,9 +258,13 @@ class SingularEvent:
     t_s: tuple[float, float]
 
 
+WINDOW_JUMP_STATE = "theta5_window_jump"
+"""The ``state`` of a :class:`WindowJump` in a summary's ``singular_events``."""
+
+
 @dataclass(frozen=True)
 class WindowJump(SingularEvent):
-    """A Θ'5 window jump (``state = "theta5_window_jump"``) between two main fulcrums:
+    """A Θ'5 window jump (``state`` :data:`WINDOW_JUMP_STATE`) between two main fulcrums:
     Θ'5 and Θa5 [deg] on either side."""
 
     link5_deg: tuple[float, float]

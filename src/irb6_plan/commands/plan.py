@@ -8,6 +8,7 @@ from ..errors import EXIT_STRICT, escape
 from ..feasibility import feasibility
 from ..report import format_feasibility, format_summary, format_timing_verdict
 from ..strict import strict_failures, timing_verdict
+from ..summary import WINDOW_JUMP_STATE
 from ..task_io import load_task
 from ..trajectory_io import check_output
 from . import err
@@ -28,7 +29,7 @@ def run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool 
     traj = plan_task(task, quiet, chooser)
     feas = feasibility(traj)
     verdict = timing_verdict(traj) if strict else None
-    jumps = tuple(e.between for e in traj.summary.singular_events if e.state == "theta5_window_jump")
+    jumps = tuple(e.between for e in traj.summary.singular_events if e.state == WINDOW_JUMP_STATE)
     lines = [format_feasibility(feas, task.source, strict, None if output is None else str(output), jumps)]
     lines += [format_timing_verdict(verdict)] if strict else []
     if strict:
