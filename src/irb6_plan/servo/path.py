@@ -76,10 +76,9 @@ def _through(u, w, x, nu: int) -> np.ndarray:
     return (3 * _phi(x, 2) + u * _phi(x, 3) / w) / (w * w)
 
 
-def _cut(w, x, nu: int) -> np.ndarray:
-    """The cut blend's correction / ΔD and its derivatives in s: (2/3) w min(x, 1 − x)³."""
-    m = np.minimum(x, 1.0 - x)
-    side = np.where(x < 0.5, 1.0, -1.0)
+def _cut(w, m, side, nu: int) -> np.ndarray:
+    """The cut blend's correction / ΔD and its derivatives in s: (2/3) w min(x, 1 − x)³, given
+    m = min(x, 1 − x) and ``side`` = +1 before the blend's middle (x < 1/2), −1 from it on."""
     if nu == 0:
         return (2.0 / 3.0) * w * m**3
     if nu == 1:
@@ -93,7 +92,8 @@ class BlendedPath:
     """Θa(s) (n, 5) [rad] on the polyline through knots ``s`` (m,) in [0, 1], ``q`` (m, 5), with
     the corner at each knot blended over the half-width ``blend`` (m,) [of s], clipped to
     :func:`widest_blends`: through the knot where ``through`` (m,) is True (None: at no knot),
-    cut elsewhere. Called as ``path(s, nu)`` (like a spline): the derivative of order nu = 0..3."""
+    cut elsewhere. Called as ``path(s, nu)`` (like a spline): the derivative of order nu = 0..3;
+    :meth:`derivatives` gives several orders at the same s in one pass."""
 
     def __init__(self, s: np.ndarray, q: np.ndarray, blend: np.ndarray, through: np.ndarray | None = None) -> None:
         self.s, self.q = np.asarray(s, float), np.asarray(q, float)
@@ -104,20 +104,35 @@ class BlendedPath:
         self.turn[1:-1] = self.slope[1:] - self.slope[:-1]
 
     def __call__(self, s, nu: int = 0) -> np.ndarray:
+        return self.derivatives(s, (nu,))[0]
+
+    def derivatives(self, s, orders=(0, 1, 2)) -> list[np.ndarray]:
+        """Θa and its derivatives in s of the ``orders`` (each 0..3) at s (n,) [rad, per unit s^nu],
+        in one pass: one search for the chords, each chord end's blend found once and its forms of
+        every order evaluated together; a list of (n, 5) arrays, one an order."""
         s = np.asarray(s, float)
         k = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
-        out = (self.q[k] + (s - self.s[k])[:, None] * self.slope[k]) if nu == 0 else (
-            self.slope[k].copy() if nu == 1 else np.zeros((len(s), 5)))
+        outs = [self._chord(k, s, nu) for nu in orders]
         for j in (k, k + 1):  # the chord's two ends: no other corner's correction reaches it
             d = self.blend[j]
             u = s - self.s[j]
-            sel = np.flatnonzero((d > 0) & (-d <= u) & (u < d))  # right-continuous q''' where it steps
-            if not len(sel):
+            inside = (d > 0) & (-d <= u) & (u < d)  # right-continuous q''' where it steps
+            if not inside.any():
                 continue
-            jj, u, w = j[sel], u[sel], 2 * d[sel]
-            x = np.clip((u + d[sel]) / w, 0.0, 1.0)
-            f = _cut(w, x, nu)
-            at = np.flatnonzero(self.through[jj])  # the few MFPs: their own form
-            f[at] = _through(u[at], w[at], x[at], nu)
-            out[sel] += self.turn[jj] * f[:, None]
-        return out
+            w = np.where(inside, 2 * d, 1.0)  # every point's form, zero outside its blend
+            x = np.clip((u + d) / w, 0.0, 1.0)
+            m, side = np.minimum(x, 1.0 - x) * inside, np.where(x < 0.5, 1.0, -1.0)
+            turn = np.take(self.turn, j, axis=0)  # (n, 5); take is faster than turn[j] here
+            at = np.flatnonzero(inside & self.through[j])  # the few MFPs: their own form
+            for out, nu in zip(outs, orders, strict=True):
+                f = _cut(w, m, side, nu) if nu < 3 else np.where(inside, _cut(w, m, side, nu), 0.0)
+                if len(at):
+                    f[at] = _through(u[at], w[at], x[at], nu)
+                out += turn * f[:, None]
+        return outs
+
+    def _chord(self, k: np.ndarray, s: np.ndarray, nu: int) -> np.ndarray:
+        """The polyline's derivative of order nu (n, 5) at s (n,) on the chords k (n,)."""
+        if nu == 0:
+            return np.take(self.q, k, axis=0) + (s - self.s[k])[:, None] * np.take(self.slope, k, axis=0)
+        return np.take(self.slope, k, axis=0) if nu == 1 else np.zeros((len(s), 5))  # take copies

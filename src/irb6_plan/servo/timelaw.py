@@ -168,8 +168,7 @@ def derivatives(geom: Geometry, s: np.ndarray):
     memo = geom.memo  # the time laws are measured again and again at the same s (a grid, its dense points)
     key = s.tobytes()
     if key not in memo:
-        path = geom.path
-        q, q1, q2 = path(s), path(s, 1), path(s, 2)
+        q, q1, q2 = geom.path.derivatives(s)
         th, l1, l2 = link_derivatives(q, q1, q2, robot=geom.robot)
         if len(memo) >= 8:
             memo.clear()
@@ -402,7 +401,7 @@ def _jerk_cap(geom: Geometry, limits: MotionLimits):
     step = 1e-7 * (geom.s[-1] - geom.s[0])  # a central difference of the exact Θ''
 
     def link_second(x):
-        return link_derivatives(path(x), path(x, 1), path(x, 2), robot=geom.robot)[2]
+        return link_derivatives(*path.derivatives(x), robot=geom.robot)[2]
 
     seen: dict = {}  # the smoothing rounds ask again at the same grid
 
