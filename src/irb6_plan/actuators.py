@@ -71,15 +71,15 @@ def from_actuators(theta_a, *, robot: params.Robot = params.IRB6) -> np.ndarray:
 def _screw_derivatives(drive: params.ScrewDrive, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """dΘ/dΘa [rad/rad] and d²Θ/dΘa² [1/rad] of a ball-screw link at link angle θ [rad]."""
     c = np.deg2rad(drive.deg_per_mm)  # rad of motor per mm
-    f = drive.a_mm2 + drive.b_mm2 * np.cos(theta) + drive.c_mm2 * np.sin(theta)
-    f1 = -drive.b_mm2 * np.sin(theta) + drive.c_mm2 * np.cos(theta)
-    f2 = -drive.b_mm2 * np.cos(theta) - drive.c_mm2 * np.sin(theta)
-    length = np.sqrt(f)
-    l1 = f1 / (2 * length)
-    l2 = (f2 - 2 * l1 * l1) / (2 * length)
-    da = c * l1  # dΘa/dθ
-    dda = c * l2
-    return 1.0 / da, -dda / da**3
+    cos, sin = np.cos(theta), np.sin(theta)  # once: the trigonometry is most of the cost
+    g = drive.b_mm2 * cos + drive.c_mm2 * sin
+    f = drive.a_mm2 + g  # L² [mm²], then its derivatives in θ: f1, and f2 = −g
+    f1 = drive.c_mm2 * cos - drive.b_mm2 * sin
+    half = 0.5 / np.sqrt(f)  # 1 / 2L
+    l1 = f1 * half
+    l2 = (-g - 2 * l1 * l1) * half
+    inv = 1.0 / (c * l1)  # dΘ/dΘa = 1 / (dΘa/dθ)
+    return inv, -(c * l2) * (inv * inv * inv)
 
 
 def actuator_derivatives(theta, velocity, acceleration, *, robot: params.Robot = params.IRB6):
