@@ -161,6 +161,12 @@ class Schedule:
 # --------------------------------------------------------------------------- the motion and its limits
 
 
+_MEMO_SIZE = 8
+"""Path evaluations a geometry keeps for its time laws (:func:`derivatives`), the oldest dropped
+first: each is a few hundred kB at most, and the laws ask again for the grids and dense points of
+their last few rounds."""
+
+
 def derivatives(geom: Geometry, s: np.ndarray):
     """Θa (n, 5) [rad], Θ' (n, 5) [rad] and the 10 coordinates' (Θa, then Θ') first and second
     derivatives in s (n, 10) at the path parameters s: velocities are p'·ṡ, accelerations
@@ -170,29 +176,39 @@ def derivatives(geom: Geometry, s: np.ndarray):
     if key not in memo:
         q, q1, q2 = geom.path.derivatives(s)
         th, l1, l2 = link_derivatives(q, q1, q2, robot=geom.robot)
-        if len(memo) >= 8:
-            memo.clear()
-        memo[key] = (q, th, np.hstack([q1, l1]), np.hstack([q2, l2]))
+        while len(memo) >= _MEMO_SIZE:
+            del memo[next(iter(memo))]  # the oldest (a dict keeps its insertion order)
+        memo[key] = (q, th, np.concatenate([q1, l1], axis=1), np.concatenate([q2, l2], axis=1))
     return memo[key]
+
+
+def _rates(geom: Geometry, s, sd, sdd):
+    """Θa, Θ' (n, 5) [rad] and the 10 coordinates' velocities (n, 10) [rad/s] and accelerations
+    (n, 10) [rad/s²] at the path parameters s, ṡ [1/s], s̈ [1/s²]."""
+    q, th, d1, d2 = derivatives(geom, s)
+    v = d1 * sd[:, None]
+    a = d2 * (sd * sd)[:, None]
+    a += d1 * sdd[:, None]
+    return q, th, v, a
 
 
 def motion(geom: Geometry, s, sd, sdd):
     """Actuator and link positions, velocities and accelerations along the path."""
-    q, th, d1, d2 = derivatives(geom, s)
-    v = d1 * sd[:, None]
-    a = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
+    q, th, v, a = _rates(geom, s, sd, sdd)
     return q, v[:, :5], a[:, :5], th, v[:, 5:], a[:, 5:]
 
 
 def ratios(geom: Geometry, s, sd, sdd, limits: MotionLimits) -> np.ndarray:
     """|rate| / limit per point (n, 20), the columns :data:`CONSTRAINT_NAMES` (the quantities
     of :data:`~irb6_plan.limit_quantities.LIMIT_QUANTITIES` in turn, each axis 1..5)."""
-    _, _, d1, d2 = derivatives(geom, s)
-    v = np.abs(d1 * sd[:, None]) / limits.velocity_array()
-    a = np.abs(d2 * (sd * sd)[:, None] + d1 * sdd[:, None]) / limits.acceleration_array()
+    _, _, v, a = _rates(geom, s, sd, sdd)
     out = np.empty((len(s), len(CONSTRAINT_NAMES)))
+    lim = np.empty(len(CONSTRAINT_NAMES))
+    vel, acc = limits.velocity_array(), limits.acceleration_array()
     for dst, src, order in _BLOCKS:
-        out[:, dst] = (v if order == 1 else a)[:, src]
+        out[:, dst], lim[dst] = (v[:, src], vel[src]) if order == 1 else (a[:, src], acc[src])
+    np.abs(out, out=out)
+    out /= lim
     return out
 
 
@@ -201,9 +217,14 @@ def jerk_ratios(q: np.ndarray, th: np.ndarray, h: float, limits: MotionLimits) -
     sees it: third differences of the positions q, th (n, 5) [rad] at the period h [s], the
     stream at rest before and after; each setpoint gets the larger of the two differences
     it is the middle of."""
-    x = np.hstack([q, th])
-    pad = np.vstack([x[:1], x[:1], x, x[-1:], x[-1:]])
-    j = np.abs(np.diff(pad, 3, axis=0)) / h**3 / limits.jerk_array()  # (n + 1, 10)
+    n = len(q)
+    pad = np.empty((n + 4, 2 * AXES))  # motors then links, each end held twice more
+    for cols, x in ((slice(0, AXES), q), (slice(AXES, 2 * AXES), th)):
+        pad[2:-2, cols], pad[:2, cols], pad[-2:, cols] = x, x[0], x[-1]
+    j = np.diff(pad, 3, axis=0)  # (n + 1, 10)
+    np.abs(j, out=j)
+    j /= h**3
+    j /= limits.jerk_array()
     return np.maximum(j[:-1], j[1:])
 
 
@@ -357,10 +378,9 @@ def _steps(law: _Law, geom: Geometry, limits: MotionLimits, h: float, rise: floa
     """How much each coordinate's acceleration changes over ``rise`` [s] (n, 10), in jerk limits
     × ``rise``, sampled every period h [s] over the law, at rest before and after it."""
     s, sd, sdd = law.sample(np.arange(0.0, law.duration + h, h))
-    _, _, a, _, _, la = motion(geom, s, sd, sdd)
     k = max(int(round(rise / h)), 1)
-    rest = np.zeros((k, 10))
-    acc = np.vstack([rest, np.hstack([a, la]), rest])
+    acc = np.zeros((len(s) + 2 * k, 2 * AXES))  # at rest k periods before and after
+    acc[k:-k] = _rates(geom, s, sd, sdd)[3]
     return np.abs(acc[k:] - acc[:-k]) / (limits.jerk_array() * rise)
 
 
@@ -492,7 +512,7 @@ def _local_cap(smooth: Smoothed, geom: Geometry, limits: MotionLimits, h: float,
     limit is exceeded by more than :data:`LOCAL_TOL`, or if ``last``), and the largest c."""
     t = np.arange(0.0, smooth.duration + h, h)
     s, sd, sdd = smooth.sample(t)
-    q, _, _, th, _, _ = motion(geom, s, sd, sdd)
+    q, th = derivatives(geom, s)[:2]
     c = np.maximum(_slowdown(ratios(geom, s, sd, sdd, limits)), np.cbrt(jerk_ratios(q, th, h, limits).max(axis=1)))
     worst = float(c.max())
     if last or not worst > 1.0 + LOCAL_TOL:
