@@ -58,3 +58,22 @@ def test_errors():
         to_actuators(np.zeros(3))
     with pytest.raises(KinematicsInputError, match="theta_a must be finite"):
         from_actuators(np.array([0, 0, 0, 0, np.nan]))
+
+
+def test_screw_rates_match_five_point_differences(rng):
+    """On a straight motion Θa(t) = Θa0 + t (unit speed on every motor, no acceleration) the
+    screw axes' dΘ'/dt and d²Θ'/dt² are the transmission's own first and second derivatives:
+    against five-point differences of from_actuators (step 0.2 rad of motor: truncation and
+    rounding both below 1e-9 of the largest value, 1e-7 for the second derivative)."""
+    from irb6_plan.actuators import link_derivatives
+
+    lo, hi = IRB6.limits.lower_array, IRB6.limits.upper_array
+    q0 = to_actuators(lo + (hi - lo) * rng.uniform(0.05, 0.95, (200, 5)))
+    h, one = 0.2, np.ones(5)
+    f = [from_actuators(q0 + k * h * one) for k in (-2, -1, 0, 1, 2)]
+    d1 = (f[0] - 8 * f[1] + 8 * f[3] - f[4]) / (12 * h)
+    d2 = (-f[0] + 16 * f[1] - 30 * f[2] + 16 * f[3] - f[4]) / (12 * h * h)
+    _, lv, la = link_derivatives(q0, np.broadcast_to(one, q0.shape), np.zeros_like(q0))
+    screws = slice(1, 3)
+    assert np.abs(lv - d1)[:, screws].max() <= 1e-9 * np.abs(lv[:, screws]).max()
+    assert np.abs(la - d2)[:, screws].max() <= 1e-7 * np.abs(la[:, screws]).max()

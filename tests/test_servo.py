@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import PAPER_PATH, PAPER_TEXT
+from helpers import KERNEL_ATOL, PAPER_PATH, PAPER_TEXT, assert_agree
 
 from irb6_plan import IRB6, Tool, forward_kinematics
 from irb6_plan.params import CONTROLLER_LIMITS
@@ -283,6 +283,75 @@ def test_link_derivatives_match_finite_differences(rng):
     fd_a = (from_actuators(q(step)) - 2 * from_actuators(q0) + from_actuators(q(-step))) / step**2
     assert np.allclose(lv, fd_v, rtol=1e-6, atol=1e-8)
     assert np.allclose(la, fd_a, rtol=1e-3, atol=1e-4)
+
+
+# ---------------------------------------------------------------------------- the path's fused evaluation
+
+
+def _blend_oracle(s_knots, q, blend, through, x, nu):
+    """Θa's derivative of order nu at x, summing every corner's correction (no chord search, no
+    locality): the forms of servo/path.py's docstring, differentiated by hand (w = 2d, x_b the
+    blend's own coordinate, m = min(x_b, 1 − x_b)); each blend's support [s − d, s + d)."""
+    slope = np.diff(q, axis=0) / np.diff(s_knots)[:, None]
+    k = np.clip(np.searchsorted(s_knots, x, side="right") - 1, 0, len(s_knots) - 2)
+    out = [q[k] + (x - s_knots[k])[:, None] * slope[k], slope[k], np.zeros_like(q[k]), np.zeros_like(q[k])][nu]
+    for j in range(1, len(s_knots) - 1):
+        d, u = blend[j], x - s_knots[j]
+        inside = (d > 0) & (-d <= u) & (u < d)
+        if not inside.any():
+            continue
+        w, xb = 2 * d, (u[inside] + d) / (2 * d)
+        ui = u[inside]
+        if through[j]:
+            phi = [xb**3 * (10 - 15 * xb + 6 * xb**2), 30 * xb**2 * (xb - 1) ** 2,
+                   60 * xb * (xb - 1) * (2 * xb - 1), 60 * (6 * xb**2 - 6 * xb + 1)]
+            f = [ui * phi[0] - np.maximum(ui, 0.0), phi[0] + ui * phi[1] / w - (ui >= 0),
+                 (2 * phi[1] + ui * phi[2] / w) / w, (3 * phi[2] + ui * phi[3] / w) / w**2][nu]
+        else:
+            m, side = np.minimum(xb, 1 - xb), np.where(xb < 0.5, 1.0, -1.0)
+            f = [2 / 3 * w * m**3, 2 * side * m**2, 4 * m / w, 4 * side / w**2][nu]
+        out[inside] += np.outer(f, slope[j] - slope[j - 1])  # the turn ΔD at knot j
+    return out
+
+
+def test_the_fused_path_evaluation_is_path_of_each_order(rng):
+    """BlendedPath.derivatives (Θa, Θa', Θa'' at the same s in one pass) equals path(s, nu) for
+    nu = 0, 1, 2, and both a sum over every corner, by tolerance: through and cut blends
+    (overlapping, one narrowed, one removed), at the knots, the blends' ends and middles
+    exactly, and q''' right-continuous where it steps (at a blend's start it is the blend's,
+    at its end the next interval's)."""
+    from irb6_plan.servo.path import BlendedPath, widest_blends
+
+    s = np.cumsum([0, 2, 3, 1, 2, 3, 2, 1, 2]) / 16  # dyadic: s ± d and s − s_k exact, the ends hit exactly
+    q = rng.normal(size=(9, 5))
+    through = np.zeros(9, dtype=bool)
+    through[[0, 3, 8]] = True
+    blend = widest_blends(s, through)
+    blend[5] *= 0.5  # its ends inside the chords
+    blend[6] = 0.0  # a corner stopped at
+    path = BlendedPath(s, q, blend, through)
+    d = path.blend
+    edges = np.concatenate([s, s - d, s + d])
+    x = np.clip(np.concatenate([edges, s[1:-1] + 0.3 * d[1:-1], rng.uniform(0, 1, 400)]), 0.0, 1.0)
+    fused = path.derivatives(x)
+    assert len(fused) == 3
+    for nu in range(4):
+        one = path(x, nu)
+        scale = np.abs(one).max()
+        if nu < 3:
+            assert_agree(fused[nu], one, f"order {nu}", atol=KERNEL_ATOL * scale)
+        assert_agree(one, _blend_oracle(s, q, d, through, x, nu), f"order {nu} vs every corner",
+                     atol=KERNEL_ATOL * scale)
+    for got, nu in zip(path.derivatives(x, (3, 0)), (3, 0), strict=True):  # orders in any order
+        assert_agree(got, path(x, nu), f"order {nu} asked with another", atol=KERNEL_ATOL * np.abs(got).max())
+    # right-continuous q''': at each blend's ends the value just after it, not just before
+    ends = np.concatenate([(s - d)[d > 0], (s + d)[d > 0]])
+    ends = ends[(ends > 0) & (ends < 1)]
+    eps = 1e-9 * d[d > 0].min()
+    q3 = path(ends, 3)
+    scale = np.abs(q3).max()
+    assert np.abs(q3 - path(ends + eps, 3)).max() <= 1e-6 * scale
+    assert np.abs(q3 - path(ends - eps, 3)).max() > 0.1 * scale
 
 
 # ---------------------------------------------------------------------------- the paper's example
