@@ -53,7 +53,7 @@ def _parsed(path: Path) -> tuple[str, ast.Module]:
     return text, ast.parse(text)
 
 
-DYNAMIC = {"irb6_plan._native": "the optional C modules (_check, _csv17, _ik1): no Python module of the graph"}
+DYNAMIC = {"irb6_plan._native": "the optional C modules (_check, _csv17, _ik1, _topp): no Python module of the graph"}
 """The modules allowed an ``import_module`` whose module the graph cannot read, and why."""
 
 

@@ -289,7 +289,7 @@ def test_pure_python_sets_the_compiled_modules_aside_inside_its_block_only():
         warnings.simplefilter("error")
         inverse_kinematics_batch(T, Tool())  # the C kernel: no warning
         with _native.pure_python("_ik1"):
-            assert _native.status() == {"_check": True, "_csv17": True, "_ik1": False}
+            assert _native.status() == {"_check": True, "_csv17": True, "_ik1": False, "_topp": True}
             with pytest.raises(RuntimeWarning):
                 inverse_kinematics_batch(T, Tool())
             with _native.pure_python():

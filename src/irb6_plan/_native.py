@@ -24,7 +24,7 @@ import os
 __all__ = ["MODULES", "PURE_PYTHON", "in_use", "load", "pure_python", "status"]
 
 #: The compiled modules the package can use (setup.py builds each, optionally).
-MODULES: tuple[str, ...] = ("_check", "_csv17", "_ik1")
+MODULES: tuple[str, ...] = ("_check", "_csv17", "_ik1", "_topp")
 
 #: True where ``IRB6_PLAN_PURE_PYTHON`` is set to anything but "" or "0".
 PURE_PYTHON = os.environ.get("IRB6_PLAN_PURE_PYTHON", "") not in ("", "0")

@@ -12,11 +12,17 @@ line lies below every upper line: one linear inequality in x per pair. The pairs
 involve the next stage are evaluated for every stage at once; the backward pass (the largest
 controllable x_i given the next stage's) and the greedy forward pass (the largest u_i) then
 run once over the stages. Rest at both ends: x_0 = x_N = 0.
+
+Where the optional C module ``irb6_plan._topp`` is built and in use (:mod:`irb6_plan._native`;
+``pure_python("_topp")`` sets it aside) :func:`reachability` runs the same algorithm there, a
+stage at a time; this numpy code is the reference it is tested against (tests/test_topp.py).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from .. import _native
 
 __all__ = ["interval_rows", "reachability"]
 
@@ -24,6 +30,15 @@ _TINY = 1e-300
 _NO_BOUND = 1e30
 """ṡ² [1/s²] standing for no speed bound (a finite start for the Newton steps)."""
 _NEWTON_STEPS = 60
+_SETTLED = 1e-12
+"""A Newton step is taken while the lines' overlap exceeds this fraction of x."""
+_AT = (0.0, 0.5, 1.0)
+"""Where on [0, top] the candidate lines of a stage are the lowest (:func:`_candidates`)."""
+
+_C = _native.load("_topp")
+"""The passes in C (irb6_plan/_topp.c says why: its measured ratio), or None where not built."""
+if _C is not None:
+    _C.configure(_TINY, _NO_BOUND, _NEWTON_STEPS, _SETTLED, _AT)
 
 
 def interval_rows(d1: np.ndarray, d2: np.ndarray, ds: np.ndarray):
@@ -64,7 +79,7 @@ def _static_bound(alpha, width, half_inv, start):
         lm, um = np.argmax(lo, axis=1), np.argmin(up, axis=1)
         f = lo[rows, lm] - up[rows, um]
         slope = al[rows, lm] - alp[rows, um]
-        act = (f > 1e-12 * np.abs(xl)) & (slope > 0)
+        act = (f > _SETTLED * np.abs(xl)) & (slope > 0)
         if not act.any():
             break
         live = live[act]
@@ -77,7 +92,7 @@ def _candidates(slope: np.ndarray, offset: np.ndarray, top: np.ndarray) -> list:
     (N,): the lower envelope's lines on [0, top], which the sequential passes evaluate (the
     law is measured between its grid points afterwards, whatever it uses), as rows
     (slope0, slope1, slope2, offset0, offset1, offset2) of plain floats."""
-    z = top[:, None, None] * np.array([0.0, 0.5, 1.0])[None, None, :]
+    z = top[:, None, None] * np.array(_AT)[None, None, :]
     with np.errstate(invalid="ignore"):
         y = np.nan_to_num(slope[:, :, None] * z + offset[:, :, None], nan=np.inf)
     low = np.argmin(y, axis=1)  # (N, 3), a line may repeat
@@ -89,6 +104,9 @@ def reachability(c: np.ndarray, e: np.ndarray, a: np.ndarray, x_max: np.ndarray,
 
     ``c``, ``e`` (N, R) the rows of each interval, ``a`` (R,) their bounds (> 0), ``x_max``
     (N + 1,) the speed bound at each grid point, ``ds`` (N,) the grid steps (> 0)."""
+    if _C is not None and _native.in_use("_topp"):
+        f8 = [np.ascontiguousarray(v, dtype=np.float64) for v in (c, e, np.broadcast_to(a, np.shape(c)[1:]), x_max, ds)]
+        return np.frombuffer(_C.reachability(*f8), dtype=np.float64)
     alpha, lo, up, x_only = _lines(c, e, np.broadcast_to(a, c.shape))
     half_inv = 1.0 / (2 * ds)
     start = np.clip(np.minimum(x_max[:-1], x_only), 0.0, _NO_BOUND)
