@@ -20,7 +20,7 @@ NUMERIC_MODULES = frozenset({
     "test_actuators", "test_speedups", "test_formulas", "test_irp6p", "test_kinematics", "test_limits",
     "test_native", "test_paper_numbers", "test_params_urdf", "test_phi_auto", "test_pinocchio",
     "test_plan2", "test_rotation_angle", "test_rotations", "test_servo", "test_trajectory_io",
-    "test_old_files", "test_setpoints_io", "test_paths",
+    "test_old_files", "test_setpoints_io", "test_paths", "test_topp",
 })
 
 
