@@ -31,6 +31,18 @@ def test_fk_at_home_is_the_models_flange_and_says_the_tool(capsys):
     assert "inside the working space: yes" in out
 
 
+def test_fk_and_ik_take_their_coordinates_as_one_comma_separated_word(capsys):
+    """``fk -10,-90,0,0,0`` as ``--pose`` takes it (a first word starting with '-' too), and
+    ``ik X,Y,Z,PHI,THETA,PSI``: the same answer as the separate words; a short word list is
+    refused by the command, naming what is missing."""
+    assert fk_json(capsys, "-10,-90,0,0,0") == fk_json(capsys, -10, -90, 0, 0, 0)
+    assert fk_json(capsys, "30,", "-70,", "15,", "-40,", "100", "--tool", "0.05,0.16") == \
+        fk_json(capsys, 30, -70, 15, -40, 100, "--tool", "0.05,0.16")
+    assert ik_json(capsys, "0.5,0,1,auto,90,0") == ik_json(capsys, 0.5, 0, 1, "auto", 90, 0)
+    rc, _, err = cli(capsys, "fk", "1,2,3")
+    assert rc == 2 and "TH4, TH5" in err
+
+
 def test_fk_euler_angles_are_the_link_angles_for_l6_zero_and_agree_with_pinocchio(capsys):
     """docs/model.md: with l6 = 0, Φ = Θ'1, Θ = 90° + Θ'4, Ψ = Θ'5; the position is Pinocchio's."""
     from irb6_plan.kinematics import Tool

@@ -321,6 +321,27 @@ def _join_option_values(argv: list[str]) -> list[str]:
     return out
 
 
+_COORDINATE_COMMANDS = {"fk": 5, "ik": 6}
+"""The commands whose coordinates may also be given as one comma-separated word, as ``--pose``
+takes them: ``fk -10,-90,0,0,0`` (five link angles), ``ik 0.5,0,1,auto,90,0`` (the pose)."""
+
+
+def _split_coordinates(argv: list[str]) -> list[str]:
+    """Each word of ``fk`` or ``ik`` (:data:`_COORDINATE_COMMANDS`) that is not an option and holds
+    commas, split into its words (``-10,-90,0,0,0`` as ``-10 -90 0 0 0``); anything else as given.
+    Runs after :func:`_join_option_values`, so ``--tool L6,LAMBDA6`` is one word ``--tool=...``."""
+    command = next((k for k, a in enumerate(argv) if not a.startswith("-")), None)
+    if command is None or argv[command] not in _COORDINATE_COMMANDS:
+        return argv
+    out = argv[:command + 1]
+    for a in argv[command + 1:]:
+        if "," in a and not a.startswith("--"):
+            out.extend(w for w in a.split(",") if w.strip())
+        else:
+            out.append(a)
+    return out
+
+
 def _is_number(word: str) -> bool:
     try:
         float(word)
@@ -384,7 +405,7 @@ def _run(argv: list[str] | None, process: bool) -> int:
         if sys.stdout is not None:
             sys.stdout = _Escaping(sys.stdout)
         warnings.filterwarnings("ignore", category=RuntimeWarning)  # numpy's: the error says it better
-        args = _parse(_join_option_values(sys.argv[1:] if argv is None else list(argv)))
+        args = _parse(_split_coordinates(_join_option_values(sys.argv[1:] if argv is None else list(argv))))
         command = args.command
         return import_module(f".{COMMANDS[args.command]}", __package__).run(args)
     except PlanError as exc:

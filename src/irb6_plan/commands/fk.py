@@ -1,7 +1,8 @@
 """``irb6-plan fk TH1 TH2 TH3 TH4 TH5``: the tool pose of link coordinates [deg] (x, y, z [m];
 Φ, Θ, Ψ [deg], the ZYZ angles nearest (Θ'1, 90° + Θ'4, Θ'5), which they are for l6 = 0,
 docs/model.md), its actuator (and, on the IRp-6, motor)
-coordinates, and whether they are inside the working space; ``--json`` for scripts. ``ik``
+coordinates, and whether they are inside the working space; ``--json`` for scripts. The five
+angles may also be one word, ``fk -10,-90,0,0,0`` (as ``view --pose`` takes them). ``ik``
 of the printed pose gives these link coordinates back."""
 
 from __future__ import annotations
