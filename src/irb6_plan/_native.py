@@ -11,7 +11,7 @@ kinematics the same discrete outcomes and floats within the bounds of docs/perfo
   started elsewhere are not affected), e.g. to time or compare the two paths in one process,
   as ``irb6-plan bench`` and the tests do. The code that uses a module asks :func:`in_use`
   once a call (the single-pose and batched inverse kinematics, the CSV writer, the Pinocchio
-  check).
+  check, the servo's time-optimal law).
 """
 
 from __future__ import annotations
