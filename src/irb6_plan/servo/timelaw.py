@@ -163,8 +163,9 @@ class Schedule:
 
 _MEMO_SIZE = 8
 """Path evaluations a geometry keeps for its time laws (:func:`derivatives`), the oldest dropped
-first: each is a few hundred kB at most, and the laws ask again for the grids and dense points of
-their last few rounds."""
+first (240 B a point each: Θa, Θ' and the two (n, 10) derivatives): the laws ask again for the
+grids and dense points of their last few rounds (the workcell example's fastest servo: 45 of its
+109 asks; dropping them all when full lost 3 more)."""
 
 
 def derivatives(geom: Geometry, s: np.ndarray):
