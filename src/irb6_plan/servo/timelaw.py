@@ -161,13 +161,6 @@ class Schedule:
 # --------------------------------------------------------------------------- the motion and its limits
 
 
-_MEMO_SIZE = 8
-"""Path evaluations a geometry keeps for its time laws (:func:`derivatives`), the oldest dropped
-first (240 B a point each: Θa, Θ' and the two (n, 10) derivatives): the laws ask again for the
-grids and dense points of their last few rounds (the workcell example's fastest servo: 45 of its
-109 asks; dropping them all when full lost 3 more)."""
-
-
 def derivatives(geom: Geometry, s: np.ndarray):
     """Θa (n, 5) [rad], Θ' (n, 5) [rad] and the 10 coordinates' (Θa, then Θ') first and second
     derivatives in s (n, 10) at the path parameters s: velocities are p'·ṡ, accelerations
@@ -177,8 +170,8 @@ def derivatives(geom: Geometry, s: np.ndarray):
     if key not in memo:
         q, q1, q2 = geom.path.derivatives(s)
         th, l1, l2 = link_derivatives(q, q1, q2, robot=geom.robot)
-        while len(memo) >= _MEMO_SIZE:
-            del memo[next(iter(memo))]  # the oldest (a dict keeps its insertion order)
+        if len(memo) >= 8:
+            memo.clear()
         memo[key] = (q, th, np.concatenate([q1, l1], axis=1), np.concatenate([q2, l2], axis=1))
     return memo[key]
 
