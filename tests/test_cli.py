@@ -186,3 +186,30 @@ def test_dialog_checks_each_mfp_when_entered_and_computes_frame_orientations():
     assert sum("Euler angles Phi Theta Psi" in line for line in out) == 1  # only the defined, given MFP
     f = task.fulcrums[1].orientation
     assert f.defined and f.frame == "spherical" and f.euler_deg == (0.0, 0.0, 0.0)
+
+
+class _Terminal(__import__("io").StringIO):
+    """A stderr that says it is a terminal, so that tqdm draws its bar there."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+def test_the_progress_bar_names_each_stage_of_the_plan(monkeypatch):
+    """After the last segment the check can take as long as the planning: the bar says which
+    stage runs (every one of plan2.STAGES has its words), and the plan is the same as without it."""
+    from irb6_plan.commands.common import STAGE_WORDS, plan_task
+    from irb6_plan.plan2 import plan
+    from irb6_plan.plan2.generate import STAGES
+    from irb6_plan.task_io import example_path, load_task
+
+    assert set(STAGE_WORDS) == set(STAGES)
+    task = load_task(example_path("paper_example"))
+    err = _Terminal()
+    monkeypatch.setattr(sys, "stderr", err)
+    traj = plan_task(task, quiet=False)
+    shown = err.getvalue()
+    for name in ("main_fulcrums", "verify_table", "feasibility"):
+        assert STAGE_WORDS[name] in shown, (name, shown[-300:])
+    assert "segment" in shown
+    assert np.array_equal(traj.link_rad, plan(task).link_rad)

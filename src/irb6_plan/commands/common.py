@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 from pathlib import Path
@@ -33,31 +34,52 @@ from ..trajectory_io import (
 from . import TOOL_FORM, err
 
 
+STAGE_WORDS = {"resolve_mfps": "the main fulcrums", "main_fulcrums": "planning", "check_corrections": "corrections",
+               "window_alternative": "the other window policy", "insert_aifps": "adding AIFPs",
+               "check_collisions": "clearances", "verify_table": "checking (Pinocchio)", "feasibility": "motor limits",
+               "build_summary": "summary"}
+"""What the progress bar says while each stage of :data:`irb6_plan.plan2.generate.STAGES` runs: after the
+last segment the check and the file can take as long again, and the bar says which."""
+
+
 def progress_bar(quiet: bool):
-    """A tqdm bar on stderr for the planner's segments, and its closer; (None, None) when quiet
-    or when stderr cannot show it."""
+    """A tqdm bar on stderr for the planner's segments, the stage it is in (:data:`STAGE_WORDS`,
+    through ``plan``'s ``stage_hook``), and its closer; (None, None, None) when quiet or when
+    stderr cannot show it."""
     stream = sys.stderr
     if quiet or stream is None:
-        return None, None
+        return None, None, None
     try:
         if not stream.writable():
-            return None, None
+            return None, None, None
     except (OSError, ValueError, AttributeError):
-        return None, None
+        return None, None, None
     from tqdm import tqdm  # 58-150 ms to import: only a run that shows its progress bar needs it
 
-    bar = {"t": None, "broken": False}
+    bar = {"t": None, "broken": False, "stage": ""}
 
-    def progress(done: int, total: int) -> None:
+    def shown(call) -> None:
         if bar["broken"]:
             return
         try:
-            if bar["t"] is None:
-                bar["t"] = tqdm(total=total, unit="segment", file=stream, leave=False,
-                                disable=None, mininterval=0.5)
-            bar["t"].update(1)
+            call()
         except (OSError, ValueError):  # stderr closed or broken: plan on without the bar
             bar["broken"] = True
+
+    def progress(done: int, total: int) -> None:
+        def update():
+            if bar["t"] is None:
+                bar["t"] = tqdm(total=total, unit="segment", file=stream, leave=False, disable=None,
+                                mininterval=0.5, desc=bar["stage"])
+            bar["t"].update(1)
+        shown(update)
+
+    @contextlib.contextmanager
+    def stage(name: str):
+        bar["stage"] = STAGE_WORDS.get(name, name)
+        if bar["t"] is not None:
+            shown(lambda: bar["t"].set_description(bar["stage"]))  # set_description redraws the bar
+        yield
 
     def close() -> None:
         if bar["t"] is not None:
@@ -66,14 +88,14 @@ def progress_bar(quiet: bool):
             except (OSError, ValueError):
                 pass
 
-    return progress, close
+    return progress, stage, close
 
 
 def plan_task(task, quiet: bool, chooser=None):
     """:func:`irb6_plan.plan2.plan` with the progress bar (unless ``quiet``)."""
-    progress, close = progress_bar(quiet)
+    progress, stage, close = progress_bar(quiet)
     try:
-        return plan(task, chooser=chooser, progress=progress)
+        return plan(task, chooser=chooser, progress=progress, stage_hook=stage)
     finally:
         if close:
             close()
