@@ -33,7 +33,6 @@ from ..trajectory_io import (
 )
 from . import TOOL_FORM, err
 
-
 STAGE_WORDS = {"resolve_mfps": "the main fulcrums", "main_fulcrums": "planning", "check_corrections": "corrections",
                "window_alternative": "the other window policy", "insert_aifps": "adding AIFPs",
                "check_collisions": "clearances", "verify_table": "checking (Pinocchio)", "feasibility": "motor limits",
