@@ -39,8 +39,17 @@ def test_fk_and_ik_take_their_coordinates_as_one_comma_separated_word(capsys):
     assert fk_json(capsys, "30,", "-70,", "15,", "-40,", "100", "--tool", "0.05,0.16") == \
         fk_json(capsys, 30, -70, 15, -40, 100, "--tool", "0.05,0.16")
     assert ik_json(capsys, "0.5,0,1,auto,90,0") == ik_json(capsys, 0.5, 0, 1, "auto", 90, 0)
+    assert ik_json(capsys, "0.5, 0, 1, auto, 90, 0") == ik_json(capsys, 0.5, 0, 1, "auto", 90, 0)
+    for first, same in (("-1e-3", "-0.001"), ("-10.", "-10")):  # argparse alone takes the first for an option
+        assert fk_json(capsys, f"{first},-90,0,0,0") == fk_json(capsys, same, -90, 0, 0, 0)
+        assert fk_json(capsys, first, -90, 0, 0, 0) == fk_json(capsys, same, -90, 0, 0, 0)
     rc, _, err = cli(capsys, "fk", "1,2,3")
     assert rc == 2 and "TH4, TH5" in err
+    for word in ("10,,20,30,40,50", ","):
+        rc, _, err = cli(capsys, "fk", word, *(["10", "20", "30", "40", "50"] if word == "," else []))
+        assert rc == 2 and f"fk: {word!r}: an empty coordinate" in err
+    rc, _, err = cli(capsys, "ik", "0.5,0,1,auto,90,0", "--tol", "1,2")
+    assert rc == 2 and "--tol '1,2'" in err
 
 
 def test_fk_euler_angles_are_the_link_angles_for_l6_zero_and_agree_with_pinocchio(capsys):

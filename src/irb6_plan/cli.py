@@ -288,7 +288,7 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     """The command line parsed; words no option or argument takes are refused by the command's
     own parser (``irb6-plan fk: unrecognized arguments: ... (see irb6-plan fk --help)``)."""
     parser = build_parser()
-    args, extra = parser.parse_known_args(argv)
+    args, extra = parser.parse_known_args(_split_coordinates(argv, parser))
     if extra:
         parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     return args
@@ -321,25 +321,56 @@ def _join_option_values(argv: list[str]) -> list[str]:
     return out
 
 
-_COORDINATE_COMMANDS = {"fk": 5, "ik": 6}
+_COORDINATE_COMMANDS = ("fk", "ik")
 """The commands whose coordinates may also be given as one comma-separated word, as ``--pose``
-takes them: ``fk -10,-90,0,0,0`` (five link angles), ``ik 0.5,0,1,auto,90,0`` (the pose)."""
+takes them (``fk -10,-90,0,0,0``, ``ik 0.5,0,1,auto,90,0``), and may start with '-' in any form
+a number takes (``fk -1e-3 -90 0 0 0``)."""
 
 
-def _split_coordinates(argv: list[str]) -> list[str]:
-    """Each word of ``fk`` or ``ik`` (:data:`_COORDINATE_COMMANDS`) that is not an option and holds
-    commas, split into its words (``-10,-90,0,0,0`` as ``-10 -90 0 0 0``); anything else as given.
-    Runs after :func:`_join_option_values`, so ``--tool L6,LAMBDA6`` is one word ``--tool=...``."""
+def _split_coordinates(argv: list[str], parser: argparse.ArgumentParser) -> list[str]:
+    """``fk`` and ``ik`` (:data:`_COORDINATE_COMMANDS`): their options as given, then ``--`` and
+    their coordinates, a comma-separated word split into its fields (each stripped; one trailing
+    comma allowed, as in ``30, -70, ...``), so that argparse takes a coordinate such as ``-1e-3``
+    for a value and not for an option. An empty field is a usage error naming the word. The words
+    of any other command are returned as given. Runs after :func:`_join_option_values`."""
     command = next((k for k, a in enumerate(argv) if not a.startswith("-")), None)
     if command is None or argv[command] not in _COORDINATE_COMMANDS:
         return argv
-    out = argv[:command + 1]
-    for a in argv[command + 1:]:
-        if "," in a and not a.startswith("--"):
-            out.extend(w for w in a.split(",") if w.strip())
+    sub = parser.commands[argv[command]]
+    options, coordinates, k = [], [], command + 1
+    while k < len(argv):
+        a = argv[k]
+        if a == "--":
+            coordinates += argv[k + 1:]
+            break
+        value = _takes_value(sub, a)
+        if value is None:  # a coordinate, or a stray word the command refuses
+            fields = [w.strip() for w in a.split(",")]
+            if fields[-1] == "" and len(fields) > 1:
+                fields.pop()
+            if "" in fields:
+                sub.error(f"{a!r}: an empty coordinate between commas (give each number once)")
+            coordinates += fields
         else:
-            out.append(a)
-    return out
+            options.append(a)
+            if value and k + 1 < len(argv):  # its value, as given
+                k += 1
+                options.append(argv[k])
+        k += 1
+    return [*argv[:command + 1], *options, "--", *coordinates]
+
+
+def _takes_value(sub: argparse.ArgumentParser, word: str) -> bool | None:
+    """Whether the option of ``sub`` that ``word`` names (``--opt``, ``--opt=value`` or a unique
+    abbreviation, as argparse reads them) takes the next word for its value; None where ``word``
+    is not an option (a number such as -1e-3 is not). An unknown option takes none: the
+    command refuses it by name."""
+    if not word.startswith("-") or _is_number(word.split(",")[0]):
+        return None
+    name = word.split("=", 1)[0]
+    actions = sub._option_string_actions  # argparse's own table of the command's options
+    near = [o for o in actions if o == name] or [o for o in actions if o.startswith(name) and name.startswith("--")]
+    return len(near) == 1 and actions[near[0]].nargs is None and "=" not in word
 
 
 def _is_number(word: str) -> bool:
@@ -405,7 +436,7 @@ def _run(argv: list[str] | None, process: bool) -> int:
         if sys.stdout is not None:
             sys.stdout = _Escaping(sys.stdout)
         warnings.filterwarnings("ignore", category=RuntimeWarning)  # numpy's: the error says it better
-        args = _parse(_split_coordinates(_join_option_values(sys.argv[1:] if argv is None else list(argv))))
+        args = _parse(_join_option_values(sys.argv[1:] if argv is None else list(argv)))
         command = args.command
         return import_module(f".{COMMANDS[args.command]}", __package__).run(args)
     except PlanError as exc:
