@@ -339,3 +339,19 @@ def test_an_example_streams_smooth_to_the_jerk(tmp_path, example):
     out = tmp_path / "sp.csv"
     assert main(["servo", str(example), "-o", str(out), "-q"]) == 0
     _stream_checks(out, load_task(example).limits)
+
+
+def test_jerk_ratios_by_hand_and_of_an_empty_stream():
+    """Third differences of a stream at rest before and after: a step d of motor 1 at the third
+    of three setpoints gives |Δ³| = 0, d, 2d, d between the padded points, so each setpoint's
+    larger neighbour: d, 2d, 2d (over h³ and the motor's jerk limit); nothing else moves."""
+    from helpers import assert_agree
+
+    h, d = 0.002, 1e-3
+    q, th = np.zeros((3, 5)), np.zeros((3, 5))
+    q[2, 0] = d
+    r = timelaw.jerk_ratios(q, th, h, CONTROLLER_LIMITS)
+    want = np.zeros((3, 10))
+    want[:, 0] = np.array([d, 2 * d, 2 * d]) / h**3 / CONTROLLER_LIMITS.jerk_array()[0]
+    assert_agree(r, want, "a step of motor 1")
+    assert timelaw.jerk_ratios(q[:0], th[:0], h, CONTROLLER_LIMITS).shape == (0, 10)

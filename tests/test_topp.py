@@ -12,6 +12,8 @@ Tolerances (tests/helpers.py): x = ṡ² [1/s²] by the kernel rule (KERNEL_ATOL
 the servo's columns by the file rule (FILE_ATOL, FILE_RTOL) in their own units.
 """
 
+import contextlib
+
 import numpy as np
 import pytest
 from helpers import FILE_ATOL, FILE_RTOL, assert_agree, on_each_path
@@ -101,6 +103,30 @@ def test_the_c_passes_give_numpys_x_on_hostile_rows(compiled, rng, n):
     assert_agree(*_both(c[:, ::2], e[:, ::2], a[::2], x_max, ds), "strided arguments (copied)")
 
 
+def _extreme(rng, n: int, r: int = 6):
+    """:func:`_hostile` rows with what the C copies of numpy's rules decide: NaN and ±inf in e,
+    a and x_max, |c| at and around the 1e-300 threshold, magnitudes scaled by 1e±300, and exact
+    ties (repeated rows: the first of equal lines is taken)."""
+    c, e, a, x_max, ds = _hostile(rng, n, r)
+    spots = rng.random((n, r))
+    e[spots < 0.05], e[(spots >= 0.05) & (spots < 0.1)] = np.nan, np.inf
+    c[(spots >= 0.1) & (spots < 0.15)] = rng.choice([1e-300, 9.9e-301, 1.1e-300, -1e-300])
+    c[:, 1], e[:, 1] = c[:, 0], e[:, 0]  # a tie in every stage
+    a = a.copy()
+    a[rng.integers(r)] = rng.choice([np.inf, np.nan])
+    x_max[rng.random(n + 1) < 0.1] = np.nan
+    scale = 10.0 ** rng.choice([-300, 0, 300])
+    return c * scale, e, a, x_max, ds
+
+
+@pytest.mark.parametrize("n", [1, 3, 40])
+def test_the_c_passes_follow_numpys_rules_for_nan_inf_ties_and_the_threshold(compiled, rng, n):
+    with np.errstate(all="ignore"):
+        for k in range(40):
+            args = _extreme(rng, n)
+            assert_agree(*_both(*args), f"{n} stages, draw {k}")
+
+
 def test_no_stage_is_rest(compiled):
     x_c, x_np = _both(np.zeros((0, 3)), np.zeros((0, 3)), np.ones(3), np.zeros(1), np.zeros(0))
     assert_agree(x_c, x_np, "no stage")
@@ -154,3 +180,17 @@ def test_bad_buffers_are_refused_by_name(compiled):
         mod.reachability(np.zeros((n, 0)), np.zeros((n, 0)), np.ones(0), np.ones(n + 1), np.ones(n))
     with pytest.raises(TypeError, match=r"takes 5 arguments \(4 given\)"):
         mod.reachability(*good[:4])
+
+
+def test_both_paths_refuse_the_same_arguments():
+    """The shapes and the grid steps are checked once, before either path runs."""
+    n, r = 4, 3
+    good = [np.zeros((n, r)), np.zeros((n, r)), np.ones(r), np.ones(n + 1), np.ones(n)]
+    bad = {"x_max": (3, np.ones(n)), "ds": (4, np.r_[1.0, 0.0, 1.0, 1.0]), "e": (1, np.zeros((n, r + 1)))}
+    for what, (k, value) in bad.items():
+        args = list(good)
+        args[k] = value
+        for pure in (False, True):
+            with _native.pure_python("_topp") if pure else contextlib.nullcontext():
+                with pytest.raises(ValueError, match=f"reachability: .*{what if what != 'e' else 'c and e'}"):
+                    topp.reachability(*args)

@@ -210,8 +210,10 @@ def jerk_ratios(q: np.ndarray, th: np.ndarray, h: float, limits: MotionLimits) -
     """|jerk| / limit per setpoint (n, 10: motors, links), the jerk measured as a controller
     sees it: third differences of the positions q, th (n, 5) [rad] at the period h [s], the
     stream at rest before and after; each setpoint gets the larger of the two differences
-    it is the middle of."""
+    it is the middle of (an empty stream: (0, 10))."""
     n = len(q)
+    if n == 0:
+        return np.empty((0, 2 * AXES))
     pad = np.empty((n + 4, 2 * AXES))  # motors then links, each end held twice more
     for cols, x in ((slice(0, AXES), q), (slice(AXES, 2 * AXES), th)):
         pad[2:-2, cols], pad[:2, cols], pad[-2:, cols] = x, x[0], x[-1]

@@ -103,10 +103,11 @@ def reachability(c: np.ndarray, e: np.ndarray, a: np.ndarray, x_max: np.ndarray,
     """x = ṡ² (N + 1,) at the grid points of the time-optimal law from rest to rest.
 
     ``c``, ``e`` (N, R) the rows of each interval, ``a`` (R,) their bounds (> 0), ``x_max``
-    (N + 1,) the speed bound at each grid point, ``ds`` (N,) the grid steps (> 0)."""
+    (N + 1,) the speed bound at each grid point, ``ds`` (N,) the grid steps (> 0): float64 on
+    both paths, the shapes and the steps checked here once (a ValueError naming the argument)."""
+    c, e, a, x_max, ds = _arguments(c, e, a, x_max, ds)
     if _C is not None and _native.in_use("_topp"):
-        f8 = [np.ascontiguousarray(v, dtype=np.float64) for v in (c, e, np.broadcast_to(a, np.shape(c)[1:]), x_max, ds)]
-        return np.frombuffer(_C.reachability(*f8), dtype=np.float64)
+        return np.frombuffer(_C.reachability(c, e, a, x_max, ds), dtype=np.float64)
     alpha, lo, up, x_only = _lines(c, e, np.broadcast_to(a, c.shape))
     half_inv = 1.0 / (2 * ds)
     start = np.clip(np.minimum(x_max[:-1], x_only), 0.0, _NO_BOUND)
@@ -119,6 +120,21 @@ def reachability(c: np.ndarray, e: np.ndarray, a: np.ndarray, x_max: np.ndarray,
     top = np.minimum(np.append(static[1:], 0.0), np.finfo(float).max)
     hi = _backward(static.tolist(), _candidates(g, b, top))
     return _forward(hi, _candidates(alpha, up, np.minimum(static, np.finfo(float).max)), (2 * ds).tolist())
+
+
+def _arguments(c, e, a, x_max, ds):
+    """:func:`reachability`'s arguments as C-contiguous float64 arrays of the shapes it takes."""
+    c, e, x_max, ds = (np.ascontiguousarray(v, dtype=np.float64) for v in (c, e, x_max, ds))
+    if c.ndim != 2 or e.shape != c.shape:
+        raise ValueError(f"reachability: c and e must be (N, R) alike, not {c.shape} and {e.shape}")
+    n, r = c.shape
+    a = np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=np.float64), (r,)))
+    for name, v, size in (("x_max", x_max, n + 1), ("ds", ds, n)):
+        if v.shape != (size,):
+            raise ValueError(f"reachability: {name} must be ({size},) for {n} stages, not {v.shape}")
+    if not np.all(ds > 0):
+        raise ValueError("reachability: every grid step ds must be > 0")
+    return c, e, a, x_max, ds
 
 
 def _backward(static: list, lines: list) -> list:
