@@ -467,11 +467,23 @@ def bench_batch_ik_paths(n: int, repeat: int) -> dict:
 
 
 def bench_servo(repeat: int) -> dict:
-    """Servo setpoints of the paper's example at 2 ms, in process (after one warm-up call)."""
+    """Servo setpoints of the paper's example at 2 ms, in process (after one warm-up call); and
+    ``servo(timing="fastest")`` of the workcell example with the time law's C passes and with
+    numpy's (``pure_python("_topp")``), interleaved (medians of ``repeat``, at most 3, rounds)."""
     traj = plan(_paper_task())
     sp = servo.servo(traj)
     t = _median(lambda: servo.servo(traj), repeat)
-    return {"setpoints": len(sp), "servo_s": t, "us_per_setpoint": t / len(sp) * 1e6}
+    cell = plan(load_task(example_path("workcell_table")), verify=False, alternatives=False)
+
+    def numpy_law():
+        with _native.pure_python("_topp"):
+            servo.servo(cell, timing="fastest")
+
+    law = _interleaved_medians({"c": lambda: servo.servo(cell, timing="fastest"), "numpy": numpy_law},
+                               min(repeat, 3))
+    return {"setpoints": len(sp), "servo_s": t, "us_per_setpoint": t / len(sp) * 1e6,
+            "workcell_fastest_s": law["c"], "workcell_fastest_numpy_law_s": law["numpy"],
+            "workcell_fastest_to_numpy_law": law["c"] / law["numpy"]}
 
 
 def bench_servo_start(repeat: int) -> dict:
@@ -737,6 +749,9 @@ def _start_up_rows(p: dict, sv: dict, ss: dict) -> list[str]:
         f"{p['cli_run_s'] * 1e3:.0f}) | import pinocchio alone: {p['import_pinocchio_s_compiled'] * 1e3:.0f} ms | |",
         f"| servo setpoints, paper example, in process | {sv['servo_s']:.3f} s ({sv['setpoints']:,} setpoints, "
         f"{sv['us_per_setpoint']:.0f} us each) | | |",
+        f"| servo fastest, workcell example, in process | {sv['workcell_fastest_s']:.3f} s | the time law in numpy "
+        f"(`pure_python(\"_topp\")`): {sv['workcell_fastest_numpy_law_s']:.3f} s | "
+        f"x{sv['workcell_fastest_to_numpy_law']:.2f} |",
         f"| servo on the CLI, paper example, cold process, bytecode cached | {ss['servo_cli_s']:.2f} s | plan: "
         f"{ss['plan_cli_s']:.2f} s | x{ss['ratio']:.2f} |",
     ]
