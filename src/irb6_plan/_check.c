@@ -20,87 +20,157 @@
 #define SV_BIG 0x1p+450            /* entries beyond this magnitude, or nonzero below SV_SMALL, are left */
 #define SV_SMALL 0x1p-450          /* to the caller: their squares would overflow or lose digits */
 
-/* One Jacobi rotation of columns x and y (m values; squared norms *nx, *ny, updated): none where
- * they are orthogonal to SV_TOL already (returns 0), else the one that makes them orthogonal (1). */
-static int rotate_pair(double *x, double *y, Py_ssize_t m, double *nx, double *ny)
-{
-    double ga = 0.0;
-    for (Py_ssize_t i = 0; i < m; i++) {
-        ga += x[i] * y[i];
-    }
-    if (ga * ga <= (SV_TOL * SV_TOL) * *nx * *ny) { /* in range: entries within SV_SMALL..SV_BIG */
-        return 0;
-    }
-    double zeta = (*ny - *nx) / (2.0 * ga);
-    double t = fabs(zeta) > 1e150 ? 0.5 / zeta : copysign(1.0, zeta) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
-    double c = 1.0 / sqrt(1.0 + t * t), s = c * t;
-    for (Py_ssize_t i = 0; i < m; i++) {
-        double a = x[i], b = y[i];
-        x[i] = c * a - s * b;
-        y[i] = s * a + c * b;
-    }
-    *nx -= t * ga; /* the rotation's exact effect on the two squared norms */
-    *ny += t * ga;
-    return 1;
-}
+#define SV_LANES 4 /* matrices rotated side by side (independent chains of sqrt and div the CPU overlaps) */
 
-/* The singular values of one m x p matrix a (row-major, p <= m <= SV_MAX) into sv, largest first,
- * by one-sided Jacobi (Hestenes) rotations of its columns: each pair is rotated until every two
- * columns are orthogonal to SV_TOL; the singular values are then the columns' norms. The rotations
- * are orthogonal and act on the matrix itself, not on its Gram matrix, so the values' error is a
- * few eps times the largest, whatever the conditioning (no squared condition number). 0, or -1
- * where the matrix is left to the caller (an entry not finite or out of SV_SMALL..SV_BIG, or no
- * convergence within SV_SWEEPS). */
-static int jacobi_sv(const double *a, Py_ssize_t m, Py_ssize_t p, double *sv)
+/* The state of SV_LANES matrices under one-sided Jacobi rotations: u[j][i][l], column j, row i of
+ * lane l's matrix; nn[j][l] the columns' squared norms. A lane that is not `live` (done, left, or
+ * no matrix) gets the identity rotation (c = 1, s = 0: its values unchanged to the bit). */
+typedef struct {
+    double u[SV_MAX][SV_MAX][SV_LANES];
+    double nn[SV_MAX][SV_LANES];
+    int live[SV_LANES];
+} Lanes;
+
+/* Lane l's matrix a (m x p, row-major) into L; 0, or -1 where it is left to the caller (an entry not
+ * finite or out of SV_SMALL..SV_BIG: their squares would overflow or lose digits; the lane then
+ * holds zeros and is not live). */
+static int load_lane(Lanes *L, int l, const double *a, Py_ssize_t m, Py_ssize_t p)
 {
-    double u[SV_MAX][SV_MAX]; /* u[j]: column j */
     double big = 0.0;
+    int ok = 1;
     for (Py_ssize_t i = 0; i < m; i++) {
         for (Py_ssize_t j = 0; j < p; j++) {
             double x = a[i * p + j];
-            if (!isfinite(x)) {
-                return -1;
-            }
-            big = fmax(big, fabs(x));
-            u[j][i] = x;
+            ok &= isfinite(x) != 0;
+            big = ok ? fmax(big, fabs(x)) : big;
+            L->u[j][i][l] = x;
         }
     }
-    if (big > SV_BIG || (big > 0.0 && big < SV_SMALL)) {
-        return -1;
-    }
-    double nn[SV_MAX]; /* the columns' squared norms, taken afresh each sweep, updated by each rotation */
-    int rotated = 1;
-    for (int sweep = 0; sweep < SV_SWEEPS && rotated; sweep++) {
-        rotated = 0;
-        for (Py_ssize_t j = 0; j < p; j++) {
-            double ss = 0.0;
-            for (Py_ssize_t i = 0; i < m; i++) {
-                ss += u[j][i] * u[j][i];
+    ok &= !(big > SV_BIG || (big > 0.0 && big < SV_SMALL));
+    if (!ok) {
+        for (Py_ssize_t i = 0; i < m; i++) {
+            for (Py_ssize_t j = 0; j < p; j++) {
+                L->u[j][i][l] = 0.0;
             }
-            nn[j] = ss;
         }
+    }
+    L->live[l] = ok;
+    return ok ? 0 : -1;
+}
+
+/* One Jacobi rotation of columns j and k in every live lane: none in a lane where the two are
+ * orthogonal to SV_TOL already, else the one that makes them orthogonal, the squared norms
+ * updated by its exact effect. Returns the lanes rotated, a bit each. */
+static int rotate_pair(Lanes *L, Py_ssize_t j, Py_ssize_t k, Py_ssize_t m)
+{
+    double ga[SV_LANES], c[SV_LANES], s[SV_LANES], t[SV_LANES];
+    int rot = 0;
+    for (int l = 0; l < SV_LANES; l++) {
+        ga[l] = 0.0;
+    }
+    for (Py_ssize_t i = 0; i < m; i++) {
+        for (int l = 0; l < SV_LANES; l++) {
+            ga[l] += L->u[j][i][l] * L->u[k][i][l];
+        }
+    }
+    for (int l = 0; l < SV_LANES; l++) { /* in range (SV_SMALL..SV_BIG): no overflow */
+        rot |= (L->live[l] && !(ga[l] * ga[l] <= (SV_TOL * SV_TOL) * L->nn[j][l] * L->nn[k][l])) << l;
+    }
+    if (!rot) {
+        return 0;
+    }
+    for (int l = 0; l < SV_LANES; l++) {
+        t[l] = 0.0, c[l] = 1.0, s[l] = 0.0; /* the identity, where not turned */
+        if ((rot >> l) & 1) {
+            double zeta = (L->nn[k][l] - L->nn[j][l]) / (2.0 * ga[l]);
+            t[l] = fabs(zeta) > 1e150 ? 0.5 / zeta : copysign(1.0, zeta) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
+            c[l] = 1.0 / sqrt(1.0 + t[l] * t[l]);
+            s[l] = c[l] * t[l];
+        }
+    }
+    double *restrict x = L->u[j][0], *restrict y = L->u[k][0]; /* j != k: two columns apart */
+    for (Py_ssize_t i = 0; i < m * SV_LANES; i += SV_LANES) {
+        for (int l = 0; l < SV_LANES; l++) {
+            double a = x[i + l], b = y[i + l];
+            x[i + l] = c[l] * a - s[l] * b;
+            y[i + l] = s[l] * a + c[l] * b;
+        }
+    }
+    for (int l = 0; l < SV_LANES; l++) {
+        L->nn[j][l] -= t[l] * ga[l]; /* t = 0 where not turned: unchanged */
+        L->nn[k][l] += t[l] * ga[l];
+    }
+    return rot;
+}
+
+/* The squared norms of every lane's columns, afresh, into L->nn. */
+static void column_norms(Lanes *L, Py_ssize_t m, Py_ssize_t p)
+{
+    for (Py_ssize_t j = 0; j < p; j++) {
+        double ss[SV_LANES] = {0.0};
+        for (Py_ssize_t i = 0; i < m; i++) {
+            for (int l = 0; l < SV_LANES; l++) {
+                ss[l] += L->u[j][i][l] * L->u[j][i][l];
+            }
+        }
+        for (int l = 0; l < SV_LANES; l++) {
+            L->nn[j][l] = ss[l];
+        }
+    }
+}
+
+/* The singular values of up to SV_LANES m x p matrices a[l] (row-major, p <= m <= SV_MAX) into
+ * sv[l], largest first, by one-sided Jacobi (Hestenes) rotations of each one's columns: each pair is
+ * rotated until every two columns are orthogonal to SV_TOL; the singular values are then the
+ * columns' norms. The rotations are orthogonal and act on the matrix itself, not on its Gram
+ * matrix, so the values' error is a few eps times the largest, whatever the conditioning (no
+ * squared condition number). The lanes run side by side, each exactly as it would alone (a lane
+ * done is rotated by the identity). ok[l]: 0, or -1 where matrix l is left to the caller (an entry
+ * not finite or out of SV_SMALL..SV_BIG, or no convergence within SV_SWEEPS). */
+static void jacobi_sv(const double *const *a, int lanes, Py_ssize_t m, Py_ssize_t p, double *const *sv, int *ok)
+{
+    Lanes L;
+    for (int l = 0; l < SV_LANES; l++) {
+        ok[l] = l < lanes ? load_lane(&L, l, a[l], m, p) : -1;
+        if (l >= lanes) {
+            load_lane(&L, l, a[0], m, p);
+            L.live[l] = 0;
+        }
+    }
+    int live = 0;
+    for (int l = 0; l < SV_LANES; l++) {
+        live |= L.live[l] << l;
+    }
+    for (int sweep = 0; sweep < SV_SWEEPS && live; sweep++) {
+        int rotated = 0;
+        column_norms(&L, m, p);
         for (Py_ssize_t j = 0; j + 1 < p; j++) {
             for (Py_ssize_t k = j + 1; k < p; k++) {
-                rotated |= rotate_pair(u[j], u[k], m, &nn[j], &nn[k]);
+                rotated |= rotate_pair(&L, j, k, m);
             }
         }
-    }
-    if (rotated) {
-        return -1;
-    }
-    for (Py_ssize_t j = 0; j < p; j++) {
-        double ss = 0.0;
-        for (Py_ssize_t i = 0; i < m; i++) {
-            ss += u[j][i] * u[j][i];
+        live = rotated; /* a lane with a sweep of no rotation is done: the next would be the same */
+        for (int l = 0; l < SV_LANES; l++) {
+            L.live[l] = (live >> l) & 1;
         }
-        double v = sqrt(ss);
-        Py_ssize_t r = j;
-        for (; r > 0 && sv[r - 1] < v; r--) { /* insertion: largest first */
-            sv[r] = sv[r - 1];
-        }
-        sv[r] = v;
     }
-    return 0;
+    column_norms(&L, m, p);
+    for (int l = 0; l < lanes; l++) {
+        if ((live >> l) & 1) {
+            ok[l] = -1; /* still rotating after SV_SWEEPS */
+        }
+        if (ok[l] < 0) {
+            continue;
+        }
+        for (Py_ssize_t j = 0; j < p; j++) {
+            double v = sqrt(L.nn[j][l]);
+            Py_ssize_t r = j;
+            for (; r > 0 && sv[l][r - 1] < v; r--) { /* insertion: largest first */
+                sv[l][r] = sv[l][r - 1];
+            }
+            sv[l][r] = v;
+        }
+    }
 }
 
 /* A float64 buffer of obj (C-contiguous where `contiguous`, writable where `writable`) with ndim
@@ -152,11 +222,21 @@ static PyObject *py_singular_values(PyObject *Py_UNUSED(module), PyObject *args)
         const double *src = a.buf;
         double *dst = o.buf;
         Py_BEGIN_ALLOW_THREADS
-        for (Py_ssize_t r = 0; r < n; r++) {
-            if (jacobi_sv(src + r * m * p, m, p, dst + r * p) < 0) {
-                undone[nu++] = r;
-                for (Py_ssize_t j = 0; j < p; j++) {
-                    dst[r * p + j] = NAN;
+        for (Py_ssize_t r0 = 0; r0 < n; r0 += SV_LANES) {
+            const double *in[SV_LANES];
+            double *res[SV_LANES];
+            int ok[SV_LANES], lanes = n - r0 < SV_LANES ? (int)(n - r0) : SV_LANES;
+            for (int l = 0; l < lanes; l++) {
+                in[l] = src + (r0 + l) * m * p;
+                res[l] = dst + (r0 + l) * p;
+            }
+            jacobi_sv(in, lanes, m, p, res, ok);
+            for (int l = 0; l < lanes; l++) {
+                if (ok[l] < 0) {
+                    undone[nu++] = r0 + l;
+                    for (Py_ssize_t j = 0; j < p; j++) {
+                        res[l][j] = NAN;
+                    }
                 }
             }
         }
