@@ -103,6 +103,55 @@ def test_verify_agrees_with_the_two_loops(model, rng):
     assert v.max_position_error_m == float(dp0.max())
 
 
+def _axis_angle_matrices(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues' rotations (n, 3, 3) of unit axes (n, 3) by angles (n,) [rad]."""
+    k = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+    K = np.zeros((len(k), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K -= np.swapaxes(K, -1, -2)
+    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+def test_frame_errors_are_the_distances_and_the_rotation_angles(rng, check_path):
+    """The check's errors (``_check.frame_errors`` on the C path, numpy's on the other) against
+    frames made a known distance and angle apart: angles from 1e-12 rad to π, where an arccos
+    of the trace alone would lose half the digits."""
+    from irb6_plan.pinocchio_model import _frame_errors
+
+    n = 3000
+    angle = np.concatenate([10.0 ** rng.uniform(-12, 0, n // 3), rng.uniform(0, np.pi, n // 3),
+                            np.pi - 10.0 ** rng.uniform(-9, 0, n - 2 * (n // 3))])
+    angle[:3] = 0.0, np.pi, 1e-300
+    ra = _axis_angle_matrices(rng.standard_normal((n, 3)), rng.uniform(0, np.pi, n))
+    rb = ra @ _axis_angle_matrices(rng.standard_normal((n, 3)), angle)
+    p = rng.uniform(-2, 2, (n, 3))
+    shift = rng.standard_normal((n, 3)) * 10.0 ** rng.uniform(-15, 0, (n, 1))
+    dp, ang = np.empty(n), np.empty(n)
+    _frame_errors(p + shift, p, ra, rb, dp, ang)
+    assert_agree(dp, np.linalg.norm(shift, axis=-1), "distance", atol=1e-15)
+    assert_agree(ang, angle, "angle", atol=1e-12)
+    assert_agree(ang, rotation_angle(ra, rb), "angle against rotation_angle", atol=1e-15)
+
+
+def test_frame_errors_in_c_refuses_what_it_cannot_take():
+    from irb6_plan import _native
+
+    if not _native.status()["_check"] or _native.PURE_PYTHON:
+        pytest.skip("irb6_plan._check is not in use")
+    from irb6_plan import _check
+
+    p, R, d = np.zeros((4, 3)), np.zeros((4, 3, 3)), np.empty(4)
+    _check.frame_errors(p, p, R, R, d, d.copy())
+    with pytest.raises(ValueError, match=r"\(n, 3\).*n = 4"):
+        _check.frame_errors(p, p[:3], R, R, d, d.copy())
+    with pytest.raises(TypeError, match="float64"):
+        _check.frame_errors(p, p, R, R.astype(np.float32), d, d.copy())
+    with pytest.raises(ValueError, match="read-only|writable"):
+        d.flags.writeable = False
+        _check.frame_errors(p, p, R, R, d, d.copy())
+
+
 def test_sigma_min_equals_the_svd_to_1e_14(model, rng, check_path):
     th = _hard_configurations(rng, 20000)
     sv0 = _svd_singular_values(model, th)
@@ -145,6 +194,8 @@ def test_singular_values_near_rank_deficiency_and_odd_entries(rng, check_path):
     got = singular_values(A)
     scale = np.maximum(1.0, ref[:, :1])
     assert np.all(np.abs(got - ref) <= SIGMA_AGREEMENT * scale)
+    few = singular_values(A[1:8])  # 7 rows: the C path's four side by side, then three, row 6 left
+    assert np.all(np.abs(few - ref[1:8]) <= SIGMA_AGREEMENT * scale[1:8])
     bad = A[:3].copy()
     bad[0, 2, 3], bad[1, 0, 0], bad[2, 5, 4] = np.nan, np.inf, -np.inf
     with np.errstate(invalid="ignore"):

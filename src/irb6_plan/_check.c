@@ -1,9 +1,10 @@
-/* irb6_plan._check: two loops of the Pinocchio check (irb6_plan.pinocchio_model), which Python
+/* irb6_plan._check: the loops of the Pinocchio check (irb6_plan.pinocchio_model), which Python
  * would run one configuration at a time: the singular values of many small matrices (one-sided
- * Jacobi rotations of each matrix's columns, so the condition number is not squared), and one call
+ * Jacobi rotations of each matrix's columns, so the condition number is not squared), one call
  * of a function a row, its result and the arrays it updates collected (the computeFrameJacobian
- * pass). The numpy code they replace is the reference: tests/test_speedups.py runs the check on
- * both, and both against numpy's SVD; tests/test_native.py covers the refusals.
+ * pass), and each frame's position and rotation errors. The numpy code they replace is the
+ * reference: tests/test_speedups.py runs the check on both, and both against numpy's SVD;
+ * tests/test_native.py covers the refusals.
  */
 
 #define PY_SSIZE_T_CLEAN
@@ -428,15 +429,82 @@ static PyObject *py_call_rows(PyObject *Py_UNUSED(module), PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* The distance of points p and q (3 values) and the angle [rad] of the rotation taking a to b (3x3,
+ * row-major): of aᵀ·b, as atan2 of its skew part's norm and its trace term (full precision near 0
+ * and π): irb6_plan.rotations.rotation_angle's formula, the reference. */
+static void frame_error(const double *p, const double *q, const double *a, const double *b, double *dp, double *ang)
+{
+    double d0 = p[0] - q[0], d1 = p[1] - q[1], d2 = p[2] - q[2];
+    *dp = sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+    double rel[3][3];
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) {
+            rel[i][j] = a[i] * b[j] + a[3 + i] * b[3 + j] + a[6 + i] * b[6 + j];
+        }
+    }
+    double c = (rel[0][0] + rel[1][1] + rel[2][2] - 1.0) / 2.0;
+    c = c < -1.0 ? -1.0 : c > 1.0 ? 1.0 : c;
+    double s0 = rel[2][1] - rel[1][2], s1 = rel[0][2] - rel[2][0], s2 = rel[1][0] - rel[0][1];
+    *ang = atan2(0.5 * sqrt(s0 * s0 + s1 * s1 + s2 * s2), c);
+}
+
+PyDoc_STRVAR(frame_errors_doc,
+             "frame_errors(p, q, a, b, dp, ang) -> None\n\n"
+             "For each row i: dp[i] = |p[i] - q[i]| (points (n, 3)) and ang[i] the angle [rad] of the rotation\n"
+             "taking a[i] to b[i] (rotations (n, 3, 3)), of a[i].T @ b[i]; every array C-contiguous float64,\n"
+             "dp and ang (n,) writable. irb6_plan.rotations.rotation_angle's formula (the reference).");
+
+static PyObject *py_frame_errors(PyObject *Py_UNUSED(module), PyObject *args)
+{
+    PyObject *o[6];
+    Py_buffer v[6];
+    static const char *what[6] = {"p", "q", "a", "b", "dp", "ang"};
+    static const int ndim[6] = {2, 2, 3, 3, 1, 1};
+    if (!PyArg_ParseTuple(args, "OOOOOO:frame_errors", &o[0], &o[1], &o[2], &o[3], &o[4], &o[5])) {
+        return NULL;
+    }
+    int got = 0;
+    for (; got < 6; got++) {
+        if (float_buffer(o[got], &v[got], ndim[got], 1, got >= 4, what[got]) < 0) {
+            break;
+        }
+    }
+    Py_ssize_t n = got == 6 ? v[0].shape[0] : 0;
+    int bad = got < 6;
+    for (int w = 0; !bad && w < 6; w++) {
+        bad = v[w].shape[0] != n || v[w].len != n * (Py_ssize_t)sizeof(double) * (w < 2 ? 3 : w < 4 ? 9 : 1);
+    }
+    if (got == 6 && bad) {
+        PyErr_Format(PyExc_ValueError, "frame_errors: needs p, q (n, 3), a, b (n, 3, 3), dp, ang (n,) with n = %zd", n);
+    }
+    if (!bad) {
+        const double *p = v[0].buf, *q = v[1].buf, *a = v[2].buf, *b = v[3].buf;
+        double *dp = v[4].buf, *ang = v[5].buf;
+        Py_BEGIN_ALLOW_THREADS
+        for (Py_ssize_t i = 0; i < n; i++) {
+            frame_error(p + 3 * i, q + 3 * i, a + 9 * i, b + 9 * i, dp + i, ang + i);
+        }
+        Py_END_ALLOW_THREADS
+    }
+    for (int w = 0; w < got; w++) {
+        PyBuffer_Release(&v[w]);
+    }
+    if (bad) {
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"singular_values", py_singular_values, METH_VARARGS, singular_values_doc},
     {"call_rows", py_call_rows, METH_VARARGS, call_rows_doc},
+    {"frame_errors", py_frame_errors, METH_VARARGS, frame_errors_doc},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_check", "Two loops of the Pinocchio check in C (irb6_plan.pinocchio_model): "
-    "singular values of many small matrices, and one call of a function a row.",
+    PyModuleDef_HEAD_INIT, "_check", "The loops of the Pinocchio check in C (irb6_plan.pinocchio_model): "
+    "singular values of many small matrices, one call of a function a row, and the errors of frames.",
     -1, methods, NULL, NULL, NULL, NULL,
 };
 

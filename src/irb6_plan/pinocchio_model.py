@@ -123,6 +123,19 @@ def _gram_singular_values(A: np.ndarray) -> np.ndarray:
     return sv
 
 
+def _frame_errors(p, q, ra, rb, dp: np.ndarray, ang: np.ndarray) -> None:
+    """The distances [m] of points p and q (n, 3) into dp (n,), and the angles [rad] of the
+    rotations taking ra to rb (n, 3, 3) into ang (n,) (:func:`~irb6_plan.rotations.rotation_angle`,
+    the reference): in ``_check.frame_errors`` where the C module is in use (the same formulas,
+    floats within docs/performance.md's rule), else numpy."""
+    if _C is not None and _native.in_use("_check"):
+        c = np.ascontiguousarray
+        _C.frame_errors(c(p, dtype=float), c(q, dtype=float), c(ra, dtype=float), c(rb, dtype=float), dp, ang)
+        return
+    dp[...] = np.linalg.norm(np.asarray(p) - q, axis=-1)
+    ang[...] = rotation_angle(ra, rb)
+
+
 def _report(sv: np.ndarray, sigma_tol: float) -> JacobianReport:
     smin = sv[..., -1]
     with np.errstate(divide="ignore"):
@@ -346,8 +359,7 @@ class IRb6Pinocchio:
                 pm, Rm = p[:m], R[:m]
             else:  # the pose and the Jacobian from one Pinocchio call a configuration
                 pm, Rm, Jm = self.tool_pass(link_to_urdf(flat[a:b]))
-            dp[a:b] = np.linalg.norm(pm - pos[a:b], axis=-1)
-            ang[a:b] = rotation_angle(rot[a:b], Rm)
+            _frame_errors(pm, pos[a:b], rot[a:b], Rm, dp[a:b], ang[a:b])
             if smin is not None:
                 smin[a:b] = singular_values(Jm)[:, -1]
         return Verification(
