@@ -363,3 +363,44 @@ def test_a_large_file_failing_mid_write_leaves_the_old_pair_and_no_hashing_threa
         trajectory_io.write_with_sidecar(old, emit, {"k": 2})
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
     assert set(threading.enumerate()) <= threads  # the hashing thread has ended (others may have too)
+
+
+def test_a_large_file_is_sent_to_the_device_while_it_is_written(tmp_path, monkeypatch):
+    """Every WRITEBACK_BYTES the data written so far goes to the device on a thread of its own
+    (os.fdatasync of the temporary file, while the writer goes on): the file and its digest are
+    the same; an error there is the write's error, naming the file, and leaves the old pair."""
+    import errno
+    import hashlib
+    import json
+    import os
+    import threading
+
+    synced = []
+    real = os.fdatasync
+
+    def record(fd):
+        synced.append((os.fstat(fd).st_size, threading.current_thread() is not threading.main_thread()))
+        real(fd)
+
+    monkeypatch.setattr(trajectory_io, "WRITEBACK_BYTES", 1 << 20)
+    monkeypatch.setattr(os, "fdatasync", record)
+    block = b"y" * (1 << 19) + b"\n"
+
+    def emit(fh):
+        for _ in range(12):
+            fh.write(block)
+
+    out = trajectory_io.write_with_sidecar(tmp_path / "big.csv", emit, {"k": 1})
+    raw = out.read_bytes()
+    assert raw == block * 12
+    assert json.loads(meta_path(out).read_text())[trajectory_io.PAIR_KEY]["sha256"] == hashlib.sha256(raw).hexdigest()
+    assert synced and all(size >= (1 << 20) and off_main for size, off_main in synced)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+
+    def fails(fd):
+        raise OSError(errno.EIO, "Input/output error")
+
+    monkeypatch.setattr(os, "fdatasync", fails)
+    with pytest.raises(trajectory_io.OutputError, match="big.csv"):
+        trajectory_io.write_with_sidecar(out, emit, {"k": 2})
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before

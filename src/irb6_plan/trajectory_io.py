@@ -307,6 +307,10 @@ DIGEST_THREAD_BYTES = 4 << 20
 and written. A smaller file is hashed as it is written (a thread's start would cost more)."""
 DIGEST_PENDING = 4
 """Blocks handed to the hashing thread and not yet hashed, at most (the writer waits)."""
+WRITEBACK_BYTES = 16 << 20
+"""Bytes written with a sidecar after which, each time, the file's data written so far is sent
+to the device on a thread of its own (``os.fdatasync``, the GIL released), while the next rows
+are formatted and hashed: the closing ``fsync`` then waits only for the last of them."""
 
 
 class _Digesting:
@@ -318,6 +322,7 @@ class _Digesting:
     def __init__(self, fh, count_lines: bool = True) -> None:
         self._fh, self.sha, self.lines, self._count = fh, hashlib.sha256(), 0, count_lines
         self._written, self._pool, self._pending = 0, None, deque()
+        self._synced, self._syncer, self._sync = 0, None, None
 
     def write(self, data) -> int:
         self._written += len(data)
@@ -335,23 +340,52 @@ class _Digesting:
             self.sha.update(data)
         if self._count:
             self.lines += bytes(data).count(b"\n")
-        return self._fh.write(data)
+        n = self._fh.write(data)
+        if self._written - self._synced >= WRITEBACK_BYTES:
+            self._write_back()
+        return n
+
+    def _write_back(self) -> None:
+        """Send what is written so far to the device on the syncing thread (:data:`WRITEBACK_BYTES`),
+        unless the last one is still under way; an error of the last one is raised here."""
+        if self._sync is not None:
+            if not self._sync.done():
+                return
+            self._sync.result()  # its OSError, once: the closing fsync might not see it again
+        fdatasync = getattr(os, "fdatasync", None)
+        try:
+            fd = self._fh.fileno() if fdatasync is not None else None
+        except (OSError, ValueError, AttributeError):  # a file in memory: nothing to sync
+            fd = None
+        self._synced = self._written if fd is not None else float("inf")
+        if fd is None:
+            return
+        if self._syncer is None:
+            from concurrent.futures import ThreadPoolExecutor  # stdlib, imported by a file this large anyway
+
+            self._syncer = ThreadPoolExecutor(1)
+        self._fh.flush()
+        self._sync = self._syncer.submit(fdatasync, fd)
 
     def _drain(self) -> None:
         while self._pending:
             self._pending.popleft().result()
 
     def hexdigest(self) -> str:
-        """The SHA-256 (hex) of everything written, once every block is hashed."""
+        """The SHA-256 (hex) of everything written, once every block is hashed (and the data
+        sent to the device so far is there: an OSError of that is raised)."""
         self._drain()
+        if self._sync is not None:
+            self._sync.result()
         return self.sha.hexdigest()
 
     def __enter__(self) -> _Digesting:
         return self
 
     def __exit__(self, *exc) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+        for pool in (self._pool, self._syncer):  # before the file is closed: no fdatasync of a closed fd
+            if pool is not None:
+                pool.shutdown(wait=True, cancel_futures=True)
 
 
 def write_with_sidecar(path: Path, emit, meta: dict, rows: int | None = None) -> Path:
