@@ -53,6 +53,31 @@ def test_verify_detects_a_wrong_pose(model):
     assert model.verify(th, T).max_position_error_m == pytest.approx(1e-6, rel=1e-6)
 
 
+def test_verify_zyz_is_verify_of_the_euler_angles_matrices(model, rng):
+    """verify_zyz (the rotations made a chunk at a time from Φ, Θ, Ψ) against verify of the
+    whole poses; a pose off by a known distance and angle is found, in any chunk."""
+    from helpers import assert_agree
+
+    from irb6_plan.rotations import euler_zyz_to_matrix, matrix_to_euler_zyz
+
+    th = rng.uniform(LO, HI, (700, 5))
+    T = forward_kinematics(th, TOOL)
+    eul = matrix_to_euler_zyz(T[:, :3, :3])
+    T[:, :3, :3] = euler_zyz_to_matrix(eul)  # the same rotations as the angles give, to the bit
+    T[411, 0, 3] += 2e-6
+    eul[523, 2] += 3e-6
+    T[523, :3, :3] = euler_zyz_to_matrix(eul[523])
+    ref = model.verify(th, T, sigma_min=True)
+    for chunk in (1, 64, 5000):
+        got = model.verify_zyz(th, T[:, :3, 3], eul, sigma_min=True, chunk=chunk)
+        for f in ("position_error_m", "orientation_error_rad", "sigma_min"):
+            assert_agree(getattr(got, f), getattr(ref, f), f, atol=1e-15)
+        assert got.position_error_m[411] == pytest.approx(2e-6, rel=1e-6)
+        assert got.orientation_error_rad[523] == pytest.approx(3e-6, rel=1e-6)
+        assert np.delete(got.position_error_m, 411).max() < 1e-9
+    assert model.verify_zyz(th[:3], T[:3, :3, 3], eul[:3]).sigma_min is None
+
+
 def test_analytic_jacobian_equals_pinocchio(model, rng):
     th = rng.uniform(LO, HI, (500, 5))
     assert np.abs(jacobian(th, TOOL) - model.jacobian_link(th)).max() < 1e-12

@@ -20,7 +20,7 @@ from . import _native
 from .errors import KinematicsInputError
 from .kinematics import Tool
 from .params import IRB6
-from .rotations import rotation_angle
+from .rotations import euler_zyz_to_matrix, rotation_angle
 from .urdf import FLANGE_FRAME, link_to_urdf, urdf_path
 
 _C = _native.load("_check")
@@ -342,9 +342,23 @@ class IRb6Pinocchio:
         """
         t = np.asarray(theta, dtype=float)
         shape = t.shape[:-1]
-        flat = t.reshape(-1, 5)
         pos = np.broadcast_to(np.asarray(position, dtype=float), shape + (3,)).reshape(-1, 3)
         rot = np.broadcast_to(np.asarray(rotation, dtype=float), shape + (3, 3)).reshape(-1, 3, 3)
+        return self._verify(t.reshape(-1, 5), pos, lambda a, b: rot[a:b], shape, sigma_min, chunk)
+
+    def verify_zyz(self, theta, position, euler, *, sigma_min: bool = False, chunk: int = VERIFY_CHUNK) -> Verification:
+        """:meth:`verify_frames` of tool points (..., 3) [m] and ZYZ Euler angles (..., 3) = (Φ, Θ, Ψ)
+        [rad] (:func:`~irb6_plan.rotations.euler_zyz_to_matrix`), each chunk's rotations made
+        in turn (a few MB whatever the batch size)."""
+        t = np.asarray(theta, dtype=float)
+        shape = t.shape[:-1]
+        pos = np.broadcast_to(np.asarray(position, dtype=float), shape + (3,)).reshape(-1, 3)
+        eul = np.broadcast_to(np.asarray(euler, dtype=float), shape + (3,)).reshape(-1, 3)
+        return self._verify(t.reshape(-1, 5), pos, lambda a, b: euler_zyz_to_matrix(eul[a:b]), shape, sigma_min, chunk)
+
+    def _verify(self, flat, pos, rot_at, shape, sigma_min: bool, chunk: int) -> Verification:
+        """:meth:`verify_frames` of Θ' (n, 5) [rad], points (n, 3) [m] and ``rot_at(a, b)``, the
+        rotations (b − a, 3, 3) of rows a to b, the result shaped ``shape``."""
         n = flat.shape[0]
         dp, ang = np.empty(n), np.empty(n)
         smin = np.empty(n) if sigma_min else None
@@ -353,15 +367,13 @@ class IRb6Pinocchio:
             p, R = np.empty((step, 3)), np.empty((step, 3, 3))
         for a in range(0, n, step):
             b = min(a + step, n)
-            m = b - a
             if not sigma_min:
-                self.tool_frames_into(link_to_urdf(flat[a:b]), p[:m], R[:m], None)
-                pm, Rm = p[:m], R[:m]
+                self.tool_frames_into(link_to_urdf(flat[a:b]), p[:b - a], R[:b - a], None)
+                pm, Rm = p[:b - a], R[:b - a]
             else:  # the pose and the Jacobian from one Pinocchio call a configuration
                 pm, Rm, Jm = self.tool_pass(link_to_urdf(flat[a:b]))
-            _frame_errors(pm, pos[a:b], rot[a:b], Rm, dp[a:b], ang[a:b])
-            if smin is not None:
                 smin[a:b] = singular_values(Jm)[:, -1]
+            _frame_errors(pm, pos[a:b], rot_at(a, b), Rm, dp[a:b], ang[a:b])
         return Verification(
             float(np.max(dp)) if dp.size else 0.0,
             float(np.max(ang)) if ang.size else 0.0,

@@ -23,7 +23,7 @@ from ..guards import check_memory, check_timestamps
 from ..kinematics import SingularState, singular_states
 from ..params import Robot
 from ..paths import SegmentPath, distance_to_chord
-from ..pinocchio_model import VERIFY_CHUNK, IRb6Pinocchio
+from ..pinocchio_model import IRb6Pinocchio
 from ..report import build_summary
 from ..rotations import euler_zyz_to_matrix, matrix_to_euler_zyz, rotation_angle, wrap_angle
 from ..summary import (
@@ -488,10 +488,8 @@ def _pinocchio_checks(table: FulcrumTable, task: Task, verify: bool) -> dict:
     if not verify:
         return {k: np.full(n, np.nan) for k in PINOCCHIO_COLUMNS}
     model = IRb6Pinocchio(task.tool, robot=task.robot)
-    blocks = [model.verify_frames(table.link_rad[a:a + VERIFY_CHUNK], table.position_m[a:a + VERIFY_CHUNK],
-                                  euler_zyz_to_matrix(table.euler_rad[a:a + VERIFY_CHUNK]), sigma_min=True)
-              for a in range(0, n, VERIFY_CHUNK)]
-    return {k: np.concatenate([getattr(v, f) for v in blocks]) for k, f in PINOCCHIO_COLUMNS.items()}
+    checked = model.verify_zyz(table.link_rad, table.position_m, table.euler_rad, sigma_min=True)
+    return {k: getattr(checked, f) for k, f in PINOCCHIO_COLUMNS.items()}
 
 
 TABLE_CHUNK = 8192
