@@ -361,7 +361,7 @@ class _Digesting:
         if fd is None:
             return
         if self._syncer is None:
-            from concurrent.futures import ThreadPoolExecutor  # stdlib, imported by a file this large anyway
+            from concurrent.futures import ThreadPoolExecutor  # stdlib, 12-31 ms: only a file this large needs it
 
             self._syncer = ThreadPoolExecutor(1)
         self._fh.flush()
