@@ -81,11 +81,12 @@ def rot_y(angle: np.ndarray | float) -> np.ndarray:
 def euler_zyz_to_matrix(euler: np.ndarray) -> np.ndarray:
     """R = Rz(Φ)·Ry(Θ)·Rz(Ψ) (..., 3, 3) from ``euler`` (..., 3) = (Φ, Θ, Ψ) [rad].
 
-    Any real angles are accepted: Θ = 359° is the same rotation as Θ = −1°. The cosines and
-    sines are :func:`cos_sin`'s (numpy's to 2.3e-16, a few times faster).
+    Any real angles are accepted: Θ = 359° is the same rotation as Θ = −1°.
     """
     e = np.asarray(euler, dtype=float)
-    (cf, ct, cp), (sf, st, sp) = (np.moveaxis(x, -1, 0) for x in cos_sin(e))
+    cf, sf = np.cos(e[..., 0]), np.sin(e[..., 0])
+    ct, st = np.cos(e[..., 1]), np.sin(e[..., 1])
+    cp, sp = np.cos(e[..., 2]), np.sin(e[..., 2])
     r = np.empty(e.shape[:-1] + (3, 3))
     r[..., 0, 0] = cf * ct * cp - sf * sp
     r[..., 0, 1] = -cf * ct * sp - sf * cp
