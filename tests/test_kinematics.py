@@ -391,3 +391,20 @@ def test_batch_out_and_tolerances_are_checked_alike_on_both_paths():
     for bad in (True, False):
         with pytest.raises(KinematicsInputError, match="Tool.lambda6 must be a finite number"):
             Tool(0.0, bad)
+
+
+def test_row_max_and_row_any_are_numpys_reductions_over_the_last_axis(rng):
+    """The column-wise maxima and ors the planner uses on short rows give numpy's values exactly,
+    NaN rows, signed zeros, one column, no rows and more dimensions included."""
+    from irb6_plan.kinematics.arrays import row_any, row_max
+
+    for shape in ((500, 5), (500, 3), (7, 1), (0, 5), (4, 6, 3)):
+        a = rng.normal(size=shape)
+        if a.size:
+            a.reshape(-1)[::11] = np.nan
+            a.reshape(-1)[1::13] = -0.0
+        got, ref = row_max(a), np.max(a, axis=-1)
+        assert got.shape == ref.shape and np.array_equal(got, ref, equal_nan=True)
+        assert np.array_equal(np.signbit(got), np.signbit(ref))
+        b = a > 0.8
+        assert np.array_equal(row_any(b), np.any(b, axis=-1))

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import KinematicsInputError
 
-__all__ = ["PARALLEL_MIN", "as_array", "in_chunks"]
+__all__ = ["PARALLEL_MIN", "as_array", "in_chunks", "row_any", "row_max"]
 
 
 def real_array(x, name: str) -> np.ndarray:
@@ -55,3 +55,28 @@ def in_chunks(n: int, chunk: int, work, threads: int | None = None) -> None:
 
     with ThreadPoolExecutor(workers) as ex:
         list(ex.map(lambda s0: work(s0, min(s0 + chunk, n)), starts))
+
+
+def row_max(a: np.ndarray) -> np.ndarray:
+    """``np.max(a, axis=-1)`` of an array (..., k), k ≥ 1, by k − 1 elementwise maxima of its
+    columns: the same values (a NaN where a row has one), about ten times faster for a short last
+    axis (numpy reduces it row by row)."""
+    a = np.asarray(a)
+    if a.shape[-1] < 2:
+        return np.max(a, axis=-1)
+    out = np.maximum(a[..., 0], a[..., 1])
+    for j in range(2, a.shape[-1]):
+        np.maximum(out, a[..., j], out=out)
+    return out
+
+
+def row_any(a: np.ndarray) -> np.ndarray:
+    """``np.any(a, axis=-1)`` of a boolean array (..., k), k ≥ 1, by k − 1 elementwise ors of its
+    columns (the same values, a few times faster for a short last axis)."""
+    a = np.asarray(a, dtype=bool)
+    if a.shape[-1] < 2:
+        return np.any(a, axis=-1)
+    out = a[..., 0] | a[..., 1]
+    for j in range(2, a.shape[-1]):
+        np.logical_or(out, a[..., j], out=out)
+    return out

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics import Tool, solve_phi_for_constraint
+from ..kinematics.arrays import row_any
 from ..paths import SegmentPath
 from ..rotations import wrap_angle
 
@@ -43,7 +44,7 @@ def euler_steps_exceed(euler, df_rad: float) -> np.ndarray:
     """Which intervals between neighbouring fulcrums (k − 1,) change an Euler angle (k, 3)
     [rad] by more than 2·DF (the bound of formula (1))."""
     step = np.abs(wrap_angle(np.diff(np.asarray(euler, dtype=float), axis=0)))
-    return np.any(step > 2.0 * df_rad * (1 + 1e-9), axis=-1)
+    return row_any(step > 2.0 * df_rad * (1 + 1e-9))
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ from ..actuators import motor_positions, to_actuators
 from ..errors import CorrectionError, FulcrumBoundError, SingularStateError, TubeError, fixed
 from ..guards import check_memory
 from ..kinematics import Tool, inverse_kinematics, nearest_admissible, singular_states
+from ..kinematics.arrays import row_max
 from ..params import IRB6, Robot
 from ..paths import SegmentPath
 from ..rotations import matrix_to_euler_zyz
@@ -272,7 +273,7 @@ def _twin_steps(sm: Samples, rows: np.ndarray | None = None) -> np.ndarray:
     intervals starting there."""
     d = np.diff(sm.theta, axis=0) if rows is None else sm.theta[rows + 1] - sm.theta[rows]
     d[:, 4] = np.remainder(d[:, 4] + math.pi, 2 * math.pi) - math.pi
-    return np.max(np.abs(d), axis=-1)
+    return row_max(np.abs(d, out=d))
 
 
 def _window_crossings(sm: Samples) -> np.ndarray:
