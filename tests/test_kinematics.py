@@ -398,9 +398,9 @@ def test_row_max_and_row_any_are_numpys_reductions_over_the_last_axis(rng):
     NaN rows, signed zeros, one column, no rows and more dimensions included."""
     from irb6_plan.kinematics.arrays import row_any, row_max
 
-    for shape in ((500, 5), (500, 3), (7, 1), (0, 5), (4, 6, 3)):
-        a = rng.normal(size=shape)
-        if a.size:
+    zeros = rng.choice([-0.0, 0.0], size=(300, 4))  # ±0 ties in every row: which one max keeps
+    for a in [*(rng.normal(size=shape) for shape in ((500, 5), (500, 3), (7, 1), (0, 5), (4, 6, 3), (5,))), zeros]:
+        if a.size and a is not zeros:
             a.reshape(-1)[::11] = np.nan
             a.reshape(-1)[1::13] = -0.0
         got, ref = row_max(a), np.max(a, axis=-1)

@@ -147,6 +147,10 @@ def test_frame_errors_in_c_refuses_what_it_cannot_take():
         _check.frame_errors(p, p[:3], R, R, d, d.copy())
     with pytest.raises(TypeError, match="float64"):
         _check.frame_errors(p, p, R, R.astype(np.float32), d, d.copy())
+    for args in ((np.zeros((4, 2)), p, R, R, d, d.copy()), (p, p, np.zeros((4, 3, 2)), R, d, d.copy()),
+                 (p, p, np.zeros((4, 9, 1)), R, d, d.copy()), (p, p, R, R, np.empty(5), d.copy())):
+        with pytest.raises(ValueError, match=r"\(n, 3\)"):  # each side's shape, not its size alone
+            _check.frame_errors(*args)
     with pytest.raises(ValueError, match="read-only|writable"):
         d.flags.writeable = False
         _check.frame_errors(p, p, R, R, d, d.copy())
@@ -196,11 +200,29 @@ def test_singular_values_near_rank_deficiency_and_odd_entries(rng, check_path):
     assert np.all(np.abs(got - ref) <= SIGMA_AGREEMENT * scale)
     few = singular_values(A[1:8])  # 7 rows: the C path's four side by side, then three, row 6 left
     assert np.all(np.abs(few - ref[1:8]) <= SIGMA_AGREEMENT * scale[1:8])
-    bad = A[:3].copy()
+    bad = A[:4].copy()
     bad[0, 2, 3], bad[1, 0, 0], bad[2, 5, 4] = np.nan, np.inf, -np.inf
     with np.errstate(invalid="ignore"):
-        with pytest.raises(np.linalg.LinAlgError):  # numpy's path on those rows, as before
-            singular_values(bad)
+        got = singular_values(bad)  # an entry not finite: NaN values, the other rows unchanged
+    assert np.isnan(got[:3]).all() and np.all(np.abs(got[3] - ref[3]) <= SIGMA_AGREEMENT * scale[3])
+    for k in (-440, -300, -254, -100, 100, 254, 300, 440):  # powers of two: the SVD's values scale exactly
+        got, want = singular_values(A[7:40] * 2.0**k), ref[7:40] * 2.0**k
+        assert np.all(np.abs(got - want) <= SIGMA_AGREEMENT * np.maximum(1.0, want[:, :1])), k
+
+
+def test_the_c_rotations_take_every_planner_jacobian(model):
+    """The C path leaves none of the planner's Jacobians to numpy (a C that gave up on every
+    matrix would pass the agreement tests on numpy's values)."""
+    from irb6_plan import _native, plan
+    from irb6_plan.task_io import example_path, load_task
+
+    if not _native.status()["_check"]:
+        pytest.skip("irb6_plan._check is not in use")
+    from irb6_plan import _check
+
+    traj = plan(load_task(example_path("paper_example")), verify=False, alternatives=False)
+    _, _, J = model.tool_pass(link_to_urdf(traj.link_rad))
+    assert _check.singular_values(np.ascontiguousarray(J), np.empty((len(J), 5))) == []
 
 
 def test_generic_detector_matches_the_svd_on_ur5():

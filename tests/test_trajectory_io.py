@@ -397,10 +397,23 @@ def test_a_large_file_is_sent_to_the_device_while_it_is_written(tmp_path, monkey
     assert synced and all(size >= (1 << 20) and off_main for size, off_main in synced)
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
 
-    def fails(fd):
-        raise OSError(errno.EIO, "Input/output error")
+    threads = threading.active_count()
 
-    monkeypatch.setattr(os, "fdatasync", fails)
-    with pytest.raises(trajectory_io.OutputError, match="big.csv"):
-        trajectory_io.write_with_sidecar(out, emit, {"k": 2})
-    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    def short(fh):  # one sync only: its error reaches the writer through the digest's wait alone
+        fh.write(block * 3)
+
+    for writer in (emit, short):  # the first sync fails, the later ones (if any) succeed
+        calls = []
+
+        def fails(fd, calls=calls):
+            calls.append(fd)
+            if len(calls) == 1:
+                raise OSError(errno.ENOSPC, "No space left on device")
+            real(fd)
+
+        monkeypatch.setattr(os, "fdatasync", fails)
+        with pytest.raises(trajectory_io.OutputError, match="big.csv"):
+            trajectory_io.write_with_sidecar(out, writer, {"k": 2})
+        assert calls, writer
+        assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before, writer
+        assert threading.active_count() == threads, writer  # the hashing and syncing threads have ended

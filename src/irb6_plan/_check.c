@@ -18,8 +18,9 @@
 #define SV_MAX 8                   /* the largest m (rows) and p (columns) singular_values takes */
 #define SV_SWEEPS 60               /* sweeps after which a matrix is left to the caller */
 #define SV_TOL (8.0 * DBL_EPSILON) /* two columns are orthogonal where |a_j.a_k| <= SV_TOL |a_j| |a_k| */
-#define SV_BIG 0x1p+450            /* entries beyond this magnitude, or nonzero below SV_SMALL, are left */
-#define SV_SMALL 0x1p-450          /* to the caller: their squares would overflow or lose digits */
+#define SV_BIG 0x1p+200            /* entries beyond this magnitude, or nonzero below SV_SMALL, are left */
+#define SV_SMALL 0x1p-200          /* to the caller: the orthogonality test's fourth powers (ga², nn·nn)
+                                      would overflow or underflow (2^±254 and beyond: 34 % off) */
 
 #define SV_LANES 4 /* matrices rotated side by side (independent chains of sqrt and div the CPU overlaps) */
 
@@ -195,7 +196,7 @@ PyDoc_STRVAR(singular_values_doc,
              "singular_values(a, out) -> list[int]\n\n"
              "The singular values of each m x p matrix of a (n, m, p), C-contiguous float64, p <= m <= 8,\n"
              "largest first, into out (n, p), by one-sided Jacobi rotations (error a few eps times the largest\n"
-             "value). Returns the rows left undone (an entry not finite or beyond 2**-450..2**450 in magnitude,\n"
+             "value). Returns the rows left undone (an entry not finite or beyond 2**-200..2**200 in magnitude,\n"
              "or no convergence; their out rows are NaN) for the caller to compute otherwise.");
 
 static PyObject *py_singular_values(PyObject *Py_UNUSED(module), PyObject *args)
@@ -472,7 +473,8 @@ static PyObject *py_frame_errors(PyObject *Py_UNUSED(module), PyObject *args)
     Py_ssize_t n = got == 6 ? v[0].shape[0] : 0;
     int bad = got < 6;
     for (int w = 0; !bad && w < 6; w++) {
-        bad = v[w].shape[0] != n || v[w].len != n * (Py_ssize_t)sizeof(double) * (w < 2 ? 3 : w < 4 ? 9 : 1);
+        bad = v[w].shape[0] != n || (ndim[w] > 1 && v[w].shape[1] != 3) || (ndim[w] > 2 && v[w].shape[2] != 3)
+              || v[w].len != n * (Py_ssize_t)sizeof(double) * (w < 2 ? 3 : w < 4 ? 9 : 1);
     }
     if (got == 6 && bad) {
         PyErr_Format(PyExc_ValueError, "frame_errors: needs p, q (n, 3), a, b (n, 3, 3), dp, ang (n,) with n = %zd", n);

@@ -72,7 +72,7 @@ def singular_values(jac) -> np.ndarray:
     rotations of the matrix itself, so the error is a few eps times the largest value whatever
     the conditioning (measured against LAPACK's SVD: 2.4e-15 on the IRb-6's Jacobians, 1.3e-15
     of the largest value on random and nearly rank-deficient matrices); a matrix it leaves (an
-    entry not finite, or beyond 2^±450, or no convergence) goes to the numpy path. That path,
+    entry not finite, or beyond 2^±200, or no convergence) goes to the numpy path. That path,
     the reference, is :func:`_gram_singular_values`'s three tiers.
     """
     J = np.asarray(jac, dtype=float)
@@ -92,6 +92,12 @@ def singular_values(jac) -> np.ndarray:
     return sv.reshape(J.shape[:-2] + (p,))
 
 
+GRAM_RANGE = 2.0**200
+"""Matrices with an entry beyond this magnitude, or all nonzero entries below its inverse, are
+left to the SVD by :func:`_gram_singular_values` (LAPACK scales them): AᵀA would overflow or
+lose its digits (entries of 1e154 made ``eigvalsh`` fail to converge)."""
+
+
 def _gram_singular_values(A: np.ndarray) -> np.ndarray:
     """Singular values (n, p), largest first, of matrices A (n, m, p), m >= p, n >= 1: numpy's
     path of :func:`singular_values`, within :data:`SIGMA_AGREEMENT` of the SVD.
@@ -106,8 +112,20 @@ def _gram_singular_values(A: np.ndarray) -> np.ndarray:
        quotient's error is second order in the eigenvector's, about eps·tr(G)/σ_2, so it stays
        accurate at σ_min → 0 unless σ_2 is small too; used where 0.8·eps·tr(G) ≤ 1e-14·σ_2;
     3. else (two small singular values at once) the SVD itself.
+
+    A matrix out of :data:`GRAM_RANGE` goes to the SVD whole; one with an entry not finite has
+    NaN singular values (the SVD would not converge either).
     """
     p = A.shape[-1]
+    scale = np.max(np.abs(A), axis=(-2, -1))
+    odd = ~(scale <= GRAM_RANGE) | ((scale > 0) & (scale < 1.0 / GRAM_RANGE))  # NaN too
+    if odd.any():  # out of the Gram matrix's range: NaN where an entry is not finite, else the SVD
+        sv = np.full((A.shape[0], p), np.nan)
+        finite = odd & np.isfinite(scale)
+        sv[finite] = np.linalg.svd(A[finite], compute_uv=False)
+        if not odd.all():
+            sv[~odd] = _gram_singular_values(A[~odd])
+        return sv
     G = np.swapaxes(A, -1, -2) @ A
     sv = np.sqrt(np.maximum(np.linalg.eigvalsh(G)[:, ::-1], 0.0))
     bound = _EPS * np.trace(G, axis1=-2, axis2=-1)

@@ -383,9 +383,14 @@ class _Digesting:
         return self
 
     def __exit__(self, *exc) -> None:
-        for pool in (self._pool, self._syncer):  # before the file is closed: no fdatasync of a closed fd
-            if pool is not None:
-                pool.shutdown(wait=True, cancel_futures=True)
+        # Before the file is closed, the syncing thread first (no fdatasync of a closed fd, even
+        # where a second interrupt ends the wait for the hashing thread), each in its own finally.
+        try:
+            if self._syncer is not None:
+                self._syncer.shutdown(wait=True, cancel_futures=True)
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def write_with_sidecar(path: Path, emit, meta: dict, rows: int | None = None) -> Path:

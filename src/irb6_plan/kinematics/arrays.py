@@ -62,7 +62,7 @@ def row_max(a: np.ndarray) -> np.ndarray:
     columns: the same values (a NaN where a row has one), about ten times faster for a short last
     axis (numpy reduces it row by row)."""
     a = np.asarray(a)
-    if a.shape[-1] < 2:
+    if a.ndim < 2 or a.shape[-1] < 2:  # one row (a 0-d result) or one column: numpy's own
         return np.max(a, axis=-1)
     out = np.maximum(a[..., 0], a[..., 1])
     for j in range(2, a.shape[-1]):
@@ -74,7 +74,7 @@ def row_any(a: np.ndarray) -> np.ndarray:
     """``np.any(a, axis=-1)`` of a boolean array (..., k), k ≥ 1, by k − 1 elementwise ors of its
     columns (the same values, a few times faster for a short last axis)."""
     a = np.asarray(a, dtype=bool)
-    if a.shape[-1] < 2:
+    if a.ndim < 2 or a.shape[-1] < 2:  # one row (a 0-d result) or one column: numpy's own
         return np.any(a, axis=-1)
     out = a[..., 0] | a[..., 1]
     for j in range(2, a.shape[-1]):
