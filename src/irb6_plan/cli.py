@@ -239,7 +239,8 @@ def _add_init(sub) -> None:
 
 def _add_ik(sub) -> None:
     pk = sub.add_parser("ik", help="every closed-form branch of a tool pose (m, deg): link, actuator (and motor) "
-                        "coordinates, which are valid and why the others are not")
+                        "coordinates, which are valid and why the others are not", epilog="The pose as one "
+                        "word: ik 0.5,0,1,auto,90,0")
     for name in ("x", "y", "z"):  # one argument each: argparse cannot print a tuple metavar in its errors
         pk.add_argument(name, metavar=name.upper(), help=f"the tool point's {name} [m]")
     pk.add_argument("phi", metavar="PHI", help="ZYZ Euler angle Φ [deg], or auto (the Φ the 5-axis arm can reach)")
@@ -253,7 +254,7 @@ def _add_ik(sub) -> None:
 
 def _add_fk(sub) -> None:
     pf = sub.add_parser("fk", help="the tool pose (m, deg) and the actuator (and motor) coordinates of link "
-                        "coordinates [deg]")
+                        "coordinates [deg]", epilog="The angles as one word: fk -10,-90,0,0,0")
     for k in range(1, 6):  # one argument each: argparse cannot print a tuple metavar in its errors
         pf.add_argument(f"th{k}", metavar=f"TH{k}", help=f"link coordinate Θ'{k} [deg]")
     _add_tool(pf)
