@@ -210,6 +210,20 @@ def test_singular_values_near_rank_deficiency_and_odd_entries(rng, check_path):
         assert np.all(np.abs(got - want) <= SIGMA_AGREEMENT * np.maximum(1.0, want[:, :1])), k
 
 
+def test_singular_values_clustered_and_repeated(rng, check_path):
+    """U·diag(σ)·Vᵀ with repeated and clustered values, σ = (2, 1, 1, 1e-3, 1e-9) and (1, 1, 1,
+    1, 1e-12) within 1e-8 of each other: the rotations' orthogonality tolerance decides when a
+    cluster is done (a tolerance 10⁶ times looser is 1.9e-12 off here), against the SVD."""
+    n = 400
+    U = np.linalg.qr(rng.normal(size=(n, 6, 6)))[0][:, :, :5]
+    V = np.linalg.qr(rng.normal(size=(n, 5, 5)))[0]
+    s = np.where(np.arange(n)[:, None] % 2 == 0, [2.0, 1.0, 1.0, 1e-3, 1e-9], [1.0, 1.0, 1.0, 1.0, 1e-12])
+    s = s * (1.0 + 1e-8 * rng.uniform(-1, 1, (n, 5)))
+    A = (U * s[:, None, :]) @ V
+    ref = np.linalg.svd(A, compute_uv=False)
+    assert np.all(np.abs(singular_values(A) - ref) <= SIGMA_AGREEMENT * np.maximum(1.0, ref[:, :1]))
+
+
 def test_the_c_rotations_take_every_planner_jacobian(model):
     """The C path leaves none of the planner's Jacobians to numpy (a C that gave up on every
     matrix would pass the agreement tests on numpy's values)."""
