@@ -195,21 +195,23 @@ class _Terminal(__import__("io").StringIO):
         return True
 
 
-def test_the_progress_bar_names_each_stage_of_the_plan(monkeypatch):
-    """After the last segment the check can take as long as the planning: the bar says which
-    stage runs (every one of plan2.STAGES has its words), and the plan is the same as without it."""
-    from irb6_plan.commands.common import STAGE_WORDS, plan_task
-    from irb6_plan.plan2 import plan
+def test_the_progress_bar_names_each_stage_of_the_plan(monkeypatch, tmp_path):
+    """After the last segment the check and the file can take as long as the planning: the bar
+    is there from the first stage, says which stage runs (every one of plan2.STAGES has its
+    words) and that the file is being written; the file is the same as without it."""
+    from irb6_plan.commands.common import STAGE_WORDS
+    from irb6_plan.commands.plan import run_plan
     from irb6_plan.plan2.generate import STAGES
     from irb6_plan.task_io import example_path, load_task
 
-    assert set(STAGE_WORDS) == set(STAGES)
+    assert set(STAGES) <= set(STAGE_WORDS)
     task = load_task(example_path("paper_example"))
     err = _Terminal()
     monkeypatch.setattr(sys, "stderr", err)
-    traj = plan_task(task, quiet=False)
+    assert run_plan(task, tmp_path / "bar.csv", quiet=False) == 0
     shown = err.getvalue()
-    for name in ("main_fulcrums", "verify_table", "feasibility"):
+    for name in ("resolve_mfps", "main_fulcrums", "verify_table", "feasibility", "write"):
         assert STAGE_WORDS[name] in shown, (name, shown[-300:])
-    assert "segment" in shown
-    assert np.array_equal(traj.link_rad, plan(task).link_rad)
+    assert shown.index(STAGE_WORDS["resolve_mfps"]) < shown.index("1/1")  # drawn before a segment is done
+    assert run_plan(task, tmp_path / "quiet.csv", quiet=True) == 0
+    assert (tmp_path / "bar.csv").read_bytes() == (tmp_path / "quiet.csv").read_bytes()

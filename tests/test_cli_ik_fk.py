@@ -33,8 +33,8 @@ def test_fk_at_home_is_the_models_flange_and_says_the_tool(capsys):
 
 def test_fk_and_ik_take_their_coordinates_as_one_comma_separated_word(capsys):
     """``fk -10,-90,0,0,0`` as ``--pose`` takes it (a first word starting with '-' too), and
-    ``ik X,Y,Z,PHI,THETA,PSI``: the same answer as the separate words; a short word list is
-    refused by the command, naming what is missing."""
+    ``ik X,Y,Z,PHI,THETA,PSI``: the same answer as the separate words; a comma word that gives
+    too few or too many is refused by the command, saying how many it gave."""
     assert fk_json(capsys, "-10,-90,0,0,0") == fk_json(capsys, -10, -90, 0, 0, 0)
     assert fk_json(capsys, "30,", "-70,", "15,", "-40,", "100", "--tool", "0.05,0.16") == \
         fk_json(capsys, 30, -70, 15, -40, 100, "--tool", "0.05,0.16")
@@ -43,11 +43,11 @@ def test_fk_and_ik_take_their_coordinates_as_one_comma_separated_word(capsys):
     for first, same in (("-1e-3", "-0.001"), ("-10.", "-10")):  # argparse alone takes the first for an option
         assert fk_json(capsys, f"{first},-90,0,0,0") == fk_json(capsys, same, -90, 0, 0, 0)
         assert fk_json(capsys, first, -90, 0, 0, 0) == fk_json(capsys, same, -90, 0, 0, 0)
-    rc, _, err = cli(capsys, "fk", "1,2,3")
-    assert rc == 2 and "TH4, TH5" in err
-    for word in ("10,,20,30,40,50", ","):
-        rc, _, err = cli(capsys, "fk", word, *(["10", "20", "30", "40", "50"] if word == "," else []))
-        assert rc == 2 and f"fk: {word!r}: an empty coordinate" in err
+    for word, count in (("1,2,3", 3), ("0,-90,0,0,0,", 6), (",0,-90,0,0,0", 6)):
+        rc, _, err = cli(capsys, "fk", word)
+        assert rc == 2 and f"fk: {word!r}: {count} coordinates; give the 5 TH1 TH2 TH3 TH4 TH5" in err, err
+    rc, _, err = cli(capsys, "fk", "10,,20,30,40")  # an empty field: refused by its name, as --pose does
+    assert rc == 2 and "TH2 '': not a number [deg]" in err
     rc, _, err = cli(capsys, "ik", "0.5,0,1,auto,90,0", "--tol", "1,2")
     assert rc == 2 and "--tol '1,2'" in err
 

@@ -330,15 +330,17 @@ a number takes (``fk -1e-3 -90 0 0 0``)."""
 
 def _split_coordinates(argv: list[str], parser: argparse.ArgumentParser) -> list[str]:
     """``fk`` and ``ik`` (:data:`_COORDINATE_COMMANDS`): their options as given, then ``--`` and
-    their coordinates, a comma-separated word split into its fields (each stripped; one trailing
-    comma allowed, as in ``30, -70, ...``), so that argparse takes a coordinate such as ``-1e-3``
-    for a value and not for an option. An empty field is a usage error naming the word. The words
-    of any other command are returned as given. Runs after :func:`_join_option_values`."""
+    their coordinates, a comma-separated word split into its fields (each stripped; a word's
+    trailing comma separates it from the next coordinate word, as in ``30, -70, ...``), so that
+    argparse takes a coordinate such as ``-1e-3`` for a value and not for an option. An empty
+    field stays an empty coordinate, which the command refuses by its name (``TH2 '': not a
+    number``, as ``view --pose`` does). The words of any other command are returned as given.
+    Runs after :func:`_join_option_values`."""
     command = next((k for k, a in enumerate(argv) if not a.startswith("-")), None)
     if command is None or argv[command] not in _COORDINATE_COMMANDS:
         return argv
     sub = parser.commands[argv[command]]
-    options, coordinates, k = [], [], command + 1
+    options, coordinates, k, joined = [], [], command + 1, False
     while k < len(argv):
         a = argv[k]
         if a == "--":
@@ -347,17 +349,21 @@ def _split_coordinates(argv: list[str], parser: argparse.ArgumentParser) -> list
         value = _takes_value(sub, a)
         if value is None:  # a coordinate, or a stray word the command refuses
             fields = [w.strip() for w in a.split(",")]
-            if fields[-1] == "" and len(fields) > 1:
+            later = any(_takes_value(sub, b) is None for b in argv[k + 1:])
+            if len(fields) > 1 and fields[-1] == "" and later:
                 fields.pop()
-            if "" in fields:
-                sub.error(f"{a!r}: an empty coordinate between commas (give each number once)")
             coordinates += fields
+            joined = joined or len(fields) > 1
         else:
             options.append(a)
             if value and k + 1 < len(argv):  # its value, as given
                 k += 1
                 options.append(argv[k])
         k += 1
+    names = [a.metavar for a in sub._actions if not a.option_strings]  # the command's coordinates, in order
+    if joined and len(coordinates) != len(names):  # a comma word: say what it gave, not argparse's leftovers
+        sub.error(f"{','.join(coordinates)!r}: {len(coordinates)} coordinates; give the {len(names)} "
+                  f"{' '.join(names)}, as words or as one word with commas")
     return [*argv[:command + 1], *options, "--", *coordinates]
 
 

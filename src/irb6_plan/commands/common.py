@@ -36,9 +36,10 @@ from . import TOOL_FORM, err
 STAGE_WORDS = {"resolve_mfps": "the main fulcrums", "main_fulcrums": "planning", "check_corrections": "corrections",
                "window_alternative": "the other window policy", "insert_aifps": "adding AIFPs",
                "check_collisions": "clearances", "verify_table": "checking (Pinocchio)", "feasibility": "motor limits",
-               "build_summary": "summary"}
-"""What the progress bar says while each stage of :data:`irb6_plan.plan2.generate.STAGES` runs: after the
-last segment the check and the file can take as long again, and the bar says which."""
+               "build_summary": "summary", "write": "writing the file"}
+"""What the progress bar says while each stage of :data:`irb6_plan.plan2.generate.STAGES` runs, and
+``write`` while ``plan`` writes its output: after the last segment the check and the file can
+take as long again, and the bar says which."""
 
 
 def progress_bar(quiet: bool):
@@ -65,19 +66,23 @@ def progress_bar(quiet: bool):
         except (OSError, ValueError):  # stderr closed or broken: plan on without the bar
             bar["broken"] = True
 
+    def start(total: int | None) -> None:
+        if bar["t"] is None:  # from the first stage: the bar's clock is the run's
+            bar["t"] = tqdm(total=total, unit="segment", file=stream, leave=False, disable=None,
+                            mininterval=0.5, desc=bar["stage"])
+
     def progress(done: int, total: int) -> None:
         def update():
-            if bar["t"] is None:
-                bar["t"] = tqdm(total=total, unit="segment", file=stream, leave=False, disable=None,
-                                mininterval=0.5, desc=bar["stage"])
+            start(total)
+            if bar["t"].total is None:  # the segments' count, known from the first one done
+                bar["t"].total = total
             bar["t"].update(1)
         shown(update)
 
     @contextlib.contextmanager
     def stage(name: str):
         bar["stage"] = STAGE_WORDS.get(name, name)
-        if bar["t"] is not None:
-            shown(lambda: bar["t"].set_description(bar["stage"]))  # set_description redraws the bar
+        shown(lambda: (start(None), bar["t"].set_description(bar["stage"])))  # set_description redraws it
         yield
 
     def close() -> None:
@@ -90,13 +95,14 @@ def progress_bar(quiet: bool):
     return progress, stage, close
 
 
-def plan_task(task, quiet: bool, chooser=None):
-    """:func:`irb6_plan.plan2.plan` with the progress bar (unless ``quiet``)."""
-    progress, stage, close = progress_bar(quiet)
+def plan_task(task, quiet: bool, chooser=None, bar=None):
+    """:func:`irb6_plan.plan2.plan` with the progress bar (unless ``quiet``): a new one, closed
+    when the plan is done, or ``bar`` (the three of :func:`progress_bar`), left open."""
+    progress, stage, close = bar or progress_bar(quiet)
     try:
         return plan(task, chooser=chooser, progress=progress, stage_hook=stage)
     finally:
-        if close:
+        if close and bar is None:
             close()
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from ..errors import EXIT_STRICT, escape
@@ -12,7 +13,7 @@ from ..summary import WINDOW_JUMP_STATE
 from ..task_io import load_task
 from ..trajectory_io import check_output
 from . import err
-from .common import plan_task, robot_option, write_trajectory_noting
+from .common import plan_task, progress_bar, robot_option, write_trajectory_noting
 
 
 def run(args) -> int:
@@ -26,7 +27,19 @@ def run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool 
     print the summary and the feasibility line unless ``quiet``; under ``strict`` also the
     servo stage's verdict on the motors (:func:`~irb6_plan.strict.timing_verdict`), the one
     ``servo --timing task`` gives."""
-    traj = plan_task(task, quiet, chooser)
+    bar = progress_bar(quiet)  # open through the writing too, closed before anything is printed
+    try:
+        traj = plan_task(task, quiet, chooser, bar)
+        return _report(traj, task, output, quiet, strict, bar)
+    finally:
+        if bar[2]:
+            bar[2]()
+
+
+def _report(traj, task, output: Path | None, quiet: bool, strict: bool, bar) -> int:
+    """:func:`run_plan` once the plan is made: the strict refusal, the file (the bar saying so),
+    then the summary."""
+    progress, stage, close = bar
     feas = feasibility(traj)
     verdict = timing_verdict(traj) if strict else None
     jumps = tuple(e.between for e in traj.summary.singular_events if e.state == WINDOW_JUMP_STATE)
@@ -35,13 +48,18 @@ def run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool 
     if strict:
         why = strict_failures(traj, verdict)
         if why:
+            if close:
+                close()
             if not quiet:
                 print(format_summary(traj.summary))
                 print("\n".join(lines))
             err(f"irb6-plan: strict: {escape(task.source, 4096)}: not written: " + "; ".join(why))
             return EXIT_STRICT
     if output is not None:
-        write_trajectory_noting(traj, output)
+        with stage("write") if stage else contextlib.nullcontext():
+            write_trajectory_noting(traj, output)
+    if close:
+        close()
     if not quiet:
         print(format_summary(traj.summary))
         print("\n".join(lines))

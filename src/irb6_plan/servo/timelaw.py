@@ -7,7 +7,8 @@ smooth to the jerk (:mod:`irb6_plan.servo.smooth`) and kept to the task's durati
 motors can make it; :func:`sample` takes the setpoints at the servo period; :func:`ratios`
 and :func:`jerk_ratios` measure them against the limits
 (:data:`~irb6_plan.limit_quantities.CONSTRAINT_NAMES`, :data:`~irb6_plan.limit_quantities.JERK_QUANTITIES`).
-Times [s], the path parameter s in [0, 1], angles [rad]. numpy alone.
+Times [s], the path parameter s in [0, 1], angles [rad]. numpy (the law's passes in C where
+``irb6_plan._topp`` is built).
 """
 
 from __future__ import annotations
