@@ -42,10 +42,11 @@ STAGE_WORDS = {"resolve_mfps": "the main fulcrums", "main_fulcrums": "planning",
 take as long again, and the bar says which."""
 
 
-def progress_bar(quiet: bool):
+def progress_bar(quiet: bool, early: bool = True):
     """A tqdm bar on stderr for the planner's segments, the stage it is in (:data:`STAGE_WORDS`,
     through ``plan``'s ``stage_hook``), and its closer; (None, None, None) when quiet or when
-    stderr cannot show it."""
+    stderr cannot show it. ``early``: drawn from the first stage; else from the first segment
+    done (a dialog's questions in the first segment are asked with no bar drawn beside them)."""
     stream = sys.stderr
     if quiet or stream is None:
         return None, None, None
@@ -82,7 +83,8 @@ def progress_bar(quiet: bool):
     @contextlib.contextmanager
     def stage(name: str):
         bar["stage"] = STAGE_WORDS.get(name, name)
-        shown(lambda: (start(None), bar["t"].set_description(bar["stage"])))  # set_description redraws it
+        if early or bar["t"] is not None:
+            shown(lambda: (start(None), bar["t"].set_description(bar["stage"])))  # set_description redraws it
         yield
 
     def close() -> None:
@@ -98,7 +100,7 @@ def progress_bar(quiet: bool):
 def plan_task(task, quiet: bool, chooser=None, bar=None):
     """:func:`irb6_plan.plan2.plan` with the progress bar (unless ``quiet``): a new one, closed
     when the plan is done, or ``bar`` (the three of :func:`progress_bar`), left open."""
-    progress, stage, close = bar or progress_bar(quiet)
+    progress, stage, close = bar or progress_bar(quiet, early=chooser is None)
     try:
         return plan(task, chooser=chooser, progress=progress, stage_hook=stage)
     finally:

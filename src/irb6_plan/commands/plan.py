@@ -27,7 +27,7 @@ def run_plan(task, output: Path | None, quiet: bool, chooser=None, strict: bool 
     print the summary and the feasibility line unless ``quiet``; under ``strict`` also the
     servo stage's verdict on the motors (:func:`~irb6_plan.strict.timing_verdict`), the one
     ``servo --timing task`` gives."""
-    bar = progress_bar(quiet)  # open through the writing too, closed before anything is printed
+    bar = progress_bar(quiet, early=chooser is None)  # open through the writing, closed before the summary
     try:
         traj = plan_task(task, quiet, chooser, bar)
         return _report(traj, task, output, quiet, strict, bar)
