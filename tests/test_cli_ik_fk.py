@@ -117,6 +117,7 @@ def test_ik_text_shows_each_branch(capsys):
     (["ik", "abc", "0.6", "1", "135", "359", "0"], ["X 'abc': not a number [m]"]),
     (["ik", "-0.6", "0.6", "1", "135", "nan", "0"], ["THETA 'nan': must be a finite number [deg]"]),
     (["ik", "600", "0.6", "1", "135", "359", "0"], ["X '600'", "±100 m", "metres"]),
+    (["ik", "-0.6", "0.6", "1", "autox", "359", "0"], ["PHI 'autox': not a number [deg]; or give PHI as auto"]),
     (["fk", "0", "-90", "0", "0", "1000"], ["TH5 '1000'", "±360 deg", "degrees"]),
     (["fk", "0", "-90", "0", "0", "0", "--tool", "0.16"], ["--tool '0.16'", "L6,LAMBDA6"]),
     (["fk", "0", "-90", "0", "0", "0", "--tool", "0,-0.16"], ["--tool '0,-0.16'", "lambda6"]),

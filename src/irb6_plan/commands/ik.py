@@ -114,11 +114,20 @@ def format_ik(r: dict, robot, tool: Tool) -> str:
     return "\n".join(lines)
 
 
+def _phi(word: str) -> float:
+    """PHI [deg] as :func:`~irb6_plan.commands.common.number` reads it, its refusal saying that
+    ``auto`` is the other word it takes."""
+    try:
+        return number(word, "PHI", "deg", ANGLE_LIMIT_DEG)
+    except PlanError as exc:
+        raise PlanError(f"{exc}; or give PHI as auto") from None
+
+
 def run(args) -> int:
     _, robot = robot_option(args.robot)
     tool = tool_option(args.tool)
     pos = [number(w, n, "m", LENGTH_LIMIT_M) for w, n in zip((args.x, args.y, args.z), ("X", "Y", "Z"), strict=True)]
-    phi = None if args.phi.lower() == "auto" else number(args.phi, "PHI", "deg", ANGLE_LIMIT_DEG)
+    phi = None if args.phi.lower() == "auto" else _phi(args.phi)
     euler = [phi, number(args.theta, "THETA", "deg", ANGLE_LIMIT_DEG), number(args.psi, "PSI", "deg", ANGLE_LIMIT_DEG)]
     tol = IK_TOL_M if args.tol is None else number(args.tol, "--tol", "m", LENGTH_LIMIT_M)
     if tol <= 0:
