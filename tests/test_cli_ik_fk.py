@@ -46,6 +46,8 @@ def test_fk_and_ik_take_their_coordinates_as_one_comma_separated_word(capsys):
     for word, count in (("1,2,3", 3), ("0,-90,0,0,0,", 6), (",0,-90,0,0,0", 6)):
         rc, _, err = cli(capsys, "fk", word)
         assert rc == 2 and f"fk: {word!r}: {count} coordinates; give the 5 TH1 TH2 TH3 TH4 TH5" in err, err
+    rc, _, err = cli(capsys, "fk", "0,-90,0,0,0,", "--robot", "irp6p")  # an option's value is no coordinate
+    assert rc == 2 and "'0,-90,0,0,0,': 6 coordinates" in err, err
     rc, _, err = cli(capsys, "fk", "10,,20,30,40")  # an empty field: refused by its name, as --pose does
     assert rc == 2 and "TH2 '': not a number [deg]" in err
     rc, _, err = cli(capsys, "ik", "0.5,0,1,auto,90,0", "--tol", "1,2")

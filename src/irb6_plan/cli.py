@@ -340,26 +340,28 @@ def _split_coordinates(argv: list[str], parser: argparse.ArgumentParser) -> list
     if command is None or argv[command] not in _COORDINATE_COMMANDS:
         return argv
     sub = parser.commands[argv[command]]
-    options, coordinates, k, joined = [], [], command + 1, False
-    while k < len(argv):
+    options, words, k = [], [], command + 1
+    while k < len(argv):  # the options and their values first, so that a value is no coordinate
         a = argv[k]
         if a == "--":
-            coordinates += argv[k + 1:]
+            words += argv[k + 1:]
             break
         value = _takes_value(sub, a)
         if value is None:  # a coordinate, or a stray word the command refuses
-            fields = [w.strip() for w in a.split(",")]
-            later = any(_takes_value(sub, b) is None for b in argv[k + 1:])
-            if len(fields) > 1 and fields[-1] == "" and later:
-                fields.pop()
-            coordinates += fields
-            joined = joined or len(fields) > 1
+            words.append(a)
         else:
             options.append(a)
             if value and k + 1 < len(argv):  # its value, as given
                 k += 1
                 options.append(argv[k])
         k += 1
+    coordinates = []
+    for i, a in enumerate(words):
+        fields = [w.strip() for w in a.split(",")]
+        if len(fields) > 1 and fields[-1] == "" and i + 1 < len(words):
+            fields.pop()
+        coordinates += fields
+    joined = len(coordinates) > len(words)
     names = [a.metavar for a in sub._actions if not a.option_strings]  # the command's coordinates, in order
     if joined and len(coordinates) != len(names):  # a comma word: say what it gave, not argparse's leftovers
         sub.error(f"{','.join(coordinates)!r}: {len(coordinates)} coordinates; give the {len(names)} "
