@@ -154,6 +154,14 @@ def _frame_errors(p, q, ra, rb, dp: np.ndarray, ang: np.ndarray) -> None:
     ang[...] = rotation_angle(ra, rb)
 
 
+def _rows(theta, position):
+    """Θ' (..., 5) [rad] as rows (n, 5), the tool points (..., 3) [m] broadcast to them as rows
+    (n, 3), and the batch shape (...): what the checks of :class:`IRb6Pinocchio` take."""
+    t = np.asarray(theta, dtype=float)
+    shape = t.shape[:-1]
+    return t.reshape(-1, 5), np.broadcast_to(np.asarray(position, dtype=float), shape + (3,)).reshape(-1, 3), shape
+
+
 def _report(sv: np.ndarray, sigma_tol: float) -> JacobianReport:
     smin = sv[..., -1]
     with np.errstate(divide="ignore"):
@@ -358,21 +366,17 @@ class IRb6Pinocchio:
         of ``chunk`` configurations (:meth:`tool_pass`), so the temporaries stay a few MB
         whatever the batch size.
         """
-        t = np.asarray(theta, dtype=float)
-        shape = t.shape[:-1]
-        pos = np.broadcast_to(np.asarray(position, dtype=float), shape + (3,)).reshape(-1, 3)
+        flat, pos, shape = _rows(theta, position)
         rot = np.broadcast_to(np.asarray(rotation, dtype=float), shape + (3, 3)).reshape(-1, 3, 3)
-        return self._verify(t.reshape(-1, 5), pos, lambda a, b: rot[a:b], shape, sigma_min, chunk)
+        return self._verify(flat, pos, lambda a, b: rot[a:b], shape, sigma_min, chunk)
 
     def verify_zyz(self, theta, position, euler, *, sigma_min: bool = False, chunk: int = VERIFY_CHUNK) -> Verification:
         """:meth:`verify_frames` of tool points (..., 3) [m] and ZYZ Euler angles (..., 3) = (Φ, Θ, Ψ)
         [rad] (:func:`~irb6_plan.rotations.euler_zyz_to_matrix`), each chunk's rotations made
         in turn (a few MB whatever the batch size)."""
-        t = np.asarray(theta, dtype=float)
-        shape = t.shape[:-1]
-        pos = np.broadcast_to(np.asarray(position, dtype=float), shape + (3,)).reshape(-1, 3)
+        flat, pos, shape = _rows(theta, position)
         eul = np.broadcast_to(np.asarray(euler, dtype=float), shape + (3,)).reshape(-1, 3)
-        return self._verify(t.reshape(-1, 5), pos, lambda a, b: euler_zyz_to_matrix(eul[a:b]), shape, sigma_min, chunk)
+        return self._verify(flat, pos, lambda a, b: euler_zyz_to_matrix(eul[a:b]), shape, sigma_min, chunk)
 
     def _verify(self, flat, pos, rot_at, shape, sigma_min: bool, chunk: int) -> Verification:
         """:meth:`verify_frames` of Θ' (n, 5) [rad], points (n, 3) [m] and ``rot_at(a, b)``, the
